@@ -1,0 +1,281 @@
+"""The cached, immutable table of turn end poses (the matrix C_l of paper section 5).
+
+A left turn 0 -> A -> 0 that changes heading by ``delta >= 0`` (normalised
+frame, k_max = 1; right turns mirror y -> -y) is symmetric about its middle, so
+its end displacement is ``chord(delta) * exp(i delta/2)``.  With
+``G(beta) = int_0^1 exp(i beta H(v)) dv`` the rise of peak A over length L ends
+at ``L * G(A L)`` with heading ``A L / 2``, and writing
+``C(beta) + i S(beta) = exp(-i beta/2) G(beta) = int_0^1 exp(i beta (H(v) - 1/2)) dv``:
+
+- small turn (delta < L1, the full transition's heading change): the peak A
+  solves ``A * L(A) = delta`` with ``L(A) = max(A p, sqrt(A) q)`` (NOTES.md
+  point 6), so ``A = min(sqrt(delta/p), (delta/q)^(2/3))``, ``L = delta / A``
+  and ``chord = 2 L C(delta)``;
+- large turn (delta >= L1): rise over L1, arc of angle theta = delta - L1 at
+  k = 1, fall; ``chord = 2 sin(theta/2) + 2 L1 (C1 cos(theta/2) + S1 sin(theta/2))``
+  with C1 = C(L1), S1 = S(L1).
+
+So one smooth, even, entire function C(beta) (and S(beta) for rises) carries
+the whole family.  The table stores C and S as piecewise quintic Hermite
+interpolants (values and two derivatives from direct quadrature) on a uniform
+grid of beta; the interpolation error bound is h^6 max|C^(6)| / 46080 with
+|C^(6)| <= 1/64, i.e. < 1e-14 for the grid step used here, and the tests check
+it against direct quadrature at random points.  The table is built once per
+normalised shape, is read-only, and is held by :class:`PoseTableCache`.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from .quadrature import gauss_legendre, heading_nodes, panel_edges
+from .tuning import Tuning
+
+__all__ = ["PoseTable", "PoseTableCache", "HeadingTable", "TurnGeometry", "BETA_MAX",
+           "BETA_STEP"]
+
+#: Largest heading change (rad) tabulated for small turns; beyond it, direct quadrature.
+BETA_MAX = 8.0 * math.pi
+#: Grid step (rad) of the beta table.
+BETA_STEP = 0.05
+#: Chebyshev degree per panel of the H(v) table.
+H_DEGREE = 16
+
+
+def _quintic_coeffs(f0, f1, d0, d1, s0, s1):
+    """Coefficients (ascending powers of x in [0, 1]) of the quintic Hermite."""
+    df = f1 - f0
+    a3 = 10 * df - 6 * d0 - 4 * d1 - 1.5 * s0 + 0.5 * s1
+    a4 = -15 * df + 8 * d0 + 7 * d1 + 1.5 * s0 - s1
+    a5 = 6 * df - 3 * (d0 + d1) - 0.5 * (s0 - s1)
+    return np.stack([f0, d0, 0.5 * s0, a3, a4, a5], axis=-1)
+
+
+class _Quintic:
+    """Piecewise quintic Hermite on a uniform grid [0, step*n] (read-only arrays)."""
+
+    __slots__ = ("step", "n", "coef", "dcoef", "_rows")
+
+    def __init__(self, step: float, f: np.ndarray, d: np.ndarray, s: np.ndarray) -> None:
+        self.step = step
+        self.n = f.size - 1
+        self.coef = _quintic_coeffs(f[:-1], f[1:], d[:-1] * step, d[1:] * step,
+                                    s[:-1] * step ** 2, s[1:] * step ** 2)
+        self.dcoef = self.coef[:, 1:] * np.arange(1, 6) / step
+        self.coef.setflags(write=False)
+        self.dcoef.setflags(write=False)
+        self._rows = [tuple(map(float, r)) for r in self.coef]
+
+    def __call__(self, x):
+        x = np.asarray(x, dtype=float)
+        u = x / self.step
+        i = np.clip(u.astype(np.int64), 0, self.n - 1)
+        t = u - i
+        c = self.coef[i]
+        return ((((c[..., 5] * t + c[..., 4]) * t + c[..., 3]) * t + c[..., 2]) * t
+                + c[..., 1]) * t + c[..., 0]
+
+    def deriv(self, x):
+        x = np.asarray(x, dtype=float)
+        u = x / self.step
+        i = np.clip(u.astype(np.int64), 0, self.n - 1)
+        t = u - i
+        c = self.dcoef[i]
+        return (((c[..., 4] * t + c[..., 3]) * t + c[..., 2]) * t + c[..., 1]) * t + c[..., 0]
+
+    def scalar(self, x: float) -> tuple[float, float]:
+        """Value and derivative at one point, in plain Python (fast for scalars)."""
+        u = x / self.step
+        i = int(u)
+        if i >= self.n:
+            i = self.n - 1
+        t = u - i
+        c0, c1, c2, c3, c4, c5 = self._rows[i]
+        v = ((((c5 * t + c4) * t + c3) * t + c2) * t + c1) * t + c0
+        d = (((5 * c5 * t + 4 * c4) * t + 3 * c3) * t + 2 * c2) * t + c1
+        return v, d / self.step
+
+
+class HeadingTable:
+    """H(v) = int_0^v h on [0, 1] as piecewise Chebyshev polynomials (graded panels)."""
+
+    def __init__(self, shape) -> None:
+        self.shape = shape
+        edges = panel_edges()
+        x, wx = gauss_legendre()
+        k = np.arange(H_DEGREE + 1)
+        cheb = np.cos(np.pi * (k + 0.5) / (H_DEGREE + 1))          # Chebyshev points
+        a, b = edges[:-1, None], edges[1:, None]
+        pts = a + (b - a) * 0.5 * (cheb + 1.0)                       # (P, D+1)
+        _, w, _ = heading_nodes(shape, edges)
+        panel_int = (w * shape.h(heading_nodes(shape, edges)[0])).reshape(len(edges) - 1, -1).sum(1)
+        start = np.concatenate([[0.0], np.cumsum(panel_int)[:-1]])
+        sub = a[:, :, None] + (pts - a)[:, :, None] * x[None, None, :]
+        vals = start[:, None] + (pts - a) * (shape.h(sub) * wx).sum(axis=2)
+        V = np.polynomial.chebyshev.chebvander(cheb, H_DEGREE)
+        self.coef = np.linalg.solve(V, vals.T).T                      # (P, D+1)
+        self.edges = edges
+        self.coef.setflags(write=False)
+
+    def __call__(self, v):
+        """H(v) for v in [0, 1] (clipped); same shape as ``v``."""
+        v = np.clip(np.asarray(v, dtype=float), 0.0, 1.0)
+        i = np.clip(np.searchsorted(self.edges, v, side="right") - 1, 0, len(self.edges) - 2)
+        a, b = self.edges[i], self.edges[i + 1]
+        x = 2.0 * (v - a) / (b - a) - 1.0
+        c = self.coef[i]
+        b1 = np.zeros_like(x)
+        b2 = np.zeros_like(x)
+        for j in range(H_DEGREE, 0, -1):               # Clenshaw
+            b1, b2 = c[..., j] + 2.0 * x * b1 - b2, b1
+        return c[..., 0] + x * b1 - b2
+
+
+@dataclass(frozen=True)
+class TurnGeometry:
+    """One left turn in the normalised frame (k_max = 1).
+
+    delta: heading change (rad); kind: "large" or "small"; peak: peak curvature A;
+    transition: length of each of its two transitions; arc: length held at k = 1;
+    length: total length; chord: distance start -> end (along heading delta/2).
+    """
+
+    delta: float
+    kind: str
+    peak: float
+    transition: float
+    arc: float
+    length: float
+    chord: float
+
+
+class PoseTable:
+    """Turn end poses for one normalised shape; immutable once built."""
+
+    def __init__(self, tuning: Tuning) -> None:
+        self.tuning = tuning
+        self.key = tuning.key
+        self.c = tuning.c
+        self.p = tuning.p_hat
+        self.q = tuning.q_hat
+        self.L1 = tuning.length_hat(1.0)
+        shape = tuning.shape
+        _, self._w, H = heading_nodes(shape)
+        self._Hc = H - 0.5
+        self.beta_max = min(BETA_MAX, self.L1) if self.L1 > 0 else 0.0
+        n = max(4, int(math.ceil(max(self.beta_max, BETA_STEP) / BETA_STEP)))
+        step = max(self.beta_max, BETA_STEP) / n
+        beta = step * np.arange(n + 1)
+        C, dC, d2C, S, dS, d2S = self._direct(beta)
+        self._C = _Quintic(step, C, dC, d2C)
+        self._S = _Quintic(step, S, dS, d2S)
+        c1, _, _, s1, _, _ = self._direct(np.array([self.L1]))
+        self.C1, self.S1 = float(c1[0]), float(s1[0])
+        self.heading = HeadingTable(shape)
+
+    # -- direct quadrature (reference for the table) --------------------------------
+    def _direct(self, beta: np.ndarray):
+        """C, C', C'', S, S', S'' at ``beta`` by direct quadrature."""
+        ph = np.outer(beta, self._Hc)
+        co, si = np.cos(ph), np.sin(ph)
+        w, g = self._w, self._Hc
+        return (co @ w, -(si * g) @ w, -(co * g * g) @ w,
+                si @ w, (co * g) @ w, -(si * g * g) @ w)
+
+    def cs_direct(self, beta):
+        """(C(beta), S(beta)) by direct quadrature (for tests and beyond the table)."""
+        C, _, _, S, _, _ = self._direct(np.atleast_1d(np.asarray(beta, dtype=float)))
+        return C, S
+
+    def cs(self, beta):
+        """(C(beta), S(beta)) from the table, vectorised; beta in [0, beta_max]."""
+        beta = np.asarray(beta, dtype=float)
+        return self._C(beta), self._S(beta)
+
+    # -- turns ---------------------------------------------------------------------
+    def peak_of(self, delta: float) -> float:
+        """Peak curvature A of a small turn of heading change delta (< L1)."""
+        cands = []
+        if self.p > 0.0:
+            cands.append(math.sqrt(delta / self.p))
+        if self.q > 0.0:
+            cands.append((delta / self.q) ** (2.0 / 3.0))
+        return min(cands)
+
+    def turn(self, delta: float) -> TurnGeometry:
+        """Geometry of a left turn of heading change ``delta >= 0`` (rad)."""
+        delta = float(delta)
+        if delta <= 0.0:
+            return TurnGeometry(0.0, "small", 0.0, 0.0, 0.0, 0.0, 0.0)
+        if delta < self.L1:
+            A = self.peak_of(delta)
+            L = delta / A
+            C = self._C.scalar(delta)[0] if delta <= self.beta_max else float(self.cs_direct(delta)[0][0])
+            return TurnGeometry(delta, "small", A, L, 0.0, 2.0 * L, 2.0 * L * C)
+        theta = delta - self.L1
+        h = 0.5 * theta
+        chord = 2.0 * math.sin(h) + 2.0 * self.L1 * (self.C1 * math.cos(h) + self.S1 * math.sin(h))
+        return TurnGeometry(delta, "large", 1.0, self.L1, theta, 2.0 * self.L1 + theta, chord)
+
+    def chord(self, delta):
+        """Vectorised (chord, dchord/ddelta, length) of left turns, delta >= 0 (rad)."""
+        d = np.asarray(delta, dtype=float)
+        small = d < self.L1
+        ds = np.where(small, np.clip(d, 0.0, self.beta_max), 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            Ap = np.sqrt(ds / self.p) if self.p > 0 else np.full_like(ds, np.inf)
+            Aq = (ds / self.q) ** (2.0 / 3.0) if self.q > 0 else np.full_like(ds, np.inf)
+            A = np.minimum(Ap, Aq)
+            L = np.where(ds > 0, ds / A, 0.0)
+            # dL/ddelta = L/(2 delta) where the rate law binds, L/(3 delta) for accel.
+            dL = np.where(ds > 0, np.where(Ap <= Aq, 0.5, 1.0 / 3.0) * L / ds, np.inf)
+        C = self._C(ds)
+        dC = self._C.deriv(ds)
+        ch_s = 2.0 * L * C
+        dch_s = 2.0 * (dL * C + L * dC)
+        th = np.where(small, 0.0, d - self.L1) * 0.5
+        sn, cs = np.sin(th), np.cos(th)
+        ch_l = 2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn)
+        dch_l = cs + self.L1 * (self.S1 * cs - self.C1 * sn)
+        length = np.where(small, 2.0 * L, self.L1 + d)
+        return np.where(small, ch_s, ch_l), np.where(small, dch_s, dch_l), length
+
+
+class PoseTableCache:
+    """Bounded LRU of :class:`PoseTable` keyed by the normalised shape; thread-safe."""
+
+    def __init__(self, maxsize: int = 32) -> None:
+        if maxsize < 1:
+            raise ValueError("maxsize must be >= 1")
+        self.maxsize = maxsize
+        self._tables: OrderedDict[tuple, PoseTable] = OrderedDict()
+        self._lock = threading.Lock()
+        self.hits = 0
+        self.misses = 0
+
+    def get(self, tuning: Tuning) -> PoseTable:
+        key = tuning.key
+        with self._lock:
+            table = self._tables.get(key)
+            if table is not None:
+                self._tables.move_to_end(key)
+                self.hits += 1
+                return table
+            self.misses += 1
+        table = PoseTable(tuning)
+        with self._lock:
+            self._tables[key] = table
+            self._tables.move_to_end(key)
+            while len(self._tables) > self.maxsize:
+                self._tables.popitem(last=False)
+        return table
+
+    def stats(self) -> dict:
+        with self._lock:
+            return {"hits": self.hits, "misses": self.misses, "size": len(self._tables),
+                    "maxsize": self.maxsize}

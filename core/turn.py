@@ -1,0 +1,55 @@
+"""Turns 0 -> +-A -> 0 of any heading change, as path pieces (paper section 4).
+
+A large turn (|delta| >= L1, the heading change of the two full transitions)
+rises to k_max, holds it on an arc and falls back; a small turn uses a lower
+peak A < k_max and the transition length L(A) of NOTES.md point 6, so that the
+curvature, its rate and its acceleration bounds all hold however small the
+turn (the paper's Eq. 11 scaling breaks the acceleration bound as A -> 0).
+The map delta -> turn is continuous and monotone: the peak grows with delta up
+to k_max at delta = L1, after which the arc grows.  Geometry comes from the
+pose table (normalised frame) and is scaled by 1/k_max here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .pose_table import PoseTable
+
+__all__ = ["TurnInfo", "turn_pieces", "rise_pieces"]
+
+
+@dataclass(frozen=True)
+class TurnInfo:
+    """A turn as reported to callers: direction "L"/"R", signed angle (rad),
+    kind "large"/"small", peak curvature (1/m), transition length (m), length (m)."""
+
+    direction: str
+    angle: float
+    kind: str
+    peak_curvature: float
+    transition_length: float
+    length: float
+
+
+def turn_pieces(table: PoseTable, angle: float, k_max: float):
+    """Pieces (kind, length m, k0, k1) of a turn of signed heading change ``angle``.
+
+    Returns ``(pieces, TurnInfo)``; a zero angle gives no pieces.
+    """
+    sign = 1.0 if angle >= 0.0 else -1.0
+    g = table.turn(abs(angle))
+    L = g.transition / k_max
+    A = sign * g.peak * k_max
+    if g.kind == "small":
+        pieces = [("transition", L, 0.0, A), ("transition", L, A, 0.0)] if L > 0 else []
+    else:
+        pieces = [("transition", L, 0.0, A), ("arc", g.arc / k_max, A, A),
+                  ("transition", L, A, 0.0)]
+    info = TurnInfo("L" if sign > 0 else "R", float(angle), g.kind, abs(A), L, g.length / k_max)
+    return pieces, info
+
+
+def rise_pieces(table: PoseTable, k_max: float, sign: float = 1.0):
+    """The full-amplitude transition 0 -> sign*k_max."""
+    return [("transition", table.L1 / k_max, 0.0, sign * k_max)]
