@@ -1,0 +1,45 @@
+"""Independent checks of a planned path: end errors and bounds.
+
+The end pose is re-integrated from the returned segment list alone
+(``core.path.reintegrate``: closed forms and direct quadrature of the shape,
+not the pose table), and the maxima are the exact maxima over the segments.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .path import Path, reintegrate, true_maxima
+from .tuning import Tuning
+
+__all__ = ["path_checks", "BOUND_RTOL"]
+
+#: Relative slack when comparing a reached maximum with its bound.
+BOUND_RTOL = 1e-9
+
+
+def _angle_diff(a: float, b: float) -> float:
+    return abs(math.remainder(a - b, 2.0 * math.pi))
+
+
+def path_checks(path: Path, goal, tuning: Tuning) -> dict:
+    """End errors (m, rad) against ``goal`` and maxima against the limits in force.
+
+    Errors are measured in the frame of the start (relative displacements),
+    so they do not include the rounding of large absolute coordinates.
+    """
+    x, y, th = reintegrate(path)
+    sx, sy = path.start[0], path.start[1]
+    err = math.hypot((x - sx) - (goal[0] - sx), (y - sy) - (goal[1] - sy))
+    m = true_maxima(path)
+    lim = tuning.limits
+    both_omitted = lim.max_curvature_rate is None and lim.max_curvature_accel is None
+    ok = m["curvature"] <= tuning.k_max * (1 + BOUND_RTOL)
+    # A bound is checked when given, or implied (both omitted); one omitted alone is unbounded.
+    if lim.max_curvature_rate is not None or both_omitted:
+        ok = ok and m["curvature_rate"] <= tuning.max_curvature_rate * (1 + BOUND_RTOL)
+    if lim.max_curvature_accel is not None or both_omitted:
+        ok = ok and m["curvature_accel"] <= tuning.max_curvature_accel * (1 + BOUND_RTOL)
+    return {"end_position_error": err, "end_heading_error": _angle_diff(th, goal[2]),
+            "max_abs_curvature": m["curvature"], "max_abs_curvature_rate": m["curvature_rate"],
+            "max_abs_curvature_accel": m["curvature_accel"], "within_limits": bool(ok)}

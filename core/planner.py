@@ -1,0 +1,307 @@
+"""Two-pose smooth Dubins planner (paper Problem 1, section 5), exact and for any poses.
+
+Everything is solved in the normalised frame (start at the origin, heading 0,
+k_max = 1) and scaled back.  A left turn of heading change d >= 0 ends at
+``z(d) = chord(d) * exp(i d/2)`` (``core.pose_table``); a right turn is the
+mirror image ``conj(z(d))``.
+
+CSC words (LSL, RSR, LSR, RSL).  With the first turn t and signs s1, s2, the
+heading after it is s1*t and the second turn is q(t) = wrap_[0,2pi)(s2*(Th - s1 t)).
+Condition (15) -- the straight leaves turn 1 along its final heading and
+reaches the start of turn 2 -- is one scalar equation
+
+    g(t) = Im(exp(-i s1 t) (p - M1 z(t)) - M2 z(q(t))) = 0,   l = Re(...) >= 0
+
+with M the mirror for right turns.  g is continuous between the points where
+q wraps; the roots are bracketed on a grid over [0, 2pi) split at those points
+and solved with Brent's method to machine precision on the pose table (which
+is itself exact to ~1e-14), so the goal is hit exactly, not to a grid step.
+
+CCC words (LRL, RLR) for near poses: three alternating turns joined where the
+curvature is zero; unknowns d1, d2 (d3 follows from the heading), two position
+equations, solved by a damped 2-D Newton from the best cells of a coarse grid.
+
+If no word has a solution (possible only with transitions far longer than the
+distance between the poses) the planner goes straight ahead far enough that a
+CSC to the goal must exist: long, but a valid path for every pair of poses.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .dubins import DubinsPath, dubins_shortest
+from .errors import InvalidInput, SolverFailure
+from .path import Path
+from .pose_table import PoseTable
+from .turn import TurnInfo, turn_pieces
+
+__all__ = ["Plan", "plan_two_pose", "SMOOTH_WORDS", "CSC_WORDS", "CCC_WORDS",
+           "ROOT_TOL", "MAX_NORMALISED_DISTANCE"]
+
+TWO_PI = 2.0 * math.pi
+CSC_WORDS = ("LSL", "RSR", "LSR", "RSL")
+CCC_WORDS = ("LRL", "RLR")
+SMOOTH_WORDS = CSC_WORDS + CCC_WORDS
+_SIGN = {"L": 1.0, "R": -1.0}
+#: Grid intervals over [0, 2pi) used to bracket the roots of g (per word).
+CSC_GRID = 96
+#: Grid per axis of the CCC seed search.
+CCC_GRID = 40
+#: Residual (normalised length) below which a root is accepted.
+ROOT_TOL = 1e-10
+#: A straight shorter than this (normalised) in magnitude counts as zero.
+LINE_TOL = 1e-12
+#: Largest distance between the poses in units of the turning radius.
+MAX_NORMALISED_DISTANCE = 1e9
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A smooth path and what it was made of (lengths m, angles rad)."""
+
+    word: str
+    length: float
+    turns: tuple
+    path: Path
+    dubins: DubinsPath | None
+    elements: tuple = field(repr=False)   # normalised (("T", signed d) | ("S", l)), ...
+
+
+def _wrap(x):
+    return np.mod(x, TWO_PI)
+
+
+# -- CSC -------------------------------------------------------------------------------
+def _csc_residual(table: PoseTable, p: complex, th: float, s1: float, s2: float, t: float,
+                  q: float) -> complex:
+    ch1 = table.turn(t).chord
+    ch2 = table.turn(q).chord
+    z1 = ch1 * complex(math.cos(0.5 * t), s1 * math.sin(0.5 * t))
+    z2 = ch2 * complex(math.cos(0.5 * q), s2 * math.sin(0.5 * q))
+    rot = complex(math.cos(s1 * t), -math.sin(s1 * t))
+    return (p - z1) * rot - z2
+
+
+def _csc_word(table: PoseTable, p: complex, th: float, word: str) -> list:
+    s1, s2 = _SIGN[word[0]], _SIGN[word[2]]
+    base = s2 * th
+    # q(t) = wrap(base - s1 s2 t): it wraps where base - s1 s2 t = 2 pi n.
+    slope = -s1 * s2
+    breaks = {0.0, TWO_PI}
+    for n in range(-3, 4):
+        tb = (TWO_PI * n - base) / slope
+        if 0.0 < tb < TWO_PI:
+            breaks.add(tb)
+    edges = sorted(breaks)
+    out = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        if b - a < 1e-15:
+            continue
+        mid = 0.5 * (a + b)
+        q_mid = _wrap(base + slope * mid)
+        q_of = lambda t, q_mid=q_mid, mid=mid: q_mid + slope * (t - mid)   # linear on (a, b)
+        n = max(2, int(math.ceil(CSC_GRID * (b - a) / TWO_PI)))
+        ts = np.linspace(a, b, n + 1)
+        qs = np.clip(q_of(ts), 0.0, TWO_PI)
+        ch1, _, _ = table.chord(ts)
+        ch2, _, _ = table.chord(qs)
+        z1 = ch1 * np.exp(0.5j * ts)
+        z2 = ch2 * np.exp(0.5j * qs)
+        if s1 < 0:
+            z1 = z1.conjugate()
+        if s2 < 0:
+            z2 = z2.conjugate()
+        w = (p - z1) * np.exp(-1j * s1 * ts) - z2
+        g = w.imag
+
+        def gfun(t):
+            return _csc_residual(table, p, th, s1, s2, t, min(max(q_of(t), 0.0), TWO_PI)).imag
+
+        roots = [ts[i] for i in range(ts.size) if g[i] == 0.0]
+        for i in np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]:
+            roots.append(brentq(gfun, ts[i], ts[i + 1], xtol=1e-15, rtol=1e-15, maxiter=200))
+        for t in roots:
+            q = min(max(q_of(t), 0.0), TWO_PI)
+            w = _csc_residual(table, p, th, s1, s2, t, q)
+            if abs(w.imag) > ROOT_TOL * max(1.0, abs(p)) or w.real < -LINE_TOL * max(1.0, abs(p)):
+                continue
+            l = max(w.real, 0.0)
+            length = table.turn(t).length + l + table.turn(q).length
+            out.append((length, word, (("T", s1 * t), ("S", l), ("T", s2 * q))))
+    return out
+
+
+# -- CCC -------------------------------------------------------------------------------
+def _ccc_pos(table: PoseTable, s1: float, d1, d2, d3):
+    """End position (complex) of turns s1*d1, -s1*d2, s1*d3 (vectorised)."""
+    ch1, dc1, _ = table.chord(d1)
+    ch2, dc2, _ = table.chord(d2)
+    ch3, dc3, _ = table.chord(d3)
+    e1 = np.exp(0.5j * d1)
+    e2 = np.exp(-0.5j * d2)          # the middle turn goes the other way
+    e3 = np.exp(0.5j * d3)
+    h1 = np.exp(1j * d1)
+    h2 = h1 * np.exp(-1j * d2)
+    z = ch1 * e1 + h1 * ch2 * e2 + h2 * ch3 * e3
+    if s1 < 0:
+        z = np.conjugate(z)
+    return z, (ch1, dc1, ch2, dc2, ch3, dc3, e1, e2, e3, h1, h2)
+
+
+def _ccc_word(table: PoseTable, p: complex, th: float, word: str) -> list:
+    s1 = _SIGN[word[0]]
+    base = s1 * th                     # d1 - d2 + d3 = base (mod 2 pi)
+    g = (np.arange(CCC_GRID) + 0.5) * TWO_PI / CCC_GRID
+    D1, D2 = np.meshgrid(g, g, indexing="ij")
+    D3 = _wrap(base - D1 + D2)
+    z, _ = _ccc_pos(table, s1, D1, D2, D3)
+    r = np.abs(z - p)
+    # local minima of the residual over the grid (8-neighbourhood, periodic)
+    pad = np.pad(r, 1, mode="wrap")
+    nb = np.stack([pad[1 + i:1 + i + CCC_GRID, 1 + j:1 + j + CCC_GRID]
+                   for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)])
+    cand = np.argwhere(r <= nb.min(axis=0))
+    cand = cand[np.argsort(r[cand[:, 0], cand[:, 1]])][:8]
+    out = []
+    for i, j in cand:
+        sol = _ccc_newton(table, p, s1, base, float(D1[i, j]), float(D2[i, j]))
+        if sol is None:
+            continue
+        d1, d2, d3 = sol
+        length = table.turn(d1).length + table.turn(d2).length + table.turn(d3).length
+        out.append((length, word, (("T", s1 * d1), ("T", -s1 * d2), ("T", s1 * d3))))
+    return out
+
+
+def _ccc_newton(table, p, s1, base, d1, d2, iters=40):
+    """Damped Newton on the two position equations; None unless it converges."""
+    for _ in range(iters):
+        d3 = float(_wrap(base - d1 + d2))
+        z, parts = _ccc_pos(table, s1, np.float64(d1), np.float64(d2), np.float64(d3))
+        F = complex(z) - p
+        if abs(F) < 1e-14 * max(1.0, abs(p)):
+            break
+        ch1, dc1, ch2, dc2, ch3, dc3, e1, e2, e3, h1, h2 = parts
+        # derivatives of the unmirrored position; d3 = base - d1 + d2
+        t3 = h2 * (dc3 * e3 + 0.5j * ch3 * e3)
+        dz1 = dc1 * e1 + 0.5j * ch1 * e1 + 1j * h1 * ch2 * e2 + 1j * h2 * ch3 * e3 - t3
+        dz2 = h1 * (dc2 * e2 - 0.5j * ch2 * e2) - 1j * h2 * ch3 * e3 + t3
+        if s1 < 0:
+            dz1, dz2 = np.conjugate(dz1), np.conjugate(dz2)
+        J = np.array([[dz1.real, dz2.real], [dz1.imag, dz2.imag]], dtype=float)
+        if not np.all(np.isfinite(J)):
+            return None
+        try:
+            step = np.linalg.solve(J, [-F.real, -F.imag])
+        except np.linalg.LinAlgError:
+            return None
+        lam = 1.0
+        r0 = abs(F)
+        while lam > 1e-4:
+            n1, n2 = d1 + lam * step[0], d2 + lam * step[1]
+            if 0.0 <= n1 < TWO_PI and 0.0 <= n2 < TWO_PI:
+                n3 = float(_wrap(base - n1 + n2))
+                zn, _ = _ccc_pos(table, s1, np.float64(n1), np.float64(n2), np.float64(n3))
+                if abs(complex(zn) - p) < r0:
+                    d1, d2 = n1, n2
+                    break
+            lam *= 0.5
+        else:
+            return None
+    d3 = float(_wrap(base - d1 + d2))
+    z, _ = _ccc_pos(table, s1, np.float64(d1), np.float64(d2), np.float64(d3))
+    if abs(complex(z) - p) > ROOT_TOL * max(1.0, abs(p)):
+        return None
+    return d1, d2, d3
+
+
+# -- assembling ------------------------------------------------------------------------
+def _reach(table: PoseTable) -> float:
+    """An upper bound of the chord of any turn in [0, 2pi] (normalised)."""
+    d = np.linspace(0.0, TWO_PI, 65)
+    return float(np.max(np.abs(table.chord(d)[0])))
+
+
+def _normalise(start, goal, k: float):
+    dx, dy = goal[0] - start[0], goal[1] - start[1]
+    c, s = math.cos(start[2]), math.sin(start[2])
+    p = complex(k * (c * dx + s * dy), k * (-s * dx + c * dy))
+    th = float(_wrap(goal[2] - start[2]))
+    return p, th
+
+
+def _candidates(table: PoseTable, p: complex, th: float, words) -> list:
+    out = []
+    for w in words:
+        if w in CSC_WORDS:
+            out += _csc_word(table, p, th, w)
+    near = abs(p) <= 3.0 * _reach(table)
+    for w in words:
+        if w in CCC_WORDS and near:
+            out += _ccc_word(table, p, th, w)
+    return out
+
+
+def _fallback(table: PoseTable, p: complex, th: float) -> tuple:
+    """Straight ahead far enough that a CSC to the goal must exist."""
+    D = 4.0 * (abs(p) + 3.0 * _reach(table)) + 10.0
+    rest = _candidates(table, p - D, th, CSC_WORDS)
+    if not rest:
+        raise SolverFailure(None, "no smooth path found, not even by the far fallback")
+    length, word, elems = min(rest, key=lambda c: c[0])
+    return length + D, "S" + word, (("S", D),) + elems
+
+
+def plan_two_pose(table: PoseTable, start, goal, words=None) -> Plan:
+    """Shortest smooth path from ``start`` to ``goal`` (poses (x m, y m, heading rad)).
+
+    Raises InvalidInput when ``words`` admits no path or the poses are too far
+    apart to be represented.
+    """
+    tuning = table.tuning
+    k = tuning.k_max
+    p, th = _normalise(start, goal, k)
+    if not (abs(p) <= MAX_NORMALISED_DISTANCE):
+        raise InvalidInput("goal", f"is too far from start: the distance exceeds "
+                           f"{MAX_NORMALISED_DISTANCE:g} turning radii")
+    allowed = SMOOTH_WORDS if words is None else tuple(words)
+    for w in allowed:
+        if w not in SMOOTH_WORDS:
+            raise InvalidInput("words", f"unknown word {w!r}; use {', '.join(SMOOTH_WORDS)}")
+    cands = _candidates(table, p, th, allowed)
+    if cands:
+        length, word, elems = min(cands, key=lambda c: (round(c[0], 12), SMOOTH_WORDS.index(c[1])))
+    elif words is not None:
+        raise InvalidInput("words", f"none of {', '.join(allowed)} connects these poses "
+                           "smoothly; allow more words")
+    else:
+        length, word, elems = _fallback(table, p, th)
+    return _assemble(table, start, goal, word, elems, words)
+
+
+def _assemble(table: PoseTable, start, goal, word: str, elems, words) -> Plan:
+    k = table.tuning.k_max
+    pieces, turns, length = [], [], 0.0
+    for kind, v in elems:
+        if kind == "S":
+            if v > 0.0:
+                pieces.append(("line", v / k, 0.0, 0.0))
+            length += v / k
+        else:
+            pc, info = turn_pieces(table, v, k)
+            pieces += pc
+            turns.append(info)
+            length += info.length
+    path = Path(pieces, start=start, heading_table=table.heading)
+    dub_words = None if words is None else [w for w in words]
+    try:
+        dub = dubins_shortest(start, goal, k, dub_words)
+    except ValueError:
+        dub = dubins_shortest(start, goal, k)
+    return Plan(word=word, length=path.length, turns=tuple(turns), path=path, dubins=dub,
+                elements=tuple(elems))
