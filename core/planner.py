@@ -180,6 +180,11 @@ def _ccc_word(table: PoseTable, p: complex, th: float, word: str) -> list:
 
 def _ccc_newton(table, p, s1, base, d1, d2, iters=40):
     """Damped Newton on the two position equations; None unless it converges."""
+    with np.errstate(all="ignore"):
+        return _ccc_newton_steps(table, p, s1, base, d1, d2, iters)
+
+
+def _ccc_newton_steps(table, p, s1, base, d1, d2, iters):
     for _ in range(iters):
         d3 = float(_wrap(base - d1 + d2))
         z, parts = _ccc_pos(table, s1, np.float64(d1), np.float64(d2), np.float64(d3))
