@@ -50,8 +50,10 @@ SMOOTH_WORDS = CSC_WORDS + CCC_WORDS
 _SIGN = {"L": 1.0, "R": -1.0}
 #: Grid intervals over [0, 2pi) used to bracket the roots of g (per word).
 CSC_GRID = 96
-#: Grid per axis of the CCC seed search.
+#: Grid per axis of the CCC seed search, seeds kept, largest Newton step (rad).
 CCC_GRID = 40
+CCC_SEEDS = 8
+MAX_STEP = 0.5
 #: Residual (normalised length) below which a root is accepted.
 ROOT_TOL = 1e-10
 #: A straight shorter than this (normalised) in magnitude counts as zero.
@@ -166,63 +168,50 @@ def _ccc_word(table: PoseTable, p: complex, th: float, word: str) -> list:
     nb = np.stack([pad[1 + i:1 + i + CCC_GRID, 1 + j:1 + j + CCC_GRID]
                    for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)])
     cand = np.argwhere(r <= nb.min(axis=0))
-    cand = cand[np.argsort(r[cand[:, 0], cand[:, 1]])][:8]
-    out = []
-    for i, j in cand:
-        sol = _ccc_newton(table, p, s1, base, float(D1[i, j]), float(D2[i, j]))
-        if sol is None:
+    cand = cand[np.argsort(r[cand[:, 0], cand[:, 1]])][:CCC_SEEDS]
+    with np.errstate(all="ignore"):
+        d1, d2, ok = _ccc_newton(table, p, s1, base, D1[cand[:, 0], cand[:, 1]],
+                                 D2[cand[:, 0], cand[:, 1]])
+    out, seen = [], []
+    for a, b in zip(d1[ok], d2[ok]):
+        c = float(_wrap(base - a + b))
+        a, b = float(a), float(b)
+        if any(abs(a - x) < 1e-9 and abs(b - y) < 1e-9 for x, y in seen):
             continue
-        d1, d2, d3 = sol
-        length = table.turn(d1).length + table.turn(d2).length + table.turn(d3).length
-        out.append((length, word, (("T", s1 * d1), ("T", -s1 * d2), ("T", s1 * d3))))
+        seen.append((a, b))
+        length = table.turn(a).length + table.turn(b).length + table.turn(c).length
+        out.append((length, word, (("T", s1 * a), ("T", -s1 * b), ("T", s1 * c))))
     return out
 
 
-def _ccc_newton(table, p, s1, base, d1, d2, iters=40):
-    """Damped Newton on the two position equations; None unless it converges."""
-    with np.errstate(all="ignore"):
-        return _ccc_newton_steps(table, p, s1, base, d1, d2, iters)
+def _ccc_newton(table, p, s1, base, d1, d2, iters=30):
+    """Vectorised Newton on the two position equations from several seeds.
 
-
-def _ccc_newton_steps(table, p, s1, base, d1, d2, iters):
+    Steps are limited to MAX_STEP rad and the unknowns kept in [0, 2pi);
+    returns (d1, d2, converged mask).
+    """
     for _ in range(iters):
-        d3 = float(_wrap(base - d1 + d2))
-        z, parts = _ccc_pos(table, s1, np.float64(d1), np.float64(d2), np.float64(d3))
-        F = complex(z) - p
-        if abs(F) < 1e-14 * max(1.0, abs(p)):
-            break
-        ch1, dc1, ch2, dc2, ch3, dc3, e1, e2, e3, h1, h2 = parts
+        d3 = _wrap(base - d1 + d2)
+        z, (ch1, dc1, ch2, dc2, ch3, dc3, e1, e2, e3, h1, h2) = _ccc_pos(table, s1, d1, d2, d3)
+        F = z - p
         # derivatives of the unmirrored position; d3 = base - d1 + d2
         t3 = h2 * (dc3 * e3 + 0.5j * ch3 * e3)
         dz1 = dc1 * e1 + 0.5j * ch1 * e1 + 1j * h1 * ch2 * e2 + 1j * h2 * ch3 * e3 - t3
         dz2 = h1 * (dc2 * e2 - 0.5j * ch2 * e2) - 1j * h2 * ch3 * e3 + t3
         if s1 < 0:
             dz1, dz2 = np.conjugate(dz1), np.conjugate(dz2)
-        J = np.array([[dz1.real, dz2.real], [dz1.imag, dz2.imag]], dtype=float)
-        if not np.all(np.isfinite(J)):
-            return None
-        try:
-            step = np.linalg.solve(J, [-F.real, -F.imag])
-        except np.linalg.LinAlgError:
-            return None
-        lam = 1.0
-        r0 = abs(F)
-        while lam > 1e-4:
-            n1, n2 = d1 + lam * step[0], d2 + lam * step[1]
-            if 0.0 <= n1 < TWO_PI and 0.0 <= n2 < TWO_PI:
-                n3 = float(_wrap(base - n1 + n2))
-                zn, _ = _ccc_pos(table, s1, np.float64(n1), np.float64(n2), np.float64(n3))
-                if abs(complex(zn) - p) < r0:
-                    d1, d2 = n1, n2
-                    break
-            lam *= 0.5
-        else:
-            return None
-    d3 = float(_wrap(base - d1 + d2))
-    z, _ = _ccc_pos(table, s1, np.float64(d1), np.float64(d2), np.float64(d3))
-    if abs(complex(z) - p) > ROOT_TOL * max(1.0, abs(p)):
-        return None
-    return d1, d2, d3
+        det = dz1.real * dz2.imag - dz2.real * dz1.imag
+        st1 = -(dz2.imag * F.real - dz2.real * F.imag) / det
+        st2 = -(-dz1.imag * F.real + dz1.real * F.imag) / det
+        norm = np.hypot(st1, st2)
+        scale = np.where(norm > MAX_STEP, MAX_STEP / norm, 1.0)
+        good = np.isfinite(st1) & np.isfinite(st2)
+        d1 = np.where(good, np.clip(d1 + scale * st1, 0.0, TWO_PI - 1e-15), d1)
+        d2 = np.where(good, np.clip(d2 + scale * st2, 0.0, TWO_PI - 1e-15), d2)
+    d3 = _wrap(base - d1 + d2)
+    z, _ = _ccc_pos(table, s1, d1, d2, d3)
+    ok = np.abs(z - p) <= ROOT_TOL * max(1.0, abs(p))
+    return d1, d2, ok
 
 
 # -- assembling ------------------------------------------------------------------------
