@@ -58,8 +58,9 @@ MAX_STEP = 0.5
 ROOT_TOL = 1e-10
 #: A straight shorter than this (normalised) in magnitude counts as zero.
 LINE_TOL = 1e-12
-#: Largest distance between the poses in units of the turning radius.
-MAX_NORMALISED_DISTANCE = 1e9
+#: Largest start-goal distance in turning radii: beyond it float64 cannot hold
+#: the goal to 1e-9 of the turning radius.
+MAX_NORMALISED_DISTANCE = 1e6
 
 
 @dataclass(frozen=True)

@@ -224,9 +224,9 @@ class PoseTable:
 
     def chord(self, delta):
         """Vectorised (chord, dchord/ddelta, length) of left turns, delta >= 0 (rad)."""
-        d = np.asarray(delta, dtype=float)
+        d = np.atleast_1d(np.asarray(delta, dtype=float))
         small = d < self.L1
-        ds = np.where(small, np.clip(d, 0.0, self.beta_max), 0.0)
+        ds = np.where(small, np.maximum(d, 0.0), 0.0)
         with np.errstate(divide="ignore", invalid="ignore"):
             Ap = np.sqrt(ds / self.p) if self.p > 0 else np.full_like(ds, np.inf)
             Aq = (ds / self.q) ** (2.0 / 3.0) if self.q > 0 else np.full_like(ds, np.inf)
@@ -234,8 +234,12 @@ class PoseTable:
             L = np.where(ds > 0, ds / A, 0.0)
             # dL/ddelta = L/(2 delta) where the rate law binds, L/(3 delta) for accel.
             dL = np.where(ds > 0, np.where(Ap <= Aq, 0.5, 1.0 / 3.0) * L / ds, np.inf)
-        C = self._C(ds)
-        dC = self._C.deriv(ds)
+        inside = ds <= self.beta_max
+        C = self._C(np.where(inside, ds, 0.0))
+        dC = self._C.deriv(np.where(inside, ds, 0.0))
+        if not inside.all():     # small turns past the table (only for very long transitions)
+            Cb, dCb, _, _, _, _ = self._direct(ds[~inside])
+            C[~inside], dC[~inside] = Cb, dCb
         ch_s = 2.0 * L * C
         dch_s = 2.0 * (dL * C + L * dC)
         th = np.where(small, 0.0, d - self.L1) * 0.5
@@ -243,7 +247,9 @@ class PoseTable:
         ch_l = 2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn)
         dch_l = cs + self.L1 * (self.S1 * cs - self.C1 * sn)
         length = np.where(small, 2.0 * L, self.L1 + d)
-        return np.where(small, ch_s, ch_l), np.where(small, dch_s, dch_l), length
+        shape = np.shape(delta)
+        return (np.where(small, ch_s, ch_l).reshape(shape), np.where(small, dch_s, dch_l).reshape(shape),
+                length.reshape(shape))
 
 
 class PoseTableCache:
