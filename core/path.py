@@ -180,7 +180,7 @@ def sample_positions(length: float, step: float | None = None, count: int | None
         return s
     count = DEFAULT_SAMPLE_COUNT if count is None else int(count)
     if count <= 1:
-        return np.array([length]) if count == 1 and length > 0 else np.zeros(1)
+        return np.zeros(1)     # one sample: the start
     return np.linspace(0.0, length, count)
 
 

@@ -1,0 +1,434 @@
+"""Smooth routes through via points with free headings (POST /plan with waypoints).
+
+A route goes from a start pose through via points ``(x, y)`` -- crossed
+exactly, in order, heading free -- to a goal pose.  It is built from smooth
+two-pose legs (:func:`core.planner.plan_two_pose`) joined at the via points:
+
+- **Junctions at zero curvature.**  Every leg starts and ends with
+  ``k = k' = k'' = 0`` (it begins and ends with a line or a transition from or
+  to zero), so joining legs keeps the curvature and its first two derivatives
+  continuous, and every bound holds on the whole route because it holds on
+  every leg.  The via points are therefore crossed at zero curvature, *not*
+  in the middle of a turn at full curvature as the paper's Property 1
+  suggests for the optimum: a route whose Dubins reference turns at a via
+  point pays for a full rise and fall of the curvature there.  This is a
+  first, robust version; its length cost is measured in the tests' report.
+- **Via headings.**  The initial headings are those of the near-optimal
+  n-point Dubins route (:func:`core.dubins.dubins_route`, dynamic programming
+  over a grid of ``REF_GRID`` headings plus refinement).  Then, unless
+  ``refine=False``, cyclic coordinate descent shortens the smooth total:
+  via heading i moves by a bounded local search (``SEARCH_STEPS``: at each
+  step size the two neighbours and the vertex of the parabola through the
+  three points), which re-plans only legs i and i+1.  The search runs on a
+  fast surrogate of the leg length (the planner's CSC words, plus a CCC
+  solution continued by Newton from the leg's current one); the point it
+  picks is then re-planned exactly and kept only if the exact total
+  decreases.  A fixed number of sweeps (``REFINE_SWEEPS``), a via point is
+  skipped when neither it nor its neighbours changed since its last search,
+  and a total budget of ``EVAL_BUDGET_PER_VIA`` surrogate evaluations per via
+  point bound the cost linearly in the number of via points.
+- **Repeated points.**  A via point equal (to ``DUPLICATE_TOL``) to the
+  previous point -- the start or the previous via point -- is merged into it,
+  and so is a last via point equal to the goal: the leg between identical
+  positions with a free heading has zero length and takes the fixed
+  heading.  Merged via points still get their ``waypoint_s`` (the same s as
+  the point they repeat).
+- **Reference.**  ``dubins_length`` is the shorter of the optimised Dubins
+  route and the n-point Dubins length at the smooth path's own via headings;
+  each smooth leg is at least as long as the Dubins path between its poses,
+  so ``length >= dubins_length`` always.
+
+The leg lengths are evaluated with the planner's internal word solvers
+(``_normalise``, ``_candidates``, ``_csc_word``, ``_ccc_newton``,
+``_fallback``, ``_assemble``) so that a trial heading costs a length solve, not
+the assembly of a path; :func:`_leg_exact` chooses exactly the candidate
+:func:`plan_two_pose` chooses (the tests check that).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import planner as _pl
+from .dubins import dubins_route, dubins_shortest
+from .errors import InvalidInput
+from .path import Path, reintegrate
+from .planner import Plan, plan_two_pose
+from .pose_table import PoseTable
+
+__all__ = ["RoutePlan", "plan_route", "waypoint_errors", "MAX_VIA", "REF_GRID",
+           "DUPLICATE_TOL", "SEARCH_STEPS", "REFINE_SWEEPS", "EVAL_BUDGET_PER_VIA"]
+
+TWO_PI = 2.0 * math.pi
+#: Default cap on the number of via points.
+MAX_VIA = 1000
+#: Headings per via point of the Dubins route's grid (initial headings and reference).
+REF_GRID = 36
+#: Via points this close (m, times max(1, 1/k_max)) to the previous point are merged.
+DUPLICATE_TOL = 1e-12
+#: Step sizes (rad) of the local heading search, in order.
+SEARCH_STEPS = (0.3, 0.1, 0.03)
+#: Most coordinate-descent sweeps over the via points.
+REFINE_SWEEPS = 3
+#: Total surrogate evaluations allowed per via point (over all sweeps).
+EVAL_BUDGET_PER_VIA = 40
+#: A sweep gaining less than this (relative to the total) ends the refinement.
+REFINE_GAIN_RTOL = 1e-9
+
+_START, _GOAL = -1, -2
+
+
+@dataclass(frozen=True)
+class RoutePlan:
+    """A smooth route through via points (lengths m, angles rad).
+
+    ``legs`` are the two-pose plans between consecutive distinct points (a via
+    point merged with its predecessor has no leg of its own); ``path`` is one
+    Path from the start over all the legs' pieces.
+    """
+
+    word: str
+    length: float
+    path: Path
+    turns: tuple
+    waypoint_s: tuple
+    via_headings: tuple
+    dubins_length: float
+    dubins_headings: tuple
+    legs: tuple
+    dubins_word: str = ""
+
+
+def _wrap(x: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (x + math.pi) % TWO_PI - math.pi
+
+
+# -- input -----------------------------------------------------------------------------
+def _pose(p, name: str) -> tuple[float, float, float]:
+    try:
+        vals = tuple(float(v) for v in p)
+    except (TypeError, ValueError):
+        raise InvalidInput(name, "must be a pose (x, y, heading) of three finite numbers") from None
+    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
+        raise InvalidInput(name, "must be a pose (x, y, heading) of three finite numbers")
+    return vals
+
+
+def _via_list(via_points, max_via: int) -> list[tuple[float, float]]:
+    if via_points is None:
+        return []
+    try:
+        n = len(via_points)
+    except TypeError:
+        via_points = list(via_points)
+        n = len(via_points)
+    if n > max_via:
+        raise InvalidInput("waypoints", f"has {n} via points; at most {max_via} are allowed")
+    out = []
+    for i, p in enumerate(via_points):
+        try:
+            vals = tuple(float(v) for v in p)
+        except (TypeError, ValueError):
+            vals = ()
+        if len(vals) != 2 or not all(math.isfinite(v) for v in vals):
+            raise InvalidInput(f"waypoints[{i}]", "must be a point (x, y) of two finite numbers (m)")
+        out.append(vals)
+    return out
+
+
+def _check_distances(points, names, k: float) -> None:
+    for (a, b), name in zip(zip(points[:-1], points[1:]), names[1:]):
+        d = math.hypot(b[0] - a[0], b[1] - a[1]) * k
+        if not d <= _pl.MAX_NORMALISED_DISTANCE:
+            raise InvalidInput(name, f"is too far from the previous point: the distance exceeds "
+                               f"{_pl.MAX_NORMALISED_DISTANCE:g} turning radii")
+
+
+def _merge(start, vias, goal, tol: float):
+    """Distinct free via points and, for each via point, its node (index, _START or _GOAL)."""
+    free, node_of = [], []
+    prev = start[:2]
+    for v in vias:
+        if math.hypot(v[0] - prev[0], v[1] - prev[1]) <= tol:
+            node_of.append(node_of[-1] if node_of else _START)
+        else:
+            free.append(v)
+            node_of.append(len(free) - 1)
+            prev = v
+    if free and math.hypot(free[-1][0] - goal[0], free[-1][1] - goal[1]) <= tol:
+        last = len(free) - 1
+        free.pop()
+        node_of = [_GOAL if j == last else j for j in node_of]
+    return free, node_of
+
+
+# -- leg lengths -----------------------------------------------------------------------
+def _leg_exact(table: PoseTable, a, b):
+    """(length m, word, normalised elements) of the leg plan_two_pose(table, a, b) returns."""
+    k = table.tuning.k_max
+    p, th = _pl._normalise(a, b, k)
+    cands = _pl._candidates(table, p, th, _pl.SMOOTH_WORDS)
+    if cands:
+        length, word, elems = min(cands, key=lambda c: (round(c[0], 12),
+                                                        _pl.SMOOTH_WORDS.index(c[1])))
+    else:
+        length, word, elems = _pl._fallback(table, p, th)
+    return length / k, word, elems
+
+
+def _leg_fast(table: PoseTable, a, b, ccc_seed) -> float:
+    """Surrogate leg length (m): best CSC, and a CCC continued from ``ccc_seed``.
+
+    An upper bound of the exact length whenever it finds a path (every value is
+    a real solution); inf when it finds none.
+    """
+    k = table.tuning.k_max
+    p, th = _pl._normalise(a, b, k)
+    best = math.inf
+    for w in _pl.CSC_WORDS:
+        for length, _, _ in _pl._csc_word(table, p, th, w):
+            best = min(best, length)
+    if ccc_seed is not None and abs(p) <= 3.0 * _reach(table):
+        word, d1, d2 = ccc_seed
+        s1 = _pl._SIGN[word[0]]
+        sol = _pl._ccc_newton(table, p, s1, s1 * th, d1, d2, iters=12)
+        if sol is not None:
+            best = min(best, sum(table.turn(d).length for d in sol))
+    return best / k
+
+
+_REACH: dict = {}
+
+
+def _reach(table: PoseTable) -> float:
+    key = id(table)
+    hit = _REACH.get(key)
+    if hit is None or hit[0] is not table:
+        hit = (table, _pl._reach(table))
+        if len(_REACH) > 64:
+            _REACH.clear()
+        _REACH[key] = hit
+    return hit[1]
+
+
+def _ccc_seed(word: str, elems):
+    if word not in _pl.CCC_WORDS:
+        return None
+    return word, abs(elems[0][1]), abs(elems[1][1])
+
+
+# -- refinement ------------------------------------------------------------------------
+class _Route:
+    """Mutable state of the coordinate descent: headings and exact legs."""
+
+    def __init__(self, table, start, free, goal, headings):
+        self.table = table
+        self.start, self.goal = start, goal
+        self.free = free
+        self.h = [float(v) for v in headings]
+        self.legs = [_leg_exact(table, self.pose(j), self.pose(j + 1)) for j in range(len(free) + 1)]
+
+    def pose(self, j: int, heading: float | None = None):
+        """Pose of point j: 0 start, 1..m via points, m+1 goal."""
+        if j == 0:
+            return self.start
+        if j == len(self.free) + 1:
+            return self.goal
+        x, y = self.free[j - 1]
+        return (x, y, self.h[j - 1] if heading is None else heading)
+
+    @property
+    def total(self) -> float:
+        return math.fsum(leg[0] for leg in self.legs)
+
+
+def _local_search(f, x: float, fx: float, budget: int):
+    """Pattern search with parabolic steps; returns (x, f(x), evaluations used)."""
+    used = 0
+    for step in SEARCH_STEPS:
+        if used + 2 > budget:
+            break
+        fl, fr = f(x - step), f(x + step)
+        used += 2
+        best = min(((fl, x - step), (fx, x), (fr, x + step)))
+        denom = fl - 2.0 * fx + fr
+        if used < budget and math.isfinite(denom) and denom > 0.0:
+            t = 0.5 * (fl - fr) / denom
+            t = min(1.5, max(-1.5, t))
+            if abs(t) > 1e-3 and abs(abs(t) - 1.0) > 1e-3:
+                xc = x + t * step
+                fc = f(xc)
+                used += 1
+                best = min(best, (fc, xc))
+        fx, x = best
+    return x, fx, used
+
+
+def _refine(state: _Route) -> None:
+    table, m = state.table, len(state.free)
+    budget = EVAL_BUDGET_PER_VIA * m
+    searched = [None] * m            # the (h_prev, h, h_next) of the last search
+    for _ in range(REFINE_SWEEPS):
+        gain = 0.0
+        for i in range(m):
+            key = (state.h[i - 1] if i > 0 else None, state.h[i],
+                   state.h[i + 1] if i + 1 < m else None)
+            if searched[i] == key or budget < 2:
+                continue
+            searched[i] = key
+            a, b = state.pose(i), state.pose(i + 2)
+            seed_in, seed_out = (_ccc_seed(*state.legs[i][1:]), _ccc_seed(*state.legs[i + 1][1:]))
+            vx, vy = state.free[i]
+
+            def f(hc, a=a, b=b, vx=vx, vy=vy, s_in=seed_in, s_out=seed_out):
+                me = (vx, vy, hc)
+                return _leg_fast(table, a, me, s_in) + _leg_fast(table, me, b, s_out)
+
+            h0 = state.h[i]
+            f0 = f(h0)
+            budget -= 1
+            x, fx, used = _local_search(f, h0, f0, budget)
+            budget -= used
+            if x == h0 or not fx < f0:
+                continue
+            me = (vx, vy, x)
+            leg_in, leg_out = _leg_exact(table, a, me), _leg_exact(table, me, b)
+            old = state.legs[i][0] + state.legs[i + 1][0]
+            new = leg_in[0] + leg_out[0]
+            if new < old:
+                state.h[i] = x
+                state.legs[i], state.legs[i + 1] = leg_in, leg_out
+                gain += old - new
+        if gain <= REFINE_GAIN_RTOL * state.total or budget < 2:
+            break
+
+
+# -- assembling ------------------------------------------------------------------------
+def _single(plan: Plan) -> RoutePlan:
+    """The route without via points: the two-pose plan itself."""
+    return RoutePlan(word=plan.word, length=plan.length, path=plan.path, turns=plan.turns,
+                     waypoint_s=(), via_headings=(), dubins_length=plan.dubins.length,
+                     dubins_headings=(), legs=(plan,), dubins_word=plan.dubins.word)
+
+
+def plan_route(table: PoseTable, start, via_points, goal, *, max_via: int = MAX_VIA,
+               refine: bool = True) -> RoutePlan:
+    """Smooth route from ``start`` through ``via_points`` (in order) to ``goal``.
+
+    Parameters
+    ----------
+    table : PoseTable
+        Pose table of the tuned transition (limits in force).
+    start, goal : (x, y, heading)
+        Poses (m, m, rad); the route starts and ends there exactly with zero curvature.
+    via_points : sequence of (x, y)
+        Via points (m), headings free; crossed exactly, at zero curvature.
+    max_via : int
+        Most via points accepted.
+    refine : bool
+        Improve the via headings for the smooth length (default True);
+        otherwise they are the Dubins route's.
+
+    Raises
+    ------
+    InvalidInput
+        For a non-finite coordinate (field ``start``, ``goal`` or
+        ``waypoints[i]``), more than ``max_via`` via points (``waypoints``), or
+        consecutive points too far apart to be represented.
+    """
+    start, goal = _pose(start, "start"), _pose(goal, "goal")
+    vias = _via_list(via_points, max_via)
+    k = table.tuning.k_max
+    names = ["start"] + [f"waypoints[{i}]" for i in range(len(vias))] + ["goal"]
+    _check_distances([start[:2]] + vias + [goal[:2]], names, k)
+    if not vias:
+        return _single(plan_two_pose(table, start, goal))
+
+    tol = DUPLICATE_TOL * max(1.0, 1.0 / k)
+    free, node_of = _merge(start, vias, goal, tol)
+    m = len(free)
+    if m:
+        ref = dubins_route(start, free, goal, k, n_headings=REF_GRID)
+        h0 = [float(v) for v in ref.headings]
+        ref_len, ref_h = ref.length, h0
+        ref_word = "".join(leg.word for leg in ref.legs if leg.length > 0.0)
+    else:
+        d = dubins_shortest(start, goal, k)
+        h0, ref_len, ref_h, ref_word = [], d.length, [], d.word
+    state = _Route(table, start, free, goal, h0)
+    if refine and m:
+        _refine(state)
+
+    legs, pieces, turns, ends = [], [], [], []
+    s = 0.0
+    for j, (_, word, elems) in enumerate(state.legs):
+        a, b = state.pose(j), state.pose(j + 1)
+        plan = _pl._assemble(table, a, b, word, elems, None)
+        legs.append(plan)
+        turns += plan.turns
+        for g in plan.path.segments:
+            pieces.append((g.kind, g.length, g.curvature_start, g.curvature_end))
+            if g.length > 0.0:
+                s += float(g.length)      # the same sum Path forms for its s0
+        ends.append(s)
+    path = Path(pieces, start=start, heading_table=table.heading)
+
+    def node_heading(n, hs):
+        return start[2] if n == _START else goal[2] if n == _GOAL else hs[n]
+
+    via_h = tuple(_wrap(node_heading(n, state.h)) for n in node_of)
+    waypoint_s = tuple(0.0 if n == _START else path.length if n == _GOAL else ends[n]
+                       for n in node_of)
+    # the reference through the via points as merged (identical for exact repeats)
+    snapped = [start[:2] if n == _START else goal[:2] if n == _GOAL else free[n] for n in node_of]
+    poses = [start] + [(x, y, h) for (x, y), h in zip(snapped, via_h)] + [goal]
+    own_legs = [dubins_shortest(p, q, k) for p, q in zip(poses[:-1], poses[1:])]
+    own = float(sum(leg.length for leg in own_legs))   # = dubins_route_length(...)
+    if own < ref_len:
+        dub_len, dub_h = own, via_h
+        dub_word = "".join(leg.word for leg in own_legs if leg.length > 0.0)
+    else:
+        dub_len = ref_len
+        dub_h = tuple(_wrap(node_heading(n, ref_h)) for n in node_of)
+        dub_word = ref_word
+    return RoutePlan(word="".join(p.word for p in legs if p.length > 0.0), length=path.length,
+                     path=path, turns=tuple(turns), waypoint_s=waypoint_s, via_headings=via_h,
+                     dubins_length=float(dub_len), dubins_headings=dub_h, legs=tuple(legs),
+                     dubins_word=dub_word)
+
+
+def waypoint_errors(route: RoutePlan, via_points) -> list[float]:
+    """Distance (m) from each via point to the route's pose at its ``waypoint_s``.
+
+    The pose is re-integrated from the segment list alone (:func:`core.path.reintegrate`,
+    no interpolation table): for via point j it is the end of the Path of the
+    segments before ``waypoint_s[j]``.  The segments are re-integrated leg by
+    leg, each Path starting where the previous re-integration ended, which
+    gives the same floating-point result as one Path of all the segments up
+    to the via point (reintegrate is one sequential pass) at linear cost.
+    """
+    vias = [tuple(float(c) for c in v) for v in via_points]
+    if len(vias) != len(route.waypoint_s):
+        raise ValueError(f"via_points: need {len(route.waypoint_s)} points, got {len(vias)}")
+    path = route.path
+    segs = path.segments
+    sx, sy = path.start[0], path.start[1]
+    order = sorted(range(len(vias)), key=lambda j: route.waypoint_s[j])
+    pose, i, out = path.start, 0, [0.0] * len(vias)
+    for j in order:
+        target = route.waypoint_s[j]
+        chunk = []
+        while i < len(segs) and segs[i].s0 < target:
+            g = segs[i]
+            chunk.append((g.kind, g.length, g.curvature_start, g.curvature_end))
+            i += 1
+        if chunk:
+            pose = reintegrate(Path(chunk, start=pose, heading_table=path.heading_table))
+        x, y = pose[0], pose[1]
+        vx, vy = vias[j]
+        out[j] = math.hypot((x - sx) - (vx - sx), (y - sy) - (vy - sy))
+    return out

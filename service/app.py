@@ -1,0 +1,77 @@
+"""The FastAPI application: ``create_app(settings)``.
+
+Start-up (lifespan) builds the pose-table cache, stores it on
+``app.state.cache``, warms it for the configured shape
+(:class:`~service.settings.WarmShape`) and only then sets
+``app.state.ready = True`` (GET /ready turns 200).  A failing warm-up fails
+start-up: a service that cannot solve its default shape must not come up.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import FastAPI
+from starlette.concurrency import run_in_threadpool
+
+from . import __version__
+from .errors import install_error_handlers
+from .responses import StrictJSONResponse
+from .routes import health, plan, profile
+from .settings import Settings, WarmShape
+
+__all__ = ["create_app"]
+
+logger = logging.getLogger("smoothpath.service")
+
+DESCRIPTION = (
+    "Plans smooth, curvature-tunable paths for Dubins vehicles: curvature transitions of the form "
+    "F(s) = a*tanh(c*tan(d*s + f)) + b tuned to bounds on curvature (1/m), its rate (1/m^2) and its "
+    "acceleration (1/m^3). Lengths are in metres, angles in radians. Every number in every answer is "
+    "finite; errors are JSON objects with a `code` and a `message` that names the offending field."
+)
+
+
+def _warm(cache: Any, warm: WarmShape) -> None:
+    from core.tuning import Limits, tune
+
+    tuning = tune(Limits(warm.max_curvature, warm.max_curvature_rate, warm.max_curvature_accel), warm.c)
+    cache.get(tuning)
+
+
+@asynccontextmanager
+async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
+    from core.pose_table import PoseTableCache
+
+    settings: Settings = app.state.settings
+    cache = PoseTableCache(maxsize=settings.pose_table_cache_size)
+    app.state.cache = cache
+    await run_in_threadpool(_warm, cache, settings.warm)
+    app.state.ready = True
+    logger.info("smoothpath ready: pose-table cache warm (%s)", cache.stats())
+    try:
+        yield
+    finally:
+        app.state.ready = False
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = Settings.from_env() if settings is None else settings
+    app = FastAPI(
+        title="smoothpath",
+        version=__version__,
+        description=DESCRIPTION,
+        default_response_class=StrictJSONResponse,
+        lifespan=_lifespan,
+    )
+    app.state.settings = settings
+    app.state.cache = None
+    app.state.ready = False
+    install_error_handlers(app)
+    app.include_router(health.router)
+    app.include_router(profile.router)
+    app.include_router(plan.router)
+    return app

@@ -1,0 +1,140 @@
+"""POST /plan: the smooth Dubins approximation between two poses, or through via points.
+
+A plain ``def`` route: FastAPI runs it in its thread pool, so the CPU-bound
+solve never blocks the event loop.  The answer is a dict of numpy arrays
+rendered by :class:`~service.responses.StrictJSONResponse` (orjson, refuses
+NaN/Infinity).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from fastapi import APIRouter, Request
+
+from core.errors import InvalidInput
+
+from ..errors import ServiceNotReady, remember_request
+from ..plan_schemas import PlanRequest, PlanResponse
+from ..responses import StrictJSONResponse
+from ..schemas import DEFAULT_SAMPLE_COUNT, ErrorResponse
+
+router = APIRouter(tags=["plan"])
+
+UNITS = {"length": "m", "angle": "rad", "curvature": "1/m", "curvature_rate": "1/m^2",
+         "curvature_accel": "1/m^3"}
+_SAMPLED = ("x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
+_ERRORS: dict[int | str, dict[str, Any]] = {
+    422: {"model": ErrorResponse, "description": "Invalid input; `message` names the field."},
+    500: {"model": ErrorResponse, "description": "Solver failure (a bug, logged with the request)."},
+    503: {"model": ErrorResponse, "description": "Start-up has not finished warming the cache."},
+}
+
+
+def _pose(p) -> tuple[float, float, float]:
+    return (p.x, p.y, p.heading)
+
+
+def solve(body: PlanRequest, cache) -> dict[str, Any]:
+    """Plan ``body`` with tables from ``cache``; returns the core objects and timing."""
+    from core.planner import plan_two_pose
+    from core.tuning import Limits, tune
+
+    lim = body.limits
+    tuning = tune(Limits(lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel),
+                  body.shape.c)
+    table = cache.get(tuning)
+    t0 = time.perf_counter()
+    start, goal = _pose(body.start), _pose(body.goal)
+    if body.waypoints:
+        if body.words is not None:
+            raise InvalidInput("words", "restricting words is only supported without waypoints")
+        from core.route import plan_route
+
+        vias = [(w.x, w.y) for w in body.waypoints]
+        plan = plan_route(table, start, vias, goal)
+    else:
+        plan = plan_two_pose(table, start, goal, body.words)
+    return {"tuning": tuning, "table": table, "plan": plan, "start": start, "goal": goal,
+            "solve_ms": (time.perf_counter() - t0) * 1e3}
+
+
+def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples: bool = True) -> dict:
+    """The /plan answer for a solved request (samples and guidance optional)."""
+    from core.checks import path_checks
+    from core.guidance import comfort_speed, cost_terms, guidance
+    from core.path import sample_positions
+
+    tuning, plan, goal = solved["tuning"], solved["plan"], solved["goal"]
+    path = plan.path
+    checks = path_checks(path, goal, tuning)
+    route = bool(body.waypoints)
+    if route:
+        from core.route import waypoint_errors
+
+        checks["waypoint_errors"] = [float(e) for e in waypoint_errors(plan, [(w.x, w.y) for w in body.waypoints])]
+        dubins = {"word": "", "length": float(plan.dubins_length),
+                  "waypoint_headings": [float(h) for h in plan.dubins_headings]}
+        waypoint_s = [float(s) for s in plan.waypoint_s]
+    else:
+        checks["waypoint_errors"] = []
+        dubins = {"word": plan.dubins.word, "length": float(plan.dubins.length), "waypoint_headings": []}
+        waypoint_s = []
+    answer = {
+        "word": plan.word, "length": float(plan.length), "dubins": dubins,
+        "parameters": {"c": tuning.c, "transition_length": tuning.transition_length,
+                       "max_curvature": tuning.k_max, "max_curvature_rate": tuning.max_curvature_rate,
+                       "max_curvature_accel": tuning.max_curvature_accel},
+        "segments": [{"kind": g.kind, "s0": g.s0, "length": g.length,
+                      "curvature_start": g.curvature_start, "curvature_end": g.curvature_end,
+                      "c": g.c} for g in path.segments],
+        "turns": [{"direction": t.direction, "angle": t.angle, "kind": t.kind,
+                   "peak_curvature": t.peak_curvature} for t in plan.turns],
+        "waypoint_s": waypoint_s,
+        "checks": checks,
+        "solve_time_ms": solved["solve_ms"],
+        "units": UNITS,
+    }
+    if not with_samples:
+        return answer
+    sampling = body.sampling
+    step = sampling.step if sampling is not None else None
+    count = sampling.count if sampling is not None else DEFAULT_SAMPLE_COUNT
+    if step is None and count > max_samples:
+        raise InvalidInput("sampling.count", f"must be at most {max_samples} (the server's max_samples)")
+    if step is not None and path.length / step + 2 > max_samples:
+        raise InvalidInput("sampling.step", f"gives more than {max_samples} samples on this "
+                           f"{path.length:.6g} m path; use a step of at least "
+                           f"{path.length / max(max_samples - 2, 1):.6g} m")
+    s = sample_positions(path.length, step, None if step is not None else count)
+    sampled = path.sample(s)
+    answer["samples"] = {"s": s, **{k: sampled[k] for k in _SAMPLED}}
+    comfort = body.comfort
+    v = comfort_speed(path, body.speed, comfort.max_lateral_accel if comfort else None,
+                      comfort.max_lateral_jerk if comfort else None)
+    g = guidance(sampled, s, v)
+    answer["guidance"] = {"speed": v, "duration": path.length / v, **g, "cost": cost_terms(path, v)}
+    return answer
+
+
+@router.post(
+    "/plan",
+    response_model=PlanResponse,
+    summary="Plan a smooth path between two poses (optionally through via points)",
+    description=(
+        "Returns the shortest smooth approximation of the Dubins path found: curvature, its rate and "
+        "its acceleration stay within `limits` everywhere, the path ends exactly at `goal` (and crosses "
+        "every via point exactly). Lengths in m, angles in rad, curvature in 1/m. Samples are columnar "
+        "arrays of equal length, at most the server's max_samples (default 100000)."
+    ),
+    responses=_ERRORS,
+)
+def plan(body: PlanRequest, request: Request) -> StrictJSONResponse:
+    remember_request(request, body)
+    state = request.app.state
+    if not getattr(state, "ready", False) or getattr(state, "cache", None) is None:
+        raise ServiceNotReady()
+    solved = solve(body, state.cache)
+    return StrictJSONResponse(build_answer(body, solved, state.settings.max_samples))

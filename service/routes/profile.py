@@ -1,0 +1,140 @@
+"""POST /profile: tune a transition from curvature limits (or take explicit paper
+parameters), build the path, sample it, and answer with strict JSON.
+
+The answer is built as a plain dict of numpy arrays and returned through
+:class:`~service.responses.StrictJSONResponse` (orjson, numpy-native, refuses
+NaN/Infinity); ``response_model`` only documents it, FastAPI does not
+re-validate a returned ``Response``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from fastapi import APIRouter, Request
+
+from core.errors import InvalidInput
+
+from ..errors import ServiceNotReady, remember_request
+from ..responses import StrictJSONResponse
+from ..schemas import DEFAULT_SAMPLE_COUNT, ErrorResponse, ProfileRequest, ProfileResponse
+from ..settings import Settings
+
+router = APIRouter(tags=["profile"])
+
+UNITS = {"length": "m", "angle": "rad", "curvature": "1/m", "curvature_rate": "1/m^2", "curvature_accel": "1/m^3"}
+_SAMPLED = ("curvature", "curvature_rate", "curvature_accel", "x", "y", "heading")
+_PARAMETERS = ("a", "b", "c", "d", "f", "s1", "s2", "transition_length")
+_MAXIMA = ("curvature", "curvature_rate", "curvature_accel")
+_FAMILY = ("x", "y", "heading", "angle")
+
+_ERRORS: dict[int | str, dict[str, Any]] = {
+    422: {"model": ErrorResponse, "description": "Invalid input; `message` names the field, e.g. `limits.max_curvature: ...`."},
+    500: {"model": ErrorResponse, "description": "Solver failure (a bug, logged with the request) or internal error."},
+    503: {"model": ErrorResponse, "description": "Start-up has not finished warming the pose-table cache."},
+}
+
+
+@router.post(
+    "/profile",
+    response_model=ProfileResponse,
+    summary="Plan a smooth curvature profile",
+    description=(
+        "Tunes F(s) = a*tanh(c*tan(d*s + f)) + b to the curvature limits (or evaluates given `paper` "
+        "parameters), builds the path for the requested kind and returns its parameters, maxima, samples, "
+        "end pose and segments. Every number in the answer is finite; lengths are in m, angles in rad."
+    ),
+    responses=_ERRORS,
+)
+def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
+    # A plain ``def``: FastAPI runs it in its thread pool, so solver work never blocks the event loop.
+    remember_request(request, body)
+    state = request.app.state
+    settings: Settings = state.settings
+    step = body.sampling.step if body.sampling is not None else None
+    count = body.sampling.count if body.sampling is not None else DEFAULT_SAMPLE_COUNT
+    if count is not None and count > settings.max_samples:
+        raise InvalidInput("sampling.count", f"must be at most {settings.max_samples} (the server's max_samples)")
+
+    cache = getattr(state, "cache", None)
+    if not getattr(state, "ready", False) or cache is None:
+        raise ServiceNotReady()
+
+    # The solver is imported here, not at module level, so that the API
+    # contract (and the OpenAPI document) can be built without it.
+    from core import path as core_path
+    from core import profiles, tuning
+
+    tuned = table = None
+    if body.limits is not None and (body.paper is None or body.family is not None):
+        limits = body.limits
+        tuned = tuning.tune(
+            tuning.Limits(limits.max_curvature, limits.max_curvature_rate, limits.max_curvature_accel),
+            body.shape.c,
+        )
+        table = cache.get(tuned)
+
+    if body.paper is not None:
+        paper = body.paper
+        result = profiles.paper_profile(paper.a, paper.b, paper.c, paper.d, paper.f)
+        offset = float(result.parameters["s1"])
+    else:
+        result = profiles.make_profile(tuned, table, body.kind, body.turn_angle)
+        offset = 0.0
+
+    path = result.path
+    length = float(path.length)
+    if step is not None and length > step * (settings.max_samples - 1):
+        raise InvalidInput(
+            "sampling.step",
+            f"gives more than {settings.max_samples} samples (the server's max_samples) on this "
+            f"{length:.6g} m path; use a step of at least {length / max(settings.max_samples - 1, 1):.6g} m",
+        )
+    if step is None and count == 1:
+        positions = np.zeros(1)  # one sample: the start of the path
+    else:
+        positions = np.asarray(core_path.sample_positions(length, step, None if step is not None else count), dtype=float)
+    if positions.size > settings.max_samples:
+        raise InvalidInput("sampling.step", f"gives more than {settings.max_samples} samples (the server's max_samples)")
+    sampled = path.sample(positions)
+
+    samples: dict[str, Any] = {"s": positions + offset if offset else positions}
+    for key in _SAMPLED:
+        values = np.asarray(sampled[key], dtype=float)
+        if values.shape != positions.shape:
+            raise RuntimeError(f"path.sample returned {key} of shape {values.shape} for {positions.shape} positions")
+        samples[key] = values
+
+    family = None
+    if body.family is not None:
+        poses = profiles.turn_family(tuned, table, body.family.count)
+        family = {
+            branch: {key: np.asarray(poses[branch][key], dtype=float) for key in _FAMILY} for branch in ("small", "large")
+        }
+
+    turn = result.turn
+    end_x, end_y, end_heading = result.end_pose
+    content = {
+        "parameters": {key: float(result.parameters[key]) for key in _PARAMETERS},
+        "maxima": {key: float(result.maxima[key]) for key in _MAXIMA},
+        "samples": samples,
+        "end_pose": {"x": float(end_x), "y": float(end_y), "heading": float(end_heading)},
+        "segments": [
+            {
+                "kind": str(segment.kind),
+                "s0": float(segment.s0) + offset,
+                "length": float(segment.length),
+                "curvature_start": float(segment.curvature_start),
+                "curvature_end": float(segment.curvature_end),
+                "c": None if segment.c is None else float(segment.c),
+            }
+            for segment in path.segments
+        ],
+        "turn": None
+        if turn is None
+        else {"kind": str(turn["kind"]), "peak_curvature": float(turn["peak_curvature"]), "angle": float(turn["angle"])},
+        "family": family,
+        "units": UNITS,
+    }
+    return StrictJSONResponse(content)

@@ -1,0 +1,144 @@
+"""Service settings, read from ``SMOOTHPATH_*`` environment variables.
+
+Plain frozen dataclasses (no pydantic-settings): ``Settings.from_env()`` reads
+the environment once, validates every value and names the variable at fault.
+
+==================================  ===========  ===================================
+variable                            default      meaning
+==================================  ===========  ===================================
+SMOOTHPATH_HOST                     127.0.0.1    interface uvicorn binds
+SMOOTHPATH_PORT                     8000         TCP port
+SMOOTHPATH_WORKERS                  1            uvicorn worker processes
+SMOOTHPATH_LOG_LEVEL                info         uvicorn / service log level
+SMOOTHPATH_MAX_SAMPLES              100000       cap on samples in one answer
+SMOOTHPATH_POSE_TABLE_CACHE_SIZE    32           pose tables kept (LRU)
+SMOOTHPATH_WARM_MAX_CURVATURE       1            warm-up shape: max curvature, 1/m
+SMOOTHPATH_WARM_MAX_CURVATURE_RATE  (none)       warm-up shape: curvature rate, 1/m^2
+SMOOTHPATH_WARM_MAX_CURVATURE_ACCEL (none)       warm-up shape: curvature accel, 1/m^3
+SMOOTHPATH_WARM_C                   auto         warm-up shape: c in [0.2, 10] or auto
+==================================  ===========  ===================================
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+__all__ = ["ENV_PREFIX", "Settings", "SettingsError", "WarmShape"]
+
+ENV_PREFIX = "SMOOTHPATH_"
+_LOG_LEVELS = ("critical", "error", "warning", "info", "debug", "trace")
+
+
+class SettingsError(ValueError):
+    """A setting (environment variable) has a value the service cannot use."""
+
+
+def _positive_finite(name: str, value: float | None, *, optional: bool) -> None:
+    if value is None:
+        if not optional:
+            raise SettingsError(f"{name} is required")
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SettingsError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value) or value <= 0:
+        raise SettingsError(f"{name} must be a finite number > 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class WarmShape:
+    """The curve shape whose pose table is built at start-up (before /ready is 200)."""
+
+    max_curvature: float = 1.0
+    max_curvature_rate: float | None = None
+    max_curvature_accel: float | None = None
+    c: float | str = "auto"
+
+    def __post_init__(self) -> None:
+        _positive_finite(f"{ENV_PREFIX}WARM_MAX_CURVATURE", self.max_curvature, optional=False)
+        _positive_finite(f"{ENV_PREFIX}WARM_MAX_CURVATURE_RATE", self.max_curvature_rate, optional=True)
+        _positive_finite(f"{ENV_PREFIX}WARM_MAX_CURVATURE_ACCEL", self.max_curvature_accel, optional=True)
+        if self.c != "auto":
+            if isinstance(self.c, bool) or not isinstance(self.c, (int, float)) or not (0.2 <= self.c <= 10):
+                raise SettingsError(f"{ENV_PREFIX}WARM_C must be 'auto' or a number in [0.2, 10], got {self.c!r}")
+
+
+@dataclass(frozen=True)
+class Settings:
+    host: str = "127.0.0.1"
+    port: int = 8000
+    workers: int = 1
+    log_level: str = "info"
+    max_samples: int = 100_000
+    pose_table_cache_size: int = 32
+    warm: WarmShape = field(default_factory=WarmShape)
+
+    def __post_init__(self) -> None:
+        if not self.host:
+            raise SettingsError(f"{ENV_PREFIX}HOST must not be empty")
+        _int_in(f"{ENV_PREFIX}PORT", self.port, 1, 65535)
+        _int_in(f"{ENV_PREFIX}WORKERS", self.workers, 1, 512)
+        _int_in(f"{ENV_PREFIX}MAX_SAMPLES", self.max_samples, 1, 100_000_000)
+        _int_in(f"{ENV_PREFIX}POSE_TABLE_CACHE_SIZE", self.pose_table_cache_size, 1, 1_000_000)
+        if self.log_level not in _LOG_LEVELS:
+            raise SettingsError(f"{ENV_PREFIX}LOG_LEVEL must be one of {', '.join(_LOG_LEVELS)}, got {self.log_level!r}")
+
+    @classmethod
+    def from_env(cls, environ: Mapping[str, str] | None = None) -> Settings:
+        """Build settings from ``environ`` (default ``os.environ``); unset or empty variables keep defaults."""
+        env = os.environ if environ is None else environ
+        default = cls()
+
+        def raw(name: str) -> str | None:
+            value = env.get(ENV_PREFIX + name)
+            if value is None or not value.strip():
+                return None
+            return value.strip()
+
+        def as_int(name: str, fallback: int) -> int:
+            value = raw(name)
+            if value is None:
+                return fallback
+            try:
+                return int(value)
+            except ValueError:
+                raise SettingsError(f"{ENV_PREFIX}{name} must be an integer, got {value!r}") from None
+
+        def as_float(name: str, fallback: float | None) -> float | None:
+            value = raw(name)
+            if value is None:
+                return fallback
+            try:
+                return float(value)
+            except ValueError:
+                raise SettingsError(f"{ENV_PREFIX}{name} must be a number, got {value!r}") from None
+
+        c_raw = raw("WARM_C")
+        c: float | str = default.warm.c
+        if c_raw is not None:
+            c = "auto" if c_raw.lower() == "auto" else as_float("WARM_C", None)  # type: ignore[assignment]
+
+        warm = WarmShape(
+            max_curvature=as_float("WARM_MAX_CURVATURE", default.warm.max_curvature),  # type: ignore[arg-type]
+            max_curvature_rate=as_float("WARM_MAX_CURVATURE_RATE", default.warm.max_curvature_rate),
+            max_curvature_accel=as_float("WARM_MAX_CURVATURE_ACCEL", default.warm.max_curvature_accel),
+            c=c,
+        )
+        return cls(
+            host=raw("HOST") or default.host,
+            port=as_int("PORT", default.port),
+            workers=as_int("WORKERS", default.workers),
+            log_level=(raw("LOG_LEVEL") or default.log_level).lower(),
+            max_samples=as_int("MAX_SAMPLES", default.max_samples),
+            pose_table_cache_size=as_int("POSE_TABLE_CACHE_SIZE", default.pose_table_cache_size),
+            warm=warm,
+        )
+
+
+def _int_in(name: str, value: int, low: int, high: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise SettingsError(f"{name} must be an integer, got {value!r}")
+    if not low <= value <= high:
+        raise SettingsError(f"{name} must be in [{low}, {high}], got {value}")

@@ -1,0 +1,89 @@
+"""Settings from SMOOTHPATH_* environment variables."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from service.settings import Settings, SettingsError, WarmShape
+
+
+def test_defaults() -> None:
+    settings = Settings.from_env({})
+    assert settings == Settings()
+    assert (settings.host, settings.port, settings.workers) == ("127.0.0.1", 8000, 1)
+    assert settings.max_samples == 100_000
+    assert settings.pose_table_cache_size == 32
+    assert settings.warm == WarmShape(max_curvature=1.0, max_curvature_rate=None, max_curvature_accel=None, c="auto")
+
+
+def test_environment_overrides() -> None:
+    settings = Settings.from_env(
+        {
+            "SMOOTHPATH_HOST": "0.0.0.0",
+            "SMOOTHPATH_PORT": "9001",
+            "SMOOTHPATH_WORKERS": "4",
+            "SMOOTHPATH_LOG_LEVEL": "WARNING",
+            "SMOOTHPATH_MAX_SAMPLES": "5000",
+            "SMOOTHPATH_POSE_TABLE_CACHE_SIZE": "8",
+            "SMOOTHPATH_WARM_MAX_CURVATURE": "0.5",
+            "SMOOTHPATH_WARM_MAX_CURVATURE_RATE": "0.25",
+            "SMOOTHPATH_WARM_MAX_CURVATURE_ACCEL": "",
+            "SMOOTHPATH_WARM_C": "2.5",
+            "UNRELATED": "x",
+        }
+    )
+    assert (settings.host, settings.port, settings.workers, settings.log_level) == ("0.0.0.0", 9001, 4, "warning")
+    assert (settings.max_samples, settings.pose_table_cache_size) == (5000, 8)
+    assert settings.warm == WarmShape(0.5, 0.25, None, 2.5)
+
+
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("SMOOTHPATH_PORT", "http"),
+        ("SMOOTHPATH_PORT", "0"),
+        ("SMOOTHPATH_PORT", "70000"),
+        ("SMOOTHPATH_WORKERS", "0"),
+        ("SMOOTHPATH_MAX_SAMPLES", "-5"),
+        ("SMOOTHPATH_POSE_TABLE_CACHE_SIZE", "1.5"),
+        ("SMOOTHPATH_LOG_LEVEL", "loud"),
+        ("SMOOTHPATH_WARM_MAX_CURVATURE", "0"),
+        ("SMOOTHPATH_WARM_MAX_CURVATURE", "nan"),
+        ("SMOOTHPATH_WARM_MAX_CURVATURE_RATE", "-1"),
+        ("SMOOTHPATH_WARM_MAX_CURVATURE_ACCEL", "inf"),
+        ("SMOOTHPATH_WARM_C", "11"),
+        ("SMOOTHPATH_WARM_C", "sharp"),
+    ],
+)
+def test_bad_values_name_the_variable(name: str, value: str) -> None:
+    with pytest.raises(SettingsError, match=name):
+        Settings.from_env({name: value})
+
+
+def test_settings_are_frozen() -> None:
+    with pytest.raises(AttributeError):
+        Settings().port = 1  # type: ignore[misc]
+
+
+def test_python_m_service_refuses_a_bad_setting() -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "service"],
+        env={**os.environ, "SMOOTHPATH_PORT": "not-a-port"},
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 2
+    assert "SMOOTHPATH_PORT" in result.stderr
+
+
+def test_service_logs_go_through_uvicorns_handler() -> None:
+    from service.__main__ import log_config
+
+    config = log_config("warning")
+    assert config["loggers"]["smoothpath"] == {"handlers": ["default"], "level": "WARNING", "propagate": False}
+    assert "default" in config["handlers"]
