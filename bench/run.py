@@ -769,7 +769,7 @@ def main(argv=None) -> int:
         print(f"error: HTTP {h['status']}: {h['error']}")
 
     section("7. waypoint routes (core.route.plan_route)")
-    R["routes"] = r = fig_routes(cache, 3 if quick else 5, 8.0 if quick else 40.0)
+    R["routes"] = r = fig_routes(cache, 3 if quick else 5, 4.0 if quick else 40.0)
     if not r.get("available"):
         print(f"not available: {r['reason']}")
     else:
