@@ -54,6 +54,10 @@ CSC_GRID = 96
 CCC_GRID = 40
 CCC_SEEDS = 8
 MAX_STEP = 0.5
+#: After this many Newton steps, seeds whose residual (normalised) is above
+#: PRUNE_RESIDUAL are dropped: they are not converging to a root.
+PRUNE_AFTER = 8
+PRUNE_RESIDUAL = 0.05
 #: Residual (normalised length) below which a root is accepted.
 ROOT_TOL = 1e-10
 #: A straight shorter than this (normalised) in magnitude counts as zero.
@@ -191,10 +195,19 @@ def _ccc_newton(table, p, s1, base, d1, d2, iters=30):
     Steps are limited to MAX_STEP rad and the unknowns kept in [0, 2pi);
     returns (d1, d2, converged mask).
     """
-    for _ in range(iters):
+    for it in range(iters):
         d3 = _wrap(base - d1 + d2)
+        if it == PRUNE_AFTER:            # keep only the seeds that are closing in on a root
+            z, _ = _ccc_pos(table, s1, d1, d2, d3)
+            keep = np.abs(z - p) < PRUNE_RESIDUAL * max(1.0, abs(p))
+            d1, d2, d3 = d1[keep], d2[keep], d3[keep]
+            if d1.size == 0:
+                break
         z, (ch1, dc1, ch2, dc2, ch3, dc3, e1, e2, e3, h1, h2) = _ccc_pos(table, s1, d1, d2, d3)
         F = z - p
+        aF = np.abs(F)
+        if np.all((aF < 1e-14 * max(1.0, abs(p))) | (aF > 1e3)):
+            break                        # every seed converged (or flew off)
         # derivatives of the unmirrored position; d3 = base - d1 + d2
         t3 = h2 * (dc3 * e3 + 0.5j * ch3 * e3)
         dz1 = dc1 * e1 + 0.5j * ch1 * e1 + 1j * h1 * ch2 * e2 + 1j * h2 * ch3 * e3 - t3
