@@ -94,7 +94,8 @@ def _csc_residual(table: PoseTable, p: complex, th: float, s1: float, s2: float,
     return (p - z1) * rot - z2
 
 
-def _csc_word(table: PoseTable, p: complex, th: float, word: str) -> list:
+def _csc_intervals(th: float, word: str):
+    """Sub-intervals of t in [0, 2pi] on which q(t) is linear (no wrap)."""
     s1, s2 = _SIGN[word[0]], _SIGN[word[2]]
     base = s2 * th
     # q(t) = wrap(base - s1 s2 t): it wraps where base - s1 s2 t = 2 pi n.
@@ -105,41 +106,66 @@ def _csc_word(table: PoseTable, p: complex, th: float, word: str) -> list:
         if 0.0 < tb < TWO_PI:
             breaks.add(tb)
     edges = sorted(breaks)
-    out = []
     for a, b in zip(edges[:-1], edges[1:]):
         if b - a < 1e-15:
             continue
         mid = 0.5 * (a + b)
-        q_mid = _wrap(base + slope * mid)
-        q_of = lambda t, q_mid=q_mid, mid=mid: q_mid + slope * (t - mid)   # linear on (a, b)
-        n = max(2, int(math.ceil(CSC_GRID * (b - a) / TWO_PI)))
-        ts = np.linspace(a, b, n + 1)
-        qs = np.clip(q_of(ts), 0.0, TWO_PI)
-        ch1, _, _ = table.chord(ts)
-        ch2, _, _ = table.chord(qs)
-        z1 = ch1 * np.exp(0.5j * ts)
-        z2 = ch2 * np.exp(0.5j * qs)
-        if s1 < 0:
-            z1 = z1.conjugate()
-        if s2 < 0:
-            z2 = z2.conjugate()
-        w = (p - z1) * np.exp(-1j * s1 * ts) - z2
-        g = w.imag
+        yield s1, s2, slope, a, b, float(_wrap(base + slope * mid)), mid
 
-        def gfun(t):
-            return _csc_residual(table, p, th, s1, s2, t, min(max(q_of(t), 0.0), TWO_PI)).imag
 
-        roots = [ts[i] for i in range(ts.size) if g[i] == 0.0]
-        for i in np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]:
-            roots.append(brentq(gfun, ts[i], ts[i + 1], xtol=1e-15, rtol=1e-15, maxiter=200))
-        for t in roots:
-            q = min(max(q_of(t), 0.0), TWO_PI)
-            w = _csc_residual(table, p, th, s1, s2, t, q)
-            if abs(w.imag) > ROOT_TOL * max(1.0, abs(p)) or w.real < -LINE_TOL * max(1.0, abs(p)):
-                continue
-            l = max(w.real, 0.0)
-            length = table.turn(t).length + l + table.turn(q).length
-            out.append((length, word, (("T", s1 * t), ("S", l), ("T", s2 * q))))
+def _csc_words(table: PoseTable, p: complex, th: float, words) -> list:
+    """Candidates of the CSC words: grid brackets for all words at once, then Brent."""
+    ivs, grids = [], []
+    for word in words:
+        for s1, s2, slope, a, b, q_mid, mid in _csc_intervals(th, word):
+            n = max(2, int(math.ceil(CSC_GRID * (b - a) / TWO_PI)))
+            ts = np.linspace(a, b, n + 1)
+            ivs.append((word, s1, s2, slope, q_mid, mid, ts))
+            grids.append(ts)
+    if not ivs:
+        return []
+    T = np.concatenate(grids)
+    S1 = np.concatenate([np.full(iv[6].size, iv[1]) for iv in ivs])
+    S2 = np.concatenate([np.full(iv[6].size, iv[2]) for iv in ivs])
+    Qs = np.concatenate([np.clip(iv[4] + iv[3] * (iv[6] - iv[5]), 0.0, TWO_PI) for iv in ivs])
+    ch1, _, _ = table.chord(T)
+    ch2, _, _ = table.chord(Qs)
+    z1 = ch1 * np.exp(0.5j * S1 * T)             # mirror of a right turn = conjugate
+    z2 = ch2 * np.exp(0.5j * S2 * Qs)
+    G = ((p - z1) * np.exp(-1j * S1 * T) - z2).imag
+    out, k = [], 0
+    for word, s1, s2, slope, q_mid, mid, ts in ivs:
+        g = G[k:k + ts.size]
+        k += ts.size
+        out += _csc_roots(table, p, th, word, s1, s2, slope, q_mid, mid, ts, g)
+    return out
+
+
+def _csc_word(table: PoseTable, p: complex, th: float, word: str) -> list:
+    """Candidates of one CSC word (normalised frame)."""
+    return _csc_words(table, p, th, [word])
+
+
+def _csc_roots(table, p, th, word, s1, s2, slope, q_mid, mid, ts, g) -> list:
+    def q_of(t):                                   # linear on the sub-interval
+        return min(max(q_mid + slope * (t - mid), 0.0), TWO_PI)
+
+    def gfun(t):
+        return _csc_residual(table, p, th, s1, s2, t, q_of(t)).imag
+
+    roots = [ts[i] for i in range(ts.size) if g[i] == 0.0]
+    for i in np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]:
+        roots.append(brentq(gfun, ts[i], ts[i + 1], xtol=1e-15, rtol=1e-15, maxiter=200))
+    out = []
+    scale = max(1.0, abs(p))
+    for t in roots:
+        q = q_of(t)
+        w = _csc_residual(table, p, th, s1, s2, t, q)
+        if abs(w.imag) > ROOT_TOL * scale or w.real < -LINE_TOL * scale:
+            continue
+        l = max(w.real, 0.0)
+        length = table.turn(t).length + l + table.turn(q).length
+        out.append((length, word, (("T", s1 * t), ("S", l), ("T", s2 * q))))
     return out
 
 
@@ -244,10 +270,7 @@ def _normalise(start, goal, k: float):
 
 
 def _candidates(table: PoseTable, p: complex, th: float, words) -> list:
-    out = []
-    for w in words:
-        if w in CSC_WORDS:
-            out += _csc_word(table, p, th, w)
+    out = _csc_words(table, p, th, [w for w in words if w in CSC_WORDS])
     near = abs(p) <= 3.0 * _reach(table)
     for w in words:
         if w in CCC_WORDS and near:
