@@ -155,7 +155,13 @@ def _csc_roots(table, p, th, word, s1, s2, slope, q_mid, mid, ts, g) -> list:
 
     roots = [ts[i] for i in range(ts.size) if g[i] == 0.0]
     for i in np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]:
-        roots.append(brentq(gfun, ts[i], ts[i + 1], xtol=1e-15, rtol=1e-15, maxiter=200))
+        # the scalar residual can differ from the vectorised one in the last bits:
+        # re-check the bracket with the function Brent will use
+        ga, gb = gfun(ts[i]), gfun(ts[i + 1])
+        if ga == 0.0 or gb == 0.0:
+            roots.append(ts[i] if ga == 0.0 else ts[i + 1])
+        elif ga * gb < 0.0:
+            roots.append(brentq(gfun, ts[i], ts[i + 1], xtol=1e-15, rtol=1e-15, maxiter=200))
     out = []
     scale = max(1.0, abs(p))
     for t in roots:
