@@ -12,14 +12,18 @@ two-pose legs (:func:`core.planner.plan_two_pose`) joined at the via points:
   in the middle of a turn at full curvature as the paper's Property 1
   suggests for the optimum: a route whose Dubins reference turns at a via
   point pays for a full rise and fall of the curvature there.  This is a
-  first, robust version; its length cost is measured in the tests' report.
+  first, robust version: the cost is small for sparse via points (a few
+  per cent over the Dubins reference) and large for via points denser than
+  a turn (see the report of the change that added this module).
 - **Via headings.**  The initial headings are those of the near-optimal
   n-point Dubins route (:func:`core.dubins.dubins_route`, dynamic programming
   over a grid of ``REF_GRID`` headings plus refinement).  Then, unless
   ``refine=False``, cyclic coordinate descent shortens the smooth total:
-  via heading i moves by a bounded local search (``SEARCH_STEPS``: at each
-  step size the two neighbours and the vertex of the parabola through the
-  three points), which re-plans only legs i and i+1.  The search runs on a
+  via heading i moves by a bounded local search (in the first sweep the
+  directions to and from its neighbours are tried too -- exact for
+  collinear points; then for each of ``SEARCH_STEPS`` the two neighbours and
+  the vertex of the parabola through the three points), which re-plans only
+  legs i and i+1.  The search runs on a
   fast surrogate of the leg length (the planner's CSC words, plus a CCC
   solution continued by Newton from the leg's current one); the point it
   picks is then re-planned exactly and kept only if the exact total
@@ -70,11 +74,13 @@ REF_GRID = 36
 #: Via points this close (m, times max(1, 1/k_max)) to the previous point are merged.
 DUPLICATE_TOL = 1e-12
 #: Step sizes (rad) of the local heading search, in order.
-SEARCH_STEPS = (0.3, 0.1, 0.03)
+SEARCH_STEPS = (0.4, 0.12, 0.03)
 #: Most coordinate-descent sweeps over the via points.
-REFINE_SWEEPS = 3
+REFINE_SWEEPS = 2
+#: Newton iterations of the CCC continued from a leg's current solution.
+CCC_WARM_ITERS = 8
 #: Total surrogate evaluations allowed per via point (over all sweeps).
-EVAL_BUDGET_PER_VIA = 40
+EVAL_BUDGET_PER_VIA = 32
 #: A sweep gaining less than this (relative to the total) ends the refinement.
 REFINE_GAIN_RTOL = 1e-9
 
@@ -183,21 +189,31 @@ def _leg_exact(table: PoseTable, a, b):
 def _leg_fast(table: PoseTable, a, b, ccc_seed) -> float:
     """Surrogate leg length (m): best CSC, and a CCC continued from ``ccc_seed``.
 
-    An upper bound of the exact length whenever it finds a path (every value is
-    a real solution); inf when it finds none.
+    Every value is the length of a real solution; inf when it finds none (or
+    when the planner's solvers raise for this trial, which the caller skips).
     """
     k = table.tuning.k_max
     p, th = _pl._normalise(a, b, k)
     best = math.inf
-    for w in _pl.CSC_WORDS:
-        for length, _, _ in _pl._csc_word(table, p, th, w):
+    try:
+        for length, _, _ in _pl._csc_words(table, p, th, _pl.CSC_WORDS):
             best = min(best, length)
+    except ValueError:          # the planner's root bracketing failed here: skip this trial
+        return math.inf
     if ccc_seed is not None and abs(p) <= 3.0 * _reach(table):
         word, d1, d2 = ccc_seed
         s1 = _pl._SIGN[word[0]]
-        sol = _pl._ccc_newton(table, p, s1, s1 * th, d1, d2, iters=12)
-        if sol is not None:
-            best = min(best, sum(table.turn(d).length for d in sol))
+        base = s1 * th
+        try:
+            with np.errstate(all="ignore"):
+                a, b, ok = _pl._ccc_newton(table, p, s1, base, np.array([d1]), np.array([d2]),
+                                           iters=CCC_WARM_ITERS)
+        except (TypeError, ValueError):       # the planner's internals changed: CSC only
+            ok = ()
+        if len(ok) and ok[0]:
+            a, b = float(a[0]), float(b[0])
+            c = (base - a + b) % TWO_PI
+            best = min(best, table.turn(a).length + table.turn(b).length + table.turn(c).length)
     return best / k
 
 
@@ -246,9 +262,19 @@ class _Route:
         return math.fsum(leg[0] for leg in self.legs)
 
 
-def _local_search(f, x: float, fx: float, budget: int):
-    """Pattern search with parabolic steps; returns (x, f(x), evaluations used)."""
+def _local_search(f, x: float, fx: float, budget: int, scan=()):
+    """Scan of the headings ``scan``, then a pattern search with parabolic steps.
+
+    Returns (x, f(x), evaluations used); only moves to better values.
+    """
     used = 0
+    for xc in scan:
+        if used + 1 > budget:
+            break
+        fc = f(xc)
+        used += 1
+        if fc < fx:
+            x, fx = xc, fc
     for step in SEARCH_STEPS:
         if used + 2 > budget:
             break
@@ -272,7 +298,7 @@ def _refine(state: _Route) -> None:
     table, m = state.table, len(state.free)
     budget = EVAL_BUDGET_PER_VIA * m
     searched = [None] * m            # the (h_prev, h, h_next) of the last search
-    for _ in range(REFINE_SWEEPS):
+    for sweep in range(REFINE_SWEEPS):
         gain = 0.0
         for i in range(m):
             key = (state.h[i - 1] if i > 0 else None, state.h[i],
@@ -289,14 +315,22 @@ def _refine(state: _Route) -> None:
                 return _leg_fast(table, a, me, s_in) + _leg_fast(table, me, b, s_out)
 
             h0 = state.h[i]
+            scan = ()
+            if sweep == 0:         # the straight-through headings (exact on collinear points)
+                dirs = (math.atan2(vy - a[1], vx - a[0]), math.atan2(b[1] - vy, b[0] - vx),
+                        math.atan2(b[1] - a[1], b[0] - a[0]))
+                scan = tuple(h0 + math.remainder(d - h0, TWO_PI) for d in dirs)
             f0 = f(h0)
             budget -= 1
-            x, fx, used = _local_search(f, h0, f0, budget)
+            x, fx, used = _local_search(f, h0, f0, budget, scan)
             budget -= used
             if x == h0 or not fx < f0:
                 continue
             me = (vx, vy, x)
-            leg_in, leg_out = _leg_exact(table, a, me), _leg_exact(table, me, b)
+            try:
+                leg_in, leg_out = _leg_exact(table, a, me), _leg_exact(table, me, b)
+            except ValueError:  # the planner failed at this trial heading: keep the old one
+                continue
             old = state.legs[i][0] + state.legs[i + 1][0]
             new = leg_in[0] + leg_out[0]
             if new < old:
