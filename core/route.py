@@ -43,7 +43,7 @@ two-pose legs (:func:`core.planner.plan_two_pose`) joined at the via points:
   so ``length >= dubins_length`` always.
 
 The leg lengths are evaluated with the planner's internal word solvers
-(``_normalise``, ``_candidates``, ``_csc_word``, ``_ccc_newton``,
+(``_normalise``, ``_candidates``, ``_csc_words``, ``_ccc_newton``,
 ``_fallback``, ``_assemble``) so that a trial heading costs a length solve, not
 the assembly of a path; :func:`_leg_exact` chooses exactly the candidate
 :func:`plan_two_pose` chooses (the tests check that).
@@ -200,7 +200,7 @@ def _leg_fast(table: PoseTable, a, b, ccc_seed) -> float:
             best = min(best, length)
     except ValueError:          # the planner's root bracketing failed here: skip this trial
         return math.inf
-    if ccc_seed is not None and abs(p) <= 3.0 * _reach(table):
+    if ccc_seed is not None and abs(p) <= 3.0 * _pl._reach(table):
         word, d1, d2 = ccc_seed
         s1 = _pl._SIGN[word[0]]
         base = s1 * th
@@ -215,20 +215,6 @@ def _leg_fast(table: PoseTable, a, b, ccc_seed) -> float:
             c = (base - a + b) % TWO_PI
             best = min(best, table.turn(a).length + table.turn(b).length + table.turn(c).length)
     return best / k
-
-
-_REACH: dict = {}
-
-
-def _reach(table: PoseTable) -> float:
-    key = id(table)
-    hit = _REACH.get(key)
-    if hit is None or hit[0] is not table:
-        hit = (table, _pl._reach(table))
-        if len(_REACH) > 64:
-            _REACH.clear()
-        _REACH[key] = hit
-    return hit[1]
 
 
 def _ccc_seed(word: str, elems):
