@@ -37,10 +37,11 @@ from scipy.optimize import brentq
 from .dubins import DubinsPath, dubins_shortest
 from .errors import InvalidInput, SolverFailure
 from .path import Path
+from .reversal_words import reversal_ccc, reversal_pieces
 from .pose_table import PoseTable
 from .turn import TurnInfo, turn_pieces
 
-__all__ = ["Plan", "plan_two_pose", "SMOOTH_WORDS", "CSC_WORDS", "CCC_WORDS",
+__all__ = ["Plan", "plan_two_pose", "best_elements", "SMOOTH_WORDS", "CSC_WORDS", "CCC_WORDS",
            "ROOT_TOL", "MAX_NORMALISED_DISTANCE"]
 
 TWO_PI = 2.0 * math.pi
@@ -281,6 +282,13 @@ def _candidates(table: PoseTable, p: complex, th: float, words) -> list:
     for w in words:
         if w in CCC_WORDS and near:
             out += _ccc_word(table, p, th, w)
+    # Reversal-joined CCC words hold k_max on all three turns, so they are never
+    # shorter than 2 L1 + 2 L2: only worth solving when nothing shorter exists.
+    best = min((c[0] for c in out), default=math.inf)
+    if near and best > 2.0 * table.L1 + 2.0 * table.L2:
+        for w in words:
+            if w in CCC_WORDS:
+                out += reversal_ccc(table, p, th, w)
     return out
 
 
@@ -294,14 +302,19 @@ def _fallback(table: PoseTable, p: complex, th: float) -> tuple:
     return length + D, "S" + word, (("S", D),) + elems
 
 
-def plan_two_pose(table: PoseTable, start, goal, words=None) -> Plan:
-    """Shortest smooth path from ``start`` to ``goal`` (poses (x m, y m, heading rad)).
+def _rank(c):
+    """Sort key of a candidate: length (to 1e-12), then the word's place in SMOOTH_WORDS."""
+    w = c[1]
+    return (round(c[0], 12), SMOOTH_WORDS.index(w) if w in SMOOTH_WORDS else len(SMOOTH_WORDS))
 
-    Raises InvalidInput when ``words`` admits no path or the poses are too far
-    apart to be represented.
+
+def best_elements(table: PoseTable, start, goal, words=None):
+    """The chosen solution without building the path: (length m, word, elements).
+
+    ``elements`` are normalised (("T", signed turn) | ("S", line) | ("V", ...)); this
+    is what :func:`plan_two_pose` assembles, and what route planning evaluates.
     """
-    tuning = table.tuning
-    k = tuning.k_max
+    k = table.tuning.k_max
     p, th = _normalise(start, goal, k)
     if not (abs(p) <= MAX_NORMALISED_DISTANCE):
         raise InvalidInput("goal", f"is too far from start: the distance exceeds "
@@ -312,19 +325,37 @@ def plan_two_pose(table: PoseTable, start, goal, words=None) -> Plan:
             raise InvalidInput("words", f"unknown word {w!r}; use {', '.join(SMOOTH_WORDS)}")
     cands = _candidates(table, p, th, allowed)
     if cands:
-        length, word, elems = min(cands, key=lambda c: (round(c[0], 12), SMOOTH_WORDS.index(c[1])))
+        length, word, elems = min(cands, key=_rank)
     elif words is not None:
         raise InvalidInput("words", f"none of {', '.join(allowed)} connects these poses "
                            "smoothly; allow more words")
     else:
         length, word, elems = _fallback(table, p, th)
+    return length / k, word, elems
+
+
+def plan_two_pose(table: PoseTable, start, goal, words=None) -> Plan:
+    """Shortest smooth path from ``start`` to ``goal`` (poses (x m, y m, heading rad)).
+
+    Raises InvalidInput when ``words`` admits no path or the poses are too far
+    apart to be represented.
+    """
+    _, word, elems = best_elements(table, start, goal, words)
     return _assemble(table, start, goal, word, elems, words)
 
 
 def _assemble(table: PoseTable, start, goal, word: str, elems, words) -> Plan:
     k = table.tuning.k_max
     pieces, turns, length = [], [], 0.0
-    for kind, v in elems:
+    for kind, *vals in elems:
+        v = vals[0]
+        if kind == "V":                   # three turns joined by reversals (Eq. 10)
+            pc, angles, lengths = reversal_pieces(table, vals[0], vals[1:], k)
+            pieces += pc
+            for a, ln in zip(angles, lengths):
+                turns.append(TurnInfo("L" if a > 0 else "R", float(a), "large", k,
+                                      table.L1 / k, ln))
+            continue
         if kind == "S":
             if v > 0.0:
                 pieces.append(("line", v / k, 0.0, 0.0))

@@ -177,6 +177,15 @@ class PoseTable:
         c1, _, _, s1, _, _ = self._direct(np.array([self.L1]))
         self.C1, self.S1 = float(c1[0]), float(s1[0])
         self.heading = HeadingTable(shape)
+        # The direct reversal +1 -> -1 (Eq. 10) over L2 = L(2): its end displacement
+        # (its heading change is 0) and the heading change over its first half.
+        self.L2 = tuning.length_hat(2.0)
+        from .quadrature import transition_endpose
+        xr, yr, _ = transition_endpose(shape, 1.0, -1.0, self.L2)
+        self.z_rev = complex(xr, yr)
+        self.rev_half = self.L2 * (0.5 - 2.0 * float(self.heading(0.5)))
+        self.z_rise = self.L1 * complex(math.cos(0.5 * self.L1), math.sin(0.5 * self.L1)) \
+            * complex(self.C1, self.S1)
 
     # -- direct quadrature (reference for the table) --------------------------------
     def _direct(self, beta: np.ndarray):

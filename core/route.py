@@ -43,8 +43,8 @@ two-pose legs (:func:`core.planner.plan_two_pose`) joined at the via points:
   so ``length >= dubins_length`` always.
 
 The leg lengths are evaluated with the planner's internal word solvers
-(``_normalise``, ``_candidates``, ``_csc_words``, ``_ccc_newton``,
-``_fallback``, ``_assemble``) so that a trial heading costs a length solve, not
+(``best_elements``, ``_normalise``, ``_csc_words``, ``_ccc_newton``,
+``_assemble``) so that a trial heading costs a length solve, not
 the assembly of a path; :func:`_leg_exact` chooses exactly the candidate
 :func:`plan_two_pose` chooses (the tests check that).
 """
@@ -175,15 +175,7 @@ def _merge(start, vias, goal, tol: float):
 # -- leg lengths -----------------------------------------------------------------------
 def _leg_exact(table: PoseTable, a, b):
     """(length m, word, normalised elements) of the leg plan_two_pose(table, a, b) returns."""
-    k = table.tuning.k_max
-    p, th = _pl._normalise(a, b, k)
-    cands = _pl._candidates(table, p, th, _pl.SMOOTH_WORDS)
-    if cands:
-        length, word, elems = min(cands, key=lambda c: (round(c[0], 12),
-                                                        _pl.SMOOTH_WORDS.index(c[1])))
-    else:
-        length, word, elems = _pl._fallback(table, p, th)
-    return length / k, word, elems
+    return _pl.best_elements(table, a, b)
 
 
 def _leg_fast(table: PoseTable, a, b, ccc_seed) -> float:
@@ -218,7 +210,7 @@ def _leg_fast(table: PoseTable, a, b, ccc_seed) -> float:
 
 
 def _ccc_seed(word: str, elems):
-    if word not in _pl.CCC_WORDS:
+    if word not in _pl.CCC_WORDS or elems[0][0] != "T":
         return None
     return word, abs(elems[0][1]), abs(elems[1][1])
 

@@ -1,0 +1,117 @@
+"""CCC words whose opposite turns are joined by the direct reversal (Eq. 10).
+
+L R L with reversals (R L R is its mirror image): the curvature rises 0 -> 1
+(L1), holds 1 on an arc theta1, reverses 1 -> -1 over L2 = L(2), holds -1 on
+theta2, reverses back, holds 1 on theta3 and falls 1 -> 0.  The reversal
+turns the heading by zero overall, so with the goal heading Th
+(normalised frame, start at the origin heading 0)
+
+    theta3 = wrap(Th - L1 - theta1 + theta2)
+
+and two position equations remain for (theta1, theta2) >= 0.  Every
+transition is one of two fixed pieces of the shape (the rise, and the
+reversal, both integrated once in the pose table), so the end position is a
+closed form in the arcs and the solve is a vectorised 2-D Newton from the best
+cells of a grid, like the zero-curvature-junction CCC words of
+``core.planner``.  When the acceleration bound binds, L(2) < 2 L(1) and these
+words are shorter than turns joined at zero curvature; when only the rate
+bound binds they have the same transition lengths and differ in shape.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .pose_table import PoseTable
+
+__all__ = ["reversal_ccc", "reversal_pieces"]
+
+TWO_PI = 2.0 * math.pi
+GRID = 32
+SEEDS = 8
+ITERS = 40
+MAX_STEP = 0.5
+FD_STEP = 1e-7          # rad, central-difference step of the Jacobian
+ROOT_TOL = 1e-10        # normalised residual accepted as a root (times max(1, |p|))
+
+
+def _pos(table: PoseTable, th: float, t1, t2):
+    """End position (complex, unmirrored L R L) and theta3 for arcs t1, t2."""
+    L1 = table.L1
+    t3 = np.mod(th - L1 - t1 + t2, TWO_PI)
+    e = lambda a: np.exp(1j * a)
+    f1 = 0.5 * L1
+    z = table.z_rise + e(f1) * (-1j) * (e(t1) - 1.0)
+    f2 = f1 + t1
+    z = z + e(f2) * (table.z_rev + 1j * (e(-t2) - 1.0))
+    f3 = f2 - t2
+    z = z + e(f3) * (np.conj(table.z_rev) - 1j * (e(t3) - 1.0))
+    f4 = f3 + t3
+    z = z + e(f4 + f1) * np.conj(table.z_rise)
+    return z, t3
+
+
+def reversal_ccc(table: PoseTable, p: complex, th: float, word: str) -> list:
+    """Candidates (length, word, elements) of ``word`` ("LRL" or "RLR") with reversals."""
+    s1 = 1.0 if word[0] == "L" else -1.0
+    q = p if s1 > 0 else p.conjugate()
+    tq = th if s1 > 0 else -th
+    g = (np.arange(GRID) + 0.5) * TWO_PI / GRID
+    A, B = np.meshgrid(g, g, indexing="ij")
+    z, _ = _pos(table, tq, A, B)
+    r = np.abs(z - q)
+    pad = np.pad(r, 1, mode="wrap")
+    nb = np.stack([pad[1 + i:1 + i + GRID, 1 + j:1 + j + GRID]
+                   for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)])
+    cand = np.argwhere(r <= nb.min(axis=0))
+    cand = cand[np.argsort(r[cand[:, 0], cand[:, 1]])][:SEEDS]
+    t1, t2 = A[cand[:, 0], cand[:, 1]], B[cand[:, 0], cand[:, 1]]
+    scale = max(1.0, abs(p))
+    for _ in range(ITERS):
+        z, _ = _pos(table, tq, t1, t2)
+        F = z - q
+        if np.all(np.abs(F) < 1e-14 * scale):
+            break
+        da = (_pos(table, tq, t1 + FD_STEP, t2)[0] - _pos(table, tq, t1 - FD_STEP, t2)[0]) / (2 * FD_STEP)
+        db = (_pos(table, tq, t1, t2 + FD_STEP)[0] - _pos(table, tq, t1, t2 - FD_STEP)[0]) / (2 * FD_STEP)
+        det = da.real * db.imag - db.real * da.imag
+        with np.errstate(divide="ignore", invalid="ignore"):
+            st1 = -(db.imag * F.real - db.real * F.imag) / det
+            st2 = -(-da.imag * F.real + da.real * F.imag) / det
+        norm = np.hypot(st1, st2)
+        k = np.where(norm > MAX_STEP, MAX_STEP / np.where(norm > 0, norm, 1.0), 1.0)
+        ok = np.isfinite(st1) & np.isfinite(st2)
+        t1 = np.where(ok, np.clip(t1 + k * st1, 0.0, TWO_PI - 1e-15), t1)
+        t2 = np.where(ok, np.clip(t2 + k * st2, 0.0, TWO_PI - 1e-15), t2)
+    z, t3 = _pos(table, tq, t1, t2)
+    good = np.abs(z - q) <= ROOT_TOL * scale
+    out, seen = [], []
+    base = 2.0 * table.L1 + 2.0 * table.L2
+    for a, b, c in zip(t1[good], t2[good], t3[good]):
+        a, b, c = float(a), float(b), float(c)
+        if any(abs(a - x) < 1e-9 and abs(b - y) < 1e-9 for x, y in seen):
+            continue
+        seen.append((a, b))
+        out.append((base + a + b + c, word, (("V", s1, a, b, c),)))
+    return out
+
+
+def reversal_pieces(table: PoseTable, s1: float, arcs, k_max: float):
+    """Pieces (m, 1/m), signed turn angles (rad) and turn lengths (m) of a reversal CCC.
+
+    Each turn is counted to the middle of the reversals that bound it.
+    """
+    t1, t2, t3 = arcs
+    k = k_max
+    L1, L2 = table.L1 / k, table.L2 / k
+    pos, neg = s1 * k, -s1 * k
+    pieces = [("transition", L1, 0.0, pos), ("arc", t1 / k, pos, pos),
+              ("transition", L2, pos, neg), ("arc", t2 / k, neg, neg),
+              ("transition", L2, neg, pos), ("arc", t3 / k, pos, pos),
+              ("transition", L1, pos, 0.0)]
+    h = table.rev_half
+    angles = (s1 * (0.5 * table.L1 + t1 + h), -s1 * (2 * h + t2), s1 * (h + t3 + 0.5 * table.L1))
+    lengths = (L1 + t1 / k + 0.5 * L2, L2 + t2 / k, 0.5 * L2 + t3 / k + L1)
+    return pieces, angles, lengths
