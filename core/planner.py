@@ -41,7 +41,7 @@ from .reversal_words import reversal_ccc, reversal_pieces
 from .pose_table import PoseTable
 from .turn import TurnInfo, turn_pieces
 
-__all__ = ["Plan", "plan_two_pose", "best_elements", "SMOOTH_WORDS", "CSC_WORDS", "CCC_WORDS",
+__all__ = ["Plan", "plan_two_pose", "best_elements", "assemble", "SMOOTH_WORDS", "CSC_WORDS", "CCC_WORDS",
            "ROOT_TOL", "MAX_NORMALISED_DISTANCE"]
 
 TWO_PI = 2.0 * math.pi
@@ -341,6 +341,11 @@ def plan_two_pose(table: PoseTable, start, goal, words=None) -> Plan:
     apart to be represented.
     """
     _, word, elems = best_elements(table, start, goal, words)
+    return _assemble(table, start, goal, word, elems, words)
+
+
+def assemble(table: PoseTable, start, goal, word: str, elems, words=None) -> Plan:
+    """Build the :class:`Plan` (path, turns, Dubins reference) of a chosen solution."""
     return _assemble(table, start, goal, word, elems, words)
 
 
