@@ -37,6 +37,7 @@ from scipy.optimize import brentq
 from .dubins import DubinsPath, dubins_shortest
 from .errors import InvalidInput, SolverFailure
 from .path import Path
+from .dip_words import dip_pair, dip_pieces
 from .reversal_words import reversal_ccc, reversal_pieces
 from .pose_table import PoseTable
 from .turn import TurnInfo, turn_pieces
@@ -279,9 +280,13 @@ def _normalise(start, goal, k: float):
 def _candidates(table: PoseTable, p: complex, th: float, words) -> list:
     out = _csc_words(table, p, th, [w for w in words if w in CSC_WORDS])
     near = abs(p) <= 3.0 * _reach(table)
+    found = {c[1] for c in out}
     for w in words:
         if w in CCC_WORDS and near:
             out += _ccc_word(table, p, th, w)
+        elif w in ("LSL", "RSR") and near and w not in found:
+            # no straight of length >= 0 exists: try joining the turns through a dip
+            out += dip_pair(table, p, th, w)
     # Reversal-joined CCC words hold k_max on all three turns, so they are never
     # shorter than 2 L1 + 2 L2: only worth solving when nothing shorter exists.
     best = min((c[0] for c in out), default=math.inf)
@@ -356,6 +361,13 @@ def _assemble(table: PoseTable, start, goal, word: str, elems, words) -> Plan:
         v = vals[0]
         if kind == "V":                   # three turns joined by reversals (Eq. 10)
             pc, angles, lengths = reversal_pieces(table, vals[0], vals[1:], k)
+            pieces += pc
+            for a, ln in zip(angles, lengths):
+                turns.append(TurnInfo("L" if a > 0 else "R", float(a), "large", k,
+                                      table.L1 / k, ln))
+            continue
+        if kind == "D":                   # two same-direction turns joined by a dip
+            pc, angles, lengths = dip_pieces(table, *vals, k)
             pieces += pc
             for a, ln in zip(angles, lengths):
                 turns.append(TurnInfo("L" if a > 0 else "R", float(a), "large", k,

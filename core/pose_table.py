@@ -165,7 +165,7 @@ class PoseTable:
         self.q = tuning.q_hat
         self.L1 = tuning.length_hat(1.0)
         shape = tuning.shape
-        _, self._w, H = heading_nodes(shape)
+        self._v, self._w, H = heading_nodes(shape)
         self._Hc = H - 0.5
         self.beta_max = min(BETA_MAX, self.L1) if self.L1 > 0 else 0.0
         n = max(4, int(math.ceil(max(self.beta_max, BETA_STEP) / BETA_STEP)))

@@ -29,8 +29,10 @@ from .pose_table import PoseTable
 __all__ = ["reversal_ccc", "reversal_pieces"]
 
 TWO_PI = 2.0 * math.pi
-GRID = 32
-SEEDS = 8
+GRID = 20
+SEEDS = 6
+PRUNE_AFTER = 8          # drop seeds whose residual is still above PRUNE_RESIDUAL
+PRUNE_RESIDUAL = 0.05
 ITERS = 40
 MAX_STEP = 0.5
 FD_STEP = 1e-7          # rad, central-difference step of the Jacobian
@@ -69,9 +71,12 @@ def reversal_ccc(table: PoseTable, p: complex, th: float, word: str) -> list:
     cand = cand[np.argsort(r[cand[:, 0], cand[:, 1]])][:SEEDS]
     t1, t2 = A[cand[:, 0], cand[:, 1]], B[cand[:, 0], cand[:, 1]]
     scale = max(1.0, abs(p))
-    for _ in range(ITERS):
+    for it in range(ITERS):
         z, _ = _pos(table, tq, t1, t2)
         F = z - q
+        if it == PRUNE_AFTER:
+            keep = np.abs(F) < PRUNE_RESIDUAL * scale
+            t1, t2, F = t1[keep], t2[keep], F[keep]
         if np.all(np.abs(F) < 1e-14 * scale):
             break
         da = (_pos(table, tq, t1 + FD_STEP, t2)[0] - _pos(table, tq, t1 - FD_STEP, t2)[0]) / (2 * FD_STEP)

@@ -1,0 +1,54 @@
+"""Same-direction turns joined through a curvature dip: geometry and exact solve."""
+
+import math
+
+import numpy as np
+import pytest
+
+from core.checks import path_checks
+from core.dip_words import _dip_exact, dip_pair, dip_pieces
+from core.path import Path, reintegrate
+from core.planner import assemble
+from core.pose_table import PoseTable
+from core.tuning import Limits, tune
+
+POS_TOL = 1e-9      # m at k_max = 1
+ARC_TOL = 1e-7      # rad / dimensionless
+
+
+@pytest.fixture(params=[Limits(1.0, 1.0), Limits(1.0, 1.0, 1.0), Limits(1.0)],
+                ids=["rate", "both", "none"])
+def table(request):
+    return PoseTable(tune(request.param))
+
+
+def test_dip_chord_and_heading_match_the_built_transitions(table):
+    for A in (0.0, 0.3, 0.8, 0.97):
+        pieces, _, _ = dip_pieces(table, 1.0, 0.0, A, 0.0, 1.0)
+        dip = Path(pieces[2:4], heading_table=table.heading)
+        cd, h, L = _dip_exact(table, A)
+        x, y, th = reintegrate(dip)
+        assert math.isclose(th, h[0], rel_tol=1e-12)
+        np.testing.assert_allclose([x, y], [cd[0] * math.cos(h[0] / 2), cd[0] * math.sin(h[0] / 2)],
+                                   atol=1e-12)
+
+
+@pytest.mark.parametrize("s1", [1.0, -1.0])
+def test_solver_recovers_a_built_dip_path_and_it_is_valid(table, s1):
+    rng = np.random.default_rng(9)
+    for _ in range(4):
+        t1, A, t2 = rng.uniform(0.0, 1.0), rng.uniform(0.1, 0.9), rng.uniform(0.0, 1.0)
+        pieces, angles, lengths = dip_pieces(table, s1, t1, A, t2, 1.0)
+        built = Path(pieces, heading_table=table.heading)
+        x, y, th = reintegrate(built)
+        word = "LSL" if s1 > 0 else "RSR"
+        cands = dip_pair(table, complex(x, y), th % (2 * math.pi), word)
+        hit = [c for c in cands if np.allclose(c[2][0][2:], (t1, A, t2), atol=ARC_TOL)]
+        assert hit, ((t1, A, t2), cands)
+        length, w, elems = hit[0]
+        assert math.isclose(length, built.length, rel_tol=1e-9)
+        plan = assemble(table, (0.0, 0.0, 0.0), (x, y, th), w, elems)
+        chk = path_checks(plan.path, (x, y, th), table.tuning)
+        assert chk["end_position_error"] <= POS_TOL and chk["within_limits"]
+        assert math.isclose(sum(angles), th, rel_tol=1e-12)
+        assert math.isclose(sum(lengths), built.length, rel_tol=1e-12)
