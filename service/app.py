@@ -20,7 +20,7 @@ from starlette.concurrency import run_in_threadpool
 from . import __version__
 from .errors import install_error_handlers
 from .responses import StrictJSONResponse
-from .routes import health, plan, profile
+from .routes import batch, health, plan, profile
 from .settings import Settings, WarmShape
 
 __all__ = ["create_app"]
@@ -74,4 +74,5 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(health.router)
     app.include_router(profile.router)
     app.include_router(plan.router)
+    app.include_router(batch.router)
     return app

@@ -1,0 +1,213 @@
+"""POST /plan/batch: many /plan requests in one, answered in order.
+
+Each item is validated on its own (``PlanRequest.model_validate``): an invalid
+item, or one the core refuses, becomes a per-item error ``{index, code,
+message, field, detail}`` and the other items are still planned.  Valid
+two-pose items that share ``(limits, shape.c, words)`` form a group: the group
+is tuned once, its pose table fetched once and its queries solved by one
+``core.batch.solve_many`` call; each result is then assembled
+(``core.planner.assemble``) and answered by the same code as /plan
+(:func:`service.routes.plan.build_answer`).  Items are two-pose requests: an
+item with via points is refused (a per-item error naming ``waypoints``), so the
+item cap bounds the work of a batch; routes go to POST /plan.
+
+A plain ``def`` route: FastAPI runs it in its thread pool, so the solve never
+blocks the event loop.  ``MAX_BATCH_ITEMS`` bounds the work of one request, and
+with ``samples: true`` the samples of the whole answer are capped at the
+server's ``max_samples`` (an item past the budget gets a per-item error).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from typing import Any
+
+from fastapi import APIRouter, Request
+from pydantic import ValidationError
+
+from core.errors import CoreError, InvalidInput, SolverFailure
+
+from ..batch_schemas import MAX_BATCH_ITEMS, BatchRequest, BatchResponse
+from ..errors import ServiceNotReady, _clean_errors, _validation_message, field_path, remember_request
+from ..plan_schemas import PlanRequest
+from ..responses import NonFiniteOutputError, StrictJSONResponse, check_finite
+from ..schemas import ErrorResponse
+from . import plan as plan_route
+
+router = APIRouter(tags=["plan"])
+
+logger = logging.getLogger("smoothpath.service")
+
+_ERRORS: dict[int | str, dict[str, Any]] = {
+    422: {"model": ErrorResponse, "description": "The batch itself is invalid (not an object, `items` empty, "
+          f"longer than {MAX_BATCH_ITEMS}, or an unknown field); invalid items are per-item errors instead."},
+    500: {"model": ErrorResponse, "description": "Internal error (a bug, logged with the request)."},
+    503: {"model": ErrorResponse, "description": "Start-up has not finished warming the cache."},
+}
+
+_NO_WAYPOINTS = ("batch items are two-pose requests (a route through via points can take seconds); "
+                 "plan it with POST /plan")
+_SOLVER_FAILURE = ("the solver could not produce an answer that meets its accuracy checks; "
+                   "this is a bug and has been logged")
+
+
+def _item_loc(index: int, loc) -> list[Any]:
+    return ["body", "items", index, *loc]
+
+
+def _validation_error(index: int, exc: ValidationError) -> dict[str, Any]:
+    errors = _clean_errors(exc.errors())
+    message = _validation_message(errors)  # field paths inside the item, as /plan would name them
+    for error in errors:
+        error["loc"] = _item_loc(index, error["loc"])
+    return {"index": index, "code": "invalid_input", "message": message,
+            "field": field_path(exc.errors()[0]["loc"]) if errors else None, "detail": errors}
+
+
+def _core_error(index: int, exc: CoreError, item: Any) -> dict[str, Any]:
+    if isinstance(exc, InvalidInput):
+        field = exc.field
+        message = f"{field}: {exc.message}" if field else str(exc.message)
+        loc = _item_loc(index, field.split(".") if field else [])
+        return {"index": index, "code": exc.code, "message": message, "field": field,
+                "detail": [{"type": exc.code, "loc": loc, "msg": str(exc.message)}]}
+    return _bug(index, exc, item)
+
+
+def _bug(index: int, exc: Exception, item: Any) -> dict[str, Any]:
+    # Not a property of the input: log it with the item that hit it (as /plan logs its request).
+    logger.error("%s on POST /plan/batch, item %d: %s; item=%s", type(exc).__name__, index, exc,
+                 _item_text(item), exc_info=exc)
+    if isinstance(exc, SolverFailure):
+        return {"index": index, "code": exc.code, "message": _SOLVER_FAILURE, "field": None, "detail": None}
+    code = getattr(exc, "code", "internal_error") if isinstance(exc, CoreError) else "internal_error"
+    return {"index": index, "code": code, "message": "internal error", "field": None, "detail": None}
+
+
+def _item_text(item: Any) -> str:
+    try:
+        if hasattr(item, "model_dump_json"):
+            return item.model_dump_json(exclude_unset=True)
+        return repr(item)
+    except Exception:  # logging must never fail the error path
+        return "<unprintable>"
+
+
+class _Batch:
+    """Collects the results of one batch in order, within its samples budget."""
+
+    def __init__(self, n: int, with_samples: bool, max_samples: int) -> None:
+        self.results: list[dict[str, Any] | None] = [None] * n
+        self.with_samples = with_samples
+        self.max_samples = max_samples
+        self.samples_left = max_samples
+
+    def answer(self, index: int, body: PlanRequest, solved: dict[str, Any]) -> None:
+        """Build item ``index``'s /plan answer (or its error) from its solved core objects."""
+        try:
+            answer = plan_route.build_answer(body, solved, self.max_samples, with_samples=self.with_samples)
+            if self.with_samples:
+                n = len(answer["samples"]["s"])
+                if n > self.samples_left:
+                    raise InvalidInput("sampling", (
+                        f"the batch answer would hold more than the server's max_samples "
+                        f"({self.max_samples}) samples in total at this item ({n} samples, "
+                        f"{self.samples_left} left); ask for fewer samples per item, fewer items, "
+                        "or \"samples\": false"))
+                self.samples_left -= n
+            answer["index"] = index
+            self.results[index] = check_finite(answer, f"$.results[{index}]")
+        except CoreError as exc:
+            self.results[index] = _core_error(index, exc, body)
+        except NonFiniteOutputError as exc:
+            self.results[index] = _bug(index, exc, body)
+        except Exception as exc:  # a bug on one item must not lose the others
+            self.results[index] = _bug(index, exc, body)
+
+
+def _solve_group(batch: _Batch, cache, key: tuple, members: list[tuple[int, PlanRequest]]) -> None:
+    """Solve items sharing ``key`` = (limits, shape.c, words) with one tuning, one table, one solve_many."""
+    from core.batch import solve_many
+    from core.planner import assemble
+    from core.tuning import Limits, tune
+
+    (k, rate, accel), c, words = key
+    try:
+        tuning = tune(Limits(k, rate, accel), c)
+        table = cache.get(tuning)
+    except CoreError as exc:
+        for index, body in members:
+            batch.results[index] = _core_error(index, exc, body)
+        return
+    starts = [plan_route._pose(body.start) for _, body in members]
+    goals = [plan_route._pose(body.goal) for _, body in members]
+    t0 = time.perf_counter()
+    try:
+        solved_all = solve_many(table, starts, goals, None if words is None else list(words))
+    except Exception as exc:  # a bug in the batch solver: report it on every item of the group
+        for index, body in members:
+            batch.results[index] = _bug(index, exc, body)
+        return
+    shared_ms = (time.perf_counter() - t0) * 1e3 / len(members)
+    for (index, body), start, goal, solved in zip(members, starts, goals, solved_all):
+        if isinstance(solved, CoreError):
+            batch.results[index] = _core_error(index, solved, body)
+            continue
+        try:
+            t1 = time.perf_counter()
+            _, word, elems = solved
+            plan = assemble(table, start, goal, word, elems, None if words is None else list(words))
+            solve_ms = shared_ms + (time.perf_counter() - t1) * 1e3
+        except CoreError as exc:
+            batch.results[index] = _core_error(index, exc, body)
+            continue
+        except Exception as exc:
+            batch.results[index] = _bug(index, exc, body)
+            continue
+        batch.answer(index, body, {"tuning": tuning, "table": table, "plan": plan, "start": start,
+                                   "goal": goal, "solve_ms": solve_ms})
+
+
+@router.post(
+    "/plan/batch",
+    response_model=BatchResponse,
+    summary="Plan many two-pose requests in one call",
+    description=(
+        f"`items` holds 1..{MAX_BATCH_ITEMS} /plan requests (the cap also bounds the work of one call). "
+        "The answer's `results` are in the order of `items`: the /plan answer of each item with its `index` "
+        "(without `samples` and `guidance` unless `samples` is true), or a per-item error `{index, code, "
+        "message, field, detail}` - one bad item never fails the batch. Items sharing limits, shape and "
+        "words are solved together (one tuning, one pose table, one batch solve). With `samples: true` "
+        "the samples of the whole answer are capped at the server's max_samples (default 100000); items "
+        "past that budget get a per-item error. Items are two-pose requests: an item with `waypoints` gets a "
+        "per-item error (plan routes with POST /plan)."
+    ),
+    responses=_ERRORS,
+)
+def plan_batch(body: BatchRequest, request: Request) -> StrictJSONResponse:
+    remember_request(request, body)
+    state = request.app.state
+    if not getattr(state, "ready", False) or getattr(state, "cache", None) is None:
+        raise ServiceNotReady()
+    cache = state.cache
+    batch = _Batch(len(body.items), body.samples, state.settings.max_samples)
+    groups: dict[tuple, list[tuple[int, PlanRequest]]] = {}
+    for index, raw in enumerate(body.items):
+        try:
+            item = PlanRequest.model_validate(raw)
+        except ValidationError as exc:
+            batch.results[index] = _validation_error(index, exc)
+            continue
+        if item.waypoints:
+            batch.results[index] = _core_error(index, InvalidInput("waypoints", _NO_WAYPOINTS), item)
+            continue
+        lim = item.limits
+        key = ((lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel), item.shape.c,
+               None if item.words is None else tuple(item.words))
+        groups.setdefault(key, []).append((index, item))
+    for key, members in groups.items():
+        _solve_group(batch, cache, key, members)
+    results = batch.results
+    n_errors = sum(1 for r in results if r is not None and "code" in r)
+    return StrictJSONResponse({"results": results, "count": len(results), "errors": n_errors})
