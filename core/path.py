@@ -56,8 +56,10 @@ class Path:
 
     Parameters
     ----------
-    pieces : list of (kind, length, k0, k1)
-        Segments in order (m, 1/m); zero-length pieces are dropped.
+    pieces : list of (kind, length, k0, k1) or (kind, length, k0, k1, dz)
+        Segments in order (m, 1/m); zero-length pieces are dropped.  ``dz``
+        (complex, m) is a transition's end displacement in its own start frame
+        when known in closed form; otherwise it is integrated here.
     start : (x, y, heading)
         Start pose (m, m, rad).
     heading_table : HeadingTable or None
@@ -69,12 +71,14 @@ class Path:
         self.heading_table = heading_table
         self.shape = heading_table.shape if heading_table is not None else None
         c = self.shape.c if self.shape is not None else None
-        segs, s = [], 0.0
-        for kind, length, k0, k1 in pieces:
+        segs, known, s = [], [], 0.0
+        for piece in pieces:
+            kind, length, k0, k1 = piece[:4]
             if length <= 0.0:
                 continue
             segs.append(Segment(kind, s, float(length), float(k0), float(k1),
                                 c if kind == "transition" else None))
+            known.append(piece[4] if len(piece) > 4 else None)
             s += float(length)
         self.segments = segs
         self.length = s
@@ -83,12 +87,12 @@ class Path:
         # poses at segment starts (complex position, heading)
         z = complex(self.start[0], self.start[1])
         th = self.start[2]
-        self._z0, self._th0, self._cache = [], [], []
-        for g in segs:
+        self._z0, self._th0 = [], []
+        self._cache: dict[int, tuple] = {}
+        for i, g in enumerate(segs):
             self._z0.append(z)
             self._th0.append(th)
-            dz, dth, cache = self._segment_end(g, th)
-            self._cache.append(cache)
+            dz, dth = self._segment_end(i, g, th, known[i])
             z += dz
             th += dth
         self.end = (z.real, z.imag, th)
@@ -100,10 +104,29 @@ class Path:
         d = g.curvature_end - g.curvature_start
         return g.curvature_start * u + d * L * self.heading_table(u / L)
 
-    def _segment_end(self, g: Segment, th: float):
+    def _segment_end(self, i: int, g: Segment, th: float, known):
+        """Displacement (complex) and heading change of segment i starting at heading th.
+
+        ``known`` is the displacement in the segment's own frame when the caller
+        has it in closed form (rises and falls from the pose table); otherwise
+        transitions are integrated by quadrature here.
+        """
         if g.kind != "transition":
             dz = complex(_arc_disp(g.curvature_start, np.float64(g.length), th))
-            return dz, g.curvature_start * g.length, None
+            return dz, g.curvature_start * g.length
+        dth = 0.5 * (g.curvature_start + g.curvature_end) * g.length
+        rot = complex(math.cos(th), math.sin(th))
+        if known is not None:
+            return complex(known) * rot, dth
+        edges, cum = self._panels(i)
+        return complex(cum[-1]) * rot, dth
+
+    def _panels(self, i: int):
+        """Panel edges and cumulative displacement (segment frame) of transition i (lazy)."""
+        hit = self._cache.get(i)
+        if hit is not None:
+            return hit
+        g = self.segments[i]
         edges = panel_edges(max(8, int(math.ceil((abs(g.curvature_start)
                                                    + abs(g.curvature_end)) * g.length / 0.3))))
         edges = edges * g.length
@@ -112,12 +135,12 @@ class Path:
         nodes = a + (b - a) * x
         vals = np.exp(1j * self._phi(g, nodes)) * ((b - a) * w)
         cum = np.concatenate([[0.0], np.cumsum(vals.sum(axis=1))])
-        dth = 0.5 * (g.curvature_start + g.curvature_end) * g.length
-        return complex(cum[-1]) * np.exp(1j * th), dth, (edges, cum)
+        self._cache[i] = (edges, cum)
+        return edges, cum
 
     def _transition_disp(self, i: int, u: np.ndarray) -> np.ndarray:
         g = self.segments[i]
-        edges, cum = self._cache[i]
+        edges, cum = self._panels(i)
         j = np.clip(np.searchsorted(edges, u, side="right") - 1, 0, len(edges) - 2)
         a = edges[j]
         x, w = gauss_legendre()

@@ -38,6 +38,7 @@ from .dubins import DubinsPath, dubins_shortest
 from .errors import InvalidInput, SolverFailure
 from .path import Path
 from .dip_words import dip_pair, dip_pieces
+from .fast_csc import FAR_FACTOR, csc_far_word
 from .reversal_words import reversal_ccc, reversal_pieces
 from .pose_table import PoseTable
 from .turn import TurnInfo, turn_pieces
@@ -265,8 +266,7 @@ def _ccc_newton(table, p, s1, base, d1, d2, iters=30):
 # -- assembling ------------------------------------------------------------------------
 def _reach(table: PoseTable) -> float:
     """An upper bound of the chord of any turn in [0, 2pi] (normalised)."""
-    d = np.linspace(0.0, TWO_PI, 65)
-    return float(np.max(np.abs(table.chord(d)[0])))
+    return table.reach
 
 
 def _normalise(start, goal, k: float):
@@ -278,8 +278,17 @@ def _normalise(start, goal, k: float):
 
 
 def _candidates(table: PoseTable, p: complex, th: float, words) -> list:
-    out = _csc_words(table, p, th, [w for w in words if w in CSC_WORDS])
-    near = abs(p) <= 3.0 * _reach(table)
+    near = abs(p) <= FAR_FACTOR * _reach(table)
+    csc = [w for w in words if w in CSC_WORDS]
+    if near:
+        out = _csc_words(table, p, th, csc)
+    else:                       # one valid root per word: Newton from the Dubins arc
+        out, rest = [], []
+        for w in csc:
+            c = csc_far_word(table, p, th, w)
+            (out.append(c) if c is not None else rest.append(w))
+        if rest:
+            out += _csc_words(table, p, th, rest)
     found = {c[1] for c in out}
     for w in words:
         if w in CCC_WORDS and near:

@@ -152,6 +152,7 @@ class TurnGeometry:
     arc: float
     length: float
     chord: float
+    rise: complex = 0j     # end displacement of the rise (its heading change is peak*transition/2)
 
 
 class PoseTable:
@@ -184,6 +185,9 @@ class PoseTable:
         xr, yr, _ = transition_endpose(shape, 1.0, -1.0, self.L2)
         self.z_rev = complex(xr, yr)
         self.rev_half = self.L2 * (0.5 - 2.0 * float(self.heading(0.5)))
+        d = np.linspace(0.0, 2.0 * math.pi, 257)
+        #: Largest |chord| of a turn up to a full circle (normalised): the turns' reach.
+        self.reach = float(np.max(np.abs(self.chord(d)[0]))) * (1.0 + 1e-3)
         self.z_rise = self.L1 * complex(math.cos(0.5 * self.L1), math.sin(0.5 * self.L1)) \
             * complex(self.C1, self.S1)
 
@@ -220,16 +224,44 @@ class PoseTable:
         """Geometry of a left turn of heading change ``delta >= 0`` (rad)."""
         delta = float(delta)
         if delta <= 0.0:
-            return TurnGeometry(0.0, "small", 0.0, 0.0, 0.0, 0.0, 0.0)
+            return TurnGeometry(0.0, "small", 0.0, 0.0, 0.0, 0.0, 0.0, 0j)
         if delta < self.L1:
             A = self.peak_of(delta)
             L = delta / A
-            C = self._C.scalar(delta)[0] if delta <= self.beta_max else float(self.cs_direct(delta)[0][0])
-            return TurnGeometry(delta, "small", A, L, 0.0, 2.0 * L, 2.0 * L * C)
+            if delta <= self.beta_max:
+                C, S = self._C.scalar(delta)[0], self._S.scalar(delta)[0]
+            else:
+                Cd, Sd = self.cs_direct(delta)
+                C, S = float(Cd[0]), float(Sd[0])
+            h = 0.5 * delta
+            rise = L * complex(math.cos(h), math.sin(h)) * complex(C, S)
+            return TurnGeometry(delta, "small", A, L, 0.0, 2.0 * L, 2.0 * L * C, rise)
         theta = delta - self.L1
         h = 0.5 * theta
         chord = 2.0 * math.sin(h) + 2.0 * self.L1 * (self.C1 * math.cos(h) + self.S1 * math.sin(h))
-        return TurnGeometry(delta, "large", 1.0, self.L1, theta, 2.0 * self.L1 + theta, chord)
+        return TurnGeometry(delta, "large", 1.0, self.L1, theta, 2.0 * self.L1 + theta, chord,
+                            self.z_rise)
+
+    def chord_scalar(self, delta: float) -> tuple[float, float]:
+        """(chord, dchord/ddelta) of one left turn, in plain Python (fast for scalars)."""
+        if delta < self.L1:
+            if delta <= 0.0:
+                return 0.0, math.inf
+            ap = math.sqrt(delta / self.p) if self.p > 0 else math.inf
+            aq = (delta / self.q) ** (2.0 / 3.0) if self.q > 0 else math.inf
+            A = min(ap, aq)
+            L = delta / A
+            dL = (0.5 if ap <= aq else 1.0 / 3.0) * L / delta
+            if delta <= self.beta_max:
+                C, dC = self._C.scalar(delta)
+            else:
+                Cd, dCd, _, _, _, _ = self._direct(np.array([delta]))
+                C, dC = float(Cd[0]), float(dCd[0])
+            return 2.0 * L * C, 2.0 * (dL * C + L * dC)
+        h = 0.5 * (delta - self.L1)
+        sn, cs = math.sin(h), math.cos(h)
+        return (2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn),
+                cs + self.L1 * (self.S1 * cs - self.C1 * sn))
 
     def chord(self, delta):
         """Vectorised (chord, dchord/ddelta, length) of left turns, delta >= 0 (rad)."""

@@ -81,7 +81,7 @@ def make_profile(tuning: Tuning, table: PoseTable, kind: str,
         pieces, info = turn_pieces(table, turn_angle, k)
         path = Path(pieces, heading_table=table.heading)
         if pieces:
-            _, L, k0, k1 = pieces[0]
+            _, L, k0, k1 = pieces[0][:4]
             params = paper_from_transition(k0, k1, L, c)
         else:
             params = paper_from_transition(0.0, 0.0, table.L1 / k, c)

@@ -12,6 +12,7 @@ pose table (normalised frame) and is scaled by 1/k_max here.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from .pose_table import PoseTable
@@ -41,11 +42,18 @@ def turn_pieces(table: PoseTable, angle: float, k_max: float):
     g = table.turn(abs(angle))
     L = g.transition / k_max
     A = sign * g.peak * k_max
+    # closed-form displacements from the table, in each transition's own frame:
+    # the fall is the rise run backwards, e^{i phi} conj(rise) with phi its heading change
+    rise = g.rise / k_max
+    half = 0.5 * g.peak * g.transition
+    fall = complex(math.cos(half), math.sin(half)) * rise.conjugate()
+    if sign < 0:
+        rise, fall = rise.conjugate(), fall.conjugate()
     if g.kind == "small":
-        pieces = [("transition", L, 0.0, A), ("transition", L, A, 0.0)] if L > 0 else []
+        pieces = [("transition", L, 0.0, A, rise), ("transition", L, A, 0.0, fall)] if L > 0 else []
     else:
-        pieces = [("transition", L, 0.0, A), ("arc", g.arc / k_max, A, A),
-                  ("transition", L, A, 0.0)]
+        pieces = [("transition", L, 0.0, A, rise), ("arc", g.arc / k_max, A, A),
+                  ("transition", L, A, 0.0, fall)]
     info = TurnInfo("L" if sign > 0 else "R", float(angle), g.kind, abs(A), L, g.length / k_max)
     return pieces, info
 
