@@ -52,12 +52,12 @@ def _dip_exact(table: PoseTable, A):
 
 def _dip_interp(table: PoseTable):
     """Interpolation table of (chord, heading) over s = sqrt(1 - A) in [0, 1]."""
-    cached = getattr(table, "_dip_cache", None)
+    cached = table.shared.get("dip")
     if cached is None:
         s = np.linspace(0.0, 1.0, TABLE_POINTS)
         cd, h, _ = _dip_exact(table, 1.0 - s * s)
         cached = (s, cd, h)
-        table._dip_cache = cached          # benign race: every thread builds the same
+        table.shared["dip"] = cached       # benign race: every thread builds the same
     return cached
 
 

@@ -26,6 +26,7 @@ normalised shape, is read-only, and is held by :class:`PoseTableCache`.
 
 from __future__ import annotations
 
+import copy
 import math
 import threading
 from collections import OrderedDict
@@ -160,6 +161,8 @@ class PoseTable:
 
     def __init__(self, tuning: Tuning) -> None:
         self.tuning = tuning
+        #: Lazily built extras shared by every scaled view of this table.
+        self.shared: dict = {}
         self.key = tuning.key
         self.c = tuning.c
         self.p = tuning.p_hat
@@ -190,6 +193,20 @@ class PoseTable:
         self.reach = float(np.max(np.abs(self.chord(d)[0]))) * (1.0 + 1e-3)
         self.z_rise = self.L1 * complex(math.cos(0.5 * self.L1), math.sin(0.5 * self.L1)) \
             * complex(self.C1, self.S1)
+
+    def with_tuning(self, tuning: Tuning) -> "PoseTable":
+        """This table for another tuning of the same normalised shape (another k_max).
+
+        The arrays are shared (they depend only on the normalised shape); only the
+        tuning, which carries the scale, differs.
+        """
+        if tuning is self.tuning or tuning == self.tuning:
+            return self
+        if tuning.key != self.key:
+            raise ValueError("with_tuning needs a tuning of the same normalised shape")
+        view = copy.copy(self)
+        view.tuning = tuning
+        return view
 
     # -- direct quadrature (reference for the table) --------------------------------
     def _direct(self, beta: np.ndarray):
@@ -312,7 +329,7 @@ class PoseTableCache:
             if table is not None:
                 self._tables.move_to_end(key)
                 self.hits += 1
-                return table
+                return table.with_tuning(tuning)
             self.misses += 1
         table = PoseTable(tuning)
         with self._lock:

@@ -149,3 +149,18 @@ def test_curvature_continuous_along_the_path():
         right = plan.path.sample(np.array([g.s0 + 1e-9]))
         for key in ("curvature", "heading", "x", "y"):
             assert abs(left[key][0] - right[key][0]) < 1e-7
+
+
+def test_cache_shares_a_normalised_table_but_keeps_each_scale():
+    from core.pose_table import PoseTableCache
+
+    cache = PoseTableCache(4)
+    one = cache.get(tune(Limits(1.0)))
+    half = cache.get(tune(Limits(0.5)))            # same normalised shape, other scale
+    assert cache.stats()["size"] == 1 and half.tuning.k_max == 0.5 and one.tuning.k_max == 1.0
+    start, goal = (0.0, 0.0, 0.0), (3.0, 4.0, 1.0)
+    a = plan_two_pose(one, start, goal)
+    b = plan_two_pose(half, (0.0, 0.0, 0.0), (6.0, 8.0, 1.0))
+    assert math.isclose(b.length, 2.0 * a.length, rel_tol=1e-9)
+    chk = path_checks(b.path, (6.0, 8.0, 1.0), half.tuning)
+    assert chk["within_limits"] and chk["max_abs_curvature"] <= 0.5 * (1 + 1e-12)

@@ -155,8 +155,10 @@ def test_cache_returns_same_object_for_same_key():
     cache = PoseTableCache(maxsize=4)
     t1 = cache.get(tune(Limits(1.0, 1.0, 1.0)))
     t2 = cache.get(tune(Limits(1.0, 1.0, 1.0)))
-    t3 = cache.get(tune(Limits(2.0, 4.0, 8.0)))      # same normalised shape
-    assert t1 is t2 is t3
+    t3 = cache.get(tune(Limits(2.0, 4.0, 8.0)))      # same normalised shape, other scale
+    assert t1 is t2
+    assert t3.key == t1.key and t3.heading is t1.heading and t3._C is t1._C   # arrays shared
+    assert t3.tuning.k_max == 2.0 and t1.tuning.k_max == 1.0                 # scale kept
     assert cache.misses == 1 and cache.hits == 2
 
 
