@@ -1,27 +1,162 @@
-"""Solving many two-pose problems of one shape at once.
+"""Solving many two-pose problems of one shape at once, with array operations.
 
-``solve_many`` returns, per query, what :func:`core.planner.best_elements`
-returns (length m, word, normalised elements), so any result can be assembled
-into a full plan with :func:`core.planner.assemble`.  This first version loops
-over the scalar solver; the vectorised batch solver replaces the loop behind
-the same signature.
+Far queries (poses more than ``FAR_FACTOR`` turn reaches apart: the common
+case) have exactly one valid root of condition (15) per CSC word, next to the
+Dubins solution of that word (``core.fast_csc``).  Here all (query, word)
+pairs take the same Newton steps together: Dubins seeds from the vectorised
+Dubins solver, the turn chords from the pose table by vectorised
+interpolation, a fixed number of Newton steps, then a check of every result
+(residual, straight >= 0, second turn in range).  Near queries, and any pair
+whose Newton run did not end at a valid root, go to the scalar solver
+(:func:`core.planner.best_elements`): never a wrong answer.  The selection
+rule is the scalar solver's, so results agree with it to round-off.
 """
 
 from __future__ import annotations
 
-from .errors import CoreError
-from .planner import best_elements
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .dubins import dubins_words_batch
+from .errors import CoreError, InvalidInput
+from .fast_csc import FAR_FACTOR
+from .planner import CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, best_elements
 from .pose_table import PoseTable
 
-__all__ = ["solve_many"]
+__all__ = ["BatchResult", "solve_batch", "solve_many", "NEWTON_STEPS"]
+
+TWO_PI = 2.0 * math.pi
+#: Newton steps taken by every (query, word) pair.
+NEWTON_STEPS = 7
+#: Residual (normalised, times max(1, |p|)) accepted as a root.
+ROOT_TOL = 1e-10
+_S1 = np.array([1.0, -1.0, 1.0, -1.0])     # CSC_WORDS = LSL, RSR, LSR, RSL
+_S2 = np.array([1.0, -1.0, -1.0, 1.0])
+
+
+@dataclass
+class BatchResult:
+    """Per query: word index into SMOOTH_WORDS, length (m), CSC turns and straight.
+
+    ``t``, ``l``, ``q`` are normalised (k_max = 1) for queries solved by the
+    vectorised path (``vector`` True); the others carry their scalar answer in
+    ``scalar`` (index -> (length, word, elements) or a CoreError).
+    """
+
+    word: np.ndarray
+    length: np.ndarray
+    t: np.ndarray
+    l: np.ndarray
+    q: np.ndarray
+    vector: np.ndarray
+    scalar: dict
+    k_max: float
+
+    def elements(self, i: int):
+        """(length m, word, normalised elements) of query i, or its CoreError."""
+        if not self.vector[i]:
+            return self.scalar[i]
+        w = SMOOTH_WORDS[self.word[i]]
+        j = CSC_WORDS.index(w)
+        return (float(self.length[i]), w, (("T", float(_S1[j] * self.t[i])), ("S", float(self.l[i])),
+                                           ("T", float(_S2[j] * self.q[i]))))
+
+
+def _normalise(starts: np.ndarray, goals: np.ndarray, k: float):
+    dx, dy = goals[:, 0] - starts[:, 0], goals[:, 1] - starts[:, 1]
+    c, s = np.cos(starts[:, 2]), np.sin(starts[:, 2])
+    p = k * ((c * dx + s * dy) + 1j * (-s * dx + c * dy))
+    th = np.mod(goals[:, 2] - starts[:, 2], TWO_PI)
+    return p, th
+
+
+def _newton(table: PoseTable, p, th):
+    """Vectorised Newton for the 4 CSC words of every query; arrays (n, 4)."""
+    n = p.size
+    seeds = dubins_words_batch(np.zeros(n), np.zeros(n), np.zeros(n), p.real, p.imag, th, 1.0)
+    t = np.stack([seeds[w][:, 0] for w in CSC_WORDS], axis=1)
+    s1, s2 = _S1[None, :], _S2[None, :]
+    slope = -s1 * s2
+    ok = np.isfinite(t)
+    t = np.where(ok, t, 0.0)
+    q0 = np.mod(s2 * th[:, None] + slope * t, TWO_PI)
+    base = q0 - slope * t                      # q = base + slope t on the seed's sub-interval
+    lo = np.maximum(0.0, np.where(slope > 0, -base, (TWO_PI - base)) / slope)
+    hi = np.minimum(TWO_PI, np.where(slope > 0, TWO_PI - base, -base) / slope)
+    P = p[:, None]
+    for _ in range(NEWTON_STEPS):
+        w, dg, q = _residual(table, P, s1, s2, base, slope, t)
+        step = w.imag / dg
+        t = t - step
+        ok &= np.isfinite(t) & (t >= lo) & (t <= hi)
+        t = np.where(ok, t, 0.0)
+    w, _, q = _residual(table, P, s1, s2, base, slope, t)
+    scale = np.maximum(1.0, np.abs(P))
+    ok &= (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -1e-12 * scale)
+    ok &= (q >= 0.0) & (q <= TWO_PI)
+    l = np.maximum(w.real, 0.0)
+    _, _, len1 = table.chord(t)
+    _, _, len2 = table.chord(np.clip(q, 0.0, TWO_PI))
+    return ok, t, l, q, len1 + l + len2
+
+
+def _residual(table, P, s1, s2, base, slope, t):
+    q = base + slope * t
+    c1, d1, _ = table.chord(t)
+    c2, d2, _ = table.chord(np.clip(q, 0.0, TWO_PI))
+    e0 = np.exp(-1j * s1 * t)
+    e1 = np.exp(-0.5j * s1 * t)
+    e2 = np.exp(0.5j * s2 * q)
+    w = e0 * P - c1 * e1 - c2 * e2
+    dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
+    return w, dw.imag, q
+
+
+def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
+    """Solve N queries (arrays (N, 3) of x m, y m, heading rad) with one shape."""
+    starts = np.asarray(starts, dtype=float).reshape(-1, 3)
+    goals = np.asarray(goals, dtype=float).reshape(-1, 3)
+    n = starts.shape[0]
+    k = table.tuning.k_max
+    p, th = _normalise(starts, goals, k)
+    far = (np.abs(p) > FAR_FACTOR * table.reach) & (np.abs(p) <= MAX_NORMALISED_DISTANCE)
+    word = np.zeros(n, dtype=np.int64)
+    length = np.full(n, np.nan)
+    t = np.zeros(n)
+    l = np.zeros(n)
+    q = np.zeros(n)
+    vector = np.zeros(n, dtype=bool)
+    allowed = list(CSC_WORDS if words is None else [w for w in words if w in CSC_WORDS])
+    if far.any() and allowed:
+        idx = np.nonzero(far)[0]
+        ok, tt, ll, qq, lens = _newton(table, p[idx], th[idx])
+        cols = [CSC_WORDS.index(w) for w in allowed]
+        good = ok[:, cols].all(axis=1)             # every allowed word converged
+        L = np.round(lens[:, cols], 12)            # the scalar solver's tie rule
+        order = np.array([SMOOTH_WORDS.index(CSC_WORDS[c]) for c in cols])
+        key = L + 1e-30 * order                    # ties: earlier word in SMOOTH_WORDS
+        best = np.argmin(np.where(np.isfinite(key), key, np.inf), axis=1)
+        sel = np.array(cols)[best]
+        r = np.arange(idx.size)
+        gi = idx[good]
+        word[gi] = np.array([SMOOTH_WORDS.index(w) for w in CSC_WORDS])[sel[good]]
+        length[gi] = lens[r, sel][good] / k
+        t[gi], l[gi], q[gi] = tt[r, sel][good], ll[r, sel][good], qq[r, sel][good]
+        vector[gi] = True
+    scalar = {}
+    for i in np.nonzero(~vector)[0]:
+        try:
+            scalar[int(i)] = best_elements(table, tuple(starts[i]), tuple(goals[i]), words)
+        except CoreError as exc:
+            scalar[int(i)] = exc
+    return BatchResult(word, length, t, l, q, vector, scalar, k)
 
 
 def solve_many(table: PoseTable, starts, goals, words=None) -> list:
-    """Solve ``len(starts)`` queries; each entry is (length, word, elements) or a CoreError."""
-    out = []
-    for a, b in zip(starts, goals):
-        try:
-            out.append(best_elements(table, tuple(a), tuple(b), words))
-        except CoreError as exc:
-            out.append(exc)
-    return out
+    """Per query (length m, word, elements) -- as best_elements returns -- or a CoreError."""
+    starts = np.asarray(starts, dtype=float).reshape(-1, 3)
+    goals = np.asarray(goals, dtype=float).reshape(-1, 3)
+    res = solve_batch(table, starts, goals, words)
+    return [res.elements(i) for i in range(starts.shape[0])]

@@ -82,8 +82,12 @@ def _newton(table, q, th, t1, s, iters, exact):
     for _ in range(iters):
         z, _ = _pos(table, th, t1, s, exact)
         F = z - q
-        da = (_pos(table, th, t1 + FD_STEP, s, exact)[0] - _pos(table, th, t1 - FD_STEP, s, exact)[0]) / (2 * FD_STEP)
-        db = (_pos(table, th, t1, s + FD_STEP, exact)[0] - _pos(table, th, t1, s - FD_STEP, exact)[0]) / (2 * FD_STEP)
+        h = FD_STEP
+        zz, _ = _pos(table, th, np.concatenate([t1 + h, t1 - h, t1, t1]),
+                     np.concatenate([s, s, s + h, s - h]), exact)
+        zz = zz.reshape(4, -1)
+        da = (zz[0] - zz[1]) / (2 * h)
+        db = (zz[2] - zz[3]) / (2 * h)
         det = da.real * db.imag - db.real * da.imag
         with np.errstate(divide="ignore", invalid="ignore"):
             st1 = -(db.imag * F.real - db.real * F.imag) / det

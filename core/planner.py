@@ -181,14 +181,15 @@ def _csc_roots(table, p, th, word, s1, s2, slope, q_mid, mid, ts, g) -> list:
 # -- CCC -------------------------------------------------------------------------------
 def _ccc_pos(table: PoseTable, s1: float, d1, d2, d3):
     """End position (complex) of turns s1*d1, -s1*d2, s1*d3 (vectorised)."""
-    ch1, dc1, _ = table.chord(d1)
-    ch2, dc2, _ = table.chord(d2)
-    ch3, dc3, _ = table.chord(d3)
+    d1, d2, d3 = np.broadcast_arrays(d1, d2, d3)
+    ch, dc, _ = table.chord(np.stack([d1, d2, d3]))      # one table lookup for all three
+    ch1, ch2, ch3 = ch
+    dc1, dc2, dc3 = dc
     e1 = np.exp(0.5j * d1)
     e2 = np.exp(-0.5j * d2)          # the middle turn goes the other way
     e3 = np.exp(0.5j * d3)
-    h1 = np.exp(1j * d1)
-    h2 = h1 * np.exp(-1j * d2)
+    h1 = e1 * e1
+    h2 = h1 * (e2 * e2)
     z = ch1 * e1 + h1 * ch2 * e2 + h2 * ch3 * e3
     if s1 < 0:
         z = np.conjugate(z)

@@ -79,8 +79,10 @@ def reversal_ccc(table: PoseTable, p: complex, th: float, word: str) -> list:
             t1, t2, F = t1[keep], t2[keep], F[keep]
         if np.all(np.abs(F) < 1e-14 * scale):
             break
-        da = (_pos(table, tq, t1 + FD_STEP, t2)[0] - _pos(table, tq, t1 - FD_STEP, t2)[0]) / (2 * FD_STEP)
-        db = (_pos(table, tq, t1, t2 + FD_STEP)[0] - _pos(table, tq, t1, t2 - FD_STEP)[0]) / (2 * FD_STEP)
+        h = FD_STEP
+        zz, _ = _pos(table, tq, np.stack([t1 + h, t1 - h, t1, t1]), np.stack([t2, t2, t2 + h, t2 - h]))
+        da = (zz[0] - zz[1]) / (2 * h)
+        db = (zz[2] - zz[3]) / (2 * h)
         det = da.real * db.imag - db.real * da.imag
         with np.errstate(divide="ignore", invalid="ignore"):
             st1 = -(db.imag * F.real - db.real * F.imag) / det
