@@ -1,0 +1,70 @@
+"""The vectorised batch solver equals the single-query solver, query by query."""
+
+import math
+
+import numpy as np
+import pytest
+
+import core.batch as batch
+from core.errors import InvalidInput
+from core.planner import best_elements
+from core.pose_table import PoseTable
+from core.tuning import Limits, tune
+
+LEN_TOL = 1e-9      # m
+ANGLE_TOL = 1e-9    # rad
+
+
+def _queries(n, seed, spread=20.0):
+    rng = np.random.default_rng(seed)
+    s = np.c_[rng.uniform(-spread, spread, (n, 2)), rng.uniform(-math.pi, math.pi, n)]
+    g = np.c_[rng.uniform(-spread, spread, (n, 2)), rng.uniform(-math.pi, math.pi, n)]
+    return s, g
+
+
+def _same(a, b):
+    assert a[1] == b[1], (a, b)
+    assert abs(a[0] - b[0]) <= LEN_TOL
+    assert len(a[2]) == len(b[2])
+    for ea, eb in zip(a[2], b[2]):
+        assert ea[0] == eb[0]
+        np.testing.assert_allclose(ea[1:], eb[1:], atol=ANGLE_TOL)
+
+
+@pytest.mark.parametrize("limits", [Limits(1.0, 1.0), Limits(0.5), Limits(2.0, 1.0, 3.0)], ids=str)
+def test_batch_equals_scalar(limits):
+    table = PoseTable(tune(limits))
+    s, g = _queries(300, seed=1, spread=40.0 / limits.max_curvature)
+    res = batch.solve_batch(table, s, g)
+    assert res.vector.mean() > 0.7          # most queries take the vectorised path
+    for i in range(len(s)):
+        _same(res.elements(i), best_elements(table, tuple(s[i]), tuple(g[i])))
+
+
+def test_words_restriction_is_honoured():
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    s, g = _queries(100, seed=2)
+    out = batch.solve_many(table, s, g, words=["LSR", "RSL"])
+    for i, r in enumerate(out):
+        _same(r, best_elements(table, tuple(s[i]), tuple(g[i]), ["LSR", "RSL"]))
+        assert r[1] in ("LSR", "RSL")
+
+
+def test_non_converging_pairs_fall_back_to_the_scalar_solver(monkeypatch):
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    s, g = _queries(50, seed=3)
+    monkeypatch.setattr(batch, "NEWTON_STEPS", 1)        # too few steps to converge
+    res = batch.solve_batch(table, s, g)
+    assert not res.vector.all()
+    for i in range(len(s)):
+        _same(res.elements(i), best_elements(table, tuple(s[i]), tuple(g[i])))
+
+
+def test_bad_query_is_an_error_in_its_slot_only():
+    table = PoseTable(tune(Limits(1.0)))
+    s, g = _queries(5, seed=4)
+    g[2, 0] = 1e12                                   # too far to represent
+    out = batch.solve_many(table, s, g)
+    assert isinstance(out[2], InvalidInput) and out[2].field == "goal"
+    for i in (0, 1, 3, 4):
+        _same(out[i], best_elements(table, tuple(s[i]), tuple(g[i])))
