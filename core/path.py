@@ -28,6 +28,9 @@ __all__ = ["Segment", "Path", "sample_positions", "reintegrate", "true_maxima",
 
 #: Number of samples when the caller gives neither a step nor a count.
 DEFAULT_SAMPLE_COUNT = 200
+#: Gauss-Legendre nodes from a panel start to a sample inside it: panels turn the
+#: heading by at most 0.3 rad, where 8 nodes are exact to ~1e-20.
+SAMPLE_NODES = 8
 
 
 @dataclass(frozen=True, slots=True)
@@ -127,13 +130,12 @@ class Path:
         if hit is not None:
             return hit
         g = self.segments[i]
-        edges = panel_edges(max(8, int(math.ceil((abs(g.curvature_start)
-                                                   + abs(g.curvature_end)) * g.length / 0.3))))
-        edges = edges * g.length
-        x, w = gauss_legendre()
-        a, b = edges[:-1, None], edges[1:, None]
-        nodes = a + (b - a) * x
-        vals = np.exp(1j * self._phi(g, nodes)) * ((b - a) * w)
+        L = g.length
+        uniform = max(8, int(math.ceil((abs(g.curvature_start) + abs(g.curvature_end)) * L / 0.3)))
+        edges, v, w, H = self.heading_table.at_nodes(uniform)
+        phi = g.curvature_start * L * v + (g.curvature_end - g.curvature_start) * L * H
+        vals = np.exp(1j * phi) * (w * L)
+        edges = edges * L
         cum = np.concatenate([[0.0], np.cumsum(vals.sum(axis=1))])
         self._cache[i] = (edges, cum)
         return edges, cum
@@ -143,7 +145,7 @@ class Path:
         edges, cum = self._panels(i)
         j = np.clip(np.searchsorted(edges, u, side="right") - 1, 0, len(edges) - 2)
         a = edges[j]
-        x, w = gauss_legendre()
+        x, w = gauss_legendre(SAMPLE_NODES)
         nodes = a[:, None] + (u - a)[:, None] * x
         part = (np.exp(1j * self._phi(g, nodes)) * w).sum(axis=1) * (u - a)
         return (cum[j] + part) * np.exp(1j * self._th0[i])

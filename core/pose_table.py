@@ -123,6 +123,23 @@ class HeadingTable:
         self.edges = edges
         self.coef.setflags(write=False)
 
+    def at_nodes(self, uniform: int):
+        """(edges, nodes v (P, n), weights (P, n), H at the nodes) of the composite rule
+        with ``uniform`` middle panels, cached per panel count (read-only arrays)."""
+        cache = self.__dict__.setdefault("_nodes", {})
+        hit = cache.get(uniform)
+        if hit is None:
+            edges = panel_edges(uniform)
+            x, w = gauss_legendre()
+            a, b = edges[:-1, None], edges[1:, None]
+            v = a + (b - a) * x
+            hit = (edges, v, (b - a) * w, self(v))
+            for arr in hit:
+                arr.setflags(write=False)
+            if len(cache) < 64:
+                cache[uniform] = hit
+        return hit
+
     def __call__(self, v):
         """H(v) for v in [0, 1] (clipped); same shape as ``v``."""
         v = np.clip(np.asarray(v, dtype=float), 0.0, 1.0)
