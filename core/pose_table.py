@@ -46,6 +46,8 @@ BETA_MAX = 8.0 * math.pi
 BETA_STEP = 0.05
 #: Chebyshev degree per panel of the H(v) table.
 H_DEGREE = 16
+#: Intervals of the uniform quintic-Hermite grid used to evaluate H(v) fast.
+H_GRID = 2048
 
 
 def _quintic_coeffs(f0, f1, d0, d1, s0, s1):
@@ -122,6 +124,10 @@ class HeadingTable:
         self.coef = np.linalg.solve(V, vals.T).T                      # (P, D+1)
         self.edges = edges
         self.coef.setflags(write=False)
+        # Fast evaluator: quintic Hermite on a uniform grid from H (Chebyshev) and its
+        # exact derivatives h, h' (closed forms); error <= step^6 max|h^(5)| / 46080.
+        grid = np.linspace(0.0, 1.0, H_GRID + 1)
+        self._fast = _Quintic(1.0 / H_GRID, self.chebyshev(grid), shape.h(grid), shape.dh(grid))
 
     def at_nodes(self, uniform: int):
         """(edges, nodes v (P, n), weights (P, n), H at the nodes) of the composite rule
@@ -142,6 +148,10 @@ class HeadingTable:
 
     def __call__(self, v):
         """H(v) for v in [0, 1] (clipped); same shape as ``v``."""
+        return self._fast(np.clip(np.asarray(v, dtype=float), 0.0, 1.0))
+
+    def chebyshev(self, v):
+        """H(v) from the piecewise Chebyshev representation (reference, slower)."""
         v = np.clip(np.asarray(v, dtype=float), 0.0, 1.0)
         i = np.clip(np.searchsorted(self.edges, v, side="right") - 1, 0, len(self.edges) - 2)
         a, b = self.edges[i], self.edges[i + 1]
