@@ -122,14 +122,16 @@ def test_items_with_different_limits_in_one_batch(client):
     assert len({round(x, 9) for x in lengths[:3]}) == 3  # the README's 16.678 m and 17.134 m, and a third
 
 
-@pytest.mark.xfail(reason="core bug: PoseTableCache is keyed by the normalised shape, and the planner scales by "
-                          "table.tuning.k_max, so k_max = 0.5 served from the k_max = 1 table is planned at k_max = 1 "
-                          "(POST /plan has the same defect)", strict=False)
 def test_limits_that_share_a_normalised_shape_keep_their_own_scale(client):
+    # k_max = 0.5 and 1 with c = 1 share one normalised pose table; each must keep its own scale
     half = dict(FIG13, limits={"max_curvature": 0.5})
-    d = _batch(client, [FIG13, half]).json()
+    d = _batch(client, [FIG13, half, FIG13]).json()
+    assert d["errors"] == 0
+    assert [res["parameters"]["max_curvature"] for res in d["results"]] == [1.0, 0.5, 1.0]
     assert d["results"][1]["checks"]["within_limits"] is True
+    assert d["results"][1]["checks"]["max_abs_curvature"] <= 0.5 + 1e-12
     assert d["results"][1]["length"] > d["results"][0]["length"] + 1.0
+    assert d["results"][1]["length"] == pytest.approx(_single(client, half)["length"], abs=TOL)
 
 
 def test_items_sharing_limits_shape_and_words_are_solved_together(client, monkeypatch):
