@@ -86,13 +86,13 @@ def _newton(table: PoseTable, p, th):
     lo = np.maximum(0.0, np.where(slope > 0, -base, (TWO_PI - base)) / slope)
     hi = np.minimum(TWO_PI, np.where(slope > 0, TWO_PI - base, -base) / slope)
     P = p[:, None]
+    eb = np.exp(0.5j * s2 * base)
     for _ in range(NEWTON_STEPS):
-        w, dg, q = _residual(table, P, s1, s2, base, slope, t)
-        step = w.imag / dg
-        t = t - step
+        w, dg, q = _wdg(table, P, s1, s2, base, eb, slope, t)
+        t = t - w.imag / dg
         ok &= np.isfinite(t) & (t >= lo) & (t <= hi)
         t = np.where(ok, t, 0.0)
-    w, _, q = _residual(table, P, s1, s2, base, slope, t)
+    w, _, q = _wdg(table, P, s1, s2, base, eb, slope, t)
     scale = np.maximum(1.0, np.abs(P))
     ok &= (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -1e-12 * scale)
     ok &= (q >= 0.0) & (q <= TWO_PI)
@@ -102,15 +102,52 @@ def _newton(table: PoseTable, p, th):
     return ok, t, l, q, len1 + l + len2
 
 
-def _residual(table, P, s1, s2, base, slope, t):
-    q = base + slope * t
-    c1, d1, _ = table.chord(t)
-    c2, d2, _ = table.chord(np.clip(q, 0.0, TWO_PI))
-    e0 = np.exp(-1j * s1 * t)
+def _chord_cs(table: PoseTable, d, ch, sh):
+    """(chord, dchord/ddelta) of left turns d >= 0 given cos(d/2), sin(d/2).
+
+    The large-turn branch rotates (cos, sin)(d/2) by the constant L1/2 instead of
+    calling sin/cos again; the small-turn branch uses the length law in closed
+    form and one interpolation of C (value and derivative together).
+    """
+    L1 = table.L1
+    cl, sl = math.cos(0.5 * L1), math.sin(0.5 * L1)
+    sn = sh * cl - ch * sl                      # sin((d - L1)/2)
+    cs = ch * cl + sh * sl                      # cos((d - L1)/2)
+    big_c = 2.0 * sn + 2.0 * L1 * (table.C1 * cs + table.S1 * sn)
+    big_d = cs + L1 * (table.S1 * cs - table.C1 * sn)
+    small = d < L1
+    if not small.any():
+        return big_c, big_d
+    ds = np.clip(d, 1e-300, min(L1, table.beta_max))
+    Lp = np.sqrt(ds * table.p) if table.p > 0 else np.zeros_like(ds)
+    Lq = np.cbrt(ds) * table.q ** (2.0 / 3.0) if table.q > 0 else np.zeros_like(ds)
+    rate = Lp >= Lq                             # L = max(sqrt(d p), cbrt(d) q^(2/3))
+    L = np.where(rate, Lp, Lq)
+    dL = np.where(rate, 0.5, 1.0 / 3.0) * L / ds
+    C, dC = table._C.value_deriv(ds)
+    return np.where(small, 2.0 * L * C, big_c), np.where(small, 2.0 * (dL * C + L * dC), big_d)
+
+
+def _residual(table, P, s1, s2, eb, slope, t):
+    """w, dg/dt, q for all pairs with one complex exponential per call.
+
+    e1 = exp(-i s1 t/2), exp(-i s1 t) = e1^2 and, since q = base + slope t with
+    slope = -s1 s2, exp(i s2 q/2) = exp(i s2 base/2) e1 = eb e1.
+    """
     e1 = np.exp(-0.5j * s1 * t)
-    e2 = np.exp(0.5j * s2 * q)
-    w = e0 * P - c1 * e1 - c2 * e2
-    dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
+    e0 = e1 * e1
+    e2 = eb * e1
+    q = t * 0.0                                  # filled by the caller's base + slope t
+    c1, d1 = _chord_cs(table, t, e1.real, -s1 * e1.imag)
+    return e1, e0, e2, c1, d1
+def _wdg(table, P, s1, s2, base, eb, slope, t):
+    """Residual w, dg/dt and the second turn q of every (query, word) pair."""
+    with np.errstate(all="ignore"):
+        q = base + slope * t
+        e1, e0, e2, c1, d1 = _residual(table, P, s1, s2, eb, slope, t)
+        c2, d2 = _chord_cs(table, np.clip(q, 0.0, TWO_PI), e2.real, s2 * e2.imag)
+        w = e0 * P - c1 * e1 - c2 * e2
+        dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
     return w, dw.imag, q
 
 

@@ -91,6 +91,17 @@ class _Quintic:
         c = self.dcoef[i]
         return (((c[..., 4] * t + c[..., 3]) * t + c[..., 2]) * t + c[..., 1]) * t + c[..., 0]
 
+    def value_deriv(self, x: np.ndarray):
+        """Value and derivative at ``x`` with one index computation and gather."""
+        u = x / self.step
+        i = np.clip(u.astype(np.int64), 0, self.n - 1)
+        t = u - i
+        c = self.coef[i]
+        c0, c1, c2, c3, c4, c5 = c[..., 0], c[..., 1], c[..., 2], c[..., 3], c[..., 4], c[..., 5]
+        v = ((((c5 * t + c4) * t + c3) * t + c2) * t + c1) * t + c0
+        d = (((5.0 * c5 * t + 4.0 * c4) * t + 3.0 * c3) * t + 2.0 * c2) * t + c1
+        return v, d / self.step
+
     def scalar(self, x: float) -> tuple[float, float]:
         """Value and derivative at one point, in plain Python (fast for scalars)."""
         u = x / self.step
