@@ -128,8 +128,8 @@ def _chord_cs(table: PoseTable, d, ch, sh):
     return np.where(small, 2.0 * L * C, big_c), np.where(small, 2.0 * (dL * C + L * dC), big_d)
 
 
-def _residual(table, P, s1, s2, eb, slope, t):
-    """w, dg/dt, q for all pairs with one complex exponential per call.
+def _turn1(table, s1, eb, t):
+    """Rotations and first-turn chord for all pairs with one complex exponential.
 
     e1 = exp(-i s1 t/2), exp(-i s1 t) = e1^2 and, since q = base + slope t with
     slope = -s1 s2, exp(i s2 q/2) = exp(i s2 base/2) e1 = eb e1.
@@ -137,14 +137,15 @@ def _residual(table, P, s1, s2, eb, slope, t):
     e1 = np.exp(-0.5j * s1 * t)
     e0 = e1 * e1
     e2 = eb * e1
-    q = t * 0.0                                  # filled by the caller's base + slope t
     c1, d1 = _chord_cs(table, t, e1.real, -s1 * e1.imag)
     return e1, e0, e2, c1, d1
+
+
 def _wdg(table, P, s1, s2, base, eb, slope, t):
     """Residual w, dg/dt and the second turn q of every (query, word) pair."""
     with np.errstate(all="ignore"):
         q = base + slope * t
-        e1, e0, e2, c1, d1 = _residual(table, P, s1, s2, eb, slope, t)
+        e1, e0, e2, c1, d1 = _turn1(table, s1, eb, t)
         c2, d2 = _chord_cs(table, np.clip(q, 0.0, TWO_PI), e2.real, s2 * e2.imag)
         w = e0 * P - c1 * e1 - c2 * e2
         dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
