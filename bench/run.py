@@ -230,6 +230,28 @@ def fig_solve_samples(cache, poses, repeats, warmup) -> dict:
     return out
 
 
+def fig_smooth_batch(cache, rows, batch_repeats) -> dict:
+    """core.batch.solve_batch at N = 100, 1000, 10000: per-query time and the far share."""
+    from core.batch import solve_batch
+
+    table = cache.get(tune(LIMITS, SHAPE_C))
+    starts, goals = rows[:, :3], rows[:, 3:]
+    solve_batch(table, starts[:100], goals[:100])                      # warm-up
+    out = {}
+    for n in (100, 1000, BATCH_N):
+        times, cpu = [], []
+        for _ in range(max(1, batch_repeats if n < BATCH_N else 1)):
+            t0, c0 = time.perf_counter(), time.process_time()
+            res = solve_batch(table, starts[:n], goals[:n])
+            times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+        med = statistics.median(times)
+        out[str(n)] = {"n_queries": n, "per_query_us": med / n * 1e6,
+                       "cpu_per_query_us": statistics.median(cpu) / n * 1e6,
+                       "vectorised_fraction": float(res.vector.mean())}
+    return out
+
+
 def fig_dubins(rows, poses, repeats, warmup, batch_repeats) -> dict:
     out = {}
     out["scalar"] = time_per_query(lambda q: dubins_shortest(q[0], q[1], 1.0), poses, repeats, warmup)
@@ -603,7 +625,10 @@ def summary_rows(R: dict) -> list:
         add("3 OMPL vs ours: max rel diff", d["ompl"]["max_rel_diff_vs_ours"], "-", nd=2)
     else:
         add("3 OMPL DubinsStateSpace", "not available", "")
-    add(f"3 smooth batch N={BATCH_N}", "not built", "us/query", target_text=f"<= {fmt(TARGET_BATCH_US)}")
+    for n, v in R["smooth_batch"].items():
+        add(f"3 smooth batch N={n}", v["per_query_us"], "us/query",
+            TARGET_BATCH_US if n == str(BATCH_N) else None)
+        add(f"3   vectorised share N={n}", v["vectorised_fraction"], "-", nd=3)
     q = R["quality"]
     n = q["n_queries"]
     for g in ("all", "near", "far"):
@@ -720,8 +745,10 @@ def main(argv=None) -> int:
               f"p95 {fmt(d['ompl']['p95_us'], 2)} us; max rel diff vs ours {d['ompl']['max_rel_diff_vs_ours']:.2e}")
     else:
         print(f"OMPL: not available ({d['ompl']['error']})")
-    print(f"smooth batch solver (target <= {TARGET_BATCH_US} us/query at N={BATCH_N}): not built")
-    R["smooth_batch"] = {"available": False, "status": "not built", "target_us_per_query": TARGET_BATCH_US}
+    R["smooth_batch"] = fig_smooth_batch(cache, rows_all, 5 if quick else 15)
+    for n, v in R["smooth_batch"].items():
+        print(f"smooth batch N={n}: {fmt(v['per_query_us'], 2)} us/query (cpu {fmt(v['cpu_per_query_us'], 2)}), "
+              f"vectorised share {v['vectorised_fraction']:.3f} (the rest: near poses, scalar solver)")
 
     section(f"4. quality vs {REFERENCE_FILE.name} (first {n_ref}), k_max=1, sigma_max=1")
     t0 = time.perf_counter()
