@@ -379,6 +379,9 @@ def summarise(name: str, path: str, run: dict, items_per_request: int) -> dict:
         "server_pids": run["workers"],
         "server_cpu_s_per_process": server_cpu,
         "server_cpu_pct_of_one_core": 100.0 * sum(known) / elapsed if known and elapsed else None,
+        # comparable across runs on a busy machine: server CPU per answer, and what it allows
+        "server_cpu_ms_per_request": 1e3 * sum(known) / n if known and n else None,
+        "client_cpu_ms_per_request": 1e3 * run["client_cpu"] / n if n else None,
         "machine_cpu": run["machine_cpu"],
     }
 
@@ -454,6 +457,12 @@ def print_table(phases: list[dict], targets: list[dict]) -> None:
         machine = "" if m is None else (f"; machine: busy {m['busy_pct']:.0f} %, idle {m['idle_pct']:.0f} %, "
                                         f"steal {m['steal_pct']:.0f} %")
         print(f"{p['phase']}: server processes {split}; client {p['client_cpu_s']:.2f} s{machine}")
+        if p["server_cpu_ms_per_request"] is not None:
+            workers = len([c for c in p["server_cpu_s_per_process"] if c and c > 0.05]) or 1
+            print(f"{p['phase']}: server CPU {p['server_cpu_ms_per_request']:.2f} ms per request (client "
+                  f"{p['client_cpu_ms_per_request']:.2f} ms), i.e. at most "
+                  f"{1e3 * workers / p['server_cpu_ms_per_request']:.0f} requests/s on {workers} busy "
+                  "worker(s) with a core each")
     for p in phases:
         if p["error_messages"]:
             print(f"{p['phase']} errors: {p['error_messages']}")

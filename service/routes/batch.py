@@ -31,7 +31,7 @@ from core.errors import CoreError, InvalidInput, SolverFailure
 from ..batch_schemas import MAX_BATCH_ITEMS, BatchRequest, BatchResponse
 from ..errors import ServiceNotReady, _clean_errors, _validation_message, field_path, remember_request
 from ..plan_schemas import PlanRequest
-from ..responses import NonFiniteOutputError, StrictJSONResponse, check_finite
+from ..responses import StrictJSONResponse, check_finite
 from ..schemas import ErrorResponse
 from . import plan as plan_route
 
@@ -59,10 +59,10 @@ def _item_loc(index: int, loc) -> list[Any]:
 def _validation_error(index: int, exc: ValidationError) -> dict[str, Any]:
     errors = _clean_errors(exc.errors())
     message = _validation_message(errors)  # field paths inside the item, as /plan would name them
+    field = field_path(errors[0]["loc"]) if errors else None
     for error in errors:
         error["loc"] = _item_loc(index, error["loc"])
-    return {"index": index, "code": "invalid_input", "message": message,
-            "field": field_path(exc.errors()[0]["loc"]) if errors else None, "detail": errors}
+    return {"index": index, "code": "invalid_input", "message": message, "field": field, "detail": errors}
 
 
 def _core_error(index: int, exc: CoreError, item: Any) -> dict[str, Any]:
@@ -75,10 +75,11 @@ def _core_error(index: int, exc: CoreError, item: Any) -> dict[str, Any]:
     return _bug(index, exc, item)
 
 
-def _bug(index: int, exc: Exception, item: Any) -> dict[str, Any]:
+def _bug(index: int, exc: Exception, item: Any, log: bool = True) -> dict[str, Any]:
     # Not a property of the input: log it with the item that hit it (as /plan logs its request).
-    logger.error("%s on POST /plan/batch, item %d: %s; item=%s", type(exc).__name__, index, exc,
-                 _item_text(item), exc_info=exc)
+    if log:
+        logger.error("%s on POST /plan/batch, item %d: %s; item=%s", type(exc).__name__, index, exc,
+                     _item_text(item), exc_info=exc)
     if isinstance(exc, SolverFailure):
         return {"index": index, "code": exc.code, "message": _SOLVER_FAILURE, "field": None, "detail": None}
     code = getattr(exc, "code", "internal_error") if isinstance(exc, CoreError) else "internal_error"
@@ -120,9 +121,7 @@ class _Batch:
             self.results[index] = check_finite(answer, f"$.results[{index}]")
         except CoreError as exc:
             self.results[index] = _core_error(index, exc, body)
-        except NonFiniteOutputError as exc:
-            self.results[index] = _bug(index, exc, body)
-        except Exception as exc:  # a bug on one item must not lose the others
+        except Exception as exc:  # NonFiniteOutputError or any bug: it must not lose the other items
             self.results[index] = _bug(index, exc, body)
 
 
@@ -145,9 +144,11 @@ def _solve_group(batch: _Batch, cache, key: tuple, members: list[tuple[int, Plan
     t0 = time.perf_counter()
     try:
         solved_all = solve_many(table, starts, goals, None if words is None else list(words))
-    except Exception as exc:  # a bug in the batch solver: report it on every item of the group
+    except Exception as exc:  # a bug in the batch solver: logged once, reported on every item of the group
+        logger.error("%s in solve_many on POST /plan/batch (%d items, first item %d: %s)", type(exc).__name__,
+                     len(members), members[0][0], _item_text(members[0][1]), exc_info=exc)
         for index, body in members:
-            batch.results[index] = _bug(index, exc, body)
+            batch.results[index] = _bug(index, exc, body, log=False)
         return
     shared_ms = (time.perf_counter() - t0) * 1e3 / len(members)
     for (index, body), start, goal, solved in zip(members, starts, goals, solved_all):

@@ -235,6 +235,25 @@ def test_a_solver_failure_on_one_item_is_logged_and_the_others_succeed(client, m
     assert any("item 1" in rec.getMessage() for rec in caplog.records)
 
 
+def test_a_crash_of_the_batch_solver_fails_only_its_group(client, monkeypatch, caplog):
+    real = core.batch.solve_many
+
+    def crash_on_half(table, starts, goals, words=None):
+        if table.tuning.k_max == 0.5:
+            raise ZeroDivisionError("boom")
+        return real(table, starts, goals, words)
+
+    monkeypatch.setattr(core.batch, "solve_many", crash_on_half)
+    half = _queries(2, seed=9, limits={"max_curvature": 0.5})
+    items = [FIG13, half[0], FIG13, half[1]]
+    with caplog.at_level("ERROR", logger="smoothpath.service"):
+        d = _batch(client, items).json()
+    assert d["errors"] == 2
+    assert [r.get("code") for r in d["results"]] == [None, "internal_error", None, "internal_error"]
+    assert d["results"][1]["message"] == "internal error" and "boom" not in json.dumps(d)
+    assert sum("ZeroDivisionError" in rec.getMessage() for rec in caplog.records) == 1  # logged once per group
+
+
 def test_samples_of_the_whole_answer_are_capped_at_max_samples(client, settings):
     per_item = settings.max_samples // 2 + 1
     items = [dict(FIG13, sampling={"count": per_item})] * 3
