@@ -102,32 +102,6 @@ def _newton(table: PoseTable, p, th):
     return ok, t, l, q, len1 + l + len2
 
 
-def _chord_cs(table: PoseTable, d, ch, sh):
-    """(chord, dchord/ddelta) of left turns d >= 0 given cos(d/2), sin(d/2).
-
-    The large-turn branch rotates (cos, sin)(d/2) by the constant L1/2 instead of
-    calling sin/cos again; the small-turn branch uses the length law in closed
-    form and one interpolation of C (value and derivative together).
-    """
-    L1 = table.L1
-    cl, sl = math.cos(0.5 * L1), math.sin(0.5 * L1)
-    sn = sh * cl - ch * sl                      # sin((d - L1)/2)
-    cs = ch * cl + sh * sl                      # cos((d - L1)/2)
-    big_c = 2.0 * sn + 2.0 * L1 * (table.C1 * cs + table.S1 * sn)
-    big_d = cs + L1 * (table.S1 * cs - table.C1 * sn)
-    small = d < L1
-    if not small.any():
-        return big_c, big_d
-    ds = np.clip(d, 1e-300, min(L1, table.beta_max))
-    Lp = np.sqrt(ds * table.p) if table.p > 0 else np.zeros_like(ds)
-    Lq = np.cbrt(ds) * table.q ** (2.0 / 3.0) if table.q > 0 else np.zeros_like(ds)
-    rate = Lp >= Lq                             # L = max(sqrt(d p), cbrt(d) q^(2/3))
-    L = np.where(rate, Lp, Lq)
-    dL = np.where(rate, 0.5, 1.0 / 3.0) * L / ds
-    C, dC = table._C.value_deriv(ds)
-    return np.where(small, 2.0 * L * C, big_c), np.where(small, 2.0 * (dL * C + L * dC), big_d)
-
-
 def _turn1(table, s1, eb, t):
     """Rotations and first-turn chord for all pairs with one complex exponential.
 
@@ -137,7 +111,7 @@ def _turn1(table, s1, eb, t):
     e1 = np.exp(-0.5j * s1 * t)
     e0 = e1 * e1
     e2 = eb * e1
-    c1, d1 = _chord_cs(table, t, e1.real, -s1 * e1.imag)
+    c1, d1 = table.chord_cs(t, e1.real, -s1 * e1.imag)
     return e1, e0, e2, c1, d1
 
 
@@ -146,7 +120,7 @@ def _wdg(table, P, s1, s2, base, eb, slope, t):
     with np.errstate(all="ignore"):
         q = base + slope * t
         e1, e0, e2, c1, d1 = _turn1(table, s1, eb, t)
-        c2, d2 = _chord_cs(table, np.clip(q, 0.0, TWO_PI), e2.real, s2 * e2.imag)
+        c2, d2 = table.chord_cs(np.clip(q, 0.0, TWO_PI), e2.real, s2 * e2.imag)
         w = e0 * P - c1 * e1 - c2 * e2
         dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
     return w, dw.imag, q

@@ -179,89 +179,128 @@ def _csc_roots(table, p, th, word, s1, s2, slope, q_mid, mid, ts, g) -> list:
 
 
 # -- CCC -------------------------------------------------------------------------------
-def _ccc_pos(table: PoseTable, s1: float, d1, d2, d3):
-    """End position (complex) of turns s1*d1, -s1*d2, s1*d3 (vectorised)."""
+def _ccc_pos(table: PoseTable, s1, d1, d2, d3):
+    """End position (complex) of turns s1*d1, -s1*d2, s1*d3 (vectorised).
+
+    ``s1`` may be +1, -1 or None: None returns the unmirrored (L R L) position.
+    """
     d1, d2, d3 = np.broadcast_arrays(d1, d2, d3)
-    ch, dc, _ = table.chord(np.stack([d1, d2, d3]))      # one table lookup for all three
+    d = np.stack([d1, d2, d3])
+    e = np.exp(0.5j * d)
+    ch, dc = table.chord_cs(d, e.real, e.imag)          # one table lookup for all three
     ch1, ch2, ch3 = ch
     dc1, dc2, dc3 = dc
-    e1 = np.exp(0.5j * d1)
-    e2 = np.exp(-0.5j * d2)          # the middle turn goes the other way
-    e3 = np.exp(0.5j * d3)
+    e1 = e[0]
+    e2 = e[1].conjugate()            # the middle turn goes the other way
+    e3 = e[2]
     h1 = e1 * e1
     h2 = h1 * (e2 * e2)
     z = ch1 * e1 + h1 * ch2 * e2 + h2 * ch3 * e3
-    if s1 < 0:
+    if s1 is not None and s1 < 0:
         z = np.conjugate(z)
     return z, (ch1, dc1, ch2, dc2, ch3, dc3, e1, e2, e3, h1, h2)
 
 
-def _ccc_word(table: PoseTable, p: complex, th: float, word: str) -> list:
-    s1 = _SIGN[word[0]]
-    base = s1 * th                     # d1 - d2 + d3 = base (mod 2 pi)
+def _ccc_words(table: PoseTable, p: complex, th: float, words) -> list:
+    """Candidates of the CCC words (LRL, RLR) joined at zero curvature.
+
+    Every word is solved in the unmirrored L R L frame (an R L R word is the
+    mirror image: target conj(p), heading -th), so all seeds of all words take
+    the same vectorised Newton steps together.
+    """
     g = (np.arange(CCC_GRID) + 0.5) * TWO_PI / CCC_GRID
     D1, D2 = np.meshgrid(g, g, indexing="ij")
-    D3 = _wrap(base - D1 + D2)
-    z, _ = _ccc_pos(table, s1, D1, D2, D3)
-    r = np.abs(z - p)
-    # local minima of the residual over the grid (8-neighbourhood, periodic)
-    pad = np.pad(r, 1, mode="wrap")
-    nb = np.stack([pad[1 + i:1 + i + CCC_GRID, 1 + j:1 + j + CCC_GRID]
-                   for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)])
-    cand = np.argwhere(r <= nb.min(axis=0))
-    cand = cand[np.argsort(r[cand[:, 0], cand[:, 1]])][:CCC_SEEDS]
+    seeds = []
+    for word in words:
+        s1 = _SIGN[word[0]]
+        q, base = (p if s1 > 0 else p.conjugate()), s1 * th
+        D3 = _wrap(base - D1 + D2)
+        z, _ = _ccc_pos(table, None, D1, D2, D3)
+        r = np.abs(z - q)
+        # local minima of the residual over the grid (8-neighbourhood, periodic)
+        pad = np.pad(r, 1, mode="wrap")
+        nb = np.stack([pad[1 + i:1 + i + CCC_GRID, 1 + j:1 + j + CCC_GRID]
+                       for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)])
+        cand = np.argwhere(r <= nb.min(axis=0))
+        cand = cand[np.argsort(r[cand[:, 0], cand[:, 1]])][:CCC_SEEDS]
+        for i, j in cand:
+            seeds.append((word, s1, q, base, D1[i, j], D2[i, j]))
+    if not seeds:
+        return []
+    W = [x[0] for x in seeds]
+    S1 = np.array([x[1] for x in seeds])
+    Q = np.array([x[2] for x in seeds])
+    B = np.array([x[3] for x in seeds])
     with np.errstate(all="ignore"):
-        d1, d2, ok = _ccc_newton(table, p, s1, base, D1[cand[:, 0], cand[:, 1]],
-                                 D2[cand[:, 0], cand[:, 1]])
+        d1, d2, ok, idx = _ccc_solve(table, Q, B, np.array([x[4] for x in seeds]),
+                                     np.array([x[5] for x in seeds]), 30, abs(p))
     out, seen = [], []
-    for a, b in zip(d1[ok], d2[ok]):
+    for a, b, k in zip(d1[ok], d2[ok], idx[ok]):
+        word, s1, base = W[k], S1[k], B[k]
         c = float(_wrap(base - a + b))
         a, b = float(a), float(b)
-        if any(abs(a - x) < 1e-9 and abs(b - y) < 1e-9 for x, y in seen):
+        if any(w == word and abs(a - x) < 1e-9 and abs(b - y) < 1e-9 for w, x, y in seen):
             continue
-        seen.append((a, b))
+        seen.append((word, a, b))
         length = table.turn(a).length + table.turn(b).length + table.turn(c).length
         out.append((length, word, (("T", s1 * a), ("T", -s1 * b), ("T", s1 * c))))
     return out
 
 
-def _ccc_newton(table, p, s1, base, d1, d2, iters=30):
-    """Vectorised Newton on the two position equations from several seeds.
+def _ccc_word(table: PoseTable, p: complex, th: float, word: str) -> list:
+    """Candidates of one CCC word."""
+    return _ccc_words(table, p, th, [word])
 
-    Steps are limited to MAX_STEP rad and the unknowns kept in [0, 2pi);
-    returns (d1, d2, converged mask).
+
+def _ccc_newton(table, p, s1, base, d1, d2, iters=30):
+    """Newton from seeds (d1, d2) of one word; returns (d1, d2, converged mask)."""
+    q = p if s1 > 0 else p.conjugate()
+    n = np.size(d1)
+    with np.errstate(all="ignore"):
+        a, b, ok, idx = _ccc_solve(table, np.full(n, q), np.full(n, base), np.asarray(d1, float),
+                                   np.asarray(d2, float), iters, abs(p))
+    d1o, d2o, oko = np.array(d1, float), np.array(d2, float), np.zeros(n, dtype=bool)
+    d1o[idx], d2o[idx], oko[idx] = a, b, ok
+    return d1o, d2o, oko
+
+
+def _ccc_solve(table, Q, B, d1, d2, iters, pabs):
+    """Vectorised Newton (unmirrored frame, per-seed target Q and heading sum B).
+
+    Steps are limited to MAX_STEP rad and the unknowns kept in [0, 2pi); seeds
+    still far from a root after PRUNE_AFTER steps are dropped.  Returns
+    (d1, d2, converged mask, index of each returned seed in the input).
     """
+    idx = np.arange(d1.size)
+    scale = max(1.0, pabs)
     for it in range(iters):
-        d3 = _wrap(base - d1 + d2)
-        if it == PRUNE_AFTER:            # keep only the seeds that are closing in on a root
-            z, _ = _ccc_pos(table, s1, d1, d2, d3)
-            keep = np.abs(z - p) < PRUNE_RESIDUAL * max(1.0, abs(p))
-            d1, d2, d3 = d1[keep], d2[keep], d3[keep]
-            if d1.size == 0:
-                break
-        z, (ch1, dc1, ch2, dc2, ch3, dc3, e1, e2, e3, h1, h2) = _ccc_pos(table, s1, d1, d2, d3)
-        F = z - p
+        d3 = _wrap(B - d1 + d2)
+        z, (ch1, dc1, ch2, dc2, ch3, dc3, e1, e2, e3, h1, h2) = _ccc_pos(table, None, d1, d2, d3)
+        F = z - Q
         aF = np.abs(F)
-        if np.all((aF < 1e-14 * max(1.0, abs(p))) | (aF > 1e3)):
+        if it == PRUNE_AFTER:            # keep only the seeds that are closing in on a root
+            keep = aF < PRUNE_RESIDUAL * scale
+            if not keep.all():
+                d1, d2, Q, B, idx = d1[keep], d2[keep], Q[keep], B[keep], idx[keep]
+                continue
+        if d1.size == 0 or np.all((aF < 1e-14 * scale) | (aF > 1e3)):
             break                        # every seed converged (or flew off)
-        # derivatives of the unmirrored position; d3 = base - d1 + d2
+        # derivatives of the position; d3 = B - d1 + d2
         t3 = h2 * (dc3 * e3 + 0.5j * ch3 * e3)
         dz1 = dc1 * e1 + 0.5j * ch1 * e1 + 1j * h1 * ch2 * e2 + 1j * h2 * ch3 * e3 - t3
         dz2 = h1 * (dc2 * e2 - 0.5j * ch2 * e2) - 1j * h2 * ch3 * e3 + t3
-        if s1 < 0:
-            dz1, dz2 = np.conjugate(dz1), np.conjugate(dz2)
         det = dz1.real * dz2.imag - dz2.real * dz1.imag
         st1 = -(dz2.imag * F.real - dz2.real * F.imag) / det
         st2 = -(-dz1.imag * F.real + dz1.real * F.imag) / det
         norm = np.hypot(st1, st2)
-        scale = np.where(norm > MAX_STEP, MAX_STEP / norm, 1.0)
+        k = np.where(norm > MAX_STEP, MAX_STEP / norm, 1.0)
         good = np.isfinite(st1) & np.isfinite(st2)
-        d1 = np.where(good, np.clip(d1 + scale * st1, 0.0, TWO_PI - 1e-15), d1)
-        d2 = np.where(good, np.clip(d2 + scale * st2, 0.0, TWO_PI - 1e-15), d2)
-    d3 = _wrap(base - d1 + d2)
-    z, _ = _ccc_pos(table, s1, d1, d2, d3)
-    ok = np.abs(z - p) <= ROOT_TOL * max(1.0, abs(p))
-    return d1, d2, ok
+        d1 = np.where(good, np.clip(d1 + k * st1, 0.0, TWO_PI - 1e-15), d1)
+        d2 = np.where(good, np.clip(d2 + k * st2, 0.0, TWO_PI - 1e-15), d2)
+    d3 = _wrap(B - d1 + d2)
+    z, _ = _ccc_pos(table, None, d1, d2, d3)
+    ok = np.abs(z - Q) <= ROOT_TOL * scale
+    return d1, d2, ok, idx
 
 
 # -- assembling ------------------------------------------------------------------------
@@ -291,10 +330,10 @@ def _candidates(table: PoseTable, p: complex, th: float, words) -> list:
         if rest:
             out += _csc_words(table, p, th, rest)
     found = {c[1] for c in out}
+    if near:
+        out += _ccc_words(table, p, th, [w for w in words if w in CCC_WORDS])
     for w in words:
-        if w in CCC_WORDS and near:
-            out += _ccc_word(table, p, th, w)
-        elif w in ("LSL", "RSR") and near and w not in found:
+        if w in ("LSL", "RSR") and near and w not in found:
             # no straight of length >= 0 exists: try joining the turns through a dip
             out += dip_pair(table, p, th, w)
     # Reversal-joined CCC words hold k_max on all three turns, so they are never

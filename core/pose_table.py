@@ -318,6 +318,31 @@ class PoseTable:
         return (2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn),
                 cs + self.L1 * (self.S1 * cs - self.C1 * sn))
 
+    def chord_cs(self, d, ch, sh):
+        """(chord, dchord/ddelta) of left turns d >= 0 given cos(d/2), sin(d/2).
+
+        The large-turn branch rotates (cos, sin)(d/2) by the constant L1/2 instead of
+        calling sin/cos again; the small-turn branch uses the length law in closed
+        form and one interpolation of C (value and derivative together).
+        """
+        L1 = self.L1
+        cl, sl = math.cos(0.5 * L1), math.sin(0.5 * L1)
+        sn = sh * cl - ch * sl                      # sin((d - L1)/2)
+        cs = ch * cl + sh * sl                      # cos((d - L1)/2)
+        big_c = 2.0 * sn + 2.0 * L1 * (self.C1 * cs + self.S1 * sn)
+        big_d = cs + L1 * (self.S1 * cs - self.C1 * sn)
+        small = d < L1
+        if not small.any():
+            return big_c, big_d
+        ds = np.clip(d, 1e-300, min(L1, self.beta_max))
+        Lp = np.sqrt(ds * self.p) if self.p > 0 else np.zeros_like(ds)
+        Lq = np.cbrt(ds) * self.q ** (2.0 / 3.0) if self.q > 0 else np.zeros_like(ds)
+        rate = Lp >= Lq                             # L = max(sqrt(d p), cbrt(d) q^(2/3))
+        L = np.where(rate, Lp, Lq)
+        dL = np.where(rate, 0.5, 1.0 / 3.0) * L / ds
+        C, dC = self._C.value_deriv(ds)
+        return np.where(small, 2.0 * L * C, big_c), np.where(small, 2.0 * (dL * C + L * dC), big_d)
+
     def chord(self, delta):
         """Vectorised (chord, dchord/ddelta, length) of left turns, delta >= 0 (rad)."""
         d = np.atleast_1d(np.asarray(delta, dtype=float))
