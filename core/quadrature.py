@@ -77,6 +77,15 @@ def heading_nodes(shape, edges: np.ndarray | None = None, n: int = NODES_PER_PAN
     return nodes.ravel(), weights.ravel(), H.ravel()
 
 
+@lru_cache(maxsize=256)
+def _cached_nodes(shape, uniform: int):
+    """heading_nodes on panel_edges(uniform), computed once per shape (read-only)."""
+    out = heading_nodes(shape, panel_edges(uniform))
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
 def _panels_for(k0: float, k1: float, L: float) -> int:
     """Uniform panel count keeping the heading change per panel below ~0.3 rad."""
     turn = (abs(k0) + abs(k1)) * L
@@ -90,7 +99,7 @@ def transition_endpose(shape, k0: float, k1: float, L: float) -> tuple[float, fl
     """
     if L == 0.0:
         return 0.0, 0.0, 0.0
-    v, w, H = heading_nodes(shape, panel_edges(_panels_for(k0, k1, L)))
+    v, w, H = _cached_nodes(shape, _panels_for(k0, k1, L))
     phi = k0 * L * v + (k1 - k0) * L * H
     z = L * np.sum(w * np.exp(1j * phi))
     heading = k0 * L + (k1 - k0) * L * 0.5
