@@ -1,17 +1,26 @@
 """The service's one set of error handlers, and the error body they share.
 
-Every error answer is a JSON object with a stable machine-readable ``code``
-and a human ``message``; 422s also carry ``detail``, a list of
-``{"type", "loc", "msg", ...}`` items in pydantic's style:
+Every error answer is a JSON object ``{"code", "message", "field", "detail"}``
+with a stable machine-readable ``code``, a human ``message`` (for input errors
+it starts with the field path), ``field`` (the dotted path of the first
+offending field, or null when none can be named) and ``detail`` (for 422s a
+list of ``{"type", "loc", "msg", ...}`` items in pydantic's style, else null
+or the HTTP error text).  No answer ever holds a stack trace or an internal
+path: those go to the log, with the request that caused them.
 
 ========================  ======  ==================  ==========================================
 cause                     status  code                message
 ========================  ======  ==================  ==========================================
 request validation        422     invalid_input       ``<field path>: <msg>`` (``; ``-joined)
+a server limit (caps)     422     limit_exceeded      ``<field path>: <msg>`` (``; ``-joined)
+body over the size cap    413     limit_exceeded      ``body: ...`` (:mod:`service.limits`)
 core ``InvalidInput``     422     invalid_input       ``<field>: <msg>``
 core ``SolverFailure``    500     solver_failure      fixed text (the request is logged)
 other ``CoreError``       500     its ``code``        fixed text (logged)
-not ready yet             503     not_ready           fixed text
+missing/wrong API key     401     unauthorized        fixed text (:mod:`service.security`)
+solve over its budget     503     over_budget         the time taken and the budget
+all solver slots busy     503     busy                fixed text, ``Retry-After``
+not ready yet             503     not_ready           fixed text, ``Retry-After``
 HTTP errors (404, 405..)  status  not_found, ...      Starlette's detail
 non-finite output         500     internal_error      ``internal error`` (logged)
 anything else             500     internal_error      ``internal error``, never a stack trace
@@ -35,8 +44,12 @@ from core.errors import CoreError, InvalidInput, SolverFailure
 from .responses import NonFiniteOutputError, StrictJSONResponse
 
 __all__ = [
+    "LimitExceeded",
+    "OverBudget",
+    "ServiceBusy",
     "ServiceNotReady",
     "error_body",
+    "error_code",
     "field_path",
     "install_error_handlers",
     "remember_request",
@@ -51,20 +64,61 @@ _HTTP_CODES = {
     404: "not_found",
     405: "method_not_allowed",
     406: "not_acceptable",
-    413: "payload_too_large",
+    413: "limit_exceeded",
     415: "unsupported_media_type",
 }
+
+
+#: Validation errors that are a server limit (a cap that protects the workers), not bad
+#: input as such: (pydantic error type, field path).  A 422 whose errors are all limits
+#: has the code ``limit_exceeded`` (so has one whose errors are of the type ``limit_exceeded``).
+LIMIT_ERRORS = frozenset({
+    ("too_long", "items"),             # POST /plan/batch: MAX_BATCH_ITEMS
+    ("too_long", "waypoints"),         # POST /plan: MAX_WAYPOINTS
+    ("less_than_equal", "family.count"),  # POST /profile: MAX_FAMILY_COUNT
+})
 
 
 class ServiceNotReady(Exception):
     """A request needs the warm pose-table cache before start-up has built it."""
 
 
-def error_body(code: str, message: str, detail: Any = None) -> dict[str, Any]:
-    body: dict[str, Any] = {"code": code, "message": message}
-    if detail is not None:
-        body = {"detail": detail, **body}
-    return body
+class LimitExceeded(InvalidInput):
+    """The request is over a server limit (samples, waypoints, items, ...); names the field. 422."""
+
+    code = "limit_exceeded"
+
+
+class ServiceBusy(Exception):
+    """Every solver slot of this worker is taken: 503 ``busy`` with ``Retry-After``."""
+
+    def __init__(self, message: str, retry_after_s: int = 1) -> None:
+        super().__init__(message)
+        self.message = message
+        self.retry_after_s = retry_after_s
+
+
+class OverBudget(Exception):
+    """The solve took longer than the per-request solve-time budget: 503 ``over_budget``."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message)
+        self.message = message
+
+
+def error_body(code: str, message: str, detail: Any = None, field: str | None = None) -> dict[str, Any]:
+    """The one error shape: ``{"code", "message", "field", "detail"}`` (``field``, ``detail`` may be null)."""
+    return {"code": code, "message": message, "field": field, "detail": detail}
+
+
+def error_code(errors: Sequence[dict[str, Any]]) -> str:
+    """``limit_exceeded`` if every validation error is a server limit, else ``invalid_input``."""
+    if errors and all(
+        (error.get("type"), field_path(error.get("loc", ()))) in LIMIT_ERRORS or error.get("type") == "limit_exceeded"
+        for error in errors
+    ):
+        return "limit_exceeded"
+    return "invalid_input"
 
 
 def field_path(loc: Sequence[Any]) -> str:
@@ -144,7 +198,10 @@ def _validation_message(errors: list[dict[str, Any]]) -> str:
 
 async def _request_validation(request: Request, exc: RequestValidationError) -> StrictJSONResponse:
     errors = _clean_errors(exc.errors())
-    return StrictJSONResponse(error_body("invalid_input", _validation_message(errors), errors), status_code=422)
+    field = field_path(errors[0]["loc"]) if errors else None
+    return StrictJSONResponse(
+        error_body(error_code(errors), _validation_message(errors), errors, field), status_code=422
+    )
 
 
 async def _invalid_input(request: Request, exc: InvalidInput) -> StrictJSONResponse:
@@ -152,7 +209,7 @@ async def _invalid_input(request: Request, exc: InvalidInput) -> StrictJSONRespo
     loc: list[Any] = ["body", *field.split(".")] if field else ["body"]
     message = f"{field}: {exc.message}" if field else str(exc.message)
     detail = [{"type": exc.code, "loc": loc, "msg": str(exc.message)}]
-    return StrictJSONResponse(error_body(exc.code, message, detail), status_code=422)
+    return StrictJSONResponse(error_body(exc.code, message, detail, field or None), status_code=422)
 
 
 async def _core_error(request: Request, exc: CoreError) -> StrictJSONResponse:
@@ -182,12 +239,24 @@ async def _not_ready(request: Request, exc: ServiceNotReady) -> StrictJSONRespon
     )
 
 
+async def _busy(request: Request, exc: ServiceBusy) -> StrictJSONResponse:
+    return StrictJSONResponse(
+        error_body("busy", exc.message), status_code=503, headers={"Retry-After": str(exc.retry_after_s)}
+    )
+
+
+async def _over_budget(request: Request, exc: OverBudget) -> StrictJSONResponse:
+    logger.warning("over budget on %s %s: %s; request=%s", request.method, request.url.path, exc.message,
+                   _remembered_request(request))
+    return StrictJSONResponse(error_body("over_budget", exc.message), status_code=503)
+
+
 async def _http_error(request: Request, exc: StarletteHTTPException) -> StrictJSONResponse:
     detail = exc.detail
     message = detail if isinstance(detail, str) else "http error"
     code = _HTTP_CODES.get(exc.status_code, "http_error")
     return StrictJSONResponse(
-        error_body(code, message, detail if isinstance(detail, (str, list, dict)) else None),
+        error_body(code, message, detail if isinstance(detail, str) else None, getattr(exc, "field", None)),
         status_code=exc.status_code,
         headers=getattr(exc, "headers", None),
     )
@@ -224,6 +293,8 @@ def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(SolverFailure, _core_error)  # type: ignore[arg-type]
     app.add_exception_handler(CoreError, _core_error)  # type: ignore[arg-type]
     app.add_exception_handler(ServiceNotReady, _not_ready)  # type: ignore[arg-type]
+    app.add_exception_handler(ServiceBusy, _busy)  # type: ignore[arg-type]
+    app.add_exception_handler(OverBudget, _over_budget)  # type: ignore[arg-type]
     app.add_exception_handler(StarletteHTTPException, _http_error)  # type: ignore[arg-type]
     app.add_exception_handler(NonFiniteOutputError, _non_finite)  # type: ignore[arg-type]
     app.add_exception_handler(Exception, _unhandled)

@@ -341,6 +341,18 @@ class ErrorItem(_Response):
 
 
 class ErrorResponse(_Response):
-    code: str = Field(description="Stable error code: invalid_input, solver_failure, internal_error, not_ready, not_found, ...")
-    message: str = Field(description="Human-readable message; for invalid_input it starts with the field path, e.g. 'limits.max_curvature: ...'.")
-    detail: list[ErrorItem] | str | None = Field(None, description="Per-field errors (422) or the HTTP error text.")
+    """The one error shape of every failure: no stack trace or internal path is ever part of it."""
+
+    code: str = Field(
+        description=(
+            "Stable machine-readable error code: invalid_input (422, the input is at fault), limit_exceeded "
+            "(422 or 413: over a server limit - samples, waypoints, batch items, family count, body size), "
+            "unauthorized (401, API key missing or wrong), over_budget (503, the solve took longer than the "
+            "server's solve-time budget), busy (503, all solver slots of the worker are taken; see "
+            "Retry-After), not_ready (503, start-up not finished), solver_failure (500, a bug, logged with "
+            "the request), internal_error (500), not_found (404), method_not_allowed (405), bad_request (400)."
+        )
+    )
+    message: str = Field(description="Human-readable message; for invalid_input and limit_exceeded it starts with the field path, e.g. 'limits.max_curvature: ...'.")
+    field: str | None = Field(description="Dotted path of the (first) offending field, e.g. 'limits.max_curvature' or 'body'; null when no field is at fault.")
+    detail: list[ErrorItem] | str | None = Field(description="Per-field errors (422: `loc` is the full location), the HTTP error text, or null.")

@@ -29,7 +29,7 @@ from pydantic import ValidationError
 from core.errors import CoreError, InvalidInput, SolverFailure
 
 from ..batch_schemas import MAX_BATCH_ITEMS, BatchRequest, BatchResponse
-from ..errors import ServiceNotReady, _clean_errors, _validation_message, field_path, remember_request
+from ..errors import LimitExceeded, ServiceNotReady, _clean_errors, _validation_message, error_code, field_path, remember_request
 from ..plan_schemas import PlanRequest
 from ..responses import StrictJSONResponse, check_finite
 from ..schemas import ErrorResponse
@@ -60,9 +60,10 @@ def _validation_error(index: int, exc: ValidationError) -> dict[str, Any]:
     errors = _clean_errors(exc.errors())
     message = _validation_message(errors)  # field paths inside the item, as /plan would name them
     field = field_path(errors[0]["loc"]) if errors else None
+    code = error_code(errors)  # limit_exceeded if every error is a server limit
     for error in errors:
         error["loc"] = _item_loc(index, error["loc"])
-    return {"index": index, "code": "invalid_input", "message": message, "field": field, "detail": errors}
+    return {"index": index, "code": code, "message": message, "field": field, "detail": errors}
 
 
 def _core_error(index: int, exc: CoreError, item: Any) -> dict[str, Any]:
@@ -111,7 +112,7 @@ class _Batch:
             if self.with_samples:
                 n = len(answer["samples"]["s"])
                 if n > self.samples_left:
-                    raise InvalidInput("sampling", (
+                    raise LimitExceeded("sampling", (
                         f"the batch answer would hold more than the server's max_samples "
                         f"({self.max_samples}) samples in total at this item ({n} samples, "
                         f"{self.samples_left} left); ask for fewer samples per item, fewer items, "

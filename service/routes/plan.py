@@ -16,7 +16,7 @@ from fastapi import APIRouter, Request
 
 from core.errors import InvalidInput
 
-from ..errors import ServiceNotReady, remember_request
+from ..errors import LimitExceeded, ServiceNotReady, remember_request
 from ..plan_schemas import PlanRequest, PlanResponse
 from ..responses import StrictJSONResponse
 from ..schemas import DEFAULT_SAMPLE_COUNT, ErrorResponse
@@ -103,9 +103,9 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
     step = sampling.step if sampling is not None else None
     count = sampling.count if sampling is not None else DEFAULT_SAMPLE_COUNT
     if step is None and count > max_samples:
-        raise InvalidInput("sampling.count", f"must be at most {max_samples} (the server's max_samples)")
+        raise LimitExceeded("sampling.count", f"must be at most {max_samples} (the server's max_samples)")
     if step is not None and path.length / step + 2 > max_samples:
-        raise InvalidInput("sampling.step", f"gives more than {max_samples} samples on this "
+        raise LimitExceeded("sampling.step", f"gives more than {max_samples} samples on this "
                            f"{path.length:.6g} m path; use a step of at least "
                            f"{path.length / max(max_samples - 2, 1):.6g} m")
     s = sample_positions(path.length, step, None if step is not None else count)

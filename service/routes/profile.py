@@ -16,7 +16,7 @@ from fastapi import APIRouter, Request
 
 from core.errors import InvalidInput
 
-from ..errors import ServiceNotReady, remember_request
+from ..errors import LimitExceeded, ServiceNotReady, remember_request
 from ..responses import StrictJSONResponse
 from ..schemas import DEFAULT_SAMPLE_COUNT, ErrorResponse, ProfileRequest, ProfileResponse
 from ..settings import Settings
@@ -55,7 +55,7 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
     step = body.sampling.step if body.sampling is not None else None
     count = body.sampling.count if body.sampling is not None else DEFAULT_SAMPLE_COUNT
     if count is not None and count > settings.max_samples:
-        raise InvalidInput("sampling.count", f"must be at most {settings.max_samples} (the server's max_samples)")
+        raise LimitExceeded("sampling.count", f"must be at most {settings.max_samples} (the server's max_samples)")
 
     cache = getattr(state, "cache", None)
     if not getattr(state, "ready", False) or cache is None:
@@ -86,7 +86,7 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
     path = result.path
     length = float(path.length)
     if step is not None and length > step * (settings.max_samples - 1):
-        raise InvalidInput(
+        raise LimitExceeded(
             "sampling.step",
             f"gives more than {settings.max_samples} samples (the server's max_samples) on this "
             f"{length:.6g} m path; use a step of at least {length / max(settings.max_samples - 1, 1):.6g} m",
@@ -96,7 +96,7 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
     else:
         positions = np.asarray(core_path.sample_positions(length, step, None if step is not None else count), dtype=float)
     if positions.size > settings.max_samples:
-        raise InvalidInput("sampling.step", f"gives more than {settings.max_samples} samples (the server's max_samples)")
+        raise LimitExceeded("sampling.step", f"gives more than {settings.max_samples} samples (the server's max_samples)")
     sampled = path.sample(positions)
 
     samples: dict[str, Any] = {"s": positions + offset if offset else positions}

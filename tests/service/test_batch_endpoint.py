@@ -171,7 +171,7 @@ BAD_ITEMS = [
     (dict(FIG13, goal={"x": 1e12, "y": 0.0, "heading": 0.0}), "goal.x", "less_than_equal"),
     (dict(FIG13, goal={"x": 9e8, "y": 0.0, "heading": 0.0}, limits={"max_curvature": 100.0}), "goal", "invalid_input"),
     (dict(FIG13, limits={"max_curvature": 1e-300}), "limits.max_curvature", "invalid_input"),
-    (dict(FIG13, sampling={"count": 10 ** 7}), "sampling.count", "invalid_input"),
+    (dict(FIG13, sampling={"count": 10 ** 7}), "sampling.count", "limit_exceeded"),
     (dict(FIG13, words=["LSL", "LSL"]), "words", "unique"),
     (dict(FIG13, waypoints=[{"x": 5.0, "y": 5.0}]), "waypoints", "invalid_input"),
     (dict(FIG13, start={"x": "1", "y": 0, "heading": 0}), "start.x", "float_type"),
@@ -193,7 +193,7 @@ def test_a_bad_item_is_an_error_at_its_index_and_the_others_succeed(client, bad,
     assert d["count"] == 5 and d["errors"] == 1
     err = d["results"][2]
     assert err["index"] == 2
-    assert err["code"] == "invalid_input"
+    assert err["code"] == ("limit_exceeded" if kind == "limit_exceeded" else "invalid_input")
     assert err["field"] == field
     assert err["message"].startswith(f"{field}: "), err["message"]
     assert err["detail"][0]["type"] == kind
@@ -260,7 +260,7 @@ def test_samples_of_the_whole_answer_are_capped_at_max_samples(client, settings)
     d = _batch(client, items, samples=True).json()
     assert len(d["results"][0]["samples"]["s"]) == per_item
     for err in d["results"][1:]:
-        assert err["code"] == "invalid_input" and err["field"] == "sampling"
+        assert err["code"] == "limit_exceeded" and err["field"] == "sampling"
         assert str(settings.max_samples) in err["message"]
     assert d["errors"] == 2
     # without samples nothing is sampled, so nothing is refused
@@ -295,6 +295,7 @@ def test_more_items_than_the_cap_is_422_naming_items(client):
     d = r.json()
     assert d["message"].startswith("items: ") and str(MAX_BATCH_ITEMS) in d["message"]
     assert d["detail"][0]["type"] == "too_long"
+    assert d["code"] == "limit_exceeded" and d["field"] == "items"
 
 
 def test_malformed_json_is_422(client):

@@ -1,4 +1,4 @@
-"""Every error is a JSON object with a code and a message that names the field; never a 500 for bad input."""
+"""Every error is one JSON shape {code, message, field, detail}; the message names the field; never a 500 for bad input."""
 
 from __future__ import annotations
 
@@ -73,13 +73,19 @@ def _post(client: TestClient, body: Any):
     return client.post("/profile", json=body)
 
 
-@pytest.mark.parametrize(("body", "field"), [(body, field) for _, body, field in INVALID], ids=[case for case, _, _ in INVALID])
-def test_invalid_input_is_a_422_naming_the_field(client: TestClient, body: Any, field: str) -> None:
+# Cases over a server limit (a cap that protects the workers) answer limit_exceeded, the others invalid_input.
+LIMIT_CASES = {"count above the cap", "family count above 1000"}
+
+
+@pytest.mark.parametrize(("case", "body", "field"), INVALID, ids=[case for case, _, _ in INVALID])
+def test_invalid_input_is_a_422_naming_the_field(client: TestClient, case: str, body: Any, field: str) -> None:
     response = _post(client, body)
     assert response.status_code == 422, response.text
     payload = response.json()
-    assert payload["code"] == "invalid_input"
+    assert set(payload) == {"code", "message", "field", "detail"}
+    assert payload["code"] == ("limit_exceeded" if case in LIMIT_CASES else "invalid_input")
     assert payload["message"].startswith(f"{field}: "), payload["message"]
+    assert payload["field"] == field
     assert isinstance(payload["detail"], list) and payload["detail"]
     first = payload["detail"][0]
     assert {"type", "loc", "msg"} <= set(first)
@@ -113,7 +119,7 @@ def test_non_finite_inputs_are_echoed_as_strings(client: TestClient) -> None:
 def test_unknown_route_and_method_use_the_error_shape(client: TestClient) -> None:
     response = client.get("/nope")
     assert response.status_code == 404
-    assert response.json()["code"] == "not_found"
+    assert response.json() == {"code": "not_found", "message": "Not Found", "field": None, "detail": "Not Found"}
     response = client.get("/profile")
     assert response.status_code == 405
     assert response.json()["code"] == "method_not_allowed"
@@ -124,8 +130,8 @@ def test_a_step_too_small_for_the_path_is_a_422_naming_sampling_step(client: Tes
     response = client.post("/profile", json={"limits": UNIT, "sampling": {"step": 1e-6}})
     assert response.status_code == 422, response.text
     payload = response.json()
-    assert payload["code"] == "invalid_input"
-    assert payload["message"].startswith("sampling.step: ")
+    assert payload["code"] == "limit_exceeded"
+    assert payload["message"].startswith("sampling.step: ") and payload["field"] == "sampling.step"
     assert payload["detail"][0]["loc"] == ["body", "sampling", "step"]
 
 
@@ -213,10 +219,12 @@ def test_core_invalid_input_is_a_422_naming_its_field(raising_client: TestClient
         "detail": [{"type": "invalid_input", "loc": ["body", "limits", "max_curvature_rate"], "msg": "too small for this max_curvature"}],
         "code": "invalid_input",
         "message": "limits.max_curvature_rate: too small for this max_curvature",
+        "field": "limits.max_curvature_rate",
     }
     response = raising_client.get("/_test/invalid-no-field")
     assert response.status_code == 422
     assert response.json()["message"] == "cannot plan this"
+    assert response.json()["field"] is None
 
 
 def test_solver_failure_is_a_500_and_is_logged_with_the_request(
@@ -233,13 +241,13 @@ def test_solver_failure_is_a_500_and_is_logged_with_the_request(
 def test_other_core_errors_are_500(raising_client: TestClient) -> None:
     response = raising_client.get("/_test/core")
     assert response.status_code == 500
-    assert response.json() == {"code": "core_error", "message": "internal error"}
+    assert response.json() == {"code": "core_error", "message": "internal error", "field": None, "detail": None}
 
 
 def test_an_unexpected_exception_is_a_500_without_internals(raising_client: TestClient) -> None:
     response = raising_client.get("/_test/bug")
     assert response.status_code == 500
-    assert response.json() == {"code": "internal_error", "message": "internal error"}
+    assert response.json() == {"code": "internal_error", "message": "internal error", "field": None, "detail": None}
     assert "secret" not in response.text and "ZeroDivisionError" not in response.text
 
 
@@ -248,5 +256,5 @@ def test_a_non_finite_output_is_a_500_never_a_null(raising_client: TestClient, r
     with caplog.at_level(logging.ERROR, logger="smoothpath.service"):
         response = raising_client.get(route)
     assert response.status_code == 500
-    assert response.json() == {"code": "internal_error", "message": "internal error"}
-    assert "null" not in response.text
+    assert response.json() == {"code": "internal_error", "message": "internal error", "field": None, "detail": None}
+    assert "NaN" not in response.text and "Infinity" not in response.text

@@ -129,8 +129,9 @@ def test_bad_input_is_422_naming_the_field(client, body, field):
     r = _post(client, body)
     assert r.status_code == 422, r.text
     d = r.json()
-    assert d["code"] == "invalid_input"
+    assert d["code"] == ("limit_exceeded" if field in ("sampling.count", "sampling.step") else "invalid_input")
     assert d["message"].startswith(field), d["message"]
+    assert d["field"] == field
 
 
 @pytest.mark.parametrize("raw", ['{"start": {"x": NaN, "y": 0, "heading": 0}}', '{"start": ', "[]",
