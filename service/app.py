@@ -10,6 +10,7 @@ start-up: a service that cannot solve its default shape must not come up.
 from __future__ import annotations
 
 import logging
+import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
@@ -19,6 +20,7 @@ from starlette.concurrency import run_in_threadpool
 
 from . import __version__
 from .errors import install_error_handlers
+from .limits import BodySizeLimit, SolverAdmission
 from .responses import StrictJSONResponse
 from .routes import batch, health, plan, profile
 from .settings import Settings, WarmShape
@@ -70,6 +72,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.cache = None
     app.state.ready = False
+    app.state.route_slots = threading.BoundedSemaphore(settings.max_concurrent_routes)
+    # Pure ASGI middlewares, the last added outermost: admission, then the body size limit.
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(SolverAdmission, max_in_flight=settings.max_in_flight)
     install_error_handlers(app)
     app.include_router(health.router)
     app.include_router(profile.router)

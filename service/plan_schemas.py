@@ -13,6 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from pydantic_core import PydanticCustomError
 
 from .schemas import Finite, Limits, PositiveFinite, Sampling, Segment, Shape, Units
+from .settings import MAX_WAYPOINTS_LIMIT, Settings
 
 __all__ = ["PlanRequest", "PlanResponse", "MAX_COORDINATE", "MAX_WAYPOINTS", "WORD_CHOICES"]
 
@@ -20,8 +21,8 @@ __all__ = ["PlanRequest", "PlanResponse", "MAX_COORDINATE", "MAX_WAYPOINTS", "WO
 MAX_COORDINATE = 1e9
 #: Largest |heading| accepted (rad).
 MAX_HEADING = 1e6
-#: Most via points in one request.
-MAX_WAYPOINTS = 1000
+#: Most via points the schema accepts; the server's max_waypoints (SMOOTHPATH_MAX_WAYPOINTS) may lower it.
+MAX_WAYPOINTS = MAX_WAYPOINTS_LIMIT
 #: Largest speed accepted (m/s).
 MAX_SPEED = 1e4
 
@@ -70,7 +71,11 @@ class PlanRequest(_Request):
     goal: Pose = Field(description="Goal pose; the path ends exactly here with zero curvature.")
     waypoints: list[Point] = Field(
         default_factory=list, max_length=MAX_WAYPOINTS,
-        description=f"Via points crossed exactly, in order; headings free; at most {MAX_WAYPOINTS}.")
+        description=(
+            "Via points crossed exactly, in order; headings free. At most the server's max_waypoints "
+            f"(SMOOTHPATH_MAX_WAYPOINTS, default {Settings().max_waypoints}; never more than {MAX_WAYPOINTS}): "
+            "a route costs up to ~0.2 s of CPU per via point, and more is a 422 limit_exceeded naming "
+            "`waypoints`."))
     limits: Limits = Field(description="Curvature bounds.")
     shape: Shape = Field(default_factory=Shape, description="Transition shape; default {\"c\": \"auto\"}.")
     speed: Annotated[float, Field(gt=0, le=MAX_SPEED, allow_inf_nan=False)] = Field(

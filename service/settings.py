@@ -12,6 +12,11 @@ SMOOTHPATH_WORKERS                  1            uvicorn worker processes
 SMOOTHPATH_LOG_LEVEL                info         uvicorn / service log level
 SMOOTHPATH_MAX_SAMPLES              100000       cap on samples in one answer
 SMOOTHPATH_POSE_TABLE_CACHE_SIZE    32           pose tables kept (LRU)
+SMOOTHPATH_MAX_BODY_BYTES           4194304      largest request body (413 over it)
+SMOOTHPATH_MAX_WAYPOINTS            50           most via points in one /plan (<= 1000)
+SMOOTHPATH_SOLVE_BUDGET_S           10           solve-time budget of one request (s)
+SMOOTHPATH_MAX_IN_FLIGHT            64           solver requests admitted per worker
+SMOOTHPATH_MAX_CONCURRENT_ROUTES    2            routes (via points) solved at once per worker
 SMOOTHPATH_WARM_MAX_CURVATURE       1            warm-up shape: max curvature, 1/m
 SMOOTHPATH_WARM_MAX_CURVATURE_RATE  (none)       warm-up shape: curvature rate, 1/m^2
 SMOOTHPATH_WARM_MAX_CURVATURE_ACCEL (none)       warm-up shape: curvature accel, 1/m^3
@@ -29,6 +34,8 @@ from dataclasses import dataclass, field
 __all__ = ["ENV_PREFIX", "Settings", "SettingsError", "WarmShape"]
 
 ENV_PREFIX = "SMOOTHPATH_"
+#: The schema's (and the core's) own cap on via points; SMOOTHPATH_MAX_WAYPOINTS may only lower it.
+MAX_WAYPOINTS_LIMIT = 1000
 _LOG_LEVELS = ("critical", "error", "warning", "info", "debug", "trace")
 
 
@@ -73,6 +80,16 @@ class Settings:
     log_level: str = "info"
     max_samples: int = 100_000
     pose_table_cache_size: int = 32
+    #: Largest request body in bytes (a 10000-item batch is about 2 MB).
+    max_body_bytes: int = 4 * 1024 * 1024
+    #: Most via points of one /plan (a route costs up to ~0.2 s of CPU per via point).
+    max_waypoints: int = 50
+    #: Solve-time budget of one request (s).
+    solve_budget_s: float = 10.0
+    #: Solver requests (POST /plan, /plan/batch, /profile) admitted into one worker at once.
+    max_in_flight: int = 64
+    #: Routes through via points solved at once by one worker.
+    max_concurrent_routes: int = 2
     warm: WarmShape = field(default_factory=WarmShape)
 
     def __post_init__(self) -> None:
@@ -82,6 +99,13 @@ class Settings:
         _int_in(f"{ENV_PREFIX}WORKERS", self.workers, 1, 512)
         _int_in(f"{ENV_PREFIX}MAX_SAMPLES", self.max_samples, 1, 100_000_000)
         _int_in(f"{ENV_PREFIX}POSE_TABLE_CACHE_SIZE", self.pose_table_cache_size, 1, 1_000_000)
+        _int_in(f"{ENV_PREFIX}MAX_BODY_BYTES", self.max_body_bytes, 1024, 1 << 30)
+        _int_in(f"{ENV_PREFIX}MAX_WAYPOINTS", self.max_waypoints, 0, MAX_WAYPOINTS_LIMIT)
+        _int_in(f"{ENV_PREFIX}MAX_IN_FLIGHT", self.max_in_flight, 1, 100_000)
+        _int_in(f"{ENV_PREFIX}MAX_CONCURRENT_ROUTES", self.max_concurrent_routes, 1, 10_000)
+        _positive_finite(f"{ENV_PREFIX}SOLVE_BUDGET_S", self.solve_budget_s, optional=False)
+        if self.solve_budget_s > 3600:
+            raise SettingsError(f"{ENV_PREFIX}SOLVE_BUDGET_S must be at most 3600, got {self.solve_budget_s!r}")
         if self.log_level not in _LOG_LEVELS:
             raise SettingsError(f"{ENV_PREFIX}LOG_LEVEL must be one of {', '.join(_LOG_LEVELS)}, got {self.log_level!r}")
 
@@ -133,6 +157,11 @@ class Settings:
             log_level=(raw("LOG_LEVEL") or default.log_level).lower(),
             max_samples=as_int("MAX_SAMPLES", default.max_samples),
             pose_table_cache_size=as_int("POSE_TABLE_CACHE_SIZE", default.pose_table_cache_size),
+            max_body_bytes=as_int("MAX_BODY_BYTES", default.max_body_bytes),
+            max_waypoints=as_int("MAX_WAYPOINTS", default.max_waypoints),
+            solve_budget_s=as_float("SOLVE_BUDGET_S", default.solve_budget_s),  # type: ignore[arg-type]
+            max_in_flight=as_int("MAX_IN_FLIGHT", default.max_in_flight),
+            max_concurrent_routes=as_int("MAX_CONCURRENT_ROUTES", default.max_concurrent_routes),
             warm=warm,
         )
 

@@ -14,7 +14,11 @@ item cap bounds the work of a batch; routes go to POST /plan.
 A plain ``def`` route: FastAPI runs it in its thread pool, so the solve never
 blocks the event loop.  ``MAX_BATCH_ITEMS`` bounds the work of one request, and
 with ``samples: true`` the samples of the whole answer are capped at the
-server's ``max_samples`` (an item past the budget gets a per-item error).
+server's ``max_samples`` (an item past the budget gets a per-item error).  The
+solve-time budget (``solve_budget_s``) is enforced between chunks of
+``CHUNK_ITEMS`` items (a chunk solved is assembled): once it is used up, every item not yet
+solved gets a per-item ``limit_exceeded`` error (field null), and the answer
+is still a 200 with the items planned so far.
 """
 
 from __future__ import annotations
@@ -30,21 +34,24 @@ from core.errors import CoreError, InvalidInput, SolverFailure
 
 from ..batch_schemas import MAX_BATCH_ITEMS, BatchRequest, BatchResponse
 from ..errors import LimitExceeded, ServiceNotReady, _clean_errors, _validation_message, error_code, field_path, remember_request
+from ..limits import Budget, documented_errors
 from ..plan_schemas import PlanRequest
 from ..responses import StrictJSONResponse, check_finite
-from ..schemas import ErrorResponse
 from . import plan as plan_route
 
 router = APIRouter(tags=["plan"])
 
 logger = logging.getLogger("smoothpath.service")
 
-_ERRORS: dict[int | str, dict[str, Any]] = {
-    422: {"model": ErrorResponse, "description": "The batch itself is invalid (not an object, `items` empty, "
-          f"longer than {MAX_BATCH_ITEMS}, or an unknown field); invalid items are per-item errors instead."},
-    500: {"model": ErrorResponse, "description": "Internal error (a bug, logged with the request)."},
-    503: {"model": ErrorResponse, "description": "Start-up has not finished warming the cache."},
-}
+_ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
+    invalid=("The batch itself is invalid: `invalid_input` (not an object, `items` empty, `samples` not a boolean, "
+             f"an unknown field) or `limit_exceeded` (`items` longer than {MAX_BATCH_ITEMS}). Invalid items are "
+             "per-item errors instead."),
+    over_budget=False,  # a batch over its budget answers 200 with per-item limit_exceeded errors
+)
+
+#: Items solved by one ``solve_many`` call; the solve-time budget is checked between chunks.
+CHUNK_ITEMS = 256
 
 _NO_WAYPOINTS = ("batch items are two-pose requests (a route through via points can take seconds); "
                  "plan it with POST /plan")
@@ -97,13 +104,20 @@ def _item_text(item: Any) -> str:
 
 
 class _Batch:
-    """Collects the results of one batch in order, within its samples budget."""
+    """Collects the results of one batch in order, within its samples budget and its solve-time budget."""
 
-    def __init__(self, n: int, with_samples: bool, max_samples: int) -> None:
+    def __init__(self, n: int, with_samples: bool, max_samples: int, budget: Budget) -> None:
         self.results: list[dict[str, Any] | None] = [None] * n
         self.with_samples = with_samples
         self.max_samples = max_samples
         self.samples_left = max_samples
+        self.budget = budget
+
+    def over_budget(self, index: int) -> None:
+        self.results[index] = {
+            "index": index, "code": "limit_exceeded", "field": None, "detail": None,
+            "message": (f"the request's solve-time budget of {self.budget.seconds:g} s (solve_budget_s) was used up "
+                        "before this item was planned; send the items from this one on in another request")}
 
     def answer(self, index: int, body: PlanRequest, solved: dict[str, Any]) -> None:
         """Build item ``index``'s /plan answer (or its error) from its solved core objects."""
@@ -127,12 +141,15 @@ class _Batch:
 
 
 def _solve_group(batch: _Batch, cache, key: tuple, members: list[tuple[int, PlanRequest]]) -> None:
-    """Solve items sharing ``key`` = (limits, shape.c, words) with one tuning, one table, one solve_many."""
-    from core.batch import solve_many
-    from core.planner import assemble
+    """Solve items sharing ``key`` = (limits, shape.c, words) with one tuning, one table, and one
+    solve_many per chunk of ``CHUNK_ITEMS`` items, within the batch's solve-time budget."""
     from core.tuning import Limits, tune
 
     (k, rate, accel), c, words = key
+    if batch.budget.expired():
+        for index, _ in members:
+            batch.over_budget(index)
+        return
     try:
         tuning = tune(Limits(k, rate, accel), c)
         table = cache.get(tuning)
@@ -140,6 +157,19 @@ def _solve_group(batch: _Batch, cache, key: tuple, members: list[tuple[int, Plan
         for index, body in members:
             batch.results[index] = _core_error(index, exc, body)
         return
+    for first in range(0, len(members), CHUNK_ITEMS):
+        chunk = members[first:first + CHUNK_ITEMS]
+        if batch.budget.expired():
+            for index, _ in chunk:
+                batch.over_budget(index)
+            continue
+        _solve_chunk(batch, tuning, table, words, chunk)
+
+
+def _solve_chunk(batch: _Batch, tuning, table, words, members: list[tuple[int, PlanRequest]]) -> None:
+    from core.batch import solve_many
+    from core.planner import assemble
+
     starts = [plan_route._pose(body.start) for _, body in members]
     goals = [plan_route._pose(body.goal) for _, body in members]
     t0 = time.perf_counter()
@@ -183,7 +213,10 @@ def _solve_group(batch: _Batch, cache, key: tuple, members: list[tuple[int, Plan
         "words are solved together (one tuning, one pose table, one batch solve). With `samples: true` "
         "the samples of the whole answer are capped at the server's max_samples (default 100000); items "
         "past that budget get a per-item error. Items are two-pose requests: an item with `waypoints` gets a "
-        "per-item error (plan routes with POST /plan)."
+        "per-item error (plan routes with POST /plan). Solve-time budget (SMOOTHPATH_SOLVE_BUDGET_S, default "
+        "10 s): once it is used up, the items not yet planned get a per-item `limit_exceeded` error (field "
+        "null) and the answer is still a 200. The body is at most max_body_bytes (default 4 MiB; about 2 MB "
+        "for 10000 compact items)."
     ),
     responses=_ERRORS,
 )
@@ -193,7 +226,8 @@ def plan_batch(body: BatchRequest, request: Request) -> StrictJSONResponse:
     if not getattr(state, "ready", False) or getattr(state, "cache", None) is None:
         raise ServiceNotReady()
     cache = state.cache
-    batch = _Batch(len(body.items), body.samples, state.settings.max_samples)
+    budget = Budget(state.settings.solve_budget_s)
+    batch = _Batch(len(body.items), body.samples, state.settings.max_samples, budget)
     groups: dict[tuple, list[tuple[int, PlanRequest]]] = {}
     for index, raw in enumerate(body.items):
         try:

@@ -17,6 +17,7 @@ from fastapi import APIRouter, Request
 from core.errors import InvalidInput
 
 from ..errors import LimitExceeded, ServiceNotReady, remember_request
+from ..limits import Budget, documented_errors, route_slot
 from ..plan_schemas import PlanRequest, PlanResponse
 from ..responses import StrictJSONResponse
 from ..schemas import DEFAULT_SAMPLE_COUNT, ErrorResponse
@@ -26,11 +27,13 @@ router = APIRouter(tags=["plan"])
 UNITS = {"length": "m", "angle": "rad", "curvature": "1/m", "curvature_rate": "1/m^2",
          "curvature_accel": "1/m^3"}
 _SAMPLED = ("x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
-_ERRORS: dict[int | str, dict[str, Any]] = {
-    422: {"model": ErrorResponse, "description": "Invalid input; `message` names the field."},
-    500: {"model": ErrorResponse, "description": "Solver failure (a bug, logged with the request)."},
-    503: {"model": ErrorResponse, "description": "Start-up has not finished warming the cache."},
-}
+_ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
+    invalid=("`invalid_input`: the input is malformed or cannot be planned with; `limit_exceeded`: more "
+             "samples than max_samples (SMOOTHPATH_MAX_SAMPLES, default 100000) or more via points than "
+             "max_waypoints (SMOOTHPATH_MAX_WAYPOINTS, default 50). `message` and `field` name the field."),
+    busy=("`busy`: the worker is already solving max_concurrent_routes routes through via points "
+          "(SMOOTHPATH_MAX_CONCURRENT_ROUTES, default 2; Retry-After: 2)"),
+)
 
 
 def _pose(p) -> tuple[float, float, float]:
@@ -59,6 +62,25 @@ def solve(body: PlanRequest, cache) -> dict[str, Any]:
         plan = plan_two_pose(table, start, goal, body.words)
     return {"tuning": tuning, "table": table, "plan": plan, "start": start, "goal": goal,
             "solve_ms": (time.perf_counter() - t0) * 1e3}
+
+
+def solve_guarded(body: PlanRequest, state) -> dict[str, Any]:
+    """:func:`solve` within the server's limits: via points capped at max_waypoints, routes take one
+    of the worker's route slots (else 503 busy), and the solve must fit the solve-time budget
+    (else 503 over_budget, before any sample is built)."""
+    settings = state.settings
+    budget = Budget(settings.solve_budget_s)
+    if body.waypoints:
+        if len(body.waypoints) > settings.max_waypoints:
+            raise LimitExceeded("waypoints", (
+                f"at most {settings.max_waypoints} via points (the server's max_waypoints: a route costs up "
+                f"to ~0.2 s of CPU per via point), got {len(body.waypoints)}; split the route"))
+        with route_slot(state.route_slots, settings.max_concurrent_routes):
+            solved = solve(body, state.cache)
+    else:
+        solved = solve(body, state.cache)
+    budget.check("planning this request")
+    return solved
 
 
 def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples: bool = True) -> dict:
@@ -127,7 +149,10 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
         "Returns the shortest smooth approximation of the Dubins path found: curvature, its rate and "
         "its acceleration stay within `limits` everywhere, the path ends exactly at `goal` (and crosses "
         "every via point exactly). Lengths in m, angles in rad, curvature in 1/m. Samples are columnar "
-        "arrays of equal length, at most the server's max_samples (default 100000)."
+        "arrays of equal length, at most the server's max_samples (default 100000). Limits: the body at "
+        "most max_body_bytes (default 4 MiB), at most max_waypoints via points (default 50), routes "
+        "through via points at most max_concurrent_routes at once per worker (default 2), and the "
+        "solve within the solve-time budget (default 10 s); see the error answers."
     ),
     responses=_ERRORS,
 )
@@ -136,5 +161,5 @@ def plan(body: PlanRequest, request: Request) -> StrictJSONResponse:
     state = request.app.state
     if not getattr(state, "ready", False) or getattr(state, "cache", None) is None:
         raise ServiceNotReady()
-    solved = solve(body, state.cache)
+    solved = solve_guarded(body, state)
     return StrictJSONResponse(build_answer(body, solved, state.settings.max_samples))

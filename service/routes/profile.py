@@ -17,8 +17,9 @@ from fastapi import APIRouter, Request
 from core.errors import InvalidInput
 
 from ..errors import LimitExceeded, ServiceNotReady, remember_request
+from ..limits import Budget, documented_errors
 from ..responses import StrictJSONResponse
-from ..schemas import DEFAULT_SAMPLE_COUNT, ErrorResponse, ProfileRequest, ProfileResponse
+from ..schemas import DEFAULT_SAMPLE_COUNT, ProfileRequest, ProfileResponse
 from ..settings import Settings
 
 router = APIRouter(tags=["profile"])
@@ -29,11 +30,11 @@ _PARAMETERS = ("a", "b", "c", "d", "f", "s1", "s2", "transition_length")
 _MAXIMA = ("curvature", "curvature_rate", "curvature_accel")
 _FAMILY = ("x", "y", "heading", "angle")
 
-_ERRORS: dict[int | str, dict[str, Any]] = {
-    422: {"model": ErrorResponse, "description": "Invalid input; `message` names the field, e.g. `limits.max_curvature: ...`."},
-    500: {"model": ErrorResponse, "description": "Solver failure (a bug, logged with the request) or internal error."},
-    503: {"model": ErrorResponse, "description": "Start-up has not finished warming the pose-table cache."},
-}
+_ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
+    invalid=("`invalid_input`: the input is malformed or cannot be planned with; `limit_exceeded`: more samples "
+             "than max_samples (SMOOTHPATH_MAX_SAMPLES, default 100000) or `family.count` over 1000. `message` "
+             "and `field` name the field, e.g. `limits.max_curvature: ...`."),
+)
 
 
 @router.post(
@@ -43,7 +44,9 @@ _ERRORS: dict[int | str, dict[str, Any]] = {
     description=(
         "Tunes F(s) = a*tanh(c*tan(d*s + f)) + b to the curvature limits (or evaluates given `paper` "
         "parameters), builds the path for the requested kind and returns its parameters, maxima, samples, "
-        "end pose and segments. Every number in the answer is finite; lengths are in m, angles in rad."
+        "end pose and segments. Every number in the answer is finite; lengths are in m, angles in rad. "
+        "Limits: at most max_samples samples (default 100000), a family of at most 1000 turns per branch, "
+        "the body at most max_body_bytes (default 4 MiB), the solve within the solve-time budget (default 10 s)."
     ),
     responses=_ERRORS,
 )
@@ -52,6 +55,7 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
     remember_request(request, body)
     state = request.app.state
     settings: Settings = state.settings
+    budget = Budget(settings.solve_budget_s)
     step = body.sampling.step if body.sampling is not None else None
     count = body.sampling.count if body.sampling is not None else DEFAULT_SAMPLE_COUNT
     if count is not None and count > settings.max_samples:
@@ -83,6 +87,7 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
         result = profiles.make_profile(tuned, table, body.kind, body.turn_angle)
         offset = 0.0
 
+    budget.check("building this profile")  # before any sample is built
     path = result.path
     length = float(path.length)
     if step is not None and length > step * (settings.max_samples - 1):

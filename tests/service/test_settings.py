@@ -17,6 +17,8 @@ def test_defaults() -> None:
     assert (settings.host, settings.port, settings.workers) == ("127.0.0.1", 8000, 1)
     assert settings.max_samples == 100_000
     assert settings.pose_table_cache_size == 32
+    assert (settings.max_body_bytes, settings.max_waypoints, settings.solve_budget_s) == (4 * 1024 * 1024, 50, 10.0)
+    assert (settings.max_in_flight, settings.max_concurrent_routes) == (64, 2)
     assert settings.warm == WarmShape(max_curvature=1.0, max_curvature_rate=None, max_curvature_accel=None, c="auto")
 
 
@@ -33,12 +35,19 @@ def test_environment_overrides() -> None:
             "SMOOTHPATH_WARM_MAX_CURVATURE_RATE": "0.25",
             "SMOOTHPATH_WARM_MAX_CURVATURE_ACCEL": "",
             "SMOOTHPATH_WARM_C": "2.5",
+            "SMOOTHPATH_MAX_BODY_BYTES": "65536",
+            "SMOOTHPATH_MAX_WAYPOINTS": "0",
+            "SMOOTHPATH_SOLVE_BUDGET_S": "2.5",
+            "SMOOTHPATH_MAX_IN_FLIGHT": "3",
+            "SMOOTHPATH_MAX_CONCURRENT_ROUTES": "1",
             "UNRELATED": "x",
         }
     )
     assert (settings.host, settings.port, settings.workers, settings.log_level) == ("0.0.0.0", 9001, 4, "warning")
     assert (settings.max_samples, settings.pose_table_cache_size) == (5000, 8)
     assert settings.warm == WarmShape(0.5, 0.25, None, 2.5)
+    assert (settings.max_body_bytes, settings.max_waypoints, settings.solve_budget_s) == (65536, 0, 2.5)
+    assert (settings.max_in_flight, settings.max_concurrent_routes) == (3, 1)
 
 
 @pytest.mark.parametrize(
@@ -57,6 +66,13 @@ def test_environment_overrides() -> None:
         ("SMOOTHPATH_WARM_MAX_CURVATURE_ACCEL", "inf"),
         ("SMOOTHPATH_WARM_C", "11"),
         ("SMOOTHPATH_WARM_C", "sharp"),
+        ("SMOOTHPATH_MAX_BODY_BYTES", "100"),
+        ("SMOOTHPATH_MAX_WAYPOINTS", "1001"),
+        ("SMOOTHPATH_SOLVE_BUDGET_S", "0"),
+        ("SMOOTHPATH_SOLVE_BUDGET_S", "nan"),
+        ("SMOOTHPATH_SOLVE_BUDGET_S", "7200"),
+        ("SMOOTHPATH_MAX_IN_FLIGHT", "0"),
+        ("SMOOTHPATH_MAX_CONCURRENT_ROUTES", "0"),
     ],
 )
 def test_bad_values_name_the_variable(name: str, value: str) -> None:

@@ -1,0 +1,228 @@
+"""Limits that protect the workers: body size, admission, route slots, waypoints, solve-time budget.
+
+Each over-limit request gets a clear 4xx/503 in the one error shape, and the worker stays
+healthy: GET /health answers while the solver threads are busy, and /ready stays 200.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import pytest
+from fastapi.testclient import TestClient
+
+import service.routes.batch as batch_route
+import service.routes.plan as plan_route
+from service.app import create_app
+from service.settings import Settings
+
+FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
+         "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
+         "limits": {"max_curvature": 1.0}, "shape": {"c": 1.0}, "sampling": {"count": 3}}
+ROUTE = dict(FIG13, waypoints=[{"x": 5.0, "y": 8.0}])
+SHAPE = {"code", "message", "field", "detail"}
+
+
+@contextmanager
+def started(**overrides) -> Iterator[TestClient]:
+    app = create_app(Settings(**overrides))
+    with TestClient(app, raise_server_exceptions=False) as client:
+        yield client
+
+
+def _assert_error(response, status: int, code: str, field=None) -> dict:
+    assert response.status_code == status, response.text
+    payload = response.json()
+    assert set(payload) == SHAPE, payload
+    assert payload["code"] == code and payload["field"] == field, payload
+    assert "Traceback" not in response.text and "/work/" not in response.text and ".py" not in response.text
+    return payload
+
+
+# ------------------------------------------------------------------ body size
+
+
+def test_a_body_over_the_limit_is_413_by_its_content_length() -> None:
+    with started(max_body_bytes=2048) as client:
+        response = client.post("/plan", content=b"{" + b" " * 4096 + b"}", headers={"content-type": "application/json"})
+        payload = _assert_error(response, 413, "limit_exceeded", "body")
+        assert payload["message"].startswith("body: ") and "2048" in payload["message"]
+        assert client.post("/plan", json=FIG13).status_code == 200  # under the limit
+        assert client.get("/ready").status_code == 200
+
+
+def test_a_chunked_body_over_the_limit_is_413_by_counting() -> None:
+    def chunks() -> Iterator[bytes]:
+        yield b'{"items": ['
+        for _ in range(200):
+            yield b'{"start": {"x": 0, "y": 0, "heading": 0}},'
+        yield b"1]}"
+
+    with started(max_body_bytes=2048) as client:
+        response = client.post("/plan/batch", content=chunks(), headers={"content-type": "application/json"})
+        assert "content-length" not in {k.lower() for k in response.request.headers}
+        _assert_error(response, 413, "limit_exceeded", "body")
+        assert client.get("/health").json() == {"status": "ok"}
+
+
+def test_json_nested_too_deeply_is_a_4xx_not_a_500(client: TestClient) -> None:
+    response = client.post("/plan", content=b"[" * 100_000 + b"]" * 100_000, headers={"content-type": "application/json"})
+    assert 400 <= response.status_code < 500, response.text
+    assert set(response.json()) == SHAPE
+
+
+# ------------------------------------------------------------------ caps on the work of one request
+
+
+def test_more_waypoints_than_max_waypoints_is_422_limit_exceeded() -> None:
+    with started(max_waypoints=2) as client:
+        three = dict(FIG13, waypoints=[{"x": 1.0, "y": 1.0}, {"x": 3.0, "y": 1.0}, {"x": 5.0, "y": 3.0}])
+        payload = _assert_error(client.post("/plan", json=three), 422, "limit_exceeded", "waypoints")
+        assert payload["message"].startswith("waypoints: ") and "at most 2" in payload["message"]
+        assert client.post("/plan", json=dict(three, waypoints=three["waypoints"][:2])).status_code == 200
+
+
+def test_the_default_waypoint_cap_is_below_the_schema_cap(settings: Settings) -> None:
+    from service.plan_schemas import MAX_WAYPOINTS
+
+    assert 1 <= settings.max_waypoints <= MAX_WAYPOINTS
+
+
+# ------------------------------------------------------------------ admission and route slots
+
+
+def _blocking(monkeypatch: pytest.MonkeyPatch, target, name: str) -> tuple[threading.Event, threading.Event]:
+    """Make ``target.name`` wait until released; returns (entered, release)."""
+    entered, release = threading.Event(), threading.Event()
+    real = getattr(target, name)
+
+    def held(*args, **kwargs):
+        entered.set()
+        assert release.wait(30), "never released"
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(target, name, held)
+    return entered, release
+
+
+def test_a_full_worker_answers_busy_at_once_and_health_stays_responsive(monkeypatch: pytest.MonkeyPatch) -> None:
+    with started(max_in_flight=1) as client:
+        entered, release = _blocking(monkeypatch, plan_route, "solve")
+        answers: list = []
+        first = threading.Thread(target=lambda: answers.append(client.post("/plan", json=FIG13)))
+        first.start()
+        try:
+            assert entered.wait(30)
+            t0 = time.perf_counter()
+            busy = client.post("/profile", json={"limits": {"max_curvature": 1.0}})
+            payload = _assert_error(busy, 503, "busy")
+            assert busy.headers["retry-after"] == "1" and "max_in_flight" in payload["message"]
+            # the event loop is free while the solver thread is held: liveness answers at once
+            assert client.get("/health").json() == {"status": "ok"}
+            assert client.get("/ready").status_code == 200
+            assert time.perf_counter() - t0 < 5.0
+        finally:
+            release.set()
+            first.join(30)
+        assert answers and answers[0].status_code == 200, answers
+        assert client.post("/plan", json=FIG13).status_code == 200  # the slot is free again
+
+
+def test_routes_beyond_the_route_slots_answer_busy_and_two_pose_plans_go_on(monkeypatch: pytest.MonkeyPatch) -> None:
+    with started(max_concurrent_routes=1) as client:
+        entered, release = _blocking(monkeypatch, plan_route, "solve")
+        answers: list = []
+        first = threading.Thread(target=lambda: answers.append(client.post("/plan", json=ROUTE)))
+        first.start()
+        try:
+            assert entered.wait(30)
+            busy = client.post("/plan", json=ROUTE)
+            payload = _assert_error(busy, 503, "busy")
+            assert busy.headers["retry-after"] == "2" and "route slots" in payload["message"]
+        finally:
+            release.set()
+            first.join(30)
+        assert answers[0].status_code == 200, answers[0].text
+        assert client.post("/plan", json=ROUTE).status_code == 200
+
+
+# ------------------------------------------------------------------ solve-time budget
+
+
+def test_a_plan_over_the_solve_budget_is_503_over_budget_before_its_samples(monkeypatch: pytest.MonkeyPatch) -> None:
+    real_solve = plan_route.solve
+    built = []
+
+    def slow(*args, **kwargs):
+        time.sleep(0.05)
+        return real_solve(*args, **kwargs)
+
+    monkeypatch.setattr(plan_route, "solve", slow)
+    monkeypatch.setattr(plan_route, "build_answer", lambda *a, **k: built.append(1))
+    with started(solve_budget_s=0.01) as client:
+        payload = _assert_error(client.post("/plan", json=FIG13), 503, "over_budget")
+        assert "solve-time budget of 0.01 s" in payload["message"]
+        assert built == []
+        assert client.get("/ready").status_code == 200
+
+
+def test_a_profile_over_the_solve_budget_is_503_over_budget(monkeypatch: pytest.MonkeyPatch) -> None:
+    import core.profiles
+
+    real = core.profiles.make_profile
+
+    def slow(*args, **kwargs):
+        time.sleep(0.05)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(core.profiles, "make_profile", slow)
+    with started(solve_budget_s=0.01) as client:
+        _assert_error(client.post("/profile", json={"limits": {"max_curvature": 1.0}}), 503, "over_budget")
+
+
+def test_a_batch_over_its_budget_answers_the_items_planned_and_limit_exceeded_for_the_rest(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import core.batch
+
+    real = core.batch.solve_many
+
+    def slow(*args, **kwargs):
+        time.sleep(0.15)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(core.batch, "solve_many", slow)
+    monkeypatch.setattr(batch_route, "CHUNK_ITEMS", 2)
+    item = {key: FIG13[key] for key in ("start", "goal", "limits", "shape")}
+    with started(solve_budget_s=0.1) as client:
+        response = client.post("/plan/batch", json={"items": [item] * 7})
+        assert response.status_code == 200, response.text
+        d = response.json()
+    results = d["results"]
+    assert [r["index"] for r in results] == list(range(7))
+    planned = [r for r in results if "word" in r]
+    refused = [r for r in results if "code" in r]
+    assert [r["index"] for r in planned] == [0, 1]  # the first chunk, then the budget is gone
+    assert d["errors"] == len(refused) == 5
+    for r in refused:
+        assert r["code"] == "limit_exceeded" and r["field"] is None and r["detail"] is None
+        assert "solve-time budget of 0.1 s" in r["message"]
+
+
+def test_the_openapi_document_states_every_limit() -> None:
+    import json
+
+    text = json.dumps(create_app().openapi())
+    default = Settings()
+    for needle in ("SMOOTHPATH_MAX_BODY_BYTES", f"default {default.max_body_bytes} bytes",
+                   "SMOOTHPATH_MAX_IN_FLIGHT", f"default {default.max_in_flight} per worker",
+                   "SMOOTHPATH_SOLVE_BUDGET_S", f"default {default.solve_budget_s:g} s",
+                   "SMOOTHPATH_MAX_WAYPOINTS", f"default {default.max_waypoints}",
+                   "SMOOTHPATH_MAX_CONCURRENT_ROUTES", f"default {default.max_concurrent_routes}",
+                   "SMOOTHPATH_MAX_SAMPLES", f"default {default.max_samples}",
+                   "limit_exceeded", "over_budget", "busy"):
+        assert needle in text, needle
