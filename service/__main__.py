@@ -1,22 +1,47 @@
-"""``python -m service``: serve the app with uvicorn, host/port/workers from SMOOTHPATH_* settings."""
+"""``python -m service``: serve the app with uvicorn, host/port/workers from SMOOTHPATH_* settings.
+
+With more than one worker the Prometheus metrics of all workers are gathered
+through prometheus-client's multiprocess mode: ``PROMETHEUS_MULTIPROC_DIR`` is
+set here, before any worker starts (a fresh temporary directory, removed at
+exit, unless the environment names one, which is then emptied first).
+uvicorn's own access log is off: the service writes one JSON access line per
+request, with its request id (logger ``smoothpath.access``).
+"""
 
 from __future__ import annotations
 
-import copy
+import atexit
+import glob
+import os
+import shutil
 import sys
+import tempfile
 from typing import Any
 
 import uvicorn
-from uvicorn.config import LOGGING_CONFIG
 
 from .settings import Settings, SettingsError
 
+MULTIPROC_ENV = "PROMETHEUS_MULTIPROC_DIR"  # = service.metrics.MULTIPROC_ENV (not imported: see above)
 
-def log_config(level: str) -> dict[str, Any]:
+
+def log_config(level: str, fmt: str = "json") -> dict[str, Any]:
     """uvicorn's logging set-up, plus the service's own ``smoothpath`` loggers on the same handler."""
-    config = copy.deepcopy(LOGGING_CONFIG)
-    config["loggers"]["smoothpath"] = {"handlers": ["default"], "level": "DEBUG" if level == "trace" else level.upper(), "propagate": False}
-    return config
+    from .observability import log_config as config
+
+    return config(level, fmt)
+
+
+def _multiprocess_metrics_dir() -> None:
+    path = os.environ.get(MULTIPROC_ENV)
+    if path:
+        os.makedirs(path, exist_ok=True)
+        for stale in glob.glob(os.path.join(path, "*.db")):
+            os.remove(stale)
+        return
+    path = tempfile.mkdtemp(prefix="smoothpath-metrics-")
+    os.environ[MULTIPROC_ENV] = path
+    atexit.register(shutil.rmtree, path, ignore_errors=True)
 
 
 def main() -> int:
@@ -25,6 +50,8 @@ def main() -> int:
     except SettingsError as exc:
         print(f"smoothpath: bad setting: {exc}", file=sys.stderr)
         return 2
+    if settings.workers > 1:
+        _multiprocess_metrics_dir()  # before anything imports prometheus_client
     uvicorn.run(
         "service.app:create_app",
         factory=True,
@@ -32,7 +59,9 @@ def main() -> int:
         port=settings.port,
         workers=settings.workers,
         log_level=settings.log_level,
-        log_config=log_config(settings.log_level),
+        log_config=log_config(settings.log_level, settings.log_format),
+        access_log=False,
+        timeout_graceful_shutdown=30,
     )
     return 0
 

@@ -18,11 +18,14 @@ from typing import Any
 from fastapi import FastAPI
 from starlette.concurrency import run_in_threadpool
 
-from . import __version__
+from . import __version__, metrics
 from .errors import install_error_handlers
 from .limits import BodySizeLimit, SolverAdmission
+from .observability import RequestContext
+from .security import ApiKeyAuth, cors_options
 from .responses import StrictJSONResponse
 from .routes import batch, health, plan, profile
+from .routes import metrics as metrics_route
 from .settings import Settings, WarmShape
 
 __all__ = ["create_app"]
@@ -33,7 +36,13 @@ DESCRIPTION = (
     "Plans smooth, curvature-tunable paths for Dubins vehicles: curvature transitions of the form "
     "F(s) = a*tanh(c*tan(d*s + f)) + b tuned to bounds on curvature (1/m), its rate (1/m^2) and its "
     "acceleration (1/m^3). Lengths are in metres, angles in radians. Every number in every answer is "
-    "finite; errors are JSON objects with a `code` and a `message` that names the offending field."
+    "finite. Every error is one JSON shape `{code, message, field, detail}`: a stable `code` (invalid_input, "
+    "limit_exceeded, unauthorized, busy, over_budget, not_ready, solver_failure, internal_error, ...), a "
+    "`message` that names the offending field, and `field`, its path (or null). Every answer carries an "
+    "`X-Request-ID` header (the request's own, when it sends a valid one). Optional API keys: when the server "
+    "has SMOOTHPATH_API_KEYS set, every route but GET /health and GET /ready needs `X-API-Key: <key>` or "
+    "`Authorization: Bearer <key>` (else 401 unauthorized). The limits of each route are stated with its "
+    "error answers."
 )
 
 
@@ -53,6 +62,8 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     app.state.cache = cache
     await run_in_threadpool(_warm, cache, settings.warm)
     app.state.ready = True
+    metrics.reap_dead_workers()  # a worker that replaces a dead one clears its live gauges
+    metrics.sync_cache(cache)
     logger.info("smoothpath ready: pose-table cache warm (%s)", cache.stats())
     try:
         yield
@@ -73,12 +84,21 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.cache = None
     app.state.ready = False
     app.state.route_slots = threading.BoundedSemaphore(settings.max_concurrent_routes)
-    # Pure ASGI middlewares, the last added outermost: admission, then the body size limit.
+    # Pure ASGI middlewares, the last added outermost: request id, access log and metrics; CORS;
+    # the API key; solver admission; the body size limit.
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
-    app.add_middleware(SolverAdmission, max_in_flight=settings.max_in_flight)
+    app.add_middleware(SolverAdmission, max_in_flight=settings.max_in_flight, on_change=metrics.set_in_flight)
+    if settings.api_keys:
+        app.add_middleware(ApiKeyAuth, keys=settings.api_keys)
+    if settings.cors_origins:
+        from starlette.middleware.cors import CORSMiddleware
+
+        app.add_middleware(CORSMiddleware, **cors_options(settings.cors_origins))
+    app.add_middleware(RequestContext)
     install_error_handlers(app)
     app.include_router(health.router)
     app.include_router(profile.router)
     app.include_router(plan.router)
     app.include_router(batch.router)
+    app.include_router(metrics_route.router)
     return app

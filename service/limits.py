@@ -193,11 +193,24 @@ def route_slot(semaphore: threading.BoundedSemaphore, slots: int) -> Iterator[No
 
 
 class Budget:
-    """The solve-time budget of one request, from its creation (the start of the route's work)."""
+    """The solve-time budget of one request, from its creation (the start of the route's work).
 
-    def __init__(self, seconds: float) -> None:
+    With a ``route``, :meth:`check` (or :meth:`record`) also puts the time taken into the
+    solve-time histogram (``smoothpath_solve_duration_seconds``).
+    """
+
+    def __init__(self, seconds: float, route: str | None = None) -> None:
         self.seconds = seconds
+        self.route = route
         self.t0 = time.perf_counter()
+
+    def record(self) -> float:
+        elapsed = self.elapsed_s
+        if self.route is not None:
+            from . import metrics
+
+            metrics.observe_solve(self.route, elapsed)
+        return elapsed
 
     @property
     def elapsed_s(self) -> float:
@@ -208,7 +221,7 @@ class Budget:
 
     def check(self, what: str) -> None:
         """Raise :class:`OverBudget` (503 ``over_budget``) if the budget is used up."""
-        elapsed = self.elapsed_s
+        elapsed = self.record()
         if elapsed > self.seconds:
             raise OverBudget(
                 f"{what} took {elapsed:.3g} s, over the server's solve-time budget of {self.seconds:g} s "
@@ -219,6 +232,13 @@ class Budget:
 
 # ------------------------------------------------------------------ OpenAPI
 
+#: The 401 answer, on every route but the probes (GET /health, GET /ready).
+UNAUTHORIZED: dict[str, Any] = {
+    "model": "ErrorResponse",
+    "description": ("`unauthorized`: the API key is missing or wrong (only when the server has SMOOTHPATH_API_KEYS "
+                    "set): send `X-API-Key: <key>` or `Authorization: Bearer <key>`."),
+}
+
 
 def documented_errors(*, invalid: str, busy: str = "", over_budget: bool = True) -> dict[int | str, dict[str, Any]]:
     """The error answers of a solver route for its OpenAPI ``responses``, every limit stated."""
@@ -226,6 +246,7 @@ def documented_errors(*, invalid: str, busy: str = "", over_budget: bool = True)
     from .settings import Settings
 
     default = Settings()
+    unauthorized = {**UNAUTHORIZED, "model": ErrorResponse}
     unavailable = ["`not_ready`: start-up has not finished warming the cache (Retry-After: 1)",
                    f"`busy`: the worker already holds max_in_flight solver requests (SMOOTHPATH_MAX_IN_FLIGHT, "
                    f"default {default.max_in_flight} per worker; Retry-After: 1)"]
@@ -236,6 +257,7 @@ def documented_errors(*, invalid: str, busy: str = "", over_budget: bool = True)
                            f"default {default.solve_budget_s:g} s); the answer was not built")
     return {
         400: {"model": ErrorResponse, "description": "`bad_request`: the body could not be parsed at all (e.g. JSON nested too deeply)."},
+        401: unauthorized,
         413: {"model": ErrorResponse, "description": (
             f"`limit_exceeded`, field `body`: the body is larger than max_body_bytes (SMOOTHPATH_MAX_BODY_BYTES, "
             f"default {default.max_body_bytes} bytes).")},

@@ -17,6 +17,9 @@ SMOOTHPATH_MAX_WAYPOINTS            50           most via points in one /plan (<
 SMOOTHPATH_SOLVE_BUDGET_S           10           solve-time budget of one request (s)
 SMOOTHPATH_MAX_IN_FLIGHT            64           solver requests admitted per worker
 SMOOTHPATH_MAX_CONCURRENT_ROUTES    2            routes (via points) solved at once per worker
+SMOOTHPATH_LOG_FORMAT               json         log lines: json (one object a line) or text
+SMOOTHPATH_API_KEYS                 (none)       comma-separated API keys; set: a key is required
+SMOOTHPATH_CORS_ORIGINS             (none)       comma-separated allowed origins, or *
 SMOOTHPATH_WARM_MAX_CURVATURE       1            warm-up shape: max curvature, 1/m
 SMOOTHPATH_WARM_MAX_CURVATURE_RATE  (none)       warm-up shape: curvature rate, 1/m^2
 SMOOTHPATH_WARM_MAX_CURVATURE_ACCEL (none)       warm-up shape: curvature accel, 1/m^3
@@ -37,6 +40,9 @@ ENV_PREFIX = "SMOOTHPATH_"
 #: The schema's (and the core's) own cap on via points; SMOOTHPATH_MAX_WAYPOINTS may only lower it.
 MAX_WAYPOINTS_LIMIT = 1000
 _LOG_LEVELS = ("critical", "error", "warning", "info", "debug", "trace")
+_LOG_FORMATS = ("json", "text")
+#: Shortest API key accepted (characters).
+MIN_API_KEY_LENGTH = 16
 
 
 class SettingsError(ValueError):
@@ -90,6 +96,10 @@ class Settings:
     max_in_flight: int = 64
     #: Routes through via points solved at once by one worker.
     max_concurrent_routes: int = 2
+    log_format: str = "json"
+    #: API keys; empty: no authentication.  Never shown by repr (nor logged).
+    api_keys: tuple[str, ...] = field(default=(), repr=False)
+    cors_origins: tuple[str, ...] = ()
     warm: WarmShape = field(default_factory=WarmShape)
 
     def __post_init__(self) -> None:
@@ -106,6 +116,16 @@ class Settings:
         _positive_finite(f"{ENV_PREFIX}SOLVE_BUDGET_S", self.solve_budget_s, optional=False)
         if self.solve_budget_s > 3600:
             raise SettingsError(f"{ENV_PREFIX}SOLVE_BUDGET_S must be at most 3600, got {self.solve_budget_s!r}")
+        if self.log_format not in _LOG_FORMATS:
+            raise SettingsError(f"{ENV_PREFIX}LOG_FORMAT must be one of {', '.join(_LOG_FORMATS)}, got {self.log_format!r}")
+        for key in self.api_keys:
+            if len(key) < MIN_API_KEY_LENGTH or any(ch.isspace() or ch == "," for ch in key) or not key.isprintable():
+                raise SettingsError(f"{ENV_PREFIX}API_KEYS: every key must be at least {MIN_API_KEY_LENGTH} printable "
+                                    "characters without spaces or commas")
+        for origin in self.cors_origins:
+            if origin != "*" and not (origin.startswith("http://") or origin.startswith("https://")):
+                raise SettingsError(f"{ENV_PREFIX}CORS_ORIGINS: each origin must be * or start with http:// or "
+                                    f"https://, got {origin!r}")
         if self.log_level not in _LOG_LEVELS:
             raise SettingsError(f"{ENV_PREFIX}LOG_LEVEL must be one of {', '.join(_LOG_LEVELS)}, got {self.log_level!r}")
 
@@ -139,6 +159,10 @@ class Settings:
             except ValueError:
                 raise SettingsError(f"{ENV_PREFIX}{name} must be a number, got {value!r}") from None
 
+        def as_list(name: str) -> tuple[str, ...]:
+            value = raw(name)
+            return () if value is None else tuple(part.strip() for part in value.split(",") if part.strip())
+
         c_raw = raw("WARM_C")
         c: float | str = default.warm.c
         if c_raw is not None:
@@ -162,6 +186,9 @@ class Settings:
             solve_budget_s=as_float("SOLVE_BUDGET_S", default.solve_budget_s),  # type: ignore[arg-type]
             max_in_flight=as_int("MAX_IN_FLIGHT", default.max_in_flight),
             max_concurrent_routes=as_int("MAX_CONCURRENT_ROUTES", default.max_concurrent_routes),
+            log_format=(raw("LOG_FORMAT") or default.log_format).lower(),
+            api_keys=as_list("API_KEYS"),
+            cors_origins=tuple(origin.rstrip("/") if origin != "*" else origin for origin in as_list("CORS_ORIGINS")),
             warm=warm,
         )
 

@@ -226,7 +226,7 @@ def plan_batch(body: BatchRequest, request: Request) -> StrictJSONResponse:
     if not getattr(state, "ready", False) or getattr(state, "cache", None) is None:
         raise ServiceNotReady()
     cache = state.cache
-    budget = Budget(state.settings.solve_budget_s)
+    budget = Budget(state.settings.solve_budget_s, route="/plan/batch")
     batch = _Batch(len(body.items), body.samples, state.settings.max_samples, budget)
     groups: dict[tuple, list[tuple[int, PlanRequest]]] = {}
     for index, raw in enumerate(body.items):
@@ -244,6 +244,7 @@ def plan_batch(body: BatchRequest, request: Request) -> StrictJSONResponse:
         groups.setdefault(key, []).append((index, item))
     for key, members in groups.items():
         _solve_group(batch, cache, key, members)
+    budget.record()
     results = batch.results
     n_errors = sum(1 for r in results if r is not None and "code" in r)
     return StrictJSONResponse({"results": results, "count": len(results), "errors": n_errors})

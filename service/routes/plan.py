@@ -69,7 +69,7 @@ def solve_guarded(body: PlanRequest, state) -> dict[str, Any]:
     of the worker's route slots (else 503 busy), and the solve must fit the solve-time budget
     (else 503 over_budget, before any sample is built)."""
     settings = state.settings
-    budget = Budget(settings.solve_budget_s)
+    budget = Budget(settings.solve_budget_s, route="/plan")
     if body.waypoints:
         if len(body.waypoints) > settings.max_waypoints:
             raise LimitExceeded("waypoints", (

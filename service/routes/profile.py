@@ -55,7 +55,7 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
     remember_request(request, body)
     state = request.app.state
     settings: Settings = state.settings
-    budget = Budget(settings.solve_budget_s)
+    budget = Budget(settings.solve_budget_s, route="/profile")
     step = body.sampling.step if body.sampling is not None else None
     count = body.sampling.count if body.sampling is not None else DEFAULT_SAMPLE_COUNT
     if count is not None and count > settings.max_samples:
