@@ -336,13 +336,17 @@ def _candidates(table: PoseTable, p: complex, th: float, words) -> list:
         if w in ("LSL", "RSR") and near and w not in found:
             # no straight of length >= 0 exists: try joining the turns through a dip
             out += dip_pair(table, p, th, w)
-    # Reversal-joined CCC words hold k_max on all three turns, so they are never
-    # shorter than 2 L1 + 2 L2: only worth solving when nothing shorter exists.
+    # Reversal-joined CCC words hold k_max on all three turns: their length is
+    # 2 L1 + 2 L2 + a1 + a2 + a3 with arcs a >= 0 and a1 - a2 + a3 = (+-th - L1)
+    # mod 2 pi, so a1 + a2 + a3 >= min(w, 2 pi - w) for w that residue.  Solve a
+    # word only when this lower bound beats the best candidate so far.
     best = min((c[0] for c in out), default=math.inf)
-    if near and best > 2.0 * table.L1 + 2.0 * table.L2:
+    if near:
         for w in words:
             if w in CCC_WORDS:
-                out += reversal_ccc(table, p, th, w)
+                res = float(np.mod(_SIGN[w[0]] * th - table.L1, TWO_PI))
+                if best > 2.0 * table.L1 + 2.0 * table.L2 + min(res, TWO_PI - res):
+                    out += reversal_ccc(table, p, th, w)
     return out
 
 
