@@ -23,7 +23,7 @@ import math
 from . import dubins as _dub
 from .pose_table import PoseTable
 
-__all__ = ["csc_far_word", "FAR_FACTOR"]
+__all__ = ["csc_far_word", "csc_root_in_bracket", "FAR_FACTOR"]
 
 TWO_PI = 2.0 * math.pi
 #: Poses count as far when |p| > FAR_FACTOR * (largest turn chord).
@@ -89,7 +89,7 @@ def csc_far_word(table: PoseTable, p: complex, th: float, word: str):
                 break
         if a is None:
             return None
-    t = _rtsafe(table, p, s1, s2, base, slope, a, b)
+    t = csc_root_in_bracket(table, p, s1, s2, base, slope, a, b)
     if t is None:
         return None
     return _candidate(table, p, s1, s2, base, slope, t, word)
@@ -122,7 +122,7 @@ def _candidate(table, p, s1, s2, base, slope, t, word):
     return length, word, (("T", s1 * t), ("S", l), ("T", s2 * q))
 
 
-def _rtsafe(table, p, s1, s2, base, slope, a, b):
+def csc_root_in_bracket(table, p, s1, s2, base, slope, a, b):
     """Newton safeguarded by bisection on the bracket [a, b] of g (Numerical Recipes)."""
     if a == b:
         return a

@@ -38,7 +38,7 @@ from .dubins import DubinsPath, dubins_shortest
 from .errors import InvalidInput, SolverFailure
 from .path import Path
 from .dip_words import dip_pair, dip_pieces
-from .fast_csc import FAR_FACTOR, csc_far_word
+from .fast_csc import FAR_FACTOR, csc_root_in_bracket, csc_far_word
 from .reversal_words import reversal_ccc, reversal_pieces
 from .pose_table import PoseTable
 from .turn import TurnInfo, turn_pieces
@@ -164,7 +164,10 @@ def _csc_roots(table, p, th, word, s1, s2, slope, q_mid, mid, ts, g) -> list:
         if ga == 0.0 or gb == 0.0:
             roots.append(ts[i] if ga == 0.0 else ts[i + 1])
         elif ga * gb < 0.0:
-            roots.append(brentq(gfun, ts[i], ts[i + 1], xtol=1e-15, rtol=1e-15, maxiter=200))
+            # Newton safeguarded by bisection, with dg/dt from the table's chord slope
+            t = csc_root_in_bracket(table, p, s1, s2, q_mid - slope * mid, slope, ts[i], ts[i + 1])
+            roots.append(t if t is not None else
+                         brentq(gfun, ts[i], ts[i + 1], xtol=1e-15, rtol=1e-15, maxiter=200))
     out = []
     scale = max(1.0, abs(p))
     for t in roots:
