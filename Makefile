@@ -19,6 +19,7 @@ help:
 	@echo "make openapi  rewrite openapi/openapi.json from the app"
 	@echo "make bench    run bench/run.py"
 	@echo "make load     run bench/load.py"
+	@echo "make fuzz     contract fuzzing with many more cases than make test (FUZZ_EXAMPLES=$(FUZZ_EXAMPLES))"
 	@echo "make install  create .venv and install the project (done by the targets above)"
 
 $(PY):
@@ -50,6 +51,17 @@ bench: $(STAMP)
 load: $(STAMP)
 	@test -f bench/load.py || { echo "make load: bench/load.py does not exist yet" >&2; exit 1; }
 	$(PY) bench/load.py $(LOAD_ARGS)
+
+# Contract fuzzing (tests/service/test_fuzz.py, schemathesis): make test runs it with 25 cases per
+# operation and generation mode and a fixed seed; this runs FUZZ_EXAMPLES with a new seed each
+# time (printed, with the case counts in bench/results/fuzz.json; FUZZ_SEED=... to replay one).
+FUZZ_EXAMPLES ?= 500
+FUZZ_SEED ?= $(shell date +%s)
+.PHONY: fuzz
+fuzz: $(STAMP)
+	@mkdir -p bench/results
+	SMOOTHPATH_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) SMOOTHPATH_FUZZ_SEED=$(FUZZ_SEED) SMOOTHPATH_FUZZ_REPORT=bench/results/fuzz.json \
+	  $(PY) -m pytest -q -p no:cacheprovider tests/service/test_fuzz.py
 
 clean:
 	rm -rf .pytest_cache build dist *.egg-info

@@ -76,12 +76,32 @@ def test_makefile_and_dockerfile_install_the_project_the_same_way() -> None:
     docker_commands = [run for run in only(dockerfile_instructions(), "RUN") if pip_install_of_project(run) is not None]
     assert len(docker_commands) == 1, docker_commands
     assert "python -m pip install" in docker_commands[0]
-    assert pip_install_of_project(docker_commands[0]) == pip_install_of_project(make_commands[0])
+    # The same install, except that the image's is not editable (its final stage has no sources).
+    docker_args = pip_install_of_project(docker_commands[0])
+    assert "-e" not in docker_args and "--editable" not in docker_args
+    make_args = [arg for arg in pip_install_of_project(make_commands[0]) or [] if arg not in ("-e", "--editable")]
+    assert docker_args == make_args
+
+
+def final_stage(instructions: list[tuple[str, str]]) -> list[tuple[str, str]]:
+    last = max(i for i, (name, _) in enumerate(instructions) if name == "FROM")
+    return instructions[last:]
+
+
+def test_dockerfile_is_two_stages_and_the_final_one_has_no_sources_nor_installers() -> None:
+    instructions = dockerfile_instructions()
+    assert only(instructions, "FROM") == ["python:3.11-slim AS build", "python:3.11-slim"]
+    final = final_stage(instructions)
+    copies = only(final, "COPY")
+    assert copies and all(arguments.startswith("--from=build ") for arguments in copies), copies
+    assert not any(pip_install_of_project(run) for run in only(final, "RUN"))
+    assert any("pip uninstall" in run and "pip" in run.split("uninstall", 1)[1] for run in only(final, "RUN"))
+    build_runs = [run for name, run in instructions[: len(instructions) - len(final)] if name == "RUN"]
+    assert any("pip uninstall" in run for run in build_runs), "the installers must leave the copied environment"
 
 
 def test_dockerfile_runs_the_service_as_a_non_root_user() -> None:
     instructions = dockerfile_instructions()
-    assert only(instructions, "FROM") == ["python:3.11-slim"]
     assert json.loads(only(instructions, "CMD")[-1]) == ["python", "-m", "service"]
     users = only(instructions, "USER")
     assert users and users[-1].split(":")[0] not in {"root", "0"}
