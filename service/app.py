@@ -24,7 +24,7 @@ from .limits import BodySizeLimit, SolverAdmission
 from .observability import RequestContext
 from .security import ApiKeyAuth, cors_options
 from .responses import StrictJSONResponse
-from .routes import batch, health, plan, profile
+from .routes import batch, health, page, plan, profile
 from .routes import metrics as metrics_route
 from .settings import Settings, WarmShape
 
@@ -101,4 +101,5 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(plan.router)
     app.include_router(batch.router)
     app.include_router(metrics_route.router)
+    page.install(app)  # GET / (the planner page) and its static files at /web
     return app

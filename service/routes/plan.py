@@ -12,7 +12,8 @@ import time
 from typing import Any
 
 import numpy as np
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Query, Request
+from starlette.responses import Response
 
 from core.errors import InvalidInput
 
@@ -21,6 +22,7 @@ from ..limits import Budget, documented_errors, route_slot
 from ..plan_schemas import PlanRequest, PlanResponse
 from ..responses import StrictJSONResponse
 from ..schemas import DEFAULT_SAMPLE_COUNT, ErrorResponse
+from .. import svg as plan_svg
 
 router = APIRouter(tags=["plan"])
 
@@ -154,12 +156,18 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
         "through via points at most max_concurrent_routes at once per worker (default 2), and the "
         "solve within the solve-time budget (default 10 s); see the error answers."
     ),
-    responses=_ERRORS,
+    responses={**_ERRORS, **plan_svg.OPENAPI_RESPONSES},
 )
-def plan(body: PlanRequest, request: Request) -> StrictJSONResponse:
+def plan(body: PlanRequest, request: Request,
+         output: plan_svg.Format | None = Query(None, alias="format", description=plan_svg.FORMAT_DESCRIPTION),
+         ) -> Response:
     remember_request(request, body)
     state = request.app.state
     if not getattr(state, "ready", False) or getattr(state, "cache", None) is None:
         raise ServiceNotReady()
     solved = solve_guarded(body, state)
-    return StrictJSONResponse(build_answer(body, solved, state.settings.max_samples))
+    answer = build_answer(body, solved, state.settings.max_samples)
+    # format=svg (or Accept: image/svg+xml): the path drawing instead, see service/svg.py
+    if plan_svg.wants_svg(output, request.headers.get("accept")):
+        return plan_svg.svg_response(body, answer)
+    return StrictJSONResponse(answer)

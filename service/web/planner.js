@@ -1,0 +1,627 @@
+// The planner page: state, interaction, requests to the service's own POST /plan and
+// POST /profile, and drawing. Plain JavaScript modules, no build step, no network
+// beyond the service that served the page. Units: m, rad (degrees in the pose
+// fields), 1/m.
+
+import { dubinsReference } from "./dubins.js";
+import { View, bbox, clear, drawChart, drawGrid, drawPose, el, fmt, pathData, text } from "./plot.js";
+
+const $ = (id) => document.getElementById(id);
+const DEG = Math.PI / 180;
+const SAMPLES = 600; // samples of the path asked from /plan
+const PLAN_DELAY_MS = 90; // debounce of re-planning while things change
+const DRAG_DELAY_MS = 40;
+const FAMILY_DELAY_MS = 200;
+const FAMILY_PATHS = 5; // turn paths drawn per branch in the turn-family view
+const DEFAULTS = {
+  start: { x: 10, y: 0, heading: 30 * DEG }, // the paper's Figure 13 poses
+  goal: { x: 0, y: 10, heading: 60 * DEG },
+};
+
+// Log-scale sliders (0..1000) for the limits and the speed; c is linear.
+const SLIDERS = {
+  kmax: { lo: 0.01, hi: 10 },
+  rate: { lo: 0.01, hi: 100 },
+  accel: { lo: 0.01, hi: 1000 },
+  speed: { lo: 0.1, hi: 100 },
+};
+
+const state = {
+  start: { ...DEFAULTS.start },
+  goal: { ...DEFAULTS.goal },
+  vias: [],
+  raw: {}, // pose fields holding something that is not a number: sent as typed, the service says what is wrong
+  answer: null, // last good /plan answer
+  planned: null, // the request it answers
+  dubins: null, // the Dubins reference drawn for it (dubins.js)
+  roundTripMs: null,
+  drag: null,
+  hover: null, // sample index under the chart cursor
+  fitPending: true,
+  family: null,
+};
+
+const view = new View(800, 540);
+const familyView = new View(800, 420);
+
+// ---------------------------------------------------------------- request body --
+
+/** What the user typed: a number when it is one, null when empty, else the text itself. */
+function typed(value) {
+  const v = String(value).trim();
+  if (v === "") return null;
+  const n = Number(v);
+  return Number.isFinite(n) ? n : v;
+}
+
+function limitsBody() {
+  const limits = { max_curvature: typed($("kmax").value) };
+  if ($("rate-on").checked) limits.max_curvature_rate = typed($("rate").value);
+  if ($("accel-on").checked) limits.max_curvature_accel = typed($("accel").value);
+  return limits;
+}
+
+function shapeBody() {
+  return { c: $("c-auto").checked ? "auto" : typed($("c").value) };
+}
+
+function poseBody(name) {
+  const pose = state[name], raw = state.raw;
+  return {
+    x: `${name}.x` in raw ? raw[`${name}.x`] : pose.x,
+    y: `${name}.y` in raw ? raw[`${name}.y`] : pose.y,
+    heading: `${name}.heading` in raw ? raw[`${name}.heading`] : pose.heading,
+  };
+}
+
+function planBody(sampleCount = SAMPLES) {
+  const body = {
+    start: poseBody("start"),
+    goal: poseBody("goal"),
+    limits: limitsBody(),
+    shape: shapeBody(),
+    speed: typed($("speed").value),
+    sampling: { count: sampleCount },
+  };
+  if (state.vias.length) body.waypoints = state.vias.map((v) => ({ x: v.x, y: v.y }));
+  return body;
+}
+
+// ---------------------------------------------------------------------- fetch --
+
+const RETRIES = 3; // of a 503 with Retry-After (busy, not ready yet), after the time it asks for
+
+/** POST `body` to `url`; resolves {ok, data} or {ok: false, code, message} (never rejects). */
+async function post(url, body, retries = RETRIES) {
+  let response;
+  try {
+    response = await fetch(url, {
+      method: "POST",
+      headers: { "Content-Type": "application/json", Accept: "application/json" },
+      body: JSON.stringify(body),
+    });
+  } catch (error) {
+    return { ok: false, code: "network_error", message: `cannot reach the service (${error.message})` };
+  }
+  const retryAfter = Number(response.headers.get("Retry-After"));
+  if (response.status === 503 && retries > 0 && retryAfter > 0 && retryAfter <= 10) {
+    await new Promise((resolve) => setTimeout(resolve, retryAfter * 1000));
+    return post(url, body, retries - 1);
+  }
+  let data = null;
+  try {
+    data = await response.json();
+  } catch (error) {
+    data = null; // not JSON: reported below with the status
+  }
+  if (response.ok && data) return { ok: true, data };
+  if (data && typeof data.message === "string") return { ok: false, code: data.code || `http_${response.status}`, message: data.message };
+  return { ok: false, code: `http_${response.status}`, message: `the service answered ${response.status} ${response.statusText}` };
+}
+
+/**
+ * Run `task` (async) so that at most one runs at a time: a call while one runs
+ * asks for one more run after it, with the state of that moment. A drag thus
+ * never queues stale work on the service, and each answer shown is newer than
+ * the one before.
+ */
+function coalesced(task, onIdle) {
+  let running = false, again = false;
+  const run = async () => {
+    if (running) { again = true; return; }
+    running = true;
+    try {
+      await task();
+    } finally {
+      running = false;
+    }
+    if (again) { again = false; run(); } else onIdle();
+  };
+  return run;
+}
+
+/** A debounced, coalesced job; `box` gets aria-busy while a run is due or running. */
+function job(task, box) {
+  let timer = 0;
+  const run = coalesced(task, () => { if (!timer) box.setAttribute("aria-busy", "false"); });
+  return (delay) => {
+    clearTimeout(timer);
+    box.setAttribute("aria-busy", "true");
+    timer = setTimeout(() => { timer = 0; run(); }, delay);
+  };
+}
+
+function schedulePlan(delay = PLAN_DELAY_MS) {
+  setStatus("planning…", true);
+  planJob(delay);
+}
+
+const planJob = job(async () => {
+  const body = planBody();
+  const t0 = performance.now();
+  const result = await post("plan", body);
+  if (!result.ok) {
+    showError($("error"), result);
+    document.body.classList.add("stale");
+    setStatus("the service refused the request");
+    render();
+    return;
+  }
+  hideError($("error"));
+  document.body.classList.remove("stale");
+  state.answer = result.data;
+  state.planned = body;
+  state.roundTripMs = performance.now() - t0;
+  state.dubins = referenceOf(body, result.data);
+  state.hover = null;
+  setStatus(`planned in ${fmt(result.data.solve_time_ms, 3)} ms (round trip ${fmt(state.roundTripMs, 3)} ms)`);
+  render();
+}, $("plane-box"));
+
+/** The Dubins reference of an answer: the service's word (two poses) or via headings (routes). */
+function referenceOf(body, answer) {
+  const k = answer.parameters.max_curvature;
+  const vias = body.waypoints || [];
+  return dubinsReference(body.start, vias, body.goal, k, answer.dubins.waypoint_headings, answer.dubins.word || null);
+}
+
+function showError(box, result) {
+  box.hidden = false;
+  if (box.id === "error") {
+    $("error-code").textContent = result.code;
+    $("error-message").textContent = result.message;
+  } else {
+    box.textContent = `${result.code}: ${result.message}`;
+  }
+}
+
+function hideError(box) {
+  box.hidden = true;
+}
+
+function setStatus(message, busy = false) {
+  const node = $("status");
+  node.textContent = message;
+  node.classList.toggle("busy", busy);
+}
+
+// --------------------------------------------------------------------- drawing --
+
+function contentBox() {
+  const pts = [[state.start.x, state.start.y], [state.goal.x, state.goal.y], ...state.vias.map((v) => [v.x, v.y])];
+  const samples = state.answer && state.answer.samples;
+  if (samples) for (let i = 0; i < samples.x.length; i++) pts.push([samples.x[i], samples.y[i]]);
+  if (state.dubins) pts.push(...state.dubins.points);
+  return bbox(pts);
+}
+
+function sizeSvg(svg, v) {
+  const width = Math.max(320, Math.round(svg.getBoundingClientRect().width || 800));
+  const height = Math.round(svg.getBoundingClientRect().height || v.height);
+  v.resize(width, height);
+  svg.setAttribute("viewBox", `0 0 ${width} ${height}`);
+}
+
+function renderPlane() {
+  const svg = $("plane");
+  sizeSvg(svg, view);
+  const box = contentBox();
+  if (!state.drag && box) {
+    const w = view.world();
+    const small = (box.x1 - box.x0) < 0.3 * (w.x1 - w.x0) && (box.y1 - box.y0) < 0.3 * (w.y1 - w.y0);
+    if (state.fitPending || !view.contains(box) || small) view.fit(box, 0.1);
+    state.fitPending = false;
+  }
+  clear(svg);
+  drawGrid(svg, view, "plane-clip");
+  const layer = el("g", { "clip-path": "url(#plane-clip)" }, svg);
+  const p = view.plot;
+  el("rect", { x: p.left, y: p.top, width: p.width, height: p.height, fill: "transparent", "data-handle": "plane" }, layer);
+  if (state.dubins) {
+    el("path", { id: "dubins-path", class: "dubins", d: pathData(state.dubins.points, view),
+      "data-length": state.dubins.length, "data-word": state.dubins.word, "data-points": state.dubins.points.length }, layer);
+  }
+  const answer = state.answer;
+  if (answer) {
+    const { x, y } = answer.samples;
+    const pts = x.map((xi, i) => [xi, y[i]]);
+    el("path", { id: "smooth-path", class: "smooth", d: pathData(pts, view), "data-points": pts.length,
+      "data-length": answer.length, "data-word": answer.word }, layer);
+    if (state.hover !== null && state.hover < x.length) {
+      el("circle", { class: "hover-marker", cx: view.sx(x[state.hover]), cy: view.sy(y[state.hover]), r: 6 }, layer);
+    }
+  }
+  state.vias.forEach((v, i) => {
+    const g = el("g", { class: "via-point" }, layer);
+    el("circle", { class: "via", cx: view.sx(v.x), cy: view.sy(v.y), r: 7, "data-handle": `via-${i}` }, g);
+    text(g, view.sx(v.x) + 9, view.sy(v.y) - 8, String(i + 1), { class: "via-label" });
+  });
+  for (const name of ["start", "goal"]) {
+    const { body, knob } = drawPose(layer, view, state[name], name, name);
+    body.setAttribute("data-handle", `${name}-move`);
+    knob.setAttribute("data-handle", `${name}-rotate`);
+    body.id = `${name}-handle`;
+    knob.id = `${name}-heading-handle`;
+  }
+}
+
+function renderCharts() {
+  const answer = state.answer;
+  if (!answer) return;
+  const s = answer.samples.s, par = answer.parameters, lim = state.planned.limits;
+  const marks = state.planned.waypoints ? answer.waypoint_s : [];
+  const implied = (key) => (key in lim ? "" : " (no limit set: the transition's)");
+  const charts = [
+    ["chart-k", answer.samples.curvature, par.max_curvature, `±${fmt(par.max_curvature)} 1/m`, "curvature κ (1/m)", "curvature", "1/m"],
+    ["chart-rate", answer.samples.curvature_rate, par.max_curvature_rate,
+      `±${fmt(par.max_curvature_rate)} 1/m²${implied("max_curvature_rate")}`, "curvature rate dκ/ds (1/m²)", "curvature rate", "1/m²"],
+    ["chart-accel", answer.samples.curvature_accel, par.max_curvature_accel,
+      `±${fmt(par.max_curvature_accel)} 1/m³${implied("max_curvature_accel")}`, "curvature acceleration d²κ/ds² (1/m³)", "curvature accel.", "1/m³"],
+  ];
+  charts.forEach(([id, v, limit, limitLabel, title, name, unit], index) => {
+    const svg = $(id);
+    const width = Math.max(320, Math.round(svg.getBoundingClientRect().width || 800));
+    const key = ["max_curvature", "max_curvature_rate", "max_curvature_accel"][index];
+    const chart = drawChart(svg, width, index === 2 ? 150 : 132,
+      { s, v, limit, limitLabel, title, marks, xTitle: index === 2 ? "s (m)" : "", implied: !(key in lim) });
+    if (state.hover !== null && state.hover < s.length) {
+      const i = state.hover;
+      chart.cursor.setAttribute("x1", chart.X(s[i])); chart.cursor.setAttribute("x2", chart.X(s[i]));
+      chart.cursor.setAttribute("visibility", "visible");
+      chart.readout.textContent = `s = ${fmt(s[i])} m   ${name} = ${fmt(v[i])} ${unit}`;
+    }
+    svg.onpointermove = (event) => {
+      const rect = svg.getBoundingClientRect();
+      const target = chart.toS(((event.clientX - rect.left) * width) / rect.width);
+      state.hover = nearestIndex(s, target);
+      renderPlane(); renderCharts();
+    };
+    svg.onpointerleave = () => { state.hover = null; renderPlane(); renderCharts(); };
+  });
+}
+
+function nearestIndex(sorted, target) {
+  let lo = 0, hi = sorted.length - 1;
+  while (hi - lo > 1) {
+    const mid = (lo + hi) >> 1;
+    if (sorted[mid] < target) lo = mid; else hi = mid;
+  }
+  return Math.abs(sorted[hi] - target) < Math.abs(sorted[lo] - target) ? hi : lo;
+}
+
+function row(tbody, label, value, cls = "") {
+  const tr = document.createElement("tr");
+  const th = document.createElement("th"); th.textContent = label;
+  const td = document.createElement("td"); td.textContent = value;
+  if (cls) td.className = cls;
+  tr.append(th, td);
+  tbody.appendChild(tr);
+  return td;
+}
+
+function renderNumbers() {
+  const tbody = $("numbers").tBodies[0];
+  tbody.replaceChildren();
+  const a = state.answer;
+  if (!a) return;
+  const par = a.parameters, ch = a.checks;
+  const ratio = a.dubins.length > 0 ? a.length / a.dubins.length : 1;
+  const dubinsWord = a.dubins.word || (state.dubins ? state.dubins.word : "");
+  row(tbody, "word", a.word).id = "num-word";
+  row(tbody, "length", `${fmt(a.length, 6)} m`).id = "num-length";
+  row(tbody, "Dubins", `${dubinsWord} ${fmt(a.dubins.length, 6)} m`).id = "num-dubins";
+  row(tbody, "length / Dubins", fmt(ratio, 5)).id = "num-ratio";
+  row(tbody, "shape c", `${fmt(par.c, 4)}${state.planned.shape.c === "auto" ? " (auto)" : ""}`);
+  row(tbody, "transition", `${fmt(par.transition_length, 4)} m`);
+  // Against the limits asked for; a limit left open shows what the full transition implies, uncoloured.
+  const lim = state.planned.limits;
+  const maxima = [
+    ["max |κ|", ch.max_abs_curvature, par.max_curvature, "1/m", "max_curvature"],
+    ["max |dκ/ds|", ch.max_abs_curvature_rate, par.max_curvature_rate, "1/m²", "max_curvature_rate"],
+    ["max |d²κ/ds²|", ch.max_abs_curvature_accel, par.max_curvature_accel, "1/m³", "max_curvature_accel"],
+  ];
+  for (const [label, value, limit, unit, key] of maxima) {
+    const asked = key in lim;
+    const cls = !asked ? "" : value <= limit * (1 + 1e-9) ? "ok" : "bad";
+    row(tbody, label, asked ? `${fmt(value)} / ${fmt(limit)} ${unit}` : `${fmt(value)} ${unit} (no limit)`, cls);
+  }
+  row(tbody, "within limits", ch.within_limits ? "yes" : "NO", ch.within_limits ? "ok" : "bad").id = "num-within";
+  row(tbody, "end error", `${fmt(ch.end_position_error, 2)} m, ${fmt(ch.end_heading_error, 2)} rad`).id = "num-end-error";
+  if (ch.waypoint_errors.length) row(tbody, "via errors", `max ${fmt(Math.max(...ch.waypoint_errors), 2)} m`);
+  row(tbody, "turns", a.turns.map((t) => `${t.direction} ${fmt(t.angle / DEG, 4)}° ${t.kind}`).join(", ") || "none");
+  row(tbody, "guidance", `${fmt(a.guidance.speed, 4)} m/s, ${fmt(a.guidance.duration, 4)} s`);
+  row(tbody, "solve time", `${fmt(a.solve_time_ms, 3)} ms`).id = "num-solve-time";
+}
+
+function syncPoseFields() {
+  for (const name of ["start", "goal"]) {
+    const pose = state[name];
+    for (const [key, id, value] of [["x", "x", pose.x], ["y", "y", pose.y], ["heading", "h", pose.heading / DEG]]) {
+      const input = $(`${name}-${id}`);
+      if (document.activeElement === input || `${name}.${key}` in state.raw) continue;
+      input.value = String(Number(value.toFixed(key === "heading" ? 2 : 3)));
+    }
+  }
+  const n = state.vias.length;
+  $("via-count").textContent = n ? `${n} via point${n > 1 ? "s" : ""}` : "no via points";
+  $("clear-vias").disabled = n === 0;
+}
+
+function render() {
+  renderPlane();
+  renderCharts();
+  renderNumbers();
+  syncPoseFields();
+}
+
+// ------------------------------------------------------------------ turn family --
+
+function scheduleFamily(delay = FAMILY_DELAY_MS) {
+  familyJob(delay);
+}
+
+const familyJob = job(async () => {
+  const limits = limitsBody(), shape = shapeBody();
+  const count = typed($("family-count").value);
+  const result = await post("profile", { limits, shape, family: { count }, sampling: { count: 2 } });
+  if (!result.ok) {
+    showError($("family-error"), result);
+    return;
+  }
+  const family = result.data.family;
+  const pick = (branch) => {
+    const n = branch.angle.length, m = Math.min(FAMILY_PATHS, n);
+    return Array.from({ length: m }, (_, j) => branch.angle[Math.round(((j + 1) * n) / m) - 1]);
+  };
+  const angles = [...pick(family.small).map((a) => ["small", a]), ...pick(family.large).map((a) => ["large", a])];
+  const turns = await Promise.all(angles.map(([, angle]) =>
+    post("profile", { limits, shape, kind: "turn", turn_angle: angle, sampling: { count: 120 } })));
+  const failed = turns.find((t) => !t.ok);
+  if (failed) {
+    showError($("family-error"), failed);
+    return;
+  }
+  hideError($("family-error"));
+  state.family = {
+    data: result.data,
+    paths: turns.map((t, i) => ({ branch: angles[i][0], samples: t.data.samples })),
+    limits,
+  };
+  renderFamily();
+}, $("family-box"));
+
+function renderFamily() {
+  const svg = $("family");
+  const fam = state.family;
+  sizeSvg(svg, familyView);
+  clear(svg);
+  if (!fam) return;
+  const { small, large } = fam.data.family;
+  const k = fam.limits.max_curvature;
+  const R = 1 / k;
+  const pts = [[0, 0], [-R, 0], [R, 2 * R]];
+  for (const b of [small, large]) for (let i = 0; i < b.x.length; i++) pts.push([b.x[i], b.y[i]]);
+  for (const p of fam.paths) for (let i = 0; i < p.samples.x.length; i++) pts.push([p.samples.x[i], p.samples.y[i]]);
+  familyView.fit(bbox(pts), 0.08, 0);
+  drawGrid(svg, familyView, "family-clip");
+  const layer = el("g", { "clip-path": "url(#family-clip)" }, svg);
+  el("circle", { class: "dubins-circle", cx: familyView.sx(0), cy: familyView.sy(R), r: R * familyView.scale }, layer);
+  for (const p of fam.paths) {
+    const line = p.samples.x.map((x, i) => [x, p.samples.y[i]]);
+    el("path", { class: `turn-path ${p.branch}`, d: pathData(line, familyView) }, layer);
+  }
+  for (const [name, b] of [["small", small], ["large", large]]) {
+    const g = el("g", { class: `end-poses ${name}`, "data-count": b.x.length }, layer);
+    for (let i = 0; i < b.x.length; i++) {
+      const x = familyView.sx(b.x[i]), y = familyView.sy(b.y[i]);
+      const ux = Math.cos(b.heading[i]), uy = -Math.sin(b.heading[i]);
+      const pose = el("g", { class: `end-pose ${name}` }, g);
+      el("line", { x1: x, y1: y, x2: x + 16 * ux, y2: y + 16 * uy }, pose);
+      el("circle", { cx: x, cy: y, r: 3 }, pose);
+    }
+  }
+  el("circle", { class: "origin", cx: familyView.sx(0), cy: familyView.sy(0), r: 4 }, layer);
+  const boundary = small.angle[small.angle.length - 1];
+  const p = fam.data.parameters;
+  $("family-info").textContent =
+    `— largest small turn ${fmt(boundary / DEG, 4)}°, transition ${fmt(p.transition_length, 4)} m, c = ${fmt(p.c, 4)}`;
+}
+
+// ------------------------------------------------------------------ interaction --
+
+function pointerWorld(event, svg) {
+  const rect = svg.getBoundingClientRect();
+  const px = ((event.clientX - rect.left) * view.width) / rect.width;
+  const py = ((event.clientY - rect.top) * view.height) / rect.height;
+  return { x: view.wx(px), y: view.wy(py), px, py };
+}
+
+/** Index at which a new via point adds the least length to start -> vias -> goal. */
+function insertionIndex(point) {
+  const nodes = [state.start, ...state.vias, state.goal];
+  let best = 0, bestCost = Infinity;
+  for (let i = 0; i + 1 < nodes.length; i++) {
+    const a = nodes[i], b = nodes[i + 1];
+    const cost = Math.hypot(point.x - a.x, point.y - a.y) + Math.hypot(b.x - point.x, b.y - point.y) - Math.hypot(b.x - a.x, b.y - a.y);
+    if (cost < bestCost) { bestCost = cost; best = i; }
+  }
+  return best;
+}
+
+function round(value, digits = 3) {
+  return Number(value.toFixed(digits));
+}
+
+function installPlaneInteraction() {
+  const svg = $("plane");
+  svg.addEventListener("pointerdown", (event) => {
+    const handle = event.target.closest("[data-handle]");
+    if (!handle || event.button !== 0) return;
+    const at = pointerWorld(event, svg);
+    state.drag = { handle: handle.getAttribute("data-handle"), x: at.px, y: at.py, moved: false };
+    svg.setPointerCapture(event.pointerId);
+    event.preventDefault();
+  });
+  svg.addEventListener("pointermove", (event) => {
+    const drag = state.drag;
+    if (!drag) return;
+    const at = pointerWorld(event, svg);
+    if (!drag.moved && Math.hypot(at.px - drag.x, at.py - drag.y) < 4) return;
+    drag.moved = true;
+    const [what, action] = drag.handle.split("-");
+    if (what === "start" || what === "goal") {
+      const pose = state[what];
+      if (action === "move") {
+        pose.x = round(at.x); pose.y = round(at.y);
+        delete state.raw[`${what}.x`]; delete state.raw[`${what}.y`];
+      } else {
+        let heading = Math.atan2(at.y - pose.y, at.x - pose.x);
+        if (event.shiftKey) heading = Math.round(heading / (15 * DEG)) * 15 * DEG;
+        pose.heading = round(heading, 5);
+        delete state.raw[`${what}.heading`];
+      }
+    } else if (what === "via") {
+      state.vias[Number(action)] = { x: round(at.x), y: round(at.y) };
+    } else {
+      return; // the background: a click adds a via point on release
+    }
+    renderPlane(); syncPoseFields();
+    schedulePlan(DRAG_DELAY_MS);
+  });
+  const release = (event) => {
+    const drag = state.drag;
+    if (!drag) return;
+    state.drag = null;
+    if (svg.hasPointerCapture(event.pointerId)) svg.releasePointerCapture(event.pointerId);
+    if (event.type === "pointercancel") return;
+    const [what, action] = drag.handle.split("-");
+    if (!drag.moved && what === "plane") {
+      const at = pointerWorld(event, svg);
+      const point = { x: round(at.x), y: round(at.y) };
+      state.vias.splice(insertionIndex(point), 0, point);
+      renderPlane(); syncPoseFields(); schedulePlan(0);
+    } else if (!drag.moved && what === "via") {
+      state.vias.splice(Number(action), 1);
+      renderPlane(); syncPoseFields(); schedulePlan(0);
+    } else if (drag.moved) {
+      renderPlane(); // refit if the drag left the view
+    }
+  };
+  svg.addEventListener("pointerup", release);
+  svg.addEventListener("pointercancel", release);
+}
+
+function sliderToValue(key, t) {
+  const { lo, hi } = SLIDERS[key];
+  return lo * Math.pow(hi / lo, t / 1000);
+}
+
+function valueToSlider(key, value) {
+  const { lo, hi } = SLIDERS[key];
+  return Math.round((1000 * Math.log(value / lo)) / Math.log(hi / lo));
+}
+
+function installControls() {
+  const limitsChanged = () => { schedulePlan(); scheduleFamily(); };
+  for (const key of Object.keys(SLIDERS)) {
+    const input = $(key), slider = $(`${key}-range`);
+    const onChange = key === "speed" ? () => schedulePlan() : limitsChanged;
+    const syncSlider = () => {
+      const value = Number(input.value);
+      if (Number.isFinite(value) && value > 0) slider.value = valueToSlider(key, value);
+    };
+    syncSlider();
+    input.addEventListener("input", () => { syncSlider(); onChange(); });
+    slider.addEventListener("input", () => {
+      input.value = String(Number(sliderToValue(key, Number(slider.value)).toPrecision(3)));
+      onChange();
+    });
+  }
+  const c = $("c"), cRange = $("c-range"), cAuto = $("c-auto");
+  cRange.value = c.value;
+  c.addEventListener("input", () => { if (Number.isFinite(Number(c.value))) cRange.value = c.value; limitsChanged(); });
+  cRange.addEventListener("input", () => { c.value = cRange.value; limitsChanged(); });
+  for (const [box, ids] of [[$("rate-on"), ["rate", "rate-range"]], [$("accel-on"), ["accel", "accel-range"]],
+    [cAuto, ["c", "c-range"]]]) {
+    const apply = () => ids.forEach((id) => { $(id).disabled = box === cAuto ? box.checked : !box.checked; });
+    apply();
+    box.addEventListener("change", () => { apply(); limitsChanged(); });
+  }
+  for (const name of ["start", "goal"]) {
+    for (const [key, id] of [["x", "x"], ["y", "y"], ["heading", "h"]]) {
+      const input = $(`${name}-${id}`);
+      input.addEventListener("input", () => {
+        const value = typed(input.value);
+        if (typeof value === "number") {
+          state[name][key] = key === "heading" ? value * DEG : value;
+          delete state.raw[`${name}.${key}`];
+        } else {
+          state.raw[`${name}.${key}`] = value;
+        }
+        renderPlane();
+        schedulePlan();
+      });
+      input.addEventListener("change", () => syncPoseFields());
+    }
+  }
+  $("family-count").addEventListener("input", () => scheduleFamily());
+  $("clear-vias").addEventListener("click", () => { state.vias = []; renderPlane(); syncPoseFields(); schedulePlan(0); });
+  $("fit").addEventListener("click", () => { state.fitPending = true; renderPlane(); });
+  $("reset").addEventListener("click", () => {
+    state.start = { ...DEFAULTS.start }; state.goal = { ...DEFAULTS.goal }; state.vias = []; state.raw = {};
+    state.fitPending = true;
+    syncPoseFields(); renderPlane(); schedulePlan(0);
+  });
+  $("svg-link").addEventListener("click", async (event) => {
+    event.preventDefault();
+    const response = await fetch("plan?format=svg", {
+      method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(planBody()),
+    }).catch((error) => ({ ok: false, statusText: error.message, json: async () => null }));
+    if (!response.ok) {
+      const data = await response.json().catch(() => null);
+      showError($("error"), data && data.message ? data : { code: "svg", message: response.statusText });
+      return;
+    }
+    const url = URL.createObjectURL(await response.blob());
+    const a = document.createElement("a");
+    a.href = url; a.download = "smoothpath-plan.svg";
+    document.body.appendChild(a); a.click(); a.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 1000);
+  });
+  let resizeTimer = 0;
+  window.addEventListener("resize", () => {
+    clearTimeout(resizeTimer);
+    resizeTimer = setTimeout(() => { state.fitPending = true; render(); renderFamily(); }, 100);
+  });
+}
+
+function start() {
+  installControls();
+  installPlaneInteraction();
+  syncPoseFields();
+  renderPlane();
+  schedulePlan(0);
+  scheduleFamily(0);
+}
+
+start();
