@@ -9,9 +9,11 @@ STAMP  := $(VENV)/.installed
 HOST   ?= 127.0.0.1
 PORT   ?= 8000
 PYTEST_ARGS ?=
+# The browser tests (tests/browser) drive this Chromium through Playwright (the test extra).
+CHROMIUM ?= /usr/bin/chromium
 
 .DEFAULT_GOAL := help
-.PHONY: help install run test openapi bench load clean
+.PHONY: help install browser-deps run test openapi bench load clean
 
 help:
 	@echo "make run      serve the API with uvicorn on $(HOST):$(PORT) (HOST=... PORT=... to change)"
@@ -21,6 +23,7 @@ help:
 	@echo "make load     run bench/load.py"
 	@echo "make fuzz     contract fuzzing with many more cases than make test (FUZZ_EXAMPLES=$(FUZZ_EXAMPLES))"
 	@echo "make install  create .venv and install the project (done by the targets above)"
+	@echo "make browser-deps  install Debian's chromium for the browser tests if $(CHROMIUM) is missing"
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -32,12 +35,29 @@ $(STAMP): pyproject.toml | $(PY)
 
 install: $(STAMP)
 
+# The browser tests need a real Chromium; Playwright's own browser download is not used
+# (no network but package registries): take Debian's package when it is missing.
+browser-deps:
+	@if [ ! -x "$(CHROMIUM)" ]; then \
+	  echo "make: $(CHROMIUM) is missing: installing Debian's chromium with apt-get"; \
+	  SUDO=; [ "$$(id -u)" -eq 0 ] || SUDO="sudo -n"; \
+	  if command -v apt-get >/dev/null 2>&1; then \
+	    $$SUDO env DEBIAN_FRONTEND=noninteractive apt-get update -qq && \
+	    $$SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium fonts-dejavu-core; \
+	  fi; \
+	  if [ ! -x "$(CHROMIUM)" ]; then \
+	    echo "make: error: could not install chromium ($(CHROMIUM) is still missing); the browser tests need it:" >&2; \
+	    echo "  install Debian's chromium package as root (apt-get install chromium), or set CHROMIUM=/path/to/chromium" >&2; \
+	    exit 1; \
+	  fi; \
+	fi
+
 run: $(STAMP)
 	SMOOTHPATH_HOST=$(HOST) SMOOTHPATH_PORT=$(PORT) $(PY) -m service
 
 # pytest exits 5 when it collected no test: report it, and fail like any other error.
-test: $(STAMP)
-	@$(PY) -m pytest $(PYTEST_ARGS); status=$$?; \
+test: $(STAMP) browser-deps
+	@SMOOTHPATH_TEST_CHROMIUM="$(CHROMIUM)" $(PY) -m pytest $(PYTEST_ARGS); status=$$?; \
 	if [ $$status -eq 5 ]; then echo "make test: error: pytest collected no tests" >&2; fi; \
 	exit $$status
 

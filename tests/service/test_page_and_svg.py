@@ -94,6 +94,16 @@ def test_unknown_static_files_are_a_json_404_and_the_page_is_not_in_the_api(clie
     assert "/" not in paths and not any(p.startswith("/web") for p in paths)
 
 
+def test_make_test_installs_the_browser_and_its_driver() -> None:
+    makefile = (ROOT / "Makefile").read_text(encoding="utf-8")
+    assert re.search(r"^test:.*\bbrowser-deps\b", makefile, re.M)
+    recipe = makefile.split("\nbrowser-deps:", 1)[1].split("\n\n", 1)[0]
+    assert "apt-get install" in recipe and "chromium" in recipe and "exit 1" in recipe
+    extra = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["optional-dependencies"]["test"]
+    (playwright,) = [req for req in extra if req.startswith("playwright")]
+    assert re.fullmatch(r"playwright>=1\.\d+,<2", playwright)
+
+
 # ------------------------------------------------------------------------- svg --
 @pytest.mark.parametrize("how", ["query", "accept"])
 def test_plan_as_svg_parses_and_draws_the_path(client: TestClient, how: str) -> None:
