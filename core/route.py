@@ -1,7 +1,20 @@
 """Smooth routes through via points with free headings (POST /plan with waypoints).
 
 A route goes from a start pose through via points ``(x, y)`` -- crossed
-exactly, in order, heading free -- to a goal pose.  It is built from smooth
+exactly, in order, heading free -- to a goal pose.  Two constructions are
+computed and the shorter valid one is returned (``RoutePlan.crossing``):
+
+- ``"mid_turn"`` (:mod:`core.route_midturn`, the paper's Property 1): every via
+  point is crossed in the middle of a symmetric turn, at the turn's peak
+  curvature, with equal turning before and after it; a via point on a straight
+  is crossed on a line.  The straight directions are solved by Newton with a
+  tridiagonal Jacobian, seeded by the Dubins route.  It is close to the Dubins
+  reference when consecutive points are a few turns apart, and it fails (then
+  only the other construction is used) when the turns do not fit between the
+  via points.
+- ``"zero_curvature"``, below: smooth two-pose legs joined at the via points.
+
+The zero-curvature construction is built from smooth
 two-pose legs (:func:`core.planner.plan_two_pose`) joined at the via points:
 
 - **Junctions at zero curvature.**  Every leg starts and ends with
@@ -40,7 +53,8 @@ two-pose legs (:func:`core.planner.plan_two_pose`) joined at the via points:
 - **Reference.**  ``dubins_length`` is the shorter of the optimised Dubins
   route and the n-point Dubins length at the smooth path's own via headings;
   each smooth leg is at least as long as the Dubins path between its poses,
-  so ``length >= dubins_length`` always.
+  so ``length >= dubins_length`` always.  For a mid-turn route the own
+  reference is taken at the headings in the middle of the via turns.
 
 The leg lengths are evaluated with the planner's internal word solvers
 (``best_elements``, ``_normalise``, ``_csc_words``, ``_ccc_newton``,
@@ -62,9 +76,10 @@ from .errors import InvalidInput
 from .path import Path, reintegrate
 from .planner import Plan, plan_two_pose
 from .pose_table import PoseTable
+from .route_midturn import plan_mid_turn
 
 __all__ = ["RoutePlan", "plan_route", "waypoint_errors", "MAX_VIA", "REF_GRID",
-           "DUPLICATE_TOL", "SEARCH_STEPS", "REFINE_SWEEPS", "EVAL_BUDGET_PER_VIA"]
+           "DUPLICATE_TOL", "SEARCH_STEPS", "REFINE_SWEEPS", "EVAL_BUDGET_PER_VIA", "CROSSINGS"]
 
 TWO_PI = 2.0 * math.pi
 #: Default cap on the number of via points.
@@ -84,6 +99,9 @@ EVAL_BUDGET_PER_VIA = 32
 #: A sweep gaining less than this (relative to the total) ends the refinement.
 REFINE_GAIN_RTOL = 1e-9
 
+#: Values of plan_route's ``crossing`` argument.
+CROSSINGS = ("auto", "mid_turn", "zero_curvature")
+
 _START, _GOAL = -1, -2
 
 
@@ -91,9 +109,15 @@ _START, _GOAL = -1, -2
 class RoutePlan:
     """A smooth route through via points (lengths m, angles rad).
 
+    ``crossing`` says how the via points are crossed: ``"zero_curvature"`` --
     ``legs`` are the two-pose plans between consecutive distinct points (a via
-    point merged with its predecessor has no leg of its own); ``path`` is one
-    Path from the start over all the legs' pieces.
+    point merged with its predecessor has no leg of its own), ``path`` is one
+    Path from the start over all the legs' pieces and ``word`` their words
+    joined; or ``"mid_turn"`` -- each via point is the middle of a turn (at its
+    peak curvature), ``turns`` are the route's whole turns (start turn, the via
+    turns, goal turn; those of zero amount left out), ``word`` is their letters
+    with an S for each line, and ``legs`` is empty (neighbouring sub-problems
+    share the via turns).
     """
 
     word: str
@@ -106,6 +130,7 @@ class RoutePlan:
     dubins_headings: tuple
     legs: tuple
     dubins_word: str = ""
+    crossing: str = "zero_curvature"
 
 
 def _wrap(x: float) -> float:
@@ -328,7 +353,7 @@ def _single(plan: Plan) -> RoutePlan:
 
 
 def plan_route(table: PoseTable, start, via_points, goal, *, max_via: int = MAX_VIA,
-               refine: bool = True) -> RoutePlan:
+               refine: bool = True, crossing: str = "auto") -> RoutePlan:
     """Smooth route from ``start`` through ``via_points`` (in order) to ``goal``.
 
     Parameters
@@ -338,12 +363,17 @@ def plan_route(table: PoseTable, start, via_points, goal, *, max_via: int = MAX_
     start, goal : (x, y, heading)
         Poses (m, m, rad); the route starts and ends there exactly with zero curvature.
     via_points : sequence of (x, y)
-        Via points (m), headings free; crossed exactly, at zero curvature.
+        Via points (m), headings free; crossed exactly.
     max_via : int
         Most via points accepted.
     refine : bool
-        Improve the via headings for the smooth length (default True);
-        otherwise they are the Dubins route's.
+        Improve the via headings of the zero-curvature construction for the
+        smooth length (default True); otherwise they are the Dubins route's.
+    crossing : str
+        ``"auto"`` (default): both constructions, the shorter returned (the
+        mid-turn one on a tie); ``"mid_turn"``: the mid-turn construction, the
+        zero-curvature one only when it fails; ``"zero_curvature"``: only the
+        zero-curvature construction.  ``RoutePlan.crossing`` says which was returned.
 
     Raises
     ------
@@ -352,6 +382,8 @@ def plan_route(table: PoseTable, start, via_points, goal, *, max_via: int = MAX_
         ``waypoints[i]``), more than ``max_via`` via points (``waypoints``), or
         consecutive points too far apart to be represented.
     """
+    if crossing not in CROSSINGS:
+        raise ValueError(f"crossing: must be one of {CROSSINGS}, got {crossing!r}")
     start, goal = _pose(start, "start"), _pose(goal, "goal")
     vias = _via_list(via_points, max_via)
     k = table.tuning.k_max
@@ -363,6 +395,7 @@ def plan_route(table: PoseTable, start, via_points, goal, *, max_via: int = MAX_
     tol = DUPLICATE_TOL * max(1.0, 1.0 / k)
     free, node_of = _merge(start, vias, goal, tol)
     m = len(free)
+    ref = None
     if m:
         ref = dubins_route(start, free, goal, k, n_headings=REF_GRID)
         h0 = [float(v) for v in ref.headings]
@@ -371,8 +404,58 @@ def plan_route(table: PoseTable, start, via_points, goal, *, max_via: int = MAX_
     else:
         d = dubins_shortest(start, goal, k)
         h0, ref_len, ref_h, ref_word = [], d.length, [], d.word
+    reference = (ref_len, ref_h, ref_word)
+
+    mid = None
+    if m and crossing != "zero_curvature":
+        mt = plan_mid_turn(table, start, free, goal, ref)
+        if mt is not None:
+            mid = _mid_turn_plan(mt, start, free, goal, node_of, k, reference)
+            if crossing == "mid_turn":
+                return mid
+    zero = _zero_curvature_plan(table, start, free, goal, node_of, h0, refine, k, reference)
+    if mid is not None and mid.length <= zero.length:
+        return mid
+    return zero
+
+
+def _node_heading(n, start, goal, hs) -> float:
+    return start[2] if n == _START else goal[2] if n == _GOAL else hs[n]
+
+
+def _dubins_reference(start, free, goal, node_of, via_h, k, reference):
+    """(length, headings, word) of the reported Dubins reference of a route.
+
+    The shorter of the optimised Dubins route and the Dubins route at the
+    smooth path's own via headings ``via_h`` (one per input via point).
+    """
+    ref_len, ref_h, ref_word = reference
+    # the reference through the via points as merged (identical for exact repeats)
+    snapped = [start[:2] if n == _START else goal[:2] if n == _GOAL else free[n] for n in node_of]
+    poses = [start] + [(x, y, h) for (x, y), h in zip(snapped, via_h)] + [goal]
+    own_legs = [dubins_shortest(p, q, k) for p, q in zip(poses[:-1], poses[1:])]
+    own = float(sum(leg.length for leg in own_legs))   # = dubins_route_length(...)
+    if own < ref_len:
+        return own, via_h, "".join(leg.word for leg in own_legs if leg.length > 0.0)
+    return (ref_len, tuple(_wrap(_node_heading(n, start, goal, ref_h)) for n in node_of), ref_word)
+
+
+def _mid_turn_plan(mt, start, free, goal, node_of, k, reference) -> RoutePlan:
+    """The RoutePlan of a mid-turn route (:func:`core.route_midturn.plan_mid_turn`)."""
+    path = mt.path
+    via_h = tuple(_wrap(_node_heading(n, start, goal, mt.via_headings)) for n in node_of)
+    waypoint_s = tuple(0.0 if n == _START else path.length if n == _GOAL else mt.waypoint_s[n]
+                       for n in node_of)
+    dub_len, dub_h, dub_word = _dubins_reference(start, free, goal, node_of, via_h, k, reference)
+    return RoutePlan(word=mt.word, length=path.length, path=path, turns=mt.turns,
+                     waypoint_s=waypoint_s, via_headings=via_h, dubins_length=float(dub_len),
+                     dubins_headings=dub_h, legs=(), dubins_word=dub_word, crossing="mid_turn")
+
+
+def _zero_curvature_plan(table, start, free, goal, node_of, h0, refine, k, reference) -> RoutePlan:
+    """The route of two-pose legs joined at the via points at zero curvature."""
     state = _Route(table, start, free, goal, h0)
-    if refine and m:
+    if refine and free:
         _refine(state)
 
     legs, pieces, turns, ends = [], [], [], []
@@ -389,28 +472,14 @@ def plan_route(table: PoseTable, start, via_points, goal, *, max_via: int = MAX_
         ends.append(s)
     path = Path(pieces, start=start, heading_table=table.heading)
 
-    def node_heading(n, hs):
-        return start[2] if n == _START else goal[2] if n == _GOAL else hs[n]
-
-    via_h = tuple(_wrap(node_heading(n, state.h)) for n in node_of)
+    via_h = tuple(_wrap(_node_heading(n, start, goal, state.h)) for n in node_of)
     waypoint_s = tuple(0.0 if n == _START else path.length if n == _GOAL else ends[n]
                        for n in node_of)
-    # the reference through the via points as merged (identical for exact repeats)
-    snapped = [start[:2] if n == _START else goal[:2] if n == _GOAL else free[n] for n in node_of]
-    poses = [start] + [(x, y, h) for (x, y), h in zip(snapped, via_h)] + [goal]
-    own_legs = [dubins_shortest(p, q, k) for p, q in zip(poses[:-1], poses[1:])]
-    own = float(sum(leg.length for leg in own_legs))   # = dubins_route_length(...)
-    if own < ref_len:
-        dub_len, dub_h = own, via_h
-        dub_word = "".join(leg.word for leg in own_legs if leg.length > 0.0)
-    else:
-        dub_len = ref_len
-        dub_h = tuple(_wrap(node_heading(n, ref_h)) for n in node_of)
-        dub_word = ref_word
+    dub_len, dub_h, dub_word = _dubins_reference(start, free, goal, node_of, via_h, k, reference)
     return RoutePlan(word="".join(p.word for p in legs if p.length > 0.0), length=path.length,
                      path=path, turns=tuple(turns), waypoint_s=waypoint_s, via_headings=via_h,
                      dubins_length=float(dub_len), dubins_headings=dub_h, legs=tuple(legs),
-                     dubins_word=dub_word)
+                     dubins_word=dub_word, crossing="zero_curvature")
 
 
 def waypoint_errors(route: RoutePlan, via_points) -> list[float]:

@@ -85,26 +85,51 @@ def _check_route(table, start, vias, goal, r):
         smp = r.path.sample(np.array(r.waypoint_s))
         dh = [abs(math.remainder(a - b, 2 * math.pi)) for a, b in zip(smp["heading"], r.via_headings)]
         assert max(dh) <= HEAD_TOL * max(1.0, r.length * k), dh
-    # curvature continuous (and zero) at every via point
+    assert r.crossing in ("zero_curvature", "mid_turn")
     eps = EPS_S / k
-    for s in r.waypoint_s:
-        if 0.0 < s < r.length:
-            ks = r.path.sample(np.array([max(s - eps, 0.0), s, min(s + eps, r.length)]))["curvature"]
-            assert np.all(np.abs(ks) <= CURV_TOL * k), (s, ks)
-            for g in r.path.segments:                      # exact: the junction segments
-                if g.s0 == s:
-                    assert g.curvature_start == 0.0
-                if g.s0 + g.length == s:
-                    assert abs(g.curvature_end) == 0.0
+    if r.crossing == "zero_curvature":
+        # curvature continuous (and zero) at every via point
+        for s in r.waypoint_s:
+            if 0.0 < s < r.length:
+                ks = r.path.sample(np.array([max(s - eps, 0.0), s, min(s + eps, r.length)]))["curvature"]
+                assert np.all(np.abs(ks) <= CURV_TOL * k), (s, ks)
+                for g in r.path.segments:                      # exact: the junction segments
+                    if g.s0 == s:
+                        assert g.curvature_start == 0.0
+                    if g.s0 + g.length == s:
+                        assert abs(g.curvature_end) == 0.0
+    else:
+        # continuous at every via point, where it is the peak of the via turn
+        segs = r.path.segments
+        for s in r.waypoint_s:
+            if 0.0 < s < r.length:
+                ks = r.path.sample(np.array([max(s - eps, 0.0), s, min(s + eps, r.length)]))["curvature"]
+                assert np.ptp(ks) <= 1e-4 * k, (s, ks)
+                i = [j for j, g in enumerate(segs) if g.s0 == s]
+                assert len(i) == 1, s                          # the via point is a segment boundary
+                g = segs[i[0]]
+                if g.kind != "line":                           # the turn's peak
+                    assert abs(g.curvature_start) == max(abs(g.curvature_start), abs(g.curvature_end))
+        # k, k', k'' continuous everywhere: every segment joins its neighbour's curvature
+        for a, b in zip(segs[:-1], segs[1:]):
+            assert a.curvature_end == b.curvature_start
     # Dubins lower bound and its definition
     assert r.length >= r.dubins_length * (1 - LEN_RTOL), (r.length, r.dubins_length)
     own = dubins_route_length(start, vias, goal, r.via_headings, k)
     assert r.dubins_length <= own * (1 + LEN_RTOL) + 1e-12
     assert r.dubins_length == pytest.approx(
         dubins_route_length(start, vias, goal, r.dubins_headings, k), rel=1e-9, abs=1e-9 * scale)
-    assert math.isclose(r.length, math.fsum(leg.length for leg in r.legs), rel_tol=1e-12)
-    assert r.word == "".join(leg.word for leg in r.legs if leg.length > 0)
-    assert len(r.turns) == sum(len(leg.turns) for leg in r.legs)
+    if r.crossing == "zero_curvature":
+        assert math.isclose(r.length, math.fsum(leg.length for leg in r.legs), rel_tol=1e-12)
+        assert r.word == "".join(leg.word for leg in r.legs if leg.length > 0)
+        assert len(r.turns) == sum(len(leg.turns) for leg in r.legs)
+    else:
+        assert r.legs == ()
+        assert r.word.replace("S", "") == "".join(t.direction for t in r.turns)
+        assert "SS" not in r.word
+        assert math.isclose(r.length, math.fsum(t.length for t in r.turns)
+                            + math.fsum(g.length for g in r.path.segments if g.kind == "line"),
+                            rel_tol=1e-12)
 
 
 SIZES = {0: (2, 3, 4, 6, 9, 14, 50), 1: (2, 3, 5, 7, 12, 20), 2: (2, 3, 4, 6, 10, 16)}
@@ -119,10 +144,13 @@ def test_random_routes_are_valid_and_refinement_only_helps(which):
     n_valid = n_improved = 0
     for n in SIZES[which]:
         start, vias, goal = _random_route(rng, n, radius)
-        refined = plan_route(table, start, vias, goal)
-        plain = plan_route(table, start, vias, goal, refine=False)
+        refined = plan_route(table, start, vias, goal, crossing="zero_curvature")
+        plain = plan_route(table, start, vias, goal, refine=False, crossing="zero_curvature")
+        mid = plan_route(table, start, vias, goal, crossing="mid_turn")   # falls back when it fails
         _check_route(table, start, vias, goal, refined)
         _check_route(table, start, vias, goal, plain)
+        _check_route(table, start, vias, goal, mid)
+        assert refined.crossing == plain.crossing == "zero_curvature"
         assert refined.length <= plain.length * (1 + LEN_RTOL), (n, refined.length, plain.length)
         n_valid += 1
         n_improved += refined.length < plain.length * (1 - 1e-6)
@@ -172,15 +200,17 @@ def test_fast_surrogate_continues_a_ccc_leg():
     assert route_mod._leg_fast(table, a, b, None) > length * (1 + 1e-6)   # CSC alone is longer
 
 
-def test_repeated_points_are_merged_and_keep_their_s():
+@pytest.mark.parametrize("crossing", ["zero_curvature", "mid_turn"])
+def test_repeated_points_are_merged_and_keep_their_s(crossing):
     table = _table(Limits(1.0, 1.0))
     start, goal = (0.0, 0.0, 0.3), (9.0, 1.0, -1.0)
     A, B = (4.0, 3.0), (6.0, -2.0)
     vias = [start[:2], A, A, A, B, goal[:2]]
-    r = plan_route(table, start, vias, goal)
+    r = plan_route(table, start, vias, goal, crossing=crossing)
+    assert r.crossing == crossing
     _check_route(table, start, vias, goal, r)
-    ref = plan_route(table, start, [A, B], goal)
-    assert len(r.legs) == 3
+    ref = plan_route(table, start, [A, B], goal, crossing=crossing)
+    assert len(r.legs) == (3 if crossing == "zero_curvature" else 0)
     assert r.length == ref.length and r.word == ref.word
     ws = r.waypoint_s
     assert ws[0] == 0.0 and ws[1] == ws[2] == ws[3] == ref.waypoint_s[0]
@@ -188,7 +218,8 @@ def test_repeated_points_are_merged_and_keep_their_s():
     assert r.via_headings[0] == pytest.approx(start[2]) and r.via_headings[5] == pytest.approx(goal[2])
     assert r.via_headings[1] == r.via_headings[2] == r.via_headings[3]
     # every via point on the start: one leg, the two-pose plan
-    r1 = plan_route(table, start, [start[:2]] * 3, goal)
+    r1 = plan_route(table, start, [start[:2]] * 3, goal, crossing=crossing)
+    assert r1.crossing == "zero_curvature"
     assert r1.length == plan_two_pose(table, start, goal).length and r1.waypoint_s == (0.0,) * 3
 
 
