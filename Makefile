@@ -21,6 +21,7 @@ help:
 	@echo "make openapi  rewrite openapi/openapi.json from the app"
 	@echo "make bench    run bench/run.py"
 	@echo "make load     run bench/load.py"
+	@echo "make fault    kill one of two uvicorn workers under load (bench/fault.py)"
 	@echo "make fuzz     contract fuzzing with many more cases than make test (FUZZ_EXAMPLES=$(FUZZ_EXAMPLES))"
 	@echo "make install  create .venv and install the project (done by the targets above)"
 	@echo "make browser-deps  install Debian's chromium for the browser tests if $(CHROMIUM) is missing"
@@ -82,6 +83,12 @@ fuzz: $(STAMP)
 	@mkdir -p bench/results
 	SMOOTHPATH_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) SMOOTHPATH_FUZZ_SEED=$(FUZZ_SEED) SMOOTHPATH_FUZZ_REPORT=bench/results/fuzz.json \
 	  $(PY) -m pytest -q -p no:cacheprovider tests/service/test_fuzz.py
+
+# Fault check: kill one of two uvicorn workers during a load run (bench/fault.py, FAULT_ARGS=...);
+# make test runs a shorter one (tests/service/test_fault.py).
+.PHONY: fault
+fault: $(STAMP)
+	$(PY) bench/fault.py $(FAULT_ARGS)
 
 clean:
 	rm -rf .pytest_cache build dist *.egg-info
