@@ -30,7 +30,7 @@ SVG_MEDIA_TYPE = "image/svg+xml"
 #: Values of /plan's ``format`` query parameter.
 Format = Literal["json", "svg"]
 WIDTH, HEIGHT = 900, 640
-MARGIN = {"left": 52, "right": 16, "top": 58, "bottom": 34}
+MARGIN = {"left": 52, "right": 16, "top": 70, "bottom": 34}
 ARROW_PX = 46.0
 FIT_PAD = 0.1
 ARC_STEP = math.pi / 90  # rad between samples of a Dubins arc
@@ -241,16 +241,24 @@ def render_plan_svg(body: Any, answer: dict[str, Any], width: int = WIDTH, heigh
     title = (f"smoothpath {answer['word']}: {_num(length, 6)} m; Dubins {dword} {_num(dlen, 6)} m "
              f"(ratio {_num(ratio, 5)})")
     par, checks = answer["parameters"], answer["checks"]
-    caption = (f"κmax {_num(par['max_curvature'])} 1/m, |dκ/ds| ≤ {_num(par['max_curvature_rate'])} 1/m², "
-               f"|d²κ/ds²| ≤ {_num(par['max_curvature_accel'])} 1/m³, c {_num(par['c'])}; "
-               f"within limits: {'yes' if checks['within_limits'] else 'NO'}; end error "
-               f"{_num(checks['end_position_error'], 2)} m; solve {_num(answer['solve_time_ms'], 3)} ms")
+    asked = body.limits
+
+    def bound(value: float, unit: str, given: float | None) -> str:
+        return f"≤ {_num(value)} {unit}" + ("" if given is not None else " (none set: the transition's)")
+
+    caption = (f"κmax {_num(par['max_curvature'])} 1/m, "
+               f"|dκ/ds| {bound(par['max_curvature_rate'], '1/m²', asked.max_curvature_rate)}, "
+               f"|d²κ/ds²| {bound(par['max_curvature_accel'], '1/m³', asked.max_curvature_accel)}, c {_num(par['c'])}")
+    checked = (f"within limits: {'yes' if checks['within_limits'] else 'NO'}; end error "
+               f"{_num(checks['end_position_error'], 2)} m, {_num(checks['end_heading_error'], 2)} rad; "
+               f"solve {_num(answer['solve_time_ms'], 3)} ms")
     out.append(f"<title>{escape(title)}</title>")
-    out.append(f"<desc>{escape(caption)}</desc>")
+    out.append(f"<desc>{escape(caption)}; {escape(checked)}</desc>")
     out.append(f"<style>{_STYLE}</style>")
     out.append(f'<rect class="bg" width="{width}" height="{height}"/>')
     out.append(f'<text class="title" x="{MARGIN["left"]}" y="20">{escape(title)}</text>')
     out.append(f'<text class="caption" x="{MARGIN["left"]}" y="38">{escape(caption)}</text>')
+    out.append(f'<text class="caption" x="{MARGIN["left"]}" y="54">{escape(checked)}</text>')
 
     # grid in metres
     left, top, pw, ph = view.left, view.top, view.pw, view.ph

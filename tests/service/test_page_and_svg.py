@@ -141,6 +141,10 @@ def test_plan_as_svg_parses_and_draws_the_path(client: TestClient, how: str) -> 
     assert "x (m)" in labels and "y (m)" in labels and "0" in labels
     title = root.find(f"{SVG_NS}title").text
     assert answer["word"] in title and f"{answer['length']:.6g}" in title
+    caption = root.find(f"{SVG_NS}desc").text
+    assert "|dκ/ds| ≤ 1 1/m²," in caption  # asked for
+    assert "|d²κ/ds²| ≤ 6.772 1/m³ (none set" in caption  # not asked: what the transition implies
+    assert "within limits: yes" in caption
 
 
 def test_a_route_as_svg_draws_the_via_points_and_the_reference_through_them(client: TestClient) -> None:
