@@ -59,7 +59,7 @@ def solve(body: PlanRequest, cache) -> dict[str, Any]:
         from core.route import plan_route
 
         vias = [(w.x, w.y) for w in body.waypoints]
-        plan = plan_route(table, start, vias, goal)
+        plan = plan_route(table, start, vias, goal, crossing="mid_turn")
     else:
         plan = plan_two_pose(table, start, goal, body.words)
     return {"tuning": tuning, "table": table, "plan": plan, "start": start, "goal": goal,
@@ -99,7 +99,7 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
         from core.route import waypoint_errors
 
         checks["waypoint_errors"] = [float(e) for e in waypoint_errors(plan, [(w.x, w.y) for w in body.waypoints])]
-        dubins = {"word": "", "length": float(plan.dubins_length),
+        dubins = {"word": plan.dubins_word, "length": float(plan.dubins_length),
                   "waypoint_headings": [float(h) for h in plan.dubins_headings]}
         waypoint_s = [float(s) for s in plan.waypoint_s]
     else:
