@@ -76,7 +76,7 @@ load: $(STAMP)
 # Contract fuzzing (tests/service/test_fuzz.py, schemathesis): make test runs it with 25 cases per
 # operation and generation mode and a fixed seed; this runs FUZZ_EXAMPLES with a new seed each
 # time (printed, with the case counts in bench/results/fuzz.json; FUZZ_SEED=... to replay one).
-FUZZ_EXAMPLES ?= 500
+FUZZ_EXAMPLES ?= 2000
 FUZZ_SEED ?= $(shell date +%s)
 .PHONY: fuzz
 fuzz: $(STAMP)

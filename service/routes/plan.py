@@ -8,6 +8,7 @@ NaN/Infinity).
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -138,9 +139,25 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
     comfort = body.comfort
     v = comfort_speed(path, body.speed, comfort.max_lateral_accel if comfort else None,
                       comfort.max_lateral_jerk if comfort else None)
-    g = guidance(sampled, s, v)
-    answer["guidance"] = {"speed": v, "duration": path.length / v, **g, "cost": cost_terms(path, v)}
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # checked just below
+        g = guidance(sampled, s, v)
+        answer["guidance"] = {"speed": v, "duration": path.length / v, **g, "cost": cost_terms(path, v)}
+    _check_guidance(answer["guidance"], body, v, path.length)
     return answer
+
+
+def _check_guidance(g: dict, body: PlanRequest, v: float, length: float) -> None:
+    """The path is finite and checked; a non-finite guidance number can only come from an extreme
+    ``speed`` (or one the ``comfort`` limits lowered that far): name that field, as a 422."""
+    values = [g["speed"], g["duration"], *g["cost"].values()]
+    arrays = [g[key] for key in ("t", "turn_rate", "lateral_accel", "lateral_jerk")]
+    if all(math.isfinite(float(x)) for x in values) and all(np.isfinite(a).all() for a in arrays):
+        return
+    field = "comfort" if v < body.speed else "speed"
+    raise InvalidInput(field, (
+        f"gives a guidance speed of {v:.3g} m/s, at which the time law of this {length:.6g} m path "
+        "overflows float64 (its travel time or a cost term is not finite); ask for a higher speed"
+        + (" or looser comfort limits" if field == "comfort" else "")))
 
 
 @router.post(

@@ -118,6 +118,10 @@ BAD = [
     (dict(FIG13, shape={"c": 100}), "shape.c"),
     (dict(FIG13, comfort={"max_lateral_accel": 0}), "comfort.max_lateral_accel"),
     (dict(FIG13, colour="red"), "colour"),
+    # found by make fuzz: a subnormal speed made the travel time overflow (was a 500 internal_error)
+    (dict(FIG13, speed=5e-324), "speed"),
+    ({"start": {"x": 0.0, "y": 0.0, "heading": 0.0}, "goal": {"x": 0.0, "y": 0.0, "heading": -37595.30596569041},
+      "limits": {"max_curvature": 8214661.9893916845}, "shape": {}, "speed": 5e-324}, "speed"),
     (dict(FIG13, limits={"max_curvature": 1e-300}), "limits.max_curvature"),
     (dict(FIG13, limits={"max_curvature": 1, "max_curvature_rate": 1e-300}), "limits.max_curvature_rate"),
     (dict(FIG13, goal={"x": 9e8, "y": 0, "heading": 0}, limits={"max_curvature": 100.0}), "goal"),
