@@ -38,138 +38,25 @@ import math
 import os
 import random
 import signal
-import socket
-import subprocess
 import sys
 import tempfile
 import time
-import urllib.error
-import urllib.request
 from pathlib import Path
+
+BENCH = str(Path(__file__).resolve().parent)  # server_process lives here; on sys.path also when loaded by file path
+if BENCH not in sys.path:
+    sys.path.insert(0, BENCH)
+from server_process import HOST, ServiceProcess, cpu_seconds, free_port  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = ROOT / "bench" / "results" / "fault.json"
-HOST = "127.0.0.1"             # the only address this script talks to
 WORKERS = 2
 START_TIMEOUT_S = 90.0
-STOP_TIMEOUT_S = 15.0
 REQUEST_TIMEOUT_S = 30.0
 #: Failures must all fall within this many seconds after the kill.
 FAILURE_WINDOW_S = 2.0
 #: CPU seconds the replacement worker must use in phase 3 to count as serving (start-up excluded).
 SERVING_CPU_S = 0.05
-
-
-# ------------------------------------------------------------------ server
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind((HOST, 0))
-        return sock.getsockname()[1]
-
-
-def _stat(pid: int) -> list[str] | None:
-    try:
-        text = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return None
-    return text[text.rindex(")") + 2:].split()
-
-
-def cpu_seconds(pid: int) -> float | None:
-    fields = _stat(pid)
-    if fields is None:
-        return None
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
-class Server:
-    """``python -m service`` with 2 workers in its own process group; ``stop()`` ends the whole group."""
-
-    def __init__(self, port: int, log_path: Path) -> None:
-        self.port = port
-        self.base = f"http://{HOST}:{port}"
-        env = {**os.environ, "SMOOTHPATH_HOST": HOST, "SMOOTHPATH_PORT": str(port),
-               "SMOOTHPATH_WORKERS": str(WORKERS), "SMOOTHPATH_LOG_LEVEL": "warning"}
-        env.pop("PROMETHEUS_MULTIPROC_DIR", None)  # python -m service makes its own
-        self.log_path = log_path
-        self._log = open(log_path, "wb")
-        self.process = subprocess.Popen([sys.executable, "-m", "service"], cwd=ROOT, env=env,
-                                        stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
-        self.pgid = self.process.pid
-
-    def get(self, path: str, timeout: float = 2.0) -> tuple[int, bytes]:
-        try:
-            with urllib.request.urlopen(f"{self.base}{path}", timeout=timeout) as response:
-                return response.status, response.read()
-        except urllib.error.HTTPError as error:
-            return error.code, error.read()
-
-    def wait_ready(self, timeout: float = START_TIMEOUT_S) -> None:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self.process.poll() is not None:
-                raise RuntimeError(f"server exited early (status {self.process.returncode}):\n{self.log_tail()}")
-            try:
-                if self.get("/ready")[0] == 200 and len(self.workers()) == WORKERS:
-                    return
-            except (urllib.error.URLError, ConnectionError, OSError):
-                pass
-            time.sleep(0.1)
-        raise RuntimeError(f"server not ready after {timeout:.0f} s:\n{self.log_tail()}")
-
-    def workers(self) -> list[int]:
-        """The uvicorn worker processes: live children of the server started by multiprocessing's spawn."""
-        pids = []
-        for entry in os.listdir("/proc"):
-            if not entry.isdigit():
-                continue
-            fields = _stat(int(entry))
-            if fields is None or fields[0] == "Z" or int(fields[1]) != self.process.pid:
-                continue
-            try:
-                cmdline = Path(f"/proc/{entry}/cmdline").read_bytes()
-            except OSError:
-                continue
-            if b"spawn_main" in cmdline and b"resource_tracker" not in cmdline:
-                pids.append(int(entry))
-        return sorted(pids)
-
-    def log_tail(self, n: int = 40) -> str:
-        try:
-            return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-n:])
-        except OSError:
-            return ""
-
-    def group_members(self) -> list[int]:
-        members = []
-        for entry in os.listdir("/proc"):
-            if entry.isdigit():
-                fields = _stat(int(entry))
-                if fields is not None and fields[0] != "Z" and int(fields[2]) == self.pgid:
-                    members.append(int(entry))
-        return members
-
-    def stop(self) -> int | None:
-        if self.process.poll() is None:
-            self.process.terminate()
-            try:
-                self.process.wait(timeout=STOP_TIMEOUT_S)
-            except subprocess.TimeoutExpired:
-                pass
-        if self.group_members():
-            try:
-                os.killpg(self.pgid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
-        try:
-            self.process.wait(timeout=STOP_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            pass
-        deadline = time.monotonic() + STOP_TIMEOUT_S
-        while self.group_members() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        self._log.close()
-        return self.process.returncode
 
 
 # ------------------------------------------------------------------ client
@@ -265,9 +152,10 @@ def run(args: argparse.Namespace) -> dict:
     port = free_port()
     log = Path(tempfile.gettempdir()) / f"smoothpath-fault-{port}.log"
     print(f"starting python -m service on {HOST}:{port} with {WORKERS} workers (log {log})", flush=True)
-    server = Server(port, log)
+    # python -m service makes its own PROMETHEUS_MULTIPROC_DIR
+    server = ServiceProcess(port, WORKERS, log, drop_env=("PROMETHEUS_MULTIPROC_DIR",))
     try:
-        server.wait_ready()
+        server.wait_ready(START_TIMEOUT_S, until=lambda: len(server.workers()) == WORKERS)
         before = server.workers()
         assert len(before) == WORKERS, before
         victim = before[0]

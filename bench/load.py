@@ -45,27 +45,28 @@ import os
 import platform
 import random
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
 import time
-import urllib.error
-import urllib.request
 from pathlib import Path
 
 import numpy as np
 import orjson
 
+BENCH = str(Path(__file__).resolve().parent)  # server_process lives here; on sys.path also when loaded by file path
+if BENCH not in sys.path:
+    sys.path.insert(0, BENCH)
+from server_process import HOST, cpu_seconds, free_port  # noqa: E402
+from server_process import ServiceProcess as Server  # noqa: E402
+
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = ROOT / "bench" / "results" / "load.json"
-HOST = "127.0.0.1"                 # the only address this script talks to
 HALF_WIDTH = 20.0                  # m
 LIMITS = {"max_curvature": 1.0, "max_curvature_rate": 1.0}
 POOL = 4096                        # distinct /plan bodies, cycled
 BATCH_POOL = 64                    # distinct /plan/batch bodies, cycled
 START_TIMEOUT_S = 60.0
-STOP_TIMEOUT_S = 15.0
 
 #: Targets of the issue, for POST /plan over HTTP (2 workers, 200 samples, 32 connections).
 TARGET_PLAN_RPS = 1000.0
@@ -88,114 +89,6 @@ def plan_bodies(seed: int) -> list[bytes]:
 def batch_bodies(seed: int, items: int) -> list[bytes]:
     rng = random.Random(seed + 1)
     return [orjson.dumps({"items": make_queries(items, rng), "samples": False}) for _ in range(BATCH_POOL)]
-
-
-# ------------------------------------------------------------------ server --
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind((HOST, 0))
-        return sock.getsockname()[1]
-
-
-class Server:
-    """``python -m service`` in its own process group; ``stop()`` always ends the whole group."""
-
-    def __init__(self, port: int, workers: int, log_path: Path) -> None:
-        self.port = port
-        self.base = f"http://{HOST}:{port}"
-        env = {**os.environ, "SMOOTHPATH_HOST": HOST, "SMOOTHPATH_PORT": str(port),
-               "SMOOTHPATH_WORKERS": str(workers),
-               # warning: no access log line per request (it would cost server CPU)
-               "SMOOTHPATH_LOG_LEVEL": "warning"}
-        self.log_path = log_path
-        self._log = open(log_path, "wb")
-        self.process = subprocess.Popen([sys.executable, "-m", "service"], cwd=ROOT, env=env,
-                                        stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
-        self.pgid = self.process.pid  # start_new_session: the server leads its own group
-
-    def wait_ready(self, timeout: float = START_TIMEOUT_S) -> dict:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self.process.poll() is not None:
-                raise RuntimeError(f"server exited early (status {self.process.returncode}):\n{self.log_tail()}")
-            try:
-                with urllib.request.urlopen(f"{self.base}/ready", timeout=2) as response:
-                    if response.status == 200:
-                        return json.loads(response.read())
-            except (urllib.error.URLError, ConnectionError, OSError):
-                pass
-            time.sleep(0.1)
-        raise RuntimeError(f"server not ready after {timeout:.0f} s:\n{self.log_tail()}")
-
-    def worker_pids(self) -> list[int]:
-        """The uvicorn worker processes (children of the server), from /proc; [] if unknown."""
-        pids = []
-        try:
-            for entry in os.listdir("/proc"):
-                if entry.isdigit():
-                    try:
-                        stat = Path(f"/proc/{entry}/stat").read_text()
-                    except OSError:
-                        continue
-                    fields = stat[stat.rindex(")") + 2:].split()
-                    if int(fields[1]) == self.process.pid:  # ppid
-                        pids.append(int(entry))
-        except OSError:
-            return []
-        return sorted(pids)
-
-    def log_tail(self, n: int = 40) -> str:
-        try:
-            return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-n:])
-        except OSError:
-            return ""
-
-    def stop(self) -> int | None:
-        if self.process.poll() is None:
-            self.process.terminate()
-            try:
-                self.process.wait(timeout=STOP_TIMEOUT_S)
-            except subprocess.TimeoutExpired:
-                pass
-        # the group is ours: take down any process left behind (or everything, if SIGTERM was not enough)
-        if self.group_members():
-            try:
-                os.killpg(self.pgid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
-        try:
-            self.process.wait(timeout=STOP_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            pass
-        deadline = time.monotonic() + STOP_TIMEOUT_S
-        while self.group_members() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        self._log.close()
-        return self.process.returncode
-
-    def group_members(self) -> list[int]:
-        """Live (not zombie) processes of the server's process group, from /proc."""
-        members = []
-        for entry in os.listdir("/proc"):
-            if entry.isdigit():
-                try:
-                    stat = Path(f"/proc/{entry}/stat").read_text()
-                except OSError:
-                    continue
-                fields = stat[stat.rindex(")") + 2:].split()
-                if fields[0] != "Z" and int(fields[2]) == self.pgid:
-                    members.append(int(entry))
-        return members
-
-
-def cpu_seconds(pid: int) -> float | None:
-    """utime + stime of a process (s), from /proc/<pid>/stat."""
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return None
-    fields = stat[stat.rindex(")") + 2:].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 # ------------------------------------------------------------------ clients --
@@ -299,7 +192,7 @@ async def drive(clients, path: str, bodies: list[bytes], warmup: float, seconds:
     t_measure = t_begin + warmup
     deadline = t_measure + seconds
     snapshot: dict[str, object] = {}
-    workers = server.worker_pids()
+    workers = server.children()
 
     def take(tag: str) -> None:
         snapshot[tag] = (time.perf_counter(), time.process_time(), [cpu_seconds(p) for p in workers], proc_stat())
@@ -539,7 +432,7 @@ def _run(args: argparse.Namespace) -> int:
     phases: list[dict] = []
     status = 1
     try:
-        ready = server.wait_ready()
+        ready = server.wait_ready(START_TIMEOUT_S)
         startup_s = time.monotonic() - t_spawn
         print(f"ready after {startup_s:.2f} s: {ready}; {args.concurrency} connections, {args.duration:g} s per "
               f"phase, {args.client} client", flush=True)
