@@ -47,6 +47,7 @@ BENCH = str(Path(__file__).resolve().parent)  # server_process lives here; on sy
 if BENCH not in sys.path:
     sys.path.insert(0, BENCH)
 from server_process import HOST, ServiceProcess, cpu_seconds, free_port  # noqa: E402
+from raw_http import RawClient as Connection  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = ROOT / "bench" / "results" / "fault.json"
@@ -60,55 +61,6 @@ SERVING_CPU_S = 0.05
 
 
 # ------------------------------------------------------------------ client
-class Connection:
-    """One HTTP/1.1 keep-alive connection to 127.0.0.1 (reopened after a failure)."""
-
-    def __init__(self, port: int) -> None:
-        self.port = port
-        self.reader: asyncio.StreamReader | None = None
-        self.writer: asyncio.StreamWriter | None = None
-        self.opened = 0
-
-    async def post(self, path: str, body: bytes) -> tuple[int, bytes]:
-        if self.writer is None or (self.reader is not None and self.reader.at_eof()):
-            await self.close()
-            self.reader, self.writer = await asyncio.open_connection(HOST, self.port, limit=1 << 22)
-            self.opened += 1
-        assert self.reader is not None and self.writer is not None
-        self.writer.write(f"POST {path} HTTP/1.1\r\nHost: {HOST}:{self.port}\r\nContent-Type: application/json\r\n"
-                          f"Content-Length: {len(body)}\r\n\r\n".encode() + body)
-        try:
-            await self.writer.drain()
-            head = await self.reader.readuntil(b"\r\n\r\n")
-            status = int(head[9:12])
-            length = None
-            close = False
-            for line in head.split(b"\r\n")[1:]:
-                name, _, value = line.partition(b":")
-                if name.strip().lower() == b"content-length":
-                    length = int(value)
-                elif name.strip().lower() == b"connection" and value.strip().lower() == b"close":
-                    close = True
-            if length is None:
-                raise ValueError("answer without Content-Length")
-            content = await self.reader.readexactly(length)
-        except BaseException:
-            await self.close()
-            raise
-        if close:
-            await self.close()
-        return status, content
-
-    async def close(self) -> None:
-        if self.writer is not None:
-            self.writer.close()
-            try:
-                await self.writer.wait_closed()
-            except (ConnectionError, OSError):
-                pass
-        self.reader = self.writer = None
-
-
 def bodies(seed: int, n: int = 512) -> list[bytes]:
     rng = random.Random(seed)
 

@@ -59,6 +59,7 @@ if BENCH not in sys.path:
     sys.path.insert(0, BENCH)
 from server_process import HOST, cpu_seconds, free_port  # noqa: E402
 from server_process import ServiceProcess as Server  # noqa: E402
+from raw_http import RawClient  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = ROOT / "bench" / "results" / "load.json"
@@ -92,59 +93,6 @@ def batch_bodies(seed: int, items: int) -> list[bytes]:
 
 
 # ------------------------------------------------------------------ clients --
-class RawClient:
-    """One HTTP/1.1 keep-alive connection: write a POST, read status, headers and a Content-Length body."""
-
-    def __init__(self, port: int) -> None:
-        self.port = port
-        self.reader: asyncio.StreamReader | None = None
-        self.writer: asyncio.StreamWriter | None = None
-        self._head = (f"Host: {HOST}:{port}\r\nContent-Type: application/json\r\n"
-                      "Accept: application/json\r\n").encode()
-
-    async def _connect(self) -> None:
-        self.reader, self.writer = await asyncio.open_connection(HOST, self.port, limit=1 << 20)
-
-    async def post(self, path: str, body: bytes) -> tuple[int, bytes]:
-        if self.writer is None or (self.reader is not None and self.reader.at_eof()):
-            await self.close()  # never opened, or closed by the server since the last answer
-            await self._connect()
-        assert self.reader is not None and self.writer is not None
-        self.writer.write(b"POST " + path.encode() + b" HTTP/1.1\r\n" + self._head
-                          + b"Content-Length: " + str(len(body)).encode() + b"\r\n\r\n" + body)
-        try:
-            head = await self.reader.readuntil(b"\r\n\r\n")
-            status = int(head[9:12])
-            length, close = None, False
-            for line in head.split(b"\r\n")[1:]:
-                name, _, value = line.partition(b":")
-                name = name.strip().lower()
-                if name == b"content-length":
-                    length = int(value)
-                elif name == b"connection" and value.strip().lower() == b"close":
-                    close = True
-                elif name == b"transfer-encoding":
-                    raise ValueError("chunked answers are not supported by this client")
-            if length is None:
-                raise ValueError("answer without Content-Length")
-            content = await self.reader.readexactly(length)
-        except BaseException:
-            await self.close()
-            raise
-        if close:
-            await self.close()
-        return status, content
-
-    async def close(self) -> None:
-        if self.writer is not None:
-            self.writer.close()
-            try:
-                await self.writer.wait_closed()
-            except (ConnectionError, OSError):
-                pass
-        self.reader = self.writer = None
-
-
 class HttpxClient:
     """The same interface over one shared ``httpx.AsyncClient`` (its pool has ``concurrency`` connections)."""
 
