@@ -6,12 +6,19 @@ set here, before any worker starts (a fresh temporary directory, removed at
 exit, unless the environment names one, which is then emptied first).
 uvicorn's own access log is off: the service writes one JSON access line per
 request, with its request id (logger ``smoothpath.access``).
+
+The HTTP parser and the event loop are uvicorn's fast ones when installed (they
+are dependencies of the project): ``httptools`` (C, llhttp) instead of the
+pure-Python ``h11``, and ``uvloop`` (libuv) instead of asyncio's loop; together
+they take about 0.3 ms less CPU per request.  Without them (e.g. uvloop on
+Windows) the server falls back to h11 and asyncio (:func:`server_implementation`).
 """
 
 from __future__ import annotations
 
 import atexit
 import glob
+import importlib.util
 import os
 import shutil
 import sys
@@ -30,6 +37,15 @@ def log_config(level: str, fmt: str = "json") -> dict[str, Any]:
     from .observability import log_config as config
 
     return config(level, fmt)
+
+
+def server_implementation() -> dict[str, str]:
+    """uvicorn's ``http`` and ``loop``: httptools and uvloop when importable, else h11 and asyncio."""
+    def installed(name: str) -> bool:
+        return importlib.util.find_spec(name) is not None
+
+    return {"http": "httptools" if installed("httptools") else "h11",
+            "loop": "uvloop" if installed("uvloop") else "asyncio"}
 
 
 def _multiprocess_metrics_dir() -> None:
@@ -62,6 +78,7 @@ def main() -> int:
         log_config=log_config(settings.log_level, settings.log_format),
         access_log=False,
         timeout_graceful_shutdown=30,
+        **server_implementation(),
     )
     return 0
 

@@ -63,6 +63,12 @@ def test_python_m_service_serves_on_the_configured_port() -> None:
             assert response.status == 200
             answer = json.loads(response.read())
         assert len(answer["samples"]["s"]) == 3
+        # uvicorn's C parser and libuv loop (dependencies of the project), not h11 and asyncio: with one
+        # worker the server process itself serves, and has their extension modules mapped
+        maps = Path(f"/proc/{process.pid}/maps")
+        if maps.exists():
+            mapped = maps.read_text()
+            assert "httptools" in mapped and "uvloop" in mapped, "the server runs without httptools/uvloop"
     finally:
         process.terminate()
         try:

@@ -103,3 +103,13 @@ def test_service_logs_go_through_uvicorns_handler() -> None:
     config = log_config("warning")
     assert config["loggers"]["smoothpath"] == {"handlers": ["default"], "level": "WARNING", "propagate": False}
     assert "default" in config["handlers"]
+
+
+def test_python_m_service_serves_with_httptools_and_uvloop() -> None:
+    # both are dependencies of the project (pyproject.toml); h11/asyncio only where they cannot be installed
+    import httptools  # noqa: F401
+    import uvloop  # noqa: F401
+
+    from service.__main__ import server_implementation
+
+    assert server_implementation() == {"http": "httptools", "loop": "uvloop"}
