@@ -2,9 +2,17 @@
 
 orjson writes NaN and +-Infinity as ``null``; a solver bug must never reach a
 client as a silent ``null``.  :func:`check_finite` walks the content first
-(floats one by one, numpy arrays with one vectorised ``np.isfinite``) and
-raises :class:`NonFiniteOutputError`, which the error handlers turn into a 500
-``internal_error``.
+and raises :class:`NonFiniteOutputError`, which the error handlers turn into a
+500 ``internal_error``.
+
+The walk is in two passes so that the common case costs little (a /plan answer
+holds a dozen arrays and ~100 other values): a quick pass that builds nothing
+(a float array is finite iff its dot product with itself is: one BLAS call,
+NaN and Infinity propagate, and an overflow to Infinity only sends the array to
+the second pass), and, only when it finds something, the full pass, which
+names the place of the first non-finite value (``$.samples.y[2]``) with one
+vectorised ``np.isfinite`` per array, and converts the arrays orjson cannot
+take as they are.
 """
 
 from __future__ import annotations
@@ -36,6 +44,55 @@ def check_finite(content: Any, where: str = "$") -> Any:
     object dtype) are converted; the original containers are never mutated
     (a converted array means the enclosing dict/list is copied).
     """
+    with np.errstate(over="ignore", invalid="ignore"):  # a dot product that overflows is only "unsure"
+        plain = _plainly_finite(content)
+    return content if plain else _checked(content, where)
+
+
+_isfinite = math.isfinite
+
+
+def _plainly_finite(content: Any) -> bool:
+    """True if every number in ``content`` is finite and orjson takes it as it is; False when
+    unsure (then :func:`_checked` decides, and names the place)."""
+    kind = type(content)
+    if kind is dict:
+        values: Any = content.values()
+    elif kind is list or kind is tuple:
+        values = content
+    else:
+        return _plain_leaf(content, kind)
+    for value in values:
+        kind = type(value)
+        if kind is float:
+            if not _isfinite(value):
+                return False
+        elif kind is str or kind is int or kind is bool or value is None:
+            continue
+        elif kind is dict or kind is list or kind is tuple:
+            if not _plainly_finite(value):
+                return False
+        elif not _plain_leaf(value, kind):
+            return False
+    return True
+
+
+def _plain_leaf(value: Any, kind: type) -> bool:
+    if kind is float or kind is np.float64:
+        return _isfinite(value)
+    if kind is np.ndarray:
+        if not value.flags.c_contiguous:
+            return False
+        dtype = value.dtype.kind
+        if dtype == "f":
+            flat = value if value.ndim == 1 else value.reshape(-1)
+            return _isfinite(flat.dot(flat))  # NaN/Inf propagate; an overflow only means "unsure"
+        return dtype in "iub"
+    return kind is str or kind is int or kind is bool or value is None
+
+
+def _checked(content: Any, where: str) -> Any:
+    """The full walk of :func:`check_finite` (with the place of each value)."""
     if isinstance(content, float):  # includes numpy.float64
         if not math.isfinite(content):
             raise NonFiniteOutputError(where)
@@ -43,7 +100,7 @@ def check_finite(content: Any, where: str = "$") -> Any:
     if isinstance(content, dict):
         out = None
         for key, value in content.items():
-            checked = check_finite(value, f"{where}.{key}")
+            checked = _checked(value, f"{where}.{key}")
             if checked is not value:
                 if out is None:
                     out = dict(content)
@@ -52,7 +109,7 @@ def check_finite(content: Any, where: str = "$") -> Any:
     if isinstance(content, (list, tuple)):
         out_list = None
         for index, value in enumerate(content):
-            checked = check_finite(value, f"{where}[{index}]")
+            checked = _checked(value, f"{where}[{index}]")
             if checked is not value:
                 if out_list is None:
                     out_list = list(content)
@@ -68,7 +125,7 @@ def check_finite(content: Any, where: str = "$") -> Any:
             if kind == "c":  # orjson has no complex numbers
                 raise TypeError(f"complex array in response at {where}")
         elif kind == "O":
-            return check_finite(content.tolist(), where)
+            return _checked(content.tolist(), where)
         if not content.flags.c_contiguous:
             return np.ascontiguousarray(content)
         return content

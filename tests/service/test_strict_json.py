@@ -61,3 +61,27 @@ def test_response_media_type_and_body() -> None:
     assert response.status_code == 201
     assert response.media_type == "application/json"
     assert response.body == b'{"status":"ok"}'
+
+
+@pytest.mark.parametrize(
+    ("content", "where"),
+    [
+        ({"a": np.array([np.inf, -np.inf])}, "$.a[0]"),
+        ({"a": np.array([1e300, np.nan, -1e300])}, "$.a[1]"),
+        ({"a": np.zeros(100_001, dtype=np.float32), "b": np.array([0.0, -np.inf], dtype=np.float32)}, "$.b[1]"),
+        ({"m": np.array([[0.0, 1.0], [np.inf, 2.0]])}, "$.m[1, 0]"),
+        ({"deep": [{"k": None}, ({"v": [1, "x", True, np.float64(-np.inf)]},)]}, "$.deep[1][0].v[3]"),
+        ({"n": np.arange(5), "after": [0.5, 1e308, float("-inf")]}, "$.after[2]"),
+    ],
+)
+def test_every_non_finite_value_is_found_wherever_it_is(content: object, where: str) -> None:
+    with pytest.raises(NonFiniteOutputError) as caught:
+        check_finite(content)
+    assert caught.value.where == where
+
+
+def test_finite_values_near_the_float_range_are_not_refused() -> None:
+    # squares that overflow, sums that would: still finite, still answered exactly
+    content = {"a": np.array([1e200, -1e300, 1.7e308]), "m": np.full((2, 2), -1.7e308), "x": 1.7e308}
+    assert json.loads(dumps(content)) == {"a": [1e200, -1e300, 1.7e308], "m": [[-1.7e308] * 2] * 2, "x": 1.7e308}
+    assert check_finite(content) is content
