@@ -6,10 +6,14 @@ Dubins solution of that word (``core.fast_csc``).  Here all (query, word)
 pairs take the same Newton steps together: Dubins seeds from the vectorised
 Dubins solver, the turn chords from the pose table by vectorised
 interpolation, a fixed number of Newton steps, then a check of every result
-(residual, straight >= 0, second turn in range).  Near queries, and any pair
-whose Newton run did not end at a valid root, go to the scalar solver
-(:func:`core.planner.best_elements`): never a wrong answer.  The selection
-rule is the scalar solver's, so results agree with it to round-off.
+(residual, straight >= 0, second turn in range).  A pair whose Newton run
+did not end at a valid root is solved as the scalar solver solves it (Newton
+from the Dubins arc, else the grid of ``core.near``, all such pairs of a word
+together).  Near queries go to ``core.near`` all together, the code the scalar
+solver runs with one query.  Only queries left without any candidate go to
+:func:`core.planner.best_elements` one by one (its far fallback, or its
+error): never a wrong answer.  The selection rule is the scalar solver's, so
+results agree with it to round-off.
 """
 
 from __future__ import annotations
@@ -21,8 +25,9 @@ import numpy as np
 
 from .dubins import dubins_words_batch
 from .errors import CoreError, InvalidInput
-from .fast_csc import FAR_FACTOR
-from .planner import CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, best_elements
+from .fast_csc import FAR_FACTOR, csc_far_word
+from .near import csc_candidates, near_candidates
+from .planner import CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, _rank, best_elements
 from .pose_table import PoseTable
 
 __all__ = ["BatchResult", "solve_batch", "solve_many", "NEWTON_STEPS"]
@@ -126,6 +131,13 @@ def _wdg(table, P, s1, s2, base, eb, slope, t):
     return w, dw.imag, q
 
 
+def _put(ok, lens, tt, ll, qq, r, col, cand) -> None:
+    """Store a scalar candidate (length, word, elements) of a CSC word in the Newton arrays."""
+    ok[r, col] = True
+    lens[r, col] = cand[0]
+    tt[r, col], ll[r, col], qq[r, col] = abs(cand[2][0][1]), cand[2][1][1], abs(cand[2][2][1])
+
+
 def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
     """Solve N queries (arrays (N, 3) of x m, y m, heading rad) with one shape."""
     starts = np.asarray(starts, dtype=float).reshape(-1, 3)
@@ -145,11 +157,28 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
         idx = np.nonzero(far)[0]
         ok, tt, ll, qq, lens = _newton(table, p[idx], th[idx])
         cols = [CSC_WORDS.index(w) for w in allowed]
-        good = ok[:, cols].all(axis=1)             # every allowed word converged
+        # a (query, word) pair whose Newton run did not end at a valid root is solved
+        # as the scalar solver solves it: Newton from the Dubins arc, else the grid
+        # (core.near, all such pairs of one word together)
+        grid: dict = {}
+        for r, c in zip(*np.nonzero(~ok[:, cols])):
+            col = cols[c]
+            cand = csc_far_word(table, complex(p[idx[r]]), float(th[idx[r]]), CSC_WORDS[col])
+            if cand is None:
+                grid.setdefault(col, []).append(r)
+            else:
+                _put(ok, lens, tt, ll, qq, r, col, cand)
+        for col, rows in grid.items():
+            rows = np.array(rows)
+            found = csc_candidates(table, p[idx[rows]], th[idx[rows]], [CSC_WORDS[col]])
+            for r, cands in zip(rows, found):
+                if cands:
+                    _put(ok, lens, tt, ll, qq, r, col, min(cands, key=_rank))
+        good = ok[:, cols].all(axis=1)             # every allowed word has its root
         L = np.round(lens[:, cols], 12)            # the scalar solver's tie rule
         order = np.array([SMOOTH_WORDS.index(CSC_WORDS[c]) for c in cols])
         key = L + 1e-30 * order                    # ties: earlier word in SMOOTH_WORDS
-        best = np.argmin(np.where(np.isfinite(key), key, np.inf), axis=1)
+        best = np.argmin(np.where(np.isfinite(key) & ok[:, cols], key, np.inf), axis=1)
         sel = np.array(cols)[best]
         r = np.arange(idx.size)
         gi = idx[good]
@@ -158,7 +187,18 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
         t[gi], l[gi], q[gi] = tt[r, sel][good], ll[r, sel][good], qq[r, sel][good]
         vector[gi] = True
     scalar = {}
+    near = (np.abs(p) <= FAR_FACTOR * table.reach) & ~vector
+    allowed_all = SMOOTH_WORDS if words is None else tuple(words)
+    if near.any() and all(w in SMOOTH_WORDS for w in allowed_all):
+        # every near query at once (core.near); the scalar solver calls the same code with one
+        idx = np.nonzero(near)[0]
+        for i, cands in zip(idx, near_candidates(table, p[idx], th[idx], allowed_all)):
+            if cands:
+                length_i, w, elems = min(cands, key=_rank)
+                scalar[int(i)] = (length_i / k, w, elems)
     for i in np.nonzero(~vector)[0]:
+        if int(i) in scalar:
+            continue
         try:
             scalar[int(i)] = best_elements(table, tuple(starts[i]), tuple(goals[i]), words)
         except CoreError as exc:

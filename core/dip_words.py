@@ -24,7 +24,7 @@ import numpy as np
 
 from .pose_table import PoseTable
 
-__all__ = ["dip_pair", "dip_pieces", "DIP_WORDS"]
+__all__ = ["dip_pair", "dip_pair_many", "dip_pieces", "DIP_WORDS"]
 
 TWO_PI = 2.0 * math.pi
 DIP_WORDS = {"LSL": "LL", "RSR": "RR"}
@@ -32,7 +32,7 @@ TABLE_POINTS = 257
 SEED_GRID = 12
 SEEDS = 6
 ITERS = 25
-POLISH = 4
+POLISH = 6
 FD_STEP = 1e-7
 ROOT_TOL = 1e-10
 MAX_L1 = 8.0 * math.pi      # longer transitions: the nodes of the rule are too coarse
@@ -42,7 +42,8 @@ def _dip_exact(table: PoseTable, A):
     """(chord, heading change, transition length) of the dip 1 -> A -> 1, by quadrature."""
     A = np.atleast_1d(np.asarray(A, dtype=float))
     u = 1.0 - A
-    L = np.array([table.tuning.length_hat(x) for x in u])
+    a = np.abs(u)                            # Tuning.length_hat, vectorised
+    L = np.maximum(a * table.tuning.p_hat, np.sqrt(a) * table.tuning.q_hat)
     h = L * (1.0 + A)
     H = table._Hc + 0.5
     ph = np.outer(L, table._v) - np.outer(u * L, H) - 0.5 * h[:, None]
@@ -83,8 +84,10 @@ def _newton(table, q, th, t1, s, iters, exact):
         z, _ = _pos(table, th, t1, s, exact)
         F = z - q
         h = FD_STEP
-        zz, _ = _pos(table, th, np.concatenate([t1 + h, t1 - h, t1, t1]),
-                     np.concatenate([s, s, s + h, s - h]), exact)
+        # the Jacobian from the interpolated chord even in the polish: the residual
+        # (exact there) sets the root, the Jacobian only the rate of convergence
+        zz, _ = _pos(table, np.tile(th, 4), np.concatenate([t1 + h, t1 - h, t1, t1]),
+                     np.concatenate([s, s, s + h, s - h]), False)
         zz = zz.reshape(4, -1)
         da = (zz[0] - zz[1]) / (2 * h)
         db = (zz[2] - zz[3]) / (2 * h)
@@ -107,41 +110,53 @@ def dip_pair(table: PoseTable, p: complex, th: float, word: str) -> list:
     The total turning is the goal heading mod 2 pi, or one more full turn (long
     transitions can turn more than 2 pi on their own).
     """
-    if word not in DIP_WORDS or table.L1 > MAX_L1:
-        return []
+    return dip_pair_many(table, np.array([p]), np.array([th]), word)[0]
+
+
+def dip_pair_many(table: PoseTable, P, TH, word: str) -> list:
+    """:func:`dip_pair` for many queries at once (all seeds take the same Newton steps)."""
+    P = np.asarray(P, dtype=complex).ravel()
+    TH = np.asarray(TH, dtype=float).ravel()
+    out = [[] for _ in range(P.size)]
+    if word not in DIP_WORDS or table.L1 > MAX_L1 or P.size == 0:
+        return out
     s1 = 1.0 if word[0] == "L" else -1.0
-    q = p if s1 > 0 else p.conjugate()
-    tq = float(np.mod(th if s1 > 0 else -th, TWO_PI))
-    out = []
-    for total in (tq, tq + TWO_PI):
-        if total > table.L1:
-            out += _solve(table, p, q, total, s1, word)
-    return out
-
-
-def _solve(table, p, q, tq, s1, word) -> list:
-    T1, S = np.meshgrid(np.linspace(0.0, tq - table.L1, SEED_GRID),
-                        np.linspace(0.05, 0.95, SEED_GRID), indexing="ij")
-    z, t2 = _pos(table, tq, T1, S, False)
-    r = np.where(t2 >= 0, np.abs(z - q), np.inf).ravel()
-    order = np.argsort(r)[:SEEDS]
-    order = order[np.isfinite(r[order])]
-    if order.size == 0:
-        return []
-    t1, s = _newton(table, q, tq, T1.ravel()[order], S.ravel()[order], ITERS, False)
+    Q = P if s1 > 0 else P.conjugate()
+    TQ = np.mod(TH if s1 > 0 else -TH, TWO_PI)
+    # tasks: (query, total turning), per query the goal heading first, then one more turn
+    qi = np.repeat(np.arange(P.size), 2)
+    total = np.stack([TQ, TQ + TWO_PI], axis=1).ravel()
+    keep = total > table.L1
+    qi, total = qi[keep], total[keep]
+    if qi.size == 0:
+        return out
+    x = np.linspace(0.0, 1.0, SEED_GRID)
+    T1 = (total - table.L1)[:, None, None] * x[None, :, None] + np.zeros((1, 1, SEED_GRID))
+    S = np.broadcast_to(np.linspace(0.05, 0.95, SEED_GRID)[None, None, :], T1.shape)
+    z, t2 = _pos(table, total[:, None, None], T1, S, False)
+    r = np.where(t2 >= 0, np.abs(z - Q[qi][:, None, None]), np.inf).reshape(qi.size, -1)
+    order = np.argsort(r, axis=1)[:, :SEEDS]
+    task, col = np.nonzero(np.isfinite(np.take_along_axis(r, order, axis=1)))
+    if task.size == 0:
+        return out
+    cell = order[task, col]
+    tq, q = total[task], Q[qi[task]]
+    t1, s = _newton(table, q, tq, T1.reshape(qi.size, -1)[task, cell], S.reshape(qi.size, -1)[task, cell],
+                    ITERS, False)
     t1, s = _newton(table, q, tq, t1, s, POLISH, True)
     z, t2 = _pos(table, tq, t1, s, True)
-    scale = max(1.0, abs(p))
+    scale = np.maximum(1.0, np.abs(P[qi[task]]))
     good = (np.abs(z - q) <= ROOT_TOL * scale) & (t2 >= -1e-12)
-    out, seen = [], []
-    for a, b, c in zip(t1[good], s[good], t2[good]):
-        a, b, c = float(a), float(b), max(float(c), 0.0)
-        if any(abs(a - x) < 1e-9 and abs(b - y) < 1e-9 for x, y in seen):
+    seen: dict = {}
+    for k in np.nonzero(good)[0]:
+        a, b, c = float(t1[k]), float(s[k]), max(float(t2[k]), 0.0)
+        prev = seen.setdefault(int(task[k]), [])
+        if any(abs(a - x) < 1e-9 and abs(b - y) < 1e-9 for x, y in prev):
             continue
-        seen.append((a, b))
+        prev.append((a, b))
         A = 1.0 - b * b
         L = table.tuning.length_hat(1.0 - A)
-        out.append((2.0 * table.L1 + a + c + 2.0 * L, DIP_WORDS[word], (("D", s1, a, A, c),)))
+        out[int(qi[task[k]])].append((2.0 * table.L1 + a + c + 2.0 * L, DIP_WORDS[word], (("D", s1, a, A, c),)))
     return out
 
 

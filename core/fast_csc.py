@@ -5,11 +5,11 @@ shorter than a CSC word and every CSC word has exactly one root of condition
 (15) with a straight of length >= 0 (checked over thousands of random far
 pairs in the tests against the grid-bracketing solver of ``core.planner``).
 The root lies near the Dubins solution of the same word, so instead of
-bracketing on a grid we step out from the Dubins first arc to a sign change
-of g and finish with a safeguarded Newton (bisection when a step leaves the
-bracket), in plain Python with the pose table's scalar interpolants.  Any word
-where this does not end at a valid root returns None, and the caller solves it
-with the grid method: never a wrong answer.
+bracketing on a grid we run Newton from the Dubins first arc, in plain Python
+with the pose table's scalar interpolants.  Any word where this does not end
+at a valid root (about 1.5% of random far pairs: the root is across a wrap of
+t or of the second turn) returns None, and the caller solves it with the grid
+method: never a wrong answer.
 
 Residual (normalised frame, word signs s1, s2, first turn t, second q(t)):
     w(t) = exp(-i s1 t) p - chord(t) exp(-i s1 t/2) - chord(q) exp(i s2 q/2)
@@ -23,16 +23,12 @@ import math
 from . import dubins as _dub
 from .pose_table import PoseTable
 
-__all__ = ["csc_far_word", "csc_root_in_bracket", "FAR_FACTOR"]
+__all__ = ["csc_far_word", "FAR_FACTOR"]
 
 TWO_PI = 2.0 * math.pi
 #: Poses count as far when |p| > FAR_FACTOR * (largest turn chord).
 FAR_FACTOR = 3.0
-STEP = 0.2            # rad, outward search step for a bracket
-MAX_STEPS = 40
-ITERS = 60
 NEWTON_ITERS = 12
-XTOL = 1e-15
 _SIGN = {"L": 1.0, "R": -1.0}
 
 
@@ -57,7 +53,12 @@ def _wg(table: PoseTable, p: complex, s1, s2, base, slope, t):
 
 
 def csc_far_word(table: PoseTable, p: complex, th: float, word: str):
-    """(length, word, elements) of the unique valid root of a CSC word, or None."""
+    """(length, word, elements) of the valid root next to the Dubins solution, or None.
+
+    None when Newton from the Dubins first arc leaves the sub-interval on which q(t)
+    is linear or does not converge (the root is then across a wrap of t or q, e.g.
+    a turn of almost 2 pi): the caller solves the word on the grid (``core.near``).
+    """
     s1, s2 = _SIGN[word[0]], _SIGN[word[2]]
     t0 = _dubins_first_arc(p, th, word)
     if t0 is None:
@@ -71,25 +72,6 @@ def csc_far_word(table: PoseTable, p: complex, th: float, word: str):
     hi = min(TWO_PI, (TWO_PI - base) / slope if slope > 0 else (0.0 - base) / slope)
     lo, hi = min(lo, t0), max(hi, t0)
     t = _newton(table, p, s1, s2, base, slope, t0, lo, hi)
-    if t is not None:
-        return _candidate(table, p, s1, s2, base, slope, t, word)
-    g0 = _wg(table, p, s1, s2, base, slope, t0)[0].imag
-    if g0 == 0.0:
-        a = b = t0
-    else:
-        a = b = None
-        for k in range(1, MAX_STEPS + 1):
-            for t in (t0 - k * STEP, t0 + k * STEP):
-                t = min(max(t, lo), hi)
-                g = _wg(table, p, s1, s2, base, slope, t)[0].imag
-                if g == 0.0 or (g > 0.0) != (g0 > 0.0):
-                    a, b = (t, t0) if t < t0 else (t0, t)
-                    break
-            if a is not None:
-                break
-        if a is None:
-            return None
-    t = csc_root_in_bracket(table, p, s1, s2, base, slope, a, b)
     if t is None:
         return None
     return _candidate(table, p, s1, s2, base, slope, t, word)
@@ -120,41 +102,3 @@ def _candidate(table, p, s1, s2, base, slope, t, word):
     l = max(w.real, 0.0)
     length = table.turn(t).length + l + table.turn(q).length
     return length, word, (("T", s1 * t), ("S", l), ("T", s2 * q))
-
-
-def csc_root_in_bracket(table, p, s1, s2, base, slope, a, b):
-    """Newton safeguarded by bisection on the bracket [a, b] of g (Numerical Recipes)."""
-    if a == b:
-        return a
-    ga = _wg(table, p, s1, s2, base, slope, a)[0].imag
-    gb = _wg(table, p, s1, s2, base, slope, b)[0].imag
-    if ga == 0.0:
-        return a
-    if gb == 0.0:
-        return b
-    if (ga > 0.0) == (gb > 0.0):
-        return None
-    if ga > 0.0:
-        a, b = b, a               # g(a) < 0 < g(b)
-    t = 0.5 * (a + b)
-    dx_old = dx = abs(b - a)
-    w, dg, _ = _wg(table, p, s1, s2, base, slope, t)
-    g = w.imag
-    for _ in range(ITERS):
-        if (((t - b) * dg - g) * ((t - a) * dg - g) > 0.0) or abs(2.0 * g) > abs(dx_old * dg):
-            dx_old, dx = dx, 0.5 * (b - a)
-            t = a + dx
-        else:
-            dx_old, dx = dx, g / dg
-            t -= dx
-        if abs(dx) < XTOL:
-            return t
-        w, dg, _ = _wg(table, p, s1, s2, base, slope, t)
-        g = w.imag
-        if g == 0.0:
-            return t
-        if g < 0.0:
-            a = t
-        else:
-            b = t
-    return t

@@ -62,7 +62,7 @@ def _quintic_coeffs(f0, f1, d0, d1, s0, s1):
 class _Quintic:
     """Piecewise quintic Hermite on a uniform grid [0, step*n] (read-only arrays)."""
 
-    __slots__ = ("step", "n", "coef", "dcoef", "_rows")
+    __slots__ = ("step", "n", "coef", "dcoef", "_rows", "_cols")
 
     def __init__(self, step: float, f: np.ndarray, d: np.ndarray, s: np.ndarray) -> None:
         self.step = step
@@ -73,31 +73,31 @@ class _Quintic:
         self.coef.setflags(write=False)
         self.dcoef.setflags(write=False)
         self._rows = [tuple(map(float, r)) for r in self.coef]
+        # one contiguous array per coefficient: gathering six 1-D arrays is about twice as
+        # fast as gathering rows of coef and reading strided columns
+        self._cols = tuple(np.ascontiguousarray(self.coef[:, k]) for k in range(6))
+        for c in self._cols:
+            c.setflags(write=False)
+
+    def _locate(self, x):
+        u = np.asarray(x, dtype=float) / self.step
+        i = np.minimum(np.maximum(u.astype(np.int64), 0), self.n - 1)
+        return i, u - i
 
     def __call__(self, x):
-        x = np.asarray(x, dtype=float)
-        u = x / self.step
-        i = np.clip(u.astype(np.int64), 0, self.n - 1)
-        t = u - i
-        c = self.coef[i]
-        return ((((c[..., 5] * t + c[..., 4]) * t + c[..., 3]) * t + c[..., 2]) * t
-                + c[..., 1]) * t + c[..., 0]
+        i, t = self._locate(x)
+        c0, c1, c2, c3, c4, c5 = (c.take(i) for c in self._cols)
+        return ((((c5 * t + c4) * t + c3) * t + c2) * t + c1) * t + c0
 
     def deriv(self, x):
-        x = np.asarray(x, dtype=float)
-        u = x / self.step
-        i = np.clip(u.astype(np.int64), 0, self.n - 1)
-        t = u - i
-        c = self.dcoef[i]
-        return (((c[..., 4] * t + c[..., 3]) * t + c[..., 2]) * t + c[..., 1]) * t + c[..., 0]
+        i, t = self._locate(x)
+        _, c1, c2, c3, c4, c5 = (c.take(i) for c in self._cols)
+        return ((((5.0 * c5 * t + 4.0 * c4) * t + 3.0 * c3) * t + 2.0 * c2) * t + c1) / self.step
 
     def value_deriv(self, x: np.ndarray):
         """Value and derivative at ``x`` with one index computation and gather."""
-        u = x / self.step
-        i = np.clip(u.astype(np.int64), 0, self.n - 1)
-        t = u - i
-        c = self.coef[i]
-        c0, c1, c2, c3, c4, c5 = c[..., 0], c[..., 1], c[..., 2], c[..., 3], c[..., 4], c[..., 5]
+        i, t = self._locate(x)
+        c0, c1, c2, c3, c4, c5 = (c.take(i) for c in self._cols)
         v = ((((c5 * t + c4) * t + c3) * t + c2) * t + c1) * t + c0
         d = (((5.0 * c5 * t + 4.0 * c4) * t + 3.0 * c3) * t + 2.0 * c2) * t + c1
         return v, d / self.step
@@ -332,16 +332,29 @@ class PoseTable:
         big_c = 2.0 * sn + 2.0 * L1 * (self.C1 * cs + self.S1 * sn)
         big_d = cs + L1 * (self.S1 * cs - self.C1 * sn)
         small = d < L1
-        if not small.any():
+        ns = np.count_nonzero(small)
+        if ns == 0:
+            return big_c, big_d
+        if 4 * ns < small.size:              # a minority of small turns: compute only those
+            ds = np.clip(d[small], 1e-300, min(L1, self.beta_max))
+            c, dc = self._small_chord(ds)
+            big_c = np.array(big_c, dtype=float, copy=True)
+            big_d = np.array(big_d, dtype=float, copy=True)
+            big_c[small], big_d[small] = c, dc
             return big_c, big_d
         ds = np.clip(d, 1e-300, min(L1, self.beta_max))
+        c, dc = self._small_chord(ds)
+        return np.where(small, c, big_c), np.where(small, dc, big_d)
+
+    def _small_chord(self, ds):
+        """(chord, dchord/ddelta) of small turns 0 < ds <= min(L1, beta_max)."""
         Lp = np.sqrt(ds * self.p) if self.p > 0 else np.zeros_like(ds)
         Lq = np.cbrt(ds) * self.q ** (2.0 / 3.0) if self.q > 0 else np.zeros_like(ds)
         rate = Lp >= Lq                             # L = max(sqrt(d p), cbrt(d) q^(2/3))
         L = np.where(rate, Lp, Lq)
         dL = np.where(rate, 0.5, 1.0 / 3.0) * L / ds
         C, dC = self._C.value_deriv(ds)
-        return np.where(small, 2.0 * L * C, big_c), np.where(small, 2.0 * (dL * C + L * dC), big_d)
+        return 2.0 * L * C, 2.0 * (dL * C + L * dC)
 
     def chord(self, delta):
         """Vectorised (chord, dchord/ddelta, length) of left turns, delta >= 0 (rad)."""

@@ -26,7 +26,7 @@ import numpy as np
 
 from .pose_table import PoseTable
 
-__all__ = ["reversal_ccc", "reversal_pieces"]
+__all__ = ["reversal_ccc", "reversal_ccc_many", "reversal_pieces"]
 
 TWO_PI = 2.0 * math.pi
 GRID = 20
@@ -57,26 +57,49 @@ def _pos(table: PoseTable, th: float, t1, t2):
 
 def reversal_ccc(table: PoseTable, p: complex, th: float, word: str) -> list:
     """Candidates (length, word, elements) of ``word`` ("LRL" or "RLR") with reversals."""
+    return reversal_ccc_many(table, np.array([p]), np.array([th]), word)[0]
+
+
+def reversal_ccc_many(table: PoseTable, P, TH, word: str) -> list:
+    """:func:`reversal_ccc` for many queries at once (all seeds take the same Newton steps)."""
+    P = np.asarray(P, dtype=complex).ravel()
+    TH = np.asarray(TH, dtype=float).ravel()
+    n = P.size
+    out = [[] for _ in range(n)]
+    if n == 0:
+        return out
     s1 = 1.0 if word[0] == "L" else -1.0
-    q = p if s1 > 0 else p.conjugate()
-    tq = th if s1 > 0 else -th
+    Q = P if s1 > 0 else P.conjugate()
+    TQ = TH if s1 > 0 else -TH
     g = (np.arange(GRID) + 0.5) * TWO_PI / GRID
     A, B = np.meshgrid(g, g, indexing="ij")
-    z, _ = _pos(table, tq, A, B)
-    r = np.abs(z - q)
-    pad = np.pad(r, 1, mode="wrap")
-    nb = np.stack([pad[1 + i:1 + i + GRID, 1 + j:1 + j + GRID]
-                   for i in (-1, 0, 1) for j in (-1, 0, 1) if (i, j) != (0, 0)])
-    cand = np.argwhere(r <= nb.min(axis=0))
-    cand = cand[np.argsort(r[cand[:, 0], cand[:, 1]])][:SEEDS]
-    t1, t2 = A[cand[:, 0], cand[:, 1]], B[cand[:, 0], cand[:, 1]]
-    scale = max(1.0, abs(p))
+    z, _ = _pos(table, TQ[:, None, None], A, B)
+    r = np.abs(z - Q[:, None, None])                                 # (n, GRID, GRID)
+    nb = None
+    for i in (-1, 0, 1):
+        for j in (-1, 0, 1):
+            if i or j:
+                s = np.roll(r, (i, j), axis=(1, 2))
+                nb = s if nb is None else np.minimum(nb, s)
+    R = np.where(r <= nb, r, np.inf).reshape(n, -1)
+    part = np.argpartition(R, SEEDS - 1, axis=1)[:, :SEEDS]
+    vals = np.take_along_axis(R, part, axis=1)
+    order = np.argsort(vals, axis=1, kind="stable")
+    part = np.take_along_axis(part, order, axis=1)
+    vals = np.take_along_axis(vals, order, axis=1)
+    qi, si = np.nonzero(np.isfinite(vals))
+    cell = part[qi, si]
+    t1, t2 = A.ravel()[cell], B.ravel()[cell]
+    q, tq = Q[qi], TQ[qi]
+    scale = np.maximum(1.0, np.abs(P[qi]))
+    idx = np.arange(qi.size)
     for it in range(ITERS):
         z, _ = _pos(table, tq, t1, t2)
         F = z - q
         if it == PRUNE_AFTER:
             keep = np.abs(F) < PRUNE_RESIDUAL * scale
-            t1, t2, F = t1[keep], t2[keep], F[keep]
+            t1, t2, F, q, tq, scale, idx = (t1[keep], t2[keep], F[keep], q[keep], tq[keep], scale[keep],
+                                            idx[keep])
         if np.all(np.abs(F) < 1e-14 * scale):
             break
         h = FD_STEP
@@ -94,14 +117,16 @@ def reversal_ccc(table: PoseTable, p: complex, th: float, word: str) -> list:
         t2 = np.where(ok, np.clip(t2 + k * st2, 0.0, TWO_PI - 1e-15), t2)
     z, t3 = _pos(table, tq, t1, t2)
     good = np.abs(z - q) <= ROOT_TOL * scale
-    out, seen = [], []
+    seen: dict = {}
     base = 2.0 * table.L1 + 2.0 * table.L2
-    for a, b, c in zip(t1[good], t2[good], t3[good]):
-        a, b, c = float(a), float(b), float(c)
-        if any(abs(a - x) < 1e-9 and abs(b - y) < 1e-9 for x, y in seen):
+    for k in np.nonzero(good)[0]:
+        i = int(qi[idx[k]])
+        a, b, c = float(t1[k]), float(t2[k]), float(t3[k])
+        prev = seen.setdefault(i, [])
+        if any(abs(a - x) < 1e-9 and abs(b - y) < 1e-9 for x, y in prev):
             continue
-        seen.append((a, b))
-        out.append((base + a + b + c, word, (("V", s1, a, b, c),)))
+        prev.append((a, b))
+        out[i].append((base + a + b + c, word, (("V", s1, a, b, c),)))
     return out
 
 

@@ -1,0 +1,382 @@
+"""Candidates of near queries, for many queries at once (array operations).
+
+Near poses (closer than ``FAR_FACTOR`` turn reaches) can have several roots of
+condition (15) per CSC word, and the CCC words compete.  This module finds
+them for N queries together; :func:`core.planner.best_elements` calls it with
+N = 1 and :func:`core.batch.solve_batch` with every near query of a batch, so
+the two give the same answers by construction.
+
+CSC words.  With first turn t and signs s1, s2, the second turn is
+q(t) = wrap_[0,2pi)(s2 Th - s1 s2 t); on [0, 2pi] it wraps once, at t_w, so
+[0, t_w] and [t_w, 2pi] are the two sub-intervals on which q is linear.  Each
+gets a uniform grid of ``CSC_GRID`` intervals; the sign changes of
+g(t) = Im w(t) (the residual of ``core.fast_csc``) bracket the roots, and every
+bracket of every query takes the same steps of Newton safeguarded by bisection
+(Numerical Recipes' rtsafe) until its step is below ``XTOL``.
+
+CCC words joined at zero curvature (L R L; R L R is its mirror image).  The end
+position of turns d1, -d2, d3 is
+
+    z = ch(d1) e^{i d1/2} + e^{i d1} ch(d2) e^{-i d2/2} + e^{i(d1-d2)} ch(d3) e^{i d3/2},
+
+with d3 = wrap(s1 Th - d1 + d2).  On the uniform seed grid d = (k + 1/2) h,
+h = 2 pi / CCC_GRID, the first two terms do not depend on the query (cached
+on the table, built once), and the third depends on the grid point only
+through (i - j) mod CCC_GRID: a query costs CCC_GRID turn positions and one
+gather, not CCC_GRID^2 of them.  The best local minima of |z - p| seed a
+vectorised 2-D Newton (all seeds of all queries together).
+
+The remaining words are rare or gated (``core.planner._candidates``): dip
+pairs (only when a same-direction CSC word has no root) and reversal CCC words
+(only when their lower bound beats the best candidate), both solved here for
+the queries that need them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .pose_table import PoseTable
+
+__all__ = ["csc_candidates", "ccc_candidates", "CSC_GRID", "CCC_GRID", "CCC_SEEDS"]
+
+TWO_PI = 2.0 * math.pi
+_SIGN = {"L": 1.0, "R": -1.0}
+#: Uniform grid intervals of t over [0, 2pi] (plus the wrap point of q(t)).
+CSC_GRID = 96
+#: Safeguarded-Newton steps at most, and the step (rad) that ends a root's polish.
+CSC_ITERS = 60
+XTOL = 1e-15
+#: Grid per axis of the CCC seed search, and seeds kept per word and query.
+CCC_GRID = 40
+CCC_SEEDS = 8
+#: Newton steps of the CCC solve, the largest step (rad); after PRUNE_AFTER
+#: steps, seeds whose residual (normalised, times max(1, |p|)) is above
+#: PRUNE_RESIDUAL are dropped: they are not converging to a root.
+CCC_ITERS = 30
+MAX_STEP = 0.5
+PRUNE_AFTER = 8
+PRUNE_RESIDUAL = 0.05
+#: Residual (normalised length, times max(1, |p|)) below which a root is accepted.
+ROOT_TOL = 1e-10
+#: A straight shorter than this (normalised, times max(1, |p|)) counts as zero.
+LINE_TOL = 1e-12
+#: Two CCC roots of one word closer than this (rad) in both turns are the same root.
+SAME_ROOT = 1e-9
+
+
+# -- CSC ---------------------------------------------------------------------------------
+def _w_dg(table: PoseTable, P, s1, s2, qb, slope, t):
+    """Residual w, dg/dt and q at t; q = clip(qb + slope t, 0, 2pi) (all arrays broadcast)."""
+    q = np.clip(qb + slope * t, 0.0, TWO_PI)
+    e1 = np.exp(-0.5j * s1 * t)
+    e0 = e1 * e1
+    e2 = np.exp(0.5j * s2 * q)
+    c1, d1 = table.chord_cs(t, e1.real, -s1 * e1.imag)
+    c2, d2 = table.chord_cs(q, e2.real, s2 * e2.imag)
+    w = e0 * P - c1 * e1 - c2 * e2
+    dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
+    return w, dw.imag, q
+
+
+def _rtsafe(table, P, s1, s2, qb, slope, a, b, ga, gb):
+    """Roots in brackets [a, b] with g(a) g(b) < 0 (1-D arrays), all brackets together."""
+    swap = ga > 0.0                         # orient so that g(a) < 0 < g(b)
+    a, b = np.where(swap, b, a), np.where(swap, a, b)
+    t = 0.5 * (a + b)
+    dx_old = np.abs(b - a)
+    dx = dx_old.copy()
+    w, dg, _ = _w_dg(table, P, s1, s2, qb, slope, t)
+    g = w.imag
+    live = g != 0.0
+    for _ in range(CSC_ITERS):
+        if not live.any():
+            break
+        bis = (((t - b) * dg - g) * ((t - a) * dg - g) > 0.0) | (np.abs(2.0 * g) > np.abs(dx_old * dg))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = g / dg
+        step = np.where(bis, 0.5 * (b - a), newton)
+        t_new = np.where(bis, a + step, t - step)
+        dx_old = np.where(live, dx, dx_old)
+        dx = np.where(live, step, dx)
+        t = np.where(live, t_new, t)
+        live &= ~(np.abs(step) < XTOL)
+        if not live.any():
+            break
+        idx = np.nonzero(live)[0]
+        w_i, dg_i, _ = _w_dg(table, P[idx], s1[idx], s2[idx], qb[idx], slope[idx], t[idx])
+        g_i = w_i.imag
+        g[idx], dg[idx] = g_i, dg_i
+        ti = t[idx]
+        a[idx] = np.where(g_i < 0.0, ti, a[idx])
+        b[idx] = np.where(g_i > 0.0, ti, b[idx])
+        live[idx] = g_i != 0.0
+    return t
+
+
+def csc_candidates(table: PoseTable, P, TH, words) -> list:
+    """CSC candidates (length, word, elements) of every query: a list per query.
+
+    ``P`` complex goal positions and ``TH`` goal headings in [0, 2pi) of the
+    normalised frame (1-D arrays of one length).
+    """
+    P = np.asarray(P, dtype=complex).ravel()
+    TH = np.asarray(TH, dtype=float).ravel()
+    n = P.size
+    out = [[] for _ in range(n)]
+    words = [w for w in words]
+    if n == 0 or not words:
+        return out
+    W = len(words)
+    s1 = np.array([_SIGN[w[0]] for w in words])[None, :]
+    s2 = np.array([_SIGN[w[2]] for w in words])[None, :]
+    slope = -s1 * s2
+    base = np.mod(s2 * TH[:, None], TWO_PI)                         # (n, W): q(0)
+    # q = base + slope t wraps where it reaches 2pi (slope +1) or 0 (slope -1)
+    tw = np.where(slope > 0, TWO_PI - base, base)
+    tw = np.where(base == 0.0, np.where(slope > 0, TWO_PI, 0.0), tw)
+    # One grid per (query, word): the CSC_GRID + 1 uniform nodes of [0, 2pi] with t_w
+    # inserted twice, the end of sub-interval 0 (q = base + slope t) and the start of
+    # sub-interval 1 (q = base + slope t - 2pi slope).  Nodes j <= kw are on side 0.
+    u = np.linspace(0.0, TWO_PI, CSC_GRID + 1)
+    kw = np.searchsorted(u, tw, side="left")                          # (n, W)
+    j = np.arange(CSC_GRID + 3)
+    jj = j - 2 * (j > kw[..., None] + 1)                              # the uniform node at j
+    T = np.where((j == kw[..., None]) | (j == kw[..., None] + 1), tw[..., None],
+                 u[np.minimum(jj, CSC_GRID)])                         # (n, W, K+3)
+    side = (j > kw[..., None]).astype(float)
+    QB = base[..., None] - TWO_PI * slope[..., None] * side           # q = QB + slope t
+    shape = T.shape
+    Pb = np.broadcast_to(P[:, None, None], shape)
+    S1 = np.broadcast_to(s1[:, :, None], shape)
+    S2 = np.broadcast_to(s2[:, :, None], shape)
+    SL = np.broadcast_to(slope[:, :, None], shape)
+    w, _, _ = _w_dg(table, Pb, S1, S2, QB, SL, T)
+    G = w.imag
+    # exact zeros at grid points, and brackets of sign changes (not across t_w)
+    zero = G == 0.0
+    change = (np.sign(G[..., :-1]) * np.sign(G[..., 1:])) < 0.0
+    change &= j[:-1] != kw[..., None]
+    zi = np.nonzero(zero)
+    ci = np.nonzero(change)
+    ga, gb = G[..., :-1][ci], G[..., 1:][ci]
+    roots_c = _rtsafe(table, P[ci[0]], s1[0, ci[1]], s2[0, ci[1]], QB[..., :-1][ci], slope[0, ci[1]],
+                      T[..., :-1][ci].copy(), T[..., 1:][ci].copy(), ga, gb)
+    q_idx = np.concatenate([ci[0], zi[0]])
+    w_idx = np.concatenate([ci[1], zi[1]])
+    t_all = np.concatenate([roots_c, T[zi]])
+    qb_all = np.concatenate([QB[..., :-1][ci], QB[zi]])
+    if t_all.size == 0:
+        return out
+    s1r, s2r, slr = s1[0, w_idx], s2[0, w_idx], slope[0, w_idx]
+    w, _, q = _w_dg(table, P[q_idx], s1r, s2r, qb_all, slr, t_all)
+    scale = np.maximum(1.0, np.abs(P[q_idx]))
+    good = (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -LINE_TOL * scale)
+    l = np.maximum(w.real, 0.0)
+    _, _, len1 = table.chord(t_all)
+    _, _, len2 = table.chord(q)
+    length = len1 + l + len2
+    # in the scalar solver's order: by query, then word, sub-interval and t
+    order = np.lexsort((t_all, w_idx, q_idx))
+    for k in order[good[order]]:
+        qi, wi = int(q_idx[k]), int(w_idx[k])
+        out[qi].append((float(length[k]), words[wi],
+                        (("T", float(s1r[k] * t_all[k])), ("S", float(l[k])), ("T", float(s2r[k] * q[k])))))
+    return out
+
+
+# -- CCC ---------------------------------------------------------------------------------
+def _ccc_grid(table: PoseTable):
+    """(grid g, query-independent part A (G, G), index (i - j) mod G) of the seed grid."""
+    cached = table.shared.get("ccc_grid")
+    if cached is None:
+        g = (np.arange(CCC_GRID) + 0.5) * TWO_PI / CCC_GRID
+        e = np.exp(0.5j * g)
+        ch, _ = table.chord_cs(g, e.real, e.imag)
+        z = ch * e                                     # a left turn of d ends at ch(d) e^{i d/2}
+        A = z[:, None] + (e * e)[:, None] * np.conj(z)[None, :]
+        K = np.mod(np.arange(CCC_GRID)[:, None] - np.arange(CCC_GRID)[None, :], CCC_GRID)
+        for arr in (g, A, K):
+            arr.setflags(write=False)
+        cached = (g, A, K)
+        table.shared["ccc_grid"] = cached              # benign race: every thread builds the same
+    return cached
+
+
+def ccc_pos(table: PoseTable, d1, d2, d3):
+    """End position (complex, unmirrored L R L) of turns d1, -d2, d3 and its pieces."""
+    d1, d2, d3 = np.broadcast_arrays(d1, d2, d3)
+    d = np.stack([d1, d2, d3])
+    e = np.exp(0.5j * d)
+    ch, dc = table.chord_cs(d, e.real, e.imag)          # one table lookup for all three
+    e1 = e[0]
+    e2 = e[1].conjugate()            # the middle turn goes the other way
+    e3 = e[2]
+    h1 = e1 * e1
+    h2 = h1 * (e2 * e2)
+    z = ch[0] * e1 + h1 * ch[1] * e2 + h2 * ch[2] * e3
+    return z, (ch[0], dc[0], ch[1], dc[1], ch[2], dc[2], e1, e2, e3, h1, h2)
+
+
+def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS):
+    """Vectorised Newton (unmirrored frame, per-seed target Q, heading sum B, scale).
+
+    Steps are limited to MAX_STEP rad and the unknowns kept in [0, 2pi); seeds
+    still far from a root after PRUNE_AFTER steps are dropped.  Returns
+    (d1, d2, converged mask, index of each returned seed in the input).
+    """
+    idx = np.arange(d1.size)
+    scale = np.broadcast_to(np.asarray(scale, dtype=float), d1.shape).copy()
+    for it in range(iters):
+        d3 = np.mod(B - d1 + d2, TWO_PI)
+        z, (ch1, dc1, ch2, dc2, ch3, dc3, e1, e2, e3, h1, h2) = ccc_pos(table, d1, d2, d3)
+        F = z - Q
+        aF = np.abs(F)
+        if it == PRUNE_AFTER:            # keep only the seeds that are closing in on a root
+            keep = aF < PRUNE_RESIDUAL * scale
+            if not keep.all():
+                d1, d2, Q, B, idx, scale = d1[keep], d2[keep], Q[keep], B[keep], idx[keep], scale[keep]
+                continue
+        if d1.size == 0 or np.all((aF < 1e-14 * scale) | (aF > 1e3)):
+            break                        # every seed converged (or flew off)
+        # derivatives of the position; d3 = B - d1 + d2
+        t3 = h2 * (dc3 * e3 + 0.5j * ch3 * e3)
+        dz1 = dc1 * e1 + 0.5j * ch1 * e1 + 1j * h1 * ch2 * e2 + 1j * h2 * ch3 * e3 - t3
+        dz2 = h1 * (dc2 * e2 - 0.5j * ch2 * e2) - 1j * h2 * ch3 * e3 + t3
+        det = dz1.real * dz2.imag - dz2.real * dz1.imag
+        st1 = -(dz2.imag * F.real - dz2.real * F.imag) / det
+        st2 = -(-dz1.imag * F.real + dz1.real * F.imag) / det
+        norm = np.hypot(st1, st2)
+        k = np.where(norm > MAX_STEP, MAX_STEP / norm, 1.0)
+        good = np.isfinite(st1) & np.isfinite(st2)
+        d1 = np.where(good, np.clip(d1 + k * st1, 0.0, TWO_PI - 1e-15), d1)
+        d2 = np.where(good, np.clip(d2 + k * st2, 0.0, TWO_PI - 1e-15), d2)
+    d3 = np.mod(B - d1 + d2, TWO_PI)
+    z, _ = ccc_pos(table, d1, d2, d3)
+    ok = np.abs(z - Q) <= ROOT_TOL * scale
+    return d1, d2, ok, idx
+
+
+def _local_minima_seeds(r: np.ndarray, count: int):
+    """Flat indices (..., count) of the smallest periodic local minima of r (..., G, G), -1 if fewer."""
+    nb = None
+    for i in (-1, 0, 1):
+        for j in (-1, 0, 1):
+            if i == 0 and j == 0:
+                continue
+            s = np.roll(r, (i, j), axis=(-2, -1))
+            nb = s if nb is None else np.minimum(nb, s)
+    R = np.where(r <= nb, r, np.inf).reshape(r.shape[:-2] + (-1,))
+    k = min(count, R.shape[-1])
+    part = np.argpartition(R, k - 1, axis=-1)[..., :k] if k < R.shape[-1] else \
+        np.broadcast_to(np.arange(R.shape[-1]), R.shape).copy()
+    vals = np.take_along_axis(R, part, axis=-1)
+    order = np.argsort(vals, axis=-1, kind="stable")
+    part = np.take_along_axis(part, order, axis=-1)
+    vals = np.take_along_axis(vals, order, axis=-1)
+    return np.where(np.isfinite(vals), part, -1)
+
+
+def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 256) -> list:
+    """CCC candidates (zero-curvature junctions) of every query: a list per query."""
+    P = np.asarray(P, dtype=complex).ravel()
+    TH = np.asarray(TH, dtype=float).ravel()
+    n = P.size
+    out = [[] for _ in range(n)]
+    words = [w for w in words]
+    if n == 0 or not words:
+        return out
+    g, A, K = _ccc_grid(table)
+    h = TWO_PI / CCC_GRID
+    kh = np.arange(CCC_GRID) * h
+    ekh = np.exp(1j * kh)
+    s1 = np.array([_SIGN[w[0]] for w in words])
+    seeds_q, seeds_w, seeds_ij = [], [], []
+    for c0 in range(0, n, chunk):
+        sl = slice(c0, min(n, c0 + chunk))
+        Pc, Tc = P[sl], TH[sl]
+        Q = np.where(s1[None, :] > 0, Pc[:, None], np.conj(Pc)[:, None])       # (m, W)
+        Bw = s1[None, :] * Tc[:, None]
+        d3 = np.mod(Bw[..., None] - kh, TWO_PI)                                  # (m, W, G)
+        e3 = np.exp(0.5j * d3)
+        ch3, _ = table.chord_cs(d3, e3.real, e3.imag)
+        T3 = ekh * ch3 * e3
+        r = np.abs(A + T3[..., K] - Q[..., None, None])                          # (m, W, G, G)
+        best = _local_minima_seeds(r, CCC_SEEDS)                                  # (m, W, S)
+        qq, ww, ss = np.nonzero(best >= 0)
+        seeds_q.append(qq + c0)
+        seeds_w.append(ww)
+        seeds_ij.append(best[qq, ww, ss])
+    qi = np.concatenate(seeds_q)
+    wi = np.concatenate(seeds_w)
+    ij = np.concatenate(seeds_ij)
+    if qi.size == 0:
+        return out
+    S1 = s1[wi]
+    Q = np.where(S1 > 0, P[qi], np.conj(P[qi]))
+    B = S1 * TH[qi]
+    scale = np.maximum(1.0, np.abs(P[qi]))
+    with np.errstate(all="ignore"):
+        d1, d2, ok, idx = ccc_solve(table, Q, B, g[ij // CCC_GRID], g[ij % CCC_GRID], scale)
+    d1, d2, idx = d1[ok], d2[ok], idx[ok]
+    if idx.size == 0:
+        return out
+    qk, wk, Bk, sk = qi[idx], wi[idx], B[idx], S1[idx]
+    d3 = np.mod(Bk - d1 + d2, TWO_PI)
+    _, _, l1 = table.chord(d1)
+    _, _, l2 = table.chord(d2)
+    _, _, l3 = table.chord(d3)
+    length = l1 + l2 + l3
+    seen: dict = {}
+    for k in np.lexsort((idx, qk)):                    # per query, in seed order
+        key = (int(qk[k]), int(wk[k]))
+        a, b = float(d1[k]), float(d2[k])
+        prev = seen.setdefault(key, [])
+        if any(abs(a - x) < SAME_ROOT and abs(b - y) < SAME_ROOT for x, y in prev):
+            continue
+        prev.append((a, b))
+        s = float(sk[k])
+        out[key[0]].append((float(length[k]), words[key[1]],
+                            (("T", s * a), ("T", -s * b), ("T", s * float(d3[k])))))
+    return out
+
+
+# -- all words ---------------------------------------------------------------------------
+def near_candidates(table: PoseTable, P, TH, words) -> list:
+    """Candidates of every near query (a list per query), as the single-query planner finds them.
+
+    CSC and zero-junction CCC words for all queries at once; a same-direction CSC
+    word without a root is tried as a dip pair (``core.dip_words``).  Reversal-joined
+    CCC words hold k_max on all three turns: their length is 2 L1 + 2 L2 + a1 + a2 + a3
+    with arcs a >= 0 and a1 - a2 + a3 = (+-Th - L1) mod 2 pi, so a1 + a2 + a3 >= min(w,
+    2 pi - w) for w that residue; a word is solved only for the queries where this lower
+    bound beats the best candidate so far (all those queries together).
+    """
+    from .dip_words import dip_pair_many
+    from .reversal_words import reversal_ccc_many
+
+    P = np.asarray(P, dtype=complex).ravel()
+    TH = np.asarray(TH, dtype=float).ravel()
+    csc = [w for w in words if w[1] == "S"]
+    ccc = [w for w in words if w in ("LRL", "RLR")]
+    out = csc_candidates(table, P, TH, csc)
+    if ccc:
+        for mine, more in zip(out, ccc_candidates(table, P, TH, ccc)):
+            mine += more
+    for w in csc:
+        if w in ("LSL", "RSR"):
+            # no straight of length >= 0 exists: try joining the turns through a dip
+            need = np.array([i for i, mine in enumerate(out) if not any(c[1] == w for c in mine)], dtype=int)
+            if need.size:
+                for i, more in zip(need, dip_pair_many(table, P[need], TH[need], w)):
+                    out[i] += more
+    best = np.array([min((c[0] for c in mine), default=math.inf) for mine in out])
+    for w in ccc:
+        res = np.mod(_SIGN[w[0]] * TH - table.L1, TWO_PI)
+        need = np.nonzero(best > 2.0 * table.L1 + 2.0 * table.L2 + np.minimum(res, TWO_PI - res))[0]
+        if need.size:
+            for i, more in zip(need, reversal_ccc_many(table, P[need], TH[need], w)):
+                out[i] += more
+    return out

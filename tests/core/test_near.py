@@ -1,0 +1,144 @@
+"""The near-pose solver (core.near): many queries at once equal one at a time, no root missed."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+import core.batch as batch
+import core.near as near
+from core.dip_words import dip_pair, dip_pair_many
+from core.fast_csc import FAR_FACTOR
+from core.planner import CSC_WORDS, SMOOTH_WORDS, best_elements
+from core.pose_table import PoseTable
+from core.reversal_words import reversal_ccc, reversal_ccc_many
+from core.tuning import Limits, tune
+
+LEN_TOL = 1e-9      # normalised length / m
+ANGLE_TOL = 1e-9    # rad
+TWO_PI = 2.0 * math.pi
+LIMITS = [Limits(1.0, 1.0), Limits(0.5), Limits(2.0, 1.0, 3.0), Limits(1.0, 0.3, 0.2)]
+
+
+def _near_queries(table, n, seed):
+    """Normalised goals (complex) within the near radius and headings in [0, 2pi)."""
+    rng = np.random.default_rng(seed)
+    r = FAR_FACTOR * table.reach * np.sqrt(rng.uniform(0.0, 1.0, n))
+    P = r * np.exp(1j * rng.uniform(-math.pi, math.pi, n))
+    return P, rng.uniform(0.0, TWO_PI, n)
+
+
+def _same_lists(a, b):
+    assert len(a) == len(b), (a, b)
+    for ca, cb in zip(sorted(a, key=lambda c: (c[1], c[0])), sorted(b, key=lambda c: (c[1], c[0]))):
+        assert ca[1] == cb[1]
+        assert abs(ca[0] - cb[0]) <= LEN_TOL
+        for ea, eb in zip(ca[2], cb[2]):
+            assert ea[0] == eb[0]
+            np.testing.assert_allclose(ea[1:], eb[1:], atol=ANGLE_TOL)
+
+
+@pytest.mark.parametrize("limits", LIMITS, ids=str)
+def test_many_queries_give_what_each_query_gives_alone(limits):
+    table = PoseTable(tune(limits))
+    P, TH = _near_queries(table, 40, seed=1)
+    together = near.near_candidates(table, P, TH, SMOOTH_WORDS)
+    for i in range(P.size):
+        alone = near.near_candidates(table, P[i:i + 1], TH[i:i + 1], SMOOTH_WORDS)[0]
+        _same_lists(together[i], alone)
+        assert together[i], "every near query has a candidate"
+
+
+def _dense_roots(table, p, th, word, n=20000):
+    """Valid roots of condition (15) for one CSC word by a dense scan and brentq (reference)."""
+    s1, s2 = (1.0 if word[0] == "L" else -1.0), (1.0 if word[2] == "L" else -1.0)
+
+    def w(t):
+        q = (s2 * th - s1 * s2 * t) % TWO_PI
+        ch1, _, _ = table.chord(np.array([t]))
+        ch2, _, _ = table.chord(np.array([q]))
+        z = (p * np.exp(-1j * s1 * t) - ch1[0] * np.exp(-0.5j * s1 * t) - ch2[0] * np.exp(0.5j * s2 * q))
+        return complex(z), q
+
+    ts = np.linspace(0.0, TWO_PI, n + 1)
+    qs = np.mod(s2 * th - s1 * s2 * ts, TWO_PI)
+    ch1, _, _ = table.chord(ts)
+    ch2, _, _ = table.chord(qs)
+    g = (p * np.exp(-1j * s1 * ts) - ch1 * np.exp(-0.5j * s1 * ts) - ch2 * np.exp(0.5j * s2 * qs)).imag
+    roots = []
+    for i in np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]:
+        if abs(qs[i + 1] - qs[i]) > math.pi:          # the jump where q wraps, not a root
+            continue
+        t = brentq(lambda x: w(x)[0].imag, ts[i], ts[i + 1], xtol=1e-15)
+        z, q = w(t)
+        if z.real >= 0.0:
+            roots.append((t, q, z.real))
+    return roots
+
+
+@pytest.mark.parametrize("limits", LIMITS[:2], ids=str)
+def test_csc_grid_finds_every_root_a_dense_scan_finds(limits):
+    table = PoseTable(tune(limits))
+    P, TH = _near_queries(table, 12, seed=2)
+    found = near.csc_candidates(table, P, TH, CSC_WORDS)
+    checked = 0
+    for i in range(P.size):
+        for word in CSC_WORDS:
+            mine = [c for c in found[i] if c[1] == word]
+            for t, q, l in _dense_roots(table, complex(P[i]), float(TH[i]), word):
+                if l < 1e-6:          # a straight of length ~0 is at the edge of validity: skip
+                    continue
+                checked += 1
+                assert any(abs(abs(c[2][0][1]) - t) < 1e-7 and abs(c[2][1][1] - l) < 1e-7 for c in mine), \
+                    (word, t, q, l, mine)
+    assert checked > 20
+
+
+def test_ccc_grid_shortcut_equals_the_direct_positions():
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    g, A, K = near._ccc_grid(table)
+    D1, D2 = np.meshgrid(g, g, indexing="ij")
+    for base in (0.0, 1.3, 4.0, 6.2):
+        direct, _ = near.ccc_pos(table, D1, D2, np.mod(base - D1 + D2, TWO_PI))
+        kh = np.arange(near.CCC_GRID) * TWO_PI / near.CCC_GRID
+        d3 = np.mod(base - kh, TWO_PI)
+        ch3, _ = table.chord_cs(d3, np.cos(0.5 * d3), np.sin(0.5 * d3))
+        fast = A + (np.exp(1j * kh) * ch3 * np.exp(0.5j * d3))[K]
+        np.testing.assert_allclose(fast, direct, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("word", ["LRL", "RLR"])
+def test_reversal_words_many_equal_one_at_a_time(word):
+    table = PoseTable(tune(Limits(1.0, 1.0, 0.5)))
+    P, TH = _near_queries(table, 15, seed=3)
+    together = reversal_ccc_many(table, P, TH, word)
+    for i in range(P.size):
+        _same_lists(together[i], reversal_ccc(table, complex(P[i]), float(TH[i]), word))
+
+
+@pytest.mark.parametrize("word", ["LSL", "RSR"])
+def test_dip_pairs_many_equal_one_at_a_time(word):
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    P, TH = _near_queries(table, 150, seed=4)
+    together = dip_pair_many(table, P, TH, word)
+    assert sum(len(c) for c in together) > 0
+    for i in range(P.size):
+        _same_lists(together[i], dip_pair(table, complex(P[i]), float(TH[i]), word))
+
+
+@pytest.mark.parametrize("limits", LIMITS, ids=str)
+def test_batch_of_near_queries_equals_the_scalar_solver(limits):
+    table = PoseTable(tune(limits))
+    rng = np.random.default_rng(5)
+    spread = 1.5 * table.reach / limits.max_curvature       # m: almost every pair is near
+    s = np.c_[rng.uniform(-spread, spread, (80, 2)), rng.uniform(-math.pi, math.pi, 80)]
+    g = np.c_[rng.uniform(-spread, spread, (80, 2)), rng.uniform(-math.pi, math.pi, 80)]
+    out = batch.solve_many(table, s, g)
+    for i in range(len(s)):
+        ref = best_elements(table, tuple(s[i]), tuple(g[i]))
+        assert out[i][1] == ref[1]
+        assert abs(out[i][0] - ref[0]) <= LEN_TOL
+        for ea, eb in zip(out[i][2], ref[2]):
+            assert ea[0] == eb[0]
+            np.testing.assert_allclose(ea[1:], eb[1:], atol=ANGLE_TOL)
