@@ -116,6 +116,38 @@ def _rtsafe(table, P, s1, s2, qb, slope, a, b, ga, gb):
     return t
 
 
+def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
+    """g = Im w on the grid of every (query, word), laid out as in :func:`csc_candidates`.
+
+    On the uniform nodes the first turn does not depend on the query (its chord and
+    exp(-i s1 t/2) are computed once per word) and exp(i s2 q/2) is a per-(query,
+    word) factor times a per-node one; only the second turn's chord is per point.
+    The two t_w nodes are evaluated directly.
+    """
+    tu = u[None, :]
+    e1 = np.exp(-0.5j * s1[0][:, None] * tu)                           # (W, K+1)
+    c1, _ = table.chord_cs(np.broadcast_to(tu, e1.shape), e1.real, -s1[0][:, None] * e1.imag)
+    t1 = (c1 * e1)[None]                                                # turn 1, (1, W, K+1)
+    e0 = (e1 * e1)[None]
+    side = u[None, None, :] >= tw[..., None]                            # (n, W, K+1)
+    qb = base[..., None] - TWO_PI * slope[..., None] * side
+    q = np.clip(qb + slope[..., None] * tu, 0.0, TWO_PI)
+    e2 = np.exp(0.5j * s2[..., None] * q)
+    c2, _ = table.chord_cs(q, e2.real, s2[..., None] * e2.imag)
+    g_u = (e0 * P[:, None, None] - t1 - c2 * e2).imag
+    # the wrap nodes: end of side 0 and start of side 1
+    tw2 = np.stack([tw, tw], axis=-1)                                   # (n, W, 2)
+    qb2 = base[..., None] - TWO_PI * slope[..., None] * np.array([0.0, 1.0])
+    sh = tw2.shape
+    w, _, _ = _w_dg(table, np.broadcast_to(P[:, None, None], sh), np.broadcast_to(s1[..., None], sh),
+                    np.broadcast_to(s2[..., None], sh), qb2, np.broadcast_to(slope[..., None], sh), tw2)
+    g_w = w.imag
+    k = kw[..., None]
+    G = np.take_along_axis(g_u, np.broadcast_to(np.minimum(jj, u.size - 1), k.shape[:-1] + j.shape), axis=-1)
+    G = np.where(j == k, g_w[..., :1], G)
+    return np.where(j == k + 1, g_w[..., 1:], G)
+
+
 def csc_candidates(table: PoseTable, P, TH, words) -> list:
     """CSC candidates (length, word, elements) of every query: a list per query.
 
@@ -148,13 +180,7 @@ def csc_candidates(table: PoseTable, P, TH, words) -> list:
                  u[np.minimum(jj, CSC_GRID)])                         # (n, W, K+3)
     side = (j > kw[..., None]).astype(float)
     QB = base[..., None] - TWO_PI * slope[..., None] * side           # q = QB + slope t
-    shape = T.shape
-    Pb = np.broadcast_to(P[:, None, None], shape)
-    S1 = np.broadcast_to(s1[:, :, None], shape)
-    S2 = np.broadcast_to(s2[:, :, None], shape)
-    SL = np.broadcast_to(slope[:, :, None], shape)
-    w, _, _ = _w_dg(table, Pb, S1, S2, QB, SL, T)
-    G = w.imag
+    G = _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj)
     # exact zeros at grid points, and brackets of sign changes (not across t_w)
     zero = G == 0.0
     change = (np.sign(G[..., :-1]) * np.sign(G[..., 1:])) < 0.0
@@ -260,7 +286,11 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS):
 
 
 def _local_minima_seeds(r: np.ndarray, count: int):
-    """Flat indices (..., count) of the smallest periodic local minima of r (..., G, G), -1 if fewer."""
+    """Flat indices (..., count) of the smallest periodic local minima of r (..., G, G), -1 if fewer.
+
+    A cell is a local minimum when none of its 8 neighbours (periodic) is smaller;
+    the minima of each grid are ranked by r.
+    """
     nb = None
     for i in (-1, 0, 1):
         for j in (-1, 0, 1):
@@ -279,7 +309,7 @@ def _local_minima_seeds(r: np.ndarray, count: int):
     return np.where(np.isfinite(vals), part, -1)
 
 
-def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 256) -> list:
+def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 64) -> list:
     """CCC candidates (zero-curvature junctions) of every query: a list per query."""
     P = np.asarray(P, dtype=complex).ravel()
     TH = np.asarray(TH, dtype=float).ravel()

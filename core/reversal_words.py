@@ -39,19 +39,25 @@ FD_STEP = 1e-7          # rad, central-difference step of the Jacobian
 ROOT_TOL = 1e-10        # normalised residual accepted as a root (times max(1, |p|))
 
 
-def _pos(table: PoseTable, th: float, t1, t2):
-    """End position (complex, unmirrored L R L) and theta3 for arcs t1, t2."""
+def _pos(table: PoseTable, th, t1, t2):
+    """End position (complex, unmirrored L R L) and theta3 for arcs t1, t2.
+
+    The heading after the fall is th (mod 2 pi) and the one before the third arc
+    is th - L1/2 - theta3, so every rotation is a product of exp(i t1), exp(i t2)
+    and per-query constants: two complex exponentials per point, not seven.
+    """
     L1 = table.L1
     t3 = np.mod(th - L1 - t1 + t2, TWO_PI)
-    e = lambda a: np.exp(1j * a)
-    f1 = 0.5 * L1
-    z = table.z_rise + e(f1) * (-1j) * (e(t1) - 1.0)
-    f2 = f1 + t1
-    z = z + e(f2) * (table.z_rev + 1j * (e(-t2) - 1.0))
-    f3 = f2 - t2
-    z = z + e(f3) * (np.conj(table.z_rev) - 1j * (e(t3) - 1.0))
-    f4 = f3 + t3
-    z = z + e(f4 + f1) * np.conj(table.z_rise)
+    a = np.exp(1j * t1)
+    b = np.exp(1j * t2)
+    ef1 = complex(math.cos(0.5 * L1), math.sin(0.5 * L1))
+    e3 = np.exp(1j * (th - L1)) * np.conj(a) * b           # exp(i theta3)
+    z = table.z_rise + ef1 * (-1j) * (a - 1.0)
+    ef2 = ef1 * a                                          # exp(i (L1/2 + t1))
+    z = z + ef2 * (table.z_rev + 1j * (np.conj(b) - 1.0))
+    ef3 = ef2 * np.conj(b)                                 # exp(i (L1/2 + t1 - t2))
+    z = z + ef3 * (np.conj(table.z_rev) - 1j * (e3 - 1.0))
+    z = z + np.exp(1j * th) * np.conj(table.z_rise)        # exp(i (f4 + L1/2)) = exp(i th)
     return z, t3
 
 
