@@ -4,9 +4,15 @@ A segment is a line (k = 0), an arc (constant k) or a transition k0 -> k1 of
 the tuned shape (``core.shape``).  From the list alone k(s) is exact; poses
 come from exact integration of each segment: closed forms for lines and arcs,
 composite Gauss-Legendre quadrature for transitions -- never step-by-step
-accumulation.  Evaluation finds the segment with ``np.searchsorted`` on the
-start arc lengths ``s0`` and evaluates it at the local arc length, looping
-over segments, never over samples.
+accumulation.
+
+Evaluation is vectorised over samples *and* segments: one ``np.searchsorted``
+on the start arc lengths ``s0`` gives every sample its segment, whose
+parameters are gathered from a per-path table; lines and arcs are one closed
+form for all samples, and all transition samples together are one batched
+Gauss-Legendre integration from the start of their quadrature panel (panel
+edges and cumulative panel displacements of every transition are held in one
+global table, built once per path when it is first sampled).
 
 :func:`reintegrate` recomputes the end pose from the segment list with the
 shape's h(v) only (``core.quadrature``), independently of the interpolation
@@ -21,7 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .quadrature import gauss_legendre, panel_edges, transition_endpose
+from .quadrature import gauss_legendre, transition_endposes
+from .shape import TanhTanShape
 
 __all__ = ["Segment", "Path", "sample_positions", "reintegrate", "true_maxima",
            "DEFAULT_SAMPLE_COUNT"]
@@ -31,6 +38,18 @@ DEFAULT_SAMPLE_COUNT = 200
 #: Gauss-Legendre nodes from a panel start to a sample inside it: panels turn the
 #: heading by at most 0.3 rad, where 8 nodes are exact to ~1e-20.
 SAMPLE_NODES = 8
+#: Heading change (rad) of one uniform panel of a transition at most, and the least
+#: number of uniform panels.
+PANEL_TURN = 0.3
+MIN_UNIFORM_PANELS = 8
+#: Memos across paths of transition panel tables (sampling; per heading table) and
+#: of transition end poses (reintegrate; per shape), keyed by exact (k0, k1, L):
+#: entries per memo, and memos kept.
+PANEL_CACHE_SIZE = 512
+PANEL_OWNERS = 8
+PANEL_CACHE_MAX_PANELS = 1024     # longer transitions are not kept
+ENDPOSE_CACHE_SIZE = 4096
+ENDPOSE_SHAPES = 32
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,13 +64,134 @@ class Segment:
     c: float | None = None
 
 
-def _arc_disp(k: float, u: np.ndarray, theta0: float) -> np.ndarray:
-    """Displacement after arc length u on curvature k from heading theta0 (complex)."""
-    x = k * u
+_new_segment = Segment.__new__
+_set = object.__setattr__
+
+
+def _segment(kind, s0, length, k0, k1, c):
+    """A Segment without the dataclass __init__ (same fields, same values)."""
+    g = _new_segment(Segment)
+    _set(g, "kind", kind)
+    _set(g, "s0", s0)
+    _set(g, "length", length)
+    _set(g, "curvature_start", k0)
+    _set(g, "curvature_end", k1)
+    _set(g, "c", c)
+    return g
+
+
+def _arc_step(k: float, L: float, th: float) -> complex:
+    """Displacement (complex) after arc length L on curvature k from heading th.
+
+    Plain-Python closed form, the same floating-point operations as the
+    vectorised form in :meth:`Path.sample` (sin(kL)/k, 2 sin^2(kL/2)/k, each as
+    a product with 1/k, rotated by the heading).
+    """
+    c, s = math.cos(th), math.sin(th)
     if k == 0.0:
-        return u * np.exp(1j * theta0)
-    rel = (np.sin(x) + 2j * np.sin(0.5 * x) ** 2) / k
-    return rel * np.exp(1j * theta0)
+        return complex(L * c, L * s)
+    x = k * L
+    r = 1.0 / k
+    a = math.sin(x) * r
+    b = (2.0 * math.sin(0.5 * x) ** 2) * r
+    return complex(a * c - b * s, a * s + b * c)
+
+
+# -- panel tables of transitions ----------------------------------------------------------
+
+def _memo(store: dict, owner, owners: int, size: int) -> dict:
+    """The memo of ``owner`` in ``store`` (owner -> {inputs: result}), bounded.
+
+    A memo holds results of a pure function of the owner and exact inputs, so
+    it never changes a result.  A full memo, or a store with too many owners, is
+    simply cleared (plain dict operations, atomic under the GIL: safe in the
+    service's thread pool).
+    """
+    memo = store.get(owner)
+    if memo is None:
+        if len(store) >= owners:
+            store.clear()
+        memo = store.setdefault(owner, {})
+    elif len(memo) >= size:
+        memo.clear()
+    return memo
+
+
+#: heading table -> {(k0, k1, L): panel tables} (sampling).
+_PANELS: dict = {}
+#: shape -> {(k0, k1, L): end pose} (reintegrate).
+_ENDPOSES: dict = {}
+
+
+def _uniform_panels(k0: float, k1: float, L: float) -> int:
+    return max(MIN_UNIFORM_PANELS, int(math.ceil((abs(k0) + abs(k1)) * L / PANEL_TURN)))
+
+
+def _panel_tables(heading_table, params):
+    """Panel tables of transitions ``params`` = [(k0, k1, L), ...] (1/m, 1/m, m).
+
+    Returns, per transition, ``(edges01, edges, cum)``: the panel edges on
+    [0, 1] and in m, and the cumulative displacement (complex, the transition's
+    own frame) at every edge, by the 16-node composite rule of
+    ``HeadingTable.at_nodes``; transitions with the same panel count are
+    integrated in one batch.
+    """
+    out = [None] * len(params)
+    memo = _memo(_PANELS, heading_table, PANEL_OWNERS, PANEL_CACHE_SIZE)
+    groups: dict[int, list[int]] = {}
+    for t, key in enumerate(params):
+        hit = memo.get(key)
+        if hit is not None:
+            out[t] = hit
+        else:
+            groups.setdefault(_uniform_panels(*key), []).append(t)
+    for n, ts in groups.items():
+        edges01, v, w, H = heading_table.at_nodes(n)
+        prm = np.array([(params[t][0] * params[t][2], (params[t][1] - params[t][0]) * params[t][2],
+                         params[t][2]) for t in ts])
+        k0L, DL, L = prm[:, 0, None, None], prm[:, 1, None, None], prm[:, 2, None, None]
+        vals = np.exp(1j * (k0L * v + DL * H)) * (w * L)
+        cum = np.zeros((len(ts), v.shape[0] + 1), dtype=complex)
+        np.cumsum(vals.sum(axis=2), axis=1, out=cum[:, 1:])
+        edges = edges01 * L[:, :, 0]
+        cum.setflags(write=False)
+        edges.setflags(write=False)
+        keep = n <= PANEL_CACHE_MAX_PANELS
+        for r, t in enumerate(ts):
+            out[t] = hit = (edges01, edges[r], cum[r])
+            if keep:
+                memo[params[t]] = hit
+    return out
+
+
+def _shape_derivs(shape, v: np.ndarray):
+    """(h, dh/dv, d2h/dv2) of ``shape`` at ``v >= 0``.
+
+    For :class:`~core.shape.TanhTanShape` in one pass that shares t = tan(pi v - pi/2),
+    tanh(ct) and sech^2(ct) between the three: the same floating-point operations as
+    ``shape.h``, ``shape.dh`` and ``shape.d2h`` (the tests check that the values are
+    identical).  The masks of those methods are not needed: v is clipped to 1, and at
+    v = 0 and v = 1, t = tan(-+pi/2) is about -+1.6e16 (finite), where tanh(ct) = -+1
+    and sech^2(ct) = 0 give h = 0 or 1 and zero derivatives exactly.  Any other
+    shape: its three methods.
+    """
+    if type(shape) is not TanhTanShape:
+        return shape.h(v), shape.dh(v), shape.d2h(v)
+    c = shape.c
+    t = np.tan(np.pi * np.minimum(v, 1.0) - 0.5 * np.pi)
+    ct = c * t
+    th = np.tanh(ct)
+    e = np.exp(-2.0 * np.abs(ct))
+    s2 = 4.0 * e / (1.0 + e) ** 2                     # sech^2(ct)
+    cw = c * (1.0 + t * t)
+    return (0.5 * (th + 1.0), (0.5 * np.pi) * (cw * s2),
+            (0.5 * np.pi ** 2) * (((2.0 * cw) * s2) * (t - cw * th)))
+
+
+class _Sampler:
+    """Per-path gather tables of :meth:`Path.sample` (built once, read-only)."""
+
+    __slots__ = ("s0", "seg", "any_tr", "z0", "rot", "key", "edge", "cum")
 
 
 class Path:
@@ -72,83 +212,100 @@ class Path:
 
     def __init__(self, pieces, start=(0.0, 0.0, 0.0), heading_table=None) -> None:
         self.heading_table = heading_table
-        self.shape = heading_table.shape if heading_table is not None else None
-        c = self.shape.c if self.shape is not None else None
-        segs, known, s = [], [], 0.0
+        self.shape = shape = heading_table.shape if heading_table is not None else None
+        c = shape.c if shape is not None else None
+        segs, s0, known, s = [], [], [], 0.0
+        unknown = []             # transitions without a closed-form displacement
         for piece in pieces:
             kind, length, k0, k1 = piece[:4]
             if length <= 0.0:
                 continue
-            segs.append(Segment(kind, s, float(length), float(k0), float(k1),
-                                c if kind == "transition" else None))
-            known.append(piece[4] if len(piece) > 4 else None)
-            s += float(length)
+            length = float(length)
+            if kind == "transition":
+                kn = piece[4] if len(piece) > 4 else None
+                if kn is None:
+                    unknown.append(len(segs))
+                segs.append(_segment(kind, s, length, float(k0), float(k1), c))
+                known.append(kn)
+            else:
+                segs.append(_segment(kind, s, length, float(k0), float(k1), None))
+                known.append(None)
+            s0.append(s)
+            s += length
         self.segments = segs
         self.length = s
         self.start = tuple(float(v) for v in start)
-        self.s0 = np.array([g.s0 for g in segs] + [s])
+        s0.append(s)
+        self.s0 = np.array(s0)
+        self._tables: dict[int, tuple] = {}
+        self._sampler = None
+        if unknown:
+            tabs = _panel_tables(heading_table, [
+                (segs[i].curvature_start, segs[i].curvature_end, segs[i].length) for i in unknown])
+            for i, tab in zip(unknown, tabs):
+                self._tables[i] = tab
+                known[i] = tab[2][-1]
         # poses at segment starts (complex position, heading)
         z = complex(self.start[0], self.start[1])
         th = self.start[2]
-        self._z0, self._th0 = [], []
-        self._cache: dict[int, tuple] = {}
-        for i, g in enumerate(segs):
-            self._z0.append(z)
-            self._th0.append(th)
-            dz, dth = self._segment_end(i, g, th, known[i])
-            z += dz
-            th += dth
+        z0, th0 = [], []
+        for g, kn in zip(segs, known):
+            z0.append(z)
+            th0.append(th)
+            k0, L = g.curvature_start, g.length
+            if g.kind == "transition":
+                z += complex(kn) * complex(math.cos(th), math.sin(th))
+                th += 0.5 * (k0 + g.curvature_end) * L
+            else:
+                z += _arc_step(k0, L, th)
+                th += k0 * L
+        self._z0, self._th0 = z0, th0
         self.end = (z.real, z.imag, th)
 
-    # -- transitions ------------------------------------------------------------------
-    def _phi(self, g: Segment, u: np.ndarray) -> np.ndarray:
-        """Heading change from the segment start after local arc length u."""
-        L = g.length
-        d = g.curvature_end - g.curvature_start
-        return g.curvature_start * u + d * L * self.heading_table(u / L)
-
-    def _segment_end(self, i: int, g: Segment, th: float, known):
-        """Displacement (complex) and heading change of segment i starting at heading th.
-
-        ``known`` is the displacement in the segment's own frame when the caller
-        has it in closed form (rises and falls from the pose table); otherwise
-        transitions are integrated by quadrature here.
-        """
-        if g.kind != "transition":
-            dz = complex(_arc_disp(g.curvature_start, np.float64(g.length), th))
-            return dz, g.curvature_start * g.length
-        dth = 0.5 * (g.curvature_start + g.curvature_end) * g.length
-        rot = complex(math.cos(th), math.sin(th))
-        if known is not None:
-            return complex(known) * rot, dth
-        edges, cum = self._panels(i)
-        return complex(cum[-1]) * rot, dth
-
-    def _panels(self, i: int):
-        """Panel edges and cumulative displacement (segment frame) of transition i (lazy)."""
-        hit = self._cache.get(i)
-        if hit is not None:
-            return hit
-        g = self.segments[i]
-        L = g.length
-        uniform = max(8, int(math.ceil((abs(g.curvature_start) + abs(g.curvature_end)) * L / 0.3)))
-        edges, v, w, H = self.heading_table.at_nodes(uniform)
-        phi = g.curvature_start * L * v + (g.curvature_end - g.curvature_start) * L * H
-        vals = np.exp(1j * phi) * (w * L)
-        edges = edges * L
-        cum = np.concatenate([[0.0], np.cumsum(vals.sum(axis=1))])
-        self._cache[i] = (edges, cum)
-        return edges, cum
-
-    def _transition_disp(self, i: int, u: np.ndarray) -> np.ndarray:
-        g = self.segments[i]
-        edges, cum = self._panels(i)
-        j = np.clip(np.searchsorted(edges, u, side="right") - 1, 0, len(edges) - 2)
-        a = edges[j]
-        x, w = gauss_legendre(SAMPLE_NODES)
-        nodes = a[:, None] + (u - a)[:, None] * x
-        part = (np.exp(1j * self._phi(g, nodes)) * w).sum(axis=1) * (u - a)
-        return (cum[j] + part) * np.exp(1j * self._th0[i])
+    # -- sampling tables --------------------------------------------------------------
+    def _build_sampler(self) -> _Sampler:
+        """Gather table of every segment, and the panel table of every transition."""
+        segs = self.segments
+        th0, z0 = self._th0, self._z0
+        rows, rots, todo = [], [], []
+        for i, g in enumerate(segs):
+            k0 = g.curvature_start
+            th = th0[i]
+            z = z0[i]
+            c, sn = math.cos(th), math.sin(th)
+            if g.kind == "transition":
+                L = g.length
+                D = g.curvature_end - k0
+                rows.append((g.s0, k0, 0.0, 0.0, 1.0, c, sn, z.real, z.imag, th,
+                             1.0, L, D * L, D, D / L, D / L ** 2, 2.0 * i))
+                rots.append(complex(c, sn))
+                if i not in self._tables:
+                    todo.append(i)
+            else:
+                r = 1.0 / k0 if k0 != 0.0 else 0.0
+                rows.append((g.s0, k0, r, 2.0 * r, 1.0 if k0 == 0.0 else 0.0, c, sn, z.real, z.imag,
+                             th, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 2.0 * i))
+                rots.append(0j)
+        smp = _Sampler()
+        smp.s0 = self.s0[1:-1]
+        smp.seg = np.array(rows)
+        smp.any_tr = bool(self._tables) or bool(todo)
+        if smp.any_tr:
+            if todo:
+                tabs = _panel_tables(self.heading_table, [
+                    (segs[i].curvature_start, segs[i].curvature_end, segs[i].length) for i in todo])
+                for i, tab in zip(todo, tabs):
+                    self._tables[i] = tab
+            smp.z0 = np.array(z0)
+            smp.rot = np.array(rots)
+            tabs = [self._tables[i] for i in sorted(self._tables)]
+            # panel keys 2i + v of transition i, sorted; without the first key, a search
+            # with side="right" gives the index of the panel start directly
+            smp.key = np.concatenate([t[0] + 2.0 * i for i, t in sorted(self._tables.items())])[1:]
+            smp.edge = np.concatenate([t[1] for t in tabs])
+            smp.cum = np.concatenate([t[2] for t in tabs])
+        self._sampler = smp
+        return smp
 
     # -- evaluation -------------------------------------------------------------------
     def sample(self, s) -> dict:
@@ -157,38 +314,68 @@ class Path:
         Returns a dict of arrays shaped like ``s``: x, y (m), heading (rad),
         curvature (1/m), curvature_rate (1/m^2), curvature_accel (1/m^3).
         """
-        s = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
-        flat = s.ravel()
-        out = {k: np.zeros(flat.shape) for k in
-               ("x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")}
+        s = np.minimum(np.maximum(np.asarray(s, dtype=float), 0.0), self.length)
+        shape = s.shape
         if not self.segments:
-            out["x"][:] = self.start[0]
-            out["y"][:] = self.start[1]
-            out["heading"][:] = self.start[2]
-            return {k: v.reshape(s.shape) for k, v in out.items()}
-        idx = np.clip(np.searchsorted(self.s0, flat, side="right") - 1, 0, len(self.segments) - 1)
-        for i, g in enumerate(self.segments):
-            m = idx == i
-            if not m.any():
-                continue
-            u = flat[m] - g.s0
-            k0, k1 = g.curvature_start, g.curvature_end
-            if g.kind == "transition":
-                v = u / g.length
-                sh = self.shape
-                dz = self._transition_disp(i, u)
-                head = self._th0[i] + self._phi(g, u)
-                k = k0 + (k1 - k0) * sh.h(v)
-                dk = (k1 - k0) / g.length * sh.dh(v)
-                d2k = (k1 - k0) / g.length ** 2 * sh.d2h(v)
-            else:
-                dz = _arc_disp(k0, u, self._th0[i])
-                head = self._th0[i] + k0 * u
-                k, dk, d2k = np.full(u.shape, k0), 0.0, 0.0
-            z = self._z0[i] + dz
-            out["x"][m], out["y"][m], out["heading"][m] = z.real, z.imag, head
-            out["curvature"][m], out["curvature_rate"][m], out["curvature_accel"][m] = k, dk, d2k
-        return {k: v.reshape(s.shape) for k, v in out.items()}
+            return {"x": np.full(shape, self.start[0]), "y": np.full(shape, self.start[1]),
+                    "heading": np.full(shape, self.start[2]), "curvature": np.zeros(shape),
+                    "curvature_rate": np.zeros(shape), "curvature_accel": np.zeros(shape)}
+        flat = s.ravel()
+        smp = self._sampler or self._build_sampler()
+        out = np.empty((6, flat.size))
+        idx = smp.s0.searchsorted(flat, side="right")
+        G = smp.seg[idx]
+        u = flat - G[:, 0]
+        k0 = G[:, 1]
+        # lines and arcs in closed form, k = 0 safe: sin(ku)/k and 2 sin^2(ku/2)/k
+        x = k0 * u
+        a = np.sin(x) * G[:, 2] + G[:, 4] * u
+        b = np.square(np.sin(0.5 * x)) * G[:, 3]
+        c, sn = G[:, 5], G[:, 6]
+        np.add(G[:, 7], a * c - b * sn, out=out[0])
+        np.add(G[:, 8], a * sn + b * c, out=out[1])
+        np.add(G[:, 9], x, out=out[2])
+        out[3] = k0
+        out[4:] = 0.0
+        if smp.any_tr:
+            ti = np.flatnonzero(G[:, 10])
+            if ti.size:
+                out[:, ti] = self._transitions(smp, G[ti], idx[ti], u[ti])
+        out = out.reshape((6,) + shape)
+        return {"x": out[0, ...], "y": out[1, ...], "heading": out[2, ...], "curvature": out[3, ...],
+                "curvature_rate": out[4, ...], "curvature_accel": out[5, ...]}
+
+    def _transitions(self, smp: _Sampler, G: np.ndarray, it: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Rows x, y, heading, k, k', k'' of transition samples (gathered rows ``G``
+        of segments ``it``, local arc lengths ``u``).
+
+        Every sample is integrated from the start of its panel by one batched
+        Gauss-Legendre rule, on top of the cumulative displacement there.
+        """
+        k0, L, DL = G[:, 1], G[:, 11], G[:, 12]
+        v = u / L
+        j = smp.key.searchsorted(G[:, 16] + v, side="right")
+        a = smp.edge[j]
+        h = u - a
+        xg, wg = gauss_legendre(SAMPLE_NODES)
+        m = u.size
+        nodes = a[:, None] + h[:, None] * xg
+        vv = np.empty((m, SAMPLE_NODES + 1))
+        np.divide(nodes, L[:, None], out=vv[:, :SAMPLE_NODES])
+        vv[:, SAMPLE_NODES] = v
+        H = self.heading_table(vv)
+        phi = k0[:, None] * nodes + DL[:, None] * H[:, :SAMPLE_NODES]
+        part = (np.exp(1j * phi) * wg).sum(axis=1) * h
+        z = smp.z0[it] + (smp.cum[j] + part) * smp.rot[it]
+        out = np.empty((6, m))
+        out[0] = z.real
+        out[1] = z.imag
+        np.add(G[:, 9], k0 * u + DL * H[:, SAMPLE_NODES], out=out[2])
+        h0, h1, h2 = _shape_derivs(self.shape, v)
+        np.add(k0, G[:, 13] * h0, out=out[3])
+        np.multiply(G[:, 14], h1, out=out[4])
+        np.multiply(G[:, 15], h2, out=out[5])
+        return out
 
 
 def sample_positions(length: float, step: float | None = None, count: int | None = None) -> np.ndarray:
@@ -213,16 +400,41 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
     """End pose of ``path`` re-integrated from its segment list alone.
 
     Lines and arcs in closed form, transitions by direct quadrature of the
-    shape's h (no interpolation table): an independent check of the solver.
+    shape's h (no interpolation table; the transitions of the path in one
+    batched call of :func:`core.quadrature.transition_endposes`): an
+    independent check of the solver.  The quadrature of a transition is a pure
+    function of (shape, k0, k1, L), so its results are memoised on exactly those
+    inputs: a repeated transition (the full rise and fall of every large turn)
+    is integrated once per process, and gives the same bits as integrating it
+    again.
     """
+    segs = path.segments
+    tr = [(g.curvature_start, g.curvature_end, g.length) for g in segs if g.kind == "transition"]
+    if tr:
+        memo = _memo(_ENDPOSES, path.shape, ENDPOSE_SHAPES, ENDPOSE_CACHE_SIZE)
+        ends, todo = {}, []
+        for key in tr:
+            if key not in ends:
+                hit = memo.get(key)
+                if hit is None:
+                    todo.append(key)
+                ends[key] = hit
+        if todo:
+            ex, ey, eh = transition_endposes(path.shape, [k[0] for k in todo], [k[1] for k in todo],
+                                             [k[2] for k in todo])
+            for key, pose in zip(todo, zip(ex.tolist(), ey.tolist(), eh.tolist())):
+                ends[key] = memo[key] = pose
+        tr = [ends[key] for key in tr]
     z = complex(path.start[0], path.start[1])
     th = path.start[2]
-    for g in path.segments:
+    j = 0
+    for g in segs:
         if g.kind == "transition":
-            x, y, dth = transition_endpose(path.shape, g.curvature_start, g.curvature_end, g.length)
+            x, y, dth = tr[j]
+            j += 1
             z += complex(x, y) * complex(math.cos(th), math.sin(th))
         else:
-            z += complex(_arc_disp(g.curvature_start, np.float64(g.length), th))
+            z += _arc_step(g.curvature_start, g.length, th)
             dth = g.curvature_start * g.length
         th += dth
     return z.real, z.imag, th
@@ -231,10 +443,21 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
 def true_maxima(path: Path) -> dict:
     """Exact maxima of |k|, |k'|, |k''| over the segments (not just at samples)."""
     kmax = rate = accel = 0.0
+    shape = path.shape
     for g in path.segments:
-        kmax = max(kmax, abs(g.curvature_start), abs(g.curvature_end))
+        k0, k1 = g.curvature_start, g.curvature_end
+        a, b = abs(k0), abs(k1)
+        if a > kmax:
+            kmax = a
+        if b > kmax:
+            kmax = b
         if g.kind == "transition":
-            d = abs(g.curvature_end - g.curvature_start)
-            rate = max(rate, d * path.shape.max_dh / g.length)
-            accel = max(accel, d * path.shape.max_d2h / g.length ** 2)
+            d = abs(k1 - k0)
+            L = g.length
+            a = d * shape.max_dh / L
+            if a > rate:
+                rate = a
+            a = d * shape.max_d2h / L ** 2
+            if a > accel:
+                accel = a
     return {"curvature": kmax, "curvature_rate": rate, "curvature_accel": accel}

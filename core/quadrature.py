@@ -23,7 +23,7 @@ from functools import lru_cache
 import numpy as np
 
 __all__ = ["panel_edges", "gauss_legendre", "heading_nodes", "transition_endpose",
-           "NODES_PER_PANEL"]
+           "transition_endposes", "NODES_PER_PANEL"]
 
 #: Gauss-Legendre nodes per panel.
 NODES_PER_PANEL = 16
@@ -104,3 +104,32 @@ def transition_endpose(shape, k0: float, k1: float, L: float) -> tuple[float, fl
     z = L * np.sum(w * np.exp(1j * phi))
     heading = k0 * L + (k1 - k0) * L * 0.5
     return float(z.real), float(z.imag), float(heading)
+
+
+def transition_endposes(shape, k0, k1, L) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`transition_endpose` of many transitions at once (arrays of k0, k1, L).
+
+    The same rule, nodes and floating-point operations as one call per
+    transition (transitions with the same panel count are integrated as the
+    rows of one array), so the results are the same; zero lengths give zeros.
+    """
+    k0 = np.asarray(k0, dtype=float).ravel()
+    k1 = np.asarray(k1, dtype=float).ravel()
+    L = np.asarray(L, dtype=float).ravel()
+    x = np.zeros(L.shape)
+    y = np.zeros(L.shape)
+    heading = np.where(L == 0.0, 0.0, k0 * L + (k1 - k0) * L * 0.5)
+    live = np.flatnonzero(L != 0.0)
+    if live.size == 0:
+        return x, y, heading
+    k0L, DL, Ll = k0[live] * L[live], (k1[live] - k0[live]) * L[live], L[live]
+    counts = np.array([_panels_for(a, b, c) for a, b, c in
+                       zip(k0[live].tolist(), k1[live].tolist(), Ll.tolist())])
+    for n in np.unique(counts).tolist():
+        sel = np.flatnonzero(counts == n)
+        v, w, H = _cached_nodes(shape, n)
+        phi = k0L[sel, None] * v + DL[sel, None] * H
+        z = Ll[sel] * np.sum(w * np.exp(1j * phi), axis=1)
+        x[live[sel]] = z.real
+        y[live[sel]] = z.imag
+    return x, y, heading
