@@ -34,7 +34,7 @@ __all__ = ["BatchResult", "solve_batch", "solve_many", "NEWTON_STEPS"]
 
 TWO_PI = 2.0 * math.pi
 #: Newton steps taken by every (query, word) pair.
-NEWTON_STEPS = 7
+NEWTON_STEPS = 5
 #: Residual (normalised, times max(1, |p|)) accepted as a root.
 ROOT_TOL = 1e-10
 _S1 = np.array([1.0, -1.0, 1.0, -1.0])     # CSC_WORDS = LSL, RSR, LSR, RSL
@@ -102,9 +102,7 @@ def _newton(table: PoseTable, p, th):
     ok &= (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -1e-12 * scale)
     ok &= (q >= 0.0) & (q <= TWO_PI)
     l = np.maximum(w.real, 0.0)
-    _, _, len1 = table.chord(t)
-    _, _, len2 = table.chord(np.clip(q, 0.0, TWO_PI))
-    return ok, t, l, q, len1 + l + len2
+    return ok, t, l, q, table.turn_length(t) + l + table.turn_length(np.clip(q, 0.0, TWO_PI))
 
 
 def _turn1(table, s1, eb, t):

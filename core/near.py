@@ -201,9 +201,7 @@ def csc_candidates(table: PoseTable, P, TH, words) -> list:
     scale = np.maximum(1.0, np.abs(P[q_idx]))
     good = (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -LINE_TOL * scale)
     l = np.maximum(w.real, 0.0)
-    _, _, len1 = table.chord(t_all)
-    _, _, len2 = table.chord(q)
-    length = len1 + l + len2
+    length = table.turn_length(t_all) + l + table.turn_length(q)
     # in the scalar solver's order: by query, then word, sub-interval and t
     order = np.lexsort((t_all, w_idx, q_idx))
     for k in order[good[order]]:
@@ -355,10 +353,7 @@ def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 64) -> list:
         return out
     qk, wk, Bk, sk = qi[idx], wi[idx], B[idx], S1[idx]
     d3 = np.mod(Bk - d1 + d2, TWO_PI)
-    _, _, l1 = table.chord(d1)
-    _, _, l2 = table.chord(d2)
-    _, _, l3 = table.chord(d3)
-    length = l1 + l2 + l3
+    length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
     seen: dict = {}
     for k in np.lexsort((idx, qk)):                    # per query, in seed order
         key = (int(qk[k]), int(wk[k]))

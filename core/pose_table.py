@@ -356,6 +356,15 @@ class PoseTable:
         C, dC = self._C.value_deriv(ds)
         return 2.0 * L * C, 2.0 * (dL * C + L * dC)
 
+    def turn_length(self, d):
+        """Vectorised length of left turns d >= 0 (normalised): 2 L(A) small, L1 + d large."""
+        d = np.asarray(d, dtype=float)
+        small = d < self.L1
+        ds = np.maximum(np.where(small, d, 0.0), 0.0)
+        Lp = np.sqrt(ds * self.p) if self.p > 0 else np.zeros_like(ds)
+        Lq = np.cbrt(ds) * self.q ** (2.0 / 3.0) if self.q > 0 else np.zeros_like(ds)
+        return np.where(small, 2.0 * np.maximum(Lp, Lq), self.L1 + d)
+
     def chord(self, delta):
         """Vectorised (chord, dchord/ddelta, length) of left turns, delta >= 0 (rad)."""
         d = np.atleast_1d(np.asarray(delta, dtype=float))
