@@ -314,11 +314,19 @@ def dubins_shortest(
         If ``words`` is invalid or none of its words exists for the query.
     """
     allowed = _allowed(words)
-    cands = [p for w, p in dubins_words(start, goal, k_max).items() if w in allowed and p is not None]
+    k = _check_k(k_max)
+    a, b, d = _normalise(_pose(start, "start"), _pose(goal, "goal"), k)
+    cands = []                 # (word, normalised segments, length): one DubinsPath is built
+    for w in WORDS:
+        if w in allowed:
+            tpq = _SOLVERS[w](a, b, d)
+            if tpq is not None:
+                segs = tuple(v / k for v in tpq)
+                cands.append((w, segs, segs[0] + segs[1] + segs[2]))
     if not cands:
         raise ValueError(f"words: none of {allowed} exists between {start} and {goal}")
-    shortest = min(p.length for p in cands)
-    return next(p for p in cands if p.length <= shortest * (1.0 + TIE_REL_TOL))
+    shortest = min(c[2] for c in cands)
+    return DubinsPath(*next(c for c in cands if c[2] <= shortest * (1.0 + TIE_REL_TOL)))
 
 
 def dubins_endpose(

@@ -29,6 +29,9 @@ TWO_PI = 2.0 * math.pi
 #: Poses count as far when |p| > FAR_FACTOR * (largest turn chord).
 FAR_FACTOR = 3.0
 NEWTON_ITERS = 12
+#: A Newton step below this (rad) ends the iteration: convergence is quadratic, so
+#: the error left after it is of order step^2 (< 1e-17 rad), below the table's.
+CONVERGED_STEP = 1e-9
 _SIGN = {"L": 1.0, "R": -1.0}
 
 
@@ -40,13 +43,19 @@ def _dubins_first_arc(p: complex, th: float, word: str) -> float | None:
 
 
 def _wg(table: PoseTable, p: complex, s1, s2, base, slope, t):
-    """(w, dg/dt, q) at t: the residual, the derivative of its imaginary part."""
+    """(w, dg/dt, q) at t: the residual, the derivative of its imaginary part.
+
+    Four trigonometric calls: cos and sin of t/2 and q/2 give exp(-i s1 t/2), its
+    square exp(-i s1 t), exp(i s2 q/2) and the large-turn chords.
+    """
     q = base + slope * t
-    c1, d1 = table.chord_scalar(t)
-    c2, d2 = table.chord_scalar(q)
-    e0 = complex(math.cos(s1 * t), -math.sin(s1 * t))
-    e1 = complex(math.cos(0.5 * s1 * t), -math.sin(0.5 * s1 * t))
-    e2 = complex(math.cos(0.5 * s2 * q), math.sin(0.5 * s2 * q))
+    ct, st = math.cos(0.5 * t), math.sin(0.5 * t)
+    cq, sq = math.cos(0.5 * q), math.sin(0.5 * q)
+    c1, d1 = table.chord_scalar_cs(t, ct, st)
+    c2, d2 = table.chord_scalar_cs(q, cq, sq)
+    e1 = complex(ct, -s1 * st)
+    e0 = e1 * e1
+    e2 = complex(cq, s2 * sq)
     w = e0 * p - c1 * e1 - c2 * e2
     dw = (-1j * s1) * e0 * p - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
     return w, dw.imag, q
@@ -87,10 +96,8 @@ def _newton(table, p, s1, s2, base, slope, t, lo, hi):
         t -= step
         if not (lo <= t <= hi):
             return None
-        if abs(step) < 1e-13:
-            # one more step: the answer is then as exact as the table
-            w, dg, _ = _wg(table, p, s1, s2, base, slope, t)
-            return t - w.imag / dg if dg else t
+        if abs(step) < CONVERGED_STEP:
+            return t
     return None
 
 
@@ -100,5 +107,5 @@ def _candidate(table, p, s1, s2, base, slope, t, word):
     if abs(w.imag) > 1e-10 * scale or w.real < -1e-12 * scale or not (0.0 <= q <= TWO_PI):
         return None
     l = max(w.real, 0.0)
-    length = table.turn(t).length + l + table.turn(q).length
+    length = table.turn_length_scalar(t) + l + table.turn_length_scalar(q)
     return length, word, (("T", s1 * t), ("S", l), ("T", s2 * q))

@@ -231,6 +231,7 @@ class PoseTable:
         self.reach = float(np.max(np.abs(self.chord(d)[0]))) * (1.0 + 1e-3)
         self.z_rise = self.L1 * complex(math.cos(0.5 * self.L1), math.sin(0.5 * self.L1)) \
             * complex(self.C1, self.S1)
+        self._half_l1 = (math.cos(0.5 * self.L1), math.sin(0.5 * self.L1))
 
     def with_tuning(self, tuning: Tuning) -> "PoseTable":
         """This table for another tuning of the same normalised shape (another k_max).
@@ -318,6 +319,16 @@ class PoseTable:
         return (2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn),
                 cs + self.L1 * (self.S1 * cs - self.C1 * sn))
 
+    def chord_scalar_cs(self, delta: float, ch: float, sh: float) -> tuple[float, float]:
+        """:meth:`chord_scalar` given cos(delta/2), sin(delta/2): no trigonometric call."""
+        if delta < self.L1:
+            return self.chord_scalar(delta)
+        cl, sl = self._half_l1
+        sn = sh * cl - ch * sl                      # sin((delta - L1)/2)
+        cs = ch * cl + sh * sl                      # cos((delta - L1)/2)
+        return (2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn),
+                cs + self.L1 * (self.S1 * cs - self.C1 * sn))
+
     def chord_cs(self, d, ch, sh):
         """(chord, dchord/ddelta) of left turns d >= 0 given cos(d/2), sin(d/2).
 
@@ -355,6 +366,16 @@ class PoseTable:
         dL = np.where(rate, 0.5, 1.0 / 3.0) * L / ds
         C, dC = self._C.value_deriv(ds)
         return 2.0 * L * C, 2.0 * (dL * C + L * dC)
+
+    def turn_length_scalar(self, d: float) -> float:
+        """Length of one left turn d >= 0 (normalised), in plain Python (see :meth:`turn_length`)."""
+        if d >= self.L1:
+            return self.L1 + d
+        if d <= 0.0:
+            return 0.0
+        lp = math.sqrt(d * self.p) if self.p > 0 else 0.0
+        lq = d ** (1.0 / 3.0) * self.q ** (2.0 / 3.0) if self.q > 0 else 0.0
+        return 2.0 * max(lp, lq)
 
     def turn_length(self, d):
         """Vectorised length of left turns d >= 0 (normalised): 2 L(A) small, L1 + d large."""

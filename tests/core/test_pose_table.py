@@ -114,6 +114,7 @@ def test_chord_and_length_match_the_built_path(limits, c):
         assert abs(path.end[1] - chord[i] * math.sin(0.5 * delta)) <= tol
         assert path.length == pytest.approx(length[i], rel=1e-13)
         assert path.length == pytest.approx(float(table.turn_length(delta)), rel=1e-13)
+        assert path.length == pytest.approx(table.turn_length_scalar(float(delta)), rel=1e-13)
         geo = table.turn(float(delta))
         assert geo.chord == pytest.approx(chord[i], abs=tol)
 
