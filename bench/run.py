@@ -249,6 +249,22 @@ def fig_smooth_batch(cache, rows, batch_repeats) -> dict:
         out[str(n)] = {"n_queries": n, "per_query_us": med / n * 1e6,
                        "cpu_per_query_us": statistics.median(cpu) / n * 1e6,
                        "vectorised_fraction": float(res.vector.mean())}
+    # what limits it: the far queries (one Newton run for all) and the near ones
+    # (core.near: grids and seeds for every candidate word), timed apart at N = 10000
+    from core.fast_csc import FAR_FACTOR
+
+    k = table.tuning.k_max
+    dist = np.hypot(rows[:BATCH_N, 3] - rows[:BATCH_N, 0], rows[:BATCH_N, 4] - rows[:BATCH_N, 1]) * k
+    far = dist > FAR_FACTOR * table.reach
+    for name, sel in (("far", far), ("near", ~far)):
+        idx = np.nonzero(sel)[0]
+        cpu = []
+        for _ in range(max(1, batch_repeats)):
+            c0 = time.process_time()
+            solve_batch(table, starts[idx], goals[idx])
+            cpu.append(time.process_time() - c0)
+        out[f"{name}_at_{BATCH_N}"] = {"n_queries": int(idx.size), "share": float(idx.size / BATCH_N),
+                                       "cpu_per_query_us": statistics.median(cpu) / max(1, idx.size) * 1e6}
     return out
 
 
@@ -626,9 +642,13 @@ def summary_rows(R: dict) -> list:
     else:
         add("3 OMPL DubinsStateSpace", "not available", "")
     for n, v in R["smooth_batch"].items():
+        if "_at_" in n:
+            add(f"3   {n.split('_')[0]} queries only (share {v['share']:.3f}), cpu", v["cpu_per_query_us"],
+                "us/query", nd=2)
+            continue
         add(f"3 smooth batch N={n}", v["per_query_us"], "us/query",
             TARGET_BATCH_US if n == str(BATCH_N) else None)
-        add(f"3   vectorised share N={n}", v["vectorised_fraction"], "-", nd=3)
+        add(f"3   far share (Newton for all) N={n}", v["vectorised_fraction"], "-", nd=3)
     q = R["quality"]
     n = q["n_queries"]
     for g in ("all", "near", "far"):
@@ -747,8 +767,12 @@ def main(argv=None) -> int:
         print(f"OMPL: not available ({d['ompl']['error']})")
     R["smooth_batch"] = fig_smooth_batch(cache, rows_all, 5 if quick else 15)
     for n, v in R["smooth_batch"].items():
+        if "_at_" in n:
+            print(f"  {n}: {v['n_queries']} queries (share {v['share']:.3f}), "
+                  f"cpu {fmt(v['cpu_per_query_us'], 2)} us/query")
+            continue
         print(f"smooth batch N={n}: {fmt(v['per_query_us'], 2)} us/query (cpu {fmt(v['cpu_per_query_us'], 2)}), "
-              f"vectorised share {v['vectorised_fraction']:.3f} (the rest: near poses, scalar solver)")
+              f"far share {v['vectorised_fraction']:.3f} (the rest: near poses, core.near for all at once)")
 
     section(f"4. quality vs {REFERENCE_FILE.name} (first {n_ref}), k_max=1, sigma_max=1")
     t0 = time.perf_counter()

@@ -45,9 +45,11 @@ _S2 = np.array([1.0, -1.0, -1.0, 1.0])
 class BatchResult:
     """Per query: word index into SMOOTH_WORDS, length (m), CSC turns and straight.
 
-    ``t``, ``l``, ``q`` are normalised (k_max = 1) for queries solved by the
-    vectorised path (``vector`` True); the others carry their scalar answer in
-    ``scalar`` (index -> (length, word, elements) or a CoreError).
+    ``t``, ``l``, ``q`` are normalised (k_max = 1) for the far queries solved by
+    the vectorised Newton run (``vector`` True); the others carry their answer in
+    ``scalar`` (index -> (length, word, elements) or a CoreError): the near
+    queries from ``core.near`` (all of them at once), the rest from the scalar
+    solver.
     """
 
     word: np.ndarray
