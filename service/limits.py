@@ -92,6 +92,7 @@ class BodySizeLimit:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
+        declared, chunked = -1, False
         for name, value in scope.get("headers", ()):
             if name == b"content-length":
                 try:
@@ -101,7 +102,12 @@ class BodySizeLimit:
                 if declared > self.max_bytes:
                     await self._refuse(send)
                     return
-                break
+            elif name == b"transfer-encoding":
+                chunked = True
+        if declared >= 0 and not chunked:
+            # The server reads exactly Content-Length bytes as the body (HTTP/1.1 framing): nothing to count.
+            await self.app(scope, receive, send)
+            return
 
         received = 0
         started = False

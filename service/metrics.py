@@ -64,16 +64,30 @@ IN_FLIGHT = Gauge("smoothpath_solver_requests_in_flight",
 
 _lock = threading.Lock()
 _seen: weakref.WeakKeyDictionary[Any, tuple[int, int]] = weakref.WeakKeyDictionary()
+_gauges: list[Any] = [None, None]  # the cache size and maxsize last set (a gauge is set only on a change)
+
+
+#: The labelled children already made, by label values: ``labels()`` checks and locks on every call.
+#: As bounded as the series themselves (route templates, methods, statuses).
+_request_children: dict[tuple[str, str, int], tuple[Any, Any]] = {}
+_solve_children: dict[str, Any] = {}
 
 
 def observe_request(route: str, method: str, status: int, seconds: float) -> None:
-    labels = (route, method, str(status))
-    REQUESTS.labels(*labels).inc()
-    LATENCY.labels(*labels).observe(seconds)
+    key = (route, method, status)
+    children = _request_children.get(key)
+    if children is None:
+        labels = (route, method, str(status))
+        children = _request_children[key] = (REQUESTS.labels(*labels), LATENCY.labels(*labels))
+    children[0].inc()
+    children[1].observe(seconds)
 
 
 def observe_solve(route: str, seconds: float) -> None:
-    SOLVE.labels(route).observe(seconds)
+    child = _solve_children.get(route)
+    if child is None:
+        child = _solve_children[route] = SOLVE.labels(route)
+    child.observe(seconds)
 
 
 def set_in_flight(n: int) -> None:
@@ -92,8 +106,12 @@ def sync_cache(cache: Any) -> None:
         if stats["misses"] > misses:
             CACHE_MISSES.inc(stats["misses"] - misses)
         _seen[cache] = (max(hits, stats["hits"]), max(misses, stats["misses"]))
-        CACHE_SIZE.set(stats["size"])
-        CACHE_MAXSIZE.set(stats["maxsize"])
+        if _gauges[0] != stats["size"]:
+            CACHE_SIZE.set(stats["size"])
+            _gauges[0] = stats["size"]
+        if _gauges[1] != stats["maxsize"]:
+            CACHE_MAXSIZE.set(stats["maxsize"])
+            _gauges[1] = stats["maxsize"]
 
 
 def render() -> bytes:

@@ -22,11 +22,13 @@ import copy
 import datetime as _dt
 import json
 import logging
+import os
 import re
 import time
-import uuid
 from contextvars import ContextVar
 from typing import Any
+
+import orjson
 
 from . import metrics
 from .errors import error_body
@@ -65,7 +67,10 @@ class JsonFormatter(logging.Formatter):
                 entry[key] = value
         if record.exc_info:
             entry["exception"] = self.formatException(record.exc_info)
-        return json.dumps(entry, default=str)
+        try:
+            return orjson.dumps(entry, default=str).decode()
+        except TypeError:  # e.g. an int beyond 64 bits in an extra field: the standard library takes anything
+            return json.dumps(entry, default=str)
 
 
 def log_config(level: str, fmt: str = "json") -> dict[str, Any]:
@@ -105,7 +110,7 @@ class RequestContext:
                     request_id = candidate
                 break
         if request_id is None:
-            request_id = uuid.uuid4().hex
+            request_id = os.urandom(16).hex()  # 32 hex digits, as uuid4().hex without building a UUID
         token = REQUEST_ID.set(request_id)
         raw_id = request_id.encode("latin-1")
         status = 500
@@ -138,13 +143,14 @@ class RequestContext:
             if scope.get("path") in SOLVER_PATHS:
                 app = scope.get("app")
                 metrics.sync_cache(getattr(getattr(app, "state", None), "cache", None))
-            client = scope.get("client")
-            access_logger.info(
-                "%s %s %d %.1f ms", method, scope.get("path", ""), status, seconds * 1e3,
-                extra={"request_id": request_id, "method": method, "path": scope.get("path", ""), "route": route, "status": status,
-                       "duration_ms": round(seconds * 1e3, 3),
-                       "client": f"{client[0]}:{client[1]}" if client else None},
-            )
+            if access_logger.isEnabledFor(logging.INFO):  # the line's fields are built only when it is written
+                client = scope.get("client")
+                access_logger.info(
+                    "%s %s %d %.1f ms", method, scope.get("path", ""), status, seconds * 1e3,
+                    extra={"request_id": request_id, "method": method, "path": scope.get("path", ""), "route": route,
+                           "status": status, "duration_ms": round(seconds * 1e3, 3),
+                           "client": f"{client[0]}:{client[1]}" if client else None},
+                )
         REQUEST_ID.reset(token)  # (after a re-raised error the task ends with it anyway)
 
 
