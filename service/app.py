@@ -20,8 +20,10 @@ from starlette.concurrency import run_in_threadpool
 
 from . import __version__, metrics
 from .errors import install_error_handlers
+from .fastpath import PlanFastPath
 from .limits import BodySizeLimit, SolverAdmission
 from .observability import RequestContext
+from .plan_schemas import PlanRequest
 from .security import ApiKeyAuth, cors_options
 from .responses import StrictJSONResponse
 from .routes import batch, health, page, plan, profile
@@ -85,7 +87,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.ready = False
     app.state.route_slots = threading.BoundedSemaphore(settings.max_concurrent_routes)
     # Pure ASGI middlewares, the last added outermost: request id, access log and metrics; CORS;
-    # the API key; solver admission; the body size limit.
+    # the API key; solver admission; the body size limit; the fast path of POST /plan.
+    app.add_middleware(PlanFastPath, route=plan.route(), model=PlanRequest)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_middleware(SolverAdmission, max_in_flight=settings.max_in_flight, on_change=metrics.set_in_flight)
     if settings.api_keys:

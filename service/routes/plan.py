@@ -3,7 +3,9 @@
 A plain ``def`` route: FastAPI runs it in its thread pool, so the CPU-bound
 solve never blocks the event loop.  The answer is a dict of numpy arrays
 rendered by :class:`~service.responses.StrictJSONResponse` (orjson, refuses
-NaN/Infinity).
+NaN/Infinity).  A plain valid request (JSON, no query string) reaches :func:`plan`
+through :class:`service.fastpath.PlanFastPath` instead of FastAPI's request
+handling (same thread pool, same answers); everything else through FastAPI.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, Query, Request
+from fastapi.routing import APIRoute
 from starlette.responses import Response
 
 from core.errors import InvalidInput
@@ -188,3 +191,8 @@ def plan(body: PlanRequest, request: Request,
     if plan_svg.wants_svg(output, request.headers.get("accept")):
         return plan_svg.svg_response(body, answer)
     return StrictJSONResponse(answer)
+
+
+def route() -> APIRoute:
+    """The APIRoute of POST /plan (its endpoint is :func:`plan`), for :class:`service.fastpath.PlanFastPath`."""
+    return next(r for r in router.routes if isinstance(r, APIRoute) and r.path == "/plan" and "POST" in r.methods)

@@ -1,0 +1,147 @@
+"""POST /plan without FastAPI's per-request machinery: the route's own function, the same answers.
+
+Around a route, FastAPI spends about 0.2 ms of CPU per request (measured: 0.45-0.58
+against 0.25-0.33 ms of server CPU per /plan with the core work stubbed out): routing through
+the included routers, reading the body through ``Request``, parsing the
+Content-Type with ``email.message``, three ``AsyncExitStack`` s, the dependency
+solver, telemetry checks.  For POST /plan, the service's hot route, that is a
+large share of the whole answer, so :class:`PlanFastPath` -- the innermost
+middleware: request ids, access log, metrics, API keys, CORS, solver admission
+and the body size limit all still apply -- does the same work directly when the
+request is the plain case:
+
+* ``POST /plan`` with no query string (``?format=...`` goes to FastAPI), no
+  ``root_path``, a first ``Content-Type`` of exactly ``application/json``, and
+  FastAPI's native telemetry not active for the request (no
+  ``fastapi.telemetry`` in the scope: with it, FastAPI keeps its spans);
+* a body that parses with ``json.loads`` and validates with
+  ``PlanRequest.model_validate`` -- FastAPI's own two steps (``request.json()``,
+  then the body field's validator in Python mode), so a body is accepted here
+  exactly when FastAPI would accept it, as the same model.
+
+Then the route function itself (:func:`service.routes.plan.plan`, the
+APIRoute's endpoint) runs in the thread pool FastAPI would run it in
+(``run_in_threadpool``: the event loop is never blocked), ``scope["route"]`` and
+``scope["endpoint"]`` are set as the router sets them (logs and metrics label the
+request ``/plan``), and an exception it raises is answered by the application's
+handler for it, found as Starlette's ExceptionMiddleware finds it (one without a
+handler propagates, as it does from the router).
+
+Anything else -- another path or method, a query string, another content type, a
+body that does not parse or validate -- goes to FastAPI, with the messages
+already received replayed, so every error answer is FastAPI's own (the 422
+details and all).  ``tests/service/test_fastpath.py`` compares both paths.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+import json
+from typing import Any
+
+from starlette.concurrency import run_in_threadpool
+from starlette.exceptions import HTTPException
+from starlette.requests import Request
+
+__all__ = ["PlanFastPath"]
+
+_JSON = b"application/json"
+
+
+class PlanFastPath:
+    """The plain POST /plan straight to the route function (see the module docstring)."""
+
+    def __init__(self, app: Any, route: Any, model: type) -> None:
+        self.app = app
+        self.route = route                  # the APIRoute of POST /plan (its endpoint is called)
+        self.endpoint = route.endpoint
+        self.model = model                  # its body model (PlanRequest)
+        self._handlers: tuple[dict, dict] | None = None
+
+    async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
+        if (scope["type"] != "http" or scope["path"] != "/plan" or scope["method"] != "POST"
+                or scope.get("query_string") or scope.get("root_path") or "fastapi.telemetry" in scope):
+            await self.app(scope, receive, send)
+            return
+        content_type = None
+        for name, value in scope["headers"]:
+            if name == b"content-type":
+                content_type = value
+                break
+        if content_type != _JSON:
+            await self.app(scope, receive, send)
+            return
+
+        # Read the body as Request.body() would (the body size limit outside counts a chunked one).
+        messages: list[dict] = []
+        chunks: list[bytes] = []
+        while True:
+            message = await receive()
+            messages.append(message)
+            if message["type"] != "http.request":
+                break  # a disconnect: FastAPI answers it (from the replay)
+            chunks.append(message.get("body", b""))
+            if not message.get("more_body", False):
+                break
+        body = None
+        if messages[-1]["type"] == "http.request":
+            try:
+                body = self.model.model_validate(json.loads(b"".join(chunks)))
+            except Exception:  # invalid JSON or input (or JSON nested too deeply): FastAPI's answer
+                body = None
+        if body is None:
+            await self.app(scope, _replay(messages, receive), send)
+            return
+
+        scope["endpoint"] = self.endpoint
+        scope["route"] = self.route
+        scope.setdefault("path_params", {})
+        request = Request(scope, receive, send)
+        try:
+            response = await run_in_threadpool(self.endpoint, body, request, None)
+        except Exception as exc:
+            handler = self._handler(scope, exc)
+            if handler is None:
+                raise
+            response = await handler(request, exc) if _is_async(handler) else await run_in_threadpool(handler, request, exc)
+            if response is None:
+                return
+        await response(scope, receive, send)
+
+    def _handler(self, scope: dict, exc: Exception) -> Any:
+        """The handler Starlette's ExceptionMiddleware would call for ``exc`` (None: it propagates)."""
+        if self._handlers is None:
+            by_class: dict = {}
+            by_status: dict = {}
+            for key, handler in scope["app"].exception_handlers.items():
+                if key in (500, Exception):
+                    continue  # ServerErrorMiddleware's, outside the user middlewares
+                (by_status if isinstance(key, int) else by_class)[key] = handler
+            self._handlers = (by_class, by_status)
+        by_class, by_status = self._handlers
+        if isinstance(exc, HTTPException) and exc.status_code in by_status:
+            return by_status[exc.status_code]
+        for cls in type(exc).__mro__:
+            if cls in by_class:
+                return by_class[cls]
+        return None
+
+
+def _replay(messages: list[dict], receive: Any) -> Any:
+    """``receive`` that first gives back ``messages`` (already received), then the real ones."""
+    pending = list(messages)
+
+    async def replayed() -> dict:
+        if pending:
+            return pending.pop(0)
+        return await receive()
+
+    return replayed
+
+
+def _is_async(handler: Any) -> bool:
+    """As Starlette decides whether to await an exception handler or run it in the thread pool."""
+    while isinstance(handler, functools.partial):
+        handler = handler.func
+    return inspect.iscoroutinefunction(handler) or inspect.iscoroutinefunction(getattr(handler, "__call__", None))

@@ -1,0 +1,175 @@
+"""The fast path of POST /plan (service/fastpath.py) answers exactly as the FastAPI route does.
+
+``?format=json`` asks for the same JSON answer but always goes through FastAPI (a query
+string is never taken by the fast path), so each request is sent both ways and the answers
+compared; which way served it is told by the scope the route function saw (Starlette's
+ExceptionMiddleware, which the fast path does not pass through, leaves its handlers there).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+
+import service.routes.plan as plan_route
+from core.errors import SolverFailure
+from service.app import create_app
+from service.settings import Settings
+
+FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
+         "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
+         "limits": {"max_curvature": 1.0}, "shape": {"c": 1.0}, "sampling": {"count": 3}}
+JSON = {"content-type": "application/json"}
+
+
+@contextmanager
+def started(**overrides) -> Iterator[TestClient]:
+    with TestClient(create_app(Settings(**overrides)), raise_server_exceptions=False) as client:
+        yield client
+
+
+@pytest.fixture
+def served_by(monkeypatch: pytest.MonkeyPatch) -> list[str]:
+    """'fast' or 'fastapi' for each /plan the route function ran for."""
+    ways: list[str] = []
+    real = plan_route.remember_request
+
+    def spy(request, payload):
+        ways.append("fastapi" if "starlette.exception_handlers" in request.scope else "fast")
+        return real(request, payload)
+
+    monkeypatch.setattr(plan_route, "remember_request", spy)
+    return ways
+
+
+def _both(client: TestClient, content: bytes | Any, headers: dict[str, str] = JSON) -> tuple[Any, Any]:
+    kwargs: dict[str, Any] = {"content": content} if isinstance(content, (bytes, str)) else {"json": content}
+    return (client.post("/plan", headers=headers, **kwargs),
+            client.post("/plan?format=json", headers=headers, **kwargs))
+
+
+def _same_answer(fast, slow) -> None:
+    assert fast.status_code == slow.status_code, (fast.text, slow.text)
+    assert fast.headers["content-type"] == slow.headers["content-type"]
+    assert fast.headers.get("retry-after") == slow.headers.get("retry-after")
+    a, b = fast.json(), slow.json()
+    if isinstance(a, dict):
+        a.pop("solve_time_ms", None), b.pop("solve_time_ms", None)
+    assert a == b
+
+
+VALID = [
+    FIG13,
+    dict(FIG13, sampling={"step": 0.5}, speed=2.5),
+    dict(FIG13, words=["RSR", "LSL"], comfort={"max_lateral_accel": 1.0}),
+    dict(FIG13, waypoints=[{"x": 5.0, "y": 8.0}]),
+    dict(FIG13, start={"x": 10, "y": 0, "heading": 0}, limits={"max_curvature": 1, "max_curvature_rate": 2}),
+    {"start": {"x": 0, "y": 0, "heading": 0}, "goal": {"x": 4, "y": 3, "heading": 3}, "limits": {"max_curvature": 0.5}},
+]
+
+
+@pytest.mark.parametrize("body", VALID)
+def test_a_valid_plan_is_served_by_the_fast_path_with_fastapis_answer(client: TestClient, served_by: list[str],
+                                                                     body: dict) -> None:
+    fast, slow = _both(client, body)
+    assert served_by == ["fast", "fastapi"]
+    assert fast.status_code == 200
+    _same_answer(fast, slow)
+
+
+def test_the_fast_path_reads_a_body_sent_in_chunks(client: TestClient, served_by: list[str]) -> None:
+    import json
+
+    text = json.dumps(FIG13).encode()
+    fast = client.post("/plan", content=iter([text[:7], text[7:40], text[40:]]), headers=JSON)
+    assert "content-length" not in {k.lower() for k in fast.request.headers}
+    assert fast.status_code == 200 and served_by == ["fast"]
+    _same_answer(fast, client.post("/plan?format=json", json=FIG13))
+
+
+@pytest.mark.parametrize(("content", "headers"), [
+    (b'{"start": ', JSON),                                                     # not JSON
+    (b"", JSON),                                                               # no body
+    (b"[" * 50_000 + b"]" * 50_000, JSON),                                     # nested too deeply
+    (b'{"start": {"x": NaN, "y": 0, "heading": 0}}', JSON),                    # NaN literal
+    (dict(FIG13, extra=1), JSON),                                              # unknown field
+    (dict(FIG13, speed="fast"), JSON),                                         # wrong type
+    (dict(FIG13, limits={}), JSON),                                            # missing field
+    (dict(FIG13, words=["LSL", "LSL"]), JSON),                                 # a model validator
+    (b'{"a": 1}', {"content-type": "text/plain"}),                             # not JSON by its type
+])
+def test_what_the_fast_path_refuses_gets_fastapis_own_answer(client: TestClient, served_by: list[str],
+                                                              content: Any, headers: dict[str, str]) -> None:
+    fast, slow = _both(client, content, headers)
+    assert served_by == []  # neither reached the route function
+    assert 400 <= fast.status_code < 500
+    _same_answer(fast, slow)
+
+
+def test_other_content_types_go_to_fastapi(client: TestClient, served_by: list[str]) -> None:
+    import json
+
+    response = client.post("/plan", content=json.dumps(FIG13), headers={"content-type": "application/json; charset=utf-8"})
+    assert response.status_code == 200 and served_by == ["fastapi"]
+
+
+def test_errors_of_the_route_are_answered_by_the_apps_handlers(monkeypatch: pytest.MonkeyPatch,
+                                                               served_by: list[str]) -> None:
+    with started() as client:
+        # the core's input error (a 422 naming the field), from inside the route
+        _same_answer(*_both(client, dict(FIG13, sampling={"count": 10**9})))
+        # a solver failure (500, logged with the request), and a bug no handler knows (500 by RequestContext)
+        for error in (SolverFailure(None, "residual above tolerance"), ZeroDivisionError("bug")):
+            def failing(*args, error=error, **kwargs):
+                raise error
+
+            monkeypatch.setattr(plan_route, "solve", failing)
+            fast, slow = _both(client, FIG13)
+            assert fast.status_code == 500 and fast.json()["code"] in ("solver_failure", "internal_error")
+            _same_answer(fast, slow)
+        monkeypatch.undo()
+        # not ready yet: 503 with Retry-After
+        client.app.state.ready = False
+        try:
+            fast, slow = _both(client, FIG13)
+        finally:
+            client.app.state.ready = True
+        assert fast.status_code == 503 and fast.headers["retry-after"] == "1"
+        _same_answer(fast, slow)
+    assert "fast" in served_by
+
+
+def test_the_fast_path_keeps_the_outer_limits_and_labels() -> None:
+    import io
+    import json
+    import logging
+
+    from service.observability import JsonFormatter
+
+    with started(max_body_bytes=1024, api_keys=("k3y-for-the-tests-0123456789",)) as client:
+        assert client.post("/plan", json=FIG13).status_code == 401  # the API key, outside
+        key = {"X-API-Key": "k3y-for-the-tests-0123456789", **JSON}
+        big = client.post("/plan", content=json.dumps(dict(FIG13, pad="x" * 2000)), headers=key)
+        assert big.status_code == 413 and big.json()["field"] == "body"  # the body size limit, outside
+        stream = io.StringIO()
+        handler = logging.StreamHandler(stream)
+        handler.setFormatter(JsonFormatter())
+        logger = logging.getLogger("smoothpath.access")
+        level = logger.level
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+        try:
+            ok = client.post("/plan", json=FIG13, headers={**key, "X-Request-ID": "fast-1"})
+        finally:
+            logger.removeHandler(handler)
+            logger.setLevel(level)
+        assert ok.status_code == 200 and ok.headers["x-request-id"] == "fast-1"
+        (line,) = [json.loads(x) for x in stream.getvalue().splitlines() if '"fast-1"' in x]
+        assert line["route"] == "/plan" and line["status"] == 200
+        metrics = client.get("/metrics", headers=key).text
+        assert 'smoothpath_requests_total{method="POST",route="/plan",status="200"}' in metrics
