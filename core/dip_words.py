@@ -33,6 +33,11 @@ SEED_GRID = 12
 SEEDS = 6
 ITERS = 25
 POLISH = 6
+#: Seeds whose residual on the interpolated model is at least this (normalised, times
+#: max(1, |p|)) after the model's Newton steps are not polished: over 8 tunings and
+#: 190 000 seeds every seed that ended at a valid dip root had a model residual below
+#: 1.3e-14, and only 0.2-4% of all seeds were below 1e-3.
+POLISH_GATE = 1e-3
 FD_STEP = 1e-7
 ROOT_TOL = 1e-10
 MAX_L1 = 8.0 * math.pi      # longer transitions: the nodes of the rule are too coarse
@@ -143,9 +148,16 @@ def dip_pair_many(table: PoseTable, P, TH, word: str) -> list:
     tq, q = total[task], Q[qi[task]]
     t1, s = _newton(table, q, tq, T1.reshape(qi.size, -1)[task, cell], S.reshape(qi.size, -1)[task, cell],
                     ITERS, False)
+    # only seeds at a root of the interpolated model go on to the exact polish
+    scale = np.maximum(1.0, np.abs(P[qi[task]]))
+    z, _ = _pos(table, tq, t1, s, False)
+    near_root = np.abs(z - q) < POLISH_GATE * scale
+    task, q, tq, t1, s, scale = (task[near_root], q[near_root], tq[near_root], t1[near_root], s[near_root],
+                                 scale[near_root])
+    if task.size == 0:
+        return out
     t1, s = _newton(table, q, tq, t1, s, POLISH, True)
     z, t2 = _pos(table, tq, t1, s, True)
-    scale = np.maximum(1.0, np.abs(P[qi[task]]))
     good = (np.abs(z - q) <= ROOT_TOL * scale) & (t2 >= -1e-12)
     seen: dict = {}
     for k in np.nonzero(good)[0]:
