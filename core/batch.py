@@ -33,8 +33,12 @@ from .pose_table import PoseTable
 __all__ = ["BatchResult", "solve_batch", "solve_many", "NEWTON_STEPS"]
 
 TWO_PI = 2.0 * math.pi
-#: Newton steps taken by every (query, word) pair.
-NEWTON_STEPS = 5
+#: Newton steps at most per (query, word) pair, and the steps every pair takes; after
+#: those, a pair whose last step was below CONVERGED_STEP (rad) stops: quadratic
+#: convergence leaves an error of order step^2 (the scalar solver's rule, core.fast_csc).
+NEWTON_STEPS = 6
+FULL_STEPS = 3
+CONVERGED_STEP = 1e-9
 #: Residual (normalised, times max(1, |p|)) accepted as a root.
 ROOT_TOL = 1e-10
 _S1 = np.array([1.0, -1.0, 1.0, -1.0])     # CSC_WORDS = LSL, RSR, LSR, RSL
@@ -80,31 +84,45 @@ def _normalise(starts: np.ndarray, goals: np.ndarray, k: float):
 
 
 def _newton(table: PoseTable, p, th):
-    """Vectorised Newton for the 4 CSC words of every query; arrays (n, 4)."""
+    """Vectorised Newton for the 4 CSC words of every query; arrays (n, 4).
+
+    Every pair takes FULL_STEPS steps; then only the pairs whose last step was at
+    least CONVERGED_STEP (the scalar solver's stopping rule) take more, up to
+    NEWTON_STEPS in all.
+    """
     n = p.size
     seeds = dubins_words_batch(np.zeros(n), np.zeros(n), np.zeros(n), p.real, p.imag, th, 1.0)
-    t = np.stack([seeds[w][:, 0] for w in CSC_WORDS], axis=1)
-    s1, s2 = _S1[None, :], _S2[None, :]
+    t = np.stack([seeds[w][:, 0] for w in CSC_WORDS], axis=1).ravel()
+    s1 = np.tile(_S1, n)
+    s2 = np.tile(_S2, n)
     slope = -s1 * s2
     ok = np.isfinite(t)
     t = np.where(ok, t, 0.0)
-    q0 = np.mod(s2 * th[:, None] + slope * t, TWO_PI)
+    q0 = np.mod(s2 * np.repeat(th, 4) + slope * t, TWO_PI)
     base = q0 - slope * t                      # q = base + slope t on the seed's sub-interval
     lo = np.maximum(0.0, np.where(slope > 0, -base, (TWO_PI - base)) / slope)
     hi = np.minimum(TWO_PI, np.where(slope > 0, TWO_PI - base, -base) / slope)
-    P = p[:, None]
+    P = np.repeat(p, 4)
     eb = np.exp(0.5j * s2 * base)
-    for _ in range(NEWTON_STEPS):
-        w, dg, q = _wdg(table, P, s1, s2, base, eb, slope, t)
-        t = t - w.imag / dg
-        ok &= np.isfinite(t) & (t >= lo) & (t <= hi)
-        t = np.where(ok, t, 0.0)
-    w, _, q = _wdg(table, P, s1, s2, base, eb, slope, t)
+    act = np.arange(t.size)                    # the pairs still iterating
+    for it in range(NEWTON_STEPS):
+        w, dg, _ = _wdg(table, P[act], s1[act], s2[act], base[act], eb[act], slope[act], t[act])
+        step = w.imag / dg
+        ta = t[act] - step
+        good = ok[act] & np.isfinite(ta) & (ta >= lo[act]) & (ta <= hi[act])
+        ok[act] = good
+        t[act] = np.where(good, ta, 0.0)
+        if it + 1 >= FULL_STEPS:
+            act = act[good & ~(np.abs(step) < CONVERGED_STEP)]
+            if act.size == 0:
+                break
+    w, _, q = _wdg(table, P, s1, s2, base, eb, slope, t, deriv=False)
     scale = np.maximum(1.0, np.abs(P))
     ok &= (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -1e-12 * scale)
     ok &= (q >= 0.0) & (q <= TWO_PI)
     l = np.maximum(w.real, 0.0)
-    return ok, t, l, q, table.turn_length(t) + l + table.turn_length(np.clip(q, 0.0, TWO_PI))
+    lens = table.turn_length(t) + l + table.turn_length(np.clip(q, 0.0, TWO_PI))
+    return tuple(a.reshape(n, 4) for a in (ok, t, l, q, lens))
 
 
 def _turn1(table, s1, eb, t):
@@ -120,13 +138,15 @@ def _turn1(table, s1, eb, t):
     return e1, e0, e2, c1, d1
 
 
-def _wdg(table, P, s1, s2, base, eb, slope, t):
-    """Residual w, dg/dt and the second turn q of every (query, word) pair."""
+def _wdg(table, P, s1, s2, base, eb, slope, t, deriv=True):
+    """Residual w, dg/dt (None unless ``deriv``) and the second turn q of every pair."""
     with np.errstate(all="ignore"):
         q = base + slope * t
         e1, e0, e2, c1, d1 = _turn1(table, s1, eb, t)
         c2, d2 = table.chord_cs(np.clip(q, 0.0, TWO_PI), e2.real, s2 * e2.imag)
         w = e0 * P - c1 * e1 - c2 * e2
+        if not deriv:
+            return w, None, q
         dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
     return w, dw.imag, q
 
