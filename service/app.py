@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import AsyncIterator
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
 from typing import Any
 
@@ -62,6 +63,9 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: Settings = app.state.settings
     cache = PoseTableCache(maxsize=settings.pose_table_cache_size)
     app.state.cache = cache
+    # Two-pose POST /plan requests are solved by these threads, in arrival order (service.fastpath).
+    executor = ThreadPoolExecutor(max_workers=settings.plan_threads, thread_name_prefix="smoothpath-plan")
+    app.state.plan_executor = executor
     await run_in_threadpool(_warm, cache, settings.warm)
     app.state.ready = True
     metrics.reap_dead_workers()  # a worker that replaces a dead one clears its live gauges
@@ -71,6 +75,8 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         yield
     finally:
         app.state.ready = False
+        app.state.plan_executor = None
+        executor.shutdown(wait=False)  # uvicorn has let the requests in flight finish
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -84,6 +90,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.cache = None
+    app.state.plan_executor = None
     app.state.ready = False
     app.state.route_slots = threading.BoundedSemaphore(settings.max_concurrent_routes)
     # Pure ASGI middlewares, the last added outermost: request id, access log and metrics; CORS;

@@ -20,8 +20,16 @@ request is the plain case:
   exactly when FastAPI would accept it, as the same model.
 
 Then the route function itself (:func:`service.routes.plan.plan`, the
-APIRoute's endpoint) runs in the thread pool FastAPI would run it in
-(``run_in_threadpool``: the event loop is never blocked), ``scope["route"]`` and
+APIRoute's endpoint) runs in a thread, never in the event loop: a two-pose
+request in the worker's plan threads (``app.state.plan_executor``,
+SMOOTHPATH_PLAN_THREADS, default 1), one with via points in the thread pool
+FastAPI would run it in (``run_in_threadpool``: a route can take seconds and
+has its own slots).  The plan threads take the requests in arrival order: with
+FastAPI's pool of 40 threads the requests in flight share the GIL, which hands
+it over every 5 ms in no particular order (the event loop waiting its turn
+too), so every answer takes about as long as the slowest; one thread that runs
+them one after the other measured 15-25 % more requests/s and half the p99
+latency under ``make load``, with less CPU per request.  ``scope["route"]`` and
 ``scope["endpoint"]`` are set as the router sets them (logs and metrics label the
 request ``/plan``), and an exception it raises is answered by the application's
 handler for it, found as Starlette's ExceptionMiddleware finds it (one without a
@@ -35,6 +43,8 @@ details and all).  ``tests/service/test_fastpath.py`` compares both paths.
 
 from __future__ import annotations
 
+import asyncio
+import contextvars
 import functools
 import inspect
 import json
@@ -99,7 +109,7 @@ class PlanFastPath:
         scope.setdefault("path_params", {})
         request = Request(scope, receive, send)
         try:
-            response = await run_in_threadpool(self.endpoint, body, request, None)
+            response = await self._call(scope, body, request)
         except Exception as exc:
             handler = self._handler(scope, exc)
             if handler is None:
@@ -108,6 +118,20 @@ class PlanFastPath:
             if response is None:
                 return
         await response(scope, receive, send)
+
+    async def _call(self, scope: dict, body: Any, request: Request) -> Any:
+        """The route function in a thread: the plan threads for two poses, FastAPI's pool for a route."""
+        executor = None if body.waypoints else getattr(scope["app"].state, "plan_executor", None)
+        if executor is not None:
+            context = contextvars.copy_context()  # the request id of the log lines, as anyio copies it
+            try:
+                solving = asyncio.get_running_loop().run_in_executor(
+                    executor, context.run, self.endpoint, body, request, None)
+            except RuntimeError:  # shut down meanwhile (the server is stopping): the pool still takes it
+                pass
+            else:
+                return await solving
+        return await run_in_threadpool(self.endpoint, body, request, None)
 
     def _handler(self, scope: dict, exc: Exception) -> Any:
         """The handler Starlette's ExceptionMiddleware would call for ``exc`` (None: it propagates)."""

@@ -17,6 +17,7 @@ SMOOTHPATH_MAX_WAYPOINTS            50           most via points in one /plan (<
 SMOOTHPATH_SOLVE_BUDGET_S           10           solve-time budget of one request (s)
 SMOOTHPATH_MAX_IN_FLIGHT            64           solver requests admitted per worker
 SMOOTHPATH_MAX_CONCURRENT_ROUTES    2            routes (via points) solved at once per worker
+SMOOTHPATH_PLAN_THREADS             1            threads solving two-pose /plan per worker (FIFO)
 SMOOTHPATH_LOG_FORMAT               json         log lines: json (one object a line) or text
 SMOOTHPATH_API_KEYS                 (none)       comma-separated API keys; set: a key is required
 SMOOTHPATH_CORS_ORIGINS             (none)       comma-separated allowed origins, or *
@@ -96,6 +97,10 @@ class Settings:
     max_in_flight: int = 64
     #: Routes through via points solved at once by one worker.
     max_concurrent_routes: int = 2
+    #: Threads of one worker that solve two-pose POST /plan requests, in arrival order
+    #: (service.fastpath); only one thread runs Python at a time (the GIL), so more of them
+    #: add switching, not speed, but let a small request pass one with very many samples.
+    plan_threads: int = 1
     log_format: str = "json"
     #: API keys; empty: no authentication.  Never shown by repr (nor logged).
     api_keys: tuple[str, ...] = field(default=(), repr=False)
@@ -113,6 +118,7 @@ class Settings:
         _int_in(f"{ENV_PREFIX}MAX_WAYPOINTS", self.max_waypoints, 0, MAX_WAYPOINTS_LIMIT)
         _int_in(f"{ENV_PREFIX}MAX_IN_FLIGHT", self.max_in_flight, 1, 100_000)
         _int_in(f"{ENV_PREFIX}MAX_CONCURRENT_ROUTES", self.max_concurrent_routes, 1, 10_000)
+        _int_in(f"{ENV_PREFIX}PLAN_THREADS", self.plan_threads, 1, 64)
         _positive_finite(f"{ENV_PREFIX}SOLVE_BUDGET_S", self.solve_budget_s, optional=False)
         if self.solve_budget_s > 3600:
             raise SettingsError(f"{ENV_PREFIX}SOLVE_BUDGET_S must be at most 3600, got {self.solve_budget_s!r}")
@@ -186,6 +192,7 @@ class Settings:
             solve_budget_s=as_float("SOLVE_BUDGET_S", default.solve_budget_s),  # type: ignore[arg-type]
             max_in_flight=as_int("MAX_IN_FLIGHT", default.max_in_flight),
             max_concurrent_routes=as_int("MAX_CONCURRENT_ROUTES", default.max_concurrent_routes),
+            plan_threads=as_int("PLAN_THREADS", default.plan_threads),
             log_format=(raw("LOG_FORMAT") or default.log_format).lower(),
             api_keys=as_list("API_KEYS"),
             cors_origins=tuple(origin.rstrip("/") if origin != "*" else origin for origin in as_list("CORS_ORIGINS")),

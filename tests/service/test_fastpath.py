@@ -173,3 +173,67 @@ def test_the_fast_path_keeps_the_outer_limits_and_labels() -> None:
         assert line["route"] == "/plan" and line["status"] == 200
         metrics = client.get("/metrics", headers=key).text
         assert 'smoothpath_requests_total{method="POST",route="/plan",status="200"}' in metrics
+
+
+# ------------------------------------------------------------------ the plan threads
+
+ROUTE = dict(FIG13, waypoints=[{"x": 5.0, "y": 8.0}])
+
+
+def test_two_pose_plans_are_solved_by_the_plan_threads_and_routes_by_fastapis_pool(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import threading
+
+    threads: list[tuple[bool, str]] = []
+    real = plan_route.solve
+
+    def spy(body, cache):
+        threads.append((bool(body.waypoints), threading.current_thread().name))
+        return real(body, cache)
+
+    monkeypatch.setattr(plan_route, "solve", spy)
+    with started(plan_threads=2) as client:
+        executor = client.app.state.plan_executor
+        assert executor is not None and executor._max_workers == 2
+        for body in (FIG13, ROUTE, FIG13):
+            assert client.post("/plan", json=body).status_code == 200
+    assert [route for route, _ in threads] == [False, True, False]
+    assert all(name.startswith("smoothpath-plan") for route, name in threads if not route)
+    assert not any(name.startswith("smoothpath-plan") for route, name in threads if route)
+    assert client.app.state.plan_executor is None  # shut down with the app
+
+
+def test_a_route_being_solved_does_not_hold_up_two_pose_plans_nor_a_held_plan_the_event_loop(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import threading
+
+    real = plan_route.solve
+    entered, release = threading.Event(), threading.Event()
+
+    def held(body, cache):
+        if body.speed == 0.5:  # the request held in the solver
+            entered.set()
+            assert release.wait(30), "never released"
+        return real(body, cache)
+
+    monkeypatch.setattr(plan_route, "solve", held)
+    with started(plan_threads=1) as client:
+        for first in (dict(ROUTE, speed=0.5), dict(FIG13, speed=0.5)):
+            entered.clear(), release.clear()
+            answers: list = []
+            thread = threading.Thread(target=lambda body=first: answers.append(client.post("/plan", json=body)))
+            thread.start()
+            try:
+                assert entered.wait(30)
+                assert client.get("/health").json() == {"status": "ok"}  # the event loop is free
+                if first.get("waypoints"):
+                    # the only plan thread is free: a two-pose plan is answered while the route is solved
+                    done: list = []
+                    other = threading.Thread(target=lambda: done.append(client.post("/plan", json=FIG13)))
+                    other.start()
+                    other.join(20)
+                    assert done and done[0].status_code == 200, "a two-pose plan waited for the route"
+            finally:
+                release.set()
+                thread.join(30)
+            assert answers and answers[0].status_code == 200

@@ -113,3 +113,11 @@ def test_python_m_service_serves_with_httptools_and_uvloop() -> None:
     from service.__main__ import server_implementation
 
     assert server_implementation() == {"http": "httptools", "loop": "uvloop"}
+
+
+def test_plan_threads_setting() -> None:
+    assert Settings().plan_threads == 1
+    assert Settings.from_env({"SMOOTHPATH_PLAN_THREADS": "3"}).plan_threads == 3
+    for bad in ("0", "65", "two"):
+        with pytest.raises(SettingsError, match="SMOOTHPATH_PLAN_THREADS"):
+            Settings.from_env({"SMOOTHPATH_PLAN_THREADS": bad})
