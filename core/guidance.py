@@ -61,11 +61,13 @@ def guidance(samples: dict, s: np.ndarray, v: float) -> dict:
 def cost_terms(path: Path, v: float) -> dict:
     """Terms of Eq. (6) at constant speed v: integrals over time and the duration."""
     ik2 = ikp2 = 0.0
+    I2 = J = None
     for g in path.segments:
-        k0, k1 = g.curvature_start, g.curvature_end
+        k0 = g.curvature_start
         if g.kind == "transition":
-            I2, J = shape_integrals(path.shape)
-            D = k1 - k0
+            if I2 is None:
+                I2, J = shape_integrals(path.shape)
+            D = g.curvature_end - k0
             ik2 += g.length * (k0 * k0 + k0 * D + D * D * I2)
             ikp2 += D * D * J / g.length
         else:

@@ -322,7 +322,7 @@ class Path:
                     "curvature_rate": np.zeros(shape), "curvature_accel": np.zeros(shape)}
         flat = s.ravel()
         smp = self._sampler or self._build_sampler()
-        out = np.empty((6, flat.size))
+        out = np.zeros((6, flat.size))
         idx = smp.s0.searchsorted(flat, side="right")
         G = smp.seg[idx]
         u = flat - G[:, 0]
@@ -336,7 +336,6 @@ class Path:
         np.add(G[:, 8], a * sn + b * c, out=out[1])
         np.add(G[:, 9], x, out=out[2])
         out[3] = k0
-        out[4:] = 0.0
         if smp.any_tr:
             ti = np.flatnonzero(G[:, 10])
             if ti.size:
