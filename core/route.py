@@ -74,6 +74,7 @@ from . import planner as _pl
 from .dubins import dubins_route, dubins_shortest
 from .errors import InvalidInput
 from .path import Path, reintegrate
+from .fast_csc import FAR_FACTOR
 from .planner import Plan, plan_two_pose
 from .pose_table import PoseTable
 from .route_midturn import plan_mid_turn
@@ -213,7 +214,10 @@ def _leg_fast(table: PoseTable, a, b, ccc_seed) -> float:
     p, th = _pl._normalise(a, b, k)
     best = math.inf
     try:
-        for length, _, _ in _pl._csc_words(table, p, th, _pl.CSC_WORDS):
+        # far legs: one root per word from the Dubins arc (the planner's own far path)
+        cands = (_pl._candidates(table, p, th, _pl.CSC_WORDS) if abs(p) > FAR_FACTOR * _pl._reach(table)
+                 else _pl._csc_words(table, p, th, _pl.CSC_WORDS))
+        for length, _, _ in cands:
             best = min(best, length)
     except ValueError:          # the planner's root bracketing failed here: skip this trial
         return math.inf
