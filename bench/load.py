@@ -16,9 +16,12 @@ the previous answer has been read (a closed loop):
 Reported per phase: requests/s, latency p50/p95/p99/max (ms, from writing the
 request to having read the whole answer) of the answers that arrive within the
 window, errors (transport errors, non-200
-answers, answers that are not JSON, and for batches any per-item error), and
-the CPU taken by the client (this process) and by each server worker, read
-from /proc, because client and server share the machine.  A short warm-up
+answers, answers that are not JSON, and for batches any per-item error), the CPU
+taken by the client (this process) and by each server worker, read from /proc,
+because client and server share the machine (the server's CPU per request is
+the figure least sensitive to other load on the machine), and the connections
+each worker held (read from /proc: the workers accept from one socket, and a
+worker holding most of them leaves the other idle).  A short warm-up
 (``--warmup`` s, default 1) precedes each phase and is not counted.
 
 The client is a minimal asyncio HTTP/1.1 keep-alive client (``--client raw``,
@@ -57,7 +60,7 @@ import orjson
 BENCH = str(Path(__file__).resolve().parent)  # server_process lives here; on sys.path also when loaded by file path
 if BENCH not in sys.path:
     sys.path.insert(0, BENCH)
-from server_process import HOST, cpu_seconds, free_port  # noqa: E402
+from server_process import HOST, cpu_seconds, established_connections, free_port  # noqa: E402
 from server_process import ServiceProcess as Server  # noqa: E402
 from raw_http import RawClient  # noqa: E402
 
@@ -144,6 +147,8 @@ async def drive(clients, path: str, bodies: list[bytes], warmup: float, seconds:
 
     def take(tag: str) -> None:
         snapshot[tag] = (time.perf_counter(), time.process_time(), [cpu_seconds(p) for p in workers], proc_stat())
+        if tag == "start":  # every connection is open by now (after the warm-up)
+            snapshot["connections"] = established_connections(workers, server.port)
 
     async def at(t: float, tag: str) -> None:
         await asyncio.sleep(max(0.0, t - time.perf_counter()))
@@ -177,7 +182,8 @@ async def drive(clients, path: str, bodies: list[bytes], warmup: float, seconds:
     server_cpu = [None if a is None or b is None else b - a for a, b in zip(w_a, w_b)]
     return {"latencies": latencies, "errors": errors, "item_errors": item_errors, "elapsed": t_b - t_a,
             "messages": messages, "client_cpu": c_b - c_a, "server_cpu": server_cpu,
-            "machine_cpu": machine_cpu_split(s_a, s_b), "workers": workers}
+            "machine_cpu": machine_cpu_split(s_a, s_b), "workers": workers,
+            "connections": snapshot.get("connections")}
 
 
 def proc_stat() -> list[int] | None:
@@ -218,6 +224,9 @@ def summarise(name: str, path: str, run: dict, items_per_request: int) -> dict:
         "client_cpu_s": run["client_cpu"],
         "client_cpu_pct_of_one_core": 100.0 * run["client_cpu"] / elapsed if elapsed else None,
         "server_pids": run["workers"],
+        # keep-alive connections each server process held at the window's start (from /proc): how the
+        # uvicorn workers shared them (they accept from one listening socket)
+        "server_connections_per_process": run["connections"],
         "server_cpu_s_per_process": server_cpu,
         "server_cpu_pct_of_one_core": 100.0 * sum(known) / elapsed if known and elapsed else None,
         # comparable across runs on a busy machine: server CPU per answer, and what it allows
@@ -293,7 +302,9 @@ def print_table(phases: list[dict], targets: list[dict]) -> None:
         print("  ".join(v.rjust(w) for v, w in zip(r, widths)))
     print("(CPU in % of one core over the phase; the client runs on the same machine as the server)")
     for p in phases:
-        split = ", ".join(f"pid {pid}: {_f(c, '.2f')} s" for pid, c in zip(p["server_pids"], p["server_cpu_s_per_process"]))
+        conns = p.get("server_connections_per_process") or [None] * len(p["server_pids"])
+        split = ", ".join(f"pid {pid}: {_f(c, '.2f')} s, {_f(n, 'd')} connections"
+                          for pid, c, n in zip(p["server_pids"], p["server_cpu_s_per_process"], conns))
         m = p["machine_cpu"]
         machine = "" if m is None else (f"; machine: busy {m['busy_pct']:.0f} %, idle {m['idle_pct']:.0f} %, "
                                         f"steal {m['steal_pct']:.0f} %")

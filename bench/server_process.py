@@ -61,6 +61,39 @@ def cpu_seconds(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def established_connections(pids: list[int], port: int) -> list[int | None]:
+    """For each of ``pids``: the established TCP connections on local ``port`` it holds (accepted
+    sockets), matching the socket inodes of /proc/<pid>/fd against /proc/net/tcp{,6}; None if unknown."""
+    established: set[str] = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            fields = line.split()
+            # sl local_address rem_address st ... inode: state 01 is ESTABLISHED
+            if len(fields) > 9 and fields[3] == "01" and int(fields[1].rsplit(":", 1)[1], 16) == port:
+                established.add(fields[9])
+    counts: list[int | None] = []
+    for pid in pids:
+        try:
+            fds = os.listdir(f"/proc/{pid}/fd")
+        except OSError:
+            counts.append(None)
+            continue
+        n = 0
+        for fd in fds:
+            try:
+                link = os.readlink(f"/proc/{pid}/fd/{fd}")
+            except OSError:
+                continue
+            if link.startswith("socket:[") and link[8:-1] in established:
+                n += 1
+        counts.append(n)
+    return counts
+
+
 class ServiceProcess:
     """``python -m service`` with ``workers`` workers in its own process group; ``stop()`` ends the whole group.
 
