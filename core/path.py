@@ -188,8 +188,19 @@ def _shape_derivs(shape, v: np.ndarray):
             (0.5 * np.pi ** 2) * (((2.0 * cw) * s2) * (t - cw * th)))
 
 
+#: Columns of the per-segment gather table ``_Sampler.seg``: start arc length, k0,
+#: 1/k0 and 2/k0 of arcs (0 for lines), 1 for lines (and transitions) else 0,
+#: cos and sin of the start heading, start x, y, heading; then 1 for transitions,
+#: L, (k1 - k0) L, k1 - k0, (k1 - k0)/L, (k1 - k0)/L^2 and the panel-key offset 2i.
+(_S0, _K0, _R, _R2, _ZF, _COS, _SIN, _X0, _Y0, _TH0,
+ _TR, _L, _DL, _D, _DOL, _DOL2, _KEY) = range(17)
+
+
 class _Sampler:
-    """Per-path gather tables of :meth:`Path.sample` (built once, read-only)."""
+    """Per-path gather tables of :meth:`Path.sample` (built once, read-only): ``seg``
+    (one row per segment), start positions ``z0`` and rotations ``rot`` (complex), and
+    the global panel table of all transitions (sorted keys 2i + v of the panel edges
+    without the first, the edges in m and the cumulative displacements there)."""
 
     __slots__ = ("s0", "seg", "any_tr", "z0", "rot", "key", "edge", "cum")
 
@@ -288,7 +299,7 @@ class Path:
                 rots.append(0j)
         smp = _Sampler()
         smp.s0 = self.s0[1:-1]
-        smp.seg = np.array(rows)
+        smp.seg = np.array(rows, dtype=float)
         smp.any_tr = bool(self._tables) or bool(todo)
         if smp.any_tr:
             if todo:
@@ -296,8 +307,8 @@ class Path:
                     (segs[i].curvature_start, segs[i].curvature_end, segs[i].length) for i in todo])
                 for i, tab in zip(todo, tabs):
                     self._tables[i] = tab
-            smp.z0 = np.array(z0)
-            smp.rot = np.array(rots)
+            smp.z0 = np.array(z0, dtype=complex)
+            smp.rot = np.array(rots, dtype=complex)
             tabs = [self._tables[i] for i in sorted(self._tables)]
             # panel keys 2i + v of transition i, sorted; without the first key, a search
             # with side="right" gives the index of the panel start directly
@@ -325,19 +336,19 @@ class Path:
         out = np.zeros((6, flat.size))
         idx = smp.s0.searchsorted(flat, side="right")
         G = smp.seg[idx]
-        u = flat - G[:, 0]
-        k0 = G[:, 1]
+        u = flat - G[:, _S0]
+        k0 = G[:, _K0]
         # lines and arcs in closed form, k = 0 safe: sin(ku)/k and 2 sin^2(ku/2)/k
         x = k0 * u
-        a = np.sin(x) * G[:, 2] + G[:, 4] * u
-        b = np.square(np.sin(0.5 * x)) * G[:, 3]
-        c, sn = G[:, 5], G[:, 6]
-        np.add(G[:, 7], a * c - b * sn, out=out[0])
-        np.add(G[:, 8], a * sn + b * c, out=out[1])
-        np.add(G[:, 9], x, out=out[2])
+        a = np.sin(x) * G[:, _R] + G[:, _ZF] * u
+        b = np.square(np.sin(0.5 * x)) * G[:, _R2]
+        c, sn = G[:, _COS], G[:, _SIN]
+        np.add(G[:, _X0], a * c - b * sn, out=out[0])
+        np.add(G[:, _Y0], a * sn + b * c, out=out[1])
+        np.add(G[:, _TH0], x, out=out[2])
         out[3] = k0
         if smp.any_tr:
-            ti = np.flatnonzero(G[:, 10])
+            ti = np.flatnonzero(G[:, _TR])
             if ti.size:
                 out[:, ti] = self._transitions(smp, G[ti], idx[ti], u[ti])
         out = out.reshape((6,) + shape)
@@ -351,9 +362,9 @@ class Path:
         Every sample is integrated from the start of its panel by one batched
         Gauss-Legendre rule, on top of the cumulative displacement there.
         """
-        k0, L, DL = G[:, 1], G[:, 11], G[:, 12]
+        k0, L, DL = G[:, _K0], G[:, _L], G[:, _DL]
         v = u / L
-        j = smp.key.searchsorted(G[:, 16] + v, side="right")
+        j = smp.key.searchsorted(G[:, _KEY] + v, side="right")
         a = smp.edge[j]
         h = u - a
         xg, wg = gauss_legendre(SAMPLE_NODES)
@@ -369,11 +380,11 @@ class Path:
         out = np.empty((6, m))
         out[0] = z.real
         out[1] = z.imag
-        np.add(G[:, 9], k0 * u + DL * H[:, SAMPLE_NODES], out=out[2])
+        np.add(G[:, _TH0], k0 * u + DL * H[:, SAMPLE_NODES], out=out[2])
         h0, h1, h2 = _shape_derivs(self.shape, v)
-        np.add(k0, G[:, 13] * h0, out=out[3])
-        np.multiply(G[:, 14], h1, out=out[4])
-        np.multiply(G[:, 15], h2, out=out[5])
+        np.add(k0, G[:, _D] * h0, out=out[3])
+        np.multiply(G[:, _DOL], h1, out=out[4])
+        np.multiply(G[:, _DOL2], h2, out=out[5])
         return out
 
 
