@@ -16,7 +16,9 @@ the previous answer has been read (a closed loop):
 Reported per phase: requests/s, latency p50/p95/p99/max (ms, from writing the
 request to having read the whole answer) of the answers that arrive within the
 window, errors (transport errors, non-200
-answers, answers that are not JSON, and for batches any per-item error), the CPU
+answers, answers that are not JSON -- every batch answer and one /plan answer in
+``PARSE_EVERY`` (8) is parsed, the other /plan answers are checked by their
+shape -- and for batches any per-item error), the CPU
 taken by the client (this process) and by each server worker, read from /proc,
 because client and server share the machine (the server's CPU per request is
 the figure least sensitive to other load on the machine), and the connections
@@ -111,10 +113,21 @@ class HttpxClient:
 
 
 # ------------------------------------------------------------------ phases --
-def check_answer(path: str, status: int, content: bytes) -> tuple[bool, int]:
-    """(answer ok, per-item errors in it)."""
+#: A /plan answer is parsed as JSON one time in this many (and whenever its shape looks wrong); the
+#: others are checked by status and shape only: parsing a 28 kB answer costs the client ~40 us, a
+#: third of its CPU per request, taken from the server on a 2-core machine.
+PARSE_EVERY = 8
+_PLAN_HEAD = b'{"word":'
+_PLAN_SAMPLES = b'"samples":{"s":['
+
+
+def check_answer(path: str, status: int, content: bytes, parse: bool = True) -> tuple[bool, int]:
+    """(answer ok, per-item errors in it); ``parse=False``: a /plan answer by its shape only."""
     if status != 200:
         return False, 0
+    if path == "/plan" and not parse and content.startswith(_PLAN_HEAD) and content.endswith(b"}") \
+            and _PLAN_SAMPLES in content:
+        return True, 0
     try:
         answer = orjson.loads(content)
     except orjson.JSONDecodeError:
@@ -122,7 +135,7 @@ def check_answer(path: str, status: int, content: bytes) -> tuple[bool, int]:
     if path == "/plan/batch":
         item_errors = int(answer.get("errors", 0))
         return item_errors == 0 and len(answer.get("results", ())) == answer.get("count"), item_errors
-    return "word" in answer and "samples" in answer, 0
+    return isinstance(answer, dict) and "word" in answer and "samples" in answer, 0
 
 
 async def drive(clients, path: str, bodies: list[bytes], warmup: float, seconds: float, stagger: float,
@@ -162,10 +175,11 @@ async def drive(clients, path: str, bodies: list[bytes], warmup: float, seconds:
             t0 = time.perf_counter()
             if t0 >= deadline:
                 return
-            body = bodies[next(counter) % len(bodies)]
+            n = next(counter)
+            body = bodies[n % len(bodies)]
             try:
                 status, content = await client.post(path, body)
-                ok, n_item = check_answer(path, status, content)
+                ok, n_item = check_answer(path, status, content, parse=n % PARSE_EVERY == 0)
                 why = None if ok else f"HTTP {status}: {content[:300].decode(errors='replace')}"
             except Exception as exc:  # transport errors count as errors, the loop goes on
                 ok, n_item, why = False, 0, f"{type(exc).__name__}: {exc}"
