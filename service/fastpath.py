@@ -68,6 +68,7 @@ class PlanFastPath:
         self.endpoint = route.endpoint
         self.model = model                  # its body model (PlanRequest)
         self._handlers: tuple[dict, dict] | None = None
+        _check_signature(route, model)
 
     async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
         if (scope["type"] != "http" or scope["path"] != "/plan" or scope["method"] != "POST"
@@ -169,3 +170,22 @@ def _is_async(handler: Any) -> bool:
     while isinstance(handler, functools.partial):
         handler = handler.func
     return inspect.iscoroutinefunction(handler) or inspect.iscoroutinefunction(getattr(handler, "__call__", None))
+
+
+def _check_signature(route: Any, model: type) -> None:
+    """The fast path calls ``endpoint(body, request, None)``: refuse a route that FastAPI would give
+    anything more (a dependency, a header, another parameter), so that no change of the route can be
+    skipped silently here."""
+    dependant = route.dependant
+    found = {
+        "body": [(p.name, p.field_info.annotation if hasattr(p.field_info, "annotation") else None)
+                 for p in dependant.body_params],
+        "query": [p.name for p in dependant.query_params],
+        "other": [p.name for p in (*dependant.header_params, *dependant.cookie_params, *dependant.path_params)],
+        "dependencies": len(dependant.dependencies) + len(getattr(route, "dependencies", ()) or ()),
+        "request": dependant.request_param_name,
+    }
+    expected = {"body": [("body", model)], "query": ["output"], "other": [], "dependencies": 0, "request": "request"}
+    if found != expected:
+        raise RuntimeError(f"PlanFastPath: POST /plan no longer has the parameters it calls the route with "
+                           f"(found {found}, expected {expected}): update service/fastpath.py")

@@ -237,3 +237,35 @@ def test_a_route_being_solved_does_not_hold_up_two_pose_plans_nor_a_held_plan_th
                 release.set()
                 thread.join(30)
             assert answers and answers[0].status_code == 200
+
+
+def test_the_fast_path_refuses_a_route_it_would_call_with_less_than_fastapi() -> None:
+    from fastapi import APIRouter, Depends, Header, Query, Request
+
+    from service.fastpath import PlanFastPath
+    from service.plan_schemas import PlanRequest
+
+    PlanFastPath(None, plan_route.route(), PlanRequest)  # the real route: fine
+
+    def key(x_key: str = Header("")) -> str:
+        return x_key
+
+    variants = APIRouter()
+
+    @variants.post("/plan")
+    def with_a_dependency(body: PlanRequest, request: Request, output: str | None = Query(None, alias="format"),
+                          who: str = Depends(key)):
+        raise AssertionError
+
+    @variants.post("/plan")
+    def with_a_header(body: PlanRequest, request: Request, output: str | None = Query(None, alias="format"),
+                      trace: str = Header("")):
+        raise AssertionError
+
+    @variants.post("/plan")
+    def with_another_body(body: dict, request: Request, output: str | None = Query(None, alias="format")):
+        raise AssertionError
+
+    for route in variants.routes:
+        with pytest.raises(RuntimeError, match="PlanFastPath"):
+            PlanFastPath(None, route, PlanRequest)
