@@ -38,6 +38,8 @@ DEFAULT_SAMPLE_COUNT = 200
 #: Gauss-Legendre nodes from a panel start to a sample inside it: panels turn the
 #: heading by at most 0.3 rad, where 8 nodes are exact to ~1e-20.
 SAMPLE_NODES = 8
+#: Samples evaluated together at most (larger requests go in blocks of this size).
+SAMPLE_BLOCK = 2048
 #: Heading change (rad) of one uniform panel of a transition at most, and the least
 #: number of uniform panels.
 PANEL_TURN = 0.3
@@ -188,21 +190,24 @@ def _shape_derivs(shape, v: np.ndarray):
             (0.5 * np.pi ** 2) * (((2.0 * cw) * s2) * (t - cw * th)))
 
 
-#: Columns of the per-segment gather table ``_Sampler.seg``: start arc length, k0,
-#: 1/k0 and 2/k0 of arcs (0 for lines), 1 for lines (and transitions) else 0,
-#: cos and sin of the start heading, start x, y, heading; then 1 for transitions,
-#: L, (k1 - k0) L, k1 - k0, (k1 - k0)/L, (k1 - k0)/L^2 and the panel-key offset 2i.
-(_S0, _K0, _R, _R2, _ZF, _COS, _SIN, _X0, _Y0, _TH0,
- _TR, _L, _DL, _D, _DOL, _DOL2, _KEY) = range(17)
+#: Rows of the per-segment gather tables (one column per segment; gathering columns
+#: gives contiguous rows, so the arithmetic on the samples is on contiguous arrays).
+#: ``_Sampler.seg``: start arc length, k0, 1/k0 and 2/k0 of arcs (0 for lines), 1 for
+#: lines (and transitions) else 0, cos and sin of the start heading, start x, y,
+#: heading, and 1 for transitions.  ``_Sampler.tr`` (transitions): k0, L, (k1 - k0) L,
+#: k1 - k0, (k1 - k0)/L, (k1 - k0)/L^2, the panel-key offset 2i and the start heading.
+_S0, _K0, _R, _R2, _ZF, _COS, _SIN, _X0, _Y0, _TH0, _TR = range(11)
+_TK0, _TL, _TDL, _TD, _TDOL, _TDOL2, _TKEY, _TTH0 = range(8)
 
 
 class _Sampler:
     """Per-path gather tables of :meth:`Path.sample` (built once, read-only): ``seg``
-    (one row per segment), start positions ``z0`` and rotations ``rot`` (complex), and
+    and ``tr`` (one column per segment), start positions ``z0`` and rotations ``rot``
+    (complex), and
     the global panel table of all transitions (sorted keys 2i + v of the panel edges
     without the first, the edges in m and the cumulative displacements there)."""
 
-    __slots__ = ("s0", "seg", "any_tr", "z0", "rot", "key", "edge", "cum")
+    __slots__ = ("s0", "seg", "any_tr", "tr", "z0", "rot", "key", "edge", "cum")
 
 
 class Path:
@@ -278,7 +283,7 @@ class Path:
         """Gather table of every segment, and the panel table of every transition."""
         segs = self.segments
         th0, z0 = self._th0, self._z0
-        rows, rots, todo = [], [], []
+        rows, trs, rots, todo = [], [], [], []
         for i, g in enumerate(segs):
             k0 = g.curvature_start
             th = th0[i]
@@ -287,19 +292,20 @@ class Path:
             if g.kind == "transition":
                 L = g.length
                 D = g.curvature_end - k0
-                rows.append((g.s0, k0, 0.0, 0.0, 1.0, c, sn, z.real, z.imag, th,
-                             1.0, L, D * L, D, D / L, D / L ** 2, 2.0 * i))
+                rows.append((g.s0, k0, 0.0, 0.0, 1.0, c, sn, z.real, z.imag, th, 1.0))
+                trs.append((k0, L, D * L, D, D / L, D / L ** 2, 2.0 * i, th))
                 rots.append(complex(c, sn))
                 if i not in self._tables:
                     todo.append(i)
             else:
                 r = 1.0 / k0 if k0 != 0.0 else 0.0
                 rows.append((g.s0, k0, r, 2.0 * r, 1.0 if k0 == 0.0 else 0.0, c, sn, z.real, z.imag,
-                             th, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 2.0 * i))
+                             th, 0.0))
+                trs.append((k0, 1.0, 0.0, 0.0, 0.0, 0.0, 2.0 * i, th))
                 rots.append(0j)
         smp = _Sampler()
         smp.s0 = self.s0[1:-1]
-        smp.seg = np.array(rows, dtype=float)
+        smp.seg = np.array(rows, dtype=float).T.copy()
         smp.any_tr = bool(self._tables) or bool(todo)
         if smp.any_tr:
             if todo:
@@ -307,6 +313,7 @@ class Path:
                     (segs[i].curvature_start, segs[i].curvature_end, segs[i].length) for i in todo])
                 for i, tab in zip(todo, tabs):
                     self._tables[i] = tab
+            smp.tr = np.array(trs, dtype=float).T.copy()
             smp.z0 = np.array(z0, dtype=complex)
             smp.rot = np.array(rots, dtype=complex)
             tabs = [self._tables[i] for i in sorted(self._tables)]
@@ -333,38 +340,48 @@ class Path:
                     "curvature_rate": np.zeros(shape), "curvature_accel": np.zeros(shape)}
         flat = s.ravel()
         smp = self._sampler or self._build_sampler()
-        out = np.zeros((6, flat.size))
-        idx = smp.s0.searchsorted(flat, side="right")
-        G = smp.seg[idx]
-        u = flat - G[:, _S0]
-        k0 = G[:, _K0]
-        # lines and arcs in closed form, k = 0 safe: sin(ku)/k and 2 sin^2(ku/2)/k
-        x = k0 * u
-        a = np.sin(x) * G[:, _R] + G[:, _ZF] * u
-        b = np.square(np.sin(0.5 * x)) * G[:, _R2]
-        c, sn = G[:, _COS], G[:, _SIN]
-        np.add(G[:, _X0], a * c - b * sn, out=out[0])
-        np.add(G[:, _Y0], a * sn + b * c, out=out[1])
-        np.add(G[:, _TH0], x, out=out[2])
-        out[3] = k0
-        if smp.any_tr:
-            ti = np.flatnonzero(G[:, _TR])
-            if ti.size:
-                out[:, ti] = self._transitions(smp, G[ti], idx[ti], u[ti])
+        n = flat.size
+        out = np.zeros((6, n))
+        if n <= SAMPLE_BLOCK:
+            self._sample_into(smp, flat, out)
+        else:                       # blocks: the temporaries stay in cache
+            for a in range(0, n, SAMPLE_BLOCK):
+                self._sample_into(smp, flat[a:a + SAMPLE_BLOCK], out[:, a:a + SAMPLE_BLOCK])
         out = out.reshape((6,) + shape)
         return {"x": out[0, ...], "y": out[1, ...], "heading": out[2, ...], "curvature": out[3, ...],
                 "curvature_rate": out[4, ...], "curvature_accel": out[5, ...]}
 
-    def _transitions(self, smp: _Sampler, G: np.ndarray, it: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Rows x, y, heading, k, k', k'' of transition samples (gathered rows ``G``
-        of segments ``it``, local arc lengths ``u``).
+    def _sample_into(self, smp: _Sampler, flat: np.ndarray, out: np.ndarray) -> None:
+        """Rows x, y, heading, k, k', k'' at ``flat`` into ``out`` (6, n), zero-filled."""
+        idx = smp.s0.searchsorted(flat, side="right")
+        G = smp.seg[:, idx]
+        u = flat - G[_S0]
+        k0 = G[_K0]
+        # lines and arcs in closed form, k = 0 safe: sin(ku)/k and 2 sin^2(ku/2)/k
+        x = k0 * u
+        a = np.sin(x) * G[_R] + G[_ZF] * u
+        b = np.square(np.sin(0.5 * x)) * G[_R2]
+        c, sn = G[_COS], G[_SIN]
+        np.add(G[_X0], a * c - b * sn, out=out[0])
+        np.add(G[_Y0], a * sn + b * c, out=out[1])
+        np.add(G[_TH0], x, out=out[2])
+        out[3] = k0
+        if smp.any_tr:
+            ti = np.flatnonzero(G[_TR])
+            if ti.size:
+                it = idx[ti]
+                out[:, ti] = self._transitions(smp, smp.tr[:, it], it, u[ti])
+
+    def _transitions(self, smp: _Sampler, T: np.ndarray, it: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Rows x, y, heading, k, k', k'' of transition samples (gathered columns ``T``
+        of ``smp.tr`` for segments ``it``, local arc lengths ``u``).
 
         Every sample is integrated from the start of its panel by one batched
         Gauss-Legendre rule, on top of the cumulative displacement there.
         """
-        k0, L, DL = G[:, _K0], G[:, _L], G[:, _DL]
+        k0, L, DL = T[_TK0], T[_TL], T[_TDL]
         v = u / L
-        j = smp.key.searchsorted(G[:, _KEY] + v, side="right")
+        j = smp.key.searchsorted(T[_TKEY] + v, side="right")
         a = smp.edge[j]
         h = u - a
         xg, wg = gauss_legendre(SAMPLE_NODES)
@@ -380,11 +397,11 @@ class Path:
         out = np.empty((6, m))
         out[0] = z.real
         out[1] = z.imag
-        np.add(G[:, _TH0], k0 * u + DL * H[:, SAMPLE_NODES], out=out[2])
+        np.add(T[_TTH0], k0 * u + DL * H[:, SAMPLE_NODES], out=out[2])
         h0, h1, h2 = _shape_derivs(self.shape, v)
-        np.add(k0, G[:, _D] * h0, out=out[3])
-        np.multiply(G[:, _DOL], h1, out=out[4])
-        np.multiply(G[:, _DOL2], h2, out=out[5])
+        np.add(k0, T[_TD] * h0, out=out[3])
+        np.multiply(T[_TDOL], h1, out=out[4])
+        np.multiply(T[_TDOL2], h2, out=out[5])
         return out
 
 

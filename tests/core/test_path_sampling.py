@@ -399,3 +399,16 @@ def test_segments_are_ordinary_frozen_segments():
         assert dataclasses.astuple(g) == dataclasses.astuple(twin)
         with pytest.raises(dataclasses.FrozenInstanceError):
             g.length = 1.0
+
+
+def test_samples_in_blocks_equal_samples_at_once(monkeypatch):
+    rng = np.random.default_rng(SEED + 5)
+    for path in _plan_paths()[:6] + _plan_paths()[-3:]:
+        s = rng.uniform(-1.0, path.length + 1.0, 1000).reshape(10, 100)
+        whole = path.sample(s)
+        monkeypatch.setattr(path_mod, "SAMPLE_BLOCK", 7)
+        blocks = path.sample(s)
+        monkeypatch.setattr(path_mod, "SAMPLE_BLOCK", 2048)
+        for key in whole:
+            assert blocks[key].shape == (10, 100)
+            assert np.array_equal(whole[key], blocks[key]), key
