@@ -167,27 +167,12 @@ def _panel_tables(heading_table, params):
 
 
 def _shape_derivs(shape, v: np.ndarray):
-    """(h, dh/dv, d2h/dv2) of ``shape`` at ``v >= 0``.
-
-    For :class:`~core.shape.TanhTanShape` in one pass that shares t = tan(pi v - pi/2),
-    tanh(ct) and sech^2(ct) between the three: the same floating-point operations as
-    ``shape.h``, ``shape.dh`` and ``shape.d2h`` (the tests check that the values are
-    identical).  The masks of those methods are not needed: v is clipped to 1, and at
-    v = 0 and v = 1, t = tan(-+pi/2) is about -+1.6e16 (finite), where tanh(ct) = -+1
-    and sech^2(ct) = 0 give h = 0 or 1 and zero derivatives exactly.  Any other
-    shape: its three methods.
-    """
-    if type(shape) is not TanhTanShape:
-        return shape.h(v), shape.dh(v), shape.d2h(v)
-    c = shape.c
-    t = np.tan(np.pi * np.minimum(v, 1.0) - 0.5 * np.pi)
-    ct = c * t
-    th = np.tanh(ct)
-    e = np.exp(-2.0 * np.abs(ct))
-    s2 = 4.0 * e / (1.0 + e) ** 2                     # sech^2(ct)
-    cw = c * (1.0 + t * t)
-    return (0.5 * (th + 1.0), (0.5 * np.pi) * (cw * s2),
-            (0.5 * np.pi ** 2) * (((2.0 * cw) * s2) * (t - cw * th)))
+    """(h, dh/dv, d2h/dv2) of ``shape`` at ``v >= 0``: in one pass for the tanh-tan shape
+    (:meth:`core.shape.TanhTanShape.h_derivs`); any other shape (a subclass too, which
+    may override h) by its three methods."""
+    if type(shape) is TanhTanShape:
+        return shape.h_derivs(v)
+    return shape.h(v), shape.dh(v), shape.d2h(v)
 
 
 #: Rows of the per-segment gather tables (one column per segment; gathering columns

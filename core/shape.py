@@ -137,6 +137,25 @@ class TanhTanShape:
         t = self._t(np.where(inside, v, 0.5))
         return np.where(inside, 0.5 * np.pi * _slope_t(t, self.c), 0.0)
 
+    def h_derivs(self, v):
+        """(h, dh/dv, d2h/dv2) at ``v >= 0`` in one pass, equal to :meth:`h`, :meth:`dh`, :meth:`d2h`.
+
+        t = tan(pi v - pi/2), tanh(ct) and sech^2(ct) are shared between the three, with
+        the same floating-point operations as the three methods (a test checks the values
+        are identical).  Their masks are not needed: v is clipped to 1, and at v = 0 and
+        v = 1, t = tan(-+pi/2) is about -+1.6e16 (finite), where tanh(ct) = -+1 and
+        sech^2(ct) = 0 give h = 0 or 1 and zero derivatives exactly.
+        """
+        c = self.c
+        t = np.tan(np.pi * np.minimum(v, 1.0) - 0.5 * np.pi)
+        ct = c * t
+        th = np.tanh(ct)
+        e = np.exp(-2.0 * np.abs(ct))
+        s2 = 4.0 * e / (1.0 + e) ** 2                     # sech^2(ct), as _sech2
+        cw = c * (1.0 + t * t)
+        return (0.5 * (th + 1.0), (0.5 * np.pi) * (cw * s2),
+                (0.5 * np.pi ** 2) * (((2.0 * cw) * s2) * (t - cw * th)))
+
     def d2h(self, v):
         """d2h/dv2; exactly 0 at and outside the interval ends."""
         v = np.asarray(v, dtype=float)
