@@ -10,8 +10,9 @@ request, with its request id (logger ``smoothpath.access``).
 The HTTP parser and the event loop are uvicorn's fast ones when installed (they
 are dependencies of the project): ``httptools`` (C, llhttp) instead of the
 pure-Python ``h11``, and ``uvloop`` (libuv) instead of asyncio's loop; together
-they take about 0.3 ms less CPU per request.  Without them (e.g. uvloop on
-Windows) the server falls back to h11 and asyncio (:func:`server_implementation`).
+they take about 0.1 ms less CPU per /plan request (the parser most of it).
+Without them (e.g. uvloop on Windows) the server falls back to h11 and asyncio
+(:func:`server_implementation`).
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """POST /plan without FastAPI's per-request machinery: the route's own function, the same answers.
 
 Around a route, FastAPI spends about 0.2 ms of CPU per request (measured: 0.45-0.58
-against 0.25-0.33 ms of server CPU per /plan with the core work stubbed out): routing through
+against 0.25-0.33 ms of server CPU per /plan with the core work stubbed out; 1.64 -> 1.44
+ms per /plan with it, medians of 3 runs of ``make load``): routing through
 the included routers, reading the body through ``Request``, parsing the
 Content-Type with ``email.message``, three ``AsyncExitStack`` s, the dependency
 solver, telemetry checks.  For POST /plan, the service's hot route, that is a
@@ -27,9 +28,11 @@ FastAPI would run it in (``run_in_threadpool``: a route can take seconds and
 has its own slots).  The plan threads take the requests in arrival order: with
 FastAPI's pool of 40 threads the requests in flight share the GIL, which hands
 it over every 5 ms in no particular order (the event loop waiting its turn
-too), so every answer takes about as long as the slowest; one thread that runs
-them one after the other measured 15-25 % more requests/s and half the p99
-latency under ``make load``, with less CPU per request.  ``scope["route"]`` and
+too), so every answer takes about as long as the slowest and cores sit idle; one
+thread that runs them one after the other measured about a third more
+requests/s, half the p99 latency and 0.3 ms less CPU per request under ``make
+load`` (1146 -> 1527 requests/s, p99 87 -> 47 ms, 1.44 -> 1.13 ms; medians of 3
+interleaved runs).  ``scope["route"]`` and
 ``scope["endpoint"]`` are set as the router sets them (logs and metrics label the
 request ``/plan``), and an exception it raises is answered by the application's
 handler for it, found as Starlette's ExceptionMiddleware finds it (one without a
