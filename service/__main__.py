@@ -12,7 +12,8 @@ are dependencies of the project): ``httptools`` (C, llhttp) instead of the
 pure-Python ``h11``, and ``uvloop`` (libuv) instead of asyncio's loop; together
 they take about 0.1 ms less CPU per /plan request (the parser most of it).
 Without them (e.g. uvloop on Windows) the server falls back to h11 and asyncio
-(:func:`server_implementation`).
+(:func:`server_implementation`).  With several workers each accepts connections
+in a thread of its own, so that they take them in turn (:mod:`service.balance`).
 """
 
 from __future__ import annotations
@@ -40,13 +41,19 @@ def log_config(level: str, fmt: str = "json") -> dict[str, Any]:
     return config(level, fmt)
 
 
-def server_implementation() -> dict[str, str]:
-    """uvicorn's ``http`` and ``loop``: httptools and uvloop when importable, else h11 and asyncio."""
+def server_implementation(workers: int = 1) -> dict[str, str]:
+    """uvicorn's ``http`` and ``loop``: httptools and uvloop when importable, else h11 and asyncio;
+    with several workers (on Linux, with a uvicorn that takes a loop factory) that loop accepting
+    in a thread of its own, so that the workers take new connections in turn (:mod:`service.balance`)."""
+    from . import balance
+
     def installed(name: str) -> bool:
         return importlib.util.find_spec(name) is not None
 
-    return {"http": "httptools" if installed("httptools") else "h11",
-            "loop": "uvloop" if installed("uvloop") else "asyncio"}
+    loop = "uvloop" if installed("uvloop") else "asyncio"
+    if workers > 1 and balance.available() and hasattr(uvicorn.Config, "get_loop_factory"):
+        loop = "service.balance:new_event_loop"
+    return {"http": "httptools" if installed("httptools") else "h11", "loop": loop}
 
 
 def _multiprocess_metrics_dir() -> None:
@@ -79,7 +86,7 @@ def main() -> int:
         log_config=log_config(settings.log_level, settings.log_format),
         access_log=False,
         timeout_graceful_shutdown=30,
-        **server_implementation(),
+        **server_implementation(settings.workers),
     )
     return 0
 

@@ -140,7 +140,10 @@ def reap_dead_workers() -> None:
         except ValueError:
             continue
         if pid != os.getpid() and not _alive(pid):
-            multiprocess.mark_process_dead(pid, path)
+            try:
+                multiprocess.mark_process_dead(pid, path)
+            except FileNotFoundError:  # another worker starting at the same time removed it first
+                pass
 
 
 def _alive(pid: int) -> bool:

@@ -265,3 +265,24 @@ def test_the_metrics_of_several_workers_are_summed(tmp_path, monkeypatch: pytest
     metrics.reap_dead_workers()
     assert _sample(metrics.render().decode(), "smoothpath_solver_requests_in_flight") == 0
 
+
+
+def test_two_workers_reaping_the_same_dead_worker_do_not_fail_start_up(tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # workers that start together both find the live-gauge files of a dead one: the second to remove
+    # them must not fail its start-up (prometheus_client raises FileNotFoundError for the file gone)
+    from prometheus_client import multiprocess
+
+    from service import metrics
+
+    (tmp_path / "gauge_livesum_999999.db").write_bytes(b"")
+    monkeypatch.setenv(metrics.MULTIPROC_ENV, str(tmp_path))
+    monkeypatch.setattr(metrics, "_alive", lambda pid: pid != 999999)
+    removed: list[int] = []
+
+    def already_removed(pid, path):
+        removed.append(pid)
+        raise FileNotFoundError(f"{path}/gauge_livesum_{pid}.db")
+
+    monkeypatch.setattr(multiprocess, "mark_process_dead", already_removed)
+    metrics.reap_dead_workers()
+    assert removed == [999999]
