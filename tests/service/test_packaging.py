@@ -142,11 +142,21 @@ def test_dockerfile_copies_everything_the_install_needs() -> None:
     pyproject = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     packages = json.loads(re.search(r"^packages\s*=\s*(\[.*?\])", pyproject, re.M | re.S).group(1))  # type: ignore[union-attr]
     readme = re.search(r'^readme\s*=\s*"([^"]+)"', pyproject, re.M).group(1)  # type: ignore[union-attr]
-    needed = {"pyproject.toml", readme, *packages}
+    needed = {"pyproject.toml", readme, *(p.split(".")[0] for p in packages)}
     assert needed <= copied, f"not copied into the image: {needed - copied}"
     ignored = {line.strip().rstrip("/") for line in (ROOT / ".dockerignore").read_text(encoding="utf-8").splitlines()}
     assert not needed & ignored, f".dockerignore drops {needed & ignored}"
     assert {".venv", ".git"} <= ignored
+
+
+def test_every_package_of_the_source_tree_is_installed() -> None:
+    # a package missing from the list is missing from the wheel and the image (and only
+    # fails there: the editable install of make test finds it in the source tree)
+    pyproject = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    packages = set(json.loads(re.search(r"^packages\s*=\s*(\[.*?\])", pyproject, re.M | re.S).group(1)))  # type: ignore[union-attr]
+    tree = {".".join(init.parent.relative_to(ROOT).parts)
+            for top in ("core", "service") for init in (ROOT / top).rglob("__init__.py")}
+    assert tree == packages, f"in the source tree but not installed: {tree - packages}; listed but absent: {packages - tree}"
 
 
 def test_makefile_serves_and_tests_the_documented_way() -> None:
