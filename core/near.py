@@ -67,6 +67,13 @@ LINE_TOL = 1e-12
 SAME_ROOT = 1e-9
 
 
+def _queries(P, TH, words):
+    """Goals as 1-D arrays (complex, rad), the words as a list, and one empty list per query."""
+    P = np.asarray(P, dtype=complex).ravel()
+    TH = np.asarray(TH, dtype=float).ravel()
+    return P, TH, list(words), [[] for _ in range(P.size)]
+
+
 # -- CSC ---------------------------------------------------------------------------------
 def _w_dg(table: PoseTable, P, s1, s2, qb, slope, t):
     """Residual w, dg/dt and q at t; q = clip(qb + slope t, 0, 2pi) (all arrays broadcast)."""
@@ -154,11 +161,8 @@ def csc_candidates(table: PoseTable, P, TH, words) -> list:
     ``P`` complex goal positions and ``TH`` goal headings in [0, 2pi) of the
     normalised frame (1-D arrays of one length).
     """
-    P = np.asarray(P, dtype=complex).ravel()
-    TH = np.asarray(TH, dtype=float).ravel()
+    P, TH, words, out = _queries(P, TH, words)
     n = P.size
-    out = [[] for _ in range(n)]
-    words = [w for w in words]
     if n == 0 or not words:
         return out
     W = len(words)
@@ -309,11 +313,8 @@ def _local_minima_seeds(r: np.ndarray, count: int):
 
 def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 64) -> list:
     """CCC candidates (zero-curvature junctions) of every query: a list per query."""
-    P = np.asarray(P, dtype=complex).ravel()
-    TH = np.asarray(TH, dtype=float).ravel()
+    P, TH, words, out = _queries(P, TH, words)
     n = P.size
-    out = [[] for _ in range(n)]
-    words = [w for w in words]
     if n == 0 or not words:
         return out
     g, A, K = _ccc_grid(table)
