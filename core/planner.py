@@ -87,32 +87,6 @@ def _csc_words(table: PoseTable, p: complex, th: float, words) -> list:
     return _near.csc_candidates(table, np.array([p]), np.array([th]), words)[0]
 
 
-def _csc_word(table: PoseTable, p: complex, th: float, word: str) -> list:
-    """Candidates of one CSC word (normalised frame)."""
-    return _csc_words(table, p, th, [word])
-
-
-def _ccc_words(table: PoseTable, p: complex, th: float, words) -> list:
-    """Candidates of the CCC words (LRL, RLR) joined at zero curvature."""
-    return _near.ccc_candidates(table, np.array([p]), np.array([th]), words)[0]
-
-
-def _ccc_word(table: PoseTable, p: complex, th: float, word: str) -> list:
-    """Candidates of one CCC word."""
-    return _ccc_words(table, p, th, [word])
-
-
-def _ccc_pos(table: PoseTable, s1, d1, d2, d3):
-    """End position (complex) of turns s1*d1, -s1*d2, s1*d3 (vectorised).
-
-    ``s1`` may be +1, -1 or None: None returns the unmirrored (L R L) position.
-    """
-    z, parts = _near.ccc_pos(table, d1, d2, d3)
-    if s1 is not None and s1 < 0:
-        z = np.conjugate(z)
-    return z, parts
-
-
 def _ccc_newton(table, p, s1, base, d1, d2, iters=30):
     """Newton from seeds (d1, d2) of one word; returns (d1, d2, converged mask)."""
     q = p if s1 > 0 else p.conjugate()
