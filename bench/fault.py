@@ -46,7 +46,7 @@ from pathlib import Path
 BENCH = str(Path(__file__).resolve().parent)  # server_process lives here; on sys.path also when loaded by file path
 if BENCH not in sys.path:
     sys.path.insert(0, BENCH)
-from server_process import HOST, ServiceProcess, cpu_seconds, free_port  # noqa: E402
+from server_process import HOST, ServiceProcess, cpu_seconds, free_port, signals_interrupt  # noqa: E402
 from raw_http import RawClient as Connection  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -246,26 +246,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def _interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt(f"signal {signum}")
-
-
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    previous = {}
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        try:
-            previous[sig] = signal.signal(sig, _interrupt)
-        except (ValueError, OSError):  # not the main thread
-            pass
     try:
-        result = run(args)
+        with signals_interrupt():
+            result = run(args)
     except KeyboardInterrupt:
         print("\ninterrupted", file=sys.stderr)
         return 130
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
     print_result(result)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")

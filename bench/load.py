@@ -49,7 +49,6 @@ import math
 import os
 import platform
 import random
-import signal
 import subprocess
 import sys
 import tempfile
@@ -62,7 +61,7 @@ import orjson
 BENCH = str(Path(__file__).resolve().parent)  # server_process lives here; on sys.path also when loaded by file path
 if BENCH not in sys.path:
     sys.path.insert(0, BENCH)
-from server_process import HOST, cpu_seconds, established_connections, free_port  # noqa: E402
+from server_process import HOST, cpu_seconds, established_connections, free_port, signals_interrupt  # noqa: E402
 from server_process import ServiceProcess as Server  # noqa: E402
 from raw_http import RawClient  # noqa: E402
 
@@ -376,24 +375,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def _interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt(f"signal {signum}")
-
-
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    # SIGTERM/SIGHUP end the run like Ctrl-C does, so that the server (in its own session) is stopped too
-    previous = {}
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        try:
-            previous[sig] = signal.signal(sig, _interrupt)
-        except (ValueError, OSError):  # not the main thread
-            pass
-    try:
+    with signals_interrupt():
         return _run(args)
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 def _run(args: argparse.Namespace) -> int:
