@@ -252,23 +252,33 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS):
     """Vectorised Newton (unmirrored frame, per-seed target Q, heading sum B, scale).
 
     Steps are limited to MAX_STEP rad and the unknowns kept in [0, 2pi); seeds
-    still far from a root after PRUNE_AFTER steps are dropped.  Returns
-    (d1, d2, converged mask, index of each returned seed in the input).
+    still far from a root after PRUNE_AFTER steps are dropped.  A seed stops
+    iterating once it has converged (residual below 1e-14 times its scale), flown
+    off (residual above 1e3) or reached a fixed point (a step that leaves it where
+    it was, e.g. pushed against a bound of [0, 2pi): every later step would too),
+    so each seed takes the steps it would take alone, whatever else is in the
+    batch.  Returns (d1, d2, converged mask, index of each returned seed in the input).
     """
+    d1 = np.array(d1, dtype=float)
+    d2 = np.array(d2, dtype=float)
     idx = np.arange(d1.size)
     scale = np.broadcast_to(np.asarray(scale, dtype=float), d1.shape).copy()
+    act = idx.copy()                          # the seeds still iterating (positions in d1, d2)
+    kept = np.ones(d1.size, dtype=bool)       # not pruned
     for it in range(iters):
-        d3 = np.mod(B - d1 + d2, TWO_PI)
-        z, (ch1, dc1, ch2, dc2, ch3, dc3, e1, e2, e3, h1, h2) = ccc_pos(table, d1, d2, d3)
-        F = z - Q
+        if act.size == 0:
+            break
+        a1, a2, Qa, Ba, sa = d1[act], d2[act], Q[act], B[act], scale[act]
+        d3 = np.mod(Ba - a1 + a2, TWO_PI)
+        z, (ch1, dc1, ch2, dc2, ch3, dc3, e1, e2, e3, h1, h2) = ccc_pos(table, a1, a2, d3)
+        F = z - Qa
         aF = np.abs(F)
         if it == PRUNE_AFTER:            # keep only the seeds that are closing in on a root
-            keep = aF < PRUNE_RESIDUAL * scale
-            if not keep.all():
-                d1, d2, Q, B, idx, scale = d1[keep], d2[keep], Q[keep], B[keep], idx[keep], scale[keep]
-                continue
-        if d1.size == 0 or np.all((aF < 1e-14 * scale) | (aF > 1e3)):
-            break                        # every seed converged (or flew off)
+            far = ~(aF < PRUNE_RESIDUAL * sa)
+            kept[act[far]] = False
+        stop = (aF < 1e-14 * sa) | (aF > 1e3)
+        if it == PRUNE_AFTER:
+            stop |= far
         # derivatives of the position; d3 = B - d1 + d2
         t3 = h2 * (dc3 * e3 + 0.5j * ch3 * e3)
         dz1 = dc1 * e1 + 0.5j * ch1 * e1 + 1j * h1 * ch2 * e2 + 1j * h2 * ch3 * e3 - t3
@@ -278,13 +288,17 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS):
         st2 = -(-dz1.imag * F.real + dz1.real * F.imag) / det
         norm = np.hypot(st1, st2)
         k = np.where(norm > MAX_STEP, MAX_STEP / norm, 1.0)
-        good = np.isfinite(st1) & np.isfinite(st2)
-        d1 = np.where(good, np.clip(d1 + k * st1, 0.0, TWO_PI - 1e-15), d1)
-        d2 = np.where(good, np.clip(d2 + k * st2, 0.0, TWO_PI - 1e-15), d2)
+        good = np.isfinite(st1) & np.isfinite(st2) & ~stop
+        n1 = np.where(good, np.clip(a1 + k * st1, 0.0, TWO_PI - 1e-15), a1)
+        n2 = np.where(good, np.clip(a2 + k * st2, 0.0, TWO_PI - 1e-15), a2)
+        d1[act], d2[act] = n1, n2
+        act = act[good & ~((n1 == a1) & (n2 == a2))]
+    keep = np.nonzero(kept)[0]
+    d1, d2, Q, B, scale = d1[keep], d2[keep], Q[keep], B[keep], scale[keep]
     d3 = np.mod(B - d1 + d2, TWO_PI)
     z, _ = ccc_pos(table, d1, d2, d3)
     ok = np.abs(z - Q) <= ROOT_TOL * scale
-    return d1, d2, ok, idx
+    return d1, d2, ok, idx[keep]
 
 
 def _local_minima_seeds(r: np.ndarray, count: int):
