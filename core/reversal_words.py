@@ -11,9 +11,10 @@ turns the heading by zero overall, so with the goal heading Th
 and two position equations remain for (theta1, theta2) >= 0.  Every
 transition is one of two fixed pieces of the shape (the rise, and the
 reversal, both integrated once in the pose table), so the end position is a
-closed form in the arcs and the solve is a vectorised 2-D Newton from the best
-cells of a grid, like the zero-curvature-junction CCC words of
-``core.planner``.  When the acceleration bound binds, L(2) < 2 L(1) and these
+closed form in the arcs.  The arcs lie on unit circles and a reversal is a
+rigid piece, so the middle circle's centre is at a fixed distance from the
+other two: the roots are the (at most two) intersections of two circles, in
+closed form, as for the Dubins CCC words (:func:`reversal_ccc_many`).  When the acceleration bound binds, L(2) < 2 L(1) and these
 words are shorter than turns joined at zero curvature; when only the rate
 bound binds they have the same transition lengths and differ in shape.
 """
@@ -29,14 +30,9 @@ from .pose_table import PoseTable
 __all__ = ["reversal_ccc", "reversal_ccc_many", "reversal_pieces"]
 
 TWO_PI = 2.0 * math.pi
-GRID = 20
-SEEDS = 6
-PRUNE_AFTER = 8          # drop seeds whose residual is still above PRUNE_RESIDUAL
-PRUNE_RESIDUAL = 0.05
-ITERS = 40
-MAX_STEP = 0.5
-FD_STEP = 1e-7          # rad, central-difference step of the Jacobian
 ROOT_TOL = 1e-10        # normalised residual accepted as a root (times max(1, |p|))
+SAME_ROOT = 1e-9        # rad: two roots closer than this in both arcs are one
+WRAP_TOL = 1e-12        # rad: an arc within this of 2 pi is a zero arc
 
 
 def _pos(table: PoseTable, th, t1, t2):
@@ -67,7 +63,18 @@ def reversal_ccc(table: PoseTable, p: complex, th: float, word: str) -> list:
 
 
 def reversal_ccc_many(table: PoseTable, P, TH, word: str) -> list:
-    """:func:`reversal_ccc` for many queries at once (all seeds take the same Newton steps)."""
+    """:func:`reversal_ccc` for many queries at once, in closed form.
+
+    The arcs are circles of radius 1 (normalised); the first arc's centre C1 is
+    fixed by the start (after the rise) and the third's, C3, by the goal (before
+    the fall).  A reversal is a rigid piece, so it joins two arcs whose centres
+    are D = |z_rev - 2i| apart: at heading phi on the first arc,
+    C2 - C1 = e^{i phi} (z_rev - 2i), and at heading phi' on the middle arc,
+    C3 - C2 = e^{i phi'} (conj(z_rev) + 2i).  So C2 is one of the (at most two)
+    intersections of the circles of radius D about C1 and C3, as for the Dubins
+    CCC words, and the arcs follow from phi and phi'.  Every root is checked
+    against the end position of :func:`_pos`.
+    """
     P = np.asarray(P, dtype=complex).ravel()
     TH = np.asarray(TH, dtype=float).ravel()
     n = P.size
@@ -77,59 +84,44 @@ def reversal_ccc_many(table: PoseTable, P, TH, word: str) -> list:
     s1 = 1.0 if word[0] == "L" else -1.0
     Q = P if s1 > 0 else P.conjugate()
     TQ = TH if s1 > 0 else -TH
-    g = (np.arange(GRID) + 0.5) * TWO_PI / GRID
-    A, B = np.meshgrid(g, g, indexing="ij")
-    z, _ = _pos(table, TQ[:, None, None], A, B)
-    r = np.abs(z - Q[:, None, None])                                 # (n, GRID, GRID)
-    nb = None
-    for i in (-1, 0, 1):
-        for j in (-1, 0, 1):
-            if i or j:
-                s = np.roll(r, (i, j), axis=(1, 2))
-                nb = s if nb is None else np.minimum(nb, s)
-    R = np.where(r <= nb, r, np.inf).reshape(n, -1)
-    part = np.argpartition(R, SEEDS - 1, axis=1)[:, :SEEDS]
-    vals = np.take_along_axis(R, part, axis=1)
-    order = np.argsort(vals, axis=1, kind="stable")
-    part = np.take_along_axis(part, order, axis=1)
-    vals = np.take_along_axis(vals, order, axis=1)
-    qi, si = np.nonzero(np.isfinite(vals))
-    cell = part[qi, si]
-    t1, t2 = A.ravel()[cell], B.ravel()[cell]
+    L1 = table.L1
+    half = 0.5 * L1
+    e_half = complex(math.cos(half), math.sin(half))
+    c1 = table.z_rise + 1j * e_half                                   # centre of the first arc
+    e_fall = np.exp(1j * (TQ - half))                                  # heading before the fall
+    c3 = Q - np.exp(1j * TQ) * np.conj(table.z_rise) + 1j * e_fall    # centre of the third arc
+    w1 = table.z_rev - 2j                                              # C2 - C1 = e^{i phi} w1
+    w2 = np.conj(table.z_rev) + 2j                                     # C3 - C2 = e^{i phi'} w2
+    D = abs(w1)
+    u = c3 - c1
+    m = np.abs(u)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        direction = np.where(m > 0.0, u / np.where(m > 0.0, m, 1.0), 1.0)
+        off = np.sqrt(np.maximum(D * D - 0.25 * m * m, 0.0))
+    exists = m <= 2.0 * D
+    qi = np.repeat(np.nonzero(exists)[0], 2)
+    if qi.size == 0:
+        return out
+    sign = np.tile([1.0, -1.0], qi.size // 2)
+    c2 = c1 + 0.5 * u[qi] + 1j * sign * off[qi] * direction[qi]
+    phi = np.angle(c2 - c1) - math.atan2(w1.imag, w1.real)
+    phi2 = np.angle(c3[qi] - c2) - math.atan2(w2.imag, w2.real)
+    t1 = np.mod(phi - half, TWO_PI)
+    t2 = np.mod(phi - phi2, TWO_PI)
     q, tq = Q[qi], TQ[qi]
-    scale = np.maximum(1.0, np.abs(P[qi]))
-    idx = np.arange(qi.size)
-    for it in range(ITERS):
-        z, _ = _pos(table, tq, t1, t2)
-        F = z - q
-        if it == PRUNE_AFTER:
-            keep = np.abs(F) < PRUNE_RESIDUAL * scale
-            t1, t2, F, q, tq, scale, idx = (t1[keep], t2[keep], F[keep], q[keep], tq[keep], scale[keep],
-                                            idx[keep])
-        if np.all(np.abs(F) < 1e-14 * scale):
-            break
-        h = FD_STEP
-        zz, _ = _pos(table, tq, np.stack([t1 + h, t1 - h, t1, t1]), np.stack([t2, t2, t2 + h, t2 - h]))
-        da = (zz[0] - zz[1]) / (2 * h)
-        db = (zz[2] - zz[3]) / (2 * h)
-        det = da.real * db.imag - db.real * da.imag
-        with np.errstate(divide="ignore", invalid="ignore"):
-            st1 = -(db.imag * F.real - db.real * F.imag) / det
-            st2 = -(-da.imag * F.real + da.real * F.imag) / det
-        norm = np.hypot(st1, st2)
-        k = np.where(norm > MAX_STEP, MAX_STEP / np.where(norm > 0, norm, 1.0), 1.0)
-        ok = np.isfinite(st1) & np.isfinite(st2)
-        t1 = np.where(ok, np.clip(t1 + k * st1, 0.0, TWO_PI - 1e-15), t1)
-        t2 = np.where(ok, np.clip(t2 + k * st2, 0.0, TWO_PI - 1e-15), t2)
     z, t3 = _pos(table, tq, t1, t2)
+    # an arc that wrapped to just below 2 pi by round-off is an arc of zero (the end pose
+    # depends on the arcs mod 2 pi only): not a full loop
+    t1, t2, t3 = (np.where(t > TWO_PI - WRAP_TOL, 0.0, t) for t in (t1, t2, t3))
+    scale = np.maximum(1.0, np.abs(P[qi]))
     good = np.abs(z - q) <= ROOT_TOL * scale
     seen: dict = {}
     base = 2.0 * table.L1 + 2.0 * table.L2
     for k in np.nonzero(good)[0]:
-        i = int(qi[idx[k]])
+        i = int(qi[k])
         a, b, c = float(t1[k]), float(t2[k]), float(t3[k])
         prev = seen.setdefault(i, [])
-        if any(abs(a - x) < 1e-9 and abs(b - y) < 1e-9 for x, y in prev):
+        if any(abs(a - x) < SAME_ROOT and abs(b - y) < SAME_ROOT for x, y in prev):
             continue
         prev.append((a, b))
         out[i].append((base + a + b + c, word, (("V", s1, a, b, c),)))

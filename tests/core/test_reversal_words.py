@@ -49,6 +49,30 @@ def test_solver_recovers_the_arcs_of_a_built_path(table, word):
         assert math.isclose(sum(angles), path.end[2], rel_tol=1e-12, abs_tol=1e-12)
 
 
+@pytest.mark.parametrize("word", ["LRL", "RLR"])
+def test_closed_form_finds_the_built_arcs_over_the_whole_range(table, word):
+    """Arcs anywhere in [0, 2pi), tiny and near a full turn too: the built path is always a root,
+    there are at most two (the intersections of two circles), and every root ends at the goal."""
+    rng = np.random.default_rng(17)
+    s1 = 1.0 if word[0] == "L" else -1.0
+    arcs_all = np.concatenate([rng.uniform(0.0, 2 * math.pi - 1e-3, (40, 3)),
+                               [[1e-6, 3.0, 2.0], [6.2, 0.05, 6.2], [0.0, 0.0, 0.0], [3.0, 6.28, 1e-4]]])
+    for arcs in arcs_all:
+        pieces, _, _ = reversal_pieces(table, s1, tuple(arcs), 1.0)
+        path = Path(pieces, heading_table=table.heading)
+        x, y, th = reintegrate(path)
+        cands = reversal_ccc(table, complex(x, y), th % (2 * math.pi), word)
+        assert 1 <= len(cands) <= 2, (arcs, cands)
+        found = [c for c in cands if np.allclose(c[2][0][2:], arcs, atol=ARC_TOL)]
+        assert found, (arcs, cands)
+        for length, w, elems in cands:
+            got = Path(reversal_pieces(table, s1, elems[0][2:], 1.0)[0], heading_table=table.heading)
+            end = reintegrate(got)
+            assert math.hypot(end[0] - x, end[1] - y) <= POS_TOL
+            assert abs(math.remainder(end[2] - th, 2 * math.pi)) <= 1e-9
+            assert math.isclose(length, got.length, rel_tol=1e-12)
+
+
 def test_assembled_reversal_plan_hits_the_goal(table):
     pieces, _, _ = reversal_pieces(table, -1.0, (1.0, 2.0, 0.5), 1.0)
     built = Path(pieces, start=(1.0, -2.0, 0.4), heading_table=table.heading)
