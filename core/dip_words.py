@@ -33,6 +33,8 @@ SEED_GRID = 12
 SEEDS = 6
 ITERS = 25
 POLISH = 6
+#: A seed's polish stops once its exact residual is below this (normalised, times max(1, |p|)).
+POLISH_DONE = 1e-13
 #: Seeds whose residual on the interpolated model is at least this (normalised, times
 #: max(1, |p|)) after the model's Newton steps are not polished: over 8 tunings and
 #: 190 000 seeds every seed that ended at a valid dip root had a model residual below
@@ -84,15 +86,29 @@ def _pos(table, th, t1, s, exact):
     return z, t2
 
 
-def _newton(table, q, th, t1, s, iters, exact):
+def _newton(table, q, th, t1, s, iters, exact, done=None):
+    """Newton steps on (t1, s); with ``done`` (per-seed residual, normalised) a seed whose
+    residual is below it stops there (the polish: exact evaluations are the costly part)."""
+    t1 = np.array(t1, dtype=float)
+    s = np.array(s, dtype=float)
+    act = np.arange(t1.size)
     for _ in range(iters):
-        z, _ = _pos(table, th, t1, s, exact)
-        F = z - q
+        if act.size == 0:
+            break
+        qa, tha, ta, sa = q[act], th[act], t1[act], s[act]
+        z, _ = _pos(table, tha, ta, sa, exact)
+        F = z - qa
+        if done is not None:
+            going = ~(np.abs(F) <= done[act])
+            if not going.all():
+                act, qa, tha, ta, sa, F = act[going], qa[going], tha[going], ta[going], sa[going], F[going]
+                if act.size == 0:
+                    break
         h = FD_STEP
         # the Jacobian from the interpolated chord even in the polish: the residual
         # (exact there) sets the root, the Jacobian only the rate of convergence
-        zz, _ = _pos(table, np.tile(th, 4), np.concatenate([t1 + h, t1 - h, t1, t1]),
-                     np.concatenate([s, s, s + h, s - h]), False)
+        zz, _ = _pos(table, np.tile(tha, 4), np.concatenate([ta + h, ta - h, ta, ta]),
+                     np.concatenate([sa, sa, sa + h, sa - h]), False)
         zz = zz.reshape(4, -1)
         da = (zz[0] - zz[1]) / (2 * h)
         db = (zz[2] - zz[3]) / (2 * h)
@@ -104,8 +120,8 @@ def _newton(table, q, th, t1, s, iters, exact):
         st1, st2 = np.where(ok, st1, 0.0), np.where(ok, st2, 0.0)
         norm = np.hypot(st1, st2)
         k = np.where(norm > 0.3, 0.3 / np.where(norm > 0, norm, 1.0), 1.0)
-        t1 = np.maximum(t1 + k * st1, 0.0)
-        s = np.clip(s + k * st2, FD_STEP, 1.0 - FD_STEP)
+        t1[act] = np.maximum(ta + k * st1, 0.0)
+        s[act] = np.clip(sa + k * st2, FD_STEP, 1.0 - FD_STEP)
     return t1, s
 
 
@@ -156,7 +172,7 @@ def dip_pair_many(table: PoseTable, P, TH, word: str) -> list:
                                  scale[near_root])
     if task.size == 0:
         return out
-    t1, s = _newton(table, q, tq, t1, s, POLISH, True)
+    t1, s = _newton(table, q, tq, t1, s, POLISH, True, done=POLISH_DONE * scale)
     z, t2 = _pos(table, tq, t1, s, True)
     good = (np.abs(z - q) <= ROOT_TOL * scale) & (t2 >= -1e-12)
     seen: dict = {}
