@@ -214,7 +214,7 @@ def describe_plan(table, q) -> dict:
             "length": plan.length, "dubins_length": plan.dubins.length if plan.dubins else None}
 
 
-def fig_solve_samples(cache, poses, repeats, warmup) -> dict:
+def fig_solve_samples(cache, poses, repeats, warmup, fresh=()) -> dict:
     table = cache.get(tune(LIMITS, SHAPE_C))
 
     def run(q):
@@ -223,6 +223,10 @@ def fig_solve_samples(cache, poses, repeats, warmup) -> dict:
 
     out = time_per_query(run, poses, repeats, warmup)
     out["samples"] = SAMPLE_COUNT
+    # the same on queries seen once each (as a server sees them): the panel memo of
+    # core.path hits only for transitions other paths share (the full rises and falls)
+    if fresh:
+        out["first_call"] = time_per_query(run, fresh, 1, 0)
     # the sampling alone, on precomputed plans
     plans = [plan_two_pose(table, q[0], q[1]) for q in poses]
     out["sampling_only"] = time_per_query(
@@ -240,7 +244,7 @@ def fig_smooth_batch(cache, rows, batch_repeats) -> dict:
     out = {}
     for n in (100, 1000, BATCH_N):
         times, cpu = [], []
-        for _ in range(max(1, batch_repeats if n < BATCH_N else 1)):
+        for _ in range(max(1, batch_repeats if n < BATCH_N else 3)):
             t0, c0 = time.perf_counter(), time.process_time()
             res = solve_batch(table, starts[:n], goals[:n])
             times.append(time.perf_counter() - t0)
@@ -629,6 +633,9 @@ def summary_rows(R: dict) -> list:
     add(f"2 solve+{SAMPLE_COUNT} samples: median", ss["median_us"], "us", TARGET_SOLVE_SAMPLES_US)
     add(f"2 solve+{SAMPLE_COUNT} samples: p95", ss["p95_us"], "us")
     add(f"2 sampling only ({SAMPLE_COUNT}): median", ss["sampling_only"]["median_us"], "us")
+    if "first_call" in ss:
+        add(f"2 solve+{SAMPLE_COUNT} samples, first call per query: median", ss["first_call"]["median_us"], "us")
+        add(f"2 solve+{SAMPLE_COUNT} samples, first call per query: p95", ss["first_call"]["p95_us"], "us")
     d = R["dubins"]
     add("3 Dubins scalar (ours): median", d["scalar"]["median_us"], "us", nd=2)
     add("3 Dubins scalar (ours): p95", d["scalar"]["p95_us"], "us", nd=2)
@@ -648,6 +655,8 @@ def summary_rows(R: dict) -> list:
             continue
         add(f"3 smooth batch N={n}", v["per_query_us"], "us/query",
             TARGET_BATCH_US if n == str(BATCH_N) else None)
+        if n == str(BATCH_N):
+            add(f"3 smooth batch N={n}, cpu", v["cpu_per_query_us"], "us/query")
         add(f"3   far share (Newton for all) N={n}", v["vectorised_fraction"], "-", nd=3)
     q = R["quality"]
     n = q["n_queries"]
@@ -748,10 +757,12 @@ def main(argv=None) -> int:
         print(f"  slowest: #{sl['index']} {fmt(sl['time_us'])} us, {sl['word']}, distance {fmt(sl['distance_m'], 2)} m")
 
     section(f"2. solve + {SAMPLE_COUNT} samples")
-    R["solve_samples"] = fig_solve_samples(cache, poses, repeats, warmup)
+    fresh = as_poses(random_queries(np.random.default_rng(args.seed + 1), 4 * n))
+    R["solve_samples"] = fig_solve_samples(cache, poses, repeats, warmup, fresh)
     v = R["solve_samples"]
     print(f"solve+sample: median {fmt(v['median_us'])} us, p95 {fmt(v['p95_us'])} us; "
-          f"sampling alone: median {fmt(v['sampling_only']['median_us'])} us")
+          f"sampling alone: median {fmt(v['sampling_only']['median_us'])} us; "
+          f"first call of {len(fresh)} other queries: median {fmt(v['first_call']['median_us'])} us")
 
     section("3. Dubins reference (same queries)")
     R["dubins"] = fig_dubins(rows_all, poses, repeats, warmup, 5 if quick else 15)
