@@ -35,6 +35,10 @@ ITERS = 25
 POLISH = 6
 #: A seed's polish stops once its exact residual is below this (normalised, times max(1, |p|)).
 POLISH_DONE = 1e-13
+#: A seed's Newton run on the interpolated model stops once its model residual is below this
+#: (normalised, times max(1, |p|)): far below POLISH_GATE, and the model's own error (about
+#: 1e-6 against the exact chord) is what the polish removes.
+MODEL_DONE = 1e-14
 #: Seeds whose residual on the interpolated model is at least this (normalised, times
 #: max(1, |p|)) after the model's Newton steps are not polished: over 8 tunings and
 #: 190 000 seeds every seed that ended at a valid dip root had a model residual below
@@ -162,10 +166,10 @@ def dip_pair_many(table: PoseTable, P, TH, word: str) -> list:
         return out
     cell = order[task, col]
     tq, q = total[task], Q[qi[task]]
-    t1, s = _newton(table, q, tq, T1.reshape(qi.size, -1)[task, cell], S.reshape(qi.size, -1)[task, cell],
-                    ITERS, False)
-    # only seeds at a root of the interpolated model go on to the exact polish
     scale = np.maximum(1.0, np.abs(P[qi[task]]))
+    t1, s = _newton(table, q, tq, T1.reshape(qi.size, -1)[task, cell], S.reshape(qi.size, -1)[task, cell],
+                    ITERS, False, done=MODEL_DONE * scale)
+    # only seeds at a root of the interpolated model go on to the exact polish
     z, _ = _pos(table, tq, t1, s, False)
     near_root = np.abs(z - q) < POLISH_GATE * scale
     task, q, tq, t1, s, scale = (task[near_root], q[near_root], tq[near_root], t1[near_root], s[near_root],

@@ -77,12 +77,17 @@ def _queries(P, TH, words):
 # -- CSC ---------------------------------------------------------------------------------
 def _w_dg(table: PoseTable, P, s1, s2, qb, slope, t):
     """Residual w, dg/dt and q at t; q = clip(qb + slope t, 0, 2pi) (all arrays broadcast)."""
-    q = np.clip(qb + slope * t, 0.0, TWO_PI)
+    q = np.minimum(np.maximum(qb + slope * t, 0.0), TWO_PI)
     e1 = np.exp(-0.5j * s1 * t)
     e0 = e1 * e1
     e2 = np.exp(0.5j * s2 * q)
-    c1, d1 = table.chord_cs(t, e1.real, -s1 * e1.imag)
-    c2, d2 = table.chord_cs(q, e2.real, s2 * e2.imag)
+    # both turns in one table lookup (chord_cs is elementwise)
+    shape = np.broadcast_shapes(np.shape(t), e1.shape, q.shape, e2.shape)
+    n = math.prod(shape)
+    flat = lambda a: np.broadcast_to(a, shape).ravel()
+    c, d = table.chord_cs(np.concatenate((flat(t), flat(q))), np.concatenate((flat(e1.real), flat(e2.real))),
+                          np.concatenate((flat(-s1 * e1.imag), flat(s2 * e2.imag))))
+    c1, d1, c2, d2 = c[:n].reshape(shape), d[:n].reshape(shape), c[n:].reshape(shape), d[n:].reshape(shape)
     w = e0 * P - c1 * e1 - c2 * e2
     dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
     return w, dw.imag, q
@@ -123,6 +128,21 @@ def _rtsafe(table, P, s1, s2, qb, slope, a, b, ga, gb):
     return t
 
 
+def _csc_grid_turn1(table: PoseTable, u):
+    """First turn's end (chord times exp(-i s1 t/2)) and exp(-i s1 t) on the uniform CSC nodes
+    ``u``, rows s1 = +1 and s1 = -1: the same for every query (cached on the table)."""
+    cached = table.shared.get("csc_grid_turn1")
+    if cached is None:
+        s1 = np.array([1.0, -1.0])
+        e1 = np.exp(-0.5j * s1[:, None] * u[None, :])
+        c1, _ = table.chord_cs(np.broadcast_to(u[None, :], e1.shape), e1.real, -s1[:, None] * e1.imag)
+        cached = (c1 * e1, e1 * e1)
+        for arr in cached:
+            arr.setflags(write=False)
+        table.shared["csc_grid_turn1"] = cached       # benign race: every thread builds the same
+    return cached
+
+
 def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
     """g = Im w on the grid of every (query, word), laid out as in :func:`csc_candidates`.
 
@@ -132,13 +152,13 @@ def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
     The two t_w nodes are evaluated directly.
     """
     tu = u[None, :]
-    e1 = np.exp(-0.5j * s1[0][:, None] * tu)                           # (W, K+1)
-    c1, _ = table.chord_cs(np.broadcast_to(tu, e1.shape), e1.real, -s1[0][:, None] * e1.imag)
-    t1 = (c1 * e1)[None]                                                # turn 1, (1, W, K+1)
-    e0 = (e1 * e1)[None]
+    rows = _csc_grid_turn1(table, u)                                    # s1 = +1 and -1
+    pick = (s1[0] < 0).astype(int)
+    t1 = rows[0][pick][None]                                            # turn 1, (1, W, K+1)
+    e0 = rows[1][pick][None]
     side = u[None, None, :] >= tw[..., None]                            # (n, W, K+1)
     qb = base[..., None] - TWO_PI * slope[..., None] * side
-    q = np.clip(qb + slope[..., None] * tu, 0.0, TWO_PI)
+    q = np.minimum(np.maximum(qb + slope[..., None] * tu, 0.0), TWO_PI)
     e2 = np.exp(0.5j * s2[..., None] * q)
     c2, _ = table.chord_cs(q, e2.real, s2[..., None] * e2.imag)
     g_u = (e0 * P[:, None, None] - t1 - c2 * e2).imag
@@ -235,8 +255,10 @@ def _ccc_grid(table: PoseTable):
 
 def ccc_pos(table: PoseTable, d1, d2, d3):
     """End position (complex, unmirrored L R L) of turns d1, -d2, d3 and its pieces."""
-    d1, d2, d3 = np.broadcast_arrays(d1, d2, d3)
-    d = np.stack([d1, d2, d3])
+    if not (isinstance(d1, np.ndarray) and isinstance(d2, np.ndarray) and isinstance(d3, np.ndarray)
+            and d1.shape == d2.shape == d3.shape):
+        d1, d2, d3 = np.broadcast_arrays(d1, d2, d3)
+    d = np.concatenate((d1, d2, d3)).reshape((3,) + np.shape(d1))
     e = np.exp(0.5j * d)
     ch, dc = table.chord_cs(d, e.real, e.imag)          # one table lookup for all three
     e1 = e[0]
@@ -289,8 +311,8 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS):
         norm = np.hypot(st1, st2)
         k = np.where(norm > MAX_STEP, MAX_STEP / norm, 1.0)
         good = np.isfinite(st1) & np.isfinite(st2) & ~stop
-        n1 = np.where(good, np.clip(a1 + k * st1, 0.0, TWO_PI - 1e-15), a1)
-        n2 = np.where(good, np.clip(a2 + k * st2, 0.0, TWO_PI - 1e-15), a2)
+        n1 = np.where(good, np.minimum(np.maximum(a1 + k * st1, 0.0), TWO_PI - 1e-15), a1)
+        n2 = np.where(good, np.minimum(np.maximum(a2 + k * st2, 0.0), TWO_PI - 1e-15), a2)
         d1[act], d2[act] = n1, n2
         act = act[good & ~((n1 == a1) & (n2 == a2))]
     keep = np.nonzero(kept)[0]
@@ -307,12 +329,15 @@ def _local_minima_seeds(r: np.ndarray, count: int):
     A cell is a local minimum when none of its 8 neighbours (periodic) is smaller;
     the minima of each grid are ranked by r.
     """
+    G1, G2 = r.shape[-2:]
+    rp = np.concatenate([r[..., -1:, :], r, r[..., :1, :]], axis=-2)      # periodic padding
+    rp = np.concatenate([rp[..., -1:], rp, rp[..., :1]], axis=-1)
     nb = None
-    for i in (-1, 0, 1):
-        for j in (-1, 0, 1):
-            if i == 0 and j == 0:
+    for i in (0, 1, 2):
+        for j in (0, 1, 2):
+            if i == 1 and j == 1:
                 continue
-            s = np.roll(r, (i, j), axis=(-2, -1))
+            s = rp[..., i:i + G1, j:j + G2]                                  # a view: no copy
             nb = s if nb is None else np.minimum(nb, s)
     R = np.where(r <= nb, r, np.inf).reshape(r.shape[:-2] + (-1,))
     k = min(count, R.shape[-1])

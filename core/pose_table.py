@@ -337,24 +337,25 @@ class PoseTable:
         form and one interpolation of C (value and derivative together).
         """
         L1 = self.L1
-        cl, sl = math.cos(0.5 * L1), math.sin(0.5 * L1)
+        hi = min(L1, self.beta_max)
+        small = d < L1
+        ns = np.count_nonzero(small)
+        if ns and ns == small.size:          # small turns only: no large-turn branch
+            return self._small_chord(np.minimum(np.maximum(d, 1e-300), hi))
+        cl, sl = self._half_l1
         sn = sh * cl - ch * sl                      # sin((d - L1)/2)
         cs = ch * cl + sh * sl                      # cos((d - L1)/2)
         big_c = 2.0 * sn + 2.0 * L1 * (self.C1 * cs + self.S1 * sn)
         big_d = cs + L1 * (self.S1 * cs - self.C1 * sn)
-        small = d < L1
-        ns = np.count_nonzero(small)
         if ns == 0:
             return big_c, big_d
         if 4 * ns < small.size:              # a minority of small turns: compute only those
-            ds = np.clip(d[small], 1e-300, min(L1, self.beta_max))
-            c, dc = self._small_chord(ds)
+            c, dc = self._small_chord(np.minimum(np.maximum(d[small], 1e-300), hi))
             big_c = np.array(big_c, dtype=float, copy=True)
             big_d = np.array(big_d, dtype=float, copy=True)
             big_c[small], big_d[small] = c, dc
             return big_c, big_d
-        ds = np.clip(d, 1e-300, min(L1, self.beta_max))
-        c, dc = self._small_chord(ds)
+        c, dc = self._small_chord(np.minimum(np.maximum(d, 1e-300), hi))
         return np.where(small, c, big_c), np.where(small, dc, big_d)
 
     def _small_chord(self, ds):
@@ -362,7 +363,7 @@ class PoseTable:
         Lp = np.sqrt(ds * self.p) if self.p > 0 else np.zeros_like(ds)
         Lq = np.cbrt(ds) * self.q ** (2.0 / 3.0) if self.q > 0 else np.zeros_like(ds)
         rate = Lp >= Lq                             # L = max(sqrt(d p), cbrt(d) q^(2/3))
-        L = np.where(rate, Lp, Lq)
+        L = np.maximum(Lp, Lq)
         dL = np.where(rate, 0.5, 1.0 / 3.0) * L / ds
         C, dC = self._C.value_deriv(ds)
         return 2.0 * L * C, 2.0 * (dL * C + L * dC)
