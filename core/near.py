@@ -14,17 +14,18 @@ g(t) = Im w(t) (the residual of ``core.fast_csc``) bracket the roots, and every
 bracket of every query takes the same steps of Newton safeguarded by bisection
 (Numerical Recipes' rtsafe) until its step is below ``XTOL``.
 
-CCC words joined at zero curvature (L R L; R L R is its mirror image).  The end
-position of turns d1, -d2, d3 is
+CCC words joined at zero curvature (L R L; R L R is its mirror image): their
+roots come from ``core.ccc_words`` by turn pattern (closed form when all three
+turns are large, one scalar equation when one is small, curve crossings when
+two are, and, when all three are small, the local minima of |z - p| over the
+corner of the uniform seed grid where they are, seeding the vectorised 2-D
+Newton :func:`ccc_solve`).  The end position of turns d1, -d2, d3 is
 
     z = ch(d1) e^{i d1/2} + e^{i d1} ch(d2) e^{-i d2/2} + e^{i(d1-d2)} ch(d3) e^{i d3/2},
 
-with d3 = wrap(s1 Th - d1 + d2).  On the uniform seed grid d = (k + 1/2) h,
-h = 2 pi / CCC_GRID, the first two terms do not depend on the query (cached
-on the table, built once), and the third depends on the grid point only
-through (i - j) mod CCC_GRID: a query costs CCC_GRID turn positions and one
-gather, not CCC_GRID^2 of them.  The best local minima of |z - p| seed a
-vectorised 2-D Newton (all seeds of all queries together).
+with d3 = wrap(s1 Th - d1 + d2).  On the seed grid d = (k + 1/2) h, h = 2 pi /
+CCC_GRID, the first two terms do not depend on the query (cached on the table),
+and the third depends on the grid point only through (i - j) mod CCC_GRID.
 
 The remaining words are rare or gated (``core.planner._candidates``): dip
 pairs (only when a same-direction CSC word has no root) and reversal CCC words
@@ -39,6 +40,7 @@ import math
 import numpy as np
 
 from .pose_table import PoseTable
+from .rtsafe import rtsafe
 
 __all__ = ["csc_candidates", "ccc_candidates", "CSC_GRID", "CCC_GRID", "CCC_SEEDS"]
 
@@ -65,6 +67,9 @@ ROOT_TOL = 1e-10
 LINE_TOL = 1e-12
 #: Two CCC roots of one word closer than this (rad) in both turns are the same root.
 SAME_ROOT = 1e-9
+#: Longest transition (normalised L1) whose CCC words are solved by turn pattern
+#: (core.ccc_words); longer ones by the seed grid (ccc_targets).
+PATTERN_MAX_L1 = 2.0
 
 
 def _queries(P, TH, words):
@@ -95,37 +100,11 @@ def _w_dg(table: PoseTable, P, s1, s2, qb, slope, t):
 
 def _rtsafe(table, P, s1, s2, qb, slope, a, b, ga, gb):
     """Roots in brackets [a, b] with g(a) g(b) < 0 (1-D arrays), all brackets together."""
-    swap = ga > 0.0                         # orient so that g(a) < 0 < g(b)
-    a, b = np.where(swap, b, a), np.where(swap, a, b)
-    t = 0.5 * (a + b)
-    dx_old = np.abs(b - a)
-    dx = dx_old.copy()
-    w, dg, _ = _w_dg(table, P, s1, s2, qb, slope, t)
-    g = w.imag
-    live = g != 0.0
-    for _ in range(CSC_ITERS):
-        if not live.any():
-            break
-        bis = (((t - b) * dg - g) * ((t - a) * dg - g) > 0.0) | (np.abs(2.0 * g) > np.abs(dx_old * dg))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            newton = g / dg
-        step = np.where(bis, 0.5 * (b - a), newton)
-        t_new = np.where(bis, a + step, t - step)
-        dx_old = np.where(live, dx, dx_old)
-        dx = np.where(live, step, dx)
-        t = np.where(live, t_new, t)
-        live &= ~(np.abs(step) < XTOL)
-        if not live.any():
-            break
-        idx = np.nonzero(live)[0]
-        w_i, dg_i, _ = _w_dg(table, P[idx], s1[idx], s2[idx], qb[idx], slope[idx], t[idx])
-        g_i = w_i.imag
-        g[idx], dg[idx] = g_i, dg_i
-        ti = t[idx]
-        a[idx] = np.where(g_i < 0.0, ti, a[idx])
-        b[idx] = np.where(g_i > 0.0, ti, b[idx])
-        live[idx] = g_i != 0.0
-    return t
+    def g_dg(t, i):
+        w, dg, _ = _w_dg(table, P[i], s1[i], s2[i], qb[i], slope[i], t)
+        return w.imag, dg
+
+    return rtsafe(g_dg, a, b, ga, gb, CSC_ITERS, XTOL)
 
 
 def _csc_grid_turn1(table: PoseTable, u):
@@ -270,7 +249,7 @@ def ccc_pos(table: PoseTable, d1, d2, d3):
     return z, (ch[0], dc[0], ch[1], dc[1], ch[2], dc[2], e1, e2, e3, h1, h2)
 
 
-def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS):
+def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS, box=None):
     """Vectorised Newton (unmirrored frame, per-seed target Q, heading sum B, scale).
 
     Steps are limited to MAX_STEP rad and the unknowns kept in [0, 2pi); seeds
@@ -279,7 +258,9 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS):
     off (residual above 1e3) or reached a fixed point (a step that leaves it where
     it was, e.g. pushed against a bound of [0, 2pi): every later step would too),
     so each seed takes the steps it would take alone, whatever else is in the
-    batch.  Returns (d1, d2, converged mask, index of each returned seed in the input).
+    batch.  With ``box`` (rad), a seed with a turn past it is dropped (its root, if
+    any, is another solver's).  Returns (d1, d2, converged mask, index of each
+    returned seed in the input).
     """
     d1 = np.array(d1, dtype=float)
     d2 = np.array(d2, dtype=float)
@@ -301,6 +282,10 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS):
         stop = (aF < 1e-14 * sa) | (aF > 1e3)
         if it == PRUNE_AFTER:
             stop |= far
+        if box is not None:
+            out = (a1 > box) | (a2 > box) | (d3 > box)
+            kept[act[out]] = False
+            stop |= out
         # derivatives of the position; d3 = B - d1 + d2
         t3 = h2 * (dc3 * e3 + 0.5j * ch3 * e3)
         dz1 = dc1 * e1 + 0.5j * ch1 * e1 + 1j * h1 * ch2 * e2 + 1j * h2 * ch3 * e3 - t3
@@ -323,15 +308,20 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS):
     return d1, d2, ok, idx[keep]
 
 
-def _local_minima_seeds(r: np.ndarray, count: int):
-    """Flat indices (..., count) of the smallest periodic local minima of r (..., G, G), -1 if fewer.
+def _local_minima_seeds(r: np.ndarray, count: int, periodic: bool = True):
+    """Flat indices (..., count) of the smallest local minima of r (..., G1, G2), -1 if fewer.
 
-    A cell is a local minimum when none of its 8 neighbours (periodic) is smaller;
-    the minima of each grid are ranked by r.
+    A cell is a local minimum when none of its 8 neighbours (periodic, or for a block
+    cut out of a grid: only those inside) is smaller; the minima of each grid are
+    ranked by r.
     """
     G1, G2 = r.shape[-2:]
-    rp = np.concatenate([r[..., -1:, :], r, r[..., :1, :]], axis=-2)      # periodic padding
-    rp = np.concatenate([rp[..., -1:], rp, rp[..., :1]], axis=-1)
+    if periodic:
+        rp = np.concatenate([r[..., -1:, :], r, r[..., :1, :]], axis=-2)      # periodic padding
+        rp = np.concatenate([rp[..., -1:], rp, rp[..., :1]], axis=-1)
+    else:
+        rp = np.full(r.shape[:-2] + (G1 + 2, G2 + 2), np.inf)
+        rp[..., 1:-1, 1:-1] = r
     nb = None
     for i in (0, 1, 2):
         for j in (0, 1, 2):
@@ -350,61 +340,75 @@ def _local_minima_seeds(r: np.ndarray, count: int):
     return np.where(np.isfinite(vals), part, -1)
 
 
-def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 64) -> list:
-    """CCC candidates (zero-curvature junctions) of every query: a list per query."""
+def uses_patterns(table: PoseTable) -> bool:
+    """Whether :func:`ccc_targets` solves by turn pattern: transitions at most PATTERN_MAX_L1 long."""
+    return table.L1 <= PATTERN_MAX_L1
+
+
+def ccc_targets(table: PoseTable, Q, B, scale):
+    """Checked zero-junction L R L roots (target, d1, d2, d3) of targets Q with heading sum B.
+
+    Transitions up to PATTERN_MAX_L1 long (:func:`uses_patterns`):
+    :func:`core.ccc_words.ccc_roots` (by turn pattern).  Longer ones, where most of [0, 2 pi) is a small turn and the curve
+    crossings and the box of the patterns with two or three small turns need fine
+    grids (the pattern solver measured 1.3-3.4 times slower there, at L1 = 2.8-4.7):
+    the local minima of |z - Q| over the whole seed grid, each seeding :func:`ccc_solve`
+    (the solver of every tuning before; it can miss roots, see tests/core/test_ccc_words.py).
+    """
+    from .ccc_words import ccc_roots
+
+    if uses_patterns(table):
+        return ccc_roots(table, Q, B, scale)
+    g, A, K = _ccc_grid(table)
+    kh = np.arange(CCC_GRID) * (TWO_PI / CCC_GRID)
+    d3 = np.mod(B[:, None] - kh, TWO_PI)                                      # (T, G)
+    e3 = np.exp(0.5j * d3)
+    ch3, _ = table.chord_cs(d3, e3.real, e3.imag)
+    r = np.abs(A + (np.exp(1j * kh) * ch3 * e3)[:, K] - Q[:, None, None])    # (T, G, G)
+    best = _local_minima_seeds(r, CCC_SEEDS)
+    t, col = np.nonzero(best >= 0)
+    ij = best[t, col]
+    with np.errstate(all="ignore"):
+        d1, d2, ok, idx = ccc_solve(table, Q[t], B[t], g[ij // CCC_GRID], g[ij % CCC_GRID], scale[t])
+    t, d1, d2 = t[idx[ok]], d1[ok], d2[ok]
+    return t, d1, d2, np.mod(B[t] - d1 + d2, TWO_PI)
+
+
+def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 256) -> list:
+    """CCC candidates (zero-curvature junctions) of every query: a list per query.
+
+    The roots come from :func:`ccc_targets`, ``chunk`` queries at a time (memory);
+    roots of one word closer than SAME_ROOT in both turns are one root.
+    """
     P, TH, words, out = _queries(P, TH, words)
     n = P.size
     if n == 0 or not words:
         return out
-    g, A, K = _ccc_grid(table)
-    h = TWO_PI / CCC_GRID
-    kh = np.arange(CCC_GRID) * h
-    ekh = np.exp(1j * kh)
     s1 = np.array([_SIGN[w[0]] for w in words])
-    seeds_q, seeds_w, seeds_ij = [], [], []
+    W = len(words)
     for c0 in range(0, n, chunk):
-        sl = slice(c0, min(n, c0 + chunk))
-        Pc, Tc = P[sl], TH[sl]
-        Q = np.where(s1[None, :] > 0, Pc[:, None], np.conj(Pc)[:, None])       # (m, W)
-        Bw = s1[None, :] * Tc[:, None]
-        d3 = np.mod(Bw[..., None] - kh, TWO_PI)                                  # (m, W, G)
-        e3 = np.exp(0.5j * d3)
-        ch3, _ = table.chord_cs(d3, e3.real, e3.imag)
-        T3 = ekh * ch3 * e3
-        r = np.abs(A + T3[..., K] - Q[..., None, None])                          # (m, W, G, G)
-        best = _local_minima_seeds(r, CCC_SEEDS)                                  # (m, W, S)
-        qq, ww, ss = np.nonzero(best >= 0)
-        seeds_q.append(qq + c0)
-        seeds_w.append(ww)
-        seeds_ij.append(best[qq, ww, ss])
-    qi = np.concatenate(seeds_q)
-    wi = np.concatenate(seeds_w)
-    ij = np.concatenate(seeds_ij)
-    if qi.size == 0:
-        return out
-    S1 = s1[wi]
-    Q = np.where(S1 > 0, P[qi], np.conj(P[qi]))
-    B = S1 * TH[qi]
-    scale = np.maximum(1.0, np.abs(P[qi]))
-    with np.errstate(all="ignore"):
-        d1, d2, ok, idx = ccc_solve(table, Q, B, g[ij // CCC_GRID], g[ij % CCC_GRID], scale)
-    d1, d2, idx = d1[ok], d2[ok], idx[ok]
-    if idx.size == 0:
-        return out
-    qk, wk, Bk, sk = qi[idx], wi[idx], B[idx], S1[idx]
-    d3 = np.mod(Bk - d1 + d2, TWO_PI)
-    length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
-    seen: dict = {}
-    for k in np.lexsort((idx, qk)):                    # per query, in seed order
-        key = (int(qk[k]), int(wk[k]))
-        a, b = float(d1[k]), float(d2[k])
-        prev = seen.setdefault(key, [])
-        if any(abs(a - x) < SAME_ROOT and abs(b - y) < SAME_ROOT for x, y in prev):
+        m = min(n, c0 + chunk) - c0
+        qi = c0 + np.repeat(np.arange(m), W)
+        wi = np.tile(np.arange(W), m)
+        S1 = s1[wi]
+        Q = np.where(S1 > 0, P[qi], np.conj(P[qi]))
+        B = S1 * TH[qi]
+        scale = np.maximum(1.0, np.abs(P[qi]))
+        t, d1, d2, d3 = ccc_targets(table, Q, B, scale)
+        if t.size == 0:
             continue
-        prev.append((a, b))
-        s = float(sk[k])
-        out[key[0]].append((float(length[k]), words[key[1]],
-                            (("T", s * a), ("T", -s * b), ("T", s * float(d3[k])))))
+        length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
+        seen: dict = {}
+        for k in np.lexsort((d2, d1, length, t)):          # per target, shortest first
+            key = int(t[k])
+            a, b = float(d1[k]), float(d2[k])
+            prev = seen.setdefault(key, [])
+            if any(abs(a - x) < SAME_ROOT and abs(b - y) < SAME_ROOT for x, y in prev):
+                continue
+            prev.append((a, b))
+            s = float(S1[key])
+            out[int(qi[key])].append((float(length[k]), words[int(wi[key])],
+                                      (("T", s * a), ("T", -s * b), ("T", s * float(d3[k])))))
     return out
 
 

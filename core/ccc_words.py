@@ -1,0 +1,444 @@
+"""Zero-junction CCC words (L R L; R L R is its mirror image), solved by turn pattern.
+
+Turns d1, -d2, d3 >= 0 joined at zero curvature, d3 = (B - d1 + d2) mod 2 pi.  A left
+turn of d ends at E(d) = ch(d) e^{i d/2}; a *large* turn (d >= L1: rise, arc, fall)
+ends at E(d) = conj(b) + b e^{i d} with the constant
+
+    b = e^{-i L1/2} (L1 C1 - i (1 + L1 S1))       (C1 + i S1: the rise's chord, table)
+
+since the arc lies on a unit circle.  Every large turn therefore contributes only a
+rotation and a constant, and the end position z = E(d1) + e^{i d1} conj(E(d2)) +
+e^{i(d1 - d2)} E(d3) separates by which turns are large (L) and which small (s):
+
+* LLL: z - conj(b) - b e^{iB} = 2b u + 2 conj(b) v with u = e^{i d1}, v = e^{i(d1-d2)}
+  unit numbers: the intersection of two circles, at most two roots, closed form.
+* one small turn x (sLL, LsL, LLs): |Y(x)| = R with Y(x) = c0 + c1 e^{i s x} +
+  c2 ch(x) e^{i s x/2} and R fixed by the query: one scalar equation on [0, L1), by
+  a grid of sign changes and safeguarded Newton; the rotation u or v follows.
+* two small turns x, y (sLs, ssL, Lss): U(x) = V(y), two curves of that same form:
+  the crossings of their polylines seed a 2-D Newton.
+* three small turns (sss): core.near's 2-D Newton, seeded from the local minima of
+  |z - p| over a grid of the box [0, 2 L1]^2 (in length) where the third turn is
+  small too.
+
+Small turns are sampled and iterated in their length l (core.pose_table's length
+law, l = 2 L(A) and d = A L(A)), in which the chord is smooth; d is not (the chord
+grows like d^(1/3) at 0).  Every root is checked on the exact end position
+(:func:`core.near.ccc_pos`), which also rejects a root outside its pattern (a
+"large" turn below L1 does not end at conj(b) + b e^{i d}).
+
+Measured against the former solver (2-D Newton from the local minima of the whole
+40 x 40 grid), on 2400 near queries at 4 tunings: it found 6163 roots against 5784,
+all but 2 of the former ones, and the best CCC root of 133 queries is shorter (none
+longer); over all words the chosen path of 4 % of near queries (L1 = 1.41) is
+shorter, by 14 % in the median and up to 1.9 times.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .pose_table import PoseTable
+from .rtsafe import rtsafe
+
+__all__ = ["ccc_roots", "large_turn_constant"]
+
+TWO_PI = 2.0 * math.pi
+#: Grid intervals in l over [0, 2 L1] of the one-small-turn equations, at least GRID_1D and
+#: at most GRID_STEP long (long transitions turn far within a cell); the curves of the
+#: two-small-turn patterns take every other node.
+GRID_1D = 32
+GRID_STEP = 0.1
+#: Regula-falsi steps that locate the extremum of a one-small-turn equation inside a cell
+#: where its slope changes sign (two roots close together, no sign change at the nodes).
+EXTREMUM_STEPS = 4
+#: Crossings of the lines through two polyline segments within this fraction of a segment
+#: past its ends also seed the two-small-turn Newton.
+CROSS_SLACK = 0.5
+#: Cells per axis (uniform in length over [0, 2 L1]) of the three-small-turn box, and the
+#: local minima of |z - p| kept per target as seeds.
+GRID_BOX = 16
+BOX_SEEDS = 6
+#: Rows (first turn's cells from l = 0) of the box searched for the reversed targets.
+REVERSED_ROWS = 3
+#: Safeguarded-Newton steps of the 1-D equations, the step (in l) that ends them.
+ITERS_1D = 60
+XTOL = 1e-15
+#: Newton steps of the 2-D solves, and the largest step (in l).
+ITERS_2D = 12
+MAX_STEP = 0.3
+#: A 2-D Newton run stops once its residual is below this (times max(1, |U|)).
+DONE_2D = 1e-14
+#: Residual (normalised, times max(1, |p|)) below which a root is accepted (core.near's).
+ROOT_TOL = 1e-10
+#: The grids of small turns reach this many cells past l = 2 L1 (into the large turns), so a
+#: root next to the boundary is inside a cell of both patterns (the duplicates merge).
+MARGIN_CELLS = 2
+#: Turn length (normalised) below which dd/dl is taken at L_FLOOR (it is 0 at l = 0).
+L_FLOOR = 1e-9
+
+
+def large_turn_constant(table: PoseTable) -> complex:
+    """b of E(d) = conj(b) + b e^{i d} for every large left turn d >= L1 (normalised)."""
+    L1 = table.L1
+    return complex(np.exp(-0.5j * L1) * (L1 * table.C1 - 1j * (1.0 + L1 * table.S1)))
+
+
+# -- length variable of small turns ------------------------------------------------------
+def _d_of_l(table: PoseTable, l):
+    """Turn d of length l >= 0 (the inverse of turn_length): small below 2 L1, d = l - L1 above."""
+    l = np.asarray(l, dtype=float)
+    L = 0.5 * np.minimum(l, 2.0 * table.L1)
+    p, q = table.p, table.q
+    if p > 0 and q > 0:
+        A = np.minimum(L / p, (L / q) ** 2)
+    elif p > 0:
+        A = L / p
+    else:
+        A = (L / q) ** 2
+    return np.where(l < 2.0 * table.L1, np.minimum(A * L, table.L1), l - table.L1)
+
+
+def _dd_dl(table: PoseTable, l):
+    """dd/dl: A where the rate law binds, 1.5 A where the acceleration law does, 1 for large turns;
+    floored at its value at l = L_FLOOR so that a turn of length 0 keeps a usable Jacobian."""
+    l = np.asarray(l, dtype=float)
+    L = 0.5 * np.minimum(np.maximum(l, L_FLOOR), 2.0 * table.L1)
+    p, q = table.p, table.q
+    if p > 0 and q > 0:
+        ap, aq = L / p, (L / q) ** 2
+        small = np.where(ap <= aq, ap, 1.5 * aq)
+    elif p > 0:
+        small = L / p
+    else:
+        small = 1.5 * (L / q) ** 2
+    return np.where(l < 2.0 * table.L1, small, 1.0)
+
+
+def _small_grid(table: PoseTable, cells: int):
+    """Lengths over [0, 2 L1]: ``cells`` uniform cells, the first one split at h/8, h/4 and h/2
+    (a turn of 1e-7 rad is 0.01 long, and curves bend most there), and MARGIN_CELLS cells
+    past 2 L1."""
+    h = 2.0 * table.L1 / cells
+    return np.concatenate([[0.0, 0.125 * h, 0.25 * h, 0.5 * h], np.arange(1, cells + MARGIN_CELLS + 1) * h])
+
+
+def _curve(table: PoseTable, c0, c1, c2, sg, d):
+    """Y = c0 + c1 e^{i sg d} + c2 ch(d) e^{i sg d/2} and dY/dd (arrays broadcast, d >= 0)."""
+    e = np.exp(0.5j * d)
+    ch, dc = table.chord_cs(d, e.real, e.imag)
+    e = np.where(sg > 0, e, e.conjugate())
+    e2 = e * e
+    return c0 + c1 * e2 + c2 * ch * e, 1j * sg * c1 * e2 + c2 * (dc + 0.5j * sg * ch) * e
+
+
+# -- the patterns ------------------------------------------------------------------------
+def _lll(b, Q, B):
+    """Closed-form LLL roots: arrays (target, d1, d2) (unchecked)."""
+    X = 2.0 * b
+    R = abs(X)
+    W = Q - np.conj(b) - b * np.exp(1j * B)
+    aW = np.abs(W)
+    ok = (aW <= 2.0 * R) & (aW > 0.0)
+    t = np.nonzero(ok)[0]
+    W, aW = W[t], aW[t]
+    h = np.sqrt(np.maximum(R * R - 0.25 * aW * aW, 0.0))
+    out = []
+    for sign in (1.0, -1.0):
+        m = 0.5 * W + sign * 1j * (W / aW) * h
+        d1 = np.mod(np.angle(m / X), TWO_PI)
+        psi = np.angle((W - m) / np.conj(X))          # d1 - d2
+        out.append((t, d1, np.mod(d1 - psi, TWO_PI)))
+    return out
+
+
+def _coefficients(b, Q, B):
+    """(c0, c1, c2, sg) of the nine curves c0 + c1 e^{i sg d} + c2 ch(d) e^{i sg d/2}, rows:
+
+    0-2  Y of the one-small-turn patterns sLL (d = d1), LsL (d2), LLs (d3): |Y| = R;
+    3-5  U of the two-small-turn patterns sLs (d1), ssL (d1), Lss (d3);
+    6-8  V of the same patterns, sLs (d3), ssL (d2), Lss (d2): U = V;
+
+    each (9, T) complex, sg (9, 1); and R^2 of rows 0-2, (3, T).
+    """
+    T = Q.size
+    eB = np.exp(1j * B)
+    bc = np.conj(b)
+    one = np.ones(T, dtype=complex)
+    zero = np.zeros(T, dtype=complex)
+    c0 = np.stack([Q - b * eB, b * one, Q - bc,
+                   Q, zero, zero,
+                   zero, zero, zero])
+    c1 = np.stack([-b * one, bc * one, -bc * eB,
+                   -b * one, Q - b * eB, np.conj(eB) * (Q - bc),
+                   eB * bc, bc * one, b * one])
+    c2 = np.stack([-one, one, -eB,
+                   -one, -one, -one,
+                   eB, one, one])
+    sg = np.array([1.0, -1.0, -1.0, 1.0, -1.0, 1.0, -1.0, -1.0, 1.0])[:, None]
+    r2 = 4.0 * abs(b) ** 2
+    R2 = np.stack([np.full(T, r2), np.abs(Q - bc - b * eB) ** 2, np.full(T, r2)])
+    return c0, c1, c2, sg, R2
+
+
+def _one_small(table, b, Q, B, coef, R2, Y, ell):
+    """Roots of the sLL, LsL and LLs patterns: list of (target, d1, d2) arrays (unchecked).
+
+    ``coef`` rows 0-2 of :func:`_coefficients`, ``Y`` their curves on the lengths ``ell``.
+    """
+    c0, c1, c2, sg = coef
+    bc = np.conj(b)
+    Y, dY = Y
+    F = (Y.real ** 2 + Y.imag ** 2) - R2[..., None]                     # (3, T, K+1)
+    k, t, j = np.nonzero(np.sign(F[..., :-1]) * np.sign(F[..., 1:]) <= 0.0)
+    a, bb = ell[j], ell[j + 1]
+    fa, fb = F[k, t, j], F[k, t, j + 1]
+
+    def f_df(l, i, k=k, t=t):
+        d = _d_of_l(table, l)
+        y, dy = _curve(table, c0[k[i], t[i]], c1[k[i], t[i]], c2[k[i], t[i]], sg[k[i], 0], d)
+        return y.real ** 2 + y.imag ** 2 - R2[k[i], t[i]], 2.0 * (y.real * dy.real + y.imag * dy.imag) * _dd_dl(table, l)
+
+    # two roots in one cell (F turns back between nodes of one sign): the slope of F changes
+    # sign there; split the cell at the extremum (regula falsi on the slope) if F has the
+    # other sign there
+    dF = 2.0 * (Y.real * dY.real + Y.imag * dY.imag) * _dd_dl(table, ell)
+    # (only where the slope at an end would reach zero within the cell: |F| < |F'| h)
+    h = np.diff(ell)
+    turn = ((np.sign(F[..., :-1]) * np.sign(F[..., 1:]) > 0.0) & (dF[..., :-1] * dF[..., 1:] < 0.0)
+            & (F[..., :-1] * dF[..., :-1] < 0.0)
+            & ((np.abs(F[..., :-1]) < np.abs(dF[..., :-1]) * h) | (np.abs(F[..., 1:]) < np.abs(dF[..., 1:]) * h)))
+    k2, t2, j2 = np.nonzero(turn)
+    if k2.size:
+        # the extremum by regula falsi on the slope (Illinois), EXTREMUM_STEPS steps
+        la, lb = ell[j2].copy(), ell[j2 + 1].copy()
+        da, db = dF[k2, t2, j2].copy(), dF[k2, t2, j2 + 1].copy()
+        every = np.arange(k2.size)
+        for _ in range(EXTREMUM_STEPS):
+            lm = la + (lb - la) * da / (da - db)
+            fm, dm = f_df(lm, every, k2, t2)
+            left = np.sign(dm) == np.sign(da)
+            la, da, db = np.where(left, lm, la), np.where(left, dm, da), np.where(left, 0.5 * db, db)
+            lb, db, da = np.where(left, lb, lm), np.where(left, db, dm), np.where(left, da, 0.5 * da)
+        split = np.sign(fm) != np.sign(F[k2, t2, j2])
+        k2, t2, j2, lm, fm = k2[split], t2[split], j2[split], lm[split], fm[split]
+        k = np.concatenate([k, k2, k2])
+        t = np.concatenate([t, t2, t2])
+        a = np.concatenate([a, ell[j2], lm])
+        bb = np.concatenate([bb, lm, ell[j2 + 1]])
+        fa = np.concatenate([fa, F[k2, t2, j2], fm])
+        fb = np.concatenate([fb, fm, F[k2, t2, j2 + 1]])
+    if k.size == 0:
+        return []
+    a, bb = a.copy(), bb.copy()
+    C0, C1, C2, S = c0[k, t], c1[k, t], c2[k, t], sg[k, 0]
+    l = rtsafe(lambda l, i: f_df(l, i, k, t), a, bb, fa, fb, ITERS_1D, XTOL)
+    x = _d_of_l(table, l)
+    y, _ = _curve(table, C0, C1, C2, S, x)
+    out = []
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = k == 0                                  # sLL: 2 conj(b) v = Y
+        psi = np.angle(y[m] / (2.0 * bc))
+        out.append((t[m], x[m], np.mod(x[m] - psi, TWO_PI)))
+        m = k == 1                                  # LsL: u Y = W, W = c0 of row 0 + b e^{iB} - conj(b)
+        W = Q[t[m]] - bc - b * np.exp(1j * B[t[m]])
+        d1 = np.mod(np.angle(W / y[m]), TWO_PI)
+        out.append((t[m], d1, x[m]))
+        m = k == 2                                  # LLs: 2 b u = Y
+        d1 = np.mod(np.angle(y[m] / (2.0 * b)), TWO_PI)
+        out.append((t[m], d1, np.mod(d1 + x[m] - B[t[m]], TWO_PI)))
+    return out
+
+
+def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell):
+    """Roots of the sLs, ssL and Lss patterns: list of (target, d1, d2) arrays (unchecked).
+
+    U(x) = V(y) for curves of the form c0 + c1 e^{i s d} + c2 ch(d) e^{i s d/2}: rows 3-5
+    and 6-8 of :func:`_coefficients` (``cu_all``, ``cv_all``) and their curves ``Pu``,
+    ``Pv`` on the lengths ``ell``.
+    """
+    # only (pattern, target) pairs whose curves' bounding boxes meet can cross; a curve
+    # bulges past its polyline, so each box is widened by CROSS_SLACK of its longest segment
+    ux, uy, vx, vy = Pu.real, Pu.imag, Pv.real, Pv.imag
+    wu = CROSS_SLACK * np.abs(np.diff(Pu, axis=-1)).max(-1)
+    wv = CROSS_SLACK * np.abs(np.diff(Pv, axis=-1)).max(-1)
+    w = wu + wv
+    meet = ((ux.min(-1) <= vx.max(-1) + w) & (vx.min(-1) <= ux.max(-1) + w)
+            & (uy.min(-1) <= vy.max(-1) + w) & (vy.min(-1) <= uy.max(-1) + w))
+    kk, tt = np.nonzero(meet)
+    if kk.size == 0:
+        return []
+    ux, uy, vx, vy = ux[kk, tt], uy[kk, tt], vx[kk, tt], vy[kk, tt]        # (n, K+1)
+    # crossings of segment j of U with segment m of V: U_j + s dU_j = V_m + r dV_m
+    dux, duy = np.diff(ux, axis=-1), np.diff(uy, axis=-1)
+    dvx, dvy = np.diff(vx, axis=-1), np.diff(vy, axis=-1)
+    ux0, uy0, vx0, vy0 = ux[:, :-1], uy[:, :-1], vx[:, :-1], vy[:, :-1]
+    cu_ = (ux0 * duy - uy0 * dux)[:, :, None]
+    cv_ = (vx0 * dvy - vy0 * dvx)[:, None, :]
+    A_, B_ = ux0[:, :, None], uy0[:, :, None]
+    C_, D_ = dux[:, :, None], duy[:, :, None]
+    E_, F_ = dvx[:, None, :], dvy[:, None, :]
+    den = C_ * F_ - D_ * E_
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_ = (cv_ - A_ * F_ + B_ * E_) / den
+        r_ = (vx0[:, None, :] * D_ - vy0[:, None, :] * C_ - cu_) / den
+    # the polylines are chords of curves that bend (most near l = 0): a crossing of the
+    # curves can be a near miss of the chords, so lines that cross within CROSS_SLACK of a
+    # segment's length past its ends seed too (the seed is clipped to the segments)
+    lo, hi = -CROSS_SLACK, 1.0 + CROSS_SLACK
+    hit = (s_ >= lo) & (s_ <= hi) & (r_ >= lo) & (r_ <= hi)
+    n_, j, m = np.nonzero(hit)
+
+    if n_.size == 0:
+        return []
+    k, t = kk[n_], tt[n_]
+    sx = np.minimum(np.maximum(s_[n_, j, m], 0.0), 1.0)
+    sy = np.minimum(np.maximum(r_[n_, j, m], 0.0), 1.0)
+    lx = ell[j] + sx * (ell[j + 1] - ell[j])
+    ly = ell[m] + sy * (ell[m + 1] - ell[m])
+    cu = [c[k, t] for c in cu_all[:3]] + [cu_all[3][k, 0]]
+    cv = [c[k, t] for c in cv_all[:3]] + [cv_all[3][k, 0]]
+    top = ell[-1]
+    act = np.arange(k.size)
+    for _it in range(ITERS_2D):
+        if act.size == 0:
+            break
+        xa, ya = lx[act], ly[act]
+        dx, dy = _d_of_l(table, xa), _d_of_l(table, ya)
+        u, du = _curve(table, *(c[act] for c in cu), dx)
+        v, dv = _curve(table, *(c[act] for c in cv), dy)
+        F = u - v
+        J1 = du * _dd_dl(table, xa)
+        J2 = -dv * _dd_dl(table, ya)
+        det = J1.real * J2.imag - J2.real * J1.imag
+        with np.errstate(divide="ignore", invalid="ignore"):
+            st1 = -(J2.imag * F.real - J2.real * F.imag) / det
+            st2 = -(-J1.imag * F.real + J1.real * F.imag) / det
+        norm = np.hypot(st1, st2)
+        good = np.isfinite(norm)
+        c = np.where(norm > MAX_STEP, MAX_STEP / np.where(good, norm, 1.0), 1.0)
+        # a step past a bound goes half way to it instead (a root can sit very close to l = 0)
+        nx, ny = xa + c * st1, ya + c * st2
+        nx = np.where(good, np.where(nx < 0.0, 0.5 * xa, np.where(nx > top, 0.5 * (xa + top), nx)), xa)
+        ny = np.where(good, np.where(ny < 0.0, 0.5 * ya, np.where(ny > top, 0.5 * (ya + top), ny)), ya)
+        lx[act], ly[act] = nx, ny
+        moving = good & ~((nx == xa) & (ny == ya)) & ~(np.abs(F) < DONE_2D * np.maximum(1.0, np.abs(u)))
+        act = act[moving]
+    x, y = _d_of_l(table, lx), _d_of_l(table, ly)
+    out = []
+    m = k == 0                                              # sLs: d2 = d1 + d3 - B
+    out.append((t[m], x[m], np.mod(x[m] + y[m] - B[t[m]], TWO_PI)))
+    m = k == 1                                              # ssL
+    out.append((t[m], x[m], y[m]))
+    m = k == 2                                              # Lss: d1 = B + d2 - d3
+    out.append((t[m], np.mod(B[t[m]] + y[m] - x[m], TWO_PI), y[m]))
+    return out
+
+
+def _box_grid(table: PoseTable):
+    """Cell centres (d1, d2) of the sss box grid, uniform in length over [0, 2 L1]^2, and the
+    query-independent part E(d1) + e^{i d1} conj(E(d2)) of the end position (cached)."""
+    cached = table.shared.get("ccc_box")
+    if cached is None:
+        h = 2.0 * table.L1 / GRID_BOX
+        d = _d_of_l(table, (np.arange(GRID_BOX) + 0.5) * h)
+        D1, D2 = (a.ravel() for a in np.meshgrid(d, d, indexing="ij"))
+        e1, e2 = np.exp(0.5j * D1), np.exp(0.5j * D2)
+        c1, _ = table.chord_cs(D1, e1.real, e1.imag)
+        c2, _ = table.chord_cs(D2, e2.real, e2.imag)
+        A = c1 * e1 + e1 * e1 * c2 * np.conj(e2)
+        cached = (D1, D2, A, np.exp(1j * (D1 - D2)))
+        for arr in cached:
+            arr.setflags(write=False)
+        table.shared["ccc_box"] = cached                # benign race: every thread builds the same
+    return cached
+
+
+def _three_small(table, Q, B, scale):
+    """Roots of the sss pattern: (target, d1, d2) from a box grid and core.near's 2-D Newton.
+
+    The local minima of |z - Q| over the GRID_BOX^2 cells of [0, 2 L1]^2 (in length)
+    where d3 is small too seed :func:`core.near.ccc_solve`; a seed that leaves the
+    box (a turn past L1 plus a margin) is dropped: its root is another pattern's.
+    Each target is solved forwards and backwards (mirrored).
+    """
+    from .near import _local_minima_seeds, ccc_solve
+
+    # the same targets driven backwards and mirrored, whose roots are (d3, d2, d1): a
+    # root with a tiny third turn, at the edge of the grid's d3 < L1, is then one with a
+    # tiny first turn, at the grid's side l1 = 0 (only those rows are searched)
+    n = Q.size
+    Q = np.concatenate([Q, np.exp(1j * B) * np.conj(Q)])
+    B = np.concatenate([B, B])
+    scale = np.concatenate([scale, scale])
+    D1, D2, A, rot = _box_grid(table)
+    L1 = table.L1
+    d3 = np.mod(B[:, None] - D1 + D2, TWO_PI)                            # (T, G^2)
+    inside = d3 < L1 + 2.0 * L1 / GRID_BOX
+    inside[n:] &= (np.arange(GRID_BOX * GRID_BOX) < REVERSED_ROWS * GRID_BOX)   # reversed: tiny d1 only
+    t_any = np.nonzero(inside.any(axis=1))[0]
+    if t_any.size == 0:
+        return []
+    d3, inside = d3[t_any], inside[t_any]
+    rows, cols = np.nonzero(inside)                  # only the cells of the pattern
+    dd = d3[rows, cols]
+    e3 = np.exp(0.5j * dd)
+    ch3, _ = table.chord_cs(dd, e3.real, e3.imag)
+    r = np.full(d3.shape, np.inf)
+    r[rows, cols] = np.abs(A[cols] + rot[cols] * ch3 * e3 - Q[t_any][rows])
+    best = _local_minima_seeds(r.reshape(-1, GRID_BOX, GRID_BOX), BOX_SEEDS, periodic=False)
+    tt, ss = np.nonzero(best >= 0)
+    if tt.size == 0:
+        return []
+    cell = best[tt, ss]
+    t = t_any[tt]
+    with np.errstate(all="ignore"):
+        d1, d2, ok, idx = ccc_solve(table, Q[t], B[t], D1[cell], D2[cell], scale[t],
+                                    box=L1 * (1.0 + 2.0 / GRID_BOX))
+    t, d1, d2 = t[idx[ok]], d1[ok], d2[ok]
+    back = t >= n                                   # reversed: (d1, d2) = (d3, d2) of the root found
+    d1 = np.where(back, np.mod(B[t] - d1 + d2, TWO_PI), d1)
+    return [(np.where(back, t - n, t), d1, d2)]
+
+
+def ccc_roots(table: PoseTable, Q, B, scale):
+    """Every zero-junction L R L root found for targets Q (complex) with heading sum B (rad).
+
+    Returns (target index, d1, d2, d3) arrays of the checked roots: each re-evaluated
+    on the exact end position (residual at most ROOT_TOL * scale) and in its pattern.
+    Duplicates (one root found by two patterns at a turn of exactly L1) are left to
+    the caller, which merges roots closer than core.near.SAME_ROOT.
+    """
+    from .near import ccc_pos
+
+    Q = np.asarray(Q, dtype=complex).ravel()
+    B = np.asarray(B, dtype=float).ravel()
+    scale = np.broadcast_to(np.asarray(scale, dtype=float), Q.shape)
+    b = large_turn_constant(table)
+    parts = _lll(b, Q, B)
+    c0, c1, c2, sg, R2 = _coefficients(b, Q, B)
+    ell = _small_grid(table, max(GRID_1D, 2 * math.ceil(table.L1 / GRID_STEP)))
+    # all the curves on the grid in one evaluation; the two-small-turn curves on every other cell
+    Y, dY = _curve(table, c0[..., None], c1[..., None], c2[..., None], sg[..., None], _d_of_l(table, ell))
+    coarse = np.r_[0:5, 5:ell.size:2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        parts += _one_small(table, b, Q, B, (c0[:3], c1[:3], c2[:3], sg[:3]), R2, (Y[:3], dY[:3]), ell)
+        parts += _two_small(table, Q, B, (c0[3:6], c1[3:6], c2[3:6], sg[3:6]),
+                            (c0[6:], c1[6:], c2[6:], sg[6:]), Y[3:6][..., coarse], Y[6:][..., coarse], ell[coarse])
+    parts += _three_small(table, Q, B, scale)
+    parts = [p for p in parts if p[0].size]
+    if not parts:
+        e = np.zeros(0)
+        return np.zeros(0, dtype=np.int64), e, e, e
+    t = np.concatenate([p[0] for p in parts])
+    d1 = np.concatenate([p[1] for p in parts])
+    d2 = np.concatenate([p[2] for p in parts])
+    fin = np.isfinite(d1) & np.isfinite(d2)
+    t, d1, d2 = t[fin], d1[fin], d2[fin]
+    d3 = np.mod(B[t] - d1 + d2, TWO_PI)
+    d3 = np.where(d3 > TWO_PI - 1e-12, 0.0, d3)             # a round-off wrap of an arc of 0
+    z, _ = ccc_pos(table, d1, d2, d3)
+    ok = np.abs(z - Q[t]) <= ROOT_TOL * scale[t]
+    return t[ok], d1[ok], d2[ok], d3[ok]

@@ -1,0 +1,48 @@
+"""Vectorised safeguarded Newton on brackets: every bracket of every query at once."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["rtsafe"]
+
+
+def rtsafe(f_df, a, b, fa, fb, iters: int, xtol: float):
+    """Roots in brackets [a, b] (1-D arrays, f(a) f(b) <= 0), all together.
+
+    Newton safeguarded by bisection (Numerical Recipes' rtsafe): every bracket takes
+    the same steps, at most ``iters``, until its step is below ``xtol`` or f is 0
+    exactly; ``f_df(x, i)`` gives f and df/dx at x for the brackets of index array i
+    (only the live ones are evaluated).  Returns the roots.
+    """
+    swap = fa > 0.0                              # orient so that f(a) <= 0 <= f(b)
+    a, b = np.where(swap, b, a), np.where(swap, a, b)
+    fa, fb = np.where(swap, fb, fa), np.where(swap, fa, fb)
+    x = np.where(fa == 0.0, a, np.where(fb == 0.0, b, 0.5 * (a + b)))
+    dx_old = np.abs(b - a)
+    dx = dx_old.copy()
+    every = np.arange(x.size)
+    f, df = f_df(x, every)
+    live = f != 0.0
+    for _ in range(iters):
+        if not live.any():
+            break
+        with np.errstate(divide="ignore", invalid="ignore"):
+            bis = (((x - b) * df - f) * ((x - a) * df - f) > 0.0) | (np.abs(2.0 * f) > np.abs(dx_old * df))
+            newton = f / df
+        step = np.where(bis, 0.5 * (b - a), newton)
+        x_new = np.where(bis, a + step, x - step)
+        dx_old = np.where(live, dx, dx_old)
+        dx = np.where(live, step, dx)
+        x = np.where(live, x_new, x)
+        live &= ~(np.abs(step) < xtol)
+        idx = np.nonzero(live)[0]
+        if idx.size == 0:
+            break
+        fi, dfi = f_df(x[idx], idx)
+        f[idx], df[idx] = fi, dfi
+        xi = x[idx]
+        a[idx] = np.where(fi < 0.0, xi, a[idx])
+        b[idx] = np.where(fi > 0.0, xi, b[idx])
+        live[idx] = fi != 0.0
+    return x

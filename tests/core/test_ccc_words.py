@@ -1,0 +1,136 @@
+"""Zero-junction CCC words by turn pattern (core.ccc_words): built roots are found, every root is
+a root, and nothing a dense seed search finds is missed (core.near.ccc_targets, as planned)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import core.near as near
+from core.ccc_words import ccc_roots, large_turn_constant
+from core.pose_table import PoseTable
+from core.tuning import Limits, tune
+
+TWO_PI = 2.0 * math.pi
+ANGLE_TOL = 1e-8      # rad: a built turn recovered
+POS_TOL = 1e-10       # normalised length (times max(1, |p|)): a root reaches its target
+LEN_TOL = 1e-9        # normalised length
+# transitions the pattern solver takes (core.near.uses_patterns): L1 = 1.41 (the default
+# tuning), 0.70, 0.94, and 1.70 with the acceleration law binding
+SHORT = [Limits(1.0, 1.0), Limits(1.0, 2.0), Limits(1.0, 1.5)]
+ACCEL = Limits(1.0, 2.0, 3.0)
+# and a long one, which the seed grid takes (L1 = 4.69)
+LONG = Limits(1.0, 0.3)
+PATTERNS = ["LLL", "sLL", "LsL", "LLs", "sLs", "ssL", "Lss", "sss"]
+
+
+def _end(table, d1, d2, d3):
+    """End position of turns d1, -d2, d3 by core.pose_table.PoseTable.chord (not chord_cs)."""
+    def E(d, sign):
+        ch, _, _ = table.chord(np.asarray(d, dtype=float))
+        return ch * np.exp(0.5j * sign * np.asarray(d))
+    return E(d1, 1) + np.exp(1j * d1) * E(d2, -1) + np.exp(1j * (d1 - d2)) * E(d3, 1)
+
+
+@pytest.mark.parametrize("limits", SHORT + [LONG, ACCEL], ids=str)
+def test_a_large_turn_ends_at_the_constant_plus_a_rotation(limits):
+    table = PoseTable(tune(limits))
+    b = large_turn_constant(table)
+    d = np.linspace(table.L1, TWO_PI, 200)
+    ch, _, _ = table.chord(d)
+    np.testing.assert_allclose(ch * np.exp(0.5j * d), np.conj(b) + b * np.exp(1j * d), rtol=0, atol=1e-13)
+
+
+def _built(table, pattern, n, rng):
+    """n turn triples of ``pattern`` (s: [0, L1), L: [L1, 2 pi)), away from the boundaries."""
+    L1 = table.L1
+    assert L1 < TWO_PI - 0.05, "these limits leave no room for large turns"
+    return [rng.uniform(0.02, 0.98, n) * L1 if c == "s" else rng.uniform(L1 + 0.01, TWO_PI - 0.01, n)
+            for c in pattern]
+
+
+@pytest.mark.parametrize("limits", SHORT + [ACCEL], ids=str)
+@pytest.mark.parametrize("pattern", PATTERNS)
+def test_built_paths_of_every_pattern_are_found_or_beaten(limits, pattern):
+    """For 200 paths built with turns of each pattern: the shortest root found for the target is
+    no longer than the built path, and the built turns themselves are recovered.
+
+    Measured exceptions, all with the acceleration law binding (ACCEL, L1 = 1.70), where the
+    one-small-turn equation can turn back twice within a grid cell next to l = 2 L1 (d(l) is
+    only continuous there) and near-double roots (two roots 1e-3 rad apart) occur: 0-7 of 200
+    built roots per pattern not recovered, and 0-3 of 200 with no root as short (the sss
+    pattern); at the other limits, none.  The seed grid the planner used before misses more
+    there (test_nothing_a_dense_seed_search_finds_is_missed)."""
+    table = PoseTable(tune(limits))
+    assert near.uses_patterns(table)
+    n = 200
+    allowed_missed, allowed_beaten = (7, 3) if limits == ACCEL else (0, 0)
+    d1, d2, d3 = _built(table, pattern, n, np.random.default_rng(PATTERNS.index(pattern)))
+    Q = _end(table, d1, d2, d3)
+    B = np.mod(d1 - d2 + d3, TWO_PI)
+    t, r1, r2, r3 = ccc_roots(table, Q, B, np.maximum(1.0, np.abs(Q)))
+    length = table.turn_length(r1) + table.turn_length(r2) + table.turn_length(r3)
+    built = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
+    beaten = [i for i in range(n) if not length[t == i].min(initial=np.inf) <= built[i] + LEN_TOL]
+    assert len(beaten) <= allowed_beaten, \
+        f"{pattern}: shorter built paths than any root found: {[(d1[i], d2[i], d3[i]) for i in beaten[:3]]}"
+    missed = [i for i in range(n)
+              if not np.any((t == i) & (np.abs(r1 - d1[i]) < ANGLE_TOL) & (np.abs(r2 - d2[i]) < ANGLE_TOL)
+                            & (np.abs(r3 - d3[i]) < ANGLE_TOL))]
+    assert len(missed) <= allowed_missed, f"{pattern}: {len(missed)} of {n} built roots not found"
+
+
+def _near_targets(table, n, seed):
+    """n targets (complex) uniform in the near disc, headings B uniform, and their scales."""
+    rng = np.random.default_rng(seed)
+    r = 3.0 * table.reach * np.sqrt(rng.uniform(0.0, 1.0, n))
+    Q = r * np.exp(1j * rng.uniform(-math.pi, math.pi, n))
+    return Q, rng.uniform(0.0, TWO_PI, n), np.maximum(1.0, np.abs(Q))
+
+
+@pytest.mark.parametrize("limits", SHORT + [LONG, ACCEL], ids=str)
+def test_every_root_reaches_its_target(limits):
+    table = PoseTable(tune(limits))
+    Q, B, scale = _near_targets(table, 150, seed=7)
+    t, d1, d2, d3 = near.ccc_targets(table, Q, B, scale)
+    assert t.size > Q.size // 2                      # near targets have CCC roots
+    assert np.all((d1 >= 0) & (d2 >= 0) & (d3 >= 0) & (d1 < TWO_PI) & (d2 < TWO_PI) & (d3 < TWO_PI))
+    np.testing.assert_allclose(np.mod(d1 - d2 + d3 - B[t] + math.pi, TWO_PI) - math.pi, 0.0, atol=1e-12)
+    err = np.abs(_end(table, d1, d2, d3) - Q[t]) / scale[t]
+    assert err.max() <= POS_TOL
+
+
+def _dense_reference(table, Q, B, scale, grid=48):
+    """Roots by core.near's Newton from every cell of a grid x grid seed grid (slow reference)."""
+    g = (np.arange(grid) + 0.5) * TWO_PI / grid
+    D1, D2 = np.meshgrid(g, g, indexing="ij")
+    n = Q.size
+    ti = np.repeat(np.arange(n), grid * grid)
+    with np.errstate(all="ignore"):
+        d1, d2, ok, idx = near.ccc_solve(table, Q[ti], B[ti], np.tile(D1.ravel(), n), np.tile(D2.ravel(), n),
+                                         scale[ti], iters=60)
+    t = ti[idx[ok]]
+    d1, d2 = d1[ok], d2[ok]
+    return t, d1, d2, np.mod(B[t] - d1 + d2, TWO_PI)
+
+
+@pytest.mark.parametrize("limits", SHORT[:2] + [LONG, ACCEL], ids=str)
+def test_nothing_a_dense_seed_search_finds_is_missed(limits):
+    """Every root the 2-D Newton finds from 2304 seeds per target is found, or a root as short:
+    by the solver the planner uses (core.near.ccc_targets: by turn pattern for the first two
+    and the fourth limits, by the seed grid for the third)."""
+    table = PoseTable(tune(limits))
+    Q, B, scale = _near_targets(table, 24, seed=11)
+    t, d1, d2, d3 = near.ccc_targets(table, Q, B, scale)
+    length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
+    rt, r1, r2, r3 = _dense_reference(table, Q, B, scale)
+    rlen = table.turn_length(r1) + table.turn_length(r2) + table.turn_length(r3)
+    found = 0
+    for i in range(Q.size):
+        mine = length[t == i]
+        ref = rlen[rt == i]
+        if ref.size:
+            assert mine.size and mine.min() <= ref.min() + LEN_TOL, (i, mine.min(initial=np.inf), ref.min())
+        for k in np.nonzero(rt == i)[0]:
+            found += np.any((t == i) & (np.abs(d1 - r1[k]) < 1e-7) & (np.abs(d2 - r2[k]) < 1e-7))
+    assert found >= 0.98 * rt.size, f"found {found} of the reference's {rt.size} roots"
