@@ -117,6 +117,16 @@ def _dd_dl(table: PoseTable, l):
     return np.where(l < 2.0 * table.L1, small, 1.0)
 
 
+def _curve_values(table: PoseTable, c0, c1, c2, sg, d):
+    """Y of :func:`_curve` only, for d a 1-D grid (its turn values computed once)."""
+    e = np.exp(0.5j * d)
+    ch, _ = table.chord_cs(d, e.real, e.imag)
+    ep, em = e, e.conjugate()
+    pos = sg > 0
+    e = np.where(pos, ep, em)
+    return c0 + c1 * (e * e) + c2 * (ch * e)
+
+
 def _small_grid(table: PoseTable, cells: int):
     """Lengths over [0, 2 L1]: ``cells`` uniform cells, the first one split at h/8, h/4 and h/2
     (a turn of 1e-7 rad is 0.01 long, and curves bend most there), and MARGIN_CELLS cells
@@ -420,13 +430,16 @@ def ccc_roots(table: PoseTable, Q, B, scale):
     parts = _lll(b, Q, B)
     c0, c1, c2, sg, R2 = _coefficients(b, Q, B)
     ell = _small_grid(table, max(GRID_1D, 2 * math.ceil(table.L1 / GRID_STEP)))
-    # all the curves on the grid in one evaluation; the two-small-turn curves on every other cell
-    Y, dY = _curve(table, c0[..., None], c1[..., None], c2[..., None], sg[..., None], _d_of_l(table, ell))
+    dg = _d_of_l(table, ell)
+    # the one-small-turn curves (with their slope) on the grid; the two-small-turn curves on
+    # every other cell, values only
+    Y, dY = _curve(table, c0[:3, :, None], c1[:3, :, None], c2[:3, :, None], sg[:3, :, None], dg)
     coarse = np.r_[0:5, 5:ell.size:2]
+    P2 = _curve_values(table, c0[3:, :, None], c1[3:, :, None], c2[3:, :, None], sg[3:, :, None], dg[coarse])
     with np.errstate(divide="ignore", invalid="ignore"):
-        parts += _one_small(table, b, Q, B, (c0[:3], c1[:3], c2[:3], sg[:3]), R2, (Y[:3], dY[:3]), ell)
+        parts += _one_small(table, b, Q, B, (c0[:3], c1[:3], c2[:3], sg[:3]), R2, (Y, dY), ell)
         parts += _two_small(table, Q, B, (c0[3:6], c1[3:6], c2[3:6], sg[3:6]),
-                            (c0[6:], c1[6:], c2[6:], sg[6:]), Y[3:6][..., coarse], Y[6:][..., coarse], ell[coarse])
+                            (c0[6:], c1[6:], c2[6:], sg[6:]), P2[:3], P2[3:], ell[coarse])
     parts += _three_small(table, Q, B, scale)
     parts = [p for p in parts if p[0].size]
     if not parts:

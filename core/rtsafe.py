@@ -18,7 +18,12 @@ def rtsafe(f_df, a, b, fa, fb, iters: int, xtol: float):
     swap = fa > 0.0                              # orient so that f(a) <= 0 <= f(b)
     a, b = np.where(swap, b, a), np.where(swap, a, b)
     fa, fb = np.where(swap, fb, fa), np.where(swap, fa, fb)
-    x = np.where(fa == 0.0, a, np.where(fb == 0.0, b, 0.5 * (a + b)))
+    # start at the secant point (the linear interpolation of f), not the midpoint: Newton then
+    # starts close to a simple root
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = a - fa * (b - a) / (fb - fa)
+    x = np.where(np.isfinite(x), x, 0.5 * (a + b))
+    x = np.where(fa == 0.0, a, np.where(fb == 0.0, b, x))
     dx_old = np.abs(b - a)
     dx = dx_old.copy()
     every = np.arange(x.size)
