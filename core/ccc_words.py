@@ -61,6 +61,9 @@ CROSS_SLACK = 0.5
 #: local minima of |z - p| kept per target as seeds.
 GRID_BOX = 16
 BOX_SEEDS = 6
+#: Seeds of the box whose |z - p| is above this many cells (in length, times max(1, |p|))
+#: are not run.
+BOX_SEED_CELLS = 8.0
 #: Rows (first turn's cells from l = 0) of the box searched for the reversed targets.
 REVERSED_ROWS = 3
 #: Safeguarded-Newton steps of the 1-D equations, the step (in l) that ends them.
@@ -400,9 +403,13 @@ def _three_small(table, Q, B, scale):
     r[rows, cols] = np.abs(A[cols] + rot[cols] * ch3 * e3 - Q[t_any][rows])
     best = _local_minima_seeds(r.reshape(-1, GRID_BOX, GRID_BOX), BOX_SEEDS, periodic=False)
     tt, ss = np.nonzero(best >= 0)
+    cell = best[tt, ss]
+    # a seed far from the target, compared with the cell, is not near a root (measured: every
+    # seed that converged had |z - p| below 3.8 cells, in length, times max(1, |p|))
+    near_root = r[tt, cell] <= BOX_SEED_CELLS * (2.0 * L1 / GRID_BOX) * scale[t_any[tt]]
+    tt, cell = tt[near_root], cell[near_root]
     if tt.size == 0:
         return []
-    cell = best[tt, ss]
     t = t_any[tt]
     with np.errstate(all="ignore"):
         d1, d2, ok, idx = ccc_solve(table, Q[t], B[t], D1[cell], D2[cell], scale[t],
