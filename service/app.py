@@ -43,7 +43,8 @@ DESCRIPTION = (
     "limit_exceeded, unauthorized, busy, over_budget, not_ready, solver_failure, internal_error, ...), a "
     "`message` that names the offending field, and `field`, its path (or null). Every answer carries an "
     "`X-Request-ID` header (the request's own, when it sends a valid one). Optional API keys: when the server "
-    "has SMOOTHPATH_API_KEYS set, every route but GET /health and GET /ready needs `X-API-Key: <key>` or "
+    "has SMOOTHPATH_API_KEYS set, every route but GET /health, GET /ready and the planner page's static files "
+    "(GET / and /web/...; the page asks for the key) needs `X-API-Key: <key>` or "
     "`Authorization: Bearer <key>` (else 401 unauthorized). The limits of each route are stated with its "
     "error answers."
 )

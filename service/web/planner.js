@@ -90,16 +90,39 @@ function planBody(sampleCount = SAMPLES) {
 // ---------------------------------------------------------------------- fetch --
 
 const RETRIES = 3; // of a 503 with Retry-After (busy, not ready yet), after the time it asks for
+const KEY_STORE = "smoothpath-api-key"; // sessionStorage: the API key, for this tab only
+
+/** The API key the user gave (sessionStorage), or "" (a server without keys needs none). */
+function apiKey() {
+  try {
+    return sessionStorage.getItem(KEY_STORE) || "";
+  } catch (error) {
+    return $("api-key").value.trim(); // storage refused (private mode): the field itself
+  }
+}
+
+/** Request headers: JSON, and the API key when there is one. */
+function headers(accept = "application/json") {
+  const h = { "Content-Type": "application/json", Accept: accept };
+  const key = apiKey();
+  if (key) h["X-API-Key"] = key;
+  return h;
+}
+
+/** A 401: open the API-key field so the user can give (or correct) the key. */
+function askForKey(result) {
+  if (result.code !== "unauthorized") return;
+  const box = $("api-key-box");
+  box.hidden = false;
+  box.open = true;
+  $("api-key-hint").textContent = apiKey() ? "the service refused this key" : "this service needs an API key";
+}
 
 /** POST `body` to `url`; resolves {ok, data} or {ok: false, code, message} (never rejects). */
 async function post(url, body, retries = RETRIES) {
   let response;
   try {
-    response = await fetch(url, {
-      method: "POST",
-      headers: { "Content-Type": "application/json", Accept: "application/json" },
-      body: JSON.stringify(body),
-    });
+    response = await fetch(url, { method: "POST", headers: headers(), body: JSON.stringify(body) });
   } catch (error) {
     return { ok: false, code: "network_error", message: `cannot reach the service (${error.message})` };
   }
@@ -115,6 +138,11 @@ async function post(url, body, retries = RETRIES) {
     data = null; // not JSON: reported below with the status
   }
   if (response.ok && data) return { ok: true, data };
+  if (response.status === 401) {
+    const result = { ok: false, code: "unauthorized", message: (data && data.message) || "missing or invalid API key" };
+    askForKey(result);
+    return result;
+  }
   if (data && typeof data.message === "string") return { ok: false, code: data.code || `http_${response.status}`, message: data.message };
   return { ok: false, code: `http_${response.status}`, message: `the service answered ${response.status} ${response.statusText}` };
 }
@@ -543,6 +571,17 @@ function valueToSlider(key, value) {
 
 function installControls() {
   const limitsChanged = () => { schedulePlan(); scheduleFamily(); };
+  const keyField = $("api-key");
+  keyField.value = apiKey();
+  if (keyField.value) $("api-key-box").hidden = false;
+  keyField.addEventListener("change", () => {
+    try {
+      if (keyField.value.trim()) sessionStorage.setItem(KEY_STORE, keyField.value.trim());
+      else sessionStorage.removeItem(KEY_STORE);
+    } catch (error) { /* storage refused: apiKey() reads the field */ }
+    $("api-key-hint").textContent = "";
+    schedulePlan(0); scheduleFamily(0);
+  });
   for (const key of Object.keys(SLIDERS)) {
     const input = $(key), slider = $(`${key}-range`);
     const onChange = key === "speed" ? () => schedulePlan() : limitsChanged;
@@ -595,11 +634,13 @@ function installControls() {
   $("svg-link").addEventListener("click", async (event) => {
     event.preventDefault();
     const response = await fetch("plan?format=svg", {
-      method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(planBody()),
+      method: "POST", headers: headers("image/svg+xml"), body: JSON.stringify(planBody()),
     }).catch((error) => ({ ok: false, statusText: error.message, json: async () => null }));
     if (!response.ok) {
       const data = await response.json().catch(() => null);
-      showError($("error"), data && data.message ? data : { code: "svg", message: response.statusText });
+      const result = data && data.message ? data : { code: "svg", message: response.statusText };
+      if (response.status === 401) askForKey({ code: "unauthorized" });
+      showError($("error"), result);
       return;
     }
     const url = URL.createObjectURL(await response.blob());

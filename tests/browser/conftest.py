@@ -52,11 +52,17 @@ def _ready(base: str) -> bool:
 # Module scope, not session: Playwright's sync API keeps an asyncio loop running in this
 # thread while it is started, and later tests that call asyncio.run() must not see it.
 @pytest.fixture(scope="module")
-def server() -> Iterator[str]:
+def server_env() -> dict:
+    """Extra environment of the module's server (a test module overrides it, e.g. with API keys)."""
+    return {}
+
+
+@pytest.fixture(scope="module")
+def server(server_env: dict) -> Iterator[str]:
     """Base URL of a real `python -m service` on a free loopback port."""
     port = _free_port()
     env = {**os.environ, "SMOOTHPATH_HOST": "127.0.0.1", "SMOOTHPATH_PORT": str(port), "SMOOTHPATH_WORKERS": "1",
-           "SMOOTHPATH_LOG_LEVEL": "warning"}
+           "SMOOTHPATH_LOG_LEVEL": "warning", **server_env}
     log = tempfile.TemporaryFile(mode="w+")
     process = subprocess.Popen([sys.executable, "-m", "service"], cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
     base = f"http://127.0.0.1:{port}"

@@ -156,6 +156,21 @@ def test_with_api_keys_every_route_but_the_probes_needs_a_key() -> None:
         assert client.get("/ready").status_code == 200
 
 
+def test_with_api_keys_the_page_and_its_files_open_without_one_and_nothing_else_does() -> None:
+    with started(api_keys=(KEY,)) as client:
+        for path in ("/", "/web/planner.js", "/web/planner.css", "/web/favicon.svg"):
+            assert client.get(path).status_code == 200, path
+            assert client.head(path).status_code != 401, path     # past the key check (GET / has no HEAD: 405)
+        page = client.get("/").text
+        assert 'id="api-key"' in page                       # the page can ask for the key
+        for method, path in (("POST", "/"), ("POST", "/web/planner.js"), ("GET", "/web/../metrics"),
+                             ("GET", "/web/..%2Fmetrics"), ("GET", "/webx"), ("GET", "/openapi.json"),
+                             ("GET", "/metrics")):
+            response = client.request(method, path)
+            assert response.status_code == 401, (method, path, response.status_code)
+        assert client.get("/web/no-such-file.js").status_code == 404   # open, and simply not there
+
+
 def test_api_keys_come_from_the_environment_and_are_never_shown() -> None:
     settings = Settings.from_env({"SMOOTHPATH_API_KEYS": f" {KEY} , second-key-0123456789 ,"})
     assert settings.api_keys == (KEY, "second-key-0123456789")
