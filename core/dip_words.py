@@ -11,9 +11,18 @@ zero straight; A -> 1 is one turn.
 The dip is symmetric about its middle, so its end displacement is
 ``cd(A) * exp(i h(A)/2)`` with heading change ``h(A) = L_A (1 + A)`` and chord
 ``cd(A) = 2 L_A int_0^1 cos(L_A v - (1 - A) L_A H(v) - h/2) dv``.  With the goal
-turning Th, theta2 = Th - L1 - theta1 - h(A) and two position equations remain
-for (theta1, A): a 2-D Newton on an interpolated cd (seeding), polished with
-cd by direct quadrature so the goal is hit to machine precision.
+turning Th, theta2 = Th - L1 - theta1 - h(A), and the end position is
+
+    z = K(Th) + u G(A),   u = e^{i (L1/2 + theta1)},
+    G(A) = -i + e^{i h/2} cd + i e^{i h},
+    K(Th) = z_rise + i e^{i L1/2} - i e^{i (Th - L1/2)} + e^{i Th} conj(z_rise)
+
+(the two arcs lie on unit circles; the second arc's end, at heading Th - L1/2, is
+fixed by the goal).  So |G(A)| = |p - K| is one scalar equation in A, and theta1
+follows from the argument of u.  It is solved in s = sqrt(1 - A): the sign changes
+of |G|^2 - |p - K|^2 on the TABLE_POINTS nodes of a table of cd and h (each node
+by direct quadrature) bracket the roots, which regula falsi (Illinois) finishes on
+cd and h by direct quadrature, so the goal is hit to machine precision.
 """
 
 from __future__ import annotations
@@ -29,22 +38,11 @@ __all__ = ["dip_pair", "dip_pair_many", "dip_pieces", "DIP_WORDS"]
 TWO_PI = 2.0 * math.pi
 DIP_WORDS = {"LSL": "LL", "RSR": "RR"}
 TABLE_POINTS = 257
-SEED_GRID = 12
-SEEDS = 6
-ITERS = 25
-POLISH = 6
-#: A seed's polish stops once its exact residual is below this (normalised, times max(1, |p|)).
-POLISH_DONE = 1e-13
-#: A seed's Newton run on the interpolated model stops once its model residual is below this
-#: (normalised, times max(1, |p|)): far below POLISH_GATE, and the model's own error (about
-#: 1e-6 against the exact chord) is what the polish removes.
-MODEL_DONE = 1e-14
-#: Seeds whose residual on the interpolated model is at least this (normalised, times
-#: max(1, |p|)) after the model's Newton steps are not polished: over 8 tunings and
-#: 190 000 seeds every seed that ended at a valid dip root had a model residual below
-#: 1.3e-14, and only 0.2-4% of all seeds were below 1e-3.
-POLISH_GATE = 1e-3
-FD_STEP = 1e-7
+#: Regula-falsi steps at most per bracket, and the bracket width (in s) that ends them.
+ITERS = 40
+XTOL = 1e-15
+#: Accepted s = sqrt(1 - A): a dip that is neither a full turn (s = 0) nor a zero straight (s = 1).
+S_MIN = 1e-7
 ROOT_TOL = 1e-10
 MAX_L1 = 8.0 * math.pi      # longer transitions: the nodes of the rule are too coarse
 
@@ -73,60 +71,26 @@ def _dip_interp(table: PoseTable):
     return cached
 
 
-def _pos(table, th, t1, s, exact):
-    if exact:
-        cd, h, _ = _dip_exact(table, 1.0 - s * s)
-    else:
-        grid, cdg, hg = _dip_interp(table)
-        cd, h = np.interp(s, grid, cdg), np.interp(s, grid, hg)
+def _pos(table, th, t1, s):
+    """End position (unmirrored) and second arc of the pair (th total turning, t1 first arc)."""
+    cd, h, _ = _dip_exact(table, 1.0 - s * s)
     L1 = table.L1
-    e = lambda a: np.exp(1j * a)
-    t2 = th - L1 - t1 - h
     f1 = 0.5 * L1
-    z = table.z_rise + e(f1) * (-1j) * (e(t1) - 1.0)
-    z = z + e(f1 + t1 + 0.5 * h) * cd
-    f2 = f1 + t1 + h
-    z = z + e(f2) * (-1j) * (e(t2) - 1.0) + e(f2 + t2 + f1) * np.conj(table.z_rise)
-    return z, t2
+    t2 = th - L1 - t1 - h
+    return _constant(table, th) + np.exp(1j * (f1 + t1)) * _g(cd, h), t2
 
 
-def _newton(table, q, th, t1, s, iters, exact, done=None):
-    """Newton steps on (t1, s); with ``done`` (per-seed residual, normalised) a seed whose
-    residual is below it stops there (the polish: exact evaluations are the costly part)."""
-    t1 = np.array(t1, dtype=float)
-    s = np.array(s, dtype=float)
-    act = np.arange(t1.size)
-    for _ in range(iters):
-        if act.size == 0:
-            break
-        qa, tha, ta, sa = q[act], th[act], t1[act], s[act]
-        z, _ = _pos(table, tha, ta, sa, exact)
-        F = z - qa
-        if done is not None:
-            going = ~(np.abs(F) <= done[act])
-            if not going.all():
-                act, qa, tha, ta, sa, F = act[going], qa[going], tha[going], ta[going], sa[going], F[going]
-                if act.size == 0:
-                    break
-        h = FD_STEP
-        # the Jacobian from the interpolated chord even in the polish: the residual
-        # (exact there) sets the root, the Jacobian only the rate of convergence
-        zz, _ = _pos(table, np.tile(tha, 4), np.concatenate([ta + h, ta - h, ta, ta]),
-                     np.concatenate([sa, sa, sa + h, sa - h]), False)
-        zz = zz.reshape(4, -1)
-        da = (zz[0] - zz[1]) / (2 * h)
-        db = (zz[2] - zz[3]) / (2 * h)
-        det = da.real * db.imag - db.real * da.imag
-        with np.errstate(divide="ignore", invalid="ignore"):
-            st1 = -(db.imag * F.real - db.real * F.imag) / det
-            st2 = -(-da.imag * F.real + da.real * F.imag) / det
-        ok = np.isfinite(st1) & np.isfinite(st2)
-        st1, st2 = np.where(ok, st1, 0.0), np.where(ok, st2, 0.0)
-        norm = np.hypot(st1, st2)
-        k = np.where(norm > 0.3, 0.3 / np.where(norm > 0, norm, 1.0), 1.0)
-        t1[act] = np.maximum(ta + k * st1, 0.0)
-        s[act] = np.clip(sa + k * st2, FD_STEP, 1.0 - FD_STEP)
-    return t1, s
+def _g(cd, h):
+    """G = -i + e^{i h/2} cd + i e^{i h}: the pair's end, less K, is e^{i(L1/2 + t1)} G."""
+    e = np.exp(0.5j * h)
+    return -1j + e * cd + 1j * (e * e)
+
+
+def _constant(table, th):
+    """K(Th) of the module docstring (th total turning, rad)."""
+    f1 = 0.5 * table.L1
+    return (table.z_rise + 1j * np.exp(1j * f1) - 1j * np.exp(1j * (th - f1))
+            + np.exp(1j * th) * np.conj(table.z_rise))
 
 
 def dip_pair(table: PoseTable, p: complex, th: float, word: str) -> list:
@@ -138,8 +102,28 @@ def dip_pair(table: PoseTable, p: complex, th: float, word: str) -> list:
     return dip_pair_many(table, np.array([p]), np.array([th]), word)[0]
 
 
+def _illinois(f, a, b, fa, fb):
+    """Roots in brackets [a, b] (fa fb <= 0, 1-D arrays), all together: regula falsi, Illinois."""
+    a, b, fa, fb = a.copy(), b.copy(), fa.copy(), fb.copy()
+    live = (fa != 0.0) & (fb != 0.0) & (np.abs(b - a) > XTOL)
+    for _ in range(ITERS):
+        idx = np.nonzero(live)[0]
+        if idx.size == 0:
+            break
+        ai, bi, fai, fbi = a[idx], b[idx], fa[idx], fb[idx]
+        x = bi - fbi * (bi - ai) / (fbi - fai)
+        x = np.where((x > np.minimum(ai, bi)) & (x < np.maximum(ai, bi)), x, 0.5 * (ai + bi))
+        fx = f(x, idx)
+        same = np.sign(fx) == np.sign(fbi)        # x replaces b; a is kept (Illinois: halve fa)
+        a[idx] = np.where(same, ai, bi)
+        fa[idx] = np.where(same, 0.5 * fai, fbi)
+        b[idx], fb[idx] = x, fx
+        live[idx] = (fx != 0.0) & (np.abs(x - np.where(same, ai, bi)) > XTOL)
+    return np.where(fa == 0.0, a, b)
+
+
 def dip_pair_many(table: PoseTable, P, TH, word: str) -> list:
-    """:func:`dip_pair` for many queries at once (all seeds take the same Newton steps)."""
+    """:func:`dip_pair` for many queries at once (all brackets together)."""
     P = np.asarray(P, dtype=complex).ravel()
     TH = np.asarray(TH, dtype=float).ravel()
     out = [[] for _ in range(P.size)]
@@ -155,29 +139,33 @@ def dip_pair_many(table: PoseTable, P, TH, word: str) -> list:
     qi, total = qi[keep], total[keep]
     if qi.size == 0:
         return out
-    x = np.linspace(0.0, 1.0, SEED_GRID)
-    T1 = (total - table.L1)[:, None, None] * x[None, :, None] + np.zeros((1, 1, SEED_GRID))
-    S = np.broadcast_to(np.linspace(0.05, 0.95, SEED_GRID)[None, None, :], T1.shape)
-    z, t2 = _pos(table, total[:, None, None], T1, S, False)
-    r = np.where(t2 >= 0, np.abs(z - Q[qi][:, None, None]), np.inf).reshape(qi.size, -1)
-    order = np.argsort(r, axis=1)[:, :SEEDS]
-    task, col = np.nonzero(np.isfinite(np.take_along_axis(r, order, axis=1)))
+    grid, cdg, hg = _dip_interp(table)
+    W = Q[qi] - _constant(table, total)                     # = u G(A): |G| = |W|
+    R2 = W.real ** 2 + W.imag ** 2
+    G = _g(cdg, hg)
+    F = (G.real ** 2 + G.imag ** 2)[None, :] - R2[:, None]  # (tasks, nodes)
+    task, j = np.nonzero(np.sign(F[:, :-1]) * np.sign(F[:, 1:]) <= 0.0)
     if task.size == 0:
         return out
-    cell = order[task, col]
+
+    def f(x, i):
+        cd, h, _ = _dip_exact(table, 1.0 - x * x)
+        g = _g(cd, h)
+        return g.real ** 2 + g.imag ** 2 - R2[task[i]]
+
+    s = _illinois(f, grid[j], grid[j + 1], F[task, j], F[task, j + 1])
+    ok = (s >= S_MIN) & (s <= 1.0 - S_MIN)
+    task, s = task[ok], s[ok]
+    cd, h, _ = _dip_exact(table, 1.0 - s * s)
+    u = W[task] / _g(cd, h)
+    t1 = np.mod(np.angle(u) - 0.5 * table.L1, TWO_PI)
+    # the first arc is known mod 2 pi: with a long total turning, t1 + 2 pi may fit too
+    task = np.concatenate([task, task])
+    s = np.concatenate([s, s])
+    t1 = np.concatenate([t1, t1 + TWO_PI])
     tq, q = total[task], Q[qi[task]]
+    z, t2 = _pos(table, tq, t1, s)
     scale = np.maximum(1.0, np.abs(P[qi[task]]))
-    t1, s = _newton(table, q, tq, T1.reshape(qi.size, -1)[task, cell], S.reshape(qi.size, -1)[task, cell],
-                    ITERS, False, done=MODEL_DONE * scale)
-    # only seeds at a root of the interpolated model go on to the exact polish
-    z, _ = _pos(table, tq, t1, s, False)
-    near_root = np.abs(z - q) < POLISH_GATE * scale
-    task, q, tq, t1, s, scale = (task[near_root], q[near_root], tq[near_root], t1[near_root], s[near_root],
-                                 scale[near_root])
-    if task.size == 0:
-        return out
-    t1, s = _newton(table, q, tq, t1, s, POLISH, True, done=POLISH_DONE * scale)
-    z, t2 = _pos(table, tq, t1, s, True)
     good = (np.abs(z - q) <= ROOT_TOL * scale) & (t2 >= -1e-12)
     seen: dict = {}
     for k in np.nonzero(good)[0]:

@@ -52,3 +52,24 @@ def test_solver_recovers_a_built_dip_path_and_it_is_valid(table, s1):
         assert chk["end_position_error"] <= POS_TOL and chk["within_limits"]
         assert math.isclose(sum(angles), th, rel_tol=1e-12)
         assert math.isclose(sum(lengths), built.length, rel_tol=1e-12)
+
+
+@pytest.mark.parametrize("word", ["LSL", "RSR"])
+def test_every_built_dip_is_found_by_its_one_scalar_equation(table, word):
+    """Dips with arcs in [0, pi) and amplitudes in (0, 1) (a total turning below 4 pi: the goal's
+    heading, or one more full turn, as the solver tries): each is recovered (the equation
+    |G(A)| = |p - K(Th)| and the argument of u), with its length."""
+    s1 = 1.0 if word == "LSL" else -1.0
+    rng = np.random.default_rng(31)
+    n = 120
+    t1, A, t2 = rng.uniform(0.0, math.pi, n), rng.uniform(0.02, 0.98, n), rng.uniform(0.0, math.pi, n)
+    missed = []
+    for i in range(n):
+        pieces, _, _ = dip_pieces(table, s1, t1[i], A[i], t2[i], 1.0)
+        built = Path(pieces, heading_table=table.heading)
+        x, y, th = reintegrate(built)
+        cands = dip_pair(table, complex(x, y), th % (2 * math.pi), word)
+        hit = [c for c in cands if np.allclose(c[2][0][2:], (t1[i], A[i], t2[i]), atol=ARC_TOL)]
+        if not hit or not math.isclose(hit[0][0], built.length, rel_tol=1e-9):
+            missed.append((t1[i], A[i], t2[i]))
+    assert not missed, missed[:3]
