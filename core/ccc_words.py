@@ -319,9 +319,10 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell):
         if act.size == 0:
             break
         xa, ya = lx[act], ly[act]
-        dx, dy = _d_of_l(table, xa), _d_of_l(table, ya)
-        u, du = _curve(table, *(c[act] for c in cu), dx)
-        v, dv = _curve(table, *(c[act] for c in cv), dy)
+        m = act.size                                        # U and V in one evaluation
+        uv, duv = _curve(table, *(np.concatenate((a[act], b[act])) for a, b in zip(cu, cv)),
+                         _d_of_l(table, np.concatenate((xa, ya))))
+        u, v, du, dv = uv[:m], uv[m:], duv[:m], duv[m:]
         F = u - v
         J1 = du * _dd_dl(table, xa)
         J2 = -dv * _dd_dl(table, ya)
