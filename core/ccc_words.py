@@ -62,8 +62,8 @@ CROSS_SLACK = 0.5
 GRID_BOX = 16
 BOX_SEEDS = 6
 #: Seeds of the box whose |z - p| is above this many cells (in length, times max(1, |p|))
-#: are not run.
-BOX_SEED_CELLS = 8.0
+#: are not run (1.5 times the largest measured for a seed that converged).
+BOX_SEED_CELLS = 6.0
 #: Rows (first turn's cells from l = 0) of the box searched for the reversed targets.
 REVERSED_ROWS = 3
 #: Safeguarded-Newton steps of the 1-D equations, the step (in l) that ends them.
@@ -405,8 +405,9 @@ def _three_small(table, Q, B, scale):
     best = _local_minima_seeds(r.reshape(-1, GRID_BOX, GRID_BOX), BOX_SEEDS, periodic=False)
     tt, ss = np.nonzero(best >= 0)
     cell = best[tt, ss]
-    # a seed far from the target, compared with the cell, is not near a root (measured: every
-    # seed that converged had |z - p| below 3.8 cells, in length, times max(1, |p|))
+    # a seed far from the target, compared with the cell, is not near a root (measured over
+    # 7 tunings, L1 = 0.35-1.76, 14 000 near queries: every one of the 1092 seeds that
+    # converged had |z - p| below 4.0 cells, in length, times max(1, |p|))
     near_root = r[tt, cell] <= BOX_SEED_CELLS * (2.0 * L1 / GRID_BOX) * scale[t_any[tt]]
     tt, cell = tt[near_root], cell[near_root]
     if tt.size == 0:
