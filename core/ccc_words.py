@@ -36,6 +36,7 @@ shorter, by 14 % in the median and up to 1.9 times.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -176,24 +177,31 @@ def _coefficients(b, Q, B):
 
     each (9, T) complex, sg (9, 1); and R^2 of rows 0-2, (3, T).
     """
-    T = Q.size
     eB = np.exp(1j * B)
-    bc = np.conj(b)
-    one = np.ones(T, dtype=complex)
-    zero = np.zeros(T, dtype=complex)
-    c0 = np.stack([Q - b * eB, b * one, Q - bc,
-                   Q, zero, zero,
-                   zero, zero, zero])
-    c1 = np.stack([-b * one, bc * one, -bc * eB,
-                   -b * one, Q - b * eB, np.conj(eB) * (Q - bc),
-                   eB * bc, bc * one, b * one])
-    c2 = np.stack([-one, one, -eB,
-                   -one, -one, -one,
-                   eB, one, one])
+    # every coefficient is a fixed combination of (1, Q, e^{iB}, e^{-iB} Q, e^{-iB})
+    basis = np.stack([np.ones_like(Q), Q, eB, eB.conjugate() * Q, eB.conjugate()])
+    M0, M1, M2 = _coefficient_matrices(b)
+    c0, c1, c2 = M0 @ basis, M1 @ basis, M2 @ basis   # (9, T) each
     sg = np.array([1.0, -1.0, -1.0, 1.0, -1.0, 1.0, -1.0, -1.0, 1.0])[:, None]
-    r2 = 4.0 * abs(b) ** 2
-    R2 = np.stack([np.full(T, r2), np.abs(Q - bc - b * eB) ** 2, np.full(T, r2)])
+    W = Q - np.conj(b) - b * eB
+    r2 = np.full(Q.size, 4.0 * abs(b) ** 2)
+    R2 = np.stack([r2, W.real ** 2 + W.imag ** 2, r2])
     return c0, c1, c2, sg, R2
+
+
+@functools.lru_cache(maxsize=64)
+def _coefficient_matrices(b: complex):
+    """(9, 5) matrices of c0, c1, c2 on the basis (1, Q, e^{iB}, e^{-iB} Q, e^{-iB}) (read-only)."""
+    bc = b.conjugate()
+    M0 = [[0, 1, -b, 0, 0], [b, 0, 0, 0, 0], [-bc, 1, 0, 0, 0], [0, 1, 0, 0, 0]] + [[0] * 5] * 5
+    M1 = [[-b, 0, 0, 0, 0], [bc, 0, 0, 0, 0], [0, 0, -bc, 0, 0], [-b, 0, 0, 0, 0], [0, 1, -b, 0, 0],
+          [0, 0, 0, 1, -bc], [0, 0, bc, 0, 0], [bc, 0, 0, 0, 0], [b, 0, 0, 0, 0]]
+    M2 = [[-1, 0, 0, 0, 0], [1, 0, 0, 0, 0], [0, 0, -1, 0, 0], [-1, 0, 0, 0, 0], [-1, 0, 0, 0, 0],
+          [-1, 0, 0, 0, 0], [0, 0, 1, 0, 0], [1, 0, 0, 0, 0], [1, 0, 0, 0, 0]]
+    out = tuple(np.array(m, dtype=complex) for m in (M0, M1, M2))
+    for m in out:
+        m.setflags(write=False)
+    return out
 
 
 def _one_small(table, b, Q, B, coef, R2, Y, ell):
