@@ -121,14 +121,30 @@ def _dd_dl(table: PoseTable, l):
     return np.where(l < 2.0 * table.L1, small, 1.0)
 
 
-def _curve_values(table: PoseTable, c0, c1, c2, sg, d):
-    """Y of :func:`_curve` only, for d a 1-D grid (its turn values computed once)."""
-    e = np.exp(0.5j * d)
-    ch, _ = table.chord_cs(d, e.real, e.imag)
-    ep, em = e, e.conjugate()
-    pos = sg > 0
-    e = np.where(pos, ep, em)
-    return c0 + c1 * (e * e) + c2 * (ch * e)
+def _grid_turns(table: PoseTable):
+    """The lengths ``ell`` of the small-turn grid, their turns d, and per node e^{i d/2}, the
+    chord and its slope (query-independent: cached on the table)."""
+    cached = table.shared.get("ccc_small_grid")
+    if cached is None:
+        ell = _small_grid(table, max(GRID_1D, 2 * math.ceil(table.L1 / GRID_STEP)))
+        d = _d_of_l(table, ell)
+        e = np.exp(0.5j * d)
+        ch, dc = table.chord_cs(d, e.real, e.imag)
+        cached = (ell, d, e, ch, dc)
+        for arr in cached:
+            arr.setflags(write=False)
+        table.shared["ccc_small_grid"] = cached        # benign race: every thread builds the same
+    return cached
+
+
+def _curve_on(c0, c1, c2, sg, e, ch, dc=None):
+    """:func:`_curve` from its turn values (e = e^{i d/2}, chord, slope; dc None: values only)."""
+    e = np.where(sg > 0, e, e.conjugate())
+    e2 = e * e
+    y = c0 + c1 * e2 + c2 * ch * e
+    if dc is None:
+        return y
+    return y, 1j * sg * c1 * e2 + c2 * (dc + 0.5j * sg * ch) * e
 
 
 def _small_grid(table: PoseTable, cells: int):
@@ -143,9 +159,7 @@ def _curve(table: PoseTable, c0, c1, c2, sg, d):
     """Y = c0 + c1 e^{i sg d} + c2 ch(d) e^{i sg d/2} and dY/dd (arrays broadcast, d >= 0)."""
     e = np.exp(0.5j * d)
     ch, dc = table.chord_cs(d, e.real, e.imag)
-    e = np.where(sg > 0, e, e.conjugate())
-    e2 = e * e
-    return c0 + c1 * e2 + c2 * ch * e, 1j * sg * c1 * e2 + c2 * (dc + 0.5j * sg * ch) * e
+    return _curve_on(c0, c1, c2, sg, e, ch, dc)
 
 
 # -- the patterns ------------------------------------------------------------------------
@@ -446,13 +460,12 @@ def ccc_roots(table: PoseTable, Q, B, scale):
     b = large_turn_constant(table)
     parts = _lll(b, Q, B)
     c0, c1, c2, sg, R2 = _coefficients(b, Q, B)
-    ell = _small_grid(table, max(GRID_1D, 2 * math.ceil(table.L1 / GRID_STEP)))
-    dg = _d_of_l(table, ell)
+    ell, _, eg, chg, dcg = _grid_turns(table)
     # the one-small-turn curves (with their slope) on the grid; the two-small-turn curves on
     # every other cell, values only
-    Y, dY = _curve(table, c0[:3, :, None], c1[:3, :, None], c2[:3, :, None], sg[:3, :, None], dg)
+    Y, dY = _curve_on(c0[:3, :, None], c1[:3, :, None], c2[:3, :, None], sg[:3, :, None], eg, chg, dcg)
     coarse = np.r_[0:5, 5:ell.size:2]
-    P2 = _curve_values(table, c0[3:, :, None], c1[3:, :, None], c2[3:, :, None], sg[3:, :, None], dg[coarse])
+    P2 = _curve_on(c0[3:, :, None], c1[3:, :, None], c2[3:, :, None], sg[3:, :, None], eg[coarse], chg[coarse])
     with np.errstate(divide="ignore", invalid="ignore"):
         parts += _one_small(table, b, Q, B, (c0[:3], c1[:3], c2[:3], sg[:3]), R2, (Y, dY), ell)
         parts += _two_small(table, Q, B, (c0[3:6], c1[3:6], c2[3:6], sg[3:6]),

@@ -80,8 +80,9 @@ def _queries(P, TH, words):
 
 
 # -- CSC ---------------------------------------------------------------------------------
-def _w_dg(table: PoseTable, P, s1, s2, qb, slope, t):
-    """Residual w, dg/dt and q at t; q = clip(qb + slope t, 0, 2pi) (all arrays broadcast)."""
+def _w_dg(table: PoseTable, P, s1, s2, qb, slope, t, deriv: bool = True):
+    """Residual w, dg/dt (None unless ``deriv``) and q at t; q = clip(qb + slope t, 0, 2pi)
+    (all arrays broadcast)."""
     q = np.minimum(np.maximum(qb + slope * t, 0.0), TWO_PI)
     e1 = np.exp(-0.5j * s1 * t)
     e0 = e1 * e1
@@ -94,6 +95,8 @@ def _w_dg(table: PoseTable, P, s1, s2, qb, slope, t):
                           np.concatenate((flat(-s1 * e1.imag), flat(s2 * e2.imag))))
     c1, d1, c2, d2 = c[:n].reshape(shape), d[:n].reshape(shape), c[n:].reshape(shape), d[n:].reshape(shape)
     w = e0 * P - c1 * e1 - c2 * e2
+    if not deriv:
+        return w, None, q
     dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
     return w, dw.imag, q
 
@@ -146,7 +149,8 @@ def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
     qb2 = base[..., None] - TWO_PI * slope[..., None] * np.array([0.0, 1.0])
     sh = tw2.shape
     w, _, _ = _w_dg(table, np.broadcast_to(P[:, None, None], sh), np.broadcast_to(s1[..., None], sh),
-                    np.broadcast_to(s2[..., None], sh), qb2, np.broadcast_to(slope[..., None], sh), tw2)
+                    np.broadcast_to(s2[..., None], sh), qb2, np.broadcast_to(slope[..., None], sh), tw2,
+                    deriv=False)
     g_w = w.imag
     k = kw[..., None]
     G = np.take_along_axis(g_u, np.broadcast_to(np.minimum(jj, u.size - 1), k.shape[:-1] + j.shape), axis=-1)
@@ -200,7 +204,7 @@ def csc_candidates(table: PoseTable, P, TH, words) -> list:
     if t_all.size == 0:
         return out
     s1r, s2r, slr = s1[0, w_idx], s2[0, w_idx], slope[0, w_idx]
-    w, _, q = _w_dg(table, P[q_idx], s1r, s2r, qb_all, slr, t_all)
+    w, _, q = _w_dg(table, P[q_idx], s1r, s2r, qb_all, slr, t_all, deriv=False)
     scale = np.maximum(1.0, np.abs(P[q_idx]))
     good = (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -LINE_TOL * scale)
     l = np.maximum(w.real, 0.0)
