@@ -41,6 +41,7 @@ import math
 
 import numpy as np
 
+from .near import ROOT_TOL, _local_minima_seeds, ccc_pos, ccc_solve
 from .pose_table import PoseTable
 from .rtsafe import rtsafe
 
@@ -75,8 +76,6 @@ ITERS_2D = 12
 MAX_STEP = 0.3
 #: A 2-D Newton run stops once its residual is below this (times max(1, |U|)).
 DONE_2D = 1e-14
-#: Residual (normalised, times max(1, |p|)) below which a root is accepted (core.near's).
-ROOT_TOL = 1e-10
 #: The grids of small turns reach this many cells past l = 2 L1 (into the large turns), so a
 #: root next to the boundary is inside a cell of both patterns (the duplicates merge).
 MARGIN_CELLS = 2
@@ -400,8 +399,6 @@ def _three_small(table, Q, B, scale):
     box (a turn past L1 plus a margin) is dropped: its root is another pattern's.
     Each target is solved forwards and backwards (mirrored).
     """
-    from .near import _local_minima_seeds, ccc_solve
-
     # the same targets driven backwards and mirrored, whose roots are (d3, d2, d1): a
     # root with a tiny third turn, at the edge of the grid's d3 < L1, is then one with a
     # tiny first turn, at the grid's side l1 = 0 (only those rows are searched)
@@ -452,8 +449,6 @@ def ccc_roots(table: PoseTable, Q, B, scale):
     Duplicates (one root found by two patterns at a turn of exactly L1) are left to
     the caller, which merges roots closer than core.near.SAME_ROOT.
     """
-    from .near import ccc_pos
-
     Q = np.asarray(Q, dtype=complex).ravel()
     B = np.asarray(B, dtype=float).ravel()
     scale = np.broadcast_to(np.asarray(scale, dtype=float), Q.shape)
