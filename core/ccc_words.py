@@ -230,10 +230,15 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell):
     a, bb = ell[j], ell[j + 1]
     fa, fb = F[k, t, j], F[k, t, j + 1]
 
-    def f_df(l, i, k=k, t=t):
-        d = _d_of_l(table, l)
-        y, dy = _curve(table, c0[k[i], t[i]], c1[k[i], t[i]], c2[k[i], t[i]], sg[k[i], 0], d)
-        return y.real ** 2 + y.imag ** 2 - R2[k[i], t[i]], 2.0 * (y.real * dy.real + y.imag * dy.imag) * _dd_dl(table, l)
+    def curves(k, t):
+        """The coefficients and R^2 of the curves (k, t), gathered once for every f_df call."""
+        return c0[k, t], c1[k, t], c2[k, t], sg[k, 0], R2[k, t]
+
+    def f_df(l, i, g):
+        if i.size != g[0].size:                     # a subset (every one: the arrays as they are)
+            g = tuple(a[i] for a in g)
+        y, dy = _curve(table, g[0], g[1], g[2], g[3], _d_of_l(table, l))
+        return y.real ** 2 + y.imag ** 2 - g[4], 2.0 * (y.real * dy.real + y.imag * dy.imag) * _dd_dl(table, l)
 
     # two roots in one cell (F turns back between nodes of one sign): the slope of F changes
     # sign there; split the cell at the extremum (regula falsi on the slope) if F has the
@@ -250,9 +255,10 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell):
         la, lb = ell[j2].copy(), ell[j2 + 1].copy()
         da, db = dF[k2, t2, j2].copy(), dF[k2, t2, j2 + 1].copy()
         every = np.arange(k2.size)
+        g2 = curves(k2, t2)
         for _ in range(EXTREMUM_STEPS):
             lm = la + (lb - la) * da / (da - db)
-            fm, dm = f_df(lm, every, k2, t2)
+            fm, dm = f_df(lm, every, g2)
             left = np.sign(dm) == np.sign(da)
             la, da, db = np.where(left, lm, la), np.where(left, dm, da), np.where(left, 0.5 * db, db)
             lb, db, da = np.where(left, lb, lm), np.where(left, db, dm), np.where(left, da, 0.5 * da)
@@ -267,8 +273,9 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell):
     if k.size == 0:
         return []
     a, bb = a.copy(), bb.copy()
-    C0, C1, C2, S = c0[k, t], c1[k, t], c2[k, t], sg[k, 0]
-    l = rtsafe(lambda l, i: f_df(l, i, k, t), a, bb, fa, fb, ITERS_1D, XTOL)
+    g = curves(k, t)
+    C0, C1, C2, S = g[:4]
+    l = rtsafe(lambda l, i: f_df(l, i, g), a, bb, fa, fb, ITERS_1D, XTOL)
     x = _d_of_l(table, l)
     y, _ = _curve(table, C0, C1, C2, S, x)
     out = []

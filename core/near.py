@@ -88,9 +88,11 @@ def _w_dg(table: PoseTable, P, s1, s2, qb, slope, t, deriv: bool = True):
     e0 = e1 * e1
     e2 = np.exp(0.5j * s2 * q)
     # both turns in one table lookup (chord_cs is elementwise)
-    shape = np.broadcast_shapes(np.shape(t), e1.shape, q.shape, e2.shape)
+    shape = q.shape
+    if not (np.shape(t) == e1.shape == shape == e2.shape):      # else no broadcast is needed
+        shape = np.broadcast_shapes(np.shape(t), e1.shape, shape, e2.shape)
     n = math.prod(shape)
-    flat = lambda a: np.broadcast_to(a, shape).ravel()
+    flat = lambda a: a.ravel() if isinstance(a, np.ndarray) and a.shape == shape else np.broadcast_to(a, shape).ravel()
     c, d = table.chord_cs(np.concatenate((flat(t), flat(q))), np.concatenate((flat(e1.real), flat(e2.real))),
                           np.concatenate((flat(-s1 * e1.imag), flat(s2 * e2.imag))))
     c1, d1, c2, d2 = c[:n].reshape(shape), d[:n].reshape(shape), c[n:].reshape(shape), d[n:].reshape(shape)
@@ -104,7 +106,10 @@ def _w_dg(table: PoseTable, P, s1, s2, qb, slope, t, deriv: bool = True):
 def _rtsafe(table, P, s1, s2, qb, slope, a, b, ga, gb):
     """Roots in brackets [a, b] with g(a) g(b) < 0 (1-D arrays), all brackets together."""
     def g_dg(t, i):
-        w, dg, _ = _w_dg(table, P[i], s1[i], s2[i], qb[i], slope[i], t)
+        if i.size == P.size:                        # every bracket: the arrays as they are
+            w, dg, _ = _w_dg(table, P, s1, s2, qb, slope, t)
+        else:
+            w, dg, _ = _w_dg(table, P[i], s1[i], s2[i], qb[i], slope[i], t)
         return w.imag, dg
 
     return rtsafe(g_dg, a, b, ga, gb, CSC_ITERS, XTOL)

@@ -59,10 +59,15 @@ def _quintic_coeffs(f0, f1, d0, d1, s0, s1):
     return np.stack([f0, d0, 0.5 * s0, a3, a4, a5], axis=-1)
 
 
+#: Up to this many points, _Quintic.value_deriv gathers whole coefficient rows (one call)
+#: instead of six columns (faster for large arrays).
+VD_ROWS_MAX = 64
+
+
 class _Quintic:
     """Piecewise quintic Hermite on a uniform grid [0, step*n] (read-only arrays)."""
 
-    __slots__ = ("step", "n", "coef", "dcoef", "_rows", "_cols")
+    __slots__ = ("step", "n", "coef", "dcoef", "_rows", "_cols", "_vd")
 
     def __init__(self, step: float, f: np.ndarray, d: np.ndarray, s: np.ndarray) -> None:
         self.step = step
@@ -78,6 +83,11 @@ class _Quintic:
         self._cols = tuple(np.ascontiguousarray(self.coef[:, k]) for k in range(6))
         for c in self._cols:
             c.setflags(write=False)
+        # rows (c0 .. c5, 5 c5, 4 c4, 3 c3, 2 c2): value and derivative of a few points from one
+        # gather (the products are the ones value_deriv forms, so the results are the same bits)
+        c = self._cols
+        self._vd = np.ascontiguousarray(np.stack(c + (5.0 * c[5], 4.0 * c[4], 3.0 * c[3], 2.0 * c[2]), axis=1))
+        self._vd.setflags(write=False)
 
     def _locate(self, x):
         u = np.asarray(x, dtype=float) / self.step
@@ -97,6 +107,13 @@ class _Quintic:
     def value_deriv(self, x: np.ndarray):
         """Value and derivative at ``x`` with one index computation and gather."""
         i, t = self._locate(x)
+        if i.size <= VD_ROWS_MAX:                   # few points: one gather of whole rows
+            shape = t.shape
+            t = t.ravel()
+            c0, c1, c2, c3, c4, c5, d5, d4, d3, d2 = self._vd.take(i.ravel(), axis=0).T
+            v = ((((c5 * t + c4) * t + c3) * t + c2) * t + c1) * t + c0
+            d = (((d5 * t + d4) * t + d3) * t + d2) * t + c1
+            return v.reshape(shape), (d / self.step).reshape(shape)
         c0, c1, c2, c3, c4, c5 = (c.take(i) for c in self._cols)
         v = ((((c5 * t + c4) * t + c3) * t + c2) * t + c1) * t + c0
         d = (((5.0 * c5 * t + 4.0 * c4) * t + 3.0 * c3) * t + 2.0 * c2) * t + c1
@@ -360,11 +377,19 @@ class PoseTable:
 
     def _small_chord(self, ds):
         """(chord, dchord/ddelta) of small turns 0 < ds <= min(L1, beta_max)."""
-        Lp = np.sqrt(ds * self.p) if self.p > 0 else np.zeros_like(ds)
-        Lq = np.cbrt(ds) * self.q ** (2.0 / 3.0) if self.q > 0 else np.zeros_like(ds)
-        rate = Lp >= Lq                             # L = max(sqrt(d p), cbrt(d) q^(2/3))
-        L = np.maximum(Lp, Lq)
-        dL = np.where(rate, 0.5, 1.0 / 3.0) * L / ds
+        p, q = self.p > 0, self.q > 0
+        if p and not q:                             # the rate law alone: L = sqrt(d p)
+            L = np.sqrt(ds * self.p)
+            dL = 0.5 * L / ds
+        elif q and not p:                           # the acceleration law alone: L = cbrt(d) q^(2/3)
+            L = np.cbrt(ds) * self.q ** (2.0 / 3.0)
+            dL = (1.0 / 3.0) * L / ds
+        else:
+            Lp = np.sqrt(ds * self.p) if p else np.zeros_like(ds)
+            Lq = np.cbrt(ds) * self.q ** (2.0 / 3.0) if q else np.zeros_like(ds)
+            rate = Lp >= Lq                         # L = max(sqrt(d p), cbrt(d) q^(2/3))
+            L = np.maximum(Lp, Lq)
+            dL = np.where(rate, 0.5, 1.0 / 3.0) * L / ds
         C, dC = self._C.value_deriv(ds)
         return 2.0 * L * C, 2.0 * (dL * C + L * dC)
 

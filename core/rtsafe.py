@@ -29,25 +29,31 @@ def rtsafe(f_df, a, b, fa, fb, iters: int, xtol: float):
     every = np.arange(x.size)
     f, df = f_df(x, every)
     live = f != 0.0
-    for _ in range(iters):
-        if not live.any():
-            break
-        with np.errstate(divide="ignore", invalid="ignore"):
+    idx = live.nonzero()[0]
+    # in-place masked updates (putmask) instead of np.where: the same values, fewer temporaries
+    # (these arrays are small and each numpy call's overhead dominates)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(iters):
+            if idx.size == 0:
+                break
             bis = (((x - b) * df - f) * ((x - a) * df - f) > 0.0) | (np.abs(2.0 * f) > np.abs(dx_old * df))
-            newton = f / df
-        step = np.where(bis, 0.5 * (b - a), newton)
-        x_new = np.where(bis, a + step, x - step)
-        dx_old = np.where(live, dx, dx_old)
-        dx = np.where(live, step, dx)
-        x = np.where(live, x_new, x)
-        live &= ~(np.abs(step) < xtol)
-        idx = np.nonzero(live)[0]
-        if idx.size == 0:
-            break
-        fi, dfi = f_df(x[idx], idx)
-        f[idx], df[idx] = fi, dfi
-        xi = x[idx]
-        a[idx] = np.where(fi < 0.0, xi, a[idx])
-        b[idx] = np.where(fi > 0.0, xi, b[idx])
-        live[idx] = fi != 0.0
+            step = f / df                                 # Newton, or half the bracket where bis
+            np.putmask(step, bis, 0.5 * (b - a))
+            x_new = x - step
+            np.putmask(x_new, bis, a + step)
+            np.putmask(dx_old, live, dx)
+            np.putmask(dx, live, step)
+            np.putmask(x, live, x_new)
+            live &= ~(np.abs(step) < xtol)
+            idx = live.nonzero()[0]
+            if idx.size == 0:
+                break
+            fi, dfi = f_df(x[idx], idx)
+            f[idx], df[idx] = fi, dfi
+            xi = x[idx]
+            a[idx] = np.where(fi < 0.0, xi, a[idx])
+            b[idx] = np.where(fi > 0.0, xi, b[idx])
+            moving = fi != 0.0
+            live[idx] = moving
+            idx = idx[moving]
     return x
