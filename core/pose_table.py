@@ -62,6 +62,11 @@ def _quintic_coeffs(f0, f1, d0, d1, s0, s1):
 #: Up to this many points, _Quintic.value_deriv gathers whole coefficient rows (one call)
 #: instead of six columns (faster for large arrays).
 VD_ROWS_MAX = 64
+#: Up to this many turns, PoseTable.chord_cs evaluates them one by one in plain Python
+#: (the same operations: the same bits), about 2-7 times faster than its numpy branches.
+FEW_CHORDS = 12
+#: ... and up to this many when they mix small and large turns (both numpy branches).
+FEW_MIXED_CHORDS = 40
 
 
 class _Quintic:
@@ -354,9 +359,14 @@ class PoseTable:
         form and one interpolation of C (value and derivative together).
         """
         L1 = self.L1
+        few = type(d) is np.ndarray and d.size <= FEW_MIXED_CHORDS and d.shape == np.shape(ch) == np.shape(sh)
+        if few and d.size <= FEW_CHORDS:
+            return self._few_chords(d, ch, sh)
         hi = min(L1, self.beta_max)
         small = d < L1
         ns = np.count_nonzero(small)
+        if few and 0 < ns < small.size:      # both branches and a merge: more numpy calls still
+            return self._few_chords(d, ch, sh)
         if ns and ns == small.size:          # small turns only: no large-turn branch
             return self._small_chord(np.minimum(np.maximum(d, 1e-300), hi))
         cl, sl = self._half_l1
@@ -374,6 +384,43 @@ class PoseTable:
             return big_c, big_d
         c, dc = self._small_chord(np.minimum(np.maximum(d, 1e-300), hi))
         return np.where(small, c, big_c), np.where(small, dc, big_d)
+
+    def _few_chords(self, d, ch, sh):
+        """:meth:`chord_cs` of a few turns, one at a time in plain Python: the same operations on
+        the same values (so the same bits), without the fixed cost of a dozen numpy calls."""
+        L1 = self.L1
+        hi = min(L1, self.beta_max)
+        cl, sl = self._half_l1
+        C1, S1, p, q = self.C1, self.S1, self.p, self.q
+        rate, accel = p > 0, q > 0
+        if accel:       # numpy's cbrt (not math.cbrt, which can differ in the last bit), all at once
+            cube = np.cbrt(np.minimum(np.maximum(d, 1e-300), hi)).ravel().tolist()
+            q23 = q ** (2.0 / 3.0)
+        vd = self._C.scalar
+        cs_out, dc_out = [], []
+        for k, (a, c, s) in enumerate(zip(d.ravel().tolist(), np.ravel(ch).tolist(), np.ravel(sh).tolist())):
+            if a < L1:                              # as _small_chord
+                ds = min(max(a, 1e-300), hi)
+                if rate and not accel:
+                    L = math.sqrt(ds * p)
+                    dL = 0.5 * L / ds
+                elif accel and not rate:
+                    L = cube[k] * q23
+                    dL = (1.0 / 3.0) * L / ds
+                else:
+                    Lp = math.sqrt(ds * p) if rate else 0.0
+                    Lq = cube[k] * q23 if accel else 0.0
+                    L = Lp if Lp >= Lq else Lq
+                    dL = (0.5 if Lp >= Lq else 1.0 / 3.0) * L / ds
+                C, dC = vd(ds)
+                cs_out.append(2.0 * L * C)
+                dc_out.append(2.0 * (dL * C + L * dC))
+            else:                                   # the large-turn branch of chord_cs
+                sn = s * cl - c * sl
+                cs = c * cl + s * sl
+                cs_out.append(2.0 * sn + 2.0 * L1 * (C1 * cs + S1 * sn))
+                dc_out.append(cs + L1 * (S1 * cs - C1 * sn))
+        return np.array(cs_out).reshape(d.shape), np.array(dc_out).reshape(d.shape)
 
     def _small_chord(self, ds):
         """(chord, dchord/ddelta) of small turns 0 < ds <= min(L1, beta_max)."""
