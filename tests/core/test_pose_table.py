@@ -221,3 +221,36 @@ def test_chord_of_small_turns_beyond_beta_max_matches_turn_geometry(limits, c):
         assert geo.kind == "small"
         assert chord[i] == pytest.approx(geo.chord, abs=CHORD_PATH_TOL * max(1.0, geo.length))
         assert length[i] == pytest.approx(geo.length, rel=1e-13)
+
+
+@pytest.mark.parametrize("limits, c", TUNINGS, ids=IDS)
+def test_chord_cs_of_a_few_turns_is_bit_for_bit_its_numpy_branches(limits, c):
+    """chord_cs evaluates a few turns one by one in plain Python (FEW_CHORDS, FEW_MIXED_CHORDS):
+    the same values, bit for bit, as the same turns among many (its numpy branches), and
+    within the table's accuracy of chord (which works from the length law's other form)."""
+    table = _table(limits, c)
+    rng = np.random.default_rng(SEED)
+    # small and large turns mixed, the ends of both ranges, and the L1 boundary itself
+    top = max(2.0 * math.pi, table.L1 + 1.0)                         # some transitions are longer than 2 pi
+    d = np.concatenate([rng.uniform(0.0, table.L1, 300), rng.uniform(table.L1, top, 300),
+                        [0.0, 1e-300, 1e-12, table.L1, np.nextafter(table.L1, 0.0), top]])
+    rng.shuffle(d)
+    e = np.exp(0.5j * d)
+    many_c, many_d = table.chord_cs(d, e.real, e.imag)               # numpy branches
+    sizes = [n for n in range(1, 45)] + [3, 7, 12]
+    start = 0
+    for n in sizes:
+        part = slice(start, start + n)
+        start = (start + n) % (d.size - 50)
+        few_c, few_d = table.chord_cs(d[part], e.real[part], e.imag[part])
+        assert few_c.shape == few_d.shape == (n,)
+        assert np.array_equal(few_c, many_c[part]) and np.array_equal(few_d, many_d[part]), n
+    # shaped like the input, e.g. (3, n) as core.near.ccc_pos asks
+    block = d[:12].reshape(3, 4)
+    eb = np.exp(0.5j * block)
+    bc, bd = table.chord_cs(block, eb.real, eb.imag)
+    assert bc.shape == (3, 4) and np.array_equal(bc.ravel(), many_c[:12]) and np.array_equal(bd.ravel(), many_d[:12])
+    # and against chord (the vectorised reference) where the table covers the small turns
+    inside = (d >= table.L1) | (d <= table.beta_max)
+    ref_c, ref_d, _ = table.chord(d[inside])
+    assert np.max(np.abs(many_c[inside] - ref_c)) <= CS_TOL * 10
