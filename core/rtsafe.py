@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = ["rtsafe"]
+
+#: Up to this many brackets the bookkeeping runs in plain Python (the same operations, so the
+#: same roots to the bit); f_df is still called with arrays.
+FEW_BRACKETS = 24
 
 
 def rtsafe(f_df, a, b, fa, fb, iters: int, xtol: float):
@@ -15,6 +21,8 @@ def rtsafe(f_df, a, b, fa, fb, iters: int, xtol: float):
     exactly; ``f_df(x, i)`` gives f and df/dx at x for the brackets of index array i
     (only the live ones are evaluated).  Returns the roots.
     """
+    if a.size <= FEW_BRACKETS:
+        return _rtsafe_few(f_df, a, b, fa, fb, iters, xtol)
     swap = fa > 0.0                              # orient so that f(a) <= 0 <= f(b)
     a, b = np.where(swap, b, a), np.where(swap, a, b)
     fa, fb = np.where(swap, fb, fa), np.where(swap, fa, fb)
@@ -57,3 +65,62 @@ def rtsafe(f_df, a, b, fa, fb, iters: int, xtol: float):
             live[idx] = moving
             idx = idx[moving]
     return x
+
+
+def _div(f: float, df: float) -> float:
+    """f / df as numpy divides (a zero divisor gives +-inf or nan, not an exception)."""
+    if df != 0.0:
+        return f / df
+    if f != f or f == 0.0:
+        return math.nan
+    return math.copysign(math.inf, f) * math.copysign(1.0, df)
+
+
+def _rtsafe_few(f_df, a, b, fa, fb, iters: int, xtol: float):
+    """:func:`rtsafe` for a few brackets: the same steps, element by element in plain Python."""
+    a, b, fa, fb = a.tolist(), b.tolist(), fa.tolist(), fb.tolist()
+    n = len(a)
+    x = [0.0] * n
+    for k in range(n):
+        if fa[k] > 0.0:                          # orient so that f(a) <= 0 <= f(b)
+            a[k], b[k], fa[k], fb[k] = b[k], a[k], fb[k], fa[k]
+        ak, bk, fak, fbk = a[k], b[k], fa[k], fb[k]
+        den = fbk - fak
+        xk = ak - _div(fak * (bk - ak), den) if den != 0.0 else math.nan
+        if not math.isfinite(xk):
+            xk = 0.5 * (ak + bk)
+        x[k] = ak if fak == 0.0 else (bk if fbk == 0.0 else xk)
+    dx_old = [abs(bk - ak) for ak, bk in zip(a, b)]
+    dx = list(dx_old)
+    f, df = (v.tolist() for v in f_df(np.array(x), np.arange(n)))
+    live = [v != 0.0 for v in f]
+    idx = [k for k in range(n) if live[k]]
+    for _ in range(iters):
+        if not idx:
+            break
+        for k in idx:                            # the non-live ones would not change
+            xk, ak, bk, fk, dk = x[k], a[k], b[k], f[k], df[k]
+            bis = (((xk - bk) * dk - fk) * ((xk - ak) * dk - fk) > 0.0) or (abs(2.0 * fk) > abs(dx_old[k] * dk))
+            step = 0.5 * (bk - ak) if bis else _div(fk, dk)
+            dx_old[k] = dx[k]
+            dx[k] = step
+            x[k] = ak + step if bis else xk - step
+            if abs(step) < xtol:
+                live[k] = False
+        idx = [k for k in idx if live[k]]
+        if not idx:
+            break
+        fi, dfi = (v.tolist() for v in f_df(np.array([x[k] for k in idx]), np.array(idx)))
+        moving = []
+        for k, fk, dk in zip(idx, fi, dfi):
+            f[k], df[k] = fk, dk
+            if fk < 0.0:
+                a[k] = x[k]
+            if fk > 0.0:
+                b[k] = x[k]
+            if fk != 0.0:
+                moving.append(k)
+            else:
+                live[k] = False
+        idx = moving
+    return np.array(x)
