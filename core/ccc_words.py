@@ -339,21 +339,25 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell):
     sy = np.minimum(np.maximum(r_[n_, j, m], 0.0), 1.0)
     lx = ell[j] + sx * (ell[j + 1] - ell[j])
     ly = ell[m] + sy * (ell[m + 1] - ell[m])
-    cu = [c[k, t] for c in cu_all[:3]] + [cu_all[3][k, 0]]
-    cv = [c[k, t] for c in cv_all[:3]] + [cv_all[3][k, 0]]
+    # the coefficients of U (first K) and V (last K) of every seed, to evaluate both in one call
+    K = k.size
+    cuv = [np.concatenate((cu_all[r][k, t], cv_all[r][k, t])) for r in range(3)]
+    cuv.append(np.concatenate((cu_all[3][k, 0], cv_all[3][k, 0])))
     top = ell[-1]
-    act = np.arange(k.size)
+    act = np.arange(K)
     for _it in range(ITERS_2D):
         if act.size == 0:
             break
         xa, ya = lx[act], ly[act]
-        m = act.size                                        # U and V in one evaluation
-        uv, duv = _curve(table, *(np.concatenate((a[act], b[act])) for a, b in zip(cu, cv)),
-                         _d_of_l(table, np.concatenate((xa, ya))))
+        m = act.size
+        xy = np.concatenate((xa, ya))
+        coef = cuv if m == K else [c[np.concatenate((act, act + K))] for c in cuv]
+        uv, duv = _curve(table, *coef, _d_of_l(table, xy))
         u, v, du, dv = uv[:m], uv[m:], duv[:m], duv[m:]
         F = u - v
-        J1 = du * _dd_dl(table, xa)
-        J2 = -dv * _dd_dl(table, ya)
+        dd = _dd_dl(table, xy)
+        J1 = du * dd[:m]
+        J2 = -dv * dd[m:]
         det = J1.real * J2.imag - J2.real * J1.imag
         with np.errstate(divide="ignore", invalid="ignore"):
             st1 = -(J2.imag * F.real - J2.real * F.imag) / det
