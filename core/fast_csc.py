@@ -6,10 +6,12 @@ shorter than a CSC word and every CSC word has exactly one root of condition
 pairs in the tests against the grid-bracketing solver of ``core.planner``).
 The root lies near the Dubins solution of the same word, so instead of
 bracketing on a grid we run Newton from the Dubins first arc, in plain Python
-with the pose table's scalar interpolants.  Any word where this does not end
-at a valid root (about 1.5% of random far pairs: the root is across a wrap of
-t or of the second turn) returns None, and the caller solves it with the grid
-method: never a wrong answer.
+with the pose table's scalar interpolants.  Where Newton leaves the
+sub-interval of t on which q(t) is linear (about 1.5% of the words of random
+far pairs: the root is across a wrap of t or of the second turn from the Dubins
+arc), it restarts just inside the other side.  Any word where this does not end
+at a valid root (about 0.04% of the words) returns None, and the caller solves
+it with the grid method: never a wrong answer.
 
 Residual (normalised frame, word signs s1, s2, first turn t, second q(t)):
     w(t) = exp(-i s1 t) p - chord(t) exp(-i s1 t/2) - chord(q) exp(i s2 q/2)
@@ -32,6 +34,8 @@ NEWTON_ITERS = 12
 #: A Newton step below this (rad) ends the iteration: convergence is quadratic, so
 #: the error left after it is of order step^2 (< 1e-17 rad), below the table's.
 CONVERGED_STEP = 1e-9
+#: Newton across a wrap starts this far (rad) inside the other sub-interval.
+WRAP_NUDGE = 1e-6
 _SIGN = {"L": 1.0, "R": -1.0}
 
 
@@ -81,9 +85,44 @@ def csc_far_word(table: PoseTable, p: complex, th: float, word: str):
     hi = min(TWO_PI, (TWO_PI - base) / slope if slope > 0 else (0.0 - base) / slope)
     lo, hi = min(lo, t0), max(hi, t0)
     t = _newton(table, p, s1, s2, base, slope, t0, lo, hi)
-    if t is None:
-        return None
-    return _candidate(table, p, s1, s2, base, slope, t, word)
+    if t is not None:
+        return _candidate(table, p, s1, s2, base, slope, t, word)
+    return _across_a_wrap(table, p, s1, s2, base0, slope, t0, base, word)
+
+
+def _sub_interval(base: float, slope: float) -> tuple[float, float]:
+    """The t in [0, 2 pi] where q = base + slope t is in [0, 2 pi]."""
+    a, b = (0.0 - base) / slope, (TWO_PI - base) / slope
+    return max(0.0, min(a, b)), min(TWO_PI, max(a, b))
+
+
+def _across_a_wrap(table, p, s1, s2, base0, slope, t0, base, word):
+    """The root next to the Dubins arc but across a wrap: of q (a neighbouring sub-interval of
+    t) or of t itself (the Dubins arc next to 0 and the root next to 2 pi, or the reverse).
+
+    Newton starts just inside the other side (WRAP_NUDGE from its end, where a turn of
+    almost zero has a chord of infinite slope); the root found must still pass
+    :func:`_candidate`.  None when no start converges (the caller then uses the grid).
+    """
+    starts = []
+    for b in (base + TWO_PI, base - TWO_PI):              # q across 0 or 2 pi
+        lo, hi = _sub_interval(b, slope)
+        if hi - lo > 2.0 * WRAP_NUDGE:
+            starts.append((b, lo, hi, min(max(t0, lo + WRAP_NUDGE), hi - WRAP_NUDGE)))
+    ts = TWO_PI - t0                                      # t across 0 or 2 pi: the mirrored start
+    if 0.0 < ts < TWO_PI:
+        ts = min(max(ts, WRAP_NUDGE), TWO_PI - WRAP_NUDGE)
+        q = (base0 + slope * ts) % TWO_PI
+        b = q - slope * ts
+        lo, hi = _sub_interval(b, slope)
+        starts.append((b, lo, hi, min(max(ts, lo + WRAP_NUDGE), hi - WRAP_NUDGE)))
+    for b, lo, hi, t_start in starts:
+        t = _newton(table, p, s1, s2, b, slope, t_start, lo, hi)
+        if t is not None:
+            c = _candidate(table, p, s1, s2, b, slope, t, word)
+            if c is not None:
+                return c
+    return None
 
 
 def _newton(table, p, s1, s2, base, slope, t, lo, hi):

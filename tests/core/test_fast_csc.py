@@ -20,7 +20,7 @@ def test_fast_path_matches_the_grid_solver_on_far_pairs(limits):
     table = PoseTable(tune(limits))
     rng = np.random.default_rng(21)
     n = fallbacks = 0
-    while n < 150:
+    while n < 400:
         goal = (*rng.uniform(-40, 40, 2), rng.uniform(-math.pi, math.pi))
         p, th = pl._normalise((0.0, 0.0, 0.0), goal, 1.0)
         if abs(p) <= FAR_FACTOR * table.reach:
@@ -36,7 +36,10 @@ def test_fast_path_matches_the_grid_solver_on_far_pairs(limits):
             assert abs(fast[0] - ref[w][0]) <= LEN_TOL
             for (ka, va), (kb, vb) in zip(fast[2], ref[w][2]):
                 assert ka == kb and abs(va - vb) <= ANGLE_TOL
-    assert fallbacks <= 0.05 * 4 * n        # the fast path does the work
+    # the fast path does the work, also where the root is across a wrap of t or q from the Dubins
+    # arc (about 1.5% of the words, measured; it then restarts on the other side): at most 0.25%
+    # of the words are left to the grid
+    assert fallbacks <= 0.0025 * 4 * n
 
 
 def test_planner_answer_unchanged_by_the_fast_path(monkeypatch):
