@@ -41,13 +41,25 @@ SAMPLE_NODES = 8
 #: Samples evaluated together at most (larger requests go in blocks of this size).
 SAMPLE_BLOCK = 2048
 #: Heading change (rad) of one uniform panel of a transition at most, and the least
-#: number of uniform panels.
+#: number of uniform panels (8 left the samples of c = 10, whose h is peaked, at ~4e-12
+#: of the length; 16 at rounding).
 PANEL_TURN = 0.3
-MIN_UNIFORM_PANELS = 8
+MIN_UNIFORM_PANELS = 16
 #: Memos across paths of transition panel tables (sampling; per heading table) and
 #: of transition end poses (reintegrate; per shape), keyed by exact (k0, k1, L):
 #: entries per memo, and memos kept.
 PANEL_CACHE_SIZE = 512
+#: The composite rules of the position integrals of transitions: graded levels at each
+#: end and Gauss-Legendre nodes per panel, of the sampler's panel tables (with at least
+#: MIN_UNIFORM_PANELS uniform panels) and of reintegrate (at least 32).  Fewer than the
+#: reference rule of core.quadrature (14 levels, 16 nodes), which also integrates h for H:
+#: for the position alone, with H given at the nodes, these agree with a much finer rule to
+#: rounding for every c in [0.2, 10] (measured: 2-3e-16 times the length from 2 levels on,
+#: 7e-12 with none; asserted in tests/core/test_path_sampling.py).  About half the nodes.
+PANEL_GRADED_LEVELS = 4
+PANEL_NODES = 16
+CHECK_GRADED_LEVELS = 4
+CHECK_NODES = 12
 PANEL_OWNERS = 8
 PANEL_CACHE_MAX_PANELS = 1024     # longer transitions are not kept
 ENDPOSE_CACHE_SIZE = 4096
@@ -148,7 +160,7 @@ def _panel_tables(heading_table, params):
         else:
             groups.setdefault(_uniform_panels(*key), []).append(t)
     for n, ts in groups.items():
-        edges01, v, w, H = heading_table.at_nodes(n)
+        edges01, v, w, H = heading_table.at_nodes(n, PANEL_GRADED_LEVELS, PANEL_NODES)
         prm = np.array([(params[t][0] * params[t][2], (params[t][1] - params[t][0]) * params[t][2],
                          params[t][2]) for t in ts])
         k0L, DL, L = prm[:, 0, None, None], prm[:, 1, None, None], prm[:, 2, None, None]
@@ -433,7 +445,7 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
                 ends[key] = hit
         if todo:
             ex, ey, eh = transition_endposes(path.shape, [k[0] for k in todo], [k[1] for k in todo],
-                                             [k[2] for k in todo])
+                                             [k[2] for k in todo], CHECK_GRADED_LEVELS, CHECK_NODES)
             for key, pose in zip(todo, zip(ex.tolist(), ey.tolist(), eh.tolist())):
                 ends[key] = memo[key] = pose
         tr = [ends[key] for key in tr]

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .quadrature import gauss_legendre, heading_nodes, panel_edges
+from .quadrature import GRADED_LEVELS, NODES_PER_PANEL, gauss_legendre, heading_nodes, panel_edges
 from .tuning import Tuning
 
 __all__ = ["PoseTable", "PoseTableCache", "HeadingTable", "TurnGeometry", "BETA_MAX",
@@ -162,21 +162,23 @@ class HeadingTable:
         grid = np.linspace(0.0, 1.0, H_GRID + 1)
         self._fast = _Quintic(1.0 / H_GRID, self.chebyshev(grid), shape.h(grid), shape.dh(grid))
 
-    def at_nodes(self, uniform: int):
+    def at_nodes(self, uniform: int, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL):
         """(edges, nodes v (P, n), weights (P, n), H at the nodes) of the composite rule
-        with ``uniform`` middle panels, cached per panel count (read-only arrays)."""
+        with ``uniform`` middle panels and ``graded`` levels at each end, ``n`` nodes per
+        panel, cached per rule (read-only arrays)."""
         cache = self.__dict__.setdefault("_nodes", {})
-        hit = cache.get(uniform)
+        key = (uniform, graded, n)
+        hit = cache.get(key)
         if hit is None:
-            edges = panel_edges(uniform)
-            x, w = gauss_legendre()
+            edges = panel_edges(uniform, graded)
+            x, w = gauss_legendre(n)
             a, b = edges[:-1, None], edges[1:, None]
             v = a + (b - a) * x
             hit = (edges, v, (b - a) * w, self(v))
             for arr in hit:
                 arr.setflags(write=False)
             if len(cache) < 64:
-                cache[uniform] = hit
+                cache[key] = hit
         return hit
 
     def __call__(self, v):

@@ -23,7 +23,7 @@ from functools import lru_cache
 import numpy as np
 
 __all__ = ["panel_edges", "gauss_legendre", "heading_nodes", "transition_endpose",
-           "transition_endposes", "NODES_PER_PANEL"]
+           "transition_endposes", "NODES_PER_PANEL", "GRADED_LEVELS"]
 
 #: Gauss-Legendre nodes per panel.
 NODES_PER_PANEL = 16
@@ -78,9 +78,9 @@ def heading_nodes(shape, edges: np.ndarray | None = None, n: int = NODES_PER_PAN
 
 
 @lru_cache(maxsize=256)
-def _cached_nodes(shape, uniform: int):
-    """heading_nodes on panel_edges(uniform), computed once per shape (read-only)."""
-    out = heading_nodes(shape, panel_edges(uniform))
+def _cached_nodes(shape, uniform: int, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL):
+    """heading_nodes on panel_edges(uniform, graded) with n nodes, computed once per shape (read-only)."""
+    out = heading_nodes(shape, panel_edges(uniform, graded), n)
     for a in out:
         a.setflags(write=False)
     return out
@@ -92,21 +92,25 @@ def _panels_for(k0: float, k1: float, L: float) -> int:
     return int(min(4096, max(UNIFORM_PANELS, np.ceil(turn / 0.3))))
 
 
-def transition_endpose(shape, k0: float, k1: float, L: float) -> tuple[float, float, float]:
+def transition_endpose(shape, k0: float, k1: float, L: float, graded: int = GRADED_LEVELS,
+                       n: int = NODES_PER_PANEL) -> tuple[float, float, float]:
     """End pose (x, y, heading) of a transition k0 -> k1 over L, starting at the origin.
 
-    Direct quadrature of (A1)-(A3) from ``shape.h``; accurate to ~1e-14 * L.
+    Direct quadrature of (A1)-(A3) from ``shape.h``; accurate to ~1e-14 * L.  ``graded``
+    levels at each end and ``n`` nodes per panel (fewer for the position alone: see
+    core.path.CHECK_GRADED_LEVELS).
     """
     if L == 0.0:
         return 0.0, 0.0, 0.0
-    v, w, H = _cached_nodes(shape, _panels_for(k0, k1, L))
+    v, w, H = _cached_nodes(shape, _panels_for(k0, k1, L), graded, n)
     phi = k0 * L * v + (k1 - k0) * L * H
     z = L * np.sum(w * np.exp(1j * phi))
     heading = k0 * L + (k1 - k0) * L * 0.5
     return float(z.real), float(z.imag), float(heading)
 
 
-def transition_endposes(shape, k0, k1, L) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def transition_endposes(shape, k0, k1, L, graded: int = GRADED_LEVELS,
+                        n: int = NODES_PER_PANEL) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`transition_endpose` of many transitions at once (arrays of k0, k1, L).
 
     The same rule, nodes and floating-point operations as one call per
@@ -125,9 +129,9 @@ def transition_endposes(shape, k0, k1, L) -> tuple[np.ndarray, np.ndarray, np.nd
     k0L, DL, Ll = k0[live] * L[live], (k1[live] - k0[live]) * L[live], L[live]
     counts = np.array([_panels_for(a, b, c) for a, b, c in
                        zip(k0[live].tolist(), k1[live].tolist(), Ll.tolist())])
-    for n in np.unique(counts).tolist():
-        sel = np.flatnonzero(counts == n)
-        v, w, H = _cached_nodes(shape, n)
+    for uniform in sorted(set(counts.tolist())):
+        sel = np.flatnonzero(counts == uniform)
+        v, w, H = _cached_nodes(shape, uniform, graded, n)
         phi = k0L[sel, None] * v + DL[sel, None] * H
         z = Ll[sel] * np.sum(w * np.exp(1j * phi), axis=1)
         x[live[sel]] = z.real

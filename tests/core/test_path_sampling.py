@@ -352,7 +352,8 @@ def _reintegrate_one_at_a_time(path):
     th = path.start[2]
     for g in path.segments:
         if g.kind == "transition":
-            x, y, dth = transition_endpose(path.shape, g.curvature_start, g.curvature_end, g.length)
+            x, y, dth = transition_endpose(path.shape, g.curvature_start, g.curvature_end, g.length,
+                                           path_mod.CHECK_GRADED_LEVELS, path_mod.CHECK_NODES)
             z += complex(x, y) * complex(math.cos(th), math.sin(th))
         else:
             k, L = g.curvature_start, g.length
@@ -412,3 +413,54 @@ def test_samples_in_blocks_equal_samples_at_once(monkeypatch):
         for key in whole:
             assert blocks[key].shape == (10, 100)
             assert np.array_equal(whole[key], blocks[key]), key
+
+
+# -- the position rules against a much finer one ---------------------------------------------
+#: The sampler's and reintegrate's position rules (core.path PANEL_* and CHECK_*) against a
+#: much finer composite rule (64 uniform panels, 20 graded levels, 16 nodes), relative to
+#: max(1 m, length): agreement to rounding.
+RULE_TOL = 4e-15
+FINE_UNIFORM, FINE_GRADED = 64, 20
+
+
+def _fine_endpose(shape, k0, k1, L):
+    from core.quadrature import heading_nodes, panel_edges
+
+    v, w, H = heading_nodes(shape, panel_edges(max(FINE_UNIFORM, int(math.ceil((abs(k0) + abs(k1)) * L / 0.1))),
+                                               FINE_GRADED))
+    return L * np.sum(w * np.exp(1j * (k0 * L * v + (k1 - k0) * L * H)))
+
+
+@pytest.mark.parametrize("c", [C_MIN, 0.5, 1.0, 3.0, C_MAX])
+def test_reintegrate_rule_agrees_with_a_much_finer_rule(c):
+    shape = TanhTanShape(c)
+    rng = np.random.default_rng(SEED + 7)
+    # rises, falls, partial transitions of small turns, a reversal and a long fast one
+    k0 = np.concatenate([np.zeros(12), rng.uniform(0.05, 1.0, 12), [1.0, 3.0]])
+    k1 = np.concatenate([rng.uniform(0.05, 1.0, 12), np.zeros(12), [-1.0, 0.0]])
+    L = np.concatenate([rng.uniform(0.02, 5.0, 24), [2.0, 12.0]])
+    x, y, _ = transition_endposes(shape, k0, k1, L, path_mod.CHECK_GRADED_LEVELS, path_mod.CHECK_NODES)
+    for i in range(L.size):
+        ref = _fine_endpose(shape, float(k0[i]), float(k1[i]), float(L[i]))
+        assert abs(complex(x[i], y[i]) - ref) <= RULE_TOL * max(1.0, L[i]), (c, i)
+
+
+@pytest.mark.parametrize("limits, c", LIMITS, ids=LIMIT_IDS)
+def test_sampler_rule_agrees_with_a_much_finer_rule(limits, c, monkeypatch):
+    table = _table(limits, c)
+    rng = np.random.default_rng(SEED + 8)
+    pairs = [((*rng.uniform(-15, 15, 2), rng.uniform(-math.pi, math.pi)),
+              (*rng.uniform(-15, 15, 2), rng.uniform(-math.pi, math.pi))) for _ in range(8)]
+    pairs.append(((1.0, 2.0, 0.3), (1.2, 2.1, 0.5)))                       # small turns only
+    got = []
+    for a, b in pairs:
+        path = plan_two_pose(table, a, b).path
+        got.append((path.length, path.sample(np.linspace(0.0, path.length, 501))))
+    monkeypatch.setattr(path_mod, "PANEL_GRADED_LEVELS", FINE_GRADED)
+    monkeypatch.setattr(path_mod, "MIN_UNIFORM_PANELS", FINE_UNIFORM)
+    monkeypatch.setattr(path_mod, "_PANELS", {})                             # no panel table from the memo
+    for (a, b), (length, out) in zip(pairs, got):
+        path = plan_two_pose(table, a, b).path
+        fine = path.sample(np.linspace(0.0, length, 501))
+        for key in ("x", "y", "heading"):
+            assert np.max(np.abs(out[key] - fine[key])) <= RULE_TOL * max(1.0, length), (key, a, b)
