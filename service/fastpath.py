@@ -21,11 +21,17 @@ request is the plain case:
   exactly when FastAPI would accept it, as the same model.
 
 Then the route function itself (:func:`service.routes.plan.plan`, the
-APIRoute's endpoint) runs in a thread, never in the event loop: a two-pose
-request in the worker's plan threads (``app.state.plan_executor``,
-SMOOTHPATH_PLAN_THREADS, default 1), one with via points in the thread pool
-FastAPI would run it in (``run_in_threadpool``: a route can take seconds and
-has its own slots).  The plan threads take the requests in arrival order: with
+APIRoute's endpoint) runs where its size allows.  A two-pose request of at most
+SMOOTHPATH_PLAN_INLINE_SAMPLES samples by count (default 1000; the default count
+is 200) runs in the event loop itself: it holds the loop for about 0.3-2 ms, and
+handing it to a thread and back costs more than that is worth (the GIL changes
+threads twice; measured: 0.81-0.83 -> 0.69-0.76 ms of server CPU per /plan and
+2150-2230 -> 2350-2590 requests/s under ``make load``, 3 interleaved runs).  A
+bigger two-pose request (more samples, or a step) runs in the worker's plan
+threads (``app.state.plan_executor``, SMOOTHPATH_PLAN_THREADS, default 1), and
+one with via points in the thread pool FastAPI would run it in
+(``run_in_threadpool``: a route can take seconds and has its own slots), so that
+neither holds the event loop.  The plan threads take the requests in arrival order: with
 FastAPI's pool of 40 threads the requests in flight share the GIL, which hands
 it over every 5 ms in no particular order (the event loop waiting its turn
 too), so every answer takes about as long as the slowest and cores sit idle; one
@@ -56,6 +62,8 @@ from typing import Any
 from starlette.concurrency import run_in_threadpool
 from starlette.exceptions import HTTPException
 from starlette.requests import Request
+
+from .schemas import DEFAULT_SAMPLE_COUNT
 
 __all__ = ["PlanFastPath"]
 
@@ -124,8 +132,12 @@ class PlanFastPath:
         await response(scope, receive, send)
 
     async def _call(self, scope: dict, body: Any, request: Request) -> Any:
-        """The route function in a thread: the plan threads for two poses, FastAPI's pool for a route."""
-        executor = None if body.waypoints else getattr(scope["app"].state, "plan_executor", None)
+        """The route function: in the event loop for a small two-pose plan, else in a thread (the
+        plan threads for two poses, FastAPI's pool for a route)."""
+        state = scope["app"].state
+        executor = None if body.waypoints else getattr(state, "plan_executor", None)
+        if executor is not None and _inline(body, state.settings.plan_inline_samples):
+            return self.endpoint(body, request, None)
         if executor is not None:
             context = contextvars.copy_context()  # the request id of the log lines, as anyio copies it
             try:
@@ -154,6 +166,15 @@ class PlanFastPath:
             if cls in by_class:
                 return by_class[cls]
         return None
+
+
+def _inline(body: Any, max_samples: int) -> bool:
+    """Whether a two-pose plan is small enough to solve in the event loop: at most ``max_samples``
+    samples by count (the default count included); a step gives a count known only once solved."""
+    sampling = body.sampling
+    if sampling is None:
+        return DEFAULT_SAMPLE_COUNT <= max_samples
+    return sampling.step is None and sampling.count is not None and sampling.count <= max_samples
 
 
 def _replay(messages: list[dict], receive: Any) -> Any:

@@ -18,6 +18,7 @@ SMOOTHPATH_SOLVE_BUDGET_S           10           solve-time budget of one reques
 SMOOTHPATH_MAX_IN_FLIGHT            64           solver requests admitted per worker
 SMOOTHPATH_MAX_CONCURRENT_ROUTES    2            routes (via points) solved at once per worker
 SMOOTHPATH_PLAN_THREADS             1            threads solving two-pose /plan per worker (FIFO)
+SMOOTHPATH_PLAN_INLINE_SAMPLES      1000         two-pose /plan of at most this many samples: in the event loop
 SMOOTHPATH_LOG_FORMAT               json         log lines: json (one object a line) or text
 SMOOTHPATH_API_KEYS                 (none)       comma-separated API keys; set: a key is required
 SMOOTHPATH_CORS_ORIGINS             (none)       comma-separated allowed origins, or *
@@ -101,6 +102,11 @@ class Settings:
     #: (service.fastpath); only one thread runs Python at a time (the GIL), so more of them
     #: add switching, not speed, but let a small request pass one with very many samples.
     plan_threads: int = 1
+    #: Two-pose POST /plan requests asking for at most this many samples (by count; the
+    #: default is 200) are solved in the event loop itself, without a thread hand-off: each
+    #: holds the loop for about 0.3-2 ms, and a hand-off costs about 0.1 ms of CPU (the GIL
+    #: changing threads twice).  More samples, or a step: the plan threads.  0: always them.
+    plan_inline_samples: int = 1000
     log_format: str = "json"
     #: API keys; empty: no authentication.  Never shown by repr (nor logged).
     api_keys: tuple[str, ...] = field(default=(), repr=False)
@@ -119,6 +125,7 @@ class Settings:
         _int_in(f"{ENV_PREFIX}MAX_IN_FLIGHT", self.max_in_flight, 1, 100_000)
         _int_in(f"{ENV_PREFIX}MAX_CONCURRENT_ROUTES", self.max_concurrent_routes, 1, 10_000)
         _int_in(f"{ENV_PREFIX}PLAN_THREADS", self.plan_threads, 1, 64)
+        _int_in(f"{ENV_PREFIX}PLAN_INLINE_SAMPLES", self.plan_inline_samples, 0, 100_000)
         _positive_finite(f"{ENV_PREFIX}SOLVE_BUDGET_S", self.solve_budget_s, optional=False)
         if self.solve_budget_s > 3600:
             raise SettingsError(f"{ENV_PREFIX}SOLVE_BUDGET_S must be at most 3600, got {self.solve_budget_s!r}")
@@ -193,6 +200,7 @@ class Settings:
             max_in_flight=as_int("MAX_IN_FLIGHT", default.max_in_flight),
             max_concurrent_routes=as_int("MAX_CONCURRENT_ROUTES", default.max_concurrent_routes),
             plan_threads=as_int("PLAN_THREADS", default.plan_threads),
+            plan_inline_samples=as_int("PLAN_INLINE_SAMPLES", default.plan_inline_samples),
             log_format=(raw("LOG_FORMAT") or default.log_format).lower(),
             api_keys=as_list("API_KEYS"),
             cors_origins=tuple(origin.rstrip("/") if origin != "*" else origin for origin in as_list("CORS_ORIGINS")),

@@ -175,32 +175,73 @@ def test_the_fast_path_keeps_the_outer_limits_and_labels() -> None:
         assert 'smoothpath_requests_total{method="POST",route="/plan",status="200"}' in metrics
 
 
-# ------------------------------------------------------------------ the plan threads
+# ------------------------------------------------------------------ where plans are solved
 
 ROUTE = dict(FIG13, waypoints=[{"x": 5.0, "y": 8.0}])
+#: A two-pose plan with more samples than the event loop takes (Settings.plan_inline_samples).
+MANY = dict(FIG13, sampling={"count": Settings().plan_inline_samples + 1})
+#: A two-pose plan sampled by step: its count is known only once solved.
+STEP = dict(FIG13, sampling={"step": 0.5})
 
 
-def test_two_pose_plans_are_solved_by_the_plan_threads_and_routes_by_fastapis_pool(
-        monkeypatch: pytest.MonkeyPatch) -> None:
+def _where(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, str]]:
+    """Record (kind, place) of every solve: place is "loop" in the event loop, else the thread name."""
+    import asyncio
     import threading
 
-    threads: list[tuple[bool, str]] = []
+    seen: list[tuple[str, str]] = []
     real = plan_route.solve
 
     def spy(body, cache):
-        threads.append((bool(body.waypoints), threading.current_thread().name))
+        try:
+            asyncio.get_running_loop()
+            place = "loop"
+        except RuntimeError:
+            place = threading.current_thread().name
+        kind = "route" if body.waypoints else ("step" if body.sampling and body.sampling.step else
+                                                "count %d" % (body.sampling.count if body.sampling else 200))
+        seen.append((kind, place))
         return real(body, cache)
 
     monkeypatch.setattr(plan_route, "solve", spy)
+    return seen
+
+
+def test_small_two_pose_plans_are_solved_in_the_event_loop_the_others_in_the_plan_threads_and_routes_in_fastapis_pool(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    seen = _where(monkeypatch)
+    default_count = {k: v for k, v in FIG13.items() if k != "sampling"}       # 200 samples
     with started(plan_threads=2) as client:
         executor = client.app.state.plan_executor
         assert executor is not None and executor._max_workers == 2
-        for body in (FIG13, ROUTE, FIG13):
+        for body in (FIG13, default_count, MANY, STEP, ROUTE):
             assert client.post("/plan", json=body).status_code == 200
-    assert [route for route, _ in threads] == [False, True, False]
-    assert all(name.startswith("smoothpath-plan") for route, name in threads if not route)
-    assert not any(name.startswith("smoothpath-plan") for route, name in threads if route)
+    limit = Settings().plan_inline_samples
+    assert [kind for kind, _ in seen] == ["count 3", "count 200", f"count {limit + 1}", "step", "route"]
+    places = [place for _, place in seen]
+    assert places[:2] == ["loop", "loop"]
+    assert places[2].startswith("smoothpath-plan") and places[3].startswith("smoothpath-plan")
+    assert places[4] != "loop" and not places[4].startswith("smoothpath-plan")
     assert client.app.state.plan_executor is None  # shut down with the app
+
+
+def test_no_plan_in_the_event_loop_with_plan_inline_samples_zero(monkeypatch: pytest.MonkeyPatch) -> None:
+    seen = _where(monkeypatch)
+    with started(plan_inline_samples=0) as client:
+        for body in (FIG13, MANY):
+            assert client.post("/plan", json=body).status_code == 200
+    assert [place.startswith("smoothpath-plan") for _, place in seen] == [True, True]
+
+
+def test_the_inline_plan_answers_as_the_plan_thread_does() -> None:
+    """The same request answered in the event loop and in the plan thread: the same answer (but
+    for the solve time)."""
+    with started() as inline, started(plan_inline_samples=0) as threaded:
+        a, b = inline.post("/plan", json=FIG13), threaded.post("/plan", json=FIG13)
+    assert a.status_code == b.status_code == 200
+    ja, jb = a.json(), b.json()
+    ja.pop("solve_time_ms"), jb.pop("solve_time_ms")
+    assert ja == jb
 
 
 def test_a_route_being_solved_does_not_hold_up_two_pose_plans_nor_a_held_plan_the_event_loop(
@@ -218,7 +259,9 @@ def test_a_route_being_solved_does_not_hold_up_two_pose_plans_nor_a_held_plan_th
 
     monkeypatch.setattr(plan_route, "solve", held)
     with started(plan_threads=1) as client:
-        for first in (dict(ROUTE, speed=0.5), dict(FIG13, speed=0.5)):
+        # a route (FastAPI's pool) and a two-pose plan with many samples (the plan thread): held
+        # there, neither holds the event loop
+        for first in (dict(ROUTE, speed=0.5), dict(MANY, speed=0.5)):
             entered.clear(), release.clear()
             answers: list = []
             thread = threading.Thread(target=lambda body=first: answers.append(client.post("/plan", json=body)))
@@ -226,13 +269,19 @@ def test_a_route_being_solved_does_not_hold_up_two_pose_plans_nor_a_held_plan_th
             try:
                 assert entered.wait(30)
                 assert client.get("/health").json() == {"status": "ok"}  # the event loop is free
+                # a small two-pose plan (the event loop) is answered meanwhile
+                done: list = []
+                other = threading.Thread(target=lambda: done.append(client.post("/plan", json=FIG13)))
+                other.start()
+                other.join(20)
+                assert done and done[0].status_code == 200, "a two-pose plan waited for the held one"
                 if first.get("waypoints"):
-                    # the only plan thread is free: a two-pose plan is answered while the route is solved
-                    done: list = []
-                    other = threading.Thread(target=lambda: done.append(client.post("/plan", json=FIG13)))
+                    # the only plan thread is free: a big two-pose plan is answered while the route is solved
+                    big: list = []
+                    other = threading.Thread(target=lambda: big.append(client.post("/plan", json=MANY)))
                     other.start()
                     other.join(20)
-                    assert done and done[0].status_code == 200, "a two-pose plan waited for the route"
+                    assert big and big[0].status_code == 200, "a plan in the plan thread waited for the route"
             finally:
                 release.set()
                 thread.join(30)

@@ -110,7 +110,9 @@ def _blocking(monkeypatch: pytest.MonkeyPatch, target, name: str) -> tuple[threa
 
 
 def test_a_full_worker_answers_busy_at_once_and_health_stays_responsive(monkeypatch: pytest.MonkeyPatch) -> None:
-    with started(max_in_flight=1) as client:
+    # the held plan in the plan thread (a small one would be solved in the event loop, which a
+    # held solve would hold too; a real one takes at most a few ms)
+    with started(max_in_flight=1, plan_inline_samples=0) as client:
         entered, release = _blocking(monkeypatch, plan_route, "solve")
         answers: list = []
         first = threading.Thread(target=lambda: answers.append(client.post("/plan", json=FIG13)))

@@ -121,3 +121,12 @@ def test_plan_threads_setting() -> None:
     for bad in ("0", "65", "two"):
         with pytest.raises(SettingsError, match="SMOOTHPATH_PLAN_THREADS"):
             Settings.from_env({"SMOOTHPATH_PLAN_THREADS": bad})
+
+
+def test_plan_inline_samples_setting() -> None:
+    assert Settings().plan_inline_samples == 1000
+    assert Settings.from_env({"SMOOTHPATH_PLAN_INLINE_SAMPLES": "0"}).plan_inline_samples == 0
+    assert Settings.from_env({"SMOOTHPATH_PLAN_INLINE_SAMPLES": "5000"}).plan_inline_samples == 5000
+    for bad in ("-1", "100001", "many"):
+        with pytest.raises(SettingsError, match="SMOOTHPATH_PLAN_INLINE_SAMPLES"):
+            Settings.from_env({"SMOOTHPATH_PLAN_INLINE_SAMPLES": bad})
