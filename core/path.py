@@ -30,7 +30,7 @@ import numpy as np
 from .quadrature import gauss_legendre, transition_endposes
 from .shape import TanhTanShape
 
-__all__ = ["Segment", "Path", "sample_positions", "reintegrate", "true_maxima",
+__all__ = ["Segment", "Path", "sample_positions", "reintegrate", "prefetch_endposes", "true_maxima",
            "DEFAULT_SAMPLE_COUNT"]
 
 #: Number of samples when the caller gives neither a step nor a count.
@@ -462,6 +462,31 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
             dth = g.curvature_start * g.length
         th += dth
     return z.real, z.imag, th
+
+
+def prefetch_endposes(paths) -> None:
+    """Put into :func:`reintegrate`'s memo the end pose of every transition of ``paths`` it
+    lacks, with one batched quadrature per shape instead of one per path (for a caller that
+    checks many paths, e.g. POST /plan/batch).  The memo holds a pure function of
+    (shape, k0, k1, L) and the batched call gives the same bits, so no result changes.
+    """
+    by_shape: dict = {}
+    for path in paths:
+        keys = by_shape.setdefault(path.shape, {})          # an ordered set
+        for g in path.segments:
+            if g.kind == "transition":
+                keys[(g.curvature_start, g.curvature_end, g.length)] = None
+    for shape, keys in by_shape.items():
+        memo = _memo(_ENDPOSES, shape, ENDPOSE_SHAPES, ENDPOSE_CACHE_SIZE)
+        todo = [key for key in keys if key not in memo]
+        if not todo:
+            continue
+        if len(memo) + len(todo) >= ENDPOSE_CACHE_SIZE:  # else the next reintegrate would clear them
+            memo.clear()
+        ex, ey, eh = transition_endposes(shape, [k[0] for k in todo], [k[1] for k in todo],
+                                         [k[2] for k in todo], CHECK_GRADED_LEVELS, CHECK_NODES)
+        for key, pose in zip(todo, zip(ex.tolist(), ey.tolist(), eh.tolist())):
+            memo[key] = pose
 
 
 def true_maxima(path: Path) -> dict:

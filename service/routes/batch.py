@@ -168,6 +168,7 @@ def _solve_group(batch: _Batch, cache, key: tuple, members: list[tuple[int, Plan
 
 def _solve_chunk(batch: _Batch, tuning, table, words, members: list[tuple[int, PlanRequest]]) -> None:
     from core.batch import solve_many
+    from core.path import prefetch_endposes
     from core.planner import assemble
 
     starts = [plan_route._pose(body.start) for _, body in members]
@@ -182,6 +183,7 @@ def _solve_chunk(batch: _Batch, tuning, table, words, members: list[tuple[int, P
             batch.results[index] = _bug(index, exc, body, log=False)
         return
     shared_ms = (time.perf_counter() - t0) * 1e3 / len(members)
+    assembled = []
     for (index, body), start, goal, solved in zip(members, starts, goals, solved_all):
         if isinstance(solved, CoreError):
             batch.results[index] = _core_error(index, solved, body)
@@ -197,8 +199,12 @@ def _solve_chunk(batch: _Batch, tuning, table, words, members: list[tuple[int, P
         except Exception as exc:
             batch.results[index] = _bug(index, exc, body)
             continue
-        batch.answer(index, body, {"tuning": tuning, "table": table, "plan": plan, "start": start,
-                                   "goal": goal, "solve_ms": solve_ms})
+        assembled.append((index, body, {"tuning": tuning, "table": table, "plan": plan, "start": start,
+                                        "goal": goal, "solve_ms": solve_ms}))
+    # the checks re-integrate every path: their transitions in one quadrature (the same bits)
+    prefetch_endposes([solved["plan"].path for _, _, solved in assembled])
+    for index, body, solved in assembled:
+        batch.answer(index, body, solved)
 
 
 @router.post(

@@ -464,3 +464,23 @@ def test_sampler_rule_agrees_with_a_much_finer_rule(limits, c, monkeypatch):
         fine = path.sample(np.linspace(0.0, length, 501))
         for key in ("x", "y", "heading"):
             assert np.max(np.abs(out[key] - fine[key])) <= RULE_TOL * max(1.0, length), (key, a, b)
+
+
+def test_prefetched_end_poses_are_the_bits_reintegrate_computes_path_by_path():
+    paths = _plan_paths()
+    path_mod._ENDPOSES.clear()
+    one_by_one = [reintegrate(path) for path in paths]
+    path_mod._ENDPOSES.clear()
+    path_mod.prefetch_endposes(paths)
+    memo = {key: pose for shape_memo in path_mod._ENDPOSES.values() for key, pose in shape_memo.items()}
+    wanted = {(g.curvature_start, g.curvature_end, g.length) for path in paths for g in path.segments
+              if g.kind == "transition"}
+    assert wanted <= set(memo)                      # every transition is in the memo ...
+    for path in paths:                              # ... with the pose reintegrate integrates alone
+        for g in path.segments:
+            if g.kind == "transition":
+                key = (g.curvature_start, g.curvature_end, g.length)
+                assert memo[key] == transition_endpose(path.shape, *key, path_mod.CHECK_GRADED_LEVELS,
+                                                       path_mod.CHECK_NODES)
+    assert [reintegrate(path) for path in paths] == one_by_one
+    path_mod.prefetch_endposes([])                  # nothing to do
