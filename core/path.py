@@ -51,15 +51,19 @@ MIN_UNIFORM_PANELS = 16
 PANEL_CACHE_SIZE = 512
 #: The composite rules of the position integrals of transitions: graded levels at each
 #: end and Gauss-Legendre nodes per panel, of the sampler's panel tables (with at least
-#: MIN_UNIFORM_PANELS uniform panels) and of reintegrate (at least 32).  Fewer than the
-#: reference rule of core.quadrature (14 levels, 16 nodes), which also integrates h for H:
+#: MIN_UNIFORM_PANELS uniform panels) and of reintegrate (at least CHECK_UNIFORM_PANELS).
+#: Fewer than the reference rule of core.quadrature (32 uniform panels, 14 levels, 16 nodes),
+#: which also integrates h for H:
 #: for the position alone, with H given at the nodes, these agree with a much finer rule to
 #: rounding for every c in [0.2, 10] (measured: 2-3e-16 times the length from 2 levels on,
-#: 7e-12 with none; asserted in tests/core/test_path_sampling.py).  About half the nodes.
+#: 7e-12 with none; asserted in tests/core/test_path_sampling.py).  For the transition of a
+#: small turn: 384 nodes for the sampler and 288 for reintegrate, against 960.
 PANEL_GRADED_LEVELS = 4
 PANEL_NODES = 16
 CHECK_GRADED_LEVELS = 4
 CHECK_NODES = 12
+CHECK_UNIFORM_PANELS = 16
+_CHECK_RULE = (CHECK_GRADED_LEVELS, CHECK_NODES, CHECK_UNIFORM_PANELS)
 PANEL_OWNERS = 8
 PANEL_CACHE_MAX_PANELS = 1024     # longer transitions are not kept
 ENDPOSE_CACHE_SIZE = 4096
@@ -445,7 +449,7 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
                 ends[key] = hit
         if todo:
             ex, ey, eh = transition_endposes(path.shape, [k[0] for k in todo], [k[1] for k in todo],
-                                             [k[2] for k in todo], CHECK_GRADED_LEVELS, CHECK_NODES)
+                                             [k[2] for k in todo], *_CHECK_RULE)
             for key, pose in zip(todo, zip(ex.tolist(), ey.tolist(), eh.tolist())):
                 ends[key] = memo[key] = pose
         tr = [ends[key] for key in tr]
@@ -484,7 +488,7 @@ def prefetch_endposes(paths) -> None:
         if len(memo) + len(todo) >= ENDPOSE_CACHE_SIZE:  # else the next reintegrate would clear them
             memo.clear()
         ex, ey, eh = transition_endposes(shape, [k[0] for k in todo], [k[1] for k in todo],
-                                         [k[2] for k in todo], CHECK_GRADED_LEVELS, CHECK_NODES)
+                                         [k[2] for k in todo], *_CHECK_RULE)
         for key, pose in zip(todo, zip(ex.tolist(), ey.tolist(), eh.tolist())):
             memo[key] = pose
 

@@ -86,31 +86,31 @@ def _cached_nodes(shape, uniform: int, graded: int = GRADED_LEVELS, n: int = NOD
     return out
 
 
-def _panels_for(k0: float, k1: float, L: float) -> int:
-    """Uniform panel count keeping the heading change per panel below ~0.3 rad."""
+def _panels_for(k0: float, k1: float, L: float, least: int = UNIFORM_PANELS) -> int:
+    """Uniform panel count keeping the heading change per panel below ~0.3 rad (at least ``least``)."""
     turn = (abs(k0) + abs(k1)) * L
-    return int(min(4096, max(UNIFORM_PANELS, np.ceil(turn / 0.3))))
+    return int(min(4096, max(least, np.ceil(turn / 0.3))))
 
 
 def transition_endpose(shape, k0: float, k1: float, L: float, graded: int = GRADED_LEVELS,
-                       n: int = NODES_PER_PANEL) -> tuple[float, float, float]:
+                       n: int = NODES_PER_PANEL, uniform: int = UNIFORM_PANELS) -> tuple[float, float, float]:
     """End pose (x, y, heading) of a transition k0 -> k1 over L, starting at the origin.
 
     Direct quadrature of (A1)-(A3) from ``shape.h``; accurate to ~1e-14 * L.  ``graded``
-    levels at each end and ``n`` nodes per panel (fewer for the position alone: see
-    core.path.CHECK_GRADED_LEVELS).
+    levels at each end, ``n`` nodes per panel and at least ``uniform`` uniform panels (fewer
+    for the position alone: see core.path.CHECK_GRADED_LEVELS).
     """
     if L == 0.0:
         return 0.0, 0.0, 0.0
-    v, w, H = _cached_nodes(shape, _panels_for(k0, k1, L), graded, n)
+    v, w, H = _cached_nodes(shape, _panels_for(k0, k1, L, uniform), graded, n)
     phi = k0 * L * v + (k1 - k0) * L * H
     z = L * np.sum(w * np.exp(1j * phi))
     heading = k0 * L + (k1 - k0) * L * 0.5
     return float(z.real), float(z.imag), float(heading)
 
 
-def transition_endposes(shape, k0, k1, L, graded: int = GRADED_LEVELS,
-                        n: int = NODES_PER_PANEL) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def transition_endposes(shape, k0, k1, L, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL,
+                        uniform: int = UNIFORM_PANELS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`transition_endpose` of many transitions at once (arrays of k0, k1, L).
 
     The same rule, nodes and floating-point operations as one call per
@@ -127,7 +127,7 @@ def transition_endposes(shape, k0, k1, L, graded: int = GRADED_LEVELS,
     if live.size == 0:
         return x, y, heading
     k0L, DL, Ll = k0[live] * L[live], (k1[live] - k0[live]) * L[live], L[live]
-    counts = np.array([_panels_for(a, b, c) for a, b, c in
+    counts = np.array([_panels_for(a, b, c, uniform) for a, b, c in
                        zip(k0[live].tolist(), k1[live].tolist(), Ll.tolist())])
     for uniform in sorted(set(counts.tolist())):
         sel = np.flatnonzero(counts == uniform)

@@ -353,7 +353,8 @@ def _reintegrate_one_at_a_time(path):
     for g in path.segments:
         if g.kind == "transition":
             x, y, dth = transition_endpose(path.shape, g.curvature_start, g.curvature_end, g.length,
-                                           path_mod.CHECK_GRADED_LEVELS, path_mod.CHECK_NODES)
+                                           path_mod.CHECK_GRADED_LEVELS, path_mod.CHECK_NODES,
+                                           path_mod.CHECK_UNIFORM_PANELS)
             z += complex(x, y) * complex(math.cos(th), math.sin(th))
         else:
             k, L = g.curvature_start, g.length
@@ -439,7 +440,8 @@ def test_reintegrate_rule_agrees_with_a_much_finer_rule(c):
     k0 = np.concatenate([np.zeros(12), rng.uniform(0.05, 1.0, 12), [1.0, 3.0]])
     k1 = np.concatenate([rng.uniform(0.05, 1.0, 12), np.zeros(12), [-1.0, 0.0]])
     L = np.concatenate([rng.uniform(0.02, 5.0, 24), [2.0, 12.0]])
-    x, y, _ = transition_endposes(shape, k0, k1, L, path_mod.CHECK_GRADED_LEVELS, path_mod.CHECK_NODES)
+    x, y, _ = transition_endposes(shape, k0, k1, L, path_mod.CHECK_GRADED_LEVELS, path_mod.CHECK_NODES,
+                                  path_mod.CHECK_UNIFORM_PANELS)
     for i in range(L.size):
         ref = _fine_endpose(shape, float(k0[i]), float(k1[i]), float(L[i]))
         assert abs(complex(x[i], y[i]) - ref) <= RULE_TOL * max(1.0, L[i]), (c, i)
@@ -481,6 +483,6 @@ def test_prefetched_end_poses_are_the_bits_reintegrate_computes_path_by_path():
             if g.kind == "transition":
                 key = (g.curvature_start, g.curvature_end, g.length)
                 assert memo[key] == transition_endpose(path.shape, *key, path_mod.CHECK_GRADED_LEVELS,
-                                                       path_mod.CHECK_NODES)
+                                                       path_mod.CHECK_NODES, path_mod.CHECK_UNIFORM_PANELS)
     assert [reintegrate(path) for path in paths] == one_by_one
     path_mod.prefetch_endposes([])                  # nothing to do
