@@ -279,6 +279,14 @@ class Path:
         self._z0, self._th0 = z0, th0
         self.end = (z.real, z.imag, th)
 
+    def segment_start(self, i: int) -> tuple[float, float, float]:
+        """Pose (x m, y m, heading rad) where segment ``i`` starts, in closed form (the end
+        pose for ``i`` = the number of segments)."""
+        if i >= len(self._z0):
+            return self.end
+        z = self._z0[i]
+        return z.real, z.imag, self._th0[i]
+
     # -- sampling tables --------------------------------------------------------------
     def _build_sampler(self) -> _Sampler:
         """Gather table of every segment, and the panel table of every transition."""

@@ -290,6 +290,19 @@ class PoseTable:
         beta = np.asarray(beta, dtype=float)
         return self._C(beta), self._S(beta)
 
+    def cs_with_derivs(self, beta):
+        """(C, dC/dbeta, S, dS/dbeta) at ``beta >= 0`` (1-D array): from the table up to
+        beta_max, by direct quadrature beyond it (only very long transitions get there)."""
+        beta = np.asarray(beta, dtype=float)
+        inside = beta <= self.beta_max
+        x = np.where(inside, beta, 0.0)
+        C, dC = self._C(x), self._C.deriv(x)
+        S, dS = self._S(x), self._S.deriv(x)
+        if not inside.all():
+            Cd, dCd, _, Sd, dSd, _ = self._direct(beta[~inside])
+            C[~inside], dC[~inside], S[~inside], dS[~inside] = Cd, dCd, Sd, dSd
+        return C, dC, S, dS
+
     # -- turns ---------------------------------------------------------------------
     def peak_of(self, delta: float) -> float:
         """Peak curvature A of a small turn of heading change delta (< L1)."""

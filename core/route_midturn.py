@@ -162,13 +162,7 @@ def _half(table: PoseTable, d: np.ndarray):
         A = np.minimum(Ap, Aq)
         L = np.where(asm > 0.0, asm / A, 0.0)
         dL = np.where(asm > 0.0, np.where(Ap <= Aq, 0.5, 1.0 / 3.0) * L / asm, 0.0)
-    inside = asm <= table.beta_max
-    x = np.where(inside, asm, 0.0)
-    C, dC = table._C(x), table._C.deriv(x)
-    S, dS = table._S(x), table._S.deriv(x)
-    if not inside.all():         # only for transitions longer than the table (beta > 8 pi)
-        Cd, dCd, _, Sd, dSd, _ = table._direct(asm[~inside])
-        C[~inside], dC[~inside], S[~inside], dS[~inside] = Cd, dCd, Sd, dSd
+    C, dC, S, dS = table.cs_with_derivs(asm)   # beyond the table (beta > 8 pi): direct quadrature
     e = np.exp(0.5j * asm)
     W = C + 1j * S
     h_s = L * e * W
@@ -398,7 +392,8 @@ def build_mid_turn(table: PoseTable, start, vias, goal, sol: MidTurnSolution) ->
             or abs(math.remainder(eh - goal[2], TWO_PI)) > CHECK_TOL):
         return None
     for (vx, vy), c in zip(vias, via_seg):
-        z = path._z0[c] if c < len(path._z0) else complex(path.end[0], path.end[1])
+        x, y, _ = path.segment_start(c)
+        z = complex(x, y)
         if abs(complex((z.real - start[0]) - (vx - start[0]), (z.imag - start[1]) - (vy - start[1]))) > tol:
             return None
     heads = tuple(float(sol.phi[i] + 0.5 * sol.delta[i + 1]) for i in range(n))

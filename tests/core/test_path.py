@@ -16,6 +16,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from core.path import DEFAULT_SAMPLE_COUNT, Path, reintegrate, sample_positions, true_maxima
+from core.planner import plan_two_pose
 from core.pose_table import PoseTable
 from core.profiles import make_profile, paper_profile
 from core.tuning import Limits, tune
@@ -349,3 +350,14 @@ def test_true_maxima_match_dense_sampling(c):
             dense = _dense_max(path, key)
             assert tm[key] >= dense * (1 - ROUNDOFF_REL), key
             assert tm[key] - dense <= MAXIMA_REL_TOL * tm[key], key
+
+
+def test_segment_start_is_the_pose_where_each_segment_begins():
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    path = plan_two_pose(table, (1.0, -2.0, 0.4), (9.0, 5.0, -2.0)).path
+    assert path.segment_start(0) == path.start
+    assert path.segment_start(len(path.segments)) == path.end
+    for i, g in enumerate(path.segments):
+        x, y, th = path.segment_start(i)
+        s = path.sample(np.array([g.s0]))
+        assert abs(x - s["x"][0]) <= 1e-12 and abs(y - s["y"][0]) <= 1e-12 and abs(th - s["heading"][0]) <= 1e-12

@@ -254,3 +254,21 @@ def test_chord_cs_of_a_few_turns_is_bit_for_bit_its_numpy_branches(limits, c):
     inside = (d >= table.L1) | (d <= table.beta_max)
     ref_c, ref_d, _ = table.chord(d[inside])
     assert np.max(np.abs(many_c[inside] - ref_c)) <= CS_TOL * 10
+
+
+def test_cs_with_derivs_is_the_table_inside_and_direct_quadrature_beyond():
+    table = _table(Limits(1.0, 0.1, 0.01), "auto")      # a long transition: the table ends at BETA_MAX
+    beta = np.concatenate([np.linspace(0.0, table.beta_max, 7), table.beta_max * np.array([1.1, 1.5])])
+    C, dC, S, dS = table.cs_with_derivs(beta)
+    inside = beta <= table.beta_max
+    Ct, St = table.cs(beta[inside])
+    assert np.array_equal(C[inside], Ct) and np.array_equal(S[inside], St)
+    Cd, Sd = table.cs_direct(beta[~inside])
+    assert np.array_equal(C[~inside], Cd) and np.array_equal(S[~inside], Sd)
+    # derivatives against central differences of the same representation
+    h = 1e-6
+    for b in (0.3, 0.5 * table.beta_max, 1.3 * table.beta_max):
+        lo, _, slo, _ = table.cs_with_derivs(np.array([b - h]))
+        hi, _, shi, _ = table.cs_with_derivs(np.array([b + h]))
+        _, d_c, _, d_s = table.cs_with_derivs(np.array([b]))
+        assert abs((hi[0] - lo[0]) / (2 * h) - d_c[0]) <= 1e-7 and abs((shi[0] - slo[0]) / (2 * h) - d_s[0]) <= 1e-7
