@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .quadrature import gauss_legendre, transition_endposes
+from .quadrature import gauss_legendre, transition_endpose, transition_endposes
 from .shape import TanhTanShape
 
 __all__ = ["Segment", "Path", "sample_positions", "reintegrate", "prefetch_endposes", "true_maxima",
@@ -64,6 +64,9 @@ CHECK_GRADED_LEVELS = 4
 CHECK_NODES = 12
 CHECK_UNIFORM_PANELS = 16
 _CHECK_RULE = (CHECK_GRADED_LEVELS, CHECK_NODES, CHECK_UNIFORM_PANELS)
+#: Up to this many transitions to integrate, reintegrate takes them one at a time (the
+#: batched call gives the same bits, with more fixed cost).
+FEW_ENDPOSES = 3
 PANEL_OWNERS = 8
 PANEL_CACHE_MAX_PANELS = 1024     # longer transitions are not kept
 ENDPOSE_CACHE_SIZE = 4096
@@ -455,7 +458,10 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
                 if hit is None:
                     todo.append(key)
                 ends[key] = hit
-        if todo:
+        if 0 < len(todo) <= FEW_ENDPOSES:        # one by one: fewer numpy calls, the same bits
+            for key in todo:
+                ends[key] = memo[key] = transition_endpose(path.shape, *key, *_CHECK_RULE)
+        elif todo:
             ex, ey, eh = transition_endposes(path.shape, [k[0] for k in todo], [k[1] for k in todo],
                                              [k[2] for k in todo], *_CHECK_RULE)
             for key, pose in zip(todo, zip(ex.tolist(), ey.tolist(), eh.tolist())):
