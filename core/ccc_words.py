@@ -432,13 +432,19 @@ def _three_small(table, Q, B, scale):
     ch3, _ = table.chord_cs(dd, e3.real, e3.imag)
     r = np.full(d3.shape, np.inf)
     r[rows, cols] = np.abs(A[cols] + rot[cols] * ch3 * e3 - Q[t_any][rows])
+    # a seed far from the target, compared with the cell, is not near a root (measured over
+    # 7 tunings, L1 = 0.35-1.76, 14 000 near queries: every one of the 1092 seeds that
+    # converged had |z - p| below 4.0 cells, in length, times max(1, |p|)); so a target none
+    # of whose cells is that near has no seed, and its local minima are not searched
+    near = BOX_SEED_CELLS * (2.0 * L1 / GRID_BOX) * scale[t_any]
+    some = r.min(axis=1) <= near
+    if not some.any():
+        return []
+    t_any, r, near = t_any[some], r[some], near[some]
     best = _local_minima_seeds(r.reshape(-1, GRID_BOX, GRID_BOX), BOX_SEEDS, periodic=False)
     tt, ss = np.nonzero(best >= 0)
     cell = best[tt, ss]
-    # a seed far from the target, compared with the cell, is not near a root (measured over
-    # 7 tunings, L1 = 0.35-1.76, 14 000 near queries: every one of the 1092 seeds that
-    # converged had |z - p| below 4.0 cells, in length, times max(1, |p|))
-    near_root = r[tt, cell] <= BOX_SEED_CELLS * (2.0 * L1 / GRID_BOX) * scale[t_any[tt]]
+    near_root = r[tt, cell] <= near[tt]
     tt, cell = tt[near_root], cell[near_root]
     if tt.size == 0:
         return []
