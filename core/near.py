@@ -216,10 +216,10 @@ def csc_candidates(table: PoseTable, P, TH, words) -> list:
     length = table.turn_length(t_all) + l + table.turn_length(q)
     # in the scalar solver's order: by query, then word, sub-interval and t
     order = np.lexsort((t_all, w_idx, q_idx))
-    for k in order[good[order]]:
-        qi, wi = int(q_idx[k]), int(w_idx[k])
-        out[qi].append((float(length[k]), words[wi],
-                        (("T", float(s1r[k] * t_all[k])), ("S", float(l[k])), ("T", float(s2r[k] * q[k])))))
+    k = order[good[order]]
+    for qi, wi, ln, a, b, c in zip(q_idx[k].tolist(), w_idx[k].tolist(), length[k].tolist(),
+                                   (s1r[k] * t_all[k]).tolist(), l[k].tolist(), (s2r[k] * q[k]).tolist()):
+        out[qi].append((ln, words[wi], (("T", a), ("S", b), ("T", c))))
     return out
 
 
@@ -408,16 +408,16 @@ def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 256) -> list:
             continue
         length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
         seen: dict = {}
-        for k in np.lexsort((d2, d1, length, t)):          # per target, shortest first
-            key = int(t[k])
-            a, b = float(d1[k]), float(d2[k])
+        k = np.lexsort((d2, d1, length, t))                # per target, shortest first
+        s1l, qil, wil = S1.tolist(), qi.tolist(), wi.tolist()
+        for key, a, b, ln, c in zip(t[k].tolist(), d1[k].tolist(), d2[k].tolist(), length[k].tolist(),
+                                    d3[k].tolist()):
             prev = seen.setdefault(key, [])
             if any(abs(a - x) < SAME_ROOT and abs(b - y) < SAME_ROOT for x, y in prev):
                 continue
             prev.append((a, b))
-            s = float(S1[key])
-            out[int(qi[key])].append((float(length[k]), words[int(wi[key])],
-                                      (("T", s * a), ("T", -s * b), ("T", s * float(d3[k])))))
+            s = s1l[key]
+            out[qil[key]].append((ln, words[wil[key]], (("T", s * a), ("T", -s * b), ("T", s * c))))
     return out
 
 
