@@ -56,6 +56,7 @@ TWO_PI = 2.0 * math.pi
 CSC_WORDS = ("LSL", "RSR", "LSR", "RSL")
 CCC_WORDS = ("LRL", "RLR")
 SMOOTH_WORDS = CSC_WORDS + CCC_WORDS
+_WORD_PLACE = {w: i for i, w in enumerate(SMOOTH_WORDS)}    # for _rank
 _SIGN = {"L": 1.0, "R": -1.0}
 #: Residual (normalised length) below which a root is accepted (grids, seeds and
 #: Newton steps of the near words: ``core.near``).
@@ -138,8 +139,7 @@ def _fallback(table: PoseTable, p: complex, th: float) -> tuple:
 
 def _rank(c):
     """Sort key of a candidate: length (to 1e-12), then the word's place in SMOOTH_WORDS."""
-    w = c[1]
-    return (round(c[0], 12), SMOOTH_WORDS.index(w) if w in SMOOTH_WORDS else len(SMOOTH_WORDS))
+    return (round(c[0], 12), _WORD_PLACE.get(c[1], len(SMOOTH_WORDS)))
 
 
 def best_elements(table: PoseTable, start, goal, words=None):
