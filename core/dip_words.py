@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from .pose_table import PoseTable
+from .quadrature import heading_nodes, panel_edges
 
 __all__ = ["dip_pair", "dip_pair_many", "dip_pieces", "DIP_WORDS"]
 
@@ -45,6 +46,21 @@ XTOL = 1e-15
 S_MIN = 1e-7
 ROOT_TOL = 1e-10
 MAX_L1 = 8.0 * math.pi      # longer transitions: the nodes of the rule are too coarse
+#: Graded levels and Gauss-Legendre nodes per panel of the dip's rule (see _rule).
+RULE_GRADED_LEVELS = 4
+RULE_NODES = 12
+
+
+def _rule(table: PoseTable):
+    """Nodes, weights and H of the dip's quadrature (cached on the table): the position-only
+    rule of core.path (4 graded levels, 12 nodes) on the reference rule's 32 uniform panels,
+    which keep the phase change per panel below ~1.6 rad up to MAX_L1."""
+    cached = table.shared.get("dip_rule")
+    if cached is None:
+        v, w, H = heading_nodes(table.tuning.shape, panel_edges(32, RULE_GRADED_LEVELS), RULE_NODES)
+        cached = (v, w, H)
+        table.shared["dip_rule"] = cached   # benign race: every thread builds the same
+    return cached
 
 
 def _dip_exact(table: PoseTable, A):
@@ -54,9 +70,9 @@ def _dip_exact(table: PoseTable, A):
     a = np.abs(u)                            # Tuning.length_hat, vectorised
     L = np.maximum(a * table.tuning.p_hat, np.sqrt(a) * table.tuning.q_hat)
     h = L * (1.0 + A)
-    H = table._Hc + 0.5
-    ph = np.outer(L, table._v) - np.outer(u * L, H) - 0.5 * h[:, None]
-    cd = 2.0 * L * (np.cos(ph) @ table._w)
+    v, w, H = _rule(table)
+    ph = np.outer(L, v) - np.outer(u * L, H) - 0.5 * h[:, None]
+    cd = 2.0 * L * (np.cos(ph) @ w)
     return cd, h, L
 
 

@@ -73,3 +73,21 @@ def test_every_built_dip_is_found_by_its_one_scalar_equation(table, word):
         if not hit or not math.isclose(hit[0][0], built.length, rel_tol=1e-9):
             missed.append((t1[i], A[i], t2[i]))
     assert not missed, missed[:3]
+
+
+@pytest.mark.parametrize("limits", [Limits(1.0, 1.0), Limits(1.0, 1.0, 1.0), Limits(1.0), Limits(1.0, 0.2, 0.05),
+                                    Limits(1.0, 0.06)], ids=str)        # the last: L1 = 23.4, near MAX_L1
+def test_the_dip_rule_agrees_with_the_reference_rule_to_rounding(limits):
+    """The dip's quadrature (position only: 4 graded levels, 12 nodes) against the reference
+    rule of core.quadrature (14 levels, 16 nodes), up to the longest transitions it takes."""
+    from core.dip_words import MAX_L1
+    from core.quadrature import heading_nodes
+
+    table = PoseTable(tune(limits))
+    assert table.L1 <= MAX_L1                                  # dip_pair_many solves this tuning
+    A = np.linspace(-0.99, 0.999, 41)
+    cd, h, L = _dip_exact(table, A)
+    v, w, H = heading_nodes(table.tuning.shape)
+    u = 1.0 - A
+    ref = 2.0 * L * (np.cos(np.outer(L, v) - np.outer(u * L, H) - 0.5 * h[:, None]) @ w)
+    assert np.max(np.abs(cd - ref) / np.maximum(1.0, L)) <= 4e-15, table.L1
