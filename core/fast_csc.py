@@ -81,8 +81,7 @@ def csc_far_word(table: PoseTable, p: complex, th: float, word: str):
     # the sub-interval of t containing t0 on which q(t) = base + slope t stays in [0, 2 pi)
     q0 = (base0 + slope * t0) % TWO_PI
     base = q0 - slope * t0
-    lo = max(0.0, (0.0 - base) / slope if slope > 0 else (TWO_PI - base) / slope)
-    hi = min(TWO_PI, (TWO_PI - base) / slope if slope > 0 else (0.0 - base) / slope)
+    lo, hi = _sub_interval(base, slope)
     lo, hi = min(lo, t0), max(hi, t0)
     t = _newton(table, p, s1, s2, base, slope, t0, lo, hi)
     if t is not None:

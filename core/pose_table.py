@@ -438,7 +438,11 @@ class PoseTable:
         return np.array(cs_out).reshape(d.shape), np.array(dc_out).reshape(d.shape)
 
     def _small_chord(self, ds):
-        """(chord, dchord/ddelta) of small turns 0 < ds <= min(L1, beta_max)."""
+        """(chord, dchord/ddelta) of small turns 0 < ds <= min(L1, beta_max).
+
+        :meth:`_few_chords` repeats these operations one turn at a time; a test holds the
+        two to the same bits (a change here goes there too).
+        """
         p, q = self.p > 0, self.q > 0
         if p and not q:                             # the rate law alone: L = sqrt(d p)
             L = np.sqrt(ds * self.p)

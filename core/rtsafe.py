@@ -38,8 +38,8 @@ def rtsafe(f_df, a, b, fa, fb, iters: int, xtol: float):
     f, df = f_df(x, every)
     live = f != 0.0
     idx = live.nonzero()[0]
-    # in-place masked updates (putmask) instead of np.where: the same values, fewer temporaries
-    # (these arrays are small and each numpy call's overhead dominates)
+    # in-place masked updates (putmask) instead of np.where: the same values, fewer temporaries;
+    # _rtsafe_few takes the same steps for a few brackets
     with np.errstate(divide="ignore", invalid="ignore"):
         for _ in range(iters):
             if idx.size == 0:
