@@ -72,16 +72,14 @@ FEW_MIXED_CHORDS = 40
 class _Quintic:
     """Piecewise quintic Hermite on a uniform grid [0, step*n] (read-only arrays)."""
 
-    __slots__ = ("step", "n", "coef", "dcoef", "_rows", "_cols", "_vd")
+    __slots__ = ("step", "n", "coef", "_rows", "_cols", "_vd")
 
     def __init__(self, step: float, f: np.ndarray, d: np.ndarray, s: np.ndarray) -> None:
         self.step = step
         self.n = f.size - 1
         self.coef = _quintic_coeffs(f[:-1], f[1:], d[:-1] * step, d[1:] * step,
                                     s[:-1] * step ** 2, s[1:] * step ** 2)
-        self.dcoef = self.coef[:, 1:] * np.arange(1, 6) / step
         self.coef.setflags(write=False)
-        self.dcoef.setflags(write=False)
         self._rows = [tuple(map(float, r)) for r in self.coef]
         # one contiguous array per coefficient: gathering six 1-D arrays is about twice as
         # fast as gathering rows of coef and reading strided columns
