@@ -419,9 +419,14 @@ def _three_small(table, Q, B, scale):
     scale = np.concatenate([scale, scale])
     D1, D2, A, rot = _box_grid(table)
     L1 = table.L1
-    d3 = np.mod(B[:, None] - D1 + D2, TWO_PI)                            # (T, G^2)
+    # d3 of every cell (T, G^2); the reversed targets only on their first rows (tiny d1), the
+    # rest of theirs left at infinity (outside)
+    m = REVERSED_ROWS * GRID_BOX
+    d3 = np.empty((B.size, GRID_BOX * GRID_BOX))
+    d3[:n] = np.mod(B[:n, None] - D1 + D2, TWO_PI)
+    d3[n:, :m] = np.mod(B[n:, None] - D1[:m] + D2[:m], TWO_PI)
+    d3[n:, m:] = np.inf
     inside = d3 < L1 + 2.0 * L1 / GRID_BOX
-    inside[n:] &= (np.arange(GRID_BOX * GRID_BOX) < REVERSED_ROWS * GRID_BOX)   # reversed: tiny d1 only
     t_any = np.nonzero(inside.any(axis=1))[0]
     if t_any.size == 0:
         return []
