@@ -25,7 +25,7 @@ import numpy as np
 
 from .dubins import dubins_words_batch
 from .errors import CoreError, InvalidInput
-from .fast_csc import FAR_FACTOR, csc_far_word
+from .fast_csc import FAR_FACTOR, NEWTON_ITERS, WRAP_NUDGE, csc_far_word
 from .near import csc_candidates, near_candidates
 from .planner import CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, _rank, best_elements
 from .pose_table import PoseTable
@@ -38,6 +38,9 @@ TWO_PI = 2.0 * math.pi
 #: convergence leaves an error of order step^2 (the scalar solver's rule, core.fast_csc).
 NEWTON_STEPS = 6
 FULL_STEPS = 3
+#: Newton steps at most of a pair started again across a wrap (the scalar solver's
+#: NEWTON_ITERS: it starts next to a turn of almost zero, where the chord's slope is steep).
+WRAP_STEPS = NEWTON_ITERS
 CONVERGED_STEP = 1e-9
 #: Residual (normalised, times max(1, |p|)) accepted as a root.
 ROOT_TOL = 1e-10
@@ -88,7 +91,9 @@ def _newton(table: PoseTable, p, th):
 
     Every pair takes FULL_STEPS steps; then only the pairs whose last step was at
     least CONVERGED_STEP (the scalar solver's stopping rule) take more, up to
-    NEWTON_STEPS in all.
+    NEWTON_STEPS in all.  A pair that does not end at a valid root is started again
+    across a wrap, as the scalar solver does (core.fast_csc): just inside the
+    neighbouring sub-intervals of q, then from the mirrored first turn.
     """
     n = p.size
     seeds = dubins_words_batch(np.zeros(n), np.zeros(n), np.zeros(n), p.real, p.imag, th, 1.0)
@@ -98,14 +103,62 @@ def _newton(table: PoseTable, p, th):
     slope = -s1 * s2
     ok = np.isfinite(t)
     t = np.where(ok, t, 0.0)
-    q0 = np.mod(s2 * np.repeat(th, 4) + slope * t, TWO_PI)
+    base0 = s2 * np.repeat(th, 4)
+    q0 = np.mod(base0 + slope * t, TWO_PI)
     base = q0 - slope * t                      # q = base + slope t on the seed's sub-interval
+    lo, hi = _sub_intervals(base, slope)
+    P = np.repeat(p, 4)
+    t0 = t.copy()
+    ok, t = _iterate(table, P, s1, s2, base, slope, t, lo, hi, ok, NEWTON_STEPS)
+    ok, l, q, lens = _finish(table, P, s1, s2, base, slope, t, ok)
+    seeded = np.isfinite(np.stack([seeds[w][:, 0] for w in CSC_WORDS], axis=1).ravel())
+    f = np.nonzero(seeded & ~ok)[0]
+    if f.size:
+        # the three restarts of each failed pair (core.fast_csc._across_a_wrap, in its order)
+        bs, ts, valid = [], [], []
+        for shift in (TWO_PI, -TWO_PI):                   # q across 0 or 2 pi
+            b = base[f] + shift
+            blo, bhi = _sub_intervals(b, slope[f])
+            bs.append(b)
+            ts.append(np.minimum(np.maximum(t0[f], blo + WRAP_NUDGE), bhi - WRAP_NUDGE))
+            valid.append(bhi - blo > 2.0 * WRAP_NUDGE)
+        tm = TWO_PI - t0[f]                                # t across 0 or 2 pi: the mirrored start
+        mirror = (tm > 0.0) & (tm < TWO_PI)
+        tm = np.minimum(np.maximum(tm, WRAP_NUDGE), TWO_PI - WRAP_NUDGE)
+        b = np.mod(base0[f] + slope[f] * tm, TWO_PI) - slope[f] * tm
+        blo, bhi = _sub_intervals(b, slope[f])
+        bs.append(b)
+        ts.append(np.minimum(np.maximum(tm, blo + WRAP_NUDGE), bhi - WRAP_NUDGE))
+        valid.append(mirror)
+        g = np.tile(f, 3)
+        B = np.concatenate(bs)
+        glo, ghi = _sub_intervals(B, slope[g])
+        gok, gt = _iterate(table, P[g], s1[g], s2[g], B, slope[g], np.concatenate(ts), glo, ghi,
+                           np.concatenate(valid), WRAP_STEPS)
+        gok, gl, gq, glens = _finish(table, P[g], s1[g], s2[g], B, slope[g], gt, gok)
+        won = np.zeros(f.size, dtype=bool)
+        for r in range(3):                                 # the first restart that ends at a root
+            take = np.nonzero(~won & gok[r * f.size:(r + 1) * f.size])[0]
+            k = r * f.size + take
+            i = f[take]
+            ok[i], t[i], l[i], q[i], lens[i] = True, gt[k], gl[k], gq[k], glens[k]
+            won[take] = True
+    return tuple(a.reshape(n, 4) for a in (ok, t, l, q, lens))
+
+
+def _sub_intervals(base, slope):
+    """The t in [0, 2 pi] where q = base + slope t is in [0, 2 pi] (arrays)."""
     lo = np.maximum(0.0, np.where(slope > 0, -base, (TWO_PI - base)) / slope)
     hi = np.minimum(TWO_PI, np.where(slope > 0, TWO_PI - base, -base) / slope)
-    P = np.repeat(p, 4)
+    return lo, hi
+
+
+def _iterate(table, P, s1, s2, base, slope, t, lo, hi, ok, steps):
+    """Newton steps of every pair inside its sub-interval [lo, hi]: (ok, t)."""
+    ok, t = ok.copy(), t.copy()
     eb = np.exp(0.5j * s2 * base)
     act = np.arange(t.size)                    # the pairs still iterating
-    for it in range(NEWTON_STEPS):
+    for it in range(steps):
         w, dg, _ = _wdg(table, P[act], s1[act], s2[act], base[act], eb[act], slope[act], t[act])
         step = w.imag / dg
         ta = t[act] - step
@@ -116,13 +169,18 @@ def _newton(table: PoseTable, p, th):
             act = act[good & ~(np.abs(step) < CONVERGED_STEP)]
             if act.size == 0:
                 break
-    w, _, q = _wdg(table, P, s1, s2, base, eb, slope, t, deriv=False)
+    return ok, t
+
+
+def _finish(table, P, s1, s2, base, slope, t, ok):
+    """The checks of the scalar solver on every pair's last t: (ok, line l, q, length)."""
+    w, _, q = _wdg(table, P, s1, s2, base, np.exp(0.5j * s2 * base), slope, t, deriv=False)
     scale = np.maximum(1.0, np.abs(P))
-    ok &= (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -1e-12 * scale)
+    ok = ok & (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -1e-12 * scale)
     ok &= (q >= 0.0) & (q <= TWO_PI)
     l = np.maximum(w.real, 0.0)
     lens = table.turn_length(t) + l + table.turn_length(np.clip(q, 0.0, TWO_PI))
-    return tuple(a.reshape(n, 4) for a in (ok, t, l, q, lens))
+    return ok, l, q, lens
 
 
 def _turn1(table, s1, eb, t):
