@@ -68,3 +68,20 @@ def test_bad_query_is_an_error_in_its_slot_only():
     assert isinstance(out[2], InvalidInput) and out[2].field == "goal"
     for i in (0, 1, 3, 4):
         _same(out[i], best_elements(table, tuple(s[i]), tuple(g[i])))
+
+
+def test_far_roots_across_a_wrap_are_found_by_the_vectorised_restarts(monkeypatch):
+    """About 0.6 % of far (query, word) pairs have their root across a wrap of t or q from the
+    Dubins arc: the vectorised solver starts them again on the other side (as core.fast_csc
+    does), so almost none is left to the scalar solver, and the answers are the scalar ones."""
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    s, g = _queries(1500, seed=8, spread=40.0)
+    calls = []
+    real = batch.csc_far_word
+    monkeypatch.setattr(batch, "csc_far_word", lambda *a: calls.append(a) or real(*a))
+    res = batch.solve_batch(table, s, g)
+    far = np.abs(batch._normalise(s, g, 1.0)[0]) > batch.FAR_FACTOR * table.reach
+    assert far.sum() > 1000
+    assert len(calls) <= 0.001 * 4 * far.sum()
+    for i in np.nonzero(far)[0]:
+        _same(res.elements(i), best_elements(table, tuple(s[i]), tuple(g[i])))
