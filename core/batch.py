@@ -101,7 +101,8 @@ def _newton(table: PoseTable, p, th):
     s1 = np.tile(_S1, n)
     s2 = np.tile(_S2, n)
     slope = -s1 * s2
-    ok = np.isfinite(t)
+    seeded = np.isfinite(t)                    # the word has a Dubins solution to start from
+    ok = seeded.copy()
     t = np.where(ok, t, 0.0)
     base0 = s2 * np.repeat(th, 4)
     q0 = np.mod(base0 + slope * t, TWO_PI)
@@ -109,9 +110,9 @@ def _newton(table: PoseTable, p, th):
     lo, hi = _sub_intervals(base, slope)
     P = np.repeat(p, 4)
     t0 = t.copy()
-    ok, t = _iterate(table, P, s1, s2, base, slope, t, lo, hi, ok, NEWTON_STEPS)
-    ok, l, q, lens = _finish(table, P, s1, s2, base, slope, t, ok)
-    seeded = np.isfinite(np.stack([seeds[w][:, 0] for w in CSC_WORDS], axis=1).ravel())
+    eb = np.exp(0.5j * s2 * base)
+    ok, t = _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, NEWTON_STEPS)
+    ok, l, q, lens = _finish(table, P, s1, s2, base, eb, slope, t, ok)
     f = np.nonzero(seeded & ~ok)[0]
     if f.size:
         # the three restarts of each failed pair (core.fast_csc._across_a_wrap, in its order)
@@ -133,9 +134,10 @@ def _newton(table: PoseTable, p, th):
         g = np.tile(f, 3)
         B = np.concatenate(bs)
         glo, ghi = _sub_intervals(B, slope[g])
-        gok, gt = _iterate(table, P[g], s1[g], s2[g], B, slope[g], np.concatenate(ts), glo, ghi,
+        geb = np.exp(0.5j * s2[g] * B)
+        gok, gt = _iterate(table, P[g], s1[g], s2[g], B, geb, slope[g], np.concatenate(ts), glo, ghi,
                            np.concatenate(valid), WRAP_STEPS)
-        gok, gl, gq, glens = _finish(table, P[g], s1[g], s2[g], B, slope[g], gt, gok)
+        gok, gl, gq, glens = _finish(table, P[g], s1[g], s2[g], B, geb, slope[g], gt, gok)
         won = np.zeros(f.size, dtype=bool)
         for r in range(3):                                 # the first restart that ends at a root
             take = np.nonzero(~won & gok[r * f.size:(r + 1) * f.size])[0]
@@ -153,10 +155,9 @@ def _sub_intervals(base, slope):
     return lo, hi
 
 
-def _iterate(table, P, s1, s2, base, slope, t, lo, hi, ok, steps):
-    """Newton steps of every pair inside its sub-interval [lo, hi]: (ok, t)."""
+def _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, steps):
+    """Newton steps of every pair inside its sub-interval [lo, hi] (eb = exp(i s2 base/2)): (ok, t)."""
     ok, t = ok.copy(), t.copy()
-    eb = np.exp(0.5j * s2 * base)
     act = np.arange(t.size)                    # the pairs still iterating
     for it in range(steps):
         w, dg, _ = _wdg(table, P[act], s1[act], s2[act], base[act], eb[act], slope[act], t[act])
@@ -172,9 +173,9 @@ def _iterate(table, P, s1, s2, base, slope, t, lo, hi, ok, steps):
     return ok, t
 
 
-def _finish(table, P, s1, s2, base, slope, t, ok):
+def _finish(table, P, s1, s2, base, eb, slope, t, ok):
     """The checks of the scalar solver on every pair's last t: (ok, line l, q, length)."""
-    w, _, q = _wdg(table, P, s1, s2, base, np.exp(0.5j * s2 * base), slope, t, deriv=False)
+    w, _, q = _wdg(table, P, s1, s2, base, eb, slope, t, deriv=False)
     scale = np.maximum(1.0, np.abs(P))
     ok = ok & (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -1e-12 * scale)
     ok &= (q >= 0.0) & (q <= TWO_PI)

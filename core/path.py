@@ -451,22 +451,8 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
     tr = [(g.curvature_start, g.curvature_end, g.length) for g in segs if g.kind == "transition"]
     if tr:
         memo = _memo(_ENDPOSES, path.shape, ENDPOSE_SHAPES, ENDPOSE_CACHE_SIZE)
-        ends, todo = {}, []
-        for key in tr:
-            if key not in ends:
-                hit = memo.get(key)
-                if hit is None:
-                    todo.append(key)
-                ends[key] = hit
-        if 0 < len(todo) <= FEW_ENDPOSES:        # one by one: fewer numpy calls, the same bits
-            for key in todo:
-                ends[key] = memo[key] = transition_endpose(path.shape, *key, *_CHECK_RULE)
-        elif todo:
-            ex, ey, eh = transition_endposes(path.shape, [k[0] for k in todo], [k[1] for k in todo],
-                                             [k[2] for k in todo], *_CHECK_RULE)
-            for key, pose in zip(todo, zip(ex.tolist(), ey.tolist(), eh.tolist())):
-                ends[key] = memo[key] = pose
-        tr = [ends[key] for key in tr]
+        _integrate_into(memo, path.shape, [key for key in dict.fromkeys(tr) if key not in memo])
+        tr = [memo[key] for key in tr]
     z = complex(path.start[0], path.start[1])
     th = path.start[2]
     j = 0
@@ -501,10 +487,21 @@ def prefetch_endposes(paths) -> None:
             continue
         if len(memo) + len(todo) >= ENDPOSE_CACHE_SIZE:  # else the next reintegrate would clear them
             memo.clear()
-        ex, ey, eh = transition_endposes(shape, [k[0] for k in todo], [k[1] for k in todo],
-                                         [k[2] for k in todo], *_CHECK_RULE)
-        for key, pose in zip(todo, zip(ex.tolist(), ey.tolist(), eh.tolist())):
-            memo[key] = pose
+        _integrate_into(memo, shape, todo)
+
+
+def _integrate_into(memo: dict, shape, todo: list) -> None:
+    """End poses of the transitions ``todo`` ((k0, k1, L) keys) into ``memo``, by reintegrate's
+    rule: up to FEW_ENDPOSES one at a time (fewer numpy calls), else in one batched call
+    (the same bits either way)."""
+    if len(todo) <= FEW_ENDPOSES:
+        for key in todo:
+            memo[key] = transition_endpose(shape, *key, *_CHECK_RULE)
+        return
+    ex, ey, eh = transition_endposes(shape, [k[0] for k in todo], [k[1] for k in todo],
+                                     [k[2] for k in todo], *_CHECK_RULE)
+    for key, pose in zip(todo, zip(ex.tolist(), ey.tolist(), eh.tolist())):
+        memo[key] = pose
 
 
 def true_maxima(path: Path) -> dict:
