@@ -2,8 +2,9 @@
 
 Far queries (poses more than ``FAR_FACTOR`` turn reaches apart: the common
 case) have exactly one valid root of condition (15) per CSC word, next to the
-Dubins solution of that word (``core.fast_csc``).  Here all (query, word)
-pairs take the same Newton steps together: Dubins seeds from the vectorised
+Dubins solution of that word (``core.fast_csc``).  A pair whose root has both
+turns large takes it in closed form (``core.csc_words``); all other (query,
+word) pairs take the same Newton steps together: Dubins seeds from the vectorised
 Dubins solver, the turn chords from the pose table by vectorised
 interpolation, a fixed number of Newton steps, then a check of every result
 (residual, straight >= 0, second turn in range).  A pair whose Newton run
@@ -23,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .csc_words import large_csc_roots
 from .dubins import dubins_words_batch
 from .errors import CoreError, InvalidInput
 from .fast_csc import FAR_FACTOR, NEWTON_ITERS, WRAP_NUDGE, csc_far_word
@@ -102,16 +104,29 @@ def _newton(table: PoseTable, p, th):
     s2 = np.tile(_S2, n)
     slope = -s1 * s2
     seeded = np.isfinite(t)                    # the word has a Dubins solution to start from
-    ok = seeded.copy()
-    t = np.where(ok, t, 0.0)
+    t = np.where(seeded, t, 0.0)
     base0 = s2 * np.repeat(th, 4)
     q0 = np.mod(base0 + slope * t, TWO_PI)
     base = q0 - slope * t                      # q = base + slope t on the seed's sub-interval
+    t0 = t.copy()
+    # a pair whose one root has both turns large takes it in closed form (no Newton step)
+    large = _large_roots(table, p, th)
+    if large is not None:
+        pair, tl, ql = large
+        t[pair] = tl
+        base[pair] = ql - slope[pair] * tl
     lo, hi = _sub_intervals(base, slope)
     P = np.repeat(p, 4)
-    t0 = t.copy()
     eb = np.exp(0.5j * s2 * base)
-    ok, t = _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, NEWTON_STEPS)
+    ok = seeded.copy()
+    if large is not None:
+        ok[pair] = True
+        newton = ok.copy()
+        newton[pair] = False                   # the pairs that iterate
+        step, t = _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, newton, NEWTON_STEPS)
+        ok &= step | ~newton
+    else:
+        ok, t = _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, NEWTON_STEPS)
     ok, l, q, lens = _finish(table, P, s1, s2, base, eb, slope, t, ok)
     f = np.nonzero(seeded & ~ok)[0]
     if f.size:
@@ -148,6 +163,19 @@ def _newton(table: PoseTable, p, th):
     return tuple(a.reshape(n, 4) for a in (ok, t, l, q, lens))
 
 
+def _large_roots(table: PoseTable, p, th):
+    """(pair index, t, q) of the (query, word) pairs whose root has both turns large, or None.
+
+    A pair with two such roots (not possible while Re b > 0, core.csc_words) iterates
+    as the others do."""
+    qi, wi, tl, ql = large_csc_roots(table, p, th, _S1, _S2)
+    if qi.size == 0:
+        return None
+    pair = qi * 4 + wi
+    once = np.bincount(pair, minlength=4 * p.size)[pair] == 1
+    return pair[once], tl[once], ql[once]
+
+
 def _sub_intervals(base, slope):
     """The t in [0, 2 pi] where q = base + slope t is in [0, 2 pi] (arrays)."""
     lo = np.maximum(0.0, np.where(slope > 0, -base, (TWO_PI - base)) / slope)
@@ -158,8 +186,10 @@ def _sub_intervals(base, slope):
 def _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, steps):
     """Newton steps of every pair inside its sub-interval [lo, hi] (eb = exp(i s2 base/2)): (ok, t)."""
     ok, t = ok.copy(), t.copy()
-    act = np.arange(t.size)                    # the pairs still iterating
+    act = np.nonzero(ok)[0]                    # the pairs still iterating
     for it in range(steps):
+        if act.size == 0:
+            break
         w, dg, _ = _wdg(table, P[act], s1[act], s2[act], base[act], eb[act], slope[act], t[act])
         step = w.imag / dg
         ta = t[act] - step

@@ -85,8 +85,12 @@ L_FLOOR = 1e-9
 
 def large_turn_constant(table: PoseTable) -> complex:
     """b of E(d) = conj(b) + b e^{i d} for every large left turn d >= L1 (normalised)."""
-    L1 = table.L1
-    return complex(np.exp(-0.5j * L1) * (L1 * table.C1 - 1j * (1.0 + L1 * table.S1)))
+    b = table.shared.get("large_turn_constant")
+    if b is None:
+        L1 = table.L1
+        b = complex(np.exp(-0.5j * L1) * (L1 * table.C1 - 1j * (1.0 + L1 * table.S1)))
+        table.shared["large_turn_constant"] = b        # benign race: every thread computes the same
+    return b
 
 
 # -- length variable of small turns ------------------------------------------------------

@@ -4,9 +4,11 @@ For poses farther apart than three turn reaches, no CCC or dip word can be
 shorter than a CSC word and every CSC word has exactly one root of condition
 (15) with a straight of length >= 0 (checked over thousands of random far
 pairs in the tests against the grid-bracketing solver of ``core.planner``).
-The root lies near the Dubins solution of the same word, so instead of
-bracketing on a grid we run Newton from the Dubins first arc, in plain Python
-with the pose table's scalar interpolants.  Where Newton leaves the
+Where that root has both turns large it is in closed form
+(:func:`core.csc_words.large_csc_root`: most words of random far pairs).  Else
+it lies near the Dubins solution of the same word, so instead of bracketing on
+a grid we run Newton from the Dubins first arc, in plain Python with the pose
+table's scalar interpolants.  Where Newton leaves the
 sub-interval of t on which q(t) is linear (about 1.5% of the words of random
 far pairs: the root is across a wrap of t or of the second turn from the Dubins
 arc), it restarts just inside the other side.  Any word where this does not end
@@ -23,6 +25,7 @@ from __future__ import annotations
 import math
 
 from . import dubins as _dub
+from .csc_words import large_csc_root
 from .pose_table import PoseTable
 
 __all__ = ["csc_far_word", "FAR_FACTOR"]
@@ -73,10 +76,15 @@ def csc_far_word(table: PoseTable, p: complex, th: float, word: str):
     a turn of almost 2 pi): the caller solves the word on the grid (``core.near``).
     """
     s1, s2 = _SIGN[word[0]], _SIGN[word[2]]
+    slope = -s1 * s2
+    large = large_csc_root(table, p, th, s1, s2)       # both turns large: in closed form
+    if large is not None:
+        c = _candidate(table, p, s1, s2, large[1] - slope * large[0], slope, large[0], word)
+        if c is not None:
+            return c
     t0 = _dubins_first_arc(p, th, word)
     if t0 is None:
         return None
-    slope = -s1 * s2
     base0 = s2 * th
     # the sub-interval of t containing t0 on which q(t) = base + slope t stays in [0, 2 pi)
     q0 = (base0 + slope * t0) % TWO_PI

@@ -84,6 +84,17 @@ def _w_dg(table: PoseTable, P, s1, s2, qb, slope, t, deriv: bool = True):
     """Residual w, dg/dt (None unless ``deriv``) and q at t; q = clip(qb + slope t, 0, 2pi)
     (all arrays broadcast)."""
     q = np.minimum(np.maximum(qb + slope * t, 0.0), TWO_PI)
+    w, dg = _w_at(table, P, s1, s2, slope, t, q, deriv)
+    return w, dg, q
+
+
+def _w_tq(table: PoseTable, P, s1, s2, t, q):
+    """Residual w of turns t and q (1-D arrays of one length)."""
+    return _w_at(table, P, s1, s2, None, t, q, False)[0]
+
+
+def _w_at(table: PoseTable, P, s1, s2, slope, t, q, deriv: bool):
+    """(w, dg/dt or None) of turns t and q(t), dq/dt = slope."""
     e1 = np.exp(-0.5j * s1 * t)
     e0 = e1 * e1
     e2 = np.exp(0.5j * s2 * q)
@@ -98,9 +109,9 @@ def _w_dg(table: PoseTable, P, s1, s2, qb, slope, t, deriv: bool = True):
     c1, d1, c2, d2 = c[:n].reshape(shape), d[:n].reshape(shape), c[n:].reshape(shape), d[n:].reshape(shape)
     w = e0 * P - c1 * e1 - c2 * e2
     if not deriv:
-        return w, None, q
+        return w, None
     dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
-    return w, dw.imag, q
+    return w, dw.imag
 
 
 def _rtsafe(table, P, s1, s2, qb, slope, a, b, ga, gb):
@@ -115,11 +126,12 @@ def _rtsafe(table, P, s1, s2, qb, slope, a, b, ga, gb):
     return rtsafe(g_dg, a, b, ga, gb, CSC_ITERS, XTOL)
 
 
-def _csc_grid_turn1(table: PoseTable, u):
-    """First turn's end (chord times exp(-i s1 t/2)) and exp(-i s1 t) on the uniform CSC nodes
-    ``u``, rows s1 = +1 and s1 = -1: the same for every query (cached on the table)."""
+def _csc_grid_turn1(table: PoseTable, m: int):
+    """First turn's end (chord times exp(-i s1 t/2)) and exp(-i s1 t) on the first m + 1 uniform
+    CSC nodes, rows s1 = +1 and s1 = -1: the same for every query (cached on the table)."""
     cached = table.shared.get("csc_grid_turn1")
     if cached is None:
+        u = np.linspace(0.0, TWO_PI, CSC_GRID + 1)
         s1 = np.array([1.0, -1.0])
         e1 = np.exp(-0.5j * s1[:, None] * u[None, :])
         c1, _ = table.chord_cs(np.broadcast_to(u[None, :], e1.shape), e1.real, -s1[:, None] * e1.imag)
@@ -127,11 +139,11 @@ def _csc_grid_turn1(table: PoseTable, u):
         for arr in cached:
             arr.setflags(write=False)
         table.shared["csc_grid_turn1"] = cached       # benign race: every thread builds the same
-    return cached
+    return cached[0][:, :m + 1], cached[1][:, :m + 1]
 
 
 def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
-    """g = Im w on the grid of every (query, word), laid out as in :func:`csc_candidates`.
+    """g = Im w on the grid of every (query, word), laid out as in :func:`_grid_roots`.
 
     On the uniform nodes the first turn does not depend on the query (its chord and
     exp(-i s1 t/2) are computed once per word) and exp(i s2 q/2) is a per-(query,
@@ -139,57 +151,56 @@ def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
     The two t_w nodes are evaluated directly.
     """
     tu = u[None, :]
-    rows = _csc_grid_turn1(table, u)                                    # s1 = +1 and -1
+    rows = _csc_grid_turn1(table, u.size - 1)                           # s1 = +1 and -1
     pick = (s1[0] < 0).astype(int)
-    t1 = rows[0][pick][None]                                            # turn 1, (1, W, K+1)
+    t1 = rows[0][pick][None]                                            # turn 1, (1, W, m+1)
     e0 = rows[1][pick][None]
-    side = u[None, None, :] >= tw[..., None]                            # (n, W, K+1)
+    side = u[None, None, :] >= tw[..., None]                            # (n, W, m+1)
     qb = base[..., None] - TWO_PI * slope[..., None] * side
     q = np.minimum(np.maximum(qb + slope[..., None] * tu, 0.0), TWO_PI)
     e2 = np.exp(0.5j * s2[..., None] * q)
     c2, _ = table.chord_cs(q, e2.real, s2[..., None] * e2.imag)
-    g_u = (e0 * P[:, None, None] - t1 - c2 * e2).imag
-    # the wrap nodes: end of side 0 and start of side 1
-    tw2 = np.stack([tw, tw], axis=-1)                                   # (n, W, 2)
-    qb2 = base[..., None] - TWO_PI * slope[..., None] * np.array([0.0, 1.0])
-    sh = tw2.shape
-    w, _, _ = _w_dg(table, np.broadcast_to(P[:, None, None], sh), np.broadcast_to(s1[..., None], sh),
-                    np.broadcast_to(s2[..., None], sh), qb2, np.broadcast_to(slope[..., None], sh), tw2,
-                    deriv=False)
-    g_w = w.imag
+    g_u = (e0 * P[..., None] - t1 - c2 * e2).imag
+    # the wrap nodes: end of side 0 and start of side 1, where t_w is on the grid (else 0:
+    # those slots are not part of it)
+    g_w = np.zeros(tw.shape + (2,))
+    at = np.nonzero(kw < u.size)
+    if at[0].size:
+        tw2 = np.repeat(tw[at], 2)
+        sl = np.broadcast_to(slope, tw.shape)[at]
+        qb2 = (base[at][:, None] - TWO_PI * sl[:, None] * np.array([0.0, 1.0])).ravel()
+        w, _, _ = _w_dg(table, np.repeat(P[at], 2), np.repeat(np.broadcast_to(s1, tw.shape)[at], 2),
+                        np.repeat(np.broadcast_to(s2, tw.shape)[at], 2), qb2, np.repeat(sl, 2), tw2, deriv=False)
+        g_w[at] = w.imag.reshape(-1, 2)
     k = kw[..., None]
     G = np.take_along_axis(g_u, np.broadcast_to(np.minimum(jj, u.size - 1), k.shape[:-1] + j.shape), axis=-1)
     G = np.where(j == k, g_w[..., :1], G)
     return np.where(j == k + 1, g_w[..., 1:], G)
 
 
-def csc_candidates(table: PoseTable, P, TH, words) -> list:
-    """CSC candidates (length, word, elements) of every query: a list per query.
-
-    ``P`` complex goal positions and ``TH`` goal headings in [0, 2pi) of the
-    normalised frame (1-D arrays of one length).
+def _grid_roots(table: PoseTable, P, TH, s1w, s2w, m: int):
+    """Roots with a first turn t in [0, u_m] (the first m of the CSC_GRID uniform intervals of
+    [0, 2pi]) of the CSC words of signs s1w, s2w (arrays (W,)) for the goals P, TH (arrays
+    (n, W): a goal per query and word): grid brackets, then safeguarded Newton.  Returns
+    (query index, word index, t, q) (1-D arrays, unchecked).
     """
-    P, TH, words, out = _queries(P, TH, words)
-    n = P.size
-    if n == 0 or not words:
-        return out
-    W = len(words)
-    s1 = np.array([_SIGN[w[0]] for w in words])[None, :]
-    s2 = np.array([_SIGN[w[2]] for w in words])[None, :]
+    s1 = s1w[None, :]
+    s2 = s2w[None, :]
     slope = -s1 * s2
-    base = np.mod(s2 * TH[:, None], TWO_PI)                         # (n, W): q(0)
+    base = np.mod(s2 * TH, TWO_PI)                                  # (n, W): q(0)
     # q = base + slope t wraps where it reaches 2pi (slope +1) or 0 (slope -1)
     tw = np.where(slope > 0, TWO_PI - base, base)
     tw = np.where(base == 0.0, np.where(slope > 0, TWO_PI, 0.0), tw)
-    # One grid per (query, word): the CSC_GRID + 1 uniform nodes of [0, 2pi] with t_w
-    # inserted twice, the end of sub-interval 0 (q = base + slope t) and the start of
-    # sub-interval 1 (q = base + slope t - 2pi slope).  Nodes j <= kw are on side 0.
-    u = np.linspace(0.0, TWO_PI, CSC_GRID + 1)
+    # One grid per (query, word): the m + 1 uniform nodes of [0, u_m] with t_w inserted
+    # twice, the end of sub-interval 0 (q = base + slope t) and the start of sub-interval 1
+    # (q = base + slope t - 2pi slope).  Nodes j <= kw are on side 0.  Where t_w > u_m
+    # (kw = m + 1) the two slots past u_m are not part of the grid.
+    u = np.linspace(0.0, TWO_PI, CSC_GRID + 1)[:m + 1]
     kw = np.searchsorted(u, tw, side="left")                          # (n, W)
-    j = np.arange(CSC_GRID + 3)
+    j = np.arange(m + 3)
     jj = j - 2 * (j > kw[..., None] + 1)                              # the uniform node at j
     T = np.where((j == kw[..., None]) | (j == kw[..., None] + 1), tw[..., None],
-                 u[np.minimum(jj, CSC_GRID)])                         # (n, W, K+3)
+                 u[np.minimum(jj, m)])                                # (n, W, m+3)
     side = (j > kw[..., None]).astype(float)
     QB = base[..., None] - TWO_PI * slope[..., None] * side           # q = QB + slope t
     G = _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj)
@@ -197,28 +208,89 @@ def csc_candidates(table: PoseTable, P, TH, words) -> list:
     zero = G == 0.0
     change = (np.sign(G[..., :-1]) * np.sign(G[..., 1:])) < 0.0
     change &= j[:-1] != kw[..., None]
+    if m < CSC_GRID:
+        inside = ~((kw[..., None] == m + 1) & (j > m))                # the slots past u_m are not
+        zero &= inside
+        change &= inside[..., 1:]
     zi = np.nonzero(zero)
     ci = np.nonzero(change)
     ga, gb = G[..., :-1][ci], G[..., 1:][ci]
-    roots_c = _rtsafe(table, P[ci[0]], s1[0, ci[1]], s2[0, ci[1]], QB[..., :-1][ci], slope[0, ci[1]],
+    roots_c = _rtsafe(table, P[ci[0], ci[1]], s1[0, ci[1]], s2[0, ci[1]], QB[..., :-1][ci], slope[0, ci[1]],
                       T[..., :-1][ci].copy(), T[..., 1:][ci].copy(), ga, gb)
     q_idx = np.concatenate([ci[0], zi[0]])
     w_idx = np.concatenate([ci[1], zi[1]])
     t_all = np.concatenate([roots_c, T[zi]])
     qb_all = np.concatenate([QB[..., :-1][ci], QB[zi]])
+    q_all = np.minimum(np.maximum(qb_all + slope[0, w_idx] * t_all, 0.0), TWO_PI)
+    return q_idx, w_idx, t_all, q_all
+
+
+def _pattern_cells(table: PoseTable):
+    """Uniform CSC cells that cover the small turns [0, L1] with one cell to spare, or None
+    where two such grids (one per turn) would cost about as much as the whole grid."""
+    m = math.ceil(table.L1 / (TWO_PI / CSC_GRID)) + 1
+    return m if 2 * (m + 3) < CSC_GRID + 3 else None
+
+
+def csc_candidates(table: PoseTable, P, TH, words) -> list:
+    """CSC candidates (length, word, elements) of every query: a list per query.
+
+    ``P`` complex goal positions and ``TH`` goal headings in [0, 2pi) of the
+    normalised frame (1-D arrays of one length).
+
+    By turn pattern (where the small turns [0, L1] are at most about half of [0, 2pi]):
+    roots with a small first turn from the grid of t over [0, u_m] ⊇ [0, L1]; roots with
+    a small second turn from the same grid on the reversed path (goal to start: the
+    word's turns swap places and change sides, p -> e^{-i Th} p, Th -> -Th); roots with
+    both turns large in closed form (core.csc_words).  Otherwise the grid of t over
+    all of [0, 2pi].  Every root is checked on the pose table's residual; one root
+    found twice (a turn next to L1) is kept once.
+    """
+    from .csc_words import large_csc_roots
+
+    P, TH, words, out = _queries(P, TH, words)
+    n = P.size
+    if n == 0 or not words:
+        return out
+    s1w = np.array([_SIGN[w[0]] for w in words])
+    s2w = np.array([_SIGN[w[2]] for w in words])
+    W = len(words)
+    m = _pattern_cells(table)
+    if m is None:
+        q_idx, w_idx, t_all, q_all = _grid_roots(table, np.repeat(P[:, None], W, axis=1),
+                                                 np.repeat(TH[:, None], W, axis=1), s1w, s2w, CSC_GRID)
+    else:
+        # the words as they are (columns < W) and reversed (columns >= W), on one grid
+        G1 = np.concatenate((np.repeat(P[:, None], W, axis=1), np.repeat((P * np.exp(-1j * TH))[:, None], W, axis=1)),
+                            axis=1)
+        GT = np.concatenate((np.repeat(TH[:, None], W, axis=1), np.repeat(np.mod(-TH, TWO_PI)[:, None], W, axis=1)),
+                            axis=1)
+        q_idx, w_idx, t_all, q_all = _grid_roots(table, G1, GT, np.concatenate((s1w, -s2w)),
+                                                 np.concatenate((s2w, -s1w)), m)
+        rev = w_idx >= W
+        w_idx = np.where(rev, w_idx - W, w_idx)
+        t_all, q_all = np.where(rev, q_all, t_all), np.where(rev, t_all, q_all)
+        large = large_csc_roots(table, P, TH, s1w, s2w)
+        q_idx, w_idx, t_all, q_all = (np.concatenate(a) for a in zip((q_idx, w_idx, t_all, q_all), large))
     if t_all.size == 0:
         return out
-    s1r, s2r, slr = s1[0, w_idx], s2[0, w_idx], slope[0, w_idx]
-    w, _, q = _w_dg(table, P[q_idx], s1r, s2r, qb_all, slr, t_all, deriv=False)
+    s1r, s2r = s1w[w_idx], s2w[w_idx]
+    w = _w_tq(table, P[q_idx], s1r, s2r, t_all, q_all)
     scale = np.maximum(1.0, np.abs(P[q_idx]))
     good = (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -LINE_TOL * scale)
     l = np.maximum(w.real, 0.0)
-    length = table.turn_length(t_all) + l + table.turn_length(q)
+    length = table.turn_length(t_all) + l + table.turn_length(q_all)
     # in the scalar solver's order: by query, then word, sub-interval and t
-    order = np.lexsort((t_all, w_idx, q_idx))
+    order = np.lexsort((q_all, t_all, w_idx, q_idx))
     k = order[good[order]]
+    if m is not None and k.size > 1:
+        # one root found by two patterns: the same query, word and turns (to SAME_ROOT)
+        same = ((q_idx[k[1:]] == q_idx[k[:-1]]) & (w_idx[k[1:]] == w_idx[k[:-1]])
+                & (np.abs(t_all[k[1:]] - t_all[k[:-1]]) < SAME_ROOT)
+                & (np.abs(q_all[k[1:]] - q_all[k[:-1]]) < SAME_ROOT))
+        k = k[np.concatenate(([True], ~same))]
     for qi, wi, ln, a, b, c in zip(q_idx[k].tolist(), w_idx[k].tolist(), length[k].tolist(),
-                                   (s1r[k] * t_all[k]).tolist(), l[k].tolist(), (s2r[k] * q[k]).tolist()):
+                                   (s1r[k] * t_all[k]).tolist(), l[k].tolist(), (s2r[k] * q_all[k]).tolist()):
         out[qi].append((ln, words[wi], (("T", a), ("S", b), ("T", c))))
     return out
 

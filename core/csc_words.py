@@ -1,0 +1,99 @@
+"""CSC words whose two turns are both large, in closed form.
+
+A left turn of d >= L1 (rise, arc, fall) ends at E(d) = conj(b) + b e^{i d}, with
+the constant b of :func:`core.ccc_words.large_turn_constant`; a right turn is its
+mirror image, conj(E(d)) = b + conj(b) e^{-i d}.  With b_s = b for a left turn
+and conj(b) for a right one, a turn of sign s ends at conj(b_s) + b_s e^{i s d}.
+
+A CSC path with turns t (sign s1), q (sign s2) and straight l, from the origin
+at heading 0 to p at heading Th = s1 t + s2 q, therefore ends at
+
+    p = conj(b1) + e^{i s1 t} (b1 + l + conj(b2)) + b2 e^{i Th},
+
+so D = p - conj(b1) - b2 e^{i Th} = e^{i s1 t} (l + c) with c = b1 + conj(b2):
+|l + c| = |D| gives l = -Re c +- sqrt(|D|^2 - Im(c)^2), then e^{i s1 t} = D / (l + c)
+and q = s2 (Th - s1 t).  At most two roots per word, none missed; a root counts
+only where both turns are large (t, q >= L1) and l >= 0, checked by the caller on
+the pose table's residual like every other root.  Where a turn is small,
+:func:`core.near.csc_candidates` brackets the roots on a grid of that turn.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+
+import numpy as np
+
+from .ccc_words import large_turn_constant
+from .pose_table import PoseTable
+
+__all__ = ["large_csc_roots", "large_csc_root"]
+
+TWO_PI = 2.0 * math.pi
+#: A root's straight may be this much below 0 (normalised, times max(1, |p|)) here; the
+#: caller's check on the pose table's residual decides (core.near.LINE_TOL).
+LINE_SLACK = 1e-9
+
+
+def large_csc_roots(table: PoseTable, P, TH, s1, s2):
+    """Roots with both turns large of the CSC words (signs s1, s2: arrays (W,)) of every query.
+
+    ``P`` complex goals and ``TH`` goal headings (arrays (n,)) in the normalised frame.
+    Returns (query index, word index, t, q) of the roots with t, q in [L1, 2 pi) and a
+    straight of at least about 0 (1-D arrays).
+    """
+    b = large_turn_constant(table)
+    s1 = np.asarray(s1, dtype=float)
+    s2 = np.asarray(s2, dtype=float)
+    b1 = np.where(s1 > 0, b, np.conj(b))                              # (W,)
+    b2 = np.where(s2 > 0, b, np.conj(b))
+    c = b1 + np.conj(b2)
+    D = P[:, None] - np.conj(b1) - b2 * np.exp(1j * TH)[:, None]        # (n, W)
+    disc = (D * np.conj(D)).real - c.imag * c.imag
+    root = np.sqrt(np.maximum(disc, 0.0))
+    scale = np.maximum(1.0, np.abs(P))[:, None]
+    qi, wi, ts, qs = [], [], [], []
+    # l = -Re c - sqrt(...) < 0 when Re c > 0 (every tuning has Re b > 0): only the + root
+    signs = (1.0,) if np.min(c.real) > LINE_SLACK * np.max(scale) else (1.0, -1.0)
+    for sign in signs:
+        l = -c.real + sign * root
+        with np.errstate(divide="ignore", invalid="ignore"):
+            phi = np.angle(D / (l + c))                                 # s1 t
+        t = np.mod(s1 * phi, TWO_PI)
+        q = np.mod(s2 * (TH[:, None] - phi), TWO_PI)
+        ok = (disc >= 0.0) & (l >= -LINE_SLACK * scale) & (t >= table.L1) & (q >= table.L1)
+        if sign < 0:
+            ok &= root > 0.0                                            # else the + root again
+        i, j = np.nonzero(ok)
+        qi.append(i)
+        wi.append(j)
+        ts.append(t[i, j])
+        qs.append(q[i, j])
+    return tuple(np.concatenate(a) for a in (qi, wi, ts, qs))
+
+
+def large_csc_root(table: PoseTable, p: complex, th: float, s1: float, s2: float):
+    """(t, q) of the root with both turns large of one CSC word, in plain Python, or None.
+
+    None also where a second such root could exist (Re c not above 0): the caller then
+    solves the word as if there were none.
+    """
+    b = large_turn_constant(table)
+    b1 = b if s1 > 0 else b.conjugate()
+    b2 = b if s2 > 0 else b.conjugate()
+    c = b1 + b2.conjugate()
+    scale = max(1.0, abs(p))
+    if not c.real > LINE_SLACK * scale:
+        return None
+    D = p - b1.conjugate() - b2 * cmath.exp(1j * th)
+    disc = D.real * D.real + D.imag * D.imag - c.imag * c.imag
+    if disc < 0.0:
+        return None
+    l = -c.real + math.sqrt(disc)
+    if l < -LINE_SLACK * scale:
+        return None
+    phi = cmath.phase(D / (l + c))
+    t = (s1 * phi) % TWO_PI
+    q = (s2 * (th - phi)) % TWO_PI
+    return (t, q) if t >= table.L1 and q >= table.L1 else None
