@@ -59,6 +59,8 @@ EXTREMUM_STEPS = 4
 #: Crossings of the lines through two polyline segments within this fraction of a segment
 #: past its ends also seed the two-small-turn Newton.
 CROSS_SLACK = 0.5
+#: Segments per chunk of a polyline: only the segments of chunks whose boxes meet are crossed.
+CHUNK = 4
 #: Cells per axis (uniform in length over [0, 2 L1]) of the three-small-turn box, and the
 #: local minima of |z - p| kept per target as seeds.
 GRID_BOX = 16
@@ -297,6 +299,59 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell):
     return out
 
 
+def _crossings(ux, uy, vx, vy):
+    """Crossings of polylines U and V (coordinates (n, K+1)) within CROSS_SLACK of a segment's
+    length past its ends: (polyline pair, segment of U, segment of V, s, r) with
+    U_j + s dU_j = V_m + r dV_m, in the order of (pair, j, m).
+
+    Only segments in chunks of CHUNK whose boxes (widened by CROSS_SLACK of their longest
+    segment: the extended segments lie inside) meet are intersected, with the formulas of
+    the whole (n, K, K) computation, so the values are the same to the bit.
+    """
+    n, K = ux.shape[0], ux.shape[1] - 1
+    C = -(-K // CHUNK)
+    pad = C * CHUNK - K
+
+    def segments(x, y):
+        x0, y0, dx, dy = x[:, :-1], y[:, :-1], np.diff(x, axis=-1), np.diff(y, axis=-1)
+        if pad:
+            x0, y0, dx, dy = (np.pad(a, ((0, 0), (0, pad)), constant_values=np.nan) for a in (x0, y0, dx, dy))
+        return [a.reshape(n, C, CHUNK) for a in (x0, y0, dx, dy)]
+
+    def boxes(x0, y0, dx, dy):
+        w = CROSS_SLACK * np.fmax.reduce(np.hypot(dx, dy), axis=-1)
+        ends = (x0, x0 + dx, y0, y0 + dy)
+        lo_x = np.fmin.reduce(np.fmin(ends[0], ends[1]), axis=-1) - w
+        hi_x = np.fmax.reduce(np.fmax(ends[0], ends[1]), axis=-1) + w
+        lo_y = np.fmin.reduce(np.fmin(ends[2], ends[3]), axis=-1) - w
+        hi_y = np.fmax.reduce(np.fmax(ends[2], ends[3]), axis=-1) + w
+        return lo_x, hi_x, lo_y, hi_y
+
+    U, V = segments(ux, uy), segments(vx, vy)
+    a, b = boxes(*U), boxes(*V)
+    meet = ((a[0][:, :, None] <= b[1][:, None, :]) & (b[0][:, None, :] <= a[1][:, :, None])
+            & (a[2][:, :, None] <= b[3][:, None, :]) & (b[2][:, None, :] <= a[3][:, :, None]))
+    p, cu, cv = np.nonzero(meet)
+    ux0, uy0, dux, duy = (x[p, cu] for x in U)                               # (M, CHUNK)
+    vx0, vy0, dvx, dvy = (x[p, cv] for x in V)
+    cu_ = (ux0 * duy - uy0 * dux)[:, :, None]
+    cv_ = (vx0 * dvy - vy0 * dvx)[:, None, :]
+    A_, B_ = ux0[:, :, None], uy0[:, :, None]
+    C_, D_ = dux[:, :, None], duy[:, :, None]
+    E_, F_ = dvx[:, None, :], dvy[:, None, :]
+    den = C_ * F_ - D_ * E_
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_ = (cv_ - A_ * F_ + B_ * E_) / den
+        r_ = (vx0[:, None, :] * D_ - vy0[:, None, :] * C_ - cu_) / den
+    lo, hi = -CROSS_SLACK, 1.0 + CROSS_SLACK
+    hit = (s_ >= lo) & (s_ <= hi) & (r_ >= lo) & (r_ <= hi)
+    mi, ja, mb = np.nonzero(hit)
+    s_, r_ = s_[mi, ja, mb], r_[mi, ja, mb]
+    pair, j, m = p[mi], cu[mi] * CHUNK + ja, cv[mi] * CHUNK + mb
+    order = np.argsort((pair * K + j) * K + m, kind="stable")
+    return pair[order], j[order], m[order], s_[order], r_[order]
+
+
 def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell):
     """Roots of the sLs, ssL and Lss patterns: list of (target, d1, d2) arrays (unchecked).
 
@@ -316,31 +371,12 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell):
     if kk.size == 0:
         return []
     ux, uy, vx, vy = ux[kk, tt], uy[kk, tt], vx[kk, tt], vy[kk, tt]        # (n, K+1)
-    # crossings of segment j of U with segment m of V: U_j + s dU_j = V_m + r dV_m
-    dux, duy = np.diff(ux, axis=-1), np.diff(uy, axis=-1)
-    dvx, dvy = np.diff(vx, axis=-1), np.diff(vy, axis=-1)
-    ux0, uy0, vx0, vy0 = ux[:, :-1], uy[:, :-1], vx[:, :-1], vy[:, :-1]
-    cu_ = (ux0 * duy - uy0 * dux)[:, :, None]
-    cv_ = (vx0 * dvy - vy0 * dvx)[:, None, :]
-    A_, B_ = ux0[:, :, None], uy0[:, :, None]
-    C_, D_ = dux[:, :, None], duy[:, :, None]
-    E_, F_ = dvx[:, None, :], dvy[:, None, :]
-    den = C_ * F_ - D_ * E_
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_ = (cv_ - A_ * F_ + B_ * E_) / den
-        r_ = (vx0[:, None, :] * D_ - vy0[:, None, :] * C_ - cu_) / den
-    # the polylines are chords of curves that bend (most near l = 0): a crossing of the
-    # curves can be a near miss of the chords, so lines that cross within CROSS_SLACK of a
-    # segment's length past its ends seed too (the seed is clipped to the segments)
-    lo, hi = -CROSS_SLACK, 1.0 + CROSS_SLACK
-    hit = (s_ >= lo) & (s_ <= hi) & (r_ >= lo) & (r_ <= hi)
-    n_, j, m = np.nonzero(hit)
-
+    n_, j, m, s_, r_ = _crossings(ux, uy, vx, vy)
     if n_.size == 0:
         return []
     k, t = kk[n_], tt[n_]
-    sx = np.minimum(np.maximum(s_[n_, j, m], 0.0), 1.0)
-    sy = np.minimum(np.maximum(r_[n_, j, m], 0.0), 1.0)
+    sx = np.minimum(np.maximum(s_, 0.0), 1.0)
+    sy = np.minimum(np.maximum(r_, 0.0), 1.0)
     lx = ell[j] + sx * (ell[j + 1] - ell[j])
     ly = ell[m] + sy * (ell[m + 1] - ell[m])
     # the coefficients of U (first K) and V (last K) of every seed, to evaluate both in one call
@@ -387,6 +423,15 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell):
     return out
 
 
+def _mod_2pi(x):
+    """np.mod(x, 2 pi) for x in [-2 pi, 4 pi) (a turn sum B - d1 + d2), in a quarter of its
+    time: x + 2 pi, x or x - 2 pi, the values np.mod gives (x - 2 pi is exact there, by
+    Sterbenz's lemma); to the bit, but for -0.0, which stays -0.0 (np.mod: +0.0)."""
+    y = np.where(x < 0.0, x + TWO_PI, x)
+    np.subtract(x, TWO_PI, out=y, where=x >= TWO_PI)
+    return y
+
+
 def _box_grid(table: PoseTable):
     """Cell centres (d1, d2) of the sss box grid, uniform in length over [0, 2 L1]^2, and the
     query-independent part E(d1) + e^{i d1} conj(E(d2)) of the end position (cached)."""
@@ -427,8 +472,8 @@ def _three_small(table, Q, B, scale):
     # rest of theirs left at infinity (outside)
     m = REVERSED_ROWS * GRID_BOX
     d3 = np.empty((B.size, GRID_BOX * GRID_BOX))
-    d3[:n] = np.mod(B[:n, None] - D1 + D2, TWO_PI)
-    d3[n:, :m] = np.mod(B[n:, None] - D1[:m] + D2[:m], TWO_PI)
+    d3[:n] = _mod_2pi(B[:n, None] - D1 + D2)
+    d3[n:, :m] = _mod_2pi(B[n:, None] - D1[:m] + D2[:m])
     d3[n:, m:] = np.inf
     inside = d3 < L1 + 2.0 * L1 / GRID_BOX
     t_any = np.nonzero(inside.any(axis=1))[0]

@@ -134,3 +134,49 @@ def test_nothing_a_dense_seed_search_finds_is_missed(limits):
         for k in np.nonzero(rt == i)[0]:
             found += np.any((t == i) & (np.abs(d1 - r1[k]) < 1e-7) & (np.abs(d2 - r2[k]) < 1e-7))
     assert found >= 0.98 * rt.size, f"found {found} of the reference's {rt.size} roots"
+
+
+def test_mod_2pi_is_numpys_mod_on_turn_sums():
+    from core.ccc_words import _mod_2pi
+
+    rng = np.random.default_rng(12)
+    x = np.concatenate([rng.uniform(-TWO_PI, 2.0 * TWO_PI, 200_000),
+                        [-1e-300, -5e-17, -TWO_PI, np.nextafter(TWO_PI, 0.0), TWO_PI,
+                         np.nextafter(2.0 * TWO_PI, 0.0), 0.0, np.nextafter(0.0, -1.0)]])
+    assert np.array_equal(_mod_2pi(x).view(np.int64), np.mod(x, TWO_PI).view(np.int64))
+    assert _mod_2pi(np.array([-5e-17]))[0] == TWO_PI        # as np.mod rounds it, not 0
+
+
+def _all_crossings(ux, uy, vx, vy):
+    """Every segment pair of the polylines, the (n, K, K) computation _crossings restricts."""
+    from core.ccc_words import CROSS_SLACK
+
+    dux, duy = np.diff(ux, axis=-1), np.diff(uy, axis=-1)
+    dvx, dvy = np.diff(vx, axis=-1), np.diff(vy, axis=-1)
+    ux0, uy0, vx0, vy0 = ux[:, :-1], uy[:, :-1], vx[:, :-1], vy[:, :-1]
+    cu_ = (ux0 * duy - uy0 * dux)[:, :, None]
+    cv_ = (vx0 * dvy - vy0 * dvx)[:, None, :]
+    A_, B_, C_, D_ = ux0[:, :, None], uy0[:, :, None], dux[:, :, None], duy[:, :, None]
+    E_, F_ = dvx[:, None, :], dvy[:, None, :]
+    den = C_ * F_ - D_ * E_
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_ = (cv_ - A_ * F_ + B_ * E_) / den
+        r_ = (vx0[:, None, :] * D_ - vy0[:, None, :] * C_ - cu_) / den
+    lo, hi = -CROSS_SLACK, 1.0 + CROSS_SLACK
+    n_, j, m = np.nonzero((s_ >= lo) & (s_ <= hi) & (r_ >= lo) & (r_ <= hi))
+    return n_, j, m, s_[n_, j, m], r_[n_, j, m]
+
+
+@pytest.mark.parametrize("segments", [19, 20, 9])
+def test_chunked_crossings_are_all_crossings(segments):
+    from core.ccc_words import _crossings
+
+    rng = np.random.default_rng(segments)
+    n = 300
+    # random walks that cross each other a few times, as the two-small-turn curves do
+    steps = lambda: np.cumsum(rng.normal(0.0, 0.3, (n, segments + 1)), axis=-1)
+    ux, uy, vx, vy = steps(), steps(), steps() + 0.5, steps()
+    mine, ref = _crossings(ux, uy, vx, vy), _all_crossings(ux, uy, vx, vy)
+    assert ref[0].size > n
+    for a, b in zip(mine, ref):
+        assert np.array_equal(a, b)
