@@ -214,8 +214,9 @@ def _finish(table, P, s1, s2, base, eb, slope, t, ok):
     return ok, l, q, lens
 
 
-def _turn1(table, s1, eb, t):
-    """Rotations and first-turn chord for all pairs with one complex exponential.
+def _turn1(table, s1, eb, t, deriv=True):
+    """Rotations and first-turn chord (and its slope, None unless ``deriv``) for all pairs
+    with one complex exponential.
 
     e1 = exp(-i s1 t/2), exp(-i s1 t) = e1^2 and, since q = base + slope t with
     slope = -s1 s2, exp(i s2 q/2) = exp(i s2 base/2) e1 = eb e1.
@@ -223,6 +224,8 @@ def _turn1(table, s1, eb, t):
     e1 = np.exp(-0.5j * s1 * t)
     e0 = e1 * e1
     e2 = eb * e1
+    if not deriv:
+        return e1, e0, e2, table.chord_value(t, e1.real, -s1 * e1.imag), None
     c1, d1 = table.chord_cs(t, e1.real, -s1 * e1.imag)
     return e1, e0, e2, c1, d1
 
@@ -231,11 +234,12 @@ def _wdg(table, P, s1, s2, base, eb, slope, t, deriv=True):
     """Residual w, dg/dt (None unless ``deriv``) and the second turn q of every pair."""
     with np.errstate(all="ignore"):
         q = base + slope * t
-        e1, e0, e2, c1, d1 = _turn1(table, s1, eb, t)
+        e1, e0, e2, c1, d1 = _turn1(table, s1, eb, t, deriv)
+        if not deriv:
+            c2 = table.chord_value(np.clip(q, 0.0, TWO_PI), e2.real, s2 * e2.imag)
+            return e0 * P - c1 * e1 - c2 * e2, None, q
         c2, d2 = table.chord_cs(np.clip(q, 0.0, TWO_PI), e2.real, s2 * e2.imag)
         w = e0 * P - c1 * e1 - c2 * e2
-        if not deriv:
-            return w, None, q
         dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
     return w, dw.imag, q
 

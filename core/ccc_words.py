@@ -483,7 +483,7 @@ def _three_small(table, Q, B, scale):
     rows, cols = np.nonzero(inside)                  # only the cells of the pattern
     dd = d3[rows, cols]
     e3 = np.exp(0.5j * dd)
-    ch3, _ = table.chord_cs(dd, e3.real, e3.imag)
+    ch3 = table.chord_value(dd, e3.real, e3.imag)
     r = np.full(d3.shape, np.inf)
     r[rows, cols] = np.abs(A[cols] + rot[cols] * ch3 * e3 - Q[t_any][rows])
     # a seed far from the target, compared with the cell, is not near a root (measured over

@@ -104,12 +104,14 @@ def _w_at(table: PoseTable, P, s1, s2, slope, t, q, deriv: bool):
         shape = np.broadcast_shapes(np.shape(t), e1.shape, shape, e2.shape)
     n = math.prod(shape)
     flat = lambda a: a.ravel() if isinstance(a, np.ndarray) and a.shape == shape else np.broadcast_to(a, shape).ravel()
-    c, d = table.chord_cs(np.concatenate((flat(t), flat(q))), np.concatenate((flat(e1.real), flat(e2.real))),
-                          np.concatenate((flat(-s1 * e1.imag), flat(s2 * e2.imag))))
+    args = (np.concatenate((flat(t), flat(q))), np.concatenate((flat(e1.real), flat(e2.real))),
+            np.concatenate((flat(-s1 * e1.imag), flat(s2 * e2.imag))))
+    if not deriv:
+        c = table.chord_value(*args)
+        return e0 * P - c[:n].reshape(shape) * e1 - c[n:].reshape(shape) * e2, None
+    c, d = table.chord_cs(*args)
     c1, d1, c2, d2 = c[:n].reshape(shape), d[:n].reshape(shape), c[n:].reshape(shape), d[n:].reshape(shape)
     w = e0 * P - c1 * e1 - c2 * e2
-    if not deriv:
-        return w, None
     dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
     return w, dw.imag
 
@@ -159,7 +161,7 @@ def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
     qb = base[..., None] - TWO_PI * slope[..., None] * side
     q = np.minimum(np.maximum(qb + slope[..., None] * tu, 0.0), TWO_PI)
     e2 = np.exp(0.5j * s2[..., None] * q)
-    c2, _ = table.chord_cs(q, e2.real, s2[..., None] * e2.imag)
+    c2 = table.chord_value(q, e2.real, s2[..., None] * e2.imag)
     g_u = (e0 * P[..., None] - t1 - c2 * e2).imag
     # the wrap nodes: end of side 0 and start of side 1, where t_w is on the grid (else 0:
     # those slots are not part of it)
@@ -444,7 +446,7 @@ def ccc_targets(table: PoseTable, Q, B, scale):
     kh = np.arange(CCC_GRID) * (TWO_PI / CCC_GRID)
     d3 = np.mod(B[:, None] - kh, TWO_PI)                                      # (T, G)
     e3 = np.exp(0.5j * d3)
-    ch3, _ = table.chord_cs(d3, e3.real, e3.imag)
+    ch3 = table.chord_value(d3, e3.real, e3.imag)
     r = np.abs(A + (np.exp(1j * kh) * ch3 * e3)[:, K] - Q[:, None, None])    # (T, G, G)
     best = _local_minima_seeds(r, CCC_SEEDS)
     t, col = np.nonzero(best >= 0)

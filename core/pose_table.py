@@ -398,6 +398,41 @@ class PoseTable:
         c, dc = self._small_chord(np.minimum(np.maximum(d, 1e-300), hi))
         return np.where(small, c, big_c), np.where(small, dc, big_d)
 
+    def chord_value(self, d, ch, sh):
+        """The chord of :meth:`chord_cs` without its slope (the same bits, fewer operations)."""
+        if not (type(d) is np.ndarray and d.size > FEW_MIXED_CHORDS):
+            return self.chord_cs(d, ch, sh)[0]
+        L1 = self.L1
+        hi = min(L1, self.beta_max)
+        small = d < L1
+        ns = np.count_nonzero(small)
+        if ns == small.size:                 # small turns only: no large-turn branch
+            return self._small_chord_value(np.minimum(np.maximum(d, 1e-300), hi))
+        cl, sl = self._half_l1
+        sn = sh * cl - ch * sl                      # sin((d - L1)/2)
+        cs = ch * cl + sh * sl                      # cos((d - L1)/2)
+        big_c = 2.0 * sn + 2.0 * L1 * (self.C1 * cs + self.S1 * sn)
+        if ns == 0:
+            return big_c
+        if 4 * ns < small.size:
+            big_c = np.array(big_c, dtype=float, copy=True)
+            big_c[small] = self._small_chord_value(np.minimum(np.maximum(d[small], 1e-300), hi))
+            return big_c
+        return np.where(small, self._small_chord_value(np.minimum(np.maximum(d, 1e-300), hi)), big_c)
+
+    def _small_chord_value(self, ds):
+        """The chord of :meth:`_small_chord` alone (its operations for the value)."""
+        p, q = self.p > 0, self.q > 0
+        if p and not q:
+            L = np.sqrt(ds * self.p)
+        elif q and not p:
+            L = np.cbrt(ds) * self.q ** (2.0 / 3.0)
+        else:
+            Lp = np.sqrt(ds * self.p) if p else np.zeros_like(ds)
+            Lq = np.cbrt(ds) * self.q ** (2.0 / 3.0) if q else np.zeros_like(ds)
+            L = np.maximum(Lp, Lq)
+        return 2.0 * L * self._C(ds)
+
     def _few_chords(self, d, ch, sh):
         """:meth:`chord_cs` of a few turns, one at a time in plain Python: the same operations on
         the same values (so the same bits), without the fixed cost of a dozen numpy calls."""

@@ -256,6 +256,24 @@ def test_chord_cs_of_a_few_turns_is_bit_for_bit_its_numpy_branches(limits, c):
     assert np.max(np.abs(many_c[inside] - ref_c)) <= CS_TOL * 10
 
 
+@pytest.mark.parametrize("limits, c", TUNINGS, ids=IDS)
+def test_chord_value_is_the_chord_of_chord_cs_bit_for_bit(limits, c):
+    """chord_value (no slope) gives chord_cs's chord to the bit, whatever mix of small and
+    large turns (each numpy branch) and however many (the few-turn path)."""
+    table = _table(limits, c)
+    rng = np.random.default_rng(SEED + 1)
+    top = max(2.0 * math.pi, table.L1 + 1.0)
+    for small, n in [(1.0, 500), (0.0, 500), (0.5, 500), (0.1, 500), (0.5, 30), (1.0, 7)]:
+        d = np.where(rng.uniform(size=n) < small, rng.uniform(0.0, table.L1, n), rng.uniform(table.L1, top, n))
+        d[:2] = [0.0, table.L1]
+        e = np.exp(0.5j * d)
+        ref, _ = table.chord_cs(d, e.real, e.imag)
+        assert np.array_equal(table.chord_value(d, e.real, e.imag).view(np.int64), ref.view(np.int64)), (small, n)
+    block = rng.uniform(0.0, top, (3, 40))
+    eb = np.exp(0.5j * block)
+    assert np.array_equal(table.chord_value(block, eb.real, eb.imag), table.chord_cs(block, eb.real, eb.imag)[0])
+
+
 def test_cs_with_derivs_is_the_table_inside_and_direct_quadrature_beyond():
     table = _table(Limits(1.0, 0.1, 0.01), "auto")      # a long transition: the table ends at BETA_MAX
     beta = np.concatenate([np.linspace(0.0, table.beta_max, 7), table.beta_max * np.array([1.1, 1.5])])
