@@ -29,7 +29,7 @@ from .dubins import dubins_words_batch
 from .errors import CoreError, InvalidInput
 from .fast_csc import FAR_FACTOR, NEWTON_ITERS, WRAP_NUDGE, csc_far_word
 from .near import csc_candidates, near_candidates
-from .planner import CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, _rank, best_elements
+from .planner import CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, best_candidate, best_elements
 from .pose_table import PoseTable
 
 __all__ = ["BatchResult", "solve_batch", "solve_many", "NEWTON_STEPS"]
@@ -286,7 +286,7 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
             found = csc_candidates(table, p[idx[rows]], th[idx[rows]], [CSC_WORDS[col]])
             for r, cands in zip(rows, found):
                 if cands:
-                    _put(ok, lens, tt, ll, qq, r, col, min(cands, key=_rank))
+                    _put(ok, lens, tt, ll, qq, r, col, best_candidate(cands))
         good = ok[:, cols].all(axis=1)             # every allowed word has its root
         L = np.round(lens[:, cols], 12)            # the scalar solver's tie rule
         order = np.array([SMOOTH_WORDS.index(CSC_WORDS[c]) for c in cols])
@@ -307,7 +307,7 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
         idx = np.nonzero(near)[0]
         for i, cands in zip(idx, near_candidates(table, p[idx], th[idx], allowed_all)):
             if cands:
-                length_i, w, elems = min(cands, key=_rank)
+                length_i, w, elems = best_candidate(cands)
                 scalar[int(i)] = (length_i / k, w, elems)
     for i in np.nonzero(~vector)[0]:
         if int(i) in scalar:

@@ -318,14 +318,18 @@ def _crossings(ux, uy, vx, vy):
             x0, y0, dx, dy = (np.pad(a, ((0, 0), (0, pad)), constant_values=np.nan) for a in (x0, y0, dx, dy))
         return [a.reshape(n, C, CHUNK) for a in (x0, y0, dx, dy)]
 
+    def over_chunk(f, a):
+        # f.reduce over the last axis (CHUNK long), as CHUNK - 1 elementwise calls (faster)
+        out = a[..., 0]
+        for k in range(1, CHUNK):
+            out = f(out, a[..., k])
+        return out
+
     def boxes(x0, y0, dx, dy):
-        w = CROSS_SLACK * np.fmax.reduce(np.hypot(dx, dy), axis=-1)
-        ends = (x0, x0 + dx, y0, y0 + dy)
-        lo_x = np.fmin.reduce(np.fmin(ends[0], ends[1]), axis=-1) - w
-        hi_x = np.fmax.reduce(np.fmax(ends[0], ends[1]), axis=-1) + w
-        lo_y = np.fmin.reduce(np.fmin(ends[2], ends[3]), axis=-1) - w
-        hi_y = np.fmax.reduce(np.fmax(ends[2], ends[3]), axis=-1) + w
-        return lo_x, hi_x, lo_y, hi_y
+        w = CROSS_SLACK * over_chunk(np.fmax, np.hypot(dx, dy))
+        x1, y1 = x0 + dx, y0 + dy
+        return (over_chunk(np.fmin, np.fmin(x0, x1)) - w, over_chunk(np.fmax, np.fmax(x0, x1)) + w,
+                over_chunk(np.fmin, np.fmin(y0, y1)) - w, over_chunk(np.fmax, np.fmax(y0, y1)) + w)
 
     U, V = segments(ux, uy), segments(vx, vy)
     a, b = boxes(*U), boxes(*V)

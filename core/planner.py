@@ -142,6 +142,17 @@ def _rank(c):
     return (round(c[0], 12), _WORD_PLACE.get(c[1], len(SMOOTH_WORDS)))
 
 
+def best_candidate(cands):
+    """min(cands, key=_rank), ranking only the candidates that can tie with the shortest:
+    those within 2e-12 of its length (round(., 12) of any longer one is larger)."""
+    shortest = min(cands, key=_length)[0] + 2e-12
+    return min([c for c in cands if c[0] <= shortest], key=_rank)
+
+
+def _length(c):
+    return c[0]
+
+
 def best_elements(table: PoseTable, start, goal, words=None):
     """The chosen solution without building the path: (length m, word, elements).
 
@@ -159,7 +170,7 @@ def best_elements(table: PoseTable, start, goal, words=None):
             raise InvalidInput("words", f"unknown word {w!r}; use {', '.join(SMOOTH_WORDS)}")
     cands = _candidates(table, p, th, allowed)
     if cands:
-        length, word, elems = min(cands, key=_rank)
+        length, word, elems = best_candidate(cands)
     elif words is not None:
         raise InvalidInput("words", f"none of {', '.join(allowed)} connects these poses "
                            "smoothly; allow more words")

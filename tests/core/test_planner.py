@@ -164,3 +164,16 @@ def test_cache_shares_a_normalised_table_but_keeps_each_scale():
     assert math.isclose(b.length, 2.0 * a.length, rel_tol=1e-9)
     chk = path_checks(b.path, (6.0, 8.0, 1.0), half.tuning)
     assert chk["within_limits"] and chk["max_abs_curvature"] <= 0.5 * (1 + 1e-12)
+
+
+def test_best_candidate_is_the_shortest_by_rank_ties_to_the_earlier_word():
+    from core.planner import SMOOTH_WORDS, _rank, best_candidate
+
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        n = int(rng.integers(1, 12))
+        base = float(rng.uniform(0.5, 50.0)) * (1e4 if rng.uniform() < 0.1 else 1.0)
+        # lengths that tie to 1e-12 with the shortest, or nearly: the rank's rounding decides
+        lengths = base + rng.choice([0.0, 1e-13, 4e-13, 6e-13, 1e-12, 1.5e-12, 3e-12, 1e-3, 1.0], n)
+        cands = [(float(x), SMOOTH_WORDS[int(rng.integers(6))], (("T", float(i)),)) for i, x in enumerate(lengths)]
+        assert best_candidate(cands) is min(cands, key=_rank)
