@@ -128,6 +128,15 @@ def _illinois(f, a, b, fa, fb):
             break
         ai, bi, fai, fbi = a[idx], b[idx], fa[idx], fb[idx]
         x = bi - fbi * (bi - ai) / (fbi - fai)
+        # a secant point on b itself: f(b) is zero to round-off (else bisection would halve
+        # the bracket towards b for another ~25 steps, measured); b is the root
+        done = x == bi
+        if done.any():
+            live[idx[done]] = False
+            keep = ~done
+            idx, ai, bi, fai, fbi, x = idx[keep], ai[keep], bi[keep], fai[keep], fbi[keep], x[keep]
+            if idx.size == 0:
+                break
         x = np.where((x > np.minimum(ai, bi)) & (x < np.maximum(ai, bi)), x, 0.5 * (ai + bi))
         fx = f(x, idx)
         same = np.sign(fx) == np.sign(fbi)        # x replaces b; a is kept (Illinois: halve fa)

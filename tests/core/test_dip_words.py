@@ -91,3 +91,27 @@ def test_the_dip_rule_agrees_with_the_reference_rule_to_rounding(limits):
     u = 1.0 - A
     ref = 2.0 * L * (np.cos(np.outer(L, v) - np.outer(u * L, H) - 0.5 * h[:, None]) @ w)
     assert np.max(np.abs(cd - ref) / np.maximum(1.0, L)) <= 4e-15, table.L1
+
+
+def test_regula_falsi_stops_once_the_secant_lands_on_its_bracket_end():
+    """At a root found to round-off, the secant point is the bracket's end itself: that ends the
+    bracket (it used to bisect towards it: 30 rounds of calls here, against 11)."""
+    from core.dip_words import _illinois
+
+    calls = []
+
+    def g(x):
+        return np.sin(3.0 * x) - 0.4
+
+    def f(x, i):
+        calls.append(i.size)
+        return g(x)
+
+    a = np.linspace(0.0, 0.6, 40)
+    b = a + 0.9
+    has = g(a) * g(b) <= 0.0
+    a, b = a[has], b[has]
+    s = _illinois(f, a, b, g(a), g(b))
+    root = np.arcsin(0.4) / 3.0
+    assert a.size > 20 and np.max(np.abs(s - np.where(s < 0.5, root, (np.pi - 3.0 * root) / 3.0))) <= 1e-15
+    assert len(calls) <= 15, calls
