@@ -11,14 +11,18 @@ __all__ = ["rtsafe"]
 #: Up to this many brackets the bookkeeping runs in plain Python (the same operations, so the
 #: same roots to the bit); f_df is still called with arrays.
 FEW_BRACKETS = 24
+#: A bracket whose last step was below this and whose next would be a bisection has stalled at
+#: round-off (f is noise there: with a small slope, Newton's steps of 1e-16 / f' can stay above
+#: xtol); it stops where it is instead of bisecting the bracket down to xtol (~40 steps).
+STALL_STEP = 1e-12
 
 
 def rtsafe(f_df, a, b, fa, fb, iters: int, xtol: float):
     """Roots in brackets [a, b] (1-D arrays, f(a) f(b) <= 0), all together.
 
     Newton safeguarded by bisection (Numerical Recipes' rtsafe): every bracket takes
-    the same steps, at most ``iters``, until its step is below ``xtol`` or f is 0
-    exactly; ``f_df(x, i)`` gives f and df/dx at x for the brackets of index array i
+    the same steps, at most ``iters``, until its step is below ``xtol``, f is 0
+    exactly or it stalls at round-off (STALL_STEP); ``f_df(x, i)`` gives f and df/dx at x for the brackets of index array i
     (only the live ones are evaluated).  Returns the roots.
     """
     if a.size <= FEW_BRACKETS:
@@ -45,10 +49,12 @@ def rtsafe(f_df, a, b, fa, fb, iters: int, xtol: float):
             if idx.size == 0:
                 break
             bis = (((x - b) * df - f) * ((x - a) * df - f) > 0.0) | (np.abs(2.0 * f) > np.abs(dx_old * df))
+            stall = bis & (np.abs(dx) < STALL_STEP)     # at a root to round-off: stay and stop
             step = f / df                                 # Newton, or half the bracket where bis
             np.putmask(step, bis, 0.5 * (b - a))
+            np.putmask(step, stall, 0.0)
             x_new = x - step
-            np.putmask(x_new, bis, a + step)
+            np.putmask(x_new, bis & ~stall, a + step)
             np.putmask(dx_old, live, dx)
             np.putmask(dx, live, step)
             np.putmask(x, live, x_new)
@@ -101,6 +107,11 @@ def _rtsafe_few(f_df, a, b, fa, fb, iters: int, xtol: float):
         for k in idx:                            # the non-live ones would not change
             xk, ak, bk, fk, dk = x[k], a[k], b[k], f[k], df[k]
             bis = (((xk - bk) * dk - fk) * ((xk - ak) * dk - fk) > 0.0) or (abs(2.0 * fk) > abs(dx_old[k] * dk))
+            if bis and abs(dx[k]) < STALL_STEP:  # at a root to round-off: stay and stop (as rtsafe)
+                dx_old[k] = dx[k]
+                dx[k] = 0.0
+                live[k] = False
+                continue
             step = 0.5 * (bk - ak) if bis else _div(fk, dk)
             dx_old[k] = dx[k]
             dx[k] = step

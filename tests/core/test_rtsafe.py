@@ -89,3 +89,31 @@ def test_a_root_of_cos_in_each_of_many_brackets():
         x = rtsafe(f_df, a[sel].copy(), b[sel].copy(), fa[sel], fb[sel], ITERS, XTOL)
         exact = 0.5 * math.pi + k[sel] * math.pi
         assert np.max(np.abs(x - exact) / exact) <= ROOT_TOL
+
+
+def test_a_csc_root_at_round_off_with_a_small_slope_stops(monkeypatch):
+    """A measured near query: one CSC root where g' = 0.065, so Newton's steps at round-off
+    (1e-16 / g' ~ 1.7e-15) stay above xtol; the stall rule ends it (41 rounds before, now 6)."""
+    import core.near as near
+    from core.planner import CSC_WORDS
+    from core.pose_table import PoseTable
+    from core.tuning import Limits, tune
+
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    P, TH = np.array([-0.07352663800746247 + 0.08950391214787498j]), np.array([5.053694573315248])
+    rounds = []
+    orig = near.rtsafe
+
+    def counted(f_df, *args):
+        def g(x, i):
+            rounds.append(i.size)
+            return f_df(x, i)
+        return orig(g, *args)
+
+    monkeypatch.setattr(near, "rtsafe", counted)
+    found = near.csc_candidates(table, P, TH, CSC_WORDS)[0]
+    assert found and len(rounds) <= 12, rounds
+    w = near._w_tq(table, np.full(len(found), P[0]), np.array([1.0 if c[1][0] == "L" else -1.0 for c in found]),
+                   np.array([1.0 if c[1][2] == "L" else -1.0 for c in found]),
+                   np.array([abs(c[2][0][1]) for c in found]), np.array([abs(c[2][2][1]) for c in found]))
+    assert np.max(np.abs(w.imag)) <= 1e-14
