@@ -341,7 +341,8 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS, box=None):
     off (residual above 1e3) or reached a fixed point (a step that leaves it where
     it was, e.g. pushed against a bound of [0, 2pi): every later step would too),
     so each seed takes the steps it would take alone, whatever else is in the
-    batch.  With ``box`` (rad), a seed with a turn past it is dropped (its root, if
+    batch; also when it returns to where it was two steps before (a cycle of two
+    iterates, measured: a seed pinned at d1 = 0 took every remaining step).  With ``box`` (rad), a seed with a turn past it is dropped (its root, if
     any, is another solver's).  Returns (d1, d2, converged mask, index of each
     returned seed in the input).
     """
@@ -351,6 +352,8 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS, box=None):
     scale = np.broadcast_to(np.asarray(scale, dtype=float), d1.shape).copy()
     act = idx.copy()                          # the seeds still iterating (positions in d1, d2)
     kept = np.ones(d1.size, dtype=bool)       # not pruned
+    b1 = np.full(d1.size, np.nan)             # each seed's iterate before the current one
+    b2 = np.full(d1.size, np.nan)
     for it in range(iters):
         if act.size == 0:
             break
@@ -382,7 +385,11 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS, box=None):
         n1 = np.where(good, np.minimum(np.maximum(a1 + k * st1, 0.0), TWO_PI - 1e-15), a1)
         n2 = np.where(good, np.minimum(np.maximum(a2 + k * st2, 0.0), TWO_PI - 1e-15), a2)
         d1[act], d2[act] = n1, n2
-        act = act[good & ~((n1 == a1) & (n2 == a2))]
+        # a fixed point, or a cycle of two iterates (e.g. pinned against a bound): every later
+        # step would repeat it
+        cycle = ((n1 == a1) & (n2 == a2)) | ((n1 == b1[act]) & (n2 == b2[act]))
+        b1[act], b2[act] = a1, a2
+        act = act[good & ~cycle]
     keep = np.nonzero(kept)[0]
     d1, d2, Q, B, scale = d1[keep], d2[keep], Q[keep], B[keep], scale[keep]
     d3 = np.mod(B - d1 + d2, TWO_PI)

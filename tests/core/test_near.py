@@ -142,3 +142,24 @@ def test_batch_of_near_queries_equals_the_scalar_solver(limits):
         for ea, eb in zip(out[i][2], ref[2]):
             assert ea[0] == eb[0]
             np.testing.assert_allclose(ea[1:], eb[1:], atol=ANGLE_TOL)
+
+
+def test_ccc_solve_stops_a_seed_cycling_between_two_iterates(monkeypatch):
+    """A measured sss seed: pinned at d1 = 0, it alternated between two values of d2 and took all
+    CCC_ITERS steps (31 evaluations); the cycle ends it, and it is no root."""
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    calls = []
+    orig = near.ccc_pos
+
+    def counted(*args):
+        calls.append(1)
+        return orig(*args)
+
+    monkeypatch.setattr(near, "ccc_pos", counted)
+    Q = np.array([3.8126997812140586 + 0.30230578742158365j])
+    with np.errstate(all="ignore"):
+        d1, d2, ok, idx = near.ccc_solve(table, Q, np.array([-5.250621013910675]), np.array([0.001373658947816191]),
+                                         np.array([0.3969874359188792]), np.array([3.824665790729736]),
+                                         box=1.5824551078842521)
+    assert len(calls) <= 12, len(calls)
+    assert not ok.any()
