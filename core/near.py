@@ -488,18 +488,27 @@ def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 256) -> list:
         if t.size == 0:
             continue
         length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
-        seen: dict = {}
         k = np.lexsort((d2, d1, length, t))                # per target, shortest first
-        s1l, qil, wil = S1.tolist(), qi.tolist(), wi.tolist()
-        for key, a, b, ln, c in zip(t[k].tolist(), d1[k].tolist(), d2[k].tolist(), length[k].tolist(),
-                                    d3[k].tolist()):
-            prev = seen.setdefault(key, [])
-            if any(abs(a - x) < SAME_ROOT and abs(b - y) < SAME_ROOT for x, y in prev):
-                continue
-            prev.append((a, b))
-            s = s1l[key]
-            out[qil[key]].append((ln, words[wil[key]], (("T", s * a), ("T", -s * b), ("T", s * c))))
+        t, d1, d2, d3, length = t[k], d1[k], d2[k], d3[k], length[k]
+        k = _first_of_each_root(t, d1, d2)
+        s = S1[t[k]]
+        for key, a, b, ln, c in zip(t[k].tolist(), (s * d1[k]).tolist(), (-s * d2[k]).tolist(), length[k].tolist(),
+                                    (s * d3[k]).tolist()):
+            out[qi[key]].append((ln, words[wi[key]], (("T", a), ("T", b), ("T", c))))
     return out
+
+
+def _first_of_each_root(t, d1, d2):
+    """Indices of the roots (sorted by target t) not within SAME_ROOT in both turns of an earlier
+    root of their target: one root found from several seeds or patterns is kept once."""
+    n = t.size
+    dup = np.zeros(n, dtype=bool)
+    start = np.flatnonzero(np.r_[True, t[1:] != t[:-1]])
+    longest = int(np.max(np.diff(np.r_[start, n])))      # roots of the target with most
+    for o in range(1, longest):
+        dup[o:] |= ((t[o:] == t[:-o]) & (np.abs(d1[o:] - d1[:-o]) < SAME_ROOT)
+                    & (np.abs(d2[o:] - d2[:-o]) < SAME_ROOT))
+    return np.flatnonzero(~dup)
 
 
 # -- all words ---------------------------------------------------------------------------
