@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .csc_words import large_csc_roots
-from .dubins import dubins_words_batch
+from .dubins import csc_first_arcs_batch
 from .errors import CoreError, InvalidInput
 from .fast_csc import FAR_FACTOR, NEWTON_ITERS, WRAP_NUDGE, csc_far_word
 from .near import csc_candidates, near_candidates
@@ -98,8 +98,7 @@ def _newton(table: PoseTable, p, th):
     neighbouring sub-intervals of q, then from the mirrored first turn.
     """
     n = p.size
-    seeds = dubins_words_batch(np.zeros(n), np.zeros(n), np.zeros(n), p.real, p.imag, th, 1.0)
-    t = np.stack([seeds[w][:, 0] for w in CSC_WORDS], axis=1).ravel()
+    t = csc_first_arcs_batch(p.real, p.imag, th).ravel()        # the Dubins first arcs (CSC_WORDS)
     s1 = np.tile(_S1, n)
     s2 = np.tile(_S2, n)
     slope = -s1 * s2

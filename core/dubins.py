@@ -36,6 +36,7 @@ __all__ = [
     "DubinsPath",
     "RouteResult",
     "dubins_words",
+    "csc_first_arcs_batch",
     "dubins_shortest",
     "dubins_words_batch",
     "dubins_shortest_batch",
@@ -379,6 +380,30 @@ def _words_normalised_v(a: np.ndarray, b: np.ndarray, d: np.ndarray) -> dict[str
         segs = np.stack([_mod2pi_v(side * (th - a)), p, _mod2pi_v(side * (th - b))], 1)
         out[opp] = np.where((p2 >= -TANGENT_TOL)[:, None], segs, np.nan)
     return {w: out[w] for w in WORDS}
+
+
+def csc_first_arcs_batch(x, y, th) -> np.ndarray:
+    """First arcs (rad) of LSL, RSR, LSR, RSL from the origin at heading 0 to (x, y, th), k_max = 1.
+
+    The first column of :func:`dubins_words_batch` of those words, by the same operations
+    (the same bits), without the other words and segments: arrays (N,) in, (N, 4) out, NaN
+    where the word does not exist.  core.batch seeds its Newton runs with it.
+    """
+    dist = np.hypot(x, y)
+    phi = np.where(dist == 0.0, 0.0, np.arctan2(y, x))
+    a, b, d = _mod2pi_v(0.0 - phi), _mod2pi_v(th - phi), dist * 1.0
+    out = np.empty((np.size(x), 4))
+    for side, same, opp in ((1.0, 0, 2), (-1.0, 1, 3)):
+        sa, ca, sb, cb = side * np.sin(a), np.cos(a), side * np.sin(b), np.cos(b)
+        vx, vy = d + sa - sb, side * (cb - ca)
+        p = np.hypot(vx, vy)
+        t = np.where(p * p < COINCIDENT_TOL, b, np.arctan2(vy, vx))
+        out[:, same] = _mod2pi_v(side * (t - a))
+        ox, oy = d + sa + sb, -side * (ca + cb)
+        p2 = ox * ox + oy * oy - 4.0
+        t = np.arctan2(oy, ox) - np.arctan2(-2.0 * side, np.sqrt(np.maximum(p2, 0.0)))
+        out[:, opp] = np.where(p2 >= -TANGENT_TOL, _mod2pi_v(side * (t - a)), np.nan)
+    return out
 
 
 def dubins_words_batch(x0, y0, th0, x1, y1, th1, k_max) -> dict[str, np.ndarray]:

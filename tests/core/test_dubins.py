@@ -341,3 +341,19 @@ def test_route_input_errors():
         dubins_route((0, 0, 0), [(1, 1, 0)], (3, 3, 0), 1.0)
     with pytest.raises(ValueError, match="n_headings"):
         dubins_route((0, 0, 0), [(1, 1)], (3, 3, 0), 1.0, n_headings=0)
+
+
+def test_csc_first_arcs_are_the_batch_words_first_arcs_bit_for_bit():
+    from core.dubins import csc_first_arcs_batch, dubins_words_batch
+
+    rng = np.random.default_rng(17)
+    n = 20000
+    x, y = rng.uniform(-30.0, 30.0, (2, n))
+    th = rng.uniform(0.0, 2.0 * math.pi, n)
+    x[:4], y[:4], th[:2] = 0.0, 0.0, 0.0            # coincident poses, a pure rotation
+    x[4:8], y[4:8] = 2.0, 0.0                       # tangent circles of the opposite words
+    ref = dubins_words_batch(np.zeros(n), np.zeros(n), np.zeros(n), x, y, th, 1.0)
+    ref = np.stack([ref[w][:, 0] for w in ("LSL", "RSR", "LSR", "RSL")], axis=1)
+    mine = csc_first_arcs_batch(x, y, th)
+    assert np.isnan(ref).any() and np.array_equal(np.isnan(mine), np.isnan(ref))
+    assert np.array_equal(np.nan_to_num(mine, nan=-1.0).view(np.int64), np.nan_to_num(ref, nan=-1.0).view(np.int64))
