@@ -269,6 +269,24 @@ def fig_smooth_batch(cache, rows, batch_repeats) -> dict:
             cpu.append(time.process_time() - c0)
         out[f"{name}_at_{BATCH_N}"] = {"n_queries": int(idx.size), "share": float(idx.size / BATCH_N),
                                        "cpu_per_query_us": statistics.median(cpu) / max(1, idx.size) * 1e6}
+    # as a service worker runs it: glibc's malloc thresholds set (service.allocator, process-wide,
+    # so measured last; the figures above are with glibc's defaults)
+    from service.allocator import set_malloc_thresholds
+    from service.settings import Settings
+
+    mb = Settings().malloc_threshold_mb
+    if set_malloc_thresholds(mb):
+        solve_batch(table, starts[:BATCH_N], goals[:BATCH_N])                # warm the heap
+        times, cpu = [], []
+        for _ in range(3):
+            t0, c0 = time.perf_counter(), time.process_time()
+            res = solve_batch(table, starts[:BATCH_N], goals[:BATCH_N])
+            times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+        out[f"{BATCH_N} (service malloc)"] = {"n_queries": BATCH_N, "malloc_threshold_mb": mb,
+                                              "per_query_us": statistics.median(times) / BATCH_N * 1e6,
+                                              "cpu_per_query_us": statistics.median(cpu) / BATCH_N * 1e6,
+                                              "vectorised_fraction": float(res.vector.mean())}
     return out
 
 
@@ -655,9 +673,10 @@ def summary_rows(R: dict) -> list:
             continue
         add(f"3 smooth batch N={n}", v["per_query_us"], "us/query",
             TARGET_BATCH_US if n == str(BATCH_N) else None)
-        if n == str(BATCH_N):
+        if n.startswith(str(BATCH_N)):
             add(f"3 smooth batch N={n}, cpu", v["cpu_per_query_us"], "us/query")
-        add(f"3   far share (Newton for all) N={n}", v["vectorised_fraction"], "-", nd=3)
+        if n.isdigit():
+            add(f"3   far share (Newton for all) N={n}", v["vectorised_fraction"], "-", nd=3)
     q = R["quality"]
     n = q["n_queries"]
     for g in ("all", "near", "far"):
@@ -781,6 +800,10 @@ def main(argv=None) -> int:
         if "_at_" in n:
             print(f"  {n}: {v['n_queries']} queries (share {v['share']:.3f}), "
                   f"cpu {fmt(v['cpu_per_query_us'], 2)} us/query")
+            continue
+        if "malloc" in n:
+            print(f"smooth batch N={n}: {fmt(v['per_query_us'], 2)} us/query (cpu {fmt(v['cpu_per_query_us'], 2)}), "
+                  f"glibc malloc thresholds {v['malloc_threshold_mb']} MiB as each service worker sets them")
             continue
         print(f"smooth batch N={n}: {fmt(v['per_query_us'], 2)} us/query (cpu {fmt(v['cpu_per_query_us'], 2)}), "
               f"far share {v['vectorised_fraction']:.3f} (the rest: near poses, core.near for all at once)")

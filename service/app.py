@@ -7,7 +7,8 @@ Start-up (lifespan) builds the pose-table cache, stores it on
 start-up: a service that cannot solve its default shape must not come up.
 Just before that, what is alive is frozen out of the cyclic garbage
 collector's scans (``gc.freeze``; undone at shut-down): it lives as long as the
-worker, and scanning it took up to 50 ms per full collection under load.
+worker, and scanning it took up to 50 ms per full collection under load.  It
+also sets glibc's malloc thresholds for the worker (:mod:`service.allocator`).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from fastapi import FastAPI
 from starlette.concurrency import run_in_threadpool
 
 from . import __version__, metrics
+from .allocator import set_malloc_thresholds
 from .errors import install_error_handlers
 from .fastpath import PlanFastPath
 from .limits import BodySizeLimit, SolverAdmission
@@ -66,6 +68,8 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     from core.pose_table import PoseTableCache
 
     settings: Settings = app.state.settings
+    # large numpy temporaries (a /plan/batch of thousands of items) stay on the heap (service.allocator)
+    app.state.malloc_tuned = set_malloc_thresholds(settings.malloc_threshold_mb)
     cache = PoseTableCache(maxsize=settings.pose_table_cache_size)
     app.state.cache = cache
     # Two-pose POST /plan requests are solved by these threads, in arrival order (service.fastpath).
@@ -103,6 +107,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.cache = None
     app.state.plan_executor = None
     app.state.ready = False
+    app.state.malloc_tuned = False
     app.state.route_slots = threading.BoundedSemaphore(settings.max_concurrent_routes)
     # Pure ASGI middlewares, the last added outermost: request id, access log and metrics; CORS;
     # the API key; solver admission; the body size limit; the fast path of POST /plan.

@@ -19,6 +19,7 @@ SMOOTHPATH_MAX_IN_FLIGHT            64           solver requests admitted per wo
 SMOOTHPATH_MAX_CONCURRENT_ROUTES    2            routes (via points) solved at once per worker
 SMOOTHPATH_PLAN_THREADS             1            threads solving two-pose /plan per worker (FIFO)
 SMOOTHPATH_PLAN_INLINE_SAMPLES      1000         two-pose /plan of at most this many samples: in the event loop
+SMOOTHPATH_MALLOC_THRESHOLD_MB      32           glibc mmap threshold (MiB; trim: twice it); 0: glibc's defaults
 SMOOTHPATH_LOG_FORMAT               json         log lines: json (one object a line) or text
 SMOOTHPATH_API_KEYS                 (none)       comma-separated API keys; set: a key is required
 SMOOTHPATH_CORS_ORIGINS             (none)       comma-separated allowed origins, or *
@@ -107,6 +108,10 @@ class Settings:
     #: holds the loop for about 0.3-2 ms, and a hand-off costs about 0.1 ms of CPU (the GIL
     #: changing threads twice).  More samples, or a step: the plan threads.  0: always them.
     plan_inline_samples: int = 1000
+    #: glibc's mmap threshold (MiB) for each worker, its trim threshold twice that
+    #: (service.allocator: large numpy temporaries stay on the heap, no page faults); 0:
+    #: glibc's own (adaptive) defaults.
+    malloc_threshold_mb: int = 32
     log_format: str = "json"
     #: API keys; empty: no authentication.  Never shown by repr (nor logged).
     api_keys: tuple[str, ...] = field(default=(), repr=False)
@@ -126,6 +131,7 @@ class Settings:
         _int_in(f"{ENV_PREFIX}MAX_CONCURRENT_ROUTES", self.max_concurrent_routes, 1, 10_000)
         _int_in(f"{ENV_PREFIX}PLAN_THREADS", self.plan_threads, 1, 64)
         _int_in(f"{ENV_PREFIX}PLAN_INLINE_SAMPLES", self.plan_inline_samples, 0, 100_000)
+        _int_in(f"{ENV_PREFIX}MALLOC_THRESHOLD_MB", self.malloc_threshold_mb, 0, 32)
         _positive_finite(f"{ENV_PREFIX}SOLVE_BUDGET_S", self.solve_budget_s, optional=False)
         if self.solve_budget_s > 3600:
             raise SettingsError(f"{ENV_PREFIX}SOLVE_BUDGET_S must be at most 3600, got {self.solve_budget_s!r}")
@@ -201,6 +207,7 @@ class Settings:
             max_concurrent_routes=as_int("MAX_CONCURRENT_ROUTES", default.max_concurrent_routes),
             plan_threads=as_int("PLAN_THREADS", default.plan_threads),
             plan_inline_samples=as_int("PLAN_INLINE_SAMPLES", default.plan_inline_samples),
+            malloc_threshold_mb=as_int("MALLOC_THRESHOLD_MB", default.malloc_threshold_mb),
             log_format=(raw("LOG_FORMAT") or default.log_format).lower(),
             api_keys=as_list("API_KEYS"),
             cors_origins=tuple(origin.rstrip("/") if origin != "*" else origin for origin in as_list("CORS_ORIGINS")),

@@ -130,3 +130,12 @@ def test_plan_inline_samples_setting() -> None:
     for bad in ("-1", "100001", "many"):
         with pytest.raises(SettingsError, match="SMOOTHPATH_PLAN_INLINE_SAMPLES"):
             Settings.from_env({"SMOOTHPATH_PLAN_INLINE_SAMPLES": bad})
+
+
+def test_malloc_threshold_setting() -> None:
+    assert Settings().malloc_threshold_mb == 32
+    assert Settings.from_env({"SMOOTHPATH_MALLOC_THRESHOLD_MB": "0"}).malloc_threshold_mb == 0
+    assert Settings.from_env({"SMOOTHPATH_MALLOC_THRESHOLD_MB": "8"}).malloc_threshold_mb == 8
+    for bad in ("-1", "33", "lots"):
+        with pytest.raises(SettingsError, match="SMOOTHPATH_MALLOC_THRESHOLD_MB"):
+            Settings.from_env({"SMOOTHPATH_MALLOC_THRESHOLD_MB": bad})
