@@ -160,7 +160,11 @@ def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
     side = u[None, None, :] >= tw[..., None]                            # (n, W, m+1)
     qb = base[..., None] - TWO_PI * slope[..., None] * side
     q = np.minimum(np.maximum(qb + slope[..., None] * tu, 0.0), TWO_PI)
-    e2 = np.exp(0.5j * s2[..., None] * q)
+    # exp(i s2 q/2) = exp(i s2 base/2) exp(-i s1 t/2) (-1)^side, since s2 slope = -s1 and
+    # exp(-i pi s2 slope) = -1: one product per node instead of an exponential (q is clipped
+    # to [0, 2pi] only against round-off)
+    node = np.exp(-0.5j * s1[..., None] * tu)                            # (1, W, m+1)
+    e2 = np.exp(0.5j * s2 * base)[..., None] * np.where(side, -node, node)
     c2 = table.chord_value(q, e2.real, s2[..., None] * e2.imag)
     g_u = (e0 * P[..., None] - t1 - c2 * e2).imag
     # the wrap nodes: end of side 0 and start of side 1, where t_w is on the grid (else 0:
