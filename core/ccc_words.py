@@ -61,6 +61,8 @@ EXTREMUM_STEPS = 4
 CROSS_SLACK = 0.5
 #: Segments per chunk of a polyline: only the segments of chunks whose boxes meet are crossed.
 CHUNK = 4
+#: From this many polyline pairs on, chunks (fewer products); below, every segment pair (fewer calls).
+CHUNKED_PAIRS = 24
 #: Cells per axis (uniform in length over [0, 2 L1]) of the three-small-turn box, and the
 #: local minima of |z - p| kept per target as seeds.
 GRID_BOX = 16
@@ -299,6 +301,25 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell):
     return out
 
 
+def _all_crossings(ux, uy, vx, vy):
+    """:func:`_crossings` over every segment pair ((n, K, K) arrays: fewer calls for a few pairs)."""
+    dux, duy = np.diff(ux, axis=-1), np.diff(uy, axis=-1)
+    dvx, dvy = np.diff(vx, axis=-1), np.diff(vy, axis=-1)
+    ux0, uy0, vx0, vy0 = ux[:, :-1], uy[:, :-1], vx[:, :-1], vy[:, :-1]
+    cu_ = (ux0 * duy - uy0 * dux)[:, :, None]
+    cv_ = (vx0 * dvy - vy0 * dvx)[:, None, :]
+    A_, B_ = ux0[:, :, None], uy0[:, :, None]
+    C_, D_ = dux[:, :, None], duy[:, :, None]
+    E_, F_ = dvx[:, None, :], dvy[:, None, :]
+    den = C_ * F_ - D_ * E_
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_ = (cv_ - A_ * F_ + B_ * E_) / den
+        r_ = (vx0[:, None, :] * D_ - vy0[:, None, :] * C_ - cu_) / den
+    lo, hi = -CROSS_SLACK, 1.0 + CROSS_SLACK
+    pair, j, m = np.nonzero((s_ >= lo) & (s_ <= hi) & (r_ >= lo) & (r_ <= hi))
+    return pair, j, m, s_[pair, j, m], r_[pair, j, m]
+
+
 def _crossings(ux, uy, vx, vy):
     """Crossings of polylines U and V (coordinates (n, K+1)) within CROSS_SLACK of a segment's
     length past its ends: (polyline pair, segment of U, segment of V, s, r) with
@@ -309,13 +330,16 @@ def _crossings(ux, uy, vx, vy):
     the whole (n, K, K) computation, so the values are the same to the bit.
     """
     n, K = ux.shape[0], ux.shape[1] - 1
+    if n < CHUNKED_PAIRS:
+        return _all_crossings(ux, uy, vx, vy)
     C = -(-K // CHUNK)
     pad = C * CHUNK - K
+    nan = np.full((n, pad), np.nan)
 
     def segments(x, y):
         x0, y0, dx, dy = x[:, :-1], y[:, :-1], np.diff(x, axis=-1), np.diff(y, axis=-1)
         if pad:
-            x0, y0, dx, dy = (np.pad(a, ((0, 0), (0, pad)), constant_values=np.nan) for a in (x0, y0, dx, dy))
+            x0, y0, dx, dy = (np.concatenate((a, nan), axis=1) for a in (x0, y0, dx, dy))
         return [a.reshape(n, C, CHUNK) for a in (x0, y0, dx, dy)]
 
     def over_chunk(f, a):

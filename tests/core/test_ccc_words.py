@@ -147,8 +147,8 @@ def test_mod_2pi_is_numpys_mod_on_turn_sums():
     assert _mod_2pi(np.array([-5e-17]))[0] == TWO_PI        # as np.mod rounds it, not 0
 
 
-def _all_crossings(ux, uy, vx, vy):
-    """Every segment pair of the polylines, the (n, K, K) computation _crossings restricts."""
+def _reference_crossings(ux, uy, vx, vy):
+    """Every segment pair of the polylines: the (n, K, K) computation _crossings restricts."""
     from core.ccc_words import CROSS_SLACK
 
     dux, duy = np.diff(ux, axis=-1), np.diff(uy, axis=-1)
@@ -169,14 +169,18 @@ def _all_crossings(ux, uy, vx, vy):
 
 @pytest.mark.parametrize("segments", [19, 20, 9])
 def test_chunked_crossings_are_all_crossings(segments):
-    from core.ccc_words import _crossings
+    """_crossings finds what every segment pair does, in the same order, to the bit: by chunks from
+    CHUNKED_PAIRS polyline pairs on, by every segment pair (_all_crossings) below."""
+    from core.ccc_words import CHUNKED_PAIRS, _all_crossings, _crossings
 
     rng = np.random.default_rng(segments)
-    n = 300
-    # random walks that cross each other a few times, as the two-small-turn curves do
-    steps = lambda: np.cumsum(rng.normal(0.0, 0.3, (n, segments + 1)), axis=-1)
-    ux, uy, vx, vy = steps(), steps(), steps() + 0.5, steps()
-    mine, ref = _crossings(ux, uy, vx, vy), _all_crossings(ux, uy, vx, vy)
-    assert ref[0].size > n
-    for a, b in zip(mine, ref):
-        assert np.array_equal(a, b)
+    for n in (300, 5):
+        # random walks that cross each other a few times, as the two-small-turn curves do
+        steps = lambda: np.cumsum(rng.normal(0.0, 0.3, (n, segments + 1)), axis=-1)
+        ux, uy, vx, vy = steps(), steps(), steps() + 0.5, steps()
+        ref = _reference_crossings(ux, uy, vx, vy)
+        assert ref[0].size > n
+        for mine in (_crossings(ux, uy, vx, vy), _all_crossings(ux, uy, vx, vy)):
+            for a, b in zip(mine, ref):
+                assert np.array_equal(a, b)
+    assert 5 < CHUNKED_PAIRS <= 300
