@@ -28,7 +28,7 @@ from .csc_words import large_csc_roots
 from .dubins import csc_first_arcs_batch
 from .errors import CoreError, InvalidInput
 from .fast_csc import FAR_FACTOR, NEWTON_ITERS, WRAP_NUDGE, csc_far_word
-from .near import csc_candidates, near_candidates
+from .near import csc_candidates, near_best
 from .planner import CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, best_candidate, best_elements
 from .pose_table import PoseTable
 
@@ -304,10 +304,9 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
     if near.any() and all(w in SMOOTH_WORDS for w in allowed_all):
         # every near query at once (core.near); the scalar solver calls the same code with one
         idx = np.nonzero(near)[0]
-        for i, cands in zip(idx, near_candidates(table, p[idx], th[idx], allowed_all)):
-            if cands:
-                length_i, w, elems = best_candidate(cands)
-                scalar[int(i)] = (length_i / k, w, elems)
+        for i, best in zip(idx.tolist(), near_best(table, p[idx], th[idx], allowed_all)):
+            if best is not None:
+                scalar[i] = (best[0] / k, best[1], best[2])
     for i in np.nonzero(~vector)[0]:
         if int(i) in scalar:
             continue

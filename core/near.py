@@ -2,9 +2,11 @@
 
 Near poses (closer than ``FAR_FACTOR`` turn reaches) can have several roots of
 condition (15) per CSC word, and the CCC words compete.  This module finds
-them for N queries together; :func:`core.planner.best_elements` calls it with
-N = 1 and :func:`core.batch.solve_batch` with every near query of a batch, so
-the two give the same answers by construction.
+them for N queries together; :func:`core.planner.best_elements` calls
+:func:`near_best` with N = 1 and :func:`core.batch.solve_batch` with every near
+query of a batch, so the two give the same answers by construction.
+:func:`near_candidates` gives every candidate (lists); :func:`near_best` the one
+``core.planner.best_candidate`` chooses from them, from the same arrays of roots.
 
 CSC words.  With first turn t and signs s1, s2, the second turn is
 q(t) = wrap_[0,2pi)(s2 Th - s1 s2 t); on [0, 2pi] it wraps once, at t_w, so
@@ -42,7 +44,7 @@ import numpy as np
 from .pose_table import PoseTable
 from .rtsafe import rtsafe
 
-__all__ = ["csc_candidates", "ccc_candidates", "CSC_GRID", "CCC_GRID", "CCC_SEEDS"]
+__all__ = ["csc_candidates", "ccc_candidates", "near_candidates", "near_best", "CSC_GRID", "CCC_GRID", "CCC_SEEDS"]
 
 TWO_PI = 2.0 * math.pi
 _SIGN = {"L": 1.0, "R": -1.0}
@@ -252,12 +254,19 @@ def csc_candidates(table: PoseTable, P, TH, words) -> list:
     all of [0, 2pi].  Every root is checked on the pose table's residual; one root
     found twice (a turn next to L1) is kept once.
     """
+    P, TH, words, out = _queries(P, TH, words)
+    _append(out, words, _csc_roots(table, P, TH, words), "TST")
+    return out
+
+
+def _csc_roots(table: PoseTable, P, TH, words):
+    """The roots of :func:`csc_candidates` as arrays, in its order: (query, word index, length,
+    signed first turn, straight, signed second turn)."""
     from .csc_words import large_csc_roots
 
-    P, TH, words, out = _queries(P, TH, words)
     n = P.size
     if n == 0 or not words:
-        return out
+        return _NO_ROOTS
     s1w = np.array([_SIGN[w[0]] for w in words])
     s2w = np.array([_SIGN[w[2]] for w in words])
     W = len(words)
@@ -279,7 +288,7 @@ def csc_candidates(table: PoseTable, P, TH, words) -> list:
         large = large_csc_roots(table, P, TH, s1w, s2w)
         q_idx, w_idx, t_all, q_all = (np.concatenate(a) for a in zip((q_idx, w_idx, t_all, q_all), large))
     if t_all.size == 0:
-        return out
+        return _NO_ROOTS
     s1r, s2r = s1w[w_idx], s2w[w_idx]
     w = _w_tq(table, P[q_idx], s1r, s2r, t_all, q_all)
     scale = np.maximum(1.0, np.abs(P[q_idx]))
@@ -295,10 +304,25 @@ def csc_candidates(table: PoseTable, P, TH, words) -> list:
                 & (np.abs(t_all[k[1:]] - t_all[k[:-1]]) < SAME_ROOT)
                 & (np.abs(q_all[k[1:]] - q_all[k[:-1]]) < SAME_ROOT))
         k = k[np.concatenate(([True], ~same))]
-    for qi, wi, ln, a, b, c in zip(q_idx[k].tolist(), w_idx[k].tolist(), length[k].tolist(),
-                                   (s1r[k] * t_all[k]).tolist(), l[k].tolist(), (s2r[k] * q_all[k]).tolist()):
-        out[qi].append((ln, words[wi], (("T", a), ("S", b), ("T", c))))
-    return out
+    return q_idx[k], w_idx[k], length[k], s1r[k] * t_all[k], l[k], s2r[k] * q_all[k]
+
+
+_NO_ROOTS = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)) + (np.zeros(0),) * 4
+_ELEMENTS = {"TST": ("T", "S", "T"), "TTT": ("T", "T", "T")}
+
+
+def _candidate(words, kinds, wi, ln, a, b, c):
+    """One candidate (length, word, elements) from a root of :func:`_csc_roots` or :func:`_ccc_roots`."""
+    k = _ELEMENTS[kinds]
+    return (ln, words[wi], ((k[0], a), (k[1], b), (k[2], c)))
+
+
+def _append(out, words, roots, kinds) -> None:
+    """Append the roots (arrays, in order) to the candidate lists ``out`` of their queries."""
+    k0, k1, k2 = _ELEMENTS[kinds]
+    qi, wi, ln, a, b, c = roots
+    for q, w, L, x, y, z in zip(qi.tolist(), wi.tolist(), ln.tolist(), a.tolist(), b.tolist(), c.tolist()):
+        out[q].append((L, words[w], ((k0, x), (k1, y), (k2, z))))
 
 
 # -- CCC ---------------------------------------------------------------------------------
@@ -475,11 +499,19 @@ def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 256) -> list:
     roots of one word closer than SAME_ROOT in both turns are one root.
     """
     P, TH, words, out = _queries(P, TH, words)
+    _append(out, words, _ccc_roots(table, P, TH, words, chunk), "TTT")
+    return out
+
+
+def _ccc_roots(table: PoseTable, P, TH, words, chunk: int = 256):
+    """The roots of :func:`ccc_candidates` as arrays, in its order: (query, word index, length,
+    signed turns d1, -d2, d3)."""
     n = P.size
     if n == 0 or not words:
-        return out
+        return _NO_ROOTS
     s1 = np.array([_SIGN[w[0]] for w in words])
     W = len(words)
+    parts = []
     for c0 in range(0, n, chunk):
         m = min(n, c0 + chunk) - c0
         qi = c0 + np.repeat(np.arange(m), W)
@@ -495,11 +527,11 @@ def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 256) -> list:
         k = np.lexsort((d2, d1, length, t))                # per target, shortest first
         t, d1, d2, d3, length = t[k], d1[k], d2[k], d3[k], length[k]
         k = _first_of_each_root(t, d1, d2)
-        s = S1[t[k]]
-        for key, a, b, ln, c in zip(t[k].tolist(), (s * d1[k]).tolist(), (-s * d2[k]).tolist(), length[k].tolist(),
-                                    (s * d3[k]).tolist()):
-            out[qi[key]].append((ln, words[wi[key]], (("T", a), ("T", b), ("T", c))))
-    return out
+        s, tk = S1[t[k]], t[k]
+        parts.append((qi[tk], wi[tk], length[k], s * d1[k], -s * d2[k], s * d3[k]))
+    if not parts:
+        return _NO_ROOTS
+    return tuple(np.concatenate(a) for a in zip(*parts))
 
 
 def _first_of_each_root(t, d1, d2):
@@ -524,31 +556,105 @@ def near_candidates(table: PoseTable, P, TH, words) -> list:
     CCC words hold k_max on all three turns: their length is 2 L1 + 2 L2 + a1 + a2 + a3
     with arcs a >= 0 and a1 - a2 + a3 = (+-Th - L1) mod 2 pi, so a1 + a2 + a3 >= min(w,
     2 pi - w) for w that residue; a word is solved only for the queries where this lower
-    bound beats the best candidate so far (all those queries together).
+    bound beats the best candidate so far (all those queries together).  Each list holds
+    the CSC candidates, then the CCC ones, the dip pairs and the reversal words.
     """
+    P, TH, parts, extras = _near_roots(table, P, TH, words)
+    out = [[] for _ in range(P.size)]
+    for names, roots, kinds in parts:
+        _append(out, names, roots, kinds)
+    for mine, more in zip(out, extras):
+        mine += more
+    return out
+
+
+def near_best(table: PoseTable, P, TH, words) -> list:
+    """The chosen candidate of every near query, ``core.planner.best_candidate`` of its
+    :func:`near_candidates` list (None where that is empty), without building the others:
+    a batch's near queries have about 25 candidates each, and building them as tuples
+    took about a fifth of the solve."""
+    P, TH, parts, extras = _near_roots(table, P, TH, words)
+    return _select(P.size, parts, extras)
+
+
+def _select(n: int, parts, extras) -> list:
+    """best_candidate of each query's candidates: the roots of ``parts`` (arrays, in list order)
+    then ``extras`` (lists).  Only a query with more than one candidate within 2e-12 of its
+    shortest (a tie of the rank's rounding possible) or with extras is ranked in Python."""
+    from .planner import best_candidate
+
+    names, kinds = [], []
+    for k, (w, roots, kd) in enumerate(parts):
+        names.append(w)
+        kinds.append(kd)
+    cat = [np.concatenate([roots[j] for _, roots, _ in parts]) for j in range(6)]
+    src = np.concatenate([np.full(roots[0].size, k) for k, (_, roots, _) in enumerate(parts)])
+    qi, ln = cat[0], cat[2]
+    order = np.lexsort((np.arange(qi.size), ln, qi))       # by query, length, then list order
+    sq, sl = qi[order], ln[order]
+    start = np.flatnonzero(np.r_[True, sq[1:] != sq[:-1]]) if sq.size else np.zeros(0, dtype=np.int64)
+    shortest = np.full(n, np.inf)
+    shortest[sq[start]] = sl[start]
+    slow = np.zeros(n, dtype=bool)                          # ranked in Python
+    for i, more in enumerate(extras):
+        if more:
+            slow[i] = True
+            shortest[i] = min(shortest[i], min(c[0] for c in more))
+    tie = sl <= shortest[sq] + 2e-12
+    slow |= np.bincount(sq[tie], minlength=n) > 1
+
+    def candidate(k: int):
+        s = int(src[k])
+        return _candidate(names[s], kinds[s], int(cat[1][k]), float(cat[2][k]), float(cat[3][k]),
+                          float(cat[4][k]), float(cat[5][k]))
+
+    out: list = [None] * n
+    end = np.r_[start[1:], sq.size]
+    first = {}
+    for q, a, b in zip(sq[start].tolist(), start.tolist(), end.tolist()):
+        first[q] = (a, b)
+        if not slow[q]:
+            out[q] = candidate(int(order[a]))
+    for q in np.flatnonzero(slow).tolist():
+        a, b = first.get(q, (0, 0))
+        ks = np.sort(order[a:b][tie[a:b]])                   # the possible ties, in list order
+        out[q] = best_candidate([candidate(k) for k in ks.tolist()] + list(extras[q]))
+    return out
+
+
+def _near_roots(table: PoseTable, P, TH, words):
+    """(P, TH, parts, extras) of :func:`near_candidates`: ``parts`` the CSC and the CCC roots as
+    (words, roots, element kinds), ``extras`` per query the dip and reversal candidates."""
     from .dip_words import dip_pair_many
     from .reversal_words import reversal_ccc_many
 
     P = np.asarray(P, dtype=complex).ravel()
     TH = np.asarray(TH, dtype=float).ravel()
+    n = P.size
     csc = [w for w in words if w[1] == "S"]
     ccc = [w for w in words if w in ("LRL", "RLR")]
-    out = csc_candidates(table, P, TH, csc)
-    if ccc:
-        for mine, more in zip(out, ccc_candidates(table, P, TH, ccc)):
-            mine += more
+    roots_csc = _csc_roots(table, P, TH, csc)
+    roots_ccc = _ccc_roots(table, P, TH, ccc) if ccc else _NO_ROOTS
+    extras: list = [[] for _ in range(n)]
     for w in csc:
         if w in ("LSL", "RSR"):
             # no straight of length >= 0 exists: try joining the turns through a dip
-            need = np.array([i for i, mine in enumerate(out) if not any(c[1] == w for c in mine)], dtype=int)
+            has = np.zeros(n, dtype=bool)
+            has[roots_csc[0][roots_csc[1] == csc.index(w)]] = True
+            need = np.flatnonzero(~has)
             if need.size:
-                for i, more in zip(need, dip_pair_many(table, P[need], TH[need], w)):
-                    out[i] += more
-    best = np.array([min((c[0] for c in mine), default=math.inf) for mine in out])
+                for i, more in zip(need.tolist(), dip_pair_many(table, P[need], TH[need], w)):
+                    extras[i] += more
+    best = np.full(n, math.inf)
+    np.minimum.at(best, roots_csc[0], roots_csc[2])
+    np.minimum.at(best, roots_ccc[0], roots_ccc[2])
+    for i, more in enumerate(extras):
+        if more:
+            best[i] = min(best[i], min(c[0] for c in more))
     for w in ccc:
         res = np.mod(_SIGN[w[0]] * TH - table.L1, TWO_PI)
         need = np.nonzero(best > 2.0 * table.L1 + 2.0 * table.L2 + np.minimum(res, TWO_PI - res))[0]
         if need.size:
-            for i, more in zip(need, reversal_ccc_many(table, P[need], TH[need], w)):
-                out[i] += more
-    return out
+            for i, more in zip(need.tolist(), reversal_ccc_many(table, P[need], TH[need], w)):
+                extras[i] += more
+    return P, TH, [(csc, roots_csc, "TST"), (ccc, roots_ccc, "TTT")], extras

@@ -116,7 +116,8 @@ def _normalise(start, goal, k: float):
 
 def _candidates(table: PoseTable, p: complex, th: float, words) -> list:
     if abs(p) <= FAR_FACTOR * _reach(table):            # near: every word (core.near)
-        return _near.near_candidates(table, np.array([p]), np.array([th]), words)[0]
+        best = _near.near_best(table, np.array([p]), np.array([th]), words)[0]   # the chosen one only
+        return [] if best is None else [best]
     out, rest = [], []              # far: one valid root per CSC word, Newton from the Dubins arc
     for w in words:
         if w in CSC_WORDS:

@@ -163,3 +163,37 @@ def test_ccc_solve_stops_a_seed_cycling_between_two_iterates(monkeypatch):
                                          box=1.5824551078842521)
     assert len(calls) <= 12, len(calls)
     assert not ok.any()
+
+
+@pytest.mark.parametrize("limits", LIMITS, ids=str)
+def test_near_best_is_the_best_of_the_candidate_lists(limits):
+    from core.planner import best_candidate
+
+    table = PoseTable(tune(limits))
+    P, TH = _near_queries(table, 300, seed=7)
+    lists = near.near_candidates(table, P, TH, SMOOTH_WORDS)
+    if limits == LIMITS[0]:                               # dip pairs (extras) among them
+        assert any(c[1] in ("LL", "RR") for mine in lists for c in mine)
+    assert near.near_best(table, P, TH, SMOOTH_WORDS) == [best_candidate(c) if c else None for c in lists]
+
+
+def test_near_best_ranks_rounding_ties_and_extras_as_best_candidate_does():
+    """Synthetic roots: lengths that tie to 1e-12 (the earlier word in SMOOTH_WORDS wins, not the
+    shorter), one root alone, extras only, nothing; and a tie with an extra."""
+    from core.planner import best_candidate
+
+    words = ["LSL", "RSR", "LSR", "RSL"]
+    qi = np.array([0, 0, 0, 1, 4])
+    wi = np.array([1, 0, 2, 3, 1])                        # RSR, LSL, LSR | RSL | RSR
+    ln = np.array([5.0, 5.0 + 4e-13, 5.0 + 1e-9, 7.0, 3.0 + 1e-13])
+    roots = (qi, wi, ln, np.arange(5.0), np.ones(5), -np.arange(5.0))
+    extras = [[], [], [(2.0, "LL", (("D", 1.0, 0.1, 0.5, 0.2),))], [], [(3.0, "RR", (("D", -1.0, 0.3, 0.4, 0.1),))]]
+    parts = [(words, roots, "TST"), (["LRL", "RLR"], near._NO_ROOTS, "TTT")]
+    got = near._select(5, parts, extras)
+    lists = [[] for _ in range(5)]
+    near._append(lists, words, roots, "TST")
+    for mine, more in zip(lists, extras):
+        mine += more
+    assert got == [best_candidate(c) if c else None for c in lists]
+    assert got[0][1] == "LSL" and got[1][1] == "RSL" and got[2][1] == "LL" and got[3] is None
+    assert got[4][1] == "RSR"                             # RSR before RR, lengths tied to 1e-12
