@@ -301,11 +301,10 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell):
     return out
 
 
-def _all_crossings(ux, uy, vx, vy):
-    """:func:`_crossings` over every segment pair ((n, K, K) arrays: fewer calls for a few pairs)."""
-    dux, duy = np.diff(ux, axis=-1), np.diff(uy, axis=-1)
-    dvx, dvy = np.diff(vx, axis=-1), np.diff(vy, axis=-1)
-    ux0, uy0, vx0, vy0 = ux[:, :-1], uy[:, :-1], vx[:, :-1], vy[:, :-1]
+def _segment_hits(ux0, uy0, dux, duy, vx0, vy0, dvx, dvy):
+    """Every pair of a segment of U (start, direction: arrays (M, a)) and one of V ((M, b)):
+    indices (M, a, b) of the pairs whose lines cross within CROSS_SLACK of both segments,
+    and their s, r (U_j + s dU_j = V_m + r dV_m)."""
     cu_ = (ux0 * duy - uy0 * dux)[:, :, None]
     cv_ = (vx0 * dvy - vy0 * dvx)[:, None, :]
     A_, B_ = ux0[:, :, None], uy0[:, :, None]
@@ -316,8 +315,14 @@ def _all_crossings(ux, uy, vx, vy):
         s_ = (cv_ - A_ * F_ + B_ * E_) / den
         r_ = (vx0[:, None, :] * D_ - vy0[:, None, :] * C_ - cu_) / den
     lo, hi = -CROSS_SLACK, 1.0 + CROSS_SLACK
-    pair, j, m = np.nonzero((s_ >= lo) & (s_ <= hi) & (r_ >= lo) & (r_ <= hi))
-    return pair, j, m, s_[pair, j, m], r_[pair, j, m]
+    i, j, m = np.nonzero((s_ >= lo) & (s_ <= hi) & (r_ >= lo) & (r_ <= hi))
+    return i, j, m, s_[i, j, m], r_[i, j, m]
+
+
+def _all_crossings(ux, uy, vx, vy):
+    """:func:`_crossings` over every segment pair ((n, K, K) arrays: fewer calls for a few pairs)."""
+    return _segment_hits(ux[:, :-1], uy[:, :-1], np.diff(ux, axis=-1), np.diff(uy, axis=-1),
+                         vx[:, :-1], vy[:, :-1], np.diff(vx, axis=-1), np.diff(vy, axis=-1))
 
 
 def _crossings(ux, uy, vx, vy):
@@ -360,21 +365,7 @@ def _crossings(ux, uy, vx, vy):
     meet = ((a[0][:, :, None] <= b[1][:, None, :]) & (b[0][:, None, :] <= a[1][:, :, None])
             & (a[2][:, :, None] <= b[3][:, None, :]) & (b[2][:, None, :] <= a[3][:, :, None]))
     p, cu, cv = np.nonzero(meet)
-    ux0, uy0, dux, duy = (x[p, cu] for x in U)                               # (M, CHUNK)
-    vx0, vy0, dvx, dvy = (x[p, cv] for x in V)
-    cu_ = (ux0 * duy - uy0 * dux)[:, :, None]
-    cv_ = (vx0 * dvy - vy0 * dvx)[:, None, :]
-    A_, B_ = ux0[:, :, None], uy0[:, :, None]
-    C_, D_ = dux[:, :, None], duy[:, :, None]
-    E_, F_ = dvx[:, None, :], dvy[:, None, :]
-    den = C_ * F_ - D_ * E_
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_ = (cv_ - A_ * F_ + B_ * E_) / den
-        r_ = (vx0[:, None, :] * D_ - vy0[:, None, :] * C_ - cu_) / den
-    lo, hi = -CROSS_SLACK, 1.0 + CROSS_SLACK
-    hit = (s_ >= lo) & (s_ <= hi) & (r_ >= lo) & (r_ <= hi)
-    mi, ja, mb = np.nonzero(hit)
-    s_, r_ = s_[mi, ja, mb], r_[mi, ja, mb]
+    mi, ja, mb, s_, r_ = _segment_hits(*(x[p, cu] for x in U), *(x[p, cv] for x in V))   # (M, CHUNK) each
     pair, j, m = p[mi], cu[mi] * CHUNK + ja, cv[mi] * CHUNK + mb
     order = np.argsort((pair * K + j) * K + m, kind="stable")
     return pair[order], j[order], m[order], s_[order], r_[order]

@@ -147,40 +147,46 @@ def test_mod_2pi_is_numpys_mod_on_turn_sums():
     assert _mod_2pi(np.array([-5e-17]))[0] == TWO_PI        # as np.mod rounds it, not 0
 
 
-def _reference_crossings(ux, uy, vx, vy):
-    """Every segment pair of the polylines: the (n, K, K) computation _crossings restricts."""
-    from core.ccc_words import CROSS_SLACK
-
-    dux, duy = np.diff(ux, axis=-1), np.diff(uy, axis=-1)
-    dvx, dvy = np.diff(vx, axis=-1), np.diff(vy, axis=-1)
-    ux0, uy0, vx0, vy0 = ux[:, :-1], uy[:, :-1], vx[:, :-1], vy[:, :-1]
-    cu_ = (ux0 * duy - uy0 * dux)[:, :, None]
-    cv_ = (vx0 * dvy - vy0 * dvx)[:, None, :]
-    A_, B_, C_, D_ = ux0[:, :, None], uy0[:, :, None], dux[:, :, None], duy[:, :, None]
-    E_, F_ = dvx[:, None, :], dvy[:, None, :]
-    den = C_ * F_ - D_ * E_
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_ = (cv_ - A_ * F_ + B_ * E_) / den
-        r_ = (vx0[:, None, :] * D_ - vy0[:, None, :] * C_ - cu_) / den
-    lo, hi = -CROSS_SLACK, 1.0 + CROSS_SLACK
-    n_, j, m = np.nonzero((s_ >= lo) & (s_ <= hi) & (r_ >= lo) & (r_ <= hi))
-    return n_, j, m, s_[n_, j, m], r_[n_, j, m]
+def _solved_crossings(ux, uy, vx, vy, slack):
+    """Segment pairs whose lines cross within ``slack`` of both, each 2x2 system solved by
+    numpy.linalg.solve (a reference independent of the formulas of _crossings)."""
+    out = []
+    for n in range(ux.shape[0]):
+        for j in range(ux.shape[1] - 1):
+            du = np.array([ux[n, j + 1] - ux[n, j], uy[n, j + 1] - uy[n, j]])
+            for m in range(vx.shape[1] - 1):
+                dv = np.array([vx[n, m + 1] - vx[n, m], vy[n, m + 1] - vy[n, m]])
+                rhs = np.array([vx[n, m] - ux[n, j], vy[n, m] - uy[n, j]])
+                try:
+                    s_, r_ = np.linalg.solve(np.column_stack([du, -dv]), rhs)
+                except np.linalg.LinAlgError:
+                    continue
+                if -slack <= s_ <= 1.0 + slack and -slack <= r_ <= 1.0 + slack:
+                    out.append((n, j, m, s_, r_))
+    return out
 
 
 @pytest.mark.parametrize("segments", [19, 20, 9])
 def test_chunked_crossings_are_all_crossings(segments):
-    """_crossings finds what every segment pair does, in the same order, to the bit: by chunks from
-    CHUNKED_PAIRS polyline pairs on, by every segment pair (_all_crossings) below."""
-    from core.ccc_words import CHUNKED_PAIRS, _all_crossings, _crossings
+    """_crossings by chunks (from CHUNKED_PAIRS polyline pairs on) finds what every segment pair
+    does (_all_crossings), in the same order, to the bit; and _all_crossings finds the
+    crossings of a reference that solves each pair's 2x2 system."""
+    from core.ccc_words import CHUNKED_PAIRS, CROSS_SLACK, _all_crossings, _crossings
 
     rng = np.random.default_rng(segments)
-    for n in (300, 5):
-        # random walks that cross each other a few times, as the two-small-turn curves do
-        steps = lambda: np.cumsum(rng.normal(0.0, 0.3, (n, segments + 1)), axis=-1)
-        ux, uy, vx, vy = steps(), steps(), steps() + 0.5, steps()
-        ref = _reference_crossings(ux, uy, vx, vy)
-        assert ref[0].size > n
-        for mine in (_crossings(ux, uy, vx, vy), _all_crossings(ux, uy, vx, vy)):
-            for a, b in zip(mine, ref):
-                assert np.array_equal(a, b)
-    assert 5 < CHUNKED_PAIRS <= 300
+    # random walks that cross each other a few times, as the two-small-turn curves do
+    steps = lambda n: np.cumsum(rng.normal(0.0, 0.3, (n, segments + 1)), axis=-1)
+    n = 300
+    ux, uy, vx, vy = steps(n), steps(n), steps(n) + 0.5, steps(n)
+    assert n >= CHUNKED_PAIRS
+    mine, every = _crossings(ux, uy, vx, vy), _all_crossings(ux, uy, vx, vy)
+    assert every[0].size > n
+    for a, b in zip(mine, every):
+        assert np.array_equal(a, b)
+    n = 12
+    ux, uy, vx, vy = steps(n), steps(n), steps(n) + 0.5, steps(n)
+    ref = _solved_crossings(ux, uy, vx, vy, CROSS_SLACK)
+    got = _crossings(ux, uy, vx, vy)
+    assert n < CHUNKED_PAIRS and len(ref) > n
+    assert [tuple(map(int, h[:3])) for h in ref] == list(zip(*(a.tolist() for a in got[:3])))
+    np.testing.assert_allclose(np.array([h[3:] for h in ref]), np.column_stack(got[3:]), rtol=0, atol=1e-9)
