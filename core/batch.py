@@ -122,8 +122,8 @@ def _newton(table: PoseTable, p, th):
         ok[pair] = True
         newton = ok.copy()
         newton[pair] = False                   # the pairs that iterate
-        step, t = _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, newton, NEWTON_STEPS)
-        ok &= step | ~newton
+        rooted, t = _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, newton, NEWTON_STEPS)
+        ok &= rooted | ~newton
     else:
         ok, t = _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, NEWTON_STEPS)
     ok, l, q, lens = _finish(table, P, s1, s2, base, eb, slope, t, ok)

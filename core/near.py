@@ -583,10 +583,8 @@ def _select(n: int, parts, extras) -> list:
     shortest (a tie of the rank's rounding possible) or with extras is ranked in Python."""
     from .planner import best_candidate
 
-    names, kinds = [], []
-    for k, (w, roots, kd) in enumerate(parts):
-        names.append(w)
-        kinds.append(kd)
+    names = [w for w, _, _ in parts]
+    kinds = [kd for _, _, kd in parts]
     cat = [np.concatenate([roots[j] for _, roots, _ in parts]) for j in range(6)]
     src = np.concatenate([np.full(roots[0].size, k) for k, (_, roots, _) in enumerate(parts)])
     qi, ln = cat[0], cat[2]
