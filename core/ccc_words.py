@@ -443,12 +443,21 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell):
 
 
 def _mod_2pi(x):
-    """np.mod(x, 2 pi) for x in [-2 pi, 4 pi) (a turn sum B - d1 + d2), in a quarter of its
-    time: x + 2 pi, x or x - 2 pi, the values np.mod gives (x - 2 pi is exact there, by
-    Sterbenz's lemma); to the bit, but for -0.0, which stays -0.0 (np.mod: +0.0)."""
+    """np.mod(x, 2 pi) for x in [-2 pi, 4 pi) (a turn sum B - d1 + d2 with B in [0, 2 pi) and
+    turns below 2 pi), in a quarter of its time: x + 2 pi, x or x - 2 pi, the values np.mod
+    gives (x - 2 pi is exact there, by Sterbenz's lemma); to the bit, but for -0.0, which
+    stays -0.0 (np.mod: +0.0).  Outside that range it is wrong: callers wrap B first."""
     y = np.where(x < 0.0, x + TWO_PI, x)
     np.subtract(x, TWO_PI, out=y, where=x >= TWO_PI)
     return y
+
+
+def _third_turns(B, D1, D2):
+    """d3 = (B - d1 + d2) mod 2 pi, (targets, cells), for heading sums B in (-2 pi, 2 pi) and
+    turns d1, d2 in [0, 2 pi): B is wrapped to [0, 2 pi) first, since B = -Th of an R L R word
+    is in (-2 pi, 0] and B - d1 + d2 then reaches below -2 pi, where :func:`_mod_2pi` is wrong
+    (it gave a negative d3, a cell taken for inside the box)."""
+    return _mod_2pi(np.mod(B, TWO_PI)[:, None] - D1 + D2)
 
 
 def _box_grid(table: PoseTable):
@@ -491,8 +500,8 @@ def _three_small(table, Q, B, scale):
     # rest of theirs left at infinity (outside)
     m = REVERSED_ROWS * GRID_BOX
     d3 = np.empty((B.size, GRID_BOX * GRID_BOX))
-    d3[:n] = _mod_2pi(B[:n, None] - D1 + D2)
-    d3[n:, :m] = _mod_2pi(B[n:, None] - D1[:m] + D2[:m])
+    d3[:n] = _third_turns(B[:n], D1, D2)
+    d3[n:, :m] = _third_turns(B[n:], D1[:m], D2[:m])
     d3[n:, m:] = np.inf
     inside = d3 < L1 + 2.0 * L1 / GRID_BOX
     t_any = np.nonzero(inside.any(axis=1))[0]

@@ -147,6 +147,22 @@ def test_mod_2pi_is_numpys_mod_on_turn_sums():
     assert _mod_2pi(np.array([-5e-17]))[0] == TWO_PI        # as np.mod rounds it, not 0
 
 
+def test_third_turns_of_the_box_are_the_mod_of_every_heading_sum():
+    """The sss box's d3 for heading sums B = +-Th over (-2 pi, 2 pi) (R L R words give B <= 0)
+    are np.mod's, so never negative: B - d1 + d2 below -2 pi once gave d3 in [-L1, 0)."""
+    from core.ccc_words import _box_grid, _third_turns
+
+    table = PoseTable(tune(SHORT[0]))
+    D1, D2, _, _ = _box_grid(table)
+    B = np.concatenate([np.linspace(-TWO_PI, TWO_PI, 4001)[1:-1], [-np.nextafter(TWO_PI, 0.0), -1e-300, 0.0]])
+    d3 = _third_turns(B, D1, D2)
+    ref = np.mod(B[:, None] - D1 + D2, TWO_PI)
+    assert d3.min() >= 0.0 and d3.max() < TWO_PI
+    # the same angle as np.mod's, to round-off (B is wrapped before the sum, not after)
+    diff = np.abs(d3 - ref)
+    np.testing.assert_array_less(np.minimum(diff, TWO_PI - diff), 1e-14)
+
+
 def _solved_crossings(ux, uy, vx, vy, slack):
     """Segment pairs whose lines cross within ``slack`` of both, each 2x2 system solved by
     numpy.linalg.solve (a reference independent of the formulas of _crossings)."""
