@@ -243,6 +243,24 @@ def _wdg(table, P, s1, s2, base, eb, slope, t, deriv=True):
     return w, dw.imag, q
 
 
+def _choose(lens, ok, cols):
+    """Per row of (n, 4) CSC lengths, the column (into CSC_WORDS) that
+    ``core.planner.best_candidate`` picks among the valid ones of ``cols``: the shortest,
+    and where another is within 2e-12 of it, the scalar solver's rank (length rounded by
+    Python's round to 1e-12, then the word's place in SMOOTH_WORDS) decides, in Python.
+    A row without a valid column gets cols[0]."""
+    cols = np.asarray(cols)
+    L = np.where(ok[:, cols], lens[:, cols], np.inf)
+    L = np.where(np.isnan(L), np.inf, L)
+    best = np.argmin(L, axis=1)
+    m = L[np.arange(L.shape[0]), best]
+    tie = np.nonzero(((L <= (m + 2e-12)[:, None]).sum(axis=1) > 1) & np.isfinite(m))[0]
+    for r in tie.tolist():
+        near = [(float(L[r, j]), CSC_WORDS[c], j) for j, c in enumerate(cols.tolist()) if L[r, j] <= m[r] + 2e-12]
+        best[r] = best_candidate(near)[2]
+    return cols[best]
+
+
 def _put(ok, lens, tt, ll, qq, r, col, cand) -> None:
     """Store a scalar candidate (length, word, elements) of a CSC word in the Newton arrays."""
     ok[r, col] = True
@@ -287,11 +305,7 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
                 if cands:
                     _put(ok, lens, tt, ll, qq, r, col, best_candidate(cands))
         good = ok[:, cols].all(axis=1)             # every allowed word has its root
-        L = np.round(lens[:, cols], 12)            # the scalar solver's tie rule
-        order = np.array([SMOOTH_WORDS.index(CSC_WORDS[c]) for c in cols])
-        key = L + 1e-30 * order                    # ties: earlier word in SMOOTH_WORDS
-        best = np.argmin(np.where(np.isfinite(key) & ok[:, cols], key, np.inf), axis=1)
-        sel = np.array(cols)[best]
+        sel = _choose(lens, ok, cols)
         r = np.arange(idx.size)
         gi = idx[good]
         word[gi] = np.array([SMOOTH_WORDS.index(w) for w in CSC_WORDS])[sel[good]]

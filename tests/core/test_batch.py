@@ -85,3 +85,41 @@ def test_far_roots_across_a_wrap_are_found_by_the_vectorised_restarts(monkeypatc
     assert len(calls) <= 0.001 * 4 * far.sum()
     for i in np.nonzero(far)[0]:
         _same(res.elements(i), best_elements(table, tuple(s[i]), tuple(g[i])))
+
+
+def test_ties_go_to_the_word_the_scalar_solver_picks_in_any_word_order():
+    """Straight ahead, LSL and RSR have the same length (both turns zero): the batch picks the
+    word best_candidate picks (its place in SMOOTH_WORDS), whatever order the words come in."""
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    s = np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 0.5]])
+    g = np.array([[30.0, 0.0, 0.0], [1.0 + 25.0 * math.cos(0.5), 2.0 + 25.0 * math.sin(0.5), 0.5]])
+    for words in (["RSR", "LSL"], ["LSL", "RSR"], ["RSL", "RSR", "LSR", "LSL"]):
+        out = batch.solve_many(table, s, g, words=words)
+        for i, r in enumerate(out):
+            ref = best_elements(table, tuple(s[i]), tuple(g[i]), words)
+            assert r[1] == ref[1], (words, i, r[1], ref[1])
+            _same(r, ref)
+        assert out[0][1] == "LSL"         # of four words of length 30 m, the first in SMOOTH_WORDS
+
+
+def test_the_far_choice_is_best_candidates_on_near_ties():
+    """batch._choose against core.planner.best_candidate on rows of lengths within 1e-12 of
+    one another, some at decimal rounding boundaries (where np.round(., 12) and Python's
+    round differ), some invalid, in shuffled word orders."""
+    from core.planner import CSC_WORDS, best_candidate
+
+    rng = np.random.default_rng(8)
+    n = 4000
+    base = np.round(rng.uniform(3.0, 40.0, n), 12) + 0.5e-12       # at a rounding boundary
+    lens = base[:, None] + rng.choice([-3e-13, -1e-15, 0.0, 1e-15, 4e-13, 3e-12], size=(n, 4))
+    ok = rng.uniform(size=(n, 4)) > 0.15
+    differ = 0
+    for order in (list(range(4)), [3, 1, 0, 2], [1, 0]):
+        sel = batch._choose(lens, ok, order)
+        for r in range(n):
+            cands = [(float(lens[r, c]), CSC_WORDS[c], c) for c in order if ok[r, c]]
+            if cands:
+                assert sel[r] == best_candidate(cands)[2], (r, order, lens[r], ok[r])
+        rounded = np.where(ok[:, order], np.round(lens[:, order], 12), np.inf)
+        differ += int(np.sum(np.array(order)[np.argmin(rounded, axis=1)] != sel))
+    assert differ > 0          # the rows do reach where the former rule (np.round, argmin) differs
