@@ -29,7 +29,8 @@ from .dubins import csc_first_arcs_batch
 from .errors import CoreError, InvalidInput
 from .fast_csc import FAR_FACTOR, NEWTON_ITERS, WRAP_NUDGE, csc_far_word
 from .near import csc_candidates, near_best
-from .planner import CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, best_candidate, best_elements
+from .planner import (CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, best_candidate, best_elements,
+                      is_straight_ahead, straight_word)
 from .pose_table import PoseTable
 
 __all__ = ["BatchResult", "solve_batch", "solve_many", "NEWTON_STEPS"]
@@ -275,7 +276,6 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
     n = starts.shape[0]
     k = table.tuning.k_max
     p, th = _normalise(starts, goals, k)
-    far = (np.abs(p) > FAR_FACTOR * table.reach) & (np.abs(p) <= MAX_NORMALISED_DISTANCE)
     word = np.zeros(n, dtype=np.int64)
     length = np.full(n, np.nan)
     t = np.zeros(n)
@@ -283,6 +283,15 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
     q = np.zeros(n)
     vector = np.zeros(n, dtype=bool)
     allowed = list(CSC_WORDS if words is None else [w for w in words if w in CSC_WORDS])
+    # a goal straight ahead: the straight line (core.planner.is_straight_ahead), turns of zero
+    straight = straight_word(allowed)
+    if straight is not None:
+        ahead = is_straight_ahead(p, th) & (np.abs(p) <= MAX_NORMALISED_DISTANCE)
+        word[ahead] = SMOOTH_WORDS.index(straight)
+        l[ahead] = p.real[ahead]
+        length[ahead] = l[ahead] / k
+        vector[ahead] = True
+    far = (np.abs(p) > FAR_FACTOR * table.reach) & (np.abs(p) <= MAX_NORMALISED_DISTANCE) & ~vector
     if far.any() and allowed:
         idx = np.nonzero(far)[0]
         ok, tt, ll, qq, lens = _newton(table, p[idx], th[idx])

@@ -64,6 +64,11 @@ ROOT_TOL = _near.ROOT_TOL
 #: Largest start-goal distance in turning radii: beyond it float64 cannot hold
 #: the goal to 1e-9 of the turning radius.
 MAX_NORMALISED_DISTANCE = 1e6
+#: A goal straight ahead to within this (its lateral offset, normalised, times max(1, |p|),
+#: and its heading change, rad) is reached by the straight line, a CSC word with both turns
+#: zero (:func:`straight_word`).  The root finders do not see that corner: for LSL or RSR alone,
+#: a round-off offset of 1e-15 took a full loop (6.3 turning radii longer).
+STRAIGHT_TOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -154,6 +159,24 @@ def _length(c):
     return c[0]
 
 
+def is_straight_ahead(p, th):
+    """Whether goals p (normalised, complex) with heading changes th in [0, 2 pi) are straight
+    ahead to STRAIGHT_TOL (scalars or arrays)."""
+    tol = STRAIGHT_TOL * np.maximum(1.0, np.abs(p))
+    return (np.real(p) > 0.0) & (np.abs(np.imag(p)) <= tol) & ((th <= STRAIGHT_TOL) | (th >= TWO_PI - STRAIGHT_TOL))
+
+
+def straight_word(words):
+    """The word a straight-ahead goal takes: the first CSC word of SMOOTH_WORDS in ``words``
+    (best_candidate's choice among equal lengths), or None."""
+    return next((w for w in CSC_WORDS if w in words), None)
+
+
+def _straight(p: complex, word: str) -> tuple:
+    """The straight line to a goal straight ahead as a candidate of ``word`` (turns of 0)."""
+    return (p.real, word, (("T", _SIGN[word[0]] * 0.0), ("S", p.real), ("T", _SIGN[word[2]] * 0.0)))
+
+
 def best_elements(table: PoseTable, start, goal, words=None):
     """The chosen solution without building the path: (length m, word, elements).
 
@@ -169,6 +192,9 @@ def best_elements(table: PoseTable, start, goal, words=None):
     for w in allowed:
         if w not in SMOOTH_WORDS:
             raise InvalidInput("words", f"unknown word {w!r}; use {', '.join(SMOOTH_WORDS)}")
+    straight = straight_word(allowed)
+    if straight is not None and is_straight_ahead(p, th):
+        return p.real / k, straight, _straight(p, straight)[2]
     cands = _candidates(table, p, th, allowed)
     if cands:
         length, word, elems = best_candidate(cands)

@@ -123,3 +123,28 @@ def test_the_far_choice_is_best_candidates_on_near_ties():
         rounded = np.where(ok[:, order], np.round(lens[:, order], 12), np.inf)
         differ += int(np.sum(np.array(order)[np.argmin(rounded, axis=1)] != sel))
     assert differ > 0          # the rows do reach where the former rule (np.round, argmin) differs
+
+
+@pytest.mark.parametrize("words", [None, ["LSL"], ["RSR", "LSL"], ["RSL"]], ids=str)
+def test_straight_ahead_goals_are_the_scalar_solvers_straight_lines(words):
+    """Goals straight ahead of rotated starts (round-off lateral offsets), near and far, among
+    random ones: the batch gives what best_elements gives, the line of the goal's distance."""
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    s, g = _queries(40, seed=9)
+    h = np.linspace(-3.0, 3.0, 12)
+    dist = np.linspace(0.2, 60.0, 12)
+    s2 = np.c_[np.full(12, 3.0), np.full(12, -1.0), h]
+    g2 = np.c_[3.0 + dist * np.cos(h), -1.0 + dist * np.sin(h), h]
+    S, G = np.r_[s, s2], np.r_[g, g2]
+    out = batch.solve_many(table, S, G, words=words)
+    for i, r in enumerate(out):
+        try:
+            ref = best_elements(table, tuple(S[i]), tuple(G[i]), words)
+        except InvalidInput as exc:              # RSL alone does not connect every pair
+            assert isinstance(r, InvalidInput) and str(r) == str(exc), (i, r)
+            continue
+        _same(r, ref)
+    for j in range(12):
+        r = out[40 + j]
+        assert abs(r[0] - dist[j]) <= 1e-12 * dist[j] and [e[0] for e in r[2]] == ["T", "S", "T"]
+        assert r[2][0][1] == 0.0 and r[2][2][1] == 0.0, r

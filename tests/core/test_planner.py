@@ -88,6 +88,24 @@ def test_straight_ahead_is_a_line():
     assert [g.kind for g in plan.path.segments] == ["line"]
 
 
+@pytest.mark.parametrize("words", [None, ["LSL"], ["RSR"], ["RSR", "LSL"], ["LSR", "LRL"]], ids=str)
+def test_straight_ahead_in_any_frame_is_a_line_for_every_csc_word(words):
+    """A goal straight ahead of a rotated start carries a round-off lateral offset (about 1e-15 m):
+    still the straight line, whatever CSC word is allowed (LSL or RSR alone took a full loop)."""
+    table = _table(Limits(1.0, 1.0))
+    for heading in (0.5, -2.0, 3.0):
+        for dist in (25.0, 0.3, 400.0):
+            start = (1.0, -2.0, heading)
+            goal = (1.0 + dist * math.cos(heading), -2.0 + dist * math.sin(heading), heading)
+            plan = plan_two_pose(table, start, goal, words)
+            chk = path_checks(plan.path, goal, table.tuning)
+            assert chk["end_position_error"] <= POS_TOL and chk["end_heading_error"] <= HEAD_TOL, chk
+            assert abs(plan.length - dist) <= 1e-12 * dist, (words, heading, dist, plan.word, plan.length)
+            assert [g.kind for g in plan.path.segments] == ["line"]
+            assert plan.word == ("LSL" if words is None else next(w for w in ("LSL", "RSR", "LSR", "RSL")
+                                                                  if w in words))
+
+
 def test_deterministic():
     table = _table(Limits(1.0, 1.0))
     a = plan_two_pose(table, (1.0, 2.0, 0.3), (-4.0, 1.0, 2.5))
