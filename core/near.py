@@ -33,6 +33,11 @@ The remaining words are rare or gated (``core.planner._candidates``): dip
 pairs (only when a same-direction CSC word has no root) and reversal CCC words
 (only when their lower bound beats the best candidate), both solved here for
 the queries that need them.
+
+:func:`near_best` solves the CSC words and dip pairs first; a CCC target (query
+and word) that ``core.ccc_bounds`` shows to have no root within their best length
+(plus TIE_SLACK) is not solved, since no such root could be chosen.
+:func:`near_candidates` solves every target: it lists every candidate.
 """
 
 from __future__ import annotations
@@ -69,6 +74,9 @@ ROOT_TOL = 1e-10
 LINE_TOL = 1e-12
 #: Two CCC roots of one word closer than this (rad) in both turns are the same root.
 SAME_ROOT = 1e-9
+#: near_best leaves out the CCC targets with no root within the best CSC or dip length plus
+#: this (normalised): far above best_candidate's 2e-12 window of possible ties.
+TIE_SLACK = 1e-9
 #: Longest transition (normalised L1) whose CCC words are solved by turn pattern
 #: (core.ccc_words); longer ones by the seed grid (ccc_targets).
 PATTERN_MAX_L1 = 2.0
@@ -503,19 +511,27 @@ def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 256) -> list:
     return out
 
 
-def _ccc_roots(table: PoseTable, P, TH, words, chunk: int = 256):
+def _ccc_roots(table: PoseTable, P, TH, words, chunk: int = 256, budget=None):
     """The roots of :func:`ccc_candidates` as arrays, in its order: (query, word index, length,
-    signed turns d1, -d2, d3)."""
+    signed turns d1, -d2, d3).  With ``budget`` (per query, normalised length), the (query,
+    word) targets that :func:`core.ccc_bounds.out_of_reach` shows to have no root within it are
+    not solved: the roots left out are all longer than their query's budget."""
     n = P.size
     if n == 0 or not words:
         return _NO_ROOTS
     s1 = np.array([_SIGN[w[0]] for w in words])
     W = len(words)
+    QI = np.repeat(np.arange(n), W)
+    WI = np.tile(np.arange(W), n)
+    if budget is not None:
+        from .ccc_bounds import out_of_reach
+
+        S1 = s1[WI]
+        keep = ~out_of_reach(table, np.where(S1 > 0, P[QI], np.conj(P[QI])), S1 * TH[QI], budget[QI])
+        QI, WI = QI[keep], WI[keep]
     parts = []
-    for c0 in range(0, n, chunk):
-        m = min(n, c0 + chunk) - c0
-        qi = c0 + np.repeat(np.arange(m), W)
-        wi = np.tile(np.arange(W), m)
+    for c0 in range(0, QI.size, chunk * W):
+        qi, wi = QI[c0:c0 + chunk * W], WI[c0:c0 + chunk * W]
         S1 = s1[wi]
         Q = np.where(S1 > 0, P[qi], np.conj(P[qi]))
         B = S1 * TH[qi]
@@ -573,7 +589,7 @@ def near_best(table: PoseTable, P, TH, words) -> list:
     :func:`near_candidates` list (None where that is empty), without building the others:
     a batch's near queries have about 25 candidates each, and building them as tuples
     took about a fifth of the solve."""
-    P, TH, parts, extras = _near_roots(table, P, TH, words)
+    P, TH, parts, extras = _near_roots(table, P, TH, words, prune=True)
     return _select(P.size, parts, extras)
 
 
@@ -620,9 +636,11 @@ def _select(n: int, parts, extras) -> list:
     return out
 
 
-def _near_roots(table: PoseTable, P, TH, words):
+def _near_roots(table: PoseTable, P, TH, words, prune: bool = False):
     """(P, TH, parts, extras) of :func:`near_candidates`: ``parts`` the CSC and the CCC roots as
-    (words, roots, element kinds), ``extras`` per query the dip and reversal candidates."""
+    (words, roots, element kinds), ``extras`` per query the dip and reversal candidates.  With
+    ``prune``, CCC targets that cannot beat the query's best CSC or dip candidate are not
+    solved (:func:`near_best`: its choice is the same)."""
     from .dip_words import dip_pair_many
     from .reversal_words import reversal_ccc_many
 
@@ -632,7 +650,6 @@ def _near_roots(table: PoseTable, P, TH, words):
     csc = [w for w in words if w[1] == "S"]
     ccc = [w for w in words if w in ("LRL", "RLR")]
     roots_csc = _csc_roots(table, P, TH, csc)
-    roots_ccc = _ccc_roots(table, P, TH, ccc) if ccc else _NO_ROOTS
     extras: list = [[] for _ in range(n)]
     for w in csc:
         if w in ("LSL", "RSR"):
@@ -645,10 +662,13 @@ def _near_roots(table: PoseTable, P, TH, words):
                     extras[i] += more
     best = np.full(n, math.inf)
     np.minimum.at(best, roots_csc[0], roots_csc[2])
-    np.minimum.at(best, roots_ccc[0], roots_ccc[2])
     for i, more in enumerate(extras):
         if more:
             best[i] = min(best[i], min(c[0] for c in more))
+    # a CCC root longer than the best CSC or dip candidate (plus TIE_SLACK) cannot be chosen
+    roots_ccc = (_ccc_roots(table, P, TH, ccc, budget=best + TIE_SLACK if prune else None) if ccc
+                 else _NO_ROOTS)
+    np.minimum.at(best, roots_ccc[0], roots_ccc[2])
     for w in ccc:
         res = np.mod(_SIGN[w[0]] * TH - table.L1, TWO_PI)
         need = np.nonzero(best > 2.0 * table.L1 + 2.0 * table.L2 + np.minimum(res, TWO_PI - res))[0]

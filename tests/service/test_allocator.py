@@ -17,7 +17,9 @@ from service.settings import Settings
 ROOT = Path(__file__).resolve().parents[2]
 GLIBC = _libc() is not None
 
-#: Page faults of three core.batch.solve_batch calls of 1000 queries (after one to warm up).
+#: Page faults of three core.batch.solve_batch calls of 4000 queries (after one to warm up).  At
+#: 1000 queries the near solver's temporaries have been too small to show it since it leaves out
+#: CCC words that cannot win (202 faults with glibc's defaults, 126 tuned).
 _FAULTS = """
 import json, math, resource, sys
 import numpy as np
@@ -29,7 +31,7 @@ from core.pose_table import PoseTable
 from core.tuning import Limits, tune
 table = PoseTable(tune(Limits(1.0, 1.0)))
 rng = np.random.default_rng(1)
-n = 1000
+n = 4000
 starts = np.column_stack([rng.uniform(-20, 20, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
 goals = np.column_stack([rng.uniform(-20, 20, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
 solve_batch(table, starts, goals)
@@ -50,7 +52,7 @@ def _faults(mb: int) -> dict:
 def test_thresholds_keep_a_batchs_arrays_from_faulting_in_again() -> None:
     default, tuned = _faults(0), _faults(32)
     assert default["applied"] is False and tuned["applied"] is True
-    # measured: 2241 faults with glibc's defaults (arrays mapped or trimmed and faulted in again), 36 tuned
+    # measured: 9685 faults with glibc's defaults (arrays mapped or trimmed and faulted in again), 649 tuned
     assert default["faults"] > 500
     assert 10 * tuned["faults"] < default["faults"], (default, tuned)
 

@@ -1,0 +1,106 @@
+"""How far a zero-junction CCC word reaches towards its target within a length budget.
+
+A near query solves its CSC words first.  Their shortest root (and any dip pair) is a
+length the CCC words must beat: a CCC root no shorter than it cannot be chosen.  This
+module tells, per (query, word) target and at the cost of a few table lookups, that a
+word has no root within a length budget, so that :func:`core.near.near_best` does not
+solve it (measured on the near queries of the benchmark set: 44 % of the targets,
+about 40 % of the CCC time; none of them has a root within its budget).
+
+The bound.  Turns d1, -d2, d3 (L R L; R L R is its mirror image) with
+d1 - d2 + d3 = B (mod 2 pi) end at
+
+    z = E(d1) + e^{i d1} conj(E(d2)) + e^{i (d1 - d2)} E(d3),    E(d) = ch(d) e^{i d/2},
+
+and the third chord points at d1 - d2 + d3/2 = B - d3/2.  Along psi = arg Q,
+
+    |Q| = Re(z e^{-i psi}) <= f(d1; psi) + |E(d2)| + f(d3; B - psi),
+    f(d; a) = Re(E(d) e^{-i a}) = ch(d) cos(d/2 - a).
+
+A root of total length at most lam has every turn at most lam long, so
+|Q| <= G(lam; psi) + C(lam) + G(lam; B - psi) with G(lam; a) the largest f(d; a) over
+the turns of length <= lam and C(lam) the largest |E|.  Where that sum is below |Q|,
+the word has no root of length <= lam: the target is out of reach.
+
+The tables (per pose table, built once, about 1 ms): f on nodes l_k = k DL in turn
+length (0 to 2 pi + L1, so that a small turn's chord, smooth in l, is sampled evenly),
+times headings a_j = j DA, then running maxima over k.  Both are made upper bounds of
+the continuous maxima: between length nodes E moves at most K DL / 2 from the nearer
+node (K its largest slope between nodes, times SLOPE_SAFETY), and in a each f is a
+sinusoid of amplitude |E| <= reach, so a maximum of them lies at most
+reach DA^2 / 8 above the chord between two heading nodes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .pose_table import PoseTable
+
+__all__ = ["out_of_reach", "reach_tables"]
+
+TWO_PI = 2.0 * math.pi
+#: Turn-length step (normalised) of the tables' length nodes.
+DL = 0.01
+#: Heading nodes of the tables over [0, 2 pi).
+HEADINGS = 128
+#: Factor on the largest slope |dE/dl| measured between length nodes.
+SLOPE_SAFETY = 1.5
+#: Relative slack of the final comparison (round-off of the lookups).
+REL_SLACK = 1e-12
+
+
+def reach_tables(table: PoseTable):
+    """(G, C, margin) of ``table`` (cached): G (HEADINGS + 1, K) running maxima of f over the
+    length nodes per heading node (the last row repeats the first), C (K,) running maxima of
+    |E|, and the margin (normalised length) that makes each lookup an upper bound."""
+    cached = table.shared.get("ccc_reach_tables")
+    if cached is None:
+        from .ccc_words import _d_of_l
+
+        l = np.arange(int(math.ceil((TWO_PI + table.L1) / DL)) + 2) * DL
+        d = np.minimum(_d_of_l(table, l), TWO_PI)
+        e = np.exp(0.5j * d)
+        E = table.chord_value(d, e.real, e.imag) * e
+        slope = float(np.max(np.abs(np.diff(E)))) / DL * SLOPE_SAFETY
+        a = np.arange(HEADINGS + 1) * (TWO_PI / HEADINGS)
+        f = (E[None, :] * np.exp(-1j * a)[:, None]).real
+        G = np.maximum.accumulate(f, axis=1)
+        C = np.maximum.accumulate(np.abs(E))
+        da = TWO_PI / HEADINGS
+        margin = slope * DL / 2.0 + table.reach * da * da / 8.0
+        cached = (G, C, margin)
+        for arr in (G, C):
+            arr.setflags(write=False)
+        table.shared["ccc_reach_tables"] = cached     # benign race: every thread builds the same
+    return cached
+
+
+def _G(G, k, a):
+    """Upper bound (less the margin) of G at length node k, heading a in [0, 2 pi): the chord
+    between the two heading nodes around a."""
+    x = a * (HEADINGS / TWO_PI)
+    j = np.minimum(x.astype(np.int64), HEADINGS - 1)
+    w = x - j
+    return (1.0 - w) * G[j, k] + w * G[j + 1, k]
+
+
+def out_of_reach(table: PoseTable, Q, B, budget):
+    """Mask of the L R L targets Q (complex, normalised) with heading sums B (rad) that have no
+    root of total length <= budget (normalised; inf: never out of reach)."""
+    G, C, margin = reach_tables(table)
+    Q = np.asarray(Q, dtype=complex)
+    B = np.asarray(B, dtype=float)
+    budget = np.asarray(budget, dtype=float)
+    fin = np.isfinite(budget)
+    k = np.where(fin, np.ceil(np.where(fin, budget, 0.0) / DL), 0.0).astype(np.int64)
+    k = np.minimum(np.maximum(k, 0), C.size - 1)
+    psi = np.mod(np.angle(Q), TWO_PI)
+    a3 = np.mod(B - psi, TWO_PI)
+    psi = np.where(psi >= TWO_PI, 0.0, psi)
+    a3 = np.where(a3 >= TWO_PI, 0.0, a3)
+    ub = _G(G, k, psi) + C[k] + _G(G, k, a3) + 3.0 * margin
+    r = np.abs(Q)
+    return fin & (ub < r * (1.0 - REL_SLACK) - REL_SLACK)

@@ -1,0 +1,78 @@
+"""core.ccc_bounds: a target called out of reach has no CCC root within its length budget."""
+
+import math
+
+import numpy as np
+import pytest
+
+import core.ccc_bounds as bounds
+from core.fast_csc import FAR_FACTOR
+from core.near import ccc_targets
+from core.pose_table import PoseTable
+from core.tuning import Limits, tune
+
+TWO_PI = 2.0 * math.pi
+# short transitions (turn patterns), the acceleration law binding, a long one (seed grid)
+LIMITS = [Limits(1.0, 1.0), Limits(1.0, 2.0), Limits(1.0, 2.0, 3.0), Limits(1.0, 0.3), Limits(2.0, 3.0)]
+
+
+def _end(table, d1, d2, d3):
+    """End position of turns d1, -d2, d3 by PoseTable.chord (not the solver's chord_cs)."""
+    def E(d, sign):
+        ch, _, _ = table.chord(np.asarray(d, dtype=float))
+        return ch * np.exp(0.5j * sign * np.asarray(d))
+    return E(d1, 1) + np.exp(1j * d1) * E(d2, -1) + np.exp(1j * (d1 - d2)) * E(d3, 1)
+
+
+def _triples(n, rng):
+    """Random turn triples, half of them nearly aligned (d1 = d2 = d3 = x, every chord pointing at
+    x/2: where the bound is tightest)."""
+    m = n // 2
+    d = rng.uniform(0.0, TWO_PI, (3, n - m))
+    x = rng.uniform(0.0, TWO_PI, m)
+    aligned = np.clip(x + rng.normal(0.0, 0.01, (3, m)), 0.0, TWO_PI)
+    return np.concatenate([d, aligned], axis=1)
+
+
+@pytest.mark.parametrize("limits", LIMITS, ids=str)
+def test_a_built_path_is_never_out_of_reach_of_its_own_length(limits):
+    table = PoseTable(tune(limits))
+    d1, d2, d3 = _triples(100_000, np.random.default_rng(3))
+    z = _end(table, d1, d2, d3)
+    length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
+    # (R L R targets are mirrored into L R L ones by the solver: the same check)
+    assert not bounds.out_of_reach(table, z, d1 - d2 + d3, length).any()
+    assert not bounds.out_of_reach(table, z, d1 - d2 + d3 - TWO_PI, length).any()
+
+
+def test_the_check_fails_without_its_margin(monkeypatch):
+    """The margin is needed: without it, some built paths (of 20 000) come out 'out of reach'
+    (measured: about 0.4 % of nearly aligned ones; none with a third of the margin)."""
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    G, C, margin = bounds.reach_tables(table)
+    table.shared["ccc_reach_tables"] = (G, C, 0.0)
+    d1, d2, d3 = _triples(20_000, np.random.default_rng(4))
+    z = _end(table, d1, d2, d3)
+    length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
+    assert bounds.out_of_reach(table, z, d1 - d2 + d3, length).any()
+    assert 0.0 < margin < 0.05
+
+
+@pytest.mark.parametrize("limits", LIMITS, ids=str)
+def test_targets_out_of_reach_have_no_root_within_their_budget(limits):
+    """Against every root the solver finds (no pruning), for near targets and random budgets."""
+    table = PoseTable(tune(limits))
+    rng = np.random.default_rng(11)
+    n = 1500
+    r = FAR_FACTOR * table.reach * np.sqrt(rng.uniform(0.0, 1.0, n))
+    Q = r * np.exp(1j * rng.uniform(-math.pi, math.pi, n))
+    B = rng.uniform(-TWO_PI, TWO_PI, n)
+    budget = rng.uniform(0.0, 14.0, n)
+    out = bounds.out_of_reach(table, Q, B, budget)
+    t, d1, d2, d3 = ccc_targets(table, Q, B, np.maximum(1.0, np.abs(Q)))
+    length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
+    bad = out[t] & (length <= budget[t])
+    assert not bad.any(), (t[bad], length[bad], budget[t[bad]])
+    assert t.size > n // 2                       # roots enough to check against
+    assert 0.2 < out.mean() < 1.0                # and the check does leave targets out
+    assert not bounds.out_of_reach(table, Q, B, np.full(n, np.inf)).any()
