@@ -39,7 +39,7 @@ import numpy as np
 
 from .pose_table import PoseTable
 
-__all__ = ["out_of_reach", "reach_tables"]
+__all__ = ["out_of_reach", "patterns_out_of_reach", "reach_tables", "PATTERNS"]
 
 TWO_PI = 2.0 * math.pi
 #: Turn-length step (normalised) of the tables' length nodes.
@@ -50,6 +50,16 @@ HEADINGS = 128
 SLOPE_SAFETY = 1.5
 #: Relative slack of the final comparison (round-off of the lookups).
 REL_SLACK = 1e-12
+#: Turn patterns of core.ccc_words (s: small, L: large), in the order of
+#: :func:`patterns_out_of_reach`'s rows.
+PATTERNS = ("LLL", "sLL", "LsL", "LLs", "sLs", "ssL", "Lss", "sss")
+#: A pattern's small turns are at most 2 L1 + SMALL_SLACK L1 long and its large ones at least
+#: 2 L1 - SMALL_SLACK L1: the pattern solvers reach at most L1 / 8 past 2 L1 (their grids'
+#: margin cells and the box of three small turns), and a large turn's closed form ends a root
+#: only at d >= L1 (to round-off).
+SMALL_SLACK = 0.25
+#: The tables' value where a domain has no turn that short (finite: sums and blends stay exact).
+NONE = -1e300
 
 
 def reach_tables(table: PoseTable):
@@ -78,6 +88,66 @@ def reach_tables(table: PoseTable):
     return cached
 
 
+def _domain_tables(table: PoseTable):
+    """{"s": (G, C), "L": (G, C)}: :func:`reach_tables` over the small and the large turns of
+    the patterns only (cached; NONE where no turn of the domain is that short).  Each domain
+    also takes the length node just past its edge, so that a turn between the last node
+    inside and the edge is within DL / 2 of a node taken."""
+    cached = table.shared.get("ccc_reach_domains")
+    if cached is None:
+        from .ccc_words import _d_of_l
+
+        G, C, _ = reach_tables(table)
+        l = np.arange(C.size) * DL
+        d = np.minimum(_d_of_l(table, l), TWO_PI)
+        e = np.exp(0.5j * d)
+        E = table.chord_value(d, e.real, e.imag) * e
+        a = np.arange(HEADINGS + 1) * (TWO_PI / HEADINGS)
+        f = (E[None, :] * np.exp(-1j * a)[:, None]).real
+        edge = 2.0 * table.L1
+        slack = SMALL_SLACK * table.L1
+        small = l <= edge + slack + DL
+        large = l >= edge - slack - DL
+        cached = {}
+        for name, inside in (("s", small), ("L", large)):
+            Gd = np.maximum.accumulate(np.where(inside[None, :], f, NONE), axis=1)
+            Cd = np.maximum.accumulate(np.where(inside, np.abs(E), NONE))
+            Gd.setflags(write=False)
+            Cd.setflags(write=False)
+            cached[name] = (Gd, Cd)
+        table.shared["ccc_reach_domains"] = cached    # benign race: every thread builds the same
+    return cached
+
+
+def _lookups(table: PoseTable, Q, B, budget):
+    """(finite budget mask, length node k, heading psi of Q, heading B - psi, |Q|) of targets."""
+    Q = np.asarray(Q, dtype=complex)
+    B = np.asarray(B, dtype=float)
+    budget = np.asarray(budget, dtype=float)
+    _, C, _ = reach_tables(table)
+    fin = np.isfinite(budget)
+    k = np.where(fin, np.ceil(np.where(fin, budget, 0.0) / DL), 0.0).astype(np.int64)
+    k = np.minimum(np.maximum(k, 0), C.size - 1)
+    psi = np.mod(np.angle(Q), TWO_PI)
+    a3 = np.mod(B - psi, TWO_PI)
+    psi = np.where(psi >= TWO_PI, 0.0, psi)
+    a3 = np.where(a3 >= TWO_PI, 0.0, a3)
+    return fin, k, psi, a3, np.abs(Q)
+
+
+def patterns_out_of_reach(table: PoseTable, Q, B, budget):
+    """(8, T) masks, rows PATTERNS: the targets of :func:`out_of_reach` for which that turn
+    pattern has no root of length <= budget (the bound with each turn in its domain)."""
+    dom = _domain_tables(table)
+    _, _, margin = reach_tables(table)
+    fin, k, psi, a3, r = _lookups(table, Q, B, budget)
+    lim = r * (1.0 - REL_SLACK) - REL_SLACK - 3.0 * margin
+    g1 = {x: _G(dom[x][0], k, psi) for x in "sL"}
+    g3 = {x: _G(dom[x][0], k, a3) for x in "sL"}
+    c2 = {x: dom[x][1][k] for x in "sL"}
+    return np.stack([fin & (g1[pt[0]] + c2[pt[1]] + g3[pt[2]] < lim) for pt in PATTERNS])
+
+
 def _G(G, k, a):
     """Upper bound (less the margin) of G at length node k, heading a in [0, 2 pi): the chord
     between the two heading nodes around a."""
@@ -91,16 +161,6 @@ def out_of_reach(table: PoseTable, Q, B, budget):
     """Mask of the L R L targets Q (complex, normalised) with heading sums B (rad) that have no
     root of total length <= budget (normalised; inf: never out of reach)."""
     G, C, margin = reach_tables(table)
-    Q = np.asarray(Q, dtype=complex)
-    B = np.asarray(B, dtype=float)
-    budget = np.asarray(budget, dtype=float)
-    fin = np.isfinite(budget)
-    k = np.where(fin, np.ceil(np.where(fin, budget, 0.0) / DL), 0.0).astype(np.int64)
-    k = np.minimum(np.maximum(k, 0), C.size - 1)
-    psi = np.mod(np.angle(Q), TWO_PI)
-    a3 = np.mod(B - psi, TWO_PI)
-    psi = np.where(psi >= TWO_PI, 0.0, psi)
-    a3 = np.where(a3 >= TWO_PI, 0.0, a3)
+    fin, k, psi, a3, r = _lookups(table, Q, B, budget)
     ub = _G(G, k, psi) + C[k] + _G(G, k, a3) + 3.0 * margin
-    r = np.abs(Q)
     return fin & (ub < r * (1.0 - REL_SLACK) - REL_SLACK)

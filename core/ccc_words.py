@@ -225,15 +225,18 @@ def _coefficient_matrices(b: complex):
     return out
 
 
-def _one_small(table, b, Q, B, coef, R2, Y, ell):
+def _one_small(table, b, Q, B, coef, R2, Y, ell, skip=None):
     """Roots of the sLL, LsL and LLs patterns: list of (target, d1, d2) arrays (unchecked).
 
-    ``coef`` rows 0-2 of :func:`_coefficients`, ``Y`` their curves on the lengths ``ell``.
+    ``coef`` rows 0-2 of :func:`_coefficients`, ``Y`` their curves on the lengths ``ell``;
+    ``skip`` (3, T) the (pattern, target) pairs not to solve.
     """
     c0, c1, c2, sg = coef
     bc = np.conj(b)
     Y, dY = Y
     F = (Y.real ** 2 + Y.imag ** 2) - R2[..., None]                     # (3, T, K+1)
+    if skip is not None:
+        F[skip] = 1.0                                                   # no sign change: no bracket
     k, t, j = np.nonzero(np.sign(F[..., :-1]) * np.sign(F[..., 1:]) <= 0.0)
     a, bb = ell[j], ell[j + 1]
     fa, fb = F[k, t, j], F[k, t, j + 1]
@@ -371,12 +374,12 @@ def _crossings(ux, uy, vx, vy):
     return pair[order], j[order], m[order], s_[order], r_[order]
 
 
-def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell):
+def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell, skip=None):
     """Roots of the sLs, ssL and Lss patterns: list of (target, d1, d2) arrays (unchecked).
 
     U(x) = V(y) for curves of the form c0 + c1 e^{i s d} + c2 ch(d) e^{i s d/2}: rows 3-5
     and 6-8 of :func:`_coefficients` (``cu_all``, ``cv_all``) and their curves ``Pu``,
-    ``Pv`` on the lengths ``ell``.
+    ``Pv`` on the lengths ``ell``; ``skip`` (3, T) the (pattern, target) pairs not to solve.
     """
     # only (pattern, target) pairs whose curves' bounding boxes meet can cross; a curve
     # bulges past its polyline, so each box is widened by CROSS_SLACK of its longest segment
@@ -386,6 +389,8 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell):
     w = wu + wv
     meet = ((ux.min(-1) <= vx.max(-1) + w) & (vx.min(-1) <= ux.max(-1) + w)
             & (uy.min(-1) <= vy.max(-1) + w) & (vy.min(-1) <= uy.max(-1) + w))
+    if skip is not None:
+        meet &= ~skip
     kk, tt = np.nonzero(meet)
     if kk.size == 0:
         return []
@@ -540,17 +545,24 @@ def _three_small(table, Q, B, scale):
     return [(np.where(back, t - n, t), d1, d2)]
 
 
-def ccc_roots(table: PoseTable, Q, B, scale):
+def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
     """Every zero-junction L R L root found for targets Q (complex) with heading sum B (rad).
 
     Returns (target index, d1, d2, d3) arrays of the checked roots: each re-evaluated
     on the exact end position (residual at most ROOT_TOL * scale) and in its pattern.
     Duplicates (one root found by two patterns at a turn of exactly L1) are left to
-    the caller, which merges roots closer than core.near.SAME_ROOT.
+    the caller, which merges roots closer than core.near.SAME_ROOT.  With ``budget``
+    (per target, normalised length), a pattern that core.ccc_bounds shows to have no
+    root within it is not solved for that target (its roots would all be longer).
     """
     Q = np.asarray(Q, dtype=complex).ravel()
     B = np.asarray(B, dtype=float).ravel()
     scale = np.broadcast_to(np.asarray(scale, dtype=float), Q.shape)
+    skip = None
+    if budget is not None:
+        from .ccc_bounds import patterns_out_of_reach
+
+        skip = patterns_out_of_reach(table, Q, B, budget)           # rows LLL, sLL, ..., sss
     b = large_turn_constant(table)
     parts = _lll(b, Q, B)
     c0, c1, c2, sg, R2 = _coefficients(b, Q, B)
@@ -561,10 +573,16 @@ def ccc_roots(table: PoseTable, Q, B, scale):
     coarse = np.r_[0:5, 5:ell.size:2]
     P2 = _curve_on(c0[3:, :, None], c1[3:, :, None], c2[3:, :, None], sg[3:, :, None], eg[coarse], chg[coarse])
     with np.errstate(divide="ignore", invalid="ignore"):
-        parts += _one_small(table, b, Q, B, (c0[:3], c1[:3], c2[:3], sg[:3]), R2, (Y, dY), ell)
+        parts += _one_small(table, b, Q, B, (c0[:3], c1[:3], c2[:3], sg[:3]), R2, (Y, dY), ell,
+                            None if skip is None else skip[1:4])
         parts += _two_small(table, Q, B, (c0[3:6], c1[3:6], c2[3:6], sg[3:6]),
-                            (c0[6:], c1[6:], c2[6:], sg[6:]), P2[:3], P2[3:], ell[coarse])
-    parts += _three_small(table, Q, B, scale)
+                            (c0[6:], c1[6:], c2[6:], sg[6:]), P2[:3], P2[3:], ell[coarse],
+                            None if skip is None else skip[4:7])
+    if skip is None:
+        parts += _three_small(table, Q, B, scale)
+    else:
+        sub = np.flatnonzero(~skip[7])
+        parts += [(sub[t], d1, d2) for t, d1, d2 in _three_small(table, Q[sub], B[sub], scale[sub])]
     parts = [p for p in parts if p[0].size]
     if not parts:
         e = np.zeros(0)

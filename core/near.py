@@ -471,11 +471,12 @@ def uses_patterns(table: PoseTable) -> bool:
     return table.L1 <= PATTERN_MAX_L1
 
 
-def ccc_targets(table: PoseTable, Q, B, scale):
+def ccc_targets(table: PoseTable, Q, B, scale, budget=None):
     """Checked zero-junction L R L roots (target, d1, d2, d3) of targets Q with heading sum B.
 
     Transitions up to PATTERN_MAX_L1 long (:func:`uses_patterns`):
-    :func:`core.ccc_words.ccc_roots` (by turn pattern).  Longer ones, where most of [0, 2 pi) is a small turn and the curve
+    :func:`core.ccc_words.ccc_roots` (by turn pattern; with ``budget``, per target, the patterns
+    without a root within it are not solved).  Longer ones, where most of [0, 2 pi) is a small turn and the curve
     crossings and the box of the patterns with two or three small turns need fine
     grids (the pattern solver measured 1.3-3.4 times slower there, at L1 = 2.8-4.7):
     the local minima of |z - Q| over the whole seed grid, each seeding :func:`ccc_solve`
@@ -484,7 +485,7 @@ def ccc_targets(table: PoseTable, Q, B, scale):
     from .ccc_words import ccc_roots
 
     if uses_patterns(table):
-        return ccc_roots(table, Q, B, scale)
+        return ccc_roots(table, Q, B, scale, budget)
     g, A, K = _ccc_grid(table)
     kh = np.arange(CCC_GRID) * (TWO_PI / CCC_GRID)
     d3 = np.mod(B[:, None] - kh, TWO_PI)                                      # (T, G)
@@ -536,7 +537,7 @@ def _ccc_roots(table: PoseTable, P, TH, words, chunk: int = 256, budget=None):
         Q = np.where(S1 > 0, P[qi], np.conj(P[qi]))
         B = S1 * TH[qi]
         scale = np.maximum(1.0, np.abs(P[qi]))
-        t, d1, d2, d3 = ccc_targets(table, Q, B, scale)
+        t, d1, d2, d3 = ccc_targets(table, Q, B, scale, None if budget is None else budget[qi])
         if t.size == 0:
             continue
         length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)

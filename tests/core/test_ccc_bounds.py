@@ -76,3 +76,52 @@ def test_targets_out_of_reach_have_no_root_within_their_budget(limits):
     assert t.size > n // 2                       # roots enough to check against
     assert 0.2 < out.mean() < 1.0                # and the check does leave targets out
     assert not bounds.out_of_reach(table, Q, B, np.full(n, np.inf)).any()
+
+
+@pytest.mark.parametrize("limits", LIMITS[:3] + LIMITS[4:], ids=str)
+def test_a_built_path_is_in_reach_in_its_own_pattern(limits):
+    """Turn triples of each pattern (small: d < L1, large: d >= L1, boundaries included) are never
+    out of reach of their own length in their pattern's row."""
+    table = PoseTable(tune(limits))
+    L1 = table.L1
+    rng = np.random.default_rng(5)
+    n = 20_000
+    for row, pattern in enumerate(bounds.PATTERNS):
+        d = [rng.uniform(0.0, L1, n) if c == "s" else rng.uniform(L1, TWO_PI, n) for c in pattern]
+        for x, c in zip(d, pattern):                       # some turns right at the boundary
+            x[: n // 10] = np.nextafter(L1, 0.0) if c == "s" else L1
+            x[n // 10: n // 5] = 0.0 if c == "s" else TWO_PI
+            rng.shuffle(x)
+        z = _end(table, *d)
+        length = sum(table.turn_length(x) for x in d)
+        masks = bounds.patterns_out_of_reach(table, z, d[0] - d[1] + d[2], length)
+        assert not masks[row].any(), (pattern, int(masks[row].sum()))
+
+
+@pytest.mark.parametrize("limits", LIMITS[:3] + LIMITS[4:], ids=str)
+def test_a_budget_leaves_out_only_roots_longer_than_it(limits):
+    """core.ccc_words.ccc_roots with budgets against it without: every root within its target's
+    budget is still found, and some longer ones are not (the patterns were left out)."""
+    from core.ccc_words import ccc_roots
+
+    table = PoseTable(tune(limits))
+    rng = np.random.default_rng(21)
+    n = 1500
+    r = FAR_FACTOR * table.reach * np.sqrt(rng.uniform(0.0, 1.0, n))
+    Q = r * np.exp(1j * rng.uniform(-math.pi, math.pi, n))
+    B = rng.uniform(-TWO_PI, TWO_PI, n)
+    scale = np.maximum(1.0, np.abs(Q))
+    budget = rng.uniform(2.0, 14.0, n)
+    full = ccc_roots(table, Q, B, scale)
+    cut = ccc_roots(table, Q, B, scale, budget)
+    length = lambda roots: sum(table.turn_length(x) for x in roots[1:])   # noqa: E731
+    lf, lc = length(full), length(cut)
+    within = lf <= budget[full[0]]
+    found = 0
+    for t, a, b, ln in zip(full[0][within], full[1][within], full[2][within], lf[within]):
+        hit = (cut[0] == t) & (np.abs(cut[1] - a) < 1e-9) & (np.abs(cut[2] - b) < 1e-9)
+        assert hit.any(), (t, a, b, ln, budget[t])
+        found += 1
+    assert found > 100
+    assert cut[0].size < full[0].size                      # longer roots were left out
+    assert np.sum(lc > budget[cut[0]]) < np.sum(lf > budget[full[0]])

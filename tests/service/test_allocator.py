@@ -17,9 +17,10 @@ from service.settings import Settings
 ROOT = Path(__file__).resolve().parents[2]
 GLIBC = _libc() is not None
 
-#: Page faults of three core.batch.solve_batch calls of 4000 queries (after one to warm up).  At
-#: 1000 queries the near solver's temporaries have been too small to show it since it leaves out
-#: CCC words that cannot win (202 faults with glibc's defaults, 126 tuned).
+#: Page faults of three core.batch.solve_batch calls of 10 000 queries, the benchmark's batch
+#: (after one to warm up).  Smaller batches show less since the near solver leaves out the CCC
+#: words that cannot win (fewer large temporaries): at 4000 queries 4200-5700 faults with glibc's
+#: defaults against 780-1120 tuned, at 1000 queries 202 against 126.
 _FAULTS = """
 import json, math, resource, sys
 import numpy as np
@@ -31,7 +32,7 @@ from core.pose_table import PoseTable
 from core.tuning import Limits, tune
 table = PoseTable(tune(Limits(1.0, 1.0)))
 rng = np.random.default_rng(1)
-n = 4000
+n = 10000
 starts = np.column_stack([rng.uniform(-20, 20, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
 goals = np.column_stack([rng.uniform(-20, 20, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
 solve_batch(table, starts, goals)
@@ -52,7 +53,8 @@ def _faults(mb: int) -> dict:
 def test_thresholds_keep_a_batchs_arrays_from_faulting_in_again() -> None:
     default, tuned = _faults(0), _faults(32)
     assert default["applied"] is False and tuned["applied"] is True
-    # measured: 9685 faults with glibc's defaults (arrays mapped or trimmed and faulted in again), 649 tuned
+    # measured: 18 500-19 300 faults with glibc's defaults (arrays mapped or trimmed and faulted in
+    # again), 770-1190 tuned
     assert default["faults"] > 500
     assert 10 * tuned["faults"] < default["faults"], (default, tuned)
 
