@@ -87,9 +87,10 @@ def _dip_interp(table: PoseTable):
     return cached
 
 
-def _pos(table, th, t1, s):
-    """End position (unmirrored) and second arc of the pair (th total turning, t1 first arc)."""
-    cd, h, _ = _dip_exact(table, 1.0 - s * s)
+def _pos(table, th, t1, s, cdh=None):
+    """End position (unmirrored) and second arc of the pair (th total turning, t1 first arc);
+    ``cdh`` the dip's (chord, heading) at s if known."""
+    cd, h = _dip_exact(table, 1.0 - s * s)[:2] if cdh is None else cdh
     L1 = table.L1
     f1 = 0.5 * L1
     t2 = th - L1 - t1 - h
@@ -189,7 +190,7 @@ def dip_pair_many(table: PoseTable, P, TH, word: str) -> list:
     s = np.concatenate([s, s])
     t1 = np.concatenate([t1, t1 + TWO_PI])
     tq, q = total[task], Q[qi[task]]
-    z, t2 = _pos(table, tq, t1, s)
+    z, t2 = _pos(table, tq, t1, s, (np.concatenate([cd, cd]), np.concatenate([h, h])))
     scale = np.maximum(1.0, np.abs(P[qi[task]]))
     good = (np.abs(z - q) <= ROOT_TOL * scale) & (t2 >= -1e-12)
     seen: dict = {}
