@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import core.batch as batch
+import core.csc_newton as csc_newton
 from core.errors import InvalidInput
 from core.planner import best_elements
 from core.pose_table import PoseTable
@@ -53,7 +54,7 @@ def test_words_restriction_is_honoured():
 def test_non_converging_pairs_fall_back_to_the_scalar_solver(monkeypatch):
     table = PoseTable(tune(Limits(1.0, 1.0)))
     s, g = _queries(50, seed=3)
-    monkeypatch.setattr(batch, "NEWTON_STEPS", 1)        # too few steps to converge
+    monkeypatch.setattr(csc_newton, "NEWTON_STEPS", 1)   # too few steps to converge
     res = batch.solve_batch(table, s, g)
     assert not res.vector.all()
     for i in range(len(s)):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import core.batch as batch
+import core.csc_newton as csc_newton
 import core.near as near
 from core.csc_words import large_csc_roots
 from core.fast_csc import FAR_FACTOR
@@ -103,10 +104,10 @@ def test_batch_closed_form_pairs_equal_their_newton_runs(limits, monkeypatch):
     goals = np.column_stack([rng.uniform(-30, 30, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
     p, th = batch._normalise(starts, goals, table.tuning.k_max)
     far = np.abs(p) > FAR_FACTOR * table.reach
-    large = batch._large_roots(table, p[far], th[far])
+    large = csc_newton._large_roots(table, p[far], th[far])
     assert large is not None and large[0].size > 0.4 * 4 * far.sum()     # most pairs
     fast = batch.solve_batch(table, starts, goals)
-    monkeypatch.setattr(batch, "_large_roots", lambda *args: None)     # every pair by Newton
+    monkeypatch.setattr(csc_newton, "_large_roots", lambda *args: None)     # every pair by Newton
     slow = batch.solve_batch(table, starts, goals)
     assert np.array_equal(fast.vector, slow.vector) and fast.vector[far].all()
     v = fast.vector

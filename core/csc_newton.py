@@ -1,0 +1,207 @@
+"""CSC roots of many (query, word) pairs at once: Newton from the Dubins solution.
+
+Each of the four CSC words of every query starts from the first arc of its Dubins
+solution (vectorised Dubins, ``core.dubins``); a pair whose root has both turns large
+takes it in closed form (``core.csc_words``).  The others take the same Newton steps
+together on the turn chords from the pose table (vectorised interpolation), and a pair
+that leaves the sub-interval of t on which q(t) is linear starts again across the wrap,
+as ``core.fast_csc`` does one pair at a time.  Every result is then checked (residual,
+straight >= 0, second turn in range): ``ok`` False means "no root found here", never a
+wrong one, and the caller solves such pairs another way.
+
+``core.batch`` runs it for the far queries of a batch, where each word has exactly one
+root; ``core.near.near_best`` for near queries, where a word has at most one root too
+(measured: none with two on 100 000 near queries at 6 tunings, and where both find a
+root it is the grid's, to 1e-9) but Newton fails to reach it for about 0.2 % of the
+pairs and a word has none for about 7 %: those pairs go to the grid of ``core.near``.
+
+Residual (normalised frame, word signs s1, s2, first turn t, second q(t)):
+    w(t) = exp(-i s1 t) p - chord(t) exp(-i s1 t/2) - chord(q) exp(i s2 q/2)
+    g = Im w = 0, l = Re w >= 0,  q = base + slope*t.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .csc_words import large_csc_roots
+from .dubins import csc_first_arcs_batch
+from .fast_csc import NEWTON_ITERS, WRAP_NUDGE
+from .pose_table import PoseTable
+
+__all__ = ["newton_csc", "NEWTON_STEPS", "S1", "S2"]
+
+TWO_PI = 2.0 * math.pi
+
+#: Newton steps at most per (query, word) pair, and the steps every pair takes; after
+#: those, a pair whose last step was below CONVERGED_STEP (rad) stops: quadratic
+#: convergence leaves an error of order step^2 (the scalar solver's rule, core.fast_csc).
+NEWTON_STEPS = 6
+FULL_STEPS = 3
+#: Newton steps at most of a pair started again across a wrap (the scalar solver's
+#: NEWTON_ITERS: it starts next to a turn of almost zero, where the chord's slope is steep).
+WRAP_STEPS = NEWTON_ITERS
+CONVERGED_STEP = 1e-9
+#: Residual (normalised, times max(1, |p|)) accepted as a root.
+ROOT_TOL = 1e-10
+_S1 = np.array([1.0, -1.0, 1.0, -1.0])     # CSC_WORDS = LSL, RSR, LSR, RSL
+_S2 = np.array([1.0, -1.0, -1.0, 1.0])
+#: The word signs of the columns of every array here (core.planner.CSC_WORDS order).
+S1, S2 = _S1, _S2
+
+
+def newton_csc(table: PoseTable, p, th):
+    """Vectorised Newton for the 4 CSC words of every query; arrays (n, 4).
+
+    Every pair takes FULL_STEPS steps; then only the pairs whose last step was at
+    least CONVERGED_STEP (the scalar solver's stopping rule) take more, up to
+    NEWTON_STEPS in all.  A pair that does not end at a valid root is started again
+    across a wrap, as the scalar solver does (core.fast_csc): just inside the
+    neighbouring sub-intervals of q, then from the mirrored first turn.
+    """
+    n = p.size
+    t = csc_first_arcs_batch(p.real, p.imag, th).ravel()        # the Dubins first arcs (CSC_WORDS)
+    s1 = np.tile(_S1, n)
+    s2 = np.tile(_S2, n)
+    slope = -s1 * s2
+    seeded = np.isfinite(t)                    # the word has a Dubins solution to start from
+    t = np.where(seeded, t, 0.0)
+    base0 = s2 * np.repeat(th, 4)
+    q0 = np.mod(base0 + slope * t, TWO_PI)
+    base = q0 - slope * t                      # q = base + slope t on the seed's sub-interval
+    t0 = t.copy()
+    # a pair whose one root has both turns large takes it in closed form (no Newton step)
+    large = _large_roots(table, p, th)
+    if large is not None:
+        pair, tl, ql = large
+        t[pair] = tl
+        base[pair] = ql - slope[pair] * tl
+    lo, hi = _sub_intervals(base, slope)
+    P = np.repeat(p, 4)
+    eb = np.exp(0.5j * s2 * base)
+    ok = seeded.copy()
+    if large is not None:
+        ok[pair] = True
+        newton = ok.copy()
+        newton[pair] = False                   # the pairs that iterate
+        rooted, t = _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, newton, NEWTON_STEPS)
+        ok &= rooted | ~newton
+    else:
+        ok, t = _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, NEWTON_STEPS)
+    ok, l, q, lens = _finish(table, P, s1, s2, base, eb, slope, t, ok)
+    f = np.nonzero(seeded & ~ok)[0]
+    if f.size:
+        # the three restarts of each failed pair (core.fast_csc._across_a_wrap, in its order)
+        bs, ts, valid = [], [], []
+        for shift in (TWO_PI, -TWO_PI):                   # q across 0 or 2 pi
+            b = base[f] + shift
+            blo, bhi = _sub_intervals(b, slope[f])
+            bs.append(b)
+            ts.append(np.minimum(np.maximum(t0[f], blo + WRAP_NUDGE), bhi - WRAP_NUDGE))
+            valid.append(bhi - blo > 2.0 * WRAP_NUDGE)
+        tm = TWO_PI - t0[f]                                # t across 0 or 2 pi: the mirrored start
+        mirror = (tm > 0.0) & (tm < TWO_PI)
+        tm = np.minimum(np.maximum(tm, WRAP_NUDGE), TWO_PI - WRAP_NUDGE)
+        b = np.mod(base0[f] + slope[f] * tm, TWO_PI) - slope[f] * tm
+        blo, bhi = _sub_intervals(b, slope[f])
+        bs.append(b)
+        ts.append(np.minimum(np.maximum(tm, blo + WRAP_NUDGE), bhi - WRAP_NUDGE))
+        valid.append(mirror)
+        g = np.tile(f, 3)
+        B = np.concatenate(bs)
+        glo, ghi = _sub_intervals(B, slope[g])
+        geb = np.exp(0.5j * s2[g] * B)
+        gok, gt = _iterate(table, P[g], s1[g], s2[g], B, geb, slope[g], np.concatenate(ts), glo, ghi,
+                           np.concatenate(valid), WRAP_STEPS)
+        gok, gl, gq, glens = _finish(table, P[g], s1[g], s2[g], B, geb, slope[g], gt, gok)
+        won = np.zeros(f.size, dtype=bool)
+        for r in range(3):                                 # the first restart that ends at a root
+            take = np.nonzero(~won & gok[r * f.size:(r + 1) * f.size])[0]
+            k = r * f.size + take
+            i = f[take]
+            ok[i], t[i], l[i], q[i], lens[i] = True, gt[k], gl[k], gq[k], glens[k]
+            won[take] = True
+    return tuple(a.reshape(n, 4) for a in (ok, t, l, q, lens))
+
+
+def _large_roots(table: PoseTable, p, th):
+    """(pair index, t, q) of the (query, word) pairs whose root has both turns large, or None.
+
+    A pair with two such roots (not possible while Re b > 0, core.csc_words) iterates
+    as the others do."""
+    qi, wi, tl, ql = large_csc_roots(table, p, th, _S1, _S2)
+    if qi.size == 0:
+        return None
+    pair = qi * 4 + wi
+    once = np.bincount(pair, minlength=4 * p.size)[pair] == 1
+    return pair[once], tl[once], ql[once]
+
+
+def _sub_intervals(base, slope):
+    """The t in [0, 2 pi] where q = base + slope t is in [0, 2 pi] (arrays)."""
+    lo = np.maximum(0.0, np.where(slope > 0, -base, (TWO_PI - base)) / slope)
+    hi = np.minimum(TWO_PI, np.where(slope > 0, TWO_PI - base, -base) / slope)
+    return lo, hi
+
+
+def _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, steps):
+    """Newton steps of every pair inside its sub-interval [lo, hi] (eb = exp(i s2 base/2)): (ok, t)."""
+    ok, t = ok.copy(), t.copy()
+    act = np.nonzero(ok)[0]                    # the pairs still iterating
+    for it in range(steps):
+        if act.size == 0:
+            break
+        w, dg, _ = _wdg(table, P[act], s1[act], s2[act], base[act], eb[act], slope[act], t[act])
+        step = w.imag / dg
+        ta = t[act] - step
+        good = ok[act] & np.isfinite(ta) & (ta >= lo[act]) & (ta <= hi[act])
+        ok[act] = good
+        t[act] = np.where(good, ta, 0.0)
+        if it + 1 >= FULL_STEPS:
+            act = act[good & ~(np.abs(step) < CONVERGED_STEP)]
+            if act.size == 0:
+                break
+    return ok, t
+
+
+def _finish(table, P, s1, s2, base, eb, slope, t, ok):
+    """The checks of the scalar solver on every pair's last t: (ok, line l, q, length)."""
+    w, _, q = _wdg(table, P, s1, s2, base, eb, slope, t, deriv=False)
+    scale = np.maximum(1.0, np.abs(P))
+    ok = ok & (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -1e-12 * scale)
+    ok &= (q >= 0.0) & (q <= TWO_PI)
+    l = np.maximum(w.real, 0.0)
+    lens = table.turn_length(t) + l + table.turn_length(np.clip(q, 0.0, TWO_PI))
+    return ok, l, q, lens
+
+
+def _turn1(table, s1, eb, t, deriv=True):
+    """Rotations and first-turn chord (and its slope, None unless ``deriv``) for all pairs
+    with one complex exponential.
+
+    e1 = exp(-i s1 t/2), exp(-i s1 t) = e1^2 and, since q = base + slope t with
+    slope = -s1 s2, exp(i s2 q/2) = exp(i s2 base/2) e1 = eb e1.
+    """
+    e1 = np.exp(-0.5j * s1 * t)
+    e0 = e1 * e1
+    e2 = eb * e1
+    if not deriv:
+        return e1, e0, e2, table.chord_value(t, e1.real, -s1 * e1.imag), None
+    c1, d1 = table.chord_cs(t, e1.real, -s1 * e1.imag)
+    return e1, e0, e2, c1, d1
+
+
+def _wdg(table, P, s1, s2, base, eb, slope, t, deriv=True):
+    """Residual w, dg/dt (None unless ``deriv``) and the second turn q of every pair."""
+    with np.errstate(all="ignore"):
+        q = base + slope * t
+        e1, e0, e2, c1, d1 = _turn1(table, s1, eb, t, deriv)
+        if not deriv:
+            c2 = table.chord_value(np.clip(q, 0.0, TWO_PI), e2.real, s2 * e2.imag)
+            return e0 * P - c1 * e1 - c2 * e2, None, q
+        c2, d2 = table.chord_cs(np.clip(q, 0.0, TWO_PI), e2.real, s2 * e2.imag)
+        w = e0 * P - c1 * e1 - c2 * e2
+        dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
+    return w, dw.imag, q
