@@ -11,9 +11,11 @@ wrong one, and the caller solves such pairs another way.
 
 ``core.batch`` runs it for the far queries of a batch, where each word has exactly one
 root; ``core.near.near_best`` for near queries, where a word has at most one root too
-(measured: none with two on 100 000 near queries at 6 tunings, and where both find a
-root it is the grid's, to 1e-9) but Newton fails to reach it for about 0.2 % of the
-pairs and a word has none for about 7 %: those pairs go to the grid of ``core.near``.
+(measured: none with two on 360 000 near queries at 6 tunings, away from the degenerate
+goal equal to the start, which core.planner answers itself; where both find a root it is
+the grid's, to about 1e-13), but Newton reaches it for about 93 % of the pairs: the
+others (a word without a root, about 7 %, or a root Newton misses, about 0.2 %) go to
+the grid of ``core.near``.
 
 Residual (normalised frame, word signs s1, s2, first turn t, second q(t)):
     w(t) = exp(-i s1 t) p - chord(t) exp(-i s1 t/2) - chord(q) exp(i s2 q/2)

@@ -34,10 +34,14 @@ pairs (only when a same-direction CSC word has no root) and reversal CCC words
 (only when their lower bound beats the best candidate), both solved here for
 the queries that need them.
 
-:func:`near_best` solves the CSC words and dip pairs first; a CCC target (query
-and word) that ``core.ccc_bounds`` shows to have no root within their best length
-(plus TIE_SLACK) is not solved, since no such root could be chosen.
-:func:`near_candidates` solves every target: it lists every candidate.
+:func:`near_best` takes the CSC roots from the vectorised Newton of ``core.csc_newton``
+(from the Dubins solution, as for far queries) and only the (query, word) pairs it
+leaves, about 7 %, from the grid: a CSC word of a near query has at most one root,
+and where both find it the roots agree to about 1e-13 (measured and tested).  It
+solves the CSC words and dip pairs first; a CCC target (query and word) that
+``core.ccc_bounds`` shows to have no root within their best length (plus TIE_SLACK)
+is not solved, since no such root could be chosen.  :func:`near_candidates` brackets
+every CSC word on the grid and solves every CCC target: it lists every candidate.
 """
 
 from __future__ import annotations
@@ -316,6 +320,32 @@ def _csc_roots(table: PoseTable, P, TH, words):
 
 
 _NO_ROOTS = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)) + (np.zeros(0),) * 4
+_CSC_COLUMNS = ("LSL", "RSR", "LSR", "RSL")       # core.csc_newton's columns (planner.CSC_WORDS)
+
+
+def _csc_roots_newton(table: PoseTable, P, TH, words):
+    """The roots of :func:`_csc_roots` as near_best takes them: each (query, word) pair from
+    core.csc_newton (Newton from the Dubins solution, checked), and only the pairs where that
+    finds no root from the grid.  A CSC word of a near query has at most one root (none with
+    two on 360 000 near queries at 6 tunings; where both find one it is the grid's, 100 000
+    pairs at 5 tunings), so this is the grid's answer at a fraction of its cost."""
+    from .csc_newton import S1, S2, newton_csc
+
+    n = P.size
+    if n == 0 or not words:
+        return _NO_ROOTS
+    cols = np.array([_CSC_COLUMNS.index(w) for w in words])
+    ok, t, l, q, lens = (a[:, cols] for a in newton_csc(table, P, TH))
+    r, c = np.nonzero(ok)
+    parts = [(r, c, lens[r, c], S1[cols[c]] * t[r, c], l[r, c], S2[cols[c]] * q[r, c])]
+    for j, w in enumerate(words):                 # the pairs Newton leaves: the grid, per word
+        f = np.flatnonzero(~ok[:, j])
+        if f.size:
+            g = _csc_roots(table, P[f], TH[f], [w])
+            parts.append((f[g[0]], np.full(g[0].size, j),) + g[2:])
+    out = tuple(np.concatenate(a) for a in zip(*parts))
+    k = np.lexsort((out[1], out[0]))               # by query, then word (stable: a pair's roots
+    return tuple(a[k] for a in out)                # keep the grid's order)
 _ELEMENTS = {"TST": ("T", "S", "T"), "TTT": ("T", "T", "T")}
 
 
@@ -650,7 +680,7 @@ def _near_roots(table: PoseTable, P, TH, words, prune: bool = False):
     n = P.size
     csc = [w for w in words if w[1] == "S"]
     ccc = [w for w in words if w in ("LRL", "RLR")]
-    roots_csc = _csc_roots(table, P, TH, csc)
+    roots_csc = (_csc_roots_newton if prune else _csc_roots)(table, P, TH, csc)
     extras: list = [[] for _ in range(n)]
     for w in csc:
         if w in ("LSL", "RSR"):

@@ -161,9 +161,9 @@ def _length(c):
 
 def is_straight_ahead(p, th):
     """Whether goals p (normalised, complex) with heading changes th in [0, 2 pi) are straight
-    ahead to STRAIGHT_TOL (scalars or arrays)."""
+    ahead to STRAIGHT_TOL (scalars or arrays); a goal equal to the start is (a path of length 0)."""
     tol = STRAIGHT_TOL * np.maximum(1.0, np.abs(p))
-    return (np.real(p) > 0.0) & (np.abs(np.imag(p)) <= tol) & ((th <= STRAIGHT_TOL) | (th >= TWO_PI - STRAIGHT_TOL))
+    return (np.real(p) >= 0.0) & (np.abs(np.imag(p)) <= tol) & ((th <= STRAIGHT_TOL) | (th >= TWO_PI - STRAIGHT_TOL))
 
 
 def straight_word(words):

@@ -174,7 +174,13 @@ def test_near_best_is_the_best_of_the_candidate_lists(limits):
     lists = near.near_candidates(table, P, TH, SMOOTH_WORDS)
     if limits == LIMITS[0]:                               # dip pairs (extras) among them
         assert any(c[1] in ("LL", "RR") for mine in lists for c in mine)
-    assert near.near_best(table, P, TH, SMOOTH_WORDS) == [best_candidate(c) if c else None for c in lists]
+    # the CSC roots of near_best come from Newton (core.csc_newton), the lists' from the grid:
+    # the same roots to round-off (test_csc_roots_from_newton_are_the_grids)
+    for got, c in zip(near.near_best(table, P, TH, SMOOTH_WORDS), lists):
+        if not c:
+            assert got is None
+            continue
+        _same_lists([got], [best_candidate(c)])
 
 
 def test_near_best_ranks_rounding_ties_and_extras_as_best_candidate_does():
@@ -197,3 +203,23 @@ def test_near_best_ranks_rounding_ties_and_extras_as_best_candidate_does():
     assert got == [best_candidate(c) if c else None for c in lists]
     assert got[0][1] == "LSL" and got[1][1] == "RSL" and got[2][1] == "LL" and got[3] is None
     assert got[4][1] == "RSR"                             # RSR before RR, lengths tied to 1e-12
+
+
+@pytest.mark.parametrize("limits", LIMITS, ids=str)
+def test_csc_roots_from_newton_are_the_grids(limits):
+    """near_best takes each CSC (query, word) root from the vectorised Newton of core.csc_newton
+    and only the pairs it leaves from the grid: the same roots as the grid's everywhere (a word
+    of a near query has at most one), with most pairs from Newton."""
+    from core.csc_newton import newton_csc
+
+    table = PoseTable(tune(limits))
+    P, TH = _near_queries(table, 1500, seed=31)
+    grid = near._csc_roots(table, P, TH, list(CSC_WORDS))
+    mine = near._csc_roots_newton(table, P, TH, list(CSC_WORDS))
+    pairs = lambda roots: list(zip(roots[0].tolist(), roots[1].tolist()))    # noqa: E731
+    assert pairs(mine) == pairs(grid)                     # the same pairs, one root each, in order
+    assert len(set(pairs(grid))) == len(pairs(grid))
+    np.testing.assert_allclose(mine[2], grid[2], rtol=0, atol=LEN_TOL)
+    for a, b in zip(mine[3:], grid[3:]):
+        np.testing.assert_allclose(a, b, rtol=0, atol=ANGLE_TOL)
+    assert newton_csc(table, P, TH)[0].mean() > 0.85
