@@ -299,6 +299,41 @@ def _csc_roots(table: PoseTable, P, TH, words):
         t_all, q_all = np.where(rev, q_all, t_all), np.where(rev, t_all, q_all)
         large = large_csc_roots(table, P, TH, s1w, s2w)
         q_idx, w_idx, t_all, q_all = (np.concatenate(a) for a in zip((q_idx, w_idx, t_all, q_all), large))
+    return _checked(table, P, q_idx, w_idx, t_all, q_all, s1w, s2w, m is not None)
+
+
+def _csc_pair_roots(table: PoseTable, P, TH, words, qi, wi):
+    """:func:`_csc_roots` of the (query qi, word wi) pairs only (arrays of indices into P, TH and
+    ``words``): each pair is a column of one grid, so a pair costs what it costs there."""
+    from .csc_words import large_csc_roots
+
+    s1w = np.array([_SIGN[w[0]] for w in words])
+    s2w = np.array([_SIGN[w[2]] for w in words])
+    s1, s2, Pp, THp = s1w[wi], s2w[wi], P[qi], TH[qi]
+    K = qi.size
+    m = _pattern_cells(table)
+    if m is None:
+        _, c, t_all, q_all = _grid_roots(table, Pp[None, :], THp[None, :], s1, s2, CSC_GRID)
+    else:
+        G1 = np.concatenate((Pp, Pp * np.exp(-1j * THp)))[None, :]
+        GT = np.concatenate((THp, np.mod(-THp, TWO_PI)))[None, :]
+        _, c, t_all, q_all = _grid_roots(table, G1, GT, np.concatenate((s1, -s2)), np.concatenate((s2, -s1)), m)
+        rev = c >= K
+        c = np.where(rev, c - K, c)
+        t_all, q_all = np.where(rev, q_all, t_all), np.where(rev, t_all, q_all)
+        parts = [(c, t_all, q_all)]
+        for j in np.unique(wi).tolist():          # both turns large: closed form, per word
+            sel = np.flatnonzero(wi == j)
+            lq, _, lt, lqq = large_csc_roots(table, Pp[sel], THp[sel], s1w[j:j + 1], s2w[j:j + 1])
+            parts.append((sel[lq], lt, lqq))
+        c, t_all, q_all = (np.concatenate(a) for a in zip(*parts))
+    return _checked(table, P, qi[c], wi[c], t_all, q_all, s1w, s2w, m is not None)
+
+
+def _checked(table: PoseTable, P, q_idx, w_idx, t_all, q_all, s1w, s2w, dedup: bool):
+    """The roots (query, word index, t, q unsigned) that pass the pose table's residual check,
+    as :func:`_csc_roots` returns them: in the scalar solver's order, one root found by two
+    patterns (``dedup``) kept once."""
     if t_all.size == 0:
         return _NO_ROOTS
     s1r, s2r = s1w[w_idx], s2w[w_idx]
@@ -310,7 +345,7 @@ def _csc_roots(table: PoseTable, P, TH, words):
     # in the scalar solver's order: by query, then word, sub-interval and t
     order = np.lexsort((q_all, t_all, w_idx, q_idx))
     k = order[good[order]]
-    if m is not None and k.size > 1:
+    if dedup and k.size > 1:
         # one root found by two patterns: the same query, word and turns (to SAME_ROOT)
         same = ((q_idx[k[1:]] == q_idx[k[:-1]]) & (w_idx[k[1:]] == w_idx[k[:-1]])
                 & (np.abs(t_all[k[1:]] - t_all[k[:-1]]) < SAME_ROOT)
@@ -338,11 +373,9 @@ def _csc_roots_newton(table: PoseTable, P, TH, words):
     ok, t, l, q, lens = (a[:, cols] for a in newton_csc(table, P, TH))
     r, c = np.nonzero(ok)
     parts = [(r, c, lens[r, c], S1[cols[c]] * t[r, c], l[r, c], S2[cols[c]] * q[r, c])]
-    for j, w in enumerate(words):                 # the pairs Newton leaves: the grid, per word
-        f = np.flatnonzero(~ok[:, j])
-        if f.size:
-            g = _csc_roots(table, P[f], TH[f], [w])
-            parts.append((f[g[0]], np.full(g[0].size, j),) + g[2:])
+    fq, fw = np.nonzero(~ok)
+    if fq.size:                                   # the pairs Newton leaves: the grid
+        parts.append(_csc_pair_roots(table, P, TH, words, fq, fw))
     out = tuple(np.concatenate(a) for a in zip(*parts))
     k = np.lexsort((out[1], out[0]))               # by query, then word (stable: a pair's roots
     return tuple(a[k] for a in out)                # keep the grid's order)

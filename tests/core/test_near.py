@@ -223,3 +223,21 @@ def test_csc_roots_from_newton_are_the_grids(limits):
     for a, b in zip(mine[3:], grid[3:]):
         np.testing.assert_allclose(a, b, rtol=0, atol=ANGLE_TOL)
     assert newton_csc(table, P, TH)[0].mean() > 0.85
+
+
+@pytest.mark.parametrize("limits", [LIMITS[0], LIMITS[3]], ids=str)
+def test_the_grid_of_some_pairs_is_the_grid_of_their_queries(limits):
+    """near._csc_pair_roots (each (query, word) pair a column of one grid) gives, bit for bit,
+    the roots _csc_roots gives those pairs (whole grid at L1 = 4.7, patterns at 1.41)."""
+    table = PoseTable(tune(limits))
+    P, TH = _near_queries(table, 400, seed=32)
+    words = list(CSC_WORDS)
+    full = near._csc_roots(table, P, TH, words)
+    rng = np.random.default_rng(3)
+    pick = rng.uniform(size=(P.size, 4)) < 0.3
+    qi, wi = np.nonzero(pick)
+    mine = near._csc_pair_roots(table, P, TH, words, qi, wi)
+    keep = pick[full[0], full[1]]
+    assert keep.sum() > 200
+    for a, b in zip(mine, full):
+        assert np.array_equal(a, b[keep])
