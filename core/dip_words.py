@@ -148,8 +148,12 @@ def _illinois(f, a, b, fa, fb):
     return np.where(fa == 0.0, a, b)
 
 
-def dip_pair_many(table: PoseTable, P, TH, word: str) -> list:
-    """:func:`dip_pair` for many queries at once (all brackets together)."""
+def dip_pair_many(table: PoseTable, P, TH, word: str, budget=None) -> list:
+    """:func:`dip_pair` for many queries at once (all brackets together).
+
+    With ``budget`` (per query, normalised length) a total turning whose pairs are all longer
+    is not solved: a pair is 2 L1 + theta1 + theta2 + 2 L_A long with theta1 + theta2 =
+    total - L1 - h(A) and h(A) = L_A (1 + A) <= 2 L_A, so at least L1 + total."""
     P = np.asarray(P, dtype=complex).ravel()
     TH = np.asarray(TH, dtype=float).ravel()
     out = [[] for _ in range(P.size)]
@@ -162,6 +166,8 @@ def dip_pair_many(table: PoseTable, P, TH, word: str) -> list:
     qi = np.repeat(np.arange(P.size), 2)
     total = np.stack([TQ, TQ + TWO_PI], axis=1).ravel()
     keep = total > table.L1
+    if budget is not None:
+        keep &= table.L1 + total <= np.asarray(budget, dtype=float)[qi]
     qi, total = qi[keep], total[keep]
     if qi.size == 0:
         return out

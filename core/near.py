@@ -715,17 +715,19 @@ def _near_roots(table: PoseTable, P, TH, words, prune: bool = False):
     ccc = [w for w in words if w in ("LRL", "RLR")]
     roots_csc = (_csc_roots_newton if prune else _csc_roots)(table, P, TH, csc)
     extras: list = [[] for _ in range(n)]
+    best = np.full(n, math.inf)
+    np.minimum.at(best, roots_csc[0], roots_csc[2])
     for w in csc:
         if w in ("LSL", "RSR"):
-            # no straight of length >= 0 exists: try joining the turns through a dip
+            # no straight of length >= 0 exists: try joining the turns through a dip (near_best:
+            # not the total turnings whose pairs are all longer than the best CSC root)
             has = np.zeros(n, dtype=bool)
             has[roots_csc[0][roots_csc[1] == csc.index(w)]] = True
             need = np.flatnonzero(~has)
             if need.size:
-                for i, more in zip(need.tolist(), dip_pair_many(table, P[need], TH[need], w)):
+                cut = best[need] + TIE_SLACK if prune else None
+                for i, more in zip(need.tolist(), dip_pair_many(table, P[need], TH[need], w, cut)):
                     extras[i] += more
-    best = np.full(n, math.inf)
-    np.minimum.at(best, roots_csc[0], roots_csc[2])
     for i, more in enumerate(extras):
         if more:
             best[i] = min(best[i], min(c[0] for c in more))

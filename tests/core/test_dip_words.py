@@ -115,3 +115,31 @@ def test_regula_falsi_stops_once_the_secant_lands_on_its_bracket_end():
     root = np.arcsin(0.4) / 3.0
     assert a.size > 20 and np.max(np.abs(s - np.where(s < 0.5, root, (np.pi - 3.0 * root) / 3.0))) <= 1e-15
     assert len(calls) <= 15, calls
+
+
+@pytest.mark.parametrize("word", ["LSL", "RSR"])
+def test_a_budget_leaves_out_only_pairs_longer_than_it(table, word):
+    """dip_pair_many with a length budget per query: every pair within it is still found (the
+    same), and only longer ones are left out (a pair is at least L1 + its total turning)."""
+    from core.dip_words import dip_pair_many
+
+    rng = np.random.default_rng(17)
+    n = 1500
+    P = 2.0 * table.reach * np.sqrt(rng.uniform(0.0, 1.0, n)) * np.exp(1j * rng.uniform(-math.pi, math.pi, n))
+    TH = rng.uniform(0.0, 2.0 * math.pi, n)
+    full = dip_pair_many(table, P, TH, word)
+    assert sum(map(len, full)) > 80
+    budget = np.array([min([c[0] for c in f], default=8.0) for f in full]) + rng.uniform(-1.0, 3.0, n)
+    cut = dip_pair_many(table, P, TH, word, budget)
+    def same(a, b):             # to round-off: the quadrature's sums depend on the batch's shape
+        return a[1] == b[1] and abs(a[0] - b[0]) <= 1e-12 and np.allclose(a[2][0][1:], b[2][0][1:],
+                                                                             rtol=0, atol=1e-12)
+
+    left_out = 0
+    for f, c, b in zip(full, cut, budget):
+        kept = [x for x in c if x[0] <= b + 1e-12]
+        within = [x for x in f if x[0] <= b - 1e-12]
+        assert all(any(same(x, y) for y in kept) for x in within)
+        assert all(any(same(x, y) for y in f) for x in c)
+        left_out += len(f) - len(c)
+    assert left_out > 0
