@@ -451,8 +451,17 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
     tr = [(g.curvature_start, g.curvature_end, g.length) for g in segs if g.kind == "transition"]
     if tr:
         memo = _memo(_ENDPOSES, path.shape, ENDPOSE_SHAPES, ENDPOSE_CACHE_SIZE)
-        _integrate_into(memo, path.shape, [key for key in dict.fromkeys(tr) if key not in memo])
-        tr = [memo[key] for key in tr]
+        # read each pose once into a dict of this call's own: another thread may clear the
+        # shared memo at any point (a full memo is cleared), so a key seen in it may be gone
+        # the next moment (POST /plan/batch under load raised KeyError here)
+        got = {key: memo.get(key) for key in tr}
+        todo = [key for key, pose in got.items() if pose is None]
+        if todo:
+            new: dict = {}
+            _integrate_into(new, path.shape, todo)
+            got.update(new)
+            memo.update(new)
+        tr = [got[key] for key in tr]
     z = complex(path.start[0], path.start[1])
     th = path.start[2]
     j = 0

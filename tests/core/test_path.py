@@ -361,3 +361,25 @@ def test_segment_start_is_the_pose_where_each_segment_begins():
         x, y, th = path.segment_start(i)
         s = path.sample(np.array([g.s0]))
         assert abs(x - s["x"][0]) <= 1e-12 and abs(y - s["y"][0]) <= 1e-12 and abs(th - s["heading"][0]) <= 1e-12
+
+
+def test_reintegrate_survives_another_thread_clearing_the_shared_memo(monkeypatch):
+    """The end-pose memo is shared by the service's threads, and a full one is cleared: if that
+    happens between reintegrate's quadrature and its reading of the poses, the answer is the
+    same (POST /plan/batch under load once raised KeyError there)."""
+    import core.path as cp
+
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    plan = plan_two_pose(table, (0.0, 0.0, 0.0), (7.3, 4.1, 2.0))
+    cp._ENDPOSES.clear()
+    expected = reintegrate(plan.path)
+    cp._ENDPOSES.clear()
+    real = cp._integrate_into
+
+    def integrate_then_clear(memo, shape, todo):
+        real(memo, shape, todo)
+        for other in list(cp._ENDPOSES.values()):      # what a concurrent clear does
+            other.clear()
+
+    monkeypatch.setattr(cp, "_integrate_into", integrate_then_clear)
+    assert reintegrate(plan.path) == expected
