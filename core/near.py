@@ -78,6 +78,10 @@ ROOT_TOL = 1e-10
 LINE_TOL = 1e-12
 #: Two CCC roots of one word closer than this (rad) in both turns are the same root.
 SAME_ROOT = 1e-9
+#: Up to this many queries, near_best takes the CSC roots from core.fast_csc one pair at a time
+#: in plain Python; more, from the vectorised Newton of core.csc_newton (measured: near_best
+#: costs about the same either way at 40-60 queries; one query alone 0.68 ms instead of 0.91).
+SCALAR_CSC_QUERIES = 32
 #: near_best leaves out the CCC targets with no root within the best CSC or dip length plus
 #: this (normalised): far above best_candidate's 2e-12 window of possible ties.
 TIE_SLACK = 1e-9
@@ -302,6 +306,27 @@ def _csc_roots(table: PoseTable, P, TH, words):
     return _checked(table, P, q_idx, w_idx, t_all, q_all, s1w, s2w, m is not None)
 
 
+def _csc_roots_scalar(table: PoseTable, P, TH, words):
+    """(ok, [roots]) of :func:`_csc_roots_newton` for a few queries: each pair by
+    core.fast_csc.csc_far_word (the same Newton in plain Python, without the fixed cost of the
+    vectorised run's numpy calls, about 0.5 ms)."""
+    from .fast_csc import csc_far_word
+
+    ok = np.zeros((P.size, len(words)), dtype=bool)
+    rows = []
+    for i, (p, th) in enumerate(zip(P.tolist(), TH.tolist())):
+        for j, w in enumerate(words):
+            c = csc_far_word(table, p, th, w)
+            if c is not None:
+                ok[i, j] = True
+                rows.append((i, j, c[0], c[2][0][1], c[2][1][1], c[2][2][1]))
+    if not rows:
+        return ok, [_NO_ROOTS]
+    cols = list(zip(*rows))
+    return ok, [(np.array(cols[0], dtype=np.int64), np.array(cols[1], dtype=np.int64))
+                + tuple(np.array(a, dtype=float) for a in cols[2:])]
+
+
 def _csc_pair_roots(table: PoseTable, P, TH, words, qi, wi):
     """:func:`_csc_roots` of the (query qi, word wi) pairs only (arrays of indices into P, TH and
     ``words``): each pair is a column of one grid, so a pair costs what it costs there."""
@@ -369,10 +394,13 @@ def _csc_roots_newton(table: PoseTable, P, TH, words):
     n = P.size
     if n == 0 or not words:
         return _NO_ROOTS
-    cols = np.array([_CSC_COLUMNS.index(w) for w in words])
-    ok, t, l, q, lens = (a[:, cols] for a in newton_csc(table, P, TH))
-    r, c = np.nonzero(ok)
-    parts = [(r, c, lens[r, c], S1[cols[c]] * t[r, c], l[r, c], S2[cols[c]] * q[r, c])]
+    if n <= SCALAR_CSC_QUERIES:
+        ok, parts = _csc_roots_scalar(table, P, TH, words)
+    else:
+        cols = np.array([_CSC_COLUMNS.index(w) for w in words])
+        ok, t, l, q, lens = (a[:, cols] for a in newton_csc(table, P, TH))
+        r, c = np.nonzero(ok)
+        parts = [(r, c, lens[r, c], S1[cols[c]] * t[r, c], l[r, c], S2[cols[c]] * q[r, c])]
     fq, fw = np.nonzero(~ok)
     if fq.size:                                   # the pairs Newton leaves: the grid
         parts.append(_csc_pair_roots(table, P, TH, words, fq, fw))

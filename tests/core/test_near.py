@@ -223,6 +223,14 @@ def test_csc_roots_from_newton_are_the_grids(limits):
     for a, b in zip(mine[3:], grid[3:]):
         np.testing.assert_allclose(a, b, rtol=0, atol=ANGLE_TOL)
     assert newton_csc(table, P, TH)[0].mean() > 0.85
+    # a few queries at a time: each pair by core.fast_csc in plain Python (SCALAR_CSC_QUERIES)
+    few = near.SCALAR_CSC_QUERIES
+    for c in range(0, 300, few):
+        part = near._csc_roots_newton(table, P[c:c + few], TH[c:c + few], list(CSC_WORDS))
+        ref = near._csc_roots(table, P[c:c + few], TH[c:c + few], list(CSC_WORDS))
+        assert pairs(part) == pairs(ref)
+        for a, b in zip(part[2:], ref[2:]):
+            np.testing.assert_allclose(a, b, rtol=0, atol=ANGLE_TOL)
 
 
 @pytest.mark.parametrize("limits", [LIMITS[0], LIMITS[3]], ids=str)
