@@ -11,11 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import socket
-import subprocess
-import sys
-import tempfile
-import time
 import urllib.error
 import urllib.request
 from collections.abc import Iterator
@@ -31,22 +26,7 @@ CHROMIUM_ARGS = [
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
     "--disable-background-networking", "--disable-component-update", "--disable-sync",
 ]
-START_TIMEOUT_S = 120
 VIEWPORT = {"width": 1280, "height": 900}
-
-
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
-def _ready(base: str) -> bool:
-    try:
-        with urllib.request.urlopen(f"{base}/ready", timeout=5) as response:
-            return response.status == 200
-    except (urllib.error.URLError, ConnectionError, OSError):
-        return False
 
 
 # Module scope, not session: Playwright's sync API keeps an asyncio loop running in this
@@ -58,32 +38,10 @@ def server_env() -> dict:
 
 
 @pytest.fixture(scope="module")
-def server(server_env: dict) -> Iterator[str]:
-    """Base URL of a real `python -m service` on a free loopback port."""
-    port = _free_port()
-    env = {**os.environ, "SMOOTHPATH_HOST": "127.0.0.1", "SMOOTHPATH_PORT": str(port), "SMOOTHPATH_WORKERS": "1",
-           "SMOOTHPATH_LOG_LEVEL": "warning", **server_env}
-    log = tempfile.TemporaryFile(mode="w+")
-    process = subprocess.Popen([sys.executable, "-m", "service"], cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
-    base = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + START_TIMEOUT_S
-        while not _ready(base):
-            if process.poll() is not None:
-                log.seek(0)
-                pytest.fail(f"the server exited early:\n{log.read()}")
-            if time.monotonic() > deadline:
-                pytest.fail("the server did not become ready")
-            time.sleep(0.1)
-        yield base
-    finally:
-        process.terminate()
-        try:
-            process.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait(timeout=10)
-        log.close()
+def server(server_env: dict, running_service) -> Iterator[str]:
+    """Base URL of a real `python -m service` on a free loopback port (tests/conftest.py)."""
+    with running_service(server_env) as service:
+        yield service.base
 
 
 def _post_json(url: str, body: dict, accept: str = "application/json") -> tuple[int, dict]:
