@@ -44,6 +44,9 @@ ITERS = 40
 XTOL = 1e-15
 #: Accepted s = sqrt(1 - A): a dip that is neither a full turn (s = 0) nor a zero straight (s = 1).
 S_MIN = 1e-7
+#: A root polished by one Newton step counts when |G|^2 - R^2 is within this, times 1 + R^2
+#: (a position error of about 1e-13 times the scale); else regula falsi on quadrature.
+POLISH_TOL = 1e-13
 ROOT_TOL = 1e-10
 MAX_L1 = 8.0 * math.pi      # longer transitions: the nodes of the rule are too coarse
 #: Graded levels and Gauss-Legendre nodes per panel of the dip's rule (see _rule).
@@ -148,6 +151,67 @@ def _illinois(f, a, b, fa, fb):
     return np.where(fa == 0.0, a, b)
 
 
+def _lagrange(grid, vals, j, x):
+    """The cubic through the table's nodes j - 1 .. j + 2 (shifted inside the table) at x in
+    [grid[j], grid[j + 1]], and its slope: per bracket, vectorised."""
+    k = np.minimum(np.maximum(j - 1, 0), grid.size - 4)
+    hstep = grid[1] - grid[0]
+    u = (x - grid[k]) / hstep                               # nodes at u = 0, 1, 2, 3
+    y0, y1, y2, y3 = (vals[k + m] for m in range(4))
+    b0 = -(u - 1.0) * (u - 2.0) * (u - 3.0) / 6.0
+    b1 = u * (u - 2.0) * (u - 3.0) / 2.0
+    b2 = -u * (u - 1.0) * (u - 3.0) / 2.0
+    b3 = u * (u - 1.0) * (u - 2.0) / 6.0
+    d0 = -((u - 2.0) * (u - 3.0) + (u - 1.0) * (u - 3.0) + (u - 1.0) * (u - 2.0)) / 6.0
+    d1 = ((u - 2.0) * (u - 3.0) + u * (u - 3.0) + u * (u - 2.0)) / 2.0
+    d2 = -((u - 1.0) * (u - 3.0) + u * (u - 3.0) + u * (u - 1.0)) / 2.0
+    d3 = ((u - 1.0) * (u - 2.0) + u * (u - 2.0) + u * (u - 1.0)) / 6.0
+    return b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3, (d0 * y0 + d1 * y1 + d2 * y2 + d3 * y3) / hstep
+
+
+def _roots(table: PoseTable, grid, cdg, hg, R2, j, fa, fb):
+    """Roots s in the brackets [grid[j], grid[j + 1]] of |G|^2 = R2, and the dip's chord and
+    heading at them (by direct quadrature).
+
+    Regula falsi first on the table's cubic interpolants of cd and h (no quadrature), then
+    one Newton step on direct quadrature with the interpolant's slope: two quadratures per
+    bracket instead of about seven.  A bracket where that step does not end within
+    POLISH_TOL of a root (a kink of the length law inside it) is solved as before, by regula
+    falsi on direct quadrature."""
+    def f_cubic(x, i):
+        cd, _ = _lagrange(grid, cdg, j[i], x)
+        h, _ = _lagrange(grid, hg, j[i], x)
+        g = _g(cd, h)
+        return g.real ** 2 + g.imag ** 2 - R2[i]
+
+    def f_exact(x, i):
+        cd, h, _ = _dip_exact(table, 1.0 - x * x)
+        g = _g(cd, h)
+        return g.real ** 2 + g.imag ** 2 - R2[i]
+
+    a, b = grid[j], grid[j + 1]
+    x0 = _illinois(f_cubic, a, b, fa, fb)
+    cd, dcd = _lagrange(grid, cdg, j, x0)
+    h, dh = _lagrange(grid, hg, j, x0)
+    e = np.exp(0.5j * h)
+    g = -1j + e * cd + 1j * (e * e)
+    dg = e * dcd + (0.5j * e * cd - e * e) * dh             # dG/ds along the interpolants
+    df = 2.0 * (g.real * dg.real + g.imag * dg.imag)
+    cd0, h0, _ = _dip_exact(table, 1.0 - x0 * x0)
+    g0 = _g(cd0, h0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x1 = x0 - (g0.real ** 2 + g0.imag ** 2 - R2) / df
+    x1 = np.where(np.isfinite(x1) & (x1 >= a) & (x1 <= b), x1, x0)
+    cd1, h1, _ = _dip_exact(table, 1.0 - x1 * x1)
+    g1 = _g(cd1, h1)
+    bad = np.flatnonzero(~(np.abs(g1.real ** 2 + g1.imag ** 2 - R2) <= POLISH_TOL * (1.0 + R2)))
+    if bad.size:
+        xs = _illinois(lambda x, i: f_exact(x, bad[i]), a[bad], b[bad], fa[bad], fb[bad])
+        x1[bad] = xs
+        cd1[bad], h1[bad], _ = _dip_exact(table, 1.0 - xs * xs)
+    return x1, cd1, h1
+
+
 def dip_pair_many(table: PoseTable, P, TH, word: str, budget=None) -> list:
     """:func:`dip_pair` for many queries at once (all brackets together).
 
@@ -180,15 +244,9 @@ def dip_pair_many(table: PoseTable, P, TH, word: str, budget=None) -> list:
     if task.size == 0:
         return out
 
-    def f(x, i):
-        cd, h, _ = _dip_exact(table, 1.0 - x * x)
-        g = _g(cd, h)
-        return g.real ** 2 + g.imag ** 2 - R2[task[i]]
-
-    s = _illinois(f, grid[j], grid[j + 1], F[task, j], F[task, j + 1])
+    s, cd, h = _roots(table, grid, cdg, hg, R2[task], j, F[task, j], F[task, j + 1])
     ok = (s >= S_MIN) & (s <= 1.0 - S_MIN)
-    task, s = task[ok], s[ok]
-    cd, h, _ = _dip_exact(table, 1.0 - s * s)
+    task, s, cd, h = task[ok], s[ok], cd[ok], h[ok]
     u = W[task] / _g(cd, h)
     t1 = np.mod(np.angle(u) - 0.5 * table.L1, TWO_PI)
     # the first arc is known mod 2 pi: with a long total turning, t1 + 2 pi may fit too

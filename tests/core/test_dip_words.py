@@ -143,3 +143,29 @@ def test_a_budget_leaves_out_only_pairs_longer_than_it(table, word):
         assert all(any(same(x, y) for y in f) for x in c)
         left_out += len(f) - len(c)
     assert left_out > 0
+
+
+@pytest.mark.parametrize("word", ["LSL", "RSR"])
+def test_the_polished_roots_are_those_of_regula_falsi_on_quadrature(table, word, monkeypatch):
+    """The dip's roots come from the table's cubic interpolants and one Newton step on direct
+    quadrature; with every bracket sent to the former solver instead (regula falsi on direct
+    quadrature), the same pairs to 1e-12."""
+    import core.dip_words as dw
+
+    rng = np.random.default_rng(23)
+    n = 1500
+    P = 2.0 * table.reach * np.sqrt(rng.uniform(0.0, 1.0, n)) * np.exp(1j * rng.uniform(-math.pi, math.pi, n))
+    TH = rng.uniform(0.0, 2.0 * math.pi, n)
+    fast = dw.dip_pair_many(table, P, TH, word)
+    calls = []
+    real = dw._illinois
+    monkeypatch.setattr(dw, "_illinois", lambda f, a, *r: calls.append(a.size) or real(f, a, *r))
+    monkeypatch.setattr(dw, "POLISH_TOL", -1.0)               # no polished root counts
+    slow = dw.dip_pair_many(table, P, TH, word)
+    assert len(calls) == 2 and calls[0] == calls[1] > 20       # the cubic's run, then every bracket
+    assert sum(map(len, fast)) > 40
+    for a, b in zip(fast, slow):
+        assert len(a) == len(b)
+        for x in a:
+            assert any(x[1] == y[1] and abs(x[0] - y[0]) <= 1e-12
+                       and np.allclose(x[2][0][1:], y[2][0][1:], rtol=0, atol=1e-12) for y in b), (x, b)
