@@ -34,6 +34,15 @@ def _triples(n, rng):
     return np.concatenate([d, aligned], axis=1)
 
 
+def _near_targets(table, n, seed, low):
+    """n L R L targets within the near radius, heading sums over (-2 pi, 2 pi) (R L R words give
+    B <= 0) and length budgets uniform in [low, 14] (normalised)."""
+    rng = np.random.default_rng(seed)
+    r = FAR_FACTOR * table.reach * np.sqrt(rng.uniform(0.0, 1.0, n))
+    Q = r * np.exp(1j * rng.uniform(-math.pi, math.pi, n))
+    return Q, rng.uniform(-TWO_PI, TWO_PI, n), rng.uniform(low, 14.0, n)
+
+
 @pytest.mark.parametrize("limits", LIMITS, ids=str)
 def test_a_built_path_is_never_out_of_reach_of_its_own_length(limits):
     table = PoseTable(tune(limits))
@@ -62,12 +71,8 @@ def test_the_check_fails_without_its_margin(monkeypatch):
 def test_targets_out_of_reach_have_no_root_within_their_budget(limits):
     """Against every root the solver finds (no pruning), for near targets and random budgets."""
     table = PoseTable(tune(limits))
-    rng = np.random.default_rng(11)
-    n = 1500
-    r = FAR_FACTOR * table.reach * np.sqrt(rng.uniform(0.0, 1.0, n))
-    Q = r * np.exp(1j * rng.uniform(-math.pi, math.pi, n))
-    B = rng.uniform(-TWO_PI, TWO_PI, n)
-    budget = rng.uniform(0.0, 14.0, n)
+    Q, B, budget = _near_targets(table, 1500, 11, low=0.0)
+    n = Q.size
     out = bounds.out_of_reach(table, Q, B, budget)
     t, d1, d2, d3 = ccc_targets(table, Q, B, np.maximum(1.0, np.abs(Q)))
     length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
@@ -105,13 +110,8 @@ def test_a_budget_leaves_out_only_roots_longer_than_it(limits):
     from core.ccc_words import ccc_roots
 
     table = PoseTable(tune(limits))
-    rng = np.random.default_rng(21)
-    n = 1500
-    r = FAR_FACTOR * table.reach * np.sqrt(rng.uniform(0.0, 1.0, n))
-    Q = r * np.exp(1j * rng.uniform(-math.pi, math.pi, n))
-    B = rng.uniform(-TWO_PI, TWO_PI, n)
+    Q, B, budget = _near_targets(table, 1500, 21, low=2.0)
     scale = np.maximum(1.0, np.abs(Q))
-    budget = rng.uniform(2.0, 14.0, n)
     full = ccc_roots(table, Q, B, scale)
     cut = ccc_roots(table, Q, B, scale, budget)
     length = lambda roots: sum(table.turn_length(x) for x in roots[1:])   # noqa: E731
