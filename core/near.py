@@ -719,8 +719,12 @@ def _select(n: int, parts, extras) -> list:
     first = {}
     for q, a, b in zip(sq[start].tolist(), start.tolist(), end.tolist()):
         first[q] = (a, b)
-        if not slow[q]:
-            out[q] = candidate(int(order[a]))
+    # the queries with one shortest candidate: their columns gathered at once, then tuples
+    fast = start[~slow[sq[start]]]
+    k = order[fast]
+    for q, s, w, L, x, y, z in zip(sq[fast].tolist(), src[k].tolist(), cat[1][k].tolist(), cat[2][k].tolist(),
+                                   cat[3][k].tolist(), cat[4][k].tolist(), cat[5][k].tolist()):
+        out[q] = _candidate(names[s], kinds[s], w, L, x, y, z)
     for q in np.flatnonzero(slow).tolist():
         a, b = first.get(q, (0, 0))
         ks = np.sort(order[a:b][tie[a:b]])                   # the possible ties, in list order
