@@ -11,7 +11,8 @@ second turn in range).  A pair whose Newton run
 did not end at a valid root is solved as the scalar solver solves it (Newton
 from the Dubins arc, else the grid of ``core.near``, all such pairs of a word
 together).  Near queries go to ``core.near`` all together, the code the scalar
-solver runs with one query.  Only queries left without any candidate go to
+solver runs with one query (its CSC Newton vectorised from 33 queries on, one pair at
+a time below: the same roots to round-off).  Only queries left without any candidate go to
 :func:`core.planner.best_elements` one by one (its far fallback, or its
 error): never a wrong answer.  The selection rule is the scalar solver's, so
 results agree with it to round-off.

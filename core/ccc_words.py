@@ -572,7 +572,9 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
     Y, dY = _curve_on(c0[:3, :, None], c1[:3, :, None], c2[:3, :, None], sg[:3, :, None], eg, chg, dcg)
     coarse = np.r_[0:5, 5:ell.size:2]
     P2 = _curve_on(c0[3:, :, None], c1[3:, :, None], c2[3:, :, None], sg[3:, :, None], eg[coarse], chg[coarse])
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # (a Newton step at a turn next to 0, where the chord's slope is steep, can overflow: it is
+    # then not finite and not taken)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         parts += _one_small(table, b, Q, B, (c0[:3], c1[:3], c2[:3], sg[:3]), R2, (Y, dY), ell,
                             None if skip is None else skip[1:4])
         parts += _two_small(table, Q, B, (c0[3:6], c1[3:6], c2[3:6], sg[3:6]),

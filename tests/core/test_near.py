@@ -249,3 +249,27 @@ def test_the_grid_of_some_pairs_is_the_grid_of_their_queries(limits):
     assert keep.sum() > 200
     for a, b in zip(mine, full):
         assert np.array_equal(a, b[keep])
+
+
+@pytest.mark.parametrize("limits", [LIMITS[0], Limits(1.0, 2.0, 3.0)], ids=str)
+def test_goals_very_near_the_start_get_the_grids_choice_without_warnings(limits):
+    """Goals 1e-9 to 1 turning radius from the start, half of them with a heading change near 0:
+    near_best (CSC roots from Newton) chooses what the full candidate lists (the grid) give,
+    and no numpy warning escapes (a 2-D Newton step next to a turn of 0 once overflowed)."""
+    import warnings
+
+    from core.planner import best_candidate
+
+    table = PoseTable(tune(limits))
+    rng = np.random.default_rng(5)
+    n = 3000
+    P = 10.0 ** rng.uniform(-9.0, 0.0, n) * np.exp(1j * rng.uniform(0.0, TWO_PI, n))
+    TH = np.where(rng.uniform(size=n) < 0.5, rng.uniform(0.0, TWO_PI, n), np.mod(rng.normal(0.0, 1e-3, n), TWO_PI))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        got = near.near_best(table, P, TH, SMOOTH_WORDS)
+        lists = near.near_candidates(table, P, TH, SMOOTH_WORDS)
+    for g, c in zip(got, lists):
+        assert (g is None) == (not c)
+        if c:
+            _same_lists([g], [best_candidate(c)])
