@@ -115,27 +115,15 @@ def test_python_m_service_serves_with_httptools_and_uvloop() -> None:
     assert server_implementation() == {"http": "httptools", "loop": "uvloop"}
 
 
-def test_plan_threads_setting() -> None:
-    assert Settings().plan_threads == 1
-    assert Settings.from_env({"SMOOTHPATH_PLAN_THREADS": "3"}).plan_threads == 3
-    for bad in ("0", "65", "two"):
-        with pytest.raises(SettingsError, match="SMOOTHPATH_PLAN_THREADS"):
-            Settings.from_env({"SMOOTHPATH_PLAN_THREADS": bad})
-
-
-def test_plan_inline_samples_setting() -> None:
-    assert Settings().plan_inline_samples == 1000
-    assert Settings.from_env({"SMOOTHPATH_PLAN_INLINE_SAMPLES": "0"}).plan_inline_samples == 0
-    assert Settings.from_env({"SMOOTHPATH_PLAN_INLINE_SAMPLES": "5000"}).plan_inline_samples == 5000
-    for bad in ("-1", "100001", "many"):
-        with pytest.raises(SettingsError, match="SMOOTHPATH_PLAN_INLINE_SAMPLES"):
-            Settings.from_env({"SMOOTHPATH_PLAN_INLINE_SAMPLES": bad})
-
-
-def test_malloc_threshold_setting() -> None:
-    assert Settings().malloc_threshold_mb == 32
-    assert Settings.from_env({"SMOOTHPATH_MALLOC_THRESHOLD_MB": "0"}).malloc_threshold_mb == 0
-    assert Settings.from_env({"SMOOTHPATH_MALLOC_THRESHOLD_MB": "8"}).malloc_threshold_mb == 8
-    for bad in ("-1", "33", "lots"):
-        with pytest.raises(SettingsError, match="SMOOTHPATH_MALLOC_THRESHOLD_MB"):
-            Settings.from_env({"SMOOTHPATH_MALLOC_THRESHOLD_MB": bad})
+@pytest.mark.parametrize("field, name, default, good, bad", [
+    ("plan_threads", "SMOOTHPATH_PLAN_THREADS", 1, {"3": 3}, ("0", "65", "two")),
+    ("plan_inline_samples", "SMOOTHPATH_PLAN_INLINE_SAMPLES", 1000, {"0": 0, "5000": 5000}, ("-1", "100001", "many")),
+    ("malloc_threshold_mb", "SMOOTHPATH_MALLOC_THRESHOLD_MB", 32, {"0": 0, "8": 8}, ("-1", "33", "lots")),
+])
+def test_integer_settings(field, name, default, good, bad) -> None:
+    assert getattr(Settings(), field) == default
+    for text, value in good.items():
+        assert getattr(Settings.from_env({name: text}), field) == value
+    for text in bad:
+        with pytest.raises(SettingsError, match=name):
+            Settings.from_env({name: text})
