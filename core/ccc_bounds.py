@@ -63,9 +63,23 @@ NONE = -1e300
 
 
 def reach_tables(table: PoseTable):
-    """(G, C, margin) of ``table`` (cached): G (HEADINGS + 1, K) running maxima of f over the
-    length nodes per heading node (the last row repeats the first), C (K,) running maxima of
-    |E|, and the margin (normalised length) that makes each lookup an upper bound."""
+    """(G, C, margin) of ``table``: G (HEADINGS + 1, K) running maxima of f over the length
+    nodes per heading node (the last row repeats the first), C (K,) running maxima of |E|,
+    and the margin (normalised length) that makes each lookup an upper bound."""
+    return _tables(table)["all"]
+
+
+def _domain_tables(table: PoseTable):
+    """{"s": (G, C), "L": (G, C)}: :func:`reach_tables` over the small and the large turns of
+    the patterns only (NONE where no turn of the domain is that short).  Each domain also
+    takes the length node just past its edge, so that a turn between the last node inside
+    and the edge is within DL / 2 of a node taken."""
+    return _tables(table)
+
+
+def _tables(table: PoseTable) -> dict:
+    """The tables of :func:`reach_tables` ("all") and :func:`_domain_tables` ("s", "L"), from
+    one sampling of the turns (cached on the table)."""
     cached = table.shared.get("ccc_reach_tables")
     if cached is None:
         from .ccc_words import _d_of_l
@@ -77,45 +91,18 @@ def reach_tables(table: PoseTable):
         slope = float(np.max(np.abs(np.diff(E)))) / DL * SLOPE_SAFETY
         a = np.arange(HEADINGS + 1) * (TWO_PI / HEADINGS)
         f = (E[None, :] * np.exp(-1j * a)[:, None]).real
-        G = np.maximum.accumulate(f, axis=1)
-        C = np.maximum.accumulate(np.abs(E))
         da = TWO_PI / HEADINGS
         margin = slope * DL / 2.0 + table.reach * da * da / 8.0
-        cached = (G, C, margin)
-        for arr in (G, C):
-            arr.setflags(write=False)
-        table.shared["ccc_reach_tables"] = cached     # benign race: every thread builds the same
-    return cached
-
-
-def _domain_tables(table: PoseTable):
-    """{"s": (G, C), "L": (G, C)}: :func:`reach_tables` over the small and the large turns of
-    the patterns only (cached; NONE where no turn of the domain is that short).  Each domain
-    also takes the length node just past its edge, so that a turn between the last node
-    inside and the edge is within DL / 2 of a node taken."""
-    cached = table.shared.get("ccc_reach_domains")
-    if cached is None:
-        from .ccc_words import _d_of_l
-
-        G, C, _ = reach_tables(table)
-        l = np.arange(C.size) * DL
-        d = np.minimum(_d_of_l(table, l), TWO_PI)
-        e = np.exp(0.5j * d)
-        E = table.chord_value(d, e.real, e.imag) * e
-        a = np.arange(HEADINGS + 1) * (TWO_PI / HEADINGS)
-        f = (E[None, :] * np.exp(-1j * a)[:, None]).real
-        edge = 2.0 * table.L1
-        slack = SMALL_SLACK * table.L1
-        small = l <= edge + slack + DL
-        large = l >= edge - slack - DL
+        edge, slack = 2.0 * table.L1, SMALL_SLACK * table.L1
+        domains = {"all": np.ones(l.size, dtype=bool), "s": l <= edge + slack + DL, "L": l >= edge - slack - DL}
         cached = {}
-        for name, inside in (("s", small), ("L", large)):
-            Gd = np.maximum.accumulate(np.where(inside[None, :], f, NONE), axis=1)
-            Cd = np.maximum.accumulate(np.where(inside, np.abs(E), NONE))
-            Gd.setflags(write=False)
-            Cd.setflags(write=False)
-            cached[name] = (Gd, Cd)
-        table.shared["ccc_reach_domains"] = cached    # benign race: every thread builds the same
+        for name, inside in domains.items():
+            G = np.maximum.accumulate(np.where(inside[None, :], f, NONE), axis=1)
+            C = np.maximum.accumulate(np.where(inside, np.abs(E), NONE))
+            G.setflags(write=False)
+            C.setflags(write=False)
+            cached[name] = (G, C, margin) if name == "all" else (G, C)
+        table.shared["ccc_reach_tables"] = cached     # benign race: every thread builds the same
     return cached
 
 

@@ -59,7 +59,7 @@ def test_the_check_fails_without_its_margin(monkeypatch):
     (measured: about 0.4 % of nearly aligned ones; none with a third of the margin)."""
     table = PoseTable(tune(Limits(1.0, 1.0)))
     G, C, margin = bounds.reach_tables(table)
-    table.shared["ccc_reach_tables"] = (G, C, 0.0)
+    table.shared["ccc_reach_tables"] = {**bounds._tables(table), "all": (G, C, 0.0)}
     d1, d2, d3 = _triples(20_000, np.random.default_rng(4))
     z = _end(table, d1, d2, d3)
     length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
