@@ -90,10 +90,9 @@ def _dip_interp(table: PoseTable):
     return cached
 
 
-def _pos(table, th, t1, s, cdh=None):
-    """End position (unmirrored) and second arc of the pair (th total turning, t1 first arc);
-    ``cdh`` the dip's (chord, heading) at s if known."""
-    cd, h = _dip_exact(table, 1.0 - s * s)[:2] if cdh is None else cdh
+def _pos(table, th, t1, cd, h):
+    """End position (unmirrored) and second arc of the pair (th total turning, t1 first arc,
+    cd and h the dip's chord and heading change)."""
     L1 = table.L1
     f1 = 0.5 * L1
     t2 = th - L1 - t1 - h
@@ -193,8 +192,8 @@ def _roots(table: PoseTable, grid, cdg, hg, R2, j, fa, fb):
     x0 = _illinois(f_cubic, a, b, fa, fb)
     cd, dcd = _lagrange(grid, cdg, j, x0)
     h, dh = _lagrange(grid, hg, j, x0)
+    g = _g(cd, h)
     e = np.exp(0.5j * h)
-    g = -1j + e * cd + 1j * (e * e)
     dg = e * dcd + (0.5j * e * cd - e * e) * dh             # dG/ds along the interpolants
     df = 2.0 * (g.real * dg.real + g.imag * dg.imag)
     cd0, h0, _ = _dip_exact(table, 1.0 - x0 * x0)
@@ -254,7 +253,7 @@ def dip_pair_many(table: PoseTable, P, TH, word: str, budget=None) -> list:
     s = np.concatenate([s, s])
     t1 = np.concatenate([t1, t1 + TWO_PI])
     tq, q = total[task], Q[qi[task]]
-    z, t2 = _pos(table, tq, t1, s, (np.concatenate([cd, cd]), np.concatenate([h, h])))
+    z, t2 = _pos(table, tq, t1, np.concatenate([cd, cd]), np.concatenate([h, h]))
     scale = np.maximum(1.0, np.abs(P[qi[task]]))
     good = (np.abs(z - q) <= ROOT_TOL * scale) & (t2 >= -1e-12)
     seen: dict = {}
