@@ -29,6 +29,21 @@ the continuous maxima: between length nodes E moves at most K DL / 2 from the ne
 node (K its largest slope between nodes, times SLOPE_SAFETY), and in a each f is a
 sinusoid of amplitude |E| <= reach, so a maximum of them lies at most
 reach DA^2 / 8 above the chord between two heading nodes.
+
+The joint bound (:func:`joint_out_of_reach`).  The bound above lets each turn be as long
+as the whole budget.  A root's turns share it: l1 + l2 + l3 <= lam, so
+
+    |Q| <= H(psi, B - psi, lam) = max over l1 + l2 + l3 <= lam of g(l1; psi) + c(l2) + g(l3; B - psi).
+
+H is tabulated once per pose table (about 40 ms, 1.3 MB) on coarser nodes: lengths
+every JOINT_STEP table nodes and headings every JOINT_HEADING_STEP nodes.  A turn of
+length l is counted at the coarse node ceil(l / (JOINT_STEP DL)), so the three
+nodes of a root sum to at most ceil(lam / (JOINT_STEP DL)) + 2; the heading nodes are
+interpolated bilinearly (each term is a sinusoid in its own heading: reach DA'^2 / 8
+each for the first and third).  Only budgets up to JOINT_MAX_BUDGET are tabulated
+(longer ones are left to the first bound).  On the benchmark's near queries it leaves
+out a further 15 % of the targets the first bound keeps, nearly all of them more than
+four turn radii away.
 """
 
 from __future__ import annotations
@@ -39,7 +54,7 @@ import numpy as np
 
 from .pose_table import PoseTable
 
-__all__ = ["out_of_reach", "patterns_out_of_reach", "reach_tables", "PATTERNS"]
+__all__ = ["out_of_reach", "joint_out_of_reach", "patterns_out_of_reach", "reach_tables", "PATTERNS"]
 
 TWO_PI = 2.0 * math.pi
 #: Turn-length step (normalised) of the tables' length nodes.
@@ -60,6 +75,11 @@ PATTERNS = ("LLL", "sLL", "LsL", "LLs", "sLs", "ssL", "Lss", "sss")
 SMALL_SLACK = 0.25
 #: The tables' value where a domain has no turn that short (finite: sums and blends stay exact).
 NONE = -1e300
+#: The joint bound's table: length nodes every JOINT_STEP nodes of DL, heading nodes every
+#: JOINT_HEADING_STEP of the HEADINGS, budgets (normalised) up to JOINT_MAX_BUDGET.
+JOINT_STEP = 4
+JOINT_HEADING_STEP = 4
+JOINT_MAX_BUDGET = 12.0
 
 
 def reach_tables(table: PoseTable):
@@ -92,7 +112,8 @@ def _tables(table: PoseTable) -> dict:
         a = np.arange(HEADINGS + 1) * (TWO_PI / HEADINGS)
         f = (E[None, :] * np.exp(-1j * a)[:, None]).real
         da = TWO_PI / HEADINGS
-        margin = slope * DL / 2.0 + table.reach * da * da / 8.0
+        length_margin = slope * DL / 2.0
+        margin = length_margin + table.reach * da * da / 8.0
         edge, slack = 2.0 * table.L1, SMALL_SLACK * table.L1
         domains = {"all": np.ones(l.size, dtype=bool), "s": l <= edge + slack + DL, "L": l >= edge - slack - DL}
         cached = {}
@@ -102,6 +123,7 @@ def _tables(table: PoseTable) -> dict:
             G.setflags(write=False)
             C.setflags(write=False)
             cached[name] = (G, C, margin) if name == "all" else (G, C)
+        cached["length_margin"] = length_margin
         table.shared["ccc_reach_tables"] = cached     # benign race: every thread builds the same
     return cached
 
@@ -151,3 +173,57 @@ def out_of_reach(table: PoseTable, Q, B, budget):
     fin, k, psi, a3, r = _lookups(table, Q, B, budget)
     ub = _G(G, k, psi) + C[k] + _G(G, k, a3) + 3.0 * margin
     return fin & (ub < r * (1.0 - REL_SLACK) - REL_SLACK)
+
+
+def joint_table(table: PoseTable):
+    """(H, margin) of the joint bound: H (headings, headings, budget nodes) float32, rounded up,
+    the upper bound of g(l1; a1) + c(l2) + g(l3; a3) over coarse length nodes summing to at
+    most m (before its margin); built on first use and cached on the table."""
+    cached = table.shared.get("ccc_joint_table")
+    if cached is None:
+        tables = _tables(table)
+        G, C, _ = tables["all"]
+        k = np.minimum(np.arange(-(-(C.size - 1) // JOINT_STEP) + 1) * JOINT_STEP, C.size - 1)
+        Gc = G[::JOINT_HEADING_STEP][:, k]                      # (h, K): l <= node k counted at k
+        Cc = C[k]
+        K, h = k.size, Gc.shape[0]
+        # the middle and third turns: H2[j, m] = max over c2 + c3 = m of Cc[c2] + Gc[j, c3]
+        H2 = np.full((h, 2 * K - 1), NONE)
+        for c2 in range(K):
+            np.maximum(H2[:, c2:c2 + K], Cc[c2] + Gc, out=H2[:, c2:c2 + K])
+        M = int(math.ceil(JOINT_MAX_BUDGET / (JOINT_STEP * DL))) + 3
+        H = np.full((h, h, M), NONE)
+        for c1 in range(min(K, M)):
+            w = min(M - c1, H2.shape[1])
+            np.maximum(H[:, :, c1:c1 + w], Gc[:, c1, None, None] + H2[None, :, :w], out=H[:, :, c1:c1 + w])
+        H = np.maximum.accumulate(H, axis=2)                    # sums up to m
+        H32 = H.astype(np.float32)
+        low = H32 < H                                           # round up: still an upper bound
+        H32[low] = np.nextafter(H32[low], np.float32(np.inf))
+        H32.setflags(write=False)
+        da = TWO_PI / (h - 1)
+        margin = 3.0 * tables["length_margin"] + 2.0 * table.reach * da * da / 8.0
+        cached = (H32, margin)
+        table.shared["ccc_joint_table"] = cached          # benign race: every thread builds the same
+    return cached
+
+
+def joint_out_of_reach(table: PoseTable, Q, B, budget):
+    """Mask of the L R L targets (as :func:`out_of_reach`) whose turns cannot reach them with
+    lengths summing to at most budget: the joint bound (never for budgets above
+    JOINT_MAX_BUDGET or infinite)."""
+    H, margin = joint_table(table)
+    fin, _, psi, a3, r = _lookups(table, Q, B, budget)
+    h, M = H.shape[0], H.shape[2]
+    m = np.ceil(np.where(fin, budget, 0.0) / (JOINT_STEP * DL)).astype(np.int64) + 2
+    use = fin & (m < M)
+    m = np.minimum(m, M - 1)
+    x1 = psi * ((h - 1) / TWO_PI)
+    j1 = np.minimum(x1.astype(np.int64), h - 2)
+    w1 = x1 - j1
+    x3 = a3 * ((h - 1) / TWO_PI)
+    j3 = np.minimum(x3.astype(np.int64), h - 2)
+    w3 = x3 - j3
+    ub = ((1.0 - w1) * ((1.0 - w3) * H[j1, j3, m] + w3 * H[j1, j3 + 1, m])
+          + w1 * ((1.0 - w3) * H[j1 + 1, j3, m] + w3 * H[j1 + 1, j3 + 1, m])) + margin
+    return use & (ub < r * (1.0 - REL_SLACK) - REL_SLACK)

@@ -40,7 +40,8 @@ leaves, about 7 %, from the grid: a CSC word of a near query has at most one roo
 and where both find it the roots agree to about 1e-13 (measured and tested).  It
 solves the CSC words and dip pairs first; a CCC target (query and word) that
 ``core.ccc_bounds`` shows to have no root within their best length (plus TIE_SLACK)
-is not solved, since no such root could be chosen.  :func:`near_candidates` brackets
+is not solved, since no such root could be chosen (from JOINT_MIN_TARGETS targets on,
+also by its joint bound, in which the three turns share that length).  :func:`near_candidates` brackets
 every CSC word on the grid and solves every CCC target: it lists every candidate.
 """
 
@@ -85,6 +86,10 @@ SCALAR_CSC_QUERIES = 32
 #: near_best leaves out the CCC targets with no root within the best CSC or dip length plus
 #: this (normalised): far above best_candidate's 2e-12 window of possible ties.
 TIE_SLACK = 1e-9
+#: From this many CCC targets on (those the first bound keeps), near_best also applies
+#: core.ccc_bounds' joint bound: its table costs about 40 ms to build (once per pose table),
+#: which a single query should not wait for.
+JOINT_MIN_TARGETS = 64
 #: Longest transition (normalised L1) whose CCC words are solved by turn pattern
 #: (core.ccc_words); longer ones by the seed grid (ccc_targets).
 PATTERN_MAX_L1 = 2.0
@@ -616,11 +621,16 @@ def _ccc_roots(table: PoseTable, P, TH, words, chunk: int = 256, budget=None):
     QI = np.repeat(np.arange(n), W)
     WI = np.tile(np.arange(W), n)
     if budget is not None:
-        from .ccc_bounds import out_of_reach
+        from .ccc_bounds import joint_out_of_reach, out_of_reach
 
         S1 = s1[WI]
         keep = ~out_of_reach(table, np.where(S1 > 0, P[QI], np.conj(P[QI])), S1 * TH[QI], budget[QI])
         QI, WI = QI[keep], WI[keep]
+        if QI.size >= JOINT_MIN_TARGETS:
+            # the joint bound (the turns share the budget) on the targets the first one keeps
+            S1 = s1[WI]
+            keep = ~joint_out_of_reach(table, np.where(S1 > 0, P[QI], np.conj(P[QI])), S1 * TH[QI], budget[QI])
+            QI, WI = QI[keep], WI[keep]
     parts = []
     for c0 in range(0, QI.size, chunk * W):
         qi, wi = QI[c0:c0 + chunk * W], WI[c0:c0 + chunk * W]

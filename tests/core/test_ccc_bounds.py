@@ -125,3 +125,51 @@ def test_a_budget_leaves_out_only_roots_longer_than_it(limits):
     assert found > 100
     assert cut[0].size < full[0].size                      # longer roots were left out
     assert np.sum(lc > budget[cut[0]]) < np.sum(lf > budget[full[0]])
+
+
+def _joint_triples(table, n, rng):
+    """:func:`_triples` and as many shorter ones (turns up to L1 + 2, most of them short): the
+    budgets the joint bound's table covers (JOINT_MAX_BUDGET)."""
+    short = rng.uniform(0.0, 1.0, (3, n)) ** 2 * (table.L1 + 2.0)
+    return np.concatenate([_triples(n, rng), short], axis=1)
+
+
+@pytest.mark.parametrize("limits", LIMITS, ids=str)
+def test_a_built_path_is_never_jointly_out_of_reach_of_its_own_length(limits):
+    table = PoseTable(tune(limits))
+    d1, d2, d3 = _joint_triples(table, 100_000, np.random.default_rng(3))
+    z = _end(table, d1, d2, d3)
+    length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
+    assert np.mean(length <= bounds.JOINT_MAX_BUDGET) > 0.1     # the table is consulted
+    assert not bounds.joint_out_of_reach(table, z, d1 - d2 + d3, length).any()
+    assert not bounds.joint_out_of_reach(table, z, d1 - d2 + d3 - TWO_PI, length).any()
+
+
+def test_the_joint_check_fails_without_its_margin():
+    """Without its margin, about 1.6 % of 200 000 built paths come out jointly out of reach
+    (measured; none with a third of the margin)."""
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    d1, d2, d3 = _joint_triples(table, 20_000, np.random.default_rng(4))
+    z = _end(table, d1, d2, d3)
+    length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
+    H, margin = bounds.joint_table(table)
+    table.shared["ccc_joint_table"] = (H, 0.0)
+    assert bounds.joint_out_of_reach(table, z, d1 - d2 + d3, length).any()
+    assert 0.0 < margin < 0.1
+
+
+@pytest.mark.parametrize("limits", LIMITS, ids=str)
+def test_targets_jointly_out_of_reach_have_no_root_within_their_budget(limits):
+    """Against every root the solver finds; the joint bound also leaves out targets the first
+    bound keeps, and none with a budget above JOINT_MAX_BUDGET."""
+    table = PoseTable(tune(limits))
+    Q, B, budget = _near_targets(table, 1500, 11, low=0.0)
+    out = bounds.joint_out_of_reach(table, Q, B, budget)
+    t, d1, d2, d3 = ccc_targets(table, Q, B, np.maximum(1.0, np.abs(Q)))
+    length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
+    bad = out[t] & (length <= budget[t])
+    assert not bad.any(), (t[bad], length[bad], budget[t[bad]])
+    assert t.size > Q.size // 2
+    assert (out & ~bounds.out_of_reach(table, Q, B, budget)).sum() > 10
+    assert not out[budget > bounds.JOINT_MAX_BUDGET].any()
+    assert not bounds.joint_out_of_reach(table, Q, B, np.full(Q.size, np.inf)).any()

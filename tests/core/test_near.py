@@ -183,6 +183,32 @@ def test_near_best_is_the_best_of_the_candidate_lists(limits):
         _same_lists([got], [best_candidate(c)])
 
 
+def test_near_best_is_the_same_without_the_joint_bound(monkeypatch):
+    """The joint bound (core.ccc_bounds) leaves targets out of a batch's near queries, and
+    near_best chooses the same as without it (JOINT_MIN_TARGETS out of reach)."""
+    import core.ccc_bounds as bounds
+
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    P, TH = _near_queries(table, 400, seed=17)
+    left_out = []
+    orig = bounds.joint_out_of_reach
+
+    def spy(*args):
+        out = orig(*args)
+        left_out.append(int(out.sum()))
+        return out
+
+    monkeypatch.setattr(bounds, "joint_out_of_reach", spy)
+    with_joint = near.near_best(table, P, TH, SMOOTH_WORDS)
+    assert sum(left_out) > 20, left_out
+    monkeypatch.setattr(near, "JOINT_MIN_TARGETS", 10**9)
+    calls = len(left_out)
+    without = near.near_best(table, P, TH, SMOOTH_WORDS)
+    assert len(left_out) == calls                         # not consulted
+    for a, b in zip(with_joint, without):
+        assert a[1] == b[1] and a[0] == b[0] and a[2] == b[2]
+
+
 def test_near_best_ranks_rounding_ties_and_extras_as_best_candidate_does():
     """Synthetic roots: lengths that tie to 1e-12 (the earlier word in SMOOTH_WORDS wins, not the
     shorter), one root alone, extras only, nothing; and a tie with an extra."""
