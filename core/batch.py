@@ -9,8 +9,8 @@ from the vectorised Dubins solver, the turn chords from the pose table by
 vectorised interpolation, then a check of every result: residual, straight >= 0,
 second turn in range).  A pair whose Newton run
 did not end at a valid root is solved as the scalar solver solves it (Newton
-from the Dubins arc, else the grid of ``core.near``, all such pairs of a word
-together).  Near queries go to ``core.near`` all together, the code the scalar
+from the Dubins arc, else the grid of ``core.near``, every such pair a column
+of one grid).  Near queries go to ``core.near`` all together, the code the scalar
 solver runs with one query (its CSC Newton vectorised from 33 queries on, one pair at
 a time below: the same roots to round-off).  Only queries left without any candidate go to
 :func:`core.planner.best_elements` one by one (its far fallback, or its
@@ -28,7 +28,7 @@ import numpy as np
 from .csc_newton import S1 as _S1, S2 as _S2, newton_csc
 from .errors import CoreError
 from .fast_csc import FAR_FACTOR, csc_far_word
-from .near import csc_candidates, near_best
+from .near import _candidate, _csc_pair_roots, near_best
 from .planner import (CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, best_candidate, best_elements,
                       is_straight_ahead, straight_word)
 from .pose_table import PoseTable
@@ -130,21 +130,25 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
         cols = [CSC_WORDS.index(w) for w in allowed]
         # a (query, word) pair whose Newton run did not end at a valid root is solved
         # as the scalar solver solves it: Newton from the Dubins arc, else the grid
-        # (core.near, all such pairs of one word together)
-        grid: dict = {}
+        # (core.near, every such pair a column of one grid)
+        grid_r, grid_c = [], []
         for r, c in zip(*np.nonzero(~ok[:, cols])):
             col = cols[c]
             cand = csc_far_word(table, complex(p[idx[r]]), float(th[idx[r]]), CSC_WORDS[col])
             if cand is None:
-                grid.setdefault(col, []).append(r)
+                grid_r.append(r)
+                grid_c.append(col)
             else:
                 _put(ok, lens, tt, ll, qq, r, col, cand)
-        for col, rows in grid.items():
-            rows = np.array(rows)
-            found = csc_candidates(table, p[idx[rows]], th[idx[rows]], [CSC_WORDS[col]])
-            for r, cands in zip(rows, found):
-                if cands:
-                    _put(ok, lens, tt, ll, qq, r, col, best_candidate(cands))
+        if grid_r:
+            # every such pair a column of one grid (core.near), then the best root of each
+            roots = _csc_pair_roots(table, p[idx], th[idx], CSC_WORDS, np.array(grid_r), np.array(grid_c))
+            found: dict = {}
+            for k in range(roots[0].size):
+                key = (int(roots[0][k]), int(roots[1][k]))
+                found.setdefault(key, []).append(_candidate(CSC_WORDS, "TST", key[1], *(float(a[k]) for a in roots[2:])))
+            for (r, col), cands in found.items():
+                _put(ok, lens, tt, ll, qq, r, col, best_candidate(cands))
         good = ok[:, cols].all(axis=1)             # every allowed word has its root
         sel = _choose(lens, ok, cols)
         r = np.arange(idx.size)

@@ -30,7 +30,7 @@ import numpy as np
 
 from .csc_words import large_csc_roots
 from .dubins import csc_first_arcs_batch
-from .fast_csc import NEWTON_ITERS, WRAP_NUDGE
+from .fast_csc import LINE_TOL, NEWTON_ITERS, WRAP_NUDGE
 from .pose_table import PoseTable
 
 __all__ = ["newton_csc", "NEWTON_STEPS", "S1", "S2"]
@@ -46,6 +46,11 @@ FULL_STEPS = 3
 #: NEWTON_ITERS: it starts next to a turn of almost zero, where the chord's slope is steep).
 WRAP_STEPS = NEWTON_ITERS
 CONVERGED_STEP = 1e-9
+#: The restarts across a wrap run vectorised from this many failed pairs on; fewer are left
+#: failed (ok False), for the caller's fallback: core.batch solves them one at a time as the
+#: scalar solver does (these restarts included), core.near on its grid (12 Newton steps on a
+#: few pairs cost about 0.8 ms of numpy calls; far queries of a batch of 10 000 have about 2).
+VECTOR_RESTARTS = 16
 #: Residual (normalised, times max(1, |p|)) accepted as a root.
 ROOT_TOL = 1e-10
 _S1 = np.array([1.0, -1.0, 1.0, -1.0])     # CSC_WORDS = LSL, RSR, LSR, RSL
@@ -57,44 +62,54 @@ S1, S2 = _S1, _S2
 def newton_csc(table: PoseTable, p, th):
     """Vectorised Newton for the 4 CSC words of every query; arrays (n, 4).
 
-    Every pair takes FULL_STEPS steps; then only the pairs whose last step was at
+    A pair with both turns large takes its root in closed form: no seed, no Newton step,
+    no residual on the table (the closed form's is zero to round-off), only the scalar
+    solver's test of the straight (core.fast_csc.large_candidate).  Every other pair
+    starts from its Dubins first arc (computed only for the queries that have such a
+    pair) and takes FULL_STEPS steps; then only the pairs whose last step was at
     least CONVERGED_STEP (the scalar solver's stopping rule) take more, up to
     NEWTON_STEPS in all.  A pair that does not end at a valid root is started again
     across a wrap, as the scalar solver does (core.fast_csc): just inside the
-    neighbouring sub-intervals of q, then from the mirrored first turn.
+    neighbouring sub-intervals of q, then from the mirrored first turn (from
+    VECTOR_RESTARTS failed pairs on; fewer are left to the caller).
     """
     n = p.size
-    t = csc_first_arcs_batch(p.real, p.imag, th).ravel()        # the Dubins first arcs (CSC_WORDS)
-    s1 = np.tile(_S1, n)
-    s2 = np.tile(_S2, n)
+    ok = np.zeros(4 * n, dtype=bool)
+    t, l, q, lens = np.zeros(4 * n), np.zeros(4 * n), np.zeros(4 * n), np.full(4 * n, np.nan)
+    large = _large_roots(table, p, th)
+    if large is not None:
+        pair, tl, ql, ll = large
+        ok[pair], t[pair], q[pair], l[pair] = True, tl, ql, ll
+        lens[pair] = (table.L1 + tl) + ll + (table.L1 + ql)
+    # the other pairs: those of the queries with fewer than four closed-form roots
+    qn = np.flatnonzero(np.bincount(pair // 4, minlength=n) < 4) if large is not None else np.arange(n)
+    if qn.size:
+        r = (4 * qn[:, None] + np.arange(4)).ravel()
+        seeds = csc_first_arcs_batch(p.real[qn], p.imag[qn], th[qn]).ravel()   # Dubins first arcs
+        rest = ~ok[r]
+        r, t0 = r[rest], seeds[rest]
+        got = _newton_pairs(table, p[r // 4], th[r // 4], r % 4, t0)
+        ok[r], t[r], l[r], q[r], lens[r] = got
+    return tuple(a.reshape(n, 4) for a in (ok, t, l, q, lens))
+
+
+def _newton_pairs(table: PoseTable, P, TH, col, t):
+    """(ok, t, l, q, length) of (query, word) pairs (goal P, heading TH, column col into
+    CSC_WORDS) by Newton from their Dubins first arcs t (NaN: no Dubins solution)."""
+    s1, s2 = _S1[col], _S2[col]
     slope = -s1 * s2
     seeded = np.isfinite(t)                    # the word has a Dubins solution to start from
     t = np.where(seeded, t, 0.0)
-    base0 = s2 * np.repeat(th, 4)
+    base0 = s2 * TH
     q0 = np.mod(base0 + slope * t, TWO_PI)
     base = q0 - slope * t                      # q = base + slope t on the seed's sub-interval
-    t0 = t.copy()
-    # a pair whose one root has both turns large takes it in closed form (no Newton step)
-    large = _large_roots(table, p, th)
-    if large is not None:
-        pair, tl, ql = large
-        t[pair] = tl
-        base[pair] = ql - slope[pair] * tl
+    t0 = t
     lo, hi = _sub_intervals(base, slope)
-    P = np.repeat(p, 4)
     eb = np.exp(0.5j * s2 * base)
-    ok = seeded.copy()
-    if large is not None:
-        ok[pair] = True
-        newton = ok.copy()
-        newton[pair] = False                   # the pairs that iterate
-        rooted, t = _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, newton, NEWTON_STEPS)
-        ok &= rooted | ~newton
-    else:
-        ok, t = _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, NEWTON_STEPS)
+    ok, t = _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, seeded, NEWTON_STEPS)
     ok, l, q, lens = _finish(table, P, s1, s2, base, eb, slope, t, ok)
     f = np.nonzero(seeded & ~ok)[0]
-    if f.size:
+    if f.size >= VECTOR_RESTARTS:
         # the three restarts of each failed pair (core.fast_csc._across_a_wrap, in its order)
         bs, ts, valid = [], [], []
         for shift in (TWO_PI, -TWO_PI):                   # q across 0 or 2 pi
@@ -125,20 +140,24 @@ def newton_csc(table: PoseTable, p, th):
             i = f[take]
             ok[i], t[i], l[i], q[i], lens[i] = True, gt[k], gl[k], gq[k], glens[k]
             won[take] = True
-    return tuple(a.reshape(n, 4) for a in (ok, t, l, q, lens))
+    return ok, t, l, q, lens
 
 
 def _large_roots(table: PoseTable, p, th):
-    """(pair index, t, q) of the (query, word) pairs whose root has both turns large, or None.
+    """(pair index, t, q, l) of the (query, word) pairs whose root has both turns large and a
+    straight of at least -LINE_TOL * max(1, |p|) (l then clipped at 0), or None.
 
     A pair with two such roots (not possible while Re b > 0, core.csc_words) iterates
-    as the others do."""
-    qi, wi, tl, ql = large_csc_roots(table, p, th, _S1, _S2)
+    as the others do, and so does a pair whose straight is below that (as in the scalar
+    solver, core.fast_csc.large_candidate)."""
+    qi, wi, tl, ql, ll = large_csc_roots(table, p, th, _S1, _S2, line=True)
     if qi.size == 0:
         return None
     pair = qi * 4 + wi
-    once = np.bincount(pair, minlength=4 * p.size)[pair] == 1
-    return pair[once], tl[once], ql[once]
+    once = (np.bincount(pair, minlength=4 * p.size)[pair] == 1) & (ll >= -LINE_TOL * np.maximum(1.0, np.abs(p[qi])))
+    if not once.any():
+        return None
+    return pair[once], tl[once], ql[once], np.maximum(ll[once], 0.0)
 
 
 def _sub_intervals(base, slope):
@@ -172,7 +191,7 @@ def _finish(table, P, s1, s2, base, eb, slope, t, ok):
     """The checks of the scalar solver on every pair's last t: (ok, line l, q, length)."""
     w, _, q = _wdg(table, P, s1, s2, base, eb, slope, t, deriv=False)
     scale = np.maximum(1.0, np.abs(P))
-    ok = ok & (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -1e-12 * scale)
+    ok = ok & (np.abs(w.imag) <= ROOT_TOL * scale) & (w.real >= -LINE_TOL * scale)
     ok &= (q >= 0.0) & (q <= TWO_PI)
     l = np.maximum(w.real, 0.0)
     lens = table.turn_length(t) + l + table.turn_length(np.clip(q, 0.0, TWO_PI))

@@ -36,12 +36,13 @@ TWO_PI = 2.0 * math.pi
 LINE_SLACK = 1e-9
 
 
-def large_csc_roots(table: PoseTable, P, TH, s1, s2):
+def large_csc_roots(table: PoseTable, P, TH, s1, s2, line: bool = False):
     """Roots with both turns large of the CSC words (signs s1, s2: arrays (W,)) of every query.
 
     ``P`` complex goals and ``TH`` goal headings (arrays (n,)) in the normalised frame.
     Returns (query index, word index, t, q) of the roots with t, q in [L1, 2 pi) and a
-    straight of at least about 0 (1-D arrays).
+    straight of at least about 0 (1-D arrays); with ``line``, also the straight l (not
+    clipped at 0).
     """
     b = large_turn_constant(table)
     s1 = np.asarray(s1, dtype=float)
@@ -53,7 +54,7 @@ def large_csc_roots(table: PoseTable, P, TH, s1, s2):
     disc = (D * np.conj(D)).real - c.imag * c.imag
     root = np.sqrt(np.maximum(disc, 0.0))
     scale = np.maximum(1.0, np.abs(P))[:, None]
-    qi, wi, ts, qs = [], [], [], []
+    qi, wi, ts, qs, ls = [], [], [], [], []
     # l = -Re c - sqrt(...) < 0 when Re c > 0 (every tuning has Re b > 0): only the + root
     signs = (1.0,) if np.min(c.real) > LINE_SLACK * np.max(scale) else (1.0, -1.0)
     for sign in signs:
@@ -70,11 +71,13 @@ def large_csc_roots(table: PoseTable, P, TH, s1, s2):
         wi.append(j)
         ts.append(t[i, j])
         qs.append(q[i, j])
-    return tuple(np.concatenate(a) for a in (qi, wi, ts, qs))
+        ls.append(l[i, j])
+    return tuple(np.concatenate(a) for a in ((qi, wi, ts, qs, ls) if line else (qi, wi, ts, qs)))
 
 
 def large_csc_root(table: PoseTable, p: complex, th: float, s1: float, s2: float):
-    """(t, q) of the root with both turns large of one CSC word, in plain Python, or None.
+    """(t, q, l) of the root with both turns large of one CSC word, in plain Python, or None
+    (l not clipped at 0).
 
     None also where a second such root could exist (Re c not above 0): the caller then
     solves the word as if there were none.
@@ -96,4 +99,4 @@ def large_csc_root(table: PoseTable, p: complex, th: float, s1: float, s2: float
     phi = cmath.phase(D / (l + c))
     t = (s1 * phi) % TWO_PI
     q = (s2 * (th - phi)) % TWO_PI
-    return (t, q) if t >= table.L1 and q >= table.L1 else None
+    return (t, q, l) if t >= table.L1 and q >= table.L1 else None

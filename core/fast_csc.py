@@ -39,6 +39,8 @@ NEWTON_ITERS = 12
 CONVERGED_STEP = 1e-9
 #: Newton across a wrap starts this far (rad) inside the other sub-interval.
 WRAP_NUDGE = 1e-6
+#: A root's straight may be this much below 0 (normalised, times max(1, |p|)); it is then 0.
+LINE_TOL = 1e-12
 _SIGN = {"L": 1.0, "R": -1.0}
 
 
@@ -79,7 +81,7 @@ def csc_far_word(table: PoseTable, p: complex, th: float, word: str):
     slope = -s1 * s2
     large = large_csc_root(table, p, th, s1, s2)       # both turns large: in closed form
     if large is not None:
-        c = _candidate(table, p, s1, s2, large[1] - slope * large[0], slope, large[0], word)
+        c = large_candidate(table, p, large, word)
         if c is not None:
             return c
     t0 = _dubins_first_arc(p, th, word)
@@ -147,10 +149,22 @@ def _newton(table, p, s1, s2, base, slope, t, lo, hi):
     return None
 
 
+def large_candidate(table, p: complex, root, word):
+    """(length, word, elements) of a closed-form root (t, q, l) with both turns large, or None
+    where its straight is below -LINE_TOL * max(1, |p|) (:func:`_candidate`'s test; the
+    residual is the closed form's, zero to round-off: both turns end on their circles)."""
+    t, q, l = root
+    if l < -LINE_TOL * max(1.0, abs(p)):
+        return None
+    l = max(l, 0.0)
+    s1, s2 = _SIGN[word[0]], _SIGN[word[2]]
+    return (table.L1 + t) + l + (table.L1 + q), word, (("T", s1 * t), ("S", l), ("T", s2 * q))
+
+
 def _candidate(table, p, s1, s2, base, slope, t, word):
     w, _, q = _wg(table, p, s1, s2, base, slope, t)
     scale = max(1.0, abs(p))
-    if abs(w.imag) > 1e-10 * scale or w.real < -1e-12 * scale or not (0.0 <= q <= TWO_PI):
+    if abs(w.imag) > 1e-10 * scale or w.real < -LINE_TOL * scale or not (0.0 <= q <= TWO_PI):
         return None
     l = max(w.real, 0.0)
     length = table.turn_length_scalar(t) + l + table.turn_length_scalar(q)

@@ -74,18 +74,26 @@ def test_bad_query_is_an_error_in_its_slot_only():
 def test_far_roots_across_a_wrap_are_found_by_the_vectorised_restarts(monkeypatch):
     """About 0.6 % of far (query, word) pairs have their root across a wrap of t or q from the
     Dubins arc: the vectorised solver starts them again on the other side (as core.fast_csc
-    does), so almost none is left to the scalar solver, and the answers are the scalar ones."""
+    does), so almost none is left to the scalar solver, and the answers are the scalar ones.
+    (From VECTOR_RESTARTS failed pairs on; below that, each goes to the scalar solver: with
+    the default, these 1500 queries' 9 failed pairs do.)"""
+    import core.csc_newton as csc_newton
+
     table = PoseTable(tune(Limits(1.0, 1.0)))
     s, g = _queries(1500, seed=8, spread=40.0)
-    calls = []
-    real = batch.csc_far_word
-    monkeypatch.setattr(batch, "csc_far_word", lambda *a: calls.append(a) or real(*a))
-    res = batch.solve_batch(table, s, g)
     far = np.abs(batch._normalise(s, g, 1.0)[0]) > batch.FAR_FACTOR * table.reach
     assert far.sum() > 1000
-    assert len(calls) <= 0.001 * 4 * far.sum()
-    for i in np.nonzero(far)[0]:
-        _same(res.elements(i), best_elements(table, tuple(s[i]), tuple(g[i])))
+    real = batch.csc_far_word
+    for restarts_from, most in ((1, 0.001), (csc_newton.VECTOR_RESTARTS, 0.01)):
+        monkeypatch.setattr(csc_newton, "VECTOR_RESTARTS", restarts_from)
+        calls = []
+        monkeypatch.setattr(batch, "csc_far_word", lambda *a: calls.append(a) or real(*a))
+        res = batch.solve_batch(table, s, g)
+        assert len(calls) <= most * 4 * far.sum()
+        if restarts_from > 1:
+            assert 0 < len(calls) < restarts_from
+        for i in np.nonzero(far)[0]:
+            _same(res.elements(i), best_elements(table, tuple(s[i]), tuple(g[i])))
 
 
 def test_ties_go_to_the_word_the_scalar_solver_picks_in_any_word_order():
