@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 
+from .angles import wrap_2pi
 from .csc_words import large_csc_roots
 from .dubins import csc_first_arcs_batch
 from .fast_csc import LINE_TOL, NEWTON_ITERS, WRAP_NUDGE
@@ -101,7 +102,7 @@ def _newton_pairs(table: PoseTable, P, TH, col, t):
     seeded = np.isfinite(t)                    # the word has a Dubins solution to start from
     t = np.where(seeded, t, 0.0)
     base0 = s2 * TH
-    q0 = np.mod(base0 + slope * t, TWO_PI)
+    q0 = wrap_2pi(base0 + slope * t)           # (-4 pi, 4 pi): np.mod's value
     base = q0 - slope * t                      # q = base + slope t on the seed's sub-interval
     t0 = t
     lo, hi = _sub_intervals(base, slope)

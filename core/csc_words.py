@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 
+from .angles import wrap_2pi
 from .ccc_words import large_turn_constant
 from .pose_table import PoseTable
 
@@ -54,25 +55,23 @@ def large_csc_roots(table: PoseTable, P, TH, s1, s2, line: bool = False):
     disc = (D * np.conj(D)).real - c.imag * c.imag
     root = np.sqrt(np.maximum(disc, 0.0))
     scale = np.maximum(1.0, np.abs(P))[:, None]
-    qi, wi, ts, qs, ls = [], [], [], [], []
+    parts = []
     # l = -Re c - sqrt(...) < 0 when Re c > 0 (every tuning has Re b > 0): only the + root
     signs = (1.0,) if np.min(c.real) > LINE_SLACK * np.max(scale) else (1.0, -1.0)
     for sign in signs:
         l = -c.real + sign * root
-        with np.errstate(divide="ignore", invalid="ignore"):
-            phi = np.angle(D / (l + c))                                 # s1 t
-        t = np.mod(s1 * phi, TWO_PI)
-        q = np.mod(s2 * (TH[:, None] - phi), TWO_PI)
+        # s1 t = arg(D / (l + c)) = arg(D conj(l + c)) (no complex division)
+        wr, wi = l + c.real, c.imag
+        phi = np.arctan2(D.imag * wr - D.real * wi, D.real * wr + D.imag * wi)
+        t = wrap_2pi(s1 * phi)
+        q = wrap_2pi(s2 * (TH[:, None] - phi))
         ok = (disc >= 0.0) & (l >= -LINE_SLACK * scale) & (t >= table.L1) & (q >= table.L1)
         if sign < 0:
             ok &= root > 0.0                                            # else the + root again
         i, j = np.nonzero(ok)
-        qi.append(i)
-        wi.append(j)
-        ts.append(t[i, j])
-        qs.append(q[i, j])
-        ls.append(l[i, j])
-    return tuple(np.concatenate(a) for a in ((qi, wi, ts, qs, ls) if line else (qi, wi, ts, qs)))
+        parts.append((i, j, t[i, j], q[i, j], l[i, j]))
+    out = parts[0] if len(parts) == 1 else tuple(np.concatenate(a) for a in zip(*parts))
+    return out if line else out[:4]
 
 
 def large_csc_root(table: PoseTable, p: complex, th: float, s1: float, s2: float):
