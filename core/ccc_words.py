@@ -85,6 +85,9 @@ DONE_2D = 1e-14
 MARGIN_CELLS = 2
 #: Turn length (normalised) below which dd/dl is taken at L_FLOOR (it is 0 at l = 0).
 L_FLOOR = 1e-9
+#: With a budget, from this many sss targets on, those core.ccc_occupancy shows no three small
+#: turns reach are not searched (its map costs about 5 ms to build, once per pose table).
+OCCUPANCY_MIN_TARGETS = 32
 
 
 def large_turn_constant(table: PoseTable) -> complex:
@@ -584,6 +587,11 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
         parts += _three_small(table, Q, B, scale)
     else:
         sub = np.flatnonzero(~skip[7])
+        if sub.size >= OCCUPANCY_MIN_TARGETS:
+            # core.ccc_occupancy: the targets no three small turns reach (most of those left)
+            from .ccc_occupancy import sss_unreachable
+
+            sub = sub[~sss_unreachable(table, Q[sub], B[sub])]
         parts += [(sub[t], d1, d2) for t, d1, d2 in _three_small(table, Q[sub], B[sub], scale[sub])]
     parts = [p for p in parts if p[0].size]
     if not parts:

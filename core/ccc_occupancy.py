@@ -1,0 +1,142 @@
+"""Where the first two small turns of a zero-junction CCC word can take its path.
+
+Turns d1, -d2 small (lengths l1, l2 in [0, LMAX L1], the pattern solvers' small turns
+and their margins) end at A(l1, l2) = E(d1) + e^{i d1} conj(E(d2)) with heading
+h = d1 - d2.  A root (d1, d2, d3) of a target Q with heading sum B ends its third
+turn there:
+
+    A(l1, l2) = Q - e^{i (B - d3)} E(d3),    h(l1, l2) = B - d3 (mod 2 pi).
+
+The surface (A, h) over the (l1, l2) square is sampled on SAMPLES x SAMPLES nodes
+and marked in a voxel map: CELL x CELL in A (normalised length), HEADING_BINS bins
+of h over [-H, H] (H the largest |h|, below pi wherever the pattern solvers run:
+L1 <= core.near.PATTERN_MAX_L1), one 64-bit mask of h bins per (x, y) cell.  Each
+mark is widened by the distance the surface can move between nodes (the largest
+slope between nodes times SLOPE_SAFETY, as core.ccc_bounds does), plus the distance
+the target's curve moves between the nodes of its sweep, so that a voxel left empty
+holds no point of either.
+
+Three small turns (sss).  The target's curve over the small third turns (l3 in
+[0, LMAX L1], SWEEP_STEP apart) meets no marked voxel: no sss root.  Measured on the
+benchmark's near queries: 86 % of the sss targets the bounds of core.ccc_bounds keep
+have none, and their box search was about a third of the CCC time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .pose_table import PoseTable
+
+__all__ = ["sss_unreachable", "prefix_map", "CELL", "HEADING_BINS", "SAMPLES", "SWEEP_STEP", "LMAX"]
+
+TWO_PI = 2.0 * math.pi
+#: Small turns up to LMAX L1 long (core.ccc_bounds.SMALL_SLACK past 2 L1: the sss box
+#: reaches 2.125 L1, the other patterns' grids 2 L1 plus two cells of at most L1 / 16).
+LMAX = 2.25
+#: Nodes per turn of the sampled surface, the voxels' size in x and y (normalised) and
+#: the number of heading bins (one bit each of a 64-bit mask).
+SAMPLES = 300
+CELL = 0.1
+HEADING_BINS = 64
+#: Step (normalised length) of the third turn's sweep.
+SWEEP_STEP = 0.05
+#: Factor on the largest slopes measured between nodes (core.ccc_bounds.SLOPE_SAFETY).
+SLOPE_SAFETY = 1.5
+#: Widening (normalised) for the solvers' residual: a root may end ROOT_TOL * max(1, |p|)
+#: from its target (far below a voxel).
+SLACK = 1e-6
+
+
+def _turn_ends(table: PoseTable, ell):
+    """Turns d and end points E(d) = ch(d) e^{i d/2} of the turns of lengths ``ell``."""
+    from .ccc_words import _d_of_l
+
+    d = np.minimum(_d_of_l(table, ell), TWO_PI)
+    e = np.exp(0.5j * d)
+    return d, table.chord_value(d, e.real, e.imag) * e
+
+
+def prefix_map(table: PoseTable):
+    """The voxel map of the (A, h) surface and the sweep of the third small turn (cached):
+    dict with ``masks`` (nx, ny) uint64, origin ``x0``, ``y0``, heading range ``H``, bin width
+    ``hw``, the sweep's turns ``d3`` and values ``W`` = e^{-i d3} E(d3)."""
+    cached = table.shared.get("ccc_prefix_map")
+    if cached is None:
+        cached = _build(table)
+        table.shared["ccc_prefix_map"] = cached         # benign race: every thread builds the same
+    return cached
+
+
+def _build(table: PoseTable, widen: bool = True) -> dict:
+    """:func:`prefix_map` (``widen`` False: the nodes' voxels alone, for the tests)."""
+    lmax = LMAX * table.L1
+    ell = np.linspace(0.0, lmax, SAMPLES + 1)
+    step = ell[1] - ell[0]
+    d, E = _turn_ends(table, ell)
+    A = E[:, None] + np.exp(1j * d)[:, None] * np.conj(E)[None, :]        # (l1, l2)
+    h = d[:, None] - d[None, :]
+    # a point of the surface is within rho_a (in A) and rho_h (in h) of its nearest node
+    rho_a = 0.5 * step * SLOPE_SAFETY * (np.abs(np.diff(A, axis=0)).max() + np.abs(np.diff(A, axis=1)).max()) / step
+    rho_h = 0.5 * step * SLOPE_SAFETY * (np.abs(np.diff(h, axis=0)).max() + np.abs(np.diff(h, axis=1)).max()) / step
+    # the sweep: W(l3) = e^{-i d3} E(d3); the target's curve is Q - e^{iB} W, heading B - d3
+    nodes = np.minimum(np.arange(int(math.ceil(lmax / SWEEP_STEP)) + 1) * SWEEP_STEP, lmax)
+    d3, E3 = _turn_ends(table, nodes)
+    W = np.exp(-1j * d3) * E3
+    fine = np.linspace(0.0, lmax, 20 * nodes.size + 1)              # slopes between sweep nodes
+    fd, fE = _turn_ends(table, fine)
+    fstep = fine[1] - fine[0]
+    rho_w = 0.5 * SWEEP_STEP * SLOPE_SAFETY * np.abs(np.diff(np.exp(-1j * fd) * fE)).max() / fstep
+    rho_d = 0.5 * SWEEP_STEP * SLOPE_SAFETY * np.abs(np.diff(fd)).max() / fstep
+    H = float(np.abs(h).max()) + rho_h + rho_d + 1e-9
+    hw = 2.0 * H / HEADING_BINS
+    x0, y0 = float(A.real.min()) - CELL, float(A.imag.min()) - CELL
+    nx = int((A.real.max() - x0) / CELL) + 2
+    ny = int((A.imag.max() - y0) / CELL) + 2
+    ix = ((A.real - x0) / CELL).astype(np.int64).ravel()
+    iy = ((A.imag - y0) / CELL).astype(np.int64).ravel()
+    ib = np.minimum(((h + H) / hw).astype(np.int64), HEADING_BINS - 1).ravel()
+    masks = np.zeros(nx * ny, dtype=np.uint64)
+    np.bitwise_or.at(masks, ix * ny + iy, np.left_shift(np.uint64(1), ib.astype(np.uint64)))
+    masks = masks.reshape(nx, ny)
+    # widen: a point within rho of a node lies at most floor(rho / cell) + 1 cells from its cell
+    kx = int((rho_a + rho_w + SLACK) / CELL) + 1 if widen else 0
+    kb = int((rho_h + rho_d) / hw) + 1 if widen else 0
+    wide = masks.copy()
+    for _ in range(kb):
+        wide = wide | np.left_shift(wide, np.uint64(1)) | np.right_shift(wide, np.uint64(1))
+    out = np.zeros_like(wide)
+    for dx in range(-kx, kx + 1):
+        for dy in range(-kx, kx + 1):
+            out[max(dx, 0):nx + min(dx, 0), max(dy, 0):ny + min(dy, 0)] |= \
+                wide[max(-dx, 0):nx - max(dx, 0), max(-dy, 0):ny - max(dy, 0)]
+    out.setflags(write=False)
+    for arr in (d3, W):
+        arr.setflags(write=False)
+    return {"masks": out, "x0": x0, "y0": y0, "H": H, "hw": hw, "d3": d3, "W": W,
+            "rho": (rho_a, rho_h, rho_w, rho_d), "widen": (kx, kb)}
+
+
+def _hits(m, G, hg):
+    """Whether each point G (complex) with heading hg (wrapped to [-pi, pi)) is in a marked voxel."""
+    nx, ny = m["masks"].shape
+    jx = np.floor((G.real - m["x0"]) / CELL)
+    jy = np.floor((G.imag - m["y0"]) / CELL)
+    jb = np.floor((hg + m["H"]) / m["hw"])
+    inside = (jx >= 0) & (jx < nx) & (jy >= 0) & (jy < ny) & (jb >= 0) & (jb < HEADING_BINS)
+    flat = np.where(inside, jx * ny + jy, 0).astype(np.int64)
+    bits = m["masks"].ravel()[flat] >> np.where(inside, jb, 0).astype(np.uint64)
+    return inside & ((bits & np.uint64(1)) == 1)
+
+
+def sss_unreachable(table: PoseTable, Q, B):
+    """Mask of the L R L targets Q (complex) with heading sums B (rad) that have no root whose
+    three turns are all at most LMAX L1 long (so no root of the sss pattern)."""
+    m = prefix_map(table)
+    Q = np.asarray(Q, dtype=complex)
+    B = np.asarray(B, dtype=float)
+    G = Q[:, None] - np.exp(1j * B)[:, None] * m["W"][None, :]
+    hg = np.mod(B[:, None] - m["d3"][None, :] + math.pi, TWO_PI) - math.pi
+    return ~_hits(m, G, hg).any(axis=1)

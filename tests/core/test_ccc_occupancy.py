@@ -1,0 +1,91 @@
+"""core.ccc_occupancy: a target shown unreachable by three small turns has no sss root."""
+
+import math
+
+import numpy as np
+import pytest
+
+import core.ccc_occupancy as occupancy
+import core.ccc_words as ccc_words
+import core.near as near
+from core.fast_csc import FAR_FACTOR
+from core.planner import SMOOTH_WORDS
+from core.pose_table import PoseTable
+from core.tuning import Limits, tune
+
+TWO_PI = 2.0 * math.pi
+#: Tunings solved by turn pattern (L1 = 1.41, 0.70, 1.70, 1.88, 1.00).
+LIMITS = [Limits(1.0, 1.0), Limits(1.0, 2.0), Limits(1.0, 2.0, 3.0), Limits(2.0, 3.0), Limits(1.0)]
+
+
+def _small_paths(table, n, seed):
+    """End positions and heading sums of n paths of three turns up to 1.25 L1 (past the sss box's
+    1.125 L1), some of them zero or at the bounds."""
+    rng = np.random.default_rng(seed)
+    d = rng.uniform(0.0, 1.25 * table.L1, (3, n))
+    d[:, : n // 50] = 0.0
+    d[0, n // 50: n // 25] = 1.25 * table.L1
+    z, _ = near.ccc_pos(table, d[0], d[1], d[2])
+    return z, d[0] - d[1] + d[2]
+
+
+@pytest.mark.parametrize("limits", LIMITS, ids=str)
+def test_a_path_of_three_small_turns_is_never_unreachable(limits):
+    table = PoseTable(tune(limits))
+    assert near.uses_patterns(table)
+    z, B = _small_paths(table, 200_000, 3)
+    assert not occupancy.sss_unreachable(table, z, B).any()
+    assert not occupancy.sss_unreachable(table, z, B - TWO_PI).any()     # R L R words: B <= 0
+
+
+def test_the_map_needs_its_widening():
+    """The nodes' own voxels miss some of the paths (about 1 % of them, measured)."""
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    z, B = _small_paths(table, 50_000, 4)
+    table.shared["ccc_prefix_map"] = occupancy._build(table, widen=False)
+    assert occupancy.sss_unreachable(table, z, B).any()
+    assert occupancy._build(table)["widen"] >= (1, 1)
+
+
+@pytest.mark.parametrize("limits", LIMITS, ids=str)
+def test_no_sss_root_the_box_finds_is_in_an_unreachable_target(limits):
+    """Near targets (random headings): every root of core.ccc_words' sss box belongs to a target
+    the map keeps, and the map leaves most of the others out."""
+    table = PoseTable(tune(limits))
+    rng = np.random.default_rng(5)
+    n = 3000
+    r = FAR_FACTOR * table.reach * np.sqrt(rng.uniform(0.0, 1.0, n))
+    Q = r * np.exp(1j * rng.uniform(-math.pi, math.pi, n))
+    B = rng.uniform(-TWO_PI, TWO_PI, n)
+    out = occupancy.sss_unreachable(table, Q, B)
+    with np.errstate(all="ignore"):
+        roots = ccc_words._three_small(table, Q, B, np.maximum(1.0, np.abs(Q)))
+    t = np.concatenate([x[0] for x in roots])
+    assert t.size > 20
+    assert not out[t].any()
+    assert out.mean() > 0.8
+
+
+def test_near_best_is_the_same_without_the_map(monkeypatch):
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    rng = np.random.default_rng(9)
+    n = 400
+    r = FAR_FACTOR * table.reach * np.sqrt(rng.uniform(0.0, 1.0, n))
+    P, TH = r * np.exp(1j * rng.uniform(-math.pi, math.pi, n)), rng.uniform(0.0, TWO_PI, n)
+    left_out = []
+    real = occupancy.sss_unreachable
+
+    def spy(*args):
+        out = real(*args)
+        left_out.append(int(out.sum()))
+        return out
+
+    monkeypatch.setattr(occupancy, "sss_unreachable", spy)
+    with_map = near.near_best(table, P, TH, SMOOTH_WORDS)
+    assert sum(left_out) > 50
+    monkeypatch.setattr(ccc_words, "OCCUPANCY_MIN_TARGETS", 10**9)
+    calls = len(left_out)
+    without = near.near_best(table, P, TH, SMOOTH_WORDS)
+    assert len(left_out) == calls
+    for a, b in zip(with_map, without):
+        assert a == b
