@@ -60,9 +60,9 @@ def _turn_ends(table: PoseTable, ell):
 
 
 def prefix_map(table: PoseTable):
-    """The voxel map of the (A, h) surface and the sweep of the third small turn (cached):
-    dict with ``masks`` (nx, ny) uint64, origin ``x0``, ``y0``, heading range ``H``, bin width
-    ``hw``, the sweep's turns ``d3`` and values ``W`` = e^{-i d3} E(d3)."""
+    """The voxel map of the two small turns (cached): dict with ``sss``, the (A, h) surface for
+    the sweeps of a small third turn: ``masks`` (nx, ny) uint64, origin ``x0``, ``y0``, heading
+    range ``H``, bin width ``hw``, the sweep's turns ``d3`` and values ``W`` = e^{-i d3} E(d3)."""
     cached = table.shared.get("ccc_prefix_map")
     if cached is None:
         cached = _build(table)
@@ -70,73 +70,84 @@ def prefix_map(table: PoseTable):
     return cached
 
 
-def _build(table: PoseTable, widen: bool = True) -> dict:
-    """:func:`prefix_map` (``widen`` False: the nodes' voxels alone, for the tests)."""
-    lmax = LMAX * table.L1
-    ell = np.linspace(0.0, lmax, SAMPLES + 1)
-    step = ell[1] - ell[0]
-    d, E = _turn_ends(table, ell)
-    A = E[:, None] + np.exp(1j * d)[:, None] * np.conj(E)[None, :]        # (l1, l2)
-    h = d[:, None] - d[None, :]
-    # a point of the surface is within rho_a (in A) and rho_h (in h) of its nearest node
-    rho_a = 0.5 * step * SLOPE_SAFETY * (np.abs(np.diff(A, axis=0)).max() + np.abs(np.diff(A, axis=1)).max()) / step
-    rho_h = 0.5 * step * SLOPE_SAFETY * (np.abs(np.diff(h, axis=0)).max() + np.abs(np.diff(h, axis=1)).max()) / step
-    # the sweep: W(l3) = e^{-i d3} E(d3); the target's curve is Q - e^{iB} W, heading B - d3
-    nodes = np.minimum(np.arange(int(math.ceil(lmax / SWEEP_STEP)) + 1) * SWEEP_STEP, lmax)
-    d3, E3 = _turn_ends(table, nodes)
-    W = np.exp(-1j * d3) * E3
-    fine = np.linspace(0.0, lmax, 20 * nodes.size + 1)              # slopes between sweep nodes
-    fd, fE = _turn_ends(table, fine)
-    fstep = fine[1] - fine[0]
-    rho_w = 0.5 * SWEEP_STEP * SLOPE_SAFETY * np.abs(np.diff(np.exp(-1j * fd) * fE)).max() / fstep
-    rho_d = 0.5 * SWEEP_STEP * SLOPE_SAFETY * np.abs(np.diff(fd)).max() / fstep
-    H = float(np.abs(h).max()) + rho_h + rho_d + 1e-9
+def _slope_radius(X, step):
+    """Distance (times SLOPE_SAFETY) a point of the sampled surface X (l1, l2) can be from its
+    nearest node: half a step along each axis at the largest slope between nodes."""
+    return 0.5 * SLOPE_SAFETY * (np.abs(np.diff(X, axis=0)).max() + np.abs(np.diff(X, axis=1)).max())
+
+
+def _voxels(X, h, rho_x, rho_h, widen: bool) -> dict:
+    """The voxel map of the sampled surface (X complex, h heading), each node's voxel widened to
+    cover every point within rho_x (in X) and rho_h (in h) of it."""
+    H = float(np.abs(h).max()) + rho_h + 1e-9
     hw = 2.0 * H / HEADING_BINS
-    x0, y0 = float(A.real.min()) - CELL, float(A.imag.min()) - CELL
-    nx = int((A.real.max() - x0) / CELL) + 2
-    ny = int((A.imag.max() - y0) / CELL) + 2
-    ix = ((A.real - x0) / CELL).astype(np.int64).ravel()
-    iy = ((A.imag - y0) / CELL).astype(np.int64).ravel()
+    x0, y0 = float(X.real.min()) - CELL, float(X.imag.min()) - CELL
+    nx = int((X.real.max() - x0) / CELL) + 2
+    ny = int((X.imag.max() - y0) / CELL) + 2
+    ix = ((X.real - x0) / CELL).astype(np.int64).ravel()
+    iy = ((X.imag - y0) / CELL).astype(np.int64).ravel()
     ib = np.minimum(((h + H) / hw).astype(np.int64), HEADING_BINS - 1).ravel()
     masks = np.zeros(nx * ny, dtype=np.uint64)
     np.bitwise_or.at(masks, ix * ny + iy, np.left_shift(np.uint64(1), ib.astype(np.uint64)))
     masks = masks.reshape(nx, ny)
-    # widen: a point within rho of a node lies at most floor(rho / cell) + 1 cells from its cell
-    kx = int((rho_a + rho_w + SLACK) / CELL) + 1 if widen else 0
-    kb = int((rho_h + rho_d) / hw) + 1 if widen else 0
-    wide = masks.copy()
+    # a point within rho of a node lies at most floor(rho / cell) + 1 cells from the node's cell
+    kx = int((rho_x + SLACK) / CELL) + 1 if widen else 0
+    kb = int(rho_h / hw) + 1 if widen else 0
     for _ in range(kb):
-        wide = wide | np.left_shift(wide, np.uint64(1)) | np.right_shift(wide, np.uint64(1))
-    out = np.zeros_like(wide)
+        masks = masks | np.left_shift(masks, np.uint64(1)) | np.right_shift(masks, np.uint64(1))
+    out = np.zeros_like(masks)
     for dx in range(-kx, kx + 1):
         for dy in range(-kx, kx + 1):
             out[max(dx, 0):nx + min(dx, 0), max(dy, 0):ny + min(dy, 0)] |= \
-                wide[max(-dx, 0):nx - max(dx, 0), max(-dy, 0):ny - max(dy, 0)]
+                masks[max(-dx, 0):nx - max(dx, 0), max(-dy, 0):ny - max(dy, 0)]
     out.setflags(write=False)
+    return {"masks": out, "x0": x0, "y0": y0, "H": H, "hw": hw, "widen": (kx, kb)}
+
+
+def _build(table: PoseTable, widen: bool = True) -> dict:
+    """:func:`prefix_map` (``widen`` False: the nodes' voxels alone, for the tests)."""
+    lmax = LMAX * table.L1
+    ell = np.linspace(0.0, lmax, SAMPLES + 1)
+    d, E = _turn_ends(table, ell)
+    A = E[:, None] + np.exp(1j * d)[:, None] * np.conj(E)[None, :]        # (l1, l2)
+    h = d[:, None] - d[None, :]
+    rho_a, rho_h = _slope_radius(A, ell[1]), _slope_radius(h, ell[1])
+    # the sweep of a small third turn: W(l3) = e^{-i d3} E(d3); the target's curve is
+    # Q - e^{iB} W, heading B - d3 (a point between nodes is within rho_w, rho_d of one)
+    nodes = np.minimum(np.arange(int(math.ceil(lmax / SWEEP_STEP)) + 1) * SWEEP_STEP, lmax)
+    d3, E3 = _turn_ends(table, nodes)
+    W = np.exp(-1j * d3) * E3
+    fine = np.linspace(0.0, lmax, 20 * nodes.size + 1)
+    fd, fE = _turn_ends(table, fine)
+    fstep = fine[1] - fine[0]
+    rho_w = 0.5 * SWEEP_STEP * SLOPE_SAFETY * np.abs(np.diff(np.exp(-1j * fd) * fE)).max() / fstep
+    rho_d = 0.5 * SWEEP_STEP * SLOPE_SAFETY * np.abs(np.diff(fd)).max() / fstep
+    sss = _voxels(A, h, rho_a + rho_w, rho_h + rho_d, widen)
     for arr in (d3, W):
         arr.setflags(write=False)
-    return {"masks": out, "x0": x0, "y0": y0, "H": H, "hw": hw, "d3": d3, "W": W,
-            "rho": (rho_a, rho_h, rho_w, rho_d), "widen": (kx, kb)}
+    sss.update(d3=d3, W=W)
+    return {"sss": sss}
 
 
-def _hits(m, G, hg):
-    """Whether each point G (complex) with heading hg (wrapped to [-pi, pi)) is in a marked voxel."""
+def _cells(m, G):
+    """Flat cell index of points G (complex) in map m, and whether they are inside it."""
     nx, ny = m["masks"].shape
     jx = np.floor((G.real - m["x0"]) / CELL)
     jy = np.floor((G.imag - m["y0"]) / CELL)
-    jb = np.floor((hg + m["H"]) / m["hw"])
-    inside = (jx >= 0) & (jx < nx) & (jy >= 0) & (jy < ny) & (jb >= 0) & (jb < HEADING_BINS)
-    flat = np.where(inside, jx * ny + jy, 0).astype(np.int64)
-    bits = m["masks"].ravel()[flat] >> np.where(inside, jb, 0).astype(np.uint64)
-    return inside & ((bits & np.uint64(1)) == 1)
+    inside = (jx >= 0) & (jx < nx) & (jy >= 0) & (jy < ny)
+    return np.where(inside, jx * ny + jy, 0).astype(np.int64), inside
 
 
 def sss_unreachable(table: PoseTable, Q, B):
     """Mask of the L R L targets Q (complex) with heading sums B (rad) that have no root whose
     three turns are all at most LMAX L1 long (so no root of the sss pattern)."""
-    m = prefix_map(table)
+    m = prefix_map(table)["sss"]
     Q = np.asarray(Q, dtype=complex)
     B = np.asarray(B, dtype=float)
     G = Q[:, None] - np.exp(1j * B)[:, None] * m["W"][None, :]
     hg = np.mod(B[:, None] - m["d3"][None, :] + math.pi, TWO_PI) - math.pi
-    return ~_hits(m, G, hg).any(axis=1)
+    flat, inside = _cells(m, G)
+    jb = np.floor((hg + m["H"]) / m["hw"])
+    inside &= (jb >= 0) & (jb < HEADING_BINS)
+    bits = m["masks"].ravel()[flat] >> np.where(inside, jb, 0).astype(np.uint64)
+    return ~(inside & ((bits & np.uint64(1)) == 1)).any(axis=1)

@@ -19,7 +19,8 @@ e^{i(d1 - d2)} E(d3) separates by which turns are large (L) and which small (s):
   the crossings of their polylines seed a 2-D Newton.
 * three small turns (sss): core.near's 2-D Newton, seeded from the local minima of
   |z - p| over a grid of the box [0, 2 L1]^2 (in length) where the third turn is
-  small too.
+  small too (with a budget and from OCCUPANCY_MIN_TARGETS targets on, only for the
+  targets core.ccc_occupancy does not show out of every small turns' reach).
 
 Small turns are sampled and iterated in their length l (core.pose_table's length
 law, l = 2 L(A) and d = A L(A)), in which the chord is smooth; d is not (the chord
@@ -85,8 +86,8 @@ DONE_2D = 1e-14
 MARGIN_CELLS = 2
 #: Turn length (normalised) below which dd/dl is taken at L_FLOOR (it is 0 at l = 0).
 L_FLOOR = 1e-9
-#: With a budget, from this many sss targets on, those core.ccc_occupancy shows no three small
-#: turns reach are not searched (its map costs about 5 ms to build, once per pose table).
+#: With a budget, from this many targets on, the patterns core.ccc_occupancy shows to have no
+#: root are not solved (its maps cost about 8 ms to build, once per pose table).
 OCCUPANCY_MIN_TARGETS = 32
 
 
@@ -548,6 +549,18 @@ def _three_small(table, Q, B, scale):
     return [(np.where(back, t - n, t), d1, d2)]
 
 
+def _occupancy_skips(table: PoseTable, Q, B, skip) -> None:
+    """Add to ``skip`` (rows of core.ccc_bounds.PATTERNS) the sss targets that no three small
+    turns reach (core.ccc_occupancy).  (The same test with a large third turn, one lookup per
+    target in a map of A + conj(b) e^{i h}, left out 64 % of the ssL and Lss targets but cost
+    more than it saved: measured, not kept.)"""
+    from .ccc_occupancy import sss_unreachable
+
+    sub = np.flatnonzero(~skip[7])
+    if sub.size:
+        skip[7, sub] |= sss_unreachable(table, Q[sub], B[sub])
+
+
 def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
     """Every zero-junction L R L root found for targets Q (complex) with heading sum B (rad).
 
@@ -566,6 +579,8 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
         from .ccc_bounds import patterns_out_of_reach
 
         skip = patterns_out_of_reach(table, Q, B, budget)           # rows LLL, sLL, ..., sss
+        if Q.size >= OCCUPANCY_MIN_TARGETS:
+            _occupancy_skips(table, Q, B, skip)
     b = large_turn_constant(table)
     parts = _lll(b, Q, B)
     c0, c1, c2, sg, R2 = _coefficients(b, Q, B)
@@ -587,11 +602,6 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
         parts += _three_small(table, Q, B, scale)
     else:
         sub = np.flatnonzero(~skip[7])
-        if sub.size >= OCCUPANCY_MIN_TARGETS:
-            # core.ccc_occupancy: the targets no three small turns reach (most of those left)
-            from .ccc_occupancy import sss_unreachable
-
-            sub = sub[~sss_unreachable(table, Q[sub], B[sub])]
         parts += [(sub[t], d1, d2) for t, d1, d2 in _three_small(table, Q[sub], B[sub], scale[sub])]
     parts = [p for p in parts if p[0].size]
     if not parts:

@@ -44,7 +44,7 @@ def test_the_map_needs_its_widening():
     z, B = _small_paths(table, 50_000, 4)
     table.shared["ccc_prefix_map"] = occupancy._build(table, widen=False)
     assert occupancy.sss_unreachable(table, z, B).any()
-    assert occupancy._build(table)["widen"] >= (1, 1)
+    assert occupancy._build(table)["sss"]["widen"] >= (1, 1)
 
 
 @pytest.mark.parametrize("limits", LIMITS, ids=str)
