@@ -86,6 +86,10 @@ SCALAR_CSC_QUERIES = 32
 #: near_best leaves out the CCC targets with no root within the best CSC or dip length plus
 #: this (normalised): far above best_candidate's 2e-12 window of possible ties.
 TIE_SLACK = 1e-9
+#: near_best solves the CCC targets left after its bounds this many queries' worth at a time
+#: (twice as many targets): the near queries of a batch of 10 000 in one call (about 0.7 ms
+#: less than in chunks of 256; the batch's peak of traced memory 13.1 MB instead of 10.4).
+PRUNED_CHUNK = 512
 #: From this many CCC targets on (those the first bound keeps), near_best also applies
 #: core.ccc_bounds' joint bound: its table costs about 40 ms to build (once per pose table),
 #: which a single query should not wait for.
@@ -774,7 +778,8 @@ def _near_roots(table: PoseTable, P, TH, words, prune: bool = False):
         if more:
             best[i] = min(best[i], min(c[0] for c in more))
     # a CCC root longer than the best CSC or dip candidate (plus TIE_SLACK) cannot be chosen
-    roots_ccc = (_ccc_roots(table, P, TH, ccc, budget=best + TIE_SLACK if prune else None) if ccc
+    roots_ccc = (_ccc_roots(table, P, TH, ccc, chunk=PRUNED_CHUNK if prune else 256,
+                            budget=best + TIE_SLACK if prune else None) if ccc
                  else _NO_ROOTS)
     np.minimum.at(best, roots_ccc[0], roots_ccc[2])
     for w in ccc:
