@@ -11,8 +11,9 @@ second turn in range).  A pair whose Newton run
 did not end at a valid root is solved as the scalar solver solves it (Newton
 from the Dubins arc, else the grid of ``core.near``, every such pair a column
 of one grid).  Near queries go to ``core.near`` all together, the code the scalar
-solver runs with one query (its CSC Newton vectorised from 33 queries on, one pair at
-a time below: the same roots to round-off).  Only queries left without any candidate go to
+solver runs with one query (its CSC Newton, from 33 near queries on, in the far
+queries' run, where each pair takes the steps it would take alone; one pair at a time
+below: the same roots to round-off).  Only queries left without any candidate go to
 :func:`core.planner.best_elements` one by one (its far fallback, or its
 error): never a wrong answer.  The selection rule is the scalar solver's, so
 results agree with it to round-off.
@@ -28,7 +29,7 @@ import numpy as np
 from .csc_newton import S1 as _S1, S2 as _S2, newton_csc
 from .errors import CoreError
 from .fast_csc import FAR_FACTOR, csc_far_word
-from .near import _candidate, _csc_pair_roots, near_best
+from .near import SCALAR_CSC_QUERIES, _candidate, _csc_pair_roots, near_best
 from .planner import (CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, best_candidate, best_elements,
                       is_straight_ahead, straight_word)
 from .pose_table import PoseTable
@@ -124,9 +125,21 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
         length[ahead] = l[ahead] / k
         vector[ahead] = True
     far = (np.abs(p) > FAR_FACTOR * table.reach) & (np.abs(p) <= MAX_NORMALISED_DISTANCE) & ~vector
-    if far.any() and allowed:
+    near = (np.abs(p) <= FAR_FACTOR * table.reach) & ~vector
+    allowed_all = SMOOTH_WORDS if words is None else tuple(words)
+    near_ok = near.any() and all(w in SMOOTH_WORDS for w in allowed_all)
+    # the CSC Newton of the far queries and (from SCALAR_CSC_QUERIES on) of the near ones in one
+    # run: per pair the same steps, without a second run's fixed cost
+    with_near = near_ok and allowed and np.count_nonzero(near) > SCALAR_CSC_QUERIES
+    newton_near = None
+    if (far.any() and allowed) or with_near:
         idx = np.nonzero(far)[0]
-        ok, tt, ll, qq, lens = newton_csc(table, p[idx], th[idx])
+        both = np.concatenate((idx, np.nonzero(near)[0])) if with_near else idx
+        out = newton_csc(table, p[both], th[both])
+        if with_near:
+            newton_near = tuple(a[idx.size:] for a in out)
+        ok, tt, ll, qq, lens = (a[:idx.size] for a in out)
+    if far.any() and allowed:
         cols = [CSC_WORDS.index(w) for w in allowed]
         # a (query, word) pair whose Newton run did not end at a valid root is solved
         # as the scalar solver solves it: Newton from the Dubins arc, else the grid
@@ -158,12 +171,10 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
         t[gi], l[gi], q[gi] = tt[r, sel][good], ll[r, sel][good], qq[r, sel][good]
         vector[gi] = True
     scalar = {}
-    near = (np.abs(p) <= FAR_FACTOR * table.reach) & ~vector
-    allowed_all = SMOOTH_WORDS if words is None else tuple(words)
-    if near.any() and all(w in SMOOTH_WORDS for w in allowed_all):
+    if near_ok:
         # every near query at once (core.near); the scalar solver calls the same code with one
         idx = np.nonzero(near)[0]
-        for i, best in zip(idx.tolist(), near_best(table, p[idx], th[idx], allowed_all)):
+        for i, best in zip(idx.tolist(), near_best(table, p[idx], th[idx], allowed_all, newton_near)):
             if best is not None:
                 scalar[i] = (best[0] / k, best[1], best[2])
     for i in np.nonzero(~vector)[0]:

@@ -392,7 +392,7 @@ _NO_ROOTS = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)) + (np.zer
 _CSC_COLUMNS = ("LSL", "RSR", "LSR", "RSL")       # core.csc_newton's columns (planner.CSC_WORDS)
 
 
-def _csc_roots_newton(table: PoseTable, P, TH, words):
+def _csc_roots_newton(table: PoseTable, P, TH, words, newton=None):
     """The roots of :func:`_csc_roots` as near_best takes them: each (query, word) pair from
     core.csc_newton (Newton from the Dubins solution, checked), and only the pairs where that
     finds no root from the grid.  A CSC word of a near query has at most one root (none with
@@ -403,11 +403,11 @@ def _csc_roots_newton(table: PoseTable, P, TH, words):
     n = P.size
     if n == 0 or not words:
         return _NO_ROOTS
-    if n <= SCALAR_CSC_QUERIES:
+    if n <= SCALAR_CSC_QUERIES and newton is None:
         ok, parts = _csc_roots_scalar(table, P, TH, words)
     else:
         cols = np.array([_CSC_COLUMNS.index(w) for w in words])
-        ok, t, l, q, lens = (a[:, cols] for a in newton_csc(table, P, TH))
+        ok, t, l, q, lens = (a[:, cols] for a in (newton_csc(table, P, TH) if newton is None else newton))
         r, c = np.nonzero(ok)
         parts = [(r, c, lens[r, c], S1[cols[c]] * t[r, c], l[r, c], S2[cols[c]] * q[r, c])]
     fq, fw = np.nonzero(~ok)
@@ -690,12 +690,13 @@ def near_candidates(table: PoseTable, P, TH, words) -> list:
     return out
 
 
-def near_best(table: PoseTable, P, TH, words) -> list:
+def near_best(table: PoseTable, P, TH, words, newton=None) -> list:
     """The chosen candidate of every near query, ``core.planner.best_candidate`` of its
     :func:`near_candidates` list (None where that is empty), without building the others:
     a batch's near queries have about 25 candidates each, and building them as tuples
-    took about a fifth of the solve."""
-    P, TH, parts, extras = _near_roots(table, P, TH, words, prune=True)
+    took about a fifth of the solve.  ``newton``: the queries' core.csc_newton.newton_csc
+    arrays when the caller has them (core.batch runs it once for far and near queries)."""
+    P, TH, parts, extras = _near_roots(table, P, TH, words, prune=True, newton=newton)
     return _select(P.size, parts, extras)
 
 
@@ -746,7 +747,7 @@ def _select(n: int, parts, extras) -> list:
     return out
 
 
-def _near_roots(table: PoseTable, P, TH, words, prune: bool = False):
+def _near_roots(table: PoseTable, P, TH, words, prune: bool = False, newton=None):
     """(P, TH, parts, extras) of :func:`near_candidates`: ``parts`` the CSC and the CCC roots as
     (words, roots, element kinds), ``extras`` per query the dip and reversal candidates.  With
     ``prune``, CCC targets that cannot beat the query's best CSC or dip candidate are not
@@ -759,7 +760,7 @@ def _near_roots(table: PoseTable, P, TH, words, prune: bool = False):
     n = P.size
     csc = [w for w in words if w[1] == "S"]
     ccc = [w for w in words if w in ("LRL", "RLR")]
-    roots_csc = (_csc_roots_newton if prune else _csc_roots)(table, P, TH, csc)
+    roots_csc = _csc_roots_newton(table, P, TH, csc, newton) if prune else _csc_roots(table, P, TH, csc)
     extras: list = [[] for _ in range(n)]
     best = np.full(n, math.inf)
     np.minimum.at(best, roots_csc[0], roots_csc[2])

@@ -76,12 +76,14 @@ def test_far_roots_across_a_wrap_are_found_by_the_vectorised_restarts(monkeypatc
     Dubins arc: the vectorised solver starts them again on the other side (as core.fast_csc
     does), so almost none is left to the scalar solver, and the answers are the scalar ones.
     (From VECTOR_RESTARTS failed pairs on; below that, each goes to the scalar solver: with
-    the default, these 1500 queries' 9 failed pairs do.)"""
+    the default, the 9 failed pairs of these 1453 far queries do.)"""
     import core.csc_newton as csc_newton
 
     table = PoseTable(tune(Limits(1.0, 1.0)))
     s, g = _queries(1500, seed=8, spread=40.0)
     far = np.abs(batch._normalise(s, g, 1.0)[0]) > batch.FAR_FACTOR * table.reach
+    s, g = s[far], g[far]                  # far queries alone (a batch's near ones share the run)
+    far = far[far]
     assert far.sum() > 1000
     real = batch.csc_far_word
     for restarts_from, most in ((1, 0.001), (csc_newton.VECTOR_RESTARTS, 0.01)):
