@@ -211,8 +211,9 @@ def _roots(table: PoseTable, grid, cdg, hg, R2, j, fa, fb):
     return x1, cd1, h1
 
 
-def dip_pair_many(table: PoseTable, P, TH, word: str, budget=None) -> list:
-    """:func:`dip_pair` for many queries at once (all brackets together).
+def dip_pair_many(table: PoseTable, P, TH, word, budget=None) -> list:
+    """:func:`dip_pair` for many queries at once (all brackets together); ``word`` one word
+    ("LSL" or "RSR") or one per query (both words' queries in one run: its fixed cost once).
 
     With ``budget`` (per query, normalised length) a total turning whose pairs are all longer
     is not solved: a pair is 2 L1 + theta1 + theta2 + 2 L_A long with theta1 + theta2 =
@@ -220,15 +221,17 @@ def dip_pair_many(table: PoseTable, P, TH, word: str, budget=None) -> list:
     P = np.asarray(P, dtype=complex).ravel()
     TH = np.asarray(TH, dtype=float).ravel()
     out = [[] for _ in range(P.size)]
-    if word not in DIP_WORDS or table.L1 > MAX_L1 or P.size == 0:
+    words = [word] * P.size if isinstance(word, str) else list(word)
+    use = np.array([w in DIP_WORDS for w in words], dtype=bool)
+    if table.L1 > MAX_L1 or P.size == 0 or not use.any():
         return out
-    s1 = 1.0 if word[0] == "L" else -1.0
-    Q = P if s1 > 0 else P.conjugate()
-    TQ = np.mod(TH if s1 > 0 else -TH, TWO_PI)
+    S1 = np.array([1.0 if w[0] == "L" else -1.0 for w in words])  # per query; mirrored if R
+    Q = np.where(S1 > 0, P, P.conjugate())
+    TQ = np.mod(S1 * TH, TWO_PI)
     # tasks: (query, total turning), per query the goal heading first, then one more turn
     qi = np.repeat(np.arange(P.size), 2)
     total = np.stack([TQ, TQ + TWO_PI], axis=1).ravel()
-    keep = total > table.L1
+    keep = (total > table.L1) & use[qi]
     if budget is not None:
         keep &= table.L1 + total <= np.asarray(budget, dtype=float)[qi]
     qi, total = qi[keep], total[keep]
@@ -265,7 +268,8 @@ def dip_pair_many(table: PoseTable, P, TH, word: str, budget=None) -> list:
         prev.append((a, b))
         A = 1.0 - b * b
         L = table.tuning.length_hat(1.0 - A)
-        out[int(qi[task[k]])].append((2.0 * table.L1 + a + c + 2.0 * L, DIP_WORDS[word], (("D", s1, a, A, c),)))
+        i = int(qi[task[k]])
+        out[i].append((2.0 * table.L1 + a + c + 2.0 * L, DIP_WORDS[words[i]], (("D", float(S1[i]), a, A, c),)))
     return out
 
 

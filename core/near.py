@@ -764,17 +764,22 @@ def _near_roots(table: PoseTable, P, TH, words, prune: bool = False, newton=None
     extras: list = [[] for _ in range(n)]
     best = np.full(n, math.inf)
     np.minimum.at(best, roots_csc[0], roots_csc[2])
+    # a same-direction word without a root (no straight of length >= 0 exists): try joining
+    # its turns through a dip (near_best: not the total turnings whose pairs are all longer
+    # than the best CSC root), the queries of both words in one run
+    need_q, need_w = [], []
     for w in csc:
         if w in ("LSL", "RSR"):
-            # no straight of length >= 0 exists: try joining the turns through a dip (near_best:
-            # not the total turnings whose pairs are all longer than the best CSC root)
             has = np.zeros(n, dtype=bool)
             has[roots_csc[0][roots_csc[1] == csc.index(w)]] = True
             need = np.flatnonzero(~has)
-            if need.size:
-                cut = best[need] + TIE_SLACK if prune else None
-                for i, more in zip(need.tolist(), dip_pair_many(table, P[need], TH[need], w, cut)):
-                    extras[i] += more
+            need_q.append(need)
+            need_w += [w] * need.size
+    if need_w:
+        need = np.concatenate(need_q)
+        cut = best[need] + TIE_SLACK if prune else None
+        for i, more in zip(need.tolist(), dip_pair_many(table, P[need], TH[need], need_w, cut)):
+            extras[i] += more
     for i, more in enumerate(extras):
         if more:
             best[i] = min(best[i], min(c[0] for c in more))
