@@ -569,7 +569,8 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
     Duplicates (one root found by two patterns at a turn of exactly L1) are left to
     the caller, which merges roots closer than core.near.SAME_ROOT.  With ``budget``
     (per target, normalised length), a pattern that core.ccc_bounds shows to have no
-    root within it is not solved for that target (its roots would all be longer).
+    root within it is not solved for that target (its roots would all be longer), and
+    only the roots within it are returned.
     """
     Q = np.asarray(Q, dtype=complex).ravel()
     B = np.asarray(B, dtype=float).ravel()
@@ -614,6 +615,10 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
     t, d1, d2 = t[fin], d1[fin], d2[fin]
     d3 = np.mod(B[t] - d1 + d2, TWO_PI)
     d3 = np.where(d3 > TWO_PI - 1e-12, 0.0, d3)             # a round-off wrap of an arc of 0
+    if budget is not None:
+        # a root longer than its target's budget cannot be chosen: not checked, not returned
+        within = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3) <= budget[t]
+        t, d1, d2, d3 = t[within], d1[within], d2[within], d3[within]
     z, _ = ccc_pos(table, d1, d2, d3)
     ok = np.abs(z - Q[t]) <= ROOT_TOL * scale[t]
     return t[ok], d1[ok], d2[ok], d3[ok]

@@ -616,7 +616,8 @@ def _ccc_roots(table: PoseTable, P, TH, words, chunk: int = 256, budget=None):
     """The roots of :func:`ccc_candidates` as arrays, in its order: (query, word index, length,
     signed turns d1, -d2, d3).  With ``budget`` (per query, normalised length), the (query,
     word) targets that :func:`core.ccc_bounds.out_of_reach` shows to have no root within it are
-    not solved: the roots left out are all longer than their query's budget."""
+    not solved, nor returned the roots longer than it: the roots left out are all longer than
+    their query's budget."""
     n = P.size
     if n == 0 or not words:
         return _NO_ROOTS
