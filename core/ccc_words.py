@@ -148,6 +148,25 @@ def _grid_turns(table: PoseTable):
     return cached
 
 
+def _node_factors(table: PoseTable):
+    """Per row of :func:`_coefficients` (its sign sg), the node factors of the curves on the grid
+    of :func:`_grid_turns`: e^{i sg d}, ch(d) e^{i sg d/2}, i sg e^{i sg d} and
+    (dc + i sg ch / 2) e^{i sg d/2}, arrays (9, 1, K+1) (cached): a curve on the grid is then
+    c0 + c1 f0 + c2 f1, its slope c1 f2 + c2 f3."""
+    cached = table.shared.get("ccc_node_factors")
+    if cached is None:
+        _, _, e, ch, dc = _grid_turns(table)
+        sg = _ROW_SIGNS[:, None, None]
+        ee = np.where(sg > 0, e, e.conjugate())
+        e2 = ee * ee
+        cached = tuple(np.ascontiguousarray(a) for a in np.broadcast_arrays(
+            e2, ch * ee, 1j * sg * e2, (dc + 0.5j * sg * ch) * ee))
+        for arr in cached:
+            arr.setflags(write=False)
+        table.shared["ccc_node_factors"] = cached       # benign race: every thread builds the same
+    return cached
+
+
 def _curve_on(c0, c1, c2, sg, e, ch, dc=None):
     """:func:`_curve` from its turn values (e = e^{i d/2}, chord, slope; dc None: values only)."""
     e = np.where(sg > 0, e, e.conjugate())
@@ -207,11 +226,16 @@ def _coefficients(b, Q, B):
     basis = np.stack([np.ones_like(Q), Q, eB, eB.conjugate() * Q, eB.conjugate()])
     M0, M1, M2 = _coefficient_matrices(b)
     c0, c1, c2 = M0 @ basis, M1 @ basis, M2 @ basis   # (9, T) each
-    sg = np.array([1.0, -1.0, -1.0, 1.0, -1.0, 1.0, -1.0, -1.0, 1.0])[:, None]
+    sg = _ROW_SIGNS[:, None]
     W = Q - np.conj(b) - b * eB
     r2 = np.full(Q.size, 4.0 * abs(b) ** 2)
     R2 = np.stack([r2, W.real ** 2 + W.imag ** 2, r2])
     return c0, c1, c2, sg, R2
+
+
+#: The signs sg of the nine curves of :func:`_coefficients`, by row.
+_ROW_SIGNS = np.array([1.0, -1.0, -1.0, 1.0, -1.0, 1.0, -1.0, -1.0, 1.0])
+_ROW_SIGNS.setflags(write=False)
 
 
 @functools.lru_cache(maxsize=64)
@@ -585,12 +609,14 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
     b = large_turn_constant(table)
     parts = _lll(b, Q, B)
     c0, c1, c2, sg, R2 = _coefficients(b, Q, B)
-    ell, _, eg, chg, dcg = _grid_turns(table)
+    ell = _grid_turns(table)[0]
+    f0, f1, f2, f3 = _node_factors(table)
     # the one-small-turn curves (with their slope) on the grid; the two-small-turn curves on
     # every other cell, values only
-    Y, dY = _curve_on(c0[:3, :, None], c1[:3, :, None], c2[:3, :, None], sg[:3, :, None], eg, chg, dcg)
+    a0, a1, a2 = c0[:3, :, None], c1[:3, :, None], c2[:3, :, None]
+    Y, dY = a0 + a1 * f0[:3] + a2 * f1[:3], a1 * f2[:3] + a2 * f3[:3]
     coarse = np.r_[0:5, 5:ell.size:2]
-    P2 = _curve_on(c0[3:, :, None], c1[3:, :, None], c2[3:, :, None], sg[3:, :, None], eg[coarse], chg[coarse])
+    P2 = c0[3:, :, None] + c1[3:, :, None] * f0[3:, :, coarse] + c2[3:, :, None] * f1[3:, :, coarse]
     # (a Newton step at a turn next to 0, where the chord's slope is steep, can overflow: it is
     # then not finite and not taken)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
