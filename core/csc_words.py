@@ -38,7 +38,8 @@ LINE_SLACK = 1e-9
 
 
 def large_csc_roots(table: PoseTable, P, TH, s1, s2, line: bool = False):
-    """Roots with both turns large of the CSC words (signs s1, s2: arrays (W,)) of every query.
+    """Roots with both turns large of the CSC words (signs s1, s2: arrays (W,), or (n, 1) for a
+    word per query) of every query.
 
     ``P`` complex goals and ``TH`` goal headings (arrays (n,)) in the normalised frame.
     Returns (query index, word index, t, q) of the roots with t, q in [L1, 2 pi) and a

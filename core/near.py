@@ -156,19 +156,20 @@ def _rtsafe(table, P, s1, s2, qb, slope, a, b, ga, gb):
 
 
 def _csc_grid_turn1(table: PoseTable, m: int):
-    """First turn's end (chord times exp(-i s1 t/2)) and exp(-i s1 t) on the first m + 1 uniform
-    CSC nodes, rows s1 = +1 and s1 = -1: the same for every query (cached on the table)."""
+    """First turn's end (chord times exp(-i s1 t/2)), exp(-i s1 t) and exp(-i s1 t/2) on the
+    first m + 1 uniform CSC nodes, rows s1 = +1 and s1 = -1: the same for every query (cached
+    on the table)."""
     cached = table.shared.get("csc_grid_turn1")
     if cached is None:
         u = np.linspace(0.0, TWO_PI, CSC_GRID + 1)
         s1 = np.array([1.0, -1.0])
         e1 = np.exp(-0.5j * s1[:, None] * u[None, :])
         c1, _ = table.chord_cs(np.broadcast_to(u[None, :], e1.shape), e1.real, -s1[:, None] * e1.imag)
-        cached = (c1 * e1, e1 * e1)
+        cached = (c1 * e1, e1 * e1, e1)
         for arr in cached:
             arr.setflags(write=False)
         table.shared["csc_grid_turn1"] = cached       # benign race: every thread builds the same
-    return cached[0][:, :m + 1], cached[1][:, :m + 1]
+    return tuple(a[:, :m + 1] for a in cached)
 
 
 def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
@@ -190,7 +191,7 @@ def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
     # exp(i s2 q/2) = exp(i s2 base/2) exp(-i s1 t/2) (-1)^side, since s2 slope = -s1 and
     # exp(-i pi s2 slope) = -1: one product per node instead of an exponential (q is clipped
     # to [0, 2pi] only against round-off)
-    node = np.exp(-0.5j * s1[..., None] * tu)                            # (1, W, m+1)
+    node = rows[2][pick][None]                                          # exp(-i s1 t/2), (1, W, m+1)
     e2 = np.exp(0.5j * s2 * base)[..., None] * np.where(side, -node, node)
     c2 = table.chord_value(q, e2.real, s2[..., None] * e2.imag)
     g_u = (e0 * P[..., None] - t1 - c2 * e2).imag
@@ -355,12 +356,9 @@ def _csc_pair_roots(table: PoseTable, P, TH, words, qi, wi):
         rev = c >= K
         c = np.where(rev, c - K, c)
         t_all, q_all = np.where(rev, q_all, t_all), np.where(rev, t_all, q_all)
-        parts = [(c, t_all, q_all)]
-        for j in np.unique(wi).tolist():          # both turns large: closed form, per word
-            sel = np.flatnonzero(wi == j)
-            lq, _, lt, lqq = large_csc_roots(table, Pp[sel], THp[sel], s1w[j:j + 1], s2w[j:j + 1])
-            parts.append((sel[lq], lt, lqq))
-        c, t_all, q_all = (np.concatenate(a) for a in zip(*parts))
+        # both turns large: closed form, each pair with its word's signs (columns of one)
+        lq, _, lt, lqq = large_csc_roots(table, Pp, THp, s1[:, None], s2[:, None])
+        c, t_all, q_all = (np.concatenate(a) for a in ((c, lq), (t_all, lt), (q_all, lqq)))
     return _checked(table, P, qi[c], wi[c], t_all, q_all, s1w, s2w, m is not None)
 
 
