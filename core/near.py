@@ -791,6 +791,9 @@ def _near_roots(table: PoseTable, P, TH, words, prune: bool = False, newton=None
         res = np.mod(_SIGN[w[0]] * TH - table.L1, TWO_PI)
         need = np.nonzero(best > 2.0 * table.L1 + 2.0 * table.L2 + np.minimum(res, TWO_PI - res))[0]
         if need.size:
-            for i, more in zip(need.tolist(), reversal_ccc_many(table, P[need], TH[need], w)):
-                extras[i] += more
+            # (near_best: only those within the best candidate's length plus TIE_SLACK)
+            cut = best[need] + TIE_SLACK if prune else None
+            for i, more in zip(need.tolist(), reversal_ccc_many(table, P[need], TH[need], w, cut)):
+                if more:
+                    extras[i] += more
     return P, TH, [(csc, roots_csc, "TST"), (ccc, roots_ccc, "TTT")], extras

@@ -62,8 +62,9 @@ def reversal_ccc(table: PoseTable, p: complex, th: float, word: str) -> list:
     return reversal_ccc_many(table, np.array([p]), np.array([th]), word)[0]
 
 
-def reversal_ccc_many(table: PoseTable, P, TH, word: str) -> list:
-    """:func:`reversal_ccc` for many queries at once, in closed form.
+def reversal_ccc_many(table: PoseTable, P, TH, word: str, budget=None) -> list:
+    """:func:`reversal_ccc` for many queries at once, in closed form; with ``budget`` (per
+    query, normalised length), only the candidates within it.
 
     The arcs are circles of radius 1 (normalised); the first arc's centre C1 is
     fixed by the start (after the rise) and the third's, C3, by the goal (before
@@ -115,8 +116,10 @@ def reversal_ccc_many(table: PoseTable, P, TH, word: str) -> list:
     t1, t2, t3 = (np.where(t > TWO_PI - WRAP_TOL, 0.0, t) for t in (t1, t2, t3))
     scale = np.maximum(1.0, np.abs(P[qi]))
     good = np.abs(z - q) <= ROOT_TOL * scale
-    seen: dict = {}
     base = 2.0 * table.L1 + 2.0 * table.L2
+    if budget is not None:
+        good &= base + t1 + t2 + t3 <= np.asarray(budget, dtype=float)[qi]
+    seen: dict = {}
     for k in np.nonzero(good)[0]:
         i = int(qi[k])
         a, b, c = float(t1[k]), float(t2[k]), float(t3[k])
