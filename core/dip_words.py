@@ -217,7 +217,8 @@ def dip_pair_many(table: PoseTable, P, TH, word, budget=None) -> list:
 
     With ``budget`` (per query, normalised length) a total turning whose pairs are all longer
     is not solved: a pair is 2 L1 + theta1 + theta2 + 2 L_A long with theta1 + theta2 =
-    total - L1 - h(A) and h(A) = L_A (1 + A) <= 2 L_A, so at least L1 + total."""
+    total - L1 - h(A) and h(A) = L_A (1 + A) <= 2 L_A, so at least L1 + total; nor is a pair
+    longer than it returned."""
     P = np.asarray(P, dtype=complex).ravel()
     TH = np.asarray(TH, dtype=float).ravel()
     out = [[] for _ in range(P.size)]
@@ -233,7 +234,8 @@ def dip_pair_many(table: PoseTable, P, TH, word, budget=None) -> list:
     total = np.stack([TQ, TQ + TWO_PI], axis=1).ravel()
     keep = (total > table.L1) & use[qi]
     if budget is not None:
-        keep &= table.L1 + total <= np.asarray(budget, dtype=float)[qi]
+        budget = np.asarray(budget, dtype=float)
+        keep &= table.L1 + total <= budget[qi]
     qi, total = qi[keep], total[keep]
     if qi.size == 0:
         return out
@@ -269,7 +271,10 @@ def dip_pair_many(table: PoseTable, P, TH, word, budget=None) -> list:
         A = 1.0 - b * b
         L = table.tuning.length_hat(1.0 - A)
         i = int(qi[task[k]])
-        out[i].append((2.0 * table.L1 + a + c + 2.0 * L, DIP_WORDS[words[i]], (("D", float(S1[i]), a, A, c),)))
+        length = 2.0 * table.L1 + a + c + 2.0 * L
+        if budget is not None and length > budget[i]:
+            continue                                        # cannot be chosen: not returned
+        out[i].append((length, DIP_WORDS[words[i]], (("D", float(S1[i]), a, A, c),)))
     return out
 
 
