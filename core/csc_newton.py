@@ -66,8 +66,10 @@ def newton_csc(table: PoseTable, p, th):
     A pair with both turns large takes its root in closed form: no seed, no Newton step,
     no residual on the table (the closed form's is zero to round-off), only the scalar
     solver's test of the straight (core.fast_csc.large_candidate).  Every other pair
-    starts from its Dubins first arc (computed only for the queries that have such a
-    pair) and takes FULL_STEPS steps; then only the pairs whose last step was at
+    starts from the first turn of that model (both turns on their circles, whatever their
+    size: 1.5e-3 rad from the root in the median on far queries), or where the model has
+    no root from its Dubins first arc, as the scalar solver does, and takes FULL_STEPS
+    steps; then only the pairs whose last step was at
     least CONVERGED_STEP (the scalar solver's stopping rule) take more, up to
     NEWTON_STEPS in all.  A pair that does not end at a valid root is started again
     across a wrap, as the scalar solver does (core.fast_csc): just inside the
@@ -77,18 +79,20 @@ def newton_csc(table: PoseTable, p, th):
     n = p.size
     ok = np.zeros(4 * n, dtype=bool)
     t, l, q, lens = np.zeros(4 * n), np.zeros(4 * n), np.zeros(4 * n), np.full(4 * n, np.nan)
-    large = _large_roots(table, p, th)
+    large, seeds = _large_roots(table, p, th)
     if large is not None:
         pair, tl, ql, ll = large
         ok[pair], t[pair], q[pair], l[pair] = True, tl, ql, ll
         lens[pair] = (table.L1 + tl) + ll + (table.L1 + ql)
-    # the other pairs: those of the queries with fewer than four closed-form roots
-    qn = np.flatnonzero(np.bincount(pair // 4, minlength=n) < 4) if large is not None else np.arange(n)
-    if qn.size:
-        r = (4 * qn[:, None] + np.arange(4)).ravel()
-        seeds = csc_first_arcs_batch(p.real[qn], p.imag[qn], th[qn]).ravel()   # Dubins first arcs
-        rest = ~ok[r]
-        r, t0 = r[rest], seeds[rest]
+    r = np.flatnonzero(~ok)                    # the other pairs: Newton from the model's seeds
+    if r.size:
+        t0 = seeds[r]
+        none = np.flatnonzero(np.isnan(t0))    # no model root: the Dubins first arc
+        if none.size:
+            qd = np.unique(r[none] // 4)
+            arcs = np.full(4 * n, np.nan)
+            arcs[(4 * qd[:, None] + np.arange(4)).ravel()] = csc_first_arcs_batch(p.real[qd], p.imag[qd], th[qd]).ravel()
+            t0[none] = arcs[r[none]]
         got = _newton_pairs(table, p[r // 4], th[r // 4], r % 4, t0)
         ok[r], t[r], l[r], q[r], lens[r] = got
     return tuple(a.reshape(n, 4) for a in (ok, t, l, q, lens))
@@ -96,7 +100,7 @@ def newton_csc(table: PoseTable, p, th):
 
 def _newton_pairs(table: PoseTable, P, TH, col, t):
     """(ok, t, l, q, length) of (query, word) pairs (goal P, heading TH, column col into
-    CSC_WORDS) by Newton from their Dubins first arcs t (NaN: no Dubins solution)."""
+    CSC_WORDS) by Newton from their seeds t (NaN: none, not solved)."""
     s1, s2 = _S1[col], _S2[col]
     slope = -s1 * s2
     seeded = np.isfinite(t)                    # the word has a Dubins solution to start from
@@ -145,20 +149,22 @@ def _newton_pairs(table: PoseTable, P, TH, col, t):
 
 
 def _large_roots(table: PoseTable, p, th):
-    """(pair index, t, q, l) of the (query, word) pairs whose root has both turns large and a
-    straight of at least -LINE_TOL * max(1, |p|) (l then clipped at 0), or None.
+    """((pair index, t, q, l) of the (query, word) pairs whose root has both turns large and a
+    straight of at least -LINE_TOL * max(1, |p|) (l then clipped at 0), or None; and every
+    pair's Newton seed, the first turn of the large-turn model (NaN where it has none)).
 
     A pair with two such roots (not possible while Re b > 0, core.csc_words) iterates
     as the others do, and so does a pair whose straight is below that (as in the scalar
     solver, core.fast_csc.large_candidate)."""
-    qi, wi, tl, ql, ll = large_csc_roots(table, p, th, _S1, _S2, line=True)
+    qi, wi, tl, ql, ll, first = large_csc_roots(table, p, th, _S1, _S2, line=True, seeds=True)
+    seeds = first.ravel()
     if qi.size == 0:
-        return None
+        return None, seeds
     pair = qi * 4 + wi
     once = (np.bincount(pair, minlength=4 * p.size)[pair] == 1) & (ll >= -LINE_TOL * np.maximum(1.0, np.abs(p[qi])))
     if not once.any():
-        return None
-    return pair[once], tl[once], ql[once], np.maximum(ll[once], 0.0)
+        return None, seeds
+    return (pair[once], tl[once], ql[once], np.maximum(ll[once], 0.0)), seeds
 
 
 def _sub_intervals(base, slope):

@@ -29,7 +29,7 @@ from .angles import wrap_2pi
 from .ccc_words import large_turn_constant
 from .pose_table import PoseTable
 
-__all__ = ["large_csc_roots", "large_csc_root"]
+__all__ = ["large_csc_roots", "large_csc_root", "closed_form_root"]
 
 TWO_PI = 2.0 * math.pi
 #: A root's straight may be this much below 0 (normalised, times max(1, |p|)) here; the
@@ -37,14 +37,17 @@ TWO_PI = 2.0 * math.pi
 LINE_SLACK = 1e-9
 
 
-def large_csc_roots(table: PoseTable, P, TH, s1, s2, line: bool = False):
+def large_csc_roots(table: PoseTable, P, TH, s1, s2, line: bool = False, seeds: bool = False):
     """Roots with both turns large of the CSC words (signs s1, s2: arrays (W,), or (n, 1) for a
     word per query) of every query.
 
     ``P`` complex goals and ``TH`` goal headings (arrays (n,)) in the normalised frame.
     Returns (query index, word index, t, q) of the roots with t, q in [L1, 2 pi) and a
     straight of at least about 0 (1-D arrays); with ``line``, also the straight l (not
-    clipped at 0).
+    clipped at 0); with ``seeds``, also the first turn t of the + root of every (query,
+    word), (n, W), NaN where |D| < |Im c| (the Newton seeds of core.csc_newton: where a
+    turn is small the root moves off the circles, by about 1e-3 rad in the median on far
+    queries, against 2e-2 for the Dubins arc).
     """
     b = large_turn_constant(table)
     s1 = np.asarray(s1, dtype=float)
@@ -69,10 +72,13 @@ def large_csc_roots(table: PoseTable, P, TH, s1, s2, line: bool = False):
         ok = (disc >= 0.0) & (l >= -LINE_SLACK * scale) & (t >= table.L1) & (q >= table.L1)
         if sign < 0:
             ok &= root > 0.0                                            # else the + root again
+        if sign > 0 and seeds:      # (none where a second root could exist, as closed_form_root)
+            first = np.where(disc >= 0.0, t, np.nan) if len(signs) == 1 else np.full(t.shape, np.nan)
         i, j = np.nonzero(ok)
         parts.append((i, j, t[i, j], q[i, j], l[i, j]))
     out = parts[0] if len(parts) == 1 else tuple(np.concatenate(a) for a in zip(*parts))
-    return out if line else out[:4]
+    out = out if line else out[:4]
+    return out + (first,) if seeds else out
 
 
 def large_csc_root(table: PoseTable, p: complex, th: float, s1: float, s2: float):
@@ -82,6 +88,16 @@ def large_csc_root(table: PoseTable, p: complex, th: float, s1: float, s2: float
     None also where a second such root could exist (Re c not above 0): the caller then
     solves the word as if there were none.
     """
+    root = closed_form_root(table, p, th, s1, s2)
+    if root is None or root[2] < -LINE_SLACK * max(1.0, abs(p)):
+        return None
+    return root if root[0] >= table.L1 and root[1] >= table.L1 else None
+
+
+def closed_form_root(table: PoseTable, p: complex, th: float, s1: float, s2: float):
+    """(t, q, l) of the + root of the large-turn model of one CSC word (both turns on their
+    circles, whatever their size; l not clipped), in plain Python, or None where it has none
+    or Re c is not above 0 (large_csc_roots' values for one pair: core.fast_csc's seed)."""
     b = large_turn_constant(table)
     b1 = b if s1 > 0 else b.conjugate()
     b2 = b if s2 > 0 else b.conjugate()
@@ -94,9 +110,5 @@ def large_csc_root(table: PoseTable, p: complex, th: float, s1: float, s2: float
     if disc < 0.0:
         return None
     l = -c.real + math.sqrt(disc)
-    if l < -LINE_SLACK * scale:
-        return None
     phi = cmath.phase(D / (l + c))
-    t = (s1 * phi) % TWO_PI
-    q = (s2 * (th - phi)) % TWO_PI
-    return (t, q, l) if t >= table.L1 and q >= table.L1 else None
+    return (s1 * phi) % TWO_PI, (s2 * (th - phi)) % TWO_PI, l

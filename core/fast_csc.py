@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 
 from . import dubins as _dub
-from .csc_words import large_csc_root
+from .csc_words import closed_form_root
 from .pose_table import PoseTable
 
 __all__ = ["csc_far_word", "FAR_FACTOR"]
@@ -79,12 +79,14 @@ def csc_far_word(table: PoseTable, p: complex, th: float, word: str):
     """
     s1, s2 = _SIGN[word[0]], _SIGN[word[2]]
     slope = -s1 * s2
-    large = large_csc_root(table, p, th, s1, s2)       # both turns large: in closed form
-    if large is not None:
-        c = large_candidate(table, p, large, word)
+    model = closed_form_root(table, p, th, s1, s2)     # the turns on their circles
+    if model is not None and model[0] >= table.L1 and model[1] >= table.L1:
+        c = large_candidate(table, p, model, word)     # both turns large: the root itself
         if c is not None:
             return c
-    t0 = _dubins_first_arc(p, th, word)
+    # Newton from the model's first turn (next to the root where a turn is small), else
+    # from the Dubins arc
+    t0 = model[0] if model is not None else _dubins_first_arc(p, th, word)
     if t0 is None:
         return None
     base0 = s2 * th

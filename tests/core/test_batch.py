@@ -72,11 +72,12 @@ def test_bad_query_is_an_error_in_its_slot_only():
 
 
 def test_far_roots_across_a_wrap_are_found_by_the_vectorised_restarts(monkeypatch):
-    """About 0.6 % of far (query, word) pairs have their root across a wrap of t or q from the
-    Dubins arc: the vectorised solver starts them again on the other side (as core.fast_csc
-    does), so almost none is left to the scalar solver, and the answers are the scalar ones.
-    (From VECTOR_RESTARTS failed pairs on; below that, each goes to the scalar solver: with
-    the default, the 9 failed pairs of these 1453 far queries do.)"""
+    """From the Dubins arc, about 0.6 % of far (query, word) pairs have their root across a
+    wrap of t or q: the vectorised solver starts them again on the other side (as
+    core.fast_csc does), so almost none is left to the scalar solver, and the answers are
+    the scalar ones.  (From VECTOR_RESTARTS failed pairs on; below that, each goes to the
+    scalar solver.)  From the large-turn model's first turn, the seeds the solver takes,
+    no pair of these 1453 far queries fails at all."""
     import core.csc_newton as csc_newton
 
     table = PoseTable(tune(Limits(1.0, 1.0)))
@@ -86,10 +87,16 @@ def test_far_roots_across_a_wrap_are_found_by_the_vectorised_restarts(monkeypatc
     far = far[far]
     assert far.sum() > 1000
     real = batch.csc_far_word
+    calls = []
+    monkeypatch.setattr(batch, "csc_far_word", lambda *a: calls.append(a) or real(*a))
+    batch.solve_batch(table, s, g)
+    assert not calls
+    large_roots = csc_newton._large_roots
+    monkeypatch.setattr(csc_newton, "_large_roots",                  # Dubins seeds for every pair
+                        lambda table, p, th: (large_roots(table, p, th)[0], np.full(4 * p.size, np.nan)))
     for restarts_from, most in ((1, 0.001), (csc_newton.VECTOR_RESTARTS, 0.01)):
         monkeypatch.setattr(csc_newton, "VECTOR_RESTARTS", restarts_from)
-        calls = []
-        monkeypatch.setattr(batch, "csc_far_word", lambda *a: calls.append(a) or real(*a))
+        calls.clear()
         res = batch.solve_batch(table, s, g)
         assert len(calls) <= most * 4 * far.sum()
         if restarts_from > 1:

@@ -104,10 +104,12 @@ def test_batch_closed_form_pairs_equal_their_newton_runs(limits, monkeypatch):
     goals = np.column_stack([rng.uniform(-30, 30, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
     p, th = batch._normalise(starts, goals, table.tuning.k_max)
     far = np.abs(p) > FAR_FACTOR * table.reach
-    large = csc_newton._large_roots(table, p[far], th[far])
+    large, seeds = csc_newton._large_roots(table, p[far], th[far])
     assert large is not None and large[0].size > 0.4 * 4 * far.sum()     # most pairs
+    assert np.isfinite(seeds).mean() > 0.99
     fast = batch.solve_batch(table, starts, goals)
-    monkeypatch.setattr(csc_newton, "_large_roots", lambda *args: None)     # every pair by Newton
+    # every pair by Newton from its Dubins arc (no closed form, no seed from it)
+    monkeypatch.setattr(csc_newton, "_large_roots", lambda table, p, th: (None, np.full(4 * p.size, np.nan)))
     slow = batch.solve_batch(table, starts, goals)
     assert np.array_equal(fast.vector, slow.vector) and fast.vector[far].all()
     v = fast.vector
