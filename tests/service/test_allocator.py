@@ -17,10 +17,11 @@ from service.settings import Settings
 ROOT = Path(__file__).resolve().parents[2]
 GLIBC = _libc() is not None
 
-#: Page faults of three core.batch.solve_batch calls of 10 000 queries, the benchmark's batch
-#: (after one to warm up).  Smaller batches show less since the near solver leaves out the CCC
-#: words that cannot win (fewer large temporaries): at 4000 queries 4200-5700 faults with glibc's
-#: defaults against 780-1120 tuned, at 1000 queries 202 against 126.
+#: Page faults of three core.batch.solve_batch calls of 20 000 queries (after one to warm up).
+#: Smaller batches show less, and not always, since their temporaries are smaller: at the
+#: benchmark's 10 000 queries (about 13 MB at the peak), 9300 faults with glibc's defaults in
+#: two runs of three and 38 in the third (the heap then stayed below glibc's adapted trim
+#: threshold), against 55 tuned.
 _FAULTS = """
 import json, math, resource, sys
 import numpy as np
@@ -32,7 +33,7 @@ from core.pose_table import PoseTable
 from core.tuning import Limits, tune
 table = PoseTable(tune(Limits(1.0, 1.0)))
 rng = np.random.default_rng(1)
-n = 10000
+n = 20000
 starts = np.column_stack([rng.uniform(-20, 20, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
 goals = np.column_stack([rng.uniform(-20, 20, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
 solve_batch(table, starts, goals)
@@ -53,8 +54,8 @@ def _faults(mb: int) -> dict:
 def test_thresholds_keep_a_batchs_arrays_from_faulting_in_again() -> None:
     default, tuned = _faults(0), _faults(32)
     assert default["applied"] is False and tuned["applied"] is True
-    # measured: 18 500-19 300 faults with glibc's defaults (arrays mapped or trimmed and faulted in
-    # again), 770-1190 tuned
+    # measured: 17 700-19 900 faults with glibc's defaults (arrays mapped or trimmed and faulted in
+    # again), about 1100 tuned
     assert default["faults"] > 500
     assert 10 * tuned["faults"] < default["faults"], (default, tuned)
 
