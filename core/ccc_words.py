@@ -615,16 +615,18 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
     # every other cell, values only
     a0, a1, a2 = c0[:3, :, None], c1[:3, :, None], c2[:3, :, None]
     Y, dY = a0 + a1 * f0[:3] + a2 * f1[:3], a1 * f2[:3] + a2 * f3[:3]
-    coarse = np.r_[0:5, 5:ell.size:2]
-    P2 = c0[3:, :, None] + c1[3:, :, None] * f0[3:, :, coarse] + c2[3:, :, None] * f1[3:, :, coarse]
     # (a Newton step at a turn next to 0, where the chord's slope is steep, can overflow: it is
     # then not finite and not taken)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         parts += _one_small(table, b, Q, B, (c0[:3], c1[:3], c2[:3], sg[:3]), R2, (Y, dY), ell,
                             None if skip is None else skip[1:4])
+        del Y, dY                    # (freed before the next curves: a smaller peak of memory)
+        coarse = np.r_[0:5, 5:ell.size:2]
+        P2 = c0[3:, :, None] + c1[3:, :, None] * f0[3:, :, coarse] + c2[3:, :, None] * f1[3:, :, coarse]
         parts += _two_small(table, Q, B, (c0[3:6], c1[3:6], c2[3:6], sg[3:6]),
                             (c0[6:], c1[6:], c2[6:], sg[6:]), P2[:3], P2[3:], ell[coarse],
                             None if skip is None else skip[4:7])
+        del P2
     if skip is None:
         parts += _three_small(table, Q, B, scale)
     else:
