@@ -269,25 +269,57 @@ def fig_smooth_batch(cache, rows, batch_repeats) -> dict:
             cpu.append(time.process_time() - c0)
         out[f"{name}_at_{BATCH_N}"] = {"n_queries": int(idx.size), "share": float(idx.size / BATCH_N),
                                        "cpu_per_query_us": statistics.median(cpu) / max(1, idx.size) * 1e6}
-    # as a service worker runs it: glibc's malloc thresholds set (service.allocator, process-wide,
-    # so measured last; the figures above are with glibc's defaults)
-    from service.allocator import set_malloc_thresholds
-    from service.settings import Settings
-
-    mb = Settings().malloc_threshold_mb
-    if set_malloc_thresholds(mb):
-        solve_batch(table, starts[:BATCH_N], goals[:BATCH_N])                # warm the heap
-        times, cpu = [], []
-        for _ in range(3):
-            t0, c0 = time.perf_counter(), time.process_time()
-            res = solve_batch(table, starts[:BATCH_N], goals[:BATCH_N])
-            times.append(time.perf_counter() - t0)
-            cpu.append(time.process_time() - c0)
-        out[f"{BATCH_N} (service malloc)"] = {"n_queries": BATCH_N, "malloc_threshold_mb": mb,
-                                              "per_query_us": statistics.median(times) / BATCH_N * 1e6,
-                                              "cpu_per_query_us": statistics.median(cpu) / BATCH_N * 1e6,
-                                              "vectorised_fraction": float(res.vector.mean())}
+    # as a service worker runs it: in a process of its own that sets glibc's malloc thresholds
+    # first (service.allocator, at start-up as each worker does; the figures above are with
+    # glibc's defaults, in this process)
+    out[f"{BATCH_N} (service malloc)"] = _batch_in_service_process(rows[:BATCH_N], 5)
     return out
+
+
+_BATCH_CHILD = r"""
+import json, statistics, sys, time
+root, path, repeats = sys.argv[1], sys.argv[2], int(sys.argv[3])
+sys.path[:0] = [root, root + "/bench"]
+from service.allocator import set_malloc_thresholds
+from service.settings import Settings
+mb = Settings().malloc_threshold_mb
+applied = set_malloc_thresholds(mb)             # first, as a service worker does at start-up
+import numpy as np
+from run import LIMITS, SHAPE_C
+from core.batch import solve_batch
+from core.pose_table import PoseTableCache
+from core.tuning import tune
+rows = np.load(path)
+table = PoseTableCache().get(tune(LIMITS, SHAPE_C))
+starts, goals = rows[:, :3], rows[:, 3:]
+solve_batch(table, starts[:100], goals[:100])
+solve_batch(table, starts, goals)               # warm the heap
+times, cpu = [], []
+for _ in range(repeats):
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = solve_batch(table, starts, goals)
+    times.append(time.perf_counter() - t0)
+    cpu.append(time.process_time() - c0)
+n = rows.shape[0]
+print(json.dumps({"n_queries": n, "malloc_threshold_mb": mb, "applied": applied, "repeats": repeats,
+                  "per_query_us": statistics.median(times) / n * 1e6,
+                  "cpu_per_query_us": statistics.median(cpu) / n * 1e6,
+                  "vectorised_fraction": float(res.vector.mean())}))
+"""
+
+
+def _batch_in_service_process(rows, repeats: int) -> dict:
+    """solve_batch on ``rows`` in a child process with the service's malloc thresholds."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = str(Path(tmp) / "rows.npy")
+        np.save(path, np.ascontiguousarray(rows))
+        proc = subprocess.run([sys.executable, "-c", _BATCH_CHILD, str(ROOT), path, str(repeats)],
+                              capture_output=True, text=True, timeout=600, cwd=str(ROOT))
+    if proc.returncode != 0:
+        return {"available": False, "error": proc.stderr.strip()[-2000:]}
+    return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
 def fig_dubins(rows, poses, repeats, warmup, batch_repeats) -> dict:
@@ -671,8 +703,13 @@ def summary_rows(R: dict) -> list:
             add(f"3   {n.split('_')[0]} queries only (share {v['share']:.3f}), cpu", v["cpu_per_query_us"],
                 "us/query", nd=2)
             continue
+        if "malloc" in n and not v.get("per_query_us"):
+            rows.append((f"3 smooth batch N={n}", "failed", "", f"<= {TARGET_BATCH_US} us/query", "FAIL"))
+            continue
+        # the target is the batch as the service runs it: in a worker that set the malloc
+        # thresholds at start-up (glibc's defaults, in the bench's own process, are the row above)
         add(f"3 smooth batch N={n}", v["per_query_us"], "us/query",
-            TARGET_BATCH_US if n == str(BATCH_N) else None)
+            TARGET_BATCH_US if n == f"{BATCH_N} (service malloc)" else None)
         if n.startswith(str(BATCH_N)):
             add(f"3 smooth batch N={n}, cpu", v["cpu_per_query_us"], "us/query")
         if n.isdigit():
@@ -802,8 +839,12 @@ def main(argv=None) -> int:
                   f"cpu {fmt(v['cpu_per_query_us'], 2)} us/query")
             continue
         if "malloc" in n:
+            if not v.get("per_query_us"):
+                print(f"smooth batch N={n}: failed: {v.get('error')}")
+                continue
             print(f"smooth batch N={n}: {fmt(v['per_query_us'], 2)} us/query (cpu {fmt(v['cpu_per_query_us'], 2)}), "
-                  f"glibc malloc thresholds {v['malloc_threshold_mb']} MiB as each service worker sets them")
+                  f"in a process of its own with glibc's malloc thresholds at {v['malloc_threshold_mb']} MiB "
+                  f"as each service worker sets them (applied: {v['applied']}), median of {v['repeats']}")
             continue
         print(f"smooth batch N={n}: {fmt(v['per_query_us'], 2)} us/query (cpu {fmt(v['cpu_per_query_us'], 2)}), "
               f"far share {v['vectorised_fraction']:.3f} (the rest: near poses, core.near for all at once)")
