@@ -1,15 +1,14 @@
 """Solving many two-pose problems of one shape at once, with array operations.
 
 Far queries (poses more than ``FAR_FACTOR`` turn reaches apart: the common
-case) have exactly one valid root of condition (15) per CSC word, next to the
-Dubins solution of that word (``core.fast_csc``).  A pair whose root has both
-turns large takes it in closed form (``core.csc_words``); all other (query,
-word) pairs take the same Newton steps together (``core.csc_newton``: Dubins seeds
-from the vectorised Dubins solver, the turn chords from the pose table by
-vectorised interpolation, then a check of every result: residual, straight >= 0,
-second turn in range).  A pair whose Newton run
+case) have exactly one valid root of condition (15) per CSC word (``core.fast_csc``).
+A pair whose root has both turns large takes it in closed form (``core.csc_words``);
+all other (query, word) pairs take the same Newton steps together
+(``core.csc_newton``: seeds from that closed form, the turn chords from the pose
+table by vectorised interpolation, then a check of every result: residual,
+straight >= 0, second turn in range).  A pair whose Newton run
 did not end at a valid root is solved as the scalar solver solves it (Newton
-from the Dubins arc, else the grid of ``core.near``, every such pair a column
+from the same seed, else the grid of ``core.near``, every such pair a column
 of one grid).  Near queries go to ``core.near`` all together, the code the scalar
 solver runs with one query (its CSC Newton, from 33 near queries on, in the far
 queries' run, where each pair takes the steps it would take alone; one pair at a time

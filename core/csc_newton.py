@@ -1,8 +1,9 @@
-"""CSC roots of many (query, word) pairs at once: Newton from the Dubins solution.
+"""CSC roots of many (query, word) pairs at once: Newton from the large-turn model.
 
-Each of the four CSC words of every query starts from the first arc of its Dubins
-solution (vectorised Dubins, ``core.dubins``); a pair whose root has both turns large
-takes it in closed form (``core.csc_words``).  The others take the same Newton steps
+A pair whose root has both turns large takes it in closed form (``core.csc_words``);
+every other pair starts from the first turn of that closed form (both turns on their
+circles whatever their size), or from its Dubins first arc (vectorised Dubins,
+``core.dubins``) where the model has no root.  They take the same Newton steps
 together on the turn chords from the pose table (vectorised interpolation), and a pair
 that leaves the sub-interval of t on which q(t) is linear starts again across the wrap,
 as ``core.fast_csc`` does one pair at a time.  Every result is then checked (residual,

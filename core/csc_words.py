@@ -29,7 +29,7 @@ from .angles import wrap_2pi
 from .ccc_words import large_turn_constant
 from .pose_table import PoseTable
 
-__all__ = ["large_csc_roots", "large_csc_root", "closed_form_root"]
+__all__ = ["large_csc_roots", "closed_form_root"]
 
 TWO_PI = 2.0 * math.pi
 #: A root's straight may be this much below 0 (normalised, times max(1, |p|)) here; the
@@ -79,19 +79,6 @@ def large_csc_roots(table: PoseTable, P, TH, s1, s2, line: bool = False, seeds: 
     out = parts[0] if len(parts) == 1 else tuple(np.concatenate(a) for a in zip(*parts))
     out = out if line else out[:4]
     return out + (first,) if seeds else out
-
-
-def large_csc_root(table: PoseTable, p: complex, th: float, s1: float, s2: float):
-    """(t, q, l) of the root with both turns large of one CSC word, in plain Python, or None
-    (l not clipped at 0).
-
-    None also where a second such root could exist (Re c not above 0): the caller then
-    solves the word as if there were none.
-    """
-    root = closed_form_root(table, p, th, s1, s2)
-    if root is None or root[2] < -LINE_SLACK * max(1.0, abs(p)):
-        return None
-    return root if root[0] >= table.L1 and root[1] >= table.L1 else None
 
 
 def closed_form_root(table: PoseTable, p: complex, th: float, s1: float, s2: float):

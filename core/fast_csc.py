@@ -1,19 +1,20 @@
-"""CSC words for far poses by safeguarded Newton from the Dubins solution.
+"""CSC words for far poses by Newton from the large-turn model's closed form.
 
 For poses farther apart than three turn reaches, no CCC or dip word can be
 shorter than a CSC word and every CSC word has exactly one root of condition
 (15) with a straight of length >= 0 (checked over thousands of random far
 pairs in the tests against the grid-bracketing solver of ``core.planner``).
 Where that root has both turns large it is in closed form
-(:func:`core.csc_words.large_csc_root`: most words of random far pairs).  Else
-it lies near the Dubins solution of the same word, so instead of bracketing on
-a grid we run Newton from the Dubins first arc, in plain Python with the pose
-table's scalar interpolants.  Where Newton leaves the
-sub-interval of t on which q(t) is linear (about 1.5% of the words of random
-far pairs: the root is across a wrap of t or of the second turn from the Dubins
-arc), it restarts just inside the other side.  Any word where this does not end
-at a valid root (about 0.04% of the words) returns None, and the caller solves
-it with the grid method: never a wrong answer.
+(:func:`core.csc_words.closed_form_root`: most words of random far pairs).  Else
+it lies near that closed form's first turn (the model with both turns on their
+circles: about 1.5e-3 rad from the root in the median), so instead of
+bracketing on a grid we run Newton from there (from the Dubins first arc where
+the model has no root), in plain Python with the pose table's scalar
+interpolants.  Where Newton leaves the sub-interval of t on which q(t) is linear
+(the root across a wrap of t or of the second turn from the seed: rare from the
+model, about 0.6 % of the words of far pairs from the Dubins arc), it restarts
+just inside the other side.  Any word where this does not end at a valid root
+returns None, and the caller solves it with the grid method: never a wrong answer.
 
 Residual (normalised frame, word signs s1, s2, first turn t, second q(t)):
     w(t) = exp(-i s1 t) p - chord(t) exp(-i s1 t/2) - chord(q) exp(i s2 q/2)

@@ -116,3 +116,31 @@ def test_batch_closed_form_pairs_equal_their_newton_runs(limits, monkeypatch):
     assert np.array_equal(fast.word[v], slow.word[v])
     for a, b in ((fast.length, slow.length), (fast.t, slow.t), (fast.l, slow.l), (fast.q, slow.q)):
         np.testing.assert_allclose(a[v], b[v], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("limits", PATTERN_LIMITS[:2], ids=str)
+def test_the_scalar_closed_form_is_the_vector_one(limits):
+    """core.csc_words.closed_form_root (the scalar solver's roots and seeds) against
+    large_csc_roots' roots and seeds, on 300 near and far queries."""
+    from core.csc_words import closed_form_root
+
+    table = PoseTable(tune(limits))
+    rng = np.random.default_rng(12)
+    n = 300
+    P = 4.0 * FAR_FACTOR * table.reach * np.sqrt(rng.uniform(0, 1, n)) * np.exp(1j * rng.uniform(-3.2, 3.2, n))
+    TH = rng.uniform(0.0, TWO_PI, n)
+    qi, wi, t, q, first = large_csc_roots(table, P, TH, S1, S2, seeds=True)
+    roots = {(int(a), int(b)): (x, y) for a, b, x, y in zip(qi, wi, t, q)}
+    seen = 0
+    for i in range(n):
+        for k in range(4):
+            got = closed_form_root(table, complex(P[i]), float(TH[i]), S1[k], S2[k])
+            if got is None:
+                assert np.isnan(first[i, k])
+                continue
+            assert abs(got[0] - first[i, k]) < ANGLE_TOL
+            if (i, k) in roots:
+                seen += 1
+                assert abs(got[0] - roots[i, k][0]) < ANGLE_TOL and abs(got[1] - roots[i, k][1]) < ANGLE_TOL
+                assert got[0] >= table.L1 and got[1] >= table.L1
+    assert seen > n
