@@ -9,7 +9,6 @@ import core.ccc_occupancy as occupancy
 import core.ccc_words as ccc_words
 import core.near as near
 from core.fast_csc import FAR_FACTOR
-from core.planner import SMOOTH_WORDS
 from core.pose_table import PoseTable
 from core.tuning import Limits, tune
 
@@ -64,28 +63,3 @@ def test_no_sss_root_the_box_finds_is_in_an_unreachable_target(limits):
     assert t.size > 20
     assert not out[t].any()
     assert out.mean() > 0.8
-
-
-def test_near_best_is_the_same_without_the_map(monkeypatch):
-    table = PoseTable(tune(Limits(1.0, 1.0)))
-    rng = np.random.default_rng(9)
-    n = 400
-    r = FAR_FACTOR * table.reach * np.sqrt(rng.uniform(0.0, 1.0, n))
-    P, TH = r * np.exp(1j * rng.uniform(-math.pi, math.pi, n)), rng.uniform(0.0, TWO_PI, n)
-    left_out = []
-    real = occupancy.sss_unreachable
-
-    def spy(*args):
-        out = real(*args)
-        left_out.append(int(out.sum()))
-        return out
-
-    monkeypatch.setattr(occupancy, "sss_unreachable", spy)
-    with_map = near.near_best(table, P, TH, SMOOTH_WORDS)
-    assert sum(left_out) > 50
-    monkeypatch.setattr(ccc_words, "OCCUPANCY_MIN_TARGETS", 10**9)
-    calls = len(left_out)
-    without = near.near_best(table, P, TH, SMOOTH_WORDS)
-    assert len(left_out) == calls
-    for a, b in zip(with_map, without):
-        assert a == b

@@ -183,29 +183,36 @@ def test_near_best_is_the_best_of_the_candidate_lists(limits):
         _same_lists([got], [best_candidate(c)])
 
 
-def test_near_best_is_the_same_without_the_joint_bound(monkeypatch):
-    """The joint bound (core.ccc_bounds) leaves targets out of a batch's near queries, and
-    near_best chooses the same as without it (JOINT_MIN_TARGETS out of reach)."""
+@pytest.mark.parametrize("prune", ["joint bound", "occupancy map"])
+def test_near_best_is_the_same_without_its_batch_prunings(monkeypatch, prune):
+    """core.ccc_bounds' joint bound and core.ccc_occupancy's map (used from JOINT_MIN_TARGETS
+    and OCCUPANCY_MIN_TARGETS targets on) leave targets out of a batch's near queries, and
+    near_best chooses the same as without them."""
     import core.ccc_bounds as bounds
+    import core.ccc_occupancy as occupancy
+    import core.ccc_words as ccc_words
 
+    module, name, gate_module, gate, most = {
+        "joint bound": (bounds, "joint_out_of_reach", near, "JOINT_MIN_TARGETS", 20),
+        "occupancy map": (occupancy, "sss_unreachable", ccc_words, "OCCUPANCY_MIN_TARGETS", 50)}[prune]
     table = PoseTable(tune(Limits(1.0, 1.0)))
     P, TH = _near_queries(table, 400, seed=17)
     left_out = []
-    orig = bounds.joint_out_of_reach
+    orig = getattr(module, name)
 
     def spy(*args):
         out = orig(*args)
         left_out.append(int(out.sum()))
         return out
 
-    monkeypatch.setattr(bounds, "joint_out_of_reach", spy)
-    with_joint = near.near_best(table, P, TH, SMOOTH_WORDS)
-    assert sum(left_out) > 20, left_out
-    monkeypatch.setattr(near, "JOINT_MIN_TARGETS", 10**9)
+    monkeypatch.setattr(module, name, spy)
+    with_it = near.near_best(table, P, TH, SMOOTH_WORDS)
+    assert sum(left_out) > most, left_out
+    monkeypatch.setattr(gate_module, gate, 10**9)
     calls = len(left_out)
     without = near.near_best(table, P, TH, SMOOTH_WORDS)
     assert len(left_out) == calls                         # not consulted
-    for a, b in zip(with_joint, without):
+    for a, b in zip(with_it, without):
         assert a[1] == b[1] and a[0] == b[0] and a[2] == b[2]
 
 
