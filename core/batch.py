@@ -141,8 +141,8 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
     if far.any() and allowed:
         cols = [CSC_WORDS.index(w) for w in allowed]
         # a (query, word) pair whose Newton run did not end at a valid root is solved
-        # as the scalar solver solves it: Newton from the Dubins arc, else the grid
-        # (core.near, every such pair a column of one grid)
+        # as the scalar solver solves it: Newton from the same seed with its restarts,
+        # else the grid (core.near, every such pair a column of one grid)
         grid_r, grid_c = [], []
         for r, c in zip(*np.nonzero(~ok[:, cols])):
             col = cols[c]

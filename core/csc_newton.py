@@ -51,7 +51,8 @@ CONVERGED_STEP = 1e-9
 #: The restarts across a wrap run vectorised from this many failed pairs on; fewer are left
 #: failed (ok False), for the caller's fallback: core.batch solves them one at a time as the
 #: scalar solver does (these restarts included), core.near on its grid (12 Newton steps on a
-#: few pairs cost about 0.8 ms of numpy calls; far queries of a batch of 10 000 have about 2).
+#: few pairs cost about 0.8 ms of numpy calls; from the model's seeds none of the benchmark's
+#: 36 396 far pairs fails, 1 of 723 384 in a larger sample).
 VECTOR_RESTARTS = 16
 #: Residual (normalised, times max(1, |p|)) accepted as a root.
 ROOT_TOL = 1e-10
@@ -104,7 +105,7 @@ def _newton_pairs(table: PoseTable, P, TH, col, t):
     CSC_WORDS) by Newton from their seeds t (NaN: none, not solved)."""
     s1, s2 = _S1[col], _S2[col]
     slope = -s1 * s2
-    seeded = np.isfinite(t)                    # the word has a Dubins solution to start from
+    seeded = np.isfinite(t)                    # the pair has a seed to start from
     t = np.where(seeded, t, 0.0)
     base0 = s2 * TH
     q0 = wrap_2pi(base0 + slope * t)           # (-4 pi, 4 pi): np.mod's value

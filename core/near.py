@@ -35,14 +35,16 @@ pairs (only when a same-direction CSC word has no root) and reversal CCC words
 the queries that need them.
 
 :func:`near_best` takes the CSC roots from the vectorised Newton of ``core.csc_newton``
-(from the Dubins solution, as for far queries) and only the (query, word) pairs it
-leaves, about 7 %, from the grid: a CSC word of a near query has at most one root,
-and where both find it the roots agree to about 1e-13 (measured and tested).  It
+(from the large-turn model's closed form, as for far queries) and only the (query, word)
+pairs it leaves, about 8 %, from the grid: a CSC word of a near query has at most one
+root, and where both find it the roots agree to about 1e-13 (measured and tested).  It
 solves the CSC words and dip pairs first; a CCC target (query and word) that
 ``core.ccc_bounds`` shows to have no root within their best length (plus TIE_SLACK)
 is not solved, since no such root could be chosen (from JOINT_MIN_TARGETS targets on,
-also by its joint bound, in which the three turns share that length).  :func:`near_candidates` brackets
-every CSC word on the grid and solves every CCC target: it lists every candidate.
+also by its joint bound, in which the three turns share that length; and per turn
+pattern, with core.ccc_occupancy for three small turns), and only the CCC, dip and
+reversal roots within that length are kept.  :func:`near_candidates` brackets every CSC
+word on the grid and solves every CCC target: it lists every candidate.
 """
 
 from __future__ import annotations
@@ -88,7 +90,7 @@ SCALAR_CSC_QUERIES = 32
 TIE_SLACK = 1e-9
 #: near_best solves the CCC targets left after its bounds this many queries' worth at a time
 #: (twice as many targets): the near queries of a batch of 10 000 in one call (about 0.7 ms
-#: less than in chunks of 256; the batch's peak of traced memory 13.1 MB instead of 10.4).
+#: less than in chunks of 256, for 2.7 MB more of temporary arrays at the peak).
 PRUNED_CHUNK = 512
 #: From this many CCC targets on (those the first bound keeps), near_best also applies
 #: core.ccc_bounds' joint bound: its table costs about 40 ms to build (once per pose table),
@@ -392,7 +394,7 @@ _CSC_COLUMNS = ("LSL", "RSR", "LSR", "RSL")       # core.csc_newton's columns (p
 
 def _csc_roots_newton(table: PoseTable, P, TH, words, newton=None):
     """The roots of :func:`_csc_roots` as near_best takes them: each (query, word) pair from
-    core.csc_newton (Newton from the Dubins solution, checked), and only the pairs where that
+    core.csc_newton (Newton from the large-turn model, checked), and only the pairs where that
     finds no root from the grid.  A CSC word of a near query has at most one root (none with
     two on 360 000 near queries at 6 tunings; where both find one it is the grid's, 100 000
     pairs at 5 tunings), so this is the grid's answer at a fraction of its cost."""
