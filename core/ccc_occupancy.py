@@ -70,7 +70,7 @@ def prefix_map(table: PoseTable):
     return cached
 
 
-def _slope_radius(X, step):
+def _slope_radius(X):
     """Distance (times SLOPE_SAFETY) a point of the sampled surface X (l1, l2) can be from its
     nearest node: half a step along each axis at the largest slope between nodes."""
     return 0.5 * SLOPE_SAFETY * (np.abs(np.diff(X, axis=0)).max() + np.abs(np.diff(X, axis=1)).max())
@@ -111,7 +111,7 @@ def _build(table: PoseTable, widen: bool = True) -> dict:
     d, E = _turn_ends(table, ell)
     A = E[:, None] + np.exp(1j * d)[:, None] * np.conj(E)[None, :]        # (l1, l2)
     h = d[:, None] - d[None, :]
-    rho_a, rho_h = _slope_radius(A, ell[1]), _slope_radius(h, ell[1])
+    rho_a, rho_h = _slope_radius(A), _slope_radius(h)
     # the sweep of a small third turn: W(l3) = e^{-i d3} E(d3); the target's curve is
     # Q - e^{iB} W, heading B - d3 (a point between nodes is within rho_w, rho_d of one)
     nodes = np.minimum(np.arange(int(math.ceil(lmax / SWEEP_STEP)) + 1) * SWEEP_STEP, lmax)
