@@ -273,16 +273,18 @@ def fig_smooth_batch(cache, rows, batch_repeats) -> dict:
     # first (service.allocator, at start-up as each worker does; the figures above are with
     # glibc's defaults, in this process)
     out[f"{BATCH_N} (service malloc)"] = _batch_in_service_process(rows[:BATCH_N], 5)
+    # and the same fresh process with glibc's defaults, for comparison
+    out[f"{BATCH_N} (fresh process, glibc malloc)"] = _batch_in_service_process(rows[:BATCH_N], 5, service=False)
     return out
 
 
 _BATCH_CHILD = r"""
 import json, statistics, sys, time
-root, path, repeats = sys.argv[1], sys.argv[2], int(sys.argv[3])
+root, path, repeats, service = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4] == "1"
 sys.path[:0] = [root, root + "/bench"]
 from service.allocator import set_malloc_thresholds
 from service.settings import Settings
-mb = Settings().malloc_threshold_mb
+mb = Settings().malloc_threshold_mb if service else 0
 applied = set_malloc_thresholds(mb)             # first, as a service worker does at start-up
 import numpy as np
 from run import LIMITS, SHAPE_C
@@ -308,14 +310,15 @@ print(json.dumps({"n_queries": n, "malloc_threshold_mb": mb, "applied": applied,
 """
 
 
-def _batch_in_service_process(rows, repeats: int) -> dict:
-    """solve_batch on ``rows`` in a child process with the service's malloc thresholds."""
+def _batch_in_service_process(rows, repeats: int, service: bool = True) -> dict:
+    """solve_batch on ``rows`` in a child process with the service's malloc thresholds (or,
+    ``service`` False, glibc's defaults)."""
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
         path = str(Path(tmp) / "rows.npy")
         np.save(path, np.ascontiguousarray(rows))
-        proc = subprocess.run([sys.executable, "-c", _BATCH_CHILD, str(ROOT), path, str(repeats)],
+        proc = subprocess.run([sys.executable, "-c", _BATCH_CHILD, str(ROOT), path, str(repeats), "1" if service else "0"],
                               capture_output=True, text=True, timeout=600, cwd=str(ROOT))
     if proc.returncode != 0:
         return {"available": False, "error": proc.stderr.strip()[-2000:]}
@@ -842,9 +845,10 @@ def main(argv=None) -> int:
             if not v.get("per_query_us"):
                 print(f"smooth batch N={n}: failed: {v.get('error')}")
                 continue
+            how = (f"glibc's malloc thresholds at {v['malloc_threshold_mb']} MiB as each service worker sets them"
+                   if v["malloc_threshold_mb"] else "glibc's malloc defaults")
             print(f"smooth batch N={n}: {fmt(v['per_query_us'], 2)} us/query (cpu {fmt(v['cpu_per_query_us'], 2)}), "
-                  f"in a process of its own with glibc's malloc thresholds at {v['malloc_threshold_mb']} MiB "
-                  f"as each service worker sets them (applied: {v['applied']}), median of {v['repeats']}")
+                  f"in a process of its own with {how} (applied: {v['applied']}), median of {v['repeats']}")
             continue
         print(f"smooth batch N={n}: {fmt(v['per_query_us'], 2)} us/query (cpu {fmt(v['cpu_per_query_us'], 2)}), "
               f"far share {v['vectorised_fraction']:.3f} (the rest: near poses, core.near for all at once)")
