@@ -177,22 +177,32 @@ def _sub_intervals(base, slope):
 
 
 def _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, steps):
-    """Newton steps of every pair inside its sub-interval [lo, hi] (eb = exp(i s2 base/2)): (ok, t)."""
+    """Newton steps of every pair inside its sub-interval [lo, hi] (eb = exp(i s2 base/2)): (ok, t).
+
+    The active pairs' columns are gathered once, and again only when pairs stop (after
+    FULL_STEPS): the same steps on the same values as gathering them at every step."""
     ok, t = ok.copy(), t.copy()
     act = np.nonzero(ok)[0]                    # the pairs still iterating
+    cols = [c[act] for c in (P, s1, s2, base, eb, slope, lo, hi)]
+    ta, oka = t[act], ok[act]
     for it in range(steps):
         if act.size == 0:
             break
-        w, dg, _ = _wdg(table, P[act], s1[act], s2[act], base[act], eb[act], slope[act], t[act])
+        Pa, s1a, s2a, ba, eba, sla, loa, hia = cols
+        w, dg, _ = _wdg(table, Pa, s1a, s2a, ba, eba, sla, ta)
         step = w.imag / dg
-        ta = t[act] - step
-        good = ok[act] & np.isfinite(ta) & (ta >= lo[act]) & (ta <= hi[act])
-        ok[act] = good
-        t[act] = np.where(good, ta, 0.0)
+        tn = ta - step
+        oka = oka & np.isfinite(tn) & (tn >= loa) & (tn <= hia)
+        ta = np.where(oka, tn, 0.0)
         if it + 1 >= FULL_STEPS:
-            act = act[good & ~(np.abs(step) < CONVERGED_STEP)]
+            ok[act], t[act] = oka, ta
+            going = oka & ~(np.abs(step) < CONVERGED_STEP)
+            if not going.all():
+                act, ta, oka = act[going], ta[going], oka[going]
+                cols = [c[going] for c in cols]
             if act.size == 0:
                 break
+    ok[act], t[act] = oka, ta
     return ok, t
 
 
