@@ -102,12 +102,10 @@ def _tables(table: PoseTable) -> dict:
     one sampling of the turns (cached on the table)."""
     cached = table.shared.get("ccc_reach_tables")
     if cached is None:
-        from .ccc_words import _d_of_l
+        from .ccc_words import turn_ends
 
         l = np.arange(int(math.ceil((TWO_PI + table.L1) / DL)) + 2) * DL
-        d = np.minimum(_d_of_l(table, l), TWO_PI)
-        e = np.exp(0.5j * d)
-        E = table.chord_value(d, e.real, e.imag) * e
+        _, E = turn_ends(table, l)
         slope = float(np.max(np.abs(np.diff(E)))) / DL * SLOPE_SAFETY
         a = np.arange(HEADINGS + 1) * (TWO_PI / HEADINGS)
         f = (E[None, :] * np.exp(-1j * a)[:, None]).real

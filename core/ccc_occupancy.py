@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 
+from .ccc_bounds import SLOPE_SAFETY           # the factor on the largest slopes between nodes
 from .pose_table import PoseTable
 
 __all__ = ["sss_unreachable", "prefix_map", "CELL", "HEADING_BINS", "SAMPLES", "SWEEP_STEP", "LMAX"]
@@ -43,20 +44,9 @@ CELL = 0.1
 HEADING_BINS = 64
 #: Step (normalised length) of the third turn's sweep.
 SWEEP_STEP = 0.05
-#: Factor on the largest slopes measured between nodes (core.ccc_bounds.SLOPE_SAFETY).
-SLOPE_SAFETY = 1.5
 #: Widening (normalised) for the solvers' residual: a root may end ROOT_TOL * max(1, |p|)
 #: from its target (far below a voxel).
 SLACK = 1e-6
-
-
-def _turn_ends(table: PoseTable, ell):
-    """Turns d and end points E(d) = ch(d) e^{i d/2} of the turns of lengths ``ell``."""
-    from .ccc_words import _d_of_l
-
-    d = np.minimum(_d_of_l(table, ell), TWO_PI)
-    e = np.exp(0.5j * d)
-    return d, table.chord_value(d, e.real, e.imag) * e
 
 
 def prefix_map(table: PoseTable):
@@ -106,19 +96,21 @@ def _voxels(X, h, rho_x, rho_h, widen: bool) -> dict:
 
 def _build(table: PoseTable, widen: bool = True) -> dict:
     """:func:`prefix_map` (``widen`` False: the nodes' voxels alone, for the tests)."""
+    from .ccc_words import turn_ends
+
     lmax = LMAX * table.L1
     ell = np.linspace(0.0, lmax, SAMPLES + 1)
-    d, E = _turn_ends(table, ell)
+    d, E = turn_ends(table, ell)
     A = E[:, None] + np.exp(1j * d)[:, None] * np.conj(E)[None, :]        # (l1, l2)
     h = d[:, None] - d[None, :]
     rho_a, rho_h = _slope_radius(A), _slope_radius(h)
     # the sweep of a small third turn: W(l3) = e^{-i d3} E(d3); the target's curve is
     # Q - e^{iB} W, heading B - d3 (a point between nodes is within rho_w, rho_d of one)
     nodes = np.minimum(np.arange(int(math.ceil(lmax / SWEEP_STEP)) + 1) * SWEEP_STEP, lmax)
-    d3, E3 = _turn_ends(table, nodes)
+    d3, E3 = turn_ends(table, nodes)
     W = np.exp(-1j * d3) * E3
     fine = np.linspace(0.0, lmax, 20 * nodes.size + 1)
-    fd, fE = _turn_ends(table, fine)
+    fd, fE = turn_ends(table, fine)
     fstep = fine[1] - fine[0]
     rho_w = 0.5 * SWEEP_STEP * SLOPE_SAFETY * np.abs(np.diff(np.exp(-1j * fd) * fE)).max() / fstep
     rho_d = 0.5 * SWEEP_STEP * SLOPE_SAFETY * np.abs(np.diff(fd)).max() / fstep

@@ -42,6 +42,7 @@ import math
 
 import numpy as np
 
+from .angles import wrap_2pi
 from .near import ROOT_TOL, _local_minima_seeds, ccc_pos, ccc_solve
 from .pose_table import PoseTable
 from .rtsafe import rtsafe
@@ -114,6 +115,14 @@ def _d_of_l(table: PoseTable, l):
     else:
         A = (L / q) ** 2
     return np.where(l < 2.0 * table.L1, np.minimum(A * L, table.L1), l - table.L1)
+
+
+def turn_ends(table: PoseTable, ell):
+    """Turns d (at most 2 pi) and end points E(d) = ch(d) e^{i d/2} of the left turns of lengths
+    ``ell`` (core.ccc_bounds' and core.ccc_occupancy's samples)."""
+    d = np.minimum(_d_of_l(table, ell), TWO_PI)
+    e = np.exp(0.5j * d)
+    return d, table.chord_value(d, e.real, e.imag) * e
 
 
 def _dd_dl(table: PoseTable, l):
@@ -475,22 +484,13 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell, skip=None):
     return out
 
 
-def _mod_2pi(x):
-    """np.mod(x, 2 pi) for x in [-2 pi, 4 pi) (a turn sum B - d1 + d2 with B in [0, 2 pi) and
-    turns below 2 pi), in a quarter of its time: x + 2 pi, x or x - 2 pi, the values np.mod
-    gives (x - 2 pi is exact there, by Sterbenz's lemma); to the bit, but for -0.0, which
-    stays -0.0 (np.mod: +0.0).  Outside that range it is wrong: callers wrap B first."""
-    y = np.where(x < 0.0, x + TWO_PI, x)
-    np.subtract(x, TWO_PI, out=y, where=x >= TWO_PI)
-    return y
-
-
 def _third_turns(B, D1, D2):
     """d3 = (B - d1 + d2) mod 2 pi, (targets, cells), for heading sums B in (-2 pi, 2 pi) and
     turns d1, d2 in [0, 2 pi): B is wrapped to [0, 2 pi) first, since B = -Th of an R L R word
-    is in (-2 pi, 0] and B - d1 + d2 then reaches below -2 pi, where :func:`_mod_2pi` is wrong
-    (it gave a negative d3, a cell taken for inside the box)."""
-    return _mod_2pi(np.mod(B, TWO_PI)[:, None] - D1 + D2)
+    is in (-2 pi, 0] and B - d1 + d2 then reached below -2 pi, where the former fast wrap was
+    wrong (it gave a negative d3, a cell taken for inside the box); core.angles.wrap_2pi is
+    np.mod's value to the bit on the sums, in a fraction of its time."""
+    return wrap_2pi(np.mod(B, TWO_PI)[:, None] - D1 + D2)
 
 
 def _box_grid(table: PoseTable):

@@ -137,7 +137,7 @@ def test_nothing_a_dense_seed_search_finds_is_missed(limits):
 
 
 def test_mod_2pi_is_numpys_mod_on_turn_sums():
-    from core.ccc_words import _mod_2pi
+    from core.angles import wrap_2pi as _mod_2pi   # the box's wrap of its turn sums
 
     rng = np.random.default_rng(12)
     x = np.concatenate([rng.uniform(-TWO_PI, 2.0 * TWO_PI, 200_000),
