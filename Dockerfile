@@ -13,6 +13,7 @@ ENV PATH=/opt/smoothpath/bin:$PATH
 
 WORKDIR /src
 COPY pyproject.toml README.md ./
+COPY smoothpath ./smoothpath
 COPY core ./core
 COPY service ./service
 # The Makefile's install command without the test extra, and not editable (no sources at run time);
@@ -45,4 +46,4 @@ EXPOSE 8000
 HEALTHCHECK --interval=30s --timeout=5s --start-period=30s --retries=3 \
     CMD ["python", "-c", "import os, sys, urllib.request; sys.exit(0 if urllib.request.urlopen('http://127.0.0.1:%s/health' % os.environ.get('SMOOTHPATH_PORT', '8000'), timeout=4).status == 200 else 1)"]
 
-CMD ["python", "-m", "service"]
+CMD ["smoothpath", "serve"]

@@ -54,7 +54,7 @@ browser-deps:
 	fi
 
 run: $(STAMP)
-	SMOOTHPATH_HOST=$(HOST) SMOOTHPATH_PORT=$(PORT) $(PY) -m service
+	SMOOTHPATH_HOST=$(HOST) SMOOTHPATH_PORT=$(PORT) $(VENV)/bin/smoothpath serve
 
 # pytest exits 5 when it collected no test: report it, and fail like any other error.
 test: $(STAMP) browser-deps

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """smoothpath fault check (``make fault``): kill one uvicorn worker during a load run.
 
-Starts ``python -m service`` with 2 workers on 127.0.0.1 and a free port (its own
+Starts ``python -m smoothpath.service`` with 2 workers on 127.0.0.1 and a free port (its own
 process group, log level warning), waits for GET /ready, and runs a closed loop
 of POST /plan on ``--concurrency`` keep-alive connections (default 8), each
 sending its next request as soon as it has read the previous answer:
@@ -103,8 +103,8 @@ async def load(port: int, concurrency: int, until, records: list[dict], phase: s
 def run(args: argparse.Namespace) -> dict:
     port = free_port()
     log = Path(tempfile.gettempdir()) / f"smoothpath-fault-{port}.log"
-    print(f"starting python -m service on {HOST}:{port} with {WORKERS} workers (log {log})", flush=True)
-    # python -m service makes its own PROMETHEUS_MULTIPROC_DIR
+    print(f"starting python -m smoothpath.service on {HOST}:{port} with {WORKERS} workers (log {log})", flush=True)
+    # python -m smoothpath.service makes its own PROMETHEUS_MULTIPROC_DIR
     server = ServiceProcess(port, WORKERS, log, drop_env=("PROMETHEUS_MULTIPROC_DIR",))
     try:
         server.wait_ready(START_TIMEOUT_S, until=lambda: len(server.workers()) == WORKERS)

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """smoothpath HTTP load check (``make load``): the real server, real sockets, fixed time.
 
-Starts ``python -m service`` (uvicorn, ``--workers`` processes, default 2) on
+Starts ``python -m smoothpath.service`` (uvicorn, ``--workers`` processes, default 2) on
 127.0.0.1 and a free port, waits for GET /ready, then runs two phases, each for
 ``--duration`` seconds (default 10) with ``--concurrency`` keep-alive
 connections (default 32), each connection sending its next request as soon as
@@ -384,7 +384,7 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args: argparse.Namespace) -> int:
     port = free_port()
     log = Path(tempfile.gettempdir()) / f"smoothpath-load-{port}.log"
-    print(f"starting python -m service on {HOST}:{port} with {args.workers} workers (log {log})", flush=True)
+    print(f"starting python -m smoothpath.service on {HOST}:{port} with {args.workers} workers (log {log})", flush=True)
     t_spawn = time.monotonic()
     server = Server(port, args.workers, log)
     phases: list[dict] = []

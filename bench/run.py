@@ -38,12 +38,12 @@ if str(ROOT) not in sys.path:
 
 import numpy as np  # noqa: E402
 
-from core.checks import path_checks  # noqa: E402
-from core.dubins import dubins_shortest, dubins_shortest_batch  # noqa: E402
-from core.path import sample_positions  # noqa: E402
-from core.planner import plan_two_pose  # noqa: E402
-from core.pose_table import PoseTableCache  # noqa: E402
-from core.tuning import Limits, tune  # noqa: E402
+from smoothpath.core.checks import path_checks  # noqa: E402
+from smoothpath.core.dubins import dubins_shortest, dubins_shortest_batch  # noqa: E402
+from smoothpath.core.geometry.path import sample_positions  # noqa: E402
+from smoothpath.core.planners.two_pose import plan_two_pose  # noqa: E402
+from smoothpath.core.geometry.pose_table import PoseTableCache  # noqa: E402
+from smoothpath.core.shapes.tuning import Limits, tune  # noqa: E402
 
 REFERENCE_FILE = ROOT / "bench" / "cc-dubins-reference.json"
 DEFAULT_OUT = ROOT / "bench" / "results" / "latest.json"
@@ -224,7 +224,7 @@ def fig_solve_samples(cache, poses, repeats, warmup, fresh=()) -> dict:
     out = time_per_query(run, poses, repeats, warmup)
     out["samples"] = SAMPLE_COUNT
     # the same on queries seen once each (as a server sees them): the panel memo of
-    # core.path hits only for transitions other paths share (the full rises and falls)
+    # core.geometry.path hits only for transitions other paths share (the full rises and falls)
     if fresh:
         out["first_call"] = time_per_query(run, fresh, 1, 0)
     # the sampling alone, on precomputed plans
@@ -235,8 +235,8 @@ def fig_solve_samples(cache, poses, repeats, warmup, fresh=()) -> dict:
 
 
 def fig_smooth_batch(cache, rows, batch_repeats) -> dict:
-    """core.batch.solve_batch at N = 100, 1000, 10000: per-query time and the far share."""
-    from core.batch import solve_batch
+    """smoothpath.core.planners.batch.solve_batch at N = 100, 1000, 10000: per-query time and the far share."""
+    from smoothpath.core.planners.batch import solve_batch
 
     table = cache.get(tune(LIMITS, SHAPE_C))
     starts, goals = rows[:, :3], rows[:, 3:]
@@ -254,8 +254,8 @@ def fig_smooth_batch(cache, rows, batch_repeats) -> dict:
                        "cpu_per_query_us": statistics.median(cpu) / n * 1e6,
                        "vectorised_fraction": float(res.vector.mean())}
     # what limits it: the far queries (one Newton run for all) and the near ones
-    # (core.near: grids and seeds for every candidate word), timed apart at N = 10000
-    from core.fast_csc import FAR_FACTOR
+    # (core.planners.near: grids and seeds for every candidate word), timed apart at N = 10000
+    from smoothpath.core.words.fast_csc import FAR_FACTOR
 
     k = table.tuning.k_max
     dist = np.hypot(rows[:BATCH_N, 3] - rows[:BATCH_N, 0], rows[:BATCH_N, 4] - rows[:BATCH_N, 1]) * k
@@ -282,15 +282,15 @@ _BATCH_CHILD = r"""
 import json, statistics, sys, time
 root, path, repeats, service = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4] == "1"
 sys.path[:0] = [root, root + "/bench"]
-from service.allocator import set_malloc_thresholds
-from service.settings import Settings
+from smoothpath.service.allocator import set_malloc_thresholds
+from smoothpath.service.settings import Settings
 mb = Settings().malloc_threshold_mb if service else 0
 applied = set_malloc_thresholds(mb)             # first, as a service worker does at start-up
 import numpy as np
 from run import LIMITS, SHAPE_C
-from core.batch import solve_batch
-from core.pose_table import PoseTableCache
-from core.tuning import tune
+from smoothpath.core.planners.batch import solve_batch
+from smoothpath.core.geometry.pose_table import PoseTableCache
+from smoothpath.core.shapes.tuning import tune
 rows = np.load(path)
 table = PoseTableCache().get(tune(LIMITS, SHAPE_C))
 starts, goals = rows[:, :3], rows[:, 3:]
@@ -428,7 +428,7 @@ t0 = time.perf_counter(); m0 = time.monotonic()
 sys.path.insert(0, sys.argv[1])
 import asyncio, json, math
 import uvicorn  # noqa: F401  (a worker imports it)
-from service.app import create_app
+from smoothpath.service.app import create_app
 t_imp = time.perf_counter()
 app = create_app()
 t_app = time.perf_counter()
@@ -447,9 +447,9 @@ async def main():
         ready = bool(app.state.ready)
         rss_ready = rss()
         # warm-up, as a worker that has served requests: the bench shape, plans, samples
-        from core.path import sample_positions
-        from core.planner import plan_two_pose
-        from core.tuning import Limits, tune
+        from smoothpath.core.geometry.path import sample_positions
+        from smoothpath.core.planners.two_pose import plan_two_pose
+        from smoothpath.core.shapes.tuning import Limits, tune
         import numpy as np
         rng = np.random.default_rng(7)
         for lim in (Limits(1.0, 1.0), Limits(1.0)):
@@ -524,7 +524,7 @@ def route_list(app) -> list:
 
 
 def fig_http(poses, warmup: int) -> dict:
-    from service.app import create_app
+    from smoothpath.service.app import create_app
 
     app = create_app()
     routes = route_list(app)
@@ -582,7 +582,7 @@ def fig_http(poses, warmup: int) -> dict:
 # waypoint routes ---------------------------------------------------------------------
 def fig_routes(cache, runs: int, budget_s: float) -> dict:
     try:
-        from core.route import plan_route
+        from smoothpath.core.planners.route import plan_route
     except Exception as exc:  # noqa: BLE001 - missing or broken module: not available
         return {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
     tuning = tune(LIMITS, SHAPE_C)
@@ -851,7 +851,7 @@ def main(argv=None) -> int:
                   f"in a process of its own with {how} (applied: {v['applied']}), median of {v['repeats']}")
             continue
         print(f"smooth batch N={n}: {fmt(v['per_query_us'], 2)} us/query (cpu {fmt(v['cpu_per_query_us'], 2)}), "
-              f"far share {v['vectorised_fraction']:.3f} (the rest: near poses, core.near for all at once)")
+              f"far share {v['vectorised_fraction']:.3f} (the rest: near poses, core.planners.near for all at once)")
 
     section(f"4. quality vs {REFERENCE_FILE.name} (first {n_ref}), k_max=1, sigma_max=1")
     t0 = time.perf_counter()
@@ -898,7 +898,7 @@ def main(argv=None) -> int:
     else:
         print(f"error: HTTP {h['status']}: {h['error']}")
 
-    section("7. waypoint routes (core.route.plan_route)")
+    section("7. waypoint routes (core.planners.route.plan_route)")
     R["routes"] = r = fig_routes(cache, 3 if quick else 5, 4.0 if quick else 40.0)
     if not r.get("available"):
         print(f"not available: {r['reason']}")

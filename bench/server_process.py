@@ -1,4 +1,4 @@
-"""``python -m service`` as a process of its own, for the benchmarks (``make load``, ``make fault``).
+"""``python -m smoothpath.service`` as a process of its own, for the benchmarks (``make load``, ``make fault``).
 
 The server runs on 127.0.0.1 and a free port in its own process group (its own
 session), with its output in a log file; ``ServiceProcess.stop()`` always ends
@@ -117,7 +117,7 @@ def established_connections(pids: list[int], port: int) -> list[int | None]:
 
 
 class ServiceProcess:
-    """``python -m service`` with ``workers`` workers in its own process group; ``stop()`` ends the whole group.
+    """``python -m smoothpath.service`` with ``workers`` workers in its own process group; ``stop()`` ends the whole group.
 
     ``drop_env`` names variables of this process's environment not to pass on.
     """
@@ -133,7 +133,7 @@ class ServiceProcess:
             env.pop(name, None)
         self.log_path = log_path
         self._log = open(log_path, "wb")
-        self.process = subprocess.Popen([sys.executable, "-m", "service"], cwd=ROOT, env=env,
+        self.process = subprocess.Popen([sys.executable, "-m", "smoothpath.service"], cwd=ROOT, env=env,
                                         stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
         self.pgid = self.process.pid  # start_new_session: the server leads its own group
 

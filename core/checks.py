@@ -1,7 +1,7 @@
 """Independent checks of a planned path: end errors and bounds.
 
 The end pose is re-integrated from the returned segment list alone
-(``core.path.reintegrate``: closed forms and direct quadrature of the shape,
+(``core.geometry.path.reintegrate``: closed forms and direct quadrature of the shape,
 not the pose table), and the maxima are the exact maxima over the segments.
 """
 
@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import math
 
-from .path import Path, reintegrate, true_maxima
-from .tuning import Tuning
+from .geometry.path import Path, reintegrate, true_maxima
+from .shapes.tuning import Tuning
 
 __all__ = ["path_checks", "BOUND_RTOL"]
 

@@ -387,10 +387,10 @@ def csc_first_arcs_batch(x, y, th) -> np.ndarray:
 
     The first column of :func:`dubins_words_batch` of those words, by the same operations
     (the same bits), without the other words and segments: arrays (N,) in, (N, 4) out, NaN
-    where the word does not exist.  core.batch seeds its Newton runs with it.  ``th`` must be in [0, 2 pi): every angle wrapped here
-    is then in (-4 pi, 4 pi), where core.angles.wrap_2pi is np.mod's value.
+    where the word does not exist.  core.planners.batch seeds its Newton runs with it.  ``th`` must be in [0, 2 pi): every angle wrapped here
+    is then in (-4 pi, 4 pi), where core.geometry.angles.wrap_2pi is np.mod's value.
     """
-    from .angles import wrap_2pi
+    from .geometry.angles import wrap_2pi
 
     def _mod2pi_v(x):                   # the module's, with the fast wrap
         r = wrap_2pi(x)

@@ -22,8 +22,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from .path import Path, true_maxima
-from .quadrature import heading_nodes
+from .geometry.path import Path, true_maxima
+from .shapes.quadrature import heading_nodes
 
 __all__ = ["comfort_speed", "guidance", "cost_terms", "shape_integrals"]
 

@@ -15,11 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InvalidInput
-from .path import Path, true_maxima
-from .pose_table import HeadingTable, PoseTable
-from .shape import C_MAX, C_MIN, TanhTanShape
-from .tuning import Tuning
-from .turn import turn_pieces
+from .geometry.path import Path, true_maxima
+from .geometry.pose_table import HeadingTable, PoseTable
+from .shapes.shape import C_MAX, C_MIN, TanhTanShape
+from .shapes.tuning import Tuning
+from .geometry.turn import turn_pieces
 
 __all__ = ["ProfileResult", "make_profile", "paper_profile", "turn_family",
            "paper_from_transition", "transition_from_paper", "KINDS", "MAX_TURN_ANGLE"]

@@ -35,7 +35,7 @@ spec:
         - name: smoothpath
           image: smoothpath:0.1.0
           imagePullPolicy: IfNotPresent
-          # no command/args: the image's CMD, python -m service
+          # no command/args: the image's CMD, smoothpath serve
           ports:
             - name: http
               containerPort: 8000

@@ -13,7 +13,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from service.app import create_app  # noqa: E402
+from smoothpath.service.app import create_app  # noqa: E402
 
 
 def render() -> str:

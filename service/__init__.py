@@ -1,7 +1,7 @@
 """smoothpath HTTP service: a thin FastAPI layer over the ``core`` solver.
 
 Only :mod:`core.errors` is imported at module level; the solver modules
-(``core.tuning``, ``core.pose_table``, ``core.profiles``, ``core.path``) are
+(``core.shapes.tuning``, ``core.geometry.pose_table``, ``core.profiles``, ``core.geometry.path``) are
 imported when the application starts and when a request is served, so the API
 contract (schemas, OpenAPI document) can be built without the solver.
 """

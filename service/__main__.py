@@ -1,4 +1,4 @@
-"""``python -m service``: serve the app with uvicorn, host/port/workers from SMOOTHPATH_* settings.
+"""``python -m smoothpath.service``: serve the app with uvicorn, host/port/workers from SMOOTHPATH_* settings.
 
 With more than one worker the Prometheus metrics of all workers are gathered
 through prometheus-client's multiprocess mode: ``PROMETHEUS_MULTIPROC_DIR`` is
@@ -52,7 +52,7 @@ def server_implementation(workers: int = 1) -> dict[str, str]:
 
     loop = "uvloop" if installed("uvloop") else "asyncio"
     if workers > 1 and balance.available() and hasattr(uvicorn.Config, "get_loop_factory"):
-        loop = "service.balance:new_event_loop"
+        loop = "smoothpath.service.balance:new_event_loop"
     return {"http": "httptools" if installed("httptools") else "h11", "loop": loop}
 
 
@@ -77,7 +77,7 @@ def main() -> int:
     if settings.workers > 1:
         _multiprocess_metrics_dir()  # before anything imports prometheus_client
     uvicorn.run(
-        "service.app:create_app",
+        "smoothpath.service.app:create_app",
         factory=True,
         host=settings.host,
         port=settings.port,

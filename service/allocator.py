@@ -4,7 +4,7 @@ With glibc's defaults, an array above the mmap threshold (128 KiB at first, rais
 as such arrays are freed, up to 32 MiB) is mapped and unmapped around each use,
 and free memory above the trim threshold goes back to the kernel at once; either
 way the next array of that size is faulted in again, page by page.  A batch of
-10 000 queries (core.batch) made about 4000 page faults, 4-12 ms of system time
+10 000 queries (core.planners.batch) made about 4000 page faults, 4-12 ms of system time
 in a 75 ms solve (measured, bench/run.py).  Setting both thresholds (setting
 one only turns off glibc's adjustment of the other, which measured worse) keeps
 such arrays on the heap: no faults, no system time, about 2 MB more resident.
@@ -12,7 +12,7 @@ such arrays on the heap: no faults, no system time, about 2 MB more resident.
 ``set_malloc_thresholds(mb)`` sets the mmap threshold to ``mb`` MiB and the trim
 threshold to twice that (SMOOTHPATH_MALLOC_THRESHOLD_MB; 0 leaves glibc's
 defaults).  It is process-wide, so the service calls it once per worker at
-start-up; a program that calls core.batch itself can call it too.  Elsewhere
+start-up; a program that calls core.planners.batch itself can call it too.  Elsewhere
 than on glibc it does nothing and returns False.
 """
 

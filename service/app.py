@@ -57,7 +57,7 @@ DESCRIPTION = (
 
 
 def _warm(cache: Any, warm: WarmShape) -> None:
-    from core.tuning import Limits, tune
+    from smoothpath.core.shapes.tuning import Limits, tune
 
     tuning = tune(Limits(warm.max_curvature, warm.max_curvature_rate, warm.max_curvature_accel), warm.c)
     cache.get(tuning)
@@ -65,7 +65,7 @@ def _warm(cache: Any, warm: WarmShape) -> None:
 
 @asynccontextmanager
 async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
-    from core.pose_table import PoseTableCache
+    from smoothpath.core.geometry.pose_table import PoseTableCache
 
     settings: Settings = app.state.settings
     # large numpy temporaries (a /plan/batch of thousands of items) stay on the heap (service.allocator)

@@ -39,7 +39,7 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from core.errors import CoreError, InvalidInput, SolverFailure
+from smoothpath.core.errors import CoreError, InvalidInput, SolverFailure
 
 from .responses import NonFiniteOutputError, StrictJSONResponse
 

@@ -17,7 +17,7 @@ smoothpath_solver_requests_in_flight        gauge      solver requests admitted 
 ``unmatched`` for a path no route serves, so that random paths cannot grow the
 number of series.
 
-With several uvicorn workers each is its own process: ``python -m service``
+With several uvicorn workers each is its own process: ``python -m smoothpath.service``
 then sets ``PROMETHEUS_MULTIPROC_DIR`` (a fresh directory) before the workers
 start, every worker writes its samples there, and GET /metrics -- whichever
 worker answers it -- reports the sums over all workers (prometheus-client's

@@ -80,7 +80,7 @@ def log_config(level: str, fmt: str = "json") -> dict[str, Any]:
     config = copy.deepcopy(LOGGING_CONFIG)
     if fmt == "json":
         for name in config["formatters"]:
-            config["formatters"][name] = {"()": "service.observability.JsonFormatter"}
+            config["formatters"][name] = {"()": "smoothpath.service.observability.JsonFormatter"}
     python_level = "DEBUG" if level == "trace" else level.upper()
     config["loggers"]["smoothpath"] = {"handlers": ["default"], "level": python_level, "propagate": False}
     return config

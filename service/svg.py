@@ -135,7 +135,7 @@ def _arc_points(pose: tuple[float, float, float], word: str, segments: Sequence[
 
 def dubins_points(start, vias, goal, k: float, word: str = "", headings: Sequence[float] = ()) -> list:
     """The answer's Dubins reference as points: its ``word`` for two poses, legs at ``headings`` via points."""
-    from core.dubins import dubins_shortest, dubins_words
+    from smoothpath.core.dubins import dubins_shortest, dubins_words
 
     poses = [tuple(start)] + [(v[0], v[1], h) for v, h in zip(vias, headings)] + [tuple(goal)]
     pts: list = []

@@ -5,8 +5,8 @@ item, or one the core refuses, becomes a per-item error ``{index, code,
 message, field, detail}`` and the other items are still planned.  Valid
 two-pose items that share ``(limits, shape.c, words)`` form a group: the group
 is tuned once, its pose table fetched once and its queries solved by one
-``core.batch.solve_many`` call; each result is then assembled
-(``core.planner.assemble``) and answered by the same code as /plan
+``core.planners.batch.solve_many`` call; each result is then assembled
+(``core.planners.two_pose.assemble``) and answered by the same code as /plan
 (:func:`service.routes.plan.build_answer`).  Items are two-pose requests: an
 item with via points is refused (a per-item error naming ``waypoints``), so the
 item cap bounds the work of a batch; routes go to POST /plan.
@@ -30,7 +30,7 @@ from typing import Any
 from fastapi import APIRouter, Request
 from pydantic import ValidationError
 
-from core.errors import CoreError, InvalidInput, SolverFailure
+from smoothpath.core.errors import CoreError, InvalidInput, SolverFailure
 
 from ..batch_schemas import MAX_BATCH_ITEMS, BatchRequest, BatchResponse
 from ..errors import LimitExceeded, ServiceNotReady, _clean_errors, _validation_message, error_code, field_path, remember_request
@@ -143,7 +143,7 @@ class _Batch:
 def _solve_group(batch: _Batch, cache, key: tuple, members: list[tuple[int, PlanRequest]]) -> None:
     """Solve items sharing ``key`` = (limits, shape.c, words) with one tuning, one table, and one
     solve_many per chunk of ``CHUNK_ITEMS`` items, within the batch's solve-time budget."""
-    from core.tuning import Limits, tune
+    from smoothpath.core.shapes.tuning import Limits, tune
 
     (k, rate, accel), c, words = key
     if batch.budget.expired():
@@ -167,9 +167,9 @@ def _solve_group(batch: _Batch, cache, key: tuple, members: list[tuple[int, Plan
 
 
 def _solve_chunk(batch: _Batch, tuning, table, words, members: list[tuple[int, PlanRequest]]) -> None:
-    from core.batch import solve_many
-    from core.path import prefetch_endposes
-    from core.planner import assemble
+    from smoothpath.core.planners.batch import solve_many
+    from smoothpath.core.geometry.path import prefetch_endposes
+    from smoothpath.core.planners.two_pose import assemble
 
     starts = [plan_route._pose(body.start) for _, body in members]
     goals = [plan_route._pose(body.goal) for _, body in members]

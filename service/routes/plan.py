@@ -19,7 +19,7 @@ from fastapi import APIRouter, Query, Request
 from fastapi.routing import APIRoute
 from starlette.responses import Response
 
-from core.errors import InvalidInput
+from smoothpath.core.errors import InvalidInput
 
 from ..errors import LimitExceeded, ServiceNotReady, remember_request
 from ..limits import Budget, documented_errors, route_slot
@@ -48,8 +48,8 @@ def _pose(p) -> tuple[float, float, float]:
 
 def solve(body: PlanRequest, cache) -> dict[str, Any]:
     """Plan ``body`` with tables from ``cache``; returns the core objects and timing."""
-    from core.planner import plan_two_pose
-    from core.tuning import Limits, tune
+    from smoothpath.core.planners.two_pose import plan_two_pose
+    from smoothpath.core.shapes.tuning import Limits, tune
 
     lim = body.limits
     tuning = tune(Limits(lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel),
@@ -60,7 +60,7 @@ def solve(body: PlanRequest, cache) -> dict[str, Any]:
     if body.waypoints:
         if body.words is not None:
             raise InvalidInput("words", "restricting words is only supported without waypoints")
-        from core.route import plan_route
+        from smoothpath.core.planners.route import plan_route
 
         vias = [(w.x, w.y) for w in body.waypoints]
         plan = plan_route(table, start, vias, goal, crossing="mid_turn")
@@ -91,16 +91,16 @@ def solve_guarded(body: PlanRequest, state) -> dict[str, Any]:
 
 def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples: bool = True) -> dict:
     """The /plan answer for a solved request (samples and guidance optional)."""
-    from core.checks import path_checks
-    from core.guidance import comfort_speed, cost_terms, guidance
-    from core.path import sample_positions
+    from smoothpath.core.checks import path_checks
+    from smoothpath.core.guidance import comfort_speed, cost_terms, guidance
+    from smoothpath.core.geometry.path import sample_positions
 
     tuning, plan, goal = solved["tuning"], solved["plan"], solved["goal"]
     path = plan.path
     checks = path_checks(path, goal, tuning)
     route = bool(body.waypoints)
     if route:
-        from core.route import waypoint_errors
+        from smoothpath.core.planners.route import waypoint_errors
 
         checks["waypoint_errors"] = [float(e) for e in waypoint_errors(plan, [(w.x, w.y) for w in body.waypoints])]
         dubins = {"word": plan.dubins_word, "length": float(plan.dubins_length),

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from fastapi import APIRouter, Request
 
-from core.errors import InvalidInput
+from smoothpath.core.errors import InvalidInput
 
 from ..errors import LimitExceeded, ServiceNotReady, remember_request
 from ..limits import Budget, documented_errors
@@ -67,8 +67,9 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
 
     # The solver is imported here, not at module level, so that the API
     # contract (and the OpenAPI document) can be built without it.
-    from core import path as core_path
-    from core import profiles, tuning
+    from smoothpath.core import profiles
+    from smoothpath.core.geometry import path as core_path
+    from smoothpath.core.shapes import tuning
 
     tuned = table = None
     if body.limits is not None and (body.paper is None or body.family is not None):

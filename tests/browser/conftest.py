@@ -1,4 +1,4 @@
-"""Browser tests: the real server (`python -m service` on a free loopback port) and a real
+"""Browser tests: the real server (`python -m smoothpath.service` on a free loopback port) and a real
 headless Chromium (Debian's /usr/bin/chromium, driven by Playwright through its
 ``executable_path``; Playwright's own browser download is never used).
 
@@ -39,7 +39,7 @@ def server_env() -> dict:
 
 @pytest.fixture(scope="module")
 def server(server_env: dict, running_service) -> Iterator[str]:
-    """Base URL of a real `python -m service` on a free loopback port (tests/conftest.py)."""
+    """Base URL of a real `python -m smoothpath.service` on a free loopback port (tests/conftest.py)."""
     with running_service(server_env) as service:
         yield service.base
 

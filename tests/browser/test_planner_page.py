@@ -260,7 +260,7 @@ def test_sliders_and_fields_replan_with_what_they_show(page) -> None:
 
 
 def test_the_pages_dubins_solver_agrees_with_core(page) -> None:
-    from core.dubins import WORDS, dubins_words
+    from smoothpath.core.dubins import WORDS, dubins_words
 
     open_planner(page)
     rng = random.Random(7)

@@ -1,10 +1,10 @@
-"""core.angles: the fast wrap is np.mod's value, to the bit, over its range."""
+"""smoothpath.core.geometry.angles: the fast wrap is np.mod's value, to the bit, over its range."""
 
 import math
 
 import numpy as np
 
-from core.angles import wrap_2pi
+from smoothpath.core.geometry.angles import wrap_2pi
 
 TWO_PI = 2.0 * math.pi
 

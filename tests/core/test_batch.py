@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-import core.batch as batch
-import core.csc_newton as csc_newton
-from core.errors import InvalidInput
-from core.planner import best_elements
-from core.pose_table import PoseTable
-from core.tuning import Limits, tune
+import smoothpath.core.planners.batch as batch
+import smoothpath.core.words.csc_newton as csc_newton
+from smoothpath.core.errors import InvalidInput
+from smoothpath.core.planners.two_pose import best_elements
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.shapes.tuning import Limits, tune
 
 LEN_TOL = 1e-9      # m
 ANGLE_TOL = 1e-9    # rad
@@ -74,11 +74,11 @@ def test_bad_query_is_an_error_in_its_slot_only():
 def test_far_roots_across_a_wrap_are_found_by_the_vectorised_restarts(monkeypatch):
     """From the Dubins arc, about 0.6 % of far (query, word) pairs have their root across a
     wrap of t or q: the vectorised solver starts them again on the other side (as
-    core.fast_csc does), so almost none is left to the scalar solver, and the answers are
+    core.words.fast_csc does), so almost none is left to the scalar solver, and the answers are
     the scalar ones.  (From VECTOR_RESTARTS failed pairs on; below that, each goes to the
     scalar solver.)  From the large-turn model's first turn, the seeds the solver takes,
     no pair of these 1453 far queries fails at all."""
-    import core.csc_newton as csc_newton
+    import smoothpath.core.words.csc_newton as csc_newton
 
     table = PoseTable(tune(Limits(1.0, 1.0)))
     s, g = _queries(1500, seed=8, spread=40.0)
@@ -121,10 +121,10 @@ def test_ties_go_to_the_word_the_scalar_solver_picks_in_any_word_order():
 
 
 def test_the_far_choice_is_best_candidates_on_near_ties():
-    """batch._choose against core.planner.best_candidate on rows of lengths within 1e-12 of
+    """batch._choose against core.planners.two_pose.best_candidate on rows of lengths within 1e-12 of
     one another, some at decimal rounding boundaries (where np.round(., 12) and Python's
     round differ), some invalid, in shuffled word orders."""
-    from core.planner import CSC_WORDS, best_candidate
+    from smoothpath.core.planners.two_pose import CSC_WORDS, best_candidate
 
     rng = np.random.default_rng(8)
     n = 4000

@@ -1,15 +1,15 @@
-"""core.ccc_bounds: a target called out of reach has no CCC root within its length budget."""
+"""smoothpath.core.words.ccc_bounds: a target called out of reach has no CCC root within its length budget."""
 
 import math
 
 import numpy as np
 import pytest
 
-import core.ccc_bounds as bounds
-from core.fast_csc import FAR_FACTOR
-from core.near import ccc_targets
-from core.pose_table import PoseTable
-from core.tuning import Limits, tune
+import smoothpath.core.words.ccc_bounds as bounds
+from smoothpath.core.words.fast_csc import FAR_FACTOR
+from smoothpath.core.planners.near import ccc_targets
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.shapes.tuning import Limits, tune
 
 TWO_PI = 2.0 * math.pi
 # short transitions (turn patterns), the acceleration law binding, a long one (seed grid)
@@ -105,9 +105,9 @@ def test_a_built_path_is_in_reach_in_its_own_pattern(limits):
 
 @pytest.mark.parametrize("limits", LIMITS[:3] + LIMITS[4:], ids=str)
 def test_a_budget_leaves_out_only_roots_longer_than_it(limits):
-    """core.ccc_words.ccc_roots with budgets against it without: every root within its target's
+    """smoothpath.core.words.ccc_words.ccc_roots with budgets against it without: every root within its target's
     budget is still found, and some longer ones are not (the patterns were left out)."""
-    from core.ccc_words import ccc_roots
+    from smoothpath.core.words.ccc_words import ccc_roots
 
     table = PoseTable(tune(limits))
     Q, B, budget = _near_targets(table, 1500, 21, low=2.0)

@@ -1,16 +1,17 @@
-"""core.ccc_occupancy: a target shown unreachable by three small turns has no sss root."""
+"""smoothpath.core.words.ccc_occupancy: a target shown unreachable by three small turns has no sss root."""
 
 import math
 
 import numpy as np
 import pytest
 
-import core.ccc_occupancy as occupancy
-import core.ccc_words as ccc_words
-import core.near as near
-from core.fast_csc import FAR_FACTOR
-from core.pose_table import PoseTable
-from core.tuning import Limits, tune
+import smoothpath.core.words.ccc_occupancy as occupancy
+import smoothpath.core.words.ccc_words as ccc_words
+import smoothpath.core.planners.near as near
+from smoothpath.core.words.fast_csc import FAR_FACTOR
+from smoothpath.core.words import ccc_newton
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.shapes.tuning import Limits, tune
 
 TWO_PI = 2.0 * math.pi
 #: Tunings solved by turn pattern (L1 = 1.41, 0.70, 1.70, 1.88, 1.00).
@@ -24,7 +25,7 @@ def _small_paths(table, n, seed):
     d = rng.uniform(0.0, 1.25 * table.L1, (3, n))
     d[:, : n // 50] = 0.0
     d[0, n // 50: n // 25] = 1.25 * table.L1
-    z, _ = near.ccc_pos(table, d[0], d[1], d[2])
+    z, _ = ccc_newton.ccc_pos(table, d[0], d[1], d[2])
     return z, d[0] - d[1] + d[2]
 
 
@@ -48,7 +49,7 @@ def test_the_map_needs_its_widening():
 
 @pytest.mark.parametrize("limits", LIMITS, ids=str)
 def test_no_sss_root_the_box_finds_is_in_an_unreachable_target(limits):
-    """Near targets (random headings): every root of core.ccc_words' sss box belongs to a target
+    """Near targets (random headings): every root of core.words.ccc_words' sss box belongs to a target
     the map keeps, and the map leaves most of the others out."""
     table = PoseTable(tune(limits))
     rng = np.random.default_rng(5)

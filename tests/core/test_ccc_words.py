@@ -1,21 +1,23 @@
-"""Zero-junction CCC words by turn pattern (core.ccc_words): built roots are found, every root is
-a root, and nothing a dense seed search finds is missed (core.near.ccc_targets, as planned)."""
+"""Zero-junction CCC words by turn pattern (core.words.ccc_words): built roots are found, every root is
+a root, and nothing a dense seed search finds is missed (core.planners.near.ccc_targets, as planned)."""
 
 import math
 
 import numpy as np
 import pytest
 
-import core.near as near
-from core.ccc_words import ccc_roots, large_turn_constant
-from core.pose_table import PoseTable
-from core.tuning import Limits, tune
+import smoothpath.core.planners.near as near
+from smoothpath.core.geometry.turn_model import large_turn_constant
+from smoothpath.core.words.ccc_words import ccc_roots
+from smoothpath.core.words import ccc_newton
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.shapes.tuning import Limits, tune
 
 TWO_PI = 2.0 * math.pi
 ANGLE_TOL = 1e-8      # rad: a built turn recovered
 POS_TOL = 1e-10       # normalised length (times max(1, |p|)): a root reaches its target
 LEN_TOL = 1e-9        # normalised length
-# transitions the pattern solver takes (core.near.uses_patterns): L1 = 1.41 (the default
+# transitions the pattern solver takes (core.planners.near.uses_patterns): L1 = 1.41 (the default
 # tuning), 0.70, 0.94, and 1.70 with the acceleration law binding
 SHORT = [Limits(1.0, 1.0), Limits(1.0, 2.0), Limits(1.0, 1.5)]
 ACCEL = Limits(1.0, 2.0, 3.0)
@@ -25,7 +27,7 @@ PATTERNS = ["LLL", "sLL", "LsL", "LLs", "sLs", "ssL", "Lss", "sss"]
 
 
 def _end(table, d1, d2, d3):
-    """End position of turns d1, -d2, d3 by core.pose_table.PoseTable.chord (not chord_cs)."""
+    """End position of turns d1, -d2, d3 by core.geometry.pose_table.PoseTable.chord (not chord_cs)."""
     def E(d, sign):
         ch, _, _ = table.chord(np.asarray(d, dtype=float))
         return ch * np.exp(0.5j * sign * np.asarray(d))
@@ -101,13 +103,13 @@ def test_every_root_reaches_its_target(limits):
 
 
 def _dense_reference(table, Q, B, scale, grid=48):
-    """Roots by core.near's Newton from every cell of a grid x grid seed grid (slow reference)."""
+    """Roots by core.planners.near's Newton from every cell of a grid x grid seed grid (slow reference)."""
     g = (np.arange(grid) + 0.5) * TWO_PI / grid
     D1, D2 = np.meshgrid(g, g, indexing="ij")
     n = Q.size
     ti = np.repeat(np.arange(n), grid * grid)
     with np.errstate(all="ignore"):
-        d1, d2, ok, idx = near.ccc_solve(table, Q[ti], B[ti], np.tile(D1.ravel(), n), np.tile(D2.ravel(), n),
+        d1, d2, ok, idx = ccc_newton.ccc_solve(table, Q[ti], B[ti], np.tile(D1.ravel(), n), np.tile(D2.ravel(), n),
                                          scale[ti], iters=60)
     t = ti[idx[ok]]
     d1, d2 = d1[ok], d2[ok]
@@ -117,7 +119,7 @@ def _dense_reference(table, Q, B, scale, grid=48):
 @pytest.mark.parametrize("limits", SHORT[:2] + [LONG, ACCEL], ids=str)
 def test_nothing_a_dense_seed_search_finds_is_missed(limits):
     """Every root the 2-D Newton finds from 2304 seeds per target is found, or a root as short:
-    by the solver the planner uses (core.near.ccc_targets: by turn pattern for the first two
+    by the solver the planner uses (core.planners.near.ccc_targets: by turn pattern for the first two
     and the fourth limits, by the seed grid for the third)."""
     table = PoseTable(tune(limits))
     Q, B, scale = _near_targets(table, 24, seed=11)
@@ -137,7 +139,7 @@ def test_nothing_a_dense_seed_search_finds_is_missed(limits):
 
 
 def test_mod_2pi_is_numpys_mod_on_turn_sums():
-    from core.angles import wrap_2pi as _mod_2pi   # the box's wrap of its turn sums
+    from smoothpath.core.geometry.angles import wrap_2pi as _mod_2pi   # the box's wrap of its turn sums
 
     rng = np.random.default_rng(12)
     x = np.concatenate([rng.uniform(-TWO_PI, 2.0 * TWO_PI, 200_000),
@@ -150,7 +152,7 @@ def test_mod_2pi_is_numpys_mod_on_turn_sums():
 def test_third_turns_of_the_box_are_the_mod_of_every_heading_sum():
     """The sss box's d3 for heading sums B = +-Th over (-2 pi, 2 pi) (R L R words give B <= 0)
     are np.mod's, so never negative: B - d1 + d2 below -2 pi once gave d3 in [-L1, 0)."""
-    from core.ccc_words import _box_grid, _third_turns
+    from smoothpath.core.words.ccc_words import _box_grid, _third_turns
 
     table = PoseTable(tune(SHORT[0]))
     D1, D2, _, _ = _box_grid(table)
@@ -187,7 +189,7 @@ def test_chunked_crossings_are_all_crossings(segments):
     """_crossings by chunks (from CHUNKED_PAIRS polyline pairs on) finds what every segment pair
     does (_all_crossings), in the same order, to the bit; and _all_crossings finds the
     crossings of a reference that solves each pair's 2x2 system."""
-    from core.ccc_words import CHUNKED_PAIRS, CROSS_SLACK, _all_crossings, _crossings
+    from smoothpath.core.words.ccc_words import CHUNKED_PAIRS, CROSS_SLACK, _all_crossings, _crossings
 
     rng = np.random.default_rng(segments)
     # random walks that cross each other a few times, as the two-small-turn curves do

@@ -1,19 +1,19 @@
-"""CSC words by turn pattern: both turns large in closed form (core.csc_words), small turns on
-their own grids (core.near), against the grid over all of [0, 2pi] and the Newton runs."""
+"""CSC words by turn pattern: both turns large in closed form (core.words.csc_words), small turns on
+their own grids (core.planners.near), against the grid over all of [0, 2pi] and the Newton runs."""
 
 import math
 
 import numpy as np
 import pytest
 
-import core.batch as batch
-import core.csc_newton as csc_newton
-import core.near as near
-from core.csc_words import large_csc_roots
-from core.fast_csc import FAR_FACTOR
-from core.planner import CSC_WORDS
-from core.pose_table import PoseTable
-from core.tuning import Limits, tune
+import smoothpath.core.planners.batch as batch
+import smoothpath.core.words.csc_newton as csc_newton
+import smoothpath.core.planners.near as near
+from smoothpath.core.words.csc_words import large_csc_roots
+from smoothpath.core.words.fast_csc import FAR_FACTOR
+from smoothpath.core.planners.two_pose import CSC_WORDS
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.shapes.tuning import Limits, tune
 
 TWO_PI = 2.0 * math.pi
 ROOT_TOL = 1e-12    # normalised length: the pose table's residual at a closed-form root
@@ -120,9 +120,9 @@ def test_batch_closed_form_pairs_equal_their_newton_runs(limits, monkeypatch):
 
 @pytest.mark.parametrize("limits", PATTERN_LIMITS[:2], ids=str)
 def test_the_scalar_closed_form_is_the_vector_one(limits):
-    """core.csc_words.closed_form_root (the scalar solver's roots and seeds) against
+    """smoothpath.core.words.csc_words.closed_form_root (the scalar solver's roots and seeds) against
     large_csc_roots' roots and seeds, on 300 near and far queries."""
-    from core.csc_words import closed_form_root
+    from smoothpath.core.words.csc_words import closed_form_root
 
     table = PoseTable(tune(limits))
     rng = np.random.default_rng(12)

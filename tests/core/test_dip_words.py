@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from core.checks import path_checks
-from core.dip_words import _dip_exact, dip_pair, dip_pieces
-from core.path import Path, reintegrate
-from core.planner import assemble
-from core.pose_table import PoseTable
-from core.tuning import Limits, tune
+from smoothpath.core.checks import path_checks
+from smoothpath.core.words.dip_words import _dip_exact, dip_pair, dip_pieces
+from smoothpath.core.geometry.path import Path, reintegrate
+from smoothpath.core.planners.two_pose import assemble
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.shapes.tuning import Limits, tune
 
 POS_TOL = 1e-9      # m at k_max = 1
 ARC_TOL = 1e-7      # rad / dimensionless
@@ -79,9 +79,9 @@ def test_every_built_dip_is_found_by_its_one_scalar_equation(table, word):
                                     Limits(1.0, 0.06)], ids=str)        # the last: L1 = 23.4, near MAX_L1
 def test_the_dip_rule_agrees_with_the_reference_rule_to_rounding(limits):
     """The dip's quadrature (position only: 4 graded levels, 12 nodes) against the reference
-    rule of core.quadrature (14 levels, 16 nodes), up to the longest transitions it takes."""
-    from core.dip_words import MAX_L1
-    from core.quadrature import heading_nodes
+    rule of core.shapes.quadrature (14 levels, 16 nodes), up to the longest transitions it takes."""
+    from smoothpath.core.words.dip_words import MAX_L1
+    from smoothpath.core.shapes.quadrature import heading_nodes
 
     table = PoseTable(tune(limits))
     assert table.L1 <= MAX_L1                                  # dip_pair_many solves this tuning
@@ -96,7 +96,7 @@ def test_the_dip_rule_agrees_with_the_reference_rule_to_rounding(limits):
 def test_regula_falsi_stops_once_the_secant_lands_on_its_bracket_end():
     """At a root found to round-off, the secant point is the bracket's end itself: that ends the
     bracket (it used to bisect towards it: 30 rounds of calls here, against 11)."""
-    from core.dip_words import _illinois
+    from smoothpath.core.words.dip_words import _illinois
 
     calls = []
 
@@ -121,7 +121,7 @@ def test_regula_falsi_stops_once_the_secant_lands_on_its_bracket_end():
 def test_a_budget_leaves_out_only_pairs_longer_than_it(table, word):
     """dip_pair_many with a length budget per query: every pair within it is still found (the
     same), and only longer ones are left out (a pair is at least L1 + its total turning)."""
-    from core.dip_words import dip_pair_many
+    from smoothpath.core.words.dip_words import dip_pair_many
 
     rng = np.random.default_rng(17)
     n = 1500
@@ -150,7 +150,7 @@ def test_the_polished_roots_are_those_of_regula_falsi_on_quadrature(table, word,
     """The dip's roots come from the table's cubic interpolants and one Newton step on direct
     quadrature; with every bracket sent to the former solver instead (regula falsi on direct
     quadrature), the same pairs to 1e-12."""
-    import core.dip_words as dw
+    import smoothpath.core.words.dip_words as dw
 
     rng = np.random.default_rng(23)
     n = 1500

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import core.dubins as dub
-from core.dubins import (
+import smoothpath.core.dubins as dub
+from smoothpath.core.dubins import (
     CLOSURE_TOL,
     WORDS,
     DubinsPath,
@@ -344,7 +344,7 @@ def test_route_input_errors():
 
 
 def test_csc_first_arcs_are_the_batch_words_first_arcs_bit_for_bit():
-    from core.dubins import csc_first_arcs_batch, dubins_words_batch
+    from smoothpath.core.dubins import csc_first_arcs_batch, dubins_words_batch
 
     rng = np.random.default_rng(17)
     n = 20000

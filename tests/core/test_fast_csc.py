@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-import core.planner as pl
-from core.fast_csc import FAR_FACTOR, csc_far_word
-from core.pose_table import PoseTable
-from core.tuning import Limits, tune
+import smoothpath.core.planners.two_pose as pl
+from smoothpath.core.words.fast_csc import FAR_FACTOR, csc_far_word
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.shapes.tuning import Limits, tune
 
 LEN_TOL = 1e-9      # normalised length
 ANGLE_TOL = 1e-9    # rad

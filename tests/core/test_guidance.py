@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from scipy.integrate import simpson
 
-from core.guidance import comfort_speed, cost_terms, guidance, shape_integrals
-from core.path import Path, true_maxima
-from core.planner import plan_two_pose
-from core.pose_table import PoseTable
-from core.tuning import Limits, tune
+from smoothpath.core.guidance import comfort_speed, cost_terms, guidance, shape_integrals
+from smoothpath.core.geometry.path import Path, true_maxima
+from smoothpath.core.planners.two_pose import plan_two_pose
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.shapes.tuning import Limits, tune
 
 #: Simpson over dense samples per segment vs the exact per-segment integrals (relative).
 COST_RTOL = 1e-8

@@ -1,4 +1,4 @@
-"""The near-pose solver (core.near): many queries at once equal one at a time, no root missed."""
+"""The near-pose solver (core.planners.near): many queries at once equal one at a time, no root missed."""
 
 import math
 
@@ -6,14 +6,15 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-import core.batch as batch
-import core.near as near
-from core.dip_words import dip_pair, dip_pair_many
-from core.fast_csc import FAR_FACTOR
-from core.planner import CSC_WORDS, SMOOTH_WORDS, best_elements
-from core.pose_table import PoseTable
-from core.reversal_words import reversal_ccc, reversal_ccc_many
-from core.tuning import Limits, tune
+import smoothpath.core.planners.batch as batch
+import smoothpath.core.planners.near as near
+from smoothpath.core.words.dip_words import dip_pair, dip_pair_many
+from smoothpath.core.words import ccc_newton
+from smoothpath.core.words.fast_csc import FAR_FACTOR
+from smoothpath.core.planners.two_pose import CSC_WORDS, SMOOTH_WORDS, best_elements
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.words.reversal_words import reversal_ccc, reversal_ccc_many
+from smoothpath.core.shapes.tuning import Limits, tune
 
 LEN_TOL = 1e-9      # normalised length / m
 ANGLE_TOL = 1e-9    # rad
@@ -100,7 +101,7 @@ def test_ccc_grid_shortcut_equals_the_direct_positions():
     g, A, K = near._ccc_grid(table)
     D1, D2 = np.meshgrid(g, g, indexing="ij")
     for base in (0.0, 1.3, 4.0, 6.2):
-        direct, _ = near.ccc_pos(table, D1, D2, np.mod(base - D1 + D2, TWO_PI))
+        direct, _ = ccc_newton.ccc_pos(table, D1, D2, np.mod(base - D1 + D2, TWO_PI))
         kh = np.arange(near.CCC_GRID) * TWO_PI / near.CCC_GRID
         d3 = np.mod(base - kh, TWO_PI)
         ch3, _ = table.chord_cs(d3, np.cos(0.5 * d3), np.sin(0.5 * d3))
@@ -149,16 +150,16 @@ def test_ccc_solve_stops_a_seed_cycling_between_two_iterates(monkeypatch):
     CCC_ITERS steps (31 evaluations); the cycle ends it, and it is no root."""
     table = PoseTable(tune(Limits(1.0, 1.0)))
     calls = []
-    orig = near.ccc_pos
+    orig = ccc_newton.ccc_pos
 
     def counted(*args):
         calls.append(1)
         return orig(*args)
 
-    monkeypatch.setattr(near, "ccc_pos", counted)
+    monkeypatch.setattr(ccc_newton, "ccc_pos", counted)
     Q = np.array([3.8126997812140586 + 0.30230578742158365j])
     with np.errstate(all="ignore"):
-        d1, d2, ok, idx = near.ccc_solve(table, Q, np.array([-5.250621013910675]), np.array([0.001373658947816191]),
+        d1, d2, ok, idx = ccc_newton.ccc_solve(table, Q, np.array([-5.250621013910675]), np.array([0.001373658947816191]),
                                          np.array([0.3969874359188792]), np.array([3.824665790729736]),
                                          box=1.5824551078842521)
     assert len(calls) <= 12, len(calls)
@@ -167,14 +168,14 @@ def test_ccc_solve_stops_a_seed_cycling_between_two_iterates(monkeypatch):
 
 @pytest.mark.parametrize("limits", LIMITS, ids=str)
 def test_near_best_is_the_best_of_the_candidate_lists(limits):
-    from core.planner import best_candidate
+    from smoothpath.core.planners.two_pose import best_candidate
 
     table = PoseTable(tune(limits))
     P, TH = _near_queries(table, 300, seed=7)
     lists = near.near_candidates(table, P, TH, SMOOTH_WORDS)
     if limits == LIMITS[0]:                               # dip pairs (extras) among them
         assert any(c[1] in ("LL", "RR") for mine in lists for c in mine)
-    # the CSC roots of near_best come from Newton (core.csc_newton), the lists' from the grid:
+    # the CSC roots of near_best come from Newton (core.words.csc_newton), the lists' from the grid:
     # the same roots to round-off (test_csc_roots_from_newton_are_the_grids)
     for got, c in zip(near.near_best(table, P, TH, SMOOTH_WORDS), lists):
         if not c:
@@ -185,12 +186,12 @@ def test_near_best_is_the_best_of_the_candidate_lists(limits):
 
 @pytest.mark.parametrize("prune", ["joint bound", "occupancy map"])
 def test_near_best_is_the_same_without_its_batch_prunings(monkeypatch, prune):
-    """core.ccc_bounds' joint bound and core.ccc_occupancy's map (used from JOINT_MIN_TARGETS
+    """smoothpath.core.words.ccc_bounds' joint bound and core.words.ccc_occupancy's map (used from JOINT_MIN_TARGETS
     and OCCUPANCY_MIN_TARGETS targets on) leave targets out of a batch's near queries, and
     near_best chooses the same as without them."""
-    import core.ccc_bounds as bounds
-    import core.ccc_occupancy as occupancy
-    import core.ccc_words as ccc_words
+    import smoothpath.core.words.ccc_bounds as bounds
+    import smoothpath.core.words.ccc_occupancy as occupancy
+    import smoothpath.core.words.ccc_words as ccc_words
 
     module, name, gate_module, gate, most = {
         "joint bound": (bounds, "joint_out_of_reach", near, "JOINT_MIN_TARGETS", 20),
@@ -219,7 +220,7 @@ def test_near_best_is_the_same_without_its_batch_prunings(monkeypatch, prune):
 def test_near_best_ranks_rounding_ties_and_extras_as_best_candidate_does():
     """Synthetic roots: lengths that tie to 1e-12 (the earlier word in SMOOTH_WORDS wins, not the
     shorter), one root alone, extras only, nothing; and a tie with an extra."""
-    from core.planner import best_candidate
+    from smoothpath.core.planners.two_pose import best_candidate
 
     words = ["LSL", "RSR", "LSR", "RSL"]
     qi = np.array([0, 0, 0, 1, 4])
@@ -240,10 +241,10 @@ def test_near_best_ranks_rounding_ties_and_extras_as_best_candidate_does():
 
 @pytest.mark.parametrize("limits", LIMITS, ids=str)
 def test_csc_roots_from_newton_are_the_grids(limits):
-    """near_best takes each CSC (query, word) root from the vectorised Newton of core.csc_newton
+    """near_best takes each CSC (query, word) root from the vectorised Newton of core.words.csc_newton
     and only the pairs it leaves from the grid: the same roots as the grid's everywhere (a word
     of a near query has at most one), with most pairs from Newton."""
-    from core.csc_newton import newton_csc
+    from smoothpath.core.words.csc_newton import newton_csc
 
     table = PoseTable(tune(limits))
     P, TH = _near_queries(table, 1500, seed=31)
@@ -256,7 +257,7 @@ def test_csc_roots_from_newton_are_the_grids(limits):
     for a, b in zip(mine[3:], grid[3:]):
         np.testing.assert_allclose(a, b, rtol=0, atol=ANGLE_TOL)
     assert newton_csc(table, P, TH)[0].mean() > 0.85
-    # a few queries at a time: each pair by core.fast_csc in plain Python (SCALAR_CSC_QUERIES)
+    # a few queries at a time: each pair by core.words.fast_csc in plain Python (SCALAR_CSC_QUERIES)
     few = near.SCALAR_CSC_QUERIES
     for c in range(0, 300, few):
         part = near._csc_roots_newton(table, P[c:c + few], TH[c:c + few], list(CSC_WORDS))
@@ -291,7 +292,7 @@ def test_goals_very_near_the_start_get_the_grids_choice_without_warnings(limits)
     and no numpy warning escapes (a 2-D Newton step next to a turn of 0 once overflowed)."""
     import warnings
 
-    from core.planner import best_candidate
+    from smoothpath.core.planners.two_pose import best_candidate
 
     table = PoseTable(tune(limits))
     rng = np.random.default_rng(5)

@@ -1,5 +1,5 @@
-"""Tests of core.path (Path, sample_positions, reintegrate, true_maxima) and of turns
-built with core.turn.turn_pieces.
+"""Tests of core.geometry.path (Path, sample_positions, reintegrate, true_maxima) and of turns
+built with core.geometry.turn.turn_pieces.
 
 End poses are checked against an independent ODE integration (scipy DOP853) of
 x' = cos(phi), y' = sin(phi), phi' = k(s), with k(s) evaluated here from the
@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from core.path import DEFAULT_SAMPLE_COUNT, Path, reintegrate, sample_positions, true_maxima
-from core.planner import plan_two_pose
-from core.pose_table import PoseTable
-from core.profiles import make_profile, paper_profile
-from core.tuning import Limits, tune
-from core.turn import turn_pieces
+from smoothpath.core.geometry.path import DEFAULT_SAMPLE_COUNT, Path, reintegrate, sample_positions, true_maxima
+from smoothpath.core.planners.two_pose import plan_two_pose
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.profiles import make_profile, paper_profile
+from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.geometry.turn import turn_pieces
 
 SEED = 11
 #: ODE integration settings (DOP853; rtol dimensionless, atol in m / rad).
@@ -367,7 +367,7 @@ def test_reintegrate_survives_another_thread_clearing_the_shared_memo(monkeypatc
     """The end-pose memo is shared by the service's threads, and a full one is cleared: if that
     happens between reintegrate's quadrature and its reading of the poses, the answer is the
     same (POST /plan/batch under load once raised KeyError there)."""
-    import core.path as cp
+    import smoothpath.core.geometry.path as cp
 
     table = PoseTable(tune(Limits(1.0, 1.0)))
     plan = plan_two_pose(table, (0.0, 0.0, 0.0), (7.3, 4.1, 2.0))

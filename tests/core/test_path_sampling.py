@@ -1,8 +1,8 @@
-"""Tests of the vectorised evaluation of core.path: Path.sample against an independent
+"""Tests of the vectorised evaluation of core.geometry.path: Path.sample against an independent
 reference, continuity, ends, shapes of the output, and the batched end-pose checks.
 
-The reference for transition samples never touches core.path, core.pose_table or
-core.quadrature: the curvature is the paper's closed form k(s) = a tanh(c tan(d s + f)) + b
+The reference for transition samples never touches core.geometry.path, core.geometry.pose_table or
+core.shapes.quadrature: the curvature is the paper's closed form k(s) = a tanh(c tan(d s + f)) + b
 from the segment data, the heading is scipy.integrate.quad of k and the position is quad
 of (cos, sin) of that heading.
 """
@@ -15,16 +15,16 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-import core.path as path_mod
-from core.path import Path, reintegrate, sample_positions, true_maxima
-from core.planner import plan_two_pose
-from core.pose_table import PoseTable
-from core.profiles import make_profile
-from core.quadrature import transition_endpose, transition_endposes
-from core.route import plan_route
-from core.shape import C_MAX, C_MIN, TanhTanShape
-from core.tuning import Limits, tune
-from core.turn import turn_pieces
+import smoothpath.core.geometry.path as path_mod
+from smoothpath.core.geometry.path import Path, reintegrate, sample_positions, true_maxima
+from smoothpath.core.planners.two_pose import plan_two_pose
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.profiles import make_profile
+from smoothpath.core.shapes.quadrature import transition_endpose, transition_endposes
+from smoothpath.core.planners.route import plan_route
+from smoothpath.core.shapes.shape import C_MAX, C_MIN, TanhTanShape
+from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.geometry.turn import turn_pieces
 
 SEED = 23
 #: quad settings of the reference (absolute / relative, and subintervals).
@@ -229,7 +229,7 @@ def test_samples_are_continuous_across_every_join():
 
 
 def test_segment_start_poses_are_the_samples_there():
-    """``_z0`` (read by core.route_midturn) and the samples at the segment starts agree."""
+    """``_z0`` (read by core.planners.route_midturn) and the samples at the segment starts agree."""
     for path in _plan_paths():
         if not path.segments:
             continue
@@ -391,7 +391,7 @@ def test_true_maxima_are_the_maxima_over_the_segments():
 def test_segments_are_ordinary_frozen_segments():
     import dataclasses
 
-    from core.path import Segment
+    from smoothpath.core.geometry.path import Segment
 
     path = _plan_paths()[0]
     assert path.segments
@@ -417,7 +417,7 @@ def test_samples_in_blocks_equal_samples_at_once(monkeypatch):
 
 
 # -- the position rules against a much finer one ---------------------------------------------
-#: The sampler's and reintegrate's position rules (core.path PANEL_* and CHECK_*) against a
+#: The sampler's and reintegrate's position rules (core.geometry.path PANEL_* and CHECK_*) against a
 #: much finer composite rule (64 uniform panels, 20 graded levels, 16 nodes), relative to
 #: max(1 m, length): agreement to rounding.
 RULE_TOL = 4e-15
@@ -425,7 +425,7 @@ FINE_UNIFORM, FINE_GRADED = 64, 20
 
 
 def _fine_endpose(shape, k0, k1, L):
-    from core.quadrature import heading_nodes, panel_edges
+    from smoothpath.core.shapes.quadrature import heading_nodes, panel_edges
 
     v, w, H = heading_nodes(shape, panel_edges(max(FINE_UNIFORM, int(math.ceil((abs(k0) + abs(k1)) * L / 0.1))),
                                                FINE_GRADED))

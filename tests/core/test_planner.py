@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from core.checks import path_checks
-from core.dubins import dubins_shortest
-from core.errors import InvalidInput
-from core.planner import plan_two_pose
-from core.pose_table import PoseTable
-from core.tuning import Limits, tune
+from smoothpath.core.checks import path_checks
+from smoothpath.core.dubins import dubins_shortest
+from smoothpath.core.errors import InvalidInput
+from smoothpath.core.planners.two_pose import plan_two_pose
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.shapes.tuning import Limits, tune
 
 POS_TOL = 1e-9        # x max(1, 1/k_max), metres
 HEAD_TOL = 1e-9       # rad
@@ -170,7 +170,7 @@ def test_curvature_continuous_along_the_path():
 
 
 def test_cache_shares_a_normalised_table_but_keeps_each_scale():
-    from core.pose_table import PoseTableCache
+    from smoothpath.core.geometry.pose_table import PoseTableCache
 
     cache = PoseTableCache(4)
     one = cache.get(tune(Limits(1.0)))
@@ -185,7 +185,7 @@ def test_cache_shares_a_normalised_table_but_keeps_each_scale():
 
 
 def test_best_candidate_is_the_shortest_by_rank_ties_to_the_earlier_word():
-    from core.planner import SMOOTH_WORDS, _rank, best_candidate
+    from smoothpath.core.words.candidates import SMOOTH_WORDS, best_candidate, rank as _rank
 
     rng = np.random.default_rng(3)
     for _ in range(2000):

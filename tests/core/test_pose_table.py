@@ -1,4 +1,4 @@
-"""Tests of core.pose_table: the interpolated C/S tables, turn chords, H(v) and the cache.
+"""Tests of core.geometry.pose_table: the interpolated C/S tables, turn chords, H(v) and the cache.
 
 References: the table's own direct quadrature (cs_direct), scipy.integrate.quad of
 shape.h, finite differences of the chord, and the end poses of real Paths.
@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from core.path import Path
-from core.pose_table import BETA_MAX, HeadingTable, PoseTable, PoseTableCache
-from core.shape import TanhTanShape
-from core.tuning import Limits, tune
-from core.turn import turn_pieces
+from smoothpath.core.geometry.path import Path
+from smoothpath.core.geometry.pose_table import BETA_MAX, HeadingTable, PoseTable, PoseTableCache
+from smoothpath.core.shapes.shape import TanhTanShape
+from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.geometry.turn import turn_pieces
 
 SEED = 7
 #: Tunings with very different normalised shapes: (limits, c).
@@ -245,7 +245,7 @@ def test_chord_cs_of_a_few_turns_is_bit_for_bit_its_numpy_branches(limits, c):
         few_c, few_d = table.chord_cs(d[part], e.real[part], e.imag[part])
         assert few_c.shape == few_d.shape == (n,)
         assert np.array_equal(few_c, many_c[part]) and np.array_equal(few_d, many_d[part]), n
-    # shaped like the input, e.g. (3, n) as core.near.ccc_pos asks
+    # shaped like the input, e.g. (3, n) as core.words.ccc_newton.ccc_pos asks
     block = d[:12].reshape(3, 4)
     eb = np.exp(0.5j * block)
     bc, bd = table.chord_cs(block, eb.real, eb.imag)

@@ -11,10 +11,10 @@ import math
 import numpy as np
 import pytest
 
-from core.errors import InvalidInput
-from core.path import Path
-from core.pose_table import HeadingTable, PoseTable
-from core.profiles import (
+from smoothpath.core.errors import InvalidInput
+from smoothpath.core.geometry.path import Path
+from smoothpath.core.geometry.pose_table import HeadingTable, PoseTable
+from smoothpath.core.profiles import (
     MAX_TURN_ANGLE,
     make_profile,
     paper_from_transition,
@@ -22,9 +22,9 @@ from core.profiles import (
     transition_from_paper,
     turn_family,
 )
-from core.shape import TanhTanShape
-from core.tuning import Limits, tune
-from core.turn import turn_pieces
+from smoothpath.core.shapes.shape import TanhTanShape
+from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.geometry.turn import turn_pieces
 
 SEED = 3
 #: Random paper parameter sets.

@@ -9,12 +9,12 @@ import math
 
 from hypothesis import HealthCheck, example, given, settings, strategies as st
 
-from core.checks import path_checks
-from core.dubins import dubins_shortest
-from core.errors import InvalidInput
-from core.planner import MAX_NORMALISED_DISTANCE, plan_two_pose
-from core.pose_table import PoseTableCache
-from core.tuning import Limits, tune
+from smoothpath.core.checks import path_checks
+from smoothpath.core.dubins import dubins_shortest
+from smoothpath.core.errors import InvalidInput
+from smoothpath.core.planners.two_pose import MAX_NORMALISED_DISTANCE, plan_two_pose
+from smoothpath.core.geometry.pose_table import PoseTableCache
+from smoothpath.core.shapes.tuning import Limits, tune
 
 POS_TOL = 1e-9          # x max(1, 1/k_max) m
 HEAD_TOL = 1e-9         # rad

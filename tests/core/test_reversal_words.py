@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from core.checks import path_checks
-from core.path import Path, reintegrate
-from core.planner import _assemble
-from core.pose_table import PoseTable
-from core.reversal_words import reversal_ccc, reversal_pieces
-from core.tuning import Limits, tune
+from smoothpath.core.checks import path_checks
+from smoothpath.core.geometry.path import Path, reintegrate
+from smoothpath.core.planners.two_pose import _assemble
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.words.reversal_words import reversal_ccc, reversal_pieces
+from smoothpath.core.shapes.tuning import Limits, tune
 
 POS_TOL = 1e-9     # normalised (k_max = 1) metres
 ARC_TOL = 1e-8     # rad

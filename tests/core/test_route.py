@@ -5,15 +5,15 @@ import math
 import numpy as np
 import pytest
 
-import core.route as route_mod
-from core.checks import path_checks
-from core.dubins import dubins_route_length
-from core.errors import InvalidInput
-from core.path import Path, reintegrate
-from core.planner import plan_two_pose
-from core.pose_table import PoseTable
-from core.route import plan_route, waypoint_errors
-from core.tuning import Limits, tune
+import smoothpath.core.planners.route as route_mod
+from smoothpath.core.checks import path_checks
+from smoothpath.core.dubins import dubins_route_length
+from smoothpath.core.errors import InvalidInput
+from smoothpath.core.geometry.path import Path, reintegrate
+from smoothpath.core.planners.two_pose import plan_two_pose
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.planners.route import plan_route, waypoint_errors
+from smoothpath.core.shapes.tuning import Limits, tune
 
 POS_TOL = 1e-9          # x max(1, 1/k_max), metres: via points and goal
 HEAD_TOL = 1e-9         # rad: goal heading, reported via headings

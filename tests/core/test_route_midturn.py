@@ -1,4 +1,4 @@
-"""Routes crossing the via points in the middle of a turn (paper Property 1, core.route_midturn)."""
+"""Routes crossing the via points in the middle of a turn (paper Property 1, core.planners.route_midturn)."""
 
 import math
 import time
@@ -6,14 +6,14 @@ import time
 import numpy as np
 import pytest
 
-import core.route as route_mod
-import core.route_midturn as mt
-from core.checks import path_checks
-from core.dubins import dubins_route, dubins_route_length
-from core.path import true_maxima
-from core.pose_table import PoseTable
-from core.route import plan_route, waypoint_errors
-from core.tuning import Limits, tune
+import smoothpath.core.planners.route as route_mod
+import smoothpath.core.planners.route_midturn as mt
+from smoothpath.core.checks import path_checks
+from smoothpath.core.dubins import dubins_route, dubins_route_length
+from smoothpath.core.geometry.path import true_maxima
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.planners.route import plan_route, waypoint_errors
+from smoothpath.core.shapes.tuning import Limits, tune
 
 POS_TOL = 1e-9          # x max(1, 1/k_max), metres: via points and goal
 HEAD_TOL = 1e-9         # rad

@@ -1,4 +1,4 @@
-"""Tests of core.rtsafe: the vectorised safeguarded Newton on brackets.
+"""Tests of core.words.rtsafe: the vectorised safeguarded Newton on brackets.
 
 References: closed-form roots; and the two implementations of the same steps (numpy for
 many brackets, plain Python for up to FEW_BRACKETS) against each other, bit for bit.
@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from core.rtsafe import FEW_BRACKETS, rtsafe
+from smoothpath.core.words.rtsafe import FEW_BRACKETS, rtsafe
 
 ITERS = 60
 XTOL = 1e-15
@@ -94,10 +94,10 @@ def test_a_root_of_cos_in_each_of_many_brackets():
 def test_a_csc_root_at_round_off_with_a_small_slope_stops(monkeypatch):
     """A measured near query: one CSC root where g' = 0.065, so Newton's steps at round-off
     (1e-16 / g' ~ 1.7e-15) stay above xtol; the stall rule ends it (41 rounds before, now 6)."""
-    import core.near as near
-    from core.planner import CSC_WORDS
-    from core.pose_table import PoseTable
-    from core.tuning import Limits, tune
+    import smoothpath.core.planners.near as near
+    from smoothpath.core.planners.two_pose import CSC_WORDS
+    from smoothpath.core.geometry.pose_table import PoseTable
+    from smoothpath.core.shapes.tuning import Limits, tune
 
     table = PoseTable(tune(Limits(1.0, 1.0)))
     P, TH = np.array([-0.07352663800746247 + 0.08950391214787498j]), np.array([5.053694573315248])

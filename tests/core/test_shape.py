@@ -1,4 +1,4 @@
-"""Tests of core.shape: the normalised transition h(v) = (tanh(c tan(pi v - pi/2)) + 1)/2.
+"""Tests of core.shapes.shape: the normalised transition h(v) = (tanh(c tan(pi v - pi/2)) + 1)/2.
 
 References are independent of the module: finite differences of h (and of dh),
 the values of gamma(c) and m(c) checked in the paper notes (copied here as
@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from core.shape import C_MAX, C_MIN, TanhTanShape, bend_factor, slope_factor
+from smoothpath.core.shapes.shape import C_MAX, C_MIN, TanhTanShape, bend_factor, slope_factor
 
 #: Shape numbers covering the admissible range and the tuning optima (dimensionless).
 C_VALUES = (0.2, 0.5, 0.77, 1.0, 1.28, 3.0, 10.0)

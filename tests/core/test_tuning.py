@@ -1,7 +1,7 @@
-"""Tests of core.tuning: transitions tuned from (k_max, sigma_max, rho_max) meet the bounds.
+"""Tests of core.shapes.tuning: transitions tuned from (k_max, sigma_max, rho_max) meet the bounds.
 
-The bounds are checked on real paths: turns built with core.turn.turn_pieces and
-core.path.Path, sampled densely with Path.sample, over seeded random bounds,
+The bounds are checked on real paths: turns built with core.geometry.turn.turn_pieces and
+core.geometry.path.Path, sampled densely with Path.sample, over seeded random bounds,
 shapes and turn angles (tiny, small, large).
 """
 
@@ -12,12 +12,12 @@ import math
 import numpy as np
 import pytest
 
-from core.errors import CoreError, InvalidInput
-from core.path import Path, true_maxima
-from core.pose_table import PoseTable
-from core.shape import C_MAX, C_MIN
-from core.tuning import Limits, tune
-from core.turn import turn_pieces
+from smoothpath.core.errors import CoreError, InvalidInput
+from smoothpath.core.geometry.path import Path, true_maxima
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.shapes.shape import C_MAX, C_MIN
+from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.geometry.turn import turn_pieces
 
 SEED = 20240613
 #: Random tunings and turns per tuning in the bound test.

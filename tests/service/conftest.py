@@ -7,8 +7,8 @@ from collections.abc import Iterator
 import pytest
 from fastapi.testclient import TestClient
 
-from service.app import create_app
-from service.settings import Settings
+from smoothpath.service.app import create_app
+from smoothpath.service.settings import Settings
 
 
 @pytest.fixture(scope="session")

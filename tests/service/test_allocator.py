@@ -1,4 +1,4 @@
-"""service.allocator: glibc's malloc thresholds keep large numpy temporaries on the heap."""
+"""smoothpath.service.allocator: glibc's malloc thresholds keep large numpy temporaries on the heap."""
 
 from __future__ import annotations
 
@@ -10,14 +10,14 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 
-from service.allocator import MAX_THRESHOLD_MB, _libc, set_malloc_thresholds
-from service.app import create_app
-from service.settings import Settings
+from smoothpath.service.allocator import MAX_THRESHOLD_MB, _libc, set_malloc_thresholds
+from smoothpath.service.app import create_app
+from smoothpath.service.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[2]
 GLIBC = _libc() is not None
 
-#: Page faults of three core.batch.solve_batch calls of 20 000 queries (after one to warm up).
+#: Page faults of three core.planners.batch.solve_batch calls of 20 000 queries (after one to warm up).
 #: Smaller batches show less, and not always, since their temporaries are smaller: at the
 #: benchmark's 10 000 queries (about 13 MB at the peak), 9300 faults with glibc's defaults in
 #: two runs of three and 38 in the third (the heap then stayed below glibc's adapted trim
@@ -26,11 +26,11 @@ _FAULTS = """
 import json, math, resource, sys
 import numpy as np
 sys.path.insert(0, {root!r})
-from service.allocator import set_malloc_thresholds
+from smoothpath.service.allocator import set_malloc_thresholds
 applied = set_malloc_thresholds({mb})
-from core.batch import solve_batch
-from core.pose_table import PoseTable
-from core.tuning import Limits, tune
+from smoothpath.core.planners.batch import solve_batch
+from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.shapes.tuning import Limits, tune
 table = PoseTable(tune(Limits(1.0, 1.0)))
 rng = np.random.default_rng(1)
 n = 20000

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from service import balance
+from smoothpath.service import balance
 
 ROOT = Path(__file__).resolve().parents[2]
 linux_only = pytest.mark.skipif(not balance.available(), reason="first-come-first-served accept() is Linux's")
@@ -81,10 +81,10 @@ def test_create_server_without_a_socket_is_the_loops_own() -> None:
 
 
 def test_python_m_service_balances_only_with_several_workers() -> None:
-    from service.__main__ import server_implementation
+    from smoothpath.service.__main__ import server_implementation
 
     assert server_implementation(1)["loop"] == "uvloop"
-    expected = "service.balance:new_event_loop" if balance.available() else "uvloop"
+    expected = "smoothpath.service.balance:new_event_loop" if balance.available() else "uvloop"
     assert server_implementation(2)["loop"] == expected
 
 

@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-import service
-from service.settings import Settings
+import smoothpath.service
+from smoothpath.service.settings import Settings
 from tests.service.test_packaging import dockerfile_instructions, final_stage, only
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -100,10 +100,10 @@ def test_the_probes_are_health_and_ready_on_that_port(manifests, docker) -> None
 
 def test_the_container_runs_the_images_entry_point_as_its_non_root_user(manifests, docker) -> None:
     container = _container(manifests["Deployment"])
-    assert docker["cmd"] == ["python", "-m", "service"]
+    assert docker["cmd"] == ["smoothpath", "serve"]
     assert container.get("command") in (None, docker["cmd"][:1], docker["cmd"])
     assert container.get("args") in (None, docker["cmd"][1:]) or container.get("command") == docker["cmd"]
-    assert container["image"].split("/")[-1] == f"smoothpath:{service.__version__}"
+    assert container["image"].split("/")[-1] == f"smoothpath:{smoothpath.service.__version__}"
     pod_security = manifests["Deployment"]["spec"]["template"]["spec"].get("securityContext", {})
     security = {**pod_security, **container.get("securityContext", {})}
     assert security["runAsNonRoot"] is True
@@ -128,4 +128,4 @@ def test_the_autoscaler_scales_the_deployment_on_cpu(manifests) -> None:
     # utilisation is relative to the request: the container must request CPU
     assert _container(deployment)["resources"]["requests"]["cpu"]
     grace = deployment["spec"]["template"]["spec"]["terminationGracePeriodSeconds"]
-    assert grace > 30  # longer than uvicorn's graceful shutdown (python -m service)
+    assert grace > 30  # longer than uvicorn's graceful shutdown (python -m smoothpath.service)

@@ -11,11 +11,11 @@ import pytest
 from fastapi import FastAPI, Request
 from fastapi.testclient import TestClient
 
-from core.errors import CoreError, InvalidInput, SolverFailure
-from service.app import create_app
-from service.errors import remember_request
-from service.responses import StrictJSONResponse
-from service.settings import Settings
+from smoothpath.core.errors import CoreError, InvalidInput, SolverFailure
+from smoothpath.service.app import create_app
+from smoothpath.service.errors import remember_request
+from smoothpath.service.responses import StrictJSONResponse
+from smoothpath.service.settings import Settings
 
 UNIT = {"max_curvature": 1.0}
 
@@ -156,12 +156,12 @@ def test_the_sample_cap_follows_the_settings() -> None:
 def test_a_solver_failure_is_a_500_logged_with_the_request(
     client: TestClient, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:
-    import core.profiles
+    import smoothpath.core.profiles
 
     def failing(*args: Any, **kwargs: Any) -> Any:
         raise SolverFailure(None, "pose table residual 1e-3 above tolerance")
 
-    monkeypatch.setattr(core.profiles, "make_profile", failing)
+    monkeypatch.setattr(smoothpath.core.profiles, "make_profile", failing)
     with caplog.at_level(logging.ERROR, logger="smoothpath.service"):
         response = client.post("/profile", json={"limits": {"max_curvature": 0.75}, "kind": "fall"})
     assert response.status_code == 500

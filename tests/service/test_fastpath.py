@@ -16,10 +16,10 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 
-import service.routes.plan as plan_route
-from core.errors import SolverFailure
-from service.app import create_app
-from service.settings import Settings
+import smoothpath.service.routes.plan as plan_route
+from smoothpath.core.errors import SolverFailure
+from smoothpath.service.app import create_app
+from smoothpath.service.settings import Settings
 
 FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
          "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
@@ -149,7 +149,7 @@ def test_the_fast_path_keeps_the_outer_limits_and_labels() -> None:
     import json
     import logging
 
-    from service.observability import JsonFormatter
+    from smoothpath.service.observability import JsonFormatter
 
     with started(max_body_bytes=1024, api_keys=("k3y-for-the-tests-0123456789",)) as client:
         assert client.post("/plan", json=FIG13).status_code == 401  # the API key, outside
@@ -291,8 +291,8 @@ def test_a_route_being_solved_does_not_hold_up_two_pose_plans_nor_a_held_plan_th
 def test_the_fast_path_refuses_a_route_it_would_call_with_less_than_fastapi() -> None:
     from fastapi import APIRouter, Depends, Header, Query, Request
 
-    from service.fastpath import PlanFastPath
-    from service.plan_schemas import PlanRequest
+    from smoothpath.service.fastpath import PlanFastPath
+    from smoothpath.service.plan_schemas import PlanRequest
 
     PlanFastPath(None, plan_route.route(), PlanRequest)  # the real route: fine
 

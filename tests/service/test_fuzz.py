@@ -26,8 +26,8 @@ import schemathesis
 from hypothesis import HealthCheck, settings
 from schemathesis.specs.openapi.checks import negative_data_rejection
 
-from service.app import create_app
-from service.settings import Settings
+from smoothpath.service.app import create_app
+from smoothpath.service.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[2]
 OPENAPI_FILE = ROOT / "openapi" / "openapi.json"

@@ -6,8 +6,8 @@ import gc
 
 from fastapi.testclient import TestClient
 
-from service.app import create_app
-from service.settings import Settings
+from smoothpath.service.app import create_app
+from smoothpath.service.settings import Settings
 
 
 def test_health_is_ok(client: TestClient) -> None:

@@ -15,10 +15,10 @@ from contextlib import contextmanager
 import pytest
 from fastapi.testclient import TestClient
 
-import service.routes.batch as batch_route
-import service.routes.plan as plan_route
-from service.app import create_app
-from service.settings import Settings
+import smoothpath.service.routes.batch as batch_route
+import smoothpath.service.routes.plan as plan_route
+from smoothpath.service.app import create_app
+from smoothpath.service.settings import Settings
 
 FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
          "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
@@ -87,7 +87,7 @@ def test_more_waypoints_than_max_waypoints_is_422_limit_exceeded() -> None:
 
 
 def test_the_default_waypoint_cap_is_below_the_schema_cap(settings: Settings) -> None:
-    from service.plan_schemas import MAX_WAYPOINTS
+    from smoothpath.service.plan_schemas import MAX_WAYPOINTS
 
     assert 1 <= settings.max_waypoints <= MAX_WAYPOINTS
 
@@ -173,15 +173,15 @@ def test_a_plan_over_the_solve_budget_is_503_over_budget_before_its_samples(monk
 
 
 def test_a_profile_over_the_solve_budget_is_503_over_budget(monkeypatch: pytest.MonkeyPatch) -> None:
-    import core.profiles
+    import smoothpath.core.profiles
 
-    real = core.profiles.make_profile
+    real = smoothpath.core.profiles.make_profile
 
     def slow(*args, **kwargs):
         time.sleep(0.05)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(core.profiles, "make_profile", slow)
+    monkeypatch.setattr(smoothpath.core.profiles, "make_profile", slow)
     with started(solve_budget_s=0.01) as client:
         _assert_error(client.post("/profile", json={"limits": {"max_curvature": 1.0}}), 503, "over_budget")
 
@@ -189,15 +189,15 @@ def test_a_profile_over_the_solve_budget_is_503_over_budget(monkeypatch: pytest.
 def test_a_batch_over_its_budget_answers_the_items_planned_and_limit_exceeded_for_the_rest(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    import core.batch
+    import smoothpath.core.planners.batch
 
-    real = core.batch.solve_many
+    real = smoothpath.core.planners.batch.solve_many
 
     def slow(*args, **kwargs):
         time.sleep(0.15)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(core.batch, "solve_many", slow)
+    monkeypatch.setattr(smoothpath.core.planners.batch, "solve_many", slow)
     monkeypatch.setattr(batch_route, "CHUNK_ITEMS", 2)
     item = {key: FIG13[key] for key in ("start", "goal", "limits", "shape")}
     with started(solve_budget_s=0.1) as client:

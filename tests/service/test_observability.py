@@ -13,11 +13,11 @@ from contextlib import contextmanager
 import pytest
 from fastapi.testclient import TestClient
 
-import service.routes.plan as plan_route
-from core.errors import SolverFailure
-from service.app import create_app
-from service.observability import JsonFormatter, log_config
-from service.settings import Settings, SettingsError
+import smoothpath.service.routes.plan as plan_route
+from smoothpath.core.errors import SolverFailure
+from smoothpath.service.app import create_app
+from smoothpath.service.observability import JsonFormatter, log_config
+from smoothpath.service.settings import Settings, SettingsError
 
 FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
          "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
@@ -121,7 +121,7 @@ def test_an_unhandled_bug_is_a_500_in_the_error_shape_with_the_request_id(monkey
 
 def test_log_config_formats_every_handler_as_json_or_text() -> None:
     config = log_config("info", "json")
-    assert all(f == {"()": "service.observability.JsonFormatter"} for f in config["formatters"].values())
+    assert all(f == {"()": "smoothpath.service.observability.JsonFormatter"} for f in config["formatters"].values())
     assert config["loggers"]["smoothpath"]["level"] == "INFO"
     text = log_config("debug", "text")
     assert "()" not in text["formatters"]["default"] or "JsonFormatter" not in str(text["formatters"])
@@ -259,12 +259,12 @@ def test_metrics_is_in_the_openapi_document_as_text() -> None:
 
 
 def test_the_metrics_of_several_workers_are_summed(tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """prometheus-client's multiprocess mode, as python -m service sets it up for workers > 1."""
+    """prometheus-client's multiprocess mode, as python -m smoothpath.service sets it up for workers > 1."""
     import subprocess
     import sys
 
     code = (
-        "import service.metrics as m\n"
+        "import smoothpath.service.metrics as m\n"
         "m.observe_request('/plan', 'POST', 200, 0.01)\n"
         "m.set_in_flight(2)\n"
     )
@@ -272,7 +272,7 @@ def test_the_metrics_of_several_workers_are_summed(tmp_path, monkeypatch: pytest
     for _ in range(2):  # two 'workers', one after the other, each its own process
         subprocess.run([sys.executable, "-c", code], check=True, env={**env, "PYTHONPATH": ":".join(sys.path)})
     monkeypatch.setenv("PROMETHEUS_MULTIPROC_DIR", str(tmp_path))
-    from service import metrics
+    from smoothpath.service import metrics
 
     text = metrics.render().decode()
     assert _sample(text, "smoothpath_requests_total", route="/plan", method="POST", status="200") == 2
@@ -287,7 +287,7 @@ def test_two_workers_reaping_the_same_dead_worker_do_not_fail_start_up(tmp_path,
     # them must not fail its start-up (prometheus_client raises FileNotFoundError for the file gone)
     from prometheus_client import multiprocess
 
-    from service import metrics
+    from smoothpath.service import metrics
 
     (tmp_path / "gauge_livesum_999999.db").write_bytes(b"")
     monkeypatch.setenv(metrics.MULTIPROC_ENV, str(tmp_path))

@@ -8,8 +8,9 @@ import re
 import shlex
 from pathlib import Path
 
-import service
-from service.settings import Settings
+import smoothpath
+import smoothpath.service
+from smoothpath.service.settings import Settings
 
 ROOT = Path(__file__).resolve().parents[2]
 NEUTRAL_PIP_OPTIONS = {"--no-cache-dir", "-q", "--quiet", "--no-input", "--disable-pip-version-check"}
@@ -59,6 +60,15 @@ def pip_install_of_project(command: str) -> list[str] | None:
     return None
 
 
+def package_dirs() -> dict[str, str]:
+    """pyproject's [tool.setuptools.package-dir]: import name -> folder of the repository."""
+    pyproject = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    table = re.search(r"^\[tool\.setuptools\.package-dir\]\n(.*?)(?:^\[|\Z)", pyproject, re.M | re.S)
+    assert table, "pyproject.toml has no [tool.setuptools.package-dir]"
+    pairs = re.findall(r'^"?([\w.]+)"?\s*=\s*"([^"]+)"', table.group(1), re.M)
+    return dict(pairs)
+
+
 def makefile_recipe_lines() -> list[str]:
     return [line.strip().lstrip("@") for line in (ROOT / "Makefile").read_text(encoding="utf-8").splitlines() if line.startswith("\t")]
 
@@ -102,7 +112,7 @@ def test_dockerfile_is_two_stages_and_the_final_one_has_no_sources_nor_installer
 
 def test_dockerfile_runs_the_service_as_a_non_root_user() -> None:
     instructions = dockerfile_instructions()
-    assert json.loads(only(instructions, "CMD")[-1]) == ["python", "-m", "service"]
+    assert json.loads(only(instructions, "CMD")[-1]) == ["smoothpath", "serve"]
     users = only(instructions, "USER")
     assert users and users[-1].split(":")[0] not in {"root", "0"}
     names = [name for name, _ in instructions]
@@ -142,7 +152,7 @@ def test_dockerfile_copies_everything_the_install_needs() -> None:
     pyproject = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     packages = json.loads(re.search(r"^packages\s*=\s*(\[.*?\])", pyproject, re.M | re.S).group(1))  # type: ignore[union-attr]
     readme = re.search(r'^readme\s*=\s*"([^"]+)"', pyproject, re.M).group(1)  # type: ignore[union-attr]
-    needed = {"pyproject.toml", readme, *(p.split(".")[0] for p in packages)}
+    needed = {"pyproject.toml", readme, *(package_dirs()[p.split(".")[0] if p.count(".") == 0 else ".".join(p.split(".")[:2])] for p in packages)}
     assert needed <= copied, f"not copied into the image: {needed - copied}"
     ignored = {line.strip().rstrip("/") for line in (ROOT / ".dockerignore").read_text(encoding="utf-8").splitlines()}
     assert not needed & ignored, f".dockerignore drops {needed & ignored}"
@@ -154,8 +164,8 @@ def test_every_package_of_the_source_tree_is_installed() -> None:
     # fails there: the editable install of make test finds it in the source tree)
     pyproject = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     packages = set(json.loads(re.search(r"^packages\s*=\s*(\[.*?\])", pyproject, re.M | re.S).group(1)))  # type: ignore[union-attr]
-    tree = {".".join(init.parent.relative_to(ROOT).parts)
-            for top in ("core", "service") for init in (ROOT / top).rglob("__init__.py")}
+    tree = {".".join((name, *init.parent.relative_to(ROOT / folder).parts))
+            for name, folder in package_dirs().items() for init in (ROOT / folder).rglob("__init__.py")}
     assert tree == packages, f"in the source tree but not installed: {tree - packages}; listed but absent: {packages - tree}"
 
 
@@ -165,7 +175,7 @@ def test_makefile_serves_and_tests_the_documented_way() -> None:
     assert re.search(rf"^HOST\s*\?=\s*{re.escape(settings.host)}\s*$", text, re.M)
     assert re.search(rf"^PORT\s*\?=\s*{settings.port}\s*$", text, re.M)
     recipes = makefile_recipe_lines()
-    assert any("-m service" in line and "SMOOTHPATH_HOST=$(HOST)" in line and "SMOOTHPATH_PORT=$(PORT)" in line for line in recipes)
+    assert any("smoothpath serve" in line and "SMOOTHPATH_HOST=$(HOST)" in line and "SMOOTHPATH_PORT=$(PORT)" in line for line in recipes)
     assert any("-m pytest" in line for line in recipes)
     assert any("scripts/export_openapi.py" in line for line in recipes)
     for target in ("run", "test", "openapi", "bench", "load"):
@@ -197,5 +207,6 @@ def test_ci_script_runs_make_test() -> None:
 def test_package_version_matches_pyproject() -> None:
     pyproject = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     version = re.search(r'^version\s*=\s*"([^"]+)"', pyproject, re.M)
-    assert version and service.__version__ == version.group(1)
+    assert version and smoothpath.__version__ == version.group(1)
+    assert smoothpath.service.__version__ == version.group(1)
 

@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 
-from service import svg
-from service.routes.page import WEB_DIR
+from smoothpath.service import svg
+from smoothpath.service.routes.page import WEB_DIR
 
 ROOT = Path(__file__).resolve().parents[2]
 SVG_NS = "{http://www.w3.org/2000/svg}"
@@ -78,7 +78,7 @@ def test_the_page_is_self_contained(client: TestClient) -> None:
 
 def test_the_page_files_ship_inside_the_package() -> None:
     config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
-    patterns = config["tool"]["setuptools"]["package-data"]["service"]
+    patterns = config["tool"]["setuptools"]["package-data"]["smoothpath.service"]
     assert WEB_DIR == ROOT / "service" / "web"
     for path in WEB_DIR.rglob("*"):
         if path.is_file():
@@ -199,7 +199,7 @@ def test_format_json_wins_over_accept_and_errors_stay_json(client: TestClient) -
 
 
 def test_the_svg_answer_refuses_non_finite_numbers(client: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
-    from service.routes import plan as plan_route
+    from smoothpath.service.routes import plan as plan_route
 
     real = plan_route.build_answer
 

@@ -1,4 +1,4 @@
-"""`python -m service` really serves: start it on a free loopback port (tests/conftest.py), talk to it,
+"""`python -m smoothpath.service` really serves: start it on a free loopback port (tests/conftest.py), talk to it,
 stop it."""
 
 from __future__ import annotations

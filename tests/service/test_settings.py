@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from service.settings import Settings, SettingsError, WarmShape
+from smoothpath.service.settings import Settings, SettingsError, WarmShape
 
 
 def test_defaults() -> None:
@@ -87,7 +87,7 @@ def test_settings_are_frozen() -> None:
 
 def test_python_m_service_refuses_a_bad_setting() -> None:
     result = subprocess.run(
-        [sys.executable, "-m", "service"],
+        [sys.executable, "-m", "smoothpath.service"],
         env={**os.environ, "SMOOTHPATH_PORT": "not-a-port"},
         capture_output=True,
         text=True,
@@ -98,7 +98,7 @@ def test_python_m_service_refuses_a_bad_setting() -> None:
 
 
 def test_service_logs_go_through_uvicorns_handler() -> None:
-    from service.__main__ import log_config
+    from smoothpath.service.__main__ import log_config
 
     config = log_config("warning")
     assert config["loggers"]["smoothpath"] == {"handlers": ["default"], "level": "WARNING", "propagate": False}
@@ -110,7 +110,7 @@ def test_python_m_service_serves_with_httptools_and_uvloop() -> None:
     import httptools  # noqa: F401
     import uvloop  # noqa: F401
 
-    from service.__main__ import server_implementation
+    from smoothpath.service.__main__ import server_implementation
 
     assert server_implementation() == {"http": "httptools", "loop": "uvloop"}
 

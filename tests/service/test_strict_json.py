@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from service.responses import NonFiniteOutputError, StrictJSONResponse, check_finite, dumps
+from smoothpath.service.responses import NonFiniteOutputError, StrictJSONResponse, check_finite, dumps
 
 
 def test_numpy_arrays_and_scalars_serialise_natively() -> None:

@@ -4,7 +4,7 @@ A route goes from a start pose through via points ``(x, y)`` -- crossed
 exactly, in order, heading free -- to a goal pose.  Two constructions are
 computed and the shorter valid one is returned (``RoutePlan.crossing``):
 
-- ``"mid_turn"`` (:mod:`core.route_midturn`, the paper's Property 1): every via
+- ``"mid_turn"`` (:mod:`core.planners.route_midturn`, the paper's Property 1): every via
   point is crossed in the middle of a symmetric turn, at the turn's peak
   curvature, with equal turning before and after it; a via point on a straight
   is crossed on a line.  The straight directions are solved by Newton with a
@@ -15,7 +15,7 @@ computed and the shorter valid one is returned (``RoutePlan.crossing``):
 - ``"zero_curvature"``, below: smooth two-pose legs joined at the via points.
 
 The zero-curvature construction is built from smooth
-two-pose legs (:func:`core.planner.plan_two_pose`) joined at the via points:
+two-pose legs (:func:`core.planners.two_pose.plan_two_pose`) joined at the via points:
 
 - **Junctions at zero curvature.**  Every leg starts and ends with
   ``k = k' = k'' = 0`` (it begins and ends with a line or a transition from or
@@ -70,13 +70,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import planner as _pl
-from .dubins import dubins_route, dubins_shortest
-from .errors import InvalidInput
-from .path import Path, reintegrate
-from .fast_csc import FAR_FACTOR
-from .planner import Plan, plan_two_pose
-from .pose_table import PoseTable
+from . import two_pose as _pl
+from ..dubins import dubins_route, dubins_shortest
+from ..errors import InvalidInput
+from ..geometry.path import Path, reintegrate
+from ..words.fast_csc import FAR_FACTOR
+from .two_pose import Plan, plan_two_pose
+from ..geometry.pose_table import PoseTable
 from .route_midturn import plan_mid_turn
 
 __all__ = ["RoutePlan", "plan_route", "waypoint_errors", "MAX_VIA", "REF_GRID",
@@ -445,7 +445,7 @@ def _dubins_reference(start, free, goal, node_of, via_h, k, reference):
 
 
 def _mid_turn_plan(mt, start, free, goal, node_of, k, reference) -> RoutePlan:
-    """The RoutePlan of a mid-turn route (:func:`core.route_midturn.plan_mid_turn`)."""
+    """The RoutePlan of a mid-turn route (:func:`core.planners.route_midturn.plan_mid_turn`)."""
     path = mt.path
     via_h = tuple(_wrap(_node_heading(n, start, goal, mt.via_headings)) for n in node_of)
     waypoint_s = tuple(0.0 if n == _START else path.length if n == _GOAL else mt.waypoint_s[n]
@@ -489,7 +489,7 @@ def _zero_curvature_plan(table, start, free, goal, node_of, h0, refine, k, refer
 def waypoint_errors(route: RoutePlan, via_points) -> list[float]:
     """Distance (m) from each via point to the route's pose at its ``waypoint_s``.
 
-    The pose is re-integrated from the segment list alone (:func:`core.path.reintegrate`,
+    The pose is re-integrated from the segment list alone (:func:`core.geometry.path.reintegrate`,
     no interpolation table): for via point j it is the end of the Path of the
     segments before ``waypoint_s[j]``.  The segments are re-integrated leg by
     leg, each Path starting where the previous re-integration ended, which

@@ -1,7 +1,7 @@
 """CSC words whose two turns are both large, in closed form.
 
 A left turn of d >= L1 (rise, arc, fall) ends at E(d) = conj(b) + b e^{i d}, with
-the constant b of :func:`core.ccc_words.large_turn_constant`; a right turn is its
+the constant b of :func:`core.geometry.turn_model.large_turn_constant`; a right turn is its
 mirror image, conj(E(d)) = b + conj(b) e^{-i d}.  With b_s = b for a left turn
 and conj(b) for a right one, a turn of sign s ends at conj(b_s) + b_s e^{i s d}.
 
@@ -15,7 +15,7 @@ so D = p - conj(b1) - b2 e^{i Th} = e^{i s1 t} (l + c) with c = b1 + conj(b2):
 and q = s2 (Th - s1 t).  At most two roots per word, none missed; a root counts
 only where both turns are large (t, q >= L1) and l >= 0, checked by the caller on
 the pose table's residual like every other root.  Where a turn is small,
-:func:`core.near.csc_candidates` brackets the roots on a grid of that turn.
+:func:`core.planners.near.csc_candidates` brackets the roots on a grid of that turn.
 """
 
 from __future__ import annotations
@@ -25,15 +25,15 @@ import math
 
 import numpy as np
 
-from .angles import wrap_2pi
-from .ccc_words import large_turn_constant
-from .pose_table import PoseTable
+from ..geometry.angles import wrap_2pi
+from ..geometry.turn_model import large_turn_constant
+from ..geometry.pose_table import PoseTable
 
 __all__ = ["large_csc_roots", "closed_form_root"]
 
 TWO_PI = 2.0 * math.pi
 #: A root's straight may be this much below 0 (normalised, times max(1, |p|)) here; the
-#: caller's check on the pose table's residual decides (core.near.LINE_TOL).
+#: caller's check on the pose table's residual decides (core.planners.near.LINE_TOL).
 LINE_SLACK = 1e-9
 
 
@@ -45,7 +45,7 @@ def large_csc_roots(table: PoseTable, P, TH, s1, s2, line: bool = False, seeds: 
     Returns (query index, word index, t, q) of the roots with t, q in [L1, 2 pi) and a
     straight of at least about 0 (1-D arrays); with ``line``, also the straight l (not
     clipped at 0); with ``seeds``, also the first turn t of the + root of every (query,
-    word), (n, W), NaN where |D| < |Im c| (the Newton seeds of core.csc_newton: where a
+    word), (n, W), NaN where |D| < |Im c| (the Newton seeds of core.words.csc_newton: where a
     turn is small the root moves off the circles, by about 1e-3 rad in the median on far
     queries, against 2e-2 for the Dubins arc).
     """
@@ -84,7 +84,7 @@ def large_csc_roots(table: PoseTable, P, TH, s1, s2, line: bool = False, seeds: 
 def closed_form_root(table: PoseTable, p: complex, th: float, s1: float, s2: float):
     """(t, q, l) of the + root of the large-turn model of one CSC word (both turns on their
     circles, whatever their size; l not clipped), in plain Python, or None where it has none
-    or Re c is not above 0 (large_csc_roots' values for one pair: core.fast_csc's seed)."""
+    or Re c is not above 0 (large_csc_roots' values for one pair: core.words.fast_csc's seed)."""
     b = large_turn_constant(table)
     b1 = b if s1 > 0 else b.conjugate()
     b2 = b if s2 > 0 else b.conjugate()

@@ -34,8 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .quadrature import GRADED_LEVELS, NODES_PER_PANEL, gauss_legendre, heading_nodes, panel_edges
-from .tuning import Tuning
+from ..shapes.quadrature import GRADED_LEVELS, NODES_PER_PANEL, gauss_legendre, heading_nodes, panel_edges
+from ..shapes.tuning import Tuning
 
 __all__ = ["PoseTable", "PoseTableCache", "HeadingTable", "TurnGeometry", "BETA_MAX",
            "BETA_STEP"]
@@ -244,7 +244,7 @@ class PoseTable:
         # The direct reversal +1 -> -1 (Eq. 10) over L2 = L(2): its end displacement
         # (its heading change is 0) and the heading change over its first half.
         self.L2 = tuning.length_hat(2.0)
-        from .quadrature import transition_endpose
+        from ..shapes.quadrature import transition_endpose
         xr, yr, _ = transition_endpose(shape, 1.0, -1.0, self.L2)
         self.z_rev = complex(xr, yr)
         self.rev_half = self.L2 * (0.5 - 2.0 * float(self.heading(0.5)))

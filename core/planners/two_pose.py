@@ -2,7 +2,7 @@
 
 Everything is solved in the normalised frame (start at the origin, heading 0,
 k_max = 1) and scaled back.  A left turn of heading change d >= 0 ends at
-``z(d) = chord(d) * exp(i d/2)`` (``core.pose_table``); a right turn is the
+``z(d) = chord(d) * exp(i d/2)`` (``core.geometry.pose_table``); a right turn is the
 mirror image ``conj(z(d))``.
 
 CSC words (LSL, RSR, LSR, RSL).  With the first turn t and signs s1, s2, the
@@ -12,9 +12,9 @@ reaches the start of turn 2 -- is one scalar equation
 
     g(t) = Im(exp(-i s1 t) (p - M1 z(t)) - M2 z(q(t))) = 0,   l = Re(...) >= 0
 
-with M the mirror for right turns.  For far poses (``core.fast_csc``) each word
+with M the mirror for right turns.  For far poses (``core.words.fast_csc``) each word
 has one valid root, found by Newton from the Dubins solution.  For near poses
-(``core.near``) g is bracketed on a grid over the two sub-intervals of [0, 2pi]
+(``core.planners.near``) g is bracketed on a grid over the two sub-intervals of [0, 2pi]
 on which q is linear, and every bracket is solved by safeguarded Newton to
 machine precision on the pose table (which is itself exact to ~1e-14), so the
 goal is hit exactly, not to a grid step.
@@ -23,8 +23,8 @@ CCC words (LRL, RLR) for near poses: three alternating turns joined where the
 curvature is zero; unknowns d1, d2 (d3 follows from the heading), two position
 equations, solved by a damped 2-D Newton from the best cells of a coarse grid.
 Near poses also try dip-joined pairs and reversal-joined CCC words
-(``core.dip_words``, ``core.reversal_words``).  The near solver works on many
-queries at once; here it is called with one, and ``core.batch`` calls it with
+(``core.words.dip_words``, ``core.words.reversal_words``).  The near solver works on many
+queries at once; here it is called with one, and ``core.planners.batch`` calls it with
 every near query of a batch.
 
 If no word has a solution (possible only with transitions far longer than the
@@ -39,28 +39,26 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .dubins import DubinsPath, dubins_shortest
-from .errors import InvalidInput, SolverFailure
-from .path import Path
+from ..dubins import DubinsPath, dubins_shortest
+from ..errors import InvalidInput, SolverFailure
+from ..geometry.path import Path
 from . import near as _near
-from .dip_words import dip_pieces
-from .fast_csc import FAR_FACTOR, csc_far_word
-from .reversal_words import reversal_pieces
-from .pose_table import PoseTable
-from .turn import TurnInfo, turn_pieces
+from ..words.candidates import CCC_WORDS, CSC_WORDS, SMOOTH_WORDS, best_candidate
+from ..words.ccc_newton import ROOT_TOL as _CCC_ROOT_TOL, ccc_solve
+from ..words.dip_words import dip_pieces
+from ..words.fast_csc import FAR_FACTOR, csc_far_word
+from ..words.reversal_words import reversal_pieces
+from ..geometry.pose_table import PoseTable
+from ..geometry.turn import TurnInfo, turn_pieces
 
 __all__ = ["Plan", "plan_two_pose", "best_elements", "assemble", "SMOOTH_WORDS", "CSC_WORDS", "CCC_WORDS",
            "ROOT_TOL", "MAX_NORMALISED_DISTANCE"]
 
 TWO_PI = 2.0 * math.pi
-CSC_WORDS = ("LSL", "RSR", "LSR", "RSL")
-CCC_WORDS = ("LRL", "RLR")
-SMOOTH_WORDS = CSC_WORDS + CCC_WORDS
-_WORD_PLACE = {w: i for i, w in enumerate(SMOOTH_WORDS)}    # for _rank
 _SIGN = {"L": 1.0, "R": -1.0}
 #: Residual (normalised length) below which a root is accepted (grids, seeds and
-#: Newton steps of the near words: ``core.near``).
-ROOT_TOL = _near.ROOT_TOL
+#: Newton steps of the near words: ``core.planners.near``).
+ROOT_TOL = _CCC_ROOT_TOL
 #: Largest start-goal distance in turning radii: beyond it float64 cannot hold
 #: the goal to 1e-9 of the turning radius.
 MAX_NORMALISED_DISTANCE = 1e6
@@ -87,7 +85,7 @@ def _wrap(x):
     return np.mod(x, TWO_PI)
 
 
-# -- CSC and CCC (core.near: many queries at once; here one) ----------------------------
+# -- CSC and CCC (core.planners.near: many queries at once; here one) ----------------------------
 def _csc_words(table: PoseTable, p: complex, th: float, words) -> list:
     """Candidates of the CSC words (normalised frame): grid brackets, then safeguarded Newton."""
     return _near.csc_candidates(table, np.array([p]), np.array([th]), words)[0]
@@ -98,7 +96,7 @@ def _ccc_newton(table, p, s1, base, d1, d2, iters=30):
     q = p if s1 > 0 else p.conjugate()
     n = np.size(d1)
     with np.errstate(all="ignore"):
-        a, b, ok, idx = _near.ccc_solve(table, np.full(n, q), np.full(n, base), np.asarray(d1, float),
+        a, b, ok, idx = ccc_solve(table, np.full(n, q), np.full(n, base), np.asarray(d1, float),
                                         np.asarray(d2, float), max(1.0, abs(p)), iters)
     d1o, d2o, oko = np.array(d1, float), np.array(d2, float), np.zeros(n, dtype=bool)
     d1o[idx], d2o[idx], oko[idx] = a, b, ok
@@ -120,7 +118,7 @@ def _normalise(start, goal, k: float):
 
 
 def _candidates(table: PoseTable, p: complex, th: float, words) -> list:
-    if abs(p) <= FAR_FACTOR * _reach(table):            # near: every word (core.near)
+    if abs(p) <= FAR_FACTOR * _reach(table):            # near: every word (core.planners.near)
         best = _near.near_best(table, np.array([p]), np.array([th]), words)[0]   # the chosen one only
         return [] if best is None else [best]
     out, rest = [], []              # far: one valid root per CSC word, Newton from the Dubins arc
@@ -141,22 +139,6 @@ def _fallback(table: PoseTable, p: complex, th: float) -> tuple:
         raise SolverFailure(None, "no smooth path found, not even by the far fallback")
     length, word, elems = min(rest, key=lambda c: c[0])
     return length + D, "S" + word, (("S", D),) + elems
-
-
-def _rank(c):
-    """Sort key of a candidate: length (to 1e-12), then the word's place in SMOOTH_WORDS."""
-    return (round(c[0], 12), _WORD_PLACE.get(c[1], len(SMOOTH_WORDS)))
-
-
-def best_candidate(cands):
-    """min(cands, key=_rank), ranking only the candidates that can tie with the shortest:
-    those within 2e-12 of its length (round(., 12) of any longer one is larger)."""
-    shortest = min(cands, key=_length)[0] + 2e-12
-    return min([c for c in cands if c[0] <= shortest], key=_rank)
-
-
-def _length(c):
-    return c[0]
 
 
 def is_straight_ahead(p, th):

@@ -31,8 +31,8 @@ import math
 
 import numpy as np
 
-from .pose_table import PoseTable
-from .quadrature import heading_nodes, panel_edges
+from ..geometry.pose_table import PoseTable
+from ..shapes.quadrature import heading_nodes, panel_edges
 
 __all__ = ["dip_pair", "dip_pair_many", "dip_pieces", "DIP_WORDS"]
 
@@ -56,7 +56,7 @@ RULE_NODES = 12
 
 def _rule(table: PoseTable):
     """Nodes, weights and H of the dip's quadrature (cached on the table): the position-only
-    rule of core.path (4 graded levels, 12 nodes) on the reference rule's 32 uniform panels,
+    rule of core.geometry.path (4 graded levels, 12 nodes) on the reference rule's 32 uniform panels,
     which keep the phase change per panel below ~1.6 rad up to MAX_L1."""
     cached = table.shared.get("dip_rule")
     if cached is None:

@@ -3,9 +3,9 @@
 For poses farther apart than three turn reaches, no CCC or dip word can be
 shorter than a CSC word and every CSC word has exactly one root of condition
 (15) with a straight of length >= 0 (checked over thousands of random far
-pairs in the tests against the grid-bracketing solver of ``core.planner``).
+pairs in the tests against the grid-bracketing solver of ``core.planners.two_pose``).
 Where that root has both turns large it is in closed form
-(:func:`core.csc_words.closed_form_root`: most words of random far pairs).  Else
+(:func:`core.words.csc_words.closed_form_root`: most words of random far pairs).  Else
 it lies near that closed form's first turn (the model with both turns on their
 circles: about 1.5e-3 rad from the root in the median), so instead of
 bracketing on a grid we run Newton from there (from the Dubins first arc where
@@ -25,9 +25,9 @@ from __future__ import annotations
 
 import math
 
-from . import dubins as _dub
+from .. import dubins as _dub
 from .csc_words import closed_form_root
-from .pose_table import PoseTable
+from ..geometry.pose_table import PoseTable
 
 __all__ = ["csc_far_word", "FAR_FACTOR"]
 
@@ -76,7 +76,7 @@ def csc_far_word(table: PoseTable, p: complex, th: float, word: str):
 
     None when Newton from the Dubins first arc leaves the sub-interval on which q(t)
     is linear or does not converge (the root is then across a wrap of t or q, e.g.
-    a turn of almost 2 pi): the caller solves the word on the grid (``core.near``).
+    a turn of almost 2 pi): the caller solves the word on the grid (``core.planners.near``).
     """
     s1, s2 = _SIGN[word[0]], _SIGN[word[2]]
     slope = -s1 * s2

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from .pose_table import PoseTable
+from ..geometry.pose_table import PoseTable
 
 __all__ = ["reversal_ccc", "reversal_ccc_many", "reversal_pieces"]
 

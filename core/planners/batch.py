@@ -1,19 +1,19 @@
 """Solving many two-pose problems of one shape at once, with array operations.
 
 Far queries (poses more than ``FAR_FACTOR`` turn reaches apart: the common
-case) have exactly one valid root of condition (15) per CSC word (``core.fast_csc``).
-A pair whose root has both turns large takes it in closed form (``core.csc_words``);
+case) have exactly one valid root of condition (15) per CSC word (``core.words.fast_csc``).
+A pair whose root has both turns large takes it in closed form (``core.words.csc_words``);
 all other (query, word) pairs take the same Newton steps together
-(``core.csc_newton``: seeds from that closed form, the turn chords from the pose
+(``core.words.csc_newton``: seeds from that closed form, the turn chords from the pose
 table by vectorised interpolation, then a check of every result: residual,
 straight >= 0, second turn in range).  A pair whose Newton run
 did not end at a valid root is solved as the scalar solver solves it (Newton
-from the same seed, else the grid of ``core.near``, every such pair a column
-of one grid).  Near queries go to ``core.near`` all together, the code the scalar
+from the same seed, else the grid of ``core.planners.near``, every such pair a column
+of one grid).  Near queries go to ``core.planners.near`` all together, the code the scalar
 solver runs with one query (its CSC Newton, from 33 near queries on, in the far
 queries' run, where each pair takes the steps it would take alone; one pair at a time
 below: the same roots to round-off).  Only queries left without any candidate go to
-:func:`core.planner.best_elements` one by one (its far fallback, or its
+:func:`core.planners.two_pose.best_elements` one by one (its far fallback, or its
 error): never a wrong answer.  The selection rule is the scalar solver's, so
 results agree with it to round-off.
 """
@@ -25,13 +25,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .csc_newton import S1 as _S1, S2 as _S2, newton_csc
-from .errors import CoreError
-from .fast_csc import FAR_FACTOR, csc_far_word
+from ..words.csc_newton import S1 as _S1, S2 as _S2, newton_csc
+from ..errors import CoreError
+from ..words.fast_csc import FAR_FACTOR, csc_far_word
 from .near import SCALAR_CSC_QUERIES, _candidate, _csc_pair_roots, near_best
-from .planner import (CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, best_candidate, best_elements,
+from .two_pose import (CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, best_candidate, best_elements,
                       is_straight_ahead, straight_word)
-from .pose_table import PoseTable
+from ..geometry.pose_table import PoseTable
 
 __all__ = ["BatchResult", "solve_batch", "solve_many"]
 
@@ -45,7 +45,7 @@ class BatchResult:
     ``t``, ``l``, ``q`` are normalised (k_max = 1) for the far queries solved by
     the vectorised Newton run (``vector`` True); the others carry their answer in
     ``scalar`` (index -> (length, word, elements) or a CoreError): the near
-    queries from ``core.near`` (all of them at once), the rest from the scalar
+    queries from ``core.planners.near`` (all of them at once), the rest from the scalar
     solver.
     """
 
@@ -78,7 +78,7 @@ def _normalise(starts: np.ndarray, goals: np.ndarray, k: float):
 
 def _choose(lens, ok, cols):
     """Per row of (n, 4) CSC lengths, the column (into CSC_WORDS) that
-    ``core.planner.best_candidate`` picks among the valid ones of ``cols``: the shortest,
+    ``core.planners.two_pose.best_candidate`` picks among the valid ones of ``cols``: the shortest,
     and where another is within 2e-12 of it, the scalar solver's rank (length rounded by
     Python's round to 1e-12, then the word's place in SMOOTH_WORDS) decides, in Python.
     A row without a valid column gets cols[0]."""
@@ -115,7 +115,7 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
     q = np.zeros(n)
     vector = np.zeros(n, dtype=bool)
     allowed = list(CSC_WORDS if words is None else [w for w in words if w in CSC_WORDS])
-    # a goal straight ahead: the straight line (core.planner.is_straight_ahead), turns of zero
+    # a goal straight ahead: the straight line (core.planners.two_pose.is_straight_ahead), turns of zero
     straight = straight_word(allowed)
     if straight is not None:
         ahead = is_straight_ahead(p, th) & (np.abs(p) <= MAX_NORMALISED_DISTANCE)
@@ -142,7 +142,7 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
         cols = [CSC_WORDS.index(w) for w in allowed]
         # a (query, word) pair whose Newton run did not end at a valid root is solved
         # as the scalar solver solves it: Newton from the same seed with its restarts,
-        # else the grid (core.near, every such pair a column of one grid)
+        # else the grid (core.planners.near, every such pair a column of one grid)
         grid_r, grid_c = [], []
         for r, c in zip(*np.nonzero(~ok[:, cols])):
             col = cols[c]
@@ -153,7 +153,7 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
             else:
                 _put(ok, lens, tt, ll, qq, r, col, cand)
         if grid_r:
-            # every such pair a column of one grid (core.near), then the best root of each
+            # every such pair a column of one grid (core.planners.near), then the best root of each
             roots = _csc_pair_roots(table, p[idx], th[idx], CSC_WORDS, np.array(grid_r), np.array(grid_c))
             found: dict = {}
             for k in range(roots[0].size):
@@ -171,7 +171,7 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
         vector[gi] = True
     scalar = {}
     if near_ok:
-        # every near query at once (core.near); the scalar solver calls the same code with one
+        # every near query at once (core.planners.near); the scalar solver calls the same code with one
         idx = np.nonzero(near)[0]
         for i, best in zip(idx.tolist(), near_best(table, p[idx], th[idx], allowed_all, newton_near)):
             if best is not None:

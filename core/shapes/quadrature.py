@@ -98,7 +98,7 @@ def transition_endpose(shape, k0: float, k1: float, L: float, graded: int = GRAD
 
     Direct quadrature of (A1)-(A3) from ``shape.h``; accurate to ~1e-14 * L.  ``graded``
     levels at each end, ``n`` nodes per panel and at least ``uniform`` uniform panels (fewer
-    for the position alone: see core.path.CHECK_GRADED_LEVELS).
+    for the position alone: see core.geometry.path.CHECK_GRADED_LEVELS).
     """
     if L == 0.0:
         return 0.0, 0.0, 0.0

@@ -1,22 +1,22 @@
 """CSC roots of many (query, word) pairs at once: Newton from the large-turn model.
 
-A pair whose root has both turns large takes it in closed form (``core.csc_words``);
+A pair whose root has both turns large takes it in closed form (``core.words.csc_words``);
 every other pair starts from the first turn of that closed form (both turns on their
 circles whatever their size), or from its Dubins first arc (vectorised Dubins,
 ``core.dubins``) where the model has no root.  They take the same Newton steps
 together on the turn chords from the pose table (vectorised interpolation), and a pair
 that leaves the sub-interval of t on which q(t) is linear starts again across the wrap,
-as ``core.fast_csc`` does one pair at a time.  Every result is then checked (residual,
+as ``core.words.fast_csc`` does one pair at a time.  Every result is then checked (residual,
 straight >= 0, second turn in range): ``ok`` False means "no root found here", never a
 wrong one, and the caller solves such pairs another way.
 
-``core.batch`` runs it for the far queries of a batch, where each word has exactly one
-root; ``core.near.near_best`` for near queries, where a word has at most one root too
+``core.planners.batch`` runs it for the far queries of a batch, where each word has exactly one
+root; ``core.planners.near.near_best`` for near queries, where a word has at most one root too
 (measured: none with two on 360 000 near queries at 6 tunings, away from the degenerate
-goal equal to the start, which core.planner answers itself; where both find a root it is
+goal equal to the start, which core.planners.two_pose answers itself; where both find a root it is
 the grid's, to about 1e-13), but Newton reaches it for about 93 % of the pairs: the
 others (a word without a root, about 7 %, or a root Newton misses, about 0.2 %) go to
-the grid of ``core.near``.
+the grid of ``core.planners.near``.
 
 Residual (normalised frame, word signs s1, s2, first turn t, second q(t)):
     w(t) = exp(-i s1 t) p - chord(t) exp(-i s1 t/2) - chord(q) exp(i s2 q/2)
@@ -29,11 +29,11 @@ import math
 
 import numpy as np
 
-from .angles import wrap_2pi
+from ..geometry.angles import wrap_2pi
 from .csc_words import large_csc_roots
-from .dubins import csc_first_arcs_batch
+from ..dubins import csc_first_arcs_batch
 from .fast_csc import LINE_TOL, NEWTON_ITERS, WRAP_NUDGE
-from .pose_table import PoseTable
+from ..geometry.pose_table import PoseTable
 
 __all__ = ["newton_csc", "NEWTON_STEPS", "S1", "S2"]
 
@@ -41,7 +41,7 @@ TWO_PI = 2.0 * math.pi
 
 #: Newton steps at most per (query, word) pair, and the steps every pair takes; after
 #: those, a pair whose last step was below CONVERGED_STEP (rad) stops: quadratic
-#: convergence leaves an error of order step^2 (the scalar solver's rule, core.fast_csc).
+#: convergence leaves an error of order step^2 (the scalar solver's rule, core.words.fast_csc).
 NEWTON_STEPS = 6
 FULL_STEPS = 3
 #: Newton steps at most of a pair started again across a wrap (the scalar solver's
@@ -49,8 +49,8 @@ FULL_STEPS = 3
 WRAP_STEPS = NEWTON_ITERS
 CONVERGED_STEP = 1e-9
 #: The restarts across a wrap run vectorised from this many failed pairs on; fewer are left
-#: failed (ok False), for the caller's fallback: core.batch solves them one at a time as the
-#: scalar solver does (these restarts included), core.near on its grid (12 Newton steps on a
+#: failed (ok False), for the caller's fallback: core.planners.batch solves them one at a time as the
+#: scalar solver does (these restarts included), core.planners.near on its grid (12 Newton steps on a
 #: few pairs cost about 0.8 ms of numpy calls; from the model's seeds none of the benchmark's
 #: 36 396 far pairs fails, 1 of 723 384 in a larger sample).
 VECTOR_RESTARTS = 16
@@ -58,7 +58,7 @@ VECTOR_RESTARTS = 16
 ROOT_TOL = 1e-10
 _S1 = np.array([1.0, -1.0, 1.0, -1.0])     # CSC_WORDS = LSL, RSR, LSR, RSL
 _S2 = np.array([1.0, -1.0, -1.0, 1.0])
-#: The word signs of the columns of every array here (core.planner.CSC_WORDS order).
+#: The word signs of the columns of every array here (core.planners.two_pose.CSC_WORDS order).
 S1, S2 = _S1, _S2
 
 
@@ -67,14 +67,14 @@ def newton_csc(table: PoseTable, p, th):
 
     A pair with both turns large takes its root in closed form: no seed, no Newton step,
     no residual on the table (the closed form's is zero to round-off), only the scalar
-    solver's test of the straight (core.fast_csc.large_candidate).  Every other pair
+    solver's test of the straight (core.words.fast_csc.large_candidate).  Every other pair
     starts from the first turn of that model (both turns on their circles, whatever their
     size: 1.5e-3 rad from the root in the median on far queries), or where the model has
     no root from its Dubins first arc, as the scalar solver does, and takes FULL_STEPS
     steps; then only the pairs whose last step was at
     least CONVERGED_STEP (the scalar solver's stopping rule) take more, up to
     NEWTON_STEPS in all.  A pair that does not end at a valid root is started again
-    across a wrap, as the scalar solver does (core.fast_csc): just inside the
+    across a wrap, as the scalar solver does (core.words.fast_csc): just inside the
     neighbouring sub-intervals of q, then from the mirrored first turn (from
     VECTOR_RESTARTS failed pairs on; fewer are left to the caller).
     """
@@ -117,7 +117,7 @@ def _newton_pairs(table: PoseTable, P, TH, col, t):
     ok, l, q, lens = _finish(table, P, s1, s2, base, eb, slope, t, ok)
     f = np.nonzero(seeded & ~ok)[0]
     if f.size >= VECTOR_RESTARTS:
-        # the three restarts of each failed pair (core.fast_csc._across_a_wrap, in its order)
+        # the three restarts of each failed pair (core.words.fast_csc._across_a_wrap, in its order)
         bs, ts, valid = [], [], []
         for shift in (TWO_PI, -TWO_PI):                   # q across 0 or 2 pi
             b = base[f] + shift
@@ -155,9 +155,9 @@ def _large_roots(table: PoseTable, p, th):
     straight of at least -LINE_TOL * max(1, |p|) (l then clipped at 0), or None; and every
     pair's Newton seed, the first turn of the large-turn model (NaN where it has none)).
 
-    A pair with two such roots (not possible while Re b > 0, core.csc_words) iterates
+    A pair with two such roots (not possible while Re b > 0, core.words.csc_words) iterates
     as the others do, and so does a pair whose straight is below that (as in the scalar
-    solver, core.fast_csc.large_candidate)."""
+    solver, core.words.fast_csc.large_candidate)."""
     qi, wi, tl, ql, ll, first = large_csc_roots(table, p, th, _S1, _S2, line=True, seeds=True)
     seeds = first.ravel()
     if qi.size == 0:

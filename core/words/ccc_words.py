@@ -17,15 +17,15 @@ e^{i(d1 - d2)} E(d3) separates by which turns are large (L) and which small (s):
   a grid of sign changes and safeguarded Newton; the rotation u or v follows.
 * two small turns x, y (sLs, ssL, Lss): U(x) = V(y), two curves of that same form:
   the crossings of their polylines seed a 2-D Newton.
-* three small turns (sss): core.near's 2-D Newton, seeded from the local minima of
+* three small turns (sss): core.planners.near's 2-D Newton, seeded from the local minima of
   |z - p| over a grid of the box [0, 2 L1]^2 (in length) where the third turn is
   small too (with a budget and from OCCUPANCY_MIN_TARGETS targets on, only for the
-  targets core.ccc_occupancy does not show out of every small turns' reach).
+  targets core.words.ccc_occupancy does not show out of every small turns' reach).
 
-Small turns are sampled and iterated in their length l (core.pose_table's length
+Small turns are sampled and iterated in their length l (core.geometry.pose_table's length
 law, l = 2 L(A) and d = A L(A)), in which the chord is smooth; d is not (the chord
 grows like d^(1/3) at 0).  Every root is checked on the exact end position
-(:func:`core.near.ccc_pos`), which also rejects a root outside its pattern (a
+(:func:`core.words.ccc_newton.ccc_pos`), which also rejects a root outside its pattern (a
 "large" turn below L1 does not end at conj(b) + b e^{i d}).
 
 Measured against the former solver (2-D Newton from the local minima of the whole
@@ -42,12 +42,13 @@ import math
 
 import numpy as np
 
-from .angles import wrap_2pi
-from .near import ROOT_TOL, _local_minima_seeds, ccc_pos, ccc_solve
-from .pose_table import PoseTable
+from ..geometry.angles import wrap_2pi
+from .ccc_newton import ROOT_TOL, ccc_pos, ccc_solve, local_minima_seeds
+from ..geometry.pose_table import PoseTable
+from ..geometry.turn_model import large_turn_constant, turn_of_length as _d_of_l, turn_slope as _dd_dl
 from .rtsafe import rtsafe
 
-__all__ = ["ccc_roots", "large_turn_constant"]
+__all__ = ["ccc_roots"]
 
 TWO_PI = 2.0 * math.pi
 #: Grid intervals in l over [0, 2 L1] of the one-small-turn equations, at least GRID_1D and
@@ -85,60 +86,9 @@ DONE_2D = 1e-14
 #: The grids of small turns reach this many cells past l = 2 L1 (into the large turns), so a
 #: root next to the boundary is inside a cell of both patterns (the duplicates merge).
 MARGIN_CELLS = 2
-#: Turn length (normalised) below which dd/dl is taken at L_FLOOR (it is 0 at l = 0).
-L_FLOOR = 1e-9
-#: With a budget, from this many targets on, the patterns core.ccc_occupancy shows to have no
+#: With a budget, from this many targets on, the patterns core.words.ccc_occupancy shows to have no
 #: root are not solved (its maps cost about 8 ms to build, once per pose table).
 OCCUPANCY_MIN_TARGETS = 32
-
-
-def large_turn_constant(table: PoseTable) -> complex:
-    """b of E(d) = conj(b) + b e^{i d} for every large left turn d >= L1 (normalised)."""
-    b = table.shared.get("large_turn_constant")
-    if b is None:
-        L1 = table.L1
-        b = complex(np.exp(-0.5j * L1) * (L1 * table.C1 - 1j * (1.0 + L1 * table.S1)))
-        table.shared["large_turn_constant"] = b        # benign race: every thread computes the same
-    return b
-
-
-# -- length variable of small turns ------------------------------------------------------
-def _d_of_l(table: PoseTable, l):
-    """Turn d of length l >= 0 (the inverse of turn_length): small below 2 L1, d = l - L1 above."""
-    l = np.asarray(l, dtype=float)
-    L = 0.5 * np.minimum(l, 2.0 * table.L1)
-    p, q = table.p, table.q
-    if p > 0 and q > 0:
-        A = np.minimum(L / p, (L / q) ** 2)
-    elif p > 0:
-        A = L / p
-    else:
-        A = (L / q) ** 2
-    return np.where(l < 2.0 * table.L1, np.minimum(A * L, table.L1), l - table.L1)
-
-
-def turn_ends(table: PoseTable, ell):
-    """Turns d (at most 2 pi) and end points E(d) = ch(d) e^{i d/2} of the left turns of lengths
-    ``ell`` (core.ccc_bounds' and core.ccc_occupancy's samples)."""
-    d = np.minimum(_d_of_l(table, ell), TWO_PI)
-    e = np.exp(0.5j * d)
-    return d, table.chord_value(d, e.real, e.imag) * e
-
-
-def _dd_dl(table: PoseTable, l):
-    """dd/dl: A where the rate law binds, 1.5 A where the acceleration law does, 1 for large turns;
-    floored at its value at l = L_FLOOR so that a turn of length 0 keeps a usable Jacobian."""
-    l = np.asarray(l, dtype=float)
-    L = 0.5 * np.minimum(np.maximum(l, L_FLOOR), 2.0 * table.L1)
-    p, q = table.p, table.q
-    if p > 0 and q > 0:
-        ap, aq = L / p, (L / q) ** 2
-        small = np.where(ap <= aq, ap, 1.5 * aq)
-    elif p > 0:
-        small = L / p
-    else:
-        small = 1.5 * (L / q) ** 2
-    return np.where(l < 2.0 * table.L1, small, 1.0)
 
 
 def _grid_turns(table: PoseTable):
@@ -488,7 +438,7 @@ def _third_turns(B, D1, D2):
     """d3 = (B - d1 + d2) mod 2 pi, (targets, cells), for heading sums B in (-2 pi, 2 pi) and
     turns d1, d2 in [0, 2 pi): B is wrapped to [0, 2 pi) first, since B = -Th of an R L R word
     is in (-2 pi, 0] and B - d1 + d2 then reached below -2 pi, where the former fast wrap was
-    wrong (it gave a negative d3, a cell taken for inside the box); core.angles.wrap_2pi is
+    wrong (it gave a negative d3, a cell taken for inside the box); core.geometry.angles.wrap_2pi is
     np.mod's value to the bit on the sums, in a fraction of its time."""
     return wrap_2pi(np.mod(B, TWO_PI)[:, None] - D1 + D2)
 
@@ -513,10 +463,10 @@ def _box_grid(table: PoseTable):
 
 
 def _three_small(table, Q, B, scale):
-    """Roots of the sss pattern: (target, d1, d2) from a box grid and core.near's 2-D Newton.
+    """Roots of the sss pattern: (target, d1, d2) from a box grid and core.planners.near's 2-D Newton.
 
     The local minima of |z - Q| over the GRID_BOX^2 cells of [0, 2 L1]^2 (in length)
-    where d3 is small too seed :func:`core.near.ccc_solve`; a seed that leaves the
+    where d3 is small too seed :func:`core.words.ccc_newton.ccc_solve`; a seed that leaves the
     box (a turn past L1 plus a margin) is dropped: its root is another pattern's.
     Each target is solved forwards and backwards (mirrored).
     """
@@ -556,7 +506,7 @@ def _three_small(table, Q, B, scale):
     if not some.any():
         return []
     t_any, r, near = t_any[some], r[some], near[some]
-    best = _local_minima_seeds(r.reshape(-1, GRID_BOX, GRID_BOX), BOX_SEEDS, periodic=False)
+    best = local_minima_seeds(r.reshape(-1, GRID_BOX, GRID_BOX), BOX_SEEDS, periodic=False)
     tt, ss = np.nonzero(best >= 0)
     cell = best[tt, ss]
     near_root = r[tt, cell] <= near[tt]
@@ -574,8 +524,8 @@ def _three_small(table, Q, B, scale):
 
 
 def _occupancy_skips(table: PoseTable, Q, B, skip) -> None:
-    """Add to ``skip`` (rows of core.ccc_bounds.PATTERNS) the sss targets that no three small
-    turns reach (core.ccc_occupancy).  (The same test with a large third turn, one lookup per
+    """Add to ``skip`` (rows of core.words.ccc_bounds.PATTERNS) the sss targets that no three small
+    turns reach (core.words.ccc_occupancy).  (The same test with a large third turn, one lookup per
     target in a map of A + conj(b) e^{i h}, left out 64 % of the ssL and Lss targets but cost
     more than it saved: measured, not kept.)"""
     from .ccc_occupancy import sss_unreachable
@@ -591,8 +541,8 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
     Returns (target index, d1, d2, d3) arrays of the checked roots: each re-evaluated
     on the exact end position (residual at most ROOT_TOL * scale) and in its pattern.
     Duplicates (one root found by two patterns at a turn of exactly L1) are left to
-    the caller, which merges roots closer than core.near.SAME_ROOT.  With ``budget``
-    (per target, normalised length), a pattern that core.ccc_bounds shows to have no
+    the caller, which merges roots closer than core.planners.near.SAME_ROOT.  With ``budget``
+    (per target, normalised length), a pattern that core.words.ccc_bounds shows to have no
     root within it is not solved for that target (its roots would all be longer), and
     only the roots within it are returned.
     """

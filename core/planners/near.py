@@ -2,22 +2,22 @@
 
 Near poses (closer than ``FAR_FACTOR`` turn reaches) can have several roots of
 condition (15) per CSC word, and the CCC words compete.  This module finds
-them for N queries together; :func:`core.planner.best_elements` calls
-:func:`near_best` with N = 1 and :func:`core.batch.solve_batch` with every near
+them for N queries together; :func:`core.planners.two_pose.best_elements` calls
+:func:`near_best` with N = 1 and :func:`core.planners.batch.solve_batch` with every near
 query of a batch, so the two give the same answers by construction.
 :func:`near_candidates` gives every candidate (lists); :func:`near_best` the one
-``core.planner.best_candidate`` chooses from them, from the same arrays of roots.
+``core.planners.two_pose.best_candidate`` chooses from them, from the same arrays of roots.
 
 CSC words.  With first turn t and signs s1, s2, the second turn is
 q(t) = wrap_[0,2pi)(s2 Th - s1 s2 t); on [0, 2pi] it wraps once, at t_w, so
 [0, t_w] and [t_w, 2pi] are the two sub-intervals on which q is linear.  Each
 gets a uniform grid of ``CSC_GRID`` intervals; the sign changes of
-g(t) = Im w(t) (the residual of ``core.fast_csc``) bracket the roots, and every
+g(t) = Im w(t) (the residual of ``core.words.fast_csc``) bracket the roots, and every
 bracket of every query takes the same steps of Newton safeguarded by bisection
 (Numerical Recipes' rtsafe) until its step is below ``XTOL``.
 
 CCC words joined at zero curvature (L R L; R L R is its mirror image): their
-roots come from ``core.ccc_words`` by turn pattern (closed form when all three
+roots come from ``core.words.ccc_words`` by turn pattern (closed form when all three
 turns are large, one scalar equation when one is small, curve crossings when
 two are, and, when all three are small, the local minima of |z - p| over the
 corner of the uniform seed grid where they are, seeding the vectorised 2-D
@@ -29,20 +29,20 @@ with d3 = wrap(s1 Th - d1 + d2).  On the seed grid d = (k + 1/2) h, h = 2 pi /
 CCC_GRID, the first two terms do not depend on the query (cached on the table),
 and the third depends on the grid point only through (i - j) mod CCC_GRID.
 
-The remaining words are rare or gated (``core.planner._candidates``): dip
+The remaining words are rare or gated (``core.planners.two_pose._candidates``): dip
 pairs (only when a same-direction CSC word has no root) and reversal CCC words
 (only when their lower bound beats the best candidate), both solved here for
 the queries that need them.
 
-:func:`near_best` takes the CSC roots from the vectorised Newton of ``core.csc_newton``
+:func:`near_best` takes the CSC roots from the vectorised Newton of ``core.words.csc_newton``
 (from the large-turn model's closed form, as for far queries) and only the (query, word)
 pairs it leaves, about 8 %, from the grid: a CSC word of a near query has at most one
 root, and where both find it the roots agree to about 1e-13 (measured and tested).  It
 solves the CSC words and dip pairs first; a CCC target (query and word) that
-``core.ccc_bounds`` shows to have no root within their best length (plus TIE_SLACK)
+``core.words.ccc_bounds`` shows to have no root within their best length (plus TIE_SLACK)
 is not solved, since no such root could be chosen (from JOINT_MIN_TARGETS targets on,
 also by its joint bound, in which the three turns share that length; and per turn
-pattern, with core.ccc_occupancy for three small turns), and only the CCC, dip and
+pattern, with core.words.ccc_occupancy for three small turns), and only the CCC, dip and
 reversal roots within that length are kept.  :func:`near_candidates` brackets every CSC
 word on the grid and solves every CCC target: it lists every candidate.
 """
@@ -53,8 +53,9 @@ import math
 
 import numpy as np
 
-from .pose_table import PoseTable
-from .rtsafe import rtsafe
+from ..geometry.pose_table import PoseTable
+from ..words.ccc_newton import ROOT_TOL, ccc_pos, ccc_solve, local_minima_seeds
+from ..words.rtsafe import rtsafe
 
 __all__ = ["csc_candidates", "ccc_candidates", "near_candidates", "near_best", "CSC_GRID", "CCC_GRID", "CCC_SEEDS"]
 
@@ -68,21 +69,12 @@ XTOL = 1e-15
 #: Grid per axis of the CCC seed search, and seeds kept per word and query.
 CCC_GRID = 40
 CCC_SEEDS = 8
-#: Newton steps of the CCC solve, the largest step (rad); after PRUNE_AFTER
-#: steps, seeds whose residual (normalised, times max(1, |p|)) is above
-#: PRUNE_RESIDUAL are dropped: they are not converging to a root.
-CCC_ITERS = 30
-MAX_STEP = 0.5
-PRUNE_AFTER = 8
-PRUNE_RESIDUAL = 0.05
-#: Residual (normalised length, times max(1, |p|)) below which a root is accepted.
-ROOT_TOL = 1e-10
 #: A straight shorter than this (normalised, times max(1, |p|)) counts as zero.
 LINE_TOL = 1e-12
 #: Two CCC roots of one word closer than this (rad) in both turns are the same root.
 SAME_ROOT = 1e-9
-#: Up to this many queries, near_best takes the CSC roots from core.fast_csc one pair at a time
-#: in plain Python; more, from the vectorised Newton of core.csc_newton (measured: near_best
+#: Up to this many queries, near_best takes the CSC roots from core.words.fast_csc one pair at a time
+#: in plain Python; more, from the vectorised Newton of core.words.csc_newton (measured: near_best
 #: costs about the same either way at 40-60 queries; one query alone 0.68 ms instead of 0.91).
 SCALAR_CSC_QUERIES = 32
 #: near_best leaves out the CCC targets with no root within the best CSC or dip length plus
@@ -93,11 +85,11 @@ TIE_SLACK = 1e-9
 #: less than in chunks of 256, for 2.7 MB more of temporary arrays at the peak).
 PRUNED_CHUNK = 512
 #: From this many CCC targets on (those the first bound keeps), near_best also applies
-#: core.ccc_bounds' joint bound: its table costs about 40 ms to build (once per pose table),
+#: core.words.ccc_bounds' joint bound: its table costs about 40 ms to build (once per pose table),
 #: which a single query should not wait for.
 JOINT_MIN_TARGETS = 64
 #: Longest transition (normalised L1) whose CCC words are solved by turn pattern
-#: (core.ccc_words); longer ones by the seed grid (ccc_targets).
+#: (core.words.ccc_words); longer ones by the seed grid (ccc_targets).
 PATTERN_MAX_L1 = 2.0
 
 
@@ -278,7 +270,7 @@ def csc_candidates(table: PoseTable, P, TH, words) -> list:
     roots with a small first turn from the grid of t over [0, u_m] ⊇ [0, L1]; roots with
     a small second turn from the same grid on the reversed path (goal to start: the
     word's turns swap places and change sides, p -> e^{-i Th} p, Th -> -Th); roots with
-    both turns large in closed form (core.csc_words).  Otherwise the grid of t over
+    both turns large in closed form (core.words.csc_words).  Otherwise the grid of t over
     all of [0, 2pi].  Every root is checked on the pose table's residual; one root
     found twice (a turn next to L1) is kept once.
     """
@@ -290,7 +282,7 @@ def csc_candidates(table: PoseTable, P, TH, words) -> list:
 def _csc_roots(table: PoseTable, P, TH, words):
     """The roots of :func:`csc_candidates` as arrays, in its order: (query, word index, length,
     signed first turn, straight, signed second turn)."""
-    from .csc_words import large_csc_roots
+    from ..words.csc_words import large_csc_roots
 
     n = P.size
     if n == 0 or not words:
@@ -320,9 +312,9 @@ def _csc_roots(table: PoseTable, P, TH, words):
 
 def _csc_roots_scalar(table: PoseTable, P, TH, words):
     """(ok, [roots]) of :func:`_csc_roots_newton` for a few queries: each pair by
-    core.fast_csc.csc_far_word (the same Newton in plain Python, without the fixed cost of the
+    core.words.fast_csc.csc_far_word (the same Newton in plain Python, without the fixed cost of the
     vectorised run's numpy calls, about 0.5 ms)."""
-    from .fast_csc import csc_far_word
+    from ..words.fast_csc import csc_far_word
 
     ok = np.zeros((P.size, len(words)), dtype=bool)
     rows = []
@@ -342,7 +334,7 @@ def _csc_roots_scalar(table: PoseTable, P, TH, words):
 def _csc_pair_roots(table: PoseTable, P, TH, words, qi, wi):
     """:func:`_csc_roots` of the (query qi, word wi) pairs only (arrays of indices into P, TH and
     ``words``): each pair is a column of one grid, so a pair costs what it costs there."""
-    from .csc_words import large_csc_roots
+    from ..words.csc_words import large_csc_roots
 
     s1w = np.array([_SIGN[w[0]] for w in words])
     s2w = np.array([_SIGN[w[2]] for w in words])
@@ -389,16 +381,16 @@ def _checked(table: PoseTable, P, q_idx, w_idx, t_all, q_all, s1w, s2w, dedup: b
 
 
 _NO_ROOTS = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)) + (np.zeros(0),) * 4
-_CSC_COLUMNS = ("LSL", "RSR", "LSR", "RSL")       # core.csc_newton's columns (planner.CSC_WORDS)
+_CSC_COLUMNS = ("LSL", "RSR", "LSR", "RSL")       # core.words.csc_newton's columns (planner.CSC_WORDS)
 
 
 def _csc_roots_newton(table: PoseTable, P, TH, words, newton=None):
     """The roots of :func:`_csc_roots` as near_best takes them: each (query, word) pair from
-    core.csc_newton (Newton from the large-turn model, checked), and only the pairs where that
+    core.words.csc_newton (Newton from the large-turn model, checked), and only the pairs where that
     finds no root from the grid.  A CSC word of a near query has at most one root (none with
     two on 360 000 near queries at 6 tunings; where both find one it is the grid's, 100 000
     pairs at 5 tunings), so this is the grid's answer at a fraction of its cost."""
-    from .csc_newton import S1, S2, newton_csc
+    from ..words.csc_newton import S1, S2, newton_csc
 
     n = P.size
     if n == 0 or not words:
@@ -451,121 +443,6 @@ def _ccc_grid(table: PoseTable):
     return cached
 
 
-def ccc_pos(table: PoseTable, d1, d2, d3):
-    """End position (complex, unmirrored L R L) of turns d1, -d2, d3 and its pieces."""
-    if not (isinstance(d1, np.ndarray) and isinstance(d2, np.ndarray) and isinstance(d3, np.ndarray)
-            and d1.shape == d2.shape == d3.shape):
-        d1, d2, d3 = np.broadcast_arrays(d1, d2, d3)
-    d = np.concatenate((d1, d2, d3)).reshape((3,) + np.shape(d1))
-    e = np.exp(0.5j * d)
-    ch, dc = table.chord_cs(d, e.real, e.imag)          # one table lookup for all three
-    e1 = e[0]
-    e2 = e[1].conjugate()            # the middle turn goes the other way
-    e3 = e[2]
-    h1 = e1 * e1
-    h2 = h1 * (e2 * e2)
-    z = ch[0] * e1 + h1 * ch[1] * e2 + h2 * ch[2] * e3
-    return z, (ch[0], dc[0], ch[1], dc[1], ch[2], dc[2], e1, e2, e3, h1, h2)
-
-
-def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS, box=None):
-    """Vectorised Newton (unmirrored frame, per-seed target Q, heading sum B, scale).
-
-    Steps are limited to MAX_STEP rad and the unknowns kept in [0, 2pi); seeds
-    still far from a root after PRUNE_AFTER steps are dropped.  A seed stops
-    iterating once it has converged (residual below 1e-14 times its scale), flown
-    off (residual above 1e3) or reached a fixed point (a step that leaves it where
-    it was, e.g. pushed against a bound of [0, 2pi): every later step would too),
-    so each seed takes the steps it would take alone, whatever else is in the
-    batch; also when it returns to where it was two steps before (a cycle of two
-    iterates, measured: a seed pinned at d1 = 0 took every remaining step).  With ``box`` (rad), a seed with a turn past it is dropped (its root, if
-    any, is another solver's).  Returns (d1, d2, converged mask, index of each
-    returned seed in the input).
-    """
-    d1 = np.array(d1, dtype=float)
-    d2 = np.array(d2, dtype=float)
-    idx = np.arange(d1.size)
-    scale = np.broadcast_to(np.asarray(scale, dtype=float), d1.shape).copy()
-    act = idx.copy()                          # the seeds still iterating (positions in d1, d2)
-    kept = np.ones(d1.size, dtype=bool)       # not pruned
-    b1 = np.full(d1.size, np.nan)             # each seed's iterate before the current one
-    b2 = np.full(d1.size, np.nan)
-    for it in range(iters):
-        if act.size == 0:
-            break
-        a1, a2, Qa, Ba, sa = d1[act], d2[act], Q[act], B[act], scale[act]
-        d3 = np.mod(Ba - a1 + a2, TWO_PI)
-        z, (ch1, dc1, ch2, dc2, ch3, dc3, e1, e2, e3, h1, h2) = ccc_pos(table, a1, a2, d3)
-        F = z - Qa
-        aF = np.abs(F)
-        if it == PRUNE_AFTER:            # keep only the seeds that are closing in on a root
-            far = ~(aF < PRUNE_RESIDUAL * sa)
-            kept[act[far]] = False
-        stop = (aF < 1e-14 * sa) | (aF > 1e3)
-        if it == PRUNE_AFTER:
-            stop |= far
-        if box is not None:
-            out = (a1 > box) | (a2 > box) | (d3 > box)
-            kept[act[out]] = False
-            stop |= out
-        # derivatives of the position; d3 = B - d1 + d2
-        t3 = h2 * (dc3 * e3 + 0.5j * ch3 * e3)
-        dz1 = dc1 * e1 + 0.5j * ch1 * e1 + 1j * h1 * ch2 * e2 + 1j * h2 * ch3 * e3 - t3
-        dz2 = h1 * (dc2 * e2 - 0.5j * ch2 * e2) - 1j * h2 * ch3 * e3 + t3
-        det = dz1.real * dz2.imag - dz2.real * dz1.imag
-        st1 = -(dz2.imag * F.real - dz2.real * F.imag) / det
-        st2 = -(-dz1.imag * F.real + dz1.real * F.imag) / det
-        norm = np.hypot(st1, st2)
-        k = np.where(norm > MAX_STEP, MAX_STEP / norm, 1.0)
-        good = np.isfinite(st1) & np.isfinite(st2) & ~stop
-        n1 = np.where(good, np.minimum(np.maximum(a1 + k * st1, 0.0), TWO_PI - 1e-15), a1)
-        n2 = np.where(good, np.minimum(np.maximum(a2 + k * st2, 0.0), TWO_PI - 1e-15), a2)
-        d1[act], d2[act] = n1, n2
-        # a fixed point, or a cycle of two iterates (e.g. pinned against a bound): every later
-        # step would repeat it
-        cycle = ((n1 == a1) & (n2 == a2)) | ((n1 == b1[act]) & (n2 == b2[act]))
-        b1[act], b2[act] = a1, a2
-        act = act[good & ~cycle]
-    keep = np.nonzero(kept)[0]
-    d1, d2, Q, B, scale = d1[keep], d2[keep], Q[keep], B[keep], scale[keep]
-    d3 = np.mod(B - d1 + d2, TWO_PI)
-    z, _ = ccc_pos(table, d1, d2, d3)
-    ok = np.abs(z - Q) <= ROOT_TOL * scale
-    return d1, d2, ok, idx[keep]
-
-
-def _local_minima_seeds(r: np.ndarray, count: int, periodic: bool = True):
-    """Flat indices (..., count) of the smallest local minima of r (..., G1, G2), -1 if fewer.
-
-    A cell is a local minimum when none of its 8 neighbours (periodic, or for a block
-    cut out of a grid: only those inside) is smaller; the minima of each grid are
-    ranked by r.
-    """
-    G1, G2 = r.shape[-2:]
-    if periodic:
-        rp = np.concatenate([r[..., -1:, :], r, r[..., :1, :]], axis=-2)      # periodic padding
-        rp = np.concatenate([rp[..., -1:], rp, rp[..., :1]], axis=-1)
-    else:
-        rp = np.full(r.shape[:-2] + (G1 + 2, G2 + 2), np.inf)
-        rp[..., 1:-1, 1:-1] = r
-    nb = None
-    for i in (0, 1, 2):
-        for j in (0, 1, 2):
-            if i == 1 and j == 1:
-                continue
-            s = rp[..., i:i + G1, j:j + G2]                                  # a view: no copy
-            nb = s if nb is None else np.minimum(nb, s)
-    R = np.where(r <= nb, r, np.inf).reshape(r.shape[:-2] + (-1,))
-    k = min(count, R.shape[-1])
-    part = np.argpartition(R, k - 1, axis=-1)[..., :k] if k < R.shape[-1] else \
-        np.broadcast_to(np.arange(R.shape[-1]), R.shape).copy()
-    vals = np.take_along_axis(R, part, axis=-1)
-    order = np.argsort(vals, axis=-1, kind="stable")
-    part = np.take_along_axis(part, order, axis=-1)
-    vals = np.take_along_axis(vals, order, axis=-1)
-    return np.where(np.isfinite(vals), part, -1)
-
-
 def uses_patterns(table: PoseTable) -> bool:
     """Whether :func:`ccc_targets` solves by turn pattern: transitions at most PATTERN_MAX_L1 long."""
     return table.L1 <= PATTERN_MAX_L1
@@ -575,14 +452,14 @@ def ccc_targets(table: PoseTable, Q, B, scale, budget=None):
     """Checked zero-junction L R L roots (target, d1, d2, d3) of targets Q with heading sum B.
 
     Transitions up to PATTERN_MAX_L1 long (:func:`uses_patterns`):
-    :func:`core.ccc_words.ccc_roots` (by turn pattern; with ``budget``, per target, the patterns
+    :func:`core.words.ccc_words.ccc_roots` (by turn pattern; with ``budget``, per target, the patterns
     without a root within it are not solved).  Longer ones, where most of [0, 2 pi) is a small turn and the curve
     crossings and the box of the patterns with two or three small turns need fine
     grids (the pattern solver measured 1.3-3.4 times slower there, at L1 = 2.8-4.7):
     the local minima of |z - Q| over the whole seed grid, each seeding :func:`ccc_solve`
     (the solver of every tuning before; it can miss roots, see tests/core/test_ccc_words.py).
     """
-    from .ccc_words import ccc_roots
+    from ..words.ccc_words import ccc_roots
 
     if uses_patterns(table):
         return ccc_roots(table, Q, B, scale, budget)
@@ -592,7 +469,7 @@ def ccc_targets(table: PoseTable, Q, B, scale, budget=None):
     e3 = np.exp(0.5j * d3)
     ch3 = table.chord_value(d3, e3.real, e3.imag)
     r = np.abs(A + (np.exp(1j * kh) * ch3 * e3)[:, K] - Q[:, None, None])    # (T, G, G)
-    best = _local_minima_seeds(r, CCC_SEEDS)
+    best = local_minima_seeds(r, CCC_SEEDS)
     t, col = np.nonzero(best >= 0)
     ij = best[t, col]
     with np.errstate(all="ignore"):
@@ -615,7 +492,7 @@ def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 256) -> list:
 def _ccc_roots(table: PoseTable, P, TH, words, chunk: int = 256, budget=None):
     """The roots of :func:`ccc_candidates` as arrays, in its order: (query, word index, length,
     signed turns d1, -d2, d3).  With ``budget`` (per query, normalised length), the (query,
-    word) targets that :func:`core.ccc_bounds.out_of_reach` shows to have no root within it are
+    word) targets that :func:`core.words.ccc_bounds.out_of_reach` shows to have no root within it are
     not solved, nor returned the roots longer than it: the roots left out are all longer than
     their query's budget."""
     n = P.size
@@ -626,7 +503,7 @@ def _ccc_roots(table: PoseTable, P, TH, words, chunk: int = 256, budget=None):
     QI = np.repeat(np.arange(n), W)
     WI = np.tile(np.arange(W), n)
     if budget is not None:
-        from .ccc_bounds import joint_out_of_reach, out_of_reach
+        from ..words.ccc_bounds import joint_out_of_reach, out_of_reach
 
         S1 = s1[WI]
         keep = ~out_of_reach(table, np.where(S1 > 0, P[QI], np.conj(P[QI])), S1 * TH[QI], budget[QI])
@@ -675,7 +552,7 @@ def near_candidates(table: PoseTable, P, TH, words) -> list:
     """Candidates of every near query (a list per query), as the single-query planner finds them.
 
     CSC and zero-junction CCC words for all queries at once; a same-direction CSC
-    word without a root is tried as a dip pair (``core.dip_words``).  Reversal-joined
+    word without a root is tried as a dip pair (``core.words.dip_words``).  Reversal-joined
     CCC words hold k_max on all three turns: their length is 2 L1 + 2 L2 + a1 + a2 + a3
     with arcs a >= 0 and a1 - a2 + a3 = (+-Th - L1) mod 2 pi, so a1 + a2 + a3 >= min(w,
     2 pi - w) for w that residue; a word is solved only for the queries where this lower
@@ -692,11 +569,11 @@ def near_candidates(table: PoseTable, P, TH, words) -> list:
 
 
 def near_best(table: PoseTable, P, TH, words, newton=None) -> list:
-    """The chosen candidate of every near query, ``core.planner.best_candidate`` of its
+    """The chosen candidate of every near query, ``core.planners.two_pose.best_candidate`` of its
     :func:`near_candidates` list (None where that is empty), without building the others:
     a batch's near queries have about 25 candidates each, and building them as tuples
-    took about a fifth of the solve.  ``newton``: the queries' core.csc_newton.newton_csc
-    arrays when the caller has them (core.batch runs it once for far and near queries)."""
+    took about a fifth of the solve.  ``newton``: the queries' core.words.csc_newton.newton_csc
+    arrays when the caller has them (core.planners.batch runs it once for far and near queries)."""
     P, TH, parts, extras = _near_roots(table, P, TH, words, prune=True, newton=newton)
     return _select(P.size, parts, extras)
 
@@ -705,7 +582,7 @@ def _select(n: int, parts, extras) -> list:
     """best_candidate of each query's candidates: the roots of ``parts`` (arrays, in list order)
     then ``extras`` (lists).  Only a query with more than one candidate within 2e-12 of its
     shortest (a tie of the rank's rounding possible) or with extras is ranked in Python."""
-    from .planner import best_candidate
+    from ..words.candidates import best_candidate
 
     names = [w for w, _, _ in parts]
     kinds = [kd for _, _, kd in parts]
@@ -753,8 +630,8 @@ def _near_roots(table: PoseTable, P, TH, words, prune: bool = False, newton=None
     (words, roots, element kinds), ``extras`` per query the dip and reversal candidates.  With
     ``prune``, CCC targets that cannot beat the query's best CSC or dip candidate are not
     solved (:func:`near_best`: its choice is the same)."""
-    from .dip_words import dip_pair_many
-    from .reversal_words import reversal_ccc_many
+    from ..words.dip_words import dip_pair_many
+    from ..words.reversal_words import reversal_ccc_many
 
     P = np.asarray(P, dtype=complex).ravel()
     TH = np.asarray(TH, dtype=float).ravel()

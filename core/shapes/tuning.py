@@ -25,7 +25,7 @@ from functools import lru_cache
 
 from scipy.optimize import minimize_scalar
 
-from .errors import InvalidInput
+from ..errors import InvalidInput
 from .shape import C_MAX, C_MIN, TanhTanShape
 
 __all__ = ["Limits", "Tuning", "tune", "AUTO_C_RANGE", "LENGTH_SAFETY"]

@@ -10,15 +10,15 @@ turn there:
 The surface (A, h) over the (l1, l2) square is sampled on SAMPLES x SAMPLES nodes
 and marked in a voxel map: CELL x CELL in A (normalised length), HEADING_BINS bins
 of h over [-H, H] (H the largest |h|, below pi wherever the pattern solvers run:
-L1 <= core.near.PATTERN_MAX_L1), one 64-bit mask of h bins per (x, y) cell.  Each
+L1 <= core.planners.near.PATTERN_MAX_L1), one 64-bit mask of h bins per (x, y) cell.  Each
 mark is widened by the distance the surface can move between nodes (the largest
-slope between nodes times SLOPE_SAFETY, as core.ccc_bounds does), plus the distance
+slope between nodes times SLOPE_SAFETY, as core.words.ccc_bounds does), plus the distance
 the target's curve moves between the nodes of its sweep, so that a voxel left empty
 holds no point of either.
 
 Three small turns (sss).  The target's curve over the small third turns (l3 in
 [0, LMAX L1], SWEEP_STEP apart) meets no marked voxel: no sss root.  Measured on the
-benchmark's near queries: 86 % of the sss targets the bounds of core.ccc_bounds keep
+benchmark's near queries: 86 % of the sss targets the bounds of core.words.ccc_bounds keep
 have none, and their box search was about a third of the CCC time.
 """
 
@@ -29,12 +29,12 @@ import math
 import numpy as np
 
 from .ccc_bounds import SLOPE_SAFETY           # the factor on the largest slopes between nodes
-from .pose_table import PoseTable
+from ..geometry.pose_table import PoseTable
 
 __all__ = ["sss_unreachable", "prefix_map", "CELL", "HEADING_BINS", "SAMPLES", "SWEEP_STEP", "LMAX"]
 
 TWO_PI = 2.0 * math.pi
-#: Small turns up to LMAX L1 long (core.ccc_bounds.SMALL_SLACK past 2 L1: the sss box
+#: Small turns up to LMAX L1 long (core.words.ccc_bounds.SMALL_SLACK past 2 L1: the sss box
 #: reaches 2.125 L1, the other patterns' grids 2 L1 plus two cells of at most L1 / 16).
 LMAX = 2.25
 #: Nodes per turn of the sampled surface, the voxels' size in x and y (normalised) and
@@ -96,7 +96,7 @@ def _voxels(X, h, rho_x, rho_h, widen: bool) -> dict:
 
 def _build(table: PoseTable, widen: bool = True) -> dict:
     """:func:`prefix_map` (``widen`` False: the nodes' voxels alone, for the tests)."""
-    from .ccc_words import turn_ends
+    from ..geometry.turn_model import turn_ends
 
     lmax = LMAX * table.L1
     ell = np.linspace(0.0, lmax, SAMPLES + 1)

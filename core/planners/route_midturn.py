@@ -66,8 +66,8 @@ line, between two line segments), and to a small turn of the appropriate side
 on a nearly collinear one.  Consequently a turn may come out with the other
 sign than its seed (a seed on an inflection of the Dubins route, or a nearly
 straight via point): the path is valid either way, and ``MidTurnSolution.flips``
-counts them.  The zero-curvature method of :mod:`core.route` remains the
-fallback, and :func:`core.route.plan_route` returns the shorter of the two.
+counts them.  The zero-curvature method of :mod:`core.planners.route` remains the
+fallback, and :func:`core.planners.route.plan_route` returns the shorter of the two.
 """
 
 from __future__ import annotations
@@ -78,10 +78,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_banded
 
-from .dubins import RouteResult
-from .path import Path
-from .pose_table import PoseTable
-from .turn import turn_pieces
+from ..dubins import RouteResult
+from ..geometry.path import Path
+from ..geometry.pose_table import PoseTable
+from ..geometry.turn import turn_pieces
 
 __all__ = ["MidTurnSolution", "MidTurnRoute", "solve_mid_turn", "build_mid_turn",
            "plan_mid_turn", "ROOT_TOL", "LINE_TOL", "MAX_ITERS", "MAX_STEP", "CHECK_TOL", "SNAP_TOL"]

@@ -3,7 +3,7 @@
 A near query solves its CSC words first.  Their shortest root (and any dip pair) is a
 length the CCC words must beat: a CCC root no shorter than it cannot be chosen.  This
 module tells, per (query, word) target and at the cost of a few table lookups, that a
-word has no root within a length budget, so that :func:`core.near.near_best` does not
+word has no root within a length budget, so that :func:`core.planners.near.near_best` does not
 solve it (measured on the near queries of the benchmark set: 44 % of the targets,
 about 40 % of the CCC time; none of them has a root within its budget).
 
@@ -52,7 +52,7 @@ import math
 
 import numpy as np
 
-from .pose_table import PoseTable
+from ..geometry.pose_table import PoseTable
 
 __all__ = ["out_of_reach", "joint_out_of_reach", "patterns_out_of_reach", "reach_tables", "PATTERNS"]
 
@@ -65,7 +65,7 @@ HEADINGS = 128
 SLOPE_SAFETY = 1.5
 #: Relative slack of the final comparison (round-off of the lookups).
 REL_SLACK = 1e-12
-#: Turn patterns of core.ccc_words (s: small, L: large), in the order of
+#: Turn patterns of core.words.ccc_words (s: small, L: large), in the order of
 #: :func:`patterns_out_of_reach`'s rows.
 PATTERNS = ("LLL", "sLL", "LsL", "LLs", "sLs", "ssL", "Lss", "sss")
 #: A pattern's small turns are at most 2 L1 + SMALL_SLACK L1 long and its large ones at least
@@ -102,7 +102,7 @@ def _tables(table: PoseTable) -> dict:
     one sampling of the turns (cached on the table)."""
     cached = table.shared.get("ccc_reach_tables")
     if cached is None:
-        from .ccc_words import turn_ends
+        from ..geometry.turn_model import turn_ends
 
         l = np.arange(int(math.ceil((TWO_PI + table.L1) / DL)) + 2) * DL
         _, E = turn_ends(table, l)

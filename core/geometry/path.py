@@ -1,7 +1,7 @@
 """Paths: a list of typed segments with cumulative start arc lengths.
 
 A segment is a line (k = 0), an arc (constant k) or a transition k0 -> k1 of
-the tuned shape (``core.shape``).  From the list alone k(s) is exact; poses
+the tuned shape (``core.shapes.shape``).  From the list alone k(s) is exact; poses
 come from exact integration of each segment: closed forms for lines and arcs,
 composite Gauss-Legendre quadrature for transitions -- never step-by-step
 accumulation.
@@ -15,7 +15,7 @@ edges and cumulative panel displacements of every transition are held in one
 global table, built once per path when it is first sampled).
 
 :func:`reintegrate` recomputes the end pose from the segment list with the
-shape's h(v) only (``core.quadrature``), independently of the interpolation
+shape's h(v) only (``core.shapes.quadrature``), independently of the interpolation
 tables used to build and sample paths; the service reports its result as the
 end error.
 """
@@ -27,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .quadrature import gauss_legendre, transition_endpose, transition_endposes
-from .shape import TanhTanShape
+from ..shapes.quadrature import gauss_legendre, transition_endpose, transition_endposes
+from ..shapes.shape import TanhTanShape
 
 __all__ = ["Segment", "Path", "sample_positions", "reintegrate", "prefetch_endposes", "true_maxima",
            "DEFAULT_SAMPLE_COUNT"]
@@ -52,7 +52,7 @@ PANEL_CACHE_SIZE = 512
 #: The composite rules of the position integrals of transitions: graded levels at each
 #: end and Gauss-Legendre nodes per panel, of the sampler's panel tables (with at least
 #: MIN_UNIFORM_PANELS uniform panels) and of reintegrate (at least CHECK_UNIFORM_PANELS).
-#: Fewer than the reference rule of core.quadrature (32 uniform panels, 14 levels, 16 nodes),
+#: Fewer than the reference rule of core.shapes.quadrature (32 uniform panels, 14 levels, 16 nodes),
 #: which also integrates h for H:
 #: for the position alone, with H given at the nodes, these agree with a much finer rule to
 #: rounding for every c in [0.2, 10] (measured: 2-3e-16 times the length from 2 levels on,
@@ -187,7 +187,7 @@ def _panel_tables(heading_table, params):
 
 def _shape_derivs(shape, v: np.ndarray):
     """(h, dh/dv, d2h/dv2) of ``shape`` at ``v >= 0``: in one pass for the tanh-tan shape
-    (:meth:`core.shape.TanhTanShape.h_derivs`); any other shape (a subclass too, which
+    (:meth:`core.shapes.shape.TanhTanShape.h_derivs`); any other shape (a subclass too, which
     may override h) by its three methods."""
     if type(shape) is TanhTanShape:
         return shape.h_derivs(v)
@@ -226,7 +226,7 @@ class Path:
     start : (x, y, heading)
         Start pose (m, m, rad).
     heading_table : HeadingTable or None
-        H(v) of the transition shape (``core.pose_table``); needed when any
+        H(v) of the transition shape (``core.geometry.pose_table``); needed when any
         piece is a transition.
     """
 
@@ -440,7 +440,7 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
 
     Lines and arcs in closed form, transitions by direct quadrature of the
     shape's h (no interpolation table; the transitions of the path in one
-    batched call of :func:`core.quadrature.transition_endposes`): an
+    batched call of :func:`core.shapes.quadrature.transition_endposes`): an
     independent check of the solver.  The quadrature of a transition is a pure
     function of (shape, k0, k1, L), so its results are memoised on exactly those
     inputs: a repeated transition (the full rise and fall of every large turn)

@@ -1,0 +1,72 @@
+"""The normalised turn model in the turn's length: the variable in which small turns are smooth.
+
+A left turn of heading change d >= 0 (k_max = 1) has length l = turn_length(d) (the pose
+table's law: a small turn d < L1 has peak A < 1 and two transitions of length L(A) each,
+L(A) = max(A p, sqrt(A) q), d = A L(A), l = 2 L(A); a large one rises, holds k = 1 on an arc
+and falls, l = d + L1).  Its end point E(d) = ch(d) e^{i d/2} is a smooth function of l,
+not of d (the chord of a small turn grows like d^(1/3) at 0 under an acceleration bound,
+like d^(1/2) under a rate bound), so solvers that search small turns search in l.  A large
+turn ends at conj(b) + b e^{i d} with the constant b of :func:`large_turn_constant`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .pose_table import PoseTable
+
+__all__ = ["large_turn_constant", "turn_of_length", "turn_slope", "turn_ends", "L_FLOOR"]
+
+TWO_PI = 2.0 * math.pi
+#: Turn length (normalised) below which dd/dl is taken at L_FLOOR (it is 0 at l = 0).
+L_FLOOR = 1e-9
+
+
+def large_turn_constant(table: PoseTable) -> complex:
+    """b of E(d) = conj(b) + b e^{i d} for every large left turn d >= L1 (normalised)."""
+    b = table.shared.get("large_turn_constant")
+    if b is None:
+        L1 = table.L1
+        b = complex(np.exp(-0.5j * L1) * (L1 * table.C1 - 1j * (1.0 + L1 * table.S1)))
+        table.shared["large_turn_constant"] = b        # benign race: every thread computes the same
+    return b
+
+
+def turn_of_length(table: PoseTable, l):
+    """Turn d of length l >= 0 (the inverse of PoseTable.turn_length): small below 2 L1, d = l - L1 above."""
+    l = np.asarray(l, dtype=float)
+    L = 0.5 * np.minimum(l, 2.0 * table.L1)
+    p, q = table.p, table.q
+    if p > 0 and q > 0:
+        A = np.minimum(L / p, (L / q) ** 2)
+    elif p > 0:
+        A = L / p
+    else:
+        A = (L / q) ** 2
+    return np.where(l < 2.0 * table.L1, np.minimum(A * L, table.L1), l - table.L1)
+
+
+def turn_ends(table: PoseTable, ell):
+    """Turns d (at most 2 pi) and end points E(d) = ch(d) e^{i d/2} of the left turns of lengths
+    ``ell`` (the samples of core.words.ccc_bounds and core.words.ccc_occupancy)."""
+    d = np.minimum(turn_of_length(table, ell), TWO_PI)
+    e = np.exp(0.5j * d)
+    return d, table.chord_value(d, e.real, e.imag) * e
+
+
+def turn_slope(table: PoseTable, l):
+    """dd/dl: A where the rate law binds, 1.5 A where the acceleration law does, 1 for large turns;
+    floored at its value at l = L_FLOOR so that a turn of length 0 keeps a usable Jacobian."""
+    l = np.asarray(l, dtype=float)
+    L = 0.5 * np.minimum(np.maximum(l, L_FLOOR), 2.0 * table.L1)
+    p, q = table.p, table.q
+    if p > 0 and q > 0:
+        ap, aq = L / p, (L / q) ** 2
+        small = np.where(ap <= aq, ap, 1.5 * aq)
+    elif p > 0:
+        small = L / p
+    else:
+        small = 1.5 * (L / q) ** 2
+    return np.where(l < 2.0 * table.L1, small, 1.0)
