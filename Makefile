@@ -13,11 +13,13 @@ PYTEST_ARGS ?=
 CHROMIUM ?= /usr/bin/chromium
 
 .DEFAULT_GOAL := help
-.PHONY: help install browser-deps run test openapi bench load clean
+.PHONY: help install browser-deps run test test-pythons lint openapi bench load clean
 
 help:
 	@echo "make run      serve the API with uvicorn on $(HOST):$(PORT) (HOST=... PORT=... to change)"
 	@echo "make test     run the whole test suite"
+	@echo "make lint     ruff (lint and format check) and mypy on the whole tree"
+	@echo "make test-pythons  the test suite on every supported Python this machine has (PYTHONS=\"3.11 3.12\")"
 	@echo "make openapi  rewrite openapi/openapi.json from the app"
 	@echo "make bench    run bench/run.py"
 	@echo "make load     run bench/load.py"
@@ -61,6 +63,13 @@ test: $(STAMP) browser-deps
 	@SMOOTHPATH_TEST_CHROMIUM="$(CHROMIUM)" $(PY) -m pytest $(PYTEST_ARGS); status=$$?; \
 	if [ $$status -eq 5 ]; then echo "make test: error: pytest collected no tests" >&2; fi; \
 	exit $$status
+
+lint: $(STAMP)
+	PY=$(PY) scripts/lint.sh
+
+# Each interpreter from requires-python up to 3.13 in a venv of its own (.venv-py3.X): scripts/test_pythons.sh.
+test-pythons: browser-deps
+	PYTEST_ARGS="$(PYTEST_ARGS)" CHROMIUM="$(CHROMIUM)" scripts/test_pythons.sh
 
 openapi: $(STAMP)
 	$(PY) scripts/export_openapi.py openapi/openapi.json

@@ -41,7 +41,7 @@ def log_config(level: str, fmt: str = "json") -> dict[str, Any]:
     return config(level, fmt)
 
 
-def server_implementation(workers: int = 1) -> dict[str, str]:
+def server_implementation(workers: int = 1, accept_threads: bool = True) -> dict[str, str]:
     """uvicorn's ``http`` and ``loop``: httptools and uvloop when importable, else h11 and asyncio;
     with several workers (on Linux, with a uvicorn that takes a loop factory) that loop accepting
     in a thread of its own, so that the workers take new connections in turn (:mod:`service.balance`)."""
@@ -51,7 +51,7 @@ def server_implementation(workers: int = 1) -> dict[str, str]:
         return importlib.util.find_spec(name) is not None
 
     loop = "uvloop" if installed("uvloop") else "asyncio"
-    if workers > 1 and balance.available() and hasattr(uvicorn.Config, "get_loop_factory"):
+    if workers > 1 and accept_threads and balance.available() and hasattr(uvicorn.Config, "get_loop_factory"):
         loop = "smoothpath.service.balance:new_event_loop"
     return {"http": "httptools" if installed("httptools") else "h11", "loop": loop}
 
@@ -86,7 +86,7 @@ def main() -> int:
         log_config=log_config(settings.log_level, settings.log_format),
         access_log=False,
         timeout_graceful_shutdown=30,
-        **server_implementation(settings.workers),
+        **server_implementation(settings.workers, settings.accept_threads),
     )
     return 0
 

@@ -79,8 +79,9 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     # Everything alive after the warm-up (modules, the app, the warm pose table) lives as long as the
     # worker: move it out of the cyclic collector's scans. Else each full collection (one about every
     # second under load) walks ~90 000 objects: up to 50 ms of CPU with requests waiting behind it.
-    gc.collect()
-    gc.freeze()
+    if settings.gc_freeze:
+        gc.collect()
+        gc.freeze()
     app.state.ready = True
     metrics.reap_dead_workers()  # a worker that replaces a dead one clears its live gauges
     metrics.sync_cache(cache)
@@ -89,7 +90,8 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         yield
     finally:
         app.state.ready = False
-        gc.unfreeze()  # this app's objects can be collected again once it is gone (e.g. in tests)
+        if settings.gc_freeze:
+            gc.unfreeze()  # this app's objects can be collected again once it is gone (e.g. in tests)
         app.state.plan_executor = None
         executor.shutdown(wait=False)  # uvicorn has let the requests in flight finish
 
@@ -111,7 +113,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.route_slots = threading.BoundedSemaphore(settings.max_concurrent_routes)
     # Pure ASGI middlewares, the last added outermost: request id, access log and metrics; CORS;
     # the API key; solver admission; the body size limit; the fast path of POST /plan.
-    app.add_middleware(PlanFastPath, route=plan.route(), model=PlanRequest)
+    if settings.fast_path:
+        app.add_middleware(PlanFastPath, route=plan.route(), model=PlanRequest)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_middleware(SolverAdmission, max_in_flight=settings.max_in_flight, on_change=metrics.set_in_flight)
     if settings.api_keys:

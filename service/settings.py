@@ -20,6 +20,9 @@ SMOOTHPATH_MAX_CONCURRENT_ROUTES    2            routes (via points) solved at o
 SMOOTHPATH_PLAN_THREADS             1            threads solving two-pose /plan per worker (FIFO)
 SMOOTHPATH_PLAN_INLINE_SAMPLES      1000         two-pose /plan of at most this many samples: in the event loop
 SMOOTHPATH_MALLOC_THRESHOLD_MB      32           glibc mmap threshold (MiB; trim: twice it); 0: glibc's defaults
+SMOOTHPATH_FAST_PATH                on           plain POST /plan around FastAPI's request handling (service.fastpath)
+SMOOTHPATH_ACCEPT_THREADS           on           with workers > 1, each accepts in a thread of its own (service.balance)
+SMOOTHPATH_GC_FREEZE                on           freeze what start-up left alive out of the garbage collector's scans
 SMOOTHPATH_LOG_FORMAT               json         log lines: json (one object a line) or text
 SMOOTHPATH_API_KEYS                 (none)       comma-separated API keys; set: a key is required
 SMOOTHPATH_CORS_ORIGINS             (none)       comma-separated allowed origins, or *
@@ -44,6 +47,8 @@ ENV_PREFIX = "SMOOTHPATH_"
 MAX_WAYPOINTS_LIMIT = 1000
 _LOG_LEVELS = ("critical", "error", "warning", "info", "debug", "trace")
 _LOG_FORMATS = ("json", "text")
+_TRUE = ("1", "true", "yes", "on")
+_FALSE = ("0", "false", "no", "off")
 #: Shortest API key accepted (characters).
 MIN_API_KEY_LENGTH = 16
 
@@ -112,6 +117,12 @@ class Settings:
     #: (service.allocator: large numpy temporaries stay on the heap, no page faults); 0:
     #: glibc's own (adaptive) defaults.
     malloc_threshold_mb: int = 32
+    #: The plain two-pose POST /plan goes around FastAPI's request handling (service.fastpath).
+    fast_path: bool = True
+    #: With several workers, each accepts connections in a thread of its own (service.balance).
+    accept_threads: bool = True
+    #: What is alive after start-up is frozen out of the cyclic garbage collector's scans (service.app).
+    gc_freeze: bool = True
     log_format: str = "json"
     #: API keys; empty: no authentication.  Never shown by repr (nor logged).
     api_keys: tuple[str, ...] = field(default=(), repr=False)
@@ -132,6 +143,9 @@ class Settings:
         _int_in(f"{ENV_PREFIX}PLAN_THREADS", self.plan_threads, 1, 64)
         _int_in(f"{ENV_PREFIX}PLAN_INLINE_SAMPLES", self.plan_inline_samples, 0, 100_000)
         _int_in(f"{ENV_PREFIX}MALLOC_THRESHOLD_MB", self.malloc_threshold_mb, 0, 32)
+        for name in ("fast_path", "accept_threads", "gc_freeze"):
+            if not isinstance(getattr(self, name), bool):
+                raise SettingsError(f"{ENV_PREFIX}{name.upper()} must be on or off, got {getattr(self, name)!r}")
         _positive_finite(f"{ENV_PREFIX}SOLVE_BUDGET_S", self.solve_budget_s, optional=False)
         if self.solve_budget_s > 3600:
             raise SettingsError(f"{ENV_PREFIX}SOLVE_BUDGET_S must be at most 3600, got {self.solve_budget_s!r}")
@@ -178,6 +192,16 @@ class Settings:
             except ValueError:
                 raise SettingsError(f"{ENV_PREFIX}{name} must be a number, got {value!r}") from None
 
+        def as_bool(name: str, fallback: bool) -> bool:
+            value = raw(name)
+            if value is None:
+                return fallback
+            if value.lower() in _TRUE:
+                return True
+            if value.lower() in _FALSE:
+                return False
+            raise SettingsError(f"{ENV_PREFIX}{name} must be on or off (1/0, true/false, yes/no), got {value!r}")
+
         def as_list(name: str) -> tuple[str, ...]:
             value = raw(name)
             return () if value is None else tuple(part.strip() for part in value.split(",") if part.strip())
@@ -208,6 +232,9 @@ class Settings:
             plan_threads=as_int("PLAN_THREADS", default.plan_threads),
             plan_inline_samples=as_int("PLAN_INLINE_SAMPLES", default.plan_inline_samples),
             malloc_threshold_mb=as_int("MALLOC_THRESHOLD_MB", default.malloc_threshold_mb),
+            fast_path=as_bool("FAST_PATH", default.fast_path),
+            accept_threads=as_bool("ACCEPT_THREADS", default.accept_threads),
+            gc_freeze=as_bool("GC_FREEZE", default.gc_freeze),
             log_format=(raw("LOG_FORMAT") or default.log_format).lower(),
             api_keys=as_list("API_KEYS"),
             cors_origins=tuple(origin.rstrip("/") if origin != "*" else origin for origin in as_list("CORS_ORIGINS")),
