@@ -10,7 +10,7 @@ of the batch itself (``items`` a list of 1..MAX_BATCH_ITEMS entries,
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, PlainValidator
 
@@ -49,6 +49,12 @@ class BatchRequest(BaseModel):
             f"The two-pose /plan requests, 1..{MAX_BATCH_ITEMS}. Each is validated on its own: an invalid "
             "item gets a per-item error at its index and the others are still planned. `waypoints` are "
             "refused per item (plan routes with POST /plan)."))
+    format: Literal["list", "columnar"] = Field(
+        "list", description=(
+            "`list` (default): `results`, one /plan answer (or per-item error) per item, in order. "
+            "`columnar`: one array per field across the planned items (`rows`), the segments, turns and "
+            "samples as flat arrays with per-row `offsets` (Arrow's list layout: row r's entries are "
+            "`offsets[r]:offsets[r+1]`), and `errors`, the per-item errors; see BatchColumnarResponse."))
     samples: bool = Field(
         False, description=(
             "Include each path's `samples` and `guidance` (as /plan does, per the item's `sampling`). "

@@ -27,8 +27,10 @@ import logging
 import time
 from typing import Any
 
+import numpy as np
 from fastapi import APIRouter, Request
 from pydantic import ValidationError
+from starlette.responses import Response
 
 from core.errors import CoreError, InvalidInput, SolverFailure
 
@@ -36,8 +38,9 @@ from ..batch_schemas import MAX_BATCH_ITEMS, BatchRequest, BatchResponse
 from ..errors import LimitExceeded, ServiceNotReady, _clean_errors, _validation_message, error_code, field_path, remember_request
 from ..limits import Budget, documented_errors
 from ..plan_schemas import PlanRequest
-from ..responses import StrictJSONResponse, check_finite
-from . import plan as plan_route
+from ..batch_columns import parse_items
+from ..batch_writer import write_columnar, write_list
+from ..compression import compressed
 
 router = APIRouter(tags=["plan"])
 
@@ -50,8 +53,10 @@ _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
     over_budget=False,  # a batch over its budget answers 200 with per-item limit_exceeded errors
 )
 
-#: Items solved by one ``solve_many`` call; the solve-time budget is checked between chunks.
-CHUNK_ITEMS = 256
+#: Items solved by one ``solve_batch`` call (and answered by one ``batch_answer``); the solve-time
+#: budget is checked between chunks (so between groups: a group is one chunk).  A call has a fixed
+#: cost of about 10 ms: at 256 items a chunk it was 6 times the cost per item of one 10 000-item call.
+CHUNK_ITEMS = MAX_BATCH_ITEMS
 
 _NO_WAYPOINTS = ("batch items are two-pose requests (a route through via points can take seconds); "
                  "plan it with POST /plan")
@@ -103,108 +108,126 @@ def _item_text(item: Any) -> str:
         return "<unprintable>"
 
 
-class _Batch:
-    """Collects the results of one batch in order, within its samples budget and its solve-time budget."""
-
-    def __init__(self, n: int, with_samples: bool, max_samples: int, budget: Budget) -> None:
-        self.results: list[dict[str, Any] | None] = [None] * n
-        self.with_samples = with_samples
-        self.max_samples = max_samples
-        self.samples_left = max_samples
-        self.budget = budget
-
-    def over_budget(self, index: int) -> None:
-        self.results[index] = {
-            "index": index, "code": "limit_exceeded", "field": None, "detail": None,
-            "message": (f"the request's solve-time budget of {self.budget.seconds:g} s (solve_budget_s) was used up "
+def _over_budget(index: int, budget: Budget) -> dict[str, Any]:
+    return {"index": index, "code": "limit_exceeded", "field": None, "detail": None,
+            "message": (f"the request's solve-time budget of {budget.seconds:g} s (solve_budget_s) was used up "
                         "before this item was planned; send the items from this one on in another request")}
 
-    def answer(self, index: int, body: PlanRequest, solved: dict[str, Any]) -> None:
-        """Build item ``index``'s /plan answer (or its error) from its solved core objects."""
-        try:
-            answer = plan_route.build_answer(body, solved, self.max_samples, with_samples=self.with_samples)
-            if self.with_samples:
-                n = len(answer["samples"]["s"])
-                if n > self.samples_left:
-                    raise LimitExceeded("sampling", (
-                        f"the batch answer would hold more than the server's max_samples "
-                        f"({self.max_samples}) samples in total at this item ({n} samples, "
-                        f"{self.samples_left} left); ask for fewer samples per item, fewer items, "
-                        "or \"samples\": false"))
-                self.samples_left -= n
-            answer["index"] = index
-            self.results[index] = check_finite(answer, f"$.results[{index}]")
-        except CoreError as exc:
-            self.results[index] = _core_error(index, exc, body)
-        except Exception as exc:  # NonFiniteOutputError or any bug: it must not lose the other items
-            self.results[index] = _bug(index, exc, body)
+
+def _limit_error(index: int, exc: LimitExceeded) -> dict[str, Any]:
+    return _core_error(index, exc, None)
 
 
-def _solve_group(batch: _Batch, cache, key: tuple, members: list[tuple[int, PlanRequest]]) -> None:
-    """Solve items sharing ``key`` = (limits, shape.c, words) with one tuning, one table, and one
-    solve_many per chunk of ``CHUNK_ITEMS`` items, within the batch's solve-time budget."""
+def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, max_samples: int):
+    """Solve every valid item (one solve_batch and one batch_answer per chunk of a group) and
+    gather the planned rows in item order; returns (Planned or None, errors by index)."""
+    from core.batch import solve_batch
+    from core.batch_answer import batch_answer
+    from core.dubins import WORDS as DUBINS_WORDS
     from core.tuning import Limits, tune
 
-    (k, rate, accel), c, words = key
-    if batch.budget.expired():
-        for index, _ in members:
-            batch.over_budget(index)
-        return
-    try:
-        tuning = tune(Limits(k, rate, accel), c)
-        table = cache.get(tuning)
-    except CoreError as exc:
-        for index, body in members:
-            batch.results[index] = _core_error(index, exc, body)
-        return
-    for first in range(0, len(members), CHUNK_ITEMS):
-        chunk = members[first:first + CHUNK_ITEMS]
-        if batch.budget.expired():
-            for index, _ in chunk:
-                batch.over_budget(index)
-            continue
-        _solve_chunk(batch, tuning, table, words, chunk)
+    from ..batch_samples import sample_rows
 
-
-def _solve_chunk(batch: _Batch, tuning, table, words, members: list[tuple[int, PlanRequest]]) -> None:
-    from core.batch import solve_many
-    from core.path import prefetch_endposes
-    from core.planner import assemble
-
-    starts = [plan_route._pose(body.start) for _, body in members]
-    goals = [plan_route._pose(body.goal) for _, body in members]
-    t0 = time.perf_counter()
-    try:
-        solved_all = solve_many(table, starts, goals, None if words is None else list(words))
-    except Exception as exc:  # a bug in the batch solver: logged once, reported on every item of the group
-        logger.error("%s in solve_many on POST /plan/batch (%d items, first item %d: %s)", type(exc).__name__,
-                     len(members), members[0][0], _item_text(members[0][1]), exc_info=exc)
-        for index, body in members:
-            batch.results[index] = _bug(index, exc, body, log=False)
-        return
-    shared_ms = (time.perf_counter() - t0) * 1e3 / len(members)
-    assembled = []
-    for (index, body), start, goal, solved in zip(members, starts, goals, solved_all):
-        if isinstance(solved, CoreError):
-            batch.results[index] = _core_error(index, solved, body)
+    errors: dict[int, dict[str, Any]] = {}
+    for i, exc in cols.errors.items():
+        errors[i] = _validation_error(i, exc)
+    for i in cols.waypoints:
+        errors[i] = _core_error(i, InvalidInput("waypoints", _NO_WAYPOINTS), cols.models.get(i))
+    chunks = []
+    samples_left = [max_samples]
+    order = np.argsort(cols.group, kind="stable")
+    order = order[cols.group[order] >= 0]
+    bounds = np.flatnonzero(np.diff(cols.group[order])) + 1
+    for members in np.split(order, bounds) if order.size else []:
+        key = cols.keys[int(cols.group[members[0]])]
+        k, rate, accel, c, words = key
+        if budget.expired():
+            for i in members.tolist():
+                errors[i] = _over_budget(i, budget)
             continue
         try:
-            t1 = time.perf_counter()
-            _, word, elems = solved
-            plan = assemble(table, start, goal, word, elems, None if words is None else list(words))
-            solve_ms = shared_ms + (time.perf_counter() - t1) * 1e3
+            tuning = tune(Limits(k, rate, accel), c)
+            table = cache.get(tuning)
         except CoreError as exc:
-            batch.results[index] = _core_error(index, exc, body)
+            for i in members.tolist():
+                errors[i] = _core_error(i, exc, items[i])
             continue
-        except Exception as exc:
-            batch.results[index] = _bug(index, exc, body)
-            continue
-        assembled.append((index, body, {"tuning": tuning, "table": table, "plan": plan, "start": start,
-                                        "goal": goal, "solve_ms": solve_ms}))
-    # the checks re-integrate every path: their transitions in one quadrature (the same bits)
-    prefetch_endposes([solved["plan"].path for _, _, solved in assembled])
-    for index, body, solved in assembled:
-        batch.answer(index, body, solved)
+        words_list = None if words is None else list(words)
+        params = (tuning.c, tuning.transition_length, tuning.k_max, tuning.max_curvature_rate,
+                  tuning.max_curvature_accel)
+        for first in range(0, members.size, CHUNK_ITEMS):
+            idx = members[first:first + CHUNK_ITEMS]
+            if budget.expired():
+                for i in idx.tolist():
+                    errors[i] = _over_budget(i, budget)
+                continue
+            t0 = time.perf_counter()
+            starts, goals = cols.start[idx], cols.goal[idx]
+            try:
+                res = solve_batch(table, starts, goals, words_list)
+                ans = batch_answer(table, starts, goals, res, words_list, (rate is not None, accel is not None),
+                                   displacements=with_samples)
+            except Exception as exc:  # a bug in the batch solver: logged once, reported on every item of the chunk
+                first_i = int(idx[0])
+                logger.error("%s in the batch solver on POST /plan/batch (%d items, first item %d: %s)",
+                             type(exc).__name__, idx.size, first_i, _item_text(items[first_i]), exc_info=exc)
+                for i in idx.tolist():
+                    errors[i] = _bug(i, exc, items[i], log=False)
+                continue
+            for r, exc in ans.errors.items():
+                i = int(idx[r])
+                errors[i] = _core_error(i, exc, items[i]) if exc is not None else \
+                    _bug(i, SolverFailure(None, "no answer"), items[i])
+            for r, why in ans.failed.items():
+                i = int(idx[r])
+                errors[i] = _bug(i, SolverFailure(None, why), items[i])
+            good = ans.ok.copy()
+            good[list(ans.failed)] = False
+            rows = np.nonzero(good)[0]
+            sampled = None
+            if with_samples and rows.size:
+                sampled, refused = sample_rows(ans, rows, idx, cols, table, samples_left, max_samples)
+                for r, exc in refused.items():
+                    i = int(idx[r])
+                    errors[i] = _core_error(i, exc, items[i])
+                rows = rows[np.array([r not in refused for r in rows.tolist()], dtype=bool)]
+            ms = (time.perf_counter() - t0) * 1e3 / idx.size
+            chunks.append((idx[rows], ans, rows, params, ms, sampled))
+    return _merge(chunks, DUBINS_WORDS), errors
+
+
+def _merge(chunks, dubins_words):
+    """One Planned of the rows of every chunk, in item order."""
+    from ..batch_writer import Planned
+
+    if not chunks:
+        return None
+    index = np.concatenate([c[0] for c in chunks])
+    order = np.argsort(index, kind="stable")
+
+    def cat(get):
+        return np.concatenate([get(c) for c in chunks])[order]
+
+    word = [w for c in chunks for w in (c[1].word[r] for r in c[2].tolist())]
+    dub = [dubins_words[j] for c in chunks for j in c[1].dubins_word[c[2]].tolist()]
+    checks = {key: cat(lambda c, key=key: c[1].checks[key][c[2]]) for key in chunks[0][1].checks}
+    planned = Planned(
+        index=index[order], word=[word[j] for j in order.tolist()], length=cat(lambda c: c[1].length[c[2]]),
+        dubins_word=[dub[j] for j in order.tolist()], dubins_length=cat(lambda c: c[1].dubins_length[c[2]]),
+        params=cat(lambda c: np.tile(np.array(c[3], dtype=float), (c[2].size, 1))),
+        seg_mask=cat(lambda c: c[1].seg_mask[c[2]]), seg_kind=cat(lambda c: c[1].seg_kind[c[2]]),
+        seg_s0=cat(lambda c: c[1].seg_s0[c[2]]), seg_length=cat(lambda c: c[1].seg_length[c[2]]),
+        seg_k0=cat(lambda c: c[1].seg_k0[c[2]]), seg_k1=cat(lambda c: c[1].seg_k1[c[2]]),
+        turn_mask=cat(lambda c: c[1].turn_mask[c[2]]), turn_angle=cat(lambda c: c[1].turn_angle[c[2]]),
+        turn_left=cat(lambda c: c[1].turn_left[c[2]]), turn_kind=cat(lambda c: c[1].turn_kind[c[2]]),
+        turn_peak=cat(lambda c: c[1].turn_peak[c[2]]), checks=checks,
+        solve_ms=cat(lambda c: np.full(c[2].size, c[4])))
+    parts = [c[5] for c in chunks if c[5] is not None]
+    if parts:
+        from ..batch_samples import merge_samples
+
+        merge_samples(planned, parts, order)
+    return planned
 
 
 @router.post(
@@ -226,31 +249,35 @@ def _solve_chunk(batch: _Batch, tuning, table, words, members: list[tuple[int, P
     ),
     responses=_ERRORS,
 )
-def plan_batch(body: BatchRequest, request: Request) -> StrictJSONResponse:
+def plan_batch(body: BatchRequest, request: Request) -> Response:
     remember_request(request, body)
     state = request.app.state
     if not getattr(state, "ready", False) or getattr(state, "cache", None) is None:
         raise ServiceNotReady()
-    cache = state.cache
     budget = Budget(state.settings.solve_budget_s, route="/plan/batch")
-    batch = _Batch(len(body.items), body.samples, state.settings.max_samples, budget)
-    groups: dict[tuple, list[tuple[int, PlanRequest]]] = {}
-    for index, raw in enumerate(body.items):
-        try:
-            item = PlanRequest.model_validate(raw)
-        except ValidationError as exc:
-            batch.results[index] = _validation_error(index, exc)
-            continue
-        if item.waypoints:
-            batch.results[index] = _core_error(index, InvalidInput("waypoints", _NO_WAYPOINTS), item)
-            continue
-        lim = item.limits
-        key = ((lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel), item.shape.c,
-               None if item.words is None else tuple(item.words))
-        groups.setdefault(key, []).append((index, item))
-    for key, members in groups.items():
-        _solve_group(batch, cache, key, members)
+    items = body.items
+    cols = parse_items(items)
+    planned, errors = _plan_items(items, cols, state.cache, budget, body.samples, state.settings.max_samples)
     budget.record()
-    results = batch.results
-    n_errors = sum(1 for r in results if r is not None and "code" in r)
-    return StrictJSONResponse({"results": results, "count": len(results), "errors": n_errors})
+    if planned is None or (body.samples and planned.samples is None):
+        planned = _nothing_planned()
+    write = write_columnar if body.format == "columnar" else write_list
+    content = write(planned, len(items), errors, body.samples)
+    return compressed(content, request.headers.get("accept-encoding"))
+
+
+def _nothing_planned():
+    from ..batch_writer import Planned
+
+    z = np.zeros(0)
+    return Planned(index=np.zeros(0, dtype=np.int64), word=[], length=z, dubins_word=[], dubins_length=z,
+                   params=np.zeros((0, 5)), seg_mask=np.zeros((0, 1), dtype=bool), seg_kind=np.zeros((0, 1), dtype=np.int8),
+                   seg_s0=np.zeros((0, 1)), seg_length=np.zeros((0, 1)), seg_k0=np.zeros((0, 1)), seg_k1=np.zeros((0, 1)),
+                   turn_mask=np.zeros((0, 1), dtype=bool), turn_angle=np.zeros((0, 1)), turn_left=np.zeros((0, 1), dtype=bool),
+                   turn_kind=np.zeros((0, 1), dtype=np.int8), turn_peak=np.zeros((0, 1)),
+                   checks={k: z for k in ("end_position_error", "end_heading_error", "max_abs_curvature",
+                                          "max_abs_curvature_rate", "max_abs_curvature_accel")} | {"within_limits": np.zeros(0, dtype=bool)},
+                   solve_ms=z, samples={k: z for k in ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")},
+                   guidance={k: z for k in ("speed", "duration", "t", "turn_rate", "lateral_accel", "lateral_jerk",
+                                            "cost_lateral_accel_squared", "cost_lateral_jerk_squared", "cost_turn_rate_squared")},
+                   sample_offsets=np.zeros(1, dtype=np.int64))

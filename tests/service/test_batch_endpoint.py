@@ -136,13 +136,13 @@ def test_limits_that_share_a_normalised_shape_keep_their_own_scale(client):
 
 def test_items_sharing_limits_shape_and_words_are_solved_together(client, monkeypatch):
     calls = []
-    real = core.batch.solve_many
+    real = core.batch.solve_batch
 
     def spy(table, starts, goals, words=None):
         calls.append(([tuple(p) for p in starts], () if words is None else tuple(words)))
         return real(table, starts, goals, words)
 
-    monkeypatch.setattr(core.batch, "solve_many", spy)
+    monkeypatch.setattr(core.batch, "solve_batch", spy)
     a = _queries(3, seed=3, limits={"max_curvature": 1.0})
     b = _queries(2, seed=4, limits={"max_curvature": 0.5})
     items = [a[0], b[0], a[1], dict(a[2], words=["LSL", "RSR"]), b[1], dict(a[0], shape={"c": 2.0}), a[2]]
@@ -217,14 +217,15 @@ def test_a_bad_item_says_what_plan_would_say(client):
 
 
 def test_a_solver_failure_on_one_item_is_logged_and_the_others_succeed(client, monkeypatch, caplog):
-    real = core.batch.solve_many
+    real = core.batch.solve_batch
 
     def failing_second(table, starts, goals, words=None):
         out = real(table, starts, goals, words)
-        out[1] = SolverFailure(None, "no root met the tolerance")
+        out.vector[1] = False
+        out.scalar[1] = SolverFailure(None, "no root met the tolerance")
         return out
 
-    monkeypatch.setattr(core.batch, "solve_many", failing_second)
+    monkeypatch.setattr(core.batch, "solve_batch", failing_second)
     items = _queries(3, seed=8)
     with caplog.at_level("ERROR", logger="smoothpath.service"):
         d = _batch(client, items).json()
@@ -236,14 +237,14 @@ def test_a_solver_failure_on_one_item_is_logged_and_the_others_succeed(client, m
 
 
 def test_a_crash_of_the_batch_solver_fails_only_its_group(client, monkeypatch, caplog):
-    real = core.batch.solve_many
+    real = core.batch.solve_batch
 
     def crash_on_half(table, starts, goals, words=None):
         if table.tuning.k_max == 0.5:
             raise ZeroDivisionError("boom")
         return real(table, starts, goals, words)
 
-    monkeypatch.setattr(core.batch, "solve_many", crash_on_half)
+    monkeypatch.setattr(core.batch, "solve_batch", crash_on_half)
     half = _queries(2, seed=9, limits={"max_curvature": 0.5})
     items = [FIG13, half[0], FIG13, half[1]]
     with caplog.at_level("ERROR", logger="smoothpath.service"):

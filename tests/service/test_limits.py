@@ -191,13 +191,13 @@ def test_a_batch_over_its_budget_answers_the_items_planned_and_limit_exceeded_fo
 ) -> None:
     import core.batch
 
-    real = core.batch.solve_many
+    real = core.batch.solve_batch
 
     def slow(*args, **kwargs):
         time.sleep(0.15)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(core.batch, "solve_many", slow)
+    monkeypatch.setattr(core.batch, "solve_batch", slow)
     monkeypatch.setattr(batch_route, "CHUNK_ITEMS", 2)
     item = {key: FIG13[key] for key in ("start", "goal", "limits", "shape")}
     with started(solve_budget_s=0.1) as client:

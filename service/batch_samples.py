@@ -1,0 +1,324 @@
+"""Samples and guidance of the planned items of a POST /plan/batch, with array operations.
+
+What POST /plan does for one path (``service.routes.plan.build_answer``:
+``sample_positions``, ``Path.sample``, ``comfort_speed``, ``guidance``,
+``cost_terms``) done for all rows of a chunk at once: sample positions of every
+row (its ``sampling``: a count, evenly spaced, or a step), every sample located in
+its row's segment table by comparison with the row's segment starts, lines and
+arcs in closed form, transition samples by Gauss-Legendre from the start of
+their quadrature panel (the panel tables of :func:`core.path._panel_tables`, once
+per distinct transition), exactly as :meth:`core.path.Path.sample`.  The limits
+are today's, with their messages: ``sampling.count`` past max_samples,
+``sampling.step`` giving more than max_samples, and the batch's total of
+max_samples samples (an item past it gets a per-item ``limit_exceeded`` naming
+``sampling``), counted in the order the items are planned.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from core.batch_answer import TRANSITION
+from core.errors import InvalidInput
+from core.guidance import shape_integrals
+from core.path import SAMPLE_NODES, _panel_tables, _shape_derivs
+from core.quadrature import gauss_legendre
+
+from .errors import LimitExceeded
+from .schemas import DEFAULT_SAMPLE_COUNT
+
+__all__ = ["sample_rows", "merge_samples", "SAMPLE_KEYS", "GUIDANCE_KEYS"]
+
+SAMPLE_KEYS = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
+GUIDANCE_KEYS = ("t", "turn_rate", "lateral_accel", "lateral_jerk")
+_ROW_KEYS = ("speed", "duration", "cost_lateral_accel_squared", "cost_lateral_jerk_squared", "cost_turn_rate_squared")
+
+
+def _left_aligned(mask: np.ndarray, *arrays):
+    """Offsets and the flat (row-major) values of the masked cells of each array."""
+    counts = mask.sum(axis=1)
+    off = np.zeros(mask.shape[0] + 1, dtype=np.int64)
+    np.cumsum(counts, out=off[1:])
+    return off, counts, [a[mask] for a in arrays]
+
+
+def sample_rows(ans, rows: np.ndarray, idx: np.ndarray, cols, table, samples_left: list, max_samples: int):
+    """Samples and guidance of rows ``rows`` of ``ans`` (a core.batch_answer.BatchAnswer of the
+    items ``idx``).  Returns (dict of flat arrays with "offsets" and per-row arrays, refused)
+    where refused maps a row of ``ans`` to its LimitExceeded / InvalidInput; the returned arrays
+    hold the rows not refused, in order.  ``samples_left`` ([int]) is the batch's budget."""
+    items = idx[rows]
+    length = ans.length[rows]
+    step = cols.step[items]
+    count = cols.count[items]
+    has_step = np.isfinite(step)
+    count = np.where(~has_step & (count < 0), DEFAULT_SAMPLE_COUNT, count)
+    refused: dict = {}
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        n_floor = np.where(has_step, np.floor(length / np.where(has_step, step, 1.0)), 0.0)
+        over_step = has_step & (length / np.where(has_step, step, 1.0) + 2 > max_samples)
+    for r in np.nonzero(~has_step & (count > max_samples))[0].tolist():
+        refused[int(rows[r])] = LimitExceeded("sampling.count", f"must be at most {max_samples} (the server's max_samples)")
+    for r in np.nonzero(over_step)[0].tolist():
+        L = float(length[r])
+        refused[int(rows[r])] = LimitExceeded("sampling.step", f"gives more than {max_samples} samples on this "
+                                              f"{L:.6g} m path; use a step of at least "
+                                              f"{L / max(max_samples - 2, 1):.6g} m")
+    ok = np.array([int(r) not in refused for r in rows.tolist()], dtype=bool)
+    n_floor = np.where(ok, n_floor, 0.0).astype(np.int64)
+    s_last = step * n_floor
+    extra = has_step & (length - s_last > 1e-9 * np.where(has_step, step, 1.0))
+    ns = np.where(length <= 0.0, 1, np.where(has_step, n_floor + 1 + extra, np.where(count <= 1, 1, count)))
+    ns = np.where(ok, ns, 0).astype(np.int64)
+    for r in np.nonzero(ok)[0].tolist():             # the batch's total, in planning order
+        n = int(ns[r])
+        if n > samples_left[0]:
+            refused[int(rows[r])] = LimitExceeded("sampling", (
+                f"the batch answer would hold more than the server's max_samples "
+                f"({max_samples}) samples in total at this item ({n} samples, "
+                f"{samples_left[0]} left); ask for fewer samples per item, fewer items, "
+                "or \"samples\": false"))
+            ok[r] = False
+            ns[r] = 0
+        else:
+            samples_left[0] -= n
+    keep = np.nonzero(ok)[0]
+    rows_k = rows[keep]
+    out = _sample(ans, rows_k, length[keep], has_step[keep], step[keep], count[keep], ns[keep], extra[keep], table)
+    # guidance (core.guidance: comfort_speed, guidance, cost_terms)
+    it = items[keep]
+    speed = cols.speed[it]
+    acc, jerk = cols.max_lateral_accel[it], cols.max_lateral_jerk[it]
+    kmax = ans.checks["max_abs_curvature"][rows_k]
+    rate = ans.checks["max_abs_curvature_rate"][rows_k]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        v = speed.copy()
+        a_ok = np.isfinite(acc) & (kmax > 0)
+        v = np.where(a_ok, np.minimum(v, np.sqrt(np.where(a_ok, acc / np.where(kmax > 0, kmax, 1.0), 1.0))), v)
+        j_ok = np.isfinite(jerk) & (rate > 0)
+        v = np.where(j_ok, np.minimum(v, (np.where(j_ok, jerk / np.where(rate > 0, rate, 1.0), 1.0)) ** (1.0 / 3.0)), v)
+        off = out["offsets"]
+        vs = np.repeat(v, np.diff(off))
+        k = out["curvature"]
+        out["t"] = out["s"] / vs
+        out["turn_rate"] = vs * k
+        out["lateral_accel"] = vs * vs * k
+        out["lateral_jerk"] = vs ** 3 * out["curvature_rate"]
+        ik2, ikp2 = _cost_integrals(ans, rows_k, table)
+        out["speed"] = v
+        out["duration"] = length[keep] / v
+        out["cost_lateral_accel_squared"] = v ** 3 * ik2
+        out["cost_lateral_jerk_squared"] = v ** 5 * ikp2
+        out["cost_turn_rate_squared"] = v * ik2
+    # a non-finite guidance number comes from an extreme speed (service.routes.plan._check_guidance)
+    bad = ~np.isfinite(np.stack([out[key] for key in _ROW_KEYS])).all(axis=0)
+    r_of = np.repeat(np.arange(off.size - 1), np.diff(off))
+    for key in GUIDANCE_KEYS:
+        fin = np.isfinite(out[key])
+        if not fin.all():
+            bad[np.unique(r_of[~fin])] = True
+    if bad.any():
+        drop = []
+        for r in np.nonzero(bad)[0].tolist():
+            field = "comfort" if v[r] < speed[r] else "speed"
+            L = float(length[keep][r])
+            refused[int(rows_k[r])] = InvalidInput(field, (
+                f"gives a guidance speed of {v[r]:.3g} m/s, at which the time law of this {L:.6g} m path "
+                "overflows float64 (its travel time or a cost term is not finite); ask for a higher speed"
+                + (" or looser comfort limits" if field == "comfort" else "")))
+            drop.append(r)
+        out = _drop_rows(out, np.array(drop))
+    return out, refused
+
+
+def _drop_rows(out: dict, drop: np.ndarray) -> dict:
+    off = out["offsets"]
+    m = off.size - 1
+    keep = np.setdiff1d(np.arange(m), drop)
+    counts = np.diff(off)[keep]
+    sel = np.concatenate([np.arange(off[r], off[r + 1]) for r in keep.tolist()]) if keep.size else np.zeros(0, dtype=np.int64)
+    new = {"offsets": np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)}
+    for key, val in out.items():
+        if key == "offsets":
+            continue
+        new[key] = val[keep] if key in _ROW_KEYS else val[sel]
+    return new
+
+
+def _cost_integrals(ans, rows, table):
+    """Per row: int k^2 ds and int k'^2 ds, segment after segment (core.guidance.cost_terms)."""
+    mask = ans.seg_mask[rows]
+    L = ans.seg_length[rows]
+    k0 = ans.seg_k0[rows]
+    D = ans.seg_k1[rows] - k0
+    tr = mask & (ans.seg_kind[rows] == TRANSITION)
+    I2, J = shape_integrals(table.heading.shape)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.where(tr, L * (k0 * k0 + k0 * D + D * D * I2), np.where(mask, k0 * k0 * L, 0.0))
+        b = np.where(tr, D * D * J / np.where(tr, L, 1.0), 0.0)
+    return np.cumsum(a, axis=1)[:, -1], np.cumsum(b, axis=1)[:, -1]
+
+
+def _sample(ans, rows, length, has_step, step, count, ns, extra, table) -> dict:
+    m = rows.size
+    off = np.zeros(m + 1, dtype=np.int64)
+    np.cumsum(ns, out=off[1:])
+    M = int(off[-1])
+    r_of = np.repeat(np.arange(m), ns)
+    j = np.arange(M) - off[:-1][r_of]
+    # positions: core.path.sample_positions (np.linspace's operations for counts)
+    Lr = length[r_of]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        by_count = j * (Lr / np.where(count[r_of] > 1, count[r_of] - 1, 1))
+    s = np.where(has_step[r_of], step[r_of] * j, by_count)
+    # the last sample is at the end (np.linspace's last, or sample_positions' appended or moved
+    # one), except for a single sample by count (at 0) and a path of length 0 (one sample at 0)
+    ends = np.nonzero((ns > 0) & (length > 0.0) & (has_step | (count > 1)))[0]
+    s[off[1:][ends] - 1] = length[ends]
+    s = np.where(length[r_of] <= 0.0, 0.0, s)
+    out = {"offsets": off, "s": s}
+    # every row's segments left-aligned, their start poses as core.path.Path accumulates them
+    mask = ans.seg_mask[rows]
+    kind = ans.seg_kind[rows]
+    soff, counts, (f_s0, f_L, f_k0, f_k1, f_kind) = _left_aligned(
+        mask, ans.seg_s0[rows], ans.seg_length[rows], ans.seg_k0[rows], ans.seg_k1[rows], kind)
+    f_dz = ans.seg_dz[rows][mask] if ans.seg_dz is not None else np.full(f_L.size, np.nan + 0j)
+    f_tr = f_kind == TRANSITION
+    # panel tables: every distinct transition with a sample in it or without a closed-form displacement
+    heading_table = table.heading
+    P = mask.shape[1]
+    S0 = np.full((m, P), np.inf)
+    rank = np.arange(f_L.size) - np.repeat(soff[:-1], counts)
+    rowseg = np.repeat(np.arange(m), counts)
+    S0[rowseg, rank] = f_s0
+    jj = (S0[r_of, 1:] <= s[:, None]).sum(axis=1)
+    g = soff[:-1][r_of] + jj                               # flat segment of each sample
+    has = counts[r_of] > 0
+    g = np.where(has, g, 0)
+    need = np.zeros(f_L.size, dtype=bool)
+    if f_L.size:
+        need[g[has & f_tr[np.minimum(g, f_L.size - 1)]]] = True
+    need |= f_tr & np.isnan(f_dz.real)
+    tabs = {}
+    ti = np.nonzero(need)[0]
+    if ti.size:
+        keys = list(zip(f_k0[ti].tolist(), f_k1[ti].tolist(), f_L[ti].tolist()))
+        uniq = list(dict.fromkeys(keys))
+        got = _panel_tables(heading_table, uniq)
+        tabs = dict(zip(uniq, got))
+        for t, key in zip(ti.tolist(), keys):
+            if np.isnan(f_dz[t].real):
+                f_dz[t] = tabs[key][2][-1]
+    # start poses of every segment (Path.__init__'s running sums, slot after slot)
+    z0 = np.zeros(f_L.size, dtype=complex)
+    th0 = np.zeros(f_L.size)
+    starts = ans.start[rows]
+    z = starts[:, 0] + 1j * starts[:, 1]
+    th = starts[:, 2].copy()
+    for c in range(int(counts.max()) if m else 0):
+        live = np.nonzero(counts > c)[0]
+        t = soff[live] + c
+        z0[t] = z[live]
+        th0[t] = th[live]
+        k0, L, k1, tr = f_k0[t], f_L[t], f_k1[t], f_tr[t]
+        cs, sn = np.cos(th[live]), np.sin(th[live])
+        x = k0 * L
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rr = np.where(k0 != 0.0, 1.0 / k0, 0.0)
+        a = np.where(k0 == 0.0, L, np.sin(x) * rr)
+        b = np.where(k0 == 0.0, 0.0, (2.0 * np.sin(0.5 * x) ** 2) * rr)
+        step_arc = (a * cs - b * sn) + 1j * (a * sn + b * cs)
+        dz = np.where(tr, np.where(tr, f_dz[t], 0j) * (cs + 1j * sn), step_arc)
+        z[live] = z[live] + dz
+        th[live] = th[live] + np.where(tr, 0.5 * (k0 + k1) * L, k0 * L)
+    # lines and arcs in closed form (core.path.Path._sample_into)
+    res = np.zeros((6, M))
+    u = s - f_s0[g] if f_L.size else np.zeros(M)
+    k0 = f_k0[g] if f_L.size else np.zeros(M)
+    x = k0 * u
+    with np.errstate(divide="ignore", invalid="ignore"):
+        R = np.where(k0 != 0.0, 1.0 / k0, 0.0)
+    ZF = np.where(k0 == 0.0, 1.0, 0.0)
+    a = np.sin(x) * R + ZF * u
+    b = np.square(np.sin(0.5 * x)) * (2.0 * R)
+    c = np.cos(th0[g]) if f_L.size else np.ones(M)
+    sn = np.sin(th0[g]) if f_L.size else np.zeros(M)
+    zg = z0[g] if f_L.size else np.zeros(M, dtype=complex)
+    res[0] = zg.real + (a * c - b * sn)
+    res[1] = zg.imag + (a * sn + b * c)
+    res[2] = (th0[g] if f_L.size else 0.0) + x
+    res[3] = k0
+    # transition samples
+    ts = np.nonzero(has & f_tr[g])[0] if f_L.size else np.zeros(0, dtype=np.int64)
+    if ts.size:
+        gt = g[ts]
+        keys = list(zip(f_k0[gt].tolist(), f_k1[gt].tolist(), f_L[gt].tolist()))
+        # one global panel table over the distinct transitions sampled
+        order = list(dict.fromkeys(keys))
+        pos = {key: q for q, key in enumerate(order)}
+        q = np.fromiter(map(pos.__getitem__, keys), dtype=np.int64, count=len(keys))
+        starts_q = np.zeros(len(order) + 1, dtype=np.int64)
+        np.cumsum([tabs[key][1].size for key in order], out=starts_q[1:])
+        edge = np.concatenate([tabs[key][1] for key in order])
+        cum = np.concatenate([tabs[key][2] for key in order])
+        L = f_L[gt]
+        kk0 = f_k0[gt]
+        D = f_k1[gt] - kk0
+        DL = D * L
+        uu = u[ts]
+        v = uu / L
+        # the panel of each sample: search its transition's edges (on [0, 1]; same rule per count)
+        jp = np.empty(ts.size, dtype=np.int64)
+        n_edges = np.array([tabs[key][0].size for key in order])[q]
+        for ne in np.unique(n_edges).tolist():
+            sel = np.nonzero(n_edges == ne)[0]
+            e01 = tabs[keys[int(sel[0])]][0]
+            jp[sel] = e01[1:].searchsorted(v[sel], side="right")
+        pj = starts_q[q] + jp
+        a0 = edge[pj]
+        h = uu - a0
+        xg, wg = gauss_legendre(SAMPLE_NODES)
+        nodes = a0[:, None] + h[:, None] * xg
+        vv = np.empty((ts.size, SAMPLE_NODES + 1))
+        np.divide(nodes, L[:, None], out=vv[:, :SAMPLE_NODES])
+        vv[:, SAMPLE_NODES] = v
+        H = heading_table(vv)
+        phi = kk0[:, None] * nodes + DL[:, None] * H[:, :SAMPLE_NODES]
+        part = (np.exp(1j * phi) * wg).sum(axis=1) * h
+        rot = np.cos(th0[gt]) + 1j * np.sin(th0[gt])
+        zz = z0[gt] + (cum[pj] + part) * rot
+        res[0, ts] = zz.real
+        res[1, ts] = zz.imag
+        res[2, ts] = th0[gt] + (kk0 * uu + DL * H[:, SAMPLE_NODES])
+        h0, h1, h2 = _shape_derivs(heading_table.shape, v)
+        res[3, ts] = kk0 + D * h0
+        res[4, ts] = (D / L) * h1
+        res[5, ts] = (D / L ** 2) * h2
+    # rows without segments (goal = start): the start pose
+    none = ~has
+    if none.any():
+        st = starts[r_of[none]]
+        res[0, none], res[1, none], res[2, none] = st[:, 0], st[:, 1], st[:, 2]
+        res[3:, none] = 0.0
+    for key, row in zip(SAMPLE_KEYS[1:], res):
+        out[key] = row
+    return out
+
+
+def merge_samples(planned, parts: list, order: np.ndarray) -> None:
+    """Put the samples and guidance of the chunks (``parts``, in chunk order) into ``planned``,
+    whose rows are the chunks' rows reordered by ``order``."""
+    offs = [p["offsets"] for p in parts]
+    counts = np.concatenate([np.diff(o) for o in offs])
+    starts = np.concatenate([o[:-1] + base for o, base in zip(offs, np.cumsum([0] + [int(o[-1]) for o in offs[:-1]]))])
+    counts_o = counts[order]
+    starts_o = starts[order]
+    off = np.zeros(order.size + 1, dtype=np.int64)
+    np.cumsum(counts_o, out=off[1:])
+    r = np.repeat(np.arange(order.size), counts_o)
+    sel = starts_o[r] + (np.arange(int(off[-1])) - off[:-1][r])
+    flat = {key: np.concatenate([p[key] for p in parts])[sel] for key in SAMPLE_KEYS + GUIDANCE_KEYS}
+    per = {key: np.concatenate([p[key] for p in parts])[order] for key in _ROW_KEYS}
+    planned.sample_offsets = off
+    planned.samples = {key: flat[key] for key in SAMPLE_KEYS}
+    planned.guidance = {**{key: flat[key] for key in GUIDANCE_KEYS}, **per}
