@@ -316,14 +316,14 @@ def _refuse(ans: BatchAnswer, starts, goals, k: float) -> None:
     turning radius and the start-goal distance; rad for the heading): finiteness is
     checked once per array, then per query only where an array is not all finite."""
     finite = np.ones(ans.n, dtype=bool)
+    # an array is all finite if its sum is (an overflow only sends it to the per-query test)
     for arr in (ans.seg_length, ans.seg_k0, ans.seg_k1, ans.seg_s0, ans.turn_angle, ans.turn_peak):
-        flat = arr.reshape(-1)
         with np.errstate(over="ignore", invalid="ignore"):
-            if not math.isfinite(float(flat.dot(flat))):
+            if not math.isfinite(float(arr.sum())):
                 finite &= np.isfinite(arr).all(axis=1)
     for arr in (ans.length, ans.dubins_length, *(v for key, v in ans.checks.items() if key != "within_limits")):
         with np.errstate(over="ignore", invalid="ignore"):
-            if not math.isfinite(float(arr.dot(arr))):
+            if not math.isfinite(float(arr.sum())):
                 finite &= np.isfinite(arr)
     scale = np.maximum(1.0 / k, np.hypot(goals[:, 0] - starts[:, 0], goals[:, 1] - starts[:, 1]))
     far = ~(ans.checks["end_position_error"] <= END_ERROR_TOL * scale) | \

@@ -5,10 +5,11 @@ Both formats are written from the arrays of :class:`service.batch_writer.Planned
 
 * ``list`` (the default): ``{"results": [...], "count", "errors"}``, each result the
   /plan answer of its item with its ``index`` -- the same keys in the same order as
-  POST /plan.  The body is assembled from fragments: each numeric array is serialised
-  once by orjson (``OPT_SERIALIZE_NUMPY``) and split into its numbers, which are
-  placed, with the constant pieces of the objects around them, into one flat array of
-  fragments by index arithmetic (no Python object per segment), then joined once.
+  POST /plan.  Each array is checked once and turned into Python numbers by one
+  ``tolist``; segments and turns are plain dicts sliced per row, the constant parts
+  (units, each distinct ``parameters``) and the samples (one orjson call per row on
+  views of the flat arrays) are ``orjson.Fragment`` s, and orjson writes the whole
+  answer in one call.
 * ``columnar``: one array per field across the planned items, the variable-length
   parts (segments, turns, samples) as flat arrays with per-item offsets (Arrow's list
   layout), and the errors as a list of ``{index, code, message, field, detail}``; one
@@ -21,6 +22,7 @@ refuses it), so a failure of that check is a bug (NonFiniteOutputError, a 500).
 
 from __future__ import annotations
 
+import gc
 import math
 from dataclasses import dataclass, field
 
@@ -37,6 +39,7 @@ _NUMPY = orjson.OPT_SERIALIZE_NUMPY
 _UNITS = orjson.dumps({"length": "m", "angle": "rad", "curvature": "1/m", "curvature_rate": "1/m^2",
                        "curvature_accel": "1/m^3"})
 UNITS = orjson.loads(_UNITS)
+_UNITS_FRAGMENT = orjson.Fragment(_UNITS)
 
 
 def finite(arr: np.ndarray, where: str) -> np.ndarray:
@@ -45,7 +48,8 @@ def finite(arr: np.ndarray, where: str) -> np.ndarray:
     if arr.dtype.kind == "f" and arr.size:
         flat = arr.reshape(-1)
         with np.errstate(over="ignore", invalid="ignore"):
-            if not math.isfinite(float(flat.dot(flat))) and not np.isfinite(flat).all():
+            # the sum is finite if every number is (an overflow only sends it to the full test)
+            if not math.isfinite(float(flat.sum())) and not np.isfinite(flat).all():
                 raise NonFiniteOutputError(f"{where}[{int(np.argmin(np.isfinite(flat)))}]")
     return arr
 
@@ -87,127 +91,84 @@ class Planned:
     extra: dict = field(default_factory=dict)
 
 
-def _numbers(arr: np.ndarray, where: str) -> np.ndarray:
-    """The JSON text of every number of ``arr`` (1-D), as an object array of bytes."""
-    arr = finite(arr, where)
-    if arr.size == 0:
-        return np.empty(0, dtype=object)
-    text = orjson.dumps(arr, option=_NUMPY)
-    out = np.empty(arr.size, dtype=object)
-    out[:] = text[1:-1].split(b",")
-    return out
-
-
-def _fill(total: int, parts) -> list:
-    buf = np.empty(total, dtype=object)
-    for pos, values in parts:
-        buf[pos] = values
-    return buf.tolist()
-
-
-_SEG_HEAD = np.array([b'{"kind":"' + k.encode() + b'","s0":' for k in SEGMENT_KINDS], dtype=object)
-_SEG_C = [b',"c":null}', b',"c":null}']           # lines and arcs; transitions: ',"c":<c>}'
-_TURN_HEAD = np.array([b'{"direction":"R","angle":', b'{"direction":"L","angle":'], dtype=object)
-_TURN_KIND = np.array([b',"kind":"' + k.encode() + b'","peak_curvature":' for k in TURN_KINDS], dtype=object)
-_TRUE_FALSE = np.array([b"false", b"true"], dtype=object)
 _CHECK_KEYS = ("end_position_error", "end_heading_error", "max_abs_curvature", "max_abs_curvature_rate",
                "max_abs_curvature_accel")
 
 
 def write_list(p: Planned, n: int, errors: dict, with_samples: bool = False) -> bytes:
-    """The ``list`` answer of a batch of ``n`` items (see the module docstring)."""
+    """The ``list`` answer of a batch of ``n`` items (see the module docstring).
+
+    The objects are plain dicts and lists (orjson writes them in one call), made with the
+    cyclic garbage collector paused: they hold no cycles, and the collections their tens of
+    thousands of containers would set off (each scanning all of them) cost more than
+    building them."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _write_list(p, n, errors, with_samples)
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _write_list(p: Planned, n: int, errors: dict, with_samples: bool) -> bytes:
     m = p.index.size
-    n_err = len(errors)
-    # per row: its pieces are  head, segments, middle, turns, tail  (samples inside the tail)
-    seg_rows = np.nonzero(p.seg_mask)[0]                     # row of each segment, in order
-    turn_rows = np.nonzero(p.turn_mask)[0]
-    n_seg = p.seg_mask.sum(axis=1)
-    n_turn = p.turn_mask.sum(axis=1)
-    SEG_W, TURN_W = 11, 7
-    HEAD_W, MID_W = 7, 1
-    TAIL_W = 22 if not with_samples else 22 + 2
-    row_w = HEAD_W + SEG_W * n_seg + MID_W + TURN_W * n_turn + TAIL_W
-    # items in order: a planned row or an error (one fragment), with a separator before each but the first
-    width = np.ones(n, dtype=np.int64)
-    width[p.index] = row_w
-    start = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(width + 1, out=start[1:])                      # +1: the separator
-    total = int(start[-1]) + 2
-    base = start[p.index] + 1                                # first piece of each row
-    parts = []
-    seps = np.full(n, b",", dtype=object)
-    seps[0] = b'{"results":['
-    parts.append((start[:-1], seps))
-    if n_err:
-        ei = np.fromiter(errors, dtype=np.int64, count=n_err)
-        frag = np.empty(n_err, dtype=object)
-        frag[:] = [orjson.dumps(errors[i]) for i in ei.tolist()]
-        parts.append((start[ei] + 1, frag))
-    end = np.empty(2, dtype=object)
-    end[:] = [b"],", b'"count":' + str(n).encode() + b',"errors":' + str(n_err).encode() + b"}"]
-    parts.append((np.array([total - 2, total - 1]), end))
+    results: list = [None] * n
+    for i, err in errors.items():
+        results[i] = err
     if m:
-        words = np.array([b'{"word":"' + w.encode() + b'","length":' for w in p.word], dtype=object)
-        dwords = np.array([b',"dubins":{"word":"' + w.encode() + b'","length":' for w in p.dubins_word], dtype=object)
-        params = _params_fragments(p.params)
-        parts += [(base, words), (base + 1, _numbers(p.length, "$.length")), (base + 2, dwords),
-                  (base + 3, _numbers(p.dubins_length, "$.dubins.length")),
-                  (base + 4, np.full(m, b',"waypoint_headings":[]},"parameters":', dtype=object)),
-                  (base + 5, params), (base + 6, np.full(m, b',"segments":[', dtype=object))]
-        # segments: 11 pieces each, rows' segments in order
-        rank = np.arange(seg_rows.size) - np.repeat(np.cumsum(n_seg) - n_seg, n_seg)
-        s_pos = base[seg_rows] + 7 + SEG_W * rank
-        kind = p.seg_kind[p.seg_mask]
-        c_frag = np.empty(kind.size, dtype=object)
-        c_row = np.array([b',"c":' + orjson.dumps(float(c)) + b'}' for c in p.params[:, 0]], dtype=object)
-        c_frag[:] = np.where(kind == 2, c_row[seg_rows], b',"c":null}')
-        sep = np.full(kind.size, b",", dtype=object)
-        last = np.cumsum(n_seg)[n_seg > 0] - 1
-        sep[last] = b""
-        parts += [(s_pos, _SEG_HEAD[kind]), (s_pos + 1, _numbers(p.seg_s0[p.seg_mask], "$.segments.s0")),
-                  (s_pos + 2, np.full(kind.size, b',"length":', dtype=object)),
-                  (s_pos + 3, _numbers(p.seg_length[p.seg_mask], "$.segments.length")),
-                  (s_pos + 4, np.full(kind.size, b',"curvature_start":', dtype=object)),
-                  (s_pos + 5, _numbers(p.seg_k0[p.seg_mask], "$.segments.curvature_start")),
-                  (s_pos + 6, np.full(kind.size, b',"curvature_end":', dtype=object)),
-                  (s_pos + 7, _numbers(p.seg_k1[p.seg_mask], "$.segments.curvature_end")),
-                  (s_pos + 8, c_frag), (s_pos + 9, sep), (s_pos + 10, np.full(kind.size, b"", dtype=object))]
-        mid = base + 7 + SEG_W * n_seg
-        parts.append((mid, np.full(m, b'],"turns":[', dtype=object)))
-        rank = np.arange(turn_rows.size) - np.repeat(np.cumsum(n_turn) - n_turn, n_turn)
-        t_pos = mid + 1
-        t_pos = t_pos[turn_rows] + TURN_W * rank
-        tsep = np.full(turn_rows.size, b"},", dtype=object)
-        tsep[np.cumsum(n_turn)[n_turn > 0] - 1] = b"}"
-        parts += [(t_pos, _TURN_HEAD[p.turn_left[p.turn_mask].astype(np.int64)]),
-                  (t_pos + 1, _numbers(p.turn_angle[p.turn_mask], "$.turns.angle")),
-                  (t_pos + 2, _TURN_KIND[p.turn_kind[p.turn_mask].astype(np.int64)]),
-                  (t_pos + 3, _numbers(p.turn_peak[p.turn_mask], "$.turns.peak_curvature")),
-                  (t_pos + 4, tsep), (t_pos + 5, np.full(turn_rows.size, b"", dtype=object)),
-                  (t_pos + 6, np.full(turn_rows.size, b"", dtype=object))]
-        tail = mid + 1 + TURN_W * n_turn
+        seg_off = np.zeros(m + 1, dtype=np.int64)
+        np.cumsum(p.seg_mask.sum(axis=1), out=seg_off[1:])
+        turn_off = np.zeros(m + 1, dtype=np.int64)
+        np.cumsum(p.turn_mask.sum(axis=1), out=turn_off[1:])
+        sm = p.seg_mask
+        kinds = p.seg_kind[sm]
+        c_row = finite(p.params[:, 0], "$.parameters.c").tolist()
+        seg_row = np.repeat(np.arange(m), np.diff(seg_off))
+        c_seg = [c_row[r] if k == 2 else None for r, k in zip(seg_row.tolist(), kinds.tolist())]
+        names = [SEGMENT_KINDS[k] for k in kinds.tolist()]
+        segs = [{"kind": k, "s0": a, "length": b, "curvature_start": c, "curvature_end": d, "c": e}
+                for k, a, b, c, d, e in zip(names, finite(p.seg_s0[sm], "$.segments.s0").tolist(),
+                                            finite(p.seg_length[sm], "$.segments.length").tolist(),
+                                            finite(p.seg_k0[sm], "$.segments.curvature_start").tolist(),
+                                            finite(p.seg_k1[sm], "$.segments.curvature_end").tolist(), c_seg)]
+        tm = p.turn_mask
+        turns = [{"direction": "L" if d else "R", "angle": a, "kind": TURN_KINDS[k], "peak_curvature": q}
+                 for d, a, k, q in zip(p.turn_left[tm].tolist(), finite(p.turn_angle[tm], "$.turns.angle").tolist(),
+                                       p.turn_kind[tm].tolist(), finite(p.turn_peak[tm], "$.turns.peak_curvature").tolist())]
+        params = _params_objects(p.params)
         ch = p.checks
-        parts.append((tail, np.full(m, b'],"waypoint_s":[],"checks":{"end_position_error":', dtype=object)))
-        for j, key in enumerate(_CHECK_KEYS):
-            parts.append((tail + 1 + 2 * j, _numbers(ch[key], f"$.checks.{key}")))
-            if j + 1 < len(_CHECK_KEYS):
-                parts.append((tail + 2 + 2 * j, np.full(m, b',"' + _CHECK_KEYS[j + 1].encode() + b'":', dtype=object)))
-        parts.append((tail + 10, np.full(m, b',"within_limits":', dtype=object)))
-        parts.append((tail + 11, _TRUE_FALSE[ch["within_limits"].astype(np.int64)]))
-        parts.append((tail + 12, np.full(m, b',"waypoint_errors":[]},"solve_time_ms":', dtype=object)))
-        parts.append((tail + 13, _numbers(p.solve_ms, "$.solve_time_ms")))
-        parts.append((tail + 14, np.full(m, b',"units":' + _UNITS, dtype=object)))
-        j = 15
-        if with_samples:
-            parts.append((tail + j, np.array([b',"samples":' + f for f in _sample_objects(p)], dtype=object)))
-            parts.append((tail + j + 1, np.array([b',"guidance":' + f for f in _guidance_objects(p)], dtype=object)))
-            j += 2
-        parts.append((tail + j, np.full(m, b',"index":', dtype=object)))
-        parts.append((tail + j + 1, _numbers(p.index, "$.index")))
-        parts.append((tail + j + 2, np.full(m, b"}", dtype=object)))
-        for k in range(j + 3, TAIL_W):
-            parts.append((tail + k, np.full(m, b"", dtype=object)))
-    return b"".join(_fill(total, parts))
+        cols = [finite(ch[key], f"$.checks.{key}").tolist() for key in _CHECK_KEYS]
+        within = ch["within_limits"].tolist()
+        so, to = seg_off.tolist(), turn_off.tolist()
+        samples = _sample_objects(p) if with_samples else None
+        guidance = _guidance_objects(p) if with_samples else None
+        for r, (i, w, L, dw, dL, ms, e0, e1, e2, e3, e4, ok) in enumerate(zip(
+                p.index.tolist(), p.word, finite(p.length, "$.length").tolist(), p.dubins_word,
+                finite(p.dubins_length, "$.dubins.length").tolist(), finite(p.solve_ms, "$.solve_time_ms").tolist(),
+                *cols, within)):
+            res = {"word": w, "length": L, "dubins": {"word": dw, "length": dL, "waypoint_headings": []},
+                   "parameters": params[r], "segments": segs[so[r]:so[r + 1]], "turns": turns[to[r]:to[r + 1]],
+                   "waypoint_s": [],
+                   "checks": {"end_position_error": e0, "end_heading_error": e1, "max_abs_curvature": e2,
+                              "max_abs_curvature_rate": e3, "max_abs_curvature_accel": e4, "within_limits": ok,
+                              "waypoint_errors": []},
+                   "solve_time_ms": ms, "units": _UNITS_FRAGMENT}
+            if with_samples:
+                res["samples"] = orjson.Fragment(samples[r])
+                res["guidance"] = orjson.Fragment(guidance[r])
+            res["index"] = i
+            results[i] = res
+    return orjson.dumps({"results": results, "count": n, "errors": len(errors)}, option=_NUMPY)
+
+
+def _params_objects(params: np.ndarray) -> list:
+    """The "parameters" object of each row (one Fragment per distinct row)."""
+    uniq, inverse = np.unique(finite(params, "$.parameters"), axis=0, return_inverse=True)
+    frags = [orjson.Fragment(orjson.dumps({"c": float(r[0]), "transition_length": float(r[1]),
+                                           "max_curvature": float(r[2]), "max_curvature_rate": float(r[3]),
+                                           "max_curvature_accel": float(r[4])})) for r in uniq]
+    return [frags[j] for j in inverse.ravel().tolist()]
 
 
 def _params_fragments(params: np.ndarray) -> np.ndarray:
@@ -221,40 +182,30 @@ def _params_fragments(params: np.ndarray) -> np.ndarray:
     return out
 
 
-def _row_slices(offsets: np.ndarray):
-    return zip(offsets[:-1].tolist(), offsets[1:].tolist())
-
-
 def _sample_objects(p: Planned) -> list:
-    """The "samples" object of each row, each array serialised once over all rows and cut at the offsets."""
+    """The "samples" object of each row: one orjson call per row on views of the flat arrays."""
     keys = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
-    return _objects(p, p.samples, keys, "$.samples")
+    flat = {key: finite(p.samples[key], f"$.samples.{key}") for key in keys}
+    off = p.sample_offsets.tolist()
+    return [orjson.dumps({key: flat[key][a:b] for key in keys}, option=_NUMPY) for a, b in zip(off, off[1:])]
 
 
 def _guidance_objects(p: Planned) -> list:
+    """The "guidance" object of each row (speed, duration, the time law at the samples, cost)."""
     g = p.guidance
-    head = []
-    per = _objects(p, g, ("t", "turn_rate", "lateral_accel", "lateral_jerk"), "$.guidance", braces=False)
-    for r, body in enumerate(per):
-        cost = orjson.dumps({"lateral_accel_squared": float(g["cost_lateral_accel_squared"][r]),
-                             "lateral_jerk_squared": float(g["cost_lateral_jerk_squared"][r]),
-                             "turn_rate_squared": float(g["cost_turn_rate_squared"][r]),
-                             "duration": float(g["duration"][r])})
-        head.append(b'{"speed":' + orjson.dumps(float(g["speed"][r])) + b',"duration":' +
-                    orjson.dumps(float(g["duration"][r])) + b"," + body + b',"cost":' + cost + b"}")
-    return head
-
-
-def _objects(p: Planned, arrays: dict, keys, where: str, braces: bool = True) -> list:
-    off = p.sample_offsets
-    cut = {}
-    for key in keys:
-        nums = _numbers(arrays[key], f"{where}.{key}").tolist()
-        cut[key] = [b",".join(nums[a:b]) for a, b in _row_slices(off)]
+    keys = ("t", "turn_rate", "lateral_accel", "lateral_jerk")
+    flat = {key: finite(g[key], f"$.guidance.{key}") for key in keys}
+    per = {key: finite(g[key], f"$.guidance.{key}").tolist() for key in
+           ("speed", "duration", "cost_lateral_accel_squared", "cost_lateral_jerk_squared", "cost_turn_rate_squared")}
+    off = p.sample_offsets.tolist()
     out = []
-    for r in range(off.size - 1):
-        body = b",".join(b'"' + key.encode() + b'":[' + cut[key][r] + b"]" for key in keys)
-        out.append(b"{" + body + b"}" if braces else body)
+    for r, (a, b) in enumerate(zip(off, off[1:])):
+        out.append(orjson.dumps({"speed": per["speed"][r], "duration": per["duration"][r],
+                                 **{key: flat[key][a:b] for key in keys},
+                                 "cost": {"lateral_accel_squared": per["cost_lateral_accel_squared"][r],
+                                          "lateral_jerk_squared": per["cost_lateral_jerk_squared"][r],
+                                          "turn_rate_squared": per["cost_turn_rate_squared"][r],
+                                          "duration": per["duration"][r]}}, option=_NUMPY))
     return out
 
 
