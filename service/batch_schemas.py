@@ -15,9 +15,10 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, PlainValidator
 
 from .plan_schemas import PlanRequest, PlanResponse
-from .schemas import ErrorItem
+from .schemas import ErrorItem, Units
 
-__all__ = ["MAX_BATCH_ITEMS", "BatchItemError", "BatchPlanResult", "BatchRequest", "BatchResponse"]
+__all__ = ["MAX_BATCH_ITEMS", "BatchColumnarResponse", "BatchItemError", "BatchPlanResult", "BatchRequest",
+           "BatchResponse"]
 
 #: Most items in one batch; it also bounds the work (and the answer) of one request.
 MAX_BATCH_ITEMS = 10_000
@@ -90,3 +91,106 @@ class BatchResponse(_Response):
         description="One entry per item, in order: the plan (it has `word`) or the item's error (it has `code`).")
     count: int = Field(description="Number of items (= len(results)).")
     errors: int = Field(description="Number of results that are errors.")
+
+
+class BatchRows(_Response):
+    """One entry per planned item (row r), in item order."""
+
+    index: list[int] = Field(description="Item index (in `items`) of each row.")
+    word: list[str] = Field(description="Word of the smooth path.")
+    length: list[float] = Field(description="Length of the smooth path (m).")
+    dubins_word: list[str] = Field(description="Word of the Dubins reference.")
+    dubins_length: list[float] = Field(description="Length of the Dubins reference (m).")
+    c: list[float] = Field(description="Shape number c in force (also the c of every transition of the row).")
+    transition_length: list[float] = Field(description="Full-amplitude transition length (m).")
+    max_curvature: list[float] = Field(description="Curvature limit in force (1/m).")
+    max_curvature_rate: list[float] = Field(description="Rate limit in force (1/m^2).")
+    max_curvature_accel: list[float] = Field(description="Acceleration limit in force (1/m^3).")
+    end_position_error: list[float] = Field(description="Re-integrated end position error (m).")
+    end_heading_error: list[float] = Field(description="Re-integrated end heading error (rad).")
+    max_abs_curvature: list[float] = Field(description="True max |kappa| (1/m).")
+    max_abs_curvature_rate: list[float] = Field(description="True max |dkappa/ds| (1/m^2).")
+    max_abs_curvature_accel: list[float] = Field(description="True max |d^2kappa/ds^2| (1/m^3).")
+    within_limits: list[bool] = Field(description="All maxima within the limits in force.")
+    solve_time_ms: list[float] = Field(description="Planning time per item (ms): its share of its group's.")
+
+
+class BatchSegments(_Response):
+    """All segments of all rows; row r's are `offsets[r]:offsets[r+1]`."""
+
+    offsets: list[int] = Field(description="rows + 1 offsets into the arrays below.")
+    kind: list[Literal["line", "arc", "transition"]] = Field(description="Segment kind.")
+    s0: list[float] = Field(description="Arc length where the segment starts (m).")
+    length: list[float] = Field(description="Segment length (m).")
+    curvature_start: list[float] = Field(description="Curvature at its start (1/m).")
+    curvature_end: list[float] = Field(description="Curvature at its end (1/m).")
+
+
+class BatchTurns(_Response):
+    """All turns of all rows; row r's are `offsets[r]:offsets[r+1]`."""
+
+    offsets: list[int] = Field(description="rows + 1 offsets.")
+    direction: list[Literal["L", "R"]] = Field(description="Turn direction.")
+    angle: list[float] = Field(description="Signed heading change (rad).")
+    kind: list[Literal["large", "small"]] = Field(description="large: reaches max_curvature.")
+    peak_curvature: list[float] = Field(description="Peak |curvature| (1/m).")
+
+
+class BatchSamples(_Response):
+    """All samples of all rows (with `samples: true`); row r's are `offsets[r]:offsets[r+1]`."""
+
+    offsets: list[int] = Field(description="rows + 1 offsets.")
+    s: list[float] = Field(description="Arc length (m).")
+    x: list[float] = Field(description="x (m).")
+    y: list[float] = Field(description="y (m).")
+    heading: list[float] = Field(description="Heading (rad), continuous.")
+    curvature: list[float] = Field(description="Curvature (1/m).")
+    curvature_rate: list[float] = Field(description="d curvature / ds (1/m^2).")
+    curvature_accel: list[float] = Field(description="d^2 curvature / ds^2 (1/m^3).")
+
+
+class BatchGuidance(_Response):
+    """The guidance law (with `samples: true`): per row `speed`, `duration` and the cost terms; per
+    sample (the samples' offsets) `t`, `turn_rate`, `lateral_accel`, `lateral_jerk`."""
+
+    speed: list[float] = Field(description="Constant speed per row (m/s).")
+    duration: list[float] = Field(description="length / speed per row (s).")
+    t: list[float] = Field(description="Time of each sample (s).")
+    turn_rate: list[float] = Field(description="v * kappa (rad/s).")
+    lateral_accel: list[float] = Field(description="v^2 * kappa (m/s^2).")
+    lateral_jerk: list[float] = Field(description="v^3 * dkappa/ds (m/s^3).")
+    lateral_accel_squared: list[float] = Field(description="Cost term per row (m^2/s^3).")
+    lateral_jerk_squared: list[float] = Field(description="Cost term per row (m^2/s^5).")
+    turn_rate_squared: list[float] = Field(description="Cost term per row (rad^2/s).")
+
+
+class BatchColumnarResponse(_Response):
+    """The answer with `format: "columnar"`: arrays across the planned items; every number is finite."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{
+        "format": "columnar", "count": 2, "planned": 1,
+        "rows": {"index": [0], "word": ["LSL"], "length": [14.2], "dubins_word": ["LSL"], "dubins_length": [13.9],
+                 "c": [1.0], "transition_length": [1.5707963267948966], "max_curvature": [1.0],
+                 "max_curvature_rate": [1.0], "max_curvature_accel": [2.0], "end_position_error": [1e-15],
+                 "end_heading_error": [0.0], "max_abs_curvature": [1.0], "max_abs_curvature_rate": [1.0],
+                 "max_abs_curvature_accel": [1.9], "within_limits": [True], "solve_time_ms": [0.02]},
+        "segments": {"offsets": [0, 3], "kind": ["transition", "line", "transition"], "s0": [0.0, 1.2, 12.8],
+                     "length": [1.2, 11.6, 1.4], "curvature_start": [0.0, 0.0, 0.0],
+                     "curvature_end": [0.0, 0.0, 0.0]},
+        "turns": {"offsets": [0, 2], "direction": ["L", "L"], "angle": [0.3, 0.7], "kind": ["small", "small"],
+                  "peak_curvature": [0.5, 0.8]},
+        "errors": [{"index": 1, "code": "invalid_input", "message": "limits.max_curvature: Input should be greater than 0",
+                    "field": "limits.max_curvature", "detail": None}],
+        "units": {"length": "m", "angle": "rad", "curvature": "1/m", "curvature_rate": "1/m^2",
+                  "curvature_accel": "1/m^3"}}]})
+
+    format: Literal["columnar"] = Field(description="Always 'columnar'.")
+    count: int = Field(description="Number of items.")
+    planned: int = Field(description="Number of rows (planned items); count - planned items are in `errors`.")
+    rows: BatchRows = Field(description="Per planned item.")
+    segments: BatchSegments = Field(description="Segments, flat with per-row offsets.")
+    turns: BatchTurns = Field(description="Turns, flat with per-row offsets.")
+    samples: BatchSamples | None = Field(None, description="Samples, flat with per-row offsets (samples: true).")
+    guidance: BatchGuidance | None = Field(None, description="Guidance (samples: true).")
+    errors: list[BatchItemError] = Field(description="The per-item errors, in item order.")
+    units: Units = Field(description="Units of the numbers above.")

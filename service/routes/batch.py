@@ -34,7 +34,7 @@ from starlette.responses import Response
 
 from core.errors import CoreError, InvalidInput, SolverFailure
 
-from ..batch_schemas import MAX_BATCH_ITEMS, BatchRequest, BatchResponse
+from ..batch_schemas import MAX_BATCH_ITEMS, BatchColumnarResponse, BatchRequest, BatchResponse
 from ..errors import LimitExceeded, ServiceNotReady, _clean_errors, _validation_message, error_code, field_path, remember_request
 from ..limits import Budget, documented_errors
 from ..plan_schemas import PlanRequest
@@ -232,7 +232,7 @@ def _merge(chunks, dubins_words):
 
 @router.post(
     "/plan/batch",
-    response_model=BatchResponse,
+    response_model=BatchResponse | BatchColumnarResponse,
     summary="Plan many two-pose requests in one call",
     description=(
         f"`items` holds 1..{MAX_BATCH_ITEMS} /plan requests (the cap also bounds the work of one call). "
@@ -245,7 +245,9 @@ def _merge(chunks, dubins_words):
         "per-item error (plan routes with POST /plan). Solve-time budget (SMOOTHPATH_SOLVE_BUDGET_S, default "
         "10 s): once it is used up, the items not yet planned get a per-item `limit_exceeded` error (field "
         "null) and the answer is still a 200. The body is at most max_body_bytes (default 4 MiB; about 2 MB "
-        "for 10000 compact items)."
+        "for 10000 compact items). `format: \"columnar\"` answers one array per field across the planned "
+        "items (BatchColumnarResponse; docs/batch.md shows how to load it into numpy or pandas). A client "
+        "that sends `Accept-Encoding: gzip` gets answers of 64 KiB or more gzip-encoded."
     ),
     responses=_ERRORS,
 )

@@ -334,3 +334,67 @@ def test_openapi_documents_items_as_plan_requests_and_both_results(client):
     results = doc["components"]["schemas"]["BatchResponse"]["properties"]["results"]["items"]["anyOf"]
     assert {r["$ref"].rsplit("/", 1)[1] for r in results} == {"BatchPlanResult", "BatchItemError"}
     assert "index" in doc["components"]["schemas"]["BatchPlanResult"]["properties"]
+
+
+# ------------------------------------------------------------------ columnar format and gzip
+
+
+@pytest.mark.parametrize("samples", [False, True])
+def test_the_columnar_answer_holds_the_list_answer(client, samples):
+    import numpy as np
+
+    items = _queries(12, seed=21) + [dict(FIG13, limits={"max_curvature": 0}), dict(FIG13, sampling={"count": 7}),
+                                     dict(FIG13, words=["RSR"]), dict(FIG13, goal=FIG13["start"])]
+    listed = _batch(client, items, samples=samples).json()["results"]
+    col = _batch(client, items, samples=samples, format="columnar").json()
+    assert col["format"] == "columnar" and col["count"] == len(items)
+    assert [e["index"] for e in col["errors"]] == [r["index"] for r in listed if "code" in r] == [12]
+    assert col["errors"][0] == listed[12]
+    rows = col["rows"]
+    assert rows["index"] == [r["index"] for r in listed if "word" in r] and col["planned"] == len(rows["index"])
+    seg, turns = col["segments"], col["turns"]
+    for r, i in enumerate(rows["index"]):
+        res = listed[i]
+        assert rows["word"][r] == res["word"] and rows["length"][r] == res["length"]
+        assert rows["dubins_word"][r] == res["dubins"]["word"] and rows["dubins_length"][r] == res["dubins"]["length"]
+        for key in ("c", "transition_length", "max_curvature", "max_curvature_rate", "max_curvature_accel"):
+            assert rows[key][r] == res["parameters"][key]
+        for key, value in res["checks"].items():
+            if key != "waypoint_errors":
+                assert rows[key][r] == value
+        a, b = seg["offsets"][r], seg["offsets"][r + 1]
+        assert [{k: seg[k][j] for k in ("kind", "s0", "length", "curvature_start", "curvature_end")}
+                | {"c": rows["c"][r] if seg["kind"][j] == "transition" else None} for j in range(a, b)] == res["segments"]
+        a, b = turns["offsets"][r], turns["offsets"][r + 1]
+        assert [{k: turns[k][j] for k in ("direction", "angle", "kind", "peak_curvature")} for j in range(a, b)] == res["turns"]
+        if samples:
+            a, b = col["samples"]["offsets"][r], col["samples"]["offsets"][r + 1]
+            for key, value in res["samples"].items():
+                assert col["samples"][key][a:b] == value
+            for key in ("t", "turn_rate", "lateral_accel", "lateral_jerk"):
+                assert col["guidance"][key][a:b] == res["guidance"][key]
+            assert col["guidance"]["speed"][r] == res["guidance"]["speed"]
+            assert col["guidance"]["lateral_jerk_squared"][r] == res["guidance"]["cost"]["lateral_jerk_squared"]
+        else:
+            assert "samples" not in col
+    # numpy: the per-segment item of every segment from the offsets
+    off = np.array(seg["offsets"])
+    row_of = np.repeat(np.arange(len(rows["index"])), np.diff(off))
+    assert row_of.size == len(seg["kind"])
+
+
+def test_large_answers_are_gzipped_when_asked(client):
+    import gzip
+
+    items = _queries(200, seed=22)
+    plain = client.post("/plan/batch", json={"items": items}, headers={"Accept-Encoding": "identity"})
+    assert plain.headers.get("content-encoding") is None and plain.headers["vary"] == "Accept-Encoding"
+    r = client.post("/plan/batch", json={"items": items}, headers={"Accept-Encoding": "gzip"})
+    assert r.headers["content-encoding"] == "gzip"
+    assert r.json() == plain.json()                      # httpx decodes it
+    assert int(r.headers["content-length"]) < len(plain.content) / 3
+    small = client.post("/plan/batch", json={"items": items[:2]}, headers={"Accept-Encoding": "gzip"})
+    assert small.headers.get("content-encoding") is None
+    raw = client.post("/plan/batch", json={"items": items}, headers={"Accept-Encoding": "gzip;q=0, identity"})
+    assert raw.headers.get("content-encoding") is None
+    assert gzip.decompress(gzip.compress(plain.content)) == plain.content
