@@ -391,7 +391,10 @@ def test_large_answers_are_gzipped_when_asked(client):
     assert plain.headers.get("content-encoding") is None and plain.headers["vary"] == "Accept-Encoding"
     r = client.post("/plan/batch", json={"items": items}, headers={"Accept-Encoding": "gzip"})
     assert r.headers["content-encoding"] == "gzip"
-    assert r.json() == plain.json()                      # httpx decodes it
+    def timeless(d):
+        return [_without(res, "solve_time_ms") for res in d["results"]]
+
+    assert timeless(r.json()) == timeless(plain.json())  # httpx decodes it
     assert int(r.headers["content-length"]) < len(plain.content) / 3
     small = client.post("/plan/batch", json={"items": items[:2]}, headers={"Accept-Encoding": "gzip"})
     assert small.headers.get("content-encoding") is None
