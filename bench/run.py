@@ -646,6 +646,101 @@ def fig_routes(cache, runs: int, budget_s: float) -> dict:
     return out
 
 
+# POST /plan/batch end to end -------------------------------------------------------------
+BATCH_HTTP_REPEATS = 3
+
+
+def _batch_items(rows, sampling=None) -> list:
+    out = []
+    for r in rows:
+        it = {"start": {"x": float(r[0]), "y": float(r[1]), "heading": float(r[2])},
+              "goal": {"x": float(r[3]), "y": float(r[4]), "heading": float(r[5])},
+              "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}}
+        if sampling is not None:
+            it["sampling"] = sampling
+        out.append(it)
+    return out
+
+
+def _vm(pid: int) -> dict:
+    out = {}
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith(("VmRSS", "VmHWM")):
+                key, value = line.split(":")
+                out[key] = int(value.split()[0]) / 1024.0
+    except OSError:
+        pass
+    return out
+
+
+def fig_batch_http(rows) -> dict:
+    """POST /plan/batch over real HTTP: ``python -m service``, one uvicorn worker, loopback; the
+    body encoded once before timing, request sent to last byte received (bench/raw_http.py),
+    median of BATCH_HTTP_REPEATS after a warm-up; the worker's peak RSS after each case."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    import tempfile
+
+    from raw_http import RawClient
+    from server_process import ServiceProcess, free_port
+
+    cases = [("1000 list", 1000, "list", None), ("10000 list", BATCH_N, "list", None),
+             ("10000 columnar", BATCH_N, "columnar", None),
+             ("2000 list, 50 samples", 2000, "list", {"count": 50}),
+             ("2000 columnar, 50 samples", 2000, "columnar", {"count": 50})]
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        server = ServiceProcess(free_port(), 1, Path(tmp) / "server.log")
+        try:
+            server.wait_ready(60)
+            pid = server.process.pid
+            out["rss_ready_mb"] = _vm(pid).get("VmRSS")
+
+            async def go():
+                client = RawClient(server.port)
+                try:
+                    for name, n, fmt, sampling in cases:
+                        body = json.dumps({"items": _batch_items(rows[:n], sampling), "format": fmt,
+                                           "samples": sampling is not None}).encode()
+                        status, content = await client.post("/plan/batch", body)
+                        if status != 200:
+                            out[name] = {"ok": False, "status": status, "error": content[:500].decode(errors="replace")}
+                            continue
+                        times = []
+                        for _ in range(BATCH_HTTP_REPEATS):
+                            t0 = time.perf_counter()
+                            status, content = await client.post("/plan/batch", body)
+                            times.append(time.perf_counter() - t0)
+                        answer = json.loads(content)
+                        errors = answer["errors"] if isinstance(answer["errors"], int) else len(answer["errors"])
+                        out[name] = {"ok": status == 200, "n_items": n, "format": fmt,
+                                     "samples_per_item": None if sampling is None else sampling["count"],
+                                     "per_item_us": statistics.median(times) / n * 1e6,
+                                     "min_per_item_us": min(times) / n * 1e6, "errors": errors,
+                                     "request_bytes": len(body), "response_bytes": len(content),
+                                     "worker_peak_rss_mb": _vm(pid).get("VmHWM")}
+                    # gzip: the 10 000-item list answer again with Accept-Encoding: gzip
+                    body = json.dumps({"items": _batch_items(rows[:BATCH_N])}).encode()
+                    client._head += b"Accept-Encoding: gzip\r\n"
+                    await client.close()
+                    await client.post("/plan/batch", body)
+                    times = []
+                    for _ in range(BATCH_HTTP_REPEATS):
+                        t0 = time.perf_counter()
+                        status, content = await client.post("/plan/batch", body)
+                        times.append(time.perf_counter() - t0)
+                    out["10000 list, gzip"] = {"ok": status == 200, "n_items": BATCH_N,
+                                               "per_item_us": statistics.median(times) / BATCH_N * 1e6,
+                                               "response_bytes": len(content)}
+                finally:
+                    await client.close()
+
+            asyncio.run(go())
+        finally:
+            server.stop()
+    return out
+
+
 # ------------------------------------------------------------------- output --
 def fmt(v, nd=1):
     if v is None:
@@ -746,6 +841,23 @@ def summary_rows(R: dict) -> list:
     else:
         add("6 POST /plan (httpx ASGI): median", h["median_us"], "us")
         add("6 POST /plan (httpx ASGI): p95", h["p95_us"], "us")
+    b = R.get("batch_http") or {}
+    core = R["smooth_batch"].get(f"{BATCH_N} (service malloc)", {}).get("per_query_us")
+    ompl = R["dubins"]["ompl"].get("median_us") if R["dubins"]["ompl"].get("available") else None
+    targets = {"10000 list": (4.0, 15.0), "10000 columnar": (2.5, 15.0), "2000 list, 50 samples": (12.0, None),
+               "2000 columnar, 50 samples": (12.0, None)}
+    for name, v in b.items():
+        if not isinstance(v, dict) or "per_item_us" not in v:
+            continue
+        add(f"8 POST /plan/batch {name}", v["per_item_us"], "us/item")
+        tc, to = targets.get(name, (None, None))
+        if core:
+            add(f"8   {name} / core batch", v["per_item_us"] / core, "x", tc, nd=2)
+        if ompl:
+            add(f"8   {name} / OMPL Dubins", v["per_item_us"] / ompl, "x", to, nd=1)
+        if v.get("worker_peak_rss_mb"):
+            add(f"8   {name}: worker peak RSS", v["worker_peak_rss_mb"], "MB",
+                400.0 if "samples" in name else 300.0)
     r = R["routes"]
     if not r.get("available"):
         rows.append(("7 waypoint routes", "not available", "", "", ""))
@@ -908,6 +1020,21 @@ def main(argv=None) -> int:
             print(f"{n_via} vias: {e['runs']} runs, median {fmt(e.get('median_ms'))} ms, smooth/Dubins median "
                   f"{fmt(e['length_over_dubins']['median'], 4)} max {fmt(e['length_over_dubins']['max'], 4)}, "
                   f"valid {e['valid']}" + (f", errors {e['errors']}" if e["errors"] else ""))
+
+    section("8. POST /plan/batch end to end (python -m service, 1 worker, loopback)")
+    try:
+        R["batch_http"] = bh = fig_batch_http(rows_all)
+    except Exception as exc:  # noqa: BLE001
+        R["batch_http"] = bh = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()[-3000:]}
+        print("error:", bh["error"])
+    core = R["smooth_batch"].get(f"{BATCH_N} (service malloc)", {}).get("per_query_us")
+    ompl = d["ompl"].get("median_us") if d["ompl"].get("available") else None
+    for name, v in bh.items():
+        if isinstance(v, dict) and "per_item_us" in v:
+            ratios = (f"; {v['per_item_us'] / core:.2f}x the core batch ({fmt(core, 2)} us/query)" if core else "") + \
+                (f", {v['per_item_us'] / ompl:.1f}x OMPL's Dubins ({fmt(ompl, 2)} us)" if ompl else "")
+            print(f"{name}: {fmt(v['per_item_us'], 1)} us/item{ratios}; {v['response_bytes'] / 1e6:.1f} MB"
+                  + (f", worker peak RSS {fmt(v['worker_peak_rss_mb'])} MB" if v.get("worker_peak_rss_mb") else ""))
 
     R["elapsed_s"] = time.perf_counter() - t_begin
     rows = summary_rows(R)

@@ -1,24 +1,26 @@
-"""POST /plan/batch: many /plan requests in one, answered in order.
+"""POST /plan/batch: many /plan requests in one, answered in order, with array operations.
 
-Each item is validated on its own (``PlanRequest.model_validate``): an invalid
-item, or one the core refuses, becomes a per-item error ``{index, code,
-message, field, detail}`` and the other items are still planned.  Valid
-two-pose items that share ``(limits, shape.c, words)`` form a group: the group
-is tuned once, its pose table fetched once and its queries solved by one
-``core.batch.solve_many`` call; each result is then assembled
-(``core.planner.assemble``) and answered by the same code as /plan
-(:func:`service.routes.plan.build_answer`).  Items are two-pose requests: an
-item with via points is refused (a per-item error naming ``waypoints``), so the
-item cap bounds the work of a batch; routes go to POST /plan.
+The items are parsed into columns and validated with vectorised tests
+(:mod:`service.batch_columns`; an item they do not accept is validated alone by
+``PlanRequest.model_validate``, whose error becomes the per-item error ``{index,
+code, message, field, detail}``).  Valid two-pose items that share ``(limits,
+shape.c, words)`` form a group: the group is tuned once, its pose table fetched
+once, and its queries solved by one ``core.batch.solve_batch`` call per chunk of
+``CHUNK_ITEMS`` items and answered by one ``core.batch_answer.batch_answer`` (segment
+tables, turns, Dubins references and checks as arrays; with ``samples: true`` the
+samples and guidance by :mod:`service.batch_samples`).  The JSON is written from
+the arrays (:mod:`service.batch_writer`: the ``list`` format, each result the /plan
+answer of its item, or the ``columnar`` one), gzip-encoded when large and accepted
+(:mod:`service.compression`).  An item with via points is refused (a per-item error
+naming ``waypoints``), so the item cap bounds the work of a batch.
 
 A plain ``def`` route: FastAPI runs it in its thread pool, so the solve never
 blocks the event loop.  ``MAX_BATCH_ITEMS`` bounds the work of one request, and
-with ``samples: true`` the samples of the whole answer are capped at the
-server's ``max_samples`` (an item past the budget gets a per-item error).  The
-solve-time budget (``solve_budget_s``) is enforced between chunks of
-``CHUNK_ITEMS`` items (a chunk solved is assembled): once it is used up, every item not yet
-solved gets a per-item ``limit_exceeded`` error (field null), and the answer
-is still a 200 with the items planned so far.
+with ``samples: true`` the samples of the whole answer are capped at the server's
+``max_samples`` (an item past the budget gets a per-item error).  The solve-time
+budget (``solve_budget_s``) is enforced between chunks: once it is used up, every
+item not yet solved gets a per-item ``limit_exceeded`` error (field null), and the
+answer is still a 200 with the items planned so far.
 """
 
 from __future__ import annotations
@@ -55,7 +57,7 @@ _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
 
 #: Items solved by one ``solve_batch`` call (and answered by one ``batch_answer``); the solve-time
 #: budget is checked between chunks (so between groups: a group is one chunk).  A call has a fixed
-#: cost of about 10 ms: at 256 items a chunk it was 6 times the cost per item of one 10 000-item call.
+#: cost of about 10 ms: 256 items a chunk cost 6 times as much per item as one 10 000-item call.
 CHUNK_ITEMS = MAX_BATCH_ITEMS
 
 _NO_WAYPOINTS = ("batch items are two-pose requests (a route through via points can take seconds); "
