@@ -81,7 +81,8 @@ def test_every_operation_keeps_its_contract(case) -> None:
         response = case.call()
         case.validate_response(response, excluded_checks=[negative_data_rejection])
         if response.status_code == 200:
-            assert response.json()["errors"] >= 1, (case.body, response.text)
+            errors = response.json()["errors"]        # a count (list format) or the list (columnar)
+            assert (len(errors) if isinstance(errors, list) else errors) >= 1, (case.body, response.text)
     else:
         response = case.call_and_validate()
     CASES[case.operation.label] += 1
