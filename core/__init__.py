@@ -12,6 +12,7 @@ modules import each other (tests/test_layers.py checks both):
 4. ``words``: the candidate words and their root finders: CSC (closed form, Newton, grids),
    CCC (by turn pattern, 2-D Newton), dips, reversals, and the bounds that prune them.
 5. ``planners``: two poses, near poses (many at once), batches, routes through via points.
-6. ``checks``, ``guidance``, ``profiles``: what the service reports about a path, the speed
-   profile along it, and /profile's single transitions and turns.
+6. ``checks``, ``guidance``, ``profiles``, ``batch_answer``: what the service reports about a
+   path, the speed profile along it, /profile's single transitions and turns, and the answers
+   of a whole batch as arrays (segments, turns, Dubins references and checks).
 """
