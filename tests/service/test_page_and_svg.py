@@ -7,10 +7,7 @@ inside the package, and an SVG answer that parses as XML and draws the answer.
 
 from __future__ import annotations
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10: the same parser, from PyPI (the test extra)
-    import tomli as tomllib
+import tomllib
 
 import math
 import re
