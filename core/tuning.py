@@ -26,14 +26,18 @@ from functools import lru_cache
 from scipy.optimize import minimize_scalar
 
 from .errors import InvalidInput
+from .ramp_shape import RampShape, auto_c as _ramp_auto_c
+from .ramp_tuning import RampTuning, ramp_law
 from .shape import C_MAX, C_MIN, TanhTanShape
 
-__all__ = ["Limits", "Tuning", "tune", "AUTO_C_RANGE", "LENGTH_SAFETY"]
+__all__ = ["Limits", "Tuning", "tune", "AUTO_C_RANGE", "LENGTH_SAFETY", "FAMILIES"]
 
 #: Range searched by c = "auto" (dimensionless).
 AUTO_C_RANGE = (0.5, 3.0)
 #: Relative margin added to every tuned length so round-off never breaks a bound.
 LENGTH_SAFETY = 1e-12
+#: Transition families: the paper's bump (core.shape) and the smooth ramp (core.ramp_shape).
+FAMILIES = ("bump", "ramp")
 #: Largest and smallest normalised rate bounds accepted (sigma/k^2, rho/k^3).
 _HAT_MIN = 1e-9
 _HAT_MAX = 1e12
@@ -62,6 +66,8 @@ class Tuning:
     p_hat: float
     q_hat: float
     shape: TanhTanShape = field(repr=False, compare=False)
+
+    family = "bump"
 
     @property
     def k_max(self) -> float:
@@ -146,7 +152,7 @@ def _hat(value: float | None, scale: float, name: str) -> float | None:
     return hat
 
 
-def tune(limits: Limits, c: float | str = "auto") -> Tuning:
+def tune(limits: Limits, c: float | str = "auto", family: str = "bump") -> Tuning | RampTuning:
     """Tune the transition family for ``limits``.
 
     Parameters
@@ -155,19 +161,24 @@ def tune(limits: Limits, c: float | str = "auto") -> Tuning:
         k_max > 0 (1/m); optional sigma_max (1/m^2), rho_max (1/m^3).
     c : float or "auto"
         Shape number in [C_MIN, C_MAX], or "auto" for the shortest transition.
+    family : "bump" or "ramp"
+        The paper's bump (a :class:`Tuning`) or the smooth ramp (a
+        :class:`core.ramp_tuning.RampTuning`, whose auto c minimises m(c)).
 
     Raises
     ------
     InvalidInput
-        For a non-positive or non-finite bound, or a c out of range.
+        For a non-positive or non-finite bound, a c out of range or an unknown family.
     """
+    if family not in FAMILIES:
+        raise InvalidInput("shape.family", f"must be one of {', '.join(FAMILIES)}")
     k = limits.max_curvature
     if not (k > 0.0 and math.isfinite(k)) or not (1e-9 <= k <= 1e9):
         raise InvalidInput("limits.max_curvature", "must be a finite number in [1e-9, 1e9] (1/m)")
     sigma_hat = _hat(limits.max_curvature_rate, k * k, "limits.max_curvature_rate")
     rho_hat = _hat(limits.max_curvature_accel, k ** 3, "limits.max_curvature_accel")
     if c == "auto":
-        c_val = _auto_c(sigma_hat, rho_hat)
+        c_val = _ramp_auto_c() if family == "ramp" else _auto_c(sigma_hat, rho_hat)
     else:
         try:
             c_val = float(c)
@@ -175,5 +186,9 @@ def tune(limits: Limits, c: float | str = "auto") -> Tuning:
             raise InvalidInput("shape.c", 'must be a number or "auto"') from None
         if not (C_MIN <= c_val <= C_MAX):
             raise InvalidInput("shape.c", f"must lie in [{C_MIN}, {C_MAX}]")
+    if family == "ramp":
+        shape = RampShape(c_val)
+        p, r0, q = ramp_law(sigma_hat, rho_hat, shape.max_dbeta, LENGTH_SAFETY)
+        return RampTuning(limits=limits, c=c_val, p_hat=p, r0_hat=r0, q_hat=q, shape=shape)
     p, q = _pq(c_val, sigma_hat, rho_hat)
     return Tuning(limits=limits, c=c_val, p_hat=p, q_hat=q, shape=TanhTanShape(c_val))
