@@ -104,17 +104,9 @@ def large_turn_constant(table: PoseTable) -> complex:
 
 # -- length variable of small turns ------------------------------------------------------
 def _d_of_l(table: PoseTable, l):
-    """Turn d of length l >= 0 (the inverse of turn_length): small below 2 L1, d = l - L1 above."""
-    l = np.asarray(l, dtype=float)
-    L = 0.5 * np.minimum(l, 2.0 * table.L1)
-    p, q = table.p, table.q
-    if p > 0 and q > 0:
-        A = np.minimum(L / p, (L / q) ** 2)
-    elif p > 0:
-        A = L / p
-    else:
-        A = (L / q) ** 2
-    return np.where(l < 2.0 * table.L1, np.minimum(A * L, table.L1), l - table.L1)
+    """Turn d of length l >= 0 (the inverse of turn_length): small below 2 L1, d = l - L1 above
+    (the family's length law: PoseTable.delta_of_length)."""
+    return table.delta_of_length(l)
 
 
 def turn_ends(table: PoseTable, ell):
@@ -126,19 +118,9 @@ def turn_ends(table: PoseTable, ell):
 
 
 def _dd_dl(table: PoseTable, l):
-    """dd/dl: A where the rate law binds, 1.5 A where the acceleration law does, 1 for large turns;
-    floored at its value at l = L_FLOOR so that a turn of length 0 keeps a usable Jacobian."""
-    l = np.asarray(l, dtype=float)
-    L = 0.5 * np.minimum(np.maximum(l, L_FLOOR), 2.0 * table.L1)
-    p, q = table.p, table.q
-    if p > 0 and q > 0:
-        ap, aq = L / p, (L / q) ** 2
-        small = np.where(ap <= aq, ap, 1.5 * aq)
-    elif p > 0:
-        small = L / p
-    else:
-        small = 1.5 * (L / q) ** 2
-    return np.where(l < 2.0 * table.L1, small, 1.0)
+    """dd/dl (PoseTable.ddelta_dlength), floored at its value at l = L_FLOOR so that a turn of
+    length 0 keeps a usable Jacobian."""
+    return table.ddelta_dlength(l, L_FLOOR)
 
 
 def _grid_turns(table: PoseTable):

@@ -68,6 +68,8 @@ def _rule(table: PoseTable):
 
 def _dip_exact(table: PoseTable, A):
     """(chord, heading change, transition length) of the dip 1 -> A -> 1, by quadrature."""
+    if table.family != "bump":               # the ramp's dips: its own quadrature
+        return table.dip_exact(A)
     A = np.atleast_1d(np.asarray(A, dtype=float))
     u = 1.0 - A
     a = np.abs(u)                            # Tuning.length_hat, vectorised
@@ -284,9 +286,10 @@ def dip_pieces(table: PoseTable, s1: float, t1: float, A: float, t2: float, k_ma
     L1 = table.L1 / k
     La = table.tuning.length_hat(1.0 - A) / k
     hi, lo = s1 * k, s1 * A * k
-    pieces = [("transition", L1, 0.0, hi), ("arc", t1 / k, hi, hi),
-              ("transition", La, hi, lo), ("transition", La, lo, hi),
-              ("arc", t2 / k, hi, hi), ("transition", L1, hi, 0.0)]
+    tr = table.transition                        # a transition of the table's family
+    pieces = [tr(L1, 0.0, hi, k), ("arc", t1 / k, hi, hi),
+              tr(La, hi, lo, k), tr(La, lo, hi, k),
+              ("arc", t2 / k, hi, hi), tr(L1, hi, 0.0, k)]
     h = 0.5 * La * k * (1.0 + A)
     angles = (s1 * (0.5 * table.L1 + t1 + h), s1 * (h + t2 + 0.5 * table.L1))
     lengths = (L1 + t1 / k + La, La + t2 / k + L1)

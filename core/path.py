@@ -1,7 +1,8 @@
 """Paths: a list of typed segments with cumulative start arc lengths.
 
-A segment is a line (k = 0), an arc (constant k) or a transition k0 -> k1 of
-the tuned shape (``core.shape``).  From the list alone k(s) is exact; poses
+A segment is a line (k = 0), an arc (constant k), a transition k0 -> k1 of
+the tuned shape (``core.shape``) or a ramp k0 -> k1 with its ramp length
+(``core.ramp_shape``; sampled by ``core.ramp_path``).  From the list alone k(s) is exact; poses
 come from exact integration of each segment: closed forms for lines and arcs,
 composite Gauss-Legendre quadrature for transitions -- never step-by-step
 accumulation.
@@ -28,10 +29,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .quadrature import gauss_legendre, transition_endpose, transition_endposes
+from .ramp_path import RampSampler, ramp_displacements
+from .ramp_quadrature import ramp_endposes
+from .ramp_shape import ramp_accel
 from .shape import TanhTanShape
 
 __all__ = ["Segment", "Path", "sample_positions", "reintegrate", "prefetch_endposes", "true_maxima",
-           "DEFAULT_SAMPLE_COUNT"]
+           "segment_piece", "DEFAULT_SAMPLE_COUNT"]
 
 #: Number of samples when the caller gives neither a step nor a count.
 DEFAULT_SAMPLE_COUNT = 200
@@ -75,21 +79,23 @@ ENDPOSE_SHAPES = 32
 
 @dataclass(frozen=True, slots=True)
 class Segment:
-    """One piece of a path. Lengths in m, curvatures in 1/m; ``c`` for transitions."""
+    """One piece of a path. Lengths in m, curvatures in 1/m; ``c`` for transitions and ramps,
+    ``ramp_length`` (m, 0 for the clothoid) for ramps."""
 
-    kind: str                 # "line" | "arc" | "transition"
+    kind: str                 # "line" | "arc" | "transition" | "ramp"
     s0: float                 # arc length at the segment start (m)
     length: float             # m
     curvature_start: float    # 1/m
     curvature_end: float      # 1/m
     c: float | None = None
+    ramp_length: float | None = None
 
 
 _new_segment = Segment.__new__
 _set = object.__setattr__
 
 
-def _segment(kind, s0, length, k0, k1, c):
+def _segment(kind, s0, length, k0, k1, c, ramp=None):
     """A Segment without the dataclass __init__ (same fields, same values)."""
     g = _new_segment(Segment)
     _set(g, "kind", kind)
@@ -98,7 +104,15 @@ def _segment(kind, s0, length, k0, k1, c):
     _set(g, "curvature_start", k0)
     _set(g, "curvature_end", k1)
     _set(g, "c", c)
+    _set(g, "ramp_length", ramp)
     return g
+
+
+def segment_piece(g: Segment) -> tuple:
+    """The piece (kind, length, k0, k1[, dz, r]) that gives segment ``g`` again in a Path."""
+    if g.kind == "ramp":
+        return (g.kind, g.length, g.curvature_start, g.curvature_end, None, g.ramp_length)
+    return (g.kind, g.length, g.curvature_start, g.curvature_end)
 
 
 def _arc_step(k: float, L: float, th: float) -> complex:
@@ -211,7 +225,7 @@ class _Sampler:
     the global panel table of all transitions (sorted keys 2i + v of the panel edges
     without the first, the edges in m and the cumulative displacements there)."""
 
-    __slots__ = ("s0", "seg", "any_tr", "tr", "z0", "rot", "key", "edge", "cum")
+    __slots__ = ("s0", "seg", "any_tr", "tr", "z0", "rot", "key", "edge", "cum", "ramps", "ramp_mask")
 
 
 class Path:
@@ -222,12 +236,13 @@ class Path:
     pieces : list of (kind, length, k0, k1) or (kind, length, k0, k1, dz)
         Segments in order (m, 1/m); zero-length pieces are dropped.  ``dz``
         (complex, m) is a transition's end displacement in its own start frame
-        when known in closed form; otherwise it is integrated here.
+        when known in closed form; otherwise it is integrated here.  A ramp is
+        ("ramp", length, k0, k1, dz or None, ramp length r in m).
     start : (x, y, heading)
         Start pose (m, m, rad).
-    heading_table : HeadingTable or None
-        H(v) of the transition shape (``core.pose_table``); needed when any
-        piece is a transition.
+    heading_table : HeadingTable, RampHeading or None
+        H(v) of the transition shape (``core.pose_table``), or the ramp's tables
+        (``core.ramp_path``); needed when any piece is a transition or a ramp.
     """
 
     def __init__(self, pieces, start=(0.0, 0.0, 0.0), heading_table=None) -> None:
@@ -236,6 +251,7 @@ class Path:
         c = shape.c if shape is not None else None
         segs, s0, known, s = [], [], [], 0.0
         unknown = []             # transitions without a closed-form displacement
+        ramps = []               # ramps without one
         for piece in pieces:
             kind, length, k0, k1 = piece[:4]
             if length <= 0.0:
@@ -246,6 +262,12 @@ class Path:
                 if kn is None:
                     unknown.append(len(segs))
                 segs.append(_segment(kind, s, length, float(k0), float(k1), c))
+                known.append(kn)
+            elif kind == "ramp":
+                kn = piece[4]
+                if kn is None:
+                    ramps.append(len(segs))
+                segs.append(_segment(kind, s, length, float(k0), float(k1), c, float(piece[5])))
                 known.append(kn)
             else:
                 segs.append(_segment(kind, s, length, float(k0), float(k1), None))
@@ -265,6 +287,9 @@ class Path:
             for i, tab in zip(unknown, tabs):
                 self._tables[i] = tab
                 known[i] = tab[2][-1]
+        if ramps:
+            for i, dz in zip(ramps, ramp_displacements(heading_table, [_ramp_key(segs[i]) for i in ramps])):
+                known[i] = dz
         # poses at segment starts (complex position, heading)
         z = complex(self.start[0], self.start[1])
         th = self.start[2]
@@ -273,7 +298,7 @@ class Path:
             z0.append(z)
             th0.append(th)
             k0, L = g.curvature_start, g.length
-            if g.kind == "transition":
+            if g.kind == "transition" or g.kind == "ramp":
                 z += complex(kn) * complex(math.cos(th), math.sin(th))
                 th += 0.5 * (k0 + g.curvature_end) * L
             else:
@@ -295,7 +320,7 @@ class Path:
         """Gather table of every segment, and the panel table of every transition."""
         segs = self.segments
         th0, z0 = self._th0, self._z0
-        rows, trs, rots, todo = [], [], [], []
+        rows, trs, rots, todo, ramps = [], [], [], [], []
         for i, g in enumerate(segs):
             k0 = g.curvature_start
             th = th0[i]
@@ -309,6 +334,11 @@ class Path:
                 rots.append(complex(c, sn))
                 if i not in self._tables:
                     todo.append(i)
+            elif g.kind == "ramp":      # sampled by core.ramp_path: a line row here, overwritten
+                rows.append((g.s0, 0.0, 0.0, 0.0, 1.0, c, sn, z.real, z.imag, th, 0.0))
+                trs.append((0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 2.0 * i, th))
+                rots.append(0j)
+                ramps.append((i, k0, g.curvature_end, g.length, g.ramp_length, z, th))
             else:
                 r = 1.0 / k0 if k0 != 0.0 else 0.0
                 rows.append((g.s0, k0, r, 2.0 * r, 1.0 if k0 == 0.0 else 0.0, c, sn, z.real, z.imag,
@@ -318,6 +348,10 @@ class Path:
         smp = _Sampler()
         smp.s0 = self.s0[1:-1]
         smp.seg = np.array(rows, dtype=float).T.copy()
+        smp.ramps = RampSampler(self.heading_table, ramps) if ramps else None
+        if ramps:
+            smp.ramp_mask = np.zeros(len(segs), dtype=bool)
+            smp.ramp_mask[[r[0] for r in ramps]] = True
         smp.any_tr = bool(self._tables) or bool(todo)
         if smp.any_tr:
             if todo:
@@ -383,6 +417,10 @@ class Path:
             if ti.size:
                 it = idx[ti]
                 out[:, ti] = self._transitions(smp, smp.tr[:, it], it, u[ti])
+        if smp.ramps is not None:
+            ri = np.flatnonzero(smp.ramp_mask[idx])
+            if ri.size:
+                out[:, ri] = smp.ramps.sample(idx[ri], u[ri])
 
     def _transitions(self, smp: _Sampler, T: np.ndarray, it: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Rows x, y, heading, k, k', k'' of transition samples (gathered columns ``T``
@@ -449,6 +487,7 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
     """
     segs = path.segments
     tr = [(g.curvature_start, g.curvature_end, g.length) for g in segs if g.kind == "transition"]
+    tr += [_ramp_key(g) for g in segs if g.kind == "ramp"]     # (a path holds one family)
     if tr:
         memo = _memo(_ENDPOSES, path.shape, ENDPOSE_SHAPES, ENDPOSE_CACHE_SIZE)
         # read each pose once into a dict of this call's own: another thread may clear the
@@ -466,7 +505,7 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
     th = path.start[2]
     j = 0
     for g in segs:
-        if g.kind == "transition":
+        if g.kind == "transition" or g.kind == "ramp":
             x, y, dth = tr[j]
             j += 1
             z += complex(x, y) * complex(math.cos(th), math.sin(th))
@@ -489,6 +528,8 @@ def prefetch_endposes(paths) -> None:
         for g in path.segments:
             if g.kind == "transition":
                 keys[(g.curvature_start, g.curvature_end, g.length)] = None
+            elif g.kind == "ramp":
+                keys[_ramp_key(g)] = None
     for shape, keys in by_shape.items():
         memo = _memo(_ENDPOSES, shape, ENDPOSE_SHAPES, ENDPOSE_CACHE_SIZE)
         todo = [key for key in keys if key not in memo]
@@ -502,7 +543,13 @@ def prefetch_endposes(paths) -> None:
 def _integrate_into(memo: dict, shape, todo: list) -> None:
     """End poses of the transitions ``todo`` ((k0, k1, L) keys) into ``memo``, by reintegrate's
     rule: up to FEW_ENDPOSES one at a time (fewer numpy calls), else in one batched call
-    (the same bits either way)."""
+    (the same bits either way).  Ramps ((k0, k1, L, r) keys) by core.ramp_quadrature, in one
+    batched call with the same rule."""
+    if getattr(shape, "family", None) == "ramp":
+        ex, ey, eh = ramp_endposes(shape, *(np.array([k[m] for k in todo]) for m in range(4)), *_CHECK_RULE)
+        for key, pose in zip(todo, zip(ex.tolist(), ey.tolist(), eh.tolist())):
+            memo[key] = pose
+        return
     if len(todo) <= FEW_ENDPOSES:
         for key in todo:
             memo[key] = transition_endpose(shape, *key, *_CHECK_RULE)
@@ -533,4 +580,17 @@ def true_maxima(path: Path) -> dict:
             a = d * shape.max_d2h / L ** 2
             if a > accel:
                 accel = a
+        elif g.kind == "ramp":        # |S| = |D| / (L - r), |S| max beta' / r (inf for a clothoid)
+            d, L, r = k1 - k0, g.length, g.ramp_length
+            a = abs(d) / (L - r)
+            if a > rate:
+                rate = a
+            a = float(ramp_accel(shape, d, L, r))
+            if a > accel:
+                accel = a
     return {"curvature": kmax, "curvature_rate": rate, "curvature_accel": accel}
+
+
+def _ramp_key(g: Segment) -> tuple:
+    """(k0, k1, L, r) of a ramp segment: the exact inputs of its end pose."""
+    return (g.curvature_start, g.curvature_end, g.length, g.ramp_length)

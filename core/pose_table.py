@@ -217,7 +217,15 @@ class TurnGeometry:
 
 
 class PoseTable:
-    """Turn end poses for one normalised shape; immutable once built."""
+    """Turn end poses for one normalised shape; immutable once built.
+
+    The turn model of the bump family; ``core.ramp_table.RampPoseTable`` is the ramp's, with
+    the same interface (the word solvers see a turn only through it).
+    """
+
+    #: The transition family, and the kind of the path segments of its transitions.
+    family = "bump"
+    transition_kind = "transition"
 
     def __init__(self, tuning: Tuning) -> None:
         self.tuning = tuning
@@ -268,6 +276,54 @@ class PoseTable:
         view = copy.copy(self)
         view.tuning = tuning
         return view
+
+    # -- the family's pieces and length variable ------------------------------------
+    def transition(self, length: float, k0: float, k1: float, k_max: float, dz=None) -> tuple:
+        """The path piece of a transition k0 -> k1 (1/m) over ``length`` (m) of this family
+        (``dz``: its end displacement in its own frame when known, complex m)."""
+        if dz is None:
+            return ("transition", length, k0, k1)
+        return ("transition", length, k0, k1, dz)
+
+    def delta_of_length(self, l):
+        """Turn d (rad) of normalised length l >= 0 (the inverse of turn_length): small below
+        2 L1 (A from the length law at L = l/2, d = A L), d = l - L1 above."""
+        l = np.asarray(l, dtype=float)
+        L = 0.5 * np.minimum(l, 2.0 * self.L1)
+        p, q = self.p, self.q
+        if p > 0 and q > 0:
+            A = np.minimum(L / p, (L / q) ** 2)
+        elif p > 0:
+            A = L / p
+        else:
+            A = (L / q) ** 2
+        return np.where(l < 2.0 * self.L1, np.minimum(A * L, self.L1), l - self.L1)
+
+    def ddelta_dlength(self, l, floor: float):
+        """dd/dl: A where the rate law binds, 1.5 A where the acceleration law does, 1 for large
+        turns; l floored at ``floor`` (the slope is 0 at l = 0)."""
+        l = np.asarray(l, dtype=float)
+        L = 0.5 * np.minimum(np.maximum(l, floor), 2.0 * self.L1)
+        p, q = self.p, self.q
+        if p > 0 and q > 0:
+            ap, aq = L / p, (L / q) ** 2
+            small = np.where(ap <= aq, ap, 1.5 * aq)
+        elif p > 0:
+            small = L / p
+        else:
+            small = 1.5 * (L / q) ** 2
+        return np.where(l < 2.0 * self.L1, small, 1.0)
+
+    def small_law(self, asm):
+        """(L, dL/ddelta) of small turns asm >= 0 (array; 0 where asm is 0): the transition
+        length of the turn of heading change asm and its slope."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            Ap = np.sqrt(asm / self.p) if self.p > 0 else np.full_like(asm, np.inf)
+            Aq = (asm / self.q) ** (2.0 / 3.0) if self.q > 0 else np.full_like(asm, np.inf)
+            A = np.minimum(Ap, Aq)
+            L = np.where(asm > 0.0, asm / A, 0.0)
+            dL = np.where(asm > 0.0, np.where(Ap <= Aq, 0.5, 1.0 / 3.0) * L / asm, 0.0)
+        return L, dL
 
     # -- direct quadrature (reference for the table) --------------------------------
     def _direct(self, beta: np.ndarray):
@@ -541,6 +597,15 @@ class PoseTable:
                 length.reshape(shape))
 
 
+def _new_table(tuning) -> PoseTable:
+    """The pose table of the tuning's family (the ramp's from core.ramp_table)."""
+    if getattr(tuning, "family", "bump") == "ramp":
+        from .ramp_table import RampPoseTable
+
+        return RampPoseTable(tuning)
+    return PoseTable(tuning)
+
+
 class PoseTableCache:
     """Bounded LRU of :class:`PoseTable` keyed by the normalised shape; thread-safe."""
 
@@ -562,7 +627,7 @@ class PoseTableCache:
                 self.hits += 1
                 return table.with_tuning(tuning)
             self.misses += 1
-        table = PoseTable(tuning)
+        table = _new_table(tuning)
         with self._lock:
             self._tables[key] = table
             self._tables.move_to_end(key)

@@ -54,6 +54,18 @@ def transition_from_paper(a: float, b: float, c: float, d: float, f: float):
     return b - a, b + a, s2 - s1, s1, s2
 
 
+def _parameters(tuning, k0: float, k1: float, L: float, c: float) -> dict:
+    """The first transition's parameters: the paper's (a, b, c, d, f, s1, s2) for the bump; for
+    the ramp its family, c, s1, s2 and ramp length r (docs/ramp.md), a, b, d, f None (the
+    ramp's curvature is not the paper's F(s))."""
+    params = paper_from_transition(k0, k1, L, c)
+    if getattr(tuning, "family", "bump") != "ramp":
+        return params
+    k = tuning.k_max
+    r = min(tuning.r0_hat / k, 0.5 * L)
+    return dict(params, a=None, b=None, d=None, f=None, family="ramp", ramp_length=r)
+
+
 def _result(path: Path, params: dict, transition_length: float, turn=None) -> ProfileResult:
     params = dict(params, transition_length=transition_length)
     return ProfileResult(path, params, true_maxima(path), path.end, turn)
@@ -67,12 +79,12 @@ def make_profile(tuning: Tuning, table: PoseTable, kind: str,
     if kind in ("rise", "fall"):
         L = table.L1 / k
         k0, k1 = (0.0, k) if kind == "rise" else (k, 0.0)
-        path = Path([("transition", L, k0, k1)], heading_table=table.heading)
-        return _result(path, paper_from_transition(k0, k1, L, c), L)
+        path = Path([table.transition(L, k0, k1, k)], heading_table=table.heading)
+        return _result(path, _parameters(tuning, k0, k1, L, c), L)
     if kind == "reversal":
         L = tuning.length_hat(2.0) / k
-        path = Path([("transition", L, -k, k)], heading_table=table.heading)
-        return _result(path, paper_from_transition(-k, k, L, c), L)
+        path = Path([table.transition(L, -k, k, k)], heading_table=table.heading)
+        return _result(path, _parameters(tuning, -k, k, L, c), L)
     if kind == "turn":
         if turn_angle is None or not math.isfinite(turn_angle):
             raise InvalidInput("turn_angle", "is required (radians) for kind 'turn'")
@@ -82,9 +94,9 @@ def make_profile(tuning: Tuning, table: PoseTable, kind: str,
         path = Path(pieces, heading_table=table.heading)
         if pieces:
             _, L, k0, k1 = pieces[0][:4]
-            params = paper_from_transition(k0, k1, L, c)
+            params = _parameters(tuning, k0, k1, L, c)
         else:
-            params = paper_from_transition(0.0, 0.0, table.L1 / k, c)
+            params = _parameters(tuning, 0.0, 0.0, table.L1 / k, c)
         turn = {"kind": info.kind, "peak_curvature": info.peak_curvature, "angle": info.angle,
                 "direction": info.direction}
         return _result(path, params, table.L1 / k, turn)

@@ -140,10 +140,11 @@ def reversal_pieces(table: PoseTable, s1: float, arcs, k_max: float):
     k = k_max
     L1, L2 = table.L1 / k, table.L2 / k
     pos, neg = s1 * k, -s1 * k
-    pieces = [("transition", L1, 0.0, pos), ("arc", t1 / k, pos, pos),
-              ("transition", L2, pos, neg), ("arc", t2 / k, neg, neg),
-              ("transition", L2, neg, pos), ("arc", t3 / k, pos, pos),
-              ("transition", L1, pos, 0.0)]
+    tr = table.transition                        # a transition of the table's family
+    pieces = [tr(L1, 0.0, pos, k), ("arc", t1 / k, pos, pos),
+              tr(L2, pos, neg, k), ("arc", t2 / k, neg, neg),
+              tr(L2, neg, pos, k), ("arc", t3 / k, pos, pos),
+              tr(L1, pos, 0.0, k)]
     h = table.rev_half
     angles = (s1 * (0.5 * table.L1 + t1 + h), -s1 * (2 * h + t2), s1 * (h + t3 + 0.5 * table.L1))
     lengths = (L1 + t1 / k + 0.5 * L2, L2 + t2 / k, 0.5 * L2 + t3 / k + L1)

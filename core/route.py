@@ -73,7 +73,7 @@ import numpy as np
 from . import planner as _pl
 from .dubins import dubins_route, dubins_shortest
 from .errors import InvalidInput
-from .path import Path, reintegrate
+from .path import Path, reintegrate, segment_piece
 from .fast_csc import FAR_FACTOR
 from .planner import Plan, plan_two_pose
 from .pose_table import PoseTable
@@ -470,7 +470,7 @@ def _zero_curvature_plan(table, start, free, goal, node_of, h0, refine, k, refer
         legs.append(plan)
         turns += plan.turns
         for g in plan.path.segments:
-            pieces.append((g.kind, g.length, g.curvature_start, g.curvature_end))
+            pieces.append(segment_piece(g))
             if g.length > 0.0:
                 s += float(g.length)      # the same sum Path forms for its s0
         ends.append(s)
@@ -509,7 +509,7 @@ def waypoint_errors(route: RoutePlan, via_points) -> list[float]:
         chunk = []
         while i < len(segs) and segs[i].s0 < target:
             g = segs[i]
-            chunk.append((g.kind, g.length, g.curvature_start, g.curvature_end))
+            chunk.append(segment_piece(g))
             i += 1
         if chunk:
             pose = reintegrate(Path(chunk, start=pose, heading_table=path.heading_table))

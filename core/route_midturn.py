@@ -156,12 +156,7 @@ def _half(table: PoseTable, d: np.ndarray):
     small = a < L1
     # small turns: rise to the peak A over L(A), L = a / A
     asm = np.where(small, a, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        Ap = np.sqrt(asm / table.p) if table.p > 0 else np.full_like(asm, np.inf)
-        Aq = (asm / table.q) ** (2.0 / 3.0) if table.q > 0 else np.full_like(asm, np.inf)
-        A = np.minimum(Ap, Aq)
-        L = np.where(asm > 0.0, asm / A, 0.0)
-        dL = np.where(asm > 0.0, np.where(Ap <= Aq, 0.5, 1.0 / 3.0) * L / asm, 0.0)
+    L, dL = table.small_law(asm)               # the family's length law and its slope
     C, dC, S, dS = table.cs_with_derivs(asm)   # beyond the table (beta > 8 pi): direct quadrature
     e = np.exp(0.5j * asm)
     W = C + 1j * S

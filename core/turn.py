@@ -49,15 +49,16 @@ def turn_pieces(table: PoseTable, angle: float, k_max: float):
     fall = complex(math.cos(half), math.sin(half)) * rise.conjugate()
     if sign < 0:
         rise, fall = rise.conjugate(), fall.conjugate()
+    # (the transitions as pieces of the table's family: core.pose_table.PoseTable.transition)
     if g.kind == "small":
-        pieces = [("transition", L, 0.0, A, rise), ("transition", L, A, 0.0, fall)] if L > 0 else []
+        pieces = [table.transition(L, 0.0, A, k_max, rise), table.transition(L, A, 0.0, k_max, fall)] if L > 0 else []
     else:
-        pieces = [("transition", L, 0.0, A, rise), ("arc", g.arc / k_max, A, A),
-                  ("transition", L, A, 0.0, fall)]
+        pieces = [table.transition(L, 0.0, A, k_max, rise), ("arc", g.arc / k_max, A, A),
+                  table.transition(L, A, 0.0, k_max, fall)]
     info = TurnInfo("L" if sign > 0 else "R", float(angle), g.kind, abs(A), L, g.length / k_max)
     return pieces, info
 
 
 def rise_pieces(table: PoseTable, k_max: float, sign: float = 1.0):
     """The full-amplitude transition 0 -> sign*k_max."""
-    return [("transition", table.L1 / k_max, 0.0, sign * k_max)]
+    return [table.transition(table.L1 / k_max, 0.0, sign * k_max, k_max)]
