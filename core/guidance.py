@@ -12,7 +12,8 @@ int a_N^2 dt = v^3 int k^2 ds,  int J_N^2 dt = v^5 int k'^2 ds,
 int (dtheta/dt)^2 dt = v int k^2 ds, duration T = length / v.
 The integrals over s are exact per segment: for a transition k0 -> k1 over L,
 int k^2 = L (k0^2 + k0 D + D^2 I2) and int k'^2 = D^2 J / L, with D = k1 - k0,
-I2 = int_0^1 h^2 dv and J = int_0^1 (dh/dv)^2 dv computed once per shape.
+I2 = int_0^1 h^2 dv and J = int_0^1 (dh/dv)^2 dv computed once per shape; for a ramp,
+by core.ramp_quadrature.square_integrals.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import numpy as np
 
 from .path import Path, true_maxima
 from .quadrature import heading_nodes
+from .ramp_quadrature import square_integrals
 
 __all__ = ["comfort_speed", "guidance", "cost_terms", "shape_integrals"]
 
@@ -70,6 +72,10 @@ def cost_terms(path: Path, v: float) -> dict:
             D = g.curvature_end - k0
             ik2 += g.length * (k0 * k0 + k0 * D + D * D * I2)
             ikp2 += D * D * J / g.length
+        elif g.kind == "ramp":            # closed forms of core.ramp_quadrature
+            a, b = square_integrals(path.shape, k0, g.curvature_end, g.length, g.ramp_length)
+            ik2 += a
+            ikp2 += b
         else:
             ik2 += k0 * k0 * g.length
     return {"lateral_accel_squared": v ** 3 * ik2, "lateral_jerk_squared": v ** 5 * ikp2,

@@ -11,8 +11,6 @@ checks ramps with, and what ``core.ramp_table`` builds its tables from.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .quadrature import GRADED_LEVELS, NODES_PER_PANEL, UNIFORM_PANELS, gauss_legendre
@@ -27,57 +25,72 @@ PANEL_TURN = 0.3
 MAX_PANELS = 4096
 
 
-def _panels(turn: float, least: int) -> int:
-    """Uniform panels keeping the heading change per panel below PANEL_TURN (at least ``least``)."""
-    return int(min(MAX_PANELS, max(least, math.ceil(turn / PANEL_TURN))))
+def _panels(turn, least: int) -> np.ndarray:
+    """Uniform panels keeping the heading change per panel below PANEL_TURN (at least ``least``;
+    vectorised over the turns, rad)."""
+    return np.minimum(MAX_PANELS, np.maximum(least, np.ceil(np.asarray(turn) / PANEL_TURN))).astype(np.int64)
+
+
+def _integral(phase, w, offset, real: bool):
+    """sum_j w_j exp(i (phase_j - offset)) per row (complex), or its real part alone (``real``):
+    cosines and sines by real matrix products (a complex array times real weights is not a
+    BLAS product, and about ten times slower)."""
+    ph = phase if offset is None else phase - offset[:, None]
+    if real:
+        return np.cos(ph) @ w
+    return (np.cos(ph) @ w) + 1j * (np.sin(ph) @ w)
 
 
 def ramp_pieces_at(shape: RampShape, k0, k1, L, r, uniform: int = UNIFORM_PANELS,
-                   graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL):
+                   graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL, offset=None, real: bool = False):
     """The ramps' three end displacements (complex, each in the ramp's start frame) and headings
     at the piece joints, vectorised over ramps of one rule (1-D arrays k0, k1, L, r):
     ``(z_first, z_plateau, z_last, phi_r)`` with the full displacement
-    z_first + z_plateau + z_last, and phi_r the heading at s = r.
+    z_first + z_plateau + z_last, and phi_r the heading at s = r.  With ``offset`` (rad, per
+    ramp) the displacements are rotated by exp(-i offset); with ``real``, only their real parts.
     """
     k0, k1, L, r = (np.asarray(a, dtype=float).ravel() for a in (k0, k1, L, r))
     span = L - r
     S = (k1 - k0) / np.where(span > 0.0, span, 1.0)      # (a ramp of length 0 has none)
     J1 = shape.J1
     m = k0.size
-    zf = np.zeros(m, dtype=complex)
-    zl = np.zeros(m, dtype=complex)
+    dtype = float if real else complex
+    off = None if offset is None else np.asarray(offset, dtype=float).ravel()
+    zf = np.zeros(m, dtype=dtype)
+    zl = np.zeros(m, dtype=dtype)
     phi_r = k0 * r + S * r * r * J1
     live = r > 0.0
     if live.any():
         i = np.flatnonzero(live)
         turn = (np.abs(k0[i]) + np.abs(k1[i]) + np.abs(S[i]) * r[i]) * r[i]
-        counts = np.array([_panels(t, uniform) for t in turn.tolist()])
+        counts = _panels(turn, uniform)
         for u in sorted(set(counts.tolist())):
             sel = i[counts == u]
             x, w, _, J = unit_rule(shape.bump, u, graded, n)
             rr = r[sel, None]
             first = k0[sel, None] * rr * x + S[sel, None] * rr * rr * J        # phi(r x)
-            zf[sel] = r[sel] * (np.exp(1j * first) @ w)
+            o = None if off is None else off[sel]
+            zf[sel] = r[sel] * _integral(first, w, o, real)
             # the last piece at s = L - r x: phi = (k0 + k1)(L/2 - r x) + phi(r x)
             last = (k0[sel, None] + k1[sel, None]) * (0.5 * L[sel, None] - rr * x) + first
-            zl[sel] = r[sel] * (np.exp(1j * last) @ w)
+            zl[sel] = r[sel] * _integral(last, w, o, real)
     # the plateau [r, L - r]: phi = phi_r + k_r t + S t^2 / 2, t in [0, P]
     P = L - 2.0 * r
     kr = k0 + 0.5 * S * r
-    zp = np.zeros(m, dtype=complex)
+    zp = np.zeros(m, dtype=dtype)
     xg, wg = gauss_legendre(n)
     flat = P > 0.0
     if flat.any():
         i = np.flatnonzero(flat)
         turn = (np.abs(kr[i]) + np.abs(kr[i] + S[i] * P[i])) * P[i]
-        counts = np.array([_panels(t, 1) for t in turn.tolist()])
+        counts = _panels(turn, 1)
         for u in sorted(set(counts.tolist())):
             sel = i[counts == u]
             y = ((np.arange(u)[:, None] + xg[None, :]) / u).ravel()         # nodes on [0, 1]
             wy = np.tile(wg / u, u)
             t = P[sel, None] * y
             ph = phi_r[sel, None] + kr[sel, None] * t + 0.5 * S[sel, None] * t * t
-            zp[sel] = P[sel] * (np.exp(1j * ph) @ wy)
+            zp[sel] = P[sel] * _integral(ph, wy, None if off is None else off[sel], real)
     return zf, zp, zl, phi_r
 
 

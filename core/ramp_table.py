@@ -434,7 +434,6 @@ class RampPoseTable(PoseTable):
         A = np.atleast_1d(np.asarray(A, dtype=float))
         L = self.length_hat_many(1.0 - A)
         r = np.minimum(self.r0, 0.5 * L)
-        zf, zp, zl, _ = ramp_pieces_at(self.shape, np.ones_like(A), A, L, r, *DIP_RULE)
         h = L * (1.0 + A)
-        cd = 2.0 * (np.exp(-0.5j * h) * (zf + zp + zl)).real
-        return cd, h, L
+        zf, zp, zl, _ = ramp_pieces_at(self.shape, np.ones_like(A), A, L, r, *DIP_RULE, offset=0.5 * h, real=True)
+        return 2.0 * (zf + zp + zl), h, L
