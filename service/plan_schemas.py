@@ -65,6 +65,11 @@ class PlanRequest(_Request):
         "start": {"x": 10.0, "y": 0.0, "heading": 0.5235987755982988},
         "goal": {"x": 0.0, "y": 10.0, "heading": 1.0471975511965976},
         "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0},
+        "sampling": {"count": 5}}, {
+        "start": {"x": 10.0, "y": 0.0, "heading": 0.5235987755982988},
+        "goal": {"x": 0.0, "y": 10.0, "heading": 1.0471975511965976},
+        "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0, "max_curvature_accel": 10.0},
+        "shape": {"family": "ramp", "c": "auto"},
         "sampling": {"count": 5}}]})
 
     start: Pose = Field(description="Start pose; the path starts here with zero curvature.")
@@ -77,7 +82,7 @@ class PlanRequest(_Request):
             "a route costs up to ~0.2 s of CPU per via point, and more is a 422 limit_exceeded naming "
             "`waypoints`."))
     limits: Limits = Field(description="Curvature bounds.")
-    shape: Shape = Field(default_factory=Shape, description="Transition shape; default {\"c\": \"auto\"}.")
+    shape: Shape = Field(default_factory=Shape, description="Transition shape; default {\"family\": \"bump\", \"c\": \"auto\"}.")
     speed: Annotated[float, Field(gt=0, le=MAX_SPEED, allow_inf_nan=False)] = Field(
         1.0, description=f"Constant speed of the guidance law (m/s), 0 < speed <= {MAX_SPEED:g}.")
     comfort: Comfort | None = Field(None, description="Comfort limits; the speed is lowered to meet them.")
@@ -109,7 +114,16 @@ class PlanParameters(_Response):
     transition_length: float = Field(description="Length of the full-amplitude 0 -> max_curvature transition (m).")
     max_curvature: float = Field(description="Curvature limit in force (1/m).")
     max_curvature_rate: float = Field(description="Rate limit in force (1/m^2); if omitted, what the transition implies.")
-    max_curvature_accel: float = Field(description="Acceleration limit in force (1/m^3); if omitted, what the transition implies.")
+    max_curvature_accel: float | None = Field(
+        description=("Acceleration limit in force (1/m^3); if omitted, what the transition implies: null when that is "
+                     "unbounded (family ramp without max_curvature_accel: the clothoid limit)."))
+    family: Literal["ramp"] | None = Field(None, description="'ramp' when shape.family is ramp (only then present).")
+    ramp_length: float | None = Field(
+        None, description="Ramps only: the ramp length r of the full-amplitude transition (m); 0 is the clothoid limit.")
+    curvature_accel_bounded: bool | None = Field(
+        None, description=("Ramps only: false when the curvature acceleration is unbounded (no max_curvature_accel: "
+                           "every transition is a clothoid, whose d^2 kappa/ds^2 is a Dirac impulse at its joints); "
+                           "max_curvature_accel and checks.max_abs_curvature_accel are then null."))
 
 
 class TurnOut(_Response):
@@ -151,7 +165,8 @@ class Checks(_Response):
     end_heading_error: float = Field(description="Heading error at the end, wrapped (rad).")
     max_abs_curvature: float = Field(description="True max |kappa| over the segments (1/m).")
     max_abs_curvature_rate: float = Field(description="True max |dkappa/ds| (1/m^2).")
-    max_abs_curvature_accel: float = Field(description="True max |d^2kappa/ds^2| (1/m^3).")
+    max_abs_curvature_accel: float | None = Field(
+        description="True max |d^2kappa/ds^2| (1/m^3); null when it is unbounded (see parameters.curvature_accel_bounded).")
     within_limits: bool = Field(description="All maxima within the limits in force.")
     waypoint_errors: list[float] = Field(description="Distance from each via point to the re-integrated path pose at its waypoint_s (m).")
 

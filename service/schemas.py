@@ -38,6 +38,7 @@ MAX_TURN_ANGLE = 4 * math.pi
 C_MIN, C_MAX = 0.2, 10.0
 
 ProfileKind = Literal["rise", "fall", "reversal", "turn"]
+Family = Literal["bump", "ramp"]
 
 
 class _Request(BaseModel):
@@ -86,13 +87,27 @@ class Limits(_Request):
 
 
 class Shape(_Request):
-    """Shape of the curvature transition."""
+    """Shape of the curvature transitions: the family and its sharpness c."""
 
+    model_config = ConfigDict(json_schema_extra={"examples": [{"family": "bump", "c": "auto"},
+                                                              {"family": "ramp", "c": "auto"}]})
+
+    family: Family = Field(
+        "bump",
+        description=(
+            "bump (default): the curvature itself follows the paper's F(s) = a*tanh(c*tan(d*s + f)) + b. "
+            "ramp: the curvature *rate* follows that bump over the ramp length r at each end of a linear "
+            "stretch (a clothoid whose joints are smoothed), so transitions are nearly as short as "
+            "clothoids while the curvature acceleration stays bounded; without max_curvature_accel, "
+            "r = 0: the clothoid itself, whose curvature acceleration is unbounded (docs/ramp.md)."
+        ),
+    )
     c: ShapeC = Field(
         "auto",
         description=(
-            "Sharpness c of F(s) = a*tanh(c*tan(d*s + f)) + b, dimensionless, in [0.2, 10]; "
-            "'auto' picks the c that gives the shortest transition within the limits."
+            "Sharpness c of the bump (of the curvature for family bump, of its rate for family ramp), "
+            "dimensionless, in [0.2, 10]; 'auto' picks the c that gives the shortest transition within "
+            "the limits."
         ),
     )
 
@@ -153,6 +168,12 @@ class ProfileRequest(_Request):
                     "sampling": {"step": 0.1},
                 },
                 {"paper": {"a": 0.5, "b": 0.5, "c": 1.0, "d": 3.141592653589793, "f": 1.5707963267948966}},
+                {
+                    "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0, "max_curvature_accel": 10.0},
+                    "shape": {"family": "ramp", "c": "auto"},
+                    "kind": "rise",
+                    "sampling": {"count": 5},
+                },
             ]
         }
     )
@@ -162,7 +183,7 @@ class ProfileRequest(_Request):
         description="Evaluate these explicit parameters instead of tuning from limits; then limits are optional and kind is ignored.",
     )
     limits: Limits | None = Field(None, validate_default=True, description="Curvature bounds. Required unless paper is given.")
-    shape: Shape = Field(default_factory=Shape, description="Transition shape; default {\"c\": \"auto\"}.")
+    shape: Shape = Field(default_factory=Shape, description="Transition shape; default {\"family\": \"bump\", \"c\": \"auto\"}.")
     kind: ProfileKind = Field(
         "rise",
         description=(
@@ -216,14 +237,17 @@ class _Response(BaseModel):
 class Parameters(_Response):
     """Parameters of the transition F(s) = a*tanh(c*tan(d*s + f)) + b on s1 < s < s2."""
 
-    a: float = Field(description="Half the curvature change, a (1/m).")
-    b: float = Field(description="Mid-transition curvature, b (1/m).")
+    a: float | None = Field(description="Half the curvature change, a (1/m); null for a ramp.")
+    b: float | None = Field(description="Mid-transition curvature, b (1/m); null for a ramp.")
     c: float = Field(description="Sharpness c (dimensionless).")
-    d: float = Field(description="Angular rate d (rad/m).")
-    f: float = Field(description="Phase f (rad).")
+    d: float | None = Field(description="Angular rate d (rad/m); null for a ramp.")
+    f: float | None = Field(description="Phase f (rad); null for a ramp.")
     s1: float = Field(description="Start of the transition interval, where d*s1 + f = -pi/2 (m).")
     s2: float = Field(description="End of the transition interval, where d*s2 + f = pi/2 (m).")
     transition_length: float = Field(description="s2 - s1 = pi/d (m).")
+    family: Literal["ramp"] | None = Field(None, description="'ramp' for a ramp (only then present).")
+    ramp_length: float | None = Field(
+        None, description="A ramp's ramp length r (m): 0 for the clothoid limit (only present for a ramp).")
 
 
 class Maxima(_Response):
@@ -231,7 +255,10 @@ class Maxima(_Response):
 
     curvature: float = Field(description="max |kappa| (1/m).")
     curvature_rate: float = Field(description="max |d kappa/ds| (1/m^2).")
-    curvature_accel: float = Field(description="max |d^2 kappa/ds^2| (1/m^3).")
+    curvature_accel: float | None = Field(
+        description="max |d^2 kappa/ds^2| (1/m^3); null when it is unbounded (a ramp without max_curvature_accel).")
+    curvature_accel_bounded: bool | None = Field(
+        None, description="Ramps only: false when the curvature acceleration is unbounded (the clothoid limit).")
 
 
 class Samples(_Response):
@@ -259,12 +286,19 @@ class EndPose(_Response):
 class Segment(_Response):
     """A piece of the path."""
 
-    kind: Literal["line", "arc", "transition"] = Field(description="line: zero curvature; arc: constant curvature; transition: F(s).")
+    kind: Literal["line", "arc", "transition", "ramp"] = Field(
+        description="line: zero curvature; arc: constant curvature; transition: F(s) (family bump); ramp: a ramp "
+                    "(family ramp: the curvature rate follows the bump over ramp_length at both ends).")
     s0: float = Field(description="Arc length where the segment starts, in the same coordinate as samples.s (m).")
     length: float = Field(description="Length of the segment (m).")
     curvature_start: float = Field(description="Curvature at the start of the segment (1/m).")
     curvature_end: float = Field(description="Curvature at the end of the segment (1/m).")
-    c: float | None = Field(description="Sharpness c of a transition (dimensionless); null for lines and arcs.")
+    c: float | None = Field(description="Sharpness c of a transition or a ramp (dimensionless); null for lines and arcs.")
+    ramp_length: float | None = Field(
+        None, description=("Ramps only: the ramp length r (m), 0 <= r <= length/2; 0 is the clothoid. With "
+                           "S = (curvature_end - curvature_start) / (length - r), the curvature rate is S beta(u/r) "
+                           "at distance u < r from either end (beta(x) = (tanh(c tan(pi x - pi/2)) + 1)/2) and S "
+                           "in between (docs/ramp.md)."))
 
 
 class Turn(_Response):

@@ -246,9 +246,13 @@ def render_plan_svg(body: Any, answer: dict[str, Any], width: int = WIDTH, heigh
     def bound(value: float, unit: str, given: float | None) -> str:
         return f"≤ {_num(value)} {unit}" + ("" if given is not None else " (none set: the transition's)")
 
+    accel = par["max_curvature_accel"]
+    accel_text = (bound(accel, "1/m³", asked.max_curvature_accel) if accel is not None
+                  else "unbounded (clothoid transitions)")
+    family = (f"ramp (r {_num(par['ramp_length'])} m), " if par.get("family") == "ramp" else "")
     caption = (f"κmax {_num(par['max_curvature'])} 1/m, "
                f"|dκ/ds| {bound(par['max_curvature_rate'], '1/m²', asked.max_curvature_rate)}, "
-               f"|d²κ/ds²| {bound(par['max_curvature_accel'], '1/m³', asked.max_curvature_accel)}, c {_num(par['c'])}")
+               f"|d²κ/ds²| {accel_text}, {family}c {_num(par['c'])}")
     checked = (f"within limits: {'yes' if checks['within_limits'] else 'NO'}; end error "
                f"{_num(checks['end_position_error'], 2)} m, {_num(checks['end_heading_error'], 2)} rad; "
                f"solve {_num(answer['solve_time_ms'], 3)} ms")

@@ -3,7 +3,7 @@
 Each item is validated on its own (``PlanRequest.model_validate``): an invalid
 item, or one the core refuses, becomes a per-item error ``{index, code,
 message, field, detail}`` and the other items are still planned.  Valid
-two-pose items that share ``(limits, shape.c, words)`` form a group: the group
+two-pose items that share ``(limits, shape, words)`` form a group: the group
 is tuned once, its pose table fetched once and its queries solved by one
 ``core.batch.solve_many`` call; each result is then assembled
 (``core.planner.assemble``) and answered by the same code as /plan
@@ -141,17 +141,17 @@ class _Batch:
 
 
 def _solve_group(batch: _Batch, cache, key: tuple, members: list[tuple[int, PlanRequest]]) -> None:
-    """Solve items sharing ``key`` = (limits, shape.c, words) with one tuning, one table, and one
+    """Solve items sharing ``key`` = (limits, (shape.family, shape.c), words) with one tuning, one table, and one
     solve_many per chunk of ``CHUNK_ITEMS`` items, within the batch's solve-time budget."""
     from core.tuning import Limits, tune
 
-    (k, rate, accel), c, words = key
+    (k, rate, accel), (family, c), words = key
     if batch.budget.expired():
         for index, _ in members:
             batch.over_budget(index)
         return
     try:
-        tuning = tune(Limits(k, rate, accel), c)
+        tuning = tune(Limits(k, rate, accel), c, family)
         table = cache.get(tuning)
     except CoreError as exc:
         for index, body in members:
@@ -245,7 +245,7 @@ def plan_batch(body: BatchRequest, request: Request) -> StrictJSONResponse:
             batch.results[index] = _core_error(index, InvalidInput("waypoints", _NO_WAYPOINTS), item)
             continue
         lim = item.limits
-        key = ((lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel), item.shape.c,
+        key = ((lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel), (item.shape.family, item.shape.c),
                None if item.words is None else tuple(item.words))
         groups.setdefault(key, []).append((index, item))
     for key, members in groups.items():

@@ -53,7 +53,7 @@ def solve(body: PlanRequest, cache) -> dict[str, Any]:
 
     lim = body.limits
     tuning = tune(Limits(lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel),
-                  body.shape.c)
+                  body.shape.c, body.shape.family)
     table = cache.get(tuning)
     t0 = time.perf_counter()
     start, goal = _pose(body.start), _pose(body.goal)
@@ -110,14 +110,22 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
         checks["waypoint_errors"] = []
         dubins = {"word": plan.dubins.word, "length": float(plan.dubins.length), "waypoint_headings": []}
         waypoint_s = []
+    parameters = {"c": tuning.c, "transition_length": tuning.transition_length,
+                  "max_curvature": tuning.k_max, "max_curvature_rate": tuning.max_curvature_rate,
+                  "max_curvature_accel": tuning.max_curvature_accel}
+    if tuning.family == "ramp":
+        segments = ramp_segments(path.segments)
+        bounded = ramp_parameters(parameters, tuning)
+        if not bounded or not math.isfinite(checks["max_abs_curvature_accel"]):
+            checks["max_abs_curvature_accel"] = None      # strict JSON: unbounded is null, and said so
+    else:
+        segments = [{"kind": g.kind, "s0": g.s0, "length": g.length,
+                     "curvature_start": g.curvature_start, "curvature_end": g.curvature_end,
+                     "c": g.c} for g in path.segments]
     answer = {
         "word": plan.word, "length": float(plan.length), "dubins": dubins,
-        "parameters": {"c": tuning.c, "transition_length": tuning.transition_length,
-                       "max_curvature": tuning.k_max, "max_curvature_rate": tuning.max_curvature_rate,
-                       "max_curvature_accel": tuning.max_curvature_accel},
-        "segments": [{"kind": g.kind, "s0": g.s0, "length": g.length,
-                      "curvature_start": g.curvature_start, "curvature_end": g.curvature_end,
-                      "c": g.c} for g in path.segments],
+        "parameters": parameters,
+        "segments": segments,
         "turns": [{"direction": t.direction, "angle": t.angle, "kind": t.kind,
                    "peak_curvature": t.peak_curvature} for t in plan.turns],
         "waypoint_s": waypoint_s,
@@ -147,6 +155,29 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
         answer["guidance"] = {"speed": v, "duration": path.length / v, **g, "cost": cost_terms(path, v)}
     _check_guidance(answer["guidance"], body, v, path.length)
     return answer
+
+
+def ramp_segments(segments) -> list[dict]:
+    """A ramp path's segments as answered: a ramp also carries its ``ramp_length`` (m)."""
+    out = []
+    for g in segments:
+        seg = {"kind": g.kind, "s0": g.s0, "length": g.length, "curvature_start": g.curvature_start,
+               "curvature_end": g.curvature_end, "c": g.c}
+        if g.kind == "ramp":
+            seg["ramp_length"] = g.ramp_length
+        out.append(seg)
+    return out
+
+
+def ramp_parameters(parameters: dict, tuning) -> bool:
+    """Add the ramp's family, ramp length and acceleration flag to ``parameters`` (in place): an
+    unbounded acceleration (the clothoid limit) is null with ``curvature_accel_bounded`` false,
+    never Infinity.  Returns whether it is bounded."""
+    bounded = math.isfinite(tuning.max_curvature_accel)
+    parameters.update(family="ramp", ramp_length=tuning.ramp_length, curvature_accel_bounded=bounded)
+    if not bounded:
+        parameters["max_curvature_accel"] = None
+    return bounded
 
 
 def _check_guidance(g: dict, body: PlanRequest, v: float, length: float) -> None:

@@ -37,14 +37,21 @@ _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
 )
 
 
+def _number(value) -> float | None:
+    return None if value is None else float(value)
+
+
 @router.post(
     "/profile",
     response_model=ProfileResponse,
     summary="Plan a smooth curvature profile",
     description=(
-        "Tunes F(s) = a*tanh(c*tan(d*s + f)) + b to the curvature limits (or evaluates given `paper` "
-        "parameters), builds the path for the requested kind and returns its parameters, maxima, samples, "
-        "end pose and segments. Every number in the answer is finite; lengths are in m, angles in rad. "
+        "Tunes the transition of `shape.family` to the curvature limits - the bump F(s) = "
+        "a*tanh(c*tan(d*s + f)) + b, or the ramp, whose curvature rate follows that bump - (or evaluates "
+        "given `paper` parameters of the bump), builds the path for the requested kind and returns its "
+        "parameters, maxima, samples, end pose and segments. Every number in the answer is finite (an "
+        "unbounded curvature acceleration, a ramp without max_curvature_accel, is null with "
+        "maxima.curvature_accel_bounded false); lengths are in m, angles in rad. "
         "Limits: at most max_samples samples (default 100000), a family of at most 1000 turns per branch, "
         "the body at most max_body_bytes (default 4 MiB), the solve within the solve-time budget (default 10 s)."
     ),
@@ -76,10 +83,13 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
         tuned = tuning.tune(
             tuning.Limits(limits.max_curvature, limits.max_curvature_rate, limits.max_curvature_accel),
             body.shape.c,
+            body.shape.family,
         )
         table = cache.get(tuned)
 
     if body.paper is not None:
+        if body.shape.family != "bump":
+            raise InvalidInput("shape.family", "paper parameters are the bump's F(s); use family bump with paper")
         paper = body.paper
         result = profiles.paper_profile(paper.a, paper.b, paper.c, paper.d, paper.f)
         offset = float(result.parameters["s1"])
@@ -120,9 +130,17 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
 
     turn = result.turn
     end_x, end_y, end_heading = result.end_pose
+    parameters = {key: _number(result.parameters[key]) for key in _PARAMETERS}
+    maxima = {key: float(result.maxima[key]) for key in _MAXIMA}
+    ramp = result.parameters.get("family") == "ramp"
+    if ramp:                          # the ramp's r; an unbounded acceleration is null, and said so
+        parameters.update(family="ramp", ramp_length=float(result.parameters["ramp_length"]))
+        maxima["curvature_accel_bounded"] = bool(np.isfinite(maxima["curvature_accel"]))
+        if not maxima["curvature_accel_bounded"]:
+            maxima["curvature_accel"] = None
     content = {
-        "parameters": {key: float(result.parameters[key]) for key in _PARAMETERS},
-        "maxima": {key: float(result.maxima[key]) for key in _MAXIMA},
+        "parameters": parameters,
+        "maxima": maxima,
         "samples": samples,
         "end_pose": {"x": float(end_x), "y": float(end_y), "heading": float(end_heading)},
         "segments": [
@@ -133,6 +151,7 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
                 "curvature_start": float(segment.curvature_start),
                 "curvature_end": float(segment.curvature_end),
                 "c": None if segment.c is None else float(segment.c),
+                **({"ramp_length": float(segment.ramp_length)} if segment.kind == "ramp" else {}),
             }
             for segment in path.segments
         ],
