@@ -9,6 +9,7 @@ import { View, bbox, clear, drawChart, drawGrid, drawPose, el, fmt, pathData, te
 const $ = (id) => document.getElementById(id);
 const DEG = Math.PI / 180;
 const SAMPLES = 600; // samples of the path asked from /plan
+const RAMP_SAMPLES = 2400; // ... with ramps, whose ramp lengths are short: enough to draw their acceleration
 const PLAN_DELAY_MS = 90; // debounce of re-planning while things change
 const DRAG_DELAY_MS = 40;
 const FAMILY_DELAY_MS = 200;
@@ -62,7 +63,9 @@ function limitsBody() {
 }
 
 function shapeBody() {
-  return { c: $("c-auto").checked ? "auto" : typed($("c").value) };
+  const shape = { c: $("c-auto").checked ? "auto" : typed($("c").value) };
+  if ($("shape-family").value !== "bump") shape.family = $("shape-family").value; // bump: the default, not sent
+  return shape;
 }
 
 function poseBody(name) {
@@ -74,7 +77,7 @@ function poseBody(name) {
   };
 }
 
-function planBody(sampleCount = SAMPLES) {
+function planBody(sampleCount = $("shape-family").value === "ramp" ? RAMP_SAMPLES : SAMPLES) {
   const body = {
     start: poseBody("start"),
     goal: poseBody("goal"),
@@ -299,12 +302,16 @@ function renderCharts() {
   const s = answer.samples.s, par = answer.parameters, lim = state.planned.limits;
   const marks = state.planned.waypoints ? answer.waypoint_s : [];
   const implied = (key) => (key in lim ? "" : " (no limit set: the transition's)");
+  // a ramp without an acceleration limit is the clothoid: d²κ/ds² is an impulse at its joints
+  const accelLabel = par.max_curvature_accel === null
+    ? "unbounded: clothoid joints (an impulse there, 0 between)"
+    : `±${fmt(par.max_curvature_accel)} 1/m³${implied("max_curvature_accel")}`;
   const charts = [
     ["chart-k", answer.samples.curvature, par.max_curvature, `±${fmt(par.max_curvature)} 1/m`, "curvature κ (1/m)", "curvature", "1/m"],
     ["chart-rate", answer.samples.curvature_rate, par.max_curvature_rate,
       `±${fmt(par.max_curvature_rate)} 1/m²${implied("max_curvature_rate")}`, "curvature rate dκ/ds (1/m²)", "curvature rate", "1/m²"],
     ["chart-accel", answer.samples.curvature_accel, par.max_curvature_accel,
-      `±${fmt(par.max_curvature_accel)} 1/m³${implied("max_curvature_accel")}`, "curvature acceleration d²κ/ds² (1/m³)", "curvature accel.", "1/m³"],
+      accelLabel, "curvature acceleration d²κ/ds² (1/m³)", "curvature accel.", "1/m³"],
   ];
   charts.forEach(([id, v, limit, limitLabel, title, name, unit], index) => {
     const svg = $(id);
@@ -359,6 +366,7 @@ function renderNumbers() {
   row(tbody, "length", `${fmt(a.length, 6)} m`).id = "num-length";
   row(tbody, "Dubins", `${dubinsWord} ${fmt(a.dubins.length, 6)} m`).id = "num-dubins";
   row(tbody, "length / Dubins", fmt(ratio, 5)).id = "num-ratio";
+  row(tbody, "transitions", par.family === "ramp" ? `ramp, r = ${fmt(par.ramp_length, 4)} m` : "bump").id = "num-family";
   row(tbody, "shape c", `${fmt(par.c, 4)}${state.planned.shape.c === "auto" ? " (auto)" : ""}`);
   row(tbody, "transition", `${fmt(par.transition_length, 4)} m`);
   // Against the limits asked for; a limit left open shows what the full transition implies, uncoloured.
@@ -369,6 +377,10 @@ function renderNumbers() {
     ["max |d²κ/ds²|", ch.max_abs_curvature_accel, par.max_curvature_accel, "1/m³", "max_curvature_accel"],
   ];
   for (const [label, value, limit, unit, key] of maxima) {
+    if (value === null) { // unbounded (the clothoid limit of the ramp)
+      row(tbody, label, "unbounded (clothoid joints)", key in lim ? "bad" : "").id = "num-accel";
+      continue;
+    }
     const asked = key in lim;
     const cls = !asked ? "" : value <= limit * (1 + 1e-9) ? "ok" : "bad";
     row(tbody, label, asked ? `${fmt(value)} / ${fmt(limit)} ${unit}` : `${fmt(value)} ${unit} (no limit)`, cls);
@@ -596,6 +608,7 @@ function installControls() {
       onChange();
     });
   }
+  $("shape-family").addEventListener("change", limitsChanged);
   const c = $("c"), cRange = $("c-range"), cAuto = $("c-auto");
   cRange.value = c.value;
   c.addEventListener("input", () => { if (Number.isFinite(Number(c.value))) cRange.value = c.value; limitsChanged(); });

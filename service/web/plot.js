@@ -177,10 +177,12 @@ export function drawChart(svg, width, height, { s, v, limit, limitLabel, title, 
   for (let i = 0; i < s.length; i++) d += (i ? "L" : "M") + X(s[i]).toFixed(2) + " " + Y(v[i]).toFixed(2);
   el("path", { d, class: "series", "data-points": s.length }, svg);
   const heading = text(svg, m.left, 13, title, { class: "chart-title" });
-  if (Number.isFinite(limit)) {
-    // the limit's value beside the title (measured once the title is laid out)
+  if (limitLabel) {
+    // the limit's value beside the title (measured once the title is laid out); without a finite
+    // limit the label alone (e.g. an unbounded acceleration)
     const x = m.left + (heading.getComputedTextLength ? heading.getComputedTextLength() : 8 * title.length) + 14;
-    text(svg, x, 13, `limit ${limitLabel}`, { class: implied ? "limit-label implied" : "limit-label" });
+    text(svg, x, 13, Number.isFinite(limit) ? `limit ${limitLabel}` : limitLabel,
+      { class: implied || !Number.isFinite(limit) ? "limit-label implied" : "limit-label" });
   }
   if (xTitle) text(svg, m.left - 5, m.top + ph + 14, xTitle, { class: "axis-title", "text-anchor": "end" });
   const cursor = el("line", { x1: 0, y1: m.top, x2: 0, y2: m.top + ph, class: "cursor", visibility: "hidden" }, svg);

@@ -137,7 +137,7 @@ def test_dragging_the_goal_changes_the_reported_length(page) -> None:
     page.mouse.up()
     settle(page, n)
     body, status, answer = last_plan(page)
-    assert status == 200
+    assert status == 200, (body, answer)
     assert body["goal"]["x"] > goal0["x"] + 1 and body["goal"]["y"] < goal0["y"] - 1
     assert body["goal"]["heading"] == goal0["heading"]
     assert float(page.input_value("#goal-x")) == body["goal"]["x"]
@@ -308,4 +308,43 @@ def test_the_download_link_saves_the_svg_drawing(page, artifacts) -> None:
     # what it looks like, next to the page's screenshot
     page.goto(target.as_uri())
     page.screenshot(path=str(artifacts / "planner-plan-svg.png"))
+    assert_no_console_errors(page)
+
+
+def test_the_family_switch_plans_ramps_and_draws_their_acceleration(page, artifacts) -> None:
+    """Ramps: the request carries the family, the numbers name it, the acceleration chart shows
+    the ramps' pulses within their limit; without an acceleration limit the clothoid's is
+    called unbounded, in the chart and in the numbers."""
+    open_planner(page)
+    bump_length = shown_length(page)
+    n = len(page.log.responses)
+    page.check("#accel-on")
+    page.fill("#accel", "10")
+    page.select_option("#shape-family", "ramp")
+    settle(page, n)
+    body, status, answer = last_plan(page)
+    assert status == 200 and body["shape"]["family"] == "ramp" and answer["parameters"]["family"] == "ramp"
+    assert {g["kind"] for g in answer["segments"]} <= {"line", "arc", "ramp"}
+    assert text(page, "#num-family").startswith("ramp, r = ")
+    assert shown_length(page) < bump_length
+    samples = answer["samples"]
+    assert len(samples["s"]) >= 2000                 # fine enough to draw the short ramps
+    acc = samples["curvature_accel"]
+    assert max(abs(a) for a in acc) <= 10.0 * (1 + 1e-9) and max(abs(a) for a in acc) > 5.0
+    assert page.get_attribute("#chart-accel .series", "data-points") == str(len(samples["s"]))
+    assert page.locator("#chart-accel .limit").count() == 2
+    page.screenshot(path=str(artifacts / "planner-page-ramp.png"), full_page=True)
+
+    n = len(page.log.responses)
+    page.uncheck("#accel-on")
+    settle(page, n)
+    body, status, answer = last_plan(page)
+    assert status == 200 and answer["parameters"]["max_curvature_accel"] is None
+    assert answer["parameters"]["curvature_accel_bounded"] is False
+    assert "unbounded" in page.locator("#chart-accel").text_content()
+    assert page.locator("#chart-accel .limit").count() == 0
+    assert "unbounded" in text(page, "#num-accel")
+    assert text(page, "#num-within") == "yes"
+    page.wait_for_selector('#family-box[aria-busy="false"]', timeout=SETTLE_TIMEOUT_S * 1000)
+    assert "largest small turn" in text(page, "#family-info")
     assert_no_console_errors(page)
