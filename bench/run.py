@@ -54,6 +54,18 @@ TARGET_SOLVE_SAMPLES_US = 300.0
 TARGET_BATCH_US = 3.0
 TARGET_STARTUP_S = 1.0
 TARGET_RSS_MB = 200.0
+#: The ramp family (issue 21, docs/ramp.md), k_max = 1, sigma = 1: without rho, the median of
+#: ramp/clothoid and the share of queries longer than the clothoid planner by more than
+#: RAMP_LONGER_REL; at rho = 10, the median and the worst ramp/clothoid; and the core batch with
+#: the ramp against the bump at the same bounds, in the same run.
+TARGET_RAMP_CLOTHOID_MEDIAN = 1.0001
+TARGET_RAMP_LONGER_SHARE = 0.01
+RAMP_LONGER_REL = 1e-6
+TARGET_RAMP_RHO10_MEDIAN = 1.008
+TARGET_RAMP_RHO10_WORST = 1.3
+TARGET_RAMP_BATCH_RATIO = 1.1
+#: The ramp rows: name, and rho_max (None: absent), at k_max = 1 and sigma_max = 1.
+RAMP_CASES = (("rho absent", None), ("rho=10", 10.0), ("rho=1", 1.0))
 
 SAMPLE_COUNT = 200
 BATCH_N = 10_000
@@ -666,6 +678,102 @@ def status(value, target, lower_is_better=True):
     return "PASS" if (value <= target if lower_is_better else value >= target) else "FAIL"
 
 
+def _plan_all(table, tuning, queries):
+    """Lengths, words, elements and validity (path_checks: end errors <= CHECK_TOL and every bound
+    in force) of the queries (rows x0, y0, th0, x1, y1, th1), by core.batch.solve_many (the scalar
+    solver's answers, tested) and core.planner.assemble, for one table."""
+    from core.batch import solve_many
+    from core.planner import assemble
+
+    starts = [tuple(map(float, q[:3])) for q in queries]
+    goals = [tuple(map(float, q[3:])) for q in queries]
+    lengths = np.full(len(queries), np.nan)
+    words, elems, failures = [None] * len(queries), [None] * len(queries), []
+    for i, res in enumerate(solve_many(table, queries[:, :3], queries[:, 3:])):
+        if isinstance(res, Exception):
+            failures.append({"index": i, "error": f"{type(res).__name__}: {res}"})
+            continue
+        try:
+            plan = assemble(table, starts[i], goals[i], res[1], res[2])
+            chk = path_checks(plan.path, goals[i], tuning)
+        except Exception as exc:  # noqa: BLE001 - every failure is reported
+            failures.append({"index": i, "error": f"{type(exc).__name__}: {exc}"})
+            continue
+        lengths[i], words[i], elems[i] = plan.length, plan.word, res[2]
+        if not (chk["end_position_error"] <= CHECK_TOL and chk["end_heading_error"] <= CHECK_TOL
+                and chk["within_limits"]):
+            failures.append({"index": i, "word": plan.word, "checks": chk})
+    return lengths, words, elems, failures
+
+
+def fig_ramp_quality(table_cache, n_ref: int) -> dict:
+    """The ramp family on the reference queries at sigma = 1, for each of RAMP_CASES: query by query
+    against the clothoid planner's lengths and against the bump at the same bounds."""
+    with open(REFERENCE_FILE) as fh:
+        ref = json.load(fh)
+    queries = np.asarray(ref["queries"], dtype=float)[:n_ref]
+    cc = np.asarray(ref["cc_dubins_length"]["1.0"], dtype=float)[:n_ref]
+    out = {"n_queries": int(len(queries)), "k_max": 1.0, "sigma_max": 1.0, "longer_rel": RAMP_LONGER_REL}
+    for name, rho in RAMP_CASES:
+        lim = Limits(1.0, 1.0, rho)
+        t0 = time.perf_counter()
+        ramp_t = tune(lim, SHAPE_C, "ramp")
+        ramp, words, elems, fails = _plan_all(table_cache.get(ramp_t), ramp_t, queries)
+        bump_t = tune(lim, SHAPE_C)
+        bump, _, _, bump_fails = _plan_all(table_cache.get(bump_t), bump_t, queries)
+        with np.errstate(invalid="ignore"):
+            over_cc, over_bump = ramp / cc, ramp / bump
+        good = np.isfinite(over_cc)
+        longer = np.flatnonzero(good & (over_cc > 1.0 + RAMP_LONGER_REL))
+        out[name] = {
+            "max_curvature_accel": rho, "c": ramp_t.c, "ramp_length": ramp_t.ramp_length,
+            "transition_length": ramp_t.transition_length, "bump_transition_length": bump_t.transition_length,
+            "valid": int(len(queries) - len(fails)), "failures": fails, "bump_failures": len(bump_fails),
+            "ramp_over_clothoid": dist_stats(over_cc[good]), "ramp_over_bump": dist_stats(over_bump[np.isfinite(over_bump)]),
+            "bump_over_clothoid": dist_stats((bump / cc)[np.isfinite(bump)]),
+            "ramp_shorter_than_clothoid": int(np.sum(over_cc[good] < 1.0)),
+            "longer_than_clothoid": int(longer.size), "longer_share": float(longer.size / max(1, good.sum())),
+            "longer": [{"index": int(i), "word": words[i], "ratio": float(over_cc[i]), "ramp": float(ramp[i]),
+                        "clothoid": float(cc[i]), "elements": [list(e) for e in elems[i]]}
+                       for i in longer[np.argsort(-over_cc[longer])][:20]],
+            "worst": [{"index": int(i), "word": words[i], "ratio": float(over_cc[i]), "ramp": float(ramp[i]),
+                       "clothoid": float(cc[i]), "bump": float(bump[i])}
+                      for i in np.argsort(np.where(good, -over_cc, np.inf))[:5]],
+            "elapsed_s": time.perf_counter() - t0}
+    return out
+
+
+def fig_ramp_batch(table_cache, rows, repeats: int) -> dict:
+    """core.batch.solve_batch at N = BATCH_N with the ramp and with the bump at the same bounds
+    (sigma = 1, and rho = 10), in this run: the calls interleaved (bump, ramp, bump, ...), the
+    median wall clock and CPU per query of each, and their ratio."""
+    from core.batch import solve_batch
+
+    starts, goals = rows[:BATCH_N, :3], rows[:BATCH_N, 3:]
+    out = {}
+    for name, lim in (("k=1 s=1", LIMITS), ("k=1 s=1 rho=10", Limits(1.0, 1.0, 10.0))):
+        tables = {f: table_cache.get(tune(lim, SHAPE_C, f)) for f in ("bump", "ramp")}
+        for t in tables.values():                      # warm-up: tables' lazily built extras, heap
+            solve_batch(t, starts[:200], goals[:200])
+            solve_batch(t, starts, goals)
+        wall = {f: [] for f in tables}
+        cpu = {f: [] for f in tables}
+        for _ in range(repeats):
+            for f, t in tables.items():
+                t0, c0 = time.perf_counter(), time.process_time()
+                solve_batch(t, starts, goals)
+                wall[f].append(time.perf_counter() - t0)
+                cpu[f].append(time.process_time() - c0)
+        n = starts.shape[0]
+        e = {f: {"per_query_us": statistics.median(wall[f]) / n * 1e6,
+                 "cpu_per_query_us": statistics.median(cpu[f]) / n * 1e6} for f in tables}
+        e["ratio"] = e["ramp"]["per_query_us"] / e["bump"]["per_query_us"]
+        e["cpu_ratio"] = e["ramp"]["cpu_per_query_us"] / e["bump"]["cpu_per_query_us"]
+        e["n_queries"], e["repeats"] = n, repeats
+        out[name] = e
+    return out
+
+
 def summary_rows(R: dict) -> list:
     rows = []
 
@@ -729,6 +837,37 @@ def summary_rows(R: dict) -> list:
                          "med/p95/max", "", ""))
     pct = 100.0 * q["valid"] / n if n else 0.0
     rows.append(("4 valid paths", f"{q['valid']}/{n} ({pct:.1f}%)", "", "100%", "PASS" if q["valid"] == n else "FAIL"))
+    rq = R.get("ramp_quality")
+    if rq:
+        nq = rq["n_queries"]
+        for name, _ in RAMP_CASES:
+            e = rq[name]
+            oc, ob = e["ramp_over_clothoid"], e["ramp_over_bump"]
+            rows.append((f"8 ramp {name}: ramp/clothoid", f"{fmt(oc['median'], 5)} / {fmt(oc['p95'], 4)} / {fmt(oc['max'], 4)}",
+                         "med/p95/max", "", ""))
+            rows.append((f"8 ramp {name}: ramp/bump", f"{fmt(ob['median'], 4)} / {fmt(ob['p95'], 4)} / {fmt(ob['max'], 4)}",
+                         "med/p95/max", "", ""))
+            rows.append((f"8 ramp {name}: bump/clothoid median", fmt(e["bump_over_clothoid"]["median"], 4), "-", "", ""))
+            if name == "rho absent":
+                add(f"8 ramp {name}: ramp/clothoid median", oc["median"], "-", TARGET_RAMP_CLOTHOID_MEDIAN, nd=6)
+                rows.append((f"8 ramp {name}: longer than clothoid by > {RAMP_LONGER_REL:g}",
+                             f"{e['longer_than_clothoid']}/{nq} ({100 * e['longer_share']:.2f}%)", "",
+                             f"<= {100 * TARGET_RAMP_LONGER_SHARE:g}%",
+                             status(e["longer_share"], TARGET_RAMP_LONGER_SHARE)))
+            if name == "rho=10":
+                add(f"8 ramp {name}: ramp/clothoid median", oc["median"], "-", TARGET_RAMP_RHO10_MEDIAN, nd=4)
+                add(f"8 ramp {name}: ramp/clothoid worst", oc["max"], "-", TARGET_RAMP_RHO10_WORST, nd=4)
+            rows.append((f"8 ramp {name}: valid paths (all bounds)", f"{e['valid']}/{nq}", "", "100%",
+                         "PASS" if e["valid"] == nq else "FAIL"))
+    rb = R.get("ramp_batch")
+    if rb:
+        for name, e in rb.items():
+            add(f"8 batch N={e['n_queries']} {name}: ramp", e["ramp"]["per_query_us"], "us/query", nd=2)
+            add(f"8 batch N={e['n_queries']} {name}: bump", e["bump"]["per_query_us"], "us/query", nd=2)
+            # the target on CPU time (this process's own): on a shared machine the wall clock also
+            # holds the other processes' load, which differs between the interleaved calls
+            add(f"8 batch N={e['n_queries']} {name}: ramp/bump cpu time", e["cpu_ratio"], "-", TARGET_RAMP_BATCH_RATIO, nd=3)
+            add(f"8 batch N={e['n_queries']} {name}: ramp/bump wall time", e["ratio"], "-", nd=3)
     st = R["startup"]
     if st.get("available"):
         add("5 start-up: spawn -> ready", st["spawn_to_ready_s"], "s", TARGET_STARTUP_S, nd=3)
@@ -870,6 +1009,29 @@ def main(argv=None) -> int:
             st = q[g][key]
             print(f"{g:<6} {q[g]['n']:>5}  {key:<20} " + " ".join(f"{fmt(st[s], 4):>8}" for s in ("median", "p95", "max", "min")))
         print(f"{g:<6} {q[g]['n']:>5}  ours shorter than clothoid: {q[g]['ours_shorter_than_clothoid']}")
+
+    section(f"8. the ramp family vs {REFERENCE_FILE.name} and the bump (first {n_ref}), k_max=1, sigma_max=1")
+    R["ramp_quality"] = rq = fig_ramp_quality(cache, n_ref)
+    print(f"{'case':<11} {'ratio':<18} {'median':>9} {'p95':>8} {'max':>8} {'min':>8}  valid  longer (> {RAMP_LONGER_REL:g})")
+    for name, _ in RAMP_CASES:
+        e = rq[name]
+        for key in ("ramp_over_clothoid", "ramp_over_bump", "bump_over_clothoid"):
+            st = e[key]
+            extra = f"  {e['valid']}/{rq['n_queries']}  {e['longer_than_clothoid']}" if key == "ramp_over_clothoid" else ""
+            print(f"{name:<11} {key:<18} {fmt(st['median'], 6):>9} {fmt(st['p95'], 4):>8} {fmt(st['max'], 4):>8} "
+                  f"{fmt(st['min'], 4):>8}{extra}")
+        for f in e["failures"][:5]:
+            print(f"  FAILURE #{f['index']}: {json.dumps(finite_or_none(f))}")
+        if name == "rho absent":
+            for L in e["longer"]:
+                print(f"  longer #{L['index']}: {L['word']} ramp {L['ramp']:.9f} m, clothoid {L['clothoid']:.9f} m "
+                      f"(ratio {L['ratio']:.7f})")
+    R["ramp_batch"] = rb = fig_ramp_batch(cache, rows_all, 3 if quick else 7)
+    for name, e in rb.items():
+        print(f"batch N={e['n_queries']} {name}: ramp {fmt(e['ramp']['per_query_us'], 2)} us/query "
+              f"(cpu {fmt(e['ramp']['cpu_per_query_us'], 2)}), bump {fmt(e['bump']['per_query_us'], 2)} "
+              f"(cpu {fmt(e['bump']['cpu_per_query_us'], 2)}): ratio {e['ratio']:.3f} (cpu {e['cpu_ratio']:.3f}), "
+              f"median of {e['repeats']} interleaved calls each")
 
     section("5. start-up of one worker (subprocess: python -c, imports + create_app + lifespan)")
     R["startup"] = st = fig_startup(1 if quick else 3)

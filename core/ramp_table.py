@@ -301,7 +301,7 @@ class RampPoseTable(PoseTable):
         if delta <= 0.0:
             return TurnGeometry(0.0, "small", 0.0, 0.0, 0.0, 0.0, 0.0, 0j)
         if delta < self.L1:
-            L, _, C, _, S, _ = (float(v[0]) for v in self._small_cs(np.array([delta]), with_s=True))
+            L, C, S = self._small_scalar_cs(delta)
             h = 0.5 * delta
             rise = L * complex(math.cos(h), math.sin(h)) * complex(C, S)
             return TurnGeometry(delta, "small", delta / L, L, 0.0, 2.0 * L, 2.0 * L * C, rise)
@@ -340,6 +340,20 @@ class RampPoseTable(PoseTable):
         C = X / L
         return L, dL, C, (dX - C) / L * dL
 
+    def _small_scalar_cs(self, d: float):
+        """(L, C, S) of one small turn 0 < d < L1 in plain Python (the table's values)."""
+        if d > self.beta_max:
+            L, _, C, _, S, _ = (float(v[0]) for v in self._small_cs(np.array([d]), with_s=True))
+            return L, C, S
+        if d <= self.d_s:
+            L = math.sqrt(d * self.p) if self.r0 == 0.0 else float(np.cbrt(d)) * self.q ** (2.0 / 3.0)
+            x = min(d, self._hi_fixed)
+            return L, self._C.scalar(x)[0], self._S.scalar(x)[0]
+        r0 = self.r0
+        L = 0.5 * (r0 + math.sqrt(r0 * r0 + 4.0 * self.p * d))
+        P = min(max(L - 2.0 * r0, 0.0), self._P_max)
+        return L, self._CP.scalar(P)[0] / L, self._SP.scalar(P)[0] / L
+
     def _small_chord(self, ds):
         L, dL, C, dC = self._small_cs(ds)
         return 2.0 * L * C, 2.0 * (dL * C + L * dC)
@@ -348,20 +362,23 @@ class RampPoseTable(PoseTable):
         return self._small_chord(ds)[0]
 
     def _few_chords(self, d, ch, sh):
-        """chord_cs of a few turns (both branches, vectorised: the ramp has no bit-twin to keep)."""
-        small = d < self.L1
+        """chord_cs of a few turns, one at a time in plain Python (without a dozen numpy calls'
+        fixed cost): small turns by :meth:`_small_scalar`, large ones as chord_cs's branch."""
+        L1, C1, S1 = self.L1, self.C1, self.S1
+        hi = min(L1, self.beta_max)
         cl, sl = self._half_l1
-        sn = sh * cl - ch * sl
-        cs = ch * cl + sh * sl
-        c = 2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn)
-        dc = cs + self.L1 * (self.S1 * cs - self.C1 * sn)
-        if small.any():
-            hi = min(self.L1, self.beta_max)
-            cs_, dcs = self._small_chord(np.minimum(np.maximum(d[small], 1e-300), hi))
-            c = np.array(c, dtype=float, copy=True)
-            dc = np.array(dc, dtype=float, copy=True)
-            c[small], dc[small] = cs_, dcs
-        return np.asarray(c, dtype=float).reshape(d.shape), np.asarray(dc, dtype=float).reshape(d.shape)
+        cs_out, dc_out = [], []
+        for a, c, s in zip(d.ravel().tolist(), np.ravel(ch).tolist(), np.ravel(sh).tolist()):
+            if a < L1:
+                L, dL, C, dC = self._small_scalar(min(max(a, 1e-300), hi))
+                cs_out.append(2.0 * L * C)
+                dc_out.append(2.0 * (dL * C + L * dC))
+            else:
+                sn = s * cl - c * sl
+                co = c * cl + s * sl
+                cs_out.append(2.0 * sn + 2.0 * L1 * (C1 * co + S1 * sn))
+                dc_out.append(co + L1 * (S1 * co - C1 * sn))
+        return np.array(cs_out).reshape(d.shape), np.array(dc_out).reshape(d.shape)
 
     def turn_length_scalar(self, d: float) -> float:
         if d >= self.L1:
