@@ -37,7 +37,7 @@ import numpy as np
 from .pose_table import BETA_MAX, BETA_STEP, PoseTable, TurnGeometry, _Quintic
 from .quadrature import GRADED_LEVELS, NODES_PER_PANEL, UNIFORM_PANELS, gauss_legendre
 from .ramp_path import RampHeading
-from .ramp_quadrature import ramp_endpose, ramp_pieces_at
+from .ramp_quadrature import MAX_PANELS, ramp_endpose, ramp_pieces_at
 from .ramp_shape import integrals_at, ramp_phase, unit_rule
 from .ramp_tuning import RampTuning
 
@@ -167,7 +167,7 @@ class RampPoseTable(PoseTable):
         # the plateau's linear part: int_0^P exp(i (k_u t + S t^2 / 2)) dt, uniform GL panels
         xg, wg = gauss_legendre(NODES_PER_PANEL)
         turn = float(np.max((ku + 0.5 * S * P) * P)) if P.size else 0.0
-        n = max(4, int(math.ceil(turn * _LIN_PANELS_PER_RAD)))
+        n = int(min(MAX_PANELS, max(4, math.ceil(turn * _LIN_PANELS_PER_RAD))))
         y = ((np.arange(n)[:, None] + xg[None, :]) / n).ravel()
         wy = np.tile(wg / n, n)
         t = P[:, None] * y
