@@ -402,7 +402,7 @@ class RampPoseTable(PoseTable):
     def chord(self, delta):
         d = np.atleast_1d(np.asarray(delta, dtype=float))
         small = d < self.L1
-        ds = np.where(small & (d > 0.0), d, 1.0)
+        ds = np.where(small & (d > 0.0), d, 0.5 * min(self.L1, self.beta_max))   # (others: a dummy)
         L, dL, C, dC = self._small_cs(ds)
         ch_s = np.where(d > 0.0, 2.0 * L * C, 0.0)
         dch_s = np.where(d > 0.0, 2.0 * (dL * C + L * dC), np.inf)
