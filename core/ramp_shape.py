@@ -28,7 +28,6 @@ alone (J(x) = int_0^x (x - w) beta(w) dw), the ground truth the tables of
 
 from __future__ import annotations
 
-import math
 from functools import lru_cache
 
 import numpy as np
@@ -110,6 +109,14 @@ def unit_rule(bump: TanhTanShape, uniform: int, graded: int, n: int):
     return out
 
 
+@lru_cache(maxsize=256)
+def _constants(bump: TanhTanShape) -> tuple[float, float, float]:
+    """(J(1), int_0^1 beta^2, int_0^1 H^2) by the reference rule (computed once per c)."""
+    _, _, J = _edge_values(bump)
+    x, w, H, _ = unit_rule(bump, UNIFORM_PANELS, GRADED_LEVELS, NODES_PER_PANEL)
+    return float(J[-1]), float(np.sum(w * bump.h(x) ** 2)), float(np.sum(w * H * H))
+
+
 class RampShape:
     """The ramp family of shape number c (see the module docstring).
 
@@ -134,11 +141,7 @@ class RampShape:
         self.bump = bump = TanhTanShape(c)
         self.c = bump.c
         self.max_dbeta = bump.max_dh
-        _, _, J = _edge_values(bump)
-        self.J1 = float(J[-1])
-        x, w, H, _ = unit_rule(bump, UNIFORM_PANELS, GRADED_LEVELS, NODES_PER_PANEL)
-        self.B2 = float(np.sum(w * bump.h(x) ** 2))
-        self.Q2 = float(np.sum(w * H * H))
+        self.J1, self.B2, self.Q2 = _constants(bump)
 
     def __repr__(self) -> str:
         return f"RampShape(c={self.c!r})"

@@ -15,6 +15,9 @@ With both rate bounds omitted the transition is c = 1 (unless c is given) and
 L(1) = 1/k_max: then ``p_hat = q_hat = 1`` and the bounds in force are the
 ones that transition implies, so small turns keep them too.  With only one
 bound given, it alone sets the length; the other is unbounded.
+
+``tune(..., family="ramp")`` tunes the smooth ramp instead (core.ramp_tuning: the curvature
+rate shaped by the bump; docs/ramp.md).
 """
 
 from __future__ import annotations
