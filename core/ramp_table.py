@@ -16,9 +16,8 @@ L1, C1, S1.  Only the small turns differ.  With the ramp's length law
   4 p delta))/2.  Its end displacement Z(P) and the derivatives dZ/dP, d2Z/dP2 are closed
   forms in three moments of the down-ramp (:meth:`RampPoseTable._plateau_direct`), so
   Y(P) = e^{-i delta/2} Z(P) = L (C + i S) is tabulated in P, in which it is entire (in
-  delta it is not: delta(P) is quadratic, with a square-root branch point just below
-  delta_s; and C + i S itself has a pole at L = 0, P = -2 r0, too close to tabulate
-  when r0 is small).
+  delta it is not: P(delta) has a square-root branch point at delta = -r0^2/(4p), close to
+  delta_s when r0 is small; and C + i S itself has a pole at L = 0, P = -2 r0).
 
 Without rho (r0 = 0) every ramp is the clothoid (Phi = u^2/2, L = sqrt(p delta)); without
 sigma (r0 = inf) every ramp has r = L/2.  Both are one fixed shape.  The tables are
