@@ -65,7 +65,7 @@ def _warm(cache: Any, warm: WarmShape) -> None:
 
 @asynccontextmanager
 async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
-    from smoothpath.core.geometry.pose_table import PoseTableCache
+    from smoothpath.core.geometry.table_cache import PoseTableCache
 
     settings: Settings = app.state.settings
     # large numpy temporaries (a /plan/batch of thousands of items) stay on the heap (service.allocator)

@@ -73,6 +73,7 @@ class ItemColumns:
     max_lateral_accel: np.ndarray
     max_lateral_jerk: np.ndarray
     c: list
+    family: list
     words: list
     models: dict
     group: np.ndarray
@@ -185,6 +186,7 @@ def _fast_columns(items: list):
                 continue
         ok[i] = False
     cols["c"] = c
+    cols["family"] = ["bump"] * m   # a shape that names its family is read by the model (_from_model)
     # words: a list of 1..6 distinct words, or null / absent
     wout: list = [None] * m
     for i, w in _present(items, "words"):
@@ -292,6 +294,7 @@ def _from_model(cols: dict, i: int, item: PlanRequest) -> None:
     cols["max_curvature_rate"][i] = np.nan if lim.max_curvature_rate is None else lim.max_curvature_rate
     cols["max_curvature_accel"][i] = np.nan if lim.max_curvature_accel is None else lim.max_curvature_accel
     cols["c"][i] = item.shape.c
+    cols["family"][i] = item.shape.family
     cols["words"][i] = None if item.words is None else tuple(item.words)
     cols["speed"][i] = item.speed
     s = item.sampling
@@ -307,7 +310,7 @@ def _empty(n: int) -> dict:
             "max_curvature_rate": np.full(n, np.nan), "max_curvature_accel": np.full(n, np.nan),
             "speed": np.ones(n), "step": np.full(n, np.nan), "count": np.full(n, -1, dtype=np.int64),
             "max_lateral_accel": np.full(n, np.nan), "max_lateral_jerk": np.full(n, np.nan),
-            "c": ["auto"] * n, "words": [None] * n}
+            "c": ["auto"] * n, "family": ["bump"] * n, "words": [None] * n}
 
 
 def parse_items(items: list) -> ItemColumns:
@@ -363,10 +366,10 @@ def parse_items(items: list) -> ItemColumns:
             continue
         _from_model(cols, i, item)
         valid[i] = True
-    # groups: items sharing (limits, shape.c, words)
+    # groups: items sharing (limits, shape.c, shape.family, words)
     k, rate, accel = cols["max_curvature"], cols["max_curvature_rate"], cols["max_curvature_accel"]
     key_objects = list(zip(k.tolist(), [None if v != v else v for v in rate.tolist()],
-                           [None if v != v else v for v in accel.tolist()], cols["c"], cols["words"]))
+                           [None if v != v else v for v in accel.tolist()], cols["c"], cols["family"], cols["words"]))
     keys = list(dict.fromkeys(key_objects[i] for i in np.nonzero(valid)[0].tolist()))
     group = np.full(n, -1, dtype=np.int64)
     if len(keys) == 1:

@@ -105,25 +105,35 @@ class BatchRows(_Response):
     transition_length: list[float] = Field(description="Full-amplitude transition length (m).")
     max_curvature: list[float] = Field(description="Curvature limit in force (1/m).")
     max_curvature_rate: list[float] = Field(description="Rate limit in force (1/m^2).")
-    max_curvature_accel: list[float] = Field(description="Acceleration limit in force (1/m^3).")
+    max_curvature_accel: list[float | None] = Field(
+        description="Acceleration limit in force (1/m^3); null where it is unbounded (a ramp row without max_curvature_accel).")
     end_position_error: list[float] = Field(description="Re-integrated end position error (m).")
     end_heading_error: list[float] = Field(description="Re-integrated end heading error (rad).")
     max_abs_curvature: list[float] = Field(description="True max |kappa| (1/m).")
     max_abs_curvature_rate: list[float] = Field(description="True max |dkappa/ds| (1/m^2).")
-    max_abs_curvature_accel: list[float] = Field(description="True max |d^2kappa/ds^2| (1/m^3).")
+    max_abs_curvature_accel: list[float | None] = Field(
+        description="True max |d^2kappa/ds^2| (1/m^3); null where it is unbounded (see curvature_accel_bounded).")
     within_limits: list[bool] = Field(description="All maxima within the limits in force.")
     solve_time_ms: list[float] = Field(description="Planning time per item (ms): its share of its group's.")
+    family: list[Literal["bump", "ramp"]] | None = Field(
+        None, description="Transition family per row; present only when a row is of family ramp.")
+    ramp_length: list[float | None] | None = Field(
+        None, description="Ramp rows: the ramp length r of the full-amplitude transition (m); null for bump rows.")
+    curvature_accel_bounded: list[bool | None] | None = Field(
+        None, description="Ramp rows: false where the curvature acceleration is unbounded; null for bump rows.")
 
 
 class BatchSegments(_Response):
     """All segments of all rows; row r's are `offsets[r]:offsets[r+1]`."""
 
     offsets: list[int] = Field(description="rows + 1 offsets into the arrays below.")
-    kind: list[Literal["line", "arc", "transition"]] = Field(description="Segment kind.")
+    kind: list[Literal["line", "arc", "transition", "ramp"]] = Field(description="Segment kind.")
     s0: list[float] = Field(description="Arc length where the segment starts (m).")
     length: list[float] = Field(description="Segment length (m).")
     curvature_start: list[float] = Field(description="Curvature at its start (1/m).")
     curvature_end: list[float] = Field(description="Curvature at its end (1/m).")
+    ramp_length: list[float | None] | None = Field(
+        None, description="A ramp segment's ramp length r (m; null for other segments); present only when a row is a ramp.")
 
 
 class BatchTurns(_Response):

@@ -95,8 +95,9 @@ _CHECK_KEYS = ("end_position_error", "end_heading_error", "max_abs_curvature", "
                "max_abs_curvature_accel")
 
 
-def write_list(p: Planned, n: int, errors: dict, with_samples: bool = False) -> bytes:
-    """The ``list`` answer of a batch of ``n`` items (see the module docstring).
+def write_list(p: Planned, n: int, errors: dict, with_samples: bool = False, answers: dict | None = None) -> bytes:
+    """The ``list`` answer of a batch of ``n`` items (see the module docstring); ``answers``
+    (index -> answer dict, finite) are items answered one by one, placed at their index.
 
     The objects are plain dicts and lists (orjson writes them in one call), made with the
     cyclic garbage collector paused: they hold no cycles, and the collections their tens of
@@ -105,17 +106,22 @@ def write_list(p: Planned, n: int, errors: dict, with_samples: bool = False) -> 
     enabled = gc.isenabled()
     gc.disable()
     try:
-        return _write_list(p, n, errors, with_samples)
+        return orjson.dumps({"results": _results(p, n, errors, with_samples, answers or {}, fragments=True),
+                             "count": n, "errors": len(errors)}, option=_NUMPY)
     finally:
         if enabled:
             gc.enable()
 
 
-def _write_list(p: Planned, n: int, errors: dict, with_samples: bool) -> bytes:
+def _results(p: Planned, n: int, errors: dict, with_samples: bool, answers: dict, fragments: bool) -> list:
+    """The list of results: per item its answer (a dict) or its error; ``fragments``: the samples
+    and guidance as pre-written JSON (else as dicts of arrays)."""
     m = p.index.size
     results: list = [None] * n
     for i, err in errors.items():
         results[i] = err
+    for i, answer in answers.items():
+        results[i] = answer
     if m:
         seg_off = np.zeros(m + 1, dtype=np.int64)
         np.cumsum(p.seg_mask.sum(axis=1), out=seg_off[1:])
@@ -136,13 +142,13 @@ def _write_list(p: Planned, n: int, errors: dict, with_samples: bool) -> bytes:
         turns = [{"direction": "L" if d else "R", "angle": a, "kind": TURN_KINDS[k], "peak_curvature": q}
                  for d, a, k, q in zip(p.turn_left[tm].tolist(), finite(p.turn_angle[tm], "$.turns.angle").tolist(),
                                        p.turn_kind[tm].tolist(), finite(p.turn_peak[tm], "$.turns.peak_curvature").tolist())]
-        params = _params_objects(p.params)
+        params = _params_objects(p.params) if fragments else [orjson.loads(f) for f in _params_fragments(p.params)]
         ch = p.checks
         cols = [finite(ch[key], f"$.checks.{key}").tolist() for key in _CHECK_KEYS]
         within = ch["within_limits"].tolist()
         so, to = seg_off.tolist(), turn_off.tolist()
-        samples = _sample_objects(p) if with_samples else None
-        guidance = _guidance_objects(p) if with_samples else None
+        samples = (_sample_objects(p) if fragments else _sample_dicts(p)) if with_samples else None
+        guidance = (_guidance_objects(p) if fragments else _guidance_dicts(p)) if with_samples else None
         for r, (i, w, L, dw, dL, ms, e0, e1, e2, e3, e4, ok) in enumerate(zip(
                 p.index.tolist(), p.word, finite(p.length, "$.length").tolist(), p.dubins_word,
                 finite(p.dubins_length, "$.dubins.length").tolist(), finite(p.solve_ms, "$.solve_time_ms").tolist(),
@@ -155,11 +161,11 @@ def _write_list(p: Planned, n: int, errors: dict, with_samples: bool) -> bytes:
                               "waypoint_errors": []},
                    "solve_time_ms": ms, "units": _UNITS_FRAGMENT}
             if with_samples:
-                res["samples"] = orjson.Fragment(samples[r])
-                res["guidance"] = orjson.Fragment(guidance[r])
+                res["samples"] = orjson.Fragment(samples[r]) if fragments else samples[r]
+                res["guidance"] = orjson.Fragment(guidance[r]) if fragments else guidance[r]
             res["index"] = i
             results[i] = res
-    return orjson.dumps({"results": results, "count": n, "errors": len(errors)}, option=_NUMPY)
+    return results
 
 
 def _params_objects(params: np.ndarray) -> list:
@@ -180,6 +186,19 @@ def _params_fragments(params: np.ndarray) -> np.ndarray:
              for r in finite(uniq, "$.parameters")]
     out[:] = [frags[j] for j in inverse.ravel().tolist()]
     return out
+
+
+def _sample_dicts(p: Planned) -> list:
+    """The "samples" object of each row as a dict of array views."""
+    keys = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
+    flat = {key: finite(p.samples[key], f"$.samples.{key}") for key in keys}
+    off = p.sample_offsets.tolist()
+    return [{key: flat[key][a:b] for key in keys} for a, b in zip(off, off[1:])]
+
+
+def _guidance_dicts(p: Planned) -> list:
+    """The "guidance" object of each row as a dict (per-sample values as array views)."""
+    return [orjson.loads(text) for text in _guidance_objects(p)]
 
 
 def _sample_objects(p: Planned) -> list:
@@ -209,8 +228,19 @@ def _guidance_objects(p: Planned) -> list:
     return out
 
 
-def write_columnar(p: Planned, n: int, errors: dict, with_samples: bool = False) -> bytes:
-    """The ``columnar`` answer (see the module docstring)."""
+def write_columnar(p: Planned, n: int, errors: dict, with_samples: bool = False,
+                   answers: dict | None = None) -> bytes:
+    """The ``columnar`` answer (see the module docstring); with ``answers`` (items answered one
+    by one, as answer dicts) every row is gathered from the answer dicts instead."""
+    if answers:
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            results = _results(p, n, errors, with_samples, answers, fragments=False)
+        finally:
+            if enabled:
+                gc.enable()
+        return orjson.dumps(_columnar_of(results, n, errors, with_samples), option=_NUMPY)
     seg_off = np.zeros(p.index.size + 1, dtype=np.int64)
     np.cumsum(p.seg_mask.sum(axis=1), out=seg_off[1:])
     turn_off = np.zeros(p.index.size + 1, dtype=np.int64)
@@ -252,3 +282,60 @@ def write_columnar(p: Planned, n: int, errors: dict, with_samples: bool = False)
     out["errors"] = [errors[i] for i in sorted(errors)]
     out["units"] = UNITS
     return orjson.dumps(out, option=_NUMPY)
+
+
+def _columnar_of(results: list, n: int, errors: dict, with_samples: bool) -> dict:
+    """The ``columnar`` answer gathered from per-item answer dicts (``results``, in item order):
+    what :func:`write_columnar` writes from arrays, plus, when a row is of family ramp, the
+    rows' ``family``, ``ramp_length`` and ``curvature_accel_bounded`` and the segments'
+    ``ramp_length`` (null for other rows and segments)."""
+    planned = [r for r in results if r is not None and "word" in r]
+    ramp = any(r["parameters"].get("family") == "ramp" for r in planned)
+    rows: dict = {"index": [r["index"] for r in planned], "word": [r["word"] for r in planned],
+                  "length": [r["length"] for r in planned],
+                  "dubins_word": [r["dubins"]["word"] for r in planned],
+                  "dubins_length": [r["dubins"]["length"] for r in planned]}
+    for key in ("c", "transition_length", "max_curvature", "max_curvature_rate", "max_curvature_accel"):
+        rows[key] = [r["parameters"][key] for r in planned]
+    for key in (*_CHECK_KEYS, "within_limits"):
+        rows[key] = [r["checks"][key] for r in planned]
+    rows["solve_time_ms"] = [r["solve_time_ms"] for r in planned]
+    if ramp:
+        rows["family"] = [r["parameters"].get("family", "bump") for r in planned]
+        for key in ("ramp_length", "curvature_accel_bounded"):
+            rows[key] = [r["parameters"].get(key) for r in planned]
+
+    def flat(part: str, keys: tuple) -> dict:
+        offsets = [0]
+        out: dict = {key: [] for key in keys}
+        for r in planned:
+            pieces = r[part]
+            offsets.append(offsets[-1] + len(pieces))
+            for key in keys:
+                out[key].extend(piece.get(key) for piece in pieces)
+        return {"offsets": offsets, **out}
+
+    seg_keys = ("kind", "s0", "length", "curvature_start", "curvature_end") + (("ramp_length",) if ramp else ())
+    out = {"format": "columnar", "count": n, "planned": len(planned), "rows": rows,
+           "segments": flat("segments", seg_keys),
+           "turns": flat("turns", ("direction", "angle", "kind", "peak_curvature"))}
+    if with_samples:
+        keys = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
+        offsets = np.zeros(len(planned) + 1, dtype=np.int64)
+        np.cumsum([len(r["samples"]["s"]) for r in planned], out=offsets[1:])
+        out["samples"] = {"offsets": offsets,
+                          **{key: _concat([r["samples"][key] for r in planned]) for key in keys}}
+        g = [r["guidance"] for r in planned]
+        out["guidance"] = {"speed": [x["speed"] for x in g], "duration": [x["duration"] for x in g],
+                           **{key: _concat([x[key] for x in g]) for key in ("t", "turn_rate", "lateral_accel",
+                                                                             "lateral_jerk")},
+                           **{key: [x["cost"][key] for x in g] for key in ("lateral_accel_squared",
+                                                                           "lateral_jerk_squared",
+                                                                           "turn_rate_squared")}}
+    out["errors"] = [errors[i] for i in sorted(errors)]
+    out["units"] = UNITS
+    return out
+
+
+def _concat(parts: list) -> np.ndarray:
+    return np.concatenate([np.asarray(p, dtype=float) for p in parts]) if parts else np.zeros(0)

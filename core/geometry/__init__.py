@@ -3,6 +3,9 @@
 * ``angles``: fast wraps of angles.
 * ``pose_table``: the pose table, one immutable object per tuning: a turn of heading change d
   ends at ch(d) e^{i d/2}, tabulated once (exact to about 3e-15), and its cache.
+* ``ramp_table``, ``ramp_path``: the same for the ramp family (its pose table; exact sampling
+  of ramp segments).
+* ``table_cache``: the bounded cache of pose tables, one per normalised shape and family.
 * ``turn_model``: the turn's length law and end points in its length (the variable in which
   small turns are smooth), and the constant of large turns.
 * ``turn``: turns as path pieces (rise, arc, fall) in metres.

@@ -21,15 +21,13 @@ interpolants (values and two derivatives from direct quadrature) on a uniform
 grid of beta; the interpolation error bound is h^6 max|C^(6)| / 46080 with
 |C^(6)| <= 1/64, i.e. < 1e-14 for the grid step used here, and the tests check
 it against direct quadrature at random points.  The table is built once per
-normalised shape, is read-only, and is held by :class:`PoseTableCache`.
+normalised shape, is read-only, and is held by :class:`core.geometry.table_cache.PoseTableCache`.
 """
 
 from __future__ import annotations
 
 import copy
 import math
-import threading
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +35,7 @@ import numpy as np
 from ..shapes.quadrature import GRADED_LEVELS, NODES_PER_PANEL, gauss_legendre, heading_nodes, panel_edges
 from ..shapes.tuning import Tuning
 
-__all__ = ["PoseTable", "PoseTableCache", "HeadingTable", "TurnGeometry", "BETA_MAX",
+__all__ = ["PoseTable", "HeadingTable", "TurnGeometry", "BETA_MAX",
            "BETA_STEP"]
 
 #: Largest heading change (rad) tabulated for small turns; beyond it, direct quadrature.
@@ -217,7 +215,15 @@ class TurnGeometry:
 
 
 class PoseTable:
-    """Turn end poses for one normalised shape; immutable once built."""
+    """Turn end poses for one normalised shape; immutable once built.
+
+    The turn model of the bump family; ``core.ramp_table.RampPoseTable`` is the ramp's, with
+    the same interface (the word solvers see a turn only through it).
+    """
+
+    #: The transition family, and the kind of the path segments of its transitions.
+    family = "bump"
+    transition_kind = "transition"
 
     def __init__(self, tuning: Tuning) -> None:
         self.tuning = tuning
@@ -268,6 +274,54 @@ class PoseTable:
         view = copy.copy(self)
         view.tuning = tuning
         return view
+
+    # -- the family's pieces and length variable ------------------------------------
+    def transition(self, length: float, k0: float, k1: float, k_max: float, dz=None) -> tuple:
+        """The path piece of a transition k0 -> k1 (1/m) over ``length`` (m) of this family
+        (``dz``: its end displacement in its own frame when known, complex m)."""
+        if dz is None:
+            return ("transition", length, k0, k1)
+        return ("transition", length, k0, k1, dz)
+
+    def delta_of_length(self, l):
+        """Turn d (rad) of normalised length l >= 0 (the inverse of turn_length): small below
+        2 L1 (A from the length law at L = l/2, d = A L), d = l - L1 above."""
+        l = np.asarray(l, dtype=float)
+        L = 0.5 * np.minimum(l, 2.0 * self.L1)
+        p, q = self.p, self.q
+        if p > 0 and q > 0:
+            A = np.minimum(L / p, (L / q) ** 2)
+        elif p > 0:
+            A = L / p
+        else:
+            A = (L / q) ** 2
+        return np.where(l < 2.0 * self.L1, np.minimum(A * L, self.L1), l - self.L1)
+
+    def ddelta_dlength(self, l, floor: float):
+        """dd/dl: A where the rate law binds, 1.5 A where the acceleration law does, 1 for large
+        turns; l floored at ``floor`` (the slope is 0 at l = 0)."""
+        l = np.asarray(l, dtype=float)
+        L = 0.5 * np.minimum(np.maximum(l, floor), 2.0 * self.L1)
+        p, q = self.p, self.q
+        if p > 0 and q > 0:
+            ap, aq = L / p, (L / q) ** 2
+            small = np.where(ap <= aq, ap, 1.5 * aq)
+        elif p > 0:
+            small = L / p
+        else:
+            small = 1.5 * (L / q) ** 2
+        return np.where(l < 2.0 * self.L1, small, 1.0)
+
+    def small_law(self, asm):
+        """(L, dL/ddelta) of small turns asm >= 0 (array; 0 where asm is 0): the transition
+        length of the turn of heading change asm and its slope."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            Ap = np.sqrt(asm / self.p) if self.p > 0 else np.full_like(asm, np.inf)
+            Aq = (asm / self.q) ** (2.0 / 3.0) if self.q > 0 else np.full_like(asm, np.inf)
+            A = np.minimum(Ap, Aq)
+            L = np.where(asm > 0.0, asm / A, 0.0)
+            dL = np.where(asm > 0.0, np.where(Ap <= Aq, 0.5, 1.0 / 3.0) * L / asm, 0.0)
+        return L, dL
 
     # -- direct quadrature (reference for the table) --------------------------------
     def _direct(self, beta: np.ndarray):
@@ -539,38 +593,3 @@ class PoseTable:
         shape = np.shape(delta)
         return (np.where(small, ch_s, ch_l).reshape(shape), np.where(small, dch_s, dch_l).reshape(shape),
                 length.reshape(shape))
-
-
-class PoseTableCache:
-    """Bounded LRU of :class:`PoseTable` keyed by the normalised shape; thread-safe."""
-
-    def __init__(self, maxsize: int = 32) -> None:
-        if maxsize < 1:
-            raise ValueError("maxsize must be >= 1")
-        self.maxsize = maxsize
-        self._tables: OrderedDict[tuple, PoseTable] = OrderedDict()
-        self._lock = threading.Lock()
-        self.hits = 0
-        self.misses = 0
-
-    def get(self, tuning: Tuning) -> PoseTable:
-        key = tuning.key
-        with self._lock:
-            table = self._tables.get(key)
-            if table is not None:
-                self._tables.move_to_end(key)
-                self.hits += 1
-                return table.with_tuning(tuning)
-            self.misses += 1
-        table = PoseTable(tuning)
-        with self._lock:
-            self._tables[key] = table
-            self._tables.move_to_end(key)
-            while len(self._tables) > self.maxsize:
-                self._tables.popitem(last=False)
-        return table
-
-    def stats(self) -> dict:
-        with self._lock:
-            return {"hits": self.hits, "misses": self.misses, "size": len(self._tables),
-                    "maxsize": self.maxsize}

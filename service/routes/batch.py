@@ -43,6 +43,7 @@ from ..plan_schemas import PlanRequest
 from ..batch_columns import parse_items
 from ..batch_writer import write_columnar, write_list
 from ..compression import compressed
+from ..responses import check_finite
 
 router = APIRouter(tags=["plan"])
 
@@ -131,6 +132,7 @@ def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, ma
     from ..batch_samples import sample_rows
 
     errors: dict[int, dict[str, Any]] = {}
+    answers: dict[int, dict[str, Any]] = {}
     for i, exc in cols.errors.items():
         errors[i] = _validation_error(i, exc)
     for i in cols.waypoints:
@@ -142,19 +144,25 @@ def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, ma
     bounds = np.flatnonzero(np.diff(cols.group[order])) + 1
     for members in np.split(order, bounds) if order.size else []:
         key = cols.keys[int(cols.group[members[0]])]
-        k, rate, accel, c, words = key
+        k, rate, accel, c, family, words = key
         if budget.expired():
             for i in members.tolist():
                 errors[i] = _over_budget(i, budget)
             continue
         try:
-            tuning = tune(Limits(k, rate, accel), c)
+            tuning = tune(Limits(k, rate, accel), c, family)
             table = cache.get(tuning)
         except CoreError as exc:
             for i in members.tolist():
                 errors[i] = _core_error(i, exc, items[i])
             continue
         words_list = None if words is None else list(words)
+        if family != "bump":
+            # core.batch_answer builds bump paths only: the other families are answered item by
+            # item, by /plan's own assembly and answer (the same answers, at /plan's cost per item)
+            _plan_one_by_one(members, cols, tuning, table, words_list, budget, with_samples, max_samples,
+                             samples_left, answers, errors)
+            continue
         params = (tuning.c, tuning.transition_length, tuning.k_max, tuning.max_curvature_rate,
                   tuning.max_curvature_accel)
         for first in range(0, members.size, CHUNK_ITEMS):
@@ -195,7 +203,73 @@ def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, ma
                 rows = rows[np.array([r not in refused for r in rows.tolist()], dtype=bool)]
             ms = (time.perf_counter() - t0) * 1e3 / idx.size
             chunks.append((idx[rows], ans, rows, params, ms, sampled))
-    return _merge(chunks, DUBINS_WORDS), errors
+    return _merge(chunks, DUBINS_WORDS), answers, errors
+
+
+def _plan_one_by_one(members, cols, tuning, table, words, budget: Budget, with_samples: bool, max_samples: int,
+                     samples_left: list, answers: dict, errors: dict) -> None:
+    """Plan ``members`` (item indices of one group) as /plan would, one answer dict each: one
+    solve_many call per chunk, then /plan's assembly and answer per item."""
+    from smoothpath.core.geometry.path import prefetch_endposes
+    from smoothpath.core.planners.batch import solve_many
+    from smoothpath.core.planners.two_pose import assemble
+
+    from . import plan as plan_route
+
+    for first in range(0, members.size, CHUNK_ITEMS):
+        idx = members[first:first + CHUNK_ITEMS].tolist()
+        if budget.expired():
+            for i in idx:
+                errors[i] = _over_budget(i, budget)
+            continue
+        starts = [tuple(cols.start[i]) for i in idx]
+        goals = [tuple(cols.goal[i]) for i in idx]
+        t0 = time.perf_counter()
+        try:
+            solved_all = solve_many(table, starts, goals, words)
+        except Exception as exc:  # a bug in the batch solver: logged once, reported on every item
+            logger.error("%s in solve_many on POST /plan/batch (%d items, first item %d)", type(exc).__name__,
+                         len(idx), idx[0], exc_info=exc)
+            for i in idx:
+                errors[i] = _bug(i, exc, cols.models.get(i), log=False)
+            continue
+        shared_ms = (time.perf_counter() - t0) * 1e3 / len(idx)
+        assembled = []
+        for i, start, goal, solved in zip(idx, starts, goals, solved_all):
+            body = cols.models[i]
+            if isinstance(solved, CoreError):
+                errors[i] = _core_error(i, solved, body)
+                continue
+            try:
+                _, word, elems = solved
+                plan = assemble(table, start, goal, word, elems, words)
+            except CoreError as exc:
+                errors[i] = _core_error(i, exc, body)
+                continue
+            except Exception as exc:
+                errors[i] = _bug(i, exc, body)
+                continue
+            assembled.append((i, body, {"tuning": tuning, "table": table, "plan": plan, "start": start,
+                                        "goal": goal, "solve_ms": shared_ms}))
+        prefetch_endposes([solved["plan"].path for _, _, solved in assembled])
+        for i, body, solved in assembled:
+            try:
+                answer = plan_route.build_answer(body, solved, max_samples, with_samples=with_samples)
+                if with_samples:
+                    count = len(answer["samples"]["s"])
+                    if count > samples_left[0]:
+                        raise LimitExceeded("sampling", (
+                            f"the batch answer would hold more than the server's max_samples "
+                            f"({max_samples}) samples in total at this item ({count} samples, "
+                            f"{samples_left[0]} left); ask for fewer samples per item, fewer items, "
+                            "or \"samples\": false"))
+                    samples_left[0] -= count
+                answer["index"] = i
+                answers[i] = check_finite(answer, f"$.results[{i}]")
+            except CoreError as exc:
+                errors[i] = _core_error(i, exc, body)
+            except Exception as exc:  # NonFiniteOutputError or any bug: it must not lose the other items
+                errors[i] = _bug(i, exc, body)
 
 
 def _merge(chunks, dubins_words):
@@ -261,12 +335,13 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
     budget = Budget(state.settings.solve_budget_s, route="/plan/batch")
     items = body.items
     cols = parse_items(items)
-    planned, errors = _plan_items(items, cols, state.cache, budget, body.samples, state.settings.max_samples)
+    planned, answers, errors = _plan_items(items, cols, state.cache, budget, body.samples,
+                                           state.settings.max_samples)
     budget.record()
     if planned is None or (body.samples and planned.samples is None):
         planned = _nothing_planned()
     write = write_columnar if body.format == "columnar" else write_list
-    content = write(planned, len(items), errors, body.samples)
+    content = write(planned, len(items), errors, body.samples, answers)
     return compressed(content, request.headers.get("accept-encoding"))
 
 

@@ -20,7 +20,7 @@ from smoothpath.core.checks import path_checks
 from smoothpath.core.dubins import WORDS
 from smoothpath.core.errors import CoreError
 from smoothpath.core.planners.two_pose import plan_two_pose
-from smoothpath.core.geometry.pose_table import PoseTableCache
+from smoothpath.core.geometry.table_cache import PoseTableCache
 from smoothpath.core.shapes.quadrature import transition_endposes
 from smoothpath.core.shapes.shape import TanhTanShape
 from smoothpath.core.shapes.tuning import Limits, tune

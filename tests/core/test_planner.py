@@ -170,7 +170,7 @@ def test_curvature_continuous_along_the_path():
 
 
 def test_cache_shares_a_normalised_table_but_keeps_each_scale():
-    from smoothpath.core.geometry.pose_table import PoseTableCache
+    from smoothpath.core.geometry.table_cache import PoseTableCache
 
     cache = PoseTableCache(4)
     one = cache.get(tune(Limits(1.0)))

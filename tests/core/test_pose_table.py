@@ -13,7 +13,8 @@ import pytest
 from scipy.integrate import quad
 
 from smoothpath.core.geometry.path import Path
-from smoothpath.core.geometry.pose_table import BETA_MAX, HeadingTable, PoseTable, PoseTableCache
+from smoothpath.core.geometry.pose_table import BETA_MAX, HeadingTable, PoseTable
+from smoothpath.core.geometry.table_cache import PoseTableCache
 from smoothpath.core.shapes.shape import TanhTanShape
 from smoothpath.core.shapes.tuning import Limits, tune
 from smoothpath.core.geometry.turn import turn_pieces

@@ -142,7 +142,7 @@ def _check(items) -> None:
             assert (math.isnan(got) if v is None else got == v), (i, name)
         key = cols.keys[cols.group[i]]
         assert key == (lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel, want.shape.c,
-                       None if want.words is None else tuple(want.words))
+                       want.shape.family, None if want.words is None else tuple(want.words))
 
 
 def test_malformed_items_alone_and_among_valid_ones():
