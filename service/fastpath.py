@@ -18,7 +18,10 @@ request is the plain case:
 * a body that parses with ``json.loads`` and validates with
   ``PlanRequest.model_validate`` -- FastAPI's own two steps (``request.json()``,
   then the body field's validator in Python mode), so a body is accepted here
-  exactly when FastAPI would accept it, as the same model.
+  exactly when FastAPI would accept it, as the same model.  The route's body
+  (``service.geo_schemas.PlanBody``) validates every body without ``"frame":
+  "wgs84"`` as that PlanRequest; a wgs84 request does not validate as one and
+  goes to FastAPI.
 
 Then the route function itself (:func:`service.routes.plan.plan`, the
 APIRoute's endpoint) runs where its size allows.  A two-pose request of at most
@@ -196,14 +199,24 @@ def _is_async(handler: Any) -> bool:
     return inspect.iscoroutinefunction(handler) or inspect.iscoroutinefunction(getattr(handler, "__call__", None))
 
 
+def _body_model(field_info: Any) -> Any:
+    """The model a body parameter validates a plain (local) body as: its annotation, or for the
+    /plan body (service.geo_schemas.PlanBody: wgs84 or local by ``frame``) the validator's
+    ``local_model``, which it validates every body without ``"frame": "wgs84"`` as."""
+    for meta in getattr(field_info, "metadata", ()):
+        local_model = getattr(getattr(meta, "func", None), "local_model", None)
+        if local_model is not None:
+            return local_model
+    return getattr(field_info, "annotation", None)
+
+
 def _check_signature(route: Any, model: type) -> None:
     """The fast path calls ``endpoint(body, request, None)``: refuse a route that FastAPI would give
     anything more (a dependency, a header, another parameter), so that no change of the route can be
     skipped silently here."""
     dependant = route.dependant
     found = {
-        "body": [(p.name, p.field_info.annotation if hasattr(p.field_info, "annotation") else None)
-                 for p in dependant.body_params],
+        "body": [(p.name, _body_model(p.field_info)) for p in dependant.body_params],
         "query": [p.name for p in dependant.query_params],
         "other": [p.name for p in (*dependant.header_params, *dependant.cookie_params, *dependant.path_params)],
         "dependencies": len(dependant.dependencies) + len(getattr(route, "dependencies", ()) or ()),

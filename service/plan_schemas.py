@@ -85,6 +85,11 @@ class PlanRequest(_Request):
     words: list[Word] | None = Field(
         None, min_length=1, max_length=6,
         description="Restrict the candidate words of each leg (e.g. [\"LSL\", \"RSR\"]).")
+    frame: Literal["local"] = Field(
+        "local", description=(
+            "Coordinates of the request: `local` (default), a plane in metres with headings in rad "
+            "counter-clockwise from +x; `wgs84` takes longitude/latitude and courses instead (see "
+            "GeoPlanRequest, docs/geographic.md)."))
 
     @field_validator("words")
     @classmethod

@@ -27,8 +27,8 @@ from .responses import check_finite
 __all__ = ["Format", "SVG_MEDIA_TYPE", "OPENAPI_RESPONSES", "FORMAT_DESCRIPTION", "wants_svg", "render_plan_svg", "svg_response"]
 
 SVG_MEDIA_TYPE = "image/svg+xml"
-#: Values of /plan's ``format`` query parameter.
-Format = Literal["json", "svg"]
+#: Values of /plan's ``format`` query parameter (``geojson``: service/geojson.py).
+Format = Literal["json", "svg", "geojson"]
 WIDTH, HEIGHT = 900, 640
 MARGIN = {"left": 52, "right": 16, "top": 70, "bottom": 34}
 ARROW_PX = 46.0
@@ -37,15 +37,21 @@ ARC_STEP = math.pi / 90  # rad between samples of a Dubins arc
 
 FORMAT_DESCRIPTION = (
     "`svg` answers the path drawing as an image/svg+xml document (the planner page's plane view: "
-    "grid in metres, smooth path, dashed Dubins reference, start/goal arrows, via points); `json` "
-    "(default) the JSON answer. Without it, `Accept: image/svg+xml` (ranked above application/json) "
-    "also asks for the SVG. Errors are JSON either way."
+    "grid in metres, smooth path, dashed Dubins reference, start/goal arrows, via points); `geojson` an "
+    "application/geo+json FeatureCollection (the path as a LineString of its samples, start, goal and via "
+    "points as Points; [lon, lat] in the wgs84 frame, planar [x, y] in metres in the local frame); `json` "
+    "(default) the JSON answer. Without it, `Accept: image/svg+xml` or `Accept: application/geo+json` "
+    "(ranked above application/json) also asks for the SVG or the GeoJSON. Errors are JSON either way."
 )
 
 #: Merged into /plan's documented responses: the 200 can also be an SVG image.
 OPENAPI_RESPONSES: dict[int | str, dict[str, Any]] = {
-    200: {"content": {SVG_MEDIA_TYPE: {"schema": {"type": "string"}}},
-          "description": "The plan (JSON), or its drawing (SVG) with `format=svg`."},
+    200: {"content": {SVG_MEDIA_TYPE: {"schema": {"type": "string"}},
+                      "application/geo+json": {"schema": {"type": "object", "description": (
+                          "An RFC 7946 FeatureCollection: features path (LineString or, across the "
+                          "antimeridian, MultiLineString), start, goal, via-1.. (Points); a `frame` member "
+                          "says what the coordinates are.")}}},
+          "description": "The plan (JSON), its drawing (SVG) with `format=svg`, or GeoJSON with `format=geojson`."},
 }
 
 _STYLE = """

@@ -15,7 +15,9 @@ import time
 from typing import Any
 
 import numpy as np
-from fastapi import APIRouter, Query, Request
+from typing import Annotated
+
+from fastapi import APIRouter, Body, Query, Request
 from fastapi.routing import APIRoute
 from starlette.responses import Response
 
@@ -23,9 +25,11 @@ from smoothpath.core.errors import InvalidInput
 
 from ..errors import LimitExceeded, ServiceNotReady, remember_request
 from ..limits import Budget, documented_errors, route_slot
+from ..geo_schemas import GeoPlanResponse, PlanBody
 from ..plan_schemas import PlanRequest, PlanResponse
 from ..responses import StrictJSONResponse
 from ..schemas import DEFAULT_SAMPLE_COUNT, ErrorResponse
+from .. import geojson as plan_geojson
 from .. import svg as plan_svg
 
 router = APIRouter(tags=["plan"])
@@ -165,7 +169,7 @@ def _check_guidance(g: dict, body: PlanRequest, v: float, length: float) -> None
 
 @router.post(
     "/plan",
-    response_model=PlanResponse,
+    response_model=PlanResponse | GeoPlanResponse,
     summary="Plan a smooth path between two poses (optionally through via points)",
     description=(
         "Returns the shortest smooth approximation of the Dubins path found: curvature, its rate and "
@@ -174,22 +178,42 @@ def _check_guidance(g: dict, body: PlanRequest, v: float, length: float) -> None
         "arrays of equal length, at most the server's max_samples (default 100000). Limits: the body at "
         "most max_body_bytes (default 4 MiB), at most max_waypoints via points (default 50), routes "
         "through via points at most max_concurrent_routes at once per worker (default 2), and the "
-        "solve within the solve-time budget (default 10 s); see the error answers."
+        "solve within the solve-time budget (default 10 s); see the error answers. With `\"frame\": "
+        "\"wgs84\"` the poses are latitude, longitude and course (deg, clockwise from true north): the path "
+        "is planned in a transverse Mercator plane centred on the mission and the samples gain `lat`, `lon` "
+        "and `course` columns (GeoPlanRequest, GeoPlanResponse, docs/geographic.md)."
     ),
     responses={**_ERRORS, **plan_svg.OPENAPI_RESPONSES},
 )
-def plan(body: PlanRequest, request: Request,
+def plan(body: Annotated[PlanBody, Body()], request: Request,
          output: plan_svg.Format | None = Query(None, alias="format", description=plan_svg.FORMAT_DESCRIPTION),
          ) -> Response:
     remember_request(request, body)
     state = request.app.state
     if not getattr(state, "ready", False) or getattr(state, "cache", None) is None:
         raise ServiceNotReady()
-    solved = solve_guarded(body, state)
-    answer = build_answer(body, solved, state.settings.max_samples)
+    mission = None
+    local = body
+    if body.frame == "wgs84":  # planned in its plane (service/geo_plan.py)
+        from ..geo_plan import to_local
+
+        (mission,) = to_local([body])
+        if isinstance(mission, InvalidInput):
+            raise mission
+        local = mission.local
+    solved = solve_guarded(local, state)
+    if mission is not None:
+        mission.check_path(solved["plan"].path)
+    answer = build_answer(local, solved, state.settings.max_samples)
+    if mission is not None:
+        mission.decorate(answer)
+    accept = request.headers.get("accept")
+    # format=geojson (or Accept: application/geo+json): a FeatureCollection, see service/geojson.py
+    if plan_geojson.wants_geojson(output, accept):
+        return plan_geojson.geojson_response(body, local, answer)
     # format=svg (or Accept: image/svg+xml): the path drawing instead, see service/svg.py
-    if plan_svg.wants_svg(output, request.headers.get("accept")):
-        return plan_svg.svg_response(body, answer)
+    if plan_svg.wants_svg(output, accept):
+        return plan_svg.svg_response(local, answer)
     return StrictJSONResponse(answer)
 
 

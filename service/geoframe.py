@@ -1,0 +1,346 @@
+"""The geographic frame: WGS 84 longitude/latitude to a local metric plane and back.
+
+A ``"frame": "wgs84"`` request is planned in the plane of a transverse Mercator
+projection centred on the mission (central meridian and latitude of origin at
+its centre, scale 1 on the central meridian)::
+
+    +proj=tmerc +lat_0=<lat0> +lon_0=<lon0> +k_0=1 +x_0=0 +y_0=0 +ellps=WGS84 +units=m +no_defs
+
+x grows to the east of the central meridian, y to the north; both in metres.
+The projection is conformal: at each point it scales every direction by the same
+factor k and turns every direction by the same angle (the meridian convergence),
+so a path's curvature, its rate and its acceleration on the ground are those in
+the plane scaled by k, k^2, k^3 (up to a term of the order of the gradient of k,
+|x|/b^2 <= 2.3e-10 1/m inside the extent below).
+
+Scale error.  On the ellipsoid k = 1 + x^2 / (2 rho nu) + O(x^4), where rho nu
+(the product of the principal radii of curvature) is at least b^2 = a^2 (1 - e^2)
+(b the semi-minor axis; the minimum is at the equator), and the bound
+
+    k - 1 <= (cosh(|x| / b) - 1) (1 + SCALE_BOUND_MARGIN)
+
+holds at every latitude: cosh(x/b) - 1 is the sphere's scale error for the
+radius b, and the margin of 1e-3 covers the ellipsoid's fourth-order terms
+(below 1e-8 of k - 1 inside the extent); tests/service/test_geoframe.py checks
+the bound against distances measured with pyproj.Geod.  A mission whose points
+(its inputs and its path) stay within ``MAX_HALF_WIDTH_M`` (8985.3 m, where the
+bound reaches ``MAX_SCALE_ERROR`` = 1e-6) of the central meridian therefore has
+a scale error below 1e-6; a wider one is refused (422 naming the field).  North-south the extent is
+not limited (k does not grow with y).
+
+Headings.  A course (degrees, clockwise from true north) and a heading (rad,
+counter-clockwise from +x) are converted at the point where they apply, so the
+meridian convergence at that point (grid north differs from
+true north away from the central meridian) is part of every conversion, both
+ways: heading = pi/2 - course + gamma, with gamma the convergence at the point (the
+angle from true north to grid north, clockwise positive, PROJ's convention).
+gamma comes from the projection itself: the image of true north by central
+differences in latitude with one Richardson step (error ~h^4, below 1e-12 rad).
+
+Implementation.  One pyproj pipeline, built once, projects with the central
+meridian at 0 and the latitude of origin at the equator; a frame centred on
+(lat0, lon0) shifts longitudes by lon0 (wrapped, so that missions across the
+antimeridian work) and subtracts the northing of lat0 on the central meridian.
+That is the projection above (tested to 1e-8 m against pyproj with the stated
+PROJ string) and lets many frames (one per item of a batch) be projected in one
+call.  pyproj's Transformer is thread-safe (pyproj >= 3.1).
+
+No web imports: numpy and pyproj only.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pyproj
+
+__all__ = [
+    "GEOMETRY_STEP_M",
+    "MAX_HALF_WIDTH_M",
+    "MAX_LATITUDE",
+    "MAX_SCALE_ERROR",
+    "WGS84_A",
+    "WGS84_B",
+    "GeoFrame",
+    "course_to_heading",
+    "heading_to_course",
+    "mission_centre",
+    "scale_error_bound",
+    "to_lonlat",
+    "to_plane",
+]
+
+#: WGS 84 ellipsoid: semi-major axis (m), flattening, semi-minor axis (m), first eccentricity squared.
+WGS84_A = 6378137.0
+WGS84_F = 1.0 / 298.257223563
+WGS84_B = WGS84_A * (1.0 - WGS84_F)
+WGS84_E2 = WGS84_F * (2.0 - WGS84_F)
+#: Largest scale error accepted over a mission (dimensionless).
+MAX_SCALE_ERROR = 1e-6
+#: Relative margin of the scale-error bound over cosh(x / b) - 1 (the ellipsoid's fourth-order terms).
+SCALE_BOUND_MARGIN = 1e-3
+#: Farthest a mission's point may lie from the central meridian (m): where the bound is MAX_SCALE_ERROR.
+#: (rounded down to 0.1 m: 8985.3 m).
+MAX_HALF_WIDTH_M = math.floor(10.0 * WGS84_B * math.acosh(1.0 + MAX_SCALE_ERROR / (1.0 + SCALE_BOUND_MARGIN))) / 10.0
+#: Largest |latitude| of a request's position (deg): true north is undefined at the poles, and
+#: 0.5 deg (55 km) keeps every mission within the extent well away from them.
+MAX_LATITUDE = 89.5
+#: Decimal places of the centre's latitude and longitude (deg; 1e-7 deg is about 1 cm).
+CENTRE_DECIMALS = 7
+#: Step of the central differences in latitude (rad of latitude or longitude; about 640 m).
+JACOBIAN_STEP = 1e-4
+#: Longest piece of a polygon's or line's edge mapped as a straight piece (m, on the ground): a
+#: straight edge in [lon, lat] is curved in the plane (a parallel's curvature is tan(lat) / N,
+#: 1.8e-5 1/m at 89.5 deg), so edges are cut into pieces of at most this length before they are
+#: mapped; the sagitta of one piece is at most 25^2 * 1.8e-5 / 8 = 1.4 mm (0.02 mm at 45 deg).
+GEOMETRY_STEP_M = 25.0
+
+_PIPELINE = ("+proj=pipeline +step +proj=unitconvert +xy_in=deg +xy_out=rad "
+             "+step +proj=tmerc +lat_0=0 +lon_0=0 +k_0=1 +x_0=0 +y_0=0 +ellps=WGS84")
+_TM = pyproj.Transformer.from_pipeline(_PIPELINE)
+_INVERSE = pyproj.enums.TransformDirection.INVERSE
+
+
+def _wrap180(lon: np.ndarray) -> np.ndarray:
+    """Longitudes (deg) to [-180, 180)."""
+    return (np.asarray(lon, dtype=float) + 180.0) % 360.0 - 180.0
+
+
+def _northing_of(lat0: np.ndarray) -> np.ndarray:
+    """Northing (m) of latitude ``lat0`` on the central meridian (the meridian arc from the equator)."""
+    _, y = _TM.transform(np.zeros_like(lat0), lat0)
+    return np.asarray(y, dtype=float)
+
+
+def to_plane(lon, lat, lon0, lat0) -> tuple[np.ndarray, np.ndarray]:
+    """(lon, lat) in degrees -> (x, y) in metres, in the frames centred on (lat0, lon0) (broadcast)."""
+    lon, lat, lon0, lat0 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (lon, lat, lon0, lat0)))
+    x, y = _TM.transform(_wrap180(lon - lon0), lat)
+    return np.asarray(x, dtype=float), np.asarray(y, dtype=float) - _northing_of(lat0)
+
+
+def to_lonlat(x, y, lon0, lat0) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y) in metres in the frames centred on (lat0, lon0) -> (lon, lat) in degrees (lon in [-180, 180))."""
+    x, y, lon0, lat0 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, lon0, lat0)))
+    dlon, lat = _TM.transform(x, y + _northing_of(lat0), direction=_INVERSE)
+    return _wrap180(np.asarray(dlon, dtype=float) + lon0), np.asarray(lat, dtype=float)
+
+
+def _north(dlon: np.ndarray, lat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """d(x, y) / d(phi) (m/rad), the image of true north, at (dlon, lat) (deg from the central
+    meridian): central differences at h and h/2 with one Richardson step, in one call."""
+    h = math.degrees(JACOBIAN_STEP)
+    n = dlon.size
+    x, y = _TM.transform(np.tile(dlon, 4), np.concatenate([lat + h, lat - h, lat + h / 2, lat - h / 2]))
+    z = np.stack([np.asarray(x, dtype=float), np.asarray(y, dtype=float)]).reshape(2, 4, n)
+    d_h = (z[:, 0] - z[:, 1]) / (2 * JACOBIAN_STEP)
+    d_h2 = (z[:, 2] - z[:, 3]) / JACOBIAN_STEP
+    d = (4.0 * d_h2 - d_h) / 3.0
+    return d[0], d[1]
+
+
+def _meridional_radius(lat: np.ndarray) -> np.ndarray:
+    """Meridional radius of curvature M (m) at ``lat`` (deg)."""
+    w2 = 1.0 - WGS84_E2 * np.sin(np.radians(lat)) ** 2
+    return WGS84_A * (1.0 - WGS84_E2) / (w2 * np.sqrt(w2))
+
+
+def convergence(lon, lat, lon0) -> np.ndarray:
+    """Meridian convergence gamma (rad) at (lon, lat): the angle from true north to grid north (+y),
+    clockwise positive, as PROJ defines it (positive east of the central meridian in the northern
+    hemisphere, about (lon - lon0) sin(lat))."""
+    lon, lat, lon0 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (lon, lat, lon0)))
+    dx, dy = _north(_wrap180(lon - lon0).ravel(), lat.ravel())
+    return -np.arctan2(dx, dy).reshape(lon.shape)
+
+
+def course_to_heading(course_deg, lon, lat, lon0) -> np.ndarray:
+    """Course (deg, clockwise from true north) at (lon, lat) -> heading in the plane (rad,
+    counter-clockwise from +x): pi/2 - course + gamma (the projection is conformal: every
+    direction turns by the convergence gamma at the point)."""
+    course, lon, lat, lon0 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (course_deg, lon, lat, lon0)))
+    return 0.5 * math.pi - np.radians(course) + convergence(lon, lat, lon0)
+
+
+def heading_to_course(heading, lon, lat, lon0) -> np.ndarray:
+    """Heading in the plane (rad, counter-clockwise from +x) at (lon, lat) -> course (deg, clockwise
+    from true north, in [0, 360)): the inverse of :func:`course_to_heading`."""
+    heading, lon, lat, lon0 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (heading, lon, lat, lon0)))
+    course = np.degrees(0.5 * math.pi - heading + convergence(lon, lat, lon0)) % 360.0
+    return np.where(course >= 360.0, 0.0, course)
+
+
+def scale_factor(lon, lat, lon0) -> np.ndarray:
+    """Point scale k of the projection at (lon, lat): plane length / ground length (conformal: one
+    number for every direction), from the image of true north."""
+    lon, lat, lon0 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (lon, lat, lon0)))
+    dx, dy = _north(_wrap180(lon - lon0).ravel(), lat.ravel())
+    return (np.hypot(dx, dy) / _meridional_radius(lat.ravel())).reshape(lon.shape)
+
+
+def scale_error_bound(half_width_m: float) -> float:
+    """Upper bound of |k - 1| over the points within ``half_width_m`` of the central meridian:
+    (cosh(x/b) - 1) (1 + SCALE_BOUND_MARGIN)."""
+    return (math.cosh(half_width_m / WGS84_B) - 1.0) * (1.0 + SCALE_BOUND_MARGIN)
+
+
+def mission_centre(lon: Iterable[float], lat: Iterable[float]) -> tuple[float, float]:
+    """(lat0, lon0) of a mission: the middle of its latitudes and of its longitudes (taken around
+    the first one, so that a mission across the antimeridian has its centre on it), rounded to
+    CENTRE_DECIMALS places."""
+    lon = np.asarray(list(lon) if not isinstance(lon, np.ndarray) else lon, dtype=float).ravel()
+    lat = np.asarray(list(lat) if not isinstance(lat, np.ndarray) else lat, dtype=float).ravel()
+    rel = _wrap180(lon - lon[0])
+    lon0 = float(_wrap180(lon[0] + 0.5 * (rel.min() + rel.max())))
+    lat0 = 0.5 * (float(lat.min()) + float(lat.max()))
+    return round(lat0, CENTRE_DECIMALS), round(lon0, CENTRE_DECIMALS) + 0.0
+
+
+def proj_string(lat0: float, lon0: float) -> str:
+    """The PROJ string of the frame centred on (lat0, lon0)."""
+    return (f"+proj=tmerc +lat_0={lat0!r} +lon_0={lon0!r} +k_0=1 +x_0=0 +y_0=0 +ellps=WGS84 "
+            "+units=m +no_defs")
+
+
+@dataclass(frozen=True)
+class GeoFrame:
+    """The plane of one mission: transverse Mercator centred on (lat0, lon0) (see the module docstring)."""
+
+    lat0: float
+    lon0: float
+
+    @classmethod
+    def around(cls, lon: Iterable[float], lat: Iterable[float]) -> GeoFrame:
+        """The frame centred on the mission whose positions are ``lon``, ``lat`` (deg)."""
+        lat0, lon0 = mission_centre(lon, lat)
+        return cls(lat0, lon0)
+
+    @property
+    def proj(self) -> str:
+        return proj_string(self.lat0, self.lon0)
+
+    def to_plane(self, lon, lat) -> tuple[np.ndarray, np.ndarray]:
+        return to_plane(lon, lat, self.lon0, self.lat0)
+
+    def to_lonlat(self, x, y) -> tuple[np.ndarray, np.ndarray]:
+        return to_lonlat(x, y, self.lon0, self.lat0)
+
+    def course_to_heading(self, course_deg, lon, lat) -> np.ndarray:
+        return course_to_heading(course_deg, lon, lat, self.lon0)
+
+    def heading_to_course(self, heading, lon, lat) -> np.ndarray:
+        return heading_to_course(heading, lon, lat, self.lon0)
+
+    def convergence(self, lon, lat) -> np.ndarray:
+        return convergence(lon, lat, self.lon0)
+
+    def scale_factor(self, lon, lat) -> np.ndarray:
+        return scale_factor(lon, lat, self.lon0)
+
+    def geometry_to_plane(self, geometry: dict[str, Any]) -> dict[str, Any]:
+        """A GeoJSON geometry with [lon, lat] positions -> the same geometry in the plane ([x, y], m)."""
+        return map_geometry(geometry, self, to="plane")
+
+    def geometry_to_lonlat(self, geometry: dict[str, Any]) -> dict[str, Any]:
+        """A geometry in the plane ([x, y], m) -> the same geometry with [lon, lat] positions."""
+        return map_geometry(geometry, self, to="lonlat")
+
+
+# ------------------------------------------------------------------------------ geometry --
+#: Nesting depth of the positions of each GeoJSON geometry type (0: one position).
+GEOMETRY_DEPTH = {"Point": 0, "MultiPoint": 1, "LineString": 1, "MultiLineString": 2, "Polygon": 2,
+                  "MultiPolygon": 3}
+#: Types whose consecutive positions are joined by edges (densified before they are mapped).
+_EDGED = {"LineString": 1, "MultiLineString": 2, "Polygon": 2, "MultiPolygon": 3}
+
+
+def map_geometry(geometry: dict[str, Any], frame: GeoFrame, to: str) -> dict[str, Any]:
+    """Map a GeoJSON geometry (a dict with ``type`` and ``coordinates``) between [lon, lat] (deg) and
+    the frame's plane ([x, y], m); ``to`` is ``"plane"`` or ``"lonlat"``.
+
+    Edges (of lines and polygon rings) are first cut into pieces of at most GEOMETRY_STEP_M on
+    the ground (linearly in the source coordinates: an edge is straight where the geometry was
+    drawn), so that the mapped geometry follows the edges to a millimetre or better; a ring stays
+    closed and keeps its orientation (the projection preserves it: x east, y north).  A third
+    coordinate (altitude) is kept as it is.  All positions are mapped in one call.
+    """
+    kind = geometry.get("type")
+    if to not in ("plane", "lonlat"):
+        raise ValueError(f"to must be 'plane' or 'lonlat', not {to!r}")
+    if kind == "GeometryCollection":
+        return {"type": kind, "geometries": [map_geometry(g, frame, to) for g in geometry["geometries"]]}
+    if kind not in GEOMETRY_DEPTH:
+        raise ValueError(f"not a GeoJSON geometry type: {kind!r}")
+    depth = GEOMETRY_DEPTH[kind]
+    lines: list = []   # every run of positions (a line, a ring, a point), in order
+
+    coords = geometry["coordinates"]
+    if depth == 0:
+        lines.append([coords])
+    elif kind == "MultiPoint":
+        lines.extend([[p] for p in coords])
+    else:
+        def runs(node, level):
+            if level == _EDGED[kind] - 1:
+                lines.append(node)
+                return
+            for child in node:
+                runs(child, level + 1)
+        runs(coords, 0)
+
+    dense = [_densify(run, frame, to) if kind in _EDGED else np.asarray(run, dtype=float) for run in lines]
+    sizes = [len(run) for run in dense]
+    allpts = np.concatenate(dense) if dense else np.empty((0, 2))
+    if to == "plane":
+        a, b = frame.to_plane(allpts[:, 0], allpts[:, 1])
+    else:
+        a, b = frame.to_lonlat(allpts[:, 0], allpts[:, 1])
+    mapped = np.column_stack([a, b, allpts[:, 2:]]) if allpts.shape[1] > 2 else np.column_stack([a, b])
+    out_runs, first = [], 0
+    for n in sizes:
+        out_runs.append(mapped[first:first + n].tolist())
+        first += n
+
+    it = iter(out_runs)
+    if depth == 0:
+        new = next(it)[0]
+    elif kind == "MultiPoint":
+        new = [next(it)[0] for _ in coords]
+    else:
+        def rebuild(node, level):
+            if level == _EDGED[kind] - 1:
+                return next(it)
+            return [rebuild(child, level + 1) for child in node]
+        new = rebuild(coords, 0)
+    return {**{k: v for k, v in geometry.items() if k not in ("coordinates", "bbox")}, "type": kind, "coordinates": new}
+
+
+def _densify(run, frame: GeoFrame, to: str) -> np.ndarray:
+    """Positions of one line or ring with every edge cut into pieces of at most GEOMETRY_STEP_M."""
+    pts = np.asarray(run, dtype=float)
+    if len(pts) < 2:
+        return pts
+    if to == "plane":  # source [lon, lat]: ground length of each edge, from its projected chord
+        x, y = frame.to_plane(pts[:, 0], pts[:, 1])
+        a, b = pts[:, 0].copy(), pts[:, 1]
+        a = frame.lon0 + _wrap180(a - frame.lon0)  # interpolate longitudes without a jump at +-180
+    else:
+        x, y = pts[:, 0], pts[:, 1]
+        a, b = x, y
+    length = np.hypot(np.diff(x), np.diff(y))
+    pieces = np.maximum(1, np.ceil(length / GEOMETRY_STEP_M).astype(int))
+    out = [pts[:1]]
+    for i, n in enumerate(pieces):
+        t = np.arange(1, n + 1) / n
+        seg = np.empty((n, pts.shape[1]))
+        seg[:, 0] = a[i] + (a[i + 1] - a[i]) * t
+        seg[:, 1] = b[i] + (b[i + 1] - b[i]) * t
+        if pts.shape[1] > 2:
+            seg[:, 2:] = pts[i, 2:] + (pts[i + 1, 2:] - pts[i, 2:]) * t[:, None]
+        seg[-1] = pts[i + 1]          # the original vertex, exactly (a ring stays closed)
+        out.append(seg)
+    return np.concatenate(out)
