@@ -10,14 +10,15 @@ of the batch itself (``items`` a list of 1..MAX_BATCH_ITEMS entries,
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, PlainValidator
 
+from .geo_schemas import GeoPlanResponse
 from .plan_schemas import PlanRequest, PlanResponse
 from .schemas import ErrorItem
 
-__all__ = ["MAX_BATCH_ITEMS", "BatchItemError", "BatchPlanResult", "BatchRequest", "BatchResponse"]
+__all__ = ["MAX_BATCH_ITEMS", "BatchItemError", "BatchPlanResult", "BatchRequest", "BatchResponse", "GeoBatchPlanResult"]
 
 #: Most items in one batch; it also bounds the work (and the answer) of one request.
 MAX_BATCH_ITEMS = 10_000
@@ -54,6 +55,12 @@ class BatchRequest(BaseModel):
             "Include each path's `samples` and `guidance` (as /plan does, per the item's `sampling`). "
             "Default false: everything else of the /plan answer. With true, the samples of the whole "
             "answer are capped at the server's max_samples in total."))
+    frame: Literal["local", "wgs84"] = Field(
+        "local", description=(
+            "Coordinates of every item: `local` (default; items are PlanRequests) or `wgs84` (items are "
+            "GeoPlanRequests, their `frame` may be left out; each is planned in the plane of its own "
+            "mission and answered as POST /plan answers it). An item whose own `frame` differs gets a "
+            "per-item error naming `frame`."))
 
 
 class _Response(BaseModel):
@@ -62,6 +69,13 @@ class _Response(BaseModel):
 
 class BatchPlanResult(PlanResponse):
     """The /plan answer for one item, with its index (without samples and guidance unless asked)."""
+
+    index: int = Field(description="Position of the item in `items` (from 0).")
+
+
+class GeoBatchPlanResult(GeoPlanResponse):
+    """The /plan answer for one item of a wgs84 batch, with its index (its `frame` block and, with
+    samples, the lat, lon and course columns)."""
 
     index: int = Field(description="Position of the item in `items` (from 0).")
 
@@ -80,7 +94,7 @@ class BatchItemError(_Response):
 class BatchResponse(_Response):
     """The results in the order of `items`; every number is finite."""
 
-    results: list[BatchPlanResult | BatchItemError] = Field(
+    results: list[BatchPlanResult | GeoBatchPlanResult | BatchItemError] = Field(
         description="One entry per item, in order: the plan (it has `word`) or the item's error (it has `code`).")
     count: int = Field(description="Number of items (= len(results)).")
     errors: int = Field(description="Number of results that are errors.")

@@ -9,7 +9,10 @@ is tuned once, its pose table fetched once and its queries solved by one
 (``core.planners.two_pose.assemble``) and answered by the same code as /plan
 (:func:`service.routes.plan.build_answer`).  Items are two-pose requests: an
 item with via points is refused (a per-item error naming ``waypoints``), so the
-item cap bounds the work of a batch; routes go to POST /plan.
+item cap bounds the work of a batch; routes go to POST /plan.  With ``"frame":
+"wgs84"`` the items are GeoPlanRequests: each is moved into the plane of its own
+mission before the solve (all in one call of the projection,
+:func:`service.geo_plan.to_local`) and its answer back after it, as /plan does.
 
 A plain ``def`` route: FastAPI runs it in its thread pool, so the solve never
 blocks the event loop.  ``MAX_BATCH_ITEMS`` bounds the work of one request, and
@@ -35,6 +38,7 @@ from smoothpath.core.errors import CoreError, InvalidInput, SolverFailure
 from ..batch_schemas import MAX_BATCH_ITEMS, BatchRequest, BatchResponse
 from ..errors import LimitExceeded, ServiceNotReady, _clean_errors, _validation_message, error_code, field_path, remember_request
 from ..limits import Budget, documented_errors
+from ..geo_schemas import FRAMES, GeoPlanRequest
 from ..plan_schemas import PlanRequest
 from ..responses import StrictJSONResponse, check_finite
 from . import plan as plan_route
@@ -112,6 +116,7 @@ class _Batch:
         self.max_samples = max_samples
         self.samples_left = max_samples
         self.budget = budget
+        self.missions: dict[int, Any] = {}   # index -> GeoMission of a wgs84 item
 
     def over_budget(self, index: int) -> None:
         self.results[index] = {
@@ -122,7 +127,12 @@ class _Batch:
     def answer(self, index: int, body: PlanRequest, solved: dict[str, Any]) -> None:
         """Build item ``index``'s /plan answer (or its error) from its solved core objects."""
         try:
+            mission = self.missions.get(index)  # a wgs84 item: its plane (service/geo_plan.py)
+            if mission is not None:
+                mission.check_path(solved["plan"].path)
             answer = plan_route.build_answer(body, solved, self.max_samples, with_samples=self.with_samples)
+            if mission is not None:
+                mission.decorate(answer)
             if self.with_samples:
                 n = len(answer["samples"]["s"])
                 if n > self.samples_left:
@@ -138,6 +148,33 @@ class _Batch:
             self.results[index] = _core_error(index, exc, body)
         except Exception as exc:  # NonFiniteOutputError or any bug: it must not lose the other items
             self.results[index] = _bug(index, exc, body)
+
+
+def _validate_item(raw: Any, frame: str) -> PlanRequest:
+    """An item as a PlanRequest (a GeoPlanRequest in a wgs84 batch); an item's own ``frame`` must be
+    the batch's."""
+    own = raw.get("frame", frame) if isinstance(raw, dict) else frame
+    if own != frame and own in FRAMES:
+        raise InvalidInput("frame", f"every item takes the batch's frame ({frame!r}): set \"frame\": {own!r} "
+                           "on the batch, or leave it out of the item")
+    if frame == "wgs84":
+        return GeoPlanRequest.model_validate({**raw, "frame": "wgs84"} if isinstance(raw, dict) else raw)
+    return PlanRequest.model_validate(raw)
+
+
+def _to_local(batch: _Batch, items: list[tuple[int, PlanRequest]]) -> list[tuple[int, PlanRequest]]:
+    """The wgs84 items as planned in their planes (their missions kept for the answers); an item past
+    the extent gets its per-item error."""
+    from ..geo_plan import to_local
+
+    out = []
+    for (index, item), mission in zip(items, to_local([item for _, item in items])):
+        if isinstance(mission, InvalidInput):
+            batch.results[index] = _core_error(index, mission, item)
+            continue
+        batch.missions[index] = mission
+        out.append((index, mission.local))
+    return out
 
 
 def _solve_group(batch: _Batch, cache, key: tuple, members: list[tuple[int, PlanRequest]]) -> None:
@@ -235,15 +272,23 @@ def plan_batch(body: BatchRequest, request: Request) -> StrictJSONResponse:
     budget = Budget(state.settings.solve_budget_s, route="/plan/batch")
     batch = _Batch(len(body.items), body.samples, state.settings.max_samples, budget)
     groups: dict[tuple, list[tuple[int, PlanRequest]]] = {}
+    valid: list[tuple[int, PlanRequest]] = []
     for index, raw in enumerate(body.items):
         try:
-            item = PlanRequest.model_validate(raw)
+            item = _validate_item(raw, body.frame)
         except ValidationError as exc:
             batch.results[index] = _validation_error(index, exc)
+            continue
+        except InvalidInput as exc:
+            batch.results[index] = _core_error(index, exc, raw)
             continue
         if item.waypoints:
             batch.results[index] = _core_error(index, InvalidInput("waypoints", _NO_WAYPOINTS), item)
             continue
+        valid.append((index, item))
+    if body.frame == "wgs84":  # into the plane of each item's mission, in one call (service/geo_plan.py)
+        valid = _to_local(batch, valid)
+    for index, item in valid:
         lim = item.limits
         key = ((lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel), item.shape.c,
                None if item.words is None else tuple(item.words))

@@ -331,5 +331,5 @@ def test_openapi_documents_items_as_plan_requests_and_both_results(client):
     assert req["items"] == {"$ref": "#/components/schemas/PlanRequest"}
     assert (req["minItems"], req["maxItems"]) == (1, MAX_BATCH_ITEMS)
     results = doc["components"]["schemas"]["BatchResponse"]["properties"]["results"]["items"]["anyOf"]
-    assert {r["$ref"].rsplit("/", 1)[1] for r in results} == {"BatchPlanResult", "BatchItemError"}
+    assert {r["$ref"].rsplit("/", 1)[1] for r in results} == {"BatchPlanResult", "GeoBatchPlanResult", "BatchItemError"}
     assert "index" in doc["components"]["schemas"]["BatchPlanResult"]["properties"]
