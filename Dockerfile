@@ -16,6 +16,7 @@ COPY pyproject.toml README.md ./
 COPY smoothpath ./smoothpath
 COPY core ./core
 COPY service ./service
+COPY client ./client
 # The Makefile's install command without the test extra, and not editable (no sources at run time);
 # then the installers leave the environment.
 RUN python -m pip install --no-cache-dir . \

@@ -1,10 +1,11 @@
 """The architecture as a test: core's layers, no import cycles, one import name.
 
-Every module of the installed package (the repository's ``smoothpath/``, ``core/`` and
-``service/`` folders) is parsed, and every import in it (module level or inside a function,
+Every module of the installed package (the repository's ``smoothpath/``, ``core/``,
+``service/`` and ``client/`` folders) is parsed, and every import in it (module level or inside a function,
 absolute or relative) is resolved to a module of ``smoothpath``.  Then:
 
 * core never imports the service, nor any web library;
+* the client imports neither the service nor the solver (it works against a remote server);
 * a module of core imports only modules of its own layer or of lower ones (the layers are
   listed in ``core/__init__.py``);
 * no two modules import each other, directly or through others (no cycles);
@@ -22,7 +23,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 #: Import name -> folder of the repository (pyproject's [tool.setuptools.package-dir]).
 PACKAGE_DIRS = {"smoothpath": ROOT / "smoothpath", "smoothpath.core": ROOT / "core",
-                "smoothpath.service": ROOT / "service"}
+                "smoothpath.service": ROOT / "service", "smoothpath.client": ROOT / "client"}
 #: The layers of core, lowest first (core/__init__.py): a module's layer is that of its
 #: subpackage, or of its own name for the top-level modules.
 CORE_LAYERS = {"errors": 0, "shapes": 1, "geometry": 2, "dubins": 3, "words": 4, "planners": 5,
@@ -106,6 +107,15 @@ def test_a_core_module_imports_no_higher_layer(module):
     higher = {name for name in _internal(IMPORTS[module])
               if name.startswith("smoothpath.core.") and _core_layer(name) > own}
     assert not higher, f"{module} (layer {own}) imports higher layers: {sorted(higher)}"
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("smoothpath.client")))
+def test_the_client_imports_neither_the_service_nor_the_solver(module):
+    # it must work against a remote server, installed with the client extra alone
+    bad = {name for name in IMPORTS[module]
+           if name.startswith(("smoothpath.service", "smoothpath.core")) or name.split(".")[0] in
+           {"fastapi", "starlette", "pydantic", "uvicorn", "scipy", "pyproj", "prometheus_client"}}
+    assert not bad, f"{module} imports {sorted(bad)}"
 
 
 def test_no_import_cycles():

@@ -1,0 +1,409 @@
+"""``Client`` and ``AsyncClient``: the smoothpath HTTP API from Python, over httpx.
+
+Both speak to a service by its URL only (they import nothing of the service or the solver):
+requests are built from keyword arguments or a dict, answers become typed results with numpy
+arrays (:mod:`smoothpath.client.results`), and every failure is one
+:class:`~smoothpath.client.errors.SmoothpathError` with the service's ``code``, ``field`` and
+``message``.
+
+* The API key (the service's SMOOTHPATH_API_KEYS) is sent as ``X-API-Key``.
+* ``timeout`` (s) bounds each attempt; a time-out is ``SmoothpathError(code="timeout")``.
+* A 503 ``busy``, ``over_budget`` or ``not_ready``, and a connection refused or dropped, are tried
+  again up to ``retries`` times: after the answer's ``Retry-After`` when it has one, else after an
+  exponential backoff (``backoff`` * 2^attempt, at most ``max_backoff``, with jitter).
+* :meth:`Client.plan_batch` splits a list longer than the server's item cap (``max_batch_items``,
+  10 000 as the service's MAX_BATCH_ITEMS) into several requests, keeps the order, and reports
+  progress to a callback ``progress(done, total)`` (or a bar on stderr with ``progress=True``).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import email.utils
+import random
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any
+
+try:
+    import httpx
+except ImportError as exc:  # pragma: no cover - the extra is missing
+    raise ImportError("smoothpath.client needs httpx: pip install 'smoothpath[client]'") from exc
+
+try:
+    import orjson
+
+    def _dumps(obj: Any) -> bytes:
+        return orjson.dumps(obj, option=orjson.OPT_SERIALIZE_NUMPY)
+
+    _loads = orjson.loads
+except ImportError:  # pragma: no cover - orjson is a dependency of the distribution, but the client needs none
+    import json
+
+    def _dumps(obj: Any) -> bytes:
+        return json.dumps(obj, default=lambda o: o.tolist() if hasattr(o, "tolist") else float(o)).encode()
+
+    _loads = json.loads
+
+from .errors import SmoothpathError
+from .results import PlanResult, ProfileResult, plan_result, profile_result
+
+__all__ = ["AsyncClient", "Client", "DEFAULT_URL", "MAX_BATCH_ITEMS", "RETRY_CODES"]
+
+DEFAULT_URL = "http://127.0.0.1:8000"
+#: The server's cap on the items of one /plan/batch (service/batch_schemas.py MAX_BATCH_ITEMS; a test
+#: keeps the two equal).
+MAX_BATCH_ITEMS = 10_000
+#: 503 codes worth another try.
+RETRY_CODES = frozenset({"busy", "over_budget", "not_ready"})
+_JSON = {"content-type": "application/json", "accept": "application/json"}
+_GEOJSON = {"content-type": "application/json", "accept": "application/geo+json"}
+
+ProgressFn = Callable[[int, int], None]
+
+
+# ------------------------------------------------------------------------ request bodies --
+def _pose(value: Any, geo: bool) -> Any:
+    if isinstance(value, Mapping) or not isinstance(value, Sequence):
+        return value
+    keys = ("lat", "lon", "course") if geo else ("x", "y", "heading")
+    return dict(zip(keys, (float(v) for v in value)))
+
+
+def _point(value: Any, geo: bool) -> Any:
+    if isinstance(value, Mapping) or not isinstance(value, Sequence):
+        return value
+    return dict(zip(("lat", "lon") if geo else ("x", "y"), (float(v) for v in value)))
+
+
+def plan_body(request: Mapping[str, Any] | None = None, **fields: Any) -> dict[str, Any]:
+    """A /plan body from a dict and/or keyword arguments (``start``, ``goal``, ``limits``, ``waypoints``,
+    ``frame``, ...). Poses may be tuples: (x, y, heading) in the local frame, (lat, lon, course) with
+    ``frame="wgs84"``; via points (x, y) or (lat, lon); ``limits`` a number (the max curvature)."""
+    body = {**(request or {}), **{k: v for k, v in fields.items() if v is not None}}
+    geo = body.get("frame") == "wgs84"
+    for name in ("start", "goal"):
+        if name in body:
+            body[name] = _pose(body[name], geo)
+    if "waypoints" in body and not isinstance(body["waypoints"], (str, bytes)):
+        body["waypoints"] = [_point(w, geo) for w in body["waypoints"]]
+    if isinstance(body.get("limits"), (int, float)) and not isinstance(body.get("limits"), bool):
+        body["limits"] = {"max_curvature": float(body["limits"])}
+    if isinstance(body.get("sampling"), int) and not isinstance(body.get("sampling"), bool):
+        body["sampling"] = {"count": body["sampling"]}
+    return body
+
+
+def profile_body(request: Mapping[str, Any] | None = None, **fields: Any) -> dict[str, Any]:
+    """A /profile body from a dict and/or keyword arguments (``limits`` may be a number)."""
+    body = {**(request or {}), **{k: v for k, v in fields.items() if v is not None}}
+    if isinstance(body.get("limits"), (int, float)) and not isinstance(body.get("limits"), bool):
+        body["limits"] = {"max_curvature": float(body["limits"])}
+    if isinstance(body.get("sampling"), int) and not isinstance(body.get("sampling"), bool):
+        body["sampling"] = {"count": body["sampling"]}
+    return body
+
+
+# ------------------------------------------------------------------------ answers, errors --
+def _retry_after(response: httpx.Response) -> float | None:
+    value = response.headers.get("retry-after")
+    if value is None:
+        return None
+    try:
+        return max(0.0, float(value))
+    except ValueError:
+        try:
+            when = email.utils.parsedate_to_datetime(value)
+        except (TypeError, ValueError):
+            return None
+        return max(0.0, when.timestamp() - time.time())
+
+
+def _error(response: httpx.Response) -> SmoothpathError:
+    request_id = response.headers.get("x-request-id")
+    retry_after = _retry_after(response)
+    try:
+        data = _loads(response.content)
+    except ValueError:
+        data = None
+    if isinstance(data, dict) and isinstance(data.get("code"), str):
+        return SmoothpathError(data["code"], str(data.get("message", "")), data.get("field"), status=response.status_code,
+                               detail=data.get("detail"), request_id=request_id, retry_after=retry_after)
+    text = response.text[:200] if response.content else response.reason_phrase
+    return SmoothpathError(f"http_{response.status_code}", f"the service answered {response.status_code}: {text}",
+                           status=response.status_code, request_id=request_id, retry_after=retry_after)
+
+
+def _decode(response: httpx.Response) -> Any:
+    if response.status_code >= 400:
+        raise _error(response)
+    try:
+        return _loads(response.content)
+    except ValueError as exc:
+        raise SmoothpathError("bad_response", f"the answer is not JSON ({exc})", status=response.status_code,
+                              request_id=response.headers.get("x-request-id")) from None
+
+
+def _item(result: dict[str, Any], offset: int) -> PlanResult | SmoothpathError:
+    index = result["index"] + offset
+    if "code" in result:
+        return SmoothpathError(result["code"], result["message"], result.get("field"), detail=result.get("detail"),
+                               index=index)
+    return plan_result({**result, "index": index})
+
+
+class _Bar:
+    """A text progress bar on stderr (``progress=True``)."""
+
+    def __init__(self, width: int = 30) -> None:
+        self.width = width
+
+    def __call__(self, done: int, total: int) -> None:
+        filled = int(self.width * done / total) if total else self.width
+        sys.stderr.write(f"\rsmoothpath batch [{'#' * filled}{'.' * (self.width - filled)}] {done}/{total}")
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def _progress(progress: ProgressFn | bool | None) -> ProgressFn | None:
+    if progress is True:
+        return _Bar()
+    return progress or None
+
+
+def _chunks(items: Sequence[Any], size: int) -> list[tuple[int, Sequence[Any]]]:
+    return [(first, items[first:first + size]) for first in range(0, len(items), size)]
+
+
+class _Policy:
+    """Settings and retry decisions shared by both clients."""
+
+    def __init__(self, base_url: str, api_key: str | None, timeout: float | None, retries: int, backoff: float,
+                 max_backoff: float, max_batch_items: int) -> None:
+        if retries < 0 or backoff < 0 or max_backoff < 0:
+            raise ValueError("retries, backoff and max_backoff must be >= 0")
+        if not 1 <= max_batch_items:
+            raise ValueError("max_batch_items must be >= 1")
+        self.base_url = base_url.rstrip("/")
+        self.headers = {"user-agent": "smoothpath-client"}
+        if api_key:
+            self.headers["x-api-key"] = api_key
+        self.timeout = timeout
+        self.retries = retries
+        self.backoff = backoff
+        self.max_backoff = max_backoff
+        self.max_batch_items = max_batch_items
+
+    def delay(self, attempt: int, retry_after: float | None) -> float:
+        if retry_after is not None:
+            return retry_after
+        return min(self.max_backoff, self.backoff * 2.0 ** attempt) * (0.5 + 0.5 * random.random())
+
+    def retryable(self, response: httpx.Response) -> SmoothpathError | None:
+        if response.status_code != 503:
+            return None
+        error = _error(response)
+        return error if error.code in RETRY_CODES else None
+
+    def batch_body(self, items: Sequence[Any], samples: bool, frame: str | None) -> dict[str, Any]:
+        geo = frame == "wgs84"
+        body: dict[str, Any] = {"items": [plan_body(i, frame=None) if not geo else _geo_item(i) for i in items],
+                                "samples": samples}
+        if frame is not None:
+            body["frame"] = frame
+        return body
+
+
+def _geo_item(item: Mapping[str, Any]) -> dict[str, Any]:
+    body = plan_body({**item, "frame": "wgs84"})
+    if "frame" not in item:
+        body.pop("frame")
+    return body
+
+
+_TRANSPORT_ERRORS = (httpx.ConnectError, httpx.RemoteProtocolError, httpx.ReadError, httpx.WriteError)
+
+
+def _network_error(exc: Exception) -> SmoothpathError:
+    if isinstance(exc, httpx.TimeoutException):
+        return SmoothpathError("timeout", f"no answer within the time-out ({type(exc).__name__})")
+    return SmoothpathError("network_error", f"{type(exc).__name__}: {exc}")
+
+
+# ---------------------------------------------------------------------------------- Client --
+class Client:
+    """A synchronous client of one smoothpath service (see the module docstring).
+
+    >>> with Client("http://127.0.0.1:8000") as sp:           # doctest: +SKIP
+    ...     plan = sp.plan(start=(0, 0, 0), goal=(10, 5, 1.0), limits=1.0, sampling=200)
+    ...     plan.samples.x, plan.length
+    """
+
+    def __init__(self, base_url: str = DEFAULT_URL, *, api_key: str | None = None, timeout: float | None = 30.0,
+                 retries: int = 3, backoff: float = 0.25, max_backoff: float = 10.0,
+                 max_batch_items: int = MAX_BATCH_ITEMS, transport: httpx.BaseTransport | None = None) -> None:
+        self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items)
+        self._http = httpx.Client(base_url=self._policy.base_url, headers=self._policy.headers,
+                                  timeout=timeout, transport=transport)
+        self._sleep = time.sleep
+
+    # -- plumbing
+    def _post(self, path: str, body: Any, headers: Mapping[str, str] = _JSON) -> httpx.Response:
+        content = _dumps(body)
+        policy = self._policy
+        for attempt in range(policy.retries + 1):
+            try:
+                response = self._http.post(path, content=content, headers=headers)
+            except httpx.TimeoutException as exc:
+                raise _network_error(exc) from None
+            except _TRANSPORT_ERRORS as exc:
+                if attempt == policy.retries:
+                    raise _network_error(exc) from None
+                self._sleep(policy.delay(attempt, None))
+                continue
+            retry = policy.retryable(response)
+            if retry is None or attempt == policy.retries:
+                return response
+            self._sleep(policy.delay(attempt, retry.retry_after))
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    def _get(self, path: str) -> Any:
+        try:
+            response = self._http.get(path)
+        except (httpx.TimeoutException, *_TRANSPORT_ERRORS) as exc:
+            raise _network_error(exc) from None
+        return _decode(response)
+
+    # -- the API
+    def plan(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> PlanResult:
+        """POST /plan: the plan of ``request`` (a dict) and/or ``fields`` (see :func:`plan_body`)."""
+        return plan_result(_decode(self._post("/plan", plan_body(request, **fields))))
+
+    def plan_geojson(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> dict[str, Any]:
+        """POST /plan answered as GeoJSON (``Accept: application/geo+json``): the FeatureCollection."""
+        return _decode(self._post("/plan", plan_body(request, **fields), _GEOJSON))
+
+    def profile(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> ProfileResult:
+        """POST /profile."""
+        return profile_result(_decode(self._post("/profile", profile_body(request, **fields))))
+
+    def plan_batch(self, items: Iterable[Mapping[str, Any]], *, samples: bool = False, frame: str | None = None,
+                   progress: ProgressFn | bool | None = None) -> list[PlanResult | SmoothpathError]:
+        """POST /plan/batch, in as many requests of at most ``max_batch_items`` items as needed: one
+        result per item, in order; an item the service refused is a SmoothpathError (with its
+        ``index``), not raised. A request that fails as a whole raises."""
+        items = list(items)
+        report = _progress(progress)
+        out: list[PlanResult | SmoothpathError] = []
+        for first, chunk in _chunks(items, self._policy.max_batch_items):
+            answer = _decode(self._post("/plan/batch", self._policy.batch_body(chunk, samples, frame)))
+            out.extend(_item(r, first) for r in answer["results"])
+            if report is not None:
+                report(len(out), len(items))
+        return out
+
+    def health(self) -> dict[str, Any]:
+        return self._get("/health")
+
+    def ready(self) -> dict[str, Any]:
+        """GET /ready: the answer when ready, else SmoothpathError(code="not_ready")."""
+        return self._get("/ready")
+
+    def close(self) -> None:
+        self._http.close()
+
+    def __enter__(self) -> Client:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+# ----------------------------------------------------------------------------- AsyncClient --
+class AsyncClient:
+    """The asynchronous twin of :class:`Client` (same arguments, same results, ``await`` each call).
+    ``plan_batch`` sends up to ``concurrency`` of its requests at a time (default 1)."""
+
+    def __init__(self, base_url: str = DEFAULT_URL, *, api_key: str | None = None, timeout: float | None = 30.0,
+                 retries: int = 3, backoff: float = 0.25, max_backoff: float = 10.0,
+                 max_batch_items: int = MAX_BATCH_ITEMS, transport: httpx.AsyncBaseTransport | None = None) -> None:
+        self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items)
+        self._http = httpx.AsyncClient(base_url=self._policy.base_url, headers=self._policy.headers,
+                                       timeout=timeout, transport=transport)
+        self._sleep = asyncio.sleep
+
+    async def _post(self, path: str, body: Any, headers: Mapping[str, str] = _JSON) -> httpx.Response:
+        content = _dumps(body)
+        policy = self._policy
+        for attempt in range(policy.retries + 1):
+            try:
+                response = await self._http.post(path, content=content, headers=headers)
+            except httpx.TimeoutException as exc:
+                raise _network_error(exc) from None
+            except _TRANSPORT_ERRORS as exc:
+                if attempt == policy.retries:
+                    raise _network_error(exc) from None
+                await self._sleep(policy.delay(attempt, None))
+                continue
+            retry = policy.retryable(response)
+            if retry is None or attempt == policy.retries:
+                return response
+            await self._sleep(policy.delay(attempt, retry.retry_after))
+        raise AssertionError("unreachable")  # pragma: no cover
+
+    async def _get(self, path: str) -> Any:
+        try:
+            response = await self._http.get(path)
+        except (httpx.TimeoutException, *_TRANSPORT_ERRORS) as exc:
+            raise _network_error(exc) from None
+        return _decode(response)
+
+    async def plan(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> PlanResult:
+        return plan_result(_decode(await self._post("/plan", plan_body(request, **fields))))
+
+    async def plan_geojson(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> dict[str, Any]:
+        return _decode(await self._post("/plan", plan_body(request, **fields), _GEOJSON))
+
+    async def profile(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> ProfileResult:
+        return profile_result(_decode(await self._post("/profile", profile_body(request, **fields))))
+
+    async def plan_batch(self, items: Iterable[Mapping[str, Any]], *, samples: bool = False, frame: str | None = None,
+                         progress: ProgressFn | bool | None = None, concurrency: int = 1,
+                         ) -> list[PlanResult | SmoothpathError]:
+        items = list(items)
+        if concurrency < 1:
+            raise ValueError("concurrency must be >= 1")
+        report = _progress(progress)
+        chunks = _chunks(items, self._policy.max_batch_items)
+        parts: dict[int, list[PlanResult | SmoothpathError]] = {}
+        gate = asyncio.Semaphore(concurrency)
+        done = 0
+
+        async def one(first: int, chunk: Sequence[Any]) -> None:
+            nonlocal done
+            async with gate:
+                answer = _decode(await self._post("/plan/batch", self._policy.batch_body(chunk, samples, frame)))
+            parts[first] = [_item(r, first) for r in answer["results"]]
+            done += len(chunk)
+            if report is not None:
+                report(done, len(items))
+
+        await asyncio.gather(*(one(first, chunk) for first, chunk in chunks))
+        return [result for first, _ in chunks for result in parts[first]]
+
+    async def health(self) -> dict[str, Any]:
+        return await self._get("/health")
+
+    async def ready(self) -> dict[str, Any]:
+        return await self._get("/ready")
+
+    async def aclose(self) -> None:
+        await self._http.aclose()
+
+    async def __aenter__(self) -> AsyncClient:
+        return self
+
+    async def __aexit__(self, *exc: Any) -> None:
+        await self.aclose()

@@ -1,0 +1,259 @@
+"""Contract tests of smoothpath.client: the real server (a `python -m smoothpath.service` on a free
+loopback port, with an API key) driven through Client and AsyncClient; the retry policy against
+scripted answers (httpx.MockTransport)."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+
+import httpx
+import numpy as np
+import pytest
+
+from smoothpath.client import (MAX_BATCH_ITEMS, AsyncClient, Client, PlanResult, ProfileResult, SmoothpathError,
+                               plan_body)
+
+KEY = "client-test-key-0123456789"
+FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.pi / 6}, "goal": {"x": 0.0, "y": 10.0, "heading": math.pi / 3},
+         "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}, "sampling": {"count": 200}}
+GEO = {"frame": "wgs84", "start": (47.3686, 8.5392, 45.0), "goal": (47.3712, 8.5468, 120.0),
+       "limits": {"max_curvature": 0.05, "max_curvature_rate": 0.005}, "sampling": 40}
+
+
+@pytest.fixture(scope="module")
+def service(running_service):
+    with running_service({"SMOOTHPATH_API_KEYS": KEY}) as running:
+        yield running.base
+
+
+@pytest.fixture()
+def sp(service):
+    with Client(service, api_key=KEY, timeout=30) as client:
+        yield client
+
+
+def test_the_client_caps_batches_at_the_servers_item_cap():
+    from smoothpath.service.batch_schemas import MAX_BATCH_ITEMS as SERVER_CAP
+
+    assert MAX_BATCH_ITEMS == SERVER_CAP
+
+
+def test_plan_gives_typed_results_with_numpy_columns_equal_to_the_json(sp, service):
+    result = sp.plan(FIG13)
+    raw = httpx.post(f"{service}/plan", json=FIG13, headers={"X-API-Key": KEY}).json()
+    assert isinstance(result, PlanResult) and result.word == raw["word"] and result.length == raw["length"]
+    assert len(result.samples) == 200 and result.samples.x.dtype == np.float64
+    for column in ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel"):
+        assert np.array_equal(getattr(result.samples, column), raw["samples"][column])
+    assert result.samples.lat is None and result.frame is None
+    assert np.array_equal(result.guidance.t, raw["guidance"]["t"]) and result.guidance.speed == 1.0
+    assert result.checks.within_limits and result.checks.end_position_error < 1e-9
+    assert result.segments[0].kind in ("line", "arc", "transition") and len(result.turns) == len(raw["turns"])
+    assert result.dubins.word == raw["dubins"]["word"] and result.parameters == raw["parameters"]
+    # tuples and numbers for the poses, the limits and the count give the same request
+    same = sp.plan(start=(10.0, 0.0, math.pi / 6), goal=(0.0, 10.0, math.pi / 3),
+                   limits={"max_curvature": 1.0, "max_curvature_rate": 1.0}, sampling=200)
+    assert np.array_equal(same.samples.y, result.samples.y)
+
+
+def test_a_geographic_plan_and_its_geojson(sp):
+    result = sp.plan(GEO)
+    assert result.frame.name == "wgs84" and result.frame.projection.startswith("+proj=tmerc")
+    assert abs(result.samples.lat[0] - 47.3686) < 1e-9 and abs(result.samples.lon[-1] - 8.5468) < 1e-9
+    assert abs(result.samples.course[-1] - 120.0) < 1e-7 and result.samples.course.shape == (40,)
+    assert result.frame.scale_error_bound < 1e-8 and result.units["course"] == "deg"
+    doc = sp.plan_geojson(GEO)
+    assert doc["type"] == "FeatureCollection" and doc["features"][0]["geometry"]["type"] == "LineString"
+    assert np.allclose(doc["features"][0]["geometry"]["coordinates"],
+                       np.column_stack([result.samples.lon, result.samples.lat]), rtol=0, atol=0)
+
+
+def test_profile(sp):
+    result = sp.profile(limits=1.0, kind="turn", turn_angle=1.0, family={"count": 4}, sampling=50)
+    assert isinstance(result, ProfileResult) and len(result.samples) == 50
+    assert result.turn["kind"] in ("large", "small") and result.family["small"].x.shape == (4,)
+    assert abs(result.samples.heading[-1] - 1.0) < 1e-9 and result.end_pose[2] == pytest.approx(1.0)
+
+
+def test_errors_carry_the_services_code_field_and_message(sp, service):
+    with pytest.raises(SmoothpathError) as caught:
+        sp.plan({**FIG13, "limits": {"max_curvature": -1}})
+    e = caught.value
+    assert (e.code, e.field, e.status) == ("invalid_input", "limits.max_curvature", 422)
+    assert e.message.startswith("limits.max_curvature:") and e.detail and e.request_id
+    with Client(service) as no_key, pytest.raises(SmoothpathError) as caught:
+        no_key.plan(FIG13)
+    assert (caught.value.code, caught.value.status, caught.value.field) == ("unauthorized", 401, None)
+    with Client(service, api_key=KEY, timeout=1e-6) as hasty, pytest.raises(SmoothpathError) as caught:
+        hasty.plan({**FIG13, "sampling": {"count": 50_000}})
+    assert caught.value.code == "timeout" and caught.value.status is None
+    assert sp.health() == {"status": "ok"} and sp.ready()["status"] == "ready"
+
+
+def test_plan_batch_splits_at_the_cap_and_keeps_the_order(service):
+    rng = np.random.default_rng(22)
+    items = [{"start": (0.0, 0.0, 0.0), "goal": (float(x), float(y), float(h)), "limits": 1.0}
+             for x, y, h in rng.uniform(-15, 15, (8, 3))]
+    items[5] = {**items[5], "limits": {"max_curvature": 0}}        # refused on its own
+    seen = []
+    with Client(service, api_key=KEY, max_batch_items=3) as sp:
+        split = sp.plan_batch(items, progress=lambda done, total: seen.append((done, total)))
+    with Client(service, api_key=KEY) as sp:
+        whole = sp.plan_batch(items)
+        alone = [sp.plan(item) for item in items[:2]]
+    assert seen == [(3, 8), (6, 8), (8, 8)]                          # three requests
+    assert [r.index for r in split] == list(range(8))
+    assert isinstance(split[5], SmoothpathError) and split[5].code == "invalid_input"
+    assert split[5].field == "limits.max_curvature" and split[5].index == 5
+    assert [getattr(r, "length", None) for r in split] == [getattr(r, "length", None) for r in whole]
+    assert [r.length for r in split[:2]] == [r.length for r in alone]
+    assert split[0].samples is None
+    with Client(service, api_key=KEY, max_batch_items=2) as sp_geo:
+        geo = sp_geo.plan_batch([{k: v for k, v in GEO.items() if k != "frame"}] * 3, frame="wgs84", samples=True)
+    assert [r.index for r in geo] == [0, 1, 2] and all(r.frame.name == "wgs84" for r in geo)
+    assert abs(geo[2].samples.lat[-1] - 47.3712) < 1e-9
+
+
+def test_the_async_client(service):
+    async def run():
+        async with AsyncClient(service, api_key=KEY, max_batch_items=2) as sp:
+            one = await sp.plan(FIG13)
+            many = await sp.plan_batch([FIG13, {**FIG13, "limits": 0.5}, FIG13, {**FIG13, "speed": -1}, FIG13],
+                                       concurrency=3)
+            with pytest.raises(SmoothpathError) as caught:
+                await sp.profile(limits=-1.0)
+            return one, many, caught.value, await sp.plan_geojson(GEO)
+
+    one, many, error, doc = asyncio.run(run())
+    assert one.word and [r.index for r in many] == [0, 1, 2, 3, 4]
+    assert many[0].length == many[2].length == one.length and many[1].length > one.length
+    assert isinstance(many[3], SmoothpathError) and many[3].field == "speed"
+    assert error.code == "invalid_input" and error.field == "limits.max_curvature"
+    assert doc["frame"]["name"] == "wgs84"
+
+
+# ------------------------------------------------------------------------------ retries --
+ANSWER = None
+
+
+def _answer() -> bytes:
+    global ANSWER
+    if ANSWER is None:
+        from fastapi.testclient import TestClient
+
+        from smoothpath.service.app import create_app
+        from smoothpath.service.settings import Settings
+
+        with TestClient(create_app(Settings())) as local:
+            ANSWER = local.post("/plan", json={**FIG13, "sampling": {"count": 3}}).content
+    return ANSWER
+
+
+def _scripted(script: list):
+    """A MockTransport answering from ``script`` (status, headers, code) in turn; the requests seen."""
+    seen: list[httpx.Request] = []
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        seen.append(request)
+        step = script[min(len(seen), len(script)) - 1]
+        if isinstance(step, Exception):
+            raise step
+        status, headers, code = step
+        if status == 200:
+            return httpx.Response(200, content=_answer(), headers={"content-type": "application/json"})
+        if code is None:
+            return httpx.Response(status, text="<html>bad gateway</html>", headers=headers)
+        return httpx.Response(status, json={"code": code, "message": f"{code} now", "field": None, "detail": None},
+                              headers=headers)
+
+    return httpx.MockTransport(handler), seen
+
+
+def _client(script, **options):
+    transport, seen = _scripted(script)
+    client = Client("http://scripted", transport=transport, **options)
+    sleeps: list[float] = []
+    client._sleep = sleeps.append
+    return client, seen, sleeps
+
+
+def test_a_503_is_tried_again_after_its_retry_after():
+    client, seen, sleeps = _client([(503, {"Retry-After": "2"}, "busy"), (503, {"Retry-After": "1"}, "not_ready"),
+                                    (200, {}, None)])
+    assert client.plan(FIG13).word
+    assert len(seen) == 3 and sleeps == [2.0, 1.0]
+    assert seen[0].content == seen[2].content                        # the same request each time
+
+
+def test_without_retry_after_the_backoff_grows_and_the_tries_end():
+    client, seen, sleeps = _client([(503, {}, "over_budget")], retries=4, backoff=0.5, max_backoff=3.0)
+    with pytest.raises(SmoothpathError) as caught:
+        client.plan(FIG13)
+    assert caught.value.code == "over_budget" and caught.value.status == 503
+    assert len(seen) == 5 and len(sleeps) == 4
+    for attempt, delay in enumerate(sleeps):                         # half to all of min(3, 0.5 * 2^n)
+        top = min(3.0, 0.5 * 2 ** attempt)
+        assert 0.5 * top <= delay <= top
+
+
+def test_other_errors_are_not_tried_again():
+    for status, code in ((422, "invalid_input"), (503, "something_else"), (500, "internal_error"), (401, "unauthorized")):
+        client, seen, sleeps = _client([(status, {}, code), (200, {}, None)])
+        with pytest.raises(SmoothpathError) as caught:
+            client.plan(FIG13)
+        assert caught.value.code == code and len(seen) == 1 and not sleeps
+    client, seen, _ = _client([(502, {}, None)])
+    with pytest.raises(SmoothpathError) as caught:
+        client.plan(FIG13)
+    assert caught.value.code == "http_502" and caught.value.status == 502
+
+
+def test_a_refused_connection_is_tried_again_then_reported():
+    refused = httpx.ConnectError("connection refused")
+    client, seen, sleeps = _client([refused, refused, (200, {}, None)])
+    assert client.plan(FIG13).word and len(seen) == 3 and len(sleeps) == 2
+    client, seen, _ = _client([refused], retries=2)
+    with pytest.raises(SmoothpathError) as caught:
+        client.plan(FIG13)
+    assert caught.value.code == "network_error" and len(seen) == 3
+    client, seen, _ = _client([httpx.ReadTimeout("slow")])
+    with pytest.raises(SmoothpathError) as caught:
+        client.plan(FIG13)
+    assert caught.value.code == "timeout" and len(seen) == 1
+
+
+def test_the_async_client_retries_the_same_way():
+    seen: list = []
+
+    async def handler(request):
+        seen.append(request)
+        if len(seen) == 1:
+            return httpx.Response(503, json={"code": "busy", "message": "busy", "field": None, "detail": None},
+                                  headers={"Retry-After": "3"})
+        return httpx.Response(200, content=_answer())
+
+    async def run():
+        client = AsyncClient("http://scripted", transport=httpx.MockTransport(handler))
+        sleeps = []
+
+        async def sleep(delay):
+            sleeps.append(delay)
+
+        client._sleep = sleep
+        result = await client.plan(FIG13)
+        await client.aclose()
+        return result, sleeps
+
+    result, sleeps = asyncio.run(run())
+    assert result.word and sleeps == [3.0] and len(seen) == 2
+
+
+def test_request_bodies_from_tuples():
+    assert plan_body(start=(1, 2, 3), goal=(4, 5, 6), limits=2, waypoints=[(7, 8)], sampling=9) == {
+        "start": {"x": 1.0, "y": 2.0, "heading": 3.0}, "goal": {"x": 4.0, "y": 5.0, "heading": 6.0},
+        "limits": {"max_curvature": 2.0}, "waypoints": [{"x": 7.0, "y": 8.0}], "sampling": {"count": 9}}
+    geo = plan_body({"frame": "wgs84"}, start=(47.0, 8.0, 90.0), goal={"lat": 47.1, "lon": 8.0, "course": 0.0},
+                    waypoints=[(47.05, 8.01)])
+    assert geo["start"] == {"lat": 47.0, "lon": 8.0, "course": 90.0} and geo["waypoints"] == [{"lat": 47.05, "lon": 8.01}]
+    assert geo["goal"] == {"lat": 47.1, "lon": 8.0, "course": 0.0}
