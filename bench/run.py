@@ -54,6 +54,7 @@ TARGET_SOLVE_SAMPLES_US = 300.0
 TARGET_BATCH_US = 3.0
 TARGET_STARTUP_S = 1.0
 TARGET_RSS_MB = 200.0
+TARGET_CLIENT_RATIO = 1.10   # the client adds at most 10 % to the server time of a /plan (200 samples)
 
 SAMPLE_COUNT = 200
 BATCH_N = 10_000
@@ -646,6 +647,23 @@ def fig_routes(cache, runs: int, budget_s: float) -> dict:
     return out
 
 
+# client overhead --------------------------------------------------------------------
+def fig_client_overhead(poses, repeats: int) -> dict:
+    """bench/client_overhead.py: Client.plan against a raw socket client, one real server (its ratio
+    has the target TARGET_CLIENT_RATIO)."""
+    bench_dir = str(ROOT / "bench")
+    if bench_dir not in sys.path:
+        sys.path.insert(0, bench_dir)
+    try:
+        from client_overhead import fig_client
+    except Exception as exc:  # noqa: BLE001
+        return {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
+    try:
+        return fig_client(poses, repeats)
+    except Exception as exc:  # noqa: BLE001
+        return {"available": False, "reason": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()[-2000:]}
+
+
 # ------------------------------------------------------------------- output --
 def fmt(v, nd=1):
     if v is None:
@@ -746,6 +764,13 @@ def summary_rows(R: dict) -> list:
     else:
         add("6 POST /plan (httpx ASGI): median", h["median_us"], "us")
         add("6 POST /plan (httpx ASGI): p95", h["p95_us"], "us")
+    c = R.get("client", {})
+    if c.get("available"):
+        add("8 client: raw server time /plan (200 samples): median", c["raw_median_us"], "us")
+        add("8 client: Client.plan end to end: median", c["client_median_us"], "us")
+        add("8 client: Client.plan / raw server time", c["ratio"], "-", TARGET_CLIENT_RATIO, nd=3)
+    else:
+        rows.append(("8 client overhead", "not available", "", f"<= {TARGET_CLIENT_RATIO}", ""))
     r = R["routes"]
     if not r.get("available"):
         rows.append(("7 waypoint routes", "not available", "", "", ""))
@@ -790,7 +815,7 @@ def main(argv=None) -> int:
                     "timer": "time.perf_counter", "gc": "enabled", "samples": SAMPLE_COUNT},
          "targets": {"solve_median_us": TARGET_SOLVE_US, "solve_samples_median_us": TARGET_SOLVE_SAMPLES_US,
                      "smooth_batch_us_per_query": TARGET_BATCH_US, "startup_s": TARGET_STARTUP_S,
-                     "rss_mb": TARGET_RSS_MB},
+                     "rss_mb": TARGET_RSS_MB, "client_over_raw": TARGET_CLIENT_RATIO},
          "machine": machine_info()}
     m = R["machine"]
     print(f"smoothpath bench ({R['mode']}) {m['date_utc']}  python {m['python']}  numpy {m['numpy']}  "
@@ -908,6 +933,12 @@ def main(argv=None) -> int:
             print(f"{n_via} vias: {e['runs']} runs, median {fmt(e.get('median_ms'))} ms, smooth/Dubins median "
                   f"{fmt(e['length_over_dubins']['median'], 4)} max {fmt(e['length_over_dubins']['max'], 4)}, "
                   f"valid {e['valid']}" + (f", errors {e['errors']}" if e["errors"] else ""))
+
+    section(f"8. client overhead: smoothpath.client.Client.plan against the raw server time ({SAMPLE_COUNT} samples)")
+    R["client"] = fig_client_overhead(poses[: 40 if quick else 100], 3 if quick else 5)
+    from client_overhead import describe as describe_client
+
+    print(describe_client(R["client"]))
 
     R["elapsed_s"] = time.perf_counter() - t_begin
     rows = summary_rows(R)

@@ -195,6 +195,16 @@ class _Policy:
         self.backoff = backoff
         self.max_backoff = max_backoff
         self.max_batch_items = max_batch_items
+        self.extensions = {"timeout": httpx.Timeout(timeout).as_dict()}
+        self._heads: dict[tuple, list] = {}
+
+    def request(self, path: str, content: bytes, headers: Mapping[str, str]) -> httpx.Request:
+        """The POST of ``content`` to ``path``, as httpx.Client would build it (its headers, time-out)."""
+        key = (path, tuple(headers.items()))
+        head = self._heads.get(key)
+        if head is None:
+            head = self._heads[key] = [httpx.URL(self.base_url + path), {**self.headers, **headers}]
+        return httpx.Request("POST", head[0], headers=head[1], content=content, extensions=self.extensions)
 
     def delay(self, attempt: int, retry_after: float | None) -> float:
         if retry_after is not None:
@@ -226,6 +236,13 @@ def _geo_item(item: Mapping[str, Any]) -> dict[str, Any]:
 _TRANSPORT_ERRORS = (httpx.ConnectError, httpx.RemoteProtocolError, httpx.ReadError, httpx.WriteError)
 
 
+def _transport_of(http: Any, base_url: str) -> Any:
+    """The transport ``http`` (an httpx client) sends requests to ``base_url`` with: its mounts and the
+    environment's proxies taken into account, as its own requests would be."""
+    pick = getattr(http, "_transport_for_url", None)
+    return pick(httpx.URL(base_url)) if pick is not None else http._transport
+
+
 def _network_error(exc: Exception) -> SmoothpathError:
     if isinstance(exc, httpx.TimeoutException):
         return SmoothpathError("timeout", f"no answer within the time-out ({type(exc).__name__})")
@@ -247,15 +264,28 @@ class Client:
         self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items)
         self._http = httpx.Client(base_url=self._policy.base_url, headers=self._policy.headers,
                                   timeout=timeout, transport=transport)
+        # POSTs go to the client's transport directly: httpx.Client's per-request machinery (auth and
+        # redirect flows, cookies, event hooks), none of which this API uses, costs about 0.4 ms of
+        # CPU per request, a third of a /plan's server time (bench/client_overhead.py).
+        self._transport = _transport_of(self._http, self._policy.base_url)
         self._sleep = time.sleep
 
     # -- plumbing
+    def _send(self, path: str, content: bytes, headers: Mapping[str, str]) -> httpx.Response:
+        request = self._policy.request(path, content, headers)
+        response = self._transport.handle_request(request)
+        try:
+            response.read()
+        finally:
+            response.close()
+        return response
+
     def _post(self, path: str, body: Any, headers: Mapping[str, str] = _JSON) -> httpx.Response:
         content = _dumps(body)
         policy = self._policy
         for attempt in range(policy.retries + 1):
             try:
-                response = self._http.post(path, content=content, headers=headers)
+                response = self._send(path, content, headers)
             except httpx.TimeoutException as exc:
                 raise _network_error(exc) from None
             except _TRANSPORT_ERRORS as exc:
@@ -332,14 +362,24 @@ class AsyncClient:
         self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items)
         self._http = httpx.AsyncClient(base_url=self._policy.base_url, headers=self._policy.headers,
                                        timeout=timeout, transport=transport)
+        self._transport = _transport_of(self._http, self._policy.base_url)  # as Client does
         self._sleep = asyncio.sleep
+
+    async def _send(self, path: str, content: bytes, headers: Mapping[str, str]) -> httpx.Response:
+        request = self._policy.request(path, content, headers)
+        response = await self._transport.handle_async_request(request)
+        try:
+            await response.aread()
+        finally:
+            await response.aclose()
+        return response
 
     async def _post(self, path: str, body: Any, headers: Mapping[str, str] = _JSON) -> httpx.Response:
         content = _dumps(body)
         policy = self._policy
         for attempt in range(policy.retries + 1):
             try:
-                response = await self._http.post(path, content=content, headers=headers)
+                response = await self._send(path, content, headers)
             except httpx.TimeoutException as exc:
                 raise _network_error(exc) from None
             except _TRANSPORT_ERRORS as exc:
