@@ -4,6 +4,7 @@
 // fields), 1/m.
 
 import { dubinsReference } from "./dubins.js";
+import { GeoView, degreeDigits } from "./geo.js";
 import { View, bbox, clear, drawChart, drawGrid, drawPose, el, fmt, pathData, text } from "./plot.js";
 
 const $ = (id) => document.getElementById(id);
@@ -16,6 +17,12 @@ const FAMILY_PATHS = 5; // turn paths drawn per branch in the turn-family view
 const DEFAULTS = {
   start: { x: 10, y: 0, heading: 30 * DEG }, // the paper's Figure 13 poses
   goal: { x: 0, y: 10, heading: 60 * DEG },
+};
+// The geographic frame's default mission (about 700 m across Zurich) and limits that suit it.
+const GEO_DEFAULTS = {
+  start: { lat: 47.3686, lon: 8.5392, course: 45 },
+  goal: { lat: 47.3712, lon: 8.5468, course: 120 },
+  limits: { kmax: 0.05, rate: 0.005 },
 };
 
 // Log-scale sliders (0..1000) for the limits and the speed; c is linear.
@@ -39,6 +46,10 @@ const state = {
   hover: null, // sample index under the chart cursor
   fitPending: true,
   family: null,
+  frame: "local", // "local" or "wgs84": in wgs84, `geo` holds the poses and start/goal/vias their plane images
+  geo: { start: { ...GEO_DEFAULTS.start }, goal: { ...GEO_DEFAULTS.goal }, vias: [] },
+  geoView: null, // the plane of the mission (geo.js), centred as the service centres it
+  geoTouched: false, // the geographic limits were set once
 };
 
 const view = new View(800, 540);
@@ -65,7 +76,17 @@ function shapeBody() {
   return { c: $("c-auto").checked ? "auto" : typed($("c").value) };
 }
 
+function geoPoseBody(name) {
+  const pose = state.geo[name], raw = state.raw;
+  return {
+    lat: `${name}.x` in raw ? raw[`${name}.x`] : pose.lat,
+    lon: `${name}.y` in raw ? raw[`${name}.y`] : pose.lon,
+    course: `${name}.heading` in raw ? raw[`${name}.heading`] : pose.course,
+  };
+}
+
 function poseBody(name) {
+  if (state.frame === "wgs84") return geoPoseBody(name);
   const pose = state[name], raw = state.raw;
   return {
     x: `${name}.x` in raw ? raw[`${name}.x`] : pose.x,
@@ -83,8 +104,79 @@ function planBody(sampleCount = SAMPLES) {
     speed: typed($("speed").value),
     sampling: { count: sampleCount },
   };
-  if (state.vias.length) body.waypoints = state.vias.map((v) => ({ x: v.x, y: v.y }));
+  if (state.frame === "wgs84") {
+    body.frame = "wgs84";
+    if (state.geo.vias.length) body.waypoints = state.geo.vias.map((v) => ({ lat: v.lat, lon: v.lon }));
+  } else if (state.vias.length) body.waypoints = state.vias.map((v) => ({ x: v.x, y: v.y }));
   return body;
+}
+
+// ------------------------------------------------------------- geographic frame --
+
+/** Centre the plane on the mission (or on the answer's stated centre) and place the poses in it. */
+function placeGeo(centre = null) {
+  const g = state.geo;
+  state.geoView = centre ? new GeoView(centre.lat, centre.lon) : GeoView.around([g.start, g.goal, ...g.vias]);
+  const v = state.geoView;
+  for (const name of ["start", "goal"]) {
+    const p = g[name], q = v.toPlane(p.lat, p.lon);
+    state[name] = { x: q.x, y: q.y, heading: v.heading(p.course, p.lat, p.lon) };
+  }
+  state.vias = g.vias.map((p) => v.toPlane(p.lat, p.lon));
+}
+
+/** The plane pose of `name` (moved or turned by the user) back to latitude, longitude and course. */
+function geoFromPlane(name) {
+  const v = state.geoView, p = state[name], at = v.toLatLon(p.x, p.y);
+  state.geo[name] = { lat: round(at.lat, 7), lon: round(at.lon, 7), course: round(v.course(p.heading, at.lat, at.lon), 4) };
+}
+
+function geoViasFromPlane() {
+  const v = state.geoView;
+  state.geo.vias = state.vias.map((p) => { const at = v.toLatLon(p.x, p.y); return { lat: round(at.lat, 7), lon: round(at.lon, 7) }; });
+}
+
+/** Tick labels of the plane in latitude (on the central meridian) and longitude (on the latitude of origin). */
+function geoLabels() {
+  const v = state.geoView;
+  const mPerDeg = (Math.PI / 180) * v.R;
+  return {
+    x: (x, step) => v.toLatLon(x, 0).lon.toFixed(degreeDigits(step / (mPerDeg * Math.cos(v.phi0)))),
+    y: (y, step) => v.toLatLon(0, y).lat.toFixed(degreeDigits(step / mPerDeg)),
+    xTitle: "longitude (°E) at the latitude of origin",
+    yTitle: "latitude (°N)",
+    note: "transverse Mercator plane of the mission",
+  };
+}
+
+function setFrame(frame) {
+  if (frame === state.frame) return;
+  state.frame = frame;
+  state.raw = {};
+  state.answer = null; state.planned = null; state.dubins = null;
+  if (frame === "wgs84") {
+    if (!state.geoTouched) { // limits that suit a mission of hundreds of metres, the first time
+      $("kmax").value = String(GEO_DEFAULTS.limits.kmax);
+      $("rate").value = String(GEO_DEFAULTS.limits.rate);
+      $("kmax").dispatchEvent(new Event("input")); $("rate").dispatchEvent(new Event("input"));
+      state.geoTouched = true;
+    }
+    placeGeo();
+  } else {
+    state.start = { ...DEFAULTS.start }; state.goal = { ...DEFAULTS.goal }; state.vias = [];
+  }
+  const geo = frame === "wgs84";
+  $("col-x").innerHTML = geo ? "lat <em>°</em>" : "x <em>m</em>";
+  $("col-y").innerHTML = geo ? "lon <em>°</em>" : "y <em>m</em>";
+  $("col-h").innerHTML = geo ? "course <em>°</em>" : "heading <em>°</em>";
+  for (const name of ["start", "goal"]) {
+    $(`${name}-x`).setAttribute("aria-label", `${name} ${geo ? "latitude" : "x"}`);
+    $(`${name}-y`).setAttribute("aria-label", `${name} ${geo ? "longitude" : "y"}`);
+    $(`${name}-h`).setAttribute("aria-label", `${name} ${geo ? "course (degrees clockwise from north)" : "heading (degrees)"}`);
+  }
+  document.body.classList.toggle("geographic", geo);
+  state.fitPending = true;
+  syncPoseFields(); renderPlane(); schedulePlan(0);
 }
 
 // ---------------------------------------------------------------------- fetch --
@@ -200,17 +292,20 @@ const planJob = job(async () => {
   state.answer = result.data;
   state.planned = body;
   state.roundTripMs = performance.now() - t0;
+  if (result.data.frame && state.frame === "wgs84" && !state.drag) placeGeo(result.data.frame.centre);
   state.dubins = referenceOf(body, result.data);
   state.hover = null;
   setStatus(`planned in ${fmt(result.data.solve_time_ms, 3)} ms (round trip ${fmt(state.roundTripMs, 3)} ms)`);
   render();
 }, $("plane-box"));
 
-/** The Dubins reference of an answer: the service's word (two poses) or via headings (routes). */
+/** The Dubins reference of an answer: the service's word (two poses) or via headings (routes); a
+ * geographic answer's in the plane it states. */
 function referenceOf(body, answer) {
   const k = answer.parameters.max_curvature;
-  const vias = body.waypoints || [];
-  return dubinsReference(body.start, vias, body.goal, k, answer.dubins.waypoint_headings, answer.dubins.word || null);
+  const planar = answer.frame || body;
+  const vias = planar.waypoints || [];
+  return dubinsReference(planar.start, vias, planar.goal, k, answer.dubins.waypoint_headings, answer.dubins.word || null);
 }
 
 function showError(box, result) {
@@ -261,7 +356,7 @@ function renderPlane() {
     state.fitPending = false;
   }
   clear(svg);
-  drawGrid(svg, view, "plane-clip");
+  drawGrid(svg, view, "plane-clip", state.frame === "wgs84" && state.geoView ? geoLabels() : null);
   const layer = el("g", { "clip-path": "url(#plane-clip)" }, svg);
   const p = view.plot;
   el("rect", { x: p.left, y: p.top, width: p.width, height: p.height, fill: "transparent", "data-handle": "plane" }, layer);
@@ -379,9 +474,17 @@ function renderNumbers() {
   row(tbody, "turns", a.turns.map((t) => `${t.direction} ${fmt(t.angle / DEG, 4)}° ${t.kind}`).join(", ") || "none");
   row(tbody, "guidance", `${fmt(a.guidance.speed, 4)} m/s, ${fmt(a.guidance.duration, 4)} s`);
   row(tbody, "solve time", `${fmt(a.solve_time_ms, 3)} ms`).id = "num-solve-time";
+  if (a.frame) {
+    const f = a.frame;
+    row(tbody, "frame", `WGS 84 in a transverse Mercator plane centred at ${f.centre.lat}°, ${f.centre.lon}°`).id = "num-frame";
+    row(tbody, "scale error", `≤ ${fmt(f.scale_error_bound, 3)} (half-width ${fmt(f.half_width, 5)} m of ${fmt(f.max_half_width, 5)} m)`).id = "num-scale";
+    const n = a.samples.lat.length - 1;
+    row(tbody, "end", `${a.samples.lat[n].toFixed(7)}°, ${a.samples.lon[n].toFixed(7)}°, course ${fmt(a.samples.course[n], 6)}°`).id = "num-geo-end";
+  }
 }
 
 function syncPoseFields() {
+  if (state.frame === "wgs84") return syncGeoFields();
   for (const name of ["start", "goal"]) {
     const pose = state[name];
     for (const [key, id, value] of [["x", "x", pose.x], ["y", "y", pose.y], ["heading", "h", pose.heading / DEG]]) {
@@ -390,6 +493,22 @@ function syncPoseFields() {
       input.value = String(Number(value.toFixed(key === "heading" ? 2 : 3)));
     }
   }
+  syncViaCount();
+}
+
+function syncGeoFields() {
+  for (const name of ["start", "goal"]) {
+    const pose = state.geo[name];
+    for (const [key, id, value, digits] of [["x", "x", pose.lat, 7], ["y", "y", pose.lon, 7], ["heading", "h", pose.course, 2]]) {
+      const input = $(`${name}-${id}`);
+      if (document.activeElement === input || `${name}.${key}` in state.raw) continue;
+      input.value = String(Number(value.toFixed(digits)));
+    }
+  }
+  syncViaCount();
+}
+
+function syncViaCount() {
   const n = state.vias.length;
   $("via-count").textContent = n ? `${n} via point${n > 1 ? "s" : ""}` : "no via points";
   $("clear-vias").disabled = n === 0;
@@ -528,8 +647,10 @@ function installPlaneInteraction() {
         pose.heading = round(heading, 5);
         delete state.raw[`${what}.heading`];
       }
+      if (state.frame === "wgs84") geoFromPlane(what);
     } else if (what === "via") {
       state.vias[Number(action)] = { x: round(at.x), y: round(at.y) };
+      if (state.frame === "wgs84") geoViasFromPlane();
     } else {
       return; // the background: a click adds a via point on release
     }
@@ -547,9 +668,11 @@ function installPlaneInteraction() {
       const at = pointerWorld(event, svg);
       const point = { x: round(at.x), y: round(at.y) };
       state.vias.splice(insertionIndex(point), 0, point);
+      if (state.frame === "wgs84") geoViasFromPlane();
       renderPlane(); syncPoseFields(); schedulePlan(0);
     } else if (!drag.moved && what === "via") {
       state.vias.splice(Number(action), 1);
+      if (state.frame === "wgs84") geoViasFromPlane();
       renderPlane(); syncPoseFields(); schedulePlan(0);
     } else if (drag.moved) {
       renderPlane(); // refit if the drag left the view
@@ -611,7 +734,11 @@ function installControls() {
       const input = $(`${name}-${id}`);
       input.addEventListener("input", () => {
         const value = typed(input.value);
-        if (typeof value === "number") {
+        if (typeof value === "number" && state.frame === "wgs84") {
+          state.geo[name][{ x: "lat", y: "lon", heading: "course" }[key]] = value;
+          delete state.raw[`${name}.${key}`];
+          placeGeo();
+        } else if (typeof value === "number") {
           state[name][key] = key === "heading" ? value * DEG : value;
           delete state.raw[`${name}.${key}`];
         } else {
@@ -624,31 +751,38 @@ function installControls() {
     }
   }
   $("family-count").addEventListener("input", () => scheduleFamily());
-  $("clear-vias").addEventListener("click", () => { state.vias = []; renderPlane(); syncPoseFields(); schedulePlan(0); });
+  $("clear-vias").addEventListener("click", () => {
+    state.vias = []; state.geo.vias = []; renderPlane(); syncPoseFields(); schedulePlan(0);
+  });
+  $("frame").addEventListener("change", () => setFrame($("frame").value));
   $("fit").addEventListener("click", () => { state.fitPending = true; renderPlane(); });
   $("reset").addEventListener("click", () => {
     state.start = { ...DEFAULTS.start }; state.goal = { ...DEFAULTS.goal }; state.vias = []; state.raw = {};
+    state.geo = { start: { ...GEO_DEFAULTS.start }, goal: { ...GEO_DEFAULTS.goal }, vias: [] };
+    if (state.frame === "wgs84") placeGeo();
     state.fitPending = true;
     syncPoseFields(); renderPlane(); schedulePlan(0);
   });
-  $("svg-link").addEventListener("click", async (event) => {
+  const download = (link, format, accept, filename) => link.addEventListener("click", async (event) => {
     event.preventDefault();
-    const response = await fetch("plan?format=svg", {
-      method: "POST", headers: headers("image/svg+xml"), body: JSON.stringify(planBody()),
+    const response = await fetch(`plan?format=${format}`, {
+      method: "POST", headers: headers(accept), body: JSON.stringify(planBody()),
     }).catch((error) => ({ ok: false, statusText: error.message, json: async () => null }));
     if (!response.ok) {
       const data = await response.json().catch(() => null);
-      const result = data && data.message ? data : { code: "svg", message: response.statusText };
+      const result = data && data.message ? data : { code: format, message: response.statusText };
       if (response.status === 401) askForKey({ code: "unauthorized" });
       showError($("error"), result);
       return;
     }
     const url = URL.createObjectURL(await response.blob());
     const a = document.createElement("a");
-    a.href = url; a.download = "smoothpath-plan.svg";
+    a.href = url; a.download = filename;
     document.body.appendChild(a); a.click(); a.remove();
     setTimeout(() => URL.revokeObjectURL(url), 1000);
   });
+  download($("svg-link"), "svg", "image/svg+xml", "smoothpath-plan.svg");
+  download($("geojson-link"), "geojson", "application/geo+json", "smoothpath-plan.geojson");
   let resizeTimer = 0;
   window.addEventListener("resize", () => {
     clearTimeout(resizeTimer);

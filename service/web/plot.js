@@ -101,8 +101,12 @@ export function pathData(points, view) {
   return d;
 }
 
-/** The metre grid of the plot area with labelled lines, axis titles, and a clip path `clipId`. */
-export function drawGrid(svg, view, clipId) {
+/**
+ * The metre grid of the plot area with labelled lines, axis titles, and a clip path `clipId`.
+ * `labels` ({x(value, step), y(value, step), xTitle, yTitle, note}) relabels the ticks (e.g. with
+ * longitude and latitude for a geographic answer); the lines stay on the metre grid.
+ */
+export function drawGrid(svg, view, clipId, labels = null) {
   const p = view.plot, w = view.world();
   const g = el("g", { class: "grid" }, svg);
   const defs = el("defs", {}, g);
@@ -113,16 +117,19 @@ export function drawGrid(svg, view, clipId) {
   for (let x = Math.ceil(w.x0 / step) * step; x <= w.x1 + 1e-9 * step; x += step) {
     const px = view.sx(x);
     el("line", { x1: px, y1: p.top, x2: px, y2: p.top + p.height, class: Math.abs(x) < step * 1e-6 ? "axis" : "gridline" }, g);
-    text(g, px, p.top + p.height + 13, tickLabel(x, step), { class: "tick", "text-anchor": "middle" });
+    text(g, px, p.top + p.height + 13, labels ? labels.x(x, step) : tickLabel(x, step), { class: "tick x-tick", "text-anchor": "middle" });
   }
   for (let y = Math.ceil(w.y0 / step) * step; y <= w.y1 + 1e-9 * step; y += step) {
     const py = view.sy(y);
     el("line", { x1: p.left, y1: py, x2: p.left + p.width, y2: py, class: Math.abs(y) < step * 1e-6 ? "axis" : "gridline" }, g);
-    text(g, p.left - 5, py + 4, tickLabel(y, step), { class: "tick", "text-anchor": "end" });
+    const label = labels ? labels.y(y, step) : tickLabel(y, step);
+    if (labels) text(g, p.left + 4, py - 3, label, { class: "tick y-tick" });
+    else text(g, p.left - 5, py + 4, label, { class: "tick y-tick", "text-anchor": "end" });
   }
-  text(g, p.left + p.width, p.top + p.height + 25, "x (m)", { class: "axis-title", "text-anchor": "end" });
-  text(g, 4, p.top + 10, "y (m)", { class: "axis-title" });
-  text(g, p.left + 6, p.top + p.height - 6, `grid ${tickLabel(step, step)} m`, { class: "tick grid-step" });
+  text(g, p.left + p.width, p.top + p.height + 25, labels ? labels.xTitle : "x (m)", { class: "axis-title", "text-anchor": "end" });
+  text(g, 4, p.top + 10, labels ? labels.yTitle : "y (m)", { class: "axis-title" });
+  const note = `grid ${tickLabel(step, step)} m` + (labels && labels.note ? `; ${labels.note}` : "");
+  text(g, p.left + 6, p.top + p.height - 6, note, { class: "tick grid-step" });
   return g;
 }
 
