@@ -220,4 +220,7 @@ def test_the_plan_operation_documents_the_svg_answer(client: TestClient) -> None
     assert param["in"] == "query" and "svg" in param["description"]
     content = operation["responses"]["200"]["content"]
     assert content["image/svg+xml"]["schema"]["type"] == "string"
-    assert content["application/json"]["schema"]["$ref"].endswith("/PlanResponse")
+    # the JSON answer of either frame (local, wgs84), and the GeoJSON one
+    refs = {r["$ref"].rsplit("/", 1)[1] for r in content["application/json"]["schema"]["anyOf"]}
+    assert refs == {"PlanResponse", "GeoPlanResponse"}
+    assert content["application/geo+json"]["schema"]["type"] == "object"
