@@ -6,12 +6,13 @@ loopback port answers the same /plan requests (the default 200 samples) to:
 * ``raw``: a minimal blocking HTTP/1.1 keep-alive client on a socket: the request's bytes written
   (the body serialised beforehand), the status line, headers and Content-Length body read, nothing
   parsed: the server's time as a client sees it, request sent to last byte received;
-* ``client``: ``smoothpath.client.Client.plan`` (httpx, the JSON parsed, the typed result with its
-  numpy columns built), from the request's dict to the result;
+* ``client``: ``smoothpath.client.Client.plan`` (over httpx with the client's KeepAliveTransport, the
+  JSON parsed, the typed result with its numpy columns built), from the request's dict to the result;
+* ``client_httpx_transport``: the same with ``fast_transport=False`` (httpx's own transport);
 * ``httpx``: the same httpx client posting the same bytes, the answer parsed with orjson (the share
   of the overhead that is httpx's, not the results').
 
-Interleaved (each repeat sends every query to the three, in a rotating order), the time of a query is
+Interleaved (each repeat sends every query to the four, in a rotating order), the time of a query is
 the median of its repeats, and each figure the median over the queries; the ratio is
 client / raw.  Run alone: ``python bench/client_overhead.py [--queries N] [--repeats R]``;
 ``make bench`` runs it as its section 8.
@@ -103,6 +104,7 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
         server.wait_ready(60.0)
         raw = RawHTTP(server.port)
         client = Client(server.base, retries=0)
+        over_httpx = Client(server.base, retries=0, fast_transport=False)
         plain = httpx.Client(base_url=server.base)
         headers = {"content-type": "application/json", "accept": "application/json"}
 
@@ -114,12 +116,16 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
             result = client.plan(bodies[i])
             assert len(result.samples) == SAMPLES
 
+        def by_client_httpx(i: int) -> None:
+            result = over_httpx.plan(bodies[i])
+            assert len(result.samples) == SAMPLES
+
         def by_httpx(i: int) -> None:
             response = plain.post("/plan", content=orjson.dumps(bodies[i]), headers=headers)
             assert response.status_code == 200
             orjson.loads(response.content)
 
-        ways = {"raw": by_raw, "client": by_client, "httpx": by_httpx}
+        ways = {"raw": by_raw, "client": by_client, "client_httpx_transport": by_client_httpx, "httpx": by_httpx}
         for i in range(min(warmup, len(bodies))):
             for fn in ways.values():
                 fn(i)
@@ -128,13 +134,14 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
         order = list(ways)
         for r in range(repeats):
             for i in range(len(bodies)):
-                for name in order[r % 3:] + order[:r % 3]:        # a rotating order
+                for name in order[r % len(order):] + order[:r % len(order)]:        # a rotating order
                     c0, t0 = time.process_time(), time.perf_counter()
                     ways[name](i)
                     times[name][r, i] = time.perf_counter() - t0
                     cpu[name].append(time.process_time() - c0)
         raw.close()
         client.close()
+        over_httpx.close()
         plain.close()
     finally:
         server.stop()
@@ -144,6 +151,8 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
     return {
         "available": True, "queries": len(bodies), "repeats": repeats, "samples": SAMPLES,
         "raw_median_us": med["raw"], "client_median_us": med["client"], "httpx_median_us": med["httpx"],
+        "client_httpx_transport_median_us": med["client_httpx_transport"],
+        "client_httpx_transport_ratio": med["client_httpx_transport"] / med["raw"],
         "raw_p95_us": p95["raw"], "client_p95_us": p95["client"],
         "ratio": med["client"] / med["raw"], "httpx_ratio": med["httpx"] / med["raw"],
         "client_cpu_us": {name: statistics.median(v) * 1e6 for name, v in cpu.items()},
@@ -157,9 +166,12 @@ def describe(v: dict) -> str:
     cpu = v["client_cpu_us"]
     return (f"{v['queries']} queries x {v['repeats']} repeats, {v['samples']} samples: raw server time "
             f"{v['raw_median_us']:.0f} us, Client.plan {v['client_median_us']:.0f} us, httpx alone "
-            f"{v['httpx_median_us']:.0f} us (medians); ratio client/raw {v['ratio']:.3f} "
-            f"(httpx/raw {v['httpx_ratio']:.3f}; target <= {v['target_ratio']:.2f}); client-side CPU per call: "
-            f"raw {cpu['raw']:.0f} us, httpx {cpu['httpx']:.0f} us, Client.plan {cpu['client']:.0f} us")
+            f"{v['httpx_median_us']:.0f} us, Client.plan over httpx's own transport "
+            f"{v['client_httpx_transport_median_us']:.0f} us (medians); ratio client/raw {v['ratio']:.3f} "
+            f"(target <= {v['target_ratio']:.2f}; httpx's transport {v['client_httpx_transport_ratio']:.3f}, "
+            f"httpx alone {v['httpx_ratio']:.3f}); client-side CPU per call: raw {cpu['raw']:.0f} us, "
+            f"Client.plan {cpu['client']:.0f} us, over httpx's transport {cpu['client_httpx_transport']:.0f} us, "
+            f"httpx alone {cpu['httpx']:.0f} us")
 
 
 def main(argv=None) -> int:

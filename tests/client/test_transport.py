@@ -1,0 +1,163 @@
+"""smoothpath.client.transport.KeepAliveTransport against scripted loopback servers (framing: Content-
+Length, chunked, to the end of the connection, 1xx; keep-alive and a connection the server closed), and
+against the real one through Client (the same answers as over httpx's own transport)."""
+
+from __future__ import annotations
+
+import socket
+import threading
+
+import httpx
+import numpy as np
+import pytest
+
+from smoothpath.client import Client, SmoothpathError
+from smoothpath.client.transport import KeepAliveTransport, usable_for
+
+
+class Scripted:
+    """A loopback server answering each request it reads with the next raw answer of ``answers``;
+    ``close_after`` answers on a connection, it closes it (0: keep it open)."""
+
+    def __init__(self, answers: list[bytes], close_after: int = 0) -> None:
+        self.answers = list(answers)
+        self.close_after = close_after
+        self.requests: list[bytes] = []
+        self.connections = 0
+        self.sock = socket.socket()
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.listen(8)
+        self.sock.settimeout(10)
+        self.url = f"http://127.0.0.1:{self.sock.getsockname()[1]}"
+        self.thread = threading.Thread(target=self._serve, daemon=True)
+        self.thread.start()
+
+    def _serve(self) -> None:
+        while self.answers:
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                return
+            self.connections += 1
+            with conn:
+                conn.settimeout(10)
+                served = 0
+                data = b""
+                while self.answers:
+                    while b"\r\n\r\n" not in data:
+                        chunk = conn.recv(65536)
+                        if not chunk:
+                            break
+                        data += chunk
+                    if b"\r\n\r\n" not in data:
+                        break
+                    head, _, data = data.partition(b"\r\n\r\n")
+                    length = 0
+                    for line in head.split(b"\r\n"):
+                        if line.lower().startswith(b"content-length:"):
+                            length = int(line.split(b":")[1])
+                    while len(data) < length:
+                        data += conn.recv(65536)
+                    self.requests.append(head + b"\r\n\r\n" + data[:length])
+                    data = data[length:]
+                    conn.sendall(self.answers.pop(0))
+                    served += 1
+                    if self.close_after and served >= self.close_after:
+                        break
+
+    def stop(self) -> None:
+        self.sock.close()
+        self.thread.join(5)
+
+
+def _ok(body: bytes = b'{"a": 1}', extra: bytes = b"") -> bytes:
+    return b"HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Length: " + str(len(body)).encode() \
+        + b"\r\n" + extra + b"\r\n" + body
+
+
+def _client(server: Scripted) -> httpx.Client:
+    return httpx.Client(base_url=server.url, transport=KeepAliveTransport(), timeout=5)
+
+
+def test_content_length_answers_on_one_kept_connection():
+    server = Scripted([_ok(b'{"n": 1}'), _ok(b'{"n": 2}'), _ok(b'{"n": 3}')])
+    with _client(server) as http:
+        got = [http.post("/plan", content=b'{"x": 1}', headers={"content-type": "application/json"}).json()
+               for _ in range(3)]
+    server.stop()
+    assert got == [{"n": 1}, {"n": 2}, {"n": 3}] and server.connections == 1
+    first = server.requests[0]
+    assert first.startswith(b"POST /plan HTTP/1.1\r\n") and first.endswith(b'\r\n\r\n{"x": 1}')
+    assert b"content-length: 8" in first.lower() and b"host: 127.0.0.1:" in first.lower()
+
+
+def test_a_connection_the_server_closed_is_replaced_and_the_request_sent_again():
+    server = Scripted([_ok(b'{"n": 1}'), _ok(b'{"n": 2}')], close_after=1)   # a keep-alive time-out
+    with _client(server) as http:
+        assert http.post("/plan", content=b"{}").json() == {"n": 1}
+        assert http.post("/plan", content=b"{}").json() == {"n": 2}
+    server.stop()
+    assert server.connections == 2 and len(server.requests) == 2
+
+
+def test_chunked_interim_and_unframed_answers():
+    chunked = (b"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n"
+               b"4\r\n{\"a\"\r\n5;ext=1\r\n: [1,\r\n3\r\n 2]\r\n1\r\n}\r\n0\r\nX-Trailer: t\r\n\r\n")
+    interim = b"HTTP/1.1 100 Continue\r\n\r\n" + _ok(b'{"b": 2}')
+    close = b"HTTP/1.1 200 OK\r\nConnection: close\r\n\r\n{\"c\": 3}"
+    server = Scripted([chunked, interim, close])
+    with _client(server) as http:
+        assert http.post("/x", content=b"{}").json() == {"a": [1, 2]}
+        assert http.post("/x", content=b"{}").json() == {"b": 2}
+        response = http.post("/x", content=b"{}")
+        assert response.json() == {"c": 3} and response.status_code == 200
+    server.stop()
+    assert server.connections == 1
+
+
+def test_errors_are_httpx_errors():
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]          # nothing listens there once closed
+    with httpx.Client(transport=KeepAliveTransport(), timeout=2) as http:
+        with pytest.raises(httpx.ConnectError):
+            http.post(f"http://127.0.0.1:{port}/plan", content=b"{}")
+    silent = Scripted([])                      # listens, never accepts: the request waits unanswered
+    with httpx.Client(transport=KeepAliveTransport(), timeout=0.3) as http, pytest.raises(httpx.ReadTimeout):
+        http.post(silent.url + "/plan", content=b"{}")
+    silent.stop()
+    garbage = Scripted([b"SMTP ready\r\n\r\n"])
+    with _client(garbage) as http, pytest.raises(httpx.RemoteProtocolError):
+        http.post("/plan", content=b"{}")
+    garbage.stop()
+    with pytest.raises(httpx.UnsupportedProtocol):
+        KeepAliveTransport().handle_request(httpx.Request("GET", "https://127.0.0.1/"))
+
+
+def test_the_transport_is_used_only_for_plain_http_without_a_proxy(monkeypatch):
+    assert usable_for("http://127.0.0.1:8000") and not usable_for("https://example.invalid")
+    monkeypatch.setenv("HTTP_PROXY", "http://proxy.invalid:3128")
+    monkeypatch.setenv("NO_PROXY", "")
+    assert not usable_for("http://planner.invalid:8000")
+    assert usable_for("http://planner.invalid:8000", trust_env=False)
+
+
+def test_against_the_real_server_both_transports_agree(running_service):
+    from test_client import FIG13, GEO, KEY  # noqa: PLC0415 - the contract tests' requests
+
+    with running_service({"SMOOTHPATH_API_KEYS": KEY}) as service:
+        with Client(service.base, api_key=KEY) as fast, Client(service.base, api_key=KEY, fast_transport=False) as plain:
+            assert isinstance(fast._transport, KeepAliveTransport)
+            assert not isinstance(plain._transport, KeepAliveTransport)
+            for body in (FIG13, GEO):
+                a, b = fast.plan(body), plain.plan(body)
+                assert a.word == b.word and np.array_equal(a.samples.x, b.samples.x)
+                assert np.array_equal(a.samples.course if a.samples.course is not None else [],
+                                      b.samples.course if b.samples.course is not None else [])
+            for client in (fast, plain):
+                with pytest.raises(SmoothpathError) as caught:
+                    client.plan({**FIG13, "limits": {"max_curvature": "one"}})
+                assert caught.value.field == "limits.max_curvature" and caught.value.status == 422
+            assert fast.health() == plain.health() == {"status": "ok"}
+            many = fast.plan_batch([FIG13] * 50)
+            assert len(many) == 50 and len({r.length for r in many}) == 1
