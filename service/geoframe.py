@@ -191,12 +191,14 @@ def scale_error_bound(half_width_m: float) -> float:
 def mission_centre(lon: Iterable[float], lat: Iterable[float]) -> tuple[float, float]:
     """(lat0, lon0) of a mission: the middle of its latitudes and of its longitudes (taken around
     the first one, so that a mission across the antimeridian has its centre on it), rounded to
-    CENTRE_DECIMALS places."""
-    lon = np.asarray(list(lon) if not isinstance(lon, np.ndarray) else lon, dtype=float).ravel()
-    lat = np.asarray(list(lat) if not isinstance(lat, np.ndarray) else lat, dtype=float).ravel()
-    rel = _wrap180(lon - lon[0])
-    lon0 = float(_wrap180(lon[0] + 0.5 * (rel.min() + rel.max())))
-    lat0 = 0.5 * (float(lat.min()) + float(lat.max()))
+    CENTRE_DECIMALS places.  Plain Python: a request has a handful of positions (a batch calls
+    this once per item)."""
+    lon = [float(v) for v in lon]
+    lat = [float(v) for v in lat]
+    first = lon[0]
+    rel = [(v - first + 180.0) % 360.0 - 180.0 for v in lon]
+    lon0 = (first + 0.5 * (min(rel) + max(rel)) + 180.0) % 360.0 - 180.0
+    lat0 = 0.5 * (min(lat) + max(lat))
     return round(lat0, CENTRE_DECIMALS), round(lon0, CENTRE_DECIMALS) + 0.0
 
 
