@@ -66,6 +66,7 @@ TARGET_RAMP_RHO10_WORST = 1.3
 TARGET_RAMP_BATCH_RATIO = 1.1
 #: The ramp rows: name, and rho_max (None: absent), at k_max = 1 and sigma_max = 1.
 RAMP_CASES = (("rho absent", None), ("rho=10", 10.0), ("rho=1", 1.0))
+TARGET_CLIENT_RATIO = 1.10   # the client adds at most 10 % to the server time of a /plan (200 samples)
 
 SAMPLE_COUNT = 200
 BATCH_N = 10_000
@@ -752,6 +753,22 @@ def fig_batch_http(rows) -> dict:
             server.stop()
     return out
 
+# client overhead --------------------------------------------------------------------
+def fig_client_overhead(poses, repeats: int) -> dict:
+    """bench/client_overhead.py: Client.plan against a raw socket client, one real server (its ratio
+    has the target TARGET_CLIENT_RATIO)."""
+    bench_dir = str(ROOT / "bench")
+    if bench_dir not in sys.path:
+        sys.path.insert(0, bench_dir)
+    try:
+        from client_overhead import fig_client
+    except Exception as exc:  # noqa: BLE001
+        return {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
+    try:
+        return fig_client(poses, repeats)
+    except Exception as exc:  # noqa: BLE001
+        return {"available": False, "reason": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()[-2000:]}
+
 
 # ------------------------------------------------------------------- output --
 def fmt(v, nd=1):
@@ -938,31 +955,31 @@ def summary_rows(R: dict) -> list:
         for name, _ in RAMP_CASES:
             e = rq[name]
             oc, ob = e["ramp_over_clothoid"], e["ramp_over_bump"]
-            rows.append((f"8 ramp {name}: ramp/clothoid", f"{fmt(oc['median'], 5)} / {fmt(oc['p95'], 4)} / {fmt(oc['max'], 4)}",
+            rows.append((f"9 ramp {name}: ramp/clothoid", f"{fmt(oc['median'], 5)} / {fmt(oc['p95'], 4)} / {fmt(oc['max'], 4)}",
                          "med/p95/max", "", ""))
-            rows.append((f"8 ramp {name}: ramp/bump", f"{fmt(ob['median'], 4)} / {fmt(ob['p95'], 4)} / {fmt(ob['max'], 4)}",
+            rows.append((f"9 ramp {name}: ramp/bump", f"{fmt(ob['median'], 4)} / {fmt(ob['p95'], 4)} / {fmt(ob['max'], 4)}",
                          "med/p95/max", "", ""))
-            rows.append((f"8 ramp {name}: bump/clothoid median", fmt(e["bump_over_clothoid"]["median"], 4), "-", "", ""))
+            rows.append((f"9 ramp {name}: bump/clothoid median", fmt(e["bump_over_clothoid"]["median"], 4), "-", "", ""))
             if name == "rho absent":
-                add(f"8 ramp {name}: ramp/clothoid median", oc["median"], "-", TARGET_RAMP_CLOTHOID_MEDIAN, nd=6)
-                rows.append((f"8 ramp {name}: longer than clothoid by > {RAMP_LONGER_REL:g}",
+                add(f"9 ramp {name}: ramp/clothoid median", oc["median"], "-", TARGET_RAMP_CLOTHOID_MEDIAN, nd=6)
+                rows.append((f"9 ramp {name}: longer than clothoid by > {RAMP_LONGER_REL:g}",
                              f"{e['longer_than_clothoid']}/{nq} ({100 * e['longer_share']:.2f}%)", "",
                              f"<= {100 * TARGET_RAMP_LONGER_SHARE:g}%",
                              status(e["longer_share"], TARGET_RAMP_LONGER_SHARE)))
             if name == "rho=10":
-                add(f"8 ramp {name}: ramp/clothoid median", oc["median"], "-", TARGET_RAMP_RHO10_MEDIAN, nd=4)
-                add(f"8 ramp {name}: ramp/clothoid worst", oc["max"], "-", TARGET_RAMP_RHO10_WORST, nd=4)
-            rows.append((f"8 ramp {name}: valid paths (all bounds)", f"{e['valid']}/{nq}", "", "100%",
+                add(f"9 ramp {name}: ramp/clothoid median", oc["median"], "-", TARGET_RAMP_RHO10_MEDIAN, nd=4)
+                add(f"9 ramp {name}: ramp/clothoid worst", oc["max"], "-", TARGET_RAMP_RHO10_WORST, nd=4)
+            rows.append((f"9 ramp {name}: valid paths (all bounds)", f"{e['valid']}/{nq}", "", "100%",
                          "PASS" if e["valid"] == nq else "FAIL"))
     rb = R.get("ramp_batch")
     if rb:
         for name, e in rb.items():
-            add(f"8 batch N={e['n_queries']} {name}: ramp", e["ramp"]["per_query_us"], "us/query", nd=2)
-            add(f"8 batch N={e['n_queries']} {name}: bump", e["bump"]["per_query_us"], "us/query", nd=2)
+            add(f"9 batch N={e['n_queries']} {name}: ramp", e["ramp"]["per_query_us"], "us/query", nd=2)
+            add(f"9 batch N={e['n_queries']} {name}: bump", e["bump"]["per_query_us"], "us/query", nd=2)
             # the target on CPU time (this process's own): on a shared machine the wall clock also
             # holds the other processes' load, which differs between the interleaved calls
-            add(f"8 batch N={e['n_queries']} {name}: ramp/bump cpu time", e["cpu_ratio"], "-", TARGET_RAMP_BATCH_RATIO, nd=3)
-            add(f"8 batch N={e['n_queries']} {name}: ramp/bump wall time", e["ratio"], "-", nd=3)
+            add(f"9 batch N={e['n_queries']} {name}: ramp/bump cpu time", e["cpu_ratio"], "-", TARGET_RAMP_BATCH_RATIO, nd=3)
+            add(f"9 batch N={e['n_queries']} {name}: ramp/bump wall time", e["ratio"], "-", nd=3)
     st = R["startup"]
     if st.get("available"):
         add("5 start-up: spawn -> ready", st["spawn_to_ready_s"], "s", TARGET_STARTUP_S, nd=3)
@@ -997,6 +1014,13 @@ def summary_rows(R: dict) -> list:
         if v.get("worker_peak_rss_mb"):
             add(f"8   {name}: worker peak RSS", v["worker_peak_rss_mb"], "MB",
                 400.0 if "samples" in name else 300.0)
+    c = R.get("client", {})
+    if c.get("available"):
+        add("10 client: raw server time /plan (200 samples): median", c["raw_median_us"], "us")
+        add("10 client: Client.plan end to end: median", c["client_median_us"], "us")
+        add("10 client: Client.plan / raw server time", c["ratio"], "-", TARGET_CLIENT_RATIO, nd=3)
+    else:
+        rows.append(("10 client overhead", "not available", "", f"<= {TARGET_CLIENT_RATIO}", ""))
     r = R["routes"]
     if not r.get("available"):
         rows.append(("7 waypoint routes", "not available", "", "", ""))
@@ -1041,7 +1065,7 @@ def main(argv=None) -> int:
                     "timer": "time.perf_counter", "gc": "enabled", "samples": SAMPLE_COUNT},
          "targets": {"solve_median_us": TARGET_SOLVE_US, "solve_samples_median_us": TARGET_SOLVE_SAMPLES_US,
                      "smooth_batch_us_per_query": TARGET_BATCH_US, "startup_s": TARGET_STARTUP_S,
-                     "rss_mb": TARGET_RSS_MB},
+                     "rss_mb": TARGET_RSS_MB, "client_over_raw": TARGET_CLIENT_RATIO},
          "machine": machine_info()}
     m = R["machine"]
     print(f"smoothpath bench ({R['mode']}) {m['date_utc']}  python {m['python']}  numpy {m['numpy']}  "
@@ -1122,7 +1146,7 @@ def main(argv=None) -> int:
             print(f"{g:<6} {q[g]['n']:>5}  {key:<20} " + " ".join(f"{fmt(st[s], 4):>8}" for s in ("median", "p95", "max", "min")))
         print(f"{g:<6} {q[g]['n']:>5}  ours shorter than clothoid: {q[g]['ours_shorter_than_clothoid']}")
 
-    section(f"8. the ramp family vs {REFERENCE_FILE.name} and the bump (first {n_ref}), k_max=1, sigma_max=1")
+    section(f"9. the ramp family vs {REFERENCE_FILE.name} and the bump (first {n_ref}), k_max=1, sigma_max=1")
     R["ramp_quality"] = rq = fig_ramp_quality(cache, n_ref)
     print(f"{'case':<11} {'ratio':<18} {'median':>9} {'p95':>8} {'max':>8} {'min':>8}  valid  longer (> {RAMP_LONGER_REL:g})")
     for name, _ in RAMP_CASES:
@@ -1197,6 +1221,11 @@ def main(argv=None) -> int:
                 (f", {v['per_item_us'] / ompl:.1f}x OMPL's Dubins ({fmt(ompl, 2)} us)" if ompl else "")
             print(f"{name}: {fmt(v['per_item_us'], 1)} us/item{ratios}; {v['response_bytes'] / 1e6:.1f} MB"
                   + (f", worker peak RSS {fmt(v['worker_peak_rss_mb'])} MB" if v.get("worker_peak_rss_mb") else ""))
+    section(f"10. client overhead: smoothpath.client.Client.plan against the raw server time ({SAMPLE_COUNT} samples)")
+    R["client"] = fig_client_overhead(poses[: 40 if quick else 100], 3 if quick else 5)
+    from client_overhead import describe as describe_client
+
+    print(describe_client(R["client"]))
 
     R["elapsed_s"] = time.perf_counter() - t_begin
     rows = summary_rows(R)

@@ -14,11 +14,12 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, PlainValidator
 
+from .geo_schemas import GeoPlanResponse, GeoUnits
 from .plan_schemas import PlanRequest, PlanResponse
 from .schemas import ErrorItem, Units
 
 __all__ = ["MAX_BATCH_ITEMS", "BatchColumnarResponse", "BatchItemError", "BatchPlanResult", "BatchRequest",
-           "BatchResponse"]
+           "BatchResponse", "GeoBatchPlanResult"]
 
 #: Most items in one batch; it also bounds the work (and the answer) of one request.
 MAX_BATCH_ITEMS = 10_000
@@ -61,6 +62,12 @@ class BatchRequest(BaseModel):
             "Include each path's `samples` and `guidance` (as /plan does, per the item's `sampling`). "
             "Default false: everything else of the /plan answer. With true, the samples of the whole "
             "answer are capped at the server's max_samples in total."))
+    frame: Literal["local", "wgs84"] = Field(
+        "local", description=(
+            "Coordinates of every item: `local` (default; items are PlanRequests) or `wgs84` (items are "
+            "GeoPlanRequests, their `frame` may be left out; each is planned in the plane of its own "
+            "mission and answered as POST /plan answers it). An item whose own `frame` differs gets a "
+            "per-item error naming `frame`."))
 
 
 class _Response(BaseModel):
@@ -69,6 +76,13 @@ class _Response(BaseModel):
 
 class BatchPlanResult(PlanResponse):
     """The /plan answer for one item, with its index (without samples and guidance unless asked)."""
+
+    index: int = Field(description="Position of the item in `items` (from 0).")
+
+
+class GeoBatchPlanResult(GeoPlanResponse):
+    """The /plan answer for one item of a wgs84 batch, with its index (its `frame` block and, with
+    samples, the lat, lon and course columns)."""
 
     index: int = Field(description="Position of the item in `items` (from 0).")
 
@@ -87,7 +101,7 @@ class BatchItemError(_Response):
 class BatchResponse(_Response):
     """The results in the order of `items`; every number is finite."""
 
-    results: list[BatchPlanResult | BatchItemError] = Field(
+    results: list[BatchPlanResult | GeoBatchPlanResult | BatchItemError] = Field(
         description="One entry per item, in order: the plan (it has `word`) or the item's error (it has `code`).")
     count: int = Field(description="Number of items (= len(results)).")
     errors: int = Field(description="Number of results that are errors.")
@@ -117,6 +131,9 @@ class BatchRows(_Response):
     solve_time_ms: list[float] = Field(description="Planning time per item (ms): its share of its group's.")
     family: list[Literal["bump", "ramp"]] | None = Field(
         None, description="Transition family per row; present only when a row is of family ramp.")
+    frame: list[dict[str, Any]] | None = Field(
+        None, description="A wgs84 batch: each row's frame block, as POST /plan answers it (projection, centre, "
+                          "scale-error bound, the poses in the plane).")
     ramp_length: list[float | None] | None = Field(
         None, description="Ramp rows: the ramp length r of the full-amplitude transition (m); null for bump rows.")
     curvature_accel_bounded: list[bool | None] | None = Field(
@@ -157,6 +174,9 @@ class BatchSamples(_Response):
     curvature: list[float] = Field(description="Curvature (1/m).")
     curvature_rate: list[float] = Field(description="d curvature / ds (1/m^2).")
     curvature_accel: list[float] = Field(description="d^2 curvature / ds^2 (1/m^3).")
+    lat: list[float] | None = Field(None, description="A wgs84 batch: latitude of each sample (degrees).")
+    lon: list[float] | None = Field(None, description="A wgs84 batch: longitude of each sample (degrees).")
+    course: list[float] | None = Field(None, description="A wgs84 batch: course over ground (degrees clockwise from true north).")
 
 
 class BatchGuidance(_Response):
@@ -203,4 +223,4 @@ class BatchColumnarResponse(_Response):
     samples: BatchSamples | None = Field(None, description="Samples, flat with per-row offsets (samples: true).")
     guidance: BatchGuidance | None = Field(None, description="Guidance (samples: true).")
     errors: list[BatchItemError] = Field(description="The per-item errors, in item order.")
-    units: Units = Field(description="Units of the numbers above.")
+    units: Units | GeoUnits = Field(description="Units of the numbers above (a wgs84 batch adds lat, lon and course: degrees).")

@@ -300,6 +300,8 @@ def _columnar_of(results: list, n: int, errors: dict, with_samples: bool) -> dic
     for key in (*_CHECK_KEYS, "within_limits"):
         rows[key] = [r["checks"][key] for r in planned]
     rows["solve_time_ms"] = [r["solve_time_ms"] for r in planned]
+    if any("frame" in r for r in planned):        # a wgs84 batch: every row has its frame block
+        rows["frame"] = [r.get("frame") for r in planned]
     if ramp:
         rows["family"] = [r["parameters"].get("family", "bump") for r in planned]
         for key in ("ramp_length", "curvature_accel_bounded"):
@@ -321,6 +323,8 @@ def _columnar_of(results: list, n: int, errors: dict, with_samples: bool) -> dic
            "turns": flat("turns", ("direction", "angle", "kind", "peak_curvature"))}
     if with_samples:
         keys = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
+        if planned and "lat" in planned[0]["samples"]:
+            keys += ("lat", "lon", "course")
         offsets = np.zeros(len(planned) + 1, dtype=np.int64)
         np.cumsum([len(r["samples"]["s"]) for r in planned], out=offsets[1:])
         out["samples"] = {"offsets": offsets,
@@ -333,7 +337,7 @@ def _columnar_of(results: list, n: int, errors: dict, with_samples: bool) -> dic
                                                                            "lateral_jerk_squared",
                                                                            "turn_rate_squared")}}
     out["errors"] = [errors[i] for i in sorted(errors)]
-    out["units"] = UNITS
+    out["units"] = planned[0]["units"] if planned else UNITS
     return out
 
 

@@ -31,7 +31,7 @@ import smoothpath
 
 ROOT = Path(__file__).resolve().parent.parent
 #: What the wheel is built from (the Dockerfile's build stage copies the same).
-SOURCES = ("pyproject.toml", "README.md", "smoothpath", "core", "service")
+SOURCES = ("pyproject.toml", "README.md", "smoothpath", "core", "service", "client")
 #: Seconds for the installed server to answer /health.
 START_TIMEOUT_S = 60
 
@@ -64,7 +64,7 @@ def test_the_wheel_has_one_top_level_name_and_everything_it_serves(wheel):
     assert "smoothpath = smoothpath.cli:main" in entry_points
     modules = {name for name in names if name.endswith(".py")}
     expected = {f"smoothpath/{folder_name}/{path.relative_to(ROOT / folder).as_posix()}"
-                for folder_name, folder in (("core", "core"), ("service", "service"))
+                for folder_name, folder in (("core", "core"), ("service", "service"), ("client", "client"))
                 for path in (ROOT / folder).rglob("*.py") if "__pycache__" not in path.parts}
     expected |= {f"smoothpath/{path.name}" for path in (ROOT / "smoothpath").glob("*.py")}
     assert expected <= modules, sorted(expected - modules)

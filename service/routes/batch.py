@@ -13,6 +13,10 @@ the arrays (:mod:`service.batch_writer`: the ``list`` format, each result the /p
 answer of its item, or the ``columnar`` one), gzip-encoded when large and accepted
 (:mod:`service.compression`).  An item with via points is refused (a per-item error
 naming ``waypoints``), so the item cap bounds the work of a batch.
+With ``"frame": "wgs84"`` the items are GeoPlanRequests: each is moved into the plane of its
+own mission before the solve (all in one call of the projection,
+:func:`service.geo_plan.to_local`), planned item by item as /plan plans it, and its answer
+moved back after it.
 
 A plain ``def`` route: FastAPI runs it in its thread pool, so the solve never
 blocks the event loop.  ``MAX_BATCH_ITEMS`` bounds the work of one request, and
@@ -39,10 +43,12 @@ from smoothpath.core.errors import CoreError, InvalidInput, SolverFailure
 from ..batch_schemas import MAX_BATCH_ITEMS, BatchColumnarResponse, BatchRequest, BatchResponse
 from ..errors import LimitExceeded, ServiceNotReady, _clean_errors, _validation_message, error_code, field_path, remember_request
 from ..limits import Budget, documented_errors
+from ..geo_schemas import FRAMES, GeoPlanRequest
 from ..plan_schemas import PlanRequest
 from ..batch_columns import parse_items
 from ..batch_writer import write_columnar, write_list
 from ..compression import compressed
+from ..geo_schemas import FRAMES, GeoPlanRequest
 from ..responses import check_finite
 
 router = APIRouter(tags=["plan"])
@@ -111,6 +117,75 @@ def _item_text(item: Any) -> str:
         return "<unprintable>"
 
 
+def _validate_item(raw: Any, frame: str) -> PlanRequest:
+    """An item as a PlanRequest (a GeoPlanRequest in a wgs84 batch); an item's own ``frame`` must be
+    the batch's."""
+    own = raw.get("frame", frame) if isinstance(raw, dict) else frame
+    if own != frame and own in FRAMES:
+        raise InvalidInput("frame", f"every item takes the batch's frame ({frame!r}): set \"frame\": {own!r} "
+                           "on the batch, or leave it out of the item")
+    if frame == "wgs84":
+        return GeoPlanRequest.model_validate({**raw, "frame": "wgs84"} if isinstance(raw, dict) else raw)
+    return PlanRequest.model_validate(raw)
+
+
+def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_samples: int):
+    """A wgs84 batch: every item validated alone, moved into the plane of its mission (one
+    projection call for all), planned one by one by /plan's code and moved back; returns (None,
+    answers by index, errors by index)."""
+    from smoothpath.core.shapes.tuning import Limits, tune
+
+    from ..geo_plan import to_local
+
+    errors: dict[int, dict[str, Any]] = {}
+    answers: dict[int, dict[str, Any]] = {}
+    valid = []
+    for index, raw in enumerate(items):
+        try:
+            item = _validate_item(raw, "wgs84")
+        except ValidationError as exc:
+            errors[index] = _validation_error(index, exc)
+            continue
+        except InvalidInput as exc:
+            errors[index] = _core_error(index, exc, raw)
+            continue
+        if item.waypoints:
+            errors[index] = _core_error(index, InvalidInput("waypoints", _NO_WAYPOINTS), item)
+            continue
+        valid.append((index, item))
+    missions: dict[int, Any] = {}
+    for (index, item), mission in zip(valid, to_local([item for _, item in valid])):
+        if isinstance(mission, InvalidInput):
+            errors[index] = _core_error(index, mission, item)
+        else:
+            missions[index] = mission
+    groups: dict[tuple, list[int]] = {}
+    for index, mission in missions.items():
+        local = mission.local
+        lim = local.limits
+        key = (lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel, local.shape.c, local.shape.family,
+               None if local.words is None else tuple(local.words))
+        groups.setdefault(key, []).append(index)
+    samples_left = [max_samples]
+    for (k, rate, accel, c, family, words), members in groups.items():
+        if budget.expired():
+            for i in members:
+                errors[i] = _over_budget(i, budget)
+            continue
+        try:
+            tuning = tune(Limits(k, rate, accel), c, family)
+            table = cache.get(tuning)
+        except CoreError as exc:
+            for i in members:
+                errors[i] = _core_error(i, exc, items[i])
+            continue
+        bodies = {i: missions[i].local for i in members}
+        _plan_one_by_one(np.array(members, dtype=np.int64), bodies, tuning, table,
+                         None if words is None else list(words), budget, with_samples, max_samples, samples_left,
+                         answers, errors, missions)
+    return None, answers, errors
+
+
 def _over_budget(index: int, budget: Budget) -> dict[str, Any]:
     return {"index": index, "code": "limit_exceeded", "field": None, "detail": None,
             "message": (f"the request's solve-time budget of {budget.seconds:g} s (solve_budget_s) was used up "
@@ -160,7 +235,7 @@ def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, ma
         if family != "bump":
             # core.batch_answer builds bump paths only: the other families are answered item by
             # item, by /plan's own assembly and answer (the same answers, at /plan's cost per item)
-            _plan_one_by_one(members, cols, tuning, table, words_list, budget, with_samples, max_samples,
+            _plan_one_by_one(members, cols.models, tuning, table, words_list, budget, with_samples, max_samples,
                              samples_left, answers, errors)
             continue
         params = (tuning.c, tuning.transition_length, tuning.k_max, tuning.max_curvature_rate,
@@ -206,10 +281,12 @@ def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, ma
     return _merge(chunks, DUBINS_WORDS), answers, errors
 
 
-def _plan_one_by_one(members, cols, tuning, table, words, budget: Budget, with_samples: bool, max_samples: int,
-                     samples_left: list, answers: dict, errors: dict) -> None:
-    """Plan ``members`` (item indices of one group) as /plan would, one answer dict each: one
-    solve_many call per chunk, then /plan's assembly and answer per item."""
+def _plan_one_by_one(members, bodies: dict, tuning, table, words, budget: Budget, with_samples: bool,
+                     max_samples: int, samples_left: list, answers: dict, errors: dict,
+                     missions: dict | None = None) -> None:
+    """Plan ``members`` (item indices of one group; ``bodies[i]`` the PlanRequest of item i) as
+    /plan would, one answer dict each: one solve_many call per chunk, then /plan's assembly and
+    answer per item (for a wgs84 item, ``missions[i]`` checks its path and moves its answer back)."""
     from smoothpath.core.geometry.path import prefetch_endposes
     from smoothpath.core.planners.batch import solve_many
     from smoothpath.core.planners.two_pose import assemble
@@ -222,8 +299,8 @@ def _plan_one_by_one(members, cols, tuning, table, words, budget: Budget, with_s
             for i in idx:
                 errors[i] = _over_budget(i, budget)
             continue
-        starts = [tuple(cols.start[i]) for i in idx]
-        goals = [tuple(cols.goal[i]) for i in idx]
+        starts = [plan_route._pose(bodies[i].start) for i in idx]
+        goals = [plan_route._pose(bodies[i].goal) for i in idx]
         t0 = time.perf_counter()
         try:
             solved_all = solve_many(table, starts, goals, words)
@@ -231,12 +308,12 @@ def _plan_one_by_one(members, cols, tuning, table, words, budget: Budget, with_s
             logger.error("%s in solve_many on POST /plan/batch (%d items, first item %d)", type(exc).__name__,
                          len(idx), idx[0], exc_info=exc)
             for i in idx:
-                errors[i] = _bug(i, exc, cols.models.get(i), log=False)
+                errors[i] = _bug(i, exc, bodies.get(i), log=False)
             continue
         shared_ms = (time.perf_counter() - t0) * 1e3 / len(idx)
         assembled = []
         for i, start, goal, solved in zip(idx, starts, goals, solved_all):
-            body = cols.models[i]
+            body = bodies[i]
             if isinstance(solved, CoreError):
                 errors[i] = _core_error(i, solved, body)
                 continue
@@ -254,7 +331,12 @@ def _plan_one_by_one(members, cols, tuning, table, words, budget: Budget, with_s
         prefetch_endposes([solved["plan"].path for _, _, solved in assembled])
         for i, body, solved in assembled:
             try:
+                mission = None if missions is None else missions[i]
+                if mission is not None:
+                    mission.check_path(solved["plan"].path)
                 answer = plan_route.build_answer(body, solved, max_samples, with_samples=with_samples)
+                if mission is not None:
+                    mission.decorate(answer)
                 if with_samples:
                     count = len(answer["samples"]["s"])
                     if count > samples_left[0]:
@@ -334,9 +416,20 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
         raise ServiceNotReady()
     budget = Budget(state.settings.solve_budget_s, route="/plan/batch")
     items = body.items
-    cols = parse_items(items)
-    planned, answers, errors = _plan_items(items, cols, state.cache, budget, body.samples,
-                                           state.settings.max_samples)
+    if body.frame == "wgs84":
+        planned, answers, errors = _plan_geo(items, state.cache, budget, body.samples, state.settings.max_samples)
+    else:
+        # an item that names another frame than the batch's: its own error, naming `frame`
+        wrong = {i: raw["frame"] for i, raw in enumerate(items)
+                 if type(raw) is dict and raw.get("frame", "local") != "local" and raw.get("frame") in FRAMES}
+        cols = parse_items([None if i in wrong else raw for i, raw in enumerate(items)] if wrong else items)
+        planned, answers, errors = _plan_items(items, cols, state.cache, budget, body.samples,
+                                               state.settings.max_samples)
+        for i, own in wrong.items():
+            try:
+                _validate_item(items[i], "local")
+            except InvalidInput as exc:
+                errors[i] = _core_error(i, exc, items[i])
     budget.record()
     if planned is None or (body.samples and planned.samples is None):
         planned = _nothing_planned()
