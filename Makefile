@@ -13,7 +13,7 @@ PYTEST_ARGS ?=
 CHROMIUM ?= /usr/bin/chromium
 
 .DEFAULT_GOAL := help
-.PHONY: help install browser-deps run test openapi bench load clean
+.PHONY: help install browser-deps run test openapi bench load clean image image-test
 
 help:
 	@echo "make run      serve the API with uvicorn on $(HOST):$(PORT) (HOST=... PORT=... to change)"
@@ -25,6 +25,8 @@ help:
 	@echo "make fuzz     contract fuzzing with many more cases than make test (FUZZ_EXAMPLES=$(FUZZ_EXAMPLES))"
 	@echo "make install  create .venv and install the project (done by the targets above)"
 	@echo "make browser-deps  install Debian's chromium for the browser tests if $(CHROMIUM) is missing"
+	@echo "make image    build the container image $(IMAGE) (BASE=$(BASE); needs a Docker engine with BuildKit)"
+	@echo "make image-test  build the image and check it (scripts/image_test.sh; docs/container.md)"
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -93,3 +95,23 @@ fault: $(STAMP)
 clean:
 	rm -rf .pytest_cache build dist *.egg-info
 	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
+
+# The container image (Dockerfile; docs/container.md). BASE is the build's base image; CA_BUNDLE,
+# when set (by default the host's system bundle, where there is one), reaches pip in the build as
+# a BuildKit secret only: it is in no layer of the image.
+VERSION   := $(shell sed -n 's/^version = "\(.*\)"/\1/p' pyproject.toml)
+DOCKER    ?= docker
+IMAGE     ?= smoothpath:$(VERSION)
+BASE      ?= python:3.11-slim
+CA_BUNDLE ?= $(wildcard /etc/ssl/certs/ca-certificates.crt)
+BUILD_NETWORK ?= host
+
+image:
+	@secret=; if [ -n "$(CA_BUNDLE)" ]; then secret="--secret id=ca,src=$(CA_BUNDLE)"; fi; \
+	set -x; DOCKER_BUILDKIT=1 $(DOCKER) build --network $(BUILD_NETWORK) --build-arg BASE=$(BASE) $$secret -t $(IMAGE) .
+
+# Builds the image and runs tests/image/check_image.py against it; on a machine without Docker it
+# installs Debian's docker.io (and mmdebstrap for a bookworm base), starts dockerd, and stops and
+# removes all it started at the end. The last run's figures go to docs/container.md.
+image-test:
+	scripts/image_test.sh

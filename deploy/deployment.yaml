@@ -59,7 +59,7 @@ spec:
               memory: 512Mi
             limits:
               memory: 1Gi
-          # the pose-table cache is warmed at start-up; /ready is 503 until then
+          # the pose-table cache is warmed at start-up: the server listens (and /ready is 200) once it is warm
           startupProbe:
             httpGet:
               path: /ready

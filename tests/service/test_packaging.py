@@ -90,7 +90,8 @@ def final_stage(instructions: list[tuple[str, str]]) -> list[tuple[str, str]]:
 
 def test_dockerfile_is_two_stages_and_the_final_one_has_no_sources_nor_installers() -> None:
     instructions = dockerfile_instructions()
-    assert only(instructions, "FROM") == ["python:3.11-slim AS build", "python:3.11-slim"]
+    # both stages on the one base, a build argument (tests/service/test_container.py: its default)
+    assert only(instructions, "FROM") == ["${BASE} AS build", "${BASE}"]
     final = final_stage(instructions)
     copies = only(final, "COPY")
     assert copies and all(arguments.startswith("--from=build ") for arguments in copies), copies
