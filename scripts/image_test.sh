@@ -18,6 +18,7 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 T0=$(date +%s.%N)
+LOAD_START=$(cut -d' ' -f1 /proc/loadavg 2>/dev/null || echo unknown)
 VERSION=$(sed -n 's/^version = "\(.*\)"/\1/p' pyproject.toml)
 IMAGE=${IMAGE:-smoothpath:$VERSION}
 BASE=${BASE:-}
@@ -35,6 +36,9 @@ DOCKER_CLIENT=""      # the docker client in use
 DOCKERD_PID=""        # the dockerd this script started (none: an engine was already running)
 CONTAINERD_PID=""     # the containerd that dockerd started
 INSTALL_PID=""        # make install, in the background
+BOOTSTRAP_PID=""      # mmdebstrap, in the background
+BOOTSTRAP_T0=""
+BOOT=""               # mmdebstrap's directory (a tmpfs where there is one)
 APT_UPDATED=""
 BASE_HOW="present"
 declare -A PHASE=()
@@ -57,6 +61,16 @@ stop_pid() {  # stop_pid PID SECONDS: SIGTERM, then SIGKILL after SECONDS
   kill -KILL "$pid" 2>/dev/null || true
 }
 
+stop_group() {  # stop_group PID: a job started with setsid (its own process group), and wait for it
+  local pid=$1
+  [ -n "$pid" ] || return 0
+  if alive "$pid"; then
+    kill -TERM -- "-$pid" 2>/dev/null || kill -TERM "$pid" 2>/dev/null
+  fi
+  wait "$pid" 2>/dev/null
+  return 0
+}
+
 mounts_under() {  # mount points under the given directories, deepest first
   local dirs=("$@")
   awk '{ print $2 }' /proc/mounts | while read -r point; do
@@ -68,11 +82,10 @@ mounts_under() {  # mount points under the given directories, deepest first
 
 release() {  # stop and remove what this run started; safe to call twice
   set +e
-  if [ -n "$INSTALL_PID" ] && alive "$INSTALL_PID"; then
-    kill -TERM -- "-$INSTALL_PID" 2>/dev/null || kill -TERM "$INSTALL_PID" 2>/dev/null
-    wait "$INSTALL_PID" 2>/dev/null
-  fi
+  stop_group "$INSTALL_PID"
+  stop_group "$BOOTSTRAP_PID"
   INSTALL_PID=""
+  BOOTSTRAP_PID=""
   if [ -n "$DOCKER_CLIENT" ] && "$DOCKER_CLIENT" info >/dev/null 2>&1; then
     local ids
     ids=$("$DOCKER_CLIENT" ps -aq --filter "label=$LABEL")
@@ -95,9 +108,10 @@ release() {  # stop and remove what this run started; safe to call twice
     DOCKERD_PID=""
     CONTAINERD_PID=""
   fi
-  for point in $(mounts_under "$WORK"); do  # mmdebstrap's, had it been killed
+  for point in $(mounts_under "$WORK" ${BOOT:+"$BOOT"}); do  # mmdebstrap's, had it been killed
     $SUDO umount --lazy "$point" 2>/dev/null || log "could not unmount $point"
   done
+  [ -z "$BOOT" ] || rm -rf "$BOOT"
   rm -rf "$WORK"
   set -e
 }
@@ -173,6 +187,9 @@ engine() {
     return
   fi
   if [ -z "$DOCKER_CLIENT" ] || ! { command -v dockerd >/dev/null 2>&1 || [ -x /usr/sbin/dockerd ]; }; then
+    # no engine was ever here, so no base image either (unless BASE names one): the bootstrap
+    # starts now, beside the engine's installation
+    if [ -z "$BASE" ] || [ "$BASE" = "$BOOTSTRAP_BASE" ]; then start_bootstrap; fi
     apt_install docker.io
     DOCKER_CLIENT=$(pick_client) || die "no docker client that builds with BuildKit (a buildx plugin, or Debian's docker.io)"
   fi
@@ -182,21 +199,43 @@ engine() {
 
 # ---------------------------------------------------------------------------------------- the base
 
-bootstrap_base() {
-  local t
-  t=$(now)
+# mmdebstrap works in memory where it can (a tmpfs: no disk writes, no fsync) and writes the
+# base's tarball there; dpkg's unsafe-io is safe for a root file system that is thrown away.
+start_bootstrap() {
+  local shm
+  [ -z "$BOOTSTRAP_PID" ] || return 0
+  BOOTSTRAP_T0=$(now)
   command -v mmdebstrap >/dev/null 2>&1 || apt_install mmdebstrap
-  log "bootstrapping $BOOTSTRAP_BASE: Debian bookworm (minbase) with python3, python3-venv, python3-pip"
+  BOOT="$WORK/bootstrap"
+  shm=$(df --output=avail -k /dev/shm 2>/dev/null | tail -n 1 || echo 0)
+  if [ "$(stat -f -c %T /dev/shm 2>/dev/null)" = tmpfs ] && [ "${shm:-0}" -gt 2097152 ]; then
+    BOOT=$(mktemp -d /dev/shm/smoothpath-image-test.XXXXXX)
+  fi
+  mkdir -p "$BOOT"
+  log "bootstrapping $BOOTSTRAP_BASE: Debian bookworm (minbase) with python3, python3-venv, python3-pip (in $BOOT)"
   # documentation, manual pages and translations left out, as the slim images do
-  TMPDIR="$WORK" $SUDO mmdebstrap --quiet --variant=minbase --include=python3,python3-venv,python3-pip \
+  setsid --wait $SUDO env TMPDIR="$BOOT" mmdebstrap --quiet --variant=minbase --include=python3,python3-venv,python3-pip \
+    --aptopt='Acquire::Languages "none"' --dpkgopt=force-unsafe-io \
     --dpkgopt='path-exclude=/usr/share/doc/*' --dpkgopt='path-include=/usr/share/doc/*/copyright' \
     --dpkgopt='path-exclude=/usr/share/man/*' --dpkgopt='path-exclude=/usr/share/info/*' \
     --dpkgopt='path-exclude=/usr/share/locale/*' \
-    bookworm - 2>"$WORK/mmdebstrap.log" \
-    | "$DOCKER_CLIENT" import --change 'ENV LANG=C.UTF-8' --change 'CMD ["python3"]' - "$BOOTSTRAP_BASE" >/dev/null \
-    || { tail -n 30 "$WORK/mmdebstrap.log" >&2; die "bootstrapping the base failed"; }
+    bookworm "$BOOT/base.tar" >"$WORK/mmdebstrap.log" 2>&1 </dev/null &
+  BOOTSTRAP_PID=$!
+}
+
+finish_bootstrap() {
+  start_bootstrap
+  if ! wait "$BOOTSTRAP_PID"; then
+    BOOTSTRAP_PID=""
+    tail -n 30 "$WORK/mmdebstrap.log" >&2
+    die "bootstrapping the base failed (mmdebstrap)"
+  fi
+  BOOTSTRAP_PID=""
+  "$DOCKER_CLIENT" import --change 'ENV LANG=C.UTF-8' --change 'CMD ["python3"]' "$BOOT/base.tar" "$BOOTSTRAP_BASE" \
+    >/dev/null || die "docker import of the base failed"
+  rm -rf "$BOOT"
   BASE_HOW="bootstrapped by this run with mmdebstrap"
-  PHASE[base]=$(since "$t")
+  PHASE[base]=$(since "$BOOTSTRAP_T0")
 }
 
 choose_base() {
@@ -209,7 +248,10 @@ choose_base() {
   fi
   if ! "$DOCKER_CLIENT" image inspect "$BASE" >/dev/null 2>&1; then
     [ "$BASE" = "$BOOTSTRAP_BASE" ] || die "base image $BASE is not in the engine (pull or load it first; BASE= to bootstrap one)"
-    bootstrap_base
+    finish_bootstrap
+  elif [ -n "$BOOTSTRAP_PID" ]; then  # the engine had it after all
+    stop_group "$BOOTSTRAP_PID"
+    BOOTSTRAP_PID=""
   fi
   log "base image: $BASE ($BASE_HOW)"
 }
@@ -280,5 +322,6 @@ for key in engine base build install_wait checks stop; do
 done
 FIGURES="$FIGURES" PASSED="${PASSED:-0}" SKIPPED="${SKIPPED:-0}" DURATION="$DURATION" PHASES="$phases" \
 BASE="$BASE" BASE_HOW="$BASE_HOW" ENGINE="$ENGINE" STARTED_ENGINE="$STARTED_ENGINE" DOC="$DOC" \
+LOAD="$LOAD_START $(cut -d' ' -f1 /proc/loadavg 2>/dev/null || echo unknown)" \
   "$PY" scripts/image_test_report.py
 log "passed in $DURATION s (phases:$phases); figures in $DOC"

@@ -2,7 +2,8 @@
 
 The block between the two markers of that file is replaced; the rest of it is left as it is.
 Input comes from the environment: FIGURES (the JSON of tests/image/check_image.py), PASSED,
-SKIPPED, DURATION, PHASES (``name=seconds`` words), BASE, BASE_HOW, ENGINE, STARTED_ENGINE, DOC.
+SKIPPED, DURATION, PHASES (``name=seconds`` words), BASE, BASE_HOW, ENGINE, STARTED_ENGINE, DOC
+and LOAD (the 1-minute load average at the start and at the end).
 """
 
 from __future__ import annotations
@@ -23,6 +24,12 @@ PHASE_NAMES = {"engine": "engine (install and start)", "base": "base bootstrap",
 
 def _seconds(value: float) -> str:
     return f"{value:.1f} s" if value < 100 else f"{value:.0f} s"
+
+
+def _load(words: str) -> str:
+    """``"start end"`` 1-minute load averages as text."""
+    start, _, end = words.partition(" ")
+    return f"{start} at the start, {end} at the end" if start and end else "unknown"
 
 
 def block(env: dict[str, str]) -> str:
@@ -51,8 +58,11 @@ def block(env: dict[str, str]) -> str:
         ("two workers", f"/plan requests served per worker: {served}; /metrics gave the sum"),
         ("numpy, scipy in the image", f"{figures['image_numpy_scipy']['numpy']}, {figures['image_numpy_scipy']['scipy']} "
                                       "(the answers equal those of `python -m service` from the checkout)"),
-        ("duration of make image-test", f"{float(env['DURATION']):.0f} s: {phase_text}"),
-        ("machine", f"{os.cpu_count()} cores, {platform.system()} {platform.release()}"),
+        ("duration of make image-test", f"{float(env['DURATION']):.0f} s; its steps (make install runs beside "
+                                        f"the steps before the checks, the bootstrap beside the engine's "
+                                        f"installation): {phase_text}"),
+        ("machine", f"{os.cpu_count()} cores, {platform.system()} {platform.release()}; load average "
+                    f"{_load(env.get('LOAD', ''))}"),
     ]
     date = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     lines = [BEGIN, "", f"Last run: {date}, {checks}.", "", "| | |", "|---|---|"]

@@ -59,8 +59,8 @@ JSON = {"content-type": "application/json"}
 READY_TIMEOUT_S = 120
 #: How often /ready is asked while a container starts (s).
 POLL_S = 0.02
-#: Items of the slow request (a /plan/batch of this many takes seconds to solve).
-SLOW_BATCH_ITEMS = 10_000
+#: Items of the slow request (a /plan/batch of this many takes seconds to solve and answer).
+SLOW_BATCH_ITEMS = 5_000
 SEED = 23
 
 FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},

@@ -175,6 +175,7 @@ def test_the_report_replaces_the_result_block_of_the_doc_only(tmp_path: Path) ->
     env = {"FIGURES": json.dumps(FIGURES), "PASSED": "9", "SKIPPED": "0", "DURATION": "183.4",
            "PHASES": "engine=15.2 base=61.0 build=52.3 checks=40.1", "BASE": "smoothpath-base:bookworm-python3",
            "BASE_HOW": "bootstrapped by this run with mmdebstrap", "ENGINE": "20.10.24", "STARTED_ENGINE": "yes",
+           "LOAD": "3.5 4.25",
            "DOC": str(doc)}
     result = subprocess.run([sys.executable, str(ROOT / "scripts" / "image_test_report.py")], env={**os.environ, **env},
                             capture_output=True, text=True, timeout=60)
@@ -184,7 +185,8 @@ def test_the_report_replaces_the_result_block_of_the_doc_only(tmp_path: Path) ->
     assert "old figures" not in text
     assert re.search(r"Last run: \d{4}-\d\d-\d\d \d\d:\d\d UTC, 9 checks passed\.", text)
     assert "447 MB (427 MiB), 5 layers" in text and "2.3 s" in text and "19 + 21" in text
-    assert "183 s: engine (install and start) 15 s, base bootstrap 61 s, image build 52 s, checks 40 s" in text
+    assert "183 s; its steps" in text and "engine (install and start) 15 s, base bootstrap 61 s, image build 52 s, checks 40 s" in text
+    assert "load average 3.5 at the start, 4.25 at the end" in text
     assert "(started by this run, stopped at its end)" in text
 
 
