@@ -29,8 +29,6 @@ DOC=docs/container.md
 RUN_ID="$$-$(date +%s)"
 LABEL="smoothpath.image-test=$RUN_ID"
 WORK=$(mktemp -d "${TMPDIR:-/tmp}/smoothpath-image-test.XXXXXX")
-SUDO=""
-[ "$(id -u)" -eq 0 ] || SUDO="sudo -n"
 
 DOCKER_CLIENT=""      # the docker client in use
 DOCKERD_PID=""        # the dockerd this script started (none: an engine was already running)
@@ -45,6 +43,7 @@ declare -A PHASE=()
 
 log() { printf 'image-test: %s\n' "$*" >&2; }
 die() { log "error: $*"; exit 1; }
+need_root() { [ "$(id -u)" -eq 0 ] || die "$* needs root (or a running Docker engine that has the base image)"; }
 now() { date +%s.%N; }
 since() { awk -v a="$1" -v b="$(now)" 'BEGIN { printf "%.1f", b - a }'; }
 
@@ -103,13 +102,13 @@ release() {  # stop and remove what this run started; safe to call twice
     # dockerd leaves its network namespace file mounted (/run/docker/netns/default)
     local point
     for point in $(mounts_under /run/docker /var/run/docker /var/lib/docker /run/containerd); do
-      $SUDO umount "$point" 2>/dev/null || $SUDO umount --lazy "$point" 2>/dev/null || log "could not unmount $point"
+      umount "$point" 2>/dev/null || umount --lazy "$point" 2>/dev/null || log "could not unmount $point"
     done
     DOCKERD_PID=""
     CONTAINERD_PID=""
   fi
   for point in $(mounts_under "$WORK" ${BOOT:+"$BOOT"}); do  # mmdebstrap's, had it been killed
-    $SUDO umount --lazy "$point" 2>/dev/null || log "could not unmount $point"
+    umount --lazy "$point" 2>/dev/null || log "could not unmount $point"
   done
   [ -z "$BOOT" ] || rm -rf "$BOOT"
   rm -rf "$WORK"
@@ -131,12 +130,13 @@ trap 'exit 143' TERM
 
 apt_install() {
   command -v apt-get >/dev/null 2>&1 || die "no apt-get: install $* by hand"
+  need_root "apt-get install $*"
   if [ -z "$APT_UPDATED" ]; then
-    $SUDO env DEBIAN_FRONTEND=noninteractive apt-get update -qq
+    env DEBIAN_FRONTEND=noninteractive apt-get update -qq
     APT_UPDATED=1
   fi
   log "apt-get install $*"
-  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "$@" >"$WORK/apt.log" 2>&1 \
+  env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "$@" >"$WORK/apt.log" 2>&1 \
     || { tail -n 30 "$WORK/apt.log" >&2; die "apt-get install $* failed"; }
 }
 
@@ -160,9 +160,10 @@ start_dockerd() {
   local dockerd launched i
   dockerd=$(command -v dockerd 2>/dev/null || echo /usr/sbin/dockerd)
   [ -x "$dockerd" ] || die "no dockerd"
+  need_root "starting dockerd"
   log "starting $dockerd (no bridge, no iptables; log $WORK/dockerd.log)"
   # its own session: Ctrl-C reaches this script, which stops the daemon last
-  $SUDO setsid "$dockerd" --bridge=none --iptables=false --ip6tables=false --pidfile "$WORK/dockerd.pid" \
+  setsid "$dockerd" --bridge=none --iptables=false --ip6tables=false --pidfile "$WORK/dockerd.pid" \
     >"$WORK/dockerd.log" 2>&1 </dev/null &
   launched=$!
   for ((i = 0; i < 600; i++)); do
@@ -205,6 +206,7 @@ start_bootstrap() {
   local shm
   [ -z "$BOOTSTRAP_PID" ] || return 0
   BOOTSTRAP_T0=$(now)
+  need_root "bootstrapping the base with mmdebstrap"
   command -v mmdebstrap >/dev/null 2>&1 || apt_install mmdebstrap
   BOOT="$WORK/bootstrap"
   shm=$(df --output=avail -k /dev/shm 2>/dev/null | tail -n 1 || echo 0)
@@ -214,7 +216,7 @@ start_bootstrap() {
   mkdir -p "$BOOT"
   log "bootstrapping $BOOTSTRAP_BASE: Debian bookworm (minbase) with python3, python3-venv, python3-pip (in $BOOT)"
   # documentation, manual pages and translations left out, as the slim images do
-  setsid --wait $SUDO env TMPDIR="$BOOT" mmdebstrap --quiet --variant=minbase --include=python3,python3-venv,python3-pip \
+  setsid --wait env TMPDIR="$BOOT" mmdebstrap --quiet --variant=minbase --include=python3,python3-venv,python3-pip \
     --aptopt='Acquire::Languages "none"' --dpkgopt=force-unsafe-io \
     --dpkgopt='path-exclude=/usr/share/doc/*' --dpkgopt='path-include=/usr/share/doc/*/copyright' \
     --dpkgopt='path-exclude=/usr/share/man/*' --dpkgopt='path-exclude=/usr/share/info/*' \
@@ -299,7 +301,7 @@ set +e
 SMOOTHPATH_IMAGE_TEST_IMAGE="$IMAGE" SMOOTHPATH_IMAGE_TEST_DOCKER="$DOCKER_CLIENT" \
 SMOOTHPATH_IMAGE_TEST_LABEL="$LABEL" SMOOTHPATH_IMAGE_TEST_CANARY="$CANARY" \
 SMOOTHPATH_IMAGE_TEST_REPORT="$WORK/figures.json" \
-  "$PY" -m pytest -p no:cacheprovider -o addopts= -v --tb=short -rs tests/image/check_image.py 2>&1 | tee "$WORK/checks.log"
+  "$PY" -m pytest -p no:cacheprovider -o addopts= -v --tb=short -rs --durations=5 tests/image/check_image.py 2>&1 | tee "$WORK/checks.log"
 checks=${PIPESTATUS[0]}
 set -e
 PHASE[checks]=$(since "$t")

@@ -7,6 +7,7 @@ deploy/ runs the pod; its module is not part of make test; its report fills docs
 
 from __future__ import annotations
 
+import fnmatch
 import importlib.util
 import json
 import os
@@ -129,19 +130,16 @@ def test_kubernetes_quantities_in_bytes() -> None:
         _quantity("1.5Gi")
 
 
-def _pytest(*args: str) -> subprocess.CompletedProcess:
-    env = {key: value for key, value in os.environ.items() if not key.startswith("SMOOTHPATH_IMAGE_TEST_")}
-    return subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider", *args], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=120)
-
-
-def test_the_image_checks_are_not_collected_and_skip_without_an_image() -> None:
-    collected = _pytest("--collect-only", "-q", "tests/image")
-    assert collected.returncode == 5, collected.stdout + collected.stderr  # pytest: no tests collected
-    # named on the command line without the script's environment: the whole module is skipped
-    explicit = _pytest("-rs", "tests/image/check_image.py")
-    assert explicit.returncode == 5, explicit.stdout + explicit.stderr
-    assert re.search(r"SKIPPED \[1\] tests/image/check_image.py:\d+: run by make image-test", explicit.stdout)
+def test_the_image_checks_are_not_collected_and_skip_without_an_image(pytestconfig, monkeypatch) -> None:
+    # pytest collects a file under testpaths only when its name matches python_files
+    patterns = pytestconfig.getini("python_files")
+    modules = sorted((ROOT / "tests" / "image").glob("*.py"))
+    assert modules and not [m.name for m in modules if any(fnmatch.fnmatch(m.name, p) for p in patterns)]
+    # named on the command line without the script's environment, the whole module skips itself
+    monkeypatch.delenv("SMOOTHPATH_IMAGE_TEST_IMAGE", raising=False)
+    spec = importlib.util.spec_from_file_location("check_image_without_docker", ROOT / "tests" / "image" / "check_image.py")
+    with pytest.raises(pytest.skip.Exception, match="run by make image-test"):
+        spec.loader.exec_module(importlib.util.module_from_spec(spec))  # type: ignore[union-attr]
 
 
 def test_make_image_test_runs_the_script() -> None:
