@@ -215,12 +215,13 @@ start_bootstrap() {
   fi
   mkdir -p "$BOOT"
   log "bootstrapping $BOOTSTRAP_BASE: Debian bookworm (minbase) with python3, python3-venv, python3-pip (in $BOOT)"
-  # documentation, manual pages and translations left out, as the slim images do
+  # documentation (but the copyright files), manual pages and translations left out, as the slim
+  # images do: deleted by a hook at the end (dpkg's path-exclude makes mmdebstrap's extraction of
+  # the essential packages several times slower)
   setsid --wait env TMPDIR="$BOOT" mmdebstrap --quiet --variant=minbase --include=python3,python3-venv,python3-pip \
     --aptopt='Acquire::Languages "none"' --dpkgopt=force-unsafe-io \
-    --dpkgopt='path-exclude=/usr/share/doc/*' --dpkgopt='path-include=/usr/share/doc/*/copyright' \
-    --dpkgopt='path-exclude=/usr/share/man/*' --dpkgopt='path-exclude=/usr/share/info/*' \
-    --dpkgopt='path-exclude=/usr/share/locale/*' \
+    --customize-hook='find "$1/usr/share/doc" -mindepth 2 ! -name copyright ! -type d -delete' \
+    --customize-hook='rm -rf "$1"/usr/share/man/* "$1"/usr/share/info/* "$1"/usr/share/locale/*' \
     bookworm "$BOOT/base.tar" >"$WORK/mmdebstrap.log" 2>&1 </dev/null &
   BOOTSTRAP_PID=$!
 }
