@@ -32,6 +32,15 @@ def _load(words: str) -> str:
     return f"{start} at the start, {end} at the end" if start and end else "unknown"
 
 
+def _reference(figures: dict) -> str:
+    """The start-up of `python -m service` from the checkout, same run, and the container's ratio to it."""
+    reference = figures.get("reference_startup_to_ready_s")
+    if not reference:
+        return ""
+    return (f"; `python -m service` from the checkout, in the same run: {_seconds(reference)}, "
+            f"the container {figures['startup_to_ready_s'] / reference:.2f} times that")
+
+
 def block(env: dict[str, str]) -> str:
     figures = json.loads(env["FIGURES"])
     size = figures["image_size_bytes"]
@@ -48,7 +57,8 @@ def block(env: dict[str, str]) -> str:
         ("engine", engine),
         ("start-up to ready in the container",
          f"{_seconds(figures['startup_to_ready_s'])} (container start to the first 200 from /ready; "
-         f"{figures['ready_polls_refused']} polls refused and {figures['ready_polls_503']} answered 503 before it)"),
+         f"{figures['ready_polls_refused']} polls refused and {figures['ready_polls_503']} answered 503 before it)"
+         + _reference(figures)),
         ("Docker health check", f"healthy {_seconds(figures['healthy_after_s'])} after the start "
                                 f"(start period {figures['start_period_s']:g} s, interval {figures['health_interval_s']:g} s)"),
         ("SIGTERM during a slow request",

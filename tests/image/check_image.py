@@ -217,9 +217,12 @@ def main(deploy: Deploy, figures: dict) -> Iterator[Container]:
 
 
 @pytest.fixture(scope="module")
-def reference(running_service) -> Iterator[str]:
-    """`python -m service` from the checkout (tests/conftest.py), for the same requests."""
+def reference(running_service, figures: dict) -> Iterator[str]:
+    """`python -m service` from the checkout (tests/conftest.py), for the same requests; its start-up
+    to ready (polled every 0.1 s) is the reference for the container's."""
+    started_at = time.time()
     with running_service() as service:
+        figures["reference_startup_to_ready_s"] = round(time.time() - started_at, 3)
         yield service.base
 
 

@@ -160,6 +160,7 @@ def _report_module():
 
 
 FIGURES = {"image": "smoothpath:0.1.0", "image_size_bytes": 447_399_171, "image_layers": 5, "startup_to_ready_s": 2.304,
+           "reference_startup_to_ready_s": 1.28,
            "ready_polls_refused": 13, "ready_polls_503": 0, "healthy_after_s": 10.72, "start_period_s": 30.0,
            "health_interval_s": 10.0, "slow_batch_items": 10000, "sigterm_request_in_flight_s": 4.79,
            "sigterm_to_exit_s": 4.73, "grace_period_s": 45, "two_workers_served": [19, 21],
@@ -183,6 +184,7 @@ def test_the_report_replaces_the_result_block_of_the_doc_only(tmp_path: Path) ->
     assert "old figures" not in text
     assert re.search(r"Last run: \d{4}-\d\d-\d\d \d\d:\d\d UTC, 9 checks passed\.", text)
     assert "447 MB (427 MiB), 5 layers" in text and "2.3 s" in text and "19 + 21" in text
+    assert "in the same run: 1.3 s, the container 1.80 times that" in text
     assert "183 s; its steps" in text and "engine (install and start) 15 s, base bootstrap 61 s, image build 52 s, checks 40 s" in text
     assert "load average 3.5 at the start, 4.25 at the end" in text
     assert "(started by this run, stopped at its end)" in text
