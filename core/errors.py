@@ -8,6 +8,8 @@ The tree is deliberately small:
 - :class:`InvalidInput` -- the caller's input cannot be planned with (a bound
   that makes no sense, a number so extreme that the answer cannot be
   represented, a sampling request that would exceed the cap).  Maps to 422.
+- :class:`NoPath` (an ``InvalidInput``) -- no path keeps the requested clearance from the
+  obstacles and the keep-in boundary (``core.planners.obstacles``); code ``no_path``, 422.
 - :class:`SolverFailure` -- the solver could not produce an answer that meets
   its own accuracy checks.  This is a bug, never a property of the input, and
   maps to 500 after being logged with the request.
@@ -15,7 +17,7 @@ The tree is deliberately small:
 
 from __future__ import annotations
 
-__all__ = ["CoreError", "InvalidInput", "SolverFailure"]
+__all__ = ["CoreError", "InvalidInput", "NoPath", "SolverFailure"]
 
 
 class CoreError(Exception):
@@ -33,6 +35,13 @@ class InvalidInput(CoreError):
     """Input that is well-formed but cannot be planned with; names the field."""
 
     code = "invalid_input"
+
+
+class NoPath(InvalidInput):
+    """No path keeps the requested clearance (obstacles, keep-in) within the solve budget;
+    the message says what blocked it, ``field`` names the obstacle field at fault."""
+
+    code = "no_path"
 
 
 class SolverFailure(CoreError):

@@ -15,6 +15,7 @@ request validation        422     invalid_input       ``<field path>: <msg>`` (`
 a server limit (caps)     422     limit_exceeded      ``<field path>: <msg>`` (``; ``-joined)
 body over the size cap    413     limit_exceeded      ``body: ...`` (:mod:`service.limits`)
 core ``InvalidInput``     422     invalid_input       ``<field>: <msg>``
+core ``NoPath``           422     no_path             ``<field>: <what blocked it>``
 core ``SolverFailure``    500     solver_failure      fixed text (the request is logged)
 other ``CoreError``       500     its ``code``        fixed text (logged)
 missing/wrong API key     401     unauthorized        fixed text (:mod:`service.security`)
@@ -75,6 +76,7 @@ _HTTP_CODES = {
 LIMIT_ERRORS = frozenset({
     ("too_long", "items"),             # POST /plan/batch: MAX_BATCH_ITEMS
     ("too_long", "waypoints"),         # POST /plan: MAX_WAYPOINTS
+    ("too_long", "obstacles"),         # POST /plan, /plan/batch: MAX_OBSTACLES
     ("less_than_equal", "family.count"),  # POST /profile: MAX_FAMILY_COUNT
 })
 

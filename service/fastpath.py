@@ -30,7 +30,8 @@ threads twice; measured: 0.81-0.83 -> 0.69-0.76 ms of server CPU per /plan and
 bigger two-pose request (more samples, or a step) runs in the worker's plan
 threads (``app.state.plan_executor``, SMOOTHPATH_PLAN_THREADS, default 1), and
 one with via points in the thread pool FastAPI would run it in
-(``run_in_threadpool``: a route can take seconds and has its own slots), so that
+(``run_in_threadpool``: a route can take seconds and has its own slots), as one with
+``obstacles`` or ``keep_in`` (docs/obstacles.md), so that
 neither holds the event loop.  The plan threads take the requests in arrival order: with
 FastAPI's pool of 40 threads the requests in flight share the GIL, which hands
 it over every 5 ms in no particular order (the event loop waiting its turn
@@ -135,7 +136,9 @@ class PlanFastPath:
         """The route function: in the event loop for a small two-pose plan, else in a thread (the
         plan threads for two poses, FastAPI's pool for a route)."""
         state = scope["app"].state
-        executor = None if body.waypoints else getattr(state, "plan_executor", None)
+        # routes and plans among obstacles can take seconds: FastAPI's pool, as for routes
+        executor = (None if body.waypoints or body.obstacles or body.keep_in is not None
+                    else getattr(state, "plan_executor", None))
         if executor is not None and _inline(body, state.settings.plan_inline_samples):
             return self.endpoint(body, request, None)
         if executor is not None:

@@ -12,10 +12,11 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 from pydantic_core import PydanticCustomError
 
+from .obstacle_schemas import MAX_CLEARANCE, MAX_OBSTACLES, GeoPolygon, Obstacle
 from .schemas import Finite, Limits, PositiveFinite, Sampling, Segment, Shape, Units
 from .settings import MAX_WAYPOINTS_LIMIT, Settings
 
-__all__ = ["PlanRequest", "PlanResponse", "MAX_COORDINATE", "MAX_WAYPOINTS", "WORD_CHOICES"]
+__all__ = ["PlanRequest", "PlanResponse", "MAX_COORDINATE", "MAX_WAYPOINTS", "WORD_CHOICES", "OBSTACLE_FIELDS"]
 
 #: Largest |x|, |y| accepted (m); beyond it float64 cannot carry 1e-9 accuracy.
 MAX_COORDINATE = 1e9
@@ -30,6 +31,20 @@ WORD_CHOICES = ("LSL", "RSR", "LSR", "RSL", "LRL", "RLR")
 Word = Literal["LSL", "RSR", "LSR", "RSL", "LRL", "RLR"]
 Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE, allow_inf_nan=False)]
 Heading = Annotated[float, Field(ge=-MAX_HEADING, le=MAX_HEADING, allow_inf_nan=False)]
+Clearance = Annotated[float, Field(ge=0, le=MAX_CLEARANCE, allow_inf_nan=False)]
+
+_OBSTACLES_DOC = (
+    "No-go zones: GeoJSON geometry objects of type Polygon or MultiPolygon (RFC 7946 rings: closed, at "
+    "least 4 positions [x, y] in metres of the request's frame, the exterior first, then holes). Every "
+    "point of the path keeps at least `clearance` from each of them. At most the server's max_obstacles "
+    f"(SMOOTHPATH_MAX_OBSTACLES, default {Settings().max_obstacles}) and max_obstacle_vertices positions in all "
+    f"(SMOOTHPATH_MAX_OBSTACLE_VERTICES, default {Settings().max_obstacle_vertices}): more is a 422 "
+    "limit_exceeded. See docs/obstacles.md.")
+_KEEP_IN_DOC = ("A GeoJSON Polygon the whole path stays inside, at least `clearance` from its boundary "
+                "(holes are no-go zones).")
+_CLEARANCE_DOC = (f"Distance (m) every point of the path keeps from every obstacle and from the keep_in "
+                  f"boundary, 0 <= clearance <= {MAX_CLEARANCE:g}; default 0 (the path may not enter them). "
+                  "Without obstacles and keep_in it has no effect.")
 
 
 class _Request(BaseModel):
@@ -85,6 +100,9 @@ class PlanRequest(_Request):
     words: list[Word] | None = Field(
         None, min_length=1, max_length=6,
         description="Restrict the candidate words of each leg (e.g. [\"LSL\", \"RSR\"]).")
+    obstacles: list[Obstacle] | None = Field(None, max_length=MAX_OBSTACLES, description=_OBSTACLES_DOC)
+    keep_in: GeoPolygon | None = Field(None, description=_KEEP_IN_DOC)
+    clearance: Clearance = Field(0.0, description=_CLEARANCE_DOC)
 
     @field_validator("words")
     @classmethod
@@ -92,6 +110,10 @@ class PlanRequest(_Request):
         if value is not None and len(set(value)) != len(value):
             raise PydanticCustomError("unique", "words must not repeat")
         return value
+
+
+#: The request fields of the world (shared by /plan/batch at its top level).
+OBSTACLE_FIELDS = ("obstacles", "keep_in", "clearance")
 
 
 class _Response(BaseModel):
@@ -154,6 +176,19 @@ class Checks(_Response):
     max_abs_curvature_accel: float = Field(description="True max |d^2kappa/ds^2| (1/m^3).")
     within_limits: bool = Field(description="All maxima within the limits in force.")
     waypoint_errors: list[float] = Field(description="Distance from each via point to the re-integrated path pose at its waypoint_s (m).")
+    min_clearance: float | None = Field(None, description=(
+        "Certified lower bound (m) of the distance from the whole continuous path to the obstacles and the "
+        "keep_in boundary (never above the true minimum; docs/obstacles.md); null without obstacles and keep_in."))
+    min_clearance_s: float | None = Field(None, description="Arc length (m) near which min_clearance is reached; null without obstacles.")
+
+
+class Avoidance(_Response):
+    method: Literal["free", "word", "route"] = Field(description=(
+        "free: the obstacle-free answer was clear; word: another candidate word of the two poses; route: a route "
+        "around the obstacles through added via points."))
+    clearance: float = Field(description="The clearance asked for (m).")
+    via_points: list[list[float]] = Field(description="The via points [x, y] (m) the planner added, in path order.")
+    nearest: str | None = Field(description="The field of the obstacle nearest to the path (obstacles[i] or keep_in).")
 
 
 class PlanResponse(_Response):
@@ -167,5 +202,6 @@ class PlanResponse(_Response):
     samples: PlanSamples | None = Field(None, description="The sampled path (omitted in batch answers without samples).")
     guidance: Guidance | None = Field(None, description="Guidance law at constant speed.")
     checks: Checks = Field(description="Independent checks of the answer.")
+    avoidance: Avoidance | None = Field(None, description="How the obstacles were avoided; null without obstacles and keep_in.")
     solve_time_ms: float = Field(description="Time spent planning (ms), sampling excluded.")
     units: Units = Field(description="Units of the numbers above.")

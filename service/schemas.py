@@ -346,7 +346,8 @@ class ErrorResponse(_Response):
     code: str = Field(
         description=(
             "Stable machine-readable error code: invalid_input (422, the input is at fault), limit_exceeded "
-            "(422 or 413: over a server limit - samples, waypoints, batch items, family count, body size), "
+            "(422 or 413: over a server limit - samples, waypoints, obstacles, batch items, family count, body "
+            "size), no_path (422, no path keeps the clearance from the obstacles within the solve-time budget), "
             "unauthorized (401, API key missing or wrong), over_budget (503, the solve took longer than the "
             "server's solve-time budget), busy (503, all solver slots of the worker are taken; see "
             "Retry-After), not_ready (503, start-up not finished), solver_failure (500, a bug, logged with "

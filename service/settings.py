@@ -14,6 +14,8 @@ SMOOTHPATH_MAX_SAMPLES              100000       cap on samples in one answer
 SMOOTHPATH_POSE_TABLE_CACHE_SIZE    32           pose tables kept (LRU)
 SMOOTHPATH_MAX_BODY_BYTES           4194304      largest request body (413 over it)
 SMOOTHPATH_MAX_WAYPOINTS            50           most via points in one /plan (<= 1000)
+SMOOTHPATH_MAX_OBSTACLES            1000         most obstacles in one /plan or batch (<= 10000)
+SMOOTHPATH_MAX_OBSTACLE_VERTICES    20000        most positions in all obstacles and keep_in
 SMOOTHPATH_SOLVE_BUDGET_S           10           solve-time budget of one request (s)
 SMOOTHPATH_MAX_IN_FLIGHT            64           solver requests admitted per worker
 SMOOTHPATH_MAX_CONCURRENT_ROUTES    2            routes (via points) solved at once per worker
@@ -42,6 +44,10 @@ __all__ = ["ENV_PREFIX", "Settings", "SettingsError", "WarmShape"]
 ENV_PREFIX = "SMOOTHPATH_"
 #: The schema's (and the core's) own cap on via points; SMOOTHPATH_MAX_WAYPOINTS may only lower it.
 MAX_WAYPOINTS_LIMIT = 1000
+#: The schema's own cap on obstacles; SMOOTHPATH_MAX_OBSTACLES may only lower it.
+MAX_OBSTACLES_LIMIT = 10_000
+#: Largest SMOOTHPATH_MAX_OBSTACLE_VERTICES (a 4 MiB body holds about 200 000 positions).
+MAX_OBSTACLE_VERTICES_LIMIT = 1_000_000
 _LOG_LEVELS = ("critical", "error", "warning", "info", "debug", "trace")
 _LOG_FORMATS = ("json", "text")
 #: Shortest API key accepted (characters).
@@ -93,6 +99,10 @@ class Settings:
     max_body_bytes: int = 4 * 1024 * 1024
     #: Most via points of one /plan (a route costs up to ~0.2 s of CPU per via point).
     max_waypoints: int = 50
+    #: Most obstacles (GeoJSON Polygons or MultiPolygons) in one /plan or /plan/batch.
+    max_obstacles: int = 1000
+    #: Most positions in all rings of the obstacles and the keep-in polygon of one request.
+    max_obstacle_vertices: int = 20_000
     #: Solve-time budget of one request (s).
     solve_budget_s: float = 10.0
     #: Solver requests (POST /plan, /plan/batch, /profile) admitted into one worker at once.
@@ -127,6 +137,8 @@ class Settings:
         _int_in(f"{ENV_PREFIX}POSE_TABLE_CACHE_SIZE", self.pose_table_cache_size, 1, 1_000_000)
         _int_in(f"{ENV_PREFIX}MAX_BODY_BYTES", self.max_body_bytes, 1024, 1 << 30)
         _int_in(f"{ENV_PREFIX}MAX_WAYPOINTS", self.max_waypoints, 0, MAX_WAYPOINTS_LIMIT)
+        _int_in(f"{ENV_PREFIX}MAX_OBSTACLES", self.max_obstacles, 0, MAX_OBSTACLES_LIMIT)
+        _int_in(f"{ENV_PREFIX}MAX_OBSTACLE_VERTICES", self.max_obstacle_vertices, 0, MAX_OBSTACLE_VERTICES_LIMIT)
         _int_in(f"{ENV_PREFIX}MAX_IN_FLIGHT", self.max_in_flight, 1, 100_000)
         _int_in(f"{ENV_PREFIX}MAX_CONCURRENT_ROUTES", self.max_concurrent_routes, 1, 10_000)
         _int_in(f"{ENV_PREFIX}PLAN_THREADS", self.plan_threads, 1, 64)
@@ -202,6 +214,8 @@ class Settings:
             pose_table_cache_size=as_int("POSE_TABLE_CACHE_SIZE", default.pose_table_cache_size),
             max_body_bytes=as_int("MAX_BODY_BYTES", default.max_body_bytes),
             max_waypoints=as_int("MAX_WAYPOINTS", default.max_waypoints),
+            max_obstacles=as_int("MAX_OBSTACLES", default.max_obstacles),
+            max_obstacle_vertices=as_int("MAX_OBSTACLE_VERTICES", default.max_obstacle_vertices),
             solve_budget_s=as_float("SOLVE_BUDGET_S", default.solve_budget_s),  # type: ignore[arg-type]
             max_in_flight=as_int("MAX_IN_FLIGHT", default.max_in_flight),
             max_concurrent_routes=as_int("MAX_CONCURRENT_ROUTES", default.max_concurrent_routes),

@@ -25,7 +25,7 @@ PACKAGE_DIRS = {"smoothpath": ROOT / "smoothpath", "smoothpath.core": ROOT / "co
                 "smoothpath.service": ROOT / "service"}
 #: The layers of core, lowest first (core/__init__.py): a module's layer is that of its
 #: subpackage, or of its own name for the top-level modules.
-CORE_LAYERS = {"errors": 0, "shapes": 1, "geometry": 2, "dubins": 3, "words": 4, "planners": 5,
+CORE_LAYERS = {"errors": 0, "shapes": 1, "geometry": 2, "dubins": 3, "world": 3, "words": 4, "planners": 5,
                "checks": 6, "guidance": 6, "profiles": 6}
 WEB_LIBRARIES = {"fastapi", "starlette", "pydantic", "uvicorn", "httpx", "orjson", "prometheus_client"}
 

@@ -23,6 +23,7 @@ from smoothpath.core.errors import InvalidInput
 
 from ..errors import LimitExceeded, ServiceNotReady, remember_request
 from ..limits import Budget, documented_errors, route_slot
+from ..obstacle_schemas import has_world, world_from_request
 from ..plan_schemas import PlanRequest, PlanResponse
 from ..responses import StrictJSONResponse
 from ..schemas import DEFAULT_SAMPLE_COUNT, ErrorResponse
@@ -34,9 +35,14 @@ UNITS = {"length": "m", "angle": "rad", "curvature": "1/m", "curvature_rate": "1
          "curvature_accel": "1/m^3"}
 _SAMPLED = ("x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
 _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
-    invalid=("`invalid_input`: the input is malformed or cannot be planned with; `limit_exceeded`: more "
-             "samples than max_samples (SMOOTHPATH_MAX_SAMPLES, default 100000) or more via points than "
-             "max_waypoints (SMOOTHPATH_MAX_WAYPOINTS, default 50). `message` and `field` name the field."),
+    invalid=("`invalid_input`: the input is malformed or cannot be planned with (an invalid polygon, a start, goal "
+             "or via point inside an obstacle, outside keep_in or nearer than clearance); `limit_exceeded`: more "
+             "samples than max_samples (SMOOTHPATH_MAX_SAMPLES, default 100000), more via points than "
+             "max_waypoints (SMOOTHPATH_MAX_WAYPOINTS, default 50), more obstacles than max_obstacles "
+             "(SMOOTHPATH_MAX_OBSTACLES, default 1000) or more positions than max_obstacle_vertices "
+             "(SMOOTHPATH_MAX_OBSTACLE_VERTICES, default 20000); `no_path`: no path keeps the clearance "
+             "from the obstacles and keep_in within the solve-time budget (the message says what blocked it). "
+             "`message` and `field` name the field."),
     busy=("`busy`: the worker is already solving max_concurrent_routes routes through via points "
           "(SMOOTHPATH_MAX_CONCURRENT_ROUTES, default 2; Retry-After: 2)"),
 )
@@ -70,12 +76,41 @@ def solve(body: PlanRequest, cache) -> dict[str, Any]:
             "solve_ms": (time.perf_counter() - t0) * 1e3}
 
 
+def solve_in_world(body: PlanRequest, cache, world, deadline: float) -> dict[str, Any]:
+    """:func:`solve` with obstacles and a keep-in polygon (``world``, a core World): the path that
+    keeps ``body.clearance`` (core.planners.obstacles), planned until ``deadline``
+    (``time.perf_counter()`` s)."""
+    from smoothpath.core.planners.obstacles import plan_in_world
+    from smoothpath.core.shapes.tuning import Limits, tune
+
+    lim = body.limits
+    tuning = tune(Limits(lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel), body.shape.c)
+    table = cache.get(tuning)
+    t0 = time.perf_counter()
+    start, goal = _pose(body.start), _pose(body.goal)
+    found = plan_in_world(table, start, goal, world, body.clearance, [(w.x, w.y) for w in body.waypoints],
+                          body.words, deadline=deadline)
+    return {"tuning": tuning, "table": table, "plan": found.plan, "start": start, "goal": goal,
+            "world": found, "world_map": world, "clearance": body.clearance,
+            "solve_ms": (time.perf_counter() - t0) * 1e3}
+
+
 def solve_guarded(body: PlanRequest, state) -> dict[str, Any]:
     """:func:`solve` within the server's limits: via points capped at max_waypoints, routes take one
     of the worker's route slots (else 503 busy), and the solve must fit the solve-time budget
     (else 503 over_budget, before any sample is built)."""
     settings = state.settings
     budget = Budget(settings.solve_budget_s, route="/plan")
+    if has_world(body):
+        world = world_from_request(body.obstacles, body.keep_in, settings)
+        if len(body.waypoints) > settings.max_waypoints:
+            raise LimitExceeded("waypoints", (
+                f"at most {settings.max_waypoints} via points (the server's max_waypoints: a route costs up "
+                f"to ~0.2 s of CPU per via point), got {len(body.waypoints)}; split the route"))
+        with route_slot(state.route_slots, settings.max_concurrent_routes):
+            solved = solve_in_world(body, state.cache, world, budget.t0 + settings.solve_budget_s)
+        budget.check("planning this request")
+        return solved
     if body.waypoints:
         if len(body.waypoints) > settings.max_waypoints:
             raise LimitExceeded("waypoints", (
@@ -98,11 +133,13 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
     tuning, plan, goal = solved["tuning"], solved["plan"], solved["goal"]
     path = plan.path
     checks = path_checks(path, goal, tuning)
-    route = bool(body.waypoints)
+    route = hasattr(plan, "waypoint_s")           # a RoutePlan (via points, or around obstacles)
     if route:
         from smoothpath.core.planners.route import waypoint_errors
 
         checks["waypoint_errors"] = [float(e) for e in waypoint_errors(plan, [(w.x, w.y) for w in body.waypoints])]
+        if not body.waypoints:                   # a two-pose request routed around obstacles
+            checks["waypoint_errors"] = []
         dubins = {"word": plan.dubins_word, "length": float(plan.dubins_length),
                   "waypoint_headings": [float(h) for h in plan.dubins_headings]}
         waypoint_s = [float(s) for s in plan.waypoint_s]
@@ -110,6 +147,18 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
         checks["waypoint_errors"] = []
         dubins = {"word": plan.dubins.word, "length": float(plan.dubins.length), "waypoint_headings": []}
         waypoint_s = []
+    found = solved.get("world")
+    if found is not None:
+        checks["min_clearance"] = found.clearance.lower
+        checks["min_clearance_s"] = found.clearance.s
+        world = solved["world_map"]
+        avoidance = {"method": found.method, "clearance": solved["clearance"],
+                     "via_points": [[x, y] for x, y in found.via_points],
+                     "nearest": world.name(found.clearance.owner) if found.clearance.owner >= -1 else None}
+    else:
+        checks["min_clearance"] = None
+        checks["min_clearance_s"] = None
+        avoidance = None
     answer = {
         "word": plan.word, "length": float(plan.length), "dubins": dubins,
         "parameters": {"c": tuning.c, "transition_length": tuning.transition_length,
@@ -122,6 +171,7 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
                    "peak_curvature": t.peak_curvature} for t in plan.turns],
         "waypoint_s": waypoint_s,
         "checks": checks,
+        "avoidance": avoidance,
         "solve_time_ms": solved["solve_ms"],
         "units": UNITS,
     }
@@ -170,7 +220,8 @@ def _check_guidance(g: dict, body: PlanRequest, v: float, length: float) -> None
     description=(
         "Returns the shortest smooth approximation of the Dubins path found: curvature, its rate and "
         "its acceleration stay within `limits` everywhere, the path ends exactly at `goal` (and crosses "
-        "every via point exactly). Lengths in m, angles in rad, curvature in 1/m. Samples are columnar "
+        "every via point exactly). With `obstacles`, `keep_in` and `clearance` the path keeps the clearance "
+        "from them, certified by `checks.min_clearance` (docs/obstacles.md). Lengths in m, angles in rad, curvature in 1/m. Samples are columnar "
         "arrays of equal length, at most the server's max_samples (default 100000). Limits: the body at "
         "most max_body_bytes (default 4 MiB), at most max_waypoints via points (default 50), routes "
         "through via points at most max_concurrent_routes at once per worker (default 2), and the "
