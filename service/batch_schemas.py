@@ -14,7 +14,8 @@ from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, PlainValidator
 
-from .plan_schemas import PlanRequest, PlanResponse
+from .obstacle_schemas import MAX_OBSTACLES, GeoPolygon, Obstacle
+from .plan_schemas import _CLEARANCE_DOC, Clearance, PlanRequest, PlanResponse
 from .schemas import ErrorItem
 
 __all__ = ["MAX_BATCH_ITEMS", "BatchItemError", "BatchPlanResult", "BatchRequest", "BatchResponse"]
@@ -54,6 +55,12 @@ class BatchRequest(BaseModel):
             "Include each path's `samples` and `guidance` (as /plan does, per the item's `sampling`). "
             "Default false: everything else of the /plan answer. With true, the samples of the whole "
             "answer are capped at the server's max_samples in total."))
+    obstacles: list[Obstacle] | None = Field(None, max_length=MAX_OBSTACLES, description=(
+        "No-go zones shared by every item (one map for a fleet): GeoJSON Polygons or MultiPolygons, as /plan's "
+        "`obstacles`; items must not carry their own. An item whose start or goal is inside one (or nearer than "
+        "`clearance`), or for which no clear path is found, gets a per-item error."))
+    keep_in: GeoPolygon | None = Field(None, description="A GeoJSON Polygon every item's path stays inside, as /plan's `keep_in`.")
+    clearance: Clearance = Field(0.0, description=_CLEARANCE_DOC)
 
 
 class _Response(BaseModel):

@@ -68,6 +68,9 @@ text { font-family: 'DejaVu Sans', Arial, sans-serif; }
 .via { fill: #7b3fa0; stroke: #ffffff; stroke-width: 2; }
 .via-label { font-size: 11px; fill: #7b3fa0; }
 .legend { font-size: 11px; fill: #5f6670; }
+.obstacle { fill: #c9ced6; stroke: #8a929e; stroke-width: 1; fill-rule: evenodd; }
+.keep-in { fill: none; stroke: #2c8a7a; stroke-width: 2; stroke-dasharray: 10 4; fill-rule: evenodd; }
+.clearance-mark { fill: none; stroke: #d35400; stroke-width: 2; }
 """
 
 
@@ -228,7 +231,11 @@ def render_plan_svg(body: Any, answer: dict[str, Any], width: int = WIDTH, heigh
     xs = [float(v) for v in answer["samples"]["x"]]
     ys = [float(v) for v in answer["samples"]["y"]]
     path = list(zip(xs, ys))
-    everything = path + ref + [start[:2], goal[:2], *vias]
+    avoid = answer.get("avoidance")
+    if avoid is not None and avoid["method"] == "route":
+        ref = []                       # the Dubins reference does not go around the obstacles: not drawn
+    polygons = _polygons(body)
+    everything = path + ref + [start[:2], goal[:2], *vias] + [p for _, rings in polygons for r in rings for p in r]
     box = (min(p[0] for p in everything), min(p[1] for p in everything),
            max(p[0] for p in everything), max(p[1] for p in everything))
     view = _View(box, width, height)
@@ -252,6 +259,9 @@ def render_plan_svg(body: Any, answer: dict[str, Any], width: int = WIDTH, heigh
     checked = (f"within limits: {'yes' if checks['within_limits'] else 'NO'}; end error "
                f"{_num(checks['end_position_error'], 2)} m, {_num(checks['end_heading_error'], 2)} rad; "
                f"solve {_num(answer['solve_time_ms'], 3)} ms")
+    if checks.get("min_clearance") is not None:
+        checked += (f"; clearance ≥ {_num(checks['min_clearance'], 4)} m (asked {_num(avoid['clearance'], 4)} m, "
+                    f"{avoid['method']})")
     out.append(f"<title>{escape(title)}</title>")
     out.append(f"<desc>{escape(caption)}; {escape(checked)}</desc>")
     out.append(f"<style>{_STYLE}</style>")
@@ -289,24 +299,51 @@ def render_plan_svg(body: Any, answer: dict[str, Any], width: int = WIDTH, heigh
 
     # the drawing, clipped to the plot area
     out.append('<g clip-path="url(#plot-clip)">')
-    out.append(f'<path id="dubins-path" class="dubins" d="{_d(ref, view)}"/>')
+    for cls, rings in polygons:
+        d = "".join(_d(r, view) + "Z" for r in rings)
+        out.append(f'<path class="{cls}" d="{d}"/>')
+    if ref:
+        out.append(f'<path id="dubins-path" class="dubins" d="{_d(ref, view)}"/>')
     out.append(f'<path id="smooth-path" class="smooth" data-points="{len(path)}" d="{_d(path, view)}"/>')
     for n, (vx, vy) in enumerate(vias, 1):
         out.append(f'<g class="via-point"><circle class="via" cx="{view.sx(vx):.2f}" cy="{view.sy(vy):.2f}" r="7"/>'
                    f'<text class="via-label" x="{view.sx(vx) + 9:.2f}" y="{view.sy(vy) - 8:.2f}">{n}</text></g>')
     _pose_arrow(out, view, start, "start")
     _pose_arrow(out, view, goal, "goal")
+    if checks.get("min_clearance_s") is not None and path:
+        s_ = [float(v) for v in answer["samples"]["s"]]
+        i = min(range(len(s_)), key=lambda j: abs(s_[j] - checks["min_clearance_s"]))
+        r = max(4.0, min(60.0, checks["min_clearance"] * view.scale))
+        out.append(f'<circle id="clearance-mark" class="clearance-mark" cx="{view.sx(path[i][0]):.2f}" '
+                   f'cy="{view.sy(path[i][1]):.2f}" r="{r:.2f}"><title>nearest: {escape(str(avoid.get("nearest")))}'
+                   '</title></circle>')
     out.append("</g>")
 
     # legend, bottom left under the plot
     lx, ly = left, height - 8
-    items = [("smooth path", 'class="smooth"'), ("Dubins reference", 'class="dubins"')]
+    items = [("smooth path", 'class="smooth"')] + ([("Dubins reference", 'class="dubins"')] if ref else [])
+    if any(cls == "obstacle" for cls, _ in polygons):
+        items.append(("obstacle", 'class="obstacle" stroke-width="6"'))
+    if any(cls == "keep-in" for cls, _ in polygons):
+        items.append(("keep-in", 'class="keep-in"'))
     for label, cls in items:
         out.append(f'<line {cls} x1="{lx}" y1="{ly - 4}" x2="{lx + 22}" y2="{ly - 4}"/>'
                    f'<text class="legend" x="{lx + 27}" y="{ly}">{escape(label)}</text>')
         lx += 40 + 7 * len(label)
     out.append("</svg>")
     return "\n".join(out) + "\n"
+
+
+def _polygons(body: Any) -> list:
+    """(css class, rings) of the request's obstacles (each polygon of a MultiPolygon) and keep_in."""
+    out = []
+    for ob in getattr(body, "obstacles", None) or []:
+        for poly in ([ob.coordinates] if ob.type == "Polygon" else ob.coordinates):
+            out.append(("obstacle", [[tuple(p) for p in ring] for ring in poly]))
+    keep = getattr(body, "keep_in", None)
+    if keep is not None:
+        out.append(("keep-in", [[tuple(p) for p in ring] for ring in keep.coordinates]))
+    return out
 
 
 def svg_response(body: Any, answer: dict[str, Any]) -> Response:

@@ -27,6 +27,8 @@ import logging
 import time
 from typing import Any
 
+import numpy as np
+
 from fastapi import APIRouter, Request
 from pydantic import ValidationError
 
@@ -35,6 +37,8 @@ from smoothpath.core.errors import CoreError, InvalidInput, SolverFailure
 from ..batch_schemas import MAX_BATCH_ITEMS, BatchRequest, BatchResponse
 from ..errors import LimitExceeded, ServiceNotReady, _clean_errors, _validation_message, error_code, field_path, remember_request
 from ..limits import Budget, documented_errors
+from ..obstacle_schemas import has_world, world_from_request
+from ..plan_schemas import OBSTACLE_FIELDS
 from ..plan_schemas import PlanRequest
 from ..responses import StrictJSONResponse, check_finite
 from . import plan as plan_route
@@ -53,6 +57,8 @@ _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
 #: Items solved by one ``solve_many`` call; the solve-time budget is checked between chunks.
 CHUNK_ITEMS = 256
 
+_OWN_WORLD = ("batch items share the batch's top-level obstacles, keep_in and clearance; an item may not "
+              "carry its own (plan it with POST /plan)")
 _NO_WAYPOINTS = ("batch items are two-pose requests (a route through via points can take seconds); "
                  "plan it with POST /plan")
 _SOLVER_FAILURE = ("the solver could not produce an answer that meets its accuracy checks; "
@@ -106,8 +112,11 @@ def _item_text(item: Any) -> str:
 class _Batch:
     """Collects the results of one batch in order, within its samples budget and its solve-time budget."""
 
-    def __init__(self, n: int, with_samples: bool, max_samples: int, budget: Budget) -> None:
+    def __init__(self, n: int, with_samples: bool, max_samples: int, budget: Budget, world=None,
+                 clearance: float = 0.0) -> None:
         self.results: list[dict[str, Any] | None] = [None] * n
+        self.world = world              # the shared core World (None: no obstacles)
+        self.clearance = clearance
         self.with_samples = with_samples
         self.max_samples = max_samples
         self.samples_left = max_samples
@@ -201,10 +210,61 @@ def _solve_chunk(batch: _Batch, tuning, table, words, members: list[tuple[int, P
             continue
         assembled.append((index, body, {"tuning": tuning, "table": table, "plan": plan, "start": start,
                                         "goal": goal, "solve_ms": solve_ms}))
+    if batch.world is not None:
+        assembled = _in_world(batch, table, words, assembled)
     # the checks re-integrate every path: their transitions in one quadrature (the same bits)
     prefetch_endposes([solved["plan"].path for _, _, solved in assembled])
     for index, body, solved in assembled:
         batch.answer(index, body, solved)
+
+
+def _in_world(batch: _Batch, table, words, assembled: list) -> list:
+    """The items of ``assembled`` (index, body, solved) in the batch's world: their start and goal
+    checked (all at once), their obstacle-free paths certified (all at once), and the items whose
+    path is not clear planned around the obstacles one by one (core.planners.obstacles, until the
+    batch's budget is used up); per-item errors for the others."""
+    from smoothpath.core.planners.obstacles import WorldPlan, plan_in_world
+    from smoothpath.core.world.clearance import certified_clearances
+
+    world, clearance = batch.world, batch.clearance
+    if not assembled:
+        return assembled
+    ends = np.array([[s["start"][0], s["start"][1], s["goal"][0], s["goal"][1]] for _, _, s in assembled])
+    ds, _ = world.point_distances(ends[:, 0], ends[:, 1])
+    dg, _ = world.point_distances(ends[:, 2], ends[:, 3])
+    ok = []
+    for (index, body, solved), a, b in zip(assembled, ds.tolist(), dg.tolist()):
+        if min(a, b) < clearance or min(a, b) == 0.0:
+            try:
+                world.check_point(solved["start"], "start", clearance)
+                world.check_point(solved["goal"], "goal", clearance)
+            except CoreError as exc:
+                batch.results[index] = _core_error(index, exc, body)
+                continue
+        ok.append((index, body, solved))
+    found = certified_clearances([s["plan"].path for _, _, s in ok], world)
+    deadline = batch.budget.t0 + batch.budget.seconds
+    out = []
+    for (index, body, solved), c in zip(ok, found):
+        if c.lower >= clearance and (clearance > 0.0 or c.lower > 0.0):
+            wp = WorldPlan(solved["plan"], c, "free")
+        elif batch.budget.expired():
+            batch.over_budget(index)
+            continue
+        else:
+            t1 = time.perf_counter()
+            try:
+                wp = plan_in_world(table, solved["start"], solved["goal"], world, clearance, (),
+                                   None if words is None else list(words), deadline=deadline)
+            except CoreError as exc:
+                batch.results[index] = _core_error(index, exc, body)
+                continue
+            except Exception as exc:
+                batch.results[index] = _bug(index, exc, body)
+                continue
+            solved = dict(solved, plan=wp.plan, solve_ms=solved["solve_ms"] + (time.perf_counter() - t1) * 1e3)
+        out.append((index, body, dict(solved, world=wp, world_map=world, clearance=clearance)))
+    return out
 
 
 @router.post(
@@ -222,7 +282,9 @@ def _solve_chunk(batch: _Batch, tuning, table, words, members: list[tuple[int, P
         "per-item error (plan routes with POST /plan). Solve-time budget (SMOOTHPATH_SOLVE_BUDGET_S, default "
         "10 s): once it is used up, the items not yet planned get a per-item `limit_exceeded` error (field "
         "null) and the answer is still a 200. The body is at most max_body_bytes (default 4 MiB; about 2 MB "
-        "for 10000 compact items)."
+        "for 10000 compact items). `obstacles`, `keep_in` and `clearance` at the top level are shared by every "
+        "item: each path keeps the clearance (certified in `checks.min_clearance`), or the item gets a per-item "
+        "error (`invalid_input` for a start or goal in an obstacle, `no_path`)."
     ),
     responses=_ERRORS,
 )
@@ -233,7 +295,8 @@ def plan_batch(body: BatchRequest, request: Request) -> StrictJSONResponse:
         raise ServiceNotReady()
     cache = state.cache
     budget = Budget(state.settings.solve_budget_s, route="/plan/batch")
-    batch = _Batch(len(body.items), body.samples, state.settings.max_samples, budget)
+    world = world_from_request(body.obstacles, body.keep_in, state.settings) if has_world(body) else None
+    batch = _Batch(len(body.items), body.samples, state.settings.max_samples, budget, world, body.clearance)
     groups: dict[tuple, list[tuple[int, PlanRequest]]] = {}
     for index, raw in enumerate(body.items):
         try:
@@ -243,6 +306,10 @@ def plan_batch(body: BatchRequest, request: Request) -> StrictJSONResponse:
             continue
         if item.waypoints:
             batch.results[index] = _core_error(index, InvalidInput("waypoints", _NO_WAYPOINTS), item)
+            continue
+        own = [f for f in OBSTACLE_FIELDS if f in item.model_fields_set]
+        if own:
+            batch.results[index] = _core_error(index, InvalidInput(own[0], _OWN_WORLD), item)
             continue
         lim = item.limits
         key = ((lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel), item.shape.c,
