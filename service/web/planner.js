@@ -30,6 +30,8 @@ const state = {
   start: { ...DEFAULTS.start },
   goal: { ...DEFAULTS.goal },
   vias: [],
+  obstacles: [], // each a ring of [x, y] corners (m), without the closing position
+  keepIn: null, // the keep-in boundary: a ring of [x, y] corners, or null
   raw: {}, // pose fields holding something that is not a number: sent as typed, the service says what is wrong
   answer: null, // last good /plan answer
   planned: null, // the request it answers
@@ -84,7 +86,15 @@ function planBody(sampleCount = SAMPLES) {
     sampling: { count: sampleCount },
   };
   if (state.vias.length) body.waypoints = state.vias.map((v) => ({ x: v.x, y: v.y }));
+  if (state.obstacles.length) body.obstacles = state.obstacles.map((ring) => geoPolygon(ring));
+  if (state.keepIn) body.keep_in = geoPolygon(state.keepIn);
+  if (state.obstacles.length || state.keepIn) body.clearance = typed($("clearance").value);
   return body;
+}
+
+/** A GeoJSON Polygon of a ring of corners (closed: the first corner repeated at the end). */
+function geoPolygon(ring) {
+  return { type: "Polygon", coordinates: [[...ring.map((p) => [p[0], p[1]]), [ring[0][0], ring[0][1]]]] };
 }
 
 // ---------------------------------------------------------------------- fetch --
@@ -240,6 +250,8 @@ function contentBox() {
   const samples = state.answer && state.answer.samples;
   if (samples) for (let i = 0; i < samples.x.length; i++) pts.push([samples.x[i], samples.y[i]]);
   if (state.dubins) pts.push(...state.dubins.points);
+  for (const ring of state.obstacles) pts.push(...ring);
+  if (state.keepIn) pts.push(...state.keepIn);
   return bbox(pts);
 }
 
@@ -265,7 +277,15 @@ function renderPlane() {
   const layer = el("g", { "clip-path": "url(#plane-clip)" }, svg);
   const p = view.plot;
   el("rect", { x: p.left, y: p.top, width: p.width, height: p.height, fill: "transparent", "data-handle": "plane" }, layer);
-  if (state.dubins) {
+  const ringData = (ring) => pathData(ring, view) + "Z";
+  if (state.keepIn) {
+    el("path", { id: "keep-in", class: "keep-in", d: ringData(state.keepIn) }, layer);
+  }
+  state.obstacles.forEach((ring, i) => {
+    el("path", { class: "obstacle", id: `obstacle-${i}`, d: ringData(ring), "data-handle": `obstacle-${i}` }, layer);
+  });
+  const avoid = state.answer && state.answer.avoidance;
+  if (state.dubins && !(avoid && avoid.method === "route")) {
     el("path", { id: "dubins-path", class: "dubins", d: pathData(state.dubins.points, view),
       "data-length": state.dubins.length, "data-word": state.dubins.word, "data-points": state.dubins.points.length }, layer);
   }
@@ -278,6 +298,27 @@ function renderPlane() {
     if (state.hover !== null && state.hover < x.length) {
       el("circle", { class: "hover-marker", cx: view.sx(x[state.hover]), cy: view.sy(y[state.hover]), r: 6 }, layer);
     }
+    const ch = answer.checks;
+    if (ch.min_clearance_s !== null && ch.min_clearance_s !== undefined) {
+      const i = nearestIndex(answer.samples.s, ch.min_clearance_s);
+      const r = Math.max(4, Math.min(60, ch.min_clearance * view.scale));
+      el("circle", { id: "clearance-mark", class: "clearance-mark", cx: view.sx(x[i]), cy: view.sy(y[i]), r,
+        "data-clearance": ch.min_clearance }, layer);
+    }
+    if (avoid) {
+      for (const [vx, vy] of avoid.via_points) {
+        el("circle", { class: "added-via", cx: view.sx(vx), cy: view.sy(vy), r: 3.5 }, layer);
+      }
+    }
+  }
+  // corner handles of the obstacles and the keep-in boundary, above the paths
+  state.obstacles.forEach((ring, i) => ring.forEach((c, j) => {
+    el("circle", { class: "vertex", cx: view.sx(c[0]), cy: view.sy(c[1]), r: 5, "data-handle": `corner-${i}.${j}` }, layer);
+  }));
+  if (state.keepIn) {
+    state.keepIn.forEach((c, j) => {
+      el("circle", { class: "keep-in-vertex", cx: view.sx(c[0]), cy: view.sy(c[1]), r: 5, "data-handle": `keepin-${j}` }, layer);
+    });
   }
   state.vias.forEach((v, i) => {
     const g = el("g", { class: "via-point" }, layer);
@@ -376,6 +417,12 @@ function renderNumbers() {
   row(tbody, "within limits", ch.within_limits ? "yes" : "NO", ch.within_limits ? "ok" : "bad").id = "num-within";
   row(tbody, "end error", `${fmt(ch.end_position_error, 2)} m, ${fmt(ch.end_heading_error, 2)} rad`).id = "num-end-error";
   if (ch.waypoint_errors.length) row(tbody, "via errors", `max ${fmt(Math.max(...ch.waypoint_errors), 2)} m`);
+  if (ch.min_clearance !== null && ch.min_clearance !== undefined) {
+    const asked = a.avoidance.clearance;
+    const ok = ch.min_clearance >= asked;
+    row(tbody, "min clearance", `${fmt(ch.min_clearance, 4)} m ≥ ${fmt(asked, 4)} m (${a.avoidance.method}` +
+      `${a.avoidance.nearest ? `, nearest ${a.avoidance.nearest}` : ""})`, ok ? "ok" : "bad").id = "num-clearance";
+  }
   row(tbody, "turns", a.turns.map((t) => `${t.direction} ${fmt(t.angle / DEG, 4)}° ${t.kind}`).join(", ") || "none");
   row(tbody, "guidance", `${fmt(a.guidance.speed, 4)} m/s, ${fmt(a.guidance.duration, 4)} s`);
   row(tbody, "solve time", `${fmt(a.solve_time_ms, 3)} ms`).id = "num-solve-time";
@@ -393,6 +440,11 @@ function syncPoseFields() {
   const n = state.vias.length;
   $("via-count").textContent = n ? `${n} via point${n > 1 ? "s" : ""}` : "no via points";
   $("clear-vias").disabled = n === 0;
+  const m = state.obstacles.length;
+  $("obstacle-count").textContent = (m ? `${m} obstacle${m > 1 ? "s" : ""}` : "no obstacles") +
+    (state.keepIn ? ", keep-in boundary" : "");
+  $("clear-obstacles").disabled = m === 0;
+  $("keep-in-on").checked = state.keepIn !== null;
 }
 
 function render() {
@@ -530,6 +582,17 @@ function installPlaneInteraction() {
       }
     } else if (what === "via") {
       state.vias[Number(action)] = { x: round(at.x), y: round(at.y) };
+    } else if (what === "obstacle") {
+      // move the whole polygon with the pointer (from where the drag started)
+      const start = drag.origin || (drag.origin = { at: { x: view.wx(drag.x), y: view.wy(drag.y) },
+        ring: state.obstacles[Number(action)].map((c) => [...c]) });
+      const dx = at.x - start.at.x, dy = at.y - start.at.y;
+      state.obstacles[Number(action)] = start.ring.map((c) => [round(c[0] + dx), round(c[1] + dy)]);
+    } else if (what === "corner") {
+      const [i, j] = action.split(".").map(Number);
+      state.obstacles[i][j] = [round(at.x), round(at.y)];
+    } else if (what === "keepin") {
+      state.keepIn[Number(action)] = [round(at.x), round(at.y)];
     } else {
       return; // the background: a click adds a via point on release
     }
@@ -550,6 +613,9 @@ function installPlaneInteraction() {
       renderPlane(); syncPoseFields(); schedulePlan(0);
     } else if (!drag.moved && what === "via") {
       state.vias.splice(Number(action), 1);
+      renderPlane(); syncPoseFields(); schedulePlan(0);
+    } else if (!drag.moved && what === "obstacle") {
+      state.obstacles.splice(Number(action), 1); // a click on an obstacle deletes it
       renderPlane(); syncPoseFields(); schedulePlan(0);
     } else if (drag.moved) {
       renderPlane(); // refit if the drag left the view
@@ -626,8 +692,33 @@ function installControls() {
   $("family-count").addEventListener("input", () => scheduleFamily());
   $("clear-vias").addEventListener("click", () => { state.vias = []; renderPlane(); syncPoseFields(); schedulePlan(0); });
   $("fit").addEventListener("click", () => { state.fitPending = true; renderPlane(); });
+  $("add-obstacle").addEventListener("click", () => {
+    // a square between start and goal (or at the view's centre), a fifth of the view wide
+    const w = view.world();
+    const size = round(0.12 * Math.min(w.x1 - w.x0, w.y1 - w.y0), 2);
+    const cx = round(0.5 * (state.start.x + state.goal.x)), cy = round(0.5 * (state.start.y + state.goal.y));
+    const h = size / 2;
+    state.obstacles.push([[cx - h, cy - h], [cx + h, cy - h], [cx + h, cy + h], [cx - h, cy + h]].map(
+      (c) => [round(c[0]), round(c[1])]));
+    renderPlane(); syncPoseFields(); schedulePlan(0);
+  });
+  $("keep-in-on").addEventListener("change", () => {
+    if ($("keep-in-on").checked) {
+      const pts = [[state.start.x, state.start.y], [state.goal.x, state.goal.y], ...state.vias.map((v) => [v.x, v.y]),
+        ...state.obstacles.flat()];
+      const b = bbox(pts), pad = 4 / Math.max(Number($("kmax").value) || 1, 1e-3);
+      state.keepIn = [[b.x0 - pad, b.y0 - pad], [b.x1 + pad, b.y0 - pad], [b.x1 + pad, b.y1 + pad], [b.x0 - pad, b.y1 + pad]]
+        .map((c) => [round(c[0]), round(c[1])]);
+    } else {
+      state.keepIn = null;
+    }
+    renderPlane(); syncPoseFields(); schedulePlan(0);
+  });
+  $("clear-obstacles").addEventListener("click", () => { state.obstacles = []; renderPlane(); syncPoseFields(); schedulePlan(0); });
+  $("clearance").addEventListener("input", () => { if (state.obstacles.length || state.keepIn) schedulePlan(); });
   $("reset").addEventListener("click", () => {
     state.start = { ...DEFAULTS.start }; state.goal = { ...DEFAULTS.goal }; state.vias = []; state.raw = {};
+    state.obstacles = []; state.keepIn = null;
     state.fitPending = true;
     syncPoseFields(); renderPlane(); schedulePlan(0);
   });
