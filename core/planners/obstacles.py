@@ -33,7 +33,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..dubins import RouteResult, dubins_shortest
+from ..dubins import DubinsPath, RouteResult, dubins_shortest
 from ..errors import InvalidInput, NoPath
 from ..geometry.pose_table import PoseTable
 from ..words.fast_csc import FAR_FACTOR
@@ -54,6 +54,11 @@ MAX_WORDS = 12
 MARGINS = (0.25, 0.6, 1.2, 2.0)
 #: Extra via points added to one route where it clips, before the next margin.
 REPAIRS = 4
+#: A clear route longer than this times the preferred (mid-turn) one is returned only when no
+#: repair of the preferred one clears.
+DETOUR = 1.3
+#: Merges of near corners tried when the mid-turn route does not fit (core.planners.route_midturn).
+MERGES = 3
 #: A polyline corner turning less than this (rad) is not made a via point.
 STRAIGHT_CORNER = 1e-3
 #: How an answer was found (WorldPlan.method).
@@ -155,8 +160,28 @@ def _bisectors(points: np.ndarray, start, goal) -> list[float]:
 
 
 def _smooth(table: PoseTable, start, goal, poly: np.ndarray, user: list[int]):
-    """The smooth route through the interior points of ``poly`` (start ... goal), seeded with the
-    bisector headings; returns the RoutePlan with every interior point as a via point."""
+    """The smooth route through the interior points of ``poly`` (start ... goal): mid-turn
+    (seeded along the polyline, then by the Dubins route at the corners' bisectors); where it
+    fails, the two nearest consecutive added corners are merged into their midpoint (at most
+    ``MERGES`` times: corners nearer than a turn fits between); the zero-curvature route of the
+    polyline as it came otherwise (also after a merged one).  Yields (RoutePlan, polyline, user
+    indices), every interior point of the polyline a via point, the preferred first."""
+    first = (poly, user)
+    for _ in range(MERGES + 1):
+        plan = _mid_turn(table, start, goal, poly)
+        if plan is not None:
+            yield plan, poly, user
+            if poly is first[0]:
+                return
+            break
+        merged = _merge_nearest(poly, user)
+        if merged is None:
+            break
+        poly, user = merged
+    yield _zero_curvature(table, start, goal, first[0]), first[0], first[1]
+
+
+def _references(table, start, goal, poly):
     k = table.tuning.k_max
     vias = [tuple(map(float, v)) for v in poly[1:-1]]
     heads = _bisectors(poly, start, goal)
@@ -166,15 +191,66 @@ def _smooth(table: PoseTable, start, goal, poly: np.ndarray, user: list[int]):
     tol = _route.DUPLICATE_TOL * max(1.0, 1.0 / k)
     free, node_of = _route._merge(start, vias, goal, tol)
     reference = (ref.length, heads, "".join(g.word for g in legs if g.length > 0.0))
-    if len(free) == len(vias):
+    return vias, heads, ref, free, node_of, reference
+
+
+def _mid_turn(table, start, goal, poly):
+    k = table.tuning.k_max
+    vias, heads, ref, free, node_of, reference = _references(table, start, goal, poly)
+    if len(free) != len(vias):
+        return None
+    for seed in (_polyline_seed(poly, start, goal, k), ref):
         try:
-            mt = plan_mid_turn(table, start, vias, goal, ref)
+            mt = plan_mid_turn(table, start, vias, goal, seed)
         except (ValueError, FloatingPointError):
             mt = None
         if mt is not None:
             return _route._mid_turn_plan(mt, start, free, goal, node_of, k, reference)
+    return None
+
+
+def _zero_curvature(table, start, goal, poly):
+    k = table.tuning.k_max
+    vias, heads, ref, free, node_of, reference = _references(table, start, goal, poly)
     h0 = [heads[node_of.index(j)] for j in range(len(free))]
     return _route._zero_curvature_plan(table, start, free, goal, node_of, h0, False, k, reference)
+
+
+def _merge_nearest(poly: np.ndarray, user: list[int]):
+    """``poly`` with its two nearest consecutive interior points that are not the caller's merged into
+    their midpoint, or None when there are no such two."""
+    inner = poly[1:-1]
+    if inner.shape[0] < 2:
+        return None
+    gaps = np.hypot(*np.diff(inner, axis=0).T)
+    mine = set(user)
+    for j in np.argsort(gaps).tolist():
+        if j in mine or j + 1 in mine:
+            continue
+        mid = 0.5 * (inner[j] + inner[j + 1])
+        new = np.concatenate([poly[:j + 1], mid[None], poly[j + 3:]])
+        return new, [u - 1 if u > j else u for u in user]
+    return None
+
+
+def _polyline_seed(poly: np.ndarray, start, goal, k: float) -> RouteResult:
+    """A seed of the mid-turn solver that follows the polyline: straights along its edges, the turn
+    at each corner its corner angle (half before the corner, half after), the start and goal turns
+    from their headings to the first and last edges (the smaller way round)."""
+    e = np.diff(poly, axis=0)
+    phi = np.arctan2(e[:, 1], e[:, 0])
+    d = np.empty(phi.size + 1)
+    d[0] = math.remainder(phi[0] - start[2], TWO_PI)
+    d[1:-1] = [math.remainder(b - a, TWO_PI) for a, b in zip(phi[:-1], phi[1:])]
+    d[-1] = math.remainder(goal[2] - phi[-1], TWO_PI)
+    pre = np.concatenate([[d[0]], 0.5 * d[1:-1]])
+    post = np.concatenate([0.5 * d[1:-1], [d[-1]]])
+    legs = []
+    for a, b, ln in zip(pre, post, np.hypot(e[:, 0], e[:, 1])):
+        word = ("L" if a >= 0 else "R") + "S" + ("L" if b >= 0 else "R")
+        segs = (abs(a) / k, float(ln), abs(b) / k)
+        legs.append(DubinsPath(word, segs, sum(segs)))
+    return RouteResult(float(sum(g.length for g in legs)), np.array(phi[:-1] + 0.5 * d[1:-1]), legs)
 
 
 def _user_only(plan, user: list[int]):
@@ -233,7 +309,7 @@ def _around(table, start, goal, vias, world, clearance, deadline, first: Clearan
     r = 1.0 / k
     points = np.array([start[:2]] + [v[:2] for v in vias] + [goal[:2]], dtype=float)
     pad = 4.0 * r + clearance
-    attempts, blocked_at, best = 0, None, (first, None)
+    attempts, blocked_at, best, fallback = 0, None, (first, None), None
     for margin in MARGINS:
         if deadline is not None and time.perf_counter() > deadline:
             break
@@ -254,21 +330,35 @@ def _around(table, start, goal, vias, world, clearance, deadline, first: Clearan
             if deadline is not None and time.perf_counter() > deadline:
                 break
             attempts += 1
+            first = None
             try:
-                plan = _smooth(table, start, goal, poly, user)
+                for plan, pl, us in _smooth(table, start, goal, poly, user):
+                    c = certified_clearance(plan.path, world)
+                    if best[1] is None or c.lower > best[0].lower:
+                        best = (c, plan)
+                    if _is_clear(c, clearance):
+                        added = tuple(tuple(map(float, p)) for i, p in enumerate(pl[1:-1]) if i not in set(us))
+                        found = WorldPlan(_user_only(plan, us), c, "route", added, attempts)
+                        if first is None or plan.length <= DETOUR * first[1].length:
+                            return found
+                        # clear, but a detour (loops where the corners are too near): kept while
+                        # the preferred route is repaired
+                        if fallback is None or plan.length < fallback.plan.length:
+                            fallback = found
+                    if first is None:
+                        first = (c, plan, pl, us)
             except (ValueError, InvalidInput):
                 break
-            c = certified_clearance(plan.path, world)
-            if best[1] is None or c.lower > best[0].lower:
-                best = (c, plan)
-            if _is_clear(c, clearance):
-                added = tuple(tuple(map(float, p)) for i, p in enumerate(poly[1:-1]) if i not in set(user))
-                return WorldPlan(_user_only(plan, user), c, "route", added, attempts)
+            if first is None:
+                break
+            c, plan, poly, user = first
             at = plan.path.sample(np.array([c.s]))
             poly2, user = _insert(poly, user, (float(at["x"][0]), float(at["y"][0])))
             if poly2 is poly:
                 break
             poly = poly2
+    if fallback is not None:
+        return replace(fallback, attempts=attempts)
     raise NoPath(_blocking_field(world, best[0]), _why(world, clearance, blocked_at, best[0], attempts, deadline))
 
 

@@ -18,7 +18,8 @@ The path is cut into pieces at every segment boundary and, inside arcs and trans
 equal pieces of at most ``CHORD_STEP`` turning radii (1/K): the bound is at most
 ``CHORD_STEP**2 / 8`` = 2 % of a turning radius.  Pieces that could hold the minimum (their lower
 bound below the least upper bound found) are split in ``SPLIT`` and measured again, until their
-bound is below ``TOLERANCE`` turning radii (at most ``MAX_LEVELS`` times).  The chord ends are
+bound is below ``TOLERANCE`` turning radii of the path's largest curvature (at most ``MAX_LEVELS``
+times).  The chord ends are
 the path's own samples (:meth:`core.geometry.path.Path.sample`, exact to about 1e-12 of the
 scale); ``POSITION_RTOL`` of the scale is subtracted for them.  The result is a true lower bound
 of the distance of the whole continuous path, within about ``TOLERANCE`` turning radii of it.
@@ -44,8 +45,8 @@ CHORD_STEP = 0.4
 SPLIT = 8
 #: Refinement stops once a piece's deviation bound is below this (turning radii).
 TOLERANCE = 1e-5
-#: Most refinement levels (0.02 -> 3e-4 -> 5e-6 turning radii with SPLIT = 8).
-MAX_LEVELS = 3
+#: Most refinement levels (0.02 -> 3e-4 -> 5e-6 -> 8e-8 turning radii with SPLIT = 8).
+MAX_LEVELS = 4
 #: Error of a sampled position, relative to max(1 m, |coordinates|, path length).
 POSITION_RTOL = 1e-10
 
@@ -104,6 +105,10 @@ def _measure(paths: list, world: World) -> list[Clearance]:
     a, b, k, p = (np.concatenate(v) for v in (A, B, K, P))
     tol = np.array([POSITION_RTOL * max(1.0, world.scale, path.length,
                                         abs(path.start[0]), abs(path.start[1])) for path in paths])
+    # the refinement's tolerance: TOLERANCE turning radii of each path's largest curvature
+    kpath = np.zeros(len(paths))
+    np.maximum.at(kpath, p, k)
+    scale = TOLERANCE / np.where(kpath > 0.0, kpath, 1.0)
     best_lower = np.full(len(paths), math.inf)
     best_s = np.zeros(len(paths))
     best_owner = np.full(len(paths), -2, dtype=np.int64)
@@ -114,7 +119,7 @@ def _measure(paths: list, world: World) -> list[Clearance]:
         np.minimum.at(ub, p, upper)
         bound = k * (b - a) ** 2 / 8.0
         # pieces that may hold the minimum and whose bound is still loose are split further
-        again = (lower < ub[p]) & (bound > TOLERANCE / np.where(k > 0, k, 1.0)) & (level < MAX_LEVELS)
+        again = (lower < ub[p]) & (bound > scale[p]) & (level < MAX_LEVELS)
         done = ~again
         if done.any():
             _keep(best_lower, best_s, best_owner, lower[done], 0.5 * (a[done] + b[done]), owner[done], p[done])
