@@ -13,11 +13,12 @@ PYTEST_ARGS ?=
 CHROMIUM ?= /usr/bin/chromium
 
 .DEFAULT_GOAL := help
-.PHONY: help install browser-deps run test openapi bench load clean
+.PHONY: help install browser-deps run test test-obstacles openapi bench load clean
 
 help:
 	@echo "make run      serve the API with uvicorn on $(HOST):$(PORT) (HOST=... PORT=... to change)"
 	@echo "make test     run the whole test suite"
+	@echo "make test-obstacles  the obstacle scenarios of make test, OBSTACLE_SCALE=$(OBSTACLE_SCALE) times as many"
 	@echo "make openapi  rewrite openapi/openapi.json from the app"
 	@echo "make bench    run bench/run.py"
 	@echo "make load     run bench/load.py"
@@ -61,6 +62,12 @@ test: $(STAMP) browser-deps
 	@SMOOTHPATH_TEST_CHROMIUM="$(CHROMIUM)" $(PY) -m pytest $(PYTEST_ARGS); status=$$?; \
 	if [ $$status -eq 5 ]; then echo "make test: error: pytest collected no tests" >&2; fi; \
 	exit $$status
+
+# The seeded obstacle scenarios of tests/core/test_obstacle_planner.py, OBSTACLE_SCALE times as many as
+# make test runs (every answer checked against an independent dense distance).
+OBSTACLE_SCALE ?= 10
+test-obstacles: $(STAMP)
+	SMOOTHPATH_OBSTACLE_SCENARIOS=$(OBSTACLE_SCALE) $(PY) -m pytest -q tests/core/test_obstacle_planner.py tests/core/test_world.py
 
 openapi: $(STAMP)
 	$(PY) scripts/export_openapi.py openapi/openapi.json
