@@ -759,18 +759,18 @@ def summary_rows(R: dict) -> list:
     o = R.get("obstacles")
     if o:
         fam = o["families"]
-        add("8 corridor: share solved", fam["corridor"]["share_solved"], "", None, ">= 1", nd=3)
+        add("9 corridor: share solved", fam["corridor"]["share_solved"], "", None, ">= 1", nd=3)
         rows[-1] = rows[-1][:4] + (("PASS" if fam["corridor"]["share_solved"] >= 1.0 else "FAIL"),)
-        add("8 boxes20: share solved", fam["boxes20"]["share_solved"], "", None, ">= 0.98", nd=3)
+        add("9 boxes20: share solved", fam["boxes20"]["share_solved"], "", None, ">= 0.98", nd=3)
         rows[-1] = rows[-1][:4] + (("PASS" if fam["boxes20"]["share_solved"] >= 0.98 else "FAIL"),)
-        add("8 boxes20: median solve / figure 1", fam["boxes20"]["median_over_reference"], "x", 700, nd=0)
-        add("8 boxes20: p95 solve / figure 1", fam["boxes20"]["p95_over_reference"], "x", 4000, nd=0)
-        add("8 boxes200: median solve / figure 1", fam["boxes200"]["median_over_reference"], "x", 4000, nd=0)
-        add("8 length / point lower bound: median", o["length_over_lower_bound_median"], "", 1.25, nd=3)
-        add("8 batch 1000 legs, 200 obstacles / plain", o["batch"]["ratio"], "x per item", 20, nd=2)
+        add("9 boxes20: median solve / figure 1", fam["boxes20"]["median_over_reference"], "x", 700, nd=0)
+        add("9 boxes20: p95 solve / figure 1", fam["boxes20"]["p95_over_reference"], "x", 4000, nd=0)
+        add("9 boxes200: median solve / figure 1", fam["boxes200"]["median_over_reference"], "x", 4000, nd=0)
+        add("9 length / point lower bound: median", o["length_over_lower_bound_median"], "", 1.25, nd=3)
+        add("9 batch 1000 legs, 200 obstacles / plain", o["batch"]["ratio"], "x per item", 20, nd=2)
         least = min((v["min_clearance_over_asked"]["min"] for v in fam.values()
                      if v["min_clearance_over_asked"]["min"] is not None), default=None)
-        add("8 least (min_clearance - clearance)", least, "m", None, ">= 0", nd=4)
+        add("9 least (min_clearance - clearance)", least, "m", None, ">= 0", nd=4)
         rows[-1] = rows[-1][:4] + (("PASS" if least is not None and least >= 0 else "FAIL"),)
     return rows
 
@@ -925,7 +925,7 @@ def main(argv=None) -> int:
                   f"{fmt(e['length_over_dubins']['median'], 4)} max {fmt(e['length_over_dubins']['max'], 4)}, "
                   f"valid {e['valid']}" + (f", errors {e['errors']}" if e["errors"] else ""))
 
-    section("8. paths among obstacles (core.planners.obstacles; bench/obstacles_bench.py)")
+    section("9. paths among obstacles (core.planners.obstacles; bench/obstacles_bench.py)")
     sys.path.insert(0, str(ROOT / "bench"))
     from obstacles_bench import fig_obstacles, print_figure  # noqa: E402
 
