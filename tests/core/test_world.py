@@ -8,6 +8,7 @@ its dense chords' exact distances): it must never exceed the true distance, and 
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -24,6 +25,8 @@ from smoothpath.core.world.polygons import KEEP_IN, World, build_world
 from smoothpath.core.world.roadmap import Roadmap
 
 SQUARE = [[[0, 0], [2, 0], [2, 2], [0, 2], [0, 0]]]
+#: make test-obstacles runs more seeds (SMOOTHPATH_OBSTACLE_SCENARIOS times as many).
+SCALE = max(1, int(os.environ.get("SMOOTHPATH_OBSTACLE_SCENARIOS", "1")))
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +93,7 @@ def _random_world(rng, n: int, size: float, keep_in: bool) -> World:
     return World(boxes, fence)
 
 
-@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("seed", range(4 * SCALE))
 def test_the_certified_clearance_is_a_lower_bound_of_the_independent_distance_and_close_to_it(table, seed):
     rng = np.random.default_rng(seed)
     n = 150
