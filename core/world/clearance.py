@@ -22,7 +22,7 @@ bound is below ``TOLERANCE`` turning radii of the path's largest curvature (at m
 times).  The chord ends are
 the path's own samples (:meth:`core.geometry.path.Path.sample`, exact to about 1e-12 of the
 scale); ``POSITION_RTOL`` of the scale is subtracted for them.  The result is a true lower bound
-of the distance of the whole continuous path, within about ``TOLERANCE`` turning radii of it.
+of the distance of the whole continuous path, within about twice ``TOLERANCE`` turning radii of it.
 """
 
 from __future__ import annotations

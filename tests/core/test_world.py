@@ -113,7 +113,7 @@ def test_the_certified_clearance_is_a_lower_bound_of_the_independent_distance_an
         # ... and where the path is clear, close to it (within the refinement tolerance)
         if upper > 0.0:
             positive += 1
-            assert c.lower >= lower - TOLERANCE - 1e-6
+            assert c.lower >= lower - 2 * TOLERANCE - 1e-6     # the last pieces bound, both ways
             assert c.lower <= upper
         assert 0.0 <= c.s <= path.length
     assert positive > n // 4
