@@ -1031,6 +1031,22 @@ def summary_rows(R: dict) -> list:
             rows.append((f"7 route {n_via} vias: smooth/Dubins",
                          f"{fmt(e['length_over_dubins']['median'], 4)} (max {fmt(e['length_over_dubins']['max'], 4)})",
                          "median", "", ""))
+    o = R.get("obstacles")
+    if o:
+        fam = o["families"]
+        add("11 corridor: share solved", fam["corridor"]["share_solved"], "", None, ">= 1", nd=3)
+        rows[-1] = rows[-1][:4] + (("PASS" if fam["corridor"]["share_solved"] >= 1.0 else "FAIL"),)
+        add("11 boxes20: share solved", fam["boxes20"]["share_solved"], "", None, ">= 0.98", nd=3)
+        rows[-1] = rows[-1][:4] + (("PASS" if fam["boxes20"]["share_solved"] >= 0.98 else "FAIL"),)
+        add("11 boxes20: median solve / figure 1", fam["boxes20"]["median_over_reference"], "x", 700, nd=0)
+        add("11 boxes20: p95 solve / figure 1", fam["boxes20"]["p95_over_reference"], "x", 4000, nd=0)
+        add("11 boxes200: median solve / figure 1", fam["boxes200"]["median_over_reference"], "x", 4000, nd=0)
+        add("11 length / point lower bound: median", o["length_over_lower_bound_median"], "", 1.25, nd=3)
+        add("11 batch 1000 legs, 200 obstacles / plain", o["batch"]["ratio"], "x per item", 20, nd=2)
+        least = min((v["min_clearance_over_asked"]["min"] for v in fam.values()
+                     if v["min_clearance_over_asked"]["min"] is not None), default=None)
+        add("11 least (min_clearance - clearance)", least, "m", None, ">= 0", nd=4)
+        rows[-1] = rows[-1][:4] + (("PASS" if least is not None and least >= 0 else "FAIL"),)
     return rows
 
 
@@ -1226,6 +1242,13 @@ def main(argv=None) -> int:
     from client_overhead import describe as describe_client
 
     print(describe_client(R["client"]))
+
+    section("11. paths among obstacles (core.planners.obstacles; bench/obstacles_bench.py)")
+    sys.path.insert(0, str(ROOT / "bench"))
+    from obstacles_bench import fig_obstacles, print_figure  # noqa: E402
+
+    R["obstacles"] = fig_obstacles(cache, quick, R["solve"]["limits_k1_s1"]["median_us"])
+    print_figure(R["obstacles"], fmt)
 
     R["elapsed_s"] = time.perf_counter() - t_begin
     rows = summary_rows(R)

@@ -15,7 +15,8 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, PlainValidator
 
 from .geo_schemas import GeoPlanResponse, GeoUnits
-from .plan_schemas import PlanRequest, PlanResponse
+from .obstacle_schemas import MAX_OBSTACLES, GeoPolygon, Obstacle
+from .plan_schemas import _CLEARANCE_DOC, Clearance, PlanRequest, PlanResponse
 from .schemas import ErrorItem, Units
 
 __all__ = ["MAX_BATCH_ITEMS", "BatchColumnarResponse", "BatchItemError", "BatchPlanResult", "BatchRequest",
@@ -68,6 +69,12 @@ class BatchRequest(BaseModel):
             "GeoPlanRequests, their `frame` may be left out; each is planned in the plane of its own "
             "mission and answered as POST /plan answers it). An item whose own `frame` differs gets a "
             "per-item error naming `frame`."))
+    obstacles: list[Obstacle] | None = Field(None, max_length=MAX_OBSTACLES, description=(
+        "No-go zones shared by every item (one map for a fleet): GeoJSON Polygons or MultiPolygons, as /plan's "
+        "`obstacles`; items must not carry their own. An item whose start or goal is inside one (or nearer than "
+        "`clearance`), or for which no clear path is found, gets a per-item error."))
+    keep_in: GeoPolygon | None = Field(None, description="A GeoJSON Polygon every item's path stays inside, as /plan's `keep_in`.")
+    clearance: Clearance = Field(0.0, description=_CLEARANCE_DOC)
 
 
 class _Response(BaseModel):
@@ -128,6 +135,13 @@ class BatchRows(_Response):
     max_abs_curvature_accel: list[float | None] = Field(
         description="True max |d^2kappa/ds^2| (1/m^3); null where it is unbounded (see curvature_accel_bounded).")
     within_limits: list[bool] = Field(description="All maxima within the limits in force.")
+    min_clearance: list[float | None] = Field(
+        description="Certified least distance (m) from the path to the obstacles and the keep-in boundary; "
+                    "null without obstacles (see POST /plan's checks.min_clearance).")
+    min_clearance_s: list[float | None] = Field(
+        description="Arc length (m) where that least distance is; null without obstacles.")
+    avoidance: list[dict[str, Any] | None] | None = Field(
+        None, description="A batch among obstacles: each row's `avoidance` block, as POST /plan answers it.")
     solve_time_ms: list[float] = Field(description="Planning time per item (ms): its share of its group's.")
     family: list[Literal["bump", "ramp"]] | None = Field(
         None, description="Transition family per row; present only when a row is of family ramp.")

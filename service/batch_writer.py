@@ -158,8 +158,8 @@ def _results(p: Planned, n: int, errors: dict, with_samples: bool, answers: dict
                    "waypoint_s": [],
                    "checks": {"end_position_error": e0, "end_heading_error": e1, "max_abs_curvature": e2,
                               "max_abs_curvature_rate": e3, "max_abs_curvature_accel": e4, "within_limits": ok,
-                              "waypoint_errors": []},
-                   "solve_time_ms": ms, "units": _UNITS_FRAGMENT}
+                              "waypoint_errors": [], "min_clearance": None, "min_clearance_s": None},
+                   "avoidance": None, "solve_time_ms": ms, "units": _UNITS_FRAGMENT}
             if with_samples:
                 res["samples"] = orjson.Fragment(samples[r]) if fragments else samples[r]
                 res["guidance"] = orjson.Fragment(guidance[r]) if fragments else guidance[r]
@@ -254,6 +254,7 @@ def write_columnar(p: Planned, n: int, errors: dict, with_samples: bool = False,
     for key in _CHECK_KEYS:
         rows[key] = finite(ch[key], f"$.rows.{key}")
     rows["within_limits"] = np.ascontiguousarray(ch["within_limits"], dtype=bool)
+    rows["min_clearance"] = rows["min_clearance_s"] = [None] * p.index.size     # no obstacles on this route
     rows["solve_time_ms"] = finite(p.solve_ms, "$.rows.solve_time_ms")
     kind = p.seg_kind[p.seg_mask]
     out = {
@@ -297,8 +298,10 @@ def _columnar_of(results: list, n: int, errors: dict, with_samples: bool) -> dic
                   "dubins_length": [r["dubins"]["length"] for r in planned]}
     for key in ("c", "transition_length", "max_curvature", "max_curvature_rate", "max_curvature_accel"):
         rows[key] = [r["parameters"][key] for r in planned]
-    for key in (*_CHECK_KEYS, "within_limits"):
-        rows[key] = [r["checks"][key] for r in planned]
+    for key in (*_CHECK_KEYS, "within_limits", "min_clearance", "min_clearance_s"):
+        rows[key] = [r["checks"].get(key) for r in planned]
+    if any(r.get("avoidance") is not None for r in planned):     # a batch among obstacles
+        rows["avoidance"] = [r.get("avoidance") for r in planned]
     rows["solve_time_ms"] = [r["solve_time_ms"] for r in planned]
     if any("frame" in r for r in planned):        # a wgs84 batch: every row has its frame block
         rows["frame"] = [r.get("frame") for r in planned]

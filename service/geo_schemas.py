@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import Field, PlainValidator, ValidationError
+from pydantic import Field, PlainValidator, ValidationError, field_validator
 from pydantic_core import InitErrorDetails
 
 from .geoframe import MAX_HALF_WIDTH_M, MAX_LATITUDE, MAX_SCALE_ERROR
@@ -71,6 +71,15 @@ class GeoPlanRequest(PlanRequest):
     waypoints: list[GeoPoint] = Field(
         default_factory=list, max_length=MAX_WAYPOINTS,
         description="Via points crossed exactly, in order (courses free); the same caps as in the local frame.")
+
+    @field_validator("obstacles", "keep_in")
+    @classmethod
+    def _no_map_yet(cls, value: Any) -> Any:
+        # a map in [lon, lat] would be read as metres by the local planner: refused, never ignored
+        if value:
+            raise ValueError("obstacles and keep_in are not taken in the wgs84 frame yet: plan this mission "
+                             "in the local frame (metres) to avoid them")
+        return value
 
 
 # --------------------------------------------------------------------------- the /plan body --

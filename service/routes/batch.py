@@ -34,6 +34,7 @@ import time
 from typing import Any
 
 import numpy as np
+
 from fastapi import APIRouter, Request
 from pydantic import ValidationError
 from starlette.responses import Response
@@ -43,7 +44,8 @@ from smoothpath.core.errors import CoreError, InvalidInput, SolverFailure
 from ..batch_schemas import MAX_BATCH_ITEMS, BatchColumnarResponse, BatchRequest, BatchResponse
 from ..errors import LimitExceeded, ServiceNotReady, _clean_errors, _validation_message, error_code, field_path, remember_request
 from ..limits import Budget, documented_errors
-from ..geo_schemas import FRAMES, GeoPlanRequest
+from ..obstacle_schemas import has_world, world_from_request
+from ..plan_schemas import OBSTACLE_FIELDS
 from ..plan_schemas import PlanRequest
 from ..batch_columns import parse_items
 from ..batch_writer import write_columnar, write_list
@@ -67,6 +69,8 @@ _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
 #: cost of about 10 ms: 256 items a chunk cost 6 times as much per item as one 10 000-item call.
 CHUNK_ITEMS = MAX_BATCH_ITEMS
 
+_OWN_WORLD = ("batch items share the batch's top-level obstacles, keep_in and clearance; an item may not "
+              "carry its own (plan it with POST /plan)")
 _NO_WAYPOINTS = ("batch items are two-pose requests (a route through via points can take seconds); "
                  "plan it with POST /plan")
 _SOLVER_FAILURE = ("the solver could not produce an answer that meets its accuracy checks; "
@@ -196,7 +200,8 @@ def _limit_error(index: int, exc: LimitExceeded) -> dict[str, Any]:
     return _core_error(index, exc, None)
 
 
-def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, max_samples: int):
+def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, max_samples: int, world=None,
+                clearance: float = 0.0):
     """Solve every valid item (one solve_batch and one batch_answer per chunk of a group) and
     gather the planned rows in item order; returns (Planned or None, errors by index)."""
     from smoothpath.core.planners.batch import solve_batch
@@ -232,11 +237,14 @@ def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, ma
                 errors[i] = _core_error(i, exc, items[i])
             continue
         words_list = None if words is None else list(words)
-        if family != "bump":
-            # core.batch_answer builds bump paths only: the other families are answered item by
-            # item, by /plan's own assembly and answer (the same answers, at /plan's cost per item)
-            _plan_one_by_one(members, cols.models, tuning, table, words_list, budget, with_samples, max_samples,
-                             samples_left, answers, errors)
+        if family != "bump" or world is not None:
+            # core.batch_answer builds bump paths in empty space only: the other families, and paths
+            # among obstacles, are answered item by item, by /plan's own assembly and answer (the same
+            # answers, at /plan's cost per item)
+            bodies = {i: cols.models[i] if i in cols.models else PlanRequest.model_validate(items[i])
+                      for i in members.tolist()}        # the items read as columns: their models too
+            _plan_one_by_one(members, bodies, tuning, table, words_list, budget, with_samples, max_samples,
+                             samples_left, answers, errors, world=world, clearance=clearance)
             continue
         params = (tuning.c, tuning.transition_length, tuning.k_max, tuning.max_curvature_rate,
                   tuning.max_curvature_accel)
@@ -283,7 +291,7 @@ def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, ma
 
 def _plan_one_by_one(members, bodies: dict, tuning, table, words, budget: Budget, with_samples: bool,
                      max_samples: int, samples_left: list, answers: dict, errors: dict,
-                     missions: dict | None = None) -> None:
+                     missions: dict | None = None, world=None, clearance: float = 0.0) -> None:
     """Plan ``members`` (item indices of one group; ``bodies[i]`` the PlanRequest of item i) as
     /plan would, one answer dict each: one solve_many call per chunk, then /plan's assembly and
     answer per item (for a wgs84 item, ``missions[i]`` checks its path and moves its answer back)."""
@@ -328,6 +336,8 @@ def _plan_one_by_one(members, bodies: dict, tuning, table, words, budget: Budget
                 continue
             assembled.append((i, body, {"tuning": tuning, "table": table, "plan": plan, "start": start,
                                         "goal": goal, "solve_ms": shared_ms}))
+        if world is not None:
+            assembled = _in_world(world, clearance, budget, table, words, assembled, errors)
         prefetch_endposes([solved["plan"].path for _, _, solved in assembled])
         for i, body, solved in assembled:
             try:
@@ -388,6 +398,54 @@ def _merge(chunks, dubins_words):
     return planned
 
 
+def _in_world(world, clearance: float, budget: Budget, table, words, assembled: list, errors: dict) -> list:
+    """The items of ``assembled`` (index, body, solved) in the batch's world: their start and goal
+    checked (all at once), their obstacle-free paths certified (all at once), and the items whose
+    path is not clear planned around the obstacles one by one (core.planners.obstacles, until the
+    batch's budget is used up); per-item errors for the others."""
+    from smoothpath.core.planners.obstacles import WorldPlan, plan_in_world
+    from smoothpath.core.world.clearance import certified_clearances
+
+    if not assembled:
+        return assembled
+    ends = np.array([[s["start"][0], s["start"][1], s["goal"][0], s["goal"][1]] for _, _, s in assembled])
+    ds, _ = world.point_distances(ends[:, 0], ends[:, 1])
+    dg, _ = world.point_distances(ends[:, 2], ends[:, 3])
+    ok = []
+    for (index, body, solved), a, b in zip(assembled, ds.tolist(), dg.tolist()):
+        if min(a, b) < clearance or min(a, b) == 0.0:
+            try:
+                world.check_point(solved["start"], "start", clearance)
+                world.check_point(solved["goal"], "goal", clearance)
+            except CoreError as exc:
+                errors[index] = _core_error(index, exc, body)
+                continue
+        ok.append((index, body, solved))
+    found = certified_clearances([s["plan"].path for _, _, s in ok], world)
+    deadline = budget.t0 + budget.seconds
+    out = []
+    for (index, body, solved), c in zip(ok, found):
+        if c.lower >= clearance and (clearance > 0.0 or c.lower > 0.0):
+            wp = WorldPlan(solved["plan"], c, "free")
+        elif budget.expired():
+            errors[index] = _over_budget(index, budget)
+            continue
+        else:
+            t1 = time.perf_counter()
+            try:
+                wp = plan_in_world(table, solved["start"], solved["goal"], world, clearance, (),
+                                   None if words is None else list(words), deadline=deadline)
+            except CoreError as exc:
+                errors[index] = _core_error(index, exc, body)
+                continue
+            except Exception as exc:
+                errors[index] = _bug(index, exc, body)
+                continue
+            solved = dict(solved, plan=wp.plan, solve_ms=solved["solve_ms"] + (time.perf_counter() - t1) * 1e3)
+        out.append((index, body, dict(solved, world=wp, world_map=world, clearance=clearance)))
+    return out
+
+
 @router.post(
     "/plan/batch",
     response_model=BatchResponse | BatchColumnarResponse,
@@ -405,7 +463,9 @@ def _merge(chunks, dubins_words):
         "null) and the answer is still a 200. The body is at most max_body_bytes (default 4 MiB; about 2 MB "
         "for 10000 compact items). `format: \"columnar\"` answers one array per field across the planned "
         "items (BatchColumnarResponse; docs/batch.md shows how to load it into numpy or pandas). A client "
-        "that sends `Accept-Encoding: gzip` gets answers of 64 KiB or more gzip-encoded."
+        "that sends `Accept-Encoding: gzip` gets answers of 64 KiB or more gzip-encoded. `obstacles`, `keep_in` and `clearance` at the top level are shared by every "
+        "item: each path keeps the clearance (certified in `checks.min_clearance`), or the item gets a per-item "
+        "error (`invalid_input` for a start or goal in an obstacle, `no_path`)."
     ),
     responses=_ERRORS,
 )
@@ -416,20 +476,30 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
         raise ServiceNotReady()
     budget = Budget(state.settings.solve_budget_s, route="/plan/batch")
     items = body.items
+    world = world_from_request(body.obstacles, body.keep_in, state.settings) if has_world(body) else None
     if body.frame == "wgs84":
+        if world is not None:
+            raise InvalidInput("obstacles", "obstacles and keep_in are not taken in the wgs84 frame yet: "
+                                            "send them with local items (metres)")
         planned, answers, errors = _plan_geo(items, state.cache, budget, body.samples, state.settings.max_samples)
     else:
-        # an item that names another frame than the batch's: its own error, naming `frame`
-        wrong = {i: raw["frame"] for i, raw in enumerate(items)
-                 if type(raw) is dict and raw.get("frame", "local") != "local" and raw.get("frame") in FRAMES}
+        # an item that names another frame than the batch's, or carries its own map: its own error
+        wrong = {i for i, raw in enumerate(items) if type(raw) is dict and (
+            (raw.get("frame", "local") != "local" and raw.get("frame") in FRAMES)
+            or any(f in raw for f in OBSTACLE_FIELDS))}
         cols = parse_items([None if i in wrong else raw for i, raw in enumerate(items)] if wrong else items)
         planned, answers, errors = _plan_items(items, cols, state.cache, budget, body.samples,
-                                               state.settings.max_samples)
-        for i, own in wrong.items():
+                                               state.settings.max_samples, world, body.clearance)
+        for i in wrong:
+            raw = items[i]
+            own = [f for f in OBSTACLE_FIELDS if f in raw]
             try:
-                _validate_item(items[i], "local")
+                _validate_item(raw, "local")
+                errors[i] = _core_error(i, InvalidInput(own[0], _OWN_WORLD), raw)
             except InvalidInput as exc:
-                errors[i] = _core_error(i, exc, items[i])
+                errors[i] = _core_error(i, exc, raw)
+            except ValidationError as exc:
+                errors[i] = _validation_error(i, exc)
     budget.record()
     if planned is None or (body.samples and planned.samples is None):
         planned = _nothing_planned()
