@@ -78,6 +78,11 @@ load: $(STAMP)
 	@test -f bench/load.py || { echo "make load: bench/load.py does not exist yet" >&2; exit 1; }
 	$(PY) bench/load.py $(LOAD_ARGS)
 
+# What each runtime special path saves: bench/load.py with each switched off in turn (SPECIAL_ARGS=...).
+.PHONY: special-paths
+special-paths: $(STAMP)
+	$(PY) bench/special_paths.py $(SPECIAL_ARGS)
+
 # Contract fuzzing (tests/service/test_fuzz.py, schemathesis): make test runs it with 25 cases per
 # operation and generation mode and a fixed seed; this runs FUZZ_EXAMPLES with a new seed each
 # time (printed, with the case counts in bench/results/fuzz.json; FUZZ_SEED=... to replay one).

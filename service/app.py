@@ -73,7 +73,8 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     cache = PoseTableCache(maxsize=settings.pose_table_cache_size)
     app.state.cache = cache
     # Two-pose POST /plan requests are solved by these threads, in arrival order (service.fastpath).
-    executor = ThreadPoolExecutor(max_workers=settings.plan_threads, thread_name_prefix="smoothpath-plan")
+    executor = (ThreadPoolExecutor(max_workers=settings.plan_threads, thread_name_prefix="smoothpath-plan")
+                if settings.plan_threads else None)     # 0: FastAPI's thread pool, as for routes
     app.state.plan_executor = executor
     await run_in_threadpool(_warm, cache, settings.warm)
     # Everything alive after the warm-up (modules, the app, the warm pose table) lives as long as the
@@ -93,7 +94,8 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         if settings.gc_freeze:
             gc.unfreeze()  # this app's objects can be collected again once it is gone (e.g. in tests)
         app.state.plan_executor = None
-        executor.shutdown(wait=False)  # uvicorn has let the requests in flight finish
+        if executor is not None:
+            executor.shutdown(wait=False)  # uvicorn has let the requests in flight finish
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

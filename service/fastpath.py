@@ -140,10 +140,10 @@ class PlanFastPath:
         plan threads for two poses, FastAPI's pool for a route)."""
         state = scope["app"].state
         # routes and plans among obstacles can take seconds: FastAPI's pool, as for routes
-        executor = (None if body.waypoints or body.obstacles or body.keep_in is not None
-                    else getattr(state, "plan_executor", None))
-        if executor is not None and _inline(body, state.settings.plan_inline_samples):
+        two_pose = not (body.waypoints or body.obstacles or body.keep_in is not None)
+        if two_pose and _inline(body, state.settings.plan_inline_samples):
             return self.endpoint(body, request, None)
+        executor = getattr(state, "plan_executor", None) if two_pose else None   # None: PLAN_THREADS=0
         if executor is not None:
             context = contextvars.copy_context()  # the request id of the log lines, as anyio copies it
             try:

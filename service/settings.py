@@ -19,7 +19,7 @@ SMOOTHPATH_MAX_OBSTACLE_VERTICES    20000        most positions in all obstacles
 SMOOTHPATH_SOLVE_BUDGET_S           10           solve-time budget of one request (s)
 SMOOTHPATH_MAX_IN_FLIGHT            64           solver requests admitted per worker
 SMOOTHPATH_MAX_CONCURRENT_ROUTES    2            routes (via points) solved at once per worker
-SMOOTHPATH_PLAN_THREADS             1            threads solving two-pose /plan per worker (FIFO)
+SMOOTHPATH_PLAN_THREADS             1            threads solving two-pose /plan per worker (FIFO); 0: FastAPI's pool
 SMOOTHPATH_PLAN_INLINE_SAMPLES      1000         two-pose /plan of at most this many samples: in the event loop
 SMOOTHPATH_MALLOC_THRESHOLD_MB      32           glibc mmap threshold (MiB; trim: twice it); 0: glibc's defaults
 SMOOTHPATH_FAST_PATH                on           plain POST /plan around FastAPI's request handling (service.fastpath)
@@ -152,7 +152,7 @@ class Settings:
         _int_in(f"{ENV_PREFIX}MAX_OBSTACLE_VERTICES", self.max_obstacle_vertices, 0, MAX_OBSTACLE_VERTICES_LIMIT)
         _int_in(f"{ENV_PREFIX}MAX_IN_FLIGHT", self.max_in_flight, 1, 100_000)
         _int_in(f"{ENV_PREFIX}MAX_CONCURRENT_ROUTES", self.max_concurrent_routes, 1, 10_000)
-        _int_in(f"{ENV_PREFIX}PLAN_THREADS", self.plan_threads, 1, 64)
+        _int_in(f"{ENV_PREFIX}PLAN_THREADS", self.plan_threads, 0, 64)
         _int_in(f"{ENV_PREFIX}PLAN_INLINE_SAMPLES", self.plan_inline_samples, 0, 100_000)
         _int_in(f"{ENV_PREFIX}MALLOC_THRESHOLD_MB", self.malloc_threshold_mb, 0, 32)
         for name in ("fast_path", "accept_threads", "gc_freeze"):

@@ -233,6 +233,17 @@ def test_no_plan_in_the_event_loop_with_plan_inline_samples_zero(monkeypatch: py
     assert [place.startswith("smoothpath-plan") for _, place in seen] == [True, True]
 
 
+def test_without_plan_threads_the_larger_plans_go_to_fastapis_pool(monkeypatch: pytest.MonkeyPatch) -> None:
+    seen = _where(monkeypatch)
+    with started(plan_threads=0) as client:
+        assert client.app.state.plan_executor is None
+        for body in (FIG13, MANY):
+            assert client.post("/plan", json=body).status_code == 200
+    places = [place for _, place in seen]
+    assert places[0] == "loop"                       # small plans still in the event loop
+    assert places[1] != "loop" and not places[1].startswith("smoothpath-plan")
+
+
 def test_the_inline_plan_answers_as_the_plan_thread_does() -> None:
     """The same request answered in the event loop and in the plan thread: the same answer (but
     for the solve time)."""

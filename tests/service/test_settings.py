@@ -116,7 +116,7 @@ def test_python_m_service_serves_with_httptools_and_uvloop() -> None:
 
 
 @pytest.mark.parametrize("field, name, default, good, bad", [
-    ("plan_threads", "SMOOTHPATH_PLAN_THREADS", 1, {"3": 3}, ("0", "65", "two")),
+    ("plan_threads", "SMOOTHPATH_PLAN_THREADS", 1, {"3": 3, "0": 0}, ("-1", "65", "two")),
     ("plan_inline_samples", "SMOOTHPATH_PLAN_INLINE_SAMPLES", 1000, {"0": 0, "5000": 5000}, ("-1", "100001", "many")),
     ("malloc_threshold_mb", "SMOOTHPATH_MALLOC_THRESHOLD_MB", 32, {"0": 0, "8": 8}, ("-1", "33", "lots")),
 ])
