@@ -27,6 +27,8 @@ from starlette.concurrency import run_in_threadpool
 from . import __version__, metrics
 from .allocator import set_malloc_thresholds
 from .errors import install_error_handlers
+from .batch_fastpath import BatchFastPath
+from .batch_schemas import BatchRequest
 from .fastpath import PlanFastPath
 from .limits import BodySizeLimit, SolverAdmission
 from .observability import RequestContext
@@ -112,9 +114,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.malloc_tuned = False
     app.state.route_slots = threading.BoundedSemaphore(settings.max_concurrent_routes)
     # Pure ASGI middlewares, the last added outermost: request id, access log and metrics; CORS;
-    # the API key; solver admission; the body size limit; the fast path of POST /plan.
+    # the API key; solver admission; the body size limit; the fast paths of POST /plan and /plan/batch.
     if settings.fast_path:
         app.add_middleware(PlanFastPath, route=plan.route(), model=PlanRequest)
+        app.add_middleware(BatchFastPath, route=batch.route(), model=BatchRequest)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_middleware(SolverAdmission, max_in_flight=settings.max_in_flight, on_change=metrics.set_in_flight)
     if settings.api_keys:

@@ -16,12 +16,15 @@ max_samples samples (an item past it gets a per-item ``limit_exceeded`` naming
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from smoothpath.core.batch_answer import TRANSITION
 from smoothpath.core.errors import InvalidInput
 from smoothpath.core.guidance import shape_integrals
-from smoothpath.core.geometry.path import SAMPLE_NODES, _panel_tables, _shape_derivs
+from smoothpath.core.geometry.path import (MIN_UNIFORM_PANELS, PANEL_GRADED_LEVELS, PANEL_NODES, PANEL_TURN,
+                                            SAMPLE_NODES, _shape_derivs)
 from smoothpath.core.shapes.quadrature import gauss_legendre
 
 from .errors import LimitExceeded
@@ -32,6 +35,102 @@ __all__ = ["sample_rows", "merge_samples", "SAMPLE_KEYS", "GUIDANCE_KEYS"]
 SAMPLE_KEYS = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
 GUIDANCE_KEYS = ("t", "turn_rate", "lateral_accel", "lateral_jerk")
 _ROW_KEYS = ("speed", "duration", "cost_lateral_accel_squared", "cost_lateral_jerk_squared", "cost_turn_rate_squared")
+
+
+def _distinct(*columns: np.ndarray):
+    """(first, inverse) of the distinct rows of equal-length float64 ``columns``, compared bit for
+    bit: ``first`` the index of one occurrence of each, ``inverse`` the distinct row of each."""
+    rows = np.ascontiguousarray(np.stack(columns, axis=1))
+    if not rows.shape[0]:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    keys = rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1]))).ravel()
+    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    return first, inverse.ravel()
+
+
+@dataclass
+class PanelTables:
+    """The panel tables of many transitions, flat: table j's panel edges (m, from the transition's
+    start) are ``edge[start[j]:start[j + 1]]``, the cumulative displacements there (complex, in
+    the transition's own frame) ``cum[...]`` likewise, and its edges on [0, 1] are
+    ``edges01[rule[j]]`` (one array per panel count)."""
+
+    start: np.ndarray
+    edge: np.ndarray
+    cum: np.ndarray
+    rule: np.ndarray
+    edges01: list
+
+
+def panel_tables(heading_table, k0: np.ndarray, k1: np.ndarray, L: np.ndarray) -> PanelTables:
+    """The panel tables of :func:`core.geometry.path._panel_tables` for transitions k0 -> k1 over L
+    (1/m, 1/m, m; arrays; the same rule and operations), every rise 0 -> |a| over L integrated once
+    for all the transitions it gives, all rises of one panel count in one array operation.
+
+    The mirror image of a rise 0 -> a is the rise 0 -> -a (the conjugate displacements), and
+    with h(v) + h(1 - v) = 1 (the tanh-tan bump is point-symmetric) the fall a -> 0 over L is
+    the rise 0 -> a run backwards and mirrored: its displacement at u is
+    ``exp(i a L / 2) conj(Z(L) - Z(L - u))``, Z the rise's.  The panel edges of the rule are
+    symmetric (e_j + e_{N-j} = 1 exactly, :func:`core.shapes.quadrature.panel_edges`) and the
+    same for a rise and its fall (their panel count depends on (|k0| + |k1|) L), so the fall's
+    cumulative displacements at its edges are the rise's, reversed: the same integrals, to
+    rounding.  Transitions between two non-zero curvatures (dips and reversals of near words)
+    are integrated directly.
+    """
+    T = L.size
+    rise = (k0 == 0.0) & (k1 != 0.0)
+    fall = (k1 == 0.0) & (k0 != 0.0)
+    other = ~(rise | fall)
+    a = np.where(rise, k1, k0)                               # the signed peak of a rise or fall
+    # the integrals: |a| rises (one per distinct (|a|, L)), and the others as they are
+    ik0 = np.where(other, k0, 0.0)
+    ik1 = np.where(other, k1, np.abs(a))
+    first, which = _distinct(ik0, ik1, L)
+    uk0, uk1, uL = ik0[first], ik1[first], L[first]
+    n_uniform = np.maximum(MIN_UNIFORM_PANELS, np.ceil((np.abs(uk0) + np.abs(uk1)) * uL / PANEL_TURN)).astype(np.int64)
+    rules = np.unique(n_uniform)
+    edges01 = []
+    u_rule = np.searchsorted(rules, n_uniform)
+    u_cum: list = [None] * rules.size
+    for r, n in enumerate(rules.tolist()):
+        e01, v, w, H = heading_table.at_nodes(n, PANEL_GRADED_LEVELS, PANEL_NODES)
+        edges01.append(e01)
+        sel = np.nonzero(u_rule == r)[0]
+        Lr = uL[sel]
+        k0L, DL, Lc = (uk0[sel] * Lr)[:, None, None], ((uk1[sel] - uk0[sel]) * Lr)[:, None, None], Lr[:, None, None]
+        phase = k0L * v + DL * H
+        vals = np.empty(phase.shape, dtype=complex)       # exp(i phase), the same bits, as cos and sin
+        np.cos(phase, out=vals.real)
+        np.sin(phase, out=vals.imag)
+        vals *= w * Lc
+        cum = np.zeros((sel.size, v.shape[0] + 1), dtype=complex)
+        np.cumsum(vals.sum(axis=2), axis=1, out=cum[:, 1:])
+        u_cum[r] = (sel, cum)
+    # every transition's table, grouped by rule
+    rule = u_rule[which]
+    sizes = np.array([e.size for e in edges01], dtype=np.int64)[rule]
+    start = np.zeros(T + 1, dtype=np.int64)
+    np.cumsum(sizes, out=start[1:])
+    edge = np.empty(int(start[-1]))
+    cum = np.empty(int(start[-1]), dtype=complex)
+    for r in range(rules.size):
+        mine = np.nonzero(rule == r)[0]
+        if not mine.size:
+            continue
+        sel, table = u_cum[r]
+        row = np.searchsorted(sel, which[mine])              # sel is sorted: the row of each
+        C = table[row]
+        neg = (a[mine] < 0.0) & ~other[mine]
+        C = np.where(neg[:, None], np.conj(C), C)
+        f = fall[mine]
+        if f.any():
+            phi = 0.5 * a[mine][f] * L[mine][f]
+            C[f] = (np.cos(phi) + 1j * np.sin(phi))[:, None] * np.conj(C[f][:, -1:] - C[f][:, ::-1])
+        E = edges01[r].size
+        flat = (start[mine][:, None] + np.arange(E)).reshape(-1)
+        cum[flat] = C.reshape(-1)
+        edge[flat] = (edges01[r] * L[mine][:, None]).reshape(-1)
+    return PanelTables(start=start, edge=edge, cum=cum, rule=rule, edges01=edges01)
 
 
 def _left_aligned(mask: np.ndarray, *arrays):
@@ -199,16 +298,17 @@ def _sample(ans, rows, length, has_step, step, count, ns, extra, table) -> dict:
     if f_L.size:
         need[g[has & f_tr[np.minimum(g, f_L.size - 1)]]] = True
     need |= f_tr & np.isnan(f_dz.real)
-    tabs = {}
+    # one table per distinct (k0, k1, L); tab_id: the table of each flat segment that has one
+    tab_id = np.full(f_L.size, -1, dtype=np.int64)
+    tabs = None
     ti = np.nonzero(need)[0]
     if ti.size:
-        keys = list(zip(f_k0[ti].tolist(), f_k1[ti].tolist(), f_L[ti].tolist()))
-        uniq = list(dict.fromkeys(keys))
-        got = _panel_tables(heading_table, uniq)
-        tabs = dict(zip(uniq, got))
-        for t, key in zip(ti.tolist(), keys):
-            if np.isnan(f_dz[t].real):
-                f_dz[t] = tabs[key][2][-1]
+        first, ids = _distinct(f_k0[ti], f_k1[ti], f_L[ti])
+        tabs = panel_tables(heading_table, f_k0[ti[first]], f_k1[ti[first]], f_L[ti[first]])
+        tab_id[ti] = ids
+        open_ = np.isnan(f_dz[ti].real)
+        if open_.any():
+            f_dz[ti[open_]] = tabs.cum[tabs.start[ids[open_] + 1] - 1]
     # start poses of every segment (Path.__init__'s running sums, slot after slot)
     z0 = np.zeros(f_L.size, dtype=complex)
     th0 = np.zeros(f_L.size)
@@ -252,29 +352,22 @@ def _sample(ans, rows, length, has_step, step, count, ns, extra, table) -> dict:
     ts = np.nonzero(has & f_tr[g])[0] if f_L.size else np.zeros(0, dtype=np.int64)
     if ts.size:
         gt = g[ts]
-        keys = list(zip(f_k0[gt].tolist(), f_k1[gt].tolist(), f_L[gt].tolist()))
-        # one global panel table over the distinct transitions sampled
-        order = list(dict.fromkeys(keys))
-        pos = {key: q for q, key in enumerate(order)}
-        q = np.fromiter(map(pos.__getitem__, keys), dtype=np.int64, count=len(keys))
-        starts_q = np.zeros(len(order) + 1, dtype=np.int64)
-        np.cumsum([tabs[key][1].size for key in order], out=starts_q[1:])
-        edge = np.concatenate([tabs[key][1] for key in order])
-        cum = np.concatenate([tabs[key][2] for key in order])
+        q = tab_id[gt]
         L = f_L[gt]
         kk0 = f_k0[gt]
         D = f_k1[gt] - kk0
         DL = D * L
         uu = u[ts]
         v = uu / L
-        # the panel of each sample: search its transition's edges (on [0, 1]; same rule per count)
+        # the panel of each sample: search its transition's edges (on [0, 1]; one rule per panel count)
         jp = np.empty(ts.size, dtype=np.int64)
-        n_edges = np.array([tabs[key][0].size for key in order])[q]
-        for ne in np.unique(n_edges).tolist():
-            sel = np.nonzero(n_edges == ne)[0]
-            e01 = tabs[keys[int(sel[0])]][0]
-            jp[sel] = e01[1:].searchsorted(v[sel], side="right")
-        pj = starts_q[q] + jp
+        rule = tabs.rule[q]
+        for r, e01 in enumerate(tabs.edges01):
+            sel = np.nonzero(rule == r)[0]
+            if sel.size:
+                jp[sel] = e01[1:].searchsorted(v[sel], side="right")
+        pj = tabs.start[q] + jp
+        edge, cum = tabs.edge, tabs.cum
         a0 = edge[pj]
         h = uu - a0
         xg, wg = gauss_legendre(SAMPLE_NODES)

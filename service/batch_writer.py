@@ -5,11 +5,9 @@ Both formats are written from the arrays of :class:`service.batch_writer.Planned
 
 * ``list`` (the default): ``{"results": [...], "count", "errors"}``, each result the
   /plan answer of its item with its ``index`` -- the same keys in the same order as
-  POST /plan.  Each array is checked once and turned into Python numbers by one
-  ``tolist``; segments and turns are plain dicts sliced per row, the constant parts
-  (units, each distinct ``parameters``) and the samples (one orjson call per row on
-  views of the flat arrays) are ``orjson.Fragment`` s, and orjson writes the whole
-  answer in one call.
+  POST /plan -- written as text from the arrays by :mod:`service.batch_text` (the
+  numbers of whole columns by one orjson call, a template per result shape), without
+  a Python object per number.
 * ``columnar``: one array per field across the planned items, the variable-length
   parts (segments, turns, samples) as flat arrays with per-item offsets (Arrow's list
   layout), and the errors as a list of ``{index, code, message, field, detail}``; one
@@ -31,6 +29,7 @@ import orjson
 
 from smoothpath.core.batch_answer import SEGMENT_KINDS, TURN_KINDS
 
+from .batch_text import list_text
 from .responses import NonFiniteOutputError
 
 __all__ = ["Planned", "write_list", "write_columnar", "finite"]
@@ -39,7 +38,6 @@ _NUMPY = orjson.OPT_SERIALIZE_NUMPY
 _UNITS = orjson.dumps({"length": "m", "angle": "rad", "curvature": "1/m", "curvature_rate": "1/m^2",
                        "curvature_accel": "1/m^3"})
 UNITS = orjson.loads(_UNITS)
-_UNITS_FRAGMENT = orjson.Fragment(_UNITS)
 
 
 def finite(arr: np.ndarray, where: str) -> np.ndarray:
@@ -96,117 +94,38 @@ _CHECK_KEYS = ("end_position_error", "end_heading_error", "max_abs_curvature", "
 
 
 def write_list(p: Planned, n: int, errors: dict, with_samples: bool = False) -> bytes:
-    """The ``list`` answer of a batch of ``n`` items (see the module docstring).
-
-    The objects are plain dicts and lists (orjson writes them in one call), made with the
-    cyclic garbage collector paused: they hold no cycles, and the collections their tens of
-    thousands of containers would set off (each scanning all of them) cost more than
-    building them."""
+    """The ``list`` answer of a batch of ``n`` items (see the module docstring): every array is
+    checked finite once, then the text is written by :func:`service.batch_text.list_text`."""
+    if p.index.size:
+        _finite_list(p, with_samples)
     enabled = gc.isenabled()
-    gc.disable()
+    gc.disable()          # the error objects of pydantic hold no cycles either
     try:
-        return _write_list(p, n, errors, with_samples)
+        return list_text(p, n, errors, _UNITS, with_samples)
     finally:
         if enabled:
             gc.enable()
 
 
-def _write_list(p: Planned, n: int, errors: dict, with_samples: bool) -> bytes:
-    m = p.index.size
-    results: list = [None] * n
-    for i, err in errors.items():
-        results[i] = err
-    if m:
-        seg_off = np.zeros(m + 1, dtype=np.int64)
-        np.cumsum(p.seg_mask.sum(axis=1), out=seg_off[1:])
-        turn_off = np.zeros(m + 1, dtype=np.int64)
-        np.cumsum(p.turn_mask.sum(axis=1), out=turn_off[1:])
-        sm = p.seg_mask
-        kinds = p.seg_kind[sm]
-        c_row = finite(p.params[:, 0], "$.parameters.c").tolist()
-        seg_row = np.repeat(np.arange(m), np.diff(seg_off))
-        c_seg = [c_row[r] if k == 2 else None for r, k in zip(seg_row.tolist(), kinds.tolist())]
-        names = [SEGMENT_KINDS[k] for k in kinds.tolist()]
-        segs = [{"kind": k, "s0": a, "length": b, "curvature_start": c, "curvature_end": d, "c": e}
-                for k, a, b, c, d, e in zip(names, finite(p.seg_s0[sm], "$.segments.s0").tolist(),
-                                            finite(p.seg_length[sm], "$.segments.length").tolist(),
-                                            finite(p.seg_k0[sm], "$.segments.curvature_start").tolist(),
-                                            finite(p.seg_k1[sm], "$.segments.curvature_end").tolist(), c_seg)]
-        tm = p.turn_mask
-        turns = [{"direction": "L" if d else "R", "angle": a, "kind": TURN_KINDS[k], "peak_curvature": q}
-                 for d, a, k, q in zip(p.turn_left[tm].tolist(), finite(p.turn_angle[tm], "$.turns.angle").tolist(),
-                                       p.turn_kind[tm].tolist(), finite(p.turn_peak[tm], "$.turns.peak_curvature").tolist())]
-        params = _params_objects(p.params)
-        ch = p.checks
-        cols = [finite(ch[key], f"$.checks.{key}").tolist() for key in _CHECK_KEYS]
-        within = ch["within_limits"].tolist()
-        so, to = seg_off.tolist(), turn_off.tolist()
-        samples = _sample_objects(p) if with_samples else None
-        guidance = _guidance_objects(p) if with_samples else None
-        for r, (i, w, L, dw, dL, ms, e0, e1, e2, e3, e4, ok) in enumerate(zip(
-                p.index.tolist(), p.word, finite(p.length, "$.length").tolist(), p.dubins_word,
-                finite(p.dubins_length, "$.dubins.length").tolist(), finite(p.solve_ms, "$.solve_time_ms").tolist(),
-                *cols, within)):
-            res = {"word": w, "length": L, "dubins": {"word": dw, "length": dL, "waypoint_headings": []},
-                   "parameters": params[r], "segments": segs[so[r]:so[r + 1]], "turns": turns[to[r]:to[r + 1]],
-                   "waypoint_s": [],
-                   "checks": {"end_position_error": e0, "end_heading_error": e1, "max_abs_curvature": e2,
-                              "max_abs_curvature_rate": e3, "max_abs_curvature_accel": e4, "within_limits": ok,
-                              "waypoint_errors": []},
-                   "solve_time_ms": ms, "units": _UNITS_FRAGMENT}
-            if with_samples:
-                res["samples"] = orjson.Fragment(samples[r])
-                res["guidance"] = orjson.Fragment(guidance[r])
-            res["index"] = i
-            results[i] = res
-    return orjson.dumps({"results": results, "count": n, "errors": len(errors)}, option=_NUMPY)
-
-
-def _params_objects(params: np.ndarray) -> list:
-    """The "parameters" object of each row (one Fragment per distinct row)."""
-    uniq, inverse = np.unique(finite(params, "$.parameters"), axis=0, return_inverse=True)
-    frags = [orjson.Fragment(orjson.dumps({"c": float(r[0]), "transition_length": float(r[1]),
-                                           "max_curvature": float(r[2]), "max_curvature_rate": float(r[3]),
-                                           "max_curvature_accel": float(r[4])})) for r in uniq]
-    return [frags[j] for j in inverse.ravel().tolist()]
-
-
-def _params_fragments(params: np.ndarray) -> np.ndarray:
-    """The "parameters" object of each row (one orjson call per distinct row)."""
-    out = np.empty(params.shape[0], dtype=object)
-    uniq, inverse = np.unique(params, axis=0, return_inverse=True)
-    frags = [orjson.dumps({"c": float(r[0]), "transition_length": float(r[1]), "max_curvature": float(r[2]),
-                           "max_curvature_rate": float(r[3]), "max_curvature_accel": float(r[4])})
-             for r in finite(uniq, "$.parameters")]
-    out[:] = [frags[j] for j in inverse.ravel().tolist()]
-    return out
-
-
-def _sample_objects(p: Planned) -> list:
-    """The "samples" object of each row: one orjson call per row on views of the flat arrays."""
-    keys = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
-    flat = {key: finite(p.samples[key], f"$.samples.{key}") for key in keys}
-    off = p.sample_offsets.tolist()
-    return [orjson.dumps({key: flat[key][a:b] for key in keys}, option=_NUMPY) for a, b in zip(off, off[1:])]
-
-
-def _guidance_objects(p: Planned) -> list:
-    """The "guidance" object of each row (speed, duration, the time law at the samples, cost)."""
-    g = p.guidance
-    keys = ("t", "turn_rate", "lateral_accel", "lateral_jerk")
-    flat = {key: finite(g[key], f"$.guidance.{key}") for key in keys}
-    per = {key: finite(g[key], f"$.guidance.{key}").tolist() for key in
-           ("speed", "duration", "cost_lateral_accel_squared", "cost_lateral_jerk_squared", "cost_turn_rate_squared")}
-    off = p.sample_offsets.tolist()
-    out = []
-    for r, (a, b) in enumerate(zip(off, off[1:])):
-        out.append(orjson.dumps({"speed": per["speed"][r], "duration": per["duration"][r],
-                                 **{key: flat[key][a:b] for key in keys},
-                                 "cost": {"lateral_accel_squared": per["cost_lateral_accel_squared"][r],
-                                          "lateral_jerk_squared": per["cost_lateral_jerk_squared"][r],
-                                          "turn_rate_squared": per["cost_turn_rate_squared"][r],
-                                          "duration": per["duration"][r]}}, option=_NUMPY))
-    return out
+def _finite_list(p: Planned, with_samples: bool) -> None:
+    sm, tm = p.seg_mask, p.turn_mask
+    finite(p.params, "$.parameters")
+    finite(p.seg_s0[sm], "$.segments.s0")
+    finite(p.seg_length[sm], "$.segments.length")
+    finite(p.seg_k0[sm], "$.segments.curvature_start")
+    finite(p.seg_k1[sm], "$.segments.curvature_end")
+    finite(p.turn_angle[tm], "$.turns.angle")
+    finite(p.turn_peak[tm], "$.turns.peak_curvature")
+    for key in _CHECK_KEYS:
+        finite(p.checks[key], f"$.checks.{key}")
+    finite(p.length, "$.length")
+    finite(p.dubins_length, "$.dubins.length")
+    finite(p.solve_ms, "$.solve_time_ms")
+    if with_samples:
+        for key, arr in p.samples.items():
+            finite(arr, f"$.samples.{key}")
+        for key, arr in p.guidance.items():
+            finite(arr, f"$.guidance.{key}")
 
 
 def write_columnar(p: Planned, n: int, errors: dict, with_samples: bool = False) -> bytes:

@@ -20,7 +20,7 @@ SMOOTHPATH_MAX_CONCURRENT_ROUTES    2            routes (via points) solved at o
 SMOOTHPATH_PLAN_THREADS             1            threads solving two-pose /plan per worker (FIFO)
 SMOOTHPATH_PLAN_INLINE_SAMPLES      1000         two-pose /plan of at most this many samples: in the event loop
 SMOOTHPATH_MALLOC_THRESHOLD_MB      32           glibc mmap threshold (MiB; trim: twice it); 0: glibc's defaults
-SMOOTHPATH_FAST_PATH                on           plain POST /plan around FastAPI's request handling (service.fastpath)
+SMOOTHPATH_FAST_PATH                on           plain POST /plan and /plan/batch around FastAPI's request handling
 SMOOTHPATH_ACCEPT_THREADS           on           with workers > 1, each accepts in a thread of its own (service.balance)
 SMOOTHPATH_GC_FREEZE                on           freeze what start-up left alive out of the garbage collector's scans
 SMOOTHPATH_LOG_FORMAT               json         log lines: json (one object a line) or text
@@ -117,7 +117,8 @@ class Settings:
     #: (service.allocator: large numpy temporaries stay on the heap, no page faults); 0:
     #: glibc's own (adaptive) defaults.
     malloc_threshold_mb: int = 32
-    #: The plain two-pose POST /plan goes around FastAPI's request handling (service.fastpath).
+    #: The plain two-pose POST /plan and POST /plan/batch go around FastAPI's request handling
+    #: (service.fastpath, service.batch_fastpath).
     fast_path: bool = True
     #: With several workers, each accepts connections in a thread of its own (service.balance).
     accept_threads: bool = True

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, Request
+from fastapi.routing import APIRoute
 from pydantic import ValidationError
 from starlette.responses import Response
 
@@ -206,17 +207,25 @@ def _merge(chunks, dubins_words):
         return None
     index = np.concatenate([c[0] for c in chunks])
     order = np.argsort(index, kind="stable")
+    ordered = bool((order == np.arange(order.size)).all())   # one group (or groups in item order)
 
     def cat(get):
-        return np.concatenate([get(c) for c in chunks])[order]
+        if len(chunks) == 1:
+            got = get(chunks[0])
+            return got if ordered else got[order]
+        got = np.concatenate([get(c) for c in chunks])
+        return got if ordered else got[order]
 
-    word = [w for c in chunks for w in (c[1].word[r] for r in c[2].tolist())]
-    dub = [dubins_words[j] for c in chunks for j in c[1].dubins_word[c[2]].tolist()]
+    def cat_list(values):
+        return values if ordered else [values[j] for j in order.tolist()]
+
+    word = cat_list([w for c in chunks for w in (c[1].word[r] for r in c[2].tolist())])
+    dub = cat_list([dubins_words[j] for c in chunks for j in c[1].dubins_word[c[2]].tolist()])
     checks = {key: cat(lambda c, key=key: c[1].checks[key][c[2]]) for key in chunks[0][1].checks}
     planned = Planned(
-        index=index[order], word=[word[j] for j in order.tolist()], length=cat(lambda c: c[1].length[c[2]]),
-        dubins_word=[dub[j] for j in order.tolist()], dubins_length=cat(lambda c: c[1].dubins_length[c[2]]),
-        params=cat(lambda c: np.tile(np.array(c[3], dtype=float), (c[2].size, 1))),
+        index=index if ordered else index[order], word=word, length=cat(lambda c: c[1].length[c[2]]),
+        dubins_word=dub, dubins_length=cat(lambda c: c[1].dubins_length[c[2]]),
+        params=cat(lambda c: np.broadcast_to(np.array(c[3], dtype=float), (c[2].size, 5))),
         seg_mask=cat(lambda c: c[1].seg_mask[c[2]]), seg_kind=cat(lambda c: c[1].seg_kind[c[2]]),
         seg_s0=cat(lambda c: c[1].seg_s0[c[2]]), seg_length=cat(lambda c: c[1].seg_length[c[2]]),
         seg_k0=cat(lambda c: c[1].seg_k0[c[2]]), seg_k1=cat(lambda c: c[1].seg_k1[c[2]]),
@@ -285,3 +294,9 @@ def _nothing_planned():
                    guidance={k: z for k in ("speed", "duration", "t", "turn_rate", "lateral_accel", "lateral_jerk",
                                             "cost_lateral_accel_squared", "cost_lateral_jerk_squared", "cost_turn_rate_squared")},
                    sample_offsets=np.zeros(1, dtype=np.int64))
+
+
+def route() -> APIRoute:
+    """The APIRoute of POST /plan/batch (its endpoint is :func:`plan_batch`), for
+    :class:`service.batch_fastpath.BatchFastPath`."""
+    return next(r for r in router.routes if isinstance(r, APIRoute) and r.path == "/plan/batch" and "POST" in r.methods)

@@ -1,0 +1,160 @@
+"""POST /plan/batch without FastAPI's body handling: orjson, the route's own function, the same answers.
+
+FastAPI reads a JSON body with the ``json`` module (``Request.json()``) and
+validates it with the body model.  For a batch of 10 000 items that is the
+largest part of the request after the solve itself: about 140-190 ms to decode
+the 2 MB body with ``json`` and the cyclic garbage collector running (its
+collections scan the hundred thousand new containers again and again), and
+35-50 ms to validate ``items``, whose every entry goes through the model's
+per-item validator (a Python call that returns it unchanged: items are validated
+by the route).  :class:`BatchFastPath` -- an innermost middleware beside
+:class:`service.fastpath.PlanFastPath`: request ids, access log, metrics, API
+keys, CORS, solver admission and the body size limit all still apply -- does
+this instead when the request is the plain case:
+
+* ``POST /plan/batch`` with no query string, no ``root_path``, a first
+  ``Content-Type`` of exactly ``application/json`` and FastAPI's native
+  telemetry not active for the request (as for the /plan fast path);
+* a body that ``orjson.loads`` parses (strict JSON in UTF-8: what it refuses,
+  e.g. ``NaN`` or UTF-16, goes to FastAPI), with the collector paused, into a
+  JSON object that :func:`batch_body` accepts: exactly the constraints of
+  :class:`service.batch_schemas.BatchRequest` (no other field; ``items`` a list of
+  1..MAX_BATCH_ITEMS entries of any JSON value; ``format`` the string ``list`` or
+  ``columnar``; ``samples`` a boolean), built with ``model_construct`` (the same
+  model, the same fields set) without the per-item validator calls.
+
+Then the route function (:func:`service.routes.batch.plan_batch`) runs in the
+thread pool FastAPI would run it in (``run_in_threadpool``), the parsing too:
+neither holds the event loop.  ``scope["route"]`` and ``scope["endpoint"]`` are set as the router
+sets them, and an exception the route raises is answered by the application's
+handler for it (:meth:`service.fastpath.PlanFastPath._handler`).  Anything else
+goes to FastAPI with the messages already received replayed, so every error
+answer is FastAPI's own.  ``tests/service/test_batch_fastpath.py`` compares both
+paths (an app with ``fast_path`` off answers every request through FastAPI).
+"""
+
+from __future__ import annotations
+
+import gc
+from typing import Any
+
+import orjson
+from starlette.concurrency import run_in_threadpool
+from starlette.requests import Request
+
+from .batch_schemas import MAX_BATCH_ITEMS
+from .fastpath import PlanFastPath, _is_async, _replay
+
+__all__ = ["BatchFastPath", "batch_body"]
+
+_JSON = b"application/json"
+_PATH = "/plan/batch"
+_FIELDS = frozenset(("items", "format", "samples"))
+_FORMATS = ("list", "columnar")
+
+
+def batch_body(raw: bytes, model: type) -> Any:
+    """``model`` (BatchRequest) built from the JSON ``raw`` when orjson parses it and it meets the
+    model's constraints (see the module docstring); None otherwise (FastAPI then answers)."""
+    enabled = gc.isenabled()
+    gc.disable()          # the items hold no cycles; collections would rescan them as they are made
+    try:
+        obj = orjson.loads(raw)
+    except orjson.JSONDecodeError:
+        return None
+    finally:
+        if enabled:
+            gc.enable()
+    if type(obj) is not dict or "items" not in obj or not _FIELDS.issuperset(obj):
+        return None
+    items = obj["items"]
+    if type(items) is not list or not 1 <= len(items) <= MAX_BATCH_ITEMS:
+        return None
+    fmt = obj.get("format", "list")
+    if type(fmt) is not str or fmt not in _FORMATS:
+        return None
+    if type(obj.get("samples", False)) is not bool:
+        return None
+    return model.model_construct(**obj)
+
+
+class BatchFastPath(PlanFastPath):
+    """The plain POST /plan/batch straight to the route function (see the module docstring)."""
+
+    def __init__(self, app: Any, route: Any, model: type) -> None:
+        self.app = app
+        self.route = route                  # the APIRoute of POST /plan/batch
+        self.endpoint = route.endpoint
+        self.model = model                  # its body model (BatchRequest)
+        self._handlers = None
+        _check_signature(route, model)
+
+    async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
+        if (scope["type"] != "http" or scope["path"] != _PATH or scope["method"] != "POST"
+                or scope.get("query_string") or scope.get("root_path") or "fastapi.telemetry" in scope):
+            await self.app(scope, receive, send)
+            return
+        content_type = None
+        for name, value in scope["headers"]:
+            if name == b"content-type":
+                content_type = value
+                break
+        if content_type != _JSON:
+            await self.app(scope, receive, send)
+            return
+        messages: list[dict] = []
+        chunks: list[bytes] = []
+        while True:
+            message = await receive()
+            messages.append(message)
+            if message["type"] != "http.request":
+                break  # a disconnect: FastAPI answers it (from the replay)
+            chunks.append(message.get("body", b""))
+            if not message.get("more_body", False):
+                break
+        body = None
+        if messages[-1]["type"] == "http.request":
+            raw = chunks[0] if len(chunks) == 1 else b"".join(chunks)
+            try:
+                body = await run_in_threadpool(batch_body, raw, self.model)
+            except Exception:  # anything unexpected while parsing: FastAPI's answer
+                body = None
+        if body is None:
+            await self.app(scope, _replay(messages, receive), send)
+            return
+
+        scope["endpoint"] = self.endpoint
+        scope["route"] = self.route
+        scope.setdefault("path_params", {})
+        request = Request(scope, receive, send)
+        try:
+            response = await run_in_threadpool(self.endpoint, body, request)
+        except Exception as exc:
+            handler = self._handler(scope, exc)
+            if handler is None:
+                raise
+            if _is_async(handler):
+                response = await handler(request, exc)
+            else:
+                response = await run_in_threadpool(handler, request, exc)
+            if response is None:
+                return
+        await response(scope, receive, send)
+
+
+def _check_signature(route: Any, model: type) -> None:
+    """The fast path calls ``endpoint(body, request)``: refuse a route that FastAPI would give
+    anything more (a dependency, a header, a query parameter)."""
+    dependant = route.dependant
+    found = {
+        "body": [(p.name, p.field_info.annotation if hasattr(p.field_info, "annotation") else None)
+                 for p in dependant.body_params],
+        "query": [p.name for p in dependant.query_params],
+        "other": [p.name for p in (*dependant.header_params, *dependant.cookie_params, *dependant.path_params)],
+        "dependencies": len(dependant.dependencies) + len(getattr(route, "dependencies", ()) or ()),
+        "request": dependant.request_param_name,
+    }
+    expected = {"body": [("body", model)], "query": [], "other": [], "dependencies": 0, "request": "request"}
+    if found != expected:
+        raise RuntimeError(f"BatchFastPath: POST /plan/batch no longer has the parameters it calls the route with "
+                           f"(found {found}, expected {expected}): update service/batch_fastpath.py")
