@@ -16,7 +16,9 @@ this instead when the request is the plain case:
   ``Content-Type`` of exactly ``application/json`` and FastAPI's native
   telemetry not active for the request (as for the /plan fast path);
 * a body that ``orjson.loads`` parses (strict JSON in UTF-8: what it refuses,
-  e.g. ``NaN`` or UTF-16, goes to FastAPI), with the collector paused, into a
+  e.g. ``NaN`` or UTF-16, goes to FastAPI) as ``json`` does -- so none with an
+  integer of 19 digits or more (orjson reads one past 64 bits as a float, ``json``
+  as an int: :func:`long_integer`) --, with the collector paused, into a
   JSON object that :func:`batch_body` accepts: exactly the constraints of
   :class:`service.batch_schemas.BatchRequest` (no other field; ``items`` a list of
   1..MAX_BATCH_ITEMS entries of any JSON value; ``format`` the string ``list`` or
@@ -36,6 +38,7 @@ paths (an app with ``fast_path`` off answers every request through FastAPI).
 from __future__ import annotations
 
 import gc
+import re
 from typing import Any
 
 import orjson
@@ -45,7 +48,7 @@ from starlette.requests import Request
 from .batch_schemas import MAX_BATCH_ITEMS
 from .fastpath import PlanFastPath, _is_async, _replay
 
-__all__ = ["BatchFastPath", "batch_body"]
+__all__ = ["BatchFastPath", "batch_body", "long_integer"]
 
 _JSON = b"application/json"
 _PATH = "/plan/batch"
@@ -53,9 +56,31 @@ _FIELDS = frozenset(("items", "format", "samples"))
 _FORMATS = ("list", "columnar")
 
 
+_DIGITS = re.compile(rb"[0-9]{19,}")
+
+
+def long_integer(raw: bytes) -> bool:
+    """Whether the JSON text ``raw`` may hold an integer of 19 digits or more (one orjson would
+    read as a float past 64 bits): a run of 19 digits or more that is not the fraction or the
+    exponent of a number, nor followed by one (a string holding such a run counts too)."""
+    for match in _DIGITS.finditer(raw):
+        i, j = match.start(), match.end()
+        before = raw[i - 1:i]
+        if before == b"-":
+            before = raw[i - 2:i - 1]
+        if before in (b".", b"e", b"E", b"+"):
+            continue
+        if raw[j:j + 1] in (b".", b"e", b"E"):
+            continue
+        return True
+    return False
+
+
 def batch_body(raw: bytes, model: type) -> Any:
     """``model`` (BatchRequest) built from the JSON ``raw`` when orjson parses it and it meets the
     model's constraints (see the module docstring); None otherwise (FastAPI then answers)."""
+    if long_integer(raw):
+        return None
     enabled = gc.isenabled()
     gc.disable()          # the items hold no cycles; collections would rescan them as they are made
     try:
