@@ -84,6 +84,119 @@ def test_matches_ompl_dubins_state_space():
         assert worst <= OMPL_REL_TOL, (k, worst)
 
 
+#: OMPL's own tolerances (ompl/base/spaces/src/DubinsStateSpace.cpp): poses closer than
+#: DUBINS_EPS turning radii with headings as close get the straight line between them, and a
+#: word whose squared straight is above DUBINS_ZERO, or a turn within DUBINS_EPS / 2 of a full
+#: circle, is taken as exact; there OMPL is the reference only to about those tolerances.
+OMPL_DUBINS_EPS = 1e-6
+OMPL_TOLERANCE_REL = 1e-6
+
+
+def _near_and_degenerate_pairs(rng: np.random.Generator, k: float) -> dict:
+    """Pose pairs near each other (within two turning radii) and degenerate ones: goal = start,
+    the same point at another heading, straight ahead and behind, one arc of a turning circle
+    (with its length r |a|), steps of 1e-12 .. 1e-3 turning radii."""
+    r = 1.0 / k
+    out = {}
+    near = _random_pairs(rng, 3000)
+    near[:, 3:5] = near[:, 0:2] + rng.uniform(-2.0 * r, 2.0 * r, size=(3000, 2))
+    out["near"] = near
+    base = _random_pairs(rng, 1400)
+    same = base[:200].copy()
+    same[:, 3:] = same[:, :3]
+    out["goal = start"] = same
+    turned = base[200:400].copy()
+    turned[:, 3:5] = turned[:, 0:2]
+    turned[100:, 5] = turned[100:, 2] + rng.choice([math.pi, -math.pi, math.pi / 2], 100)
+    out["same point, another heading"] = turned
+    line = base[400:700].copy()
+    d = rng.uniform(-10.0 * r, 10.0 * r, 300)
+    line[:, 3] = line[:, 0] + d * np.cos(line[:, 2])
+    line[:, 4] = line[:, 1] + d * np.sin(line[:, 2])
+    line[:, 5] = line[:, 2]
+    out["straight ahead or behind"] = line
+    arc = base[700:1100].copy()
+    a = rng.uniform(1e-6, math.pi, 400)
+    side = np.where(rng.random(400) < 0.5, 1.0, -1.0)
+    cx = arc[:, 0] - side * r * np.sin(arc[:, 2])
+    cy = arc[:, 1] + side * r * np.cos(arc[:, 2])
+    th = arc[:, 2] + side * a
+    arc[:, 3] = cx + side * r * np.sin(th)
+    arc[:, 4] = cy - side * r * np.cos(th)
+    arc[:, 5] = th
+    out["one arc"] = (arc, r * a)
+    tiny = base[1100:1400].copy()
+    step = r * 10.0 ** rng.uniform(-12.0, -3.0, 300)
+    ang = rng.uniform(-math.pi, math.pi, 300)
+    tiny[:, 3] = tiny[:, 0] + step * np.cos(ang)
+    tiny[:, 4] = tiny[:, 1] + step * np.sin(ang)
+    tiny[:, 5] = tiny[:, 2] + rng.choice([0.0, 1e-9, -1e-9, 1e-3, math.pi], 300)
+    out["tiny step"] = tiny
+    return out
+
+
+def _ompl_lengths(space, pairs: np.ndarray) -> np.ndarray:
+    a, b = space.allocState(), space.allocState()
+    ref = np.empty(len(pairs))
+    for i, (x0, y0, t0, x1, y1, t1) in enumerate(pairs.tolist()):
+        a.setX(x0), a.setY(y0), a.setYaw(t0)
+        b.setX(x1), b.setY(y1), b.setYaw(t1)
+        ref[i] = space.distance(a, b)
+    return ref
+
+
+def _vectorised_lengths(pairs: np.ndarray, k: float) -> dict:
+    """The shortest length of each pair by the three vectorised paths: the six words at once
+    (dubins_words_batch), dubins_shortest_batch, and core.batch_answer's Dubins reference."""
+    import types
+
+    from smoothpath.core.batch_answer import _dubins
+
+    words = dubins_words_batch(*pairs.T, k)
+    lengths = np.stack([np.where(np.isnan(words[w]).any(axis=1), np.inf, words[w].sum(axis=1)) for w in WORDS], 1)
+    _, best = dubins_shortest_batch(*pairs.T, k)
+    ans = types.SimpleNamespace(n=len(pairs))
+    _dubins(ans, pairs[:, :3], pairs[:, 3:], k, None)
+    return {"dubins_words_batch": lengths.min(axis=1), "dubins_shortest_batch": best, "batch_answer": ans.dubins_length}
+
+
+def test_the_vectorised_dubins_matches_ompl_on_far_near_and_degenerate_pairs():
+    """The vectorised Dubins lengths against OMPL's DubinsStateSpace to 1e-9 of the larger of the
+    length and the turning radius, on far, near and degenerate pairs; where OMPL applies its own
+    tolerances (one arc, steps below DUBINS_EPS turning radii) against the exact answer instead
+    (r |a|; for a step, the path of the chosen word closes on the goal), and OMPL to its tolerance."""
+    import ompl.base as ob  # test extra: a missing reference must fail, not skip
+
+    rng = np.random.default_rng(20261220)
+    for k in (0.2, 1.0, 4.0):
+        r = 1.0 / k
+        space = ob.DubinsStateSpace(r)
+        groups = {"far": _random_pairs(rng, 4000), **_near_and_degenerate_pairs(rng, k)}
+        arcs, arc_length = groups.pop("one arc")
+        tiny = groups.pop("tiny step")
+        step = np.hypot(tiny[:, 3] - tiny[:, 0], tiny[:, 4] - tiny[:, 1]) * k
+        groups["tiny step, past DUBINS_EPS"] = tiny[step >= OMPL_DUBINS_EPS]
+        for name, pairs in groups.items():
+            ref = _ompl_lengths(space, pairs)
+            tol = OMPL_REL_TOL * np.maximum(ref, r)
+            for how, ours in _vectorised_lengths(pairs, k).items():
+                err = np.abs(ours - ref)
+                worst = int(np.argmax(err / tol))
+                assert np.all(err <= tol), (k, name, how, pairs[worst].tolist(), ours[worst], ref[worst])
+        # one arc of a turning circle: r |a| (OMPL to its tolerance)
+        ref = _ompl_lengths(space, arcs)
+        for how, ours in _vectorised_lengths(arcs, k).items():
+            assert np.all(np.abs(ours - arc_length) <= OMPL_REL_TOL * np.maximum(arc_length, r)), (k, how)
+            assert np.all(np.abs(ours - ref) <= OMPL_TOLERANCE_REL * np.maximum(ref, r)), (k, how)
+        # steps below OMPL's DUBINS_EPS: OMPL answers the distance; the true shortest path closes on the goal
+        small = tiny[step < OMPL_DUBINS_EPS]
+        lengths = _vectorised_lengths(small, k)
+        for i, q in enumerate(small):
+            best = dubins_shortest(q[:3], q[3:], k)
+            assert all(abs(v[i] - best.length) <= BATCH_TOL * max(best.length, r) for v in lengths.values()), (k, q)
+            assert _pose_error(dubins_endpose(q[:3], best, k), q[3:]) <= CLOSURE_TOL
+
+
 # --------------------------------------------------------------- closure ----
 @pytest.mark.parametrize("k", [0.1, 1.0, 5.0])
 def test_every_word_closes_on_goal(k):
