@@ -34,7 +34,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .checks import BOUND_RTOL
+from .checks import BOUND_RTOL, END_ERROR_RTOL
 from .words.csc_newton import S1 as _S1, S2 as _S2
 from .words.dip_words import dip_pieces
 from .dubins import WORDS as DUBINS_WORDS, dubins_words_batch
@@ -58,10 +58,6 @@ TURN_KINDS = ("small", "large")
 MAX_SLOTS = 9
 #: Turns of one query at most (a CCC word, a reversal CCC).
 MAX_TURNS = 3
-#: End errors (m, and rad) above which an answer is refused: the accuracy the service
-#: promises (1e-9 of the scale) with a margin; /plan reports its errors, and its paths are
-#: far below this (about 1e-14 m).
-END_ERROR_TOL = 1e-6
 
 _CSC_OF_SMOOTH = np.array([CSC_WORDS.index(w) if w in CSC_WORDS else 0 for w in SMOOTH_WORDS])
 _DUBINS_INDEX = {w: i for i, w in enumerate(DUBINS_WORDS)}
@@ -312,9 +308,10 @@ def batch_answer(table: PoseTable, starts, goals, result, words=None, limits_giv
 
 def _refuse(ans: BatchAnswer, starts, goals, k: float) -> None:
     """Name in ``ans.failed`` (index -> reason) every solved query whose answer holds a
-    non-finite number or misses its goal by more than END_ERROR_TOL (of the larger of the
-    turning radius and the start-goal distance; rad for the heading): finiteness is
-    checked once per array, then per query only where an array is not all finite."""
+    non-finite number or misses its goal by more than core.checks.END_ERROR_RTOL (of the larger
+    of the turning radius and the path length; rad for the heading), the rule of
+    core.checks.end_missed that /plan applies too: finiteness is checked once per array, then
+    per query only where an array is not all finite."""
     finite = np.ones(ans.n, dtype=bool)
     # an array is all finite if its sum is (an overflow only sends it to the per-query test)
     for arr in (ans.seg_length, ans.seg_k0, ans.seg_k1, ans.seg_s0, ans.turn_angle, ans.turn_peak):
@@ -325,9 +322,9 @@ def _refuse(ans: BatchAnswer, starts, goals, k: float) -> None:
         with np.errstate(over="ignore", invalid="ignore"):
             if not math.isfinite(float(arr.sum())):
                 finite &= np.isfinite(arr)
-    scale = np.maximum(1.0 / k, np.hypot(goals[:, 0] - starts[:, 0], goals[:, 1] - starts[:, 1]))
-    far = ~(ans.checks["end_position_error"] <= END_ERROR_TOL * scale) | \
-        ~(ans.checks["end_heading_error"] <= END_ERROR_TOL)
+    scale = np.maximum(1.0 / k, ans.length)
+    far = ~(ans.checks["end_position_error"] <= END_ERROR_RTOL * scale) | \
+        ~(ans.checks["end_heading_error"] <= END_ERROR_RTOL)
     for i in np.nonzero(ans.ok & (~finite | far))[0].tolist():
         ans.failed[i] = ("a non-finite number in the answer" if not finite[i] else
                          f"the re-integrated end misses the goal by {ans.checks['end_position_error'][i]:.3g} m, "

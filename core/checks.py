@@ -12,10 +12,29 @@ import math
 from .geometry.path import Path, reintegrate, true_maxima
 from .shapes.tuning import Tuning
 
-__all__ = ["path_checks", "BOUND_RTOL"]
+__all__ = ["path_checks", "BOUND_RTOL", "END_ERROR_RTOL", "end_error_limit", "end_missed"]
 
 #: Relative slack when comparing a reached maximum with its bound.
 BOUND_RTOL = 1e-9
+#: The accuracy the service promises: the re-integrated end within this of the scale (the
+#: larger of the turning radius and the path length, m) of the goal's position, and within
+#: this (rad) of its heading.  The solvers hit the goal to round-off (about 1e-14 of the
+#: scale); an answer that misses it by more is wrong, and is never sent (core.errors.SolverFailure).
+END_ERROR_RTOL = 1e-9
+
+
+def end_error_limit(k_max: float, length: float) -> float:
+    """Largest end position error (m) of a right answer: END_ERROR_RTOL of max(1 / k_max, length)."""
+    return END_ERROR_RTOL * max(1.0 / k_max, length)
+
+
+def end_missed(checks: dict, k_max: float, length: float) -> str | None:
+    """Why the checks of a path of ``length`` (m) show that it misses its goal (END_ERROR_RTOL), or
+    None when it does not (a NaN error misses too)."""
+    err, herr = checks["end_position_error"], checks["end_heading_error"]
+    if err <= end_error_limit(k_max, length) and herr <= END_ERROR_RTOL:
+        return None
+    return f"the re-integrated end misses the goal by {err:.3g} m, {herr:.3g} rad"
 
 
 def _angle_diff(a: float, b: float) -> float:

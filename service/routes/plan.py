@@ -19,7 +19,7 @@ from fastapi import APIRouter, Query, Request
 from fastapi.routing import APIRoute
 from starlette.responses import Response
 
-from smoothpath.core.errors import InvalidInput
+from smoothpath.core.errors import InvalidInput, SolverFailure
 
 from ..errors import LimitExceeded, ServiceNotReady, remember_request
 from ..limits import Budget, documented_errors, route_slot
@@ -91,13 +91,16 @@ def solve_guarded(body: PlanRequest, state) -> dict[str, Any]:
 
 def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples: bool = True) -> dict:
     """The /plan answer for a solved request (samples and guidance optional)."""
-    from smoothpath.core.checks import path_checks
+    from smoothpath.core.checks import end_missed, path_checks
     from smoothpath.core.guidance import comfort_speed, cost_terms, guidance
     from smoothpath.core.geometry.path import sample_positions
 
     tuning, plan, goal = solved["tuning"], solved["plan"], solved["goal"]
     path = plan.path
     checks = path_checks(path, goal, tuning)
+    missed = end_missed(checks, tuning.k_max, path.length)
+    if missed is not None:  # a wrong answer is never sent (core.checks.END_ERROR_RTOL)
+        raise SolverFailure(None, missed)
     route = bool(body.waypoints)
     if route:
         from smoothpath.core.planners.route import waypoint_errors

@@ -23,7 +23,7 @@ import pytest
 
 from smoothpath.core.planners.batch import solve_batch
 from smoothpath.core.batch_answer import SEGMENT_KINDS, TURN_KINDS, batch_answer, rise_series, transition_displacements
-from smoothpath.core.checks import path_checks
+from smoothpath.core.checks import END_ERROR_RTOL, path_checks
 from smoothpath.core.dubins import WORDS
 from smoothpath.core.errors import CoreError
 from smoothpath.core.planners.two_pose import assemble, plan_two_pose
@@ -204,5 +204,8 @@ def test_a_wrong_segment_table_fails_the_checks():
     ans = batch_answer(table, rows[:, :3], rows[:, 3:], res)
     moved = res.vector & (res.l > 1.0)
     assert np.all(ans.checks["end_position_error"][moved] > 1e-7)
-    assert set(np.nonzero(moved & (ans.checks["end_position_error"] > 1e-6 * np.maximum(
-        1.0, np.hypot(rows[:, 3] - rows[:, 0], rows[:, 4] - rows[:, 1]))))[0].tolist()) <= set(ans.failed)
+    # refused: exactly the answers past END_ERROR_RTOL of max(turning radius, length) (core.checks.end_missed)
+    missed = ~(ans.checks["end_position_error"] <= END_ERROR_RTOL * np.maximum(1.0, ans.length)) | \
+        ~(ans.checks["end_heading_error"] <= END_ERROR_RTOL)
+    assert set(np.nonzero(ans.ok & missed)[0].tolist()) == set(ans.failed)
+    assert set(np.nonzero(moved)[0].tolist()) <= set(ans.failed)

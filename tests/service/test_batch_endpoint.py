@@ -236,6 +236,45 @@ def test_a_solver_failure_on_one_item_is_logged_and_the_others_succeed(client, m
     assert any("item 1" in rec.getMessage() for rec in caplog.records)
 
 
+@pytest.mark.parametrize("miss", [0.5, 2.0])   # times END_ERROR_RTOL of the scale
+def test_an_answer_that_misses_its_goal_is_refused_by_the_batch_as_by_plan(client, monkeypatch, miss):
+    """The product's accuracy: the re-integrated end within END_ERROR_RTOL of max(turning radius,
+    length) of the goal (core.checks.end_missed).  Past it an answer is wrong: the batch answers
+    that item with a per-item solver_failure and /plan with a 500 solver_failure; within it both
+    answer, with the error reported."""
+    import smoothpath.core.batch_answer as batch_answer
+    import smoothpath.core.checks as checks
+    from smoothpath.core.checks import END_ERROR_RTOL
+
+    items = _queries(3, seed=11)
+    lengths = [_single(client, item)["length"] for item in items]
+    off = miss * END_ERROR_RTOL * max(1.0, lengths[1])
+    real_checks, real_path_checks = batch_answer._checks, checks.path_checks
+
+    def batch_checks(ans, *args):
+        real_checks(ans, *args)
+        if ans.n == 3:
+            ans.checks["end_position_error"][1] += off
+
+    def plan_checks(path, goal, tuning):
+        got = real_path_checks(path, goal, tuning)
+        got["end_position_error"] += off
+        return got
+
+    monkeypatch.setattr(batch_answer, "_checks", batch_checks)
+    d = _batch(client, items).json()
+    monkeypatch.setattr(checks, "path_checks", plan_checks)
+    single = client.post("/plan", json=items[1])
+    assert "word" in d["results"][0] and "word" in d["results"][2]
+    if miss < 1.0:
+        assert d["errors"] == 0 and single.status_code == 200
+        assert d["results"][1]["checks"]["end_position_error"] == pytest.approx(off, rel=1e-3)
+        assert single.json()["checks"]["end_position_error"] == pytest.approx(off, rel=1e-3)
+    else:
+        assert d["errors"] == 1 and d["results"][1]["code"] == "solver_failure"
+        assert single.status_code == 500 and single.json()["code"] == "solver_failure"
+
+
 def test_a_crash_of_the_batch_solver_fails_only_its_group(client, monkeypatch, caplog):
     real = smoothpath.core.planners.batch.solve_batch
 
