@@ -228,8 +228,11 @@ def batch_answer(table: PoseTable, starts, goals, result, words=None, limits_giv
     kind[vec, 3] = LINE
     length[vec, 3] = np.where(result.l[vec] > 0.0, result.l[vec] / k, 0.0)
     word_index[vec] = result.word[vec]
-    for i in vec.tolist():
-        words_out[i] = SMOOTH_WORDS[word_index[i]]
+    if vec.size == n:
+        words_out = [SMOOTH_WORDS[j] for j in word_index.tolist()]
+    else:
+        for i in vec.tolist():
+            words_out[i] = SMOOTH_WORDS[word_index[i]]
     si, ss, st, sa = [], [], [], []
     for i in np.nonzero(~result.vector)[0].tolist():
         got = result.scalar.get(i)
@@ -360,6 +363,9 @@ SERIES_TOL = 1e-18
 #: Largest heading change beta = |k| L (rad) of a rise whose end point the moment series gives
 #: (its terms grow to about exp(beta/4) before they fall); longer ones by direct quadrature.
 SERIES_BETA_MAX = 8.0 * math.pi
+#: Rises up to this beta (rad; the small turns of far words, about 2 at most) are summed apart
+#: from the longer ones, each group to its own number of terms.
+SERIES_SMALL_BETA = 4.0
 _MOMENTS_MAX = 200
 
 
@@ -387,8 +393,17 @@ def rise_series(shape, beta: np.ndarray) -> np.ndarray:
     the integral, truncated, from the shape's h alone.
     """
     beta = np.asarray(beta, dtype=float)
+    out = np.empty(beta.shape, dtype=complex)
+    small = beta <= SERIES_SMALL_BETA                 # most rises: far fewer terms
+    for part in (small, ~small):
+        if part.any():
+            out[part] = _series(shape, beta[part])
+    return out
+
+
+def _series(shape, beta: np.ndarray) -> np.ndarray:
     mu = _moments(shape)
-    top = float(beta.max()) / 4.0 if beta.size else 0.0
+    top = float(beta.max()) / 4.0
     m, term = 0, 1.0
     while term > SERIES_TOL and m < _MOMENTS_MAX:
         m += 1

@@ -99,8 +99,14 @@ def _floats(values) -> np.ndarray | None:
 
 def _optional(values):
     """(float64 array with NaN for None, None mask), or None if a value is neither a number nor null."""
-    if not _types(values) <= {float, int, _NONE}:
+    types = _types(values)
+    if not types <= {float, int, _NONE}:
         return None
+    if _NONE not in types:
+        try:
+            return np.array(values, dtype=float), np.zeros(len(values), dtype=bool)
+        except OverflowError:
+            return None
     none = np.equal(np.array(values, dtype=object), None)
     try:
         arr = np.array([0.0 if v is None else v for v in values] if none.any() else values, dtype=float)
@@ -319,7 +325,10 @@ def parse_items(items: list) -> ItemColumns:
     waypoints: dict = {}
     models: dict = {}
     # the items of the common form, read together
-    plain = [i for i, it in enumerate(items) if type(it) is dict and _ITEM_FIELDS.issuperset(it)]
+    if _types(items) == {dict} and all(map(_ITEM_FIELDS.issuperset, items)):
+        plain = list(range(n))
+    else:
+        plain = [i for i, it in enumerate(items) if type(it) is dict and _ITEM_FIELDS.issuperset(it)]
     slow = sorted(set(range(n)) - set(plain)) if len(plain) != n else []
     if plain:
         idx = np.array(plain, dtype=np.int64)
@@ -365,9 +374,14 @@ def parse_items(items: list) -> ItemColumns:
         valid[i] = True
     # groups: items sharing (limits, shape.c, words)
     k, rate, accel = cols["max_curvature"], cols["max_curvature_rate"], cols["max_curvature_accel"]
-    key_objects = list(zip(k.tolist(), [None if v != v else v for v in rate.tolist()],
-                           [None if v != v else v for v in accel.tolist()], cols["c"], cols["words"]))
-    keys = list(dict.fromkeys(key_objects[i] for i in np.nonzero(valid)[0].tolist()))
+    def optional(values: np.ndarray) -> list:
+        if not np.isnan(values).any():
+            return values.tolist()
+        return [None if v != v else v for v in values.tolist()]
+
+    key_objects = list(zip(k.tolist(), optional(rate), optional(accel), cols["c"], cols["words"]))
+    all_valid = bool(valid.all())
+    keys = list(dict.fromkeys(key_objects if all_valid else (key_objects[i] for i in np.nonzero(valid)[0].tolist())))
     group = np.full(n, -1, dtype=np.int64)
     if len(keys) == 1:
         group[valid] = 0

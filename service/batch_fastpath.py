@@ -37,16 +37,16 @@ paths (an app with ``fast_path`` off answers every request through FastAPI).
 
 from __future__ import annotations
 
-import gc
-import re
 from typing import Any
 
+import numpy as np
 import orjson
 from starlette.concurrency import run_in_threadpool
 from starlette.requests import Request
 
 from .batch_schemas import MAX_BATCH_ITEMS
 from .fastpath import PlanFastPath, _is_async, _replay
+from .gcpause import paused
 
 __all__ = ["BatchFastPath", "batch_body", "long_integer"]
 
@@ -56,21 +56,36 @@ _FIELDS = frozenset(("items", "format", "samples"))
 _FORMATS = ("list", "columnar")
 
 
-_DIGITS = re.compile(rb"[0-9]{19,}")
+#: Digits in a row from which orjson may read an integer otherwise than json (past 64 bits).
+LONG_DIGITS = 19
+#: bytes.translate table: digits to "0", "-" kept, the characters that may precede a digit of a
+#: fraction or an exponent ("." "e" "E" "+") to ".", everything else to " ".
+_CLASSES = bytes(48 if 48 <= b <= 57 else 45 if b == 45 else 46 if b in b".eE+" else 32 for b in range(256))
+_INTEGER_PART = (b" " + b"0" * LONG_DIGITS, b" -" + b"0" * LONG_DIGITS)
 
 
 def long_integer(raw: bytes) -> bool:
-    """Whether the JSON text ``raw`` may hold an integer of 19 digits or more (one orjson would
-    read as a float past 64 bits): a run of 19 digits or more that is not the fraction or the
-    exponent of a number, nor followed by one (a string holding such a run counts too)."""
-    for match in _DIGITS.finditer(raw):
-        i, j = match.start(), match.end()
-        before = raw[i - 1:i]
+    """Whether the JSON text ``raw`` may hold an integer of LONG_DIGITS digits or more (one orjson
+    would read as a float past 64 bits): a run of that many digits that is not the fraction or
+    the exponent of a number, nor followed by one (a string holding such a run counts too).
+
+    The characters are mapped to their classes (:data:`_CLASSES`, one C pass) and searched for
+    a long run of digits after a character that starts a number (a substring search); only
+    when one is found are the runs looked at one by one (a regular expression would backtrack
+    through every digit of every number)."""
+    text = b" " + raw.translate(_CLASSES)
+    if not any(part in text for part in _INTEGER_PART):
+        return False
+    u = np.frombuffer(text, dtype=np.uint8)
+    digit = np.zeros(u.size + 1, dtype=bool)
+    np.equal(u, 48, out=digit[:-1])
+    edges = np.flatnonzero(digit[1:] != digit[:-1]) + 1          # run starts, run ends, ...
+    starts, ends = edges[0::2], edges[1::2]
+    for i, j in zip(*(a[ends - starts >= LONG_DIGITS].tolist() for a in (starts, ends))):
+        before = text[i - 1:i]
         if before == b"-":
-            before = raw[i - 2:i - 1]
-        if before in (b".", b"e", b"E", b"+"):
-            continue
-        if raw[j:j + 1] in (b".", b"e", b"E"):
+            before = text[i - 2:i - 1]
+        if before == b"." or text[j:j + 1] == b".":      # a fraction or an exponent, or followed by one
             continue
         return True
     return False
@@ -81,15 +96,11 @@ def batch_body(raw: bytes, model: type) -> Any:
     model's constraints (see the module docstring); None otherwise (FastAPI then answers)."""
     if long_integer(raw):
         return None
-    enabled = gc.isenabled()
-    gc.disable()          # the items hold no cycles; collections would rescan them as they are made
     try:
-        obj = orjson.loads(raw)
+        with paused():    # the items hold no cycles; collections would rescan them as they are made
+            obj = orjson.loads(raw)
     except orjson.JSONDecodeError:
         return None
-    finally:
-        if enabled:
-            gc.enable()
     if type(obj) is not dict or "items" not in obj or not _FIELDS.issuperset(obj):
         return None
     items = obj["items"]

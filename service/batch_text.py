@@ -106,7 +106,7 @@ def _objects(values: list) -> np.ndarray:
 
 def _slices(arr: np.ndarray, offsets: np.ndarray) -> list:
     """The text inside the brackets of ``orjson.dumps(arr)`` for each row's values
-    ``arr[offsets[r]:offsets[r + 1]]``: one call, sliced between the commas."""
+    ``arr[offsets[r]:offsets[r + 1]]``: one call, sliced between the commas (memoryviews)."""
     text = orjson.dumps(np.ascontiguousarray(arr), option=_NUMPY)
     m = offsets.size - 1
     if arr.size == 0:
@@ -123,7 +123,8 @@ def _slices(arr: np.ndarray, offsets: np.ndarray) -> list:
     empty = last < first
     a = np.where(empty, 0, begin[np.minimum(first, arr.size - 1)])
     b = np.where(empty, 0, end[np.maximum(last, 0)])
-    return [text[i:j] for i, j in zip(a.tolist(), b.tolist())]
+    view = memoryview(text)           # slices without copies (bytes % reads any buffer)
+    return [view[i:j] for i, j in zip(a.tolist(), b.tolist())]
 
 
 def list_text(p, n: int, errors: dict, units: bytes, with_samples: bool = False) -> bytes:

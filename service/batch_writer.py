@@ -20,7 +20,6 @@ refuses it), so a failure of that check is a bug (NonFiniteOutputError, a 500).
 
 from __future__ import annotations
 
-import gc
 import math
 from dataclasses import dataclass, field
 
@@ -30,6 +29,7 @@ import orjson
 from smoothpath.core.batch_answer import SEGMENT_KINDS, TURN_KINDS
 
 from .batch_text import list_text
+from .gcpause import paused
 from .responses import NonFiniteOutputError
 
 __all__ = ["Planned", "write_list", "write_columnar", "finite"]
@@ -98,13 +98,8 @@ def write_list(p: Planned, n: int, errors: dict, with_samples: bool = False) -> 
     checked finite once, then the text is written by :func:`service.batch_text.list_text`."""
     if p.index.size:
         _finite_list(p, with_samples)
-    enabled = gc.isenabled()
-    gc.disable()          # the error objects of pydantic hold no cycles either
-    try:
+    with paused():
         return list_text(p, n, errors, _UNITS, with_samples)
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def _finite_list(p: Planned, with_samples: bool) -> None:

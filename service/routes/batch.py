@@ -44,6 +44,7 @@ from ..plan_schemas import PlanRequest
 from ..batch_columns import parse_items
 from ..batch_writer import write_columnar, write_list
 from ..compression import compressed
+from ..gcpause import paused
 
 router = APIRouter(tags=["plan"])
 
@@ -269,13 +270,14 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
         raise ServiceNotReady()
     budget = Budget(state.settings.solve_budget_s, route="/plan/batch")
     items = body.items
-    cols = parse_items(items)
-    planned, errors = _plan_items(items, cols, state.cache, budget, body.samples, state.settings.max_samples)
-    budget.record()
-    if planned is None or (body.samples and planned.samples is None):
-        planned = _nothing_planned()
-    write = write_columnar if body.format == "columnar" else write_list
-    content = write(planned, len(items), errors, body.samples)
+    with paused():        # the items, columns and answer hold no cycles (service.gcpause)
+        cols = parse_items(items)
+        planned, errors = _plan_items(items, cols, state.cache, budget, body.samples, state.settings.max_samples)
+        budget.record()
+        if planned is None or (body.samples and planned.samples is None):
+            planned = _nothing_planned()
+        write = write_columnar if body.format == "columnar" else write_list
+        content = write(planned, len(items), errors, body.samples)
     return compressed(content, request.headers.get("accept-encoding"))
 
 

@@ -379,6 +379,25 @@ def test_openapi_documents_items_as_plan_requests_and_both_results(client):
 
 
 @pytest.mark.parametrize("samples", [False, True])
+def test_the_list_answer_is_the_text_orjson_writes_for_its_objects(client, samples):
+    """The list answer is written as text from arrays (service.batch_text): it must be exactly what
+    orjson writes for the objects it holds (compact, the keys in order, each number's shortest
+    round-trip text), with errors between results, words restricted, degenerate items and samples."""
+    import orjson
+
+    items = [{"start": 1}, FIG13, dict(FIG13, sampling={"count": 1}), dict(FIG13, goal=FIG13["start"]),
+             dict(FIG13, words=["LRL", "RLR"]), dict(FIG13, limits={"max_curvature": -1.0}),
+             dict(FIG13, shape={"c": 3.0}, speed=2.0, comfort={"max_lateral_accel": 0.5})] + _queries(20, seed=21) + [None]
+    r = _batch(client, items, samples=samples)
+    assert r.status_code == 200
+    assert r.content == orjson.dumps(orjson.loads(r.content))
+    d = r.json()
+    assert [res["index"] for res in d["results"]] == list(range(len(items)))
+    assert all("code" in d["results"][i] for i in (0, 5, len(items) - 1)) and "word" in d["results"][1]
+    assert d["errors"] == sum("code" in res for res in d["results"]) < len(items) // 2
+
+
+@pytest.mark.parametrize("samples", [False, True])
 def test_the_columnar_answer_holds_the_list_answer(client, samples):
     import numpy as np
 
