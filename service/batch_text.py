@@ -46,25 +46,19 @@ _GUIDANCE_ARRAYS = ("t", "turn_rate", "lateral_accel", "lateral_jerk")
 _GUIDANCE_ROW = ("speed", "duration", "cost_lateral_accel_squared", "cost_lateral_jerk_squared",
                  "cost_turn_rate_squared")
 
-#: Values of one segment: its prefix (kind; a comma unless first), s0, length, k0, k1, its suffix (c).
-_SEG_VALUES = 6
-_SEG_PRE = [[(b"" if first else b",") + b'{"kind":"' + kind.encode() + b'","s0":' for kind in SEGMENT_KINDS]
-            for first in (False, True)]
-_SEG_TEMPLATE = b'%s%s,"length":%s,"curvature_start":%s,"curvature_end":%s%s'
-#: Values of one turn: prefix (direction; a comma unless first), angle, kind, peak.
-_TURN_VALUES = 4
-_TURN_PRE = [[(b"" if first else b",") + b'{"direction":"' + d + b'","angle":' for d in (b"R", b"L")]
-             for first in (False, True)]
-_TURN_KIND = [b',"kind":"' + kind.encode() + b'","peak_curvature":' for kind in TURN_KINDS]
-_TURN_TEMPLATE = b"%s%s%s%s}"
-#: Values of a row before its segments: head (a comma, word), length, dubins head, dubins length,
-#: parameters; after its turns: the five checks, within_limits, solve time, units (and samples), index.
-_HEAD_VALUES = 5
-_HEAD_TEMPLATE = b"%s%s%s%s%s"
-_TAIL_VALUES = 8
+#: Digits of a row's template code: a segment's kind (1 + its index in SEGMENT_KINDS; 0: none),
+#: a turn's (1 + 2 * left + its index in TURN_KINDS).
+_SEG_BASE, _TURN_BASE = 4, 5
+_SEG_LABELS = b',"length":%s,"curvature_start":%s,"curvature_end":%s,"c":'
 _CHECKS_TEMPLATE = (b'],"waypoint_s":[],"checks":{"end_position_error":%s,"end_heading_error":%s,'
-                    b'"max_abs_curvature":%s,"max_abs_curvature_rate":%s,"max_abs_curvature_accel":%s%s%s')
+                    b'"max_abs_curvature":%s,"max_abs_curvature_rate":%s,"max_abs_curvature_accel":%s,'
+                    b'"within_limits":')
+_AFTER_CHECKS = b',"waypoint_errors":[]},"solve_time_ms":%s,"units":'
 _INDEX_TEMPLATE = b',"index":%s}'
+#: Values of a row: length, dubins length, parameters, then per segment s0, length, k0, k1 (and c
+#: for a transition), per turn angle and peak, the five checks, the solve time, (the samples,) index.
+_HEAD_VALUES = 3
+_TAIL_VALUES = 7
 #: With samples: the values of a row's samples (its seven arrays) and guidance (speed, duration,
 #: the four arrays at the samples, three cost terms, duration again), between units and index.
 _SAMPLE_VALUES = 17
@@ -74,13 +68,20 @@ _SAMPLE_TEMPLATE = (b',"samples":{"s":[%s]' + b"".join(b',"' + key.encode() + b'
                     + b'},"guidance":{"speed":%s,"duration":%s,"t":[%s],"turn_rate":[%s],"lateral_accel":[%s],'
                     b'"lateral_jerk":[%s],"cost":{"lateral_accel_squared":%s,"lateral_jerk_squared":%s,'
                     b'"turn_rate_squared":%s,"duration":%s}}')
-_WITHIN = [b',"within_limits":' + v + b',"waypoint_errors":[]},"solve_time_ms":' for v in (b"false", b"true")]
-#: Most turns of a row, plus one (the row's template is chosen by segments * _TURN_CODES + turns).
-_TURN_CODES = 4
+_TRANSITION = SEGMENT_KINDS.index("transition")
 
 
-def _template(segments: int, turns: int, tail: bytes) -> bytes:
-    return _HEAD_TEMPLATE + _SEG_TEMPLATE * segments + b'],"turns":[' + _TURN_TEMPLATE * turns + tail
+def _template(word: str, dubins_word: str, kinds: list, turns: list, within: bool, tail: bytes) -> bytes:
+    """The format string of one result (a comma first): its word, segment kinds and turns
+    (direction, kind) and within_limits as text, a ``%s`` for each number."""
+    head = (b',{"word":' + orjson.dumps(word) + b',"length":%s,"dubins":{"word":' + orjson.dumps(dubins_word)
+            + b',"length":%s,"waypoint_headings":[]},"parameters":%s,"segments":[')
+    segs = b",".join(b'{"kind":"' + SEGMENT_KINDS[k].encode() + b'","s0":%s' + _SEG_LABELS
+                     + (b"%s}" if k == _TRANSITION else b"null}") for k in kinds)
+    trn = b",".join(b'{"direction":"' + (b"L" if left else b"R") + b'","angle":%s,"kind":"' + TURN_KINDS[k].encode()
+                    + b'","peak_curvature":%s}' for left, k in turns)
+    return (head + segs + b'],"turns":[' + trn + _CHECKS_TEMPLATE + (b"true" if within else b"false")
+            + _AFTER_CHECKS + tail)
 
 
 def _texts(arrays: list) -> list:
@@ -107,10 +108,16 @@ def _objects(values: list) -> np.ndarray:
 def _slices(arr: np.ndarray, offsets: np.ndarray) -> list:
     """The text inside the brackets of ``orjson.dumps(arr)`` for each row's values
     ``arr[offsets[r]:offsets[r + 1]]``: one call, sliced between the commas (memoryviews)."""
-    text = orjson.dumps(np.ascontiguousarray(arr), option=_NUMPY)
     m = offsets.size - 1
     if arr.size == 0:
         return [b""] * m
+    per_row = arr.size // m if m else 0
+    if m and per_row and arr.size == per_row * m and offsets[1] == per_row and \
+            bool((np.diff(offsets) == per_row).all()):
+        # as many values in every row (the common case): the rows of a 2-D array, split where
+        # one ends and the next begins
+        return orjson.dumps(np.ascontiguousarray(arr).reshape(m, per_row), option=_NUMPY)[2:-2].split(b"],[")
+    text = orjson.dumps(np.ascontiguousarray(arr), option=_NUMPY)
     commas = np.flatnonzero(np.frombuffer(text, dtype=np.uint8) == _COMMA)
     # value e spans [begin[e], end[e]): after the comma before it (or "["), up to the comma after it (or "]")
     begin = np.empty(arr.size, dtype=np.int64)
@@ -132,37 +139,58 @@ def list_text(p, n: int, errors: dict, units: bytes, with_samples: bool = False)
     :class:`service.batch_writer.Planned` whose arrays were checked finite) and the per-item
     ``errors`` (index -> error object) of a batch of ``n`` items; ``units`` is the units object's text.
 
-    The answer is one format string (each row's template, chosen by its segment and turn counts,
-    an error's ``%s``) applied to one tuple of text values (bytes ``%``: one C call)."""
+    The answer is one format string (each row's template, chosen by its shape: word, Dubins word,
+    segment kinds, turns and within_limits; an error's ``%s``) applied to one tuple of the text of
+    every number (bytes ``%``: one C call)."""
     m = int(p.index.size)
-    sm, tm = p.seg_mask, p.turn_mask
-    ns = sm.sum(axis=1).astype(np.int64)
-    nt = tm.sum(axis=1).astype(np.int64)
-    size = _HEAD_VALUES + _SEG_VALUES * ns + _TURN_VALUES * nt + _TAIL_VALUES + (_SAMPLE_VALUES if with_samples else 0)
-    base = np.zeros(m + 1, dtype=np.int64)
-    np.cumsum(size, out=base[1:])
-    values = np.empty(int(base[-1]), dtype=object)
+    values = np.empty(0, dtype=object)
     templates = np.empty(m, dtype=object)
     if m:
-        _fill(values, templates, p, base[:-1], ns, nt, units, with_samples)
+        values = _fill(templates, p, units, with_samples)
+    first_is_error = bool(errors) and (not m or min(errors) < int(p.index[0]))
     if errors:
         at = sorted(errors)
         k = np.searchsorted(p.index, np.array(at, dtype=np.int64)) if m else np.zeros(len(at), dtype=np.int64)
-        values = np.insert(values, base[k], _objects([b"," + orjson.dumps(errors[i], option=_NUMPY) for i in at]))
+        where = _row_starts(p, with_samples)[k]
+        values = np.insert(values, where, _objects([b"," + orjson.dumps(errors[i], option=_NUMPY) for i in at]))
         templates = np.insert(templates, k, b"%s")
     out = values.tolist()
-    if out:
+    if first_is_error:
         out[0] = out[0][1:]            # no comma before the first result
+    elif m:
+        templates[0] = templates[0][1:]
     fmt = b"".join(templates.tolist())
     head = b'{"results":['
     end = b'],"count":' + str(n).encode() + b',"errors":' + str(len(errors)).encode() + b"}"
-    return head + fmt % tuple(out) + end if out else head + end
+    return head + fmt % tuple(out) + end
 
 
-def _fill(values: np.ndarray, templates: np.ndarray, p, b: np.ndarray, ns, nt, units: bytes, with_samples: bool):
-    """The text values of the rows of ``p`` (row r's from ``b[r]``) and each row's template."""
-    m = b.size
+def _counts(p):
     sm, tm = p.seg_mask, p.turn_mask
+    kind = p.seg_kind[sm].astype(np.int64)
+    ns = sm.sum(axis=1).astype(np.int64)
+    seg_row = np.repeat(np.arange(ns.size), ns)
+    nc = np.bincount(seg_row, weights=kind == _TRANSITION, minlength=ns.size).astype(np.int64)
+    return kind, ns, seg_row, nc, tm.sum(axis=1).astype(np.int64)
+
+
+def _row_starts(p, with_samples: bool) -> np.ndarray:
+    """The index of each row's first value (and the total after the last)."""
+    _, ns, _, nc, nt = _counts(p)
+    size = _HEAD_VALUES + 4 * ns + nc + 2 * nt + _TAIL_VALUES + (_SAMPLE_VALUES if with_samples else 0)
+    base = np.zeros(ns.size + 1, dtype=np.int64)
+    np.cumsum(size, out=base[1:])
+    return base
+
+
+def _fill(templates: np.ndarray, p, units: bytes, with_samples: bool) -> np.ndarray:
+    """The text values of the rows of ``p``, in order; each row's template into ``templates``."""
+    m = p.index.size
+    sm, tm = p.seg_mask, p.turn_mask
+    kind, ns, seg_row, nc, nt = _counts(p)
+    base = _row_starts(p, with_samples)
+    b = base[:-1]
+    values = np.empty(int(base[-1]), dtype=object)
     row_f = [p.length, p.dubins_length, *(p.checks[key] for key in _CHECK_KEYS), p.solve_ms]
     seg_f = [p.seg_s0[sm], p.seg_length[sm], p.seg_k0[sm], p.seg_k1[sm]]
     turn_f = [p.turn_angle[tm], p.turn_peak[tm]]
@@ -170,63 +198,69 @@ def _fill(values: np.ndarray, templates: np.ndarray, p, b: np.ndarray, ns, nt, u
     L, DL, E0, E1, E2, E3, E4, MS = texts[:8]
     S0, SL, K0, K1 = texts[8:12]
     TA, TP = texts[12:14]
-    code = ns * _TURN_CODES + nt
-    kinds = np.unique(code)
-    tail = _CHECKS_TEMPLATE + b',"units":' + units.replace(b"%", b"%%") + \
-        (_SAMPLE_TEMPLATE if with_samples else b"") + _INDEX_TEMPLATE
-    chosen = _objects([_template(int(c) // _TURN_CODES, int(c) % _TURN_CODES, tail) for c in kinds.tolist()])
-    templates[:] = chosen[np.searchsorted(kinds, code)]
-    # head
-    words = {w: b',{"word":' + orjson.dumps(w) + b',"length":' for w in set(p.word)}
-    values[b] = _objects([words[w] for w in p.word])
-    values[b + 1] = _objects(L)
-    dwords = {w: b',"dubins":{"word":' + orjson.dumps(w) + b',"length":' for w in set(p.dubins_word)}
-    values[b + 2] = _objects([dwords[w] for w in p.dubins_word])
-    values[b + 3] = _objects(DL)
+    # each row's shape as one integer: words, within_limits, segment kinds and turns as digits
+    seg_off = np.zeros(m + 1, dtype=np.int64)
+    np.cumsum(ns, out=seg_off[1:])
+    rank = np.arange(seg_row.size) - seg_off[:-1][seg_row]
+    turn_row = np.repeat(np.arange(m), nt)
+    turn_off = np.zeros(m + 1, dtype=np.int64)
+    np.cumsum(nt, out=turn_off[1:])
+    trank = np.arange(turn_row.size) - turn_off[:-1][turn_row]
+    left = p.turn_left[tm].astype(np.int64)
+    tkind = p.turn_kind[tm].astype(np.int64)
+    seg_code = np.zeros(m, dtype=np.int64)
+    np.add.at(seg_code, seg_row, (kind + 1) * _SEG_BASE ** rank)
+    turn_code = np.zeros(m, dtype=np.int64)
+    np.add.at(turn_code, turn_row, (1 + 2 * left + tkind) * _TURN_BASE ** trank)
+    words = sorted(set(p.word))
+    dwords = sorted(set(p.dubins_word))
+    word_id = {w: j for j, w in enumerate(words)}
+    dword_id = {w: j for j, w in enumerate(dwords)}
+    wid = np.fromiter(map(word_id.__getitem__, p.word), dtype=np.int64, count=m)
+    did = np.fromiter(map(dword_id.__getitem__, p.dubins_word), dtype=np.int64, count=m)
+    within = np.asarray(p.checks["within_limits"], dtype=bool).astype(np.int64)
+    code = (((seg_code * _TURN_BASE ** 3 + turn_code) * 2 + within) * len(dwords) + did) * len(words) + wid
+    shapes, first, which = np.unique(code, return_index=True, return_inverse=True)
+    tail = units.replace(b"%", b"%%") + (_SAMPLE_TEMPLATE if with_samples else b"") + _INDEX_TEMPLATE
+    rows = []
+    for r in first.tolist():
+        segs = kind[seg_off[r]:seg_off[r + 1]].tolist()
+        turns = list(zip(left[turn_off[r]:turn_off[r + 1]].tolist(), tkind[turn_off[r]:turn_off[r + 1]].tolist()))
+        rows.append(_template(p.word[r], p.dubins_word[r], segs, turns, bool(within[r]), tail))
+    templates[:] = _objects(rows)[which.ravel()]
+    # the values: head
+    values[b] = _objects(L)
+    values[b + 1] = _objects(DL)
     first_params = p.params[0]
     if (p.params == first_params).all():
         uniq, inverse = first_params[None, :], np.zeros(m, dtype=np.int64)
     else:
         uniq, inverse = np.unique(p.params, axis=0, return_inverse=True)
-    params = [b',"waypoint_headings":[]},"parameters":' + orjson.dumps(
-        {"c": float(r[0]), "transition_length": float(r[1]), "max_curvature": float(r[2]),
-         "max_curvature_rate": float(r[3]), "max_curvature_accel": float(r[4])}) + b',"segments":[' for r in uniq]
-    values[b + 4] = _objects(params)[inverse.ravel()]
-    # segments: the row and rank of each; the c of a transition is its row's, null for lines and arcs
-    seg_row = np.repeat(np.arange(m), ns)
-    seg_off = np.zeros(m + 1, dtype=np.int64)
-    np.cumsum(ns, out=seg_off[1:])
-    rank = np.arange(seg_row.size) - seg_off[:-1][seg_row]
-    sb = b[seg_row] + _HEAD_VALUES + _SEG_VALUES * rank
-    kind = p.seg_kind[sm].astype(np.int64)
-    pre = _objects(_SEG_PRE[0] + _SEG_PRE[1])
-    values[sb] = pre[kind + len(SEGMENT_KINDS) * (rank == 0)]
-    values[sb + 1] = _objects(S0)
-    values[sb + 2] = _objects(SL)
-    values[sb + 3] = _objects(K0)
-    values[sb + 4] = _objects(K1)
-    c_uniq, c_inv = np.unique(uniq[:, 0], return_inverse=True)
-    c_text = orjson.dumps(c_uniq, option=_NUMPY)[1:-1].split(b",")
-    suffix = _objects([b',"c":null}'] + [b',"c":' + t + b"}" for t in c_text])
-    c_row = c_inv.ravel()[inverse.ravel()]
-    values[sb + 5] = suffix[np.where(kind == SEGMENT_KINDS.index("transition"), c_row[seg_row] + 1, 0)]
-    # turns
-    tb0 = b + _HEAD_VALUES + _SEG_VALUES * ns
-    turn_row = np.repeat(np.arange(m), nt)
-    turn_off = np.zeros(m + 1, dtype=np.int64)
-    np.cumsum(nt, out=turn_off[1:])
-    trank = np.arange(turn_row.size) - turn_off[:-1][turn_row]
-    tb = tb0[turn_row] + _TURN_VALUES * trank
-    values[tb] = _objects(_TURN_PRE[0] + _TURN_PRE[1])[p.turn_left[tm].astype(np.int64) + 2 * (trank == 0)]
-    values[tb + 1] = _objects(TA)
-    values[tb + 2] = _objects(_TURN_KIND)[p.turn_kind[tm].astype(np.int64)]
-    values[tb + 3] = _objects(TP)
-    # tail
-    eb = tb0 + _TURN_VALUES * nt
-    for j, col in enumerate((E0, E1, E2, E3, E4)):
+        inverse = inverse.ravel()
+    params = [orjson.dumps({"c": float(r[0]), "transition_length": float(r[1]), "max_curvature": float(r[2]),
+                            "max_curvature_rate": float(r[3]), "max_curvature_accel": float(r[4])}) for r in uniq]
+    values[b + 2] = _objects(params)[inverse]
+    # segments: s0, length, k0, k1, and the row's c after a transition's
+    tr = (kind == _TRANSITION).astype(np.int64)
+    before = np.cumsum(4 + tr) - (4 + tr)                 # values of the segments before, in the row
+    sb = b[seg_row] + _HEAD_VALUES + before - (before[seg_off[:-1][seg_row]] if seg_row.size else 0)
+    values[sb] = _objects(S0)
+    values[sb + 1] = _objects(SL)
+    values[sb + 2] = _objects(K0)
+    values[sb + 3] = _objects(K1)
+    c_text = _objects(orjson.dumps(np.ascontiguousarray(uniq[:, 0]), option=_NUMPY)[1:-1].split(b","))
+    t = np.nonzero(tr)[0]
+    values[sb[t] + 4] = c_text[inverse[seg_row[t]]]
+    # turns: angle, peak
+    tb0 = b + _HEAD_VALUES + 4 * ns + nc
+    tb = tb0[turn_row] + 2 * trank
+    values[tb] = _objects(TA)
+    values[tb + 1] = _objects(TP)
+    # tail: the checks, the solve time, the samples, the index
+    eb = tb0 + 2 * nt
+    for j, col in enumerate((E0, E1, E2, E3, E4, MS)):
         values[eb + j] = _objects(col)
-    values[eb + 5] = _objects(_WITHIN)[np.asarray(p.checks["within_limits"], dtype=bool).astype(np.int64)]
-    values[eb + 6] = _objects(MS)
+    eb = eb + 6
     if with_samples:
         off = p.sample_offsets
         g = p.guidance
@@ -234,7 +268,8 @@ def _fill(values: np.ndarray, templates: np.ndarray, p, b: np.ndarray, ns, nt, u
         columns = [_slices(p.samples[key], off) for key in _SAMPLE_KEYS] + per_row[:2] + \
             [_slices(g[key], off) for key in _GUIDANCE_ARRAYS] + per_row[2:] + per_row[1:2]
         for j, col in enumerate(columns):
-            values[eb + 7 + j] = _objects(col)
+            values[eb + j] = _objects(col)
         eb = eb + _SAMPLE_VALUES
-    values[eb + 7] = _objects(orjson.dumps(np.ascontiguousarray(p.index, dtype=np.int64), option=_NUMPY)[1:-1]
-                              .split(b","))
+    values[eb] = _objects(orjson.dumps(np.ascontiguousarray(p.index, dtype=np.int64), option=_NUMPY)[1:-1]
+                          .split(b","))
+    return values
