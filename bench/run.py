@@ -674,6 +674,28 @@ def _vm(pid: int) -> dict:
     return out
 
 
+def _gzip_cost(answers: dict) -> dict:
+    """What gzip (the service's level, service.compression) costs and gains on the 10 000-item answers
+    of this run: bytes before and after, and the CPU time of compressing them here (median of 3)."""
+    import zlib
+
+    from smoothpath.service.compression import GZIP_LEVEL
+
+    out = {}
+    for fmt, content in answers.items():
+        times = []
+        for _ in range(3):
+            c0 = time.process_time()
+            packer = zlib.compressobj(GZIP_LEVEL, zlib.DEFLATED, 31)
+            packed = packer.compress(content) + packer.flush()
+            times.append(time.process_time() - c0)
+        cpu = statistics.median(times)
+        out[fmt] = {"bytes": len(content), "gzip_bytes": len(packed), "ratio": len(content) / len(packed),
+                    "cpu_ms": cpu * 1e3, "ns_per_byte": cpu / len(content) * 1e9,
+                    "breakeven_mb_per_s": (len(content) - len(packed)) / cpu / 1e6 if cpu > 0 else None}
+    return out
+
+
 def fig_batch_http(rows) -> dict:
     """POST /plan/batch over real HTTP: ``python -m service``, one uvicorn worker, loopback; the
     body encoded once before timing, request sent to last byte received (bench/raw_http.py),
@@ -695,6 +717,8 @@ def fig_batch_http(rows) -> dict:
             server.wait_ready(60)
             pid = server.process.pid
             out["rss_ready_mb"] = _vm(pid).get("VmRSS")
+
+            answers: dict = {}
 
             async def go():
                 client = RawClient(server.port)
@@ -719,6 +743,8 @@ def fig_batch_http(rows) -> dict:
                                      "min_per_item_us": min(times) / n * 1e6, "errors": errors,
                                      "request_bytes": len(body), "response_bytes": len(content),
                                      "worker_peak_rss_mb": _vm(pid).get("VmHWM")}
+                        if n == BATCH_N:
+                            answers[fmt] = content
                     # gzip: the 10 000-item list answer again with Accept-Encoding: gzip
                     body = json.dumps({"items": _batch_items(rows[:BATCH_N])}).encode()
                     client._head += b"Accept-Encoding: gzip\r\n"
@@ -732,6 +758,7 @@ def fig_batch_http(rows) -> dict:
                     out["10000 list, gzip"] = {"ok": status == 200, "n_items": BATCH_N,
                                                "per_item_us": statistics.median(times) / BATCH_N * 1e6,
                                                "response_bytes": len(content)}
+                    out["gzip"] = _gzip_cost(answers)
                 finally:
                     await client.close()
 
@@ -1035,6 +1062,11 @@ def main(argv=None) -> int:
                 (f", {v['per_item_us'] / ompl:.1f}x OMPL's Dubins ({fmt(ompl, 2)} us)" if ompl else "")
             print(f"{name}: {fmt(v['per_item_us'], 1)} us/item{ratios}; {v['response_bytes'] / 1e6:.1f} MB"
                   + (f", worker peak RSS {fmt(v['worker_peak_rss_mb'])} MB" if v.get("worker_peak_rss_mb") else ""))
+    for name, g in (bh.get("gzip") or {}).items():
+        print(f"gzip (level of service.compression) of the 10000-item {name} answer: {g['bytes'] / 1e6:.1f} MB -> "
+              f"{g['gzip_bytes'] / 1e6:.2f} MB ({g['ratio']:.1f}x) for {fmt(g['cpu_ms'])} ms of CPU "
+              f"({fmt(g['ns_per_byte'], 1)} ns per byte); it pays where the link carries less than "
+              f"{fmt(g['breakeven_mb_per_s'], 0)} MB/s")
 
     R["elapsed_s"] = time.perf_counter() - t_begin
     rows = summary_rows(R)
