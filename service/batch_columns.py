@@ -116,8 +116,11 @@ def _optional(values):
     return arr, none
 
 
-def _present(items: list, name: str) -> list:
-    """(index, value) of the items that have field ``name`` (one C-level pass when none has it)."""
+def _present(items: list, name: str, fields: set | None = None) -> list:
+    """(index, value) of the items that have field ``name`` (none when ``fields``, the fields of
+    all items, lacks it; else one C-level pass when none has it)."""
+    if fields is not None and name not in fields:
+        return []
     vals = list(map(methodcaller("get", name, _ABSENT), items))
     if _types(vals) == {object}:
         return []
@@ -131,6 +134,7 @@ def _fast_columns(items: list):
     m = len(items)
     ok = np.ones(m, dtype=bool)
     cols: dict[str, Any] = {}
+    fields = set(chain.from_iterable(items))          # the fields any item has (one C-level pass)
     for name in ("start", "goal"):
         try:
             poses = list(map(itemgetter(name), items))
@@ -164,7 +168,11 @@ def _fast_columns(items: list):
     cols["max_curvature"] = k
     with np.errstate(invalid="ignore"):
         ok &= np.isfinite(k) & (k > 0.0)
+    limit_fields = set(chain.from_iterable(limits))
     for name in ("max_curvature_rate", "max_curvature_accel"):
+        if name not in limit_fields:
+            cols[name] = np.full(m, np.nan)
+            continue
         got = _optional(list(map(methodcaller("get", name), limits)))
         if got is None:
             return None
@@ -174,7 +182,7 @@ def _fast_columns(items: list):
         cols[name] = arr
     # shape: {"c": number in [C_MIN, C_MAX] or "auto"} (default "auto"); an explicit null is refused
     c = ["auto"] * m
-    for i, sh in _present(items, "shape"):
+    for i, sh in _present(items, "shape", fields):
         if type(sh) is not dict or not sh.keys() <= {"c"}:
             ok[i] = False
             continue
@@ -193,7 +201,7 @@ def _fast_columns(items: list):
     cols["c"] = c
     # words: a list of 1..6 distinct words, or null / absent
     wout: list = [None] * m
-    for i, w in _present(items, "words"):
+    for i, w in _present(items, "words", fields):
         if w is None:
             continue
         if type(w) is not list or not 1 <= len(w) <= 6 or not all(type(x) is str and x in _WORDS for x in w) \
@@ -203,8 +211,11 @@ def _fast_columns(items: list):
         wout[i] = tuple(w)
     cols["words"] = wout
     # speed: a number in (0, MAX_SPEED], default 1
-    speeds = list(map(methodcaller("get", "speed", 1.0), items))     # null: not a number, refused
-    sp = _floats(speeds)
+    if "speed" in fields:
+        speeds = list(map(methodcaller("get", "speed", 1.0), items))     # null: not a number, refused
+        sp = _floats(speeds)
+    else:
+        sp = np.ones(m)
     if sp is None:
         return None
     with np.errstate(invalid="ignore"):
@@ -213,7 +224,7 @@ def _fast_columns(items: list):
     # sampling: null, or exactly one of step (> 0, finite) and count (int >= 1)
     step = np.full(m, np.nan)
     count = np.full(m, -1, dtype=np.int64)
-    for i, s in _present(items, "sampling"):
+    for i, s in _present(items, "sampling", fields):
         if s is None:
             continue
         if type(s) is not dict or not _SAMPLING_FIELDS.issuperset(s):
@@ -245,7 +256,7 @@ def _fast_columns(items: list):
     # comfort: null, or {max_lateral_accel, max_lateral_jerk}, each null or > 0 finite
     acc = np.full(m, np.nan)
     jerk = np.full(m, np.nan)
-    for i, s in _present(items, "comfort"):
+    for i, s in _present(items, "comfort", fields):
         if s is None:
             continue
         if type(s) is not dict or not _COMFORT_FIELDS.issuperset(s):
