@@ -59,9 +59,8 @@ _INDEX_TEMPLATE = b',"index":%s}'
 #: for a transition), per turn angle and peak, the five checks, the solve time, (the samples,) index.
 _HEAD_VALUES = 3
 _TAIL_VALUES = 7
-#: With samples: the values of a row's samples (its seven arrays) and guidance (speed, duration,
-#: the four arrays at the samples, three cost terms, duration again), between units and index.
-_SAMPLE_VALUES = 17
+#: With samples: a row's samples (its seven arrays) and guidance (speed, duration, the four arrays
+#: at the samples, three cost terms, duration again), between units and index.
 _SAMPLE_TEMPLATE = (b',"samples":{"s":[%s]' + b"".join(b',"' + key.encode() + b'":[%s]' for key in
                                                       ("x", "y", "heading", "curvature", "curvature_rate",
                                                        "curvature_accel"))
@@ -145,13 +144,14 @@ def list_text(p, n: int, errors: dict, units: bytes, with_samples: bool = False)
     m = int(p.index.size)
     values = np.empty(0, dtype=object)
     templates = np.empty(m, dtype=object)
+    samples = None
     if m:
-        values = _fill(templates, p, units, with_samples)
+        values, samples = _fill(templates, p, units, with_samples)
     first_is_error = bool(errors) and (not m or min(errors) < int(p.index[0]))
     if errors:
         at = sorted(errors)
         k = np.searchsorted(p.index, np.array(at, dtype=np.int64)) if m else np.zeros(len(at), dtype=np.int64)
-        where = _row_starts(p, with_samples)[k]
+        where = _row_starts(p)[k]
         values = np.insert(values, where, _objects([b"," + orjson.dumps(errors[i], option=_NUMPY) for i in at]))
         templates = np.insert(templates, k, b"%s")
     out = values.tolist()
@@ -162,7 +162,25 @@ def list_text(p, n: int, errors: dict, units: bytes, with_samples: bool = False)
     fmt = b"".join(templates.tolist())
     head = b'{"results":['
     end = b'],"count":' + str(n).encode() + b',"errors":' + str(len(errors)).encode() + b"}"
-    return head + fmt % tuple(out) + end
+    if samples is None:
+        return head + fmt % tuple(out) + end
+    return b"".join(_with_samples(fmt % tuple(out), samples, head, end))
+
+
+def _with_samples(text: bytes, samples: list, head: bytes, end: bytes) -> list:
+    """The pieces of the answer: ``text`` (every result, a NUL where a row's samples go: JSON text
+    holds none) cut there, each row's samples object (the constant text of _SAMPLE_TEMPLATE between
+    its values, slices of the arrays' text) in its place; one ``bytes.join`` copies each byte once."""
+    parts = text.split(b"\0")
+    m = len(parts) - 1
+    labels = _SAMPLE_TEMPLATE.split(b"%s")
+    grid = np.empty((m, 2 * len(labels)), dtype=object)
+    grid[:, 0] = _objects(parts[:-1])
+    for j, label in enumerate(labels):
+        grid[:, 2 * j + 1] = label
+        if j < len(samples):
+            grid[:, 2 * j + 2] = _objects(samples[j])
+    return [head, *grid.ravel().tolist(), parts[-1], end] if m else [head, text, end]
 
 
 def _counts(p):
@@ -174,21 +192,23 @@ def _counts(p):
     return kind, ns, seg_row, nc, tm.sum(axis=1).astype(np.int64)
 
 
-def _row_starts(p, with_samples: bool) -> np.ndarray:
+def _row_starts(p) -> np.ndarray:
     """The index of each row's first value (and the total after the last)."""
     _, ns, _, nc, nt = _counts(p)
-    size = _HEAD_VALUES + 4 * ns + nc + 2 * nt + _TAIL_VALUES + (_SAMPLE_VALUES if with_samples else 0)
+    size = _HEAD_VALUES + 4 * ns + nc + 2 * nt + _TAIL_VALUES
     base = np.zeros(ns.size + 1, dtype=np.int64)
     np.cumsum(size, out=base[1:])
     return base
 
 
-def _fill(templates: np.ndarray, p, units: bytes, with_samples: bool) -> np.ndarray:
-    """The text values of the rows of ``p``, in order; each row's template into ``templates``."""
+def _fill(templates: np.ndarray, p, units: bytes, with_samples: bool):
+    """The text values of the rows of ``p``, in order, and (``with_samples``) the columns of the
+    text values of their samples objects (_SAMPLE_TEMPLATE's, one list per value, a row each);
+    each row's template into ``templates`` (a NUL where its samples go)."""
     m = p.index.size
     sm, tm = p.seg_mask, p.turn_mask
     kind, ns, seg_row, nc, nt = _counts(p)
-    base = _row_starts(p, with_samples)
+    base = _row_starts(p)
     b = base[:-1]
     values = np.empty(int(base[-1]), dtype=object)
     row_f = [p.length, p.dubins_length, *(p.checks[key] for key in _CHECK_KEYS), p.solve_ms]
@@ -221,7 +241,7 @@ def _fill(templates: np.ndarray, p, units: bytes, with_samples: bool) -> np.ndar
     within = np.asarray(p.checks["within_limits"], dtype=bool).astype(np.int64)
     code = (((seg_code * _TURN_BASE ** 3 + turn_code) * 2 + within) * len(dwords) + did) * len(words) + wid
     shapes, first, which = np.unique(code, return_index=True, return_inverse=True)
-    tail = units.replace(b"%", b"%%") + (_SAMPLE_TEMPLATE if with_samples else b"") + _INDEX_TEMPLATE
+    tail = units.replace(b"%", b"%%") + (b"\0" if with_samples else b"") + _INDEX_TEMPLATE
     rows = []
     for r in first.tolist():
         segs = kind[seg_off[r]:seg_off[r + 1]].tolist()
@@ -261,15 +281,13 @@ def _fill(templates: np.ndarray, p, units: bytes, with_samples: bool) -> np.ndar
     for j, col in enumerate((E0, E1, E2, E3, E4, MS)):
         values[eb + j] = _objects(col)
     eb = eb + 6
-    if with_samples:
-        off = p.sample_offsets
-        g = p.guidance
-        per_row = _texts([g[key] for key in _GUIDANCE_ROW])
-        columns = [_slices(p.samples[key], off) for key in _SAMPLE_KEYS] + per_row[:2] + \
-            [_slices(g[key], off) for key in _GUIDANCE_ARRAYS] + per_row[2:] + per_row[1:2]
-        for j, col in enumerate(columns):
-            values[eb + j] = _objects(col)
-        eb = eb + _SAMPLE_VALUES
     values[eb] = _objects(orjson.dumps(np.ascontiguousarray(p.index, dtype=np.int64), option=_NUMPY)[1:-1]
                           .split(b","))
-    return values
+    if not with_samples:
+        return values, None
+    off = p.sample_offsets
+    g = p.guidance
+    per_row = _texts([g[key] for key in _GUIDANCE_ROW])
+    columns = [_slices(p.samples[key], off) for key in _SAMPLE_KEYS] + per_row[:2] + \
+        [_slices(g[key], off) for key in _GUIDANCE_ARRAYS] + per_row[2:] + per_row[1:2]
+    return values, columns
