@@ -647,7 +647,7 @@ def fig_routes(cache, runs: int, budget_s: float) -> dict:
 
 
 # POST /plan/batch end to end -------------------------------------------------------------
-BATCH_HTTP_REPEATS = 3
+BATCH_HTTP_REPEATS = 5
 
 
 def _batch_items(rows, sampling=None) -> list:
