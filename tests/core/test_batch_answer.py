@@ -16,18 +16,18 @@ tests/core/test_batch.py.  The comparisons are made on arrays, all queries of a 
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
 
-from smoothpath.core.planners.batch import solve_batch
 from smoothpath.core.batch_answer import SEGMENT_KINDS, TURN_KINDS, batch_answer, rise_series, transition_displacements
 from smoothpath.core.checks import END_ERROR_RTOL, path_checks
 from smoothpath.core.dubins import WORDS
 from smoothpath.core.errors import CoreError
-from smoothpath.core.planners.two_pose import assemble, plan_two_pose
 from smoothpath.core.geometry.pose_table import PoseTableCache
+from smoothpath.core.planners.batch import solve_batch
+from smoothpath.core.planners.two_pose import assemble, plan_two_pose
 from smoothpath.core.shapes.quadrature import transition_endposes
 from smoothpath.core.shapes.shape import TanhTanShape
 from smoothpath.core.shapes.tuning import Limits, tune
@@ -80,7 +80,8 @@ def _flat(plans: dict, rows: list) -> dict:
         "seg_k1": np.array([g.curvature_end for g in segs]),
         "turn_angle": np.array([t.angle for t in turns]), "turn_direction": [t.direction for t in turns],
         "turn_kind": [t.kind for t in turns], "turn_peak": np.array([t.peak_curvature for t in turns]),
-        "dubins_word": [plans[i].dubins.word for i in rows], "dubins_length": np.array([plans[i].dubins.length for i in rows]),
+        "dubins_word": [plans[i].dubins.word for i in rows],
+        "dubins_length": np.array([plans[i].dubins.length for i in rows]),
     }
 
 
@@ -115,7 +116,7 @@ def _assert_same(ans, plans: dict, k_max: float) -> None:
     assert _close(ans.dubins_length[r], ref["dubins_length"]).all()
 
 
-@lru_cache(maxsize=None)
+@cache
 def _solved(case: int):
     """The batch of tuning ``case``, solved and answered once for both tests (read only)."""
     limits, c, words, scale = TUNINGS[case]
