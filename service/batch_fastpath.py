@@ -58,10 +58,10 @@ _FORMATS = ("list", "columnar")
 
 #: Digits in a row from which orjson may read an integer otherwise than json (past 64 bits).
 LONG_DIGITS = 19
-#: bytes.translate table: digits to "0", "-" kept, the characters that may precede a digit of a
-#: fraction or an exponent ("." "e" "E" "+") to ".", everything else to " ".
-_CLASSES = bytes(48 if 48 <= b <= 57 else 45 if b == 45 else 46 if b in b".eE+" else 32 for b in range(256))
-_INTEGER_PART = (b" " + b"0" * LONG_DIGITS, b" -" + b"0" * LONG_DIGITS)
+#: bytes.translate table: digits to "0", the characters that may precede a digit of a fraction or
+#: an exponent ("." "e" "E" "+") to ".", everything else (a minus sign too) to " ".
+_CLASSES = bytes(48 if 48 <= b <= 57 else 46 if b in b".eE+" else 32 for b in range(256))
+_INTEGER_PART = b" " + b"0" * LONG_DIGITS
 
 
 def long_integer(raw: bytes) -> bool:
@@ -69,24 +69,24 @@ def long_integer(raw: bytes) -> bool:
     would read as a float past 64 bits): a run of that many digits that is not the fraction or
     the exponent of a number, nor followed by one (a string holding such a run counts too).
 
-    The characters are mapped to their classes (:data:`_CLASSES`, one C pass) and searched for
-    a long run of digits after a character that starts a number (a substring search); only
-    when one is found are the runs looked at one by one (a regular expression would backtrack
-    through every digit of every number)."""
-    text = b" " + raw.translate(_CLASSES)
-    if not any(part in text for part in _INTEGER_PART):
+    The characters are mapped to their classes (:data:`_CLASSES`, one C pass) and searched for a
+    long run of digits after a character that is not part of a number's fraction or exponent (one
+    substring search); only when one is found are the runs looked at one by one (a regular
+    expression would backtrack through every digit of every number)."""
+    text = raw.translate(_CLASSES)
+    if _INTEGER_PART not in text and not text.startswith(_INTEGER_PART[1:]):
         return False
     u = np.frombuffer(text, dtype=np.uint8)
-    digit = np.zeros(u.size + 1, dtype=bool)
-    np.equal(u, 48, out=digit[:-1])
-    edges = np.flatnonzero(digit[1:] != digit[:-1]) + 1          # run starts, run ends, ...
+    digit = np.zeros(u.size + 2, dtype=bool)
+    np.equal(u, 48, out=digit[1:-1])
+    edges = np.flatnonzero(digit[1:] != digit[:-1])               # run starts, run ends, ...
     starts, ends = edges[0::2], edges[1::2]
     for i, j in zip(*(a[ends - starts >= LONG_DIGITS].tolist() for a in (starts, ends))):
-        before = text[i - 1:i]
+        before = raw[i - 1:i]
         if before == b"-":
-            before = text[i - 2:i - 1]
-        if before == b"." or text[j:j + 1] == b".":      # a fraction or an exponent, or followed by one
-            continue
+            before = raw[i - 2:i - 1]
+        if before in (b".", b"e", b"E", b"+") or raw[j:j + 1] in (b".", b"e", b"E"):
+            continue              # a fraction or an exponent, or followed by one
         return True
     return False
 
