@@ -98,13 +98,12 @@ def panel_tables(heading_table, k0: np.ndarray, k1: np.ndarray, L: np.ndarray) -
         sel = np.nonzero(u_rule == r)[0]
         Lr = uL[sel]
         k0L, DL, Lc = (uk0[sel] * Lr)[:, None, None], ((uk1[sel] - uk0[sel]) * Lr)[:, None, None], Lr[:, None, None]
-        phase = k0L * v + DL * H
-        vals = np.empty(phase.shape, dtype=complex)       # exp(i phase), the same bits, as cos and sin
-        np.cos(phase, out=vals.real)
-        np.sin(phase, out=vals.imag)
-        vals *= w * Lc
+        phase = DL * H if not uk0[sel].any() else k0L * v + DL * H    # rises: k0 L v is 0
+        wL = w * Lc
+        # exp(i phase) (w L) as its real and imaginary parts (cos and sin: exp's bits), summed apart
         cum = np.zeros((sel.size, v.shape[0] + 1), dtype=complex)
-        np.cumsum(vals.sum(axis=2), axis=1, out=cum[:, 1:])
+        cum.real[:, 1:] = np.cumsum((np.cos(phase) * wL).sum(axis=2), axis=1)
+        cum.imag[:, 1:] = np.cumsum((np.sin(phase) * wL).sum(axis=2), axis=1)
         u_cum[r] = (sel, cum)
     # every transition's table, grouped by rule
     rule = u_rule[which]
@@ -285,13 +284,12 @@ def _sample(ans, rows, length, has_step, step, count, ns, extra, table) -> dict:
     f_tr = f_kind == TRANSITION
     # panel tables: every distinct transition with a sample in it or without a closed-form displacement
     heading_table = table.heading
-    P = mask.shape[1]
-    S0 = np.full((m, P), np.inf)
-    rank = np.arange(f_L.size) - np.repeat(soff[:-1], counts)
+    # the flat segment of each sample: the last of its row starting at or before it (as
+    # Path.sample's searchsorted, side right), by one search on (row, s) keys, which complex
+    # numbers order lexicographically (real part, then imaginary), exactly
     rowseg = np.repeat(np.arange(m), counts)
-    S0[rowseg, rank] = f_s0
-    jj = (S0[r_of, 1:] <= s[:, None]).sum(axis=1)
-    g = soff[:-1][r_of] + jj                               # flat segment of each sample
+    keys = rowseg + 1j * f_s0
+    g = np.searchsorted(keys, r_of + 1j * s, side="right") - 1
     has = counts[r_of] > 0
     g = np.where(has, g, 0)
     need = np.zeros(f_L.size, dtype=bool)
