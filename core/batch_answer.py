@@ -215,7 +215,6 @@ def batch_answer(table: PoseTable, starts, goals, result, words=None, limits_giv
     ok = np.ones(n, dtype=bool)
     errors: dict = {}
     word_index = np.zeros(n, dtype=np.int64)
-    words_out: list = [None] * n
 
     # the turns of every query as (query, first slot, turn slot, angle): vector queries
     # are T, S, T; the others are read from their elements
@@ -228,17 +227,14 @@ def batch_answer(table: PoseTable, starts, goals, result, words=None, limits_giv
     kind[vec, 3] = LINE
     length[vec, 3] = np.where(result.l[vec] > 0.0, result.l[vec] / k, 0.0)
     word_index[vec] = result.word[vec]
-    if vec.size == n:
-        words_out = [SMOOTH_WORDS[j] for j in word_index.tolist()]
-    else:
-        for i in vec.tolist():
-            words_out[i] = SMOOTH_WORDS[word_index[i]]
+    words_out = [SMOOTH_WORDS[j] for j in word_index.tolist()]     # the others' below
     si, ss, st, sa = [], [], [], []
     for i in np.nonzero(~result.vector)[0].tolist():
         got = result.scalar.get(i)
         if isinstance(got, CoreError) or got is None:
             ok[i] = False
             errors[i] = got
+            words_out[i] = None
             continue
         _, w, elems = got
         words_out[i] = w
