@@ -387,13 +387,15 @@ def test_the_list_answer_is_the_text_orjson_writes_for_its_objects(client, sampl
 
     items = [{"start": 1}, FIG13, dict(FIG13, sampling={"count": 1}), dict(FIG13, goal=FIG13["start"]),
              dict(FIG13, words=["LRL", "RLR"]), dict(FIG13, limits={"max_curvature": -1.0}),
-             dict(FIG13, shape={"c": 3.0}, speed=2.0, comfort={"max_lateral_accel": 0.5})] + _queries(20, seed=21) + [None]
+             dict(FIG13, shape={"c": 3.0}, speed=2.0, comfort={"max_lateral_accel": 0.5}),
+             dict(FIG13, words=["LSL\u0000"])] + _queries(20, seed=21) + [None]    # a NUL in an error's text
     r = _batch(client, items, samples=samples)
     assert r.status_code == 200
     assert r.content == orjson.dumps(orjson.loads(r.content))
     d = r.json()
     assert [res["index"] for res in d["results"]] == list(range(len(items)))
-    assert all("code" in d["results"][i] for i in (0, 5, len(items) - 1)) and "word" in d["results"][1]
+    assert all("code" in d["results"][i] for i in (0, 5, 7, len(items) - 1)) and "word" in d["results"][1]
+    assert d["results"][7]["detail"][0]["input"] == "LSL\u0000"     # read back whole
     assert d["errors"] == sum("code" in res for res in d["results"]) < len(items) // 2
 
 
