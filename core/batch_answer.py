@@ -404,11 +404,13 @@ def _series(shape, beta: np.ndarray) -> np.ndarray:
     while term > SERIES_TOL and m < _MOMENTS_MAX:
         m += 1
         term *= top / m
-    ib = 1j * beta
-    acc = np.full(beta.shape, mu[m], dtype=complex)
+    # Horner's rule in real arithmetic: acc <- mu_j + (i beta / (j + 1)) acc
+    re = np.full(beta.shape, mu[m])
+    im = np.zeros(beta.shape)
     for j in range(m - 1, -1, -1):
-        acc = mu[j] + (ib / (j + 1)) * acc
-    return np.exp(0.25j * beta) * acc
+        b = beta * (1.0 / (j + 1))
+        re, im = mu[j] - b * im, b * re
+    return np.exp(0.25j * beta) * (re + 1j * im)
 
 
 def transition_displacements(shape, k0: np.ndarray, k1: np.ndarray, L: np.ndarray):
@@ -470,15 +472,23 @@ def _checks(ans: BatchAnswer, table: PoseTable, starts, goals, limits_given) -> 
     with np.errstate(divide="ignore", invalid="ignore"):
         r = np.where(k0 != 0.0, 1.0 / k0, 0.0)
     line = k0 == 0.0
-    ax = np.where(trans, ex, np.where(line, L, np.sin(xk) * r))
-    ay = np.where(trans, ey, np.where(line, 0.0, (2.0 * np.sin(0.5 * xk) ** 2) * r))
+    ax = np.where(trans, ex, np.where(line, L, 0.0))
+    ay = np.where(trans, ey, 0.0)
+    arc = mask & ~trans & ~line                   # the closed form only where there is an arc
+    if arc.any():
+        xa, ra = xk[arc], r[arc]
+        ax[arc] = np.sin(xa) * ra
+        ay[arc] = (2.0 * np.sin(0.5 * xa) ** 2) * ra
     dth = np.where(trans, eh, np.where(mask, xk, 0.0))
     run = np.empty((n, MAX_SLOTS + 1))
     run[:, 0] = starts[:, 2]
     run[:, 1:] = dth
     heading = np.cumsum(run, axis=1)              # heading at each slot's start, and the end
     th = heading[:, -1]
-    cs, sn = np.cos(heading[:, :-1]), np.sin(heading[:, :-1])
+    cs = np.zeros((n, MAX_SLOTS))                 # of the slots that hold a segment only
+    sn = np.zeros((n, MAX_SLOTS))
+    h = heading[:, :-1][mask]
+    cs[mask], sn[mask] = np.cos(h), np.sin(h)
     run[:, 0] = starts[:, 0]
     run[:, 1:] = np.where(mask, ax * cs - ay * sn, 0.0)
     x = np.cumsum(run, axis=1)[:, -1]
