@@ -699,7 +699,8 @@ def _gzip_cost(answers: dict) -> dict:
 def fig_batch_http(rows) -> dict:
     """POST /plan/batch over real HTTP: ``python -m service``, one uvicorn worker, loopback; the
     body encoded once before timing, request sent to last byte received (bench/raw_http.py),
-    median of BATCH_HTTP_REPEATS after a warm-up; the worker's peak RSS after each case."""
+    median of BATCH_HTTP_REPEATS rounds (one request per case each) after a warm-up request per
+    case; the worker's peak RSS after each case's warm-up."""
     sys.path.insert(0, str(ROOT / "bench"))
     import tempfile
 
@@ -723,6 +724,10 @@ def fig_batch_http(rows) -> dict:
             async def go():
                 client = RawClient(server.port)
                 try:
+                    # a warm-up request per case, in order (the worker's peak RSS after each), then
+                    # BATCH_HTTP_REPEATS rounds of one request per case: a burst of load on this shared
+                    # machine falls on all the cases alike
+                    bodies = {}
                     for name, n, fmt, sampling in cases:
                         body = json.dumps({"items": _batch_items(rows[:n], sampling), "format": fmt,
                                            "samples": sampling is not None}).encode()
@@ -730,21 +735,26 @@ def fig_batch_http(rows) -> dict:
                         if status != 200:
                             out[name] = {"ok": False, "status": status, "error": content[:500].decode(errors="replace")}
                             continue
-                        times = []
-                        for _ in range(BATCH_HTTP_REPEATS):
-                            t0 = time.perf_counter()
-                            status, content = await client.post("/plan/batch", body)
-                            times.append(time.perf_counter() - t0)
                         answer = json.loads(content)
                         errors = answer["errors"] if isinstance(answer["errors"], int) else len(answer["errors"])
-                        out[name] = {"ok": status == 200, "n_items": n, "format": fmt,
+                        out[name] = {"ok": True, "n_items": n, "format": fmt,
                                      "samples_per_item": None if sampling is None else sampling["count"],
-                                     "per_item_us": statistics.median(times) / n * 1e6,
-                                     "min_per_item_us": min(times) / n * 1e6, "errors": errors,
-                                     "request_bytes": len(body), "response_bytes": len(content),
+                                     "errors": errors, "request_bytes": len(body), "response_bytes": len(content),
                                      "worker_peak_rss_mb": _vm(pid).get("VmHWM")}
+                        bodies[name] = body
                         if n == BATCH_N:
                             answers[fmt] = content
+                    times = {name: [] for name in bodies}
+                    for _ in range(BATCH_HTTP_REPEATS):
+                        for name, body in bodies.items():
+                            t0 = time.perf_counter()
+                            status, content = await client.post("/plan/batch", body)
+                            times[name].append(time.perf_counter() - t0)
+                            out[name]["ok"] = out[name]["ok"] and status == 200
+                    for name, ts in times.items():
+                        n = out[name]["n_items"]
+                        out[name]["per_item_us"] = statistics.median(ts) / n * 1e6
+                        out[name]["min_per_item_us"] = min(ts) / n * 1e6
                     # gzip: the 10 000-item list answer again with Accept-Encoding: gzip
                     body = json.dumps({"items": _batch_items(rows[:BATCH_N])}).encode()
                     client._head += b"Accept-Encoding: gzip\r\n"
@@ -1056,6 +1066,13 @@ def main(argv=None) -> int:
         print("error:", bh["error"])
     core = R["smooth_batch"].get(f"{BATCH_N} (service malloc)", {}).get("per_query_us")
     ompl = d["ompl"].get("median_us") if d["ompl"].get("available") else None
+    # the core batch again, just after the requests (the load of a shared machine drifts): context
+    # for the ratios, which are against figure 3's row
+    bh["core batch just after"] = after = _batch_in_service_process(rows_all[:BATCH_N], 3)
+    if after.get("per_query_us"):
+        print(f"core batch N={BATCH_N} (service malloc) again just after these requests: "
+              f"{fmt(after['per_query_us'], 2)} us/query (cpu {fmt(after['cpu_per_query_us'], 2)}); "
+              f"the ratios are against figure 3's {fmt(core, 2)} us/query")
     for name, v in bh.items():
         if isinstance(v, dict) and "per_item_us" in v:
             ratios = (f"; {v['per_item_us'] / core:.2f}x the core batch ({fmt(core, 2)} us/query)" if core else "") + \
