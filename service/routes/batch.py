@@ -15,7 +15,9 @@ answer of its item, or the ``columnar`` one), gzip-encoded when large and accept
 naming ``waypoints``), so the item cap bounds the work of a batch.
 
 A plain ``def`` route: FastAPI runs it in its thread pool, so the solve never
-blocks the event loop.  ``MAX_BATCH_ITEMS`` bounds the work of one request, and
+blocks the event loop; a plain request reaches it through :mod:`service.batch_fastpath`
+(orjson, in the same thread pool), and the whole of it runs with the cyclic garbage
+collector paused (:mod:`service.gcpause`).  ``MAX_BATCH_ITEMS`` bounds the work of one request, and
 with ``samples: true`` the samples of the whole answer are capped at the server's
 ``max_samples`` (an item past the budget gets a per-item error).  The solve-time
 budget (``solve_budget_s``) is enforced between chunks: once it is used up, every
