@@ -660,7 +660,7 @@ def fig_routes(cache, runs: int, budget_s: float) -> dict:
 
 
 # POST /plan/batch end to end -------------------------------------------------------------
-BATCH_HTTP_REPEATS = 3
+BATCH_HTTP_REPEATS = 5
 
 
 def _batch_items(rows, sampling=None) -> list:
@@ -687,10 +687,33 @@ def _vm(pid: int) -> dict:
     return out
 
 
+def _gzip_cost(answers: dict) -> dict:
+    """What gzip (the service's level, service.compression) costs and gains on the 10 000-item answers
+    of this run: bytes before and after, and the CPU time of compressing them here (median of 3)."""
+    import zlib
+
+    from smoothpath.service.compression import GZIP_LEVEL
+
+    out = {}
+    for fmt, content in answers.items():
+        times = []
+        for _ in range(3):
+            c0 = time.process_time()
+            packer = zlib.compressobj(GZIP_LEVEL, zlib.DEFLATED, 31)
+            packed = packer.compress(content) + packer.flush()
+            times.append(time.process_time() - c0)
+        cpu = statistics.median(times)
+        out[fmt] = {"bytes": len(content), "gzip_bytes": len(packed), "ratio": len(content) / len(packed),
+                    "cpu_ms": cpu * 1e3, "ns_per_byte": cpu / len(content) * 1e9,
+                    "breakeven_mb_per_s": (len(content) - len(packed)) / cpu / 1e6 if cpu > 0 else None}
+    return out
+
+
 def fig_batch_http(rows) -> dict:
     """POST /plan/batch over real HTTP: ``python -m service``, one uvicorn worker, loopback; the
     body encoded once before timing, request sent to last byte received (bench/raw_http.py),
-    median of BATCH_HTTP_REPEATS after a warm-up; the worker's peak RSS after each case."""
+    median of BATCH_HTTP_REPEATS rounds (one request per case each) after a warm-up request per
+    case; the worker's peak RSS after each case's warm-up."""
     sys.path.insert(0, str(ROOT / "bench"))
     import tempfile
 
@@ -709,9 +732,15 @@ def fig_batch_http(rows) -> dict:
             pid = server.process.pid
             out["rss_ready_mb"] = _vm(pid).get("VmRSS")
 
+            answers: dict = {}
+
             async def go():
                 client = RawClient(server.port)
                 try:
+                    # a warm-up request per case, in order (the worker's peak RSS after each), then
+                    # BATCH_HTTP_REPEATS rounds of one request per case: a burst of load on this shared
+                    # machine falls on all the cases alike
+                    bodies = {}
                     for name, n, fmt, sampling in cases:
                         body = json.dumps({"items": _batch_items(rows[:n], sampling), "format": fmt,
                                            "samples": sampling is not None}).encode()
@@ -719,19 +748,26 @@ def fig_batch_http(rows) -> dict:
                         if status != 200:
                             out[name] = {"ok": False, "status": status, "error": content[:500].decode(errors="replace")}
                             continue
-                        times = []
-                        for _ in range(BATCH_HTTP_REPEATS):
-                            t0 = time.perf_counter()
-                            status, content = await client.post("/plan/batch", body)
-                            times.append(time.perf_counter() - t0)
                         answer = json.loads(content)
                         errors = answer["errors"] if isinstance(answer["errors"], int) else len(answer["errors"])
-                        out[name] = {"ok": status == 200, "n_items": n, "format": fmt,
+                        out[name] = {"ok": True, "n_items": n, "format": fmt,
                                      "samples_per_item": None if sampling is None else sampling["count"],
-                                     "per_item_us": statistics.median(times) / n * 1e6,
-                                     "min_per_item_us": min(times) / n * 1e6, "errors": errors,
-                                     "request_bytes": len(body), "response_bytes": len(content),
+                                     "errors": errors, "request_bytes": len(body), "response_bytes": len(content),
                                      "worker_peak_rss_mb": _vm(pid).get("VmHWM")}
+                        bodies[name] = body
+                        if n == BATCH_N:
+                            answers[fmt] = content
+                    times = {name: [] for name in bodies}
+                    for _ in range(BATCH_HTTP_REPEATS):
+                        for name, body in bodies.items():
+                            t0 = time.perf_counter()
+                            status, content = await client.post("/plan/batch", body)
+                            times[name].append(time.perf_counter() - t0)
+                            out[name]["ok"] = out[name]["ok"] and status == 200
+                    for name, ts in times.items():
+                        n = out[name]["n_items"]
+                        out[name]["per_item_us"] = statistics.median(ts) / n * 1e6
+                        out[name]["min_per_item_us"] = min(ts) / n * 1e6
                     # gzip: the 10 000-item list answer again with Accept-Encoding: gzip
                     body = json.dumps({"items": _batch_items(rows[:BATCH_N])}).encode()
                     client._head += b"Accept-Encoding: gzip\r\n"
@@ -745,6 +781,7 @@ def fig_batch_http(rows) -> dict:
                     out["10000 list, gzip"] = {"ok": status == 200, "n_items": BATCH_N,
                                                "per_item_us": statistics.median(times) / BATCH_N * 1e6,
                                                "response_bytes": len(content)}
+                    out["gzip"] = _gzip_cost(answers)
                 finally:
                     await client.close()
 
@@ -1231,12 +1268,24 @@ def main(argv=None) -> int:
         print("error:", bh["error"])
     core = R["smooth_batch"].get(f"{BATCH_N} (service malloc)", {}).get("per_query_us")
     ompl = d["ompl"].get("median_us") if d["ompl"].get("available") else None
+    # the core batch again, just after the requests (the load of a shared machine drifts): context
+    # for the ratios, which are against figure 3's row
+    bh["core batch just after"] = after = _batch_in_service_process(rows_all[:BATCH_N], 3)
+    if after.get("per_query_us"):
+        print(f"core batch N={BATCH_N} (service malloc) again just after these requests: "
+              f"{fmt(after['per_query_us'], 2)} us/query (cpu {fmt(after['cpu_per_query_us'], 2)}); "
+              f"the ratios are against figure 3's {fmt(core, 2)} us/query")
     for name, v in bh.items():
         if isinstance(v, dict) and "per_item_us" in v:
             ratios = (f"; {v['per_item_us'] / core:.2f}x the core batch ({fmt(core, 2)} us/query)" if core else "") + \
                 (f", {v['per_item_us'] / ompl:.1f}x OMPL's Dubins ({fmt(ompl, 2)} us)" if ompl else "")
             print(f"{name}: {fmt(v['per_item_us'], 1)} us/item{ratios}; {v['response_bytes'] / 1e6:.1f} MB"
                   + (f", worker peak RSS {fmt(v['worker_peak_rss_mb'])} MB" if v.get("worker_peak_rss_mb") else ""))
+    for name, g in (bh.get("gzip") or {}).items():
+        print(f"gzip (level of service.compression) of the 10000-item {name} answer: {g['bytes'] / 1e6:.1f} MB -> "
+              f"{g['gzip_bytes'] / 1e6:.2f} MB ({g['ratio']:.1f}x) for {fmt(g['cpu_ms'])} ms of CPU "
+              f"({fmt(g['ns_per_byte'], 1)} ns per byte); it pays where the link carries less than "
+              f"{fmt(g['breakeven_mb_per_s'], 0)} MB/s")
     section(f"10. client overhead: smoothpath.client.Client.plan against the raw server time ({SAMPLE_COUNT} samples)")
     R["client"] = fig_client_overhead(poses[: 40 if quick else 100], 3 if quick else 5)
     from client_overhead import describe as describe_client

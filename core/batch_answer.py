@@ -34,7 +34,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .checks import BOUND_RTOL
+from .checks import BOUND_RTOL, END_ERROR_RTOL
 from .words.csc_newton import S1 as _S1, S2 as _S2
 from .words.dip_words import dip_pieces
 from .dubins import WORDS as DUBINS_WORDS, dubins_words_batch
@@ -58,10 +58,6 @@ TURN_KINDS = ("small", "large")
 MAX_SLOTS = 9
 #: Turns of one query at most (a CCC word, a reversal CCC).
 MAX_TURNS = 3
-#: End errors (m, and rad) above which an answer is refused: the accuracy the service
-#: promises (1e-9 of the scale) with a margin; /plan reports its errors, and its paths are
-#: far below this (about 1e-14 m).
-END_ERROR_TOL = 1e-6
 
 _CSC_OF_SMOOTH = np.array([CSC_WORDS.index(w) if w in CSC_WORDS else 0 for w in SMOOTH_WORDS])
 _DUBINS_INDEX = {w: i for i, w in enumerate(DUBINS_WORDS)}
@@ -219,7 +215,6 @@ def batch_answer(table: PoseTable, starts, goals, result, words=None, limits_giv
     ok = np.ones(n, dtype=bool)
     errors: dict = {}
     word_index = np.zeros(n, dtype=np.int64)
-    words_out: list = [None] * n
 
     # the turns of every query as (query, first slot, turn slot, angle): vector queries
     # are T, S, T; the others are read from their elements
@@ -232,14 +227,14 @@ def batch_answer(table: PoseTable, starts, goals, result, words=None, limits_giv
     kind[vec, 3] = LINE
     length[vec, 3] = np.where(result.l[vec] > 0.0, result.l[vec] / k, 0.0)
     word_index[vec] = result.word[vec]
-    for i in vec.tolist():
-        words_out[i] = SMOOTH_WORDS[word_index[i]]
+    words_out = [SMOOTH_WORDS[j] for j in word_index.tolist()]     # the others' below
     si, ss, st, sa = [], [], [], []
     for i in np.nonzero(~result.vector)[0].tolist():
         got = result.scalar.get(i)
         if isinstance(got, CoreError) or got is None:
             ok[i] = False
             errors[i] = got
+            words_out[i] = None
             continue
         _, w, elems = got
         words_out[i] = w
@@ -312,9 +307,10 @@ def batch_answer(table: PoseTable, starts, goals, result, words=None, limits_giv
 
 def _refuse(ans: BatchAnswer, starts, goals, k: float) -> None:
     """Name in ``ans.failed`` (index -> reason) every solved query whose answer holds a
-    non-finite number or misses its goal by more than END_ERROR_TOL (of the larger of the
-    turning radius and the start-goal distance; rad for the heading): finiteness is
-    checked once per array, then per query only where an array is not all finite."""
+    non-finite number or misses its goal by more than core.checks.END_ERROR_RTOL (of the larger
+    of the turning radius and the path length; rad for the heading), the rule of
+    core.checks.end_missed that /plan applies too: finiteness is checked once per array, then
+    per query only where an array is not all finite."""
     finite = np.ones(ans.n, dtype=bool)
     # an array is all finite if its sum is (an overflow only sends it to the per-query test)
     for arr in (ans.seg_length, ans.seg_k0, ans.seg_k1, ans.seg_s0, ans.turn_angle, ans.turn_peak):
@@ -325,9 +321,9 @@ def _refuse(ans: BatchAnswer, starts, goals, k: float) -> None:
         with np.errstate(over="ignore", invalid="ignore"):
             if not math.isfinite(float(arr.sum())):
                 finite &= np.isfinite(arr)
-    scale = np.maximum(1.0 / k, np.hypot(goals[:, 0] - starts[:, 0], goals[:, 1] - starts[:, 1]))
-    far = ~(ans.checks["end_position_error"] <= END_ERROR_TOL * scale) | \
-        ~(ans.checks["end_heading_error"] <= END_ERROR_TOL)
+    scale = np.maximum(1.0 / k, ans.length)
+    far = ~(ans.checks["end_position_error"] <= END_ERROR_RTOL * scale) | \
+        ~(ans.checks["end_heading_error"] <= END_ERROR_RTOL)
     for i in np.nonzero(ans.ok & (~finite | far))[0].tolist():
         ans.failed[i] = ("a non-finite number in the answer" if not finite[i] else
                          f"the re-integrated end misses the goal by {ans.checks['end_position_error'][i]:.3g} m, "
@@ -363,6 +359,9 @@ SERIES_TOL = 1e-18
 #: Largest heading change beta = |k| L (rad) of a rise whose end point the moment series gives
 #: (its terms grow to about exp(beta/4) before they fall); longer ones by direct quadrature.
 SERIES_BETA_MAX = 8.0 * math.pi
+#: Rises up to this beta (rad; the small turns of far words, about 2 at most) are summed apart
+#: from the longer ones, each group to its own number of terms.
+SERIES_SMALL_BETA = 4.0
 _MOMENTS_MAX = 200
 
 
@@ -390,17 +389,28 @@ def rise_series(shape, beta: np.ndarray) -> np.ndarray:
     the integral, truncated, from the shape's h alone.
     """
     beta = np.asarray(beta, dtype=float)
+    out = np.empty(beta.shape, dtype=complex)
+    small = beta <= SERIES_SMALL_BETA                 # most rises: far fewer terms
+    for part in (small, ~small):
+        if part.any():
+            out[part] = _series(shape, beta[part])
+    return out
+
+
+def _series(shape, beta: np.ndarray) -> np.ndarray:
     mu = _moments(shape)
-    top = float(beta.max()) / 4.0 if beta.size else 0.0
+    top = float(beta.max()) / 4.0
     m, term = 0, 1.0
     while term > SERIES_TOL and m < _MOMENTS_MAX:
         m += 1
         term *= top / m
-    ib = 1j * beta
-    acc = np.full(beta.shape, mu[m], dtype=complex)
+    # Horner's rule in real arithmetic: acc <- mu_j + (i beta / (j + 1)) acc
+    re = np.full(beta.shape, mu[m])
+    im = np.zeros(beta.shape)
     for j in range(m - 1, -1, -1):
-        acc = mu[j] + (ib / (j + 1)) * acc
-    return np.exp(0.25j * beta) * acc
+        b = beta * (1.0 / (j + 1))
+        re, im = mu[j] - b * im, b * re
+    return np.exp(0.25j * beta) * (re + 1j * im)
 
 
 def transition_displacements(shape, k0: np.ndarray, k1: np.ndarray, L: np.ndarray):
@@ -462,15 +472,23 @@ def _checks(ans: BatchAnswer, table: PoseTable, starts, goals, limits_given) -> 
     with np.errstate(divide="ignore", invalid="ignore"):
         r = np.where(k0 != 0.0, 1.0 / k0, 0.0)
     line = k0 == 0.0
-    ax = np.where(trans, ex, np.where(line, L, np.sin(xk) * r))
-    ay = np.where(trans, ey, np.where(line, 0.0, (2.0 * np.sin(0.5 * xk) ** 2) * r))
+    ax = np.where(trans, ex, np.where(line, L, 0.0))
+    ay = np.where(trans, ey, 0.0)
+    arc = mask & ~trans & ~line                   # the closed form only where there is an arc
+    if arc.any():
+        xa, ra = xk[arc], r[arc]
+        ax[arc] = np.sin(xa) * ra
+        ay[arc] = (2.0 * np.sin(0.5 * xa) ** 2) * ra
     dth = np.where(trans, eh, np.where(mask, xk, 0.0))
     run = np.empty((n, MAX_SLOTS + 1))
     run[:, 0] = starts[:, 2]
     run[:, 1:] = dth
     heading = np.cumsum(run, axis=1)              # heading at each slot's start, and the end
     th = heading[:, -1]
-    cs, sn = np.cos(heading[:, :-1]), np.sin(heading[:, :-1])
+    cs = np.zeros((n, MAX_SLOTS))                 # of the slots that hold a segment only
+    sn = np.zeros((n, MAX_SLOTS))
+    h = heading[:, :-1][mask]
+    cs[mask], sn[mask] = np.cos(h), np.sin(h)
     run[:, 0] = starts[:, 0]
     run[:, 1:] = np.where(mask, ax * cs - ay * sn, 0.0)
     x = np.cumsum(run, axis=1)[:, -1]

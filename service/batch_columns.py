@@ -100,8 +100,14 @@ def _floats(values) -> np.ndarray | None:
 
 def _optional(values):
     """(float64 array with NaN for None, None mask), or None if a value is neither a number nor null."""
-    if not _types(values) <= {float, int, _NONE}:
+    types = _types(values)
+    if not types <= {float, int, _NONE}:
         return None
+    if _NONE not in types:
+        try:
+            return np.array(values, dtype=float), np.zeros(len(values), dtype=bool)
+        except OverflowError:
+            return None
     none = np.equal(np.array(values, dtype=object), None)
     try:
         arr = np.array([0.0 if v is None else v for v in values] if none.any() else values, dtype=float)
@@ -111,8 +117,11 @@ def _optional(values):
     return arr, none
 
 
-def _present(items: list, name: str) -> list:
-    """(index, value) of the items that have field ``name`` (one C-level pass when none has it)."""
+def _present(items: list, name: str, fields: set | None = None) -> list:
+    """(index, value) of the items that have field ``name`` (none when ``fields``, the fields of
+    all items, lacks it; else one C-level pass when none has it)."""
+    if fields is not None and name not in fields:
+        return []
     vals = list(map(methodcaller("get", name, _ABSENT), items))
     if _types(vals) == {object}:
         return []
@@ -126,6 +135,7 @@ def _fast_columns(items: list):
     m = len(items)
     ok = np.ones(m, dtype=bool)
     cols: dict[str, Any] = {}
+    fields = set(chain.from_iterable(items))          # the fields any item has (one C-level pass)
     for name in ("start", "goal"):
         try:
             poses = list(map(itemgetter(name), items))
@@ -159,7 +169,11 @@ def _fast_columns(items: list):
     cols["max_curvature"] = k
     with np.errstate(invalid="ignore"):
         ok &= np.isfinite(k) & (k > 0.0)
+    limit_fields = set(chain.from_iterable(limits))
     for name in ("max_curvature_rate", "max_curvature_accel"):
+        if name not in limit_fields:
+            cols[name] = np.full(m, np.nan)
+            continue
         got = _optional(list(map(methodcaller("get", name), limits)))
         if got is None:
             return None
@@ -169,7 +183,7 @@ def _fast_columns(items: list):
         cols[name] = arr
     # shape: {"c": number in [C_MIN, C_MAX] or "auto"} (default "auto"); an explicit null is refused
     c = ["auto"] * m
-    for i, sh in _present(items, "shape"):
+    for i, sh in _present(items, "shape", fields):
         if type(sh) is not dict or not sh.keys() <= {"c"}:
             ok[i] = False
             continue
@@ -189,7 +203,7 @@ def _fast_columns(items: list):
     cols["family"] = ["bump"] * m   # a shape that names its family is read by the model (_from_model)
     # words: a list of 1..6 distinct words, or null / absent
     wout: list = [None] * m
-    for i, w in _present(items, "words"):
+    for i, w in _present(items, "words", fields):
         if w is None:
             continue
         if type(w) is not list or not 1 <= len(w) <= 6 or not all(type(x) is str and x in _WORDS for x in w) \
@@ -199,8 +213,11 @@ def _fast_columns(items: list):
         wout[i] = tuple(w)
     cols["words"] = wout
     # speed: a number in (0, MAX_SPEED], default 1
-    speeds = list(map(methodcaller("get", "speed", 1.0), items))     # null: not a number, refused
-    sp = _floats(speeds)
+    if "speed" in fields:
+        speeds = list(map(methodcaller("get", "speed", 1.0), items))     # null: not a number, refused
+        sp = _floats(speeds)
+    else:
+        sp = np.ones(m)
     if sp is None:
         return None
     with np.errstate(invalid="ignore"):
@@ -209,7 +226,7 @@ def _fast_columns(items: list):
     # sampling: null, or exactly one of step (> 0, finite) and count (int >= 1)
     step = np.full(m, np.nan)
     count = np.full(m, -1, dtype=np.int64)
-    for i, s in _present(items, "sampling"):
+    for i, s in _present(items, "sampling", fields):
         if s is None:
             continue
         if type(s) is not dict or not _SAMPLING_FIELDS.issuperset(s):
@@ -241,7 +258,7 @@ def _fast_columns(items: list):
     # comfort: null, or {max_lateral_accel, max_lateral_jerk}, each null or > 0 finite
     acc = np.full(m, np.nan)
     jerk = np.full(m, np.nan)
-    for i, s in _present(items, "comfort"):
+    for i, s in _present(items, "comfort", fields):
         if s is None:
             continue
         if type(s) is not dict or not _COMFORT_FIELDS.issuperset(s):
@@ -322,7 +339,10 @@ def parse_items(items: list) -> ItemColumns:
     waypoints: dict = {}
     models: dict = {}
     # the items of the common form, read together
-    plain = [i for i, it in enumerate(items) if type(it) is dict and _ITEM_FIELDS.issuperset(it)]
+    if _types(items) == {dict} and all(map(_ITEM_FIELDS.issuperset, items)):
+        plain = list(range(n))
+    else:
+        plain = [i for i, it in enumerate(items) if type(it) is dict and _ITEM_FIELDS.issuperset(it)]
     slow = sorted(set(range(n)) - set(plain)) if len(plain) != n else []
     if plain:
         idx = np.array(plain, dtype=np.int64)
@@ -368,9 +388,14 @@ def parse_items(items: list) -> ItemColumns:
         valid[i] = True
     # groups: items sharing (limits, shape.c, shape.family, words)
     k, rate, accel = cols["max_curvature"], cols["max_curvature_rate"], cols["max_curvature_accel"]
-    key_objects = list(zip(k.tolist(), [None if v != v else v for v in rate.tolist()],
-                           [None if v != v else v for v in accel.tolist()], cols["c"], cols["family"], cols["words"]))
-    keys = list(dict.fromkeys(key_objects[i] for i in np.nonzero(valid)[0].tolist()))
+    def optional(values: np.ndarray) -> list:
+        if not np.isnan(values).any():
+            return values.tolist()
+        return [None if v != v else v for v in values.tolist()]
+
+    key_objects = list(zip(k.tolist(), optional(rate), optional(accel), cols["c"], cols["family"], cols["words"]))
+    all_valid = bool(valid.all())
+    keys = list(dict.fromkeys(key_objects if all_valid else (key_objects[i] for i in np.nonzero(valid)[0].tolist())))
     group = np.full(n, -1, dtype=np.int64)
     if len(keys) == 1:
         group[valid] = 0

@@ -19,7 +19,9 @@ own mission before the solve (all in one call of the projection,
 moved back after it.
 
 A plain ``def`` route: FastAPI runs it in its thread pool, so the solve never
-blocks the event loop.  ``MAX_BATCH_ITEMS`` bounds the work of one request, and
+blocks the event loop; a plain request reaches it through :mod:`service.batch_fastpath`
+(orjson, in the same thread pool), and the whole of it runs with the cyclic garbage
+collector paused (:mod:`service.gcpause`).  ``MAX_BATCH_ITEMS`` bounds the work of one request, and
 with ``samples: true`` the samples of the whole answer are capped at the server's
 ``max_samples`` (an item past the budget gets a per-item error).  The solve-time
 budget (``solve_budget_s``) is enforced between chunks: once it is used up, every
@@ -36,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from fastapi import APIRouter, Request
+from fastapi.routing import APIRoute
 from pydantic import ValidationError
 from starlette.responses import Response
 
@@ -52,6 +55,7 @@ from ..batch_writer import write_columnar, write_list
 from ..compression import compressed
 from ..geo_schemas import FRAMES, GeoPlanRequest
 from ..responses import check_finite
+from ..gcpause import paused
 
 router = APIRouter(tags=["plan"])
 
@@ -203,7 +207,9 @@ def _limit_error(index: int, exc: LimitExceeded) -> dict[str, Any]:
 def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, max_samples: int, world=None,
                 clearance: float = 0.0):
     """Solve every valid item (one solve_batch and one batch_answer per chunk of a group) and
-    gather the planned rows in item order; returns (Planned or None, errors by index)."""
+    gather the planned rows in item order; returns (Planned or None, answers by index, errors by
+    index).  core.batch_answer builds bump paths in empty space: a batch with an item of another
+    family, or among obstacles, is answered item by item by /plan's own code (the ``answers``)."""
     from smoothpath.core.planners.batch import solve_batch
     from smoothpath.core.batch_answer import batch_answer
     from smoothpath.core.dubins import WORDS as DUBINS_WORDS
@@ -222,6 +228,7 @@ def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, ma
     order = np.argsort(cols.group, kind="stable")
     order = order[cols.group[order] >= 0]
     bounds = np.flatnonzero(np.diff(cols.group[order])) + 1
+    one_by_one = world is not None or any(key[4] != "bump" for key in cols.keys)
     for members in np.split(order, bounds) if order.size else []:
         key = cols.keys[int(cols.group[members[0]])]
         k, rate, accel, c, family, words = key
@@ -237,10 +244,7 @@ def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, ma
                 errors[i] = _core_error(i, exc, items[i])
             continue
         words_list = None if words is None else list(words)
-        if family != "bump" or world is not None:
-            # core.batch_answer builds bump paths in empty space only: the other families, and paths
-            # among obstacles, are answered item by item, by /plan's own assembly and answer (the same
-            # answers, at /plan's cost per item)
+        if one_by_one:          # /plan's own assembly and answer per item (its answers, at its cost)
             bodies = {i: cols.models[i] if i in cols.models else PlanRequest.model_validate(items[i])
                       for i in members.tolist()}        # the items read as columns: their models too
             _plan_one_by_one(members, bodies, tuning, table, words_list, budget, with_samples, max_samples,
@@ -372,17 +376,25 @@ def _merge(chunks, dubins_words):
         return None
     index = np.concatenate([c[0] for c in chunks])
     order = np.argsort(index, kind="stable")
+    ordered = bool((order == np.arange(order.size)).all())   # one group (or groups in item order)
 
     def cat(get):
-        return np.concatenate([get(c) for c in chunks])[order]
+        if len(chunks) == 1:
+            got = get(chunks[0])
+            return got if ordered else got[order]
+        got = np.concatenate([get(c) for c in chunks])
+        return got if ordered else got[order]
 
-    word = [w for c in chunks for w in (c[1].word[r] for r in c[2].tolist())]
-    dub = [dubins_words[j] for c in chunks for j in c[1].dubins_word[c[2]].tolist()]
+    def cat_list(values):
+        return values if ordered else [values[j] for j in order.tolist()]
+
+    word = cat_list([w for c in chunks for w in (c[1].word[r] for r in c[2].tolist())])
+    dub = cat_list([dubins_words[j] for c in chunks for j in c[1].dubins_word[c[2]].tolist()])
     checks = {key: cat(lambda c, key=key: c[1].checks[key][c[2]]) for key in chunks[0][1].checks}
     planned = Planned(
-        index=index[order], word=[word[j] for j in order.tolist()], length=cat(lambda c: c[1].length[c[2]]),
-        dubins_word=[dub[j] for j in order.tolist()], dubins_length=cat(lambda c: c[1].dubins_length[c[2]]),
-        params=cat(lambda c: np.tile(np.array(c[3], dtype=float), (c[2].size, 1))),
+        index=index if ordered else index[order], word=word, length=cat(lambda c: c[1].length[c[2]]),
+        dubins_word=dub, dubins_length=cat(lambda c: c[1].dubins_length[c[2]]),
+        params=cat(lambda c: np.broadcast_to(np.array(c[3], dtype=float), (c[2].size, 5))),
         seg_mask=cat(lambda c: c[1].seg_mask[c[2]]), seg_kind=cat(lambda c: c[1].seg_kind[c[2]]),
         seg_s0=cat(lambda c: c[1].seg_s0[c[2]]), seg_length=cat(lambda c: c[1].seg_length[c[2]]),
         seg_k0=cat(lambda c: c[1].seg_k0[c[2]]), seg_k1=cat(lambda c: c[1].seg_k1[c[2]]),
@@ -476,35 +488,36 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
         raise ServiceNotReady()
     budget = Budget(state.settings.solve_budget_s, route="/plan/batch")
     items = body.items
-    world = world_from_request(body.obstacles, body.keep_in, state.settings) if has_world(body) else None
-    if body.frame == "wgs84":
-        if world is not None:
-            raise InvalidInput("obstacles", "obstacles and keep_in are not taken in the wgs84 frame yet: "
-                                            "send them with local items (metres)")
-        planned, answers, errors = _plan_geo(items, state.cache, budget, body.samples, state.settings.max_samples)
-    else:
-        # an item that names another frame than the batch's, or carries its own map: its own error
-        wrong = {i for i, raw in enumerate(items) if type(raw) is dict and (
-            (raw.get("frame", "local") != "local" and raw.get("frame") in FRAMES)
-            or any(f in raw for f in OBSTACLE_FIELDS))}
-        cols = parse_items([None if i in wrong else raw for i, raw in enumerate(items)] if wrong else items)
-        planned, answers, errors = _plan_items(items, cols, state.cache, budget, body.samples,
-                                               state.settings.max_samples, world, body.clearance)
-        for i in wrong:
-            raw = items[i]
-            own = [f for f in OBSTACLE_FIELDS if f in raw]
-            try:
-                _validate_item(raw, "local")
-                errors[i] = _core_error(i, InvalidInput(own[0], _OWN_WORLD), raw)
-            except InvalidInput as exc:
-                errors[i] = _core_error(i, exc, raw)
-            except ValidationError as exc:
-                errors[i] = _validation_error(i, exc)
-    budget.record()
-    if planned is None or (body.samples and planned.samples is None):
-        planned = _nothing_planned()
-    write = write_columnar if body.format == "columnar" else write_list
-    content = write(planned, len(items), errors, body.samples, answers)
+    with paused():        # the items, columns and answer hold no cycles (service.gcpause)
+        world = world_from_request(body.obstacles, body.keep_in, state.settings) if has_world(body) else None
+        if body.frame == "wgs84":
+            if world is not None:
+                raise InvalidInput("obstacles", "obstacles and keep_in are not taken in the wgs84 frame yet: "
+                                                "send them with local items (metres)")
+            planned, answers, errors = _plan_geo(items, state.cache, budget, body.samples, state.settings.max_samples)
+        else:
+            # an item that names another frame than the batch's, or carries its own map: its own error
+            wrong = {i for i, raw in enumerate(items) if type(raw) is dict and (
+                (raw.get("frame", "local") != "local" and raw.get("frame") in FRAMES)
+                or any(f in raw for f in OBSTACLE_FIELDS))}
+            cols = parse_items([None if i in wrong else raw for i, raw in enumerate(items)] if wrong else items)
+            planned, answers, errors = _plan_items(items, cols, state.cache, budget, body.samples,
+                                                   state.settings.max_samples, world, body.clearance)
+            for i in wrong:
+                raw = items[i]
+                own = [f for f in OBSTACLE_FIELDS if f in raw]
+                try:
+                    _validate_item(raw, "local")
+                    errors[i] = _core_error(i, InvalidInput(own[0], _OWN_WORLD), raw)
+                except InvalidInput as exc:
+                    errors[i] = _core_error(i, exc, raw)
+                except ValidationError as exc:
+                    errors[i] = _validation_error(i, exc)
+        budget.record()
+        if planned is None or (body.samples and planned.samples is None):
+            planned = _nothing_planned()
+        write = write_columnar if body.format == "columnar" else write_list
+        content = write(planned, len(items), errors, body.samples, answers)
     return compressed(content, request.headers.get("accept-encoding"))
 
 
@@ -523,3 +536,9 @@ def _nothing_planned():
                    guidance={k: z for k in ("speed", "duration", "t", "turn_rate", "lateral_accel", "lateral_jerk",
                                             "cost_lateral_accel_squared", "cost_lateral_jerk_squared", "cost_turn_rate_squared")},
                    sample_offsets=np.zeros(1, dtype=np.int64))
+
+
+def route() -> APIRoute:
+    """The APIRoute of POST /plan/batch (its endpoint is :func:`plan_batch`), for
+    :class:`service.batch_fastpath.BatchFastPath`."""
+    return next(r for r in router.routes if isinstance(r, APIRoute) and r.path == "/plan/batch" and "POST" in r.methods)

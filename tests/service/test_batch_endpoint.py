@@ -236,6 +236,45 @@ def test_a_solver_failure_on_one_item_is_logged_and_the_others_succeed(client, m
     assert any("item 1" in rec.getMessage() for rec in caplog.records)
 
 
+@pytest.mark.parametrize("miss", [0.5, 2.0])   # times END_ERROR_RTOL of the scale
+def test_an_answer_that_misses_its_goal_is_refused_by_the_batch_as_by_plan(client, monkeypatch, miss):
+    """The product's accuracy: the re-integrated end within END_ERROR_RTOL of max(turning radius,
+    length) of the goal (core.checks.end_missed).  Past it an answer is wrong: the batch answers
+    that item with a per-item solver_failure and /plan with a 500 solver_failure; within it both
+    answer, with the error reported."""
+    import smoothpath.core.batch_answer as batch_answer
+    import smoothpath.core.checks as checks
+    from smoothpath.core.checks import END_ERROR_RTOL
+
+    items = _queries(3, seed=11)
+    lengths = [_single(client, item)["length"] for item in items]
+    off = miss * END_ERROR_RTOL * max(1.0, lengths[1])
+    real_checks, real_path_checks = batch_answer._checks, checks.path_checks
+
+    def batch_checks(ans, *args):
+        real_checks(ans, *args)
+        if ans.n == 3:
+            ans.checks["end_position_error"][1] += off
+
+    def plan_checks(path, goal, tuning):
+        got = real_path_checks(path, goal, tuning)
+        got["end_position_error"] += off
+        return got
+
+    monkeypatch.setattr(batch_answer, "_checks", batch_checks)
+    d = _batch(client, items).json()
+    monkeypatch.setattr(checks, "path_checks", plan_checks)
+    single = client.post("/plan", json=items[1])
+    assert "word" in d["results"][0] and "word" in d["results"][2]
+    if miss < 1.0:
+        assert d["errors"] == 0 and single.status_code == 200
+        assert d["results"][1]["checks"]["end_position_error"] == pytest.approx(off, rel=1e-3)
+        assert single.json()["checks"]["end_position_error"] == pytest.approx(off, rel=1e-3)
+    else:
+        assert d["errors"] == 1 and d["results"][1]["code"] == "solver_failure"
+        assert single.status_code == 500 and single.json()["code"] == "solver_failure"
+
+
 def test_a_crash_of_the_batch_solver_fails_only_its_group(client, monkeypatch, caplog):
     real = smoothpath.core.planners.batch.solve_batch
 
@@ -337,6 +376,27 @@ def test_openapi_documents_items_as_plan_requests_and_both_results(client):
 
 
 # ------------------------------------------------------------------ columnar format and gzip
+
+
+@pytest.mark.parametrize("samples", [False, True])
+def test_the_list_answer_is_the_text_orjson_writes_for_its_objects(client, samples):
+    """The list answer is written as text from arrays (service.batch_text): it must be exactly what
+    orjson writes for the objects it holds (compact, the keys in order, each number's shortest
+    round-trip text), with errors between results, words restricted, degenerate items and samples."""
+    import orjson
+
+    items = [{"start": 1}, FIG13, dict(FIG13, sampling={"count": 1}), dict(FIG13, goal=FIG13["start"]),
+             dict(FIG13, words=["LRL", "RLR"]), dict(FIG13, limits={"max_curvature": -1.0}),
+             dict(FIG13, shape={"c": 3.0}, speed=2.0, comfort={"max_lateral_accel": 0.5}),
+             dict(FIG13, words=["LSL\u0000"])] + _queries(20, seed=21) + [None]    # a NUL in an error's text
+    r = _batch(client, items, samples=samples)
+    assert r.status_code == 200
+    assert r.content == orjson.dumps(orjson.loads(r.content))
+    d = r.json()
+    assert [res["index"] for res in d["results"]] == list(range(len(items)))
+    assert all("code" in d["results"][i] for i in (0, 5, 7, len(items) - 1)) and "word" in d["results"][1]
+    assert d["results"][7]["detail"][0]["input"] == "LSL\u0000"     # read back whole
+    assert d["errors"] == sum("code" in res for res in d["results"]) < len(items) // 2
 
 
 @pytest.mark.parametrize("samples", [False, True])
