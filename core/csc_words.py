@@ -97,5 +97,7 @@ def closed_form_root(table: PoseTable, p: complex, th: float, s1: float, s2: flo
     if disc < 0.0:
         return None
     l = -c.real + math.sqrt(disc)
+    if l + c == 0.0:            # D = 0 and c real (s1 = s2): every phi solves the model, no seed
+        return None
     phi = cmath.phase(D / (l + c))
     return (s1 * phi) % TWO_PI, (s2 * (th - phi)) % TWO_PI, l

@@ -9,6 +9,7 @@ import pytest
 import core.batch as batch
 import core.csc_newton as csc_newton
 import core.near as near
+from core.ccc_words import large_turn_constant
 from core.csc_words import large_csc_roots
 from core.fast_csc import FAR_FACTOR
 from core.planner import CSC_WORDS
@@ -144,3 +145,19 @@ def test_the_scalar_closed_form_is_the_vector_one(limits):
                 assert abs(got[0] - roots[i, k][0]) < ANGLE_TOL and abs(got[1] - roots[i, k][1]) < ANGLE_TOL
                 assert got[0] >= table.L1 and got[1] >= table.L1
     assert seen > n
+
+
+def test_the_closed_form_seed_of_a_goal_on_the_models_centre_is_none_not_a_division_by_zero():
+    """D = 0 with c real (s1 = s2): every phi solves the large-turn model.  The goal below, reached
+    by a dip pair, hit it exactly and raised ZeroDivisionError from POST /plan's solver."""
+    from core.csc_words import closed_form_root
+    from core.planner import best_elements
+
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    goal = (-0.5131474243122143, 0.7000866770650731, 4.406626790696315)
+    length, word, _ = best_elements(table, (0.0, 0.0, 0.0), goal)
+    assert math.isfinite(length) and word
+    b = large_turn_constant(table)
+    th = goal[2]
+    p = b.conjugate() + b * complex(math.cos(th), math.sin(th))      # D = p - conj(b) - b e^{i th} = 0
+    assert closed_form_root(table, p, th, 1.0, 1.0) is None
