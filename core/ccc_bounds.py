@@ -23,7 +23,8 @@ the turns of length <= lam and C(lam) the largest |E|.  Where that sum is below 
 the word has no root of length <= lam: the target is out of reach.
 
 The tables (per pose table, built once, about 1 ms): f on nodes l_k = k DL in turn
-length (0 to 2 pi + L1, so that a small turn's chord, smooth in l, is sampled evenly),
+length (0 to 2 pi + L1, or to the small turn of 2 pi where transitions are longer than
+2 pi; so that a small turn's chord, smooth in l, is sampled evenly),
 times headings a_j = j DA, then running maxima over k.  Both are made upper bounds of
 the continuous maxima: between length nodes E moves at most K DL / 2 from the nearer
 node (K its largest slope between nodes, times SLOPE_SAFETY), and in a each f is a
@@ -104,7 +105,9 @@ def _tables(table: PoseTable) -> dict:
     if cached is None:
         from .ccc_words import turn_ends
 
-        l = np.arange(int(math.ceil((TWO_PI + table.L1) / DL)) + 2) * DL
+        # every turn up to 2 pi: L1 + 2 pi long, or (transitions longer than 2 pi) a small one
+        longest = max(TWO_PI + table.L1, table.turn_length_scalar(TWO_PI))
+        l = np.arange(int(math.ceil(longest / DL)) + 2) * DL
         _, E = turn_ends(table, l)
         slope = float(np.max(np.abs(np.diff(E)))) / DL * SLOPE_SAFETY
         a = np.arange(HEADINGS + 1) * (TWO_PI / HEADINGS)

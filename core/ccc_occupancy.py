@@ -9,8 +9,9 @@ turn there:
 
 The surface (A, h) over the (l1, l2) square is sampled on SAMPLES x SAMPLES nodes
 and marked in a voxel map: CELL x CELL in A (normalised length), HEADING_BINS bins
-of h over [-H, H] (H the largest |h|, below pi wherever the pattern solvers run:
-L1 <= core.near.PATTERN_MAX_L1), one 64-bit mask of h bins per (x, y) cell.  Each
+of h over [-H, H] (H the largest |h|; for long transitions, where it reaches pi, h mod
+2 pi in [-pi, pi), the points next to +-pi marked on both sides of the wrap), one 64-bit
+mask of h bins per (x, y) cell.  Each
 mark is widened by the distance the surface can move between nodes (the largest
 slope between nodes times SLOPE_SAFETY, as core.ccc_bounds does), plus the distance
 the target's curve moves between the nodes of its sweep, so that a voxel left empty
@@ -114,11 +115,24 @@ def _build(table: PoseTable, widen: bool = True) -> dict:
     fstep = fine[1] - fine[0]
     rho_w = 0.5 * SWEEP_STEP * SLOPE_SAFETY * np.abs(np.diff(np.exp(-1j * fd) * fE)).max() / fstep
     rho_d = 0.5 * SWEEP_STEP * SLOPE_SAFETY * np.abs(np.diff(fd)).max() / fstep
-    sss = _voxels(A, h, rho_a + rho_w, rho_h + rho_d, widen)
+    X, hx = _wrapped(A, h, rho_h + rho_d)
+    sss = _voxels(X, hx, rho_a + rho_w, rho_h + rho_d, widen)
     for arr in (d3, W):
         arr.setflags(write=False)
     sss.update(d3=d3, W=W)
     return {"sss": sss}
+
+
+def _wrapped(A, h, rho_h):
+    """The surface (A, h) with its headings taken mod 2 pi into [-pi, pi) (a target's heading is
+    looked up there), and the points within rho_h of +-pi once more across the wrap, so that the
+    map's widening in h, which does not wrap, covers both sides.  Where |h| + rho_h stays below pi
+    (transitions up to L1 = 2.5 or so) the surface is returned as it is."""
+    if float(np.abs(h).max()) + rho_h < math.pi:
+        return A, h
+    A, h = A.ravel(), np.mod(h.ravel() + math.pi, TWO_PI) - math.pi
+    top, low = h > math.pi - rho_h, h < -math.pi + rho_h
+    return np.concatenate((A, A[top], A[low])), np.concatenate((h, h[top] - TWO_PI, h[low] + TWO_PI))
 
 
 def _cells(m, G):

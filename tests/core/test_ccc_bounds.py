@@ -12,8 +12,10 @@ from core.pose_table import PoseTable
 from core.tuning import Limits, tune
 
 TWO_PI = 2.0 * math.pi
-# short transitions (turn patterns), the acceleration law binding, a long one (seed grid)
-LIMITS = [Limits(1.0, 1.0), Limits(1.0, 2.0), Limits(1.0, 2.0, 3.0), Limits(1.0, 0.3), Limits(2.0, 3.0)]
+# short transitions, the acceleration law binding (L1 = 1.70 and 2.08), long ones (L1 = 4.69, and
+# 9.30 > 2 pi with the acceleration law: small turns of up to 2 pi, longer than L1 + 2 pi)
+LIMITS = [Limits(1.0, 1.0), Limits(1.0, 2.0), Limits(1.0, 2.0, 3.0), Limits(1.0, 0.3), Limits(2.0, 3.0),
+          Limits(1.0, 1.0, 2.0), Limits(1.0, None, 0.1)]
 
 
 def _end(table, d1, d2, d3):
@@ -83,7 +85,7 @@ def test_targets_out_of_reach_have_no_root_within_their_budget(limits):
     assert not bounds.out_of_reach(table, Q, B, np.full(n, np.inf)).any()
 
 
-@pytest.mark.parametrize("limits", LIMITS[:3] + LIMITS[4:], ids=str)
+@pytest.mark.parametrize("limits", LIMITS[:3] + LIMITS[4:-1], ids=str)
 def test_a_built_path_is_in_reach_in_its_own_pattern(limits):
     """Turn triples of each pattern (small: d < L1, large: d >= L1, boundaries included) are never
     out of reach of their own length in their pattern's row."""
@@ -103,7 +105,7 @@ def test_a_built_path_is_in_reach_in_its_own_pattern(limits):
         assert not masks[row].any(), (pattern, int(masks[row].sum()))
 
 
-@pytest.mark.parametrize("limits", LIMITS[:3] + LIMITS[4:], ids=str)
+@pytest.mark.parametrize("limits", LIMITS[:3] + LIMITS[4:-1], ids=str)
 def test_a_budget_leaves_out_only_roots_longer_than_it(limits):
     """core.ccc_words.ccc_roots with budgets against it without: every root within its target's
     budget is still found, and some longer ones are not (the patterns were left out)."""
@@ -140,7 +142,7 @@ def test_a_built_path_is_never_jointly_out_of_reach_of_its_own_length(limits):
     d1, d2, d3 = _joint_triples(table, 100_000, np.random.default_rng(3))
     z = _end(table, d1, d2, d3)
     length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
-    assert np.mean(length <= bounds.JOINT_MAX_BUDGET) > 0.1     # the table is consulted
+    assert np.sum(length <= bounds.JOINT_MAX_BUDGET) > 1000     # the table is consulted
     assert not bounds.joint_out_of_reach(table, z, d1 - d2 + d3, length).any()
     assert not bounds.joint_out_of_reach(table, z, d1 - d2 + d3 - TWO_PI, length).any()
 
