@@ -17,10 +17,11 @@ e^{i(d1 - d2)} E(d3) separates by which turns are large (L) and which small (s):
   a grid of sign changes and safeguarded Newton; the rotation u or v follows.
 * two small turns x, y (sLs, ssL, Lss): U(x) = V(y), two curves of that same form:
   the crossings of their polylines seed a 2-D Newton.
-* three small turns (sss): core.near's 2-D Newton, seeded from the local minima of
-  |z - p| over a grid of the box [0, 2 L1]^2 (in length) where the third turn is
-  small too (with a budget and from OCCUPANCY_MIN_TARGETS targets on, only for the
-  targets core.ccc_occupancy does not show out of every small turns' reach).
+* three small turns (sss): core.ccc_small's 2-D Newton in the turns' lengths, seeded from
+  the local minima of |z - p| over grids uniform in length of the box [0, 2 L1]^2 of two
+  free turns, in the charts that leave a tiny turn free (with a budget and from
+  OCCUPANCY_MIN_TARGETS targets on, only for the targets core.ccc_occupancy does not show
+  out of every small turns' reach).
 
 Small turns are sampled and iterated in their length l (core.pose_table's length
 law, l = 2 L(A) and d = A L(A)), in which the chord is smooth; d is not (the chord
@@ -42,10 +43,11 @@ import math
 
 import numpy as np
 
-from .angles import wrap_2pi
-from .near import ROOT_TOL, _local_minima_seeds, ccc_pos, ccc_solve
+from .ccc_small import three_small
+from .near import ROOT_TOL, ccc_pos
 from .pose_table import PoseTable
 from .rtsafe import rtsafe
+from .turn_lengths import L_FLOOR, d_of_l as _d_of_l, dd_dl as _dd_dl
 
 __all__ = ["ccc_roots", "large_turn_constant"]
 
@@ -61,19 +63,13 @@ EXTREMUM_STEPS = 4
 #: Crossings of the lines through two polyline segments within this fraction of a segment
 #: past its ends also seed the two-small-turn Newton.
 CROSS_SLACK = 0.5
+#: Cells (of the two-small-turn curves' grid) next to l = 0 in which a turn counts as tiny for
+#: the tangent seeds of :func:`_tiny_turn_seeds`.
+TINY_CELLS = 6
 #: Segments per chunk of a polyline: only the segments of chunks whose boxes meet are crossed.
 CHUNK = 4
 #: From this many polyline pairs on, chunks (fewer products); below, every segment pair (fewer calls).
 CHUNKED_PAIRS = 24
-#: Cells per axis (uniform in length over [0, 2 L1]) of the three-small-turn box, and the
-#: local minima of |z - p| kept per target as seeds.
-GRID_BOX = 16
-BOX_SEEDS = 6
-#: Seeds of the box whose |z - p| is above this many cells (in length, times max(1, |p|))
-#: are not run (1.5 times the largest measured for a seed that converged).
-BOX_SEED_CELLS = 6.0
-#: Rows (first turn's cells from l = 0) of the box searched for the reversed targets.
-REVERSED_ROWS = 3
 #: Safeguarded-Newton steps of the 1-D equations, the step (in l) that ends them.
 ITERS_1D = 60
 XTOL = 1e-15
@@ -85,8 +81,6 @@ DONE_2D = 1e-14
 #: The grids of small turns reach this many cells past l = 2 L1 (into the large turns), so a
 #: root next to the boundary is inside a cell of both patterns (the duplicates merge).
 MARGIN_CELLS = 2
-#: Turn length (normalised) below which dd/dl is taken at L_FLOOR (it is 0 at l = 0).
-L_FLOOR = 1e-9
 #: With a budget, from this many targets on, the patterns core.ccc_occupancy shows to have no
 #: root are not solved (its maps cost about 8 ms to build, once per pose table).
 OCCUPANCY_MIN_TARGETS = 32
@@ -102,43 +96,13 @@ def large_turn_constant(table: PoseTable) -> complex:
     return b
 
 
-# -- length variable of small turns ------------------------------------------------------
-def _d_of_l(table: PoseTable, l):
-    """Turn d of length l >= 0 (the inverse of turn_length): small below 2 L1, d = l - L1 above."""
-    l = np.asarray(l, dtype=float)
-    L = 0.5 * np.minimum(l, 2.0 * table.L1)
-    p, q = table.p, table.q
-    if p > 0 and q > 0:
-        A = np.minimum(L / p, (L / q) ** 2)
-    elif p > 0:
-        A = L / p
-    else:
-        A = (L / q) ** 2
-    return np.where(l < 2.0 * table.L1, np.minimum(A * L, table.L1), l - table.L1)
-
-
+# -- length variable of small turns (core.turn_lengths) ---------------------------------
 def turn_ends(table: PoseTable, ell):
     """Turns d (at most 2 pi) and end points E(d) = ch(d) e^{i d/2} of the left turns of lengths
     ``ell`` (core.ccc_bounds' and core.ccc_occupancy's samples)."""
     d = np.minimum(_d_of_l(table, ell), TWO_PI)
     e = np.exp(0.5j * d)
     return d, table.chord_value(d, e.real, e.imag) * e
-
-
-def _dd_dl(table: PoseTable, l):
-    """dd/dl: A where the rate law binds, 1.5 A where the acceleration law does, 1 for large turns;
-    floored at its value at l = L_FLOOR so that a turn of length 0 keeps a usable Jacobian."""
-    l = np.asarray(l, dtype=float)
-    L = 0.5 * np.minimum(np.maximum(l, L_FLOOR), 2.0 * table.L1)
-    p, q = table.p, table.q
-    if p > 0 and q > 0:
-        ap, aq = L / p, (L / q) ** 2
-        small = np.where(ap <= aq, ap, 1.5 * aq)
-    elif p > 0:
-        small = L / p
-    else:
-        small = 1.5 * (L / q) ** 2
-    return np.where(l < 2.0 * table.L1, small, 1.0)
 
 
 def _grid_turns(table: PoseTable):
@@ -150,6 +114,13 @@ def _grid_turns(table: PoseTable):
         d = _d_of_l(table, ell)
         e = np.exp(0.5j * d)
         ch, dc = table.chord_cs(d, e.real, e.imag)
+        # the chord's slope in d is infinite at d = 0, and dd/dl is taken at L_FLOOR (core.turn_lengths):
+        # at the node l = 0 the slope is taken there too, so that their product is E's slope in l
+        low = ell < L_FLOOR
+        if low.any():
+            dj = _d_of_l(table, np.full(int(low.sum()), L_FLOOR))
+            dc = np.array(dc)
+            dc[low] = table.chord_cs(dj, np.cos(0.5 * dj), np.sin(0.5 * dj))[1]
         cached = (ell, d, e, ch, dc)
         for arr in cached:
             arr.setflags(write=False)
@@ -263,7 +234,8 @@ def _coefficient_matrices(b: complex):
 
 
 def _one_small(table, b, Q, B, coef, R2, Y, ell, skip=None):
-    """Roots of the sLL, LsL and LLs patterns: list of (target, d1, d2) arrays (unchecked).
+    """Roots of the sLL, LsL and LLs patterns: list of (target, d1, d2[, d3]) arrays (unchecked; d3
+    where it is the small turn).
 
     ``coef`` rows 0-2 of :func:`_coefficients`, ``Y`` their curves on the lengths ``ell``;
     ``skip`` (3, T) the (pattern, target) pairs not to solve.
@@ -285,6 +257,7 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell, skip=None):
     def f_df(l, i, g):
         if i.size != g[0].size:                     # a subset (every one: the arrays as they are)
             g = tuple(a[i] for a in g)
+        l = np.maximum(l, L_FLOOR)                  # (as in _two_small)
         y, dy = _curve(table, g[0], g[1], g[2], g[3], _d_of_l(table, l))
         return y.real ** 2 + y.imag ** 2 - g[4], 2.0 * (y.real * dy.real + y.imag * dy.imag) * _dd_dl(table, l)
 
@@ -337,7 +310,7 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell, skip=None):
         out.append((t[m], d1, x[m]))
         m = k == 2                                  # LLs: 2 b u = Y
         d1 = np.mod(np.angle(y[m] / (2.0 * b)), TWO_PI)
-        out.append((t[m], d1, np.mod(d1 + x[m] - B[t[m]], TWO_PI)))
+        out.append((t[m], d1, np.mod(d1 + x[m] - B[t[m]], TWO_PI), x[m]))
     return out
 
 
@@ -412,7 +385,8 @@ def _crossings(ux, uy, vx, vy):
 
 
 def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell, skip=None):
-    """Roots of the sLs, ssL and Lss patterns: list of (target, d1, d2) arrays (unchecked).
+    """Roots of the sLs, ssL and Lss patterns: list of (target, d1, d2[, d3]) arrays (unchecked; d3
+    where it is a small turn).
 
     U(x) = V(y) for curves of the form c0 + c1 e^{i s d} + c2 ch(d) e^{i s d/2}: rows 3-5
     and 6-8 of :func:`_coefficients` (``cu_all``, ``cv_all``) and their curves ``Pu``,
@@ -433,13 +407,16 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell, skip=None):
         return []
     ux, uy, vx, vy = ux[kk, tt], uy[kk, tt], vx[kk, tt], vy[kk, tt]        # (n, K+1)
     n_, j, m, s_, r_ = _crossings(ux, uy, vx, vy)
-    if n_.size == 0:
-        return []
-    k, t = kk[n_], tt[n_]
     sx = np.minimum(np.maximum(s_, 0.0), 1.0)
     sy = np.minimum(np.maximum(r_, 0.0), 1.0)
     lx = ell[j] + sx * (ell[j + 1] - ell[j])
     ly = ell[m] + sy * (ell[m + 1] - ell[m])
+    # and where one turn is tiny: the other curve crossing the first's tangent at l = 0
+    rn, rx, ry = _tiny_turn_seeds(ux + 1j * uy, vx + 1j * vy, ell)
+    n_, lx, ly = np.concatenate((n_, rn)), np.concatenate((lx, rx)), np.concatenate((ly, ry))
+    if n_.size == 0:
+        return []
+    k, t = kk[n_], tt[n_]
     # the coefficients of U (first K) and V (last K) of every seed, to evaluate both in one call
     K = k.size
     cuv = [np.concatenate((cu_all[r][k, t], cv_all[r][k, t])) for r in range(3)]
@@ -451,7 +428,8 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell, skip=None):
             break
         xa, ya = lx[act], ly[act]
         m = act.size
-        xy = np.concatenate((xa, ya))
+        # (a turn shorter than L_FLOOR is evaluated at L_FLOOR, where its slope in l is the limit's)
+        xy = np.maximum(np.concatenate((xa, ya)), L_FLOOR)
         coef = cuv if m == K else [c[np.concatenate((act, act + K))] for c in cuv]
         uv, duv = _curve(table, *coef, _d_of_l(table, xy))
         u, v, du, dv = uv[:m], uv[m:], duv[:m], duv[m:]
@@ -476,101 +454,45 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell, skip=None):
     x, y = _d_of_l(table, lx), _d_of_l(table, ly)
     out = []
     m = k == 0                                              # sLs: d2 = d1 + d3 - B
-    out.append((t[m], x[m], np.mod(x[m] + y[m] - B[t[m]], TWO_PI)))
+    out.append((t[m], x[m], np.mod(x[m] + y[m] - B[t[m]], TWO_PI), y[m]))
     m = k == 1                                              # ssL
     out.append((t[m], x[m], y[m]))
     m = k == 2                                              # Lss: d1 = B + d2 - d3
-    out.append((t[m], np.mod(B[t[m]] + y[m] - x[m], TWO_PI), y[m]))
+    out.append((t[m], np.mod(B[t[m]] + y[m] - x[m], TWO_PI), y[m], x[m]))
     return out
 
 
-def _third_turns(B, D1, D2):
-    """d3 = (B - d1 + d2) mod 2 pi, (targets, cells), for heading sums B in (-2 pi, 2 pi) and
-    turns d1, d2 in [0, 2 pi): B is wrapped to [0, 2 pi) first, since B = -Th of an R L R word
-    is in (-2 pi, 0] and B - d1 + d2 then reached below -2 pi, where the former fast wrap was
-    wrong (it gave a negative d3, a cell taken for inside the box); core.angles.wrap_2pi is
-    np.mod's value to the bit on the sums, in a fraction of its time."""
-    return wrap_2pi(np.mod(B, TWO_PI)[:, None] - D1 + D2)
+def _tiny_turn_seeds(U, V, ell):
+    """Seeds (curve pair, x, y) of U(x) = V(y) with x or y within TINY_CELLS cells of l = 0.
 
-
-def _box_grid(table: PoseTable):
-    """Cell centres (d1, d2) of the sss box grid, uniform in length over [0, 2 L1]^2, and the
-    query-independent part E(d1) + e^{i d1} conj(E(d2)) of the end position (cached)."""
-    cached = table.shared.get("ccc_box")
-    if cached is None:
-        h = 2.0 * table.L1 / GRID_BOX
-        d = _d_of_l(table, (np.arange(GRID_BOX) + 0.5) * h)
-        D1, D2 = (a.ravel() for a in np.meshgrid(d, d, indexing="ij"))
-        e1, e2 = np.exp(0.5j * D1), np.exp(0.5j * D2)
-        c1, _ = table.chord_cs(D1, e1.real, e1.imag)
-        c2, _ = table.chord_cs(D2, e2.real, e2.imag)
-        A = c1 * e1 + e1 * e1 * c2 * np.conj(e2)
-        cached = (D1, D2, A, np.exp(1j * (D1 - D2)))
-        for arr in cached:
-            arr.setflags(write=False)
-        table.shared["ccc_box"] = cached                # benign race: every thread builds the same
-    return cached
-
-
-def _three_small(table, Q, B, scale):
-    """Roots of the sss pattern: (target, d1, d2) from a box grid and core.near's 2-D Newton.
-
-    The local minima of |z - Q| over the GRID_BOX^2 cells of [0, 2 L1]^2 (in length)
-    where d3 is small too seed :func:`core.near.ccc_solve`; a seed that leaves the
-    box (a turn past L1 plus a margin) is dropped: its root is another pattern's.
-    Each target is solved forwards and backwards (mirrored).
-    """
-    # the same targets driven backwards and mirrored, whose roots are (d3, d2, d1): a
-    # root with a tiny third turn, at the edge of the grid's d3 < L1, is then one with a
-    # tiny first turn, at the grid's side l1 = 0 (only those rows are searched)
-    n = Q.size
-    Q = np.concatenate([Q, np.exp(1j * B) * np.conj(Q)])
-    B = np.concatenate([B, B])
-    scale = np.concatenate([scale, scale])
-    D1, D2, A, rot = _box_grid(table)
-    L1 = table.L1
-    # d3 of every cell (T, G^2); the reversed targets only on their first rows (tiny d1), the
-    # rest of theirs left at infinity (outside)
-    m = REVERSED_ROWS * GRID_BOX
-    d3 = np.empty((B.size, GRID_BOX * GRID_BOX))
-    d3[:n] = _third_turns(B[:n], D1, D2)
-    d3[n:, :m] = _third_turns(B[n:], D1[:m], D2[:m])
-    d3[n:, m:] = np.inf
-    inside = d3 < L1 + 2.0 * L1 / GRID_BOX
-    t_any = np.nonzero(inside.any(axis=1))[0]
-    if t_any.size == 0:
-        return []
-    d3, inside = d3[t_any], inside[t_any]
-    rows, cols = np.nonzero(inside)                  # only the cells of the pattern
-    dd = d3[rows, cols]
-    e3 = np.exp(0.5j * dd)
-    ch3 = table.chord_value(dd, e3.real, e3.imag)
-    r = np.full(d3.shape, np.inf)
-    r[rows, cols] = np.abs(A[cols] + rot[cols] * ch3 * e3 - Q[t_any][rows])
-    # a seed far from the target, compared with the cell, is not near a root (measured over
-    # 7 tunings, L1 = 0.35-1.76, 14 000 near queries: every one of the 1092 seeds that
-    # converged had |z - p| below 4.0 cells, in length, times max(1, |p|)); so a target none
-    # of whose cells is that near has no seed, and its local minima are not searched
-    near = BOX_SEED_CELLS * (2.0 * L1 / GRID_BOX) * scale[t_any]
-    some = r.min(axis=1) <= near
-    if not some.any():
-        return []
-    t_any, r, near = t_any[some], r[some], near[some]
-    best = _local_minima_seeds(r.reshape(-1, GRID_BOX, GRID_BOX), BOX_SEEDS, periodic=False)
-    tt, ss = np.nonzero(best >= 0)
-    cell = best[tt, ss]
-    near_root = r[tt, cell] <= near[tt]
-    tt, cell = tt[near_root], cell[near_root]
-    if tt.size == 0:
-        return []
-    t = t_any[tt]
-    with np.errstate(all="ignore"):
-        d1, d2, ok, idx = ccc_solve(table, Q[t], B[t], D1[cell], D2[cell], scale[t],
-                                    box=L1 * (1.0 + 2.0 / GRID_BOX))
-    t, d1, d2 = t[idx[ok]], d1[ok], d2[ok]
-    back = t >= n                                   # reversed: (d1, d2) = (d3, d2) of the root found
-    d1 = np.where(back, np.mod(B[t] - d1 + d2, TWO_PI), d1)
-    return [(np.where(back, t - n, t), d1, d2)]
+    Near l = 0 a curve is its tangent (smooth in l): V(y) ~ V(0) + y V'(0).  Where U crosses that
+    line (a sign change of Im(conj(V'(0)) (U - V(0))) between two nodes of U), x is the crossing
+    and y its place along the line; and the same with the roles swapped.  The polylines' own
+    crossings miss these roots where U's chords, CROSS_SLACK of a long segment off the curve, pass
+    V's short first segments by (measured: a tiny third turn after a large middle one)."""
+    reach = ell[min(TINY_CELLS, ell.size - 1)]
+    out = []
+    for A, C, swap in ((U, V, False), (V, U, True)):
+        c0 = C[:, :1]
+        dc = (C[:, 1:2] - c0) / ell[1]                       # the tangent at l = 0 (per unit length)
+        g = (np.conj(dc) * (A - c0)).imag
+        p, j = np.nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0.0)
+        if p.size == 0:
+            continue
+        f = g[p, j] / (g[p, j] - g[p, j + 1])
+        a = ell[j] + f * (ell[j + 1] - ell[j])
+        pa = A[p, j] + f * (A[p, j + 1] - A[p, j])
+        b = (np.conj(dc[p, 0]) * (pa - c0[p, 0])).real / np.abs(dc[p, 0]) ** 2
+        near = (b > -ell[1]) & (b <= reach)
+        p, a, b = p[near], a[near], np.maximum(b[near], 0.0)
+        # two seeds: the crossing, and the tiny turn at 0 (two roots can lie this close, the
+        # curves nearly tangent there: Newton from the crossing alone found the farther one)
+        p, a, b = np.tile(p, 2), np.tile(a, 2), np.concatenate((b, np.zeros(b.size)))
+        out.append((p, b, a) if swap else (p, a, b))
+    if not out:
+        e = np.zeros(0)
+        return np.zeros(0, dtype=np.int64), e, e
+    return tuple(np.concatenate(x) for x in zip(*out))
 
 
 def _occupancy_skips(table: PoseTable, Q, B, skip) -> None:
@@ -628,21 +550,24 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
                             None if skip is None else skip[4:7])
         del P2
     if skip is None:
-        parts += _three_small(table, Q, B, scale)
+        parts += three_small(table, Q, B, scale)
     else:
         sub = np.flatnonzero(~skip[7])
-        parts += [(sub[t], d1, d2) for t, d1, d2 in _three_small(table, Q[sub], B[sub], scale[sub])]
+        parts += [(sub[t],) + tuple(d) for t, *d in three_small(table, Q[sub], B[sub], scale[sub])]
     parts = [p for p in parts if p[0].size]
     if not parts:
         e = np.zeros(0)
         return np.zeros(0, dtype=np.int64), e, e, e
+    # a part's third turn follows from the heading sum, unless it is small (then the part gives it
+    # from its own length: a tiny turn taken from the sum B - d1 + d2 would keep only its absolute
+    # round-off, about 1e-15, which at d ~ 1e-10 moves the end by ~1e-8, l ~ d^(1/3))
     t = np.concatenate([p[0] for p in parts])
     d1 = np.concatenate([p[1] for p in parts])
     d2 = np.concatenate([p[2] for p in parts])
-    fin = np.isfinite(d1) & np.isfinite(d2)
-    t, d1, d2 = t[fin], d1[fin], d2[fin]
-    d3 = np.mod(B[t] - d1 + d2, TWO_PI)
-    d3 = np.where(d3 > TWO_PI - 1e-12, 0.0, d3)             # a round-off wrap of an arc of 0
+    d3 = np.concatenate([p[3] if len(p) > 3 else np.mod(B[p[0]] - p[1] + p[2], TWO_PI) for p in parts])
+    fin = np.isfinite(d1) & np.isfinite(d2) & np.isfinite(d3)
+    t, d1, d2, d3 = t[fin], d1[fin], d2[fin], d3[fin]
+    d1, d2, d3 = (np.where(d > TWO_PI - 1e-12, 0.0, d) for d in (d1, d2, d3))   # round-off wraps of 0
     if budget is not None:
         # a root longer than its target's budget cannot be chosen: not checked, not returned
         within = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3) <= budget[t]

@@ -19,15 +19,16 @@ bracket of every query takes the same steps of Newton safeguarded by bisection
 CCC words joined at zero curvature (L R L; R L R is its mirror image): their
 roots come from ``core.ccc_words`` by turn pattern (closed form when all three
 turns are large, one scalar equation when one is small, curve crossings when
-two are, and, when all three are small, the local minima of |z - p| over the
-corner of the uniform seed grid where they are, seeding the vectorised 2-D
-Newton :func:`ccc_solve`).  The end position of turns d1, -d2, d3 is
+two are, and, when all three are small, ``core.ccc_small``'s Newton in the turns'
+lengths from the local minima of |z - p| over grids uniform in length), for every
+tuning.  The end position of turns d1, -d2, d3 is
 
     z = ch(d1) e^{i d1/2} + e^{i d1} ch(d2) e^{-i d2/2} + e^{i(d1-d2)} ch(d3) e^{i d3/2},
 
-with d3 = wrap(s1 Th - d1 + d2).  On the seed grid d = (k + 1/2) h, h = 2 pi /
-CCC_GRID, the first two terms do not depend on the query (cached on the table),
-and the third depends on the grid point only through (i - j) mod CCC_GRID.
+with d3 = wrap(s1 Th - d1 + d2) (:func:`ccc_pos`).  Small turns are sampled and
+iterated in their length (core.turn_lengths), in which a tiny turn's end is smooth;
+:func:`ccc_solve`, a Newton in the turns themselves, continues a known root (route
+legs: core.route).
 
 The remaining words are rare or gated (``core.planner._candidates``): dip
 pairs (only when a same-direction CSC word has no root) and reversal CCC words
@@ -56,7 +57,7 @@ import numpy as np
 from .pose_table import PoseTable
 from .rtsafe import rtsafe
 
-__all__ = ["csc_candidates", "ccc_candidates", "near_candidates", "near_best", "CSC_GRID", "CCC_GRID", "CCC_SEEDS"]
+__all__ = ["csc_candidates", "ccc_candidates", "near_candidates", "near_best", "CSC_GRID"]
 
 TWO_PI = 2.0 * math.pi
 _SIGN = {"L": 1.0, "R": -1.0}
@@ -65,9 +66,6 @@ CSC_GRID = 96
 #: Safeguarded-Newton steps at most, and the step (rad) that ends a root's polish.
 CSC_ITERS = 60
 XTOL = 1e-15
-#: Grid per axis of the CCC seed search, and seeds kept per word and query.
-CCC_GRID = 40
-CCC_SEEDS = 8
 #: Newton steps of the CCC solve, the largest step (rad); after PRUNE_AFTER
 #: steps, seeds whose residual (normalised, times max(1, |p|)) is above
 #: PRUNE_RESIDUAL are dropped: they are not converging to a root.
@@ -96,9 +94,6 @@ PRUNED_CHUNK = 512
 #: core.ccc_bounds' joint bound: its table costs about 40 ms to build (once per pose table),
 #: which a single query should not wait for.
 JOINT_MIN_TARGETS = 64
-#: Longest transition (normalised L1) whose CCC words are solved by turn pattern
-#: (core.ccc_words); longer ones by the seed grid (ccc_targets).
-PATTERN_MAX_L1 = 2.0
 
 
 def _queries(P, TH, words):
@@ -434,23 +429,6 @@ def _append(out, words, roots, kinds) -> None:
 
 
 # -- CCC ---------------------------------------------------------------------------------
-def _ccc_grid(table: PoseTable):
-    """(grid g, query-independent part A (G, G), index (i - j) mod G) of the seed grid."""
-    cached = table.shared.get("ccc_grid")
-    if cached is None:
-        g = (np.arange(CCC_GRID) + 0.5) * TWO_PI / CCC_GRID
-        e = np.exp(0.5j * g)
-        ch, _ = table.chord_cs(g, e.real, e.imag)
-        z = ch * e                                     # a left turn of d ends at ch(d) e^{i d/2}
-        A = z[:, None] + (e * e)[:, None] * np.conj(z)[None, :]
-        K = np.mod(np.arange(CCC_GRID)[:, None] - np.arange(CCC_GRID)[None, :], CCC_GRID)
-        for arr in (g, A, K):
-            arr.setflags(write=False)
-        cached = (g, A, K)
-        table.shared["ccc_grid"] = cached              # benign race: every thread builds the same
-    return cached
-
-
 def ccc_pos(table: PoseTable, d1, d2, d3):
     """End position (complex, unmirrored L R L) of turns d1, -d2, d3 and its pieces."""
     if not (isinstance(d1, np.ndarray) and isinstance(d2, np.ndarray) and isinstance(d3, np.ndarray)
@@ -566,39 +544,13 @@ def _local_minima_seeds(r: np.ndarray, count: int, periodic: bool = True):
     return np.where(np.isfinite(vals), part, -1)
 
 
-def uses_patterns(table: PoseTable) -> bool:
-    """Whether :func:`ccc_targets` solves by turn pattern: transitions at most PATTERN_MAX_L1 long."""
-    return table.L1 <= PATTERN_MAX_L1
-
-
 def ccc_targets(table: PoseTable, Q, B, scale, budget=None):
-    """Checked zero-junction L R L roots (target, d1, d2, d3) of targets Q with heading sum B.
-
-    Transitions up to PATTERN_MAX_L1 long (:func:`uses_patterns`):
+    """Checked zero-junction L R L roots (target, d1, d2, d3) of targets Q with heading sum B:
     :func:`core.ccc_words.ccc_roots` (by turn pattern; with ``budget``, per target, the patterns
-    without a root within it are not solved).  Longer ones, where most of [0, 2 pi) is a small turn and the curve
-    crossings and the box of the patterns with two or three small turns need fine
-    grids (the pattern solver measured 1.3-3.4 times slower there, at L1 = 2.8-4.7):
-    the local minima of |z - Q| over the whole seed grid, each seeding :func:`ccc_solve`
-    (the solver of every tuning before; it can miss roots, see tests/core/test_ccc_words.py).
-    """
+    without a root within it are not solved)."""
     from .ccc_words import ccc_roots
 
-    if uses_patterns(table):
-        return ccc_roots(table, Q, B, scale, budget)
-    g, A, K = _ccc_grid(table)
-    kh = np.arange(CCC_GRID) * (TWO_PI / CCC_GRID)
-    d3 = np.mod(B[:, None] - kh, TWO_PI)                                      # (T, G)
-    e3 = np.exp(0.5j * d3)
-    ch3 = table.chord_value(d3, e3.real, e3.imag)
-    r = np.abs(A + (np.exp(1j * kh) * ch3 * e3)[:, K] - Q[:, None, None])    # (T, G, G)
-    best = _local_minima_seeds(r, CCC_SEEDS)
-    t, col = np.nonzero(best >= 0)
-    ij = best[t, col]
-    with np.errstate(all="ignore"):
-        d1, d2, ok, idx = ccc_solve(table, Q[t], B[t], g[ij // CCC_GRID], g[ij % CCC_GRID], scale[t])
-    t, d1, d2 = t[idx[ok]], d1[ok], d2[ok]
-    return t, d1, d2, np.mod(B[t] - d1 + d2, TWO_PI)
+    return ccc_roots(table, Q, B, scale, budget)
 
 
 def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 256) -> list:

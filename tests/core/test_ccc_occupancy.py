@@ -6,15 +6,16 @@ import numpy as np
 import pytest
 
 import core.ccc_occupancy as occupancy
-import core.ccc_words as ccc_words
+import core.ccc_small as ccc_small
 import core.near as near
 from core.fast_csc import FAR_FACTOR
 from core.pose_table import PoseTable
 from core.tuning import Limits, tune
 
 TWO_PI = 2.0 * math.pi
-#: Tunings solved by turn pattern (L1 = 1.41, 0.70, 1.70, 1.88, 1.00).
-LIMITS = [Limits(1.0, 1.0), Limits(1.0, 2.0), Limits(1.0, 2.0, 3.0), Limits(2.0, 3.0), Limits(1.0)]
+#: Tunings (L1 = 1.41, 0.70, 1.70, 1.88, 1.00; 2.08 and 2.94 with the acceleration law binding).
+LIMITS = [Limits(1.0, 1.0), Limits(1.0, 2.0), Limits(1.0, 2.0, 3.0), Limits(2.0, 3.0), Limits(1.0),
+          Limits(1.0, 1.0, 2.0), Limits(1.0, 1.0, 1.0)]
 
 
 def _small_paths(table, n, seed):
@@ -31,7 +32,6 @@ def _small_paths(table, n, seed):
 @pytest.mark.parametrize("limits", LIMITS, ids=str)
 def test_a_path_of_three_small_turns_is_never_unreachable(limits):
     table = PoseTable(tune(limits))
-    assert near.uses_patterns(table)
     z, B = _small_paths(table, 200_000, 3)
     assert not occupancy.sss_unreachable(table, z, B).any()
     assert not occupancy.sss_unreachable(table, z, B - TWO_PI).any()     # R L R words: B <= 0
@@ -48,8 +48,8 @@ def test_the_map_needs_its_widening():
 
 @pytest.mark.parametrize("limits", LIMITS, ids=str)
 def test_no_sss_root_the_box_finds_is_in_an_unreachable_target(limits):
-    """Near targets (random headings): every root of core.ccc_words' sss box belongs to a target
-    the map keeps, and the map leaves most of the others out."""
+    """Near targets (random headings): every root of the sss pattern (core.ccc_small) belongs to a
+    target the map keeps, and the map leaves most of the others out."""
     table = PoseTable(tune(limits))
     rng = np.random.default_rng(5)
     n = 3000
@@ -58,8 +58,10 @@ def test_no_sss_root_the_box_finds_is_in_an_unreachable_target(limits):
     B = rng.uniform(-TWO_PI, TWO_PI, n)
     out = occupancy.sss_unreachable(table, Q, B)
     with np.errstate(all="ignore"):
-        roots = ccc_words._three_small(table, Q, B, np.maximum(1.0, np.abs(Q)))
+        roots = ccc_small.three_small(table, Q, B, np.maximum(1.0, np.abs(Q)))
     t = np.concatenate([x[0] for x in roots])
     assert t.size > 20
     assert not out[t].any()
-    assert out.mean() > 0.8
+    # (measured: 84-99 % left out up to L1 = 2.1; 65 % at L1 = 2.94, where small turns reach most of
+    # the near disc)
+    assert out.mean() > (0.8 if table.L1 < 2.5 else 0.6)

@@ -15,12 +15,12 @@ TWO_PI = 2.0 * math.pi
 ANGLE_TOL = 1e-8      # rad: a built turn recovered
 POS_TOL = 1e-10       # normalised length (times max(1, |p|)): a root reaches its target
 LEN_TOL = 1e-9        # normalised length
-# transitions the pattern solver takes (core.near.uses_patterns): L1 = 1.41 (the default
-# tuning), 0.70, 0.94, and 1.70 with the acceleration law binding
+# L1 = 1.41 (the default tuning), 0.70, 0.94, and 1.70 with the acceleration law binding
 SHORT = [Limits(1.0, 1.0), Limits(1.0, 2.0), Limits(1.0, 1.5)]
 ACCEL = Limits(1.0, 2.0, 3.0)
-# and a long one, which the seed grid takes (L1 = 4.69)
+# and long ones: L1 = 4.69, and 2.08 with the acceleration law binding
 LONG = Limits(1.0, 0.3)
+LONG_ACCEL = Limits(1.0, 1.0, 2.0)
 PATTERNS = ["LLL", "sLL", "LsL", "LLs", "sLs", "ssL", "Lss", "sss"]
 
 
@@ -49,22 +49,20 @@ def _built(table, pattern, n, rng):
             for c in pattern]
 
 
-@pytest.mark.parametrize("limits", SHORT + [ACCEL], ids=str)
+@pytest.mark.parametrize("limits", SHORT + [ACCEL, LONG_ACCEL], ids=str)
 @pytest.mark.parametrize("pattern", PATTERNS)
 def test_built_paths_of_every_pattern_are_found_or_beaten(limits, pattern):
     """For 200 paths built with turns of each pattern: the shortest root found for the target is
     no longer than the built path, and the built turns themselves are recovered.
 
-    Measured exceptions, all with the acceleration law binding (ACCEL, L1 = 1.70), where the
-    one-small-turn equation can turn back twice within a grid cell next to l = 2 L1 (d(l) is
-    only continuous there) and near-double roots (two roots 1e-3 rad apart) occur: 0-7 of 200
-    built roots per pattern not recovered, and 0-3 of 200 with no root as short (the sss
-    pattern); at the other limits, none.  The seed grid the planner used before misses more
-    there (test_nothing_a_dense_seed_search_finds_is_missed)."""
+    Measured exceptions, all with the acceleration law binding (ACCEL, L1 = 1.70; LONG_ACCEL,
+    L1 = 2.08), where the one-small-turn equation can turn back twice within a grid cell next to
+    l = 2 L1 (d(l) is only continuous there) and near-double roots (two roots 1e-3 rad apart)
+    occur: up to 5 (ACCEL) and 9 (LONG_ACCEL, sss) of 200 built roots per pattern not recovered,
+    and 1 of 200 with no root as short (ACCEL, LsL); at the other limits, none."""
     table = PoseTable(tune(limits))
-    assert near.uses_patterns(table)
     n = 200
-    allowed_missed, allowed_beaten = (7, 3) if limits == ACCEL else (0, 0)
+    allowed_missed, allowed_beaten = {ACCEL: (5, 1), LONG_ACCEL: (9, 0)}.get(limits, (0, 0))
     d1, d2, d3 = _built(table, pattern, n, np.random.default_rng(PATTERNS.index(pattern)))
     Q = _end(table, d1, d2, d3)
     B = np.mod(d1 - d2 + d3, TWO_PI)
@@ -116,9 +114,8 @@ def _dense_reference(table, Q, B, scale, grid=48):
 
 @pytest.mark.parametrize("limits", SHORT[:2] + [LONG, ACCEL], ids=str)
 def test_nothing_a_dense_seed_search_finds_is_missed(limits):
-    """Every root the 2-D Newton finds from 2304 seeds per target is found, or a root as short:
-    by the solver the planner uses (core.near.ccc_targets: by turn pattern for the first two
-    and the fourth limits, by the seed grid for the third)."""
+    """Every root the 2-D Newton finds from 2304 seeds per target is found, or a root as short,
+    by the solver the planner uses (core.near.ccc_targets: by turn pattern)."""
     table = PoseTable(tune(limits))
     Q, B, scale = _near_targets(table, 24, seed=11)
     t, d1, d2, d3 = near.ccc_targets(table, Q, B, scale)
@@ -145,22 +142,6 @@ def test_mod_2pi_is_numpys_mod_on_turn_sums():
                          np.nextafter(2.0 * TWO_PI, 0.0), 0.0, np.nextafter(0.0, -1.0)]])
     assert np.array_equal(_mod_2pi(x).view(np.int64), np.mod(x, TWO_PI).view(np.int64))
     assert _mod_2pi(np.array([-5e-17]))[0] == TWO_PI        # as np.mod rounds it, not 0
-
-
-def test_third_turns_of_the_box_are_the_mod_of_every_heading_sum():
-    """The sss box's d3 for heading sums B = +-Th over (-2 pi, 2 pi) (R L R words give B <= 0)
-    are np.mod's, so never negative: B - d1 + d2 below -2 pi once gave d3 in [-L1, 0)."""
-    from core.ccc_words import _box_grid, _third_turns
-
-    table = PoseTable(tune(SHORT[0]))
-    D1, D2, _, _ = _box_grid(table)
-    B = np.concatenate([np.linspace(-TWO_PI, TWO_PI, 4001)[1:-1], [-np.nextafter(TWO_PI, 0.0), -1e-300, 0.0]])
-    d3 = _third_turns(B, D1, D2)
-    ref = np.mod(B[:, None] - D1 + D2, TWO_PI)
-    assert d3.min() >= 0.0 and d3.max() < TWO_PI
-    # the same angle as np.mod's, to round-off (B is wrapped before the sum, not after)
-    diff = np.abs(d3 - ref)
-    np.testing.assert_array_less(np.minimum(diff, TWO_PI - diff), 1e-14)
 
 
 def _solved_crossings(ux, uy, vx, vy, slack):

@@ -95,19 +95,6 @@ def test_csc_grid_finds_every_root_a_dense_scan_finds(limits):
     assert checked > 20
 
 
-def test_ccc_grid_shortcut_equals_the_direct_positions():
-    table = PoseTable(tune(Limits(1.0, 1.0)))
-    g, A, K = near._ccc_grid(table)
-    D1, D2 = np.meshgrid(g, g, indexing="ij")
-    for base in (0.0, 1.3, 4.0, 6.2):
-        direct, _ = near.ccc_pos(table, D1, D2, np.mod(base - D1 + D2, TWO_PI))
-        kh = np.arange(near.CCC_GRID) * TWO_PI / near.CCC_GRID
-        d3 = np.mod(base - kh, TWO_PI)
-        ch3, _ = table.chord_cs(d3, np.cos(0.5 * d3), np.sin(0.5 * d3))
-        fast = A + (np.exp(1j * kh) * ch3 * np.exp(0.5j * d3))[K]
-        np.testing.assert_allclose(fast, direct, rtol=0, atol=1e-12)
-
-
 @pytest.mark.parametrize("word", ["LRL", "RLR"])
 def test_reversal_words_many_equal_one_at_a_time(word):
     table = PoseTable(tune(Limits(1.0, 1.0, 0.5)))

@@ -1,0 +1,263 @@
+"""Zero-junction CCC roots with three small turns (the sss pattern of core.ccc_words), in lengths.
+
+Turns d1, -d2, d3 (L R L; R L R is its mirror image) with d1 - d2 + d3 = B (mod 2 pi) end at
+
+    z = E(d1) + e^{i d1} conj(E(d2)) + e^{i (d1 - d2)} E(d3).
+
+Two turns are free and the third follows from the heading sum.  Every small turn is sampled and
+iterated in its length l (core.turn_lengths), in which E is smooth; d is not (a turn of d has
+l ~ d^(1/3) under the acceleration law).  The dependent turn is the one whose length is not
+smooth in the free ones where it is tiny, so roots with tiny turns need a chart in which those
+are free:
+
+* seeds: the local minima of |z - p| over a grid uniform in length over [0, 2 L1]^2 of two free
+  turns, on the cells where the dependent turn is small too, in three charts: (l1, l2) over the
+  whole box (d3 dependent), (l1, l3) on its first EDGE_CELLS rows and columns (a tiny first or
+  third turn, d2 dependent) and (l2, l3) on its first EDGE_CELLS rows (tiny second and third
+  turns, d1 dependent);
+* a damped 2-D Newton in the lengths of two free turns, with the longest turn at the seed as the
+  dependent one (:func:`solve_lengths`), for every seed near its target.
+
+Measured against a dense scan in length over three charts (tests/reference/ccc_scan.py), the
+former seeding (the (l1, l2) box and its mirrored first rows) with Newton in d missed roots whose
+first and third turns are both tiny (a sharp middle turn between two almost straight ones).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .near import ROOT_TOL, _local_minima_seeds
+from .pose_table import PoseTable
+from .turn_lengths import L_FLOOR, d_of_l, dd_dl, ends_dl
+
+__all__ = ["three_small", "solve_lengths", "GRID_BOX", "EDGE_CELLS"]
+
+TWO_PI = 2.0 * math.pi
+#: Cells per axis (uniform in length over [0, 2 L1]) of the box, and local minima of |z - p|
+#: kept per target and chart as seeds.  The box's margin (BOX_LENGTH) is two cells of 16.
+GRID_BOX = 16
+BOX_SEEDS = 6
+#: Seeds whose |z - p| is above this many cells (in length, times max(1, |p|)) are not run.
+BOX_SEED_CELLS = 6.0
+#: ... at least: long transitions take cells of at most BOX_CELL (normalised length), for the
+#: turns' angles between cells (dd/dl = 1.5 A under the acceleration law) and the path's
+#: rotation with them (measured: at L1 = 3.14, 16 cells missed built roots with a tiny turn).
+BOX_CELL = 0.18
+#: Rows (and columns) next to l = 0 of the charts with a tiny first or third turn free: at least
+#: EDGE_CELLS, and the cells within EDGE_LENGTH (normalised length) of l = 0.
+EDGE_CELLS = 3
+EDGE_LENGTH = 0.5
+#: A root's turns are at most BOX_LENGTH L1 long (the box and a cell's margin: the patterns'
+#: small turns, core.ccc_bounds.SMALL_SLACK and core.ccc_occupancy.LMAX hold them).
+BOX_LENGTH = 2.0 + 2.0 / GRID_BOX
+#: Newton steps, the largest step (normalised length), and the residual (times max(1, |p|))
+#: that ends a seed's run.
+ITERS = 30
+MAX_STEP = 0.3
+DONE = 1e-14
+#: After PRUNE_AFTER steps, seeds whose residual (times max(1, |p|)) is above PRUNE_RESIDUAL
+#: are dropped: they are not converging to a root.
+PRUNE_AFTER = 8
+PRUNE_RESIDUAL = 0.05
+#: ... and from then on the seeds whose step did not bring the residual below STALL times its
+#: value before it (Newton near a simple root gains far more per step).
+STALL = 0.9
+# the turns' signs in d1 - d2 + d3 = B; the free turns of each dependent one
+_SIGMA = np.array([1.0, -1.0, 1.0])
+_FREE = np.array([[1, 2], [0, 2], [0, 1]])
+
+
+def _box(table: PoseTable):
+    """The box's nodes (cell centres in length), their turns and ends, and per chart (dependent
+    turn c = 2, 1, 0) the query-independent parts of z on its cells (cached):
+    z = X + Y F(d_c) + e^{i B} Z with F = E or conj(E) and d_c = s (B - D) mod 2 pi."""
+    cached = table.shared.get("ccc_small_box")
+    if cached is None:
+        G = max(GRID_BOX, int(math.ceil(2.0 * table.L1 / BOX_CELL)))
+        h = 2.0 * table.L1 / G
+        rows = max(EDGE_CELLS, int(math.ceil(EDGE_LENGTH / h)))
+        l = (np.arange(G) + 0.5) * h
+        d, E, _ = ends_dl(table, l)
+        e = np.exp(1j * d)
+        i, j = (a.ravel() for a in np.meshgrid(np.arange(G), np.arange(G), indexing="ij"))
+        edge = (i < rows) | (j < rows)
+        zero = np.zeros(i.size, dtype=complex)
+        charts = (
+            # (l1, l2), d3 = B - (d1 - d2): z = E1 + e^{i d1} conj(E2) + e^{i (d1 - d2)} E3
+            (2, np.arange(i.size), E[i] + e[i] * np.conj(E[j]), e[i] * np.conj(e[j]), zero, False,
+             d[i] - d[j], 1.0),
+            # (l1, l3), d2 = (d1 + d3) - B: e^{i (d1 - d2)} = e^{i B} e^{-i d3}
+            (1, np.flatnonzero(edge), E[i], e[i], np.conj(e[j]) * E[j], True, d[i] + d[j], -1.0),
+            # (l2, l3), d1 = B - (d3 - d2): e^{i d1} = e^{i B} e^{i (d2 - d3)}
+            (0, np.flatnonzero(i < rows), zero, np.ones(i.size, dtype=complex),
+             e[i] * np.conj(e[j]) * (np.conj(E[i]) + np.conj(e[i]) * E[j]), False, d[j] - d[i], 1.0),
+        )
+        cached = {"l": l, "i": i, "j": j, "cells": G, "h": h, "charts": []}
+        for dep, cells, X, Y, Z, conj, D, s in charts:
+            part = (dep, cells, X[cells], Y[cells], Z[cells], conj, D[cells], s)
+            for arr in part:
+                if isinstance(arr, np.ndarray):
+                    arr.setflags(write=False)
+            cached["charts"].append(part)
+        table.shared["ccc_small_box"] = cached          # benign race: every thread builds the same
+    return cached
+
+
+def _seeds(table: PoseTable, Q, B, scale):
+    """Seeds of every chart: (target, lengths (3, K) of the three turns at the seed)."""
+    box = _box(table)
+    L1 = table.L1
+    G, h = box["cells"], box["h"]
+    l, i, j = box["l"], box["i"], box["j"]
+    Bw = np.mod(B, TWO_PI)
+    out_t, out_l = [], []
+    for dep, cells, X, Y, Z, conj, D, s in box["charts"]:
+        dc = np.mod(s * (Bw[:, None] - D[None, :]), TWO_PI)               # (T, cells)
+        inside = dc < L1 * (BOX_LENGTH - 1.0)              # a small turn, with the box's margin
+        rows, cols = np.nonzero(inside)
+        if rows.size == 0:
+            continue
+        dd = dc[rows, cols]
+        e = np.exp(0.5j * dd)
+        F = table.chord_value(dd, e.real, e.imag) * e
+        if conj:
+            F = np.conj(F)
+        r = np.full((Q.size, G * G), np.inf)
+        r[rows, cells[cols]] = np.abs(X[cols] + Y[cols] * F + np.exp(1j * B[rows]) * Z[cols] - Q[rows])
+        near = BOX_SEED_CELLS * h * scale
+        some = np.flatnonzero(r.min(axis=1) <= near)
+        if some.size == 0:
+            continue
+        best = _local_minima_seeds(r[some].reshape(-1, G, G), BOX_SEEDS, periodic=False)
+        tt, ss = np.nonzero(best >= 0)
+        cell = best[tt, ss]
+        t = some[tt]
+        ok = r[t, cell] <= near[t]
+        t, cell = t[ok], cell[ok]
+        if t.size == 0:
+            continue
+        lengths = np.empty((3, t.size))
+        fa, fb = _FREE[dep]
+        lengths[fa], lengths[fb] = l[i[cell]], l[j[cell]]
+        dcell = np.mod(s * (Bw[t] - (D[np.searchsorted(cells, cell)])), TWO_PI)
+        lengths[dep] = table.turn_length(dcell)
+        out_t.append(t)
+        out_l.append(lengths)
+    if not out_t:
+        return np.zeros(0, dtype=np.int64), np.zeros((3, 0))
+    return np.concatenate(out_t), np.concatenate(out_l, axis=1)
+
+
+def _ends(table: PoseTable, dep, lf, B):
+    """Turns d (3, K), end z and dz/dl of the two free turns, for free lengths lf (2, K) and the
+    dependent turns ``dep`` (K,), heading sums B (the slopes of free turns shorter than L_FLOOR
+    at L_FLOOR, as core.turn_lengths.ends_dl takes them)."""
+    K = dep.size
+    cols = np.arange(K)
+    fr = _FREE[dep].T                                           # (2, K)
+    lj = np.maximum(lf, L_FLOOR)
+    df = d_of_l(table, lj)                                      # the free turns (at L_FLOOR at least)
+    dc = np.mod((B - _SIGMA[fr[0]] * df[0] - _SIGMA[fr[1]] * df[1]) * _SIGMA[dep], TWO_PI)
+    dc = np.where(dc > TWO_PI - 1e-12, 0.0, dc)                 # a round-off wrap of a turn of 0
+    allt = np.concatenate((df[0], df[1], dc))
+    e = np.exp(0.5j * allt)
+    ch, dch = table.chord_cs(allt, e.real, e.imag)              # one table lookup for all three
+    Eall = ch * e
+    Sall = (dch + 0.5j * ch) * e                                # dE/dd
+    g = dd_dl(table, lj)                                        # (2, K)
+    d = np.empty((3, K))
+    E = np.empty((3, K), dtype=complex)
+    S = np.empty((3, K), dtype=complex)                         # dE/dl free, dE/dd dependent
+    for k in (0, 1):
+        d[fr[k], cols] = df[k]
+        E[fr[k], cols] = Eall[k * K:(k + 1) * K]
+        S[fr[k], cols] = Sall[k * K:(k + 1) * K] * g[k]
+    d[dep, cols], E[dep, cols], S[dep, cols] = dc, Eall[2 * K:], Sall[2 * K:]
+    e1 = np.exp(1j * d[0])
+    e12 = e1 * np.exp(-1j * d[1])
+    z = E[0] + e1 * np.conj(E[1]) + e12 * E[2]
+    own = np.stack([S[0], e1 * np.conj(S[1]), e12 * S[2]])         # the turns' own slopes
+    rot = np.stack([1j * (z - E[0]), -1j * e12 * E[2], np.zeros(K, dtype=complex)])
+    sc = _SIGMA[dep]
+    dz_dc = own[dep, cols] + rot[dep, cols]                        # dz/dd of the dependent turn
+    J = [own[f, cols] + g[k] * (rot[f, cols] - _SIGMA[f] / sc * dz_dc) for k, f in enumerate(fr)]
+    return d, z, J[0], J[1]
+
+
+def solve_lengths(table: PoseTable, Q, B, lf, dep, scale, box=None, iters=ITERS):
+    """Damped 2-D Newton in the lengths ``lf`` (2, K) of the free turns of each seed (the turns
+    other than ``dep``, in order), unmirrored L R L targets Q, heading sums B, scales.
+
+    A step is at most MAX_STEP long and the free lengths stay in [0, box] (E is smooth in l, also
+    at l = 0, so a root next to 0 is reached from there).  A seed stops once its residual is below
+    DONE times its scale, at a fixed point or a cycle of two iterates, or when a turn leaves
+    ``box`` (normalised length: dropped); after PRUNE_AFTER steps, seeds above PRUNE_RESIDUAL are
+    dropped, and later ones that stall (STALL).  Returns (turns d
+    (3, K), ok: kept, within the box and within ROOT_TOL times its scale of its target).
+    """
+    lf = np.array(lf, dtype=float)
+    K = dep.size
+    kept = np.ones(K, dtype=bool)
+    act = np.arange(K)
+    top = np.inf if box is None else box
+    before = np.full((2, K), np.nan)                  # each seed's iterate before the current one
+    last = np.full(K, np.inf)                         # and its residual there
+    d_box = np.inf if box is None else float(d_of_l(table, box))     # (turn_length is monotone)
+    for it in range(iters):
+        if act.size == 0:
+            break
+        d, z, Ja, Jb = _ends(table, dep[act], lf[:, act], B[act])
+        F = z - Q[act]
+        aF = np.abs(F)
+        last_now = aF
+        sa = scale[act]
+        out = np.any(d > d_box, axis=0)
+        kept[act[out]] = False
+        if it >= PRUNE_AFTER:
+            # far from a root, or (later) no longer closing in: not converging to one
+            far = ~(aF < PRUNE_RESIDUAL * sa) if it == PRUNE_AFTER else ~(aF < STALL * last[act])
+            kept[act[far]] = False
+            out |= far
+        det = Ja.real * Jb.imag - Jb.real * Ja.imag
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s1 = -(Jb.imag * F.real - Jb.real * F.imag) / det
+            s2 = -(-Ja.imag * F.real + Ja.real * F.imag) / det
+        norm = np.hypot(s1, s2)
+        good = np.isfinite(norm) & ~out & ~(aF < DONE * sa)
+        c = np.where(norm > MAX_STEP, MAX_STEP / np.where(good, norm, 1.0), 1.0)
+        old = lf[:, act]
+        new = np.where(good, np.minimum(np.maximum(old + c * np.stack([s1, s2]), 0.0), top), old)
+        lf[:, act] = new
+        # a fixed point, or a cycle of two iterates (pinned against l = 0, say): no later step helps
+        moved = np.any(new != old, axis=0) & np.any(new != before[:, act], axis=0)
+        before[:, act] = old
+        last[act] = last_now
+        act = act[good & moved]
+    d, z, _, _ = _ends(table, dep, lf, B)
+    ok = kept & (np.abs(z - Q) <= ROOT_TOL * scale) & ~np.any(d > d_box, axis=0)
+    return d, ok
+
+
+def three_small(table: PoseTable, Q, B, scale):
+    """Roots of the sss pattern: [(target, d1, d2, d3)] from the box's seeds and :func:`solve_lengths`
+    (core.ccc_words.ccc_roots checks every root again, with the others, on core.near.ccc_pos)."""
+    Q = np.asarray(Q, dtype=complex)
+    B = np.asarray(B, dtype=float)
+    t, lengths = _seeds(table, Q, B, scale)
+    if t.size == 0:
+        return []
+    # seeds of one target within one cell of each other in all three turns (from two charts) are
+    # one seed: Newton takes the same chart from both
+    cell = np.floor(lengths / _box(table)["h"]).astype(np.int64)
+    _, first = np.unique(np.vstack((t, cell)), axis=1, return_index=True)
+    first = np.sort(first)
+    t, lengths = t[first], lengths[:, first]
+    # the longest turn at the seed is the dependent one: it is not tiny unless all three are
+    dep = np.argmax(d_of_l(table, lengths), axis=0)
+    lf = np.take_along_axis(lengths, _FREE[dep].T, axis=0)
+    with np.errstate(all="ignore"):
+        d, ok = solve_lengths(table, Q[t], B[t], lf, dep, scale[t], box=BOX_LENGTH * table.L1)
+    return [(t[ok], d[0, ok], d[1, ok], d[2, ok])]
