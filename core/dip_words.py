@@ -44,10 +44,13 @@ ITERS = 40
 XTOL = 1e-15
 #: Accepted s = sqrt(1 - A): a dip that is neither a full turn (s = 0) nor a zero straight (s = 1).
 S_MIN = 1e-7
-#: A root polished by one Newton step counts when |G|^2 - R^2 is within this, times 1 + R^2
-#: (a position error of about 1e-13 times the scale); else regula falsi on quadrature.
+#: A root polished by one Newton step counts when |G|^2 - R^2 is within this, times |G| + R
+#: (|G| - R, a position error, within it: also for the tiny dips, where |G| is small); else
+#: regula falsi on quadrature.
 POLISH_TOL = 1e-13
 ROOT_TOL = 1e-10
+#: rad: a first arc within this of 2 pi is an arc of 0 (its round-off wrap).
+WRAP_TOL = 1e-12
 MAX_L1 = 8.0 * math.pi      # longer transitions: the nodes of the rule are too coarse
 #: Graded levels and Gauss-Legendre nodes per panel of the dip's rule (see _rule).
 RULE_GRADED_LEVELS = 4
@@ -203,7 +206,7 @@ def _roots(table: PoseTable, grid, cdg, hg, R2, j, fa, fb):
     x1 = np.where(np.isfinite(x1) & (x1 >= a) & (x1 <= b), x1, x0)
     cd1, h1, _ = _dip_exact(table, 1.0 - x1 * x1)
     g1 = _g(cd1, h1)
-    bad = np.flatnonzero(~(np.abs(g1.real ** 2 + g1.imag ** 2 - R2) <= POLISH_TOL * (1.0 + R2)))
+    bad = np.flatnonzero(~(np.abs(g1.real ** 2 + g1.imag ** 2 - R2) <= POLISH_TOL * (np.abs(g1) + np.sqrt(R2))))
     if bad.size:
         xs = _illinois(lambda x, i: f_exact(x, bad[i]), a[bad], b[bad], fa[bad], fb[bad])
         x1[bad] = xs
@@ -253,12 +256,18 @@ def dip_pair_many(table: PoseTable, P, TH, word, budget=None) -> list:
     task, s, cd, h = task[ok], s[ok], cd[ok], h[ok]
     u = W[task] / _g(cd, h)
     t1 = np.mod(np.angle(u) - 0.5 * table.L1, TWO_PI)
-    # the first arc is known mod 2 pi: with a long total turning, t1 + 2 pi may fit too
-    task = np.concatenate([task, task])
-    s = np.concatenate([s, s])
-    t1 = np.concatenate([t1, t1 + TWO_PI])
+    # an arc of 0 (or a tiny one) that round-off put just below 2 pi is an arc of 0: the end depends
+    # on t1 mod 2 pi only, and t1 = 2 pi is the next candidate anyway
+    t1 = np.where(t1 > TWO_PI - WRAP_TOL, 0.0, t1)
+    # the first arc is known mod 2 pi: with a long total turning, t1 + 2 pi may fit too.  And a
+    # tiny dip (|G| small) leaves the arcs' split hardly seen at the end (it moves by |G| times
+    # the change of t1): t1 comes out to about eps / |G| only, and an arc of 0 slightly negative;
+    # so the split with either arc 0 is tried too (each kept only if its end is at the goal)
+    end = total[task] - table.L1 - h                     # t1 + t2
+    t1 = np.concatenate([t1, t1 + TWO_PI, np.zeros(t1.size), np.maximum(end, 0.0)])
+    task, s, cd, h = (np.tile(a, 4) for a in (task, s, cd, h))
     tq, q = total[task], Q[qi[task]]
-    z, t2 = _pos(table, tq, t1, np.concatenate([cd, cd]), np.concatenate([h, h]))
+    z, t2 = _pos(table, tq, t1, cd, h)
     scale = np.maximum(1.0, np.abs(P[qi[task]]))
     good = (np.abs(z - q) <= ROOT_TOL * scale) & (t2 >= -1e-12)
     seen: dict = {}

@@ -169,3 +169,22 @@ def test_the_polished_roots_are_those_of_regula_falsi_on_quadrature(table, word,
         for x in a:
             assert any(x[1] == y[1] and abs(x[0] - y[0]) <= 1e-12
                        and np.allclose(x[2][0][1:], y[2][0][1:], rtol=0, atol=1e-12) for y in b), (x, b)
+
+
+@pytest.mark.parametrize("word", ["LSL", "RSR"])
+def test_tiny_dips_and_arcs_of_zero_are_found(table, word):
+    """Dips of amplitude down to 1e-6 (s = 1e-3) and first or second arcs of 0, 1e-9 and 1e-6:
+    each built pair is found, or one no longer.  A tiny dip leaves the arcs' split nearly unseen
+    at the end (t1 was off by ~eps / |G|, the second arc slightly negative), and an arc of 0 came
+    out just below 2 pi: both answered with a full extra loop before."""
+    s1 = 1.0 if word == "LSL" else -1.0
+    missed = []
+    for t1, t2 in ((0.0, 1.0), (1e-9, 0.5), (1e-6, 2.0), (0.5, 0.0), (2.0, 1e-9), (1.0, 1e-6)):
+        for s in (1e-3, 1e-2, 0.05, 0.3):
+            pieces, _, _ = dip_pieces(table, s1, t1, 1.0 - s * s, t2, 1.0)
+            built = Path(pieces, heading_table=table.heading)
+            x, y, th = reintegrate(built)
+            cands = dip_pair(table, complex(x, y), th % (2 * math.pi), word)
+            if not min((c[0] for c in cands), default=math.inf) <= built.length * (1.0 + 1e-9):
+                missed.append((t1, s, t2))
+    assert not missed, missed
