@@ -54,6 +54,7 @@ import math
 
 import numpy as np
 
+from .csc_tiny import tiny_csc_roots
 from .pose_table import PoseTable
 from .rtsafe import rtsafe
 
@@ -310,7 +311,12 @@ def _csc_roots(table: PoseTable, P, TH, words):
         t_all, q_all = np.where(rev, q_all, t_all), np.where(rev, t_all, q_all)
         large = large_csc_roots(table, P, TH, s1w, s2w)
         q_idx, w_idx, t_all, q_all = (np.concatenate(a) for a in zip((q_idx, w_idx, t_all, q_all), large))
-    return _checked(table, P, q_idx, w_idx, t_all, q_all, s1w, s2w, m is not None)
+    # both turns tiny (a goal almost straight ahead): core.csc_tiny, in the turns' lengths
+    QI, WI = np.repeat(np.arange(n), W), np.tile(np.arange(W), n)
+    k, tt, qq, _ = tiny_csc_roots(table, P[QI], TH[QI], s1w[WI], s2w[WI])
+    q_idx, w_idx, t_all, q_all = (np.concatenate(a) for a in zip((q_idx, w_idx, t_all, q_all),
+                                                                   (QI[k], WI[k], tt, qq)))
+    return _checked(table, P, q_idx, w_idx, t_all, q_all, s1w, s2w, True)
 
 
 def _csc_roots_scalar(table: PoseTable, P, TH, words):
@@ -356,7 +362,9 @@ def _csc_pair_roots(table: PoseTable, P, TH, words, qi, wi):
         # both turns large: closed form, each pair with its word's signs (columns of one)
         lq, _, lt, lqq = large_csc_roots(table, Pp, THp, s1[:, None], s2[:, None])
         c, t_all, q_all = (np.concatenate(a) for a in ((c, lq), (t_all, lt), (q_all, lqq)))
-    return _checked(table, P, qi[c], wi[c], t_all, q_all, s1w, s2w, m is not None)
+    k, tt, qq, _ = tiny_csc_roots(table, Pp, THp, s1, s2)        # both turns tiny (core.csc_tiny)
+    c, t_all, q_all = (np.concatenate(a) for a in ((c, k), (t_all, tt), (q_all, qq)))
+    return _checked(table, P, qi[c], wi[c], t_all, q_all, s1w, s2w, True)
 
 
 def _checked(table: PoseTable, P, q_idx, w_idx, t_all, q_all, s1w, s2w, dedup: bool):

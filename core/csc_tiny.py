@@ -1,0 +1,109 @@
+"""CSC roots whose two turns are both tiny (a goal almost straight ahead), in the turns' lengths.
+
+With first turn t, straight l and second turn q of word s1 S s2 (M the mirror y -> -y for R),
+
+    p = M1 E(t) + e^{i s1 t} (l + M2 E(q)),     s1 t + s2 q = Th (mod 2 pi).
+
+core.near's grid takes q(t) from the heading and brackets g(t) = Im(...) on a grid in t; where both
+turns are tiny, t and q(t) sit in the first cell of the grid and next to the wrap of q, where
+E(q) has an infinite slope in t: the root is not bracketed.  Here the three equations (position
+and heading) are solved together by Newton in (l_t, l, l_q), the turns in their lengths
+(core.turn_lengths), in which every term is smooth; the seeds are a small grid of the two
+lengths over the first cells, the straight from the goal's distance.  Only (query, word) pairs
+whose heading lets both turns be small are tried: |s1 t + s2 q| small mod 2 pi.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .pose_table import PoseTable
+from .turn_lengths import dd_dl, ends_dl
+
+__all__ = ["tiny_csc_roots", "TINY_TURN", "SEEDS_PER_AXIS"]
+
+TWO_PI = 2.0 * math.pi
+#: A turn counts as tiny up to this heading change (rad): the first cell of core.near's grid.
+TINY_TURN = TWO_PI / 96
+#: Seeds per axis of the grid of the two turns' lengths, and Newton steps.
+SEEDS_PER_AXIS = 6
+ITERS = 30
+#: The largest step (normalised length) and the residual (normalised, times max(1, |p|)) that
+#: ends a run.
+MAX_STEP = 0.2
+DONE = 1e-15
+
+
+def _det3(a, b, c):
+    """Determinant of the 3 x 3 matrices of columns a, b, c (each a triple of arrays)."""
+    return (a[0] * (b[1] * c[2] - c[1] * b[2]) - b[0] * (a[1] * c[2] - c[1] * a[2])
+            + c[0] * (a[1] * b[2] - b[1] * a[2]))
+
+
+def _ends(table, l, s):
+    """(d, M E, M dE/dl) of turns of lengths l, mirrored where s < 0."""
+    d, E, S = ends_dl(table, l)
+    return d, np.where(s > 0, E, np.conj(E)), np.where(s > 0, S, np.conj(S))
+
+
+def tiny_csc_roots(table: PoseTable, P, TH, s1, s2):
+    """Roots (pair index, t, q, l) of the pairs (goals P, headings TH in [0, 2 pi), signs s1, s2:
+    1-D arrays of one length) with both turns at most TINY_TURN, unchecked (core.near checks every
+    root on the pose table's residual, as the grid's, and merges one found twice)."""
+    P, TH, s1, s2 = (np.asarray(a) for a in (P, TH, s1, s2))
+    # the heading change both turns make, in (-pi, pi]: s1 t + s2 q
+    h = np.mod(TH + math.pi, TWO_PI) - math.pi
+    lmax = float(table.turn_length(TINY_TURN))
+    can = ((s1 == s2) & (s1 * h >= 0.0) & (np.abs(h) <= 2.0 * TINY_TURN)) | \
+          ((s1 != s2) & (np.abs(h) <= TINY_TURN))
+    can &= P.real > 0.0
+    pair = np.flatnonzero(can)
+    e = np.zeros(0)
+    if pair.size == 0:
+        return np.zeros(0, dtype=np.int64), e, e, e
+    g = (np.arange(SEEDS_PER_AXIS) + 0.5) * (lmax / SEEDS_PER_AXIS)
+    lt, lq = (a.ravel() for a in np.meshgrid(g, g, indexing="ij"))
+    k = np.repeat(pair, lt.size)
+    x = np.stack([np.tile(lt, pair.size), np.zeros(k.size), np.tile(lq, pair.size)])
+    x[1] = np.maximum(np.abs(P[k]) - x[0] - x[2], 0.0)
+    a1, a2, p, hk = s1[k], s2[k], P[k], h[k]
+    scale = np.maximum(1.0, np.abs(p))
+    act = np.arange(k.size)
+    for _ in range(ITERS):
+        if act.size == 0:
+            break
+        lt_, ls_, lq_ = x[:, act]
+        t, Et, St = _ends(table, lt_, a1[act])
+        q, Eq, Sq = _ends(table, lq_, a2[act])
+        r = np.exp(1j * a1[act] * t)
+        rest = ls_ + Eq
+        F = Et + r * rest - p[act]
+        Fh = a1[act] * t + a2[act] * q - hk[act]
+        gt = dd_dl(table, lt_)
+        gq = dd_dl(table, lq_)
+        Jt = St + 1j * a1[act] * r * rest * gt                    # d/dl_t of the position
+        Js = r                                                     # d/dl (the straight)
+        Jq = r * Sq                                                # d/dl_q
+        # the 3 x 3 system (columns l_t, l, l_q; rows x, y, heading) by Cramer's rule
+        cols = ((Jt.real, Jt.imag, a1[act] * gt), (Js.real, Js.imag, np.zeros(act.size)),
+                (Jq.real, Jq.imag, a2[act] * gq))
+        rhs = (-F.real, -F.imag, -Fh)
+        with np.errstate(all="ignore"):
+            det = _det3(*cols)
+            step = np.stack([_det3(*(rhs if m == j else cols[m] for m in range(3))) / det for j in range(3)])
+        done = (np.abs(F) < DONE * scale[act]) & (np.abs(Fh) < DONE)
+        ok = np.all(np.isfinite(step), axis=0) & ~done
+        norm = np.abs(step).max(axis=0)
+        c = np.where(norm > MAX_STEP, MAX_STEP / np.where(ok, norm, 1.0), 1.0)
+        new = x[:, act] + np.where(ok, c * step, 0.0)
+        new[0], new[2] = np.clip(new[0], 0.0, 2.0 * lmax), np.clip(new[2], 0.0, 2.0 * lmax)
+        moved = ok & np.any(new != x[:, act], axis=0)
+        x[:, act] = new
+        act = act[moved]
+    t, _, _ = _ends(table, x[0], a1)
+    q, _, _ = _ends(table, x[2], a2)
+    mine = (t <= TINY_TURN) & (q <= TINY_TURN)      # (larger turns are the grid's: not twice)
+    return k[mine], t[mine], q[mine], x[1][mine]
+
