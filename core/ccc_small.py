@@ -18,9 +18,9 @@ are free:
 * a damped 2-D Newton in the lengths of two free turns, with the longest turn at the seed as the
   dependent one (:func:`solve_lengths`), for every seed near its target.
 
-Measured against a dense scan in length over three charts (tests/reference/ccc_scan.py), the
-former seeding (the (l1, l2) box and its mirrored first rows) with Newton in d missed roots whose
-first and third turns are both tiny (a sharp middle turn between two almost straight ones).
+A single chart, or a Newton in d, misses roots with two tiny turns (a sharp middle turn between
+two almost straight ones, say): against the dense scan in length of tests/reference/ccc_scan.py
+and built paths (tests/core/test_ccc_small.py).
 """
 
 from __future__ import annotations

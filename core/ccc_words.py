@@ -483,7 +483,7 @@ def _tiny_turn_seeds(U, V, ell):
         a = ell[j] + f * (ell[j + 1] - ell[j])
         pa = A[p, j] + f * (A[p, j + 1] - A[p, j])
         b = (np.conj(dc[p, 0]) * (pa - c0[p, 0])).real / np.abs(dc[p, 0]) ** 2
-        near = (b > -ell[1]) & (b <= reach)
+        near = (b > -reach) & (b <= reach)           # (a chord's sagitta can put the crossing behind)
         p, a, b = p[near], a[near], np.maximum(b[near], 0.0)
         # two seeds: the crossing, and the tiny turn at 0 (two roots can lie this close, the
         # curves nearly tangent there: Newton from the crossing alone found the farther one)

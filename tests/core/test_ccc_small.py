@@ -117,3 +117,17 @@ def test_solve_lengths_converges_from_the_box_seeds_with_any_dependent_turn(limi
     assert ok.mean() > 0.9
     zz, _ = ccc_pos(table, got[0, ok], got[1, ok], got[2, ok])
     assert np.abs(zz - z[ok]).max() <= 1e-12
+
+
+def test_a_tiny_first_turn_next_to_a_small_third_one_near_its_kink_is_found():
+    """L R L with turns 1.1e-8, -3.750, 1.924 (lengths 0.007, 5.83, 4.05: the third just below the
+    kink at 2 L1 = 4.16): the curves of the sLs pattern cross the tiny turn's tangent behind its
+    polyline's first node (a chord's sagitta), and the root was missed (10.54 answered)."""
+    from core.planner import best_elements
+
+    table = PoseTable(tune(Limits(1.0, 1.0, 2.0), "auto"))
+    start = (2.7798613306284725, 0.23887428681383227, -0.7904293681050425)
+    goal = (-1.1533124822562681, 0.8452123029722021, -2.6160851144165695)
+    length, word, elems = best_elements(table, start, goal)
+    assert word == "LRL" and length == pytest.approx(9.890852817922, abs=1e-9)
+    assert abs(elems[0][1]) < 1e-7
