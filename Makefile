@@ -21,6 +21,7 @@ help:
 	@echo "make openapi  rewrite openapi/openapi.json from the app"
 	@echo "make bench    run bench/run.py"
 	@echo "make load     run bench/load.py"
+	@echo "make verify   near poses against the independent reference, 24 000 pairs (bench/verify.py)"
 	@echo "make fault    kill one of two uvicorn workers under load (bench/fault.py)"
 	@echo "make fuzz     contract fuzzing with many more cases than make test (FUZZ_EXAMPLES=$(FUZZ_EXAMPLES))"
 	@echo "make install  create .venv and install the project (done by the targets above)"
@@ -68,6 +69,12 @@ openapi: $(STAMP)
 bench: $(STAMP)
 	@test -f bench/run.py || { echo "make bench: bench/run.py does not exist yet" >&2; exit 1; }
 	$(PY) bench/run.py $(BENCH_ARGS)
+
+# Near poses against the independent reference of tests/reference (bench/verify.py, VERIFY_ARGS=...):
+# 24 000 seeded pairs through POST /plan, the result in bench/results/verify.json; make test runs 3000.
+.PHONY: verify
+verify: $(STAMP)
+	$(PY) bench/verify.py $(VERIFY_ARGS)
 
 load: $(STAMP)
 	@test -f bench/load.py || { echo "make load: bench/load.py does not exist yet" >&2; exit 1; }
