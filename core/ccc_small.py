@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from .angles import wrap_2pi
 from .near import ROOT_TOL, _local_minima_seeds
 from .pose_table import PoseTable
 from .turn_lengths import L_FLOOR, d_of_l, dd_dl, ends_dl
@@ -40,8 +41,12 @@ TWO_PI = 2.0 * math.pi
 #: kept per target and chart as seeds.  The box's margin (BOX_LENGTH) is two cells of 16.
 GRID_BOX = 16
 BOX_SEEDS = 6
-#: Seeds whose |z - p| is above this many cells (in length, times max(1, |p|)) are not run.
+#: Seeds whose |z - p| is above this many cells (in length, times max(1, |p|)) are not run; in
+#: the charts of tiny turns, smooth next to the roots they are for, EDGE_SEED_CELLS (measured on
+#: built paths with tiny turns: the same roots from 1 cell on, 262 -> 199 seeds on the
+#: benchmark's near queries from 6 to 2).
 BOX_SEED_CELLS = 6.0
+EDGE_SEED_CELLS = 2.0
 #: ... at least: long transitions take cells of at most BOX_CELL (normalised length), for the
 #: turns' angles between cells (dd/dl = 1.5 A under the acceleration law) and the path's
 #: rotation with them (measured: at L1 = 3.14, 16 cells missed built roots with a tiny turn).
@@ -113,9 +118,12 @@ def _seeds(table: PoseTable, Q, B, scale):
     G, h = box["cells"], box["h"]
     l, i, j = box["l"], box["i"], box["j"]
     Bw = np.mod(B, TWO_PI)
+    eB = np.exp(1j * B)
+    # the dependent turns s (B - D) lie in (-4 pi, 4 pi) while the box's turns are below pi
+    wrap = wrap_2pi if L1 < math.pi else (lambda x: np.mod(x, TWO_PI))
     out_t, out_l = [], []
     for dep, cells, X, Y, Z, conj, D, s in box["charts"]:
-        dc = np.mod(s * (Bw[:, None] - D[None, :]), TWO_PI)               # (T, cells)
+        dc = wrap(s * (Bw[:, None] - D[None, :]))                         # (T, cells)
         inside = dc < L1 * (BOX_LENGTH - 1.0)              # a small turn, with the box's margin
         rows, cols = np.nonzero(inside)
         if rows.size == 0:
@@ -125,24 +133,26 @@ def _seeds(table: PoseTable, Q, B, scale):
         F = table.chord_value(dd, e.real, e.imag) * e
         if conj:
             F = np.conj(F)
-        r = np.full((Q.size, G * G), np.inf)
-        r[rows, cells[cols]] = np.abs(X[cols] + Y[cols] * F + np.exp(1j * B[rows]) * Z[cols] - Q[rows])
-        near = BOX_SEED_CELLS * h * scale
-        some = np.flatnonzero(r.min(axis=1) <= near)
+        rc = np.full((Q.size, cells.size), np.inf)                    # the chart's cells only
+        rc[rows, cols] = np.abs(X[cols] + Y[cols] * F + eB[rows] * Z[cols] - Q[rows])
+        near = (BOX_SEED_CELLS if dep == 2 else EDGE_SEED_CELLS) * h * scale
+        some = np.flatnonzero(rc.min(axis=1) <= near)
         if some.size == 0:
             continue
-        best = _local_minima_seeds(r[some].reshape(-1, G, G), BOX_SEEDS, periodic=False)
+        r = np.full((some.size, G * G), np.inf)
+        r[:, cells] = rc[some]
+        best = _local_minima_seeds(r.reshape(-1, G, G), BOX_SEEDS, periodic=False)
         tt, ss = np.nonzero(best >= 0)
         cell = best[tt, ss]
         t = some[tt]
-        ok = r[t, cell] <= near[t]
+        ok = r[tt, cell] <= near[t]
         t, cell = t[ok], cell[ok]
         if t.size == 0:
             continue
         lengths = np.empty((3, t.size))
         fa, fb = _FREE[dep]
         lengths[fa], lengths[fb] = l[i[cell]], l[j[cell]]
-        dcell = np.mod(s * (Bw[t] - (D[np.searchsorted(cells, cell)])), TWO_PI)
+        dcell = wrap(s * (Bw[t] - (D[np.searchsorted(cells, cell)])))
         lengths[dep] = table.turn_length(dcell)
         out_t.append(t)
         out_l.append(lengths)

@@ -33,7 +33,14 @@ ITERS = 30
 #: The largest step (normalised length) and the residual (normalised, times max(1, |p|)) that
 #: ends a run.
 MAX_STEP = 0.2
-DONE = 1e-15
+DONE = 1e-14
+#: After PRUNE_AFTER steps, seeds whose residual is above PRUNE_RESIDUAL (times max(1, |p|)) are
+#: dropped, and from then on those whose step did not bring it below STALL times its value; seeds
+#: of one pair within SAME (normalised length) of each other in both turns go on as one.
+PRUNE_AFTER = 6
+PRUNE_RESIDUAL = 0.05
+STALL = 0.9
+SAME = 1e-6
 
 
 def _det3(a, b, c):
@@ -58,7 +65,10 @@ def tiny_csc_roots(table: PoseTable, P, TH, s1, s2):
     lmax = float(table.turn_length(TINY_TURN))
     can = ((s1 == s2) & (s1 * h >= 0.0) & (np.abs(h) <= 2.0 * TINY_TURN)) | \
           ((s1 != s2) & (np.abs(h) <= TINY_TURN))
-    can &= P.real > 0.0
+    # the heading stays within 2 TINY_TURN of the start's all along (within TINY_TURN for LSR and
+    # RSL), so |Im p| <= tan(2 TINY_TURN) Re p: the goal ahead, close to the start's line
+    lim = np.where(s1 == s2, math.tan(2.0 * TINY_TURN), math.tan(TINY_TURN))
+    can &= (P.real > 0.0) & (np.abs(P.imag) <= lim * P.real * (1.0 + 1e-9))
     pair = np.flatnonzero(can)
     e = np.zeros(0)
     if pair.size == 0:
@@ -71,18 +81,20 @@ def tiny_csc_roots(table: PoseTable, P, TH, s1, s2):
     a1, a2, p, hk = s1[k], s2[k], P[k], h[k]
     scale = np.maximum(1.0, np.abs(p))
     act = np.arange(k.size)
-    for _ in range(ITERS):
+    last = np.full(k.size, np.inf)                  # each seed's residual before its last step
+    for it in range(ITERS):
         if act.size == 0:
             break
         lt_, ls_, lq_ = x[:, act]
-        t, Et, St = _ends(table, lt_, a1[act])
-        q, Eq, Sq = _ends(table, lq_, a2[act])
+        n = act.size
+        d, E, S = _ends(table, np.concatenate((lt_, lq_)), np.concatenate((a1[act], a2[act])))
+        t, Et, St, q, Eq, Sq = d[:n], E[:n], S[:n], d[n:], E[n:], S[n:]
         r = np.exp(1j * a1[act] * t)
         rest = ls_ + Eq
         F = Et + r * rest - p[act]
         Fh = a1[act] * t + a2[act] * q - hk[act]
-        gt = dd_dl(table, lt_)
-        gq = dd_dl(table, lq_)
+        gg = dd_dl(table, np.concatenate((lt_, lq_)))
+        gt, gq = gg[:n], gg[n:]
         Jt = St + 1j * a1[act] * r * rest * gt                    # d/dl_t of the position
         Js = r                                                     # d/dl (the straight)
         Jq = r * Sq                                                # d/dl_q
@@ -93,8 +105,13 @@ def tiny_csc_roots(table: PoseTable, P, TH, s1, s2):
         with np.errstate(all="ignore"):
             det = _det3(*cols)
             step = np.stack([_det3(*(rhs if m == j else cols[m] for m in range(3))) / det for j in range(3)])
-        done = (np.abs(F) < DONE * scale[act]) & (np.abs(Fh) < DONE)
-        ok = np.all(np.isfinite(step), axis=0) & ~done
+        res = np.abs(F) + np.abs(Fh) * scale[act]
+        done = res < DONE * scale[act]
+        # far from a root after PRUNE_AFTER steps, or not closing in any more: not converging
+        stop = (res > PRUNE_RESIDUAL * scale[act]) if it == PRUNE_AFTER else \
+            (res > STALL * last[act]) if it > PRUNE_AFTER else np.zeros(n, dtype=bool)
+        last[act] = res
+        ok = np.all(np.isfinite(step), axis=0) & ~done & ~stop
         norm = np.abs(step).max(axis=0)
         c = np.where(norm > MAX_STEP, MAX_STEP / np.where(ok, norm, 1.0), 1.0)
         new = x[:, act] + np.where(ok, c * step, 0.0)
@@ -102,6 +119,10 @@ def tiny_csc_roots(table: PoseTable, P, TH, s1, s2):
         moved = ok & np.any(new != x[:, act], axis=0)
         x[:, act] = new
         act = act[moved]
+        if it == PRUNE_AFTER and act.size:
+            # seeds of one pair that have come together: one is enough
+            key = np.vstack((k[act], np.round(x[0, act] / SAME), np.round(x[2, act] / SAME)))
+            act = act[np.sort(np.unique(key, axis=1, return_index=True)[1])]
     t, _, _ = _ends(table, x[0], a1)
     q, _, _ = _ends(table, x[2], a2)
     mine = (t <= TINY_TURN) & (q <= TINY_TURN)      # (larger turns are the grid's: not twice)
