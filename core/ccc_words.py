@@ -495,6 +495,11 @@ def _tiny_turn_seeds(U, V, ell):
     return tuple(np.concatenate(x) for x in zip(*out))
 
 
+def _wrapped_zero(d):
+    """A third turn from the heading sum: one within 1e-12 of 2 pi is a round-off wrap of a turn of 0."""
+    return np.where(d > TWO_PI - 1e-12, 0.0, d)
+
+
 def _occupancy_skips(table: PoseTable, Q, B, skip) -> None:
     """Add to ``skip`` (rows of core.ccc_bounds.PATTERNS) the sss targets that no three small
     turns reach (core.ccc_occupancy).  (The same test with a large third turn, one lookup per
@@ -564,10 +569,10 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
     t = np.concatenate([p[0] for p in parts])
     d1 = np.concatenate([p[1] for p in parts])
     d2 = np.concatenate([p[2] for p in parts])
-    d3 = np.concatenate([p[3] if len(p) > 3 else np.mod(B[p[0]] - p[1] + p[2], TWO_PI) for p in parts])
+    d3 = np.concatenate([p[3] if len(p) > 3 else _wrapped_zero(np.mod(B[p[0]] - p[1] + p[2], TWO_PI))
+                         for p in parts])
     fin = np.isfinite(d1) & np.isfinite(d2) & np.isfinite(d3)
     t, d1, d2, d3 = t[fin], d1[fin], d2[fin], d3[fin]
-    d1, d2, d3 = (np.where(d > TWO_PI - 1e-12, 0.0, d) for d in (d1, d2, d3))   # round-off wraps of 0
     if budget is not None:
         # a root longer than its target's budget cannot be chosen: not checked, not returned
         within = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3) <= budget[t]

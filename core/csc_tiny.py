@@ -22,7 +22,7 @@ import numpy as np
 from .pose_table import PoseTable
 from .turn_lengths import dd_dl, ends_dl
 
-__all__ = ["tiny_csc_roots", "TINY_TURN", "SEEDS_PER_AXIS"]
+__all__ = ["tiny_csc_roots", "TINY_TURN", "SEEDS_PER_AXIS", "HEADING_TOL"]
 
 TWO_PI = 2.0 * math.pi
 #: A turn counts as tiny up to this heading change (rad): the first cell of core.near's grid.
@@ -38,6 +38,8 @@ DONE = 1e-14
 #: dropped, and from then on those whose step did not bring it below STALL times its value; seeds
 #: of one pair within SAME (normalised length) of each other in both turns go on as one.
 PRUNE_AFTER = 6
+#: rad: a root's turns make the goal's heading change to this (its position core.near checks).
+HEADING_TOL = 1e-12
 PRUNE_RESIDUAL = 0.05
 STALL = 0.9
 SAME = 1e-6
@@ -125,6 +127,8 @@ def tiny_csc_roots(table: PoseTable, P, TH, s1, s2):
             act = act[np.sort(np.unique(key, axis=1, return_index=True)[1])]
     t, _, _ = _ends(table, x[0], a1)
     q, _, _ = _ends(table, x[2], a2)
-    mine = (t <= TINY_TURN) & (q <= TINY_TURN)      # (larger turns are the grid's: not twice)
+    # the heading is not the grid's by construction here (it takes q from t): it must have
+    # converged, as the position (core.near checks that); larger turns are the grid's (not twice)
+    mine = (np.abs(a1 * t + a2 * q - hk) <= HEADING_TOL) & (t <= TINY_TURN) & (q <= TINY_TURN)
     return k[mine], t[mine], q[mine], x[1][mine]
 

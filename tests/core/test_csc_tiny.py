@@ -47,3 +47,20 @@ def test_only_headings_that_allow_two_tiny_turns_are_tried():
     k, t, q, l = tiny_csc_roots(table, P, TH, np.ones(4), -np.ones(4))
     assert set(k.tolist()) <= {1, 2}            # heading 0.5: too much; a goal behind: no
     assert np.all((t <= 0.1) & (q <= 0.1) & (l >= -1e-12))
+
+
+def test_a_root_reaches_the_goals_heading_too():
+    """Position and heading are solved together here (the grid takes the heading by construction):
+    a run stopped at l = 0 with the heading off (a straight line to (1, 0) for a goal heading of
+    -0.03 rad) passed the position check of core.near and broke a route through close via points."""
+    from core.checks import path_checks
+    from core.planner import plan_two_pose
+
+    table = PoseTable(tune(Limits(1.0, 1.0)))
+    P, TH = np.array([1.0 + 0.0j]), np.array([TWO_PI - 0.03])
+    for s1, s2 in ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)):
+        k, t, q, _ = tiny_csc_roots(table, P, TH, np.array([s1]), np.array([s2]))
+        assert np.all(np.abs(np.mod(s1 * t + s2 * q - TH[k] + math.pi, TWO_PI) - math.pi) <= 1e-12)
+    plan = plan_two_pose(table, (0.0, 0.0, 0.0), (1.0, 0.0, -0.03))
+    chk = path_checks(plan.path, (1.0, 0.0, -0.03), table.tuning)
+    assert chk["end_position_error"] <= 1e-9 and chk["end_heading_error"] <= 1e-9, (plan.word, chk)
