@@ -43,10 +43,9 @@ GRID_BOX = 16
 BOX_SEEDS = 6
 #: Seeds whose |z - p| is above this many cells (in length, times max(1, |p|)) are not run; in
 #: the charts of tiny turns, smooth next to the roots they are for, EDGE_SEED_CELLS (measured on
-#: built paths with tiny turns: the same roots from 1 cell on, 262 -> 199 seeds on the
-#: benchmark's near queries from 6 to 2).
+#: built paths: the same roots from 3 cells on, 262 -> 235 seeds on the benchmark's near queries).
 BOX_SEED_CELLS = 6.0
-EDGE_SEED_CELLS = 2.0
+EDGE_SEED_CELLS = 3.0
 #: ... at least: long transitions take cells of at most BOX_CELL (normalised length), for the
 #: turns' angles between cells (dd/dl = 1.5 A under the acceleration law) and the path's
 #: rotation with them (measured: at L1 = 3.14, 16 cells missed built roots with a tiny turn).
