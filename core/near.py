@@ -14,7 +14,9 @@ q(t) = wrap_[0,2pi)(s2 Th - s1 s2 t); on [0, 2pi] it wraps once, at t_w, so
 gets a uniform grid of ``CSC_GRID`` intervals; the sign changes of
 g(t) = Im w(t) (the residual of ``core.fast_csc``) bracket the roots, and every
 bracket of every query takes the same steps of Newton safeguarded by bisection
-(Numerical Recipes' rtsafe) until its step is below ``XTOL``.
+(Numerical Recipes' rtsafe) until its step is below ``XTOL``.  Where both turns are tiny
+(both in the first cell, q next to its wrap) ``core.csc_tiny`` solves position and heading
+together in the turns' lengths, for the pairs whose heading and goal allow it.
 
 CCC words joined at zero curvature (L R L; R L R is its mirror image): their
 roots come from ``core.ccc_words`` by turn pattern (closed form when all three
