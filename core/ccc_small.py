@@ -50,6 +50,8 @@ EDGE_SEED_CELLS = 3.0
 #: turns' angles between cells (dd/dl = 1.5 A under the acceleration law) and the path's
 #: rotation with them (measured: at L1 = 3.14, 16 cells missed built roots with a tiny turn).
 BOX_CELL = 0.18
+#: ... and at most MAX_BOX cells per axis (from L1 = 5.8 on: the box's cost grows as their square).
+MAX_BOX = 64
 #: Rows (and columns) next to l = 0 of the charts with a tiny first or third turn free: at least
 #: EDGE_CELLS, and the cells within EDGE_LENGTH (normalised length) of l = 0.
 EDGE_CELLS = 3
@@ -80,7 +82,7 @@ def _box(table: PoseTable):
     z = X + Y F(d_c) + e^{i B} Z with F = E or conj(E) and d_c = s (B - D) mod 2 pi."""
     cached = table.shared.get("ccc_small_box")
     if cached is None:
-        G = max(GRID_BOX, int(math.ceil(2.0 * table.L1 / BOX_CELL)))
+        G = min(MAX_BOX, max(GRID_BOX, int(math.ceil(2.0 * table.L1 / BOX_CELL))))
         h = 2.0 * table.L1 / G
         rows = max(EDGE_CELLS, int(math.ceil(EDGE_LENGTH / h)))
         l = (np.arange(G) + 0.5) * h
