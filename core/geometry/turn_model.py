@@ -17,10 +17,11 @@ import numpy as np
 
 from .pose_table import PoseTable
 
-__all__ = ["large_turn_constant", "turn_of_length", "turn_slope", "turn_ends", "L_FLOOR"]
+__all__ = ["large_turn_constant", "turn_of_length", "turn_slope", "turn_ends", "ends_dl", "L_FLOOR"]
 
 TWO_PI = 2.0 * math.pi
-#: Turn length (normalised) below which dd/dl is taken at L_FLOOR (it is 0 at l = 0).
+#: Turn length (normalised) below which dd/dl, and the slope of E in l, are taken at L_FLOOR
+#: (dd/dl is 0 at l = 0 and dE/dd infinite: their product, dE/dl = 1 there, is not).
 L_FLOOR = 1e-9
 
 
@@ -53,3 +54,22 @@ def turn_slope(table: PoseTable, l):
     law does, 1 for large turns, for the bump), floored at its value at l = L_FLOOR so that a turn
     of length 0 keeps a usable Jacobian."""
     return table.ddelta_dlength(l, L_FLOOR)
+
+
+def ends_dl(table: PoseTable, l):
+    """(d, E, dE/dl) of left turns of lengths ``l`` (1-D array): E = chord(d) e^{i d/2} and its
+    slope in l, dE/dd dd/dl, both taken at max(l, L_FLOOR) (consistently: the slope of a turn of
+    length 0 is 1, along its heading)."""
+    l = np.asarray(l, dtype=float)
+    d = turn_of_length(table, l)
+    e = np.exp(0.5j * d)
+    ch, dc = table.chord_cs(d, e.real, e.imag)
+    E = ch * e
+    slope = (dc + 0.5j * ch) * e
+    low = np.flatnonzero(l < L_FLOOR)
+    if low.size:                        # the slope at L_FLOOR (d and dd/dl taken there alike)
+        dj = turn_of_length(table, np.full(low.size, L_FLOOR))
+        ej = np.exp(0.5j * dj)
+        cj, dcj = table.chord_cs(dj, ej.real, ej.imag)
+        slope[low] = (dcj + 0.5j * cj) * ej
+    return d, E, slope * turn_slope(table, l)

@@ -171,6 +171,7 @@ def ramp_phase(k0, k1, L, r, s, J, J1: float):
     ``J`` an evaluator of J on [0, 1] (the reference or a table) and J1 = J(1)."""
     k0, k1, L, r, s = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (k0, k1, L, r, s)))
     S = (k1 - k0) / (L - r)
+    s = np.clip(s, 0.0, L)                            # a sample at a path's end may be past it by round-off
     end = L - s < s                                   # the second half: mirrored onto the first
     t = np.where(end, L - s, s)                       # distance from the nearer end, <= L/2
     ramp = t < r
@@ -189,6 +190,7 @@ def ramp_curvature(k0, k1, L, r, s, H, beta_derivs):
     H on [0, 1] and ``beta_derivs(x)`` -> (beta, beta', beta'') (``TanhTanShape.h_derivs``)."""
     k0, k1, L, r, s = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (k0, k1, L, r, s)))
     S = (k1 - k0) / (L - r)
+    s = np.clip(s, 0.0, L)                            # a sample at a path's end may be past it by round-off
     end = L - s < s
     t = np.where(end, L - s, s)
     ramp = t < r

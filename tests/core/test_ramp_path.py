@@ -129,3 +129,18 @@ def test_cost_terms_match_quadrature_of_the_samples(limits):
     ik2, ikp2 = float(np.sum(w * smp["curvature"] ** 2)), float(np.sum(w * smp["curvature_rate"] ** 2))
     assert got["lateral_accel_squared"] == pytest.approx(8.0 * ik2, rel=1e-6)
     assert got["lateral_jerk_squared"] == pytest.approx(32.0 * ikp2, rel=1e-6)
+
+
+@pytest.mark.parametrize("limits", [LIMITS[0], LIMITS[2], LIMITS[3]], ids=str)
+def test_a_ramp_path_ends_with_zero_curvature_and_zero_rate_at_its_last_sample(limits):
+    """The last sample sits at the path's length, which its last segment's s0 + length reaches
+    only to round-off: the ramp must not read a local arc length past its end as the plateau
+    (a spike of the curvature rate S at the very end).  (With r > 0: the clothoid limit's rate
+    is S up to its end.)"""
+    table = _table(limits)
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        goal = (float(rng.uniform(-6, 6)), float(rng.uniform(-6, 6)), float(rng.uniform(-np.pi, np.pi)))
+        path = plan_two_pose(table, (0.0, 0.0, 0.0), goal).path
+        smp = path.sample(np.array([0.0, path.length]))
+        assert np.all(smp["curvature"] == 0.0) and np.all(smp["curvature_rate"] == 0.0), goal

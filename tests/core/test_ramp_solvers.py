@@ -22,6 +22,7 @@ import smoothpath.core.words.ccc_bounds as bounds
 import smoothpath.core.words.ccc_occupancy as occupancy
 import smoothpath.core.words.ccc_words as ccc_words
 import smoothpath.core.planners.near as near
+from smoothpath.core.words import ccc_newton
 from smoothpath.core.checks import path_checks
 from smoothpath.core.words.dip_words import dip_pair, dip_pair_many, dip_pieces
 from smoothpath.core.dubins import dubins_shortest
@@ -162,10 +163,9 @@ def test_the_bounds_never_leave_out_a_built_path(limits):
         zz = _end(table, *dd)
         masks = bounds.patterns_out_of_reach(table, zz, dd[0] - dd[1] + dd[2], sum(table.turn_length(x) for x in dd))
         assert not masks[row].any(), pattern
-    if near.uses_patterns(table):
-        small = rng.uniform(0.0, 1.25 * L1, (3, n))
-        zs, _ = near.ccc_pos(table, *small)
-        assert not occupancy.sss_unreachable(table, zs, small[0] - small[1] + small[2]).any()
+    small = rng.uniform(0.0, 1.25 * L1, (3, n))      # the pattern solver takes every tuning
+    zs, _ = ccc_newton.ccc_pos(table, *small)
+    assert not occupancy.sss_unreachable(table, zs, small[0] - small[1] + small[2]).any()
 
 
 @pytest.mark.parametrize("limits", LIMITS[:3], ids=str)
