@@ -22,6 +22,7 @@ from smoothpath.core.errors import InvalidInput
 
 from . import geoframe
 from .geo_schemas import GeoPlanRequest
+from .geo_world import GeoMap, PlaneMap, ground_clearance, plane_clearance
 from .plan_schemas import PlanRequest, Point, Pose
 
 __all__ = ["GeoMission", "path_half_width", "to_local"]
@@ -35,8 +36,14 @@ class GeoMission:
 
     frame: geoframe.GeoFrame
     local: PlanRequest
-    input_half_width: float        # max |x| of the request's positions (m)
+    input_half_width: float        # max |x| of the request's positions and of its map (m)
     half_width: float | None = None  # with the path, once checked
+    geo_map: GeoMap | None = None  # the map in [lon, lat] (service/geo_world.py)
+    plane: PlaneMap | None = None  # and in this mission's plane
+
+    def world(self, settings) -> Any:
+        """The core's World of the mission's map in its plane (None without a map)."""
+        return None if self.plane is None else self.plane.world(settings)
 
     def check_path(self, path) -> float:
         """The mission's half-width with its path (m); a path past the extent is refused."""
@@ -70,21 +77,46 @@ class GeoMission:
             "waypoints": [{"x": w.x, "y": w.y} for w in local.waypoints],
         }
         answer["units"] = {**answer["units"], **GEO_UNITS_EXTRA}
+        if self.geo_map is not None and answer.get("avoidance") is not None:
+            # certified on the ground: the plane's bound over the largest scale of the mission
+            checks = answer["checks"]
+            checks["min_clearance"] = ground_clearance(checks["min_clearance"], answer["frame"]["scale_error_bound"])
+            answer["avoidance"]["clearance"] = self.geo_map.clearance
         return answer
 
 
-def to_local(bodies: Sequence[GeoPlanRequest]) -> list[GeoMission | InvalidInput]:
+#: Positions whose spherical transverse Mercator argument B = cos(lat) |sin(dlon)| exceeds this (x past
+#: about 3500 km) are refused without being projected: the projection is singular at B = 1.
+_FAR_B = 0.5
+
+
+def to_local(bodies: Sequence[GeoPlanRequest], settings=None, shared: GeoMap | None = None,
+             ) -> list[GeoMission | InvalidInput]:
     """The GeoMission of each request (its frame, its local PlanRequest), or the InvalidInput that
-    refuses it (a position past the extent, named by its field); one projection call for all."""
+    refuses it (a position past the extent, named by its field); one projection call for all.
+
+    The map: ``shared`` (a batch's top-level one, for every request), else each request's own
+    (:meth:`GeoMap.of`, which raises LimitExceeded or InvalidInput for a map over the server's
+    caps or with an invalid polygon; ``settings`` gives the caps).  Its extreme positions count in
+    the centre of the mission, and it is mapped into the mission's plane (a geometry past the
+    extent refuses the request, named ``obstacles.<i>`` or ``keep_in``)."""
     if not bodies:
         return []
+    maps: list[GeoMap | None] = []
     frames, fields, lons, lats, owner = [], [], [], [], []
     for i, body in enumerate(bodies):
+        geo_map = shared if shared is not None else (
+            GeoMap.of(body.obstacles, body.keep_in, body.clearance, settings) if (body.obstacles or body.keep_in) else None)
+        maps.append(geo_map)
         names = ["start", "goal", *(f"waypoints.{j}" for j in range(len(body.waypoints)))]
         pts = [body.start, body.goal, *body.waypoints]
         lon = [p.lon for p in pts]
         lat = [p.lat for p in pts]
-        frames.append(geoframe.GeoFrame.around(lon, lat))
+        if geo_map is None:
+            frames.append(geoframe.GeoFrame.around(lon, lat))
+        else:
+            more_lon, more_lat = geo_map.centre_positions()
+            frames.append(geoframe.GeoFrame.around(lon + more_lon, lat + more_lat))
         fields.append(names)
         lons.extend(lon)
         lats.extend(lat)
@@ -93,35 +125,56 @@ def to_local(bodies: Sequence[GeoPlanRequest]) -> list[GeoMission | InvalidInput
     lon0 = np.array([f.lon0 for f in frames])[owner_a]
     lat0 = np.array([f.lat0 for f in frames])[owner_a]
     lon_a, lat_a = np.asarray(lons), np.asarray(lats)
-    x, y = geoframe.to_plane(lon_a, lat_a, lon0, lat0)
-    # the start and goal courses (the first two positions of each request)
-    first = np.flatnonzero(np.r_[True, owner_a[1:] != owner_a[:-1]])
-    ends = np.concatenate([first, first + 1])
-    courses = np.array([b.start.course for b in bodies] + [b.goal.course for b in bodies])
-    headings = geoframe.course_to_heading(courses, lon_a[ends], lat_a[ends], lon0[ends])
+    # positions a quarter of the globe away or so are not projected (the projection is singular there)
+    b = np.cos(np.radians(lat_a)) * np.abs(np.sin(np.radians(geoframe._wrap180(lon_a - lon0))))
+    near = b <= _FAR_B
+    x, y = np.full(lon_a.shape, math.inf), np.zeros(lon_a.shape)
+    x[near], y[near] = geoframe.to_plane(lon_a[near], lat_a[near], lon0[near], lat0[near])
+    inside = np.abs(x) <= geoframe.MAX_HALF_WIDTH_M         # NaN (out of the projection) too
     n = len(bodies)
+    first = np.flatnonzero(np.r_[True, owner_a[1:] != owner_a[:-1]])
+    last = np.r_[first[1:], len(owner)]
+    fits = np.logical_and.reduceat(inside, first)
+    # the start and goal courses (the first two positions of each request), of the requests within the extent
+    good = np.flatnonzero(fits)
+    ends = np.concatenate([first[good], first[good] + 1])
+    courses = np.array([bodies[i].start.course for i in good] + [bodies[i].goal.course for i in good], dtype=float)
+    headings = np.zeros(2 * n)
+    if good.size:
+        headings[np.concatenate([good, good + n])] = geoframe.course_to_heading(
+            courses, lon_a[ends], lat_a[ends], lon0[ends])
     out: list[GeoMission | InvalidInput] = []
     for i, body in enumerate(bodies):
-        lo = first[i]
-        hi = first[i + 1] if i + 1 < n else len(owner)
+        lo, hi = first[i], last[i]
         xs, ys = x[lo:hi], y[lo:hi]
-        bad = np.flatnonzero(~(np.abs(xs) <= geoframe.MAX_HALF_WIDTH_M))  # NaN (out of the projection) too
-        if bad.size:
-            j = int(bad[0])
-            far = float(abs(xs[j])) if math.isfinite(xs[j]) else math.inf
+        geo_map = maps[i]
+        if not fits[i]:
+            j = int(np.flatnonzero(~inside[lo:hi])[0])
+            far = (f"{float(abs(xs[j])):.6g} m" if math.isfinite(xs[j]) else
+                   f"more than {geoframe.WGS84_A * math.atanh(_FAR_B):.3g} m")
             out.append(InvalidInput(fields[i][j], (
-                f"lies {far:.6g} m from the central meridian of the mission's projection (centre lat "
+                f"lies {far} from the central meridian of the mission's projection (centre lat "
                 f"{frames[i].lat0:g}, lon {frames[i].lon0:g}), past the extent of {geoframe.MAX_HALF_WIDTH_M:g} m "
-                f"where its scale error stays below {geoframe.MAX_SCALE_ERROR:g}: the mission is too wide east "
-                "to west; plan it in shorter legs")))
+                f"where its scale error stays below {geoframe.MAX_SCALE_ERROR:g}: the mission "
+                f"{'with its map ' if geo_map is not None else ''}is too wide east to west; plan it in shorter legs")))
             continue
+        plane = None
+        width = float(np.max(np.abs(xs)))
+        if geo_map is not None:
+            plane = geo_map.in_plane(frames[i], settings)
+            if isinstance(plane, InvalidInput):
+                out.append(plane)
+                continue
+            width = max(width, plane.half_width)
         start = Pose.model_construct(x=float(xs[0]), y=float(ys[0]), heading=float(headings[i]))
         goal = Pose.model_construct(x=float(xs[1]), y=float(ys[1]), heading=float(headings[n + i]))
         vias = [Point.model_construct(x=float(a), y=float(b)) for a, b in zip(xs[2:], ys[2:])]
+        world = {} if plane is None else {"obstacles": plane.obstacles, "keep_in": plane.keep_in,
+                                          "clearance": plane_clearance(geo_map.clearance)}
         local = PlanRequest.model_construct(
             start=start, goal=goal, waypoints=vias, limits=body.limits, shape=body.shape, speed=body.speed,
-            comfort=body.comfort, sampling=body.sampling, words=body.words, frame="local")
-        out.append(GeoMission(frames[i], local, float(np.max(np.abs(xs)))))
+            comfort=body.comfort, sampling=body.sampling, words=body.words, frame="local", **world)
+        out.append(GeoMission(frames[i], local, width, geo_map=geo_map, plane=plane))
     return out
 
 

@@ -13,14 +13,16 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import Field, PlainValidator, ValidationError, field_validator
-from pydantic_core import InitErrorDetails
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, PlainValidator, ValidationError
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from .geoframe import MAX_HALF_WIDTH_M, MAX_LATITUDE, MAX_SCALE_ERROR
+from .obstacle_schemas import MAX_OBSTACLES, _closed, _Geometry
 from .plan_schemas import MAX_WAYPOINTS, PlanRequest, PlanResponse, PlanSamples, _Request, _Response
 from .schemas import Units
 
-__all__ = ["FRAMES", "GeoPlanRequest", "GeoPlanResponse", "GeoPoint", "GeoPose", "PlanBody", "validate_plan_body"]
+__all__ = ["FRAMES", "GeoMapFields", "GeoPlanRequest", "GeoPlanResponse", "GeoPoint", "GeoPose", "LonLatMultiPolygon",
+           "LonLatObstacle", "LonLatPolygon", "PlanBody", "validate_plan_body"]
 
 #: The frames of a request.
 FRAMES = ("local", "wgs84")
@@ -51,6 +53,63 @@ class GeoPoint(_Request):
     lon: Longitude = Field(description="Longitude (deg, WGS 84).")
 
 
+# ------------------------------------------------------------------ the map in [lon, lat] --
+def _lon_lat(position: list) -> list:
+    lon, lat = position
+    if not -180.0 <= lon <= 180.0:
+        raise PydanticCustomError("longitude_range", "longitude (the position's first number) must be in "
+                                  "[-180, 180], got {lon}", {"lon": lon})
+    if not -MAX_LATITUDE <= lat <= MAX_LATITUDE:
+        raise PydanticCustomError("latitude_range", "latitude (the position's second number) must be in "
+                                  "[-{max}, {max}] (true north is undefined at the poles), got {lat}",
+                                  {"lat": lat, "max": MAX_LATITUDE})
+    return position
+
+
+LonLatPosition = Annotated[list[Annotated[float, Field(allow_inf_nan=False)]], Field(
+    min_length=2, max_length=2, description=(
+        f"[longitude, latitude] (deg, WGS 84; RFC 7946 order): longitude in [-180, 180], |latitude| <= {MAX_LATITUDE:g}.")),
+    AfterValidator(_lon_lat)]
+LonLatRing = Annotated[list[LonLatPosition], Field(min_length=4, description=(
+    "A closed linear ring: at least 4 [lon, lat] positions, the last equal to the first.")), AfterValidator(_closed)]
+
+
+class LonLatPolygon(_Geometry):
+    """A GeoJSON Polygon in [lon, lat] (RFC 7946 section 3.1.6): the exterior ring, then holes."""
+
+    type: Literal["Polygon"] = Field(description="'Polygon'.")
+    coordinates: Annotated[list[LonLatRing], Field(min_length=1)] = Field(
+        description="Rings: the exterior first, then holes; each closed, at least 4 positions [lon, lat] (deg).")
+
+
+class LonLatMultiPolygon(_Geometry):
+    """A GeoJSON MultiPolygon in [lon, lat] (RFC 7946 section 3.1.7)."""
+
+    type: Literal["MultiPolygon"] = Field(description="'MultiPolygon'.")
+    coordinates: Annotated[list[Annotated[list[LonLatRing], Field(min_length=1)]], Field(min_length=1)] = Field(
+        description="Polygons, each a list of rings (exterior first, then holes), positions [lon, lat] (deg).")
+
+
+LonLatObstacle = Annotated[Union[LonLatPolygon, LonLatMultiPolygon], Field(discriminator="type")]
+
+_GEO_OBSTACLES_DOC = (
+    "No-go zones: GeoJSON Polygons or MultiPolygons with [lon, lat] positions (deg, RFC 7946), as the local "
+    "frame's `obstacles` in metres (docs/obstacles.md). Their positions count in the mission's centre and "
+    f"extent ({MAX_HALF_WIDTH_M:g} m of the central meridian: farther is a 422 naming `obstacles.<i>`); their "
+    "edges (straight in [lon, lat], RFC 7946) are mapped into the plane to 1 mm (docs/geographic.md).")
+_GEO_KEEP_IN_DOC = ("A GeoJSON Polygon in [lon, lat] (deg) the whole path stays inside, at least `clearance` from "
+                    "its boundary; its positions count in the mission's centre and extent (field `keep_in`).")
+
+
+class GeoMapFields(BaseModel):
+    """The map of a wgs84 batch (its top-level ``obstacles`` and ``keep_in``), validated as [lon, lat]."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+    obstacles: list[LonLatObstacle] | None = Field(None, max_length=MAX_OBSTACLES, description=_GEO_OBSTACLES_DOC)
+    keep_in: LonLatPolygon | None = Field(None, description=_GEO_KEEP_IN_DOC)
+
+
 class GeoPlanRequest(PlanRequest):
     """A /plan request in geographic coordinates: poses as latitude, longitude and course."""
 
@@ -72,14 +131,8 @@ class GeoPlanRequest(PlanRequest):
         default_factory=list, max_length=MAX_WAYPOINTS,
         description="Via points crossed exactly, in order (courses free); the same caps as in the local frame.")
 
-    @field_validator("obstacles", "keep_in")
-    @classmethod
-    def _no_map_yet(cls, value: Any) -> Any:
-        # a map in [lon, lat] would be read as metres by the local planner: refused, never ignored
-        if value:
-            raise ValueError("obstacles and keep_in are not taken in the wgs84 frame yet: plan this mission "
-                             "in the local frame (metres) to avoid them")
-        return value
+    obstacles: list[LonLatObstacle] | None = Field(None, max_length=MAX_OBSTACLES, description=_GEO_OBSTACLES_DOC)
+    keep_in: LonLatPolygon | None = Field(None, description=_GEO_KEEP_IN_DOC)
 
 
 # --------------------------------------------------------------------------- the /plan body --

@@ -60,6 +60,7 @@ import pyproj
 
 __all__ = [
     "GEOMETRY_STEP_M",
+    "GEOMETRY_TOLERANCE_M",
     "MAX_HALF_WIDTH_M",
     "MAX_LATITUDE",
     "MAX_SCALE_ERROR",
@@ -69,6 +70,7 @@ __all__ = [
     "course_to_heading",
     "heading_to_course",
     "mission_centre",
+    "rings_to_plane",
     "scale_error_bound",
     "to_lonlat",
     "to_plane",
@@ -93,11 +95,24 @@ MAX_LATITUDE = 89.5
 CENTRE_DECIMALS = 7
 #: Step of the central differences in latitude (rad of latitude or longitude; about 640 m).
 JACOBIAN_STEP = 1e-4
+#: Step of the central differences in longitude within 2 JACOBIAN_STEP of a pole (rad): a parallel
+#: there is a small circle, its image smooth in longitude on the scale of a radian; a larger step
+#: keeps the differences well above the rounding of the coordinates (1e-9 m).
+POLAR_STEP = 1e-2
 #: Longest piece of a polygon's or line's edge mapped as a straight piece (m, on the ground): a
 #: straight edge in [lon, lat] is curved in the plane (a parallel's curvature is tan(lat) / N,
 #: 1.8e-5 1/m at 89.5 deg), so edges are cut into pieces of at most this length before they are
 #: mapped; the sagitta of one piece is at most 25^2 * 1.8e-5 / 8 = 1.4 mm (0.02 mm at 45 deg).
 GEOMETRY_STEP_M = 25.0
+#: How far the image of an obstacle's or keep-in boundary's edge (straight in [lon, lat], RFC 7946)
+#: may lie from the chords that stand for it in the plane (m): :func:`rings_to_plane` cuts each edge
+#: into as many pieces as that takes, and the map grows its obstacles (shrinks its keep-in
+#: polygon) by this much, so that the plane's polygons hold the true ones (service/geo_world.py).
+GEOMETRY_TOLERANCE_M = 1e-3
+#: Factor on the largest bend of an edge's image (its second derivative across the chord, from
+#: second differences at a quarter, half and three quarters of the edge, extrapolated linearly to
+#: its ends) when cutting it: covers a bend that is not linear along the edge.
+SAGITTA_SAFETY = 1.5
 
 _PIPELINE = ("+proj=pipeline +step +proj=unitconvert +xy_in=deg +xy_out=rad "
              "+step +proj=tmerc +lat_0=0 +lon_0=0 +k_0=1 +x_0=0 +y_0=0 +ellps=WGS84")
@@ -132,13 +147,47 @@ def to_lonlat(x, y, lon0, lat0) -> tuple[np.ndarray, np.ndarray]:
 
 def _north(dlon: np.ndarray, lat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """d(x, y) / d(phi) (m/rad), the image of true north, at (dlon, lat) (deg from the central
-    meridian): central differences at h and h/2 with one Richardson step, in one call."""
+    meridian): central differences at h and h/2 with one Richardson step, in one call.
+
+    The differences in latitude would step past a pole for a point within 2h (1.3 km) of it (a
+    path over the pole has such samples): there the image of east, d(x, y) / d(lambda) by the
+    same differences in longitude (at POLAR_STEP), is turned by +90 degrees (the projection is conformal and keeps
+    the orientation) and scaled by M / (N cos(phi)), its length ratio to north's.  At a pole itself
+    (cos(phi) = 0, true north undefined) the image of east is 0 and so is the one returned.
+    """
     h = math.degrees(JACOBIAN_STEP)
+    dlon = np.asarray(dlon, dtype=float)
+    lat = np.asarray(lat, dtype=float)
+    polar = np.abs(lat) > 90.0 - 2.0 * h
+    if polar.any():
+        dx, dy = np.empty_like(lat), np.empty_like(lat)
+        rest = ~polar
+        if rest.any():
+            dx[rest], dy[rest] = _north(dlon[rest], lat[rest])
+        ex, ey = _differences(dlon[polar], lat[polar], along_lon=True, step=POLAR_STEP)
+        phi = np.radians(lat[polar])
+        w2 = 1.0 - WGS84_E2 * np.sin(phi) ** 2
+        along = WGS84_A * np.cos(phi) / np.sqrt(w2)            # N cos(phi): the parallel's radius (m)
+        ratio = np.divide(_meridional_radius(lat[polar]), along, out=np.zeros_like(along), where=along > 0.0)
+        dx[polar], dy[polar] = -ey * ratio, ex * ratio
+        return dx, dy
+    return _differences(dlon, lat, along_lon=False)
+
+
+def _differences(dlon: np.ndarray, lat: np.ndarray, along_lon: bool, step: float = JACOBIAN_STEP,
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """d(x, y) / d(phi), or d(x, y) / d(lambda) with ``along_lon`` (m/rad), at (dlon, lat) (deg):
+    central differences at ``step`` and half of it (rad) with one Richardson step, in one projection call."""
+    h = math.degrees(step)
     n = dlon.size
-    x, y = _TM.transform(np.tile(dlon, 4), np.concatenate([lat + h, lat - h, lat + h / 2, lat - h / 2]))
+    steps = np.concatenate([np.full(n, h), np.full(n, -h), np.full(n, h / 2), np.full(n, -h / 2)])
+    if along_lon:
+        x, y = _TM.transform(np.tile(dlon, 4) + steps, np.tile(lat, 4))
+    else:
+        x, y = _TM.transform(np.tile(dlon, 4), np.tile(lat, 4) + steps)
     z = np.stack([np.asarray(x, dtype=float), np.asarray(y, dtype=float)]).reshape(2, 4, n)
-    d_h = (z[:, 0] - z[:, 1]) / (2 * JACOBIAN_STEP)
-    d_h2 = (z[:, 2] - z[:, 3]) / JACOBIAN_STEP
+    d_h = (z[:, 0] - z[:, 1]) / (2 * step)
+    d_h2 = (z[:, 2] - z[:, 3]) / step
     d = (4.0 * d_h2 - d_h) / 3.0
     return d[0], d[1]
 
@@ -346,3 +395,75 @@ def _densify(run, frame: GeoFrame, to: str) -> np.ndarray:
         seg[-1] = pts[i + 1]          # the original vertex, exactly (a ring stays closed)
         out.append(seg)
     return np.concatenate(out)
+
+
+def rings_to_plane(rings: list[np.ndarray], frame: GeoFrame, tolerance: float = GEOMETRY_TOLERANCE_M,
+                   max_positions: int | None = None) -> list[np.ndarray] | int:
+    """Lines or rings of [lon, lat] positions (deg; each an (n, 2) array) -> their images in the
+    frame's plane ((m, 2) arrays of [x, y], m), every edge cut into pieces whose image lies within
+    ``tolerance`` (m) of its chord.
+
+    An edge is straight in [lon, lat] (RFC 7946), so its image P(t) (t in [0, 1] along the edge) is
+    a curve; B, the largest |P''| across the chord, is estimated by second differences of its
+    images at a quarter, half and three quarters of the edge, extrapolated linearly to its ends
+    (the bend changes sign where an edge crosses the equator), and the edge is cut into
+    n = ceil(sqrt(SAGITTA_SAFETY * B / (8 tolerance))) equal pieces (in [lon, lat]): each then lies
+    within B / (8 n^2) of its chord.  Longitudes are interpolated around the
+    central meridian (no jump at +-180).  The vertices keep their own images exactly (a ring stays
+    closed).  Three projection calls in all, whatever the number of rings.  With
+    ``max_positions``, the total number of positions the images would have, when more than it,
+    is returned instead (nothing is mapped).
+    """
+    if not rings:
+        return []
+    sizes = np.array([len(r) for r in rings])
+    pts = np.concatenate([np.asarray(r, dtype=float)[:, :2] for r in rings])
+    lon = frame.lon0 + _wrap180(pts[:, 0] - frame.lon0)
+    lat = pts[:, 1]
+    ends = np.cumsum(sizes)
+    is_last = np.zeros(len(pts), dtype=bool)
+    is_last[ends - 1] = True
+    first = np.flatnonzero(~is_last)                     # edge e joins position first[e] and first[e] + 1
+    a0, b0, a1, b1 = lon[first], lat[first], lon[first + 1], lat[first + 1]
+    t = np.array([0.25, 0.5, 0.75])
+    qa = (a0[:, None] + (a1 - a0)[:, None] * t).ravel()
+    qb = (b0[:, None] + (b1 - b0)[:, None] * t).ravel()
+    x, y = frame.to_plane(np.concatenate([lon, qa]), np.concatenate([lat, qb]))
+    vx, vy = x[:len(pts)], y[:len(pts)]
+    qx, qy = x[len(pts):].reshape(-1, 3), y[len(pts):].reshape(-1, 3)
+    # the image's second derivative (in the edge's parameter t in [0, 1]) across the chord, by
+    # second differences at t = 1/4, 1/2, 3/4, and extrapolated linearly to both ends
+    ex = np.column_stack([vx[first], qx, vx[first + 1]])
+    ey = np.column_stack([vy[first], qy, vy[first + 1]])
+    cx, cy = ex[:, 4] - ex[:, 0], ey[:, 4] - ey[:, 0]
+    chord = np.hypot(cx, cy)
+    nx, ny = np.where(chord > 0.0, -cy / np.where(chord > 0.0, chord, 1.0), 0.0), np.where(chord > 0.0, cx / np.where(chord > 0.0, chord, 1.0), 1.0)
+    across = ex * nx[:, None] + ey * ny[:, None]
+    second = 16.0 * (across[:, :-2] - 2.0 * across[:, 1:-1] + across[:, 2:])
+    tips = np.column_stack([2.0 * second[:, 0] - second[:, 1], 2.0 * second[:, 2] - second[:, 1]])
+    bend = np.abs(np.column_stack([second, tips])).max(axis=1)
+    # a piece of 1/n of the edge lies within bend / (8 n^2) of its chord
+    pieces = np.maximum(1, np.ceil(np.sqrt(SAGITTA_SAFETY * bend / (8.0 * tolerance)))).astype(np.int64)
+    total = int(pieces.sum()) + len(rings)
+    if max_positions is not None and total > max_positions:
+        return total
+    # the inner points of every edge (pieces - 1 of them), all projected in one call
+    inner = pieces - 1
+    edge_of = np.repeat(np.arange(first.size), inner)
+    step = np.arange(int(inner.sum())) - np.repeat(np.cumsum(inner) - inner, inner) + 1
+    frac = step / pieces[edge_of]
+    ix, iy = frame.to_plane(a0[edge_of] + (a1 - a0)[edge_of] * frac, b0[edge_of] + (b1 - b0)[edge_of] * frac)
+    # each ring: its first vertex, then per edge its inner points and its end vertex
+    out_x = np.empty(total)
+    out_y = np.empty(total)
+    count = np.ones(len(pts), dtype=np.int64)            # positions each vertex starts (itself + inner points after it)
+    count[first] += inner
+    start = np.cumsum(count) - count
+    out_x[start] = vx
+    out_y[start] = vy
+    where = start[first][edge_of] + step
+    out_x[where] = ix
+    out_y[where] = iy
+    bounds = np.concatenate([[0], np.cumsum(count)[ends - 1]])
+    xy = np.column_stack([out_x, out_y])
+    return [xy[bounds[i]:bounds[i + 1]] for i in range(len(rings))]

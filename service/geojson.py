@@ -6,13 +6,16 @@ The answer is an RFC 7946 FeatureCollection:
   MultiLineString, cut at the antimeridian as RFC 7946 section 3.1.9 asks, when it crosses it),
   with the key numbers of the answer as properties;
 * ``start`` and ``goal``: Points, with the course (deg) and the plane's heading (rad);
-* ``via-1``, ``via-2``, ...: the via points as Points, with the arc length where the path crosses them.
+* ``via-1``, ``via-2``, ...: the via points as Points, with the arc length where the path crosses them;
+* ``obstacle-0``, ``obstacle-1``, ... and ``keep-in``: the request's obstacles (Polygons, MultiPolygons)
+  and keep-in polygon, in its own positions, when it has them (the path's properties then carry
+  ``clearance``, ``min_clearance`` and ``avoidance``).
 
 Positions are [longitude, latitude] in degrees (WGS 84), never with an altitude. In the
 local frame the same collection carries planar [x, y] positions in metres, which are not
 RFC 7946 positions: its ``frame`` member (a foreign member, RFC 7946 section 6.1) says so,
-and so does every feature's ``frame`` property. Polygons (obstacles, once requests have
-them) are written with :func:`right_hand`: exterior rings counter-clockwise, holes clockwise.
+and so does every feature's ``frame`` property. Polygons are written with :func:`right_hand`:
+exterior rings counter-clockwise, holes clockwise.
 """
 
 from __future__ import annotations
@@ -49,18 +52,21 @@ def wants_geojson(fmt: str | None, accept: str | None) -> bool:
     return geo > 0.0 and geo > json_q and geo >= svg
 
 
-def _signed_area(ring: list[list[float]]) -> float:
-    """Twice the signed area of a ring (shoelace): > 0 counter-clockwise."""
+def _signed_area(ring: list[list[float]], lonlat: bool = False) -> float:
+    """Twice the signed area of a ring (shoelace): > 0 counter-clockwise (with ``lonlat``, the
+    longitudes taken around the first one: a ring across the antimeridian)."""
     a = np.asarray(ring, dtype=float)
     x, y = a[:, 0], a[:, 1]
+    if lonlat:
+        x = (x - x[0] + 180.0) % 360.0 - 180.0
     return float(np.dot(x[:-1], y[1:]) - np.dot(x[1:], y[:-1]))
 
 
-def right_hand(polygon: list[list[list[float]]]) -> list[list[list[float]]]:
+def right_hand(polygon: list[list[list[float]]], lonlat: bool = False) -> list[list[list[float]]]:
     """A polygon's rings per RFC 7946's right-hand rule: the exterior counter-clockwise, holes clockwise."""
     out = []
     for i, ring in enumerate(polygon):
-        ccw = _signed_area(ring) > 0.0
+        ccw = _signed_area(ring, lonlat) > 0.0
         out.append(list(ring) if ccw == (i == 0) else list(reversed(ring)))
     return out
 
@@ -134,10 +140,35 @@ def feature_collection(body: Any, local: Any, answer: dict[str, Any]) -> dict[st
     for i, (via, s) in enumerate(zip(body.waypoints, answer["waypoint_s"]), 1):
         coords = [via.lon, via.lat] if geo else [via.x, via.y]
         features.append(_point(f"via-{i}", coords, {"role": "via", "frame": frame_name, "index": i - 1, "s": s}))
+    features.extend(_map_features(body, frame_name))
+    avoidance = answer.get("avoidance")
+    if avoidance is not None:
+        props["clearance"] = avoidance["clearance"]
+        props["min_clearance"] = checks["min_clearance"]
+        props["avoidance"] = avoidance["method"]
+        props["units"]["min_clearance"] = "m"
     frame = ({"name": "wgs84", "coordinates": _WGS84_NOTE, "projection": answer["frame"]["projection"],
               "scale_error_bound": answer["frame"]["scale_error_bound"]} if geo
              else {"name": "local", "coordinates": _LOCAL_NOTE, "units": "m"})
     return {"type": "FeatureCollection", "frame": frame, "features": features}
+
+
+def _map_features(body: Any, frame_name: str) -> list[dict[str, Any]]:
+    """The request's obstacles (``obstacle-0``, ...) and keep-in polygon (``keep-in``) as Features, in
+    the request's own positions ([lon, lat] in wgs84), rings per the right-hand rule."""
+    out = []
+    geo = frame_name == "wgs84"
+    for i, ob in enumerate(getattr(body, "obstacles", None) or []):
+        coords = (right_hand(ob.coordinates, geo) if ob.type == "Polygon"
+                  else [right_hand(poly, geo) for poly in ob.coordinates])
+        out.append({"type": "Feature", "id": f"obstacle-{i}", "geometry": {"type": ob.type, "coordinates": coords},
+                    "properties": {"role": "obstacle", "frame": frame_name, "index": i, "field": f"obstacles[{i}]"}})
+    keep = getattr(body, "keep_in", None)
+    if keep is not None:
+        out.append({"type": "Feature", "id": "keep-in",
+                    "geometry": {"type": "Polygon", "coordinates": right_hand(keep.coordinates, geo)},
+                    "properties": {"role": "keep_in", "frame": frame_name, "field": "keep_in"}})
+    return out
 
 
 def geojson_response(body: Any, local: Any, answer: dict[str, Any]) -> Response:

@@ -10,23 +10,26 @@ The schemas check the shape (types, closed rings, at least 4 positions, finite n
 :func:`world_from_request` is the one place where the request's GeoJSON becomes the core's
 polygons (:func:`core.world.polygons.build_world` checks their validity with shapely and names
 the polygon at fault), and where the server's caps on obstacles and vertices are applied
-(``limit_exceeded``).  A frame other than the request's metres would be applied there too.
+(``limit_exceeded``).  A wgs84 request's map ([lon, lat]) is mapped into the plane of its mission
+first (service/geo_world.py) and then parsed here too.
 """
 
 from __future__ import annotations
 
 from typing import Annotated, Any, Literal, Union
 
+import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 from pydantic_core import PydanticCustomError
 
+from smoothpath.core.errors import InvalidInput
 from smoothpath.core.world.polygons import World, multipolygon_from_parts, polygon_from_rings
 
 from .errors import LimitExceeded
 from .settings import MAX_OBSTACLES_LIMIT
 
 __all__ = ["GeoPolygon", "GeoMultiPolygon", "Obstacle", "MAX_OBSTACLES", "MAX_CLEARANCE", "world_from_request",
-           "has_world"]
+           "check_caps", "grown", "has_world"]
 
 #: The schema's own cap on obstacles; the server's max_obstacles (SMOOTHPATH_MAX_OBSTACLES) may lower it.
 MAX_OBSTACLES = MAX_OBSTACLES_LIMIT
@@ -80,15 +83,10 @@ def has_world(body: Any) -> bool:
     return bool(body.obstacles) or body.keep_in is not None
 
 
-def world_from_request(obstacles, keep_in, settings, field: str = "obstacles") -> World:
-    """The core's :class:`World` of a request's ``obstacles`` and ``keep_in`` (GeoJSON models).
-
-    The server's caps: at most ``settings.max_obstacles`` obstacles and
+def check_caps(obstacles, keep_in, settings, field: str = "obstacles") -> None:
+    """The server's caps on a map: at most ``settings.max_obstacles`` obstacles and
     ``settings.max_obstacle_vertices`` positions in all (obstacles and keep-in), else
-    ``LimitExceeded`` naming ``obstacles``.  Invalid polygons (shapely's rules) are
-    ``InvalidInput`` naming ``obstacles[i]`` (``obstacles[i][j]`` for polygon j of a
-    MultiPolygon) or ``keep_in``, with shapely's reason.
-    """
+    ``LimitExceeded`` naming ``field``."""
     obstacles = obstacles or []
     if len(obstacles) > settings.max_obstacles:
         raise LimitExceeded(field, (f"at most {settings.max_obstacles} obstacles (the server's max_obstacles), got "
@@ -99,6 +97,23 @@ def world_from_request(obstacles, keep_in, settings, field: str = "obstacles") -
     if count > settings.max_obstacle_vertices:
         raise LimitExceeded(field, (f"at most {settings.max_obstacle_vertices} positions in all obstacles and "
                                     f"keep_in (the server's max_obstacle_vertices), got {count}; simplify the polygons"))
+
+
+def world_from_request(obstacles, keep_in, settings, field: str = "obstacles", *, caps: bool = True,
+                       grow: float = 0.0) -> World:
+    """The core's :class:`World` of a request's ``obstacles`` and ``keep_in`` (GeoJSON models).
+
+    The server's caps (:func:`check_caps`, unless ``caps`` is false: a map whose caps were checked
+    on the caller's positions before it was mapped into another frame).  Invalid polygons
+    (shapely's rules) are ``InvalidInput`` naming ``obstacles[i]`` (``obstacles[i][j]`` for polygon
+    j of a MultiPolygon) or ``keep_in``, with shapely's reason.  ``grow`` (m): each obstacle is
+    grown and the keep-in polygon shrunk by this much once checked (mitred corners), so that they
+    hold geometry known to within ``grow`` of the given one (a map mapped into the plane of a
+    wgs84 request).
+    """
+    obstacles = obstacles or []
+    if caps:
+        check_caps(obstacles, keep_in, settings, field)
     geoms = []
     for i, ob in enumerate(obstacles):
         name = f"{field}[{i}]"
@@ -108,7 +123,26 @@ def world_from_request(obstacles, keep_in, settings, field: str = "obstacles") -
             geoms.append(multipolygon_from_parts(ob.coordinates, name,
                                                  [f"{name}[{j}]" for j in range(len(ob.coordinates))]))
     fence = None if keep_in is None else polygon_from_rings(keep_in.coordinates, "keep_in")
+    if grow > 0.0:
+        geoms, fence = grown(geoms, fence, grow)
     return World(geoms, fence)
+
+
+def grown(geoms: list, fence, by: float) -> tuple[list, Any]:
+    """The obstacles grown by ``by`` (m) and the keep-in polygon shrunk by it, mitred (a mitre
+    holds the round buffer; shapely)."""
+    import shapely
+
+    if geoms:
+        geoms = list(shapely.buffer(np.asarray(geoms, dtype=object), by, join_style="mitre", mitre_limit=10.0))
+    if fence is not None:
+        inner = shapely.buffer(fence, -by, join_style="mitre", mitre_limit=10.0)
+        if inner.is_empty:
+            raise InvalidInput("keep_in", f"is too small: nothing is left of it within {by:g} m of its boundary")
+        if inner.geom_type != "Polygon":                # a neck narrower than 2 * by: its largest part
+            inner = max(shapely.get_parts(inner), key=lambda g: g.area)
+        fence = inner
+    return geoms, fence
 
 
 def _polygons(ob) -> list:

@@ -133,10 +133,12 @@ def _validate_item(raw: Any, frame: str) -> PlanRequest:
     return PlanRequest.model_validate(raw)
 
 
-def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_samples: int):
+def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_samples: int, settings=None,
+              geo_map=None):
     """A wgs84 batch: every item validated alone, moved into the plane of its mission (one
     projection call for all), planned one by one by /plan's code and moved back; returns (None,
-    answers by index, errors by index)."""
+    answers by index, errors by index).  ``geo_map``: the batch's map (service/geo_world.GeoMap),
+    mapped once per frame centre and shared by the items of that centre."""
     from smoothpath.core.shapes.tuning import Limits, tune
 
     from ..geo_plan import to_local
@@ -156,9 +158,13 @@ def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_sample
         if item.waypoints:
             errors[index] = _core_error(index, InvalidInput("waypoints", _NO_WAYPOINTS), item)
             continue
+        own = [f for f in OBSTACLE_FIELDS if f in raw] if type(raw) is dict else []
+        if own:
+            errors[index] = _core_error(index, InvalidInput(own[0], _OWN_WORLD), raw)
+            continue
         valid.append((index, item))
     missions: dict[int, Any] = {}
-    for (index, item), mission in zip(valid, to_local([item for _, item in valid])):
+    for (index, item), mission in zip(valid, to_local([item for _, item in valid], settings, shared=geo_map)):
         if isinstance(mission, InvalidInput):
             errors[index] = _core_error(index, mission, item)
         else:
@@ -169,9 +175,12 @@ def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_sample
         lim = local.limits
         key = (lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel, local.shape.c, local.shape.family,
                None if local.words is None else tuple(local.words))
+        if geo_map is not None:                   # one world per frame centre
+            key = (*key, mission.frame.lat0, mission.frame.lon0)
         groups.setdefault(key, []).append(index)
     samples_left = [max_samples]
-    for (k, rate, accel, c, family, words), members in groups.items():
+    for key, members in groups.items():
+        k, rate, accel, c, family, words = key[:6]
         if budget.expired():
             for i in members:
                 errors[i] = _over_budget(i, budget)
@@ -184,9 +193,11 @@ def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_sample
                 errors[i] = _core_error(i, exc, items[i])
             continue
         bodies = {i: missions[i].local for i in members}
+        world = None if geo_map is None else missions[members[0]].world(settings)
         _plan_one_by_one(np.array(members, dtype=np.int64), bodies, tuning, table,
                          None if words is None else list(words), budget, with_samples, max_samples, samples_left,
-                         answers, errors, missions)
+                         answers, errors, missions, world=world,
+                         clearance=0.0 if world is None else bodies[members[0]].clearance)
     return None, answers, errors
 
 
@@ -476,13 +487,25 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
         raise ServiceNotReady()
     budget = Budget(state.settings.solve_budget_s, route="/plan/batch")
     items = body.items
-    world = world_from_request(body.obstacles, body.keep_in, state.settings) if has_world(body) else None
     if body.frame == "wgs84":
-        if world is not None:
-            raise InvalidInput("obstacles", "obstacles and keep_in are not taken in the wgs84 frame yet: "
-                                            "send them with local items (metres)")
-        planned, answers, errors = _plan_geo(items, state.cache, budget, body.samples, state.settings.max_samples)
+        geo_map = None
+        if has_world(body):                        # the map in [lon, lat] (service/geo_world.py)
+            from fastapi.exceptions import RequestValidationError
+
+            from ..geo_schemas import GeoMapFields
+            from ..geo_world import GeoMap
+
+            try:
+                lonlat = GeoMapFields.model_validate({
+                    "obstacles": None if body.obstacles is None else [o.model_dump(exclude_none=True) for o in body.obstacles],
+                    "keep_in": None if body.keep_in is None else body.keep_in.model_dump(exclude_none=True)})
+            except ValidationError as exc:
+                raise RequestValidationError([{**e, "loc": ("body", *e["loc"])} for e in exc.errors()]) from None
+            geo_map = GeoMap.of(lonlat.obstacles, lonlat.keep_in, body.clearance, state.settings)
+        planned, answers, errors = _plan_geo(items, state.cache, budget, body.samples, state.settings.max_samples,
+                                             state.settings, geo_map)
     else:
+        world = world_from_request(body.obstacles, body.keep_in, state.settings) if has_world(body) else None
         # an item that names another frame than the batch's, or carries its own map: its own error
         wrong = {i for i, raw in enumerate(items) if type(raw) is dict and (
             (raw.get("frame", "local") != "local" and raw.get("frame") in FRAMES)

@@ -99,14 +99,16 @@ def solve_in_world(body: PlanRequest, cache, world, deadline: float) -> dict[str
             "solve_ms": (time.perf_counter() - t0) * 1e3}
 
 
-def solve_guarded(body: PlanRequest, state) -> dict[str, Any]:
+def solve_guarded(body: PlanRequest, state, world=None) -> dict[str, Any]:
     """:func:`solve` within the server's limits: via points capped at max_waypoints, routes take one
     of the worker's route slots (else 503 busy), and the solve must fit the solve-time budget
-    (else 503 over_budget, before any sample is built)."""
+    (else 503 over_budget, before any sample is built).  ``world``: the request's map already
+    parsed (a wgs84 request's, in its plane), else parsed here from ``body``."""
     settings = state.settings
     budget = Budget(settings.solve_budget_s, route="/plan")
-    if has_world(body):
-        world = world_from_request(body.obstacles, body.keep_in, settings)
+    if world is not None or has_world(body):
+        if world is None:
+            world = world_from_request(body.obstacles, body.keep_in, settings)
         if len(body.waypoints) > settings.max_waypoints:
             raise LimitExceeded("waypoints", (
                 f"at most {settings.max_waypoints} via points (the server's max_waypoints: a route costs up "
@@ -279,11 +281,11 @@ def plan(body: Annotated[PlanBody, Body()], request: Request,
     if body.frame == "wgs84":  # planned in its plane (service/geo_plan.py)
         from ..geo_plan import to_local
 
-        (mission,) = to_local([body])
+        (mission,) = to_local([body], state.settings)
         if isinstance(mission, InvalidInput):
             raise mission
         local = mission.local
-    solved = solve_guarded(local, state)
+    solved = solve_guarded(local, state, None if mission is None else mission.world(state.settings))
     if mission is not None:
         mission.check_path(solved["plan"].path)
     answer = build_answer(local, solved, state.settings.max_samples)

@@ -5,6 +5,7 @@ and the local frame left as it was."""
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pyproj
@@ -181,3 +182,54 @@ def test_the_fast_path_leaves_geographic_requests_to_fastapi(client):
         PlanRequest.model_validate(MISSION)   # the fast path validates with this: a wgs84 body never passes
     a = _plan(client, MISSION)
     assert a["frame"]["name"] == "wgs84"
+
+
+# ----------------------------------------------------------------- far positions, the poles --
+@pytest.mark.parametrize("start, goal, field", [
+    ((0.0, -180.0), (0.0, 0.0), "start"),        # centred a quarter of the globe from both: singular there
+    ((10.0, 0.0), (0.0, 180.0), "start"),
+    ((0.0, 0.0), (0.0, 100.0), "start"),
+    ((-89.5, 180.0), (89.5, 0.0), "start"),
+    ((47.0, 8.0), (47.0, 8.3), "start"),         # 23 km east to west: past the extent, projected
+])
+def test_a_mission_a_quarter_of_the_globe_wide_is_refused_without_nan(client, start, goal, field):
+    """The contract fuzzer's finds: positions 90 degrees of longitude from the mission's centre
+    (where the transverse Mercator is singular) gave NaN in the convergence before the extent
+    refused them. They are refused (422 naming the field) and nothing on the way is NaN."""
+    from smoothpath.service.geo_plan import to_local
+    from smoothpath.service.geo_schemas import GeoPlanRequest
+
+    body = {"frame": "wgs84", "start": {"lat": start[0], "lon": start[1], "course": 10.0},
+            "goal": {"lat": goal[0], "lon": goal[1], "course": 200.0}, "limits": {"max_curvature": 0.01}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        (mission,) = to_local([GeoPlanRequest.model_validate(body)])
+        r = client.post("/plan", json=body)
+    assert mission.field == field and "too wide east to west" in mission.message
+    assert r.status_code == 422 and r.json()["field"] == field and r.json()["code"] == "invalid_input"
+
+
+def test_a_mission_over_the_pole_is_answered_with_true_courses_near_it(client):
+    """A mission across the north pole (start at 89.5 N, a via point and the goal beyond the pole,
+    all within 1.1 km of the central meridian's great circle): its samples come within 500 m of
+    the pole, where the convergence is taken from the image of east. Every course agrees with
+    the direction of the path on the ellipsoid (Geod's azimuths of each 20 m chord at its ends),
+    also the samples within 1.3 km of the pole."""
+    body = {"frame": "wgs84", "start": {"lat": 89.5, "lon": 0.0, "course": 0.0},
+            "waypoints": [{"lat": 89.5, "lon": 179.0}], "goal": {"lat": 89.45, "lon": -179.0, "course": 180.0},
+            "limits": {"max_curvature": 0.01}, "sampling": {"step": 20.0}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        a = _plan(client, body)
+    s = a["samples"]
+    lat, lon, course, k = (np.asarray(s[q]) for q in ("lat", "lon", "course", "curvature"))
+    assert lat.max() > 89.995                                # within 500 m of the pole
+    az1, az2, _ = GEOD.inv(lon[:-1], lat[:-1], lon[1:], lat[1:])
+    # on the lines (the path's straight parts: the pole is on one), the geodesic chord leaves at the
+    # course of its start and arrives at the course of its end
+    line = (k[:-1] == 0.0) & (k[1:] == 0.0)
+    err = np.maximum(np.abs(_ang(course[:-1], az1)), np.abs(_ang(course[1:], az2 + 180.0)))
+    near = lat[:-1] > 90.0 - 2 * math.degrees(gf.JACOBIAN_STEP)
+    assert near.sum() >= 3 and np.all(line[near]) and line.sum() > 0.9 * line.size
+    assert err[near].max() < 1e-6 and err[line].max() < 1e-6
+    assert abs(lat[-1] - 89.45) < 1e-9 and abs(_ang(lon[-1], -179.0)) < 1e-9 and abs(_ang(course[-1], 180.0)) < 1e-7

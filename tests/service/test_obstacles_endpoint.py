@@ -155,8 +155,14 @@ def test_a_map_is_never_ignored_in_the_wgs84_frame(client):
            "goal": {"lat": 47.3712, "lon": 8.5468, "course": 120.0}, "limits": {"max_curvature": 0.05}}
     box = {"type": "Polygon", "coordinates": [[[8.54, 47.369], [8.541, 47.369], [8.541, 47.37], [8.54, 47.37],
                                                 [8.54, 47.369]]]}
+    plain = client.post("/plan", json=geo).json()
     r = client.post("/plan", json={**geo, "obstacles": [box]})
-    assert r.status_code == 422 and r.json()["field"] == "obstacles"
+    assert r.status_code == 200, r.text
+    a = r.json()                   # the box lies across the plain path: it is planned around it
+    assert a["avoidance"]["method"] != "free" and a["checks"]["min_clearance"] > 0.0
+    assert a["length"] > plain["length"] and plain["checks"]["min_clearance"] is None
     item = {k: v for k, v in geo.items() if k != "frame"}
     r = client.post("/plan/batch", json={"frame": "wgs84", "items": [item], "obstacles": [box]})
-    assert r.status_code == 422 and r.json()["field"] == "obstacles"
+    assert r.status_code == 200, r.text
+    got = r.json()["results"][0]
+    assert got["word"] == a["word"] and got["length"] == a["length"] and got["avoidance"] == a["avoidance"]
