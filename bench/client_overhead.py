@@ -1,4 +1,4 @@
-"""The Python client's overhead on POST /plan with 200 samples, against the raw server time.
+"""The Python client's overhead on POST /plan with 200 samples, against the raw server time, per transport.
 
 A real server (``python -m smoothpath.service``, one worker, bench/server_process.py) on a free
 loopback port answers the same /plan requests (the default 200 samples) to:
@@ -6,16 +6,18 @@ loopback port answers the same /plan requests (the default 200 samples) to:
 * ``raw``: a minimal blocking HTTP/1.1 keep-alive client on a socket: the request's bytes written
   (the body serialised beforehand), the status line, headers and Content-Length body read, nothing
   parsed: the server's time as a client sees it, request sent to last byte received;
-* ``client``: ``smoothpath.client.Client.plan`` (over httpx with the client's KeepAliveTransport, the
-  JSON parsed, the typed result with its numpy columns built), from the request's dict to the result;
-* ``client_httpx_transport``: the same with ``fast_transport=False`` (httpx's own transport);
-* ``httpx``: the same httpx client posting the same bytes, the answer parsed with orjson (the share
-  of the overhead that is httpx's, not the results').
+* ``client``: ``smoothpath.client.Client.plan`` as it comes (its HTTPClientTransport, the standard
+  library's http.client; the JSON parsed, the typed result built), from the request's dict to the result;
+* ``client_httpx_transport``: the same with ``fast_transport=False`` (httpx's own transport: httpcore, h11);
+* ``client_urllib3``: the same over urllib3's HTTPConnectionPool behind httpx's transport interface
+  (:class:`Urllib3Transport` below, the least per-request work it allows);
+* ``client_httpcore``: the same over httpcore's ConnectionPool used directly (:class:`HttpcoreTransport`);
+* ``httpx``: httpx.Client posting the same bytes, the answer parsed with orjson.
 
-Interleaved (each repeat sends every query to the four, in a rotating order), the time of a query is
-the median of its repeats, and each figure the median over the queries; the ratio is
-client / raw.  Run alone: ``python bench/client_overhead.py [--queries N] [--repeats R]``;
-``make bench`` runs it as its section 8.
+Interleaved (each repeat sends every query to each way, in a rotating order), the time of a query
+is the median of its repeats, and each figure the median over the queries; a way's ratio is its
+median / raw's.  Run alone: ``python bench/client_overhead.py [--queries N] [--repeats R]``;
+``make bench`` runs it as its section 10.
 """
 
 from __future__ import annotations
@@ -82,6 +84,58 @@ class RawHTTP:
         self.sock.close()
 
 
+def _candidates():
+    """The library transports the client could use instead of http.client (for the comparison)."""
+    import httpcore
+    import httpx
+    import urllib3
+
+    class Urllib3Transport(httpx.BaseTransport):
+        """urllib3's HTTPConnectionPool behind httpx's transport interface."""
+
+        def __init__(self) -> None:
+            self._pools: dict = {}
+
+        def handle_request(self, request: httpx.Request) -> httpx.Response:
+            url = request.url
+            key = (url.host, url.port)
+            pool = self._pools.get(key)
+            if pool is None:
+                pool = self._pools[key] = urllib3.HTTPConnectionPool(url.host, url.port, maxsize=4, retries=False)
+            t = request.extensions.get("timeout") or {}
+            r = pool.urlopen(request.method, url.raw_path.decode("ascii"), body=request.content,
+                             headers=request.headers, retries=False, redirect=False, assert_same_host=False,
+                             preload_content=True, timeout=urllib3.Timeout(connect=t.get("connect"), read=t.get("read")))
+            return httpx.Response(r.status, headers=r.headers.items(), content=r.data, request=request)
+
+        def close(self) -> None:
+            for pool in self._pools.values():
+                pool.close()
+
+    class HttpcoreTransport(httpx.BaseTransport):
+        """httpcore's ConnectionPool used directly (what httpx's transport wraps, without its mapping)."""
+
+        def __init__(self) -> None:
+            self._pool = httpcore.ConnectionPool()
+
+        def handle_request(self, request: httpx.Request) -> httpx.Response:
+            url = request.url
+            req = httpcore.Request(method=request.method, url=httpcore.URL(scheme=url.raw_scheme, host=url.raw_host,
+                                                                           port=url.port, target=url.raw_path),
+                                   headers=request.headers.raw, content=request.content, extensions=request.extensions)
+            resp = self._pool.handle_request(req)
+            try:
+                content = resp.read()
+            finally:
+                resp.close()
+            return httpx.Response(resp.status, headers=resp.headers, content=content, request=request)
+
+        def close(self) -> None:
+            self._pool.close()
+
+    return Urllib3Transport, HttpcoreTransport
+
+
 def _bodies(poses) -> list[dict]:
     return [{"start": {"x": x0, "y": y0, "heading": t0}, "goal": {"x": x1, "y": y1, "heading": t1},
              "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}}
@@ -103,8 +157,11 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
     try:
         server.wait_ready(60.0)
         raw = RawHTTP(server.port)
-        client = Client(server.base, retries=0)
-        over_httpx = Client(server.base, retries=0, fast_transport=False)
+        Urllib3Transport, HttpcoreTransport = _candidates()
+        clients = {"client": Client(server.base, retries=0),
+                   "client_httpx_transport": Client(server.base, retries=0, fast_transport=False),
+                   "client_urllib3": Client(server.base, retries=0, transport=Urllib3Transport()),
+                   "client_httpcore": Client(server.base, retries=0, transport=HttpcoreTransport())}
         plain = httpx.Client(base_url=server.base)
         headers = {"content-type": "application/json", "accept": "application/json"}
 
@@ -112,20 +169,18 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
             status, _ = raw.post("/plan", raws[i])
             assert status == 200, status
 
-        def by_client(i: int) -> None:
-            result = client.plan(bodies[i])
-            assert len(result.samples) == SAMPLES
-
-        def by_client_httpx(i: int) -> None:
-            result = over_httpx.plan(bodies[i])
-            assert len(result.samples) == SAMPLES
+        def by(client):
+            def call(i: int) -> None:
+                result = client.plan(bodies[i])
+                assert result.length > 0 and len(result.samples) == SAMPLES
+            return call
 
         def by_httpx(i: int) -> None:
             response = plain.post("/plan", content=orjson.dumps(bodies[i]), headers=headers)
             assert response.status_code == 200
             orjson.loads(response.content)
 
-        ways = {"raw": by_raw, "client": by_client, "client_httpx_transport": by_client_httpx, "httpx": by_httpx}
+        ways = {"raw": by_raw, **{name: by(c) for name, c in clients.items()}, "httpx": by_httpx}
         for i in range(min(warmup, len(bodies))):
             for fn in ways.values():
                 fn(i)
@@ -140,38 +195,38 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
                     times[name][r, i] = time.perf_counter() - t0
                     cpu[name].append(time.process_time() - c0)
         raw.close()
-        client.close()
-        over_httpx.close()
+        for c in clients.values():
+            c.close()
         plain.close()
     finally:
         server.stop()
         log.unlink(missing_ok=True)
     med = {name: float(np.median(np.median(t, axis=0))) * 1e6 for name, t in times.items()}
     p95 = {name: float(np.percentile(np.median(t, axis=0), 95)) * 1e6 for name, t in times.items()}
-    return {
-        "available": True, "queries": len(bodies), "repeats": repeats, "samples": SAMPLES,
-        "raw_median_us": med["raw"], "client_median_us": med["client"], "httpx_median_us": med["httpx"],
-        "client_httpx_transport_median_us": med["client_httpx_transport"],
-        "client_httpx_transport_ratio": med["client_httpx_transport"] / med["raw"],
-        "raw_p95_us": p95["raw"], "client_p95_us": p95["client"],
-        "ratio": med["client"] / med["raw"], "httpx_ratio": med["httpx"] / med["raw"],
-        "client_cpu_us": {name: statistics.median(v) * 1e6 for name, v in cpu.items()},
-        "target_ratio": TARGET_RATIO,
-    }
+    out = {"available": True, "queries": len(bodies), "repeats": repeats, "samples": SAMPLES,
+           "raw_p95_us": p95["raw"], "client_p95_us": p95["client"], "target_ratio": TARGET_RATIO,
+           "client_cpu_us": {name: statistics.median(v) * 1e6 for name, v in cpu.items()}}
+    for name in ways:
+        out[f"{name}_median_us"] = med[name]
+        if name != "raw":
+            out["ratio" if name == "client" else f"{name}_ratio"] = med[name] / med["raw"]
+    return out
 
 
 def describe(v: dict) -> str:
     if not v.get("available"):
         return f"not available: {v.get('reason')}"
     cpu = v["client_cpu_us"]
-    return (f"{v['queries']} queries x {v['repeats']} repeats, {v['samples']} samples: raw server time "
-            f"{v['raw_median_us']:.0f} us, Client.plan {v['client_median_us']:.0f} us, httpx alone "
-            f"{v['httpx_median_us']:.0f} us, Client.plan over httpx's own transport "
-            f"{v['client_httpx_transport_median_us']:.0f} us (medians); ratio client/raw {v['ratio']:.3f} "
-            f"(target <= {v['target_ratio']:.2f}; httpx's transport {v['client_httpx_transport_ratio']:.3f}, "
-            f"httpx alone {v['httpx_ratio']:.3f}); client-side CPU per call: raw {cpu['raw']:.0f} us, "
-            f"Client.plan {cpu['client']:.0f} us, over httpx's transport {cpu['client_httpx_transport']:.0f} us, "
-            f"httpx alone {cpu['httpx']:.0f} us")
+    names = [("client", "Client.plan over http.client (the client's transport)", "ratio"),
+             ("client_httpx_transport", "over httpx's own transport", "client_httpx_transport_ratio"),
+             ("client_urllib3", "over urllib3's HTTPConnectionPool", "client_urllib3_ratio"),
+             ("client_httpcore", "over httpcore directly", "client_httpcore_ratio"),
+             ("httpx", "httpx.Client alone (orjson, no typed result)", "httpx_ratio")]
+    lines = [f"{v['queries']} queries x {v['repeats']} repeats, {v['samples']} samples: raw server time "
+             f"{v['raw_median_us']:.0f} us (client-side CPU {cpu['raw']:.0f} us); target ratio <= {v['target_ratio']:.2f}"]
+    for name, label, key in names:
+        lines.append(f"  {label}: {v[name + '_median_us']:.0f} us, ratio {v[key]:.3f}, client-side CPU {cpu[name]:.0f} us")
+    return "\n".join(lines)
 
 
 def main(argv=None) -> int:

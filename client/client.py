@@ -48,7 +48,7 @@ except ImportError:  # pragma: no cover - orjson is a dependency of the distribu
 
 from .errors import SmoothpathError
 from .results import PlanResult, ProfileResult, plan_result, profile_result
-from .transport import KeepAliveTransport, usable_for
+from .transport import HTTPClientTransport, usable_for
 
 __all__ = ["AsyncClient", "Client", "DEFAULT_URL", "MAX_BATCH_ITEMS", "RETRY_CODES"]
 
@@ -265,14 +265,14 @@ class Client:
                  fast_transport: bool = True) -> None:
         self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items)
         if transport is None and fast_transport and usable_for(self._policy.base_url):
-            transport = KeepAliveTransport()   # plain http, no proxy: see smoothpath.client.transport
+            transport = HTTPClientTransport()   # plain http, no proxy: see smoothpath.client.transport
         self._http = httpx.Client(base_url=self._policy.base_url, headers=self._policy.headers,
                                   timeout=timeout, transport=transport)
         # POSTs go to the client's transport directly: httpx.Client's per-request machinery (auth and
         # redirect flows, cookies, event hooks), none of which this API uses, costs about 0.4 ms of
         # CPU per request, a third of a /plan's server time (bench/client_overhead.py); and for a plain
-        # http:// service without a proxy that transport is KeepAliveTransport (fast_transport=False:
-        # httpx's own), about 0.5 ms less again.
+        # http:// service without a proxy that transport is HTTPClientTransport, the standard
+        # library's http.client (fast_transport=False: httpx's own, about 0.4 ms more).
         self._transport = _transport_of(self._http, self._policy.base_url)
         self._sleep = time.sleep
 

@@ -2,12 +2,14 @@
 
 Every result keeps the answer it was read from as ``raw`` (fields the service adds later are
 there before this module knows them).  Sample columns, guidance columns and per-item lists of
-numbers are float64 numpy arrays; the rest are Python scalars, tuples and dicts.
+numbers are float64 numpy arrays; the rest are Python scalars, tuples and dicts.  The sample and
+guidance columns are built on first access (:class:`PlanSamples`, :class:`Guidance`): a result
+read for its length or word costs no array conversion.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import FrozenInstanceError, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -47,35 +49,86 @@ class Dubins:
     waypoint_headings: np.ndarray
 
 
-@dataclass(frozen=True)
-class PlanSamples:
-    """The sampled path of /plan: columns of equal length (m, rad, 1/m, ...); ``lat``, ``lon``
-    (deg) and ``course`` (deg clockwise from true north) in the wgs84 frame, else None."""
+class _Columns:
+    """Columns of equal length read from an answer's dict, each a float64 numpy array built on first
+    access (a result whose columns are never read costs no conversion); frozen, like the dataclasses."""
 
-    s: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    heading: np.ndarray
-    curvature: np.ndarray
-    curvature_rate: np.ndarray
-    curvature_accel: np.ndarray
-    lat: np.ndarray | None = None
-    lon: np.ndarray | None = None
-    course: np.ndarray | None = None
+    __slots__ = ("_raw", "_arrays")
+    _COLUMNS: tuple[str, ...] = ()
+    _OPTIONAL: tuple[str, ...] = ()
+
+    def __init__(self, raw: dict[str, Any]) -> None:
+        object.__setattr__(self, "_raw", raw)
+        object.__setattr__(self, "_arrays", {})
+
+    def _column(self, name: str) -> np.ndarray | None:
+        arrays = self._arrays
+        value = arrays.get(name)
+        if value is None:
+            values = self._raw.get(name)
+            if values is None:
+                if name in self._OPTIONAL:
+                    return None
+                raise KeyError(name)
+            value = arrays[name] = np.asarray(values, dtype=float)
+        return value
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __delattr__(self, name: str) -> None:
+        raise FrozenInstanceError(f"cannot delete field {name!r}")
 
     def __len__(self) -> int:
-        return int(self.s.size)
+        return len(self._raw[self._COLUMNS[0]])
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({len(self)} rows: {', '.join(n for n in self._COLUMNS if n in self._raw)})"
 
 
-@dataclass(frozen=True)
-class Guidance:
-    speed: float              # m/s
-    duration: float           # s
-    t: np.ndarray
-    turn_rate: np.ndarray
-    lateral_accel: np.ndarray
-    lateral_jerk: np.ndarray
-    cost: dict[str, float]
+def _columns(cls: type) -> type:
+    """Give a _Columns subclass one read-only property per column."""
+    for name in (*cls._COLUMNS, *cls._OPTIONAL):
+        setattr(cls, name, property(lambda self, name=name: self._column(name), doc=f"The {name} column (float64)."))
+    return cls
+
+
+@_columns
+class PlanSamples(_Columns):
+    """The sampled path of /plan: columns of equal length (``s``, ``x``, ``y`` in m, ``heading`` in
+    rad, ``curvature``, ``curvature_rate``, ``curvature_accel``); ``lat``, ``lon`` (deg) and
+    ``course`` (deg clockwise from true north) in the wgs84 frame, else None.  Each is a float64
+    numpy array, built from the answer on first access."""
+
+    __slots__ = ()
+    _COLUMNS = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
+    _OPTIONAL = ("lat", "lon", "course")
+
+
+@_columns
+class _GuidanceColumns(_Columns):
+    __slots__ = ()
+    _COLUMNS = ("t", "turn_rate", "lateral_accel", "lateral_jerk")
+
+
+class Guidance(_GuidanceColumns):
+    """The time law of /plan: ``speed`` (m/s), ``duration`` (s), ``cost`` (dict), and the columns
+    ``t`` (s), ``turn_rate``, ``lateral_accel``, ``lateral_jerk`` (float64 numpy arrays, built on
+    first access)."""
+
+    __slots__ = ()
+
+    @property
+    def speed(self) -> float:
+        return self._raw["speed"]
+
+    @property
+    def duration(self) -> float:
+        return self._raw["duration"]
+
+    @property
+    def cost(self) -> dict[str, float]:
+        return dict(self._raw["cost"])
 
 
 @dataclass(frozen=True)
@@ -163,9 +216,6 @@ class ProfileResult:
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
 
-_PLAN_COLUMNS = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
-_GEO_COLUMNS = ("lat", "lon", "course")
-_GUIDANCE_COLUMNS = ("t", "turn_rate", "lateral_accel", "lateral_jerk")
 
 
 def _segments(items: list[dict[str, Any]]) -> tuple[Segment, ...]:
@@ -187,11 +237,9 @@ def plan_result(a: dict[str, Any]) -> PlanResult:
     """A PlanResult from a /plan answer (or a /plan/batch result)."""
     samples = a.get("samples")
     if samples is not None:
-        geo = {k: _array(samples[k]) for k in _GEO_COLUMNS if k in samples}
-        samples = PlanSamples(*(_array(samples[k]) for k in _PLAN_COLUMNS), **geo)
+        samples = PlanSamples(samples)
     g = a.get("guidance")
-    guidance = None if g is None else Guidance(g["speed"], g["duration"], *(_array(g[k]) for k in _GUIDANCE_COLUMNS),
-                                               dict(g["cost"]))
+    guidance = None if g is None else Guidance(g)
     c = a["checks"]
     checks = Checks(c["end_position_error"], c["end_heading_error"], c["max_abs_curvature"],
                     c["max_abs_curvature_rate"], c["max_abs_curvature_accel"], c["within_limits"],

@@ -1,233 +1,136 @@
-"""A small HTTP/1.1 keep-alive transport for httpx, for plain ``http://`` services.
+"""An httpx transport over the standard library's ``http.client``, for plain ``http://`` services.
 
-httpx's own transport (httpcore over h11) costs about 0.6 ms of CPU per request here, half the
-server time of a /plan with 200 samples (bench/client_overhead.py); this one writes the request in
-one ``sendall`` and reads the status line, the headers and a Content-Length or chunked body
-straight from the socket, at about a tenth of that.  It is an ``httpx.BaseTransport``: the
-client still builds ``httpx.Request`` objects and gets ``httpx.Response`` objects and httpx's
-exceptions (``ConnectError``, ``ConnectTimeout``, ``ReadTimeout``, ``WriteError``,
+httpx's own transport (httpcore over h11) costs about 1.4 ms of CPU per /plan here, most of it in
+h11's pure-Python state machine; urllib3's HTTPConnectionPool and httpcore driven directly cost
+about as much (urllib3 also writes the headers and the body in two packets, which the server
+reads as two events).  The standard library's HTTP/1.1 implementation, ``http.client``, writes a
+request (its two sends corked into one packet, on Linux) and parses the answer (Content-Length, chunked with
+extensions and trailers, to the end of the connection, 1xx interim answers, keep-alive) at about
+two thirds of that (bench/client_overhead.py, figure 10 of ``make bench``, measures the four).
+It is wrapped here in httpx's transport interface: the client still builds ``httpx.Request``
+objects and gets ``httpx.Response`` objects and httpx's exceptions (``ConnectError``,
+``ConnectTimeout``, ``ReadTimeout``, ``WriteTimeout``, ``ReadError``, ``WriteError``,
 ``RemoteProtocolError``).
 
-What it does not do, it leaves to httpx's transport (:class:`Client` picks that one for such
-URLs): TLS (``https://``), proxies, HTTP/2.  Idle connections are kept (one per concurrent
-request) and reused; a reused connection the server closed meanwhile (its keep-alive time-out)
-is replaced and the request sent again, once, when not a byte of the answer had come.
+What this module adds to ``http.client`` is only the keeping of idle connections (one per
+concurrent request, reused; http.client says when an answer ends its connection) and, for a
+reused connection the server had closed meanwhile (its keep-alive time-out), one more try of the
+request on a new connection.  TLS (``https://``), proxies and HTTP/2 it leaves to httpx's
+transport (:class:`~smoothpath.client.Client` picks that one for such URLs).
 """
 
 from __future__ import annotations
 
+import http.client
 import socket
 import threading
 from typing import Any
 
 import httpx
 
-__all__ = ["KeepAliveTransport"]
+__all__ = ["HTTPClientTransport", "usable_for"]
 
-_MAX_HEAD = 64 * 1024
-_RECV = 1 << 16
+#: Idle connections kept per (host, port).
+MAX_IDLE = 8
+#: http.client sends a request's head and its body in two sends; corked (Linux), the kernel sends
+#: them as one packet once uncorked, so the server reads the request in one event.
+_CORK = getattr(socket, "TCP_CORK", 0)
 
 
-def _timeouts(request: httpx.Request) -> tuple[float | None, float | None]:
+def _timeouts(request: httpx.Request) -> tuple[float | None, float | None, float | None]:
     t = request.extensions.get("timeout") or {}
-    return t.get("connect"), t.get("read")
+    return t.get("connect"), t.get("read"), t.get("write")
 
 
-class _Connection:
-    __slots__ = ("sock", "buffer", "used")
-
-    def __init__(self, sock: socket.socket) -> None:
-        self.sock = sock
-        self.buffer = b""
-        self.used = False
-
-
-class KeepAliveTransport(httpx.BaseTransport):
-    """HTTP/1.1 over plain TCP with keep-alive connections (see the module docstring)."""
+class HTTPClientTransport(httpx.BaseTransport):
+    """HTTP/1.1 over plain TCP with ``http.client`` and kept connections (see the module docstring)."""
 
     def __init__(self) -> None:
-        self._idle: dict[tuple[str, int], list[_Connection]] = {}
+        self._idle: dict[tuple[str, int], list[http.client.HTTPConnection]] = {}
         self._lock = threading.Lock()
 
-    # -- connections
-    def _take(self, host: str, port: int, connect_timeout: float | None) -> _Connection:
+    def _take(self, host: str, port: int, connect_timeout: float | None) -> tuple[http.client.HTTPConnection, bool]:
+        """An idle connection to (host, port) and True, or a new one (connected) and False."""
         with self._lock:
             idle = self._idle.get((host, port))
             if idle:
-                return idle.pop()
+                return idle.pop(), True
+        conn = http.client.HTTPConnection(host, port, timeout=connect_timeout)
         try:
-            sock = socket.create_connection((host, port), timeout=connect_timeout)
+            conn.connect()                  # http.client sets TCP_NODELAY
         except socket.timeout as exc:
             raise httpx.ConnectTimeout(str(exc) or "connect timed out") from exc
         except OSError as exc:
             raise httpx.ConnectError(str(exc)) from exc
-        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        return _Connection(sock)
+        return conn, False
 
-    def _give_back(self, host: str, port: int, conn: _Connection) -> None:
-        conn.used = True
+    def _give_back(self, host: str, port: int, conn: http.client.HTTPConnection) -> None:
         with self._lock:
-            self._idle.setdefault((host, port), []).append(conn)
+            idle = self._idle.setdefault((host, port), [])
+            if len(idle) < MAX_IDLE:
+                idle.append(conn)
+                return
+        conn.close()
 
     def close(self) -> None:
         with self._lock:
             idle, self._idle = self._idle, {}
         for conns in idle.values():
             for conn in conns:
-                conn.sock.close()
+                conn.close()
 
-    # -- one exchange
     def handle_request(self, request: httpx.Request) -> httpx.Response:
         url = request.url
         if url.scheme != "http":
-            raise httpx.UnsupportedProtocol(f"KeepAliveTransport speaks plain http, not {url.scheme}")
+            raise httpx.UnsupportedProtocol(f"HTTPClientTransport speaks plain http, not {url.scheme}")
         host, port = url.host, url.port or 80
-        connect_timeout, read_timeout = _timeouts(request)
+        connect_timeout, read_timeout, write_timeout = _timeouts(request)
         body = request.read()
         target = url.raw_path.decode("ascii")
-        head = [f"{request.method} {target} HTTP/1.1"]
-        for name, value in request.headers.multi_items():
-            if name.lower() != "transfer-encoding":
-                head.append(f"{name}: {value}")
-        if "content-length" not in request.headers and (body or request.method in ("POST", "PUT", "PATCH")):
-            head.append(f"Content-Length: {len(body)}")
-        raw = ("\r\n".join(head) + "\r\n\r\n").encode("latin-1") + body
+        headers = request.headers
         for attempt in (0, 1):
-            conn = self._take(host, port, connect_timeout)
-            reused = conn.used
+            conn, reused = self._take(host, port, connect_timeout)
+            stage = "write"
             try:
+                sock = conn.sock
+                sock.settimeout(write_timeout)
+                if _CORK:                           # the head and the body leave in one packet
+                    sock.setsockopt(socket.IPPROTO_TCP, _CORK, 1)
+                conn.request(request.method, target, body, headers)
+                if _CORK:
+                    sock.setsockopt(socket.IPPROTO_TCP, _CORK, 0)
+                stage = "read"
                 conn.sock.settimeout(read_timeout)
-                try:
-                    conn.sock.sendall(raw)
-                except socket.timeout as exc:
-                    raise httpx.WriteTimeout(str(exc) or "write timed out") from exc
-                except OSError as exc:
-                    if reused and attempt == 0:
-                        raise _Stale() from exc
-                    raise httpx.WriteError(str(exc)) from exc
-                status, headers, content, keep = self._read(conn, request.method, reused and attempt == 0)
-            except _Stale:
-                conn.sock.close()
-                continue
+                answer = conn.getresponse()
+                content = answer.read()
+            except (http.client.RemoteDisconnected, ConnectionResetError, BrokenPipeError) as exc:
+                conn.close()
+                if reused and attempt == 0:          # closed by the server while idle: once more, anew
+                    continue
+                raise (httpx.WriteError if stage == "write" else httpx.ReadError)(str(exc) or type(exc).__name__) from exc
+            except socket.timeout as exc:
+                conn.close()
+                raise (httpx.WriteTimeout if stage == "write" else httpx.ReadTimeout)(str(exc) or "timed out") from exc
+            except http.client.HTTPException as exc:
+                conn.close()
+                raise httpx.RemoteProtocolError(f"{type(exc).__name__}: {exc}") from exc
+            except OSError as exc:
+                conn.close()
+                raise (httpx.WriteError if stage == "write" else httpx.ReadError)(str(exc)) from exc
             except BaseException:
-                conn.sock.close()
+                conn.close()
                 raise
-            if keep:
-                self._give_back(host, port, conn)
+            if answer.will_close:
+                conn.close()
             else:
-                conn.sock.close()
-            return httpx.Response(status, headers=headers, content=content, request=request,
+                self._give_back(host, port, conn)
+            return httpx.Response(answer.status, headers=answer.getheaders(), content=content, request=request,
                                   extensions={"http_version": b"HTTP/1.1"})
         raise httpx.RemoteProtocolError("the server closed the connection twice")  # pragma: no cover
 
-    def _recv(self, conn: _Connection) -> bytes:
-        try:
-            chunk = conn.sock.recv(_RECV)
-        except socket.timeout as exc:
-            raise httpx.ReadTimeout(str(exc) or "read timed out") from exc
-        except OSError as exc:
-            raise httpx.ReadError(str(exc)) from exc
-        return chunk
-
-    def _read(self, conn: _Connection, method: str, may_be_stale: bool) -> tuple[int, list, bytes, bool]:
-        data = conn.buffer
-        while True:
-            end = data.find(b"\r\n\r\n")
-            if end >= 0:
-                break
-            if len(data) > _MAX_HEAD:
-                raise httpx.RemoteProtocolError("answer headers too large")
-            try:
-                chunk = self._recv(conn)
-            except httpx.ReadError:
-                if may_be_stale and not data:
-                    raise _Stale() from None
-                raise
-            if not chunk:
-                if may_be_stale and not data:
-                    raise _Stale()
-                raise httpx.RemoteProtocolError("the server closed the connection before answering")
-            data += chunk
-        lines = data[:end].decode("latin-1").split("\r\n")
-        rest = data[end + 4:]
-        try:
-            version, code = lines[0].split(" ", 2)[:2]
-            status = int(code)
-        except ValueError:
-            raise httpx.RemoteProtocolError(f"not an HTTP status line: {lines[0][:80]!r}") from None
-        headers, length, chunked, keep = [], None, False, version == "HTTP/1.1"
-        for line in lines[1:]:
-            name, _, value = line.partition(":")
-            name, value = name.strip(), value.strip()
-            headers.append((name, value))
-            low = name.lower()
-            if low == "content-length":
-                length = int(value)
-            elif low == "transfer-encoding" and "chunked" in value.lower():
-                chunked = True
-            elif low == "connection":
-                keep = "close" not in value.lower() and (keep or "keep-alive" in value.lower())
-        if status < 200 and status != 101:             # 1xx: an interim answer, read the next one
-            conn.buffer = rest
-            return self._read(conn, method, False)
-        if method == "HEAD" or status in (204, 304):
-            conn.buffer = rest
-            return status, headers, b"", keep
-        if chunked:
-            content, rest = self._chunked(conn, rest)
-        elif length is not None:
-            while len(rest) < length:
-                chunk = self._recv(conn)
-                if not chunk:
-                    raise httpx.RemoteProtocolError("the server closed the connection within the answer")
-                rest += chunk
-            content, rest = rest[:length], rest[length:]
-        else:                                            # to the end of the connection
-            parts = [rest]
-            while True:
-                chunk = self._recv(conn)
-                if not chunk:
-                    break
-                parts.append(chunk)
-            content, rest, keep = b"".join(parts), b"", False
-        conn.buffer = rest
-        return status, headers, content, keep
-
-    def _chunked(self, conn: _Connection, data: bytes) -> tuple[bytes, bytes]:
-        parts = []
-        while True:
-            while b"\r\n" not in data:
-                chunk = self._recv(conn)
-                if not chunk:
-                    raise httpx.RemoteProtocolError("the server closed the connection within a chunked answer")
-                data += chunk
-            line, _, data = data.partition(b"\r\n")
-            size = int(line.split(b";", 1)[0].strip() or b"0", 16)
-            if size == 0:                          # then trailers (if any) up to an empty line
-                while True:
-                    while b"\r\n" not in data:
-                        chunk = self._recv(conn)
-                        if not chunk:
-                            raise httpx.RemoteProtocolError("the server closed the connection within a chunked answer")
-                        data += chunk
-                    line, _, data = data.partition(b"\r\n")
-                    if not line:
-                        return b"".join(parts), data
-            while len(data) < size + 2:
-                chunk = self._recv(conn)
-                if not chunk:
-                    raise httpx.RemoteProtocolError("the server closed the connection within a chunk")
-                data += chunk
-            parts.append(data[:size])
-            data = data[size + 2:]
-
-
-class _Stale(Exception):
-    """A reused connection the server had closed: try the request once more on a new one."""
-
 
 def usable_for(url: str, trust_env: bool = True) -> bool:
-    """Whether :class:`KeepAliveTransport` can serve ``url``: plain http, and no proxy for it."""
+    """Whether :class:`HTTPClientTransport` can serve ``url``: plain http, and no proxy for it."""
     parsed = httpx.URL(url)
     if parsed.scheme != "http":
         return False

@@ -1,6 +1,7 @@
-"""smoothpath.client.transport.KeepAliveTransport against scripted loopback servers (framing: Content-
-Length, chunked, to the end of the connection, 1xx; keep-alive and a connection the server closed), and
-against the real one through Client (the same answers as over httpx's own transport)."""
+"""smoothpath.client.transport.HTTPClientTransport (http.client behind httpx's transport interface) against
+scripted loopback servers (framing: Content-Length, chunked, to the end of the connection, 1xx; keep-alive,
+one packet per request, and a connection the server closed), and against the real one through Client (the
+same answers as over httpx's own transport)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 
 from smoothpath.client import Client, SmoothpathError
-from smoothpath.client.transport import KeepAliveTransport, usable_for
+from smoothpath.client.transport import HTTPClientTransport, usable_for
 
 
 class Scripted:
@@ -76,7 +77,7 @@ def _ok(body: bytes = b'{"a": 1}', extra: bytes = b"") -> bytes:
 
 
 def _client(server: Scripted) -> httpx.Client:
-    return httpx.Client(base_url=server.url, transport=KeepAliveTransport(), timeout=5)
+    return httpx.Client(base_url=server.url, transport=HTTPClientTransport(), timeout=5)
 
 
 def test_content_length_answers_on_one_kept_connection():
@@ -89,6 +90,49 @@ def test_content_length_answers_on_one_kept_connection():
     first = server.requests[0]
     assert first.startswith(b"POST /plan HTTP/1.1\r\n") and first.endswith(b'\r\n\r\n{"x": 1}')
     assert b"content-length: 8" in first.lower() and b"host: 127.0.0.1:" in first.lower()
+
+
+@pytest.mark.skipif(not hasattr(socket, "TCP_CORK"), reason="TCP_CORK is Linux's")
+def test_a_request_s_head_and_body_are_corked_into_one_packet(monkeypatch):
+    """http.client sends a request's head and its body in two sends: the transport corks the socket
+    around them, so that the kernel sends them as one packet (the server reads one event)."""
+    import http.client
+
+    calls = []
+
+    class Recorder:
+        def __init__(self, sock):
+            self._sock = sock
+
+        def __getattr__(self, name):
+            return getattr(self._sock, name)
+
+        def setsockopt(self, level, option, value):
+            if option == socket.TCP_CORK:
+                calls.append(("cork", value))
+            return self._sock.setsockopt(level, option, value)
+
+        def sendall(self, data):
+            calls.append(("send", bytes(data)))
+            return self._sock.sendall(data)
+
+    connect = http.client.HTTPConnection.connect
+
+    def recorded(self):
+        connect(self)
+        self.sock = Recorder(self.sock)
+
+    monkeypatch.setattr(http.client.HTTPConnection, "connect", recorded)
+    server = Scripted([_ok(), _ok()])
+    body = b'{"start": {"x": 0}}' * 20
+    with _client(server) as http_client:
+        for _ in range(2):
+            assert http_client.post("/plan", content=body).json() == {"a": 1}
+    server.stop()
+    kinds = [c[0] if c[0] == "send" else f"cork={c[1]}" for c in calls]
+    assert kinds == ["cork=1", "send", "send", "cork=0"] * 2
+    assert calls[1][1].startswith(b"POST /plan HTTP/1.1\r\n") and calls[2][1] == body
+    assert server.requests[1].endswith(body) and server.connections == 1
 
 
 def test_a_connection_the_server_closed_is_replaced_and_the_request_sent_again():
@@ -119,11 +163,11 @@ def test_errors_are_httpx_errors():
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]          # nothing listens there once closed
-    with httpx.Client(transport=KeepAliveTransport(), timeout=2) as http:
+    with httpx.Client(transport=HTTPClientTransport(), timeout=2) as http:
         with pytest.raises(httpx.ConnectError):
             http.post(f"http://127.0.0.1:{port}/plan", content=b"{}")
     silent = Scripted([])                      # listens, never accepts: the request waits unanswered
-    with httpx.Client(transport=KeepAliveTransport(), timeout=0.3) as http, pytest.raises(httpx.ReadTimeout):
+    with httpx.Client(transport=HTTPClientTransport(), timeout=0.3) as http, pytest.raises(httpx.ReadTimeout):
         http.post(silent.url + "/plan", content=b"{}")
     silent.stop()
     garbage = Scripted([b"SMTP ready\r\n\r\n"])
@@ -131,7 +175,7 @@ def test_errors_are_httpx_errors():
         http.post("/plan", content=b"{}")
     garbage.stop()
     with pytest.raises(httpx.UnsupportedProtocol):
-        KeepAliveTransport().handle_request(httpx.Request("GET", "https://127.0.0.1/"))
+        HTTPClientTransport().handle_request(httpx.Request("GET", "https://127.0.0.1/"))
 
 
 def test_the_transport_is_used_only_for_plain_http_without_a_proxy(monkeypatch):
@@ -147,8 +191,8 @@ def test_against_the_real_server_both_transports_agree(running_service):
 
     with running_service({"SMOOTHPATH_API_KEYS": KEY}) as service:
         with Client(service.base, api_key=KEY) as fast, Client(service.base, api_key=KEY, fast_transport=False) as plain:
-            assert isinstance(fast._transport, KeepAliveTransport)
-            assert not isinstance(plain._transport, KeepAliveTransport)
+            assert isinstance(fast._transport, HTTPClientTransport)
+            assert not isinstance(plain._transport, HTTPClientTransport)
             for body in (FIG13, GEO):
                 a, b = fast.plan(body), plain.plan(body)
                 assert a.word == b.word and np.array_equal(a.samples.x, b.samples.x)
