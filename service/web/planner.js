@@ -38,8 +38,9 @@ const state = {
   start: { ...DEFAULTS.start },
   goal: { ...DEFAULTS.goal },
   vias: [],
-  obstacles: [], // each a ring of [x, y] corners (m), without the closing position
+  obstacles: [], // each a ring of [x, y] corners (m), without the closing position (in wgs84: their plane images)
   keepIn: null, // the keep-in boundary: a ring of [x, y] corners, or null
+  localMap: null, // the local frame's obstacles and keep-in boundary while the page is in wgs84
   raw: {}, // pose fields holding something that is not a number: sent as typed, the service says what is wrong
   answer: null, // last good /plan answer
   planned: null, // the request it answers
@@ -50,7 +51,7 @@ const state = {
   fitPending: true,
   family: null,
   frame: "local", // "local" or "wgs84": in wgs84, `geo` holds the poses and start/goal/vias their plane images
-  geo: { start: { ...GEO_DEFAULTS.start }, goal: { ...GEO_DEFAULTS.goal }, vias: [] },
+  geo: { start: { ...GEO_DEFAULTS.start }, goal: { ...GEO_DEFAULTS.goal }, vias: [], obstacles: [], keepIn: null },
   geoView: null, // the plane of the mission (geo.js), centred as the service centres it
   geoTouched: false, // the geographic limits were set once
 };
@@ -113,11 +114,14 @@ function planBody(sampleCount = $("shape-family").value === "ramp" ? RAMP_SAMPLE
     body.frame = "wgs84";
     if (state.geo.vias.length) body.waypoints = state.geo.vias.map((v) => ({ lat: v.lat, lon: v.lon }));
   } else if (state.vias.length) body.waypoints = state.vias.map((v) => ({ x: v.x, y: v.y }));
-  if (state.frame !== "wgs84") { // the page's obstacles are drawn in the local plane
+  if (state.frame === "wgs84") { // the map in [lon, lat], as the page keeps it
+    if (state.geo.obstacles.length) body.obstacles = state.geo.obstacles.map((ring) => geoPolygon(lonLat(ring)));
+    if (state.geo.keepIn) body.keep_in = geoPolygon(lonLat(state.geo.keepIn));
+  } else {
     if (state.obstacles.length) body.obstacles = state.obstacles.map((ring) => geoPolygon(ring));
     if (state.keepIn) body.keep_in = geoPolygon(state.keepIn);
-    if (state.obstacles.length || state.keepIn) body.clearance = typed($("clearance").value);
   }
+  if (state.obstacles.length || state.keepIn) body.clearance = typed($("clearance").value);
   return body;
 }
 
@@ -126,18 +130,37 @@ function geoPolygon(ring) {
   return { type: "Polygon", coordinates: [[...ring.map((p) => [p[0], p[1]]), [ring[0][0], ring[0][1]]]] };
 }
 
+/** [lon, lat] positions (RFC 7946 order) of a ring of {lat, lon} corners. */
+function lonLat(ring) {
+  return ring.map((p) => [p.lon, p.lat]);
+}
+
 // ------------------------------------------------------------- geographic frame --
 
-/** Centre the plane on the mission (or on the answer's stated centre) and place the poses in it. */
+/** Centre the plane on the mission (or on the answer's stated centre) and place the poses and the
+ * map in it (the service counts the map's corners in the centre too). */
 function placeGeo(centre = null) {
   const g = state.geo;
-  state.geoView = centre ? new GeoView(centre.lat, centre.lon) : GeoView.around([g.start, g.goal, ...g.vias]);
+  const corners = [...g.obstacles.flat(), ...(g.keepIn || [])];
+  state.geoView = centre ? new GeoView(centre.lat, centre.lon) : GeoView.around([g.start, g.goal, ...g.vias, ...corners]);
   const v = state.geoView;
   for (const name of ["start", "goal"]) {
     const p = g[name], q = v.toPlane(p.lat, p.lon);
     state[name] = { x: q.x, y: q.y, heading: v.heading(p.course, p.lat, p.lon) };
   }
   state.vias = g.vias.map((p) => v.toPlane(p.lat, p.lon));
+  const plane = (ring) => ring.map((p) => { const q = v.toPlane(p.lat, p.lon); return [q.x, q.y]; });
+  state.obstacles = g.obstacles.map(plane);
+  state.keepIn = g.keepIn ? plane(g.keepIn) : null;
+}
+
+/** The plane's obstacles and keep-in boundary (edited by the user) back to latitude and longitude. */
+function geoMapFromPlane() {
+  if (state.frame !== "wgs84") return;
+  const v = state.geoView;
+  const geo = (ring) => ring.map(([x, y]) => { const at = v.toLatLon(x, y); return { lat: round(at.lat, 7), lon: round(at.lon, 7) }; });
+  state.geo.obstacles = state.obstacles.map(geo);
+  state.geo.keepIn = state.keepIn ? geo(state.keepIn) : null;
 }
 
 /** The plane pose of `name` (moved or turned by the user) back to latitude, longitude and course. */
@@ -176,9 +199,12 @@ function setFrame(frame) {
       $("kmax").dispatchEvent(new Event("input")); $("rate").dispatchEvent(new Event("input"));
       state.geoTouched = true;
     }
+    state.localMap = { obstacles: state.obstacles, keepIn: state.keepIn }; // kept for the way back
     placeGeo();
   } else {
     state.start = { ...DEFAULTS.start }; state.goal = { ...DEFAULTS.goal }; state.vias = [];
+    const kept = state.localMap || { obstacles: [], keepIn: null };
+    state.obstacles = kept.obstacles; state.keepIn = kept.keepIn; state.localMap = null;
   }
   const geo = frame === "wgs84";
   $("col-x").innerHTML = geo ? "lat <em>°</em>" : "x <em>m</em>";
@@ -723,11 +749,14 @@ function installPlaneInteraction() {
         ring: state.obstacles[Number(action)].map((c) => [...c]) });
       const dx = at.x - start.at.x, dy = at.y - start.at.y;
       state.obstacles[Number(action)] = start.ring.map((c) => [round(c[0] + dx), round(c[1] + dy)]);
+      geoMapFromPlane();
     } else if (what === "corner") {
       const [i, j] = action.split(".").map(Number);
       state.obstacles[i][j] = [round(at.x), round(at.y)];
+      geoMapFromPlane();
     } else if (what === "keepin") {
       state.keepIn[Number(action)] = [round(at.x), round(at.y)];
+      geoMapFromPlane();
     } else {
       return; // the background: a click adds a via point on release
     }
@@ -753,6 +782,7 @@ function installPlaneInteraction() {
       renderPlane(); syncPoseFields(); schedulePlan(0);
     } else if (!drag.moved && what === "obstacle") {
       state.obstacles.splice(Number(action), 1); // a click on an obstacle deletes it
+      geoMapFromPlane();
       renderPlane(); syncPoseFields(); schedulePlan(0);
     } else if (drag.moved) {
       renderPlane(); // refit if the drag left the view
@@ -845,6 +875,7 @@ function installControls() {
     const h = size / 2;
     state.obstacles.push([[cx - h, cy - h], [cx + h, cy - h], [cx + h, cy + h], [cx - h, cy + h]].map(
       (c) => [round(c[0]), round(c[1])]));
+    geoMapFromPlane();
     renderPlane(); syncPoseFields(); schedulePlan(0);
   });
   $("keep-in-on").addEventListener("change", () => {
@@ -857,15 +888,18 @@ function installControls() {
     } else {
       state.keepIn = null;
     }
+    geoMapFromPlane();
     renderPlane(); syncPoseFields(); schedulePlan(0);
   });
-  $("clear-obstacles").addEventListener("click", () => { state.obstacles = []; renderPlane(); syncPoseFields(); schedulePlan(0); });
+  $("clear-obstacles").addEventListener("click", () => {
+    state.obstacles = []; geoMapFromPlane(); renderPlane(); syncPoseFields(); schedulePlan(0);
+  });
   $("clearance").addEventListener("input", () => { if (state.obstacles.length || state.keepIn) schedulePlan(); });
   $("reset").addEventListener("click", () => {
     state.start = { ...DEFAULTS.start }; state.goal = { ...DEFAULTS.goal }; state.vias = []; state.raw = {};
-    state.geo = { start: { ...GEO_DEFAULTS.start }, goal: { ...GEO_DEFAULTS.goal }, vias: [] };
-    if (state.frame === "wgs84") placeGeo();
+    state.geo = { start: { ...GEO_DEFAULTS.start }, goal: { ...GEO_DEFAULTS.goal }, vias: [], obstacles: [], keepIn: null };
     state.obstacles = []; state.keepIn = null;
+    if (state.frame === "wgs84") placeGeo();
     state.fitPending = true;
     syncPoseFields(); renderPlane(); schedulePlan(0);
   });

@@ -93,3 +93,40 @@ def test_the_geojson_download(page, artifacts) -> None:
     settle(page, n)
     assert "frame" not in last_plan(page)[0] and "x (m)" in page.locator("#plane").text_content()
     assert_no_console_errors(page)
+
+
+def test_obstacles_in_the_geographic_view_are_sent_in_lon_lat_and_avoided(page, api) -> None:
+    open_planner(page)
+    choose_wgs84(page)
+    n = len(page.log.responses)
+    page.fill("#clearance", "10")
+    page.click("#add-obstacle")
+    settle(page, n)
+    body, status, answer = last_plan(page)
+    assert status == 200, answer
+    ring = body["obstacles"][0]["coordinates"][0]
+    assert body["frame"] == "wgs84" and ring[0] == ring[-1] and len(ring) == 5
+    # [lon, lat] positions, between the start and the goal of the default mission near Zurich
+    assert all(8.5392 < lon < 8.5468 and 47.3686 < lat < 47.3712 for lon, lat in ring)
+    assert body["clearance"] == 10
+    assert answer["checks"]["min_clearance"] >= 10 and answer["avoidance"]["method"] != "free"
+    assert page.locator("#plane path.obstacle").count() == 1
+    # the same request answered directly: the same path
+    status2, again = api("/plan", body)
+    assert status2 == 200 and again["length"] == pytest.approx(answer["length"], rel=1e-12)
+    # dragging it east moves its longitudes, not its latitudes' spread
+    x, y = centre(page.locator("#obstacle-0").bounding_box())
+    n = len(page.log.responses)
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x + 40, y, steps=6)
+    page.mouse.up()
+    settle(page, n)
+    moved = last_plan(page)[0]["obstacles"][0]["coordinates"][0]
+    assert moved[0][0] > ring[0][0] + 1e-5 and moved[0][1] == pytest.approx(ring[0][1], abs=2e-5)
+    # back in the local frame, the geographic map is not sent
+    n = len(page.log.responses)
+    page.select_option("#frame", "local")
+    settle(page, n)
+    assert "obstacles" not in last_plan(page)[0]
+    assert_no_console_errors(page)
