@@ -1019,6 +1019,10 @@ def summary_rows(R: dict) -> list:
         add("10 client: raw server time /plan (200 samples): median", c["raw_median_us"], "us")
         add("10 client: Client.plan end to end: median", c["client_median_us"], "us")
         add("10 client: Client.plan / raw server time", c["ratio"], "-", TARGET_CLIENT_RATIO, nd=3)
+        for key, label in (("client_httpx_transport_ratio", "over httpx's own transport"),
+                           ("client_urllib3_ratio", "over urllib3's pool"), ("client_httpcore_ratio", "over httpcore")):
+            if key in c:
+                add(f"10 client: Client.plan {label} / raw server time", c[key], "-", nd=3)
     else:
         rows.append(("10 client overhead", "not available", "", f"<= {TARGET_CLIENT_RATIO}", ""))
     r = R["routes"]
