@@ -38,7 +38,6 @@ for path in (ROOT, ROOT / "bench"):
 
 import numpy as np  # noqa: E402
 import orjson  # noqa: E402
-
 from server_process import HOST, ServiceProcess, free_port  # noqa: E402
 
 #: The project's target: the client adds at most 10 % to the server time.
@@ -103,9 +102,10 @@ def _candidates():
             if pool is None:
                 pool = self._pools[key] = urllib3.HTTPConnectionPool(url.host, url.port, maxsize=4, retries=False)
             t = request.extensions.get("timeout") or {}
+            timeout = urllib3.Timeout(connect=t.get("connect"), read=t.get("read"))
             r = pool.urlopen(request.method, url.raw_path.decode("ascii"), body=request.content,
                              headers=request.headers, retries=False, redirect=False, assert_same_host=False,
-                             preload_content=True, timeout=urllib3.Timeout(connect=t.get("connect"), read=t.get("read")))
+                             preload_content=True, timeout=timeout)
             return httpx.Response(r.status, headers=r.headers.items(), content=r.data, request=request)
 
         def close(self) -> None:
@@ -223,9 +223,11 @@ def describe(v: dict) -> str:
              ("client_httpcore", "over httpcore directly", "client_httpcore_ratio"),
              ("httpx", "httpx.Client alone (orjson, no typed result)", "httpx_ratio")]
     lines = [f"{v['queries']} queries x {v['repeats']} repeats, {v['samples']} samples: raw server time "
-             f"{v['raw_median_us']:.0f} us (client-side CPU {cpu['raw']:.0f} us); target ratio <= {v['target_ratio']:.2f}"]
+             f"{v['raw_median_us']:.0f} us (client-side CPU {cpu['raw']:.0f} us); "
+             f"target ratio <= {v['target_ratio']:.2f}"]
     for name, label, key in names:
-        lines.append(f"  {label}: {v[name + '_median_us']:.0f} us, ratio {v[key]:.3f}, client-side CPU {cpu[name]:.0f} us")
+        lines.append(f"  {label}: {v[name + '_median_us']:.0f} us, ratio {v[key]:.3f}, "
+                     f"client-side CPU {cpu[name]:.0f} us")
     return "\n".join(lines)
 
 

@@ -58,7 +58,7 @@ class HTTPClientTransport(httpx.BaseTransport):
         conn = http.client.HTTPConnection(host, port, timeout=connect_timeout)
         try:
             conn.connect()                  # http.client sets TCP_NODELAY
-        except socket.timeout as exc:
+        except TimeoutError as exc:
             raise httpx.ConnectTimeout(str(exc) or "connect timed out") from exc
         except OSError as exc:
             raise httpx.ConnectError(str(exc)) from exc
@@ -107,8 +107,9 @@ class HTTPClientTransport(httpx.BaseTransport):
                 conn.close()
                 if reused and attempt == 0:          # closed by the server while idle: once more, anew
                     continue
-                raise (httpx.WriteError if stage == "write" else httpx.ReadError)(str(exc) or type(exc).__name__) from exc
-            except socket.timeout as exc:
+                error = httpx.WriteError if stage == "write" else httpx.ReadError
+                raise error(str(exc) or type(exc).__name__) from exc
+            except TimeoutError as exc:
                 conn.close()
                 raise (httpx.WriteTimeout if stage == "write" else httpx.ReadTimeout)(str(exc) or "timed out") from exc
             except http.client.HTTPException as exc:

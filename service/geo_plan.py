@@ -85,11 +85,6 @@ class GeoMission:
         return answer
 
 
-#: Positions whose spherical transverse Mercator argument B = cos(lat) |sin(dlon)| exceeds this (x past
-#: about 3500 km) are refused without being projected: the projection is singular at B = 1.
-_FAR_B = 0.5
-
-
 def to_local(bodies: Sequence[GeoPlanRequest], settings=None, shared: GeoMap | None = None,
              ) -> list[GeoMission | InvalidInput]:
     """The GeoMission of each request (its frame, its local PlanRequest), or the InvalidInput that
@@ -105,8 +100,9 @@ def to_local(bodies: Sequence[GeoPlanRequest], settings=None, shared: GeoMap | N
     maps: list[GeoMap | None] = []
     frames, fields, lons, lats, owner = [], [], [], [], []
     for i, body in enumerate(bodies):
-        geo_map = shared if shared is not None else (
-            GeoMap.of(body.obstacles, body.keep_in, body.clearance, settings) if (body.obstacles or body.keep_in) else None)
+        geo_map = shared
+        if geo_map is None and (body.obstacles or body.keep_in):
+            geo_map = GeoMap.of(body.obstacles, body.keep_in, body.clearance, settings)
         maps.append(geo_map)
         names = ["start", "goal", *(f"waypoints.{j}" for j in range(len(body.waypoints)))]
         pts = [body.start, body.goal, *body.waypoints]
@@ -126,8 +122,7 @@ def to_local(bodies: Sequence[GeoPlanRequest], settings=None, shared: GeoMap | N
     lat0 = np.array([f.lat0 for f in frames])[owner_a]
     lon_a, lat_a = np.asarray(lons), np.asarray(lats)
     # positions a quarter of the globe away or so are not projected (the projection is singular there)
-    b = np.cos(np.radians(lat_a)) * np.abs(np.sin(np.radians(geoframe._wrap180(lon_a - lon0))))
-    near = b <= _FAR_B
+    near = geoframe.far_argument(lon_a, lat_a, lon0) <= geoframe.FAR_ARGUMENT
     x, y = np.full(lon_a.shape, math.inf), np.zeros(lon_a.shape)
     x[near], y[near] = geoframe.to_plane(lon_a[near], lat_a[near], lon0[near], lat0[near])
     inside = np.abs(x) <= geoframe.MAX_HALF_WIDTH_M         # NaN (out of the projection) too
@@ -151,7 +146,7 @@ def to_local(bodies: Sequence[GeoPlanRequest], settings=None, shared: GeoMap | N
         if not fits[i]:
             j = int(np.flatnonzero(~inside[lo:hi])[0])
             far = (f"{float(abs(xs[j])):.6g} m" if math.isfinite(xs[j]) else
-                   f"more than {geoframe.WGS84_A * math.atanh(_FAR_B):.3g} m")
+                   f"more than {geoframe.FAR_DISTANCE_M:.3g} m")
             out.append(InvalidInput(fields[i][j], (
                 f"lies {far} from the central meridian of the mission's projection (centre lat "
                 f"{frames[i].lat0:g}, lon {frames[i].lon0:g}), past the extent of {geoframe.MAX_HALF_WIDTH_M:g} m "

@@ -68,7 +68,8 @@ def _lon_lat(position: list) -> list:
 
 LonLatPosition = Annotated[list[Annotated[float, Field(allow_inf_nan=False)]], Field(
     min_length=2, max_length=2, description=(
-        f"[longitude, latitude] (deg, WGS 84; RFC 7946 order): longitude in [-180, 180], |latitude| <= {MAX_LATITUDE:g}.")),
+        "[longitude, latitude] (deg, WGS 84; RFC 7946 order): longitude in [-180, 180], "
+        f"|latitude| <= {MAX_LATITUDE:g}.")),
     AfterValidator(_lon_lat)]
 LonLatRing = Annotated[list[LonLatPosition], Field(min_length=4, description=(
     "A closed linear ring: at least 4 [lon, lat] positions, the last equal to the first.")), AfterValidator(_closed)]

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from smoothpath.core.errors import InvalidInput
+from smoothpath.core.world.polygons import multipolygon_from_parts, polygon_from_rings
 
 from . import geoframe
 from .obstacle_schemas import GeoMultiPolygon, GeoPolygon, check_caps, world_from_request
@@ -57,7 +58,8 @@ def ground_clearance(lower: float, scale_error_bound: float) -> float:
 
 def _lon_lat_message(exc: InvalidInput) -> InvalidInput:
     """shapely's reason on [lon, lat] rings names its place as [lon lat]."""
-    return InvalidInput(exc.field, exc.message.replace("a position is given as [x y]", "a position is given as [lon lat]"))
+    message = exc.message.replace("a position is given as [x y]", "a position is given as [lon lat]")
+    return InvalidInput(exc.field, message)
 
 
 @dataclass
@@ -110,16 +112,14 @@ class GeoMap:
         allpts = np.concatenate(rings)
         ref = float(allpts[0, 0])
         rel = geoframe._wrap180(allpts[:, 0] - ref)
-        self = cls(obstacles, keep_in, float(clearance), rings, np.asarray(owner), (ref + float(rel.min()), ref + float(rel.max())),
-                   (float(allpts[:, 1].min()), float(allpts[:, 1].max())), int(allpts.shape[0]))
-        self._check_polygons(ref)
-        return self
+        geo_map = cls(obstacles, keep_in, float(clearance), rings, np.asarray(owner),
+                      (ref + float(rel.min()), ref + float(rel.max())),
+                      (float(allpts[:, 1].min()), float(allpts[:, 1].max())), int(allpts.shape[0]))
+        geo_map._check_polygons(ref)
+        return geo_map
 
     def _check_polygons(self, ref: float) -> None:
         """Every polygon valid in [lon, lat] (longitudes around ``ref``), named as in the local frame."""
-        from .obstacle_schemas import _polygons
-        from smoothpath.core.world.polygons import multipolygon_from_parts, polygon_from_rings
-
         def unwrapped(poly):
             return [[[ref + ((p[0] - ref + 180.0) % 360.0 - 180.0), p[1]] for p in ring] for ring in poly]
 
@@ -129,7 +129,7 @@ class GeoMap:
                 if ob.type == "Polygon":
                     polygon_from_rings(unwrapped(ob.coordinates), name)
                 else:
-                    multipolygon_from_parts([unwrapped(p) for p in _polygons(ob)], name,
+                    multipolygon_from_parts([unwrapped(p) for p in ob.coordinates], name,
                                             [f"{name}[{j}]" for j in range(len(ob.coordinates))])
             if self.keep_in is not None:
                 polygon_from_rings(unwrapped(self.keep_in.coordinates), "keep_in")
@@ -158,7 +158,10 @@ class GeoMap:
         # the vertices first (an edge between two vertices within the extent stays in the
         # projection's regular part), then the edges cut in the plane
         sizes = [len(r) for r in self.rings]
-        vx, _ = frame.to_plane(*np.concatenate(self.rings)[:, :2].T)
+        lon, lat = np.concatenate(self.rings)[:, :2].T
+        near = geoframe.far_argument(lon, lat, frame.lon0) <= geoframe.FAR_ARGUMENT
+        vx = np.full(lon.shape, math.inf)                  # a quarter of the globe away: not projected
+        vx[near] = frame.to_plane(lon[near], lat[near])[0]
         far = self._far(np.split(np.abs(vx), np.cumsum(sizes)[:-1]), frame)
         if far is not None:
             return far
@@ -176,7 +179,8 @@ class GeoMap:
         geoms = []
         for geom in [*self.obstacles, *([self.keep_in] if self.keep_in is not None else [])]:
             if geom.type == "Polygon":
-                geoms.append(GeoPolygon.model_construct(type="Polygon", coordinates=[next(it) for _ in geom.coordinates]))
+                geoms.append(GeoPolygon.model_construct(type="Polygon",
+                                                        coordinates=[next(it) for _ in geom.coordinates]))
             else:
                 geoms.append(GeoMultiPolygon.model_construct(
                     type="MultiPolygon", coordinates=[[next(it) for _ in poly] for poly in geom.coordinates]))
@@ -189,8 +193,9 @@ class GeoMap:
         for ring, w in enumerate(widths):
             if not np.all(w <= geoframe.MAX_HALF_WIDTH_M):
                 worst = float(np.max(np.where(np.isfinite(w), w, math.inf)))
+                reach = f"{worst:.6g} m" if math.isfinite(worst) else f"more than {geoframe.FAR_DISTANCE_M:.3g} m"
                 return InvalidInput(self.field_of(int(self.ring_owner[ring])), (
-                    f"reaches {worst:.6g} m from the central meridian of the mission's projection (centre lat "
+                    f"reaches {reach} from the central meridian of the mission's projection (centre lat "
                     f"{frame.lat0:g}, lon {frame.lon0:g}), past the extent of {geoframe.MAX_HALF_WIDTH_M:g} m where "
                     f"its scale error stays below {geoframe.MAX_SCALE_ERROR:g}: the mission with its map is too wide "
                     "east to west; keep only the part of the map around the mission, or plan it in shorter legs"))

@@ -68,6 +68,7 @@ __all__ = [
     "WGS84_B",
     "GeoFrame",
     "course_to_heading",
+    "far_argument",
     "heading_to_course",
     "mission_centre",
     "rings_to_plane",
@@ -190,6 +191,18 @@ def _differences(dlon: np.ndarray, lat: np.ndarray, along_lon: bool, step: float
     d_h2 = (z[:, 2] - z[:, 3]) / step
     d = (4.0 * d_h2 - d_h) / 3.0
     return d[0], d[1]
+
+
+#: Positions whose argument of the spherical transverse Mercator, B = cos(lat) |sin(lon - lon0)|,
+#: exceeds this lie about FAR_DISTANCE_M or more from the central meridian: they are refused
+#: without being projected (the projection is singular at B = 1).
+FAR_ARGUMENT = 0.5
+FAR_DISTANCE_M = WGS84_A * math.atanh(FAR_ARGUMENT)
+
+
+def far_argument(lon, lat, lon0) -> np.ndarray:
+    """B = cos(lat) |sin(lon - lon0)| (deg in): the sphere's transverse Mercator has x = R atanh(B)."""
+    return np.cos(np.radians(lat)) * np.abs(np.sin(np.radians(_wrap180(np.asarray(lon, dtype=float) - lon0))))
 
 
 def _meridional_radius(lat: np.ndarray) -> np.ndarray:
@@ -410,7 +423,7 @@ def rings_to_plane(rings: list[np.ndarray], frame: GeoFrame, tolerance: float = 
     n = ceil(sqrt(SAGITTA_SAFETY * B / (8 tolerance))) equal pieces (in [lon, lat]): each then lies
     within B / (8 n^2) of its chord.  Longitudes are interpolated around the
     central meridian (no jump at +-180).  The vertices keep their own images exactly (a ring stays
-    closed).  Three projection calls in all, whatever the number of rings.  With
+    closed).  Two projection calls in all, whatever the number of rings.  With
     ``max_positions``, the total number of positions the images would have, when more than it,
     is returned instead (nothing is mapped).
     """
@@ -437,7 +450,9 @@ def rings_to_plane(rings: list[np.ndarray], frame: GeoFrame, tolerance: float = 
     ey = np.column_stack([vy[first], qy, vy[first + 1]])
     cx, cy = ex[:, 4] - ex[:, 0], ey[:, 4] - ey[:, 0]
     chord = np.hypot(cx, cy)
-    nx, ny = np.where(chord > 0.0, -cy / np.where(chord > 0.0, chord, 1.0), 0.0), np.where(chord > 0.0, cx / np.where(chord > 0.0, chord, 1.0), 1.0)
+    safe = np.where(chord > 0.0, chord, 1.0)
+    nx = np.where(chord > 0.0, -cy / safe, 0.0)               # the chord's left normal (any, for a point)
+    ny = np.where(chord > 0.0, cx / safe, 1.0)
     across = ex * nx[:, None] + ey * ny[:, None]
     second = 16.0 * (across[:, :-2] - 2.0 * across[:, 1:-1] + across[:, 2:])
     tips = np.column_stack([2.0 * second[:, 0] - second[:, 1], 2.0 * second[:, 2] - second[:, 1]])

@@ -31,7 +31,8 @@ from smoothpath.service import geoframe as gf
 def _dense_check():
     """tests/core/dense_check.py (the obstacles' independent re-integration), by its path."""
     if "dense_check" not in sys.modules:
-        spec = importlib.util.spec_from_file_location("dense_check", Path(__file__).parents[1] / "core" / "dense_check.py")
+        where = Path(__file__).parents[1] / "core" / "dense_check.py"
+        spec = importlib.util.spec_from_file_location("dense_check", where)
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
         sys.modules["dense_check"] = module
@@ -162,6 +163,10 @@ def test_the_map_counts_in_the_centre_and_in_the_extent(client):
     e = _plan(client, {**MISSION, "obstacles": [ZONE, far]}, status=422)
     assert e["code"] == "invalid_input" and e["field"] in ("obstacles.1", "start")
     assert "too wide east to west" in e["message"]
+    # a quarter of the globe away (where the projection is singular): refused, nothing NaN on the way
+    other_side = {"type": "Polygon", "coordinates": [[[98.5, 0.0], [98.6, 0.0], [98.6, 0.1], [98.5, 0.0]]]}
+    e = _plan(client, {**MISSION, "obstacles": [ZONE, other_side]}, status=422)
+    assert e["code"] == "invalid_input" and e["field"] in ("obstacles.1", "start")
 
 
 @pytest.mark.parametrize("position, field, words", [
@@ -181,7 +186,8 @@ def test_an_invalid_polygon_is_named_with_its_place_in_lon_lat(client):
     bow = {"type": "Polygon", "coordinates": [[[8.525, 47.297], [8.535, 47.303], [8.535, 47.297], [8.525, 47.303],
                                                [8.525, 47.297]]]}
     e = _plan(client, {**MISSION, "obstacles": [ZONE, bow]}, status=422)
-    assert e["field"] == "obstacles[1]" and "Self-intersection[8.53 47.3]" in e["message"] and "[lon lat]" in e["message"]
+    assert e["field"] == "obstacles[1]" and "Self-intersection[8.53 47.3]" in e["message"]
+    assert "[lon lat]" in e["message"]
 
 
 @pytest.mark.parametrize("extra, field, words", [
