@@ -13,15 +13,18 @@ PYTEST_ARGS ?=
 CHROMIUM ?= /usr/bin/chromium
 
 .DEFAULT_GOAL := help
-.PHONY: help install browser-deps run test test-obstacles test-pythons lint openapi bench load clean image image-test
+.PHONY: help install browser-deps run test test-obstacles test-pythons lint openapi bench load verify special-paths fuzz fault clean image image-test
 
 help:
 	@echo "make run      serve the API with uvicorn on $(HOST):$(PORT) (HOST=... PORT=... to change)"
-	@echo "make test     run the whole test suite"
-.PHONY: help install browser-deps run test test-obstacles test-pythons lint openapi bench load clean image image-test
+	@echo "make test     run the whole test suite (make lint first)"
+	@echo "make lint     ruff (lint and format check) and mypy on the whole tree"
+	@echo "make test-pythons  the test suite on every supported Python this machine has (PYTHONS=\"3.11 3.12\")"
+	@echo "make test-obstacles  the obstacle scenarios of make test, OBSTACLE_SCALE=$(OBSTACLE_SCALE) times as many"
 	@echo "make openapi  rewrite openapi/openapi.json from the app"
 	@echo "make bench    run bench/run.py"
 	@echo "make load     run bench/load.py"
+	@echo "make special-paths  what each runtime special path saves (bench/special_paths.py)"
 	@echo "make verify   near poses against the independent reference, 24 000 pairs (bench/verify.py)"
 	@echo "make fault    kill one of two uvicorn workers under load (bench/fault.py)"
 	@echo "make fuzz     contract fuzzing with many more cases than make test (FUZZ_EXAMPLES=$(FUZZ_EXAMPLES))"
@@ -66,7 +69,19 @@ test: $(STAMP) browser-deps
 	if [ $$status -eq 5 ]; then echo "make test: error: pytest collected no tests" >&2; fi; \
 	exit $$status
 
-.PHONY: help install browser-deps run test test-obstacles test-pythons lint openapi bench load clean image image-test
+lint: $(STAMP)
+	PY=$(PY) scripts/lint.sh
+
+# Each interpreter from requires-python up to 3.13 in a venv of its own (.venv-py3.X): scripts/test_pythons.sh.
+test-pythons: browser-deps
+	PYTEST_ARGS="$(PYTEST_ARGS)" CHROMIUM="$(CHROMIUM)" scripts/test_pythons.sh
+
+# The seeded obstacle scenarios of tests/core/test_obstacle_planner.py, OBSTACLE_SCALE times as many as
+# make test runs (every answer checked against an independent dense distance).
+OBSTACLE_SCALE ?= 10
+test-obstacles: $(STAMP)
+	SMOOTHPATH_OBSTACLE_SCENARIOS=$(OBSTACLE_SCALE) $(PY) -m pytest -q tests/core/test_obstacle_planner.py tests/core/test_world.py
+
 
 openapi: $(STAMP)
 	$(PY) scripts/export_openapi.py openapi/openapi.json
@@ -77,7 +92,6 @@ bench: $(STAMP)
 
 # Near poses against the independent reference of tests/reference (bench/verify.py, VERIFY_ARGS=...):
 # 24 000 seeded pairs through POST /plan, the result in bench/results/verify.json; make test runs 3000.
-.PHONY: verify
 verify: $(STAMP)
 	$(PY) bench/verify.py $(VERIFY_ARGS)
 
@@ -86,7 +100,6 @@ load: $(STAMP)
 	$(PY) bench/load.py $(LOAD_ARGS)
 
 # What each runtime special path saves: bench/load.py with each switched off in turn (SPECIAL_ARGS=...).
-.PHONY: special-paths
 special-paths: $(STAMP)
 	$(PY) bench/special_paths.py $(SPECIAL_ARGS)
 
@@ -95,7 +108,6 @@ special-paths: $(STAMP)
 # time (printed, with the case counts in bench/results/fuzz.json; FUZZ_SEED=... to replay one).
 FUZZ_EXAMPLES ?= 2000
 FUZZ_SEED ?= $(shell date +%s)
-.PHONY: fuzz
 fuzz: $(STAMP)
 	@mkdir -p bench/results
 	SMOOTHPATH_FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) SMOOTHPATH_FUZZ_SEED=$(FUZZ_SEED) SMOOTHPATH_FUZZ_REPORT=bench/results/fuzz.json \
@@ -103,7 +115,6 @@ fuzz: $(STAMP)
 
 # Fault check: kill one of two uvicorn workers during a load run (bench/fault.py, FAULT_ARGS=...);
 # make test runs a shorter one (tests/service/test_fault.py).
-.PHONY: fault
 fault: $(STAMP)
 	$(PY) bench/fault.py $(FAULT_ARGS)
 
