@@ -55,8 +55,16 @@ class RawHTTP:
         self.buffer = b""
 
     def post(self, path: str, body: bytes) -> tuple[int, bytes]:
-        self.sock.sendall(b"POST " + path.encode() + b" HTTP/1.1\r\n" + self.head + b"Content-Length: "
-                          + str(len(body)).encode() + b"\r\n\r\n" + body)
+        self.sock.sendall(
+            b"POST "
+            + path.encode()
+            + b" HTTP/1.1\r\n"
+            + self.head
+            + b"Content-Length: "
+            + str(len(body)).encode()
+            + b"\r\n\r\n"
+            + body
+        )
         data = self.buffer
         while b"\r\n\r\n" not in data:
             chunk = self.sock.recv(1 << 16)
@@ -103,9 +111,17 @@ def _candidates():
                 pool = self._pools[key] = urllib3.HTTPConnectionPool(url.host, url.port, maxsize=4, retries=False)
             t = request.extensions.get("timeout") or {}
             timeout = urllib3.Timeout(connect=t.get("connect"), read=t.get("read"))
-            r = pool.urlopen(request.method, url.raw_path.decode("ascii"), body=request.content,
-                             headers=request.headers, retries=False, redirect=False, assert_same_host=False,
-                             preload_content=True, timeout=timeout)
+            r = pool.urlopen(
+                request.method,
+                url.raw_path.decode("ascii"),
+                body=request.content,
+                headers=request.headers,
+                retries=False,
+                redirect=False,
+                assert_same_host=False,
+                preload_content=True,
+                timeout=timeout,
+            )
             return httpx.Response(r.status, headers=r.headers.items(), content=r.data, request=request)
 
         def close(self) -> None:
@@ -120,9 +136,13 @@ def _candidates():
 
         def handle_request(self, request: httpx.Request) -> httpx.Response:
             url = request.url
-            req = httpcore.Request(method=request.method, url=httpcore.URL(scheme=url.raw_scheme, host=url.raw_host,
-                                                                           port=url.port, target=url.raw_path),
-                                   headers=request.headers.raw, content=request.content, extensions=request.extensions)
+            req = httpcore.Request(
+                method=request.method,
+                url=httpcore.URL(scheme=url.raw_scheme, host=url.raw_host, port=url.port, target=url.raw_path),
+                headers=request.headers.raw,
+                content=request.content,
+                extensions=request.extensions,
+            )
             resp = self._pool.handle_request(req)
             try:
                 content = resp.read()
@@ -137,9 +157,14 @@ def _candidates():
 
 
 def _bodies(poses) -> list[dict]:
-    return [{"start": {"x": x0, "y": y0, "heading": t0}, "goal": {"x": x1, "y": y1, "heading": t1},
-             "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}}
-            for (x0, y0, t0), (x1, y1, t1) in poses]
+    return [
+        {
+            "start": {"x": x0, "y": y0, "heading": t0},
+            "goal": {"x": x1, "y": y1, "heading": t1},
+            "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0},
+        }
+        for (x0, y0, t0), (x1, y1, t1) in poses
+    ]
 
 
 def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
@@ -158,10 +183,12 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
         server.wait_ready(60.0)
         raw = RawHTTP(server.port)
         Urllib3Transport, HttpcoreTransport = _candidates()
-        clients = {"client": Client(server.base, retries=0),
-                   "client_httpx_transport": Client(server.base, retries=0, fast_transport=False),
-                   "client_urllib3": Client(server.base, retries=0, transport=Urllib3Transport()),
-                   "client_httpcore": Client(server.base, retries=0, transport=HttpcoreTransport())}
+        clients = {
+            "client": Client(server.base, retries=0),
+            "client_httpx_transport": Client(server.base, retries=0, fast_transport=False),
+            "client_urllib3": Client(server.base, retries=0, transport=Urllib3Transport()),
+            "client_httpcore": Client(server.base, retries=0, transport=HttpcoreTransport()),
+        }
         plain = httpx.Client(base_url=server.base)
         headers = {"content-type": "application/json", "accept": "application/json"}
 
@@ -173,6 +200,7 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
             def call(i: int) -> None:
                 result = client.plan(bodies[i])
                 assert result.length > 0 and len(result.samples) == SAMPLES
+
             return call
 
         def by_httpx(i: int) -> None:
@@ -189,7 +217,7 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
         order = list(ways)
         for r in range(repeats):
             for i in range(len(bodies)):
-                for name in order[r % len(order):] + order[:r % len(order)]:        # a rotating order
+                for name in order[r % len(order) :] + order[: r % len(order)]:  # a rotating order
                     c0, t0 = time.process_time(), time.perf_counter()
                     ways[name](i)
                     times[name][r, i] = time.perf_counter() - t0
@@ -203,9 +231,16 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
         log.unlink(missing_ok=True)
     med = {name: float(np.median(np.median(t, axis=0))) * 1e6 for name, t in times.items()}
     p95 = {name: float(np.percentile(np.median(t, axis=0), 95)) * 1e6 for name, t in times.items()}
-    out = {"available": True, "queries": len(bodies), "repeats": repeats, "samples": SAMPLES,
-           "raw_p95_us": p95["raw"], "client_p95_us": p95["client"], "target_ratio": TARGET_RATIO,
-           "client_cpu_us": {name: statistics.median(v) * 1e6 for name, v in cpu.items()}}
+    out = {
+        "available": True,
+        "queries": len(bodies),
+        "repeats": repeats,
+        "samples": SAMPLES,
+        "raw_p95_us": p95["raw"],
+        "client_p95_us": p95["client"],
+        "target_ratio": TARGET_RATIO,
+        "client_cpu_us": {name: statistics.median(v) * 1e6 for name, v in cpu.items()},
+    }
     for name in ways:
         out[f"{name}_median_us"] = med[name]
         if name != "raw":
@@ -217,17 +252,22 @@ def describe(v: dict) -> str:
     if not v.get("available"):
         return f"not available: {v.get('reason')}"
     cpu = v["client_cpu_us"]
-    names = [("client", "Client.plan over http.client (the client's transport)", "ratio"),
-             ("client_httpx_transport", "over httpx's own transport", "client_httpx_transport_ratio"),
-             ("client_urllib3", "over urllib3's HTTPConnectionPool", "client_urllib3_ratio"),
-             ("client_httpcore", "over httpcore directly", "client_httpcore_ratio"),
-             ("httpx", "httpx.Client alone (orjson, no typed result)", "httpx_ratio")]
-    lines = [f"{v['queries']} queries x {v['repeats']} repeats, {v['samples']} samples: raw server time "
-             f"{v['raw_median_us']:.0f} us (client-side CPU {cpu['raw']:.0f} us); "
-             f"target ratio <= {v['target_ratio']:.2f}"]
+    names = [
+        ("client", "Client.plan over http.client (the client's transport)", "ratio"),
+        ("client_httpx_transport", "over httpx's own transport", "client_httpx_transport_ratio"),
+        ("client_urllib3", "over urllib3's HTTPConnectionPool", "client_urllib3_ratio"),
+        ("client_httpcore", "over httpcore directly", "client_httpcore_ratio"),
+        ("httpx", "httpx.Client alone (orjson, no typed result)", "httpx_ratio"),
+    ]
+    lines = [
+        f"{v['queries']} queries x {v['repeats']} repeats, {v['samples']} samples: raw server time "
+        f"{v['raw_median_us']:.0f} us (client-side CPU {cpu['raw']:.0f} us); "
+        f"target ratio <= {v['target_ratio']:.2f}"
+    ]
     for name, label, key in names:
-        lines.append(f"  {label}: {v[name + '_median_us']:.0f} us, ratio {v[key]:.3f}, "
-                     f"client-side CPU {cpu[name]:.0f} us")
+        lines.append(
+            f"  {label}: {v[name + '_median_us']:.0f} us, ratio {v[key]:.3f}, client-side CPU {cpu[name]:.0f} us"
+        )
     return "\n".join(lines)
 
 

@@ -46,8 +46,8 @@ from pathlib import Path
 BENCH = str(Path(__file__).resolve().parent)  # server_process lives here; on sys.path also when loaded by file path
 if BENCH not in sys.path:
     sys.path.insert(0, BENCH)
-from server_process import HOST, ServiceProcess, cpu_seconds, free_port, signals_interrupt  # noqa: E402
 from raw_http import RawClient as Connection  # noqa: E402
+from server_process import HOST, ServiceProcess, cpu_seconds, free_port, signals_interrupt  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = ROOT / "bench" / "results" / "fault.json"
@@ -67,12 +67,29 @@ def bodies(seed: int, n: int = 512) -> list[bytes]:
     def pose() -> dict:
         return {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-math.pi, math.pi)}
 
-    return [json.dumps({"start": pose(), "goal": pose(), "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0},
-                        "sampling": {"count": 50}}).encode() for _ in range(n)]
+    return [
+        json.dumps(
+            {
+                "start": pose(),
+                "goal": pose(),
+                "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0},
+                "sampling": {"count": 50},
+            }
+        ).encode()
+        for _ in range(n)
+    ]
 
 
-async def load(port: int, concurrency: int, until, records: list[dict], phase: str, payloads: list[bytes],
-               stagger: float, hard_stop: float) -> None:
+async def load(
+    port: int,
+    concurrency: int,
+    until,
+    records: list[dict],
+    phase: str,
+    payloads: list[bytes],
+    stagger: float,
+    hard_stop: float,
+) -> None:
     """Closed loop on ``concurrency`` connections until ``until()`` is true (or ``hard_stop``, monotonic)."""
     counter = iter(range(1 << 62))
 
@@ -85,8 +102,9 @@ async def load(port: int, concurrency: int, until, records: list[dict], phase: s
                 t0 = time.monotonic()
                 record = {"phase": phase, "conn": f"{phase}-{i}", "t_send": t0, "ok": False}
                 try:
-                    status, content = await asyncio.wait_for(conn.post("/plan", payloads[n % len(payloads)]),
-                                                             REQUEST_TIMEOUT_S)
+                    status, content = await asyncio.wait_for(
+                        conn.post("/plan", payloads[n % len(payloads)]), REQUEST_TIMEOUT_S
+                    )
                     record["status"] = status
                     record["ok"] = status == 200 and b'"word"' in content
                 except Exception as exc:  # a broken connection: the failure is recorded, the loop goes on
@@ -111,8 +129,10 @@ def run(args: argparse.Namespace) -> dict:
         before = server.workers()
         assert len(before) == WORKERS, before
         victim = before[0]
-        print(f"ready: workers {before}; {args.concurrency} connections, kill worker {victim} after {args.before:g} s",
-              flush=True)
+        print(
+            f"ready: workers {before}; {args.concurrency} connections, kill worker {victim} after {args.before:g} s",
+            flush=True,
+        )
         payloads = bodies(args.seed)
         records: list[dict] = []
         state: dict = {"kill_t": None, "replacement": None, "replaced_t": None}
@@ -133,7 +153,9 @@ def run(args: argparse.Namespace) -> dict:
                 await asyncio.sleep(0.05)
             if state["replacement"] is None:
                 return
-            print(f"  t={time.monotonic() - t_start:.2f} s: replacement worker {state['replacement']} started", flush=True)
+            print(
+                f"  t={time.monotonic() - t_start:.2f} s: replacement worker {state['replacement']} started", flush=True
+            )
             # its start-up (imports, cache warm-up) is over when its CPU time stops rising fast
             last, still = cpu_seconds(state["replacement"]) or 0.0, 0
             while time.monotonic() < deadline and still < 3:
@@ -149,16 +171,37 @@ def run(args: argparse.Namespace) -> dict:
         async def phases_1_2() -> None:
             await asyncio.gather(
                 killer(),
-                load(port, args.concurrency, lambda: state["replaced_t"] is not None or
-                     (state["kill_t"] is not None and time.monotonic() > state["kill_t"] + args.replace_timeout),
-                     records, "load", payloads, 0.05, hard_stop))
+                load(
+                    port,
+                    args.concurrency,
+                    lambda: (
+                        state["replaced_t"] is not None
+                        or (state["kill_t"] is not None and time.monotonic() > state["kill_t"] + args.replace_timeout)
+                    ),
+                    records,
+                    "load",
+                    payloads,
+                    0.05,
+                    hard_stop,
+                ),
+            )
 
         asyncio.run(phases_1_2())
         replacement = state["replacement"]
         cpu_a = cpu_seconds(replacement) if replacement else None
         t_after = time.monotonic()
-        asyncio.run(load(port, args.concurrency, lambda: time.monotonic() > t_after + args.after, records, "after",
-                         payloads, 0.05, t_after + args.after + 5.0))
+        asyncio.run(
+            load(
+                port,
+                args.concurrency,
+                lambda: time.monotonic() > t_after + args.after,
+                records,
+                "after",
+                payloads,
+                0.05,
+                t_after + args.after + 5.0,
+            )
+        )
         cpu_b = cpu_seconds(replacement) if replacement else None
         alive = server.process.poll() is None
         ready_status = server.get("/ready")[0] if alive else None
@@ -193,14 +236,26 @@ def summarise(args, records, state, victim, before, workers_end, cpu_a, cpu_b, a
         "server alive and ready": alive and ready_status == 200,
     }
     result = {
-        "config": {"concurrency": args.concurrency, "before_s": args.before, "after_s": args.after,
-                   "workers": WORKERS, "seed": args.seed, "host": HOST},
-        "workers_before": before, "killed": victim, "replacement": state["replacement"], "workers_end": workers_end,
+        "config": {
+            "concurrency": args.concurrency,
+            "before_s": args.before,
+            "after_s": args.after,
+            "workers": WORKERS,
+            "seed": args.seed,
+            "host": HOST,
+        },
+        "workers_before": before,
+        "killed": victim,
+        "replacement": state["replacement"],
+        "workers_end": workers_end,
         "kill_at_s": None if kill_t is None else kill_t - t_start,
-        "replacement_up_after_s": None if state["replaced_t"] is None or kill_t is None else state["replaced_t"] - kill_t,
+        "replacement_up_after_s": None
+        if state["replaced_t"] is None or kill_t is None
+        else state["replaced_t"] - kill_t,
         "requests_sent": len(records),
         "answered_200": sum(1 for r in records if r["ok"]),
-        "failed": len(failed), "non_200": len(non_200),
+        "failed": len(failed),
+        "non_200": len(non_200),
         "in_flight_at_kill": in_flight_at_kill,
         "failed_connections": sorted(per_conn),
         "failure_errors": sorted({r["error"] for r in failed}),
@@ -218,15 +273,19 @@ def _f(value) -> str:
 
 def print_result(result: dict) -> None:
     print()
-    print(f"requests sent {result['requests_sent']}, answered 200 {result['answered_200']}, failed {result['failed']} "
-          f"(in flight at the kill: {result['in_flight_at_kill']}), non-200 {result['non_200']}")
+    print(
+        f"requests sent {result['requests_sent']}, answered 200 {result['answered_200']}, failed {result['failed']} "
+        f"(in flight at the kill: {result['in_flight_at_kill']}), non-200 {result['non_200']}"
+    )
     if result["failure_errors"]:
         print(f"failures: {', '.join(result['failure_errors'])}")
     up = result["replacement_up_after_s"]
-    print(f"killed worker {result['killed']}; replacement {result['replacement']}"
-          + ("" if up is None else f" up {up:.2f} s after the kill")
-          + f"; workers at the end {result['workers_end']}; after the kill {result['after_phase_requests']} requests, "
-          f"replacement CPU {_f(result['replacement_cpu_s_in_after_phase'])} s")
+    print(
+        f"killed worker {result['killed']}; replacement {result['replacement']}"
+        + ("" if up is None else f" up {up:.2f} s after the kill")
+        + f"; workers at the end {result['workers_end']}; after the kill {result['after_phase_requests']} requests, "
+        f"replacement CPU {_f(result['replacement_cpu_s_in_after_phase'])} s"
+    )
     for name, ok in result["checks"].items():
         print(f"  {'PASS' if ok else 'FAIL'}  {name}")
     print("fault check " + ("PASSED" if result["passed"] else "FAILED"))

@@ -61,16 +61,16 @@ import orjson
 BENCH = str(Path(__file__).resolve().parent)  # server_process lives here; on sys.path also when loaded by file path
 if BENCH not in sys.path:
     sys.path.insert(0, BENCH)
+from raw_http import RawClient  # noqa: E402
 from server_process import HOST, cpu_seconds, established_connections, free_port, signals_interrupt  # noqa: E402
 from server_process import ServiceProcess as Server  # noqa: E402
-from raw_http import RawClient  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = ROOT / "bench" / "results" / "load.json"
-HALF_WIDTH = 20.0                  # m
+HALF_WIDTH = 20.0  # m
 LIMITS = {"max_curvature": 1.0, "max_curvature_rate": 1.0}
-POOL = 4096                        # distinct /plan bodies, cycled
-BATCH_POOL = 64                    # distinct /plan/batch bodies, cycled
+POOL = 4096  # distinct /plan bodies, cycled
+BATCH_POOL = 64  # distinct /plan/batch bodies, cycled
 START_TIMEOUT_S = 60.0
 
 #: Targets of the issue, for POST /plan over HTTP (2 workers, 200 samples, 32 connections).
@@ -81,8 +81,11 @@ TARGET_PLAN_P99_MS = 25.0
 # ------------------------------------------------------------------ bodies --
 def make_queries(n: int, rng: random.Random) -> list[dict]:
     def pose() -> dict:
-        return {"x": rng.uniform(-HALF_WIDTH, HALF_WIDTH), "y": rng.uniform(-HALF_WIDTH, HALF_WIDTH),
-                "heading": rng.uniform(-math.pi, math.pi)}
+        return {
+            "x": rng.uniform(-HALF_WIDTH, HALF_WIDTH),
+            "y": rng.uniform(-HALF_WIDTH, HALF_WIDTH),
+            "heading": rng.uniform(-math.pi, math.pi),
+        }
 
     return [{"start": pose(), "goal": pose(), "limits": LIMITS} for _ in range(n)]
 
@@ -124,8 +127,13 @@ def check_answer(path: str, status: int, content: bytes, parse: bool = True) -> 
     """(answer ok, per-item errors in it); ``parse=False``: a /plan answer by its shape only."""
     if status != 200:
         return False, 0
-    if path == "/plan" and not parse and content.startswith(_PLAN_HEAD) and content.endswith(b"}") \
-            and _PLAN_SAMPLES in content:
+    if (
+        path == "/plan"
+        and not parse
+        and content.startswith(_PLAN_HEAD)
+        and content.endswith(b"}")
+        and _PLAN_SAMPLES in content
+    ):
         return True, 0
     try:
         answer = orjson.loads(content)
@@ -137,8 +145,9 @@ def check_answer(path: str, status: int, content: bytes, parse: bool = True) -> 
     return isinstance(answer, dict) and "word" in answer and "samples" in answer, 0
 
 
-async def drive(clients, path: str, bodies: list[bytes], warmup: float, seconds: float, stagger: float,
-                server: Server) -> dict:
+async def drive(
+    clients, path: str, bodies: list[bytes], warmup: float, seconds: float, stagger: float, server: Server
+) -> dict:
     """Closed loop on every connection: ``warmup`` s, then a window of ``seconds`` s that is counted.
 
     The loops run through warm-up and window without a pause (an idle keep-alive
@@ -193,10 +202,18 @@ async def drive(clients, path: str, bodies: list[bytes], warmup: float, seconds:
     await asyncio.gather(at(t_measure, "start"), at(deadline, "end"), *(loop(i, c) for i, c in enumerate(clients)))
     (t_a, c_a, w_a, s_a), (t_b, c_b, w_b, s_b) = snapshot["start"], snapshot["end"]
     server_cpu = [None if a is None or b is None else b - a for a, b in zip(w_a, w_b)]
-    return {"latencies": latencies, "errors": errors, "item_errors": item_errors, "elapsed": t_b - t_a,
-            "messages": messages, "client_cpu": c_b - c_a, "server_cpu": server_cpu,
-            "machine_cpu": machine_cpu_split(s_a, s_b), "workers": workers,
-            "connections": snapshot.get("connections")}
+    return {
+        "latencies": latencies,
+        "errors": errors,
+        "item_errors": item_errors,
+        "elapsed": t_b - t_a,
+        "messages": messages,
+        "client_cpu": c_b - c_a,
+        "server_cpu": server_cpu,
+        "machine_cpu": machine_cpu_split(s_a, s_b),
+        "workers": workers,
+        "connections": snapshot.get("connections"),
+    }
 
 
 def proc_stat() -> list[int] | None:
@@ -216,8 +233,11 @@ def machine_cpu_split(a: list[int] | None, b: list[int] | None) -> dict | None:
     d = [y - x for x, y in zip(a, b)]
     total = sum(d[:8]) or 1
     user, nice, system, idle, iowait, irq, softirq, steal = (d + [0] * 8)[:8]
-    return {"busy_pct": 100.0 * (user + nice + system + irq + softirq) / total,
-            "idle_pct": 100.0 * (idle + iowait) / total, "steal_pct": 100.0 * steal / total}
+    return {
+        "busy_pct": 100.0 * (user + nice + system + irq + softirq) / total,
+        "idle_pct": 100.0 * (idle + iowait) / total,
+        "steal_pct": 100.0 * steal / total,
+    }
 
 
 def summarise(name: str, path: str, run: dict, items_per_request: int) -> dict:
@@ -228,12 +248,22 @@ def summarise(name: str, path: str, run: dict, items_per_request: int) -> dict:
     server_cpu = run["server_cpu"]
     known = [c for c in server_cpu if c is not None]
     return {
-        "phase": name, "path": path, "requests": n, "errors": run["errors"], "item_errors": run["item_errors"],
+        "phase": name,
+        "path": path,
+        "requests": n,
+        "errors": run["errors"],
+        "item_errors": run["item_errors"],
         "error_messages": dict(sorted(run["messages"].items(), key=lambda kv: -kv[1])[:5]),
-        "elapsed_s": elapsed, "requests_per_s": n / elapsed if elapsed > 0 else 0.0,
+        "elapsed_s": elapsed,
+        "requests_per_s": n / elapsed if elapsed > 0 else 0.0,
         "items_per_s": n * items_per_request / elapsed if elapsed > 0 else 0.0,
-        "latency_ms": {"p50": pct(50), "p95": pct(95), "p99": pct(99),
-                       "max": float(lat.max()) if n else None, "mean": float(lat.mean()) if n else None},
+        "latency_ms": {
+            "p50": pct(50),
+            "p95": pct(95),
+            "p99": pct(99),
+            "max": float(lat.max()) if n else None,
+            "mean": float(lat.mean()) if n else None,
+        },
         "client_cpu_s": run["client_cpu"],
         "client_cpu_pct_of_one_core": 100.0 * run["client_cpu"] / elapsed if elapsed else None,
         "server_pids": run["workers"],
@@ -249,14 +279,17 @@ def summarise(name: str, path: str, run: dict, items_per_request: int) -> dict:
     }
 
 
-async def run_phase(name: str, path: str, bodies: list[bytes], args, port: int, server: Server,
-                    items_per_request: int) -> dict:
+async def run_phase(
+    name: str, path: str, bodies: list[bytes], args, port: int, server: Server, items_per_request: int
+) -> dict:
     if args.client == "httpx":
         import httpx
 
-        shared = httpx.AsyncClient(base_url=f"http://{HOST}:{port}", timeout=120.0,
-                                   limits=httpx.Limits(max_connections=args.concurrency,
-                                                       max_keepalive_connections=args.concurrency))
+        shared = httpx.AsyncClient(
+            base_url=f"http://{HOST}:{port}",
+            timeout=120.0,
+            limits=httpx.Limits(max_connections=args.concurrency, max_keepalive_connections=args.concurrency),
+        )
         clients = [HttpxClient(shared) for _ in range(args.concurrency)]
     else:
         shared = None
@@ -274,9 +307,12 @@ async def run_phase(name: str, path: str, bodies: list[bytes], args, port: int, 
 
 # ------------------------------------------------------------------ report --
 def machine_info() -> dict:
-    info = {"date_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-            "python": platform.python_version(), "platform": platform.platform(),
-            "cpu_count": os.cpu_count()}
+    info = {
+        "date_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "cpu_count": os.cpu_count(),
+    }
     try:
         info["cpu_affinity"] = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
@@ -289,8 +325,12 @@ def machine_info() -> dict:
     except OSError:
         pass
     try:
-        info["git_commit"] = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
-                                            text=True, timeout=5).stdout.strip() or None
+        info["git_commit"] = (
+            subprocess.run(
+                ["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, timeout=5
+            ).stdout.strip()
+            or None
+        )
     except (OSError, subprocess.SubprocessError):
         info["git_commit"] = None
     return info
@@ -305,10 +345,20 @@ def print_table(phases: list[dict], targets: list[dict]) -> None:
     rows = []
     for p in phases:
         lat = p["latency_ms"]
-        rows.append((p["phase"], _f(p["requests_per_s"], ".1f"), _f(p["items_per_s"], ".0f"), _f(lat["p50"], ".2f"),
-                     _f(lat["p95"], ".2f"), _f(lat["p99"], ".2f"), _f(lat["max"], ".1f"),
-                     f"{p['errors']}" + (f" ({p['item_errors']} items)" if p["item_errors"] else ""),
-                     _f(p["client_cpu_pct_of_one_core"], ".0f") + " %", _f(p["server_cpu_pct_of_one_core"], ".0f") + " %"))
+        rows.append(
+            (
+                p["phase"],
+                _f(p["requests_per_s"], ".1f"),
+                _f(p["items_per_s"], ".0f"),
+                _f(lat["p50"], ".2f"),
+                _f(lat["p95"], ".2f"),
+                _f(lat["p99"], ".2f"),
+                _f(lat["max"], ".1f"),
+                f"{p['errors']}" + (f" ({p['item_errors']} items)" if p["item_errors"] else ""),
+                _f(p["client_cpu_pct_of_one_core"], ".0f") + " %",
+                _f(p["server_cpu_pct_of_one_core"], ".0f") + " %",
+            )
+        )
     widths = [max(len(c), *(len(r[i]) for r in rows)) for i, c in enumerate(cols)]
     print("  ".join(c.rjust(w) for c, w in zip(cols, widths)))
     for r in rows:
@@ -316,18 +366,25 @@ def print_table(phases: list[dict], targets: list[dict]) -> None:
     print("(CPU in % of one core over the phase; the client runs on the same machine as the server)")
     for p in phases:
         conns = p.get("server_connections_per_process") or [None] * len(p["server_pids"])
-        split = ", ".join(f"pid {pid}: {_f(c, '.2f')} s, {_f(n, 'd')} connections"
-                          for pid, c, n in zip(p["server_pids"], p["server_cpu_s_per_process"], conns))
+        split = ", ".join(
+            f"pid {pid}: {_f(c, '.2f')} s, {_f(n, 'd')} connections"
+            for pid, c, n in zip(p["server_pids"], p["server_cpu_s_per_process"], conns)
+        )
         m = p["machine_cpu"]
-        machine = "" if m is None else (f"; machine: busy {m['busy_pct']:.0f} %, idle {m['idle_pct']:.0f} %, "
-                                        f"steal {m['steal_pct']:.0f} %")
+        machine = (
+            ""
+            if m is None
+            else (f"; machine: busy {m['busy_pct']:.0f} %, idle {m['idle_pct']:.0f} %, steal {m['steal_pct']:.0f} %")
+        )
         print(f"{p['phase']}: server processes {split}; client {p['client_cpu_s']:.2f} s{machine}")
         if p["server_cpu_ms_per_request"] is not None:
             workers = len([c for c in p["server_cpu_s_per_process"] if c and c > 0.05]) or 1
-            print(f"{p['phase']}: server CPU {p['server_cpu_ms_per_request']:.2f} ms per request (client "
-                  f"{p['client_cpu_ms_per_request']:.2f} ms), i.e. at most "
-                  f"{1e3 * workers / p['server_cpu_ms_per_request']:.0f} requests/s on {workers} busy "
-                  "worker(s) with a core each")
+            print(
+                f"{p['phase']}: server CPU {p['server_cpu_ms_per_request']:.2f} ms per request (client "
+                f"{p['client_cpu_ms_per_request']:.2f} ms), i.e. at most "
+                f"{1e3 * workers / p['server_cpu_ms_per_request']:.0f} requests/s on {workers} busy "
+                "worker(s) with a core each"
+            )
     for p in phases:
         if p["error_messages"]:
             print(f"{p['phase']} errors: {p['error_messages']}")
@@ -341,13 +398,24 @@ def targets_for(plan: dict | None) -> list[dict]:
         return []
     lat = plan["latency_ms"]
     return [
-        {"figure": "/plan requests/s", "value": round(plan["requests_per_s"], 1), "target": f">= {TARGET_PLAN_RPS:g}",
-         "status": "PASS" if plan["requests_per_s"] >= TARGET_PLAN_RPS else "FAIL"},
-        {"figure": "/plan p99 latency (ms)", "value": None if lat["p99"] is None else round(lat["p99"], 2),
-         "target": f"< {TARGET_PLAN_P99_MS:g}",
-         "status": "PASS" if lat["p99"] is not None and lat["p99"] < TARGET_PLAN_P99_MS else "FAIL"},
-        {"figure": "/plan errors", "value": plan["errors"], "target": "0",
-         "status": "PASS" if plan["errors"] == 0 and plan["requests"] > 0 else "FAIL"},
+        {
+            "figure": "/plan requests/s",
+            "value": round(plan["requests_per_s"], 1),
+            "target": f">= {TARGET_PLAN_RPS:g}",
+            "status": "PASS" if plan["requests_per_s"] >= TARGET_PLAN_RPS else "FAIL",
+        },
+        {
+            "figure": "/plan p99 latency (ms)",
+            "value": None if lat["p99"] is None else round(lat["p99"], 2),
+            "target": f"< {TARGET_PLAN_P99_MS:g}",
+            "status": "PASS" if lat["p99"] is not None and lat["p99"] < TARGET_PLAN_P99_MS else "FAIL",
+        },
+        {
+            "figure": "/plan errors",
+            "value": plan["errors"],
+            "target": "0",
+            "status": "PASS" if plan["errors"] == 0 and plan["requests"] > 0 else "FAIL",
+        },
     ]
 
 
@@ -361,11 +429,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--batch-items", type=int, default=100, help="items per /plan/batch request (default 100)")
     ap.add_argument("--phases", default="plan,batch", help="comma-separated: plan, batch (default both)")
     ap.add_argument("--client", choices=("raw", "httpx"), default="raw", help="HTTP client (default raw)")
-    ap.add_argument("--connect", choices=("staggered", "burst"), default="staggered",
-                    help="open the connections --stagger-ms apart (default) or all at once")
+    ap.add_argument(
+        "--connect",
+        choices=("staggered", "burst"),
+        default="staggered",
+        help="open the connections --stagger-ms apart (default) or all at once",
+    )
     ap.add_argument("--stagger-ms", type=float, default=10.0, help="delay between connection starts (default 10)")
     ap.add_argument("--seed", type=int, default=20240613)
-    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON output (default {DEFAULT_OUT.relative_to(ROOT)})")
+    ap.add_argument(
+        "--out", type=Path, default=DEFAULT_OUT, help=f"JSON output (default {DEFAULT_OUT.relative_to(ROOT)})"
+    )
     args = ap.parse_args(argv)
     if args.duration <= 0 or args.warmup < 0 or args.concurrency < 1 or args.workers < 1 or args.batch_items < 1:
         ap.error("--duration must be > 0, --warmup >= 0, --concurrency, --workers and --batch-items >= 1")
@@ -392,31 +466,48 @@ def _run(args: argparse.Namespace) -> int:
     try:
         ready = server.wait_ready(START_TIMEOUT_S)
         startup_s = time.monotonic() - t_spawn
-        print(f"ready after {startup_s:.2f} s: {ready}; {args.concurrency} connections, {args.duration:g} s per "
-              f"phase, {args.client} client", flush=True)
+        print(
+            f"ready after {startup_s:.2f} s: {ready}; {args.concurrency} connections, {args.duration:g} s per "
+            f"phase, {args.client} client",
+            flush=True,
+        )
         plans = plan_bodies(args.seed)
         for name in args.phases:
             if name == "plan":
                 phase = asyncio.run(run_phase("plan", "/plan", plans, args, port, server, 1))
             else:
                 bodies = batch_bodies(args.seed, args.batch_items)
-                phase = asyncio.run(run_phase(f"batch x{args.batch_items}", "/plan/batch", bodies, args, port,
-                                              server, args.batch_items))
+                phase = asyncio.run(
+                    run_phase(f"batch x{args.batch_items}", "/plan/batch", bodies, args, port, server, args.batch_items)
+                )
             phases.append(phase)
             lat = phase["latency_ms"]
-            print(f"  {phase['phase']}: {phase['requests']} requests, {phase['requests_per_s']:.1f}/s, "
-                  f"p99 {_f(lat['p99'], '.2f')} ms, {phase['errors']} errors", flush=True)
+            print(
+                f"  {phase['phase']}: {phase['requests']} requests, {phase['requests_per_s']:.1f}/s, "
+                f"p99 {_f(lat['p99'], '.2f')} ms, {phase['errors']} errors",
+                flush=True,
+            )
         if server.process.poll() is not None:
             raise RuntimeError(f"server died during the run:\n{server.log_tail()}")
         targets = targets_for(next((p for p in phases if p["path"] == "/plan"), None))
         print()
         print_table(phases, targets)
         result = {
-            "config": {"duration_s": args.duration, "warmup_s": args.warmup, "concurrency": args.concurrency,
-                       "workers": args.workers, "batch_items": args.batch_items, "client": args.client,
-                       "connect": args.connect, "stagger_ms": args.stagger_ms,
-                       "seed": args.seed, "limits": LIMITS, "samples_per_plan": 200, "host": HOST,
-                       "server_log_level": "warning"},
+            "config": {
+                "duration_s": args.duration,
+                "warmup_s": args.warmup,
+                "concurrency": args.concurrency,
+                "workers": args.workers,
+                "batch_items": args.batch_items,
+                "client": args.client,
+                "connect": args.connect,
+                "stagger_ms": args.stagger_ms,
+                "seed": args.seed,
+                "limits": LIMITS,
+                "samples_per_plan": 200,
+                "host": HOST,
+                "server_log_level": "warning",
+            },
             "machine": machine_info(),
             "startup_s": startup_s,
             "phases": phases,

@@ -77,7 +77,7 @@ def _slalom(rng):
 
 
 def _u_trap(rng):
-    inner = rng.uniform(5.0, 7.0)          # inner width (the start turns around inside)
+    inner = rng.uniform(5.0, 7.0)  # inner width (the start turns around inside)
     depth = rng.uniform(7.0, 10.0)
     t = 1.0
     # the U's bottom at x = depth, its arms along y = +-inner/2, open towards -x
@@ -103,7 +103,8 @@ def _corridor(rng):
         else:
             pts.append((x, y + L * (1.0 if rng.random() < 0.5 else -1.0)))
         horizontal = not horizontal
-    from shapely.geometry import LineString          # only to draw the corridor's outline
+    from shapely.geometry import LineString  # only to draw the corridor's outline
+
     outline = LineString(pts).buffer(width / 2, cap_style="flat", join_style="mitre")
     keep_in = [[list(map(float, c)) for c in outline.exterior.coords]]
     (x0, y0), (x1, y1) = pts[0], pts[1]
@@ -154,8 +155,16 @@ def scenario(family: str, seed: int) -> dict:
     clearance = 0.0 if family == "corridor" and rng.random() < 0.25 else _clearance(rng)
     if family in ("corridor", "slalom"):
         clearance = min(clearance, 0.5)
-    return {"family": family, "seed": seed, "start": tuple(map(float, s)), "goal": tuple(map(float, g)),
-            "obstacles": obs, "keep_in": keep, "clearance": clearance, "limits": dict(LIMITS)}
+    return {
+        "family": family,
+        "seed": seed,
+        "start": tuple(map(float, s)),
+        "goal": tuple(map(float, g)),
+        "obstacles": obs,
+        "keep_in": keep,
+        "clearance": clearance,
+        "limits": dict(LIMITS),
+    }
 
 
 def scenarios(family: str, count: int, seed: int = 0) -> list:

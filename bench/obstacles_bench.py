@@ -17,7 +17,6 @@ import math
 import time
 
 import numpy as np
-
 import obstacle_scenarios as SC
 
 from smoothpath.core.errors import NoPath
@@ -48,8 +47,9 @@ def _family(table, family: str, count: int) -> dict:
         world = build_world([[o] for o in s["obstacles"]], s["keep_in"])
         t0 = time.perf_counter()
         try:
-            found = plan_in_world(table, s["start"], s["goal"], world, s["clearance"],
-                                  deadline=time.perf_counter() + BUDGET_S)
+            found = plan_in_world(
+                table, s["start"], s["goal"], world, s["clearance"], deadline=time.perf_counter() + BUDGET_S
+            )
         except NoPath as exc:
             times.append(time.perf_counter() - t0)
             fails.append({"seed": s["seed"], "message": exc.message[:200]})
@@ -62,14 +62,26 @@ def _family(table, family: str, count: int) -> dict:
         if lb:
             ratios.append(found.plan.length / lb)
     t = np.array(times) * 1e3
-    return {"scenarios": count, "solved": solved, "share_solved": solved / count, "methods": methods,
-            "median_ms": float(np.median(t)), "p95_ms": float(np.percentile(t, 95)), "max_ms": float(t.max()),
-            "min_clearance_over_asked": {"median": float(np.median(clear)) if clear else None,
-                                         "min": float(np.min(clear)) if clear else None},
-            "length_over_lower_bound": {"median": float(np.median(ratios)) if ratios else None,
-                                        "p95": float(np.percentile(ratios, 95)) if ratios else None,
-                                        "max": float(np.max(ratios)) if ratios else None},
-            "ratios": ratios, "failures": fails[:5]}
+    return {
+        "scenarios": count,
+        "solved": solved,
+        "share_solved": solved / count,
+        "methods": methods,
+        "median_ms": float(np.median(t)),
+        "p95_ms": float(np.percentile(t, 95)),
+        "max_ms": float(t.max()),
+        "min_clearance_over_asked": {
+            "median": float(np.median(clear)) if clear else None,
+            "min": float(np.min(clear)) if clear else None,
+        },
+        "length_over_lower_bound": {
+            "median": float(np.median(ratios)) if ratios else None,
+            "p95": float(np.percentile(ratios, 95)) if ratios else None,
+            "max": float(np.max(ratios)) if ratios else None,
+        },
+        "ratios": ratios,
+        "failures": fails[:5],
+    }
 
 
 def _fleet_legs(rng, world, n: int):
@@ -82,19 +94,23 @@ def _fleet_legs(rng, world, n: int):
         d, _ = world.chord_distances(a[:1], a[1:], b[:1], b[1:])
         if d[0] < 1.0:
             continue
-        legs.append(((float(a[0]), float(a[1]), ang + rng.normal(0, 0.3)),
-                     (float(b[0]), float(b[1]), ang + rng.normal(0, 0.3))))
+        legs.append(
+            ((float(a[0]), float(a[1]), ang + rng.normal(0, 0.3)), (float(b[0]), float(b[1]), ang + rng.normal(0, 0.3)))
+        )
     return legs
 
 
 def _batch(legs, obstacles, repeats: int) -> dict:
-    from smoothpath.service.app import create_app
     import httpx
 
+    from smoothpath.service.app import create_app
+
     app = create_app()
-    item = lambda a, b: {"start": {"x": a[0], "y": a[1], "heading": a[2]},
-                         "goal": {"x": b[0], "y": b[1], "heading": b[2]},
-                         "limits": {"max_curvature": 1, "max_curvature_rate": 1}}
+    item = lambda a, b: {
+        "start": {"x": a[0], "y": a[1], "heading": a[2]},
+        "goal": {"x": b[0], "y": b[1], "heading": b[2]},
+        "limits": {"max_curvature": 1, "max_curvature_rate": 1},
+    }
     plain = {"items": [item(a, b) for a, b in legs]}
     shared = dict(plain, obstacles=[{"type": "Polygon", "coordinates": o} for o in obstacles], clearance=0.25)
 
@@ -104,7 +120,7 @@ def _batch(legs, obstacles, repeats: int) -> dict:
             async with httpx.AsyncClient(transport=transport, base_url="http://bench", timeout=120) as client:
                 out = {}
                 for name, body in (("plain", plain), ("obstacles", shared)):
-                    await client.post("/plan/batch", json=body)         # warm-up
+                    await client.post("/plan/batch", json=body)  # warm-up
                     times, errors, methods = [], 0, {}
                     for _ in range(repeats):
                         t0 = time.perf_counter()
@@ -115,8 +131,11 @@ def _batch(legs, obstacles, repeats: int) -> dict:
                         for res in js["results"]:
                             m = (res.get("avoidance") or {}).get("method", "error" if "code" in res else "none")
                             methods[m] = methods.get(m, 0) + 1
-                    out[name] = {"per_item_us": float(np.median(times)) / len(legs) * 1e6, "errors": errors,
-                                 "methods": {k: v // repeats for k, v in methods.items()}}
+                    out[name] = {
+                        "per_item_us": float(np.median(times)) / len(legs) * 1e6,
+                        "errors": errors,
+                        "methods": {k: v // repeats for k, v in methods.items()},
+                    }
                 return out
 
     res = asyncio.run(go())
@@ -148,17 +167,23 @@ def fig_obstacles(cache, quick: bool, reference_us: float) -> dict:
 
 def print_figure(f: dict, fmt) -> None:
     print(f"reference: figure 1's median {fmt(f['reference_solve_median_us'])} us")
-    print(f"{'family':<9} {'solved':>9} {'median ms':>10} {'(x ref)':>8} {'p95 ms':>8} {'(x ref)':>8} "
-          f"{'clear-asked min':>15} {'len/LB med':>10} {'max':>6}  methods")
+    print(
+        f"{'family':<9} {'solved':>9} {'median ms':>10} {'(x ref)':>8} {'p95 ms':>8} {'(x ref)':>8} "
+        f"{'clear-asked min':>15} {'len/LB med':>10} {'max':>6}  methods"
+    )
     for name, v in f["families"].items():
         c, r = v["min_clearance_over_asked"], v["length_over_lower_bound"]
-        print(f"{name:<9} {v['solved']:>4}/{v['scenarios']:<4} {fmt(v['median_ms'], 1):>10} {fmt(v['median_over_reference'], 0):>8} "
-              f"{fmt(v['p95_ms'], 1):>8} {fmt(v['p95_over_reference'], 0):>8} {fmt(c['min'], 4):>15} "
-              f"{fmt(r['median'], 3):>10} {fmt(r['max'], 3):>6}  {v['methods']}")
+        print(
+            f"{name:<9} {v['solved']:>4}/{v['scenarios']:<4} {fmt(v['median_ms'], 1):>10} {fmt(v['median_over_reference'], 0):>8} "
+            f"{fmt(v['p95_ms'], 1):>8} {fmt(v['p95_over_reference'], 0):>8} {fmt(c['min'], 4):>15} "
+            f"{fmt(r['median'], 3):>10} {fmt(r['max'], 3):>6}  {v['methods']}"
+        )
         for fail in v["failures"][:2]:
             print(f"    no path (seed {fail['seed']}): {fail['message']}")
     print(f"length / lower bound, median over all solved scenarios: {fmt(f['length_over_lower_bound_median'], 3)}")
     b = f["batch"]
-    print(f"POST /plan/batch, {b['legs']} legs on one 200-obstacle map: {fmt(b['obstacles']['per_item_us'])} us/item "
-          f"against {fmt(b['plain']['per_item_us'])} us/item without obstacles (x {fmt(b['ratio'], 2)}); "
-          f"methods {b['obstacles']['methods']}, errors {b['obstacles']['errors']}")
+    print(
+        f"POST /plan/batch, {b['legs']} legs on one 200-obstacle map: {fmt(b['obstacles']['per_item_us'])} us/item "
+        f"against {fmt(b['plain']['per_item_us'])} us/item without obstacles (x {fmt(b['ratio'], 2)}); "
+        f"methods {b['obstacles']['methods']}, errors {b['obstacles']['errors']}"
+    )

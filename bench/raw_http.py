@@ -21,9 +21,8 @@ class RawClient:
         self.port = port
         self.reader: asyncio.StreamReader | None = None
         self.writer: asyncio.StreamWriter | None = None
-        self.opened = 0          # connections opened so far (the fault test counts reconnects)
-        self._head = (f"Host: {HOST}:{port}\r\nContent-Type: application/json\r\n"
-                      "Accept: application/json\r\n").encode()
+        self.opened = 0  # connections opened so far (the fault test counts reconnects)
+        self._head = (f"Host: {HOST}:{port}\r\nContent-Type: application/json\r\nAccept: application/json\r\n").encode()
 
     async def _connect(self) -> None:
         self.reader, self.writer = await asyncio.open_connection(HOST, self.port, limit=1 << 22)
@@ -34,8 +33,16 @@ class RawClient:
             await self.close()  # never opened, or closed by the server since the last answer
             await self._connect()
         assert self.reader is not None and self.writer is not None
-        self.writer.write(b"POST " + path.encode() + b" HTTP/1.1\r\n" + self._head
-                          + b"Content-Length: " + str(len(body)).encode() + b"\r\n\r\n" + body)
+        self.writer.write(
+            b"POST "
+            + path.encode()
+            + b" HTTP/1.1\r\n"
+            + self._head
+            + b"Content-Length: "
+            + str(len(body)).encode()
+            + b"\r\n\r\n"
+            + body
+        )
         try:
             await self.writer.drain()
             head = await self.reader.readuntil(b"\r\n\r\n")

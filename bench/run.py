@@ -41,8 +41,8 @@ import numpy as np  # noqa: E402
 from smoothpath.core.checks import path_checks  # noqa: E402
 from smoothpath.core.dubins import dubins_shortest, dubins_shortest_batch  # noqa: E402
 from smoothpath.core.geometry.path import sample_positions  # noqa: E402
+from smoothpath.core.geometry.table_cache import PoseTableCache  # noqa: E402
 from smoothpath.core.planners.two_pose import plan_two_pose  # noqa: E402
-from smoothpath.core.geometry.table_cache import PoseTableCache# noqa: E402
 from smoothpath.core.shapes.tuning import Limits, tune  # noqa: E402
 
 REFERENCE_FILE = ROOT / "bench" / "cc-dubins-reference.json"
@@ -66,14 +66,14 @@ TARGET_RAMP_RHO10_WORST = 1.3
 TARGET_RAMP_BATCH_RATIO = 1.1
 #: The ramp rows: name, and rho_max (None: absent), at k_max = 1 and sigma_max = 1.
 RAMP_CASES = (("rho absent", None), ("rho=10", 10.0), ("rho=1", 1.0))
-TARGET_CLIENT_RATIO = 1.10   # the client adds at most 10 % to the server time of a /plan (200 samples)
+TARGET_CLIENT_RATIO = 1.10  # the client adds at most 10 % to the server time of a /plan (200 samples)
 
 SAMPLE_COUNT = 200
 BATCH_N = 10_000
-NEAR_DISTANCE = 4.0          # m; a reference query with |p1 - p0| < 4 is "near"
-CHECK_TOL = 1e-9             # m and rad, end errors of a valid path
-HALF_WIDTH = 20.0            # m; positions uniform in [-20, 20]^2
-LIMITS = Limits(1.0, 1.0)    # k_max = 1 1/m, sigma_max = 1 1/m^2
+NEAR_DISTANCE = 4.0  # m; a reference query with |p1 - p0| < 4 is "near"
+CHECK_TOL = 1e-9  # m and rad, end errors of a valid path
+HALF_WIDTH = 20.0  # m; positions uniform in [-20, 20]^2
+LIMITS = Limits(1.0, 1.0)  # k_max = 1 1/m, sigma_max = 1 1/m^2
 LIMITS_NO_RATE = Limits(1.0)
 SHAPE_C = "auto"
 
@@ -82,17 +82,28 @@ SHAPE_C = "auto"
 def stats_us(values_s) -> dict:
     """Median, p95, mean, min, max (microseconds) of times in seconds."""
     a = np.asarray(values_s, dtype=float) * 1e6
-    return {"median_us": float(np.median(a)), "p95_us": float(np.percentile(a, 95)),
-            "mean_us": float(a.mean()), "min_us": float(a.min()), "max_us": float(a.max()),
-            "n": int(a.size)}
+    return {
+        "median_us": float(np.median(a)),
+        "p95_us": float(np.percentile(a, 95)),
+        "mean_us": float(a.mean()),
+        "min_us": float(a.min()),
+        "max_us": float(a.max()),
+        "n": int(a.size),
+    }
 
 
 def dist_stats(values) -> dict:
     a = np.asarray(values, dtype=float)
     if a.size == 0:
         return {"n": 0, "median": None, "p95": None, "max": None, "min": None, "mean": None}
-    return {"n": int(a.size), "median": float(np.median(a)), "p95": float(np.percentile(a, 95)),
-            "max": float(a.max()), "min": float(a.min()), "mean": float(a.mean())}
+    return {
+        "n": int(a.size),
+        "median": float(np.median(a)),
+        "p95": float(np.percentile(a, 95)),
+        "max": float(a.max()),
+        "min": float(a.min()),
+        "mean": float(a.mean()),
+    }
 
 
 def time_per_query(fn, queries, repeats: int, warmup: int, describe=None, slowest: int = 5) -> dict:
@@ -114,8 +125,10 @@ def time_per_query(fn, queries, repeats: int, warmup: int, describe=None, slowes
     out["repeats"] = repeats
     out["warmup_calls"] = min(warmup, len(queries))
     if describe is not None:
-        out["slowest"] = [{"index": int(i), "time_us": float(med[i] * 1e6), **describe(queries[i])}
-                          for i in np.argsort(med)[::-1][:slowest]]
+        out["slowest"] = [
+            {"index": int(i), "time_us": float(med[i] * 1e6), **describe(queries[i])}
+            for i in np.argsort(med)[::-1][:slowest]
+        ]
     return out
 
 
@@ -127,8 +140,7 @@ def random_queries(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def as_poses(rows: np.ndarray) -> list:
-    return [((float(r[0]), float(r[1]), float(r[2])), (float(r[3]), float(r[4]), float(r[5])))
-            for r in rows]
+    return [((float(r[0]), float(r[1]), float(r[2])), (float(r[3]), float(r[4]), float(r[5]))) for r in rows]
 
 
 def finite_or_none(obj):
@@ -149,7 +161,7 @@ def finite_or_none(obj):
 
 def machine_info() -> dict:
     info = {
-        "date_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "date_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "python": sys.version.split()[0],
         "python_implementation": platform.python_implementation(),
         "numpy": np.__version__,
@@ -176,8 +188,12 @@ def machine_info() -> dict:
         except Exception:  # noqa: BLE001 - only informative
             info[mod] = None
     try:
-        info["git_commit"] = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
-                                            text=True, timeout=10).stdout.strip() or None
+        info["git_commit"] = (
+            subprocess.run(
+                ["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10
+            ).stdout.strip()
+            or None
+        )
     except Exception:  # noqa: BLE001
         info["git_commit"] = None
     return info
@@ -198,8 +214,13 @@ def fig_tables() -> dict:
         t1 = time.perf_counter()
         cache.get(tuning)
         t2 = time.perf_counter()
-        out[name] = {"tune_cold_us": (t1 - t0) * 1e6, "table_build_us": (t2 - t1) * 1e6,
-                     "c": tuning.c, "p_hat": tuning.p_hat, "q_hat": tuning.q_hat}
+        out[name] = {
+            "tune_cold_us": (t1 - t0) * 1e6,
+            "table_build_us": (t2 - t1) * 1e6,
+            "c": tuning.c,
+            "p_hat": tuning.p_hat,
+            "q_hat": tuning.q_hat,
+        }
     lookups = []
     for _ in range(200):
         t0 = time.perf_counter()
@@ -213,8 +234,13 @@ def fig_solve(cache, poses, repeats, warmup) -> dict:
     out = {}
     for name, lim in (("limits_k1_s1", LIMITS), ("limits_k1", LIMITS_NO_RATE)):
         table = cache.get(tune(lim, SHAPE_C))
-        out[name] = time_per_query(lambda q, t=table: plan_two_pose(t, q[0], q[1]), poses, repeats, warmup,
-                                   describe=lambda q, t=table: describe_plan(t, q))
+        out[name] = time_per_query(
+            lambda q, t=table: plan_two_pose(t, q[0], q[1]),
+            poses,
+            repeats,
+            warmup,
+            describe=lambda q, t=table: describe_plan(t, q),
+        )
         words = [plan_two_pose(table, q[0], q[1]).word for q in poses]
         out[name]["words"] = {w: words.count(w) for w in sorted(set(words))}
     return out
@@ -222,9 +248,14 @@ def fig_solve(cache, poses, repeats, warmup) -> dict:
 
 def describe_plan(table, q) -> dict:
     plan = plan_two_pose(table, q[0], q[1])
-    return {"start": list(q[0]), "goal": list(q[1]), "word": plan.word,
-            "distance_m": math.hypot(q[1][0] - q[0][0], q[1][1] - q[0][1]),
-            "length": plan.length, "dubins_length": plan.dubins.length if plan.dubins else None}
+    return {
+        "start": list(q[0]),
+        "goal": list(q[1]),
+        "word": plan.word,
+        "distance_m": math.hypot(q[1][0] - q[0][0], q[1][1] - q[0][1]),
+        "length": plan.length,
+        "dubins_length": plan.dubins.length if plan.dubins else None,
+    }
 
 
 def fig_solve_samples(cache, poses, repeats, warmup, fresh=()) -> dict:
@@ -243,7 +274,8 @@ def fig_solve_samples(cache, poses, repeats, warmup, fresh=()) -> dict:
     # the sampling alone, on precomputed plans
     plans = [plan_two_pose(table, q[0], q[1]) for q in poses]
     out["sampling_only"] = time_per_query(
-        lambda p: p.path.sample(sample_positions(p.length, count=SAMPLE_COUNT)), plans, repeats, warmup)
+        lambda p: p.path.sample(sample_positions(p.length, count=SAMPLE_COUNT)), plans, repeats, warmup
+    )
     return out
 
 
@@ -253,7 +285,7 @@ def fig_smooth_batch(cache, rows, batch_repeats) -> dict:
 
     table = cache.get(tune(LIMITS, SHAPE_C))
     starts, goals = rows[:, :3], rows[:, 3:]
-    solve_batch(table, starts[:100], goals[:100])                      # warm-up
+    solve_batch(table, starts[:100], goals[:100])  # warm-up
     out = {}
     for n in (100, 1000, BATCH_N):
         times, cpu = [], []
@@ -263,9 +295,12 @@ def fig_smooth_batch(cache, rows, batch_repeats) -> dict:
             times.append(time.perf_counter() - t0)
             cpu.append(time.process_time() - c0)
         med = statistics.median(times)
-        out[str(n)] = {"n_queries": n, "per_query_us": med / n * 1e6,
-                       "cpu_per_query_us": statistics.median(cpu) / n * 1e6,
-                       "vectorised_fraction": float(res.vector.mean())}
+        out[str(n)] = {
+            "n_queries": n,
+            "per_query_us": med / n * 1e6,
+            "cpu_per_query_us": statistics.median(cpu) / n * 1e6,
+            "vectorised_fraction": float(res.vector.mean()),
+        }
     # what limits it: the far queries (one Newton run for all) and the near ones
     # (core.planners.near: grids and seeds for every candidate word), timed apart at N = 10000
     from smoothpath.core.words.fast_csc import FAR_FACTOR
@@ -280,8 +315,11 @@ def fig_smooth_batch(cache, rows, batch_repeats) -> dict:
             c0 = time.process_time()
             solve_batch(table, starts[idx], goals[idx])
             cpu.append(time.process_time() - c0)
-        out[f"{name}_at_{BATCH_N}"] = {"n_queries": int(idx.size), "share": float(idx.size / BATCH_N),
-                                       "cpu_per_query_us": statistics.median(cpu) / max(1, idx.size) * 1e6}
+        out[f"{name}_at_{BATCH_N}"] = {
+            "n_queries": int(idx.size),
+            "share": float(idx.size / BATCH_N),
+            "cpu_per_query_us": statistics.median(cpu) / max(1, idx.size) * 1e6,
+        }
     # as a service worker runs it: in a process of its own that sets glibc's malloc thresholds
     # first (service.allocator, at start-up as each worker does; the figures above are with
     # glibc's defaults, in this process)
@@ -331,8 +369,13 @@ def _batch_in_service_process(rows, repeats: int, service: bool = True) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         path = str(Path(tmp) / "rows.npy")
         np.save(path, np.ascontiguousarray(rows))
-        proc = subprocess.run([sys.executable, "-c", _BATCH_CHILD, str(ROOT), path, str(repeats), "1" if service else "0"],
-                              capture_output=True, text=True, timeout=600, cwd=str(ROOT))
+        proc = subprocess.run(
+            [sys.executable, "-c", _BATCH_CHILD, str(ROOT), path, str(repeats), "1" if service else "0"],
+            capture_output=True,
+            text=True,
+            timeout=600,
+            cwd=str(ROOT),
+        )
     if proc.returncode != 0:
         return {"available": False, "error": proc.stderr.strip()[-2000:]}
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -343,7 +386,7 @@ def fig_dubins(rows, poses, repeats, warmup, batch_repeats) -> dict:
     out["scalar"] = time_per_query(lambda q: dubins_shortest(q[0], q[1], 1.0), poses, repeats, warmup)
     # batch, at N = 10000 (and at the scalar N for comparison)
     cols = [np.ascontiguousarray(rows[:, j]) for j in range(6)]
-    dubins_shortest_batch(*(c[:100] for c in cols), 1.0)           # warm-up
+    dubins_shortest_batch(*(c[:100] for c in cols), 1.0)  # warm-up
     for label, n in (("batch", BATCH_N), ("batch_small", len(poses))):
         sub = [c[:n] for c in cols]
         times = []
@@ -352,15 +395,20 @@ def fig_dubins(rows, poses, repeats, warmup, batch_repeats) -> dict:
             dubins_shortest_batch(*sub, 1.0)
             times.append(time.perf_counter() - t0)
         med = statistics.median(times)
-        out[label] = {"n_queries": n, "repeats": batch_repeats, "call_median_ms": med * 1e3,
-                      "call_min_ms": min(times) * 1e3, "per_query_us": med / n * 1e6}
+        out[label] = {
+            "n_queries": n,
+            "repeats": batch_repeats,
+            "call_median_ms": med * 1e3,
+            "call_min_ms": min(times) * 1e3,
+            "per_query_us": med / n * 1e6,
+        }
     # OMPL
     try:
         import ompl.base as ob
     except Exception as exc:  # noqa: BLE001
         out["ompl"] = {"available": False, "error": f"{type(exc).__name__}: {exc}"}
         return out
-    space = ob.DubinsStateSpace(1.0)                                 # turning radius 1 m
+    space = ob.DubinsStateSpace(1.0)  # turning radius 1 m
     a, b = space.allocState(), space.allocState()
 
     def ompl_distance(q):
@@ -403,33 +451,52 @@ def fig_quality(table_cache, n_ref: int) -> dict:
         ours[i] = plan.length
         our_dubins[i] = plan.dubins.length if plan.dubins is not None else np.nan
         words.append(plan.word)
-        ok = (chk["end_position_error"] <= CHECK_TOL and chk["end_heading_error"] <= CHECK_TOL
-              and chk["within_limits"])
+        ok = chk["end_position_error"] <= CHECK_TOL and chk["end_heading_error"] <= CHECK_TOL and chk["within_limits"]
         if not ok:
             failures.append({"index": i, "query": q.tolist(), "word": plan.word, "checks": chk})
     dist = np.hypot(queries[:, 3] - queries[:, 0], queries[:, 4] - queries[:, 1])
     good = np.isfinite(ours)
     groups = {"all": good, "near": good & (dist < NEAR_DISTANCE), "far": good & (dist >= NEAR_DISTANCE)}
-    out = {"n_queries": int(len(queries)), "sigma_max": 1.0, "k_max": 1.0, "c": tuning.c,
-           "near_threshold_m": NEAR_DISTANCE, "valid": int(len(queries) - len(failures)),
-           "invalid": len(failures), "failures": failures,
-           "dubins_ref_max_abs_diff": float(np.nanmax(np.abs(our_dubins - dub))),
-           "words": {w: words.count(w) for w in sorted(set(w for w in words if w))}}
+    out = {
+        "n_queries": int(len(queries)),
+        "sigma_max": 1.0,
+        "k_max": 1.0,
+        "c": tuning.c,
+        "near_threshold_m": NEAR_DISTANCE,
+        "valid": int(len(queries) - len(failures)),
+        "invalid": len(failures),
+        "failures": failures,
+        "dubins_ref_max_abs_diff": float(np.nanmax(np.abs(our_dubins - dub))),
+        "words": {w: words.count(w) for w in sorted(set(w for w in words if w))},
+    }
+
     def worst(ratio, k=5):
         idx = [int(i) for i in np.argsort(np.where(good, ratio, -np.inf))[::-1][:k]]
-        return [{"index": i, "query": queries[i].tolist(), "distance_m": float(dist[i]), "word": words[i],
-                 "ours": float(ours[i]), "clothoid": float(cc[i]), "dubins": float(dub[i]),
-                 "ratio": float(ratio[i])} for i in idx]
+        return [
+            {
+                "index": i,
+                "query": queries[i].tolist(),
+                "distance_m": float(dist[i]),
+                "word": words[i],
+                "ours": float(ours[i]),
+                "clothoid": float(cc[i]),
+                "dubins": float(dub[i]),
+                "ratio": float(ratio[i]),
+            }
+            for i in idx
+        ]
 
     with np.errstate(invalid="ignore"):
         out["worst_ours_over_clothoid"] = worst(ours / cc)
         out["worst_ours_over_dubins"] = worst(ours / dub)
     for g, m in groups.items():
-        out[g] = {"n": int(m.sum()),
-                  "ours_over_dubins": dist_stats(ours[m] / dub[m]),
-                  "clothoid_over_dubins": dist_stats(cc[m] / dub[m]),
-                  "ours_over_clothoid": dist_stats(ours[m] / cc[m]),
-                  "ours_shorter_than_clothoid": int(np.sum(ours[m] < cc[m]))}
+        out[g] = {
+            "n": int(m.sum()),
+            "ours_over_dubins": dist_stats(ours[m] / dub[m]),
+            "clothoid_over_dubins": dist_stats(cc[m] / dub[m]),
+            "ours_over_clothoid": dist_stats(ours[m] / cc[m]),
+            "ours_shorter_than_clothoid": int(np.sum(ours[m] < cc[m])),
+        }
     return out
 
 
@@ -484,10 +551,15 @@ asyncio.run(main())
 
 def fig_startup(runs: int) -> dict:
     results, errors = [], []
-    for i in range(runs + 1):                         # the first run is a warm-up (file cache)
+    for i in range(runs + 1):  # the first run is a warm-up (file cache)
         t_spawn = time.monotonic()
-        proc = subprocess.run([sys.executable, "-c", _STARTUP_CHILD, str(ROOT), repr(t_spawn)],
-                              capture_output=True, text=True, timeout=120, cwd=str(ROOT))
+        proc = subprocess.run(
+            [sys.executable, "-c", _STARTUP_CHILD, str(ROOT), repr(t_spawn)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            cwd=str(ROOT),
+        )
         wall = time.monotonic() - t_spawn
         if proc.returncode != 0:
             errors.append(proc.stderr.strip()[-2000:])
@@ -503,8 +575,13 @@ def fig_startup(runs: int) -> dict:
     if not results:
         return {"available": False, "errors": errors}
     keys = [k for k, v in results[0].items() if isinstance(v, float)]
-    out = {"available": True, "runs": len(results), "warmup_runs": 1, "errors": errors,
-           "ready": all(r["ready"] for r in results)}
+    out = {
+        "available": True,
+        "runs": len(results),
+        "warmup_runs": 1,
+        "errors": errors,
+        "ready": all(r["ready"] for r in results),
+    }
     for k in keys:
         out[k] = float(statistics.median(r[k] for r in results if r.get(k) is not None))
     out["per_run"] = results
@@ -542,14 +619,20 @@ def fig_http(poses, warmup: int) -> dict:
     app = create_app()
     routes = route_list(app)
     if ("/plan", "POST") not in routes:
-        return {"available": False, "reason": "POST /plan is not a route of the app",
-                "routes": [f"{m} {p}" for p, m in routes]}
+        return {
+            "available": False,
+            "reason": "POST /plan is not a route of the app",
+            "routes": [f"{m} {p}" for p, m in routes],
+        }
     import httpx
 
     def body(q):
         (x0, y0, t0), (x1, y1, t1) = q
-        return {"start": {"x": x0, "y": y0, "heading": t0}, "goal": {"x": x1, "y": y1, "heading": t1},
-                "limits": {"max_curvature": 1, "max_curvature_rate": 1}}
+        return {
+            "start": {"x": x0, "y": y0, "heading": t0},
+            "goal": {"x": x1, "y": y1, "heading": t1},
+            "limits": {"max_curvature": 1, "max_curvature_rate": 1},
+        }
 
     async def go():
         async with app.router.lifespan_context(app):
@@ -557,8 +640,7 @@ def fig_http(poses, warmup: int) -> dict:
             async with httpx.AsyncClient(transport=transport, base_url="http://bench") as client:
                 first = await client.post("/plan", json=body(poses[0]))
                 if first.status_code != 200:
-                    return {"available": True, "ok": False, "status": first.status_code,
-                            "error": first.text[:2000]}
+                    return {"available": True, "ok": False, "status": first.status_code, "error": first.text[:2000]}
                 sample_keys = None
                 try:
                     js = first.json()
@@ -583,10 +665,17 @@ def fig_http(poses, warmup: int) -> dict:
                     if r.status_code != 200 and len(bad) < 10:
                         bad.append({"index": i, "status": r.status_code, "error": r.text[:500]})
                 res = stats_us(times)
-                res.update({"available": True, "ok": not bad, "non_200": bad,
-                            "response_bytes_median": float(np.median(sizes)),
-                            "response_keys": sample_keys, "samples": "service default (200)",
-                            "server_solve_time_ms_median": float(np.median(server_ms)) if server_ms else None})
+                res.update(
+                    {
+                        "available": True,
+                        "ok": not bad,
+                        "non_200": bad,
+                        "response_bytes_median": float(np.median(sizes)),
+                        "response_keys": sample_keys,
+                        "samples": "service default (200)",
+                        "server_solve_time_ms_median": float(np.median(server_ms)) if server_ms else None,
+                    }
+                )
                 return res
 
     return asyncio.run(go())
@@ -605,8 +694,11 @@ def fig_routes(cache, runs: int, budget_s: float) -> dict:
     def make(n_via):
         s = random_queries(rng, 1)[0]
         vias = rng.uniform(-HALF_WIDTH, HALF_WIDTH, size=(n_via, 2))
-        return (float(s[0]), float(s[1]), float(s[2])), [tuple(map(float, v)) for v in vias], \
-               (float(s[3]), float(s[4]), float(s[5]))
+        return (
+            (float(s[0]), float(s[1]), float(s[2])),
+            [tuple(map(float, v)) for v in vias],
+            (float(s[3]), float(s[4]), float(s[5])),
+        )
 
     def length_of(res):
         for name in ("length",):
@@ -617,10 +709,13 @@ def fig_routes(cache, runs: int, budget_s: float) -> dict:
     out = {"available": True}
     try:
         start, vias, goal = make(3)
-        plan_route(table, start, vias, goal)             # warm-up
+        plan_route(table, start, vias, goal)  # warm-up
     except Exception as exc:  # noqa: BLE001
-        return {"available": False, "reason": f"plan_route raised {type(exc).__name__}: {exc}",
-                "traceback": traceback.format_exc()[-2000:]}
+        return {
+            "available": False,
+            "reason": f"plan_route raised {type(exc).__name__}: {exc}",
+            "traceback": traceback.format_exc()[-2000:],
+        }
     for n_via in (10, 50):
         times, ratios, errors, valid = [], [], [], []
         spent = 0.0
@@ -646,8 +741,13 @@ def fig_routes(cache, runs: int, budget_s: float) -> dict:
             if path is not None and hasattr(path, "segments"):
                 try:
                     chk = path_checks(path, goal, tuning)
-                    valid.append(bool(chk["end_position_error"] <= CHECK_TOL
-                                      and chk["end_heading_error"] <= CHECK_TOL and chk["within_limits"]))
+                    valid.append(
+                        bool(
+                            chk["end_position_error"] <= CHECK_TOL
+                            and chk["end_heading_error"] <= CHECK_TOL
+                            and chk["within_limits"]
+                        )
+                    )
                 except Exception as exc:  # noqa: BLE001
                     errors.append(f"checks: {type(exc).__name__}: {exc}")
         entry = {"via_points": n_via, "runs": len(times), "errors": errors}
@@ -666,9 +766,11 @@ BATCH_HTTP_REPEATS = 5
 def _batch_items(rows, sampling=None) -> list:
     out = []
     for r in rows:
-        it = {"start": {"x": float(r[0]), "y": float(r[1]), "heading": float(r[2])},
-              "goal": {"x": float(r[3]), "y": float(r[4]), "heading": float(r[5])},
-              "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}}
+        it = {
+            "start": {"x": float(r[0]), "y": float(r[1]), "heading": float(r[2])},
+            "goal": {"x": float(r[3]), "y": float(r[4]), "heading": float(r[5])},
+            "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0},
+        }
         if sampling is not None:
             it["sampling"] = sampling
         out.append(it)
@@ -703,9 +805,14 @@ def _gzip_cost(answers: dict) -> dict:
             packed = packer.compress(content) + packer.flush()
             times.append(time.process_time() - c0)
         cpu = statistics.median(times)
-        out[fmt] = {"bytes": len(content), "gzip_bytes": len(packed), "ratio": len(content) / len(packed),
-                    "cpu_ms": cpu * 1e3, "ns_per_byte": cpu / len(content) * 1e9,
-                    "breakeven_mb_per_s": (len(content) - len(packed)) / cpu / 1e6 if cpu > 0 else None}
+        out[fmt] = {
+            "bytes": len(content),
+            "gzip_bytes": len(packed),
+            "ratio": len(content) / len(packed),
+            "cpu_ms": cpu * 1e3,
+            "ns_per_byte": cpu / len(content) * 1e9,
+            "breakeven_mb_per_s": (len(content) - len(packed)) / cpu / 1e6 if cpu > 0 else None,
+        }
     return out
 
 
@@ -720,10 +827,13 @@ def fig_batch_http(rows) -> dict:
     from raw_http import RawClient
     from server_process import ServiceProcess, free_port
 
-    cases = [("1000 list", 1000, "list", None), ("10000 list", BATCH_N, "list", None),
-             ("10000 columnar", BATCH_N, "columnar", None),
-             ("2000 list, 50 samples", 2000, "list", {"count": 50}),
-             ("2000 columnar, 50 samples", 2000, "columnar", {"count": 50})]
+    cases = [
+        ("1000 list", 1000, "list", None),
+        ("10000 list", BATCH_N, "list", None),
+        ("10000 columnar", BATCH_N, "columnar", None),
+        ("2000 list, 50 samples", 2000, "list", {"count": 50}),
+        ("2000 columnar, 50 samples", 2000, "columnar", {"count": 50}),
+    ]
     out: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
         server = ServiceProcess(free_port(), 1, Path(tmp) / "server.log")
@@ -742,18 +852,25 @@ def fig_batch_http(rows) -> dict:
                     # machine falls on all the cases alike
                     bodies = {}
                     for name, n, fmt, sampling in cases:
-                        body = json.dumps({"items": _batch_items(rows[:n], sampling), "format": fmt,
-                                           "samples": sampling is not None}).encode()
+                        body = json.dumps(
+                            {"items": _batch_items(rows[:n], sampling), "format": fmt, "samples": sampling is not None}
+                        ).encode()
                         status, content = await client.post("/plan/batch", body)
                         if status != 200:
                             out[name] = {"ok": False, "status": status, "error": content[:500].decode(errors="replace")}
                             continue
                         answer = json.loads(content)
                         errors = answer["errors"] if isinstance(answer["errors"], int) else len(answer["errors"])
-                        out[name] = {"ok": True, "n_items": n, "format": fmt,
-                                     "samples_per_item": None if sampling is None else sampling["count"],
-                                     "errors": errors, "request_bytes": len(body), "response_bytes": len(content),
-                                     "worker_peak_rss_mb": _vm(pid).get("VmHWM")}
+                        out[name] = {
+                            "ok": True,
+                            "n_items": n,
+                            "format": fmt,
+                            "samples_per_item": None if sampling is None else sampling["count"],
+                            "errors": errors,
+                            "request_bytes": len(body),
+                            "response_bytes": len(content),
+                            "worker_peak_rss_mb": _vm(pid).get("VmHWM"),
+                        }
                         bodies[name] = body
                         if n == BATCH_N:
                             answers[fmt] = content
@@ -778,9 +895,12 @@ def fig_batch_http(rows) -> dict:
                         t0 = time.perf_counter()
                         status, content = await client.post("/plan/batch", body)
                         times.append(time.perf_counter() - t0)
-                    out["10000 list, gzip"] = {"ok": status == 200, "n_items": BATCH_N,
-                                               "per_item_us": statistics.median(times) / BATCH_N * 1e6,
-                                               "response_bytes": len(content)}
+                    out["10000 list, gzip"] = {
+                        "ok": status == 200,
+                        "n_items": BATCH_N,
+                        "per_item_us": statistics.median(times) / BATCH_N * 1e6,
+                        "response_bytes": len(content),
+                    }
                     out["gzip"] = _gzip_cost(answers)
                 finally:
                     await client.close()
@@ -789,6 +909,7 @@ def fig_batch_http(rows) -> dict:
         finally:
             server.stop()
     return out
+
 
 # client overhead --------------------------------------------------------------------
 def fig_client_overhead(poses, repeats: int) -> dict:
@@ -804,7 +925,11 @@ def fig_client_overhead(poses, repeats: int) -> dict:
     try:
         return fig_client(poses, repeats)
     except Exception as exc:  # noqa: BLE001
-        return {"available": False, "reason": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()[-2000:]}
+        return {
+            "available": False,
+            "reason": f"{type(exc).__name__}: {exc}",
+            "traceback": traceback.format_exc()[-2000:],
+        }
 
 
 # ------------------------------------------------------------------- output --
@@ -849,8 +974,9 @@ def _plan_all(table, tuning, queries):
             failures.append({"index": i, "error": f"{type(exc).__name__}: {exc}"})
             continue
         lengths[i], words[i], elems[i] = plan.length, plan.word, res[2]
-        if not (chk["end_position_error"] <= CHECK_TOL and chk["end_heading_error"] <= CHECK_TOL
-                and chk["within_limits"]):
+        if not (
+            chk["end_position_error"] <= CHECK_TOL and chk["end_heading_error"] <= CHECK_TOL and chk["within_limits"]
+        ):
             failures.append({"index": i, "word": plan.word, "checks": chk})
     return lengths, words, elems, failures
 
@@ -875,20 +1001,44 @@ def fig_ramp_quality(table_cache, n_ref: int) -> dict:
         good = np.isfinite(over_cc)
         longer = np.flatnonzero(good & (over_cc > 1.0 + RAMP_LONGER_REL))
         out[name] = {
-            "max_curvature_accel": rho, "c": ramp_t.c, "ramp_length": ramp_t.ramp_length,
-            "transition_length": ramp_t.transition_length, "bump_transition_length": bump_t.transition_length,
-            "valid": int(len(queries) - len(fails)), "failures": fails, "bump_failures": len(bump_fails),
-            "ramp_over_clothoid": dist_stats(over_cc[good]), "ramp_over_bump": dist_stats(over_bump[np.isfinite(over_bump)]),
+            "max_curvature_accel": rho,
+            "c": ramp_t.c,
+            "ramp_length": ramp_t.ramp_length,
+            "transition_length": ramp_t.transition_length,
+            "bump_transition_length": bump_t.transition_length,
+            "valid": int(len(queries) - len(fails)),
+            "failures": fails,
+            "bump_failures": len(bump_fails),
+            "ramp_over_clothoid": dist_stats(over_cc[good]),
+            "ramp_over_bump": dist_stats(over_bump[np.isfinite(over_bump)]),
             "bump_over_clothoid": dist_stats((bump / cc)[np.isfinite(bump)]),
             "ramp_shorter_than_clothoid": int(np.sum(over_cc[good] < 1.0)),
-            "longer_than_clothoid": int(longer.size), "longer_share": float(longer.size / max(1, good.sum())),
-            "longer": [{"index": int(i), "word": words[i], "ratio": float(over_cc[i]), "ramp": float(ramp[i]),
-                        "clothoid": float(cc[i]), "elements": [list(e) for e in elems[i]]}
-                       for i in longer[np.argsort(-over_cc[longer])][:20]],
-            "worst": [{"index": int(i), "word": words[i], "ratio": float(over_cc[i]), "ramp": float(ramp[i]),
-                       "clothoid": float(cc[i]), "bump": float(bump[i])}
-                      for i in np.argsort(np.where(good, -over_cc, np.inf))[:5]],
-            "elapsed_s": time.perf_counter() - t0}
+            "longer_than_clothoid": int(longer.size),
+            "longer_share": float(longer.size / max(1, good.sum())),
+            "longer": [
+                {
+                    "index": int(i),
+                    "word": words[i],
+                    "ratio": float(over_cc[i]),
+                    "ramp": float(ramp[i]),
+                    "clothoid": float(cc[i]),
+                    "elements": [list(e) for e in elems[i]],
+                }
+                for i in longer[np.argsort(-over_cc[longer])][:20]
+            ],
+            "worst": [
+                {
+                    "index": int(i),
+                    "word": words[i],
+                    "ratio": float(over_cc[i]),
+                    "ramp": float(ramp[i]),
+                    "clothoid": float(cc[i]),
+                    "bump": float(bump[i]),
+                }
+                for i in np.argsort(np.where(good, -over_cc, np.inf))[:5]
+            ],
+            "elapsed_s": time.perf_counter() - t0,
+        }
     return out
 
 
@@ -902,7 +1052,7 @@ def fig_ramp_batch(table_cache, rows, repeats: int) -> dict:
     out = {}
     for name, lim in (("k=1 s=1", LIMITS), ("k=1 s=1 rho=10", Limits(1.0, 1.0, 10.0))):
         tables = {f: table_cache.get(tune(lim, SHAPE_C, f)) for f in ("bump", "ramp")}
-        for t in tables.values():                      # warm-up: tables' lazily built extras, heap
+        for t in tables.values():  # warm-up: tables' lazily built extras, heap
             solve_batch(t, starts[:200], goals[:200])
             solve_batch(t, starts, goals)
         wall = {f: [] for f in tables}
@@ -914,8 +1064,13 @@ def fig_ramp_batch(table_cache, rows, repeats: int) -> dict:
                 wall[f].append(time.perf_counter() - t0)
                 cpu[f].append(time.process_time() - c0)
         n = starts.shape[0]
-        e = {f: {"per_query_us": statistics.median(wall[f]) / n * 1e6,
-                 "cpu_per_query_us": statistics.median(cpu[f]) / n * 1e6} for f in tables}
+        e = {
+            f: {
+                "per_query_us": statistics.median(wall[f]) / n * 1e6,
+                "cpu_per_query_us": statistics.median(cpu[f]) / n * 1e6,
+            }
+            for f in tables
+        }
         e["ratio"] = e["ramp"]["per_query_us"] / e["bump"]["per_query_us"]
         e["cpu_ratio"] = e["ramp"]["cpu_per_query_us"] / e["bump"]["cpu_per_query_us"]
         e["n_queries"], e["repeats"] = n, repeats
@@ -927,9 +1082,15 @@ def summary_rows(R: dict) -> list:
     rows = []
 
     def add(fig, value, unit, target=None, target_text=None, nd=1):
-        rows.append((fig, fmt(value, nd) if not isinstance(value, str) else value, unit,
-                     target_text if target_text is not None else (f"<= {fmt(target, nd)}" if target is not None else ""),
-                     status(value, target)))
+        rows.append(
+            (
+                fig,
+                fmt(value, nd) if not isinstance(value, str) else value,
+                unit,
+                target_text if target_text is not None else (f"<= {fmt(target, nd)}" if target is not None else ""),
+                status(value, target),
+            )
+        )
 
     s = R["solve"]
     add("1 solve k=1 s=1: median", s["limits_k1_s1"]["median_us"], "us", TARGET_SOLVE_US)
@@ -950,8 +1111,7 @@ def summary_rows(R: dict) -> list:
     add("3 Dubins scalar (ours): median", d["scalar"]["median_us"], "us", nd=2)
     add("3 Dubins scalar (ours): p95", d["scalar"]["p95_us"], "us", nd=2)
     add(f"3 Dubins batch (ours) N={BATCH_N}", d["batch"]["per_query_us"], "us/query", nd=3)
-    add(f"3 Dubins batch (ours) N={d['batch_small']['n_queries']}", d["batch_small"]["per_query_us"],
-        "us/query", nd=3)
+    add(f"3 Dubins batch (ours) N={d['batch_small']['n_queries']}", d["batch_small"]["per_query_us"], "us/query", nd=3)
     if d["ompl"].get("available"):
         add("3 OMPL DubinsStateSpace: median", d["ompl"]["median_us"], "us", nd=2)
         add("3 OMPL DubinsStateSpace: p95", d["ompl"]["p95_us"], "us", nd=2)
@@ -960,16 +1120,24 @@ def summary_rows(R: dict) -> list:
         add("3 OMPL DubinsStateSpace", "not available", "")
     for n, v in R["smooth_batch"].items():
         if "_at_" in n:
-            add(f"3   {n.split('_')[0]} queries only (share {v['share']:.3f}), cpu", v["cpu_per_query_us"],
-                "us/query", nd=2)
+            add(
+                f"3   {n.split('_')[0]} queries only (share {v['share']:.3f}), cpu",
+                v["cpu_per_query_us"],
+                "us/query",
+                nd=2,
+            )
             continue
         if "malloc" in n and not v.get("per_query_us"):
             rows.append((f"3 smooth batch N={n}", "failed", "", f"<= {TARGET_BATCH_US} us/query", "FAIL"))
             continue
         # the target is the batch as the service runs it: in a worker that set the malloc
         # thresholds at start-up (glibc's defaults, in the bench's own process, are the row above)
-        add(f"3 smooth batch N={n}", v["per_query_us"], "us/query",
-            TARGET_BATCH_US if n == f"{BATCH_N} (service malloc)" else None)
+        add(
+            f"3 smooth batch N={n}",
+            v["per_query_us"],
+            "us/query",
+            TARGET_BATCH_US if n == f"{BATCH_N} (service malloc)" else None,
+        )
         if n.startswith(str(BATCH_N)):
             add(f"3 smooth batch N={n}, cpu", v["cpu_per_query_us"], "us/query")
         if n.isdigit():
@@ -979,11 +1147,21 @@ def summary_rows(R: dict) -> list:
     for g in ("all", "near", "far"):
         G = q[g]
         lab = f"{g} (n={G['n']})"
-        for key, name in (("ours_over_dubins", "ours/Dubins"), ("clothoid_over_dubins", "clothoid/Dubins"),
-                          ("ours_over_clothoid", "ours/clothoid")):
+        for key, name in (
+            ("ours_over_dubins", "ours/Dubins"),
+            ("clothoid_over_dubins", "clothoid/Dubins"),
+            ("ours_over_clothoid", "ours/clothoid"),
+        ):
             st = G[key]
-            rows.append((f"4 {name} {lab}", f"{fmt(st['median'], 4)} / {fmt(st['p95'], 4)} / {fmt(st['max'], 4)}",
-                         "med/p95/max", "", ""))
+            rows.append(
+                (
+                    f"4 {name} {lab}",
+                    f"{fmt(st['median'], 4)} / {fmt(st['p95'], 4)} / {fmt(st['max'], 4)}",
+                    "med/p95/max",
+                    "",
+                    "",
+                )
+            )
     pct = 100.0 * q["valid"] / n if n else 0.0
     rows.append(("4 valid paths", f"{q['valid']}/{n} ({pct:.1f}%)", "", "100%", "PASS" if q["valid"] == n else "FAIL"))
     rq = R.get("ramp_quality")
@@ -992,22 +1170,50 @@ def summary_rows(R: dict) -> list:
         for name, _ in RAMP_CASES:
             e = rq[name]
             oc, ob = e["ramp_over_clothoid"], e["ramp_over_bump"]
-            rows.append((f"9 ramp {name}: ramp/clothoid", f"{fmt(oc['median'], 5)} / {fmt(oc['p95'], 4)} / {fmt(oc['max'], 4)}",
-                         "med/p95/max", "", ""))
-            rows.append((f"9 ramp {name}: ramp/bump", f"{fmt(ob['median'], 4)} / {fmt(ob['p95'], 4)} / {fmt(ob['max'], 4)}",
-                         "med/p95/max", "", ""))
-            rows.append((f"9 ramp {name}: bump/clothoid median", fmt(e["bump_over_clothoid"]["median"], 4), "-", "", ""))
+            rows.append(
+                (
+                    f"9 ramp {name}: ramp/clothoid",
+                    f"{fmt(oc['median'], 5)} / {fmt(oc['p95'], 4)} / {fmt(oc['max'], 4)}",
+                    "med/p95/max",
+                    "",
+                    "",
+                )
+            )
+            rows.append(
+                (
+                    f"9 ramp {name}: ramp/bump",
+                    f"{fmt(ob['median'], 4)} / {fmt(ob['p95'], 4)} / {fmt(ob['max'], 4)}",
+                    "med/p95/max",
+                    "",
+                    "",
+                )
+            )
+            rows.append(
+                (f"9 ramp {name}: bump/clothoid median", fmt(e["bump_over_clothoid"]["median"], 4), "-", "", "")
+            )
             if name == "rho absent":
                 add(f"9 ramp {name}: ramp/clothoid median", oc["median"], "-", TARGET_RAMP_CLOTHOID_MEDIAN, nd=6)
-                rows.append((f"9 ramp {name}: longer than clothoid by > {RAMP_LONGER_REL:g}",
-                             f"{e['longer_than_clothoid']}/{nq} ({100 * e['longer_share']:.2f}%)", "",
-                             f"<= {100 * TARGET_RAMP_LONGER_SHARE:g}%",
-                             status(e["longer_share"], TARGET_RAMP_LONGER_SHARE)))
+                rows.append(
+                    (
+                        f"9 ramp {name}: longer than clothoid by > {RAMP_LONGER_REL:g}",
+                        f"{e['longer_than_clothoid']}/{nq} ({100 * e['longer_share']:.2f}%)",
+                        "",
+                        f"<= {100 * TARGET_RAMP_LONGER_SHARE:g}%",
+                        status(e["longer_share"], TARGET_RAMP_LONGER_SHARE),
+                    )
+                )
             if name == "rho=10":
                 add(f"9 ramp {name}: ramp/clothoid median", oc["median"], "-", TARGET_RAMP_RHO10_MEDIAN, nd=4)
                 add(f"9 ramp {name}: ramp/clothoid worst", oc["max"], "-", TARGET_RAMP_RHO10_WORST, nd=4)
-            rows.append((f"9 ramp {name}: valid paths (all bounds)", f"{e['valid']}/{nq}", "", "100%",
-                         "PASS" if e["valid"] == nq else "FAIL"))
+            rows.append(
+                (
+                    f"9 ramp {name}: valid paths (all bounds)",
+                    f"{e['valid']}/{nq}",
+                    "",
+                    "100%",
+                    "PASS" if e["valid"] == nq else "FAIL",
+                )
+            )
     rb = R.get("ramp_batch")
     if rb:
         for name, e in rb.items():
@@ -1015,7 +1221,13 @@ def summary_rows(R: dict) -> list:
             add(f"9 batch N={e['n_queries']} {name}: bump", e["bump"]["per_query_us"], "us/query", nd=2)
             # the target on CPU time (this process's own): on a shared machine the wall clock also
             # holds the other processes' load, which differs between the interleaved calls
-            add(f"9 batch N={e['n_queries']} {name}: ramp/bump cpu time", e["cpu_ratio"], "-", TARGET_RAMP_BATCH_RATIO, nd=3)
+            add(
+                f"9 batch N={e['n_queries']} {name}: ramp/bump cpu time",
+                e["cpu_ratio"],
+                "-",
+                TARGET_RAMP_BATCH_RATIO,
+                nd=3,
+            )
             add(f"9 batch N={e['n_queries']} {name}: ramp/bump wall time", e["ratio"], "-", nd=3)
     st = R["startup"]
     if st.get("available"):
@@ -1037,8 +1249,12 @@ def summary_rows(R: dict) -> list:
     b = R.get("batch_http") or {}
     core = R["smooth_batch"].get(f"{BATCH_N} (service malloc)", {}).get("per_query_us")
     ompl = R["dubins"]["ompl"].get("median_us") if R["dubins"]["ompl"].get("available") else None
-    targets = {"10000 list": (4.0, 15.0), "10000 columnar": (2.5, 15.0), "2000 list, 50 samples": (12.0, None),
-               "2000 columnar, 50 samples": (12.0, None)}
+    targets = {
+        "10000 list": (4.0, 15.0),
+        "10000 columnar": (2.5, 15.0),
+        "2000 list, 50 samples": (12.0, None),
+        "2000 columnar, 50 samples": (12.0, None),
+    }
     for name, v in b.items():
         if not isinstance(v, dict) or "per_item_us" not in v:
             continue
@@ -1049,15 +1265,17 @@ def summary_rows(R: dict) -> list:
         if ompl:
             add(f"8   {name} / OMPL Dubins", v["per_item_us"] / ompl, "x", to, nd=1)
         if v.get("worker_peak_rss_mb"):
-            add(f"8   {name}: worker peak RSS", v["worker_peak_rss_mb"], "MB",
-                400.0 if "samples" in name else 300.0)
+            add(f"8   {name}: worker peak RSS", v["worker_peak_rss_mb"], "MB", 400.0 if "samples" in name else 300.0)
     c = R.get("client", {})
     if c.get("available"):
         add("10 client: raw server time /plan (200 samples): median", c["raw_median_us"], "us")
         add("10 client: Client.plan end to end: median", c["client_median_us"], "us")
         add("10 client: Client.plan / raw server time", c["ratio"], "-", TARGET_CLIENT_RATIO, nd=3)
-        for key, label in (("client_httpx_transport_ratio", "over httpx's own transport"),
-                           ("client_urllib3_ratio", "over urllib3's pool"), ("client_httpcore_ratio", "over httpcore")):
+        for key, label in (
+            ("client_httpx_transport_ratio", "over httpx's own transport"),
+            ("client_urllib3_ratio", "over urllib3's pool"),
+            ("client_httpcore_ratio", "over httpcore"),
+        ):
             if key in c:
                 add(f"10 client: Client.plan {label} / raw server time", c[key], "-", nd=3)
     else:
@@ -1069,9 +1287,15 @@ def summary_rows(R: dict) -> list:
         for n_via in (10, 50):
             e = r[f"via_{n_via}"]
             add(f"7 route {n_via} vias: median", e.get("median_ms"), "ms")
-            rows.append((f"7 route {n_via} vias: smooth/Dubins",
-                         f"{fmt(e['length_over_dubins']['median'], 4)} (max {fmt(e['length_over_dubins']['max'], 4)})",
-                         "median", "", ""))
+            rows.append(
+                (
+                    f"7 route {n_via} vias: smooth/Dubins",
+                    f"{fmt(e['length_over_dubins']['median'], 4)} (max {fmt(e['length_over_dubins']['max'], 4)})",
+                    "median",
+                    "",
+                    "",
+                )
+            )
     o = R.get("obstacles")
     if o:
         fam = o["families"]
@@ -1084,8 +1308,14 @@ def summary_rows(R: dict) -> list:
         add("11 boxes200: median solve / figure 1", fam["boxes200"]["median_over_reference"], "x", 4000, nd=0)
         add("11 length / point lower bound: median", o["length_over_lower_bound_median"], "", 1.25, nd=3)
         add("11 batch 1000 legs, 200 obstacles / plain", o["batch"]["ratio"], "x per item", 20, nd=2)
-        least = min((v["min_clearance_over_asked"]["min"] for v in fam.values()
-                     if v["min_clearance_over_asked"]["min"] is not None), default=None)
+        least = min(
+            (
+                v["min_clearance_over_asked"]["min"]
+                for v in fam.values()
+                if v["min_clearance_over_asked"]["min"] is not None
+            ),
+            default=None,
+        )
         add("11 least (min_clearance - clearance)", least, "m", None, ">= 0", nd=4)
         rows[-1] = rows[-1][:4] + (("PASS" if least is not None and least >= 0 else "FAIL"),)
     return rows
@@ -1115,18 +1345,37 @@ def main(argv=None) -> int:
     n_ref = 200 if quick else 2000
     t_begin = time.perf_counter()
 
-    R = {"mode": "quick" if quick else "normal", "seed": args.seed,
-         "config": {"n_queries": n, "repeats": repeats, "warmup_calls": warmup, "n_reference": n_ref,
-                    "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}, "shape_c": SHAPE_C,
-                    "positions": f"uniform [-{HALF_WIDTH:g}, {HALF_WIDTH:g}]^2", "headings": "uniform [-pi, pi)",
-                    "timer": "time.perf_counter", "gc": "enabled", "samples": SAMPLE_COUNT},
-         "targets": {"solve_median_us": TARGET_SOLVE_US, "solve_samples_median_us": TARGET_SOLVE_SAMPLES_US,
-                     "smooth_batch_us_per_query": TARGET_BATCH_US, "startup_s": TARGET_STARTUP_S,
-                     "rss_mb": TARGET_RSS_MB, "client_over_raw": TARGET_CLIENT_RATIO},
-         "machine": machine_info()}
+    R = {
+        "mode": "quick" if quick else "normal",
+        "seed": args.seed,
+        "config": {
+            "n_queries": n,
+            "repeats": repeats,
+            "warmup_calls": warmup,
+            "n_reference": n_ref,
+            "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0},
+            "shape_c": SHAPE_C,
+            "positions": f"uniform [-{HALF_WIDTH:g}, {HALF_WIDTH:g}]^2",
+            "headings": "uniform [-pi, pi)",
+            "timer": "time.perf_counter",
+            "gc": "enabled",
+            "samples": SAMPLE_COUNT,
+        },
+        "targets": {
+            "solve_median_us": TARGET_SOLVE_US,
+            "solve_samples_median_us": TARGET_SOLVE_SAMPLES_US,
+            "smooth_batch_us_per_query": TARGET_BATCH_US,
+            "startup_s": TARGET_STARTUP_S,
+            "rss_mb": TARGET_RSS_MB,
+            "client_over_raw": TARGET_CLIENT_RATIO,
+        },
+        "machine": machine_info(),
+    }
     m = R["machine"]
-    print(f"smoothpath bench ({R['mode']}) {m['date_utc']}  python {m['python']}  numpy {m['numpy']}  "
-          f"cpus {m['cpu_count']} (affinity {m['cpu_affinity']})  {m.get('cpu_model', '')}")
+    print(
+        f"smoothpath bench ({R['mode']}) {m['date_utc']}  python {m['python']}  numpy {m['numpy']}  "
+        f"cpus {m['cpu_count']} (affinity {m['cpu_affinity']})  {m.get('cpu_model', '')}"
+    )
 
     rng = np.random.default_rng(args.seed)
     rows_all = random_queries(rng, max(BATCH_N, n))
@@ -1136,14 +1385,18 @@ def main(argv=None) -> int:
     R["tables"], cache = fig_tables()
     for k in ("limits_k1_s1", "limits_k1"):
         t = R["tables"][k]
-        print(f"{k}: c = {t['c']:.6g}, tune (cold) {fmt(t['tune_cold_us'])} us, table build {fmt(t['table_build_us'])} us")
+        print(
+            f"{k}: c = {t['c']:.6g}, tune (cold) {fmt(t['tune_cold_us'])} us, table build {fmt(t['table_build_us'])} us"
+        )
     print(f"tune + cache.get (warm): median {fmt(R['tables']['tune_and_cache_get_warm']['median_us'], 2)} us")
 
     section(f"1. single-query solve, N={n}, {repeats} repeats, table warm")
     R["solve"] = fig_solve(cache, poses, repeats, warmup)
     for k, v in R["solve"].items():
-        print(f"{k}: median {fmt(v['median_us'])} us, p95 {fmt(v['p95_us'])} us, max {fmt(v['max_us'])} us; "
-              f"words {v['words']}")
+        print(
+            f"{k}: median {fmt(v['median_us'])} us, p95 {fmt(v['p95_us'])} us, max {fmt(v['max_us'])} us; "
+            f"words {v['words']}"
+        )
         sl = v["slowest"][0]
         print(f"  slowest: #{sl['index']} {fmt(sl['time_us'])} us, {sl['word']}, distance {fmt(sl['distance_m'], 2)} m")
 
@@ -1151,39 +1404,54 @@ def main(argv=None) -> int:
     fresh = as_poses(random_queries(np.random.default_rng(args.seed + 1), 4 * n))
     R["solve_samples"] = fig_solve_samples(cache, poses, repeats, warmup, fresh)
     v = R["solve_samples"]
-    print(f"solve+sample: median {fmt(v['median_us'])} us, p95 {fmt(v['p95_us'])} us; "
-          f"sampling alone: median {fmt(v['sampling_only']['median_us'])} us; "
-          f"first call of {len(fresh)} other queries: median {fmt(v['first_call']['median_us'])} us")
+    print(
+        f"solve+sample: median {fmt(v['median_us'])} us, p95 {fmt(v['p95_us'])} us; "
+        f"sampling alone: median {fmt(v['sampling_only']['median_us'])} us; "
+        f"first call of {len(fresh)} other queries: median {fmt(v['first_call']['median_us'])} us"
+    )
 
     section("3. Dubins reference (same queries)")
     R["dubins"] = fig_dubins(rows_all, poses, repeats, warmup, 5 if quick else 15)
     d = R["dubins"]
     print(f"ours scalar: median {fmt(d['scalar']['median_us'], 2)} us, p95 {fmt(d['scalar']['p95_us'], 2)} us")
     for k in ("batch", "batch_small"):
-        print(f"ours {k} N={d[k]['n_queries']}: {fmt(d[k]['per_query_us'], 3)} us/query "
-              f"(call median {fmt(d[k]['call_median_ms'], 3)} ms)")
+        print(
+            f"ours {k} N={d[k]['n_queries']}: {fmt(d[k]['per_query_us'], 3)} us/query "
+            f"(call median {fmt(d[k]['call_median_ms'], 3)} ms)"
+        )
     if d["ompl"].get("available"):
-        print(f"OMPL DubinsStateSpace.distance: median {fmt(d['ompl']['median_us'], 2)} us, "
-              f"p95 {fmt(d['ompl']['p95_us'], 2)} us; max rel diff vs ours {d['ompl']['max_rel_diff_vs_ours']:.2e}")
+        print(
+            f"OMPL DubinsStateSpace.distance: median {fmt(d['ompl']['median_us'], 2)} us, "
+            f"p95 {fmt(d['ompl']['p95_us'], 2)} us; max rel diff vs ours {d['ompl']['max_rel_diff_vs_ours']:.2e}"
+        )
     else:
         print(f"OMPL: not available ({d['ompl']['error']})")
     R["smooth_batch"] = fig_smooth_batch(cache, rows_all, 5 if quick else 15)
     for n, v in R["smooth_batch"].items():
         if "_at_" in n:
-            print(f"  {n}: {v['n_queries']} queries (share {v['share']:.3f}), "
-                  f"cpu {fmt(v['cpu_per_query_us'], 2)} us/query")
+            print(
+                f"  {n}: {v['n_queries']} queries (share {v['share']:.3f}), "
+                f"cpu {fmt(v['cpu_per_query_us'], 2)} us/query"
+            )
             continue
         if "malloc" in n:
             if not v.get("per_query_us"):
                 print(f"smooth batch N={n}: failed: {v.get('error')}")
                 continue
-            how = (f"glibc's malloc thresholds at {v['malloc_threshold_mb']} MiB as each service worker sets them"
-                   if v["malloc_threshold_mb"] else "glibc's malloc defaults")
-            print(f"smooth batch N={n}: {fmt(v['per_query_us'], 2)} us/query (cpu {fmt(v['cpu_per_query_us'], 2)}), "
-                  f"in a process of its own with {how} (applied: {v['applied']}), median of {v['repeats']}")
+            how = (
+                f"glibc's malloc thresholds at {v['malloc_threshold_mb']} MiB as each service worker sets them"
+                if v["malloc_threshold_mb"]
+                else "glibc's malloc defaults"
+            )
+            print(
+                f"smooth batch N={n}: {fmt(v['per_query_us'], 2)} us/query (cpu {fmt(v['cpu_per_query_us'], 2)}), "
+                f"in a process of its own with {how} (applied: {v['applied']}), median of {v['repeats']}"
+            )
             continue
-        print(f"smooth batch N={n}: {fmt(v['per_query_us'], 2)} us/query (cpu {fmt(v['cpu_per_query_us'], 2)}), "
-              f"far share {v['vectorised_fraction']:.3f} (the rest: near poses, core.planners.near for all at once)")
+        print(
+            f"smooth batch N={n}: {fmt(v['per_query_us'], 2)} us/query (cpu {fmt(v['cpu_per_query_us'], 2)}), "
+            f"far share {v['vectorised_fraction']:.3f} (the rest: near poses, core.planners.near for all at once)"
+        )
 
     section(f"4. quality vs {REFERENCE_FILE.name} (first {n_ref}), k_max=1, sigma_max=1")
     t0 = time.perf_counter()
@@ -1192,47 +1460,64 @@ def main(argv=None) -> int:
     print(f"valid paths: {q['valid']}/{q['n_queries']}   (words: {q['words']})")
     print(f"our Dubins vs file's dubins_length: max abs diff {q['dubins_ref_max_abs_diff']:.2e} m")
     w = q["worst_ours_over_clothoid"][0]
-    print(f"worst ours/clothoid: #{w['index']} ratio {w['ratio']:.4f} ({w['word']}, distance {w['distance_m']:.2f} m, "
-          f"ours {w['ours']:.4f} m, clothoid {w['clothoid']:.4f} m, Dubins {w['dubins']:.4f} m)")
+    print(
+        f"worst ours/clothoid: #{w['index']} ratio {w['ratio']:.4f} ({w['word']}, distance {w['distance_m']:.2f} m, "
+        f"ours {w['ours']:.4f} m, clothoid {w['clothoid']:.4f} m, Dubins {w['dubins']:.4f} m)"
+    )
     for f in q["failures"]:
         print(f"  FAILURE #{f['index']}: {json.dumps(finite_or_none(f))}")
     print(f"{'group':<6} {'n':>5}  {'ratio':<20} {'median':>8} {'p95':>8} {'max':>8} {'min':>8}")
     for g in ("all", "near", "far"):
         for key in ("ours_over_dubins", "clothoid_over_dubins", "ours_over_clothoid"):
             st = q[g][key]
-            print(f"{g:<6} {q[g]['n']:>5}  {key:<20} " + " ".join(f"{fmt(st[s], 4):>8}" for s in ("median", "p95", "max", "min")))
+            print(
+                f"{g:<6} {q[g]['n']:>5}  {key:<20} "
+                + " ".join(f"{fmt(st[s], 4):>8}" for s in ("median", "p95", "max", "min"))
+            )
         print(f"{g:<6} {q[g]['n']:>5}  ours shorter than clothoid: {q[g]['ours_shorter_than_clothoid']}")
 
     section(f"9. the ramp family vs {REFERENCE_FILE.name} and the bump (first {n_ref}), k_max=1, sigma_max=1")
     R["ramp_quality"] = rq = fig_ramp_quality(cache, n_ref)
-    print(f"{'case':<11} {'ratio':<18} {'median':>9} {'p95':>8} {'max':>8} {'min':>8}  valid  longer (> {RAMP_LONGER_REL:g})")
+    print(
+        f"{'case':<11} {'ratio':<18} {'median':>9} {'p95':>8} {'max':>8} {'min':>8}  valid  longer (> {RAMP_LONGER_REL:g})"
+    )
     for name, _ in RAMP_CASES:
         e = rq[name]
         for key in ("ramp_over_clothoid", "ramp_over_bump", "bump_over_clothoid"):
             st = e[key]
-            extra = f"  {e['valid']}/{rq['n_queries']}  {e['longer_than_clothoid']}" if key == "ramp_over_clothoid" else ""
-            print(f"{name:<11} {key:<18} {fmt(st['median'], 6):>9} {fmt(st['p95'], 4):>8} {fmt(st['max'], 4):>8} "
-                  f"{fmt(st['min'], 4):>8}{extra}")
+            extra = (
+                f"  {e['valid']}/{rq['n_queries']}  {e['longer_than_clothoid']}" if key == "ramp_over_clothoid" else ""
+            )
+            print(
+                f"{name:<11} {key:<18} {fmt(st['median'], 6):>9} {fmt(st['p95'], 4):>8} {fmt(st['max'], 4):>8} "
+                f"{fmt(st['min'], 4):>8}{extra}"
+            )
         for f in e["failures"][:5]:
             print(f"  FAILURE #{f['index']}: {json.dumps(finite_or_none(f))}")
         if name == "rho absent":
             for L in e["longer"]:
-                print(f"  longer #{L['index']}: {L['word']} ramp {L['ramp']:.9f} m, clothoid {L['clothoid']:.9f} m "
-                      f"(ratio {L['ratio']:.7f})")
+                print(
+                    f"  longer #{L['index']}: {L['word']} ramp {L['ramp']:.9f} m, clothoid {L['clothoid']:.9f} m "
+                    f"(ratio {L['ratio']:.7f})"
+                )
     R["ramp_batch"] = rb = fig_ramp_batch(cache, rows_all, 3 if quick else 7)
     for name, e in rb.items():
-        print(f"batch N={e['n_queries']} {name}: ramp {fmt(e['ramp']['per_query_us'], 2)} us/query "
-              f"(cpu {fmt(e['ramp']['cpu_per_query_us'], 2)}), bump {fmt(e['bump']['per_query_us'], 2)} "
-              f"(cpu {fmt(e['bump']['cpu_per_query_us'], 2)}): ratio {e['ratio']:.3f} (cpu {e['cpu_ratio']:.3f}), "
-              f"median of {e['repeats']} interleaved calls each")
+        print(
+            f"batch N={e['n_queries']} {name}: ramp {fmt(e['ramp']['per_query_us'], 2)} us/query "
+            f"(cpu {fmt(e['ramp']['cpu_per_query_us'], 2)}), bump {fmt(e['bump']['per_query_us'], 2)} "
+            f"(cpu {fmt(e['bump']['cpu_per_query_us'], 2)}): ratio {e['ratio']:.3f} (cpu {e['cpu_ratio']:.3f}), "
+            f"median of {e['repeats']} interleaved calls each"
+        )
 
     section("5. start-up of one worker (subprocess: python -c, imports + create_app + lifespan)")
     R["startup"] = st = fig_startup(1 if quick else 3)
     if st.get("available"):
-        print(f"spawn -> ready {fmt(st['spawn_to_ready_s'], 3)} s (interpreter {fmt(st['interpreter_start_s'], 3)} s, "
-              f"imports {fmt(st['imports_s'], 3)} s, create_app {fmt(st['create_app_s'], 4)} s, "
-              f"lifespan {fmt(st['lifespan_s'], 4)} s); RSS ready {fmt(st['rss_ready_mb'])} MB, "
-              f"warm {fmt(st['rss_warm_mb'])} MB (peak {fmt(st['hwm_warm_mb'])} MB)")
+        print(
+            f"spawn -> ready {fmt(st['spawn_to_ready_s'], 3)} s (interpreter {fmt(st['interpreter_start_s'], 3)} s, "
+            f"imports {fmt(st['imports_s'], 3)} s, create_app {fmt(st['create_app_s'], 4)} s, "
+            f"lifespan {fmt(st['lifespan_s'], 4)} s); RSS ready {fmt(st['rss_ready_mb'])} MB, "
+            f"warm {fmt(st['rss_warm_mb'])} MB (peak {fmt(st['hwm_warm_mb'])} MB)"
+        )
     for e in st.get("errors", []):
         print("  start-up error:", e)
 
@@ -1240,14 +1525,21 @@ def main(argv=None) -> int:
     try:
         R["http"] = h = fig_http(poses, warmup)
     except Exception as exc:  # noqa: BLE001
-        R["http"] = h = {"available": True, "ok": False, "status": "exception",
-                         "error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()[-3000:]}
+        R["http"] = h = {
+            "available": True,
+            "ok": False,
+            "status": "exception",
+            "error": f"{type(exc).__name__}: {exc}",
+            "traceback": traceback.format_exc()[-3000:],
+        }
     if not h.get("available"):
         print(f"not available: {h['reason']} (routes: {', '.join(h['routes'])})")
     elif "median_us" in h:
-        print(f"median {fmt(h['median_us'])} us, p95 {fmt(h['p95_us'])} us over {h['n']} sequential requests "
-              f"(server-reported solve_time_ms median {fmt(h.get('server_solve_time_ms_median'), 3)}, "
-              f"response {fmt(h['response_bytes_median'], 0)} bytes)")
+        print(
+            f"median {fmt(h['median_us'])} us, p95 {fmt(h['p95_us'])} us over {h['n']} sequential requests "
+            f"(server-reported solve_time_ms median {fmt(h.get('server_solve_time_ms_median'), 3)}, "
+            f"response {fmt(h['response_bytes_median'], 0)} bytes)"
+        )
         for b in h.get("non_200", []):
             print(f"  non-200: {b}")
     else:
@@ -1260,9 +1552,11 @@ def main(argv=None) -> int:
     else:
         for n_via in (10, 50):
             e = r[f"via_{n_via}"]
-            print(f"{n_via} vias: {e['runs']} runs, median {fmt(e.get('median_ms'))} ms, smooth/Dubins median "
-                  f"{fmt(e['length_over_dubins']['median'], 4)} max {fmt(e['length_over_dubins']['max'], 4)}, "
-                  f"valid {e['valid']}" + (f", errors {e['errors']}" if e["errors"] else ""))
+            print(
+                f"{n_via} vias: {e['runs']} runs, median {fmt(e.get('median_ms'))} ms, smooth/Dubins median "
+                f"{fmt(e['length_over_dubins']['median'], 4)} max {fmt(e['length_over_dubins']['max'], 4)}, "
+                f"valid {e['valid']}" + (f", errors {e['errors']}" if e["errors"] else "")
+            )
 
     section("8. POST /plan/batch end to end (python -m service, 1 worker, loopback)")
     try:
@@ -1276,20 +1570,27 @@ def main(argv=None) -> int:
     # for the ratios, which are against figure 3's row
     bh["core batch just after"] = after = _batch_in_service_process(rows_all[:BATCH_N], 3)
     if after.get("per_query_us"):
-        print(f"core batch N={BATCH_N} (service malloc) again just after these requests: "
-              f"{fmt(after['per_query_us'], 2)} us/query (cpu {fmt(after['cpu_per_query_us'], 2)}); "
-              f"the ratios are against figure 3's {fmt(core, 2)} us/query")
+        print(
+            f"core batch N={BATCH_N} (service malloc) again just after these requests: "
+            f"{fmt(after['per_query_us'], 2)} us/query (cpu {fmt(after['cpu_per_query_us'], 2)}); "
+            f"the ratios are against figure 3's {fmt(core, 2)} us/query"
+        )
     for name, v in bh.items():
         if isinstance(v, dict) and "per_item_us" in v:
-            ratios = (f"; {v['per_item_us'] / core:.2f}x the core batch ({fmt(core, 2)} us/query)" if core else "") + \
-                (f", {v['per_item_us'] / ompl:.1f}x OMPL's Dubins ({fmt(ompl, 2)} us)" if ompl else "")
-            print(f"{name}: {fmt(v['per_item_us'], 1)} us/item{ratios}; {v['response_bytes'] / 1e6:.1f} MB"
-                  + (f", worker peak RSS {fmt(v['worker_peak_rss_mb'])} MB" if v.get("worker_peak_rss_mb") else ""))
+            ratios = (f"; {v['per_item_us'] / core:.2f}x the core batch ({fmt(core, 2)} us/query)" if core else "") + (
+                f", {v['per_item_us'] / ompl:.1f}x OMPL's Dubins ({fmt(ompl, 2)} us)" if ompl else ""
+            )
+            print(
+                f"{name}: {fmt(v['per_item_us'], 1)} us/item{ratios}; {v['response_bytes'] / 1e6:.1f} MB"
+                + (f", worker peak RSS {fmt(v['worker_peak_rss_mb'])} MB" if v.get("worker_peak_rss_mb") else "")
+            )
     for name, g in (bh.get("gzip") or {}).items():
-        print(f"gzip (level of service.compression) of the 10000-item {name} answer: {g['bytes'] / 1e6:.1f} MB -> "
-              f"{g['gzip_bytes'] / 1e6:.2f} MB ({g['ratio']:.1f}x) for {fmt(g['cpu_ms'])} ms of CPU "
-              f"({fmt(g['ns_per_byte'], 1)} ns per byte); it pays where the link carries less than "
-              f"{fmt(g['breakeven_mb_per_s'], 0)} MB/s")
+        print(
+            f"gzip (level of service.compression) of the 10000-item {name} answer: {g['bytes'] / 1e6:.1f} MB -> "
+            f"{g['gzip_bytes'] / 1e6:.2f} MB ({g['ratio']:.1f}x) for {fmt(g['cpu_ms'])} ms of CPU "
+            f"({fmt(g['ns_per_byte'], 1)} ns per byte); it pays where the link carries less than "
+            f"{fmt(g['breakeven_mb_per_s'], 0)} MB/s"
+        )
     section(f"10. client overhead: smoothpath.client.Client.plan against the raw server time ({SAMPLE_COUNT} samples)")
     R["client"] = fig_client_overhead(poses[: 40 if quick else 100], 3 if quick else 5)
     from client_overhead import describe as describe_client

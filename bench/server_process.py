@@ -21,12 +21,12 @@ import sys
 import time
 import urllib.error
 import urllib.request
-from pathlib import Path
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Callable, Iterator
+from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-HOST = "127.0.0.1"                 # the only address the benchmarks talk to
+HOST = "127.0.0.1"  # the only address the benchmarks talk to
 STOP_TIMEOUT_S = 15.0
 
 
@@ -63,7 +63,7 @@ def _stat(pid: int) -> list[str] | None:
         text = Path(f"/proc/{pid}/stat").read_text()
     except OSError:
         return None
-    return text[text.rindex(")") + 2:].split()
+    return text[text.rindex(")") + 2 :].split()
 
 
 def _processes() -> Iterator[tuple[int, list[str]]]:
@@ -125,16 +125,26 @@ class ServiceProcess:
     def __init__(self, port: int, workers: int, log_path: Path, drop_env: tuple[str, ...] = ()) -> None:
         self.port = port
         self.base = f"http://{HOST}:{port}"
-        env = {**os.environ, "SMOOTHPATH_HOST": HOST, "SMOOTHPATH_PORT": str(port),
-               "SMOOTHPATH_WORKERS": str(workers),
-               # warning: no access log line per request (it would cost server CPU)
-               "SMOOTHPATH_LOG_LEVEL": "warning"}
+        env = {
+            **os.environ,
+            "SMOOTHPATH_HOST": HOST,
+            "SMOOTHPATH_PORT": str(port),
+            "SMOOTHPATH_WORKERS": str(workers),
+            # warning: no access log line per request (it would cost server CPU)
+            "SMOOTHPATH_LOG_LEVEL": "warning",
+        }
         for name in drop_env:
             env.pop(name, None)
         self.log_path = log_path
         self._log = open(log_path, "wb")
-        self.process = subprocess.Popen([sys.executable, "-m", "smoothpath.service"], cwd=ROOT, env=env,
-                                        stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True)
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "smoothpath.service"],
+            cwd=ROOT,
+            env=env,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
         self.pgid = self.process.pid  # start_new_session: the server leads its own group
 
     def get(self, path: str, timeout: float = 2.0) -> tuple[int, bytes]:

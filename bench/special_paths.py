@@ -44,8 +44,11 @@ VARIANTS = {
     "all on": ({}, None, None),
     "fast_path off": ({"SMOOTHPATH_FAST_PATH": "0"}, ("plan", "server_cpu_ms_per_request"), "all on"),
     "inline off": ({"SMOOTHPATH_PLAN_INLINE_SAMPLES": "0"}, ("plan", "server_cpu_ms_per_request"), "all on"),
-    "inline and plan_threads off": ({"SMOOTHPATH_PLAN_INLINE_SAMPLES": "0", "SMOOTHPATH_PLAN_THREADS": "0"},
-                                    ("plan", "requests_per_s"), "inline off"),
+    "inline and plan_threads off": (
+        {"SMOOTHPATH_PLAN_INLINE_SAMPLES": "0", "SMOOTHPATH_PLAN_THREADS": "0"},
+        ("plan", "requests_per_s"),
+        "inline off",
+    ),
     "accept_threads off": ({"SMOOTHPATH_ACCEPT_THREADS": "0"}, ("plan", "requests_per_s"), "all on"),
     "gc_freeze off": ({"SMOOTHPATH_GC_FREEZE": "0"}, ("plan", "p99"), "all on"),
     "malloc off": ({"SMOOTHPATH_MALLOC_THRESHOLD_MB": "0"}, ("batch", "server_cpu_ms_per_request"), "all on"),
@@ -55,18 +58,26 @@ VARIANTS = {
 def _figures(result: dict) -> dict:
     out = {}
     for phase in result["phases"]:
-        out[phase["phase"].split()[0]] = {"requests_per_s": phase["requests_per_s"], "p99": phase["latency_ms"]["p99"],
-                               "server_cpu_ms_per_request": phase["server_cpu_ms_per_request"],
-                               "errors": phase["errors"], "connections": phase["server_connections_per_process"]}
+        out[phase["phase"].split()[0]] = {
+            "requests_per_s": phase["requests_per_s"],
+            "p99": phase["latency_ms"]["p99"],
+            "server_cpu_ms_per_request": phase["server_cpu_ms_per_request"],
+            "errors": phase["errors"],
+            "connections": phase["server_connections_per_process"],
+        }
     return out
 
 
 def run_load(env: dict, duration: float) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "load.json"
-        subprocess.run([sys.executable, str(ROOT / "bench" / "load.py"), "--duration", str(duration),
-                        "--out", str(out)], env={**os.environ, **env}, check=True, cwd=ROOT,
-                       stdout=subprocess.DEVNULL)
+        subprocess.run(
+            [sys.executable, str(ROOT / "bench" / "load.py"), "--duration", str(duration), "--out", str(out)],
+            env={**os.environ, **env},
+            check=True,
+            cwd=ROOT,
+            stdout=subprocess.DEVNULL,
+        )
         return _figures(json.loads(out.read_text()))
 
 
@@ -88,9 +99,12 @@ def main() -> int:
         for name, (env, _, _) in VARIANTS.items():
             fig = run_load(env, args.duration)
             runs[name].append(fig)
-            print(f"round {r + 1} {name:<28} plan {fig['plan']['requests_per_s']:7.0f} req/s, p99 "
-                  f"{fig['plan']['p99']:6.1f} ms, {fig['plan']['server_cpu_ms_per_request']:.3f} ms CPU/req; "
-                  f"batch {fig['batch']['server_cpu_ms_per_request']:.1f} ms CPU/call", flush=True)
+            print(
+                f"round {r + 1} {name:<28} plan {fig['plan']['requests_per_s']:7.0f} req/s, p99 "
+                f"{fig['plan']['p99']:6.1f} ms, {fig['plan']['server_cpu_ms_per_request']:.3f} ms CPU/req; "
+                f"batch {fig['batch']['server_cpu_ms_per_request']:.1f} ms CPU/call",
+                flush=True,
+            )
 
     def median(name: str, phase: str, figure: str) -> float:
         return statistics.median(run[phase][figure] for run in runs[name])
@@ -106,9 +120,19 @@ def main() -> int:
         report[name] = {"phase": phase, "figure": figure, "baseline": base, "on": on, "off": off, "saves": share}
         print(f"{name:<28} {phase + ' ' + figure:<34} {on:9.3f} {off:9.3f} {100 * share:6.1f}%")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-                                    "rounds": args.rounds, "duration_s": args.duration, "report": report,
-                                    "runs": runs}, indent=2) + "\n")
+    args.out.write_text(
+        json.dumps(
+            {
+                "date": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+                "rounds": args.rounds,
+                "duration_s": args.duration,
+                "report": report,
+                "runs": runs,
+            },
+            indent=2,
+        )
+        + "\n"
+    )
     return 0
 
 

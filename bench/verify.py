@@ -36,14 +36,18 @@ for path in (ROOT, ROOT / "tests"):
 import numpy as np  # noqa: E402
 
 DEFAULT_OUT = ROOT / "bench" / "results" / "verify.json"
-POS_TOL = 1e-9          # m (k_max = 1): the goal reached by the reference's re-integration
-HEAD_TOL = 1e-9         # rad
+POS_TOL = 1e-9  # m (k_max = 1): the goal reached by the reference's re-integration
+HEAD_TOL = 1e-9  # rad
 
 
 def _git_commit():
     try:
-        return subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True,
-                              timeout=10).stdout.strip() or None
+        return (
+            subprocess.run(
+                ["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10
+            ).stdout.strip()
+            or None
+        )
     except (OSError, subprocess.SubprocessError):
         return None
 
@@ -55,15 +59,15 @@ def _body(start, goal, rate, accel, c) -> dict:
     if accel is not None:
         limits["max_curvature_accel"] = accel
     pose = lambda r: {"x": float(r[0]), "y": float(r[1]), "heading": float(r[2])}  # noqa: E731
-    return {"start": pose(start), "goal": pose(goal), "limits": limits, "shape": {"c": c},
-            "sampling": {"count": 2}}
+    return {"start": pose(start), "goal": pose(goal), "limits": limits, "shape": {"c": c}, "sampling": {"count": 2}}
 
 
 def verify_tuning(client, tuning, starts, goals) -> dict:
     """Plan every pair through /plan and compare with the reference: the figures of one tuning."""
-    from smoothpath.core.shapes.tuning import Limits, tune
     from reference.compare import REL_TOL, Reference
     from reference.turns import integrate_segments
+
+    from smoothpath.core.shapes.tuning import Limits, tune
 
     t0 = time.perf_counter()
     answers = []
@@ -78,21 +82,41 @@ def verify_tuning(client, tuning, starts, goals) -> dict:
     missed_goal = 0
     for s, g, a in zip(starts, goals, answers):
         x, y, th = integrate_segments(a["segments"], s, c)
-        if not (math.hypot(x - g[0], y - g[1]) <= POS_TOL and abs(math.remainder(th - g[2], 2 * math.pi)) <= HEAD_TOL
-                and a["checks"]["within_limits"]):
+        if not (
+            math.hypot(x - g[0], y - g[1]) <= POS_TOL
+            and abs(math.remainder(th - g[2], 2 * math.pi)) <= HEAD_TOL
+            and a["checks"]["within_limits"]
+        ):
             missed_goal += 1
     t0 = time.perf_counter()
     best, words, _ = Reference(tune(Limits(1.0, tuning[0], tuning[1]), tuning[2])).best(
-        starts, goals, budget=lengths / (1.0 + REL_TOL))
+        starts, goals, budget=lengths / (1.0 + REL_TOL)
+    )
     t_ref = time.perf_counter() - t0
     longer = np.flatnonzero(lengths > best * (1.0 + REL_TOL))
     ratio = lengths[longer] / best[longer]
-    return {"limits": {"max_curvature": 1.0, "max_curvature_rate": tuning[0], "max_curvature_accel": tuning[1]},
-            "c": tuning[2], "c_effective": c, "pairs": int(len(starts)), "longer": int(longer.size),
-            "longer_by_10_percent": int(np.sum(ratio > 1.1)), "worst_ratio": float(ratio.max()) if ratio.size else 1.0,
-            "missed_goal": missed_goal, "plan_s": round(t_plan, 2), "reference_s": round(t_ref, 2),
-            "examples": [{"start": starts[i].tolist(), "goal": goals[i].tolist(), "length": float(lengths[i]),
-                          "reference": float(best[i]), "reference_word": words[i]} for i in longer[:5]]}
+    return {
+        "limits": {"max_curvature": 1.0, "max_curvature_rate": tuning[0], "max_curvature_accel": tuning[1]},
+        "c": tuning[2],
+        "c_effective": c,
+        "pairs": int(len(starts)),
+        "longer": int(longer.size),
+        "longer_by_10_percent": int(np.sum(ratio > 1.1)),
+        "worst_ratio": float(ratio.max()) if ratio.size else 1.0,
+        "missed_goal": missed_goal,
+        "plan_s": round(t_plan, 2),
+        "reference_s": round(t_ref, 2),
+        "examples": [
+            {
+                "start": starts[i].tolist(),
+                "goal": goals[i].tolist(),
+                "length": float(lengths[i]),
+                "reference": float(best[i]),
+                "reference_word": words[i],
+            }
+            for i in longer[:5]
+        ],
+    }
 
 
 def main(argv=None) -> int:
@@ -104,18 +128,25 @@ def main(argv=None) -> int:
     given = sys.argv[1:] if argv is None else list(argv)
 
     from fastapi.testclient import TestClient
-
     from reference.compare import BOX, REL_TOL, TUNINGS, near_pairs
+
     from smoothpath.service.app import create_app
     from smoothpath.service.settings import Settings
 
     per = -(-args.pairs // len(TUNINGS))
     began = time.perf_counter()
-    result = {"command": "make verify" + (f" VERIFY_ARGS='{' '.join(given)}'" if given else ""),
-              "date_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-              "git_commit": _git_commit(), "python": sys.version.split()[0], "platform": platform.platform(),
-              "pairs_per_tuning": per, "seed": args.seed, "positions_m": [-BOX, BOX], "rel_tol": REL_TOL,
-              "tunings": []}
+    result = {
+        "command": "make verify" + (f" VERIFY_ARGS='{' '.join(given)}'" if given else ""),
+        "date_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "git_commit": _git_commit(),
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "pairs_per_tuning": per,
+        "seed": args.seed,
+        "positions_m": [-BOX, BOX],
+        "rel_tol": REL_TOL,
+        "tunings": [],
+    }
     print(f"verify: {per * len(TUNINGS)} near pairs ({per} per tuning), seed {args.seed}", flush=True)
     app = create_app(Settings())
     with TestClient(app, raise_server_exceptions=False) as client:
@@ -123,10 +154,12 @@ def main(argv=None) -> int:
             starts, goals = near_pairs(args.seed * 1000 + k, per)
             row = verify_tuning(client, tuning, starts, goals)
             result["tunings"].append(row)
-            print(f"  rate {tuning[0]!s:>4}  accel {tuning[1]!s:>4}  c {tuning[2]!s:>4}: {row['pairs']} pairs, "
-                  f"{row['longer']} longer than the reference (worst {row['worst_ratio']:.4f}), "
-                  f"{row['missed_goal']} off the goal  [/plan {row['plan_s']} s, reference {row['reference_s']} s]",
-                  flush=True)
+            print(
+                f"  rate {tuning[0]!s:>4}  accel {tuning[1]!s:>4}  c {tuning[2]!s:>4}: {row['pairs']} pairs, "
+                f"{row['longer']} longer than the reference (worst {row['worst_ratio']:.4f}), "
+                f"{row['missed_goal']} off the goal  [/plan {row['plan_s']} s, reference {row['reference_s']} s]",
+                flush=True,
+            )
     total = sum(r["pairs"] for r in result["tunings"])
     longer = sum(r["longer"] for r in result["tunings"])
     missed = sum(r["missed_goal"] for r in result["tunings"])
@@ -134,8 +167,10 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
-    print(f"verify: {total} pairs, {longer} answers longer than the reference by more than {REL_TOL:g} relative, "
-          f"{missed} off the goal; {result['elapsed_s']} s; written to {out}")
+    print(
+        f"verify: {total} pairs, {longer} answers longer than the reference by more than {REL_TOL:g} relative, "
+        f"{missed} off the goal; {result['elapsed_s']} s; written to {out}"
+    )
     return 0 if longer == 0 and missed == 0 else 1
 
 

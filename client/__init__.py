@@ -18,11 +18,39 @@ http:// services, docs/geographic.md for a mission end to end.
 
 from .client import DEFAULT_URL, MAX_BATCH_ITEMS, RETRY_CODES, AsyncClient, Client, plan_body, profile_body
 from .errors import CLIENT_CODES, SmoothpathError
-from .results import (Checks, Dubins, FamilyBranch, Frame, Guidance, PlanResult, PlanSamples, ProfileResult,
-                      ProfileSamples, Segment, Turn)
+from .results import (
+    Checks,
+    Dubins,
+    FamilyBranch,
+    Frame,
+    Guidance,
+    PlanResult,
+    PlanSamples,
+    ProfileResult,
+    ProfileSamples,
+    Segment,
+    Turn,
+)
 
 __all__ = [
-    "AsyncClient", "CLIENT_CODES", "Checks", "Client", "DEFAULT_URL", "Dubins", "FamilyBranch", "Frame", "Guidance",
-    "MAX_BATCH_ITEMS", "PlanResult", "PlanSamples", "ProfileResult", "ProfileSamples", "RETRY_CODES", "Segment",
-    "SmoothpathError", "Turn", "plan_body", "profile_body",
+    "AsyncClient",
+    "CLIENT_CODES",
+    "Checks",
+    "Client",
+    "DEFAULT_URL",
+    "Dubins",
+    "FamilyBranch",
+    "Frame",
+    "Guidance",
+    "MAX_BATCH_ITEMS",
+    "PlanResult",
+    "PlanSamples",
+    "ProfileResult",
+    "ProfileSamples",
+    "RETRY_CODES",
+    "Segment",
+    "SmoothpathError",
+    "Turn",
+    "plan_body",
+    "profile_body",
 ]

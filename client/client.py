@@ -129,11 +129,23 @@ def _error(response: httpx.Response) -> SmoothpathError:
     except ValueError:
         data = None
     if isinstance(data, dict) and isinstance(data.get("code"), str):
-        return SmoothpathError(data["code"], str(data.get("message", "")), data.get("field"), status=response.status_code,
-                               detail=data.get("detail"), request_id=request_id, retry_after=retry_after)
+        return SmoothpathError(
+            data["code"],
+            str(data.get("message", "")),
+            data.get("field"),
+            status=response.status_code,
+            detail=data.get("detail"),
+            request_id=request_id,
+            retry_after=retry_after,
+        )
     text = response.text[:200] if response.content else response.reason_phrase
-    return SmoothpathError(f"http_{response.status_code}", f"the service answered {response.status_code}: {text}",
-                           status=response.status_code, request_id=request_id, retry_after=retry_after)
+    return SmoothpathError(
+        f"http_{response.status_code}",
+        f"the service answered {response.status_code}: {text}",
+        status=response.status_code,
+        request_id=request_id,
+        retry_after=retry_after,
+    )
 
 
 def _decode(response: httpx.Response) -> Any:
@@ -142,15 +154,20 @@ def _decode(response: httpx.Response) -> Any:
     try:
         return _loads(response.content)
     except ValueError as exc:
-        raise SmoothpathError("bad_response", f"the answer is not JSON ({exc})", status=response.status_code,
-                              request_id=response.headers.get("x-request-id")) from None
+        raise SmoothpathError(
+            "bad_response",
+            f"the answer is not JSON ({exc})",
+            status=response.status_code,
+            request_id=response.headers.get("x-request-id"),
+        ) from None
 
 
 def _item(result: dict[str, Any], offset: int) -> PlanResult | SmoothpathError:
     index = result["index"] + offset
     if "code" in result:
-        return SmoothpathError(result["code"], result["message"], result.get("field"), detail=result.get("detail"),
-                               index=index)
+        return SmoothpathError(
+            result["code"], result["message"], result.get("field"), detail=result.get("detail"), index=index
+        )
     return plan_result({**result, "index": index})
 
 
@@ -175,14 +192,22 @@ def _progress(progress: ProgressFn | bool | None) -> ProgressFn | None:
 
 
 def _chunks(items: Sequence[Any], size: int) -> list[tuple[int, Sequence[Any]]]:
-    return [(first, items[first:first + size]) for first in range(0, len(items), size)]
+    return [(first, items[first : first + size]) for first in range(0, len(items), size)]
 
 
 class _Policy:
     """Settings and retry decisions shared by both clients."""
 
-    def __init__(self, base_url: str, api_key: str | None, timeout: float | None, retries: int, backoff: float,
-                 max_backoff: float, max_batch_items: int) -> None:
+    def __init__(
+        self,
+        base_url: str,
+        api_key: str | None,
+        timeout: float | None,
+        retries: int,
+        backoff: float,
+        max_backoff: float,
+        max_batch_items: int,
+    ) -> None:
         if retries < 0 or backoff < 0 or max_backoff < 0:
             raise ValueError("retries, backoff and max_backoff must be >= 0")
         if not 1 <= max_batch_items:
@@ -210,7 +235,7 @@ class _Policy:
     def delay(self, attempt: int, retry_after: float | None) -> float:
         if retry_after is not None:
             return retry_after
-        return min(self.max_backoff, self.backoff * 2.0 ** attempt) * (0.5 + 0.5 * random.random())
+        return min(self.max_backoff, self.backoff * 2.0**attempt) * (0.5 + 0.5 * random.random())
 
     def retryable(self, response: httpx.Response) -> SmoothpathError | None:
         if response.status_code != 503:
@@ -220,8 +245,10 @@ class _Policy:
 
     def batch_body(self, items: Sequence[Any], samples: bool, frame: str | None) -> dict[str, Any]:
         geo = frame == "wgs84"
-        body: dict[str, Any] = {"items": [plan_body(i, frame=None) if not geo else _geo_item(i) for i in items],
-                                "samples": samples}
+        body: dict[str, Any] = {
+            "items": [plan_body(i, frame=None) if not geo else _geo_item(i) for i in items],
+            "samples": samples,
+        }
         if frame is not None:
             body["frame"] = frame
         return body
@@ -259,15 +286,25 @@ class Client:
     ...     plan.samples.x, plan.length
     """
 
-    def __init__(self, base_url: str = DEFAULT_URL, *, api_key: str | None = None, timeout: float | None = 30.0,
-                 retries: int = 3, backoff: float = 0.25, max_backoff: float = 10.0,
-                 max_batch_items: int = MAX_BATCH_ITEMS, transport: httpx.BaseTransport | None = None,
-                 fast_transport: bool = True) -> None:
+    def __init__(
+        self,
+        base_url: str = DEFAULT_URL,
+        *,
+        api_key: str | None = None,
+        timeout: float | None = 30.0,
+        retries: int = 3,
+        backoff: float = 0.25,
+        max_backoff: float = 10.0,
+        max_batch_items: int = MAX_BATCH_ITEMS,
+        transport: httpx.BaseTransport | None = None,
+        fast_transport: bool = True,
+    ) -> None:
         self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items)
         if transport is None and fast_transport and usable_for(self._policy.base_url):
-            transport = HTTPClientTransport()   # plain http, no proxy: see smoothpath.client.transport
-        self._http = httpx.Client(base_url=self._policy.base_url, headers=self._policy.headers,
-                                  timeout=timeout, transport=transport)
+            transport = HTTPClientTransport()  # plain http, no proxy: see smoothpath.client.transport
+        self._http = httpx.Client(
+            base_url=self._policy.base_url, headers=self._policy.headers, timeout=timeout, transport=transport
+        )
         # POSTs go to the client's transport directly: httpx.Client's per-request machinery (auth and
         # redirect flows, cookies, event hooks), none of which this API uses, costs about 0.4 ms of
         # CPU per request, a third of a /plan's server time (bench/client_overhead.py); and for a plain
@@ -325,8 +362,14 @@ class Client:
         """POST /profile."""
         return profile_result(_decode(self._post("/profile", profile_body(request, **fields))))
 
-    def plan_batch(self, items: Iterable[Mapping[str, Any]], *, samples: bool = False, frame: str | None = None,
-                   progress: ProgressFn | bool | None = None) -> list[PlanResult | SmoothpathError]:
+    def plan_batch(
+        self,
+        items: Iterable[Mapping[str, Any]],
+        *,
+        samples: bool = False,
+        frame: str | None = None,
+        progress: ProgressFn | bool | None = None,
+    ) -> list[PlanResult | SmoothpathError]:
         """POST /plan/batch, in as many requests of at most ``max_batch_items`` items as needed: one
         result per item, in order; an item the service refused is a SmoothpathError (with its
         ``index``), not raised. A request that fails as a whole raises."""
@@ -362,12 +405,22 @@ class AsyncClient:
     """The asynchronous twin of :class:`Client` (same arguments, same results, ``await`` each call).
     ``plan_batch`` sends up to ``concurrency`` of its requests at a time (default 1)."""
 
-    def __init__(self, base_url: str = DEFAULT_URL, *, api_key: str | None = None, timeout: float | None = 30.0,
-                 retries: int = 3, backoff: float = 0.25, max_backoff: float = 10.0,
-                 max_batch_items: int = MAX_BATCH_ITEMS, transport: httpx.AsyncBaseTransport | None = None) -> None:
+    def __init__(
+        self,
+        base_url: str = DEFAULT_URL,
+        *,
+        api_key: str | None = None,
+        timeout: float | None = 30.0,
+        retries: int = 3,
+        backoff: float = 0.25,
+        max_backoff: float = 10.0,
+        max_batch_items: int = MAX_BATCH_ITEMS,
+        transport: httpx.AsyncBaseTransport | None = None,
+    ) -> None:
         self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items)
-        self._http = httpx.AsyncClient(base_url=self._policy.base_url, headers=self._policy.headers,
-                                       timeout=timeout, transport=transport)
+        self._http = httpx.AsyncClient(
+            base_url=self._policy.base_url, headers=self._policy.headers, timeout=timeout, transport=transport
+        )
         self._transport = _transport_of(self._http, self._policy.base_url)  # as Client does
         self._sleep = asyncio.sleep
 
@@ -415,9 +468,15 @@ class AsyncClient:
     async def profile(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> ProfileResult:
         return profile_result(_decode(await self._post("/profile", profile_body(request, **fields))))
 
-    async def plan_batch(self, items: Iterable[Mapping[str, Any]], *, samples: bool = False, frame: str | None = None,
-                         progress: ProgressFn | bool | None = None, concurrency: int = 1,
-                         ) -> list[PlanResult | SmoothpathError]:
+    async def plan_batch(
+        self,
+        items: Iterable[Mapping[str, Any]],
+        *,
+        samples: bool = False,
+        frame: str | None = None,
+        progress: ProgressFn | bool | None = None,
+        concurrency: int = 1,
+    ) -> list[PlanResult | SmoothpathError]:
         items = list(items)
         if concurrency < 1:
             raise ValueError("concurrency must be >= 1")

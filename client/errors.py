@@ -25,9 +25,18 @@ class SmoothpathError(Exception):
     ``index`` (the item's position, for an item of :meth:`Client.plan_batch`).
     """
 
-    def __init__(self, code: str, message: str, field: str | None = None, *, status: int | None = None,
-                 detail: Any = None, request_id: str | None = None, retry_after: float | None = None,
-                 index: int | None = None) -> None:
+    def __init__(
+        self,
+        code: str,
+        message: str,
+        field: str | None = None,
+        *,
+        status: int | None = None,
+        detail: Any = None,
+        request_id: str | None = None,
+        retry_after: float | None = None,
+        index: int | None = None,
+    ) -> None:
         super().__init__(f"{code}: {message}")
         self.code = code
         self.message = message
@@ -39,11 +48,18 @@ class SmoothpathError(Exception):
         self.index = index
 
     def __repr__(self) -> str:
-        return (f"SmoothpathError(code={self.code!r}, field={self.field!r}, message={self.message!r}, "
-                f"status={self.status!r}" + (f", index={self.index}" if self.index is not None else "") + ")")
+        return (
+            f"SmoothpathError(code={self.code!r}, field={self.field!r}, message={self.message!r}, "
+            f"status={self.status!r}" + (f", index={self.index}" if self.index is not None else "") + ")"
+        )
 
     def __eq__(self, other: object) -> bool:
-        return (isinstance(other, SmoothpathError) and (self.code, self.field, self.message, self.status, self.index)
-                == (other.code, other.field, other.message, other.status, other.index))
+        return isinstance(other, SmoothpathError) and (
+            self.code,
+            self.field,
+            self.message,
+            self.status,
+            self.index,
+        ) == (other.code, other.field, other.message, other.status, other.index)
 
     __hash__ = Exception.__hash__

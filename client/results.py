@@ -15,8 +15,19 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "Checks", "Dubins", "FamilyBranch", "Frame", "Guidance", "PlanResult", "PlanSamples", "ProfileResult",
-    "ProfileSamples", "Segment", "Turn", "plan_result", "profile_result",
+    "Checks",
+    "Dubins",
+    "FamilyBranch",
+    "Frame",
+    "Guidance",
+    "PlanResult",
+    "PlanSamples",
+    "ProfileResult",
+    "ProfileSamples",
+    "Segment",
+    "Turn",
+    "plan_result",
+    "profile_result",
 ]
 
 
@@ -26,20 +37,20 @@ def _array(values: Any) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Segment:
-    kind: str                 # "line", "arc" or "transition"
-    s0: float                 # m
-    length: float             # m
-    curvature_start: float    # 1/m
-    curvature_end: float      # 1/m
+    kind: str  # "line", "arc" or "transition"
+    s0: float  # m
+    length: float  # m
+    curvature_start: float  # 1/m
+    curvature_end: float  # 1/m
     c: float | None
 
 
 @dataclass(frozen=True)
 class Turn:
-    direction: str            # "L" or "R"
-    angle: float              # rad
-    kind: str                 # "large" or "small"
-    peak_curvature: float     # 1/m
+    direction: str  # "L" or "R"
+    angle: float  # rad
+    kind: str  # "large" or "small"
+    peak_curvature: float  # 1/m
 
 
 @dataclass(frozen=True)
@@ -147,15 +158,15 @@ class Frame:
     """The plane a wgs84 request was planned in."""
 
     name: str
-    projection: str           # PROJ string
-    centre: tuple[float, float]   # (lat, lon), deg
-    half_width: float         # m
-    max_half_width: float     # m
+    projection: str  # PROJ string
+    centre: tuple[float, float]  # (lat, lon), deg
+    half_width: float  # m
+    max_half_width: float  # m
     scale_error_bound: float
     max_scale_error: float
-    start: tuple[float, float, float]   # (x, y, heading) in the plane
+    start: tuple[float, float, float]  # (x, y, heading) in the plane
     goal: tuple[float, float, float]
-    waypoints: np.ndarray     # (n, 2): x, y in the plane
+    waypoints: np.ndarray  # (n, 2): x, y in the plane
 
 
 @dataclass(frozen=True)
@@ -216,11 +227,10 @@ class ProfileResult:
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
 
-
-
 def _segments(items: list[dict[str, Any]]) -> tuple[Segment, ...]:
-    return tuple(Segment(g["kind"], g["s0"], g["length"], g["curvature_start"], g["curvature_end"], g.get("c"))
-                 for g in items)
+    return tuple(
+        Segment(g["kind"], g["s0"], g["length"], g["curvature_start"], g["curvature_end"], g.get("c")) for g in items
+    )
 
 
 def _frame(f: dict[str, Any] | None) -> Frame | None:
@@ -228,9 +238,18 @@ def _frame(f: dict[str, Any] | None) -> Frame | None:
         return None
     pose = lambda p: (p["x"], p["y"], p["heading"])  # noqa: E731
     vias = np.array([[w["x"], w["y"]] for w in f.get("waypoints", ())], dtype=float).reshape(-1, 2)
-    return Frame(f["name"], f["projection"], (f["centre"]["lat"], f["centre"]["lon"]), f["half_width"],
-                 f["max_half_width"], f["scale_error_bound"], f["max_scale_error"], pose(f["start"]),
-                 pose(f["goal"]), vias)
+    return Frame(
+        f["name"],
+        f["projection"],
+        (f["centre"]["lat"], f["centre"]["lon"]),
+        f["half_width"],
+        f["max_half_width"],
+        f["scale_error_bound"],
+        f["max_scale_error"],
+        pose(f["start"]),
+        pose(f["goal"]),
+        vias,
+    )
 
 
 def plan_result(a: dict[str, Any]) -> PlanResult:
@@ -241,28 +260,55 @@ def plan_result(a: dict[str, Any]) -> PlanResult:
     g = a.get("guidance")
     guidance = None if g is None else Guidance(g)
     c = a["checks"]
-    checks = Checks(c["end_position_error"], c["end_heading_error"], c["max_abs_curvature"],
-                    c["max_abs_curvature_rate"], c["max_abs_curvature_accel"], c["within_limits"],
-                    _array(c["waypoint_errors"]))
+    checks = Checks(
+        c["end_position_error"],
+        c["end_heading_error"],
+        c["max_abs_curvature"],
+        c["max_abs_curvature_rate"],
+        c["max_abs_curvature_accel"],
+        c["within_limits"],
+        _array(c["waypoint_errors"]),
+    )
     d = a["dubins"]
     return PlanResult(
-        word=a["word"], length=a["length"], dubins=Dubins(d["word"], d["length"], _array(d["waypoint_headings"])),
-        parameters=dict(a["parameters"]), segments=_segments(a["segments"]),
+        word=a["word"],
+        length=a["length"],
+        dubins=Dubins(d["word"], d["length"], _array(d["waypoint_headings"])),
+        parameters=dict(a["parameters"]),
+        segments=_segments(a["segments"]),
         turns=tuple(Turn(t["direction"], t["angle"], t["kind"], t["peak_curvature"]) for t in a["turns"]),
-        waypoint_s=_array(a["waypoint_s"]), samples=samples, guidance=guidance, checks=checks,
-        solve_time_ms=a["solve_time_ms"], units=dict(a["units"]), frame=_frame(a.get("frame")),
-        index=a.get("index"), raw=a)
+        waypoint_s=_array(a["waypoint_s"]),
+        samples=samples,
+        guidance=guidance,
+        checks=checks,
+        solve_time_ms=a["solve_time_ms"],
+        units=dict(a["units"]),
+        frame=_frame(a.get("frame")),
+        index=a.get("index"),
+        raw=a,
+    )
 
 
 def profile_result(a: dict[str, Any]) -> ProfileResult:
     """A ProfileResult from a /profile answer."""
     s = a["samples"]
-    samples = ProfileSamples(*(_array(s[k]) for k in ("s", "curvature", "curvature_rate", "curvature_accel", "x", "y",
-                                                      "heading")))
+    samples = ProfileSamples(
+        *(_array(s[k]) for k in ("s", "curvature", "curvature_rate", "curvature_accel", "x", "y", "heading"))
+    )
     family = a.get("family")
     if family is not None:
-        family = {name: FamilyBranch(*(_array(b[k]) for k in ("x", "y", "heading", "angle")))
-                  for name, b in family.items()}
+        family = {
+            name: FamilyBranch(*(_array(b[k]) for k in ("x", "y", "heading", "angle"))) for name, b in family.items()
+        }
     e = a["end_pose"]
-    return ProfileResult(dict(a["parameters"]), dict(a["maxima"]), samples, (e["x"], e["y"], e["heading"]),
-                         _segments(a["segments"]), a.get("turn"), family, dict(a["units"]), raw=a)
+    return ProfileResult(
+        dict(a["parameters"]),
+        dict(a["maxima"]),
+        samples,
+        (e["x"], e["y"], e["heading"]),
+        _segments(a["segments"]),
+        a.get("turn"),
+        family,
+        dict(a["units"]),
+        raw=a,
+    )

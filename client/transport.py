@@ -57,7 +57,7 @@ class HTTPClientTransport(httpx.BaseTransport):
                 return idle.pop(), True
         conn = http.client.HTTPConnection(host, port, timeout=connect_timeout)
         try:
-            conn.connect()                  # http.client sets TCP_NODELAY
+            conn.connect()  # http.client sets TCP_NODELAY
         except TimeoutError as exc:
             raise httpx.ConnectTimeout(str(exc) or "connect timed out") from exc
         except OSError as exc:
@@ -94,7 +94,7 @@ class HTTPClientTransport(httpx.BaseTransport):
             try:
                 sock = conn.sock
                 sock.settimeout(write_timeout)
-                if _CORK:                           # the head and the body leave in one packet
+                if _CORK:  # the head and the body leave in one packet
                     sock.setsockopt(socket.IPPROTO_TCP, _CORK, 1)
                 conn.request(request.method, target, body, headers)
                 if _CORK:
@@ -105,7 +105,7 @@ class HTTPClientTransport(httpx.BaseTransport):
                 content = answer.read()
             except (http.client.RemoteDisconnected, ConnectionResetError, BrokenPipeError) as exc:
                 conn.close()
-                if reused and attempt == 0:          # closed by the server while idle: once more, anew
+                if reused and attempt == 0:  # closed by the server while idle: once more, anew
                     continue
                 error = httpx.WriteError if stage == "write" else httpx.ReadError
                 raise error(str(exc) or type(exc).__name__) from exc
@@ -125,8 +125,13 @@ class HTTPClientTransport(httpx.BaseTransport):
                 conn.close()
             else:
                 self._give_back(host, port, conn)
-            return httpx.Response(answer.status, headers=answer.getheaders(), content=content, request=request,
-                                  extensions={"http_version": b"HTTP/1.1"})
+            return httpx.Response(
+                answer.status,
+                headers=answer.getheaders(),
+                content=content,
+                request=request,
+                extensions={"http_version": b"HTTP/1.1"},
+            )
         raise httpx.RemoteProtocolError("the server closed the connection twice")  # pragma: no cover
 
 

@@ -35,18 +35,30 @@ from functools import lru_cache
 import numpy as np
 
 from .checks import BOUND_RTOL, END_ERROR_RTOL
-from .words.csc_newton import S1 as _S1, S2 as _S2
-from .words.dip_words import dip_pieces
-from .dubins import WORDS as DUBINS_WORDS, dubins_words_batch
+from .dubins import WORDS as DUBINS_WORDS
+from .dubins import dubins_words_batch
 from .errors import CoreError
 from .geometry.path import _CHECK_RULE
-from .words.candidates import CSC_WORDS, SMOOTH_WORDS
 from .geometry.pose_table import PoseTable
 from .shapes.quadrature import heading_nodes, transition_endposes
+from .words.candidates import CSC_WORDS, SMOOTH_WORDS
+from .words.csc_newton import S1 as _S1
+from .words.csc_newton import S2 as _S2
+from .words.dip_words import dip_pieces
 from .words.reversal_words import reversal_pieces
 
-__all__ = ["BatchAnswer", "batch_answer", "LINE", "ARC", "TRANSITION", "SEGMENT_KINDS", "TURN_KINDS",
-           "MAX_SLOTS", "MAX_TURNS", "ragged"]
+__all__ = [
+    "BatchAnswer",
+    "batch_answer",
+    "LINE",
+    "ARC",
+    "TRANSITION",
+    "SEGMENT_KINDS",
+    "TURN_KINDS",
+    "MAX_SLOTS",
+    "MAX_TURNS",
+    "ragged",
+]
 
 #: Segment kinds (``BatchAnswer.seg_kind``), in the order of :data:`SEGMENT_KINDS`.
 LINE, ARC, TRANSITION = 0, 1, 2
@@ -138,9 +150,9 @@ def _turns(table: PoseTable, angle: np.ndarray, k: float, displacements: bool):
         cands.append((ds / table.q) ** (2.0 / 3.0))
     A = cands[0] if len(cands) == 1 else np.minimum(cands[0], cands[1])
     peak = np.where(small, A, np.where(large, 1.0, 0.0))
-    Ln = np.where(small, ds / A, np.where(large, L1, 0.0))      # normalised transition length
+    Ln = np.where(small, ds / A, np.where(large, L1, 0.0))  # normalised transition length
     L = Ln / k
-    Ak = sign * peak * k                                         # signed peak curvature (1/m)
+    Ak = sign * peak * k  # signed peak curvature (1/m)
     arc = np.where(large, delta - L1, 0.0) / k
     kind = np.zeros((m, 3), dtype=np.int8)
     kind[:, 0] = TRANSITION
@@ -149,12 +161,12 @@ def _turns(table: PoseTable, angle: np.ndarray, k: float, displacements: bool):
     length = np.zeros((m, 3))
     k0 = np.zeros((m, 3))
     k1 = np.zeros((m, 3))
-    length[:, 0] = L                                     # rise
+    length[:, 0] = L  # rise
     k1[:, 0] = Ak
-    length[:, 1] = np.where(large, arc, L)               # large: the arc; small: the fall
+    length[:, 1] = np.where(large, arc, L)  # large: the arc; small: the fall
     k0[:, 1] = Ak
     k1[:, 1] = np.where(large, Ak, 0.0)
-    length[:, 2] = np.where(large, L, 0.0)               # large: the fall
+    length[:, 2] = np.where(large, L, 0.0)  # large: the fall
     k0[:, 2] = np.where(large, Ak, 0.0)
     dz = None
     if displacements:
@@ -187,8 +199,9 @@ def _turns(table: PoseTable, angle: np.ndarray, k: float, displacements: bool):
 
 
 # -- the answer --------------------------------------------------------------------------
-def batch_answer(table: PoseTable, starts, goals, result, words=None, limits_given=(True, True),
-                 displacements: bool = False) -> BatchAnswer:
+def batch_answer(
+    table: PoseTable, starts, goals, result, words=None, limits_given=(True, True), displacements: bool = False
+) -> BatchAnswer:
     """The arrays of every query's answer (see the module docstring).
 
     ``result`` is a :class:`core.planners.batch.BatchResult` of ``starts``, ``goals`` (arrays (n, 3))
@@ -227,7 +240,7 @@ def batch_answer(table: PoseTable, starts, goals, result, words=None, limits_giv
     kind[vec, 3] = LINE
     length[vec, 3] = np.where(result.l[vec] > 0.0, result.l[vec] / k, 0.0)
     word_index[vec] = result.word[vec]
-    words_out = [SMOOTH_WORDS[j] for j in word_index.tolist()]     # the others' below
+    words_out = [SMOOTH_WORDS[j] for j in word_index.tolist()]  # the others' below
     si, ss, st, sa = [], [], [], []
     for i in np.nonzero(~result.vector)[0].tolist():
         got = result.scalar.get(i)
@@ -252,7 +265,7 @@ def batch_answer(table: PoseTable, starts, goals, result, words=None, limits_giv
                 kind[i, slot] = LINE
                 length[i, slot] = v / k if v > 0.0 else 0.0
                 slot += 1
-            else:                              # "V": reversal CCC, "D": dip pair
+            else:  # "V": reversal CCC, "D": dip pair
                 if kd == "V":
                     pc, angles, _ = reversal_pieces(table, vals[0], vals[1:], k)
                 else:
@@ -288,17 +301,34 @@ def batch_answer(table: PoseTable, starts, goals, result, words=None, limits_giv
     t_kind[ti, tturn] = info["kind"]
     t_peak[ti, tturn] = info["peak"]
 
-    mask = length > 0.0                    # Path drops zero-length pieces
-    length = np.where(mask, length, 0.0)   # (a negative length would be dropped too)
-    cum = np.cumsum(length, axis=1)        # sequential: Path's running sum, bit for bit
+    mask = length > 0.0  # Path drops zero-length pieces
+    length = np.where(mask, length, 0.0)  # (a negative length would be dropped too)
+    cum = np.cumsum(length, axis=1)  # sequential: Path's running sum, bit for bit
     s0 = np.zeros((n, P))
     s0[:, 1:] = cum[:, :-1]
     total = cum[:, -1].copy()
-    ans = BatchAnswer(n=n, ok=ok, errors=errors, word=words_out, length=total, seg_mask=mask, seg_kind=kind,
-                      seg_length=length, seg_k0=np.where(mask, k0, 0.0), seg_k1=np.where(mask, k1, 0.0),
-                      seg_s0=s0, seg_dz=dz, turn_mask=t_mask, turn_angle=t_angle, turn_left=t_left,
-                      turn_kind=t_kind, turn_peak=t_peak, dubins_word=np.zeros(n, dtype=np.int64),
-                      dubins_length=np.zeros(n), start=starts)
+    ans = BatchAnswer(
+        n=n,
+        ok=ok,
+        errors=errors,
+        word=words_out,
+        length=total,
+        seg_mask=mask,
+        seg_kind=kind,
+        seg_length=length,
+        seg_k0=np.where(mask, k0, 0.0),
+        seg_k1=np.where(mask, k1, 0.0),
+        seg_s0=s0,
+        seg_dz=dz,
+        turn_mask=t_mask,
+        turn_angle=t_angle,
+        turn_left=t_left,
+        turn_kind=t_kind,
+        turn_peak=t_peak,
+        dubins_word=np.zeros(n, dtype=np.int64),
+        dubins_length=np.zeros(n),
+        start=starts,
+    )
     _dubins(ans, starts, goals, k, words)
     _checks(ans, table, starts, goals, limits_given)
     _refuse(ans, starts, goals, k)
@@ -322,12 +352,16 @@ def _refuse(ans: BatchAnswer, starts, goals, k: float) -> None:
             if not math.isfinite(float(arr.sum())):
                 finite &= np.isfinite(arr)
     scale = np.maximum(1.0 / k, ans.length)
-    far = ~(ans.checks["end_position_error"] <= END_ERROR_RTOL * scale) | \
-        ~(ans.checks["end_heading_error"] <= END_ERROR_RTOL)
+    far = ~(ans.checks["end_position_error"] <= END_ERROR_RTOL * scale) | ~(
+        ans.checks["end_heading_error"] <= END_ERROR_RTOL
+    )
     for i in np.nonzero(ans.ok & (~finite | far))[0].tolist():
-        ans.failed[i] = ("a non-finite number in the answer" if not finite[i] else
-                         f"the re-integrated end misses the goal by {ans.checks['end_position_error'][i]:.3g} m, "
-                         f"{ans.checks['end_heading_error'][i]:.3g} rad")
+        ans.failed[i] = (
+            "a non-finite number in the answer"
+            if not finite[i]
+            else f"the re-integrated end misses the goal by {ans.checks['end_position_error'][i]:.3g} m, "
+            f"{ans.checks['end_heading_error'][i]:.3g} rad"
+        )
 
 
 def _dubins(ans: BatchAnswer, starts, goals, k: float, words) -> None:
@@ -390,7 +424,7 @@ def rise_series(shape, beta: np.ndarray) -> np.ndarray:
     """
     beta = np.asarray(beta, dtype=float)
     out = np.empty(beta.shape, dtype=complex)
-    small = beta <= SERIES_SMALL_BETA                 # most rises: far fewer terms
+    small = beta <= SERIES_SMALL_BETA  # most rises: far fewer terms
     for part in (small, ~small):
         if part.any():
             out[part] = _series(shape, beta[part])
@@ -431,10 +465,10 @@ def transition_displacements(shape, k0: np.ndarray, k1: np.ndarray, L: np.ndarra
     i = np.nonzero(series)[0]
     if i.size:
         ai, Li, rise = np.abs(a[i]), L[i], k0[i] == 0.0
-        z = Li * rise_series(shape, ai * Li)                  # 0 -> |a|
-        z = np.where(a[i] < 0.0, np.conj(z), z)               # 0 -> a
+        z = Li * rise_series(shape, ai * Li)  # 0 -> |a|
+        z = np.where(a[i] < 0.0, np.conj(z), z)  # 0 -> a
         phi = 0.5 * a[i] * Li
-        z = np.where(rise, z, (np.cos(phi) + 1j * np.sin(phi)) * np.conj(z))   # a -> 0
+        z = np.where(rise, z, (np.cos(phi) + 1j * np.sin(phi)) * np.conj(z))  # a -> 0
         x[i], y[i] = z.real, z.imag
     j = np.nonzero(~series)[0]
     if j.size:
@@ -474,7 +508,7 @@ def _checks(ans: BatchAnswer, table: PoseTable, starts, goals, limits_given) -> 
     line = k0 == 0.0
     ax = np.where(trans, ex, np.where(line, L, 0.0))
     ay = np.where(trans, ey, 0.0)
-    arc = mask & ~trans & ~line                   # the closed form only where there is an arc
+    arc = mask & ~trans & ~line  # the closed form only where there is an arc
     if arc.any():
         xa, ra = xk[arc], r[arc]
         ax[arc] = np.sin(xa) * ra
@@ -483,9 +517,9 @@ def _checks(ans: BatchAnswer, table: PoseTable, starts, goals, limits_given) -> 
     run = np.empty((n, MAX_SLOTS + 1))
     run[:, 0] = starts[:, 2]
     run[:, 1:] = dth
-    heading = np.cumsum(run, axis=1)              # heading at each slot's start, and the end
+    heading = np.cumsum(run, axis=1)  # heading at each slot's start, and the end
     th = heading[:, -1]
-    cs = np.zeros((n, MAX_SLOTS))                 # of the slots that hold a segment only
+    cs = np.zeros((n, MAX_SLOTS))  # of the slots that hold a segment only
     sn = np.zeros((n, MAX_SLOTS))
     h = heading[:, :-1][mask]
     cs[mask], sn[mask] = np.cos(h), np.sin(h)
@@ -504,7 +538,7 @@ def _checks(ans: BatchAnswer, table: PoseTable, starts, goals, limits_given) -> 
     with np.errstate(divide="ignore", invalid="ignore"):
         rate = np.where(trans, d * shape.max_dh / np.where(trans, L, 1.0), 0.0).max(axis=1) if n else np.zeros(0)
         Ls = np.where(trans, L, 1.0)
-        accel = np.where(trans, d * shape.max_d2h / Ls ** 2, 0.0).max(axis=1) if n else np.zeros(0)
+        accel = np.where(trans, d * shape.max_d2h / Ls**2, 0.0).max(axis=1) if n else np.zeros(0)
     tuning = table.tuning
     rate_given, accel_given = limits_given
     both_omitted = not rate_given and not accel_given
@@ -513,5 +547,11 @@ def _checks(ans: BatchAnswer, table: PoseTable, starts, goals, limits_given) -> 
         within &= rate <= tuning.max_curvature_rate * (1 + BOUND_RTOL)
     if accel_given or both_omitted:
         within &= accel <= tuning.max_curvature_accel * (1 + BOUND_RTOL)
-    ans.checks = {"end_position_error": err, "end_heading_error": herr, "max_abs_curvature": kmax,
-                  "max_abs_curvature_rate": rate, "max_abs_curvature_accel": accel, "within_limits": within}
+    ans.checks = {
+        "end_position_error": err,
+        "end_heading_error": herr,
+        "max_abs_curvature": kmax,
+        "max_abs_curvature_rate": rate,
+        "max_abs_curvature_accel": accel,
+        "within_limits": within,
+    }

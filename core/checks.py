@@ -59,6 +59,11 @@ def path_checks(path: Path, goal, tuning: Tuning) -> dict:
         ok = ok and m["curvature_rate"] <= tuning.max_curvature_rate * (1 + BOUND_RTOL)
     if lim.max_curvature_accel is not None or both_omitted:
         ok = ok and m["curvature_accel"] <= tuning.max_curvature_accel * (1 + BOUND_RTOL)
-    return {"end_position_error": err, "end_heading_error": _angle_diff(th, goal[2]),
-            "max_abs_curvature": m["curvature"], "max_abs_curvature_rate": m["curvature_rate"],
-            "max_abs_curvature_accel": m["curvature_accel"], "within_limits": bool(ok)}
+    return {
+        "end_position_error": err,
+        "end_heading_error": _angle_diff(th, goal[2]),
+        "max_abs_curvature": m["curvature"],
+        "max_abs_curvature_rate": m["curvature_rate"],
+        "max_abs_curvature_accel": m["curvature_accel"],
+        "within_limits": bool(ok),
+    }

@@ -24,8 +24,8 @@ heading grid followed by a continuous local refinement).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Iterable, Sequence
 
 import numpy as np
 from scipy.optimize import minimize_scalar
@@ -317,7 +317,7 @@ def dubins_shortest(
     allowed = _allowed(words)
     k = _check_k(k_max)
     a, b, d = _normalise(_pose(start, "start"), _pose(goal, "goal"), k)
-    cands = []                 # (word, normalised segments, length): one DubinsPath is built
+    cands = []  # (word, normalised segments, length): one DubinsPath is built
     for w in WORDS:
         if w in allowed:
             tpq = _SOLVERS[w](a, b, d)
@@ -330,9 +330,7 @@ def dubins_shortest(
     return DubinsPath(*next(c for c in cands if c[2] <= shortest * (1.0 + TIE_REL_TOL)))
 
 
-def dubins_endpose(
-    start: Sequence[float], path: DubinsPath, k_max: float
-) -> tuple[float, float, float]:
+def dubins_endpose(start: Sequence[float], path: DubinsPath, k_max: float) -> tuple[float, float, float]:
     """End pose of ``path`` driven from ``start``, integrated in closed form.
 
     Parameters
@@ -392,7 +390,7 @@ def csc_first_arcs_batch(x, y, th) -> np.ndarray:
     """
     from .geometry.angles import wrap_2pi
 
-    def _mod2pi_v(x):                   # the module's, with the fast wrap
+    def _mod2pi_v(x):  # the module's, with the fast wrap
         r = wrap_2pi(x)
         return np.where(TWO_PI - r < ANGLE_SNAP_TOL, 0.0, r)
 
@@ -541,8 +539,7 @@ def _refine_heading(f: Callable, f_batch: Callable, h: float, half: float):
     scan = h + np.linspace(-half, half, REFINE_SCAN + 1)
     x = float(scan[int(np.argmin(f_batch(scan)))])
     fx, step = f(x), 2.0 * half / REFINE_SCAN
-    res = minimize_scalar(f, bounds=(x - step, x + step), method="bounded",
-                          options={"xatol": REFINE_XATOL})
+    res = minimize_scalar(f, bounds=(x - step, x + step), method="bounded", options={"xatol": REFINE_XATOL})
     if res.fun < fx:
         x, fx = float(res.x), float(res.fun)
     s, evals = 0.5 * step, 0

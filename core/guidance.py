@@ -41,8 +41,9 @@ def shape_integrals(shape) -> tuple[float, float]:
     return _integrals(shape)
 
 
-def comfort_speed(path: Path, speed: float, max_lateral_accel: float | None = None,
-                  max_lateral_jerk: float | None = None) -> float:
+def comfort_speed(
+    path: Path, speed: float, max_lateral_accel: float | None = None, max_lateral_jerk: float | None = None
+) -> float:
     """Largest constant speed (m/s) <= ``speed`` within the comfort limits."""
     m = true_maxima(path)
     v = speed
@@ -56,8 +57,12 @@ def comfort_speed(path: Path, speed: float, max_lateral_accel: float | None = No
 def guidance(samples: dict, s: np.ndarray, v: float) -> dict:
     """Time law at speed v (m/s) from path samples at arc lengths s (m)."""
     k = samples["curvature"]
-    return {"t": s / v, "turn_rate": v * k, "lateral_accel": v * v * k,
-            "lateral_jerk": v ** 3 * samples["curvature_rate"]}
+    return {
+        "t": s / v,
+        "turn_rate": v * k,
+        "lateral_accel": v * v * k,
+        "lateral_jerk": v**3 * samples["curvature_rate"],
+    }
 
 
 def cost_terms(path: Path, v: float) -> dict:
@@ -72,11 +77,15 @@ def cost_terms(path: Path, v: float) -> dict:
             D = g.curvature_end - k0
             ik2 += g.length * (k0 * k0 + k0 * D + D * D * I2)
             ikp2 += D * D * J / g.length
-        elif g.kind == "ramp":            # closed forms of core.ramp_quadrature
+        elif g.kind == "ramp":  # closed forms of core.ramp_quadrature
             a, b = square_integrals(path.shape, k0, g.curvature_end, g.length, g.ramp_length)
             ik2 += a
             ikp2 += b
         else:
             ik2 += k0 * k0 * g.length
-    return {"lateral_accel_squared": v ** 3 * ik2, "lateral_jerk_squared": v ** 5 * ikp2,
-            "turn_rate_squared": v * ik2, "duration": path.length / v}
+    return {
+        "lateral_accel_squared": v**3 * ik2,
+        "lateral_jerk_squared": v**5 * ikp2,
+        "turn_rate_squared": v * ik2,
+        "duration": path.length / v,
+    }

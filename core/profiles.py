@@ -17,12 +17,20 @@ import numpy as np
 from .errors import InvalidInput
 from .geometry.path import Path, true_maxima
 from .geometry.pose_table import HeadingTable, PoseTable
+from .geometry.turn import turn_pieces
 from .shapes.shape import C_MAX, C_MIN, TanhTanShape
 from .shapes.tuning import Tuning
-from .geometry.turn import turn_pieces
 
-__all__ = ["ProfileResult", "make_profile", "paper_profile", "turn_family",
-           "paper_from_transition", "transition_from_paper", "KINDS", "MAX_TURN_ANGLE"]
+__all__ = [
+    "ProfileResult",
+    "make_profile",
+    "paper_profile",
+    "turn_family",
+    "paper_from_transition",
+    "transition_from_paper",
+    "KINDS",
+    "MAX_TURN_ANGLE",
+]
 
 KINDS = ("rise", "fall", "reversal", "turn")
 #: Largest |turn_angle| (rad) accepted for a single turn.
@@ -43,8 +51,7 @@ def paper_from_transition(k0: float, k1: float, L: float, c: float, s1: float = 
     s2 = s1 + L
     d = math.pi / L
     f = -0.5 * math.pi * (s2 + s1) / (s2 - s1)
-    return {"a": 0.5 * (k1 - k0), "b": 0.5 * (k1 + k0), "c": c, "d": d, "f": f,
-            "s1": s1, "s2": s2}
+    return {"a": 0.5 * (k1 - k0), "b": 0.5 * (k1 + k0), "c": c, "d": d, "f": f, "s1": s1, "s2": s2}
 
 
 def transition_from_paper(a: float, b: float, c: float, d: float, f: float):
@@ -71,8 +78,7 @@ def _result(path: Path, params: dict, transition_length: float, turn=None) -> Pr
     return ProfileResult(path, params, true_maxima(path), path.end, turn)
 
 
-def make_profile(tuning: Tuning, table: PoseTable, kind: str,
-                 turn_angle: float | None = None) -> ProfileResult:
+def make_profile(tuning: Tuning, table: PoseTable, kind: str, turn_angle: float | None = None) -> ProfileResult:
     """The profile of ``kind`` for the tuned shape (lengths m, curvatures 1/m)."""
     k = tuning.k_max
     c = tuning.c
@@ -97,8 +103,12 @@ def make_profile(tuning: Tuning, table: PoseTable, kind: str,
             params = _parameters(tuning, k0, k1, L, c)
         else:
             params = _parameters(tuning, 0.0, 0.0, table.L1 / k, c)
-        turn = {"kind": info.kind, "peak_curvature": info.peak_curvature, "angle": info.angle,
-                "direction": info.direction}
+        turn = {
+            "kind": info.kind,
+            "peak_curvature": info.peak_curvature,
+            "angle": info.angle,
+            "direction": info.direction,
+        }
         return _result(path, params, table.L1 / k, turn)
     raise InvalidInput("kind", f"must be one of {', '.join(KINDS)}")
 
@@ -132,6 +142,10 @@ def turn_family(tuning: Tuning, table: PoseTable, count: int) -> dict:
     large = table.L1 + math.pi * np.arange(1, count + 1) / count
     for name, delta in (("small", small), ("large", large)):
         chord, _, _ = table.chord(delta)
-        out[name] = {"x": chord * np.cos(0.5 * delta) / k, "y": chord * np.sin(0.5 * delta) / k,
-                     "heading": delta.copy(), "angle": delta.copy()}
+        out[name] = {
+            "x": chord * np.cos(0.5 * delta) / k,
+            "y": chord * np.sin(0.5 * delta) / k,
+            "heading": delta.copy(),
+            "angle": delta.copy(),
+        }
     return out

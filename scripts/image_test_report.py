@@ -13,13 +13,19 @@ import os
 import platform
 import re
 import sys
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 BEGIN = "<!-- image-test result: begin (written by scripts/image_test.sh) -->"
 END = "<!-- image-test result: end -->"
-PHASE_NAMES = {"engine": "engine (install and start)", "base": "base bootstrap", "build": "image build",
-               "install_wait": "waiting for make install", "checks": "checks", "stop": "stop and clean up"}
+PHASE_NAMES = {
+    "engine": "engine (install and start)",
+    "base": "base bootstrap",
+    "build": "image build",
+    "install_wait": "waiting for make install",
+    "checks": "checks",
+    "stop": "stop and clean up",
+}
 
 
 def _seconds(value: float) -> str:
@@ -37,8 +43,10 @@ def _reference(figures: dict) -> str:
     reference = figures.get("reference_startup_to_ready_s")
     if not reference:
         return ""
-    return (f"; `python -m smoothpath.service` from the checkout, in the same run: {_seconds(reference)}, "
-            f"the container {figures['startup_to_ready_s'] / reference:.2f} times that")
+    return (
+        f"; `python -m smoothpath.service` from the checkout, in the same run: {_seconds(reference)}, "
+        f"the container {figures['startup_to_ready_s'] / reference:.2f} times that"
+    )
 
 
 def block(env: dict[str, str]) -> str:
@@ -48,33 +56,53 @@ def block(env: dict[str, str]) -> str:
     phase_text = ", ".join(f"{PHASE_NAMES.get(name, name)} {float(value):.0f} s" for name, value in phases.items())
     passed, skipped = int(env["PASSED"]), int(env.get("SKIPPED") or 0)
     checks = f"{passed} checks passed" + (f", {skipped} skipped" if skipped else "")
-    engine = f"Docker Engine {env['ENGINE']}" + (" (started by this run, stopped at its end)"
-                                                  if env.get("STARTED_ENGINE") == "yes" else " (already running)")
+    engine = f"Docker Engine {env['ENGINE']}" + (
+        " (started by this run, stopped at its end)" if env.get("STARTED_ENGINE") == "yes" else " (already running)"
+    )
     served = " + ".join(str(count) for count in figures["two_workers_served"])
     rows = [
-        ("image", f"`{figures['image']}`: {size / 1e6:.0f} MB ({size / 2**20:.0f} MiB), {figures['image_layers']} layers"),
+        (
+            "image",
+            f"`{figures['image']}`: {size / 1e6:.0f} MB ({size / 2**20:.0f} MiB), {figures['image_layers']} layers",
+        ),
         ("base image", f"`{env['BASE']}`, {env['BASE_HOW']}"),
         ("engine", engine),
-        ("start-up to ready in the container",
-         f"{_seconds(figures['startup_to_ready_s'])} (container start to the first 200 from /ready; "
-         f"{figures['ready_polls_refused']} polls refused and {figures['ready_polls_503']} answered 503 before it)"
-         + _reference(figures)),
-        ("Docker health check", f"healthy {_seconds(figures['healthy_after_s'])} after the start "
-                                f"(start period {figures['start_period_s']:g} s, interval {figures['health_interval_s']:g} s)"),
-        ("SIGTERM during a slow request",
-         f"a {figures['slow_batch_items']:,}-item /plan/batch answered in full "
-         f"{_seconds(figures['sigterm_request_in_flight_s'])} after the signal; exit 0 "
-         f"{_seconds(figures['sigterm_to_exit_s'])} after it (grace period {figures['grace_period_s']} s)"),
+        (
+            "start-up to ready in the container",
+            f"{_seconds(figures['startup_to_ready_s'])} (container start to the first 200 from /ready; "
+            f"{figures['ready_polls_refused']} polls refused and {figures['ready_polls_503']} answered 503 before it)"
+            + _reference(figures),
+        ),
+        (
+            "Docker health check",
+            f"healthy {_seconds(figures['healthy_after_s'])} after the start "
+            f"(start period {figures['start_period_s']:g} s, interval {figures['health_interval_s']:g} s)",
+        ),
+        (
+            "SIGTERM during a slow request",
+            f"a {figures['slow_batch_items']:,}-item /plan/batch answered in full "
+            f"{_seconds(figures['sigterm_request_in_flight_s'])} after the signal; exit 0 "
+            f"{_seconds(figures['sigterm_to_exit_s'])} after it (grace period {figures['grace_period_s']} s)",
+        ),
         ("two workers", f"/plan requests served per worker: {served}; /metrics gave the sum"),
-        ("numpy, scipy in the image", f"{figures['image_numpy_scipy']['numpy']}, {figures['image_numpy_scipy']['scipy']} "
-                                      "(the answers equal those of `python -m smoothpath.service` from the checkout)"),
-        ("duration of make image-test", f"{float(env['DURATION']):.0f} s; its steps (make install runs beside "
-                                        f"the steps before the checks, the bootstrap beside the engine's "
-                                        f"installation): {phase_text}"),
-        ("machine", f"{os.cpu_count()} cores, {platform.system()} {platform.release()}; load average "
-                    f"{_load(env.get('LOAD', ''))}"),
+        (
+            "numpy, scipy in the image",
+            f"{figures['image_numpy_scipy']['numpy']}, {figures['image_numpy_scipy']['scipy']} "
+            "(the answers equal those of `python -m smoothpath.service` from the checkout)",
+        ),
+        (
+            "duration of make image-test",
+            f"{float(env['DURATION']):.0f} s; its steps (make install runs beside "
+            f"the steps before the checks, the bootstrap beside the engine's "
+            f"installation): {phase_text}",
+        ),
+        (
+            "machine",
+            f"{os.cpu_count()} cores, {platform.system()} {platform.release()}; load average "
+            f"{_load(env.get('LOAD', ''))}",
+        ),
     ]
-    date = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    date = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     lines = [BEGIN, "", f"Last run: {date}, {checks}.", "", "| | |", "|---|---|"]
     lines += [f"| {name} | {value} |" for name, value in rows]
     lines += ["", END]

@@ -26,17 +26,17 @@ from starlette.concurrency import run_in_threadpool
 
 from . import __version__, metrics
 from .allocator import set_malloc_thresholds
-from .errors import install_error_handlers
 from .batch_fastpath import BatchFastPath
 from .batch_schemas import BatchRequest
+from .errors import install_error_handlers
 from .fastpath import PlanFastPath
 from .limits import BodySizeLimit, SolverAdmission
 from .observability import RequestContext
 from .plan_schemas import PlanRequest
-from .security import ApiKeyAuth, cors_options
 from .responses import StrictJSONResponse
 from .routes import batch, health, page, plan, profile
 from .routes import metrics as metrics_route
+from .security import ApiKeyAuth, cors_options
 from .settings import Settings, WarmShape
 
 __all__ = ["create_app"]
@@ -75,8 +75,11 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     cache = PoseTableCache(maxsize=settings.pose_table_cache_size)
     app.state.cache = cache
     # Two-pose POST /plan requests are solved by these threads, in arrival order (service.fastpath).
-    executor = (ThreadPoolExecutor(max_workers=settings.plan_threads, thread_name_prefix="smoothpath-plan")
-                if settings.plan_threads else None)     # 0: FastAPI's thread pool, as for routes
+    executor = (
+        ThreadPoolExecutor(max_workers=settings.plan_threads, thread_name_prefix="smoothpath-plan")
+        if settings.plan_threads
+        else None
+    )  # 0: FastAPI's thread pool, as for routes
     app.state.plan_executor = executor
     await run_in_threadpool(_warm, cache, settings.warm)
     # Everything alive after the warm-up (modules, the app, the warm pose table) lives as long as the

@@ -58,8 +58,14 @@ def _base_loop() -> type:
 class AcceptThreadServer:
     """What ``create_server(sock=...)`` returns here: a thread accepts, the event loop serves."""
 
-    def __init__(self, loop: asyncio.AbstractEventLoop, protocol_factory: Any, sock: socket.socket,
-                 ssl: Any = None, backlog: int = 100) -> None:
+    def __init__(
+        self,
+        loop: asyncio.AbstractEventLoop,
+        protocol_factory: Any,
+        sock: socket.socket,
+        ssl: Any = None,
+        backlog: int = 100,
+    ) -> None:
         self._loop = loop
         self._factory = protocol_factory
         self._sock = sock
@@ -144,12 +150,26 @@ def _make_loop_class() -> type:
     class BalancedLoop(base):  # type: ignore[misc, valid-type]
         """The event loop uvicorn would use, whose ``create_server(sock=...)`` accepts in a thread."""
 
-        async def create_server(self, protocol_factory: Any, host: Any = None, port: Any = None, *,
-                                sock: socket.socket | None = None, **kwargs: Any) -> Any:
-            if (sock is not None and host is None and port is None and available()
-                    and sock.family in (socket.AF_INET, socket.AF_INET6) and sock.type == socket.SOCK_STREAM):
-                return AcceptThreadServer(self, protocol_factory, sock, ssl=kwargs.get("ssl"),
-                                          backlog=kwargs.get("backlog") or 100)
+        async def create_server(
+            self,
+            protocol_factory: Any,
+            host: Any = None,
+            port: Any = None,
+            *,
+            sock: socket.socket | None = None,
+            **kwargs: Any,
+        ) -> Any:
+            if (
+                sock is not None
+                and host is None
+                and port is None
+                and available()
+                and sock.family in (socket.AF_INET, socket.AF_INET6)
+                and sock.type == socket.SOCK_STREAM
+            ):
+                return AcceptThreadServer(
+                    self, protocol_factory, sock, ssl=kwargs.get("ssl"), backlog=kwargs.get("backlog") or 100
+                )
             return await super().create_server(protocol_factory, host, port, sock=sock, **kwargs)
 
     BalancedLoop.__name__ = BalancedLoop.__qualname__ = f"Balanced{base.__name__}"

@@ -135,7 +135,7 @@ def _fast_columns(items: list):
     m = len(items)
     ok = np.ones(m, dtype=bool)
     cols: dict[str, Any] = {}
-    fields = set(chain.from_iterable(items))          # the fields any item has (one C-level pass)
+    fields = set(chain.from_iterable(items))  # the fields any item has (one C-level pass)
     for name in ("start", "goal"):
         try:
             poses = list(map(itemgetter(name), items))
@@ -200,21 +200,25 @@ def _fast_columns(items: list):
                 continue
         ok[i] = False
     cols["c"] = c
-    cols["family"] = ["bump"] * m   # a shape that names its family is read by the model (_from_model)
+    cols["family"] = ["bump"] * m  # a shape that names its family is read by the model (_from_model)
     # words: a list of 1..6 distinct words, or null / absent
     wout: list = [None] * m
     for i, w in _present(items, "words", fields):
         if w is None:
             continue
-        if type(w) is not list or not 1 <= len(w) <= 6 or not all(type(x) is str and x in _WORDS for x in w) \
-                or len(set(w)) != len(w):
+        if (
+            type(w) is not list
+            or not 1 <= len(w) <= 6
+            or not all(type(x) is str and x in _WORDS for x in w)
+            or len(set(w)) != len(w)
+        ):
             ok[i] = False
             continue
         wout[i] = tuple(w)
     cols["words"] = wout
     # speed: a number in (0, MAX_SPEED], default 1
     if "speed" in fields:
-        speeds = list(map(methodcaller("get", "speed", 1.0), items))     # null: not a number, refused
+        speeds = list(map(methodcaller("get", "speed", 1.0), items))  # null: not a number, refused
         sp = _floats(speeds)
     else:
         sp = np.ones(m)
@@ -293,7 +297,11 @@ def _plain_types(item: dict) -> bool:
     are checked there)."""
     for name in ("start", "goal"):
         pose = item.get(name)
-        if type(pose) is not dict or len(pose) != 3 or not all(_is_number(pose.get(k, "")) for k in ("x", "y", "heading")):
+        if (
+            type(pose) is not dict
+            or len(pose) != 3
+            or not all(_is_number(pose.get(k, "")) for k in ("x", "y", "heading"))
+        ):
             return False
     lim = item.get("limits")
     if type(lim) is not dict or not _LIMIT_FIELDS.issuperset(lim) or not _is_number(lim.get("max_curvature", "")):
@@ -323,11 +331,21 @@ def _from_model(cols: dict, i: int, item: PlanRequest) -> None:
 
 
 def _empty(n: int) -> dict:
-    return {"start": np.zeros((n, 3)), "goal": np.zeros((n, 3)), "max_curvature": np.ones(n),
-            "max_curvature_rate": np.full(n, np.nan), "max_curvature_accel": np.full(n, np.nan),
-            "speed": np.ones(n), "step": np.full(n, np.nan), "count": np.full(n, -1, dtype=np.int64),
-            "max_lateral_accel": np.full(n, np.nan), "max_lateral_jerk": np.full(n, np.nan),
-            "c": ["auto"] * n, "family": ["bump"] * n, "words": [None] * n}
+    return {
+        "start": np.zeros((n, 3)),
+        "goal": np.zeros((n, 3)),
+        "max_curvature": np.ones(n),
+        "max_curvature_rate": np.full(n, np.nan),
+        "max_curvature_accel": np.full(n, np.nan),
+        "speed": np.ones(n),
+        "step": np.full(n, np.nan),
+        "count": np.full(n, -1, dtype=np.int64),
+        "max_lateral_accel": np.full(n, np.nan),
+        "max_lateral_jerk": np.full(n, np.nan),
+        "c": ["auto"] * n,
+        "family": ["bump"] * n,
+        "words": [None] * n,
+    }
 
 
 def parse_items(items: list) -> ItemColumns:
@@ -388,6 +406,7 @@ def parse_items(items: list) -> ItemColumns:
         valid[i] = True
     # groups: items sharing (limits, shape.c, shape.family, words)
     k, rate, accel = cols["max_curvature"], cols["max_curvature_rate"], cols["max_curvature_accel"]
+
     def optional(values: np.ndarray) -> list:
         if not np.isnan(values).any():
             return values.tolist()
@@ -402,7 +421,9 @@ def parse_items(items: list) -> ItemColumns:
     elif keys:
         code = {key: j for j, key in enumerate(keys)}
         vi = np.nonzero(valid)[0]
-        group[vi] = np.fromiter(map(code.__getitem__, (key_objects[i] for i in vi.tolist())), dtype=np.int64,
-                                count=vi.size)
-    return ItemColumns(n=n, valid=valid, errors=errors, waypoints=waypoints, models=models, group=group, keys=keys,
-                       **cols)
+        group[vi] = np.fromiter(
+            map(code.__getitem__, (key_objects[i] for i in vi.tolist())), dtype=np.int64, count=vi.size
+        )
+    return ItemColumns(
+        n=n, valid=valid, errors=errors, waypoints=waypoints, models=models, group=group, keys=keys, **cols
+    )

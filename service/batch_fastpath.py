@@ -79,14 +79,14 @@ def long_integer(raw: bytes) -> bool:
     u = np.frombuffer(text, dtype=np.uint8)
     digit = np.zeros(u.size + 2, dtype=bool)
     np.equal(u, 48, out=digit[1:-1])
-    edges = np.flatnonzero(digit[1:] != digit[:-1])               # run starts, run ends, ...
+    edges = np.flatnonzero(digit[1:] != digit[:-1])  # run starts, run ends, ...
     starts, ends = edges[0::2], edges[1::2]
     for i, j in zip(*(a[ends - starts >= LONG_DIGITS].tolist() for a in (starts, ends))):
-        before = raw[i - 1:i]
+        before = raw[i - 1 : i]
         if before == b"-":
-            before = raw[i - 2:i - 1]
-        if before in (b".", b"e", b"E", b"+") or raw[j:j + 1] in (b".", b"e", b"E"):
-            continue              # a fraction or an exponent, or followed by one
+            before = raw[i - 2 : i - 1]
+        if before in (b".", b"e", b"E", b"+") or raw[j : j + 1] in (b".", b"e", b"E"):
+            continue  # a fraction or an exponent, or followed by one
         return True
     return False
 
@@ -97,7 +97,7 @@ def batch_body(raw: bytes, model: type) -> Any:
     if long_integer(raw):
         return None
     try:
-        with paused():    # the items hold no cycles; collections would rescan them as they are made
+        with paused():  # the items hold no cycles; collections would rescan them as they are made
             obj = orjson.loads(raw)
     except orjson.JSONDecodeError:
         return None
@@ -119,15 +119,21 @@ class BatchFastPath(PlanFastPath):
 
     def __init__(self, app: Any, route: Any, model: type) -> None:
         self.app = app
-        self.route = route                  # the APIRoute of POST /plan/batch
+        self.route = route  # the APIRoute of POST /plan/batch
         self.endpoint = route.endpoint
-        self.model = model                  # its body model (BatchRequest)
+        self.model = model  # its body model (BatchRequest)
         self._handlers = None
         _check_signature(route, model)
 
     async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
-        if (scope["type"] != "http" or scope["path"] != _PATH or scope["method"] != "POST"
-                or scope.get("query_string") or scope.get("root_path") or "fastapi.telemetry" in scope):
+        if (
+            scope["type"] != "http"
+            or scope["path"] != _PATH
+            or scope["method"] != "POST"
+            or scope.get("query_string")
+            or scope.get("root_path")
+            or "fastapi.telemetry" in scope
+        ):
             await self.app(scope, receive, send)
             return
         content_type = None
@@ -183,8 +189,10 @@ def _check_signature(route: Any, model: type) -> None:
     anything more (a dependency, a header, a query parameter)."""
     dependant = route.dependant
     found = {
-        "body": [(p.name, p.field_info.annotation if hasattr(p.field_info, "annotation") else None)
-                 for p in dependant.body_params],
+        "body": [
+            (p.name, p.field_info.annotation if hasattr(p.field_info, "annotation") else None)
+            for p in dependant.body_params
+        ],
         "query": [p.name for p in dependant.query_params],
         "other": [p.name for p in (*dependant.header_params, *dependant.cookie_params, *dependant.path_params)],
         "dependencies": len(dependant.dependencies) + len(getattr(route, "dependencies", ()) or ()),
@@ -192,5 +200,7 @@ def _check_signature(route: Any, model: type) -> None:
     }
     expected = {"body": [("body", model)], "query": [], "other": [], "dependencies": 0, "request": "request"}
     if found != expected:
-        raise RuntimeError(f"BatchFastPath: POST /plan/batch no longer has the parameters it calls the route with "
-                           f"(found {found}, expected {expected}): update service/batch_fastpath.py")
+        raise RuntimeError(
+            f"BatchFastPath: POST /plan/batch no longer has the parameters it calls the route with "
+            f"(found {found}, expected {expected}): update service/batch_fastpath.py"
+        )

@@ -22,9 +22,15 @@ import numpy as np
 
 from smoothpath.core.batch_answer import TRANSITION
 from smoothpath.core.errors import InvalidInput
+from smoothpath.core.geometry.path import (
+    MIN_UNIFORM_PANELS,
+    PANEL_GRADED_LEVELS,
+    PANEL_NODES,
+    PANEL_TURN,
+    SAMPLE_NODES,
+    _shape_derivs,
+)
 from smoothpath.core.guidance import shape_integrals
-from smoothpath.core.geometry.path import (MIN_UNIFORM_PANELS, PANEL_GRADED_LEVELS, PANEL_NODES, PANEL_TURN,
-                                            SAMPLE_NODES, _shape_derivs)
 from smoothpath.core.shapes.quadrature import gauss_legendre
 
 from .errors import LimitExceeded
@@ -81,7 +87,7 @@ def panel_tables(heading_table, k0: np.ndarray, k1: np.ndarray, L: np.ndarray) -
     rise = (k0 == 0.0) & (k1 != 0.0)
     fall = (k1 == 0.0) & (k0 != 0.0)
     other = ~(rise | fall)
-    a = np.where(rise, k1, k0)                               # the signed peak of a rise or fall
+    a = np.where(rise, k1, k0)  # the signed peak of a rise or fall
     # the integrals: |a| rises (one per distinct (|a|, L)), and the others as they are
     ik0 = np.where(other, k0, 0.0)
     ik1 = np.where(other, k1, np.abs(a))
@@ -98,7 +104,7 @@ def panel_tables(heading_table, k0: np.ndarray, k1: np.ndarray, L: np.ndarray) -
         sel = np.nonzero(u_rule == r)[0]
         Lr = uL[sel]
         k0L, DL, Lc = (uk0[sel] * Lr)[:, None, None], ((uk1[sel] - uk0[sel]) * Lr)[:, None, None], Lr[:, None, None]
-        phase = DL * H if not uk0[sel].any() else k0L * v + DL * H    # rises: k0 L v is 0
+        phase = DL * H if not uk0[sel].any() else k0L * v + DL * H  # rises: k0 L v is 0
         wL = w * Lc
         # exp(i phase) (w L) as its real and imaginary parts (cos and sin: exp's bits), summed apart
         cum = np.zeros((sel.size, v.shape[0] + 1), dtype=complex)
@@ -117,7 +123,7 @@ def panel_tables(heading_table, k0: np.ndarray, k1: np.ndarray, L: np.ndarray) -
         if not mine.size:
             continue
         sel, table = u_cum[r]
-        row = np.searchsorted(sel, which[mine])              # sel is sorted: the row of each
+        row = np.searchsorted(sel, which[mine])  # sel is sorted: the row of each
         C = table[row]
         neg = (a[mine] < 0.0) & ~other[mine]
         C = np.where(neg[:, None], np.conj(C), C)
@@ -156,26 +162,35 @@ def sample_rows(ans, rows: np.ndarray, idx: np.ndarray, cols, table, samples_lef
         n_floor = np.where(has_step, np.floor(length / np.where(has_step, step, 1.0)), 0.0)
         over_step = has_step & (length / np.where(has_step, step, 1.0) + 2 > max_samples)
     for r in np.nonzero(~has_step & (count > max_samples))[0].tolist():
-        refused[int(rows[r])] = LimitExceeded("sampling.count", f"must be at most {max_samples} (the server's max_samples)")
+        refused[int(rows[r])] = LimitExceeded(
+            "sampling.count", f"must be at most {max_samples} (the server's max_samples)"
+        )
     for r in np.nonzero(over_step)[0].tolist():
         L = float(length[r])
-        refused[int(rows[r])] = LimitExceeded("sampling.step", f"gives more than {max_samples} samples on this "
-                                              f"{L:.6g} m path; use a step of at least "
-                                              f"{L / max(max_samples - 2, 1):.6g} m")
+        refused[int(rows[r])] = LimitExceeded(
+            "sampling.step",
+            f"gives more than {max_samples} samples on this "
+            f"{L:.6g} m path; use a step of at least "
+            f"{L / max(max_samples - 2, 1):.6g} m",
+        )
     ok = np.array([int(r) not in refused for r in rows.tolist()], dtype=bool)
     n_floor = np.where(ok, n_floor, 0.0).astype(np.int64)
     s_last = step * n_floor
     extra = has_step & (length - s_last > 1e-9 * np.where(has_step, step, 1.0))
     ns = np.where(length <= 0.0, 1, np.where(has_step, n_floor + 1 + extra, np.where(count <= 1, 1, count)))
     ns = np.where(ok, ns, 0).astype(np.int64)
-    for r in np.nonzero(ok)[0].tolist():             # the batch's total, in planning order
+    for r in np.nonzero(ok)[0].tolist():  # the batch's total, in planning order
         n = int(ns[r])
         if n > samples_left[0]:
-            refused[int(rows[r])] = LimitExceeded("sampling", (
-                f"the batch answer would hold more than the server's max_samples "
-                f"({max_samples}) samples in total at this item ({n} samples, "
-                f"{samples_left[0]} left); ask for fewer samples per item, fewer items, "
-                "or \"samples\": false"))
+            refused[int(rows[r])] = LimitExceeded(
+                "sampling",
+                (
+                    f"the batch answer would hold more than the server's max_samples "
+                    f"({max_samples}) samples in total at this item ({n} samples, "
+                    f"{samples_left[0]} left); ask for fewer samples per item, fewer items, "
+                    'or "samples": false'
+                ),
+            )
             ok[r] = False
             ns[r] = 0
         else:
@@ -201,12 +216,12 @@ def sample_rows(ans, rows: np.ndarray, idx: np.ndarray, cols, table, samples_lef
         out["t"] = out["s"] / vs
         out["turn_rate"] = vs * k
         out["lateral_accel"] = vs * vs * k
-        out["lateral_jerk"] = vs ** 3 * out["curvature_rate"]
+        out["lateral_jerk"] = vs**3 * out["curvature_rate"]
         ik2, ikp2 = _cost_integrals(ans, rows_k, table)
         out["speed"] = v
         out["duration"] = length[keep] / v
-        out["cost_lateral_accel_squared"] = v ** 3 * ik2
-        out["cost_lateral_jerk_squared"] = v ** 5 * ikp2
+        out["cost_lateral_accel_squared"] = v**3 * ik2
+        out["cost_lateral_jerk_squared"] = v**5 * ikp2
         out["cost_turn_rate_squared"] = v * ik2
     # a non-finite guidance number comes from an extreme speed (service.routes.plan._check_guidance)
     bad = ~np.isfinite(np.stack([out[key] for key in _ROW_KEYS])).all(axis=0)
@@ -220,10 +235,14 @@ def sample_rows(ans, rows: np.ndarray, idx: np.ndarray, cols, table, samples_lef
         for r in np.nonzero(bad)[0].tolist():
             field = "comfort" if v[r] < speed[r] else "speed"
             L = float(length[keep][r])
-            refused[int(rows_k[r])] = InvalidInput(field, (
-                f"gives a guidance speed of {v[r]:.3g} m/s, at which the time law of this {L:.6g} m path "
-                "overflows float64 (its travel time or a cost term is not finite); ask for a higher speed"
-                + (" or looser comfort limits" if field == "comfort" else "")))
+            refused[int(rows_k[r])] = InvalidInput(
+                field,
+                (
+                    f"gives a guidance speed of {v[r]:.3g} m/s, at which the time law of this {L:.6g} m path "
+                    "overflows float64 (its travel time or a cost term is not finite); ask for a higher speed"
+                    + (" or looser comfort limits" if field == "comfort" else "")
+                ),
+            )
             drop.append(r)
         out = _drop_rows(out, np.array(drop))
     return out, refused
@@ -234,7 +253,11 @@ def _drop_rows(out: dict, drop: np.ndarray) -> dict:
     m = off.size - 1
     keep = np.setdiff1d(np.arange(m), drop)
     counts = np.diff(off)[keep]
-    sel = np.concatenate([np.arange(off[r], off[r + 1]) for r in keep.tolist()]) if keep.size else np.zeros(0, dtype=np.int64)
+    sel = (
+        np.concatenate([np.arange(off[r], off[r + 1]) for r in keep.tolist()])
+        if keep.size
+        else np.zeros(0, dtype=np.int64)
+    )
     new = {"offsets": np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)}
     for key, val in out.items():
         if key == "offsets":
@@ -279,7 +302,8 @@ def _sample(ans, rows, length, has_step, step, count, ns, extra, table) -> dict:
     mask = ans.seg_mask[rows]
     kind = ans.seg_kind[rows]
     soff, counts, (f_s0, f_L, f_k0, f_k1, f_kind) = _left_aligned(
-        mask, ans.seg_s0[rows], ans.seg_length[rows], ans.seg_k0[rows], ans.seg_k1[rows], kind)
+        mask, ans.seg_s0[rows], ans.seg_length[rows], ans.seg_k0[rows], ans.seg_k1[rows], kind
+    )
     f_dz = ans.seg_dz[rows][mask] if ans.seg_dz is not None else np.full(f_L.size, np.nan + 0j)
     f_tr = f_kind == TRANSITION
     # panel tables: every distinct transition with a sample in it or without a closed-form displacement
@@ -384,7 +408,7 @@ def _sample(ans, rows, length, has_step, step, count, ns, extra, table) -> dict:
         h0, h1, h2 = _shape_derivs(heading_table.shape, v)
         res[3, ts] = kk0 + D * h0
         res[4, ts] = (D / L) * h1
-        res[5, ts] = (D / L ** 2) * h2
+        res[5, ts] = (D / L**2) * h2
     # rows without segments (goal = start): the start pose
     none = ~has
     if none.any():

@@ -39,22 +39,35 @@ __all__ = ["list_text"]
 
 _NUMPY = orjson.OPT_SERIALIZE_NUMPY
 _COMMA = ord(",")
-_CHECK_KEYS = ("end_position_error", "end_heading_error", "max_abs_curvature", "max_abs_curvature_rate",
-               "max_abs_curvature_accel")
+_CHECK_KEYS = (
+    "end_position_error",
+    "end_heading_error",
+    "max_abs_curvature",
+    "max_abs_curvature_rate",
+    "max_abs_curvature_accel",
+)
 _SAMPLE_KEYS = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
 _GUIDANCE_ARRAYS = ("t", "turn_rate", "lateral_accel", "lateral_jerk")
-_GUIDANCE_ROW = ("speed", "duration", "cost_lateral_accel_squared", "cost_lateral_jerk_squared",
-                 "cost_turn_rate_squared")
+_GUIDANCE_ROW = (
+    "speed",
+    "duration",
+    "cost_lateral_accel_squared",
+    "cost_lateral_jerk_squared",
+    "cost_turn_rate_squared",
+)
 
 #: Digits of a row's template code: a segment's kind (1 + its index in SEGMENT_KINDS; 0: none),
 #: a turn's (1 + 2 * left + its index in TURN_KINDS).
 _SEG_BASE, _TURN_BASE = 4, 5
 _SEG_LABELS = b',"length":%s,"curvature_start":%s,"curvature_end":%s,"c":'
-_CHECKS_TEMPLATE = (b'],"waypoint_s":[],"checks":{"end_position_error":%s,"end_heading_error":%s,'
-                    b'"max_abs_curvature":%s,"max_abs_curvature_rate":%s,"max_abs_curvature_accel":%s,'
-                    b'"within_limits":')
-_AFTER_CHECKS = (b',"waypoint_errors":[],"min_clearance":null,"min_clearance_s":null},"avoidance":null,'
-                 b'"solve_time_ms":%s,"units":')
+_CHECKS_TEMPLATE = (
+    b'],"waypoint_s":[],"checks":{"end_position_error":%s,"end_heading_error":%s,'
+    b'"max_abs_curvature":%s,"max_abs_curvature_rate":%s,"max_abs_curvature_accel":%s,'
+    b'"within_limits":'
+)
+_AFTER_CHECKS = (
+    b',"waypoint_errors":[],"min_clearance":null,"min_clearance_s":null},"avoidance":null,"solve_time_ms":%s,"units":'
+)
 _INDEX_TEMPLATE = b',"index":%s}'
 #: Values of a row: length, dubins length, parameters, then per segment s0, length, k0, k1 (and c
 #: for a transition), per turn angle and peak, the five checks, the solve time, (the samples,) index.
@@ -62,26 +75,48 @@ _HEAD_VALUES = 3
 _TAIL_VALUES = 7
 #: With samples: a row's samples (its seven arrays) and guidance (speed, duration, the four arrays
 #: at the samples, three cost terms, duration again), between units and index.
-_SAMPLE_TEMPLATE = (b',"samples":{"s":[%s]' + b"".join(b',"' + key.encode() + b'":[%s]' for key in
-                                                      ("x", "y", "heading", "curvature", "curvature_rate",
-                                                       "curvature_accel"))
-                    + b'},"guidance":{"speed":%s,"duration":%s,"t":[%s],"turn_rate":[%s],"lateral_accel":[%s],'
-                    b'"lateral_jerk":[%s],"cost":{"lateral_accel_squared":%s,"lateral_jerk_squared":%s,'
-                    b'"turn_rate_squared":%s,"duration":%s}}')
+_SAMPLE_TEMPLATE = (
+    b',"samples":{"s":[%s]'
+    + b"".join(
+        b',"' + key.encode() + b'":[%s]'
+        for key in ("x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
+    )
+    + b'},"guidance":{"speed":%s,"duration":%s,"t":[%s],"turn_rate":[%s],"lateral_accel":[%s],'
+    b'"lateral_jerk":[%s],"cost":{"lateral_accel_squared":%s,"lateral_jerk_squared":%s,'
+    b'"turn_rate_squared":%s,"duration":%s}}'
+)
 _TRANSITION = SEGMENT_KINDS.index("transition")
 
 
 def _template(word: str, dubins_word: str, kinds: list, turns: list, within: bool, tail: bytes) -> bytes:
     """The format string of one result (a comma first): its word, segment kinds and turns
     (direction, kind) and within_limits as text, a ``%s`` for each number."""
-    head = (b',{"word":' + orjson.dumps(word) + b',"length":%s,"dubins":{"word":' + orjson.dumps(dubins_word)
-            + b',"length":%s,"waypoint_headings":[]},"parameters":%s,"segments":[')
-    segs = b",".join(b'{"kind":"' + SEGMENT_KINDS[k].encode() + b'","s0":%s' + _SEG_LABELS
-                     + (b"%s}" if k == _TRANSITION else b"null}") for k in kinds)
-    trn = b",".join(b'{"direction":"' + (b"L" if left else b"R") + b'","angle":%s,"kind":"' + TURN_KINDS[k].encode()
-                    + b'","peak_curvature":%s}' for left, k in turns)
-    return (head + segs + b'],"turns":[' + trn + _CHECKS_TEMPLATE + (b"true" if within else b"false")
-            + _AFTER_CHECKS + tail)
+    head = (
+        b',{"word":'
+        + orjson.dumps(word)
+        + b',"length":%s,"dubins":{"word":'
+        + orjson.dumps(dubins_word)
+        + b',"length":%s,"waypoint_headings":[]},"parameters":%s,"segments":['
+    )
+    segs = b",".join(
+        b'{"kind":"'
+        + SEGMENT_KINDS[k].encode()
+        + b'","s0":%s'
+        + _SEG_LABELS
+        + (b"%s}" if k == _TRANSITION else b"null}")
+        for k in kinds
+    )
+    trn = b",".join(
+        b'{"direction":"'
+        + (b"L" if left else b"R")
+        + b'","angle":%s,"kind":"'
+        + TURN_KINDS[k].encode()
+        + b'","peak_curvature":%s}'
+        for left, k in turns
+    )
+    return (
+        head + segs + b'],"turns":[' + trn + _CHECKS_TEMPLATE + (b"true" if within else b"false") + _AFTER_CHECKS + tail
+    )
 
 
 def _texts(arrays: list) -> list:
@@ -94,7 +129,7 @@ def _texts(arrays: list) -> list:
     values = orjson.dumps(flat, option=_NUMPY)[1:-1].split(b",")
     out, at = [], 0
     for size in sizes:
-        out.append(values[at:at + size])
+        out.append(values[at : at + size])
         at += size
     return out
 
@@ -112,8 +147,13 @@ def _slices(arr: np.ndarray, offsets: np.ndarray) -> list:
     if arr.size == 0:
         return [b""] * m
     per_row = arr.size // m if m else 0
-    if m and per_row and arr.size == per_row * m and offsets[1] == per_row and \
-            bool((np.diff(offsets) == per_row).all()):
+    if (
+        m
+        and per_row
+        and arr.size == per_row * m
+        and offsets[1] == per_row
+        and bool((np.diff(offsets) == per_row).all())
+    ):
         # as many values in every row (the common case): the rows of a 2-D array, split where
         # one ends and the next begins
         return orjson.dumps(np.ascontiguousarray(arr).reshape(m, per_row), option=_NUMPY)[2:-2].split(b"],[")
@@ -130,7 +170,7 @@ def _slices(arr: np.ndarray, offsets: np.ndarray) -> list:
     empty = last < first
     a = np.where(empty, 0, begin[np.minimum(first, arr.size - 1)])
     b = np.where(empty, 0, end[np.maximum(last, 0)])
-    view = memoryview(text)           # slices without copies (bytes % reads any buffer)
+    view = memoryview(text)  # slices without copies (bytes % reads any buffer)
     return [view[i:j] for i, j in zip(a.tolist(), b.tolist())]
 
 
@@ -157,7 +197,7 @@ def list_text(p, n: int, errors: dict, units: bytes, with_samples: bool = False)
         templates = np.insert(templates, k, b"%s")
     out = values.tolist()
     if first_is_error:
-        out[0] = out[0][1:]            # no comma before the first result
+        out[0] = out[0][1:]  # no comma before the first result
     elif m:
         templates[0] = templates[0][1:]
     fmt = b"".join(templates.tolist())
@@ -230,9 +270,9 @@ def _fill(templates: np.ndarray, p, units: bytes, with_samples: bool):
     left = p.turn_left[tm].astype(np.int64)
     tkind = p.turn_kind[tm].astype(np.int64)
     seg_code = np.zeros(m, dtype=np.int64)
-    np.add.at(seg_code, seg_row, (kind + 1) * _SEG_BASE ** rank)
+    np.add.at(seg_code, seg_row, (kind + 1) * _SEG_BASE**rank)
     turn_code = np.zeros(m, dtype=np.int64)
-    np.add.at(turn_code, turn_row, (1 + 2 * left + tkind) * _TURN_BASE ** trank)
+    np.add.at(turn_code, turn_row, (1 + 2 * left + tkind) * _TURN_BASE**trank)
     words = sorted(set(p.word))
     dwords = sorted(set(p.dubins_word))
     word_id = {w: j for j, w in enumerate(words)}
@@ -240,13 +280,13 @@ def _fill(templates: np.ndarray, p, units: bytes, with_samples: bool):
     wid = np.fromiter(map(word_id.__getitem__, p.word), dtype=np.int64, count=m)
     did = np.fromiter(map(dword_id.__getitem__, p.dubins_word), dtype=np.int64, count=m)
     within = np.asarray(p.checks["within_limits"], dtype=bool).astype(np.int64)
-    code = (((seg_code * _TURN_BASE ** 3 + turn_code) * 2 + within) * len(dwords) + did) * len(words) + wid
+    code = (((seg_code * _TURN_BASE**3 + turn_code) * 2 + within) * len(dwords) + did) * len(words) + wid
     shapes, first, which = np.unique(code, return_index=True, return_inverse=True)
     tail = units.replace(b"%", b"%%") + (b"\0" if with_samples else b"") + _INDEX_TEMPLATE
     rows = []
     for r in first.tolist():
-        segs = kind[seg_off[r]:seg_off[r + 1]].tolist()
-        turns = list(zip(left[turn_off[r]:turn_off[r + 1]].tolist(), tkind[turn_off[r]:turn_off[r + 1]].tolist()))
+        segs = kind[seg_off[r] : seg_off[r + 1]].tolist()
+        turns = list(zip(left[turn_off[r] : turn_off[r + 1]].tolist(), tkind[turn_off[r] : turn_off[r + 1]].tolist()))
         rows.append(_template(p.word[r], p.dubins_word[r], segs, turns, bool(within[r]), tail))
     templates[:] = _objects(rows)[which.ravel()]
     # the values: head
@@ -258,12 +298,22 @@ def _fill(templates: np.ndarray, p, units: bytes, with_samples: bool):
     else:
         uniq, inverse = np.unique(p.params, axis=0, return_inverse=True)
         inverse = inverse.ravel()
-    params = [orjson.dumps({"c": float(r[0]), "transition_length": float(r[1]), "max_curvature": float(r[2]),
-                            "max_curvature_rate": float(r[3]), "max_curvature_accel": float(r[4])}) for r in uniq]
+    params = [
+        orjson.dumps(
+            {
+                "c": float(r[0]),
+                "transition_length": float(r[1]),
+                "max_curvature": float(r[2]),
+                "max_curvature_rate": float(r[3]),
+                "max_curvature_accel": float(r[4]),
+            }
+        )
+        for r in uniq
+    ]
     values[b + 2] = _objects(params)[inverse]
     # segments: s0, length, k0, k1, and the row's c after a transition's
     tr = (kind == _TRANSITION).astype(np.int64)
-    before = np.cumsum(4 + tr) - (4 + tr)                 # values of the segments before, in the row
+    before = np.cumsum(4 + tr) - (4 + tr)  # values of the segments before, in the row
     sb = b[seg_row] + _HEAD_VALUES + before - (before[seg_off[:-1][seg_row]] if seg_row.size else 0)
     values[sb] = _objects(S0)
     values[sb + 1] = _objects(SL)
@@ -282,13 +332,17 @@ def _fill(templates: np.ndarray, p, units: bytes, with_samples: bool):
     for j, col in enumerate((E0, E1, E2, E3, E4, MS)):
         values[eb + j] = _objects(col)
     eb = eb + 6
-    values[eb] = _objects(orjson.dumps(np.ascontiguousarray(p.index, dtype=np.int64), option=_NUMPY)[1:-1]
-                          .split(b","))
+    values[eb] = _objects(orjson.dumps(np.ascontiguousarray(p.index, dtype=np.int64), option=_NUMPY)[1:-1].split(b","))
     if not with_samples:
         return values, None
     off = p.sample_offsets
     g = p.guidance
     per_row = _texts([g[key] for key in _GUIDANCE_ROW])
-    columns = [_slices(p.samples[key], off) for key in _SAMPLE_KEYS] + per_row[:2] + \
-        [_slices(g[key], off) for key in _GUIDANCE_ARRAYS] + per_row[2:] + per_row[1:2]
+    columns = (
+        [_slices(p.samples[key], off) for key in _SAMPLE_KEYS]
+        + per_row[:2]
+        + [_slices(g[key], off) for key in _GUIDANCE_ARRAYS]
+        + per_row[2:]
+        + per_row[1:2]
+    )
     return values, columns

@@ -35,8 +35,9 @@ from .responses import NonFiniteOutputError
 __all__ = ["Planned", "write_list", "write_columnar", "finite"]
 
 _NUMPY = orjson.OPT_SERIALIZE_NUMPY
-_UNITS = orjson.dumps({"length": "m", "angle": "rad", "curvature": "1/m", "curvature_rate": "1/m^2",
-                       "curvature_accel": "1/m^3"})
+_UNITS = orjson.dumps(
+    {"length": "m", "angle": "rad", "curvature": "1/m", "curvature_rate": "1/m^2", "curvature_accel": "1/m^3"}
+)
 UNITS = orjson.loads(_UNITS)
 
 
@@ -89,8 +90,13 @@ class Planned:
     extra: dict = field(default_factory=dict)
 
 
-_CHECK_KEYS = ("end_position_error", "end_heading_error", "max_abs_curvature", "max_abs_curvature_rate",
-               "max_abs_curvature_accel")
+_CHECK_KEYS = (
+    "end_position_error",
+    "end_heading_error",
+    "max_abs_curvature",
+    "max_abs_curvature_rate",
+    "max_abs_curvature_accel",
+)
 
 
 def write_list(p: Planned, n: int, errors: dict, with_samples: bool = False, answers: dict | None = None) -> bytes:
@@ -103,8 +109,9 @@ def write_list(p: Planned, n: int, errors: dict, with_samples: bool = False, ans
     if answers:
         assert not p.index.size, "a batch is answered either from arrays or item by item"
         with paused():
-            return orjson.dumps({"results": _results(n, errors, answers), "count": n, "errors": len(errors)},
-                                option=_NUMPY)
+            return orjson.dumps(
+                {"results": _results(n, errors, answers), "count": n, "errors": len(errors)}, option=_NUMPY
+            )
     if p.index.size:
         _finite_list(p, with_samples)
     with paused():
@@ -132,54 +139,67 @@ def _finite_list(p: Planned, with_samples: bool) -> None:
             finite(arr, f"$.guidance.{key}")
 
 
-def write_columnar(p: Planned, n: int, errors: dict, with_samples: bool = False,
-                   answers: dict | None = None) -> bytes:
+def write_columnar(p: Planned, n: int, errors: dict, with_samples: bool = False, answers: dict | None = None) -> bytes:
     """The ``columnar`` answer (see the module docstring); with ``answers`` (the items answered one
     by one, as for :func:`write_list`) the rows are gathered from the answer dicts."""
     if answers:
         assert not p.index.size, "a batch is answered either from arrays or item by item"
         with paused():
-            return orjson.dumps(_columnar_of(_results(n, errors, answers), n, errors, with_samples),
-                                option=_NUMPY)
+            return orjson.dumps(_columnar_of(_results(n, errors, answers), n, errors, with_samples), option=_NUMPY)
     seg_off = np.zeros(p.index.size + 1, dtype=np.int64)
     np.cumsum(p.seg_mask.sum(axis=1), out=seg_off[1:])
     turn_off = np.zeros(p.index.size + 1, dtype=np.int64)
     np.cumsum(p.turn_mask.sum(axis=1), out=turn_off[1:])
     ch = p.checks
-    rows = {"index": p.index, "word": p.word, "length": finite(p.length, "$.rows.length"),
-            "dubins_word": p.dubins_word, "dubins_length": finite(p.dubins_length, "$.rows.dubins_length")}
+    rows = {
+        "index": p.index,
+        "word": p.word,
+        "length": finite(p.length, "$.rows.length"),
+        "dubins_word": p.dubins_word,
+        "dubins_length": finite(p.dubins_length, "$.rows.dubins_length"),
+    }
     params = finite(p.params, "$.rows.parameters")
     for j, key in enumerate(("c", "transition_length", "max_curvature", "max_curvature_rate", "max_curvature_accel")):
         rows[key] = np.ascontiguousarray(params[:, j])
     for key in _CHECK_KEYS:
         rows[key] = finite(ch[key], f"$.rows.{key}")
     rows["within_limits"] = np.ascontiguousarray(ch["within_limits"], dtype=bool)
-    rows["min_clearance"] = rows["min_clearance_s"] = [None] * p.index.size     # no obstacles on this route
+    rows["min_clearance"] = rows["min_clearance_s"] = [None] * p.index.size  # no obstacles on this route
     rows["solve_time_ms"] = finite(p.solve_ms, "$.rows.solve_time_ms")
     kind = p.seg_kind[p.seg_mask]
     out = {
-        "format": "columnar", "count": n, "planned": int(p.index.size),
+        "format": "columnar",
+        "count": n,
+        "planned": int(p.index.size),
         "rows": rows,
-        "segments": {"offsets": seg_off, "kind": [SEGMENT_KINDS[k] for k in kind.tolist()],
-                     "s0": finite(p.seg_s0[p.seg_mask], "$.segments.s0"),
-                     "length": finite(p.seg_length[p.seg_mask], "$.segments.length"),
-                     "curvature_start": finite(p.seg_k0[p.seg_mask], "$.segments.curvature_start"),
-                     "curvature_end": finite(p.seg_k1[p.seg_mask], "$.segments.curvature_end")},
-        "turns": {"offsets": turn_off,
-                  "direction": ["L" if v else "R" for v in p.turn_left[p.turn_mask].tolist()],
-                  "angle": finite(p.turn_angle[p.turn_mask], "$.turns.angle"),
-                  "kind": [TURN_KINDS[k] for k in p.turn_kind[p.turn_mask].tolist()],
-                  "peak_curvature": finite(p.turn_peak[p.turn_mask], "$.turns.peak_curvature")},
+        "segments": {
+            "offsets": seg_off,
+            "kind": [SEGMENT_KINDS[k] for k in kind.tolist()],
+            "s0": finite(p.seg_s0[p.seg_mask], "$.segments.s0"),
+            "length": finite(p.seg_length[p.seg_mask], "$.segments.length"),
+            "curvature_start": finite(p.seg_k0[p.seg_mask], "$.segments.curvature_start"),
+            "curvature_end": finite(p.seg_k1[p.seg_mask], "$.segments.curvature_end"),
+        },
+        "turns": {
+            "offsets": turn_off,
+            "direction": ["L" if v else "R" for v in p.turn_left[p.turn_mask].tolist()],
+            "angle": finite(p.turn_angle[p.turn_mask], "$.turns.angle"),
+            "kind": [TURN_KINDS[k] for k in p.turn_kind[p.turn_mask].tolist()],
+            "peak_curvature": finite(p.turn_peak[p.turn_mask], "$.turns.peak_curvature"),
+        },
     }
     if with_samples:
-        out["samples"] = {"offsets": p.sample_offsets,
-                          **{k: finite(v, f"$.samples.{k}") for k, v in p.samples.items()}}
+        out["samples"] = {"offsets": p.sample_offsets, **{k: finite(v, f"$.samples.{k}") for k, v in p.samples.items()}}
         g = p.guidance
-        out["guidance"] = {"speed": finite(g["speed"], "$.guidance.speed"),
-                           "duration": finite(g["duration"], "$.guidance.duration"),
-                           **{k: finite(g[k], f"$.guidance.{k}") for k in ("t", "turn_rate", "lateral_accel", "lateral_jerk")},
-                           **{k[5:]: finite(g[k], f"$.guidance.{k}") for k in
-                              ("cost_lateral_accel_squared", "cost_lateral_jerk_squared", "cost_turn_rate_squared")}}
+        out["guidance"] = {
+            "speed": finite(g["speed"], "$.guidance.speed"),
+            "duration": finite(g["duration"], "$.guidance.duration"),
+            **{k: finite(g[k], f"$.guidance.{k}") for k in ("t", "turn_rate", "lateral_accel", "lateral_jerk")},
+            **{
+                k[5:]: finite(g[k], f"$.guidance.{k}")
+                for k in ("cost_lateral_accel_squared", "cost_lateral_jerk_squared", "cost_turn_rate_squared")
+            },
+        }
     out["errors"] = [errors[i] for i in sorted(errors)]
     out["units"] = UNITS
     return orjson.dumps(out, option=_NUMPY)
@@ -202,18 +222,21 @@ def _columnar_of(results: list, n: int, errors: dict, with_samples: bool) -> dic
     ``ramp_length`` (null for other rows and segments)."""
     planned = [r for r in results if r is not None and "word" in r]
     ramp = any(r["parameters"].get("family") == "ramp" for r in planned)
-    rows: dict = {"index": [r["index"] for r in planned], "word": [r["word"] for r in planned],
-                  "length": [r["length"] for r in planned],
-                  "dubins_word": [r["dubins"]["word"] for r in planned],
-                  "dubins_length": [r["dubins"]["length"] for r in planned]}
+    rows: dict = {
+        "index": [r["index"] for r in planned],
+        "word": [r["word"] for r in planned],
+        "length": [r["length"] for r in planned],
+        "dubins_word": [r["dubins"]["word"] for r in planned],
+        "dubins_length": [r["dubins"]["length"] for r in planned],
+    }
     for key in ("c", "transition_length", "max_curvature", "max_curvature_rate", "max_curvature_accel"):
         rows[key] = [r["parameters"][key] for r in planned]
     for key in (*_CHECK_KEYS, "within_limits", "min_clearance", "min_clearance_s"):
         rows[key] = [r["checks"].get(key) for r in planned]
-    if any(r.get("avoidance") is not None for r in planned):     # a batch among obstacles
+    if any(r.get("avoidance") is not None for r in planned):  # a batch among obstacles
         rows["avoidance"] = [r.get("avoidance") for r in planned]
     rows["solve_time_ms"] = [r["solve_time_ms"] for r in planned]
-    if any("frame" in r for r in planned):        # a wgs84 batch: every row has its frame block
+    if any("frame" in r for r in planned):  # a wgs84 batch: every row has its frame block
         rows["frame"] = [r.get("frame") for r in planned]
     if ramp:
         rows["family"] = [r["parameters"].get("family", "bump") for r in planned]
@@ -231,24 +254,31 @@ def _columnar_of(results: list, n: int, errors: dict, with_samples: bool) -> dic
         return {"offsets": offsets, **out}
 
     seg_keys = ("kind", "s0", "length", "curvature_start", "curvature_end") + (("ramp_length",) if ramp else ())
-    out = {"format": "columnar", "count": n, "planned": len(planned), "rows": rows,
-           "segments": flat("segments", seg_keys),
-           "turns": flat("turns", ("direction", "angle", "kind", "peak_curvature"))}
+    out = {
+        "format": "columnar",
+        "count": n,
+        "planned": len(planned),
+        "rows": rows,
+        "segments": flat("segments", seg_keys),
+        "turns": flat("turns", ("direction", "angle", "kind", "peak_curvature")),
+    }
     if with_samples:
         keys = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
         if planned and "lat" in planned[0]["samples"]:
             keys += ("lat", "lon", "course")
         offsets = np.zeros(len(planned) + 1, dtype=np.int64)
         np.cumsum([len(r["samples"]["s"]) for r in planned], out=offsets[1:])
-        out["samples"] = {"offsets": offsets,
-                          **{key: _concat([r["samples"][key] for r in planned]) for key in keys}}
+        out["samples"] = {"offsets": offsets, **{key: _concat([r["samples"][key] for r in planned]) for key in keys}}
         g = [r["guidance"] for r in planned]
-        out["guidance"] = {"speed": [x["speed"] for x in g], "duration": [x["duration"] for x in g],
-                           **{key: _concat([x[key] for x in g]) for key in ("t", "turn_rate", "lateral_accel",
-                                                                             "lateral_jerk")},
-                           **{key: [x["cost"][key] for x in g] for key in ("lateral_accel_squared",
-                                                                           "lateral_jerk_squared",
-                                                                           "turn_rate_squared")}}
+        out["guidance"] = {
+            "speed": [x["speed"] for x in g],
+            "duration": [x["duration"] for x in g],
+            **{key: _concat([x[key] for x in g]) for key in ("t", "turn_rate", "lateral_accel", "lateral_jerk")},
+            **{
+                key: [x["cost"][key] for x in g]
+                for key in ("lateral_accel_squared", "lateral_jerk_squared", "turn_rate_squared")
+            },
+        }
     out["errors"] = [errors[i] for i in sorted(errors)]
     out["units"] = planned[0]["units"] if planned else UNITS
     return out

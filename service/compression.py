@@ -47,7 +47,7 @@ def compressed(content: bytes, accept_encoding: str | None, media_type: str = "a
     """A Response of ``content``, gzip-encoded when it is large and the client accepts gzip."""
     headers = {"Vary": "Accept-Encoding"}
     if len(content) >= MIN_GZIP_BYTES and accepts_gzip(accept_encoding):
-        packer = zlib.compressobj(GZIP_LEVEL, zlib.DEFLATED, 31)     # wbits 31: the gzip container
+        packer = zlib.compressobj(GZIP_LEVEL, zlib.DEFLATED, 31)  # wbits 31: the gzip container
         content = packer.compress(content) + packer.flush()
         headers["Content-Encoding"] = "gzip"
     return Response(content, media_type=media_type, headers=headers)

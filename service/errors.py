@@ -73,12 +73,14 @@ _HTTP_CODES = {
 #: Validation errors that are a server limit (a cap that protects the workers), not bad
 #: input as such: (pydantic error type, field path).  A 422 whose errors are all limits
 #: has the code ``limit_exceeded`` (so has one whose errors are of the type ``limit_exceeded``).
-LIMIT_ERRORS = frozenset({
-    ("too_long", "items"),             # POST /plan/batch: MAX_BATCH_ITEMS
-    ("too_long", "waypoints"),         # POST /plan: MAX_WAYPOINTS
-    ("too_long", "obstacles"),         # POST /plan, /plan/batch: MAX_OBSTACLES
-    ("less_than_equal", "family.count"),  # POST /profile: MAX_FAMILY_COUNT
-})
+LIMIT_ERRORS = frozenset(
+    {
+        ("too_long", "items"),  # POST /plan/batch: MAX_BATCH_ITEMS
+        ("too_long", "waypoints"),  # POST /plan: MAX_WAYPOINTS
+        ("too_long", "obstacles"),  # POST /plan, /plan/batch: MAX_OBSTACLES
+        ("less_than_equal", "family.count"),  # POST /profile: MAX_FAMILY_COUNT
+    }
+)
 
 
 class ServiceNotReady(Exception):
@@ -227,7 +229,9 @@ async def _core_error(request: Request, exc: CoreError) -> StrictJSONResponse:
         exc_info=exc,
     )
     if isinstance(exc, SolverFailure):
-        message = "the solver could not produce an answer that meets its accuracy checks; this is a bug and has been logged"
+        message = (
+            "the solver could not produce an answer that meets its accuracy checks; this is a bug and has been logged"
+        )
     else:
         message = "internal error"
     return StrictJSONResponse(error_body(getattr(exc, "code", "internal_error"), message), status_code=500)
@@ -248,8 +252,13 @@ async def _busy(request: Request, exc: ServiceBusy) -> StrictJSONResponse:
 
 
 async def _over_budget(request: Request, exc: OverBudget) -> StrictJSONResponse:
-    logger.warning("over budget on %s %s: %s; request=%s", request.method, request.url.path, exc.message,
-                   _remembered_request(request))
+    logger.warning(
+        "over budget on %s %s: %s; request=%s",
+        request.method,
+        request.url.path,
+        exc.message,
+        _remembered_request(request),
+    )
     return StrictJSONResponse(error_body("over_budget", exc.message), status_code=503)
 
 

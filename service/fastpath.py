@@ -79,15 +79,21 @@ class PlanFastPath:
 
     def __init__(self, app: Any, route: Any, model: type) -> None:
         self.app = app
-        self.route = route                  # the APIRoute of POST /plan (its endpoint is called)
+        self.route = route  # the APIRoute of POST /plan (its endpoint is called)
         self.endpoint = route.endpoint
-        self.model = model                  # its body model (PlanRequest)
+        self.model = model  # its body model (PlanRequest)
         self._handlers: tuple[dict, dict] | None = None
         _check_signature(route, model)
 
     async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
-        if (scope["type"] != "http" or scope["path"] != "/plan" or scope["method"] != "POST"
-                or scope.get("query_string") or scope.get("root_path") or "fastapi.telemetry" in scope):
+        if (
+            scope["type"] != "http"
+            or scope["path"] != "/plan"
+            or scope["method"] != "POST"
+            or scope.get("query_string")
+            or scope.get("root_path")
+            or "fastapi.telemetry" in scope
+        ):
             await self.app(scope, receive, send)
             return
         content_type = None
@@ -130,7 +136,9 @@ class PlanFastPath:
             handler = self._handler(scope, exc)
             if handler is None:
                 raise
-            response = await handler(request, exc) if _is_async(handler) else await run_in_threadpool(handler, request, exc)
+            response = (
+                await handler(request, exc) if _is_async(handler) else await run_in_threadpool(handler, request, exc)
+            )
             if response is None:
                 return
         await response(scope, receive, send)
@@ -143,12 +151,13 @@ class PlanFastPath:
         two_pose = not (body.waypoints or body.obstacles or body.keep_in is not None)
         if two_pose and _inline(body, state.settings.plan_inline_samples):
             return self.endpoint(body, request, None)
-        executor = getattr(state, "plan_executor", None) if two_pose else None   # None: PLAN_THREADS=0
+        executor = getattr(state, "plan_executor", None) if two_pose else None  # None: PLAN_THREADS=0
         if executor is not None:
             context = contextvars.copy_context()  # the request id of the log lines, as anyio copies it
             try:
                 solving = asyncio.get_running_loop().run_in_executor(
-                    executor, context.run, self.endpoint, body, request, None)
+                    executor, context.run, self.endpoint, body, request, None
+                )
             except RuntimeError:  # shut down meanwhile (the server is stopping): the pool still takes it
                 pass
             else:
@@ -227,5 +236,7 @@ def _check_signature(route: Any, model: type) -> None:
     }
     expected = {"body": [("body", model)], "query": ["output"], "other": [], "dependencies": 0, "request": "request"}
     if found != expected:
-        raise RuntimeError(f"PlanFastPath: POST /plan no longer has the parameters it calls the route with "
-                           f"(found {found}, expected {expected}): update service/fastpath.py")
+        raise RuntimeError(
+            f"PlanFastPath: POST /plan no longer has the parameters it calls the route with "
+            f"(found {found}, expected {expected}): update service/fastpath.py"
+        )

@@ -36,7 +36,7 @@ class GeoMission:
 
     frame: geoframe.GeoFrame
     local: PlanRequest
-    input_half_width: float        # max |x| of the request's positions and of its map (m)
+    input_half_width: float  # max |x| of the request's positions and of its map (m)
     half_width: float | None = None  # with the path, once checked
     geo_map: GeoMap | None = None  # the map in [lon, lat] (service/geo_world.py)
     plane: PlaneMap | None = None  # and in this mission's plane
@@ -49,11 +49,15 @@ class GeoMission:
         """The mission's half-width with its path (m); a path past the extent is refused."""
         width = max(self.input_half_width, path_half_width(path))
         if not width <= geoframe.MAX_HALF_WIDTH_M:
-            raise InvalidInput("limits.max_curvature", (
-                f"the path reaches {width:.6g} m from the central meridian of the mission's projection, past "
-                f"the extent of {geoframe.MAX_HALF_WIDTH_M:g} m where its scale error stays below "
-                f"{geoframe.MAX_SCALE_ERROR:g}: its turns (radius at least 1/max_curvature) take it too far east "
-                "or west; allow more curvature, or plan the mission in shorter legs"))
+            raise InvalidInput(
+                "limits.max_curvature",
+                (
+                    f"the path reaches {width:.6g} m from the central meridian of the mission's projection, past "
+                    f"the extent of {geoframe.MAX_HALF_WIDTH_M:g} m where its scale error stays below "
+                    f"{geoframe.MAX_SCALE_ERROR:g}: its turns (radius at least 1/max_curvature) take it too far east "
+                    "or west; allow more curvature, or plan the mission in shorter legs"
+                ),
+            )
         self.half_width = width
         return width
 
@@ -68,8 +72,11 @@ class GeoMission:
             samples["lon"] = lon
             samples["course"] = frame.heading_to_course(samples["heading"], lon, lat)
         answer["frame"] = {
-            "name": "wgs84", "projection": frame.proj, "centre": {"lat": frame.lat0, "lon": frame.lon0},
-            "half_width": self.half_width, "max_half_width": geoframe.MAX_HALF_WIDTH_M,
+            "name": "wgs84",
+            "projection": frame.proj,
+            "centre": {"lat": frame.lat0, "lon": frame.lon0},
+            "half_width": self.half_width,
+            "max_half_width": geoframe.MAX_HALF_WIDTH_M,
             "scale_error_bound": geoframe.scale_error_bound(self.half_width),
             "max_scale_error": geoframe.MAX_SCALE_ERROR,
             "start": {"x": local.start.x, "y": local.start.y, "heading": local.start.heading},
@@ -85,8 +92,11 @@ class GeoMission:
         return answer
 
 
-def to_local(bodies: Sequence[GeoPlanRequest], settings=None, shared: GeoMap | None = None,
-             ) -> list[GeoMission | InvalidInput]:
+def to_local(
+    bodies: Sequence[GeoPlanRequest],
+    settings=None,
+    shared: GeoMap | None = None,
+) -> list[GeoMission | InvalidInput]:
     """The GeoMission of each request (its frame, its local PlanRequest), or the InvalidInput that
     refuses it (a position past the extent, named by its field); one projection call for all.
 
@@ -125,7 +135,7 @@ def to_local(bodies: Sequence[GeoPlanRequest], settings=None, shared: GeoMap | N
     near = geoframe.far_argument(lon_a, lat_a, lon0) <= geoframe.FAR_ARGUMENT
     x, y = np.full(lon_a.shape, math.inf), np.zeros(lon_a.shape)
     x[near], y[near] = geoframe.to_plane(lon_a[near], lat_a[near], lon0[near], lat0[near])
-    inside = np.abs(x) <= geoframe.MAX_HALF_WIDTH_M         # NaN (out of the projection) too
+    inside = np.abs(x) <= geoframe.MAX_HALF_WIDTH_M  # NaN (out of the projection) too
     n = len(bodies)
     first = np.flatnonzero(np.r_[True, owner_a[1:] != owner_a[:-1]])
     last = np.r_[first[1:], len(owner)]
@@ -137,7 +147,8 @@ def to_local(bodies: Sequence[GeoPlanRequest], settings=None, shared: GeoMap | N
     headings = np.zeros(2 * n)
     if good.size:
         headings[np.concatenate([good, good + n])] = geoframe.course_to_heading(
-            courses, lon_a[ends], lat_a[ends], lon0[ends])
+            courses, lon_a[ends], lat_a[ends], lon0[ends]
+        )
     out: list[GeoMission | InvalidInput] = []
     for i, body in enumerate(bodies):
         lo, hi = first[i], last[i]
@@ -145,13 +156,18 @@ def to_local(bodies: Sequence[GeoPlanRequest], settings=None, shared: GeoMap | N
         geo_map = maps[i]
         if not fits[i]:
             j = int(np.flatnonzero(~inside[lo:hi])[0])
-            far = (f"{float(abs(xs[j])):.6g} m" if math.isfinite(xs[j]) else
-                   f"more than {geoframe.FAR_DISTANCE_M:.3g} m")
-            out.append(InvalidInput(fields[i][j], (
-                f"lies {far} from the central meridian of the mission's projection (centre lat "
-                f"{frames[i].lat0:g}, lon {frames[i].lon0:g}), past the extent of {geoframe.MAX_HALF_WIDTH_M:g} m "
-                f"where its scale error stays below {geoframe.MAX_SCALE_ERROR:g}: the mission "
-                f"{'with its map ' if geo_map is not None else ''}is too wide east to west; plan it in shorter legs")))
+            far = f"{float(abs(xs[j])):.6g} m" if math.isfinite(xs[j]) else f"more than {geoframe.FAR_DISTANCE_M:.3g} m"
+            out.append(
+                InvalidInput(
+                    fields[i][j],
+                    (
+                        f"lies {far} from the central meridian of the mission's projection (centre lat "
+                        f"{frames[i].lat0:g}, lon {frames[i].lon0:g}), past the extent of {geoframe.MAX_HALF_WIDTH_M:g} m "
+                        f"where its scale error stays below {geoframe.MAX_SCALE_ERROR:g}: the mission "
+                        f"{'with its map ' if geo_map is not None else ''}is too wide east to west; plan it in shorter legs"
+                    ),
+                )
+            )
             continue
         plane = None
         width = float(np.max(np.abs(xs)))
@@ -164,11 +180,28 @@ def to_local(bodies: Sequence[GeoPlanRequest], settings=None, shared: GeoMap | N
         start = Pose.model_construct(x=float(xs[0]), y=float(ys[0]), heading=float(headings[i]))
         goal = Pose.model_construct(x=float(xs[1]), y=float(ys[1]), heading=float(headings[n + i]))
         vias = [Point.model_construct(x=float(a), y=float(b)) for a, b in zip(xs[2:], ys[2:])]
-        world = {} if plane is None else {"obstacles": plane.obstacles, "keep_in": plane.keep_in,
-                                          "clearance": plane_clearance(geo_map.clearance)}
+        world = (
+            {}
+            if plane is None
+            else {
+                "obstacles": plane.obstacles,
+                "keep_in": plane.keep_in,
+                "clearance": plane_clearance(geo_map.clearance),
+            }
+        )
         local = PlanRequest.model_construct(
-            start=start, goal=goal, waypoints=vias, limits=body.limits, shape=body.shape, speed=body.speed,
-            comfort=body.comfort, sampling=body.sampling, words=body.words, frame="local", **world)
+            start=start,
+            goal=goal,
+            waypoints=vias,
+            limits=body.limits,
+            shape=body.shape,
+            speed=body.speed,
+            comfort=body.comfort,
+            sampling=body.sampling,
+            words=body.words,
+            frame="local",
+            **world,
+        )
         out.append(GeoMission(frames[i], local, width, geo_map=geo_map, plane=plane))
     return out
 
@@ -188,7 +221,7 @@ def path_half_width(path) -> float:
         if seg.kind == "arc" and seg.curvature_start != 0.0:
             k = seg.curvature_start
             lo, hi = sorted((th0, th0 + k * seg.length))
-            for sign in (1.0, -1.0):                      # sin(theta) = sign at sign*pi/2 + 2 pi n
+            for sign in (1.0, -1.0):  # sin(theta) = sign at sign*pi/2 + 2 pi n
                 base = sign * 0.5 * math.pi
                 n = math.ceil((lo - base) / (2.0 * math.pi))
                 if base + 2.0 * math.pi * n <= hi:

@@ -66,16 +66,17 @@ def _lon_lat_message(exc: InvalidInput) -> InvalidInput:
 class PlaneMap:
     """A :class:`GeoMap` in the plane of one frame."""
 
-    obstacles: list                 # GeoPolygon / GeoMultiPolygon models, [x, y] (m)
-    keep_in: Any                    # a GeoPolygon model or None
-    half_width: float               # max |x| of the mapped map (m)
+    obstacles: list  # GeoPolygon / GeoMultiPolygon models, [x, y] (m)
+    keep_in: Any  # a GeoPolygon model or None
+    half_width: float  # max |x| of the mapped map (m)
     _world: Any = field(default=None, repr=False)
 
     def world(self, settings) -> Any:
         """The core's World of this map (its caps were checked on the caller's positions)."""
         if self._world is None:
-            self._world = world_from_request(self.obstacles, self.keep_in, settings, caps=False,
-                                             grow=geoframe.GEOMETRY_TOLERANCE_M)
+            self._world = world_from_request(
+                self.obstacles, self.keep_in, settings, caps=False, grow=geoframe.GEOMETRY_TOLERANCE_M
+            )
         return self._world
 
 
@@ -83,11 +84,11 @@ class PlaneMap:
 class GeoMap:
     """The caller's map in [lon, lat] (see the module docstring)."""
 
-    obstacles: list                 # the request's LonLatPolygon / LonLatMultiPolygon models
-    keep_in: Any                    # a LonLatPolygon model or None
-    clearance: float                # m, on the ground
-    rings: list[np.ndarray]         # every ring, obstacle by obstacle, then keep_in's
-    ring_owner: np.ndarray          # the geometry of each ring: obstacle i, or len(obstacles) for keep_in
+    obstacles: list  # the request's LonLatPolygon / LonLatMultiPolygon models
+    keep_in: Any  # a LonLatPolygon model or None
+    clearance: float  # m, on the ground
+    rings: list[np.ndarray]  # every ring, obstacle by obstacle, then keep_in's
+    ring_owner: np.ndarray  # the geometry of each ring: obstacle i, or len(obstacles) for keep_in
     lon_range: tuple[float, float]  # westmost and eastmost longitude (deg, taken around the first)
     lat_range: tuple[float, float]
     positions: int
@@ -112,14 +113,22 @@ class GeoMap:
         allpts = np.concatenate(rings)
         ref = float(allpts[0, 0])
         rel = geoframe._wrap180(allpts[:, 0] - ref)
-        geo_map = cls(obstacles, keep_in, float(clearance), rings, np.asarray(owner),
-                      (ref + float(rel.min()), ref + float(rel.max())),
-                      (float(allpts[:, 1].min()), float(allpts[:, 1].max())), int(allpts.shape[0]))
+        geo_map = cls(
+            obstacles,
+            keep_in,
+            float(clearance),
+            rings,
+            np.asarray(owner),
+            (ref + float(rel.min()), ref + float(rel.max())),
+            (float(allpts[:, 1].min()), float(allpts[:, 1].max())),
+            int(allpts.shape[0]),
+        )
         geo_map._check_polygons(ref)
         return geo_map
 
     def _check_polygons(self, ref: float) -> None:
         """Every polygon valid in [lon, lat] (longitudes around ``ref``), named as in the local frame."""
+
         def unwrapped(poly):
             return [[[ref + ((p[0] - ref + 180.0) % 360.0 - 180.0), p[1]] for p in ring] for ring in poly]
 
@@ -129,8 +138,11 @@ class GeoMap:
                 if ob.type == "Polygon":
                     polygon_from_rings(unwrapped(ob.coordinates), name)
                 else:
-                    multipolygon_from_parts([unwrapped(p) for p in ob.coordinates], name,
-                                            [f"{name}[{j}]" for j in range(len(ob.coordinates))])
+                    multipolygon_from_parts(
+                        [unwrapped(p) for p in ob.coordinates],
+                        name,
+                        [f"{name}[{j}]" for j in range(len(ob.coordinates))],
+                    )
             if self.keep_in is not None:
                 polygon_from_rings(unwrapped(self.keep_in.coordinates), "keep_in")
         except InvalidInput as exc:
@@ -160,7 +172,7 @@ class GeoMap:
         sizes = [len(r) for r in self.rings]
         lon, lat = np.concatenate(self.rings)[:, :2].T
         near = geoframe.far_argument(lon, lat, frame.lon0) <= geoframe.FAR_ARGUMENT
-        vx = np.full(lon.shape, math.inf)                  # a quarter of the globe away: not projected
+        vx = np.full(lon.shape, math.inf)  # a quarter of the globe away: not projected
         vx[near] = frame.to_plane(lon[near], lat[near])[0]
         far = self._far(np.split(np.abs(vx), np.cumsum(sizes)[:-1]), frame)
         if far is not None:
@@ -168,9 +180,13 @@ class GeoMap:
         cap = MAX_DENSIFICATION * max(self.positions, settings.max_obstacle_vertices)
         mapped = geoframe.rings_to_plane(self.rings, frame, max_positions=cap)
         if isinstance(mapped, int):
-            raise LimitExceeded("obstacles", (
-                f"the map's edges, cut into pieces that follow them to {geoframe.GEOMETRY_TOLERANCE_M:g} m in the "
-                f"plane, would hold {mapped} positions, more than {cap}; simplify the polygons or shorten their edges"))
+            raise LimitExceeded(
+                "obstacles",
+                (
+                    f"the map's edges, cut into pieces that follow them to {geoframe.GEOMETRY_TOLERANCE_M:g} m in the "
+                    f"plane, would hold {mapped} positions, more than {cap}; simplify the polygons or shorten their edges"
+                ),
+            )
         widths = [np.abs(r[:, 0]) for r in mapped]
         far = self._far(widths, frame)
         if far is not None:
@@ -179,11 +195,15 @@ class GeoMap:
         geoms = []
         for geom in [*self.obstacles, *([self.keep_in] if self.keep_in is not None else [])]:
             if geom.type == "Polygon":
-                geoms.append(GeoPolygon.model_construct(type="Polygon",
-                                                        coordinates=[next(it) for _ in geom.coordinates]))
+                geoms.append(
+                    GeoPolygon.model_construct(type="Polygon", coordinates=[next(it) for _ in geom.coordinates])
+                )
             else:
-                geoms.append(GeoMultiPolygon.model_construct(
-                    type="MultiPolygon", coordinates=[[next(it) for _ in poly] for poly in geom.coordinates]))
+                geoms.append(
+                    GeoMultiPolygon.model_construct(
+                        type="MultiPolygon", coordinates=[[next(it) for _ in poly] for poly in geom.coordinates]
+                    )
+                )
         keep_in = geoms.pop() if self.keep_in is not None else None
         return PlaneMap(geoms, keep_in, max(float(w.max()) for w in widths))
 
@@ -194,9 +214,13 @@ class GeoMap:
             if not np.all(w <= geoframe.MAX_HALF_WIDTH_M):
                 worst = float(np.max(np.where(np.isfinite(w), w, math.inf)))
                 reach = f"{worst:.6g} m" if math.isfinite(worst) else f"more than {geoframe.FAR_DISTANCE_M:.3g} m"
-                return InvalidInput(self.field_of(int(self.ring_owner[ring])), (
-                    f"reaches {reach} from the central meridian of the mission's projection (centre lat "
-                    f"{frame.lat0:g}, lon {frame.lon0:g}), past the extent of {geoframe.MAX_HALF_WIDTH_M:g} m where "
-                    f"its scale error stays below {geoframe.MAX_SCALE_ERROR:g}: the mission with its map is too wide "
-                    "east to west; keep only the part of the map around the mission, or plan it in shorter legs"))
+                return InvalidInput(
+                    self.field_of(int(self.ring_owner[ring])),
+                    (
+                        f"reaches {reach} from the central meridian of the mission's projection (centre lat "
+                        f"{frame.lat0:g}, lon {frame.lon0:g}), past the extent of {geoframe.MAX_HALF_WIDTH_M:g} m where "
+                        f"its scale error stays below {geoframe.MAX_SCALE_ERROR:g}: the mission with its map is too wide "
+                        "east to west; keep only the part of the map around the mission, or plan it in shorter legs"
+                    ),
+                )
         return None

@@ -115,8 +115,10 @@ GEOMETRY_TOLERANCE_M = 1e-3
 #: its ends) when cutting it: covers a bend that is not linear along the edge.
 SAGITTA_SAFETY = 1.5
 
-_PIPELINE = ("+proj=pipeline +step +proj=unitconvert +xy_in=deg +xy_out=rad "
-             "+step +proj=tmerc +lat_0=0 +lon_0=0 +k_0=1 +x_0=0 +y_0=0 +ellps=WGS84")
+_PIPELINE = (
+    "+proj=pipeline +step +proj=unitconvert +xy_in=deg +xy_out=rad "
+    "+step +proj=tmerc +lat_0=0 +lon_0=0 +k_0=1 +x_0=0 +y_0=0 +ellps=WGS84"
+)
 _TM = pyproj.Transformer.from_pipeline(_PIPELINE)
 _INVERSE = pyproj.enums.TransformDirection.INVERSE
 
@@ -168,15 +170,19 @@ def _north(dlon: np.ndarray, lat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ex, ey = _differences(dlon[polar], lat[polar], along_lon=True, step=POLAR_STEP)
         phi = np.radians(lat[polar])
         w2 = 1.0 - WGS84_E2 * np.sin(phi) ** 2
-        along = WGS84_A * np.cos(phi) / np.sqrt(w2)            # N cos(phi): the parallel's radius (m)
+        along = WGS84_A * np.cos(phi) / np.sqrt(w2)  # N cos(phi): the parallel's radius (m)
         ratio = np.divide(_meridional_radius(lat[polar]), along, out=np.zeros_like(along), where=along > 0.0)
         dx[polar], dy[polar] = -ey * ratio, ex * ratio
         return dx, dy
     return _differences(dlon, lat, along_lon=False)
 
 
-def _differences(dlon: np.ndarray, lat: np.ndarray, along_lon: bool, step: float = JACOBIAN_STEP,
-                 ) -> tuple[np.ndarray, np.ndarray]:
+def _differences(
+    dlon: np.ndarray,
+    lat: np.ndarray,
+    along_lon: bool,
+    step: float = JACOBIAN_STEP,
+) -> tuple[np.ndarray, np.ndarray]:
     """d(x, y) / d(phi), or d(x, y) / d(lambda) with ``along_lon`` (m/rad), at (dlon, lat) (deg):
     central differences at ``step`` and half of it (rad) with one Richardson step, in one projection call."""
     h = math.degrees(step)
@@ -266,8 +272,7 @@ def mission_centre(lon: Iterable[float], lat: Iterable[float]) -> tuple[float, f
 
 def proj_string(lat0: float, lon0: float) -> str:
     """The PROJ string of the frame centred on (lat0, lon0)."""
-    return (f"+proj=tmerc +lat_0={lat0!r} +lon_0={lon0!r} +k_0=1 +x_0=0 +y_0=0 +ellps=WGS84 "
-            "+units=m +no_defs")
+    return f"+proj=tmerc +lat_0={lat0!r} +lon_0={lon0!r} +k_0=1 +x_0=0 +y_0=0 +ellps=WGS84 +units=m +no_defs"
 
 
 @dataclass(frozen=True)
@@ -316,8 +321,7 @@ class GeoFrame:
 
 # ------------------------------------------------------------------------------ geometry --
 #: Nesting depth of the positions of each GeoJSON geometry type (0: one position).
-GEOMETRY_DEPTH = {"Point": 0, "MultiPoint": 1, "LineString": 1, "MultiLineString": 2, "Polygon": 2,
-                  "MultiPolygon": 3}
+GEOMETRY_DEPTH = {"Point": 0, "MultiPoint": 1, "LineString": 1, "MultiLineString": 2, "Polygon": 2, "MultiPolygon": 3}
 #: Types whose consecutive positions are joined by edges (densified before they are mapped).
 _EDGED = {"LineString": 1, "MultiLineString": 2, "Polygon": 2, "MultiPolygon": 3}
 
@@ -340,7 +344,7 @@ def map_geometry(geometry: dict[str, Any], frame: GeoFrame, to: str) -> dict[str
     if kind not in GEOMETRY_DEPTH:
         raise ValueError(f"not a GeoJSON geometry type: {kind!r}")
     depth = GEOMETRY_DEPTH[kind]
-    lines: list = []   # every run of positions (a line, a ring, a point), in order
+    lines: list = []  # every run of positions (a line, a ring, a point), in order
 
     coords = geometry["coordinates"]
     if depth == 0:
@@ -348,12 +352,14 @@ def map_geometry(geometry: dict[str, Any], frame: GeoFrame, to: str) -> dict[str
     elif kind == "MultiPoint":
         lines.extend([[p] for p in coords])
     else:
+
         def runs(node, level):
             if level == _EDGED[kind] - 1:
                 lines.append(node)
                 return
             for child in node:
                 runs(child, level + 1)
+
         runs(coords, 0)
 
     dense = [_densify(run, frame, to) if kind in _EDGED else np.asarray(run, dtype=float) for run in lines]
@@ -366,7 +372,7 @@ def map_geometry(geometry: dict[str, Any], frame: GeoFrame, to: str) -> dict[str
     mapped = np.column_stack([a, b, allpts[:, 2:]]) if allpts.shape[1] > 2 else np.column_stack([a, b])
     out_runs, first = [], 0
     for n in sizes:
-        out_runs.append(mapped[first:first + n].tolist())
+        out_runs.append(mapped[first : first + n].tolist())
         first += n
 
     it = iter(out_runs)
@@ -375,10 +381,12 @@ def map_geometry(geometry: dict[str, Any], frame: GeoFrame, to: str) -> dict[str
     elif kind == "MultiPoint":
         new = [next(it)[0] for _ in coords]
     else:
+
         def rebuild(node, level):
             if level == _EDGED[kind] - 1:
                 return next(it)
             return [rebuild(child, level + 1) for child in node]
+
         new = rebuild(coords, 0)
     return {**{k: v for k, v in geometry.items() if k not in ("coordinates", "bbox")}, "type": kind, "coordinates": new}
 
@@ -405,13 +413,14 @@ def _densify(run, frame: GeoFrame, to: str) -> np.ndarray:
         seg[:, 1] = b[i] + (b[i + 1] - b[i]) * t
         if pts.shape[1] > 2:
             seg[:, 2:] = pts[i, 2:] + (pts[i + 1, 2:] - pts[i, 2:]) * t[:, None]
-        seg[-1] = pts[i + 1]          # the original vertex, exactly (a ring stays closed)
+        seg[-1] = pts[i + 1]  # the original vertex, exactly (a ring stays closed)
         out.append(seg)
     return np.concatenate(out)
 
 
-def rings_to_plane(rings: list[np.ndarray], frame: GeoFrame, tolerance: float = GEOMETRY_TOLERANCE_M,
-                   max_positions: int | None = None) -> list[np.ndarray] | int:
+def rings_to_plane(
+    rings: list[np.ndarray], frame: GeoFrame, tolerance: float = GEOMETRY_TOLERANCE_M, max_positions: int | None = None
+) -> list[np.ndarray] | int:
     """Lines or rings of [lon, lat] positions (deg; each an (n, 2) array) -> their images in the
     frame's plane ((m, 2) arrays of [x, y], m), every edge cut into pieces whose image lies within
     ``tolerance`` (m) of its chord.
@@ -436,14 +445,14 @@ def rings_to_plane(rings: list[np.ndarray], frame: GeoFrame, tolerance: float = 
     ends = np.cumsum(sizes)
     is_last = np.zeros(len(pts), dtype=bool)
     is_last[ends - 1] = True
-    first = np.flatnonzero(~is_last)                     # edge e joins position first[e] and first[e] + 1
+    first = np.flatnonzero(~is_last)  # edge e joins position first[e] and first[e] + 1
     a0, b0, a1, b1 = lon[first], lat[first], lon[first + 1], lat[first + 1]
     t = np.array([0.25, 0.5, 0.75])
     qa = (a0[:, None] + (a1 - a0)[:, None] * t).ravel()
     qb = (b0[:, None] + (b1 - b0)[:, None] * t).ravel()
     x, y = frame.to_plane(np.concatenate([lon, qa]), np.concatenate([lat, qb]))
-    vx, vy = x[:len(pts)], y[:len(pts)]
-    qx, qy = x[len(pts):].reshape(-1, 3), y[len(pts):].reshape(-1, 3)
+    vx, vy = x[: len(pts)], y[: len(pts)]
+    qx, qy = x[len(pts) :].reshape(-1, 3), y[len(pts) :].reshape(-1, 3)
     # the image's second derivative (in the edge's parameter t in [0, 1]) across the chord, by
     # second differences at t = 1/4, 1/2, 3/4, and extrapolated linearly to both ends
     ex = np.column_stack([vx[first], qx, vx[first + 1]])
@@ -451,7 +460,7 @@ def rings_to_plane(rings: list[np.ndarray], frame: GeoFrame, tolerance: float = 
     cx, cy = ex[:, 4] - ex[:, 0], ey[:, 4] - ey[:, 0]
     chord = np.hypot(cx, cy)
     safe = np.where(chord > 0.0, chord, 1.0)
-    nx = np.where(chord > 0.0, -cy / safe, 0.0)               # the chord's left normal (any, for a point)
+    nx = np.where(chord > 0.0, -cy / safe, 0.0)  # the chord's left normal (any, for a point)
     ny = np.where(chord > 0.0, cx / safe, 1.0)
     across = ex * nx[:, None] + ey * ny[:, None]
     second = 16.0 * (across[:, :-2] - 2.0 * across[:, 1:-1] + across[:, 2:])
@@ -471,7 +480,7 @@ def rings_to_plane(rings: list[np.ndarray], frame: GeoFrame, tolerance: float = 
     # each ring: its first vertex, then per edge its inner points and its end vertex
     out_x = np.empty(total)
     out_y = np.empty(total)
-    count = np.ones(len(pts), dtype=np.int64)            # positions each vertex starts (itself + inner points after it)
+    count = np.ones(len(pts), dtype=np.int64)  # positions each vertex starts (itself + inner points after it)
     count[first] += inner
     start = np.cumsum(count) - count
     out_x[start] = vx
@@ -481,4 +490,4 @@ def rings_to_plane(rings: list[np.ndarray], frame: GeoFrame, tolerance: float = 
     out_y[where] = iy
     bounds = np.concatenate([[0], np.cumsum(count)[ends - 1]])
     xy = np.column_stack([out_x, out_y])
-    return [xy[bounds[i]:bounds[i + 1]] for i in range(len(rings))]
+    return [xy[bounds[i] : bounds[i + 1]] for i in range(len(rings))]

@@ -28,13 +28,21 @@ from starlette.responses import Response
 from .responses import check_finite, dumps
 from .svg import _accept_q
 
-__all__ = ["GEOJSON_MEDIA_TYPE", "feature_collection", "geojson_response", "right_hand", "split_antimeridian",
-           "wants_geojson"]
+__all__ = [
+    "GEOJSON_MEDIA_TYPE",
+    "feature_collection",
+    "geojson_response",
+    "right_hand",
+    "split_antimeridian",
+    "wants_geojson",
+]
 
 GEOJSON_MEDIA_TYPE = "application/geo+json"
 
-_LOCAL_NOTE = ("coordinates are planar [x, y] in metres in the request's local frame, not WGS 84 "
-               "longitude/latitude: not RFC 7946 positions")
+_LOCAL_NOTE = (
+    "coordinates are planar [x, y] in metres in the request's local frame, not WGS 84 "
+    "longitude/latitude: not RFC 7946 positions"
+)
 _WGS84_NOTE = "coordinates are [longitude, latitude] in degrees, WGS 84 (RFC 7946)"
 
 
@@ -77,7 +85,7 @@ def split_antimeridian(positions: list[list[float]]) -> list[list[list[float]]]:
     pieces, current = [], [positions[0]]
     for a, b in zip(positions[:-1], positions[1:]):
         if abs(b[0] - a[0]) > 180.0:
-            east = a[0] > 0.0                                   # crossing eastwards: +180 -> -180
+            east = a[0] > 0.0  # crossing eastwards: +180 -> -180
             b_unwrapped = b[0] + (360.0 if east else -360.0)
             edge = 180.0 if east else -180.0
             t = (edge - a[0]) / (b_unwrapped - a[0])
@@ -91,8 +99,12 @@ def split_antimeridian(positions: list[list[float]]) -> list[list[list[float]]]:
 
 
 def _point(fid: str, coords: list[float], properties: dict[str, Any]) -> dict[str, Any]:
-    return {"type": "Feature", "id": fid, "geometry": {"type": "Point", "coordinates": coords},
-            "properties": properties}
+    return {
+        "type": "Feature",
+        "id": fid,
+        "geometry": {"type": "Point", "coordinates": coords},
+        "properties": properties,
+    }
 
 
 def feature_collection(body: Any, local: Any, answer: dict[str, Any]) -> dict[str, Any]:
@@ -107,13 +119,22 @@ def feature_collection(body: Any, local: Any, answer: dict[str, Any]) -> dict[st
     frame_name = "wgs84" if geo else "local"
     checks, par, dub = answer["checks"], answer["parameters"], answer["dubins"]
     props: dict[str, Any] = {
-        "role": "path", "frame": frame_name, "word": answer["word"], "length": answer["length"],
-        "dubins_word": dub["word"], "dubins_length": dub["length"],
+        "role": "path",
+        "frame": frame_name,
+        "word": answer["word"],
+        "length": answer["length"],
+        "dubins_word": dub["word"],
+        "dubins_length": dub["length"],
         "length_over_dubins": answer["length"] / dub["length"] if dub["length"] > 0 else 1.0,
-        "samples": len(line), "c": par["c"], "max_curvature": par["max_curvature"],
-        "max_curvature_rate": par["max_curvature_rate"], "max_curvature_accel": par["max_curvature_accel"],
-        "within_limits": checks["within_limits"], "end_position_error": checks["end_position_error"],
-        "end_heading_error": checks["end_heading_error"], "solve_time_ms": answer["solve_time_ms"],
+        "samples": len(line),
+        "c": par["c"],
+        "max_curvature": par["max_curvature"],
+        "max_curvature_rate": par["max_curvature_rate"],
+        "max_curvature_accel": par["max_curvature_accel"],
+        "within_limits": checks["within_limits"],
+        "end_position_error": checks["end_position_error"],
+        "end_heading_error": checks["end_heading_error"],
+        "solve_time_ms": answer["solve_time_ms"],
         "units": {"length": "m", "curvature": "1/m", "end_position_error": "m", "end_heading_error": "rad"},
     }
     guidance = answer.get("guidance")
@@ -127,16 +148,26 @@ def feature_collection(body: Any, local: Any, answer: dict[str, Any]) -> dict[st
         pieces = split_antimeridian(line)
     else:
         pieces = [line]
-    geometry = ({"type": "LineString", "coordinates": pieces[0]} if len(pieces) == 1
-                else {"type": "MultiLineString", "coordinates": pieces})
+    geometry = (
+        {"type": "LineString", "coordinates": pieces[0]}
+        if len(pieces) == 1
+        else {"type": "MultiLineString", "coordinates": pieces}
+    )
     features = [{"type": "Feature", "id": "path", "geometry": geometry, "properties": props}]
     for name in ("start", "goal"):
         pose, planar = getattr(body, name), getattr(local, name)
         if geo:
-            features.append(_point(name, [pose.lon, pose.lat], {
-                "role": name, "frame": frame_name, "course": pose.course, "heading": planar.heading}))
+            features.append(
+                _point(
+                    name,
+                    [pose.lon, pose.lat],
+                    {"role": name, "frame": frame_name, "course": pose.course, "heading": planar.heading},
+                )
+            )
         else:
-            features.append(_point(name, [pose.x, pose.y], {"role": name, "frame": frame_name, "heading": pose.heading}))
+            features.append(
+                _point(name, [pose.x, pose.y], {"role": name, "frame": frame_name, "heading": pose.heading})
+            )
     for i, (via, s) in enumerate(zip(body.waypoints, answer["waypoint_s"]), 1):
         coords = [via.lon, via.lat] if geo else [via.x, via.y]
         features.append(_point(f"via-{i}", coords, {"role": "via", "frame": frame_name, "index": i - 1, "s": s}))
@@ -147,9 +178,16 @@ def feature_collection(body: Any, local: Any, answer: dict[str, Any]) -> dict[st
         props["min_clearance"] = checks["min_clearance"]
         props["avoidance"] = avoidance["method"]
         props["units"]["min_clearance"] = "m"
-    frame = ({"name": "wgs84", "coordinates": _WGS84_NOTE, "projection": answer["frame"]["projection"],
-              "scale_error_bound": answer["frame"]["scale_error_bound"]} if geo
-             else {"name": "local", "coordinates": _LOCAL_NOTE, "units": "m"})
+    frame = (
+        {
+            "name": "wgs84",
+            "coordinates": _WGS84_NOTE,
+            "projection": answer["frame"]["projection"],
+            "scale_error_bound": answer["frame"]["scale_error_bound"],
+        }
+        if geo
+        else {"name": "local", "coordinates": _LOCAL_NOTE, "units": "m"}
+    )
     return {"type": "FeatureCollection", "frame": frame, "features": features}
 
 
@@ -159,15 +197,29 @@ def _map_features(body: Any, frame_name: str) -> list[dict[str, Any]]:
     out = []
     geo = frame_name == "wgs84"
     for i, ob in enumerate(getattr(body, "obstacles", None) or []):
-        coords = (right_hand(ob.coordinates, geo) if ob.type == "Polygon"
-                  else [right_hand(poly, geo) for poly in ob.coordinates])
-        out.append({"type": "Feature", "id": f"obstacle-{i}", "geometry": {"type": ob.type, "coordinates": coords},
-                    "properties": {"role": "obstacle", "frame": frame_name, "index": i, "field": f"obstacles[{i}]"}})
+        coords = (
+            right_hand(ob.coordinates, geo)
+            if ob.type == "Polygon"
+            else [right_hand(poly, geo) for poly in ob.coordinates]
+        )
+        out.append(
+            {
+                "type": "Feature",
+                "id": f"obstacle-{i}",
+                "geometry": {"type": ob.type, "coordinates": coords},
+                "properties": {"role": "obstacle", "frame": frame_name, "index": i, "field": f"obstacles[{i}]"},
+            }
+        )
     keep = getattr(body, "keep_in", None)
     if keep is not None:
-        out.append({"type": "Feature", "id": "keep-in",
-                    "geometry": {"type": "Polygon", "coordinates": right_hand(keep.coordinates, geo)},
-                    "properties": {"role": "keep_in", "frame": frame_name, "field": "keep_in"}})
+        out.append(
+            {
+                "type": "Feature",
+                "id": "keep-in",
+                "geometry": {"type": "Polygon", "coordinates": right_hand(keep.coordinates, geo)},
+                "properties": {"role": "keep_in", "frame": frame_name, "field": "keep_in"},
+            }
+        )
     return out
 
 

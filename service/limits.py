@@ -76,8 +76,10 @@ class BodyTooLarge(HTTPException):
 
 
 def _too_large_message(max_bytes: int) -> str:
-    return (f"body: the request body is larger than the server's limit of {max_bytes} bytes "
-            "(max_body_bytes); send fewer items or fewer via points per request")
+    return (
+        f"body: the request body is larger than the server's limit of {max_bytes} bytes "
+        "(max_body_bytes); send fewer items or fewer via points per request"
+    )
 
 
 class BodySizeLimit:
@@ -136,8 +138,7 @@ class BodySizeLimit:
 
     async def _refuse(self, send: Any) -> None:
         message = _too_large_message(self.max_bytes)
-        await send_error(send, 413, error_body("limit_exceeded", message, message, "body"),
-                         {"connection": "close"})
+        await send_error(send, 413, error_body("limit_exceeded", message, message, "body"), {"connection": "close"})
 
 
 # ------------------------------------------------------------------ admission
@@ -163,8 +164,10 @@ class SolverAdmission:
             await self.app(scope, receive, send)
             return
         if self.in_flight >= self.max_in_flight:
-            message = (f"all {self.max_in_flight} solver slots of this worker are taken (max_in_flight); "
-                       "retry after the Retry-After delay")
+            message = (
+                f"all {self.max_in_flight} solver slots of this worker are taken (max_in_flight); "
+                "retry after the Retry-After delay"
+            )
             await send_error(send, 503, error_body("busy", message), {"retry-after": "1"})
             return
         self.in_flight += 1
@@ -241,8 +244,10 @@ class Budget:
 #: The 401 answer, on every route but the probes (GET /health, GET /ready).
 UNAUTHORIZED: dict[str, Any] = {
     "model": "ErrorResponse",
-    "description": ("`unauthorized`: the API key is missing or wrong (only when the server has SMOOTHPATH_API_KEYS "
-                    "set): send `X-API-Key: <key>` or `Authorization: Bearer <key>`."),
+    "description": (
+        "`unauthorized`: the API key is missing or wrong (only when the server has SMOOTHPATH_API_KEYS "
+        "set): send `X-API-Key: <key>` or `Authorization: Bearer <key>`."
+    ),
 }
 
 
@@ -253,22 +258,37 @@ def documented_errors(*, invalid: str, busy: str = "", over_budget: bool = True)
 
     default = Settings()
     unauthorized = {**UNAUTHORIZED, "model": ErrorResponse}
-    unavailable = ["`not_ready`: start-up has not finished warming the cache (Retry-After: 1)",
-                   f"`busy`: the worker already holds max_in_flight solver requests (SMOOTHPATH_MAX_IN_FLIGHT, "
-                   f"default {default.max_in_flight} per worker; Retry-After: 1)"]
+    unavailable = [
+        "`not_ready`: start-up has not finished warming the cache (Retry-After: 1)",
+        f"`busy`: the worker already holds max_in_flight solver requests (SMOOTHPATH_MAX_IN_FLIGHT, "
+        f"default {default.max_in_flight} per worker; Retry-After: 1)",
+    ]
     if busy:
         unavailable.append(busy)
     if over_budget:
-        unavailable.append(f"`over_budget`: the solve took longer than the solve-time budget (SMOOTHPATH_SOLVE_BUDGET_S, "
-                           f"default {default.solve_budget_s:g} s); the answer was not built")
+        unavailable.append(
+            f"`over_budget`: the solve took longer than the solve-time budget (SMOOTHPATH_SOLVE_BUDGET_S, "
+            f"default {default.solve_budget_s:g} s); the answer was not built"
+        )
     return {
-        400: {"model": ErrorResponse, "description": "`bad_request`: the body could not be parsed at all (e.g. JSON nested too deeply)."},
+        400: {
+            "model": ErrorResponse,
+            "description": "`bad_request`: the body could not be parsed at all (e.g. JSON nested too deeply).",
+        },
         401: unauthorized,
-        413: {"model": ErrorResponse, "description": (
-            f"`limit_exceeded`, field `body`: the body is larger than max_body_bytes (SMOOTHPATH_MAX_BODY_BYTES, "
-            f"default {default.max_body_bytes} bytes).")},
+        413: {
+            "model": ErrorResponse,
+            "description": (
+                f"`limit_exceeded`, field `body`: the body is larger than max_body_bytes (SMOOTHPATH_MAX_BODY_BYTES, "
+                f"default {default.max_body_bytes} bytes)."
+            ),
+        },
         422: {"model": ErrorResponse, "description": invalid},
-        500: {"model": ErrorResponse, "description": (
-            "`solver_failure` or `internal_error`: a bug, logged with the request (never a stack trace in the answer).")},
+        500: {
+            "model": ErrorResponse,
+            "description": (
+                "`solver_failure` or `internal_error`: a bug, logged with the request (never a stack trace in the answer)."
+            ),
+        },
         503: {"model": ErrorResponse, "description": "; ".join(unavailable) + "."},
     }

@@ -44,23 +44,48 @@ _LATENCY_BUCKETS = (0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0
 _SOLVE_BUCKETS = (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0, 30.0)
 
 REGISTRY = CollectorRegistry()
-REQUESTS = Counter("smoothpath_requests_total", "HTTP answers sent, by route template, method and status.",
-                   ["route", "method", "status"], registry=REGISTRY)
-LATENCY = Histogram("smoothpath_request_duration_seconds", "Time from the request to the end of its answer (s).",
-                    ["route", "method", "status"], buckets=_LATENCY_BUCKETS, registry=REGISTRY)
-SOLVE = Histogram("smoothpath_solve_duration_seconds",
-                  "Solver time of one request (s), samples excluded; a batch counts once.",
-                  ["route"], buckets=_SOLVE_BUCKETS, registry=REGISTRY)
+REQUESTS = Counter(
+    "smoothpath_requests_total",
+    "HTTP answers sent, by route template, method and status.",
+    ["route", "method", "status"],
+    registry=REGISTRY,
+)
+LATENCY = Histogram(
+    "smoothpath_request_duration_seconds",
+    "Time from the request to the end of its answer (s).",
+    ["route", "method", "status"],
+    buckets=_LATENCY_BUCKETS,
+    registry=REGISTRY,
+)
+SOLVE = Histogram(
+    "smoothpath_solve_duration_seconds",
+    "Solver time of one request (s), samples excluded; a batch counts once.",
+    ["route"],
+    buckets=_SOLVE_BUCKETS,
+    registry=REGISTRY,
+)
 CACHE_HITS = Counter("smoothpath_pose_table_cache_hits_total", "Pose-table cache hits.", registry=REGISTRY)
-CACHE_MISSES = Counter("smoothpath_pose_table_cache_misses_total", "Pose-table cache misses (a table was built).",
-                       registry=REGISTRY)
-CACHE_SIZE = Gauge("smoothpath_pose_table_cache_size", "Pose tables held (summed over live workers).",
-                   registry=REGISTRY, multiprocess_mode="livesum")
-CACHE_MAXSIZE = Gauge("smoothpath_pose_table_cache_maxsize", "Pose tables one worker holds at most.",
-                      registry=REGISTRY, multiprocess_mode="livemax")
-IN_FLIGHT = Gauge("smoothpath_solver_requests_in_flight",
-                  "Solver requests admitted into a worker (summed over live workers).",
-                  registry=REGISTRY, multiprocess_mode="livesum")
+CACHE_MISSES = Counter(
+    "smoothpath_pose_table_cache_misses_total", "Pose-table cache misses (a table was built).", registry=REGISTRY
+)
+CACHE_SIZE = Gauge(
+    "smoothpath_pose_table_cache_size",
+    "Pose tables held (summed over live workers).",
+    registry=REGISTRY,
+    multiprocess_mode="livesum",
+)
+CACHE_MAXSIZE = Gauge(
+    "smoothpath_pose_table_cache_maxsize",
+    "Pose tables one worker holds at most.",
+    registry=REGISTRY,
+    multiprocess_mode="livemax",
+)
+IN_FLIGHT = Gauge(
+    "smoothpath_solver_requests_in_flight",
+    "Solver requests admitted into a worker (summed over live workers).",
+    registry=REGISTRY,
+    multiprocess_mode="livesum",
+)
 
 _lock = threading.Lock()
 _seen: weakref.WeakKeyDictionary[Any, tuple[int, int]] = weakref.WeakKeyDictionary()

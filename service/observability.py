@@ -53,7 +53,7 @@ class JsonFormatter(logging.Formatter):
 
     def format(self, record: logging.LogRecord) -> str:
         entry: dict[str, Any] = {
-            "time": _dt.datetime.fromtimestamp(record.created, _dt.timezone.utc).isoformat(timespec="milliseconds"),
+            "time": _dt.datetime.fromtimestamp(record.created, _dt.UTC).isoformat(timespec="milliseconds"),
             "level": record.levelname.lower(),
             "logger": record.name,
             "message": record.getMessage(),
@@ -146,10 +146,20 @@ class RequestContext:
             if access_logger.isEnabledFor(logging.INFO):  # the line's fields are built only when it is written
                 client = scope.get("client")
                 access_logger.info(
-                    "%s %s %d %.1f ms", method, scope.get("path", ""), status, seconds * 1e3,
-                    extra={"request_id": request_id, "method": method, "path": scope.get("path", ""), "route": route,
-                           "status": status, "duration_ms": round(seconds * 1e3, 3),
-                           "client": f"{client[0]}:{client[1]}" if client else None},
+                    "%s %s %d %.1f ms",
+                    method,
+                    scope.get("path", ""),
+                    status,
+                    seconds * 1e3,
+                    extra={
+                        "request_id": request_id,
+                        "method": method,
+                        "path": scope.get("path", ""),
+                        "route": route,
+                        "status": status,
+                        "duration_ms": round(seconds * 1e3, 3),
+                        "client": f"{client[0]}:{client[1]}" if client else None,
+                    },
                 )
         REQUEST_ID.reset(token)  # (after a re-raised error the task ends with it anyway)
 
@@ -160,5 +170,10 @@ def _log_unhandled(scope: dict, exc: Exception) -> None:
     from .errors import _remembered_request
 
     logging.getLogger("smoothpath.service").error(
-        "unhandled %s on %s %s; request=%s", type(exc).__name__, scope.get("method"), scope.get("path"),
-        _remembered_request(Request(scope)), exc_info=exc)
+        "unhandled %s on %s %s; request=%s",
+        type(exc).__name__,
+        scope.get("method"),
+        scope.get("path"),
+        _remembered_request(Request(scope)),
+        exc_info=exc,
+    )

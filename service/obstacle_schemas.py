@@ -16,7 +16,7 @@ first (service/geo_world.py) and then parsed here too.
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
@@ -28,8 +28,17 @@ from smoothpath.core.world.polygons import World, multipolygon_from_parts, polyg
 from .errors import LimitExceeded
 from .settings import MAX_OBSTACLES_LIMIT
 
-__all__ = ["GeoPolygon", "GeoMultiPolygon", "Obstacle", "MAX_OBSTACLES", "MAX_CLEARANCE", "world_from_request",
-           "check_caps", "grown", "has_world"]
+__all__ = [
+    "GeoPolygon",
+    "GeoMultiPolygon",
+    "Obstacle",
+    "MAX_OBSTACLES",
+    "MAX_CLEARANCE",
+    "world_from_request",
+    "check_caps",
+    "grown",
+    "has_world",
+]
 
 #: The schema's own cap on obstacles; the server's max_obstacles (SMOOTHPATH_MAX_OBSTACLES) may lower it.
 MAX_OBSTACLES = MAX_OBSTACLES_LIMIT
@@ -39,8 +48,7 @@ MAX_CLEARANCE = 1e6
 MAX_POSITION = 1e9
 
 Number = Annotated[float, Field(ge=-MAX_POSITION, le=MAX_POSITION, allow_inf_nan=False)]
-Position = Annotated[list[Number], Field(min_length=2, max_length=2,
-                                         description="[x, y] (m) in the request's frame.")]
+Position = Annotated[list[Number], Field(min_length=2, max_length=2, description="[x, y] (m) in the request's frame.")]
 
 
 def _closed(ring: list) -> list:
@@ -49,8 +57,11 @@ def _closed(ring: list) -> list:
     return ring
 
 
-Ring = Annotated[list[Position], Field(min_length=4, description=(
-    "A closed linear ring: at least 4 positions, the last equal to the first.")), AfterValidator(_closed)]
+Ring = Annotated[
+    list[Position],
+    Field(min_length=4, description=("A closed linear ring: at least 4 positions, the last equal to the first.")),
+    AfterValidator(_closed),
+]
 
 
 class _Geometry(BaseModel):
@@ -64,7 +75,8 @@ class GeoPolygon(_Geometry):
 
     type: Literal["Polygon"] = Field(description="'Polygon'.")
     coordinates: Annotated[list[Ring], Field(min_length=1)] = Field(
-        description="Rings: the exterior first, then holes; each closed, at least 4 positions [x, y] (m).")
+        description="Rings: the exterior first, then holes; each closed, at least 4 positions [x, y] (m)."
+    )
 
 
 class GeoMultiPolygon(_Geometry):
@@ -72,10 +84,11 @@ class GeoMultiPolygon(_Geometry):
 
     type: Literal["MultiPolygon"] = Field(description="'MultiPolygon'.")
     coordinates: Annotated[list[Annotated[list[Ring], Field(min_length=1)]], Field(min_length=1)] = Field(
-        description="Polygons, each a list of rings (exterior first, then holes).")
+        description="Polygons, each a list of rings (exterior first, then holes)."
+    )
 
 
-Obstacle = Annotated[Union[GeoPolygon, GeoMultiPolygon], Field(discriminator="type")]
+Obstacle = Annotated[GeoPolygon | GeoMultiPolygon, Field(discriminator="type")]
 
 
 def has_world(body: Any) -> bool:
@@ -89,18 +102,29 @@ def check_caps(obstacles, keep_in, settings, field: str = "obstacles") -> None:
     ``LimitExceeded`` naming ``field``."""
     obstacles = obstacles or []
     if len(obstacles) > settings.max_obstacles:
-        raise LimitExceeded(field, (f"at most {settings.max_obstacles} obstacles (the server's max_obstacles), got "
-                                    f"{len(obstacles)}; merge small ones or split the map"))
+        raise LimitExceeded(
+            field,
+            (
+                f"at most {settings.max_obstacles} obstacles (the server's max_obstacles), got "
+                f"{len(obstacles)}; merge small ones or split the map"
+            ),
+        )
     count = sum(len(ring) for ob in obstacles for poly in _polygons(ob) for ring in poly)
     if keep_in is not None:
         count += sum(len(ring) for ring in keep_in.coordinates)
     if count > settings.max_obstacle_vertices:
-        raise LimitExceeded(field, (f"at most {settings.max_obstacle_vertices} positions in all obstacles and "
-                                    f"keep_in (the server's max_obstacle_vertices), got {count}; simplify the polygons"))
+        raise LimitExceeded(
+            field,
+            (
+                f"at most {settings.max_obstacle_vertices} positions in all obstacles and "
+                f"keep_in (the server's max_obstacle_vertices), got {count}; simplify the polygons"
+            ),
+        )
 
 
-def world_from_request(obstacles, keep_in, settings, field: str = "obstacles", *, caps: bool = True,
-                       grow: float = 0.0) -> World:
+def world_from_request(
+    obstacles, keep_in, settings, field: str = "obstacles", *, caps: bool = True, grow: float = 0.0
+) -> World:
     """The core's :class:`World` of a request's ``obstacles`` and ``keep_in`` (GeoJSON models).
 
     The server's caps (:func:`check_caps`, unless ``caps`` is false: a map whose caps were checked
@@ -120,8 +144,9 @@ def world_from_request(obstacles, keep_in, settings, field: str = "obstacles", *
         if ob.type == "Polygon":
             geoms.append(polygon_from_rings(ob.coordinates, name))
         else:
-            geoms.append(multipolygon_from_parts(ob.coordinates, name,
-                                                 [f"{name}[{j}]" for j in range(len(ob.coordinates))]))
+            geoms.append(
+                multipolygon_from_parts(ob.coordinates, name, [f"{name}[{j}]" for j in range(len(ob.coordinates))])
+            )
     fence = None if keep_in is None else polygon_from_rings(keep_in.coordinates, "keep_in")
     if grow > 0.0:
         geoms, fence = grown(geoms, fence, grow)
@@ -139,7 +164,7 @@ def grown(geoms: list, fence, by: float) -> tuple[list, Any]:
         inner = shapely.buffer(fence, -by, join_style="mitre", mitre_limit=10.0)
         if inner.is_empty:
             raise InvalidInput("keep_in", f"is too small: nothing is left of it within {by:g} m of its boundary")
-        if inner.geom_type != "Polygon":                # a neck narrower than 2 * by: its largest part
+        if inner.geom_type != "Polygon":  # a neck narrower than 2 * by: its largest part
             inner = max(shapely.get_parts(inner), key=lambda g: g.area)
         fence = inner
     return geoms, fence

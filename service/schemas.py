@@ -89,8 +89,9 @@ class Limits(_Request):
 class Shape(_Request):
     """Shape of the curvature transitions: the family and its sharpness c."""
 
-    model_config = ConfigDict(json_schema_extra={"examples": [{"family": "bump", "c": "auto"},
-                                                              {"family": "ramp", "c": "auto"}]})
+    model_config = ConfigDict(
+        json_schema_extra={"examples": [{"family": "bump", "c": "auto"}, {"family": "ramp", "c": "auto"}]}
+    )
 
     family: Family = Field(
         "bump",
@@ -182,8 +183,12 @@ class ProfileRequest(_Request):
         None,
         description="Evaluate these explicit parameters instead of tuning from limits; then limits are optional and kind is ignored.",
     )
-    limits: Limits | None = Field(None, validate_default=True, description="Curvature bounds. Required unless paper is given.")
-    shape: Shape = Field(default_factory=Shape, description="Transition shape; default {\"family\": \"bump\", \"c\": \"auto\"}.")
+    limits: Limits | None = Field(
+        None, validate_default=True, description="Curvature bounds. Required unless paper is given."
+    )
+    shape: Shape = Field(
+        default_factory=Shape, description='Transition shape; default {"family": "bump", "c": "auto"}.'
+    )
     kind: ProfileKind = Field(
         "rise",
         description=(
@@ -196,7 +201,9 @@ class ProfileRequest(_Request):
         validate_default=True,
         description="Signed heading change of a turn (rad), |turn_angle| <= 4*pi. Required when kind is 'turn', refused otherwise.",
     )
-    sampling: Sampling | None = Field(None, description=f"Sampling of the path; default {{\"count\": {DEFAULT_SAMPLE_COUNT}}}.")
+    sampling: Sampling | None = Field(
+        None, description=f'Sampling of the path; default {{"count": {DEFAULT_SAMPLE_COUNT}}}.'
+    )
     family: FamilyRequest | None = Field(
         None, validate_default=True, description="Also return the end poses of a family of turns (needs limits)."
     )
@@ -247,7 +254,8 @@ class Parameters(_Response):
     transition_length: float = Field(description="s2 - s1 = pi/d (m).")
     family: Literal["ramp"] | None = Field(None, description="'ramp' for a ramp (only then present).")
     ramp_length: float | None = Field(
-        None, description="A ramp's ramp length r (m): 0 for the clothoid limit (only present for a ramp).")
+        None, description="A ramp's ramp length r (m): 0 for the clothoid limit (only present for a ramp)."
+    )
 
 
 class Maxima(_Response):
@@ -256,9 +264,11 @@ class Maxima(_Response):
     curvature: float = Field(description="max |kappa| (1/m).")
     curvature_rate: float = Field(description="max |d kappa/ds| (1/m^2).")
     curvature_accel: float | None = Field(
-        description="max |d^2 kappa/ds^2| (1/m^3); null when it is unbounded (a ramp without max_curvature_accel).")
+        description="max |d^2 kappa/ds^2| (1/m^3); null when it is unbounded (a ramp without max_curvature_accel)."
+    )
     curvature_accel_bounded: bool | None = Field(
-        None, description="Ramps only: false when the curvature acceleration is unbounded (the clothoid limit).")
+        None, description="Ramps only: false when the curvature acceleration is unbounded (the clothoid limit)."
+    )
 
 
 class Samples(_Response):
@@ -288,17 +298,24 @@ class Segment(_Response):
 
     kind: Literal["line", "arc", "transition", "ramp"] = Field(
         description="line: zero curvature; arc: constant curvature; transition: F(s) (family bump); ramp: a ramp "
-                    "(family ramp: the curvature rate follows the bump over ramp_length at both ends).")
+        "(family ramp: the curvature rate follows the bump over ramp_length at both ends)."
+    )
     s0: float = Field(description="Arc length where the segment starts, in the same coordinate as samples.s (m).")
     length: float = Field(description="Length of the segment (m).")
     curvature_start: float = Field(description="Curvature at the start of the segment (1/m).")
     curvature_end: float = Field(description="Curvature at the end of the segment (1/m).")
-    c: float | None = Field(description="Sharpness c of a transition or a ramp (dimensionless); null for lines and arcs.")
+    c: float | None = Field(
+        description="Sharpness c of a transition or a ramp (dimensionless); null for lines and arcs."
+    )
     ramp_length: float | None = Field(
-        None, description=("Ramps only: the ramp length r (m), 0 <= r <= length/2; 0 is the clothoid. With "
-                           "S = (curvature_end - curvature_start) / (length - r), the curvature rate is S beta(u/r) "
-                           "at distance u < r from either end (beta(x) = (tanh(c tan(pi x - pi/2)) + 1)/2) and S "
-                           "in between (docs/ramp.md)."))
+        None,
+        description=(
+            "Ramps only: the ramp length r (m), 0 <= r <= length/2; 0 is the clothoid. With "
+            "S = (curvature_end - curvature_start) / (length - r), the curvature rate is S beta(u/r) "
+            "at distance u < r from either end (beta(x) = (tanh(c tan(pi x - pi/2)) + 1)/2) and S "
+            "in between (docs/ramp.md)."
+        ),
+    )
 
 
 class Turn(_Response):
@@ -368,7 +385,9 @@ class NotReadyResponse(_Response):
 
 class ErrorItem(_Response):
     type: str = Field(description="Machine-readable error type, e.g. greater_than, missing, invalid_input.")
-    loc: list[str | int] = Field(description="Location of the offending value, e.g. [\"body\", \"limits\", \"max_curvature\"].")
+    loc: list[str | int] = Field(
+        description='Location of the offending value, e.g. ["body", "limits", "max_curvature"].'
+    )
     msg: str = Field(description="What is wrong with it.")
     input: Any = Field(None, description="The offending value, when it is a JSON scalar (NaN/Infinity as strings).")
     ctx: dict[str, Any] | None = Field(None, description="Details of the constraint.")
@@ -388,6 +407,12 @@ class ErrorResponse(_Response):
             "the request), internal_error (500), not_found (404), method_not_allowed (405), bad_request (400)."
         )
     )
-    message: str = Field(description="Human-readable message; for invalid_input and limit_exceeded it starts with the field path, e.g. 'limits.max_curvature: ...'.")
-    field: str | None = Field(description="Dotted path of the (first) offending field, e.g. 'limits.max_curvature' or 'body'; null when no field is at fault.")
-    detail: list[ErrorItem] | str | None = Field(description="Per-field errors (422: `loc` is the full location), the HTTP error text, or null.")
+    message: str = Field(
+        description="Human-readable message; for invalid_input and limit_exceeded it starts with the field path, e.g. 'limits.max_curvature: ...'."
+    )
+    field: str | None = Field(
+        description="Dotted path of the (first) offending field, e.g. 'limits.max_curvature' or 'body'; null when no field is at fault."
+    )
+    detail: list[ErrorItem] | str | None = Field(
+        description="Per-field errors (422: `loc` is the full location), the HTTP error text, or null."
+    )

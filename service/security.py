@@ -59,11 +59,12 @@ class ApiKeyAuth:
         return ok
 
     async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
-        if (scope["type"] != "http" or scope.get("path") in OPEN_PATHS or _page_file(scope)
-                or self._authorised(scope)):
+        if scope["type"] != "http" or scope.get("path") in OPEN_PATHS or _page_file(scope) or self._authorised(scope):
             await self.app(scope, receive, send)
             return
-        await send_error(send, 401, error_body("unauthorized", _MESSAGE), {"www-authenticate": 'Bearer realm="smoothpath"'})
+        await send_error(
+            send, 401, error_body("unauthorized", _MESSAGE), {"www-authenticate": 'Bearer realm="smoothpath"'}
+        )
 
 
 def _page_file(scope: dict) -> bool:

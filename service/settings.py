@@ -163,17 +163,24 @@ class Settings:
         if self.solve_budget_s > 3600:
             raise SettingsError(f"{ENV_PREFIX}SOLVE_BUDGET_S must be at most 3600, got {self.solve_budget_s!r}")
         if self.log_format not in _LOG_FORMATS:
-            raise SettingsError(f"{ENV_PREFIX}LOG_FORMAT must be one of {', '.join(_LOG_FORMATS)}, got {self.log_format!r}")
+            raise SettingsError(
+                f"{ENV_PREFIX}LOG_FORMAT must be one of {', '.join(_LOG_FORMATS)}, got {self.log_format!r}"
+            )
         for key in self.api_keys:
             if len(key) < MIN_API_KEY_LENGTH or any(ch.isspace() or ch == "," for ch in key) or not key.isprintable():
-                raise SettingsError(f"{ENV_PREFIX}API_KEYS: every key must be at least {MIN_API_KEY_LENGTH} printable "
-                                    "characters without spaces or commas")
+                raise SettingsError(
+                    f"{ENV_PREFIX}API_KEYS: every key must be at least {MIN_API_KEY_LENGTH} printable "
+                    "characters without spaces or commas"
+                )
         for origin in self.cors_origins:
             if origin != "*" and not (origin.startswith("http://") or origin.startswith("https://")):
-                raise SettingsError(f"{ENV_PREFIX}CORS_ORIGINS: each origin must be * or start with http:// or "
-                                    f"https://, got {origin!r}")
+                raise SettingsError(
+                    f"{ENV_PREFIX}CORS_ORIGINS: each origin must be * or start with http:// or https://, got {origin!r}"
+                )
         if self.log_level not in _LOG_LEVELS:
-            raise SettingsError(f"{ENV_PREFIX}LOG_LEVEL must be one of {', '.join(_LOG_LEVELS)}, got {self.log_level!r}")
+            raise SettingsError(
+                f"{ENV_PREFIX}LOG_LEVEL must be one of {', '.join(_LOG_LEVELS)}, got {self.log_level!r}"
+            )
 
     @classmethod
     def from_env(cls, environ: Mapping[str, str] | None = None) -> Settings:

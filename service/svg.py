@@ -24,7 +24,15 @@ from starlette.responses import Response
 
 from .responses import check_finite
 
-__all__ = ["Format", "SVG_MEDIA_TYPE", "OPENAPI_RESPONSES", "FORMAT_DESCRIPTION", "wants_svg", "render_plan_svg", "svg_response"]
+__all__ = [
+    "Format",
+    "SVG_MEDIA_TYPE",
+    "OPENAPI_RESPONSES",
+    "FORMAT_DESCRIPTION",
+    "wants_svg",
+    "render_plan_svg",
+    "svg_response",
+]
 
 SVG_MEDIA_TYPE = "image/svg+xml"
 #: Values of /plan's ``format`` query parameter (``geojson``: service/geojson.py).
@@ -46,12 +54,22 @@ FORMAT_DESCRIPTION = (
 
 #: Merged into /plan's documented responses: the 200 can also be an SVG image.
 OPENAPI_RESPONSES: dict[int | str, dict[str, Any]] = {
-    200: {"content": {SVG_MEDIA_TYPE: {"schema": {"type": "string"}},
-                      "application/geo+json": {"schema": {"type": "object", "description": (
-                          "An RFC 7946 FeatureCollection: features path (LineString or, across the "
-                          "antimeridian, MultiLineString), start, goal, via-1.. (Points); a `frame` member "
-                          "says what the coordinates are.")}}},
-          "description": "The plan (JSON), its drawing (SVG) with `format=svg`, or GeoJSON with `format=geojson`."},
+    200: {
+        "content": {
+            SVG_MEDIA_TYPE: {"schema": {"type": "string"}},
+            "application/geo+json": {
+                "schema": {
+                    "type": "object",
+                    "description": (
+                        "An RFC 7946 FeatureCollection: features path (LineString or, across the "
+                        "antimeridian, MultiLineString), start, goal, via-1.. (Points); a `frame` member "
+                        "says what the coordinates are."
+                    ),
+                }
+            },
+        },
+        "description": "The plan (JSON), its drawing (SVG) with `format=svg`, or GeoJSON with `format=geojson`.",
+    },
 }
 
 _STYLE = """
@@ -178,7 +196,7 @@ def _tick(value: float, step: float) -> str:
 def _num(value: float, digits: int = 4) -> str:
     if value == 0.0:
         return "0"
-    if 10.0 ** digits <= abs(value) < 1e9:
+    if 10.0**digits <= abs(value) < 1e9:
         return f"{value:.0f}"
     if 1e-3 <= abs(value) < 1e9:
         return f"{value:.{digits}g}"
@@ -219,11 +237,15 @@ def _pose_arrow(out: list[str], view: _View, pose, cls: str) -> None:
     bx, by = tx - ux * 12, ty - uy * 12
     out.append(f'<g class="pose {cls}" id="{cls}">')
     out.append(f'<line class="shaft" x1="{x:.2f}" y1="{y:.2f}" x2="{tx - ux * 8:.2f}" y2="{ty - uy * 8:.2f}"/>')
-    out.append(f'<path class="head" d="M{tx:.2f} {ty:.2f}L{bx - uy * 6:.2f} {by + ux * 6:.2f}'
-               f'L{bx + uy * 6:.2f} {by - ux * 6:.2f}Z"/>')
+    out.append(
+        f'<path class="head" d="M{tx:.2f} {ty:.2f}L{bx - uy * 6:.2f} {by + ux * 6:.2f}'
+        f'L{bx + uy * 6:.2f} {by - ux * 6:.2f}Z"/>'
+    )
     out.append(f'<circle class="body" cx="{x:.2f}" cy="{y:.2f}" r="7"/>')
-    out.append(f'<text class="pose-label" x="{x - uy * 14 - ux * 10:.2f}" y="{y + ux * 14 - uy * 10 + 4:.2f}" '
-               f'text-anchor="middle">{cls}</text></g>')
+    out.append(
+        f'<text class="pose-label" x="{x - uy * 14 - ux * 10:.2f}" y="{y + ux * 14 - uy * 10 + 4:.2f}" '
+        f'text-anchor="middle">{cls}</text></g>'
+    )
 
 
 def render_plan_svg(body: Any, answer: dict[str, Any], width: int = WIDTH, height: int = HEIGHT) -> str:
@@ -239,20 +261,27 @@ def render_plan_svg(body: Any, answer: dict[str, Any], width: int = WIDTH, heigh
     path = list(zip(xs, ys))
     avoid = answer.get("avoidance")
     if avoid is not None and avoid["method"] == "route":
-        ref = []                       # the Dubins reference does not go around the obstacles: not drawn
+        ref = []  # the Dubins reference does not go around the obstacles: not drawn
     polygons = _polygons(body)
     everything = path + ref + [start[:2], goal[:2], *vias] + [p for _, rings in polygons for r in rings for p in r]
-    box = (min(p[0] for p in everything), min(p[1] for p in everything),
-           max(p[0] for p in everything), max(p[1] for p in everything))
+    box = (
+        min(p[0] for p in everything),
+        min(p[1] for p in everything),
+        max(p[0] for p in everything),
+        max(p[1] for p in everything),
+    )
     view = _View(box, width, height)
 
-    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
-           f'viewBox="0 0 {width} {height}" class="smoothpath-plan">']
+    out = [
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
+        f'viewBox="0 0 {width} {height}" class="smoothpath-plan">'
+    ]
     length, dlen = float(answer["length"]), float(dub["length"])
     ratio = length / dlen if dlen > 0 else 1.0
     dword = dub["word"] or "route"
-    title = (f"smoothpath {answer['word']}: {_num(length, 6)} m; Dubins {dword} {_num(dlen, 6)} m "
-             f"(ratio {_num(ratio, 5)})")
+    title = (
+        f"smoothpath {answer['word']}: {_num(length, 6)} m; Dubins {dword} {_num(dlen, 6)} m (ratio {_num(ratio, 5)})"
+    )
     par, checks = answer["parameters"], answer["checks"]
     asked = body.limits
 
@@ -260,18 +289,25 @@ def render_plan_svg(body: Any, answer: dict[str, Any], width: int = WIDTH, heigh
         return f"≤ {_num(value)} {unit}" + ("" if given is not None else " (none set: the transition's)")
 
     accel = par["max_curvature_accel"]
-    accel_text = (bound(accel, "1/m³", asked.max_curvature_accel) if accel is not None
-                  else "unbounded (clothoid transitions)")
-    family = (f"ramp (r {_num(par['ramp_length'])} m), " if par.get("family") == "ramp" else "")
-    caption = (f"κmax {_num(par['max_curvature'])} 1/m, "
-               f"|dκ/ds| {bound(par['max_curvature_rate'], '1/m²', asked.max_curvature_rate)}, "
-               f"|d²κ/ds²| {accel_text}, {family}c {_num(par['c'])}")
-    checked = (f"within limits: {'yes' if checks['within_limits'] else 'NO'}; end error "
-               f"{_num(checks['end_position_error'], 2)} m, {_num(checks['end_heading_error'], 2)} rad; "
-               f"solve {_num(answer['solve_time_ms'], 3)} ms")
+    accel_text = (
+        bound(accel, "1/m³", asked.max_curvature_accel) if accel is not None else "unbounded (clothoid transitions)"
+    )
+    family = f"ramp (r {_num(par['ramp_length'])} m), " if par.get("family") == "ramp" else ""
+    caption = (
+        f"κmax {_num(par['max_curvature'])} 1/m, "
+        f"|dκ/ds| {bound(par['max_curvature_rate'], '1/m²', asked.max_curvature_rate)}, "
+        f"|d²κ/ds²| {accel_text}, {family}c {_num(par['c'])}"
+    )
+    checked = (
+        f"within limits: {'yes' if checks['within_limits'] else 'NO'}; end error "
+        f"{_num(checks['end_position_error'], 2)} m, {_num(checks['end_heading_error'], 2)} rad; "
+        f"solve {_num(answer['solve_time_ms'], 3)} ms"
+    )
     if checks.get("min_clearance") is not None:
-        checked += (f"; clearance ≥ {_num(checks['min_clearance'], 4)} m (asked {_num(avoid['clearance'], 4)} m, "
-                    f"{avoid['method']})")
+        checked += (
+            f"; clearance ≥ {_num(checks['min_clearance'], 4)} m (asked {_num(avoid['clearance'], 4)} m, "
+            f"{avoid['method']})"
+        )
     out.append(f"<title>{escape(title)}</title>")
     out.append(f"<desc>{escape(caption)}; {escape(checked)}</desc>")
     out.append(f"<style>{_STYLE}</style>")
@@ -282,8 +318,9 @@ def render_plan_svg(body: Any, answer: dict[str, Any], width: int = WIDTH, heigh
 
     # grid in metres
     left, top, pw, ph = view.left, view.top, view.pw, view.ph
-    out.append('<defs><clipPath id="plot-clip">'
-               f'<rect x="{left}" y="{top}" width="{pw}" height="{ph}"/></clipPath></defs>')
+    out.append(
+        f'<defs><clipPath id="plot-clip"><rect x="{left}" y="{top}" width="{pw}" height="{ph}"/></clipPath></defs>'
+    )
     out.append(f'<g class="grid"><rect class="plot-area" x="{left}" y="{top}" width="{pw}" height="{ph}"/>')
     wx0, wy0, wx1, wy1 = view.world()
     step = _nice_step(max(wx1 - wx0, wy1 - wy0), 10)
@@ -316,17 +353,21 @@ def render_plan_svg(body: Any, answer: dict[str, Any], width: int = WIDTH, heigh
         out.append(f'<path id="dubins-path" class="dubins" d="{_d(ref, view)}"/>')
     out.append(f'<path id="smooth-path" class="smooth" data-points="{len(path)}" d="{_d(path, view)}"/>')
     for n, (vx, vy) in enumerate(vias, 1):
-        out.append(f'<g class="via-point"><circle class="via" cx="{view.sx(vx):.2f}" cy="{view.sy(vy):.2f}" r="7"/>'
-                   f'<text class="via-label" x="{view.sx(vx) + 9:.2f}" y="{view.sy(vy) - 8:.2f}">{n}</text></g>')
+        out.append(
+            f'<g class="via-point"><circle class="via" cx="{view.sx(vx):.2f}" cy="{view.sy(vy):.2f}" r="7"/>'
+            f'<text class="via-label" x="{view.sx(vx) + 9:.2f}" y="{view.sy(vy) - 8:.2f}">{n}</text></g>'
+        )
     _pose_arrow(out, view, start, "start")
     _pose_arrow(out, view, goal, "goal")
     if checks.get("min_clearance_s") is not None and path:
         s_ = [float(v) for v in answer["samples"]["s"]]
         i = min(range(len(s_)), key=lambda j: abs(s_[j] - checks["min_clearance_s"]))
         r = max(4.0, min(60.0, checks["min_clearance"] * view.scale))
-        out.append(f'<circle id="clearance-mark" class="clearance-mark" cx="{view.sx(path[i][0]):.2f}" '
-                   f'cy="{view.sy(path[i][1]):.2f}" r="{r:.2f}"><title>nearest: {escape(str(avoid.get("nearest")))}'
-                   '</title></circle>')
+        out.append(
+            f'<circle id="clearance-mark" class="clearance-mark" cx="{view.sx(path[i][0]):.2f}" '
+            f'cy="{view.sy(path[i][1]):.2f}" r="{r:.2f}"><title>nearest: {escape(str(avoid.get("nearest")))}'
+            "</title></circle>"
+        )
     out.append("</g>")
 
     # legend, bottom left under the plot
@@ -337,8 +378,10 @@ def render_plan_svg(body: Any, answer: dict[str, Any], width: int = WIDTH, heigh
     if any(cls == "keep-in" for cls, _ in polygons):
         items.append(("keep-in", 'class="keep-in"'))
     for label, cls in items:
-        out.append(f'<line {cls} x1="{lx}" y1="{ly - 4}" x2="{lx + 22}" y2="{ly - 4}"/>'
-                   f'<text class="legend" x="{lx + 27}" y="{ly}">{escape(label)}</text>')
+        out.append(
+            f'<line {cls} x1="{lx}" y1="{ly - 4}" x2="{lx + 22}" y2="{ly - 4}"/>'
+            f'<text class="legend" x="{lx + 27}" y="{ly}">{escape(label)}</text>'
+        )
         lx += 40 + 7 * len(label)
     out.append("</svg>")
     return "\n".join(out) + "\n"
@@ -348,7 +391,7 @@ def _polygons(body: Any) -> list:
     """(css class, rings) of the request's obstacles (each polygon of a MultiPolygon) and keep_in."""
     out = []
     for ob in getattr(body, "obstacles", None) or []:
-        for poly in ([ob.coordinates] if ob.type == "Polygon" else ob.coordinates):
+        for poly in [ob.coordinates] if ob.type == "Polygon" else ob.coordinates:
             out.append(("obstacle", [[tuple(p) for p in ring] for ring in poly]))
     keep = getattr(body, "keep_in", None)
     if keep is not None:
@@ -363,6 +406,8 @@ def svg_response(body: Any, answer: dict[str, Any]) -> Response:
     (:class:`~service.responses.NonFiniteOutputError` becomes a 500).
     """
     check_finite(answer)
-    return Response(render_plan_svg(body, answer), media_type=SVG_MEDIA_TYPE,
-                    headers={"Vary": "Accept", "Content-Disposition": 'inline; filename="smoothpath-plan.svg"'})
-
+    return Response(
+        render_plan_svg(body, answer),
+        media_type=SVG_MEDIA_TYPE,
+        headers={"Vary": "Accept", "Content-Disposition": 'inline; filename="smoothpath-plan.svg"'},
+    )

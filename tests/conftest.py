@@ -49,11 +49,18 @@ def _running_service(extra_env: dict | None = None) -> Iterator[Service]:
     """`python -m smoothpath.service` with one worker on a free loopback port, until the block ends: the
     test fails (with the server's log) if it exits early or is not ready in START_TIMEOUT_S."""
     port = _free_port()
-    env = {**os.environ, "SMOOTHPATH_HOST": "127.0.0.1", "SMOOTHPATH_PORT": str(port), "SMOOTHPATH_WORKERS": "1",
-           "SMOOTHPATH_LOG_LEVEL": "warning", **(extra_env or {})}
+    env = {
+        **os.environ,
+        "SMOOTHPATH_HOST": "127.0.0.1",
+        "SMOOTHPATH_PORT": str(port),
+        "SMOOTHPATH_WORKERS": "1",
+        "SMOOTHPATH_LOG_LEVEL": "warning",
+        **(extra_env or {}),
+    }
     with tempfile.TemporaryFile(mode="w+") as log:
-        process = subprocess.Popen([sys.executable, "-m", "smoothpath.service"], cwd=ROOT, env=env, stdout=log,
-                                   stderr=subprocess.STDOUT)
+        process = subprocess.Popen(
+            [sys.executable, "-m", "smoothpath.service"], cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT
+        )
         base = f"http://127.0.0.1:{port}"
         try:
             deadline = time.monotonic() + START_TIMEOUT_S

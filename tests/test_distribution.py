@@ -46,8 +46,11 @@ def wheel(tmp_path_factory) -> Path:
         else:
             shutil.copy2(path, src / name)
     out = tmp_path_factory.mktemp("dist")
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--wheel-dir", str(out), str(src)],
-                   check=True, timeout=600)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--wheel-dir", str(out), str(src)],
+        check=True,
+        timeout=600,
+    )
     (built,) = out.glob("smoothpath-*.whl")
     return built
 
@@ -63,9 +66,12 @@ def test_the_wheel_has_one_top_level_name_and_everything_it_serves(wheel):
         entry_points = archive.read(f"{dist_info}/entry_points.txt").decode()
     assert "smoothpath = smoothpath.cli:main" in entry_points
     modules = {name for name in names if name.endswith(".py")}
-    expected = {f"smoothpath/{folder_name}/{path.relative_to(ROOT / folder).as_posix()}"
-                for folder_name, folder in (("core", "core"), ("service", "service"), ("client", "client"))
-                for path in (ROOT / folder).rglob("*.py") if "__pycache__" not in path.parts}
+    expected = {
+        f"smoothpath/{folder_name}/{path.relative_to(ROOT / folder).as_posix()}"
+        for folder_name, folder in (("core", "core"), ("service", "service"), ("client", "client"))
+        for path in (ROOT / folder).rglob("*.py")
+        if "__pycache__" not in path.parts
+    }
     expected |= {f"smoothpath/{path.name}" for path in (ROOT / "smoothpath").glob("*.py")}
     assert expected <= modules, sorted(expected - modules)
     web = {f"smoothpath/service/web/{path.name}" for path in (ROOT / "service" / "web").iterdir() if path.is_file()}
@@ -88,25 +94,44 @@ def test_the_installed_wheel_serves_from_outside_the_checkout(wheel, tmp_path):
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=False).create(env_dir)
     python = env_dir / "bin" / "python"
-    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "--quiet", "--no-deps",
-                    str(wheel)], check=True, timeout=300)
-    site = Path(subprocess.check_output([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                                        text=True).strip())
+    subprocess.run(
+        [sys.executable, "-m", "pip", "--python", str(python), "install", "--quiet", "--no-deps", str(wheel)],
+        check=True,
+        timeout=300,
+    )
+    site = Path(
+        subprocess.check_output(
+            [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True
+        ).strip()
+    )
     (site / "_smoothpath_test_deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     work = tmp_path / "elsewhere"
     work.mkdir()
     env = {k: v for k, v in os.environ.items() if not k.startswith(("SMOOTHPATH_", "PYTHON"))}
-    where = subprocess.check_output([str(python), "-c", "import smoothpath.core, smoothpath.service; "
-                                     "print(smoothpath.core.__file__); print(smoothpath.service.__file__)"],
-                                    cwd=work, env=env, text=True).split()
+    where = subprocess.check_output(
+        [
+            str(python),
+            "-c",
+            "import smoothpath.core, smoothpath.service; "
+            "print(smoothpath.core.__file__); print(smoothpath.service.__file__)",
+        ],
+        cwd=work,
+        env=env,
+        text=True,
+    ).split()
     assert all(Path(p).is_relative_to(env_dir) for p in where), where
-    for name in ("core", "service"):         # the repository's folder names are not import names
+    for name in ("core", "service"):  # the repository's folder names are not import names
         found = subprocess.run([str(python), "-c", f"import {name}"], cwd=work, env=env, capture_output=True)
         assert found.returncode != 0, f"'import {name}' works in the installed environment"
     port = _free_port()
     env.update(SMOOTHPATH_HOST="127.0.0.1", SMOOTHPATH_PORT=str(port), SMOOTHPATH_LOG_LEVEL="warning")
-    server = subprocess.Popen([str(env_dir / "bin" / "smoothpath"), "serve"], cwd=work, env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    server = subprocess.Popen(
+        [str(env_dir / "bin" / "smoothpath"), "serve"],
+        cwd=work,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     try:
         deadline = time.monotonic() + START_TIMEOUT_S
         while True:
@@ -121,8 +146,13 @@ def test_the_installed_wheel_serves_from_outside_the_checkout(wheel, tmp_path):
         while _get_status(f"http://127.0.0.1:{port}/ready") != 200:
             assert time.monotonic() < deadline, "the installed server did not become ready"
             time.sleep(0.2)
-        plan = json.dumps({"start": {"x": 0, "y": 0, "heading": 0}, "goal": {"x": 10, "y": 5, "heading": 1},
-                           "limits": {"max_curvature": 1}}).encode()
+        plan = json.dumps(
+            {
+                "start": {"x": 0, "y": 0, "heading": 0},
+                "goal": {"x": 10, "y": 5, "heading": 1},
+                "limits": {"max_curvature": 1},
+            }
+        ).encode()
         status, answer = _get(f"http://127.0.0.1:{port}/plan", plan)
         assert status == 200 and answer["checks"]["end_position_error"] <= 1e-9
         with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as page:
@@ -143,9 +173,16 @@ def _get_status(url: str) -> int:
 
 
 def test_the_console_script_and_python_m_agree(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "smoothpath", "--version"], capture_output=True, text=True, cwd=tmp_path)
+    out = subprocess.run(
+        [sys.executable, "-m", "smoothpath", "--version"], capture_output=True, text=True, cwd=tmp_path
+    )
     assert out.returncode == 0 and out.stdout.strip() == f"smoothpath {smoothpath.__version__}"
-    bad = subprocess.run([sys.executable, "-m", "smoothpath", "serve", "--port", "not-a-port"], capture_output=True,
-                         text=True, cwd=tmp_path, timeout=60)
+    bad = subprocess.run(
+        [sys.executable, "-m", "smoothpath", "serve", "--port", "not-a-port"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=60,
+    )
     assert bad.returncode == 2, bad.stderr
     assert "SMOOTHPATH_PORT" in bad.stderr, bad.stderr

@@ -22,12 +22,27 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 #: Import name -> folder of the repository (pyproject's [tool.setuptools.package-dir]).
-PACKAGE_DIRS = {"smoothpath": ROOT / "smoothpath", "smoothpath.core": ROOT / "core",
-                "smoothpath.service": ROOT / "service", "smoothpath.client": ROOT / "client"}
+PACKAGE_DIRS = {
+    "smoothpath": ROOT / "smoothpath",
+    "smoothpath.core": ROOT / "core",
+    "smoothpath.service": ROOT / "service",
+    "smoothpath.client": ROOT / "client",
+}
 #: The layers of core, lowest first (core/__init__.py): a module's layer is that of its
 #: subpackage, or of its own name for the top-level modules.
-CORE_LAYERS = {"errors": 0, "shapes": 1, "geometry": 2, "dubins": 3, "world": 3, "words": 4, "planners": 5,
-               "checks": 6, "guidance": 6, "profiles": 6, "batch_answer": 6}
+CORE_LAYERS = {
+    "errors": 0,
+    "shapes": 1,
+    "geometry": 2,
+    "dubins": 3,
+    "world": 3,
+    "words": 4,
+    "planners": 5,
+    "checks": 6,
+    "guidance": 6,
+    "profiles": 6,
+    "batch_answer": 6,
+}
 WEB_LIBRARIES = {"fastapi", "starlette", "pydantic", "uvicorn", "httpx", "orjson", "prometheus_client"}
 
 
@@ -66,7 +81,7 @@ def _imports(module: str) -> set[str]:
             else:
                 target = node.module or ""
             out.add(target)
-            for alias in node.names:            # from package import module
+            for alias in node.names:  # from package import module
                 if f"{target}.{alias.name}" in MODULES:
                     out.add(f"{target}.{alias.name}")
     return out
@@ -96,38 +111,44 @@ def test_the_package_holds_the_expected_modules():
 
 @pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("smoothpath.core")))
 def test_core_never_imports_the_service_or_web_libraries(module):
-    bad = {name for name in IMPORTS[module]
-           if name.startswith("smoothpath.service") or name.split(".")[0] in WEB_LIBRARIES}
+    bad = {
+        name for name in IMPORTS[module] if name.startswith("smoothpath.service") or name.split(".")[0] in WEB_LIBRARIES
+    }
     assert not bad, f"{module} imports {sorted(bad)}"
 
 
 @pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("smoothpath.core.")))
 def test_a_core_module_imports_no_higher_layer(module):
     own = _core_layer(module)
-    higher = {name for name in _internal(IMPORTS[module])
-              if name.startswith("smoothpath.core.") and _core_layer(name) > own}
+    higher = {
+        name for name in _internal(IMPORTS[module]) if name.startswith("smoothpath.core.") and _core_layer(name) > own
+    }
     assert not higher, f"{module} (layer {own}) imports higher layers: {sorted(higher)}"
 
 
 @pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("smoothpath.client")))
 def test_the_client_imports_neither_the_service_nor_the_solver(module):
     # it must work against a remote server, installed with the client extra alone
-    bad = {name for name in IMPORTS[module]
-           if name.startswith(("smoothpath.service", "smoothpath.core")) or name.split(".")[0] in
-           {"fastapi", "starlette", "pydantic", "uvicorn", "scipy", "pyproj", "prometheus_client"}}
+    bad = {
+        name
+        for name in IMPORTS[module]
+        if name.startswith(("smoothpath.service", "smoothpath.core"))
+        or name.split(".")[0] in {"fastapi", "starlette", "pydantic", "uvicorn", "scipy", "pyproj", "prometheus_client"}
+    }
     assert not bad, f"{module} imports {sorted(bad)}"
 
 
 def test_no_import_cycles():
-    graph = {module: {n for n in _internal(IMPORTS[module]) if n != module and not _is_package(n)}
-             for module in MODULES}
+    graph = {
+        module: {n for n in _internal(IMPORTS[module]) if n != module and not _is_package(n)} for module in MODULES
+    }
     index: dict[str, int] = {}
     low: dict[str, int] = {}
     stack: list[str] = []
     on_stack: set[str] = set()
     cycles: list[list[str]] = []
 
-    def visit(v: str) -> None:                     # Tarjan's strongly connected components
+    def visit(v: str) -> None:  # Tarjan's strongly connected components
         index[v] = low[v] = len(index)
         stack.append(v)
         on_stack.add(v)
@@ -155,12 +176,21 @@ def test_no_import_cycles():
 
 
 def test_nothing_imports_the_folders_by_their_repository_names():
-    sources = [*MODULES.values(), *(ROOT / "tests").rglob("*.py"), *(ROOT / "bench").rglob("*.py"),
-               *(ROOT / "scripts").rglob("*.py")]
+    sources = [
+        *MODULES.values(),
+        *(ROOT / "tests").rglob("*.py"),
+        *(ROOT / "bench").rglob("*.py"),
+        *(ROOT / "scripts").rglob("*.py"),
+    ]
     bad = []
     for file in sources:
         for node in ast.walk(ast.parse(file.read_text(encoding="utf-8"))):
-            names = ([alias.name for alias in node.names] if isinstance(node, ast.Import)
-                     else [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
+            names = (
+                [alias.name for alias in node.names]
+                if isinstance(node, ast.Import)
+                else [node.module or ""]
+                if isinstance(node, ast.ImportFrom) and not node.level
+                else []
+            )
             bad += [f"{file.relative_to(ROOT)}: {n}" for n in names if n.split(".")[0] in {"core", "service"}]
     assert not bad, bad

@@ -17,9 +17,9 @@ def wrap_2pi(x):
     np.mod takes fmod, exact here (x, x - 2 pi or x + 2 pi), then adds 2 pi to a negative
     remainder; x + 0.0 turns -0.0 into np.mod's +0.0.  Outside that range it is wrong.
     """
-    y = np.where(x < 0.0, x + TWO_PI, x + 0.0)          # [-2 pi, 0): x + 2 pi
-    np.subtract(x, TWO_PI, out=y, where=x >= TWO_PI)     # [2 pi, 4 pi): fmod exact, no addition
+    y = np.where(x < 0.0, x + TWO_PI, x + 0.0)  # [-2 pi, 0): x + 2 pi
+    np.subtract(x, TWO_PI, out=y, where=x >= TWO_PI)  # [2 pi, 4 pi): fmod exact, no addition
     low = x < -TWO_PI
-    if low.any():                                        # (-4 pi, -2 pi): (x + 2 pi) exact, + 2 pi
+    if low.any():  # (-4 pi, -2 pi): (x + 2 pi) exact, + 2 pi
         y[low] = (x[low] + TWO_PI) + TWO_PI
     return y

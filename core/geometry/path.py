@@ -34,8 +34,16 @@ from ..shapes.ramp_shape import ramp_accel
 from ..shapes.shape import TanhTanShape
 from .ramp_path import RampSampler, ramp_displacements
 
-__all__ = ["Segment", "Path", "sample_positions", "reintegrate", "prefetch_endposes", "true_maxima",
-           "segment_piece", "DEFAULT_SAMPLE_COUNT"]
+__all__ = [
+    "Segment",
+    "Path",
+    "sample_positions",
+    "reintegrate",
+    "prefetch_endposes",
+    "true_maxima",
+    "segment_piece",
+    "DEFAULT_SAMPLE_COUNT",
+]
 
 #: Number of samples when the caller gives neither a step nor a count.
 DEFAULT_SAMPLE_COUNT = 200
@@ -72,7 +80,7 @@ _CHECK_RULE = (CHECK_GRADED_LEVELS, CHECK_NODES, CHECK_UNIFORM_PANELS)
 #: batched call gives the same bits, with more fixed cost).
 FEW_ENDPOSES = 3
 PANEL_OWNERS = 8
-PANEL_CACHE_MAX_PANELS = 1024     # longer transitions are not kept
+PANEL_CACHE_MAX_PANELS = 1024  # longer transitions are not kept
 ENDPOSE_CACHE_SIZE = 4096
 ENDPOSE_SHAPES = 32
 
@@ -82,11 +90,11 @@ class Segment:
     """One piece of a path. Lengths in m, curvatures in 1/m; ``c`` for transitions and ramps,
     ``ramp_length`` (m, 0 for the clothoid) for ramps."""
 
-    kind: str                 # "line" | "arc" | "transition" | "ramp"
-    s0: float                 # arc length at the segment start (m)
-    length: float             # m
-    curvature_start: float    # 1/m
-    curvature_end: float      # 1/m
+    kind: str  # "line" | "arc" | "transition" | "ramp"
+    s0: float  # arc length at the segment start (m)
+    length: float  # m
+    curvature_start: float  # 1/m
+    curvature_end: float  # 1/m
     c: float | None = None
     ramp_length: float | None = None
 
@@ -133,6 +141,7 @@ def _arc_step(k: float, L: float, th: float) -> complex:
 
 
 # -- panel tables of transitions ----------------------------------------------------------
+
 
 def _memo(store: dict, owner, owners: int, size: int) -> dict:
     """The memo of ``owner`` in ``store`` (owner -> {inputs: result}), bounded.
@@ -182,8 +191,9 @@ def _panel_tables(heading_table, params):
             groups.setdefault(_uniform_panels(*key), []).append(t)
     for n, ts in groups.items():
         edges01, v, w, H = heading_table.at_nodes(n, PANEL_GRADED_LEVELS, PANEL_NODES)
-        prm = np.array([(params[t][0] * params[t][2], (params[t][1] - params[t][0]) * params[t][2],
-                         params[t][2]) for t in ts])
+        prm = np.array(
+            [(params[t][0] * params[t][2], (params[t][1] - params[t][0]) * params[t][2], params[t][2]) for t in ts]
+        )
         k0L, DL, L = prm[:, 0, None, None], prm[:, 1, None, None], prm[:, 2, None, None]
         vals = np.exp(1j * (k0L * v + DL * H)) * (w * L)
         cum = np.zeros((len(ts), v.shape[0] + 1), dtype=complex)
@@ -250,8 +260,8 @@ class Path:
         self.shape = shape = heading_table.shape if heading_table is not None else None
         c = shape.c if shape is not None else None
         segs, s0, known, s = [], [], [], 0.0
-        unknown = []             # transitions without a closed-form displacement
-        ramps = []               # ramps without one
+        unknown = []  # transitions without a closed-form displacement
+        ramps = []  # ramps without one
         for piece in pieces:
             kind, length, k0, k1 = piece[:4]
             if length <= 0.0:
@@ -282,8 +292,9 @@ class Path:
         self._tables: dict[int, tuple] = {}
         self._sampler = None
         if unknown:
-            tabs = _panel_tables(heading_table, [
-                (segs[i].curvature_start, segs[i].curvature_end, segs[i].length) for i in unknown])
+            tabs = _panel_tables(
+                heading_table, [(segs[i].curvature_start, segs[i].curvature_end, segs[i].length) for i in unknown]
+            )
             for i, tab in zip(unknown, tabs):
                 self._tables[i] = tab
                 known[i] = tab[2][-1]
@@ -330,19 +341,18 @@ class Path:
                 L = g.length
                 D = g.curvature_end - k0
                 rows.append((g.s0, k0, 0.0, 0.0, 1.0, c, sn, z.real, z.imag, th, 1.0))
-                trs.append((k0, L, D * L, D, D / L, D / L ** 2, 2.0 * i, th))
+                trs.append((k0, L, D * L, D, D / L, D / L**2, 2.0 * i, th))
                 rots.append(complex(c, sn))
                 if i not in self._tables:
                     todo.append(i)
-            elif g.kind == "ramp":      # sampled by core.ramp_path: a line row here, overwritten
+            elif g.kind == "ramp":  # sampled by core.ramp_path: a line row here, overwritten
                 rows.append((g.s0, 0.0, 0.0, 0.0, 1.0, c, sn, z.real, z.imag, th, 0.0))
                 trs.append((0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 2.0 * i, th))
                 rots.append(0j)
                 ramps.append((i, k0, g.curvature_end, g.length, g.ramp_length, z, th))
             else:
                 r = 1.0 / k0 if k0 != 0.0 else 0.0
-                rows.append((g.s0, k0, r, 2.0 * r, 1.0 if k0 == 0.0 else 0.0, c, sn, z.real, z.imag,
-                             th, 0.0))
+                rows.append((g.s0, k0, r, 2.0 * r, 1.0 if k0 == 0.0 else 0.0, c, sn, z.real, z.imag, th, 0.0))
                 trs.append((k0, 1.0, 0.0, 0.0, 0.0, 0.0, 2.0 * i, th))
                 rots.append(0j)
         smp = _Sampler()
@@ -355,8 +365,9 @@ class Path:
         smp.any_tr = bool(self._tables) or bool(todo)
         if smp.any_tr:
             if todo:
-                tabs = _panel_tables(self.heading_table, [
-                    (segs[i].curvature_start, segs[i].curvature_end, segs[i].length) for i in todo])
+                tabs = _panel_tables(
+                    self.heading_table, [(segs[i].curvature_start, segs[i].curvature_end, segs[i].length) for i in todo]
+                )
                 for i, tab in zip(todo, tabs):
                     self._tables[i] = tab
             smp.tr = np.array(trs, dtype=float).T.copy()
@@ -381,21 +392,32 @@ class Path:
         s = np.minimum(np.maximum(np.asarray(s, dtype=float), 0.0), self.length)
         shape = s.shape
         if not self.segments:
-            return {"x": np.full(shape, self.start[0]), "y": np.full(shape, self.start[1]),
-                    "heading": np.full(shape, self.start[2]), "curvature": np.zeros(shape),
-                    "curvature_rate": np.zeros(shape), "curvature_accel": np.zeros(shape)}
+            return {
+                "x": np.full(shape, self.start[0]),
+                "y": np.full(shape, self.start[1]),
+                "heading": np.full(shape, self.start[2]),
+                "curvature": np.zeros(shape),
+                "curvature_rate": np.zeros(shape),
+                "curvature_accel": np.zeros(shape),
+            }
         flat = s.ravel()
         smp = self._sampler or self._build_sampler()
         n = flat.size
         out = np.zeros((6, n))
         if n <= SAMPLE_BLOCK:
             self._sample_into(smp, flat, out)
-        else:                       # blocks: the temporaries stay in cache
+        else:  # blocks: the temporaries stay in cache
             for a in range(0, n, SAMPLE_BLOCK):
-                self._sample_into(smp, flat[a:a + SAMPLE_BLOCK], out[:, a:a + SAMPLE_BLOCK])
+                self._sample_into(smp, flat[a : a + SAMPLE_BLOCK], out[:, a : a + SAMPLE_BLOCK])
         out = out.reshape((6,) + shape)
-        return {"x": out[0, ...], "y": out[1, ...], "heading": out[2, ...], "curvature": out[3, ...],
-                "curvature_rate": out[4, ...], "curvature_accel": out[5, ...]}
+        return {
+            "x": out[0, ...],
+            "y": out[1, ...],
+            "heading": out[2, ...],
+            "curvature": out[3, ...],
+            "curvature_rate": out[4, ...],
+            "curvature_accel": out[5, ...],
+        }
 
     def _sample_into(self, smp: _Sampler, flat: np.ndarray, out: np.ndarray) -> None:
         """Rows x, y, heading, k, k', k'' at ``flat`` into ``out`` (6, n), zero-filled."""
@@ -469,7 +491,7 @@ def sample_positions(length: float, step: float | None = None, count: int | None
         return s
     count = DEFAULT_SAMPLE_COUNT if count is None else int(count)
     if count <= 1:
-        return np.zeros(1)     # one sample: the start
+        return np.zeros(1)  # one sample: the start
     return np.linspace(0.0, length, count)
 
 
@@ -487,7 +509,7 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
     """
     segs = path.segments
     tr = [(g.curvature_start, g.curvature_end, g.length) for g in segs if g.kind == "transition"]
-    tr += [_ramp_key(g) for g in segs if g.kind == "ramp"]     # (a path holds one family)
+    tr += [_ramp_key(g) for g in segs if g.kind == "ramp"]  # (a path holds one family)
     if tr:
         memo = _memo(_ENDPOSES, path.shape, ENDPOSE_SHAPES, ENDPOSE_CACHE_SIZE)
         # read each pose once into a dict of this call's own: another thread may clear the
@@ -524,7 +546,7 @@ def prefetch_endposes(paths) -> None:
     """
     by_shape: dict = {}
     for path in paths:
-        keys = by_shape.setdefault(path.shape, {})          # an ordered set
+        keys = by_shape.setdefault(path.shape, {})  # an ordered set
         for g in path.segments:
             if g.kind == "transition":
                 keys[(g.curvature_start, g.curvature_end, g.length)] = None
@@ -554,8 +576,9 @@ def _integrate_into(memo: dict, shape, todo: list) -> None:
         for key in todo:
             memo[key] = transition_endpose(shape, *key, *_CHECK_RULE)
         return
-    ex, ey, eh = transition_endposes(shape, [k[0] for k in todo], [k[1] for k in todo],
-                                     [k[2] for k in todo], *_CHECK_RULE)
+    ex, ey, eh = transition_endposes(
+        shape, [k[0] for k in todo], [k[1] for k in todo], [k[2] for k in todo], *_CHECK_RULE
+    )
     for key, pose in zip(todo, zip(ex.tolist(), ey.tolist(), eh.tolist())):
         memo[key] = pose
 
@@ -577,10 +600,10 @@ def true_maxima(path: Path) -> dict:
             a = d * shape.max_dh / L
             if a > rate:
                 rate = a
-            a = d * shape.max_d2h / L ** 2
+            a = d * shape.max_d2h / L**2
             if a > accel:
                 accel = a
-        elif g.kind == "ramp":        # |S| = |D| / (L - r), |S| max beta' / r (inf for a clothoid)
+        elif g.kind == "ramp":  # |S| = |D| / (L - r), |S| max beta' / r (inf for a clothoid)
             d, L, r = k1 - k0, g.length, g.ramp_length
             a = abs(d) / (L - r)
             if a > rate:

@@ -35,8 +35,7 @@ import numpy as np
 from ..shapes.quadrature import GRADED_LEVELS, NODES_PER_PANEL, gauss_legendre, heading_nodes, panel_edges
 from ..shapes.tuning import Tuning
 
-__all__ = ["PoseTable", "HeadingTable", "TurnGeometry", "BETA_MAX",
-           "BETA_STEP"]
+__all__ = ["PoseTable", "HeadingTable", "TurnGeometry", "BETA_MAX", "BETA_STEP"]
 
 #: Largest heading change (rad) tabulated for small turns; beyond it, direct quadrature.
 BETA_MAX = 8.0 * math.pi
@@ -75,8 +74,7 @@ class _Quintic:
     def __init__(self, step: float, f: np.ndarray, d: np.ndarray, s: np.ndarray) -> None:
         self.step = step
         self.n = f.size - 1
-        self.coef = _quintic_coeffs(f[:-1], f[1:], d[:-1] * step, d[1:] * step,
-                                    s[:-1] * step ** 2, s[1:] * step ** 2)
+        self.coef = _quintic_coeffs(f[:-1], f[1:], d[:-1] * step, d[1:] * step, s[:-1] * step**2, s[1:] * step**2)
         self.coef.setflags(write=False)
         self._rows = [tuple(map(float, r)) for r in self.coef]
         # one contiguous array per coefficient: gathering six 1-D arrays is about twice as
@@ -108,7 +106,7 @@ class _Quintic:
     def value_deriv(self, x: np.ndarray):
         """Value and derivative at ``x`` with one index computation and gather."""
         i, t = self._locate(x)
-        if i.size <= VD_ROWS_MAX:                   # few points: one gather of whole rows
+        if i.size <= VD_ROWS_MAX:  # few points: one gather of whole rows
             shape = t.shape
             t = t.ravel()
             c0, c1, c2, c3, c4, c5, d5, d4, d3, d2 = self._vd.take(i.ravel(), axis=0).T
@@ -141,16 +139,16 @@ class HeadingTable:
         edges = panel_edges()
         x, wx = gauss_legendre()
         k = np.arange(H_DEGREE + 1)
-        cheb = np.cos(np.pi * (k + 0.5) / (H_DEGREE + 1))          # Chebyshev points
+        cheb = np.cos(np.pi * (k + 0.5) / (H_DEGREE + 1))  # Chebyshev points
         a, b = edges[:-1, None], edges[1:, None]
-        pts = a + (b - a) * 0.5 * (cheb + 1.0)                       # (P, D+1)
+        pts = a + (b - a) * 0.5 * (cheb + 1.0)  # (P, D+1)
         _, w, _ = heading_nodes(shape, edges)
         panel_int = (w * shape.h(heading_nodes(shape, edges)[0])).reshape(len(edges) - 1, -1).sum(1)
         start = np.concatenate([[0.0], np.cumsum(panel_int)[:-1]])
         sub = a[:, :, None] + (pts - a)[:, :, None] * x[None, None, :]
         vals = start[:, None] + (pts - a) * (shape.h(sub) * wx).sum(axis=2)
         V = np.polynomial.chebyshev.chebvander(cheb, H_DEGREE)
-        self.coef = np.linalg.solve(V, vals.T).T                      # (P, D+1)
+        self.coef = np.linalg.solve(V, vals.T).T  # (P, D+1)
         self.edges = edges
         self.coef.setflags(write=False)
         # Fast evaluator: quintic Hermite on a uniform grid from H (Chebyshev) and its
@@ -190,7 +188,7 @@ class HeadingTable:
         c = self.coef[i]
         b1 = np.zeros_like(x)
         b2 = np.zeros_like(x)
-        for j in range(H_DEGREE, 0, -1):               # Clenshaw
+        for j in range(H_DEGREE, 0, -1):  # Clenshaw
             b1, b2 = c[..., j] + 2.0 * x * b1 - b2, b1
         return c[..., 0] + x * b1 - b2
 
@@ -211,7 +209,7 @@ class TurnGeometry:
     arc: float
     length: float
     chord: float
-    rise: complex = 0j     # end displacement of the rise (its heading change is peak*transition/2)
+    rise: complex = 0j  # end displacement of the rise (its heading change is peak*transition/2)
 
 
 class PoseTable:
@@ -251,17 +249,17 @@ class PoseTable:
         # (its heading change is 0) and the heading change over its first half.
         self.L2 = tuning.length_hat(2.0)
         from ..shapes.quadrature import transition_endpose
+
         xr, yr, _ = transition_endpose(shape, 1.0, -1.0, self.L2)
         self.z_rev = complex(xr, yr)
         self.rev_half = self.L2 * (0.5 - 2.0 * float(self.heading(0.5)))
         d = np.linspace(0.0, 2.0 * math.pi, 257)
         #: Largest |chord| of a turn up to a full circle (normalised): the turns' reach.
         self.reach = float(np.max(np.abs(self.chord(d)[0]))) * (1.0 + 1e-3)
-        self.z_rise = self.L1 * complex(math.cos(0.5 * self.L1), math.sin(0.5 * self.L1)) \
-            * complex(self.C1, self.S1)
+        self.z_rise = self.L1 * complex(math.cos(0.5 * self.L1), math.sin(0.5 * self.L1)) * complex(self.C1, self.S1)
         self._half_l1 = (math.cos(0.5 * self.L1), math.sin(0.5 * self.L1))
 
-    def with_tuning(self, tuning: Tuning) -> "PoseTable":
+    def with_tuning(self, tuning: Tuning) -> PoseTable:
         """This table for another tuning of the same normalised shape (another k_max).
 
         The arrays are shared (they depend only on the normalised shape); only the
@@ -329,8 +327,7 @@ class PoseTable:
         ph = np.outer(beta, self._Hc)
         co, si = np.cos(ph), np.sin(ph)
         w, g = self._w, self._Hc
-        return (co @ w, -(si * g) @ w, -(co * g * g) @ w,
-                si @ w, (co * g) @ w, -(si * g * g) @ w)
+        return (co @ w, -(si * g) @ w, -(co * g * g) @ w, si @ w, (co * g) @ w, -(si * g * g) @ w)
 
     def cs_direct(self, beta):
         """(C(beta), S(beta)) by direct quadrature (for tests and beyond the table)."""
@@ -384,8 +381,7 @@ class PoseTable:
         theta = delta - self.L1
         h = 0.5 * theta
         chord = 2.0 * math.sin(h) + 2.0 * self.L1 * (self.C1 * math.cos(h) + self.S1 * math.sin(h))
-        return TurnGeometry(delta, "large", 1.0, self.L1, theta, 2.0 * self.L1 + theta, chord,
-                            self.z_rise)
+        return TurnGeometry(delta, "large", 1.0, self.L1, theta, 2.0 * self.L1 + theta, chord, self.z_rise)
 
     def chord_scalar(self, delta: float) -> tuple[float, float]:
         """(chord, dchord/ddelta) of one left turn, in plain Python (fast for scalars)."""
@@ -405,18 +401,16 @@ class PoseTable:
             return 2.0 * L * C, 2.0 * (dL * C + L * dC)
         h = 0.5 * (delta - self.L1)
         sn, cs = math.sin(h), math.cos(h)
-        return (2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn),
-                cs + self.L1 * (self.S1 * cs - self.C1 * sn))
+        return (2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn), cs + self.L1 * (self.S1 * cs - self.C1 * sn))
 
     def chord_scalar_cs(self, delta: float, ch: float, sh: float) -> tuple[float, float]:
         """:meth:`chord_scalar` given cos(delta/2), sin(delta/2): no trigonometric call."""
         if delta < self.L1:
             return self.chord_scalar(delta)
         cl, sl = self._half_l1
-        sn = sh * cl - ch * sl                      # sin((delta - L1)/2)
-        cs = ch * cl + sh * sl                      # cos((delta - L1)/2)
-        return (2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn),
-                cs + self.L1 * (self.S1 * cs - self.C1 * sn))
+        sn = sh * cl - ch * sl  # sin((delta - L1)/2)
+        cs = ch * cl + sh * sl  # cos((delta - L1)/2)
+        return (2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn), cs + self.L1 * (self.S1 * cs - self.C1 * sn))
 
     def chord_cs(self, d, ch, sh):
         """(chord, dchord/ddelta) of left turns d >= 0 given cos(d/2), sin(d/2).
@@ -432,18 +426,18 @@ class PoseTable:
         hi = min(L1, self.beta_max)
         small = d < L1
         ns = np.count_nonzero(small)
-        if few and 0 < ns < small.size:      # both branches and a merge: more numpy calls still
+        if few and 0 < ns < small.size:  # both branches and a merge: more numpy calls still
             return self._few_chords(d, ch, sh)
-        if ns and ns == small.size:          # small turns only: no large-turn branch
+        if ns and ns == small.size:  # small turns only: no large-turn branch
             return self._small_chord(np.minimum(np.maximum(d, 1e-300), hi))
         cl, sl = self._half_l1
-        sn = sh * cl - ch * sl                      # sin((d - L1)/2)
-        cs = ch * cl + sh * sl                      # cos((d - L1)/2)
+        sn = sh * cl - ch * sl  # sin((d - L1)/2)
+        cs = ch * cl + sh * sl  # cos((d - L1)/2)
         big_c = 2.0 * sn + 2.0 * L1 * (self.C1 * cs + self.S1 * sn)
         big_d = cs + L1 * (self.S1 * cs - self.C1 * sn)
         if ns == 0:
             return big_c, big_d
-        if 4 * ns < small.size:              # a minority of small turns: compute only those
+        if 4 * ns < small.size:  # a minority of small turns: compute only those
             c, dc = self._small_chord(np.minimum(np.maximum(d[small], 1e-300), hi))
             big_c = np.array(big_c, dtype=float, copy=True)
             big_d = np.array(big_d, dtype=float, copy=True)
@@ -460,11 +454,11 @@ class PoseTable:
         hi = min(L1, self.beta_max)
         small = d < L1
         ns = np.count_nonzero(small)
-        if ns == small.size:                 # small turns only: no large-turn branch
+        if ns == small.size:  # small turns only: no large-turn branch
             return self._small_chord_value(np.minimum(np.maximum(d, 1e-300), hi))
         cl, sl = self._half_l1
-        sn = sh * cl - ch * sl                      # sin((d - L1)/2)
-        cs = ch * cl + sh * sl                      # cos((d - L1)/2)
+        sn = sh * cl - ch * sl  # sin((d - L1)/2)
+        cs = ch * cl + sh * sl  # cos((d - L1)/2)
         big_c = 2.0 * sn + 2.0 * L1 * (self.C1 * cs + self.S1 * sn)
         if ns == 0:
             return big_c
@@ -495,13 +489,13 @@ class PoseTable:
         cl, sl = self._half_l1
         C1, S1, p, q = self.C1, self.S1, self.p, self.q
         rate, accel = p > 0, q > 0
-        if accel:       # numpy's cbrt (not math.cbrt, which can differ in the last bit), all at once
+        if accel:  # numpy's cbrt (not math.cbrt, which can differ in the last bit), all at once
             cube = np.cbrt(np.minimum(np.maximum(d, 1e-300), hi)).ravel().tolist()
             q23 = q ** (2.0 / 3.0)
         vd = self._C.scalar
         cs_out, dc_out = [], []
         for k, (a, c, s) in enumerate(zip(d.ravel().tolist(), np.ravel(ch).tolist(), np.ravel(sh).tolist())):
-            if a < L1:                              # as _small_chord
+            if a < L1:  # as _small_chord
                 ds = min(max(a, 1e-300), hi)
                 if rate and not accel:
                     L = math.sqrt(ds * p)
@@ -517,7 +511,7 @@ class PoseTable:
                 C, dC = vd(ds)
                 cs_out.append(2.0 * L * C)
                 dc_out.append(2.0 * (dL * C + L * dC))
-            else:                                   # the large-turn branch of chord_cs
+            else:  # the large-turn branch of chord_cs
                 sn = s * cl - c * sl
                 cs = c * cl + s * sl
                 cs_out.append(2.0 * sn + 2.0 * L1 * (C1 * cs + S1 * sn))
@@ -531,16 +525,16 @@ class PoseTable:
         two to the same bits (a change here goes there too).
         """
         p, q = self.p > 0, self.q > 0
-        if p and not q:                             # the rate law alone: L = sqrt(d p)
+        if p and not q:  # the rate law alone: L = sqrt(d p)
             L = np.sqrt(ds * self.p)
             dL = 0.5 * L / ds
-        elif q and not p:                           # the acceleration law alone: L = cbrt(d) q^(2/3)
+        elif q and not p:  # the acceleration law alone: L = cbrt(d) q^(2/3)
             L = np.cbrt(ds) * self.q ** (2.0 / 3.0)
             dL = (1.0 / 3.0) * L / ds
         else:
             Lp = np.sqrt(ds * self.p) if p else np.zeros_like(ds)
             Lq = np.cbrt(ds) * self.q ** (2.0 / 3.0) if q else np.zeros_like(ds)
-            rate = Lp >= Lq                         # L = max(sqrt(d p), cbrt(d) q^(2/3))
+            rate = Lp >= Lq  # L = max(sqrt(d p), cbrt(d) q^(2/3))
             L = np.maximum(Lp, Lq)
             dL = np.where(rate, 0.5, 1.0 / 3.0) * L / ds
         C, dC = self._C.value_deriv(ds)
@@ -580,7 +574,7 @@ class PoseTable:
         inside = ds <= self.beta_max
         C = self._C(np.where(inside, ds, 0.0))
         dC = self._C.deriv(np.where(inside, ds, 0.0))
-        if not inside.all():     # small turns past the table (only for very long transitions)
+        if not inside.all():  # small turns past the table (only for very long transitions)
             Cb, dCb, _, _, _, _ = self._direct(ds[~inside])
             C[~inside], dC[~inside] = Cb, dCb
         ch_s = 2.0 * L * C
@@ -591,5 +585,8 @@ class PoseTable:
         dch_l = cs + self.L1 * (self.S1 * cs - self.C1 * sn)
         length = np.where(small, 2.0 * L, self.L1 + d)
         shape = np.shape(delta)
-        return (np.where(small, ch_s, ch_l).reshape(shape), np.where(small, dch_s, dch_l).reshape(shape),
-                length.reshape(shape))
+        return (
+            np.where(small, ch_s, ch_l).reshape(shape),
+            np.where(small, dch_s, dch_l).reshape(shape),
+            length.reshape(shape),
+        )

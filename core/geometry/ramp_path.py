@@ -22,9 +22,9 @@ import math
 
 import numpy as np
 
-from .pose_table import H_GRID, HeadingTable, _Quintic
 from ..shapes.quadrature import gauss_legendre, panel_edges
 from ..shapes.ramp_shape import RampShape, integrals_at, ramp_curvature, ramp_phase
+from .pose_table import H_GRID, HeadingTable, _Quintic
 
 __all__ = ["RampHeading", "RampSampler", "ramp_displacements", "SAMPLE_NODES", "PANEL_NODES"]
 
@@ -140,7 +140,7 @@ class RampSampler:
     def __init__(self, heading: RampHeading, segments) -> None:
         self.heading = heading
         n = max(s[0] for s in segments) + 1
-        self.local = np.full(n, -1, dtype=np.int64)        # path segment -> ramp row
+        self.local = np.full(n, -1, dtype=np.int64)  # path segment -> ramp row
         rows = np.array([s[1:5] for s in segments], dtype=float)
         self.k0, self.k1, self.L, self.r = rows.T.copy()
         self.z0 = np.array([s[5] for s in segments], dtype=complex)

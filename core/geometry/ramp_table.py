@@ -33,12 +33,12 @@ import math
 
 import numpy as np
 
-from .pose_table import BETA_MAX, BETA_STEP, PoseTable, TurnGeometry, _Quintic
 from ..shapes.quadrature import GRADED_LEVELS, NODES_PER_PANEL, UNIFORM_PANELS, gauss_legendre
-from .ramp_path import RampHeading
 from ..shapes.ramp_quadrature import MAX_PANELS, ramp_endpose, ramp_pieces_at
 from ..shapes.ramp_shape import integrals_at, ramp_phase, unit_rule
 from ..shapes.ramp_tuning import RampTuning
+from .pose_table import BETA_MAX, BETA_STEP, PoseTable, TurnGeometry, _Quintic
+from .ramp_path import RampHeading
 
 __all__ = ["RampPoseTable", "DIP_RULE"]
 
@@ -54,7 +54,7 @@ _LIN_PANELS_PER_RAD = 4
 
 def _from_y(L, dP, X, dX, Y, dY):
     """(C, dC/ddelta, S, dS/ddelta) from Y = L (C + i S) and dY/dP (dL/dP = 1, dP/ddelta = dP)."""
-    with np.errstate(over="ignore", invalid="ignore"):      # (elements of the other regime)
+    with np.errstate(over="ignore", invalid="ignore"):  # (elements of the other regime)
         C, S = X / L, Y / L
         return C, (dX - C) / L * dP, S, (dY - S) / L * dP
 
@@ -65,7 +65,7 @@ class RampPoseTable(PoseTable):
     family = "ramp"
     transition_kind = "ramp"
 
-    def __init__(self, tuning: RampTuning) -> None:          # noqa: D107 (PoseTable's attributes)
+    def __init__(self, tuning: RampTuning) -> None:  # noqa: D107 (PoseTable's attributes)
         self.tuning = tuning
         self.shared: dict = {}
         self.key = tuning.key
@@ -93,12 +93,12 @@ class RampPoseTable(PoseTable):
             self._plateau_setup()
             if self.d_s < self.beta_max:
                 self._P_max = P_max = self._P_of(self.beta_max)
-                rate = (2.0 * P_max + 3.0 * r0) / self.p           # d delta / dP at its largest
+                rate = (2.0 * P_max + 3.0 * r0) / self.p  # d delta / dP at its largest
                 n = max(4, int(math.ceil(P_max * rate / (PLATEAU_STEP_FRACTION * BETA_STEP))))
                 step = P_max / n
                 X, dX, d2X, Y, dY, d2Y = self._plateau_direct(step * np.arange(n + 1))
-                self._CP = _Quintic(step, X, dX, d2X)             # Re Y(P) = L C
-                self._SP = _Quintic(step, Y, dY, d2Y)             # Im Y(P) = L S
+                self._CP = _Quintic(step, X, dX, d2X)  # Re Y(P) = L C
+                self._SP = _Quintic(step, Y, dY, d2Y)  # Im Y(P) = L S
         C1, _, S1, _ = self._cs_exact(np.array([self.L1]))
         self.C1, self.S1 = float(C1[0]), float(S1[0])
         # the direct reversal +1 -> -1 over L2 (Eq. 10's counterpart): its end displacement and
@@ -111,14 +111,13 @@ class RampPoseTable(PoseTable):
         self.rev_half = float(ramp_phase(1.0, -1.0, self.L2, r2, 0.5 * self.L2, J, shape.J1))
         d = np.linspace(0.0, 2.0 * math.pi, 257)
         self.reach = float(np.max(np.abs(self.chord(d)[0]))) * (1.0 + 1e-3)
-        self.z_rise = self.L1 * complex(math.cos(0.5 * self.L1), math.sin(0.5 * self.L1)) \
-            * complex(self.C1, self.S1)
+        self.z_rise = self.L1 * complex(math.cos(0.5 * self.L1), math.sin(0.5 * self.L1)) * complex(self.C1, self.S1)
         self._half_l1 = (math.cos(0.5 * self.L1), math.sin(0.5 * self.L1))
 
     # -- the fixed shape (no plateau, or the clothoid) --------------------------------------
     def _fixed_nodes(self) -> None:
         """Nodes (weights w, g = Phi - 1/2) of the fixed normalised shape's rule on [0, 1]."""
-        if self.r0 == 0.0:                        # the clothoid: Phi = u^2 / 2 (analytic)
+        if self.r0 == 0.0:  # the clothoid: Phi = u^2 / 2 (analytic)
             xg, wg = gauss_legendre(NODES_PER_PANEL)
             n = UNIFORM_PANELS
             u = ((np.arange(n)[:, None] + xg[None, :]) / n).ravel()
@@ -135,8 +134,7 @@ class RampPoseTable(PoseTable):
         ph = np.outer(beta, self._g)
         co, si = np.cos(ph), np.sin(ph)
         w, g = self._w, self._g
-        return (co @ w, -(si * g) @ w, -(co * g * g) @ w,
-                si @ w, (co * g) @ w, -(si * g * g) @ w)
+        return (co @ w, -(si * g) @ w, -(co * g * g) @ w, si @ w, (co * g) @ w, -(si * g * g) @ w)
 
     # -- the plateau (the rate at sigma) ----------------------------------------------------
     def _plateau_setup(self) -> None:
@@ -144,8 +142,8 @@ class RampPoseTable(PoseTable):
         the down-ramp's rule (the reference rule of core.ramp_shape)."""
         r0, S = self.r0, 1.0 / self.p
         x, w, _, J = unit_rule(self.shape.bump, UNIFORM_PANELS, GRADED_LEVELS, NODES_PER_PANEL)
-        self._phi_u = S * r0 * r0 * self.shape.J1          # heading at the up-ramp's end
-        self._k_u = 0.5 * S * r0                           # curvature there
+        self._phi_u = S * r0 * r0 * self.shape.J1  # heading at the up-ramp's end
+        self._k_u = 0.5 * S * r0  # curvature there
         self._z_u = r0 * complex(np.exp(1j * (S * r0 * r0 * J)) @ w)
         # down-ramp at t = r0 (1 - x): psi = A t - S r0^2 (J1 - J(x))
         self._dn_t = r0 * (1.0 - x)
@@ -233,7 +231,7 @@ class RampPoseTable(PoseTable):
             P = np.minimum(np.maximum(L - 2.0 * self.r0, 0.0), self._P_max)
             x = np.minimum(ds, self._hi_fixed)
             Cf, dCf = self._C.value_deriv(x)
-            if self._CP is not None:                  # from Y = L (C + i S) in P
+            if self._CP is not None:  # from Y = L (C + i S) in P
                 X, dX = self._CP.value_deriv(P)
                 Cp, dCp, _, _ = _from_y(L, dL, X, dX, 0.0, 0.0)
             else:
@@ -249,7 +247,7 @@ class RampPoseTable(PoseTable):
                     Sp, dSp = Sf, dSf
                 S = np.where(fixed, Sf, Sp)
                 dS = np.where(fixed, dSf, dSp)
-        if out_of.any():                          # past the tables: direct evaluation
+        if out_of.any():  # past the tables: direct evaluation
             Ce, dCe, Se, dSe = self._cs_exact(ds[out_of])
             C = np.array(C, dtype=float, copy=True)
             C[out_of] = Ce
@@ -314,8 +312,7 @@ class RampPoseTable(PoseTable):
             return 2.0 * L * C, 2.0 * (dL * C + L * dC)
         h = 0.5 * (delta - self.L1)
         sn, cs = math.sin(h), math.cos(h)
-        return (2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn),
-                cs + self.L1 * (self.S1 * cs - self.C1 * sn))
+        return (2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn), cs + self.L1 * (self.S1 * cs - self.C1 * sn))
 
     def _small_scalar(self, d: float):
         """(L, dL, C, dC) of one small turn 0 < d < L1, in plain Python (the table's operations)."""
@@ -401,7 +398,7 @@ class RampPoseTable(PoseTable):
     def chord(self, delta):
         d = np.atleast_1d(np.asarray(delta, dtype=float))
         small = d < self.L1
-        ds = np.where(small & (d > 0.0), d, 0.5 * min(self.L1, self.beta_max))   # (others: a dummy)
+        ds = np.where(small & (d > 0.0), d, 0.5 * min(self.L1, self.beta_max))  # (others: a dummy)
         L, dL, C, dC = self._small_cs(ds)
         ch_s = np.where(d > 0.0, 2.0 * L * C, 0.0)
         dch_s = np.where(d > 0.0, 2.0 * (dL * C + L * dC), np.inf)
@@ -411,8 +408,11 @@ class RampPoseTable(PoseTable):
         dch_l = cs + self.L1 * (self.S1 * cs - self.C1 * sn)
         length = np.where(small, np.where(d > 0.0, 2.0 * L, 0.0), self.L1 + d)
         shape = np.shape(delta)
-        return (np.where(small, ch_s, ch_l).reshape(shape), np.where(small, dch_s, dch_l).reshape(shape),
-                length.reshape(shape))
+        return (
+            np.where(small, ch_s, ch_l).reshape(shape),
+            np.where(small, dch_s, dch_l).reshape(shape),
+            length.reshape(shape),
+        )
 
     # -- the length variable of core.ccc_words ----------------------------------------------
     def delta_of_length(self, l):

@@ -55,5 +55,4 @@ class PoseTableCache:
 
     def stats(self) -> dict:
         with self._lock:
-            return {"hits": self.hits, "misses": self.misses, "size": len(self._tables),
-                    "maxsize": self.maxsize}
+            return {"hits": self.hits, "misses": self.misses, "size": len(self._tables), "maxsize": self.maxsize}

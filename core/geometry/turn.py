@@ -53,8 +53,11 @@ def turn_pieces(table: PoseTable, angle: float, k_max: float):
     if g.kind == "small":
         pieces = [table.transition(L, 0.0, A, k_max, rise), table.transition(L, A, 0.0, k_max, fall)] if L > 0 else []
     else:
-        pieces = [table.transition(L, 0.0, A, k_max, rise), ("arc", g.arc / k_max, A, A),
-                  table.transition(L, A, 0.0, k_max, fall)]
+        pieces = [
+            table.transition(L, 0.0, A, k_max, rise),
+            ("arc", g.arc / k_max, A, A),
+            table.transition(L, A, 0.0, k_max, fall),
+        ]
     info = TurnInfo("L" if sign > 0 else "R", float(angle), g.kind, abs(A), L, g.length / k_max)
     return pieces, info
 

@@ -31,7 +31,7 @@ def large_turn_constant(table: PoseTable) -> complex:
     if b is None:
         L1 = table.L1
         b = complex(np.exp(-0.5j * L1) * (L1 * table.C1 - 1j * (1.0 + L1 * table.S1)))
-        table.shared["large_turn_constant"] = b        # benign race: every thread computes the same
+        table.shared["large_turn_constant"] = b  # benign race: every thread computes the same
     return b
 
 
@@ -67,7 +67,7 @@ def ends_dl(table: PoseTable, l):
     E = ch * e
     slope = (dc + 0.5j * ch) * e
     low = np.flatnonzero(l < L_FLOOR)
-    if low.size:                        # the slope at L_FLOOR (d and dd/dl taken there alike)
+    if low.size:  # the slope at L_FLOOR (d and dd/dl taken there alike)
         dj = turn_of_length(table, np.full(low.size, L_FLOOR))
         ej = np.exp(0.5j * dj)
         cj, dcj = table.chord_cs(dj, ej.real, ej.imag)

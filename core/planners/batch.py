@@ -25,13 +25,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..words.csc_newton import S1 as _S1, S2 as _S2, newton_csc
 from ..errors import CoreError
+from ..geometry.pose_table import PoseTable
+from ..words.csc_newton import S1 as _S1
+from ..words.csc_newton import S2 as _S2
+from ..words.csc_newton import newton_csc
 from ..words.fast_csc import FAR_FACTOR, csc_far_word
 from .near import SCALAR_CSC_QUERIES, _candidate, _csc_pair_roots, near_best
-from .two_pose import (CSC_WORDS, MAX_NORMALISED_DISTANCE, SMOOTH_WORDS, best_candidate, best_elements,
-                      is_straight_ahead, straight_word)
-from ..geometry.pose_table import PoseTable
+from .two_pose import (
+    CSC_WORDS,
+    MAX_NORMALISED_DISTANCE,
+    SMOOTH_WORDS,
+    best_candidate,
+    best_elements,
+    is_straight_ahead,
+    straight_word,
+)
 
 __all__ = ["BatchResult", "solve_batch", "solve_many"]
 
@@ -64,8 +73,11 @@ class BatchResult:
             return self.scalar[i]
         w = SMOOTH_WORDS[self.word[i]]
         j = CSC_WORDS.index(w)
-        return (float(self.length[i]), w, (("T", float(_S1[j] * self.t[i])), ("S", float(self.l[i])),
-                                           ("T", float(_S2[j] * self.q[i]))))
+        return (
+            float(self.length[i]),
+            w,
+            (("T", float(_S1[j] * self.t[i])), ("S", float(self.l[i])), ("T", float(_S2[j] * self.q[i]))),
+        )
 
 
 def _normalise(starts: np.ndarray, goals: np.ndarray, k: float):
@@ -136,8 +148,8 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
         both = np.concatenate((idx, np.nonzero(near)[0])) if with_near else idx
         out = newton_csc(table, p[both], th[both])
         if with_near:
-            newton_near = tuple(a[idx.size:] for a in out)
-        ok, tt, ll, qq, lens = (a[:idx.size] for a in out)
+            newton_near = tuple(a[idx.size :] for a in out)
+        ok, tt, ll, qq, lens = (a[: idx.size] for a in out)
     if far.any() and allowed:
         cols = [CSC_WORDS.index(w) for w in allowed]
         # a (query, word) pair whose Newton run did not end at a valid root is solved
@@ -158,10 +170,12 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
             found: dict = {}
             for k in range(roots[0].size):
                 key = (int(roots[0][k]), int(roots[1][k]))
-                found.setdefault(key, []).append(_candidate(CSC_WORDS, "TST", key[1], *(float(a[k]) for a in roots[2:])))
+                found.setdefault(key, []).append(
+                    _candidate(CSC_WORDS, "TST", key[1], *(float(a[k]) for a in roots[2:]))
+                )
             for (r, col), cands in found.items():
                 _put(ok, lens, tt, ll, qq, r, col, best_candidate(cands))
-        good = ok[:, cols].all(axis=1)             # every allowed word has its root
+        good = ok[:, cols].all(axis=1)  # every allowed word has its root
         sel = _choose(lens, ok, cols)
         r = np.arange(idx.size)
         gi = idx[good]

@@ -119,12 +119,15 @@ def _w_at(table: PoseTable, P, s1, s2, slope, t, q, deriv: bool):
     e2 = np.exp(0.5j * s2 * q)
     # both turns in one table lookup (chord_cs is elementwise)
     shape = q.shape
-    if not (np.shape(t) == e1.shape == shape == e2.shape):      # else no broadcast is needed
+    if not (np.shape(t) == e1.shape == shape == e2.shape):  # else no broadcast is needed
         shape = np.broadcast_shapes(np.shape(t), e1.shape, shape, e2.shape)
     n = math.prod(shape)
     flat = lambda a: a.ravel() if isinstance(a, np.ndarray) and a.shape == shape else np.broadcast_to(a, shape).ravel()
-    args = (np.concatenate((flat(t), flat(q))), np.concatenate((flat(e1.real), flat(e2.real))),
-            np.concatenate((flat(-s1 * e1.imag), flat(s2 * e2.imag))))
+    args = (
+        np.concatenate((flat(t), flat(q))),
+        np.concatenate((flat(e1.real), flat(e2.real))),
+        np.concatenate((flat(-s1 * e1.imag), flat(s2 * e2.imag))),
+    )
     if not deriv:
         c = table.chord_value(*args)
         return e0 * P - c[:n].reshape(shape) * e1 - c[n:].reshape(shape) * e2, None
@@ -137,8 +140,9 @@ def _w_at(table: PoseTable, P, s1, s2, slope, t, q, deriv: bool):
 
 def _rtsafe(table, P, s1, s2, qb, slope, a, b, ga, gb):
     """Roots in brackets [a, b] with g(a) g(b) < 0 (1-D arrays), all brackets together."""
+
     def g_dg(t, i):
-        if i.size == P.size:                        # every bracket: the arrays as they are
+        if i.size == P.size:  # every bracket: the arrays as they are
             w, dg, _ = _w_dg(table, P, s1, s2, qb, slope, t)
         else:
             w, dg, _ = _w_dg(table, P[i], s1[i], s2[i], qb[i], slope[i], t)
@@ -160,8 +164,8 @@ def _csc_grid_turn1(table: PoseTable, m: int):
         cached = (c1 * e1, e1 * e1, e1)
         for arr in cached:
             arr.setflags(write=False)
-        table.shared["csc_grid_turn1"] = cached       # benign race: every thread builds the same
-    return tuple(a[:, :m + 1] for a in cached)
+        table.shared["csc_grid_turn1"] = cached  # benign race: every thread builds the same
+    return tuple(a[:, : m + 1] for a in cached)
 
 
 def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
@@ -173,17 +177,17 @@ def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
     The two t_w nodes are evaluated directly.
     """
     tu = u[None, :]
-    rows = _csc_grid_turn1(table, u.size - 1)                           # s1 = +1 and -1
+    rows = _csc_grid_turn1(table, u.size - 1)  # s1 = +1 and -1
     pick = (s1[0] < 0).astype(int)
-    t1 = rows[0][pick][None]                                            # turn 1, (1, W, m+1)
+    t1 = rows[0][pick][None]  # turn 1, (1, W, m+1)
     e0 = rows[1][pick][None]
-    side = u[None, None, :] >= tw[..., None]                            # (n, W, m+1)
+    side = u[None, None, :] >= tw[..., None]  # (n, W, m+1)
     qb = base[..., None] - TWO_PI * slope[..., None] * side
     q = np.minimum(np.maximum(qb + slope[..., None] * tu, 0.0), TWO_PI)
     # exp(i s2 q/2) = exp(i s2 base/2) exp(-i s1 t/2) (-1)^side, since s2 slope = -s1 and
     # exp(-i pi s2 slope) = -1: one product per node instead of an exponential (q is clipped
     # to [0, 2pi] only against round-off)
-    node = rows[2][pick][None]                                          # exp(-i s1 t/2), (1, W, m+1)
+    node = rows[2][pick][None]  # exp(-i s1 t/2), (1, W, m+1)
     e2 = np.exp(0.5j * s2 * base)[..., None] * np.where(side, -node, node)
     c2 = table.chord_value(q, e2.real, s2[..., None] * e2.imag)
     g_u = (e0 * P[..., None] - t1 - c2 * e2).imag
@@ -195,8 +199,16 @@ def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
         tw2 = np.repeat(tw[at], 2)
         sl = np.broadcast_to(slope, tw.shape)[at]
         qb2 = (base[at][:, None] - TWO_PI * sl[:, None] * np.array([0.0, 1.0])).ravel()
-        w, _, _ = _w_dg(table, np.repeat(P[at], 2), np.repeat(np.broadcast_to(s1, tw.shape)[at], 2),
-                        np.repeat(np.broadcast_to(s2, tw.shape)[at], 2), qb2, np.repeat(sl, 2), tw2, deriv=False)
+        w, _, _ = _w_dg(
+            table,
+            np.repeat(P[at], 2),
+            np.repeat(np.broadcast_to(s1, tw.shape)[at], 2),
+            np.repeat(np.broadcast_to(s2, tw.shape)[at], 2),
+            qb2,
+            np.repeat(sl, 2),
+            tw2,
+            deriv=False,
+        )
         g_w[at] = w.imag.reshape(-1, 2)
     k = kw[..., None]
     G = np.take_along_axis(g_u, np.broadcast_to(np.minimum(jj, u.size - 1), k.shape[:-1] + j.shape), axis=-1)
@@ -213,7 +225,7 @@ def _grid_roots(table: PoseTable, P, TH, s1w, s2w, m: int):
     s1 = s1w[None, :]
     s2 = s2w[None, :]
     slope = -s1 * s2
-    base = np.mod(s2 * TH, TWO_PI)                                  # (n, W): q(0)
+    base = np.mod(s2 * TH, TWO_PI)  # (n, W): q(0)
     # q = base + slope t wraps where it reaches 2pi (slope +1) or 0 (slope -1)
     tw = np.where(slope > 0, TWO_PI - base, base)
     tw = np.where(base == 0.0, np.where(slope > 0, TWO_PI, 0.0), tw)
@@ -221,28 +233,37 @@ def _grid_roots(table: PoseTable, P, TH, s1w, s2w, m: int):
     # twice, the end of sub-interval 0 (q = base + slope t) and the start of sub-interval 1
     # (q = base + slope t - 2pi slope).  Nodes j <= kw are on side 0.  Where t_w > u_m
     # (kw = m + 1) the two slots past u_m are not part of the grid.
-    u = np.linspace(0.0, TWO_PI, CSC_GRID + 1)[:m + 1]
-    kw = np.searchsorted(u, tw, side="left")                          # (n, W)
+    u = np.linspace(0.0, TWO_PI, CSC_GRID + 1)[: m + 1]
+    kw = np.searchsorted(u, tw, side="left")  # (n, W)
     j = np.arange(m + 3)
-    jj = j - 2 * (j > kw[..., None] + 1)                              # the uniform node at j
-    T = np.where((j == kw[..., None]) | (j == kw[..., None] + 1), tw[..., None],
-                 u[np.minimum(jj, m)])                                # (n, W, m+3)
+    jj = j - 2 * (j > kw[..., None] + 1)  # the uniform node at j
+    T = np.where((j == kw[..., None]) | (j == kw[..., None] + 1), tw[..., None], u[np.minimum(jj, m)])  # (n, W, m+3)
     side = (j > kw[..., None]).astype(float)
-    QB = base[..., None] - TWO_PI * slope[..., None] * side           # q = QB + slope t
+    QB = base[..., None] - TWO_PI * slope[..., None] * side  # q = QB + slope t
     G = _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj)
     # exact zeros at grid points, and brackets of sign changes (not across t_w)
     zero = G == 0.0
     change = (np.sign(G[..., :-1]) * np.sign(G[..., 1:])) < 0.0
     change &= j[:-1] != kw[..., None]
     if m < CSC_GRID:
-        inside = ~((kw[..., None] == m + 1) & (j > m))                # the slots past u_m are not
+        inside = ~((kw[..., None] == m + 1) & (j > m))  # the slots past u_m are not
         zero &= inside
         change &= inside[..., 1:]
     zi = np.nonzero(zero)
     ci = np.nonzero(change)
     ga, gb = G[..., :-1][ci], G[..., 1:][ci]
-    roots_c = _rtsafe(table, P[ci[0], ci[1]], s1[0, ci[1]], s2[0, ci[1]], QB[..., :-1][ci], slope[0, ci[1]],
-                      T[..., :-1][ci].copy(), T[..., 1:][ci].copy(), ga, gb)
+    roots_c = _rtsafe(
+        table,
+        P[ci[0], ci[1]],
+        s1[0, ci[1]],
+        s2[0, ci[1]],
+        QB[..., :-1][ci],
+        slope[0, ci[1]],
+        T[..., :-1][ci].copy(),
+        T[..., 1:][ci].copy(),
+        ga,
+        gb,
+    )
     q_idx = np.concatenate([ci[0], zi[0]])
     w_idx = np.concatenate([ci[1], zi[1]])
     t_all = np.concatenate([roots_c, T[zi]])
@@ -290,16 +311,20 @@ def _csc_roots(table: PoseTable, P, TH, words):
     W = len(words)
     m = _pattern_cells(table)
     if m is None:
-        q_idx, w_idx, t_all, q_all = _grid_roots(table, np.repeat(P[:, None], W, axis=1),
-                                                 np.repeat(TH[:, None], W, axis=1), s1w, s2w, CSC_GRID)
+        q_idx, w_idx, t_all, q_all = _grid_roots(
+            table, np.repeat(P[:, None], W, axis=1), np.repeat(TH[:, None], W, axis=1), s1w, s2w, CSC_GRID
+        )
     else:
         # the words as they are (columns < W) and reversed (columns >= W), on one grid
-        G1 = np.concatenate((np.repeat(P[:, None], W, axis=1), np.repeat((P * np.exp(-1j * TH))[:, None], W, axis=1)),
-                            axis=1)
-        GT = np.concatenate((np.repeat(TH[:, None], W, axis=1), np.repeat(np.mod(-TH, TWO_PI)[:, None], W, axis=1)),
-                            axis=1)
-        q_idx, w_idx, t_all, q_all = _grid_roots(table, G1, GT, np.concatenate((s1w, -s2w)),
-                                                 np.concatenate((s2w, -s1w)), m)
+        G1 = np.concatenate(
+            (np.repeat(P[:, None], W, axis=1), np.repeat((P * np.exp(-1j * TH))[:, None], W, axis=1)), axis=1
+        )
+        GT = np.concatenate(
+            (np.repeat(TH[:, None], W, axis=1), np.repeat(np.mod(-TH, TWO_PI)[:, None], W, axis=1)), axis=1
+        )
+        q_idx, w_idx, t_all, q_all = _grid_roots(
+            table, G1, GT, np.concatenate((s1w, -s2w)), np.concatenate((s2w, -s1w)), m
+        )
         rev = w_idx >= W
         w_idx = np.where(rev, w_idx - W, w_idx)
         t_all, q_all = np.where(rev, q_all, t_all), np.where(rev, t_all, q_all)
@@ -308,8 +333,7 @@ def _csc_roots(table: PoseTable, P, TH, words):
     # both turns tiny (a goal almost straight ahead): core.words.csc_tiny, in the turns' lengths
     QI, WI = np.repeat(np.arange(n), W), np.tile(np.arange(W), n)
     k, tt, qq, _ = tiny_csc_roots(table, P[QI], TH[QI], s1w[WI], s2w[WI])
-    q_idx, w_idx, t_all, q_all = (np.concatenate(a) for a in zip((q_idx, w_idx, t_all, q_all),
-                                                                   (QI[k], WI[k], tt, qq)))
+    q_idx, w_idx, t_all, q_all = (np.concatenate(a) for a in zip((q_idx, w_idx, t_all, q_all), (QI[k], WI[k], tt, qq)))
     return _checked(table, P, q_idx, w_idx, t_all, q_all, s1w, s2w, True)
 
 
@@ -330,8 +354,10 @@ def _csc_roots_scalar(table: PoseTable, P, TH, words):
     if not rows:
         return ok, [_NO_ROOTS]
     cols = list(zip(*rows))
-    return ok, [(np.array(cols[0], dtype=np.int64), np.array(cols[1], dtype=np.int64))
-                + tuple(np.array(a, dtype=float) for a in cols[2:])]
+    return ok, [
+        (np.array(cols[0], dtype=np.int64), np.array(cols[1], dtype=np.int64))
+        + tuple(np.array(a, dtype=float) for a in cols[2:])
+    ]
 
 
 def _csc_pair_roots(table: PoseTable, P, TH, words, qi, wi):
@@ -356,7 +382,7 @@ def _csc_pair_roots(table: PoseTable, P, TH, words, qi, wi):
         # both turns large: closed form, each pair with its word's signs (columns of one)
         lq, _, lt, lqq = large_csc_roots(table, Pp, THp, s1[:, None], s2[:, None])
         c, t_all, q_all = (np.concatenate(a) for a in ((c, lq), (t_all, lt), (q_all, lqq)))
-    k, tt, qq, _ = tiny_csc_roots(table, Pp, THp, s1, s2)        # both turns tiny (core.words.csc_tiny)
+    k, tt, qq, _ = tiny_csc_roots(table, Pp, THp, s1, s2)  # both turns tiny (core.words.csc_tiny)
     c, t_all, q_all = (np.concatenate(a) for a in ((c, k), (t_all, tt), (q_all, qq)))
     return _checked(table, P, qi[c], wi[c], t_all, q_all, s1w, s2w, True)
 
@@ -378,15 +404,18 @@ def _checked(table: PoseTable, P, q_idx, w_idx, t_all, q_all, s1w, s2w, dedup: b
     k = order[good[order]]
     if dedup and k.size > 1:
         # one root found by two patterns: the same query, word and turns (to SAME_ROOT)
-        same = ((q_idx[k[1:]] == q_idx[k[:-1]]) & (w_idx[k[1:]] == w_idx[k[:-1]])
-                & (np.abs(t_all[k[1:]] - t_all[k[:-1]]) < SAME_ROOT)
-                & (np.abs(q_all[k[1:]] - q_all[k[:-1]]) < SAME_ROOT))
+        same = (
+            (q_idx[k[1:]] == q_idx[k[:-1]])
+            & (w_idx[k[1:]] == w_idx[k[:-1]])
+            & (np.abs(t_all[k[1:]] - t_all[k[:-1]]) < SAME_ROOT)
+            & (np.abs(q_all[k[1:]] - q_all[k[:-1]]) < SAME_ROOT)
+        )
         k = k[np.concatenate(([True], ~same))]
     return q_idx[k], w_idx[k], length[k], s1r[k] * t_all[k], l[k], s2r[k] * q_all[k]
 
 
 _NO_ROOTS = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)) + (np.zeros(0),) * 4
-_CSC_COLUMNS = ("LSL", "RSR", "LSR", "RSL")       # core.words.csc_newton's columns (planner.CSC_WORDS)
+_CSC_COLUMNS = ("LSL", "RSR", "LSR", "RSL")  # core.words.csc_newton's columns (planner.CSC_WORDS)
 
 
 def _csc_roots_newton(table: PoseTable, P, TH, words, newton=None):
@@ -408,11 +437,13 @@ def _csc_roots_newton(table: PoseTable, P, TH, words, newton=None):
         r, c = np.nonzero(ok)
         parts = [(r, c, lens[r, c], S1[cols[c]] * t[r, c], l[r, c], S2[cols[c]] * q[r, c])]
     fq, fw = np.nonzero(~ok)
-    if fq.size:                                   # the pairs Newton leaves: the grid
+    if fq.size:  # the pairs Newton leaves: the grid
         parts.append(_csc_pair_roots(table, P, TH, words, fq, fw))
     out = tuple(np.concatenate(a) for a in zip(*parts))
-    k = np.lexsort((out[1], out[0]))               # by query, then word (stable: a pair's roots
-    return tuple(a[k] for a in out)                # keep the grid's order)
+    k = np.lexsort((out[1], out[0]))  # by query, then word (stable: a pair's roots
+    return tuple(a[k] for a in out)  # keep the grid's order)
+
+
 _ELEMENTS = {"TST": ("T", "S", "T"), "TTT": ("T", "T", "T")}
 
 
@@ -477,7 +508,7 @@ def _ccc_roots(table: PoseTable, P, TH, words, chunk: int = 256, budget=None):
             QI, WI = QI[keep], WI[keep]
     parts = []
     for c0 in range(0, QI.size, chunk * W):
-        qi, wi = QI[c0:c0 + chunk * W], WI[c0:c0 + chunk * W]
+        qi, wi = QI[c0 : c0 + chunk * W], WI[c0 : c0 + chunk * W]
         S1 = s1[wi]
         Q = np.where(S1 > 0, P[qi], np.conj(P[qi]))
         B = S1 * TH[qi]
@@ -486,7 +517,7 @@ def _ccc_roots(table: PoseTable, P, TH, words, chunk: int = 256, budget=None):
         if t.size == 0:
             continue
         length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
-        k = np.lexsort((d2, d1, length, t))                # per target, shortest first
+        k = np.lexsort((d2, d1, length, t))  # per target, shortest first
         t, d1, d2, d3, length = t[k], d1[k], d2[k], d3[k], length[k]
         k = _first_of_each_root(t, d1, d2)
         s, tk = S1[t[k]], t[k]
@@ -502,10 +533,9 @@ def _first_of_each_root(t, d1, d2):
     n = t.size
     dup = np.zeros(n, dtype=bool)
     start = np.flatnonzero(np.r_[True, t[1:] != t[:-1]])
-    longest = int(np.max(np.diff(np.r_[start, n])))      # roots of the target with most
+    longest = int(np.max(np.diff(np.r_[start, n])))  # roots of the target with most
     for o in range(1, longest):
-        dup[o:] |= ((t[o:] == t[:-o]) & (np.abs(d1[o:] - d1[:-o]) < SAME_ROOT)
-                    & (np.abs(d2[o:] - d2[:-o]) < SAME_ROOT))
+        dup[o:] |= (t[o:] == t[:-o]) & (np.abs(d1[o:] - d1[:-o]) < SAME_ROOT) & (np.abs(d2[o:] - d2[:-o]) < SAME_ROOT)
     return np.flatnonzero(~dup)
 
 
@@ -551,12 +581,12 @@ def _select(n: int, parts, extras) -> list:
     cat = [np.concatenate([roots[j] for _, roots, _ in parts]) for j in range(6)]
     src = np.concatenate([np.full(roots[0].size, k) for k, (_, roots, _) in enumerate(parts)])
     qi, ln = cat[0], cat[2]
-    order = np.lexsort((np.arange(qi.size), ln, qi))       # by query, length, then list order
+    order = np.lexsort((np.arange(qi.size), ln, qi))  # by query, length, then list order
     sq, sl = qi[order], ln[order]
     start = np.flatnonzero(np.r_[True, sq[1:] != sq[:-1]]) if sq.size else np.zeros(0, dtype=np.int64)
     shortest = np.full(n, np.inf)
     shortest[sq[start]] = sl[start]
-    slow = np.zeros(n, dtype=bool)                          # ranked in Python
+    slow = np.zeros(n, dtype=bool)  # ranked in Python
     for i, more in enumerate(extras):
         if more:
             slow[i] = True
@@ -566,8 +596,9 @@ def _select(n: int, parts, extras) -> list:
 
     def candidate(k: int):
         s = int(src[k])
-        return _candidate(names[s], kinds[s], int(cat[1][k]), float(cat[2][k]), float(cat[3][k]),
-                          float(cat[4][k]), float(cat[5][k]))
+        return _candidate(
+            names[s], kinds[s], int(cat[1][k]), float(cat[2][k]), float(cat[3][k]), float(cat[4][k]), float(cat[5][k])
+        )
 
     out: list = [None] * n
     end = np.r_[start[1:], sq.size]
@@ -577,12 +608,19 @@ def _select(n: int, parts, extras) -> list:
     # the queries with one shortest candidate: their columns gathered at once, then tuples
     fast = start[~slow[sq[start]]]
     k = order[fast]
-    for q, s, w, L, x, y, z in zip(sq[fast].tolist(), src[k].tolist(), cat[1][k].tolist(), cat[2][k].tolist(),
-                                   cat[3][k].tolist(), cat[4][k].tolist(), cat[5][k].tolist()):
+    for q, s, w, L, x, y, z in zip(
+        sq[fast].tolist(),
+        src[k].tolist(),
+        cat[1][k].tolist(),
+        cat[2][k].tolist(),
+        cat[3][k].tolist(),
+        cat[4][k].tolist(),
+        cat[5][k].tolist(),
+    ):
         out[q] = _candidate(names[s], kinds[s], w, L, x, y, z)
     for q in np.flatnonzero(slow).tolist():
         a, b = first.get(q, (0, 0))
-        ks = np.sort(order[a:b][tie[a:b]])                   # the possible ties, in list order
+        ks = np.sort(order[a:b][tie[a:b]])  # the possible ties, in list order
         out[q] = best_candidate([candidate(k) for k in ks.tolist()] + list(extras[q]))
     return out
 
@@ -624,9 +662,11 @@ def _near_roots(table: PoseTable, P, TH, words, prune: bool = False, newton=None
         if more:
             best[i] = min(best[i], min(c[0] for c in more))
     # a CCC root longer than the best CSC or dip candidate (plus TIE_SLACK) cannot be chosen
-    roots_ccc = (_ccc_roots(table, P, TH, ccc, chunk=PRUNED_CHUNK if prune else 256,
-                            budget=best + TIE_SLACK if prune else None) if ccc
-                 else _NO_ROOTS)
+    roots_ccc = (
+        _ccc_roots(table, P, TH, ccc, chunk=PRUNED_CHUNK if prune else 256, budget=best + TIE_SLACK if prune else None)
+        if ccc
+        else _NO_ROOTS
+    )
     np.minimum.at(best, roots_ccc[0], roots_ccc[2])
     for w in ccc:
         res = np.mod(_SIGN[w[0]] * TH - table.L1, TWO_PI)

@@ -82,8 +82,16 @@ def _is_clear(c: Clearance, clearance: float) -> bool:
     return c.lower >= clearance and (clearance > 0.0 or c.lower > 0.0)
 
 
-def plan_in_world(table: PoseTable, start, goal, world: World, clearance: float = 0.0, via_points=(),
-                  words=None, deadline: float | None = None) -> WorldPlan:
+def plan_in_world(
+    table: PoseTable,
+    start,
+    goal,
+    world: World,
+    clearance: float = 0.0,
+    via_points=(),
+    words=None,
+    deadline: float | None = None,
+) -> WorldPlan:
     """The shortest path found that keeps ``clearance`` (m) from ``world`` (module docstring).
 
     Raises
@@ -228,7 +236,7 @@ def _merge_nearest(poly: np.ndarray, user: list[int]):
         if j in mine or j + 1 in mine:
             continue
         mid = 0.5 * (inner[j] + inner[j + 1])
-        new = np.concatenate([poly[:j + 1], mid[None], poly[j + 3:]])
+        new = np.concatenate([poly[: j + 1], mid[None], poly[j + 3 :]])
         return new, [u - 1 if u > j else u for u in user]
     return None
 
@@ -255,10 +263,14 @@ def _polyline_seed(poly: np.ndarray, start, goal, k: float) -> RouteResult:
 
 def _user_only(plan, user: list[int]):
     """The RoutePlan with only the caller's via points (indices ``user`` of its via points) listed."""
-    return replace(plan, waypoint_s=tuple(plan.waypoint_s[i] for i in user),
-                   via_headings=tuple(plan.via_headings[i] for i in user),
-                   dubins_headings=tuple(plan.dubins_headings[i] for i in user)
-                   if len(plan.dubins_headings) == len(plan.waypoint_s) else ())
+    return replace(
+        plan,
+        waypoint_s=tuple(plan.waypoint_s[i] for i in user),
+        via_headings=tuple(plan.via_headings[i] for i in user),
+        dubins_headings=tuple(plan.dubins_headings[i] for i in user)
+        if len(plan.dubins_headings) == len(plan.waypoint_s)
+        else (),
+    )
 
 
 def _polyline(legs) -> tuple[np.ndarray, list[int]]:
@@ -270,7 +282,7 @@ def _polyline(legs) -> tuple[np.ndarray, list[int]]:
         leg = _drop_straight(np.asarray(leg))
         pts += list(leg[1:])
         if j < len(legs) - 1:
-            user.append(len(pts) - 2)          # the leg's last point, an interior point
+            user.append(len(pts) - 2)  # the leg's last point, an interior point
     return np.array(pts), user
 
 
@@ -320,7 +332,7 @@ def _around(table, start, goal, vias, world, clearance, deadline, first: Clearan
         if legs is None:
             if blocked_at is None:
                 blocked_at = inflation
-                if attempts == 0:          # is there a way for a point at all?
+                if attempts == 0:  # is there a way for a point at all?
                     tight = Roadmap(world, clearance, points=points, pad=pad)
                     if tight.polyline(points) is None:
                         blocked_at = clearance
@@ -369,17 +381,23 @@ def _blocking_field(world: World, c: Clearance) -> str:
 def _why(world, clearance, blocked_at, c: Clearance, attempts, deadline) -> str:
     late = deadline is not None and time.perf_counter() > deadline
     if blocked_at is not None and attempts == 0 and blocked_at <= clearance:
-        return (f"no path keeps {clearance:g} m from the obstacles and the keep-in boundary: grown by the "
-                "clearance, they close every way between the start, the via points and the goal (not even a "
-                "point could pass)")
+        return (
+            f"no path keeps {clearance:g} m from the obstacles and the keep-in boundary: grown by the "
+            "clearance, they close every way between the start, the via points and the goal (not even a "
+            "point could pass)"
+        )
     if blocked_at is not None and attempts == 0:
-        return (f"no path keeps {clearance:g} m from the obstacles and the keep-in boundary: grown by "
-                f"{blocked_at:.3g} m (the clearance and a turning margin), they close every way between "
-                "the start, the via points and the goal")
-    text = (f"no smooth path found that keeps {clearance:g} m clearance"
-            f"{' within the solve-time budget' if late else ''}: the best one ({attempts} route"
-            f"{'s' if attempts != 1 else ''} tried) comes {max(c.lower, 0.0):.3g} m from "
-            f"{world.name(c.owner) if c.owner >= -1 else 'an obstacle'}")
+        return (
+            f"no path keeps {clearance:g} m from the obstacles and the keep-in boundary: grown by "
+            f"{blocked_at:.3g} m (the clearance and a turning margin), they close every way between "
+            "the start, the via points and the goal"
+        )
+    text = (
+        f"no smooth path found that keeps {clearance:g} m clearance"
+        f"{' within the solve-time budget' if late else ''}: the best one ({attempts} route"
+        f"{'s' if attempts != 1 else ''} tried) comes {max(c.lower, 0.0):.3g} m from "
+        f"{world.name(c.owner) if c.owner >= -1 else 'an obstacle'}"
+    )
     if blocked_at is not None:
         text += f"; grown by {blocked_at:.3g} m the obstacles close every way"
     return text

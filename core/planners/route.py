@@ -70,17 +70,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import two_pose as _pl
 from ..dubins import dubins_route, dubins_shortest
 from ..errors import InvalidInput
 from ..geometry.path import Path, reintegrate, segment_piece
-from ..words.fast_csc import FAR_FACTOR
-from .two_pose import Plan, plan_two_pose
 from ..geometry.pose_table import PoseTable
+from ..words.fast_csc import FAR_FACTOR
+from . import two_pose as _pl
 from .route_midturn import plan_mid_turn
+from .two_pose import Plan, plan_two_pose
 
-__all__ = ["RoutePlan", "plan_route", "waypoint_errors", "MAX_VIA", "REF_GRID",
-           "DUPLICATE_TOL", "SEARCH_STEPS", "REFINE_SWEEPS", "EVAL_BUDGET_PER_VIA", "CROSSINGS"]
+__all__ = [
+    "RoutePlan",
+    "plan_route",
+    "waypoint_errors",
+    "MAX_VIA",
+    "REF_GRID",
+    "DUPLICATE_TOL",
+    "SEARCH_STEPS",
+    "REFINE_SWEEPS",
+    "EVAL_BUDGET_PER_VIA",
+    "CROSSINGS",
+]
 
 TWO_PI = 2.0 * math.pi
 #: Default cap on the number of via points.
@@ -176,8 +186,11 @@ def _check_distances(points, names, k: float) -> None:
     for (a, b), name in zip(zip(points[:-1], points[1:]), names[1:]):
         d = math.hypot(b[0] - a[0], b[1] - a[1]) * k
         if not d <= _pl.MAX_NORMALISED_DISTANCE:
-            raise InvalidInput(name, f"is too far from the previous point: the distance exceeds "
-                               f"{_pl.MAX_NORMALISED_DISTANCE:g} turning radii")
+            raise InvalidInput(
+                name,
+                f"is too far from the previous point: the distance exceeds "
+                f"{_pl.MAX_NORMALISED_DISTANCE:g} turning radii",
+            )
 
 
 def _merge(start, vias, goal, tol: float):
@@ -215,11 +228,14 @@ def _leg_fast(table: PoseTable, a, b, ccc_seed) -> float:
     best = math.inf
     try:
         # far legs: one root per word from the Dubins arc (the planner's own far path)
-        cands = (_pl._candidates(table, p, th, _pl.CSC_WORDS) if abs(p) > FAR_FACTOR * _pl._reach(table)
-                 else _pl._csc_words(table, p, th, _pl.CSC_WORDS))
+        cands = (
+            _pl._candidates(table, p, th, _pl.CSC_WORDS)
+            if abs(p) > FAR_FACTOR * _pl._reach(table)
+            else _pl._csc_words(table, p, th, _pl.CSC_WORDS)
+        )
         for length, _, _ in cands:
             best = min(best, length)
-    except ValueError:          # the planner's root bracketing failed here: skip this trial
+    except ValueError:  # the planner's root bracketing failed here: skip this trial
         return math.inf
     if ccc_seed is not None and abs(p) <= 3.0 * _pl._reach(table):
         word, d1, d2 = ccc_seed
@@ -227,9 +243,8 @@ def _leg_fast(table: PoseTable, a, b, ccc_seed) -> float:
         base = s1 * th
         try:
             with np.errstate(all="ignore"):
-                a, b, ok = _pl._ccc_newton(table, p, s1, base, np.array([d1]), np.array([d2]),
-                                           iters=CCC_WARM_ITERS)
-        except (TypeError, ValueError):       # the planner's internals changed: CSC only
+                a, b, ok = _pl._ccc_newton(table, p, s1, base, np.array([d1]), np.array([d2]), iters=CCC_WARM_ITERS)
+        except (TypeError, ValueError):  # the planner's internals changed: CSC only
             ok = ()
         if len(ok) and ok[0]:
             a, b = float(a[0]), float(b[0])
@@ -304,12 +319,11 @@ def _local_search(f, x: float, fx: float, budget: int, scan=()):
 def _refine(state: _Route) -> None:
     table, m = state.table, len(state.free)
     budget = EVAL_BUDGET_PER_VIA * m
-    searched = [None] * m            # the (h_prev, h, h_next) of the last search
+    searched = [None] * m  # the (h_prev, h, h_next) of the last search
     for sweep in range(REFINE_SWEEPS):
         gain = 0.0
         for i in range(m):
-            key = (state.h[i - 1] if i > 0 else None, state.h[i],
-                   state.h[i + 1] if i + 1 < m else None)
+            key = (state.h[i - 1] if i > 0 else None, state.h[i], state.h[i + 1] if i + 1 < m else None)
             if searched[i] == key or budget < 2:
                 continue
             searched[i] = key
@@ -323,9 +337,12 @@ def _refine(state: _Route) -> None:
 
             h0 = state.h[i]
             scan = ()
-            if sweep == 0:         # the straight-through headings (exact on collinear points)
-                dirs = (math.atan2(vy - a[1], vx - a[0]), math.atan2(b[1] - vy, b[0] - vx),
-                        math.atan2(b[1] - a[1], b[0] - a[0]))
+            if sweep == 0:  # the straight-through headings (exact on collinear points)
+                dirs = (
+                    math.atan2(vy - a[1], vx - a[0]),
+                    math.atan2(b[1] - vy, b[0] - vx),
+                    math.atan2(b[1] - a[1], b[0] - a[0]),
+                )
                 scan = tuple(h0 + math.remainder(d - h0, TWO_PI) for d in dirs)
             f0 = f(h0)
             budget -= 1
@@ -351,13 +368,23 @@ def _refine(state: _Route) -> None:
 # -- assembling ------------------------------------------------------------------------
 def _single(plan: Plan) -> RoutePlan:
     """The route without via points: the two-pose plan itself."""
-    return RoutePlan(word=plan.word, length=plan.length, path=plan.path, turns=plan.turns,
-                     waypoint_s=(), via_headings=(), dubins_length=plan.dubins.length,
-                     dubins_headings=(), legs=(plan,), dubins_word=plan.dubins.word)
+    return RoutePlan(
+        word=plan.word,
+        length=plan.length,
+        path=plan.path,
+        turns=plan.turns,
+        waypoint_s=(),
+        via_headings=(),
+        dubins_length=plan.dubins.length,
+        dubins_headings=(),
+        legs=(plan,),
+        dubins_word=plan.dubins.word,
+    )
 
 
-def plan_route(table: PoseTable, start, via_points, goal, *, max_via: int = MAX_VIA,
-               refine: bool = True, crossing: str = "auto") -> RoutePlan:
+def plan_route(
+    table: PoseTable, start, via_points, goal, *, max_via: int = MAX_VIA, refine: bool = True, crossing: str = "auto"
+) -> RoutePlan:
     """Smooth route from ``start`` through ``via_points`` (in order) to ``goal``.
 
     Parameters
@@ -438,7 +465,7 @@ def _dubins_reference(start, free, goal, node_of, via_h, k, reference):
     snapped = [start[:2] if n == _START else goal[:2] if n == _GOAL else free[n] for n in node_of]
     poses = [start] + [(x, y, h) for (x, y), h in zip(snapped, via_h)] + [goal]
     own_legs = [dubins_shortest(p, q, k) for p, q in zip(poses[:-1], poses[1:])]
-    own = float(sum(leg.length for leg in own_legs))   # = dubins_route_length(...)
+    own = float(sum(leg.length for leg in own_legs))  # = dubins_route_length(...)
     if own < ref_len:
         return own, via_h, "".join(leg.word for leg in own_legs if leg.length > 0.0)
     return (ref_len, tuple(_wrap(_node_heading(n, start, goal, ref_h)) for n in node_of), ref_word)
@@ -448,12 +475,21 @@ def _mid_turn_plan(mt, start, free, goal, node_of, k, reference) -> RoutePlan:
     """The RoutePlan of a mid-turn route (:func:`core.planners.route_midturn.plan_mid_turn`)."""
     path = mt.path
     via_h = tuple(_wrap(_node_heading(n, start, goal, mt.via_headings)) for n in node_of)
-    waypoint_s = tuple(0.0 if n == _START else path.length if n == _GOAL else mt.waypoint_s[n]
-                       for n in node_of)
+    waypoint_s = tuple(0.0 if n == _START else path.length if n == _GOAL else mt.waypoint_s[n] for n in node_of)
     dub_len, dub_h, dub_word = _dubins_reference(start, free, goal, node_of, via_h, k, reference)
-    return RoutePlan(word=mt.word, length=path.length, path=path, turns=mt.turns,
-                     waypoint_s=waypoint_s, via_headings=via_h, dubins_length=float(dub_len),
-                     dubins_headings=dub_h, legs=(), dubins_word=dub_word, crossing="mid_turn")
+    return RoutePlan(
+        word=mt.word,
+        length=path.length,
+        path=path,
+        turns=mt.turns,
+        waypoint_s=waypoint_s,
+        via_headings=via_h,
+        dubins_length=float(dub_len),
+        dubins_headings=dub_h,
+        legs=(),
+        dubins_word=dub_word,
+        crossing="mid_turn",
+    )
 
 
 def _zero_curvature_plan(table, start, free, goal, node_of, h0, refine, k, reference) -> RoutePlan:
@@ -472,18 +508,26 @@ def _zero_curvature_plan(table, start, free, goal, node_of, h0, refine, k, refer
         for g in plan.path.segments:
             pieces.append(segment_piece(g))
             if g.length > 0.0:
-                s += float(g.length)      # the same sum Path forms for its s0
+                s += float(g.length)  # the same sum Path forms for its s0
         ends.append(s)
     path = Path(pieces, start=start, heading_table=table.heading)
 
     via_h = tuple(_wrap(_node_heading(n, start, goal, state.h)) for n in node_of)
-    waypoint_s = tuple(0.0 if n == _START else path.length if n == _GOAL else ends[n]
-                       for n in node_of)
+    waypoint_s = tuple(0.0 if n == _START else path.length if n == _GOAL else ends[n] for n in node_of)
     dub_len, dub_h, dub_word = _dubins_reference(start, free, goal, node_of, via_h, k, reference)
-    return RoutePlan(word="".join(p.word for p in legs if p.length > 0.0), length=path.length,
-                     path=path, turns=tuple(turns), waypoint_s=waypoint_s, via_headings=via_h,
-                     dubins_length=float(dub_len), dubins_headings=dub_h, legs=tuple(legs),
-                     dubins_word=dub_word, crossing="zero_curvature")
+    return RoutePlan(
+        word="".join(p.word for p in legs if p.length > 0.0),
+        length=path.length,
+        path=path,
+        turns=tuple(turns),
+        waypoint_s=waypoint_s,
+        via_headings=via_h,
+        dubins_length=float(dub_len),
+        dubins_headings=dub_h,
+        legs=tuple(legs),
+        dubins_word=dub_word,
+        crossing="zero_curvature",
+    )
 
 
 def waypoint_errors(route: RoutePlan, via_points) -> list[float]:

@@ -83,8 +83,19 @@ from ..geometry.path import Path
 from ..geometry.pose_table import PoseTable
 from ..geometry.turn import turn_pieces
 
-__all__ = ["MidTurnSolution", "MidTurnRoute", "solve_mid_turn", "build_mid_turn",
-           "plan_mid_turn", "ROOT_TOL", "LINE_TOL", "MAX_ITERS", "MAX_STEP", "CHECK_TOL", "SNAP_TOL"]
+__all__ = [
+    "MidTurnSolution",
+    "MidTurnRoute",
+    "solve_mid_turn",
+    "build_mid_turn",
+    "plan_mid_turn",
+    "ROOT_TOL",
+    "LINE_TOL",
+    "MAX_ITERS",
+    "MAX_STEP",
+    "CHECK_TOL",
+    "SNAP_TOL",
+]
 
 TWO_PI = 2.0 * math.pi
 #: Residual |F| (normalised, times max(1, longest hop)) at which Newton stops.
@@ -156,8 +167,8 @@ def _half(table: PoseTable, d: np.ndarray):
     small = a < L1
     # small turns: rise to the peak A over L(A), L = a / A
     asm = np.where(small, a, 0.0)
-    L, dL = table.small_law(asm)               # the family's length law and its slope
-    C, dC, S, dS = table.cs_with_derivs(asm)   # beyond the table (beta > 8 pi): direct quadrature
+    L, dL = table.small_law(asm)  # the family's length law and its slope
+    C, dC, S, dS = table.cs_with_derivs(asm)  # beyond the table (beta > 8 pi): direct quadrature
     e = np.exp(0.5j * asm)
     W = C + 1j * S
     h_s = L * e * W
@@ -167,8 +178,7 @@ def _half(table: PoseTable, d: np.ndarray):
     dh_s = np.where(asm > 0.0, dh_s, 0.0)
     # large turns: rise, half the arc
     ha = 0.5 * np.where(small, 0.0, a - L1)
-    h_l = table.z_rise + complex(math.cos(0.5 * L1), math.sin(0.5 * L1)) * (
-        np.sin(ha) + 1j * (1.0 - np.cos(ha)))
+    h_l = table.z_rise + complex(math.cos(0.5 * L1), math.sin(0.5 * L1)) * (np.sin(ha) + 1j * (1.0 - np.cos(ha)))
     dh_l = 0.5 * np.exp(0.5j * a)
     h = np.where(small, h_s, h_l)
     dh = np.where(small, dh_s, dh_l)
@@ -188,12 +198,11 @@ def _full(b: np.ndarray, db: np.ndarray, d: np.ndarray):
 class _System:
     """F(phi) and its tridiagonal Jacobian for one route (normalised frame)."""
 
-    def __init__(self, table: PoseTable, Q: np.ndarray, th_s: float, th_g: float,
-                 offsets: np.ndarray) -> None:
+    def __init__(self, table: PoseTable, Q: np.ndarray, th_s: float, th_g: float, offsets: np.ndarray) -> None:
         self.table = table
-        self.D = Q[1:] - Q[:-1]                  # n+1 hops (complex)
+        self.D = Q[1:] - Q[:-1]  # n+1 hops (complex)
         self.th_s, self.th_g = th_s, th_g
-        self.off = offsets                       # n+2 multiples of 2 pi
+        self.off = offsets  # n+2 multiples of 2 pi
         self.scale = max(1.0, float(np.max(np.abs(self.D))))
 
     def deltas(self, phi: np.ndarray) -> np.ndarray:
@@ -206,19 +215,19 @@ class _System:
     def G(self, phi: np.ndarray, jac: bool = False):
         d = self.deltas(phi)
         Y, dY = _half(self.table, d)
-        for j in (0, d.size - 1):              # the start and goal turns are whole turns
-            c, dc = _full(Y[j:j + 1], dY[j:j + 1], d[j:j + 1])
+        for j in (0, d.size - 1):  # the start and goal turns are whole turns
+            c, dc = _full(Y[j : j + 1], dY[j : j + 1], d[j : j + 1])
             Y[j], dY[j] = c[0], dc[0]
         rot = np.exp(-1j * phi) * self.D
         G = rot - np.conj(Y[:-1]) - Y[1:]
         if not jac:
             return G, d
         m = phi.size
-        ab = np.zeros((3, m))                  # banded: upper, diagonal, lower
+        ab = np.zeros((3, m))  # banded: upper, diagonal, lower
         dYi = dY.imag
         ab[1] = -rot.real + dYi[:-1] + dYi[1:]
-        ab[0, 1:] = -dYi[1:-1]                 # J[j, j+1] = -Im Y'_{j+1}
-        ab[2, :-1] = -dYi[1:-1]                # J[j+1, j] = -Im Y'_{j+1}
+        ab[0, 1:] = -dYi[1:-1]  # J[j, j+1] = -Im Y'_{j+1}
+        ab[2, :-1] = -dYi[1:-1]  # J[j+1, j] = -Im Y'_{j+1}
         return G, d, ab
 
 
@@ -230,7 +239,7 @@ def _seed(ref: RouteResult, th_s: float, k: float):
         if leg.word[1] == "S":
             pre.append(a[0])
             post.append(a[2])
-        else:                                  # CCC: a virtual straight mid middle arc
+        else:  # CCC: a virtual straight mid middle arc
             pre.append(a[0] + 0.5 * a[1])
             post.append(0.5 * a[1] + a[2])
     n1 = len(ref.legs)
@@ -243,8 +252,7 @@ def _seed(ref: RouteResult, th_s: float, k: float):
     return phi, d
 
 
-def solve_mid_turn(table: PoseTable, start, vias, goal, ref: RouteResult,
-                   seed_phi=None) -> MidTurnSolution | None:
+def solve_mid_turn(table: PoseTable, start, vias, goal, ref: RouteResult, seed_phi=None) -> MidTurnSolution | None:
     """Solve the mid-turn route through distinct via points; None when it fails.
 
     ``ref`` is the Dubins route through the same points (the seed); ``seed_phi``
@@ -252,8 +260,11 @@ def solve_mid_turn(table: PoseTable, start, vias, goal, ref: RouteResult,
     """
     k = table.tuning.k_max
     sx, sy = start[0], start[1]
-    Q = np.array([0j] + [complex((x - sx) * k, (y - sy) * k) for x, y in vias]
-                 + [complex((goal[0] - sx) * k, (goal[1] - sy) * k)])
+    Q = np.array(
+        [0j]
+        + [complex((x - sx) * k, (y - sy) * k) for x, y in vias]
+        + [complex((goal[0] - sx) * k, (goal[1] - sy) * k)]
+    )
     th_s, th_g = float(start[2]), float(goal[2])
     phi, d_seed = _seed(ref, th_s, k)
     if seed_phi is not None:
@@ -276,7 +287,7 @@ def solve_mid_turn(table: PoseTable, start, vias, goal, ref: RouteResult,
             if not math.isfinite(res):
                 return None
             if res <= tol:
-                if not polished:         # one more full step, kept if it helps
+                if not polished:  # one more full step, kept if it helps
                     polished = True
                     try:
                         step = solve_banded((1, 1), ab, -F, check_finite=False)
@@ -319,8 +330,7 @@ def solve_mid_turn(table: PoseTable, start, vias, goal, ref: RouteResult,
     if np.any(lines < -LINE_TOL * sysm.scale) or np.any(np.abs(d) >= TWO_PI):
         return None
     flips = int(np.sum((d * d_seed < 0.0) & (np.abs(d_seed) > 0.0)))
-    return MidTurnSolution(phi=phi, delta=d, lines=np.maximum(lines, 0.0), iterations=it,
-                           residual=res, flips=flips)
+    return MidTurnSolution(phi=phi, delta=d, lines=np.maximum(lines, 0.0), iterations=it, residual=res, flips=flips)
 
 
 # -- the path ------------------------------------------------------------------------------
@@ -341,7 +351,7 @@ def build_mid_turn(table: PoseTable, start, vias, goal, sol: MidTurnSolution) ->
         nonlocal s, count
         pieces.append(piece)
         if piece[1] > 0.0:
-            s += float(piece[1])          # the same sum Path forms for its s0
+            s += float(piece[1])  # the same sum Path forms for its s0
             count += 1
 
     for j, dj in enumerate(sol.delta):
@@ -349,17 +359,20 @@ def build_mid_turn(table: PoseTable, start, vias, goal, sol: MidTurnSolution) ->
             pc, info = turn_pieces(table, float(dj), k)
             turns.append(info)
             word.append(info.direction)
-        elif dj != 0.0:                      # a turn too small to matter: its chord as a line
+        elif dj != 0.0:  # a turn too small to matter: its chord as a line
             ln = table.chord_scalar(abs(float(dj)))[0] / k
-            pc = [("line", 0.5 * ln, 0.0, 0.0), ("line", 0.5 * ln, 0.0, 0.0)] if 1 <= j <= n \
+            pc = (
+                [("line", 0.5 * ln, 0.0, 0.0), ("line", 0.5 * ln, 0.0, 0.0)]
+                if 1 <= j <= n
                 else [("line", ln, 0.0, 0.0)]
+            )
         else:
             pc = []
-        if 1 <= j <= n:                      # via turn: its middle is the via point
-            if len(pc) == 3:                 # rise, arc, fall: split the arc in two
+        if 1 <= j <= n:  # via turn: its middle is the via point
+            if len(pc) == 3:  # rise, arc, fall: split the arc in two
                 kind, ln, k0, k1 = pc[1]
                 first, second = [pc[0], (kind, 0.5 * ln, k0, k1)], [(kind, 0.5 * ln, k0, k1), pc[2]]
-            elif len(pc) == 2:               # rise and fall (or the two halves of a snapped turn)
+            elif len(pc) == 2:  # rise and fall (or the two halves of a snapped turn)
                 first, second = [pc[0]], [pc[1]]
             else:
                 first, second = [], []
@@ -379,12 +392,22 @@ def build_mid_turn(table: PoseTable, start, vias, goal, sol: MidTurnSolution) ->
                 word.append("S")
     path = Path(pieces, start=start, heading_table=table.heading)
     # the path's own (closed-form) poses must hit the goal and the via points
-    scale = max(1.0, max((abs(complex(b[0] - a[0], b[1] - a[1])) * k for a, b in
-                          zip([start[:2]] + list(vias), list(vias) + [goal[:2]])), default=0.0))
+    scale = max(
+        1.0,
+        max(
+            (
+                abs(complex(b[0] - a[0], b[1] - a[1])) * k
+                for a, b in zip([start[:2]] + list(vias), list(vias) + [goal[:2]])
+            ),
+            default=0.0,
+        ),
+    )
     tol = CHECK_TOL * scale / k
     ex, ey, eh = path.end
-    if (math.hypot((ex - start[0]) - (goal[0] - start[0]), (ey - start[1]) - (goal[1] - start[1])) > tol
-            or abs(math.remainder(eh - goal[2], TWO_PI)) > CHECK_TOL):
+    if (
+        math.hypot((ex - start[0]) - (goal[0] - start[0]), (ey - start[1]) - (goal[1] - start[1])) > tol
+        or abs(math.remainder(eh - goal[2], TWO_PI)) > CHECK_TOL
+    ):
         return None
     for (vx, vy), c in zip(vias, via_seg):
         x, y, _ = path.segment_start(c)
@@ -395,8 +418,15 @@ def build_mid_turn(table: PoseTable, start, vias, goal, sol: MidTurnSolution) ->
     text = "".join(word)
     while "SS" in text:
         text = text.replace("SS", "S")
-    return MidTurnRoute(path=path, length=path.length, word=text, turns=tuple(turns),
-                        waypoint_s=tuple(via_s), via_headings=heads, solution=sol)
+    return MidTurnRoute(
+        path=path,
+        length=path.length,
+        word=text,
+        turns=tuple(turns),
+        waypoint_s=tuple(via_s),
+        via_headings=heads,
+        solution=sol,
+    )
 
 
 def plan_mid_turn(table: PoseTable, start, vias, goal, ref: RouteResult) -> MidTurnRoute | None:

@@ -42,17 +42,27 @@ import numpy as np
 from ..dubins import DubinsPath, dubins_shortest
 from ..errors import InvalidInput, SolverFailure
 from ..geometry.path import Path
-from . import near as _near
+from ..geometry.pose_table import PoseTable
+from ..geometry.turn import TurnInfo, turn_pieces
 from ..words.candidates import CCC_WORDS, CSC_WORDS, SMOOTH_WORDS, best_candidate
-from ..words.ccc_newton import ROOT_TOL as _CCC_ROOT_TOL, ccc_solve
+from ..words.ccc_newton import ROOT_TOL as _CCC_ROOT_TOL
+from ..words.ccc_newton import ccc_solve
 from ..words.dip_words import dip_pieces
 from ..words.fast_csc import FAR_FACTOR, csc_far_word
 from ..words.reversal_words import reversal_pieces
-from ..geometry.pose_table import PoseTable
-from ..geometry.turn import TurnInfo, turn_pieces
+from . import near as _near
 
-__all__ = ["Plan", "plan_two_pose", "best_elements", "assemble", "SMOOTH_WORDS", "CSC_WORDS", "CCC_WORDS",
-           "ROOT_TOL", "MAX_NORMALISED_DISTANCE"]
+__all__ = [
+    "Plan",
+    "plan_two_pose",
+    "best_elements",
+    "assemble",
+    "SMOOTH_WORDS",
+    "CSC_WORDS",
+    "CCC_WORDS",
+    "ROOT_TOL",
+    "MAX_NORMALISED_DISTANCE",
+]
 
 TWO_PI = 2.0 * math.pi
 _SIGN = {"L": 1.0, "R": -1.0}
@@ -78,7 +88,7 @@ class Plan:
     turns: tuple
     path: Path
     dubins: DubinsPath | None
-    elements: tuple = field(repr=False)   # normalised (("T", signed d) | ("S", l)), ...
+    elements: tuple = field(repr=False)  # normalised (("T", signed d) | ("S", l)), ...
 
 
 def _wrap(x):
@@ -96,8 +106,15 @@ def _ccc_newton(table, p, s1, base, d1, d2, iters=30):
     q = p if s1 > 0 else p.conjugate()
     n = np.size(d1)
     with np.errstate(all="ignore"):
-        a, b, ok, idx = ccc_solve(table, np.full(n, q), np.full(n, base), np.asarray(d1, float),
-                                        np.asarray(d2, float), max(1.0, abs(p)), iters)
+        a, b, ok, idx = ccc_solve(
+            table,
+            np.full(n, q),
+            np.full(n, base),
+            np.asarray(d1, float),
+            np.asarray(d2, float),
+            max(1.0, abs(p)),
+            iters,
+        )
     d1o, d2o, oko = np.array(d1, float), np.array(d2, float), np.zeros(n, dtype=bool)
     d1o[idx], d2o[idx], oko[idx] = a, b, ok
     return d1o, d2o, oko
@@ -118,10 +135,10 @@ def _normalise(start, goal, k: float):
 
 
 def _candidates(table: PoseTable, p: complex, th: float, words) -> list:
-    if abs(p) <= FAR_FACTOR * _reach(table):            # near: every word (core.planners.near)
-        best = _near.near_best(table, np.array([p]), np.array([th]), words)[0]   # the chosen one only
+    if abs(p) <= FAR_FACTOR * _reach(table):  # near: every word (core.planners.near)
+        best = _near.near_best(table, np.array([p]), np.array([th]), words)[0]  # the chosen one only
         return [] if best is None else [best]
-    out, rest = [], []              # far: one valid root per CSC word, Newton from the Dubins arc
+    out, rest = [], []  # far: one valid root per CSC word, Newton from the Dubins arc
     for w in words:
         if w in CSC_WORDS:
             c = csc_far_word(table, p, th, w)
@@ -168,8 +185,9 @@ def best_elements(table: PoseTable, start, goal, words=None):
     k = table.tuning.k_max
     p, th = _normalise(start, goal, k)
     if not (abs(p) <= MAX_NORMALISED_DISTANCE):
-        raise InvalidInput("goal", f"is too far from start: the distance exceeds "
-                           f"{MAX_NORMALISED_DISTANCE:g} turning radii")
+        raise InvalidInput(
+            "goal", f"is too far from start: the distance exceeds {MAX_NORMALISED_DISTANCE:g} turning radii"
+        )
     allowed = SMOOTH_WORDS if words is None else tuple(words)
     for w in allowed:
         if w not in SMOOTH_WORDS:
@@ -181,8 +199,7 @@ def best_elements(table: PoseTable, start, goal, words=None):
     if cands:
         length, word, elems = best_candidate(cands)
     elif words is not None:
-        raise InvalidInput("words", f"none of {', '.join(allowed)} connects these poses "
-                           "smoothly; allow more words")
+        raise InvalidInput("words", f"none of {', '.join(allowed)} connects these poses smoothly; allow more words")
     else:
         length, word, elems = _fallback(table, p, th)
     return length / k, word, elems
@@ -208,19 +225,17 @@ def _assemble(table: PoseTable, start, goal, word: str, elems, words) -> Plan:
     pieces, turns, length = [], [], 0.0
     for kind, *vals in elems:
         v = vals[0]
-        if kind == "V":                   # three turns joined by reversals (Eq. 10)
+        if kind == "V":  # three turns joined by reversals (Eq. 10)
             pc, angles, lengths = reversal_pieces(table, vals[0], vals[1:], k)
             pieces += pc
             for a, ln in zip(angles, lengths):
-                turns.append(TurnInfo("L" if a > 0 else "R", float(a), "large", k,
-                                      table.L1 / k, ln))
+                turns.append(TurnInfo("L" if a > 0 else "R", float(a), "large", k, table.L1 / k, ln))
             continue
-        if kind == "D":                   # two same-direction turns joined by a dip
+        if kind == "D":  # two same-direction turns joined by a dip
             pc, angles, lengths = dip_pieces(table, *vals, k)
             pieces += pc
             for a, ln in zip(angles, lengths):
-                turns.append(TurnInfo("L" if a > 0 else "R", float(a), "large", k,
-                                      table.L1 / k, ln))
+                turns.append(TurnInfo("L" if a > 0 else "R", float(a), "large", k, table.L1 / k, ln))
             continue
         if kind == "S":
             if v > 0.0:
@@ -237,5 +252,4 @@ def _assemble(table: PoseTable, start, goal, word: str, elems, words) -> Plan:
         dub = dubins_shortest(start, goal, k, dub_words)
     except ValueError:
         dub = dubins_shortest(start, goal, k)
-    return Plan(word=word, length=path.length, turns=tuple(turns), path=path, dubins=dub,
-                elements=tuple(elems))
+    return Plan(word=word, length=path.length, turns=tuple(turns), path=path, dubins=dub, elements=tuple(elems))

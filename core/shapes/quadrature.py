@@ -22,8 +22,15 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["panel_edges", "gauss_legendre", "heading_nodes", "transition_endpose",
-           "transition_endposes", "NODES_PER_PANEL", "GRADED_LEVELS"]
+__all__ = [
+    "panel_edges",
+    "gauss_legendre",
+    "heading_nodes",
+    "transition_endpose",
+    "transition_endposes",
+    "NODES_PER_PANEL",
+    "GRADED_LEVELS",
+]
 
 #: Gauss-Legendre nodes per panel.
 NODES_PER_PANEL = 16
@@ -47,7 +54,7 @@ def gauss_legendre(n: int = NODES_PER_PANEL) -> tuple[np.ndarray, np.ndarray]:
 def panel_edges(uniform: int = UNIFORM_PANELS, graded: int = GRADED_LEVELS) -> np.ndarray:
     """Panel breakpoints on [0, 1]: uniform inside, graded by halving at the ends."""
     w = 1.0 / uniform
-    left = w * 2.0 ** -np.arange(graded, 0, -1)          # w/2^g ... w/2
+    left = w * 2.0 ** -np.arange(graded, 0, -1)  # w/2^g ... w/2
     inner = np.linspace(w, 1.0 - w, uniform - 1)
     edges = np.concatenate([[0.0], left, inner, 1.0 - left[::-1], [1.0]])
     edges.setflags(write=False)
@@ -67,12 +74,12 @@ def heading_nodes(shape, edges: np.ndarray | None = None, n: int = NODES_PER_PAN
     x, wx = gauss_legendre(n)
     a = edges[:-1, None]
     b = edges[1:, None]
-    nodes = a + (b - a) * x                           # (P, n)
-    weights = (b - a) * wx                            # (P, n)
+    nodes = a + (b - a) * x  # (P, n)
+    weights = (b - a) * wx  # (P, n)
     panel_int = (shape.h(nodes) * weights).sum(axis=1)
     start = np.concatenate([[0.0], np.cumsum(panel_int)[:-1]])
-    sub = a[:, :, None] + (nodes - a)[:, :, None] * x[None, None, :]   # (P, n, n)
-    inner = ((nodes - a) * (shape.h(sub) * wx).sum(axis=2))
+    sub = a[:, :, None] + (nodes - a)[:, :, None] * x[None, None, :]  # (P, n, n)
+    inner = (nodes - a) * (shape.h(sub) * wx).sum(axis=2)
     H = start[:, None] + inner
     return nodes.ravel(), weights.ravel(), H.ravel()
 
@@ -92,8 +99,15 @@ def _panels_for(k0: float, k1: float, L: float, least: int = UNIFORM_PANELS) -> 
     return int(min(4096, max(least, np.ceil(turn / 0.3))))
 
 
-def transition_endpose(shape, k0: float, k1: float, L: float, graded: int = GRADED_LEVELS,
-                       n: int = NODES_PER_PANEL, uniform: int = UNIFORM_PANELS) -> tuple[float, float, float]:
+def transition_endpose(
+    shape,
+    k0: float,
+    k1: float,
+    L: float,
+    graded: int = GRADED_LEVELS,
+    n: int = NODES_PER_PANEL,
+    uniform: int = UNIFORM_PANELS,
+) -> tuple[float, float, float]:
     """End pose (x, y, heading) of a transition k0 -> k1 over L, starting at the origin.
 
     Direct quadrature of (A1)-(A3) from ``shape.h``; accurate to ~1e-14 * L.  ``graded``
@@ -109,8 +123,9 @@ def transition_endpose(shape, k0: float, k1: float, L: float, graded: int = GRAD
     return float(z.real), float(z.imag), float(heading)
 
 
-def transition_endposes(shape, k0, k1, L, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL,
-                        uniform: int = UNIFORM_PANELS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def transition_endposes(
+    shape, k0, k1, L, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL, uniform: int = UNIFORM_PANELS
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`transition_endpose` of many transitions at once (arrays of k0, k1, L).
 
     The same rule, nodes and floating-point operations as one call per
@@ -127,8 +142,9 @@ def transition_endposes(shape, k0, k1, L, graded: int = GRADED_LEVELS, n: int = 
     if live.size == 0:
         return x, y, heading
     k0L, DL, Ll = k0[live] * L[live], (k1[live] - k0[live]) * L[live], L[live]
-    counts = np.array([_panels_for(a, b, c, uniform) for a, b, c in
-                       zip(k0[live].tolist(), k1[live].tolist(), Ll.tolist())])
+    counts = np.array(
+        [_panels_for(a, b, c, uniform) for a, b, c in zip(k0[live].tolist(), k1[live].tolist(), Ll.tolist())]
+    )
     for uniform in sorted(set(counts.tolist())):
         sel = np.flatnonzero(counts == uniform)
         v, w, H = _cached_nodes(shape, uniform, graded, n)

@@ -16,8 +16,7 @@ import numpy as np
 from .quadrature import GRADED_LEVELS, NODES_PER_PANEL, UNIFORM_PANELS, gauss_legendre
 from .ramp_shape import RampShape, unit_rule
 
-__all__ = ["ramp_endpose", "ramp_endposes", "ramp_pieces_at", "square_integrals", "PANEL_TURN",
-           "MAX_PANELS"]
+__all__ = ["ramp_endpose", "ramp_endposes", "ramp_pieces_at", "square_integrals", "PANEL_TURN", "MAX_PANELS"]
 
 #: Heading change (rad) of one panel at most.
 PANEL_TURN = 0.3
@@ -41,8 +40,18 @@ def _integral(phase, w, offset, real: bool):
     return (np.cos(ph) @ w) + 1j * (np.sin(ph) @ w)
 
 
-def ramp_pieces_at(shape: RampShape, k0, k1, L, r, uniform: int = UNIFORM_PANELS,
-                   graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL, offset=None, real: bool = False):
+def ramp_pieces_at(
+    shape: RampShape,
+    k0,
+    k1,
+    L,
+    r,
+    uniform: int = UNIFORM_PANELS,
+    graded: int = GRADED_LEVELS,
+    n: int = NODES_PER_PANEL,
+    offset=None,
+    real: bool = False,
+):
     """The ramps' three end displacements (complex, each in the ramp's start frame) and headings
     at the piece joints, vectorised over ramps of one rule (1-D arrays k0, k1, L, r):
     ``(z_first, z_plateau, z_last, phi_r)`` with the full displacement
@@ -51,7 +60,7 @@ def ramp_pieces_at(shape: RampShape, k0, k1, L, r, uniform: int = UNIFORM_PANELS
     """
     k0, k1, L, r = (np.asarray(a, dtype=float).ravel() for a in (k0, k1, L, r))
     span = L - r
-    S = (k1 - k0) / np.where(span > 0.0, span, 1.0)      # (a ramp of length 0 has none)
+    S = (k1 - k0) / np.where(span > 0.0, span, 1.0)  # (a ramp of length 0 has none)
     J1 = shape.J1
     m = k0.size
     dtype = float if real else complex
@@ -68,7 +77,7 @@ def ramp_pieces_at(shape: RampShape, k0, k1, L, r, uniform: int = UNIFORM_PANELS
             sel = i[counts == u]
             x, w, _, J = unit_rule(shape.bump, u, graded, n)
             rr = r[sel, None]
-            first = k0[sel, None] * rr * x + S[sel, None] * rr * rr * J        # phi(r x)
+            first = k0[sel, None] * rr * x + S[sel, None] * rr * rr * J  # phi(r x)
             o = None if off is None else off[sel]
             zf[sel] = r[sel] * _integral(first, w, o, real)
             # the last piece at s = L - r x: phi = (k0 + k1)(L/2 - r x) + phi(r x)
@@ -86,7 +95,7 @@ def ramp_pieces_at(shape: RampShape, k0, k1, L, r, uniform: int = UNIFORM_PANELS
         counts = _panels(turn, 1)
         for u in sorted(set(counts.tolist())):
             sel = i[counts == u]
-            y = ((np.arange(u)[:, None] + xg[None, :]) / u).ravel()         # nodes on [0, 1]
+            y = ((np.arange(u)[:, None] + xg[None, :]) / u).ravel()  # nodes on [0, 1]
             wy = np.tile(wg / u, u)
             t = P[sel, None] * y
             ph = phi_r[sel, None] + kr[sel, None] * t + 0.5 * S[sel, None] * t * t
@@ -94,8 +103,9 @@ def ramp_pieces_at(shape: RampShape, k0, k1, L, r, uniform: int = UNIFORM_PANELS
     return zf, zp, zl, phi_r
 
 
-def ramp_endposes(shape: RampShape, k0, k1, L, r, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL,
-                  uniform: int = UNIFORM_PANELS):
+def ramp_endposes(
+    shape: RampShape, k0, k1, L, r, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL, uniform: int = UNIFORM_PANELS
+):
     """End poses (x, y, heading) of ramps k0 -> k1 over L with ramp r from the origin at heading 0,
     vectorised (1-D arrays); zero lengths give zeros.  ``graded`` levels, ``n`` nodes per panel and
     at least ``uniform`` uniform panels on each end piece (fewer for the checks of core.path)."""
@@ -111,8 +121,16 @@ def ramp_endposes(shape: RampShape, k0, k1, L, r, graded: int = GRADED_LEVELS, n
     return x, y, heading
 
 
-def ramp_endpose(shape: RampShape, k0: float, k1: float, L: float, r: float, graded: int = GRADED_LEVELS,
-                 n: int = NODES_PER_PANEL, uniform: int = UNIFORM_PANELS) -> tuple[float, float, float]:
+def ramp_endpose(
+    shape: RampShape,
+    k0: float,
+    k1: float,
+    L: float,
+    r: float,
+    graded: int = GRADED_LEVELS,
+    n: int = NODES_PER_PANEL,
+    uniform: int = UNIFORM_PANELS,
+) -> tuple[float, float, float]:
     """End pose (x, y, heading) of one ramp (see :func:`ramp_endposes`)."""
     x, y, h = ramp_endposes(shape, [k0], [k1], [L], [r], graded, n, uniform)
     return float(x[0]), float(y[0]), float(h[0])
@@ -126,8 +144,9 @@ def square_integrals(shape: RampShape, k0: float, k1: float, L: float, r: float)
     """
     S = (k1 - k0) / (L - r)
     J1, Q2, B2 = shape.J1, shape.Q2, shape.B2
-    ends = r * (k0 * k0 + 2.0 * k0 * S * r * J1 + S * S * r * r * Q2) \
-        + r * (k1 * k1 - 2.0 * k1 * S * r * J1 + S * S * r * r * Q2)
+    ends = r * (k0 * k0 + 2.0 * k0 * S * r * J1 + S * S * r * r * Q2) + r * (
+        k1 * k1 - 2.0 * k1 * S * r * J1 + S * S * r * r * Q2
+    )
     a, b = k0 + 0.5 * S * r, k1 - 0.5 * S * r
     P = L - 2.0 * r
     ik2 = ends + P * (a * a + a * b + b * b) / 3.0

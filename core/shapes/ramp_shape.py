@@ -36,8 +36,16 @@ from scipy.optimize import minimize_scalar
 from .quadrature import GRADED_LEVELS, NODES_PER_PANEL, UNIFORM_PANELS, gauss_legendre, panel_edges
 from .shape import TanhTanShape, slope_factor
 
-__all__ = ["RampShape", "auto_c", "integrals_at", "unit_rule", "ramp_phase", "ramp_curvature",
-           "ramp_rate", "ramp_accel"]
+__all__ = [
+    "RampShape",
+    "auto_c",
+    "integrals_at",
+    "unit_rule",
+    "ramp_phase",
+    "ramp_curvature",
+    "ramp_rate",
+    "ramp_accel",
+]
 
 #: Search range of the c that minimises m(c) (dimensionless).
 _M_SEARCH = (0.5, 1.5)
@@ -51,8 +59,9 @@ def auto_c() -> float:
 
 
 @lru_cache(maxsize=64)
-def _edge_values(bump: TanhTanShape, uniform: int = UNIFORM_PANELS, graded: int = GRADED_LEVELS,
-                 n: int = NODES_PER_PANEL):
+def _edge_values(
+    bump: TanhTanShape, uniform: int = UNIFORM_PANELS, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL
+):
     """Panel edges of the reference rule and H, J at every edge (read-only)."""
     edges = panel_edges(uniform, graded)
     x, wx = gauss_legendre(n)
@@ -60,8 +69,8 @@ def _edge_values(bump: TanhTanShape, uniform: int = UNIFORM_PANELS, graded: int 
     nodes = a + (b - a) * x
     w = (b - a) * wx
     bt = bump.h(nodes)
-    i0 = (bt * w).sum(axis=1)                          # int_a^b beta
-    i1 = (bt * w * (b - nodes)).sum(axis=1)            # int_a^b (b - t) beta(t) dt
+    i0 = (bt * w).sum(axis=1)  # int_a^b beta
+    i1 = (bt * w * (b - nodes)).sum(axis=1)  # int_a^b (b - t) beta(t) dt
     H = np.concatenate([[0.0], np.cumsum(i0)])
     J = np.concatenate([[0.0], np.cumsum(H[:-1] * (edges[1:] - edges[:-1]) + i1)])
     for arr in (H, J):
@@ -171,17 +180,18 @@ def ramp_phase(k0, k1, L, r, s, J, J1: float):
     ``J`` an evaluator of J on [0, 1] (the reference or a table) and J1 = J(1)."""
     k0, k1, L, r, s = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (k0, k1, L, r, s)))
     S = (k1 - k0) / (L - r)
-    s = np.clip(s, 0.0, L)                            # a sample at a path's end may be past it by round-off
-    end = L - s < s                                   # the second half: mirrored onto the first
-    t = np.where(end, L - s, s)                       # distance from the nearer end, <= L/2
+    s = np.clip(s, 0.0, L)  # a sample at a path's end may be past it by round-off
+    end = L - s < s  # the second half: mirrored onto the first
+    t = np.where(end, L - s, s)  # distance from the nearer end, <= L/2
     ramp = t < r
     with np.errstate(divide="ignore", invalid="ignore"):
         x = np.where(ramp, t / np.where(r > 0.0, r, 1.0), 0.0)
     Jx = J(x)
     # first half at t: inside the ramp k0 t + S r^2 J(t/r); past it the plateau's quadratic
     tm = t - r
-    first = np.where(ramp, k0 * t + S * r * r * Jx,
-                     k0 * r + S * r * r * J1 + (k0 + 0.5 * S * r) * tm + 0.5 * S * tm * tm)
+    first = np.where(
+        ramp, k0 * t + S * r * r * Jx, k0 * r + S * r * r * J1 + (k0 + 0.5 * S * r) * tm + 0.5 * S * tm * tm
+    )
     return np.where(end, (k0 + k1) * (s - 0.5 * L) + first, first)
 
 
@@ -190,7 +200,7 @@ def ramp_curvature(k0, k1, L, r, s, H, beta_derivs):
     H on [0, 1] and ``beta_derivs(x)`` -> (beta, beta', beta'') (``TanhTanShape.h_derivs``)."""
     k0, k1, L, r, s = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (k0, k1, L, r, s)))
     S = (k1 - k0) / (L - r)
-    s = np.clip(s, 0.0, L)                            # a sample at a path's end may be past it by round-off
+    s = np.clip(s, 0.0, L)  # a sample at a path's end may be past it by round-off
     end = L - s < s
     t = np.where(end, L - s, s)
     ramp = t < r

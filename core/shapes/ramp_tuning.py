@@ -46,11 +46,11 @@ def ramp_law(sigma_hat: float | None, rho_hat: float | None, M: float, safety: f
 class RampTuning:
     """A tuned ramp family in the normalised frame, plus its scale (k_max of ``limits``)."""
 
-    limits: object            # core.tuning.Limits
+    limits: object  # core.tuning.Limits
     c: float
-    p_hat: float              # plateau length per unit amplitude, 1/sigma (0: no rate bound)
-    r0_hat: float             # ramp length once the rate reaches sigma (0: clothoid, inf: no rate bound)
-    q_hat: float              # L = q sqrt(a) where the rate peaks below sigma (0: that never happens)
+    p_hat: float  # plateau length per unit amplitude, 1/sigma (0: no rate bound)
+    r0_hat: float  # ramp length once the rate reaches sigma (0: clothoid, inf: no rate bound)
+    q_hat: float  # L = q sqrt(a) where the rate peaks below sigma (0: that never happens)
     shape: RampShape = field(repr=False, compare=False)
 
     family = "ramp"

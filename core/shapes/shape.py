@@ -62,9 +62,9 @@ def _max_abs(fun, c: float) -> float:
     v = np.abs(fun(t, c))
     i = int(np.argmax(v))
     lo, hi = t[max(i - 1, 0)], t[min(i + 1, t.size - 1)]
-    res = minimize_scalar(lambda x: -abs(float(fun(np.float64(x), c))),
-                          bounds=(lo, hi), method="bounded",
-                          options={"xatol": _T_XTOL})
+    res = minimize_scalar(
+        lambda x: -abs(float(fun(np.float64(x), c))), bounds=(lo, hi), method="bounded", options={"xatol": _T_XTOL}
+    )
     return max(float(-res.fun), float(v[i]))
 
 
@@ -107,7 +107,7 @@ class TanhTanShape:
             raise ValueError(f"c must lie in [{C_MIN}, {C_MAX}], got {c}")
         self.c = c
         self.max_dh = 0.5 * math.pi * slope_factor(c)
-        self.max_d2h = 0.5 * math.pi ** 2 * bend_factor(c)
+        self.max_d2h = 0.5 * math.pi**2 * bend_factor(c)
 
     def __repr__(self) -> str:
         return f"TanhTanShape(c={self.c!r})"
@@ -151,14 +151,13 @@ class TanhTanShape:
         ct = c * t
         th = np.tanh(ct)
         e = np.exp(-2.0 * np.abs(ct))
-        s2 = 4.0 * e / (1.0 + e) ** 2                     # sech^2(ct), as _sech2
+        s2 = 4.0 * e / (1.0 + e) ** 2  # sech^2(ct), as _sech2
         cw = c * (1.0 + t * t)
-        return (0.5 * (th + 1.0), (0.5 * np.pi) * (cw * s2),
-                (0.5 * np.pi ** 2) * (((2.0 * cw) * s2) * (t - cw * th)))
+        return (0.5 * (th + 1.0), (0.5 * np.pi) * (cw * s2), (0.5 * np.pi**2) * (((2.0 * cw) * s2) * (t - cw * th)))
 
     def d2h(self, v):
         """d2h/dv2; exactly 0 at and outside the interval ends."""
         v = np.asarray(v, dtype=float)
         inside = (v > 0.0) & (v < 1.0)
         t = self._t(np.where(inside, v, 0.5))
-        return np.where(inside, 0.5 * np.pi ** 2 * _bend_t(t, self.c), 0.0)
+        return np.where(inside, 0.5 * np.pi**2 * _bend_t(t, self.c), 0.0)

@@ -29,7 +29,8 @@ from functools import lru_cache
 from scipy.optimize import minimize_scalar
 
 from ..errors import InvalidInput
-from .ramp_shape import RampShape, auto_c as _ramp_auto_c
+from .ramp_shape import RampShape
+from .ramp_shape import auto_c as _ramp_auto_c
 from .ramp_tuning import RampTuning, ramp_law
 from .shape import C_MAX, C_MIN, TanhTanShape
 
@@ -97,7 +98,7 @@ class Tuning:
 
     def accel_of(self, amplitude: float, length: float) -> float:
         """max |k''| (1/m^3) of a transition of amplitude (1/m) over length (m)."""
-        return abs(amplitude) * self.shape.max_d2h / length ** 2 if length > 0 else 0.0
+        return abs(amplitude) * self.shape.max_d2h / length**2 if length > 0 else 0.0
 
     @property
     def max_curvature_rate(self) -> float:
@@ -134,10 +135,9 @@ def _auto_c(sigma_hat: float | None, rho_hat: float | None) -> float:
         return max(p, q)
 
     # max(p, q) of two unimodal functions of c is unimodal: bounded Brent is safe.
-    res = minimize_scalar(length, bounds=AUTO_C_RANGE, method="bounded",
-                          options={"xatol": 1e-10})
+    res = minimize_scalar(length, bounds=AUTO_C_RANGE, method="bounded", options={"xatol": 1e-10})
     best = float(res.x)
-    for edge in AUTO_C_RANGE:          # the optimum may sit on the range's edge
+    for edge in AUTO_C_RANGE:  # the optimum may sit on the range's edge
         if length(edge) < length(best):
             best = float(edge)
     return best
@@ -150,8 +150,11 @@ def _hat(value: float | None, scale: float, name: str) -> float | None:
         raise InvalidInput(name, "must be a finite number > 0")
     hat = value / scale
     if not (_HAT_MIN <= hat <= _HAT_MAX):
-        raise InvalidInput(name, f"is too far from max_curvature's scale: {name} / "
-                           f"max_curvature^n = {hat:.3g} lies outside [{_HAT_MIN:g}, {_HAT_MAX:g}]")
+        raise InvalidInput(
+            name,
+            f"is too far from max_curvature's scale: {name} / "
+            f"max_curvature^n = {hat:.3g} lies outside [{_HAT_MIN:g}, {_HAT_MAX:g}]",
+        )
     return hat
 
 
@@ -179,7 +182,7 @@ def tune(limits: Limits, c: float | str = "auto", family: str = "bump") -> Tunin
     if not (k > 0.0 and math.isfinite(k)) or not (1e-9 <= k <= 1e9):
         raise InvalidInput("limits.max_curvature", "must be a finite number in [1e-9, 1e9] (1/m)")
     sigma_hat = _hat(limits.max_curvature_rate, k * k, "limits.max_curvature_rate")
-    rho_hat = _hat(limits.max_curvature_accel, k ** 3, "limits.max_curvature_accel")
+    rho_hat = _hat(limits.max_curvature_accel, k**3, "limits.max_curvature_accel")
     if c == "auto":
         c_val = _ramp_auto_c() if family == "ramp" else _auto_c(sigma_hat, rho_hat)
     else:

@@ -14,7 +14,7 @@ __all__ = ["CSC_WORDS", "CCC_WORDS", "SMOOTH_WORDS", "best_candidate", "rank"]
 CSC_WORDS = ("LSL", "RSR", "LSR", "RSL")
 CCC_WORDS = ("LRL", "RLR")
 SMOOTH_WORDS = CSC_WORDS + CCC_WORDS
-_WORD_PLACE = {w: i for i, w in enumerate(SMOOTH_WORDS)}    # for rank
+_WORD_PLACE = {w: i for i, w in enumerate(SMOOTH_WORDS)}  # for rank
 
 
 def rank(c):

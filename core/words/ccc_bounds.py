@@ -125,7 +125,7 @@ def _tables(table: PoseTable) -> dict:
             C.setflags(write=False)
             cached[name] = (G, C, margin) if name == "all" else (G, C)
         cached["length_margin"] = length_margin
-        table.shared["ccc_reach_tables"] = cached     # benign race: every thread builds the same
+        table.shared["ccc_reach_tables"] = cached  # benign race: every thread builds the same
     return cached
 
 
@@ -185,27 +185,27 @@ def joint_table(table: PoseTable):
         tables = _tables(table)
         G, C, _ = tables["all"]
         k = np.minimum(np.arange(-(-(C.size - 1) // JOINT_STEP) + 1) * JOINT_STEP, C.size - 1)
-        Gc = G[::JOINT_HEADING_STEP][:, k]                      # (h, K): l <= node k counted at k
+        Gc = G[::JOINT_HEADING_STEP][:, k]  # (h, K): l <= node k counted at k
         Cc = C[k]
         K, h = k.size, Gc.shape[0]
         # the middle and third turns: H2[j, m] = max over c2 + c3 = m of Cc[c2] + Gc[j, c3]
         H2 = np.full((h, 2 * K - 1), NONE)
         for c2 in range(K):
-            np.maximum(H2[:, c2:c2 + K], Cc[c2] + Gc, out=H2[:, c2:c2 + K])
+            np.maximum(H2[:, c2 : c2 + K], Cc[c2] + Gc, out=H2[:, c2 : c2 + K])
         M = int(math.ceil(JOINT_MAX_BUDGET / (JOINT_STEP * DL))) + 3
         H = np.full((h, h, M), NONE)
         for c1 in range(min(K, M)):
             w = min(M - c1, H2.shape[1])
-            np.maximum(H[:, :, c1:c1 + w], Gc[:, c1, None, None] + H2[None, :, :w], out=H[:, :, c1:c1 + w])
-        H = np.maximum.accumulate(H, axis=2)                    # sums up to m
+            np.maximum(H[:, :, c1 : c1 + w], Gc[:, c1, None, None] + H2[None, :, :w], out=H[:, :, c1 : c1 + w])
+        H = np.maximum.accumulate(H, axis=2)  # sums up to m
         H32 = H.astype(np.float32)
-        low = H32 < H                                           # round up: still an upper bound
+        low = H32 < H  # round up: still an upper bound
         H32[low] = np.nextafter(H32[low], np.float32(np.inf))
         H32.setflags(write=False)
         da = TWO_PI / (h - 1)
         margin = 3.0 * tables["length_margin"] + 2.0 * table.reach * da * da / 8.0
         cached = (H32, margin)
-        table.shared["ccc_joint_table"] = cached          # benign race: every thread builds the same
+        table.shared["ccc_joint_table"] = cached  # benign race: every thread builds the same
     return cached
 
 
@@ -225,6 +225,8 @@ def joint_out_of_reach(table: PoseTable, Q, B, budget):
     x3 = a3 * ((h - 1) / TWO_PI)
     j3 = np.minimum(x3.astype(np.int64), h - 2)
     w3 = x3 - j3
-    ub = ((1.0 - w1) * ((1.0 - w3) * H[j1, j3, m] + w3 * H[j1, j3 + 1, m])
-          + w1 * ((1.0 - w3) * H[j1 + 1, j3, m] + w3 * H[j1 + 1, j3 + 1, m])) + margin
+    ub = (
+        (1.0 - w1) * ((1.0 - w3) * H[j1, j3, m] + w3 * H[j1, j3 + 1, m])
+        + w1 * ((1.0 - w3) * H[j1 + 1, j3, m] + w3 * H[j1 + 1, j3 + 1, m])
+    ) + margin
     return use & (ub < r * (1.0 - REL_SLACK) - REL_SLACK)

@@ -36,14 +36,18 @@ ROOT_TOL = 1e-10
 
 def ccc_pos(table: PoseTable, d1, d2, d3):
     """End position (complex, unmirrored L R L) of turns d1, -d2, d3 and its pieces."""
-    if not (isinstance(d1, np.ndarray) and isinstance(d2, np.ndarray) and isinstance(d3, np.ndarray)
-            and d1.shape == d2.shape == d3.shape):
+    if not (
+        isinstance(d1, np.ndarray)
+        and isinstance(d2, np.ndarray)
+        and isinstance(d3, np.ndarray)
+        and d1.shape == d2.shape == d3.shape
+    ):
         d1, d2, d3 = np.broadcast_arrays(d1, d2, d3)
     d = np.concatenate((d1, d2, d3)).reshape((3,) + np.shape(d1))
     e = np.exp(0.5j * d)
-    ch, dc = table.chord_cs(d, e.real, e.imag)          # one table lookup for all three
+    ch, dc = table.chord_cs(d, e.real, e.imag)  # one table lookup for all three
     e1 = e[0]
-    e2 = e[1].conjugate()            # the middle turn goes the other way
+    e2 = e[1].conjugate()  # the middle turn goes the other way
     e3 = e[2]
     h1 = e1 * e1
     h2 = h1 * (e2 * e2)
@@ -69,9 +73,9 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS, box=None):
     d2 = np.array(d2, dtype=float)
     idx = np.arange(d1.size)
     scale = np.broadcast_to(np.asarray(scale, dtype=float), d1.shape).copy()
-    act = idx.copy()                          # the seeds still iterating (positions in d1, d2)
-    kept = np.ones(d1.size, dtype=bool)       # not pruned
-    b1 = np.full(d1.size, np.nan)             # each seed's iterate before the current one
+    act = idx.copy()  # the seeds still iterating (positions in d1, d2)
+    kept = np.ones(d1.size, dtype=bool)  # not pruned
+    b1 = np.full(d1.size, np.nan)  # each seed's iterate before the current one
     b2 = np.full(d1.size, np.nan)
     for it in range(iters):
         if act.size == 0:
@@ -81,7 +85,7 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS, box=None):
         z, (ch1, dc1, ch2, dc2, ch3, dc3, e1, e2, e3, h1, h2) = ccc_pos(table, a1, a2, d3)
         F = z - Qa
         aF = np.abs(F)
-        if it == PRUNE_AFTER:            # keep only the seeds that are closing in on a root
+        if it == PRUNE_AFTER:  # keep only the seeds that are closing in on a root
             far = ~(aF < PRUNE_RESIDUAL * sa)
             kept[act[far]] = False
         stop = (aF < 1e-14 * sa) | (aF > 1e3)
@@ -126,7 +130,7 @@ def local_minima_seeds(r: np.ndarray, count: int, periodic: bool = True):
     """
     G1, G2 = r.shape[-2:]
     if periodic:
-        rp = np.concatenate([r[..., -1:, :], r, r[..., :1, :]], axis=-2)      # periodic padding
+        rp = np.concatenate([r[..., -1:, :], r, r[..., :1, :]], axis=-2)  # periodic padding
         rp = np.concatenate([rp[..., -1:], rp, rp[..., :1]], axis=-1)
     else:
         rp = np.full(r.shape[:-2] + (G1 + 2, G2 + 2), np.inf)
@@ -136,12 +140,15 @@ def local_minima_seeds(r: np.ndarray, count: int, periodic: bool = True):
         for j in (0, 1, 2):
             if i == 1 and j == 1:
                 continue
-            s = rp[..., i:i + G1, j:j + G2]                                  # a view: no copy
+            s = rp[..., i : i + G1, j : j + G2]  # a view: no copy
             nb = s if nb is None else np.minimum(nb, s)
     R = np.where(r <= nb, r, np.inf).reshape(r.shape[:-2] + (-1,))
     k = min(count, R.shape[-1])
-    part = np.argpartition(R, k - 1, axis=-1)[..., :k] if k < R.shape[-1] else \
-        np.broadcast_to(np.arange(R.shape[-1]), R.shape).copy()
+    part = (
+        np.argpartition(R, k - 1, axis=-1)[..., :k]
+        if k < R.shape[-1]
+        else np.broadcast_to(np.arange(R.shape[-1]), R.shape).copy()
+    )
     vals = np.take_along_axis(R, part, axis=-1)
     order = np.argsort(vals, axis=-1, kind="stable")
     part = np.take_along_axis(part, order, axis=-1)

@@ -29,8 +29,8 @@ import math
 
 import numpy as np
 
-from .ccc_bounds import SLOPE_SAFETY           # the factor on the largest slopes between nodes
 from ..geometry.pose_table import PoseTable
+from .ccc_bounds import SLOPE_SAFETY  # the factor on the largest slopes between nodes
 
 __all__ = ["sss_unreachable", "prefix_map", "CELL", "HEADING_BINS", "SAMPLES", "SWEEP_STEP", "LMAX"]
 
@@ -57,7 +57,7 @@ def prefix_map(table: PoseTable):
     cached = table.shared.get("ccc_prefix_map")
     if cached is None:
         cached = _build(table)
-        table.shared["ccc_prefix_map"] = cached         # benign race: every thread builds the same
+        table.shared["ccc_prefix_map"] = cached  # benign race: every thread builds the same
     return cached
 
 
@@ -89,8 +89,9 @@ def _voxels(X, h, rho_x, rho_h, widen: bool) -> dict:
     out = np.zeros_like(masks)
     for dx in range(-kx, kx + 1):
         for dy in range(-kx, kx + 1):
-            out[max(dx, 0):nx + min(dx, 0), max(dy, 0):ny + min(dy, 0)] |= \
-                masks[max(-dx, 0):nx - max(dx, 0), max(-dy, 0):ny - max(dy, 0)]
+            out[max(dx, 0) : nx + min(dx, 0), max(dy, 0) : ny + min(dy, 0)] |= masks[
+                max(-dx, 0) : nx - max(dx, 0), max(-dy, 0) : ny - max(dy, 0)
+            ]
     out.setflags(write=False)
     return {"masks": out, "x0": x0, "y0": y0, "H": H, "hw": hw, "widen": (kx, kb)}
 
@@ -102,7 +103,7 @@ def _build(table: PoseTable, widen: bool = True) -> dict:
     lmax = LMAX * table.L1
     ell = np.linspace(0.0, lmax, SAMPLES + 1)
     d, E = turn_ends(table, ell)
-    A = E[:, None] + np.exp(1j * d)[:, None] * np.conj(E)[None, :]        # (l1, l2)
+    A = E[:, None] + np.exp(1j * d)[:, None] * np.conj(E)[None, :]  # (l1, l2)
     h = d[:, None] - d[None, :]
     rho_a, rho_h = _slope_radius(A), _slope_radius(h)
     # the sweep of a small third turn: W(l3) = e^{-i d3} E(d3); the target's curve is

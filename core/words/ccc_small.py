@@ -31,8 +31,11 @@ import numpy as np
 
 from ..geometry.angles import wrap_2pi
 from ..geometry.pose_table import PoseTable
-from ..geometry.turn_model import L_FLOOR, ends_dl, turn_of_length as d_of_l, turn_slope as dd_dl
-from .ccc_newton import ROOT_TOL, local_minima_seeds as _local_minima_seeds
+from ..geometry.turn_model import L_FLOOR, ends_dl
+from ..geometry.turn_model import turn_of_length as d_of_l
+from ..geometry.turn_model import turn_slope as dd_dl
+from .ccc_newton import ROOT_TOL
+from .ccc_newton import local_minima_seeds as _local_minima_seeds
 
 __all__ = ["three_small", "solve_lengths", "GRID_BOX", "EDGE_CELLS"]
 
@@ -93,13 +96,20 @@ def _box(table: PoseTable):
         zero = np.zeros(i.size, dtype=complex)
         charts = (
             # (l1, l2), d3 = B - (d1 - d2): z = E1 + e^{i d1} conj(E2) + e^{i (d1 - d2)} E3
-            (2, np.arange(i.size), E[i] + e[i] * np.conj(E[j]), e[i] * np.conj(e[j]), zero, False,
-             d[i] - d[j], 1.0),
+            (2, np.arange(i.size), E[i] + e[i] * np.conj(E[j]), e[i] * np.conj(e[j]), zero, False, d[i] - d[j], 1.0),
             # (l1, l3), d2 = (d1 + d3) - B: e^{i (d1 - d2)} = e^{i B} e^{-i d3}
             (1, np.flatnonzero(edge), E[i], e[i], np.conj(e[j]) * E[j], True, d[i] + d[j], -1.0),
             # (l2, l3), d1 = B - (d3 - d2): e^{i d1} = e^{i B} e^{i (d2 - d3)}
-            (0, np.flatnonzero(i < rows), zero, np.ones(i.size, dtype=complex),
-             e[i] * np.conj(e[j]) * (np.conj(E[i]) + np.conj(e[i]) * E[j]), False, d[j] - d[i], 1.0),
+            (
+                0,
+                np.flatnonzero(i < rows),
+                zero,
+                np.ones(i.size, dtype=complex),
+                e[i] * np.conj(e[j]) * (np.conj(E[i]) + np.conj(e[i]) * E[j]),
+                False,
+                d[j] - d[i],
+                1.0,
+            ),
         )
         cached = {"l": l, "i": i, "j": j, "cells": G, "h": h, "charts": []}
         for dep, cells, X, Y, Z, conj, D, s in charts:
@@ -108,7 +118,7 @@ def _box(table: PoseTable):
                 if isinstance(arr, np.ndarray):
                     arr.setflags(write=False)
             cached["charts"].append(part)
-        table.shared["ccc_small_box"] = cached          # benign race: every thread builds the same
+        table.shared["ccc_small_box"] = cached  # benign race: every thread builds the same
     return cached
 
 
@@ -124,8 +134,8 @@ def _seeds(table: PoseTable, Q, B, scale):
     wrap = wrap_2pi if L1 < math.pi else (lambda x: np.mod(x, TWO_PI))
     out_t, out_l = [], []
     for dep, cells, X, Y, Z, conj, D, s in box["charts"]:
-        dc = wrap(s * (Bw[:, None] - D[None, :]))                         # (T, cells)
-        inside = dc < L1 * (BOX_LENGTH - 1.0)              # a small turn, with the box's margin
+        dc = wrap(s * (Bw[:, None] - D[None, :]))  # (T, cells)
+        inside = dc < L1 * (BOX_LENGTH - 1.0)  # a small turn, with the box's margin
         rows, cols = np.nonzero(inside)
         if rows.size == 0:
             continue
@@ -134,7 +144,7 @@ def _seeds(table: PoseTable, Q, B, scale):
         F = table.chord_value(dd, e.real, e.imag) * e
         if conj:
             F = np.conj(F)
-        rc = np.full((Q.size, cells.size), np.inf)                    # the chart's cells only
+        rc = np.full((Q.size, cells.size), np.inf)  # the chart's cells only
         rc[rows, cols] = np.abs(X[cols] + Y[cols] * F + eB[rows] * Z[cols] - Q[rows])
         near = (BOX_SEED_CELLS if dep == 2 else EDGE_SEED_CELLS) * h * scale
         some = np.flatnonzero(rc.min(axis=1) <= near)
@@ -168,32 +178,32 @@ def _ends(table: PoseTable, dep, lf, B):
     at L_FLOOR, as core.geometry.turn_model.ends_dl takes them)."""
     K = dep.size
     cols = np.arange(K)
-    fr = _FREE[dep].T                                           # (2, K)
+    fr = _FREE[dep].T  # (2, K)
     lj = np.maximum(lf, L_FLOOR)
-    df = d_of_l(table, lj)                                      # the free turns (at L_FLOOR at least)
+    df = d_of_l(table, lj)  # the free turns (at L_FLOOR at least)
     dc = np.mod((B - _SIGMA[fr[0]] * df[0] - _SIGMA[fr[1]] * df[1]) * _SIGMA[dep], TWO_PI)
-    dc = np.where(dc > TWO_PI - 1e-12, 0.0, dc)                 # a round-off wrap of a turn of 0
+    dc = np.where(dc > TWO_PI - 1e-12, 0.0, dc)  # a round-off wrap of a turn of 0
     allt = np.concatenate((df[0], df[1], dc))
     e = np.exp(0.5j * allt)
-    ch, dch = table.chord_cs(allt, e.real, e.imag)              # one table lookup for all three
+    ch, dch = table.chord_cs(allt, e.real, e.imag)  # one table lookup for all three
     Eall = ch * e
-    Sall = (dch + 0.5j * ch) * e                                # dE/dd
-    g = dd_dl(table, lj)                                        # (2, K)
+    Sall = (dch + 0.5j * ch) * e  # dE/dd
+    g = dd_dl(table, lj)  # (2, K)
     d = np.empty((3, K))
     E = np.empty((3, K), dtype=complex)
-    S = np.empty((3, K), dtype=complex)                         # dE/dl free, dE/dd dependent
+    S = np.empty((3, K), dtype=complex)  # dE/dl free, dE/dd dependent
     for k in (0, 1):
         d[fr[k], cols] = df[k]
-        E[fr[k], cols] = Eall[k * K:(k + 1) * K]
-        S[fr[k], cols] = Sall[k * K:(k + 1) * K] * g[k]
-    d[dep, cols], E[dep, cols], S[dep, cols] = dc, Eall[2 * K:], Sall[2 * K:]
+        E[fr[k], cols] = Eall[k * K : (k + 1) * K]
+        S[fr[k], cols] = Sall[k * K : (k + 1) * K] * g[k]
+    d[dep, cols], E[dep, cols], S[dep, cols] = dc, Eall[2 * K :], Sall[2 * K :]
     e1 = np.exp(1j * d[0])
     e12 = e1 * np.exp(-1j * d[1])
     z = E[0] + e1 * np.conj(E[1]) + e12 * E[2]
-    own = np.stack([S[0], e1 * np.conj(S[1]), e12 * S[2]])         # the turns' own slopes
+    own = np.stack([S[0], e1 * np.conj(S[1]), e12 * S[2]])  # the turns' own slopes
     rot = np.stack([1j * (z - E[0]), -1j * e12 * E[2], np.zeros(K, dtype=complex)])
     sc = _SIGMA[dep]
-    dz_dc = own[dep, cols] + rot[dep, cols]                        # dz/dd of the dependent turn
+    dz_dc = own[dep, cols] + rot[dep, cols]  # dz/dd of the dependent turn
     J = [own[f, cols] + g[k] * (rot[f, cols] - _SIGMA[f] / sc * dz_dc) for k, f in enumerate(fr)]
     return d, z, J[0], J[1]
 
@@ -214,9 +224,9 @@ def solve_lengths(table: PoseTable, Q, B, lf, dep, scale, box=None, iters=ITERS)
     kept = np.ones(K, dtype=bool)
     act = np.arange(K)
     top = np.inf if box is None else box
-    before = np.full((2, K), np.nan)                  # each seed's iterate before the current one
-    last = np.full(K, np.inf)                         # and its residual there
-    d_box = np.inf if box is None else float(d_of_l(table, box))     # (turn_length is monotone)
+    before = np.full((2, K), np.nan)  # each seed's iterate before the current one
+    last = np.full(K, np.inf)  # and its residual there
+    d_box = np.inf if box is None else float(d_of_l(table, box))  # (turn_length is monotone)
     for it in range(iters):
         if act.size == 0:
             break

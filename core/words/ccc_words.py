@@ -43,10 +43,12 @@ import math
 
 import numpy as np
 
+from ..geometry.pose_table import PoseTable
+from ..geometry.turn_model import L_FLOOR, large_turn_constant
+from ..geometry.turn_model import turn_of_length as _d_of_l
+from ..geometry.turn_model import turn_slope as _dd_dl
 from .ccc_newton import ROOT_TOL, ccc_pos
 from .ccc_small import three_small
-from ..geometry.pose_table import PoseTable
-from ..geometry.turn_model import L_FLOOR, large_turn_constant, turn_of_length as _d_of_l, turn_slope as _dd_dl
 from .rtsafe import rtsafe
 
 __all__ = ["ccc_roots"]
@@ -105,7 +107,7 @@ def _grid_turns(table: PoseTable):
         cached = (ell, d, e, ch, dc)
         for arr in cached:
             arr.setflags(write=False)
-        table.shared["ccc_small_grid"] = cached        # benign race: every thread builds the same
+        table.shared["ccc_small_grid"] = cached  # benign race: every thread builds the same
     return cached
 
 
@@ -120,11 +122,12 @@ def _node_factors(table: PoseTable):
         sg = _ROW_SIGNS[:, None, None]
         ee = np.where(sg > 0, e, e.conjugate())
         e2 = ee * ee
-        cached = tuple(np.ascontiguousarray(a) for a in np.broadcast_arrays(
-            e2, ch * ee, 1j * sg * e2, (dc + 0.5j * sg * ch) * ee))
+        cached = tuple(
+            np.ascontiguousarray(a) for a in np.broadcast_arrays(e2, ch * ee, 1j * sg * e2, (dc + 0.5j * sg * ch) * ee)
+        )
         for arr in cached:
             arr.setflags(write=False)
-        table.shared["ccc_node_factors"] = cached       # benign race: every thread builds the same
+        table.shared["ccc_node_factors"] = cached  # benign race: every thread builds the same
     return cached
 
 
@@ -168,7 +171,7 @@ def _lll(b, Q, B):
     for sign in (1.0, -1.0):
         m = 0.5 * W + sign * 1j * (W / aW) * h
         d1 = np.mod(np.angle(m / X), TWO_PI)
-        psi = np.angle((W - m) / np.conj(X))          # d1 - d2
+        psi = np.angle((W - m) / np.conj(X))  # d1 - d2
         out.append((t, d1, np.mod(d1 - psi, TWO_PI)))
     return out
 
@@ -186,11 +189,11 @@ def _coefficients(b, Q, B):
     # every coefficient is a fixed combination of (1, Q, e^{iB}, e^{-iB} Q, e^{-iB})
     basis = np.stack([np.ones_like(Q), Q, eB, eB.conjugate() * Q, eB.conjugate()])
     M0, M1, M2 = _coefficient_matrices(b)
-    c0, c1, c2 = M0 @ basis, M1 @ basis, M2 @ basis   # (9, T) each
+    c0, c1, c2 = M0 @ basis, M1 @ basis, M2 @ basis  # (9, T) each
     sg = _ROW_SIGNS[:, None]
     W = Q - np.conj(b) - b * eB
     r2 = np.full(Q.size, 4.0 * abs(b) ** 2)
-    R2 = np.stack([r2, W.real ** 2 + W.imag ** 2, r2])
+    R2 = np.stack([r2, W.real**2 + W.imag**2, r2])
     return c0, c1, c2, sg, R2
 
 
@@ -204,10 +207,28 @@ def _coefficient_matrices(b: complex):
     """(9, 5) matrices of c0, c1, c2 on the basis (1, Q, e^{iB}, e^{-iB} Q, e^{-iB}) (read-only)."""
     bc = b.conjugate()
     M0 = [[0, 1, -b, 0, 0], [b, 0, 0, 0, 0], [-bc, 1, 0, 0, 0], [0, 1, 0, 0, 0]] + [[0] * 5] * 5
-    M1 = [[-b, 0, 0, 0, 0], [bc, 0, 0, 0, 0], [0, 0, -bc, 0, 0], [-b, 0, 0, 0, 0], [0, 1, -b, 0, 0],
-          [0, 0, 0, 1, -bc], [0, 0, bc, 0, 0], [bc, 0, 0, 0, 0], [b, 0, 0, 0, 0]]
-    M2 = [[-1, 0, 0, 0, 0], [1, 0, 0, 0, 0], [0, 0, -1, 0, 0], [-1, 0, 0, 0, 0], [-1, 0, 0, 0, 0],
-          [-1, 0, 0, 0, 0], [0, 0, 1, 0, 0], [1, 0, 0, 0, 0], [1, 0, 0, 0, 0]]
+    M1 = [
+        [-b, 0, 0, 0, 0],
+        [bc, 0, 0, 0, 0],
+        [0, 0, -bc, 0, 0],
+        [-b, 0, 0, 0, 0],
+        [0, 1, -b, 0, 0],
+        [0, 0, 0, 1, -bc],
+        [0, 0, bc, 0, 0],
+        [bc, 0, 0, 0, 0],
+        [b, 0, 0, 0, 0],
+    ]
+    M2 = [
+        [-1, 0, 0, 0, 0],
+        [1, 0, 0, 0, 0],
+        [0, 0, -1, 0, 0],
+        [-1, 0, 0, 0, 0],
+        [-1, 0, 0, 0, 0],
+        [-1, 0, 0, 0, 0],
+        [0, 0, 1, 0, 0],
+        [1, 0, 0, 0, 0],
+        [1, 0, 0, 0, 0],
+    ]
     out = tuple(np.array(m, dtype=complex) for m in (M0, M1, M2))
     for m in out:
         m.setflags(write=False)
@@ -224,9 +245,9 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell, skip=None):
     c0, c1, c2, sg = coef
     bc = np.conj(b)
     Y, dY = Y
-    F = (Y.real ** 2 + Y.imag ** 2) - R2[..., None]                     # (3, T, K+1)
+    F = (Y.real**2 + Y.imag**2) - R2[..., None]  # (3, T, K+1)
     if skip is not None:
-        F[skip] = 1.0                                                   # no sign change: no bracket
+        F[skip] = 1.0  # no sign change: no bracket
     k, t, j = np.nonzero(np.sign(F[..., :-1]) * np.sign(F[..., 1:]) <= 0.0)
     a, bb = ell[j], ell[j + 1]
     fa, fb = F[k, t, j], F[k, t, j + 1]
@@ -236,11 +257,11 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell, skip=None):
         return c0[k, t], c1[k, t], c2[k, t], sg[k, 0], R2[k, t]
 
     def f_df(l, i, g):
-        if i.size != g[0].size:                     # a subset (every one: the arrays as they are)
+        if i.size != g[0].size:  # a subset (every one: the arrays as they are)
             g = tuple(a[i] for a in g)
-        l = np.maximum(l, L_FLOOR)                  # (as in _two_small)
+        l = np.maximum(l, L_FLOOR)  # (as in _two_small)
         y, dy = _curve(table, g[0], g[1], g[2], g[3], _d_of_l(table, l))
-        return y.real ** 2 + y.imag ** 2 - g[4], 2.0 * (y.real * dy.real + y.imag * dy.imag) * _dd_dl(table, l)
+        return y.real**2 + y.imag**2 - g[4], 2.0 * (y.real * dy.real + y.imag * dy.imag) * _dd_dl(table, l)
 
     # two roots in one cell (F turns back between nodes of one sign): the slope of F changes
     # sign there; split the cell at the extremum (regula falsi on the slope) if F has the
@@ -248,9 +269,12 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell, skip=None):
     dF = 2.0 * (Y.real * dY.real + Y.imag * dY.imag) * _dd_dl(table, ell)
     # (only where the slope at an end would reach zero within the cell: |F| < |F'| h)
     h = np.diff(ell)
-    turn = ((np.sign(F[..., :-1]) * np.sign(F[..., 1:]) > 0.0) & (dF[..., :-1] * dF[..., 1:] < 0.0)
-            & (F[..., :-1] * dF[..., :-1] < 0.0)
-            & ((np.abs(F[..., :-1]) < np.abs(dF[..., :-1]) * h) | (np.abs(F[..., 1:]) < np.abs(dF[..., 1:]) * h)))
+    turn = (
+        (np.sign(F[..., :-1]) * np.sign(F[..., 1:]) > 0.0)
+        & (dF[..., :-1] * dF[..., 1:] < 0.0)
+        & (F[..., :-1] * dF[..., :-1] < 0.0)
+        & ((np.abs(F[..., :-1]) < np.abs(dF[..., :-1]) * h) | (np.abs(F[..., 1:]) < np.abs(dF[..., 1:]) * h))
+    )
     k2, t2, j2 = np.nonzero(turn)
     if k2.size:
         # the extremum by regula falsi on the slope (Illinois), EXTREMUM_STEPS steps
@@ -282,14 +306,14 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell, skip=None):
     y, _ = _curve(table, C0, C1, C2, S, x)
     out = []
     with np.errstate(divide="ignore", invalid="ignore"):
-        m = k == 0                                  # sLL: 2 conj(b) v = Y
+        m = k == 0  # sLL: 2 conj(b) v = Y
         psi = np.angle(y[m] / (2.0 * bc))
         out.append((t[m], x[m], np.mod(x[m] - psi, TWO_PI)))
-        m = k == 1                                  # LsL: u Y = W, W = c0 of row 0 + b e^{iB} - conj(b)
+        m = k == 1  # LsL: u Y = W, W = c0 of row 0 + b e^{iB} - conj(b)
         W = Q[t[m]] - bc - b * np.exp(1j * B[t[m]])
         d1 = np.mod(np.angle(W / y[m]), TWO_PI)
         out.append((t[m], d1, x[m]))
-        m = k == 2                                  # LLs: 2 b u = Y
+        m = k == 2  # LLs: 2 b u = Y
         d1 = np.mod(np.angle(y[m] / (2.0 * b)), TWO_PI)
         out.append((t[m], d1, np.mod(d1 + x[m] - B[t[m]], TWO_PI), x[m]))
     return out
@@ -315,8 +339,16 @@ def _segment_hits(ux0, uy0, dux, duy, vx0, vy0, dvx, dvy):
 
 def _all_crossings(ux, uy, vx, vy):
     """:func:`_crossings` over every segment pair ((n, K, K) arrays: fewer calls for a few pairs)."""
-    return _segment_hits(ux[:, :-1], uy[:, :-1], np.diff(ux, axis=-1), np.diff(uy, axis=-1),
-                         vx[:, :-1], vy[:, :-1], np.diff(vx, axis=-1), np.diff(vy, axis=-1))
+    return _segment_hits(
+        ux[:, :-1],
+        uy[:, :-1],
+        np.diff(ux, axis=-1),
+        np.diff(uy, axis=-1),
+        vx[:, :-1],
+        vy[:, :-1],
+        np.diff(vx, axis=-1),
+        np.diff(vy, axis=-1),
+    )
 
 
 def _crossings(ux, uy, vx, vy):
@@ -351,15 +383,23 @@ def _crossings(ux, uy, vx, vy):
     def boxes(x0, y0, dx, dy):
         w = CROSS_SLACK * over_chunk(np.fmax, np.hypot(dx, dy))
         x1, y1 = x0 + dx, y0 + dy
-        return (over_chunk(np.fmin, np.fmin(x0, x1)) - w, over_chunk(np.fmax, np.fmax(x0, x1)) + w,
-                over_chunk(np.fmin, np.fmin(y0, y1)) - w, over_chunk(np.fmax, np.fmax(y0, y1)) + w)
+        return (
+            over_chunk(np.fmin, np.fmin(x0, x1)) - w,
+            over_chunk(np.fmax, np.fmax(x0, x1)) + w,
+            over_chunk(np.fmin, np.fmin(y0, y1)) - w,
+            over_chunk(np.fmax, np.fmax(y0, y1)) + w,
+        )
 
     U, V = segments(ux, uy), segments(vx, vy)
     a, b = boxes(*U), boxes(*V)
-    meet = ((a[0][:, :, None] <= b[1][:, None, :]) & (b[0][:, None, :] <= a[1][:, :, None])
-            & (a[2][:, :, None] <= b[3][:, None, :]) & (b[2][:, None, :] <= a[3][:, :, None]))
+    meet = (
+        (a[0][:, :, None] <= b[1][:, None, :])
+        & (b[0][:, None, :] <= a[1][:, :, None])
+        & (a[2][:, :, None] <= b[3][:, None, :])
+        & (b[2][:, None, :] <= a[3][:, :, None])
+    )
     p, cu, cv = np.nonzero(meet)
-    mi, ja, mb, s_, r_ = _segment_hits(*(x[p, cu] for x in U), *(x[p, cv] for x in V))   # (M, CHUNK) each
+    mi, ja, mb, s_, r_ = _segment_hits(*(x[p, cu] for x in U), *(x[p, cv] for x in V))  # (M, CHUNK) each
     pair, j, m = p[mi], cu[mi] * CHUNK + ja, cv[mi] * CHUNK + mb
     order = np.argsort((pair * K + j) * K + m, kind="stable")
     return pair[order], j[order], m[order], s_[order], r_[order]
@@ -379,14 +419,18 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell, skip=None):
     wu = CROSS_SLACK * np.abs(np.diff(Pu, axis=-1)).max(-1)
     wv = CROSS_SLACK * np.abs(np.diff(Pv, axis=-1)).max(-1)
     w = wu + wv
-    meet = ((ux.min(-1) <= vx.max(-1) + w) & (vx.min(-1) <= ux.max(-1) + w)
-            & (uy.min(-1) <= vy.max(-1) + w) & (vy.min(-1) <= uy.max(-1) + w))
+    meet = (
+        (ux.min(-1) <= vx.max(-1) + w)
+        & (vx.min(-1) <= ux.max(-1) + w)
+        & (uy.min(-1) <= vy.max(-1) + w)
+        & (vy.min(-1) <= uy.max(-1) + w)
+    )
     if skip is not None:
         meet &= ~skip
     kk, tt = np.nonzero(meet)
     if kk.size == 0:
         return []
-    ux, uy, vx, vy = ux[kk, tt], uy[kk, tt], vx[kk, tt], vy[kk, tt]        # (n, K+1)
+    ux, uy, vx, vy = ux[kk, tt], uy[kk, tt], vx[kk, tt], vy[kk, tt]  # (n, K+1)
     n_, j, m, s_, r_ = _crossings(ux, uy, vx, vy)
     sx = np.minimum(np.maximum(s_, 0.0), 1.0)
     sy = np.minimum(np.maximum(r_, 0.0), 1.0)
@@ -434,11 +478,11 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell, skip=None):
         act = act[moving]
     x, y = _d_of_l(table, lx), _d_of_l(table, ly)
     out = []
-    m = k == 0                                              # sLs: d2 = d1 + d3 - B
+    m = k == 0  # sLs: d2 = d1 + d3 - B
     out.append((t[m], x[m], np.mod(x[m] + y[m] - B[t[m]], TWO_PI), y[m]))
-    m = k == 1                                              # ssL
+    m = k == 1  # ssL
     out.append((t[m], x[m], y[m]))
-    m = k == 2                                              # Lss: d1 = B + d2 - d3
+    m = k == 2  # Lss: d1 = B + d2 - d3
     out.append((t[m], np.mod(B[t[m]] + y[m] - x[m], TWO_PI), y[m], x[m]))
     return out
 
@@ -455,7 +499,7 @@ def _tiny_turn_seeds(U, V, ell):
     out = []
     for A, C, swap in ((U, V, False), (V, U, True)):
         c0 = C[:, :1]
-        dc = (C[:, 1:2] - c0) / ell[1]                       # the tangent at l = 0 (per unit length)
+        dc = (C[:, 1:2] - c0) / ell[1]  # the tangent at l = 0 (per unit length)
         g = (np.conj(dc) * (A - c0)).imag
         p, j = np.nonzero(np.sign(g[:, :-1]) * np.sign(g[:, 1:]) < 0.0)
         if p.size == 0:
@@ -464,7 +508,7 @@ def _tiny_turn_seeds(U, V, ell):
         a = ell[j] + f * (ell[j + 1] - ell[j])
         pa = A[p, j] + f * (A[p, j + 1] - A[p, j])
         b = (np.conj(dc[p, 0]) * (pa - c0[p, 0])).real / np.abs(dc[p, 0]) ** 2
-        near = (b > -reach) & (b <= reach)           # (a chord's sagitta can put the crossing behind)
+        near = (b > -reach) & (b <= reach)  # (a chord's sagitta can put the crossing behind)
         p, a, b = p[near], a[near], np.maximum(b[near], 0.0)
         # two seeds: the crossing, and the tiny turn at 0 (two roots can lie this close, the
         # curves nearly tangent there: Newton from the crossing alone found the farther one)
@@ -511,7 +555,7 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
     if budget is not None:
         from .ccc_bounds import patterns_out_of_reach
 
-        skip = patterns_out_of_reach(table, Q, B, budget)           # rows LLL, sLL, ..., sss
+        skip = patterns_out_of_reach(table, Q, B, budget)  # rows LLL, sLL, ..., sss
         if Q.size >= OCCUPANCY_MIN_TARGETS:
             _occupancy_skips(table, Q, B, skip)
     b = large_turn_constant(table)
@@ -526,14 +570,23 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
     # (a Newton step at a turn next to 0, where the chord's slope is steep, can overflow: it is
     # then not finite and not taken)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        parts += _one_small(table, b, Q, B, (c0[:3], c1[:3], c2[:3], sg[:3]), R2, (Y, dY), ell,
-                            None if skip is None else skip[1:4])
-        del Y, dY                    # (freed before the next curves: a smaller peak of memory)
-        coarse = np.r_[0:5, 5:ell.size:2]
+        parts += _one_small(
+            table, b, Q, B, (c0[:3], c1[:3], c2[:3], sg[:3]), R2, (Y, dY), ell, None if skip is None else skip[1:4]
+        )
+        del Y, dY  # (freed before the next curves: a smaller peak of memory)
+        coarse = np.r_[0:5, 5 : ell.size : 2]
         P2 = c0[3:, :, None] + c1[3:, :, None] * f0[3:, :, coarse] + c2[3:, :, None] * f1[3:, :, coarse]
-        parts += _two_small(table, Q, B, (c0[3:6], c1[3:6], c2[3:6], sg[3:6]),
-                            (c0[6:], c1[6:], c2[6:], sg[6:]), P2[:3], P2[3:], ell[coarse],
-                            None if skip is None else skip[4:7])
+        parts += _two_small(
+            table,
+            Q,
+            B,
+            (c0[3:6], c1[3:6], c2[3:6], sg[3:6]),
+            (c0[6:], c1[6:], c2[6:], sg[6:]),
+            P2[:3],
+            P2[3:],
+            ell[coarse],
+            None if skip is None else skip[4:7],
+        )
         del P2
     if skip is None:
         parts += three_small(table, Q, B, scale)
@@ -550,8 +603,7 @@ def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
     t = np.concatenate([p[0] for p in parts])
     d1 = np.concatenate([p[1] for p in parts])
     d2 = np.concatenate([p[2] for p in parts])
-    d3 = np.concatenate([p[3] if len(p) > 3 else _wrapped_zero(np.mod(B[p[0]] - p[1] + p[2], TWO_PI))
-                         for p in parts])
+    d3 = np.concatenate([p[3] if len(p) > 3 else _wrapped_zero(np.mod(B[p[0]] - p[1] + p[2], TWO_PI)) for p in parts])
     fin = np.isfinite(d1) & np.isfinite(d2) & np.isfinite(d3)
     t, d1, d2, d3 = t[fin], d1[fin], d2[fin], d3[fin]
     if budget is not None:

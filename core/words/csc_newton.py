@@ -29,11 +29,11 @@ import math
 
 import numpy as np
 
-from ..geometry.angles import wrap_2pi
-from .csc_words import large_csc_roots
 from ..dubins import csc_first_arcs_batch
-from .fast_csc import LINE_TOL, NEWTON_ITERS, WRAP_NUDGE
+from ..geometry.angles import wrap_2pi
 from ..geometry.pose_table import PoseTable
+from .csc_words import large_csc_roots
+from .fast_csc import LINE_TOL, NEWTON_ITERS, WRAP_NUDGE
 
 __all__ = ["newton_csc", "NEWTON_STEPS", "S1", "S2"]
 
@@ -56,7 +56,7 @@ CONVERGED_STEP = 1e-9
 VECTOR_RESTARTS = 16
 #: Residual (normalised, times max(1, |p|)) accepted as a root.
 ROOT_TOL = 1e-10
-_S1 = np.array([1.0, -1.0, 1.0, -1.0])     # CSC_WORDS = LSL, RSR, LSR, RSL
+_S1 = np.array([1.0, -1.0, 1.0, -1.0])  # CSC_WORDS = LSL, RSR, LSR, RSL
 _S2 = np.array([1.0, -1.0, -1.0, 1.0])
 #: The word signs of the columns of every array here (core.planners.two_pose.CSC_WORDS order).
 S1, S2 = _S1, _S2
@@ -86,14 +86,16 @@ def newton_csc(table: PoseTable, p, th):
         pair, tl, ql, ll = large
         ok[pair], t[pair], q[pair], l[pair] = True, tl, ql, ll
         lens[pair] = (table.L1 + tl) + ll + (table.L1 + ql)
-    r = np.flatnonzero(~ok)                    # the other pairs: Newton from the model's seeds
+    r = np.flatnonzero(~ok)  # the other pairs: Newton from the model's seeds
     if r.size:
         t0 = seeds[r]
-        none = np.flatnonzero(np.isnan(t0))    # no model root: the Dubins first arc
+        none = np.flatnonzero(np.isnan(t0))  # no model root: the Dubins first arc
         if none.size:
             qd = np.unique(r[none] // 4)
             arcs = np.full(4 * n, np.nan)
-            arcs[(4 * qd[:, None] + np.arange(4)).ravel()] = csc_first_arcs_batch(p.real[qd], p.imag[qd], th[qd]).ravel()
+            arcs[(4 * qd[:, None] + np.arange(4)).ravel()] = csc_first_arcs_batch(
+                p.real[qd], p.imag[qd], th[qd]
+            ).ravel()
             t0[none] = arcs[r[none]]
         got = _newton_pairs(table, p[r // 4], th[r // 4], r % 4, t0)
         ok[r], t[r], l[r], q[r], lens[r] = got
@@ -105,11 +107,11 @@ def _newton_pairs(table: PoseTable, P, TH, col, t):
     CSC_WORDS) by Newton from their seeds t (NaN: none, not solved)."""
     s1, s2 = _S1[col], _S2[col]
     slope = -s1 * s2
-    seeded = np.isfinite(t)                    # the pair has a seed to start from
+    seeded = np.isfinite(t)  # the pair has a seed to start from
     t = np.where(seeded, t, 0.0)
     base0 = s2 * TH
-    q0 = wrap_2pi(base0 + slope * t)           # (-4 pi, 4 pi): np.mod's value
-    base = q0 - slope * t                      # q = base + slope t on the seed's sub-interval
+    q0 = wrap_2pi(base0 + slope * t)  # (-4 pi, 4 pi): np.mod's value
+    base = q0 - slope * t  # q = base + slope t on the seed's sub-interval
     t0 = t
     lo, hi = _sub_intervals(base, slope)
     eb = np.exp(0.5j * s2 * base)
@@ -119,13 +121,13 @@ def _newton_pairs(table: PoseTable, P, TH, col, t):
     if f.size >= VECTOR_RESTARTS:
         # the three restarts of each failed pair (core.words.fast_csc._across_a_wrap, in its order)
         bs, ts, valid = [], [], []
-        for shift in (TWO_PI, -TWO_PI):                   # q across 0 or 2 pi
+        for shift in (TWO_PI, -TWO_PI):  # q across 0 or 2 pi
             b = base[f] + shift
             blo, bhi = _sub_intervals(b, slope[f])
             bs.append(b)
             ts.append(np.minimum(np.maximum(t0[f], blo + WRAP_NUDGE), bhi - WRAP_NUDGE))
             valid.append(bhi - blo > 2.0 * WRAP_NUDGE)
-        tm = TWO_PI - t0[f]                                # t across 0 or 2 pi: the mirrored start
+        tm = TWO_PI - t0[f]  # t across 0 or 2 pi: the mirrored start
         mirror = (tm > 0.0) & (tm < TWO_PI)
         tm = np.minimum(np.maximum(tm, WRAP_NUDGE), TWO_PI - WRAP_NUDGE)
         b = np.mod(base0[f] + slope[f] * tm, TWO_PI) - slope[f] * tm
@@ -137,12 +139,13 @@ def _newton_pairs(table: PoseTable, P, TH, col, t):
         B = np.concatenate(bs)
         glo, ghi = _sub_intervals(B, slope[g])
         geb = np.exp(0.5j * s2[g] * B)
-        gok, gt = _iterate(table, P[g], s1[g], s2[g], B, geb, slope[g], np.concatenate(ts), glo, ghi,
-                           np.concatenate(valid), WRAP_STEPS)
+        gok, gt = _iterate(
+            table, P[g], s1[g], s2[g], B, geb, slope[g], np.concatenate(ts), glo, ghi, np.concatenate(valid), WRAP_STEPS
+        )
         gok, gl, gq, glens = _finish(table, P[g], s1[g], s2[g], B, geb, slope[g], gt, gok)
         won = np.zeros(f.size, dtype=bool)
-        for r in range(3):                                 # the first restart that ends at a root
-            take = np.nonzero(~won & gok[r * f.size:(r + 1) * f.size])[0]
+        for r in range(3):  # the first restart that ends at a root
+            take = np.nonzero(~won & gok[r * f.size : (r + 1) * f.size])[0]
             k = r * f.size + take
             i = f[take]
             ok[i], t[i], l[i], q[i], lens[i] = True, gt[k], gl[k], gq[k], glens[k]
@@ -182,7 +185,7 @@ def _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, steps):
     The active pairs' columns are gathered once, and again only when pairs stop (after
     FULL_STEPS): the same steps on the same values as gathering them at every step."""
     ok, t = ok.copy(), t.copy()
-    act = np.nonzero(ok)[0]                    # the pairs still iterating
+    act = np.nonzero(ok)[0]  # the pairs still iterating
     cols = [c[act] for c in (P, s1, s2, base, eb, slope, lo, hi)]
     ta, oka = t[act], ok[act]
     for it in range(steps):

@@ -20,7 +20,8 @@ import math
 import numpy as np
 
 from ..geometry.pose_table import PoseTable
-from ..geometry.turn_model import ends_dl, turn_slope as dd_dl
+from ..geometry.turn_model import ends_dl
+from ..geometry.turn_model import turn_slope as dd_dl
 
 __all__ = ["tiny_csc_roots", "TINY_TURN", "SEEDS_PER_AXIS", "HEADING_TOL"]
 
@@ -47,8 +48,7 @@ SAME = 1e-6
 
 def _det3(a, b, c):
     """Determinant of the 3 x 3 matrices of columns a, b, c (each a triple of arrays)."""
-    return (a[0] * (b[1] * c[2] - c[1] * b[2]) - b[0] * (a[1] * c[2] - c[1] * a[2])
-            + c[0] * (a[1] * b[2] - b[1] * a[2]))
+    return a[0] * (b[1] * c[2] - c[1] * b[2]) - b[0] * (a[1] * c[2] - c[1] * a[2]) + c[0] * (a[1] * b[2] - b[1] * a[2])
 
 
 def _ends(table, l, s):
@@ -65,8 +65,7 @@ def tiny_csc_roots(table: PoseTable, P, TH, s1, s2):
     # the heading change both turns make, in (-pi, pi]: s1 t + s2 q
     h = np.mod(TH + math.pi, TWO_PI) - math.pi
     lmax = float(table.turn_length(TINY_TURN))
-    can = ((s1 == s2) & (s1 * h >= 0.0) & (np.abs(h) <= 2.0 * TINY_TURN)) | \
-          ((s1 != s2) & (np.abs(h) <= TINY_TURN))
+    can = ((s1 == s2) & (s1 * h >= 0.0) & (np.abs(h) <= 2.0 * TINY_TURN)) | ((s1 != s2) & (np.abs(h) <= TINY_TURN))
     # the heading stays within 2 TINY_TURN of the start's all along (within TINY_TURN for LSR and
     # RSL), so |Im p| <= tan(2 TINY_TURN) Re p: the goal ahead, close to the start's line
     lim = np.where(s1 == s2, math.tan(2.0 * TINY_TURN), math.tan(TINY_TURN))
@@ -83,7 +82,7 @@ def tiny_csc_roots(table: PoseTable, P, TH, s1, s2):
     a1, a2, p, hk = s1[k], s2[k], P[k], h[k]
     scale = np.maximum(1.0, np.abs(p))
     act = np.arange(k.size)
-    last = np.full(k.size, np.inf)                  # each seed's residual before its last step
+    last = np.full(k.size, np.inf)  # each seed's residual before its last step
     for it in range(ITERS):
         if act.size == 0:
             break
@@ -97,12 +96,15 @@ def tiny_csc_roots(table: PoseTable, P, TH, s1, s2):
         Fh = a1[act] * t + a2[act] * q - hk[act]
         gg = dd_dl(table, np.concatenate((lt_, lq_)))
         gt, gq = gg[:n], gg[n:]
-        Jt = St + 1j * a1[act] * r * rest * gt                    # d/dl_t of the position
-        Js = r                                                     # d/dl (the straight)
-        Jq = r * Sq                                                # d/dl_q
+        Jt = St + 1j * a1[act] * r * rest * gt  # d/dl_t of the position
+        Js = r  # d/dl (the straight)
+        Jq = r * Sq  # d/dl_q
         # the 3 x 3 system (columns l_t, l, l_q; rows x, y, heading) by Cramer's rule
-        cols = ((Jt.real, Jt.imag, a1[act] * gt), (Js.real, Js.imag, np.zeros(act.size)),
-                (Jq.real, Jq.imag, a2[act] * gq))
+        cols = (
+            (Jt.real, Jt.imag, a1[act] * gt),
+            (Js.real, Js.imag, np.zeros(act.size)),
+            (Jq.real, Jq.imag, a2[act] * gq),
+        )
         rhs = (-F.real, -F.imag, -Fh)
         with np.errstate(all="ignore"):
             det = _det3(*cols)
@@ -110,8 +112,13 @@ def tiny_csc_roots(table: PoseTable, P, TH, s1, s2):
         res = np.abs(F) + np.abs(Fh) * scale[act]
         done = res < DONE * scale[act]
         # far from a root after PRUNE_AFTER steps, or not closing in any more: not converging
-        stop = (res > PRUNE_RESIDUAL * scale[act]) if it == PRUNE_AFTER else \
-            (res > STALL * last[act]) if it > PRUNE_AFTER else np.zeros(n, dtype=bool)
+        stop = (
+            (res > PRUNE_RESIDUAL * scale[act])
+            if it == PRUNE_AFTER
+            else (res > STALL * last[act])
+            if it > PRUNE_AFTER
+            else np.zeros(n, dtype=bool)
+        )
         last[act] = res
         ok = np.all(np.isfinite(step), axis=0) & ~done & ~stop
         norm = np.abs(step).max(axis=0)
@@ -131,4 +138,3 @@ def tiny_csc_roots(table: PoseTable, P, TH, s1, s2):
     # converged, as the position (core.planners.near checks that); larger turns are the grid's (not twice)
     mine = (np.abs(a1 * t + a2 * q - hk) <= HEADING_TOL) & (t <= TINY_TURN) & (q <= TINY_TURN)
     return k[mine], t[mine], q[mine], x[1][mine]
-

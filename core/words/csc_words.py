@@ -26,8 +26,8 @@ import math
 import numpy as np
 
 from ..geometry.angles import wrap_2pi
-from ..geometry.turn_model import large_turn_constant
 from ..geometry.pose_table import PoseTable
+from ..geometry.turn_model import large_turn_constant
 
 __all__ = ["large_csc_roots", "closed_form_root"]
 
@@ -52,10 +52,10 @@ def large_csc_roots(table: PoseTable, P, TH, s1, s2, line: bool = False, seeds: 
     b = large_turn_constant(table)
     s1 = np.asarray(s1, dtype=float)
     s2 = np.asarray(s2, dtype=float)
-    b1 = np.where(s1 > 0, b, np.conj(b))                              # (W,)
+    b1 = np.where(s1 > 0, b, np.conj(b))  # (W,)
     b2 = np.where(s2 > 0, b, np.conj(b))
     c = b1 + np.conj(b2)
-    D = P[:, None] - np.conj(b1) - b2 * np.exp(1j * TH)[:, None]        # (n, W)
+    D = P[:, None] - np.conj(b1) - b2 * np.exp(1j * TH)[:, None]  # (n, W)
     disc = (D * np.conj(D)).real - c.imag * c.imag
     root = np.sqrt(np.maximum(disc, 0.0))
     scale = np.maximum(1.0, np.abs(P))[:, None]
@@ -71,8 +71,8 @@ def large_csc_roots(table: PoseTable, P, TH, s1, s2, line: bool = False, seeds: 
         q = wrap_2pi(s2 * (TH[:, None] - phi))
         ok = (disc >= 0.0) & (l >= -LINE_SLACK * scale) & (t >= table.L1) & (q >= table.L1)
         if sign < 0:
-            ok &= root > 0.0                                            # else the + root again
-        if sign > 0 and seeds:      # (none where a second root could exist, as closed_form_root)
+            ok &= root > 0.0  # else the + root again
+        if sign > 0 and seeds:  # (none where a second root could exist, as closed_form_root)
             first = np.where(disc >= 0.0, t, np.nan) if len(signs) == 1 else np.full(t.shape, np.nan)
         i, j = np.nonzero(ok)
         parts.append((i, j, t[i, j], q[i, j], l[i, j]))
@@ -97,7 +97,7 @@ def closed_form_root(table: PoseTable, p: complex, th: float, s1: float, s2: flo
     if disc < 0.0:
         return None
     l = -c.real + math.sqrt(disc)
-    if l + c == 0.0:            # D = 0 and c real (s1 = s2): every phi solves the model, no seed
+    if l + c == 0.0:  # D = 0 and c real (s1 = s2): every phi solves the model, no seed
         return None
     phi = cmath.phase(D / (l + c))
     return (s1 * phi) % TWO_PI, (s2 * (th - phi)) % TWO_PI, l

@@ -51,7 +51,7 @@ POLISH_TOL = 1e-13
 ROOT_TOL = 1e-10
 #: rad: a first arc within this of 2 pi is an arc of 0 (its round-off wrap).
 WRAP_TOL = 1e-12
-MAX_L1 = 8.0 * math.pi      # longer transitions: the nodes of the rule are too coarse
+MAX_L1 = 8.0 * math.pi  # longer transitions: the nodes of the rule are too coarse
 #: Graded levels and Gauss-Legendre nodes per panel of the dip's rule (see _rule).
 RULE_GRADED_LEVELS = 4
 RULE_NODES = 12
@@ -65,17 +65,17 @@ def _rule(table: PoseTable):
     if cached is None:
         v, w, H = heading_nodes(table.tuning.shape, panel_edges(32, RULE_GRADED_LEVELS), RULE_NODES)
         cached = (v, w, H)
-        table.shared["dip_rule"] = cached   # benign race: every thread builds the same
+        table.shared["dip_rule"] = cached  # benign race: every thread builds the same
     return cached
 
 
 def _dip_exact(table: PoseTable, A):
     """(chord, heading change, transition length) of the dip 1 -> A -> 1, by quadrature."""
-    if table.family != "bump":               # the ramp's dips: its own quadrature
+    if table.family != "bump":  # the ramp's dips: its own quadrature
         return table.dip_exact(A)
     A = np.atleast_1d(np.asarray(A, dtype=float))
     u = 1.0 - A
-    a = np.abs(u)                            # Tuning.length_hat, vectorised
+    a = np.abs(u)  # Tuning.length_hat, vectorised
     L = np.maximum(a * table.tuning.p_hat, np.sqrt(a) * table.tuning.q_hat)
     h = L * (1.0 + A)
     v, w, H = _rule(table)
@@ -91,7 +91,7 @@ def _dip_interp(table: PoseTable):
         s = np.linspace(0.0, 1.0, TABLE_POINTS)
         cd, h, _ = _dip_exact(table, 1.0 - s * s)
         cached = (s, cd, h)
-        table.shared["dip"] = cached       # benign race: every thread builds the same
+        table.shared["dip"] = cached  # benign race: every thread builds the same
     return cached
 
 
@@ -113,8 +113,7 @@ def _g(cd, h):
 def _constant(table, th):
     """K(Th) of the module docstring (th total turning, rad)."""
     f1 = 0.5 * table.L1
-    return (table.z_rise + 1j * np.exp(1j * f1) - 1j * np.exp(1j * (th - f1))
-            + np.exp(1j * th) * np.conj(table.z_rise))
+    return table.z_rise + 1j * np.exp(1j * f1) - 1j * np.exp(1j * (th - f1)) + np.exp(1j * th) * np.conj(table.z_rise)
 
 
 def dip_pair(table: PoseTable, p: complex, th: float, word: str) -> list:
@@ -147,7 +146,7 @@ def _illinois(f, a, b, fa, fb):
                 break
         x = np.where((x > np.minimum(ai, bi)) & (x < np.maximum(ai, bi)), x, 0.5 * (ai + bi))
         fx = f(x, idx)
-        same = np.sign(fx) == np.sign(fbi)        # x replaces b; a is kept (Illinois: halve fa)
+        same = np.sign(fx) == np.sign(fbi)  # x replaces b; a is kept (Illinois: halve fa)
         a[idx] = np.where(same, ai, bi)
         fa[idx] = np.where(same, 0.5 * fai, fbi)
         b[idx], fb[idx] = x, fx
@@ -160,7 +159,7 @@ def _lagrange(grid, vals, j, x):
     [grid[j], grid[j + 1]], and its slope: per bracket, vectorised."""
     k = np.minimum(np.maximum(j - 1, 0), grid.size - 4)
     hstep = grid[1] - grid[0]
-    u = (x - grid[k]) / hstep                               # nodes at u = 0, 1, 2, 3
+    u = (x - grid[k]) / hstep  # nodes at u = 0, 1, 2, 3
     y0, y1, y2, y3 = (vals[k + m] for m in range(4))
     b0 = -(u - 1.0) * (u - 2.0) * (u - 3.0) / 6.0
     b1 = u * (u - 2.0) * (u - 3.0) / 2.0
@@ -182,16 +181,17 @@ def _roots(table: PoseTable, grid, cdg, hg, R2, j, fa, fb):
     bracket instead of about seven.  A bracket where that step does not end within
     POLISH_TOL of a root (a kink of the length law inside it) is solved as before, by regula
     falsi on direct quadrature."""
+
     def f_cubic(x, i):
         cd, _ = _lagrange(grid, cdg, j[i], x)
         h, _ = _lagrange(grid, hg, j[i], x)
         g = _g(cd, h)
-        return g.real ** 2 + g.imag ** 2 - R2[i]
+        return g.real**2 + g.imag**2 - R2[i]
 
     def f_exact(x, i):
         cd, h, _ = _dip_exact(table, 1.0 - x * x)
         g = _g(cd, h)
-        return g.real ** 2 + g.imag ** 2 - R2[i]
+        return g.real**2 + g.imag**2 - R2[i]
 
     a, b = grid[j], grid[j + 1]
     x0 = _illinois(f_cubic, a, b, fa, fb)
@@ -199,16 +199,16 @@ def _roots(table: PoseTable, grid, cdg, hg, R2, j, fa, fb):
     h, dh = _lagrange(grid, hg, j, x0)
     g = _g(cd, h)
     e = np.exp(0.5j * h)
-    dg = e * dcd + (0.5j * e * cd - e * e) * dh             # dG/ds along the interpolants
+    dg = e * dcd + (0.5j * e * cd - e * e) * dh  # dG/ds along the interpolants
     df = 2.0 * (g.real * dg.real + g.imag * dg.imag)
     cd0, h0, _ = _dip_exact(table, 1.0 - x0 * x0)
     g0 = _g(cd0, h0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        x1 = x0 - (g0.real ** 2 + g0.imag ** 2 - R2) / df
+        x1 = x0 - (g0.real**2 + g0.imag**2 - R2) / df
     x1 = np.where(np.isfinite(x1) & (x1 >= a) & (x1 <= b), x1, x0)
     cd1, h1, _ = _dip_exact(table, 1.0 - x1 * x1)
     g1 = _g(cd1, h1)
-    bad = np.flatnonzero(~(np.abs(g1.real ** 2 + g1.imag ** 2 - R2) <= POLISH_TOL * (np.abs(g1) + np.sqrt(R2))))
+    bad = np.flatnonzero(~(np.abs(g1.real**2 + g1.imag**2 - R2) <= POLISH_TOL * (np.abs(g1) + np.sqrt(R2))))
     if bad.size:
         xs = _illinois(lambda x, i: f_exact(x, bad[i]), a[bad], b[bad], fa[bad], fb[bad])
         x1[bad] = xs
@@ -245,10 +245,10 @@ def dip_pair_many(table: PoseTable, P, TH, word, budget=None) -> list:
     if qi.size == 0:
         return out
     grid, cdg, hg = _dip_interp(table)
-    W = Q[qi] - _constant(table, total)                     # = u G(A): |G| = |W|
-    R2 = W.real ** 2 + W.imag ** 2
+    W = Q[qi] - _constant(table, total)  # = u G(A): |G| = |W|
+    R2 = W.real**2 + W.imag**2
     G = _g(cdg, hg)
-    F = (G.real ** 2 + G.imag ** 2)[None, :] - R2[:, None]  # (tasks, nodes)
+    F = (G.real**2 + G.imag**2)[None, :] - R2[:, None]  # (tasks, nodes)
     task, j = np.nonzero(np.sign(F[:, :-1]) * np.sign(F[:, 1:]) <= 0.0)
     if task.size == 0:
         return out
@@ -265,7 +265,7 @@ def dip_pair_many(table: PoseTable, P, TH, word, budget=None) -> list:
     # tiny dip (|G| small) leaves the arcs' split hardly seen at the end (it moves by |G| times
     # the change of t1): t1 comes out to about eps / |G| only, and an arc of 0 slightly negative;
     # so the split with either arc 0 is tried too (each kept only if its end is at the goal)
-    end = total[task] - table.L1 - h                     # t1 + t2
+    end = total[task] - table.L1 - h  # t1 + t2
     t1 = np.concatenate([t1, t1 + TWO_PI, np.zeros(t1.size), np.maximum(end, 0.0)])
     task, s, cd, h = (np.tile(a, 4) for a in (task, s, cd, h))
     tq, q = total[task], Q[qi[task]]
@@ -284,7 +284,7 @@ def dip_pair_many(table: PoseTable, P, TH, word, budget=None) -> list:
         i = int(qi[task[k]])
         length = 2.0 * table.L1 + a + c + 2.0 * L
         if budget is not None and length > budget[i]:
-            continue                                        # cannot be chosen: not returned
+            continue  # cannot be chosen: not returned
         out[i].append((length, DIP_WORDS[words[i]], (("D", float(S1[i]), a, A, c),)))
     return out
 
@@ -295,10 +295,15 @@ def dip_pieces(table: PoseTable, s1: float, t1: float, A: float, t2: float, k_ma
     L1 = table.L1 / k
     La = table.tuning.length_hat(1.0 - A) / k
     hi, lo = s1 * k, s1 * A * k
-    tr = table.transition                        # a transition of the table's family
-    pieces = [tr(L1, 0.0, hi, k), ("arc", t1 / k, hi, hi),
-              tr(La, hi, lo, k), tr(La, lo, hi, k),
-              ("arc", t2 / k, hi, hi), tr(L1, hi, 0.0, k)]
+    tr = table.transition  # a transition of the table's family
+    pieces = [
+        tr(L1, 0.0, hi, k),
+        ("arc", t1 / k, hi, hi),
+        tr(La, hi, lo, k),
+        tr(La, lo, hi, k),
+        ("arc", t2 / k, hi, hi),
+        tr(L1, hi, 0.0, k),
+    ]
     h = 0.5 * La * k * (1.0 + A)
     angles = (s1 * (0.5 * table.L1 + t1 + h), s1 * (h + t2 + 0.5 * table.L1))
     lengths = (L1 + t1 / k + La, La + t2 / k + L1)

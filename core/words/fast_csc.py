@@ -26,8 +26,8 @@ from __future__ import annotations
 import math
 
 from .. import dubins as _dub
-from .csc_words import closed_form_root
 from ..geometry.pose_table import PoseTable
+from .csc_words import closed_form_root
 
 __all__ = ["csc_far_word", "FAR_FACTOR"]
 
@@ -80,9 +80,9 @@ def csc_far_word(table: PoseTable, p: complex, th: float, word: str):
     """
     s1, s2 = _SIGN[word[0]], _SIGN[word[2]]
     slope = -s1 * s2
-    model = closed_form_root(table, p, th, s1, s2)     # the turns on their circles
+    model = closed_form_root(table, p, th, s1, s2)  # the turns on their circles
     if model is not None and model[0] >= table.L1 and model[1] >= table.L1:
-        c = large_candidate(table, p, model, word)     # both turns large: the root itself
+        c = large_candidate(table, p, model, word)  # both turns large: the root itself
         if c is not None:
             return c
     # Newton from the model's first turn (next to the root where a turn is small), else
@@ -117,11 +117,11 @@ def _across_a_wrap(table, p, s1, s2, base0, slope, t0, base, word):
     :func:`_candidate`.  None when no start converges (the caller then uses the grid).
     """
     starts = []
-    for b in (base + TWO_PI, base - TWO_PI):              # q across 0 or 2 pi
+    for b in (base + TWO_PI, base - TWO_PI):  # q across 0 or 2 pi
         lo, hi = _sub_interval(b, slope)
         if hi - lo > 2.0 * WRAP_NUDGE:
             starts.append((b, lo, hi, min(max(t0, lo + WRAP_NUDGE), hi - WRAP_NUDGE)))
-    ts = TWO_PI - t0                                      # t across 0 or 2 pi: the mirrored start
+    ts = TWO_PI - t0  # t across 0 or 2 pi: the mirrored start
     if 0.0 < ts < TWO_PI:
         ts = min(max(ts, WRAP_NUDGE), TWO_PI - WRAP_NUDGE)
         q = (base0 + slope * ts) % TWO_PI

@@ -30,9 +30,9 @@ from ..geometry.pose_table import PoseTable
 __all__ = ["reversal_ccc", "reversal_ccc_many", "reversal_pieces"]
 
 TWO_PI = 2.0 * math.pi
-ROOT_TOL = 1e-10        # normalised residual accepted as a root (times max(1, |p|))
-SAME_ROOT = 1e-9        # rad: two roots closer than this in both arcs are one
-WRAP_TOL = 1e-12        # rad: an arc within this of 2 pi is a zero arc
+ROOT_TOL = 1e-10  # normalised residual accepted as a root (times max(1, |p|))
+SAME_ROOT = 1e-9  # rad: two roots closer than this in both arcs are one
+WRAP_TOL = 1e-12  # rad: an arc within this of 2 pi is a zero arc
 
 
 def _pos(table: PoseTable, th, t1, t2):
@@ -47,13 +47,13 @@ def _pos(table: PoseTable, th, t1, t2):
     a = np.exp(1j * t1)
     b = np.exp(1j * t2)
     ef1 = complex(math.cos(0.5 * L1), math.sin(0.5 * L1))
-    e3 = np.exp(1j * (th - L1)) * np.conj(a) * b           # exp(i theta3)
+    e3 = np.exp(1j * (th - L1)) * np.conj(a) * b  # exp(i theta3)
     z = table.z_rise + ef1 * (-1j) * (a - 1.0)
-    ef2 = ef1 * a                                          # exp(i (L1/2 + t1))
+    ef2 = ef1 * a  # exp(i (L1/2 + t1))
     z = z + ef2 * (table.z_rev + 1j * (np.conj(b) - 1.0))
-    ef3 = ef2 * np.conj(b)                                 # exp(i (L1/2 + t1 - t2))
+    ef3 = ef2 * np.conj(b)  # exp(i (L1/2 + t1 - t2))
     z = z + ef3 * (np.conj(table.z_rev) - 1j * (e3 - 1.0))
-    z = z + np.exp(1j * th) * np.conj(table.z_rise)        # exp(i (f4 + L1/2)) = exp(i th)
+    z = z + np.exp(1j * th) * np.conj(table.z_rise)  # exp(i (f4 + L1/2)) = exp(i th)
     return z, t3
 
 
@@ -88,11 +88,11 @@ def reversal_ccc_many(table: PoseTable, P, TH, word: str, budget=None) -> list:
     L1 = table.L1
     half = 0.5 * L1
     e_half = complex(math.cos(half), math.sin(half))
-    c1 = table.z_rise + 1j * e_half                                   # centre of the first arc
-    e_fall = np.exp(1j * (TQ - half))                                  # heading before the fall
-    c3 = Q - np.exp(1j * TQ) * np.conj(table.z_rise) + 1j * e_fall    # centre of the third arc
-    w1 = table.z_rev - 2j                                              # C2 - C1 = e^{i phi} w1
-    w2 = np.conj(table.z_rev) + 2j                                     # C3 - C2 = e^{i phi'} w2
+    c1 = table.z_rise + 1j * e_half  # centre of the first arc
+    e_fall = np.exp(1j * (TQ - half))  # heading before the fall
+    c3 = Q - np.exp(1j * TQ) * np.conj(table.z_rise) + 1j * e_fall  # centre of the third arc
+    w1 = table.z_rev - 2j  # C2 - C1 = e^{i phi} w1
+    w2 = np.conj(table.z_rev) + 2j  # C3 - C2 = e^{i phi'} w2
     D = abs(w1)
     u = c3 - c1
     m = np.abs(u)
@@ -140,11 +140,16 @@ def reversal_pieces(table: PoseTable, s1: float, arcs, k_max: float):
     k = k_max
     L1, L2 = table.L1 / k, table.L2 / k
     pos, neg = s1 * k, -s1 * k
-    tr = table.transition                        # a transition of the table's family
-    pieces = [tr(L1, 0.0, pos, k), ("arc", t1 / k, pos, pos),
-              tr(L2, pos, neg, k), ("arc", t2 / k, neg, neg),
-              tr(L2, neg, pos, k), ("arc", t3 / k, pos, pos),
-              tr(L1, pos, 0.0, k)]
+    tr = table.transition  # a transition of the table's family
+    pieces = [
+        tr(L1, 0.0, pos, k),
+        ("arc", t1 / k, pos, pos),
+        tr(L2, pos, neg, k),
+        ("arc", t2 / k, neg, neg),
+        tr(L2, neg, pos, k),
+        ("arc", t3 / k, pos, pos),
+        tr(L1, pos, 0.0, k),
+    ]
     h = table.rev_half
     angles = (s1 * (0.5 * table.L1 + t1 + h), -s1 * (2 * h + t2), s1 * (h + t3 + 0.5 * table.L1))
     lengths = (L1 + t1 / k + 0.5 * L2, L2 + t2 / k, 0.5 * L2 + t3 / k + L1)

@@ -27,7 +27,7 @@ def rtsafe(f_df, a, b, fa, fb, iters: int, xtol: float):
     """
     if a.size <= FEW_BRACKETS:
         return _rtsafe_few(f_df, a, b, fa, fb, iters, xtol)
-    swap = fa > 0.0                              # orient so that f(a) <= 0 <= f(b)
+    swap = fa > 0.0  # orient so that f(a) <= 0 <= f(b)
     a, b = np.where(swap, b, a), np.where(swap, a, b)
     fa, fb = np.where(swap, fb, fa), np.where(swap, fa, fb)
     # start at the secant point (the linear interpolation of f), not the midpoint: Newton then
@@ -49,8 +49,8 @@ def rtsafe(f_df, a, b, fa, fb, iters: int, xtol: float):
             if idx.size == 0:
                 break
             bis = (((x - b) * df - f) * ((x - a) * df - f) > 0.0) | (np.abs(2.0 * f) > np.abs(dx_old * df))
-            stall = bis & (np.abs(dx) < STALL_STEP)     # at a root to round-off: stay and stop
-            step = f / df                                 # Newton, or half the bracket where bis
+            stall = bis & (np.abs(dx) < STALL_STEP)  # at a root to round-off: stay and stop
+            step = f / df  # Newton, or half the bracket where bis
             np.putmask(step, bis, 0.5 * (b - a))
             np.putmask(step, stall, 0.0)
             x_new = x - step
@@ -88,7 +88,7 @@ def _rtsafe_few(f_df, a, b, fa, fb, iters: int, xtol: float):
     n = len(a)
     x = [0.0] * n
     for k in range(n):
-        if fa[k] > 0.0:                          # orient so that f(a) <= 0 <= f(b)
+        if fa[k] > 0.0:  # orient so that f(a) <= 0 <= f(b)
             a[k], b[k], fa[k], fb[k] = b[k], a[k], fb[k], fa[k]
         ak, bk, fak, fbk = a[k], b[k], fa[k], fb[k]
         den = fbk - fak
@@ -104,7 +104,7 @@ def _rtsafe_few(f_df, a, b, fa, fb, iters: int, xtol: float):
     for _ in range(iters):
         if not idx:
             break
-        for k in idx:                            # the non-live ones would not change
+        for k in idx:  # the non-live ones would not change
             xk, ak, bk, fk, dk = x[k], a[k], b[k], f[k], df[k]
             bis = (((xk - bk) * dk - fk) * ((xk - ak) * dk - fk) > 0.0) or (abs(2.0 * fk) > abs(dx_old[k] * dk))
             if bis and abs(dx[k]) < STALL_STEP:  # at a root to round-off: stay and stop (as rtsafe)

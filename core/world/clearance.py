@@ -35,8 +35,16 @@ import numpy as np
 from ..geometry.path import Path
 from .polygons import World
 
-__all__ = ["Clearance", "certified_clearance", "certified_clearances", "CHORD_STEP", "SPLIT", "TOLERANCE",
-           "MAX_LEVELS", "POSITION_RTOL"]
+__all__ = [
+    "Clearance",
+    "certified_clearance",
+    "certified_clearances",
+    "CHORD_STEP",
+    "SPLIT",
+    "TOLERANCE",
+    "MAX_LEVELS",
+    "POSITION_RTOL",
+]
 
 #: Longest piece of an arc or a transition at the first level (turning radii 1/K): K h <= 1 is
 #: needed, and 0.4 bounds the deviation from the chord by 2 % of the radius.
@@ -94,7 +102,7 @@ def _measure(paths: list, world: World) -> list[Clearance]:
         return [Clearance(math.inf, 0.0, -2) for _ in paths]
     A, B, K, P = [], [], [], []
     for i, path in enumerate(paths):
-        if not path.segments:                      # a path of length 0: its start point
+        if not path.segments:  # a path of length 0: its start point
             a, b, k = np.zeros(1), np.zeros(1), np.zeros(1)
         else:
             a, b, k = _pieces(path)
@@ -103,8 +111,9 @@ def _measure(paths: list, world: World) -> list[Clearance]:
         K.append(k)
         P.append(np.full(a.size, i))
     a, b, k, p = (np.concatenate(v) for v in (A, B, K, P))
-    tol = np.array([POSITION_RTOL * max(1.0, world.scale, path.length,
-                                        abs(path.start[0]), abs(path.start[1])) for path in paths])
+    tol = np.array(
+        [POSITION_RTOL * max(1.0, world.scale, path.length, abs(path.start[0]), abs(path.start[1])) for path in paths]
+    )
     # the refinement's tolerance: TOLERANCE turning radii of each path's largest curvature
     kpath = np.zeros(len(paths))
     np.maximum.at(kpath, p, k)

@@ -26,8 +26,15 @@ from shapely import STRtree
 
 from ..errors import InvalidInput
 
-__all__ = ["World", "build_world", "polygon_from_rings", "multipolygon_from_parts", "KEEP_IN", "FRAME_MARGIN",
-           "MIN_RING_POSITIONS"]
+__all__ = [
+    "World",
+    "build_world",
+    "polygon_from_rings",
+    "multipolygon_from_parts",
+    "KEEP_IN",
+    "FRAME_MARGIN",
+    "MIN_RING_POSITIONS",
+]
 
 #: Owner index of the pieces of the keep-in frame (the outside of the keep-in polygon).
 KEEP_IN = -1
@@ -46,8 +53,11 @@ def _ring(coords, field: str) -> np.ndarray:
     if ring.ndim != 2 or ring.shape[1] != 2 or not np.all(np.isfinite(ring)):
         raise InvalidInput(field, "must be a ring of [x, y] positions of two finite numbers (m)")
     if ring.shape[0] < MIN_RING_POSITIONS:
-        raise InvalidInput(field, f"has {ring.shape[0]} positions; a ring needs at least "
-                           f"{MIN_RING_POSITIONS} (closed: the last equal to the first)")
+        raise InvalidInput(
+            field,
+            f"has {ring.shape[0]} positions; a ring needs at least "
+            f"{MIN_RING_POSITIONS} (closed: the last equal to the first)",
+        )
     if not np.array_equal(ring[0], ring[-1]):
         raise InvalidInput(field, "is not closed: its last position must equal its first")
     return ring
@@ -62,8 +72,10 @@ def polygon_from_rings(rings, field: str) -> shapely.Polygon:
     holes = [_ring(r, f"{field}[{j}]") for j, r in enumerate(rings[1:], start=1)]
     poly = shapely.Polygon(shell, holes)
     if not poly.is_valid:
-        raise InvalidInput(field, f"is not a valid polygon: {shapely.is_valid_reason(poly)} "
-                           "(shapely's reason; a position is given as [x y])")
+        raise InvalidInput(
+            field,
+            f"is not a valid polygon: {shapely.is_valid_reason(poly)} (shapely's reason; a position is given as [x y])",
+        )
     if poly.area <= 0.0:
         raise InvalidInput(field, "is not a valid polygon: it has no area")
     return poly
@@ -136,8 +148,9 @@ class World:
         owner = np.full(n, KEEP_IN - 1, dtype=np.int64)
         if self.tree is None or n == 0:
             return dist.reshape(shape), owner.reshape(shape)
-        coords = np.stack([np.stack([x0.ravel(), y0.ravel()], axis=1),
-                           np.stack([x1.ravel(), y1.ravel()], axis=1)], axis=1)
+        coords = np.stack(
+            [np.stack([x0.ravel(), y0.ravel()], axis=1), np.stack([x1.ravel(), y1.ravel()], axis=1)], axis=1
+        )
         lines = shapely.linestrings(coords)
         idx, d = self.tree.query_nearest(lines, return_distance=True, all_matches=False)
         dist[idx[0]] = d
@@ -164,7 +177,7 @@ class World:
         ``clearance`` (m)."""
         d, owner = self.point_distances(np.array([xy[0]]), np.array([xy[1]]))
         d, owner = float(d[0]), int(owner[0])
-        if owner < KEEP_IN:                 # an empty world
+        if owner < KEEP_IN:  # an empty world
             return d
         where = f"({xy[0]:.6g}, {xy[1]:.6g})"
         if d == 0.0:
@@ -172,14 +185,18 @@ class World:
                 raise InvalidInput(field, f"{where} is outside keep_in (or on its boundary)")
             raise InvalidInput(field, f"{where} is inside {self.name(owner)} (or on its boundary)")
         if d < clearance:
-            raise InvalidInput(field, f"{where} is {d:.6g} m from {self.name(owner)}"
-                               f"{' (its boundary)' if owner == KEEP_IN else ''}, nearer than the "
-                               f"clearance of {clearance:g} m")
+            raise InvalidInput(
+                field,
+                f"{where} is {d:.6g} m from {self.name(owner)}"
+                f"{' (its boundary)' if owner == KEEP_IN else ''}, nearer than the "
+                f"clearance of {clearance:g} m",
+            )
         return d
 
 
-def build_world(obstacles=(), keep_in=None, *, obstacle_field: str = "obstacles",
-                keep_in_field: str = "keep_in") -> World:
+def build_world(
+    obstacles=(), keep_in=None, *, obstacle_field: str = "obstacles", keep_in_field: str = "keep_in"
+) -> World:
     """A :class:`World` from polygons given as rings, each checked (InvalidInput naming its field).
 
     Parameters
@@ -212,6 +229,9 @@ def multipolygon_from_parts(parts, field: str, part_fields: Sequence[str]) -> sh
     polys = [polygon_from_rings(p, name) for p, name in zip(parts, part_fields)]
     multi = shapely.MultiPolygon(polys)
     if not multi.is_valid:
-        raise InvalidInput(field, f"is not a valid MultiPolygon: {shapely.is_valid_reason(multi)} "
-                           "(shapely's reason; its polygons must not overlap)")
+        raise InvalidInput(
+            field,
+            f"is not a valid MultiPolygon: {shapely.is_valid_reason(multi)} "
+            "(shapely's reason; its polygons must not overlap)",
+        )
     return multi

@@ -54,7 +54,11 @@ def _rings(geom):
     """The rings of a (multi)polygon, oriented with the polygon on their left."""
     out = []
     for poly in shapely.get_parts(geom):
-        poly = shapely.orient_polygons(poly) if hasattr(shapely, "orient_polygons") else shapely.geometry.polygon.orient(poly, 1.0)
+        poly = (
+            shapely.orient_polygons(poly)
+            if hasattr(shapely, "orient_polygons")
+            else shapely.geometry.polygon.orient(poly, 1.0)
+        )
         out.append(np.asarray(poly.exterior.coords)[:-1])
         out += [np.asarray(r.coords)[:-1] for r in poly.interiors]
     return out
@@ -78,12 +82,16 @@ class Roadmap:
         Corners of the grown polygons (module docstring).
     """
 
-    def __init__(self, world: World, inflation: float, points=None, pad: float = FRAME_PAD,
-                 join: str = "mitre") -> None:
+    def __init__(
+        self, world: World, inflation: float, points=None, pad: float = FRAME_PAD, join: str = "mitre"
+    ) -> None:
         self.world = world
         self.inflation = float(inflation)
-        opts = ({"join_style": "mitre", "mitre_limit": MITRE_LIMIT} if join == "mitre"
-                else {"join_style": "round", "quad_segs": ROUND_SEGMENTS})
+        opts = (
+            {"join_style": "mitre", "mitre_limit": MITRE_LIMIT}
+            if join == "mitre"
+            else {"join_style": "round", "quad_segs": ROUND_SEGMENTS}
+        )
         pts = np.zeros((0, 2)) if points is None else np.asarray(points, dtype=float).reshape(-1, 2)
         if world.keep_in is not None:
             room = shapely.buffer(world.keep_in, -self.inflation, **opts) if self.inflation > 0 else world.keep_in
@@ -97,8 +105,11 @@ class Roadmap:
             room = shapely.box(x0 - p, y0 - p, x1 + p, y1 + p)
         obstacles = [g for g in world.obstacles]
         if obstacles:
-            grown = shapely.buffer(np.array(obstacles, dtype=object), self.inflation, **opts) \
-                if self.inflation > 0 else np.array(obstacles, dtype=object)
+            grown = (
+                shapely.buffer(np.array(obstacles, dtype=object), self.inflation, **opts)
+                if self.inflation > 0
+                else np.array(obstacles, dtype=object)
+            )
             self.grown = shapely.union_all(grown)
             free = shapely.difference(room, self.grown)
         else:
@@ -157,8 +168,10 @@ class Roadmap:
                 verts.append(r)
                 segs.append(np.stack([off + k, off + np.roll(k, -1)], axis=1))
                 off += r.shape[0]
-            self._graph = (np.concatenate(verts) if verts else np.zeros((0, 2)),
-                           np.concatenate(segs) if segs else np.zeros((0, 2), dtype=np.int64))
+            self._graph = (
+                np.concatenate(verts) if verts else np.zeros((0, 2)),
+                np.concatenate(segs) if segs else np.zeros((0, 2), dtype=np.int64),
+            )
         return self._graph
 
     def _edges(self, nodes: np.ndarray, boundary: np.ndarray) -> np.ndarray:
@@ -174,7 +187,7 @@ class Roadmap:
         try:
             s = Delaunay(nodes).simplices
             edges = np.concatenate([s[:, [0, 1]], s[:, [1, 2]], s[:, [2, 0]]])
-        except QhullError:                # all points on a line: consecutive ones along it
+        except QhullError:  # all points on a line: consecutive ones along it
             order = np.lexsort((nodes[:, 1], nodes[:, 0]))
             edges = np.stack([order[:-1], order[1:]], axis=1)
         edges = np.sort(edges, axis=1).astype(np.int64)
@@ -205,9 +218,9 @@ class Roadmap:
         verts, segs = self._boundary()
         nodes, inverse = np.unique(np.concatenate([pts, verts]), axis=0, return_inverse=True)
         inverse = inverse.ravel()
-        q = inverse[:pts.shape[0]]
+        q = inverse[: pts.shape[0]]
         n = nodes.shape[0]
-        edges = self._edges(nodes, inverse[pts.shape[0]:][segs] if segs.size else segs)
+        edges = self._edges(nodes, inverse[pts.shape[0] :][segs] if segs.size else segs)
         w = np.hypot(*(nodes[edges[:, 0]] - nodes[edges[:, 1]]).T)
         graph = coo_matrix((np.maximum(w, 1e-300), (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
         legs = []
@@ -258,7 +271,7 @@ class Roadmap:
             prev, nxt = np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0)
             e1, e2 = ring - prev, nxt - ring
             cross = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-            m = cross < 0.0                # a right turn with the free space on the left
+            m = cross < 0.0  # a right turn with the free space on the left
             P.append(ring[m])
             A.append(prev[m])
             B.append(nxt[m])
@@ -289,7 +302,7 @@ class Roadmap:
         to_b = np.concatenate([[U, 0.0], db[inside]])
         n = nodes.shape[0]
         i, j = np.triu_indices(n, 1)
-        keep = ((i > 1) | (j > 1))
+        keep = (i > 1) | (j > 1)
         i, j = i[keep], j[keep]
         w = np.hypot(*(nodes[i] - nodes[j]).T)
         keep = np.minimum(to_a[i] + to_b[j], to_a[j] + to_b[i]) + w <= U
@@ -339,7 +352,7 @@ def _crossing_any(a0, a1, b0, b1, chunk: int = 1 << 20) -> np.ndarray:
     out = np.zeros(a0.shape[0], dtype=bool)
     step = max(1, chunk // max(1, b0.shape[0]))
     for s in range(0, a0.shape[0], step):
-        p, r = a0[s:s + step, None, :], (a1 - a0)[s:s + step, None, :]
+        p, r = a0[s : s + step, None, :], (a1 - a0)[s : s + step, None, :]
         q, t = b0[None, :, :], (b1 - b0)[None, :, :]
 
         def side(o, d, x):
@@ -347,5 +360,5 @@ def _crossing_any(a0, a1, b0, b1, chunk: int = 1 << 20) -> np.ndarray:
 
         s1, s2 = side(p, r, q), side(p, r, q + t)
         s3, s4 = side(q, t, p), side(q, t, p + r)
-        out[s:s + step] = ((s1 * s2 < 0) & (s3 * s4 < 0)).any(axis=1)
+        out[s : s + step] = ((s1 * s2 < 0) & (s3 * s4 < 0)).any(axis=1)
     return out

@@ -36,7 +36,6 @@ import time
 from typing import Any
 
 import numpy as np
-
 from fastapi import APIRouter, Request
 from fastapi.routing import APIRoute
 from pydantic import ValidationError
@@ -44,27 +43,36 @@ from starlette.responses import Response
 
 from smoothpath.core.errors import CoreError, InvalidInput, SolverFailure
 
-from ..batch_schemas import MAX_BATCH_ITEMS, BatchColumnarResponse, BatchRequest, BatchResponse
-from ..errors import LimitExceeded, ServiceNotReady, _clean_errors, _validation_message, error_code, field_path, remember_request
-from ..limits import Budget, documented_errors
-from ..obstacle_schemas import has_world, world_from_request
-from ..plan_schemas import OBSTACLE_FIELDS
-from ..plan_schemas import PlanRequest
 from ..batch_columns import parse_items
+from ..batch_schemas import MAX_BATCH_ITEMS, BatchColumnarResponse, BatchRequest, BatchResponse
 from ..batch_writer import write_columnar, write_list
 from ..compression import compressed
-from ..geo_schemas import FRAMES, GeoPlanRequest
-from ..responses import check_finite
+from ..errors import (
+    LimitExceeded,
+    ServiceNotReady,
+    _clean_errors,
+    _validation_message,
+    error_code,
+    field_path,
+    remember_request,
+)
 from ..gcpause import paused
+from ..geo_schemas import FRAMES, GeoPlanRequest
+from ..limits import Budget, documented_errors
+from ..obstacle_schemas import has_world, world_from_request
+from ..plan_schemas import OBSTACLE_FIELDS, PlanRequest
+from ..responses import check_finite
 
 router = APIRouter(tags=["plan"])
 
 logger = logging.getLogger("smoothpath.service")
 
 _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
-    invalid=("The batch itself is invalid: `invalid_input` (not an object, `items` empty, `samples` not a boolean, "
-             f"an unknown field) or `limit_exceeded` (`items` longer than {MAX_BATCH_ITEMS}). Invalid items are "
-             "per-item errors instead."),
+    invalid=(
+        "The batch itself is invalid: `invalid_input` (not an object, `items` empty, `samples` not a boolean, "
+        f"an unknown field) or `limit_exceeded` (`items` longer than {MAX_BATCH_ITEMS}). Invalid items are "
+        "per-item errors instead."
+    ),
     over_budget=False,  # a batch over its budget answers 200 with per-item limit_exceeded errors
 )
 
@@ -73,12 +81,16 @@ _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
 #: cost of about 10 ms: 256 items a chunk cost 6 times as much per item as one 10 000-item call.
 CHUNK_ITEMS = MAX_BATCH_ITEMS
 
-_OWN_WORLD = ("batch items share the batch's top-level obstacles, keep_in and clearance; an item may not "
-              "carry its own (plan it with POST /plan)")
-_NO_WAYPOINTS = ("batch items are two-pose requests (a route through via points can take seconds); "
-                 "plan it with POST /plan")
-_SOLVER_FAILURE = ("the solver could not produce an answer that meets its accuracy checks; "
-                   "this is a bug and has been logged")
+_OWN_WORLD = (
+    "batch items share the batch's top-level obstacles, keep_in and clearance; an item may not "
+    "carry its own (plan it with POST /plan)"
+)
+_NO_WAYPOINTS = (
+    "batch items are two-pose requests (a route through via points can take seconds); plan it with POST /plan"
+)
+_SOLVER_FAILURE = (
+    "the solver could not produce an answer that meets its accuracy checks; this is a bug and has been logged"
+)
 
 
 def _item_loc(index: int, loc) -> list[Any]:
@@ -100,16 +112,27 @@ def _core_error(index: int, exc: CoreError, item: Any) -> dict[str, Any]:
         field = exc.field
         message = f"{field}: {exc.message}" if field else str(exc.message)
         loc = _item_loc(index, field.split(".") if field else [])
-        return {"index": index, "code": exc.code, "message": message, "field": field,
-                "detail": [{"type": exc.code, "loc": loc, "msg": str(exc.message)}]}
+        return {
+            "index": index,
+            "code": exc.code,
+            "message": message,
+            "field": field,
+            "detail": [{"type": exc.code, "loc": loc, "msg": str(exc.message)}],
+        }
     return _bug(index, exc, item)
 
 
 def _bug(index: int, exc: Exception, item: Any, log: bool = True) -> dict[str, Any]:
     # Not a property of the input: log it with the item that hit it (as /plan logs its request).
     if log:
-        logger.error("%s on POST /plan/batch, item %d: %s; item=%s", type(exc).__name__, index, exc,
-                     _item_text(item), exc_info=exc)
+        logger.error(
+            "%s on POST /plan/batch, item %d: %s; item=%s",
+            type(exc).__name__,
+            index,
+            exc,
+            _item_text(item),
+            exc_info=exc,
+        )
     if isinstance(exc, SolverFailure):
         return {"index": index, "code": exc.code, "message": _SOLVER_FAILURE, "field": None, "detail": None}
     code = getattr(exc, "code", "internal_error") if isinstance(exc, CoreError) else "internal_error"
@@ -130,15 +153,17 @@ def _validate_item(raw: Any, frame: str) -> PlanRequest:
     the batch's."""
     own = raw.get("frame", frame) if isinstance(raw, dict) else frame
     if own != frame and own in FRAMES:
-        raise InvalidInput("frame", f"every item takes the batch's frame ({frame!r}): set \"frame\": {own!r} "
-                           "on the batch, or leave it out of the item")
+        raise InvalidInput(
+            "frame",
+            f'every item takes the batch\'s frame ({frame!r}): set "frame": {own!r} '
+            "on the batch, or leave it out of the item",
+        )
     if frame == "wgs84":
         return GeoPlanRequest.model_validate({**raw, "frame": "wgs84"} if isinstance(raw, dict) else raw)
     return PlanRequest.model_validate(raw)
 
 
-def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_samples: int, settings=None,
-              geo_map=None):
+def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_samples: int, settings=None, geo_map=None):
     """A wgs84 batch: every item validated alone, moved into the plane of its mission (one
     projection call for all), planned one by one by /plan's code and moved back; returns (None,
     answers by index, errors by index).  ``geo_map``: the batch's map (service/geo_world.GeoMap),
@@ -177,9 +202,15 @@ def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_sample
     for index, mission in missions.items():
         local = mission.local
         lim = local.limits
-        key = (lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel, local.shape.c, local.shape.family,
-               None if local.words is None else tuple(local.words))
-        if geo_map is not None:                   # one world per frame centre
+        key = (
+            lim.max_curvature,
+            lim.max_curvature_rate,
+            lim.max_curvature_accel,
+            local.shape.c,
+            local.shape.family,
+            None if local.words is None else tuple(local.words),
+        )
+        if geo_map is not None:  # one world per frame centre
             key = (*key, mission.frame.lat0, mission.frame.lon0)
         groups.setdefault(key, []).append(index)
     samples_left = [max_samples]
@@ -198,32 +229,52 @@ def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_sample
             continue
         bodies = {i: missions[i].local for i in members}
         world = None if geo_map is None else missions[members[0]].world(settings)
-        _plan_one_by_one(np.array(members, dtype=np.int64), bodies, tuning, table,
-                         None if words is None else list(words), budget, with_samples, max_samples, samples_left,
-                         answers, errors, missions, world=world,
-                         clearance=0.0 if world is None else bodies[members[0]].clearance)
+        _plan_one_by_one(
+            np.array(members, dtype=np.int64),
+            bodies,
+            tuning,
+            table,
+            None if words is None else list(words),
+            budget,
+            with_samples,
+            max_samples,
+            samples_left,
+            answers,
+            errors,
+            missions,
+            world=world,
+            clearance=0.0 if world is None else bodies[members[0]].clearance,
+        )
     return None, answers, errors
 
 
 def _over_budget(index: int, budget: Budget) -> dict[str, Any]:
-    return {"index": index, "code": "limit_exceeded", "field": None, "detail": None,
-            "message": (f"the request's solve-time budget of {budget.seconds:g} s (solve_budget_s) was used up "
-                        "before this item was planned; send the items from this one on in another request")}
+    return {
+        "index": index,
+        "code": "limit_exceeded",
+        "field": None,
+        "detail": None,
+        "message": (
+            f"the request's solve-time budget of {budget.seconds:g} s (solve_budget_s) was used up "
+            "before this item was planned; send the items from this one on in another request"
+        ),
+    }
 
 
 def _limit_error(index: int, exc: LimitExceeded) -> dict[str, Any]:
     return _core_error(index, exc, None)
 
 
-def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, max_samples: int, world=None,
-                clearance: float = 0.0):
+def _plan_items(
+    items: list, cols, cache, budget: Budget, with_samples: bool, max_samples: int, world=None, clearance: float = 0.0
+):
     """Solve every valid item (one solve_batch and one batch_answer per chunk of a group) and
     gather the planned rows in item order; returns (Planned or None, answers by index, errors by
     index).  core.batch_answer builds bump paths in empty space: a batch with an item of another
     family, or among obstacles, is answered item by item by /plan's own code (the ``answers``)."""
-    from smoothpath.core.planners.batch import solve_batch
     from smoothpath.core.batch_answer import batch_answer
     from smoothpath.core.dubins import WORDS as DUBINS_WORDS
+    from smoothpath.core.planners.batch import solve_batch
     from smoothpath.core.shapes.tuning import Limits, tune
 
     from ..batch_samples import sample_rows
@@ -255,16 +306,36 @@ def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, ma
                 errors[i] = _core_error(i, exc, items[i])
             continue
         words_list = None if words is None else list(words)
-        if one_by_one:          # /plan's own assembly and answer per item (its answers, at its cost)
-            bodies = {i: cols.models[i] if i in cols.models else PlanRequest.model_validate(items[i])
-                      for i in members.tolist()}        # the items read as columns: their models too
-            _plan_one_by_one(members, bodies, tuning, table, words_list, budget, with_samples, max_samples,
-                             samples_left, answers, errors, world=world, clearance=clearance)
+        if one_by_one:  # /plan's own assembly and answer per item (its answers, at its cost)
+            bodies = {
+                i: cols.models[i] if i in cols.models else PlanRequest.model_validate(items[i])
+                for i in members.tolist()
+            }  # the items read as columns: their models too
+            _plan_one_by_one(
+                members,
+                bodies,
+                tuning,
+                table,
+                words_list,
+                budget,
+                with_samples,
+                max_samples,
+                samples_left,
+                answers,
+                errors,
+                world=world,
+                clearance=clearance,
+            )
             continue
-        params = (tuning.c, tuning.transition_length, tuning.k_max, tuning.max_curvature_rate,
-                  tuning.max_curvature_accel)
+        params = (
+            tuning.c,
+            tuning.transition_length,
+            tuning.k_max,
+            tuning.max_curvature_rate,
+            tuning.max_curvature_accel,
+        )
         for first in range(0, members.size, CHUNK_ITEMS):
-            idx = members[first:first + CHUNK_ITEMS]
+            idx = members[first : first + CHUNK_ITEMS]
             if budget.expired():
                 for i in idx.tolist():
                     errors[i] = _over_budget(i, budget)
@@ -273,19 +344,35 @@ def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, ma
             starts, goals = cols.start[idx], cols.goal[idx]
             try:
                 res = solve_batch(table, starts, goals, words_list)
-                ans = batch_answer(table, starts, goals, res, words_list, (rate is not None, accel is not None),
-                                   displacements=with_samples)
+                ans = batch_answer(
+                    table,
+                    starts,
+                    goals,
+                    res,
+                    words_list,
+                    (rate is not None, accel is not None),
+                    displacements=with_samples,
+                )
             except Exception as exc:  # a bug in the batch solver: logged once, reported on every item of the chunk
                 first_i = int(idx[0])
-                logger.error("%s in the batch solver on POST /plan/batch (%d items, first item %d: %s)",
-                             type(exc).__name__, idx.size, first_i, _item_text(items[first_i]), exc_info=exc)
+                logger.error(
+                    "%s in the batch solver on POST /plan/batch (%d items, first item %d: %s)",
+                    type(exc).__name__,
+                    idx.size,
+                    first_i,
+                    _item_text(items[first_i]),
+                    exc_info=exc,
+                )
                 for i in idx.tolist():
                     errors[i] = _bug(i, exc, items[i], log=False)
                 continue
             for r, exc in ans.errors.items():
                 i = int(idx[r])
-                errors[i] = _core_error(i, exc, items[i]) if exc is not None else \
-                    _bug(i, SolverFailure(None, "no answer"), items[i])
+                errors[i] = (
+                    _core_error(i, exc, items[i])
+                    if exc is not None
+                    else _bug(i, SolverFailure(None, "no answer"), items[i])
+                )
             for r, why in ans.failed.items():
                 i = int(idx[r])
                 errors[i] = _bug(i, SolverFailure(None, why), items[i])
@@ -304,9 +391,22 @@ def _plan_items(items: list, cols, cache, budget: Budget, with_samples: bool, ma
     return _merge(chunks, DUBINS_WORDS), answers, errors
 
 
-def _plan_one_by_one(members, bodies: dict, tuning, table, words, budget: Budget, with_samples: bool,
-                     max_samples: int, samples_left: list, answers: dict, errors: dict,
-                     missions: dict | None = None, world=None, clearance: float = 0.0) -> None:
+def _plan_one_by_one(
+    members,
+    bodies: dict,
+    tuning,
+    table,
+    words,
+    budget: Budget,
+    with_samples: bool,
+    max_samples: int,
+    samples_left: list,
+    answers: dict,
+    errors: dict,
+    missions: dict | None = None,
+    world=None,
+    clearance: float = 0.0,
+) -> None:
     """Plan ``members`` (item indices of one group; ``bodies[i]`` the PlanRequest of item i) as
     /plan would, one answer dict each: one solve_many call per chunk, then /plan's assembly and
     answer per item (for a wgs84 item, ``missions[i]`` checks its path and moves its answer back)."""
@@ -317,7 +417,7 @@ def _plan_one_by_one(members, bodies: dict, tuning, table, words, budget: Budget
     from . import plan as plan_route
 
     for first in range(0, members.size, CHUNK_ITEMS):
-        idx = members[first:first + CHUNK_ITEMS].tolist()
+        idx = members[first : first + CHUNK_ITEMS].tolist()
         if budget.expired():
             for i in idx:
                 errors[i] = _over_budget(i, budget)
@@ -328,8 +428,13 @@ def _plan_one_by_one(members, bodies: dict, tuning, table, words, budget: Budget
         try:
             solved_all = solve_many(table, starts, goals, words)
         except Exception as exc:  # a bug in the batch solver: logged once, reported on every item
-            logger.error("%s in solve_many on POST /plan/batch (%d items, first item %d)", type(exc).__name__,
-                         len(idx), idx[0], exc_info=exc)
+            logger.error(
+                "%s in solve_many on POST /plan/batch (%d items, first item %d)",
+                type(exc).__name__,
+                len(idx),
+                idx[0],
+                exc_info=exc,
+            )
             for i in idx:
                 errors[i] = _bug(i, exc, bodies.get(i), log=False)
             continue
@@ -349,8 +454,20 @@ def _plan_one_by_one(members, bodies: dict, tuning, table, words, budget: Budget
             except Exception as exc:
                 errors[i] = _bug(i, exc, body)
                 continue
-            assembled.append((i, body, {"tuning": tuning, "table": table, "plan": plan, "start": start,
-                                        "goal": goal, "solve_ms": shared_ms}))
+            assembled.append(
+                (
+                    i,
+                    body,
+                    {
+                        "tuning": tuning,
+                        "table": table,
+                        "plan": plan,
+                        "start": start,
+                        "goal": goal,
+                        "solve_ms": shared_ms,
+                    },
+                )
+            )
         if world is not None:
             assembled = _in_world(world, clearance, budget, table, words, assembled, errors)
         prefetch_endposes([solved["plan"].path for _, _, solved in assembled])
@@ -365,11 +482,15 @@ def _plan_one_by_one(members, bodies: dict, tuning, table, words, budget: Budget
                 if with_samples:
                     count = len(answer["samples"]["s"])
                     if count > samples_left[0]:
-                        raise LimitExceeded("sampling", (
-                            f"the batch answer would hold more than the server's max_samples "
-                            f"({max_samples}) samples in total at this item ({count} samples, "
-                            f"{samples_left[0]} left); ask for fewer samples per item, fewer items, "
-                            "or \"samples\": false"))
+                        raise LimitExceeded(
+                            "sampling",
+                            (
+                                f"the batch answer would hold more than the server's max_samples "
+                                f"({max_samples}) samples in total at this item ({count} samples, "
+                                f"{samples_left[0]} left); ask for fewer samples per item, fewer items, "
+                                'or "samples": false'
+                            ),
+                        )
                     samples_left[0] -= count
                 answer["index"] = i
                 answers[i] = check_finite(answer, f"$.results[{i}]")
@@ -387,7 +508,7 @@ def _merge(chunks, dubins_words):
         return None
     index = np.concatenate([c[0] for c in chunks])
     order = np.argsort(index, kind="stable")
-    ordered = bool((order == np.arange(order.size)).all())   # one group (or groups in item order)
+    ordered = bool((order == np.arange(order.size)).all())  # one group (or groups in item order)
 
     def cat(get):
         if len(chunks) == 1:
@@ -403,16 +524,26 @@ def _merge(chunks, dubins_words):
     dub = cat_list([dubins_words[j] for c in chunks for j in c[1].dubins_word[c[2]].tolist()])
     checks = {key: cat(lambda c, key=key: c[1].checks[key][c[2]]) for key in chunks[0][1].checks}
     planned = Planned(
-        index=index if ordered else index[order], word=word, length=cat(lambda c: c[1].length[c[2]]),
-        dubins_word=dub, dubins_length=cat(lambda c: c[1].dubins_length[c[2]]),
+        index=index if ordered else index[order],
+        word=word,
+        length=cat(lambda c: c[1].length[c[2]]),
+        dubins_word=dub,
+        dubins_length=cat(lambda c: c[1].dubins_length[c[2]]),
         params=cat(lambda c: np.broadcast_to(np.array(c[3], dtype=float), (c[2].size, 5))),
-        seg_mask=cat(lambda c: c[1].seg_mask[c[2]]), seg_kind=cat(lambda c: c[1].seg_kind[c[2]]),
-        seg_s0=cat(lambda c: c[1].seg_s0[c[2]]), seg_length=cat(lambda c: c[1].seg_length[c[2]]),
-        seg_k0=cat(lambda c: c[1].seg_k0[c[2]]), seg_k1=cat(lambda c: c[1].seg_k1[c[2]]),
-        turn_mask=cat(lambda c: c[1].turn_mask[c[2]]), turn_angle=cat(lambda c: c[1].turn_angle[c[2]]),
-        turn_left=cat(lambda c: c[1].turn_left[c[2]]), turn_kind=cat(lambda c: c[1].turn_kind[c[2]]),
-        turn_peak=cat(lambda c: c[1].turn_peak[c[2]]), checks=checks,
-        solve_ms=cat(lambda c: np.full(c[2].size, c[4])))
+        seg_mask=cat(lambda c: c[1].seg_mask[c[2]]),
+        seg_kind=cat(lambda c: c[1].seg_kind[c[2]]),
+        seg_s0=cat(lambda c: c[1].seg_s0[c[2]]),
+        seg_length=cat(lambda c: c[1].seg_length[c[2]]),
+        seg_k0=cat(lambda c: c[1].seg_k0[c[2]]),
+        seg_k1=cat(lambda c: c[1].seg_k1[c[2]]),
+        turn_mask=cat(lambda c: c[1].turn_mask[c[2]]),
+        turn_angle=cat(lambda c: c[1].turn_angle[c[2]]),
+        turn_left=cat(lambda c: c[1].turn_left[c[2]]),
+        turn_kind=cat(lambda c: c[1].turn_kind[c[2]]),
+        turn_peak=cat(lambda c: c[1].turn_peak[c[2]]),
+        checks=checks,
+        solve_ms=cat(lambda c: np.full(c[2].size, c[4])),
+    )
     parts = [c[5] for c in chunks if c[5] is not None]
     if parts:
         from ..batch_samples import merge_samples
@@ -456,8 +587,16 @@ def _in_world(world, clearance: float, budget: Budget, table, words, assembled: 
         else:
             t1 = time.perf_counter()
             try:
-                wp = plan_in_world(table, solved["start"], solved["goal"], world, clearance, (),
-                                   None if words is None else list(words), deadline=deadline)
+                wp = plan_in_world(
+                    table,
+                    solved["start"],
+                    solved["goal"],
+                    world,
+                    clearance,
+                    (),
+                    None if words is None else list(words),
+                    deadline=deadline,
+                )
             except CoreError as exc:
                 errors[index] = _core_error(index, exc, body)
                 continue
@@ -484,7 +623,7 @@ def _in_world(world, clearance: float, budget: Budget, table, words, assembled: 
         "per-item error (plan routes with POST /plan). Solve-time budget (SMOOTHPATH_SOLVE_BUDGET_S, default "
         "10 s): once it is used up, the items not yet planned get a per-item `limit_exceeded` error (field "
         "null) and the answer is still a 200. The body is at most max_body_bytes (default 4 MiB; about 2 MB "
-        "for 10000 compact items). `format: \"columnar\"` answers one array per field across the planned "
+        'for 10000 compact items). `format: "columnar"` answers one array per field across the planned '
         "items (BatchColumnarResponse; docs/batch.md shows how to load it into numpy or pandas). A client "
         "that sends `Accept-Encoding: gzip` gets answers of 64 KiB or more gzip-encoded. `obstacles`, `keep_in` and `clearance` at the top level are shared by every "
         "item: each path keeps the clearance (certified in `checks.min_clearance`), or the item gets a per-item "
@@ -499,33 +638,46 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
         raise ServiceNotReady()
     budget = Budget(state.settings.solve_budget_s, route="/plan/batch")
     items = body.items
-    with paused():        # the items, columns and answer hold no cycles (service.gcpause)
+    with paused():  # the items, columns and answer hold no cycles (service.gcpause)
         if body.frame == "wgs84":
             geo_map = None
-            if has_world(body):                        # the map in [lon, lat] (service/geo_world.py)
+            if has_world(body):  # the map in [lon, lat] (service/geo_world.py)
                 from fastapi.exceptions import RequestValidationError
 
                 from ..geo_schemas import GeoMapFields
                 from ..geo_world import GeoMap
 
                 try:
-                    lonlat = GeoMapFields.model_validate({
-                        "obstacles": None if body.obstacles is None else [o.model_dump(exclude_none=True) for o in body.obstacles],
-                        "keep_in": None if body.keep_in is None else body.keep_in.model_dump(exclude_none=True)})
+                    lonlat = GeoMapFields.model_validate(
+                        {
+                            "obstacles": None
+                            if body.obstacles is None
+                            else [o.model_dump(exclude_none=True) for o in body.obstacles],
+                            "keep_in": None if body.keep_in is None else body.keep_in.model_dump(exclude_none=True),
+                        }
+                    )
                 except ValidationError as exc:
                     raise RequestValidationError([{**e, "loc": ("body", *e["loc"])} for e in exc.errors()]) from None
                 geo_map = GeoMap.of(lonlat.obstacles, lonlat.keep_in, body.clearance, state.settings)
-            planned, answers, errors = _plan_geo(items, state.cache, budget, body.samples, state.settings.max_samples,
-                                                 state.settings, geo_map)
+            planned, answers, errors = _plan_geo(
+                items, state.cache, budget, body.samples, state.settings.max_samples, state.settings, geo_map
+            )
         else:
             world = world_from_request(body.obstacles, body.keep_in, state.settings) if has_world(body) else None
             # an item that names another frame than the batch's, or carries its own map: its own error
-            wrong = {i for i, raw in enumerate(items) if type(raw) is dict and (
-                (raw.get("frame", "local") != "local" and raw.get("frame") in FRAMES)
-                or any(f in raw for f in OBSTACLE_FIELDS))}
+            wrong = {
+                i
+                for i, raw in enumerate(items)
+                if type(raw) is dict
+                and (
+                    (raw.get("frame", "local") != "local" and raw.get("frame") in FRAMES)
+                    or any(f in raw for f in OBSTACLE_FIELDS)
+                )
+            }
             cols = parse_items([None if i in wrong else raw for i, raw in enumerate(items)] if wrong else items)
-            planned, answers, errors = _plan_items(items, cols, state.cache, budget, body.samples,
-                                                   state.settings.max_samples, world, body.clearance)
+            planned, answers, errors = _plan_items(
+                items, cols, state.cache, budget, body.samples, state.settings.max_samples, world, body.clearance
+            )
             for i in wrong:
                 raw = items[i]
                 own = [f for f in OBSTACLE_FIELDS if f in raw]
@@ -548,17 +700,53 @@ def _nothing_planned():
     from ..batch_writer import Planned
 
     z = np.zeros(0)
-    return Planned(index=np.zeros(0, dtype=np.int64), word=[], length=z, dubins_word=[], dubins_length=z,
-                   params=np.zeros((0, 5)), seg_mask=np.zeros((0, 1), dtype=bool), seg_kind=np.zeros((0, 1), dtype=np.int8),
-                   seg_s0=np.zeros((0, 1)), seg_length=np.zeros((0, 1)), seg_k0=np.zeros((0, 1)), seg_k1=np.zeros((0, 1)),
-                   turn_mask=np.zeros((0, 1), dtype=bool), turn_angle=np.zeros((0, 1)), turn_left=np.zeros((0, 1), dtype=bool),
-                   turn_kind=np.zeros((0, 1), dtype=np.int8), turn_peak=np.zeros((0, 1)),
-                   checks={k: z for k in ("end_position_error", "end_heading_error", "max_abs_curvature",
-                                          "max_abs_curvature_rate", "max_abs_curvature_accel")} | {"within_limits": np.zeros(0, dtype=bool)},
-                   solve_ms=z, samples={k: z for k in ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")},
-                   guidance={k: z for k in ("speed", "duration", "t", "turn_rate", "lateral_accel", "lateral_jerk",
-                                            "cost_lateral_accel_squared", "cost_lateral_jerk_squared", "cost_turn_rate_squared")},
-                   sample_offsets=np.zeros(1, dtype=np.int64))
+    return Planned(
+        index=np.zeros(0, dtype=np.int64),
+        word=[],
+        length=z,
+        dubins_word=[],
+        dubins_length=z,
+        params=np.zeros((0, 5)),
+        seg_mask=np.zeros((0, 1), dtype=bool),
+        seg_kind=np.zeros((0, 1), dtype=np.int8),
+        seg_s0=np.zeros((0, 1)),
+        seg_length=np.zeros((0, 1)),
+        seg_k0=np.zeros((0, 1)),
+        seg_k1=np.zeros((0, 1)),
+        turn_mask=np.zeros((0, 1), dtype=bool),
+        turn_angle=np.zeros((0, 1)),
+        turn_left=np.zeros((0, 1), dtype=bool),
+        turn_kind=np.zeros((0, 1), dtype=np.int8),
+        turn_peak=np.zeros((0, 1)),
+        checks={
+            k: z
+            for k in (
+                "end_position_error",
+                "end_heading_error",
+                "max_abs_curvature",
+                "max_abs_curvature_rate",
+                "max_abs_curvature_accel",
+            )
+        }
+        | {"within_limits": np.zeros(0, dtype=bool)},
+        solve_ms=z,
+        samples={k: z for k in ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")},
+        guidance={
+            k: z
+            for k in (
+                "speed",
+                "duration",
+                "t",
+                "turn_rate",
+                "lateral_accel",
+                "lateral_jerk",
+                "cost_lateral_accel_squared",
+                "cost_lateral_jerk_squared",
+                "cost_turn_rate_squared",
+            )
+        },
+        sample_offsets=np.zeros(1, dtype=np.int64),
+    )
 
 
 def route() -> APIRoute:

@@ -33,4 +33,6 @@ async def ready(request: Request) -> StrictJSONResponse:
     if not getattr(state, "ready", False) or cache is None:
         return StrictJSONResponse({"status": "not_ready"}, status_code=503, headers={"Retry-After": "1"})
     stats = cache.stats()
-    return StrictJSONResponse({"status": "ready", **{key: int(stats[key]) for key in ("hits", "misses", "size", "maxsize")}})
+    return StrictJSONResponse(
+        {"status": "ready", **{key: int(stats[key]) for key in ("hits", "misses", "size", "maxsize")}}
+    )

@@ -24,8 +24,10 @@ router = APIRouter(tags=["health"])
         "the figures are summed over all of them. Needs the API key when keys are configured."
     ),
     response_class=Response,
-    responses={200: {"description": "The metrics.", "content": {metrics.CONTENT_TYPE: {"schema": {"type": "string"}}}},
-               401: {**UNAUTHORIZED, "model": ErrorResponse}},
+    responses={
+        200: {"description": "The metrics.", "content": {metrics.CONTENT_TYPE: {"schema": {"type": "string"}}}},
+        401: {**UNAUTHORIZED, "model": ErrorResponse},
+    },
 )
 async def get_metrics(request: Request) -> Response:
     metrics.sync_cache(getattr(request.app.state, "cache", None))

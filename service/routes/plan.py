@@ -12,43 +12,44 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
-from typing import Annotated
-
 from fastapi import APIRouter, Body, Query, Request
 from fastapi.routing import APIRoute
 from starlette.responses import Response
 
 from smoothpath.core.errors import InvalidInput, SolverFailure
 
+from .. import geojson as plan_geojson
+from .. import svg as plan_svg
 from ..errors import LimitExceeded, ServiceNotReady, remember_request
-from ..limits import Budget, documented_errors, route_slot
 from ..geo_schemas import GeoPlanResponse, PlanBody
+from ..limits import Budget, documented_errors, route_slot
 from ..obstacle_schemas import has_world, world_from_request
 from ..plan_schemas import PlanRequest, PlanResponse
 from ..responses import StrictJSONResponse
-from ..schemas import DEFAULT_SAMPLE_COUNT, ErrorResponse
-from .. import geojson as plan_geojson
-from .. import svg as plan_svg
+from ..schemas import DEFAULT_SAMPLE_COUNT
 
 router = APIRouter(tags=["plan"])
 
-UNITS = {"length": "m", "angle": "rad", "curvature": "1/m", "curvature_rate": "1/m^2",
-         "curvature_accel": "1/m^3"}
+UNITS = {"length": "m", "angle": "rad", "curvature": "1/m", "curvature_rate": "1/m^2", "curvature_accel": "1/m^3"}
 _SAMPLED = ("x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
 _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
-    invalid=("`invalid_input`: the input is malformed or cannot be planned with (an invalid polygon, a start, goal "
-             "or via point inside an obstacle, outside keep_in or nearer than clearance); `limit_exceeded`: more "
-             "samples than max_samples (SMOOTHPATH_MAX_SAMPLES, default 100000), more via points than "
-             "max_waypoints (SMOOTHPATH_MAX_WAYPOINTS, default 50), more obstacles than max_obstacles "
-             "(SMOOTHPATH_MAX_OBSTACLES, default 1000) or more positions than max_obstacle_vertices "
-             "(SMOOTHPATH_MAX_OBSTACLE_VERTICES, default 20000); `no_path`: no path keeps the clearance "
-             "from the obstacles and keep_in within the solve-time budget (the message says what blocked it). "
-             "`message` and `field` name the field."),
-    busy=("`busy`: the worker is already solving max_concurrent_routes routes through via points "
-          "(SMOOTHPATH_MAX_CONCURRENT_ROUTES, default 2; Retry-After: 2)"),
+    invalid=(
+        "`invalid_input`: the input is malformed or cannot be planned with (an invalid polygon, a start, goal "
+        "or via point inside an obstacle, outside keep_in or nearer than clearance); `limit_exceeded`: more "
+        "samples than max_samples (SMOOTHPATH_MAX_SAMPLES, default 100000), more via points than "
+        "max_waypoints (SMOOTHPATH_MAX_WAYPOINTS, default 50), more obstacles than max_obstacles "
+        "(SMOOTHPATH_MAX_OBSTACLES, default 1000) or more positions than max_obstacle_vertices "
+        "(SMOOTHPATH_MAX_OBSTACLE_VERTICES, default 20000); `no_path`: no path keeps the clearance "
+        "from the obstacles and keep_in within the solve-time budget (the message says what blocked it). "
+        "`message` and `field` name the field."
+    ),
+    busy=(
+        "`busy`: the worker is already solving max_concurrent_routes routes through via points "
+        "(SMOOTHPATH_MAX_CONCURRENT_ROUTES, default 2; Retry-After: 2)"
+    ),
 )
 
 
@@ -62,8 +63,9 @@ def solve(body: PlanRequest, cache) -> dict[str, Any]:
     from smoothpath.core.shapes.tuning import Limits, tune
 
     lim = body.limits
-    tuning = tune(Limits(lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel),
-                  body.shape.c, body.shape.family)
+    tuning = tune(
+        Limits(lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel), body.shape.c, body.shape.family
+    )
     table = cache.get(tuning)
     t0 = time.perf_counter()
     start, goal = _pose(body.start), _pose(body.goal)
@@ -76,8 +78,14 @@ def solve(body: PlanRequest, cache) -> dict[str, Any]:
         plan = plan_route(table, start, vias, goal, crossing="mid_turn")
     else:
         plan = plan_two_pose(table, start, goal, body.words)
-    return {"tuning": tuning, "table": table, "plan": plan, "start": start, "goal": goal,
-            "solve_ms": (time.perf_counter() - t0) * 1e3}
+    return {
+        "tuning": tuning,
+        "table": table,
+        "plan": plan,
+        "start": start,
+        "goal": goal,
+        "solve_ms": (time.perf_counter() - t0) * 1e3,
+    }
 
 
 def solve_in_world(body: PlanRequest, cache, world, deadline: float) -> dict[str, Any]:
@@ -92,11 +100,20 @@ def solve_in_world(body: PlanRequest, cache, world, deadline: float) -> dict[str
     table = cache.get(tuning)
     t0 = time.perf_counter()
     start, goal = _pose(body.start), _pose(body.goal)
-    found = plan_in_world(table, start, goal, world, body.clearance, [(w.x, w.y) for w in body.waypoints],
-                          body.words, deadline=deadline)
-    return {"tuning": tuning, "table": table, "plan": found.plan, "start": start, "goal": goal,
-            "world": found, "world_map": world, "clearance": body.clearance,
-            "solve_ms": (time.perf_counter() - t0) * 1e3}
+    found = plan_in_world(
+        table, start, goal, world, body.clearance, [(w.x, w.y) for w in body.waypoints], body.words, deadline=deadline
+    )
+    return {
+        "tuning": tuning,
+        "table": table,
+        "plan": found.plan,
+        "start": start,
+        "goal": goal,
+        "world": found,
+        "world_map": world,
+        "clearance": body.clearance,
+        "solve_ms": (time.perf_counter() - t0) * 1e3,
+    }
 
 
 def solve_guarded(body: PlanRequest, state, world=None) -> dict[str, Any]:
@@ -110,18 +127,26 @@ def solve_guarded(body: PlanRequest, state, world=None) -> dict[str, Any]:
         if world is None:
             world = world_from_request(body.obstacles, body.keep_in, settings)
         if len(body.waypoints) > settings.max_waypoints:
-            raise LimitExceeded("waypoints", (
-                f"at most {settings.max_waypoints} via points (the server's max_waypoints: a route costs up "
-                f"to ~0.2 s of CPU per via point), got {len(body.waypoints)}; split the route"))
+            raise LimitExceeded(
+                "waypoints",
+                (
+                    f"at most {settings.max_waypoints} via points (the server's max_waypoints: a route costs up "
+                    f"to ~0.2 s of CPU per via point), got {len(body.waypoints)}; split the route"
+                ),
+            )
         with route_slot(state.route_slots, settings.max_concurrent_routes):
             solved = solve_in_world(body, state.cache, world, budget.t0 + settings.solve_budget_s)
         budget.check("planning this request")
         return solved
     if body.waypoints:
         if len(body.waypoints) > settings.max_waypoints:
-            raise LimitExceeded("waypoints", (
-                f"at most {settings.max_waypoints} via points (the server's max_waypoints: a route costs up "
-                f"to ~0.2 s of CPU per via point), got {len(body.waypoints)}; split the route"))
+            raise LimitExceeded(
+                "waypoints",
+                (
+                    f"at most {settings.max_waypoints} via points (the server's max_waypoints: a route costs up "
+                    f"to ~0.2 s of CPU per via point), got {len(body.waypoints)}; split the route"
+                ),
+            )
         with route_slot(state.route_slots, settings.max_concurrent_routes):
             solved = solve(body, state.cache)
     else:
@@ -133,8 +158,8 @@ def solve_guarded(body: PlanRequest, state, world=None) -> dict[str, Any]:
 def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples: bool = True) -> dict:
     """The /plan answer for a solved request (samples and guidance optional)."""
     from smoothpath.core.checks import end_missed, path_checks
-    from smoothpath.core.guidance import comfort_speed, cost_terms, guidance
     from smoothpath.core.geometry.path import sample_positions
+    from smoothpath.core.guidance import comfort_speed, cost_terms, guidance
 
     tuning, plan, goal = solved["tuning"], solved["plan"], solved["goal"]
     path = plan.path
@@ -142,50 +167,72 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
     missed = end_missed(checks, tuning.k_max, path.length)
     if missed is not None:  # a wrong answer is never sent (core.checks.END_ERROR_RTOL)
         raise SolverFailure(None, missed)
-    route = hasattr(plan, "waypoint_s")           # a RoutePlan (via points, or around obstacles)
+    route = hasattr(plan, "waypoint_s")  # a RoutePlan (via points, or around obstacles)
     if route:
         from smoothpath.core.planners.route import waypoint_errors
 
         checks["waypoint_errors"] = [float(e) for e in waypoint_errors(plan, [(w.x, w.y) for w in body.waypoints])]
-        if not body.waypoints:                   # a two-pose request routed around obstacles
+        if not body.waypoints:  # a two-pose request routed around obstacles
             checks["waypoint_errors"] = []
-        dubins = {"word": plan.dubins_word, "length": float(plan.dubins_length),
-                  "waypoint_headings": [float(h) for h in plan.dubins_headings]}
+        dubins = {
+            "word": plan.dubins_word,
+            "length": float(plan.dubins_length),
+            "waypoint_headings": [float(h) for h in plan.dubins_headings],
+        }
         waypoint_s = [float(s) for s in plan.waypoint_s]
     else:
         checks["waypoint_errors"] = []
         dubins = {"word": plan.dubins.word, "length": float(plan.dubins.length), "waypoint_headings": []}
         waypoint_s = []
-    parameters = {"c": tuning.c, "transition_length": tuning.transition_length,
-                  "max_curvature": tuning.k_max, "max_curvature_rate": tuning.max_curvature_rate,
-                  "max_curvature_accel": tuning.max_curvature_accel}
+    parameters = {
+        "c": tuning.c,
+        "transition_length": tuning.transition_length,
+        "max_curvature": tuning.k_max,
+        "max_curvature_rate": tuning.max_curvature_rate,
+        "max_curvature_accel": tuning.max_curvature_accel,
+    }
     if tuning.family == "ramp":
         segments = ramp_segments(path.segments)
         bounded = ramp_parameters(parameters, tuning)
         if not bounded or not math.isfinite(checks["max_abs_curvature_accel"]):
-            checks["max_abs_curvature_accel"] = None      # strict JSON: unbounded is null, and said so
+            checks["max_abs_curvature_accel"] = None  # strict JSON: unbounded is null, and said so
     else:
-        segments = [{"kind": g.kind, "s0": g.s0, "length": g.length,
-                     "curvature_start": g.curvature_start, "curvature_end": g.curvature_end,
-                     "c": g.c} for g in path.segments]
+        segments = [
+            {
+                "kind": g.kind,
+                "s0": g.s0,
+                "length": g.length,
+                "curvature_start": g.curvature_start,
+                "curvature_end": g.curvature_end,
+                "c": g.c,
+            }
+            for g in path.segments
+        ]
     found = solved.get("world")
     if found is not None:
         checks["min_clearance"] = found.clearance.lower
         checks["min_clearance_s"] = found.clearance.s
         world = solved["world_map"]
-        avoidance = {"method": found.method, "clearance": solved["clearance"],
-                     "via_points": [[x, y] for x, y in found.via_points],
-                     "nearest": world.name(found.clearance.owner) if found.clearance.owner >= -1 else None}
+        avoidance = {
+            "method": found.method,
+            "clearance": solved["clearance"],
+            "via_points": [[x, y] for x, y in found.via_points],
+            "nearest": world.name(found.clearance.owner) if found.clearance.owner >= -1 else None,
+        }
     else:
         checks["min_clearance"] = None
         checks["min_clearance_s"] = None
         avoidance = None
     answer = {
-        "word": plan.word, "length": float(plan.length), "dubins": dubins,
+        "word": plan.word,
+        "length": float(plan.length),
+        "dubins": dubins,
         "parameters": parameters,
         "segments": segments,
-        "turns": [{"direction": t.direction, "angle": t.angle, "kind": t.kind,
-                   "peak_curvature": t.peak_curvature} for t in plan.turns],
+        "turns": [
+            {"direction": t.direction, "angle": t.angle, "kind": t.kind, "peak_curvature": t.peak_curvature}
+            for t in plan.turns
+        ],
         "waypoint_s": waypoint_s,
         "checks": checks,
         "avoidance": avoidance,
@@ -200,15 +247,19 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
     if step is None and count > max_samples:
         raise LimitExceeded("sampling.count", f"must be at most {max_samples} (the server's max_samples)")
     if step is not None and path.length / step + 2 > max_samples:
-        raise LimitExceeded("sampling.step", f"gives more than {max_samples} samples on this "
-                           f"{path.length:.6g} m path; use a step of at least "
-                           f"{path.length / max(max_samples - 2, 1):.6g} m")
+        raise LimitExceeded(
+            "sampling.step",
+            f"gives more than {max_samples} samples on this "
+            f"{path.length:.6g} m path; use a step of at least "
+            f"{path.length / max(max_samples - 2, 1):.6g} m",
+        )
     s = sample_positions(path.length, step, None if step is not None else count)
     sampled = path.sample(s)
     answer["samples"] = {"s": s, **{k: sampled[k] for k in _SAMPLED}}
     comfort = body.comfort
-    v = comfort_speed(path, body.speed, comfort.max_lateral_accel if comfort else None,
-                      comfort.max_lateral_jerk if comfort else None)
+    v = comfort_speed(
+        path, body.speed, comfort.max_lateral_accel if comfort else None, comfort.max_lateral_jerk if comfort else None
+    )
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # checked just below
         g = guidance(sampled, s, v)
         answer["guidance"] = {"speed": v, "duration": path.length / v, **g, "cost": cost_terms(path, v)}
@@ -220,8 +271,14 @@ def ramp_segments(segments) -> list[dict]:
     """A ramp path's segments as answered: a ramp also carries its ``ramp_length`` (m)."""
     out = []
     for g in segments:
-        seg = {"kind": g.kind, "s0": g.s0, "length": g.length, "curvature_start": g.curvature_start,
-               "curvature_end": g.curvature_end, "c": g.c}
+        seg = {
+            "kind": g.kind,
+            "s0": g.s0,
+            "length": g.length,
+            "curvature_start": g.curvature_start,
+            "curvature_end": g.curvature_end,
+            "c": g.c,
+        }
         if g.kind == "ramp":
             seg["ramp_length"] = g.ramp_length
         out.append(seg)
@@ -247,10 +304,14 @@ def _check_guidance(g: dict, body: PlanRequest, v: float, length: float) -> None
     if all(math.isfinite(float(x)) for x in values) and all(np.isfinite(a).all() for a in arrays):
         return
     field = "comfort" if v < body.speed else "speed"
-    raise InvalidInput(field, (
-        f"gives a guidance speed of {v:.3g} m/s, at which the time law of this {length:.6g} m path "
-        "overflows float64 (its travel time or a cost term is not finite); ask for a higher speed"
-        + (" or looser comfort limits" if field == "comfort" else "")))
+    raise InvalidInput(
+        field,
+        (
+            f"gives a guidance speed of {v:.3g} m/s, at which the time law of this {length:.6g} m path "
+            "overflows float64 (its travel time or a cost term is not finite); ask for a higher speed"
+            + (" or looser comfort limits" if field == "comfort" else "")
+        ),
+    )
 
 
 @router.post(
@@ -265,16 +326,18 @@ def _check_guidance(g: dict, body: PlanRequest, v: float, length: float) -> None
         "arrays of equal length, at most the server's max_samples (default 100000). Limits: the body at "
         "most max_body_bytes (default 4 MiB), at most max_waypoints via points (default 50), routes "
         "through via points at most max_concurrent_routes at once per worker (default 2), and the "
-        "solve within the solve-time budget (default 10 s); see the error answers. With `\"frame\": "
-        "\"wgs84\"` the poses are latitude, longitude and course (deg, clockwise from true north): the path "
+        'solve within the solve-time budget (default 10 s); see the error answers. With `"frame": '
+        '"wgs84"` the poses are latitude, longitude and course (deg, clockwise from true north): the path '
         "is planned in a transverse Mercator plane centred on the mission and the samples gain `lat`, `lon` "
         "and `course` columns (GeoPlanRequest, GeoPlanResponse, docs/geographic.md)."
     ),
     responses={**_ERRORS, **plan_svg.OPENAPI_RESPONSES},
 )
-def plan(body: Annotated[PlanBody, Body()], request: Request,
-         output: plan_svg.Format | None = Query(None, alias="format", description=plan_svg.FORMAT_DESCRIPTION),
-         ) -> Response:
+def plan(
+    body: Annotated[PlanBody, Body()],
+    request: Request,
+    output: plan_svg.Format | None = Query(None, alias="format", description=plan_svg.FORMAT_DESCRIPTION),
+) -> Response:
     remember_request(request, body)
     state = request.app.state
     if not getattr(state, "ready", False) or getattr(state, "cache", None) is None:

@@ -31,9 +31,11 @@ _MAXIMA = ("curvature", "curvature_rate", "curvature_accel")
 _FAMILY = ("x", "y", "heading", "angle")
 
 _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
-    invalid=("`invalid_input`: the input is malformed or cannot be planned with; `limit_exceeded`: more samples "
-             "than max_samples (SMOOTHPATH_MAX_SAMPLES, default 100000) or `family.count` over 1000. `message` "
-             "and `field` name the field, e.g. `limits.max_curvature: ...`."),
+    invalid=(
+        "`invalid_input`: the input is malformed or cannot be planned with; `limit_exceeded`: more samples "
+        "than max_samples (SMOOTHPATH_MAX_SAMPLES, default 100000) or `family.count` over 1000. `message` "
+        "and `field` name the field, e.g. `limits.max_curvature: ...`."
+    ),
 )
 
 
@@ -110,9 +112,13 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
     if step is None and count == 1:
         positions = np.zeros(1)  # one sample: the start of the path
     else:
-        positions = np.asarray(core_path.sample_positions(length, step, None if step is not None else count), dtype=float)
+        positions = np.asarray(
+            core_path.sample_positions(length, step, None if step is not None else count), dtype=float
+        )
     if positions.size > settings.max_samples:
-        raise LimitExceeded("sampling.step", f"gives more than {settings.max_samples} samples (the server's max_samples)")
+        raise LimitExceeded(
+            "sampling.step", f"gives more than {settings.max_samples} samples (the server's max_samples)"
+        )
     sampled = path.sample(positions)
 
     samples: dict[str, Any] = {"s": positions + offset if offset else positions}
@@ -126,7 +132,8 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
     if body.family is not None:
         poses = profiles.turn_family(tuned, table, body.family.count)
         family = {
-            branch: {key: np.asarray(poses[branch][key], dtype=float) for key in _FAMILY} for branch in ("small", "large")
+            branch: {key: np.asarray(poses[branch][key], dtype=float) for key in _FAMILY}
+            for branch in ("small", "large")
         }
 
     turn = result.turn
@@ -134,7 +141,7 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
     parameters = {key: _number(result.parameters[key]) for key in _PARAMETERS}
     maxima = {key: float(result.maxima[key]) for key in _MAXIMA}
     ramp = result.parameters.get("family") == "ramp"
-    if ramp:                          # the ramp's r; an unbounded acceleration is null, and said so
+    if ramp:  # the ramp's r; an unbounded acceleration is null, and said so
         parameters.update(family="ramp", ramp_length=float(result.parameters["ramp_length"]))
         maxima["curvature_accel_bounded"] = bool(np.isfinite(maxima["curvature_accel"]))
         if not maxima["curvature_accel_bounded"]:
@@ -158,7 +165,11 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
         ],
         "turn": None
         if turn is None
-        else {"kind": str(turn["kind"]), "peak_curvature": float(turn["peak_curvature"]), "angle": float(turn["angle"])},
+        else {
+            "kind": str(turn["kind"]),
+            "peak_curvature": float(turn["peak_curvature"]),
+            "angle": float(turn["angle"]),
+        },
         "family": family,
         "units": UNITS,
     }

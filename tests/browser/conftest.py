@@ -23,8 +23,14 @@ ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "tests" / "artifacts"
 CHROMIUM = os.environ.get("SMOOTHPATH_TEST_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
 ]
 VIEWPORT = {"width": 1280, "height": 900}
 
@@ -45,8 +51,12 @@ def server(server_env: dict, running_service) -> Iterator[str]:
 
 
 def _post_json(url: str, body: dict, accept: str = "application/json") -> tuple[int, dict]:
-    request = urllib.request.Request(url, data=json.dumps(body).encode(), method="POST",
-                                     headers={"Content-Type": "application/json", "Accept": accept})
+    request = urllib.request.Request(
+        url,
+        data=json.dumps(body).encode(),
+        method="POST",
+        headers={"Content-Type": "application/json", "Accept": accept},
+    )
     try:
         with urllib.request.urlopen(request, timeout=30) as response:
             return response.status, json.loads(response.read())
@@ -66,14 +76,22 @@ def browser_context(tmp_path_factory: pytest.TempPathFactory):
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:  # pragma: no cover - the test extra installs it
-        pytest.fail("playwright is not installed: `make test` installs it with the test extra (pip install -e '.[test]')")
+        pytest.fail(
+            "playwright is not installed: `make test` installs it with the test extra (pip install -e '.[test]')"
+        )
     if not (os.path.isfile(CHROMIUM) and os.access(CHROMIUM, os.X_OK)):
-        pytest.fail(f"{CHROMIUM} is missing: `make test` installs Debian's chromium (make browser-deps), "
-                    "or run `apt-get install chromium` as root")
+        pytest.fail(
+            f"{CHROMIUM} is missing: `make test` installs Debian's chromium (make browser-deps), "
+            "or run `apt-get install chromium` as root"
+        )
     profile = tmp_path_factory.mktemp("chromium-profile")
     with sync_playwright() as playwright:
         context = playwright.chromium.launch_persistent_context(
-            str(profile), executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True, viewport=VIEWPORT,
+            str(profile),
+            executable_path=CHROMIUM,
+            args=CHROMIUM_ARGS,
+            headless=True,
+            viewport=VIEWPORT,
             accept_downloads=True,
         )
         try:
@@ -123,4 +141,3 @@ def page(browser_context, server: str):
 def artifacts() -> Path:
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     return ARTIFACTS
-

@@ -86,7 +86,9 @@ def test_the_page_loads_without_console_errors_and_draws_the_plan(page, artifact
 
     # the dashed Dubins reference, from the page's own solver, is the service's
     assert page.get_attribute("#dubins-path", "data-word") == answer["dubins"]["word"]
-    assert float(page.get_attribute("#dubins-path", "data-length")) == pytest.approx(answer["dubins"]["length"], rel=1e-9)
+    assert float(page.get_attribute("#dubins-path", "data-length")) == pytest.approx(
+        answer["dubins"]["length"], rel=1e-9
+    )
     assert len(path_points(page.get_attribute("#dubins-path", "d"))) > 20
 
     # poses, grid with metre labels
@@ -180,7 +182,9 @@ def test_clicking_the_plane_adds_a_via_point_and_clicking_it_removes_it(page, ar
     assert page.locator("#plane circle.via").count() == 1
     assert len(answer["waypoint_s"]) == 1 and max(answer["checks"]["waypoint_errors"]) < 1e-6
     # the dashed reference now runs through the via point at the service's heading
-    assert float(page.get_attribute("#dubins-path", "data-length")) == pytest.approx(answer["dubins"]["length"], rel=1e-6)
+    assert float(page.get_attribute("#dubins-path", "data-length")) == pytest.approx(
+        answer["dubins"]["length"], rel=1e-6
+    )
     assert page.locator("#chart-k .via-mark").count() == 1
     page.screenshot(path=str(artifacts / "planner-route.png"), full_page=True)
 
@@ -232,7 +236,7 @@ def test_sliders_and_fields_replan_with_what_they_show(page) -> None:
     settle(page, n)
     body, status, answer = last_plan(page)
     shown = float(page.input_value("#kmax"))
-    assert shown == pytest.approx(0.01 * 1000 ** 0.7, rel=5e-3)
+    assert shown == pytest.approx(0.01 * 1000**0.7, rel=5e-3)
     assert status == 200 and body["limits"]["max_curvature"] == shown == answer["parameters"]["max_curvature"]
 
     n = len(page.log.responses)
@@ -328,7 +332,7 @@ def test_the_family_switch_plans_ramps_and_draws_their_acceleration(page, artifa
     assert text(page, "#num-family").startswith("ramp, r = ")
     assert shown_length(page) < bump_length
     samples = answer["samples"]
-    assert len(samples["s"]) >= 2000                 # fine enough to draw the short ramps
+    assert len(samples["s"]) >= 2000  # fine enough to draw the short ramps
     acc = samples["curvature_accel"]
     assert max(abs(a) for a in acc) <= 10.0 * (1 + 1e-9) and max(abs(a) for a in acc) > 5.0
     assert page.get_attribute("#chart-accel .series", "data-points") == str(len(samples["s"]))

@@ -4,7 +4,6 @@ load without a key, the page asks for one when the service answers 401, and once
 from __future__ import annotations
 
 import pytest
-
 from test_planner_page import settle, shown_length
 
 KEY = "page-test-key-0123456789"
@@ -19,14 +18,14 @@ def test_the_page_asks_for_the_key_and_plans_once_given(page, artifacts) -> None
     page.goto(page.base + "/")
     settle(page, 0)
     plans = page.log.plans()
-    assert plans and all(status == 401 for _, status, _ in plans)          # no key yet: refused
-    assert page.is_visible("#api-key-box") and page.is_visible("#api-key")   # ... and the page asks
+    assert plans and all(status == 401 for _, status, _ in plans)  # no key yet: refused
+    assert page.is_visible("#api-key-box") and page.is_visible("#api-key")  # ... and the page asks
     assert page.locator("#error-code").inner_text().strip() == "unauthorized"
     assert "needs an API key" in page.locator("#api-key-hint").inner_text()
 
     page.fill("#api-key", "not-the-key-0123456789")
     since = len(page.log.responses)
-    page.press("#api-key", "Tab")                                            # commit: change event
+    page.press("#api-key", "Tab")  # commit: change event
     settle(page, since)
     assert page.log.plans()[-1][1] == 401
     assert "refused this key" in page.locator("#api-key-hint").inner_text()
@@ -45,7 +44,7 @@ def test_the_page_asks_for_the_key_and_plans_once_given(page, artifacts) -> None
     since = len(page.log.responses)
     page.reload()
     settle(page, since)
-    assert page.log.responses[since].status == 200                     # (bodies of the old page are gone)
+    assert page.log.responses[since].status == 200  # (bodies of the old page are gone)
     assert page.locator("#api-key").input_value() == KEY
     page.evaluate("window.scrollTo(0, 0)")
     page.screenshot(path=str(artifacts / "planner-api-key.png"))

@@ -7,7 +7,6 @@ import json
 import re
 
 import pytest
-
 from test_planner_page import assert_no_console_errors, centre, last_plan, open_planner, path_points, settle, text
 
 
@@ -23,7 +22,7 @@ def test_the_page_plans_and_draws_a_geographic_mission(page, artifacts) -> None:
     body, status, answer = last_plan(page)
     assert status == 200, answer
     assert body["frame"] == "wgs84" and set(body["start"]) == {"lat", "lon", "course"}
-    assert body["limits"]["max_curvature"] == 0.05          # the geographic defaults
+    assert body["limits"]["max_curvature"] == 0.05  # the geographic defaults
     assert page.input_value("#start-x") == str(body["start"]["lat"]) and "lat" in text(page, "#col-x")
     # the path is drawn from the answer's plane, one vertex a sample
     assert len(path_points(page.get_attribute("#smooth-path", "d"))) == len(answer["samples"]["x"])
@@ -57,13 +56,13 @@ def test_dragging_the_goal_moves_it_in_latitude_and_longitude(page) -> None:
     n = len(page.log.responses)
     page.mouse.move(x, y)
     page.mouse.down()
-    page.mouse.move(x + 120, y - 60, steps=8)      # east and north on the screen
+    page.mouse.move(x + 120, y - 60, steps=8)  # east and north on the screen
     page.mouse.up()
     settle(page, n)
     body, status, answer = last_plan(page)
     assert status == 200, answer
     assert body["goal"]["lon"] > before["lon"] + 1e-4 and body["goal"]["lat"] > before["lat"] + 1e-5
-    assert body["goal"]["course"] == pytest.approx(before["course"], abs=0.05)   # moved, not turned
+    assert body["goal"]["course"] == pytest.approx(before["course"], abs=0.05)  # moved, not turned
     assert float(page.input_value("#goal-y")) == pytest.approx(body["goal"]["lon"], abs=1e-7)
     # the answer ends where the page asked
     assert answer["samples"]["lon"][-1] == pytest.approx(body["goal"]["lon"], abs=1e-9)

@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 
 import pytest
-
 from test_planner_page import assert_no_console_errors, centre, last_plan, open_planner, path_points, settle, text
 
 
@@ -24,7 +23,7 @@ def test_adding_an_obstacle_plans_around_it_with_the_clearance_shown(page, api, 
     assert status == 200, answer
     assert len(body["obstacles"]) == 1 and body["obstacles"][0]["type"] == "Polygon"
     ring = _polygon_ring(body)
-    assert ring[0] == ring[-1] and len(ring) == 5            # closed, a square
+    assert ring[0] == ring[-1] and len(ring) == 5  # closed, a square
     assert body["clearance"] == 0.4
     assert page.locator("#plane path.obstacle").count() == 1
     assert text(page, "#obstacle-count") == "1 obstacle"
@@ -58,8 +57,8 @@ def test_dragging_an_obstacle_moves_it_and_a_click_deletes_it(page) -> None:
     body, status, answer = last_plan(page)
     after = _polygon_ring(body)
     dx, dy = after[0][0] - before[0][0], after[0][1] - before[0][1]
-    assert dx > 0.5 and dy > 0.5                          # right and up (screen y grows down)
-    for p, q in zip(before, after):                       # moved as one piece: the same shape
+    assert dx > 0.5 and dy > 0.5  # right and up (screen y grows down)
+    for p, q in zip(before, after):  # moved as one piece: the same shape
         assert q[0] - p[0] == pytest.approx(dx, abs=2e-3) and q[1] - p[1] == pytest.approx(dy, abs=2e-3)
     assert status == 200, answer
 
@@ -130,8 +129,13 @@ def test_the_svg_answer_draws_the_obstacles(page, api) -> None:
     settle(page, n)
     body = last_plan(page)[0]
     import urllib.request
-    request = urllib.request.Request(f"{page.base}/plan?format=svg", data=__import__("json").dumps(body).encode(),
-                                     method="POST", headers={"Content-Type": "application/json"})
+
+    request = urllib.request.Request(
+        f"{page.base}/plan?format=svg",
+        data=__import__("json").dumps(body).encode(),
+        method="POST",
+        headers={"Content-Type": "application/json"},
+    )
     with urllib.request.urlopen(request, timeout=30) as response:
         svg = response.read().decode()
     assert svg.count('class="obstacle"') >= 1 and "clearance ≥" in svg

@@ -11,14 +11,30 @@ import httpx
 import numpy as np
 import pytest
 
-from smoothpath.client import (MAX_BATCH_ITEMS, AsyncClient, Client, PlanResult, ProfileResult, SmoothpathError,
-                               plan_body)
+from smoothpath.client import (
+    MAX_BATCH_ITEMS,
+    AsyncClient,
+    Client,
+    PlanResult,
+    ProfileResult,
+    SmoothpathError,
+    plan_body,
+)
 
 KEY = "client-test-key-0123456789"
-FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.pi / 6}, "goal": {"x": 0.0, "y": 10.0, "heading": math.pi / 3},
-         "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}, "sampling": {"count": 200}}
-GEO = {"frame": "wgs84", "start": (47.3686, 8.5392, 45.0), "goal": (47.3712, 8.5468, 120.0),
-       "limits": {"max_curvature": 0.05, "max_curvature_rate": 0.005}, "sampling": 40}
+FIG13 = {
+    "start": {"x": 10.0, "y": 0.0, "heading": math.pi / 6},
+    "goal": {"x": 0.0, "y": 10.0, "heading": math.pi / 3},
+    "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0},
+    "sampling": {"count": 200},
+}
+GEO = {
+    "frame": "wgs84",
+    "start": (47.3686, 8.5392, 45.0),
+    "goal": (47.3712, 8.5468, 120.0),
+    "limits": {"max_curvature": 0.05, "max_curvature_rate": 0.005},
+    "sampling": 40,
+}
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +68,12 @@ def test_plan_gives_typed_results_with_numpy_columns_equal_to_the_json(sp, servi
     assert result.segments[0].kind in ("line", "arc", "transition") and len(result.turns) == len(raw["turns"])
     assert result.dubins.word == raw["dubins"]["word"] and result.parameters == raw["parameters"]
     # tuples and numbers for the poses, the limits and the count give the same request
-    same = sp.plan(start=(10.0, 0.0, math.pi / 6), goal=(0.0, 10.0, math.pi / 3),
-                   limits={"max_curvature": 1.0, "max_curvature_rate": 1.0}, sampling=200)
+    same = sp.plan(
+        start=(10.0, 0.0, math.pi / 6),
+        goal=(0.0, 10.0, math.pi / 3),
+        limits={"max_curvature": 1.0, "max_curvature_rate": 1.0},
+        sampling=200,
+    )
     assert np.array_equal(same.samples.y, result.samples.y)
 
 
@@ -65,8 +85,12 @@ def test_a_geographic_plan_and_its_geojson(sp):
     assert result.frame.scale_error_bound < 1e-8 and result.units["course"] == "deg"
     doc = sp.plan_geojson(GEO)
     assert doc["type"] == "FeatureCollection" and doc["features"][0]["geometry"]["type"] == "LineString"
-    assert np.allclose(doc["features"][0]["geometry"]["coordinates"],
-                       np.column_stack([result.samples.lon, result.samples.lat]), rtol=0, atol=0)
+    assert np.allclose(
+        doc["features"][0]["geometry"]["coordinates"],
+        np.column_stack([result.samples.lon, result.samples.lat]),
+        rtol=0,
+        atol=0,
+    )
 
 
 def test_profile(sp):
@@ -93,16 +117,18 @@ def test_errors_carry_the_services_code_field_and_message(sp, service):
 
 def test_plan_batch_splits_at_the_cap_and_keeps_the_order(service):
     rng = np.random.default_rng(22)
-    items = [{"start": (0.0, 0.0, 0.0), "goal": (float(x), float(y), float(h)), "limits": 1.0}
-             for x, y, h in rng.uniform(-15, 15, (8, 3))]
-    items[5] = {**items[5], "limits": {"max_curvature": 0}}        # refused on its own
+    items = [
+        {"start": (0.0, 0.0, 0.0), "goal": (float(x), float(y), float(h)), "limits": 1.0}
+        for x, y, h in rng.uniform(-15, 15, (8, 3))
+    ]
+    items[5] = {**items[5], "limits": {"max_curvature": 0}}  # refused on its own
     seen = []
     with Client(service, api_key=KEY, max_batch_items=3) as sp:
         split = sp.plan_batch(items, progress=lambda done, total: seen.append((done, total)))
     with Client(service, api_key=KEY) as sp:
         whole = sp.plan_batch(items)
         alone = [sp.plan(item) for item in items[:2]]
-    assert seen == [(3, 8), (6, 8), (8, 8)]                          # three requests
+    assert seen == [(3, 8), (6, 8), (8, 8)]  # three requests
     assert [r.index for r in split] == list(range(8))
     assert isinstance(split[5], SmoothpathError) and split[5].code == "invalid_input"
     assert split[5].field == "limits.max_curvature" and split[5].index == 5
@@ -119,8 +145,9 @@ def test_the_async_client(service):
     async def run():
         async with AsyncClient(service, api_key=KEY, max_batch_items=2) as sp:
             one = await sp.plan(FIG13)
-            many = await sp.plan_batch([FIG13, {**FIG13, "limits": 0.5}, FIG13, {**FIG13, "speed": -1}, FIG13],
-                                       concurrency=3)
+            many = await sp.plan_batch(
+                [FIG13, {**FIG13, "limits": 0.5}, FIG13, {**FIG13, "speed": -1}, FIG13], concurrency=3
+            )
             with pytest.raises(SmoothpathError) as caught:
                 await sp.profile(limits=-1.0)
             return one, many, caught.value, await sp.plan_geojson(GEO)
@@ -164,8 +191,9 @@ def _scripted(script: list):
             return httpx.Response(200, content=_answer(), headers={"content-type": "application/json"})
         if code is None:
             return httpx.Response(status, text="<html>bad gateway</html>", headers=headers)
-        return httpx.Response(status, json={"code": code, "message": f"{code} now", "field": None, "detail": None},
-                              headers=headers)
+        return httpx.Response(
+            status, json={"code": code, "message": f"{code} now", "field": None, "detail": None}, headers=headers
+        )
 
     return httpx.MockTransport(handler), seen
 
@@ -179,11 +207,12 @@ def _client(script, **options):
 
 
 def test_a_503_is_tried_again_after_its_retry_after():
-    client, seen, sleeps = _client([(503, {"Retry-After": "2"}, "busy"), (503, {"Retry-After": "1"}, "not_ready"),
-                                    (200, {}, None)])
+    client, seen, sleeps = _client(
+        [(503, {"Retry-After": "2"}, "busy"), (503, {"Retry-After": "1"}, "not_ready"), (200, {}, None)]
+    )
     assert client.plan(FIG13).word
     assert len(seen) == 3 and sleeps == [2.0, 1.0]
-    assert seen[0].content == seen[2].content                        # the same request each time
+    assert seen[0].content == seen[2].content  # the same request each time
 
 
 def test_without_retry_after_the_backoff_grows_and_the_tries_end():
@@ -192,13 +221,18 @@ def test_without_retry_after_the_backoff_grows_and_the_tries_end():
         client.plan(FIG13)
     assert caught.value.code == "over_budget" and caught.value.status == 503
     assert len(seen) == 5 and len(sleeps) == 4
-    for attempt, delay in enumerate(sleeps):                         # half to all of min(3, 0.5 * 2^n)
-        top = min(3.0, 0.5 * 2 ** attempt)
+    for attempt, delay in enumerate(sleeps):  # half to all of min(3, 0.5 * 2^n)
+        top = min(3.0, 0.5 * 2**attempt)
         assert 0.5 * top <= delay <= top
 
 
 def test_other_errors_are_not_tried_again():
-    for status, code in ((422, "invalid_input"), (503, "something_else"), (500, "internal_error"), (401, "unauthorized")):
+    for status, code in (
+        (422, "invalid_input"),
+        (503, "something_else"),
+        (500, "internal_error"),
+        (401, "unauthorized"),
+    ):
         client, seen, sleeps = _client([(status, {}, code), (200, {}, None)])
         with pytest.raises(SmoothpathError) as caught:
             client.plan(FIG13)
@@ -229,8 +263,11 @@ def test_the_async_client_retries_the_same_way():
     async def handler(request):
         seen.append(request)
         if len(seen) == 1:
-            return httpx.Response(503, json={"code": "busy", "message": "busy", "field": None, "detail": None},
-                                  headers={"Retry-After": "3"})
+            return httpx.Response(
+                503,
+                json={"code": "busy", "message": "busy", "field": None, "detail": None},
+                headers={"Retry-After": "3"},
+            )
         return httpx.Response(200, content=_answer())
 
     async def run():
@@ -251,9 +288,19 @@ def test_the_async_client_retries_the_same_way():
 
 def test_request_bodies_from_tuples():
     assert plan_body(start=(1, 2, 3), goal=(4, 5, 6), limits=2, waypoints=[(7, 8)], sampling=9) == {
-        "start": {"x": 1.0, "y": 2.0, "heading": 3.0}, "goal": {"x": 4.0, "y": 5.0, "heading": 6.0},
-        "limits": {"max_curvature": 2.0}, "waypoints": [{"x": 7.0, "y": 8.0}], "sampling": {"count": 9}}
-    geo = plan_body({"frame": "wgs84"}, start=(47.0, 8.0, 90.0), goal={"lat": 47.1, "lon": 8.0, "course": 0.0},
-                    waypoints=[(47.05, 8.01)])
-    assert geo["start"] == {"lat": 47.0, "lon": 8.0, "course": 90.0} and geo["waypoints"] == [{"lat": 47.05, "lon": 8.01}]
+        "start": {"x": 1.0, "y": 2.0, "heading": 3.0},
+        "goal": {"x": 4.0, "y": 5.0, "heading": 6.0},
+        "limits": {"max_curvature": 2.0},
+        "waypoints": [{"x": 7.0, "y": 8.0}],
+        "sampling": {"count": 9},
+    }
+    geo = plan_body(
+        {"frame": "wgs84"},
+        start=(47.0, 8.0, 90.0),
+        goal={"lat": 47.1, "lon": 8.0, "course": 0.0},
+        waypoints=[(47.05, 8.01)],
+    )
+    assert geo["start"] == {"lat": 47.0, "lon": 8.0, "course": 90.0} and geo["waypoints"] == [
+        {"lat": 47.05, "lon": 8.01}
+    ]
     assert geo["goal"] == {"lat": 47.1, "lon": 8.0, "course": 0.0}

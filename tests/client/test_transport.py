@@ -72,8 +72,14 @@ class Scripted:
 
 
 def _ok(body: bytes = b'{"a": 1}', extra: bytes = b"") -> bytes:
-    return b"HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Length: " + str(len(body)).encode() \
-        + b"\r\n" + extra + b"\r\n" + body
+    return (
+        b"HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Length: "
+        + str(len(body)).encode()
+        + b"\r\n"
+        + extra
+        + b"\r\n"
+        + body
+    )
 
 
 def _client(server: Scripted) -> httpx.Client:
@@ -83,8 +89,10 @@ def _client(server: Scripted) -> httpx.Client:
 def test_content_length_answers_on_one_kept_connection():
     server = Scripted([_ok(b'{"n": 1}'), _ok(b'{"n": 2}'), _ok(b'{"n": 3}')])
     with _client(server) as http:
-        got = [http.post("/plan", content=b'{"x": 1}', headers={"content-type": "application/json"}).json()
-               for _ in range(3)]
+        got = [
+            http.post("/plan", content=b'{"x": 1}', headers={"content-type": "application/json"}).json()
+            for _ in range(3)
+        ]
     server.stop()
     assert got == [{"n": 1}, {"n": 2}, {"n": 3}] and server.connections == 1
     first = server.requests[0]
@@ -136,7 +144,7 @@ def test_a_request_s_head_and_body_are_corked_into_one_packet(monkeypatch):
 
 
 def test_a_connection_the_server_closed_is_replaced_and_the_request_sent_again():
-    server = Scripted([_ok(b'{"n": 1}'), _ok(b'{"n": 2}')], close_after=1)   # a keep-alive time-out
+    server = Scripted([_ok(b'{"n": 1}'), _ok(b'{"n": 2}')], close_after=1)  # a keep-alive time-out
     with _client(server) as http:
         assert http.post("/plan", content=b"{}").json() == {"n": 1}
         assert http.post("/plan", content=b"{}").json() == {"n": 2}
@@ -145,10 +153,12 @@ def test_a_connection_the_server_closed_is_replaced_and_the_request_sent_again()
 
 
 def test_chunked_interim_and_unframed_answers():
-    chunked = (b"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n"
-               b"4\r\n{\"a\"\r\n5;ext=1\r\n: [1,\r\n3\r\n 2]\r\n1\r\n}\r\n0\r\nX-Trailer: t\r\n\r\n")
+    chunked = (
+        b"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n"
+        b'4\r\n{"a"\r\n5;ext=1\r\n: [1,\r\n3\r\n 2]\r\n1\r\n}\r\n0\r\nX-Trailer: t\r\n\r\n'
+    )
     interim = b"HTTP/1.1 100 Continue\r\n\r\n" + _ok(b'{"b": 2}')
-    close = b"HTTP/1.1 200 OK\r\nConnection: close\r\n\r\n{\"c\": 3}"
+    close = b'HTTP/1.1 200 OK\r\nConnection: close\r\n\r\n{"c": 3}'
     server = Scripted([chunked, interim, close])
     with _client(server) as http:
         assert http.post("/x", content=b"{}").json() == {"a": [1, 2]}
@@ -162,11 +172,11 @@ def test_chunked_interim_and_unframed_answers():
 def test_errors_are_httpx_errors():
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]          # nothing listens there once closed
+        port = probe.getsockname()[1]  # nothing listens there once closed
     with httpx.Client(transport=HTTPClientTransport(), timeout=2) as http:
         with pytest.raises(httpx.ConnectError):
             http.post(f"http://127.0.0.1:{port}/plan", content=b"{}")
-    silent = Scripted([])                      # listens, never accepts: the request waits unanswered
+    silent = Scripted([])  # listens, never accepts: the request waits unanswered
     with httpx.Client(transport=HTTPClientTransport(), timeout=0.3) as http, pytest.raises(httpx.ReadTimeout):
         http.post(silent.url + "/plan", content=b"{}")
     silent.stop()
@@ -190,14 +200,19 @@ def test_against_the_real_server_both_transports_agree(running_service):
     from test_client import FIG13, GEO, KEY  # noqa: PLC0415 - the contract tests' requests
 
     with running_service({"SMOOTHPATH_API_KEYS": KEY}) as service:
-        with Client(service.base, api_key=KEY) as fast, Client(service.base, api_key=KEY, fast_transport=False) as plain:
+        with (
+            Client(service.base, api_key=KEY) as fast,
+            Client(service.base, api_key=KEY, fast_transport=False) as plain,
+        ):
             assert isinstance(fast._transport, HTTPClientTransport)
             assert not isinstance(plain._transport, HTTPClientTransport)
             for body in (FIG13, GEO):
                 a, b = fast.plan(body), plain.plan(body)
                 assert a.word == b.word and np.array_equal(a.samples.x, b.samples.x)
-                assert np.array_equal(a.samples.course if a.samples.course is not None else [],
-                                      b.samples.course if b.samples.course is not None else [])
+                assert np.array_equal(
+                    a.samples.course if a.samples.course is not None else [],
+                    b.samples.course if b.samples.course is not None else [],
+                )
             for client in (fast, plain):
                 with pytest.raises(SmoothpathError) as caught:
                     client.plan({**FIG13, "limits": {"max_curvature": "one"}})

@@ -76,5 +76,5 @@ def independent_clearance(path, tree) -> tuple[float, float]:
     near = np.flatnonzero(np.minimum(dist[:-1], dist[1:]) <= upper + STEP)
     lines = shapely.linestrings(np.stack([np.stack([x[near], y[near]], 1), np.stack([x[near + 1], y[near + 1]], 1)], 1))
     _, dc = tree.query_nearest(lines, return_distance=True, all_matches=False)
-    lower = float(dc.min()) - kmax * STEP ** 2 / 8.0 - INTEGRATION_TOL * max(1.0, path.length)
+    lower = float(dc.min()) - kmax * STEP**2 / 8.0 - INTEGRATION_TOL * max(1.0, path.length)
     return lower, upper

@@ -8,12 +8,12 @@ import pytest
 import smoothpath.core.planners.batch as batch
 import smoothpath.core.words.csc_newton as csc_newton
 from smoothpath.core.errors import InvalidInput
-from smoothpath.core.planners.two_pose import best_elements
 from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.planners.two_pose import best_elements
 from smoothpath.core.shapes.tuning import Limits, tune
 
-LEN_TOL = 1e-9      # m
-ANGLE_TOL = 1e-9    # rad
+LEN_TOL = 1e-9  # m
+ANGLE_TOL = 1e-9  # rad
 
 
 def _queries(n, seed, spread=20.0):
@@ -37,7 +37,7 @@ def test_batch_equals_scalar(limits):
     table = PoseTable(tune(limits))
     s, g = _queries(300, seed=1, spread=40.0 / limits.max_curvature)
     res = batch.solve_batch(table, s, g)
-    assert res.vector.mean() > 0.7          # most queries take the vectorised path
+    assert res.vector.mean() > 0.7  # most queries take the vectorised path
     for i in range(len(s)):
         _same(res.elements(i), best_elements(table, tuple(s[i]), tuple(g[i])))
 
@@ -54,7 +54,7 @@ def test_words_restriction_is_honoured():
 def test_non_converging_pairs_fall_back_to_the_scalar_solver(monkeypatch):
     table = PoseTable(tune(Limits(1.0, 1.0)))
     s, g = _queries(50, seed=3)
-    monkeypatch.setattr(csc_newton, "NEWTON_STEPS", 1)   # too few steps to converge
+    monkeypatch.setattr(csc_newton, "NEWTON_STEPS", 1)  # too few steps to converge
     res = batch.solve_batch(table, s, g)
     assert not res.vector.all()
     for i in range(len(s)):
@@ -64,7 +64,7 @@ def test_non_converging_pairs_fall_back_to_the_scalar_solver(monkeypatch):
 def test_bad_query_is_an_error_in_its_slot_only():
     table = PoseTable(tune(Limits(1.0)))
     s, g = _queries(5, seed=4)
-    g[2, 0] = 1e12                                   # too far to represent
+    g[2, 0] = 1e12  # too far to represent
     out = batch.solve_many(table, s, g)
     assert isinstance(out[2], InvalidInput) and out[2].field == "goal"
     for i in (0, 1, 3, 4):
@@ -83,7 +83,7 @@ def test_far_roots_across_a_wrap_are_found_by_the_vectorised_restarts(monkeypatc
     table = PoseTable(tune(Limits(1.0, 1.0)))
     s, g = _queries(1500, seed=8, spread=40.0)
     far = np.abs(batch._normalise(s, g, 1.0)[0]) > batch.FAR_FACTOR * table.reach
-    s, g = s[far], g[far]                  # far queries alone (a batch's near ones share the run)
+    s, g = s[far], g[far]  # far queries alone (a batch's near ones share the run)
     far = far[far]
     assert far.sum() > 1000
     real = batch.csc_far_word
@@ -92,8 +92,11 @@ def test_far_roots_across_a_wrap_are_found_by_the_vectorised_restarts(monkeypatc
     batch.solve_batch(table, s, g)
     assert not calls
     large_roots = csc_newton._large_roots
-    monkeypatch.setattr(csc_newton, "_large_roots",                  # Dubins seeds for every pair
-                        lambda table, p, th: (large_roots(table, p, th)[0], np.full(4 * p.size, np.nan)))
+    monkeypatch.setattr(
+        csc_newton,
+        "_large_roots",  # Dubins seeds for every pair
+        lambda table, p, th: (large_roots(table, p, th)[0], np.full(4 * p.size, np.nan)),
+    )
     for restarts_from, most in ((1, 0.001), (csc_newton.VECTOR_RESTARTS, 0.01)):
         monkeypatch.setattr(csc_newton, "VECTOR_RESTARTS", restarts_from)
         calls.clear()
@@ -117,7 +120,7 @@ def test_ties_go_to_the_word_the_scalar_solver_picks_in_any_word_order():
             ref = best_elements(table, tuple(s[i]), tuple(g[i]), words)
             assert r[1] == ref[1], (words, i, r[1], ref[1])
             _same(r, ref)
-        assert out[0][1] == "LSL"         # of four words of length 30 m, the first in SMOOTH_WORDS
+        assert out[0][1] == "LSL"  # of four words of length 30 m, the first in SMOOTH_WORDS
 
 
 def test_the_far_choice_is_best_candidates_on_near_ties():
@@ -128,7 +131,7 @@ def test_the_far_choice_is_best_candidates_on_near_ties():
 
     rng = np.random.default_rng(8)
     n = 4000
-    base = np.round(rng.uniform(3.0, 40.0, n), 12) + 0.5e-12       # at a rounding boundary
+    base = np.round(rng.uniform(3.0, 40.0, n), 12) + 0.5e-12  # at a rounding boundary
     lens = base[:, None] + rng.choice([-3e-13, -1e-15, 0.0, 1e-15, 4e-13, 3e-12], size=(n, 4))
     ok = rng.uniform(size=(n, 4)) > 0.15
     differ = 0
@@ -140,7 +143,7 @@ def test_the_far_choice_is_best_candidates_on_near_ties():
                 assert sel[r] == best_candidate(cands)[2], (r, order, lens[r], ok[r])
         rounded = np.where(ok[:, order], np.round(lens[:, order], 12), np.inf)
         differ += int(np.sum(np.array(order)[np.argmin(rounded, axis=1)] != sel))
-    assert differ > 0          # the rows do reach where the former rule (np.round, argmin) differs
+    assert differ > 0  # the rows do reach where the former rule (np.round, argmin) differs
 
 
 @pytest.mark.parametrize("words", [None, ["LSL"], ["RSR", "LSL"], ["RSL"]], ids=str)
@@ -158,7 +161,7 @@ def test_straight_ahead_goals_are_the_scalar_solvers_straight_lines(words):
     for i, r in enumerate(out):
         try:
             ref = best_elements(table, tuple(S[i]), tuple(G[i]), words)
-        except InvalidInput as exc:              # RSL alone does not connect every pair
+        except InvalidInput as exc:  # RSL alone does not connect every pair
             assert isinstance(r, InvalidInput) and str(r) == str(exc), (i, r)
             continue
         _same(r, ref)

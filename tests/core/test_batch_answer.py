@@ -50,10 +50,10 @@ def _queries(rng, n: int, scale: float, k: float) -> np.ndarray:
     xy = rng.uniform(-scale, scale, size=(n, 4))
     th = rng.uniform(-math.pi, math.pi, size=(n, 2))
     rows = np.column_stack([xy[:, 0], xy[:, 1], th[:, 0], xy[:, 2], xy[:, 3], th[:, 1]])
-    near = slice(0, n // 5)                       # a fifth within two turning radii
+    near = slice(0, n // 5)  # a fifth within two turning radii
     rows[near, 3:5] = rows[near, 0:2] + rng.uniform(-2.0 / k, 2.0 / k, size=(n // 5, 2))
-    rows[-20:, 3:] = rows[-20:, :3]               # goal = start
-    d = rng.uniform(0.0, 10.0, 20)                # goal straight ahead
+    rows[-20:, 3:] = rows[-20:, :3]  # goal = start
+    d = rng.uniform(0.0, 10.0, 20)  # goal straight ahead
     rows[-40:-20, 3] = rows[-40:-20, 0] + d * np.cos(rows[-40:-20, 2])
     rows[-40:-20, 4] = rows[-40:-20, 1] + d * np.sin(rows[-40:-20, 2])
     rows[-40:-20, 5] = rows[-40:-20, 2]
@@ -72,14 +72,19 @@ def _flat(plans: dict, rows: list) -> dict:
     segs = [g for i in rows for g in plans[i].path.segments]
     turns = [t for i in rows for t in plans[i].turns]
     return {
-        "word": [plans[i].word for i in rows], "length": np.array([plans[i].length for i in rows]),
+        "word": [plans[i].word for i in rows],
+        "length": np.array([plans[i].length for i in rows]),
         "n_segments": np.array([len(plans[i].path.segments) for i in rows]),
         "n_turns": np.array([len(plans[i].turns) for i in rows]),
-        "seg_kind": [g.kind for g in segs], "seg_s0": np.array([g.s0 for g in segs]),
-        "seg_length": np.array([g.length for g in segs]), "seg_k0": np.array([g.curvature_start for g in segs]),
+        "seg_kind": [g.kind for g in segs],
+        "seg_s0": np.array([g.s0 for g in segs]),
+        "seg_length": np.array([g.length for g in segs]),
+        "seg_k0": np.array([g.curvature_start for g in segs]),
         "seg_k1": np.array([g.curvature_end for g in segs]),
-        "turn_angle": np.array([t.angle for t in turns]), "turn_direction": [t.direction for t in turns],
-        "turn_kind": [t.kind for t in turns], "turn_peak": np.array([t.peak_curvature for t in turns]),
+        "turn_angle": np.array([t.angle for t in turns]),
+        "turn_direction": [t.direction for t in turns],
+        "turn_kind": [t.kind for t in turns],
+        "turn_peak": np.array([t.peak_curvature for t in turns]),
         "dubins_word": [plans[i].dubins.word for i in rows],
         "dubins_length": np.array([plans[i].dubins.length for i in rows]),
     }
@@ -124,8 +129,14 @@ def _solved(case: int):
     table = CACHE.get(tuning)
     rows = _queries(np.random.default_rng(1700 + case), N_QUERIES, scale, limits.max_curvature)
     res = solve_batch(table, rows[:, :3], rows[:, 3:], words)
-    ans = batch_answer(table, rows[:, :3], rows[:, 3:], res, words,
-                       (limits.max_curvature_rate is not None, limits.max_curvature_accel is not None))
+    ans = batch_answer(
+        table,
+        rows[:, :3],
+        rows[:, 3:],
+        res,
+        words,
+        (limits.max_curvature_rate is not None, limits.max_curvature_accel is not None),
+    )
     return tuning, table, words, rows, res, ans
 
 
@@ -189,7 +200,7 @@ def test_the_rise_series_is_the_quadrature_of_h():
         zero = np.zeros(500)
         for k0, k1 in ((zero, a), (a, zero)):
             x, y = transition_displacements(shape, k0, k1, L)
-            xr, yr, _ = transition_endposes(shape, k0, k1, L, 6, 16, 32)     # a finer rule
+            xr, yr, _ = transition_endposes(shape, k0, k1, L, 6, 16, 32)  # a finer rule
             assert np.max(np.hypot(x - xr, y - yr) / L) < 3e-14
         beta = rng.uniform(0.0, 3.0, 100)
         g = rise_series(shape, beta)
@@ -201,12 +212,13 @@ def test_a_wrong_segment_table_fails_the_checks():
     table = CACHE.get(tune(Limits(1.0, 1.0), "auto"))
     rows = _queries(np.random.default_rng(9), 200, 20.0, 1.0)
     res = solve_batch(table, rows[:, :3], rows[:, 3:])
-    res.l[res.vector] *= 1.0 + 1e-6                # every straight a little too long
+    res.l[res.vector] *= 1.0 + 1e-6  # every straight a little too long
     ans = batch_answer(table, rows[:, :3], rows[:, 3:], res)
     moved = res.vector & (res.l > 1.0)
     assert np.all(ans.checks["end_position_error"][moved] > 1e-7)
     # refused: exactly the answers past END_ERROR_RTOL of max(turning radius, length) (core.checks.end_missed)
-    missed = ~(ans.checks["end_position_error"] <= END_ERROR_RTOL * np.maximum(1.0, ans.length)) | \
-        ~(ans.checks["end_heading_error"] <= END_ERROR_RTOL)
+    missed = ~(ans.checks["end_position_error"] <= END_ERROR_RTOL * np.maximum(1.0, ans.length)) | ~(
+        ans.checks["end_heading_error"] <= END_ERROR_RTOL
+    )
     assert set(np.nonzero(ans.ok & missed)[0].tolist()) == set(ans.failed)
     assert set(np.nonzero(moved)[0].tolist()) <= set(ans.failed)

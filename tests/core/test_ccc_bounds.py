@@ -6,23 +6,32 @@ import numpy as np
 import pytest
 
 import smoothpath.core.words.ccc_bounds as bounds
-from smoothpath.core.words.fast_csc import FAR_FACTOR
-from smoothpath.core.planners.near import ccc_targets
 from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.planners.near import ccc_targets
 from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.words.fast_csc import FAR_FACTOR
 
 TWO_PI = 2.0 * math.pi
 # short transitions, the acceleration law binding (L1 = 1.70 and 2.08), long ones (L1 = 4.69, and
 # 9.30 > 2 pi with the acceleration law: small turns of up to 2 pi, longer than L1 + 2 pi)
-LIMITS = [Limits(1.0, 1.0), Limits(1.0, 2.0), Limits(1.0, 2.0, 3.0), Limits(1.0, 0.3), Limits(2.0, 3.0),
-          Limits(1.0, 1.0, 2.0), Limits(1.0, None, 0.1)]
+LIMITS = [
+    Limits(1.0, 1.0),
+    Limits(1.0, 2.0),
+    Limits(1.0, 2.0, 3.0),
+    Limits(1.0, 0.3),
+    Limits(2.0, 3.0),
+    Limits(1.0, 1.0, 2.0),
+    Limits(1.0, None, 0.1),
+]
 
 
 def _end(table, d1, d2, d3):
     """End position of turns d1, -d2, d3 by PoseTable.chord (not the solver's chord_cs)."""
+
     def E(d, sign):
         ch, _, _ = table.chord(np.asarray(d, dtype=float))
         return ch * np.exp(0.5j * sign * np.asarray(d))
+
     return E(d1, 1) + np.exp(1j * d1) * E(d2, -1) + np.exp(1j * (d1 - d2)) * E(d3, 1)
 
 
@@ -80,8 +89,8 @@ def test_targets_out_of_reach_have_no_root_within_their_budget(limits):
     length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
     bad = out[t] & (length <= budget[t])
     assert not bad.any(), (t[bad], length[bad], budget[t[bad]])
-    assert t.size > n // 2                       # roots enough to check against
-    assert 0.2 < out.mean() < 1.0                # and the check does leave targets out
+    assert t.size > n // 2  # roots enough to check against
+    assert 0.2 < out.mean() < 1.0  # and the check does leave targets out
     assert not bounds.out_of_reach(table, Q, B, np.full(n, np.inf)).any()
 
 
@@ -95,9 +104,9 @@ def test_a_built_path_is_in_reach_in_its_own_pattern(limits):
     n = 20_000
     for row, pattern in enumerate(bounds.PATTERNS):
         d = [rng.uniform(0.0, L1, n) if c == "s" else rng.uniform(L1, TWO_PI, n) for c in pattern]
-        for x, c in zip(d, pattern):                       # some turns right at the boundary
+        for x, c in zip(d, pattern):  # some turns right at the boundary
             x[: n // 10] = np.nextafter(L1, 0.0) if c == "s" else L1
-            x[n // 10: n // 5] = 0.0 if c == "s" else TWO_PI
+            x[n // 10 : n // 5] = 0.0 if c == "s" else TWO_PI
             rng.shuffle(x)
         z = _end(table, *d)
         length = sum(table.turn_length(x) for x in d)
@@ -116,7 +125,7 @@ def test_a_budget_leaves_out_only_roots_longer_than_it(limits):
     scale = np.maximum(1.0, np.abs(Q))
     full = ccc_roots(table, Q, B, scale)
     cut = ccc_roots(table, Q, B, scale, budget)
-    length = lambda roots: sum(table.turn_length(x) for x in roots[1:])   # noqa: E731
+    length = lambda roots: sum(table.turn_length(x) for x in roots[1:])  # noqa: E731
     lf, lc = length(full), length(cut)
     within = lf <= budget[full[0]]
     found = 0
@@ -125,7 +134,7 @@ def test_a_budget_leaves_out_only_roots_longer_than_it(limits):
         assert hit.any(), (t, a, b, ln, budget[t])
         found += 1
     assert found > 100
-    assert cut[0].size < full[0].size                      # longer roots were left out
+    assert cut[0].size < full[0].size  # longer roots were left out
     assert np.sum(lc > budget[cut[0]]) < np.sum(lf > budget[full[0]])
 
 
@@ -142,7 +151,7 @@ def test_a_built_path_is_never_jointly_out_of_reach_of_its_own_length(limits):
     d1, d2, d3 = _joint_triples(table, 100_000, np.random.default_rng(3))
     z = _end(table, d1, d2, d3)
     length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
-    assert np.sum(length <= bounds.JOINT_MAX_BUDGET) > 1000     # the table is consulted
+    assert np.sum(length <= bounds.JOINT_MAX_BUDGET) > 1000  # the table is consulted
     assert not bounds.joint_out_of_reach(table, z, d1 - d2 + d3, length).any()
     assert not bounds.joint_out_of_reach(table, z, d1 - d2 + d3 - TWO_PI, length).any()
 

@@ -7,16 +7,22 @@ import pytest
 
 import smoothpath.core.words.ccc_occupancy as occupancy
 import smoothpath.core.words.ccc_small as ccc_small
-from smoothpath.core.words import ccc_newton
-import smoothpath.core.planners.near as near
-from smoothpath.core.words.fast_csc import FAR_FACTOR
 from smoothpath.core.geometry.pose_table import PoseTable
 from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.words import ccc_newton
+from smoothpath.core.words.fast_csc import FAR_FACTOR
 
 TWO_PI = 2.0 * math.pi
 #: Tunings (L1 = 1.41, 0.70, 1.70, 1.88, 1.00; 2.08 and 2.94 with the acceleration law binding).
-LIMITS = [Limits(1.0, 1.0), Limits(1.0, 2.0), Limits(1.0, 2.0, 3.0), Limits(2.0, 3.0), Limits(1.0),
-          Limits(1.0, 1.0, 2.0), Limits(1.0, 1.0, 1.0)]
+LIMITS = [
+    Limits(1.0, 1.0),
+    Limits(1.0, 2.0),
+    Limits(1.0, 2.0, 3.0),
+    Limits(2.0, 3.0),
+    Limits(1.0),
+    Limits(1.0, 1.0, 2.0),
+    Limits(1.0, 1.0, 1.0),
+]
 
 
 def _small_paths(table, n, seed):
@@ -25,7 +31,7 @@ def _small_paths(table, n, seed):
     rng = np.random.default_rng(seed)
     d = rng.uniform(0.0, 1.25 * table.L1, (3, n))
     d[:, : n // 50] = 0.0
-    d[0, n // 50: n // 25] = 1.25 * table.L1
+    d[0, n // 50 : n // 25] = 1.25 * table.L1
     z, _ = ccc_newton.ccc_pos(table, d[0], d[1], d[2])
     return z, d[0] - d[1] + d[2]
 
@@ -35,7 +41,7 @@ def test_a_path_of_three_small_turns_is_never_unreachable(limits):
     table = PoseTable(tune(limits))
     z, B = _small_paths(table, 200_000, 3)
     assert not occupancy.sss_unreachable(table, z, B).any()
-    assert not occupancy.sss_unreachable(table, z, B - TWO_PI).any()     # R L R words: B <= 0
+    assert not occupancy.sss_unreachable(table, z, B - TWO_PI).any()  # R L R words: B <= 0
 
 
 def test_the_map_needs_its_widening():

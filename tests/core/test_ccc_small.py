@@ -7,18 +7,25 @@ import numpy as np
 import pytest
 
 import smoothpath.core.words.ccc_small as ccc_small
-from smoothpath.core.words.ccc_words import ccc_roots
-from smoothpath.core.words.ccc_newton import ccc_pos
 from smoothpath.core.geometry.pose_table import PoseTable
-from smoothpath.core.geometry.turn_model import L_FLOOR, ends_dl, turn_of_length as d_of_l, turn_slope as dd_dl
+from smoothpath.core.geometry.turn_model import L_FLOOR, ends_dl
+from smoothpath.core.geometry.turn_model import turn_of_length as d_of_l
+from smoothpath.core.geometry.turn_model import turn_slope as dd_dl
 from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.words.ccc_newton import ccc_pos
+from smoothpath.core.words.ccc_words import ccc_roots
 
 TWO_PI = 2.0 * math.pi
-LEN_TOL = 1e-9        # normalised length
-SLOPE_TOL = 1e-6      # dE/dl against central differences (step 1e-7)
+LEN_TOL = 1e-9  # normalised length
+SLOPE_TOL = 1e-6  # dE/dl against central differences (step 1e-7)
 # L1 = 1.57 and 1.41 (the rate law), 2.22 and 2.08 (the acceleration law binds), 1.0 (no rate bound)
-TUNINGS = [(Limits(1.0, 1.0), 1.0), (Limits(1.0, 1.0), "auto"), (Limits(1.0, 1.0, 2.0), 1.0),
-           (Limits(1.0, None, 2.0), "auto"), (Limits(1.0), 1.0)]
+TUNINGS = [
+    (Limits(1.0, 1.0), 1.0),
+    (Limits(1.0, 1.0), "auto"),
+    (Limits(1.0, 1.0, 2.0), 1.0),
+    (Limits(1.0, None, 2.0), "auto"),
+    (Limits(1.0), 1.0),
+]
 
 
 @pytest.mark.parametrize("limits, c", TUNINGS, ids=str)
@@ -71,8 +78,9 @@ def _not_found(table, pattern, n=300):
 
 
 @pytest.mark.parametrize("limits, c", TUNINGS, ids=str)
-@pytest.mark.parametrize("pattern", ["tst", "stt", "tts", "sst", "tss", "sts", "tLt", "tLL", "LtL", "LLt",
-                                     "Ltt", "ttL"])
+@pytest.mark.parametrize(
+    "pattern", ["tst", "stt", "tts", "sst", "tss", "sts", "tLt", "tLL", "LtL", "LLt", "Ltt", "ttL"]
+)
 def test_built_paths_with_tiny_turns_are_found_or_beaten(limits, c, pattern):
     """300 paths per pattern and tuning, each with one or two tiny turns (the path of issue 18 is a
     tLt): the roots found include one no longer than the built path.

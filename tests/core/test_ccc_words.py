@@ -7,16 +7,16 @@ import numpy as np
 import pytest
 
 import smoothpath.core.planners.near as near
-from smoothpath.core.geometry.turn_model import large_turn_constant
-from smoothpath.core.words.ccc_words import ccc_roots
-from smoothpath.core.words import ccc_newton
 from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.geometry.turn_model import large_turn_constant
 from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.words import ccc_newton
+from smoothpath.core.words.ccc_words import ccc_roots
 
 TWO_PI = 2.0 * math.pi
-ANGLE_TOL = 1e-8      # rad: a built turn recovered
-POS_TOL = 1e-10       # normalised length (times max(1, |p|)): a root reaches its target
-LEN_TOL = 1e-9        # normalised length
+ANGLE_TOL = 1e-8  # rad: a built turn recovered
+POS_TOL = 1e-10  # normalised length (times max(1, |p|)): a root reaches its target
+LEN_TOL = 1e-9  # normalised length
 # L1 = 1.41 (the default tuning), 0.70, 0.94, and 1.70 with the acceleration law binding
 SHORT = [Limits(1.0, 1.0), Limits(1.0, 2.0), Limits(1.0, 1.5)]
 ACCEL = Limits(1.0, 2.0, 3.0)
@@ -28,9 +28,11 @@ PATTERNS = ["LLL", "sLL", "LsL", "LLs", "sLs", "ssL", "Lss", "sss"]
 
 def _end(table, d1, d2, d3):
     """End position of turns d1, -d2, d3 by core.geometry.pose_table.PoseTable.chord (not chord_cs)."""
+
     def E(d, sign):
         ch, _, _ = table.chord(np.asarray(d, dtype=float))
         return ch * np.exp(0.5j * sign * np.asarray(d))
+
     return E(d1, 1) + np.exp(1j * d1) * E(d2, -1) + np.exp(1j * (d1 - d2)) * E(d3, 1)
 
 
@@ -47,8 +49,7 @@ def _built(table, pattern, n, rng):
     """n turn triples of ``pattern`` (s: [0, L1), L: [L1, 2 pi)), away from the boundaries."""
     L1 = table.L1
     assert L1 < TWO_PI - 0.05, "these limits leave no room for large turns"
-    return [rng.uniform(0.02, 0.98, n) * L1 if c == "s" else rng.uniform(L1 + 0.01, TWO_PI - 0.01, n)
-            for c in pattern]
+    return [rng.uniform(0.02, 0.98, n) * L1 if c == "s" else rng.uniform(L1 + 0.01, TWO_PI - 0.01, n) for c in pattern]
 
 
 @pytest.mark.parametrize("limits", SHORT + [ACCEL, LONG_ACCEL], ids=str)
@@ -72,11 +73,19 @@ def test_built_paths_of_every_pattern_are_found_or_beaten(limits, pattern):
     length = table.turn_length(r1) + table.turn_length(r2) + table.turn_length(r3)
     built = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
     beaten = [i for i in range(n) if not length[t == i].min(initial=np.inf) <= built[i] + LEN_TOL]
-    assert len(beaten) <= allowed_beaten, \
+    assert len(beaten) <= allowed_beaten, (
         f"{pattern}: shorter built paths than any root found: {[(d1[i], d2[i], d3[i]) for i in beaten[:3]]}"
-    missed = [i for i in range(n)
-              if not np.any((t == i) & (np.abs(r1 - d1[i]) < ANGLE_TOL) & (np.abs(r2 - d2[i]) < ANGLE_TOL)
-                            & (np.abs(r3 - d3[i]) < ANGLE_TOL))]
+    )
+    missed = [
+        i
+        for i in range(n)
+        if not np.any(
+            (t == i)
+            & (np.abs(r1 - d1[i]) < ANGLE_TOL)
+            & (np.abs(r2 - d2[i]) < ANGLE_TOL)
+            & (np.abs(r3 - d3[i]) < ANGLE_TOL)
+        )
+    ]
     assert len(missed) <= allowed_missed, f"{pattern}: {len(missed)} of {n} built roots not found"
 
 
@@ -93,7 +102,7 @@ def test_every_root_reaches_its_target(limits):
     table = PoseTable(tune(limits))
     Q, B, scale = _near_targets(table, 150, seed=7)
     t, d1, d2, d3 = near.ccc_targets(table, Q, B, scale)
-    assert t.size > Q.size // 2                      # near targets have CCC roots
+    assert t.size > Q.size // 2  # near targets have CCC roots
     assert np.all((d1 >= 0) & (d2 >= 0) & (d3 >= 0) & (d1 < TWO_PI) & (d2 < TWO_PI) & (d3 < TWO_PI))
     np.testing.assert_allclose(np.mod(d1 - d2 + d3 - B[t] + math.pi, TWO_PI) - math.pi, 0.0, atol=1e-12)
     err = np.abs(_end(table, d1, d2, d3) - Q[t]) / scale[t]
@@ -107,8 +116,9 @@ def _dense_reference(table, Q, B, scale, grid=48):
     n = Q.size
     ti = np.repeat(np.arange(n), grid * grid)
     with np.errstate(all="ignore"):
-        d1, d2, ok, idx = ccc_newton.ccc_solve(table, Q[ti], B[ti], np.tile(D1.ravel(), n), np.tile(D2.ravel(), n),
-                                         scale[ti], iters=60)
+        d1, d2, ok, idx = ccc_newton.ccc_solve(
+            table, Q[ti], B[ti], np.tile(D1.ravel(), n), np.tile(D2.ravel(), n), scale[ti], iters=60
+        )
     t = ti[idx[ok]]
     d1, d2 = d1[ok], d2[ok]
     return t, d1, d2, np.mod(B[t] - d1 + d2, TWO_PI)
@@ -136,14 +146,26 @@ def test_nothing_a_dense_seed_search_finds_is_missed(limits):
 
 
 def test_mod_2pi_is_numpys_mod_on_turn_sums():
-    from smoothpath.core.geometry.angles import wrap_2pi as _mod_2pi   # the box's wrap of its turn sums
+    from smoothpath.core.geometry.angles import wrap_2pi as _mod_2pi  # the box's wrap of its turn sums
 
     rng = np.random.default_rng(12)
-    x = np.concatenate([rng.uniform(-TWO_PI, 2.0 * TWO_PI, 200_000),
-                        [-1e-300, -5e-17, -TWO_PI, np.nextafter(TWO_PI, 0.0), TWO_PI,
-                         np.nextafter(2.0 * TWO_PI, 0.0), 0.0, np.nextafter(0.0, -1.0)]])
+    x = np.concatenate(
+        [
+            rng.uniform(-TWO_PI, 2.0 * TWO_PI, 200_000),
+            [
+                -1e-300,
+                -5e-17,
+                -TWO_PI,
+                np.nextafter(TWO_PI, 0.0),
+                TWO_PI,
+                np.nextafter(2.0 * TWO_PI, 0.0),
+                0.0,
+                np.nextafter(0.0, -1.0),
+            ],
+        ]
+    )
     assert np.array_equal(_mod_2pi(x).view(np.int64), np.mod(x, TWO_PI).view(np.int64))
-    assert _mod_2pi(np.array([-5e-17]))[0] == TWO_PI        # as np.mod rounds it, not 0
+    assert _mod_2pi(np.array([-5e-17]))[0] == TWO_PI  # as np.mod rounds it, not 0
 
 
 def _solved_crossings(ux, uy, vx, vy, slack):

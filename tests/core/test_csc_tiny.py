@@ -6,16 +6,21 @@ import math
 import numpy as np
 import pytest
 
-from smoothpath.core.words.csc_tiny import tiny_csc_roots
-from smoothpath.core.planners.near import near_best, near_candidates
 from smoothpath.core.geometry.pose_table import PoseTable
 from smoothpath.core.geometry.turn_model import turn_of_length as d_of_l
+from smoothpath.core.planners.near import near_best, near_candidates
 from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.words.csc_tiny import tiny_csc_roots
 
 TWO_PI = 2.0 * math.pi
-LEN_TOL = 1e-9      # normalised length
-TUNINGS = [(Limits(1.0, 1.0), 1.0), (Limits(1.0, 1.0), "auto"), (Limits(1.0, 1.0, 2.0), 1.0),
-           (Limits(1.0, None, 2.0), "auto"), (Limits(1.0), 1.0)]
+LEN_TOL = 1e-9  # normalised length
+TUNINGS = [
+    (Limits(1.0, 1.0), 1.0),
+    (Limits(1.0, 1.0), "auto"),
+    (Limits(1.0, 1.0, 2.0), 1.0),
+    (Limits(1.0, None, 2.0), "auto"),
+    (Limits(1.0), 1.0),
+]
 
 
 def _built(table, word, n, seed):
@@ -45,7 +50,7 @@ def test_only_headings_that_allow_two_tiny_turns_are_tried():
     P = np.array([2.0 + 0.01j, 2.0 + 0.01j, 2.0 + 0.01j, -2.0 + 0.0j])
     TH = np.array([0.5, 0.01, TWO_PI - 0.01, 0.0])
     k, t, q, l = tiny_csc_roots(table, P, TH, np.ones(4), -np.ones(4))
-    assert set(k.tolist()) <= {1, 2}            # heading 0.5: too much; a goal behind: no
+    assert set(k.tolist()) <= {1, 2}  # heading 0.5: too much; a goal behind: no
     assert np.all((t <= 0.1) & (q <= 0.1) & (l >= -1e-12))
 
 

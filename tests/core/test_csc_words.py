@@ -7,20 +7,20 @@ import numpy as np
 import pytest
 
 import smoothpath.core.planners.batch as batch
-import smoothpath.core.words.csc_newton as csc_newton
 import smoothpath.core.planners.near as near
+import smoothpath.core.words.csc_newton as csc_newton
+from smoothpath.core.geometry.pose_table import PoseTable
 from smoothpath.core.geometry.turn_model import large_turn_constant
+from smoothpath.core.planners.two_pose import CSC_WORDS
+from smoothpath.core.shapes.tuning import Limits, tune
 from smoothpath.core.words.csc_words import large_csc_roots
 from smoothpath.core.words.fast_csc import FAR_FACTOR
-from smoothpath.core.planners.two_pose import CSC_WORDS
-from smoothpath.core.geometry.pose_table import PoseTable
-from smoothpath.core.shapes.tuning import Limits, tune
 
 TWO_PI = 2.0 * math.pi
-ROOT_TOL = 1e-12    # normalised length: the pose table's residual at a closed-form root
-LEN_TOL = 1e-9      # normalised length
-ANGLE_TOL = 1e-9    # rad
-S1 = np.array([1.0, -1.0, 1.0, -1.0])          # CSC_WORDS
+ROOT_TOL = 1e-12  # normalised length: the pose table's residual at a closed-form root
+LEN_TOL = 1e-9  # normalised length
+ANGLE_TOL = 1e-9  # rad
+S1 = np.array([1.0, -1.0, 1.0, -1.0])  # CSC_WORDS
 S2 = np.array([1.0, -1.0, -1.0, 1.0])
 #: Tunings whose small turns take at most about half of [0, 2 pi] (the pattern solver's domain):
 #: L1 = 1.41, 1.00, 0.70, 2.81.
@@ -56,7 +56,7 @@ def test_closed_form_roots_solve_the_pose_tables_condition(limits):
     P = 3.0 * FAR_FACTOR * table.reach * np.sqrt(rng.uniform(0, 1, n)) * np.exp(1j * rng.uniform(-3.2, 3.2, n))
     TH = rng.uniform(0.0, TWO_PI, n)
     qi, wi, t, q = large_csc_roots(table, P, TH, S1, S2)
-    assert qi.size > n                                 # most words of most queries have one
+    assert qi.size > n  # most words of most queries have one
     assert np.all((t >= table.L1) & (t < TWO_PI) & (q >= table.L1) & (q < TWO_PI))
     w = near._w_tq(table, P[qi], S1[wi], S2[wi], t, q)
     scale = np.maximum(1.0, np.abs(P[qi]))
@@ -84,7 +84,7 @@ def test_patterns_find_the_roots_of_the_whole_grid(limits, monkeypatch):
     P = FAR_FACTOR * table.reach * np.sqrt(rng.uniform(0, 1, n)) * np.exp(1j * rng.uniform(-3.2, 3.2, n))
     TH = rng.uniform(0.0, TWO_PI, n)
     mine = near.csc_candidates(table, P, TH, CSC_WORDS)
-    monkeypatch.setattr(near, "_pattern_cells", lambda table: None)          # the whole grid
+    monkeypatch.setattr(near, "_pattern_cells", lambda table: None)  # the whole grid
     whole = near.csc_candidates(table, P, TH, CSC_WORDS)
     assert sum(map(len, whole)) > 2 * n
     for a, b in zip(mine, whole):
@@ -106,7 +106,7 @@ def test_batch_closed_form_pairs_equal_their_newton_runs(limits, monkeypatch):
     p, th = batch._normalise(starts, goals, table.tuning.k_max)
     far = np.abs(p) > FAR_FACTOR * table.reach
     large, seeds = csc_newton._large_roots(table, p[far], th[far])
-    assert large is not None and large[0].size > 0.4 * 4 * far.sum()     # most pairs
+    assert large is not None and large[0].size > 0.4 * 4 * far.sum()  # most pairs
     assert np.isfinite(seeds).mean() > 0.99
     fast = batch.solve_batch(table, starts, goals)
     # every pair by Newton from its Dubins arc (no closed form, no seed from it)
@@ -150,8 +150,8 @@ def test_the_scalar_closed_form_is_the_vector_one(limits):
 def test_the_closed_form_seed_of_a_goal_on_the_models_centre_is_none_not_a_division_by_zero():
     """D = 0 with c real (s1 = s2): every phi solves the large-turn model.  The goal below, reached
     by a dip pair, hit it exactly and raised ZeroDivisionError from POST /plan's solver."""
-    from smoothpath.core.words.csc_words import closed_form_root
     from smoothpath.core.planners.two_pose import best_elements
+    from smoothpath.core.words.csc_words import closed_form_root
 
     table = PoseTable(tune(Limits(1.0, 1.0)))
     goal = (-0.5131474243122143, 0.7000866770650731, 4.406626790696315)
@@ -159,5 +159,5 @@ def test_the_closed_form_seed_of_a_goal_on_the_models_centre_is_none_not_a_divis
     assert math.isfinite(length) and word
     b = large_turn_constant(table)
     th = goal[2]
-    p = b.conjugate() + b * complex(math.cos(th), math.sin(th))      # D = p - conj(b) - b e^{i th} = 0
+    p = b.conjugate() + b * complex(math.cos(th), math.sin(th))  # D = p - conj(b) - b e^{i th} = 0
     assert closed_form_root(table, p, th, 1.0, 1.0) is None

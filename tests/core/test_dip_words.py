@@ -6,18 +6,17 @@ import numpy as np
 import pytest
 
 from smoothpath.core.checks import path_checks
-from smoothpath.core.words.dip_words import _dip_exact, dip_pair, dip_pieces
 from smoothpath.core.geometry.path import Path, reintegrate
-from smoothpath.core.planners.two_pose import assemble
 from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.planners.two_pose import assemble
 from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.words.dip_words import _dip_exact, dip_pair, dip_pieces
 
-POS_TOL = 1e-9      # m at k_max = 1
-ARC_TOL = 1e-7      # rad / dimensionless
+POS_TOL = 1e-9  # m at k_max = 1
+ARC_TOL = 1e-7  # rad / dimensionless
 
 
-@pytest.fixture(params=[Limits(1.0, 1.0), Limits(1.0, 1.0, 1.0), Limits(1.0)],
-                ids=["rate", "both", "none"])
+@pytest.fixture(params=[Limits(1.0, 1.0), Limits(1.0, 1.0, 1.0), Limits(1.0)], ids=["rate", "both", "none"])
 def table(request):
     return PoseTable(tune(request.param))
 
@@ -29,8 +28,7 @@ def test_dip_chord_and_heading_match_the_built_transitions(table):
         cd, h, L = _dip_exact(table, A)
         x, y, th = reintegrate(dip)
         assert math.isclose(th, h[0], rel_tol=1e-12)
-        np.testing.assert_allclose([x, y], [cd[0] * math.cos(h[0] / 2), cd[0] * math.sin(h[0] / 2)],
-                                   atol=1e-12)
+        np.testing.assert_allclose([x, y], [cd[0] * math.cos(h[0] / 2), cd[0] * math.sin(h[0] / 2)], atol=1e-12)
 
 
 @pytest.mark.parametrize("s1", [1.0, -1.0])
@@ -75,16 +73,17 @@ def test_every_built_dip_is_found_by_its_one_scalar_equation(table, word):
     assert not missed, missed[:3]
 
 
-@pytest.mark.parametrize("limits", [Limits(1.0, 1.0), Limits(1.0, 1.0, 1.0), Limits(1.0), Limits(1.0, 0.2, 0.05),
-                                    Limits(1.0, 0.06)], ids=str)        # the last: L1 = 23.4, near MAX_L1
+@pytest.mark.parametrize(
+    "limits", [Limits(1.0, 1.0), Limits(1.0, 1.0, 1.0), Limits(1.0), Limits(1.0, 0.2, 0.05), Limits(1.0, 0.06)], ids=str
+)  # the last: L1 = 23.4, near MAX_L1
 def test_the_dip_rule_agrees_with_the_reference_rule_to_rounding(limits):
     """The dip's quadrature (position only: 4 graded levels, 12 nodes) against the reference
     rule of core.shapes.quadrature (14 levels, 16 nodes), up to the longest transitions it takes."""
-    from smoothpath.core.words.dip_words import MAX_L1
     from smoothpath.core.shapes.quadrature import heading_nodes
+    from smoothpath.core.words.dip_words import MAX_L1
 
     table = PoseTable(tune(limits))
-    assert table.L1 <= MAX_L1                                  # dip_pair_many solves this tuning
+    assert table.L1 <= MAX_L1  # dip_pair_many solves this tuning
     A = np.linspace(-0.99, 0.999, 41)
     cd, h, L = _dip_exact(table, A)
     v, w, H = heading_nodes(table.tuning.shape)
@@ -131,9 +130,9 @@ def test_a_budget_leaves_out_only_pairs_longer_than_it(table, word):
     assert sum(map(len, full)) > 80
     budget = np.array([min([c[0] for c in f], default=8.0) for f in full]) + rng.uniform(-1.0, 3.0, n)
     cut = dip_pair_many(table, P, TH, word, budget)
-    def same(a, b):             # to round-off: the quadrature's sums depend on the batch's shape
-        return a[1] == b[1] and abs(a[0] - b[0]) <= 1e-12 and np.allclose(a[2][0][1:], b[2][0][1:],
-                                                                             rtol=0, atol=1e-12)
+
+    def same(a, b):  # to round-off: the quadrature's sums depend on the batch's shape
+        return a[1] == b[1] and abs(a[0] - b[0]) <= 1e-12 and np.allclose(a[2][0][1:], b[2][0][1:], rtol=0, atol=1e-12)
 
     left_out = 0
     for f, c, b in zip(full, cut, budget):
@@ -160,15 +159,17 @@ def test_the_polished_roots_are_those_of_regula_falsi_on_quadrature(table, word,
     calls = []
     real = dw._illinois
     monkeypatch.setattr(dw, "_illinois", lambda f, a, *r: calls.append(a.size) or real(f, a, *r))
-    monkeypatch.setattr(dw, "POLISH_TOL", -1.0)               # no polished root counts
+    monkeypatch.setattr(dw, "POLISH_TOL", -1.0)  # no polished root counts
     slow = dw.dip_pair_many(table, P, TH, word)
-    assert len(calls) == 2 and calls[0] == calls[1] > 20       # the cubic's run, then every bracket
+    assert len(calls) == 2 and calls[0] == calls[1] > 20  # the cubic's run, then every bracket
     assert sum(map(len, fast)) > 40
     for a, b in zip(fast, slow):
         assert len(a) == len(b)
         for x in a:
-            assert any(x[1] == y[1] and abs(x[0] - y[0]) <= 1e-12
-                       and np.allclose(x[2][0][1:], y[2][0][1:], rtol=0, atol=1e-12) for y in b), (x, b)
+            assert any(
+                x[1] == y[1] and abs(x[0] - y[0]) <= 1e-12 and np.allclose(x[2][0][1:], y[2][0][1:], rtol=0, atol=1e-12)
+                for y in b
+            ), (x, b)
 
 
 @pytest.mark.parametrize("word", ["LSL", "RSR"])

@@ -69,6 +69,7 @@ def test_reference_file_lengths_and_words():
 
 def test_matches_ompl_dubins_state_space():
     import ompl.base as ob  # test extra: a missing reference must fail, not skip
+
     rng = np.random.default_rng(20240601)
     pairs = _random_pairs(rng, 2000)
     for k in (0.2, 1.0, 4.0):
@@ -463,8 +464,8 @@ def test_csc_first_arcs_are_the_batch_words_first_arcs_bit_for_bit():
     n = 20000
     x, y = rng.uniform(-30.0, 30.0, (2, n))
     th = rng.uniform(0.0, 2.0 * math.pi, n)
-    x[:4], y[:4], th[:2] = 0.0, 0.0, 0.0            # coincident poses, a pure rotation
-    x[4:8], y[4:8] = 2.0, 0.0                       # tangent circles of the opposite words
+    x[:4], y[:4], th[:2] = 0.0, 0.0, 0.0  # coincident poses, a pure rotation
+    x[4:8], y[4:8] = 2.0, 0.0  # tangent circles of the opposite words
     ref = dubins_words_batch(np.zeros(n), np.zeros(n), np.zeros(n), x, y, th, 1.0)
     ref = np.stack([ref[w][:, 0] for w in ("LSL", "RSR", "LSR", "RSL")], axis=1)
     mine = csc_first_arcs_batch(x, y, th)

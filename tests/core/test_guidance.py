@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from scipy.integrate import simpson
 
-from smoothpath.core.guidance import comfort_speed, cost_terms, guidance, shape_integrals
 from smoothpath.core.geometry.path import Path, true_maxima
-from smoothpath.core.planners.two_pose import plan_two_pose
 from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.guidance import comfort_speed, cost_terms, guidance, shape_integrals
+from smoothpath.core.planners.two_pose import plan_two_pose
 from smoothpath.core.shapes.tuning import Limits, tune
 
 #: Simpson over dense samples per segment vs the exact per-segment integrals (relative).
@@ -33,8 +33,7 @@ def _dense_integrals(path):
     return ik2, ikp2
 
 
-@pytest.mark.parametrize("limits, c", [(Limits(1.0, 1.0), "auto"), (Limits(2.0, 0.5, 0.3), "auto"),
-                                       (Limits(1.0), 3.0)])
+@pytest.mark.parametrize("limits, c", [(Limits(1.0, 1.0), "auto"), (Limits(2.0, 0.5, 0.3), "auto"), (Limits(1.0), 3.0)])
 def test_cost_terms_match_quadrature_of_the_samples(limits, c):
     table = PoseTable(tune(limits, c))
     rng = np.random.default_rng(5)
@@ -45,9 +44,9 @@ def test_cost_terms_match_quadrature_of_the_samples(limits, c):
         ik2, ikp2 = _dense_integrals(path)
         for v in (0.5, 3.0):
             got = cost_terms(path, v)
-            assert got["lateral_accel_squared"] == pytest.approx(v ** 3 * ik2, rel=COST_RTOL)
+            assert got["lateral_accel_squared"] == pytest.approx(v**3 * ik2, rel=COST_RTOL)
             assert got["turn_rate_squared"] == pytest.approx(v * ik2, rel=COST_RTOL)
-            assert got["lateral_jerk_squared"] == pytest.approx(v ** 5 * ikp2, rel=COST_RTOL)
+            assert got["lateral_jerk_squared"] == pytest.approx(v**5 * ikp2, rel=COST_RTOL)
             assert got["duration"] == path.length / v
 
 
@@ -57,14 +56,18 @@ def test_cost_terms_of_lines_arcs_and_empty_paths():
     assert got["lateral_accel_squared"] == 8.0 * 0.75 and got["turn_rate_squared"] == 2.0 * 0.75
     assert got["lateral_jerk_squared"] == 0.0 and got["duration"] == 2.5
     empty = cost_terms(Path([]), 1.0)
-    assert empty == {"lateral_accel_squared": 0.0, "lateral_jerk_squared": 0.0,
-                     "turn_rate_squared": 0.0, "duration": 0.0}
+    assert empty == {
+        "lateral_accel_squared": 0.0,
+        "lateral_jerk_squared": 0.0,
+        "turn_rate_squared": 0.0,
+        "duration": 0.0,
+    }
 
 
 def test_shape_integrals_are_positive_and_below_their_bounds():
     shape = tune(Limits(1.0), 1.0).shape
     I2, J = shape_integrals(shape)
-    assert 0.0 < I2 < 1.0 and J >= 1.0            # int h^2 < int 1, int h'^2 >= (int h')^2 = 1
+    assert 0.0 < I2 < 1.0 and J >= 1.0  # int h^2 < int 1, int h'^2 >= (int h')^2 = 1
 
 
 def test_comfort_speed_and_time_law():

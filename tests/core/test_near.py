@@ -8,16 +8,16 @@ from scipy.optimize import brentq
 
 import smoothpath.core.planners.batch as batch
 import smoothpath.core.planners.near as near
-from smoothpath.core.words.dip_words import dip_pair, dip_pair_many
-from smoothpath.core.words import ccc_newton
-from smoothpath.core.words.fast_csc import FAR_FACTOR
-from smoothpath.core.planners.two_pose import CSC_WORDS, SMOOTH_WORDS, best_elements
 from smoothpath.core.geometry.pose_table import PoseTable
-from smoothpath.core.words.reversal_words import reversal_ccc, reversal_ccc_many
+from smoothpath.core.planners.two_pose import CSC_WORDS, SMOOTH_WORDS, best_elements
 from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.words import ccc_newton
+from smoothpath.core.words.dip_words import dip_pair, dip_pair_many
+from smoothpath.core.words.fast_csc import FAR_FACTOR
+from smoothpath.core.words.reversal_words import reversal_ccc, reversal_ccc_many
 
-LEN_TOL = 1e-9      # normalised length / m
-ANGLE_TOL = 1e-9    # rad
+LEN_TOL = 1e-9  # normalised length / m
+ANGLE_TOL = 1e-9  # rad
 TWO_PI = 2.0 * math.pi
 LIMITS = [Limits(1.0, 1.0), Limits(0.5), Limits(2.0, 1.0, 3.0), Limits(1.0, 0.3, 0.2)]
 
@@ -46,7 +46,7 @@ def test_many_queries_give_what_each_query_gives_alone(limits):
     P, TH = _near_queries(table, 40, seed=1)
     together = near.near_candidates(table, P, TH, SMOOTH_WORDS)
     for i in range(P.size):
-        alone = near.near_candidates(table, P[i:i + 1], TH[i:i + 1], SMOOTH_WORDS)[0]
+        alone = near.near_candidates(table, P[i : i + 1], TH[i : i + 1], SMOOTH_WORDS)[0]
         _same_lists(together[i], alone)
         assert together[i], "every near query has a candidate"
 
@@ -59,7 +59,7 @@ def _dense_roots(table, p, th, word, n=20000):
         q = (s2 * th - s1 * s2 * t) % TWO_PI
         ch1, _, _ = table.chord(np.array([t]))
         ch2, _, _ = table.chord(np.array([q]))
-        z = (p * np.exp(-1j * s1 * t) - ch1[0] * np.exp(-0.5j * s1 * t) - ch2[0] * np.exp(0.5j * s2 * q))
+        z = p * np.exp(-1j * s1 * t) - ch1[0] * np.exp(-0.5j * s1 * t) - ch2[0] * np.exp(0.5j * s2 * q)
         return complex(z), q
 
     ts = np.linspace(0.0, TWO_PI, n + 1)
@@ -69,7 +69,7 @@ def _dense_roots(table, p, th, word, n=20000):
     g = (p * np.exp(-1j * s1 * ts) - ch1 * np.exp(-0.5j * s1 * ts) - ch2 * np.exp(0.5j * s2 * qs)).imag
     roots = []
     for i in np.nonzero(np.sign(g[:-1]) * np.sign(g[1:]) < 0)[0]:
-        if abs(qs[i + 1] - qs[i]) > math.pi:          # the jump where q wraps, not a root
+        if abs(qs[i + 1] - qs[i]) > math.pi:  # the jump where q wraps, not a root
             continue
         t = brentq(lambda x: w(x)[0].imag, ts[i], ts[i + 1], xtol=1e-15)
         z, q = w(t)
@@ -88,11 +88,16 @@ def test_csc_grid_finds_every_root_a_dense_scan_finds(limits):
         for word in CSC_WORDS:
             mine = [c for c in found[i] if c[1] == word]
             for t, q, l in _dense_roots(table, complex(P[i]), float(TH[i]), word):
-                if l < 1e-6:          # a straight of length ~0 is at the edge of validity: skip
+                if l < 1e-6:  # a straight of length ~0 is at the edge of validity: skip
                     continue
                 checked += 1
-                assert any(abs(abs(c[2][0][1]) - t) < 1e-7 and abs(c[2][1][1] - l) < 1e-7 for c in mine), \
-                    (word, t, q, l, mine)
+                assert any(abs(abs(c[2][0][1]) - t) < 1e-7 and abs(c[2][1][1] - l) < 1e-7 for c in mine), (
+                    word,
+                    t,
+                    q,
+                    l,
+                    mine,
+                )
     assert checked > 20
 
 
@@ -119,7 +124,7 @@ def test_dip_pairs_many_equal_one_at_a_time(word):
 def test_batch_of_near_queries_equals_the_scalar_solver(limits):
     table = PoseTable(tune(limits))
     rng = np.random.default_rng(5)
-    spread = 1.5 * table.reach / limits.max_curvature       # m: almost every pair is near
+    spread = 1.5 * table.reach / limits.max_curvature  # m: almost every pair is near
     s = np.c_[rng.uniform(-spread, spread, (80, 2)), rng.uniform(-math.pi, math.pi, 80)]
     g = np.c_[rng.uniform(-spread, spread, (80, 2)), rng.uniform(-math.pi, math.pi, 80)]
     out = batch.solve_many(table, s, g)
@@ -146,9 +151,15 @@ def test_ccc_solve_stops_a_seed_cycling_between_two_iterates(monkeypatch):
     monkeypatch.setattr(ccc_newton, "ccc_pos", counted)
     Q = np.array([3.8126997812140586 + 0.30230578742158365j])
     with np.errstate(all="ignore"):
-        d1, d2, ok, idx = ccc_newton.ccc_solve(table, Q, np.array([-5.250621013910675]), np.array([0.001373658947816191]),
-                                         np.array([0.3969874359188792]), np.array([3.824665790729736]),
-                                         box=1.5824551078842521)
+        d1, d2, ok, idx = ccc_newton.ccc_solve(
+            table,
+            Q,
+            np.array([-5.250621013910675]),
+            np.array([0.001373658947816191]),
+            np.array([0.3969874359188792]),
+            np.array([3.824665790729736]),
+            box=1.5824551078842521,
+        )
     assert len(calls) <= 12, len(calls)
     assert not ok.any()
 
@@ -160,7 +171,7 @@ def test_near_best_is_the_best_of_the_candidate_lists(limits):
     table = PoseTable(tune(limits))
     P, TH = _near_queries(table, 300, seed=7)
     lists = near.near_candidates(table, P, TH, SMOOTH_WORDS)
-    if limits == LIMITS[0]:                               # dip pairs (extras) among them
+    if limits == LIMITS[0]:  # dip pairs (extras) among them
         assert any(c[1] in ("LL", "RR") for mine in lists for c in mine)
     # the CSC roots of near_best come from Newton (core.words.csc_newton), the lists' from the grid:
     # the same roots to round-off (test_csc_roots_from_newton_are_the_grids)
@@ -182,7 +193,8 @@ def test_near_best_is_the_same_without_its_batch_prunings(monkeypatch, prune):
 
     module, name, gate_module, gate, most = {
         "joint bound": (bounds, "joint_out_of_reach", near, "JOINT_MIN_TARGETS", 20),
-        "occupancy map": (occupancy, "sss_unreachable", ccc_words, "OCCUPANCY_MIN_TARGETS", 50)}[prune]
+        "occupancy map": (occupancy, "sss_unreachable", ccc_words, "OCCUPANCY_MIN_TARGETS", 50),
+    }[prune]
     table = PoseTable(tune(Limits(1.0, 1.0)))
     P, TH = _near_queries(table, 400, seed=17)
     left_out = []
@@ -199,7 +211,7 @@ def test_near_best_is_the_same_without_its_batch_prunings(monkeypatch, prune):
     monkeypatch.setattr(gate_module, gate, 10**9)
     calls = len(left_out)
     without = near.near_best(table, P, TH, SMOOTH_WORDS)
-    assert len(left_out) == calls                         # not consulted
+    assert len(left_out) == calls  # not consulted
     for a, b in zip(with_it, without):
         assert a[1] == b[1] and a[0] == b[0] and a[2] == b[2]
 
@@ -211,7 +223,7 @@ def test_near_best_ranks_rounding_ties_and_extras_as_best_candidate_does():
 
     words = ["LSL", "RSR", "LSR", "RSL"]
     qi = np.array([0, 0, 0, 1, 4])
-    wi = np.array([1, 0, 2, 3, 1])                        # RSR, LSL, LSR | RSL | RSR
+    wi = np.array([1, 0, 2, 3, 1])  # RSR, LSL, LSR | RSL | RSR
     ln = np.array([5.0, 5.0 + 4e-13, 5.0 + 1e-9, 7.0, 3.0 + 1e-13])
     roots = (qi, wi, ln, np.arange(5.0), np.ones(5), -np.arange(5.0))
     extras = [[], [], [(2.0, "LL", (("D", 1.0, 0.1, 0.5, 0.2),))], [], [(3.0, "RR", (("D", -1.0, 0.3, 0.4, 0.1),))]]
@@ -223,7 +235,7 @@ def test_near_best_ranks_rounding_ties_and_extras_as_best_candidate_does():
         mine += more
     assert got == [best_candidate(c) if c else None for c in lists]
     assert got[0][1] == "LSL" and got[1][1] == "RSL" and got[2][1] == "LL" and got[3] is None
-    assert got[4][1] == "RSR"                             # RSR before RR, lengths tied to 1e-12
+    assert got[4][1] == "RSR"  # RSR before RR, lengths tied to 1e-12
 
 
 @pytest.mark.parametrize("limits", LIMITS, ids=str)
@@ -237,8 +249,8 @@ def test_csc_roots_from_newton_are_the_grids(limits):
     P, TH = _near_queries(table, 1500, seed=31)
     grid = near._csc_roots(table, P, TH, list(CSC_WORDS))
     mine = near._csc_roots_newton(table, P, TH, list(CSC_WORDS))
-    pairs = lambda roots: list(zip(roots[0].tolist(), roots[1].tolist()))    # noqa: E731
-    assert pairs(mine) == pairs(grid)                     # the same pairs, one root each, in order
+    pairs = lambda roots: list(zip(roots[0].tolist(), roots[1].tolist()))  # noqa: E731
+    assert pairs(mine) == pairs(grid)  # the same pairs, one root each, in order
     assert len(set(pairs(grid))) == len(pairs(grid))
     np.testing.assert_allclose(mine[2], grid[2], rtol=0, atol=LEN_TOL)
     for a, b in zip(mine[3:], grid[3:]):
@@ -247,8 +259,8 @@ def test_csc_roots_from_newton_are_the_grids(limits):
     # a few queries at a time: each pair by core.words.fast_csc in plain Python (SCALAR_CSC_QUERIES)
     few = near.SCALAR_CSC_QUERIES
     for c in range(0, 300, few):
-        part = near._csc_roots_newton(table, P[c:c + few], TH[c:c + few], list(CSC_WORDS))
-        ref = near._csc_roots(table, P[c:c + few], TH[c:c + few], list(CSC_WORDS))
+        part = near._csc_roots_newton(table, P[c : c + few], TH[c : c + few], list(CSC_WORDS))
+        ref = near._csc_roots(table, P[c : c + few], TH[c : c + few], list(CSC_WORDS))
         assert pairs(part) == pairs(ref)
         for a, b in zip(part[2:], ref[2:]):
             np.testing.assert_allclose(a, b, rtol=0, atol=ANGLE_TOL)

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-
 from dense_check import STEP, forbidden, independent_clearance
+
 from smoothpath.core.checks import path_checks
 from smoothpath.core.errors import InvalidInput, NoPath
 from smoothpath.core.geometry.pose_table import PoseTable
@@ -36,11 +36,13 @@ ROOT = Path(__file__).resolve().parents[2]
 SCALE = max(1, int(os.environ.get("SMOOTHPATH_OBSTACLE_SCENARIOS", "1")))
 #: Resolution of the independent check: the dense chords' bound (STEP^2 / 8 at k_max = 1) and the
 #: re-integration's error.
-RESOLUTION = STEP ** 2 / 8 + 1e-6
+RESOLUTION = STEP**2 / 8 + 1e-6
 
 
 def _scenarios():
-    spec = importlib.util.spec_from_file_location("smoothpath_obstacle_scenarios", ROOT / "bench" / "obstacle_scenarios.py")
+    spec = importlib.util.spec_from_file_location(
+        "smoothpath_obstacle_scenarios", ROOT / "bench" / "obstacle_scenarios.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -61,10 +63,10 @@ def _assert_clear(table, plan, goal, world: World, tree, clearance: float, repor
     assert checks["end_position_error"] < 1e-8 and checks["end_heading_error"] < 1e-9
     lower, upper = independent_clearance(path, tree)
     assert reported >= clearance
-    assert reported <= upper + 1e-12                 # a lower bound of the true distance
-    assert lower >= clearance - RESOLUTION            # the true clearance is the one asked for
+    assert reported <= upper + 1e-12  # a lower bound of the true distance
+    assert lower >= clearance - RESOLUTION  # the true clearance is the one asked for
     if clearance == 0.0:
-        assert upper > 0.0                            # never into an obstacle
+        assert upper > 0.0  # never into an obstacle
 
 
 def _world(s) -> World:
@@ -78,8 +80,9 @@ def test_every_answer_of_a_family_keeps_its_clearance(table, family):
     for s in SC.scenarios(family, count, seed=1000):
         world = _world(s)
         try:
-            found = plan_in_world(table, s["start"], s["goal"], world, s["clearance"],
-                                  deadline=time.perf_counter() + 10.0)
+            found = plan_in_world(
+                table, s["start"], s["goal"], world, s["clearance"], deadline=time.perf_counter() + 10.0
+            )
         except NoPath as exc:
             assert exc.code == "no_path" and "m" in exc.message
             continue
@@ -95,8 +98,9 @@ def _fleet(rng, n_boxes: int, size: float):
     for _ in range(n_boxes):
         w, h = rng.uniform(0.5, 3.0, 2)
         cx, cy = rng.uniform(-size, size, 2)
-        boxes.append(shapely.affinity.rotate(shapely.box(cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2),
-                                             rng.uniform(0, 180)))
+        boxes.append(
+            shapely.affinity.rotate(shapely.box(cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2), rng.uniform(0, 180))
+        )
     keep = shapely.box(-1.6 * size, -1.6 * size, 1.6 * size, 1.6 * size) if rng.random() < 0.5 else None
     return World(boxes, keep)
 
@@ -120,7 +124,10 @@ def test_fleets_on_one_map_keep_their_clearance(table, seed):
         with pytest.raises(InvalidInput):
             plan_in_world(table, tuple(starts[i]), tuple(goals[i]), world, clearance)
     starts, goals = starts[ok], goals[ok]
-    plans = [assemble(table, tuple(a), tuple(b), w, e) for a, b, (_, w, e) in zip(starts, goals, solve_many(table, starts, goals))]
+    plans = [
+        assemble(table, tuple(a), tuple(b), w, e)
+        for a, b, (_, w, e) in zip(starts, goals, solve_many(table, starts, goals))
+    ]
     found = certified_clearances([p.path for p in plans], world)
     answered = routes = 0
     deadline = time.perf_counter() + 60.0 * SCALE
@@ -144,6 +151,7 @@ def test_a_clear_obstacle_free_answer_is_the_answer(table):
     found = plan_in_world(table, (0, 0, 0), (10, 3, 1), world, 1.0)
     assert isinstance(found, WorldPlan) and found.method == "free" and found.attempts == 0
     from smoothpath.core.planners.two_pose import plan_two_pose
+
     free = plan_two_pose(table, (0, 0, 0), (10, 3, 1))
     assert found.plan.word == free.word and found.plan.length == free.length
 
@@ -159,8 +167,10 @@ def test_a_wall_with_a_gap_is_passed_through_the_gap(table):
 
 
 def test_no_path_names_what_blocks_it(table):
-    world = build_world([[[[[-1, -10], [1, -10], [1, 10], [-1, 10], [-1, -10]]]]],
-                        keep_in=[[[-10, -5], [10, -5], [10, 5], [-10, 5], [-10, -5]]])
+    world = build_world(
+        [[[[[-1, -10], [1, -10], [1, 10], [-1, 10], [-1, -10]]]]],
+        keep_in=[[[-10, -5], [10, -5], [10, 5], [-10, 5], [-10, -5]]],
+    )
     with pytest.raises(NoPath) as err:
         plan_in_world(table, (-5, 0, 0), (5, 0, 0), world, 0.5)
     assert err.value.code == "no_path" and err.value.field == "obstacles[0]"
@@ -173,4 +183,5 @@ def test_the_via_points_of_a_route_are_kept_among_obstacles(table):
     plan = found.plan
     assert len(plan.waypoint_s) == 1 and found.clearance.lower >= 0.5
     from smoothpath.core.planners.route import waypoint_errors
+
     assert max(waypoint_errors(plan, [(10, 0)])) < 1e-8

@@ -16,11 +16,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from smoothpath.core.geometry.path import DEFAULT_SAMPLE_COUNT, Path, reintegrate, sample_positions, true_maxima
-from smoothpath.core.planners.two_pose import plan_two_pose
 from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.geometry.turn import turn_pieces
+from smoothpath.core.planners.two_pose import plan_two_pose
 from smoothpath.core.profiles import make_profile, paper_profile
 from smoothpath.core.shapes.tuning import Limits, tune
-from smoothpath.core.geometry.turn import turn_pieces
 
 SEED = 11
 #: ODE integration settings (DOP853; rtol dimensionless, atol in m / rad).
@@ -72,6 +72,7 @@ def _turn_path(table, angle, k_max=1.0, start=(0.0, 0.0, 0.0)):
 
 # -- independent reference ---------------------------------------------------------------
 
+
 def _paper_k(a, b, c, d, f):
     """k(s) = a tanh(c tan(d s + f)) + b (paper Eq. 7), vectorised."""
     return lambda s: a * np.tanh(c * np.tan(d * np.asarray(s) + f)) + b
@@ -81,10 +82,19 @@ def _ode_pieces(curvatures, start):
     """Integrate the pose through [(k(s), s_begin, s_end)] pieces, starting at ``start``."""
     y = np.array(start, dtype=float)
     for k, s_a, s_b in curvatures:
+
         def rhs(s, z, k=k):
             return [math.cos(z[2]), math.sin(z[2]), float(k(s))]
-        sol = solve_ivp(rhs, (s_a, s_b), y, method="DOP853", rtol=ODE_RTOL, atol=ODE_ATOL,
-                        max_step=(s_b - s_a) * ODE_MAX_STEP_FRACTION)
+
+        sol = solve_ivp(
+            rhs,
+            (s_a, s_b),
+            y,
+            method="DOP853",
+            rtol=ODE_RTOL,
+            atol=ODE_ATOL,
+            max_step=(s_b - s_a) * ODE_MAX_STEP_FRACTION,
+        )
         assert sol.success
         y = sol.y[:, -1]
     return tuple(float(v) for v in y)
@@ -110,6 +120,7 @@ def _assert_pose_close(got, want, tol):
 
 # -- 5. end poses against the ODE -----------------------------------------------------------
 
+
 def test_unit_rise_end_pose_matches_ode_and_notes():
     # paper Figure 4: c = 1, d = pi, f = pi/2, from 0 to 1 over s in [-1, 0]
     ode = _ode_pieces([(_paper_k(0.5, 0.5, 1.0, math.pi, 0.5 * math.pi), -1.0, 0.0)], (0, 0, 0))
@@ -129,14 +140,13 @@ def test_unit_rise_from_make_profile_matches_ode():
     _assert_pose_close(prof.end_pose, UNIT_RISE_END, UNIT_RISE_LITERAL_TOL)
 
 
-@pytest.mark.parametrize("limits, c", [(Limits(1.0), 1.0), (Limits(1.0, 1.0), "auto"),
-                                       (Limits(1.0, 0.6, 0.3), 3.0)])
+@pytest.mark.parametrize("limits, c", [(Limits(1.0), 1.0), (Limits(1.0, 1.0), "auto"), (Limits(1.0, 0.6, 0.3), 3.0)])
 def test_reversal_end_pose_matches_ode(limits, c):
     tuning = tune(limits, c)
     prof = make_profile(tuning, PoseTable(tuning), "reversal")
     assert prof.path.segments[0].curvature_start == -1.0
     _assert_pose_close(prof.end_pose, _ode_end(prof.path), ODE_TOL)
-    assert abs(prof.end_pose[2]) <= 1e-15          # -1 -> 1 is odd: no net heading change
+    assert abs(prof.end_pose[2]) <= 1e-15  # -1 -> 1 is odd: no net heading change
 
 
 @pytest.mark.parametrize("limits, c", SHAPES[1:4], ids=SHAPE_IDS[1:4])
@@ -163,13 +173,18 @@ def test_reintegrate_agrees_with_path_end(limits, c):
 
 # -- 4. turns ---------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("limits, c", SHAPES, ids=SHAPE_IDS)
 def test_turn_heading_change_equals_requested_angle(limits, c):
     table = _table(limits, c)
     rng = np.random.default_rng(SEED + 1)
-    angles = np.concatenate([[0.0, 1e-10, -1e-10, table.L1, -table.L1],
-                             rng.uniform(-4 * math.pi, 4 * math.pi, 20),
-                             np.sign(rng.uniform(-1, 1, 6)) * 10 ** rng.uniform(-9, -1, 6)])
+    angles = np.concatenate(
+        [
+            [0.0, 1e-10, -1e-10, table.L1, -table.L1],
+            rng.uniform(-4 * math.pi, 4 * math.pi, 20),
+            np.sign(rng.uniform(-1, 1, 6)) * 10 ** rng.uniform(-9, -1, 6),
+        ]
+    )
     for k_max in (1.0, 3.0):
         for angle in angles:
             path, info = _turn_path(table, float(angle), k_max, start=(1.0, 2.0, -0.4))
@@ -189,8 +204,9 @@ def test_zero_turn_is_an_empty_path():
 def test_small_and_large_classification_and_peak(limits, c):
     k_max = 2.0
     sigma, rho = limits.max_curvature_rate, limits.max_curvature_accel
-    tuning = tune(Limits(k_max, None if sigma is None else sigma * k_max ** 2,
-                         None if rho is None else rho * k_max ** 3), c)
+    tuning = tune(
+        Limits(k_max, None if sigma is None else sigma * k_max**2, None if rho is None else rho * k_max**3), c
+    )
     table = PoseTable(tuning)
     L1 = table.L1
     assert L1 == pytest.approx(tuning.transition_length * k_max, rel=1e-15)
@@ -251,6 +267,7 @@ def test_left_and_right_turns_are_mirror_images(limits, c):
 
 # -- 7. Path ----------------------------------------------------------------------------
 
+
 def _mixed_path():
     """line, small turn, 0 -> -0.3 -> arc -> 0, large turn, line: every kind of join."""
     tuning = tune(Limits(1.0, 0.8, 0.5), "auto")
@@ -285,8 +302,9 @@ def test_sample_positions_with_count():
     assert d.size == DEFAULT_SAMPLE_COUNT and d[0] == 0.0 and d[-1] == 3.0
 
 
-@pytest.mark.parametrize("length, step", [(3.0, 0.7), (1.0, 0.1), (0.3, 0.1), (10.0, 2.5),
-                                          (1.0 + 1e-13, 0.1), (5.0, 7.0)])
+@pytest.mark.parametrize(
+    "length, step", [(3.0, 0.7), (1.0, 0.1), (0.3, 0.1), (10.0, 2.5), (1.0 + 1e-13, 0.1), (5.0, 7.0)]
+)
 def test_sample_positions_with_step(length, step):
     s = sample_positions(length, step=step)
     assert s[0] == 0.0 and s[-1] == length
@@ -315,8 +333,11 @@ def test_curvature_is_continuous_across_segment_joins():
     tm = true_maxima(path)
     joins = path.s0[1:-1]
     assert joins.size == len(path.segments) - 1 >= 6
-    for key, scale in (("curvature", tm["curvature"]), ("curvature_rate", tm["curvature_rate"]),
-                       ("curvature_accel", tm["curvature_accel"])):
+    for key, scale in (
+        ("curvature", tm["curvature"]),
+        ("curvature_rate", tm["curvature_rate"]),
+        ("curvature_accel", tm["curvature_accel"]),
+    ):
         for left in (np.nextafter(joins, -np.inf), joins - 1e-9):
             a, b = path.sample(left)[key], path.sample(joins)[key]
             assert np.all(np.abs(a - b) <= JOIN_TOL * scale), key
@@ -334,8 +355,7 @@ def _dense_max(path, key):
         vals = np.abs(path.sample(s)[key])
         i = int(np.argmax(vals))
         h = g.length / (SAMPLES_PER_SEGMENT - 1)
-        fine = np.linspace(max(g.s0, s[i] - 2 * h), min(g.s0 + g.length, s[i] + 2 * h),
-                           REFINE_POINTS)
+        fine = np.linspace(max(g.s0, s[i] - 2 * h), min(g.s0 + g.length, s[i] + 2 * h), REFINE_POINTS)
         best = max(best, vals[i], np.abs(path.sample(fine)[key]).max())
     return best
 
@@ -378,7 +398,7 @@ def test_reintegrate_survives_another_thread_clearing_the_shared_memo(monkeypatc
 
     def integrate_then_clear(memo, shape, todo):
         real(memo, shape, todo)
-        for other in list(cp._ENDPOSES.values()):      # what a concurrent clear does
+        for other in list(cp._ENDPOSES.values()):  # what a concurrent clear does
             other.clear()
 
     monkeypatch.setattr(cp, "_integrate_into", integrate_then_clear)

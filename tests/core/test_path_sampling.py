@@ -17,14 +17,14 @@ from scipy.integrate import quad
 
 import smoothpath.core.geometry.path as path_mod
 from smoothpath.core.geometry.path import Path, reintegrate, sample_positions, true_maxima
-from smoothpath.core.planners.two_pose import plan_two_pose
 from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.geometry.turn import turn_pieces
+from smoothpath.core.planners.route import plan_route
+from smoothpath.core.planners.two_pose import plan_two_pose
 from smoothpath.core.profiles import make_profile
 from smoothpath.core.shapes.quadrature import transition_endpose, transition_endposes
-from smoothpath.core.planners.route import plan_route
 from smoothpath.core.shapes.shape import C_MAX, C_MIN, TanhTanShape
 from smoothpath.core.shapes.tuning import Limits, tune
-from smoothpath.core.geometry.turn import turn_pieces
 
 SEED = 23
 #: quad settings of the reference (absolute / relative, and subintervals).
@@ -41,8 +41,14 @@ JOIN_TOL = 1e-12
 #: Lines and arcs against their closed form about the centre (m), relative to max(1 m, length).
 ARC_TOL = 1e-12
 
-LIMITS = [(Limits(1.0, 1.0), "auto"), (Limits(1.0), "auto"), (Limits(2.0, 0.5, 0.3), "auto"),
-          (Limits(1.0, 0.6, 0.3), 3.0), (Limits(1.0), 0.2), (Limits(1.0), 10.0)]
+LIMITS = [
+    (Limits(1.0, 1.0), "auto"),
+    (Limits(1.0), "auto"),
+    (Limits(2.0, 0.5, 0.3), "auto"),
+    (Limits(1.0, 0.6, 0.3), 3.0),
+    (Limits(1.0), 0.2),
+    (Limits(1.0), 10.0),
+]
 LIMIT_IDS = ["sigma", "plain", "both", "both-c3", "c0.2", "c10"]
 _TABLES: dict = {}
 
@@ -55,6 +61,7 @@ def _table(limits, c) -> PoseTable:
 
 
 # -- the independent reference ----------------------------------------------------------
+
 
 def _reference_transition(k0, k1, L, c, start, u_values):
     """Poses at local arc lengths ``u_values`` of the transition k0 -> k1 over L from ``start``.
@@ -74,8 +81,10 @@ def _reference_transition(k0, k1, L, c, start, u_values):
         edges = np.linspace(0.0, u, max(2, int(math.ceil(u / REF_PIECE)) + 1))
         x, y, th = start
         for e0, e1 in zip(edges[:-1], edges[1:]):
+
             def phi(s, e0=e0, th=th):
                 return th + quad(k, e0, s, **opts)[0]
+
             x += quad(lambda s: math.cos(phi(s)), e0, e1, **opts)[0]
             y += quad(lambda s: math.sin(phi(s)), e0, e1, **opts)[0]
             th = phi(e1)
@@ -83,9 +92,14 @@ def _reference_transition(k0, k1, L, c, start, u_values):
     return np.array(out)
 
 
-TRANSITIONS = [            # (k0, k1, L): rises, falls, reversals, long turning transitions
-    (0.0, 1.0, 1.0), (1.0, 0.0, 1.0), (0.0, -0.7, 0.8), (-1.0, 1.0, 2.0), (0.5, 1.2, 3.0),
-    (2.0, -3.0, 5.0), (0.0, 1e-3, 0.5),
+TRANSITIONS = [  # (k0, k1, L): rises, falls, reversals, long turning transitions
+    (0.0, 1.0, 1.0),
+    (1.0, 0.0, 1.0),
+    (0.0, -0.7, 0.8),
+    (-1.0, 1.0, 2.0),
+    (0.5, 1.2, 3.0),
+    (2.0, -3.0, 5.0),
+    (0.0, 1e-3, 0.5),
 ]
 
 
@@ -98,8 +112,7 @@ def test_transition_samples_match_quad_reference(k0, k1, L, c):
     start = (0.7, -1.3, 0.4)
     path = Path([("transition", L, k0, k1)], start=start, heading_table=table.heading)
     rng = np.random.default_rng(SEED)
-    u = np.concatenate([[0.0, 1e-9 * L, 0.01 * L, 0.5 * L, 0.999 * L, L],
-                        rng.uniform(0.0, L, 4)])
+    u = np.concatenate([[0.0, 1e-9 * L, 0.01 * L, 0.5 * L, 0.999 * L, L], rng.uniform(0.0, L, 4)])
     ref = _reference_transition(k0, k1, L, c, start, u)
     got = path.sample(u)
     tol = REF_TOL * max(1.0, L)
@@ -114,16 +127,26 @@ def test_transition_samples_inside_a_turn_and_after_other_segments():
     frame come from the path) against the reference from its own start pose."""
     table = _table(Limits(1.0, 0.6, 0.3), 3.0)
     pieces, _ = turn_pieces(table, -2.5, 1.0)
-    pieces = [("line", 2.0, 0.0, 0.0), ("arc", 1.5, 0.4, 0.4)] + [
-        ("transition", 1.7, 0.4, 0.0)] + pieces + [("line", 0.5, 0.0, 0.0)]
+    pieces = (
+        [("line", 2.0, 0.0, 0.0), ("arc", 1.5, 0.4, 0.4)]
+        + [("transition", 1.7, 0.4, 0.0)]
+        + pieces
+        + [("line", 0.5, 0.0, 0.0)]
+    )
     path = Path(pieces, start=(10.0, -4.0, 2.9), heading_table=table.heading)
     for i, g in enumerate(path.segments):
         if g.kind != "transition":
             continue
         start = path.sample(g.s0)
         u = np.array([0.1, 0.37, 0.8, 1.0]) * g.length
-        ref = _reference_transition(g.curvature_start, g.curvature_end, g.length, g.c,
-                                    (float(start["x"]), float(start["y"]), float(start["heading"])), u)
+        ref = _reference_transition(
+            g.curvature_start,
+            g.curvature_end,
+            g.length,
+            g.c,
+            (float(start["x"]), float(start["y"]), float(start["heading"])),
+            u,
+        )
         got = path.sample(g.s0 + u)
         # the last sample is the join with the next segment: sampled there, exactly s0 + L
         tol = REF_TOL * max(1.0, path.length)
@@ -132,8 +155,13 @@ def test_transition_samples_inside_a_turn_and_after_other_segments():
 
 
 def test_lines_and_arcs_match_their_closed_form_about_the_centre():
-    pieces = [("line", 1.3, 0.0, 0.0), ("arc", 25.0, 0.8, 0.8), ("arc", 2.0, -1e-7, -1e-7),
-              ("arc", 3.0, -2.0, -2.0), ("line", 0.4, 0.0, 0.0)]
+    pieces = [
+        ("line", 1.3, 0.0, 0.0),
+        ("arc", 25.0, 0.8, 0.8),
+        ("arc", 2.0, -1e-7, -1e-7),
+        ("arc", 3.0, -2.0, -2.0),
+        ("line", 0.4, 0.0, 0.0),
+    ]
     start = (3.0, 1.0, -0.6)
     path = Path(pieces, start=start)
     s = np.linspace(0.0, path.length, 501)
@@ -142,7 +170,7 @@ def test_lines_and_arcs_match_their_closed_form_about_the_centre():
     want = {"x": [], "y": [], "heading": []}
     idx = np.clip(np.searchsorted(path.s0, s, side="right") - 1, 0, len(pieces) - 1)
     starts = []
-    for g in path.segments:                  # pose at every segment start, closed form
+    for g in path.segments:  # pose at every segment start, closed form
         starts.append((x, y, th))
         k, L = g.curvature_start, g.length
         if k == 0.0:
@@ -173,6 +201,7 @@ def test_lines_and_arcs_match_their_closed_form_about_the_centre():
 
 # -- planned paths: ends, continuity, consistency -------------------------------------------
 
+
 def _plans():
     """Paths of two-pose plans at several limits, routes and profiles (built once)."""
     out = []
@@ -189,8 +218,7 @@ def _plans():
             out.append(make_profile(table.tuning, table, kind).path)
     table = _table(Limits(1.0, 1.0), "auto")
     pts = rng.uniform(-20, 20, size=(8, 2))
-    out.append(plan_route(table, (0.0, 0.0, 0.3), [tuple(p) for p in pts], (5.0, 5.0, 1.0),
-                          crossing="mid_turn").path)
+    out.append(plan_route(table, (0.0, 0.0, 0.3), [tuple(p) for p in pts], (5.0, 5.0, 1.0), crossing="mid_turn").path)
     return out
 
 
@@ -223,8 +251,11 @@ def test_samples_are_continuous_across_every_join():
         tol = POSE_TOL * max(1.0, path.length)
         for key in ("x", "y", "heading"):
             assert np.max(np.abs(a[key] - b[key])) <= tol, key
-        for key, scale in (("curvature", tm["curvature"]), ("curvature_rate", tm["curvature_rate"]),
-                           ("curvature_accel", tm["curvature_accel"])):
+        for key, scale in (
+            ("curvature", tm["curvature"]),
+            ("curvature_rate", tm["curvature_rate"]),
+            ("curvature_accel", tm["curvature_accel"]),
+        ):
             assert np.max(np.abs(a[key] - b[key])) <= JOIN_TOL * max(scale, 1e-300), key
 
 
@@ -250,8 +281,11 @@ def test_samples_do_not_depend_on_order_batching_or_memo():
         ordered = path.sample(s[order])
         one = [path.sample(float(v)) for v in s[:8]]
         path_mod._PANELS.clear()
-        fresh = Path([(g.kind, g.length, g.curvature_start, g.curvature_end) for g in path.segments],
-                     start=path.start, heading_table=path.heading_table).sample(s)
+        fresh = Path(
+            [(g.kind, g.length, g.curvature_start, g.curvature_end) for g in path.segments],
+            start=path.start,
+            heading_table=path.heading_table,
+        ).sample(s)
         tol = POSE_TOL * max(1.0, path.length)
         for key in whole:
             assert np.array_equal(whole[key][order], ordered[key]), key
@@ -262,12 +296,19 @@ def test_samples_do_not_depend_on_order_batching_or_memo():
 
 # -- shapes of the output ----------------------------------------------------------------
 
+
 def test_output_shapes_follow_the_input():
     path = _plan_paths()[0]
     keys = {"x", "y", "heading", "curvature", "curvature_rate", "curvature_accel"}
     L = path.length
-    for s, shape in ((0.3 * L, ()), (np.float64(L), ()), ([0.0, L], (2,)), (np.zeros((3, 4)), (3, 4)),
-                     (np.linspace(0.0, L, 24).reshape(2, 3, 4), (2, 3, 4)), (np.zeros(0), (0,))):
+    for s, shape in (
+        (0.3 * L, ()),
+        (np.float64(L), ()),
+        ([0.0, L], (2,)),
+        (np.zeros((3, 4)), (3, 4)),
+        (np.linspace(0.0, L, 24).reshape(2, 3, 4), (2, 3, 4)),
+        (np.zeros(0), (0,)),
+    ):
         out = path.sample(s)
         assert set(out) == keys
         for key, v in out.items():
@@ -286,8 +327,7 @@ def test_output_shapes_follow_the_input():
 @pytest.mark.parametrize("heading_table", [False, True])
 def test_empty_path_samples_its_start_in_any_shape(heading_table):
     table = _table(Limits(1.0), "auto").heading if heading_table else None
-    path = Path([("line", 0.0, 0.0, 0.0), ("transition", 0.0, 0.0, 1.0)], start=(1.0, -2.0, 0.5),
-                heading_table=table)
+    path = Path([("line", 0.0, 0.0, 0.0), ("transition", 0.0, 0.0, 1.0)], start=(1.0, -2.0, 0.5), heading_table=table)
     assert path.segments == [] and path.length == 0.0 and path.end == (1.0, -2.0, 0.5)
     assert reintegrate(path) == (1.0, -2.0, 0.5)
     for s, shape in ((0.0, ()), (np.zeros((2, 3)), (2, 3)), ([0.0, 4.0], (2,))):
@@ -301,13 +341,19 @@ def test_empty_path_samples_its_start_in_any_shape(heading_table):
 
 # -- the fused shape derivatives ------------------------------------------------------------
 
+
 @pytest.mark.parametrize("c", [C_MIN, 0.5, 1.0, 2.7, C_MAX])
 def test_fused_shape_derivatives_equal_the_shape_methods(c):
     shape = TanhTanShape(c)
     rng = np.random.default_rng(SEED + 3)
-    v = np.concatenate([[0.0, 1e-300, 1e-12, 1e-3, 0.5, 1.0 - 1e-12, np.nextafter(1.0, 0.0), 1.0],
-                        rng.uniform(0.0, 1.0, 200), rng.uniform(0.0, 1e-2, 50),
-                        1.0 - rng.uniform(0.0, 1e-2, 50)])
+    v = np.concatenate(
+        [
+            [0.0, 1e-300, 1e-12, 1e-3, 0.5, 1.0 - 1e-12, np.nextafter(1.0, 0.0), 1.0],
+            rng.uniform(0.0, 1.0, 200),
+            rng.uniform(0.0, 1e-2, 50),
+            1.0 - rng.uniform(0.0, 1e-2, 50),
+        ]
+    )
     h, dh, d2h = path_mod._shape_derivs(shape, v)
     assert np.array_equal(h, shape.h(v))
     assert np.array_equal(dh, shape.dh(v))
@@ -333,6 +379,7 @@ def test_other_shapes_use_their_own_methods():
 
 # -- batched end poses ------------------------------------------------------------------------
 
+
 def test_batched_transition_endposes_equal_one_at_a_time():
     shape = TanhTanShape(1.7)
     rng = np.random.default_rng(SEED + 4)
@@ -352,15 +399,24 @@ def _reintegrate_one_at_a_time(path):
     th = path.start[2]
     for g in path.segments:
         if g.kind == "transition":
-            x, y, dth = transition_endpose(path.shape, g.curvature_start, g.curvature_end, g.length,
-                                           path_mod.CHECK_GRADED_LEVELS, path_mod.CHECK_NODES,
-                                           path_mod.CHECK_UNIFORM_PANELS)
+            x, y, dth = transition_endpose(
+                path.shape,
+                g.curvature_start,
+                g.curvature_end,
+                g.length,
+                path_mod.CHECK_GRADED_LEVELS,
+                path_mod.CHECK_NODES,
+                path_mod.CHECK_UNIFORM_PANELS,
+            )
             z += complex(x, y) * complex(math.cos(th), math.sin(th))
         else:
             k, L = g.curvature_start, g.length
             x = k * L
-            rel = complex(L, 0.0) if k == 0.0 else complex(math.sin(x) * (1.0 / k),
-                                                            2.0 * math.sin(0.5 * x) ** 2 * (1.0 / k))
+            rel = (
+                complex(L, 0.0)
+                if k == 0.0
+                else complex(math.sin(x) * (1.0 / k), 2.0 * math.sin(0.5 * x) ** 2 * (1.0 / k))
+            )
             z += rel * complex(math.cos(th), math.sin(th))
             dth = k * L
         th += dth
@@ -372,7 +428,7 @@ def test_reintegrate_equals_the_sequential_one_transition_at_a_time_pass():
         want = _reintegrate_one_at_a_time(path)
         path_mod._ENDPOSES.clear()
         assert reintegrate(path) == want
-        assert reintegrate(path) == want          # from the memo: the same bits
+        assert reintegrate(path) == want  # from the memo: the same bits
 
 
 def test_true_maxima_are_the_maxima_over_the_segments():
@@ -384,7 +440,7 @@ def test_true_maxima_are_the_maxima_over_the_segments():
             if g.kind == "transition":
                 d = abs(g.curvature_end - g.curvature_start)
                 want["curvature_rate"] = max(want["curvature_rate"], d * path.shape.max_dh / g.length)
-                want["curvature_accel"] = max(want["curvature_accel"], d * path.shape.max_d2h / g.length ** 2)
+                want["curvature_accel"] = max(want["curvature_accel"], d * path.shape.max_d2h / g.length**2)
         assert tm == want
 
 
@@ -427,8 +483,9 @@ FINE_UNIFORM, FINE_GRADED = 64, 20
 def _fine_endpose(shape, k0, k1, L):
     from smoothpath.core.shapes.quadrature import heading_nodes, panel_edges
 
-    v, w, H = heading_nodes(shape, panel_edges(max(FINE_UNIFORM, int(math.ceil((abs(k0) + abs(k1)) * L / 0.1))),
-                                               FINE_GRADED))
+    v, w, H = heading_nodes(
+        shape, panel_edges(max(FINE_UNIFORM, int(math.ceil((abs(k0) + abs(k1)) * L / 0.1))), FINE_GRADED)
+    )
     return L * np.sum(w * np.exp(1j * (k0 * L * v + (k1 - k0) * L * H)))
 
 
@@ -440,8 +497,9 @@ def test_reintegrate_rule_agrees_with_a_much_finer_rule(c):
     k0 = np.concatenate([np.zeros(12), rng.uniform(0.05, 1.0, 12), [1.0, 3.0]])
     k1 = np.concatenate([rng.uniform(0.05, 1.0, 12), np.zeros(12), [-1.0, 0.0]])
     L = np.concatenate([rng.uniform(0.02, 5.0, 24), [2.0, 12.0]])
-    x, y, _ = transition_endposes(shape, k0, k1, L, path_mod.CHECK_GRADED_LEVELS, path_mod.CHECK_NODES,
-                                  path_mod.CHECK_UNIFORM_PANELS)
+    x, y, _ = transition_endposes(
+        shape, k0, k1, L, path_mod.CHECK_GRADED_LEVELS, path_mod.CHECK_NODES, path_mod.CHECK_UNIFORM_PANELS
+    )
     for i in range(L.size):
         ref = _fine_endpose(shape, float(k0[i]), float(k1[i]), float(L[i]))
         assert abs(complex(x[i], y[i]) - ref) <= RULE_TOL * max(1.0, L[i]), (c, i)
@@ -451,16 +509,21 @@ def test_reintegrate_rule_agrees_with_a_much_finer_rule(c):
 def test_sampler_rule_agrees_with_a_much_finer_rule(limits, c, monkeypatch):
     table = _table(limits, c)
     rng = np.random.default_rng(SEED + 8)
-    pairs = [((*rng.uniform(-15, 15, 2), rng.uniform(-math.pi, math.pi)),
-              (*rng.uniform(-15, 15, 2), rng.uniform(-math.pi, math.pi))) for _ in range(8)]
-    pairs.append(((1.0, 2.0, 0.3), (1.2, 2.1, 0.5)))                       # small turns only
+    pairs = [
+        (
+            (*rng.uniform(-15, 15, 2), rng.uniform(-math.pi, math.pi)),
+            (*rng.uniform(-15, 15, 2), rng.uniform(-math.pi, math.pi)),
+        )
+        for _ in range(8)
+    ]
+    pairs.append(((1.0, 2.0, 0.3), (1.2, 2.1, 0.5)))  # small turns only
     got = []
     for a, b in pairs:
         path = plan_two_pose(table, a, b).path
         got.append((path.length, path.sample(np.linspace(0.0, path.length, 501))))
     monkeypatch.setattr(path_mod, "PANEL_GRADED_LEVELS", FINE_GRADED)
     monkeypatch.setattr(path_mod, "MIN_UNIFORM_PANELS", FINE_UNIFORM)
-    monkeypatch.setattr(path_mod, "_PANELS", {})                             # no panel table from the memo
+    monkeypatch.setattr(path_mod, "_PANELS", {})  # no panel table from the memo
     for (a, b), (length, out) in zip(pairs, got):
         path = plan_two_pose(table, a, b).path
         fine = path.sample(np.linspace(0.0, length, 501))
@@ -475,14 +538,19 @@ def test_prefetched_end_poses_are_the_bits_reintegrate_computes_path_by_path():
     path_mod._ENDPOSES.clear()
     path_mod.prefetch_endposes(paths)
     memo = {key: pose for shape_memo in path_mod._ENDPOSES.values() for key, pose in shape_memo.items()}
-    wanted = {(g.curvature_start, g.curvature_end, g.length) for path in paths for g in path.segments
-              if g.kind == "transition"}
-    assert wanted <= set(memo)                      # every transition is in the memo ...
-    for path in paths:                              # ... with the pose reintegrate integrates alone
+    wanted = {
+        (g.curvature_start, g.curvature_end, g.length)
+        for path in paths
+        for g in path.segments
+        if g.kind == "transition"
+    }
+    assert wanted <= set(memo)  # every transition is in the memo ...
+    for path in paths:  # ... with the pose reintegrate integrates alone
         for g in path.segments:
             if g.kind == "transition":
                 key = (g.curvature_start, g.curvature_end, g.length)
-                assert memo[key] == transition_endpose(path.shape, *key, path_mod.CHECK_GRADED_LEVELS,
-                                                       path_mod.CHECK_NODES, path_mod.CHECK_UNIFORM_PANELS)
+                assert memo[key] == transition_endpose(
+                    path.shape, *key, path_mod.CHECK_GRADED_LEVELS, path_mod.CHECK_NODES, path_mod.CHECK_UNIFORM_PANELS
+                )
     assert [reintegrate(path) for path in paths] == one_by_one
-    path_mod.prefetch_endposes([])                  # nothing to do
+    path_mod.prefetch_endposes([])  # nothing to do

@@ -8,13 +8,13 @@ import pytest
 from smoothpath.core.checks import path_checks
 from smoothpath.core.dubins import dubins_shortest
 from smoothpath.core.errors import InvalidInput
-from smoothpath.core.planners.two_pose import plan_two_pose
 from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.planners.two_pose import plan_two_pose
 from smoothpath.core.shapes.tuning import Limits, tune
 
-POS_TOL = 1e-9        # x max(1, 1/k_max), metres
-HEAD_TOL = 1e-9       # rad
-LEN_RTOL = 1e-12      # relative slack of the Dubins lower bound
+POS_TOL = 1e-9  # x max(1, 1/k_max), metres
+HEAD_TOL = 1e-9  # rad
+LEN_RTOL = 1e-12  # relative slack of the Dubins lower bound
 
 
 def _table(limits, c="auto"):
@@ -34,8 +34,7 @@ def _check(table, start, goal):
     return plan
 
 
-LIMITS = [Limits(1.0), Limits(1.0, 1.0), Limits(0.2, 0.05, 0.02), Limits(5.0, None, 200.0),
-          Limits(2.0, 3.0, 4.0)]
+LIMITS = [Limits(1.0), Limits(1.0, 1.0), Limits(0.2, 0.05, 0.02), Limits(5.0, None, 200.0), Limits(2.0, 3.0, 4.0)]
 
 
 @pytest.mark.parametrize("limits", LIMITS, ids=lambda l: f"{l}")
@@ -57,25 +56,29 @@ def test_paper_figure_13_lsr_turns():
     plan = plan_two_pose(table, start, goal, words=["LSR"])
     assert plan.word == "LSR"
     a1, a2 = plan.turns[0].angle / math.pi, plan.turns[1].angle / math.pi
-    assert abs(a1 - 0.662) < 5e-4 and abs(a2 + 0.495) < 5e-4      # NOTES.md point 8
+    assert abs(a1 - 0.662) < 5e-4 and abs(a2 + 0.495) < 5e-4  # NOTES.md point 8
     assert abs(plan.length - 16.678) < 5e-4
     assert abs(plan.dubins.length - 15.516) < 5e-4
     _check(table, start, goal)
 
 
-@pytest.mark.parametrize("goal", [
-    (0.0, 0.0, 0.0),                 # start equal to goal
-    (0.0, 0.0, math.pi),             # same point, opposite heading
-    (0.0, 0.0, 1e-9),                # same point, nearly the same heading
-    (-1.0, 0.0, 0.0),                # goal just behind
-    (-30.0, 0.0, math.pi),           # far behind, reversed
-    (0.3, 0.0, math.pi),             # hairpin
-    (5.0, 0.0, 0.0),                 # straight ahead
-    (2.0, 2.0, math.pi / 2),         # on the left turning circle's far side
-    (1e-12, -1e-12, 0.0),            # nearly coincident
-])
-@pytest.mark.parametrize("limits", [Limits(1.0), Limits(1.0, 0.05), Limits(1.0, None, 0.01)],
-                         ids=["nobounds", "smallsigma", "smallrho"])
+@pytest.mark.parametrize(
+    "goal",
+    [
+        (0.0, 0.0, 0.0),  # start equal to goal
+        (0.0, 0.0, math.pi),  # same point, opposite heading
+        (0.0, 0.0, 1e-9),  # same point, nearly the same heading
+        (-1.0, 0.0, 0.0),  # goal just behind
+        (-30.0, 0.0, math.pi),  # far behind, reversed
+        (0.3, 0.0, math.pi),  # hairpin
+        (5.0, 0.0, 0.0),  # straight ahead
+        (2.0, 2.0, math.pi / 2),  # on the left turning circle's far side
+        (1e-12, -1e-12, 0.0),  # nearly coincident
+    ],
+)
+@pytest.mark.parametrize(
+    "limits", [Limits(1.0), Limits(1.0, 0.05), Limits(1.0, None, 0.01)], ids=["nobounds", "smallsigma", "smallrho"]
+)
 def test_awkward_poses_get_valid_paths(goal, limits):
     plan = _check(_table(limits), (0.0, 0.0, 0.0), goal)
     if goal == (0.0, 0.0, 0.0):
@@ -102,8 +105,9 @@ def test_straight_ahead_in_any_frame_is_a_line_for_every_csc_word(words):
             assert chk["end_position_error"] <= POS_TOL and chk["end_heading_error"] <= HEAD_TOL, chk
             assert abs(plan.length - dist) <= 1e-12 * dist, (words, heading, dist, plan.word, plan.length)
             assert [g.kind for g in plan.path.segments] == ["line"]
-            assert plan.word == ("LSL" if words is None else next(w for w in ("LSL", "RSR", "LSR", "RSL")
-                                                                  if w in words))
+            assert plan.word == (
+                "LSL" if words is None else next(w for w in ("LSL", "RSR", "LSR", "RSL") if w in words)
+            )
 
 
 def test_deterministic():
@@ -118,7 +122,7 @@ def test_scaling_poses_and_curvature_scales_length():
     rng = np.random.default_rng(3)
     base = _table(Limits(1.0, 1.0, 2.0))
     for s in (0.01, 3.0, 250.0):
-        scaled = _table(Limits(1.0 / s, 1.0 / s ** 2, 2.0 / s ** 3))
+        scaled = _table(Limits(1.0 / s, 1.0 / s**2, 2.0 / s**3))
         for _ in range(5):
             st = (*rng.uniform(-6, 6, 2), rng.uniform(-3, 3))
             gl = (*rng.uniform(-6, 6, 2), rng.uniform(-3, 3))
@@ -130,14 +134,16 @@ def test_scaling_poses_and_curvature_scales_length():
 
 def test_length_tends_to_dubins_as_transitions_shrink():
     rng = np.random.default_rng(11)
-    pairs = [((*rng.uniform(-10, 10, 2), rng.uniform(-3, 3)),
-              (*rng.uniform(-10, 10, 2), rng.uniform(-3, 3))) for _ in range(20)]
+    pairs = [
+        ((*rng.uniform(-10, 10, 2), rng.uniform(-3, 3)), (*rng.uniform(-10, 10, 2), rng.uniform(-3, 3)))
+        for _ in range(20)
+    ]
     excess = []
     for sigma in (1.0, 10.0, 100.0, 1000.0, 1e4):
-        table = _table(Limits(1.0, sigma, sigma ** 1.5))
+        table = _table(Limits(1.0, sigma, sigma**1.5))
         ex = [plan_two_pose(table, s, g).length - dubins_shortest(s, g, 1.0).length for s, g in pairs]
         excess.append(max(ex))
-        if sigma >= 10.0:       # two turns, each at most about one transition longer
+        if sigma >= 10.0:  # two turns, each at most about one transition longer
             assert max(ex) <= 2.5 * table.L1, (sigma, max(ex), table.L1)
     assert all(b < a for a, b in zip(excess, excess[1:])), excess
     assert excess[-1] < 0.01
@@ -174,7 +180,7 @@ def test_cache_shares_a_normalised_table_but_keeps_each_scale():
 
     cache = PoseTableCache(4)
     one = cache.get(tune(Limits(1.0)))
-    half = cache.get(tune(Limits(0.5)))            # same normalised shape, other scale
+    half = cache.get(tune(Limits(0.5)))  # same normalised shape, other scale
     assert cache.stats()["size"] == 1 and half.tuning.k_max == 0.5 and one.tuning.k_max == 1.0
     start, goal = (0.0, 0.0, 0.0), (3.0, 4.0, 1.0)
     a = plan_two_pose(one, start, goal)
@@ -185,7 +191,8 @@ def test_cache_shares_a_normalised_table_but_keeps_each_scale():
 
 
 def test_best_candidate_is_the_shortest_by_rank_ties_to_the_earlier_word():
-    from smoothpath.core.words.candidates import SMOOTH_WORDS, best_candidate, rank as _rank
+    from smoothpath.core.words.candidates import SMOOTH_WORDS, best_candidate
+    from smoothpath.core.words.candidates import rank as _rank
 
     rng = np.random.default_rng(3)
     for _ in range(2000):

@@ -15,9 +15,9 @@ from scipy.integrate import quad
 from smoothpath.core.geometry.path import Path
 from smoothpath.core.geometry.pose_table import BETA_MAX, HeadingTable, PoseTable
 from smoothpath.core.geometry.table_cache import PoseTableCache
+from smoothpath.core.geometry.turn import turn_pieces
 from smoothpath.core.shapes.shape import TanhTanShape
 from smoothpath.core.shapes.tuning import Limits, tune
-from smoothpath.core.geometry.turn import turn_pieces
 
 SEED = 7
 #: Tunings with very different normalised shapes: (limits, c).
@@ -27,7 +27,7 @@ TUNINGS = [
     (Limits(1.0), 10.0),
     (Limits(1.0, 1.0), "auto"),
     (Limits(1.0, None, 1.0), "auto"),
-    (Limits(1.0, 0.1, 0.01), "auto"),      # long transition: table up to BETA_MAX
+    (Limits(1.0, 0.1, 0.01), "auto"),  # long transition: table up to BETA_MAX
     (Limits(1.0, 30.0, 0.05), 3.0),
     (Limits(1.0, 0.05, 30.0), 0.5),
 ]
@@ -79,7 +79,7 @@ def _chord_fd(table, d, h):
 def _law_switch(table):
     """delta where the binding small-turn law switches (sqrt(d/p) = (d/q)^(2/3))."""
     if table.p > 0 and table.q > 0:
-        return table.q ** 4 / table.p ** 3
+        return table.q**4 / table.p**3
     return None
 
 
@@ -129,8 +129,7 @@ def test_heading_table_matches_quad_of_h(c):
     got = H(v)
     assert got.shape == v.shape
     for vi, gi in zip(v, got):
-        ref, _ = quad(lambda x: float(shape.h(x)), 0.0, vi, epsabs=QUAD_EPS, epsrel=QUAD_EPS,
-                      limit=200)
+        ref, _ = quad(lambda x: float(shape.h(x)), 0.0, vi, epsabs=QUAD_EPS, epsrel=QUAD_EPS, limit=200)
         assert abs(gi - ref) <= H_TOL, (c, vi)
 
 
@@ -158,10 +157,10 @@ def test_cache_returns_same_object_for_same_key():
     cache = PoseTableCache(maxsize=4)
     t1 = cache.get(tune(Limits(1.0, 1.0, 1.0)))
     t2 = cache.get(tune(Limits(1.0, 1.0, 1.0)))
-    t3 = cache.get(tune(Limits(2.0, 4.0, 8.0)))      # same normalised shape, other scale
+    t3 = cache.get(tune(Limits(2.0, 4.0, 8.0)))  # same normalised shape, other scale
     assert t1 is t2
-    assert t3.key == t1.key and t3.heading is t1.heading and t3._C is t1._C   # arrays shared
-    assert t3.tuning.k_max == 2.0 and t1.tuning.k_max == 1.0                 # scale kept
+    assert t3.key == t1.key and t3.heading is t1.heading and t3._C is t1._C  # arrays shared
+    assert t3.tuning.k_max == 2.0 and t1.tuning.k_max == 1.0  # scale kept
     assert cache.misses == 1 and cache.hits == 2
 
 
@@ -170,12 +169,12 @@ def test_cache_evicts_least_recently_used_at_maxsize():
     ta, tb, tc = (tune(Limits(1.0, s)) for s in (0.5, 1.0, 2.0))
     A = cache.get(ta)
     B = cache.get(tb)
-    assert cache.get(ta) is A                 # A is now most recent
-    cache.get(tc)                             # evicts B
+    assert cache.get(ta) is A  # A is now most recent
+    cache.get(tc)  # evicts B
     assert cache.stats()["size"] == 2
-    assert cache.get(ta) is A                 # still cached
+    assert cache.get(ta) is A  # still cached
     misses = cache.misses
-    B2 = cache.get(tb)                        # B was evicted: rebuilt
+    B2 = cache.get(tb)  # B was evicted: rebuilt
     assert cache.misses == misses + 1
     assert B2 is not B
     assert cache.stats()["size"] == 2
@@ -208,9 +207,11 @@ def test_turn_classification_against_L1():
     assert g.kind == "large" and g.arc == pytest.approx(1.0, rel=1e-15)
 
 
-@pytest.mark.parametrize("limits, c", [(Limits(1.0, 0.1, 0.01), "auto"), (Limits(1.0, 0.05), "auto"),
-                                       (Limits(1.0, 0.05, 30.0), 0.5)],
-                         ids=["both-auto", "sigma-auto", "both-c0.5"])
+@pytest.mark.parametrize(
+    "limits, c",
+    [(Limits(1.0, 0.1, 0.01), "auto"), (Limits(1.0, 0.05), "auto"), (Limits(1.0, 0.05, 30.0), 0.5)],
+    ids=["both-auto", "sigma-auto", "both-c0.5"],
+)
 def test_chord_of_small_turns_beyond_beta_max_matches_turn_geometry(limits, c):
     """Small turns with BETA_MAX < delta < L1 (L1 > 8 pi for slow rate bounds)."""
     table = _table(limits, c)
@@ -232,12 +233,17 @@ def test_chord_cs_of_a_few_turns_is_bit_for_bit_its_numpy_branches(limits, c):
     table = _table(limits, c)
     rng = np.random.default_rng(SEED)
     # small and large turns mixed, the ends of both ranges, and the L1 boundary itself
-    top = max(2.0 * math.pi, table.L1 + 1.0)                         # some transitions are longer than 2 pi
-    d = np.concatenate([rng.uniform(0.0, table.L1, 300), rng.uniform(table.L1, top, 300),
-                        [0.0, 1e-300, 1e-12, table.L1, np.nextafter(table.L1, 0.0), top]])
+    top = max(2.0 * math.pi, table.L1 + 1.0)  # some transitions are longer than 2 pi
+    d = np.concatenate(
+        [
+            rng.uniform(0.0, table.L1, 300),
+            rng.uniform(table.L1, top, 300),
+            [0.0, 1e-300, 1e-12, table.L1, np.nextafter(table.L1, 0.0), top],
+        ]
+    )
     rng.shuffle(d)
     e = np.exp(0.5j * d)
-    many_c, many_d = table.chord_cs(d, e.real, e.imag)               # numpy branches
+    many_c, many_d = table.chord_cs(d, e.real, e.imag)  # numpy branches
     sizes = [n for n in range(1, 45)] + [3, 7, 12]
     start = 0
     for n in sizes:
@@ -276,7 +282,7 @@ def test_chord_value_is_the_chord_of_chord_cs_bit_for_bit(limits, c):
 
 
 def test_cs_with_derivs_is_the_table_inside_and_direct_quadrature_beyond():
-    table = _table(Limits(1.0, 0.1, 0.01), "auto")      # a long transition: the table ends at BETA_MAX
+    table = _table(Limits(1.0, 0.1, 0.01), "auto")  # a long transition: the table ends at BETA_MAX
     beta = np.concatenate([np.linspace(0.0, table.beta_max, 7), table.beta_max * np.array([1.1, 1.5])])
     C, dC, S, dS = table.cs_with_derivs(beta)
     inside = beta <= table.beta_max

@@ -14,6 +14,7 @@ import pytest
 from smoothpath.core.errors import InvalidInput
 from smoothpath.core.geometry.path import Path
 from smoothpath.core.geometry.pose_table import HeadingTable, PoseTable
+from smoothpath.core.geometry.turn import turn_pieces
 from smoothpath.core.profiles import (
     MAX_TURN_ANGLE,
     make_profile,
@@ -24,7 +25,6 @@ from smoothpath.core.profiles import (
 )
 from smoothpath.core.shapes.shape import TanhTanShape
 from smoothpath.core.shapes.tuning import Limits, tune
-from smoothpath.core.geometry.turn import turn_pieces
 
 SEED = 3
 #: Random paper parameter sets.
@@ -72,8 +72,7 @@ def test_paper_closed_forms_match_sampled_transition():
             u = L * rng.uniform(0.0, 1.0, SAMPLES)
             out = path.sample(u)
             k, dk, d2k = _paper_derivatives(a, b, c, d, f, s1 + u)
-            for got, want in ((out["curvature"], k), (out["curvature_rate"], dk),
-                              (out["curvature_accel"], d2k)):
+            for got, want in ((out["curvature"], k), (out["curvature_rate"], dk), (out["curvature_accel"], d2k)):
                 scale = np.abs(want).max()
                 assert np.abs(got - want).max() <= PAPER_FORM_REL_TOL * scale, (a, b, c, d, f)
 
@@ -114,8 +113,12 @@ def test_figure_4_parameters_give_interval_minus_one_to_zero():
 
 # -- make_profile ------------------------------------------------------------------------
 
-TUNINGS = [(Limits(1.0), 1.0), (Limits(2.0, 3.0), "auto"), (Limits(0.5, None, 0.1), "auto"),
-           (Limits(4.0, 20.0, 50.0), 2.0)]
+TUNINGS = [
+    (Limits(1.0), 1.0),
+    (Limits(2.0, 3.0), "auto"),
+    (Limits(0.5, None, 0.1), "auto"),
+    (Limits(4.0, 20.0, 50.0), 2.0),
+]
 TUNING_IDS = ["unit", "sigma", "rho", "both"]
 #: A slow rate bound: the full transition turns by L1 ~ 28 rad > BETA_MAX = 8 pi.
 LONG = (Limits(1.0, 0.05), "auto")
@@ -135,9 +138,11 @@ def _end_curvatures(prof):
 def test_rise_fall_reversal_end_curvatures_and_length(limits, c):
     tuning, table = _setup(limits, c)
     k = tuning.k_max
-    cases = {"rise": ((0.0, k), tuning.transition_length),
-             "fall": ((k, 0.0), tuning.transition_length),
-             "reversal": ((-k, k), tuning.length_hat(2.0) / k)}
+    cases = {
+        "rise": ((0.0, k), tuning.transition_length),
+        "fall": ((k, 0.0), tuning.transition_length),
+        "reversal": ((-k, k), tuning.length_hat(2.0) / k),
+    }
     for kind, (ends, length) in cases.items():
         prof = make_profile(tuning, table, kind)
         assert _end_curvatures(prof) == pytest.approx(ends, abs=1e-15 * k)
@@ -156,8 +161,7 @@ def test_turn_profile_end_curvatures_and_length(limits, c):
         prof = make_profile(tuning, table, "turn", turn_angle=angle)
         if angle != 0.0:
             assert _end_curvatures(prof) == (0.0, 0.0)
-        assert prof.parameters["transition_length"] == pytest.approx(tuning.transition_length,
-                                                                     rel=1e-15)
+        assert prof.parameters["transition_length"] == pytest.approx(tuning.transition_length, rel=1e-15)
         assert prof.turn["angle"] == angle
         assert prof.turn["kind"] == ("small" if abs(angle) < table.L1 else "large")
         assert prof.turn["direction"] == ("L" if angle >= 0 else "R")
@@ -180,8 +184,7 @@ def test_fall_is_the_mirror_of_the_rise(limits, c):
     rise = make_profile(tuning, table, "rise").path
     fall = make_profile(tuning, table, "fall").path
     u = np.linspace(0.0, L, 101)
-    assert np.allclose(fall.sample(u)["curvature"], rise.sample(L - u)["curvature"],
-                       rtol=0, atol=1e-12 * tuning.k_max)
+    assert np.allclose(fall.sample(u)["curvature"], rise.sample(L - u)["curvature"], rtol=0, atol=1e-12 * tuning.k_max)
 
 
 def test_paper_form_of_figure_4_equals_the_unit_rise():
@@ -201,8 +204,7 @@ def test_paper_form_of_figure_4_equals_the_unit_rise():
     assert (rise.parameters["s1"], rise.parameters["s2"]) == (0.0, 1.0)
     s = np.linspace(0.0, 1.0, 201)
     for key in ("curvature", "curvature_rate", "curvature_accel", "x", "y", "heading"):
-        assert np.allclose(paper.path.sample(s)[key], rise.path.sample(s)[key],
-                           rtol=0, atol=1e-13), key
+        assert np.allclose(paper.path.sample(s)[key], rise.path.sample(s)[key], rtol=0, atol=1e-13), key
 
 
 @pytest.mark.parametrize("limits, c", TUNINGS, ids=TUNING_IDS)
@@ -265,9 +267,16 @@ def test_turn_angle_of_four_pi_is_accepted(angle):
     assert prof.end_pose[2] == pytest.approx(angle, abs=1e-12)
 
 
-@pytest.mark.parametrize("kw, field", [({"c": 0.1}, "paper.c"), ({"c": 11.0}, "paper.c"),
-                                       ({"d": 0.0}, "paper.d"), ({"d": -1.0}, "paper.d"),
-                                       ({"d": float("inf")}, "paper.d")])
+@pytest.mark.parametrize(
+    "kw, field",
+    [
+        ({"c": 0.1}, "paper.c"),
+        ({"c": 11.0}, "paper.c"),
+        ({"d": 0.0}, "paper.d"),
+        ({"d": -1.0}, "paper.d"),
+        ({"d": float("inf")}, "paper.d"),
+    ],
+)
 def test_invalid_paper_parameters_name_their_field(kw, field):
     args = dict(a=0.5, b=0.5, c=1.0, d=math.pi, f=0.5 * math.pi)
     args.update(kw)

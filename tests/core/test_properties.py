@@ -7,32 +7,32 @@ raises the documented InvalidInput (poses too far apart to represent).
 
 import math
 
-from hypothesis import HealthCheck, example, given, settings, strategies as st
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
 
 from smoothpath.core.checks import path_checks
 from smoothpath.core.dubins import dubins_shortest
 from smoothpath.core.errors import InvalidInput
-from smoothpath.core.planners.two_pose import MAX_NORMALISED_DISTANCE, plan_two_pose
 from smoothpath.core.geometry.table_cache import PoseTableCache
+from smoothpath.core.planners.two_pose import MAX_NORMALISED_DISTANCE, plan_two_pose
 from smoothpath.core.shapes.tuning import Limits, tune
 
-POS_TOL = 1e-9          # x max(1, 1/k_max) m
-HEAD_TOL = 1e-9         # rad
+POS_TOL = 1e-9  # x max(1, 1/k_max) m
+HEAD_TOL = 1e-9  # rad
 CACHE = PoseTableCache(16)
-SETTINGS = settings(max_examples=150, deadline=None, derandomize=True,
-                    suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=150, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 
-scales = st.sampled_from([1e-6, 1e-3, 1.0, 10.0, 1e3, 1e6])      # turning radius (m)
+scales = st.sampled_from([1e-6, 1e-3, 1.0, 10.0, 1e3, 1e6])  # turning radius (m)
 headings = st.floats(-math.pi, math.pi, allow_nan=False)
-unit = st.floats(-40.0, 40.0, allow_nan=False)                    # in turning radii
+unit = st.floats(-40.0, 40.0, allow_nan=False)  # in turning radii
 shapes = st.sampled_from([(None, None), (1.0, None), (None, 1.0), (1.0, 1.0), (0.2, 0.05)])
-offsets = st.floats(-1e6, 1e6, allow_nan=False)                   # absolute placement, radii
+offsets = st.floats(-1e6, 1e6, allow_nan=False)  # absolute placement, radii
 
 
 def _table(scale, shape):
     k = 1.0 / scale
     sig = None if shape[0] is None else shape[0] * k * k
-    rho = None if shape[1] is None else shape[1] * k ** 3
+    rho = None if shape[1] is None else shape[1] * k**3
     return CACHE.get(tune(Limits(k, sig, rho)))
 
 
@@ -54,9 +54,9 @@ def _check(table, start, goal):
 
 @SETTINGS
 @given(scales, shapes, offsets, offsets, headings, unit, unit, headings)
-@example(1.0, (1.0, None), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)            # start == goal
-@example(1.0, (1.0, None), 0.0, 0.0, 0.0, 0.0, 0.0, math.pi)        # U-turn on the spot
-@example(1e6, (None, 1.0), 1e6, -1e6, 1.0, 2.0, 0.0, -2.0)          # huge scale and offset
+@example(1.0, (1.0, None), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)  # start == goal
+@example(1.0, (1.0, None), 0.0, 0.0, 0.0, 0.0, 0.0, math.pi)  # U-turn on the spot
+@example(1e6, (None, 1.0), 1e6, -1e6, 1.0, 2.0, 0.0, -2.0)  # huge scale and offset
 def test_any_poses_get_a_valid_path(scale, shape, ox, oy, h0, dx, dy, h1):
     table = _table(scale, shape)
     start = (ox * scale, oy * scale, h0)

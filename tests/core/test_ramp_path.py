@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from smoothpath.core.guidance import cost_terms
 from smoothpath.core.geometry.path import Path, reintegrate, segment_piece, true_maxima
-from smoothpath.core.planners.two_pose import plan_two_pose
 from smoothpath.core.geometry.table_cache import PoseTableCache
+from smoothpath.core.guidance import cost_terms
+from smoothpath.core.planners.two_pose import plan_two_pose
 from smoothpath.core.shapes.ramp_shape import integrals_at, ramp_phase
 from smoothpath.core.shapes.tuning import Limits, tune
 
@@ -38,8 +38,8 @@ def _table(limits):
 
 
 def _reference(shape, k0, k1, L, r, start, u_values):
-    J = lambda x: integrals_at(shape.bump, x)[1]   # noqa: E731
-    phi = lambda s: start[2] + float(ramp_phase(k0, k1, L, r, s, J, shape.J1))   # noqa: E731
+    J = lambda x: integrals_at(shape.bump, x)[1]  # noqa: E731
+    phi = lambda s: start[2] + float(ramp_phase(k0, k1, L, r, s, J, shape.J1))  # noqa: E731
     out = []
     for u in u_values:
         pts = [p for p in (r, L - r) if 0.0 < p < u]
@@ -49,8 +49,16 @@ def _reference(shape, k0, k1, L, r, start, u_values):
     return np.array(out)
 
 
-@pytest.mark.parametrize("k0, k1, L, r", [(0.0, 1.0, 1.1407, 0.1407), (1.0, -1.0, 2.1407, 0.1407),
-                                          (0.2, 0.9, 0.6, 0.3), (0.0, -1.0, 1.0, 0.0), (0.7, 0.1, 3.0, 1.2)])
+@pytest.mark.parametrize(
+    "k0, k1, L, r",
+    [
+        (0.0, 1.0, 1.1407, 0.1407),
+        (1.0, -1.0, 2.1407, 0.1407),
+        (0.2, 0.9, 0.6, 0.3),
+        (0.0, -1.0, 1.0, 0.0),
+        (0.7, 0.1, 3.0, 1.2),
+    ],
+)
 def test_ramp_samples_match_the_quad_reference(k0, k1, L, r):
     table = _table(LIMITS[0])
     start = (1.5, -2.0, 0.7)
@@ -84,12 +92,12 @@ def test_planned_paths_are_continuous_and_within_their_maxima(limits):
         m = true_maxima(path)
         scale = {key: max(1.0, v) if math.isfinite(v) else 1.0 for key, v in m.items()}
         eps = 1e-12 * max(1.0, path.length)
-        for g in segs[1:]:                    # both sides of every join
+        for g in segs[1:]:  # both sides of every join
             a = path.sample(np.array([np.nextafter(g.s0, -np.inf), g.s0]))
             for key in ("x", "y", "heading"):
                 assert abs(a[key][1] - a[key][0]) < POSE_TOL * max(1.0, path.length)
             assert abs(a["curvature"][1] - a["curvature"][0]) < JOIN_TOL * scale["curvature"] + eps
-            if tuning.ramp_length > 0.0:      # C-infinity: rate and acceleration continuous too
+            if tuning.ramp_length > 0.0:  # C-infinity: rate and acceleration continuous too
                 for key in ("curvature_rate", "curvature_accel"):
                     assert abs(a[key][1] - a[key][0]) < JOIN_TOL * scale[key] + 1e-9
         s = np.linspace(0.0, path.length, 4001)
@@ -112,7 +120,7 @@ def test_clothoid_limit_has_unbounded_acceleration_and_zero_samples():
     m = true_maxima(plan.path)
     assert m["curvature_accel"] == math.inf
     smp = plan.path.sample(np.linspace(0.0, plan.length, 2001))
-    assert np.all(smp["curvature_accel"] == 0.0)       # between the joints the clothoid is linear
+    assert np.all(smp["curvature_accel"] == 0.0)  # between the joints the clothoid is linear
     assert np.abs(smp["curvature_rate"]).max() <= 1.0
 
 

@@ -72,7 +72,7 @@ def test_reference_H_and_J_match_quad(c):
         Hq = quad(lambda t: float(bump.h(t)), 0.0, xi, epsabs=1e-16, epsrel=1e-15, limit=400)[0]
         Jq = quad(lambda t: (xi - t) * float(bump.h(t)), 0.0, xi, epsabs=1e-16, epsrel=1e-15, limit=400)[0]
         assert abs(Hi - Hq) < QUAD_TOL and abs(Ji - Jq) < QUAD_TOL
-    assert H[-1] == pytest.approx(0.5, abs=1e-15)        # beta(x) + beta(1 - x) = 1
+    assert H[-1] == pytest.approx(0.5, abs=1e-15)  # beta(x) + beta(1 - x) = 1
 
 
 def test_checked_figures_at_rho_10():
@@ -80,25 +80,33 @@ def test_checked_figures_at_rho_10():
     assert abs(tuning.ramp_length - R_RHO10) < FIGURE_TOL
     assert abs(tuning.transition_length - L_RHO10) < FIGURE_TOL
     bump = tune(Limits(1.0, 1.0, 10.0))
-    assert tuning.transition_length < bump.transition_length            # 1.1407 against 1.4066
+    assert tuning.transition_length < bump.transition_length  # 1.1407 against 1.4066
     _, _, heading = ramp_endpose(tuning.shape, 0.0, 1.0, tuning.transition_length, tuning.ramp_length)
     assert abs(heading - HEADING_RHO10) < FIGURE_TOL
     assert heading == pytest.approx(0.5 * tuning.transition_length, rel=1e-15)
 
 
-@pytest.mark.parametrize("k0, k1, L, r", [(0.0, 1.0, 1.140663, 0.140663), (1.0, -1.0, 2.14, 0.14),
-                                          (0.3, -0.7, 0.5, 0.25), (0.2, 1.1, 3.0, 0.4), (2.0, -3.0, 7.0, 1.0)])
+@pytest.mark.parametrize(
+    "k0, k1, L, r",
+    [
+        (0.0, 1.0, 1.140663, 0.140663),
+        (1.0, -1.0, 2.14, 0.14),
+        (0.3, -0.7, 0.5, 0.25),
+        (0.2, 1.1, 3.0, 0.4),
+        (2.0, -3.0, 7.0, 1.0),
+    ],
+)
 def test_ramp_meets_its_formulas_on_a_dense_grid(k0, k1, L, r):
     shape = _shape()
     s = np.linspace(0.0, L, DENSE)
     k, dk, d2k = ramp_curvature(k0, k1, L, r, s, _reference_H(shape), shape.bump.h_derivs)
     S = (k1 - k0) / (L - r)
     assert k[0] == pytest.approx(k0, abs=1e-15) and k[-1] == pytest.approx(k1, abs=1e-14)
-    assert np.abs(dk).max() == pytest.approx(abs(S), rel=1e-12)          # the plateau holds S
+    assert np.abs(dk).max() == pytest.approx(abs(S), rel=1e-12)  # the plateau holds S
     assert np.abs(d2k).max() == pytest.approx(float(ramp_accel(shape, k1 - k0, L, r)), rel=MAX_REL_TOL)
     assert np.abs(d2k).max() <= float(ramp_accel(shape, k1 - k0, L, r)) * (1 + 1e-12)
-    np.testing.assert_allclose(k + k[::-1], k0 + k1, atol=1e-13)        # symmetric about the middle
-    assert dk[0] == 0.0 and dk[-1] == 0.0 and d2k[0] == 0.0 and d2k[-1] == 0.0   # joins smoothly
+    np.testing.assert_allclose(k + k[::-1], k0 + k1, atol=1e-13)  # symmetric about the middle
+    assert dk[0] == 0.0 and dk[-1] == 0.0 and d2k[0] == 0.0 and d2k[-1] == 0.0  # joins smoothly
     # phi' = k and k' = d k / ds by finite differences
     phi = ramp_phase(k0, k1, L, r, s, _reference_J(shape), shape.J1)
     h = s[1] - s[0]
@@ -118,12 +126,21 @@ def test_clothoid_limit_is_the_fresnel_clothoid():
     assert float(ramp_accel(shape, 1.0, 1.0, 0.0)) == math.inf
 
 
-@pytest.mark.parametrize("k0, k1, L, r", [(0.0, 1.0, 1.14, 0.14), (1.0, -1.0, 2.14, 0.14), (0.3, -0.7, 0.5, 0.25),
-                                          (2.0, -3.0, 7.0, 1.0), (0.0, 0.05, 0.1, 0.05), (0.1, 0.9, 2.0, 0.0)])
+@pytest.mark.parametrize(
+    "k0, k1, L, r",
+    [
+        (0.0, 1.0, 1.14, 0.14),
+        (1.0, -1.0, 2.14, 0.14),
+        (0.3, -0.7, 0.5, 0.25),
+        (2.0, -3.0, 7.0, 1.0),
+        (0.0, 0.05, 0.1, 0.05),
+        (0.1, 0.9, 2.0, 0.0),
+    ],
+)
 def test_end_pose_matches_quad_of_the_heading(k0, k1, L, r):
     shape = _shape()
     J = _reference_J(shape)
-    f = lambda s: complex(np.exp(1j * ramp_phase(k0, k1, L, r, s, J, shape.J1)))   # noqa: E731
+    f = lambda s: complex(np.exp(1j * ramp_phase(k0, k1, L, r, s, J, shape.J1)))  # noqa: E731
     points = [p for p in (r, L - r) if 0.0 < p < L]
     re = quad(lambda s: f(s).real, 0.0, L, epsabs=1e-15, epsrel=1e-15, limit=500, points=points)[0]
     im = quad(lambda s: f(s).imag, 0.0, L, epsabs=1e-15, epsrel=1e-15, limit=500, points=points)[0]
@@ -139,7 +156,7 @@ def test_square_integrals_match_quad():
     shape = _shape()
     H = _reference_H(shape)
     for k0, k1, L, r in [(0.2, 1.1, 1.14, 0.14), (1.0, -1.0, 2.0, 1.0), (0.0, 1.0, 1.0, 0.0)]:
-        k = lambda s: ramp_curvature(k0, k1, L, r, s, H, shape.bump.h_derivs)   # noqa: E731
+        k = lambda s: ramp_curvature(k0, k1, L, r, s, H, shape.bump.h_derivs)  # noqa: E731
         pts = [p for p in (r, L - r) if 0.0 < p < L]
         ik2 = quad(lambda s: float(k(s)[0]) ** 2, 0.0, L, points=pts, epsabs=1e-14, limit=400)[0]
         ikp2 = quad(lambda s: float(k(s)[1]) ** 2, 0.0, L, points=pts, epsabs=1e-14, limit=400)[0]
@@ -169,13 +186,13 @@ def test_tuned_ramp_is_the_shortest_ramp_meeting_both_bounds(sigma, rho):
 
 def test_small_turn_rule_and_limits_without_bounds():
     t = tune(Limits(1.0, 1.0, 10.0), family="ramp")
-    A_s = t.r0_hat / t.p_hat                                  # where both laws meet
+    A_s = t.r0_hat / t.p_hat  # where both laws meet
     assert t.length_hat(A_s * (1 - 1e-9)) == pytest.approx(t.length_hat(A_s * (1 + 1e-9)), rel=1e-8)
-    assert t.ramp_hat(0.05) == pytest.approx(0.5 * t.length_hat(0.05), rel=1e-15)   # no plateau
+    assert t.ramp_hat(0.05) == pytest.approx(0.5 * t.length_hat(0.05), rel=1e-15)  # no plateau
     assert t.ramp_hat(0.5) == t.r0_hat
     clothoid = tune(Limits(2.0, 3.0), family="ramp")
     assert clothoid.ramp_length == 0.0 and clothoid.transition_length == pytest.approx(2.0 / 3.0, rel=1e-11)
-    assert clothoid.max_curvature_accel == math.inf            # unbounded
+    assert clothoid.max_curvature_accel == math.inf  # unbounded
     neither = tune(Limits(2.0), family="ramp")
     assert neither.transition_length == pytest.approx(0.5, rel=1e-15) and neither.ramp_length == 0.0
     rho_only = tune(Limits(1.0, None, 1.0), family="ramp")

@@ -18,27 +18,27 @@ import numpy as np
 import pytest
 
 import smoothpath.core.planners.batch as batch
+import smoothpath.core.planners.near as near
 import smoothpath.core.words.ccc_bounds as bounds
 import smoothpath.core.words.ccc_occupancy as occupancy
 import smoothpath.core.words.ccc_words as ccc_words
-import smoothpath.core.planners.near as near
-from smoothpath.core.words import ccc_newton
 from smoothpath.core.checks import path_checks
-from smoothpath.core.words.dip_words import dip_pair, dip_pair_many, dip_pieces
 from smoothpath.core.dubins import dubins_shortest
-from smoothpath.core.words.fast_csc import FAR_FACTOR
 from smoothpath.core.geometry.path import Path, reintegrate, true_maxima
-from smoothpath.core.planners.two_pose import SMOOTH_WORDS, best_candidate, best_elements, plan_two_pose
 from smoothpath.core.geometry.table_cache import PoseTableCache
-from smoothpath.core.words.reversal_words import reversal_ccc_many, reversal_pieces
 from smoothpath.core.planners.route import plan_route, waypoint_errors
+from smoothpath.core.planners.two_pose import SMOOTH_WORDS, best_candidate, best_elements, plan_two_pose
 from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.words import ccc_newton
+from smoothpath.core.words.dip_words import dip_pair, dip_pair_many, dip_pieces
+from smoothpath.core.words.fast_csc import FAR_FACTOR
+from smoothpath.core.words.reversal_words import reversal_ccc_many, reversal_pieces
 
 TWO_PI = 2.0 * math.pi
-POS_TOL = 1e-9        # x max(1, 1/k_max), m
-HEAD_TOL = 1e-9       # rad
-LEN_TOL = 1e-9        # normalised length / m
-ANGLE_TOL = 1e-9      # rad
+POS_TOL = 1e-9  # x max(1, 1/k_max), m
+HEAD_TOL = 1e-9  # rad
+LEN_TOL = 1e-9  # normalised length / m
+ANGLE_TOL = 1e-9  # rad
 REFERENCE = FsPath(__file__).resolve().parents[2] / "bench" / "cc-dubins-reference.json"
 #: The clothoid limit against the clothoid planner: median ratio at most, and no query longer
 #: by more than this (relative) on the reference queries checked here.
@@ -46,8 +46,7 @@ CLOTHOID_MEDIAN = 1.0001
 CLOTHOID_LONGER = 1e-6
 #: Ramp tunings: the plateau (rho = 10), the clothoid, no plateau and L1 > 2 (rho = 1: the seed
 #: grid of core.near), a small scale, and both bounds at another k_max.
-LIMITS = [Limits(1.0, 1.0, 10.0), Limits(1.0, 1.0), Limits(1.0, 1.0, 1.0), Limits(2.0, 3.0, 4.0),
-          Limits(0.5, 0.3, 0.2)]
+LIMITS = [Limits(1.0, 1.0, 10.0), Limits(1.0, 1.0), Limits(1.0, 1.0, 1.0), Limits(2.0, 3.0, 4.0), Limits(0.5, 0.3, 0.2)]
 _CACHE = PoseTableCache()
 
 
@@ -138,6 +137,7 @@ def _end(table, d1, d2, d3):
     def E(d, sign):
         ch, _, _ = table.chord(np.asarray(d, dtype=float))
         return ch * np.exp(0.5j * sign * np.asarray(d))
+
     return E(d1, 1) + np.exp(1j * d1) * E(d2, -1) + np.exp(1j * (d1 - d2)) * E(d3, 1)
 
 
@@ -150,7 +150,7 @@ def test_the_bounds_never_leave_out_a_built_path(limits):
     rng = np.random.default_rng(3)
     n = 40_000
     d = rng.uniform(0.0, TWO_PI, (3, n))
-    d[:, : n // 2] = rng.uniform(0.0, 1.0, (3, n // 2)) ** 2 * (table.L1 + 2.0)       # short ones
+    d[:, : n // 2] = rng.uniform(0.0, 1.0, (3, n // 2)) ** 2 * (table.L1 + 2.0)  # short ones
     z = _end(table, *d)
     length = sum(table.turn_length(x) for x in d)
     B = d[0] - d[1] + d[2]
@@ -163,7 +163,7 @@ def test_the_bounds_never_leave_out_a_built_path(limits):
         zz = _end(table, *dd)
         masks = bounds.patterns_out_of_reach(table, zz, dd[0] - dd[1] + dd[2], sum(table.turn_length(x) for x in dd))
         assert not masks[row].any(), pattern
-    small = rng.uniform(0.0, 1.25 * L1, (3, n))      # the pattern solver takes every tuning
+    small = rng.uniform(0.0, 1.25 * L1, (3, n))  # the pattern solver takes every tuning
     zs, _ = ccc_newton.ccc_pos(table, *small)
     assert not occupancy.sss_unreachable(table, zs, small[0] - small[1] + small[2]).any()
 
@@ -196,7 +196,7 @@ def test_dip_pairs_and_reversal_words_are_exact(limits):
         for i in range(P.size):
             one = dip_pair(table, P[i], TH[i], word)
             assert len(one) == len(many[i])
-            for (length, w, elems) in many[i]:
+            for length, w, elems in many[i]:
                 _, s1, t1, A, t2 = elems[0]
                 pieces, _, _ = dip_pieces(table, s1, t1, A, t2, k)
                 path = Path(pieces, heading_table=table.heading)
@@ -249,4 +249,4 @@ def test_clothoid_limit_matches_the_clothoid_planner():
     ratio = np.array([plan_two_pose(table, tuple(q[:3]), tuple(q[3:])).length for q in queries]) / cc
     assert np.median(ratio) <= CLOTHOID_MEDIAN
     assert not (ratio > 1.0 + CLOTHOID_LONGER).any(), np.flatnonzero(ratio > 1.0 + CLOTHOID_LONGER)
-    assert (ratio < 1.0 - 1e-3).any()          # some are shorter: CCC, dips, small turns
+    assert (ratio < 1.0 - 1e-3).any()  # some are shorter: CCC, dips, small turns

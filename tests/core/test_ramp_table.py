@@ -13,17 +13,24 @@ import numpy as np
 import pytest
 
 from smoothpath.core.geometry.path import Path, reintegrate, true_maxima
-from smoothpath.core.geometry.table_cache import PoseTableCache
-from smoothpath.core.shapes.ramp_quadrature import ramp_endpose
 from smoothpath.core.geometry.ramp_table import RampPoseTable
-from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.geometry.table_cache import PoseTableCache
 from smoothpath.core.geometry.turn import turn_pieces
+from smoothpath.core.shapes.ramp_quadrature import ramp_endpose
+from smoothpath.core.shapes.tuning import Limits, tune
 
 SEED = 5
 #: Ramp tunings: the plateau binding (rho = 10), the clothoid (no rho), no plateau (rho = 1,
 #: rho only), a long transition with a tiny ramp, and a short one (k_max = 2).
-LIMITS = [Limits(1.0, 1.0, 10.0), Limits(1.0, 1.0), Limits(1.0, 1.0, 1.0), Limits(1.0, None, 1.0),
-          Limits(1.0, 0.2, 100.0), Limits(2.0, 5.0, 30.0), Limits(1.0)]
+LIMITS = [
+    Limits(1.0, 1.0, 10.0),
+    Limits(1.0, 1.0),
+    Limits(1.0, 1.0, 1.0),
+    Limits(1.0, None, 1.0),
+    Limits(1.0, 0.2, 100.0),
+    Limits(2.0, 5.0, 30.0),
+    Limits(1.0),
+]
 #: |table - direct| of C and S, and of the chord (dimensionless, normalised).
 CS_TOL = 2e-14
 #: Finite-difference step (rad) and agreement of the derivatives (dimensionless).
@@ -40,7 +47,7 @@ def _table(limits) -> RampPoseTable:
 def _deltas(table, n=4000):
     rng = np.random.default_rng(SEED)
     d = rng.uniform(0.0, table.L1, n)
-    if table.plateau:                       # both sides of the switch, closely
+    if table.plateau:  # both sides of the switch, closely
         d = np.concatenate([d, table.d_s * (1.0 + np.array([-1e-9, -1e-13, 0.0, 1e-13, 1e-9]))])
     return d[(d > 0.0) & (d < table.L1)]
 
@@ -62,20 +69,20 @@ def test_derivatives_match_finite_differences(limits):
     table = _table(limits)
     d = _deltas(table, 800)
     d = d[(d > 10 * FD_STEP) & (d < table.L1 - 10 * FD_STEP)]
-    if table.plateau:                       # not across the switch, where the slope of C jumps
+    if table.plateau:  # not across the switch, where the slope of C jumps
         d = d[np.abs(d - table.d_s) > 10 * FD_STEP]
     _, dC, _, dS = table.cs_with_derivs(d)
     Cp, Sp = table.cs_direct(d + FD_STEP)
     Cm, Sm = table.cs_direct(d - FD_STEP)
     assert np.abs(dC - (Cp - Cm) / (2 * FD_STEP)).max() < FD_TOL
     assert np.abs(dS - (Sp - Sm) / (2 * FD_STEP)).max() < FD_TOL
-    d = d[d > 1e-3]                         # (the chord grows like d^(1/3) or d^(1/2) at 0)
+    d = d[d > 1e-3]  # (the chord grows like d^(1/3) or d^(1/2) at 0)
     e = np.exp(0.5j * d)
     c, dc = table.chord_cs(d, e.real, e.imag)
     cp, _, _ = table.chord(d + FD_STEP)
     cm, _, _ = table.chord(d - FD_STEP)
     assert (np.abs(dc - (cp - cm) / (2 * FD_STEP)) / np.maximum(1.0, np.abs(dc))).max() < FD_TOL * 10
-    for x in d[:50]:                        # the scalar branch: the same values
+    for x in d[:50]:  # the scalar branch: the same values
         cs, dcs = table.chord_scalar(float(x))
         assert cs == pytest.approx(float(table.chord(np.array([x]))[0][0]), abs=1e-15)
         assert dcs == pytest.approx(float(table.chord(np.array([x]))[1][0]), rel=1e-12)
@@ -144,9 +151,9 @@ def test_reversal_and_dip_pieces_match_the_reference(limits):
     x, y, h = ramp_endpose(table.shape, 1.0, -1.0, table.L2, r2)
     assert abs(complex(x, y) - table.z_rev) < 1e-15 and h == 0.0
     assert table.L2 == pytest.approx(tuning.length_hat(2.0), rel=1e-15)
-    if table.r0 > 0.0:                 # the direct reversal is shorter than two transitions
+    if table.r0 > 0.0:  # the direct reversal is shorter than two transitions
         assert table.L2 < 2.0 * table.L1 - 1e-3
-    else:                              # the clothoid's is exactly as long
+    else:  # the clothoid's is exactly as long
         assert table.L2 == pytest.approx(2.0 * table.L1, rel=1e-15)
     # the dips 1 -> A -> 1: chord and heading change against the re-integrated two ramps
     A = np.array([0.0, 0.2, 0.55, 0.9, 0.999])
@@ -165,5 +172,5 @@ def test_cache_keeps_families_apart():
     bump = cache.get(tune(Limits(1.0, 1.0), 1.0))
     assert ramp.family == "ramp" and bump.family == "bump" and cache.stats()["size"] == 2
     assert cache.get(tune(Limits(1.0, 1.0), 1.0, family="ramp")) is ramp
-    scaled = cache.get(tune(Limits(2.0, 4.0), 1.0, family="ramp"))       # the same normalised shape
+    scaled = cache.get(tune(Limits(2.0, 4.0), 1.0, family="ramp"))  # the same normalised shape
     assert scaled.key == ramp.key and scaled.tuning.k_max == 2.0 and cache.stats()["size"] == 2

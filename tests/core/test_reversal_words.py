@@ -7,17 +7,16 @@ import pytest
 
 from smoothpath.core.checks import path_checks
 from smoothpath.core.geometry.path import Path, reintegrate
-from smoothpath.core.planners.two_pose import _assemble
 from smoothpath.core.geometry.pose_table import PoseTable
-from smoothpath.core.words.reversal_words import reversal_ccc, reversal_pieces
+from smoothpath.core.planners.two_pose import _assemble
 from smoothpath.core.shapes.tuning import Limits, tune
+from smoothpath.core.words.reversal_words import reversal_ccc, reversal_pieces
 
-POS_TOL = 1e-9     # normalised (k_max = 1) metres
-ARC_TOL = 1e-8     # rad
+POS_TOL = 1e-9  # normalised (k_max = 1) metres
+ARC_TOL = 1e-8  # rad
 
 
-@pytest.fixture(params=[Limits(1.0, 1.0), Limits(1.0, 1.0, 1.0), Limits(1.0, None, 0.5)],
-                ids=["rate", "both", "accel"])
+@pytest.fixture(params=[Limits(1.0, 1.0), Limits(1.0, 1.0, 1.0), Limits(1.0, None, 0.5)], ids=["rate", "both", "accel"])
 def table(request):
     return PoseTable(tune(request.param))
 
@@ -55,8 +54,12 @@ def test_closed_form_finds_the_built_arcs_over_the_whole_range(table, word):
     there are at most two (the intersections of two circles), and every root ends at the goal."""
     rng = np.random.default_rng(17)
     s1 = 1.0 if word[0] == "L" else -1.0
-    arcs_all = np.concatenate([rng.uniform(0.0, 2 * math.pi - 1e-3, (40, 3)),
-                               [[1e-6, 3.0, 2.0], [6.2, 0.05, 6.2], [0.0, 0.0, 0.0], [3.0, 6.28, 1e-4]]])
+    arcs_all = np.concatenate(
+        [
+            rng.uniform(0.0, 2 * math.pi - 1e-3, (40, 3)),
+            [[1e-6, 3.0, 2.0], [6.2, 0.05, 6.2], [0.0, 0.0, 0.0], [3.0, 6.28, 1e-4]],
+        ]
+    )
     for arcs in arcs_all:
         pieces, _, _ = reversal_pieces(table, s1, tuple(arcs), 1.0)
         path = Path(pieces, heading_table=table.heading)

@@ -10,16 +10,16 @@ from smoothpath.core.checks import path_checks
 from smoothpath.core.dubins import dubins_route_length
 from smoothpath.core.errors import InvalidInput
 from smoothpath.core.geometry.path import Path, reintegrate
-from smoothpath.core.planners.two_pose import plan_two_pose
 from smoothpath.core.geometry.pose_table import PoseTable
 from smoothpath.core.planners.route import plan_route, waypoint_errors
+from smoothpath.core.planners.two_pose import plan_two_pose
 from smoothpath.core.shapes.tuning import Limits, tune
 
-POS_TOL = 1e-9          # x max(1, 1/k_max), metres: via points and goal
-HEAD_TOL = 1e-9         # rad: goal heading, reported via headings
-LEN_RTOL = 1e-12        # relative: Dubins lower bound, refined <= unrefined
-CURV_TOL = 1e-9         # x k_max: |k| just before and after a via point
-EPS_S = 1e-6            # x 1/k_max, metres: "just before / after" a via point
+POS_TOL = 1e-9  # x max(1, 1/k_max), metres: via points and goal
+HEAD_TOL = 1e-9  # rad: goal heading, reported via headings
+LEN_RTOL = 1e-12  # relative: Dubins lower bound, refined <= unrefined
+CURV_TOL = 1e-9  # x k_max: |k| just before and after a via point
+EPS_S = 1e-6  # x 1/k_max, metres: "just before / after" a via point
 
 LIMITS = [Limits(1.0), Limits(1.0, 1.0), Limits(0.5, 0.2, 0.1)]
 _TABLES = {}
@@ -40,13 +40,13 @@ def _random_route(rng, n, radius):
     prev = lambda i: start[:2] if i == 0 else pts[i - 1]
     features = ["close", "behind", "collinear", "duplicate", "hairpin", "start", "goal"]
     rng.shuffle(features)
-    for feat in features[:max(1, n // 3)]:
+    for feat in features[: max(1, n // 3)]:
         i = int(rng.integers(0, n))
         p = prev(i)
-        if feat == "close":                   # closer than a turn needs
+        if feat == "close":  # closer than a turn needs
             a = rng.uniform(-math.pi, math.pi)
             pts[i] = (p[0] + 0.05 * radius * math.cos(a), p[1] + 0.05 * radius * math.sin(a))
-        elif feat == "behind" and i >= 1:      # behind the previous point
+        elif feat == "behind" and i >= 1:  # behind the previous point
             q = prev(i - 1)
             pts[i] = (p[0] - 0.5 * (p[0] - q[0]), p[1] - 0.5 * (p[1] - q[1]))
         elif feat == "collinear" and i + 1 < n:
@@ -93,7 +93,7 @@ def _check_route(table, start, vias, goal, r):
             if 0.0 < s < r.length:
                 ks = r.path.sample(np.array([max(s - eps, 0.0), s, min(s + eps, r.length)]))["curvature"]
                 assert np.all(np.abs(ks) <= CURV_TOL * k), (s, ks)
-                for g in r.path.segments:                      # exact: the junction segments
+                for g in r.path.segments:  # exact: the junction segments
                     if g.s0 == s:
                         assert g.curvature_start == 0.0
                     if g.s0 + g.length == s:
@@ -106,9 +106,9 @@ def _check_route(table, start, vias, goal, r):
                 ks = r.path.sample(np.array([max(s - eps, 0.0), s, min(s + eps, r.length)]))["curvature"]
                 assert np.ptp(ks) <= 1e-4 * k, (s, ks)
                 i = [j for j, g in enumerate(segs) if g.s0 == s]
-                assert len(i) == 1, s                          # the via point is a segment boundary
+                assert len(i) == 1, s  # the via point is a segment boundary
                 g = segs[i[0]]
-                if g.kind != "line":                           # the turn's peak
+                if g.kind != "line":  # the turn's peak
                     assert abs(g.curvature_start) == max(abs(g.curvature_start), abs(g.curvature_end))
         # k, k', k'' continuous everywhere: every segment joins its neighbour's curvature
         for a, b in zip(segs[:-1], segs[1:]):
@@ -118,7 +118,8 @@ def _check_route(table, start, vias, goal, r):
     own = dubins_route_length(start, vias, goal, r.via_headings, k)
     assert r.dubins_length <= own * (1 + LEN_RTOL) + 1e-12
     assert r.dubins_length == pytest.approx(
-        dubins_route_length(start, vias, goal, r.dubins_headings, k), rel=1e-9, abs=1e-9 * scale)
+        dubins_route_length(start, vias, goal, r.dubins_headings, k), rel=1e-9, abs=1e-9 * scale
+    )
     if r.crossing == "zero_curvature":
         assert math.isclose(r.length, math.fsum(leg.length for leg in r.legs), rel_tol=1e-12)
         assert r.word == "".join(leg.word for leg in r.legs if leg.length > 0)
@@ -127,9 +128,11 @@ def _check_route(table, start, vias, goal, r):
         assert r.legs == ()
         assert r.word.replace("S", "") == "".join(t.direction for t in r.turns)
         assert "SS" not in r.word
-        assert math.isclose(r.length, math.fsum(t.length for t in r.turns)
-                            + math.fsum(g.length for g in r.path.segments if g.kind == "line"),
-                            rel_tol=1e-12)
+        assert math.isclose(
+            r.length,
+            math.fsum(t.length for t in r.turns) + math.fsum(g.length for g in r.path.segments if g.kind == "line"),
+            rel_tol=1e-12,
+        )
 
 
 SIZES = {0: (2, 3, 4, 6, 9, 14, 50), 1: (2, 3, 5, 7, 12, 20), 2: (2, 3, 4, 6, 10, 16)}
@@ -146,7 +149,7 @@ def test_random_routes_are_valid_and_refinement_only_helps(which):
         start, vias, goal = _random_route(rng, n, radius)
         refined = plan_route(table, start, vias, goal, crossing="zero_curvature")
         plain = plan_route(table, start, vias, goal, refine=False, crossing="zero_curvature")
-        mid = plan_route(table, start, vias, goal, crossing="mid_turn")   # falls back when it fails
+        mid = plan_route(table, start, vias, goal, crossing="mid_turn")  # falls back when it fails
         _check_route(table, start, vias, goal, refined)
         _check_route(table, start, vias, goal, plain)
         _check_route(table, start, vias, goal, mid)
@@ -155,7 +158,7 @@ def test_random_routes_are_valid_and_refinement_only_helps(which):
         n_valid += 1
         n_improved += refined.length < plain.length * (1 - 1e-6)
     assert n_valid == len(SIZES[which])
-    assert n_improved >= 1          # the refinement is not a no-op
+    assert n_improved >= 1  # the refinement is not a no-op
 
 
 @pytest.mark.parametrize("limits", LIMITS[:2], ids=str)
@@ -192,12 +195,12 @@ def test_exact_leg_evaluation_matches_plan_two_pose():
 def test_fast_surrogate_continues_a_ccc_leg():
     """Seeded with a CCC leg's own solution the surrogate finds that leg's length."""
     table = _table(Limits(1.0, 1.0))
-    a, b = (0.0, 0.0, 0.0), (0.4, 0.2, math.pi)        # a hairpin: CCC is best
+    a, b = (0.0, 0.0, 0.0), (0.4, 0.2, math.pi)  # a hairpin: CCC is best
     length, word, elems = route_mod._leg_exact(table, a, b)
     assert word in ("LRL", "RLR")
     seed = route_mod._ccc_seed(word, elems)
     assert route_mod._leg_fast(table, a, b, seed) == pytest.approx(length, rel=1e-9)
-    assert route_mod._leg_fast(table, a, b, None) > length * (1 + 1e-6)   # CSC alone is longer
+    assert route_mod._leg_fast(table, a, b, None) > length * (1 + 1e-6)  # CSC alone is longer
 
 
 @pytest.mark.parametrize("crossing", ["zero_curvature", "mid_turn"])
@@ -229,15 +232,17 @@ def test_awkward_routes(limits, case):
     table = _table(limits)
     R = 1.0 / limits.max_curvature
     start, goal = (0.0, 0.0, 0.0), (15.0 * R, 0.0, 0.0)
-    vias = {"collinear": [(5.0 * R, 0.0), (10.0 * R, 0.0)],
-            "behind": [(3.0 * R, 0.0), (2.0 * R, 0.0), (8.0 * R, 0.1 * R)],
-            "hairpin": [(6.0 * R, 0.0), (0.5 * R, 0.05 * R), (6.0 * R, 0.1 * R)],
-            "close": [(1.0 * R, 0.0), (1.02 * R, 0.01 * R), (1.0 * R, 0.02 * R)],
-            "loop_back": [(4.0 * R, 0.0), (0.0, 0.0), (15.0 * R, 0.0)],
-            "same_spot": [(7.0 * R, 3.0 * R), (7.0 * R, 3.0 * R), (7.0 * R, 3.0 * R)]}[case]
+    vias = {
+        "collinear": [(5.0 * R, 0.0), (10.0 * R, 0.0)],
+        "behind": [(3.0 * R, 0.0), (2.0 * R, 0.0), (8.0 * R, 0.1 * R)],
+        "hairpin": [(6.0 * R, 0.0), (0.5 * R, 0.05 * R), (6.0 * R, 0.1 * R)],
+        "close": [(1.0 * R, 0.0), (1.02 * R, 0.01 * R), (1.0 * R, 0.02 * R)],
+        "loop_back": [(4.0 * R, 0.0), (0.0, 0.0), (15.0 * R, 0.0)],
+        "same_spot": [(7.0 * R, 3.0 * R), (7.0 * R, 3.0 * R), (7.0 * R, 3.0 * R)],
+    }[case]
     r = plan_route(table, start, vias, goal)
     _check_route(table, start, vias, goal, r)
-    if case == "collinear":              # a straight line through the via points
+    if case == "collinear":  # a straight line through the via points
         assert r.length == pytest.approx(15.0 * R, rel=1e-12)
         assert r.dubins_length == pytest.approx(15.0 * R, rel=1e-12)
         assert all(g.kind == "line" for g in r.path.segments)
@@ -263,8 +268,7 @@ def test_waypoint_errors_equal_one_reintegration_per_via_point():
     r = plan_route(table, start, vias, goal, refine=False)
     errs = waypoint_errors(r, vias)
     for j, s in enumerate(r.waypoint_s):
-        pieces = [(g.kind, g.length, g.curvature_start, g.curvature_end)
-                  for g in r.path.segments if g.s0 < s]
+        pieces = [(g.kind, g.length, g.curvature_start, g.curvature_end) for g in r.path.segments if g.s0 < s]
         x, y, _ = reintegrate(Path(pieces, start=start, heading_table=table.heading))
         sx, sy = start[0], start[1]
         assert errs[j] == math.hypot((x - sx) - (vias[j][0] - sx), (y - sy) - (vias[j][1] - sy))
@@ -298,12 +302,14 @@ def test_cost_is_linear_in_the_number_of_via_points(monkeypatch):
 def test_invalid_input_names_the_field():
     table = _table(Limits(1.0))
     s, g = (0.0, 0.0, 0.0), (5.0, 0.0, 0.0)
-    cases = [([(1.0, 1.0), (2.0, 2.0), (3.0, 3.0), (float("nan"), 4.0)], "waypoints[3]"),
-             ([(1.0, float("inf"))], "waypoints[0]"),
-             ([(1.0, 1.0), (1.0, 2.0, 3.0)], "waypoints[1]"),
-             ([(1.0, 1.0), "ab"], "waypoints[1]"),
-             ([(1.0, 1.0), (2e7, 0.0)], "waypoints[1]"),          # too far to represent
-             ([(0.0, 0.0)] * 1001, "waypoints")]
+    cases = [
+        ([(1.0, 1.0), (2.0, 2.0), (3.0, 3.0), (float("nan"), 4.0)], "waypoints[3]"),
+        ([(1.0, float("inf"))], "waypoints[0]"),
+        ([(1.0, 1.0), (1.0, 2.0, 3.0)], "waypoints[1]"),
+        ([(1.0, 1.0), "ab"], "waypoints[1]"),
+        ([(1.0, 1.0), (2e7, 0.0)], "waypoints[1]"),  # too far to represent
+        ([(0.0, 0.0)] * 1001, "waypoints"),
+    ]
     for vias, field in cases:
         with pytest.raises(InvalidInput) as exc:
             plan_route(table, s, vias, g)

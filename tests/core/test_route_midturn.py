@@ -15,10 +15,10 @@ from smoothpath.core.geometry.pose_table import PoseTable
 from smoothpath.core.planners.route import plan_route, waypoint_errors
 from smoothpath.core.shapes.tuning import Limits, tune
 
-POS_TOL = 1e-9          # x max(1, 1/k_max), metres: via points and goal
-HEAD_TOL = 1e-9         # rad
-LEN_RTOL = 1e-12        # relative: Dubins lower bound, chosen <= zero-curvature
-HALF_TOL = 1e-12        # rad: turning before a via point == turning after it
+POS_TOL = 1e-9  # x max(1, 1/k_max), metres: via points and goal
+HEAD_TOL = 1e-9  # rad
+LEN_RTOL = 1e-12  # relative: Dubins lower bound, chosen <= zero-curvature
+HALF_TOL = 1e-12  # rad: turning before a via point == turning after it
 
 LIMITS = [Limits(1.0), Limits(1.0, 1.0), Limits(0.5, 0.2, 0.1)]
 _TABLES = {}
@@ -86,8 +86,9 @@ def _check_mid_turn(table, start, vias, goal, r, plan, ref):
     assert plan.dubins_length <= dubins_route_length(start, vias, goal, plan.via_headings, k) * (1 + LEN_RTOL)
     # the solver's unknowns: straights >= 0, turns chained by the straight directions
     assert np.all(sol.lines >= 0.0) and np.all(np.abs(sol.delta) < 2 * math.pi)
-    assert sol.residual <= mt.ROOT_TOL * max(1.0, max(
-        math.dist(a, b) * k for a, b in zip([start[:2]] + vias, vias + [goal[:2]])))
+    assert sol.residual <= mt.ROOT_TOL * max(
+        1.0, max(math.dist(a, b) * k for a, b in zip([start[:2]] + vias, vias + [goal[:2]]))
+    )
     assert sol.delta[1:-1] == pytest.approx(np.diff(sol.phi), abs=1e-15 * max(1.0, np.max(np.abs(sol.phi))))
     # Property 1: the heading at the via point is phi_{i-1} + delta_i / 2 ...
     smp = plan.path.sample(np.array(plan.waypoint_s))
@@ -102,19 +103,19 @@ def _check_mid_turn(table, start, vias, goal, r, plan, ref):
         if abs(d) <= mt.SNAP_TOL:
             continue
         j = [q for q, g in enumerate(segs) if g.s0 == s]
-        assert len(j) == 1, (i, s)                      # the via point is a segment boundary
+        assert len(j) == 1, (i, s)  # the via point is a segment boundary
         j = j[0]
-        half = 2 if abs(d) >= table.L1 else 1           # rise (+ half arc) | (half arc +) fall
+        half = 2 if abs(d) >= table.L1 else 1  # rise (+ half arc) | (half arc +) fall
         turn = lambda g: 0.5 * (g.curvature_start + g.curvature_end) * g.length
-        before = math.fsum(turn(g) for g in segs[j - half:j])
-        after = math.fsum(turn(g) for g in segs[j:j + half])
+        before = math.fsum(turn(g) for g in segs[j - half : j])
+        after = math.fsum(turn(g) for g in segs[j : j + half])
         assert abs(before - after) <= HALF_TOL, (i, before, after)
         assert abs(before + after - d) <= 1e-12 * max(1.0, abs(d)), (i, before + after, d)
         assert segs[j - half].curvature_start == 0.0 and segs[j + half - 1].curvature_end == 0.0
         # crossed at the turn's peak curvature (k_max for a large turn)
         peak = table.turn(abs(d)).peak * k
         assert abs(segs[j].curvature_start) == pytest.approx(peak, rel=1e-12)
-        assert abs(segs[j].curvature_start) == max(abs(g.curvature_start) for g in segs[j - half:j + half])
+        assert abs(segs[j].curvature_start) == max(abs(g.curvature_start) for g in segs[j - half : j + half])
         if abs(d) >= table.L1:
             assert abs(segs[j].curvature_start) == pytest.approx(k, rel=1e-12)
     # curvature and its first two derivatives continuous across the via points
@@ -125,8 +126,8 @@ def _check_mid_turn(table, start, vias, goal, r, plan, ref):
             w = plan.path.sample(np.array([s - eps, s, s + eps]))
             assert np.ptp(w["curvature"]) <= 1e-6 * k
             assert np.max(np.abs(w["curvature_rate"])) <= 1e-6 * max(lim["curvature_rate"], k * k)
-            assert np.max(np.abs(w["curvature_accel"])) <= 1e-6 * max(lim["curvature_accel"], k ** 3)
-    for a, b in zip(segs[:-1], segs[1:]):           # every junction at matching curvature
+            assert np.max(np.abs(w["curvature_accel"])) <= 1e-6 * max(lim["curvature_accel"], k**3)
+    for a, b in zip(segs[:-1], segs[1:]):  # every junction at matching curvature
         assert a.curvature_end == b.curvature_start
 
 
@@ -200,8 +201,10 @@ def test_plan_route_returns_the_shorter_crossing(which):
             assert auto.crossing == "zero_curvature" and auto.length == zero.length
         ratios["zero_curvature"].append(zero.length / ref.length)
         ratios["auto"].append(auto.length / ref.length)
-    print(f"\n{LIMITS[which]}: median length / Dubins reference: "
-          + ", ".join(f"{k} {np.median(v):.4f} ({len(v)})" for k, v in ratios.items() if v))
+    print(
+        f"\n{LIMITS[which]}: median length / Dubins reference: "
+        + ", ".join(f"{k} {np.median(v):.4f} ({len(v)})" for k, v in ratios.items() if v)
+    )
     assert len(ratios["mid_turn"]) >= 3
     assert np.median(ratios["mid_turn"]) < np.median(ratios["zero_curvature"])
 
@@ -235,7 +238,7 @@ def test_collinear_route_crosses_on_a_line(limits):
         assert mid is not None
         _check_mid_turn(table, start, vias, goal, mid, plan, ref)
         assert np.all(np.abs(mid.solution.delta) < 0.1)
-        assert mid.solution.delta[1] * mid.solution.delta[2] < 0.0          # S-shaped
+        assert mid.solution.delta[1] * mid.solution.delta[2] < 0.0  # S-shaped
 
 
 @pytest.mark.parametrize("limits", LIMITS[1:], ids=str)
@@ -266,8 +269,7 @@ def test_plan_route_maps_merged_via_points():
     assert ws[0] == 0.0 and ws[-1] == r.length
     assert ws[1] == ws[2] == single.waypoint_s[0] and ws[5] == ws[6] == single.waypoint_s[3]
     assert max(waypoint_errors(r, dup)) <= POS_TOL
-    assert r.dubins_length == pytest.approx(
-        dubins_route_length(start, dup, goal, r.dubins_headings, 1.0), rel=1e-9)
+    assert r.dubins_length == pytest.approx(dubins_route_length(start, dup, goal, r.dubins_headings, 1.0), rel=1e-9)
     with pytest.raises(ValueError):
         plan_route(table, start, vias, goal, crossing="sideways")
 
@@ -289,8 +291,9 @@ def test_timing_grows_about_linearly():
         t3 = time.perf_counter()
         out.append((n, t1 - t0, t2 - t1, t3 - t2, None if sol is None else sol.iterations))
         if r is not None:
-            plan = route_mod._mid_turn_plan(r, start, vias, goal, list(range(n)), k,
-                                            (ref.length, list(ref.headings), ""))
+            plan = route_mod._mid_turn_plan(
+                r, start, vias, goal, list(range(n)), k, (ref.length, list(ref.headings), "")
+            )
             assert max(waypoint_errors(plan, vias)) <= POS_TOL
     print("\nmid-turn timing (n, dubins seed s, newton s, assembly s, iterations):")
     for row in out:

@@ -21,8 +21,10 @@ ROOT_TOL = 4e-16
 
 def _cubic(c):
     """f(x) = x^3 - c (one root, c^(1/3)) and its derivative, per bracket i."""
+
     def f_df(x, i):
-        return x ** 3 - c[i], 3.0 * x ** 2
+        return x**3 - c[i], 3.0 * x**2
+
     return f_df
 
 
@@ -32,7 +34,7 @@ def _brackets(n, seed=3):
     root = np.cbrt(c)
     a = root - rng.uniform(1e-3, 1.0, n)
     b = root + rng.uniform(1e-3, 1.5, n)
-    flip = rng.random(n) < 0.5                   # either orientation of f(a) f(b) < 0
+    flip = rng.random(n) < 0.5  # either orientation of f(a) f(b) < 0
     a, b = np.where(flip, b, a), np.where(flip, a, b)
     return c, root, a, b
 
@@ -70,7 +72,7 @@ def test_few_brackets_take_the_same_steps_as_many_bit_for_bit():
         few = rtsafe(_cubic(cp), a[part].copy(), b[part].copy(), fa[part].copy(), fb[part].copy(), ITERS, XTOL)
         assert np.array_equal(few, many[part])
     assert many[0] == 1.0 and many[1] == 2.0
-    assert abs(many[2]) <= 1e-5                  # a triple root: slow, but inside the bracket
+    assert abs(many[2]) <= 1e-5  # a triple root: slow, but inside the bracket
 
 
 def test_no_bracket_gives_no_root():
@@ -80,9 +82,11 @@ def test_no_bracket_gives_no_root():
 
 def test_a_root_of_cos_in_each_of_many_brackets():
     k = np.arange(40)
-    a, b = k * math.pi + 0.1, k * math.pi + 3.0     # one root, pi/2 + k pi, in each
+    a, b = k * math.pi + 0.1, k * math.pi + 3.0  # one root, pi/2 + k pi, in each
+
     def f_df(x, i):
         return np.cos(x), -np.sin(x)
+
     fa, _ = f_df(a, k)
     fb, _ = f_df(b, k)
     for sel in (slice(0, 3), slice(0, 40)):
@@ -95,8 +99,8 @@ def test_a_csc_root_at_round_off_with_a_small_slope_stops(monkeypatch):
     """A measured near query: one CSC root where g' = 0.065, so Newton's steps at round-off
     (1e-16 / g' ~ 1.7e-15) stay above xtol; the stall rule ends it (41 rounds before, now 6)."""
     import smoothpath.core.planners.near as near
-    from smoothpath.core.planners.two_pose import CSC_WORDS
     from smoothpath.core.geometry.pose_table import PoseTable
+    from smoothpath.core.planners.two_pose import CSC_WORDS
     from smoothpath.core.shapes.tuning import Limits, tune
 
     table = PoseTable(tune(Limits(1.0, 1.0)))
@@ -108,12 +112,18 @@ def test_a_csc_root_at_round_off_with_a_small_slope_stops(monkeypatch):
         def g(x, i):
             rounds.append(i.size)
             return f_df(x, i)
+
         return orig(g, *args)
 
     monkeypatch.setattr(near, "rtsafe", counted)
     found = near.csc_candidates(table, P, TH, CSC_WORDS)[0]
     assert found and len(rounds) <= 12, rounds
-    w = near._w_tq(table, np.full(len(found), P[0]), np.array([1.0 if c[1][0] == "L" else -1.0 for c in found]),
-                   np.array([1.0 if c[1][2] == "L" else -1.0 for c in found]),
-                   np.array([abs(c[2][0][1]) for c in found]), np.array([abs(c[2][2][1]) for c in found]))
+    w = near._w_tq(
+        table,
+        np.full(len(found), P[0]),
+        np.array([1.0 if c[1][0] == "L" else -1.0 for c in found]),
+        np.array([1.0 if c[1][2] == "L" else -1.0 for c in found]),
+        np.array([abs(c[2][0][1]) for c in found]),
+        np.array([abs(c[2][2][1]) for c in found]),
+    )
     assert np.max(np.abs(w.imag)) <= 1e-14

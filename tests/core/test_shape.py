@@ -73,8 +73,7 @@ def test_d2h_matches_second_finite_difference_of_h(c):
 @pytest.mark.parametrize("c", C_VALUES)
 def test_no_nan_or_inf_on_closed_interval_and_near_its_ends(c):
     shape = TanhTanShape(c)
-    tiny = np.array([0.0, 5e-324, 1e-300, 1e-16, 5e-16, 1e-15,
-                     np.nextafter(0.0, 1.0)])
+    tiny = np.array([0.0, 5e-324, 1e-300, 1e-16, 5e-16, 1e-15, np.nextafter(0.0, 1.0)])
     near_one = np.array([1.0, np.nextafter(1.0, 0.0), 1.0 - 1e-16, 1.0 - 5e-16, 1.0 - 1e-15])
     v = np.concatenate([tiny, near_one, np.linspace(0.0, 1.0, 10001)])
     for f in (shape.h, shape.dh, shape.d2h):
@@ -104,8 +103,7 @@ def test_scalar_input_gives_scalar_shaped_output():
     assert shape.h(0.5) == pytest.approx(0.5, abs=1e-15)
 
 
-@pytest.mark.parametrize("c, gamma", [(0.9, 2.2256), (1.0, 1.9925), (1.1, 1.8477),
-                                      (1.3, 1.7549), (2.0, 2.9812)])
+@pytest.mark.parametrize("c, gamma", [(0.9, 2.2256), (1.0, 1.9925), (1.1, 1.8477), (1.3, 1.7549), (2.0, 2.9812)])
 def test_bend_factor_matches_notes(c, gamma):
     assert abs(bend_factor(c) - gamma) <= FACTOR_TOL
 
@@ -137,7 +135,7 @@ def test_max_d2h_is_the_true_maximum(c):
     grid = np.abs(shape.d2h(v)).max()
     assert shape.max_d2h >= grid * (1.0 - ROUNDOFF_REL)
     assert shape.max_d2h - grid <= MAX_REL_TOL * shape.max_d2h
-    assert shape.max_d2h == pytest.approx(0.5 * math.pi ** 2 * bend_factor(c), rel=1e-15)
+    assert shape.max_d2h == pytest.approx(0.5 * math.pi**2 * bend_factor(c), rel=1e-15)
 
 
 @pytest.mark.parametrize("c", [C_MIN - 1e-9, C_MAX + 1e-9, 0.0, -1.0, float("nan")])

@@ -15,9 +15,9 @@ import pytest
 from smoothpath.core.errors import CoreError, InvalidInput
 from smoothpath.core.geometry.path import Path, true_maxima
 from smoothpath.core.geometry.pose_table import PoseTable
+from smoothpath.core.geometry.turn import turn_pieces
 from smoothpath.core.shapes.shape import C_MAX, C_MIN
 from smoothpath.core.shapes.tuning import Limits, tune
-from smoothpath.core.geometry.turn import turn_pieces
 
 SEED = 20240613
 #: Random tunings and turns per tuning in the bound test.
@@ -44,8 +44,8 @@ def _log_uniform(rng, lo, hi):
 
 def _random_limits(rng):
     k = _log_uniform(rng, 0.05, 20.0)
-    sigma = k * k * _log_uniform(rng, 10 ** -1.5, 10 ** 1.5) if rng.random() < 0.5 else None
-    rho = k ** 3 * _log_uniform(rng, 10 ** -1.5, 10 ** 1.5) if rng.random() < 0.5 else None
+    sigma = k * k * _log_uniform(rng, 10**-1.5, 10**1.5) if rng.random() < 0.5 else None
+    rho = k**3 * _log_uniform(rng, 10**-1.5, 10**1.5) if rng.random() < 0.5 else None
     return Limits(k, sigma, rho)
 
 
@@ -64,8 +64,7 @@ def _random_angles(rng, L1):
 
 
 def _dense_sample(path):
-    s = np.concatenate([np.linspace(g.s0, g.s0 + g.length, SAMPLES_PER_SEGMENT)
-                        for g in path.segments])
+    s = np.concatenate([np.linspace(g.s0, g.s0 + g.length, SAMPLES_PER_SEGMENT) for g in path.segments])
     return path.sample(s)
 
 
@@ -79,7 +78,7 @@ def test_random_tunings_meet_all_bounds_on_turns():
         k = limits.max_curvature
         sigma = limits.max_curvature_rate
         rho = limits.max_curvature_accel
-        if sigma is None and rho is None:        # the implied bounds are in force
+        if sigma is None and rho is None:  # the implied bounds are in force
             sigma, rho = tuning.max_curvature_rate, tuning.max_curvature_accel
         for angle in _random_angles(rng, table.L1):
             pieces, _ = turn_pieces(table, angle, k)
@@ -120,7 +119,7 @@ def test_auto_c_with_only_sigma_is_near_077_and_about_10_percent_shorter(k, sigm
 
 @pytest.mark.parametrize("k, rho_hat", [(1.0, 1.0), (0.05, 0.1), (3.0, 7.0), (20.0, 30.0)])
 def test_auto_c_with_only_rho_is_near_128(k, rho_hat):
-    limits = Limits(k, None, rho_hat * k ** 3)
+    limits = Limits(k, None, rho_hat * k**3)
     auto = tune(limits)
     one = tune(limits, 1.0)
     assert abs(auto.c - 1.28) < AUTO_C_TOL
@@ -147,7 +146,7 @@ def test_implied_bounds_are_those_of_the_full_transition():
     tuning = tune(Limits(k), 1.0)
     L = 1.0 / k
     assert tuning.max_curvature_rate == pytest.approx(k * tuning.shape.max_dh / L, rel=1e-14)
-    assert tuning.max_curvature_accel == pytest.approx(k * tuning.shape.max_d2h / L ** 2, rel=1e-14)
+    assert tuning.max_curvature_accel == pytest.approx(k * tuning.shape.max_d2h / L**2, rel=1e-14)
 
 
 def test_given_bounds_are_reported_unchanged():
@@ -204,8 +203,7 @@ def test_invalid_rho_names_its_field(rho):
     assert exc.value.field == "limits.max_curvature_accel"
 
 
-@pytest.mark.parametrize("c", [C_MIN * 0.99, C_MAX * 1.01, 0.0, -1.0, float("nan"),
-                               float("inf"), "foo", None])
+@pytest.mark.parametrize("c", [C_MIN * 0.99, C_MAX * 1.01, 0.0, -1.0, float("nan"), float("inf"), "foo", None])
 def test_invalid_c_names_its_field(c):
     with pytest.raises(InvalidInput) as exc:
         tune(Limits(1.0), c)

@@ -13,8 +13,8 @@ import os
 import numpy as np
 import pytest
 import shapely
-
 from dense_check import forbidden, independent_clearance
+
 from smoothpath.core.errors import InvalidInput
 from smoothpath.core.geometry.pose_table import PoseTable
 from smoothpath.core.planners.batch import solve_many
@@ -43,11 +43,14 @@ def test_a_self_intersecting_polygon_is_refused_with_shapelys_reason_and_its_ind
     assert "Self-intersection" in err.value.message and "[1 1]" in err.value.message
 
 
-@pytest.mark.parametrize("ring, why", [
-    ([[0, 0], [1, 0], [0, 1]], "at least 4"),
-    ([[0, 0], [1, 0], [1, 1], [0, 1]], "not closed"),
-    ([[0, 0], [1, 0], [math.nan, 1], [0, 0]], "finite"),
-])
+@pytest.mark.parametrize(
+    "ring, why",
+    [
+        ([[0, 0], [1, 0], [0, 1]], "at least 4"),
+        ([[0, 0], [1, 0], [1, 1], [0, 1]], "not closed"),
+        ([[0, 0], [1, 0], [math.nan, 1], [0, 0]], "finite"),
+    ],
+)
 def test_rings_that_are_too_short_unclosed_or_not_finite_name_their_ring(ring, why):
     with pytest.raises(InvalidInput) as err:
         build_world([[SQUARE, [ring]]])
@@ -77,8 +80,9 @@ def test_points_inside_outside_or_too_near_are_refused_with_the_distance():
 
 def test_chord_distances_are_shapelys_and_name_the_nearest_piece():
     world = build_world([[SQUARE]], keep_in=[[[-10, -10], [10, -10], [10, 10], [-10, 10], [-10, -10]]])
-    d, owner = world.chord_distances(np.array([4.0, -9.0, 1.0]), np.array([1.0, 0.0, -1.0]),
-                                     np.array([5.0, -9.5, 1.0]), np.array([1.0, 0.0, 3.0]))
+    d, owner = world.chord_distances(
+        np.array([4.0, -9.0, 1.0]), np.array([1.0, 0.0, -1.0]), np.array([5.0, -9.5, 1.0]), np.array([1.0, 0.0, 3.0])
+    )
     assert d.tolist() == pytest.approx([2.0, 0.5, 0.0])
     assert owner.tolist() == [0, KEEP_IN, 0]
 
@@ -113,14 +117,14 @@ def test_the_certified_clearance_is_a_lower_bound_of_the_independent_distance_an
         # ... and where the path is clear, close to it (within the refinement tolerance)
         if upper > 0.0:
             positive += 1
-            assert c.lower >= lower - 2 * TOLERANCE - 1e-6     # the last pieces bound, both ways
+            assert c.lower >= lower - 2 * TOLERANCE - 1e-6  # the last pieces bound, both ways
             assert c.lower <= upper
         assert 0.0 <= c.s <= path.length
     assert positive > n // 4
 
 
 def test_a_path_through_an_obstacle_has_no_positive_clearance(table):
-    (length, word, elems), = solve_many(table, [(0, 0, 0)], [(10, 0, 0)])
+    ((length, word, elems),) = solve_many(table, [(0, 0, 0)], [(10, 0, 0)])
     path = assemble(table, (0, 0, 0), (10, 0, 0), word, elems).path
     world = build_world([[[[[4, -1], [6, -1], [6, 1], [4, 1], [4, -1]]]]])
     c = certified_clearance(path, world)
@@ -128,7 +132,7 @@ def test_a_path_through_an_obstacle_has_no_positive_clearance(table):
 
 
 def test_an_empty_world_has_infinite_clearance(table):
-    (length, word, elems), = solve_many(table, [(0, 0, 0)], [(3, 4, 1)])
+    ((length, word, elems),) = solve_many(table, [(0, 0, 0)], [(3, 4, 1)])
     path = assemble(table, (0, 0, 0), (3, 4, 1), word, elems).path
     assert certified_clearance(path, World([])).lower == math.inf
 
@@ -152,6 +156,8 @@ def test_the_roadmaps_polyline_keeps_the_inflation_and_the_visibility_path_is_no
 
 
 def test_a_wall_across_the_keep_in_leaves_no_polyline():
-    world = build_world([[[[[-1, -10], [1, -10], [1, 10], [-1, 10], [-1, -10]]]]],
-                        keep_in=[[[-10, -5], [10, -5], [10, 5], [-10, 5], [-10, -5]]])
+    world = build_world(
+        [[[[[-1, -10], [1, -10], [1, 10], [-1, 10], [-1, -10]]]]],
+        keep_in=[[[-10, -5], [10, -5], [10, 5], [-10, 5], [-10, -5]]],
+    )
     assert Roadmap(world, 0.1).polyline([(-5, 0), (5, 0)]) is None

@@ -35,7 +35,7 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 
 import httpx
@@ -46,8 +46,10 @@ from tests.service.test_packaging import dockerfile_instructions, only
 
 IMAGE = os.environ.get("SMOOTHPATH_IMAGE_TEST_IMAGE", "")
 if not IMAGE:
-    pytest.skip("run by make image-test (scripts/image_test.sh): needs a Docker engine and a built image",
-                allow_module_level=True)
+    pytest.skip(
+        "run by make image-test (scripts/image_test.sh): needs a Docker engine and a built image",
+        allow_module_level=True,
+    )
 DOCKER = os.environ.get("SMOOTHPATH_IMAGE_TEST_DOCKER", "docker")
 LABEL = os.environ.get("SMOOTHPATH_IMAGE_TEST_LABEL", "smoothpath.image-test=manual")
 CANARY = os.environ.get("SMOOTHPATH_IMAGE_TEST_CANARY", "")
@@ -63,9 +65,13 @@ POLL_S = 0.02
 SLOW_BATCH_ITEMS = 5_000
 SEED = 23
 
-FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
-         "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
-         "limits": {"max_curvature": 1.0}, "shape": {"c": 1.0}, "sampling": {"count": 25}}
+FIG13 = {
+    "start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
+    "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
+    "limits": {"max_curvature": 1.0},
+    "shape": {"c": 1.0},
+    "sampling": {"count": 25},
+}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -89,7 +95,7 @@ def _timestamp(value: str) -> float:
     """Docker's RFC 3339 time (nanoseconds) as seconds since the epoch."""
     match = re.fullmatch(r"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d)(?:\.(\d+))?Z", value)
     assert match, value
-    whole = datetime.strptime(match.group(1), "%Y-%m-%dT%H:%M:%S").replace(tzinfo=timezone.utc).timestamp()
+    whole = datetime.strptime(match.group(1), "%Y-%m-%dT%H:%M:%S").replace(tzinfo=UTC).timestamp()
     return whole + float("0." + (match.group(2) or "0"))
 
 
@@ -230,8 +236,9 @@ def reference(running_service, figures: dict) -> Iterator[str]:
 # checks
 
 
-def test_the_image_runs_its_command_as_a_non_root_user_with_a_health_check(image_config: dict, deploy: Deploy,
-                                                                           figures: dict) -> None:
+def test_the_image_runs_its_command_as_a_non_root_user_with_a_health_check(
+    image_config: dict, deploy: Deploy, figures: dict
+) -> None:
     config = image_config["Config"]
     user, _, group = config["User"].partition(":")
     assert user.isdigit() and int(user) != 0, f"USER {config['User']!r}: Kubernetes' runAsNonRoot needs a numeric uid"
@@ -280,18 +287,26 @@ def _plans() -> list[dict]:
         {**FIG13, "limits": {"max_curvature": 0.5, "max_curvature_rate": 0.4}, "shape": {"c": "auto"}},
         {**FIG13, "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0, "max_curvature_accel": 2.0}},
         {**FIG13, "waypoints": [{"x": 5.0, "y": 8.0}, {"x": -3.0, "y": 4.0}], "sampling": {"count": 40}},
-        {"start": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-3, 3)},
-         "goal": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-3, 3)},
-         "limits": {"max_curvature": 0.8, "max_curvature_rate": 0.5}, "speed": 2.0},
+        {
+            "start": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-3, 3)},
+            "goal": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-3, 3)},
+            "limits": {"max_curvature": 0.8, "max_curvature_rate": 0.5},
+            "speed": 2.0,
+        },
         {**FIG13, "limits": {"max_curvature": -1.0}},  # a 4xx naming the field: the same error answer
     ]
 
 
 def _batch(n: int, seed: int = SEED) -> dict:
     rng = random.Random(seed)
-    items = [{"start": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-math.pi, math.pi)},
-              "goal": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-math.pi, math.pi)},
-              "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}} for _ in range(n)]
+    items = [
+        {
+            "start": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-math.pi, math.pi)},
+            "goal": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-math.pi, math.pi)},
+            "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0},
+        }
+        for _ in range(n)
+    ]
     return {"items": items}
 
 
@@ -368,15 +383,23 @@ def test_the_final_image_has_no_compiler_no_pip_and_no_source_tree(figures: dict
     # every module of the checkout's packages is in the image once: the installed copy in the environment
     pyproject = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     packages = json.loads(re.search(r"^packages\s*=\s*(\[.*?\])", pyproject, re.M | re.S).group(1))  # type: ignore[union-attr]
-    sources = sorted({source for top in {name.split(".")[0] for name in packages} for source in (ROOT / top).rglob("*.py")})
+    sources = sorted(
+        {source for top in {name.split(".")[0] for name in packages} for source in (ROOT / top).rglob("*.py")}
+    )
     assert sources
     for source in sources:
         relative = source.relative_to(ROOT).as_posix()
         installed = [n for n in names if n.endswith("/site-packages/" + relative)]
-        elsewhere = [n for n in names if (n == relative or n.endswith("/" + relative))
-                     and "/site-packages/" not in n and "/dist-packages/" not in n]
-        assert len(installed) == 1 and installed[0].startswith("opt/smoothpath/") and not elsewhere, \
+        elsewhere = [
+            n
+            for n in names
+            if (n == relative or n.endswith("/" + relative))
+            and "/site-packages/" not in n
+            and "/dist-packages/" not in n
+        ]
+        assert len(installed) == 1 and installed[0].startswith("opt/smoothpath/") and not elsewhere, (
             f"{relative}: {installed + elsewhere}"
+        )
     figures["image_files"] = len(names)
 
 
@@ -393,7 +416,7 @@ def test_the_ca_bundle_of_the_build_is_nowhere_in_the_image() -> None:
         total += len(chunk)
         if needle in tail + chunk:
             found = True
-        tail = chunk[-len(needle):]
+        tail = chunk[-len(needle) :]
     assert save.wait(timeout=120) == 0 and total > 0
     assert not found, "a layer of the image holds the CA bundle of the build"
 
@@ -418,8 +441,9 @@ def test_docker_reports_healthy_within_the_start_period(main: Container, image_c
     figures["health_interval_s"] = check["Interval"] / 1e9
 
 
-def test_sigterm_during_a_slow_request_lets_it_finish_and_exits_0_within_the_grace_period(deploy: Deploy,
-                                                                                          figures: dict) -> None:
+def test_sigterm_during_a_slow_request_lets_it_finish_and_exits_0_within_the_grace_period(
+    deploy: Deploy, figures: dict
+) -> None:
     body = json.dumps(_batch(SLOW_BATCH_ITEMS, seed=SEED + 2)).encode()
     with started(deploy) as container:
         container.wait_ready()
@@ -429,7 +453,9 @@ def test_sigterm_during_a_slow_request_lets_it_finish_and_exits_0_within_the_gra
             try:
                 response = httpx.post(f"{container.base}/plan/batch", content=body, headers=JSON, timeout=300)
                 answer["status"] = response.status_code
-                answer["results"] = len(response.json().get("results", [])) if response.status_code == 200 else response.text[:500]
+                answer["results"] = (
+                    len(response.json().get("results", [])) if response.status_code == 200 else response.text[:500]
+                )
             except Exception as exc:  # noqa: BLE001 - reported by the assertions below
                 answer["error"] = repr(exc)
             answer["done"] = time.monotonic()

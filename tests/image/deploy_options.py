@@ -67,8 +67,16 @@ class Deploy:
 
     def run_options(self, port: int, env: dict[str, str], label: str) -> list[str]:
         """Host network, the server on 127.0.0.1:``port`` (deploy/'s environment, then ``env``)."""
-        options = ["--network", "host", "--label", label, "--user", f"{self.user}:{self.group}",
-                   "--stop-timeout", str(self.grace_s)]
+        options = [
+            "--network",
+            "host",
+            "--label",
+            label,
+            "--user",
+            f"{self.user}:{self.group}",
+            "--stop-timeout",
+            str(self.grace_s),
+        ]
         if self.read_only:
             options.append("--read-only")
         for capability in self.drop:

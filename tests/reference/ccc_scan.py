@@ -23,8 +23,6 @@ the reference looks for paths shorter than an answer, not for every root.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .turns import TWO_PI, EndTable, LengthTable, TurnModel
@@ -85,10 +83,16 @@ class CCCScan:
         rot = e[:, None] * np.conj(e)[None, :]
         k = self._dep.scale
         c64, f32 = np.complex64, np.float32
-        return {"A": (E[:, None] + e[:, None] * np.conj(E)[None, :]).astype(c64), "R": rot.astype(c64),
-                "W": (rot * (np.conj(E)[:, None] + np.conj(e)[:, None] * E[None, :])).astype(c64),
-                "D0": (k * (d[:, None] - d[None, :])).astype(f32), "D1": (k * (d[:, None] + d[None, :])).astype(f32),
-                "E": E.astype(c64), "e": e.astype(c64), "F3": (np.conj(e) * E).astype(c64)}
+        return {
+            "A": (E[:, None] + e[:, None] * np.conj(E)[None, :]).astype(c64),
+            "R": rot.astype(c64),
+            "W": (rot * (np.conj(E)[:, None] + np.conj(e)[:, None] * E[None, :])).astype(c64),
+            "D0": (k * (d[:, None] - d[None, :])).astype(f32),
+            "D1": (k * (d[:, None] + d[None, :])).astype(f32),
+            "E": E.astype(c64),
+            "e": e.astype(c64),
+            "F3": (np.conj(e) * E).astype(c64),
+        }
 
     def _chart_residual2(self, ci, Q, B, n):
         """|z - Q|^2 on the first n x n cells of chart ci, (nq, n, n), single precision."""
@@ -114,8 +118,8 @@ class CCCScan:
         h = self.step
         order = np.argsort(budget, kind="stable")
         for s in range(0, Q.size, CHUNK):
-            qs = order[s:s + CHUNK]
-            reach = budget[qs] + 6.0 * h                              # the free turns' lengths at most
+            qs = order[s : s + CHUNK]
+            reach = budget[qs] + 6.0 * h  # the free turns' lengths at most
             n = min(self.l.size, int(np.searchsorted(self.l, reach.max(), side="right")) + 1)
             ll = self.l[:n].astype(np.float32)
             cut = (SEED_CELLS * h * (1.0 + reach)) ** 2
@@ -154,8 +158,8 @@ class CCCScan:
         K = la.size
         d = np.empty((3, K))
         E = np.empty((3, K), dtype=complex)
-        dE = np.empty((3, K), dtype=complex)     # dE/dl for free turns, dE/dd for the dependent one
-        g = np.ones((3, K))                      # dd/dl of the free turns
+        dE = np.empty((3, K), dtype=complex)  # dE/dl for free turns, dE/dd for the dependent one
+        g = np.ones((3, K))  # dd/dl of the free turns
         dep = np.empty(K, dtype=np.int64)
         free = np.empty((2, K), dtype=np.int64)
         for ci, (a, b, c) in enumerate(CHARTS):
@@ -176,10 +180,10 @@ class CCCScan:
         pre = (lambda X: X, lambda X: e1 * np.conj(X), lambda X: e12 * X)
         rot = (1j * (z - E[0]), -1j * e12 * E[2], np.zeros(K, dtype=complex))
         cols = np.arange(K)
-        own = np.stack([pre[j](dE[j]) for j in range(3)])     # E' terms (l- or d-form)
+        own = np.stack([pre[j](dE[j]) for j in range(3)])  # E' terms (l- or d-form)
         rots = np.stack(rot)
         sig = np.array(SIGMA)
-        dz_dc = own[dep, cols] + rots[dep, cols]               # dz/dd of the dependent turn
+        dz_dc = own[dep, cols] + rots[dep, cols]  # dz/dd of the dependent turn
         J = []
         for f in free:
             J.append(own[f, cols] + g[f, cols] * (rots[f, cols] - sig[f] / sig[dep] * dz_dc))
@@ -255,7 +259,7 @@ class CCCScan:
         turns = np.full((3, n), np.nan)
         for w in ("LRL", "RLR"):
             t, ln, tr = self.roots(P, TH, w, budget)
-            for k in np.argsort(ln)[::-1]:       # the shortest written last
+            for k in np.argsort(ln)[::-1]:  # the shortest written last
                 i = t[k]
                 if ln[k] < length[i]:
                     length[i], words[i], turns[:, i] = ln[k], w, tr[:, k]

@@ -22,8 +22,14 @@ __all__ = ["Reference", "TUNINGS", "near_pairs", "normalise", "REL_TOL", "longer
 REL_TOL = 1e-9
 #: The six tunings of the comparison: (max_curvature_rate, max_curvature_accel, c), k_max = 1 1/m:
 #: the rate bound alone, rate and acceleration, the acceleration alone; c fixed (1) and "auto".
-TUNINGS = ((1.0, None, 1.0), (1.0, None, "auto"), (1.0, 2.0, 1.0), (1.0, 2.0, "auto"),
-           (None, 2.0, 1.0), (None, 2.0, "auto"))
+TUNINGS = (
+    (1.0, None, 1.0),
+    (1.0, None, "auto"),
+    (1.0, 2.0, 1.0),
+    (1.0, 2.0, "auto"),
+    (None, 2.0, 1.0),
+    (None, 2.0, "auto"),
+)
 #: Side (m) of the square [-BOX, BOX]^2 the positions are drawn from.
 BOX = 3.0
 

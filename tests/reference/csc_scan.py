@@ -61,7 +61,7 @@ class CSCScan:
         else:
             d, E, _, _ = m.end_l(np.ravel(free_l))
             d, E = d.reshape(np.shape(free_l)), E.reshape(np.shape(free_l))
-        model = self._fast if nodes else m          # the dependent turn: Hermite table in l, or quadrature
+        model = self._fast if nodes else m  # the dependent turn: Hermite table in l, or quadrature
         dep = lambda x: model.end_d(np.ravel(x))[0].reshape(np.shape(x))  # noqa: E731
         if free_is_first:
             t, Et = d, E
@@ -100,8 +100,9 @@ class CSCScan:
             fb = self._w(b, first, s1, s2, P[i], TH[i], exact=False)[0].imag
             keep = np.sign(fa) * np.sign(fb) <= 0.0
             i, a, b, fa, fb = i[keep], a[keep], b[keep], fa[keep], fb[keep]
-            x = self._illinois(lambda x, k: self._w(x, first, s1, s2, P[i[k]], TH[i[k]], exact=False)[0].imag,
-                               a, b, fa, fb)
+            x = self._illinois(
+                lambda x, k: self._w(x, first, s1, s2, P[i[k]], TH[i[k]], exact=False)[0].imag, a, b, fa, fb
+            )
             lo, hi = np.minimum(a, b), np.maximum(a, b)
             with np.errstate(all="ignore"):
                 for _ in range(EXACT_ITERS):

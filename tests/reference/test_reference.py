@@ -9,18 +9,18 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from smoothpath.core.shapes.tuning import Limits, tune
 from reference.ccc_scan import CCCScan
 from reference.compare import TUNINGS, normalise
 from reference.csc_scan import CSCScan
 from reference.turns import LengthTable, Rule, TurnModel, integrate_segments
+from smoothpath.core.shapes.tuning import Limits, tune
 
 TWO_PI = 2.0 * math.pi
-QUAD_TOL = 1e-13      # the rule against a finer one (normalised length)
-ODE_TOL = 1e-10       # a turn's end against ODE integration (normalised length)
-TABLE_TOL = 1e-11     # the Hermite table against direct quadrature
-LEN_TOL = 1e-9        # normalised length
-ANGLE_TOL = 1e-7      # rad: a built turn recovered
+QUAD_TOL = 1e-13  # the rule against a finer one (normalised length)
+ODE_TOL = 1e-10  # a turn's end against ODE integration (normalised length)
+TABLE_TOL = 1e-11  # the Hermite table against direct quadrature
+LEN_TOL = 1e-9  # normalised length
+ANGLE_TOL = 1e-7  # rad: a built turn recovered
 
 
 def _tuning(rate, accel, c):
@@ -52,8 +52,15 @@ def _ode_end(model: TurnModel, d: float) -> complex:
         if L <= 0.0:
             continue
         k = (lambda s, L=L, k0=k0, k1=k1: k0 + (k1 - k0) * h(s / L)) if k0 != k1 else (lambda s, k0=k0: k0)
-        sol = solve_ivp(lambda s, y: [math.cos(y[2]), math.sin(y[2]), k(s)], (0.0, L), y, method="DOP853",
-                        rtol=1e-13, atol=1e-15, max_step=L / 64)
+        sol = solve_ivp(
+            lambda s, y: [math.cos(y[2]), math.sin(y[2]), k(s)],
+            (0.0, L),
+            y,
+            method="DOP853",
+            rtol=1e-13,
+            atol=1e-15,
+            max_step=L / 64,
+        )
         y = sol.y[:, -1]
     return complex(y[0], y[1])
 
@@ -74,8 +81,8 @@ def test_the_length_table_and_slopes_agree_with_direct_quadrature(rate, accel, c
     d, E, dE, _ = model.end_l(l)
     _, Et, dEt, _ = LengthTable(model).end_l(l)
     assert np.abs(E - Et).max() <= TABLE_TOL
-    assert np.abs(dE - dEt).max() <= 1e3 * TABLE_TOL          # (the table's slope: one order less)
-    step = 1e-6                                                 # the slope against central differences
+    assert np.abs(dE - dEt).max() <= 1e3 * TABLE_TOL  # (the table's slope: one order less)
+    step = 1e-6  # the slope against central differences
     away = np.abs(l - 2.0 * model.L1) > 2 * step
     _, Ep, _, _ = model.end_l(l[away] + step)
     _, Em, _, _ = model.end_l(l[away] - step)
@@ -89,8 +96,11 @@ def test_segments_integrate_to_the_turns_ends():
             L = float(model.l_of_d(np.array([d]))[0]) / 2.0
             segs = [("transition", L, 0.0, d / L), ("transition", L, d / L, 0.0)]
         else:
-            segs = [("transition", model.L1, 0.0, 1.0), ("arc", d - model.L1, 1.0, 1.0),
-                    ("transition", model.L1, 1.0, 0.0)]
+            segs = [
+                ("transition", model.L1, 0.0, 1.0),
+                ("arc", d - model.L1, 1.0, 1.0),
+                ("transition", model.L1, 1.0, 0.0),
+            ]
         x, y, th = integrate_segments(segs, (0.0, 0.0, 0.0), model.c)
         assert abs(complex(x, y) - model.end_d(np.array([d]))[0][0]) <= QUAD_TOL and abs(th - d) <= 1e-15
 
@@ -108,8 +118,13 @@ def test_the_ccc_scan_finds_built_paths_with_tiny_turns_or_shorter(rate, accel, 
     rng = np.random.default_rng(3)
     n = 60
     kinds = rng.integers(0, 3, (3, n))
-    l = np.where(kinds == 0, rng.uniform(0.0, 0.3, (3, n)),
-                 np.where(kinds == 1, rng.uniform(0.3, 2.0 * model.L1, (3, n)), rng.uniform(2.0 * model.L1, model.lmax - 0.05, (3, n))))
+    l = np.where(
+        kinds == 0,
+        rng.uniform(0.0, 0.3, (3, n)),
+        np.where(
+            kinds == 1, rng.uniform(0.3, 2.0 * model.L1, (3, n)), rng.uniform(2.0 * model.L1, model.lmax - 0.05, (3, n))
+        ),
+    )
     d = model.d_of_l(l)
     Q = _ccc_end(model, d[0], d[1], d[2])
     length, _, _ = CCCScan(model).best(Q, np.mod(d[0] - d[1] + d[2], TWO_PI))

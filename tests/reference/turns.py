@@ -60,7 +60,7 @@ class Rule:
         H = np.empty(self.v.size)
         acc, prev = 0.0, 0.0
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", IntegrationWarning)   # (1e-17 is below what it can prove)
+            warnings.simplefilter("ignore", IntegrationWarning)  # (1e-17 is below what it can prove)
             for k, v in enumerate(self.v.tolist()):
                 acc += quad(_h, prev, v, args=(c,), epsabs=1e-17, epsrel=1e-15, limit=200)[0]
                 H[k], prev = acc, v
@@ -88,26 +88,29 @@ class TurnModel:
         self.L1 = max(self.p, self.q)
         self.rule = _rule(self.c, PANELS)
         (ih, _), (ik, _) = self.rule.integral([self.L1], self.rule.H), self.rule.integral([self.L1], self.rule.K)
-        self.rise = self.L1 * complex(ih[0])            # the rise 0 -> 1 over L1
-        self.fall = self.L1 * complex(ik[0])            # the fall 1 -> 0, in its own frame
+        self.rise = self.L1 * complex(ih[0])  # the rise 0 -> 1 over L1
+        self.fall = self.L1 * complex(ik[0])  # the fall 1 -> 0, in its own frame
         self.fall_slope = 1j * self.fall
-        self.lmax = self.L1 + TWO_PI                     # a turn of 2 pi
+        self.lmax = self.L1 + TWO_PI  # a turn of 2 pi
 
     # -- the length law ------------------------------------------------------------------
     def d_of_L(self, L):
         """Heading change d = A(L) L of a small turn of transition length L (array)."""
         L = np.asarray(L, dtype=float)
         rate = L * L / self.p if self.p > 0 else np.full(L.shape, np.inf)
-        accel = L ** 3 / self.q ** 2 if self.q > 0 else np.full(L.shape, np.inf)
+        accel = L**3 / self.q**2 if self.q > 0 else np.full(L.shape, np.inf)
         return np.minimum(rate, accel)
 
     def dd_dL(self, L):
         L = np.asarray(L, dtype=float)
         rate = L * L / self.p if self.p > 0 else np.full(L.shape, np.inf)
-        accel = L ** 3 / self.q ** 2 if self.q > 0 else np.full(L.shape, np.inf)
+        accel = L**3 / self.q**2 if self.q > 0 else np.full(L.shape, np.inf)
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(rate <= accel, 2.0 * L / (self.p if self.p > 0 else 1.0),
-                            3.0 * L * L / (self.q ** 2 if self.q > 0 else 1.0))
+            return np.where(
+                rate <= accel,
+                2.0 * L / (self.p if self.p > 0 else 1.0),
+                3.0 * L * L / (self.q**2 if self.q > 0 else 1.0),
+            )
 
     def d_of_l(self, l):
         """Heading change (rad) of the left turn of length l in [0, lmax]."""
@@ -119,7 +122,7 @@ class TurnModel:
         """Length of the left turn of heading change d in [0, 2 pi)."""
         d = np.maximum(np.asarray(d, dtype=float), 0.0)
         Lp = np.sqrt(d * self.p) if self.p > 0 else np.zeros(d.shape)
-        Lq = np.cbrt(d * self.q ** 2) if self.q > 0 else np.zeros(d.shape)
+        Lq = np.cbrt(d * self.q**2) if self.q > 0 else np.zeros(d.shape)
         return np.where(d < self.L1, 2.0 * np.maximum(Lp, Lq), self.L1 + d)
 
     # -- end points ----------------------------------------------------------------------
@@ -138,8 +141,8 @@ class TurnModel:
             ik, dik = self.rule.integral(ds, self.rule.K)
             eh = np.exp(0.5j * ds)
             F = ih + eh * ik
-            dF = dih + eh * (0.5j * ik + dik)             # dF/dd
-            g = 0.5 * self.dd_dL(L)                        # dd/dl
+            dF = dih + eh * (0.5j * ik + dik)  # dF/dd
+            g = 0.5 * self.dd_dL(L)  # dd/dl
             E[small] = L * F
             dE[small] = 0.5 * F + L * g * dF
             ddl[small] = g
@@ -170,10 +173,10 @@ class LengthTable:
     def __init__(self, model: TurnModel, step: float = 2e-3) -> None:
         self.model = model
         breaks = [0.0, 2.0 * model.L1, model.lmax]
-        if model.p > 0 and model.q > 0 and model.q < model.p:     # the laws switch at L = q^2 / p
-            breaks.insert(1, 2.0 * model.q ** 2 / model.p)
+        if model.p > 0 and model.q > 0 and model.q < model.p:  # the laws switch at L = q^2 / p
+            breaks.insert(1, 2.0 * model.q**2 / model.p)
         nodes = [np.linspace(a, b, max(2, int(math.ceil((b - a) / step)) + 1)) for a, b in zip(breaks[:-1], breaks[1:])]
-        self.lo = np.concatenate([x[:-1] for x in nodes])             # cell starts
+        self.lo = np.concatenate([x[:-1] for x in nodes])  # cell starts
         self.hi = np.concatenate([x[1:] for x in nodes])
         # each cell's ends evaluated inside its own piece (a cell's end at a kink just before it)
         _, E0, D0, _ = model.end_l(self.lo)

@@ -26,4 +26,3 @@ def client(settings: Settings) -> Iterator[TestClient]:
     with TestClient(app, raise_server_exceptions=False) as test_client:
         assert app.state.ready is True
         yield test_client
-

@@ -45,8 +45,13 @@ print(json.dumps({{"applied": applied, "faults": resource.getrusage(resource.RUS
 
 
 def _faults(mb: int) -> dict:
-    out = subprocess.run([sys.executable, "-c", _FAULTS.format(root=str(ROOT), mb=mb)], capture_output=True,
-                         text=True, check=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", _FAULTS.format(root=str(ROOT), mb=mb)],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=120,
+    )
     return json.loads(out.stdout)
 
 

@@ -19,7 +19,9 @@ linux_only = pytest.mark.skipif(not balance.available(), reason="first-come-firs
 
 
 def _server_process_module():
-    spec = importlib.util.spec_from_file_location("smoothpath_bench_server_process", ROOT / "bench" / "server_process.py")
+    spec = importlib.util.spec_from_file_location(
+        "smoothpath_bench_server_process", ROOT / "bench" / "server_process.py"
+    )
     module = importlib.util.module_from_spec(spec)
     assert spec.loader is not None
     sys.modules[spec.name] = module

@@ -19,16 +19,55 @@ from pydantic import ValidationError
 from smoothpath.service.batch_columns import parse_items
 from smoothpath.service.plan_schemas import PlanRequest
 
-BASE = {"start": {"x": 1.0, "y": -2.0, "heading": 0.5}, "goal": {"x": 10.0, "y": 3.0, "heading": -1.0},
-        "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}}
+BASE = {
+    "start": {"x": 1.0, "y": -2.0, "heading": 0.5},
+    "goal": {"x": 10.0, "y": 3.0, "heading": -1.0},
+    "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0},
+}
 
-BAD_NUMBERS = [math.nan, math.inf, -math.inf, "NaN", "Infinity", "-Infinity", "1.0", True, False, None, [1.0],
-               {"v": 1}, 10 ** 400, 1e300, -1e300, 0, -1, 2, 0.0, -0.0, 1e-300, 2 ** 63, 5]
+BAD_NUMBERS = [
+    math.nan,
+    math.inf,
+    -math.inf,
+    "NaN",
+    "Infinity",
+    "-Infinity",
+    "1.0",
+    True,
+    False,
+    None,
+    [1.0],
+    {"v": 1},
+    10**400,
+    1e300,
+    -1e300,
+    0,
+    -1,
+    2,
+    0.0,
+    -0.0,
+    1e-300,
+    2**63,
+    5,
+]
 
-PATHS = [("start", "x"), ("start", "y"), ("start", "heading"), ("goal", "x"), ("goal", "y"), ("goal", "heading"),
-         ("limits", "max_curvature"), ("limits", "max_curvature_rate"), ("limits", "max_curvature_accel"),
-         ("shape", "c"), ("speed",), ("sampling", "count"), ("sampling", "step"), ("comfort", "max_lateral_accel"),
-         ("comfort", "max_lateral_jerk")]
+PATHS = [
+    ("start", "x"),
+    ("start", "y"),
+    ("start", "heading"),
+    ("goal", "x"),
+    ("goal", "y"),
+    ("goal", "heading"),
+    ("limits", "max_curvature"),
+    ("limits", "max_curvature_rate"),
+    ("limits", "max_curvature_accel"),
+    ("shape", "c"),
+    ("speed",),
+    ("sampling", "count"),
+    ("sampling", "step"),
+    ("comfort", "max_lateral_accel"),
+    ("comfort", "max_lateral_jerk"),
+]
 
 
 def _set(item: dict, path: tuple, value) -> dict:
@@ -52,23 +91,61 @@ def _malformed(rng: random.Random) -> list:
             items.append(_set(BASE, path, value))
     item = copy.deepcopy(BASE)
     items += [
-        None, 1, "item", [], [BASE], {}, {"start": BASE["start"]}, dict(BASE, extra=1),
-        dict(BASE, start={"x": 1.0, "y": 2.0}), dict(BASE, start={"x": 1.0, "y": 2.0, "heading": 0.0, "z": 1.0}),
-        dict(BASE, start=[1.0, 2.0, 0.0]), dict(BASE, goal=None), dict(BASE, limits={}), dict(BASE, limits=None),
-        dict(BASE, limits={"max_curvature": 1.0, "bogus": 2}), dict(BASE, limits={"max_curvature_rate": 1.0}),
-        dict(BASE, shape=None), dict(BASE, shape={}), dict(BASE, shape={"c": "auto"}), dict(BASE, shape={"c": "Auto"}),
-        dict(BASE, shape={"c": 0.2}), dict(BASE, shape={"c": 0.19}), dict(BASE, shape={"c": 10}), dict(BASE, shape={"c": 10.01}),
-        dict(BASE, shape={"c": 1.0, "d": 2}), dict(BASE, shape="auto"),
-        dict(BASE, words=None), dict(BASE, words=[]), dict(BASE, words=["LSL"]), dict(BASE, words=["LSL", "LSL"]),
-        dict(BASE, words=["lsl"]), dict(BASE, words="LSL"), dict(BASE, words=["LSL", "RSR", "LSR", "RSL", "LRL", "RLR"]),
-        dict(BASE, words=["LSL", "RSR", "LSR", "RSL", "LRL", "RLR", "LSL"]), dict(BASE, words=[1]),
-        dict(BASE, sampling=None), dict(BASE, sampling={}), dict(BASE, sampling={"count": 5, "step": 0.1}),
-        dict(BASE, sampling={"count": 5, "step": None}), dict(BASE, sampling={"count": None, "step": 0.5}),
-        dict(BASE, sampling={"count": 5.0}), dict(BASE, sampling={"count": 0}), dict(BASE, sampling={"n": 5}),
-        dict(BASE, sampling=[5]), dict(BASE, comfort=None), dict(BASE, comfort={}), dict(BASE, comfort={"x": 1}),
-        dict(BASE, comfort={"max_lateral_accel": None, "max_lateral_jerk": 2.0}), dict(BASE, comfort=1.0),
-        dict(BASE, speed=None), dict(BASE, waypoints=[]), dict(BASE, waypoints=[{"x": 1.0, "y": 2.0}]),
-        dict(BASE, waypoints=[{"x": "a", "y": 2.0}]), dict(BASE, waypoints=None), dict(BASE, waypoints=[{"x": 1.0}]),
+        None,
+        1,
+        "item",
+        [],
+        [BASE],
+        {},
+        {"start": BASE["start"]},
+        dict(BASE, extra=1),
+        dict(BASE, start={"x": 1.0, "y": 2.0}),
+        dict(BASE, start={"x": 1.0, "y": 2.0, "heading": 0.0, "z": 1.0}),
+        dict(BASE, start=[1.0, 2.0, 0.0]),
+        dict(BASE, goal=None),
+        dict(BASE, limits={}),
+        dict(BASE, limits=None),
+        dict(BASE, limits={"max_curvature": 1.0, "bogus": 2}),
+        dict(BASE, limits={"max_curvature_rate": 1.0}),
+        dict(BASE, shape=None),
+        dict(BASE, shape={}),
+        dict(BASE, shape={"c": "auto"}),
+        dict(BASE, shape={"c": "Auto"}),
+        dict(BASE, shape={"c": 0.2}),
+        dict(BASE, shape={"c": 0.19}),
+        dict(BASE, shape={"c": 10}),
+        dict(BASE, shape={"c": 10.01}),
+        dict(BASE, shape={"c": 1.0, "d": 2}),
+        dict(BASE, shape="auto"),
+        dict(BASE, words=None),
+        dict(BASE, words=[]),
+        dict(BASE, words=["LSL"]),
+        dict(BASE, words=["LSL", "LSL"]),
+        dict(BASE, words=["lsl"]),
+        dict(BASE, words="LSL"),
+        dict(BASE, words=["LSL", "RSR", "LSR", "RSL", "LRL", "RLR"]),
+        dict(BASE, words=["LSL", "RSR", "LSR", "RSL", "LRL", "RLR", "LSL"]),
+        dict(BASE, words=[1]),
+        dict(BASE, sampling=None),
+        dict(BASE, sampling={}),
+        dict(BASE, sampling={"count": 5, "step": 0.1}),
+        dict(BASE, sampling={"count": 5, "step": None}),
+        dict(BASE, sampling={"count": None, "step": 0.5}),
+        dict(BASE, sampling={"count": 5.0}),
+        dict(BASE, sampling={"count": 0}),
+        dict(BASE, sampling={"n": 5}),
+        dict(BASE, sampling=[5]),
+        dict(BASE, comfort=None),
+        dict(BASE, comfort={}),
+        dict(BASE, comfort={"x": 1}),
+        dict(BASE, comfort={"max_lateral_accel": None, "max_lateral_jerk": 2.0}),
+        dict(BASE, comfort=1.0),
+        dict(BASE, speed=None),
+        dict(BASE, waypoints=[]),
+        dict(BASE, waypoints=[{"x": 1.0, "y": 2.0}]),
+        dict(BASE, waypoints=[{"x": "a", "y": 2.0}]),
+        dict(BASE, waypoints=None),
+        dict(BASE, waypoints=[{"x": 1.0}]),
         item,
     ]
     # random combinations of several faults
@@ -83,10 +160,17 @@ def _malformed(rng: random.Random) -> list:
 def _valid(rng: random.Random, n: int) -> list:
     out = []
     for _ in range(n):
-        it = {"start": {"x": rng.uniform(-20, 20), "y": rng.randint(-20, 20), "heading": rng.uniform(-4, 4)},
-              "goal": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-4, 4)},
-              "limits": rng.choice([{"max_curvature": 1.0}, {"max_curvature": 2, "max_curvature_rate": 1.0},
-                                    {"max_curvature": 0.5, "max_curvature_rate": None, "max_curvature_accel": 0.3}])}
+        it = {
+            "start": {"x": rng.uniform(-20, 20), "y": rng.randint(-20, 20), "heading": rng.uniform(-4, 4)},
+            "goal": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-4, 4)},
+            "limits": rng.choice(
+                [
+                    {"max_curvature": 1.0},
+                    {"max_curvature": 2, "max_curvature_rate": 1.0},
+                    {"max_curvature": 0.5, "max_curvature_rate": None, "max_curvature_accel": 0.3},
+                ]
+            ),
+        }
         if rng.random() < 0.3:
             it["shape"] = {"c": rng.choice(["auto", 1.0, 3, 0.2, 10.0])}
         if rng.random() < 0.2:
@@ -128,21 +212,27 @@ def _check(items) -> None:
         for name in ("max_curvature_rate", "max_curvature_accel"):
             v = getattr(lim, name)
             got = getattr(cols, name)[i]
-            assert (math.isnan(got) if v is None else got == v), (i, name)
+            assert math.isnan(got) if v is None else got == v, (i, name)
         assert cols.c[i] == want.shape.c and type(cols.c[i]) is type(want.shape.c)
         assert cols.words[i] == (None if want.words is None else tuple(want.words))
         assert cols.speed[i] == want.speed
         s = want.sampling
-        assert (math.isnan(cols.step[i]) if s is None or s.step is None else cols.step[i] == s.step)
+        assert math.isnan(cols.step[i]) if s is None or s.step is None else cols.step[i] == s.step
         assert cols.count[i] == (-1 if s is None or s.count is None else min(s.count, 1 << 62))
         cm = want.comfort
         for name in ("max_lateral_accel", "max_lateral_jerk"):
             v = None if cm is None else getattr(cm, name)
             got = getattr(cols, name)[i]
-            assert (math.isnan(got) if v is None else got == v), (i, name)
+            assert math.isnan(got) if v is None else got == v, (i, name)
         key = cols.keys[cols.group[i]]
-        assert key == (lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel, want.shape.c,
-                       want.shape.family, None if want.words is None else tuple(want.words))
+        assert key == (
+            lim.max_curvature,
+            lim.max_curvature_rate,
+            lim.max_curvature_accel,
+            want.shape.c,
+            want.shape.family,
+            None if want.words is None else tuple(want.words),
+        )
 
 
 def test_malformed_items_alone_and_among_valid_ones():
@@ -159,7 +249,7 @@ def test_malformed_items_alone_and_among_valid_ones():
 def test_valid_items_of_the_common_form_read_together():
     items = _valid(random.Random(3), 2000)
     cols = parse_items(items)
-    assert cols.valid.all() and not cols.errors and not cols.models   # the model never ran
+    assert cols.valid.all() and not cols.errors and not cols.models  # the model never ran
     _check(items)
 
 
@@ -174,8 +264,13 @@ def test_one_bad_value_in_a_large_batch_only_fails_its_item(bad):
 
 
 def test_groups_share_limits_shape_and_words():
-    items = [BASE, dict(BASE, shape={"c": "auto"}), dict(BASE, words=["LSL"]), BASE,
-             dict(BASE, limits={"max_curvature": 1, "max_curvature_rate": 1})]
+    items = [
+        BASE,
+        dict(BASE, shape={"c": "auto"}),
+        dict(BASE, words=["LSL"]),
+        BASE,
+        dict(BASE, limits={"max_curvature": 1, "max_curvature_rate": 1}),
+    ]
     cols = parse_items(items)
     assert cols.group.tolist() == [0, 0, 1, 0, 0]
     assert np.array_equal(cols.valid, np.ones(5, dtype=bool))

@@ -14,18 +14,26 @@ from smoothpath.core.errors import SolverFailure
 from smoothpath.service.app import create_app
 from smoothpath.service.batch_schemas import MAX_BATCH_ITEMS
 
-FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
-         "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
-         "limits": {"max_curvature": 1.0}, "shape": {"c": 1.0}}
+FIG13 = {
+    "start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
+    "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
+    "limits": {"max_curvature": 1.0},
+    "shape": {"c": 1.0},
+}
 RATE = {"max_curvature": 1.0, "max_curvature_rate": 1.0}
 TOL = 1e-12
 
 
 def _queries(n: int, seed: int = 7, limits=RATE) -> list[dict]:
     rng = random.Random(seed)
-    return [{"start": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-math.pi, math.pi)},
-             "goal": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-math.pi, math.pi)},
-             "limits": limits} for _ in range(n)]
+    return [
+        {
+            "start": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-math.pi, math.pi)},
+            "goal": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-math.pi, math.pi)},
+            "limits": limits,
+        }
+        for _ in range(n)
+    ]
 
 
 def _batch(client, items, **extra):
@@ -77,8 +85,12 @@ def test_results_are_in_order_with_their_index(client):
 
 @pytest.mark.parametrize("samples", [False, True])
 def test_each_result_is_the_plan_answer_for_its_item(client, samples):
-    items = [FIG13, dict(FIG13, sampling={"count": 17}), dict(FIG13, words=["RSR"]),
-             dict(FIG13, speed=2.5, comfort={"max_lateral_accel": 1.0})] + _queries(8, seed=2)
+    items = [
+        FIG13,
+        dict(FIG13, sampling={"count": 17}),
+        dict(FIG13, words=["RSR"]),
+        dict(FIG13, speed=2.5, comfort={"max_lateral_accel": 1.0}),
+    ] + _queries(8, seed=2)
     d = _batch(client, items, samples=samples).json()
     assert d["errors"] == 0
     for i, (item, res) in enumerate(zip(items, d["results"])):
@@ -87,7 +99,9 @@ def test_each_result_is_the_plan_answer_for_its_item(client, samples):
         assert res["word"] == single["word"]
         assert res["length"] == pytest.approx(single["length"], abs=TOL)
         _same(single["segments"], res["segments"], f"item {i} segments")
-        expected = _without(single, "solve_time_ms") if samples else _without(single, "solve_time_ms", "samples", "guidance")
+        expected = (
+            _without(single, "solve_time_ms") if samples else _without(single, "solve_time_ms", "samples", "guidance")
+        )
         _same(expected, _without(res, "solve_time_ms", "index"), f"item {i}")
         assert res["solve_time_ms"] >= 0.0
 
@@ -104,13 +118,20 @@ def test_samples_false_omits_samples_and_guidance(client):
 
 def test_items_with_different_limits_in_one_batch(client):
     rate = dict(FIG13, limits=RATE, shape={"c": "auto"})
-    tight = dict(FIG13, limits={"max_curvature": 2.0, "max_curvature_rate": 1.0, "max_curvature_accel": 3.0},
-                 shape={"c": "auto"})
+    tight = dict(
+        FIG13, limits={"max_curvature": 2.0, "max_curvature_rate": 1.0, "max_curvature_accel": 3.0}, shape={"c": "auto"}
+    )
     items = [FIG13, rate, tight, FIG13, rate]
     d = _batch(client, items).json()
     assert d["errors"] == 0
     params = [(res["parameters"]["max_curvature"], res["parameters"]["max_curvature_rate"]) for res in d["results"]]
-    assert params == [(1.0, pytest.approx(math.pi / 2)), (1.0, 1.0), (2.0, 1.0), (1.0, pytest.approx(math.pi / 2)), (1.0, 1.0)]
+    assert params == [
+        (1.0, pytest.approx(math.pi / 2)),
+        (1.0, 1.0),
+        (2.0, 1.0),
+        (1.0, pytest.approx(math.pi / 2)),
+        (1.0, 1.0),
+    ]
     for item, res in zip(items, d["results"]):
         single = _single(client, item)
         assert res["word"] == single["word"]
@@ -149,8 +170,14 @@ def test_items_sharing_limits_shape_and_words_are_solved_together(client, monkey
     d = _batch(client, items).json()
     assert d["errors"] == 0, d
     start = [tuple(item["start"].values()) for item in items]
-    assert sorted(calls) == sorted([([start[0], start[2], start[6]], ()), ([start[1], start[4]], ()),
-                                    ([start[3]], ("LSL", "RSR")), ([start[5]], ())])
+    assert sorted(calls) == sorted(
+        [
+            ([start[0], start[2], start[6]], ()),
+            ([start[1], start[4]], ()),
+            ([start[3]], ("LSL", "RSR")),
+            ([start[5]], ()),
+        ]
+    )
     assert d["results"][3]["word"] in ("LSL", "RSR")
 
 
@@ -171,7 +198,7 @@ BAD_ITEMS = [
     (dict(FIG13, goal={"x": 1e12, "y": 0.0, "heading": 0.0}), "goal.x", "less_than_equal"),
     (dict(FIG13, goal={"x": 9e8, "y": 0.0, "heading": 0.0}, limits={"max_curvature": 100.0}), "goal", "invalid_input"),
     (dict(FIG13, limits={"max_curvature": 1e-300}), "limits.max_curvature", "invalid_input"),
-    (dict(FIG13, sampling={"count": 10 ** 7}), "sampling.count", "limit_exceeded"),
+    (dict(FIG13, sampling={"count": 10**7}), "sampling.count", "limit_exceeded"),
     (dict(FIG13, words=["LSL", "LSL"]), "words", "unique"),
     (dict(FIG13, waypoints=[{"x": 5.0, "y": 5.0}]), "waypoints", "invalid_input"),
     (dict(FIG13, start={"x": "1", "y": 0, "heading": 0}), "start.x", "float_type"),
@@ -236,7 +263,7 @@ def test_a_solver_failure_on_one_item_is_logged_and_the_others_succeed(client, m
     assert any("item 1" in rec.getMessage() for rec in caplog.records)
 
 
-@pytest.mark.parametrize("miss", [0.5, 2.0])   # times END_ERROR_RTOL of the scale
+@pytest.mark.parametrize("miss", [0.5, 2.0])  # times END_ERROR_RTOL of the scale
 def test_an_answer_that_misses_its_goal_is_refused_by_the_batch_as_by_plan(client, monkeypatch, miss):
     """The product's accuracy: the re-integrated end within END_ERROR_RTOL of max(turning radius,
     length) of the goal (core.checks.end_missed).  Past it an answer is wrong: the batch answers
@@ -310,15 +337,18 @@ def test_samples_of_the_whole_answer_are_capped_at_max_samples(client, settings)
 # ------------------------------------------------------- the batch itself
 
 
-@pytest.mark.parametrize("body,field", [
-    ({"items": []}, "items"),
-    ({}, "items"),
-    ({"items": {"a": 1}}, "items"),
-    ({"items": [FIG13], "samples": "yes"}, "samples"),
-    ({"items": [FIG13], "samples": 1}, "samples"),
-    ({"items": [FIG13], "colour": "red"}, "colour"),
-    ([FIG13], "body"),
-])
+@pytest.mark.parametrize(
+    "body,field",
+    [
+        ({"items": []}, "items"),
+        ({}, "items"),
+        ({"items": {"a": 1}}, "items"),
+        ({"items": [FIG13], "samples": "yes"}, "samples"),
+        ({"items": [FIG13], "samples": 1}, "samples"),
+        ({"items": [FIG13], "colour": "red"}, "colour"),
+        ([FIG13], "body"),
+    ],
+)
 def test_an_invalid_batch_is_422_naming_the_field(client, body, field):
     r = client.post("/plan/batch", json=body)
     assert r.status_code == 422, r.text
@@ -328,8 +358,11 @@ def test_an_invalid_batch_is_422_naming_the_field(client, body, field):
 
 
 def test_more_items_than_the_cap_is_422_naming_items(client):
-    item = {"start": {"x": 0, "y": 0, "heading": 0}, "goal": {"x": 1, "y": 0, "heading": 0},
-            "limits": {"max_curvature": 1}}
+    item = {
+        "start": {"x": 0, "y": 0, "heading": 0},
+        "goal": {"x": 1, "y": 0, "heading": 0},
+        "limits": {"max_curvature": 1},
+    }
     r = _batch(client, [item] * (MAX_BATCH_ITEMS + 1))
     assert r.status_code == 422, r.text
     d = r.json()
@@ -348,8 +381,9 @@ def test_a_non_finite_number_in_one_item_is_an_error_for_that_item(client, liter
     good = json.dumps(FIG13)
     bad = good.replace('"x": 10.0', f'"x": {literal}')
     assert bad != good
-    r = client.post("/plan/batch", content=f'{{"items": [{good}, {bad}, {good}]}}',
-                    headers={"content-type": "application/json"})
+    r = client.post(
+        "/plan/batch", content=f'{{"items": [{good}, {bad}, {good}]}}', headers={"content-type": "application/json"}
+    )
     assert r.status_code == 200, r.text
     d = r.json()
     assert d["errors"] == 1 and "word" in d["results"][0] and "word" in d["results"][2]
@@ -385,17 +419,27 @@ def test_the_list_answer_is_the_text_orjson_writes_for_its_objects(client, sampl
     round-trip text), with errors between results, words restricted, degenerate items and samples."""
     import orjson
 
-    items = [{"start": 1}, FIG13, dict(FIG13, sampling={"count": 1}), dict(FIG13, goal=FIG13["start"]),
-             dict(FIG13, words=["LRL", "RLR"]), dict(FIG13, limits={"max_curvature": -1.0}),
-             dict(FIG13, shape={"c": 3.0}, speed=2.0, comfort={"max_lateral_accel": 0.5}),
-             dict(FIG13, words=["LSL\u0000"])] + _queries(20, seed=21) + [None]    # a NUL in an error's text
+    items = (
+        [
+            {"start": 1},
+            FIG13,
+            dict(FIG13, sampling={"count": 1}),
+            dict(FIG13, goal=FIG13["start"]),
+            dict(FIG13, words=["LRL", "RLR"]),
+            dict(FIG13, limits={"max_curvature": -1.0}),
+            dict(FIG13, shape={"c": 3.0}, speed=2.0, comfort={"max_lateral_accel": 0.5}),
+            dict(FIG13, words=["LSL\u0000"]),
+        ]
+        + _queries(20, seed=21)
+        + [None]
+    )  # a NUL in an error's text
     r = _batch(client, items, samples=samples)
     assert r.status_code == 200
     assert r.content == orjson.dumps(orjson.loads(r.content))
     d = r.json()
     assert [res["index"] for res in d["results"]] == list(range(len(items)))
     assert all("code" in d["results"][i] for i in (0, 5, 7, len(items) - 1)) and "word" in d["results"][1]
-    assert d["results"][7]["detail"][0]["input"] == "LSL\u0000"     # read back whole
+    assert d["results"][7]["detail"][0]["input"] == "LSL\u0000"  # read back whole
     assert d["errors"] == sum("code" in res for res in d["results"]) < len(items) // 2
 
 
@@ -403,8 +447,12 @@ def test_the_list_answer_is_the_text_orjson_writes_for_its_objects(client, sampl
 def test_the_columnar_answer_holds_the_list_answer(client, samples):
     import numpy as np
 
-    items = _queries(12, seed=21) + [dict(FIG13, limits={"max_curvature": 0}), dict(FIG13, sampling={"count": 7}),
-                                     dict(FIG13, words=["RSR"]), dict(FIG13, goal=FIG13["start"])]
+    items = _queries(12, seed=21) + [
+        dict(FIG13, limits={"max_curvature": 0}),
+        dict(FIG13, sampling={"count": 7}),
+        dict(FIG13, words=["RSR"]),
+        dict(FIG13, goal=FIG13["start"]),
+    ]
     listed = _batch(client, items, samples=samples).json()["results"]
     col = _batch(client, items, samples=samples, format="columnar").json()
     assert col["format"] == "columnar" and col["count"] == len(items)
@@ -423,10 +471,15 @@ def test_the_columnar_answer_holds_the_list_answer(client, samples):
             if key != "waypoint_errors":
                 assert rows[key][r] == value
         a, b = seg["offsets"][r], seg["offsets"][r + 1]
-        assert [{k: seg[k][j] for k in ("kind", "s0", "length", "curvature_start", "curvature_end")}
-                | {"c": rows["c"][r] if seg["kind"][j] == "transition" else None} for j in range(a, b)] == res["segments"]
+        assert [
+            {k: seg[k][j] for k in ("kind", "s0", "length", "curvature_start", "curvature_end")}
+            | {"c": rows["c"][r] if seg["kind"][j] == "transition" else None}
+            for j in range(a, b)
+        ] == res["segments"]
         a, b = turns["offsets"][r], turns["offsets"][r + 1]
-        assert [{k: turns[k][j] for k in ("direction", "angle", "kind", "peak_curvature")} for j in range(a, b)] == res["turns"]
+        assert [{k: turns[k][j] for k in ("direction", "angle", "kind", "peak_curvature")} for j in range(a, b)] == res[
+            "turns"
+        ]
         if samples:
             a, b = col["samples"]["offsets"][r], col["samples"]["offsets"][r + 1]
             for key, value in res["samples"].items():
@@ -451,6 +504,7 @@ def test_large_answers_are_gzipped_when_asked(client):
     assert plain.headers.get("content-encoding") is None and plain.headers["vary"] == "Accept-Encoding"
     r = client.post("/plan/batch", json={"items": items}, headers={"Accept-Encoding": "gzip"})
     assert r.headers["content-encoding"] == "gzip"
+
     def timeless(d):
         return [_without(res, "solve_time_ms") for res in d["results"]]
 

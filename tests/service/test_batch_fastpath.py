@@ -23,9 +23,13 @@ from smoothpath.service.app import create_app
 from smoothpath.service.batch_schemas import MAX_BATCH_ITEMS
 from smoothpath.service.settings import Settings
 
-ITEM = {"start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
-        "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
-        "limits": {"max_curvature": 1.0}, "shape": {"c": 1.0}, "sampling": {"count": 3}}
+ITEM = {
+    "start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
+    "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
+    "limits": {"max_curvature": 1.0},
+    "shape": {"c": 1.0},
+    "sampling": {"count": 3},
+}
 JSON = {"content-type": "application/json"}
 
 
@@ -82,8 +86,9 @@ VALID = [
 
 
 @pytest.mark.parametrize("body", VALID)
-def test_a_valid_batch_is_served_by_the_fast_path_with_fastapis_answer(client: TestClient, slow: TestClient,
-                                                                       served_by: list[str], body: dict) -> None:
+def test_a_valid_batch_is_served_by_the_fast_path_with_fastapis_answer(
+    client: TestClient, slow: TestClient, served_by: list[str], body: dict
+) -> None:
     fast = _post(client, body)
     assert served_by == ["fast"]
     assert fast.status_code == 200
@@ -91,8 +96,9 @@ def test_a_valid_batch_is_served_by_the_fast_path_with_fastapis_answer(client: T
     assert served_by == ["fast", "fastapi"]
 
 
-def test_the_fast_path_reads_a_body_sent_in_chunks_and_gzips_alike(client: TestClient, slow: TestClient,
-                                                                   served_by: list[str]) -> None:
+def test_the_fast_path_reads_a_body_sent_in_chunks_and_gzips_alike(
+    client: TestClient, slow: TestClient, served_by: list[str]
+) -> None:
     body = {"items": [dict(ITEM, goal={"x": 0.5 * i, "y": 10.0, "heading": 1.0}) for i in range(200)], "samples": True}
     text = json.dumps(body).encode()
     headers = dict(JSON, **{"accept-encoding": "gzip"})
@@ -102,58 +108,69 @@ def test_the_fast_path_reads_a_body_sent_in_chunks_and_gzips_alike(client: TestC
     _same_answer(fast, slow.post("/plan/batch", content=text, headers=headers))
 
 
-@pytest.mark.parametrize(("content", "headers"), [
-    (b'{"items": ', JSON),                                                     # not JSON
-    (b"", JSON),                                                               # no body
-    (b"[" * 50_000 + b"]" * 50_000, JSON),                                     # nested too deeply
-    ([ITEM], JSON),                                                            # not an object
-    ({"items": []}, JSON),                                                     # items empty
-    ({"items": [ITEM] * (MAX_BATCH_ITEMS + 1)}, JSON),                         # items too long
-    ({"items": ITEM}, JSON),                                                   # items not a list
-    ({"items": None}, JSON),
-    ({}, JSON),                                                                # items missing
-    ({"items": [ITEM], "extra": 1}, JSON),                                     # an unknown field
-    ({"items": [ITEM], "samples": "yes"}, JSON),                               # samples not a boolean
-    ({"items": [ITEM], "samples": 1}, JSON),
-    ({"items": [ITEM], "samples": None}, JSON),
-    ({"items": [ITEM], "format": "xml"}, JSON),                                # format not one of the two
-    ({"items": [ITEM], "format": 1}, JSON),
-    ({"items": [ITEM], "format": None}, JSON),
-    (b'{"a": 1}', {"content-type": "text/plain"}),                             # not JSON by its type
-])
-def test_a_batch_the_model_refuses_gets_fastapis_own_answer(client: TestClient, slow: TestClient,
-                                                            served_by: list[str], content: Any,
-                                                            headers: dict[str, str]) -> None:
+@pytest.mark.parametrize(
+    ("content", "headers"),
+    [
+        (b'{"items": ', JSON),  # not JSON
+        (b"", JSON),  # no body
+        (b"[" * 50_000 + b"]" * 50_000, JSON),  # nested too deeply
+        ([ITEM], JSON),  # not an object
+        ({"items": []}, JSON),  # items empty
+        ({"items": [ITEM] * (MAX_BATCH_ITEMS + 1)}, JSON),  # items too long
+        ({"items": ITEM}, JSON),  # items not a list
+        ({"items": None}, JSON),
+        ({}, JSON),  # items missing
+        ({"items": [ITEM], "extra": 1}, JSON),  # an unknown field
+        ({"items": [ITEM], "samples": "yes"}, JSON),  # samples not a boolean
+        ({"items": [ITEM], "samples": 1}, JSON),
+        ({"items": [ITEM], "samples": None}, JSON),
+        ({"items": [ITEM], "format": "xml"}, JSON),  # format not one of the two
+        ({"items": [ITEM], "format": 1}, JSON),
+        ({"items": [ITEM], "format": None}, JSON),
+        (b'{"a": 1}', {"content-type": "text/plain"}),  # not JSON by its type
+    ],
+)
+def test_a_batch_the_model_refuses_gets_fastapis_own_answer(
+    client: TestClient, slow: TestClient, served_by: list[str], content: Any, headers: dict[str, str]
+) -> None:
     fast = _post(client, content, headers)
     assert served_by == []  # the route function never ran
     assert 400 <= fast.status_code < 500
     _same_answer(fast, _post(slow, content, headers))
 
 
-@pytest.mark.parametrize("content", [
-    b'{"items": [{"start": {"x": NaN, "y": 0, "heading": 0}}]}',               # NaN literal: json's, not orjson's
-    b'{"items": [{"start": {"x": Infinity, "y": 0, "heading": 0}}], "samples": false}',
-    b'{"items": [{"start": {"x": 123456789012345678901234567890, "y": 0, "heading": 0}}]}',  # past 64 bits
-    json.dumps({"items": [ITEM]}).encode("utf-16"),                            # not UTF-8
-    b'{"items": [1], "items": [' + json.dumps(ITEM).encode() + b"]}",          # a repeated key: the last
-    b'{"items": ["\\ud800"]}',                                                 # a lone surrogate
-])
-def test_json_that_orjson_reads_otherwise_gets_fastapis_answer(client: TestClient, slow: TestClient,
-                                                               content: bytes) -> None:
+@pytest.mark.parametrize(
+    "content",
+    [
+        b'{"items": [{"start": {"x": NaN, "y": 0, "heading": 0}}]}',  # NaN literal: json's, not orjson's
+        b'{"items": [{"start": {"x": Infinity, "y": 0, "heading": 0}}], "samples": false}',
+        b'{"items": [{"start": {"x": 123456789012345678901234567890, "y": 0, "heading": 0}}]}',  # past 64 bits
+        json.dumps({"items": [ITEM]}).encode("utf-16"),  # not UTF-8
+        b'{"items": [1], "items": [' + json.dumps(ITEM).encode() + b"]}",  # a repeated key: the last
+        b'{"items": ["\\ud800"]}',  # a lone surrogate
+    ],
+)
+def test_json_that_orjson_reads_otherwise_gets_fastapis_answer(
+    client: TestClient, slow: TestClient, content: bytes
+) -> None:
     _same_answer(_post(client, content), _post(slow, content))
 
 
 def test_other_content_types_go_to_fastapi(client: TestClient, served_by: list[str]) -> None:
-    response = client.post("/plan/batch", content=json.dumps({"items": [ITEM]}),
-                           headers={"content-type": "application/json; charset=utf-8"})
+    response = client.post(
+        "/plan/batch",
+        content=json.dumps({"items": [ITEM]}),
+        headers={"content-type": "application/json; charset=utf-8"},
+    )
     assert response.status_code == 200 and served_by == ["fastapi"]
 
 
-def test_errors_of_the_route_are_answered_by_the_apps_handlers(client: TestClient, slow: TestClient,
-                                                               monkeypatch: pytest.MonkeyPatch,
-                                                               served_by: list[str]) -> None:
+def test_errors_of_the_route_are_answered_by_the_apps_handlers(
+    client: TestClient, slow: TestClient, monkeypatch: pytest.MonkeyPatch, served_by: list[str]
+) -> None:
     body = {"items": [ITEM]}
     for error in (InvalidInput("items", "refused inside the route"), ZeroDivisionError("bug")):
+
         def failing(*args, error=error, **kwargs):
             raise error
 
@@ -184,12 +201,22 @@ def test_the_route_keeps_the_parameters_the_fast_path_calls_it_with() -> None:
         _check_signature(batch_route.route(), PlanRequest)
 
 
-@pytest.mark.parametrize(("text", "long"), [
-    (b"[12345678901234567890]", True), (b"[-1234567890123456789]", True), (b'{"a": 1234567890123456789}', True),
-    (b"[1234567890123456789.5]", False), (b"[0.00012345678901234567]", False), (b"[1e1234567890123456789]", False),
-    (b"[1e-1234567890123456789]", False), (b"[1.5e+1234567890123456789]", False), (b"[123456789012345678]", False),
-    (b'["x1234567890123456789"]', True), (b"[1, 2.5, -3e7]", False),
-])
+@pytest.mark.parametrize(
+    ("text", "long"),
+    [
+        (b"[12345678901234567890]", True),
+        (b"[-1234567890123456789]", True),
+        (b'{"a": 1234567890123456789}', True),
+        (b"[1234567890123456789.5]", False),
+        (b"[0.00012345678901234567]", False),
+        (b"[1e1234567890123456789]", False),
+        (b"[1e-1234567890123456789]", False),
+        (b"[1.5e+1234567890123456789]", False),
+        (b"[123456789012345678]", False),
+        (b'["x1234567890123456789"]', True),
+        (b"[1, 2.5, -3e7]", False),
+    ],
+)
 def test_long_integers_are_found(text: bytes, long: bool) -> None:
     from smoothpath.service.batch_fastpath import long_integer
 

@@ -71,8 +71,9 @@ def test_the_ca_bundle_reaches_pip_only_as_a_build_secret() -> None:
 
 def test_the_build_runs_unchanged_on_a_debian_python() -> None:
     _, build, final = _stages(dockerfile_instructions())
-    venv_on_path = next(i for i, (name, arguments) in enumerate(build)
-                        if name == "ENV" and "PATH=/opt/smoothpath/bin:" in arguments)
+    venv_on_path = next(
+        i for i, (name, arguments) in enumerate(build) if name == "ENV" and "PATH=/opt/smoothpath/bin:" in arguments
+    )
     # a Debian python has python3 only: `python` is the environment's, once it is on PATH
     for name, arguments in build[:venv_on_path]:
         if name == "RUN":
@@ -87,8 +88,11 @@ def test_the_build_runs_unchanged_on_a_debian_python() -> None:
 
 def test_the_server_command_is_in_one_place_the_cmd() -> None:
     instructions = dockerfile_instructions()
-    naming = [(name, arguments) for name, arguments in instructions
-              if re.search(r"smoothpath\W+serve\b|-m\W+smoothpath\.service\b", arguments)]
+    naming = [
+        (name, arguments)
+        for name, arguments in instructions
+        if re.search(r"smoothpath\W+serve\b|-m\W+smoothpath\.service\b", arguments)
+    ]
     assert naming == [("CMD", '["smoothpath", "serve"]')]
     assert instructions[-1][0] == "CMD"
 
@@ -102,8 +106,9 @@ def test_the_health_check_can_pass_within_its_start_period() -> None:
 
 
 def test_the_image_tests_containers_run_as_deploy_runs_the_pod() -> None:
-    (deployment,) = [doc for doc in yaml.safe_load_all(DEPLOYMENT.read_text(encoding="utf-8"))
-                     if doc and doc["kind"] == "Deployment"]
+    (deployment,) = [
+        doc for doc in yaml.safe_load_all(DEPLOYMENT.read_text(encoding="utf-8")) if doc and doc["kind"] == "Deployment"
+    ]
     pod = deployment["spec"]["template"]["spec"]
     (container,) = pod["containers"]
     options = Deploy.load().run_options(8123, {"SMOOTHPATH_WORKERS": "2"}, "smoothpath.image-test=x")
@@ -119,8 +124,12 @@ def test_the_image_tests_containers_run_as_deploy_runs_the_pod() -> None:
     assert ("--stop-timeout", str(pod["terminationGracePeriodSeconds"])) in pairs
     assert ("--memory", str(_quantity(container["resources"]["limits"]["memory"]))) in pairs
     env = [options[i + 1] for i in range(len(options) - 1) if options[i] == "--env"]
-    assert {"SMOOTHPATH_HOST=127.0.0.1", "SMOOTHPATH_PORT=8123", "SMOOTHPATH_WORKERS=2",
-            "SMOOTHPATH_LOG_LEVEL=info"} <= set(env)
+    assert {
+        "SMOOTHPATH_HOST=127.0.0.1",
+        "SMOOTHPATH_PORT=8123",
+        "SMOOTHPATH_WORKERS=2",
+        "SMOOTHPATH_LOG_LEVEL=info",
+    } <= set(env)
     assert "SMOOTHPATH_WORKERS=1" not in env and "SMOOTHPATH_HOST=0.0.0.0" not in env
 
 
@@ -138,7 +147,9 @@ def test_the_image_checks_are_not_collected_and_skip_without_an_image(pytestconf
     assert modules and not [m.name for m in modules if any(fnmatch.fnmatch(m.name, p) for p in patterns)]
     # named on the command line without the script's environment, the whole module skips itself
     monkeypatch.delenv("SMOOTHPATH_IMAGE_TEST_IMAGE", raising=False)
-    spec = importlib.util.spec_from_file_location("check_image_without_docker", ROOT / "tests" / "image" / "check_image.py")
+    spec = importlib.util.spec_from_file_location(
+        "check_image_without_docker", ROOT / "tests" / "image" / "check_image.py"
+    )
     with pytest.raises(pytest.skip.Exception, match="run by make image-test"):
         spec.loader.exec_module(importlib.util.module_from_spec(spec))  # type: ignore[union-attr]
 
@@ -160,25 +171,50 @@ def _report_module():
     return module
 
 
-FIGURES = {"image": "smoothpath:0.1.0", "image_size_bytes": 447_399_171, "image_layers": 5, "startup_to_ready_s": 2.304,
-           "reference_startup_to_ready_s": 1.28,
-           "ready_polls_refused": 13, "ready_polls_503": 0, "healthy_after_s": 10.72, "start_period_s": 30.0,
-           "health_interval_s": 10.0, "slow_batch_items": 10000, "sigterm_request_in_flight_s": 4.79,
-           "sigterm_to_exit_s": 4.73, "grace_period_s": 45, "two_workers_served": [19, 21],
-           "image_numpy_scipy": {"numpy": "2.4.6", "scipy": "1.17.1"}}
+FIGURES = {
+    "image": "smoothpath:0.1.0",
+    "image_size_bytes": 447_399_171,
+    "image_layers": 5,
+    "startup_to_ready_s": 2.304,
+    "reference_startup_to_ready_s": 1.28,
+    "ready_polls_refused": 13,
+    "ready_polls_503": 0,
+    "healthy_after_s": 10.72,
+    "start_period_s": 30.0,
+    "health_interval_s": 10.0,
+    "slow_batch_items": 10000,
+    "sigterm_request_in_flight_s": 4.79,
+    "sigterm_to_exit_s": 4.73,
+    "grace_period_s": 45,
+    "two_workers_served": [19, 21],
+    "image_numpy_scipy": {"numpy": "2.4.6", "scipy": "1.17.1"},
+}
 
 
 def test_the_report_replaces_the_result_block_of_the_doc_only(tmp_path: Path) -> None:
     report = _report_module()
     doc = tmp_path / "container.md"
     doc.write_text(f"# Title\n\nBefore.\n\n{report.BEGIN}\nold figures\n{report.END}\n\nAfter.\n", encoding="utf-8")
-    env = {"FIGURES": json.dumps(FIGURES), "PASSED": "9", "SKIPPED": "0", "DURATION": "183.4",
-           "PHASES": "engine=15.2 base=61.0 build=52.3 checks=40.1", "BASE": "smoothpath-base:bookworm-python3",
-           "BASE_HOW": "bootstrapped by this run with mmdebstrap", "ENGINE": "20.10.24", "STARTED_ENGINE": "yes",
-           "LOAD": "3.5 4.25",
-           "DOC": str(doc)}
-    result = subprocess.run([sys.executable, str(ROOT / "scripts" / "image_test_report.py")], env={**os.environ, **env},
-                            capture_output=True, text=True, timeout=60)
+    env = {
+        "FIGURES": json.dumps(FIGURES),
+        "PASSED": "9",
+        "SKIPPED": "0",
+        "DURATION": "183.4",
+        "PHASES": "engine=15.2 base=61.0 build=52.3 checks=40.1",
+        "BASE": "smoothpath-base:bookworm-python3",
+        "BASE_HOW": "bootstrapped by this run with mmdebstrap",
+        "ENGINE": "20.10.24",
+        "STARTED_ENGINE": "yes",
+        "LOAD": "3.5 4.25",
+        "DOC": str(doc),
+    }
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "image_test_report.py")],
+        env={**os.environ, **env},
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert result.returncode == 0, result.stderr
     text = doc.read_text(encoding="utf-8")
     assert text.startswith("# Title\n\nBefore.\n\n" + report.BEGIN) and text.endswith(report.END + "\n\nAfter.\n")
@@ -186,7 +222,10 @@ def test_the_report_replaces_the_result_block_of_the_doc_only(tmp_path: Path) ->
     assert re.search(r"Last run: \d{4}-\d\d-\d\d \d\d:\d\d UTC, 9 checks passed\.", text)
     assert "447 MB (427 MiB), 5 layers" in text and "2.3 s" in text and "19 + 21" in text
     assert "in the same run: 1.3 s, the container 1.80 times that" in text
-    assert "183 s; its steps" in text and "engine (install and start) 15 s, base bootstrap 61 s, image build 52 s, checks 40 s" in text
+    assert (
+        "183 s; its steps" in text
+        and "engine (install and start) 15 s, base bootstrap 61 s, image build 52 s, checks 40 s" in text
+    )
     assert "load average 3.5 at the start, 4.25 at the end" in text
     assert "(started by this run, stopped at its end)" in text
 

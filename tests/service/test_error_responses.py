@@ -38,7 +38,11 @@ INVALID: list[tuple[str, Any, str]] = [
     ("max_curvature numeric string", {"limits": {"max_curvature": "1.0"}}, "limits.max_curvature"),
     ("max_curvature boolean", {"limits": {"max_curvature": True}}, "limits.max_curvature"),
     ("max_curvature_rate zero", {"limits": {**UNIT, "max_curvature_rate": 0}}, "limits.max_curvature_rate"),
-    ("max_curvature_accel -Infinity", b'{"limits": {"max_curvature": 1, "max_curvature_accel": -Infinity}}', "limits.max_curvature_accel"),
+    (
+        "max_curvature_accel -Infinity",
+        b'{"limits": {"max_curvature": 1, "max_curvature_accel": -Infinity}}',
+        "limits.max_curvature_accel",
+    ),
     ("unknown field in limits", {"limits": {**UNIT, "max_speed": 3}}, "limits.max_speed"),
     ("unknown kind", {"limits": UNIT, "kind": "spiral"}, "kind"),
     ("unknown extra field", {"limits": UNIT, "colour": "red"}, "colour"),
@@ -60,7 +64,11 @@ INVALID: list[tuple[str, Any, str]] = [
     ("sampling empty", {"limits": UNIT, "sampling": {}}, "sampling"),
     ("family count 0", {"limits": UNIT, "family": {"count": 0}}, "family.count"),
     ("family count above 1000", {"limits": UNIT, "family": {"count": 1001}}, "family.count"),
-    ("family without limits", {"paper": {"a": 0.5, "b": 0.5, "c": 1, "d": math.pi, "f": math.pi / 2}, "family": {"count": 3}}, "family"),
+    (
+        "family without limits",
+        {"paper": {"a": 0.5, "b": 0.5, "c": 1, "d": math.pi, "f": math.pi / 2}, "family": {"count": 3}},
+        "family",
+    ),
     ("paper d zero", {"paper": {"a": 0.5, "b": 0.5, "c": 1, "d": 0, "f": 0}}, "paper.d"),
     ("paper c negative", {"paper": {"a": 0.5, "b": 0.5, "c": -1, "d": 1, "f": 0}}, "paper.c"),
     ("paper f missing", {"paper": {"a": 0.5, "b": 0.5, "c": 1, "d": 1}}, "paper.f"),
@@ -216,7 +224,13 @@ def test_core_invalid_input_is_a_422_naming_its_field(raising_client: TestClient
     response = raising_client.get("/_test/invalid")
     assert response.status_code == 422
     assert response.json() == {
-        "detail": [{"type": "invalid_input", "loc": ["body", "limits", "max_curvature_rate"], "msg": "too small for this max_curvature"}],
+        "detail": [
+            {
+                "type": "invalid_input",
+                "loc": ["body", "limits", "max_curvature_rate"],
+                "msg": "too small for this max_curvature",
+            }
+        ],
         "code": "invalid_input",
         "message": "limits.max_curvature_rate: too small for this max_curvature",
         "field": "limits.max_curvature_rate",
@@ -252,7 +266,9 @@ def test_an_unexpected_exception_is_a_500_without_internals(raising_client: Test
 
 
 @pytest.mark.parametrize("route", ["/_test/nan", "/_test/nan-dict"])
-def test_a_non_finite_output_is_a_500_never_a_null(raising_client: TestClient, route: str, caplog: pytest.LogCaptureFixture) -> None:
+def test_a_non_finite_output_is_a_500_never_a_null(
+    raising_client: TestClient, route: str, caplog: pytest.LogCaptureFixture
+) -> None:
     with caplog.at_level(logging.ERROR, logger="smoothpath.service"):
         response = raising_client.get(route)
     assert response.status_code == 500

@@ -21,9 +21,13 @@ from smoothpath.core.errors import SolverFailure
 from smoothpath.service.app import create_app
 from smoothpath.service.settings import Settings
 
-FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
-         "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
-         "limits": {"max_curvature": 1.0}, "shape": {"c": 1.0}, "sampling": {"count": 3}}
+FIG13 = {
+    "start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
+    "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
+    "limits": {"max_curvature": 1.0},
+    "shape": {"c": 1.0},
+    "sampling": {"count": 3},
+}
 JSON = {"content-type": "application/json"}
 
 
@@ -49,8 +53,10 @@ def served_by(monkeypatch: pytest.MonkeyPatch) -> list[str]:
 
 def _both(client: TestClient, content: bytes | Any, headers: dict[str, str] = JSON) -> tuple[Any, Any]:
     kwargs: dict[str, Any] = {"content": content} if isinstance(content, (bytes, str)) else {"json": content}
-    return (client.post("/plan", headers=headers, **kwargs),
-            client.post("/plan?format=json", headers=headers, **kwargs))
+    return (
+        client.post("/plan", headers=headers, **kwargs),
+        client.post("/plan?format=json", headers=headers, **kwargs),
+    )
 
 
 def _same_answer(fast, slow) -> None:
@@ -74,8 +80,9 @@ VALID = [
 
 
 @pytest.mark.parametrize("body", VALID)
-def test_a_valid_plan_is_served_by_the_fast_path_with_fastapis_answer(client: TestClient, served_by: list[str],
-                                                                     body: dict) -> None:
+def test_a_valid_plan_is_served_by_the_fast_path_with_fastapis_answer(
+    client: TestClient, served_by: list[str], body: dict
+) -> None:
     fast, slow = _both(client, body)
     assert served_by == ["fast", "fastapi"]
     assert fast.status_code == 200
@@ -92,19 +99,23 @@ def test_the_fast_path_reads_a_body_sent_in_chunks(client: TestClient, served_by
     _same_answer(fast, client.post("/plan?format=json", json=FIG13))
 
 
-@pytest.mark.parametrize(("content", "headers"), [
-    (b'{"start": ', JSON),                                                     # not JSON
-    (b"", JSON),                                                               # no body
-    (b"[" * 50_000 + b"]" * 50_000, JSON),                                     # nested too deeply
-    (b'{"start": {"x": NaN, "y": 0, "heading": 0}}', JSON),                    # NaN literal
-    (dict(FIG13, extra=1), JSON),                                              # unknown field
-    (dict(FIG13, speed="fast"), JSON),                                         # wrong type
-    (dict(FIG13, limits={}), JSON),                                            # missing field
-    (dict(FIG13, words=["LSL", "LSL"]), JSON),                                 # a model validator
-    (b'{"a": 1}', {"content-type": "text/plain"}),                             # not JSON by its type
-])
-def test_what_the_fast_path_refuses_gets_fastapis_own_answer(client: TestClient, served_by: list[str],
-                                                              content: Any, headers: dict[str, str]) -> None:
+@pytest.mark.parametrize(
+    ("content", "headers"),
+    [
+        (b'{"start": ', JSON),  # not JSON
+        (b"", JSON),  # no body
+        (b"[" * 50_000 + b"]" * 50_000, JSON),  # nested too deeply
+        (b'{"start": {"x": NaN, "y": 0, "heading": 0}}', JSON),  # NaN literal
+        (dict(FIG13, extra=1), JSON),  # unknown field
+        (dict(FIG13, speed="fast"), JSON),  # wrong type
+        (dict(FIG13, limits={}), JSON),  # missing field
+        (dict(FIG13, words=["LSL", "LSL"]), JSON),  # a model validator
+        (b'{"a": 1}', {"content-type": "text/plain"}),  # not JSON by its type
+    ],
+)
+def test_what_the_fast_path_refuses_gets_fastapis_own_answer(
+    client: TestClient, served_by: list[str], content: Any, headers: dict[str, str]
+) -> None:
     fast, slow = _both(client, content, headers)
     assert served_by == []  # neither reached the route function
     assert 400 <= fast.status_code < 500
@@ -114,17 +125,21 @@ def test_what_the_fast_path_refuses_gets_fastapis_own_answer(client: TestClient,
 def test_other_content_types_go_to_fastapi(client: TestClient, served_by: list[str]) -> None:
     import json
 
-    response = client.post("/plan", content=json.dumps(FIG13), headers={"content-type": "application/json; charset=utf-8"})
+    response = client.post(
+        "/plan", content=json.dumps(FIG13), headers={"content-type": "application/json; charset=utf-8"}
+    )
     assert response.status_code == 200 and served_by == ["fastapi"]
 
 
-def test_errors_of_the_route_are_answered_by_the_apps_handlers(monkeypatch: pytest.MonkeyPatch,
-                                                               served_by: list[str]) -> None:
+def test_errors_of_the_route_are_answered_by_the_apps_handlers(
+    monkeypatch: pytest.MonkeyPatch, served_by: list[str]
+) -> None:
     with started() as client:
         # the core's input error (a 422 naming the field), from inside the route
         _same_answer(*_both(client, dict(FIG13, sampling={"count": 10**9})))
         # a solver failure (500, logged with the request), and a bug no handler knows (500 by RequestContext)
         for error in (SolverFailure(None, "residual above tolerance"), ZeroDivisionError("bug")):
+
             def failing(*args, error=error, **kwargs):
                 raise error
 
@@ -198,8 +213,15 @@ def _where(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, str]]:
             place = "loop"
         except RuntimeError:
             place = threading.current_thread().name
-        kind = "route" if body.waypoints else ("step" if body.sampling and body.sampling.step else
-                                                "count %d" % (body.sampling.count if body.sampling else 200))
+        kind = (
+            "route"
+            if body.waypoints
+            else (
+                "step"
+                if body.sampling and body.sampling.step
+                else "count %d" % (body.sampling.count if body.sampling else 200)
+            )
+        )
         seen.append((kind, place))
         return real(body, cache)
 
@@ -208,9 +230,10 @@ def _where(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, str]]:
 
 
 def test_small_two_pose_plans_are_solved_in_the_event_loop_the_others_in_the_plan_threads_and_routes_in_fastapis_pool(
-        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     seen = _where(monkeypatch)
-    default_count = {k: v for k, v in FIG13.items() if k != "sampling"}       # 200 samples
+    default_count = {k: v for k, v in FIG13.items() if k != "sampling"}  # 200 samples
     with started(plan_threads=2) as client:
         executor = client.app.state.plan_executor
         assert executor is not None and executor._max_workers == 2
@@ -240,7 +263,7 @@ def test_without_plan_threads_the_larger_plans_go_to_fastapis_pool(monkeypatch: 
         for body in (FIG13, MANY):
             assert client.post("/plan", json=body).status_code == 200
     places = [place for _, place in seen]
-    assert places[0] == "loop"                       # small plans still in the event loop
+    assert places[0] == "loop"  # small plans still in the event loop
     assert places[1] != "loop" and not places[1].startswith("smoothpath-plan")
 
 
@@ -256,7 +279,8 @@ def test_the_inline_plan_answers_as_the_plan_thread_does() -> None:
 
 
 def test_a_route_being_solved_does_not_hold_up_two_pose_plans_nor_a_held_plan_the_event_loop(
-        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     import threading
 
     real = plan_route.solve
@@ -313,13 +337,15 @@ def test_the_fast_path_refuses_a_route_it_would_call_with_less_than_fastapi() ->
     variants = APIRouter()
 
     @variants.post("/plan")
-    def with_a_dependency(body: PlanRequest, request: Request, output: str | None = Query(None, alias="format"),
-                          who: str = Depends(key)):
+    def with_a_dependency(
+        body: PlanRequest, request: Request, output: str | None = Query(None, alias="format"), who: str = Depends(key)
+    ):
         raise AssertionError
 
     @variants.post("/plan")
-    def with_a_header(body: PlanRequest, request: Request, output: str | None = Query(None, alias="format"),
-                      trace: str = Header("")):
+    def with_a_header(
+        body: PlanRequest, request: Request, output: str | None = Query(None, alias="format"), trace: str = Header("")
+    ):
         raise AssertionError
 
     @variants.post("/plan")

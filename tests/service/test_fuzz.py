@@ -35,12 +35,14 @@ EXAMPLES = int(os.environ.get("SMOOTHPATH_FUZZ_EXAMPLES", "25"))
 SEED = int(os.environ.get("SMOOTHPATH_FUZZ_SEED", "20240613"))
 REPORT = os.environ.get("SMOOTHPATH_FUZZ_REPORT")  # a JSON file for the case counts (make fuzz)
 
-CONFIG = schemathesis.Config.from_dict({
-    "seed": SEED,
-    "generation": {"mode": "all", "max-examples": EXAMPLES},
-    "phases": {"stateful": {"enabled": False}},
-    "checks": {"positive_data_acceptance": {"expected-statuses": ["2XX", "422"]}},
-})
+CONFIG = schemathesis.Config.from_dict(
+    {
+        "seed": SEED,
+        "generation": {"mode": "all", "max-examples": EXAMPLES},
+        "phases": {"stateful": {"enabled": False}},
+        "checks": {"positive_data_acceptance": {"expected-statuses": ["2XX", "422"]}},
+    }
+)
 SCHEMA = schemathesis.openapi.from_path(OPENAPI_FILE, config=CONFIG)
 # The app as deployed, except that routes are kept short (a route costs up to ~0.2 s per via
 # point) so that the run stays within its time; every other limit has its default.
@@ -54,16 +56,23 @@ STATUSES: collections.Counter[str] = collections.Counter()
 def _report_counts(request: pytest.FixtureRequest):
     yield
     total = sum(CASES.values())
-    line = f"fuzz: {total} cases over {len(CASES)} operations ({EXAMPLES} per operation and mode, seed {SEED}); " + \
-        ", ".join(f"{op} {n}" for op, n in sorted(CASES.items()))
+    line = (
+        f"fuzz: {total} cases over {len(CASES)} operations ({EXAMPLES} per operation and mode, seed {SEED}); "
+        + ", ".join(f"{op} {n}" for op, n in sorted(CASES.items()))
+    )
     reporter = request.config.pluginmanager.get_plugin("terminalreporter")
     capture = request.config.pluginmanager.get_plugin("capturemanager")
     if reporter is not None and capture is not None:
         with capture.global_and_fixture_disabled():
             reporter.write_line("\n" + line)
     if REPORT:
-        Path(REPORT).write_text(json.dumps({"examples": EXAMPLES, "seed": SEED, "total": total,
-                                            "cases": dict(CASES), "statuses": dict(STATUSES)}, indent=2) + "\n")
+        Path(REPORT).write_text(
+            json.dumps(
+                {"examples": EXAMPLES, "seed": SEED, "total": total, "cases": dict(CASES), "statuses": dict(STATUSES)},
+                indent=2,
+            )
+            + "\n"
+        )
 
 
 def _negative(case) -> bool:
@@ -81,7 +90,7 @@ def test_every_operation_keeps_its_contract(case) -> None:
         response = case.call()
         case.validate_response(response, excluded_checks=[negative_data_rejection])
         if response.status_code == 200:
-            errors = response.json()["errors"]        # a count (list format) or the list (columnar)
+            errors = response.json()["errors"]  # a count (list format) or the list (columnar)
             assert (len(errors) if isinstance(errors, list) else errors) >= 1, (case.body, response.text)
     else:
         response = case.call_and_validate()

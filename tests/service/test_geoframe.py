@@ -88,8 +88,8 @@ def test_the_convergence_is_what_turns_grid_north_from_true_north():
     lon = np.array([8.543, 8.543 + 0.1, 8.543 - 0.1, 8.543 + 0.1])
     lat = np.array([47.3699, 47.3699, 47.3699, 47.45])
     gamma = frame.convergence(lon, lat)
-    assert abs(gamma[0]) < 1e-12                         # none on the central meridian
-    assert gamma[1] > 0 > gamma[2]                       # east of it in the north: positive (PROJ's sign)
+    assert abs(gamma[0]) < 1e-12  # none on the central meridian
+    assert gamma[1] > 0 > gamma[2]  # east of it in the north: positive (PROJ's sign)
     # about (lon - lon0) sin(lat), and what PROJ's own factors say
     assert gamma[1] == pytest.approx(math.radians(0.1) * math.sin(math.radians(47.3699)), rel=1e-4)
     factors = pyproj.Proj(frame.proj).get_factors(lon, lat)
@@ -105,7 +105,9 @@ def test_the_convergence_is_what_turns_grid_north_from_true_north():
 def test_the_scale_error_bound_holds_over_the_extent(lat0):
     frame = gf.GeoFrame(lat0, 10.0)
     rng = np.random.default_rng(3)
-    x = np.concatenate([rng.uniform(-gf.MAX_HALF_WIDTH_M, gf.MAX_HALF_WIDTH_M, 200), [gf.MAX_HALF_WIDTH_M, -gf.MAX_HALF_WIDTH_M]])
+    x = np.concatenate(
+        [rng.uniform(-gf.MAX_HALF_WIDTH_M, gf.MAX_HALF_WIDTH_M, 200), [gf.MAX_HALF_WIDTH_M, -gf.MAX_HALF_WIDTH_M]]
+    )
     y = np.concatenate([rng.uniform(-20_000.0, 20_000.0, 200), [0.0, 15_000.0]])
     lon, lat = frame.to_lonlat(x, y)
     worst = 0.0
@@ -120,11 +122,11 @@ def test_the_scale_error_bound_holds_over_the_extent(lat0):
         k = np.hypot(xf - xb, yf - yb) / (2 * d)
         bound = np.array([gf.scale_error_bound(abs(v)) for v in x])
         assert np.all(k - 1.0 <= bound + 1e-10), np.max(k - 1.0 - bound)
-        assert np.all(k >= 1.0 - 1e-10)                   # scale 1 on the central meridian, more off it
+        assert np.all(k >= 1.0 - 1e-10)  # scale 1 on the central meridian, more off it
         worst = max(worst, float(np.max(k - 1.0)))
         # conformal: the same scale in every direction, and the frame's own scale factor agrees
         assert np.allclose(k, frame.scale_factor(lon, lat), rtol=0, atol=1e-10)
-    assert 0.9e-6 < worst <= gf.MAX_SCALE_ERROR          # the bound is tight: the extent is used
+    assert 0.9e-6 < worst <= gf.MAX_SCALE_ERROR  # the bound is tight: the extent is used
 
 
 def test_the_centre_is_the_middle_of_the_mission_also_across_the_antimeridian():
@@ -133,7 +135,7 @@ def test_the_centre_is_the_middle_of_the_mission_also_across_the_antimeridian():
     assert lat0 == 10.01 and lon0 == pytest.approx(-179.99)
     frame = gf.GeoFrame(lat0, lon0)
     x, _ = frame.to_plane([179.99, -179.97], [10.0, 10.02])
-    assert abs(x[0] + x[1]) < 1.0 and 2000 < abs(x[0]) < 2300   # about 2.2 km either side of it
+    assert abs(x[0] + x[1]) < 1.0 and 2000 < abs(x[0]) < 2300  # about 2.2 km either side of it
     assert gf.mission_centre([1.123456789], [2.0])[1] == 1.1234568
 
 
@@ -144,14 +146,14 @@ def _ring_area(ring) -> float:
 
 def test_polygons_map_into_the_plane_and_back():
     frame = gf.GeoFrame(47.3699, 8.543)
-    outer = [[8.52, 47.36], [8.56, 47.36], [8.56, 47.38], [8.52, 47.38], [8.52, 47.36]]   # counter-clockwise
+    outer = [[8.52, 47.36], [8.56, 47.36], [8.56, 47.38], [8.52, 47.38], [8.52, 47.36]]  # counter-clockwise
     hole = [[8.53, 47.365], [8.53, 47.37], [8.54, 47.37], [8.54, 47.365], [8.53, 47.365]]  # clockwise
     polygon = {"type": "Polygon", "coordinates": [outer, hole]}
     plane = frame.geometry_to_plane(polygon)
     assert plane["type"] == "Polygon" and len(plane["coordinates"]) == 2
     p_outer, p_hole = plane["coordinates"]
-    assert p_outer[0] == p_outer[-1] and p_hole[0] == p_hole[-1]            # rings stay closed
-    assert _ring_area(p_outer) > 0 > _ring_area(p_hole)                     # and keep their orientation
+    assert p_outer[0] == p_outer[-1] and p_hole[0] == p_hole[-1]  # rings stay closed
+    assert _ring_area(p_outer) > 0 > _ring_area(p_hole)  # and keep their orientation
     # every vertex is where the projection puts it; the edges are cut into pieces of <= 25 m
     x, y = frame.to_plane(np.array(outer)[:, 0], np.array(outer)[:, 1])
     got = np.array(p_outer)
@@ -173,16 +175,21 @@ def test_polygons_map_into_the_plane_and_back():
 def test_a_multipolygon_and_other_geometries_keep_their_shape():
     frame = gf.GeoFrame(-33.86, 151.21)
     square = [[151.2, -33.87], [151.201, -33.87], [151.201, -33.869], [151.2, -33.869], [151.2, -33.87]]
-    multi = {"type": "MultiPolygon", "coordinates": [[square], [[[p[0] + 0.01, p[1]] for p in square]]],
-             "bbox": [0, 0, 0, 0]}
+    multi = {
+        "type": "MultiPolygon",
+        "coordinates": [[square], [[[p[0] + 0.01, p[1]] for p in square]]],
+        "bbox": [0, 0, 0, 0],
+    }
     mapped = frame.geometry_to_plane(multi)
-    assert mapped["type"] == "MultiPolygon" and "bbox" not in mapped   # a bbox in degrees would be wrong now
+    assert mapped["type"] == "MultiPolygon" and "bbox" not in mapped  # a bbox in degrees would be wrong now
     assert [len(p) for p in mapped["coordinates"]] == [1, 1]
     assert all(_ring_area(p[0]) > 0 for p in mapped["coordinates"])
     point = frame.geometry_to_plane({"type": "Point", "coordinates": [151.21, -33.86]})
     assert np.allclose(point["coordinates"], [0.0, 0.0], atol=1e-9)
-    line = frame.geometry_to_plane({"type": "LineString", "coordinates": [[151.2, -33.86, 12.0], [151.21, -33.86, 14.0]]})
-    assert line["coordinates"][0][2] == 12.0 and line["coordinates"][-1][2] == 14.0    # altitude kept
+    line = frame.geometry_to_plane(
+        {"type": "LineString", "coordinates": [[151.2, -33.86, 12.0], [151.21, -33.86, 14.0]]}
+    )
+    assert line["coordinates"][0][2] == 12.0 and line["coordinates"][-1][2] == 14.0  # altitude kept
     with pytest.raises(ValueError, match="geometry type"):
         frame.geometry_to_plane({"type": "Circle", "coordinates": [0, 0]})
 

@@ -5,14 +5,28 @@ from __future__ import annotations
 import numpy as np
 
 ITEMS = [
-    {"start": {"lat": 47.3686, "lon": 8.5392, "course": 45.0}, "goal": {"lat": 47.3712, "lon": 8.5468, "course": 120.0},
-     "limits": {"max_curvature": 0.05, "max_curvature_rate": 0.005}, "sampling": {"count": 30}},
-    {"start": {"lat": -33.86, "lon": 151.21, "course": 200.0}, "goal": {"lat": -33.87, "lon": 151.205, "course": 180.0},
-     "limits": {"max_curvature": 0.05, "max_curvature_rate": 0.005}, "sampling": {"count": 30}},
-    {"start": {"lat": 64.1, "lon": -21.9, "course": 0.0}, "goal": {"lat": 64.1, "lon": -21.5, "course": 0.0},
-     "limits": {"max_curvature": 0.05}},                                       # 19 km east: too wide
-    {"start": {"x": 0.0, "y": 0.0, "heading": 0.0}, "goal": {"x": 5.0, "y": 0.0, "heading": 0.0},
-     "limits": {"max_curvature": 1.0}},                                        # a local pose
+    {
+        "start": {"lat": 47.3686, "lon": 8.5392, "course": 45.0},
+        "goal": {"lat": 47.3712, "lon": 8.5468, "course": 120.0},
+        "limits": {"max_curvature": 0.05, "max_curvature_rate": 0.005},
+        "sampling": {"count": 30},
+    },
+    {
+        "start": {"lat": -33.86, "lon": 151.21, "course": 200.0},
+        "goal": {"lat": -33.87, "lon": 151.205, "course": 180.0},
+        "limits": {"max_curvature": 0.05, "max_curvature_rate": 0.005},
+        "sampling": {"count": 30},
+    },
+    {
+        "start": {"lat": 64.1, "lon": -21.9, "course": 0.0},
+        "goal": {"lat": 64.1, "lon": -21.5, "course": 0.0},
+        "limits": {"max_curvature": 0.05},
+    },  # 19 km east: too wide
+    {
+        "start": {"x": 0.0, "y": 0.0, "heading": 0.0},
+        "goal": {"x": 5.0, "y": 0.0, "heading": 0.0},
+        "limits": {"max_curvature": 1.0},
+    },  # a local pose
 ]
 
 
@@ -28,7 +42,7 @@ def test_a_wgs84_batch_answers_each_item_as_plan_does(client):
     first, second, wide, local = doc["results"]
     for item, result in ((ITEMS[0], first), (ITEMS[1], second)):
         alone = client.post("/plan", json={**item, "frame": "wgs84"}).json()
-        assert _without_times(result) == _without_times(alone)   # the same plane, the same numbers
+        assert _without_times(result) == _without_times(alone)  # the same plane, the same numbers
         assert abs(result["samples"]["lat"][-1] - item["goal"]["lat"]) < 1e-9
     assert wide["code"] == "invalid_input" and wide["field"] in ("start", "goal") and "8985.3 m" in wide["message"]
     assert local["code"] == "invalid_input" and local["field"] == "start.lat"
@@ -41,7 +55,7 @@ def test_without_samples_the_frame_is_still_stated(client):
         assert "samples" not in result and result["frame"]["name"] == "wgs84"
         assert result["frame"]["scale_error_bound"] < 1e-8
     centres = [tuple(r["frame"]["centre"].values()) for r in doc["results"]]
-    assert centres[0] != centres[1]                              # each item in its own plane
+    assert centres[0] != centres[1]  # each item in its own plane
 
 
 def test_an_item_frame_must_be_the_batch_frame(client):
@@ -66,8 +80,9 @@ def test_a_local_batch_is_answered_as_before(client):
 
 def test_the_columnar_answer_of_a_wgs84_batch_holds_the_list_answer(client):
     listed = client.post("/plan/batch", json={"frame": "wgs84", "items": ITEMS, "samples": True}).json()["results"]
-    col = client.post("/plan/batch", json={"frame": "wgs84", "items": ITEMS, "samples": True,
-                                           "format": "columnar"}).json()
+    col = client.post(
+        "/plan/batch", json={"frame": "wgs84", "items": ITEMS, "samples": True, "format": "columnar"}
+    ).json()
     assert col["rows"]["index"] == [0, 1] and [e["index"] for e in col["errors"]] == [2, 3]
     assert col["errors"] == [listed[2], listed[3]]
     assert col["units"] == listed[0]["units"] and col["units"]["lat"] == "deg"

@@ -55,8 +55,13 @@ def draw(doc: dict, path: Path) -> None:
         c = math.radians(f["properties"]["course"])
         d = 0.08 * span
         tip = (x + d * math.sin(c) / math.cos(math.radians(y)), y + d * math.cos(c))
-        ax.annotate("", xy=tip, xytext=(x, y), arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 2.2,
-                                                           "mutation_scale": 18}, zorder=3)
+        ax.annotate(
+            "",
+            xy=tip,
+            xytext=(x, y),
+            arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 2.2, "mutation_scale": 18},
+            zorder=3,
+        )
         ax.plot([x], [y], "o", color=colour, ms=9, zorder=4, label=f"{name} (course {f['properties']['course']:g}°)")
         xs.append(tip[0])
         ys.append(tip[1])
@@ -70,8 +75,11 @@ def draw(doc: dict, path: Path) -> None:
     ax.plot([x0, x0 + km_lon], [y0, y0], color="black", lw=3)
     ax.text(x0 + km_lon / 2, y0 + 0.01 * span, "1 km", ha="center", va="bottom", fontsize=9)
     props = features["path"]["properties"]
-    ax.set_title(f"GeoJSON answer: {props['word']}, {props['length']:.1f} m "
-                 f"(Dubins {props['dubins_length']:.1f} m)\n{props['projection']}", fontsize=8.5)
+    ax.set_title(
+        f"GeoJSON answer: {props['word']}, {props['length']:.1f} m "
+        f"(Dubins {props['dubins_length']:.1f} m)\n{props['projection']}",
+        fontsize=8.5,
+    )
     pad = 0.06 * span
     ax.set_xlim(min(xs) - pad / math.cos(math.radians(lat0)), max(xs) + pad / math.cos(math.radians(lat0)))
     ax.set_ylim(min(ys) - 1.5 * pad, max(ys) + pad)
@@ -96,9 +104,15 @@ def test_the_docs_mission_end_to_end(client, tmp_path):
     answer = client.post("/plan", json=body).json()
     text = DOC.read_text(encoding="utf-8")
     # the figures the page quotes are the service's
-    for quoted in (f"{answer['length']:.1f} m", f"{answer['dubins']['length']:.1f} m", answer["word"],
-                   answer["frame"]["projection"], f"{answer['frame']['half_width']:.0f} m",
-                   f"{answer['frame']['scale_error_bound']:.1e}", f"{answer['guidance']['duration']:.0f} s"):
+    for quoted in (
+        f"{answer['length']:.1f} m",
+        f"{answer['dubins']['length']:.1f} m",
+        answer["word"],
+        answer["frame"]["projection"],
+        f"{answer['frame']['half_width']:.0f} m",
+        f"{answer['frame']['scale_error_bound']:.1e}",
+        f"{answer['guidance']['duration']:.0f} s",
+    ):
         assert quoted in text, f"docs/geographic.md does not quote {quoted!r}"
     s = answer["samples"]
     assert abs(s["lat"][-1] - body["goal"]["lat"]) < 1e-9 and abs(s["lon"][-1] - body["goal"]["lon"]) < 1e-9
@@ -109,11 +123,14 @@ def test_the_docs_mission_end_to_end(client, tmp_path):
         IMAGE.parent.mkdir(parents=True, exist_ok=True)
         IMAGE.write_bytes(out.read_bytes())
     assert IMAGE.is_file() and IMAGE.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", (
-        "docs/img/geographic-mission.png is missing: run this test with SMOOTHPATH_WRITE_DOCS_IMAGES=1")
+        "docs/img/geographic-mission.png is missing: run this test with SMOOTHPATH_WRITE_DOCS_IMAGES=1"
+    )
     assert "img/geographic-mission.png" in text
 
 
-@pytest.mark.parametrize("snippet", ["from smoothpath.client import Client", "format=geojson",
-                                     "application/geo+json", "MAX_HALF_WIDTH_M", "8985.3 m"])
+@pytest.mark.parametrize(
+    "snippet",
+    ["from smoothpath.client import Client", "format=geojson", "application/geo+json", "MAX_HALF_WIDTH_M", "8985.3 m"],
+)
 def test_the_doc_covers_its_subjects(snippet):
     assert snippet in DOC.read_text(encoding="utf-8")

@@ -48,12 +48,20 @@ TO_ECEF = pyproj.Transformer.from_crs("EPSG:4326", "EPSG:4978", always_xy=True)
 
 LIMITS = {"max_curvature": 0.01, "max_curvature_rate": 0.0005}
 # 4.5 km east along 47.3 N near Zurich, a no-go zone of 750 m x 670 m across the straight line
-ZONE = {"type": "Polygon", "coordinates": [[[8.525, 47.297], [8.535, 47.297], [8.535, 47.303], [8.525, 47.303],
-                                            [8.525, 47.297]]]}
-FENCE = {"type": "Polygon", "coordinates": [[[8.49, 47.285], [8.57, 47.285], [8.57, 47.315], [8.49, 47.315],
-                                             [8.49, 47.285]]]}
-MISSION = {"frame": "wgs84", "start": {"lat": 47.30, "lon": 8.50, "course": 90.0},
-           "goal": {"lat": 47.30, "lon": 8.56, "course": 90.0}, "limits": LIMITS}
+ZONE = {
+    "type": "Polygon",
+    "coordinates": [[[8.525, 47.297], [8.535, 47.297], [8.535, 47.303], [8.525, 47.303], [8.525, 47.297]]],
+}
+FENCE = {
+    "type": "Polygon",
+    "coordinates": [[[8.49, 47.285], [8.57, 47.285], [8.57, 47.315], [8.49, 47.315], [8.49, 47.285]]],
+}
+MISSION = {
+    "frame": "wgs84",
+    "start": {"lat": 47.30, "lon": 8.50, "course": 90.0},
+    "goal": {"lat": 47.30, "lon": 8.56, "course": 90.0},
+    "limits": LIMITS,
+}
 
 
 def _plan(client, body, status=200):
@@ -68,14 +76,16 @@ def _dense_lonlat(answer, monkeypatch) -> tuple[np.ndarray, np.ndarray]:
     """The path re-integrated from its segments every PATH_STEP m, as [lon, lat] through the stated PROJ string."""
     monkeypatch.setattr(dense_check, "STEP", PATH_STEP)
     fs = answer["frame"]["start"]
-    path = SimpleNamespace(start=(fs["x"], fs["y"], fs["heading"]),
-                           segments=[SimpleNamespace(**g) for g in answer["segments"]])
+    path = SimpleNamespace(
+        start=(fs["x"], fs["y"], fs["heading"]), segments=[SimpleNamespace(**g) for g in answer["segments"]]
+    )
     x, y, _ = dense_check.dense_points(path)
     # the re-integration ends at the goal the frame states (it is independent of the solver's tables)
     goal = answer["frame"]["goal"]
     assert math.hypot(x[-1] - goal["x"], y[-1] - goal["y"]) < 1e-6
-    inverse = pyproj.Transformer.from_crs(pyproj.CRS.from_proj4(answer["frame"]["projection"]), "EPSG:4326",
-                                          always_xy=True)
+    inverse = pyproj.Transformer.from_crs(
+        pyproj.CRS.from_proj4(answer["frame"]["projection"]), "EPSG:4326", always_xy=True
+    )
     return inverse.transform(x, y)
 
 
@@ -90,8 +100,11 @@ def _boundary_ecef(polygons) -> np.ndarray:
                 x1, y1, _ = TO_ECEF.transform(b[0], b[1], 0.0)
                 n = max(1, math.ceil(math.dist((x0, y0), (x1, y1)) * 1.01 / EDGE_STEP) + 1)
                 t = np.linspace(0.0, 1.0, n + 1)
-                pts.append(np.column_stack(TO_ECEF.transform(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t,
-                                                             np.zeros_like(t))))
+                pts.append(
+                    np.column_stack(
+                        TO_ECEF.transform(a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, np.zeros_like(t))
+                    )
+                )
     return np.concatenate(pts)
 
 
@@ -129,8 +142,10 @@ def test_a_mission_around_a_no_go_zone_keeps_its_clearance_on_the_ellipsoid(clie
     # the ends: the start and goal, to 1e-9 deg
     s = a["samples"]
     assert abs(s["lat"][0] - 47.30) < 1e-9 and abs(s["lon"][-1] - 8.56) < 1e-9
-    print(f"\nno-go zone: clearance 30 m, certified {cert:.4f} m, on the ellipsoid {upper:.4f} m "
-          f"(lower bound {lower:.4f} m), scale_error_bound {a['frame']['scale_error_bound']:.2g}")
+    print(
+        f"\nno-go zone: clearance 30 m, certified {cert:.4f} m, on the ellipsoid {upper:.4f} m "
+        f"(lower bound {lower:.4f} m), scale_error_bound {a['frame']['scale_error_bound']:.2g}"
+    )
 
 
 def test_a_path_that_grazes_the_zone_is_certified_tightly_on_the_ground(client, monkeypatch):
@@ -141,7 +156,7 @@ def test_a_path_that_grazes_the_zone_is_certified_tightly_on_the_ground(client, 
     zone = {"type": "Polygon", "coordinates": [corner]}
     probe = _plan(client, {**MISSION, "obstacles": [zone]})
     assert probe["avoidance"]["method"] == "free"
-    distance = probe["checks"]["min_clearance"]           # about 33 m: the zone's south edge
+    distance = probe["checks"]["min_clearance"]  # about 33 m: the zone's south edge
     a = _plan(client, {**MISSION, "obstacles": [zone], "clearance": distance - 0.05})
     assert a["avoidance"]["method"] == "free" and a["length"] == probe["length"]
     cert = a["checks"]["min_clearance"]
@@ -169,10 +184,13 @@ def test_the_map_counts_in_the_centre_and_in_the_extent(client):
     assert e["code"] == "invalid_input" and e["field"] in ("obstacles.1", "start")
 
 
-@pytest.mark.parametrize("position, field, words", [
-    ([8.535, 95.0], "obstacles.0.Polygon.coordinates.0.2", ("latitude", "89.5")),
-    ([181.0, 47.3], "obstacles.0.Polygon.coordinates.0.2", ("longitude", "[-180, 180]")),
-])
+@pytest.mark.parametrize(
+    "position, field, words",
+    [
+        ([8.535, 95.0], "obstacles.0.Polygon.coordinates.0.2", ("latitude", "89.5")),
+        ([181.0, 47.3], "obstacles.0.Polygon.coordinates.0.2", ("longitude", "[-180, 180]")),
+    ],
+)
 def test_a_position_out_of_lon_lat_ranges_names_its_field(client, position, field, words):
     bad = {"type": "Polygon", "coordinates": [[list(p) for p in ZONE["coordinates"][0]]]}
     bad["coordinates"][0][2] = position
@@ -183,19 +201,27 @@ def test_a_position_out_of_lon_lat_ranges_names_its_field(client, position, fiel
 
 
 def test_an_invalid_polygon_is_named_with_its_place_in_lon_lat(client):
-    bow = {"type": "Polygon", "coordinates": [[[8.525, 47.297], [8.535, 47.303], [8.535, 47.297], [8.525, 47.303],
-                                               [8.525, 47.297]]]}
+    bow = {
+        "type": "Polygon",
+        "coordinates": [[[8.525, 47.297], [8.535, 47.303], [8.535, 47.297], [8.525, 47.303], [8.525, 47.297]]],
+    }
     e = _plan(client, {**MISSION, "obstacles": [ZONE, bow]}, status=422)
     assert e["field"] == "obstacles[1]" and "Self-intersection[8.53 47.3]" in e["message"]
     assert "[lon lat]" in e["message"]
 
 
-@pytest.mark.parametrize("extra, field, words", [
-    ({"start": {"lat": 47.30, "lon": 8.53, "course": 90.0}}, "start", ("inside obstacles[0]",)),
-    ({"goal": {"lat": 47.30, "lon": 8.58, "course": 90.0}, "keep_in": FENCE}, "goal", ("outside keep_in",)),
-    ({"start": {"lat": 47.30, "lon": 8.5245, "course": 90.0}, "clearance": 100.0}, "start",
-     ("from obstacles[0]", "clearance of 100 m")),
-])
+@pytest.mark.parametrize(
+    "extra, field, words",
+    [
+        ({"start": {"lat": 47.30, "lon": 8.53, "course": 90.0}}, "start", ("inside obstacles[0]",)),
+        ({"goal": {"lat": 47.30, "lon": 8.58, "course": 90.0}, "keep_in": FENCE}, "goal", ("outside keep_in",)),
+        (
+            {"start": {"lat": 47.30, "lon": 8.5245, "course": 90.0}, "clearance": 100.0},
+            "start",
+            ("from obstacles[0]", "clearance of 100 m"),
+        ),
+    ],
+)
 def test_a_start_or_goal_in_the_map_is_refused_with_its_field(client, extra, field, words):
     e = _plan(client, {**MISSION, "obstacles": [ZONE], **extra}, status=422)
     assert e["code"] == "invalid_input" and e["field"] == field and all(w in e["message"] for w in words)
@@ -205,8 +231,11 @@ def test_the_geojson_answer_draws_the_map_in_lon_lat_with_right_hand_rings(clien
     import geojson
 
     clockwise = {"type": "Polygon", "coordinates": [ZONE["coordinates"][0][::-1]]}
-    r = client.post("/plan", json={**MISSION, "obstacles": [clockwise], "keep_in": FENCE, "clearance": 20.0,
-                                   "sampling": {"count": 100}}, params={"format": "geojson"})
+    r = client.post(
+        "/plan",
+        json={**MISSION, "obstacles": [clockwise], "keep_in": FENCE, "clearance": 20.0, "sampling": {"count": 100}},
+        params={"format": "geojson"},
+    )
     assert r.status_code == 200, r.text
     doc = geojson.loads(r.text)
     assert doc.is_valid, doc.errors()
@@ -214,7 +243,7 @@ def test_the_geojson_answer_draws_the_map_in_lon_lat_with_right_hand_rings(clien
     assert {"obstacle-0", "keep-in"} <= set(features)
     ring = np.asarray(features["obstacle-0"]["geometry"]["coordinates"][0])
     area = np.dot(ring[:-1, 0], ring[1:, 1]) - np.dot(ring[1:, 0], ring[:-1, 1])
-    assert area > 0                                       # counter-clockwise, as RFC 7946 asks
+    assert area > 0  # counter-clockwise, as RFC 7946 asks
     assert sorted(map(tuple, ring.tolist())) == sorted(map(tuple, ZONE["coordinates"][0]))
     assert features["keep-in"]["properties"]["role"] == "keep_in"
     props = features["path"]["properties"]
@@ -222,25 +251,40 @@ def test_the_geojson_answer_draws_the_map_in_lon_lat_with_right_hand_rings(clien
 
 
 def test_the_svg_answer_draws_the_map_in_the_plane(client):
-    r = client.post("/plan", json={**MISSION, "obstacles": [ZONE], "keep_in": FENCE, "clearance": 20.0},
-                    params={"format": "svg"})
+    r = client.post(
+        "/plan", json={**MISSION, "obstacles": [ZONE], "keep_in": FENCE, "clearance": 20.0}, params={"format": "svg"}
+    )
     assert r.status_code == 200 and r.headers["content-type"].startswith("image/svg+xml")
     assert 'class="obstacle"' in r.text and 'class="keep-in"' in r.text
 
 
 def test_a_wgs84_batch_shares_its_map_and_answers_each_item_as_plan_does(client):
     items = [
-        {"start": {"lat": 47.30, "lon": 8.50, "course": 90.0}, "goal": {"lat": 47.30, "lon": 8.56, "course": 90.0},
-         "limits": LIMITS},
-        {"start": {"lat": 47.29, "lon": 8.50, "course": 90.0}, "goal": {"lat": 47.31, "lon": 8.56, "course": 0.0},
-         "limits": LIMITS},
-        {"start": {"lat": 47.30, "lon": 8.53, "course": 90.0}, "goal": {"lat": 47.30, "lon": 8.56, "course": 90.0},
-         "limits": LIMITS},
-        {"start": {"lat": 47.30, "lon": 8.50, "course": 90.0}, "goal": {"lat": 47.30, "lon": 8.56, "course": 90.0},
-         "limits": LIMITS, "obstacles": [ZONE]},
+        {
+            "start": {"lat": 47.30, "lon": 8.50, "course": 90.0},
+            "goal": {"lat": 47.30, "lon": 8.56, "course": 90.0},
+            "limits": LIMITS,
+        },
+        {
+            "start": {"lat": 47.29, "lon": 8.50, "course": 90.0},
+            "goal": {"lat": 47.31, "lon": 8.56, "course": 0.0},
+            "limits": LIMITS,
+        },
+        {
+            "start": {"lat": 47.30, "lon": 8.53, "course": 90.0},
+            "goal": {"lat": 47.30, "lon": 8.56, "course": 90.0},
+            "limits": LIMITS,
+        },
+        {
+            "start": {"lat": 47.30, "lon": 8.50, "course": 90.0},
+            "goal": {"lat": 47.30, "lon": 8.56, "course": 90.0},
+            "limits": LIMITS,
+            "obstacles": [ZONE],
+        },
     ]
-    r = client.post("/plan/batch", json={"frame": "wgs84", "items": items, "obstacles": [ZONE], "keep_in": FENCE,
-                                         "clearance": 30.0})
+    r = client.post(
+        "/plan/batch", json={"frame": "wgs84", "items": items, "obstacles": [ZONE], "keep_in": FENCE, "clearance": 30.0}
+    )
     assert r.status_code == 200, r.text
     results = r.json()["results"]
     for i in (0, 1):

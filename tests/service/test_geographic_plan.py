@@ -45,7 +45,18 @@ def test_the_ends_are_the_start_and_goal_to_1e_9_degrees_and_radians(client):
         assert abs(np.angle(np.exp(1j * (s["heading"][i] - a["frame"][name]["heading"])))) < 1e-9
     assert a["checks"]["within_limits"] and a["checks"]["end_position_error"] < 1e-9
     assert all(0.0 <= c < 360.0 for c in s["course"])
-    assert set(s) == {"s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel", "lat", "lon", "course"}
+    assert set(s) == {
+        "s",
+        "x",
+        "y",
+        "heading",
+        "curvature",
+        "curvature_rate",
+        "curvature_accel",
+        "lat",
+        "lon",
+        "course",
+    }
     assert a["units"]["course"] == "deg" and a["units"]["lat"] == "deg" and a["units"]["length"] == "m"
 
 
@@ -55,7 +66,7 @@ def test_the_answer_states_its_projection_and_the_samples_follow_it(client):
     assert frame["projection"].startswith("+proj=tmerc ") and "+ellps=WGS84" in frame["projection"]
     assert frame["centre"] == {"lat": round((47.33 + 47.3985) / 2, 7), "lon": round((8.48 + 8.5595) / 2, 7)}
     assert frame["max_half_width"] == gf.MAX_HALF_WIDTH_M and frame["max_scale_error"] == 1e-6
-    assert 2900 < frame["half_width"] < 3300                    # 3 km either side, and the turns
+    assert 2900 < frame["half_width"] < 3300  # 3 km either side, and the turns
     assert frame["scale_error_bound"] == pytest.approx(gf.scale_error_bound(frame["half_width"]))
     assert frame["scale_error_bound"] < 1.2e-7
     stated = pyproj.Transformer.from_crs("EPSG:4326", pyproj.CRS.from_proj4(frame["projection"]), always_xy=True)
@@ -85,12 +96,12 @@ def test_the_curvature_bound_holds_on_the_ground(client):
     _, _, span = GEOD.inv(lon[:-2], lat[:-2], lon[2:], lat[2:])
     # the curvature of the circle through three successive samples on the ground (Menger's: exact on a
     # circle; 5 m apart, the frame's 1e-9 m rounding is 2e-8 of it), from the turn of the geodesics
-    turn = -np.radians(_ang(fwd[1:], back[:-1] + 180.0))       # counter-clockwise positive, as the plane's
+    turn = -np.radians(_ang(fwd[1:], back[:-1] + 180.0))  # counter-clockwise positive, as the plane's
     ground_k = 2.0 * np.sin(turn) / span
     k_max = MISSION["limits"]["max_curvature"]
     bound = a["frame"]["scale_error_bound"]
     assert np.max(np.abs(ground_k)) <= k_max * (1.0 + bound) * (1.0 + 1e-7)
-    assert np.max(np.abs(ground_k)) >= k_max * (1.0 - 1e-6)       # the path does use its limit
+    assert np.max(np.abs(ground_k)) >= k_max * (1.0 - 1e-6)  # the path does use its limit
     # where the curvature is constant (lines and arcs), the ground's is the plane's within the scale error
     plane_k = np.array(s["curvature"])
     steady = (plane_k[:-2] == plane_k[1:-1]) & (plane_k[2:] == plane_k[1:-1])
@@ -110,9 +121,13 @@ def test_via_points_are_crossed_where_they_are(client):
 
 
 def test_a_mission_across_the_antimeridian(client):
-    body = {"frame": "wgs84", "start": {"lat": -16.5, "lon": 179.99, "course": 90.0},
-            "goal": {"lat": -16.49, "lon": -179.985, "course": 45.0},
-            "limits": {"max_curvature": 0.02}, "sampling": {"count": 80}}
+    body = {
+        "frame": "wgs84",
+        "start": {"lat": -16.5, "lon": 179.99, "course": 90.0},
+        "goal": {"lat": -16.49, "lon": -179.985, "course": 45.0},
+        "limits": {"max_curvature": 0.02},
+        "sampling": {"count": 80},
+    }
     a = _plan(client, body)
     s = a["samples"]
     assert abs(s["lon"][0] - 179.99) < 1e-9 and abs(s["lon"][-1] + 179.985) < 1e-9
@@ -121,21 +136,29 @@ def test_a_mission_across_the_antimeridian(client):
 
 
 def test_a_mission_wider_than_the_extent_is_refused_naming_the_field(client):
-    wide = {**MISSION, "goal": {"lat": 47.33, "lon": 8.74, "course": 0.0}}   # 19.6 km east
+    wide = {**MISSION, "goal": {"lat": 47.33, "lon": 8.74, "course": 0.0}}  # 19.6 km east
     r = client.post("/plan", json=wide)
     assert r.status_code == 422
     e = r.json()
     assert e["code"] == "invalid_input" and e["field"] == "start" and "8985.3 m" in e["message"]
-    vias = {**MISSION, "start": {"lat": 47.3, "lon": 8.5, "course": 0.0}, "goal": {"lat": 47.31, "lon": 8.5, "course": 0.0},
-            "waypoints": [{"lat": 47.3, "lon": 8.37}, {"lat": 47.31, "lon": 8.63}]}
+    vias = {
+        **MISSION,
+        "start": {"lat": 47.3, "lon": 8.5, "course": 0.0},
+        "goal": {"lat": 47.31, "lon": 8.5, "course": 0.0},
+        "waypoints": [{"lat": 47.3, "lon": 8.37}, {"lat": 47.31, "lon": 8.63}],
+    }
     r = client.post("/plan", json=vias)
     assert r.status_code == 422 and r.json()["field"] == "waypoints.0"
 
 
 def test_a_path_whose_turns_leave_the_extent_is_refused(client):
-    d_lon = 8900.0 / 111_319.49          # 8.9 km at the equator: the ends are inside, the turns not
-    body = {"frame": "wgs84", "start": {"lat": 0.0, "lon": -d_lon, "course": 270.0},
-            "goal": {"lat": 0.001, "lon": d_lon, "course": 90.0}, "limits": {"max_curvature": 0.01}}
+    d_lon = 8900.0 / 111_319.49  # 8.9 km at the equator: the ends are inside, the turns not
+    body = {
+        "frame": "wgs84",
+        "start": {"lat": 0.0, "lon": -d_lon, "course": 270.0},
+        "goal": {"lat": 0.001, "lon": d_lon, "course": 90.0},
+        "limits": {"max_curvature": 0.01},
+    }
     r = client.post("/plan", json=body)
     assert r.status_code == 422, r.text
     assert r.json()["field"] == "limits.max_curvature" and "past the extent" in r.json()["message"]
@@ -143,15 +166,18 @@ def test_a_path_whose_turns_leave_the_extent_is_refused(client):
     assert client.post("/plan", json=inside).status_code == 200
 
 
-@pytest.mark.parametrize("change, field", [
-    ({"start": {"lat": 91.0, "lon": 8.0, "course": 0.0}}, "start.lat"),
-    ({"start": {"lat": 89.9, "lon": 8.0, "course": 0.0}}, "start.lat"),
-    ({"goal": {"lat": 47.0, "lon": 181.0, "course": 0.0}}, "goal.lon"),
-    ({"goal": {"lat": 47.0, "lon": 8.0, "course": 720.0}}, "goal.course"),
-    ({"goal": {"x": 1.0, "y": 2.0, "heading": 0.0}}, "goal.lat"),
-    ({"frame": "utm"}, "frame"),
-    ({"waypoints": [{"lat": 47.0}]}, "waypoints.0.lon"),
-])
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"start": {"lat": 91.0, "lon": 8.0, "course": 0.0}}, "start.lat"),
+        ({"start": {"lat": 89.9, "lon": 8.0, "course": 0.0}}, "start.lat"),
+        ({"goal": {"lat": 47.0, "lon": 181.0, "course": 0.0}}, "goal.lon"),
+        ({"goal": {"lat": 47.0, "lon": 8.0, "course": 720.0}}, "goal.course"),
+        ({"goal": {"x": 1.0, "y": 2.0, "heading": 0.0}}, "goal.lat"),
+        ({"frame": "utm"}, "frame"),
+        ({"waypoints": [{"lat": 47.0}]}, "waypoints.0.lon"),
+    ],
+)
 def test_bad_geographic_input_is_a_422_naming_the_field(client, change, field):
     r = client.post("/plan", json={**MISSION, **change})
     assert r.status_code == 422, r.text
@@ -159,9 +185,12 @@ def test_bad_geographic_input_is_a_422_naming_the_field(client, change, field):
 
 
 def test_a_local_request_is_answered_as_before(client):
-    body = {"start": {"x": 10.0, "y": 0.0, "heading": 0.5235987755982988},
-            "goal": {"x": 0.0, "y": 10.0, "heading": 1.0471975511965976},
-            "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}, "sampling": {"count": 20}}
+    body = {
+        "start": {"x": 10.0, "y": 0.0, "heading": 0.5235987755982988},
+        "goal": {"x": 0.0, "y": 10.0, "heading": 1.0471975511965976},
+        "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0},
+        "sampling": {"count": 20},
+    }
     plain, explicit = _plan(client, body), _plan(client, {**body, "frame": "local"})
     for answer in (plain, explicit):
         answer.pop("solve_time_ms")
@@ -179,19 +208,22 @@ def test_the_fast_path_leaves_geographic_requests_to_fastapi(client):
     from smoothpath.service.plan_schemas import PlanRequest
 
     with pytest.raises(Exception):
-        PlanRequest.model_validate(MISSION)   # the fast path validates with this: a wgs84 body never passes
+        PlanRequest.model_validate(MISSION)  # the fast path validates with this: a wgs84 body never passes
     a = _plan(client, MISSION)
     assert a["frame"]["name"] == "wgs84"
 
 
 # ----------------------------------------------------------------- far positions, the poles --
-@pytest.mark.parametrize("start, goal, field", [
-    ((0.0, -180.0), (0.0, 0.0), "start"),        # centred a quarter of the globe from both: singular there
-    ((10.0, 0.0), (0.0, 180.0), "start"),
-    ((0.0, 0.0), (0.0, 100.0), "start"),
-    ((-89.5, 180.0), (89.5, 0.0), "start"),
-    ((47.0, 8.0), (47.0, 8.3), "start"),         # 23 km east to west: past the extent, projected
-])
+@pytest.mark.parametrize(
+    "start, goal, field",
+    [
+        ((0.0, -180.0), (0.0, 0.0), "start"),  # centred a quarter of the globe from both: singular there
+        ((10.0, 0.0), (0.0, 180.0), "start"),
+        ((0.0, 0.0), (0.0, 100.0), "start"),
+        ((-89.5, 180.0), (89.5, 0.0), "start"),
+        ((47.0, 8.0), (47.0, 8.3), "start"),  # 23 km east to west: past the extent, projected
+    ],
+)
 def test_a_mission_a_quarter_of_the_globe_wide_is_refused_without_nan(client, start, goal, field):
     """The contract fuzzer's finds: positions 90 degrees of longitude from the mission's centre
     (where the transverse Mercator is singular) gave NaN in the convergence before the extent
@@ -199,8 +231,12 @@ def test_a_mission_a_quarter_of_the_globe_wide_is_refused_without_nan(client, st
     from smoothpath.service.geo_plan import to_local
     from smoothpath.service.geo_schemas import GeoPlanRequest
 
-    body = {"frame": "wgs84", "start": {"lat": start[0], "lon": start[1], "course": 10.0},
-            "goal": {"lat": goal[0], "lon": goal[1], "course": 200.0}, "limits": {"max_curvature": 0.01}}
+    body = {
+        "frame": "wgs84",
+        "start": {"lat": start[0], "lon": start[1], "course": 10.0},
+        "goal": {"lat": goal[0], "lon": goal[1], "course": 200.0},
+        "limits": {"max_curvature": 0.01},
+    }
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         (mission,) = to_local([GeoPlanRequest.model_validate(body)])
@@ -215,15 +251,20 @@ def test_a_mission_over_the_pole_is_answered_with_true_courses_near_it(client):
     the pole, where the convergence is taken from the image of east. Every course agrees with
     the direction of the path on the ellipsoid (Geod's azimuths of each 20 m chord at its ends),
     also the samples within 1.3 km of the pole."""
-    body = {"frame": "wgs84", "start": {"lat": 89.5, "lon": 0.0, "course": 0.0},
-            "waypoints": [{"lat": 89.5, "lon": 179.0}], "goal": {"lat": 89.45, "lon": -179.0, "course": 180.0},
-            "limits": {"max_curvature": 0.01}, "sampling": {"step": 20.0}}
+    body = {
+        "frame": "wgs84",
+        "start": {"lat": 89.5, "lon": 0.0, "course": 0.0},
+        "waypoints": [{"lat": 89.5, "lon": 179.0}],
+        "goal": {"lat": 89.45, "lon": -179.0, "course": 180.0},
+        "limits": {"max_curvature": 0.01},
+        "sampling": {"step": 20.0},
+    }
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         a = _plan(client, body)
     s = a["samples"]
     lat, lon, course, k = (np.asarray(s[q]) for q in ("lat", "lon", "course", "curvature"))
-    assert lat.max() > 89.995                                # within 500 m of the pole
+    assert lat.max() > 89.995  # within 500 m of the pole
     az1, az2, _ = GEOD.inv(lon[:-1], lat[:-1], lon[1:], lat[1:])
     # on the lines (the path's straight parts: the pole is on one), the geodesic chord leaves at the
     # course of its start and arrives at the course of its end

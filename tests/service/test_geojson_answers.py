@@ -20,8 +20,12 @@ GEO = {
     "limits": {"max_curvature": 0.05, "max_curvature_rate": 0.005},
     "sampling": {"count": 64},
 }
-LOCAL = {"start": {"x": 10.0, "y": 0.0, "heading": 0.5}, "goal": {"x": 0.0, "y": 10.0, "heading": 1.0},
-         "limits": {"max_curvature": 1.0}, "sampling": {"count": 32}}
+LOCAL = {
+    "start": {"x": 10.0, "y": 0.0, "heading": 0.5},
+    "goal": {"x": 0.0, "y": 10.0, "heading": 1.0},
+    "limits": {"max_curvature": 1.0},
+    "sampling": {"count": 32},
+}
 MEDIA = "application/geo+json"
 
 
@@ -60,7 +64,7 @@ def test_a_geographic_answer_is_a_valid_rfc_7946_feature_collection(client):
             assert -180.0 <= lon <= 180.0 and -90.0 <= lat <= 90.0
     path, start, goal, via = doc["features"]
     line = path["geometry"]["coordinates"]
-    assert path["geometry"]["type"] == "LineString" and len(line) == 64    # sampled per `sampling`
+    assert path["geometry"]["type"] == "LineString" and len(line) == 64  # sampled per `sampling`
     # [lon, lat] order: the line starts and ends at the start and goal
     assert np.allclose(line[0], [8.5392, 47.3686], atol=1e-9) and np.allclose(line[-1], [8.5468, 47.3712], atol=1e-9)
     assert start["geometry"]["coordinates"] == [8.5392, 47.3686] and goal["properties"]["course"] == 120.0
@@ -88,15 +92,18 @@ def test_the_local_frame_carries_planar_coordinates_and_says_so(client):
     assert doc["features"][1]["geometry"]["coordinates"] == [10.0, 0.0]
 
 
-@pytest.mark.parametrize("accept, params, geo", [
-    (MEDIA, {}, True),
-    (f"application/json;q=0.5, {MEDIA}", {}, True),
-    ("*/*", {}, False),
-    (f"application/json, {MEDIA}", {}, False),           # a tie keeps JSON
-    (MEDIA, {"format": "json"}, False),                   # format wins
-    ("application/json", {"format": "geojson"}, True),
-    (f"image/svg+xml, {MEDIA};q=0.9", {}, False),         # the SVG ranked above
-])
+@pytest.mark.parametrize(
+    "accept, params, geo",
+    [
+        (MEDIA, {}, True),
+        (f"application/json;q=0.5, {MEDIA}", {}, True),
+        ("*/*", {}, False),
+        (f"application/json, {MEDIA}", {}, False),  # a tie keeps JSON
+        (MEDIA, {"format": "json"}, False),  # format wins
+        ("application/json", {"format": "geojson"}, True),
+        (f"image/svg+xml, {MEDIA};q=0.9", {}, False),  # the SVG ranked above
+    ],
+)
 def test_content_negotiation(client, accept, params, geo):
     r = client.post("/plan", json=LOCAL, headers={"Accept": accept}, params=params)
     assert r.status_code == 200
@@ -112,9 +119,13 @@ def test_errors_stay_json_and_one_sample_is_no_line(client):
 
 
 def test_a_path_across_the_antimeridian_is_cut_there(client):
-    body = {"frame": "wgs84", "start": {"lat": -16.5, "lon": 179.99, "course": 90.0},
-            "goal": {"lat": -16.49, "lon": -179.985, "course": 45.0},
-            "limits": {"max_curvature": 0.02}, "sampling": {"count": 80}}
+    body = {
+        "frame": "wgs84",
+        "start": {"lat": -16.5, "lon": 179.99, "course": 90.0},
+        "goal": {"lat": -16.49, "lon": -179.985, "course": 45.0},
+        "limits": {"max_curvature": 0.02},
+        "sampling": {"count": 80},
+    }
     doc = _valid(client.post("/plan", json=body, params={"format": "geojson"}).text)
     geometry = doc["features"][0]["geometry"]
     assert geometry["type"] == "MultiLineString" and len(geometry["coordinates"]) == 2
@@ -132,8 +143,8 @@ def test_split_antimeridian_and_right_hand_rings():
     ccw_hole = [[0.2, 0.2], [0.8, 0.2], [0.8, 0.8], [0.2, 0.8], [0.2, 0.2]]
     exterior, hole = right_hand([cw, ccw_hole])
     area = lambda r: 0.5 * sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(r[:-1], r[1:]))  # noqa: E731
-    assert area(exterior) > 0 > area(hole)                     # exterior counter-clockwise, hole clockwise
+    assert area(exterior) > 0 > area(hole)  # exterior counter-clockwise, hole clockwise
     assert exterior[0] == exterior[-1] and hole[0] == hole[-1]
-    assert right_hand([exterior, hole]) == [exterior, hole]    # already right-handed: unchanged
+    assert right_hand([exterior, hole]) == [exterior, hole]  # already right-handed: unchanged
     polygon = geojson.Polygon([exterior, hole])
     assert polygon.is_valid

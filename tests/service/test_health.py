@@ -55,7 +55,6 @@ def test_start_up_sets_cache_and_ready_and_shutdown_clears_ready() -> None:
     assert app.state.ready is False
 
 
-
 def test_start_up_freezes_what_is_alive_out_of_the_collector_and_shutdown_unfreezes_it() -> None:
     gc.unfreeze()  # in case another app in this process is still running
     app = create_app(Settings())

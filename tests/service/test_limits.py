@@ -20,9 +20,13 @@ import smoothpath.service.routes.plan as plan_route
 from smoothpath.service.app import create_app
 from smoothpath.service.settings import Settings
 
-FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
-         "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
-         "limits": {"max_curvature": 1.0}, "shape": {"c": 1.0}, "sampling": {"count": 3}}
+FIG13 = {
+    "start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
+    "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
+    "limits": {"max_curvature": 1.0},
+    "shape": {"c": 1.0},
+    "sampling": {"count": 3},
+}
 ROUTE = dict(FIG13, waypoints=[{"x": 5.0, "y": 8.0}])
 SHAPE = {"code", "message", "field", "detail"}
 
@@ -70,7 +74,9 @@ def test_a_chunked_body_over_the_limit_is_413_by_counting() -> None:
 
 
 def test_json_nested_too_deeply_is_a_4xx_not_a_500(client: TestClient) -> None:
-    response = client.post("/plan", content=b"[" * 100_000 + b"]" * 100_000, headers={"content-type": "application/json"})
+    response = client.post(
+        "/plan", content=b"[" * 100_000 + b"]" * 100_000, headers={"content-type": "application/json"}
+    )
     assert 400 <= response.status_code < 500, response.text
     assert set(response.json()) == SHAPE
 
@@ -220,11 +226,21 @@ def test_the_openapi_document_states_every_limit() -> None:
 
     text = json.dumps(create_app().openapi())
     default = Settings()
-    for needle in ("SMOOTHPATH_MAX_BODY_BYTES", f"default {default.max_body_bytes} bytes",
-                   "SMOOTHPATH_MAX_IN_FLIGHT", f"default {default.max_in_flight} per worker",
-                   "SMOOTHPATH_SOLVE_BUDGET_S", f"default {default.solve_budget_s:g} s",
-                   "SMOOTHPATH_MAX_WAYPOINTS", f"default {default.max_waypoints}",
-                   "SMOOTHPATH_MAX_CONCURRENT_ROUTES", f"default {default.max_concurrent_routes}",
-                   "SMOOTHPATH_MAX_SAMPLES", f"default {default.max_samples}",
-                   "limit_exceeded", "over_budget", "busy"):
+    for needle in (
+        "SMOOTHPATH_MAX_BODY_BYTES",
+        f"default {default.max_body_bytes} bytes",
+        "SMOOTHPATH_MAX_IN_FLIGHT",
+        f"default {default.max_in_flight} per worker",
+        "SMOOTHPATH_SOLVE_BUDGET_S",
+        f"default {default.solve_budget_s:g} s",
+        "SMOOTHPATH_MAX_WAYPOINTS",
+        f"default {default.max_waypoints}",
+        "SMOOTHPATH_MAX_CONCURRENT_ROUTES",
+        f"default {default.max_concurrent_routes}",
+        "SMOOTHPATH_MAX_SAMPLES",
+        f"default {default.max_samples}",
+        "limit_exceeded",
+        "over_budget",
+        "busy",
+    ):
         assert needle in text, needle

@@ -36,8 +36,22 @@ def _alive(pid: int) -> bool:
 
 def test_a_short_run_reports_both_phases_and_stops_the_server(load, tmp_path, capsys):
     out = tmp_path / "load.json"
-    status = load.main(["--duration", "0.5", "--warmup", "0.2", "--concurrency", "2", "--batch-items", "3",
-                        "--stagger-ms", "1", "--out", str(out)])
+    status = load.main(
+        [
+            "--duration",
+            "0.5",
+            "--warmup",
+            "0.2",
+            "--concurrency",
+            "2",
+            "--batch-items",
+            "3",
+            "--stagger-ms",
+            "1",
+            "--out",
+            str(out),
+        ]
+    )
     printed = capsys.readouterr().out
     assert status == 0, printed
     result = json.loads(out.read_text())

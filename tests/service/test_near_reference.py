@@ -13,15 +13,15 @@ import math
 
 import numpy as np
 import pytest
-
-from smoothpath.core.shapes.tuning import Limits, tune
 from reference.compare import REL_TOL, TUNINGS, Reference, longer_than_reference, near_pairs
 from reference.turns import integrate_segments
 
-PAIRS_PER_TUNING = 500                  # 3000 in all
+from smoothpath.core.shapes.tuning import Limits, tune
+
+PAIRS_PER_TUNING = 500  # 3000 in all
 SEED = 18_000
-POS_TOL = 1e-9                          # m at k_max = 1: the goal reached
-HEAD_TOL = 1e-9                         # rad
+POS_TOL = 1e-9  # m at k_max = 1: the goal reached
+HEAD_TOL = 1e-9  # rad
 _REFERENCES: dict = {}
 
 
@@ -46,8 +46,14 @@ def _pose(row) -> dict:
 
 
 def _body(start, goal, rate, accel, c, **extra) -> dict:
-    return {"start": _pose(start), "goal": _pose(goal), "limits": _limits(rate, accel), "shape": {"c": c},
-            "sampling": {"count": 2}, **extra}
+    return {
+        "start": _pose(start),
+        "goal": _pose(goal),
+        "limits": _limits(rate, accel),
+        "shape": {"c": c},
+        "sampling": {"count": 2},
+        **extra,
+    }
 
 
 @pytest.fixture(scope="module")
@@ -75,8 +81,10 @@ def plans(client):
 
 def _assert_no_longer(starts, goals, lengths, best, what: str) -> None:
     bad = np.flatnonzero(lengths > best * (1.0 + REL_TOL))
-    assert bad.size == 0, (f"{what}: {bad.size} of {len(lengths)} answers longer than the reference, "
-                           f"e.g. {[(starts[i].tolist(), goals[i].tolist(), lengths[i], best[i]) for i in bad[:3]]}")
+    assert bad.size == 0, (
+        f"{what}: {bad.size} of {len(lengths)} answers longer than the reference, "
+        f"e.g. {[(starts[i].tolist(), goals[i].tolist(), lengths[i], best[i]) for i in bad[:3]]}"
+    )
 
 
 @pytest.mark.parametrize("tuning", TUNINGS, ids=str)
@@ -116,7 +124,7 @@ def _zero_curvature_legs(answer, start, c):
     for s in cuts + [answer["length"]]:
         before = [g for g in segs if g["s0"] < s - 1e-12]
         if before and abs(before[-1]["s0"] + before[-1]["length"] - s) > 1e-9:
-            return None                                    # the via point is inside a segment
+            return None  # the via point is inside a segment
         if s < answer["length"] and before and (before[-1]["curvature_end"] != 0.0):
             return None
         poses.append(integrate_segments(before, start, c))
@@ -155,8 +163,11 @@ def test_route_legs_are_never_longer_than_the_reference(client, tuning):
 
 
 # -- the two cases of issue 18 (limits 1, 1, 2 and c = 1) ------------------------------------
-ISSUE = {"limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0, "max_curvature_accel": 2.0},
-         "shape": {"c": 1.0}, "sampling": {"count": 2}}
+ISSUE = {
+    "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0, "max_curvature_accel": 2.0},
+    "shape": {"c": 1.0},
+    "sampling": {"count": 2},
+}
 
 
 def test_issue_18_a_tiny_first_and_third_turn(client):

@@ -19,9 +19,13 @@ from smoothpath.service.app import create_app
 from smoothpath.service.observability import JsonFormatter, log_config
 from smoothpath.service.settings import Settings, SettingsError
 
-FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
-         "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
-         "limits": {"max_curvature": 1.0}, "shape": {"c": 1.0}, "sampling": {"count": 3}}
+FIG13 = {
+    "start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
+    "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
+    "limits": {"max_curvature": 1.0},
+    "shape": {"c": 1.0},
+    "sampling": {"count": 3},
+}
 KEY = "k3y-for-the-tests-0123456789"
 SHAPE = {"code", "message", "field", "detail"}
 
@@ -58,8 +62,12 @@ def _lines(stream: io.StringIO) -> list[dict]:
 
 
 def test_every_answer_carries_a_request_id(client: TestClient) -> None:
-    for response in (client.get("/health"), client.get("/nope"), client.post("/plan", json=FIG13),
-                     client.post("/plan", json={"limits": {}})):
+    for response in (
+        client.get("/health"),
+        client.get("/nope"),
+        client.post("/plan", json=FIG13),
+        client.post("/plan", json={"limits": {}}),
+    ):
         assert re.fullmatch(r"[0-9a-f]{32}", response.headers["x-request-id"]), response.headers
     first, second = client.get("/health"), client.get("/health")
     assert first.headers["x-request-id"] != second.headers["x-request-id"]
@@ -67,7 +75,7 @@ def test_every_answer_carries_a_request_id(client: TestClient) -> None:
 
 def test_a_valid_request_id_is_echoed_and_an_invalid_one_replaced(client: TestClient) -> None:
     assert client.get("/health", headers={"X-Request-ID": "abc-123.x:y_z"}).headers["x-request-id"] == "abc-123.x:y_z"
-    for bad in ("a" * 129, "has space", "quote\"", ""):
+    for bad in ("a" * 129, "has space", 'quote"', ""):
         echoed = client.get("/health", headers={"X-Request-ID": bad}).headers["x-request-id"]
         assert echoed != bad and re.fullmatch(r"[0-9a-f]{32}", echoed)
 
@@ -139,10 +147,12 @@ def test_authentication_is_off_by_default(client: TestClient) -> None:
 
 def test_with_api_keys_every_route_but_the_probes_needs_a_key() -> None:
     with started(api_keys=(KEY, "another-key-of-16+chars")) as client:
-        for call in (lambda h: client.post("/plan", json=FIG13, headers=h),
-                     lambda h: client.post("/plan/batch", json={"items": [FIG13]}, headers=h),
-                     lambda h: client.get("/metrics", headers=h),
-                     lambda h: client.get("/openapi.json", headers=h)):
+        for call in (
+            lambda h: client.post("/plan", json=FIG13, headers=h),
+            lambda h: client.post("/plan/batch", json={"items": [FIG13]}, headers=h),
+            lambda h: client.get("/metrics", headers=h),
+            lambda h: client.get("/openapi.json", headers=h),
+        ):
             for headers in ({}, {"X-API-Key": "wrong-key-wrong-key"}, {"Authorization": f"Basic {KEY}"}):
                 response = call(headers)
                 assert response.status_code == 401, response.text
@@ -160,15 +170,21 @@ def test_with_api_keys_the_page_and_its_files_open_without_one_and_nothing_else_
     with started(api_keys=(KEY,)) as client:
         for path in ("/", "/web/planner.js", "/web/planner.css", "/web/favicon.svg"):
             assert client.get(path).status_code == 200, path
-            assert client.head(path).status_code != 401, path     # past the key check (GET / has no HEAD: 405)
+            assert client.head(path).status_code != 401, path  # past the key check (GET / has no HEAD: 405)
         page = client.get("/").text
-        assert 'id="api-key"' in page                       # the page can ask for the key
-        for method, path in (("POST", "/"), ("POST", "/web/planner.js"), ("GET", "/web/../metrics"),
-                             ("GET", "/web/..%2Fmetrics"), ("GET", "/webx"), ("GET", "/openapi.json"),
-                             ("GET", "/metrics")):
+        assert 'id="api-key"' in page  # the page can ask for the key
+        for method, path in (
+            ("POST", "/"),
+            ("POST", "/web/planner.js"),
+            ("GET", "/web/../metrics"),
+            ("GET", "/web/..%2Fmetrics"),
+            ("GET", "/webx"),
+            ("GET", "/openapi.json"),
+            ("GET", "/metrics"),
+        ):
             response = client.request(method, path)
             assert response.status_code == 401, (method, path, response.status_code)
-        assert client.get("/web/no-such-file.js").status_code == 404   # open, and simply not there
+        assert client.get("/web/no-such-file.js").status_code == 404  # open, and simply not there
 
 
 def test_api_keys_come_from_the_environment_and_are_never_shown() -> None:
@@ -190,9 +206,14 @@ def test_cors_is_off_by_default(client: TestClient) -> None:
 
 def test_cors_origins_get_the_cors_headers_and_a_preflight_needs_no_key() -> None:
     with started(cors_origins=("https://ops.example",), api_keys=(KEY,)) as client:
-        preflight = client.options("/plan", headers={
-            "Origin": "https://ops.example", "Access-Control-Request-Method": "POST",
-            "Access-Control-Request-Headers": "content-type, x-api-key"})
+        preflight = client.options(
+            "/plan",
+            headers={
+                "Origin": "https://ops.example",
+                "Access-Control-Request-Method": "POST",
+                "Access-Control-Request-Headers": "content-type, x-api-key",
+            },
+        )
         assert preflight.status_code == 200, preflight.text
         assert preflight.headers["access-control-allow-origin"] == "https://ops.example"
         assert "x-api-key" in preflight.headers["access-control-allow-headers"].lower()
@@ -203,7 +224,10 @@ def test_cors_origins_get_the_cors_headers_and_a_preflight_needs_no_key() -> Non
         assert refused.status_code == 401 and refused.headers["access-control-allow-origin"] == "https://ops.example"
         other = client.post("/plan", json=FIG13, headers={"Origin": "https://evil.example", "X-API-Key": KEY})
         assert "access-control-allow-origin" not in other.headers
-    assert Settings.from_env({"SMOOTHPATH_CORS_ORIGINS": "https://a.example/, *"}).cors_origins == ("https://a.example", "*")
+    assert Settings.from_env({"SMOOTHPATH_CORS_ORIGINS": "https://a.example/, *"}).cors_origins == (
+        "https://a.example",
+        "*",
+    )
     with pytest.raises(SettingsError, match="SMOOTHPATH_CORS_ORIGINS"):
         Settings(cors_origins=("ops.example",))
 
@@ -244,7 +268,9 @@ def test_metrics_count_requests_latency_solve_time_and_the_cache(client: TestCli
     assert delta("smoothpath_requests_total", route="/plan", method="POST", status="422") == 1
     assert delta("smoothpath_requests_total", route="unmatched", method="GET", status="404") == 1
     assert delta("smoothpath_request_duration_seconds_count", route="/plan", method="POST", status="200") == 3
-    assert delta("smoothpath_request_duration_seconds_bucket", route="/plan", method="POST", status="200", le="+Inf") == 3
+    assert (
+        delta("smoothpath_request_duration_seconds_bucket", route="/plan", method="POST", status="200", le="+Inf") == 3
+    )
     assert delta("smoothpath_solve_duration_seconds_count", route="/plan") == 3
     assert delta("smoothpath_pose_table_cache_hits_total") >= 3
     assert _sample(after, "smoothpath_pose_table_cache_size") >= 1
@@ -263,11 +289,7 @@ def test_the_metrics_of_several_workers_are_summed(tmp_path, monkeypatch: pytest
     import subprocess
     import sys
 
-    code = (
-        "import smoothpath.service.metrics as m\n"
-        "m.observe_request('/plan', 'POST', 200, 0.01)\n"
-        "m.set_in_flight(2)\n"
-    )
+    code = "import smoothpath.service.metrics as m\nm.observe_request('/plan', 'POST', 200, 0.01)\nm.set_in_flight(2)\n"
     env = {"PROMETHEUS_MULTIPROC_DIR": str(tmp_path), "PATH": "/usr/bin:/bin"}
     for _ in range(2):  # two 'workers', one after the other, each its own process
         subprocess.run([sys.executable, "-c", code], check=True, env={**env, "PYTHONPATH": ":".join(sys.path)})
@@ -281,8 +303,9 @@ def test_the_metrics_of_several_workers_are_summed(tmp_path, monkeypatch: pytest
     assert _sample(metrics.render().decode(), "smoothpath_solver_requests_in_flight") == 0
 
 
-
-def test_two_workers_reaping_the_same_dead_worker_do_not_fail_start_up(tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_two_workers_reaping_the_same_dead_worker_do_not_fail_start_up(
+    tmp_path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     # workers that start together both find the live-gauge files of a dead one: the second to remove
     # them must not fail its start-up (prometheus_client raises FileNotFoundError for the file gone)
     from prometheus_client import multiprocess

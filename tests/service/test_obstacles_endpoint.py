@@ -10,8 +10,11 @@ from fastapi.testclient import TestClient
 from smoothpath.service.app import create_app
 from smoothpath.service.settings import Settings
 
-BASE = {"start": {"x": 0.0, "y": 0.0, "heading": 0.0}, "goal": {"x": 20.0, "y": 0.0, "heading": 0.0},
-        "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}}
+BASE = {
+    "start": {"x": 0.0, "y": 0.0, "heading": 0.0},
+    "goal": {"x": 20.0, "y": 0.0, "heading": 0.0},
+    "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0},
+}
 BOX = {"type": "Polygon", "coordinates": [[[8, -2], [12, -2], [12, 2], [8, 2], [8, -2]]]}
 FENCE = {"type": "Polygon", "coordinates": [[[-3, -6], [25, -6], [25, 6], [-3, 6], [-3, -6]]]}
 
@@ -58,15 +61,27 @@ def test_a_route_through_via_points_among_obstacles_keeps_them(client):
     assert a["checks"]["min_clearance"] >= 0.3
 
 
-@pytest.mark.parametrize("obstacle, field, words", [
-    ({"type": "Polygon", "coordinates": [[[8, -2], [12, 2], [12, -2], [8, 2], [8, -2]]]}, "obstacles[0]",
-     ("Self-intersection",)),
-    ({"type": "Polygon", "coordinates": [[[8, -2], [12, -2], [12, 2], [8, 2], [8, -3]]]},
-     "obstacles.0.Polygon.coordinates.0", ("not closed",)),
-    ({"type": "Polygon", "coordinates": [[[8, -2], [12, -2], [8, -2]]]}, "obstacles.0.Polygon.coordinates.0",
-     ("at least 4",)),
-    ({"type": "LineString", "coordinates": [[8, -2], [12, -2]]}, "obstacles.0", ("tag",)),
-])
+@pytest.mark.parametrize(
+    "obstacle, field, words",
+    [
+        (
+            {"type": "Polygon", "coordinates": [[[8, -2], [12, 2], [12, -2], [8, 2], [8, -2]]]},
+            "obstacles[0]",
+            ("Self-intersection",),
+        ),
+        (
+            {"type": "Polygon", "coordinates": [[[8, -2], [12, -2], [12, 2], [8, 2], [8, -3]]]},
+            "obstacles.0.Polygon.coordinates.0",
+            ("not closed",),
+        ),
+        (
+            {"type": "Polygon", "coordinates": [[[8, -2], [12, -2], [8, -2]]]},
+            "obstacles.0.Polygon.coordinates.0",
+            ("at least 4",),
+        ),
+        ({"type": "LineString", "coordinates": [[8, -2], [12, -2]]}, "obstacles.0", ("tag",)),
+    ],
+)
 def test_a_bad_polygon_is_a_422_naming_it(client, obstacle, field, words):
     r = client.post("/plan", json=_body(obstacles=[obstacle]))
     assert r.status_code == 422
@@ -75,12 +90,18 @@ def test_a_bad_polygon_is_a_422_naming_it(client, obstacle, field, words):
     assert all(w in e["message"] for w in words), e["message"]
 
 
-@pytest.mark.parametrize("extra, field, words", [
-    ({"start": {"x": 10.0, "y": 0.0, "heading": 0.0}}, "start", ("inside obstacles[0]",)),
-    ({"goal": {"x": 30.0, "y": 0.0, "heading": 0.0}, "keep_in": FENCE}, "goal", ("outside keep_in",)),
-    ({"goal": {"x": 13.0, "y": 0.0, "heading": 0.0}, "clearance": 2.0}, "goal",
-     ("1 m from obstacles[0]", "clearance of 2 m")),
-])
+@pytest.mark.parametrize(
+    "extra, field, words",
+    [
+        ({"start": {"x": 10.0, "y": 0.0, "heading": 0.0}}, "start", ("inside obstacles[0]",)),
+        ({"goal": {"x": 30.0, "y": 0.0, "heading": 0.0}, "keep_in": FENCE}, "goal", ("outside keep_in",)),
+        (
+            {"goal": {"x": 13.0, "y": 0.0, "heading": 0.0}, "clearance": 2.0},
+            "goal",
+            ("1 m from obstacles[0]", "clearance of 2 m"),
+        ),
+    ],
+)
 def test_a_start_or_goal_in_or_near_an_obstacle_is_a_422_with_the_distance(client, extra, field, words):
     r = client.post("/plan", json=_body(obstacles=[BOX], **extra))
     assert r.status_code == 422
@@ -103,7 +124,9 @@ def test_too_many_obstacles_or_vertices_are_limit_exceeded(client):
     assert "max_obstacles" in r.json()["message"]
     many = {"type": "Polygon", "coordinates": [[[30 + i * 0.01, 0] for i in range(70)] + [[30, 5], [30, 0]]]}
     r = client.post("/plan", json=_body(obstacles=[many]))
-    assert r.status_code == 422 and r.json()["code"] == "limit_exceeded" and "max_obstacle_vertices" in r.json()["message"]
+    assert (
+        r.status_code == 422 and r.json()["code"] == "limit_exceeded" and "max_obstacle_vertices" in r.json()["message"]
+    )
 
 
 def test_a_negative_clearance_is_refused(client):
@@ -113,16 +136,23 @@ def test_a_negative_clearance_is_refused(client):
 
 def test_a_batch_shares_its_map_and_answers_per_item(client):
     item = lambda gx, gy: {**copy.deepcopy(BASE), "goal": {"x": gx, "y": gy, "heading": 0.0}}
-    body = {"items": [item(20, 0), item(5, 10), item(10, 0), {**item(3, 3), "clearance": 1.0}],
-            "obstacles": [BOX], "clearance": 0.5}
+    body = {
+        "items": [item(20, 0), item(5, 10), item(10, 0), {**item(3, 3), "clearance": 1.0}],
+        "obstacles": [BOX],
+        "clearance": 0.5,
+    }
     r = client.post("/plan/batch", json=body)
     assert r.status_code == 200
     res = r.json()["results"]
     assert res[0]["avoidance"]["method"] == "route" and res[0]["checks"]["min_clearance"] >= 0.5
     assert res[1]["avoidance"]["method"] == "free" and res[1]["checks"]["min_clearance"] >= 0.5
     single = client.post("/plan", json={**item(5, 10), "obstacles": [BOX], "clearance": 0.5}).json()
-    assert res[1]["length"] == single["length"] and res[1]["checks"]["min_clearance"] == single["checks"]["min_clearance"]
-    assert res[2]["code"] == "invalid_input" and res[2]["field"] == "goal" and "inside obstacles[0]" in res[2]["message"]
+    assert (
+        res[1]["length"] == single["length"] and res[1]["checks"]["min_clearance"] == single["checks"]["min_clearance"]
+    )
+    assert (
+        res[2]["code"] == "invalid_input" and res[2]["field"] == "goal" and "inside obstacles[0]" in res[2]["message"]
+    )
     assert res[3]["code"] == "invalid_input" and res[3]["field"] == "clearance"
     assert r.json()["errors"] == 2
 
@@ -151,14 +181,20 @@ def test_the_columnar_answer_of_a_batch_among_obstacles_holds_the_list_answer(cl
 
 
 def test_a_map_is_never_ignored_in_the_wgs84_frame(client):
-    geo = {"frame": "wgs84", "start": {"lat": 47.3686, "lon": 8.5392, "course": 45.0},
-           "goal": {"lat": 47.3712, "lon": 8.5468, "course": 120.0}, "limits": {"max_curvature": 0.05}}
-    box = {"type": "Polygon", "coordinates": [[[8.54, 47.369], [8.541, 47.369], [8.541, 47.37], [8.54, 47.37],
-                                                [8.54, 47.369]]]}
+    geo = {
+        "frame": "wgs84",
+        "start": {"lat": 47.3686, "lon": 8.5392, "course": 45.0},
+        "goal": {"lat": 47.3712, "lon": 8.5468, "course": 120.0},
+        "limits": {"max_curvature": 0.05},
+    }
+    box = {
+        "type": "Polygon",
+        "coordinates": [[[8.54, 47.369], [8.541, 47.369], [8.541, 47.37], [8.54, 47.37], [8.54, 47.369]]],
+    }
     plain = client.post("/plan", json=geo).json()
     r = client.post("/plan", json={**geo, "obstacles": [box]})
     assert r.status_code == 200, r.text
-    a = r.json()                   # the box lies across the plain path: it is planned around it
+    a = r.json()  # the box lies across the plain path: it is planned around it
     assert a["avoidance"]["method"] != "free" and a["checks"]["min_clearance"] > 0.0
     assert a["length"] > plain["length"] and plain["checks"]["min_clearance"] is None
     item = {k: v for k, v in geo.items() if k != "frame"}

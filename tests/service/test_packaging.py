@@ -70,7 +70,11 @@ def package_dirs() -> dict[str, str]:
 
 
 def makefile_recipe_lines() -> list[str]:
-    return [line.strip().lstrip("@") for line in (ROOT / "Makefile").read_text(encoding="utf-8").splitlines() if line.startswith("\t")]
+    return [
+        line.strip().lstrip("@")
+        for line in (ROOT / "Makefile").read_text(encoding="utf-8").splitlines()
+        if line.startswith("\t")
+    ]
 
 
 def makefile_install_commands() -> list[str]:
@@ -117,7 +121,9 @@ def test_dockerfile_runs_the_service_as_a_non_root_user() -> None:
     users = only(instructions, "USER")
     assert users and users[-1].split(":")[0] not in {"root", "0"}
     names = [name for name, _ in instructions]
-    assert names.index("USER") > max(i for i, (name, args) in enumerate(instructions) if name == "RUN" and "pip install" in args)
+    assert names.index("USER") > max(
+        i for i, (name, args) in enumerate(instructions) if name == "RUN" and "pip install" in args
+    )
     assert names.index("USER") < names.index("CMD")
 
 
@@ -153,7 +159,11 @@ def test_dockerfile_copies_everything_the_install_needs() -> None:
     pyproject = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     packages = json.loads(re.search(r"^packages\s*=\s*(\[.*?\])", pyproject, re.M | re.S).group(1))  # type: ignore[union-attr]
     readme = re.search(r'^readme\s*=\s*"([^"]+)"', pyproject, re.M).group(1)  # type: ignore[union-attr]
-    needed = {"pyproject.toml", readme, *(package_dirs()[p.split(".")[0] if p.count(".") == 0 else ".".join(p.split(".")[:2])] for p in packages)}
+    needed = {
+        "pyproject.toml",
+        readme,
+        *(package_dirs()[p.split(".")[0] if p.count(".") == 0 else ".".join(p.split(".")[:2])] for p in packages),
+    }
     assert needed <= copied, f"not copied into the image: {needed - copied}"
     ignored = {line.strip().rstrip("/") for line in (ROOT / ".dockerignore").read_text(encoding="utf-8").splitlines()}
     assert not needed & ignored, f".dockerignore drops {needed & ignored}"
@@ -165,9 +175,14 @@ def test_every_package_of_the_source_tree_is_installed() -> None:
     # fails there: the editable install of make test finds it in the source tree)
     pyproject = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
     packages = set(json.loads(re.search(r"^packages\s*=\s*(\[.*?\])", pyproject, re.M | re.S).group(1)))  # type: ignore[union-attr]
-    tree = {".".join((name, *init.parent.relative_to(ROOT / folder).parts))
-            for name, folder in package_dirs().items() for init in (ROOT / folder).rglob("__init__.py")}
-    assert tree == packages, f"in the source tree but not installed: {tree - packages}; listed but absent: {packages - tree}"
+    tree = {
+        ".".join((name, *init.parent.relative_to(ROOT / folder).parts))
+        for name, folder in package_dirs().items()
+        for init in (ROOT / folder).rglob("__init__.py")
+    }
+    assert tree == packages, (
+        f"in the source tree but not installed: {tree - packages}; listed but absent: {packages - tree}"
+    )
 
 
 def test_makefile_serves_and_tests_the_documented_way() -> None:
@@ -176,7 +191,10 @@ def test_makefile_serves_and_tests_the_documented_way() -> None:
     assert re.search(rf"^HOST\s*\?=\s*{re.escape(settings.host)}\s*$", text, re.M)
     assert re.search(rf"^PORT\s*\?=\s*{settings.port}\s*$", text, re.M)
     recipes = makefile_recipe_lines()
-    assert any("smoothpath serve" in line and "SMOOTHPATH_HOST=$(HOST)" in line and "SMOOTHPATH_PORT=$(PORT)" in line for line in recipes)
+    assert any(
+        "smoothpath serve" in line and "SMOOTHPATH_HOST=$(HOST)" in line and "SMOOTHPATH_PORT=$(PORT)" in line
+        for line in recipes
+    )
     assert any("-m pytest" in line for line in recipes)
     assert any("scripts/export_openapi.py" in line for line in recipes)
     for target in ("run", "test", "openapi", "bench", "load"):
@@ -210,4 +228,3 @@ def test_package_version_matches_pyproject() -> None:
     version = re.search(r'^version\s*=\s*"([^"]+)"', pyproject, re.M)
     assert version and smoothpath.__version__ == version.group(1)
     assert smoothpath.service.__version__ == version.group(1)
-

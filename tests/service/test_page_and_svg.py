@@ -7,10 +7,9 @@ inside the package, and an SVG answer that parses as XML and draws the answer.
 
 from __future__ import annotations
 
-import tomllib
-
 import math
 import re
+import tomllib
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -100,7 +99,9 @@ def test_make_test_installs_the_browser_and_its_driver() -> None:
     assert re.search(r"^test:.*\bbrowser-deps\b", makefile, re.M)
     recipe = makefile.split("\nbrowser-deps:", 1)[1].split("\n\n", 1)[0]
     assert "apt-get install" in recipe and "chromium" in recipe and "exit 1" in recipe
-    extra = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["optional-dependencies"]["test"]
+    extra = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["optional-dependencies"][
+        "test"
+    ]
     (playwright,) = [req for req in extra if req.startswith("playwright")]
     assert re.fullmatch(r"playwright>=1\.\d+,<2", playwright)
 

@@ -8,10 +8,13 @@ import math
 import numpy as np
 import pytest
 
-POS_TOL = 1e-9   # m, at k_max = 1
-FIG13 = {"start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
-         "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
-         "limits": {"max_curvature": 1.0}, "shape": {"c": 1.0}}
+POS_TOL = 1e-9  # m, at k_max = 1
+FIG13 = {
+    "start": {"x": 10.0, "y": 0.0, "heading": math.radians(30)},
+    "goal": {"x": 0.0, "y": 10.0, "heading": math.radians(60)},
+    "limits": {"max_curvature": 1.0},
+    "shape": {"c": 1.0},
+}
 
 
 def _post(client, body):
@@ -24,8 +27,7 @@ def test_figure_13_answer(client):
     d = r.json()
     assert d["word"] == "LSR"
     assert abs(d["length"] - 16.678) < 5e-4
-    assert d["dubins"] == {"word": "LSR", "length": pytest.approx(15.516042, abs=1e-5),
-                           "waypoint_headings": []}
+    assert d["dubins"] == {"word": "LSR", "length": pytest.approx(15.516042, abs=1e-5), "waypoint_headings": []}
     assert d["parameters"]["c"] == 1.0 and d["parameters"]["transition_length"] == 1.0
     assert d["checks"]["end_position_error"] <= POS_TOL
     assert d["checks"]["end_heading_error"] <= 1e-9
@@ -71,15 +73,17 @@ def test_guidance_law_and_comfort_speed(client):
     assert max(abs(a) for a in slow["guidance"]["lateral_accel"]) <= 1.0 + 1e-9
     assert max(abs(j) for j in slow["guidance"]["lateral_jerk"]) <= 0.5 + 1e-9
     # exactly one of the two comfort limits binds
-    binds = [v ** 2 * slow["checks"]["max_abs_curvature"], v ** 3 * slow["checks"]["max_abs_curvature_rate"] / 0.5]
+    binds = [v**2 * slow["checks"]["max_abs_curvature"], v**3 * slow["checks"]["max_abs_curvature_rate"] / 0.5]
     assert min(abs(binds[0] - 1.0), abs(binds[1] - 1.0)) < 1e-9
 
 
 @pytest.mark.parametrize("goal", [(0, 0, 0), (0, 0, math.pi), (-1, 0, 0), (0.2, 0.1, 3.0)])
 def test_awkward_poses_answer_200(client, goal):
-    body = {"start": {"x": 0, "y": 0, "heading": 0},
-            "goal": {"x": goal[0], "y": goal[1], "heading": goal[2]},
-            "limits": {"max_curvature": 2.0, "max_curvature_rate": 1.0, "max_curvature_accel": 3.0}}
+    body = {
+        "start": {"x": 0, "y": 0, "heading": 0},
+        "goal": {"x": goal[0], "y": goal[1], "heading": goal[2]},
+        "limits": {"max_curvature": 2.0, "max_curvature_rate": 1.0, "max_curvature_accel": 3.0},
+    }
     r = _post(client, body)
     assert r.status_code == 200, r.text
     d = r.json()
@@ -110,7 +114,7 @@ BAD = [
     (dict(FIG13, goal={"x": 0, "y": 0}), "goal.heading"),
     (dict(FIG13, speed=0), "speed"),
     (dict(FIG13, speed=-3), "speed"),
-    (dict(FIG13, sampling={"count": 10 ** 7}), "sampling.count"),
+    (dict(FIG13, sampling={"count": 10**7}), "sampling.count"),
     (dict(FIG13, sampling={"step": 1e-9}), "sampling.step"),
     (dict(FIG13, sampling={"step": 1.0, "count": 3}), "sampling"),
     (dict(FIG13, words=["LSL", "LSL"]), "words"),
@@ -120,8 +124,16 @@ BAD = [
     (dict(FIG13, colour="red"), "colour"),
     # found by make fuzz: a subnormal speed made the travel time overflow (was a 500 internal_error)
     (dict(FIG13, speed=5e-324), "speed"),
-    ({"start": {"x": 0.0, "y": 0.0, "heading": 0.0}, "goal": {"x": 0.0, "y": 0.0, "heading": -37595.30596569041},
-      "limits": {"max_curvature": 8214661.9893916845}, "shape": {}, "speed": 5e-324}, "speed"),
+    (
+        {
+            "start": {"x": 0.0, "y": 0.0, "heading": 0.0},
+            "goal": {"x": 0.0, "y": 0.0, "heading": -37595.30596569041},
+            "limits": {"max_curvature": 8214661.9893916845},
+            "shape": {},
+            "speed": 5e-324,
+        },
+        "speed",
+    ),
     (dict(FIG13, limits={"max_curvature": 1e-300}), "limits.max_curvature"),
     (dict(FIG13, limits={"max_curvature": 1, "max_curvature_rate": 1e-300}), "limits.max_curvature_rate"),
     (dict(FIG13, goal={"x": 9e8, "y": 0, "heading": 0}, limits={"max_curvature": 100.0}), "goal"),
@@ -138,8 +150,15 @@ def test_bad_input_is_422_naming_the_field(client, body, field):
     assert d["field"] == field
 
 
-@pytest.mark.parametrize("raw", ['{"start": {"x": NaN, "y": 0, "heading": 0}}', '{"start": ', "[]",
-                                 '{"start": {"x": Infinity, "y": 0, "heading": 0}}'])
+@pytest.mark.parametrize(
+    "raw",
+    [
+        '{"start": {"x": NaN, "y": 0, "heading": 0}}',
+        '{"start": ',
+        "[]",
+        '{"start": {"x": Infinity, "y": 0, "heading": 0}}',
+    ],
+)
 def test_malformed_or_non_finite_json_is_422(client, raw):
     r = client.post("/plan", content=raw, headers={"content-type": "application/json"})
     assert r.status_code == 422, r.text

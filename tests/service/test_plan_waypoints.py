@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-ROUTE = {"start": {"x": 0.0, "y": 0.0, "heading": 0.0},
-         "goal": {"x": 20.0, "y": 0.0, "heading": 0.0},
-         "waypoints": [{"x": 5.0, "y": 4.0}, {"x": 10.0, "y": -3.0}, {"x": 15.0, "y": 2.0}],
-         "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}}
-TOL = 1e-9   # m at k_max = 1
+ROUTE = {
+    "start": {"x": 0.0, "y": 0.0, "heading": 0.0},
+    "goal": {"x": 20.0, "y": 0.0, "heading": 0.0},
+    "waypoints": [{"x": 5.0, "y": 4.0}, {"x": 10.0, "y": -3.0}, {"x": 15.0, "y": 2.0}],
+    "limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0},
+}
+TOL = 1e-9  # m at k_max = 1
 
 
 def test_route_crosses_every_via_point(client):

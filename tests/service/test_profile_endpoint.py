@@ -73,7 +73,13 @@ def test_unit_rise(client: TestClient) -> None:
     assert samples["heading"][-1] == pytest.approx(end["heading"], abs=1e-9)
 
     assert answer["turn"] is None and answer["family"] is None
-    assert answer["units"] == {"length": "m", "angle": "rad", "curvature": "1/m", "curvature_rate": "1/m^2", "curvature_accel": "1/m^3"}
+    assert answer["units"] == {
+        "length": "m",
+        "angle": "rad",
+        "curvature": "1/m",
+        "curvature_rate": "1/m^2",
+        "curvature_accel": "1/m^3",
+    }
     assert answer["maxima"]["curvature"] == pytest.approx(1.0, abs=1e-9)
     segments = answer["segments"]
     assert segments and {s["kind"] for s in segments} <= {"line", "arc", "transition"}
@@ -122,7 +128,15 @@ def test_a_tiny_turn_is_small(client: TestClient) -> None:
 
 @pytest.mark.parametrize(
     ("kind", "turn_angle"),
-    [("rise", None), ("fall", None), ("reversal", None), ("turn", 0.05), ("turn", 1.0), ("turn", -3.0), ("turn", 4 * math.pi)],
+    [
+        ("rise", None),
+        ("fall", None),
+        ("reversal", None),
+        ("turn", 0.05),
+        ("turn", 1.0),
+        ("turn", -3.0),
+        ("turn", 4 * math.pi),
+    ],
 )
 @pytest.mark.parametrize("c", ["auto", 0.5, 3.0])
 def test_maxima_never_exceed_the_limits(client: TestClient, kind: str, turn_angle: float | None, c: Any) -> None:

@@ -16,7 +16,7 @@ from scipy.integrate import quad
 
 pytestmark = pytest.mark.filterwarnings("ignore::scipy.integrate.IntegrationWarning")
 
-POS_TOL = 1e-9     # m, at k_max = 1
+POS_TOL = 1e-9  # m, at k_max = 1
 CLIENT_TOL = 1e-8  # m: the client's own quad re-integration of the segments
 START = {"x": 0.0, "y": 0.0, "heading": 0.0}
 LIMITS_RHO = {"max_curvature": 1.0, "max_curvature_rate": 1.0, "max_curvature_accel": 10.0}
@@ -49,6 +49,7 @@ def _segment_curvature(seg):
     def k(u):
         pts = [p for p in (r, L - r) if 0.0 < p < u]
         return k0 + quad(rate, 0.0, u, points=pts or None, epsabs=1e-14, epsrel=1e-14, limit=200)[0]
+
     return k
 
 
@@ -60,8 +61,8 @@ def _client_end_pose(segments, start):
         k = _segment_curvature(seg)
         if seg["kind"] in ("line", "arc"):
             k0 = seg["curvature_start"]
-            phi = lambda u, th=th, k0=k0: th + k0 * u        # noqa: E731
-        else:                             # the heading by quad of k, from 40 stations
+            phi = lambda u, th=th, k0=k0: th + k0 * u  # noqa: E731
+        else:  # the heading by quad of k, from 40 stations
             grid = np.linspace(0.0, L, 41)
             head = [0.0]
             for a, b in zip(grid[:-1], grid[1:]):
@@ -70,6 +71,7 @@ def _client_end_pose(segments, start):
             def phi(u, th=th, grid=grid, head=head, k=k):
                 i = min(int(u / (grid[1] - grid[0])), len(grid) - 2)
                 return th + head[i] + quad(k, grid[i], u, epsabs=1e-14, epsrel=1e-14, limit=100)[0]
+
         pts = [p for p in (seg.get("ramp_length", 0.0), L - seg.get("ramp_length", 0.0)) if 0.0 < p < L] or None
         x += quad(lambda u: math.cos(phi(u)), 0.0, L, points=pts, epsabs=1e-13, epsrel=1e-13, limit=200)[0]
         y += quad(lambda u: math.sin(phi(u)), 0.0, L, points=pts, epsabs=1e-13, epsrel=1e-13, limit=200)[0]
@@ -79,8 +81,9 @@ def _client_end_pose(segments, start):
 
 def test_plan_with_the_ramp_hits_the_goal_and_its_segments_reintegrate(client):
     goal = {"x": 6.0, "y": 2.5, "heading": 1.2}
-    r = client.post("/plan", json={"start": START, "goal": goal, "limits": LIMITS_RHO, "shape": RAMP,
-                                   "sampling": {"count": 400}})
+    r = client.post(
+        "/plan", json={"start": START, "goal": goal, "limits": LIMITS_RHO, "shape": RAMP, "sampling": {"count": 400}}
+    )
     assert r.status_code == 200, r.text
     d = r.json()
     par = d["parameters"]
@@ -104,8 +107,16 @@ def test_plan_with_the_ramp_hits_the_goal_and_its_segments_reintegrate(client):
 
 
 def test_without_an_acceleration_bound_the_answer_says_it_is_unbounded(client):
-    r = client.post("/plan", json={"start": START, "goal": {"x": 4.0, "y": -3.0, "heading": -2.0},
-                                   "limits": LIMITS_CLOTHOID, "shape": RAMP, "sampling": {"count": 50}})
+    r = client.post(
+        "/plan",
+        json={
+            "start": START,
+            "goal": {"x": 4.0, "y": -3.0, "heading": -2.0},
+            "limits": LIMITS_CLOTHOID,
+            "shape": RAMP,
+            "sampling": {"count": 50},
+        },
+    )
     assert r.status_code == 200
     assert "Infinity" not in r.text and "NaN" not in r.text
     d = json.loads(r.text)
@@ -122,8 +133,13 @@ def test_bump_answers_keep_their_fields(client):
     body = {"start": START, "goal": {"x": 6.0, "y": 2.5, "heading": 1.2}, "limits": LIMITS_RHO}
     default = client.post("/plan", json=body).json()
     explicit = client.post("/plan", json=dict(body, shape={"family": "bump", "c": "auto"})).json()
-    assert set(default["parameters"]) == {"c", "transition_length", "max_curvature", "max_curvature_rate",
-                                          "max_curvature_accel"}
+    assert set(default["parameters"]) == {
+        "c",
+        "transition_length",
+        "max_curvature",
+        "max_curvature_rate",
+        "max_curvature_accel",
+    }
     assert all("ramp_length" not in g and g["kind"] in ("line", "arc", "transition") for g in default["segments"])
     for key in ("word", "length", "segments", "parameters"):
         assert default[key] == explicit[key]
@@ -132,8 +148,14 @@ def test_bump_answers_keep_their_fields(client):
 
 
 def test_routes_through_via_points_with_the_ramp(client):
-    body = {"start": START, "goal": {"x": 10.0, "y": 0.0, "heading": 0.0}, "waypoints": [{"x": 4.0, "y": 3.0}],
-            "limits": LIMITS_RHO, "shape": RAMP, "sampling": {"count": 20}}
+    body = {
+        "start": START,
+        "goal": {"x": 10.0, "y": 0.0, "heading": 0.0},
+        "waypoints": [{"x": 4.0, "y": 3.0}],
+        "limits": LIMITS_RHO,
+        "shape": RAMP,
+        "sampling": {"count": 20},
+    }
     d = client.post("/plan", json=body).json()
     assert d["checks"]["within_limits"] is True
     assert max(d["checks"]["waypoint_errors"]) <= POS_TOL and d["checks"]["end_position_error"] <= POS_TOL
@@ -144,8 +166,9 @@ def test_batch_groups_by_family_and_answers_as_plan_does(client):
     items = []
     for h in (0.3, 2.0):
         for shape in ({"family": "bump"}, RAMP, {"family": "ramp", "c": 1.0}):
-            items.append({"start": START, "goal": {"x": 5.0, "y": 3.0, "heading": h}, "limits": LIMITS_RHO,
-                          "shape": shape})
+            items.append(
+                {"start": START, "goal": {"x": 5.0, "y": 3.0, "heading": h}, "limits": LIMITS_RHO, "shape": shape}
+            )
     r = client.post("/plan/batch", json={"items": items})
     assert r.status_code == 200 and r.json()["errors"] == 0
     for item, res in zip(items, r.json()["results"]):
@@ -160,8 +183,15 @@ def test_the_columnar_answer_of_a_batch_with_ramps_holds_the_list_answer(client,
     for h in (0.3, 2.0, -1.0):
         for limits in (LIMITS_RHO, LIMITS_CLOTHOID):
             for shape in ({"c": "auto"}, RAMP):
-                items.append({"start": START, "goal": {"x": 4.0, "y": -2.0, "heading": h}, "limits": limits,
-                              "shape": shape, "sampling": {"count": 9}})
+                items.append(
+                    {
+                        "start": START,
+                        "goal": {"x": 4.0, "y": -2.0, "heading": h},
+                        "limits": limits,
+                        "shape": shape,
+                        "sampling": {"count": 9},
+                    }
+                )
     items.append({"start": START, "goal": START, "limits": {"max_curvature": 0}, "shape": RAMP})
     listed = client.post("/plan/batch", json={"items": items, "samples": samples}).json()["results"]
     col = client.post("/plan/batch", json={"items": items, "samples": samples, "format": "columnar"}).json()
@@ -182,9 +212,9 @@ def test_the_columnar_answer_of_a_batch_with_ramps_holds_the_list_answer(client,
             if key != "waypoint_errors":
                 assert rows[key][r] == value
         a, b = seg["offsets"][r], seg["offsets"][r + 1]
-        assert [{k: seg[k][j] for k in ("kind", "s0", "length", "curvature_start", "curvature_end")}
-                for j in range(a, b)] == [{k: g[k] for k in ("kind", "s0", "length", "curvature_start",
-                                                              "curvature_end")} for g in res["segments"]]
+        assert [
+            {k: seg[k][j] for k in ("kind", "s0", "length", "curvature_start", "curvature_end")} for j in range(a, b)
+        ] == [{k: g[k] for k in ("kind", "s0", "length", "curvature_start", "curvature_end")} for g in res["segments"]]
         assert seg["ramp_length"][a:b] == [g.get("ramp_length") for g in res["segments"]]
         if samples:
             a, b = col["samples"]["offsets"][r], col["samples"]["offsets"][r + 1]
@@ -200,15 +230,24 @@ def test_profile_of_the_ramp(client):
     assert r.status_code == 200, r.text
     d = r.json()
     p = d["parameters"]
-    assert p["family"] == "ramp" and p["a"] is None and p["d"] is None and p["ramp_length"] == pytest.approx(0.140663, abs=1e-6)
-    assert d["maxima"]["curvature_accel"] == pytest.approx(10.0, rel=1e-9) and d["maxima"]["curvature_accel_bounded"] is True
+    assert (
+        p["family"] == "ramp"
+        and p["a"] is None
+        and p["d"] is None
+        and p["ramp_length"] == pytest.approx(0.140663, abs=1e-6)
+    )
+    assert (
+        d["maxima"]["curvature_accel"] == pytest.approx(10.0, rel=1e-9)
+        and d["maxima"]["curvature_accel_bounded"] is True
+    )
     assert d["end_pose"]["heading"] == pytest.approx(0.5 * p["transition_length"], rel=1e-14)
     acc = np.array(d["samples"]["curvature_accel"])
     assert acc.max() == pytest.approx(10.0, rel=1e-3) and acc.min() == pytest.approx(-10.0, rel=1e-3)
     rate = np.array(d["samples"]["curvature_rate"])
-    assert rate.max() == pytest.approx(1.0, rel=1e-9) and np.sum(np.abs(rate - 1.0) < 1e-9) > 1000   # the plateau
-    clothoid = client.post("/profile", json={"limits": LIMITS_CLOTHOID, "shape": RAMP, "kind": "turn",
-                                             "turn_angle": -1.0}).json()
+    assert rate.max() == pytest.approx(1.0, rel=1e-9) and np.sum(np.abs(rate - 1.0) < 1e-9) > 1000  # the plateau
+    clothoid = client.post(
+        "/profile", json={"limits": LIMITS_CLOTHOID, "shape": RAMP, "kind": "turn", "turn_angle": -1.0}
+    ).json()
     assert clothoid["maxima"]["curvature_accel"] is None and clothoid["maxima"]["curvature_accel_bounded"] is False
     bad = client.post("/profile", json={"paper": {"a": 0.5, "b": 0.5, "c": 1.0, "d": 3.0, "f": 1.5}, "shape": RAMP})
     assert bad.status_code == 422 and bad.json()["field"] == "shape.family"
@@ -217,7 +256,9 @@ def test_profile_of_the_ramp(client):
 
 
 def test_svg_caption_names_the_ramp(client):
-    r = client.post("/plan?format=svg", json={"start": START, "goal": {"x": 5.0, "y": 3.0, "heading": 1.0},
-                                              "limits": LIMITS_CLOTHOID, "shape": RAMP})
+    r = client.post(
+        "/plan?format=svg",
+        json={"start": START, "goal": {"x": 5.0, "y": 3.0, "heading": 1.0}, "limits": LIMITS_CLOTHOID, "shape": RAMP},
+    )
     assert r.status_code == 200 and r.headers["content-type"].startswith("image/svg+xml")
     assert "unbounded (clothoid transitions)" in r.text and "ramp (r 0 m)" in r.text

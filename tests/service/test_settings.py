@@ -115,11 +115,20 @@ def test_python_m_service_serves_with_httptools_and_uvloop() -> None:
     assert server_implementation() == {"http": "httptools", "loop": "uvloop"}
 
 
-@pytest.mark.parametrize("field, name, default, good, bad", [
-    ("plan_threads", "SMOOTHPATH_PLAN_THREADS", 1, {"3": 3, "0": 0}, ("-1", "65", "two")),
-    ("plan_inline_samples", "SMOOTHPATH_PLAN_INLINE_SAMPLES", 1000, {"0": 0, "5000": 5000}, ("-1", "100001", "many")),
-    ("malloc_threshold_mb", "SMOOTHPATH_MALLOC_THRESHOLD_MB", 32, {"0": 0, "8": 8}, ("-1", "33", "lots")),
-])
+@pytest.mark.parametrize(
+    "field, name, default, good, bad",
+    [
+        ("plan_threads", "SMOOTHPATH_PLAN_THREADS", 1, {"3": 3, "0": 0}, ("-1", "65", "two")),
+        (
+            "plan_inline_samples",
+            "SMOOTHPATH_PLAN_INLINE_SAMPLES",
+            1000,
+            {"0": 0, "5000": 5000},
+            ("-1", "100001", "many"),
+        ),
+        ("malloc_threshold_mb", "SMOOTHPATH_MALLOC_THRESHOLD_MB", 32, {"0": 0, "8": 8}, ("-1", "33", "lots")),
+    ],
+)
 def test_integer_settings(field, name, default, good, bad) -> None:
     assert getattr(Settings(), field) == default
     for text, value in good.items():
@@ -129,11 +138,14 @@ def test_integer_settings(field, name, default, good, bad) -> None:
             Settings.from_env({name: text})
 
 
-@pytest.mark.parametrize("field, name", [
-    ("fast_path", "SMOOTHPATH_FAST_PATH"),
-    ("accept_threads", "SMOOTHPATH_ACCEPT_THREADS"),
-    ("gc_freeze", "SMOOTHPATH_GC_FREEZE"),
-])
+@pytest.mark.parametrize(
+    "field, name",
+    [
+        ("fast_path", "SMOOTHPATH_FAST_PATH"),
+        ("accept_threads", "SMOOTHPATH_ACCEPT_THREADS"),
+        ("gc_freeze", "SMOOTHPATH_GC_FREEZE"),
+    ],
+)
 def test_switches_of_the_special_paths(field, name) -> None:
     assert getattr(Settings(), field) is True
     for text in ("0", "off", "False", "no"):

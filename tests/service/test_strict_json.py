@@ -18,7 +18,13 @@ def test_numpy_arrays_and_scalars_serialise_natively() -> None:
         "d": None,
         "e": "text",
     }
-    assert json.loads(dumps(content)) == {"a": [0.0, 0.5, 1.0], "b": [0, 1, 2], "c": [1.5, 0.25], "d": None, "e": "text"}
+    assert json.loads(dumps(content)) == {
+        "a": [0.0, 0.5, 1.0],
+        "b": [0, 1, 2],
+        "c": [1.5, 0.25],
+        "d": None,
+        "e": "text",
+    }
 
 
 def test_non_contiguous_arrays_are_serialised_correctly() -> None:
