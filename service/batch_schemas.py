@@ -140,17 +140,28 @@ class BatchItemError(_Response):
 
     index: int = Field(description="Position of the item in `items` (from 0).")
     code: str = Field(
-        description="Stable error code: invalid_input (the item is at fault), solver_failure or internal_error (a bug, logged)."
+        description=(
+            "Stable error code: invalid_input (the item is at fault), solver_failure or internal_error (a bug, logged)."
+        )
     )
     message: str = Field(
-        description="Human-readable message; for invalid_input it starts with the field path inside the item, e.g. 'limits.max_curvature: ...'."
+        description=(
+            "Human-readable message; for invalid_input it starts with the field path inside the item, e.g. "
+            "'limits.max_curvature: ...'."
+        )
     )
     field: str | None = Field(
-        description="Field path inside the item at fault (the first one), e.g. 'limits.max_curvature'; null when none can be named."
+        description=(
+            "Field path inside the item at fault (the first one), e.g. 'limits.max_curvature'; null when none can "
+            "be named."
+        )
     )
     detail: list[ErrorItem] | None = Field(
         None,
-        description='Per-field errors of an invalid item; `loc` is the full location in the request body, e.g. ["body", "items", 3, "goal"].',
+        description=(
+            'Per-field errors of an invalid item; `loc` is the full location in the request body, e.g. ["body", '
+            '"items", 3, "goal"].'
+        ),
     )
 
 
@@ -177,7 +188,9 @@ class BatchRows(_Response):
     max_curvature: list[float] = Field(description="Curvature limit in force (1/m).")
     max_curvature_rate: list[float] = Field(description="Rate limit in force (1/m^2).")
     max_curvature_accel: list[float | None] = Field(
-        description="Acceleration limit in force (1/m^3); null where it is unbounded (a ramp row without max_curvature_accel)."
+        description=(
+            "Acceleration limit in force (1/m^3); null where it is unbounded (a ramp row without max_curvature_accel)."
+        )
     )
     end_position_error: list[float] = Field(description="Re-integrated end position error (m).")
     end_heading_error: list[float] = Field(description="Re-integrated end heading error (rad).")

@@ -208,7 +208,7 @@ def _is_async(handler: Any) -> bool:
     """As Starlette decides whether to await an exception handler or run it in the thread pool."""
     while isinstance(handler, functools.partial):
         handler = handler.func
-    return inspect.iscoroutinefunction(handler) or inspect.iscoroutinefunction(getattr(handler, "__call__", None))
+    return inspect.iscoroutinefunction(handler) or inspect.iscoroutinefunction(getattr(handler, "__call__", None))  # noqa: B004 - its __call__ method, as Starlette inspects it
 
 
 def _body_model(field_info: Any) -> Any:

@@ -162,9 +162,11 @@ def to_local(
                     fields[i][j],
                     (
                         f"lies {far} from the central meridian of the mission's projection (centre lat "
-                        f"{frames[i].lat0:g}, lon {frames[i].lon0:g}), past the extent of {geoframe.MAX_HALF_WIDTH_M:g} m "
-                        f"where its scale error stays below {geoframe.MAX_SCALE_ERROR:g}: the mission "
-                        f"{'with its map ' if geo_map is not None else ''}is too wide east to west; plan it in shorter legs"
+                        f"{frames[i].lat0:g}, lon {frames[i].lon0:g}), past the extent of "
+                        f"{geoframe.MAX_HALF_WIDTH_M:g} m where its scale error stays below "
+                        f"{geoframe.MAX_SCALE_ERROR:g}: the mission "
+                        f"{'with its map ' if geo_map is not None else ''}is too wide east to west; plan it in "
+                        "shorter legs"
                     ),
                 )
             )

@@ -11,7 +11,7 @@ requests, and their error answers, are what they were).
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, PlainValidator, ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
@@ -208,7 +208,7 @@ def validate_plan_body(value: Any) -> PlanRequest:
 validate_plan_body.local_model = PlanRequest  # what service.fastpath validates plain bodies as
 
 #: The body of POST /plan: a local PlanRequest or a GeoPlanRequest (by its ``frame``).
-PlanBody = Annotated[Any, PlainValidator(validate_plan_body, json_schema_input_type=Union[PlanRequest, GeoPlanRequest])]
+PlanBody = Annotated[Any, PlainValidator(validate_plan_body, json_schema_input_type=PlanRequest | GeoPlanRequest)]
 
 
 # ------------------------------------------------------------------------------ responses --
@@ -239,7 +239,9 @@ class GeoFrameOut(_Response):
 
     name: Literal["wgs84"] = Field(description="The request's frame.")
     projection: str = Field(
-        description="PROJ string of the plane: transverse Mercator centred on the mission, scale 1 on its central meridian."
+        description=(
+            "PROJ string of the plane: transverse Mercator centred on the mission, scale 1 on its central meridian."
+        )
     )
     centre: FrameCentre = Field(description="Centre of the projection (the middle of the request's positions).")
     half_width: float = Field(
@@ -247,7 +249,10 @@ class GeoFrameOut(_Response):
     )
     max_half_width: float = Field(description=f"The extent accepted: at most {MAX_HALF_WIDTH_M:g} m.")
     scale_error_bound: float = Field(
-        description="Bound of |k - 1| (k: the projection's scale, plane length / ground length) over the mission: lengths and curvatures on the ground are within this relative error of the plane's."
+        description=(
+            "Bound of |k - 1| (k: the projection's scale, plane length / ground length) over the mission: lengths "
+            "and curvatures on the ground are within this relative error of the plane's."
+        )
     )
     max_scale_error: float = Field(description=f"Largest scale error accepted ({MAX_SCALE_ERROR:g}).")
     start: PlanePose = Field(description="The start pose in the plane.")

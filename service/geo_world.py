@@ -184,7 +184,8 @@ class GeoMap:
                 "obstacles",
                 (
                     f"the map's edges, cut into pieces that follow them to {geoframe.GEOMETRY_TOLERANCE_M:g} m in the "
-                    f"plane, would hold {mapped} positions, more than {cap}; simplify the polygons or shorten their edges"
+                    f"plane, would hold {mapped} positions, more than {cap}; simplify the polygons or shorten "
+                    "their edges"
                 ),
             )
         widths = [np.abs(r[:, 0]) for r in mapped]
@@ -218,9 +219,10 @@ class GeoMap:
                     self.field_of(int(self.ring_owner[ring])),
                     (
                         f"reaches {reach} from the central meridian of the mission's projection (centre lat "
-                        f"{frame.lat0:g}, lon {frame.lon0:g}), past the extent of {geoframe.MAX_HALF_WIDTH_M:g} m where "
-                        f"its scale error stays below {geoframe.MAX_SCALE_ERROR:g}: the mission with its map is too wide "
-                        "east to west; keep only the part of the map around the mission, or plan it in shorter legs"
+                        f"{frame.lat0:g}, lon {frame.lon0:g}), past the extent of {geoframe.MAX_HALF_WIDTH_M:g} m "
+                        f"where its scale error stays below {geoframe.MAX_SCALE_ERROR:g}: the mission with its map "
+                        "is too wide east to west; keep only the part of the map around the mission, or plan it in "
+                        "shorter legs"
                     ),
                 )
         return None

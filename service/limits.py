@@ -287,7 +287,8 @@ def documented_errors(*, invalid: str, busy: str = "", over_budget: bool = True)
         500: {
             "model": ErrorResponse,
             "description": (
-                "`solver_failure` or `internal_error`: a bug, logged with the request (never a stack trace in the answer)."
+                "`solver_failure` or `internal_error`: a bug, logged with the request (never a stack trace in the "
+                "answer)."
             ),
         },
         503: {"model": ErrorResponse, "description": "; ".join(unavailable) + "."},

@@ -227,7 +227,9 @@ class Checks(_Response):
     max_abs_curvature: float = Field(description="True max |kappa| over the segments (1/m).")
     max_abs_curvature_rate: float = Field(description="True max |dkappa/ds| (1/m^2).")
     max_abs_curvature_accel: float | None = Field(
-        description="True max |d^2kappa/ds^2| (1/m^3); null when it is unbounded (see parameters.curvature_accel_bounded)."
+        description=(
+            "True max |d^2kappa/ds^2| (1/m^3); null when it is unbounded (see parameters.curvature_accel_bounded)."
+        )
     )
     within_limits: bool = Field(description="All maxima within the limits in force.")
     waypoint_errors: list[float] = Field(

@@ -38,7 +38,7 @@ MAX_TURN_ANGLE = 4 * math.pi
 C_MIN, C_MAX = 0.2, 10.0
 
 ProfileKind = Literal["rise", "fall", "reversal", "turn"]
-Family = Literal["bump", "ramp"]
+ShapeFamily = Literal["bump", "ramp"]
 
 
 class _Request(BaseModel):
@@ -93,7 +93,7 @@ class Shape(_Request):
         json_schema_extra={"examples": [{"family": "bump", "c": "auto"}, {"family": "ramp", "c": "auto"}]}
     )
 
-    family: Family = Field(
+    family: ShapeFamily = Field(
         "bump",
         description=(
             "bump (default): the curvature itself follows the paper's F(s) = a*tanh(c*tan(d*s + f)) + b. "
@@ -181,7 +181,10 @@ class ProfileRequest(_Request):
 
     paper: PaperForm | None = Field(
         None,
-        description="Evaluate these explicit parameters instead of tuning from limits; then limits are optional and kind is ignored.",
+        description=(
+            "Evaluate these explicit parameters instead of tuning from limits; then limits are optional and kind "
+            "is ignored."
+        ),
     )
     limits: Limits | None = Field(
         None, validate_default=True, description="Curvature bounds. Required unless paper is given."
@@ -199,7 +202,10 @@ class ProfileRequest(_Request):
     turn_angle: Annotated[float, Field(ge=-MAX_TURN_ANGLE, le=MAX_TURN_ANGLE, allow_inf_nan=False)] | None = Field(
         None,
         validate_default=True,
-        description="Signed heading change of a turn (rad), |turn_angle| <= 4*pi. Required when kind is 'turn', refused otherwise.",
+        description=(
+            "Signed heading change of a turn (rad), |turn_angle| <= 4*pi. Required when kind is 'turn', refused "
+            "otherwise."
+        ),
     )
     sampling: Sampling | None = Field(
         None, description=f'Sampling of the path; default {{"count": {DEFAULT_SAMPLE_COUNT}}}.'
@@ -408,10 +414,16 @@ class ErrorResponse(_Response):
         )
     )
     message: str = Field(
-        description="Human-readable message; for invalid_input and limit_exceeded it starts with the field path, e.g. 'limits.max_curvature: ...'."
+        description=(
+            "Human-readable message; for invalid_input and limit_exceeded it starts with the field path, e.g. "
+            "'limits.max_curvature: ...'."
+        )
     )
     field: str | None = Field(
-        description="Dotted path of the (first) offending field, e.g. 'limits.max_curvature' or 'body'; null when no field is at fault."
+        description=(
+            "Dotted path of the (first) offending field, e.g. 'limits.max_curvature' or 'body'; null when no field "
+            "is at fault."
+        )
     )
     detail: list[ErrorItem] | str | None = Field(
         description="Per-field errors (422: `loc` is the full location), the HTTP error text, or null."

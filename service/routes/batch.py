@@ -625,7 +625,8 @@ def _in_world(world, clearance: float, budget: Budget, table, words, assembled: 
         "null) and the answer is still a 200. The body is at most max_body_bytes (default 4 MiB; about 2 MB "
         'for 10000 compact items). `format: "columnar"` answers one array per field across the planned '
         "items (BatchColumnarResponse; docs/batch.md shows how to load it into numpy or pandas). A client "
-        "that sends `Accept-Encoding: gzip` gets answers of 64 KiB or more gzip-encoded. `obstacles`, `keep_in` and `clearance` at the top level are shared by every "
+        "that sends `Accept-Encoding: gzip` gets answers of 64 KiB or more gzip-encoded. `obstacles`, `keep_in` "
+        "and `clearance` at the top level are shared by every "
         "item: each path keeps the clearance (certified in `checks.min_clearance`), or the item gets a per-item "
         "error (`invalid_input` for a start or goal in an obstacle, `no_path`)."
     ),

@@ -322,7 +322,8 @@ def _check_guidance(g: dict, body: PlanRequest, v: float, length: float) -> None
         "Returns the shortest smooth approximation of the Dubins path found: curvature, its rate and "
         "its acceleration stay within `limits` everywhere, the path ends exactly at `goal` (and crosses "
         "every via point exactly). With `obstacles`, `keep_in` and `clearance` the path keeps the clearance "
-        "from them, certified by `checks.min_clearance` (docs/obstacles.md). Lengths in m, angles in rad, curvature in 1/m. Samples are columnar "
+        "from them, certified by `checks.min_clearance` (docs/obstacles.md). Lengths in m, angles in rad, "
+        "curvature in 1/m. Samples are columnar "
         "arrays of equal length, at most the server's max_samples (default 100000). Limits: the body at "
         "most max_body_bytes (default 4 MiB), at most max_waypoints via points (default 50), routes "
         "through via points at most max_concurrent_routes at once per worker (default 2), and the "
@@ -336,7 +337,7 @@ def _check_guidance(g: dict, body: PlanRequest, v: float, length: float) -> None
 def plan(
     body: Annotated[PlanBody, Body()],
     request: Request,
-    output: plan_svg.Format | None = Query(None, alias="format", description=plan_svg.FORMAT_DESCRIPTION),
+    output: Annotated[plan_svg.Format | None, Query(alias="format", description=plan_svg.FORMAT_DESCRIPTION)] = None,
 ) -> Response:
     remember_request(request, body)
     state = request.app.state
