@@ -37,7 +37,7 @@ try:
     def _dumps(obj: Any) -> bytes:
         return orjson.dumps(obj, option=orjson.OPT_SERIALIZE_NUMPY)
 
-    _loads = orjson.loads
+    _loads: Callable[[bytes | str], Any] = orjson.loads
 except ImportError:  # pragma: no cover - orjson is a dependency of the distribution, but the client needs none
     import json
 

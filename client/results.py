@@ -10,7 +10,7 @@ read for its length or word costs no array conversion.
 from __future__ import annotations
 
 from dataclasses import FrozenInstanceError, dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -65,6 +65,8 @@ class _Columns:
     access (a result whose columns are never read costs no conversion); frozen, like the dataclasses."""
 
     __slots__ = ("_raw", "_arrays")
+    _raw: dict[str, Any]
+    _arrays: dict[str, np.ndarray]
     _COLUMNS: tuple[str, ...] = ()
     _OPTIONAL: tuple[str, ...] = ()
 
@@ -97,10 +99,17 @@ class _Columns:
         return f"{type(self).__name__}({len(self)} rows: {', '.join(n for n in self._COLUMNS if n in self._raw)})"
 
 
-def _columns(cls: type) -> type:
+_C = TypeVar("_C", bound=_Columns)
+
+
+def _columns(cls: type[_C]) -> type[_C]:
     """Give a _Columns subclass one read-only property per column."""
     for name in (*cls._COLUMNS, *cls._OPTIONAL):
-        setattr(cls, name, property(lambda self, name=name: self._column(name), doc=f"The {name} column (float64)."))
+
+        def column(self: _Columns, name: str = name) -> np.ndarray | None:
+            return self._column(name)
+
+        setattr(cls, name, property(column, doc=f"The {name} column (float64)."))
     return cls
 
 

@@ -25,7 +25,7 @@ import os
 import shutil
 import sys
 import tempfile
-from typing import Any
+from typing import Any, TypedDict
 
 import uvicorn
 
@@ -41,7 +41,14 @@ def log_config(level: str, fmt: str = "json") -> dict[str, Any]:
     return config(level, fmt)
 
 
-def server_implementation(workers: int = 1, accept_threads: bool = True) -> dict[str, str]:
+class ServerImplementation(TypedDict):
+    """uvicorn.run's ``http`` and ``loop`` arguments."""
+
+    http: str
+    loop: str
+
+
+def server_implementation(workers: int = 1, accept_threads: bool = True) -> ServerImplementation:
     """uvicorn's ``http`` and ``loop``: httptools and uvloop when importable, else h11 and asyncio;
     with several workers (on Linux, with a uvicorn that takes a loop factory) that loop accepting
     in a thread of its own, so that the workers take new connections in turn (:mod:`service.balance`)."""

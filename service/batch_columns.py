@@ -17,6 +17,7 @@ are today's, and the fast reading only decides which items need the model.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from itertools import chain
 from operator import itemgetter, methodcaller
@@ -83,11 +84,11 @@ class ItemColumns:
         return bool(np.isfinite(self.max_lateral_accel).any() or np.isfinite(self.max_lateral_jerk).any())
 
 
-def _types(values) -> set:
+def _types(values: Iterable[Any]) -> set[type]:
     return set(map(type, values))
 
 
-def _floats(values) -> np.ndarray | None:
+def _floats(values: list[Any]) -> np.ndarray | None:
     """float64 array of JSON numbers (float or int, never bool), or None if any is not one
     (or an int past float64)."""
     if not _types(values) <= {float, int}:
@@ -98,7 +99,7 @@ def _floats(values) -> np.ndarray | None:
         return None
 
 
-def _optional(values):
+def _optional(values: list[Any]) -> tuple[np.ndarray, np.ndarray] | None:
     """(float64 array with NaN for None, None mask), or None if a value is neither a number nor null."""
     types = _types(values)
     if not types <= {float, int, _NONE}:
@@ -108,7 +109,7 @@ def _optional(values):
             return np.array(values, dtype=float), np.zeros(len(values), dtype=bool)
         except OverflowError:
             return None
-    none = np.equal(np.array(values, dtype=object), None)
+    none = np.equal(np.array(values, dtype=object), None)  # type: ignore[call-overload]  # element-wise is None; stubs lack None
     try:
         arr = np.array([0.0 if v is None else v for v in values] if none.any() else values, dtype=float)
     except OverflowError:
@@ -128,7 +129,7 @@ def _present(items: list, name: str, fields: set | None = None) -> list:
     return [(i, v) for i, v in enumerate(vals) if v is not _ABSENT]
 
 
-def _fast_columns(items: list):
+def _fast_columns(items: list[dict[str, Any]]) -> tuple[dict[str, Any], np.ndarray] | None:
     """Read ``items`` (all dicts with fields in _ITEM_FIELDS) into columns; returns a dict of
     columns and the ok mask, or None when a column cannot be read as a whole (then every item
     is taken on its own)."""
@@ -182,7 +183,7 @@ def _fast_columns(items: list):
             ok &= none | (np.isfinite(arr) & (arr > 0.0))
         cols[name] = arr
     # shape: {"c": number in [C_MIN, C_MAX] or "auto"} (default "auto"); an explicit null is refused
-    c = ["auto"] * m
+    c: list[float | str] = ["auto"] * m
     for i, sh in _present(items, "shape", fields):
         if type(sh) is not dict or not sh.keys() <= {"c"}:
             ok[i] = False
@@ -288,7 +289,7 @@ def _fast_columns(items: list):
     return cols, ok
 
 
-def _is_number(v) -> bool:
+def _is_number(v: Any) -> bool:
     return type(v) is float or (type(v) is int and -(1 << 1000) < v < (1 << 1000))
 
 

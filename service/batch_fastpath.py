@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 import orjson
+from pydantic import BaseModel
 from starlette.concurrency import run_in_threadpool
 from starlette.requests import Request
 
@@ -91,7 +92,7 @@ def long_integer(raw: bytes) -> bool:
     return False
 
 
-def batch_body(raw: bytes, model: type) -> Any:
+def batch_body(raw: bytes, model: type[BaseModel]) -> Any:
     """``model`` (BatchRequest) built from the JSON ``raw`` when orjson parses it and it meets the
     model's constraints (see the module docstring); None otherwise (FastAPI then answers)."""
     if long_integer(raw):
@@ -117,7 +118,7 @@ def batch_body(raw: bytes, model: type) -> Any:
 class BatchFastPath(PlanFastPath):
     """The plain POST /plan/batch straight to the route function (see the module docstring)."""
 
-    def __init__(self, app: Any, route: Any, model: type) -> None:
+    def __init__(self, app: Any, route: Any, model: type[BaseModel]) -> None:
         self.app = app
         self.route = route  # the APIRoute of POST /plan/batch
         self.endpoint = route.endpoint
@@ -184,7 +185,7 @@ class BatchFastPath(PlanFastPath):
         await response(scope, receive, send)
 
 
-def _check_signature(route: Any, model: type) -> None:
+def _check_signature(route: Any, model: type[BaseModel]) -> None:
     """The fast path calls ``endpoint(body, request)``: refuse a route that FastAPI would give
     anything more (a dependency, a header, a query parameter)."""
     dependant = route.dependant

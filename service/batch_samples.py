@@ -17,10 +17,11 @@ max_samples samples (an item past it gets a per-item ``limit_exceeded`` naming
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from smoothpath.core.batch_answer import TRANSITION
+from smoothpath.core.batch_answer import TRANSITION, BatchAnswer
 from smoothpath.core.errors import InvalidInput
 from smoothpath.core.geometry.path import (
     MIN_UNIFORM_PANELS,
@@ -36,6 +37,12 @@ from smoothpath.core.shapes.quadrature import gauss_legendre
 from .errors import LimitExceeded
 from .schemas import DEFAULT_SAMPLE_COUNT
 
+if TYPE_CHECKING:
+    from smoothpath.core.geometry.pose_table import HeadingTable, PoseTable
+
+    from .batch_columns import ItemColumns
+    from .batch_writer import Planned
+
 __all__ = ["sample_rows", "merge_samples", "SAMPLE_KEYS", "GUIDANCE_KEYS"]
 
 SAMPLE_KEYS = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
@@ -43,7 +50,7 @@ GUIDANCE_KEYS = ("t", "turn_rate", "lateral_accel", "lateral_jerk")
 _ROW_KEYS = ("speed", "duration", "cost_lateral_accel_squared", "cost_lateral_jerk_squared", "cost_turn_rate_squared")
 
 
-def _distinct(*columns: np.ndarray):
+def _distinct(*columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(first, inverse) of the distinct rows of equal-length float64 ``columns``, compared bit for
     bit: ``first`` the index of one occurrence of each, ``inverse`` the distinct row of each."""
     rows = np.ascontiguousarray(np.stack(columns, axis=1))
@@ -65,10 +72,10 @@ class PanelTables:
     edge: np.ndarray
     cum: np.ndarray
     rule: np.ndarray
-    edges01: list
+    edges01: list[np.ndarray]
 
 
-def panel_tables(heading_table, k0: np.ndarray, k1: np.ndarray, L: np.ndarray) -> PanelTables:
+def panel_tables(heading_table: HeadingTable, k0: np.ndarray, k1: np.ndarray, L: np.ndarray) -> PanelTables:
     """The panel tables of :func:`core.geometry.path._panel_tables` for transitions k0 -> k1 over L
     (1/m, 1/m, m; arrays; the same rule and operations), every rise 0 -> |a| over L integrated once
     for all the transitions it gives, all rises of one panel count in one array operation.
@@ -138,7 +145,7 @@ def panel_tables(heading_table, k0: np.ndarray, k1: np.ndarray, L: np.ndarray) -
     return PanelTables(start=start, edge=edge, cum=cum, rule=rule, edges01=edges01)
 
 
-def _left_aligned(mask: np.ndarray, *arrays):
+def _left_aligned(mask: np.ndarray, *arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
     """Offsets and the flat (row-major) values of the masked cells of each array."""
     counts = mask.sum(axis=1)
     off = np.zeros(mask.shape[0] + 1, dtype=np.int64)
@@ -146,7 +153,15 @@ def _left_aligned(mask: np.ndarray, *arrays):
     return off, counts, [a[mask] for a in arrays]
 
 
-def sample_rows(ans, rows: np.ndarray, idx: np.ndarray, cols, table, samples_left: list, max_samples: int):
+def sample_rows(
+    ans: BatchAnswer,
+    rows: np.ndarray,
+    idx: np.ndarray,
+    cols: ItemColumns,
+    table: PoseTable,
+    samples_left: list[int],
+    max_samples: int,
+) -> tuple[dict[str, np.ndarray], dict[int, LimitExceeded | InvalidInput]]:
     """Samples and guidance of rows ``rows`` of ``ans`` (a core.batch_answer.BatchAnswer of the
     items ``idx``).  Returns (dict of flat arrays with "offsets" and per-row arrays, refused)
     where refused maps a row of ``ans`` to its LimitExceeded / InvalidInput; the returned arrays
@@ -157,7 +172,7 @@ def sample_rows(ans, rows: np.ndarray, idx: np.ndarray, cols, table, samples_lef
     count = cols.count[items]
     has_step = np.isfinite(step)
     count = np.where(~has_step & (count < 0), DEFAULT_SAMPLE_COUNT, count)
-    refused: dict = {}
+    refused: dict[int, LimitExceeded | InvalidInput] = {}
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         n_floor = np.where(has_step, np.floor(length / np.where(has_step, step, 1.0)), 0.0)
         over_step = has_step & (length / np.where(has_step, step, 1.0) + 2 > max_samples)
@@ -248,7 +263,7 @@ def sample_rows(ans, rows: np.ndarray, idx: np.ndarray, cols, table, samples_lef
     return out, refused
 
 
-def _drop_rows(out: dict, drop: np.ndarray) -> dict:
+def _drop_rows(out: dict[str, np.ndarray], drop: np.ndarray) -> dict[str, np.ndarray]:
     off = out["offsets"]
     m = off.size - 1
     keep = np.setdiff1d(np.arange(m), drop)
@@ -266,7 +281,7 @@ def _drop_rows(out: dict, drop: np.ndarray) -> dict:
     return new
 
 
-def _cost_integrals(ans, rows, table):
+def _cost_integrals(ans: BatchAnswer, rows: np.ndarray, table: PoseTable) -> tuple[np.ndarray, np.ndarray]:
     """Per row: int k^2 ds and int k'^2 ds, segment after segment (core.guidance.cost_terms)."""
     mask = ans.seg_mask[rows]
     L = ans.seg_length[rows]
@@ -280,7 +295,17 @@ def _cost_integrals(ans, rows, table):
     return np.cumsum(a, axis=1)[:, -1], np.cumsum(b, axis=1)[:, -1]
 
 
-def _sample(ans, rows, length, has_step, step, count, ns, extra, table) -> dict:
+def _sample(
+    ans: BatchAnswer,
+    rows: np.ndarray,
+    length: np.ndarray,
+    has_step: np.ndarray,
+    step: np.ndarray,
+    count: np.ndarray,
+    ns: np.ndarray,
+    extra: np.ndarray,
+    table: PoseTable,
+) -> dict[str, np.ndarray]:
     m = rows.size
     off = np.zeros(m + 1, dtype=np.int64)
     np.cumsum(ns, out=off[1:])
@@ -334,12 +359,13 @@ def _sample(ans, rows, length, has_step, step, count, ns, extra, table) -> dict:
     # start poses of every segment (Path.__init__'s running sums, slot after slot)
     z0 = np.zeros(f_L.size, dtype=complex)
     th0 = np.zeros(f_L.size)
+    assert ans.start is not None, "the batch's answer holds the start poses"
     starts = ans.start[rows]
     z = starts[:, 0] + 1j * starts[:, 1]
     th = starts[:, 2].copy()
-    for c in range(int(counts.max()) if m else 0):
-        live = np.nonzero(counts > c)[0]
-        t = soff[live] + c
+    for slot in range(int(counts.max()) if m else 0):
+        live = np.nonzero(counts > slot)[0]
+        t = soff[live] + slot
         z0[t] = z[live]
         th0[t] = th[live]
         k0, L, k1, tr = f_k0[t], f_L[t], f_k1[t], f_tr[t]
@@ -373,6 +399,7 @@ def _sample(ans, rows, length, has_step, step, count, ns, extra, table) -> dict:
     # transition samples
     ts = np.nonzero(has & f_tr[g])[0] if f_L.size else np.zeros(0, dtype=np.int64)
     if ts.size:
+        assert tabs is not None, "a transition with a sample has its panel table (need)"
         gt = g[ts]
         q = tab_id[gt]
         L = f_L[gt]
@@ -420,7 +447,7 @@ def _sample(ans, rows, length, has_step, step, count, ns, extra, table) -> dict:
     return out
 
 
-def merge_samples(planned, parts: list, order: np.ndarray) -> None:
+def merge_samples(planned: Planned, parts: list[dict[str, np.ndarray]], order: np.ndarray) -> None:
     """Put the samples and guidance of the chunks (``parts``, in chunk order) into ``planned``,
     whose rows are the chunks' rows reordered by ``order``."""
     offs = [p["offsets"] for p in parts]

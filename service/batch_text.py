@@ -30,10 +30,15 @@ list format (the same keys in the same order, the same numbers), which
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import orjson
 
 from smoothpath.core.batch_answer import SEGMENT_KINDS, TURN_KINDS
+
+if TYPE_CHECKING:
+    from .batch_writer import Planned
 
 __all__ = ["list_text"]
 
@@ -174,7 +179,7 @@ def _slices(arr: np.ndarray, offsets: np.ndarray) -> list:
     return [view[i:j] for i, j in zip(a.tolist(), b.tolist())]
 
 
-def list_text(p, n: int, errors: dict, units: bytes, with_samples: bool = False) -> bytes:
+def list_text(p: Planned, n: int, errors: dict, units: bytes, with_samples: bool = False) -> bytes:
     """The ``list`` answer (``{"results": [...], "count", "errors"}``) of the planned rows ``p`` (a
     :class:`service.batch_writer.Planned` whose arrays were checked finite) and the per-item
     ``errors`` (index -> error object) of a batch of ``n`` items; ``units`` is the units object's text.
@@ -224,7 +229,7 @@ def _with_samples(text: bytes, samples: list, head: bytes, end: bytes) -> list:
     return [head, *grid.ravel().tolist(), parts[-1], end] if m else [head, text, end]
 
 
-def _counts(p):
+def _counts(p: Planned) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     sm, tm = p.seg_mask, p.turn_mask
     kind = p.seg_kind[sm].astype(np.int64)
     ns = sm.sum(axis=1).astype(np.int64)
@@ -233,7 +238,7 @@ def _counts(p):
     return kind, ns, seg_row, nc, tm.sum(axis=1).astype(np.int64)
 
 
-def _row_starts(p) -> np.ndarray:
+def _row_starts(p: Planned) -> np.ndarray:
     """The index of each row's first value (and the total after the last)."""
     _, ns, _, nc, nt = _counts(p)
     size = _HEAD_VALUES + 4 * ns + nc + 2 * nt + _TAIL_VALUES
@@ -242,7 +247,7 @@ def _row_starts(p) -> np.ndarray:
     return base
 
 
-def _fill(templates: np.ndarray, p, units: bytes, with_samples: bool):
+def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -> tuple[np.ndarray, list | None]:
     """The text values of the rows of ``p``, in order, and (``with_samples``) the columns of the
     text values of their samples objects (_SAMPLE_TEMPLATE's, one list per value, a row each);
     each row's template into ``templates`` (a NUL where its samples go)."""
@@ -337,6 +342,7 @@ def _fill(templates: np.ndarray, p, units: bytes, with_samples: bool):
         return values, None
     off = p.sample_offsets
     g = p.guidance
+    assert p.samples is not None and g is not None and off is not None, "the rows were sampled (with_samples)"
     per_row = _texts([g[key] for key in _GUIDANCE_ROW])
     columns = (
         [_slices(p.samples[key], off) for key in _SAMPLE_KEYS]

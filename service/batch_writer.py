@@ -133,6 +133,7 @@ def _finite_list(p: Planned, with_samples: bool) -> None:
     finite(p.dubins_length, "$.dubins.length")
     finite(p.solve_ms, "$.solve_time_ms")
     if with_samples:
+        assert p.samples is not None and p.guidance is not None, "the rows were sampled (with_samples)"
         for key, arr in p.samples.items():
             finite(arr, f"$.samples.{key}")
         for key, arr in p.guidance.items():
@@ -189,6 +190,7 @@ def write_columnar(p: Planned, n: int, errors: dict, with_samples: bool = False,
         },
     }
     if with_samples:
+        assert p.samples is not None and p.guidance is not None, "the rows were sampled (with_samples)"
         out["samples"] = {"offsets": p.sample_offsets, **{k: finite(v, f"$.samples.{k}") for k, v in p.samples.items()}}
         g = p.guidance
         out["guidance"] = {
@@ -263,7 +265,7 @@ def _columnar_of(results: list, n: int, errors: dict, with_samples: bool) -> dic
         "turns": flat("turns", ("direction", "angle", "kind", "peak_curvature")),
     }
     if with_samples:
-        keys = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
+        keys: tuple[str, ...] = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
         if planned and "lat" in planned[0]["samples"]:
             keys += ("lat", "lon", "course")
         offsets = np.zeros(len(planned) + 1, dtype=np.int64)

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import orjson
@@ -171,7 +171,7 @@ def _ctx_value(value: Any) -> Any:
     return str(value) if echoed is None and value is not None else echoed
 
 
-def _clean_errors(errors: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+def _clean_errors(errors: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
     cleaned = []
     for error in errors:
         item: dict[str, Any] = {

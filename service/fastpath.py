@@ -63,6 +63,7 @@ import inspect
 import json
 from typing import Any
 
+from pydantic import BaseModel
 from starlette.concurrency import run_in_threadpool
 from starlette.exceptions import HTTPException
 from starlette.requests import Request
@@ -77,7 +78,7 @@ _JSON = b"application/json"
 class PlanFastPath:
     """The plain POST /plan straight to the route function (see the module docstring)."""
 
-    def __init__(self, app: Any, route: Any, model: type) -> None:
+    def __init__(self, app: Any, route: Any, model: type[BaseModel]) -> None:
         self.app = app
         self.route = route  # the APIRoute of POST /plan (its endpoint is called)
         self.endpoint = route.endpoint
@@ -222,7 +223,7 @@ def _body_model(field_info: Any) -> Any:
     return getattr(field_info, "annotation", None)
 
 
-def _check_signature(route: Any, model: type) -> None:
+def _check_signature(route: Any, model: type[BaseModel]) -> None:
     """The fast path calls ``endpoint(body, request, None)``: refuse a route that FastAPI would give
     anything more (a dependency, a header, another parameter), so that no change of the route can be
     skipped silently here."""

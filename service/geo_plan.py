@@ -19,11 +19,14 @@ from typing import Any
 import numpy as np
 
 from smoothpath.core.errors import InvalidInput
+from smoothpath.core.geometry.path import Path
+from smoothpath.core.world.polygons import World
 
 from . import geoframe
-from .geo_schemas import GeoPlanRequest
+from .geo_schemas import GeoPlanRequest, GeoPoint, GeoPose
 from .geo_world import GeoMap, PlaneMap, ground_clearance, plane_clearance
 from .plan_schemas import PlanRequest, Point, Pose
+from .settings import Settings
 
 __all__ = ["GeoMission", "path_half_width", "to_local"]
 
@@ -41,11 +44,11 @@ class GeoMission:
     geo_map: GeoMap | None = None  # the map in [lon, lat] (service/geo_world.py)
     plane: PlaneMap | None = None  # and in this mission's plane
 
-    def world(self, settings) -> Any:
+    def world(self, settings: Settings) -> World | None:
         """The core's World of the mission's map in its plane (None without a map)."""
         return None if self.plane is None else self.plane.world(settings)
 
-    def check_path(self, path) -> float:
+    def check_path(self, path: Path) -> float:
         """The mission's half-width with its path (m); a path past the extent is refused."""
         width = max(self.input_half_width, path_half_width(path))
         if not width <= geoframe.MAX_HALF_WIDTH_M:
@@ -94,7 +97,7 @@ class GeoMission:
 
 def to_local(
     bodies: Sequence[GeoPlanRequest],
-    settings=None,
+    settings: Settings | None = None,
     shared: GeoMap | None = None,
 ) -> list[GeoMission | InvalidInput]:
     """The GeoMission of each request (its frame, its local PlanRequest), or the InvalidInput that
@@ -112,10 +115,11 @@ def to_local(
     for i, body in enumerate(bodies):
         geo_map = shared
         if geo_map is None and (body.obstacles or body.keep_in):
+            assert settings is not None, "a request with a map is checked against the server's settings"
             geo_map = GeoMap.of(body.obstacles, body.keep_in, body.clearance, settings)
         maps.append(geo_map)
         names = ["start", "goal", *(f"waypoints.{j}" for j in range(len(body.waypoints)))]
-        pts = [body.start, body.goal, *body.waypoints]
+        pts: list[GeoPose | GeoPoint] = [body.start, body.goal, *body.waypoints]
         lon = [p.lon for p in pts]
         lat = [p.lat for p in pts]
         if geo_map is None:
@@ -143,7 +147,9 @@ def to_local(
     # the start and goal courses (the first two positions of each request), of the requests within the extent
     good = np.flatnonzero(fits)
     ends = np.concatenate([first[good], first[good] + 1])
-    courses = np.array([bodies[i].start.course for i in good] + [bodies[i].goal.course for i in good], dtype=float)
+    courses = np.array(
+        [bodies[i].start.course for i in good.tolist()] + [bodies[i].goal.course for i in good.tolist()], dtype=float
+    )
     headings = np.zeros(2 * n)
     if good.size:
         headings[np.concatenate([good, good + n])] = geoframe.course_to_heading(
@@ -171,26 +177,25 @@ def to_local(
                 )
             )
             continue
-        plane = None
+        plane: PlaneMap | None = None
+        world: dict[str, Any] = {}
         width = float(np.max(np.abs(xs)))
         if geo_map is not None:
-            plane = geo_map.in_plane(frames[i], settings)
-            if isinstance(plane, InvalidInput):
-                out.append(plane)
+            assert settings is not None, "a request with a map is checked against the server's settings"
+            mapped = geo_map.in_plane(frames[i], settings)
+            if isinstance(mapped, InvalidInput):
+                out.append(mapped)
                 continue
+            plane = mapped
             width = max(width, plane.half_width)
-        start = Pose.model_construct(x=float(xs[0]), y=float(ys[0]), heading=float(headings[i]))
-        goal = Pose.model_construct(x=float(xs[1]), y=float(ys[1]), heading=float(headings[n + i]))
-        vias = [Point.model_construct(x=float(a), y=float(b)) for a, b in zip(xs[2:], ys[2:])]
-        world = (
-            {}
-            if plane is None
-            else {
+            world = {
                 "obstacles": plane.obstacles,
                 "keep_in": plane.keep_in,
                 "clearance": plane_clearance(geo_map.clearance),
             }
-        )
+        start = Pose.model_construct(x=float(xs[0]), y=float(ys[0]), heading=float(headings[i]))
+        goal = Pose.model_construct(x=float(xs[1]), y=float(ys[1]), heading=float(headings[n + i]))
+        vias = [Point.model_construct(x=float(a), y=float(b)) for a, b in zip(xs[2:], ys[2:])]
         local = PlanRequest.model_construct(
             start=start,
             goal=goal,
@@ -208,7 +213,7 @@ def to_local(
     return out
 
 
-def path_half_width(path) -> float:
+def path_half_width(path: Path) -> float:
     """An upper bound of |x| over a path (m), from its segments in closed form: a line's extremes
     are its ends, an arc's its ends and the points of its circle where the heading is +-pi/2, and a
     transition lies within (|x0| + |x1| + length) / 2 (it is within arc length of both ends)."""

@@ -165,7 +165,7 @@ class GeoPlanRequest(PlanRequest):
         }
     }
 
-    frame: Literal["wgs84"] = Field(
+    frame: Literal["wgs84"] = Field(  # type: ignore[assignment]  # pydantic: the wgs84 frame of this subclass
         description=(
             "`wgs84`: positions are WGS 84 latitude/longitude in degrees and headings are courses in degrees "
             "clockwise from true north. The path is planned in a transverse Mercator plane centred on the "
@@ -173,16 +173,24 @@ class GeoPlanRequest(PlanRequest):
             f"{_EXTENT}."
         )
     )
-    start: GeoPose = Field(description="Start pose; the path starts here with zero curvature.")
-    goal: GeoPose = Field(description="Goal pose; the path ends exactly here with zero curvature.")
-    waypoints: list[GeoPoint] = Field(
+    start: GeoPose = Field(  # type: ignore[assignment]  # pydantic: the field in geographic coordinates
+        description="Start pose; the path starts here with zero curvature."
+    )
+    goal: GeoPose = Field(  # type: ignore[assignment]  # pydantic: the field in geographic coordinates
+        description="Goal pose; the path ends exactly here with zero curvature."
+    )
+    waypoints: list[GeoPoint] = Field(  # type: ignore[assignment]  # pydantic: the field in geographic coordinates
         default_factory=list,
         max_length=MAX_WAYPOINTS,
         description="Via points crossed exactly, in order (courses free); the same caps as in the local frame.",
     )
 
-    obstacles: list[LonLatObstacle] | None = Field(None, max_length=MAX_OBSTACLES, description=_GEO_OBSTACLES_DOC)
-    keep_in: LonLatPolygon | None = Field(None, description=_GEO_KEEP_IN_DOC)
+    obstacles: list[LonLatObstacle] | None = Field(  # type: ignore[assignment]  # pydantic: the map in [lon, lat]
+        None, max_length=MAX_OBSTACLES, description=_GEO_OBSTACLES_DOC
+    )
+    keep_in: LonLatPolygon | None = Field(  # type: ignore[assignment]  # pydantic: the map in [lon, lat]
+        None, description=_GEO_KEEP_IN_DOC
+    )
 
 
 # --------------------------------------------------------------------------- the /plan body --
@@ -205,7 +213,8 @@ def validate_plan_body(value: Any) -> PlanRequest:
     return PlanRequest.model_validate(value, from_attributes=True)
 
 
-validate_plan_body.local_model = PlanRequest  # what service.fastpath validates plain bodies as
+#: What service.fastpath validates plain bodies as (a function attribute, read there).
+validate_plan_body.local_model = PlanRequest  # type: ignore[attr-defined]
 
 #: The body of POST /plan: a local PlanRequest or a GeoPlanRequest (by its ``frame``).
 PlanBody = Annotated[Any, PlainValidator(validate_plan_body, json_schema_input_type=PlanRequest | GeoPlanRequest)]

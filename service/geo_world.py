@@ -28,16 +28,18 @@ the ellipsoid, never below the clearance asked for.  No web imports.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from smoothpath.core.errors import InvalidInput
-from smoothpath.core.world.polygons import multipolygon_from_parts, polygon_from_rings
+from smoothpath.core.world.polygons import World, multipolygon_from_parts, polygon_from_rings
 
 from . import geoframe
-from .obstacle_schemas import GeoMultiPolygon, GeoPolygon, check_caps, world_from_request
+from .obstacle_schemas import GeoMultiPolygon, GeoPolygon, MapGeometry, check_caps, world_from_request
+from .settings import Settings
 
 __all__ = ["GeoMap", "PlaneMap", "ground_clearance", "plane_clearance"]
 
@@ -66,12 +68,12 @@ def _lon_lat_message(exc: InvalidInput) -> InvalidInput:
 class PlaneMap:
     """A :class:`GeoMap` in the plane of one frame."""
 
-    obstacles: list  # GeoPolygon / GeoMultiPolygon models, [x, y] (m)
-    keep_in: Any  # a GeoPolygon model or None
+    obstacles: list[GeoPolygon | GeoMultiPolygon]  # [x, y] (m)
+    keep_in: GeoPolygon | None
     half_width: float  # max |x| of the mapped map (m)
     _world: Any = field(default=None, repr=False)
 
-    def world(self, settings) -> Any:
+    def world(self, settings: Settings) -> World:
         """The core's World of this map (its caps were checked on the caller's positions)."""
         if self._world is None:
             self._world = world_from_request(
@@ -84,18 +86,24 @@ class PlaneMap:
 class GeoMap:
     """The caller's map in [lon, lat] (see the module docstring)."""
 
-    obstacles: list  # the request's LonLatPolygon / LonLatMultiPolygon models
-    keep_in: Any  # a LonLatPolygon model or None
+    obstacles: list[MapGeometry]  # the request's LonLatPolygon / LonLatMultiPolygon models
+    keep_in: MapGeometry | None  # a LonLatPolygon model or None
     clearance: float  # m, on the ground
     rings: list[np.ndarray]  # every ring, obstacle by obstacle, then keep_in's
     ring_owner: np.ndarray  # the geometry of each ring: obstacle i, or len(obstacles) for keep_in
     lon_range: tuple[float, float]  # westmost and eastmost longitude (deg, taken around the first)
     lat_range: tuple[float, float]
     positions: int
-    _planes: dict = field(default_factory=dict, repr=False)
+    _planes: dict[tuple[float, float], PlaneMap | InvalidInput] = field(default_factory=dict, repr=False)
 
     @classmethod
-    def of(cls, obstacles, keep_in, clearance: float, settings) -> GeoMap | None:
+    def of(
+        cls,
+        obstacles: Sequence[MapGeometry] | None,
+        keep_in: MapGeometry | None,
+        clearance: float,
+        settings: Settings,
+    ) -> GeoMap | None:
         """The map of a request (None without one): caps and validity checked (LimitExceeded,
         InvalidInput naming the field, as in the local frame)."""
         obstacles = list(obstacles or [])
@@ -155,7 +163,7 @@ class GeoMap:
         """Two positions (lons, lats) whose extremes are the map's: what it adds to a mission's centre."""
         return [self.lon_range[0], self.lon_range[1]], [self.lat_range[0], self.lat_range[1]]
 
-    def in_plane(self, frame: geoframe.GeoFrame, settings) -> PlaneMap | InvalidInput:
+    def in_plane(self, frame: geoframe.GeoFrame, settings: Settings) -> PlaneMap | InvalidInput:
         """The map in the plane of ``frame`` (cached per frame), or the InvalidInput that refuses it
         (a geometry past the extent, named by its field)."""
         key = (frame.lat0, frame.lon0)
@@ -164,7 +172,7 @@ class GeoMap:
             plane = self._planes[key] = self._map(frame, settings)
         return plane
 
-    def _map(self, frame: geoframe.GeoFrame, settings) -> PlaneMap | InvalidInput:
+    def _map(self, frame: geoframe.GeoFrame, settings: Settings) -> PlaneMap | InvalidInput:
         from .errors import LimitExceeded
 
         # the vertices first (an edge between two vertices within the extent stays in the
@@ -193,7 +201,7 @@ class GeoMap:
         if far is not None:
             return far
         it = iter(r.tolist() for r in mapped)
-        geoms = []
+        geoms: list[GeoPolygon | GeoMultiPolygon] = []
         for geom in [*self.obstacles, *([self.keep_in] if self.keep_in is not None else [])]:
             if geom.type == "Polygon":
                 geoms.append(
@@ -205,7 +213,7 @@ class GeoMap:
                         type="MultiPolygon", coordinates=[[next(it) for _ in poly] for poly in geom.coordinates]
                     )
                 )
-        keep_in = geoms.pop() if self.keep_in is not None else None
+        keep_in = cast(GeoPolygon, geoms.pop()) if self.keep_in is not None else None  # keep_in is a Polygon
         return PlaneMap(geoms, keep_in, max(float(w.max()) for w in widths))
 
     def _far(self, widths: list[np.ndarray], frame: geoframe.GeoFrame) -> InvalidInput | None:

@@ -57,6 +57,7 @@ from typing import Any
 
 import numpy as np
 import pyproj
+from numpy.typing import ArrayLike
 
 __all__ = [
     "GEOMETRY_STEP_M",
@@ -134,14 +135,14 @@ def _northing_of(lat0: np.ndarray) -> np.ndarray:
     return np.asarray(y, dtype=float)
 
 
-def to_plane(lon, lat, lon0, lat0) -> tuple[np.ndarray, np.ndarray]:
+def to_plane(lon: ArrayLike, lat: ArrayLike, lon0: ArrayLike, lat0: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """(lon, lat) in degrees -> (x, y) in metres, in the frames centred on (lat0, lon0) (broadcast)."""
     lon, lat, lon0, lat0 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (lon, lat, lon0, lat0)))
     x, y = _TM.transform(_wrap180(lon - lon0), lat)
     return np.asarray(x, dtype=float), np.asarray(y, dtype=float) - _northing_of(lat0)
 
 
-def to_lonlat(x, y, lon0, lat0) -> tuple[np.ndarray, np.ndarray]:
+def to_lonlat(x: ArrayLike, y: ArrayLike, lon0: ArrayLike, lat0: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """(x, y) in metres in the frames centred on (lat0, lon0) -> (lon, lat) in degrees (lon in [-180, 180))."""
     x, y, lon0, lat0 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, lon0, lat0)))
     dlon, lat = _TM.transform(x, y + _northing_of(lat0), direction=_INVERSE)
@@ -206,7 +207,7 @@ FAR_ARGUMENT = 0.5
 FAR_DISTANCE_M = WGS84_A * math.atanh(FAR_ARGUMENT)
 
 
-def far_argument(lon, lat, lon0) -> np.ndarray:
+def far_argument(lon: ArrayLike, lat: ArrayLike, lon0: ArrayLike) -> np.ndarray:
     """B = cos(lat) |sin(lon - lon0)| (deg in): the sphere's transverse Mercator has x = R atanh(B)."""
     return np.cos(np.radians(lat)) * np.abs(np.sin(np.radians(_wrap180(np.asarray(lon, dtype=float) - lon0))))
 
@@ -217,7 +218,7 @@ def _meridional_radius(lat: np.ndarray) -> np.ndarray:
     return WGS84_A * (1.0 - WGS84_E2) / (w2 * np.sqrt(w2))
 
 
-def convergence(lon, lat, lon0) -> np.ndarray:
+def convergence(lon: ArrayLike, lat: ArrayLike, lon0: ArrayLike) -> np.ndarray:
     """Meridian convergence gamma (rad) at (lon, lat): the angle from true north to grid north (+y),
     clockwise positive, as PROJ defines it (positive east of the central meridian in the northern
     hemisphere, about (lon - lon0) sin(lat))."""
@@ -226,7 +227,7 @@ def convergence(lon, lat, lon0) -> np.ndarray:
     return -np.arctan2(dx, dy).reshape(lon.shape)
 
 
-def course_to_heading(course_deg, lon, lat, lon0) -> np.ndarray:
+def course_to_heading(course_deg: ArrayLike, lon: ArrayLike, lat: ArrayLike, lon0: ArrayLike) -> np.ndarray:
     """Course (deg, clockwise from true north) at (lon, lat) -> heading in the plane (rad,
     counter-clockwise from +x): pi/2 - course + gamma (the projection is conformal: every
     direction turns by the convergence gamma at the point)."""
@@ -234,7 +235,7 @@ def course_to_heading(course_deg, lon, lat, lon0) -> np.ndarray:
     return 0.5 * math.pi - np.radians(course) + convergence(lon, lat, lon0)
 
 
-def heading_to_course(heading, lon, lat, lon0) -> np.ndarray:
+def heading_to_course(heading: ArrayLike, lon: ArrayLike, lat: ArrayLike, lon0: ArrayLike) -> np.ndarray:
     """Heading in the plane (rad, counter-clockwise from +x) at (lon, lat) -> course (deg, clockwise
     from true north, in [0, 360)): the inverse of :func:`course_to_heading`."""
     heading, lon, lat, lon0 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (heading, lon, lat, lon0)))
@@ -242,7 +243,7 @@ def heading_to_course(heading, lon, lat, lon0) -> np.ndarray:
     return np.where(course >= 360.0, 0.0, course)
 
 
-def scale_factor(lon, lat, lon0) -> np.ndarray:
+def scale_factor(lon: ArrayLike, lat: ArrayLike, lon0: ArrayLike) -> np.ndarray:
     """Point scale k of the projection at (lon, lat): plane length / ground length (conformal: one
     number for every direction), from the image of true north."""
     lon, lat, lon0 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (lon, lat, lon0)))
@@ -292,22 +293,22 @@ class GeoFrame:
     def proj(self) -> str:
         return proj_string(self.lat0, self.lon0)
 
-    def to_plane(self, lon, lat) -> tuple[np.ndarray, np.ndarray]:
+    def to_plane(self, lon: ArrayLike, lat: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         return to_plane(lon, lat, self.lon0, self.lat0)
 
-    def to_lonlat(self, x, y) -> tuple[np.ndarray, np.ndarray]:
+    def to_lonlat(self, x: ArrayLike, y: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         return to_lonlat(x, y, self.lon0, self.lat0)
 
-    def course_to_heading(self, course_deg, lon, lat) -> np.ndarray:
+    def course_to_heading(self, course_deg: ArrayLike, lon: ArrayLike, lat: ArrayLike) -> np.ndarray:
         return course_to_heading(course_deg, lon, lat, self.lon0)
 
-    def heading_to_course(self, heading, lon, lat) -> np.ndarray:
+    def heading_to_course(self, heading: ArrayLike, lon: ArrayLike, lat: ArrayLike) -> np.ndarray:
         return heading_to_course(heading, lon, lat, self.lon0)
 
-    def convergence(self, lon, lat) -> np.ndarray:
+    def convergence(self, lon: ArrayLike, lat: ArrayLike) -> np.ndarray:
         return convergence(lon, lat, self.lon0)
 
-    def scale_factor(self, lon, lat) -> np.ndarray:
+    def scale_factor(self, lon: ArrayLike, lat: ArrayLike) -> np.ndarray:
         return scale_factor(lon, lat, self.lon0)
 
     def geometry_to_plane(self, geometry: dict[str, Any]) -> dict[str, Any]:
@@ -391,7 +392,7 @@ def map_geometry(geometry: dict[str, Any], frame: GeoFrame, to: str) -> dict[str
     return {**{k: v for k, v in geometry.items() if k not in ("coordinates", "bbox")}, "type": kind, "coordinates": new}
 
 
-def _densify(run, frame: GeoFrame, to: str) -> np.ndarray:
+def _densify(run: ArrayLike, frame: GeoFrame, to: str) -> np.ndarray:
     """Positions of one line or ring with every edge cut into pieces of at most GEOMETRY_STEP_M."""
     pts = np.asarray(run, dtype=float)
     if len(pts) < 2:

@@ -16,7 +16,8 @@ first (service/geo_world.py) and then parsed here too.
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Protocol
 
 import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
@@ -26,7 +27,10 @@ from smoothpath.core.errors import InvalidInput
 from smoothpath.core.world.polygons import World, multipolygon_from_parts, polygon_from_rings
 
 from .errors import LimitExceeded
-from .settings import MAX_OBSTACLES_LIMIT
+from .settings import MAX_OBSTACLES_LIMIT, Settings
+
+if TYPE_CHECKING:
+    from shapely import Polygon
 
 __all__ = [
     "GeoPolygon",
@@ -91,12 +95,25 @@ class GeoMultiPolygon(_Geometry):
 Obstacle = Annotated[GeoPolygon | GeoMultiPolygon, Field(discriminator="type")]
 
 
+class MapGeometry(Protocol):
+    """A map's Polygon or MultiPolygon model: :class:`GeoPolygon`, :class:`GeoMultiPolygon` or their
+    [lon, lat] forms in service/geo_schemas.py."""
+
+    @property
+    def type(self) -> str: ...
+
+    @property
+    def coordinates(self) -> list[Any]: ...
+
+
 def has_world(body: Any) -> bool:
     """Whether a request has obstacles or a keep-in polygon (else it is planned as without them)."""
     return bool(body.obstacles) or body.keep_in is not None
 
 
-def check_caps(obstacles, keep_in, settings, field: str = "obstacles") -> None:
+def check_caps(
+    obstacles: Sequence[MapGeometry] | None, keep_in: MapGeometry | None, settings: Settings, field: str = "obstacles"
+) -> None:
     """The server's caps on a map: at most ``settings.max_obstacles`` obstacles and
     ``settings.max_obstacle_vertices`` positions in all (obstacles and keep-in), else
     ``LimitExceeded`` naming ``field``."""
@@ -123,7 +140,13 @@ def check_caps(obstacles, keep_in, settings, field: str = "obstacles") -> None:
 
 
 def world_from_request(
-    obstacles, keep_in, settings, field: str = "obstacles", *, caps: bool = True, grow: float = 0.0
+    obstacles: Sequence[MapGeometry] | None,
+    keep_in: MapGeometry | None,
+    settings: Settings,
+    field: str = "obstacles",
+    *,
+    caps: bool = True,
+    grow: float = 0.0,
 ) -> World:
     """The core's :class:`World` of a request's ``obstacles`` and ``keep_in`` (GeoJSON models).
 
@@ -153,7 +176,7 @@ def world_from_request(
     return World(geoms, fence)
 
 
-def grown(geoms: list, fence, by: float) -> tuple[list, Any]:
+def grown(geoms: list[Any], fence: Polygon | None, by: float) -> tuple[list[Any], Polygon | None]:
     """The obstacles grown by ``by`` (m) and the keep-in polygon shrunk by it, mitred (a mitre
     holds the round buffer; shapely)."""
     import shapely
@@ -170,5 +193,5 @@ def grown(geoms: list, fence, by: float) -> tuple[list, Any]:
     return geoms, fence
 
 
-def _polygons(ob) -> list:
+def _polygons(ob: MapGeometry) -> list[Any]:
     return [ob.coordinates] if ob.type == "Polygon" else ob.coordinates

@@ -114,7 +114,8 @@ class PlanRequest(_Request):
     )
     limits: Limits = Field(description="Curvature bounds.")
     shape: Shape = Field(
-        default_factory=Shape, description='Transition shape; default {"family": "bump", "c": "auto"}.'
+        default_factory=Shape,  # type: ignore[arg-type]  # pydantic's Field overloads; Shape() takes no argument
+        description='Transition shape; default {"family": "bump", "c": "auto"}.',
     )
     speed: Annotated[float, Field(gt=0, le=MAX_SPEED, allow_inf_nan=False)] = Field(
         1.0, description=f"Constant speed of the guidance law (m/s), 0 < speed <= {MAX_SPEED:g}."

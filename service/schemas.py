@@ -190,7 +190,8 @@ class ProfileRequest(_Request):
         None, validate_default=True, description="Curvature bounds. Required unless paper is given."
     )
     shape: Shape = Field(
-        default_factory=Shape, description='Transition shape; default {"family": "bump", "c": "auto"}.'
+        default_factory=Shape,  # type: ignore[arg-type]  # pydantic's Field overloads; Shape() takes no argument
+        description='Transition shape; default {"family": "bump", "c": "auto"}.',
     )
     kind: ProfileKind = Field(
         "rise",

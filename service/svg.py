@@ -16,7 +16,7 @@ service's JSON error shape whatever the format asked.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any, Literal
 from xml.sax.saxutils import escape
 
@@ -136,7 +136,7 @@ def wants_svg(fmt: str | None, accept: str | None) -> bool:
 
 
 # ---------------------------------------------------------------------- Dubins --
-def _arc_points(pose: tuple[float, float, float], word: str, segments: Sequence[float], k: float):
+def _arc_points(pose: Sequence[float], word: str, segments: Sequence[float], k: float) -> list[tuple[float, float]]:
     """Points of a Dubins path driven from ``pose`` (closed forms; arcs every ARC_STEP rad)."""
     x, y, th = pose
     pts = [(x, y)]
@@ -160,12 +160,19 @@ def _arc_points(pose: tuple[float, float, float], word: str, segments: Sequence[
     return pts
 
 
-def dubins_points(start, vias, goal, k: float, word: str = "", headings: Sequence[float] = ()) -> list:
+def dubins_points(
+    start: Sequence[float],
+    vias: Sequence[Sequence[float]],
+    goal: Sequence[float],
+    k: float,
+    word: str = "",
+    headings: Sequence[float] = (),
+) -> list[tuple[float, float]]:
     """The answer's Dubins reference as points: its ``word`` for two poses, legs at ``headings`` via points."""
     from smoothpath.core.dubins import dubins_shortest, dubins_words
 
     poses = [tuple(start)] + [(v[0], v[1], h) for v, h in zip(vias, headings)] + [tuple(goal)]
-    pts: list = []
+    pts: list[tuple[float, float]] = []
     for a, b in zip(poses[:-1], poses[1:]):
         path = None
         if not vias and word:
@@ -226,11 +233,11 @@ class _View:
         return self.cx - hw, self.cy - hh, self.cx + hw, self.cy + hh
 
 
-def _d(points, view: _View) -> str:
+def _d(points: Iterable[Sequence[float]], view: _View) -> str:
     return "".join(f"{'L' if i else 'M'}{view.sx(x):.2f} {view.sy(y):.2f}" for i, (x, y) in enumerate(points))
 
 
-def _pose_arrow(out: list[str], view: _View, pose, cls: str) -> None:
+def _pose_arrow(out: list[str], view: _View, pose: Sequence[float], cls: str) -> None:
     x, y = view.sx(pose[0]), view.sy(pose[1])
     ux, uy = math.cos(pose[2]), -math.sin(pose[2])
     tx, ty = x + ux * ARROW_PX, y + uy * ARROW_PX
@@ -259,7 +266,7 @@ def render_plan_svg(body: Any, answer: dict[str, Any], width: int = WIDTH, heigh
     xs = [float(v) for v in answer["samples"]["x"]]
     ys = [float(v) for v in answer["samples"]["y"]]
     path = list(zip(xs, ys))
-    avoid = answer.get("avoidance")
+    avoid: Any = answer.get("avoidance")  # JSON
     if avoid is not None and avoid["method"] == "route":
         ref = []  # the Dubins reference does not go around the obstacles: not drawn
     polygons = _polygons(body)
@@ -387,7 +394,7 @@ def render_plan_svg(body: Any, answer: dict[str, Any], width: int = WIDTH, heigh
     return "\n".join(out) + "\n"
 
 
-def _polygons(body: Any) -> list:
+def _polygons(body: Any) -> list[tuple[str, list[list[tuple[float, ...]]]]]:
     """(css class, rings) of the request's obstacles (each polygon of a MultiPolygon) and keep_in."""
     out = []
     for ob in getattr(body, "obstacles", None) or []:

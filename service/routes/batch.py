@@ -33,7 +33,8 @@ from __future__ import annotations
 
 import logging
 import time
-from typing import Any
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
 from fastapi import APIRouter, Request
@@ -62,6 +63,19 @@ from ..limits import Budget, documented_errors
 from ..obstacle_schemas import has_world, world_from_request
 from ..plan_schemas import OBSTACLE_FIELDS, PlanRequest
 from ..responses import check_finite
+
+if TYPE_CHECKING:
+    from smoothpath.core.geometry.pose_table import PoseTable
+    from smoothpath.core.geometry.table_cache import PoseTableCache
+    from smoothpath.core.shapes.ramp_tuning import RampTuning
+    from smoothpath.core.shapes.tuning import Tuning
+    from smoothpath.core.world.polygons import World
+
+    from ..batch_columns import ItemColumns
+    from ..batch_writer import Planned
+    from ..geo_plan import GeoMission
+    from ..geo_world import GeoMap
+    from ..settings import Settings
 
 router = APIRouter(tags=["plan"])
 
@@ -93,7 +107,11 @@ _SOLVER_FAILURE = (
 )
 
 
-def _item_loc(index: int, loc) -> list[Any]:
+#: An item planned one by one: (index, its PlanRequest, the solved dict of routes.plan.solve).
+_Assembled = tuple[int, PlanRequest, dict[str, Any]]
+
+
+def _item_loc(index: int, loc: Iterable[int | str]) -> list[Any]:
     return ["body", "items", index, *loc]
 
 
@@ -148,6 +166,10 @@ def _item_text(item: Any) -> str:
         return "<unprintable>"
 
 
+@overload
+def _validate_item(raw: Any, frame: Literal["wgs84"]) -> GeoPlanRequest: ...
+@overload
+def _validate_item(raw: Any, frame: str) -> PlanRequest: ...
 def _validate_item(raw: Any, frame: str) -> PlanRequest:
     """An item as a PlanRequest (a GeoPlanRequest in a wgs84 batch); an item's own ``frame`` must be
     the batch's."""
@@ -163,7 +185,15 @@ def _validate_item(raw: Any, frame: str) -> PlanRequest:
     return PlanRequest.model_validate(raw)
 
 
-def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_samples: int, settings=None, geo_map=None):
+def _plan_geo(
+    items: list[Any],
+    cache: PoseTableCache,
+    budget: Budget,
+    with_samples: bool,
+    max_samples: int,
+    settings: Settings,
+    geo_map: GeoMap | None = None,
+) -> tuple[None, dict[int, dict[str, Any]], dict[int, dict[str, Any]]]:
     """A wgs84 batch: every item validated alone, moved into the plane of its mission (one
     projection call for all), planned one by one by /plan's code and moved back; returns (None,
     answers by index, errors by index).  ``geo_map``: the batch's map (service/geo_world.GeoMap),
@@ -174,7 +204,7 @@ def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_sample
 
     errors: dict[int, dict[str, Any]] = {}
     answers: dict[int, dict[str, Any]] = {}
-    valid = []
+    valid: list[tuple[int, GeoPlanRequest]] = []
     for index, raw in enumerate(items):
         try:
             item = _validate_item(raw, "wgs84")
@@ -192,17 +222,17 @@ def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_sample
             errors[index] = _core_error(index, InvalidInput(own[0], _OWN_WORLD), raw)
             continue
         valid.append((index, item))
-    missions: dict[int, Any] = {}
+    missions: dict[int, GeoMission] = {}
     for (index, item), mission in zip(valid, to_local([item for _, item in valid], settings, shared=geo_map)):
         if isinstance(mission, InvalidInput):
             errors[index] = _core_error(index, mission, item)
         else:
             missions[index] = mission
-    groups: dict[tuple, list[int]] = {}
+    groups: dict[tuple[Any, ...], list[int]] = {}
     for index, mission in missions.items():
         local = mission.local
         lim = local.limits
-        key = (
+        key: tuple[Any, ...] = (
             lim.max_curvature,
             lim.max_curvature_rate,
             lim.max_curvature_accel,
@@ -222,7 +252,7 @@ def _plan_geo(items: list, cache, budget: Budget, with_samples: bool, max_sample
             continue
         try:
             tuning = tune(Limits(k, rate, accel), c, family)
-            table = cache.get(tuning)
+            table = cache.get(tuning)  # type: ignore[arg-type]  # a RampTuning too (core annotates Tuning only)
         except CoreError as exc:
             for i in members:
                 errors[i] = _core_error(i, exc, items[i])
@@ -266,8 +296,15 @@ def _limit_error(index: int, exc: LimitExceeded) -> dict[str, Any]:
 
 
 def _plan_items(
-    items: list, cols, cache, budget: Budget, with_samples: bool, max_samples: int, world=None, clearance: float = 0.0
-):
+    items: list[Any],
+    cols: ItemColumns,
+    cache: PoseTableCache,
+    budget: Budget,
+    with_samples: bool,
+    max_samples: int,
+    world: World | None = None,
+    clearance: float = 0.0,
+) -> tuple[Planned | None, dict[int, dict[str, Any]], dict[int, dict[str, Any]]]:
     """Solve every valid item (one solve_batch and one batch_answer per chunk of a group) and
     gather the planned rows in item order; returns (Planned or None, answers by index, errors by
     index).  core.batch_answer builds bump paths in empty space: a batch with an item of another
@@ -300,7 +337,7 @@ def _plan_items(
             continue
         try:
             tuning = tune(Limits(k, rate, accel), c, family)
-            table = cache.get(tuning)
+            table = cache.get(tuning)  # type: ignore[arg-type]  # a RampTuning too (core annotates Tuning only)
         except CoreError as exc:
             for i in members.tolist():
                 errors[i] = _core_error(i, exc, items[i])
@@ -366,11 +403,11 @@ def _plan_items(
                 for i in idx.tolist():
                     errors[i] = _bug(i, exc, items[i], log=False)
                 continue
-            for r, exc in ans.errors.items():
+            for r, err in ans.errors.items():
                 i = int(idx[r])
                 errors[i] = (
-                    _core_error(i, exc, items[i])
-                    if exc is not None
+                    _core_error(i, err, items[i])
+                    if err is not None
                     else _bug(i, SolverFailure(None, "no answer"), items[i])
                 )
             for r, why in ans.failed.items():
@@ -382,9 +419,9 @@ def _plan_items(
             sampled = None
             if with_samples and rows.size:
                 sampled, refused = sample_rows(ans, rows, idx, cols, table, samples_left, max_samples)
-                for r, exc in refused.items():
+                for r, why_not in refused.items():
                     i = int(idx[r])
-                    errors[i] = _core_error(i, exc, items[i])
+                    errors[i] = _core_error(i, why_not, items[i])
                 rows = rows[np.array([r not in refused for r in rows.tolist()], dtype=bool)]
             ms = (time.perf_counter() - t0) * 1e3 / idx.size
             chunks.append((idx[rows], ans, rows, params, ms, sampled))
@@ -392,19 +429,19 @@ def _plan_items(
 
 
 def _plan_one_by_one(
-    members,
-    bodies: dict,
-    tuning,
-    table,
-    words,
+    members: np.ndarray,
+    bodies: dict[int, PlanRequest],
+    tuning: Tuning | RampTuning,
+    table: PoseTable,
+    words: list[str] | None,
     budget: Budget,
     with_samples: bool,
     max_samples: int,
-    samples_left: list,
-    answers: dict,
-    errors: dict,
-    missions: dict | None = None,
-    world=None,
+    samples_left: list[int],
+    answers: dict[int, dict[str, Any]],
+    errors: dict[int, dict[str, Any]],
+    missions: dict[int, GeoMission] | None = None,
+    world: World | None = None,
     clearance: float = 0.0,
 ) -> None:
     """Plan ``members`` (item indices of one group; ``bodies[i]`` the PlanRequest of item i) as
@@ -439,7 +476,7 @@ def _plan_one_by_one(
                 errors[i] = _bug(i, exc, bodies.get(i), log=False)
             continue
         shared_ms = (time.perf_counter() - t0) * 1e3 / len(idx)
-        assembled = []
+        assembled: list[_Assembled] = []
         for i, start, goal, solved in zip(idx, starts, goals, solved_all):
             body = bodies[i]
             if isinstance(solved, CoreError):
@@ -500,7 +537,7 @@ def _plan_one_by_one(
                 errors[i] = _bug(i, exc, body)
 
 
-def _merge(chunks, dubins_words):
+def _merge(chunks: list[tuple[Any, ...]], dubins_words: Sequence[str]) -> Planned | None:
     """One Planned of the rows of every chunk, in item order."""
     from ..batch_writer import Planned
 
@@ -552,7 +589,15 @@ def _merge(chunks, dubins_words):
     return planned
 
 
-def _in_world(world, clearance: float, budget: Budget, table, words, assembled: list, errors: dict) -> list:
+def _in_world(
+    world: World,
+    clearance: float,
+    budget: Budget,
+    table: PoseTable,
+    words: list[str] | None,
+    assembled: list[_Assembled],
+    errors: dict[int, dict[str, Any]],
+) -> list[_Assembled]:
     """The items of ``assembled`` (index, body, solved) in the batch's world: their start and goal
     checked (all at once), their obstacle-free paths certified (all at once), and the items whose
     path is not clear planned around the obstacles one by one (core.planners.obstacles, until the
@@ -697,7 +742,7 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
     return compressed(content, request.headers.get("accept-encoding"))
 
 
-def _nothing_planned():
+def _nothing_planned() -> Planned:
     from ..batch_writer import Planned
 
     z = np.zeros(0)
@@ -753,4 +798,8 @@ def _nothing_planned():
 def route() -> APIRoute:
     """The APIRoute of POST /plan/batch (its endpoint is :func:`plan_batch`), for
     :class:`service.batch_fastpath.BatchFastPath`."""
-    return next(r for r in router.routes if isinstance(r, APIRoute) and r.path == "/plan/batch" and "POST" in r.methods)
+    return next(
+        r
+        for r in router.routes
+        if isinstance(r, APIRoute) and r.path == "/plan/batch" and "POST" in r.methods  # type: ignore[operator]  # always set
+    )

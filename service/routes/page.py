@@ -12,6 +12,8 @@ from pathlib import Path
 from fastapi import APIRouter, FastAPI
 from fastapi.responses import FileResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.responses import Response
+from starlette.types import Scope
 
 __all__ = ["WEB_DIR", "install", "router"]
 
@@ -30,7 +32,7 @@ def page() -> FileResponse:
 class _WebFiles(StaticFiles):
     """StaticFiles that asks browsers to revalidate, like the page itself."""
 
-    async def get_response(self, path, scope):  # type: ignore[override]
+    async def get_response(self, path: str, scope: Scope) -> Response:
         response = await super().get_response(path, scope)
         response.headers.setdefault("Cache-Control", "no-cache")
         return response

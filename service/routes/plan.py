@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Annotated, Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 from fastapi import APIRouter, Body, Query, Request
@@ -27,9 +28,19 @@ from ..errors import LimitExceeded, ServiceNotReady, remember_request
 from ..geo_schemas import GeoPlanResponse, PlanBody
 from ..limits import Budget, documented_errors, route_slot
 from ..obstacle_schemas import has_world, world_from_request
-from ..plan_schemas import PlanRequest, PlanResponse
+from ..plan_schemas import PlanRequest, PlanResponse, Pose
 from ..responses import StrictJSONResponse
 from ..schemas import DEFAULT_SAMPLE_COUNT
+
+if TYPE_CHECKING:
+    from smoothpath.core.geometry.path import Segment
+    from smoothpath.core.geometry.table_cache import PoseTableCache
+    from smoothpath.core.planners.route import RoutePlan
+    from smoothpath.core.planners.two_pose import Plan
+    from smoothpath.core.shapes.ramp_tuning import RampTuning
+    from smoothpath.core.world.polygons import World
+
+    from ..geo_plan import GeoMission
 
 router = APIRouter(tags=["plan"])
 
@@ -53,11 +64,11 @@ _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
 )
 
 
-def _pose(p) -> tuple[float, float, float]:
+def _pose(p: Pose) -> tuple[float, float, float]:
     return (p.x, p.y, p.heading)
 
 
-def solve(body: PlanRequest, cache) -> dict[str, Any]:
+def solve(body: PlanRequest, cache: PoseTableCache) -> dict[str, Any]:
     """Plan ``body`` with tables from ``cache``; returns the core objects and timing."""
     from smoothpath.core.planners.two_pose import plan_two_pose
     from smoothpath.core.shapes.tuning import Limits, tune
@@ -66,7 +77,7 @@ def solve(body: PlanRequest, cache) -> dict[str, Any]:
     tuning = tune(
         Limits(lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel), body.shape.c, body.shape.family
     )
-    table = cache.get(tuning)
+    table = cache.get(tuning)  # type: ignore[arg-type]  # a RampTuning too (core annotates Tuning only)
     t0 = time.perf_counter()
     start, goal = _pose(body.start), _pose(body.goal)
     if body.waypoints:
@@ -75,7 +86,7 @@ def solve(body: PlanRequest, cache) -> dict[str, Any]:
         from smoothpath.core.planners.route import plan_route
 
         vias = [(w.x, w.y) for w in body.waypoints]
-        plan = plan_route(table, start, vias, goal, crossing="mid_turn")
+        plan: Plan | RoutePlan = plan_route(table, start, vias, goal, crossing="mid_turn")
     else:
         plan = plan_two_pose(table, start, goal, body.words)
     return {
@@ -88,7 +99,7 @@ def solve(body: PlanRequest, cache) -> dict[str, Any]:
     }
 
 
-def solve_in_world(body: PlanRequest, cache, world, deadline: float) -> dict[str, Any]:
+def solve_in_world(body: PlanRequest, cache: PoseTableCache, world: World, deadline: float) -> dict[str, Any]:
     """:func:`solve` with obstacles and a keep-in polygon (``world``, a core World): the path that
     keeps ``body.clearance`` (core.planners.obstacles), planned until ``deadline``
     (``time.perf_counter()`` s)."""
@@ -97,7 +108,7 @@ def solve_in_world(body: PlanRequest, cache, world, deadline: float) -> dict[str
 
     lim = body.limits
     tuning = tune(Limits(lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel), body.shape.c)
-    table = cache.get(tuning)
+    table = cache.get(tuning)  # type: ignore[arg-type]  # a RampTuning too (core annotates Tuning only)
     t0 = time.perf_counter()
     start, goal = _pose(body.start), _pose(body.goal)
     found = plan_in_world(
@@ -116,7 +127,7 @@ def solve_in_world(body: PlanRequest, cache, world, deadline: float) -> dict[str
     }
 
 
-def solve_guarded(body: PlanRequest, state, world=None) -> dict[str, Any]:
+def solve_guarded(body: PlanRequest, state: Any, world: World | None = None) -> dict[str, Any]:
     """:func:`solve` within the server's limits: via points capped at max_waypoints, routes take one
     of the worker's route slots (else 503 busy), and the solve must fit the solve-time budget
     (else 503 over_budget, before any sample is built).  ``world``: the request's map already
@@ -155,7 +166,9 @@ def solve_guarded(body: PlanRequest, state, world=None) -> dict[str, Any]:
     return solved
 
 
-def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples: bool = True) -> dict:
+def build_answer(
+    body: PlanRequest, solved: dict[str, Any], max_samples: int, with_samples: bool = True
+) -> dict[str, Any]:
     """The /plan answer for a solved request (samples and guidance optional)."""
     from smoothpath.core.checks import end_missed, path_checks
     from smoothpath.core.geometry.path import sample_positions
@@ -244,7 +257,7 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
     sampling = body.sampling
     step = sampling.step if sampling is not None else None
     count = sampling.count if sampling is not None else DEFAULT_SAMPLE_COUNT
-    if step is None and count > max_samples:
+    if step is None and count > max_samples:  # type: ignore[operator]  # Sampling sets count when not step
         raise LimitExceeded("sampling.count", f"must be at most {max_samples} (the server's max_samples)")
     if step is not None and path.length / step + 2 > max_samples:
         raise LimitExceeded(
@@ -267,7 +280,7 @@ def build_answer(body: PlanRequest, solved: dict, max_samples: int, with_samples
     return answer
 
 
-def ramp_segments(segments) -> list[dict]:
+def ramp_segments(segments: Sequence[Segment]) -> list[dict[str, Any]]:
     """A ramp path's segments as answered: a ramp also carries its ``ramp_length`` (m)."""
     out = []
     for g in segments:
@@ -285,7 +298,7 @@ def ramp_segments(segments) -> list[dict]:
     return out
 
 
-def ramp_parameters(parameters: dict, tuning) -> bool:
+def ramp_parameters(parameters: dict[str, Any], tuning: RampTuning) -> bool:
     """Add the ramp's family, ramp length and acceleration flag to ``parameters`` (in place): an
     unbounded acceleration (the clothoid limit) is null with ``curvature_accel_bounded`` false,
     never Infinity.  Returns whether it is bounded."""
@@ -296,7 +309,7 @@ def ramp_parameters(parameters: dict, tuning) -> bool:
     return bounded
 
 
-def _check_guidance(g: dict, body: PlanRequest, v: float, length: float) -> None:
+def _check_guidance(g: dict[str, Any], body: PlanRequest, v: float, length: float) -> None:
     """The path is finite and checked; a non-finite guidance number can only come from an extreme
     ``speed`` (or one the ``comfort`` limits lowered that far): name that field, as a 422."""
     values = [g["speed"], g["duration"], *g["cost"].values()]
@@ -343,14 +356,15 @@ def plan(
     state = request.app.state
     if not getattr(state, "ready", False) or getattr(state, "cache", None) is None:
         raise ServiceNotReady()
-    mission = None
+    mission: GeoMission | None = None
     local = body
     if body.frame == "wgs84":  # planned in its plane (service/geo_plan.py)
         from ..geo_plan import to_local
 
-        (mission,) = to_local([body], state.settings)
-        if isinstance(mission, InvalidInput):
-            raise mission
+        (found,) = to_local([body], state.settings)
+        if isinstance(found, InvalidInput):
+            raise found
+        mission = found
         local = mission.local
     solved = solve_guarded(local, state, None if mission is None else mission.world(state.settings))
     if mission is not None:
@@ -370,4 +384,8 @@ def plan(
 
 def route() -> APIRoute:
     """The APIRoute of POST /plan (its endpoint is :func:`plan`), for :class:`service.fastpath.PlanFastPath`."""
-    return next(r for r in router.routes if isinstance(r, APIRoute) and r.path == "/plan" and "POST" in r.methods)
+    return next(
+        r
+        for r in router.routes
+        if isinstance(r, APIRoute) and r.path == "/plan" and "POST" in r.methods  # type: ignore[operator]  # always set
+    )

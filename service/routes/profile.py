@@ -9,7 +9,7 @@ re-validate a returned ``Response``.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, SupportsFloat
 
 import numpy as np
 from fastapi import APIRouter, Request
@@ -39,7 +39,7 @@ _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
 )
 
 
-def _number(value) -> float | None:
+def _number(value: SupportsFloat | None) -> float | None:
     return None if value is None else float(value)
 
 
@@ -97,7 +97,9 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
         result = profiles.paper_profile(paper.a, paper.b, paper.c, paper.d, paper.f)
         offset = float(result.parameters["s1"])
     else:
-        result = profiles.make_profile(tuned, table, body.kind, body.turn_angle)
+        assert tuned is not None and table is not None, "ProfileRequest requires limits without paper"
+        # make_profile takes a RampTuning too (core.profiles annotates Tuning only)
+        result = profiles.make_profile(tuned, table, body.kind, body.turn_angle)  # type: ignore[arg-type]
         offset = 0.0
 
     budget.check("building this profile")  # before any sample is built
@@ -130,7 +132,8 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
 
     family = None
     if body.family is not None:
-        poses = profiles.turn_family(tuned, table, body.family.count)
+        assert tuned is not None and table is not None, "ProfileRequest requires limits with family"
+        poses = profiles.turn_family(tuned, table, body.family.count)  # type: ignore[arg-type]  # as make_profile
         family = {
             branch: {key: np.asarray(poses[branch][key], dtype=float) for key in _FAMILY}
             for branch in ("small", "large")
@@ -138,13 +141,14 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
 
     turn = result.turn
     end_x, end_y, end_heading = result.end_pose
-    parameters = {key: _number(result.parameters[key]) for key in _PARAMETERS}
-    maxima = {key: float(result.maxima[key]) for key in _MAXIMA}
+    parameters: dict[str, float | str | None] = {key: _number(result.parameters[key]) for key in _PARAMETERS}
+    maxima: dict[str, float | bool | None] = {key: float(result.maxima[key]) for key in _MAXIMA}
     ramp = result.parameters.get("family") == "ramp"
     if ramp:  # the ramp's r; an unbounded acceleration is null, and said so
         parameters.update(family="ramp", ramp_length=float(result.parameters["ramp_length"]))
-        maxima["curvature_accel_bounded"] = bool(np.isfinite(maxima["curvature_accel"]))
-        if not maxima["curvature_accel_bounded"]:
+        bounded = bool(np.isfinite(float(result.maxima["curvature_accel"])))
+        maxima["curvature_accel_bounded"] = bounded
+        if not bounded:
             maxima["curvature_accel"] = None
     content = {
         "parameters": parameters,
