@@ -95,7 +95,7 @@ def _corridor(rng):
     # a centre line of axis-parallel legs, alternating x and y
     pts = [(0.0, 0.0)]
     horizontal = True
-    for i in range(bends + 1):
+    for _ in range(bends + 1):
         L = rng.uniform(12.0, 20.0)
         x, y = pts[-1]
         if horizontal:
@@ -107,7 +107,7 @@ def _corridor(rng):
 
     outline = LineString(pts).buffer(width / 2, cap_style="flat", join_style="mitre")
     keep_in = [[list(map(float, c)) for c in outline.exterior.coords]]
-    (x0, y0), (x1, y1) = pts[0], pts[1]
+    x0, y0 = pts[0]
     (xa, ya), (xb, yb) = pts[-2], pts[-1]
     start = (x0 + 2.0, y0, 0.0)
     ang = math.atan2(yb - ya, xb - xa)

@@ -106,11 +106,14 @@ def _batch(legs, obstacles, repeats: int) -> dict:
     from smoothpath.service.app import create_app
 
     app = create_app()
-    item = lambda a, b: {
-        "start": {"x": a[0], "y": a[1], "heading": a[2]},
-        "goal": {"x": b[0], "y": b[1], "heading": b[2]},
-        "limits": {"max_curvature": 1, "max_curvature_rate": 1},
-    }
+
+    def item(a, b):
+        return {
+            "start": {"x": a[0], "y": a[1], "heading": a[2]},
+            "goal": {"x": b[0], "y": b[1], "heading": b[2]},
+            "limits": {"max_curvature": 1, "max_curvature_rate": 1},
+        }
+
     plain = {"items": [item(a, b) for a, b in legs]}
     shared = dict(plain, obstacles=[{"type": "Polygon", "coordinates": o} for o in obstacles], clearance=0.25)
 
@@ -174,7 +177,8 @@ def print_figure(f: dict, fmt) -> None:
     for name, v in f["families"].items():
         c, r = v["min_clearance_over_asked"], v["length_over_lower_bound"]
         print(
-            f"{name:<9} {v['solved']:>4}/{v['scenarios']:<4} {fmt(v['median_ms'], 1):>10} {fmt(v['median_over_reference'], 0):>8} "
+            f"{name:<9} {v['solved']:>4}/{v['scenarios']:<4} {fmt(v['median_ms'], 1):>10} "
+            f"{fmt(v['median_over_reference'], 0):>8} "
             f"{fmt(v['p95_ms'], 1):>8} {fmt(v['p95_over_reference'], 0):>8} {fmt(c['min'], 4):>15} "
             f"{fmt(r['median'], 3):>10} {fmt(r['max'], 3):>6}  {v['methods']}"
         )

@@ -1479,7 +1479,8 @@ def main(argv=None) -> int:
     section(f"9. the ramp family vs {REFERENCE_FILE.name} and the bump (first {n_ref}), k_max=1, sigma_max=1")
     R["ramp_quality"] = rq = fig_ramp_quality(cache, n_ref)
     print(
-        f"{'case':<11} {'ratio':<18} {'median':>9} {'p95':>8} {'max':>8} {'min':>8}  valid  longer (> {RAMP_LONGER_REL:g})"
+        f"{'case':<11} {'ratio':<18} {'median':>9} {'p95':>8} {'max':>8} {'min':>8}  valid  "
+        f"longer (> {RAMP_LONGER_REL:g})"
     )
     for name, _ in RAMP_CASES:
         e = rq[name]

@@ -117,7 +117,8 @@ def established_connections(pids: list[int], port: int) -> list[int | None]:
 
 
 class ServiceProcess:
-    """``python -m smoothpath.service`` with ``workers`` workers in its own process group; ``stop()`` ends the whole group.
+    """``python -m smoothpath.service`` with ``workers`` workers in its own process group; ``stop()``
+    ends the whole group.
 
     ``drop_env`` names variables of this process's environment not to pass on.
     """
