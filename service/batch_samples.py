@@ -41,7 +41,7 @@ if TYPE_CHECKING:
     from smoothpath.core.geometry.pose_table import HeadingTable, PoseTable
 
     from .batch_columns import ItemColumns
-    from .batch_writer import Planned
+    from .batch_planned import Planned
 
 __all__ = ["sample_rows", "merge_samples", "SAMPLE_KEYS", "GUIDANCE_KEYS"]
 

@@ -38,7 +38,7 @@ import orjson
 from smoothpath.core.batch_answer import SEGMENT_KINDS, TURN_KINDS
 
 if TYPE_CHECKING:
-    from .batch_writer import Planned
+    from .batch_planned import Planned
 
 __all__ = ["list_text"]
 
@@ -181,7 +181,7 @@ def _slices(arr: np.ndarray, offsets: np.ndarray) -> list:
 
 def list_text(p: Planned, n: int, errors: dict, units: bytes, with_samples: bool = False) -> bytes:
     """The ``list`` answer (``{"results": [...], "count", "errors"}``) of the planned rows ``p`` (a
-    :class:`service.batch_writer.Planned` whose arrays were checked finite) and the per-item
+    :class:`service.batch_planned.Planned` whose arrays were checked finite) and the per-item
     ``errors`` (index -> error object) of a batch of ``n`` items; ``units`` is the units object's text.
 
     The answer is one format string (each row's template, chosen by its shape: word, Dubins word,

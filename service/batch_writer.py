@@ -1,6 +1,6 @@
 """JSON of a POST /plan/batch answer, written from arrays.
 
-Both formats are written from the arrays of :class:`service.batch_writer.Planned`
+Both formats are written from the arrays of :class:`service.batch_planned.Planned`
 (every planned item's numbers, in item order) and the per-item errors:
 
 * ``list`` (the default): ``{"results": [...], "count", "errors"}``, each result the
@@ -21,13 +21,13 @@ refuses it), so a failure of that check is a bug (NonFiniteOutputError, a 500).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 import orjson
 
 from smoothpath.core.batch_answer import SEGMENT_KINDS, TURN_KINDS
 
+from .batch_planned import Planned
 from .batch_text import list_text
 from .gcpause import paused
 from .responses import NonFiniteOutputError
@@ -51,43 +51,6 @@ def finite(arr: np.ndarray, where: str) -> np.ndarray:
             if not math.isfinite(float(flat.sum())) and not np.isfinite(flat).all():
                 raise NonFiniteOutputError(f"{where}[{int(np.argmin(np.isfinite(flat)))}]")
     return arr
-
-
-@dataclass
-class Planned:
-    """The planned items of a batch (rows r = 0 .. m-1, in item order; ``index[r]`` is the item).
-
-    Padded per row: segments (``seg_mask`` (m, P), kind, s0, length, k0, k1) and turns
-    (``turn_mask`` (m, 3), angle, left, kind, peak); per row: ``word`` (list of str),
-    ``length``, ``dubins_word`` (list of str), ``dubins_length``, ``params`` (m, 5: c,
-    transition_length, max_curvature, max_curvature_rate, max_curvature_accel), the
-    checks (dict of arrays), ``solve_ms``; ``samples`` and ``guidance`` (dicts of flat
-    arrays with ``sample_offsets``) when asked.
-    """
-
-    index: np.ndarray
-    word: list
-    length: np.ndarray
-    dubins_word: list
-    dubins_length: np.ndarray
-    params: np.ndarray
-    seg_mask: np.ndarray
-    seg_kind: np.ndarray
-    seg_s0: np.ndarray
-    seg_length: np.ndarray
-    seg_k0: np.ndarray
-    seg_k1: np.ndarray
-    turn_mask: np.ndarray
-    turn_angle: np.ndarray
-    turn_left: np.ndarray
-    turn_kind: np.ndarray
-    turn_peak: np.ndarray
-    checks: dict
-    solve_ms: np.ndarray
-    samples: dict | None = None
-    guidance: dict | None = None
-    sample_offsets: np.ndarray | None = None
-    extra: dict = field(default_factory=dict)
 
 
 _CHECK_KEYS = (

@@ -72,7 +72,7 @@ if TYPE_CHECKING:
     from smoothpath.core.world.polygons import World
 
     from ..batch_columns import ItemColumns
-    from ..batch_writer import Planned
+    from ..batch_planned import Planned
     from ..geo_plan import GeoMission
     from ..geo_world import GeoMap
     from ..settings import Settings
@@ -539,7 +539,7 @@ def _plan_one_by_one(
 
 def _merge(chunks: list[tuple[Any, ...]], dubins_words: Sequence[str]) -> Planned | None:
     """One Planned of the rows of every chunk, in item order."""
-    from ..batch_writer import Planned
+    from ..batch_planned import Planned
 
     if not chunks:
         return None
@@ -743,7 +743,7 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
 
 
 def _nothing_planned() -> Planned:
-    from ..batch_writer import Planned
+    from ..batch_planned import Planned
 
     z = np.zeros(0)
     return Planned(
