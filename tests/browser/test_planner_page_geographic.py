@@ -30,7 +30,6 @@ def test_the_page_plans_and_draws_a_geographic_mission(page, artifacts) -> None:
     xt = [float(t) for t in page.locator("#plane .grid .x-tick").all_text_contents()]
     yt = [float(t) for t in page.locator("#plane .grid .y-tick").all_text_contents()]
     lon = answer["samples"]["lon"]
-    lat = answer["samples"]["lat"]
     assert len(xt) >= 4 and len(yt) >= 3
     assert xt == sorted(xt) and yt == sorted(yt)
     assert min(xt) <= min(lon) + 0.01 and max(xt) >= max(lon) - 0.01 and all(8.5 < v < 8.6 for v in xt)

@@ -196,7 +196,10 @@ def test_chunked_crossings_are_all_crossings(segments):
 
     rng = np.random.default_rng(segments)
     # random walks that cross each other a few times, as the two-small-turn curves do
-    steps = lambda n: np.cumsum(rng.normal(0.0, 0.3, (n, segments + 1)), axis=-1)
+
+    def steps(n):
+        return np.cumsum(rng.normal(0.0, 0.3, (n, segments + 1)), axis=-1)
+
     n = 300
     ux, uy, vx, vy = steps(n), steps(n), steps(n) + 0.5, steps(n)
     assert n >= CHUNKED_PAIRS

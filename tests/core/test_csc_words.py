@@ -68,7 +68,10 @@ def test_closed_form_roots_solve_the_pose_tables_condition(limits):
 def _same_roots(a, b):
     """Two candidate lists hold the same roots (word, turns, length), in any order."""
     assert len(a) == len(b), (a, b)
-    key = lambda c: (c[1], c[2][0][1], c[2][2][1])
+
+    def key(c):
+        return (c[1], c[2][0][1], c[2][2][1])
+
     for ca, cb in zip(sorted(a, key=key), sorted(b, key=key)):
         assert ca[1] == cb[1] and abs(ca[0] - cb[0]) <= LEN_TOL, (ca, cb)
         for ea, eb in zip(ca[2], cb[2]):

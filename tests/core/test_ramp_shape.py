@@ -70,7 +70,7 @@ def test_reference_H_and_J_match_quad(c):
     H, J = integrals_at(bump, x)
     for xi, Hi, Ji in zip(x, H, J):
         Hq = quad(lambda t: float(bump.h(t)), 0.0, xi, epsabs=1e-16, epsrel=1e-15, limit=400)[0]
-        Jq = quad(lambda t: (xi - t) * float(bump.h(t)), 0.0, xi, epsabs=1e-16, epsrel=1e-15, limit=400)[0]
+        Jq = quad(lambda t, xi=xi: (xi - t) * float(bump.h(t)), 0.0, xi, epsabs=1e-16, epsrel=1e-15, limit=400)[0]
         assert abs(Hi - Hq) < QUAD_TOL and abs(Ji - Jq) < QUAD_TOL
     assert H[-1] == pytest.approx(0.5, abs=1e-15)  # beta(x) + beta(1 - x) = 1
 
@@ -156,10 +156,13 @@ def test_square_integrals_match_quad():
     shape = _shape()
     H = _reference_H(shape)
     for k0, k1, L, r in [(0.2, 1.1, 1.14, 0.14), (1.0, -1.0, 2.0, 1.0), (0.0, 1.0, 1.0, 0.0)]:
-        k = lambda s: ramp_curvature(k0, k1, L, r, s, H, shape.bump.h_derivs)  # noqa: E731
+
+        def k(s, k0=k0, k1=k1, L=L, r=r):
+            return ramp_curvature(k0, k1, L, r, s, H, shape.bump.h_derivs)
+
         pts = [p for p in (r, L - r) if 0.0 < p < L]
-        ik2 = quad(lambda s: float(k(s)[0]) ** 2, 0.0, L, points=pts, epsabs=1e-14, limit=400)[0]
-        ikp2 = quad(lambda s: float(k(s)[1]) ** 2, 0.0, L, points=pts, epsabs=1e-14, limit=400)[0]
+        ik2 = quad(lambda s, k=k: float(k(s)[0]) ** 2, 0.0, L, points=pts, epsabs=1e-14, limit=400)[0]
+        ikp2 = quad(lambda s, k=k: float(k(s)[1]) ** 2, 0.0, L, points=pts, epsabs=1e-14, limit=400)[0]
         a, b = square_integrals(shape, k0, k1, L, r)
         assert a == pytest.approx(ik2, rel=1e-11) and b == pytest.approx(ikp2, rel=1e-11)
 

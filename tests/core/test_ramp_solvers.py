@@ -196,7 +196,7 @@ def test_dip_pairs_and_reversal_words_are_exact(limits):
         for i in range(P.size):
             one = dip_pair(table, P[i], TH[i], word)
             assert len(one) == len(many[i])
-            for length, w, elems in many[i]:
+            for length, _w, elems in many[i]:
                 _, s1, t1, A, t2 = elems[0]
                 pieces, _, _ = dip_pieces(table, s1, t1, A, t2, k)
                 path = Path(pieces, heading_table=table.heading)
@@ -208,7 +208,7 @@ def test_dip_pairs_and_reversal_words_are_exact(limits):
                 found["dip"] += 1
     for word in ("LRL", "RLR"):
         for i, cands in enumerate(reversal_ccc_many(table, P, TH, word)):
-            for length, w, elems in cands:
+            for length, _w, elems in cands:
                 _, s1, *arcs = elems[0]
                 pieces, _, _ = reversal_pieces(table, s1, arcs, k)
                 path = Path(pieces, heading_table=table.heading)

@@ -68,7 +68,7 @@ def test_closed_form_finds_the_built_arcs_over_the_whole_range(table, word):
         assert 1 <= len(cands) <= 2, (arcs, cands)
         found = [c for c in cands if np.allclose(c[2][0][2:], arcs, atol=ARC_TOL)]
         assert found, (arcs, cands)
-        for length, w, elems in cands:
+        for length, _w, elems in cands:
             got = Path(reversal_pieces(table, s1, elems[0][2:], 1.0)[0], heading_table=table.heading)
             end = reintegrate(got)
             assert math.hypot(end[0] - x, end[1] - y) <= POS_TOL

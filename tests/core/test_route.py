@@ -37,7 +37,10 @@ def _random_route(rng, n, radius):
     start = (*rng.uniform(-half, half, 2), rng.uniform(-math.pi, math.pi))
     goal = (*rng.uniform(-half, half, 2), rng.uniform(-math.pi, math.pi))
     pts = [tuple(p) for p in rng.uniform(-half, half, (n, 2))]
-    prev = lambda i: start[:2] if i == 0 else pts[i - 1]
+
+    def prev(i):
+        return start[:2] if i == 0 else pts[i - 1]
+
     features = ["close", "behind", "collinear", "duplicate", "hairpin", "start", "goal"]
     rng.shuffle(features)
     for feat in features[: max(1, n // 3)]:

@@ -106,7 +106,10 @@ def _check_mid_turn(table, start, vias, goal, r, plan, ref):
         assert len(j) == 1, (i, s)  # the via point is a segment boundary
         j = j[0]
         half = 2 if abs(d) >= table.L1 else 1  # rise (+ half arc) | (half arc +) fall
-        turn = lambda g: 0.5 * (g.curvature_start + g.curvature_end) * g.length
+
+        def turn(g):
+            return 0.5 * (g.curvature_start + g.curvature_end) * g.length
+
         before = math.fsum(turn(g) for g in segs[j - half : j])
         after = math.fsum(turn(g) for g in segs[j : j + half])
         assert abs(before - after) <= HALF_TOL, (i, before, after)
@@ -297,5 +300,5 @@ def test_timing_grows_about_linearly():
             assert max(waypoint_errors(plan, vias)) <= POS_TOL
     print("\nmid-turn timing (n, dubins seed s, newton s, assembly s, iterations):")
     for row in out:
-        print("  %4d  %.4f  %.4f  %.4f  %s" % row)
+        print("  {:4d}  {:.4f}  {:.4f}  {:.4f}  {}".format(*row))
     assert sum(row[4] is not None for row in out) >= 2

@@ -101,7 +101,11 @@ class CSCScan:
             keep = np.sign(fa) * np.sign(fb) <= 0.0
             i, a, b, fa, fb = i[keep], a[keep], b[keep], fa[keep], fb[keep]
             x = self._illinois(
-                lambda x, k: self._w(x, first, s1, s2, P[i[k]], TH[i[k]], exact=False)[0].imag, a, b, fa, fb
+                lambda x, k, first=first, i=i: self._w(x, first, s1, s2, P[i[k]], TH[i[k]], exact=False)[0].imag,
+                a,
+                b,
+                fa,
+                fb,
             )
             lo, hi = np.minimum(a, b), np.maximum(a, b)
             with np.errstate(all="ignore"):

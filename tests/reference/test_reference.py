@@ -53,7 +53,7 @@ def _ode_end(model: TurnModel, d: float) -> complex:
             continue
         k = (lambda s, L=L, k0=k0, k1=k1: k0 + (k1 - k0) * h(s / L)) if k0 != k1 else (lambda s, k0=k0: k0)
         sol = solve_ivp(
-            lambda s, y: [math.cos(y[2]), math.sin(y[2]), k(s)],
+            lambda s, y, k=k: [math.cos(y[2]), math.sin(y[2]), k(s)],
             (0.0, L),
             y,
             method="DOP853",

@@ -1,4 +1,5 @@
-"""Every error is one JSON shape {code, message, field, detail}; the message names the field; never a 500 for bad input."""
+"""Every error is one JSON shape {code, message, field, detail}; the message names the field; never a 500 for
+bad input."""
 
 from __future__ import annotations
 

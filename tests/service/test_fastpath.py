@@ -219,7 +219,7 @@ def _where(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, str]]:
             else (
                 "step"
                 if body.sampling and body.sampling.step
-                else "count %d" % (body.sampling.count if body.sampling else 200)
+                else f"count {(body.sampling.count if body.sampling else 200):d}"
             )
         )
         seen.append((kind, place))
@@ -299,21 +299,23 @@ def test_a_route_being_solved_does_not_hold_up_two_pose_plans_nor_a_held_plan_th
         for first in (dict(ROUTE, speed=0.5), dict(MANY, speed=0.5)):
             entered.clear(), release.clear()
             answers: list = []
-            thread = threading.Thread(target=lambda body=first: answers.append(client.post("/plan", json=body)))
+            thread = threading.Thread(
+                target=lambda body=first, answers=answers: answers.append(client.post("/plan", json=body))
+            )
             thread.start()
             try:
                 assert entered.wait(30)
                 assert client.get("/health").json() == {"status": "ok"}  # the event loop is free
                 # a small two-pose plan (the event loop) is answered meanwhile
                 done: list = []
-                other = threading.Thread(target=lambda: done.append(client.post("/plan", json=FIG13)))
+                other = threading.Thread(target=lambda done=done: done.append(client.post("/plan", json=FIG13)))
                 other.start()
                 other.join(20)
                 assert done and done[0].status_code == 200, "a two-pose plan waited for the held one"
                 if first.get("waypoints"):
                     # the only plan thread is free: a big two-pose plan is answered while the route is solved
                     big: list = []
-                    other = threading.Thread(target=lambda: big.append(client.post("/plan", json=MANY)))
+                    other = threading.Thread(target=lambda big=big: big.append(client.post("/plan", json=MANY)))
                     other.start()
                     other.join(20)
                     assert big and big[0].status_code == 200, "a plan in the plan thread waited for the route"

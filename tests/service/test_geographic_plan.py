@@ -10,6 +10,7 @@ import warnings
 import numpy as np
 import pyproj
 import pytest
+from pydantic import ValidationError
 
 from smoothpath.service import geoframe as gf
 
@@ -207,7 +208,7 @@ def test_a_local_request_is_answered_as_before(client):
 def test_the_fast_path_leaves_geographic_requests_to_fastapi(client):
     from smoothpath.service.plan_schemas import PlanRequest
 
-    with pytest.raises(Exception):
+    with pytest.raises(ValidationError):
         PlanRequest.model_validate(MISSION)  # the fast path validates with this: a wgs84 body never passes
     a = _plan(client, MISSION)
     assert a["frame"]["name"] == "wgs84"

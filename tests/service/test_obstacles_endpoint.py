@@ -135,7 +135,10 @@ def test_a_negative_clearance_is_refused(client):
 
 
 def test_a_batch_shares_its_map_and_answers_per_item(client):
-    item = lambda gx, gy: {**copy.deepcopy(BASE), "goal": {"x": gx, "y": gy, "heading": 0.0}}
+
+    def item(gx, gy):
+        return {**copy.deepcopy(BASE), "goal": {"x": gx, "y": gy, "heading": 0.0}}
+
     body = {
         "items": [item(20, 0), item(5, 10), item(10, 0), {**item(3, 3), "clearance": 1.0}],
         "obstacles": [BOX],
@@ -166,7 +169,10 @@ def test_the_svg_answer_draws_obstacles_and_keep_in(client):
 
 
 def test_the_columnar_answer_of_a_batch_among_obstacles_holds_the_list_answer(client):
-    item = lambda gx, gy: {**copy.deepcopy(BASE), "goal": {"x": gx, "y": gy, "heading": 0.0}}
+
+    def item(gx, gy):
+        return {**copy.deepcopy(BASE), "goal": {"x": gx, "y": gy, "heading": 0.0}}
+
     body = {"items": [item(20, 0), item(5, 10), item(10, 0)], "obstacles": [BOX], "clearance": 0.5}
     listed = client.post("/plan/batch", json=body).json()["results"]
     col = client.post("/plan/batch", json={**body, "format": "columnar"}).json()

@@ -73,8 +73,8 @@ def _client_end_pose(segments, start):
                 return th + head[i] + quad(k, grid[i], u, epsabs=1e-14, epsrel=1e-14, limit=100)[0]
 
         pts = [p for p in (seg.get("ramp_length", 0.0), L - seg.get("ramp_length", 0.0)) if 0.0 < p < L] or None
-        x += quad(lambda u: math.cos(phi(u)), 0.0, L, points=pts, epsabs=1e-13, epsrel=1e-13, limit=200)[0]
-        y += quad(lambda u: math.sin(phi(u)), 0.0, L, points=pts, epsabs=1e-13, epsrel=1e-13, limit=200)[0]
+        x += quad(lambda u, phi=phi: math.cos(phi(u)), 0.0, L, points=pts, epsabs=1e-13, epsrel=1e-13, limit=200)[0]
+        y += quad(lambda u, phi=phi: math.sin(phi(u)), 0.0, L, points=pts, epsabs=1e-13, epsrel=1e-13, limit=200)[0]
         th = phi(L)
     return x, y, th
 
