@@ -8,6 +8,7 @@ import queue
 import socket
 import sys
 import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -27,6 +28,29 @@ def _server_process_module():
     sys.modules[spec.name] = module
     spec.loader.exec_module(module)
     return module
+
+
+def _wait_until_blocked_in_accept(threads: list[threading.Thread], timeout_s: float = 10.0) -> None:
+    """Until every thread sleeps in accept().  On a loaded machine a thread that has just handed a
+    connection over can wait for a CPU (state R) long enough for the next connections to arrive,
+    and a thread that runs takes whatever is queued, out of turn: the turns are the kernel's among
+    the threads blocked in accept() (state S, and Linux's wchan names inet_csk_accept; where
+    the kernel hides wchan it reads 0, and state S is taken as enough)."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        states = []
+        for t in threads:
+            task = Path(f"/proc/self/task/{t.native_id}")
+            states.append(
+                (
+                    task.joinpath("stat").read_text().rsplit(")", 1)[1].split()[0],
+                    task.joinpath("wchan").read_text().strip(),
+                )
+            )
+        if all(state == "S" and wchan in ("inet_csk_accept", "0") for state, wchan in states):
+            return
+        assert time.monotonic() < deadline, f"the accept threads are not blocked in accept(): {states}"
+        time.sleep(0.0005)
 
 
 @linux_only
@@ -53,6 +77,7 @@ def test_two_accepting_servers_on_one_socket_take_the_connections_in_turn() -> N
     clients, order = [], []
     try:
         for _ in range(20):
+            _wait_until_blocked_in_accept([server._thread for server in servers])
             clients.append(socket.create_connection(("127.0.0.1", port)))
             order.append(adopted.get(timeout=10))
         assert order.count(0) == order.count(1) == 10, order
