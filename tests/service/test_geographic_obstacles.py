@@ -119,10 +119,15 @@ def _ground_clearance(lon, lat, obstacles, keep_in=None) -> tuple[float, float]:
         assert not shapely.intersects(shapely.Polygon(ob["coordinates"][0], ob["coordinates"][1:]), pts).any()
     if keep_in is not None:
         assert shapely.contains(shapely.Polygon(keep_in["coordinates"][0]), pts).all()
-    tree = cKDTree(_boundary_ecef(polys))
+    boundary = _boundary_ecef(polys)
     ecef = np.column_stack(TO_ECEF.transform(lon, lat, np.zeros_like(lon)))
-    d, _ = tree.query(ecef)
+    # A nearest-point search from a line of points to another, far away, visits many cells of
+    # near-equal distance: bound it by the least distance between every 50th point of each (at
+    # least the least one of all), so that only the points within it are searched in full.
+    bound, _ = cKDTree(boundary[::50]).query(ecef[::50])
+    d, _ = cKDTree(boundary).query(ecef, distance_upper_bound=float(bound.min()) * (1 + 1e-9) + 1e-6)
     upper = float(d.min())
+    assert math.isfinite(upper)
     # a point of an edge is within EDGE_STEP / 2 of a dense edge point; a point of the path within
     # PATH_STEP / 2 of a dense path point
     return upper, upper - 0.5 * (PATH_STEP + EDGE_STEP)
