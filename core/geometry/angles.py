@@ -11,7 +11,7 @@ __all__ = ["wrap_2pi"]
 TWO_PI = 2.0 * math.pi
 
 
-def wrap_2pi(x):
+def wrap_2pi(x: np.ndarray) -> np.ndarray:
     """np.mod(x, 2 pi) for x in (-4 pi, 4 pi), to the bit, in about half its time.
 
     np.mod takes fmod, exact here (x, x - 2 pi or x + 2 pi), then adds 2 pi to a negative

@@ -24,15 +24,19 @@ end error.
 from __future__ import annotations
 
 import math
+from collections.abc import Hashable, Iterable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
+import numpy.typing as npt
 
 from ..shapes.quadrature import gauss_legendre, transition_endpose, transition_endposes
 from ..shapes.ramp_quadrature import ramp_endposes
-from ..shapes.ramp_shape import ramp_accel
+from ..shapes.ramp_shape import RampShape, ramp_accel
 from ..shapes.shape import TanhTanShape
-from .ramp_path import RampSampler, ramp_displacements
+from .pose_table import HeadingTable
+from .ramp_path import RampHeading, RampSampler, ramp_displacements
 
 __all__ = [
     "Segment",
@@ -143,7 +147,7 @@ def _arc_step(k: float, L: float, th: float) -> complex:
 # -- panel tables of transitions ----------------------------------------------------------
 
 
-def _memo(store: dict, owner, owners: int, size: int) -> dict:
+def _memo(store: dict, owner: Hashable, owners: int, size: int) -> dict:
     """The memo of ``owner`` in ``store`` (owner -> {inputs: result}), bounded.
 
     A memo holds results of a pure function of the owner and exact inputs, so
@@ -209,7 +213,7 @@ def _panel_tables(heading_table, params):
     return out
 
 
-def _shape_derivs(shape, v: np.ndarray):
+def _shape_derivs(shape: TanhTanShape, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(h, dh/dv, d2h/dv2) of ``shape`` at ``v >= 0``: in one pass for the tanh-tan shape
     (:meth:`core.shapes.shape.TanhTanShape.h_derivs`); any other shape (a subclass too, which
     may override h) by its three methods."""
@@ -236,6 +240,17 @@ class _Sampler:
     without the first, the edges in m and the cumulative displacements there)."""
 
     __slots__ = ("s0", "seg", "any_tr", "tr", "z0", "rot", "key", "edge", "cum", "ramps", "ramp_mask")
+    s0: np.ndarray
+    seg: np.ndarray
+    any_tr: bool
+    tr: np.ndarray
+    z0: np.ndarray
+    rot: np.ndarray
+    key: np.ndarray
+    edge: np.ndarray
+    cum: np.ndarray
+    ramps: RampSampler | None
+    ramp_mask: np.ndarray
 
 
 class Path:
@@ -255,13 +270,22 @@ class Path:
         (``core.geometry.ramp_path``); needed when any piece is a transition or a ramp.
     """
 
-    def __init__(self, pieces, start=(0.0, 0.0, 0.0), heading_table=None) -> None:
+    def __init__(
+        self,
+        pieces: Iterable[Sequence],
+        start: Sequence[float] = (0.0, 0.0, 0.0),
+        heading_table: HeadingTable | RampHeading | None = None,
+    ) -> None:
         self.heading_table = heading_table
+        self.shape: TanhTanShape | RampShape | None
         self.shape = shape = heading_table.shape if heading_table is not None else None
         c = shape.c if shape is not None else None
-        segs, s0, known, s = [], [], [], 0.0
-        unknown = []  # transitions without a closed-form displacement
-        ramps = []  # ramps without one
+        segs: list[Segment] = []
+        s0: list[float] = []
+        known: list[complex | None] = []
+        s = 0.0
+        unknown: list[int] = []  # transitions without a closed-form displacement
+        ramps: list[int] = []  # ramps without one
         for piece in pieces:
             kind, length, k0, k1 = piece[:4]
             if length <= 0.0:
@@ -290,16 +314,18 @@ class Path:
         s0.append(s)
         self.s0 = np.array(s0)
         self._tables: dict[int, tuple] = {}
-        self._sampler = None
+        self._sampler: _Sampler | None = None
         if unknown:
             tabs = _panel_tables(
-                heading_table, [(segs[i].curvature_start, segs[i].curvature_end, segs[i].length) for i in unknown]
+                cast(HeadingTable, heading_table),
+                [(segs[i].curvature_start, segs[i].curvature_end, segs[i].length) for i in unknown],
             )
             for i, tab in zip(unknown, tabs):
                 self._tables[i] = tab
                 known[i] = tab[2][-1]
         if ramps:
-            for i, dz in zip(ramps, ramp_displacements(heading_table, [_ramp_key(segs[i]) for i in ramps])):
+            ramp_heading = cast(RampHeading, heading_table)  # a path of ramps has the ramp's tables
+            for i, dz in zip(ramps, ramp_displacements(ramp_heading, [_ramp_key(segs[i]) for i in ramps])):
                 known[i] = dz
         # poses at segment starts (complex position, heading)
         z = complex(self.start[0], self.start[1])
@@ -310,7 +336,7 @@ class Path:
             th0.append(th)
             k0, L = g.curvature_start, g.length
             if g.kind == "transition" or g.kind == "ramp":
-                z += complex(kn) * complex(math.cos(th), math.sin(th))
+                z += complex(cast(complex, kn)) * complex(math.cos(th), math.sin(th))
                 th += 0.5 * (k0 + g.curvature_end) * L
             else:
                 z += _arc_step(k0, L, th)
@@ -358,7 +384,7 @@ class Path:
         smp = _Sampler()
         smp.s0 = self.s0[1:-1]
         smp.seg = np.array(rows, dtype=float).T.copy()
-        smp.ramps = RampSampler(self.heading_table, ramps) if ramps else None
+        smp.ramps = RampSampler(cast(RampHeading, self.heading_table), ramps) if ramps else None
         if ramps:
             smp.ramp_mask = np.zeros(len(segs), dtype=bool)
             smp.ramp_mask[[r[0] for r in ramps]] = True
@@ -366,7 +392,8 @@ class Path:
         if smp.any_tr:
             if todo:
                 tabs = _panel_tables(
-                    self.heading_table, [(segs[i].curvature_start, segs[i].curvature_end, segs[i].length) for i in todo]
+                    cast(HeadingTable, self.heading_table),
+                    [(segs[i].curvature_start, segs[i].curvature_end, segs[i].length) for i in todo],
                 )
                 for i, tab in zip(todo, tabs):
                     self._tables[i] = tab
@@ -383,7 +410,7 @@ class Path:
         return smp
 
     # -- evaluation -------------------------------------------------------------------
-    def sample(self, s) -> dict:
+    def sample(self, s: npt.ArrayLike) -> dict[str, np.ndarray]:
         """Poses and curvature at arc lengths ``s`` (m), clipped to [0, length].
 
         Returns a dict of arrays shaped like ``s``: x, y (m), heading (rad),
@@ -462,7 +489,7 @@ class Path:
         vv = np.empty((m, SAMPLE_NODES + 1))
         np.divide(nodes, L[:, None], out=vv[:, :SAMPLE_NODES])
         vv[:, SAMPLE_NODES] = v
-        H = self.heading_table(vv)
+        H = cast(HeadingTable, self.heading_table)(vv)
         phi = k0[:, None] * nodes + DL[:, None] * H[:, :SAMPLE_NODES]
         part = (np.exp(1j * phi) * wg).sum(axis=1) * h
         z = smp.z0[it] + (smp.cum[j] + part) * smp.rot[it]
@@ -470,7 +497,7 @@ class Path:
         out[0] = z.real
         out[1] = z.imag
         np.add(T[_TTH0], k0 * u + DL * H[:, SAMPLE_NODES], out=out[2])
-        h0, h1, h2 = _shape_derivs(self.shape, v)
+        h0, h1, h2 = _shape_derivs(cast(TanhTanShape, self.shape), v)
         np.add(k0, T[_TD] * h0, out=out[3])
         np.multiply(T[_TDOL], h1, out=out[4])
         np.multiply(T[_TDOL2], h2, out=out[5])
@@ -510,6 +537,7 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
     segs = path.segments
     tr = [(g.curvature_start, g.curvature_end, g.length) for g in segs if g.kind == "transition"]
     tr += [_ramp_key(g) for g in segs if g.kind == "ramp"]  # (a path holds one family)
+    poses: list[tuple[float, float, float]] = []
     if tr:
         memo = _memo(_ENDPOSES, path.shape, ENDPOSE_SHAPES, ENDPOSE_CACHE_SIZE)
         # read each pose once into a dict of this call's own: another thread may clear the
@@ -522,13 +550,13 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
             _integrate_into(new, path.shape, todo)
             got.update(new)
             memo.update(new)
-        tr = [got[key] for key in tr]
+        poses = [cast(tuple[float, float, float], got[key]) for key in tr]
     z = complex(path.start[0], path.start[1])
     th = path.start[2]
     j = 0
     for g in segs:
         if g.kind == "transition" or g.kind == "ramp":
-            x, y, dth = tr[j]
+            x, y, dth = poses[j]
             j += 1
             z += complex(x, y) * complex(math.cos(th), math.sin(th))
         else:
@@ -538,7 +566,7 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
     return z.real, z.imag, th
 
 
-def prefetch_endposes(paths) -> None:
+def prefetch_endposes(paths: Iterable[Path]) -> None:
     """Put into :func:`reintegrate`'s memo the end pose of every transition of ``paths`` it
     lacks, with one batched quadrature per shape instead of one per path (for a caller that
     checks many paths, e.g. POST /plan/batch).  The memo holds a pure function of
@@ -562,22 +590,24 @@ def prefetch_endposes(paths) -> None:
         _integrate_into(memo, shape, todo)
 
 
-def _integrate_into(memo: dict, shape, todo: list) -> None:
+def _integrate_into(memo: dict, shape: TanhTanShape | RampShape | None, todo: list) -> None:
     """End poses of the transitions ``todo`` ((k0, k1, L) keys) into ``memo``, by reintegrate's
     rule: up to FEW_ENDPOSES one at a time (fewer numpy calls), else in one batched call
     (the same bits either way).  Ramps ((k0, k1, L, r) keys) by core.ramp_quadrature, in one
     batched call with the same rule."""
     if getattr(shape, "family", None) == "ramp":
-        ex, ey, eh = ramp_endposes(shape, *(np.array([k[m] for k in todo]) for m in range(4)), *_CHECK_RULE)
+        k0, k1, L, r = (np.array([k[m] for k in todo]) for m in range(4))
+        ex, ey, eh = ramp_endposes(cast(RampShape, shape), k0, k1, L, r, *_CHECK_RULE)
         for key, pose in zip(todo, zip(ex.tolist(), ey.tolist(), eh.tolist())):
             memo[key] = pose
         return
     if len(todo) <= FEW_ENDPOSES:
         for key in todo:
-            memo[key] = transition_endpose(shape, *key, *_CHECK_RULE)
+            k0, k1, L = key
+            memo[key] = transition_endpose(cast(TanhTanShape, shape), k0, k1, L, *_CHECK_RULE)
         return
     ex, ey, eh = transition_endposes(
-        shape, [k[0] for k in todo], [k[1] for k in todo], [k[2] for k in todo], *_CHECK_RULE
+        cast(TanhTanShape, shape), [k[0] for k in todo], [k[1] for k in todo], [k[2] for k in todo], *_CHECK_RULE
     )
     for key, pose in zip(todo, zip(ex.tolist(), ey.tolist(), eh.tolist())):
         memo[key] = pose
@@ -595,20 +625,21 @@ def true_maxima(path: Path) -> dict:
         if b > kmax:
             kmax = b
         if g.kind == "transition":
+            bump = cast(TanhTanShape, shape)  # a path of transitions has the bump's shape
             d = abs(k1 - k0)
             L = g.length
-            a = d * shape.max_dh / L
+            a = d * bump.max_dh / L
             if a > rate:
                 rate = a
-            a = d * shape.max_d2h / L**2
+            a = d * bump.max_d2h / L**2
             if a > accel:
                 accel = a
         elif g.kind == "ramp":  # |S| = |D| / (L - r), |S| max beta' / r (inf for a clothoid)
-            d, L, r = k1 - k0, g.length, g.ramp_length
+            d, L, r = k1 - k0, g.length, cast(float, g.ramp_length)  # (a ramp has its ramp length)
             a = abs(d) / (L - r)
             if a > rate:
                 rate = a
-            a = float(ramp_accel(shape, d, L, r))
+            a = float(ramp_accel(cast(RampShape, shape), d, L, r))
             if a > accel:
                 accel = a
     return {"curvature": kmax, "curvature_rate": rate, "curvature_accel": accel}

@@ -31,8 +31,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from ..shapes.quadrature import GRADED_LEVELS, NODES_PER_PANEL, gauss_legendre, heading_nodes, panel_edges
+from ..shapes.ramp_tuning import RampTuning
+from ..shapes.shape import TanhTanShape
 from ..shapes.tuning import Tuning
 
 __all__ = ["PoseTable", "HeadingTable", "TurnGeometry", "BETA_MAX", "BETA_STEP"]
@@ -84,8 +87,10 @@ class _Quintic:
             c.setflags(write=False)
         # rows (c0 .. c5, 5 c5, 4 c4, 3 c3, 2 c2): value and derivative of a few points from one
         # gather (the products are the ones value_deriv forms, so the results are the same bits)
-        c = self._cols
-        self._vd = np.ascontiguousarray(np.stack(c + (5.0 * c[5], 4.0 * c[4], 3.0 * c[3], 2.0 * c[2]), axis=1))
+        cols = self._cols
+        self._vd = np.ascontiguousarray(
+            np.stack(cols + (5.0 * cols[5], 4.0 * cols[4], 3.0 * cols[3], 2.0 * cols[2]), axis=1)
+        )
         self._vd.setflags(write=False)
 
     def _locate(self, x):
@@ -103,7 +108,7 @@ class _Quintic:
         _, c1, c2, c3, c4, c5 = (c.take(i) for c in self._cols)
         return ((((5.0 * c5 * t + 4.0 * c4) * t + 3.0 * c3) * t + 2.0 * c2) * t + c1) / self.step
 
-    def value_deriv(self, x: np.ndarray):
+    def value_deriv(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Value and derivative at ``x`` with one index computation and gather."""
         i, t = self._locate(x)
         if i.size <= VD_ROWS_MAX:  # few points: one gather of whole rows
@@ -134,7 +139,7 @@ class _Quintic:
 class HeadingTable:
     """H(v) = int_0^v h on [0, 1] as piecewise Chebyshev polynomials (graded panels)."""
 
-    def __init__(self, shape) -> None:
+    def __init__(self, shape: TanhTanShape) -> None:
         self.shape = shape
         edges = panel_edges()
         x, wx = gauss_legendre()
@@ -156,7 +161,9 @@ class HeadingTable:
         grid = np.linspace(0.0, 1.0, H_GRID + 1)
         self._fast = _Quintic(1.0 / H_GRID, self.chebyshev(grid), shape.h(grid), shape.dh(grid))
 
-    def at_nodes(self, uniform: int, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL):
+    def at_nodes(
+        self, uniform: int, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(edges, nodes v (P, n), weights (P, n), H at the nodes) of the composite rule
         with ``uniform`` middle panels and ``graded`` levels at each end, ``n`` nodes per
         panel, cached per rule (read-only arrays)."""
@@ -175,11 +182,11 @@ class HeadingTable:
                 cache[key] = hit
         return hit
 
-    def __call__(self, v):
+    def __call__(self, v: npt.ArrayLike) -> np.ndarray:
         """H(v) for v in [0, 1] (clipped); same shape as ``v``."""
         return self._fast(np.clip(np.asarray(v, dtype=float), 0.0, 1.0))
 
-    def chebyshev(self, v):
+    def chebyshev(self, v: npt.ArrayLike) -> np.ndarray:
         """H(v) from the piecewise Chebyshev representation (reference, slower)."""
         v = np.clip(np.asarray(v, dtype=float), 0.0, 1.0)
         i = np.clip(np.searchsorted(self.edges, v, side="right") - 1, 0, len(self.edges) - 2)
@@ -222,6 +229,8 @@ class PoseTable:
     #: The transition family, and the kind of the path segments of its transitions.
     family = "bump"
     transition_kind = "transition"
+    #: The tuning (a RampTuning in core.geometry.ramp_table.RampPoseTable).
+    tuning: Tuning | RampTuning
 
     def __init__(self, tuning: Tuning) -> None:
         self.tuning = tuning
@@ -259,7 +268,7 @@ class PoseTable:
         self.z_rise = self.L1 * complex(math.cos(0.5 * self.L1), math.sin(0.5 * self.L1)) * complex(self.C1, self.S1)
         self._half_l1 = (math.cos(0.5 * self.L1), math.sin(0.5 * self.L1))
 
-    def with_tuning(self, tuning: Tuning) -> PoseTable:
+    def with_tuning(self, tuning: Tuning | RampTuning) -> PoseTable:
         """This table for another tuning of the same normalised shape (another k_max).
 
         The arrays are shared (they depend only on the normalised shape); only the
@@ -274,14 +283,14 @@ class PoseTable:
         return view
 
     # -- the family's pieces and length variable ------------------------------------
-    def transition(self, length: float, k0: float, k1: float, k_max: float, dz=None) -> tuple:
+    def transition(self, length: float, k0: float, k1: float, k_max: float, dz: complex | None = None) -> tuple:
         """The path piece of a transition k0 -> k1 (1/m) over ``length`` (m) of this family
         (``dz``: its end displacement in its own frame when known, complex m)."""
         if dz is None:
             return ("transition", length, k0, k1)
         return ("transition", length, k0, k1, dz)
 
-    def delta_of_length(self, l):
+    def delta_of_length(self, l: npt.ArrayLike) -> np.ndarray:
         """Turn d (rad) of normalised length l >= 0 (the inverse of turn_length): small below
         2 L1 (A from the length law at L = l/2, d = A L), d = l - L1 above."""
         l = np.asarray(l, dtype=float)
@@ -295,7 +304,7 @@ class PoseTable:
             A = (L / q) ** 2
         return np.where(l < 2.0 * self.L1, np.minimum(A * L, self.L1), l - self.L1)
 
-    def ddelta_dlength(self, l, floor: float):
+    def ddelta_dlength(self, l: npt.ArrayLike, floor: float) -> np.ndarray:
         """dd/dl: A where the rate law binds, 1.5 A where the acceleration law does, 1 for large
         turns; l floored at ``floor`` (the slope is 0 at l = 0)."""
         l = np.asarray(l, dtype=float)
@@ -310,7 +319,7 @@ class PoseTable:
             small = 1.5 * (L / q) ** 2
         return np.where(l < 2.0 * self.L1, small, 1.0)
 
-    def small_law(self, asm):
+    def small_law(self, asm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(L, dL/ddelta) of small turns asm >= 0 (array; 0 where asm is 0): the transition
         length of the turn of heading change asm and its slope."""
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -322,24 +331,26 @@ class PoseTable:
         return L, dL
 
     # -- direct quadrature (reference for the table) --------------------------------
-    def _direct(self, beta: np.ndarray):
+    def _direct(
+        self, beta: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """C, C', C'', S, S', S'' at ``beta`` by direct quadrature."""
         ph = np.outer(beta, self._Hc)
         co, si = np.cos(ph), np.sin(ph)
         w, g = self._w, self._Hc
         return (co @ w, -(si * g) @ w, -(co * g * g) @ w, si @ w, (co * g) @ w, -(si * g * g) @ w)
 
-    def cs_direct(self, beta):
+    def cs_direct(self, beta: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(C(beta), S(beta)) by direct quadrature (for tests and beyond the table)."""
         C, _, _, S, _, _ = self._direct(np.atleast_1d(np.asarray(beta, dtype=float)))
         return C, S
 
-    def cs(self, beta):
+    def cs(self, beta: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(C(beta), S(beta)) from the table, vectorised; beta in [0, beta_max]."""
         beta = np.asarray(beta, dtype=float)
         return self._C(beta), self._S(beta)
 
-    def cs_with_derivs(self, beta):
+    def cs_with_derivs(self, beta: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(C, dC/dbeta, S, dS/dbeta) at ``beta >= 0`` (1-D array): from the table up to
         beta_max, by direct quadrature beyond it (only very long transitions get there)."""
         beta = np.asarray(beta, dtype=float)
@@ -412,7 +423,7 @@ class PoseTable:
         cs = ch * cl + sh * sl  # cos((delta - L1)/2)
         return (2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn), cs + self.L1 * (self.S1 * cs - self.C1 * sn))
 
-    def chord_cs(self, d, ch, sh):
+    def chord_cs(self, d: np.ndarray, ch: np.ndarray, sh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(chord, dchord/ddelta) of left turns d >= 0 given cos(d/2), sin(d/2).
 
         The large-turn branch rotates (cos, sin)(d/2) by the constant L1/2 instead of
@@ -446,7 +457,7 @@ class PoseTable:
         c, dc = self._small_chord(np.minimum(np.maximum(d, 1e-300), hi))
         return np.where(small, c, big_c), np.where(small, dc, big_d)
 
-    def chord_value(self, d, ch, sh):
+    def chord_value(self, d: np.ndarray, ch: np.ndarray, sh: np.ndarray) -> np.ndarray:
         """The chord of :meth:`chord_cs` without its slope (the same bits, fewer operations)."""
         if not (type(d) is np.ndarray and d.size > FEW_MIXED_CHORDS):
             return self.chord_cs(d, ch, sh)[0]
@@ -550,7 +561,7 @@ class PoseTable:
         lq = d ** (1.0 / 3.0) * self.q ** (2.0 / 3.0) if self.q > 0 else 0.0
         return 2.0 * max(lp, lq)
 
-    def turn_length(self, d):
+    def turn_length(self, d: npt.ArrayLike) -> np.ndarray:
         """Vectorised length of left turns d >= 0 (normalised): 2 L(A) small, L1 + d large."""
         d = np.asarray(d, dtype=float)
         small = d < self.L1
@@ -559,7 +570,7 @@ class PoseTable:
         Lq = np.cbrt(ds) * self.q ** (2.0 / 3.0) if self.q > 0 else np.zeros_like(ds)
         return np.where(small, 2.0 * np.maximum(Lp, Lq), self.L1 + d)
 
-    def chord(self, delta):
+    def chord(self, delta: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Vectorised (chord, dchord/ddelta, length) of left turns, delta >= 0 (rad)."""
         d = np.atleast_1d(np.asarray(delta, dtype=float))
         small = d < self.L1

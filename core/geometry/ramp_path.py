@@ -19,8 +19,10 @@ by SAMPLE_NODES-point Gauss-Legendre on top of the displacement there, as
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 from ..shapes.quadrature import gauss_legendre, panel_edges
 from ..shapes.ramp_shape import RampShape, integrals_at, ramp_curvature, ramp_phase
@@ -58,15 +60,19 @@ class RampHeading:
         _, J = integrals_at(shape.bump, grid)
         self._J = _Quintic(1.0 / H_GRID, J, self.H.chebyshev(grid), shape.bump.h(grid))
 
-    def J(self, x):
+    def J(self, x: npt.ArrayLike) -> np.ndarray:
         """J(x) = int_0^x H for x in [0, 1] (clipped)."""
         return self._J(np.clip(np.asarray(x, dtype=float), 0.0, 1.0))
 
-    def phase(self, k0, k1, L, r, s):
+    def phase(
+        self, k0: npt.ArrayLike, k1: npt.ArrayLike, L: npt.ArrayLike, r: npt.ArrayLike, s: npt.ArrayLike
+    ) -> np.ndarray:
         """Heading (rad) of ramps at local arc lengths s (m), arrays broadcast."""
         return ramp_phase(k0, k1, L, r, s, self.J, self.shape.J1)
 
-    def curvature(self, k0, k1, L, r, s):
+    def curvature(
+        self, k0: npt.ArrayLike, k1: npt.ArrayLike, L: npt.ArrayLike, r: npt.ArrayLike, s: npt.ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(k, k', k'') of ramps at local arc lengths s, arrays broadcast."""
         return ramp_curvature(k0, k1, L, r, s, self.H, self.shape.bump.h_derivs)
 
@@ -96,7 +102,7 @@ def _edges(k0: float, k1: float, L: float, r: float) -> np.ndarray:
     return edges
 
 
-def _tables(heading: RampHeading, params):
+def _tables(heading: RampHeading, params: Iterable[tuple[float, ...]]) -> list[tuple[np.ndarray, np.ndarray]]:
     """Panel tables (edges m, cumulative displacement at the edges, complex, the ramp's own frame)
     of ramps ``params`` = [(k0, k1, L, r), ...], memoised per heading on the exact parameters."""
     memo = _MEMO.get(heading)
@@ -126,7 +132,7 @@ def _tables(heading: RampHeading, params):
     return out
 
 
-def ramp_displacements(heading: RampHeading, params) -> list:
+def ramp_displacements(heading: RampHeading, params: Iterable[tuple[float, ...]]) -> list[complex]:
     """End displacement (complex, m, in each ramp's own start frame) of ramps (k0, k1, L, r)."""
     return [complex(t[1][-1]) for t in _tables(heading, params)]
 
@@ -137,7 +143,7 @@ class RampSampler:
     ``segments``: (segment index, k0, k1, L, r, start position z0 complex, start heading th0).
     """
 
-    def __init__(self, heading: RampHeading, segments) -> None:
+    def __init__(self, heading: RampHeading, segments: Sequence[tuple]) -> None:
         self.heading = heading
         n = max(s[0] for s in segments) + 1
         self.local = np.full(n, -1, dtype=np.int64)  # path segment -> ramp row
@@ -164,7 +170,10 @@ class RampSampler:
         h = u - a
         xg, wg = gauss_legendre(SAMPLE_NODES)
         nodes = np.concatenate([a[:, None] + h[:, None] * xg, u[:, None]], axis=1)
-        col = lambda v: v[:, None]
+
+        def col(v: np.ndarray) -> np.ndarray:
+            return v[:, None]
+
         ph = self.heading.phase(col(k0), col(k1), col(L), col(r), nodes)
         part = (np.exp(1j * ph[:, :SAMPLE_NODES]) * wg).sum(axis=1) * h
         z = self.z0[j] + (self.cum[p] + part) * self.rot[j]

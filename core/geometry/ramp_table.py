@@ -32,6 +32,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 from ..shapes.quadrature import GRADED_LEVELS, NODES_PER_PANEL, UNIFORM_PANELS, gauss_legendre
 from ..shapes.ramp_quadrature import MAX_PANELS, ramp_endpose, ramp_pieces_at
@@ -73,7 +74,7 @@ class RampPoseTable(PoseTable):
         self.shape = shape = tuning.shape
         self.p, self.q, self.r0 = tuning.p_hat, tuning.q_hat, tuning.r0_hat
         self.L1 = tuning.length_hat(1.0)
-        self.heading = RampHeading(shape)
+        self.heading = RampHeading(shape)  # type: ignore[assignment]  # the ramp's HeadingTable
         r0 = self.r0
         self.plateau = 0.0 < r0 < math.inf
         #: small turns up to delta_s have no plateau (or, for one fixed shape, every one)
@@ -107,7 +108,10 @@ class RampPoseTable(PoseTable):
         r2 = min(r0, 0.5 * self.L2)
         xr, yr, _ = ramp_endpose(shape, 1.0, -1.0, self.L2, r2)
         self.z_rev = complex(xr, yr)
-        J = lambda x: integrals_at(shape.bump, x)[1]
+
+        def J(x: np.ndarray) -> np.ndarray:
+            return integrals_at(shape.bump, x)[1]
+
         self.rev_half = float(ramp_phase(1.0, -1.0, self.L2, r2, 0.5 * self.L2, J, shape.J1))
         d = np.linspace(0.0, 2.0 * math.pi, 257)
         self.reach = float(np.max(np.abs(self.chord(d)[0]))) * (1.0 + 1e-3)
@@ -129,7 +133,9 @@ class RampPoseTable(PoseTable):
         self._w = np.concatenate([0.5 * w, 0.5 * w])
         self._g = np.concatenate([0.5 * J - 0.5, 0.5 * J - 0.5 * x])
 
-    def _fixed_direct(self, beta: np.ndarray):
+    def _fixed_direct(
+        self, beta: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """C, C', C'', S, S', S'' of the fixed shape at delta = ``beta`` (derivatives in delta)."""
         ph = np.outer(beta, self._g)
         co, si = np.cos(ph), np.sin(ph)
@@ -154,7 +160,9 @@ class RampPoseTable(PoseTable):
         """Plateau length P = L - 2 r0 of the small turns of heading change d > delta_s."""
         return 0.5 * (self.r0 + math.sqrt(self.r0 * self.r0 + 4.0 * self.p * d)) - 2.0 * self.r0
 
-    def _plateau_direct(self, P: np.ndarray):
+    def _plateau_direct(
+        self, P: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Re Y, Re Y', Re Y'', Im Y, Im Y', Im Y'' of the rises with plateau P >= 0 (derivatives
         in P), Y = e^{-i delta/2} Z = L (C + i S): closed forms in the down-ramp's moments W,
         W1, W2 (module docstring)."""
@@ -187,7 +195,7 @@ class RampPoseTable(PoseTable):
         return Y.real, dY.real, d2Y.real, Y.imag, dY.imag, d2Y.imag
 
     # -- C, S of small turns by delta -------------------------------------------------------
-    def _cs_exact(self, d: np.ndarray):
+    def _cs_exact(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(C, dC/ddelta, S, dS/ddelta) of small turns d by direct evaluation (no table)."""
         d = np.asarray(d, dtype=float)
         C, dC, S, dS = (np.zeros(d.shape) for _ in range(4))
@@ -217,7 +225,7 @@ class RampPoseTable(PoseTable):
         dL = np.where(fixed, (1.0 / 3.0) * Lq / d, self.p / root)
         return L, dL, fixed, root
 
-    def _small_cs(self, ds, with_s: bool = False, deriv: bool = True):
+    def _small_cs(self, ds: npt.ArrayLike, with_s: bool = False, deriv: bool = True) -> tuple[np.ndarray, ...]:
         """(L, dL, C, dC[, S, dS]) of small turns 0 < ds (array), tables up to beta_max."""
         ds = np.asarray(ds, dtype=float)
         L, dL, fixed, root = self._law(ds)
@@ -261,30 +269,30 @@ class RampPoseTable(PoseTable):
                     dS = np.array(dS, dtype=float, copy=True)
                     dS[out_of] = dSe
         if with_s:
-            return L, dL, C, dC, S, dS
-        return L, dL, C, dC
+            return L, dL, C, dC, S, dS  # type: ignore[return-value]  # dC, dS are None only without deriv
+        return L, dL, C, dC  # type: ignore[return-value]  # (as above)
 
     # -- PoseTable's interface, small turns by the ramp's law --------------------------------
-    def transition(self, length: float, k0: float, k1: float, k_max: float, dz=None) -> tuple:
+    def transition(self, length: float, k0: float, k1: float, k_max: float, dz: complex | None = None) -> tuple:
         """A ramp piece: ("ramp", L, k0, k1, dz, r) with r = min(r0, L/2) (m)."""
         return ("ramp", length, k0, k1, dz, min(self.r0 / k_max, 0.5 * length))
 
-    def length_hat_many(self, a):
+    def length_hat_many(self, a: npt.ArrayLike) -> np.ndarray:
         """Tuning.length_hat of normalised amplitudes ``a`` (array)."""
         a = np.abs(np.asarray(a, dtype=float))
         lin = a * self.p
         return np.where(lin >= self.r0, lin + self.r0, np.sqrt(a) * self.q)
 
-    def cs(self, beta):
+    def cs(self, beta: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         beta = np.asarray(beta, dtype=float)
         _, _, C, _, S, _ = self._small_cs(np.maximum(beta, 1e-300), with_s=True)
         return C, S
 
-    def cs_direct(self, beta):
+    def cs_direct(self, beta: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         C, _, S, _ = self._cs_exact(np.atleast_1d(np.asarray(beta, dtype=float)))
         return C, S
 
-    def cs_with_derivs(self, beta):
+    def cs_with_derivs(self, beta: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         beta = np.asarray(beta, dtype=float)
         _, _, C, dC, S, dS = self._small_cs(np.maximum(beta, 1e-300), with_s=True)
         return C, dC, S, dS
@@ -314,11 +322,11 @@ class RampPoseTable(PoseTable):
         sn, cs = math.sin(h), math.cos(h)
         return (2.0 * sn + 2.0 * self.L1 * (self.C1 * cs + self.S1 * sn), cs + self.L1 * (self.S1 * cs - self.C1 * sn))
 
-    def _small_scalar(self, d: float):
+    def _small_scalar(self, d: float) -> tuple[float, float, float, float]:
         """(L, dL, C, dC) of one small turn 0 < d < L1, in plain Python (the table's operations)."""
         if d > self.beta_max:
-            L, dL, C, dC = self._small_cs(np.array([d]))
-            return float(L[0]), float(dL[0]), float(C[0]), float(dC[0])
+            Lv, dLv, Cv, dCv = self._small_cs(np.array([d]))
+            return float(Lv[0]), float(dLv[0]), float(Cv[0]), float(dCv[0])
         if d <= self.d_s:
             if self.r0 == 0.0:
                 L = math.sqrt(d * self.p)
@@ -332,11 +340,12 @@ class RampPoseTable(PoseTable):
         root = math.sqrt(r0 * r0 + 4.0 * self.p * d)
         L = 0.5 * (r0 + root)
         dL = self.p / root
+        assert self._CP is not None  # a turn past d_s has the plateau table
         X, dX = self._CP.scalar(min(max(L - 2.0 * r0, 0.0), self._P_max))
         C = X / L
         return L, dL, C, (dX - C) / L * dL
 
-    def _small_scalar_cs(self, d: float):
+    def _small_scalar_cs(self, d: float) -> tuple[float, float, float]:
         """(L, C, S) of one small turn 0 < d < L1 in plain Python (the table's values)."""
         if d > self.beta_max:
             L, _, C, _, S, _ = (float(v[0]) for v in self._small_cs(np.array([d]), with_s=True))
@@ -348,6 +357,7 @@ class RampPoseTable(PoseTable):
         r0 = self.r0
         L = 0.5 * (r0 + math.sqrt(r0 * r0 + 4.0 * self.p * d))
         P = min(max(L - 2.0 * r0, 0.0), self._P_max)
+        assert self._CP is not None and self._SP is not None  # a turn past d_s has the plateau tables
         return L, self._CP.scalar(P)[0] / L, self._SP.scalar(P)[0] / L
 
     def _small_chord(self, ds):
@@ -387,7 +397,7 @@ class RampPoseTable(PoseTable):
             return 2.0 * float(np.cbrt(d)) * self.q ** (2.0 / 3.0)
         return self.r0 + math.sqrt(self.r0 * self.r0 + 4.0 * self.p * d)
 
-    def turn_length(self, d):
+    def turn_length(self, d: npt.ArrayLike) -> np.ndarray:
         d = np.asarray(d, dtype=float)
         small = d < self.L1
         ds = np.maximum(np.where(small, d, 0.0), 0.0)
@@ -395,7 +405,7 @@ class RampPoseTable(PoseTable):
             L, _, _, _ = self._law(np.where(ds > 0.0, ds, 1.0))
         return np.where(small, np.where(ds > 0.0, 2.0 * L, 0.0), self.L1 + d)
 
-    def chord(self, delta):
+    def chord(self, delta: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         d = np.atleast_1d(np.asarray(delta, dtype=float))
         small = d < self.L1
         ds = np.where(small & (d > 0.0), d, 0.5 * min(self.L1, self.beta_max))  # (others: a dummy)
@@ -415,7 +425,7 @@ class RampPoseTable(PoseTable):
         )
 
     # -- the length variable of core.ccc_words ----------------------------------------------
-    def delta_of_length(self, l):
+    def delta_of_length(self, l: npt.ArrayLike) -> np.ndarray:
         l = np.asarray(l, dtype=float)
         L = 0.5 * np.minimum(l, 2.0 * self.L1)
         A = self._peak_of_length(L)
@@ -427,7 +437,7 @@ class RampPoseTable(PoseTable):
             return L / self.p if self.r0 == 0.0 else (L / self.q) ** 2
         return np.where(L >= 2.0 * self.r0, (L - self.r0) / self.p, (L / self.q) ** 2)
 
-    def ddelta_dlength(self, l, floor: float):
+    def ddelta_dlength(self, l: npt.ArrayLike, floor: float) -> np.ndarray:
         l = np.asarray(l, dtype=float)
         L = 0.5 * np.minimum(np.maximum(l, floor), 2.0 * self.L1)
         if not self.plateau:
@@ -436,14 +446,14 @@ class RampPoseTable(PoseTable):
             small = np.where(L >= 2.0 * self.r0, (2.0 * L - self.r0) / (2.0 * self.p), 1.5 * (L / self.q) ** 2)
         return np.where(l < 2.0 * self.L1, small, 1.0)
 
-    def small_law(self, asm):
+    def small_law(self, asm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         asm = np.asarray(asm, dtype=float)
         with np.errstate(divide="ignore", invalid="ignore"):
             L, dL, _, _ = self._law(np.where(asm > 0.0, asm, 1.0))
         return np.where(asm > 0.0, L, 0.0), np.where(asm > 0.0, dL, 0.0)
 
     # -- dips (core.dip_words) ---------------------------------------------------------------
-    def dip_exact(self, A):
+    def dip_exact(self, A: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(chord, heading change, ramp length L_A) of the dips 1 -> A -> 1 by quadrature: two ramps
         of amplitude 1 - A, symmetric about the middle, so chord = 2 Re(e^{-i h/2} Z) with Z the
         first ramp's displacement and h = (1 + A) L_A."""

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
+from typing import cast
 
+from ..shapes.ramp_tuning import RampTuning
 from ..shapes.tuning import Tuning
 from .pose_table import PoseTable
 from .ramp_table import RampPoseTable
@@ -17,11 +19,11 @@ from .ramp_table import RampPoseTable
 __all__ = ["PoseTableCache"]
 
 
-def _new_table(tuning) -> PoseTable:
+def _new_table(tuning: Tuning | RampTuning) -> PoseTable:
     """The pose table of the tuning's family (the ramp's from core.ramp_table)."""
     if getattr(tuning, "family", "bump") == "ramp":
-        return RampPoseTable(tuning)
-    return PoseTable(tuning)
+        return RampPoseTable(cast(RampTuning, tuning))
+    return PoseTable(cast(Tuning, tuning))
 
 
 class PoseTableCache:
@@ -36,7 +38,7 @@ class PoseTableCache:
         self.hits = 0
         self.misses = 0
 
-    def get(self, tuning: Tuning) -> PoseTable:
+    def get(self, tuning: Tuning | RampTuning) -> PoseTable:
         key = tuning.key
         with self._lock:
             table = self._tables.get(key)

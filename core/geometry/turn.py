@@ -33,7 +33,7 @@ class TurnInfo:
     length: float
 
 
-def turn_pieces(table: PoseTable, angle: float, k_max: float):
+def turn_pieces(table: PoseTable, angle: float, k_max: float) -> tuple[list[tuple], TurnInfo]:
     """Pieces (kind, length m, k0, k1) of a turn of signed heading change ``angle``.
 
     Returns ``(pieces, TurnInfo)``; a zero angle gives no pieces.
@@ -62,6 +62,6 @@ def turn_pieces(table: PoseTable, angle: float, k_max: float):
     return pieces, info
 
 
-def rise_pieces(table: PoseTable, k_max: float, sign: float = 1.0):
+def rise_pieces(table: PoseTable, k_max: float, sign: float = 1.0) -> list[tuple]:
     """The full-amplitude transition 0 -> sign*k_max."""
     return [table.transition(table.L1 / k_max, 0.0, sign * k_max, k_max)]

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 from .pose_table import PoseTable
 
@@ -35,13 +36,13 @@ def large_turn_constant(table: PoseTable) -> complex:
     return b
 
 
-def turn_of_length(table: PoseTable, l):
+def turn_of_length(table: PoseTable, l: npt.ArrayLike) -> np.ndarray:
     """Turn d of length l >= 0 (the inverse of PoseTable.turn_length): small below 2 L1, d = l - L1
     above (the family's length law: PoseTable.delta_of_length)."""
     return table.delta_of_length(l)
 
 
-def turn_ends(table: PoseTable, ell):
+def turn_ends(table: PoseTable, ell: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Turns d (at most 2 pi) and end points E(d) = ch(d) e^{i d/2} of the left turns of lengths
     ``ell`` (the samples of core.words.ccc_bounds and core.words.ccc_occupancy)."""
     d = np.minimum(turn_of_length(table, ell), TWO_PI)
@@ -49,14 +50,14 @@ def turn_ends(table: PoseTable, ell):
     return d, table.chord_value(d, e.real, e.imag) * e
 
 
-def turn_slope(table: PoseTable, l):
+def turn_slope(table: PoseTable, l: npt.ArrayLike) -> np.ndarray:
     """dd/dl (PoseTable.ddelta_dlength: A where the rate law binds, 1.5 A where the acceleration
     law does, 1 for large turns, for the bump), floored at its value at l = L_FLOOR so that a turn
     of length 0 keeps a usable Jacobian."""
     return table.ddelta_dlength(l, L_FLOOR)
 
 
-def ends_dl(table: PoseTable, l):
+def ends_dl(table: PoseTable, l: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(d, E, dE/dl) of left turns of lengths ``l`` (1-D array): E = chord(d) e^{i d/2} and its
     slope in l, dE/dd dd/dl, both taken at max(l, L_FLOOR) (consistently: the slope of a turn of
     length 0 is 1, along its heading)."""

@@ -21,6 +21,9 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+import numpy.typing as npt
+
+from .shape import TanhTanShape
 
 __all__ = [
     "panel_edges",
@@ -61,7 +64,9 @@ def panel_edges(uniform: int = UNIFORM_PANELS, graded: int = GRADED_LEVELS) -> n
     return edges
 
 
-def heading_nodes(shape, edges: np.ndarray | None = None, n: int = NODES_PER_PANEL):
+def heading_nodes(
+    shape: TanhTanShape, edges: np.ndarray | None = None, n: int = NODES_PER_PANEL
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Composite rule on [0, 1] with H(v) at its nodes, from ``shape.h`` only.
 
     Returns
@@ -85,7 +90,9 @@ def heading_nodes(shape, edges: np.ndarray | None = None, n: int = NODES_PER_PAN
 
 
 @lru_cache(maxsize=256)
-def _cached_nodes(shape, uniform: int, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL):
+def _cached_nodes(
+    shape: TanhTanShape, uniform: int, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """heading_nodes on panel_edges(uniform, graded) with n nodes, computed once per shape (read-only)."""
     out = heading_nodes(shape, panel_edges(uniform, graded), n)
     for a in out:
@@ -100,7 +107,7 @@ def _panels_for(k0: float, k1: float, L: float, least: int = UNIFORM_PANELS) -> 
 
 
 def transition_endpose(
-    shape,
+    shape: TanhTanShape,
     k0: float,
     k1: float,
     L: float,
@@ -124,7 +131,13 @@ def transition_endpose(
 
 
 def transition_endposes(
-    shape, k0, k1, L, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL, uniform: int = UNIFORM_PANELS
+    shape: TanhTanShape,
+    k0: npt.ArrayLike,
+    k1: npt.ArrayLike,
+    L: npt.ArrayLike,
+    graded: int = GRADED_LEVELS,
+    n: int = NODES_PER_PANEL,
+    uniform: int = UNIFORM_PANELS,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`transition_endpose` of many transitions at once (arrays of k0, k1, L).
 

@@ -12,6 +12,7 @@ checks ramps with, and what ``core.ramp_table`` builds its tables from.
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from .quadrature import GRADED_LEVELS, NODES_PER_PANEL, UNIFORM_PANELS, gauss_legendre
 from .ramp_shape import RampShape, unit_rule
@@ -24,13 +25,13 @@ PANEL_TURN = 0.3
 MAX_PANELS = 4096
 
 
-def _panels(turn, least: int) -> np.ndarray:
+def _panels(turn: npt.ArrayLike, least: int) -> np.ndarray:
     """Uniform panels keeping the heading change per panel below PANEL_TURN (at least ``least``;
     vectorised over the turns, rad)."""
     return np.minimum(MAX_PANELS, np.maximum(least, np.ceil(np.asarray(turn) / PANEL_TURN))).astype(np.int64)
 
 
-def _integral(phase, w, offset, real: bool):
+def _integral(phase: np.ndarray, w: np.ndarray, offset: np.ndarray | None, real: bool) -> np.ndarray:
     """sum_j w_j exp(i (phase_j - offset)) per row (complex), or its real part alone (``real``):
     cosines and sines by real matrix products (a complex array times real weights is not a
     BLAS product, and about ten times slower)."""
@@ -42,16 +43,16 @@ def _integral(phase, w, offset, real: bool):
 
 def ramp_pieces_at(
     shape: RampShape,
-    k0,
-    k1,
-    L,
-    r,
+    k0: npt.ArrayLike,
+    k1: npt.ArrayLike,
+    L: npt.ArrayLike,
+    r: npt.ArrayLike,
     uniform: int = UNIFORM_PANELS,
     graded: int = GRADED_LEVELS,
     n: int = NODES_PER_PANEL,
-    offset=None,
+    offset: npt.ArrayLike | None = None,
     real: bool = False,
-):
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The ramps' three end displacements (complex, each in the ramp's start frame) and headings
     at the piece joints, vectorised over ramps of one rule (1-D arrays k0, k1, L, r):
     ``(z_first, z_plateau, z_last, phi_r)`` with the full displacement
@@ -104,8 +105,15 @@ def ramp_pieces_at(
 
 
 def ramp_endposes(
-    shape: RampShape, k0, k1, L, r, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL, uniform: int = UNIFORM_PANELS
-):
+    shape: RampShape,
+    k0: npt.ArrayLike,
+    k1: npt.ArrayLike,
+    L: npt.ArrayLike,
+    r: npt.ArrayLike,
+    graded: int = GRADED_LEVELS,
+    n: int = NODES_PER_PANEL,
+    uniform: int = UNIFORM_PANELS,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """End poses (x, y, heading) of ramps k0 -> k1 over L with ramp r from the origin at heading 0,
     vectorised (1-D arrays); zero lengths give zeros.  ``graded`` levels, ``n`` nodes per panel and
     at least ``uniform`` uniform panels on each end piece (fewer for the checks of core.path)."""

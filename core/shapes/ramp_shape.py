@@ -28,9 +28,11 @@ alone (J(x) = int_0^x (x - w) beta(w) dw), the ground truth the tables of
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import minimize_scalar
 
 from .quadrature import GRADED_LEVELS, NODES_PER_PANEL, UNIFORM_PANELS, gauss_legendre, panel_edges
@@ -61,7 +63,7 @@ def auto_c() -> float:
 @lru_cache(maxsize=64)
 def _edge_values(
     bump: TanhTanShape, uniform: int = UNIFORM_PANELS, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL
-):
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Panel edges of the reference rule and H, J at every edge (read-only)."""
     edges = panel_edges(uniform, graded)
     x, wx = gauss_legendre(n)
@@ -78,7 +80,7 @@ def _edge_values(
     return edges, H, J
 
 
-def integrals_at(bump: TanhTanShape, x) -> tuple[np.ndarray, np.ndarray]:
+def integrals_at(bump: TanhTanShape, x: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """(H(x), J(x)) for x in [0, 1] (clipped), by the reference rule from beta alone.
 
     From the panel start a: H(x) = H(a) + int_a^x beta and
@@ -102,7 +104,9 @@ def integrals_at(bump: TanhTanShape, x) -> tuple[np.ndarray, np.ndarray]:
 
 
 @lru_cache(maxsize=256)
-def unit_rule(bump: TanhTanShape, uniform: int, graded: int, n: int):
+def unit_rule(
+    bump: TanhTanShape, uniform: int, graded: int, n: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Nodes x, weights w (summing to 1) of the composite rule on [0, 1] with ``uniform`` middle
     panels and ``graded`` levels at each end, ``n`` nodes per panel, and H, J at the nodes
     (reference values; read-only arrays)."""
@@ -155,19 +159,19 @@ class RampShape:
     def __repr__(self) -> str:
         return f"RampShape(c={self.c!r})"
 
-    def __eq__(self, other) -> bool:
+    def __eq__(self, other: object) -> bool:
         return isinstance(other, RampShape) and other.c == self.c
 
     def __hash__(self) -> int:
         return hash((self.family, self.c))
 
 
-def ramp_rate(D, L, r):
+def ramp_rate(D: np.ndarray | float, L: np.ndarray | float, r: np.ndarray | float) -> np.ndarray | float:
     """max |k'| (1/m^2) of ramps of amplitude D (1/m), length L and ramp r (m): |D| / (L - r)."""
     return np.abs(D) / (L - r)
 
 
-def ramp_accel(shape: RampShape, D, L, r):
+def ramp_accel(shape: RampShape, D: npt.ArrayLike, L: npt.ArrayLike, r: npt.ArrayLike) -> np.ndarray:
     """max |k''| (1/m^3) of ramps: |D| / (L - r) * max beta' / r (inf for r = 0 and D != 0)."""
     D, L, r = (np.asarray(a, dtype=float) for a in (D, L, r))
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -175,7 +179,15 @@ def ramp_accel(shape: RampShape, D, L, r):
     return np.where(D == 0.0, 0.0, np.where(r > 0.0, out, np.inf))
 
 
-def ramp_phase(k0, k1, L, r, s, J, J1: float):
+def ramp_phase(
+    k0: npt.ArrayLike,
+    k1: npt.ArrayLike,
+    L: npt.ArrayLike,
+    r: npt.ArrayLike,
+    s: npt.ArrayLike,
+    J: Callable[[np.ndarray], np.ndarray],
+    J1: float,
+) -> np.ndarray:
     """Heading phi(s) (rad) of ramps at local arc lengths s in [0, L] (arrays broadcast), with
     ``J`` an evaluator of J on [0, 1] (the reference or a table) and J1 = J(1)."""
     k0, k1, L, r, s = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (k0, k1, L, r, s)))
@@ -195,7 +207,15 @@ def ramp_phase(k0, k1, L, r, s, J, J1: float):
     return np.where(end, (k0 + k1) * (s - 0.5 * L) + first, first)
 
 
-def ramp_curvature(k0, k1, L, r, s, H, beta_derivs):
+def ramp_curvature(
+    k0: npt.ArrayLike,
+    k1: npt.ArrayLike,
+    L: npt.ArrayLike,
+    r: npt.ArrayLike,
+    s: npt.ArrayLike,
+    H: Callable[[np.ndarray], np.ndarray],
+    beta_derivs: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(k, k', k'') of ramps at local arc lengths s (arrays broadcast), with ``H`` an evaluator of
     H on [0, 1] and ``beta_derivs(x)`` -> (beta, beta', beta'') (``TanhTanShape.h_derivs``)."""
     k0, k1, L, r, s = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (k0, k1, L, r, s)))

@@ -23,18 +23,33 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Protocol
 
 from .ramp_shape import RampShape
 
 __all__ = ["RampTuning", "ramp_law"]
 
 
-def ramp_law(sigma_hat: float | None, rho_hat: float | None, M: float, safety: float):
+class Bounds(Protocol):
+    """The bounds a tuning reads (core.shapes.tuning.Limits, which imports this module)."""
+
+    @property
+    def max_curvature(self) -> float: ...
+
+    @property
+    def max_curvature_rate(self) -> float | None: ...
+
+    @property
+    def max_curvature_accel(self) -> float | None: ...
+
+
+def ramp_law(sigma_hat: float | None, rho_hat: float | None, M: float, safety: float) -> tuple[float, float, float]:
     """(p_hat, r0_hat, q_hat) of the normalised length law for these bounds (see the module docstring)."""
     f = 1.0 + safety
     if sigma_hat is None and rho_hat is None:
         return 1.0, 0.0, 0.0
     if rho_hat is None:
+        assert sigma_hat is not None  # (both None: returned above)
         return f / sigma_hat, 0.0, 0.0
     q = 2.0 * math.sqrt(M / rho_hat) * f
     if sigma_hat is None:
@@ -46,7 +61,7 @@ def ramp_law(sigma_hat: float | None, rho_hat: float | None, M: float, safety: f
 class RampTuning:
     """A tuned ramp family in the normalised frame, plus its scale (k_max of ``limits``)."""
 
-    limits: object  # core.tuning.Limits
+    limits: Bounds  # core.shapes.tuning.Limits
     c: float
     p_hat: float  # plateau length per unit amplitude, 1/sigma (0: no rate bound)
     r0_hat: float  # ramp length once the rate reaches sigma (0: clothoid, inf: no rate bound)

@@ -24,9 +24,11 @@ so for a transition of amplitude ``D = k1 - k0`` over ``L``:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import minimize_scalar
 
 __all__ = ["TanhTanShape", "slope_factor", "bend_factor", "C_MIN", "C_MAX"]
@@ -55,7 +57,7 @@ def _bend_t(t, c):
     return 2.0 * c * w * _sech2(c * t) * (t - c * w * np.tanh(c * t))
 
 
-def _max_abs(fun, c: float) -> float:
+def _max_abs(fun: Callable[[np.ndarray | np.float64, float], np.ndarray], c: float) -> float:
     """Maximum over t >= 0 of |fun(t, c)| (both functions are even in |.|)."""
     t_hi = 10.0 + 20.0 / c
     t = np.linspace(0.0, t_hi, 8001)
@@ -112,7 +114,7 @@ class TanhTanShape:
     def __repr__(self) -> str:
         return f"TanhTanShape(c={self.c!r})"
 
-    def __eq__(self, other) -> bool:
+    def __eq__(self, other: object) -> bool:
         return isinstance(other, TanhTanShape) and other.c == self.c
 
     def __hash__(self) -> int:
@@ -123,21 +125,21 @@ class TanhTanShape:
         with np.errstate(over="ignore", invalid="ignore"):
             return np.tan(np.pi * v - 0.5 * np.pi)
 
-    def h(self, v):
+    def h(self, v: npt.ArrayLike) -> np.ndarray:
         """h(v) on [0, 1]; 0 before, 1 after.  Same shape as ``v``."""
         v = np.asarray(v, dtype=float)
         t = self._t(np.clip(v, 0.0, 1.0))
         out = 0.5 * (np.tanh(self.c * t) + 1.0)
         return np.where(v <= 0.0, 0.0, np.where(v >= 1.0, 1.0, out))
 
-    def dh(self, v):
+    def dh(self, v: npt.ArrayLike) -> np.ndarray:
         """dh/dv; exactly 0 at and outside the interval ends."""
         v = np.asarray(v, dtype=float)
         inside = (v > 0.0) & (v < 1.0)
         t = self._t(np.where(inside, v, 0.5))
         return np.where(inside, 0.5 * np.pi * _slope_t(t, self.c), 0.0)
 
-    def h_derivs(self, v):
+    def h_derivs(self, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(h, dh/dv, d2h/dv2) at ``v >= 0`` in one pass, equal to :meth:`h`, :meth:`dh`, :meth:`d2h`.
 
         t = tan(pi v - pi/2), tanh(ct) and sech^2(ct) are shared between the three, with
@@ -155,7 +157,7 @@ class TanhTanShape:
         cw = c * (1.0 + t * t)
         return (0.5 * (th + 1.0), (0.5 * np.pi) * (cw * s2), (0.5 * np.pi**2) * (((2.0 * cw) * s2) * (t - cw * th)))
 
-    def d2h(self, v):
+    def d2h(self, v: npt.ArrayLike) -> np.ndarray:
         """d2h/dv2; exactly 0 at and outside the interval ends."""
         v = np.asarray(v, dtype=float)
         inside = (v > 0.0) & (v < 1.0)
