@@ -28,6 +28,7 @@ of the distance of the whole continuous path, within about twice ``TOLERANCE`` t
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,7 +71,7 @@ class Clearance:
     owner: int
 
 
-def _pieces(path: Path):
+def _pieces(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(s_start, s_end, K) of the first-level pieces of ``path`` (arrays)."""
     segs = path.segments
     s0 = np.array([g.s0 for g in segs])
@@ -86,7 +87,7 @@ def _pieces(path: Path):
     return a, b, K[seg]
 
 
-def certified_clearances(paths, world: World) -> list[Clearance]:
+def certified_clearances(paths: Iterable[Path], world: World) -> list[Clearance]:
     """:func:`certified_clearance` of many paths, their pieces measured together."""
     return _measure(list(paths), world)
 
@@ -97,10 +98,13 @@ def certified_clearance(path: Path, world: World) -> Clearance:
     return _measure([path], world)[0]
 
 
-def _measure(paths: list, world: World) -> list[Clearance]:
+def _measure(paths: list[Path], world: World) -> list[Clearance]:
     if world.empty or not paths:
         return [Clearance(math.inf, 0.0, -2) for _ in paths]
-    A, B, K, P = [], [], [], []
+    A: list[np.ndarray] = []
+    B: list[np.ndarray] = []
+    K: list[np.ndarray] = []
+    P: list[np.ndarray] = []
     for i, path in enumerate(paths):
         if not path.segments:  # a path of length 0: its start point
             a, b, k = np.zeros(1), np.zeros(1), np.zeros(1)
@@ -143,7 +147,15 @@ def _measure(paths: list, world: World) -> list[Clearance]:
     return [Clearance(float(best_lower[i]), float(best_s[i]), int(best_owner[i])) for i in range(len(paths))]
 
 
-def _keep(best_lower, best_s, best_owner, lower, s, owner, p) -> None:
+def _keep(
+    best_lower: np.ndarray,
+    best_s: np.ndarray,
+    best_owner: np.ndarray,
+    lower: np.ndarray,
+    s: np.ndarray,
+    owner: np.ndarray,
+    p: np.ndarray,
+) -> None:
     """Per path, the least lower bound over the finished pieces (and where)."""
     order = np.lexsort((lower, p))
     ps, first = np.unique(p[order], return_index=True)
@@ -155,7 +167,9 @@ def _keep(best_lower, best_s, best_owner, lower, s, owner, p) -> None:
     best_owner[ps] = owner[pick]
 
 
-def _chords(paths, world: World, a, b, k, p, tol):
+def _chords(
+    paths: list[Path], world: World, a: np.ndarray, b: np.ndarray, k: np.ndarray, p: np.ndarray, tol: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Lower and upper bounds of the distance of each piece [a, b] of path p (curvature <= k)."""
     xa, ya, xb, yb = (np.empty(a.size) for _ in range(4))
     for i in np.unique(p).tolist():

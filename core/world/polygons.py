@@ -19,8 +19,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import shapely
 from shapely import STRtree
 
@@ -45,7 +47,7 @@ FRAME_MARGIN = 1.0
 MIN_RING_POSITIONS = 4
 
 
-def _ring(coords, field: str) -> np.ndarray:
+def _ring(coords: Any, field: str) -> np.ndarray:
     try:
         ring = np.asarray(coords, dtype=float)
     except (TypeError, ValueError):
@@ -63,7 +65,7 @@ def _ring(coords, field: str) -> np.ndarray:
     return ring
 
 
-def polygon_from_rings(rings, field: str) -> shapely.Polygon:
+def polygon_from_rings(rings: Any, field: str) -> shapely.Polygon:
     """A valid shapely Polygon from its rings (exterior, holes...), or InvalidInput naming ``field``
     (``field[j]`` for ring j)."""
     if not isinstance(rings, Sequence) or isinstance(rings, (str, bytes)) or len(rings) == 0:
@@ -95,18 +97,20 @@ class World:
     def __init__(self, obstacles: Sequence, keep_in: shapely.Polygon | None = None) -> None:
         self.obstacles = tuple(obstacles)
         self.keep_in = keep_in
-        parts, owner = [], []
+        parts: list[shapely.Polygon] = []
+        owner: list[int] = []
         for i, geom in enumerate(self.obstacles):
             for poly in shapely.get_parts(geom):
                 parts.append(poly)
                 owner.append(i)
         bounds = [g.bounds for g in self.obstacles] + ([keep_in.bounds] if keep_in is not None else [])
+        self.bounds: tuple[float, float, float, float] | None
         if bounds:
             b = np.array(bounds)
             self.bounds = (float(b[:, 0].min()), float(b[:, 1].min()), float(b[:, 2].max()), float(b[:, 3].max()))
         else:
             self.bounds = None
-        self.frame = None
+        self.frame: shapely.Polygon | None = None
         if keep_in is not None:
             x0, y0, x1, y1 = keep_in.bounds
             pad = max(FRAME_MARGIN * max(x1 - x0, y1 - y0), 1.0)
@@ -137,7 +141,9 @@ class World:
         return int(sum(shapely.get_num_coordinates(g) for g in geoms))
 
     # -- distances ---------------------------------------------------------------------
-    def chord_distances(self, x0, y0, x1, y1):
+    def chord_distances(
+        self, x0: npt.ArrayLike, y0: npt.ArrayLike, x1: npt.ArrayLike, y1: npt.ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Distance (m) of each segment (x0, y0)-(x1, y1) to the forbidden set, and the owner of
         the nearest piece (KEEP_IN for the outside of the keep-in polygon); 0 where a segment
         touches or enters it.  Arrays of one shape in, two arrays of that shape out."""
@@ -157,7 +163,7 @@ class World:
         owner[idx[0]] = self.owner[idx[1]]
         return dist.reshape(shape), owner.reshape(shape)
 
-    def point_distances(self, x, y):
+    def point_distances(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Distance (m) of each point to the forbidden set and the nearest piece's owner."""
         x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
         shape = x.shape
@@ -171,12 +177,12 @@ class World:
         owner[idx[0]] = self.owner[idx[1]]
         return dist.reshape(shape), owner.reshape(shape)
 
-    def check_point(self, xy, field: str, clearance: float) -> float:
+    def check_point(self, xy: Sequence[float], field: str, clearance: float) -> float:
         """The distance (m) of a start, goal or via point to the forbidden set; InvalidInput naming
         ``field`` when it is inside an obstacle, outside the keep-in polygon, or nearer than
         ``clearance`` (m)."""
-        d, owner = self.point_distances(np.array([xy[0]]), np.array([xy[1]]))
-        d, owner = float(d[0]), int(owner[0])
+        dists, owners = self.point_distances(np.array([xy[0]]), np.array([xy[1]]))
+        d, owner = float(dists[0]), int(owners[0])
         if owner < KEEP_IN:  # an empty world
             return d
         where = f"({xy[0]:.6g}, {xy[1]:.6g})"
@@ -195,7 +201,11 @@ class World:
 
 
 def build_world(
-    obstacles=(), keep_in=None, *, obstacle_field: str = "obstacles", keep_in_field: str = "keep_in"
+    obstacles: Sequence[Any] = (),
+    keep_in: Any = None,
+    *,
+    obstacle_field: str = "obstacles",
+    keep_in_field: str = "keep_in",
 ) -> World:
     """A :class:`World` from polygons given as rings, each checked (InvalidInput naming its field).
 
@@ -210,7 +220,7 @@ def build_world(
         Request fields the messages name (``obstacles[i]``, ``obstacles[i][j]`` for part j of a
         MultiPolygon, ``keep_in``).
     """
-    geoms = []
+    geoms: list[shapely.Polygon | shapely.MultiPolygon] = []
     for i, polys in enumerate(obstacles):
         field = f"{obstacle_field}[{i}]"
         if not isinstance(polys, Sequence) or len(polys) == 0:
@@ -223,7 +233,7 @@ def build_world(
     return World(geoms, fence)
 
 
-def multipolygon_from_parts(parts, field: str, part_fields: Sequence[str]) -> shapely.MultiPolygon:
+def multipolygon_from_parts(parts: Sequence[Any], field: str, part_fields: Sequence[str]) -> shapely.MultiPolygon:
     """A valid MultiPolygon from its polygons' rings (part j named ``part_fields[j]``), or
     InvalidInput naming the part, or ``field`` when the parts overlap."""
     polys = [polygon_from_rings(p, name) for p, name in zip(parts, part_fields)]

@@ -24,8 +24,10 @@ corner pushed out along its bisector), which keeps the via points of a route few
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
+import numpy.typing as npt
 import shapely
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
@@ -83,7 +85,12 @@ class Roadmap:
     """
 
     def __init__(
-        self, world: World, inflation: float, points=None, pad: float = FRAME_PAD, join: str = "mitre"
+        self,
+        world: World,
+        inflation: float,
+        points: npt.ArrayLike | None = None,
+        pad: float = FRAME_PAD,
+        join: str = "mitre",
     ) -> None:
         self.world = world
         self.inflation = float(inflation)
@@ -96,10 +103,10 @@ class Roadmap:
         if world.keep_in is not None:
             room = shapely.buffer(world.keep_in, -self.inflation, **opts) if self.inflation > 0 else world.keep_in
         else:
-            b = [world.bounds] if world.bounds is not None else []
+            boxes = [world.bounds] if world.bounds is not None else []
             if pts.size:
-                b.append((pts[:, 0].min(), pts[:, 1].min(), pts[:, 0].max(), pts[:, 1].max()))
-            b = np.array(b)
+                boxes.append((pts[:, 0].min(), pts[:, 1].min(), pts[:, 0].max(), pts[:, 1].max()))
+            b = np.array(boxes)
             x0, y0, x1, y1 = b[:, 0].min(), b[:, 1].min(), b[:, 2].max(), b[:, 3].max()
             p = max(pad, self.inflation) + self.inflation
             room = shapely.box(x0 - p, y0 - p, x1 + p, y1 + p)
@@ -120,7 +127,7 @@ class Roadmap:
         self.eps = EDGE_RTOL * max(1.0, world.scale, float(np.max(np.abs(pts))) if pts.size else 0.0)
         self._set_free(free)
 
-    def carve(self, points, world: World, clearance: float) -> None:
+    def carve(self, points: npt.ArrayLike, world: World, clearance: float) -> None:
         """Add to the free space, around each point (n, 2) not in it, the disc of the points that
         keep ``clearance`` (m) by the triangle inequality (radius: its distance to the forbidden
         set less the clearance): a start or goal nearer an obstacle than the inflation still has
@@ -135,19 +142,19 @@ class Roadmap:
         free = shapely.union_all(np.concatenate([[self.free], discs]))
         self._set_free(free)
 
-    def _set_free(self, free) -> None:
+    def _set_free(self, free: shapely.Geometry) -> None:
         self.free = free
         self._test = shapely.buffer(free, self.eps, join_style="mitre", mitre_limit=10.0) if not free.is_empty else free
         shapely.prepare(self._test)
         self._graph = None
 
     # -- tests --------------------------------------------------------------------------
-    def contains(self, xy) -> np.ndarray:
+    def contains(self, xy: npt.ArrayLike) -> np.ndarray:
         """Whether each point (n, 2) is in the free space (its boundary included)."""
         xy = np.asarray(xy, dtype=float).reshape(-1, 2)
         return shapely.intersects_xy(self._test, xy[:, 0], xy[:, 1])
 
-    def free_segments(self, a, b) -> np.ndarray:
+    def free_segments(self, a: npt.ArrayLike, b: npt.ArrayLike) -> np.ndarray:
         """Whether each segment a[i]-b[i] ((n, 2) arrays) lies in the free space."""
         a = np.asarray(a, dtype=float).reshape(-1, 2)
         b = np.asarray(b, dtype=float).reshape(-1, 2)
@@ -208,7 +215,7 @@ class Roadmap:
         keep = np.concatenate([key[on], rest[ok]])
         return np.stack([keep // n, keep % n], axis=1)
 
-    def polyline(self, points) -> list | None:
+    def polyline(self, points: npt.ArrayLike) -> list[np.ndarray] | None:
         """The shortest path through ``points`` ((n, 2), in order) on the planner's graph, pulled
         taut: a list of (m, 2) arrays, one per leg (its first and last rows the leg's points);
         None when a point is outside the free space or two points are not connected."""
@@ -244,11 +251,11 @@ class Roadmap:
         m = poly.shape[0]
         if m <= 2:
             return poly
-        i, j = [], []
+        starts, ends = [], []
         for d in range(1, min(PULL_WINDOW, m - 1) + 1):
-            i.append(np.arange(m - d))
-            j.append(np.arange(d, m))
-        i, j = np.concatenate(i), np.concatenate(j)
+            starts.append(np.arange(m - d))
+            ends.append(np.arange(d, m))
+        i, j = np.concatenate(starts), np.concatenate(ends)
         ok = (j == i + 1) | self.free_segments(poly[i], poly[j])
         i, j = i[ok], j[ok]
         w = np.maximum(np.hypot(*(poly[i] - poly[j]).T), 1e-300)
@@ -277,7 +284,9 @@ class Roadmap:
             B.append(nxt[m])
         return np.concatenate(P), np.concatenate(A), np.concatenate(B)
 
-    def visibility_path(self, a, b, max_rounds: int = 100000):
+    def visibility_path(
+        self, a: Sequence[float], b: Sequence[float], max_rounds: int = 100000
+    ) -> tuple[float, np.ndarray] | None:
         """(length m, (m, 2) polyline) of the shortest path from ``a`` to ``b`` in the free space
         (the visibility graph of its reflex vertices, checked lazily); None when not connected.
 
@@ -323,17 +332,17 @@ class Roadmap:
                 chain.append(int(pred[chain[-1]]))
             chain = chain[::-1]
             es = [index[(min(u, v), max(u, v))] for u, v in zip(chain[:-1], chain[1:])]
-            todo = [e for e in es if not checked[e]]
-            if not todo:
+            unchecked = [e for e in es if not checked[e]]
+            if not unchecked:
                 return float(dist[1]), nodes[chain]
-            todo = np.array(todo)
+            todo = np.array(unchecked)
             ok = self.free_segments(nodes[i[todo]], nodes[j[todo]])
             checked[todo] = True
             alive[todo[~ok]] = False
         return None
 
 
-def _tangent(nodes, prev, nxt, i, j) -> np.ndarray:
+def _tangent(nodes: np.ndarray, prev: np.ndarray, nxt: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
     """Whether the line from node i to node j is tangent to the free space's boundary at i
     (both neighbours of i on one side of it, or on it); the two query points (0, 1) always are."""
     out = np.ones(i.size, dtype=bool)
@@ -346,7 +355,7 @@ def _tangent(nodes, prev, nxt, i, j) -> np.ndarray:
     return out
 
 
-def _crossing_any(a0, a1, b0, b1, chunk: int = 1 << 20) -> np.ndarray:
+def _crossing_any(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray, chunk: int = 1 << 20) -> np.ndarray:
     """Whether each segment a0[i]-a1[i] properly crosses any segment b0[j]-b1[j] (strictly:
     each pair's ends strictly on opposite sides of the other's line)."""
     out = np.zeros(a0.shape[0], dtype=bool)
