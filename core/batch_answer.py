@@ -29,10 +29,12 @@ error, never with a wrong path.
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
+import numpy.typing as npt
 
 from .checks import BOUND_RTOL, END_ERROR_RTOL
 from .dubins import WORDS as DUBINS_WORDS
@@ -40,7 +42,9 @@ from .dubins import dubins_words_batch
 from .errors import CoreError
 from .geometry.path import _CHECK_RULE
 from .geometry.pose_table import PoseTable
+from .planners.batch import BatchResult
 from .shapes.quadrature import heading_nodes, transition_endposes
+from .shapes.shape import TanhTanShape
 from .words.candidates import CSC_WORDS, SMOOTH_WORDS
 from .words.csc_newton import S1 as _S1
 from .words.csc_newton import S2 as _S2
@@ -132,7 +136,9 @@ class BatchAnswer:
 
 
 # -- turns, vectorised -------------------------------------------------------------------
-def _turns(table: PoseTable, angle: np.ndarray, k: float, displacements: bool):
+def _turns(
+    table: PoseTable, angle: np.ndarray, k: float, displacements: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, dict[str, np.ndarray]]:
     """The pieces and TurnInfo of :func:`core.geometry.turn.turn_pieces` for signed turns ``angle``
     (normalised = rad), all at once: pieces as (m, 3) slots (kind, length, k0, k1, dz;
     length 0 = no piece) and the turn fields (m,)."""
@@ -200,7 +206,13 @@ def _turns(table: PoseTable, angle: np.ndarray, k: float, displacements: bool):
 
 # -- the answer --------------------------------------------------------------------------
 def batch_answer(
-    table: PoseTable, starts, goals, result, words=None, limits_given=(True, True), displacements: bool = False
+    table: PoseTable,
+    starts: npt.ArrayLike,
+    goals: npt.ArrayLike,
+    result: BatchResult,
+    words: Collection[str] | None = None,
+    limits_given: tuple[bool, bool] = (True, True),
+    displacements: bool = False,
 ) -> BatchAnswer:
     """The arrays of every query's answer (see the module docstring).
 
@@ -233,14 +245,14 @@ def batch_answer(
     # are T, S, T; the others are read from their elements
     vec = np.nonzero(result.vector)[0]
     j = _CSC_OF_SMOOTH[result.word[vec]]
-    ti = [vec, vec]
-    tslot = [np.zeros(vec.size, dtype=np.int64), np.full(vec.size, 4, dtype=np.int64)]
-    tturn = [np.zeros(vec.size, dtype=np.int64), np.ones(vec.size, dtype=np.int64)]
-    tangle = [_S1[j] * result.t[vec], _S2[j] * result.q[vec]]
+    ti_parts = [vec, vec]
+    tslot_parts = [np.zeros(vec.size, dtype=np.int64), np.full(vec.size, 4, dtype=np.int64)]
+    tturn_parts = [np.zeros(vec.size, dtype=np.int64), np.ones(vec.size, dtype=np.int64)]
+    tangle_parts = [_S1[j] * result.t[vec], _S2[j] * result.q[vec]]
     kind[vec, 3] = LINE
     length[vec, 3] = np.where(result.l[vec] > 0.0, result.l[vec] / k, 0.0)
     word_index[vec] = result.word[vec]
-    words_out = [SMOOTH_WORDS[j] for j in word_index.tolist()]  # the others' below
+    words_out: list[str | None] = [SMOOTH_WORDS[j] for j in word_index.tolist()]  # the others' below
     si, ss, st, sa = [], [], [], []
     for i in np.nonzero(~result.vector)[0].tolist():
         got = result.scalar.get(i)
@@ -269,7 +281,8 @@ def batch_answer(
                 if kd == "V":
                     pc, angles, _ = reversal_pieces(table, vals[0], vals[1:], k)
                 else:
-                    pc, angles, _ = dip_pieces(table, *vals, k)
+                    ds1, dt1, da, dt2 = vals  # a dip pair: s1, t1, A, t2
+                    pc, angles, _ = dip_pieces(table, ds1, dt1, da, dt2, k)
                 for piece in pc:
                     kind[i, slot] = SEGMENT_KINDS.index(piece[0])
                     length[i, slot], k0[i, slot], k1[i, slot] = piece[1], piece[2], piece[3]
@@ -282,18 +295,18 @@ def batch_answer(
                     t_peak[i, turn] = k
                     turn += 1
     if si:
-        ti.append(np.array(si, dtype=np.int64))
-        tslot.append(np.array(ss, dtype=np.int64))
-        tturn.append(np.array(st, dtype=np.int64))
-        tangle.append(np.array(sa, dtype=float))
-    ti, tslot, tturn, tangle = (np.concatenate(a) for a in (ti, tslot, tturn, tangle))
+        ti_parts.append(np.array(si, dtype=np.int64))
+        tslot_parts.append(np.array(ss, dtype=np.int64))
+        tturn_parts.append(np.array(st, dtype=np.int64))
+        tangle_parts.append(np.array(sa, dtype=float))
+    ti, tslot, tturn, tangle = (np.concatenate(a) for a in (ti_parts, tslot_parts, tturn_parts, tangle_parts))
     tk, tl, t0, t1, tdz, info = _turns(table, tangle, k, displacements)
     for c in range(3):
         kind[ti, tslot + c] = tk[:, c]
         length[ti, tslot + c] = tl[:, c]
         k0[ti, tslot + c] = t0[:, c]
         k1[ti, tslot + c] = t1[:, c]
-        if displacements:
+        if dz is not None and tdz is not None:  # (both: with displacements)
             dz[ti, tslot + c] = tdz[:, c]
     t_mask[ti, tturn] = True
     t_angle[ti, tturn] = info["angle"]
@@ -335,7 +348,7 @@ def batch_answer(
     return ans
 
 
-def _refuse(ans: BatchAnswer, starts, goals, k: float) -> None:
+def _refuse(ans: BatchAnswer, starts: np.ndarray, goals: np.ndarray, k: float) -> None:
     """Name in ``ans.failed`` (index -> reason) every solved query whose answer holds a
     non-finite number or misses its goal by more than core.checks.END_ERROR_RTOL (of the larger
     of the turning radius and the path length; rad for the heading), the rule of
@@ -364,7 +377,7 @@ def _refuse(ans: BatchAnswer, starts, goals, k: float) -> None:
         )
 
 
-def _dubins(ans: BatchAnswer, starts, goals, k: float, words) -> None:
+def _dubins(ans: BatchAnswer, starts: np.ndarray, goals: np.ndarray, k: float, words: Collection[str] | None) -> None:
     """The shortest Dubins word of every query (core.dubins.dubins_shortest's choice: the
     earliest of the words within TIE_REL_TOL of the shortest), among ``words`` where one
     of them exists, else among all six (core.planners.two_pose.assemble)."""
@@ -400,7 +413,7 @@ _MOMENTS_MAX = 200
 
 
 @lru_cache(maxsize=32)
-def _moments(shape) -> np.ndarray:
+def _moments(shape: TanhTanShape) -> np.ndarray:
     """mu_m = int_0^1 (H(v) - 1/4)^m dv, m = 0 .. _MOMENTS_MAX, by the reference rule of
     core.shapes.quadrature (h only; H at the nodes by nested Gauss-Legendre), read-only."""
     v, w, H = heading_nodes(shape)
@@ -414,7 +427,7 @@ def _moments(shape) -> np.ndarray:
     return mu
 
 
-def rise_series(shape, beta: np.ndarray) -> np.ndarray:
+def rise_series(shape: TanhTanShape, beta: npt.ArrayLike) -> np.ndarray:
     """G(beta) = int_0^1 exp(i beta H(v)) dv for 0 <= beta <= SERIES_BETA_MAX (complex array).
 
     The end point of a rise 0 -> a over L is ``L * G(a L)``.  With |H - 1/4| <= 1/4,
@@ -431,7 +444,7 @@ def rise_series(shape, beta: np.ndarray) -> np.ndarray:
     return out
 
 
-def _series(shape, beta: np.ndarray) -> np.ndarray:
+def _series(shape: TanhTanShape, beta: np.ndarray) -> np.ndarray:
     mu = _moments(shape)
     top = float(beta.max()) / 4.0
     m, term = 0, 1.0
@@ -447,7 +460,9 @@ def _series(shape, beta: np.ndarray) -> np.ndarray:
     return np.exp(0.25j * beta) * (re + 1j * im)
 
 
-def transition_displacements(shape, k0: np.ndarray, k1: np.ndarray, L: np.ndarray):
+def transition_displacements(
+    shape: TanhTanShape, k0: np.ndarray, k1: np.ndarray, L: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """End points (x, y) of transitions k0 -> k1 over L (1/m, m) in their own start frames,
     from the shape's h alone (never a pose table).
 
@@ -485,7 +500,9 @@ def _remainder_2pi(x: np.ndarray) -> np.ndarray:
     return np.where(r < -math.pi, r + two_pi, r)
 
 
-def _checks(ans: BatchAnswer, table: PoseTable, starts, goals, limits_given) -> None:
+def _checks(
+    ans: BatchAnswer, table: PoseTable, starts: np.ndarray, goals: np.ndarray, limits_given: tuple[bool, bool]
+) -> None:
     """End errors by re-integration of the segment table (core.geometry.path.reintegrate's
     operations, every distinct transition integrated once) and the exact maxima
     (core.geometry.path.true_maxima), against the limits in force (core.checks.path_checks)."""

@@ -8,6 +8,7 @@ not the pose table), and the maxima are the exact maxima over the segments.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 from .geometry.path import Path, reintegrate, true_maxima
 from .shapes.tuning import Tuning
@@ -41,7 +42,7 @@ def _angle_diff(a: float, b: float) -> float:
     return abs(math.remainder(a - b, 2.0 * math.pi))
 
 
-def path_checks(path: Path, goal, tuning: Tuning) -> dict:
+def path_checks(path: Path, goal: Sequence[float], tuning: Tuning) -> dict:
     """End errors (m, rad) against ``goal`` and maxima against the limits in force.
 
     Errors are measured in the frame of the start (relative displacements),

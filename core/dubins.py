@@ -26,8 +26,10 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
+import numpy.typing as npt
 from scipy.optimize import minimize_scalar
 
 __all__ = [
@@ -98,7 +100,9 @@ class DubinsPath:
             Maximum curvature (1/m) the path was planned with.
         """
         k = _check_k(k_max)
-        return tuple(_SIGN[c] * s * k for c, s in zip(self.word, self.segment_lengths))
+        return cast(
+            tuple[float, float, float], tuple(_SIGN[c] * s * k for c, s in zip(self.word, self.segment_lengths))
+        )
 
     def end_pose(self, start: Sequence[float], k_max: float) -> tuple[float, float, float]:
         """End pose ``(x, y, heading)`` (m, m, rad) when driven from ``start``."""
@@ -150,7 +154,7 @@ def _wrap(x: float) -> float:
     return (x + math.pi) % TWO_PI - math.pi
 
 
-def _normalise(start, goal, k: float) -> tuple[float, float, float]:
+def _normalise(start: Sequence[float], goal: Sequence[float], k: float) -> tuple[float, float, float]:
     """``(alpha, beta, d)`` of a query in the normalised frame (radius 1)."""
     dx, dy = goal[0] - start[0], goal[1] - start[1]
     dist = math.hypot(dx, dy)
@@ -175,7 +179,7 @@ def _allowed(words: Iterable[str] | None) -> tuple[str, ...]:
 # those of Shkel & Lumelsky / OMPL, written with the vector between the two
 # turning-circle centres (so that p^2 is a sum of squares, free of the
 # cancellation of ``2 + d^2 - 2 cos(alpha - beta) + ...`` when it is small).
-def _centres(a: float, b: float, d: float, side: float):
+def _centres(a: float, b: float, d: float, side: float) -> tuple[tuple[float, float], tuple[float, float]]:
     """Sided sines/cosines and the same-side and opposite-side centre offsets."""
     sa, ca, sb, cb = side * math.sin(a), math.cos(a), side * math.sin(b), math.cos(b)
     same = (d + sa - sb, side * (cb - ca))
@@ -183,7 +187,7 @@ def _centres(a: float, b: float, d: float, side: float):
     return same, opposite
 
 
-def _csc_same(a: float, b: float, d: float, side: float):
+def _csc_same(a: float, b: float, d: float, side: float) -> tuple[float, float, float]:
     """LSL (side = +1) or RSR (side = -1); always exists."""
     (vx, vy), _ = _centres(a, b, d, side)
     p = math.hypot(vx, vy)
@@ -191,7 +195,7 @@ def _csc_same(a: float, b: float, d: float, side: float):
     return (_mod2pi(side * (theta - a)), p, _mod2pi(side * (b - theta)))
 
 
-def _csc_opposite(a: float, b: float, d: float, side: float):
+def _csc_opposite(a: float, b: float, d: float, side: float) -> tuple[float, float, float] | None:
     """LSR (side = +1) or RSL (side = -1): inner tangent of the two circles."""
     _, (vx, vy) = _centres(a, b, d, side)
     p2 = vx * vx + vy * vy - 4.0
@@ -202,7 +206,7 @@ def _csc_opposite(a: float, b: float, d: float, side: float):
     return (_mod2pi(side * (theta - a)), p, _mod2pi(side * (theta - b)))
 
 
-def _ccc(a: float, b: float, d: float, side: float):
+def _ccc(a: float, b: float, d: float, side: float) -> tuple[float, float, float] | None:
     """LRL (side = +1) or RLR (side = -1); the middle arc is longer than pi."""
     (vx, vy), _ = _centres(a, b, d, side)
     c = 1.0 - (vx * vx + vy * vy) / 8.0  # cos of the middle arc
@@ -223,7 +227,7 @@ _SOLVERS: dict[str, Callable] = {
 }
 
 
-def _integrate(pose, word: str, segs, k: float) -> tuple[float, float, float]:
+def _integrate(pose: Sequence[float], word: str, segs: Iterable[float], k: float) -> tuple[float, float, float]:
     """Drive ``segs`` (m) of ``word`` from ``pose`` with curvature ``k`` (1/m)."""
     x, y, th = pose
     for c, s in zip(word, segs):
@@ -238,7 +242,7 @@ def _integrate(pose, word: str, segs, k: float) -> tuple[float, float, float]:
     return x, y, th
 
 
-def _closure_error(word: str, tpq, a: float, b: float, d: float) -> float:
+def _closure_error(word: str, tpq: Iterable[float], a: float, b: float, d: float) -> float:
     """Normalised-frame closure error: from (0, 0, alpha) to (d, 0, beta)."""
     x, y, th = _integrate((0.0, 0.0, a), word, tpq, 1.0)
     return max(math.hypot(x - d, y), abs(_wrap(th - b)))
@@ -380,17 +384,18 @@ def _words_normalised_v(a: np.ndarray, b: np.ndarray, d: np.ndarray) -> dict[str
     return {w: out[w] for w in WORDS}
 
 
-def csc_first_arcs_batch(x, y, th) -> np.ndarray:
+def csc_first_arcs_batch(x: np.ndarray, y: np.ndarray, th: np.ndarray) -> np.ndarray:
     """First arcs (rad) of LSL, RSR, LSR, RSL from the origin at heading 0 to (x, y, th), k_max = 1.
 
     The first column of :func:`dubins_words_batch` of those words, by the same operations
     (the same bits), without the other words and segments: arrays (N,) in, (N, 4) out, NaN
-    where the word does not exist.  core.planners.batch seeds its Newton runs with it.  ``th`` must be in [0, 2 pi): every angle wrapped here
-    is then in (-4 pi, 4 pi), where core.geometry.angles.wrap_2pi is np.mod's value.
+    where the word does not exist.  core.planners.batch seeds its Newton runs with it.
+    ``th`` must be in [0, 2 pi): every angle wrapped here is then in (-4 pi, 4 pi), where
+    core.geometry.angles.wrap_2pi is np.mod's value.
     """
     from .geometry.angles import wrap_2pi
 
-    def _mod2pi_v(x):  # the module's, with the fast wrap
+    def _mod2pi_v(x: np.ndarray) -> np.ndarray:  # the module's, with the fast wrap
         r = wrap_2pi(x)
         return np.where(TWO_PI - r < ANGLE_SNAP_TOL, 0.0, r)
 
@@ -411,7 +416,15 @@ def csc_first_arcs_batch(x, y, th) -> np.ndarray:
     return out
 
 
-def dubins_words_batch(x0, y0, th0, x1, y1, th1, k_max) -> dict[str, np.ndarray]:
+def dubins_words_batch(
+    x0: npt.ArrayLike,
+    y0: npt.ArrayLike,
+    th0: npt.ArrayLike,
+    x1: npt.ArrayLike,
+    y1: npt.ArrayLike,
+    th1: npt.ArrayLike,
+    k_max: npt.ArrayLike,
+) -> dict[str, np.ndarray]:
     """Segment lengths of all six words for N queries at once.
 
     Parameters
@@ -442,7 +455,14 @@ def dubins_words_batch(x0, y0, th0, x1, y1, th1, k_max) -> dict[str, np.ndarray]
 
 
 def dubins_shortest_batch(
-    x0, y0, th0, x1, y1, th1, k_max, words: Iterable[str] | None = None
+    x0: npt.ArrayLike,
+    y0: npt.ArrayLike,
+    th0: npt.ArrayLike,
+    x1: npt.ArrayLike,
+    y1: npt.ArrayLike,
+    th1: npt.ArrayLike,
+    k_max: npt.ArrayLike,
+    words: Iterable[str] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Shortest Dubins path for N queries at once.
 
@@ -474,7 +494,7 @@ def dubins_shortest_batch(
 
 
 # -------------------------------------------------------------- routes ----
-def _vias(via_points) -> np.ndarray:
+def _vias(via_points: npt.ArrayLike) -> np.ndarray:
     v = np.asarray(via_points, dtype=float)
     if v.size == 0:
         return np.zeros((0, 2))
@@ -483,12 +503,16 @@ def _vias(via_points) -> np.ndarray:
     return v
 
 
-def _legs(start, vias: np.ndarray, goal, headings, k: float) -> list[DubinsPath]:
+def _legs(
+    start: Sequence[float], vias: np.ndarray, goal: Sequence[float], headings: Iterable[float], k: float
+) -> list[DubinsPath]:
     poses = [start] + [(x, y, h) for (x, y), h in zip(vias, headings)] + [goal]
     return [dubins_shortest(p, q, k) for p, q in zip(poses[:-1], poses[1:])]
 
 
-def dubins_route_length(start, via_points, goal, headings, k_max: float) -> float:
+def dubins_route_length(
+    start: Sequence[float], via_points: npt.ArrayLike, goal: Sequence[float], headings: npt.ArrayLike, k_max: float
+) -> float:
     """Length (m) of the Dubins route through ``via_points`` at given headings.
 
     Parameters
@@ -509,7 +533,7 @@ def dubins_route_length(start, via_points, goal, headings, k_max: float) -> floa
     return float(sum(leg.length for leg in legs))
 
 
-def _viterbi(start, vias: np.ndarray, goal, grid: np.ndarray, k: float) -> np.ndarray:
+def _viterbi(start: Sequence[float], vias: np.ndarray, goal: Sequence[float], grid: np.ndarray, k: float) -> np.ndarray:
     """Grid-optimal via headings: one (n x n) batch of leg lengths per leg."""
     pts = [start[:2]] + [tuple(v) for v in vias] + [goal[:2]]
     sets = [np.array([start[2]])] + [grid] * len(vias) + [np.array([goal[2]])]
@@ -528,7 +552,7 @@ def _viterbi(start, vias: np.ndarray, goal, grid: np.ndarray, k: float) -> np.nd
     return grid[np.array(chosen[::-1], dtype=int)]
 
 
-def _refine_heading(f: Callable, f_batch: Callable, h: float, half: float):
+def _refine_heading(f: Callable, f_batch: Callable, h: float, half: float) -> tuple[float, float]:
     """Local minimiser of ``f`` near ``h`` that copes with jumps of ``f``.
 
     A batch scan of ``[h - half, h + half]`` picks the best sample, a bounded
@@ -554,7 +578,9 @@ def _refine_heading(f: Callable, f_batch: Callable, h: float, half: float):
     return x, fx
 
 
-def _refine(start, vias: np.ndarray, goal, headings: np.ndarray, k: float, half: float):
+def _refine(
+    start: Sequence[float], vias: np.ndarray, goal: Sequence[float], headings: np.ndarray, k: float, half: float
+) -> np.ndarray:
     """Cyclic coordinate descent on the via headings; keeps only improvements."""
     h = headings.copy()
     for _ in range(REFINE_SWEEPS):
@@ -563,11 +589,21 @@ def _refine(start, vias: np.ndarray, goal, headings: np.ndarray, k: float, half:
             prev = start if i == 0 else (*vias[i - 1], h[i - 1])
             nxt = goal if i == len(vias) - 1 else (*vias[i + 1], h[i + 1])
 
-            def local(th: float) -> float:
+            # local and local_batch run in this iteration only (_refine_heading calls them): the
+            # loop's values are bound as defaults all the same
+            def local(
+                th: float, prev: Sequence[float] = prev, nxt: Sequence[float] = nxt, vx: float = vx, vy: float = vy
+            ) -> float:
                 me = (vx, vy, th)
                 return dubins_shortest(prev, me, k).length + dubins_shortest(me, nxt, k).length
 
-            def local_batch(ths: np.ndarray) -> np.ndarray:
+            def local_batch(
+                ths: np.ndarray,
+                prev: Sequence[float] = prev,
+                nxt: Sequence[float] = nxt,
+                vx: float = vx,
+                vy: float = vy,
+            ) -> np.ndarray:
                 _, a = dubins_shortest_batch(prev[0], prev[1], prev[2], vx, vy, ths, k)
                 _, b = dubins_shortest_batch(vx, vy, ths, nxt[0], nxt[1], nxt[2], k)
                 return a + b
@@ -584,7 +620,7 @@ def _refine(start, vias: np.ndarray, goal, headings: np.ndarray, k: float, half:
 
 def dubins_route(
     start: Sequence[float],
-    via_points,
+    via_points: npt.ArrayLike,
     goal: Sequence[float],
     k_max: float,
     n_headings: int = 48,

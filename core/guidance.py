@@ -20,23 +20,26 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from typing import cast
 
 import numpy as np
 
 from .geometry.path import Path, true_maxima
 from .shapes.quadrature import heading_nodes
 from .shapes.ramp_quadrature import square_integrals
+from .shapes.ramp_shape import RampShape
+from .shapes.shape import TanhTanShape
 
 __all__ = ["comfort_speed", "guidance", "cost_terms", "shape_integrals"]
 
 
 @lru_cache(maxsize=256)
-def _integrals(shape) -> tuple[float, float]:
+def _integrals(shape: TanhTanShape) -> tuple[float, float]:
     v, w, _ = heading_nodes(shape)
     return float(np.sum(w * shape.h(v) ** 2)), float(np.sum(w * shape.dh(v) ** 2))
 
 
-def shape_integrals(shape) -> tuple[float, float]:
+def shape_integrals(shape: TanhTanShape) -> tuple[float, float]:
     """(I2, J) = (int_0^1 h^2 dv, int_0^1 (dh/dv)^2 dv) for the shape."""
     return _integrals(shape)
 
@@ -68,17 +71,19 @@ def guidance(samples: dict, s: np.ndarray, v: float) -> dict:
 def cost_terms(path: Path, v: float) -> dict:
     """Terms of Eq. (6) at constant speed v: integrals over time and the duration."""
     ik2 = ikp2 = 0.0
-    I2 = J = None
+    integrals: tuple[float, float] | None = None  # (I2, J) of the shape, once a transition needs them
     for g in path.segments:
         k0 = g.curvature_start
         if g.kind == "transition":
-            if I2 is None:
-                I2, J = shape_integrals(path.shape)
+            if integrals is None:
+                integrals = shape_integrals(cast(TanhTanShape, path.shape))  # transitions: the bump's shape
+            I2, J = integrals
             D = g.curvature_end - k0
             ik2 += g.length * (k0 * k0 + k0 * D + D * D * I2)
             ikp2 += D * D * J / g.length
         elif g.kind == "ramp":  # closed forms of core.ramp_quadrature
-            a, b = square_integrals(path.shape, k0, g.curvature_end, g.length, g.ramp_length)
+            shape = cast(RampShape, path.shape)  # a path of ramps has the ramp's shape
+            a, b = square_integrals(shape, k0, g.curvature_end, g.length, cast(float, g.ramp_length))
             ik2 += a
             ikp2 += b
         else:

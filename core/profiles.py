@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from .errors import InvalidInput
 from .geometry.path import Path, true_maxima
 from .geometry.pose_table import HeadingTable, PoseTable
 from .geometry.turn import turn_pieces
+from .shapes.ramp_tuning import RampTuning
 from .shapes.shape import C_MAX, C_MIN, TanhTanShape
 from .shapes.tuning import Tuning
 
@@ -54,14 +56,14 @@ def paper_from_transition(k0: float, k1: float, L: float, c: float, s1: float = 
     return {"a": 0.5 * (k1 - k0), "b": 0.5 * (k1 + k0), "c": c, "d": d, "f": f, "s1": s1, "s2": s2}
 
 
-def transition_from_paper(a: float, b: float, c: float, d: float, f: float):
+def transition_from_paper(a: float, b: float, c: float, d: float, f: float) -> tuple[float, float, float, float, float]:
     """(k0, k1, L, s1, s2) of the paper's F(s) = a tanh(c tan(d s + f)) + b (Eq. 12)."""
     s1 = -(f + 0.5 * math.pi) / d
     s2 = -(f - 0.5 * math.pi) / d
     return b - a, b + a, s2 - s1, s1, s2
 
 
-def _parameters(tuning, k0: float, k1: float, L: float, c: float) -> dict:
+def _parameters(tuning: Tuning | RampTuning, k0: float, k1: float, L: float, c: float) -> dict:
     """The first transition's parameters: the paper's (a, b, c, d, f, s1, s2) for the bump; for
     the ramp its family, c, s1, s2 and ramp length r (docs/ramp.md), a, b, d, f None (the
     ramp's curvature is not the paper's F(s))."""
@@ -69,16 +71,18 @@ def _parameters(tuning, k0: float, k1: float, L: float, c: float) -> dict:
     if getattr(tuning, "family", "bump") != "ramp":
         return params
     k = tuning.k_max
-    r = min(tuning.r0_hat / k, 0.5 * L)
+    r = min(cast(RampTuning, tuning).r0_hat / k, 0.5 * L)
     return dict(params, a=None, b=None, d=None, f=None, family="ramp", ramp_length=r)
 
 
-def _result(path: Path, params: dict, transition_length: float, turn=None) -> ProfileResult:
+def _result(path: Path, params: dict, transition_length: float, turn: dict | None = None) -> ProfileResult:
     params = dict(params, transition_length=transition_length)
     return ProfileResult(path, params, true_maxima(path), path.end, turn)
 
 
-def make_profile(tuning: Tuning, table: PoseTable, kind: str, turn_angle: float | None = None) -> ProfileResult:
+def make_profile(
+    tuning: Tuning | RampTuning, table: PoseTable, kind: str, turn_angle: float | None = None
+) -> ProfileResult:
     """The profile of ``kind`` for the tuned shape (lengths m, curvatures 1/m)."""
     k = tuning.k_max
     c = tuning.c
@@ -129,7 +133,7 @@ def paper_profile(a: float, b: float, c: float, d: float, f: float) -> ProfileRe
     return _result(path, params, L)
 
 
-def turn_family(tuning: Tuning, table: PoseTable, count: int) -> dict:
+def turn_family(tuning: Tuning | RampTuning, table: PoseTable, count: int) -> dict:
     """End poses of ``count`` small and ``count`` large left turns (paper Figures 7, 9).
 
     Small turns have peaks k_max*i/count (i = 1..count, the last one the boundary

@@ -57,7 +57,7 @@ SAMPLE_NODES = 8
 #: Samples evaluated together at most (larger requests go in blocks of this size).
 SAMPLE_BLOCK = 2048
 #: Heading change (rad) of one uniform panel of a transition at most, and the least
-#: number of uniform panels (8 left the samples of c = 10, whose h is peaked, at ~4e-12
+#: number of uniform panels (8 leave the samples of c = 10, whose h is peaked, at ~4e-12
 #: of the length; 16 at rounding).
 PANEL_TURN = 0.3
 MIN_UNIFORM_PANELS = 16
@@ -542,7 +542,7 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
         memo = _memo(_ENDPOSES, path.shape, ENDPOSE_SHAPES, ENDPOSE_CACHE_SIZE)
         # read each pose once into a dict of this call's own: another thread may clear the
         # shared memo at any point (a full memo is cleared), so a key seen in it may be gone
-        # the next moment (POST /plan/batch under load raised KeyError here)
+        # the next moment (reading it twice could raise KeyError under concurrent POST /plan/batch)
         got = {key: memo.get(key) for key in tr}
         todo = [key for key, pose in got.items() if pose is None]
         if todo:
