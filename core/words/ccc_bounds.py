@@ -50,8 +50,10 @@ four turn radii away.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..geometry.pose_table import PoseTable
 
@@ -83,14 +85,14 @@ JOINT_HEADING_STEP = 4
 JOINT_MAX_BUDGET = 12.0
 
 
-def reach_tables(table: PoseTable):
+def reach_tables(table: PoseTable) -> tuple[np.ndarray, np.ndarray, float]:
     """(G, C, margin) of ``table``: G (HEADINGS + 1, K) running maxima of f over the length
     nodes per heading node (the last row repeats the first), C (K,) running maxima of |E|,
     and the margin (normalised length) that makes each lookup an upper bound."""
     return _tables(table)["all"]
 
 
-def _domain_tables(table: PoseTable):
+def _domain_tables(table: PoseTable) -> dict[str, Any]:
     """{"s": (G, C), "L": (G, C)}: :func:`reach_tables` over the small and the large turns of
     the patterns only (NONE where no turn of the domain is that short).  Each domain also
     takes the length node just past its edge, so that a turn between the last node inside
@@ -98,7 +100,7 @@ def _domain_tables(table: PoseTable):
     return _tables(table)
 
 
-def _tables(table: PoseTable) -> dict:
+def _tables(table: PoseTable) -> dict[str, Any]:
     """The tables of :func:`reach_tables` ("all") and :func:`_domain_tables` ("s", "L"), from
     one sampling of the turns (cached on the table)."""
     cached = table.shared.get("ccc_reach_tables")
@@ -129,7 +131,9 @@ def _tables(table: PoseTable) -> dict:
     return cached
 
 
-def _lookups(table: PoseTable, Q, B, budget):
+def _lookups(
+    table: PoseTable, Q: ArrayLike, B: ArrayLike, budget: ArrayLike
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(finite budget mask, length node k, heading psi of Q, heading B - psi, |Q|) of targets."""
     Q = np.asarray(Q, dtype=complex)
     B = np.asarray(B, dtype=float)
@@ -145,7 +149,7 @@ def _lookups(table: PoseTable, Q, B, budget):
     return fin, k, psi, a3, np.abs(Q)
 
 
-def patterns_out_of_reach(table: PoseTable, Q, B, budget):
+def patterns_out_of_reach(table: PoseTable, Q: ArrayLike, B: ArrayLike, budget: ArrayLike) -> np.ndarray:
     """(8, T) masks, rows PATTERNS: the targets of :func:`out_of_reach` for which that turn
     pattern has no root of length <= budget (the bound with each turn in its domain)."""
     dom = _domain_tables(table)
@@ -158,7 +162,7 @@ def patterns_out_of_reach(table: PoseTable, Q, B, budget):
     return np.stack([fin & (g1[pt[0]] + c2[pt[1]] + g3[pt[2]] < lim) for pt in PATTERNS])
 
 
-def _G(G, k, a):
+def _G(G: np.ndarray, k: np.ndarray, a: np.ndarray) -> np.ndarray:
     """Upper bound (less the margin) of G at length node k, heading a in [0, 2 pi): the chord
     between the two heading nodes around a."""
     x = a * (HEADINGS / TWO_PI)
@@ -167,7 +171,7 @@ def _G(G, k, a):
     return (1.0 - w) * G[j, k] + w * G[j + 1, k]
 
 
-def out_of_reach(table: PoseTable, Q, B, budget):
+def out_of_reach(table: PoseTable, Q: ArrayLike, B: ArrayLike, budget: ArrayLike) -> np.ndarray:
     """Mask of the L R L targets Q (complex, normalised) with heading sums B (rad) that have no
     root of total length <= budget (normalised; inf: never out of reach)."""
     G, C, margin = reach_tables(table)
@@ -176,7 +180,7 @@ def out_of_reach(table: PoseTable, Q, B, budget):
     return fin & (ub < r * (1.0 - REL_SLACK) - REL_SLACK)
 
 
-def joint_table(table: PoseTable):
+def joint_table(table: PoseTable) -> tuple[np.ndarray, float]:
     """(H, margin) of the joint bound: H (headings, headings, budget nodes) float32, rounded up,
     the upper bound of g(l1; a1) + c(l2) + g(l3; a3) over coarse length nodes summing to at
     most m (before its margin); built on first use and cached on the table."""
@@ -209,7 +213,7 @@ def joint_table(table: PoseTable):
     return cached
 
 
-def joint_out_of_reach(table: PoseTable, Q, B, budget):
+def joint_out_of_reach(table: PoseTable, Q: ArrayLike, B: ArrayLike, budget: ArrayLike) -> np.ndarray:
     """Mask of the L R L targets (as :func:`out_of_reach`) whose turns cannot reach them with
     lengths summing to at most budget: the joint bound (never for budgets above
     JOINT_MAX_BUDGET or infinite)."""

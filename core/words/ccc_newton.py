@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..geometry.pose_table import PoseTable
 
@@ -34,7 +35,7 @@ PRUNE_RESIDUAL = 0.05
 ROOT_TOL = 1e-10
 
 
-def ccc_pos(table: PoseTable, d1, d2, d3):
+def ccc_pos(table: PoseTable, d1: ArrayLike, d2: ArrayLike, d3: ArrayLike) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
     """End position (complex, unmirrored L R L) of turns d1, -d2, d3 and its pieces."""
     if not (
         isinstance(d1, np.ndarray)
@@ -55,7 +56,16 @@ def ccc_pos(table: PoseTable, d1, d2, d3):
     return z, (ch[0], dc[0], ch[1], dc[1], ch[2], dc[2], e1, e2, e3, h1, h2)
 
 
-def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS, box=None):
+def ccc_solve(
+    table: PoseTable,
+    Q: np.ndarray,
+    B: np.ndarray,
+    d1: ArrayLike,
+    d2: ArrayLike,
+    scale: ArrayLike,
+    iters: int = CCC_ITERS,
+    box: float | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Vectorised Newton (unmirrored frame, per-seed target Q, heading sum B, scale).
 
     Steps are limited to MAX_STEP rad and the unknowns kept in [0, 2pi); seeds
@@ -65,9 +75,9 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS, box=None):
     it was, e.g. pushed against a bound of [0, 2pi): every later step would too),
     so each seed takes the steps it would take alone, whatever else is in the
     batch; also when it returns to where it was two steps before (a cycle of two
-    iterates, measured: a seed pinned at d1 = 0 took every remaining step).  With ``box`` (rad), a seed with a turn past it is dropped (its root, if
-    any, is another solver's).  Returns (d1, d2, converged mask, index of each
-    returned seed in the input).
+    iterates: a seed pinned at d1 = 0 would take every remaining step).  With ``box`` (rad),
+    a seed with a turn past it is dropped (its root, if any, is another solver's).  Returns
+    (d1, d2, converged mask, index of each returned seed in the input).
     """
     d1 = np.array(d1, dtype=float)
     d2 = np.array(d2, dtype=float)
@@ -121,7 +131,7 @@ def ccc_solve(table: PoseTable, Q, B, d1, d2, scale, iters=CCC_ITERS, box=None):
     return d1, d2, ok, idx[keep]
 
 
-def local_minima_seeds(r: np.ndarray, count: int, periodic: bool = True):
+def local_minima_seeds(r: np.ndarray, count: int, periodic: bool = True) -> np.ndarray:
     """Flat indices (..., count) of the smallest local minima of r (..., G1, G2), -1 if fewer.
 
     A cell is a local minimum when none of its 8 neighbours (periodic, or for a block
@@ -142,7 +152,7 @@ def local_minima_seeds(r: np.ndarray, count: int, periodic: bool = True):
                 continue
             s = rp[..., i : i + G1, j : j + G2]  # a view: no copy
             nb = s if nb is None else np.minimum(nb, s)
-    R = np.where(r <= nb, r, np.inf).reshape(r.shape[:-2] + (-1,))
+    R: np.ndarray = np.where(r <= nb, r, np.inf).reshape(r.shape[:-2] + (-1,))
     k = min(count, R.shape[-1])
     part = (
         np.argpartition(R, k - 1, axis=-1)[..., :k]

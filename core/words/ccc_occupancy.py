@@ -26,8 +26,11 @@ have none, and their box search was about a third of the CCC time.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..geometry.pose_table import PoseTable
 from .ccc_bounds import SLOPE_SAFETY  # the factor on the largest slopes between nodes
@@ -50,7 +53,7 @@ SWEEP_STEP = 0.05
 SLACK = 1e-6
 
 
-def prefix_map(table: PoseTable):
+def prefix_map(table: PoseTable) -> dict[str, Any]:
     """The voxel map of the two small turns (cached): dict with ``sss``, the (A, h) surface for
     the sweeps of a small third turn: ``masks`` (nx, ny) uint64, origin ``x0``, ``y0``, heading
     range ``H``, bin width ``hw``, the sweep's turns ``d3`` and values ``W`` = e^{-i d3} E(d3)."""
@@ -61,13 +64,13 @@ def prefix_map(table: PoseTable):
     return cached
 
 
-def _slope_radius(X):
+def _slope_radius(X: np.ndarray) -> float:
     """Distance (times SLOPE_SAFETY) a point of the sampled surface X (l1, l2) can be from its
     nearest node: half a step along each axis at the largest slope between nodes."""
     return 0.5 * SLOPE_SAFETY * (np.abs(np.diff(X, axis=0)).max() + np.abs(np.diff(X, axis=1)).max())
 
 
-def _voxels(X, h, rho_x, rho_h, widen: bool) -> dict:
+def _voxels(X: np.ndarray, h: np.ndarray, rho_x: float, rho_h: float, widen: bool) -> dict[str, Any]:
     """The voxel map of the sampled surface (X complex, h heading), each node's voxel widened to
     cover every point within rho_x (in X) and rho_h (in h) of it."""
     H = float(np.abs(h).max()) + rho_h + 1e-9
@@ -78,7 +81,7 @@ def _voxels(X, h, rho_x, rho_h, widen: bool) -> dict:
     ix = ((X.real - x0) / CELL).astype(np.int64).ravel()
     iy = ((X.imag - y0) / CELL).astype(np.int64).ravel()
     ib = np.minimum(((h + H) / hw).astype(np.int64), HEADING_BINS - 1).ravel()
-    masks = np.zeros(nx * ny, dtype=np.uint64)
+    masks: np.ndarray = np.zeros(nx * ny, dtype=np.uint64)
     np.bitwise_or.at(masks, ix * ny + iy, np.left_shift(np.uint64(1), ib.astype(np.uint64)))
     masks = masks.reshape(nx, ny)
     # a point within rho of a node lies at most floor(rho / cell) + 1 cells from the node's cell
@@ -96,7 +99,7 @@ def _voxels(X, h, rho_x, rho_h, widen: bool) -> dict:
     return {"masks": out, "x0": x0, "y0": y0, "H": H, "hw": hw, "widen": (kx, kb)}
 
 
-def _build(table: PoseTable, widen: bool = True) -> dict:
+def _build(table: PoseTable, widen: bool = True) -> dict[str, Any]:
     """:func:`prefix_map` (``widen`` False: the nodes' voxels alone, for the tests)."""
     from ..geometry.turn_model import turn_ends
 
@@ -124,7 +127,7 @@ def _build(table: PoseTable, widen: bool = True) -> dict:
     return {"sss": sss}
 
 
-def _wrapped(A, h, rho_h):
+def _wrapped(A: np.ndarray, h: np.ndarray, rho_h: float) -> tuple[np.ndarray, np.ndarray]:
     """The surface (A, h) with its headings taken mod 2 pi into [-pi, pi) (a target's heading is
     looked up there), and the points within rho_h of +-pi once more across the wrap, so that the
     map's widening in h, which does not wrap, covers both sides.  Where |h| + rho_h stays below pi
@@ -136,7 +139,7 @@ def _wrapped(A, h, rho_h):
     return np.concatenate((A, A[top], A[low])), np.concatenate((h, h[top] - TWO_PI, h[low] + TWO_PI))
 
 
-def _cells(m, G):
+def _cells(m: Mapping[str, Any], G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Flat cell index of points G (complex) in map m, and whether they are inside it."""
     nx, ny = m["masks"].shape
     jx = np.floor((G.real - m["x0"]) / CELL)
@@ -145,7 +148,7 @@ def _cells(m, G):
     return np.where(inside, jx * ny + jy, 0).astype(np.int64), inside
 
 
-def sss_unreachable(table: PoseTable, Q, B):
+def sss_unreachable(table: PoseTable, Q: ArrayLike, B: ArrayLike) -> np.ndarray:
     """Mask of the L R L targets Q (complex) with heading sums B (rad) that have no root whose
     three turns are all at most LMAX L1 long (so no root of the sss pattern)."""
     m = prefix_map(table)["sss"]

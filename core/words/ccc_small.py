@@ -26,8 +26,10 @@ and built paths (tests/core/test_ccc_small.py).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..geometry.angles import wrap_2pi
 from ..geometry.pose_table import PoseTable
@@ -79,7 +81,7 @@ _SIGMA = np.array([1.0, -1.0, 1.0])
 _FREE = np.array([[1, 2], [0, 2], [0, 1]])
 
 
-def _box(table: PoseTable):
+def _box(table: PoseTable) -> dict[str, Any]:
     """The box's nodes (cell centres in length), their turns and ends, and per chart (dependent
     turn c = 2, 1, 0) the query-independent parts of z on its cells (cached):
     z = X + Y F(d_c) + e^{i B} Z with F = E or conj(E) and d_c = s (B - D) mod 2 pi."""
@@ -122,7 +124,7 @@ def _box(table: PoseTable):
     return cached
 
 
-def _seeds(table: PoseTable, Q, B, scale):
+def _seeds(table: PoseTable, Q: np.ndarray, B: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Seeds of every chart: (target, lengths (3, K) of the three turns at the seed)."""
     box = _box(table)
     L1 = table.L1
@@ -172,7 +174,9 @@ def _seeds(table: PoseTable, Q, B, scale):
     return np.concatenate(out_t), np.concatenate(out_l, axis=1)
 
 
-def _ends(table: PoseTable, dep, lf, B):
+def _ends(
+    table: PoseTable, dep: np.ndarray, lf: np.ndarray, B: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Turns d (3, K), end z and dz/dl of the two free turns, for free lengths lf (2, K) and the
     dependent turns ``dep`` (K,), heading sums B (the slopes of free turns shorter than L_FLOOR
     at L_FLOOR, as core.geometry.turn_model.ends_dl takes them)."""
@@ -208,7 +212,16 @@ def _ends(table: PoseTable, dep, lf, B):
     return d, z, J[0], J[1]
 
 
-def solve_lengths(table: PoseTable, Q, B, lf, dep, scale, box=None, iters=ITERS):
+def solve_lengths(
+    table: PoseTable,
+    Q: np.ndarray,
+    B: np.ndarray,
+    lf: ArrayLike,
+    dep: np.ndarray,
+    scale: np.ndarray,
+    box: float | None = None,
+    iters: int = ITERS,
+) -> tuple[np.ndarray, np.ndarray]:
     """Damped 2-D Newton in the lengths ``lf`` (2, K) of the free turns of each seed (the turns
     other than ``dep``, in order), unmirrored L R L targets Q, heading sums B, scales.
 
@@ -262,7 +275,9 @@ def solve_lengths(table: PoseTable, Q, B, lf, dep, scale, box=None, iters=ITERS)
     return d, ok
 
 
-def three_small(table: PoseTable, Q, B, scale):
+def three_small(
+    table: PoseTable, Q: ArrayLike, B: ArrayLike, scale: np.ndarray
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
     """Roots of the sss pattern: [(target, d1, d2, d3)] from the box's seeds and :func:`solve_lengths`
     (core.words.ccc_words.ccc_roots checks every root again, with the others, on core.planners.near.ccc_pos)."""
     Q = np.asarray(Q, dtype=complex)

@@ -29,19 +29,22 @@ grows like d^(1/3) at 0).  Every root is checked on the exact end position
 (:func:`core.words.ccc_newton.ccc_pos`), which also rejects a root outside its pattern (a
 "large" turn below L1 does not end at conj(b) + b e^{i d}).
 
-Measured against the former solver (2-D Newton from the local minima of the whole
-40 x 40 grid), on 2400 near queries at 4 tunings: it found 6163 roots against 5784,
-all but 2 of the former ones, and the best CCC root of 133 queries is shorter (none
-longer); over all words the chosen path of 4 % of near queries (L1 = 1.41) is
-shorter, by 14 % in the median and up to 1.9 times.
+Why by pattern: on 2400 near queries at 4 tunings the pattern solvers find 6163 roots
+where a single 2-D Newton from the local minima of the whole 40 x 40 grid finds 5784
+(all but 2 of those among them), and the best CCC root of 133 queries is shorter (none
+longer); over all words the chosen path of 4 % of near queries (L1 = 1.41) is shorter,
+by 14 % in the median and up to 1.9 times.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
+from typing import overload
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..geometry.pose_table import PoseTable
 from ..geometry.turn_model import L_FLOOR, large_turn_constant
@@ -52,6 +55,9 @@ from .ccc_small import three_small
 from .rtsafe import rtsafe
 
 __all__ = ["ccc_roots"]
+
+#: Roots of one pattern: (target, d1, d2[, d3]) arrays.
+_Part = tuple[np.ndarray, ...]
 
 TWO_PI = 2.0 * math.pi
 #: Grid intervals in l over [0, 2 L1] of the one-small-turn equations, at least GRID_1D and
@@ -88,7 +94,7 @@ MARGIN_CELLS = 2
 OCCUPANCY_MIN_TARGETS = 32
 
 
-def _grid_turns(table: PoseTable):
+def _grid_turns(table: PoseTable) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The lengths ``ell`` of the small-turn grid, their turns d, and per node e^{i d/2}, the
     chord and its slope (query-independent: cached on the table)."""
     cached = table.shared.get("ccc_small_grid")
@@ -111,7 +117,7 @@ def _grid_turns(table: PoseTable):
     return cached
 
 
-def _node_factors(table: PoseTable):
+def _node_factors(table: PoseTable) -> tuple[np.ndarray, ...]:
     """Per row of :func:`_coefficients` (its sign sg), the node factors of the curves on the grid
     of :func:`_grid_turns`: e^{i sg d}, ch(d) e^{i sg d/2}, i sg e^{i sg d} and
     (dc + i sg ch / 2) e^{i sg d/2}, arrays (9, 1, K+1) (cached): a curve on the grid is then
@@ -131,7 +137,23 @@ def _node_factors(table: PoseTable):
     return cached
 
 
-def _curve_on(c0, c1, c2, sg, e, ch, dc=None):
+@overload
+def _curve_on(
+    c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, sg: np.ndarray, e: np.ndarray, ch: np.ndarray, dc: None = None
+) -> np.ndarray: ...
+@overload
+def _curve_on(
+    c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, sg: np.ndarray, e: np.ndarray, ch: np.ndarray, dc: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]: ...
+def _curve_on(
+    c0: np.ndarray,
+    c1: np.ndarray,
+    c2: np.ndarray,
+    sg: np.ndarray,
+    e: np.ndarray,
+    ch: np.ndarray,
+    dc: np.ndarray | None = None,
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """:func:`_curve` from its turn values (e = e^{i d/2}, chord, slope; dc None: values only)."""
     e = np.where(sg > 0, e, e.conjugate())
     e2 = e * e
@@ -141,7 +163,7 @@ def _curve_on(c0, c1, c2, sg, e, ch, dc=None):
     return y, 1j * sg * c1 * e2 + c2 * (dc + 0.5j * sg * ch) * e
 
 
-def _small_grid(table: PoseTable, cells: int):
+def _small_grid(table: PoseTable, cells: int) -> np.ndarray:
     """Lengths over [0, 2 L1]: ``cells`` uniform cells, the first one split at h/8, h/4 and h/2
     (a turn of 1e-7 rad is 0.01 long, and curves bend most there), and MARGIN_CELLS cells
     past 2 L1."""
@@ -149,7 +171,9 @@ def _small_grid(table: PoseTable, cells: int):
     return np.concatenate([[0.0, 0.125 * h, 0.25 * h, 0.5 * h], np.arange(1, cells + MARGIN_CELLS + 1) * h])
 
 
-def _curve(table: PoseTable, c0, c1, c2, sg, d):
+def _curve(
+    table: PoseTable, c0: np.ndarray, c1: np.ndarray, c2: np.ndarray, sg: np.ndarray, d: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Y = c0 + c1 e^{i sg d} + c2 ch(d) e^{i sg d/2} and dY/dd (arrays broadcast, d >= 0)."""
     e = np.exp(0.5j * d)
     ch, dc = table.chord_cs(d, e.real, e.imag)
@@ -157,7 +181,7 @@ def _curve(table: PoseTable, c0, c1, c2, sg, d):
 
 
 # -- the patterns ------------------------------------------------------------------------
-def _lll(b, Q, B):
+def _lll(b: complex, Q: np.ndarray, B: np.ndarray) -> list[_Part]:
     """Closed-form LLL roots: arrays (target, d1, d2) (unchecked)."""
     X = 2.0 * b
     R = abs(X)
@@ -167,7 +191,7 @@ def _lll(b, Q, B):
     t = np.nonzero(ok)[0]
     W, aW = W[t], aW[t]
     h = np.sqrt(np.maximum(R * R - 0.25 * aW * aW, 0.0))
-    out = []
+    out: list[_Part] = []
     for sign in (1.0, -1.0):
         m = 0.5 * W + sign * 1j * (W / aW) * h
         d1 = np.mod(np.angle(m / X), TWO_PI)
@@ -176,7 +200,9 @@ def _lll(b, Q, B):
     return out
 
 
-def _coefficients(b, Q, B):
+def _coefficients(
+    b: complex, Q: np.ndarray, B: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(c0, c1, c2, sg) of the nine curves c0 + c1 e^{i sg d} + c2 ch(d) e^{i sg d/2}, rows:
 
     0-2  Y of the one-small-turn patterns sLL (d = d1), LsL (d2), LLs (d3): |Y| = R;
@@ -203,7 +229,7 @@ _ROW_SIGNS.setflags(write=False)
 
 
 @functools.lru_cache(maxsize=64)
-def _coefficient_matrices(b: complex):
+def _coefficient_matrices(b: complex) -> tuple[np.ndarray, ...]:
     """(9, 5) matrices of c0, c1, c2 on the basis (1, Q, e^{iB}, e^{-iB} Q, e^{-iB}) (read-only)."""
     bc = b.conjugate()
     M0 = [[0, 1, -b, 0, 0], [b, 0, 0, 0, 0], [-bc, 1, 0, 0, 0], [0, 1, 0, 0, 0]] + [[0] * 5] * 5
@@ -235,16 +261,26 @@ def _coefficient_matrices(b: complex):
     return out
 
 
-def _one_small(table, b, Q, B, coef, R2, Y, ell, skip=None):
+def _one_small(
+    table: PoseTable,
+    b: complex,
+    Q: np.ndarray,
+    B: np.ndarray,
+    coef: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    R2: np.ndarray,
+    Y_dY: tuple[np.ndarray, np.ndarray],
+    ell: np.ndarray,
+    skip: np.ndarray | None = None,
+) -> list[_Part]:
     """Roots of the sLL, LsL and LLs patterns: list of (target, d1, d2[, d3]) arrays (unchecked; d3
     where it is the small turn).
 
-    ``coef`` rows 0-2 of :func:`_coefficients`, ``Y`` their curves on the lengths ``ell``;
+    ``coef`` rows 0-2 of :func:`_coefficients`, ``Y_dY`` their curves and slopes on the lengths ``ell``;
     ``skip`` (3, T) the (pattern, target) pairs not to solve.
     """
     c0, c1, c2, sg = coef
     bc = np.conj(b)
-    Y, dY = Y
+    Y, dY = Y_dY
     F = (Y.real**2 + Y.imag**2) - R2[..., None]  # (3, T, K+1)
     if skip is not None:
         F[skip] = 1.0  # no sign change: no bracket
@@ -252,11 +288,11 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell, skip=None):
     a, bb = ell[j], ell[j + 1]
     fa, fb = F[k, t, j], F[k, t, j + 1]
 
-    def curves(k, t):
+    def curves(k: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, ...]:
         """The coefficients and R^2 of the curves (k, t), gathered once for every f_df call."""
         return c0[k, t], c1[k, t], c2[k, t], sg[k, 0], R2[k, t]
 
-    def f_df(l, i, g):
+    def f_df(l: np.ndarray, i: np.ndarray, g: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
         if i.size != g[0].size:  # a subset (every one: the arrays as they are)
             g = tuple(a[i] for a in g)
         l = np.maximum(l, L_FLOOR)  # (as in _two_small)
@@ -304,7 +340,7 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell, skip=None):
     l = rtsafe(lambda l, i: f_df(l, i, g), a, bb, fa, fb, ITERS_1D, XTOL)
     x = _d_of_l(table, l)
     y, _ = _curve(table, C0, C1, C2, S, x)
-    out = []
+    out: list[_Part] = []
     with np.errstate(divide="ignore", invalid="ignore"):
         m = k == 0  # sLL: 2 conj(b) v = Y
         psi = np.angle(y[m] / (2.0 * bc))
@@ -319,7 +355,16 @@ def _one_small(table, b, Q, B, coef, R2, Y, ell, skip=None):
     return out
 
 
-def _segment_hits(ux0, uy0, dux, duy, vx0, vy0, dvx, dvy):
+def _segment_hits(
+    ux0: np.ndarray,
+    uy0: np.ndarray,
+    dux: np.ndarray,
+    duy: np.ndarray,
+    vx0: np.ndarray,
+    vy0: np.ndarray,
+    dvx: np.ndarray,
+    dvy: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every pair of a segment of U (start, direction: arrays (M, a)) and one of V ((M, b)):
     indices (M, a, b) of the pairs whose lines cross within CROSS_SLACK of both segments,
     and their s, r (U_j + s dU_j = V_m + r dV_m)."""
@@ -337,7 +382,9 @@ def _segment_hits(ux0, uy0, dux, duy, vx0, vy0, dvx, dvy):
     return i, j, m, s_[i, j, m], r_[i, j, m]
 
 
-def _all_crossings(ux, uy, vx, vy):
+def _all_crossings(
+    ux: np.ndarray, uy: np.ndarray, vx: np.ndarray, vy: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_crossings` over every segment pair ((n, K, K) arrays: fewer calls for a few pairs)."""
     return _segment_hits(
         ux[:, :-1],
@@ -351,7 +398,9 @@ def _all_crossings(ux, uy, vx, vy):
     )
 
 
-def _crossings(ux, uy, vx, vy):
+def _crossings(
+    ux: np.ndarray, uy: np.ndarray, vx: np.ndarray, vy: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Crossings of polylines U and V (coordinates (n, K+1)) within CROSS_SLACK of a segment's
     length past its ends: (polyline pair, segment of U, segment of V, s, r) with
     U_j + s dU_j = V_m + r dV_m, in the order of (pair, j, m).
@@ -367,20 +416,22 @@ def _crossings(ux, uy, vx, vy):
     pad = C * CHUNK - K
     nan = np.full((n, pad), np.nan)
 
-    def segments(x, y):
+    def segments(x: np.ndarray, y: np.ndarray) -> list[np.ndarray]:
         x0, y0, dx, dy = x[:, :-1], y[:, :-1], np.diff(x, axis=-1), np.diff(y, axis=-1)
         if pad:
             x0, y0, dx, dy = (np.concatenate((a, nan), axis=1) for a in (x0, y0, dx, dy))
         return [a.reshape(n, C, CHUNK) for a in (x0, y0, dx, dy)]
 
-    def over_chunk(f, a):
+    def over_chunk(f: np.ufunc, a: np.ndarray) -> np.ndarray:
         # f.reduce over the last axis (CHUNK long), as CHUNK - 1 elementwise calls (faster)
         out = a[..., 0]
         for k in range(1, CHUNK):
             out = f(out, a[..., k])
         return out
 
-    def boxes(x0, y0, dx, dy):
+    def boxes(
+        x0: np.ndarray, y0: np.ndarray, dx: np.ndarray, dy: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         w = CROSS_SLACK * over_chunk(np.fmax, np.hypot(dx, dy))
         x1, y1 = x0 + dx, y0 + dy
         return (
@@ -405,7 +456,17 @@ def _crossings(ux, uy, vx, vy):
     return pair[order], j[order], m[order], s_[order], r_[order]
 
 
-def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell, skip=None):
+def _two_small(
+    table: PoseTable,
+    Q: np.ndarray,
+    B: np.ndarray,
+    cu_all: Sequence[np.ndarray],
+    cv_all: Sequence[np.ndarray],
+    Pu: np.ndarray,
+    Pv: np.ndarray,
+    ell: np.ndarray,
+    skip: np.ndarray | None = None,
+) -> list[_Part]:
     """Roots of the sLs, ssL and Lss patterns: list of (target, d1, d2[, d3]) arrays (unchecked; d3
     where it is a small turn).
 
@@ -452,16 +513,16 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell, skip=None):
         if act.size == 0:
             break
         xa, ya = lx[act], ly[act]
-        m = act.size
+        na = act.size
         # (a turn shorter than L_FLOOR is evaluated at L_FLOOR, where its slope in l is the limit's)
         xy = np.maximum(np.concatenate((xa, ya)), L_FLOOR)
-        coef = cuv if m == K else [c[np.concatenate((act, act + K))] for c in cuv]
-        uv, duv = _curve(table, *coef, _d_of_l(table, xy))
-        u, v, du, dv = uv[:m], uv[m:], duv[:m], duv[m:]
+        coef = cuv if na == K else [c[np.concatenate((act, act + K))] for c in cuv]
+        uv, duv = _curve(table, *coef, _d_of_l(table, xy))  # type: ignore[call-arg]  # coef: the 4 arrays c0, c1, c2, sg
+        u, v, du, dv = uv[:na], uv[na:], duv[:na], duv[na:]
         F = u - v
         dd = _dd_dl(table, xy)
-        J1 = du * dd[:m]
-        J2 = -dv * dd[m:]
+        J1 = du * dd[:na]
+        J2 = -dv * dd[na:]
         det = J1.real * J2.imag - J2.real * J1.imag
         with np.errstate(divide="ignore", invalid="ignore"):
             st1 = -(J2.imag * F.real - J2.real * F.imag) / det
@@ -477,7 +538,7 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell, skip=None):
         moving = good & ~((nx == xa) & (ny == ya)) & ~(np.abs(F) < DONE_2D * np.maximum(1.0, np.abs(u)))
         act = act[moving]
     x, y = _d_of_l(table, lx), _d_of_l(table, ly)
-    out = []
+    out: list[_Part] = []
     m = k == 0  # sLs: d2 = d1 + d3 - B
     out.append((t[m], x[m], np.mod(x[m] + y[m] - B[t[m]], TWO_PI), y[m]))
     m = k == 1  # ssL
@@ -487,7 +548,7 @@ def _two_small(table, Q, B, cu_all, cv_all, Pu, Pv, ell, skip=None):
     return out
 
 
-def _tiny_turn_seeds(U, V, ell):
+def _tiny_turn_seeds(U: np.ndarray, V: np.ndarray, ell: np.ndarray) -> tuple[np.ndarray, ...]:
     """Seeds (curve pair, x, y) of U(x) = V(y) with x or y within TINY_CELLS cells of l = 0.
 
     Near l = 0 a curve is its tangent (smooth in l): V(y) ~ V(0) + y V'(0).  Where U crosses that
@@ -496,7 +557,7 @@ def _tiny_turn_seeds(U, V, ell):
     crossings miss these roots where U's chords, CROSS_SLACK of a long segment off the curve, pass
     V's short first segments by (measured: a tiny third turn after a large middle one)."""
     reach = ell[min(TINY_CELLS, ell.size - 1)]
-    out = []
+    out: list[_Part] = []
     for A, C, swap in ((U, V, False), (V, U, True)):
         c0 = C[:, :1]
         dc = (C[:, 1:2] - c0) / ell[1]  # the tangent at l = 0 (per unit length)
@@ -520,16 +581,16 @@ def _tiny_turn_seeds(U, V, ell):
     return tuple(np.concatenate(x) for x in zip(*out))
 
 
-def _wrapped_zero(d):
+def _wrapped_zero(d: np.ndarray) -> np.ndarray:
     """A third turn from the heading sum: one within 1e-12 of 2 pi is a round-off wrap of a turn of 0."""
     return np.where(d > TWO_PI - 1e-12, 0.0, d)
 
 
-def _occupancy_skips(table: PoseTable, Q, B, skip) -> None:
+def _occupancy_skips(table: PoseTable, Q: np.ndarray, B: np.ndarray, skip: np.ndarray) -> None:
     """Add to ``skip`` (rows of core.words.ccc_bounds.PATTERNS) the sss targets that no three small
-    turns reach (core.words.ccc_occupancy).  (The same test with a large third turn, one lookup per
-    target in a map of A + conj(b) e^{i h}, left out 64 % of the ssL and Lss targets but cost
-    more than it saved: measured, not kept.)"""
+    turns reach (core.words.ccc_occupancy).  Only the sss pattern: the same test with a large
+    third turn (one lookup per target in a map of A + conj(b) e^{i h}) leaves out 64 % of the ssL
+    and Lss targets but costs more than it saves."""
     from .ccc_occupancy import sss_unreachable
 
     sub = np.flatnonzero(~skip[7])
@@ -537,7 +598,9 @@ def _occupancy_skips(table: PoseTable, Q, B, skip) -> None:
         skip[7, sub] |= sss_unreachable(table, Q[sub], B[sub])
 
 
-def ccc_roots(table: PoseTable, Q, B, scale, budget=None):
+def ccc_roots(
+    table: PoseTable, Q: ArrayLike, B: ArrayLike, scale: ArrayLike, budget: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every zero-junction L R L root found for targets Q (complex) with heading sum B (rad).
 
     Returns (target index, d1, d2, d3) arrays of the checked roots: each re-evaluated

@@ -26,6 +26,7 @@ Residual (normalised frame, word signs s1, s2, first turn t, second q(t)):
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 
@@ -62,7 +63,7 @@ _S2 = np.array([1.0, -1.0, -1.0, 1.0])
 S1, S2 = _S1, _S2
 
 
-def newton_csc(table: PoseTable, p, th):
+def newton_csc(table: PoseTable, p: np.ndarray, th: np.ndarray) -> tuple[np.ndarray, ...]:
     """Vectorised Newton for the 4 CSC words of every query; arrays (n, 4).
 
     A pair with both turns large takes its root in closed form: no seed, no Newton step,
@@ -102,7 +103,9 @@ def newton_csc(table: PoseTable, p, th):
     return tuple(a.reshape(n, 4) for a in (ok, t, l, q, lens))
 
 
-def _newton_pairs(table: PoseTable, P, TH, col, t):
+def _newton_pairs(
+    table: PoseTable, P: np.ndarray, TH: np.ndarray, col: np.ndarray, t: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(ok, t, l, q, length) of (query, word) pairs (goal P, heading TH, column col into
     CSC_WORDS) by Newton from their seeds t (NaN: none, not solved)."""
     s1, s2 = _S1[col], _S2[col]
@@ -153,7 +156,9 @@ def _newton_pairs(table: PoseTable, P, TH, col, t):
     return ok, t, l, q, lens
 
 
-def _large_roots(table: PoseTable, p, th):
+def _large_roots(
+    table: PoseTable, p: np.ndarray, th: np.ndarray
+) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None, np.ndarray]:
     """((pair index, t, q, l) of the (query, word) pairs whose root has both turns large and a
     straight of at least -LINE_TOL * max(1, |p|) (l then clipped at 0), or None; and every
     pair's Newton seed, the first turn of the large-turn model (NaN where it has none)).
@@ -172,14 +177,27 @@ def _large_roots(table: PoseTable, p, th):
     return (pair[once], tl[once], ql[once], np.maximum(ll[once], 0.0)), seeds
 
 
-def _sub_intervals(base, slope):
+def _sub_intervals(base: np.ndarray, slope: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The t in [0, 2 pi] where q = base + slope t is in [0, 2 pi] (arrays)."""
     lo = np.maximum(0.0, np.where(slope > 0, -base, (TWO_PI - base)) / slope)
     hi = np.minimum(TWO_PI, np.where(slope > 0, TWO_PI - base, -base) / slope)
     return lo, hi
 
 
-def _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, steps):
+def _iterate(
+    table: PoseTable,
+    P: np.ndarray,
+    s1: np.ndarray,
+    s2: np.ndarray,
+    base: np.ndarray,
+    eb: np.ndarray,
+    slope: np.ndarray,
+    t: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    ok: np.ndarray,
+    steps: int,
+) -> tuple[np.ndarray, np.ndarray]:
     """Newton steps of every pair inside its sub-interval [lo, hi] (eb = exp(i s2 base/2)): (ok, t).
 
     The active pairs' columns are gathered once, and again only when pairs stop (after
@@ -193,7 +211,7 @@ def _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, steps):
             break
         Pa, s1a, s2a, ba, eba, sla, loa, hia = cols
         w, dg, _ = _wdg(table, Pa, s1a, s2a, ba, eba, sla, ta)
-        step = w.imag / dg
+        step = w.imag / cast(np.ndarray, dg)  # deriv=True: dg is an array
         tn = ta - step
         oka = oka & np.isfinite(tn) & (tn >= loa) & (tn <= hia)
         ta = np.where(oka, tn, 0.0)
@@ -209,7 +227,17 @@ def _iterate(table, P, s1, s2, base, eb, slope, t, lo, hi, ok, steps):
     return ok, t
 
 
-def _finish(table, P, s1, s2, base, eb, slope, t, ok):
+def _finish(
+    table: PoseTable,
+    P: np.ndarray,
+    s1: np.ndarray,
+    s2: np.ndarray,
+    base: np.ndarray,
+    eb: np.ndarray,
+    slope: np.ndarray,
+    t: np.ndarray,
+    ok: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The checks of the scalar solver on every pair's last t: (ok, line l, q, length)."""
     w, _, q = _wdg(table, P, s1, s2, base, eb, slope, t, deriv=False)
     scale = np.maximum(1.0, np.abs(P))
@@ -220,7 +248,9 @@ def _finish(table, P, s1, s2, base, eb, slope, t, ok):
     return ok, l, q, lens
 
 
-def _turn1(table, s1, eb, t, deriv=True):
+def _turn1(
+    table: PoseTable, s1: np.ndarray, eb: np.ndarray, t: np.ndarray, deriv: bool = True
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
     """Rotations and first-turn chord (and its slope, None unless ``deriv``) for all pairs
     with one complex exponential.
 
@@ -236,7 +266,17 @@ def _turn1(table, s1, eb, t, deriv=True):
     return e1, e0, e2, c1, d1
 
 
-def _wdg(table, P, s1, s2, base, eb, slope, t, deriv=True):
+def _wdg(
+    table: PoseTable,
+    P: np.ndarray,
+    s1: np.ndarray,
+    s2: np.ndarray,
+    base: np.ndarray,
+    eb: np.ndarray,
+    slope: np.ndarray,
+    t: np.ndarray,
+    deriv: bool = True,
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """Residual w, dg/dt (None unless ``deriv``) and the second turn q of every pair."""
     with np.errstate(all="ignore"):
         q = base + slope * t
@@ -246,5 +286,6 @@ def _wdg(table, P, s1, s2, base, eb, slope, t, deriv=True):
             return e0 * P - c1 * e1 - c2 * e2, None, q
         c2, d2 = table.chord_cs(np.clip(q, 0.0, TWO_PI), e2.real, s2 * e2.imag)
         w = e0 * P - c1 * e1 - c2 * e2
+        d1 = cast(np.ndarray, d1)  # deriv: _turn1 gave the slope
         dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
     return w, dw.imag, q

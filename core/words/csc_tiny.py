@@ -16,6 +16,7 @@ whose heading lets both turns be small are tried: |s1 t + s2 q| small mod 2 pi.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -46,18 +47,20 @@ STALL = 0.9
 SAME = 1e-6
 
 
-def _det3(a, b, c):
+def _det3(a: Sequence[np.ndarray], b: Sequence[np.ndarray], c: Sequence[np.ndarray]) -> np.ndarray:
     """Determinant of the 3 x 3 matrices of columns a, b, c (each a triple of arrays)."""
     return a[0] * (b[1] * c[2] - c[1] * b[2]) - b[0] * (a[1] * c[2] - c[1] * a[2]) + c[0] * (a[1] * b[2] - b[1] * a[2])
 
 
-def _ends(table, l, s):
+def _ends(table: PoseTable, l: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(d, M E, M dE/dl) of turns of lengths l, mirrored where s < 0."""
     d, E, S = ends_dl(table, l)
     return d, np.where(s > 0, E, np.conj(E)), np.where(s > 0, S, np.conj(S))
 
 
-def tiny_csc_roots(table: PoseTable, P, TH, s1, s2):
+def tiny_csc_roots(
+    table: PoseTable, P: np.ndarray, TH: np.ndarray, s1: np.ndarray, s2: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Roots (pair index, t, q, l) of the pairs (goals P, headings TH in [0, 2 pi), signs s1, s2:
     1-D arrays of one length) with both turns at most TINY_TURN, unchecked (core.planners.near checks every
     root on the pose table's residual, as the grid's, and merges one found twice)."""

@@ -24,6 +24,7 @@ import cmath
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..geometry.angles import wrap_2pi
 from ..geometry.pose_table import PoseTable
@@ -37,7 +38,15 @@ TWO_PI = 2.0 * math.pi
 LINE_SLACK = 1e-9
 
 
-def large_csc_roots(table: PoseTable, P, TH, s1, s2, line: bool = False, seeds: bool = False):
+def large_csc_roots(
+    table: PoseTable,
+    P: np.ndarray,
+    TH: np.ndarray,
+    s1: ArrayLike,
+    s2: ArrayLike,
+    line: bool = False,
+    seeds: bool = False,
+) -> tuple[np.ndarray, ...]:
     """Roots with both turns large of the CSC words (signs s1, s2: arrays (W,), or (n, 1) for a
     word per query) of every query.
 
@@ -81,7 +90,9 @@ def large_csc_roots(table: PoseTable, P, TH, s1, s2, line: bool = False, seeds: 
     return out + (first,) if seeds else out
 
 
-def closed_form_root(table: PoseTable, p: complex, th: float, s1: float, s2: float):
+def closed_form_root(
+    table: PoseTable, p: complex, th: float, s1: float, s2: float
+) -> tuple[float, float, float] | None:
     """(t, q, l) of the + root of the large-turn model of one CSC word (both turns on their
     circles, whatever their size; l not clipped), in plain Python, or None where it has none
     or Re c is not above 0 (large_csc_roots' values for one pair: core.words.fast_csc's seed)."""

@@ -28,11 +28,18 @@ cd and h by direct quadrature, so the goal is hit to machine precision.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..geometry.pose_table import PoseTable
 from ..shapes.quadrature import heading_nodes, panel_edges
+from .candidates import Candidate
+
+if TYPE_CHECKING:
+    from ..geometry.ramp_table import RampPoseTable
 
 __all__ = ["dip_pair", "dip_pair_many", "dip_pieces", "DIP_WORDS"]
 
@@ -57,7 +64,7 @@ RULE_GRADED_LEVELS = 4
 RULE_NODES = 12
 
 
-def _rule(table: PoseTable):
+def _rule(table: PoseTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Nodes, weights and H of the dip's quadrature (cached on the table): the position-only
     rule of core.geometry.path (4 graded levels, 12 nodes) on the reference rule's 32 uniform panels,
     which keep the phase change per panel below ~1.6 rad up to MAX_L1."""
@@ -69,10 +76,10 @@ def _rule(table: PoseTable):
     return cached
 
 
-def _dip_exact(table: PoseTable, A):
+def _dip_exact(table: PoseTable, A: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(chord, heading change, transition length) of the dip 1 -> A -> 1, by quadrature."""
     if table.family != "bump":  # the ramp's dips: its own quadrature
-        return table.dip_exact(A)
+        return cast("RampPoseTable", table).dip_exact(A)
     A = np.atleast_1d(np.asarray(A, dtype=float))
     u = 1.0 - A
     a = np.abs(u)  # Tuning.length_hat, vectorised
@@ -84,7 +91,7 @@ def _dip_exact(table: PoseTable, A):
     return cd, h, L
 
 
-def _dip_interp(table: PoseTable):
+def _dip_interp(table: PoseTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Interpolation table of (chord, heading) over s = sqrt(1 - A) in [0, 1]."""
     cached = table.shared.get("dip")
     if cached is None:
@@ -95,7 +102,9 @@ def _dip_interp(table: PoseTable):
     return cached
 
 
-def _pos(table, th, t1, cd, h):
+def _pos(
+    table: PoseTable, th: np.ndarray, t1: np.ndarray, cd: np.ndarray, h: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """End position (unmirrored) and second arc of the pair (th total turning, t1 first arc,
     cd and h the dip's chord and heading change)."""
     L1 = table.L1
@@ -104,19 +113,19 @@ def _pos(table, th, t1, cd, h):
     return _constant(table, th) + np.exp(1j * (f1 + t1)) * _g(cd, h), t2
 
 
-def _g(cd, h):
+def _g(cd: np.ndarray, h: np.ndarray) -> np.ndarray:
     """G = -i + e^{i h/2} cd + i e^{i h}: the pair's end, less K, is e^{i(L1/2 + t1)} G."""
     e = np.exp(0.5j * h)
     return -1j + e * cd + 1j * (e * e)
 
 
-def _constant(table, th):
+def _constant(table: PoseTable, th: np.ndarray) -> np.ndarray:
     """K(Th) of the module docstring (th total turning, rad)."""
     f1 = 0.5 * table.L1
     return table.z_rise + 1j * np.exp(1j * f1) - 1j * np.exp(1j * (th - f1)) + np.exp(1j * th) * np.conj(table.z_rise)
 
 
-def dip_pair(table: PoseTable, p: complex, th: float, word: str) -> list:
+def dip_pair(table: PoseTable, p: complex, th: float, word: str) -> list[Candidate]:
     """Candidates (length, word, elements) of the dip-joined pair for LSL/RSR.
 
     The total turning is the goal heading mod 2 pi, or one more full turn (long
@@ -125,7 +134,9 @@ def dip_pair(table: PoseTable, p: complex, th: float, word: str) -> list:
     return dip_pair_many(table, np.array([p]), np.array([th]), word)[0]
 
 
-def _illinois(f, a, b, fa, fb):
+def _illinois(
+    f: Callable[[np.ndarray, np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray, fa: np.ndarray, fb: np.ndarray
+) -> np.ndarray:
     """Roots in brackets [a, b] (fa fb <= 0, 1-D arrays), all together: regula falsi, Illinois."""
     a, b, fa, fb = a.copy(), b.copy(), fa.copy(), fb.copy()
     live = (fa != 0.0) & (fb != 0.0) & (np.abs(b - a) > XTOL)
@@ -154,7 +165,7 @@ def _illinois(f, a, b, fa, fb):
     return np.where(fa == 0.0, a, b)
 
 
-def _lagrange(grid, vals, j, x):
+def _lagrange(grid: np.ndarray, vals: np.ndarray, j: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The cubic through the table's nodes j - 1 .. j + 2 (shifted inside the table) at x in
     [grid[j], grid[j + 1]], and its slope: per bracket, vectorised."""
     k = np.minimum(np.maximum(j - 1, 0), grid.size - 4)
@@ -172,7 +183,16 @@ def _lagrange(grid, vals, j, x):
     return b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3, (d0 * y0 + d1 * y1 + d2 * y2 + d3 * y3) / hstep
 
 
-def _roots(table: PoseTable, grid, cdg, hg, R2, j, fa, fb):
+def _roots(
+    table: PoseTable,
+    grid: np.ndarray,
+    cdg: np.ndarray,
+    hg: np.ndarray,
+    R2: np.ndarray,
+    j: np.ndarray,
+    fa: np.ndarray,
+    fb: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Roots s in the brackets [grid[j], grid[j + 1]] of |G|^2 = R2, and the dip's chord and
     heading at them (by direct quadrature).
 
@@ -182,13 +202,13 @@ def _roots(table: PoseTable, grid, cdg, hg, R2, j, fa, fb):
     POLISH_TOL of a root (a kink of the length law inside it) is solved as before, by regula
     falsi on direct quadrature."""
 
-    def f_cubic(x, i):
+    def f_cubic(x: np.ndarray, i: np.ndarray) -> np.ndarray:
         cd, _ = _lagrange(grid, cdg, j[i], x)
         h, _ = _lagrange(grid, hg, j[i], x)
         g = _g(cd, h)
         return g.real**2 + g.imag**2 - R2[i]
 
-    def f_exact(x, i):
+    def f_exact(x: np.ndarray, i: np.ndarray) -> np.ndarray:
         cd, h, _ = _dip_exact(table, 1.0 - x * x)
         g = _g(cd, h)
         return g.real**2 + g.imag**2 - R2[i]
@@ -216,7 +236,9 @@ def _roots(table: PoseTable, grid, cdg, hg, R2, j, fa, fb):
     return x1, cd1, h1
 
 
-def dip_pair_many(table: PoseTable, P, TH, word, budget=None) -> list:
+def dip_pair_many(
+    table: PoseTable, P: ArrayLike, TH: ArrayLike, word: str | Sequence[str], budget: np.ndarray | None = None
+) -> list[list[Candidate]]:
     """:func:`dip_pair` for many queries at once (all brackets together); ``word`` one word
     ("LSL" or "RSR") or one per query (both words' queries in one run: its fixed cost once).
 
@@ -226,7 +248,7 @@ def dip_pair_many(table: PoseTable, P, TH, word, budget=None) -> list:
     longer than it returned."""
     P = np.asarray(P, dtype=complex).ravel()
     TH = np.asarray(TH, dtype=float).ravel()
-    out = [[] for _ in range(P.size)]
+    out: list[list[Candidate]] = [[] for _ in range(P.size)]
     words = [word] * P.size if isinstance(word, str) else list(word)
     use = np.array([w in DIP_WORDS for w in words], dtype=bool)
     if table.L1 > MAX_L1 or P.size == 0 or not use.any():
@@ -289,7 +311,9 @@ def dip_pair_many(table: PoseTable, P, TH, word, budget=None) -> list:
     return out
 
 
-def dip_pieces(table: PoseTable, s1: float, t1: float, A: float, t2: float, k_max: float):
+def dip_pieces(
+    table: PoseTable, s1: float, t1: float, A: float, t2: float, k_max: float
+) -> tuple[list[tuple], tuple[float, ...], tuple[float, ...]]:
     """Pieces (m, 1/m), the two turns' signed angles (rad) and lengths (m)."""
     k = k_max
     L1 = table.L1 / k

@@ -27,6 +27,7 @@ import math
 
 from .. import dubins as _dub
 from ..geometry.pose_table import PoseTable
+from .candidates import Candidate
 from .csc_words import closed_form_root
 
 __all__ = ["csc_far_word", "FAR_FACTOR"]
@@ -52,7 +53,9 @@ def _dubins_first_arc(p: complex, th: float, word: str) -> float | None:
     return None if sol is None else sol[0]
 
 
-def _wg(table: PoseTable, p: complex, s1, s2, base, slope, t):
+def _wg(
+    table: PoseTable, p: complex, s1: float, s2: float, base: float, slope: float, t: float
+) -> tuple[complex, float, float]:
     """(w, dg/dt, q) at t: the residual, the derivative of its imaginary part.
 
     Four trigonometric calls: cos and sin of t/2 and q/2 give exp(-i s1 t/2), its
@@ -71,7 +74,7 @@ def _wg(table: PoseTable, p: complex, s1, s2, base, slope, t):
     return w, dw.imag, q
 
 
-def csc_far_word(table: PoseTable, p: complex, th: float, word: str):
+def csc_far_word(table: PoseTable, p: complex, th: float, word: str) -> Candidate | None:
     """(length, word, elements) of the valid root next to the Dubins solution, or None.
 
     None when Newton from the Dubins first arc leaves the sub-interval on which q(t)
@@ -108,7 +111,17 @@ def _sub_interval(base: float, slope: float) -> tuple[float, float]:
     return max(0.0, min(a, b)), min(TWO_PI, max(a, b))
 
 
-def _across_a_wrap(table, p, s1, s2, base0, slope, t0, base, word):
+def _across_a_wrap(
+    table: PoseTable,
+    p: complex,
+    s1: float,
+    s2: float,
+    base0: float,
+    slope: float,
+    t0: float,
+    base: float,
+    word: str,
+) -> Candidate | None:
     """The root next to the Dubins arc but across a wrap: of q (a neighbouring sub-interval of
     t) or of t itself (the Dubins arc next to 0 and the root next to 2 pi, or the reverse).
 
@@ -137,7 +150,9 @@ def _across_a_wrap(table, p, s1, s2, base0, slope, t0, base, word):
     return None
 
 
-def _newton(table, p, s1, s2, base, slope, t, lo, hi):
+def _newton(
+    table: PoseTable, p: complex, s1: float, s2: float, base: float, slope: float, t: float, lo: float, hi: float
+) -> float | None:
     """Plain Newton from the Dubins arc; None unless it converges inside [lo, hi]."""
     for _ in range(NEWTON_ITERS):
         w, dg, _ = _wg(table, p, s1, s2, base, slope, t)
@@ -152,7 +167,7 @@ def _newton(table, p, s1, s2, base, slope, t, lo, hi):
     return None
 
 
-def large_candidate(table, p: complex, root, word):
+def large_candidate(table: PoseTable, p: complex, root: tuple[float, float, float], word: str) -> Candidate | None:
     """(length, word, elements) of a closed-form root (t, q, l) with both turns large, or None
     where its straight is below -LINE_TOL * max(1, |p|) (:func:`_candidate`'s test; the
     residual is the closed form's, zero to round-off: both turns end on their circles)."""
@@ -164,7 +179,9 @@ def large_candidate(table, p: complex, root, word):
     return (table.L1 + t) + l + (table.L1 + q), word, (("T", s1 * t), ("S", l), ("T", s2 * q))
 
 
-def _candidate(table, p, s1, s2, base, slope, t, word):
+def _candidate(
+    table: PoseTable, p: complex, s1: float, s2: float, base: float, slope: float, t: float, word: str
+) -> Candidate | None:
     w, _, q = _wg(table, p, s1, s2, base, slope, t)
     scale = max(1.0, abs(p))
     if abs(w.imag) > 1e-10 * scale or w.real < -LINE_TOL * scale or not (0.0 <= q <= TWO_PI):

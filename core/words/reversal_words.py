@@ -14,18 +14,22 @@ reversal, both integrated once in the pose table), so the end position is a
 closed form in the arcs.  The arcs lie on unit circles and a reversal is a
 rigid piece, so the middle circle's centre is at a fixed distance from the
 other two: the roots are the (at most two) intersections of two circles, in
-closed form, as for the Dubins CCC words (:func:`reversal_ccc_many`).  When the acceleration bound binds, L(2) < 2 L(1) and these
-words are shorter than turns joined at zero curvature; when only the rate
+closed form, as for the Dubins CCC words (:func:`reversal_ccc_many`).  When the
+acceleration bound binds, L(2) < 2 L(1) and these words are shorter than turns
+joined at zero curvature; when only the rate
 bound binds they have the same transition lengths and differ in shape.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..geometry.pose_table import PoseTable
+from .candidates import Candidate
 
 __all__ = ["reversal_ccc", "reversal_ccc_many", "reversal_pieces"]
 
@@ -35,7 +39,7 @@ SAME_ROOT = 1e-9  # rad: two roots closer than this in both arcs are one
 WRAP_TOL = 1e-12  # rad: an arc within this of 2 pi is a zero arc
 
 
-def _pos(table: PoseTable, th, t1, t2):
+def _pos(table: PoseTable, th: np.ndarray, t1: np.ndarray, t2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """End position (complex, unmirrored L R L) and theta3 for arcs t1, t2.
 
     The heading after the fall is th (mod 2 pi) and the one before the third arc
@@ -57,12 +61,14 @@ def _pos(table: PoseTable, th, t1, t2):
     return z, t3
 
 
-def reversal_ccc(table: PoseTable, p: complex, th: float, word: str) -> list:
+def reversal_ccc(table: PoseTable, p: complex, th: float, word: str) -> list[Candidate]:
     """Candidates (length, word, elements) of ``word`` ("LRL" or "RLR") with reversals."""
     return reversal_ccc_many(table, np.array([p]), np.array([th]), word)[0]
 
 
-def reversal_ccc_many(table: PoseTable, P, TH, word: str, budget=None) -> list:
+def reversal_ccc_many(
+    table: PoseTable, P: ArrayLike, TH: ArrayLike, word: str, budget: ArrayLike | None = None
+) -> list[list[Candidate]]:
     """:func:`reversal_ccc` for many queries at once, in closed form; with ``budget`` (per
     query, normalised length), only the candidates within it.
 
@@ -79,7 +85,7 @@ def reversal_ccc_many(table: PoseTable, P, TH, word: str, budget=None) -> list:
     P = np.asarray(P, dtype=complex).ravel()
     TH = np.asarray(TH, dtype=float).ravel()
     n = P.size
-    out = [[] for _ in range(n)]
+    out: list[list[Candidate]] = [[] for _ in range(n)]
     if n == 0:
         return out
     s1 = 1.0 if word[0] == "L" else -1.0
@@ -131,7 +137,9 @@ def reversal_ccc_many(table: PoseTable, P, TH, word: str, budget=None) -> list:
     return out
 
 
-def reversal_pieces(table: PoseTable, s1: float, arcs, k_max: float):
+def reversal_pieces(
+    table: PoseTable, s1: float, arcs: Sequence[float], k_max: float
+) -> tuple[list[tuple], tuple[float, ...], tuple[float, ...]]:
     """Pieces (m, 1/m), signed turn angles (rad) and turn lengths (m) of a reversal CCC.
 
     Each turn is counted to the middle of the reversals that bound it.

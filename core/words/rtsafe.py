@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
 __all__ = ["rtsafe"]
+
+#: ``f_df(x, i)``: f and df/dx at x for the brackets of index array i.
+FDf = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 #: Up to this many brackets the bookkeeping runs in plain Python (the same operations, so the
 #: same roots to the bit); f_df is still called with arrays.
@@ -17,13 +21,15 @@ FEW_BRACKETS = 24
 STALL_STEP = 1e-12
 
 
-def rtsafe(f_df, a, b, fa, fb, iters: int, xtol: float):
+def rtsafe(
+    f_df: FDf, a: np.ndarray, b: np.ndarray, fa: np.ndarray, fb: np.ndarray, iters: int, xtol: float
+) -> np.ndarray:
     """Roots in brackets [a, b] (1-D arrays, f(a) f(b) <= 0), all together.
 
     Newton safeguarded by bisection (Numerical Recipes' rtsafe): every bracket takes
     the same steps, at most ``iters``, until its step is below ``xtol``, f is 0
-    exactly or it stalls at round-off (STALL_STEP); ``f_df(x, i)`` gives f and df/dx at x for the brackets of index array i
-    (only the live ones are evaluated).  Returns the roots.
+    exactly or it stalls at round-off (STALL_STEP); ``f_df(x, i)`` gives f and df/dx at x
+    for the brackets of index array i (only the live ones are evaluated).  Returns the roots.
     """
     if a.size <= FEW_BRACKETS:
         return _rtsafe_few(f_df, a, b, fa, fb, iters, xtol)
@@ -82,7 +88,9 @@ def _div(f: float, df: float) -> float:
     return math.copysign(math.inf, f) * math.copysign(1.0, df)
 
 
-def _rtsafe_few(f_df, a, b, fa, fb, iters: int, xtol: float):
+def _rtsafe_few(
+    f_df: FDf, a: np.ndarray, b: np.ndarray, fa: np.ndarray, fb: np.ndarray, iters: int, xtol: float
+) -> np.ndarray:
     """:func:`rtsafe` for a few brackets: the same steps, element by element in plain Python."""
     a, b, fa, fb = a.tolist(), b.tolist(), fa.tolist(), fb.tolist()
     n = len(a)
