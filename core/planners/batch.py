@@ -21,12 +21,15 @@ results agree with it to round-off.
 from __future__ import annotations
 
 import math
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import CoreError
 from ..geometry.pose_table import PoseTable
+from ..words.candidates import Candidate
 from ..words.csc_newton import S1 as _S1
 from ..words.csc_newton import S2 as _S2
 from ..words.csc_newton import newton_csc
@@ -64,10 +67,10 @@ class BatchResult:
     l: np.ndarray
     q: np.ndarray
     vector: np.ndarray
-    scalar: dict
+    scalar: dict[int, Candidate | CoreError]
     k_max: float
 
-    def elements(self, i: int):
+    def elements(self, i: int) -> Candidate | CoreError:
         """(length m, word, normalised elements) of query i, or its CoreError."""
         if not self.vector[i]:
             return self.scalar[i]
@@ -80,7 +83,7 @@ class BatchResult:
         )
 
 
-def _normalise(starts: np.ndarray, goals: np.ndarray, k: float):
+def _normalise(starts: np.ndarray, goals: np.ndarray, k: float) -> tuple[np.ndarray, np.ndarray]:
     dx, dy = goals[:, 0] - starts[:, 0], goals[:, 1] - starts[:, 1]
     c, s = np.cos(starts[:, 2]), np.sin(starts[:, 2])
     p = k * ((c * dx + s * dy) + 1j * (-s * dx + c * dy))
@@ -88,7 +91,7 @@ def _normalise(starts: np.ndarray, goals: np.ndarray, k: float):
     return p, th
 
 
-def _choose(lens, ok, cols):
+def _choose(lens: np.ndarray, ok: np.ndarray, cols: Sequence[int] | np.ndarray) -> np.ndarray:
     """Per row of (n, 4) CSC lengths, the column (into CSC_WORDS) that
     ``core.planners.two_pose.best_candidate`` picks among the valid ones of ``cols``: the shortest,
     and where another is within 2e-12 of it, the scalar solver's rank (length rounded by
@@ -106,14 +109,25 @@ def _choose(lens, ok, cols):
     return cols[best]
 
 
-def _put(ok, lens, tt, ll, qq, r, col, cand) -> None:
+def _put(
+    ok: np.ndarray,
+    lens: np.ndarray,
+    tt: np.ndarray,
+    ll: np.ndarray,
+    qq: np.ndarray,
+    r: int,
+    col: int,
+    cand: Candidate,
+) -> None:
     """Store a scalar candidate (length, word, elements) of a CSC word in the Newton arrays."""
     ok[r, col] = True
     lens[r, col] = cand[0]
     tt[r, col], ll[r, col], qq[r, col] = abs(cand[2][0][1]), cand[2][1][1], abs(cand[2][2][1])
 
 
-def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
+def solve_batch(
+    table: PoseTable, starts: ArrayLike, goals: ArrayLike, words: Collection[str] | None = None
+) -> BatchResult:
     """Solve N queries (arrays (N, 3) of x m, y m, heading rad) with one shape."""
     starts = np.asarray(starts, dtype=float).reshape(-1, 3)
     goals = np.asarray(goals, dtype=float).reshape(-1, 3)
@@ -183,14 +197,14 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
         length[gi] = lens[r, sel][good] / k
         t[gi], l[gi], q[gi] = tt[r, sel][good], ll[r, sel][good], qq[r, sel][good]
         vector[gi] = True
-    scalar = {}
+    scalar: dict[int, Candidate | CoreError] = {}
     if near_ok:
         # every near query at once (core.planners.near); the scalar solver calls the same code with one
         idx = np.nonzero(near)[0]
         for i, best in zip(idx.tolist(), near_best(table, p[idx], th[idx], allowed_all, newton_near)):
             if best is not None:
                 scalar[i] = (best[0] / k, best[1], best[2])
-    for i in np.nonzero(~vector)[0]:
+    for i in np.nonzero(~vector)[0].tolist():
         if int(i) in scalar:
             continue
         try:
@@ -200,7 +214,9 @@ def solve_batch(table: PoseTable, starts, goals, words=None) -> BatchResult:
     return BatchResult(word, length, t, l, q, vector, scalar, k)
 
 
-def solve_many(table: PoseTable, starts, goals, words=None) -> list:
+def solve_many(
+    table: PoseTable, starts: ArrayLike, goals: ArrayLike, words: Collection[str] | None = None
+) -> list[Candidate | CoreError]:
     """Per query (length m, word, elements) -- as best_elements returns -- or a CoreError."""
     starts = np.asarray(starts, dtype=float).reshape(-1, 3)
     goals = np.asarray(goals, dtype=float).reshape(-1, 3)

@@ -53,10 +53,14 @@ word on the grid and solves every CCC target: it lists every candidate.
 from __future__ import annotations
 
 import math
+from collections.abc import Collection, Iterable, Sequence
+from typing import cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..geometry.pose_table import PoseTable
+from ..words.candidates import Candidate
 from ..words.ccc_newton import ROOT_TOL
 from ..words.csc_tiny import tiny_csc_roots
 from ..words.rtsafe import rtsafe
@@ -90,16 +94,31 @@ PRUNED_CHUNK = 512
 #: which a single query should not wait for.
 JOINT_MIN_TARGETS = 64
 
+#: Roots as arrays: (query, word index, length, then the three signed elements' numbers).
+_Roots = tuple[np.ndarray, ...]
 
-def _queries(P, TH, words):
+
+def _queries(
+    P: ArrayLike, TH: ArrayLike, words: Iterable[str]
+) -> tuple[np.ndarray, np.ndarray, list[str], list[list[Candidate]]]:
     """Goals as 1-D arrays (complex, rad), the words as a list, and one empty list per query."""
     P = np.asarray(P, dtype=complex).ravel()
     TH = np.asarray(TH, dtype=float).ravel()
-    return P, TH, list(words), [[] for _ in range(P.size)]
+    out: list[list[Candidate]] = [[] for _ in range(P.size)]
+    return P, TH, list(words), out
 
 
 # -- CSC ---------------------------------------------------------------------------------
-def _w_dg(table: PoseTable, P, s1, s2, qb, slope, t, deriv: bool = True):
+def _w_dg(
+    table: PoseTable,
+    P: np.ndarray,
+    s1: np.ndarray,
+    s2: np.ndarray,
+    qb: np.ndarray,
+    slope: np.ndarray,
+    t: np.ndarray,
+    deriv: bool = True,
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
     """Residual w, dg/dt (None unless ``deriv``) and q at t; q = clip(qb + slope t, 0, 2pi)
     (all arrays broadcast)."""
     q = np.minimum(np.maximum(qb + slope * t, 0.0), TWO_PI)
@@ -107,12 +126,21 @@ def _w_dg(table: PoseTable, P, s1, s2, qb, slope, t, deriv: bool = True):
     return w, dg, q
 
 
-def _w_tq(table: PoseTable, P, s1, s2, t, q):
+def _w_tq(table: PoseTable, P: np.ndarray, s1: np.ndarray, s2: np.ndarray, t: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Residual w of turns t and q (1-D arrays of one length)."""
     return _w_at(table, P, s1, s2, None, t, q, False)[0]
 
 
-def _w_at(table: PoseTable, P, s1, s2, slope, t, q, deriv: bool):
+def _w_at(
+    table: PoseTable,
+    P: np.ndarray,
+    s1: np.ndarray,
+    s2: np.ndarray,
+    slope: np.ndarray | None,
+    t: np.ndarray,
+    q: np.ndarray,
+    deriv: bool,
+) -> tuple[np.ndarray, np.ndarray | None]:
     """(w, dg/dt or None) of turns t and q(t), dq/dt = slope."""
     e1 = np.exp(-0.5j * s1 * t)
     e0 = e1 * e1
@@ -122,7 +150,10 @@ def _w_at(table: PoseTable, P, s1, s2, slope, t, q, deriv: bool):
     if not (np.shape(t) == e1.shape == shape == e2.shape):  # else no broadcast is needed
         shape = np.broadcast_shapes(np.shape(t), e1.shape, shape, e2.shape)
     n = math.prod(shape)
-    flat = lambda a: a.ravel() if isinstance(a, np.ndarray) and a.shape == shape else np.broadcast_to(a, shape).ravel()
+
+    def flat(a: ArrayLike) -> np.ndarray:
+        return a.ravel() if isinstance(a, np.ndarray) and a.shape == shape else np.broadcast_to(a, shape).ravel()
+
     args = (
         np.concatenate((flat(t), flat(q))),
         np.concatenate((flat(e1.real), flat(e2.real))),
@@ -134,24 +165,36 @@ def _w_at(table: PoseTable, P, s1, s2, slope, t, q, deriv: bool):
     c, d = table.chord_cs(*args)
     c1, d1, c2, d2 = c[:n].reshape(shape), d[:n].reshape(shape), c[n:].reshape(shape), d[n:].reshape(shape)
     w = e0 * P - c1 * e1 - c2 * e2
+    slope = cast(np.ndarray, slope)  # deriv: the caller gives dq/dt
     dw = (-1j * s1) * e0 * P - (d1 - 0.5j * s1 * c1) * e1 - slope * (d2 + 0.5j * s2 * c2) * e2
     return w, dw.imag
 
 
-def _rtsafe(table, P, s1, s2, qb, slope, a, b, ga, gb):
+def _rtsafe(
+    table: PoseTable,
+    P: np.ndarray,
+    s1: np.ndarray,
+    s2: np.ndarray,
+    qb: np.ndarray,
+    slope: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    ga: np.ndarray,
+    gb: np.ndarray,
+) -> np.ndarray:
     """Roots in brackets [a, b] with g(a) g(b) < 0 (1-D arrays), all brackets together."""
 
-    def g_dg(t, i):
+    def g_dg(t: np.ndarray, i: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if i.size == P.size:  # every bracket: the arrays as they are
             w, dg, _ = _w_dg(table, P, s1, s2, qb, slope, t)
         else:
             w, dg, _ = _w_dg(table, P[i], s1[i], s2[i], qb[i], slope[i], t)
-        return w.imag, dg
+        return w.imag, cast(np.ndarray, dg)  # deriv=True: dg is an array
 
     return rtsafe(g_dg, a, b, ga, gb, CSC_ITERS, XTOL)
 
 
-def _csc_grid_turn1(table: PoseTable, m: int):
+def _csc_grid_turn1(table: PoseTable, m: int) -> tuple[np.ndarray, ...]:
     """First turn's end (chord times exp(-i s1 t/2)), exp(-i s1 t) and exp(-i s1 t/2) on the
     first m + 1 uniform CSC nodes, rows s1 = +1 and s1 = -1: the same for every query (cached
     on the table)."""
@@ -168,7 +211,19 @@ def _csc_grid_turn1(table: PoseTable, m: int):
     return tuple(a[:, : m + 1] for a in cached)
 
 
-def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
+def _grid_g(
+    table: PoseTable,
+    P: np.ndarray,
+    s1: np.ndarray,
+    s2: np.ndarray,
+    slope: np.ndarray,
+    base: np.ndarray,
+    tw: np.ndarray,
+    kw: np.ndarray,
+    u: np.ndarray,
+    j: np.ndarray,
+    jj: np.ndarray,
+) -> np.ndarray:
     """g = Im w on the grid of every (query, word), laid out as in :func:`_grid_roots`.
 
     On the uniform nodes the first turn does not depend on the query (its chord and
@@ -216,7 +271,9 @@ def _grid_g(table, P, s1, s2, slope, base, tw, kw, u, j, jj):
     return np.where(j == k + 1, g_w[..., 1:], G)
 
 
-def _grid_roots(table: PoseTable, P, TH, s1w, s2w, m: int):
+def _grid_roots(
+    table: PoseTable, P: np.ndarray, TH: np.ndarray, s1w: np.ndarray, s2w: np.ndarray, m: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Roots with a first turn t in [0, u_m] (the first m of the CSC_GRID uniform intervals of
     [0, 2pi]) of the CSC words of signs s1w, s2w (arrays (W,)) for the goals P, TH (arrays
     (n, W): a goal per query and word): grid brackets, then safeguarded Newton.  Returns
@@ -272,14 +329,14 @@ def _grid_roots(table: PoseTable, P, TH, s1w, s2w, m: int):
     return q_idx, w_idx, t_all, q_all
 
 
-def _pattern_cells(table: PoseTable):
+def _pattern_cells(table: PoseTable) -> int | None:
     """Uniform CSC cells that cover the small turns [0, L1] with one cell to spare, or None
     where two such grids (one per turn) would cost about as much as the whole grid."""
     m = math.ceil(table.L1 / (TWO_PI / CSC_GRID)) + 1
     return m if 2 * (m + 3) < CSC_GRID + 3 else None
 
 
-def csc_candidates(table: PoseTable, P, TH, words) -> list:
+def csc_candidates(table: PoseTable, P: ArrayLike, TH: ArrayLike, words: Iterable[str]) -> list[list[Candidate]]:
     """CSC candidates (length, word, elements) of every query: a list per query.
 
     ``P`` complex goal positions and ``TH`` goal headings in [0, 2pi) of the
@@ -298,7 +355,7 @@ def csc_candidates(table: PoseTable, P, TH, words) -> list:
     return out
 
 
-def _csc_roots(table: PoseTable, P, TH, words):
+def _csc_roots(table: PoseTable, P: np.ndarray, TH: np.ndarray, words: Sequence[str]) -> _Roots:
     """The roots of :func:`csc_candidates` as arrays, in its order: (query, word index, length,
     signed first turn, straight, signed second turn)."""
     from ..words.csc_words import large_csc_roots
@@ -337,7 +394,9 @@ def _csc_roots(table: PoseTable, P, TH, words):
     return _checked(table, P, q_idx, w_idx, t_all, q_all, s1w, s2w, True)
 
 
-def _csc_roots_scalar(table: PoseTable, P, TH, words):
+def _csc_roots_scalar(
+    table: PoseTable, P: np.ndarray, TH: np.ndarray, words: Sequence[str]
+) -> tuple[np.ndarray, list[_Roots]]:
     """(ok, [roots]) of :func:`_csc_roots_newton` for a few queries: each pair by
     core.words.fast_csc.csc_far_word (the same Newton in plain Python, without the fixed cost of the
     vectorised run's numpy calls, about 0.5 ms)."""
@@ -360,7 +419,9 @@ def _csc_roots_scalar(table: PoseTable, P, TH, words):
     ]
 
 
-def _csc_pair_roots(table: PoseTable, P, TH, words, qi, wi):
+def _csc_pair_roots(
+    table: PoseTable, P: np.ndarray, TH: np.ndarray, words: Sequence[str], qi: np.ndarray, wi: np.ndarray
+) -> _Roots:
     """:func:`_csc_roots` of the (query qi, word wi) pairs only (arrays of indices into P, TH and
     ``words``): each pair is a column of one grid, so a pair costs what it costs there."""
     from ..words.csc_words import large_csc_roots
@@ -387,7 +448,17 @@ def _csc_pair_roots(table: PoseTable, P, TH, words, qi, wi):
     return _checked(table, P, qi[c], wi[c], t_all, q_all, s1w, s2w, True)
 
 
-def _checked(table: PoseTable, P, q_idx, w_idx, t_all, q_all, s1w, s2w, dedup: bool):
+def _checked(
+    table: PoseTable,
+    P: np.ndarray,
+    q_idx: np.ndarray,
+    w_idx: np.ndarray,
+    t_all: np.ndarray,
+    q_all: np.ndarray,
+    s1w: np.ndarray,
+    s2w: np.ndarray,
+    dedup: bool,
+) -> _Roots:
     """The roots (query, word index, t, q unsigned) that pass the pose table's residual check,
     as :func:`_csc_roots` returns them: in the scalar solver's order, one root found by two
     patterns (``dedup``) kept once."""
@@ -418,7 +489,9 @@ _NO_ROOTS = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)) + (np.zer
 _CSC_COLUMNS = ("LSL", "RSR", "LSR", "RSL")  # core.words.csc_newton's columns (planner.CSC_WORDS)
 
 
-def _csc_roots_newton(table: PoseTable, P, TH, words, newton=None):
+def _csc_roots_newton(
+    table: PoseTable, P: np.ndarray, TH: np.ndarray, words: Sequence[str], newton: Sequence[np.ndarray] | None = None
+) -> _Roots:
     """The roots of :func:`_csc_roots` as near_best takes them: each (query, word) pair from
     core.words.csc_newton (Newton from the large-turn model, checked), and only the pairs where that
     finds no root from the grid.  A CSC word of a near query has at most one root (none with
@@ -447,13 +520,13 @@ def _csc_roots_newton(table: PoseTable, P, TH, words, newton=None):
 _ELEMENTS = {"TST": ("T", "S", "T"), "TTT": ("T", "T", "T")}
 
 
-def _candidate(words, kinds, wi, ln, a, b, c):
+def _candidate(words: Sequence[str], kinds: str, wi: int, ln: float, a: float, b: float, c: float) -> Candidate:
     """One candidate (length, word, elements) from a root of :func:`_csc_roots` or :func:`_ccc_roots`."""
     k = _ELEMENTS[kinds]
     return (ln, words[wi], ((k[0], a), (k[1], b), (k[2], c)))
 
 
-def _append(out, words, roots, kinds) -> None:
+def _append(out: list[list[Candidate]], words: Sequence[str], roots: _Roots, kinds: str) -> None:
     """Append the roots (arrays, in order) to the candidate lists ``out`` of their queries."""
     k0, k1, k2 = _ELEMENTS[kinds]
     qi, wi, ln, a, b, c = roots
@@ -462,7 +535,9 @@ def _append(out, words, roots, kinds) -> None:
 
 
 # -- CCC ---------------------------------------------------------------------------------
-def ccc_targets(table: PoseTable, Q, B, scale, budget=None):
+def ccc_targets(
+    table: PoseTable, Q: ArrayLike, B: ArrayLike, scale: ArrayLike, budget: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Checked zero-junction L R L roots (target, d1, d2, d3) of targets Q with heading sum B:
     :func:`core.words.ccc_words.ccc_roots` (by turn pattern; with ``budget``, per target, the patterns
     without a root within it are not solved)."""
@@ -471,7 +546,9 @@ def ccc_targets(table: PoseTable, Q, B, scale, budget=None):
     return ccc_roots(table, Q, B, scale, budget)
 
 
-def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 256) -> list:
+def ccc_candidates(
+    table: PoseTable, P: ArrayLike, TH: ArrayLike, words: Iterable[str], chunk: int = 256
+) -> list[list[Candidate]]:
     """CCC candidates (zero-curvature junctions) of every query: a list per query.
 
     The roots come from :func:`ccc_targets`, ``chunk`` queries at a time (memory);
@@ -482,7 +559,14 @@ def ccc_candidates(table: PoseTable, P, TH, words, chunk: int = 256) -> list:
     return out
 
 
-def _ccc_roots(table: PoseTable, P, TH, words, chunk: int = 256, budget=None):
+def _ccc_roots(
+    table: PoseTable,
+    P: np.ndarray,
+    TH: np.ndarray,
+    words: Sequence[str],
+    chunk: int = 256,
+    budget: np.ndarray | None = None,
+) -> _Roots:
     """The roots of :func:`ccc_candidates` as arrays, in its order: (query, word index, length,
     signed turns d1, -d2, d3).  With ``budget`` (per query, normalised length), the (query,
     word) targets that :func:`core.words.ccc_bounds.out_of_reach` shows to have no root within it are
@@ -527,7 +611,7 @@ def _ccc_roots(table: PoseTable, P, TH, words, chunk: int = 256, budget=None):
     return tuple(np.concatenate(a) for a in zip(*parts))
 
 
-def _first_of_each_root(t, d1, d2):
+def _first_of_each_root(t: np.ndarray, d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
     """Indices of the roots (sorted by target t) not within SAME_ROOT in both turns of an earlier
     root of their target: one root found from several seeds or patterns is kept once."""
     n = t.size
@@ -540,7 +624,7 @@ def _first_of_each_root(t, d1, d2):
 
 
 # -- all words ---------------------------------------------------------------------------
-def near_candidates(table: PoseTable, P, TH, words) -> list:
+def near_candidates(table: PoseTable, P: ArrayLike, TH: ArrayLike, words: Collection[str]) -> list[list[Candidate]]:
     """Candidates of every near query (a list per query), as the single-query planner finds them.
 
     CSC and zero-junction CCC words for all queries at once; a same-direction CSC
@@ -552,7 +636,7 @@ def near_candidates(table: PoseTable, P, TH, words) -> list:
     the CSC candidates, then the CCC ones, the dip pairs and the reversal words.
     """
     P, TH, parts, extras = _near_roots(table, P, TH, words)
-    out = [[] for _ in range(P.size)]
+    out: list[list[Candidate]] = [[] for _ in range(P.size)]
     for names, roots, kinds in parts:
         _append(out, names, roots, kinds)
     for mine, more in zip(out, extras):
@@ -560,17 +644,25 @@ def near_candidates(table: PoseTable, P, TH, words) -> list:
     return out
 
 
-def near_best(table: PoseTable, P, TH, words, newton=None) -> list:
+def near_best(
+    table: PoseTable,
+    P: ArrayLike,
+    TH: ArrayLike,
+    words: Collection[str],
+    newton: Sequence[np.ndarray] | None = None,
+) -> list[Candidate | None]:
     """The chosen candidate of every near query, ``core.planners.two_pose.best_candidate`` of its
     :func:`near_candidates` list (None where that is empty), without building the others:
-    a batch's near queries have about 25 candidates each, and building them as tuples
-    took about a fifth of the solve.  ``newton``: the queries' core.words.csc_newton.newton_csc
+    a batch's near queries have about 25 candidates each, and building them all as tuples
+    would take about a fifth of the solve.  ``newton``: the queries' core.words.csc_newton.newton_csc
     arrays when the caller has them (core.planners.batch runs it once for far and near queries)."""
     P, TH, parts, extras = _near_roots(table, P, TH, words, prune=True, newton=newton)
     return _select(P.size, parts, extras)
 
 
-def _select(n: int, parts, extras) -> list:
+def _select(
+    n: int, parts: Sequence[tuple[Sequence[str], _Roots, str]], extras: Sequence[Sequence[Candidate]]
+) -> list[Candidate | None]:
     """best_candidate of each query's candidates: the roots of ``parts`` (arrays, in list order)
     then ``extras`` (lists).  Only a query with more than one candidate within 2e-12 of its
     shortest (a tie of the rank's rounding possible) or with extras is ranked in Python."""
@@ -594,13 +686,13 @@ def _select(n: int, parts, extras) -> list:
     tie = sl <= shortest[sq] + 2e-12
     slow |= np.bincount(sq[tie], minlength=n) > 1
 
-    def candidate(k: int):
+    def candidate(k: int) -> Candidate:
         s = int(src[k])
         return _candidate(
             names[s], kinds[s], int(cat[1][k]), float(cat[2][k]), float(cat[3][k]), float(cat[4][k]), float(cat[5][k])
         )
 
-    out: list = [None] * n
+    out: list[Candidate | None] = [None] * n
     end = np.r_[start[1:], sq.size]
     first = {}
     for q, a, b in zip(sq[start].tolist(), start.tolist(), end.tolist()):
@@ -625,7 +717,14 @@ def _select(n: int, parts, extras) -> list:
     return out
 
 
-def _near_roots(table: PoseTable, P, TH, words, prune: bool = False, newton=None):
+def _near_roots(
+    table: PoseTable,
+    P: ArrayLike,
+    TH: ArrayLike,
+    words: Collection[str],
+    prune: bool = False,
+    newton: Sequence[np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray, list[tuple[list[str], _Roots, str]], list[list[Candidate]]]:
     """(P, TH, parts, extras) of :func:`near_candidates`: ``parts`` the CSC and the CCC roots as
     (words, roots, element kinds), ``extras`` per query the dip and reversal candidates.  With
     ``prune``, CCC targets that cannot beat the query's best CSC or dip candidate are not
@@ -639,7 +738,7 @@ def _near_roots(table: PoseTable, P, TH, words, prune: bool = False, newton=None
     csc = [w for w in words if w[1] == "S"]
     ccc = [w for w in words if w in ("LRL", "RLR")]
     roots_csc = _csc_roots_newton(table, P, TH, csc, newton) if prune else _csc_roots(table, P, TH, csc)
-    extras: list = [[] for _ in range(n)]
+    extras: list[list[Candidate]] = [[] for _ in range(n)]
     best = np.full(n, math.inf)
     np.minimum.at(best, roots_csc[0], roots_csc[2])
     # a same-direction word without a root (no straight of length >= 0 exists): try joining

@@ -29,13 +29,16 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Collection, Iterable, Iterator, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..dubins import DubinsPath, RouteResult, dubins_shortest
 from ..errors import InvalidInput, NoPath
 from ..geometry.pose_table import PoseTable
+from ..words.candidates import Candidate
 from ..words.fast_csc import FAR_FACTOR
 from ..world.clearance import Clearance, certified_clearance
 from ..world.polygons import World
@@ -43,7 +46,9 @@ from ..world.roadmap import Roadmap
 from . import near as _near
 from . import route as _route
 from . import two_pose as _pl
+from .route import RoutePlan
 from .route_midturn import plan_mid_turn
+from .two_pose import Plan
 
 __all__ = ["WorldPlan", "plan_in_world", "MAX_WORDS", "MARGINS", "REPAIRS", "METHODS"]
 
@@ -71,7 +76,7 @@ class WorldPlan:
     caller's), its certified ``clearance``, the ``method`` that found it, the ``via_points`` the
     planner added (m, in path order) and the routes it ``attempts``-ed."""
 
-    plan: object
+    plan: Plan | RoutePlan
     clearance: Clearance
     method: str
     via_points: tuple = ()
@@ -84,12 +89,12 @@ def _is_clear(c: Clearance, clearance: float) -> bool:
 
 def plan_in_world(
     table: PoseTable,
-    start,
-    goal,
+    start: Sequence[float],
+    goal: Sequence[float],
     world: World,
     clearance: float = 0.0,
-    via_points=(),
-    words=None,
+    via_points: Iterable[Iterable[float]] = (),
+    words: Collection[str] | None = None,
     deadline: float | None = None,
 ) -> WorldPlan:
     """The shortest path found that keeps ``clearance`` (m) from ``world`` (module docstring).
@@ -109,6 +114,7 @@ def plan_in_world(
     world.check_point(goal, "goal", clearance)
     for i, v in enumerate(vias):
         world.check_point(v, f"waypoints[{i}]", clearance)
+    plan: Plan | RoutePlan
     if vias:
         if words is not None:
             raise InvalidInput("words", "restricting words is only supported without waypoints")
@@ -126,7 +132,9 @@ def plan_in_world(
 
 
 # -- 2. other words ----------------------------------------------------------------------
-def _word_candidates(table: PoseTable, start, goal, words) -> list:
+def _word_candidates(
+    table: PoseTable, start: Sequence[float], goal: Sequence[float], words: Collection[str] | None
+) -> list[Candidate]:
     """Every candidate (length, word, elements) of the two poses the planner finds, shortest first."""
     k = table.tuning.k_max
     p, th = _pl._normalise(start, goal, k)
@@ -138,9 +146,17 @@ def _word_candidates(table: PoseTable, start, goal, words) -> list:
     return sorted(cands, key=lambda c: c[0])
 
 
-def _other_words(table, start, goal, world, clearance, words, chosen) -> WorldPlan | None:
+def _other_words(
+    table: PoseTable,
+    start: Sequence[float],
+    goal: Sequence[float],
+    world: World,
+    clearance: float,
+    words: Collection[str] | None,
+    chosen: str,
+) -> WorldPlan | None:
     tried = 0
-    for length, word, elems in _word_candidates(table, start, goal, words):
+    for _length, word, elems in _word_candidates(table, start, goal, words):
         if tried >= MAX_WORDS:
             break
         tried += 1
@@ -157,7 +173,7 @@ def _other_words(table, start, goal, world, clearance, words, chosen) -> WorldPl
 
 
 # -- 3. routes around the obstacles --------------------------------------------------------
-def _bisectors(points: np.ndarray, start, goal) -> list[float]:
+def _bisectors(points: np.ndarray, start: Sequence[float], goal: Sequence[float]) -> list[float]:
     """Heading at each interior point of a polyline: the bisector of its two edges."""
     out = []
     for i in range(1, points.shape[0] - 1):
@@ -167,7 +183,9 @@ def _bisectors(points: np.ndarray, start, goal) -> list[float]:
     return out
 
 
-def _smooth(table: PoseTable, start, goal, poly: np.ndarray, user: list[int]):
+def _smooth(
+    table: PoseTable, start: Sequence[float], goal: Sequence[float], poly: np.ndarray, user: list[int]
+) -> Iterator[tuple[RoutePlan, np.ndarray, list[int]]]:
     """The smooth route through the interior points of ``poly`` (start ... goal): mid-turn
     (seeded along the polyline, then by the Dubins route at the corners' bisectors); where it
     fails, the two nearest consecutive added corners are merged into their midpoint (at most
@@ -189,7 +207,16 @@ def _smooth(table: PoseTable, start, goal, poly: np.ndarray, user: list[int]):
     yield _zero_curvature(table, start, goal, first[0]), first[0], first[1]
 
 
-def _references(table, start, goal, poly):
+def _references(
+    table: PoseTable, start: Sequence[float], goal: Sequence[float], poly: np.ndarray
+) -> tuple[
+    list[tuple[float, ...]],
+    list[float],
+    RouteResult,
+    list[Sequence[float]],
+    list[int],
+    tuple[float, list[float], str],
+]:
     k = table.tuning.k_max
     vias = [tuple(map(float, v)) for v in poly[1:-1]]
     heads = _bisectors(poly, start, goal)
@@ -202,7 +229,7 @@ def _references(table, start, goal, poly):
     return vias, heads, ref, free, node_of, reference
 
 
-def _mid_turn(table, start, goal, poly):
+def _mid_turn(table: PoseTable, start: Sequence[float], goal: Sequence[float], poly: np.ndarray) -> RoutePlan | None:
     k = table.tuning.k_max
     vias, heads, ref, free, node_of, reference = _references(table, start, goal, poly)
     if len(free) != len(vias):
@@ -217,14 +244,14 @@ def _mid_turn(table, start, goal, poly):
     return None
 
 
-def _zero_curvature(table, start, goal, poly):
+def _zero_curvature(table: PoseTable, start: Sequence[float], goal: Sequence[float], poly: np.ndarray) -> RoutePlan:
     k = table.tuning.k_max
     vias, heads, ref, free, node_of, reference = _references(table, start, goal, poly)
     h0 = [heads[node_of.index(j)] for j in range(len(free))]
     return _route._zero_curvature_plan(table, start, free, goal, node_of, h0, False, k, reference)
 
 
-def _merge_nearest(poly: np.ndarray, user: list[int]):
+def _merge_nearest(poly: np.ndarray, user: list[int]) -> tuple[np.ndarray, list[int]] | None:
     """``poly`` with its two nearest consecutive interior points that are not the caller's merged into
     their midpoint, or None when there are no such two."""
     inner = poly[1:-1]
@@ -241,7 +268,7 @@ def _merge_nearest(poly: np.ndarray, user: list[int]):
     return None
 
 
-def _polyline_seed(poly: np.ndarray, start, goal, k: float) -> RouteResult:
+def _polyline_seed(poly: np.ndarray, start: Sequence[float], goal: Sequence[float], k: float) -> RouteResult:
     """A seed of the mid-turn solver that follows the polyline: straights along its edges, the turn
     at each corner its corner angle (half before the corner, half after), the start and goal turns
     from their headings to the first and last edges (the smaller way round)."""
@@ -261,7 +288,7 @@ def _polyline_seed(poly: np.ndarray, start, goal, k: float) -> RouteResult:
     return RouteResult(float(sum(g.length for g in legs)), np.array(phi[:-1] + 0.5 * d[1:-1]), legs)
 
 
-def _user_only(plan, user: list[int]):
+def _user_only(plan: RoutePlan, user: list[int]) -> RoutePlan:
     """The RoutePlan with only the caller's via points (indices ``user`` of its via points) listed."""
     return replace(
         plan,
@@ -273,7 +300,7 @@ def _user_only(plan, user: list[int]):
     )
 
 
-def _polyline(legs) -> tuple[np.ndarray, list[int]]:
+def _polyline(legs: Sequence[np.ndarray]) -> tuple[np.ndarray, list[int]]:
     """One polyline of the legs without their straight-through corners (turning less than
     ``STRAIGHT_CORNER``), and the indices (among its interior points) of the leg ends."""
     pts = [legs[0][0]]
@@ -301,7 +328,7 @@ def _drop_straight(poly: np.ndarray) -> np.ndarray:
     return poly[keep]
 
 
-def _insert(poly: np.ndarray, user: list[int], xy) -> tuple[np.ndarray, list[int]]:
+def _insert(poly: np.ndarray, user: list[int], xy: ArrayLike) -> tuple[np.ndarray, list[int]]:
     """``poly`` with the point of its edges nearest to ``xy`` added (user indices kept)."""
     a, b = poly[:-1], poly[1:]
     d = b - a
@@ -316,12 +343,24 @@ def _insert(poly: np.ndarray, user: list[int], xy) -> tuple[np.ndarray, list[int
     return poly, user
 
 
-def _around(table, start, goal, vias, world, clearance, deadline, first: Clearance) -> WorldPlan:
+def _around(
+    table: PoseTable,
+    start: Sequence[float],
+    goal: Sequence[float],
+    vias: Sequence[Sequence[float]],
+    world: World,
+    clearance: float,
+    deadline: float | None,
+    free_clearance: Clearance,
+) -> WorldPlan:
     k = table.tuning.k_max
     r = 1.0 / k
     points = np.array([start[:2]] + [v[:2] for v in vias] + [goal[:2]], dtype=float)
     pad = 4.0 * r + clearance
-    attempts, blocked_at, best, fallback = 0, None, (first, None), None
+    attempts = 0
+    blocked_at: float | None = None
+    best: tuple[Clearance, RoutePlan | None] = (free_clearance, None)  # (the free answer's clearance)
+    fallback: WorldPlan | None = None
     for margin in MARGINS:
         if deadline is not None and time.perf_counter() > deadline:
             break
@@ -342,7 +381,7 @@ def _around(table, start, goal, vias, world, clearance, deadline, first: Clearan
             if deadline is not None and time.perf_counter() > deadline:
                 break
             attempts += 1
-            first = None
+            first: tuple[Clearance, RoutePlan, np.ndarray, list[int]] | None = None
             try:
                 for plan, pl, us in _smooth(table, start, goal, poly, user):
                     c = certified_clearance(plan.path, world)
@@ -378,7 +417,9 @@ def _blocking_field(world: World, c: Clearance) -> str:
     return world.name(c.owner) if c.owner >= -1 else "obstacles"
 
 
-def _why(world, clearance, blocked_at, c: Clearance, attempts, deadline) -> str:
+def _why(
+    world: World, clearance: float, blocked_at: float | None, c: Clearance, attempts: int, deadline: float | None
+) -> str:
     late = deadline is not None and time.perf_counter() > deadline
     if blocked_at is not None and attempts == 0 and blocked_at <= clearance:
         return (

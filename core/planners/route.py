@@ -24,10 +24,10 @@ two-pose legs (:func:`core.planners.two_pose.plan_two_pose`) joined at the via p
   every leg.  The via points are therefore crossed at zero curvature, *not*
   in the middle of a turn at full curvature as the paper's Property 1
   suggests for the optimum: a route whose Dubins reference turns at a via
-  point pays for a full rise and fall of the curvature there.  This is a
-  first, robust version: the cost is small for sparse via points (a few
-  per cent over the Dubins reference) and large for via points denser than
-  a turn (see the report of the change that added this module).
+  point pays for a full rise and fall of the curvature there.  The cost is
+  small for sparse via points (a few per cent over the Dubins reference) and
+  large for via points denser than a turn (there the mid-turn construction
+  is the shorter one).
 - **Via headings.**  The initial headings are those of the near-optimal
   n-point Dubins route (:func:`core.dubins.dubins_route`, dynamic programming
   over a grid of ``REF_GRID`` headings plus refinement).  Then, unless
@@ -66,6 +66,7 @@ the assembly of a path; :func:`_leg_exact` chooses exactly the candidate
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,9 +75,11 @@ from ..dubins import dubins_route, dubins_shortest
 from ..errors import InvalidInput
 from ..geometry.path import Path, reintegrate, segment_piece
 from ..geometry.pose_table import PoseTable
+from ..geometry.turn import TurnInfo
+from ..words.candidates import Candidate, Element
 from ..words.fast_csc import FAR_FACTOR
 from . import two_pose as _pl
-from .route_midturn import plan_mid_turn
+from .route_midturn import MidTurnRoute, plan_mid_turn
 from .two_pose import Plan, plan_two_pose
 
 __all__ = [
@@ -115,6 +118,14 @@ CROSSINGS = ("auto", "mid_turn", "zero_curvature")
 
 _START, _GOAL = -1, -2
 
+_Pose = tuple[float, float, float]
+#: A via point (x, y), m.
+_Point = Sequence[float]
+#: A leg's CCC solution to continue: (word, d1, d2), normalised.
+_Seed = tuple[str, float, float]
+#: The optimised Dubins route: (length m, via headings rad, word).
+_Reference = tuple[float, Sequence[float], str]
+
 
 @dataclass(frozen=True)
 class RoutePlan:
@@ -150,7 +161,7 @@ def _wrap(x: float) -> float:
 
 
 # -- input -----------------------------------------------------------------------------
-def _pose(p, name: str) -> tuple[float, float, float]:
+def _pose(p: Iterable[float], name: str) -> _Pose:
     try:
         vals = tuple(float(v) for v in p)
     except (TypeError, ValueError):
@@ -160,11 +171,11 @@ def _pose(p, name: str) -> tuple[float, float, float]:
     return vals
 
 
-def _via_list(via_points, max_via: int) -> list[tuple[float, float]]:
+def _via_list(via_points: Iterable[Iterable[float]] | None, max_via: int) -> list[tuple[float, float]]:
     if via_points is None:
         return []
     try:
-        n = len(via_points)
+        n = len(via_points)  # type: ignore[arg-type]  # an iterable without a length: TypeError, below
     except TypeError:
         via_points = list(via_points)
         n = len(via_points)
@@ -182,7 +193,7 @@ def _via_list(via_points, max_via: int) -> list[tuple[float, float]]:
     return out
 
 
-def _check_distances(points, names, k: float) -> None:
+def _check_distances(points: Sequence[Sequence[float]], names: Sequence[str], k: float) -> None:
     for (a, b), name in zip(zip(points[:-1], points[1:]), names[1:]):
         d = math.hypot(b[0] - a[0], b[1] - a[1]) * k
         if not d <= _pl.MAX_NORMALISED_DISTANCE:
@@ -193,9 +204,12 @@ def _check_distances(points, names, k: float) -> None:
             )
 
 
-def _merge(start, vias, goal, tol: float):
+def _merge(
+    start: Sequence[float], vias: Sequence[_Point], goal: Sequence[float], tol: float
+) -> tuple[list[_Point], list[int]]:
     """Distinct free via points and, for each via point, its node (index, _START or _GOAL)."""
-    free, node_of = [], []
+    free: list[_Point] = []
+    node_of: list[int] = []
     prev = start[:2]
     for v in vias:
         if math.hypot(v[0] - prev[0], v[1] - prev[1]) <= tol:
@@ -212,12 +226,12 @@ def _merge(start, vias, goal, tol: float):
 
 
 # -- leg lengths -----------------------------------------------------------------------
-def _leg_exact(table: PoseTable, a, b):
+def _leg_exact(table: PoseTable, a: Sequence[float], b: Sequence[float]) -> Candidate:
     """(length m, word, normalised elements) of the leg plan_two_pose(table, a, b) returns."""
     return _pl.best_elements(table, a, b)
 
 
-def _leg_fast(table: PoseTable, a, b, ccc_seed) -> float:
+def _leg_fast(table: PoseTable, a: Sequence[float], b: Sequence[float], ccc_seed: _Seed | None) -> float:
     """Surrogate leg length (m): best CSC, and a CCC continued from ``ccc_seed``.
 
     Every value is the length of a real solution; inf when it finds none (or
@@ -243,17 +257,17 @@ def _leg_fast(table: PoseTable, a, b, ccc_seed) -> float:
         base = s1 * th
         try:
             with np.errstate(all="ignore"):
-                a, b, ok = _pl._ccc_newton(table, p, s1, base, np.array([d1]), np.array([d2]), iters=CCC_WARM_ITERS)
+                r1, r2, ok = _pl._ccc_newton(table, p, s1, base, np.array([d1]), np.array([d2]), iters=CCC_WARM_ITERS)
         except (TypeError, ValueError):  # the planner's internals changed: CSC only
-            ok = ()
+            ok = np.zeros(0, dtype=bool)
         if len(ok) and ok[0]:
-            a, b = float(a[0]), float(b[0])
-            c = (base - a + b) % TWO_PI
-            best = min(best, table.turn(a).length + table.turn(b).length + table.turn(c).length)
+            t1, t2 = float(r1[0]), float(r2[0])
+            t3 = (base - t1 + t2) % TWO_PI
+            best = min(best, table.turn(t1).length + table.turn(t2).length + table.turn(t3).length)
     return best / k
 
 
-def _ccc_seed(word: str, elems):
+def _ccc_seed(word: str, elems: Sequence[Element]) -> _Seed | None:
     if word not in _pl.CCC_WORDS or elems[0][0] != "T":
         return None
     return word, abs(elems[0][1]), abs(elems[1][1])
@@ -263,14 +277,21 @@ def _ccc_seed(word: str, elems):
 class _Route:
     """Mutable state of the coordinate descent: headings and exact legs."""
 
-    def __init__(self, table, start, free, goal, headings):
+    def __init__(
+        self,
+        table: PoseTable,
+        start: Sequence[float],
+        free: Sequence[_Point],
+        goal: Sequence[float],
+        headings: Iterable[float],
+    ) -> None:
         self.table = table
         self.start, self.goal = start, goal
         self.free = free
         self.h = [float(v) for v in headings]
         self.legs = [_leg_exact(table, self.pose(j), self.pose(j + 1)) for j in range(len(free) + 1)]
 
-    def pose(self, j: int, heading: float | None = None):
+    def pose(self, j: int, heading: float | None = None) -> Sequence[float]:
         """Pose of point j: 0 start, 1..m via points, m+1 goal."""
         if j == 0:
             return self.start
@@ -284,7 +305,9 @@ class _Route:
         return math.fsum(leg[0] for leg in self.legs)
 
 
-def _local_search(f, x: float, fx: float, budget: int, scan=()):
+def _local_search(
+    f: Callable[[float], float], x: float, fx: float, budget: int, scan: Sequence[float] = ()
+) -> tuple[float, float, int]:
     """Scan of the headings ``scan``, then a pattern search with parabolic steps.
 
     Returns (x, f(x), evaluations used); only moves to better values.
@@ -319,7 +342,7 @@ def _local_search(f, x: float, fx: float, budget: int, scan=()):
 def _refine(state: _Route) -> None:
     table, m = state.table, len(state.free)
     budget = EVAL_BUDGET_PER_VIA * m
-    searched = [None] * m  # the (h_prev, h, h_next) of the last search
+    searched: list[tuple[float | None, float, float | None] | None] = [None] * m  # (h_prev, h, h_next) last searched
     for sweep in range(REFINE_SWEEPS):
         gain = 0.0
         for i in range(m):
@@ -331,12 +354,20 @@ def _refine(state: _Route) -> None:
             seed_in, seed_out = (_ccc_seed(*state.legs[i][1:]), _ccc_seed(*state.legs[i + 1][1:]))
             vx, vy = state.free[i]
 
-            def f(hc, a=a, b=b, vx=vx, vy=vy, s_in=seed_in, s_out=seed_out):
+            def f(
+                hc: float,
+                a: Sequence[float] = a,
+                b: Sequence[float] = b,
+                vx: float = vx,
+                vy: float = vy,
+                s_in: _Seed | None = seed_in,
+                s_out: _Seed | None = seed_out,
+            ) -> float:
                 me = (vx, vy, hc)
                 return _leg_fast(table, a, me, s_in) + _leg_fast(table, me, b, s_out)
 
             h0 = state.h[i]
-            scan = ()
+            scan: tuple[float, ...] = ()
             if sweep == 0:  # the straight-through headings (exact on collinear points)
                 dirs = (
                     math.atan2(vy - a[1], vx - a[0]),
@@ -368,6 +399,8 @@ def _refine(state: _Route) -> None:
 # -- assembling ------------------------------------------------------------------------
 def _single(plan: Plan) -> RoutePlan:
     """The route without via points: the two-pose plan itself."""
+    dub = plan.dubins
+    assert dub is not None  # plan_two_pose gives every plan its Dubins reference
     return RoutePlan(
         word=plan.word,
         length=plan.length,
@@ -375,15 +408,22 @@ def _single(plan: Plan) -> RoutePlan:
         turns=plan.turns,
         waypoint_s=(),
         via_headings=(),
-        dubins_length=plan.dubins.length,
+        dubins_length=dub.length,
         dubins_headings=(),
         legs=(plan,),
-        dubins_word=plan.dubins.word,
+        dubins_word=dub.word,
     )
 
 
 def plan_route(
-    table: PoseTable, start, via_points, goal, *, max_via: int = MAX_VIA, refine: bool = True, crossing: str = "auto"
+    table: PoseTable,
+    start: Iterable[float],
+    via_points: Iterable[Iterable[float]] | None,
+    goal: Iterable[float],
+    *,
+    max_via: int = MAX_VIA,
+    refine: bool = True,
+    crossing: str = "auto",
 ) -> RoutePlan:
     """Smooth route from ``start`` through ``via_points`` (in order) to ``goal``.
 
@@ -438,7 +478,7 @@ def plan_route(
     reference = (ref_len, ref_h, ref_word)
 
     mid = None
-    if m and crossing != "zero_curvature":
+    if ref is not None and crossing != "zero_curvature":  # (ref: there are free via points)
         mt = plan_mid_turn(table, start, free, goal, ref)
         if mt is not None:
             mid = _mid_turn_plan(mt, start, free, goal, node_of, k, reference)
@@ -450,11 +490,19 @@ def plan_route(
     return zero
 
 
-def _node_heading(n, start, goal, hs) -> float:
+def _node_heading(n: int, start: Sequence[float], goal: Sequence[float], hs: Sequence[float]) -> float:
     return start[2] if n == _START else goal[2] if n == _GOAL else hs[n]
 
 
-def _dubins_reference(start, free, goal, node_of, via_h, k, reference):
+def _dubins_reference(
+    start: Sequence[float],
+    free: Sequence[_Point],
+    goal: Sequence[float],
+    node_of: Sequence[int],
+    via_h: tuple[float, ...],
+    k: float,
+    reference: _Reference,
+) -> tuple[float, tuple[float, ...], str]:
     """(length, headings, word) of the reported Dubins reference of a route.
 
     The shorter of the optimised Dubins route and the Dubins route at the
@@ -471,7 +519,15 @@ def _dubins_reference(start, free, goal, node_of, via_h, k, reference):
     return (ref_len, tuple(_wrap(_node_heading(n, start, goal, ref_h)) for n in node_of), ref_word)
 
 
-def _mid_turn_plan(mt, start, free, goal, node_of, k, reference) -> RoutePlan:
+def _mid_turn_plan(
+    mt: MidTurnRoute,
+    start: Sequence[float],
+    free: Sequence[_Point],
+    goal: Sequence[float],
+    node_of: Sequence[int],
+    k: float,
+    reference: _Reference,
+) -> RoutePlan:
     """The RoutePlan of a mid-turn route (:func:`core.planners.route_midturn.plan_mid_turn`)."""
     path = mt.path
     via_h = tuple(_wrap(_node_heading(n, start, goal, mt.via_headings)) for n in node_of)
@@ -492,13 +548,26 @@ def _mid_turn_plan(mt, start, free, goal, node_of, k, reference) -> RoutePlan:
     )
 
 
-def _zero_curvature_plan(table, start, free, goal, node_of, h0, refine, k, reference) -> RoutePlan:
+def _zero_curvature_plan(
+    table: PoseTable,
+    start: Sequence[float],
+    free: Sequence[_Point],
+    goal: Sequence[float],
+    node_of: Sequence[int],
+    h0: Sequence[float],
+    refine: bool,
+    k: float,
+    reference: _Reference,
+) -> RoutePlan:
     """The route of two-pose legs joined at the via points at zero curvature."""
     state = _Route(table, start, free, goal, h0)
     if refine and free:
         _refine(state)
 
-    legs, pieces, turns, ends = [], [], [], []
+    legs: list[Plan] = []
+    pieces: list[tuple] = []
+    turns: list[TurnInfo] = []
+    ends: list[float] = []
     s = 0.0
     for j, (_, word, elems) in enumerate(state.legs):
         a, b = state.pose(j), state.pose(j + 1)
@@ -530,7 +599,7 @@ def _zero_curvature_plan(table, start, free, goal, node_of, h0, refine, k, refer
     )
 
 
-def waypoint_errors(route: RoutePlan, via_points) -> list[float]:
+def waypoint_errors(route: RoutePlan, via_points: Iterable[Iterable[float]]) -> list[float]:
     """Distance (m) from each via point to the route's pose at its ``waypoint_s``.
 
     The pose is re-integrated from the segment list alone (:func:`core.geometry.path.reintegrate`,

@@ -73,9 +73,11 @@ fallback, and :func:`core.planners.route.plan_route` returns the shorter of the 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg import solve_banded
 
 from ..dubins import RouteResult
@@ -153,7 +155,7 @@ class MidTurnRoute:
 
 
 # -- half-turn geometry ------------------------------------------------------------------
-def _half(table: PoseTable, d: np.ndarray):
+def _half(table: PoseTable, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """First-half displacement b(d) of signed turns and db/dd (normalised, vectorised).
 
     ``db/dd`` is infinite at ``d = 0`` in its real part only (the transition length
@@ -188,7 +190,7 @@ def _half(table: PoseTable, d: np.ndarray):
     return b, db
 
 
-def _full(b: np.ndarray, db: np.ndarray, d: np.ndarray):
+def _full(b: np.ndarray, db: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Whole-turn displacement c = b + e^{i d} conj(b) and dc/dd."""
     e = np.exp(1j * d)
     return b + e * np.conj(b), db + 1j * e * np.conj(b) + e * np.conj(db)
@@ -212,7 +214,8 @@ class _System:
         d[-1] = self.th_g - phi[-1]
         return d + self.off
 
-    def G(self, phi: np.ndarray, jac: bool = False):
+    def G(self, phi: np.ndarray, jac: bool = False) -> tuple[np.ndarray, ...]:
+        """(G, turns d), and with ``jac`` the banded Jacobian of Im G too."""
         d = self.deltas(phi)
         Y, dY = _half(self.table, d)
         for j in (0, d.size - 1):  # the start and goal turns are whole turns
@@ -231,7 +234,7 @@ class _System:
         return G, d, ab
 
 
-def _seed(ref: RouteResult, th_s: float, k: float):
+def _seed(ref: RouteResult, th_s: float, k: float) -> tuple[np.ndarray, np.ndarray]:
     """Straight directions and signed turn amounts from the Dubins route (unwrapped)."""
     pre, post = [], []
     for leg in ref.legs:
@@ -252,7 +255,14 @@ def _seed(ref: RouteResult, th_s: float, k: float):
     return phi, d
 
 
-def solve_mid_turn(table: PoseTable, start, vias, goal, ref: RouteResult, seed_phi=None) -> MidTurnSolution | None:
+def solve_mid_turn(
+    table: PoseTable,
+    start: Sequence[float],
+    vias: Sequence[Sequence[float]],
+    goal: Sequence[float],
+    ref: RouteResult,
+    seed_phi: ArrayLike | None = None,
+) -> MidTurnSolution | None:
     """Solve the mid-turn route through distinct via points; None when it fails.
 
     ``ref`` is the Dubins route through the same points (the seed); ``seed_phi``
@@ -334,7 +344,13 @@ def solve_mid_turn(table: PoseTable, start, vias, goal, ref: RouteResult, seed_p
 
 
 # -- the path ------------------------------------------------------------------------------
-def build_mid_turn(table: PoseTable, start, vias, goal, sol: MidTurnSolution) -> MidTurnRoute | None:
+def build_mid_turn(
+    table: PoseTable,
+    start: Sequence[float],
+    vias: Sequence[Sequence[float]],
+    goal: Sequence[float],
+    sol: MidTurnSolution,
+) -> MidTurnRoute | None:
     """Assemble the path of a solution; None when it misses the goal or a via point.
 
     The arc of a large via turn is split in two equal arcs so that the via point
@@ -347,7 +363,7 @@ def build_mid_turn(table: PoseTable, start, vias, goal, sol: MidTurnSolution) ->
     s, count = 0.0, 0
     via_s, via_seg = [], []
 
-    def add(piece):
+    def add(piece: tuple) -> None:
         nonlocal s, count
         pieces.append(piece)
         if piece[1] > 0.0:
@@ -429,7 +445,13 @@ def build_mid_turn(table: PoseTable, start, vias, goal, sol: MidTurnSolution) ->
     )
 
 
-def plan_mid_turn(table: PoseTable, start, vias, goal, ref: RouteResult) -> MidTurnRoute | None:
+def plan_mid_turn(
+    table: PoseTable,
+    start: Sequence[float],
+    vias: Sequence[Sequence[float]],
+    goal: Sequence[float],
+    ref: RouteResult,
+) -> MidTurnRoute | None:
     """Mid-turn route through distinct via points, seeded by the Dubins route ``ref``; None if it fails."""
     if not vias:
         return None

@@ -35,16 +35,18 @@ CSC to the goal must exist: long, but a valid path for every pair of poses.
 from __future__ import annotations
 
 import math
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..dubins import DubinsPath, dubins_shortest
 from ..errors import InvalidInput, SolverFailure
 from ..geometry.path import Path
 from ..geometry.pose_table import PoseTable
 from ..geometry.turn import TurnInfo, turn_pieces
-from ..words.candidates import CCC_WORDS, CSC_WORDS, SMOOTH_WORDS, best_candidate
+from ..words.candidates import CCC_WORDS, CSC_WORDS, SMOOTH_WORDS, Candidate, Element, best_candidate
 from ..words.ccc_newton import ROOT_TOL as _CCC_ROOT_TOL
 from ..words.ccc_newton import ccc_solve
 from ..words.dip_words import dip_pieces
@@ -75,7 +77,7 @@ MAX_NORMALISED_DISTANCE = 1e6
 #: A goal straight ahead to within this (its lateral offset, normalised, times max(1, |p|),
 #: and its heading change, rad) is reached by the straight line, a CSC word with both turns
 #: zero (:func:`straight_word`).  The root finders do not see that corner: for LSL or RSR alone,
-#: a round-off offset of 1e-15 took a full loop (6.3 turning radii longer).
+#: a round-off offset of 1e-15 takes a full loop (6.3 turning radii longer).
 STRAIGHT_TOL = 1e-12
 
 
@@ -91,17 +93,19 @@ class Plan:
     elements: tuple = field(repr=False)  # normalised (("T", signed d) | ("S", l)), ...
 
 
-def _wrap(x):
+def _wrap(x: ArrayLike) -> np.ndarray:
     return np.mod(x, TWO_PI)
 
 
 # -- CSC and CCC (core.planners.near: many queries at once; here one) ----------------------------
-def _csc_words(table: PoseTable, p: complex, th: float, words) -> list:
+def _csc_words(table: PoseTable, p: complex, th: float, words: Sequence[str]) -> list[Candidate]:
     """Candidates of the CSC words (normalised frame): grid brackets, then safeguarded Newton."""
     return _near.csc_candidates(table, np.array([p]), np.array([th]), words)[0]
 
 
-def _ccc_newton(table, p, s1, base, d1, d2, iters=30):
+def _ccc_newton(
+    table: PoseTable, p: complex, s1: float, base: float, d1: ArrayLike, d2: ArrayLike, iters: int = 30
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Newton from seeds (d1, d2) of one word; returns (d1, d2, converged mask)."""
     q = p if s1 > 0 else p.conjugate()
     n = np.size(d1)
@@ -126,7 +130,7 @@ def _reach(table: PoseTable) -> float:
     return table.reach
 
 
-def _normalise(start, goal, k: float):
+def _normalise(start: Sequence[float], goal: Sequence[float], k: float) -> tuple[complex, float]:
     dx, dy = goal[0] - start[0], goal[1] - start[1]
     c, s = math.cos(start[2]), math.sin(start[2])
     p = complex(k * (c * dx + s * dy), k * (-s * dx + c * dy))
@@ -134,7 +138,7 @@ def _normalise(start, goal, k: float):
     return p, th
 
 
-def _candidates(table: PoseTable, p: complex, th: float, words) -> list:
+def _candidates(table: PoseTable, p: complex, th: float, words: Sequence[str]) -> list[Candidate]:
     if abs(p) <= FAR_FACTOR * _reach(table):  # near: every word (core.planners.near)
         best = _near.near_best(table, np.array([p]), np.array([th]), words)[0]  # the chosen one only
         return [] if best is None else [best]
@@ -148,7 +152,7 @@ def _candidates(table: PoseTable, p: complex, th: float, words) -> list:
     return out
 
 
-def _fallback(table: PoseTable, p: complex, th: float) -> tuple:
+def _fallback(table: PoseTable, p: complex, th: float) -> Candidate:
     """Straight ahead far enough that a CSC to the goal must exist."""
     D = 4.0 * (abs(p) + 3.0 * _reach(table)) + 10.0
     rest = _candidates(table, p - D, th, CSC_WORDS)
@@ -158,25 +162,27 @@ def _fallback(table: PoseTable, p: complex, th: float) -> tuple:
     return length + D, "S" + word, (("S", D),) + elems
 
 
-def is_straight_ahead(p, th):
+def is_straight_ahead(p: complex | np.ndarray, th: float | np.ndarray) -> np.ndarray | np.bool_:
     """Whether goals p (normalised, complex) with heading changes th in [0, 2 pi) are straight
     ahead to STRAIGHT_TOL (scalars or arrays); a goal equal to the start is (a path of length 0)."""
     tol = STRAIGHT_TOL * np.maximum(1.0, np.abs(p))
     return (np.real(p) >= 0.0) & (np.abs(np.imag(p)) <= tol) & ((th <= STRAIGHT_TOL) | (th >= TWO_PI - STRAIGHT_TOL))
 
 
-def straight_word(words):
+def straight_word(words: Collection[str]) -> str | None:
     """The word a straight-ahead goal takes: the first CSC word of SMOOTH_WORDS in ``words``
     (best_candidate's choice among equal lengths), or None."""
     return next((w for w in CSC_WORDS if w in words), None)
 
 
-def _straight(p: complex, word: str) -> tuple:
+def _straight(p: complex, word: str) -> Candidate:
     """The straight line to a goal straight ahead as a candidate of ``word`` (turns of 0)."""
     return (p.real, word, (("T", _SIGN[word[0]] * 0.0), ("S", p.real), ("T", _SIGN[word[2]] * 0.0)))
 
 
-def best_elements(table: PoseTable, start, goal, words=None):
+def best_elements(
+    table: PoseTable, start: Sequence[float], goal: Sequence[float], words: Collection[str] | None = None
+) -> Candidate:
     """The chosen solution without building the path: (length m, word, elements).
 
     ``elements`` are normalised (("T", signed turn) | ("S", line) | ("V", ...)); this
@@ -205,7 +211,9 @@ def best_elements(table: PoseTable, start, goal, words=None):
     return length / k, word, elems
 
 
-def plan_two_pose(table: PoseTable, start, goal, words=None) -> Plan:
+def plan_two_pose(
+    table: PoseTable, start: Sequence[float], goal: Sequence[float], words: Collection[str] | None = None
+) -> Plan:
     """Shortest smooth path from ``start`` to ``goal`` (poses (x m, y m, heading rad)).
 
     Raises InvalidInput when ``words`` admits no path or the poses are too far
@@ -215,12 +223,26 @@ def plan_two_pose(table: PoseTable, start, goal, words=None) -> Plan:
     return _assemble(table, start, goal, word, elems, words)
 
 
-def assemble(table: PoseTable, start, goal, word: str, elems, words=None) -> Plan:
+def assemble(
+    table: PoseTable,
+    start: Sequence[float],
+    goal: Sequence[float],
+    word: str,
+    elems: Sequence[Element],
+    words: Collection[str] | None = None,
+) -> Plan:
     """Build the :class:`Plan` (path, turns, Dubins reference) of a chosen solution."""
     return _assemble(table, start, goal, word, elems, words)
 
 
-def _assemble(table: PoseTable, start, goal, word: str, elems, words) -> Plan:
+def _assemble(
+    table: PoseTable,
+    start: Sequence[float],
+    goal: Sequence[float],
+    word: str,
+    elems: Sequence[Element],
+    words: Collection[str] | None,
+) -> Plan:
     k = table.tuning.k_max
     pieces, turns, length = [], [], 0.0
     for kind, *vals in elems:
@@ -232,7 +254,7 @@ def _assemble(table: PoseTable, start, goal, word: str, elems, words) -> Plan:
                 turns.append(TurnInfo("L" if a > 0 else "R", float(a), "large", k, table.L1 / k, ln))
             continue
         if kind == "D":  # two same-direction turns joined by a dip
-            pc, angles, lengths = dip_pieces(table, *vals, k)
+            pc, angles, lengths = dip_pieces(table, *vals, k)  # type: ignore[call-arg]  # vals: s1, t1, A, t2
             pieces += pc
             for a, ln in zip(angles, lengths):
                 turns.append(TurnInfo("L" if a > 0 else "R", float(a), "large", k, table.L1 / k, ln))

@@ -47,13 +47,14 @@ TWO_PI = 2.0 * math.pi
 GRID_BOX = 16
 BOX_SEEDS = 6
 #: Seeds whose |z - p| is above this many cells (in length, times max(1, |p|)) are not run; in
-#: the charts of tiny turns, smooth next to the roots they are for, EDGE_SEED_CELLS (measured on
-#: built paths: the same roots from 3 cells on, 262 -> 235 seeds on the benchmark's near queries).
+#: the charts of tiny turns, smooth next to the roots they are for, EDGE_SEED_CELLS (on built
+#: paths they give the same roots from 3 cells on; on the benchmark's near queries 3 cells run
+#: 235 seeds where 6 would run 262).
 BOX_SEED_CELLS = 6.0
 EDGE_SEED_CELLS = 3.0
 #: ... at least: long transitions take cells of at most BOX_CELL (normalised length), for the
 #: turns' angles between cells (dd/dl = 1.5 A under the acceleration law) and the path's
-#: rotation with them (measured: at L1 = 3.14, 16 cells missed built roots with a tiny turn).
+#: rotation with them (at L1 = 3.14, 16 cells miss built roots with a tiny turn).
 BOX_CELL = 0.18
 #: ... and at most MAX_BOX cells per axis (from L1 = 5.8 on: the box's cost grows as their square).
 MAX_BOX = 64

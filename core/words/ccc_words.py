@@ -572,7 +572,7 @@ def _tiny_turn_seeds(U: np.ndarray, V: np.ndarray, ell: np.ndarray) -> tuple[np.
         near = (b > -reach) & (b <= reach)  # (a chord's sagitta can put the crossing behind)
         p, a, b = p[near], a[near], np.maximum(b[near], 0.0)
         # two seeds: the crossing, and the tiny turn at 0 (two roots can lie this close, the
-        # curves nearly tangent there: Newton from the crossing alone found the farther one)
+        # curves nearly tangent there: Newton from the crossing alone can find the farther one)
         p, a, b = np.tile(p, 2), np.tile(a, 2), np.concatenate((b, np.zeros(b.size)))
         out.append((p, b, a) if swap else (p, a, b))
     if not out:
