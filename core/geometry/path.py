@@ -175,7 +175,9 @@ def _uniform_panels(k0: float, k1: float, L: float) -> int:
     return max(MIN_UNIFORM_PANELS, int(math.ceil((abs(k0) + abs(k1)) * L / PANEL_TURN)))
 
 
-def _panel_tables(heading_table, params):
+def _panel_tables(
+    heading_table: HeadingTable, params: Sequence[tuple[float, float, float]]
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """Panel tables of transitions ``params`` = [(k0, k1, L), ...] (1/m, 1/m, m).
 
     Returns, per transition, ``(edges01, edges, cum)``: the panel edges on
@@ -184,7 +186,7 @@ def _panel_tables(heading_table, params):
     ``HeadingTable.at_nodes``; transitions with the same panel count are
     integrated in one batch.
     """
-    out = [None] * len(params)
+    out: list = [None] * len(params)
     memo = _memo(_PANELS, heading_table, PANEL_OWNERS, PANEL_CACHE_SIZE)
     groups: dict[int, list[int]] = {}
     for t, key in enumerate(params):

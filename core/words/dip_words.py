@@ -40,6 +40,7 @@ from .candidates import Candidate
 
 if TYPE_CHECKING:
     from ..geometry.ramp_table import RampPoseTable
+    from ..shapes.shape import TanhTanShape
 
 __all__ = ["dip_pair", "dip_pair_many", "dip_pieces", "DIP_WORDS"]
 
@@ -70,7 +71,10 @@ def _rule(table: PoseTable) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     which keep the phase change per panel below ~1.6 rad up to MAX_L1."""
     cached = table.shared.get("dip_rule")
     if cached is None:
-        v, w, H = heading_nodes(table.tuning.shape, panel_edges(32, RULE_GRADED_LEVELS), RULE_NODES)
+        # dips are the bump family's (a ramp table has its own dip_exact)
+        v, w, H = heading_nodes(
+            cast("TanhTanShape", table.tuning.shape), panel_edges(32, RULE_GRADED_LEVELS), RULE_NODES
+        )
         cached = (v, w, H)
         table.shared["dip_rule"] = cached  # benign race: every thread builds the same
     return cached
