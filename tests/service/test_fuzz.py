@@ -40,7 +40,9 @@ CONFIG = schemathesis.Config.from_dict(
         "seed": SEED,
         "generation": {"mode": "all", "max-examples": EXAMPLES},
         "phases": {"stateful": {"enabled": False}},
-        "checks": {"positive_data_acceptance": {"expected-statuses": ["2XX", "422"]}},
+        # A body valid by the schema can still be over a server cap: 422 over a counted cap (samples,
+        # obstacles, items ...), 413 over SMOOTHPATH_MAX_BODY_BYTES (e.g. 10 000 generated obstacles).
+        "checks": {"positive_data_acceptance": {"expected-statuses": ["2XX", "413", "422"]}},
     }
 )
 SCHEMA = schemathesis.openapi.from_path(OPENAPI_FILE, config=CONFIG)
