@@ -63,8 +63,10 @@ browser-deps:
 run: $(STAMP)
 	SMOOTHPATH_HOST=$(HOST) SMOOTHPATH_PORT=$(PORT) $(VENV)/bin/smoothpath serve
 
-# pytest exits 5 when it collected no test: report it, and fail like any other error.
+# make lint first (ruff, mypy: a finding fails the run); pytest exits 5 when it collected no test:
+# report it, and fail like any other error.
 test: $(STAMP) browser-deps
+	@PY=$(PY) scripts/lint.sh
 	@SMOOTHPATH_TEST_CHROMIUM="$(CHROMIUM)" $(PY) -m pytest $(PYTEST_ARGS); status=$$?; \
 	if [ $$status -eq 5 ]; then echo "make test: error: pytest collected no tests" >&2; fi; \
 	exit $$status

@@ -4,10 +4,10 @@
 Each special path has a setting that turns it off (docs/operations.md).  This runs
 ``bench/load.py`` (the real server, 2 workers, real sockets, a closed loop of 32 connections)
 with every path on, and with each one off in turn, ``--rounds`` times interleaved (all
-variants once, then all again), and reports per variant the medians over the rounds of:
-requests/s, the p99 latency, the server CPU per request (the figure least sensitive to other
-load on the machine) and, for the batch phase, the server CPU per /plan/batch call.  Each
-path is judged on the figure it was made for:
+variants once, then all again, each round starting one variant later), and reports per
+variant the medians over the rounds of: requests/s, the p99 latency, the server CPU per
+request (the figure least sensitive to other load on the machine) and, for the batch phase,
+the server CPU per /plan/batch call.  Each path is judged on the figure it was made for:
 
 * ``fast_path`` (SMOOTHPATH_FAST_PATH=0): server CPU per /plan;
 * ``inline`` (SMOOTHPATH_PLAN_INLINE_SAMPLES=0): server CPU per /plan;
@@ -21,7 +21,7 @@ The saving is (figure with the path off - figure with it on) / figure with it of
 cost (CPU, latency), and (on - off) / on for requests/s; the JSON (``--out``, default
 bench/results/special_paths.json) holds every run.
 
-    python bench/special_paths.py [--rounds 3] [--duration 8]
+    python bench/special_paths.py [--rounds 3] [--duration 8] [--variants "gc_freeze off,malloc off"]
 """
 
 from __future__ import annotations
@@ -93,10 +93,21 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--duration", type=float, default=8.0, help="seconds per load phase (default 8)")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    ap.add_argument(
+        "--variants", default="", help="comma-separated names of VARIANTS to run (their baselines too; default all)"
+    )
     args = ap.parse_args()
-    runs: dict[str, list] = {name: [] for name in VARIANTS}
+    chosen = [v.strip() for v in args.variants.split(",") if v.strip()] or list(VARIANTS)
+    unknown = [v for v in chosen if v not in VARIANTS]
+    if unknown:
+        ap.error(f"unknown variants {unknown}; known: {list(VARIANTS)}")
+    names = [n for n in VARIANTS if n in chosen or any(VARIANTS[c][2] == n for c in chosen)]
+    runs: dict[str, list] = {name: [] for name in names}
     for r in range(args.rounds):
-        for name, (env, _, _) in VARIANTS.items():
+        # each round starts one variant later: a drift of the machine's speed within a round falls
+        # on every variant in turn, not always on the last ones
+        for name in names[r % len(names) :] + names[: r % len(names)]:
+            env = VARIANTS[name][0]
             fig = run_load(env, args.duration)
             runs[name].append(fig)
             print(
@@ -111,7 +122,8 @@ def main() -> int:
 
     report = {}
     print(f"\n{'special path off':<28} {'judged on':<34} {'on':>9} {'off':>9} {'saves':>7}")
-    for name, (_, judged, base) in VARIANTS.items():
+    for name in names:
+        _, judged, base = VARIANTS[name]
         if judged is None:
             continue
         phase, figure = judged

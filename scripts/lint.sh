@@ -19,4 +19,4 @@ for file in smoothpath/*.py; do ln -s "../../../$file" "$mirror/smoothpath/"; do
 for pair in $(sed -n 's/^"smoothpath\.\([a-z_]*\)" *= *"\([a-z_]*\)"$/\1:\2/p' pyproject.toml); do
   ln -s "../../../${pair#*:}" "$mirror/smoothpath/${pair%%:*}"
 done
-(cd "$mirror" && "../../$PY" -m mypy --config-file ../../pyproject.toml -p smoothpath)
+(cd "$mirror" && "../../$PY" -m mypy --config-file ../../pyproject.toml --cache-dir ../mypy_cache -p smoothpath)
