@@ -252,7 +252,7 @@ def _plan_geo(
             continue
         try:
             tuning = tune(Limits(k, rate, accel), c, family)
-            table = cache.get(tuning)  # type: ignore[arg-type]  # a RampTuning too (core annotates Tuning only)
+            table = cache.get(tuning)
         except CoreError as exc:
             for i in members:
                 errors[i] = _core_error(i, exc, items[i])
@@ -337,7 +337,7 @@ def _plan_items(
             continue
         try:
             tuning = tune(Limits(k, rate, accel), c, family)
-            table = cache.get(tuning)  # type: ignore[arg-type]  # a RampTuning too (core annotates Tuning only)
+            table = cache.get(tuning)
         except CoreError as exc:
             for i in members.tolist():
                 errors[i] = _core_error(i, exc, items[i])
@@ -507,13 +507,13 @@ def _plan_one_by_one(
             )
         if world is not None:
             assembled = _in_world(world, clearance, budget, table, words, assembled, errors)
-        prefetch_endposes([solved["plan"].path for _, _, solved in assembled])
-        for i, body, solved in assembled:
+        prefetch_endposes([built["plan"].path for _, _, built in assembled])
+        for i, body, built in assembled:
             try:
                 mission = None if missions is None else missions[i]
                 if mission is not None:
-                    mission.check_path(solved["plan"].path)
-                answer = plan_route.build_answer(body, solved, max_samples, with_samples=with_samples)
+                    mission.check_path(built["plan"].path)
+                answer = plan_route.build_answer(body, built, max_samples, with_samples=with_samples)
                 if mission is not None:
                     mission.decorate(answer)
                 if with_samples:

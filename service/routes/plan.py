@@ -77,7 +77,7 @@ def solve(body: PlanRequest, cache: PoseTableCache) -> dict[str, Any]:
     tuning = tune(
         Limits(lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel), body.shape.c, body.shape.family
     )
-    table = cache.get(tuning)  # type: ignore[arg-type]  # a RampTuning too (core annotates Tuning only)
+    table = cache.get(tuning)
     t0 = time.perf_counter()
     start, goal = _pose(body.start), _pose(body.goal)
     if body.waypoints:
@@ -108,7 +108,7 @@ def solve_in_world(body: PlanRequest, cache: PoseTableCache, world: World, deadl
 
     lim = body.limits
     tuning = tune(Limits(lim.max_curvature, lim.max_curvature_rate, lim.max_curvature_accel), body.shape.c)
-    table = cache.get(tuning)  # type: ignore[arg-type]  # a RampTuning too (core annotates Tuning only)
+    table = cache.get(tuning)
     t0 = time.perf_counter()
     start, goal = _pose(body.start), _pose(body.goal)
     found = plan_in_world(

@@ -99,7 +99,7 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
     else:
         assert tuned is not None and table is not None, "ProfileRequest requires limits without paper"
         # make_profile takes a RampTuning too (core.profiles annotates Tuning only)
-        result = profiles.make_profile(tuned, table, body.kind, body.turn_angle)  # type: ignore[arg-type]
+        result = profiles.make_profile(tuned, table, body.kind, body.turn_angle)
         offset = 0.0
 
     budget.check("building this profile")  # before any sample is built
@@ -133,7 +133,7 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
     family = None
     if body.family is not None:
         assert tuned is not None and table is not None, "ProfileRequest requires limits with family"
-        poses = profiles.turn_family(tuned, table, body.family.count)  # type: ignore[arg-type]  # as make_profile
+        poses = profiles.turn_family(tuned, table, body.family.count)
         family = {
             branch: {key: np.asarray(poses[branch][key], dtype=float) for key in _FAMILY}
             for branch in ("small", "large")
@@ -163,7 +163,12 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
                 "curvature_start": float(segment.curvature_start),
                 "curvature_end": float(segment.curvature_end),
                 "c": None if segment.c is None else float(segment.c),
-                **({"ramp_length": float(segment.ramp_length)} if segment.kind == "ramp" else {}),
+                # a ramp segment always has its ramp_length (core.geometry.path.Segment)
+                **(
+                    {"ramp_length": float(segment.ramp_length)}
+                    if segment.kind == "ramp" and segment.ramp_length is not None
+                    else {}
+                ),
             }
             for segment in path.segments
         ],
