@@ -13,15 +13,13 @@ the server CPU per /plan/batch call.  Each path is judged on the figure it was m
 * ``inline`` (SMOOTHPATH_PLAN_INLINE_SAMPLES=0): server CPU per /plan;
 * ``plan_threads`` (SMOOTHPATH_PLAN_THREADS=0, with inline solving off too, since the plan
   threads take what is not solved inline): /plan requests/s and p99 against inline off alone;
-* ``accept_threads`` (SMOOTHPATH_ACCEPT_THREADS=0): /plan requests/s (2 workers);
-* ``gc_freeze`` (SMOOTHPATH_GC_FREEZE=0): /plan p99 latency;
 * ``malloc`` (SMOOTHPATH_MALLOC_THRESHOLD_MB=0): server CPU per /plan/batch call.
 
 The saving is (figure with the path off - figure with it on) / figure with it off, for a
 cost (CPU, latency), and (on - off) / on for requests/s; the JSON (``--out``, default
 bench/results/special_paths.json) holds every run.
 
-    python bench/special_paths.py [--rounds 3] [--duration 8] [--variants "gc_freeze off,malloc off"]
+    python bench/special_paths.py [--rounds 3] [--duration 8] [--variants "inline off,malloc off"]
 """
 
 from __future__ import annotations
@@ -49,8 +47,6 @@ VARIANTS = {
         ("plan", "requests_per_s"),
         "inline off",
     ),
-    "accept_threads off": ({"SMOOTHPATH_ACCEPT_THREADS": "0"}, ("plan", "requests_per_s"), "all on"),
-    "gc_freeze off": ({"SMOOTHPATH_GC_FREEZE": "0"}, ("plan", "p99"), "all on"),
     "malloc off": ({"SMOOTHPATH_MALLOC_THRESHOLD_MB": "0"}, ("batch", "server_cpu_ms_per_request"), "all on"),
 }
 

@@ -12,8 +12,7 @@ are dependencies of the project): ``httptools`` (C, llhttp) instead of the
 pure-Python ``h11``, and ``uvloop`` (libuv) instead of asyncio's loop; together
 they take about 0.1 ms less CPU per /plan request (the parser most of it).
 Without them (e.g. uvloop on Windows) the server falls back to h11 and asyncio
-(:func:`server_implementation`).  With several workers each accepts connections
-in a thread of its own, so that they take them in turn (:mod:`service.balance`).
+(:func:`server_implementation`).
 """
 
 from __future__ import annotations
@@ -48,18 +47,13 @@ class ServerImplementation(TypedDict):
     loop: str
 
 
-def server_implementation(workers: int = 1, accept_threads: bool = True) -> ServerImplementation:
-    """uvicorn's ``http`` and ``loop``: httptools and uvloop when importable, else h11 and asyncio;
-    with several workers (on Linux, with a uvicorn that takes a loop factory) that loop accepting
-    in a thread of its own, so that the workers take new connections in turn (:mod:`service.balance`)."""
-    from . import balance
+def server_implementation() -> ServerImplementation:
+    """uvicorn's ``http`` and ``loop``: httptools and uvloop when importable, else h11 and asyncio."""
 
     def installed(name: str) -> bool:
         return importlib.util.find_spec(name) is not None
 
     loop = "uvloop" if installed("uvloop") else "asyncio"
-    if workers > 1 and accept_threads and balance.available() and hasattr(uvicorn.Config, "get_loop_factory"):
-        loop = "smoothpath.service.balance:new_event_loop"
     return {"http": "httptools" if installed("httptools") else "h11", "loop": loop}
 
 
@@ -93,7 +87,7 @@ def main() -> int:
         log_config=log_config(settings.log_level, settings.log_format),
         access_log=False,
         timeout_graceful_shutdown=30,
-        **server_implementation(settings.workers, settings.accept_threads),
+        **server_implementation(),
     )
     return 0
 

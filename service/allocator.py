@@ -4,8 +4,12 @@ With glibc's defaults, an array above the mmap threshold (128 KiB at first, rais
 as such arrays are freed, up to 32 MiB) is mapped and unmapped around each use,
 and free memory above the trim threshold goes back to the kernel at once; either
 way the next array of that size is faulted in again, page by page.  A batch of
-10 000 queries (core.planners.batch) made about 4000 page faults, 4-12 ms of system time
-in a 75 ms solve (measured, bench/run.py).  Setting both thresholds (setting
+10 000 queries (core.planners.batch) in a worker's own process takes 7.4 µs of wall time per
+query with the thresholds set and 9.2 µs with glibc's defaults (7.3 against 8.7 µs of CPU:
+20 % and 16 % saved; ``make bench`` figure 3, 2026-12-20, the 2-core development machine):
+the page faults and system time of arrays mapped and unmapped on every call.  For
+``make load``'s 100-item batches, whose arrays stay below glibc's thresholds, it saves 2 % of
+the server CPU (``make special-paths``).  Setting both thresholds (setting
 one only turns off glibc's adjustment of the other, which measured worse) keeps
 such arrays on the heap: no faults, no system time, about 2 MB more resident.
 

@@ -4,16 +4,12 @@ Start-up (lifespan) builds the pose-table cache, stores it on
 ``app.state.cache``, warms it for the configured shape
 (:class:`~service.settings.WarmShape`) and only then sets
 ``app.state.ready = True`` (GET /ready turns 200).  A failing warm-up fails
-start-up: a service that cannot solve its default shape must not come up.
-Just before that, what is alive is frozen out of the cyclic garbage
-collector's scans (``gc.freeze``; undone at shut-down): it lives as long as the
-worker, and scanning it took up to 50 ms per full collection under load.  It
+start-up: a service that cannot solve its default shape must not come up.  It
 also sets glibc's malloc thresholds for the worker (:mod:`service.allocator`).
 """
 
 from __future__ import annotations
 
-import gc
 import logging
 import threading
 from collections.abc import AsyncIterator
@@ -82,12 +78,6 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     )  # 0: FastAPI's thread pool, as for routes
     app.state.plan_executor = executor
     await run_in_threadpool(_warm, cache, settings.warm)
-    # Everything alive after the warm-up (modules, the app, the warm pose table) lives as long as the
-    # worker: move it out of the cyclic collector's scans. Else each full collection (one about every
-    # second under load) walks ~90 000 objects: up to 50 ms of CPU with requests waiting behind it.
-    if settings.gc_freeze:
-        gc.collect()
-        gc.freeze()
     app.state.ready = True
     metrics.reap_dead_workers()  # a worker that replaces a dead one clears its live gauges
     metrics.sync_cache(cache)
@@ -96,8 +86,6 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         yield
     finally:
         app.state.ready = False
-        if settings.gc_freeze:
-            gc.unfreeze()  # this app's objects can be collected again once it is gone (e.g. in tests)
         app.state.plan_executor = None
         if executor is not None:
             executor.shutdown(wait=False)  # uvicorn has let the requests in flight finish

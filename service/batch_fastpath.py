@@ -33,6 +33,11 @@ handler for it (:meth:`service.fastpath.PlanFastPath._handler`).  Anything else
 goes to FastAPI with the messages already received replayed, so every error
 answer is FastAPI's own.  ``tests/service/test_batch_fastpath.py`` compares both
 paths (an app with ``fast_path`` off answers every request through FastAPI).
+
+What it saves (SMOOTHPATH_FAST_PATH=off turns it off with the /plan fast path): 12 % of the
+server CPU of ``make load``'s 100-item batches, 21.9 against 24.9 ms per call (``make
+special-paths``, medians of 3 interleaved rounds, 2026-12-20, the 2-core development
+machine); the share grows with the body, which the json module decodes item by item.
 """
 
 from __future__ import annotations

@@ -1,8 +1,6 @@
 """POST /plan without FastAPI's per-request machinery: the route's own function, the same answers.
 
-Around a route, FastAPI spends about 0.2 ms of CPU per request (measured: 0.45-0.58
-against 0.25-0.33 ms of server CPU per /plan with the core work stubbed out; 1.64 -> 1.44
-ms per /plan with it, medians of 3 runs of ``make load``): routing through
+Around a route, FastAPI spends more CPU than the solve of a plain /plan: routing through
 the included routers, reading the body through ``Request``, parsing the
 Content-Type with ``email.message``, three ``AsyncExitStack`` s, the dependency
 solver, telemetry checks.  For POST /plan, the service's hot route, that is a
@@ -28,8 +26,7 @@ APIRoute's endpoint) runs where its size allows.  A two-pose request of at most
 SMOOTHPATH_PLAN_INLINE_SAMPLES samples by count (default 1000; the default count
 is 200) runs in the event loop itself: it holds the loop for about 0.3-2 ms, and
 handing it to a thread and back costs more than that is worth (the GIL changes
-threads twice; measured: 0.81-0.83 -> 0.69-0.76 ms of server CPU per /plan and
-2150-2230 -> 2350-2590 requests/s under ``make load``, 3 interleaved runs).  A
+threads twice).  A
 bigger two-pose request (more samples, or a step) runs in the worker's plan
 threads (``app.state.plan_executor``, SMOOTHPATH_PLAN_THREADS, default 1), and
 one with via points in the thread pool FastAPI would run it in
@@ -38,11 +35,8 @@ one with via points in the thread pool FastAPI would run it in
 neither holds the event loop.  The plan threads take the requests in arrival order: with
 FastAPI's pool of 40 threads the requests in flight share the GIL, which hands
 it over every 5 ms in no particular order (the event loop waiting its turn
-too), so every answer takes about as long as the slowest and cores sit idle; one
-thread that runs them one after the other measured about a third more
-requests/s, half the p99 latency and 0.3 ms less CPU per request under ``make
-load`` (1146 -> 1527 requests/s, p99 87 -> 47 ms, 1.44 -> 1.13 ms; medians of 3
-interleaved runs).  ``scope["route"]`` and
+too), so every answer takes about as long as the slowest and cores sit idle.
+``scope["route"]`` and
 ``scope["endpoint"]`` are set as the router sets them (logs and metrics label the
 request ``/plan``), and an exception it raises is answered by the application's
 handler for it, found as Starlette's ExceptionMiddleware finds it (one without a
@@ -52,6 +46,18 @@ Anything else -- another path or method, a query string, another content type, a
 body that does not parse or validate -- goes to FastAPI, with the messages
 already received replayed, so every error answer is FastAPI's own (the 422
 details and all).  ``tests/service/test_fastpath.py`` compares both paths.
+
+What each saves, measured by ``make special-paths`` (bench/special_paths.py: ``make load``'s
+server, 2 workers, 32 connections, /plan with 200 samples; each path off in turn,
+interleaved, medians of 3 rounds; 2026-12-20, the 2-core development machine, nothing else
+running), each a setting that turns it off:
+
+* the fast path (SMOOTHPATH_FAST_PATH=off): server CPU per /plan 1.81 ms on, 3.15 ms off
+  (43 % saved);
+* solving in the event loop (SMOOTHPATH_PLAN_INLINE_SAMPLES=0): 1.81 against 2.19 ms per
+  /plan (17 %);
+* the plan threads (SMOOTHPATH_PLAN_THREADS=0, with inline solving off, so that they take
+  every two-pose plan): 734 against 497 /plan requests/s (32 %).
 """
 
 from __future__ import annotations

@@ -23,8 +23,6 @@ SMOOTHPATH_PLAN_THREADS             1            threads solving two-pose /plan 
 SMOOTHPATH_PLAN_INLINE_SAMPLES      1000         two-pose /plan of at most this many samples: in the event loop
 SMOOTHPATH_MALLOC_THRESHOLD_MB      32           glibc mmap threshold (MiB; trim: twice it); 0: glibc's defaults
 SMOOTHPATH_FAST_PATH                on           plain POST /plan and /plan/batch around FastAPI's request handling
-SMOOTHPATH_ACCEPT_THREADS           on           with workers > 1, each accepts in a thread of its own (service.balance)
-SMOOTHPATH_GC_FREEZE                on           freeze what start-up left alive out of the garbage collector's scans
 SMOOTHPATH_LOG_FORMAT               json         log lines: json (one object a line) or text
 SMOOTHPATH_API_KEYS                 (none)       comma-separated API keys; set: a key is required
 SMOOTHPATH_CORS_ORIGINS             (none)       comma-separated allowed origins, or *
@@ -130,10 +128,6 @@ class Settings:
     #: The plain two-pose POST /plan and POST /plan/batch go around FastAPI's request handling
     #: (service.fastpath, service.batch_fastpath).
     fast_path: bool = True
-    #: With several workers, each accepts connections in a thread of its own (service.balance).
-    accept_threads: bool = True
-    #: What is alive after start-up is frozen out of the cyclic garbage collector's scans (service.app).
-    gc_freeze: bool = True
     log_format: str = "json"
     #: API keys; empty: no authentication.  Never shown by repr (nor logged).
     api_keys: tuple[str, ...] = field(default=(), repr=False)
@@ -156,7 +150,7 @@ class Settings:
         _int_in(f"{ENV_PREFIX}PLAN_THREADS", self.plan_threads, 0, 64)
         _int_in(f"{ENV_PREFIX}PLAN_INLINE_SAMPLES", self.plan_inline_samples, 0, 100_000)
         _int_in(f"{ENV_PREFIX}MALLOC_THRESHOLD_MB", self.malloc_threshold_mb, 0, 32)
-        for name in ("fast_path", "accept_threads", "gc_freeze"):
+        for name in ("fast_path",):
             if not isinstance(getattr(self, name), bool):
                 raise SettingsError(f"{ENV_PREFIX}{name.upper()} must be on or off, got {getattr(self, name)!r}")
         _positive_finite(f"{ENV_PREFIX}SOLVE_BUDGET_S", self.solve_budget_s, optional=False)
@@ -255,8 +249,6 @@ class Settings:
             plan_inline_samples=as_int("PLAN_INLINE_SAMPLES", default.plan_inline_samples),
             malloc_threshold_mb=as_int("MALLOC_THRESHOLD_MB", default.malloc_threshold_mb),
             fast_path=as_bool("FAST_PATH", default.fast_path),
-            accept_threads=as_bool("ACCEPT_THREADS", default.accept_threads),
-            gc_freeze=as_bool("GC_FREEZE", default.gc_freeze),
             log_format=(raw("LOG_FORMAT") or default.log_format).lower(),
             api_keys=as_list("API_KEYS"),
             cors_origins=tuple(origin.rstrip("/") if origin != "*" else origin for origin in as_list("CORS_ORIGINS")),

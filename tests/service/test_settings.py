@@ -142,8 +142,6 @@ def test_integer_settings(field, name, default, good, bad) -> None:
     "field, name",
     [
         ("fast_path", "SMOOTHPATH_FAST_PATH"),
-        ("accept_threads", "SMOOTHPATH_ACCEPT_THREADS"),
-        ("gc_freeze", "SMOOTHPATH_GC_FREEZE"),
     ],
 )
 def test_switches_of_the_special_paths(field, name) -> None:
@@ -166,26 +164,3 @@ def test_the_fast_path_is_left_out_when_switched_off() -> None:
 
     assert PlanFastPath in middlewares(Settings())
     assert PlanFastPath not in middlewares(Settings(fast_path=False))
-
-
-def test_accept_threads_switched_off_keep_the_plain_loop() -> None:
-    from smoothpath.service import balance
-    from smoothpath.service.__main__ import server_implementation
-
-    if balance.available():
-        assert server_implementation(2)["loop"] == "smoothpath.service.balance:new_event_loop"
-    assert server_implementation(2, accept_threads=False)["loop"] == server_implementation(1)["loop"]
-
-
-@pytest.mark.parametrize("freeze", [True, False])
-def test_gc_freeze_follows_its_setting(freeze) -> None:
-    import gc
-
-    from fastapi.testclient import TestClient
-
-    from smoothpath.service.app import create_app
-
-    before = gc.get_freeze_count()
-    with TestClient(create_app(Settings(gc_freeze=freeze))):
-        assert (gc.get_freeze_count() > before) is freeze
-    assert gc.get_freeze_count() == before
