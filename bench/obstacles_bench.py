@@ -1,4 +1,4 @@
-"""Figure 9 of bench/run.py: paths among obstacles (core.planners.obstacles, docs/obstacles.md).
+"""Figure 11 of bench/run.py: paths among obstacles (core.planners.obstacles, docs/obstacles.md).
 
 Per scenario family of bench/obstacle_scenarios.py: the share solved, the solve time of
 ``plan_in_world`` (one call per scenario, table warm; median and p95, also as ratios to figure 1's
