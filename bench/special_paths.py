@@ -13,7 +13,9 @@ the server CPU per /plan/batch call.  Each path is judged on the figure it was m
 * ``inline`` (SMOOTHPATH_PLAN_INLINE_SAMPLES=0): server CPU per /plan;
 * ``plan_threads`` (SMOOTHPATH_PLAN_THREADS=0, with inline solving off too, since the plan
   threads take what is not solved inline): /plan requests/s and p99 against inline off alone;
-* ``malloc`` (SMOOTHPATH_MALLOC_THRESHOLD_MB=0): server CPU per /plan/batch call.
+* ``malloc`` (SMOOTHPATH_MALLOC_THRESHOLD_MB=0): server CPU per /plan/batch call;
+* ``gc_pause`` (SMOOTHPATH_GC_PAUSE=0): server CPU per call of make bench figure 8's batch of
+  10 000 items (one worker; the time per item beside it).
 
 The saving is (figure with the path off - figure with it on) / figure with it off, for a
 cost (CPU, latency), and (on - off) / on for requests/s; the JSON (``--out``, default
@@ -48,7 +50,12 @@ VARIANTS = {
         "inline off",
     ),
     "malloc off": ({"SMOOTHPATH_MALLOC_THRESHOLD_MB": "0"}, ("batch", "server_cpu_ms_per_request"), "all on"),
+    "gc_pause off": ({"SMOOTHPATH_GC_PAUSE": "0"}, ("batch10k", "server_cpu_ms_per_request"), "all on"),
 }
+#: The batch10k phase: POST /plan/batch of this many items (make bench figure 8's list case), one
+#: worker, this many requests after a warm-up one.
+BATCH10K_ITEMS = 10_000
+BATCH10K_REQUESTS = 5
 
 
 def _figures(result: dict) -> dict:
@@ -77,6 +84,60 @@ def run_load(env: dict, duration: float) -> dict:
         return _figures(json.loads(out.read_text()))
 
 
+def run_batch10k(env: dict) -> dict:
+    """make bench figure 8's 10 000-item list batch (bench/run.py's queries and items): the real
+    server with one worker, the body encoded once, BATCH10K_REQUESTS requests after a warm-up;
+    the median time per item (request sent to last byte received) and the worker's CPU per call."""
+    import asyncio
+    import time
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    import numpy as np
+    import run as bench_run
+    from raw_http import RawClient
+    from server_process import ServiceProcess, cpu_seconds, free_port
+
+    rows = bench_run.random_queries(np.random.default_rng(20240613), BATCH10K_ITEMS)
+    body = json.dumps({"items": bench_run._batch_items(rows)}).encode()
+    saved = {k: os.environ.get(k) for k in env}
+    os.environ.update(env)
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            server = ServiceProcess(free_port(), 1, Path(tmp) / "server.log")
+            try:
+                server.wait_ready(60)
+
+                async def go() -> tuple[list[float], float]:
+                    client = RawClient(server.port)
+                    try:
+                        status, _ = await client.post("/plan/batch", body)
+                        assert status == 200, status
+                        cpu0 = cpu_seconds(server.process.pid) or 0.0
+                        times = []
+                        for _ in range(BATCH10K_REQUESTS):
+                            t0 = time.perf_counter()
+                            status, _ = await client.post("/plan/batch", body)
+                            times.append(time.perf_counter() - t0)
+                            assert status == 200, status
+                        return times, (cpu_seconds(server.process.pid) or 0.0) - cpu0
+                    finally:
+                        await client.close()
+
+                times, cpu = asyncio.run(go())
+            finally:
+                server.stop()
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    return {
+        "per_item_us": statistics.median(times) / BATCH10K_ITEMS * 1e6,
+        "server_cpu_ms_per_request": cpu / BATCH10K_REQUESTS * 1e3,
+    }
+
+
 def saving(on: float, off: float, figure: str) -> float:
     """The share of the figure the path saves (positive: the path helps)."""
     if figure == "requests_per_s":
@@ -103,15 +164,26 @@ def main() -> int:
         # each round starts one variant later: a drift of the machine's speed within a round falls
         # on every variant in turn, not always on the last ones
         for name in names[r % len(names) :] + names[: r % len(names)]:
-            env = VARIANTS[name][0]
-            fig = run_load(env, args.duration)
+            env, judged, _ = VARIANTS[name]
+            needs = {VARIANTS[c][1][0] for c in chosen if VARIANTS[c][1] and name in (c, VARIANTS[c][2])}
+            fig = {}
+            if needs - {"batch10k"}:
+                fig.update(run_load(env, args.duration))
+                print(
+                    f"round {r + 1} {name:<28} plan {fig['plan']['requests_per_s']:7.0f} req/s, p99 "
+                    f"{fig['plan']['p99']:6.1f} ms, {fig['plan']['server_cpu_ms_per_request']:.3f} ms CPU/req; "
+                    f"batch {fig['batch']['server_cpu_ms_per_request']:.1f} ms CPU/call",
+                    flush=True,
+                )
+            if "batch10k" in needs:
+                fig["batch10k"] = run_batch10k(env)
+                print(
+                    f"round {r + 1} {name:<28} batch of {BATCH10K_ITEMS}: "
+                    f"{fig['batch10k']['per_item_us']:.1f} us/item, "
+                    f"{fig['batch10k']['server_cpu_ms_per_request']:.0f} ms CPU/call",
+                    flush=True,
+                )
             runs[name].append(fig)
-            print(
-                f"round {r + 1} {name:<28} plan {fig['plan']['requests_per_s']:7.0f} req/s, p99 "
-                f"{fig['plan']['p99']:6.1f} ms, {fig['plan']['server_cpu_ms_per_request']:.3f} ms CPU/req; "
-                f"batch {fig['batch']['server_cpu_ms_per_request']:.1f} ms CPU/call",
-                flush=True,
-            )
 
     def median(name: str, phase: str, figure: str) -> float:
         return statistics.median(run[phase][figure] for run in runs[name])

@@ -97,13 +97,14 @@ def long_integer(raw: bytes) -> bool:
     return False
 
 
-def batch_body(raw: bytes, model: type[BaseModel]) -> Any:
+def batch_body(raw: bytes, model: type[BaseModel], pause_gc: bool = True) -> Any:
     """``model`` (BatchRequest) built from the JSON ``raw`` when orjson parses it and it meets the
-    model's constraints (see the module docstring); None otherwise (FastAPI then answers)."""
+    model's constraints (see the module docstring); None otherwise (FastAPI then answers).
+    ``pause_gc``: the collector paused while parsing (SMOOTHPATH_GC_PAUSE)."""
     if long_integer(raw):
         return None
     try:
-        with paused():  # the items hold no cycles; collections would rescan them as they are made
+        with paused(pause_gc):  # the items hold no cycles; collections would rescan them as they are made
             obj = orjson.loads(raw)
     except orjson.JSONDecodeError:
         return None
@@ -164,7 +165,7 @@ class BatchFastPath(PlanFastPath):
         if messages[-1]["type"] == "http.request":
             raw = chunks[0] if len(chunks) == 1 else b"".join(chunks)
             try:
-                body = await run_in_threadpool(batch_body, raw, self.model)
+                body = await run_in_threadpool(batch_body, raw, self.model, scope["app"].state.settings.gc_pause)
             except Exception:  # anything unexpected while parsing: FastAPI's answer
                 body = None
         if body is None:

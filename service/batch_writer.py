@@ -29,7 +29,6 @@ from smoothpath.core.batch_answer import SEGMENT_KINDS, TURN_KINDS
 
 from .batch_planned import Planned
 from .batch_text import list_text
-from .gcpause import paused
 from .responses import NonFiniteOutputError
 
 __all__ = ["Planned", "write_list", "write_columnar", "finite"]
@@ -71,14 +70,10 @@ def write_list(p: Planned, n: int, errors: dict, with_samples: bool = False, ans
     obstacles); a batch has either those or rows of ``p``, never both."""
     if answers:
         assert not p.index.size, "a batch is answered either from arrays or item by item"
-        with paused():
-            return orjson.dumps(
-                {"results": _results(n, errors, answers), "count": n, "errors": len(errors)}, option=_NUMPY
-            )
+        return orjson.dumps({"results": _results(n, errors, answers), "count": n, "errors": len(errors)}, option=_NUMPY)
     if p.index.size:
         _finite_list(p, with_samples)
-    with paused():
-        return list_text(p, n, errors, _UNITS, with_samples)
+    return list_text(p, n, errors, _UNITS, with_samples)
 
 
 def _finite_list(p: Planned, with_samples: bool) -> None:
@@ -108,8 +103,7 @@ def write_columnar(p: Planned, n: int, errors: dict, with_samples: bool = False,
     by one, as for :func:`write_list`) the rows are gathered from the answer dicts."""
     if answers:
         assert not p.index.size, "a batch is answered either from arrays or item by item"
-        with paused():
-            return orjson.dumps(_columnar_of(_results(n, errors, answers), n, errors, with_samples), option=_NUMPY)
+        return orjson.dumps(_columnar_of(_results(n, errors, answers), n, errors, with_samples), option=_NUMPY)
     seg_off = np.zeros(p.index.size + 1, dtype=np.int64)
     np.cumsum(p.seg_mask.sum(axis=1), out=seg_off[1:])
     turn_off = np.zeros(p.index.size + 1, dtype=np.int64)

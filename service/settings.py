@@ -23,6 +23,7 @@ SMOOTHPATH_PLAN_THREADS             1            threads solving two-pose /plan 
 SMOOTHPATH_PLAN_INLINE_SAMPLES      1000         two-pose /plan of at most this many samples: in the event loop
 SMOOTHPATH_MALLOC_THRESHOLD_MB      32           glibc mmap threshold (MiB; trim: twice it); 0: glibc's defaults
 SMOOTHPATH_FAST_PATH                on           plain POST /plan and /plan/batch around FastAPI's request handling
+SMOOTHPATH_GC_PAUSE                 on           the cyclic garbage collector paused while a batch is read and answered
 SMOOTHPATH_LOG_FORMAT               json         log lines: json (one object a line) or text
 SMOOTHPATH_API_KEYS                 (none)       comma-separated API keys; set: a key is required
 SMOOTHPATH_CORS_ORIGINS             (none)       comma-separated allowed origins, or *
@@ -128,6 +129,9 @@ class Settings:
     #: The plain two-pose POST /plan and POST /plan/batch go around FastAPI's request handling
     #: (service.fastpath, service.batch_fastpath).
     fast_path: bool = True
+    #: The cyclic garbage collector paused while a POST /plan/batch is parsed, planned and written
+    #: (service.gcpause).
+    gc_pause: bool = True
     log_format: str = "json"
     #: API keys; empty: no authentication.  Never shown by repr (nor logged).
     api_keys: tuple[str, ...] = field(default=(), repr=False)
@@ -150,7 +154,7 @@ class Settings:
         _int_in(f"{ENV_PREFIX}PLAN_THREADS", self.plan_threads, 0, 64)
         _int_in(f"{ENV_PREFIX}PLAN_INLINE_SAMPLES", self.plan_inline_samples, 0, 100_000)
         _int_in(f"{ENV_PREFIX}MALLOC_THRESHOLD_MB", self.malloc_threshold_mb, 0, 32)
-        for name in ("fast_path",):
+        for name in ("fast_path", "gc_pause"):
             if not isinstance(getattr(self, name), bool):
                 raise SettingsError(f"{ENV_PREFIX}{name.upper()} must be on or off, got {getattr(self, name)!r}")
         _positive_finite(f"{ENV_PREFIX}SOLVE_BUDGET_S", self.solve_budget_s, optional=False)
@@ -249,6 +253,7 @@ class Settings:
             plan_inline_samples=as_int("PLAN_INLINE_SAMPLES", default.plan_inline_samples),
             malloc_threshold_mb=as_int("MALLOC_THRESHOLD_MB", default.malloc_threshold_mb),
             fast_path=as_bool("FAST_PATH", default.fast_path),
+            gc_pause=as_bool("GC_PAUSE", default.gc_pause),
             log_format=(raw("LOG_FORMAT") or default.log_format).lower(),
             api_keys=as_list("API_KEYS"),
             cors_origins=tuple(origin.rstrip("/") if origin != "*" else origin for origin in as_list("CORS_ORIGINS")),

@@ -684,7 +684,7 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
         raise ServiceNotReady()
     budget = Budget(state.settings.solve_budget_s, route="/plan/batch")
     items = body.items
-    with paused():  # the items, columns and answer hold no cycles (service.gcpause)
+    with paused(state.settings.gc_pause):  # the items, columns and answer hold no cycles (service.gcpause)
         if body.frame == "wgs84":
             geo_map = None
             if has_world(body):  # the map in [lon, lat] (service/geo_world.py)

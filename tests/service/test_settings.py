@@ -6,6 +6,7 @@ import os
 import subprocess
 import sys
 
+import orjson
 import pytest
 
 from smoothpath.service.settings import Settings, SettingsError, WarmShape
@@ -142,6 +143,7 @@ def test_integer_settings(field, name, default, good, bad) -> None:
     "field, name",
     [
         ("fast_path", "SMOOTHPATH_FAST_PATH"),
+        ("gc_pause", "SMOOTHPATH_GC_PAUSE"),
     ],
 )
 def test_switches_of_the_special_paths(field, name) -> None:
@@ -164,3 +166,34 @@ def test_the_fast_path_is_left_out_when_switched_off() -> None:
 
     assert PlanFastPath in middlewares(Settings())
     assert PlanFastPath not in middlewares(Settings(fast_path=False))
+
+
+@pytest.mark.parametrize("pause", [True, False])
+def test_the_collector_pause_of_a_batch_follows_its_setting(pause, monkeypatch) -> None:
+    import gc
+
+    from fastapi.testclient import TestClient
+
+    from smoothpath.service.app import create_app
+    from smoothpath.service.routes import batch as route
+
+    seen: list[bool] = []
+    parse = route.parse_items
+
+    def spy(*args, **kwargs):
+        seen.append(gc.isenabled())
+        return parse(*args, **kwargs)
+
+    monkeypatch.setattr(route, "parse_items", spy)
+    item = {
+        "start": {"x": 10.0, "y": 0.0, "heading": 0.5},
+        "goal": {"x": 0.0, "y": 10.0, "heading": 1.0},
+        "limits": {"max_curvature": 1.0},
+    }
+    with TestClient(create_app(Settings(gc_pause=pause))) as client:
+        assert gc.isenabled()
+        for fast_path in ("application/json", "application/json; charset=utf-8"):  # the fast path, FastAPI's
+            r = client.post("/plan/batch", content=orjson.dumps({"items": [item]}), headers={"content-type": fast_path})
+            assert r.status_code == 200 and r.json()["errors"] == 0, r.text
+        assert gc.isenabled()
+    assert seen == [not pause, not pause]
