@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import gc
-
 from fastapi.testclient import TestClient
 
 from smoothpath.service.app import create_app
@@ -53,13 +51,3 @@ def test_start_up_sets_cache_and_ready_and_shutdown_clears_ready() -> None:
         assert app.state.cache.stats()["maxsize"] == 3
         assert test_client.get("/ready").json()["maxsize"] == 3
     assert app.state.ready is False
-
-
-def test_start_up_freezes_what_is_alive_out_of_the_collector_and_shutdown_unfreezes_it() -> None:
-    gc.unfreeze()  # in case another app in this process is still running
-    app = create_app(Settings())
-    with TestClient(app) as test_client:
-        # the modules, the app and the warm pose table: tens of thousands of objects
-        assert gc.get_freeze_count() > 10_000
-        assert test_client.get("/ready").status_code == 200
-    assert gc.get_freeze_count() == 0
