@@ -51,12 +51,11 @@ from starlette.concurrency import run_in_threadpool
 from starlette.requests import Request
 
 from .batch_schemas import MAX_BATCH_ITEMS
-from .fastpath import PlanFastPath, _is_async, _replay
+from .fastpath import PlanFastPath, _is_async, _replay, plain_json_post, read_body
 from .gcpause import paused
 
 __all__ = ["BatchFastPath", "batch_body", "long_integer"]
 
-_JSON = b"application/json"
 _PATH = "/plan/batch"
 _FIELDS = frozenset(("items", "format", "samples"))
 _FORMATS = ("list", "columnar")
@@ -133,37 +132,12 @@ class BatchFastPath(PlanFastPath):
         _check_signature(route, model)
 
     async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
-        if (
-            scope["type"] != "http"
-            or scope["path"] != _PATH
-            or scope["method"] != "POST"
-            or scope.get("query_string")
-            or scope.get("root_path")
-            or "fastapi.telemetry" in scope
-        ):
+        if not plain_json_post(scope, _PATH):
             await self.app(scope, receive, send)
             return
-        content_type = None
-        for name, value in scope["headers"]:
-            if name == b"content-type":
-                content_type = value
-                break
-        if content_type != _JSON:
-            await self.app(scope, receive, send)
-            return
-        messages: list[dict] = []
-        chunks: list[bytes] = []
-        while True:
-            message = await receive()
-            messages.append(message)
-            if message["type"] != "http.request":
-                break  # a disconnect: FastAPI answers it (from the replay)
-            chunks.append(message.get("body", b""))
-            if not message.get("more_body", False):
-                break
+        messages, raw = await read_body(receive)
         body = None
-        if messages[-1]["type"] == "http.request":
-            raw = chunks[0] if len(chunks) == 1 else b"".join(chunks)
+        if raw is not None:
             try:
                 body = await run_in_threadpool(batch_body, raw, self.model, scope["app"].state.settings.gc_pause)
             except Exception:  # anything unexpected while parsing: FastAPI's answer

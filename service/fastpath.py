@@ -93,40 +93,14 @@ class PlanFastPath:
         _check_signature(route, model)
 
     async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
-        if (
-            scope["type"] != "http"
-            or scope["path"] != "/plan"
-            or scope["method"] != "POST"
-            or scope.get("query_string")
-            or scope.get("root_path")
-            or "fastapi.telemetry" in scope
-        ):
+        if not plain_json_post(scope, "/plan"):
             await self.app(scope, receive, send)
             return
-        content_type = None
-        for name, value in scope["headers"]:
-            if name == b"content-type":
-                content_type = value
-                break
-        if content_type != _JSON:
-            await self.app(scope, receive, send)
-            return
-
-        # Read the body as Request.body() would (the body size limit outside counts a chunked one).
-        messages: list[dict] = []
-        chunks: list[bytes] = []
-        while True:
-            message = await receive()
-            messages.append(message)
-            if message["type"] != "http.request":
-                break  # a disconnect: FastAPI answers it (from the replay)
-            chunks.append(message.get("body", b""))
-            if not message.get("more_body", False):
-                break
+        messages, raw = await read_body(receive)
         body = None
-        if messages[-1]["type"] == "http.request":
+        if raw is not None:
             try:
-                body = self.model.model_validate(json.loads(b"".join(chunks)))
+                body = self.model.model_validate(json.loads(raw))
             except Exception:  # invalid JSON or input (or JSON nested too deeply): FastAPI's answer
                 body = None
         if body is None:
@@ -188,6 +162,42 @@ class PlanFastPath:
             if cls in by_class:
                 return by_class[cls]
         return None
+
+
+def plain_json_post(scope: dict, path: str) -> bool:
+    """Whether the request is the plain case of a fast path: ``POST path`` over HTTP, no query
+    string, no ``root_path``, FastAPI's telemetry not active, and a first ``Content-Type`` of
+    exactly ``application/json``."""
+    if (
+        scope["type"] != "http"
+        or scope["path"] != path
+        or scope["method"] != "POST"
+        or scope.get("query_string")
+        or scope.get("root_path")
+        or "fastapi.telemetry" in scope
+    ):
+        return False
+    for name, value in scope["headers"]:
+        if name == b"content-type":
+            return value == _JSON
+    return False
+
+
+async def read_body(receive: Any) -> tuple[list[dict], bytes | None]:
+    """The messages received and the body, read as ``Request.body()`` would (the body size limit
+    outside counts a chunked one); the body is None when the client disconnected first (FastAPI
+    then answers, from the replayed messages)."""
+    messages: list[dict] = []
+    chunks: list[bytes] = []
+    while True:
+        message = await receive()
+        messages.append(message)
+        if message["type"] != "http.request":
+            return messages, None
+        chunks.append(message.get("body", b""))
+        if not message.get("more_body", False):
+            break
+    return messages, chunks[0] if len(chunks) == 1 else b"".join(chunks)
 
 
 def _inline(body: Any, max_samples: int) -> bool:
