@@ -44,6 +44,7 @@ __all__ = ["list_text"]
 
 _NUMPY = orjson.OPT_SERIALIZE_NUMPY
 _COMMA = ord(",")
+_CLOSE = ord("]")
 _CHECK_KEYS = (
     "end_position_error",
     "end_heading_error",
@@ -159,9 +160,13 @@ def _slices(arr: np.ndarray, offsets: np.ndarray) -> list:
         and offsets[1] == per_row
         and bool((np.diff(offsets) == per_row).all())
     ):
-        # as many values in every row (the common case): the rows of a 2-D array, split where
-        # one ends and the next begins
-        return orjson.dumps(np.ascontiguousarray(arr).reshape(m, per_row), option=_NUMPY)[2:-2].split(b"],[")
+        # as many values in every row (the common case): the rows of a 2-D array, ``[[...],[...]]``,
+        # row r ending at the r-th "]" (found with one comparison over the bytes) and the next one
+        # beginning after the "],[" there
+        text = orjson.dumps(np.ascontiguousarray(arr).reshape(m, per_row), option=_NUMPY)
+        ends = np.flatnonzero(np.frombuffer(text, dtype=np.uint8) == _CLOSE)[:m]
+        view = memoryview(text)
+        return [view[i:j] for i, j in zip([2, *(ends[:-1] + 3).tolist()], ends.tolist())]
     text = orjson.dumps(np.ascontiguousarray(arr), option=_NUMPY)
     commas = np.flatnonzero(np.frombuffer(text, dtype=np.uint8) == _COMMA)
     # value e spans [begin[e], end[e]): after the comma before it (or "["), up to the comma after it (or "]")
@@ -344,11 +349,34 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
     g = p.guidance
     assert p.samples is not None and g is not None and off is not None, "the rows were sampled (with_samples)"
     per_row = _texts([g[key] for key in _GUIDANCE_ROW])
+    written: list = []  # (array, its rows' text): an array equal to one already written is not written again
     columns = (
-        [_slices(p.samples[key], off) for key in _SAMPLE_KEYS]
+        [_slices_once(p.samples[key], off, written) for key in _SAMPLE_KEYS]
         + per_row[:2]
-        + [_slices(g[key], off) for key in _GUIDANCE_ARRAYS]
+        + [_slices_once(g[key], off, written) for key in _GUIDANCE_ARRAYS]
         + per_row[2:]
         + per_row[1:2]
     )
     return values, columns
+
+
+def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether the float64 arrays ``a`` and ``b`` hold the same numbers bit for bit (so the same
+    JSON text: 0.0 and -0.0 differ).  At speed 1 the guidance's time, turn rate, lateral
+    acceleration and jerk are the samples' s, curvature, curvature and curvature rate."""
+    if a.shape != b.shape or a.dtype != np.float64 or b.dtype != np.float64:
+        return False
+    if a is b or not a.size:
+        return True
+    x, y = np.ascontiguousarray(a).view(np.uint64), np.ascontiguousarray(b).view(np.uint64)
+    return bool(x[0] == y[0]) and bool(np.array_equal(x, y))
+
+
+def _slices_once(arr: np.ndarray, offsets: np.ndarray, written: list) -> list:
+    """:func:`_slices` of ``arr``, or the text already written for an array of the same bits."""
+    for other, text in written:
+        if same_bits(arr, other):
+            return text
+    text = _slices(arr, offsets)
+    written.append((arr, text))
+    return text
