@@ -450,6 +450,12 @@ def _sample(
 def merge_samples(planned: Planned, parts: list[dict[str, np.ndarray]], order: np.ndarray) -> None:
     """Put the samples and guidance of the chunks (``parts``, in chunk order) into ``planned``,
     whose rows are the chunks' rows reordered by ``order``."""
+    if len(parts) == 1 and bool((order == np.arange(order.size)).all()):  # one chunk, in item order
+        (part,) = parts
+        planned.sample_offsets = part["offsets"]
+        planned.samples = {key: part[key] for key in SAMPLE_KEYS}
+        planned.guidance = {key: part[key] for key in GUIDANCE_KEYS + _ROW_KEYS}
+        return
     offs = [p["offsets"] for p in parts]
     counts = np.concatenate([np.diff(o) for o in offs])
     starts = np.concatenate([o[:-1] + base for o, base in zip(offs, np.cumsum([0] + [int(o[-1]) for o in offs[:-1]]))])

@@ -28,7 +28,7 @@ import orjson
 from smoothpath.core.batch_answer import SEGMENT_KINDS, TURN_KINDS
 
 from .batch_planned import Planned
-from .batch_text import list_text
+from .batch_text import list_text, same_bits
 from .responses import NonFiniteOutputError
 
 __all__ = ["Planned", "write_list", "write_columnar", "finite"]
@@ -125,14 +125,14 @@ def write_columnar(p: Planned, n: int, errors: dict, with_samples: bool = False,
     rows["min_clearance"] = rows["min_clearance_s"] = [None] * p.index.size  # no obstacles on this route
     rows["solve_time_ms"] = finite(p.solve_ms, "$.rows.solve_time_ms")
     kind = p.seg_kind[p.seg_mask]
-    out = {
+    out: dict = {
         "format": "columnar",
         "count": n,
         "planned": int(p.index.size),
         "rows": rows,
         "segments": {
             "offsets": seg_off,
-            "kind": [SEGMENT_KINDS[k] for k in kind.tolist()],
+            "kind": _labels(_SEGMENT_TEXT, kind),
             "s0": finite(p.seg_s0[p.seg_mask], "$.segments.s0"),
             "length": finite(p.seg_length[p.seg_mask], "$.segments.length"),
             "curvature_start": finite(p.seg_k0[p.seg_mask], "$.segments.curvature_start"),
@@ -140,20 +140,27 @@ def write_columnar(p: Planned, n: int, errors: dict, with_samples: bool = False,
         },
         "turns": {
             "offsets": turn_off,
-            "direction": ["L" if v else "R" for v in p.turn_left[p.turn_mask].tolist()],
+            "direction": _labels(_DIRECTION_TEXT, p.turn_left[p.turn_mask]),
             "angle": finite(p.turn_angle[p.turn_mask], "$.turns.angle"),
-            "kind": [TURN_KINDS[k] for k in p.turn_kind[p.turn_mask].tolist()],
+            "kind": _labels(_TURN_TEXT, p.turn_kind[p.turn_mask]),
             "peak_curvature": finite(p.turn_peak[p.turn_mask], "$.turns.peak_curvature"),
         },
     }
     if with_samples:
         assert p.samples is not None and p.guidance is not None, "the rows were sampled (with_samples)"
-        out["samples"] = {"offsets": p.sample_offsets, **{k: finite(v, f"$.samples.{k}") for k, v in p.samples.items()}}
+        written: list = []  # (array, its text): an array of the same bits as one written is not written again
+        out["samples"] = {
+            "offsets": p.sample_offsets,
+            **{k: _text_once(finite(v, f"$.samples.{k}"), written) for k, v in p.samples.items()},
+        }
         g = p.guidance
         out["guidance"] = {
             "speed": finite(g["speed"], "$.guidance.speed"),
             "duration": finite(g["duration"], "$.guidance.duration"),
-            **{k: finite(g[k], f"$.guidance.{k}") for k in ("t", "turn_rate", "lateral_accel", "lateral_jerk")},
+            **{
+                k: _text_once(finite(g[k], f"$.guidance.{k}"), written)
+                for k in ("t", "turn_rate", "lateral_accel", "lateral_jerk")
+            },
             **{
                 k[5:]: finite(g[k], f"$.guidance.{k}")
                 for k in ("cost_lateral_accel_squared", "cost_lateral_jerk_squared", "cost_turn_rate_squared")
@@ -162,6 +169,29 @@ def write_columnar(p: Planned, n: int, errors: dict, with_samples: bool = False,
     out["errors"] = [errors[i] for i in sorted(errors)]
     out["units"] = UNITS
     return orjson.dumps(out, option=_NUMPY)
+
+
+#: The JSON text of each value of a categorical column (by its code: SEGMENT_KINDS, TURN_KINDS,
+#: turn_left), as an object array to index with the codes.
+_SEGMENT_TEXT = np.array([orjson.dumps(k) for k in SEGMENT_KINDS], dtype=object)
+_TURN_TEXT = np.array([orjson.dumps(k) for k in TURN_KINDS], dtype=object)
+_DIRECTION_TEXT = np.array([b'"R"', b'"L"'], dtype=object)
+
+
+def _labels(text: np.ndarray, codes: np.ndarray) -> orjson.Fragment:
+    """The JSON array of the labels of ``codes`` (``text[code]``, the labels' JSON text), written
+    as one join: the text orjson writes for the list of those strings."""
+    return orjson.Fragment(b"[" + b",".join(text[codes.astype(np.intp)].tolist()) + b"]")
+
+
+def _text_once(arr: np.ndarray, written: list) -> orjson.Fragment:
+    """The JSON text of ``arr`` (orjson's), or the text already written for an array of the same bits."""
+    for other, text in written:
+        if same_bits(arr, other):
+            return text
+    text = orjson.Fragment(orjson.dumps(arr, option=_NUMPY))
+    written.append((arr, text))
+    return text
 
 
 def _results(n: int, errors: dict, answers: dict) -> list:
