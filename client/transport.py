@@ -1,40 +1,225 @@
-"""An httpx transport over the standard library's ``http.client``, for plain ``http://`` services.
+"""HTTP/1.1 over plain TCP for the client: a socket, and httptools (llhttp, in C) to read the answers.
 
-httpx's own transport (httpcore over h11) costs about 1.4 ms of CPU per /plan here, most of it in
-h11's pure-Python state machine; urllib3's HTTPConnectionPool and httpcore driven directly cost
-about as much (urllib3 also writes the headers and the body in two packets, which the server
-reads as two events).  The standard library's HTTP/1.1 implementation, ``http.client``, writes a
-request (its two sends corked into one packet, on Linux) and parses the answer (Content-Length, chunked with
-extensions and trailers, to the end of the connection, 1xx interim answers, keep-alive) at about
-two thirds of that (bench/client_overhead.py, figure 10 of ``make bench``, measures the four).
-It is wrapped here in httpx's transport interface: the client still builds ``httpx.Request``
-objects and gets ``httpx.Response`` objects and httpx's exceptions (``ConnectError``,
-``ConnectTimeout``, ``ReadTimeout``, ``WriteTimeout``, ``ReadError``, ``WriteError``,
-``RemoteProtocolError``).
+A /plan with 200 samples costs the server about 1.7 ms; the client's target is to add at most a
+tenth to that.  httpx's own transport (httpcore over h11, a pure-Python state machine) costs about
+1.4 ms of CPU per call here, the standard library's ``http.client`` (its ``email`` header parser,
+a buffered file over the socket) and urllib3 about two thirds of that, and httpx's Request and
+Response objects a tenth of a millisecond more (bench/client_overhead.py, figure 10 of
+``make bench``, measures them).  This transport writes a request as one prebuilt head and the body
+in one system call, and hands what the socket gives to httptools' response parser: the parsing,
+framing included (Content-Length, chunked with extensions and trailers, to the end of the
+connection, 1xx interim answers, keep-alive), is llhttp's, the C parser uvicorn serves with (a
+dependency of the service already).
 
-What this module adds to ``http.client`` is only the keeping of idle connections (one per
-concurrent request, reused; http.client says when an answer ends its connection) and, for a
-reused connection the server had closed meanwhile (its keep-alive time-out), one more try of the
-request on a new connection.  TLS (``https://``), proxies and HTTP/2 it leaves to httpx's
-transport (:class:`~smoothpath.client.Client` picks that one for such URLs).
+:class:`HTTPClientTransport` serves two ways:
+
+* :meth:`HTTPClientTransport.exchange`: a POST's bytes in, an :class:`Answer` (status, headers,
+  content) out; :class:`~smoothpath.client.Client` sends its POSTs so;
+* :meth:`HTTPClientTransport.handle_request`: httpx's transport interface (``httpx.Request`` in,
+  ``httpx.Response`` out), for httpx.Client's own requests (the GETs) and any other use;
+
+with httpx's exceptions either way (``ConnectError``, ``ConnectTimeout``, ``ReadTimeout``,
+``WriteTimeout``, ``ReadError``, ``WriteError``, ``RemoteProtocolError``).  It keeps idle
+connections (a few per host, reused; an answer that ends its connection closes it) and, when a
+reused connection turns out closed by the server meanwhile (its keep-alive time-out) before any byte
+of the answer, sends the request once more on a new one.  TLS (``https://``), proxies and HTTP/2 it
+leaves to httpx's transport (:class:`~smoothpath.client.Client` picks that one for such URLs).
 """
 
 from __future__ import annotations
 
-import http.client
 import socket
 import threading
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 from typing import Any
 
+import httptools
 import httpx
 
-__all__ = ["HTTPClientTransport", "usable_for"]
+__all__ = ["Answer", "HTTPClientTransport", "Headers", "usable_for"]
 
 #: Idle connections kept per (host, port).
 MAX_IDLE = 8
-#: http.client sends a request's head and its body in two sends; corked (Linux), the kernel sends
-#: them as one packet once uncorked, so the server reads the request in one event.
-_CORK = getattr(socket, "TCP_CORK", 0)
+#: Bytes asked of the socket per read.
+READ_SIZE = 1 << 16
+
+
+class Headers(Mapping[str, str]):
+    """An answer's headers: case-insensitive lookup (``get("retry-after")``), the raw pairs kept."""
+
+    __slots__ = ("_index", "raw")
+
+    def __init__(self, raw: list[tuple[bytes, bytes]]) -> None:
+        self.raw = raw
+        self._index: dict[str, str] | None = None
+
+    def _lookup(self) -> dict[str, str]:
+        if self._index is None:
+            index: dict[str, str] = {}
+            for name, value in self.raw:
+                key = name.decode("latin-1").lower()
+                text = value.decode("latin-1")
+                index[key] = index[key] + ", " + text if key in index else text
+            self._index = index
+        return self._index
+
+    def __getitem__(self, name: str) -> str:
+        return self._lookup()[name.lower()]
+
+    def get(self, name: str, default: Any = None) -> Any:
+        return self._lookup().get(name.lower(), default)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._lookup())
+
+    def __len__(self) -> int:
+        return len(self._lookup())
+
+
+@dataclass(slots=True)
+class Answer:
+    """What :meth:`HTTPClientTransport.exchange` reads: the status, the headers and the whole body."""
+
+    status_code: int
+    headers: Headers
+    content: bytes
+    reason_phrase: str = ""
+
+    @property
+    def text(self) -> str:
+        return self.content.decode("utf-8", errors="replace")
+
+
+class _Reader:
+    """httptools' callbacks for one answer: collect the status line's reason, headers and body."""
+
+    __slots__ = ("body", "complete", "framed", "headers", "keep_alive", "parser", "reason", "started")
+
+    def __init__(self) -> None:
+        self.parser: Any = None
+        self.keep_alive = False
+        self.headers: list[tuple[bytes, bytes]] = []
+        self.body: list[bytes] = []
+        self.reason = b""
+        self.started = False
+        self.complete = False
+        self.framed = False  # Content-Length or chunked: the answer does not end with the connection
+
+    def on_message_begin(self) -> None:  # a 1xx interim answer is followed by the real one
+        self.headers = []
+        self.body = []
+        self.reason = b""
+        self.started = True
+
+    def on_status(self, status: bytes) -> None:  # in pieces when the status line arrives so
+        self.reason += status
+
+    def on_header(self, name: bytes, value: bytes) -> None:
+        self.headers.append((name, value))
+        lower = name.lower()
+        if lower == b"content-length" or (lower == b"transfer-encoding" and b"chunked" in value.lower()):
+            self.framed = True
+
+    def on_body(self, body: bytes) -> None:
+        self.body.append(body)
+
+    def on_message_complete(self) -> None:
+        self.complete = True
+        self.keep_alive = self.parser.should_keep_alive()  # llhttp's flags, before it resets them
+
+
+class _Stale(Exception):
+    """A reused connection was found closed before any byte of the answer."""
+
+
+class _Connection:
+    """One TCP connection to (host, port)."""
+
+    __slots__ = ("reusable", "sock", "timeout")
+
+    def __init__(self, host: str, port: int, timeout: float | None) -> None:
+        try:
+            self.sock = socket.create_connection((host, port), timeout=timeout)
+        except TimeoutError as exc:
+            raise httpx.ConnectTimeout(str(exc) or "connect timed out") from exc
+        except OSError as exc:
+            raise httpx.ConnectError(str(exc)) from exc
+        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self.reusable = True
+        self.timeout = timeout
+
+    def _limit(self, timeout: float | None) -> None:
+        if timeout != self.timeout:  # settimeout costs a system call or two
+            self.sock.settimeout(timeout)
+            self.timeout = timeout
+
+    def close(self) -> None:
+        self.reusable = False
+        self.sock.close()
+
+    def send(self, head: bytes, body: bytes, timeout: float | None, reused: bool) -> None:
+        sock = self.sock
+        try:
+            self._limit(timeout)
+            if len(body) <= 1 << 16:
+                sock.sendall(head + body)
+            else:  # head and body in one system call, without copying the body
+                sent = sock.sendmsg([head, body])
+                if sent < len(head):
+                    sock.sendall(memoryview(head)[sent:])
+                    sock.sendall(body)
+                elif sent < len(head) + len(body):
+                    sock.sendall(memoryview(body)[sent - len(head) :])
+        except TimeoutError as exc:
+            raise httpx.WriteTimeout(str(exc) or "timed out") from exc
+        except (BrokenPipeError, ConnectionResetError) as exc:
+            if reused:
+                raise _Stale from exc
+            raise httpx.WriteError(str(exc) or type(exc).__name__) from exc
+        except OSError as exc:
+            raise httpx.WriteError(str(exc)) from exc
+
+    def receive(self, timeout: float | None, reused: bool, head_only: bool = False) -> Answer:
+        reader = _Reader()
+        parser = reader.parser = httptools.HttpResponseParser(reader)
+        sock = self.sock
+        got = 0
+        try:
+            self._limit(timeout)
+            while True:
+                data = sock.recv(READ_SIZE)
+                if not data:
+                    if got == 0 and reused:
+                        raise _Stale
+                    if reader.started and not reader.framed and not head_only and not reader.complete:
+                        reader.complete = True  # the answer ends with the connection
+                        self.reusable = False
+                        break
+                    raise httpx.RemoteProtocolError("the server closed the connection before the answer's end")
+                got += len(data)
+                parser.feed_data(data)
+                if reader.complete:
+                    if parser.get_status_code() >= 200:
+                        break
+                    reader.complete = False  # 1xx: the answer follows
+        except TimeoutError as exc:
+            raise httpx.ReadTimeout(str(exc) or "timed out") from exc
+        except ConnectionResetError as exc:
+            if got == 0 and reused:
+                raise _Stale from exc
+            raise httpx.ReadError(str(exc) or type(exc).__name__) from exc
+        except httptools.HttpParserUpgrade as exc:
+            raise httpx.RemoteProtocolError("the server switched protocols") from exc
+        except httptools.HttpParserError as exc:
+            raise httpx.RemoteProtocolError(f"not an HTTP/1.1 answer: {exc}") from exc
+        except OSError as exc:
+            raise httpx.ReadError(str(exc)) from exc
+        if not reader.keep_alive:
+            self.reusable = False
+        body = reader.body
+        content = body[0] if len(body) == 1 else b"".join(body)
+        return Answer(parser.get_status_code(), Headers(reader.headers), content, reader.reason.decode("latin-1"))
 
 
 def _timeouts(request: httpx.Request) -> tuple[float | None, float | None, float | None]:
@@ -42,29 +227,37 @@ def _timeouts(request: httpx.Request) -> tuple[float | None, float | None, float
     return t.get("connect"), t.get("read"), t.get("write")
 
 
+def request_head(method: str, target: str, host: str, headers: Mapping[str, str] | list[tuple[bytes, bytes]]) -> bytes:
+    """A request's head up to (not including) its Content-Length line: the request line, Host and
+    ``headers`` (a Content-Length or Host among them is left out: the transport writes its own)."""
+    pairs = (
+        headers
+        if isinstance(headers, list)
+        else [(k.encode("latin-1"), v.encode("latin-1")) for k, v in headers.items()]
+    )
+    lines = [f"{method} {target} HTTP/1.1\r\nHost: {host}\r\n".encode("latin-1")]
+    for name, value in pairs:
+        if name.lower() not in (b"content-length", b"host", b"transfer-encoding"):
+            lines.append(name + b": " + value + b"\r\n")
+    return b"".join(lines)
+
+
 class HTTPClientTransport(httpx.BaseTransport):
-    """HTTP/1.1 over plain TCP with ``http.client`` and kept connections (see the module docstring)."""
+    """HTTP/1.1 over plain TCP, answers read by httptools, kept connections (see the module docstring)."""
 
     def __init__(self) -> None:
-        self._idle: dict[tuple[str, int], list[http.client.HTTPConnection]] = {}
+        self._idle: dict[tuple[str, int], list[_Connection]] = {}
         self._lock = threading.Lock()
 
-    def _take(self, host: str, port: int, connect_timeout: float | None) -> tuple[http.client.HTTPConnection, bool]:
+    def _take(self, host: str, port: int, connect_timeout: float | None) -> tuple[_Connection, bool]:
         """An idle connection to (host, port) and True, or a new one (connected) and False."""
         with self._lock:
             idle = self._idle.get((host, port))
             if idle:
                 return idle.pop(), True
-        conn = http.client.HTTPConnection(host, port, timeout=connect_timeout)
-        try:
-            conn.connect()  # http.client sets TCP_NODELAY
-        except TimeoutError as exc:
-            raise httpx.ConnectTimeout(str(exc) or "connect timed out") from exc
-        except OSError as exc:
-            raise httpx.ConnectError(str(exc)) from exc
-        return conn, False
+        return _Connection(host, port, connect_timeout), False
 
-    def _give_back(self, host: str, port: int, conn: http.client.HTTPConnection) -> None:
+    def _give_back(self, host: str, port: int, conn: _Connection) -> None:
         with self._lock:
             idle = self._idle.setdefault((host, port), [])
             if len(idle) < MAX_IDLE:
@@ -79,60 +272,65 @@ class HTTPClientTransport(httpx.BaseTransport):
             for conn in conns:
                 conn.close()
 
+    def exchange(
+        self,
+        host: str,
+        port: int,
+        head: bytes,
+        body: bytes,
+        timeouts: tuple[float | None, float | None, float | None] = (None, None, None),
+        length: bool = True,
+        head_only: bool = False,
+    ) -> Answer:
+        """Send ``head`` (from :func:`request_head`) with ``body`` to (host, port) and read the answer.
+
+        ``timeouts`` are (connect, read, write) in seconds (None: no limit); ``length``: whether the
+        head gets a Content-Length line (always when there is a body); ``head_only`` for a HEAD
+        request (an answer without a body whatever its Content-Length says)."""
+        connect_timeout, read_timeout, write_timeout = timeouts
+        if body or length:
+            message = head + b"Content-Length: " + str(len(body)).encode() + b"\r\n\r\n"
+        else:
+            message = head + b"\r\n"
+        for attempt in (0, 1):
+            conn, reused = self._take(host, port, connect_timeout)
+            try:
+                conn.send(message, body, write_timeout, reused)
+                answer = conn.receive(read_timeout, reused, head_only)
+            except _Stale:
+                conn.close()
+                if attempt == 0:  # closed by the server while idle: once more, anew
+                    continue
+                raise httpx.ReadError("the server closed the connection") from None  # pragma: no cover
+            except BaseException:
+                conn.close()
+                raise
+            if conn.reusable:
+                self._give_back(host, port, conn)
+            else:
+                conn.close()
+            return answer
+        raise httpx.RemoteProtocolError("the server closed the connection twice")  # pragma: no cover
+
     def handle_request(self, request: httpx.Request) -> httpx.Response:
         url = request.url
         if url.scheme != "http":
             raise httpx.UnsupportedProtocol(f"HTTPClientTransport speaks plain http, not {url.scheme}")
         host, port = url.host, url.port or 80
-        connect_timeout, read_timeout, write_timeout = _timeouts(request)
+        authority = request.headers.get("host") or (host if port == 80 else f"{host}:{port}")
+        head = request_head(request.method, url.raw_path.decode("ascii"), authority, list(request.headers.raw))
         body = request.read()
-        target = url.raw_path.decode("ascii")
-        headers = request.headers
-        for attempt in (0, 1):
-            conn, reused = self._take(host, port, connect_timeout)
-            stage = "write"
-            try:
-                sock = conn.sock
-                sock.settimeout(write_timeout)
-                if _CORK:  # the head and the body leave in one packet
-                    sock.setsockopt(socket.IPPROTO_TCP, _CORK, 1)
-                conn.request(request.method, target, body, headers)
-                if _CORK:
-                    sock.setsockopt(socket.IPPROTO_TCP, _CORK, 0)
-                stage = "read"
-                conn.sock.settimeout(read_timeout)
-                answer = conn.getresponse()
-                content = answer.read()
-            except (http.client.RemoteDisconnected, ConnectionResetError, BrokenPipeError) as exc:
-                conn.close()
-                if reused and attempt == 0:  # closed by the server while idle: once more, anew
-                    continue
-                error = httpx.WriteError if stage == "write" else httpx.ReadError
-                raise error(str(exc) or type(exc).__name__) from exc
-            except TimeoutError as exc:
-                conn.close()
-                raise (httpx.WriteTimeout if stage == "write" else httpx.ReadTimeout)(str(exc) or "timed out") from exc
-            except http.client.HTTPException as exc:
-                conn.close()
-                raise httpx.RemoteProtocolError(f"{type(exc).__name__}: {exc}") from exc
-            except OSError as exc:
-                conn.close()
-                raise (httpx.WriteError if stage == "write" else httpx.ReadError)(str(exc)) from exc
-            except BaseException:
-                conn.close()
-                raise
-            if answer.will_close:
-                conn.close()
-            else:
-                self._give_back(host, port, conn)
-            return httpx.Response(
-                answer.status,
-                headers=answer.getheaders(),
-                content=content,
-                request=request,
-                extensions={"http_version": b"HTTP/1.1"},
-            )
-        raise httpx.RemoteProtocolError("the server closed the connection twice")  # pragma: no cover
+        method = request.method
+        answer = self.exchange(
+            host, port, head, body, _timeouts(request), method in ("POST", "PUT", "PATCH"), method == "HEAD"
+        )
+        return httpx.Response(
+            answer.status_code,
+            headers=answer.headers.raw,
+            content=answer.content,
+            request=request,
+            extensions={"http_version": b"HTTP/1.1", "reason_phrase": answer.reason_phrase.encode("latin-1")},
+        )
 
 
 def usable_for(url: str, trust_env: bool = True) -> bool:

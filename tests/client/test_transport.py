@@ -1,7 +1,7 @@
-"""smoothpath.client.transport.HTTPClientTransport (http.client behind httpx's transport interface) against
-scripted loopback servers (framing: Content-Length, chunked, to the end of the connection, 1xx; keep-alive,
-one packet per request, and a connection the server closed), and against the real one through Client (the
-same answers as over httpx's own transport)."""
+"""smoothpath.client.transport.HTTPClientTransport (a socket and httptools' parser, also behind httpx's
+transport interface) against scripted loopback servers (framing: Content-Length, chunked, to the end of the
+connection, 1xx; answers in pieces; keep-alive, one send per request, and a connection the server closed),
+and against the real one through Client (the same answers as over httpx's own transport)."""
 
 from __future__ import annotations
 
@@ -100,11 +100,11 @@ def test_content_length_answers_on_one_kept_connection():
     assert b"content-length: 8" in first.lower() and b"host: 127.0.0.1:" in first.lower()
 
 
-@pytest.mark.skipif(not hasattr(socket, "TCP_CORK"), reason="TCP_CORK is Linux's")
-def test_a_request_s_head_and_body_are_corked_into_one_packet(monkeypatch):
-    """http.client sends a request's head and its body in two sends: the transport corks the socket
-    around them, so that the kernel sends them as one packet (the server reads one event)."""
-    import http.client
+def test_a_request_leaves_in_one_system_call(monkeypatch):
+    """The head and the body of a request are written by one send (one packet for a small request,
+    the server reads it as one event): joined when small, as two buffers of one sendmsg when large
+    (the body not copied)."""
+    import smoothpath.client.transport as transport
 
     calls = []
 
@@ -115,32 +115,73 @@ def test_a_request_s_head_and_body_are_corked_into_one_packet(monkeypatch):
         def __getattr__(self, name):
             return getattr(self._sock, name)
 
-        def setsockopt(self, level, option, value):
-            if option == socket.TCP_CORK:
-                calls.append(("cork", value))
-            return self._sock.setsockopt(level, option, value)
-
         def sendall(self, data):
-            calls.append(("send", bytes(data)))
+            calls.append(("sendall", [bytes(data)]))
             return self._sock.sendall(data)
 
-    connect = http.client.HTTPConnection.connect
+        def sendmsg(self, buffers):
+            buffers = [bytes(b) for b in buffers]
+            calls.append(("sendmsg", buffers))
+            return self._sock.sendmsg(buffers)
 
-    def recorded(self):
-        connect(self)
-        self.sock = Recorder(self.sock)
-
-    monkeypatch.setattr(http.client.HTTPConnection, "connect", recorded)
+    create = socket.create_connection
+    monkeypatch.setattr(transport.socket, "create_connection", lambda *a, **k: Recorder(create(*a, **k)))
     server = Scripted([_ok(), _ok()])
-    body = b'{"start": {"x": 0}}' * 20
+    small, large = b'{"start": {"x": 0}}' * 20, b'{"start": {"x": 0}}' * 20_000
     with _client(server) as http_client:
-        for _ in range(2):
+        for body in (small, large):
             assert http_client.post("/plan", content=body).json() == {"a": 1}
     server.stop()
-    kinds = [c[0] if c[0] == "send" else f"cork={c[1]}" for c in calls]
-    assert kinds == ["cork=1", "send", "send", "cork=0"] * 2
-    assert calls[1][1].startswith(b"POST /plan HTTP/1.1\r\n") and calls[2][1] == body
-    assert server.requests[1].endswith(body) and server.connections == 1
+    assert [c[0] for c in calls] == ["sendall", "sendmsg"]
+    (one,) = calls[0][1]
+    assert one.startswith(b"POST /plan HTTP/1.1\r\n") and one.endswith(b"\r\n\r\n" + small)
+    head, body = calls[1][1]
+    assert head.startswith(b"POST /plan HTTP/1.1\r\n") and head.endswith(b"\r\n\r\n") and body == large
+    assert f"content-length: {len(large)}".encode() in head.lower()
+    assert server.requests[1].endswith(large) and server.connections == 1
+
+
+def test_answers_in_small_pieces_and_large_answers():
+    """An answer read as the socket gives it, in pieces of a few bytes or of megabytes, both framings."""
+    import time
+
+    import smoothpath.client.transport as transport
+
+    big = b'{"x": "' + b"y" * 3_000_000 + b'"}'
+    chunked = (
+        b"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n"
+        + b"".join(
+            f"{len(big[i : i + 70000]):x}\r\n".encode() + big[i : i + 70000] + b"\r\n"
+            for i in range(0, len(big), 70000)
+        )
+        + b"0\r\n\r\n"
+    )
+    for raw, expect in (
+        (_ok(b'{"n": 12345}', b"X-Request-Id: r1\r\n"), b'{"n": 12345}'),
+        (_ok(big), big),
+        (chunked, big),
+    ):
+        ours, theirs = socket.socketpair()
+        conn = transport._Connection.__new__(transport._Connection)
+        conn.sock, conn.reusable, conn.timeout = ours, True, None
+
+        def dribble(raw=raw, theirs=theirs):
+            step = 3 if len(raw) < 1000 else 1 << 20
+            for i in range(0, len(raw), step):
+                theirs.sendall(raw[i : i + step])
+                if step == 3:
+                    time.sleep(0.001)
+
+        writer = threading.Thread(target=dribble)
+        writer.start()
+        answer = conn.receive(5.0, reused=False)
+        writer.join()
+        ours.close()
+        theirs.close()
+        assert answer.status_code == 200 and answer.content == expect and conn.reusable
+        if expect != big:
+            assert answer.headers.get("x-request-id") == "r1" and answer.headers["X-REQUEST-ID"] == "r1"
+            assert answer.reason_phrase == "OK" and dict(answer.headers)["content-length"] == "12"
 
 
 def test_a_connection_the_server_closed_is_replaced_and_the_request_sent_again():
