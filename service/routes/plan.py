@@ -22,6 +22,7 @@ from starlette.responses import Response
 
 from smoothpath.core.errors import InvalidInput, SolverFailure
 
+from .. import base64_columns
 from .. import geojson as plan_geojson
 from .. import svg as plan_svg
 from ..errors import LimitExceeded, ServiceNotReady, remember_request
@@ -343,9 +344,22 @@ def _check_guidance(g: dict[str, Any], body: PlanRequest, v: float, length: floa
         'solve within the solve-time budget (default 10 s); see the error answers. With `"frame": '
         '"wgs84"` the poses are latitude, longitude and course (deg, clockwise from true north): the path '
         "is planned in a transverse Mercator plane centred on the mission and the samples gain `lat`, `lon` "
-        "and `course` columns (GeoPlanRequest, GeoPlanResponse, docs/geographic.md)."
+        "and `course` columns (GeoPlanRequest, GeoPlanResponse, docs/geographic.md). With `Accept: "
+        f"{base64_columns.MEDIA_TYPE}` the sample and guidance columns are base64 float64 strings "
+        "(the same values to the bit, read without parsing decimal numbers; docs/api.md)."
     ),
-    responses={**_ERRORS, **plan_svg.OPENAPI_RESPONSES},
+    responses={
+        **_ERRORS,
+        200: {
+            **plan_svg.OPENAPI_RESPONSES[200],
+            "content": {**plan_svg.OPENAPI_RESPONSES[200]["content"], **base64_columns.OPENAPI_CONTENT},
+            "description": (
+                "The plan (JSON; with base64 float64 columns when Accept asks for "
+                f"{base64_columns.MEDIA_TYPE}), its drawing (SVG) with `format=svg`, or GeoJSON with "
+                "`format=geojson`."
+            ),
+        },
+    },
 )
 def plan(
     body: Annotated[PlanBody, Body()],
@@ -379,6 +393,8 @@ def plan(
     # format=svg (or Accept: image/svg+xml): the path drawing instead, see service/svg.py
     if plan_svg.wants_svg(output, accept):
         return plan_svg.svg_response(local, answer)
+    if output is None and base64_columns.wants_base64(accept):
+        return StrictJSONResponse(base64_columns.encode_columns(answer), media_type=base64_columns.MEDIA_TYPE)
     return StrictJSONResponse(answer)
 
 
