@@ -7,6 +7,9 @@ arrays (:mod:`smoothpath.client.results`), and every failure is one
 ``message``.
 
 * The API key (the service's SMOOTHPATH_API_KEYS) is sent as ``X-API-Key``.
+* ``plan`` asks for the answer with base64 float64 sample columns (``Accept:
+  application/vnd.smoothpath.base64+json``; ``base64_columns=False``: plain JSON): the same numbers
+  to the bit, without a decimal number to parse (``PlanResult.raw`` then holds the strings).
 * ``timeout`` (s) bounds each attempt; a time-out is ``SmoothpathError(code="timeout")``.
 * A 503 ``busy``, ``over_budget`` or ``not_ready``, and a connection refused or dropped, are tried
   again up to ``retries`` times: after the answer's ``Retry-After`` when it has one, else after an
@@ -48,7 +51,7 @@ except ImportError:  # pragma: no cover - orjson is a dependency of the distribu
 
 from .errors import SmoothpathError
 from .results import PlanResult, ProfileResult, plan_result, profile_result
-from .transport import HTTPClientTransport, usable_for
+from .transport import Answer, HTTPClientTransport, request_head, usable_for
 
 __all__ = ["AsyncClient", "Client", "DEFAULT_URL", "MAX_BATCH_ITEMS", "RETRY_CODES"]
 
@@ -60,8 +63,16 @@ MAX_BATCH_ITEMS = 10_000
 RETRY_CODES = frozenset({"busy", "over_budget", "not_ready"})
 _JSON = {"content-type": "application/json", "accept": "application/json"}
 _GEOJSON = {"content-type": "application/json", "accept": "application/geo+json"}
+#: The /plan answer with its sample and guidance columns as base64 float64 (the service's
+#: service/base64_columns.py MEDIA_TYPE; a test keeps the two equal): the same numbers to the bit,
+#: read in a fraction of the time decimal numbers take (bench/client_overhead.py). JSON from a
+#: server that does not know it.
+BASE64_MEDIA_TYPE = "application/vnd.smoothpath.base64+json"
+_PLAN_BASE64 = {"content-type": "application/json", "accept": f"{BASE64_MEDIA_TYPE}, application/json;q=0.9"}
 
 ProgressFn = Callable[[int, int], None]
+#: An answer as the clients read it: httpx's, or HTTPClientTransport.exchange's lighter one.
+Reply = httpx.Response | Answer
 
 
 # ------------------------------------------------------------------------ request bodies --
@@ -107,7 +118,7 @@ def profile_body(request: Mapping[str, Any] | None = None, **fields: Any) -> dic
 
 
 # ------------------------------------------------------------------------ answers, errors --
-def _retry_after(response: httpx.Response) -> float | None:
+def _retry_after(response: Reply) -> float | None:
     value = response.headers.get("retry-after")
     if value is None:
         return None
@@ -121,7 +132,7 @@ def _retry_after(response: httpx.Response) -> float | None:
         return max(0.0, when.timestamp() - time.time())
 
 
-def _error(response: httpx.Response) -> SmoothpathError:
+def _error(response: Reply) -> SmoothpathError:
     request_id = response.headers.get("x-request-id")
     retry_after = _retry_after(response)
     try:
@@ -148,7 +159,7 @@ def _error(response: httpx.Response) -> SmoothpathError:
     )
 
 
-def _decode(response: httpx.Response) -> Any:
+def _decode(response: Reply) -> Any:
     if response.status_code >= 400:
         raise _error(response)
     try:
@@ -207,6 +218,7 @@ class _Policy:
         backoff: float,
         max_backoff: float,
         max_batch_items: int,
+        base64_columns: bool = True,
     ) -> None:
         if retries < 0 or backoff < 0 or max_backoff < 0:
             raise ValueError("retries, backoff and max_backoff must be >= 0")
@@ -221,8 +233,14 @@ class _Policy:
         self.backoff = backoff
         self.max_backoff = max_backoff
         self.max_batch_items = max_batch_items
-        self.extensions = {"timeout": httpx.Timeout(timeout).as_dict()}
+        #: The headers of a /plan: base64 float64 columns asked for, or plain JSON.
+        self.plan_headers = _PLAN_BASE64 if base64_columns else _JSON
+        limits = httpx.Timeout(timeout)
+        self.extensions = {"timeout": limits.as_dict()}
+        #: (connect, read, write) time-outs in seconds, for HTTPClientTransport.exchange.
+        self.timeouts = (limits.connect, limits.read, limits.write)
         self._heads: dict[tuple, list] = {}
+        self._wire: dict[tuple, tuple[str, int, bytes]] = {}
 
     def request(self, path: str, content: bytes, headers: Mapping[str, str]) -> httpx.Request:
         """The POST of ``content`` to ``path``, as httpx.Client would build it (its headers, time-out)."""
@@ -232,12 +250,25 @@ class _Policy:
             head = self._heads[key] = [httpx.URL(self.base_url + path), {**self.headers, **headers}]
         return httpx.Request("POST", head[0], headers=head[1], content=content, extensions=self.extensions)
 
+    def wire(self, path: str, headers: Mapping[str, str]) -> tuple[str, int, bytes]:
+        """(host, port, head) of the POST to ``path`` for HTTPClientTransport.exchange: the same
+        request line and headers as :meth:`request`'s."""
+        key = (path, tuple(headers.items()))
+        wire = self._wire.get(key)
+        if wire is None:
+            url = httpx.URL(self.base_url + path)
+            port = url.port or 80
+            authority = url.host if url.port is None else f"{url.host}:{port}"
+            head = request_head("POST", url.raw_path.decode("ascii"), authority, {**self.headers, **headers})
+            wire = self._wire[key] = (url.host, port, head)
+        return wire
+
     def delay(self, attempt: int, retry_after: float | None) -> float:
         if retry_after is not None:
             return retry_after
         return min(self.max_backoff, self.backoff * 2.0**attempt) * (0.5 + 0.5 * random.random())
 
-    def retryable(self, response: httpx.Response) -> SmoothpathError | None:
+    def retryable(self, response: Reply) -> SmoothpathError | None:
         if response.status_code != 503:
             return None
         error = _error(response)
@@ -298,8 +329,11 @@ class Client:
         max_batch_items: int = MAX_BATCH_ITEMS,
         transport: httpx.BaseTransport | None = None,
         fast_transport: bool = True,
+        base64_columns: bool = True,
     ) -> None:
-        self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items)
+        self._policy = _Policy(
+            base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, base64_columns
+        )
         if transport is None and fast_transport and usable_for(self._policy.base_url):
             transport = HTTPClientTransport()  # plain http, no proxy: see smoothpath.client.transport
         self._http = httpx.Client(
@@ -308,13 +342,18 @@ class Client:
         # POSTs go to the client's transport directly: httpx.Client's per-request machinery (auth and
         # redirect flows, cookies, event hooks), none of which this API uses, costs about 0.4 ms of
         # CPU per request, a third of a /plan's server time (bench/client_overhead.py); and for a plain
-        # http:// service without a proxy that transport is HTTPClientTransport, the standard
-        # library's http.client (fast_transport=False: httpx's own, about 0.4 ms more).
+        # http:// service without a proxy that transport is HTTPClientTransport, a socket with
+        # httptools reading the answers (fast_transport=False: httpx's own, about 1 ms more).
         self._transport = _transport_of(self._http, self._policy.base_url)
+        # ... and with HTTPClientTransport, as bytes: a prebuilt head, no httpx Request or Response.
+        self._direct = self._transport if isinstance(self._transport, HTTPClientTransport) else None
         self._sleep = time.sleep
 
     # -- plumbing
-    def _send(self, path: str, content: bytes, headers: Mapping[str, str]) -> httpx.Response:
+    def _send(self, path: str, content: bytes, headers: Mapping[str, str]) -> Reply:
+        if self._direct is not None:
+            host, port, head = self._policy.wire(path, headers)
+            return self._direct.exchange(host, port, head, content, self._policy.timeouts)
         request = self._policy.request(path, content, headers)
         response = self._transport.handle_request(request)
         try:
@@ -323,7 +362,7 @@ class Client:
             response.close()
         return response
 
-    def _post(self, path: str, body: Any, headers: Mapping[str, str] = _JSON) -> httpx.Response:
+    def _post(self, path: str, body: Any, headers: Mapping[str, str] = _JSON) -> Reply:
         content = _dumps(body)
         policy = self._policy
         for attempt in range(policy.retries + 1):
@@ -352,7 +391,7 @@ class Client:
     # -- the API
     def plan(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> PlanResult:
         """POST /plan: the plan of ``request`` (a dict) and/or ``fields`` (see :func:`plan_body`)."""
-        return plan_result(_decode(self._post("/plan", plan_body(request, **fields))))
+        return plan_result(_decode(self._post("/plan", plan_body(request, **fields), self._policy.plan_headers)))
 
     def plan_geojson(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> dict[str, Any]:
         """POST /plan answered as GeoJSON (``Accept: application/geo+json``): the FeatureCollection."""
@@ -416,8 +455,11 @@ class AsyncClient:
         max_backoff: float = 10.0,
         max_batch_items: int = MAX_BATCH_ITEMS,
         transport: httpx.AsyncBaseTransport | None = None,
+        base64_columns: bool = True,
     ) -> None:
-        self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items)
+        self._policy = _Policy(
+            base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, base64_columns
+        )
         self._http = httpx.AsyncClient(
             base_url=self._policy.base_url, headers=self._policy.headers, timeout=timeout, transport=transport
         )
@@ -460,7 +502,8 @@ class AsyncClient:
         return _decode(response)
 
     async def plan(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> PlanResult:
-        return plan_result(_decode(await self._post("/plan", plan_body(request, **fields))))
+        answer = await self._post("/plan", plan_body(request, **fields), self._policy.plan_headers)
+        return plan_result(_decode(answer))
 
     async def plan_geojson(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> dict[str, Any]:
         return _decode(await self._post("/plan", plan_body(request, **fields), _GEOJSON))

@@ -1,14 +1,19 @@
-"""Typed results of the client: frozen dataclasses over the service's JSON, numpy arrays for the columns.
+"""Typed results of the client: read-only objects over the service's JSON, numpy arrays for the columns.
 
 Every result keeps the answer it was read from as ``raw`` (fields the service adds later are
 there before this module knows them).  Sample columns, guidance columns and per-item lists of
-numbers are float64 numpy arrays; the rest are Python scalars, tuples and dicts.  The sample and
-guidance columns are built on first access (:class:`PlanSamples`, :class:`Guidance`): a result
-read for its length or word costs no array conversion.
+numbers are float64 numpy arrays (from lists of numbers, or from base64 float64 strings, the
+``base64-float64le`` column encoding the client asks /plan for); the rest are Python scalars,
+tuples, dicts and frozen dataclasses (:class:`Segment`, :class:`Turn`, :class:`Checks`, ...).
+A :class:`PlanResult` builds its members on first access, and its sample and guidance columns
+(:class:`PlanSamples`, :class:`Guidance`) each on its own first access: a result read for its
+length or word converts nothing.
 """
 
 from __future__ import annotations
 
+import binascii
+import sys
 from dataclasses import FrozenInstanceError, dataclass, field
 from typing import Any, TypeVar
 
@@ -33,6 +38,18 @@ __all__ = [
 
 def _array(values: Any) -> np.ndarray:
     return np.asarray(values, dtype=float)
+
+
+def _column_array(values: Any) -> np.ndarray:
+    """A column as a float64 array: from a list of numbers, or from a base64 string of little-endian
+    float64 (the answer's ``column_encoding`` ``base64-float64le``, which the client asks for)."""
+    if isinstance(values, str):
+        data = np.frombuffer(binascii.a2b_base64(values), "<f8")
+        return data.copy() if _LITTLE else data.astype(float)  # writable, native byte order
+    return np.asarray(values, dtype=float)
+
+
+_LITTLE = sys.byteorder == "little"
 
 
 @dataclass(frozen=True)
@@ -83,7 +100,7 @@ class _Columns:
                 if name in self._OPTIONAL:
                     return None
                 raise KeyError(name)
-            value = arrays[name] = np.asarray(values, dtype=float)
+            value = arrays[name] = _column_array(values)
         return value
 
     def __setattr__(self, name: str, value: Any) -> None:
@@ -93,7 +110,10 @@ class _Columns:
         raise FrozenInstanceError(f"cannot delete field {name!r}")
 
     def __len__(self) -> int:
-        return len(self._raw[self._COLUMNS[0]])
+        values = self._raw[self._COLUMNS[0]]
+        if isinstance(values, str):  # base64 of 8 bytes per value: 4 characters per 3 bytes, "=" padding
+            return (len(values) // 4 * 3 - values.count("=", -2)) // 8
+        return len(values)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({len(self)} rows: {', '.join(n for n in self._COLUMNS if n in self._raw)})"
@@ -179,27 +199,6 @@ class Frame:
 
 
 @dataclass(frozen=True)
-class PlanResult:
-    """A /plan answer (or one item of a /plan/batch answer, with its ``index``)."""
-
-    word: str
-    length: float
-    dubins: Dubins
-    parameters: dict[str, float]
-    segments: tuple[Segment, ...]
-    turns: tuple[Turn, ...]
-    waypoint_s: np.ndarray
-    samples: PlanSamples | None
-    guidance: Guidance | None
-    checks: Checks
-    solve_time_ms: float
-    units: dict[str, str]
-    frame: Frame | None = None
-    index: int | None = None
-    raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
-
-
-@dataclass(frozen=True)
 class ProfileSamples:
     s: np.ndarray
     curvature: np.ndarray
@@ -261,15 +260,8 @@ def _frame(f: dict[str, Any] | None) -> Frame | None:
     )
 
 
-def plan_result(a: dict[str, Any]) -> PlanResult:
-    """A PlanResult from a /plan answer (or a /plan/batch result)."""
-    samples = a.get("samples")
-    if samples is not None:
-        samples = PlanSamples(samples)
-    g = a.get("guidance")
-    guidance = None if g is None else Guidance(g)
-    c = a["checks"]
-    checks = Checks(
+def _checks(c: dict[str, Any]) -> Checks:
+    return Checks(
         c["end_position_error"],
         c["end_heading_error"],
         c["max_abs_curvature"],
@@ -278,24 +270,143 @@ def plan_result(a: dict[str, Any]) -> PlanResult:
         c["within_limits"],
         _array(c["waypoint_errors"]),
     )
-    d = a["dubins"]
-    return PlanResult(
-        word=a["word"],
-        length=a["length"],
-        dubins=Dubins(d["word"], d["length"], _array(d["waypoint_headings"])),
-        parameters=dict(a["parameters"]),
-        segments=_segments(a["segments"]),
-        turns=tuple(Turn(t["direction"], t["angle"], t["kind"], t["peak_curvature"]) for t in a["turns"]),
-        waypoint_s=_array(a["waypoint_s"]),
-        samples=samples,
-        guidance=guidance,
-        checks=checks,
-        solve_time_ms=a["solve_time_ms"],
-        units=dict(a["units"]),
-        frame=_frame(a.get("frame")),
-        index=a.get("index"),
-        raw=a,
-    )
+
+
+def _dubins(d: dict[str, Any]) -> Dubins:
+    return Dubins(d["word"], d["length"], _array(d["waypoint_headings"]))
+
+
+def _turns(items: list[dict[str, Any]]) -> tuple[Turn, ...]:
+    return tuple(Turn(t["direction"], t["angle"], t["kind"], t["peak_curvature"]) for t in items)
+
+
+def _optional(cls: Any) -> Any:
+    return lambda value: None if value is None else cls(value)
+
+
+class PlanResult:
+    """A /plan answer (or one item of a /plan/batch answer, with its ``index``), read-only.
+
+    Its members are built from the answer (``raw``) on first access and kept: ``word``,
+    ``length`` (m), ``dubins`` (:class:`Dubins`), ``parameters``, ``segments`` and ``turns``
+    (tuples of :class:`Segment`, :class:`Turn`), ``waypoint_s`` (float64 array, m), ``samples``
+    (:class:`PlanSamples` or None), ``guidance`` (:class:`Guidance` or None), ``checks``
+    (:class:`Checks`), ``solve_time_ms``, ``units``, ``frame`` (:class:`Frame`, wgs84 only, else
+    None) and ``index`` (batch items, else None): reading a plan's length costs no segment or
+    column conversion.  Two results are equal when their answers and indices are."""
+
+    __slots__ = ("_built", "raw")
+    raw: dict[str, Any]
+    _built: dict[str, Any]
+    #: The answer's members every PlanResult needs.
+    REQUIRED = frozenset({"word", "length", "dubins", "parameters", "segments", "turns", "checks", "units"})
+    _BUILD: dict[str, tuple[str, Any]] = {
+        "dubins": ("dubins", _dubins),
+        "parameters": ("parameters", dict),
+        "segments": ("segments", lambda v: _segments(v)),
+        "turns": ("turns", _turns),
+        "waypoint_s": ("waypoint_s", _array),
+        "samples": ("samples", _optional(PlanSamples)),
+        "guidance": ("guidance", _optional(Guidance)),
+        "checks": ("checks", _checks),
+        "units": ("units", dict),
+        "frame": ("frame", lambda v: _frame(v)),
+    }
+
+    def __init__(self, raw: dict[str, Any]) -> None:
+        missing = self.REQUIRED - raw.keys()
+        if missing:
+            raise KeyError(f"not a /plan answer: no {', '.join(sorted(missing))}")
+        object.__setattr__(self, "raw", raw)
+        object.__setattr__(self, "_built", {})
+
+    def _member(self, name: str) -> Any:
+        built = self._built
+        if name in built:
+            return built[name]
+        key, build = self._BUILD[name]
+        value = built[name] = build(self.raw.get(key))
+        return value
+
+    @property
+    def word(self) -> str:
+        return self.raw["word"]
+
+    @property
+    def length(self) -> float:
+        return self.raw["length"]
+
+    @property
+    def solve_time_ms(self) -> float:
+        return self.raw.get("solve_time_ms", 0.0)
+
+    @property
+    def index(self) -> int | None:
+        return self.raw.get("index")
+
+    @property
+    def dubins(self) -> Dubins:
+        return self._member("dubins")
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        return self._member("parameters")
+
+    @property
+    def segments(self) -> tuple[Segment, ...]:
+        return self._member("segments")
+
+    @property
+    def turns(self) -> tuple[Turn, ...]:
+        return self._member("turns")
+
+    @property
+    def waypoint_s(self) -> np.ndarray:
+        return self._member("waypoint_s")
+
+    @property
+    def samples(self) -> PlanSamples | None:
+        return self._member("samples")
+
+    @property
+    def guidance(self) -> Guidance | None:
+        return self._member("guidance")
+
+    @property
+    def checks(self) -> Checks:
+        return self._member("checks")
+
+    @property
+    def units(self) -> dict[str, str]:
+        return self._member("units")
+
+    @property
+    def frame(self) -> Frame | None:
+        return self._member("frame")
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __delattr__(self, name: str) -> None:
+        raise FrozenInstanceError(f"cannot delete field {name!r}")
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, PlanResult):
+            return NotImplemented
+        return self.raw == other.raw
+
+    __hash__ = None  # type: ignore[assignment]  # equal by their answers, which are dicts
+
+    def __repr__(self) -> str:
+        samples = self.raw.get("samples")
+        rows = "" if samples is None else f", samples={len(self.samples)} rows"  # type: ignore[arg-type]
+        index = "" if self.index is None else f", index={self.index}"
+        return f"PlanResult(word={self.word!r}, length={self.length!r}{rows}{index})"
+
+
+def plan_result(a: dict[str, Any]) -> PlanResult:
+    """A PlanResult from a /plan answer (or a /plan/batch result)."""
+    return PlanResult(a)
 
 
 def profile_result(a: dict[str, Any]) -> ProfileResult:

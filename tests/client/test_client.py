@@ -77,6 +77,37 @@ def test_plan_gives_typed_results_with_numpy_columns_equal_to_the_json(sp, servi
     assert np.array_equal(same.samples.y, result.samples.y)
 
 
+def test_plan_reads_base64_columns_by_default_and_json_when_asked(service):
+    """Client.plan asks for base64 float64 columns (the same numbers to the bit as the JSON answer's);
+    base64_columns=False asks for plain JSON; the async client does the same."""
+    from smoothpath.client.client import BASE64_MEDIA_TYPE
+    from smoothpath.service.base64_columns import MEDIA_TYPE
+
+    assert BASE64_MEDIA_TYPE == MEDIA_TYPE
+    with Client(service, api_key=KEY) as packed, Client(service, api_key=KEY, base64_columns=False) as plain:
+        for body in (FIG13, GEO, {**FIG13, "waypoints": [(4.0, 7.0)], "sampling": {"step": 0.5}}):
+            a, b = packed.plan(body), plain.plan(body)
+            assert isinstance(a.raw["samples"]["x"], str) and a.raw["column_encoding"] == "base64-float64le"
+            assert isinstance(b.raw["samples"]["x"], list) and "column_encoding" not in b.raw
+            assert len(a.samples) == len(b.samples) == len(b.raw["samples"]["x"])
+            names = ["s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel"]
+            if body is GEO:
+                names += ["lat", "lon", "course"]
+            for name in names:
+                x, y = getattr(a.samples, name), getattr(b.samples, name)
+                assert x.dtype == np.float64 and x.flags.writeable and np.array_equal(x, y), name
+            for name in ("t", "turn_rate", "lateral_accel", "lateral_jerk"):
+                assert np.array_equal(getattr(a.guidance, name), getattr(b.guidance, name)), name
+            assert a.guidance.cost == b.guidance.cost and a.length == b.length and a.segments == b.segments
+
+    async def run():
+        async with AsyncClient(service, api_key=KEY) as sp:
+            return await sp.plan(FIG13)
+
+    one = asyncio.run(run())
+    assert isinstance(one.raw["samples"]["x"], str) and len(one.samples) == 200
+
+
 def test_a_geographic_plan_and_its_geojson(sp):
     result = sp.plan(GEO)
     assert result.frame.name == "wgs84" and result.frame.projection.startswith("+proj=tmerc")
@@ -304,3 +335,35 @@ def test_request_bodies_from_tuples():
         {"lat": 47.05, "lon": 8.01}
     ]
     assert geo["goal"] == {"lat": 47.1, "lon": 8.0, "course": 0.0}
+
+
+def test_plan_results_are_read_only_lazy_and_count_base64_rows_exactly():
+    """PlanResult builds its members on first access from its answer; it is read-only, equal by its
+    answer, refuses an answer without a plan's members; the row count of base64 columns (every
+    padding: 1 to 9 rows) is the decoded column's."""
+    from dataclasses import FrozenInstanceError
+
+    from fastapi.testclient import TestClient
+
+    from smoothpath.client.results import plan_result
+    from smoothpath.service.app import create_app
+    from smoothpath.service.base64_columns import MEDIA_TYPE
+    from smoothpath.service.settings import Settings
+
+    with TestClient(create_app(Settings())) as local:
+        for count in range(1, 10):
+            body = {**FIG13, "sampling": {"count": count}}
+            packed = plan_result(local.post("/plan", json=body, headers={"Accept": MEDIA_TYPE}).json())
+            plain = plan_result(local.post("/plan", json=body).json())
+            assert len(packed.samples) == len(plain.samples) == count == packed.samples.x.size
+            assert len(packed.guidance) == count
+            assert np.array_equal(packed.samples.heading, plain.samples.heading)
+    result = plain
+    assert result.samples is result.samples and result.segments is result.segments  # built once, kept
+    assert result.segments == tuple(result.segments) and result.checks.within_limits
+    assert result.index is None and result.frame is None and result.word in repr(result)
+    with pytest.raises(FrozenInstanceError):
+        result.length = 1.0  # type: ignore[misc]
+    assert result == plan_result(dict(result.raw)) and result != plan_result({**result.raw, "length": 0.5})
+    with pytest.raises(KeyError, match="checks"):
+        plan_result({k: v for k, v in result.raw.items() if k != "checks"})
