@@ -1,23 +1,29 @@
-"""The Python client's overhead on POST /plan with 200 samples, against the raw server time, per transport.
+"""The Python client's overhead on POST /plan with 200 samples, against the raw server time.
 
 A real server (``python -m smoothpath.service``, one worker, bench/server_process.py) on a free
 loopback port answers the same /plan requests (the default 200 samples) to:
 
 * ``raw``: a minimal blocking HTTP/1.1 keep-alive client on a socket: the request's bytes written
   (the body serialised beforehand), the status line, headers and Content-Length body read, nothing
-  parsed: the server's time as a client sees it, request sent to last byte received;
-* ``client``: ``smoothpath.client.Client.plan`` as it comes (its HTTPClientTransport, the standard
-  library's http.client; the JSON parsed, the typed result built), from the request's dict to the result;
-* ``client_httpx_transport``: the same with ``fast_transport=False`` (httpx's own transport: httpcore, h11);
-* ``client_urllib3``: the same over urllib3's HTTPConnectionPool behind httpx's transport interface
-  (:class:`Urllib3Transport` below, the least per-request work it allows);
-* ``client_httpcore``: the same over httpcore's ConnectionPool used directly (:class:`HttpcoreTransport`);
-* ``httpx``: httpx.Client posting the same bytes, the answer parsed with orjson.
+  parsed: the server's time as a client sees it, request sent to last byte received; the JSON answer;
+* ``raw_base64``: the same with the request the client sends (``Accept:
+  application/vnd.smoothpath.base64+json``: the sample and guidance columns as base64 float64);
+* ``client``: ``smoothpath.client.Client.plan`` as it comes (its HTTPClientTransport: a socket and
+  httptools; base64 columns; the answer parsed, the typed result built and its sample count read),
+  from the request's dict to the result;
+* ``client_columns``: the same, then reading the columns a tracker needs (``s``, ``x``, ``y``,
+  ``heading``, ``curvature``: each a float64 numpy array, decoded on first access);
+* ``client_json``: ``client`` with ``base64_columns=False`` (the JSON answer, 2 200 decimal numbers);
+* ``client_httpx_transport``: the same as ``client`` with ``fast_transport=False`` (httpx's own
+  transport: httpcore, h11; httpx Request and Response objects);
+* ``httpx``: httpx.Client posting the same bytes as ``raw``, the JSON answer parsed with orjson.
 
 Interleaved (each repeat sends every query to each way, in a rotating order), the time of a query
-is the median of its repeats, and each figure the median over the queries; a way's ratio is its
-median / raw's.  Run alone: ``python bench/client_overhead.py [--queries N] [--repeats R]``;
-``make bench`` runs it as its section 10.
+is the median of its repeats, and each figure the median over the queries.  The client's ratio,
+``ratio``, is its median over ``raw_base64``'s (the server time of the request it sends);
+``ratio_vs_json`` over ``raw``'s (the plain JSON /plan's); the others' over ``raw``'s.  Run alone:
+``python bench/client_overhead.py [--queries N] [--repeats R]``; ``make bench`` runs it as its
+section 10.
 """
 
 from __future__ import annotations
@@ -45,13 +51,17 @@ TARGET_RATIO = 1.10
 SAMPLES = 200
 
 
+#: The Accept header of the client's /plan (smoothpath.client.client._PLAN_BASE64).
+BASE64_ACCEPT = "application/vnd.smoothpath.base64+json, application/json;q=0.9"
+
+
 class RawHTTP:
     """One blocking keep-alive HTTP/1.1 connection: write a POST, read status, headers and body."""
 
-    def __init__(self, port: int) -> None:
+    def __init__(self, port: int, accept: str = "application/json") -> None:
         self.sock = socket.create_connection((HOST, port))
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        self.head = (f"Host: {HOST}:{port}\r\nContent-Type: application/json\r\nAccept: application/json\r\n").encode()
+        self.head = (f"Host: {HOST}:{port}\r\nContent-Type: application/json\r\nAccept: {accept}\r\n").encode()
         self.buffer = b""
 
     def post(self, path: str, body: bytes) -> tuple[int, bytes]:
@@ -91,71 +101,6 @@ class RawHTTP:
         self.sock.close()
 
 
-def _candidates():
-    """The library transports the client could use instead of http.client (for the comparison)."""
-    import httpcore
-    import httpx
-    import urllib3
-
-    class Urllib3Transport(httpx.BaseTransport):
-        """urllib3's HTTPConnectionPool behind httpx's transport interface."""
-
-        def __init__(self) -> None:
-            self._pools: dict = {}
-
-        def handle_request(self, request: httpx.Request) -> httpx.Response:
-            url = request.url
-            key = (url.host, url.port)
-            pool = self._pools.get(key)
-            if pool is None:
-                pool = self._pools[key] = urllib3.HTTPConnectionPool(url.host, url.port, maxsize=4, retries=False)
-            t = request.extensions.get("timeout") or {}
-            timeout = urllib3.Timeout(connect=t.get("connect"), read=t.get("read"))
-            r = pool.urlopen(
-                request.method,
-                url.raw_path.decode("ascii"),
-                body=request.content,
-                headers=request.headers,
-                retries=False,
-                redirect=False,
-                assert_same_host=False,
-                preload_content=True,
-                timeout=timeout,
-            )
-            return httpx.Response(r.status, headers=r.headers.items(), content=r.data, request=request)
-
-        def close(self) -> None:
-            for pool in self._pools.values():
-                pool.close()
-
-    class HttpcoreTransport(httpx.BaseTransport):
-        """httpcore's ConnectionPool used directly (what httpx's transport wraps, without its mapping)."""
-
-        def __init__(self) -> None:
-            self._pool = httpcore.ConnectionPool()
-
-        def handle_request(self, request: httpx.Request) -> httpx.Response:
-            url = request.url
-            req = httpcore.Request(
-                method=request.method,
-                url=httpcore.URL(scheme=url.raw_scheme, host=url.raw_host, port=url.port, target=url.raw_path),
-                headers=request.headers.raw,
-                content=request.content,
-                extensions=request.extensions,
-            )
-            resp = self._pool.handle_request(req)
-            try:
-                content = resp.read()
-            finally:
-                resp.close()
-            return httpx.Response(resp.status, headers=resp.headers, content=content, request=request)
-
-        def close(self) -> None:
-            self._pool.close()
-
-    return Urllib3Transport, HttpcoreTransport
-
-
 def _bodies(poses) -> list[dict]:
     return [
         {
@@ -182,12 +127,12 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
     try:
         server.wait_ready(60.0)
         raw = RawHTTP(server.port)
-        Urllib3Transport, HttpcoreTransport = _candidates()
+        raw_b64 = RawHTTP(server.port, accept=BASE64_ACCEPT)
         clients = {
             "client": Client(server.base, retries=0),
+            "client_json": Client(server.base, retries=0, base64_columns=False),
+            "client_columns": Client(server.base, retries=0),
             "client_httpx_transport": Client(server.base, retries=0, fast_transport=False),
-            "client_urllib3": Client(server.base, retries=0, transport=Urllib3Transport()),
-            "client_httpcore": Client(server.base, retries=0, transport=HttpcoreTransport()),
         }
         plain = httpx.Client(base_url=server.base)
         headers = {"content-type": "application/json", "accept": "application/json"}
@@ -196,10 +141,22 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
             status, _ = raw.post("/plan", raws[i])
             assert status == 200, status
 
+        def by_raw_b64(i: int) -> None:
+            status, content = raw_b64.post("/plan", raws[i])
+            assert status == 200 and b'"column_encoding":"base64-float64le"' in content, status
+
         def by(client):
             def call(i: int) -> None:
                 result = client.plan(bodies[i])
                 assert result.length > 0 and len(result.samples) == SAMPLES
+
+            return call
+
+        def by_columns(client):
+            def call(i: int) -> None:
+                samples = client.plan(bodies[i]).samples
+                columns = (samples.s, samples.x, samples.y, samples.heading, samples.curvature)
+                assert all(c.shape == (SAMPLES,) for c in columns)
 
             return call
 
@@ -208,7 +165,12 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
             assert response.status_code == 200
             orjson.loads(response.content)
 
-        ways = {"raw": by_raw, **{name: by(c) for name, c in clients.items()}, "httpx": by_httpx}
+        ways = {
+            "raw": by_raw,
+            "raw_base64": by_raw_b64,
+            **{name: (by_columns if name == "client_columns" else by)(c) for name, c in clients.items()},
+            "httpx": by_httpx,
+        }
         for i in range(min(warmup, len(bodies))):
             for fn in ways.values():
                 fn(i)
@@ -223,6 +185,7 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
                     times[name][r, i] = time.perf_counter() - t0
                     cpu[name].append(time.process_time() - c0)
         raw.close()
+        raw_b64.close()
         for c in clients.values():
             c.close()
         plain.close()
@@ -243,8 +206,11 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
     }
     for name in ways:
         out[f"{name}_median_us"] = med[name]
-        if name != "raw":
-            out["ratio" if name == "client" else f"{name}_ratio"] = med[name] / med["raw"]
+        if name not in ("raw", "client"):
+            out[f"{name}_ratio"] = med[name] / med["raw"]
+    out["ratio"] = med["client"] / med["raw_base64"]
+    out["client_columns_ratio"] = med["client_columns"] / med["raw_base64"]
+    out["ratio_vs_json"] = med["client"] / med["raw"]
     return out
 
 
@@ -253,16 +219,17 @@ def describe(v: dict) -> str:
         return f"not available: {v.get('reason')}"
     cpu = v["client_cpu_us"]
     names = [
-        ("client", "Client.plan over http.client (the client's transport)", "ratio"),
-        ("client_httpx_transport", "over httpx's own transport", "client_httpx_transport_ratio"),
-        ("client_urllib3", "over urllib3's HTTPConnectionPool", "client_urllib3_ratio"),
-        ("client_httpcore", "over httpcore directly", "client_httpcore_ratio"),
-        ("httpx", "httpx.Client alone (orjson, no typed result)", "httpx_ratio"),
+        ("client", "Client.plan (base64 columns) over raw_base64", "ratio"),
+        ("client", "Client.plan (base64 columns) over raw JSON", "ratio_vs_json"),
+        ("client_columns", "Client.plan, then 5 columns read, over raw_base64", "client_columns_ratio"),
+        ("client_json", "Client.plan, base64_columns=False (JSON)", "client_json_ratio"),
+        ("client_httpx_transport", "Client.plan over httpx's own transport", "client_httpx_transport_ratio"),
+        ("httpx", "httpx.Client alone (JSON, orjson, no typed result)", "httpx_ratio"),
     ]
     lines = [
         f"{v['queries']} queries x {v['repeats']} repeats, {v['samples']} samples: raw server time "
-        f"{v['raw_median_us']:.0f} us (client-side CPU {cpu['raw']:.0f} us); "
-        f"target ratio <= {v['target_ratio']:.2f}"
+        f"{v['raw_median_us']:.0f} us JSON, {v['raw_base64_median_us']:.0f} us base64 columns "
+        f"(client-side CPU {cpu['raw']:.0f} / {cpu['raw_base64']:.0f} us); target ratio <= {v['target_ratio']:.2f}"
     ]
     for name, label, key in names:
         lines.append(

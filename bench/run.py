@@ -1268,16 +1268,17 @@ def summary_rows(R: dict) -> list:
             add(f"8   {name}: worker peak RSS", v["worker_peak_rss_mb"], "MB", 400.0 if "samples" in name else 300.0)
     c = R.get("client", {})
     if c.get("available"):
-        add("10 client: raw server time /plan (200 samples): median", c["raw_median_us"], "us")
+        add("10 client: raw server time /plan (200 samples, JSON): median", c["raw_median_us"], "us")
+        add("10 client: raw server time, base64 columns (the client's request)", c["raw_base64_median_us"], "us")
         add("10 client: Client.plan end to end: median", c["client_median_us"], "us")
-        add("10 client: Client.plan / raw server time", c["ratio"], "-", TARGET_CLIENT_RATIO, nd=3)
+        add("10 client: Client.plan / raw server time of its request", c["ratio"], "-", TARGET_CLIENT_RATIO, nd=3)
+        add("10 client: Client.plan / raw server time, JSON", c["ratio_vs_json"], "-", TARGET_CLIENT_RATIO, nd=3)
         for key, label in (
+            ("client_json_ratio", "with base64_columns=False"),
             ("client_httpx_transport_ratio", "over httpx's own transport"),
-            ("client_urllib3_ratio", "over urllib3's pool"),
-            ("client_httpcore_ratio", "over httpcore"),
         ):
             if key in c:
-                add(f"10 client: Client.plan {label} / raw server time", c[key], "-", nd=3)
+                add(f"10 client: Client.plan {label} / raw server time, JSON", c[key], "-", nd=3)
     else:
         rows.append(("10 client overhead", "not available", "", f"<= {TARGET_CLIENT_RATIO}", ""))
     r = R["routes"]
