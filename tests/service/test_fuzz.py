@@ -42,7 +42,28 @@ CONFIG = schemathesis.Config.from_dict(
         "phases": {"stateful": {"enabled": False}},
         # A body valid by the schema can still be over a server cap: 422 over a counted cap (samples,
         # obstacles, items ...), 413 over SMOOTHPATH_MAX_BODY_BYTES (e.g. 10 000 generated obstacles).
-        "checks": {"positive_data_acceptance": {"expected-statuses": ["2XX", "413", "422"]}},
+        # A schema-invalid body over that size (more obstacles than the schema's maxItems, say) is
+        # refused by its size first: 413, beside schemathesis' default refusals.
+        "checks": {
+            "positive_data_acceptance": {"expected-statuses": ["2XX", "413", "422"]},
+            "negative_data_rejection": {
+                "expected-statuses": [
+                    "400",
+                    "401",
+                    "403",
+                    "404",
+                    "405",
+                    "406",
+                    "409",
+                    "413",
+                    "415",
+                    "422",
+                    "428",
+                    "429",
+                    "5XX",
+                ]
+            },
+        },
     }
 )
 SCHEMA = schemathesis.openapi.from_path(OPENAPI_FILE, config=CONFIG)
