@@ -18,10 +18,12 @@ loopback port answers the same /plan requests (the default 200 samples) to:
   transport: httpcore, h11; httpx Request and Response objects);
 * ``httpx``: httpx.Client posting the same bytes as ``raw``, the JSON answer parsed with orjson.
 
-Interleaved (each repeat sends every query to each way, in a rotating order), the time of a query
-is the median of its repeats, and each figure the median over the queries.  The client's ratio,
+In two phases (PHASES: the client's ways with the raw clients, then httpx's with the raw client
+again), each interleaved: every repeat sends each query to each way of the phase in a rotating
+order; the time of a query is the median of its repeats, and each figure the median over the
+queries.  The client's ratio,
 ``ratio``, is its median over ``raw_base64``'s (the server time of the request it sends);
-``ratio_vs_json`` over ``raw``'s (the plain JSON /plan's); the others' over ``raw``'s.  Run alone:
+``ratio_vs_json`` over ``raw``'s (the plain JSON /plan's); the others' over ``raw``'s of their phase.  Run alone:
 ``python bench/client_overhead.py [--queries N] [--repeats R]``; ``make bench`` runs it as its
 section 10.
 """
@@ -48,6 +50,13 @@ from server_process import HOST, ServiceProcess, free_port  # noqa: E402
 
 #: The project's target: the client adds at most 10 % to the server time.
 TARGET_RATIO = 1.10
+#: The ways measured together, interleaved call by call: the client against the raw server time
+#: first; then httpx's transport and httpx itself against the raw server time again (a call of
+#: theirs runs ten times the client's Python, whose caches it would empty between the client's calls).
+PHASES = (
+    ("raw", "raw_base64", "client", "client_columns", "client_json"),
+    ("raw", "client_httpx_transport", "httpx"),
+)
 SAMPLES = 200
 
 
@@ -174,16 +183,17 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
         for i in range(min(warmup, len(bodies))):
             for fn in ways.values():
                 fn(i)
-        times = {name: np.empty((repeats, len(bodies))) for name in ways}
-        cpu = {name: [] for name in ways}
-        order = list(ways)
-        for r in range(repeats):
-            for i in range(len(bodies)):
-                for name in order[r % len(order) :] + order[: r % len(order)]:  # a rotating order
-                    c0, t0 = time.process_time(), time.perf_counter()
-                    ways[name](i)
-                    times[name][r, i] = time.perf_counter() - t0
-                    cpu[name].append(time.process_time() - c0)
+        times = {name: np.empty((repeats, len(bodies))) for name in [*ways, "raw@2"]}
+        cpu: dict[str, list[float]] = {name: [] for name in times}
+        for group in PHASES:
+            for r in range(repeats):
+                for i in range(len(bodies)):
+                    for name in group[r % len(group) :] + group[: r % len(group)]:  # a rotating order
+                        key = "raw@2" if name == "raw" and group is not PHASES[0] else name
+                        c0, t0 = time.process_time(), time.perf_counter()
+                        ways[name](i)
+                        times[key][r, i] = time.perf_counter() - t0
+                        cpu[key].append(time.process_time() - c0)
         raw.close()
         raw_b64.close()
         for c in clients.values():
@@ -206,8 +216,11 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
     }
     for name in ways:
         out[f"{name}_median_us"] = med[name]
-        if name not in ("raw", "client"):
-            out[f"{name}_ratio"] = med[name] / med["raw"]
+    for name in PHASES[0][2:]:
+        out[f"{name}_ratio"] = med[name] / med["raw"]
+    for name in PHASES[1][1:]:  # over the raw server time measured beside them
+        out[f"{name}_ratio"] = med[name] / med["raw@2"]
+    out["raw_phase2_median_us"] = med["raw@2"]
     out["ratio"] = med["client"] / med["raw_base64"]
     out["client_columns_ratio"] = med["client_columns"] / med["raw_base64"]
     out["ratio_vs_json"] = med["client"] / med["raw"]

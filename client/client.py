@@ -77,14 +77,14 @@ Reply = httpx.Response | Answer
 
 # ------------------------------------------------------------------------ request bodies --
 def _pose(value: Any, geo: bool) -> Any:
-    if isinstance(value, Mapping) or not isinstance(value, Sequence):
+    if type(value) is dict or isinstance(value, Mapping) or not isinstance(value, Sequence):
         return value
     keys = ("lat", "lon", "course") if geo else ("x", "y", "heading")
     return dict(zip(keys, (float(v) for v in value)))
 
 
 def _point(value: Any, geo: bool) -> Any:
-    if isinstance(value, Mapping) or not isinstance(value, Sequence):
+    if type(value) is dict or isinstance(value, Mapping) or not isinstance(value, Sequence):
         return value
     return dict(zip(("lat", "lon") if geo else ("x", "y"), (float(v) for v in value)))
 
@@ -240,7 +240,7 @@ class _Policy:
         #: (connect, read, write) time-outs in seconds, for HTTPClientTransport.exchange.
         self.timeouts = (limits.connect, limits.read, limits.write)
         self._heads: dict[tuple, list] = {}
-        self._wire: dict[tuple, tuple[str, int, bytes]] = {}
+        self._wire: dict[tuple[str, int], tuple[str, int, bytes]] = {}
 
     def request(self, path: str, content: bytes, headers: Mapping[str, str]) -> httpx.Request:
         """The POST of ``content`` to ``path``, as httpx.Client would build it (its headers, time-out)."""
@@ -251,9 +251,10 @@ class _Policy:
         return httpx.Request("POST", head[0], headers=head[1], content=content, extensions=self.extensions)
 
     def wire(self, path: str, headers: Mapping[str, str]) -> tuple[str, int, bytes]:
-        """(host, port, head) of the POST to ``path`` for HTTPClientTransport.exchange: the same
+        """(host, port, head) of the POST to ``path`` with ``headers`` (one of this module's header dicts)
+        for HTTPClientTransport.exchange: the same
         request line and headers as :meth:`request`'s."""
-        key = (path, tuple(headers.items()))
+        key = (path, id(headers))  # the module's header dicts, which live as long as the module
         wire = self._wire.get(key)
         if wire is None:
             url = httpx.URL(self.base_url + path)

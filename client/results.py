@@ -314,9 +314,8 @@ class PlanResult:
     }
 
     def __init__(self, raw: dict[str, Any]) -> None:
-        missing = self.REQUIRED - raw.keys()
-        if missing:
-            raise KeyError(f"not a /plan answer: no {', '.join(sorted(missing))}")
+        if not raw.keys() >= self.REQUIRED:
+            raise KeyError(f"not a /plan answer: no {', '.join(sorted(self.REQUIRED - raw.keys()))}")
         object.__setattr__(self, "raw", raw)
         object.__setattr__(self, "_built", {})
 

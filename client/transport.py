@@ -94,16 +94,21 @@ class Answer:
 class _Reader:
     """httptools' callbacks for one answer: collect the status line's reason, headers and body."""
 
-    __slots__ = ("body", "complete", "framed", "headers", "keep_alive", "parser", "reason", "started")
+    __slots__ = ("body", "complete", "framed", "head_done", "headers", "keep_alive", "parser", "reason", "started")
 
     def __init__(self) -> None:
-        self.parser: Any = None
+        self.parser: Any = httptools.HttpResponseParser(self)  # one per connection, answer after answer
+        self.reset()
+
+    def reset(self) -> None:
+        """Ready for the next answer on the connection."""
         self.keep_alive = False
         self.headers: list[tuple[bytes, bytes]] = []
         self.body: list[bytes] = []
         self.reason = b""
         self.started = False
         self.complete = False
+        self.head_done = False
         self.framed = False  # Content-Length or chunked: the answer does not end with the connection
 
     def on_message_begin(self) -> None:  # a 1xx interim answer is followed by the real one
@@ -121,6 +126,9 @@ class _Reader:
         if lower == b"content-length" or (lower == b"transfer-encoding" and b"chunked" in value.lower()):
             self.framed = True
 
+    def on_headers_complete(self) -> None:
+        self.head_done = True
+
     def on_body(self, body: bytes) -> None:
         self.body.append(body)
 
@@ -136,7 +144,7 @@ class _Stale(Exception):
 class _Connection:
     """One TCP connection to (host, port)."""
 
-    __slots__ = ("reusable", "sock", "timeout")
+    __slots__ = ("reader", "reusable", "sock", "timeout")
 
     def __init__(self, host: str, port: int, timeout: float | None) -> None:
         try:
@@ -148,6 +156,7 @@ class _Connection:
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self.reusable = True
         self.timeout = timeout
+        self.reader: _Reader | None = None
 
     def _limit(self, timeout: float | None) -> None:
         if timeout != self.timeout:  # settimeout costs a system call or two
@@ -181,8 +190,12 @@ class _Connection:
             raise httpx.WriteError(str(exc)) from exc
 
     def receive(self, timeout: float | None, reused: bool, head_only: bool = False) -> Answer:
-        reader = _Reader()
-        parser = reader.parser = httptools.HttpResponseParser(reader)
+        reader = self.reader
+        if reader is None:
+            reader = self.reader = _Reader()
+        else:
+            reader.reset()
+        parser = reader.parser
         sock = self.sock
         got = 0
         try:
@@ -199,6 +212,10 @@ class _Connection:
                     raise httpx.RemoteProtocolError("the server closed the connection before the answer's end")
                 got += len(data)
                 parser.feed_data(data)
+                if head_only and reader.head_done and parser.get_status_code() >= 200:
+                    reader.complete = True  # an answer to HEAD has no body, whatever its head says
+                    self.reusable = False  # (and the parser, not told so, would wait for one)
+                    break
                 if reader.complete:
                     if parser.get_status_code() >= 200:
                         break

@@ -163,7 +163,7 @@ def test_answers_in_small_pieces_and_large_answers():
     ):
         ours, theirs = socket.socketpair()
         conn = transport._Connection.__new__(transport._Connection)
-        conn.sock, conn.reusable, conn.timeout = ours, True, None
+        conn.sock, conn.reusable, conn.timeout, conn.reader = ours, True, None, None
 
         def dribble(raw=raw, theirs=theirs):
             step = 3 if len(raw) < 1000 else 1 << 20
@@ -208,6 +208,17 @@ def test_chunked_interim_and_unframed_answers():
         assert response.json() == {"c": 3} and response.status_code == 200
     server.stop()
     assert server.connections == 1
+
+
+def test_an_answer_to_head_has_no_body_whatever_its_content_length():
+    server = Scripted([b"HTTP/1.1 200 OK\r\nContent-Length: 5\r\n\r\n", _ok(b'{"n": 2}')])
+    with _client(server) as http:
+        head = http.head("/health")
+        assert head.status_code == 200 and head.content == b"" and head.headers["content-length"] == "5"
+        assert http.post("/plan", content=b"{}").json() == {"n": 2}
+    server.stop()
+    assert server.requests[0].startswith(b"HEAD /health HTTP/1.1\r\n")
+    assert b"content-length" not in server.requests[0].lower()
 
 
 def test_errors_are_httpx_errors():
