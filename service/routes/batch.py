@@ -34,6 +34,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Iterable, Sequence
+from itertools import chain
 from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
@@ -293,6 +294,26 @@ def _over_budget(index: int, budget: Budget) -> dict[str, Any]:
 
 def _limit_error(index: int, exc: LimitExceeded) -> dict[str, Any]:
     return _core_error(index, exc, None)
+
+
+def _own_frame_or_map(items: list[Any]) -> set[int]:
+    """The indices of the (dict) items of a local batch that name another frame or carry a map of
+    their own; when no item has such a field at all (one C-level pass over every item's keys), none."""
+    try:
+        present = set(chain.from_iterable(items))
+    except TypeError:  # an item that is not iterable (a number): look at each
+        present = None
+    if present is not None and "frame" not in present and present.isdisjoint(OBSTACLE_FIELDS):
+        return set()
+    return {
+        i
+        for i, raw in enumerate(items)
+        if type(raw) is dict
+        and (
+            (raw.get("frame", "local") != "local" and raw.get("frame") in FRAMES)
+            or any(f in raw for f in OBSTACLE_FIELDS)
+        )
+    }
 
 
 def _plan_items(
@@ -711,15 +732,7 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
         else:
             world = world_from_request(body.obstacles, body.keep_in, state.settings) if has_world(body) else None
             # an item that names another frame than the batch's, or carries its own map: its own error
-            wrong = {
-                i
-                for i, raw in enumerate(items)
-                if type(raw) is dict
-                and (
-                    (raw.get("frame", "local") != "local" and raw.get("frame") in FRAMES)
-                    or any(f in raw for f in OBSTACLE_FIELDS)
-                )
-            }
+            wrong = _own_frame_or_map(items)
             cols = parse_items([None if i in wrong else raw for i, raw in enumerate(items)] if wrong else items)
             planned, answers, errors = _plan_items(
                 items, cols, state.cache, budget, body.samples, state.settings.max_samples, world, body.clearance

@@ -515,3 +515,16 @@ def test_large_answers_are_gzipped_when_asked(client):
     raw = client.post("/plan/batch", json={"items": items}, headers={"Accept-Encoding": "gzip;q=0, identity"})
     assert raw.headers.get("content-encoding") is None
     assert gzip.decompress(gzip.compress(plain.content)) == plain.content
+
+
+def test_items_with_their_own_frame_or_map_are_found_with_or_without_the_quick_pass():
+    from smoothpath.service.routes.batch import _own_frame_or_map
+
+    plain = {"start": {"x": 0, "y": 0, "heading": 0}, "goal": {"x": 5, "y": 0, "heading": 0}, "limits": {}}
+    assert _own_frame_or_map([plain] * 5) == set()
+    assert _own_frame_or_map([plain, {**plain, "frame": "local"}]) == set()
+    assert _own_frame_or_map([plain, {**plain, "frame": "wgs84"}, plain]) == {1}
+    assert _own_frame_or_map([{**plain, "obstacles": []}, plain, {**plain, "keep_in": None}]) == {0, 2}
+    # items that are not dicts (each answered with its own schema error): the slow pass, same answer
+    assert _own_frame_or_map([7, plain, {**plain, "clearance": 1.0}, [{"a": 1}], "frame"]) == {2}
+    assert _own_frame_or_map([None, plain]) == set()
