@@ -344,7 +344,7 @@ class Client:
         # redirect flows, cookies, event hooks), none of which this API uses, costs about 0.4 ms of
         # CPU per request, a third of a /plan's server time (bench/client_overhead.py); and for a plain
         # http:// service without a proxy that transport is HTTPClientTransport, a socket with
-        # httptools reading the answers (fast_transport=False: httpx's own, about 1 ms more).
+        # httptools reading the answers (fast_transport=False: httpx's own, about 0.5 ms more).
         self._transport = _transport_of(self._http, self._policy.base_url)
         # ... and with HTTPClientTransport, as bytes: a prebuilt head, no httpx Request or Response.
         self._direct = self._transport if isinstance(self._transport, HTTPClientTransport) else None

@@ -1,15 +1,13 @@
 """HTTP/1.1 over plain TCP for the client: a socket, and httptools (llhttp, in C) to read the answers.
 
-A /plan with 200 samples costs the server about 1.7 ms; the client's target is to add at most a
-tenth to that.  httpx's own transport (httpcore over h11, a pure-Python state machine) costs about
-1.4 ms of CPU per call here, the standard library's ``http.client`` (its ``email`` header parser,
-a buffered file over the socket) and urllib3 about two thirds of that, and httpx's Request and
-Response objects a tenth of a millisecond more (bench/client_overhead.py, figure 10 of
-``make bench``, measures them).  This transport writes a request as one prebuilt head and the body
-in one system call, and hands what the socket gives to httptools' response parser: the parsing,
-framing included (Content-Length, chunked with extensions and trailers, to the end of the
-connection, 1xx interim answers, keep-alive), is llhttp's, the C parser uvicorn serves with (a
-dependency of the service already).
+A /plan with 200 samples costs the server about 1 ms here; the client's target is to add at most a
+tenth to that.  httpx's own transport (httpcore over h11, a pure-Python state machine) with httpx's
+Request and Response objects costs about 0.5 ms more CPU per call than this module
+(bench/client_overhead.py, figure 10 of ``make bench``).  This transport writes a request as one
+prebuilt head and the body in one system call, and hands what the socket gives to httptools'
+response parser: the parsing, framing included (Content-Length, chunked with extensions and
+trailers, to the end of the connection, 1xx interim answers, keep-alive), is llhttp's, the C parser
+uvicorn serves with (a dependency of the service already).
 
 :class:`HTTPClientTransport` serves two ways:
 
