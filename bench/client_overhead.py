@@ -18,12 +18,11 @@ loopback port answers the same /plan requests (the default 200 samples) to:
   transport: httpcore, h11; httpx Request and Response objects);
 * ``httpx``: httpx.Client posting the same bytes as ``raw``, the JSON answer parsed with orjson.
 
-In two phases (PHASES: the client's ways with the raw clients, then httpx's with the raw client
-again), each interleaved: every repeat sends each query to each way of the phase in a rotating
-order; the time of a query is the median of its repeats, and each figure the median over the
-queries.  The client's ratio,
-``ratio``, is its median over ``raw_base64``'s (the server time of the request it sends);
-``ratio_vs_json`` over ``raw``'s (the plain JSON /plan's); the others' over ``raw``'s of their phase.  Run alone:
+Each way is measured against a baseline in a run of its own (PAIRS): every repeat sends each
+query to the baseline and the way, interleaved, in alternating order; the time of a query is the
+median of its repeats, each figure the median over the queries, and the pair's ratio the way's
+figure over the baseline's.  The client's ratio, ``ratio``, is over ``raw_base64`` (the server
+time of the request it sends); ``ratio_vs_json`` over ``raw`` (the plain JSON /plan's).  Run alone:
 ``python bench/client_overhead.py [--queries N] [--repeats R]``; ``make bench`` runs it as its
 section 10.
 """
@@ -50,12 +49,16 @@ from server_process import HOST, ServiceProcess, free_port  # noqa: E402
 
 #: The project's target: the client adds at most 10 % to the server time.
 TARGET_RATIO = 1.10
-#: The ways measured together, interleaved call by call: the client against the raw server time
-#: first; then httpx's transport and httpx itself against the raw server time again (a call of
-#: theirs runs ten times the client's Python, whose caches it would empty between the client's calls).
-PHASES = (
-    ("raw", "raw_base64", "client", "client_columns", "client_json"),
-    ("raw", "client_httpx_transport", "httpx"),
+#: (baseline, way): each way measured against its baseline in a run of its own, the two
+#: interleaved call by call (another way's calls between them would empty the caches a way's own
+#: calls leave warm, as a program calling the client in a loop has them).
+PAIRS = (
+    ("raw_base64", "client"),
+    ("raw", "client"),
+    ("raw_base64", "client_columns"),
+    ("raw", "client_json"),
+    ("raw", "client_httpx_transport"),
+    ("raw", "httpx"),
 )
 SAMPLES = 200
 
@@ -183,17 +186,20 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
         for i in range(min(warmup, len(bodies))):
             for fn in ways.values():
                 fn(i)
-        times = {name: np.empty((repeats, len(bodies))) for name in [*ways, "raw@2"]}
-        cpu: dict[str, list[float]] = {name: [] for name in times}
-        for group in PHASES:
+        # each pair interleaved call by call, in a rotating order, the baseline first on even repeats
+        times = {pair: np.empty((2, repeats, len(bodies))) for pair in PAIRS}
+        cpu: dict[str, list[float]] = {pair[1]: [] for pair in PAIRS}
+        for pair in PAIRS:
             for r in range(repeats):
                 for i in range(len(bodies)):
-                    for name in group[r % len(group) :] + group[: r % len(group)]:  # a rotating order
-                        key = "raw@2" if name == "raw" and group is not PHASES[0] else name
+                    for k in (0, 1) if (r + i) % 2 == 0 else (1, 0):
                         c0, t0 = time.process_time(), time.perf_counter()
-                        ways[name](i)
-                        times[key][r, i] = time.perf_counter() - t0
-                        cpu[key].append(time.process_time() - c0)
+                        ways[pair[k]](i)
+                        times[pair][k, r, i] = time.perf_counter() - t0
+                        if k == 1:
+                            cpu[pair[1]].append(time.process_time() - c0)
+                        else:
+                            cpu.setdefault(pair[0], []).append(time.process_time() - c0)
         raw.close()
         raw_b64.close()
         for c in clients.values():
@@ -202,51 +208,62 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
     finally:
         server.stop()
         log.unlink(missing_ok=True)
-    med = {name: float(np.median(np.median(t, axis=0))) * 1e6 for name, t in times.items()}
-    p95 = {name: float(np.percentile(np.median(t, axis=0), 95)) * 1e6 for name, t in times.items()}
-    out = {
+
+    def median(t: np.ndarray) -> float:
+        return float(np.median(np.median(t, axis=0))) * 1e6  # per query over the repeats, then over queries
+
+    out: dict = {
         "available": True,
         "queries": len(bodies),
         "repeats": repeats,
         "samples": SAMPLES,
-        "raw_p95_us": p95["raw"],
-        "client_p95_us": p95["client"],
         "target_ratio": TARGET_RATIO,
         "client_cpu_us": {name: statistics.median(v) * 1e6 for name, v in cpu.items()},
+        "pairs": [],
     }
-    for name in ways:
-        out[f"{name}_median_us"] = med[name]
-    for name in PHASES[0][2:]:
-        out[f"{name}_ratio"] = med[name] / med["raw"]
-    for name in PHASES[1][1:]:  # over the raw server time measured beside them
-        out[f"{name}_ratio"] = med[name] / med["raw@2"]
-    out["raw_phase2_median_us"] = med["raw@2"]
-    out["ratio"] = med["client"] / med["raw_base64"]
-    out["client_columns_ratio"] = med["client_columns"] / med["raw_base64"]
-    out["ratio_vs_json"] = med["client"] / med["raw"]
+    for pair in PAIRS:
+        base, way = median(times[pair][0]), median(times[pair][1])
+        out["pairs"].append(
+            {"baseline": pair[0], "way": pair[1], "baseline_us": base, "way_us": way, "ratio": way / base}
+        )
+    first = {(p["baseline"], p["way"]): p for p in out["pairs"]}
+    target = first[("raw_base64", "client")]
+    out["raw_base64_median_us"] = target["baseline_us"]
+    out["client_median_us"] = target["way_us"]
+    out["client_p95_us"] = float(np.percentile(np.median(times[("raw_base64", "client")][1], axis=0), 95)) * 1e6
+    out["ratio"] = target["ratio"]
+    vs_json = first[("raw", "client")]
+    out["raw_median_us"] = vs_json["baseline_us"]
+    out["ratio_vs_json"] = vs_json["ratio"]
+    for p in out["pairs"]:
+        if p["way"] != "client":
+            out[f"{p['way']}_ratio"] = p["ratio"]
+            out[f"{p['way']}_median_us"] = p["way_us"]
     return out
+
+
+LABELS = {
+    "client": "Client.plan (base64 columns)",
+    "client_columns": "Client.plan, then 5 columns read",
+    "client_json": "Client.plan, base64_columns=False (JSON)",
+    "client_httpx_transport": "Client.plan over httpx's own transport",
+    "httpx": "httpx.Client alone (JSON, orjson, no typed result)",
+}
 
 
 def describe(v: dict) -> str:
     if not v.get("available"):
         return f"not available: {v.get('reason')}"
     cpu = v["client_cpu_us"]
-    names = [
-        ("client", "Client.plan (base64 columns) over raw_base64", "ratio"),
-        ("client", "Client.plan (base64 columns) over raw JSON", "ratio_vs_json"),
-        ("client_columns", "Client.plan, then 5 columns read, over raw_base64", "client_columns_ratio"),
-        ("client_json", "Client.plan, base64_columns=False (JSON)", "client_json_ratio"),
-        ("client_httpx_transport", "Client.plan over httpx's own transport", "client_httpx_transport_ratio"),
-        ("httpx", "httpx.Client alone (JSON, orjson, no typed result)", "httpx_ratio"),
-    ]
     lines = [
-        f"{v['queries']} queries x {v['repeats']} repeats, {v['samples']} samples: raw server time "
-        f"{v['raw_median_us']:.0f} us JSON, {v['raw_base64_median_us']:.0f} us base64 columns "
-        f"(client-side CPU {cpu['raw']:.0f} / {cpu['raw_base64']:.0f} us); target ratio <= {v['target_ratio']:.2f}"
+        f"{v['queries']} queries x {v['repeats']} repeats, {v['samples']} samples, each way against a raw "
+        f"client in a run of its own; target ratio <= {v['target_ratio']:.2f} (client-side CPU of the raw "
+        f"clients {cpu['raw']:.0f} / {cpu['raw_base64']:.0f} us, JSON / base64 columns)"
     ]
-    for name, label, key in names:
+    for p in v["pairs"]:
         lines.append(
-            f"  {label}: {v[name + '_median_us']:.0f} us, ratio {v[key]:.3f}, client-side CPU {cpu[name]:.0f} us"
+            f"  {LABELS[p['way']]}: {p['way_us']:.0f} us over {p['baseline']} {p['baseline_us']:.0f} us, "
+            f"ratio {p['ratio']:.3f}, client-side CPU {cpu[p['way']]:.0f} us"
         )
     return "\n".join(lines)
 
