@@ -381,6 +381,36 @@ def _batch_in_service_process(rows, repeats: int, service: bool = True) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def _batch_references(R: dict) -> tuple[float | None, float | None]:
+    """The core batch (us/query) and OMPL's Dubins (us) figure 8's ratios are against: their medians
+    over the measurements between its rounds, else figure 3's."""
+    refs = (R.get("batch_http") or {}).get("references") or {}
+    core = statistics.median(refs["core_us"]) if refs.get("core_us") else None
+    ompl = statistics.median(refs["ompl_us"]) if refs.get("ompl_us") else None
+    if core is None:
+        core = R["smooth_batch"].get(f"{BATCH_N} (service malloc)", {}).get("per_query_us")
+    if ompl is None and R["dubins"]["ompl"].get("available"):
+        ompl = R["dubins"]["ompl"].get("median_us")
+    return core, ompl
+
+
+def _ompl_distance():
+    """OMPL's Dubins distance (turning radius 1 m) of a query ((x0, y0, t0), (x1, y1, t1)): setX/setY/
+    setYaw on two preallocated states, then distance(). Raises ImportError without OMPL."""
+    import ompl.base as ob
+
+    space = ob.DubinsStateSpace(1.0)
+    a, b = space.allocState(), space.allocState()
+
+    def ompl_distance(q):
+        (x0, y0, t0), (x1, y1, t1) = q
+        a.setX(x0), a.setY(y0), a.setYaw(t0)
+        b.setX(x1), b.setY(y1), b.setYaw(t1)
+        return space.distance(a, b)
+
+    return ompl_distance
+
+
 def fig_dubins(rows, poses, repeats, warmup, batch_repeats) -> dict:
     out = {}
     out["scalar"] = time_per_query(lambda q: dubins_shortest(q[0], q[1], 1.0), poses, repeats, warmup)
@@ -404,19 +434,10 @@ def fig_dubins(rows, poses, repeats, warmup, batch_repeats) -> dict:
         }
     # OMPL
     try:
-        import ompl.base as ob
+        ompl_distance = _ompl_distance()
     except Exception as exc:  # noqa: BLE001
         out["ompl"] = {"available": False, "error": f"{type(exc).__name__}: {exc}"}
         return out
-    space = ob.DubinsStateSpace(1.0)  # turning radius 1 m
-    a, b = space.allocState(), space.allocState()
-
-    def ompl_distance(q):
-        (x0, y0, t0), (x1, y1, t1) = q
-        a.setX(x0), a.setY(y0), a.setYaw(t0)
-        b.setX(x1), b.setY(y1), b.setYaw(t1)
-        return space.distance(a, b)
-
     res = time_per_query(ompl_distance, poses, repeats, warmup)
     ours = np.array([dubins_shortest(q[0], q[1], 1.0).length for q in poses])
     ref = np.array([ompl_distance(q) for q in poses])
@@ -816,11 +837,12 @@ def _gzip_cost(answers: dict) -> dict:
     return out
 
 
-def fig_batch_http(rows) -> dict:
+def fig_batch_http(rows, probe=None) -> dict:
     """POST /plan/batch over real HTTP: ``python -m service``, one uvicorn worker, loopback; the
     body encoded once before timing, request sent to last byte received (bench/raw_http.py),
     median of BATCH_HTTP_REPEATS rounds (one request per case each) after a warm-up request per
-    case; the worker's peak RSS after each case's warm-up."""
+    case; the worker's peak RSS after each case's warm-up.  ``probe()`` (the references: a dict of
+    numbers) is called after every round; its values are in ``references``, one list per key."""
     sys.path.insert(0, str(ROOT / "bench"))
     import tempfile
 
@@ -875,12 +897,16 @@ def fig_batch_http(rows) -> dict:
                         if n == BATCH_N:
                             answers[fmt] = content
                     times = {name: [] for name in bodies}
+                    references: dict = {}
                     for _ in range(BATCH_HTTP_REPEATS):
                         for name, body in bodies.items():
                             t0 = time.perf_counter()
                             status, content = await client.post("/plan/batch", body)
                             times[name].append(time.perf_counter() - t0)
                             out[name]["ok"] = out[name]["ok"] and status == 200
+                        for key, value in (probe() if probe is not None else {}).items():
+                            references.setdefault(key, []).append(value)
+                    out["references"] = references
                     for name, ts in times.items():
                         n = out[name]["n_items"]
                         out[name]["per_item_us"] = statistics.median(ts) / n * 1e6
@@ -1247,8 +1273,10 @@ def summary_rows(R: dict) -> list:
         add("6 POST /plan (httpx ASGI): median", h["median_us"], "us")
         add("6 POST /plan (httpx ASGI): p95", h["p95_us"], "us")
     b = R.get("batch_http") or {}
-    core = R["smooth_batch"].get(f"{BATCH_N} (service malloc)", {}).get("per_query_us")
-    ompl = R["dubins"]["ompl"].get("median_us") if R["dubins"]["ompl"].get("available") else None
+    core, ompl = _batch_references(R)
+    if b.get("references"):
+        add("8 references between the rounds: core batch N=10000 (service malloc)", core, "us/query")
+        add("8 references between the rounds: OMPL's Dubins", ompl, "us")
     targets = {
         "10000 list": (4.0, 15.0),
         "10000 columnar": (2.5, 15.0),
@@ -1562,20 +1590,35 @@ def main(argv=None) -> int:
 
     section("8. POST /plan/batch end to end (python -m service, 1 worker, loopback)")
     try:
-        R["batch_http"] = bh = fig_batch_http(rows_all)
+        ompl_fn = _ompl_distance() if d["ompl"].get("available") else None
+    except Exception:  # noqa: BLE001
+        ompl_fn = None
+
+    def probe() -> dict:
+        # the references of the ratios, measured after every round of requests (the speed of this
+        # shared machine drifts within minutes): the core batch in a process of its own with the
+        # service's malloc thresholds (figure 3's row), and OMPL's Dubins on figure 1's queries
+        got = {}
+        now = _batch_in_service_process(rows_all[:BATCH_N], 3)
+        if now.get("per_query_us"):
+            got["core_us"] = now["per_query_us"]
+        if ompl_fn is not None:
+            got["ompl_us"] = time_per_query(ompl_fn, poses, 3, 10)["median_us"]
+        return got
+
+    try:
+        R["batch_http"] = bh = fig_batch_http(rows_all, probe)
     except Exception as exc:  # noqa: BLE001
         R["batch_http"] = bh = {"error": f"{type(exc).__name__}: {exc}", "traceback": traceback.format_exc()[-3000:]}
         print("error:", bh["error"])
-    core = R["smooth_batch"].get(f"{BATCH_N} (service malloc)", {}).get("per_query_us")
-    ompl = d["ompl"].get("median_us") if d["ompl"].get("available") else None
-    # the core batch again, just after the requests (the load of a shared machine drifts): context
-    # for the ratios, which are against figure 3's row
-    bh["core batch just after"] = after = _batch_in_service_process(rows_all[:BATCH_N], 3)
-    if after.get("per_query_us"):
+    core, ompl = _batch_references(R)
+    refs = bh.get("references") or {}
+    if refs.get("core_us"):
         print(
-            f"core batch N={BATCH_N} (service malloc) again just after these requests: "
-            f"{fmt(after['per_query_us'], 2)} us/query (cpu {fmt(after['cpu_per_query_us'], 2)}); "
-            f"the ratios are against figure 3's {fmt(core, 2)} us/query"
+            f"references, measured after each of the {len(refs['core_us'])} rounds (medians): core batch "
+            f"N={BATCH_N} (service malloc) {fmt(core, 2)} us/query (figure 3: "
+            f"{fmt(R['smooth_batch'].get(f'{BATCH_N} (service malloc)', {}).get('per_query_us'), 2)}), OMPL's "
+            f"Dubins {fmt(ompl, 2)} us (figure 3: {fmt(d['ompl'].get('median_us'), 2)})"
         )
     for name, v in bh.items():
         if isinstance(v, dict) and "per_item_us" in v:
