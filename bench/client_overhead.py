@@ -18,8 +18,8 @@ loopback port answers the same /plan requests (the default 200 samples) to:
   transport: httpcore, h11; httpx Request and Response objects);
 * ``httpx``: httpx.Client posting the same bytes as ``raw``, the JSON answer parsed with orjson.
 
-Each way is measured against a baseline in a run of its own (PAIRS): every repeat sends each
-query to the baseline and the way, interleaved, in alternating order; the time of a query is the
+Each way is measured against a baseline in a run of its own (PAIRS): every repeat runs each pair
+in turn, sending each query to the baseline and the way, interleaved, in alternating order; the time of a query is the
 median of its repeats, each figure the median over the queries, and the pair's ratio the way's
 figure over the baseline's.  The client's ratio, ``ratio``, is over ``raw_base64`` (the server
 time of the request it sends); ``ratio_vs_json`` over ``raw`` (the plain JSON /plan's).  Run alone:
@@ -189,8 +189,8 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
         # each pair interleaved call by call, in a rotating order, the baseline first on even repeats
         times = {pair: np.empty((2, repeats, len(bodies))) for pair in PAIRS}
         cpu: dict[str, list[float]] = {pair[1]: [] for pair in PAIRS}
-        for pair in PAIRS:
-            for r in range(repeats):
+        for r in range(repeats):  # every pair once per repeat: the machine's drift falls on all alike
+            for pair in PAIRS:
                 for i in range(len(bodies)):
                     for k in (0, 1) if (r + i) % 2 == 0 else (1, 0):
                         c0, t0 = time.process_time(), time.perf_counter()

@@ -92,7 +92,7 @@ class Answer:
 class _Reader:
     """httptools' callbacks for one answer: collect the status line's reason, headers and body."""
 
-    __slots__ = ("body", "complete", "framed", "head_done", "headers", "keep_alive", "parser", "reason", "started")
+    __slots__ = ("body", "complete", "head_done", "headers", "keep_alive", "parser", "reason", "started")
 
     def __init__(self) -> None:
         self.parser: Any = httptools.HttpResponseParser(self)  # one per connection, answer after answer
@@ -107,7 +107,6 @@ class _Reader:
         self.started = False
         self.complete = False
         self.head_done = False
-        self.framed = False  # Content-Length or chunked: the answer does not end with the connection
 
     def on_message_begin(self) -> None:  # a 1xx interim answer is followed by the real one
         self.headers = []
@@ -120,9 +119,14 @@ class _Reader:
 
     def on_header(self, name: bytes, value: bytes) -> None:
         self.headers.append((name, value))
-        lower = name.lower()
-        if lower == b"content-length" or (lower == b"transfer-encoding" and b"chunked" in value.lower()):
-            self.framed = True
+
+    def framed(self) -> bool:
+        """Whether the answer has a Content-Length or is chunked: it does not end with the connection."""
+        for name, value in self.headers:
+            lower = name.lower()
+            if lower == b"content-length" or (lower == b"transfer-encoding" and b"chunked" in value.lower()):
+                return True
+        return False
 
     def on_headers_complete(self) -> None:
         self.head_done = True
@@ -203,7 +207,7 @@ class _Connection:
                 if not data:
                     if got == 0 and reused:
                         raise _Stale
-                    if reader.started and not reader.framed and not head_only and not reader.complete:
+                    if reader.started and reader.head_done and not head_only and not reader.framed():
                         reader.complete = True  # the answer ends with the connection
                         self.reusable = False
                         break
