@@ -12,8 +12,9 @@ the solver (tests/test_layers.py checks it)::
 
 Every failure raises :class:`SmoothpathError` (``code``, ``field``, ``message``); see
 :mod:`smoothpath.client.client` for time-outs, retries and batches,
-:mod:`smoothpath.client.transport` for the transport it uses for plain http:// services (a
-socket, and httptools reading the answers), docs/geographic.md for a mission end to end.
+:mod:`smoothpath.client.transport` and :mod:`smoothpath.client.async_transport` for the transports
+they use for plain http:// services (a socket or asyncio streams, and httptools reading the
+answers), docs/geographic.md for a mission end to end.
 """
 
 from .client import DEFAULT_URL, MAX_BATCH_ITEMS, RETRY_CODES, AsyncClient, Client, plan_body, profile_body

@@ -49,6 +49,7 @@ except ImportError:  # pragma: no cover - orjson is a dependency of the distribu
 
     _loads = json.loads
 
+from .async_transport import AsyncHTTPClientTransport
 from .errors import SmoothpathError
 from .results import PlanResult, ProfileResult, plan_result, profile_result
 from .transport import Answer, HTTPClientTransport, request_head, usable_for
@@ -456,18 +457,25 @@ class AsyncClient:
         max_backoff: float = 10.0,
         max_batch_items: int = MAX_BATCH_ITEMS,
         transport: httpx.AsyncBaseTransport | None = None,
+        fast_transport: bool = True,
         base64_columns: bool = True,
     ) -> None:
         self._policy = _Policy(
             base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, base64_columns
         )
+        if transport is None and fast_transport and usable_for(self._policy.base_url):
+            transport = AsyncHTTPClientTransport()  # as Client does, on asyncio streams
         self._http = httpx.AsyncClient(
             base_url=self._policy.base_url, headers=self._policy.headers, timeout=timeout, transport=transport
         )
         self._transport = _transport_of(self._http, self._policy.base_url)  # as Client does
+        self._direct = self._transport if isinstance(self._transport, AsyncHTTPClientTransport) else None
         self._sleep = asyncio.sleep
 
-    async def _send(self, path: str, content: bytes, headers: Mapping[str, str]) -> httpx.Response:
+    async def _send(self, path: str, content: bytes, headers: Mapping[str, str]) -> Reply:
+        if self._direct is not None:
+            host, port, head = self._policy.wire(path, headers)
+            return await self._direct.exchange(host, port, head, content, self._policy.timeouts)
         request = self._policy.request(path, content, headers)
         response = await self._transport.handle_async_request(request)
         try:
@@ -476,7 +484,7 @@ class AsyncClient:
             await response.aclose()
         return response
 
-    async def _post(self, path: str, body: Any, headers: Mapping[str, str] = _JSON) -> httpx.Response:
+    async def _post(self, path: str, body: Any, headers: Mapping[str, str] = _JSON) -> Reply:
         content = _dumps(body)
         policy = self._policy
         for attempt in range(policy.retries + 1):

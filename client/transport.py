@@ -138,9 +138,65 @@ class _Reader:
         self.complete = True
         self.keep_alive = self.parser.should_keep_alive()  # llhttp's flags, before it resets them
 
+    def take(self, data: bytes, head_only: bool) -> bool:
+        """Feed what the connection gave; True once the answer is complete (a 1xx interim answer
+        is passed over).  Raises httpx.RemoteProtocolError for what is not an HTTP/1.1 answer."""
+        parser = self.parser
+        try:
+            parser.feed_data(data)
+        except httptools.HttpParserUpgrade as exc:
+            raise httpx.RemoteProtocolError("the server switched protocols") from exc
+        except httptools.HttpParserError as exc:
+            raise httpx.RemoteProtocolError(f"not an HTTP/1.1 answer: {exc}") from exc
+        if head_only and self.head_done and parser.get_status_code() >= 200:
+            # an answer to HEAD has no body, whatever its head says (and the parser, not told so,
+            # would wait for one): complete, and the connection is not used again
+            self.complete = True
+            self.keep_alive = False
+            return True
+        if self.complete:
+            if parser.get_status_code() >= 200:
+                return True
+            self.complete = False  # 1xx: the answer follows
+        return False
+
+    def at_end(self, head_only: bool) -> None:
+        """The connection ended before the answer was complete: fine for an answer without a
+        Content-Length or chunks, whose body ends with the connection; else a protocol error."""
+        if self.started and self.head_done and not head_only and not self.framed():
+            self.complete = True
+            self.keep_alive = False
+            return
+        raise httpx.RemoteProtocolError("the server closed the connection before the answer's end")
+
+    def answer(self) -> Answer:
+        body = self.body
+        content = body[0] if len(body) == 1 else b"".join(body)
+        return Answer(self.parser.get_status_code(), Headers(self.headers), content, self.reason.decode("latin-1"))
+
 
 class _Stale(Exception):
     """A reused connection was found closed before any byte of the answer."""
+
+
+def write_error(exc: OSError, reused: bool) -> Exception:
+    """httpx's error for ``exc``, raised while writing a request (_Stale: a reused connection the
+    server had closed)."""
+    if isinstance(exc, TimeoutError):
+        return httpx.WriteTimeout(str(exc) or "timed out")
+    if isinstance(exc, (BrokenPipeError, ConnectionResetError)):
+        return _Stale() if reused else httpx.WriteError(str(exc) or type(exc).__name__)
+    return httpx.WriteError(str(exc))
+
+
+def read_error(exc: OSError, stale: bool) -> Exception:
+    """httpx's error for ``exc``, raised while reading an answer (``stale``: nothing read yet on a
+    reused connection, which a reset then means the server had closed: _Stale)."""
+    if isinstance(exc, TimeoutError):
+        return httpx.ReadTimeout(str(exc) or "timed out")
+    if isinstance(exc, ConnectionResetError):
+        return _Stale() if stale else httpx.ReadError(str(exc) or type(exc).__name__)
+    return httpx.ReadError(str(exc))
 
 
 class _Connection:
@@ -182,14 +238,8 @@ class _Connection:
                     sock.sendall(body)
                 elif sent < len(head) + len(body):
                     sock.sendall(memoryview(body)[sent - len(head) :])
-        except TimeoutError as exc:
-            raise httpx.WriteTimeout(str(exc) or "timed out") from exc
-        except (BrokenPipeError, ConnectionResetError) as exc:
-            if reused:
-                raise _Stale from exc
-            raise httpx.WriteError(str(exc) or type(exc).__name__) from exc
-        except OSError as exc:
-            raise httpx.WriteError(str(exc)) from exc
+        except OSError as exc:  # TimeoutError included
+            raise write_error(exc, reused) from exc
 
     def receive(self, timeout: float | None, reused: bool, head_only: bool = False) -> Answer:
         reader = self.reader
@@ -197,7 +247,6 @@ class _Connection:
             reader = self.reader = _Reader()
         else:
             reader.reset()
-        parser = reader.parser
         sock = self.sock
         got = 0
         try:
@@ -207,38 +256,16 @@ class _Connection:
                 if not data:
                     if got == 0 and reused:
                         raise _Stale
-                    if reader.started and reader.head_done and not head_only and not reader.framed():
-                        reader.complete = True  # the answer ends with the connection
-                        self.reusable = False
-                        break
-                    raise httpx.RemoteProtocolError("the server closed the connection before the answer's end")
-                got += len(data)
-                parser.feed_data(data)
-                if head_only and reader.head_done and parser.get_status_code() >= 200:
-                    reader.complete = True  # an answer to HEAD has no body, whatever its head says
-                    self.reusable = False  # (and the parser, not told so, would wait for one)
+                    reader.at_end(head_only)
                     break
-                if reader.complete:
-                    if parser.get_status_code() >= 200:
-                        break
-                    reader.complete = False  # 1xx: the answer follows
-        except TimeoutError as exc:
-            raise httpx.ReadTimeout(str(exc) or "timed out") from exc
-        except ConnectionResetError as exc:
-            if got == 0 and reused:
-                raise _Stale from exc
-            raise httpx.ReadError(str(exc) or type(exc).__name__) from exc
-        except httptools.HttpParserUpgrade as exc:
-            raise httpx.RemoteProtocolError("the server switched protocols") from exc
-        except httptools.HttpParserError as exc:
-            raise httpx.RemoteProtocolError(f"not an HTTP/1.1 answer: {exc}") from exc
-        except OSError as exc:
-            raise httpx.ReadError(str(exc)) from exc
+                got += len(data)
+                if reader.take(data, head_only):
+                    break
+        except OSError as exc:  # TimeoutError included
+            raise read_error(exc, got == 0 and reused) from exc
         if not reader.keep_alive:
             self.reusable = False
-        body = reader.body
-        content = body[0] if len(body) == 1 else b"".join(body)
-        return Answer(parser.get_status_code(), Headers(reader.headers), content, reader.reason.decode("latin-1"))
+        return reader.answer()
 
 
 def _timeouts(request: httpx.Request) -> tuple[float | None, float | None, float | None]:
@@ -259,6 +286,14 @@ def request_head(method: str, target: str, host: str, headers: Mapping[str, str]
         if name.lower() not in (b"content-length", b"host", b"transfer-encoding"):
             lines.append(name + b": " + value + b"\r\n")
     return b"".join(lines)
+
+
+def request_message(head: bytes, body: bytes, length: bool = True) -> bytes:
+    """``head`` (from :func:`request_head`) completed: its Content-Length line when there is a body
+    or ``length``, and the blank line that ends it."""
+    if body or length:
+        return head + b"Content-Length: " + str(len(body)).encode() + b"\r\n\r\n"
+    return head + b"\r\n"
 
 
 class HTTPClientTransport(httpx.BaseTransport):
@@ -307,10 +342,7 @@ class HTTPClientTransport(httpx.BaseTransport):
         head gets a Content-Length line (always when there is a body); ``head_only`` for a HEAD
         request (an answer without a body whatever its Content-Length says)."""
         connect_timeout, read_timeout, write_timeout = timeouts
-        if body or length:
-            message = head + b"Content-Length: " + str(len(body)).encode() + b"\r\n\r\n"
-        else:
-            message = head + b"\r\n"
+        message = request_message(head, body, length)
         for attempt in (0, 1):
             conn, reused = self._take(host, port, connect_timeout)
             try:

@@ -193,14 +193,18 @@ def test_a_connection_the_server_closed_is_replaced_and_the_request_sent_again()
     assert server.connections == 2 and len(server.requests) == 2
 
 
+#: A chunked answer (with a chunk extension and a trailer), a 1xx then the answer, and an answer
+#: ended by the connection: {"a": [1, 2]}, {"b": 2}, {"c": 3}.
+CHUNKED = (
+    b"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n"
+    b'4\r\n{"a"\r\n5;ext=1\r\n: [1,\r\n3\r\n 2]\r\n1\r\n}\r\n0\r\nX-Trailer: t\r\n\r\n'
+)
+INTERIM = b"HTTP/1.1 100 Continue\r\n\r\n" + _ok(b'{"b": 2}')
+UNFRAMED = b'HTTP/1.1 200 OK\r\nConnection: close\r\n\r\n{"c": 3}'
+
+
 def test_chunked_interim_and_unframed_answers():
-    chunked = (
-        b"HTTP/1.1 200 OK\r\nTransfer-Encoding: chunked\r\n\r\n"
-        b'4\r\n{"a"\r\n5;ext=1\r\n: [1,\r\n3\r\n 2]\r\n1\r\n}\r\n0\r\nX-Trailer: t\r\n\r\n'
-    )
-    interim = b"HTTP/1.1 100 Continue\r\n\r\n" + _ok(b'{"b": 2}')
-    close = b'HTTP/1.1 200 OK\r\nConnection: close\r\n\r\n{"c": 3}'
-    server = Scripted([chunked, interim, close])
+    server = Scripted([CHUNKED, INTERIM, UNFRAMED])
     with _client(server) as http:
         assert http.post("/x", content=b"{}").json() == {"a": [1, 2]}
         assert http.post("/x", content=b"{}").json() == {"b": 2}
