@@ -52,7 +52,7 @@ except ImportError:  # pragma: no cover - orjson is a dependency of the distribu
 from .async_transport import AsyncHTTPClientTransport
 from .errors import SmoothpathError
 from .results import PlanResult, ProfileResult, plan_result, profile_result
-from .transport import Answer, HTTPClientTransport, request_head, usable_for
+from .transport import Answer, HTTPClientTransport, decode_content, request_head, usable_for
 
 __all__ = ["AsyncClient", "Client", "DEFAULT_URL", "MAX_BATCH_ITEMS", "RETRY_CODES"]
 
@@ -64,6 +64,9 @@ MAX_BATCH_ITEMS = 10_000
 RETRY_CODES = frozenset({"busy", "over_budget", "not_ready"})
 _JSON = {"content-type": "application/json", "accept": "application/json"}
 _GEOJSON = {"content-type": "application/json", "accept": "application/geo+json"}
+#: /plan/batch answers of 64 KiB or more come gzipped when asked (service/compression.py): about
+#: 7 times fewer bytes for a list answer, which pays on links below about 100 MB/s.
+_BATCH = {"content-type": "application/json", "accept": "application/json", "accept-encoding": "gzip"}
 #: The /plan answer with its sample and guidance columns as base64 float64 (the service's
 #: service/base64_columns.py MEDIA_TYPE; a test keeps the two equal): the same numbers to the bit,
 #: read in a fraction of the time decimal numbers take (bench/client_overhead.py). JSON from a
@@ -355,7 +358,7 @@ class Client:
     def _send(self, path: str, content: bytes, headers: Mapping[str, str]) -> Reply:
         if self._direct is not None:
             host, port, head = self._policy.wire(path, headers)
-            return self._direct.exchange(host, port, head, content, self._policy.timeouts)
+            return decode_content(self._direct.exchange(host, port, head, content, self._policy.timeouts))
         request = self._policy.request(path, content, headers)
         response = self._transport.handle_request(request)
         try:
@@ -372,6 +375,8 @@ class Client:
                 response = self._send(path, content, headers)
             except httpx.TimeoutException as exc:
                 raise _network_error(exc) from None
+            except httpx.DecodingError as exc:
+                raise SmoothpathError("bad_response", f"the answer does not decode ({exc})") from None
             except _TRANSPORT_ERRORS as exc:
                 if attempt == policy.retries:
                     raise _network_error(exc) from None
@@ -418,7 +423,7 @@ class Client:
         report = _progress(progress)
         out: list[PlanResult | SmoothpathError] = []
         for first, chunk in _chunks(items, self._policy.max_batch_items):
-            answer = _decode(self._post("/plan/batch", self._policy.batch_body(chunk, samples, frame)))
+            answer = _decode(self._post("/plan/batch", self._policy.batch_body(chunk, samples, frame), _BATCH))
             out.extend(_item(r, first) for r in answer["results"])
             if report is not None:
                 report(len(out), len(items))
@@ -475,7 +480,7 @@ class AsyncClient:
     async def _send(self, path: str, content: bytes, headers: Mapping[str, str]) -> Reply:
         if self._direct is not None:
             host, port, head = self._policy.wire(path, headers)
-            return await self._direct.exchange(host, port, head, content, self._policy.timeouts)
+            return decode_content(await self._direct.exchange(host, port, head, content, self._policy.timeouts))
         request = self._policy.request(path, content, headers)
         response = await self._transport.handle_async_request(request)
         try:
@@ -492,6 +497,8 @@ class AsyncClient:
                 response = await self._send(path, content, headers)
             except httpx.TimeoutException as exc:
                 raise _network_error(exc) from None
+            except httpx.DecodingError as exc:
+                raise SmoothpathError("bad_response", f"the answer does not decode ({exc})") from None
             except _TRANSPORT_ERRORS as exc:
                 if attempt == policy.retries:
                     raise _network_error(exc) from None
@@ -541,7 +548,9 @@ class AsyncClient:
         async def one(first: int, chunk: Sequence[Any]) -> None:
             nonlocal done
             async with gate:
-                answer = _decode(await self._post("/plan/batch", self._policy.batch_body(chunk, samples, frame)))
+                answer = _decode(
+                    await self._post("/plan/batch", self._policy.batch_body(chunk, samples, frame), _BATCH)
+                )
             parts[first] = [_item(r, first) for r in answer["results"]]
             done += len(chunk)
             if report is not None:

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import socket
 import threading
+import zlib
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -35,7 +36,15 @@ from typing import Any
 import httptools
 import httpx
 
-__all__ = ["Answer", "HTTPClientTransport", "Headers", "usable_for"]
+__all__ = [
+    "Answer",
+    "HTTPClientTransport",
+    "Headers",
+    "decode_content",
+    "request_head",
+    "request_message",
+    "usable_for",
+]
 
 #: Idle connections kept per (host, port).
 MAX_IDLE = 8
@@ -286,6 +295,19 @@ def request_head(method: str, target: str, host: str, headers: Mapping[str, str]
         if name.lower() not in (b"content-length", b"host", b"transfer-encoding"):
             lines.append(name + b": " + value + b"\r\n")
     return b"".join(lines)
+
+
+def decode_content(answer: Answer) -> Answer:
+    """``answer`` with a gzip body (``Content-Encoding: gzip``, which a client asks for with
+    ``Accept-Encoding: gzip``) inflated; any other answer as it is."""
+    encoding = answer.headers.get("content-encoding")
+    if encoding is None or encoding.strip().lower() != "gzip":
+        return answer
+    try:
+        content = zlib.decompress(answer.content, wbits=31)
+    except zlib.error as exc:
+        raise httpx.DecodingError(f"the gzip answer does not inflate: {exc}") from exc
+    return Answer(answer.status_code, answer.headers, content, answer.reason_phrase)
 
 
 def request_message(head: bytes, body: bytes, length: bool = True) -> bytes:

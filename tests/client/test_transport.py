@@ -276,3 +276,35 @@ def test_against_the_real_server_both_transports_agree(running_service):
             assert fast.health() == plain.health() == {"status": "ok"}
             many = fast.plan_batch([FIG13] * 50)
             assert len(many) == 50 and len({r.length for r in many}) == 1
+
+
+def test_batch_answers_are_asked_gzipped_and_inflated():
+    """Client.plan_batch sends Accept-Encoding: gzip (the service gzips answers of 64 KiB or more)
+    and reads a gzip answer inflated; one that does not inflate is a bad_response."""
+    import gzip
+    import json
+
+    one = json.loads(_answer_body())
+    packed = gzip.compress(json.dumps({"results": [{**one, "index": 0}, {**one, "index": 1}], "errors": 0}).encode())
+    good = (
+        b"HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Encoding: gzip\r\nContent-Length: "
+        + str(len(packed)).encode()
+        + b"\r\n\r\n"
+        + packed
+    )
+    bad = b"HTTP/1.1 200 OK\r\nContent-Encoding: gzip\r\nContent-Length: 4\r\n\r\nnope"
+    server = Scripted([good, bad])
+    with Client(server.url, retries=0) as sp:
+        results = sp.plan_batch([{"start": (0, 0, 0), "goal": (5, 0, 0), "limits": 1.0}] * 2)
+        assert [r.length for r in results] == [one["length"]] * 2
+        with pytest.raises(SmoothpathError) as caught:
+            sp.plan_batch([{"start": (0, 0, 0), "goal": (5, 0, 0), "limits": 1.0}])
+    server.stop()
+    assert caught.value.code == "bad_response"
+    assert b"accept-encoding: gzip" in server.requests[0].lower()
+
+
+def _answer_body() -> bytes:
+    from test_client import _answer  # noqa: PLC0415 - a real /plan answer (3 samples)
+
+    return _answer()
