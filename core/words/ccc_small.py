@@ -205,8 +205,9 @@ def _ends(
     e1 = np.exp(1j * d[0])
     e12 = e1 * np.exp(-1j * d[1])
     z = E[0] + e1 * np.conj(E[1]) + e12 * E[2]
-    own = np.stack([S[0], e1 * np.conj(S[1]), e12 * S[2]])  # the turns' own slopes
-    rot = np.stack([1j * (z - E[0]), -1j * e12 * E[2], np.zeros(K, dtype=complex)])
+    # (rows laid end to end and reshaped: np.stack's values, without its per-call cost)
+    own = np.concatenate((S[0], e1 * np.conj(S[1]), e12 * S[2])).reshape(3, K)  # the turns' own slopes
+    rot = np.concatenate((1j * (z - E[0]), -1j * e12 * E[2], np.zeros(K, dtype=complex))).reshape(3, K)
     sc = _SIGMA[dep]
     dz_dc = own[dep, cols] + rot[dep, cols]  # dz/dd of the dependent turn
     J = [own[f, cols] + g[k] * (rot[f, cols] - _SIGMA[f] / sc * dz_dc) for k, f in enumerate(fr)]
@@ -241,36 +242,39 @@ def solve_lengths(
     before = np.full((2, K), np.nan)  # each seed's iterate before the current one
     last = np.full(K, np.inf)  # and its residual there
     d_box = np.inf if box is None else float(d_of_l(table, box))  # (turn_length is monotone)
-    for it in range(iters):
-        if act.size == 0:
-            break
-        d, z, Ja, Jb = _ends(table, dep[act], lf[:, act], B[act])
-        F = z - Q[act]
-        aF = np.abs(F)
-        last_now = aF
-        sa = scale[act]
-        out = np.any(d > d_box, axis=0)
-        kept[act[out]] = False
-        if it >= PRUNE_AFTER:
-            # far from a root, or (later) no longer closing in: not converging to one
-            far = ~(aF < PRUNE_RESIDUAL * sa) if it == PRUNE_AFTER else ~(aF < STALL * last[act])
-            kept[act[far]] = False
-            out |= far
-        det = Ja.real * Jb.imag - Jb.real * Ja.imag
-        with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):  # (once, not per step: its cost)
+        for it in range(iters):
+            if act.size == 0:
+                break
+            d, z, Ja, Jb = _ends(table, dep[act], lf[:, act], B[act])
+            F = z - Q[act]
+            aF = np.abs(F)
+            last_now = aF
+            sa = scale[act]
+            above = d > d_box
+            out = above[0] | above[1] | above[2]
+            kept[act[out]] = False
+            if it >= PRUNE_AFTER:
+                # far from a root, or (later) no longer closing in: not converging to one
+                far = ~(aF < PRUNE_RESIDUAL * sa) if it == PRUNE_AFTER else ~(aF < STALL * last[act])
+                kept[act[far]] = False
+                out |= far
+            det = Ja.real * Jb.imag - Jb.real * Ja.imag
             s1 = -(Jb.imag * F.real - Jb.real * F.imag) / det
             s2 = -(-Ja.imag * F.real + Ja.real * F.imag) / det
-        norm = np.hypot(s1, s2)
-        good = np.isfinite(norm) & ~out & ~(aF < DONE * sa)
-        c = np.where(norm > MAX_STEP, MAX_STEP / np.where(good, norm, 1.0), 1.0)
-        old = lf[:, act]
-        new = np.where(good, np.minimum(np.maximum(old + c * np.stack([s1, s2]), 0.0), top), old)
-        lf[:, act] = new
-        # a fixed point, or a cycle of two iterates (pinned against l = 0, say): no later step helps
-        moved = np.any(new != old, axis=0) & np.any(new != before[:, act], axis=0)
-        before[:, act] = old
-        last[act] = last_now
-        act = act[good & moved]
+            norm = np.hypot(s1, s2)
+            good = np.isfinite(norm) & ~out & ~(aF < DONE * sa)
+            c = np.where(norm > MAX_STEP, MAX_STEP / np.where(good, norm, 1.0), 1.0)
+            old = lf[:, act]
+            step = np.concatenate((s1, s2)).reshape(2, -1)
+            new = np.where(good, np.minimum(np.maximum(old + c * step, 0.0), top), old)
+            lf[:, act] = new
+            # a fixed point, or a cycle of two iterates (pinned against l = 0, say): no later step helps
+            was = before[:, act]
+            moved = ((new[0] != old[0]) | (new[1] != old[1])) & ((new[0] != was[0]) | (new[1] != was[1]))
+            before[:, act] = old
+            last[act] = last_now
+            act = act[good & moved]
     d, z, _, _ = _ends(table, dep, lf, B)
     ok = kept & (np.abs(z - Q) <= ROOT_TOL * scale) & ~np.any(d > d_box, axis=0)
     return d, ok

@@ -213,13 +213,13 @@ def _coefficients(
     """
     eB = np.exp(1j * B)
     # every coefficient is a fixed combination of (1, Q, e^{iB}, e^{-iB} Q, e^{-iB})
-    basis = np.stack([np.ones_like(Q), Q, eB, eB.conjugate() * Q, eB.conjugate()])
+    basis = np.concatenate((np.ones_like(Q), Q, eB, eB.conjugate() * Q, eB.conjugate())).reshape(5, -1)
     M0, M1, M2 = _coefficient_matrices(b)
     c0, c1, c2 = M0 @ basis, M1 @ basis, M2 @ basis  # (9, T) each
     sg = _ROW_SIGNS[:, None]
     W = Q - np.conj(b) - b * eB
     r2 = np.full(Q.size, 4.0 * abs(b) ** 2)
-    R2 = np.stack([r2, W.real**2 + W.imag**2, r2])
+    R2 = np.concatenate((r2, W.real**2 + W.imag**2, r2)).reshape(3, -1)
     return c0, c1, c2, sg, R2
 
 
@@ -524,9 +524,9 @@ def _two_small(
         J1 = du * dd[:na]
         J2 = -dv * dd[na:]
         det = J1.real * J2.imag - J2.real * J1.imag
-        with np.errstate(divide="ignore", invalid="ignore"):
-            st1 = -(J2.imag * F.real - J2.real * F.imag) / det
-            st2 = -(-J1.imag * F.real + J1.real * F.imag) / det
+        # (a zero det gives inf or nan, not taken: the caller ignores divide and invalid)
+        st1 = -(J2.imag * F.real - J2.real * F.imag) / det
+        st2 = -(-J1.imag * F.real + J1.real * F.imag) / det
         norm = np.hypot(st1, st2)
         good = np.isfinite(norm)
         c = np.where(norm > MAX_STEP, MAX_STEP / np.where(good, norm, 1.0), 1.0)
@@ -637,7 +637,7 @@ def ccc_roots(
             table, b, Q, B, (c0[:3], c1[:3], c2[:3], sg[:3]), R2, (Y, dY), ell, None if skip is None else skip[1:4]
         )
         del Y, dY  # (freed before the next curves: a smaller peak of memory)
-        coarse = np.r_[0:5, 5 : ell.size : 2]
+        coarse = np.concatenate((np.arange(5), np.arange(5, ell.size, 2)))  # (np.r_[0:5, 5::2])
         P2 = c0[3:, :, None] + c1[3:, :, None] * f0[3:, :, coarse] + c2[3:, :, None] * f1[3:, :, coarse]
         parts += _two_small(
             table,
