@@ -284,7 +284,10 @@ def _one_small(
     F = (Y.real**2 + Y.imag**2) - R2[..., None]  # (3, T, K+1)
     if skip is not None:
         F[skip] = 1.0  # no sign change: no bracket
-    k, t, j = np.nonzero(np.sign(F[..., :-1]) * np.sign(F[..., 1:]) <= 0.0)
+    sF = np.sign(F)
+    signs = sF[..., :-1] * sF[..., 1:]  # (of the cells' ends: the brackets, and below the turns)
+    del sF
+    k, t, j = np.nonzero(signs <= 0.0)
     a, bb = ell[j], ell[j + 1]
     fa, fb = F[k, t, j], F[k, t, j + 1]
 
@@ -305,12 +308,14 @@ def _one_small(
     dF = 2.0 * (Y.real * dY.real + Y.imag * dY.imag) * _dd_dl(table, ell)
     # (only where the slope at an end would reach zero within the cell: |F| < |F'| h)
     h = np.diff(ell)
+    aF, adF = np.abs(F), np.abs(dF)
     turn = (
-        (np.sign(F[..., :-1]) * np.sign(F[..., 1:]) > 0.0)
+        (signs > 0.0)
         & (dF[..., :-1] * dF[..., 1:] < 0.0)
         & (F[..., :-1] * dF[..., :-1] < 0.0)
-        & ((np.abs(F[..., :-1]) < np.abs(dF[..., :-1]) * h) | (np.abs(F[..., 1:]) < np.abs(dF[..., 1:]) * h))
+        & ((aF[..., :-1] < adF[..., :-1] * h) | (aF[..., 1:] < adF[..., 1:] * h))
     )
+    del signs, aF, adF
     k2, t2, j2 = np.nonzero(turn)
     if k2.size:
         # the extremum by regula falsi on the slope (Illinois), EXTREMUM_STEPS steps
@@ -462,8 +467,7 @@ def _two_small(
     B: np.ndarray,
     cu_all: Sequence[np.ndarray],
     cv_all: Sequence[np.ndarray],
-    Pu: np.ndarray,
-    Pv: np.ndarray,
+    P: np.ndarray,
     ell: np.ndarray,
     skip: np.ndarray | None = None,
 ) -> list[_Part]:
@@ -471,20 +475,23 @@ def _two_small(
     where it is a small turn).
 
     U(x) = V(y) for curves of the form c0 + c1 e^{i s d} + c2 ch(d) e^{i s d/2}: rows 3-5
-    and 6-8 of :func:`_coefficients` (``cu_all``, ``cv_all``) and their curves ``Pu``,
-    ``Pv`` on the lengths ``ell``; ``skip`` (3, T) the (pattern, target) pairs not to solve.
+    and 6-8 of :func:`_coefficients` (``cu_all``, ``cv_all``) and their curves on the lengths
+    ``ell``, ``P`` (6, T, K+1): U's three rows, then V's; ``skip`` (3, T) the (pattern, target)
+    pairs not to solve.
     """
     # only (pattern, target) pairs whose curves' bounding boxes meet can cross; a curve
     # bulges past its polyline, so each box is widened by CROSS_SLACK of its longest segment
+    # (the boxes of U and V in one call each: min and max are exact, the rows' values the same)
+    Pu, Pv = P[:3], P[3:]
     ux, uy, vx, vy = Pu.real, Pu.imag, Pv.real, Pv.imag
-    wu = CROSS_SLACK * np.abs(np.diff(Pu, axis=-1)).max(-1)
-    wv = CROSS_SLACK * np.abs(np.diff(Pv, axis=-1)).max(-1)
-    w = wu + wv
+    ws = CROSS_SLACK * np.abs(P[..., 1:] - P[..., :-1]).max(-1)
+    w = ws[:3] + ws[3:]
+    x_lo, x_hi, y_lo, y_hi = P.real.min(-1), P.real.max(-1), P.imag.min(-1), P.imag.max(-1)
     meet = (
-        (ux.min(-1) <= vx.max(-1) + w)
-        & (vx.min(-1) <= ux.max(-1) + w)
-        & (uy.min(-1) <= vy.max(-1) + w)
-        & (vy.min(-1) <= uy.max(-1) + w)
+        (x_lo[:3] <= x_hi[3:] + w)
+        & (x_lo[3:] <= x_hi[:3] + w)
+        & (y_lo[:3] <= y_hi[3:] + w)
+        & (y_lo[3:] <= y_hi[:3] + w)
     )
     if skip is not None:
         meet &= ~skip
@@ -645,8 +652,7 @@ def ccc_roots(
             B,
             (c0[3:6], c1[3:6], c2[3:6], sg[3:6]),
             (c0[6:], c1[6:], c2[6:], sg[6:]),
-            P2[:3],
-            P2[3:],
+            P2,
             ell[coarse],
             None if skip is None else skip[4:7],
         )
