@@ -175,18 +175,34 @@ def _seeds(table: PoseTable, Q: np.ndarray, B: np.ndarray, scale: np.ndarray) ->
     return np.concatenate(out_t), np.concatenate(out_l, axis=1)
 
 
-def _ends(
-    table: PoseTable, dep: np.ndarray, lf: np.ndarray, B: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Turns d (3, K), end z and dz/dl of the two free turns, for free lengths lf (2, K) and the
-    dependent turns ``dep`` (K,), heading sums B (the slopes of free turns shorter than L_FLOOR
-    at L_FLOOR, as core.geometry.turn_model.ends_dl takes them)."""
+def _layout(dep: np.ndarray) -> tuple[np.ndarray, ...]:
+    """What :func:`_ends` needs of the seeds' dependent turns ``dep`` (K,): the signs of the free
+    turns and of the dependent one, the free ones' over the dependent one's, and flat indices:
+    ``perm`` (3, K) of the turns d1, d2, d3 among (free 0, free 1, dependent) laid end to end,
+    and of the rows free 0, free 1 and dependent in a (3, K) array."""
     K = dep.size
     cols = np.arange(K)
     fr = _FREE[dep].T  # (2, K)
+    sg0, sg1, sd = _SIGMA[fr[0]], _SIGMA[fr[1]], _SIGMA[dep]
+    perm = np.empty((3, K), dtype=np.int64)
+    perm[fr[0], cols] = cols
+    perm[fr[1], cols] = cols + K
+    perm[dep, cols] = cols + 2 * K
+    return sg0, sg1, sd, sg0 / sd, sg1 / sd, perm, fr[0] * K + cols, fr[1] * K + cols, dep * K + cols
+
+
+def _ends(
+    table: PoseTable, dep: np.ndarray, lf: np.ndarray, B: np.ndarray, layout: tuple[np.ndarray, ...] | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Turns d (3, K), end z and dz/dl of the two free turns, for free lengths lf (2, K) and the
+    dependent turns ``dep`` (K,), heading sums B (the slopes of free turns shorter than L_FLOOR
+    at L_FLOOR, as core.geometry.turn_model.ends_dl takes them); ``layout``: :func:`_layout` of
+    ``dep``, where the caller keeps it."""
+    K = dep.size
+    sg0, sg1, sd, q0, q1, perm, i0, i1, idp = _layout(dep) if layout is None else layout
     lj = np.maximum(lf, L_FLOOR)
     df = d_of_l(table, lj)  # the free turns (at L_FLOOR at least)
-    dc = np.mod((B - _SIGMA[fr[0]] * df[0] - _SIGMA[fr[1]] * df[1]) * _SIGMA[dep], TWO_PI)
+    dc = np.mod((B - sg0 * df[0] - sg1 * df[1]) * sd, TWO_PI)
     dc = np.where(dc > TWO_PI - 1e-12, 0.0, dc)  # a round-off wrap of a turn of 0
     allt = np.concatenate((df[0], df[1], dc))
     e = np.exp(0.5j * allt)
@@ -194,24 +210,20 @@ def _ends(
     Eall = ch * e
     Sall = (dch + 0.5j * ch) * e  # dE/dd
     g = dd_dl(table, lj)  # (2, K)
-    d = np.empty((3, K))
-    E = np.empty((3, K), dtype=complex)
-    S = np.empty((3, K), dtype=complex)  # dE/dl free, dE/dd dependent
-    for k in (0, 1):
-        d[fr[k], cols] = df[k]
-        E[fr[k], cols] = Eall[k * K : (k + 1) * K]
-        S[fr[k], cols] = Sall[k * K : (k + 1) * K] * g[k]
-    d[dep, cols], E[dep, cols], S[dep, cols] = dc, Eall[2 * K :], Sall[2 * K :]
+    # rows d1, d2, d3 gathered from (free 0, free 1, dependent); S: dE/dl free, dE/dd dependent
+    d = allt.take(perm)
+    E = Eall.take(perm)
+    S = np.concatenate((Sall[: 2 * K] * g.ravel(), Sall[2 * K :])).take(perm)
     e1 = np.exp(1j * d[0])
     e12 = e1 * np.exp(-1j * d[1])
     z = E[0] + e1 * np.conj(E[1]) + e12 * E[2]
     # (rows laid end to end and reshaped: np.stack's values, without its per-call cost)
-    own = np.concatenate((S[0], e1 * np.conj(S[1]), e12 * S[2])).reshape(3, K)  # the turns' own slopes
-    rot = np.concatenate((1j * (z - E[0]), -1j * e12 * E[2], np.zeros(K, dtype=complex))).reshape(3, K)
-    sc = _SIGMA[dep]
-    dz_dc = own[dep, cols] + rot[dep, cols]  # dz/dd of the dependent turn
-    J = [own[f, cols] + g[k] * (rot[f, cols] - _SIGMA[f] / sc * dz_dc) for k, f in enumerate(fr)]
-    return d, z, J[0], J[1]
+    own = np.concatenate((S[0], e1 * np.conj(S[1]), e12 * S[2]))  # the turns' own slopes
+    rot = np.concatenate((1j * (z - E[0]), -1j * e12 * E[2], np.zeros(K, dtype=complex)))
+    dz_dc = own.take(idp) + rot.take(idp)  # dz/dd of the dependent turn
+    Ja = own.take(i0) + g[0] * (rot.take(i0) - q0 * dz_dc)
+    Jb = own.take(i1) + g[1] * (rot.take(i1) - q1 * dz_dc)
+    return d, z, Ja, Jb
 
 
 def solve_lengths(
@@ -242,11 +254,14 @@ def solve_lengths(
     before = np.full((2, K), np.nan)  # each seed's iterate before the current one
     last = np.full(K, np.inf)  # and its residual there
     d_box = np.inf if box is None else float(d_of_l(table, box))  # (turn_length is monotone)
+    layout = _layout(dep)
     with np.errstate(divide="ignore", invalid="ignore"):  # (once, not per step: its cost)
         for it in range(iters):
             if act.size == 0:
                 break
-            d, z, Ja, Jb = _ends(table, dep[act], lf[:, act], B[act])
+            if layout[0].size != act.size:  # (act only loses seeds)
+                layout = _layout(dep[act])
+            d, z, Ja, Jb = _ends(table, dep[act], lf[:, act], B[act], layout)
             F = z - Q[act]
             aF = np.abs(F)
             last_now = aF
