@@ -156,19 +156,36 @@ def patterns_out_of_reach(table: PoseTable, Q: ArrayLike, B: ArrayLike, budget: 
     _, _, margin = reach_tables(table)
     fin, k, psi, a3, r = _lookups(table, Q, B, budget)
     lim = r * (1.0 - REL_SLACK) - REL_SLACK - 3.0 * margin
-    g1 = {x: _G(dom[x][0], k, psi) for x in "sL"}
-    g3 = {x: _G(dom[x][0], k, a3) for x in "sL"}
+    # (each heading's nodes and weights once for both domains, each first-two-turn sum once for
+    # the patterns that share it: the values of _G and of the sums as they are)
+    h1, h3 = _nodes(psi), _nodes(a3)
+    g1 = {x: _G_at(dom[x][0], k, *h1) for x in "sL"}
+    g3 = {x: _G_at(dom[x][0], k, *h3) for x in "sL"}
     c2 = {x: dom[x][1][k] for x in "sL"}
-    return np.stack([fin & (g1[pt[0]] + c2[pt[1]] + g3[pt[2]] < lim) for pt in PATTERNS])
+    first = {p + q: g1[p] + c2[q] for p in "sL" for q in "sL"}
+    out = np.empty((len(PATTERNS),) + np.broadcast_shapes(fin.shape, k.shape, r.shape), dtype=bool)
+    for row, pt in zip(out, PATTERNS):
+        np.logical_and(fin, first[pt[:2]] + g3[pt[2]] < lim, out=row)
+    return out
+
+
+def _nodes(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The heading node j below a in [0, 2 pi) and the weights 1 - w, w of nodes j and j + 1."""
+    x = a * (HEADINGS / TWO_PI)
+    j = np.minimum(x.astype(np.int64), HEADINGS - 1)
+    w = x - j
+    return j, 1.0 - w, w
+
+
+def _G_at(G: np.ndarray, k: np.ndarray, j: np.ndarray, w0: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """:func:`_G` from the heading's :func:`_nodes`."""
+    return w0 * G[j, k] + w * G[j + 1, k]
 
 
 def _G(G: np.ndarray, k: np.ndarray, a: np.ndarray) -> np.ndarray:
     """Upper bound (less the margin) of G at length node k, heading a in [0, 2 pi): the chord
     between the two heading nodes around a."""
-    x = a * (HEADINGS / TWO_PI)
-    j = np.minimum(x.astype(np.int64), HEADINGS - 1)
-    w = x - j
-    return (1.0 - w) * G[j, k] + w * G[j + 1, k]
+    return _G_at(G, k, *_nodes(a))
 
 
 def out_of_reach(table: PoseTable, Q: ArrayLike, B: ArrayLike, budget: ArrayLike) -> np.ndarray:
