@@ -125,6 +125,16 @@ def _box(table: PoseTable) -> dict[str, Any]:
     return cached
 
 
+def _terms(box: dict[str, Any]) -> list[tuple[bool, bool, bool]]:
+    """Per chart of :func:`_box`: whether X is not all zero, Y not all one and Z not all zero
+    (cached in the box)."""
+    terms = box.get("terms")
+    if terms is None:
+        terms = [(bool(X.any()), bool((Y != 1.0).any()), bool(Z.any())) for _, _, X, Y, Z, _, _, _ in box["charts"]]
+        box["terms"] = terms  # benign race: every thread computes the same
+    return terms
+
+
 def _seeds(table: PoseTable, Q: np.ndarray, B: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Seeds of every chart: (target, lengths (3, K) of the three turns at the seed)."""
     box = _box(table)
@@ -136,19 +146,26 @@ def _seeds(table: PoseTable, Q: np.ndarray, B: np.ndarray, scale: np.ndarray) ->
     # the dependent turns s (B - D) lie in (-4 pi, 4 pi) while the box's turns are below pi
     wrap = wrap_2pi if L1 < math.pi else (lambda x: np.mod(x, TWO_PI))
     out_t, out_l = [], []
-    for dep, cells, X, Y, Z, conj, D, s in box["charts"]:
+    for (dep, cells, X, Y, Z, conj, D, s), (has_x, has_y, has_z) in zip(box["charts"], _terms(box)):
         dc = wrap(s * (Bw[:, None] - D[None, :]))  # (T, cells)
         inside = dc < L1 * (BOX_LENGTH - 1.0)  # a small turn, with the box's margin
         rows, cols = np.nonzero(inside)
         if rows.size == 0:
             continue
-        dd = dc[rows, cols]
+        dd = dc[inside]  # (the order of nonzero)
         e = np.exp(0.5j * dd)
         F = table.chord_value(dd, e.real, e.imag) * e
         if conj:
             F = np.conj(F)
         rc = np.full((Q.size, cells.size), np.inf)  # the chart's cells only
-        rc[rows, cols] = np.abs(X[cols] + Y[cols] * F + eB[rows] * Z[cols] - Q[rows])
+        # |X + Y F + e^{iB} Z - Q|, without the terms that are zero (X, Z) or a factor of one (Y)
+        # in this chart: they change at most the sign of a zero part, not the modulus
+        v = Y[cols] * F if has_y else F
+        if has_x:
+            v = X[cols] + v
+        if has_z:
+            v = v + eB[rows] * Z[cols]
+        rc[inside] = np.abs(v - Q[rows])
         near = (BOX_SEED_CELLS if dep == 2 else EDGE_SEED_CELLS) * h * scale
         some = np.flatnonzero(rc.min(axis=1) <= near)
         if some.size == 0:
