@@ -516,14 +516,16 @@ def _two_small(
     cuv.append(np.concatenate((cu_all[3][k, 0], cv_all[3][k, 0])))
     top = ell[-1]
     act = np.arange(K)
+    lxy = np.concatenate((lx, ly))  # x of every seed, then y (the layout of cuv)
     for _it in range(ITERS_2D):
         if act.size == 0:
             break
-        xa, ya = lx[act], ly[act]
         na = act.size
+        both = act if na == K else np.concatenate((act, act + K))
+        xya = lxy if na == K else lxy[both]
         # (a turn shorter than L_FLOOR is evaluated at L_FLOOR, where its slope in l is the limit's)
-        xy = np.maximum(np.concatenate((xa, ya)), L_FLOOR)
-        coef = cuv if na == K else [c[np.concatenate((act, act + K))] for c in cuv]
+        xy = np.maximum(xya, L_FLOOR)
+        coef = cuv if na == K else [c[both] for c in cuv]
         uv, duv = _curve(table, *coef, _d_of_l(table, xy))  # type: ignore[call-arg]  # coef: the 4 arrays c0, c1, c2, sg
         u, v, du, dv = uv[:na], uv[na:], duv[:na], duv[na:]
         F = u - v
@@ -537,13 +539,22 @@ def _two_small(
         norm = np.hypot(st1, st2)
         good = np.isfinite(norm)
         c = np.where(norm > MAX_STEP, MAX_STEP / np.where(good, norm, 1.0), 1.0)
-        # a step past a bound goes half way to it instead (a root can sit very close to l = 0)
-        nx, ny = xa + c * st1, ya + c * st2
-        nx = np.where(good, np.where(nx < 0.0, 0.5 * xa, np.where(nx > top, 0.5 * (xa + top), nx)), xa)
-        ny = np.where(good, np.where(ny < 0.0, 0.5 * ya, np.where(ny > top, 0.5 * (ya + top), ny)), ya)
-        lx[act], ly[act] = nx, ny
-        moving = good & ~((nx == xa) & (ny == ya)) & ~(np.abs(F) < DONE_2D * np.maximum(1.0, np.abs(u)))
+        # a step past a bound goes half way to it instead (a root can sit very close to l = 0);
+        # x and y together
+        nxy = xya + np.concatenate((c, c)) * np.concatenate((st1, st2))
+        nxy = np.where(
+            np.concatenate((good, good)),
+            np.where(nxy < 0.0, 0.5 * xya, np.where(nxy > top, 0.5 * (xya + top), nxy)),
+            xya,
+        )
+        if na == K:
+            lxy = nxy
+        else:
+            lxy[both] = nxy
+        same = nxy == xya
+        moving = good & ~(same[:na] & same[na:]) & ~(np.abs(F) < DONE_2D * np.maximum(1.0, np.abs(u)))
         act = act[moving]
+    lx, ly = lxy[:K], lxy[K:]
     x, y = _d_of_l(table, lx), _d_of_l(table, ly)
     out: list[_Part] = []
     m = k == 0  # sLs: d2 = d1 + d3 - B
