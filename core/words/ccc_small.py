@@ -125,6 +125,16 @@ def _box(table: PoseTable) -> dict[str, Any]:
     return cached
 
 
+def _terms(box: dict[str, Any]) -> list[tuple[bool, bool, bool]]:
+    """Per chart of :func:`_box`: whether X is not all zero, Y not all one and Z not all zero
+    (cached in the box)."""
+    terms = box.get("terms")
+    if terms is None:
+        terms = [(bool(X.any()), bool((Y != 1.0).any()), bool(Z.any())) for _, _, X, Y, Z, _, _, _ in box["charts"]]
+        box["terms"] = terms  # benign race: every thread computes the same
+    return terms
+
+
 def _seeds(table: PoseTable, Q: np.ndarray, B: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Seeds of every chart: (target, lengths (3, K) of the three turns at the seed)."""
     box = _box(table)
@@ -136,19 +146,26 @@ def _seeds(table: PoseTable, Q: np.ndarray, B: np.ndarray, scale: np.ndarray) ->
     # the dependent turns s (B - D) lie in (-4 pi, 4 pi) while the box's turns are below pi
     wrap = wrap_2pi if L1 < math.pi else (lambda x: np.mod(x, TWO_PI))
     out_t, out_l = [], []
-    for dep, cells, X, Y, Z, conj, D, s in box["charts"]:
+    for (dep, cells, X, Y, Z, conj, D, s), (has_x, has_y, has_z) in zip(box["charts"], _terms(box)):
         dc = wrap(s * (Bw[:, None] - D[None, :]))  # (T, cells)
         inside = dc < L1 * (BOX_LENGTH - 1.0)  # a small turn, with the box's margin
         rows, cols = np.nonzero(inside)
         if rows.size == 0:
             continue
-        dd = dc[rows, cols]
+        dd = dc[inside]  # (the order of nonzero)
         e = np.exp(0.5j * dd)
         F = table.chord_value(dd, e.real, e.imag) * e
         if conj:
             F = np.conj(F)
         rc = np.full((Q.size, cells.size), np.inf)  # the chart's cells only
-        rc[rows, cols] = np.abs(X[cols] + Y[cols] * F + eB[rows] * Z[cols] - Q[rows])
+        # |X + Y F + e^{iB} Z - Q|, without the terms that are zero (X, Z) or a factor of one (Y)
+        # in this chart: they change at most the sign of a zero part, not the modulus
+        v = Y[cols] * F if has_y else F
+        if has_x:
+            v = X[cols] + v
+        if has_z:
+            v = v + eB[rows] * Z[cols]
+        rc[inside] = np.abs(v - Q[rows])
         near = (BOX_SEED_CELLS if dep == 2 else EDGE_SEED_CELLS) * h * scale
         some = np.flatnonzero(rc.min(axis=1) <= near)
         if some.size == 0:
@@ -175,18 +192,34 @@ def _seeds(table: PoseTable, Q: np.ndarray, B: np.ndarray, scale: np.ndarray) ->
     return np.concatenate(out_t), np.concatenate(out_l, axis=1)
 
 
-def _ends(
-    table: PoseTable, dep: np.ndarray, lf: np.ndarray, B: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Turns d (3, K), end z and dz/dl of the two free turns, for free lengths lf (2, K) and the
-    dependent turns ``dep`` (K,), heading sums B (the slopes of free turns shorter than L_FLOOR
-    at L_FLOOR, as core.geometry.turn_model.ends_dl takes them)."""
+def _layout(dep: np.ndarray) -> tuple[np.ndarray, ...]:
+    """What :func:`_ends` needs of the seeds' dependent turns ``dep`` (K,): the signs of the free
+    turns and of the dependent one, the free ones' over the dependent one's, and flat indices:
+    ``perm`` (3, K) of the turns d1, d2, d3 among (free 0, free 1, dependent) laid end to end,
+    and of the rows free 0, free 1 and dependent in a (3, K) array."""
     K = dep.size
     cols = np.arange(K)
     fr = _FREE[dep].T  # (2, K)
+    sg0, sg1, sd = _SIGMA[fr[0]], _SIGMA[fr[1]], _SIGMA[dep]
+    perm = np.empty((3, K), dtype=np.int64)
+    perm[fr[0], cols] = cols
+    perm[fr[1], cols] = cols + K
+    perm[dep, cols] = cols + 2 * K
+    return sg0, sg1, sd, sg0 / sd, sg1 / sd, perm, fr[0] * K + cols, fr[1] * K + cols, dep * K + cols
+
+
+def _ends(
+    table: PoseTable, dep: np.ndarray, lf: np.ndarray, B: np.ndarray, layout: tuple[np.ndarray, ...] | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Turns d (3, K), end z and dz/dl of the two free turns, for free lengths lf (2, K) and the
+    dependent turns ``dep`` (K,), heading sums B (the slopes of free turns shorter than L_FLOOR
+    at L_FLOOR, as core.geometry.turn_model.ends_dl takes them); ``layout``: :func:`_layout` of
+    ``dep``, where the caller keeps it."""
+    K = dep.size
+    sg0, sg1, sd, q0, q1, perm, i0, i1, idp = _layout(dep) if layout is None else layout
     lj = np.maximum(lf, L_FLOOR)
     df = d_of_l(table, lj)  # the free turns (at L_FLOOR at least)
-    dc = np.mod((B - _SIGMA[fr[0]] * df[0] - _SIGMA[fr[1]] * df[1]) * _SIGMA[dep], TWO_PI)
+    dc = np.mod((B - sg0 * df[0] - sg1 * df[1]) * sd, TWO_PI)
     dc = np.where(dc > TWO_PI - 1e-12, 0.0, dc)  # a round-off wrap of a turn of 0
     allt = np.concatenate((df[0], df[1], dc))
     e = np.exp(0.5j * allt)
@@ -194,23 +227,20 @@ def _ends(
     Eall = ch * e
     Sall = (dch + 0.5j * ch) * e  # dE/dd
     g = dd_dl(table, lj)  # (2, K)
-    d = np.empty((3, K))
-    E = np.empty((3, K), dtype=complex)
-    S = np.empty((3, K), dtype=complex)  # dE/dl free, dE/dd dependent
-    for k in (0, 1):
-        d[fr[k], cols] = df[k]
-        E[fr[k], cols] = Eall[k * K : (k + 1) * K]
-        S[fr[k], cols] = Sall[k * K : (k + 1) * K] * g[k]
-    d[dep, cols], E[dep, cols], S[dep, cols] = dc, Eall[2 * K :], Sall[2 * K :]
+    # rows d1, d2, d3 gathered from (free 0, free 1, dependent); S: dE/dl free, dE/dd dependent
+    d = allt.take(perm)
+    E = Eall.take(perm)
+    S = np.concatenate((Sall[: 2 * K] * g.ravel(), Sall[2 * K :])).take(perm)
     e1 = np.exp(1j * d[0])
     e12 = e1 * np.exp(-1j * d[1])
     z = E[0] + e1 * np.conj(E[1]) + e12 * E[2]
-    own = np.stack([S[0], e1 * np.conj(S[1]), e12 * S[2]])  # the turns' own slopes
-    rot = np.stack([1j * (z - E[0]), -1j * e12 * E[2], np.zeros(K, dtype=complex)])
-    sc = _SIGMA[dep]
-    dz_dc = own[dep, cols] + rot[dep, cols]  # dz/dd of the dependent turn
-    J = [own[f, cols] + g[k] * (rot[f, cols] - _SIGMA[f] / sc * dz_dc) for k, f in enumerate(fr)]
-    return d, z, J[0], J[1]
+    # (rows laid end to end and reshaped: np.stack's values, without its per-call cost)
+    own = np.concatenate((S[0], e1 * np.conj(S[1]), e12 * S[2]))  # the turns' own slopes
+    rot = np.concatenate((1j * (z - E[0]), -1j * e12 * E[2], np.zeros(K, dtype=complex)))
+    dz_dc = own.take(idp) + rot.take(idp)  # dz/dd of the dependent turn
+    Ja = own.take(i0) + g[0] * (rot.take(i0) - q0 * dz_dc)
+    Jb = own.take(i1) + g[1] * (rot.take(i1) - q1 * dz_dc)
+    return d, z, Ja, Jb
 
 
 def solve_lengths(
@@ -241,36 +271,42 @@ def solve_lengths(
     before = np.full((2, K), np.nan)  # each seed's iterate before the current one
     last = np.full(K, np.inf)  # and its residual there
     d_box = np.inf if box is None else float(d_of_l(table, box))  # (turn_length is monotone)
-    for it in range(iters):
-        if act.size == 0:
-            break
-        d, z, Ja, Jb = _ends(table, dep[act], lf[:, act], B[act])
-        F = z - Q[act]
-        aF = np.abs(F)
-        last_now = aF
-        sa = scale[act]
-        out = np.any(d > d_box, axis=0)
-        kept[act[out]] = False
-        if it >= PRUNE_AFTER:
-            # far from a root, or (later) no longer closing in: not converging to one
-            far = ~(aF < PRUNE_RESIDUAL * sa) if it == PRUNE_AFTER else ~(aF < STALL * last[act])
-            kept[act[far]] = False
-            out |= far
-        det = Ja.real * Jb.imag - Jb.real * Ja.imag
-        with np.errstate(divide="ignore", invalid="ignore"):
+    layout = _layout(dep)
+    with np.errstate(divide="ignore", invalid="ignore"):  # (once, not per step: its cost)
+        for it in range(iters):
+            if act.size == 0:
+                break
+            if layout[0].size != act.size:  # (act only loses seeds)
+                layout = _layout(dep[act])
+            d, z, Ja, Jb = _ends(table, dep[act], lf[:, act], B[act], layout)
+            F = z - Q[act]
+            aF = np.abs(F)
+            last_now = aF
+            sa = scale[act]
+            above = d > d_box
+            out = above[0] | above[1] | above[2]
+            kept[act[out]] = False
+            if it >= PRUNE_AFTER:
+                # far from a root, or (later) no longer closing in: not converging to one
+                far = ~(aF < PRUNE_RESIDUAL * sa) if it == PRUNE_AFTER else ~(aF < STALL * last[act])
+                kept[act[far]] = False
+                out |= far
+            det = Ja.real * Jb.imag - Jb.real * Ja.imag
             s1 = -(Jb.imag * F.real - Jb.real * F.imag) / det
             s2 = -(-Ja.imag * F.real + Ja.real * F.imag) / det
-        norm = np.hypot(s1, s2)
-        good = np.isfinite(norm) & ~out & ~(aF < DONE * sa)
-        c = np.where(norm > MAX_STEP, MAX_STEP / np.where(good, norm, 1.0), 1.0)
-        old = lf[:, act]
-        new = np.where(good, np.minimum(np.maximum(old + c * np.stack([s1, s2]), 0.0), top), old)
-        lf[:, act] = new
-        # a fixed point, or a cycle of two iterates (pinned against l = 0, say): no later step helps
-        moved = np.any(new != old, axis=0) & np.any(new != before[:, act], axis=0)
-        before[:, act] = old
-        last[act] = last_now
-        act = act[good & moved]
+            norm = np.hypot(s1, s2)
+            good = np.isfinite(norm) & ~out & ~(aF < DONE * sa)
+            c = np.where(norm > MAX_STEP, MAX_STEP / np.where(good, norm, 1.0), 1.0)
+            old = lf[:, act]
+            step = np.concatenate((s1, s2)).reshape(2, -1)
+            new = np.where(good, np.minimum(np.maximum(old + c * step, 0.0), top), old)
+            lf[:, act] = new
+            # a fixed point, or a cycle of two iterates (pinned against l = 0, say): no later step helps
+            was = before[:, act]
+            moved = ((new[0] != old[0]) | (new[1] != old[1])) & ((new[0] != was[0]) | (new[1] != was[1]))
+            before[:, act] = old
+            last[act] = last_now
+            act = act[good & moved]
     d, z, _, _ = _ends(table, dep, lf, B)
     ok = kept & (np.abs(z - Q) <= ROOT_TOL * scale) & ~np.any(d > d_box, axis=0)
     return d, ok

@@ -213,13 +213,13 @@ def _coefficients(
     """
     eB = np.exp(1j * B)
     # every coefficient is a fixed combination of (1, Q, e^{iB}, e^{-iB} Q, e^{-iB})
-    basis = np.stack([np.ones_like(Q), Q, eB, eB.conjugate() * Q, eB.conjugate()])
+    basis = np.concatenate((np.ones_like(Q), Q, eB, eB.conjugate() * Q, eB.conjugate())).reshape(5, -1)
     M0, M1, M2 = _coefficient_matrices(b)
     c0, c1, c2 = M0 @ basis, M1 @ basis, M2 @ basis  # (9, T) each
     sg = _ROW_SIGNS[:, None]
     W = Q - np.conj(b) - b * eB
     r2 = np.full(Q.size, 4.0 * abs(b) ** 2)
-    R2 = np.stack([r2, W.real**2 + W.imag**2, r2])
+    R2 = np.concatenate((r2, W.real**2 + W.imag**2, r2)).reshape(3, -1)
     return c0, c1, c2, sg, R2
 
 
@@ -284,7 +284,10 @@ def _one_small(
     F = (Y.real**2 + Y.imag**2) - R2[..., None]  # (3, T, K+1)
     if skip is not None:
         F[skip] = 1.0  # no sign change: no bracket
-    k, t, j = np.nonzero(np.sign(F[..., :-1]) * np.sign(F[..., 1:]) <= 0.0)
+    sF = np.sign(F)
+    signs = sF[..., :-1] * sF[..., 1:]  # (of the cells' ends: the brackets, and below the turns)
+    del sF
+    k, t, j = np.nonzero(signs <= 0.0)
     a, bb = ell[j], ell[j + 1]
     fa, fb = F[k, t, j], F[k, t, j + 1]
 
@@ -305,12 +308,14 @@ def _one_small(
     dF = 2.0 * (Y.real * dY.real + Y.imag * dY.imag) * _dd_dl(table, ell)
     # (only where the slope at an end would reach zero within the cell: |F| < |F'| h)
     h = np.diff(ell)
+    aF, adF = np.abs(F), np.abs(dF)
     turn = (
-        (np.sign(F[..., :-1]) * np.sign(F[..., 1:]) > 0.0)
+        (signs > 0.0)
         & (dF[..., :-1] * dF[..., 1:] < 0.0)
         & (F[..., :-1] * dF[..., :-1] < 0.0)
-        & ((np.abs(F[..., :-1]) < np.abs(dF[..., :-1]) * h) | (np.abs(F[..., 1:]) < np.abs(dF[..., 1:]) * h))
+        & ((aF[..., :-1] < adF[..., :-1] * h) | (aF[..., 1:] < adF[..., 1:] * h))
     )
+    del signs, aF, adF
     k2, t2, j2 = np.nonzero(turn)
     if k2.size:
         # the extremum by regula falsi on the slope (Illinois), EXTREMUM_STEPS steps
@@ -462,8 +467,7 @@ def _two_small(
     B: np.ndarray,
     cu_all: Sequence[np.ndarray],
     cv_all: Sequence[np.ndarray],
-    Pu: np.ndarray,
-    Pv: np.ndarray,
+    P: np.ndarray,
     ell: np.ndarray,
     skip: np.ndarray | None = None,
 ) -> list[_Part]:
@@ -471,20 +475,23 @@ def _two_small(
     where it is a small turn).
 
     U(x) = V(y) for curves of the form c0 + c1 e^{i s d} + c2 ch(d) e^{i s d/2}: rows 3-5
-    and 6-8 of :func:`_coefficients` (``cu_all``, ``cv_all``) and their curves ``Pu``,
-    ``Pv`` on the lengths ``ell``; ``skip`` (3, T) the (pattern, target) pairs not to solve.
+    and 6-8 of :func:`_coefficients` (``cu_all``, ``cv_all``) and their curves on the lengths
+    ``ell``, ``P`` (6, T, K+1): U's three rows, then V's; ``skip`` (3, T) the (pattern, target)
+    pairs not to solve.
     """
     # only (pattern, target) pairs whose curves' bounding boxes meet can cross; a curve
     # bulges past its polyline, so each box is widened by CROSS_SLACK of its longest segment
+    # (the boxes of U and V in one call each: min and max are exact, the rows' values the same)
+    Pu, Pv = P[:3], P[3:]
     ux, uy, vx, vy = Pu.real, Pu.imag, Pv.real, Pv.imag
-    wu = CROSS_SLACK * np.abs(np.diff(Pu, axis=-1)).max(-1)
-    wv = CROSS_SLACK * np.abs(np.diff(Pv, axis=-1)).max(-1)
-    w = wu + wv
+    ws = CROSS_SLACK * np.abs(P[..., 1:] - P[..., :-1]).max(-1)
+    w = ws[:3] + ws[3:]
+    x_lo, x_hi, y_lo, y_hi = P.real.min(-1), P.real.max(-1), P.imag.min(-1), P.imag.max(-1)
     meet = (
-        (ux.min(-1) <= vx.max(-1) + w)
-        & (vx.min(-1) <= ux.max(-1) + w)
-        & (uy.min(-1) <= vy.max(-1) + w)
-        & (vy.min(-1) <= uy.max(-1) + w)
+        (x_lo[:3] <= x_hi[3:] + w)
+        & (x_lo[3:] <= x_hi[:3] + w)
+        & (y_lo[:3] <= y_hi[3:] + w)
+        & (y_lo[3:] <= y_hi[:3] + w)
     )
     if skip is not None:
         meet &= ~skip
@@ -509,14 +516,16 @@ def _two_small(
     cuv.append(np.concatenate((cu_all[3][k, 0], cv_all[3][k, 0])))
     top = ell[-1]
     act = np.arange(K)
+    lxy = np.concatenate((lx, ly))  # x of every seed, then y (the layout of cuv)
     for _it in range(ITERS_2D):
         if act.size == 0:
             break
-        xa, ya = lx[act], ly[act]
         na = act.size
+        both = act if na == K else np.concatenate((act, act + K))
+        xya = lxy if na == K else lxy[both]
         # (a turn shorter than L_FLOOR is evaluated at L_FLOOR, where its slope in l is the limit's)
-        xy = np.maximum(np.concatenate((xa, ya)), L_FLOOR)
-        coef = cuv if na == K else [c[np.concatenate((act, act + K))] for c in cuv]
+        xy = np.maximum(xya, L_FLOOR)
+        coef = cuv if na == K else [c[both] for c in cuv]
         uv, duv = _curve(table, *coef, _d_of_l(table, xy))  # type: ignore[call-arg]  # coef: the 4 arrays c0, c1, c2, sg
         u, v, du, dv = uv[:na], uv[na:], duv[:na], duv[na:]
         F = u - v
@@ -524,19 +533,28 @@ def _two_small(
         J1 = du * dd[:na]
         J2 = -dv * dd[na:]
         det = J1.real * J2.imag - J2.real * J1.imag
-        with np.errstate(divide="ignore", invalid="ignore"):
-            st1 = -(J2.imag * F.real - J2.real * F.imag) / det
-            st2 = -(-J1.imag * F.real + J1.real * F.imag) / det
+        # (a zero det gives inf or nan, not taken: the caller ignores divide and invalid)
+        st1 = -(J2.imag * F.real - J2.real * F.imag) / det
+        st2 = -(-J1.imag * F.real + J1.real * F.imag) / det
         norm = np.hypot(st1, st2)
         good = np.isfinite(norm)
         c = np.where(norm > MAX_STEP, MAX_STEP / np.where(good, norm, 1.0), 1.0)
-        # a step past a bound goes half way to it instead (a root can sit very close to l = 0)
-        nx, ny = xa + c * st1, ya + c * st2
-        nx = np.where(good, np.where(nx < 0.0, 0.5 * xa, np.where(nx > top, 0.5 * (xa + top), nx)), xa)
-        ny = np.where(good, np.where(ny < 0.0, 0.5 * ya, np.where(ny > top, 0.5 * (ya + top), ny)), ya)
-        lx[act], ly[act] = nx, ny
-        moving = good & ~((nx == xa) & (ny == ya)) & ~(np.abs(F) < DONE_2D * np.maximum(1.0, np.abs(u)))
+        # a step past a bound goes half way to it instead (a root can sit very close to l = 0);
+        # x and y together
+        nxy = xya + np.concatenate((c, c)) * np.concatenate((st1, st2))
+        nxy = np.where(
+            np.concatenate((good, good)),
+            np.where(nxy < 0.0, 0.5 * xya, np.where(nxy > top, 0.5 * (xya + top), nxy)),
+            xya,
+        )
+        if na == K:
+            lxy = nxy
+        else:
+            lxy[both] = nxy
+        same = nxy == xya
+        moving = good & ~(same[:na] & same[na:]) & ~(np.abs(F) < DONE_2D * np.maximum(1.0, np.abs(u)))
         act = act[moving]
+    lx, ly = lxy[:K], lxy[K:]
     x, y = _d_of_l(table, lx), _d_of_l(table, ly)
     out: list[_Part] = []
     m = k == 0  # sLs: d2 = d1 + d3 - B
@@ -637,7 +655,7 @@ def ccc_roots(
             table, b, Q, B, (c0[:3], c1[:3], c2[:3], sg[:3]), R2, (Y, dY), ell, None if skip is None else skip[1:4]
         )
         del Y, dY  # (freed before the next curves: a smaller peak of memory)
-        coarse = np.r_[0:5, 5 : ell.size : 2]
+        coarse = np.concatenate((np.arange(5), np.arange(5, ell.size, 2)))  # (np.r_[0:5, 5::2])
         P2 = c0[3:, :, None] + c1[3:, :, None] * f0[3:, :, coarse] + c2[3:, :, None] * f1[3:, :, coarse]
         parts += _two_small(
             table,
@@ -645,8 +663,7 @@ def ccc_roots(
             B,
             (c0[3:6], c1[3:6], c2[3:6], sg[3:6]),
             (c0[6:], c1[6:], c2[6:], sg[6:]),
-            P2[:3],
-            P2[3:],
+            P2,
             ell[coarse],
             None if skip is None else skip[4:7],
         )
