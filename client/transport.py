@@ -53,32 +53,28 @@ READ_SIZE = 1 << 16
 
 
 class Headers(Mapping[str, str]):
-    """An answer's headers: case-insensitive lookup (``get("retry-after")``), the raw pairs kept."""
+    """An answer's headers, kept as the raw pairs; httpx.Headers (case-insensitive lookup, repeated
+    fields joined) is built from them only when one is looked up, which a 2xx answer never needs."""
 
     __slots__ = ("_index", "raw")
 
     def __init__(self, raw: list[tuple[bytes, bytes]]) -> None:
         self.raw = raw
-        self._index: dict[str, str] | None = None
+        self._index: httpx.Headers | None = None
 
-    def _lookup(self) -> dict[str, str]:
+    def _lookup(self) -> httpx.Headers:
         if self._index is None:
-            index: dict[str, str] = {}
-            for name, value in self.raw:
-                key = name.decode("latin-1").lower()
-                text = value.decode("latin-1")
-                index[key] = index[key] + ", " + text if key in index else text
-            self._index = index
+            self._index = httpx.Headers(self.raw)
         return self._index
 
     def __getitem__(self, name: str) -> str:
-        return self._lookup()[name.lower()]
+        return self._lookup()[name]
 
     def get(self, name: str, default: Any = None) -> Any:
-        return self._lookup().get(name.lower(), default)
+        return self._lookup().get(name, default)
 
     def __iter__(self) -> Iterator[str]:
-        return iter(self._lookup())
+        return iter(self._lookup().keys())
 
     def __len__(self) -> int:
         return len(self._lookup())
