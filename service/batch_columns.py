@@ -29,7 +29,7 @@ from pydantic import ValidationError
 from .plan_schemas import MAX_COORDINATE, MAX_HEADING, MAX_SPEED, WORD_CHOICES, PlanRequest
 from .schemas import C_MAX, C_MIN
 
-__all__ = ["ItemColumns", "parse_items"]
+__all__ = ["COUNT_CAP", "ItemColumns", "numbers_ok", "parse_items", "with_groups"]
 
 _NUMBER = (float, int)
 _ITEM_FIELDS = frozenset(("start", "goal", "limits", "shape", "words", "speed", "sampling", "comfort"))
@@ -151,10 +151,7 @@ def _fast_columns(items: list[dict[str, Any]]) -> tuple[dict[str, Any], np.ndarr
         arr = _floats(list(chain.from_iterable(vals)))
         if arr is None:
             return None
-        arr = arr.reshape(m, 3)
-        with np.errstate(invalid="ignore"):
-            ok &= (np.abs(arr[:, :2]) <= MAX_COORDINATE).all(axis=1) & (np.abs(arr[:, 2]) <= MAX_HEADING)
-        cols[name] = arr
+        cols[name] = arr.reshape(m, 3)
     try:
         limits = list(map(itemgetter("limits"), items))
     except KeyError:
@@ -168,20 +165,18 @@ def _fast_columns(items: list[dict[str, Any]]) -> tuple[dict[str, Any], np.ndarr
     if k is None:
         return None
     cols["max_curvature"] = k
-    with np.errstate(invalid="ignore"):
-        ok &= np.isfinite(k) & (k > 0.0)
     limit_fields = set(chain.from_iterable(limits))
+    nones = []
     for name in ("max_curvature_rate", "max_curvature_accel"):
         if name not in limit_fields:
             cols[name] = np.full(m, np.nan)
+            nones.append(np.ones(m, dtype=bool))
             continue
         got = _optional(list(map(methodcaller("get", name), limits)))
         if got is None:
             return None
-        arr, none = got
-        with np.errstate(invalid="ignore"):
-            ok &= none | (np.isfinite(arr) & (arr > 0.0))
-        cols[name] = arr
+        cols[name], none = got
+        nones.append(none)
     # shape: {"c": number in [C_MIN, C_MAX] or "auto"} (default "auto"); an explicit null is refused
     c: list[float | str] = ["auto"] * m
     for i, sh in _present(items, "shape", fields):
@@ -225,9 +220,17 @@ def _fast_columns(items: list[dict[str, Any]]) -> tuple[dict[str, Any], np.ndarr
         sp = np.ones(m)
     if sp is None:
         return None
-    with np.errstate(invalid="ignore"):
-        ok &= np.isfinite(sp) & (sp > 0.0) & (sp <= MAX_SPEED)
     cols["speed"] = sp
+    ok &= numbers_ok(
+        cols["start"],
+        cols["goal"],
+        k,
+        cols["max_curvature_rate"],
+        nones[0],
+        cols["max_curvature_accel"],
+        nones[1],
+        sp,
+    )
     # sampling: null, or exactly one of step (> 0, finite) and count (int >= 1)
     step = np.full(m, np.nan)
     count = np.full(m, -1, dtype=np.int64)
@@ -287,6 +290,30 @@ def _fast_columns(items: list[dict[str, Any]]) -> tuple[dict[str, Any], np.ndarr
             out[i] = f
     cols["max_lateral_accel"], cols["max_lateral_jerk"] = acc, jerk
     return cols, ok
+
+
+def numbers_ok(
+    start: np.ndarray,
+    goal: np.ndarray,
+    k: np.ndarray,
+    rate: np.ndarray,
+    rate_none: np.ndarray,
+    accel: np.ndarray,
+    accel_none: np.ndarray,
+    speed: np.ndarray,
+) -> np.ndarray:
+    """Per item, whether its numbers are within the bounds of PlanRequest: |x|, |y| <=
+    MAX_COORDINATE and |heading| <= MAX_HEADING for ``start`` and ``goal`` (n, 3);
+    max_curvature ``k`` finite and > 0; ``rate`` and ``accel`` finite and > 0 where not
+    omitted (``*_none``); 0 < ``speed`` <= MAX_SPEED (NaN fails every test)."""
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(k) & (k > 0.0)
+        for pose in (start, goal):
+            ok &= (np.abs(pose[:, :2]) <= MAX_COORDINATE).all(axis=1) & (np.abs(pose[:, 2]) <= MAX_HEADING)
+        ok &= rate_none | (np.isfinite(rate) & (rate > 0.0))
+        ok &= accel_none | (np.isfinite(accel) & (accel > 0.0))
+        ok &= np.isfinite(speed) & (speed > 0.0) & (speed <= MAX_SPEED)
+    return ok
 
 
 def _is_number(v: Any) -> bool:
@@ -405,7 +432,13 @@ def parse_items(items: list) -> ItemColumns:
             continue
         _from_model(cols, i, item)
         valid[i] = True
-    # groups: items sharing (limits, shape.c, shape.family, words)
+    return with_groups(cols, valid, errors, waypoints, models)
+
+
+def with_groups(cols: dict, valid: np.ndarray, errors: dict, waypoints: dict, models: dict) -> ItemColumns:
+    """The :class:`ItemColumns` of the columns ``cols`` (as :func:`_empty` makes them), with the
+    items grouped by (limits, shape.c, shape.family, words) among the ``valid`` ones."""
+    n = valid.size
     k, rate, accel = cols["max_curvature"], cols["max_curvature_rate"], cols["max_curvature_accel"]
 
     def optional(values: np.ndarray) -> list:

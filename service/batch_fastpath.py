@@ -15,6 +15,9 @@ this instead when the request is the plain case:
 * ``POST /plan/batch`` with no query string, no ``root_path``, a first
   ``Content-Type`` of exactly ``application/json`` and FastAPI's native
   telemetry not active for the request (as for the /plan fast path);
+* a body whose every item is a valid two-pose request of the common form: decoded straight into
+  columns by :func:`service.batch_decode.decode_batch` (the same columns, to the bit, without the
+  dicts), the items kept raw behind :class:`service.batch_decode.DecodedItems`; otherwise
 * a body that ``orjson.loads`` parses (strict JSON in UTF-8: what it refuses,
   e.g. ``NaN`` or UTF-16, goes to FastAPI) as ``json`` does -- so none with an
   integer of 19 digits or more (orjson reads one past 64 bits as a float, ``json``
@@ -50,6 +53,7 @@ from pydantic import BaseModel
 from starlette.concurrency import run_in_threadpool
 from starlette.requests import Request
 
+from .batch_decode import decode_batch
 from .batch_schemas import MAX_BATCH_ITEMS
 from .fastpath import PlanFastPath, _is_async, _replay, plain_json_post, read_body
 from .gcpause import paused
@@ -102,11 +106,15 @@ def batch_body(raw: bytes, model: type[BaseModel], pause_gc: bool = True) -> Any
     ``pause_gc``: the collector paused while parsing (SMOOTHPATH_GC_PAUSE)."""
     if long_integer(raw):
         return None
-    try:
-        with paused(pause_gc):  # the items hold no cycles; collections would rescan them as they are made
+    with paused(pause_gc):  # the items hold no cycles; collections would rescan them as they are made
+        decoded = decode_batch(raw)  # the common form, all items valid: straight into columns
+        if decoded is not None:
+            fields, items = decoded
+            return model.model_construct(items=items, **fields)
+        try:
             obj = orjson.loads(raw)
-    except orjson.JSONDecodeError:
-        return None
+        except orjson.JSONDecodeError:
+            return None
     if type(obj) is not dict or "items" not in obj or not _FIELDS.issuperset(obj):
         return None
     items = obj["items"]

@@ -46,6 +46,7 @@ from starlette.responses import Response
 from smoothpath.core.errors import CoreError, InvalidInput, SolverFailure
 
 from ..batch_columns import parse_items
+from ..batch_decode import DecodedItems
 from ..batch_schemas import MAX_BATCH_ITEMS, BatchColumnarResponse, BatchRequest, BatchResponse
 from ..batch_writer import write_columnar, write_list
 from ..compression import compressed
@@ -732,8 +733,11 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
         else:
             world = world_from_request(body.obstacles, body.keep_in, state.settings) if has_world(body) else None
             # an item that names another frame than the batch's, or carries its own map: its own error
-            wrong = _own_frame_or_map(items)
-            cols = parse_items([None if i in wrong else raw for i, raw in enumerate(items)] if wrong else items)
+            if isinstance(items, DecodedItems):  # read into columns by the fast path (all valid, none of them)
+                wrong, cols = set(), items.columns
+            else:
+                wrong = _own_frame_or_map(items)
+                cols = parse_items([None if i in wrong else raw for i, raw in enumerate(items)] if wrong else items)
             planned, answers, errors = _plan_items(
                 items, cols, state.cache, budget, body.samples, state.settings.max_samples, world, body.clearance
             )

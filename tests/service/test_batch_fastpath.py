@@ -174,7 +174,7 @@ def test_errors_of_the_route_are_answered_by_the_apps_handlers(
         def failing(*args, error=error, **kwargs):
             raise error
 
-        monkeypatch.setattr(batch_route, "parse_items", failing)
+        monkeypatch.setattr(batch_route, "_plan_items", failing)
         fast, other = _post(client, body), _post(slow, body)
         assert fast.status_code == (422 if isinstance(error, InvalidInput) else 500)
         _same_answer(fast, other)
