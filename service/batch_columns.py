@@ -435,6 +435,21 @@ def parse_items(items: list) -> ItemColumns:
     return with_groups(cols, valid, errors, waypoints, models)
 
 
+def _one_key(cols: dict) -> bool:
+    """Whether every item has the first one's limits (to the bit, NaN for an omitted one), shape
+    and words."""
+    for name in ("max_curvature", "max_curvature_rate", "max_curvature_accel"):
+        values = cols[name].view(np.uint64)  # bits: NaN equals NaN, -0.0 differs from 0.0
+        if not (values == values[0]).all():
+            return False
+    for name in ("c", "family", "words"):
+        values = cols[name]
+        first = values[0]
+        if values.count(first) != len(values):  # == as the groups' dict compares them
+            return False
+    return True
+
+
 def with_groups(cols: dict, valid: np.ndarray, errors: dict, waypoints: dict, models: dict) -> ItemColumns:
     """The :class:`ItemColumns` of the columns ``cols`` (as :func:`_empty` makes them), with the
     items grouped by (limits, shape.c, shape.family, words) among the ``valid`` ones."""
@@ -446,8 +461,27 @@ def with_groups(cols: dict, valid: np.ndarray, errors: dict, waypoints: dict, mo
             return values.tolist()
         return [None if v != v else v for v in values.tolist()]
 
-    key_objects = list(zip(k.tolist(), optional(rate), optional(accel), cols["c"], cols["family"], cols["words"]))
     all_valid = bool(valid.all())
+    if all_valid and n and _one_key(cols):  # the common batch: one group, found by C-level tests
+        key = (
+            k[0].item(),
+            *optional(rate[:1]),
+            *optional(accel[:1]),
+            cols["c"][0],
+            cols["family"][0],
+            cols["words"][0],
+        )
+        return ItemColumns(
+            n=n,
+            valid=valid,
+            errors=errors,
+            waypoints=waypoints,
+            models=models,
+            group=np.zeros(n, dtype=np.int64),
+            keys=[key],
+            **cols,
+        )
+    key_objects = list(zip(k.tolist(), optional(rate), optional(accel), cols["c"], cols["family"], cols["words"]))
     keys = list(dict.fromkeys(key_objects if all_valid else (key_objects[i] for i in np.nonzero(valid)[0].tolist())))
     group = np.full(n, -1, dtype=np.int64)
     if len(keys) == 1:

@@ -9,10 +9,13 @@ decoder typed for the common form -- a batch whose every item is a two-pose
 untracked structs (``gc=False``: no dict, no collector work) and reads the
 columns from them: about 20 ms for the same body.
 
-It answers only when every item is valid: the types are msgspec's (strict: a
-number is a JSON number, an integer accepted for a float as orjson and pydantic
-accept it, never a string or a boolean; a duplicated key keeps its last value, as
-orjson does), and the values pass the same finiteness and range tests as
+It answers only when every item is valid.  The types are msgspec's, strict: a
+number is a JSON number (an integer accepted for a float, as orjson and pydantic
+accept it), never a string or a boolean; a duplicated key keeps its last value,
+as orjson does; an integer of any length is read as Python reads it (exactly for
+a count, correctly rounded for a float, refused past float64), so that, unlike
+orjson's, this path needs no :func:`service.batch_fastpath.long_integer` scan.
+The values pass the same finiteness and range tests as
 :func:`service.batch_columns._fast_columns` (the bounds of
 :class:`service.plan_schemas.PlanRequest`).  Anything else -- an unknown field,
 a null where the schema refuses one, one invalid item, malformed JSON -- gives

@@ -104,13 +104,13 @@ def batch_body(raw: bytes, model: type[BaseModel], pause_gc: bool = True) -> Any
     """``model`` (BatchRequest) built from the JSON ``raw`` when orjson parses it and it meets the
     model's constraints (see the module docstring); None otherwise (FastAPI then answers).
     ``pause_gc``: the collector paused while parsing (SMOOTHPATH_GC_PAUSE)."""
-    if long_integer(raw):
-        return None
     with paused(pause_gc):  # the items hold no cycles; collections would rescan them as they are made
         decoded = decode_batch(raw)  # the common form, all items valid: straight into columns
         if decoded is not None:
             fields, items = decoded
             return model.model_construct(items=items, **fields)
+        if long_integer(raw):
+            return None
         try:
             obj = orjson.loads(raw)
         except orjson.JSONDecodeError:

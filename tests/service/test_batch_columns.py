@@ -274,3 +274,56 @@ def test_groups_share_limits_shape_and_words():
     cols = parse_items(items)
     assert cols.group.tolist() == [0, 0, 1, 0, 0]
     assert np.array_equal(cols.valid, np.ones(5, dtype=bool))
+
+
+def _reference_groups(cols) -> tuple[list, list]:
+    """The groups by a dict of every valid item's key, in order of first appearance."""
+    keys: dict = {}
+    group = []
+    for i in range(cols.n):
+        if not cols.valid[i]:
+            group.append(-1)
+            continue
+        rate, accel = cols.max_curvature_rate[i], cols.max_curvature_accel[i]
+        key = (
+            float(cols.max_curvature[i]),
+            None if rate != rate else float(rate),
+            None if accel != accel else float(accel),
+            cols.c[i],
+            cols.family[i],
+            cols.words[i],
+        )
+        group.append(keys.setdefault(key, len(keys)))
+    return list(keys), group
+
+
+@pytest.mark.parametrize(
+    "other",
+    [
+        None,  # one key for the whole batch
+        {"limits": {"max_curvature": 1.0000000000000002, "max_curvature_rate": 1.0}},
+        {"limits": {"max_curvature": 1.0}},
+        {"limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0, "max_curvature_accel": 2.0}},
+        {"shape": {"c": 2.0}},
+        {"shape": {"family": "ramp"}},
+        {"words": ["LSL"]},
+        {"words": ["RSR", "LSL"]},
+        {"limits": {"max_curvature": 1, "max_curvature_rate": 1}},  # integers: the same key
+        {"shape": {"c": "auto"}},  # the default, spelled out: the same key
+    ],
+)
+def test_groups_of_a_batch_with_one_key_and_one_item_apart(other):
+    rng = random.Random(23)
+    items = [dict(BASE, words=["LSL", "RSR"]) for _ in range(300)]
+    for it in items:
+        it["start"] = {"x": rng.uniform(-9, 9), "y": rng.uniform(-9, 9), "heading": rng.uniform(-3, 3)}
+    if other is not None:
+        items[rng.randrange(300)] = dict(items[0], **other)
+    cols = parse_items(items)
+    keys, group = _reference_groups(cols)
+    assert cols.keys == keys and cols.group.tolist() == group
+    spelled_alike = other is None or other in (
+        {"limits": {"max_curvature": 1, "max_curvature_rate": 1}},
+        {"shape": {"c": "auto"}},
+    )
+    assert len(keys) == (1 if spelled_alike else 2)

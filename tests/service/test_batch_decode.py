@@ -161,6 +161,30 @@ def test_bodies_the_decoder_leaves_to_the_orjson_path(text):
     assert decode_batch(text) is None
 
 
+def test_integers_of_any_length_are_read_as_python_reads_them():
+    rng = random.Random(8)
+    for _ in range(300):
+        digits = str(rng.randint(1, 9)) + "".join(rng.choice("0123456789") for _ in range(rng.randint(18, 320)))
+        sign = rng.choice(["", "-"])
+        item = (
+            '{"start": {"x": 0, "y": 0, "heading": 0}, "goal": {"x": 1, "y": 2, "heading": 3}, '
+            f'"limits": {{"max_curvature": {digits}}}, "sampling": {{"count": {digits}}}}}'
+        )
+        text = ('{"items": [' + item + "]}").encode()
+        assert long_integer(text)
+        got = decode_batch(text)
+        if len(digits) > 308:  # past float64: refused (FastAPI's path answers, with the model's error)
+            assert got is None
+            continue
+        cols = got[1].columns
+        want = parse_items(json.loads(text)["items"])  # the json module reads integers exactly
+        _same_columns(cols, want)
+        assert cols.max_curvature[0] == float(int(digits)) and cols.count[0] == min(int(digits), 1 << 62)
+        neg = text.replace(b'"x": 1,', b'"x": ' + (sign + digits).encode() + b",")
+        got = decode_batch(neg)
+        assert got is None or got[1].columns.goal[0, 0] == float(int(sign + digits))  # beyond 1e9: refused
+
+
 def test_a_batch_past_the_item_cap_is_left_to_the_orjson_path():
     raw = b'{"items": [' + b",".join([json.dumps(BASE).encode()] * (MAX_BATCH_ITEMS + 1)) + b"]}"
     assert decode_batch(raw) is None
