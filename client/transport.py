@@ -73,6 +73,14 @@ class Headers(Mapping[str, str]):
     def get(self, name: str, default: Any = None) -> Any:
         return self._lookup().get(name, default)
 
+    def joined(self, name: bytes) -> str | None:
+        """The value of the field ``name`` (lower case) as ``get`` gives it for an ASCII value
+        (repeated fields joined by ", "), or None: read from the raw pairs, without the index."""
+        found = [value for key, value in self.raw if key.lower() == name]
+        if not found:
+            return None
+        return (found[0] if len(found) == 1 else b", ".join(found)).decode("latin-1")
+
     def __iter__(self) -> Iterator[str]:
         return iter(self._lookup().keys())
 
@@ -296,7 +304,7 @@ def request_head(method: str, target: str, host: str, headers: Mapping[str, str]
 def decode_content(answer: Answer) -> Answer:
     """``answer`` with a gzip body (``Content-Encoding: gzip``, which a client asks for with
     ``Accept-Encoding: gzip``) inflated; any other answer as it is."""
-    encoding = answer.headers.get("content-encoding")
+    encoding = answer.headers.joined(b"content-encoding")  # every answer: no index built for it
     if encoding is None or encoding.strip().lower() != "gzip":
         return answer
     try:

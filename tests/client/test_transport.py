@@ -308,3 +308,30 @@ def _answer_body() -> bytes:
     from test_client import _answer  # noqa: PLC0415 - a real /plan answer (3 samples)
 
     return _answer()
+
+
+@pytest.mark.parametrize(
+    "raw",
+    [
+        [],
+        [(b"Content-Type", b"application/json")],
+        [(b"Content-Encoding", b"gzip")],
+        [(b"content-encoding", b" GZIP ")],
+        [(b"CONTENT-ENCODING", b"gzip"), (b"Content-Encoding", b"br")],
+        [(b"X-Other", b"1"), (b"Content-encoding", b"identity"), (b"content-Encoding", b"gzip")],
+    ],
+)
+def test_an_answers_content_encoding_is_read_from_the_raw_pairs_as_httpx_reads_it(raw):
+    from smoothpath.client.transport import Headers
+
+    headers = Headers(list(raw))
+    assert headers.joined(b"content-encoding") == httpx.Headers(raw).get("content-encoding")
+    assert headers._index is None  # no index built for the check every answer goes through
+    assert headers.get("content-encoding") == httpx.Headers(raw).get("content-encoding")
+
+
+def test_a_plain_answer_is_not_given_a_header_index():
+    from smoothpath.client.transport import Answer, Headers, decode_content
+
+    answer = Answer(200, Headers([(b"Content-Type", b"application/json"), (b"Content-Length", b"2")]), b"{}")
+    assert decode_content(answer) is answer and answer.headers._index is None
