@@ -27,6 +27,8 @@ leaves to httpx's transport (:class:`~smoothpath.client.Client` picks that one f
 from __future__ import annotations
 
 import socket
+import struct
+import sys
 import threading
 import zlib
 from collections.abc import Iterator, Mapping
@@ -50,6 +52,10 @@ __all__ = [
 MAX_IDLE = 8
 #: Bytes asked of the socket per read.
 READ_SIZE = 1 << 16
+#: Read and write time-outs as the kernel's socket options (SO_RCVTIMEO, SO_SNDTIMEO, a struct
+#: timeval) on a blocking socket: each read or write is one system call.  A socket with a Python
+#: time-out (settimeout) polls before each of them (two system calls, a few microseconds per call).
+KERNEL_TIMEOUTS = sys.platform.startswith("linux") and struct.calcsize("l") == 8
 
 
 class Headers(Mapping[str, str]):
@@ -215,7 +221,7 @@ def read_error(exc: OSError, stale: bool) -> Exception:
 class _Connection:
     """One TCP connection to (host, port)."""
 
-    __slots__ = ("reader", "reusable", "sock", "timeout")
+    __slots__ = ("limits", "reader", "reusable", "sock", "timeout")
 
     def __init__(self, host: str, port: int, timeout: float | None) -> None:
         try:
@@ -227,12 +233,29 @@ class _Connection:
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self.reusable = True
         self.timeout = timeout
+        #: With KERNEL_TIMEOUTS: the socket is blocking, and these are its (SO_RCVTIMEO, SO_SNDTIMEO).
+        self.limits: list[float | None] = [None, None]
+        if KERNEL_TIMEOUTS:
+            self.sock.settimeout(None)
+            self.timeout = None
         self.reader: _Reader | None = None
 
-    def _limit(self, timeout: float | None) -> None:
-        if timeout != self.timeout:  # settimeout costs a system call or two
-            self.sock.settimeout(timeout)
-            self.timeout = timeout
+    def _limit(self, timeout: float | None, option: int = 0) -> None:
+        """The time-out of the next reads (``option`` 0) or writes (1)."""
+        if not KERNEL_TIMEOUTS:
+            if timeout != self.timeout:  # settimeout costs a system call or two
+                self.sock.settimeout(timeout)
+                self.timeout = timeout
+            return
+        if timeout != self.limits[option]:
+            seconds = 0.0 if timeout is None else max(timeout, 1e-6)  # 0: no limit
+            whole = int(seconds)
+            self.sock.setsockopt(
+                socket.SOL_SOCKET,
+                socket.SO_SNDTIMEO if option else socket.SO_RCVTIMEO,
+                struct.pack("ll", whole, int((seconds - whole) * 1e6)),
+            )
+            self.limits[option] = timeout
 
     def close(self) -> None:
         self.reusable = False
@@ -241,7 +264,7 @@ class _Connection:
     def send(self, head: bytes, body: bytes, timeout: float | None, reused: bool) -> None:
         sock = self.sock
         try:
-            self._limit(timeout)
+            self._limit(timeout, 1)
             if len(body) <= 1 << 16:
                 sock.sendall(head + body)
             else:  # head and body in one system call, without copying the body
@@ -252,7 +275,7 @@ class _Connection:
                 elif sent < len(head) + len(body):
                     sock.sendall(memoryview(body)[sent - len(head) :])
         except OSError as exc:  # TimeoutError included
-            raise write_error(exc, reused) from exc
+            raise write_error(_timed_out(exc), reused) from exc
 
     def receive(self, timeout: float | None, reused: bool, head_only: bool = False) -> Answer:
         reader = self.reader
@@ -275,10 +298,18 @@ class _Connection:
                 if reader.take(data, head_only):
                     break
         except OSError as exc:  # TimeoutError included
-            raise read_error(exc, got == 0 and reused) from exc
+            raise read_error(_timed_out(exc), got == 0 and reused) from exc
         if not reader.keep_alive:
             self.reusable = False
         return reader.answer()
+
+
+def _timed_out(exc: OSError) -> OSError:
+    """A blocking socket's read or write past its SO_RCVTIMEO or SO_SNDTIMEO fails with EAGAIN: a
+    time-out, as a socket with a Python time-out reports it."""
+    if KERNEL_TIMEOUTS and isinstance(exc, BlockingIOError):
+        return TimeoutError("timed out")
+    return exc
 
 
 def _timeouts(request: httpx.Request) -> tuple[float | None, float | None, float | None]:

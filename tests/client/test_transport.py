@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from smoothpath.client import Client, SmoothpathError
+from smoothpath.client import transport as transport_module
 from smoothpath.client.transport import HTTPClientTransport, usable_for
 
 
@@ -163,7 +164,7 @@ def test_answers_in_small_pieces_and_large_answers():
     ):
         ours, theirs = socket.socketpair()
         conn = transport._Connection.__new__(transport._Connection)
-        conn.sock, conn.reusable, conn.timeout, conn.reader = ours, True, None, None
+        conn.sock, conn.reusable, conn.timeout, conn.reader, conn.limits = ours, True, None, None, [None, None]
 
         def dribble(raw=raw, theirs=theirs):
             step = 3 if len(raw) < 1000 else 1 << 20
@@ -335,3 +336,40 @@ def test_a_plain_answer_is_not_given_a_header_index():
 
     answer = Answer(200, Headers([(b"Content-Type", b"application/json"), (b"Content-Length", b"2")]), b"{}")
     assert decode_content(answer) is answer and answer.headers._index is None
+
+
+def test_read_and_write_time_outs_end_a_call_at_their_time():
+    import time as clock
+
+    silent = Scripted([])  # listens, never reads nor answers
+    try:
+        for timeout in (0.2, 0.5):
+            with httpx.Client(transport=HTTPClientTransport(), timeout=timeout) as http:
+                t0 = clock.perf_counter()
+                with pytest.raises(httpx.ReadTimeout):
+                    http.post(silent.url + "/plan", content=b"{}")
+                assert timeout * 0.9 <= clock.perf_counter() - t0 <= timeout + 1.0
+        big = b"x" * (64 << 20)  # more than the socket buffers hold: the write waits for a reader
+        with httpx.Client(transport=HTTPClientTransport(), timeout=httpx.Timeout(5, write=0.3)) as http:
+            t0 = clock.perf_counter()
+            with pytest.raises(httpx.WriteTimeout):
+                http.post(silent.url + "/plan", content=big)
+            assert clock.perf_counter() - t0 <= 5.0
+    finally:
+        silent.stop()
+
+
+def test_a_kept_connection_takes_each_calls_own_time_out():
+    server = Scripted([_ok(b"{}"), _ok(b"{}")])
+    transport = HTTPClientTransport()
+    try:
+        with httpx.Client(transport=transport, timeout=None) as http:
+            assert http.post(server.url + "/plan", content=b"{}").status_code == 200
+            assert http.post(server.url + "/plan", content=b"{}", timeout=3.0).status_code == 200
+            (conn,) = next(iter(transport._idle.values()))  # one connection, kept
+            if transport_module.KERNEL_TIMEOUTS:  # blocking, with the kernel's limits of the last call
+                assert conn.sock.gettimeout() is None and conn.limits == [3.0, 3.0]
+            else:
+                assert conn.sock.gettimeout() == 3.0
+    finally:
+        server.stop()
