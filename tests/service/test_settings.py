@@ -178,13 +178,13 @@ def test_the_collector_pause_of_a_batch_follows_its_setting(pause, monkeypatch) 
     from smoothpath.service.routes import batch as route
 
     seen: list[bool] = []
-    parse = route.parse_items
+    plan_items = route._plan_items  # inside the route's pause, on both paths (the body decoded or parsed)
 
     def spy(*args, **kwargs):
         seen.append(gc.isenabled())
-        return parse(*args, **kwargs)
+        return plan_items(*args, **kwargs)
 
-    monkeypatch.setattr(route, "parse_items", spy)
+    monkeypatch.setattr(route, "_plan_items", spy)
     item = {
         "start": {"x": 10.0, "y": 0.0, "heading": 0.5},
         "goal": {"x": 0.0, "y": 10.0, "heading": 1.0},
