@@ -211,3 +211,26 @@ def test_random_doubles_are_read_as_orjson_reads_them():
         ).encode()
         cols = _accepted(part)
         assert cols.goal[:, 0].tobytes() == np.array([float(t) for t in chunk]).tobytes()
+
+
+def test_an_item_the_core_refuses_in_a_decoded_batch_gets_the_orjson_paths_error(client):
+    """A decoded batch keeps its raw items for the errors found past the schema (here the tuning's
+    range of max_curvature): the answer is the one FastAPI's path gives, with the item read back."""
+    from fastapi.testclient import TestClient
+
+    from smoothpath.service.app import create_app
+    from smoothpath.service.settings import Settings
+
+    items = [BASE, dict(BASE, limits={"max_curvature": 1e12}), dict(BASE, words=["RSR"])]
+    raw = _raw({"items": items})
+    fields, decoded = decode_batch(raw)
+    assert decoded.columns.valid.all()  # valid for the schema: the core refuses it
+    headers = {"content-type": "application/json"}
+    fast = client.post("/plan/batch", content=raw, headers=headers).json()
+    with TestClient(create_app(Settings(fast_path=False))) as slow_client:
+        slow = slow_client.post("/plan/batch", content=raw, headers=headers).json()
+    assert fast["errors"] == slow["errors"] == 1
+    assert fast["results"][1] == slow["results"][1] and fast["results"][1]["field"] == "limits.max_curvature"
+    for a, b in zip(fast["results"], slow["results"]):
+        a.pop("solve_time_ms", None), b.pop("solve_time_ms", None)
+    assert fast == slow
