@@ -30,6 +30,7 @@ list format (the same keys in the same order, the same numbers), which
 
 from __future__ import annotations
 
+from itertools import chain, repeat
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -224,14 +225,16 @@ def _with_samples(text: bytes, samples: list, head: bytes, end: bytes) -> list:
     its values, slices of the arrays' text) in its place; one ``bytes.join`` copies each byte once."""
     parts = text.split(b"\0")
     m = len(parts) - 1
-    labels = _SAMPLE_TEMPLATE.split(b"%s")
-    grid = np.empty((m, 2 * len(labels)), dtype=object)
-    grid[:, 0] = _objects(parts[:-1])
-    for j, label in enumerate(labels):
-        grid[:, 2 * j + 1] = label
+    if not m:
+        return [head, text, end]
+    # row by row: its text, then each label and its value (C-level zips: a numpy object array
+    # would take each memoryview for an array to convert)
+    columns: list = [parts[:-1]]
+    for j, label in enumerate(_SAMPLE_TEMPLATE.split(b"%s")):
+        columns.append(repeat(label, m))
         if j < len(samples):
-            grid[:, 2 * j + 2] = _objects(samples[j])
-    return [head, *grid.ravel().tolist(), parts[-1], end] if m else [head, text, end]
+            columns.append(samples[j])
+    return [head, *chain.from_iterable(zip(*columns)), parts[-1], end]
 
 
 def _counts(p: Planned) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
