@@ -186,6 +186,14 @@ def _present(items: list[_Item], name: str, absent: Any) -> list[tuple[int, Any]
     return [(i, v) for i, v in enumerate(values) if v is not absent]
 
 
+def _rows(items: list[_Item], name: str) -> tuple[np.ndarray, list[Any]] | None:
+    """(indices, values) of the items whose ``name`` is not null, or None when none is."""
+    present = _present(items, name, None)
+    if not present:
+        return None
+    return np.array([i for i, _ in present], dtype=np.int64), [v for _, v in present]
+
+
 def _read_shapes(items: list[_Item], c: list) -> bool:
     """shape.c: a number in [C_MIN, C_MAX] or "auto" (the default)."""
     for i, shape in _present(items, "shape", msgspec.UNSET):
@@ -209,17 +217,16 @@ def _read_words(items: list[_Item], words: list) -> bool:
 
 def _read_sampling(items: list[_Item], step: np.ndarray, count: np.ndarray) -> bool:
     """sampling: null, or exactly one of step (> 0, finite) and count (an integer >= 1)."""
-    present = _present(items, "sampling", None)
-    if not present:
+    got = _rows(items, "sampling")
+    if got is None:
         return True
-    idx = np.array([i for i, _ in present], dtype=np.int64)
-    steps = [s.step for _, s in present]
-    counts = [s.count for _, s in present]
-    st, st_none = _optional(steps)
+    idx, sampling = got
+    counts = [s.count for s in sampling]
+    st, st_none = _optional([s.step for s in sampling])
     ct_none = np.array([c is None for c in counts], dtype=bool)
     if (st_none == ct_none).any():
         return False  # both or neither
-    ct = np.array([min(c, COUNT_CAP) if c is not None else 1 for c in counts], dtype=np.int64)
+    ct = np.array([min(max(c, 0), COUNT_CAP) if c is not None else 1 for c in counts], dtype=np.int64)
     with np.errstate(invalid="ignore"):
         if not (st_none | (np.isfinite(st) & (st > 0.0))).all() or not (ct >= 1).all():
             return False
@@ -230,12 +237,12 @@ def _read_sampling(items: list[_Item], step: np.ndarray, count: np.ndarray) -> b
 
 def _read_comfort(items: list[_Item], accel: np.ndarray, jerk: np.ndarray) -> bool:
     """comfort: null, or max_lateral_accel and max_lateral_jerk, each null or > 0 (finite)."""
-    present = _present(items, "comfort", None)
-    if not present:
+    got = _rows(items, "comfort")
+    if got is None:
         return True
-    idx = np.array([i for i, _ in present], dtype=np.int64)
+    idx, comfort = got
     for name, out in (("max_lateral_accel", accel), ("max_lateral_jerk", jerk)):
-        arr, none = _optional([getattr(s, name) for _, s in present])
+        arr, none = _optional([getattr(s, name) for s in comfort])
         with np.errstate(invalid="ignore"):
             if not (none | (np.isfinite(arr) & (arr > 0.0))).all():
                 return False

@@ -155,6 +155,8 @@ def test_json_details_where_two_parsers_could_differ(text):
         b'{"items": [' + b",".join([json.dumps(BASE).encode()] * 2) + b'], "samples": 1}',
         b'{"items": [' + b",".join([json.dumps(BASE).encode()] * 2) + b'], "obstacles": []}',
         b'{"items": [' + json.dumps(BASE).encode() + b"]}trailing",
+        b'{"items": [' + json.dumps(dict(BASE, sampling={"count": -(10**30)})).encode() + b"]}",
+        b'{"items": [' + json.dumps(dict(BASE, sampling={"count": 0})).encode() + b"]}",
     ],
 )
 def test_bodies_the_decoder_leaves_to_the_orjson_path(text):
