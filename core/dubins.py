@@ -364,15 +364,17 @@ def _mod2pi_v(x: np.ndarray) -> np.ndarray:
 def _words_normalised_v(a: np.ndarray, b: np.ndarray, d: np.ndarray) -> dict[str, np.ndarray]:
     """Vectorised twin of the scalar solvers; (N, 3) normalised, NaN = none."""
     out = {}
+    sin_a, ca, sin_b, cb = np.sin(a), np.cos(a), np.sin(b), np.cos(b)  # shared by both sides
     for side, same, opp, ccc in ((1.0, "LSL", "LSR", "LRL"), (-1.0, "RSR", "RSL", "RLR")):
-        sa, ca, sb, cb = side * np.sin(a), np.cos(a), side * np.sin(b), np.cos(b)
+        sa, sb = side * sin_a, side * sin_b
         vx, vy = d + sa - sb, side * (cb - ca)
         p = np.hypot(vx, vy)
-        th = np.where(p * p < COINCIDENT_TOL, b, np.arctan2(vy, vx))
+        direction = np.arctan2(vy, vx)
+        th = np.where(p * p < COINCIDENT_TOL, b, direction)
         out[same] = np.stack([_mod2pi_v(side * (th - a)), p, _mod2pi_v(side * (b - th))], 1)
         c = 1.0 - (vx * vx + vy * vy) / 8.0
         pm = TWO_PI - np.arccos(np.clip(c, -1.0, 1.0))
-        t = _mod2pi_v(side * (np.arctan2(vy, vx) - a) + 0.5 * pm)
+        t = _mod2pi_v(side * (direction - a) + 0.5 * pm)
         segs = np.stack([t, pm, _mod2pi_v(side * (b - a) - t + pm)], 1)
         out[ccc] = np.where((np.abs(c) <= 1.0 + CCC_TOL)[:, None], segs, np.nan)
         ox, oy = d + sa + sb, -side * (ca + cb)
@@ -403,8 +405,9 @@ def csc_first_arcs_batch(x: np.ndarray, y: np.ndarray, th: np.ndarray) -> np.nda
     phi = np.where(dist == 0.0, 0.0, np.arctan2(y, x))
     a, b, d = _mod2pi_v(0.0 - phi), _mod2pi_v(th - phi), dist * 1.0
     out = np.empty((np.size(x), 4))
+    sin_a, ca, sin_b, cb = np.sin(a), np.cos(a), np.sin(b), np.cos(b)  # shared by both sides
     for side, same, opp in ((1.0, 0, 2), (-1.0, 1, 3)):
-        sa, ca, sb, cb = side * np.sin(a), np.cos(a), side * np.sin(b), np.cos(b)
+        sa, sb = side * sin_a, side * sin_b
         vx, vy = d + sa - sb, side * (cb - ca)
         p = np.hypot(vx, vy)
         t = np.where(p * p < COINCIDENT_TOL, b, np.arctan2(vy, vx))
