@@ -509,31 +509,29 @@ def _checks(
     n = ans.n
     shape = table.heading.shape
     mask, kind = ans.seg_mask, ans.seg_kind
-    L, k0, k1 = ans.seg_length, ans.seg_k0, ans.seg_k1
+    # an empty slot: k0 = k1 = 0 (the tables'), and here L = 0, so that every term below is +0.0
+    # there without a mask of its own (the values of the slots with a segment are the same)
+    L, k0, k1 = np.where(mask, ans.seg_length, 0.0), ans.seg_k0, ans.seg_k1
     trans = mask & (kind == TRANSITION)
-    ex = np.zeros(L.shape)
-    ey = np.zeros(L.shape)
+    ti = np.flatnonzero(trans)
     eh = np.where(trans, k0 * L + (k1 - k0) * L * 0.5, 0.0)
-    if trans.any():
-        ex[trans], ey[trans] = transition_displacements(shape, k0[trans], k1[trans], L[trans])
     # lines and arcs: core.geometry.path._arc_step (sin(kL)/k, 2 sin^2(kL/2)/k, as products with 1/k);
     # reintegrate's running sums, slot after slot, as sequential cumulative sums (an empty
     # slot adds zeros)
     xk = k0 * L
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = np.where(k0 != 0.0, 1.0 / k0, 0.0)
     line = k0 == 0.0
-    ax = np.where(trans, ex, np.where(line, L, 0.0))
-    ay = np.where(trans, ey, 0.0)
-    arc = mask & ~trans & ~line  # the closed form only where there is an arc
-    if arc.any():
-        xa, ra = xk[arc], r[arc]
-        ax[arc] = np.sin(xa) * ra
-        ay[arc] = (2.0 * np.sin(0.5 * xa) ** 2) * ra
-    dth = np.where(trans, eh, np.where(mask, xk, 0.0))
+    ax = np.where(line, L, 0.0)  # lines (and empty slots); arcs and transitions below
+    ay = np.zeros(L.shape)
+    if ti.size:
+        ax.flat[ti], ay.flat[ti] = transition_displacements(shape, k0.flat[ti], k1.flat[ti], L.flat[ti])
+    arc = np.flatnonzero(mask & ~trans & ~line)  # the closed form only where there is an arc
+    if arc.size:
+        xa, ra = xk.flat[arc], 1.0 / k0.flat[arc]
+        ax.flat[arc] = np.sin(xa) * ra
+        ay.flat[arc] = (2.0 * np.sin(0.5 * xa) ** 2) * ra
     run = np.empty((n, MAX_SLOTS + 1))
     run[:, 0] = starts[:, 2]
-    run[:, 1:] = dth
+    np.copyto(run[:, 1:], np.where(trans, eh, xk))
     heading = np.cumsum(run, axis=1)  # heading at each slot's start, and the end
     th = heading[:, -1]
     cs = np.zeros((n, MAX_SLOTS))  # of the slots that hold a segment only
@@ -541,20 +539,20 @@ def _checks(
     h = heading[:, :-1][mask]
     cs[mask], sn[mask] = np.cos(h), np.sin(h)
     run[:, 0] = starts[:, 0]
-    run[:, 1:] = np.where(mask, ax * cs - ay * sn, 0.0)
+    np.subtract(ax * cs, ay * sn, out=run[:, 1:])
     x = np.cumsum(run, axis=1)[:, -1]
     run[:, 0] = starts[:, 1]
-    run[:, 1:] = np.where(mask, ax * sn + ay * cs, 0.0)
+    np.add(ax * sn, ay * cs, out=run[:, 1:])
     y = np.cumsum(run, axis=1)[:, -1]
     sx, sy = starts[:, 0], starts[:, 1]
     err = np.hypot((x - sx) - (goals[:, 0] - sx), (y - sy) - (goals[:, 1] - sy))
     herr = np.abs(_remainder_2pi(th - goals[:, 2]))
     # maxima (core.geometry.path.true_maxima)
-    kmax = np.where(mask, np.maximum(np.abs(k0), np.abs(k1)), 0.0).max(axis=1) if n else np.zeros(0)
+    kmax = np.maximum(np.abs(k0), np.abs(k1)).max(axis=1) if n else np.zeros(0)  # empty slots: 0
     d = np.abs(k1 - k0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        rate = np.where(trans, d * shape.max_dh / np.where(trans, L, 1.0), 0.0).max(axis=1) if n else np.zeros(0)
         Ls = np.where(trans, L, 1.0)
+        rate = np.where(trans, d * shape.max_dh / Ls, 0.0).max(axis=1) if n else np.zeros(0)
         accel = np.where(trans, d * shape.max_d2h / Ls**2, 0.0).max(axis=1) if n else np.zeros(0)
     tuning = table.tuning
     rate_given, accel_given = limits_given
