@@ -5,27 +5,29 @@ nested objects.  Building them as Python dicts and floats (a million objects for
 10 000 items) and serialising those cost several times the solve.  Here the
 answer is assembled from pieces of text instead:
 
-* the text of every number, all columns at once: the numbers of a kind (the
-  per-row floats, the segments', the turns') are concatenated into one float64
-  array and written by one orjson call (the same shortest round-trip text orjson
-  writes for each Python float), split at its commas into one ``bytes`` per
-  value; the item indices likewise (one call on an int64 array);
-* the text between the numbers, from a template per part of a result (the row's
-  head and tail, a segment, a turn): constant pieces, chosen per value of a
-  categorical field (the word, the segment kind and whether it is the first of
-  its row, the turn direction and kind, ``within_limits``, each distinct
-  ``parameters`` object);
+* the text of every number, all at once: the numbers of every row laid out in their
+  places in one float64 array, written by one orjson call (the same shortest round-trip
+  text orjson writes for each Python float) and split at its commas into one ``bytes``
+  per value; the item index is laid out as a float too, its template's ``%.Ns``
+  writing the N digits before the ".0" orjson writes after them;
+* the text between the numbers, from a template per shape of a result: constant pieces
+  chosen per value of a categorical field (the word, the segment kinds and the turns'
+  direction and kind, ``within_limits``, each distinct ``parameters`` object and so its
+  ``c``, the index's number of digits), and the segments' s0, curvature_start and
+  curvature_end that are +0.0 (the bits 0: a line's curvatures, a rise's start, a
+  path's first s0) written in as "0.0" rather than as values;
 * the samples and guidance (``samples: true``): one orjson call per flat array;
   row ``r``'s array text is the slice of that text between the commas that bound
   its values, found with one comparison over the bytes (no number is parsed or
   written twice).
 
-Every piece has its place in one object array, computed from the per-row segment
-and turn counts with array operations; the per-item errors (one orjson call
-each) are inserted at their item's place, and one ``bytes.join`` writes the
-answer.  The text is the one ``orjson.dumps`` writes for the objects of the
+The places are computed from the per-row segment and turn counts with array
+operations; the per-item errors (one orjson call each, "%" doubled) are templates
+of their own at their item's place, and one bytes ``%`` of the joined templates
+writes the answer.  The text is the one ``orjson.dumps`` writes for the objects of the
 list format (the same keys in the same order, the same numbers), which
-``tests/service/test_batch_endpoint.py`` checks.
+``tests/service/test_batch_text.py`` checks against a dict per result and
+``tests/service/test_batch_endpoint.py`` through the endpoint.
 """
 
 from __future__ import annotations
@@ -63,10 +65,14 @@ _GUIDANCE_ROW = (
     "cost_turn_rate_squared",
 )
 
-#: Digits of a row's template code: a segment's kind (1 + its index in SEGMENT_KINDS; 0: none),
-#: a turn's (1 + 2 * left + its index in TURN_KINDS).
-_SEG_BASE, _TURN_BASE = 4, 5
-_SEG_LABELS = b',"length":%s,"curvature_start":%s,"curvature_end":%s,"c":'
+#: A row's template is chosen by its shape, one integer: each segment one digit (1 + its kind's
+#: index in SEGMENT_KINDS + 3 * which of s0, curvature_start, curvature_end are +0.0, as bits;
+#: 0: none), then each turn one digit (1 + 2 * left + its index in TURN_KINDS), within_limits,
+#: the Dubins word and the word; then with its parameters object and its index's digit count.
+_SEG_BASE, _TURN_BASE = 25, 5
+_MAX_TURNS = 3
+#: The text of a +0.0 (the bits 0), written into the templates instead of a value.
+_ZERO = b"0.0"
 _CHECKS_TEMPLATE = (
     b'],"waypoint_s":[],"checks":{"end_position_error":%s,"end_heading_error":%s,'
     b'"max_abs_curvature":%s,"max_abs_curvature_rate":%s,"max_abs_curvature_accel":%s,'
@@ -75,11 +81,15 @@ _CHECKS_TEMPLATE = (
 _AFTER_CHECKS = (
     b',"waypoint_errors":[],"min_clearance":null,"min_clearance_s":null},"avoidance":null,"solve_time_ms":%s,"units":'
 )
-_INDEX_TEMPLATE = b',"index":%s}'
-#: Values of a row: length, dubins length, parameters, then per segment s0, length, k0, k1 (and c
-#: for a transition), per turn angle and peak, the five checks, the solve time, (the samples,) index.
-_HEAD_VALUES = 3
+#: Values of a row, as laid out before the +0.0 ones are dropped: length, dubins length, then per
+#: segment s0, length, curvature_start, curvature_end, per turn angle and peak, the five checks,
+#: the solve time and the index (a float: the template's "%.Ns" writes its N digits before ".0").
+_HEAD_VALUES = 2
+_SEG_VALUES = 4
 _TAIL_VALUES = 7
+#: orjson writes an integral float below 1e16 as its digits and ".0" (1e16 as "1e16").
+_MAX_INDEX = 10**15
+_POW10 = 10 ** np.arange(1, 16, dtype=np.int64)
 #: With samples: a row's samples (its seven arrays) and guidance (speed, duration, the four arrays
 #: at the samples, three cost terms, duration again), between units and index.
 _SAMPLE_TEMPLATE = (
@@ -95,23 +105,39 @@ _SAMPLE_TEMPLATE = (
 _TRANSITION = SEGMENT_KINDS.index("transition")
 
 
-def _template(word: str, dubins_word: str, kinds: list, turns: list, within: bool, tail: bytes) -> bytes:
-    """The format string of one result (a comma first): its word, segment kinds and turns
-    (direction, kind) and within_limits as text, a ``%s`` for each number."""
+def _template(
+    word: str, dubins_word: str, params: bytes, c: bytes, segs: list, turns: list, within: bool, tail: bytes
+) -> bytes:
+    """The format string of one result (a comma first): its word, parameters object, segment kinds
+    (with c, the parameters' c, after a transition's curvatures), the segments' +0.0 values
+    (``segs``: (kind, bits of s0, curvature_start, curvature_end that are +0.0)), turns
+    (direction, kind) and within_limits as text, a ``%s`` for each other number."""
+
+    def value(zero: int) -> bytes:
+        return _ZERO if zero else b"%s"
+
     head = (
         b',{"word":'
-        + orjson.dumps(word)
+        + orjson.dumps(word).replace(b"%", b"%%")
         + b',"length":%s,"dubins":{"word":'
-        + orjson.dumps(dubins_word)
-        + b',"length":%s,"waypoint_headings":[]},"parameters":%s,"segments":['
+        + orjson.dumps(dubins_word).replace(b"%", b"%%")
+        + b',"length":%s,"waypoint_headings":[]},"parameters":'
+        + params
+        + b',"segments":['
     )
-    segs = b",".join(
+    seg = b",".join(
         b'{"kind":"'
         + SEGMENT_KINDS[k].encode()
-        + b'","s0":%s'
-        + _SEG_LABELS
-        + (b"%s}" if k == _TRANSITION else b"null}")
-        for k in kinds
+        + b'","s0":'
+        + value(z & 1)
+        + b',"length":%s,"curvature_start":'
+        + value(z & 2)
+        + b',"curvature_end":'
+        + value(z & 4)
+        + b',"c":'
+        + (c if k == _TRANSITION else b"null")
+        + b"}"
+        for k, z in segs
     )
     trn = b",".join(
         b'{"direction":"'
@@ -122,7 +148,7 @@ def _template(word: str, dubins_word: str, kinds: list, turns: list, within: boo
         for left, k in turns
     )
     return (
-        head + segs + b'],"turns":[' + trn + _CHECKS_TEMPLATE + (b"true" if within else b"false") + _AFTER_CHECKS + tail
+        head + seg + b'],"turns":[' + trn + _CHECKS_TEMPLATE + (b"true" if within else b"false") + _AFTER_CHECKS + tail
     )
 
 
@@ -190,33 +216,27 @@ def list_text(p: Planned, n: int, errors: dict, units: bytes, with_samples: bool
     :class:`service.batch_planned.Planned` whose arrays were checked finite) and the per-item
     ``errors`` (index -> error object) of a batch of ``n`` items; ``units`` is the units object's text.
 
-    The answer is one format string (each row's template, chosen by its shape: word, Dubins word,
-    segment kinds, turns and within_limits; an error's ``%s``) applied to one tuple of the text of
-    every number (bytes ``%``: one C call)."""
+    The answer is one format string (each row's template, chosen by its shape; each error's text)
+    applied to one tuple of the text of every number (bytes ``%``: one C call)."""
     m = int(p.index.size)
-    values = np.empty(0, dtype=object)
+    values: list = []
     templates = np.empty(m, dtype=object)
     samples = None
     if m:
         values, samples = _fill(templates, p, units, with_samples)
-    first_is_error = bool(errors) and (not m or min(errors) < int(p.index[0]))
     if errors:
         at = sorted(errors)
         k = np.searchsorted(p.index, np.array(at, dtype=np.int64)) if m else np.zeros(len(at), dtype=np.int64)
-        where = _row_starts(p)[k]
-        values = np.insert(values, where, _objects([b"," + orjson.dumps(errors[i], option=_NUMPY) for i in at]))
-        templates = np.insert(templates, k, b"%s")
-    out = values.tolist()
-    if first_is_error:
-        out[0] = out[0][1:]  # no comma before the first result
-    elif m:
-        templates[0] = templates[0][1:]
+        texts = [b"," + orjson.dumps(errors[i], option=_NUMPY).replace(b"%", b"%%") for i in at]
+        templates = np.insert(templates, k, _objects(texts))
+    if templates.size:
+        templates[0] = templates[0][1:]  # no comma before the first result
     fmt = b"".join(templates.tolist())
     head = b'{"results":['
     end = b'],"count":' + str(n).encode() + b',"errors":' + str(len(errors)).encode() + b"}"
     if samples is None:
-        return head + fmt % tuple(out) + end
-    return b"".join(_with_samples(fmt % tuple(out), samples, head, end))
+        return head + fmt % tuple(values) + end
+    return b"".join(_with_samples(fmt % tuple(values), samples, head, end))
 
 
 def _with_samples(text: bytes, samples: list, head: bytes, end: bytes) -> list:
@@ -237,55 +257,89 @@ def _with_samples(text: bytes, samples: list, head: bytes, end: bytes) -> list:
     return [head, *chain.from_iterable(zip(*columns)), parts[-1], end]
 
 
-def _counts(p: Planned) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _shapes(codes: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(first, inverse) of the distinct rows of the non-negative int64 ``codes`` (one column per
+    part of the shape): the columns combined into one integer while the product fits int64 (else
+    both first numbered by np.unique), ``first`` the first row of each."""
+    acc = codes[0]
+    for code in codes[1:]:
+        if (int(acc.max()) + 1) * (int(code.max()) + 1) >= 2**62:
+            acc = np.unique(acc, return_inverse=True)[1].ravel()
+            code = np.unique(code, return_inverse=True)[1].ravel()
+        acc = acc * (int(code.max()) + 1) + code
+    _, first, which = np.unique(acc, return_index=True, return_inverse=True)
+    return first, which.ravel()
+
+
+def _digit_code(rows: np.ndarray, rank: np.ndarray, digit: np.ndarray, m: int, base: int) -> list[np.ndarray]:
+    """Each row's digits (``digit`` at place ``rank`` of row ``rows``, 0 elsewhere) as int64 codes:
+    one per group of places whose number fits int64."""
+    places = int(rank.max()) + 1 if rank.size else 1
+    per = 1
+    while base ** (per + 1) < 2**62:
+        per += 1
+    codes = []
+    for lo in range(0, places, per):
+        sel = (rank >= lo) & (rank < lo + per)
+        code = np.zeros(m, dtype=np.int64)
+        np.add.at(code, rows[sel], digit[sel] * base ** (rank[sel] - lo))
+        codes.append(code)
+    return codes
+
+
+def _offsets(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(offsets, row of each entry, its rank in its row) of rows of ``counts`` entries."""
+    off = np.zeros(counts.size + 1, dtype=np.int64)
+    np.cumsum(counts, out=off[1:])
+    row = np.repeat(np.arange(counts.size), counts)
+    return off, row, np.arange(row.size) - off[:-1][row]
+
+
+def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -> tuple[list, list | None]:
+    """The text of the numbers of the rows of ``p``, in order, and (``with_samples``) the columns
+    of the text values of their samples objects (_SAMPLE_TEMPLATE's, one list per value, a row
+    each); each row's template into ``templates`` (a NUL where its samples go).
+
+    Every number of the rows is laid out in its place in one float64 array (the index as a float:
+    its template writes the digits before its ".0"), a segment's s0 and curvatures that are +0.0
+    are left out (their template holds "0.0"), the parameters object and c are in the template,
+    and the rest is written by one orjson call and cut at its commas: no object per value but the
+    ``bytes`` of its text."""
+    m = p.index.size
     sm, tm = p.seg_mask, p.turn_mask
     kind = p.seg_kind[sm].astype(np.int64)
     ns = sm.sum(axis=1).astype(np.int64)
-    seg_row = np.repeat(np.arange(ns.size), ns)
-    nc = np.bincount(seg_row, weights=kind == _TRANSITION, minlength=ns.size).astype(np.int64)
-    return kind, ns, seg_row, nc, tm.sum(axis=1).astype(np.int64)
-
-
-def _row_starts(p: Planned) -> np.ndarray:
-    """The index of each row's first value (and the total after the last)."""
-    _, ns, _, nc, nt = _counts(p)
-    size = _HEAD_VALUES + 4 * ns + nc + 2 * nt + _TAIL_VALUES
-    base = np.zeros(ns.size + 1, dtype=np.int64)
-    np.cumsum(size, out=base[1:])
-    return base
-
-
-def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -> tuple[np.ndarray, list | None]:
-    """The text values of the rows of ``p``, in order, and (``with_samples``) the columns of the
-    text values of their samples objects (_SAMPLE_TEMPLATE's, one list per value, a row each);
-    each row's template into ``templates`` (a NUL where its samples go)."""
-    m = p.index.size
-    sm, tm = p.seg_mask, p.turn_mask
-    kind, ns, seg_row, nc, nt = _counts(p)
-    base = _row_starts(p)
+    nt = tm.sum(axis=1).astype(np.int64)
+    seg_off, seg_row, rank = _offsets(ns)
+    turn_off, turn_row, trank = _offsets(nt)
+    s0, sl, k0, k1 = p.seg_s0[sm], p.seg_length[sm], p.seg_k0[sm], p.seg_k1[sm]
+    z_s0, z_k0, z_k1 = (np.ascontiguousarray(a).view(np.uint64) == 0 for a in (s0, k0, k1))
+    zbits = z_s0.astype(np.int64) + 2 * z_k0 + 4 * z_k1
+    # the values in their places (head, segments, turns, tail), then the +0.0 ones dropped
+    base = np.zeros(m + 1, dtype=np.int64)
+    np.cumsum(_HEAD_VALUES + _SEG_VALUES * ns + 2 * nt + _TAIL_VALUES, out=base[1:])
     b = base[:-1]
-    values = np.empty(int(base[-1]), dtype=object)
-    row_f = [p.length, p.dubins_length, *(p.checks[key] for key in _CHECK_KEYS), p.solve_ms]
-    seg_f = [p.seg_s0[sm], p.seg_length[sm], p.seg_k0[sm], p.seg_k1[sm]]
-    turn_f = [p.turn_angle[tm], p.turn_peak[tm]]
-    texts = _texts(row_f + seg_f + turn_f)
-    L, DL, E0, E1, E2, E3, E4, MS = texts[:8]
-    S0, SL, K0, K1 = texts[8:12]
-    TA, TP = texts[12:14]
-    # each row's shape as one integer: words, within_limits, segment kinds and turns as digits
-    seg_off = np.zeros(m + 1, dtype=np.int64)
-    np.cumsum(ns, out=seg_off[1:])
-    rank = np.arange(seg_row.size) - seg_off[:-1][seg_row]
-    turn_row = np.repeat(np.arange(m), nt)
-    turn_off = np.zeros(m + 1, dtype=np.int64)
-    np.cumsum(nt, out=turn_off[1:])
-    trank = np.arange(turn_row.size) - turn_off[:-1][turn_row]
+    flat = np.empty(int(base[-1]))
+    keep = np.ones(flat.size, dtype=bool)
+    flat[b] = p.length
+    flat[b + 1] = p.dubins_length
+    sb = b[seg_row] + _HEAD_VALUES + _SEG_VALUES * rank
+    flat[sb], flat[sb + 1], flat[sb + 2], flat[sb + 3] = s0, sl, k0, k1
+    keep[sb], keep[sb + 2], keep[sb + 3] = ~z_s0, ~z_k0, ~z_k1
+    tb = b[turn_row] + _HEAD_VALUES + _SEG_VALUES * ns[turn_row] + 2 * trank
+    flat[tb], flat[tb + 1] = p.turn_angle[tm], p.turn_peak[tm]
+    eb = b + _HEAD_VALUES + _SEG_VALUES * ns + 2 * nt
+    for j, key in enumerate(_CHECK_KEYS):
+        flat[eb + j] = p.checks[key]
+    flat[eb + 5] = p.solve_ms
+    index = np.ascontiguousarray(p.index, dtype=np.int64)
+    assert int(index.max()) < _MAX_INDEX, "an index orjson writes as digits and .0"
+    flat[eb + 6] = index
+    values = orjson.dumps(flat[keep], option=_NUMPY)[1:-1].split(b",")
+    # each row's shape: its segments (kinds, +0.0 values), turns, within_limits, words,
+    # parameters and the digits of its index
     left = p.turn_left[tm].astype(np.int64)
     tkind = p.turn_kind[tm].astype(np.int64)
-    seg_code = np.zeros(m, dtype=np.int64)
-    np.add.at(seg_code, seg_row, (kind + 1) * _SEG_BASE**rank)
-    turn_code = np.zeros(m, dtype=np.int64)
-    np.add.at(turn_code, turn_row, (1 + 2 * left + tkind) * _TURN_BASE**trank)
     words = sorted(set(p.word))
     dwords = sorted(set(p.dubins_word))
     word_id = {w: j for j, w in enumerate(words)}
@@ -293,24 +347,17 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
     wid = np.fromiter(map(word_id.__getitem__, p.word), dtype=np.int64, count=m)
     did = np.fromiter(map(dword_id.__getitem__, p.dubins_word), dtype=np.int64, count=m)
     within = np.asarray(p.checks["within_limits"], dtype=bool).astype(np.int64)
-    code = (((seg_code * _TURN_BASE**3 + turn_code) * 2 + within) * len(dwords) + did) * len(words) + wid
-    shapes, first, which = np.unique(code, return_index=True, return_inverse=True)
-    tail = units.replace(b"%", b"%%") + (b"\0" if with_samples else b"") + _INDEX_TEMPLATE
-    rows = []
-    for r in first.tolist():
-        segs = kind[seg_off[r] : seg_off[r + 1]].tolist()
-        turns = list(zip(left[turn_off[r] : turn_off[r + 1]].tolist(), tkind[turn_off[r] : turn_off[r + 1]].tolist()))
-        rows.append(_template(p.word[r], p.dubins_word[r], segs, turns, bool(within[r]), tail))
-    templates[:] = _objects(rows)[which.ravel()]
-    # the values: head
-    values[b] = _objects(L)
-    values[b + 1] = _objects(DL)
     first_params = p.params[0]
     if (p.params == first_params).all():
-        uniq, inverse = first_params[None, :], np.zeros(m, dtype=np.int64)
+        uniq, pid = first_params[None, :], np.zeros(m, dtype=np.int64)
     else:
-        uniq, inverse = np.unique(p.params, axis=0, return_inverse=True)
-        inverse = inverse.ravel()
+        uniq, pid = np.unique(p.params, axis=0, return_inverse=True)
+        pid = pid.ravel()
+    digits = 1 + np.searchsorted(_POW10, index, side="right")
+    rest = ((within * len(dwords) + did) * len(words) + wid) * uniq.shape[0] + pid
+    codes = _digit_code(seg_row, rank, 1 + kind + 3 * zbits, m, _SEG_BASE)
+    codes += _digit_code(turn_row, trank, 1 + 2 * left + tkind, m, _TURN_BASE)
+    first, which = _shapes([*codes, rest * 16 + digits])
     params = [
         orjson.dumps(
             {
@@ -323,29 +370,16 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
         )
         for r in uniq
     ]
-    values[b + 2] = _objects(params)[inverse]
-    # segments: s0, length, k0, k1, and the row's c after a transition's
-    tr = (kind == _TRANSITION).astype(np.int64)
-    before = np.cumsum(4 + tr) - (4 + tr)  # values of the segments before, in the row
-    sb = b[seg_row] + _HEAD_VALUES + before - (before[seg_off[:-1][seg_row]] if seg_row.size else 0)
-    values[sb] = _objects(S0)
-    values[sb + 1] = _objects(SL)
-    values[sb + 2] = _objects(K0)
-    values[sb + 3] = _objects(K1)
-    c_text = _objects(orjson.dumps(np.ascontiguousarray(uniq[:, 0]), option=_NUMPY)[1:-1].split(b","))
-    t = np.nonzero(tr)[0]
-    values[sb[t] + 4] = c_text[inverse[seg_row[t]]]
-    # turns: angle, peak
-    tb0 = b + _HEAD_VALUES + 4 * ns + nc
-    tb = tb0[turn_row] + 2 * trank
-    values[tb] = _objects(TA)
-    values[tb + 1] = _objects(TP)
-    # tail: the checks, the solve time, the samples, the index
-    eb = tb0 + 2 * nt
-    for j, col in enumerate((E0, E1, E2, E3, E4, MS)):
-        values[eb + j] = _objects(col)
-    eb = eb + 6
-    values[eb] = _objects(orjson.dumps(np.ascontiguousarray(p.index, dtype=np.int64), option=_NUMPY)[1:-1].split(b","))
+    c_text = orjson.dumps(np.ascontiguousarray(uniq[:, 0]), option=_NUMPY)[1:-1].split(b",")
+    tail = units.replace(b"%", b"%%") + (b"\0" if with_samples else b"")
+    rows = []
+    for r in first.tolist():
+        segs = list(zip(kind[seg_off[r] : seg_off[r + 1]].tolist(), zbits[seg_off[r] : seg_off[r + 1]].tolist()))
+        turns = list(zip(left[turn_off[r] : turn_off[r + 1]].tolist(), tkind[turn_off[r] : turn_off[r + 1]].tolist()))
+        q = int(pid[r])
+        end = tail + b',"index":%.' + str(int(digits[r])).encode() + b"s}"
+        rows.append(_template(p.word[r], p.dubins_word[r], params[q], c_text[q], segs, turns, bool(within[r]), end))
+    templates[:] = _objects(rows)[which]
     if not with_samples:
         return values, None
     off = p.sample_offsets

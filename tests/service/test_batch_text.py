@@ -98,3 +98,148 @@ def test_the_guidance_is_each_items_own_at_every_speed(client, fmt, speeds):
         assert _close([v * v * k for k in samples["curvature"]], got["lateral_accel"])
         if v != 1.0:
             assert got["t"] != samples["s"]
+
+
+# ------------------------------------------------------------------ list_text against a reference
+
+
+def _planned(items: list[dict], with_samples: bool):
+    """The Planned rows of ``items`` (all valid, of the decoder's common form) as the route plans them."""
+    from smoothpath.core.geometry.table_cache import PoseTableCache
+    from smoothpath.service.batch_decode import decode_batch
+    from smoothpath.service.limits import Budget
+    from smoothpath.service.routes.batch import _plan_items
+
+    decoded = decode_batch(orjson.dumps({"items": items, "samples": with_samples}))
+    assert decoded is not None
+    _, rows = decoded
+    planned, answers, errors = _plan_items(
+        rows, rows.columns, PoseTableCache(), Budget(100.0, route="/plan/batch"), with_samples, 100_000
+    )
+    assert planned is not None and not answers and not errors
+    return planned
+
+
+def _reference(p, n: int, errors: dict, with_samples: bool) -> bytes:
+    """The list answer of ``p`` written the slow way: a dict per result, orjson once."""
+    from smoothpath.core.batch_answer import SEGMENT_KINDS, TURN_KINDS
+    from smoothpath.service.batch_writer import UNITS
+
+    results: dict[int, dict] = dict(errors)
+    for r, index in enumerate(p.index.tolist()):
+        c, tl, k, rate, accel = (float(v) for v in p.params[r])
+        segments = [
+            {
+                "kind": SEGMENT_KINDS[int(p.seg_kind[r, j])],
+                "s0": float(p.seg_s0[r, j]),
+                "length": float(p.seg_length[r, j]),
+                "curvature_start": float(p.seg_k0[r, j]),
+                "curvature_end": float(p.seg_k1[r, j]),
+                "c": c if SEGMENT_KINDS[int(p.seg_kind[r, j])] == "transition" else None,
+            }
+            for j in np.nonzero(p.seg_mask[r])[0].tolist()
+        ]
+        turns = [
+            {
+                "direction": "L" if p.turn_left[r, j] else "R",
+                "angle": float(p.turn_angle[r, j]),
+                "kind": TURN_KINDS[int(p.turn_kind[r, j])],
+                "peak_curvature": float(p.turn_peak[r, j]),
+            }
+            for j in np.nonzero(p.turn_mask[r])[0].tolist()
+        ]
+        checks = {
+            key: float(p.checks[key][r])
+            for key in (
+                "end_position_error",
+                "end_heading_error",
+                "max_abs_curvature",
+                "max_abs_curvature_rate",
+                "max_abs_curvature_accel",
+            )
+        }
+        res = {
+            "word": p.word[r],
+            "length": float(p.length[r]),
+            "dubins": {"word": p.dubins_word[r], "length": float(p.dubins_length[r]), "waypoint_headings": []},
+            "parameters": {
+                "c": c,
+                "transition_length": tl,
+                "max_curvature": k,
+                "max_curvature_rate": rate,
+                "max_curvature_accel": accel,
+            },
+            "segments": segments,
+            "turns": turns,
+            "waypoint_s": [],
+            "checks": {
+                **checks,
+                "within_limits": bool(p.checks["within_limits"][r]),
+                "waypoint_errors": [],
+                "min_clearance": None,
+                "min_clearance_s": None,
+            },
+            "avoidance": None,
+            "solve_time_ms": float(p.solve_ms[r]),
+            "units": UNITS,
+        }
+        if with_samples:
+            a, b = int(p.sample_offsets[r]), int(p.sample_offsets[r + 1])
+            g = p.guidance
+            res["samples"] = {key: p.samples[key][a:b].tolist() for key in p.samples}
+            res["guidance"] = {
+                "speed": float(g["speed"][r]),
+                "duration": float(g["duration"][r]),
+                **{key: g[key][a:b].tolist() for key in ("t", "turn_rate", "lateral_accel", "lateral_jerk")},
+                "cost": {
+                    "lateral_accel_squared": float(g["cost_lateral_accel_squared"][r]),
+                    "lateral_jerk_squared": float(g["cost_lateral_jerk_squared"][r]),
+                    "turn_rate_squared": float(g["cost_turn_rate_squared"][r]),
+                    "duration": float(g["duration"][r]),
+                },
+            }
+        res["index"] = index
+        results[index] = res
+    return orjson.dumps({"results": [results[i] for i in sorted(results)], "count": n, "errors": len(errors)})
+
+
+@pytest.mark.parametrize("with_samples", [False, True])
+def test_the_list_text_is_the_reference_writers_to_the_byte(with_samples):
+    """list_text leaves the +0.0 values, c and the parameters to the templates and writes each
+    index as the digits of a float: its text must be, byte for byte, what a dict per result gives,
+    with a -0.0 where a template would write "0.0", indices of 1 to 6 digits, two tunings, words
+    restricted, and errors (one with "%" and one with a NUL in its text) before, between and after."""
+    from smoothpath.core.batch_answer import SEGMENT_KINDS
+    from smoothpath.service.batch_text import list_text
+    from smoothpath.service.batch_writer import _UNITS
+
+    other = {"max_curvature": 0.5, "max_curvature_rate": 2.0}
+    items = _items(40, seed=5) + [dict(item, limits=other) for item in _items(15, seed=6)]
+    items += [dict(FIG13, goal=FIG13["start"]), dict(FIG13, words=["LSL", "RSR"]), dict(FIG13, words=["RSL"])]
+    p = _planned([dict(item, sampling={"count": 5}) for item in items], with_samples)
+    m = p.index.size
+    # item indices of 1 to 6 digits, across each power of ten, with room for errors between them
+    p.index = np.array(
+        [0, 2, 9, 10, 11, 98, 99, 100, 101, 998, 999, 1000, 1001, 9999, 10000, 99998, 99999, 100000]
+        + list(range(100002, 100002 + 2 * (m - 18), 2)),
+        dtype=np.int64,
+    )
+    # -0.0 where the rows have +0.0 (the templates' "0.0" is only for +0.0)
+    zero = (p.seg_k0.view(np.uint64) == 0) & p.seg_mask
+    rows, cols = np.nonzero(zero)
+    p.seg_k0[rows[::7], cols[::7]] = -0.0
+    p.seg_s0[3, 0] = -0.0
+    line = np.argwhere(p.seg_mask & (p.seg_kind == SEGMENT_KINDS.index("line")) & (p.seg_k1.view(np.uint64) == 0))
+    p.seg_k1[line[0][0], line[0][1]] = -0.0
+    n = int(p.index[-1]) + 2
+    errors = {
+        1: {"index": 1, "code": "invalid_input", "message": "100% wrong: %s %d %(x)s", "field": "words"},
+        12: {"index": 12, "code": "invalid_input", "message": "a NUL \u0000 here", "field": None},
+        n - 1: {"index": n - 1, "code": "limit_exceeded", "message": "last", "field": "sampling"},
+    }
+    got = list_text(p, n, errors, _UNITS, with_samples)
+    assert got == _reference(p, n, errors, with_samples)
+    assert b'"curvature_start":-0.0' in got and b'"s0":-0.0' in got and b'"curvature_end":-0.0' in got
+    assert b'"index":100000}' in got and b'"index":9,' not in got  # no ".0" after an index
+    # errors alone, and rows alone
+    assert list_text(p, n, {}, _UNITS, with_samples) == _reference(p, n, {}, with_samples)
