@@ -14,8 +14,9 @@ answer is assembled from pieces of text instead:
   chosen per value of a categorical field (the word, the segment kinds and the turns'
   direction and kind, ``within_limits``, each distinct ``parameters`` object and so its
   ``c``, the index's number of digits), and the segments' s0, curvature_start and
-  curvature_end that are +0.0 (the bits 0: a line's curvatures, a rise's start, a
-  path's first s0) written in as "0.0" rather than as values;
+  curvature_end and the turns' peaks that have the bits of +0.0 or of plus or minus the
+  row's max_curvature (a line's curvatures, a rise's start, a path's first s0, an arc's
+  curvatures, a large turn's peak) written in as that text rather than as values;
 * the samples and guidance (``samples: true``): one orjson call per flat array;
   row ``r``'s array text is the slice of that text between the commas that bound
   its values, found with one comparison over the bytes (no number is parsed or
@@ -65,13 +66,16 @@ _GUIDANCE_ROW = (
     "cost_turn_rate_squared",
 )
 
-#: A row's template is chosen by its shape, one integer: each segment one digit (1 + its kind's
-#: index in SEGMENT_KINDS + 3 * which of s0, curvature_start, curvature_end are +0.0, as bits;
-#: 0: none), then each turn one digit (1 + 2 * left + its index in TURN_KINDS), within_limits,
-#: the Dubins word and the word; then with its parameters object and its index's digit count.
-_SEG_BASE, _TURN_BASE = 25, 5
-_MAX_TURNS = 3
-#: The text of a +0.0 (the bits 0), written into the templates instead of a value.
+#: A value the template writes itself, by its class: 0 a value of its own, 1 +0.0, 2 the row's
+#: max_curvature, 3 minus it (the same bits: a line's curvatures, a rise's start, an arc's).
+_CLASSES = 4
+#: A row's template is chosen by its shape, integers: each segment one digit (1 + its kind's
+#: index in SEGMENT_KINDS + 3 * the classes of its s0, curvature_start and curvature_end in base
+#: 4; 0: none), each turn one digit (1 + 2 * left + its index in TURN_KINDS + 4 * its peak's
+#: class), then within_limits, the Dubins word, the word, its parameters object and its index's
+#: number of digits.
+_SEG_BASE, _TURN_BASE = 1 + 3 * _CLASSES**3, 4 * _CLASSES + 1
+#: The text of +0.0 (the bits 0).
 _ZERO = b"0.0"
 _CHECKS_TEMPLATE = (
     b'],"waypoint_s":[],"checks":{"end_position_error":%s,"end_heading_error":%s,'
@@ -106,15 +110,25 @@ _TRANSITION = SEGMENT_KINDS.index("transition")
 
 
 def _template(
-    word: str, dubins_word: str, params: bytes, c: bytes, segs: list, turns: list, within: bool, tail: bytes
+    word: str,
+    dubins_word: str,
+    params: bytes,
+    constants: tuple[bytes, bytes, bytes],
+    segs: list,
+    turns: list,
+    within: bool,
+    tail: bytes,
 ) -> bytes:
     """The format string of one result (a comma first): its word, parameters object, segment kinds
-    (with c, the parameters' c, after a transition's curvatures), the segments' +0.0 values
-    (``segs``: (kind, bits of s0, curvature_start, curvature_end that are +0.0)), turns
-    (direction, kind) and within_limits as text, a ``%s`` for each other number."""
+    (``segs``: (kind, classes of s0, curvature_start, curvature_end)), turns (``turns``: (left,
+    kind, class of the peak)) and within_limits as text; a value of class 1-3 as the text of
+    +0.0, max_curvature or minus it, ``constants[1:]``; c (``constants[0]``, the parameters')
+    after a transition's curvatures; a ``%s`` for each other number."""
+    c = constants[0]
+    text = (b"%s", _ZERO, *constants[1:])
 
-    def value(zero: int) -> bytes:
-        return _ZERO if zero else b"%s"
+    def value(cls: int) -> bytes:
+        return text[cls]
 
     head = (
         b',{"word":'
@@ -129,11 +143,11 @@ def _template(
         b'{"kind":"'
         + SEGMENT_KINDS[k].encode()
         + b'","s0":'
-        + value(z & 1)
+        + value(z % _CLASSES)
         + b',"length":%s,"curvature_start":'
-        + value(z & 2)
+        + value(z // _CLASSES % _CLASSES)
         + b',"curvature_end":'
-        + value(z & 4)
+        + value(z // _CLASSES**2)
         + b',"c":'
         + (c if k == _TRANSITION else b"null")
         + b"}"
@@ -144,8 +158,10 @@ def _template(
         + (b"L" if left else b"R")
         + b'","angle":%s,"kind":"'
         + TURN_KINDS[k].encode()
-        + b'","peak_curvature":%s}'
-        for left, k in turns
+        + b'","peak_curvature":'
+        + value(z)
+        + b"}"
+        for left, k, z in turns
     )
     return (
         head + seg + b'],"turns":[' + trn + _CHECKS_TEMPLATE + (b"true" if within else b"false") + _AFTER_CHECKS + tail
@@ -287,6 +303,16 @@ def _digit_code(rows: np.ndarray, rank: np.ndarray, digit: np.ndarray, m: int, b
     return codes
 
 
+def _classes(values: np.ndarray, kmax: np.ndarray) -> np.ndarray:
+    """The class (``_CLASSES``) of each of ``values`` (float64) whose row has max_curvature
+    ``kmax``, by its bits: 1 +0.0, 2 kmax, 3 -kmax, else 0 (a -0.0 is 0: its text is "-0.0")."""
+    bits = np.ascontiguousarray(values).view(np.uint64)
+    cls = np.where(bits == 0, 1, 0)
+    cls[bits == kmax.view(np.uint64)] = 2
+    cls[bits == (-kmax).view(np.uint64)] = 3
+    return cls
+
+
 def _offsets(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(offsets, row of each entry, its rank in its row) of rows of ``counts`` entries."""
     off = np.zeros(counts.size + 1, dtype=np.int64)
@@ -301,9 +327,10 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
     each); each row's template into ``templates`` (a NUL where its samples go).
 
     Every number of the rows is laid out in its place in one float64 array (the index as a float:
-    its template writes the digits before its ".0"), a segment's s0 and curvatures that are +0.0
-    are left out (their template holds "0.0"), the parameters object and c are in the template,
-    and the rest is written by one orjson call and cut at its commas: no object per value but the
+    its template writes the digits before its ".0"); a segment's s0 and curvatures and a turn's
+    peak that have the bits of +0.0 or of plus or minus the row's max_curvature are left out
+    (their template holds that text), the parameters object and c are in the template, and the
+    rest is written by one orjson call and cut at its commas: no object per value but the
     ``bytes`` of its text."""
     m = p.index.size
     sm, tm = p.seg_mask, p.turn_mask
@@ -312,10 +339,19 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
     nt = tm.sum(axis=1).astype(np.int64)
     seg_off, seg_row, rank = _offsets(ns)
     turn_off, turn_row, trank = _offsets(nt)
+    first_params = p.params[0]
+    if (p.params == first_params).all():
+        uniq, pid = first_params[None, :], np.zeros(m, dtype=np.int64)
+    else:
+        uniq, pid = np.unique(p.params, axis=0, return_inverse=True)
+        pid = pid.ravel()
+    kmax = np.ascontiguousarray(p.params[:, 2])
     s0, sl, k0, k1 = p.seg_s0[sm], p.seg_length[sm], p.seg_k0[sm], p.seg_k1[sm]
-    z_s0, z_k0, z_k1 = (np.ascontiguousarray(a).view(np.uint64) == 0 for a in (s0, k0, k1))
-    zbits = z_s0.astype(np.int64) + 2 * z_k0 + 4 * z_k1
-    # the values in their places (head, segments, turns, tail), then the +0.0 ones dropped
+    peak = p.turn_peak[tm]
+    c_s0, c_k0, c_k1 = (_classes(a, kmax[seg_row]) for a in (s0, k0, k1))
+    c_peak = _classes(peak, kmax[turn_row])
+    seg_class = c_s0 + _CLASSES * c_k0 + _CLASSES**2 * c_k1
+    # the values in their places (head, segments, turns, tail), then the templates' ones dropped
     base = np.zeros(m + 1, dtype=np.int64)
     np.cumsum(_HEAD_VALUES + _SEG_VALUES * ns + 2 * nt + _TAIL_VALUES, out=base[1:])
     b = base[:-1]
@@ -325,9 +361,10 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
     flat[b + 1] = p.dubins_length
     sb = b[seg_row] + _HEAD_VALUES + _SEG_VALUES * rank
     flat[sb], flat[sb + 1], flat[sb + 2], flat[sb + 3] = s0, sl, k0, k1
-    keep[sb], keep[sb + 2], keep[sb + 3] = ~z_s0, ~z_k0, ~z_k1
+    keep[sb], keep[sb + 2], keep[sb + 3] = c_s0 == 0, c_k0 == 0, c_k1 == 0
     tb = b[turn_row] + _HEAD_VALUES + _SEG_VALUES * ns[turn_row] + 2 * trank
-    flat[tb], flat[tb + 1] = p.turn_angle[tm], p.turn_peak[tm]
+    flat[tb], flat[tb + 1] = p.turn_angle[tm], peak
+    keep[tb + 1] = c_peak == 0
     eb = b + _HEAD_VALUES + _SEG_VALUES * ns + 2 * nt
     for j, key in enumerate(_CHECK_KEYS):
         flat[eb + j] = p.checks[key]
@@ -336,7 +373,7 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
     assert int(index.max()) < _MAX_INDEX, "an index orjson writes as digits and .0"
     flat[eb + 6] = index
     values = orjson.dumps(flat[keep], option=_NUMPY)[1:-1].split(b",")
-    # each row's shape: its segments (kinds, +0.0 values), turns, within_limits, words,
+    # each row's shape: its segments (kinds, value classes), turns, within_limits, words,
     # parameters and the digits of its index
     left = p.turn_left[tm].astype(np.int64)
     tkind = p.turn_kind[tm].astype(np.int64)
@@ -347,16 +384,10 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
     wid = np.fromiter(map(word_id.__getitem__, p.word), dtype=np.int64, count=m)
     did = np.fromiter(map(dword_id.__getitem__, p.dubins_word), dtype=np.int64, count=m)
     within = np.asarray(p.checks["within_limits"], dtype=bool).astype(np.int64)
-    first_params = p.params[0]
-    if (p.params == first_params).all():
-        uniq, pid = first_params[None, :], np.zeros(m, dtype=np.int64)
-    else:
-        uniq, pid = np.unique(p.params, axis=0, return_inverse=True)
-        pid = pid.ravel()
     digits = 1 + np.searchsorted(_POW10, index, side="right")
     rest = ((within * len(dwords) + did) * len(words) + wid) * uniq.shape[0] + pid
-    codes = _digit_code(seg_row, rank, 1 + kind + 3 * zbits, m, _SEG_BASE)
-    codes += _digit_code(turn_row, trank, 1 + 2 * left + tkind, m, _TURN_BASE)
+    codes = _digit_code(seg_row, rank, 1 + kind + 3 * seg_class, m, _SEG_BASE)
+    codes += _digit_code(turn_row, trank, 1 + 2 * left + tkind + 4 * c_peak, m, _TURN_BASE)
     first, which = _shapes([*codes, rest * 16 + digits])
     params = [
         orjson.dumps(
@@ -370,15 +401,23 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
         )
         for r in uniq
     ]
-    c_text = orjson.dumps(np.ascontiguousarray(uniq[:, 0]), option=_NUMPY)[1:-1].split(b",")
+    constants = list(
+        zip(
+            *(
+                orjson.dumps(np.ascontiguousarray(col), option=_NUMPY)[1:-1].split(b",")
+                for col in (uniq[:, 0], uniq[:, 2], -uniq[:, 2])
+            )
+        )
+    )
     tail = units.replace(b"%", b"%%") + (b"\0" if with_samples else b"")
     rows = []
     for r in first.tolist():
-        segs = list(zip(kind[seg_off[r] : seg_off[r + 1]].tolist(), zbits[seg_off[r] : seg_off[r + 1]].tolist()))
-        turns = list(zip(left[turn_off[r] : turn_off[r + 1]].tolist(), tkind[turn_off[r] : turn_off[r + 1]].tolist()))
+        sr, tr = slice(seg_off[r], seg_off[r + 1]), slice(turn_off[r], turn_off[r + 1])
+        segs = list(zip(kind[sr].tolist(), seg_class[sr].tolist()))
+        turns = list(zip(left[tr].tolist(), tkind[tr].tolist(), c_peak[tr].tolist()))
         q = int(pid[r])
         end = tail + b',"index":%.' + str(int(digits[r])).encode() + b"s}"
-        rows.append(_template(p.word[r], p.dubins_word[r], params[q], c_text[q], segs, turns, bool(within[r]), end))
+        rows.append(_template(p.word[r], p.dubins_word[r], params[q], constants[q], segs, turns, bool(within[r]), end))
     templates[:] = _objects(rows)[which]
     if not with_samples:
         return values, None

@@ -205,10 +205,11 @@ def _reference(p, n: int, errors: dict, with_samples: bool) -> bytes:
 
 @pytest.mark.parametrize("with_samples", [False, True])
 def test_the_list_text_is_the_reference_writers_to_the_byte(with_samples):
-    """list_text leaves the +0.0 values, c and the parameters to the templates and writes each
-    index as the digits of a float: its text must be, byte for byte, what a dict per result gives,
-    with a -0.0 where a template would write "0.0", indices of 1 to 6 digits, two tunings, words
-    restricted, and errors (one with "%" and one with a NUL in its text) before, between and after."""
+    """list_text leaves the values of +0.0 and plus or minus max_curvature, c and the parameters to
+    the templates and writes each index as the digits of a float: its text must be, byte for byte,
+    what a dict per result gives, with a -0.0 where a template would write "0.0", a curvature and a
+    peak one ulp from max_curvature, indices of 1 to 6 digits, two tunings, words restricted, and
+    errors (one with "%" and one with a NUL in its text) before, between and after."""
     from smoothpath.core.batch_answer import SEGMENT_KINDS
     from smoothpath.service.batch_text import list_text
     from smoothpath.service.batch_writer import _UNITS
@@ -231,6 +232,12 @@ def test_the_list_text_is_the_reference_writers_to_the_byte(with_samples):
     p.seg_s0[3, 0] = -0.0
     line = np.argwhere(p.seg_mask & (p.seg_kind == SEGMENT_KINDS.index("line")) & (p.seg_k1.view(np.uint64) == 0))
     p.seg_k1[line[0][0], line[0][1]] = -0.0
+    # one ulp from max_curvature (the templates write the row's max_curvature, and minus it, themselves)
+    arc = np.argwhere(p.seg_mask & (p.seg_kind == SEGMENT_KINDS.index("arc")))
+    assert arc.shape[0] >= 2 and (np.abs(p.seg_k1[arc[:, 0], arc[:, 1]]) == p.params[arc[:, 0], 2]).all()
+    p.seg_k1[arc[0][0], arc[0][1]] = np.nextafter(p.seg_k1[arc[0][0], arc[0][1]], 0.0)
+    large = np.argwhere(p.turn_mask & (np.abs(p.turn_peak) == p.params[:, 2:3]))
+    p.turn_peak[large[1][0], large[1][1]] = np.nextafter(p.turn_peak[large[1][0], large[1][1]], 0.0)
     n = int(p.index[-1]) + 2
     errors = {
         1: {"index": 1, "code": "invalid_input", "message": "100% wrong: %s %d %(x)s", "field": "words"},
