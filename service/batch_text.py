@@ -247,22 +247,20 @@ def list_text(p: Planned, n: int, errors: dict, units: bytes, with_samples: bool
         templates = np.insert(templates, k, _objects(texts))
     if templates.size:
         templates[0] = templates[0][1:]  # no comma before the first result
-    fmt = b"".join(templates.tolist())
-    head = b'{"results":['
     end = b'],"count":' + str(n).encode() + b',"errors":' + str(len(errors)).encode() + b"}"
-    if samples is None:
-        return head + fmt % tuple(values) + end
-    return b"".join(_with_samples(fmt % tuple(values), samples, head, end))
+    # the whole answer from one format string: no copy of the text to add its head and end
+    text = b"".join([b'{"results":[', *templates.tolist(), end]) % tuple(values)
+    return text if samples is None else b"".join(_with_samples(text, samples))
 
 
-def _with_samples(text: bytes, samples: list, head: bytes, end: bytes) -> list:
-    """The pieces of the answer: ``text`` (every result, a NUL where a row's samples go: JSON text
-    holds none) cut there, each row's samples object (the constant text of _SAMPLE_TEMPLATE between
+def _with_samples(text: bytes, samples: list) -> list:
+    """The pieces of the answer: ``text`` (the answer but the samples, a NUL where a row's samples
+    go: JSON text holds none) cut there, each row's samples object (the constant text of _SAMPLE_TEMPLATE between
     its values, slices of the arrays' text) in its place; one ``bytes.join`` copies each byte once."""
     parts = text.split(b"\0")
     m = len(parts) - 1
     if not m:
-        return [head, text, end]
+        return [text]
     # row by row: its text, then each label and its value (C-level zips: a numpy object array
     # would take each memoryview for an array to convert)
     columns: list = [parts[:-1]]
@@ -270,7 +268,7 @@ def _with_samples(text: bytes, samples: list, head: bytes, end: bytes) -> list:
         columns.append(repeat(label, m))
         if j < len(samples):
             columns.append(samples[j])
-    return [head, *chain.from_iterable(zip(*columns)), parts[-1], end]
+    return [*chain.from_iterable(zip(*columns)), parts[-1]]
 
 
 def _shapes(codes: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
