@@ -359,6 +359,9 @@ def _sample(
     # start poses of every segment (Path.__init__'s running sums, slot after slot)
     z0 = np.zeros(f_L.size, dtype=complex)
     th0 = np.zeros(f_L.size)
+    # cos and sin of each segment's start heading, kept for its samples (the same bits as taken
+    # of each sample's copy of it)
+    cos0, sin0 = np.ones(f_L.size), np.zeros(f_L.size)
     assert ans.start is not None, "the batch's answer holds the start poses"
     starts = ans.start[rows]
     z = starts[:, 0] + 1j * starts[:, 1]
@@ -370,6 +373,7 @@ def _sample(
         th0[t] = th[live]
         k0, L, k1, tr = f_k0[t], f_L[t], f_k1[t], f_tr[t]
         cs, sn = np.cos(th[live]), np.sin(th[live])
+        cos0[t], sin0[t] = cs, sn
         x = k0 * L
         with np.errstate(divide="ignore", invalid="ignore"):
             rr = np.where(k0 != 0.0, 1.0 / k0, 0.0)
@@ -389,8 +393,8 @@ def _sample(
     ZF = np.where(k0 == 0.0, 1.0, 0.0)
     a = np.sin(x) * R + ZF * u
     b = np.square(np.sin(0.5 * x)) * (2.0 * R)
-    c = np.cos(th0[g]) if f_L.size else np.ones(M)
-    sn = np.sin(th0[g]) if f_L.size else np.zeros(M)
+    c = cos0[g] if f_L.size else np.ones(M)
+    sn = sin0[g] if f_L.size else np.zeros(M)
     zg = z0[g] if f_L.size else np.zeros(M, dtype=complex)
     res[0] = zg.real + (a * c - b * sn)
     res[1] = zg.imag + (a * sn + b * c)
@@ -427,7 +431,7 @@ def _sample(
         H = heading_table(vv)
         phi = kk0[:, None] * nodes + DL[:, None] * H[:, :SAMPLE_NODES]
         part = (np.exp(1j * phi) * wg).sum(axis=1) * h
-        rot = np.cos(th0[gt]) + 1j * np.sin(th0[gt])
+        rot = cos0[gt] + 1j * sin0[gt]
         zz = z0[gt] + (cum[pj] + part) * rot
         res[0, ts] = zz.real
         res[1, ts] = zz.imag
