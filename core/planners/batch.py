@@ -182,10 +182,10 @@ def solve_batch(
             # every such pair a column of one grid (core.planners.near), then the best root of each
             roots = _csc_pair_roots(table, p[idx], th[idx], CSC_WORDS, np.array(grid_r), np.array(grid_c))
             found: dict = {}
-            for k in range(roots[0].size):
-                key = (int(roots[0][k]), int(roots[1][k]))
+            for e in range(roots[0].size):  # (not k: that is the curvature scale, used below)
+                key = (int(roots[0][e]), int(roots[1][e]))
                 found.setdefault(key, []).append(
-                    _candidate(CSC_WORDS, "TST", key[1], *(float(a[k]) for a in roots[2:]))
+                    _candidate(CSC_WORDS, "TST", key[1], *(float(a[e]) for a in roots[2:]))
                 )
             for (r, col), cands in found.items():
                 _put(ok, lens, tt, ll, qq, r, col, best_candidate(cands))

@@ -61,6 +61,52 @@ def test_non_converging_pairs_fall_back_to_the_scalar_solver(monkeypatch):
         _same(res.elements(i), best_elements(table, tuple(s[i]), tuple(g[i])))
 
 
+def test_a_far_pair_left_to_the_grid_keeps_the_lengths_scale(monkeypatch):
+    """A far (query, word) pair whose Newton and restarts fail is solved on the grid: the batch's
+    lengths still divide by the curvature scale (k = 2 here), for the far queries and the near one.
+    These two queries (one far LSR pair goes to the grid, with one root) once divided by that
+    root's index, 0: every item of such a /plan/batch group was an internal error."""
+    table = PoseTable(tune(Limits(2.0, 0.3, 5.0)))
+    s = np.array(
+        [
+            [-1.578012703046923, -17.25611851722477, 1.9481785343358622],
+            [-2.5393825231982206, -6.876815555043375, -0.26072366282259773],
+        ]
+    )
+    g = np.array(
+        [
+            [-5.4825663910697475, 3.0431531460401757, -0.20945838872289402],
+            [-3.1544455977320354, -12.230410755425364, 0.5575868999301199],
+        ]
+    )
+    grids = []
+    original = batch._csc_pair_roots
+    monkeypatch.setattr(batch, "_csc_pair_roots", lambda *a: grids.append(a) or original(*a))
+    res = batch.solve_batch(table, s, g)
+    assert grids, "the far pair went to the grid"
+    for i in range(len(s)):
+        _same(res.elements(i), best_elements(table, tuple(s[i]), tuple(g[i])))
+    assert res.vector[0] and res.length[0] == pytest.approx(res.elements(0)[0], abs=LEN_TOL)
+
+
+def test_every_far_pair_on_the_grid_gives_the_scalar_solvers_answers(monkeypatch):
+    table = PoseTable(tune(Limits(2.0, 1.0)))
+    s, g = _queries(40, seed=9, spread=20.0)
+    monkeypatch.setattr(csc_newton, "NEWTON_STEPS", 1)  # the vectorised Newton does not converge
+    monkeypatch.setattr(batch, "csc_far_word", lambda *a: None)  # nor does the scalar one: the grid
+    grids = []
+    original = batch._csc_pair_roots
+    monkeypatch.setattr(batch, "_csc_pair_roots", lambda *a: grids.append(a) or original(*a))
+    res = batch.solve_batch(table, s, g)
+    assert grids and grids[0][4].size > 10  # (table, p, th, words, rows, cols)
+    for i in range(len(s)):
+        _same(res.elements(i), best_elements(table, tuple(s[i]), tuple(g[i])))
+    far = res.vector
+    assert far.any() and np.allclose(
+        res.length[far], [res.elements(i)[0] for i in np.flatnonzero(far)], atol=LEN_TOL, rtol=0
+    )
+
+
 def test_bad_query_is_an_error_in_its_slot_only():
     table = PoseTable(tune(Limits(1.0)))
     s, g = _queries(5, seed=4)

@@ -528,3 +528,28 @@ def test_items_with_their_own_frame_or_map_are_found_with_or_without_the_quick_p
     # items that are not dicts (each answered with its own schema error): the slow pass, same answer
     assert _own_frame_or_map([7, plain, {**plain, "clearance": 1.0}, [{"a": 1}], "frame"]) == {2}
     assert _own_frame_or_map([None, plain]) == set()
+
+
+def test_a_group_whose_far_pair_needs_the_grid_is_answered(client):
+    """Two items (limits 2, 0.3, 5) whose far LSR pair is solved on the grid, beside a near item:
+    the batch solver once divided by that root's index instead of the curvature scale, and every
+    item of the group was an internal error."""
+    limits = {"max_curvature": 2.0, "max_curvature_rate": 0.3, "max_curvature_accel": 5.0}
+    items = [
+        {
+            "start": {"x": -1.578012703046923, "y": -17.25611851722477, "heading": 1.9481785343358622},
+            "goal": {"x": -5.4825663910697475, "y": 3.0431531460401757, "heading": -0.20945838872289402},
+            "limits": limits,
+        },
+        {
+            "start": {"x": -2.5393825231982206, "y": -6.876815555043375, "heading": -0.26072366282259773},
+            "goal": {"x": -3.1544455977320354, "y": -12.230410755425364, "heading": 0.5575868999301199},
+            "limits": limits,
+        },
+    ]
+    d = _batch(client, items).json()
+    assert d["errors"] == 0, d["results"]
+    for item, result in zip(items, d["results"]):
+        alone = _single(client, item)
+        assert result["word"] == alone["word"]
+        assert result["length"] == pytest.approx(alone["length"], rel=TOL, abs=TOL)
