@@ -252,7 +252,7 @@ def batch_answer(
     kind[vec, 3] = LINE
     length[vec, 3] = np.where(result.l[vec] > 0.0, result.l[vec] / k, 0.0)
     word_index[vec] = result.word[vec]
-    words_out: list[str | None] = [SMOOTH_WORDS[j] for j in word_index.tolist()]  # the others' below
+    words_out: list[str | None] = list(map(SMOOTH_WORDS.__getitem__, word_index.tolist()))  # the others: below
     si, ss, st, sa = [], [], [], []
     for i in np.nonzero(~result.vector)[0].tolist():
         got = result.scalar.get(i)
@@ -480,10 +480,16 @@ def transition_displacements(
     i = np.nonzero(series)[0]
     if i.size:
         ai, Li, rise = np.abs(a[i]), L[i], k0[i] == 0.0
-        z = Li * rise_series(shape, ai * Li)  # 0 -> |a|
+        # 0 -> |a|, once for a run of transitions with the same |a| and L (a turn's rise and
+        # fall): the series of the same numbers, so the same bits (and the same term counts,
+        # which follow the largest |a| L of each part)
+        own = np.ones(i.size, dtype=bool)
+        own[1:] = (ai[1:] != ai[:-1]) | (Li[1:] != Li[:-1])
+        z = (Li[own] * rise_series(shape, ai[own] * Li[own]))[np.cumsum(own) - 1]
         z = np.where(a[i] < 0.0, np.conj(z), z)  # 0 -> a
-        phi = 0.5 * a[i] * Li
-        z = np.where(rise, z, (np.cos(phi) + 1j * np.sin(phi)) * np.conj(z))  # a -> 0
+        f = np.flatnonzero(~rise)
+        phi = 0.5 * a[i[f]] * Li[f]
+        z[f] = (np.cos(phi) + 1j * np.sin(phi)) * np.conj(z[f])  # a -> 0
         x[i], y[i] = z.real, z.imag
     j = np.nonzero(~series)[0]
     if j.size:
