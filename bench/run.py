@@ -394,6 +394,16 @@ def _batch_references(R: dict) -> tuple[float | None, float | None]:
     return core, ompl
 
 
+def round_ratio(v: dict, refs: dict, key: str) -> float | None:
+    """Figure 8's ratio of a case to a reference: the median over the rounds of the round's time
+    per item over the reference measured right after that round (``refs[key]``, one per round), so
+    that a drift of the machine's speed between rounds falls on both; None without them."""
+    times, ref = v.get("per_round_us") or [], refs.get(key) or []
+    if not times or len(times) != len(ref):
+        return None
+    return statistics.median(t / r for t, r in zip(times, ref))
+
+
 def _ompl_distance():
     """OMPL's Dubins distance (turning radius 1 m) of a query ((x0, y0, t0), (x1, y1, t1)): setX/setY/
     setYaw on two preallocated states, then distance(). Raises ImportError without OMPL."""
@@ -781,7 +791,7 @@ def fig_routes(cache, runs: int, budget_s: float) -> dict:
 
 
 # POST /plan/batch end to end -------------------------------------------------------------
-BATCH_HTTP_REPEATS = 5
+BATCH_HTTP_REPEATS = 9
 
 
 def _batch_items(rows, sampling=None) -> list:
@@ -911,6 +921,8 @@ def fig_batch_http(rows, probe=None) -> dict:
                         n = out[name]["n_items"]
                         out[name]["per_item_us"] = statistics.median(ts) / n * 1e6
                         out[name]["min_per_item_us"] = min(ts) / n * 1e6
+                        # each round's time, beside the references measured right after that round
+                        out[name]["per_round_us"] = [t / n * 1e6 for t in ts]
                     # gzip: the 10 000-item list answer again with Accept-Encoding: gzip
                     body = json.dumps({"items": _batch_items(rows[:BATCH_N])}).encode()
                     client._head += b"Accept-Encoding: gzip\r\n"
@@ -1283,15 +1295,34 @@ def summary_rows(R: dict) -> list:
         "2000 list, 50 samples": (12.0, None),
         "2000 columnar, 50 samples": (12.0, None),
     }
+    refs = b.get("references") or {}
     for name, v in b.items():
         if not isinstance(v, dict) or "per_item_us" not in v:
             continue
         add(f"8 POST /plan/batch {name}", v["per_item_us"], "us/item")
         tc, to = targets.get(name, (None, None))
+        # the ratio judged: per round (round_ratio); the ratio of the medians beside it
+        rc, ro = round_ratio(v, refs, "core_us"), round_ratio(v, refs, "ompl_us")
+        if rc is not None:
+            add(f"8   {name} / core batch", rc, "x", tc, nd=2)
         if core:
-            add(f"8   {name} / core batch", v["per_item_us"] / core, "x", tc, nd=2)
+            add(
+                f"8   {name} / core batch (medians)" if rc is not None else f"8   {name} / core batch",
+                v["per_item_us"] / core,
+                "x",
+                None if rc is not None else tc,
+                nd=2,
+            )
+        if ro is not None:
+            add(f"8   {name} / OMPL Dubins", ro, "x", to, nd=1)
         if ompl:
-            add(f"8   {name} / OMPL Dubins", v["per_item_us"] / ompl, "x", to, nd=1)
+            add(
+                f"8   {name} / OMPL Dubins (medians)" if ro is not None else f"8   {name} / OMPL Dubins",
+                v["per_item_us"] / ompl,
+                "x",
+                None if ro is not None else to,
+                nd=1,
+            )
         if v.get("worker_peak_rss_mb"):
             add(f"8   {name}: worker peak RSS", v["worker_peak_rss_mb"], "MB", 400.0 if "samples" in name else 300.0)
     c = R.get("client", {})
@@ -1622,9 +1653,12 @@ def main(argv=None) -> int:
         )
     for name, v in bh.items():
         if isinstance(v, dict) and "per_item_us" in v:
+            rc, ro = round_ratio(v, refs, "core_us"), round_ratio(v, refs, "ompl_us")
             ratios = (f"; {v['per_item_us'] / core:.2f}x the core batch ({fmt(core, 2)} us/query)" if core else "") + (
                 f", {v['per_item_us'] / ompl:.1f}x OMPL's Dubins ({fmt(ompl, 2)} us)" if ompl else ""
             )
+            if rc is not None and ro is not None:
+                ratios += f"; per round (judged): {rc:.2f}x the core batch, {ro:.1f}x OMPL"
             print(
                 f"{name}: {fmt(v['per_item_us'], 1)} us/item{ratios}; {v['response_bytes'] / 1e6:.1f} MB"
                 + (f", worker peak RSS {fmt(v['worker_peak_rss_mb'])} MB" if v.get("worker_peak_rss_mb") else "")
