@@ -1302,27 +1302,22 @@ def summary_rows(R: dict) -> list:
         add(f"8 POST /plan/batch {name}", v["per_item_us"], "us/item")
         tc, to = targets.get(name, (None, None))
         # the ratio judged: per round (round_ratio); the ratio of the medians beside it
-        rc, ro = round_ratio(v, refs, "core_us"), round_ratio(v, refs, "ompl_us")
-        if rc is not None:
-            add(f"8   {name} / core batch", rc, "x", tc, nd=2)
-        if core:
-            add(
-                f"8   {name} / core batch (medians)" if rc is not None else f"8   {name} / core batch",
-                v["per_item_us"] / core,
-                "x",
-                None if rc is not None else tc,
-                nd=2,
-            )
-        if ro is not None:
-            add(f"8   {name} / OMPL Dubins", ro, "x", to, nd=1)
-        if ompl:
-            add(
-                f"8   {name} / OMPL Dubins (medians)" if ro is not None else f"8   {name} / OMPL Dubins",
-                v["per_item_us"] / ompl,
-                "x",
-                None if ro is not None else to,
-                nd=1,
-            )
+        for label, key, ref, target, nd in (
+            ("core batch", "core_us", core, tc, 2),
+            ("OMPL Dubins", "ompl_us", ompl, to, 1),
+        ):
+            per_round = round_ratio(v, refs, key)
+            if per_round is not None:
+                add(f"8   {name} / {label}", per_round, "x", target, nd=nd)
+            if ref:
+                judged = per_round is None
+                add(
+                    f"8   {name} / {label}" + ("" if judged else " (medians)"),
+                    v["per_item_us"] / ref,
+                    "x",
+                    target if judged else None,
+                    nd=nd,
+                )
         if v.get("worker_peak_rss_mb"):
             add(f"8   {name}: worker peak RSS", v["worker_peak_rss_mb"], "MB", 400.0 if "samples" in name else 300.0)
     c = R.get("client", {})

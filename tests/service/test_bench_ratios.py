@@ -3,21 +3,12 @@ right after it, so that a drift of the machine's speed between rounds falls on b
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
-def run():
-    spec = importlib.util.spec_from_file_location("smoothpath_bench_run", ROOT / "bench" / "run.py")
-    module = importlib.util.module_from_spec(spec)
-    assert spec.loader is not None
-    spec.loader.exec_module(module)
-    return module
+def run(bench_script):
+    return bench_script("run")
 
 
 def test_each_round_is_divided_by_its_own_reference(run):

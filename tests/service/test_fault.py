@@ -3,23 +3,11 @@ worker is replaced (bench/fault.py, ``make fault``, here in a shorter run)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
-def _fault_module():
-    spec = importlib.util.spec_from_file_location("smoothpath_bench_fault", ROOT / "bench" / "fault.py")
-    module = importlib.util.module_from_spec(spec)
-    assert spec.loader is not None
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_a_killed_worker_loses_only_its_requests_in_flight_and_is_replaced(tmp_path, capsys) -> None:
-    fault = _fault_module()
+def test_a_killed_worker_loses_only_its_requests_in_flight_and_is_replaced(tmp_path, capsys, bench_script) -> None:
+    fault = bench_script("fault")
     out = tmp_path / "fault.json"
     status = fault.main(["--concurrency", "4", "--before", "1.5", "--after", "2", "--out", str(out)])
     printed = capsys.readouterr().out

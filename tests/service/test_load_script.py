@@ -6,7 +6,6 @@ phase with two connections, to keep the script from rotting.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import socket
@@ -14,16 +13,10 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-
 
 @pytest.fixture(scope="module")
-def load():
-    spec = importlib.util.spec_from_file_location("smoothpath_bench_load", ROOT / "bench" / "load.py")
-    module = importlib.util.module_from_spec(spec)
-    assert spec.loader is not None
-    spec.loader.exec_module(module)
-    return module
+def load(bench_script):
+    return bench_script("load")
 
 
 def _alive(pid: int) -> bool:
