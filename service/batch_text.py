@@ -346,7 +346,8 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
     kmax = np.ascontiguousarray(p.params[:, 2])
     s0, sl, k0, k1 = p.seg_s0[sm], p.seg_length[sm], p.seg_k0[sm], p.seg_k1[sm]
     peak = p.turn_peak[tm]
-    c_s0, c_k0, c_k1 = (_classes(a, kmax[seg_row]) for a in (s0, k0, k1))
+    seg_kmax = kmax[seg_row]
+    c_s0, c_k0, c_k1 = (_classes(a, seg_kmax) for a in (s0, k0, k1))
     c_peak = _classes(peak, kmax[turn_row])
     seg_class = c_s0 + _CLASSES * c_k0 + _CLASSES**2 * c_k1
     # the values in their places (head, segments, turns, tail), then the templates' ones dropped
