@@ -10,13 +10,16 @@ answer is assembled from pieces of text instead:
   text orjson writes for each Python float) and split at its commas into one ``bytes``
   per value; the item index is laid out as a float too, its template's ``%.Ns``
   writing the N digits before the ".0" orjson writes after them;
-* the text between the numbers, from a template per shape of a result: constant pieces
-  chosen per value of a categorical field (the word, the segment kinds and the turns'
-  direction and kind, ``within_limits``, each distinct ``parameters`` object and so its
-  ``c``, the index's number of digits), and the segments' s0, curvature_start and
-  curvature_end and the turns' peaks that have the bits of +0.0 or of plus or minus the
-  row's max_curvature (a line's curvatures, a rise's start, a path's first s0, an arc's
-  curvatures, a large turn's peak) written in as that text rather than as values;
+* the text between the numbers, from two templates per result, each chosen by its shape:
+  constant pieces chosen per value of a categorical field (the body's word, segment kinds
+  and turns' direction and kind, each distinct ``parameters`` object and so its ``c``; the
+  tail's ``within_limits`` and the index's number of digits), and the values with the bits
+  of a constant written in as that text rather than as values: the segments' s0,
+  curvature_start and curvature_end and the turns' peaks of +0.0 or plus or minus the row's
+  max_curvature (a line's curvatures, a rise's start, a path's first s0, an arc's
+  curvatures, a large turn's peak), a full rise's or fall's length (transition_length), the
+  end errors of +0.0, a max_abs_curvature of max_curvature, a max_abs_curvature_accel of
+  max_curvature_accel, and the solve time (one per chunk) while the batch has few;
 * the samples and guidance (``samples: true``): one orjson call per flat array;
   row ``r``'s array text is the slice of that text between the commas that bound
   its values, found with one comparison over the bytes (no number is parsed or
@@ -69,22 +72,24 @@ _GUIDANCE_ROW = (
 #: A value the template writes itself, by its class: 0 a value of its own, 1 +0.0, 2 the row's
 #: max_curvature, 3 minus it (the same bits: a line's curvatures, a rise's start, an arc's).
 _CLASSES = 4
-#: A row's template is chosen by its shape, integers: each segment one digit (1 + its kind's
-#: index in SEGMENT_KINDS + 3 * the classes of its s0, curvature_start and curvature_end in base
-#: 4; 0: none), each turn one digit (1 + 2 * left + its index in TURN_KINDS + 4 * its peak's
-#: class), then within_limits, the Dubins word, the word, its parameters object and its index's
-#: number of digits.
-_SEG_BASE, _TURN_BASE = 1 + 3 * _CLASSES**3, 4 * _CLASSES + 1
+#: A row's text is two templates.  Its body (from its word to its turns) is chosen by its shape,
+#: integers: each segment one digit (1 + its kind's index in SEGMENT_KINDS + 3 * the classes of
+#: its s0, curvature_start and curvature_end in base 4 + 192 * whether its length has the bits of
+#: the row's transition_length (a full rise or fall); 0: none), each turn one digit (1 + 2 * left
+#: + its index in TURN_KINDS + 4 * its peak's class), then the Dubins word, the word and its
+#: parameters object.  Its tail (the checks to the index) by its parameters object, its
+#: within_limits, its solve time (when the batch has few distinct ones), its index's number of
+#: digits and the classes of four checks (_TAIL_CLASSES).
+_SEG_BASE, _TURN_BASE = 1 + 3 * 2 * _CLASSES**3, 4 * _CLASSES + 1
+#: A tail written for each distinct solve time while there are at most this many (one per chunk
+#: of a group: a batch of many tunings has as many), else the solve time is a value of its own.
+_MAX_SOLVE_TEXTS = 64
 #: The text of +0.0 (the bits 0).
 _ZERO = b"0.0"
-_CHECKS_TEMPLATE = (
-    b'],"waypoint_s":[],"checks":{"end_position_error":%s,"end_heading_error":%s,'
-    b'"max_abs_curvature":%s,"max_abs_curvature_rate":%s,"max_abs_curvature_accel":%s,'
-    b'"within_limits":'
-)
-_AFTER_CHECKS = (
-    b',"waypoint_errors":[],"min_clearance":null,"min_clearance_s":null},"avoidance":null,"solve_time_ms":%s,"units":'
-)
+#: The checks a tail writes itself when their bits are those of (their _TAIL_CLASSES bit):
+#: end_position_error and end_heading_error +0.0 (1, 2), max_abs_curvature the row's
+#: max_curvature (4) and max_abs_curvature_accel its max_curvature_accel (8).
+_TAIL_CLASSES = 16
 #: Values of a row, as laid out before the +0.0 ones are dropped: length, dubins length, then per
 #: segment s0, length, curvature_start, curvature_end, per turn angle and peak, the five checks,
 #: the solve time and the index (a float: the template's "%.Ns" writes its N digits before ".0").
@@ -109,27 +114,23 @@ _SAMPLE_TEMPLATE = (
 _TRANSITION = SEGMENT_KINDS.index("transition")
 
 
-def _template(
+def _body_template(
     word: str,
     dubins_word: str,
     params: bytes,
-    constants: tuple[bytes, bytes, bytes],
+    constants: tuple[bytes, ...],
     segs: list,
     turns: list,
-    within: bool,
-    tail: bytes,
 ) -> bytes:
-    """The format string of one result (a comma first): its word, parameters object, segment kinds
-    (``segs``: (kind, classes of s0, curvature_start, curvature_end)), turns (``turns``: (left,
-    kind, class of the peak)) and within_limits as text; a value of class 1-3 as the text of
-    +0.0, max_curvature or minus it, ``constants[1:]``; c (``constants[0]``, the parameters')
-    after a transition's curvatures; a ``%s`` for each other number."""
+    """The format string of one result's body (a comma first, up to its turns' end): its word,
+    parameters object, segment kinds (``segs``: (kind, class code: _SEG_BASE's)) and turns
+    (``turns``: (left, kind, class of the peak)) as text; a value of class 1-3 as the text of
+    +0.0, max_curvature or minus it (``constants[1:3]``), a full transition's length as that of
+    transition_length (``constants[3]``); c (``constants[0]``, the parameters') after a
+    transition's curvatures; a ``%s`` for each other number."""
     c = constants[0]
-    text = (b"%s", _ZERO, *constants[1:])
-
-    def value(cls: int) -> bytes:
-        return text[cls]
-
+    text = (b"%s", _ZERO, constants[1], constants[2])
+    length = (b',"length":%s,"curvature_start":', b',"length":' + constants[3] + b',"curvature_start":')
     head = (
         b',{"word":'
         + orjson.dumps(word).replace(b"%", b"%%")
@@ -143,11 +144,11 @@ def _template(
         b'{"kind":"'
         + SEGMENT_KINDS[k].encode()
         + b'","s0":'
-        + value(z % _CLASSES)
-        + b',"length":%s,"curvature_start":'
-        + value(z // _CLASSES % _CLASSES)
+        + text[z % _CLASSES]
+        + length[z // _CLASSES**3]
+        + text[z // _CLASSES % _CLASSES]
         + b',"curvature_end":'
-        + value(z // _CLASSES**2)
+        + text[z // _CLASSES**2 % _CLASSES]
         + b',"c":'
         + (c if k == _TRANSITION else b"null")
         + b"}"
@@ -159,12 +160,32 @@ def _template(
         + b'","angle":%s,"kind":"'
         + TURN_KINDS[k].encode()
         + b'","peak_curvature":'
-        + value(z)
+        + text[z]
         + b"}"
         for left, k, z in turns
     )
+    return head + seg + b'],"turns":[' + trn
+
+
+def _tail_template(classes: int, within: bool, kmax: bytes, accel: bytes, solve: bytes, end: bytes) -> bytes:
+    """The format string of one result's tail (from the end of its turns): its checks, a check of
+    _TAIL_CLASSES bit set in ``classes`` as the text of +0.0, ``kmax`` or ``accel``, within_limits,
+    the solve time ``solve`` (its text, or ``%s``), then ``end`` (units to the index)."""
     return (
-        head + seg + b'],"turns":[' + trn + _CHECKS_TEMPLATE + (b"true" if within else b"false") + _AFTER_CHECKS + tail
+        b'],"waypoint_s":[],"checks":{"end_position_error":'
+        + (_ZERO if classes & 1 else b"%s")
+        + b',"end_heading_error":'
+        + (_ZERO if classes & 2 else b"%s")
+        + b',"max_abs_curvature":'
+        + (kmax if classes & 4 else b"%s")
+        + b',"max_abs_curvature_rate":%s,"max_abs_curvature_accel":'
+        + (accel if classes & 8 else b"%s")
+        + b',"within_limits":'
+        + (b"true" if within else b"false")
+        + b',"waypoint_errors":[],"min_clearance":null,"min_clearance_s":null},"avoidance":null,"solve_time_ms":'
+        + solve
+        + b',"units":'
+        + end
     )
 
 
@@ -236,7 +257,7 @@ def list_text(p: Planned, n: int, errors: dict, units: bytes, with_samples: bool
     applied to one tuple of the text of every number (bytes ``%``: one C call)."""
     m = int(p.index.size)
     values: list = []
-    templates = np.empty(m, dtype=object)
+    templates = np.empty(2 * m, dtype=object)  # each row's body and tail
     samples = None
     if m:
         values, samples = _fill(templates, p, units, with_samples)
@@ -244,7 +265,7 @@ def list_text(p: Planned, n: int, errors: dict, units: bytes, with_samples: bool
         at = sorted(errors)
         k = np.searchsorted(p.index, np.array(at, dtype=np.int64)) if m else np.zeros(len(at), dtype=np.int64)
         texts = [b"," + orjson.dumps(errors[i], option=_NUMPY).replace(b"%", b"%%") for i in at]
-        templates = np.insert(templates, k, _objects(texts))
+        templates = np.insert(templates, 2 * k, _objects(texts))
     if templates.size:
         templates[0] = templates[0][1:]  # no comma before the first result
     end = b'],"count":' + str(n).encode() + b',"errors":' + str(len(errors)).encode() + b"}"
@@ -311,6 +332,11 @@ def _classes(values: np.ndarray, kmax: np.ndarray) -> np.ndarray:
     return cls
 
 
+def _same(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Where the float64 arrays ``a`` and ``b`` have the same bits (the same JSON text)."""
+    return np.ascontiguousarray(a).view(np.uint64) == np.ascontiguousarray(b).view(np.uint64)
+
+
 def _offsets(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(offsets, row of each entry, its rank in its row) of rows of ``counts`` entries."""
     off = np.zeros(counts.size + 1, dtype=np.int64)
@@ -322,14 +348,15 @@ def _offsets(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -> tuple[list, list | None]:
     """The text of the numbers of the rows of ``p``, in order, and (``with_samples``) the columns
     of the text values of their samples objects (_SAMPLE_TEMPLATE's, one list per value, a row
-    each); each row's template into ``templates`` (a NUL where its samples go).
+    each); each row's body and tail templates into ``templates`` (2 per row; a NUL in the tail
+    where its samples go).
 
     Every number of the rows is laid out in its place in one float64 array (the index as a float:
-    its template writes the digits before its ".0"); a segment's s0 and curvatures and a turn's
-    peak that have the bits of +0.0 or of plus or minus the row's max_curvature are left out
-    (their template holds that text), the parameters object and c are in the template, and the
-    rest is written by one orjson call and cut at its commas: no object per value but the
-    ``bytes`` of its text."""
+    its template writes the digits before its ".0"); the values a template writes itself are left
+    out (a segment's s0 and curvatures and a turn's peak with the bits of +0.0 or of plus or minus
+    the row's max_curvature, a full transition's length, the checks of _TAIL_CLASSES, the solve
+    time of a batch of few chunks; the parameters object and c), and the rest is written by one
+    orjson call and cut at its commas: no object per value but the ``bytes`` of its text."""
     m = p.index.size
     sm, tm = p.seg_mask, p.turn_mask
     kind = p.seg_kind[sm].astype(np.int64)
@@ -348,8 +375,20 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
     peak = p.turn_peak[tm]
     seg_kmax = kmax[seg_row]
     c_s0, c_k0, c_k1 = (_classes(a, seg_kmax) for a in (s0, k0, k1))
+    c_len = (kind == _TRANSITION) & _same(sl, p.params[seg_row, 1])
     c_peak = _classes(peak, kmax[turn_row])
-    seg_class = c_s0 + _CLASSES * c_k0 + _CLASSES**2 * c_k1
+    seg_class = c_s0 + _CLASSES * c_k0 + _CLASSES**2 * c_k1 + _CLASSES**3 * c_len
+    checks = [np.ascontiguousarray(p.checks[key], dtype=float) for key in _CHECK_KEYS]
+    tail_class = (
+        (checks[0].view(np.uint64) == 0)
+        + 2 * (checks[1].view(np.uint64) == 0)
+        + 4 * _same(checks[2], kmax)
+        + 8 * _same(checks[4], p.params[:, 4])
+    )
+    solve_values, sid = np.unique(p.solve_ms, return_inverse=True)
+    solve_own = solve_values.size > _MAX_SOLVE_TEXTS
+    if solve_own:
+        sid = np.zeros(m, dtype=np.int64)
     # the values in their places (head, segments, turns, tail), then the templates' ones dropped
     base = np.zeros(m + 1, dtype=np.int64)
     np.cumsum(_HEAD_VALUES + _SEG_VALUES * ns + 2 * nt + _TAIL_VALUES, out=base[1:])
@@ -360,20 +399,23 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
     flat[b + 1] = p.dubins_length
     sb = b[seg_row] + _HEAD_VALUES + _SEG_VALUES * rank
     flat[sb], flat[sb + 1], flat[sb + 2], flat[sb + 3] = s0, sl, k0, k1
-    keep[sb], keep[sb + 2], keep[sb + 3] = c_s0 == 0, c_k0 == 0, c_k1 == 0
+    keep[sb], keep[sb + 1], keep[sb + 2], keep[sb + 3] = c_s0 == 0, ~c_len, c_k0 == 0, c_k1 == 0
     tb = b[turn_row] + _HEAD_VALUES + _SEG_VALUES * ns[turn_row] + 2 * trank
     flat[tb], flat[tb + 1] = p.turn_angle[tm], peak
     keep[tb + 1] = c_peak == 0
     eb = b + _HEAD_VALUES + _SEG_VALUES * ns + 2 * nt
-    for j, key in enumerate(_CHECK_KEYS):
-        flat[eb + j] = p.checks[key]
+    for j, column in enumerate(checks):
+        flat[eb + j] = column
+    for j, bit in ((0, 1), (1, 2), (2, 4), (4, 8)):
+        keep[eb + j] = (tail_class & bit) == 0
     flat[eb + 5] = p.solve_ms
+    keep[eb + 5] = solve_own
     index = np.ascontiguousarray(p.index, dtype=np.int64)
     assert int(index.max()) < _MAX_INDEX, "an index orjson writes as digits and .0"
     flat[eb + 6] = index
     values = orjson.dumps(flat[keep], option=_NUMPY)[1:-1].split(b",")
-    # each row's shape: its segments (kinds, value classes), turns, within_limits, words,
-    # parameters and the digits of its index
+    # each row's body shape (its segments' kinds and value classes, turns, words and parameters)
+    # and tail shape (parameters, solve time, within_limits, the digits of its index, check classes)
     left = p.turn_left[tm].astype(np.int64)
     tkind = p.turn_kind[tm].astype(np.int64)
     words = sorted(set(p.word))
@@ -384,10 +426,12 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
     did = np.fromiter(map(dword_id.__getitem__, p.dubins_word), dtype=np.int64, count=m)
     within = np.asarray(p.checks["within_limits"], dtype=bool).astype(np.int64)
     digits = 1 + np.searchsorted(_POW10, index, side="right")
-    rest = ((within * len(dwords) + did) * len(words) + wid) * uniq.shape[0] + pid
+    rest = (did * len(words) + wid) * uniq.shape[0] + pid
     codes = _digit_code(seg_row, rank, 1 + kind + 3 * seg_class, m, _SEG_BASE)
     codes += _digit_code(turn_row, trank, 1 + 2 * left + tkind + 4 * c_peak, m, _TURN_BASE)
-    first, which = _shapes([*codes, rest * 16 + digits])
+    first, which = _shapes([*codes, rest])
+    tail_code = (((pid * (sid.max() + 1) + sid) * 2 + within) * 16 + digits) * _TAIL_CLASSES + tail_class
+    _, tail_first, tail_which = np.unique(tail_code, return_index=True, return_inverse=True)
     params = [
         orjson.dumps(
             {
@@ -404,20 +448,26 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
         zip(
             *(
                 orjson.dumps(np.ascontiguousarray(col), option=_NUMPY)[1:-1].split(b",")
-                for col in (uniq[:, 0], uniq[:, 2], -uniq[:, 2])
+                for col in (uniq[:, 0], uniq[:, 2], -uniq[:, 2], uniq[:, 1], uniq[:, 4])
             )
         )
     )
-    tail = units.replace(b"%", b"%%") + (b"\0" if with_samples else b"")
+    solve = [b"%s"] if solve_own else orjson.dumps(solve_values, option=_NUMPY)[1:-1].split(b",")
     rows = []
     for r in first.tolist():
         sr, tr = slice(seg_off[r], seg_off[r + 1]), slice(turn_off[r], turn_off[r + 1])
         segs = list(zip(kind[sr].tolist(), seg_class[sr].tolist()))
         turns = list(zip(left[tr].tolist(), tkind[tr].tolist(), c_peak[tr].tolist()))
+        rows.append(_body_template(p.word[r], p.dubins_word[r], params[pid[r]], constants[pid[r]][:4], segs, turns))
+    templates[0::2] = _objects(rows)[which]
+    end = units.replace(b"%", b"%%") + (b"\0" if with_samples else b"")
+    tails = []
+    for r in tail_first.tolist():
         q = int(pid[r])
-        end = tail + b',"index":%.' + str(int(digits[r])).encode() + b"s}"
-        rows.append(_template(p.word[r], p.dubins_word[r], params[q], constants[q], segs, turns, bool(within[r]), end))
-    templates[:] = _objects(rows)[which]
+        index_end = end + b',"index":%.' + str(int(digits[r])).encode() + b"s}"
+        kq, aq = constants[q][1], constants[q][4]
+        tails.append(_tail_template(int(tail_class[r]), bool(within[r]), kq, aq, solve[sid[r]], index_end))
+    templates[1::2] = _objects(tails)[tail_which.ravel()]
     if not with_samples:
         return values, None
     off = p.sample_offsets

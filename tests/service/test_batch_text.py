@@ -211,11 +211,11 @@ def test_the_list_text_is_the_reference_writers_to_the_byte(with_samples):
     peak one ulp from max_curvature, indices of 1 to 6 digits, two tunings, words restricted, and
     errors (one with "%" and one with a NUL in its text) before, between and after."""
     from smoothpath.core.batch_answer import SEGMENT_KINDS
-    from smoothpath.service.batch_text import list_text
+    from smoothpath.service.batch_text import _MAX_SOLVE_TEXTS, list_text
     from smoothpath.service.batch_writer import _UNITS
 
     other = {"max_curvature": 0.5, "max_curvature_rate": 2.0}
-    items = _items(40, seed=5) + [dict(item, limits=other) for item in _items(15, seed=6)]
+    items = _items(60, seed=5) + [dict(item, limits=other) for item in _items(15, seed=6)]
     items += [dict(FIG13, goal=FIG13["start"]), dict(FIG13, words=["LSL", "RSR"]), dict(FIG13, words=["RSL"])]
     p = _planned([dict(item, sampling={"count": 5}) for item in items], with_samples)
     m = p.index.size
@@ -238,6 +238,22 @@ def test_the_list_text_is_the_reference_writers_to_the_byte(with_samples):
     p.seg_k1[arc[0][0], arc[0][1]] = np.nextafter(p.seg_k1[arc[0][0], arc[0][1]], 0.0)
     large = np.argwhere(p.turn_mask & (np.abs(p.turn_peak) == p.params[:, 2:3]))
     p.turn_peak[large[1][0], large[1][1]] = np.nextafter(p.turn_peak[large[1][0], large[1][1]], 0.0)
+    # values next to the ones the templates write themselves: a full transition's length one ulp
+    # from transition_length, -0.0 errors, max_abs_curvature and max_abs_curvature_accel one ulp
+    # from the limits (each class is met as it is by other rows)
+    full = np.argwhere(
+        p.seg_mask & (p.seg_kind == SEGMENT_KINDS.index("transition")) & (p.seg_length == p.params[:, 1:2])
+    )
+    assert full.shape[0] >= 2
+    p.seg_length[full[0][0], full[0][1]] = np.nextafter(p.params[full[0][0], 1], 0.0)
+    checks = p.checks
+    for key in ("end_position_error", "end_heading_error"):
+        assert (np.asarray(checks[key]).view(np.uint64) == 0).sum() >= 2
+        checks[key][np.flatnonzero(np.asarray(checks[key]).view(np.uint64) == 0)[0]] = -0.0
+    for key, col in (("max_abs_curvature", 2), ("max_abs_curvature_accel", 4)):
+        hits = np.flatnonzero(checks[key] == p.params[:, col])
+        assert hits.size >= 2
+        checks[key][hits[0]] = np.nextafter(p.params[hits[0], col], 0.0)
     n = int(p.index[-1]) + 2
     errors = {
         1: {"index": 1, "code": "invalid_input", "message": "100% wrong: %s %d %(x)s", "field": "words"},
@@ -248,5 +264,14 @@ def test_the_list_text_is_the_reference_writers_to_the_byte(with_samples):
     assert got == _reference(p, n, errors, with_samples)
     assert b'"curvature_start":-0.0' in got and b'"s0":-0.0' in got and b'"curvature_end":-0.0' in got
     assert b'"index":100000}' in got and b'"index":9,' not in got  # no ".0" after an index
+    assert b'"end_position_error":-0.0' in got and b'"end_heading_error":-0.0' in got
     # errors alone, and rows alone
     assert list_text(p, n, {}, _UNITS, with_samples) == _reference(p, n, {}, with_samples)
+    # solve times: a few distinct ones (one per chunk, written by the tails) and one per row
+    # (more than the tails write: values of their own)
+    p.solve_ms = np.where(np.arange(m) % 3 == 0, 0.25, p.solve_ms)
+    p.solve_ms[5] = 1.0 / 3.0
+    assert list_text(p, n, errors, _UNITS, with_samples) == _reference(p, n, errors, with_samples)
+    p.solve_ms = 0.01 * np.arange(m) + 1.0 / 7.0
+    assert m > _MAX_SOLVE_TEXTS
+    assert list_text(p, n, errors, _UNITS, with_samples) == _reference(p, n, errors, with_samples)
