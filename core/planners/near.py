@@ -89,6 +89,10 @@ TIE_SLACK = 1e-9
 #: (twice as many targets): the near queries of a batch of 10 000 in one call (about 0.7 ms
 #: less than in chunks of 256, for 2.7 MB more of temporary arrays at the peak).
 PRUNED_CHUNK = 512
+#: ... and at most this many (targets x nodes of core.words.ccc_words' small-turn grid) at a time:
+#: long transitions (more than about 6 turning radii) take more grid nodes, so fewer targets per
+#: call keep the peak of temporary arrays bounded.
+CHUNK_GRID_NODES = 131_072
 #: From this many CCC targets on (those the first bound keeps), near_best also applies
 #: core.words.ccc_bounds' joint bound: its table costs about 40 ms to build (once per pose table),
 #: which a single query should not wait for.
@@ -591,8 +595,11 @@ def _ccc_roots(
             keep = ~joint_out_of_reach(table, np.where(S1 > 0, P[QI], np.conj(P[QI])), S1 * TH[QI], budget[QI])
             QI, WI = QI[keep], WI[keep]
     parts = []
-    for c0 in range(0, QI.size, chunk * W):
-        qi, wi = QI[c0 : c0 + chunk * W], WI[c0 : c0 + chunk * W]
+    from ..words.ccc_words import grid_nodes
+
+    per_call = max(W, min(chunk * W, CHUNK_GRID_NODES // grid_nodes(table)))
+    for c0 in range(0, QI.size, per_call):
+        qi, wi = QI[c0 : c0 + per_call], WI[c0 : c0 + per_call]
         S1 = s1[wi]
         Q = np.where(S1 > 0, P[qi], np.conj(P[qi]))
         B = S1 * TH[qi]

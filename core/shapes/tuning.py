@@ -45,6 +45,12 @@ FAMILIES = ("bump", "ramp")
 #: Largest and smallest normalised rate bounds accepted (sigma/k^2, rho/k^3).
 _HAT_MIN = 1e-9
 _HAT_MAX = 1e12
+#: The longest full 0 -> k_max transition accepted, normalised (in turning radii, 1/k_max).
+#: Transitions this long are far past any vehicle's (a rate or acceleration bound tiny for
+#: max_curvature); past about 110 radii under an acceleration bound (1400 under a rate bound)
+#: the near poses' turn tables no longer hold the goal to 1e-9 in every case, and a tuning up
+#: to MAX_TRANSITION_RADII has none of those misses in 2000 random queries at the bound.
+MAX_TRANSITION_RADII = 50.0
 
 
 @dataclass(frozen=True)
@@ -195,6 +201,26 @@ def tune(limits: Limits, c: float | str = "auto", family: str = "bump") -> Tunin
     if family == "ramp":
         shape = RampShape(c_val)
         p, r0, q = ramp_law(sigma_hat, rho_hat, shape.max_dbeta, LENGTH_SAFETY)
-        return RampTuning(limits=limits, c=c_val, p_hat=p, r0_hat=r0, q_hat=q, shape=shape)
+        ramp = RampTuning(limits=limits, c=c_val, p_hat=p, r0_hat=r0, q_hat=q, shape=shape)
+        _check_length(ramp.length_hat(1.0), p >= r0)
+        return ramp
     p, q = _pq(c_val, sigma_hat, rho_hat)
-    return Tuning(limits=limits, c=c_val, p_hat=p, q_hat=q, shape=TanhTanShape(c_val))
+    tuning = Tuning(limits=limits, c=c_val, p_hat=p, q_hat=q, shape=TanhTanShape(c_val))
+    _check_length(tuning.length_hat(1.0), p >= q)
+    return tuning
+
+
+def _check_length(length_hat: float, rate_binds: bool) -> None:
+    """Refuse a full transition longer than MAX_TRANSITION_RADII (normalised ``length_hat``),
+    naming the bound that makes it that long (the rate's where ``rate_binds``)."""
+    if length_hat <= MAX_TRANSITION_RADII:
+        return
+    name = "limits.max_curvature_rate" if rate_binds else "limits.max_curvature_accel"
+    text = f"{length_hat:.4g}"
+    if float(text) <= MAX_TRANSITION_RADII:  # (rounded to the bound itself)
+        text = f"{length_hat:.12g}"
+    raise InvalidInput(
+        name,
+        f"is too small for max_curvature: the full 0 -> max_curvature transition would be "
+        f"{text} turning radii long (at most {MAX_TRANSITION_RADII:g}); raise it or lower max_curvature",
+    )

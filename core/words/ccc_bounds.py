@@ -60,8 +60,13 @@ from ..geometry.pose_table import PoseTable
 __all__ = ["out_of_reach", "joint_out_of_reach", "patterns_out_of_reach", "reach_tables", "PATTERNS"]
 
 TWO_PI = 2.0 * math.pi
-#: Turn-length step (normalised) of the tables' length nodes.
+#: Turn-length step (normalised) of the tables' length nodes, while there are at most
+#: MAX_LENGTH_NODES of them.
 DL = 0.01
+#: At most this many length nodes: where the turns are longer than MAX_LENGTH_NODES DL
+#: (transitions of about 35 turning radii or more) the nodes are further apart; the margin,
+#: from the largest slope between nodes, grows with the step, so the bounds stay upper bounds.
+MAX_LENGTH_NODES = 4096
 #: Heading nodes of the tables over [0, 2 pi).
 HEADINGS = 128
 #: Factor on the largest slope |dE/dl| measured between length nodes.
@@ -107,18 +112,20 @@ def _tables(table: PoseTable) -> dict[str, Any]:
     if cached is None:
         from ..geometry.turn_model import turn_ends
 
-        # every turn up to 2 pi: L1 + 2 pi long, or (transitions longer than 2 pi) a small one
-        longest = max(TWO_PI + table.L1, table.turn_length_scalar(TWO_PI))
-        l = np.arange(int(math.ceil(longest / DL)) + 2) * DL
+        # every turn up to 2 pi: L1 + 2 pi long, or (transitions longer than 2 pi) a small one;
+        # a longer l is a turn of 2 pi again (turn_ends), which the last node's maxima hold
+        longest = table.turn_length_scalar(TWO_PI)
+        dl = max(DL, longest / MAX_LENGTH_NODES)
+        l = np.arange(int(math.ceil(longest / dl)) + 2) * dl
         _, E = turn_ends(table, l)
-        slope = float(np.max(np.abs(np.diff(E)))) / DL * SLOPE_SAFETY
+        slope = float(np.max(np.abs(np.diff(E)))) / dl * SLOPE_SAFETY
         a = np.arange(HEADINGS + 1) * (TWO_PI / HEADINGS)
         f = (E[None, :] * np.exp(-1j * a)[:, None]).real
         da = TWO_PI / HEADINGS
-        length_margin = slope * DL / 2.0
+        length_margin = slope * dl / 2.0
         margin = length_margin + table.reach * da * da / 8.0
         edge, slack = 2.0 * table.L1, SMALL_SLACK * table.L1
-        domains = {"all": np.ones(l.size, dtype=bool), "s": l <= edge + slack + DL, "L": l >= edge - slack - DL}
+        domains = {"all": np.ones(l.size, dtype=bool), "s": l <= edge + slack + dl, "L": l >= edge - slack - dl}
         cached = {}
         for name, inside in domains.items():
             G = np.maximum.accumulate(np.where(inside[None, :], f, NONE), axis=1)
@@ -127,6 +134,7 @@ def _tables(table: PoseTable) -> dict[str, Any]:
             C.setflags(write=False)
             cached[name] = (G, C, margin) if name == "all" else (G, C)
         cached["length_margin"] = length_margin
+        cached["dl"] = dl
         table.shared["ccc_reach_tables"] = cached  # benign race: every thread builds the same
     return cached
 
@@ -138,9 +146,10 @@ def _lookups(
     Q = np.asarray(Q, dtype=complex)
     B = np.asarray(B, dtype=float)
     budget = np.asarray(budget, dtype=float)
-    _, C, _ = reach_tables(table)
+    tables = _tables(table)
+    C = tables["all"][1]
     fin = np.isfinite(budget)
-    k = np.where(fin, np.ceil(np.where(fin, budget, 0.0) / DL), 0.0).astype(np.int64)
+    k = np.where(fin, np.ceil(np.where(fin, budget, 0.0) / tables["dl"]), 0.0).astype(np.int64)
     k = np.minimum(np.maximum(k, 0), C.size - 1)
     psi = np.mod(np.angle(Q), TWO_PI)
     a3 = np.mod(B - psi, TWO_PI)
@@ -197,10 +206,11 @@ def out_of_reach(table: PoseTable, Q: ArrayLike, B: ArrayLike, budget: ArrayLike
     return fin & (ub < r * (1.0 - REL_SLACK) - REL_SLACK)
 
 
-def joint_table(table: PoseTable) -> tuple[np.ndarray, float]:
-    """(H, margin) of the joint bound: H (headings, headings, budget nodes) float32, rounded up,
-    the upper bound of g(l1; a1) + c(l2) + g(l3; a3) over coarse length nodes summing to at
-    most m (before its margin); built on first use and cached on the table."""
+def joint_table(table: PoseTable) -> tuple[np.ndarray, float, float]:
+    """(H, margin, the length step of the fine nodes) of the joint bound: H (headings, headings,
+    budget nodes) float32, rounded up, the upper bound of g(l1; a1) + c(l2) + g(l3; a3) over
+    coarse length nodes summing to at most m (before its margin); built on first use and cached
+    on the table."""
     cached = table.shared.get("ccc_joint_table")
     if cached is None:
         tables = _tables(table)
@@ -213,7 +223,7 @@ def joint_table(table: PoseTable) -> tuple[np.ndarray, float]:
         H2 = np.full((h, 2 * K - 1), NONE)
         for c2 in range(K):
             np.maximum(H2[:, c2 : c2 + K], Cc[c2] + Gc, out=H2[:, c2 : c2 + K])
-        M = int(math.ceil(JOINT_MAX_BUDGET / (JOINT_STEP * DL))) + 3
+        M = int(math.ceil(JOINT_MAX_BUDGET / (JOINT_STEP * tables["dl"]))) + 3
         H = np.full((h, h, M), NONE)
         for c1 in range(min(K, M)):
             w = min(M - c1, H2.shape[1])
@@ -225,7 +235,7 @@ def joint_table(table: PoseTable) -> tuple[np.ndarray, float]:
         H32.setflags(write=False)
         da = TWO_PI / (h - 1)
         margin = 3.0 * tables["length_margin"] + 2.0 * table.reach * da * da / 8.0
-        cached = (H32, margin)
+        cached = (H32, margin, tables["dl"])
         table.shared["ccc_joint_table"] = cached  # benign race: every thread builds the same
     return cached
 
@@ -234,10 +244,10 @@ def joint_out_of_reach(table: PoseTable, Q: ArrayLike, B: ArrayLike, budget: Arr
     """Mask of the L R L targets (as :func:`out_of_reach`) whose turns cannot reach them with
     lengths summing to at most budget: the joint bound (never for budgets above
     JOINT_MAX_BUDGET or infinite)."""
-    H, margin = joint_table(table)
+    H, margin, dl = joint_table(table)
     fin, _, psi, a3, r = _lookups(table, Q, B, budget)
     h, M = H.shape[0], H.shape[2]
-    m = np.ceil(np.where(fin, budget, 0.0) / (JOINT_STEP * DL)).astype(np.int64) + 2
+    m = np.ceil(np.where(fin, budget, 0.0) / (JOINT_STEP * dl)).astype(np.int64) + 2
     use = fin & (m < M)
     m = np.minimum(m, M - 1)
     x1 = psi * ((h - 1) / TWO_PI)

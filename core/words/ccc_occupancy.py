@@ -48,6 +48,11 @@ CELL = 0.1
 HEADING_BINS = 64
 #: Step (normalised length) of the third turn's sweep.
 SWEEP_STEP = 0.05
+#: No map where the small turns (up to LMAX L1, or to the turn of 2 pi where that is shorter) are
+#: longer than this (normalised; transitions of about 25 turning radii or more under a rate
+#: bound): the map's cells and their widening grow with the square of the turns' reach.  The sss
+#: pattern is then solved for every target, as below core.words.ccc_words.OCCUPANCY_MIN_TARGETS.
+MAX_MAP_TURN = 40.0
 #: Widening (normalised) for the solvers' residual: a root may end ROOT_TOL * max(1, |p|)
 #: from its target (far below a voxel).
 SLACK = 1e-6
@@ -56,10 +61,11 @@ SLACK = 1e-6
 def prefix_map(table: PoseTable) -> dict[str, Any]:
     """The voxel map of the two small turns (cached): dict with ``sss``, the (A, h) surface for
     the sweeps of a small third turn: ``masks`` (nx, ny) uint64, origin ``x0``, ``y0``, heading
-    range ``H``, bin width ``hw``, the sweep's turns ``d3`` and values ``W`` = e^{-i d3} E(d3)."""
+    range ``H``, bin width ``hw``, the sweep's turns ``d3`` and values ``W`` = e^{-i d3} E(d3);
+    ``sss`` None where the turns are longer than MAX_MAP_TURN (no map)."""
     cached = table.shared.get("ccc_prefix_map")
     if cached is None:
-        cached = _build(table)
+        cached = _build(table) if _longest_small_turn(table) <= MAX_MAP_TURN else {"sss": None}
         table.shared["ccc_prefix_map"] = cached  # benign race: every thread builds the same
     return cached
 
@@ -99,11 +105,17 @@ def _voxels(X: np.ndarray, h: np.ndarray, rho_x: float, rho_h: float, widen: boo
     return {"masks": out, "x0": x0, "y0": y0, "H": H, "hw": hw, "widen": (kx, kb)}
 
 
+def _longest_small_turn(table: PoseTable) -> float:
+    """The length (normalised) of the longest small turn the map holds: LMAX L1, or the turn of
+    2 pi where that is shorter (a longer turn has turned more than 2 pi: no CCC root has one)."""
+    return min(LMAX * table.L1, table.turn_length_scalar(TWO_PI))
+
+
 def _build(table: PoseTable, widen: bool = True) -> dict[str, Any]:
     """:func:`prefix_map` (``widen`` False: the nodes' voxels alone, for the tests)."""
     from ..geometry.turn_model import turn_ends
 
-    lmax = LMAX * table.L1
+    lmax = _longest_small_turn(table)
     ell = np.linspace(0.0, lmax, SAMPLES + 1)
     d, E = turn_ends(table, ell)
     A = E[:, None] + np.exp(1j * d)[:, None] * np.conj(E)[None, :]  # (l1, l2)
@@ -154,6 +166,8 @@ def sss_unreachable(table: PoseTable, Q: ArrayLike, B: ArrayLike) -> np.ndarray:
     m = prefix_map(table)["sss"]
     Q = np.asarray(Q, dtype=complex)
     B = np.asarray(B, dtype=float)
+    if m is None:  # no map (turns longer than MAX_MAP_TURN): none is shown unreachable
+        return np.zeros(Q.shape[0], dtype=bool)
     G = Q[:, None] - np.exp(1j * B)[:, None] * m["W"][None, :]
     hg = np.mod(B[:, None] - m["d3"][None, :] + math.pi, TWO_PI) - math.pi
     flat, inside = _cells(m, G)

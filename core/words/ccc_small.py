@@ -58,6 +58,9 @@ EDGE_SEED_CELLS = 3.0
 BOX_CELL = 0.18
 #: ... and at most MAX_BOX cells per axis (from L1 = 5.8 on: the box's cost grows as their square).
 MAX_BOX = 64
+#: Targets x box cells of one chart whose seeds are looked for at a time (the box of long
+#: transitions has up to MAX_BOX^2 cells: fewer targets at a time bound the temporaries).
+SEED_CELLS = 262_144
 #: Rows (and columns) next to l = 0 of the charts with a tiny first or third turn free: at least
 #: EDGE_CELLS, and the cells within EDGE_LENGTH (normalised length) of l = 0.
 EDGE_CELLS = 3
@@ -136,60 +139,85 @@ def _terms(box: dict[str, Any]) -> list[tuple[bool, bool, bool]]:
 
 
 def _seeds(table: PoseTable, Q: np.ndarray, B: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Seeds of every chart: (target, lengths (3, K) of the three turns at the seed)."""
+    """Seeds of every chart: (target, lengths (3, K) of the three turns at the seed), chart by
+    chart, each in target order (the targets taken SEED_CELLS // cells at a time: the same seeds)."""
     box = _box(table)
-    L1 = table.L1
-    G, h = box["cells"], box["h"]
-    l, i, j = box["l"], box["i"], box["j"]
+    G = box["cells"]
+    per = max(1, SEED_CELLS // (G * G))
     Bw = np.mod(B, TWO_PI)
     eB = np.exp(1j * B)
-    # the dependent turns s (B - D) lie in (-4 pi, 4 pi) while the box's turns are below pi
-    wrap = wrap_2pi if L1 < math.pi else (lambda x: np.mod(x, TWO_PI))
     out_t, out_l = [], []
-    for (dep, cells, X, Y, Z, conj, D, s), (has_x, has_y, has_z) in zip(box["charts"], _terms(box)):
-        dc = wrap(s * (Bw[:, None] - D[None, :]))  # (T, cells)
-        inside = dc < L1 * (BOX_LENGTH - 1.0)  # a small turn, with the box's margin
-        rows, cols = np.nonzero(inside)
-        if rows.size == 0:
-            continue
-        dd = dc[inside]  # (the order of nonzero)
-        e = np.exp(0.5j * dd)
-        F = table.chord_value(dd, e.real, e.imag) * e
-        if conj:
-            F = np.conj(F)
-        rc = np.full((Q.size, cells.size), np.inf)  # the chart's cells only
-        # |X + Y F + e^{iB} Z - Q|, without the terms that are zero (X, Z) or a factor of one (Y)
-        # in this chart: they change at most the sign of a zero part, not the modulus
-        v = Y[cols] * F if has_y else F
-        if has_x:
-            v = X[cols] + v
-        if has_z:
-            v = v + eB[rows] * Z[cols]
-        rc[inside] = np.abs(v - Q[rows])
-        near = (BOX_SEED_CELLS if dep == 2 else EDGE_SEED_CELLS) * h * scale
-        some = np.flatnonzero(rc.min(axis=1) <= near)
-        if some.size == 0:
-            continue
-        r = np.full((some.size, G * G), np.inf)
-        r[:, cells] = rc[some]
-        best = _local_minima_seeds(r.reshape(-1, G, G), BOX_SEEDS, periodic=False)
-        tt, ss = np.nonzero(best >= 0)
-        cell = best[tt, ss]
-        t = some[tt]
-        ok = r[tt, cell] <= near[t]
-        t, cell = t[ok], cell[ok]
-        if t.size == 0:
-            continue
-        lengths = np.empty((3, t.size))
-        fa, fb = _FREE[dep]
-        lengths[fa], lengths[fb] = l[i[cell]], l[j[cell]]
-        dcell = wrap(s * (Bw[t] - (D[np.searchsorted(cells, cell)])))
-        lengths[dep] = table.turn_length(dcell)
-        out_t.append(t)
-        out_l.append(lengths)
+    for chart, terms in zip(box["charts"], _terms(box)):
+        for a in range(0, Q.size, per):
+            got = _chart_seeds(
+                table, box, chart, terms, Q[a : a + per], Bw[a : a + per], eB[a : a + per], scale[a : a + per]
+            )
+            if got is not None:
+                out_t.append(got[0] + a)
+                out_l.append(got[1])
     if not out_t:
         return np.zeros(0, dtype=np.int64), np.zeros((3, 0))
     return np.concatenate(out_t), np.concatenate(out_l, axis=1)
+
+
+def _chart_seeds(
+    table: PoseTable,
+    box: dict[str, Any],
+    chart: tuple,
+    terms: tuple[bool, bool, bool],
+    Q: np.ndarray,
+    Bw: np.ndarray,
+    eB: np.ndarray,
+    scale: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """The seeds of one chart of the box for targets Q (heading sums Bw mod 2 pi, eB = e^{i B}):
+    (target, lengths (3, K)), or None."""
+    L1 = table.L1
+    G, h = box["cells"], box["h"]
+    l, i, j = box["l"], box["i"], box["j"]
+    dep, cells, X, Y, Z, conj, D, s = chart
+    has_x, has_y, has_z = terms
+    # the dependent turns s (B - D) lie in (-4 pi, 4 pi) while the box's turns are below pi
+    wrap = wrap_2pi if L1 < math.pi else (lambda x: np.mod(x, TWO_PI))
+    dc = wrap(s * (Bw[:, None] - D[None, :]))  # (T, cells)
+    inside = dc < L1 * (BOX_LENGTH - 1.0)  # a small turn, with the box's margin
+    rows, cols = np.nonzero(inside)
+    if rows.size == 0:
+        return None
+    dd = dc[inside]  # (the order of nonzero)
+    e = np.exp(0.5j * dd)
+    F = table.chord_value(dd, e.real, e.imag) * e
+    if conj:
+        F = np.conj(F)
+    rc = np.full((Q.size, cells.size), np.inf)  # the chart's cells only
+    # |X + Y F + e^{iB} Z - Q|, without the terms that are zero (X, Z) or a factor of one (Y)
+    # in this chart: they change at most the sign of a zero part, not the modulus
+    v = Y[cols] * F if has_y else F
+    if has_x:
+        v = X[cols] + v
+    if has_z:
+        v = v + eB[rows] * Z[cols]
+    rc[inside] = np.abs(v - Q[rows])
+    near = (BOX_SEED_CELLS if dep == 2 else EDGE_SEED_CELLS) * h * scale
+    some = np.flatnonzero(rc.min(axis=1) <= near)
+    if some.size == 0:
+        return None
+    r = np.full((some.size, G * G), np.inf)
+    r[:, cells] = rc[some]
+    best = _local_minima_seeds(r.reshape(-1, G, G), BOX_SEEDS, periodic=False)
+    tt, ss = np.nonzero(best >= 0)
+    cell = best[tt, ss]
+    t = some[tt]
+    ok = r[tt, cell] <= near[t]
+    t, cell = t[ok], cell[ok]
+    if t.size == 0:
+        return None
+    lengths = np.empty((3, t.size))
+    fa, fb = _FREE[dep]
+    lengths[fa], lengths[fb] = l[i[cell]], l[j[cell]]
+    dcell = wrap(s * (Bw[t] - (D[np.searchsorted(cells, cell)])))
+    lengths[dep] = table.turn_length(dcell)
+    return t, lengths
 
 
 def _layout(dep: np.ndarray) -> tuple[np.ndarray, ...]:

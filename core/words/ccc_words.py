@@ -54,17 +54,22 @@ from .ccc_newton import ROOT_TOL, ccc_pos
 from .ccc_small import three_small
 from .rtsafe import rtsafe
 
-__all__ = ["ccc_roots"]
+__all__ = ["ccc_roots", "grid_nodes"]
 
 #: Roots of one pattern: (target, d1, d2[, d3]) arrays.
 _Part = tuple[np.ndarray, ...]
 
 TWO_PI = 2.0 * math.pi
-#: Grid intervals in l over [0, 2 L1] of the one-small-turn equations, at least GRID_1D and
-#: at most GRID_STEP long (long transitions turn far within a cell); the curves of the
-#: two-small-turn patterns take every other node.
+#: Grid intervals in l over [0, 2 L1] (or up to the turn of 2 pi, where that is shorter) of the
+#: one-small-turn equations, at least GRID_1D and at most GRID_STEP long (long transitions turn
+#: far within a cell), but at most MAX_GRID of them: past 51 (normalised) of small turns
+#: (transitions of about 100 turning radii) a cell is longer, but turns less (about 0.025 rad
+#: at 1000 radii, against 0.1 at the default's), and the cost per target, which grows with the
+#: square of the nodes where two small turns' curves are crossed, stays bounded.  The curves of
+#: the two-small-turn patterns take every other node.
 GRID_1D = 32
 GRID_STEP = 0.1
+MAX_GRID = 512
 #: Regula-falsi steps that locate the extremum of a one-small-turn equation inside a cell
 #: where its slope changes sign (two roots close together, no sign change at the nodes).
 EXTREMUM_STEPS = 4
@@ -78,6 +83,9 @@ TINY_CELLS = 6
 CHUNK = 4
 #: From this many polyline pairs on, chunks (fewer products); below, every segment pair (fewer calls).
 CHUNKED_PAIRS = 24
+#: Polyline pairs x chunk pairs crossed at a time (long transitions take long polylines: fewer
+#: pairs at a time bound the temporaries; the crossings are the same).
+CROSS_CHUNK_PAIRS = 131_072
 #: Safeguarded-Newton steps of the 1-D equations, the step (in l) that ends them.
 ITERS_1D = 60
 XTOL = 1e-15
@@ -99,7 +107,8 @@ def _grid_turns(table: PoseTable) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
     chord and its slope (query-independent: cached on the table)."""
     cached = table.shared.get("ccc_small_grid")
     if cached is None:
-        ell = _small_grid(table, max(GRID_1D, 2 * math.ceil(table.L1 / GRID_STEP)))
+        top = _small_top(table)
+        ell = _small_grid(table, min(MAX_GRID, max(GRID_1D, 2 * math.ceil(0.5 * top / GRID_STEP))))
         d = _d_of_l(table, ell)
         e = np.exp(0.5j * d)
         ch, dc = table.chord_cs(d, e.real, e.imag)
@@ -115,6 +124,11 @@ def _grid_turns(table: PoseTable) -> tuple[np.ndarray, np.ndarray, np.ndarray, n
             arr.setflags(write=False)
         table.shared["ccc_small_grid"] = cached  # benign race: every thread builds the same
     return cached
+
+
+def grid_nodes(table: PoseTable) -> int:
+    """The number of nodes of the small-turn grid of ``table`` (:func:`_grid_turns`)."""
+    return int(_grid_turns(table)[0].size)
 
 
 def _node_factors(table: PoseTable) -> tuple[np.ndarray, ...]:
@@ -163,11 +177,17 @@ def _curve_on(
     return y, 1j * sg * c1 * e2 + c2 * (dc + 0.5j * sg * ch) * e
 
 
+def _small_top(table: PoseTable) -> float:
+    """The longest small turn of the grid (normalised length): 2 L1, or the turn of 2 pi where
+    transitions are longer than 2 pi (a longer turn has turned more than 2 pi: no root has one)."""
+    return min(2.0 * table.L1, table.turn_length_scalar(TWO_PI))
+
+
 def _small_grid(table: PoseTable, cells: int) -> np.ndarray:
-    """Lengths over [0, 2 L1]: ``cells`` uniform cells, the first one split at h/8, h/4 and h/2
-    (a turn of 1e-7 rad is 0.01 long, and curves bend most there), and MARGIN_CELLS cells
-    past 2 L1."""
-    h = 2.0 * table.L1 / cells
+    """Lengths over [0, top] (:func:`_small_top`: 2 L1, or the turn of 2 pi): ``cells`` uniform
+    cells, the first one split at h/8, h/4 and h/2 (a turn of 1e-7 rad is 0.01 long, and curves
+    bend most there), and MARGIN_CELLS cells past top."""
+    h = _small_top(table) / cells
     return np.concatenate([[0.0, 0.125 * h, 0.25 * h, 0.5 * h], np.arange(1, cells + MARGIN_CELLS + 1) * h])
 
 
@@ -418,6 +438,15 @@ def _crossings(
     if n < CHUNKED_PAIRS:
         return _all_crossings(ux, uy, vx, vy)
     C = -(-K // CHUNK)
+    per = max(CHUNKED_PAIRS, CROSS_CHUNK_PAIRS // (C * C))
+    if n > per:  # long polylines (long transitions): the pairs a few at a time, in order
+        got = [_crossings(ux[a : a + per], uy[a : a + per], vx[a : a + per], vy[a : a + per]) for a in range(0, n, per)]
+        return tuple(  # type: ignore[return-value]  # five arrays, the pair index offset
+            np.concatenate([g[0] + a for g, a in zip(got, range(0, n, per))])
+            if f == 0
+            else np.concatenate([g[f] for g in got])
+            for f in range(5)
+        )
     pad = C * CHUNK - K
     nan = np.full((n, pad), np.nan)
 

@@ -163,8 +163,8 @@ def test_the_joint_check_fails_without_its_margin():
     d1, d2, d3 = _joint_triples(table, 20_000, np.random.default_rng(4))
     z = _end(table, d1, d2, d3)
     length = table.turn_length(d1) + table.turn_length(d2) + table.turn_length(d3)
-    H, margin = bounds.joint_table(table)
-    table.shared["ccc_joint_table"] = (H, 0.0)
+    H, margin, dl = bounds.joint_table(table)
+    table.shared["ccc_joint_table"] = (H, 0.0, dl)
     assert bounds.joint_out_of_reach(table, z, d1 - d2 + d3, length).any()
     assert 0.0 < margin < 0.1
 

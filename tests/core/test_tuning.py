@@ -53,6 +53,18 @@ def _random_c(rng):
     return float(rng.uniform(0.3, 5.0)) if rng.random() < 0.5 else "auto"
 
 
+def _random_tuning(rng):
+    """(limits, tuning) of random limits and c, drawn again while the full transition would be
+    longer than MAX_TRANSITION_RADII (refused, naming a rate or acceleration bound)."""
+    while True:
+        limits, c = _random_limits(rng), _random_c(rng)
+        try:
+            return limits, tune(limits, c)
+        except InvalidInput as exc:
+            assert exc.field in ("limits.max_curvature_rate", "limits.max_curvature_accel"), exc
+            assert "turning radii long" in str(exc), exc
+
+
 def _random_angles(rng, L1):
     """A tiny, a random, a small and a large turn angle (rad), random signs."""
     sign = lambda: 1.0 if rng.random() < 0.5 else -1.0  # noqa: E731
@@ -72,8 +84,7 @@ def test_random_tunings_meet_all_bounds_on_turns():
     rng = np.random.default_rng(SEED)
     checked = 0
     for _ in range(N_TUNINGS):
-        limits = _random_limits(rng)
-        tuning = tune(limits, _random_c(rng))
+        limits, tuning = _random_tuning(rng)
         table = PoseTable(tuning)
         k = limits.max_curvature
         sigma = limits.max_curvature_rate
@@ -160,10 +171,9 @@ def test_tuned_full_transition_is_as_short_as_the_binding_bound_allows():
     """The full transition meets the binding bound with equality (up to LENGTH_SAFETY)."""
     rng = np.random.default_rng(SEED + 2)
     for _ in range(50):
-        limits = _random_limits(rng)
+        limits, tuning = _random_tuning(rng)
         if limits.max_curvature_rate is None and limits.max_curvature_accel is None:
             continue
-        tuning = tune(limits, _random_c(rng))
         k, L = limits.max_curvature, tuning.transition_length
         ratios = []
         if limits.max_curvature_rate is not None:

@@ -198,6 +198,11 @@ BAD_ITEMS = [
     (dict(FIG13, goal={"x": 1e12, "y": 0.0, "heading": 0.0}), "goal.x", "less_than_equal"),
     (dict(FIG13, goal={"x": 9e8, "y": 0.0, "heading": 0.0}, limits={"max_curvature": 100.0}), "goal", "invalid_input"),
     (dict(FIG13, limits={"max_curvature": 1e-300}), "limits.max_curvature", "invalid_input"),
+    (
+        dict(FIG13, limits={"max_curvature": 1, "max_curvature_rate": 1e-4}),
+        "limits.max_curvature_rate",
+        "invalid_input",
+    ),
     (dict(FIG13, sampling={"count": 10**7}), "sampling.count", "limit_exceeded"),
     (dict(FIG13, words=["LSL", "LSL"]), "words", "unique"),
     (dict(FIG13, waypoints=[{"x": 5.0, "y": 5.0}]), "waypoints", "invalid_input"),

@@ -136,6 +136,15 @@ BAD = [
     ),
     (dict(FIG13, limits={"max_curvature": 1e-300}), "limits.max_curvature"),
     (dict(FIG13, limits={"max_curvature": 1, "max_curvature_rate": 1e-300}), "limits.max_curvature_rate"),
+    # a full transition longer than 50 turning radii (was a 19 s, 8.5 GB near /plan at 1e-4)
+    (
+        dict(FIG13, goal=FIG13["start"], limits={"max_curvature": 1, "max_curvature_rate": 1e-4}),
+        "limits.max_curvature_rate",
+    ),
+    (
+        dict(FIG13, limits={"max_curvature": 2, "max_curvature_rate": 4, "max_curvature_accel": 1e-3}),
+        "limits.max_curvature_accel",
+    ),
     (dict(FIG13, goal={"x": 9e8, "y": 0, "heading": 0}, limits={"max_curvature": 100.0}), "goal"),
 ]
 
