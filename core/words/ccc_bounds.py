@@ -64,7 +64,8 @@ TWO_PI = 2.0 * math.pi
 #: MAX_LENGTH_NODES of them.
 DL = 0.01
 #: At most this many length nodes: where the turns are longer than MAX_LENGTH_NODES DL
-#: (transitions of about 35 turning radii or more) the nodes are further apart; the margin,
+#: (transitions of about 67 turning radii under a rate bound, 37 under an acceleration bound)
+#: the nodes are further apart; the margin,
 #: from the largest slope between nodes, grows with the step, so the bounds stay upper bounds.
 MAX_LENGTH_NODES = 4096
 #: Heading nodes of the tables over [0, 2 pi).

@@ -49,8 +49,9 @@ HEADING_BINS = 64
 #: Step (normalised length) of the third turn's sweep.
 SWEEP_STEP = 0.05
 #: No map where the small turns (up to LMAX L1, or to the turn of 2 pi where that is shorter) are
-#: longer than this (normalised; transitions of about 25 turning radii or more under a rate
-#: bound): the map's cells and their widening grow with the square of the turns' reach.  The sss
+#: longer than this (normalised; transitions of about 64 turning radii under a rate bound, 36
+#: under an acceleration bound): the map's cells and their widening grow with the square of the
+#: turns' reach.  The sss
 #: pattern is then solved for every target, as below core.words.ccc_words.OCCUPANCY_MIN_TARGETS.
 MAX_MAP_TURN = 40.0
 #: Widening (normalised) for the solvers' residual: a root may end ROOT_TOL * max(1, |p|)
