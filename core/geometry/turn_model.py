@@ -18,7 +18,7 @@ import numpy.typing as npt
 
 from .pose_table import PoseTable
 
-__all__ = ["large_turn_constant", "turn_of_length", "turn_slope", "turn_ends", "ends_dl", "L_FLOOR"]
+__all__ = ["large_turn_constant", "longest_turn", "turn_of_length", "turn_slope", "turn_ends", "ends_dl", "L_FLOOR"]
 
 TWO_PI = 2.0 * math.pi
 #: Turn length (normalised) below which dd/dl, and the slope of E in l, are taken at L_FLOOR
@@ -34,6 +34,12 @@ def large_turn_constant(table: PoseTable) -> complex:
         b = complex(np.exp(-0.5j * L1) * (L1 * table.C1 - 1j * (1.0 + L1 * table.S1)))
         table.shared["large_turn_constant"] = b  # benign race: every thread computes the same
     return b
+
+
+def longest_turn(table: PoseTable) -> float:
+    """Length (normalised) of the turn of 2 pi: L1 + 2 pi, or a small turn where transitions are
+    longer than 2 pi.  No CCC turn is longer, and :func:`turn_ends` takes a longer one as 2 pi."""
+    return table.turn_length_scalar(TWO_PI)
 
 
 def turn_of_length(table: PoseTable, l: npt.ArrayLike) -> np.ndarray:

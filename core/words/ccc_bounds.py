@@ -111,11 +111,10 @@ def _tables(table: PoseTable) -> dict[str, Any]:
     one sampling of the turns (cached on the table)."""
     cached = table.shared.get("ccc_reach_tables")
     if cached is None:
-        from ..geometry.turn_model import turn_ends
+        from ..geometry.turn_model import longest_turn, turn_ends
 
-        # every turn up to 2 pi: L1 + 2 pi long, or (transitions longer than 2 pi) a small one;
-        # a longer l is a turn of 2 pi again (turn_ends), which the last node's maxima hold
-        longest = table.turn_length_scalar(TWO_PI)
+        # every turn up to 2 pi (a longer l is a turn of 2 pi again, which the last node's maxima hold)
+        longest = longest_turn(table)
         dl = max(DL, longest / MAX_LENGTH_NODES)
         l = np.arange(int(math.ceil(longest / dl)) + 2) * dl
         _, E = turn_ends(table, l)

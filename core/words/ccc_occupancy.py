@@ -109,7 +109,9 @@ def _voxels(X: np.ndarray, h: np.ndarray, rho_x: float, rho_h: float, widen: boo
 def _longest_small_turn(table: PoseTable) -> float:
     """The length (normalised) of the longest small turn the map holds: LMAX L1, or the turn of
     2 pi where that is shorter (a longer turn has turned more than 2 pi: no CCC root has one)."""
-    return min(LMAX * table.L1, table.turn_length_scalar(TWO_PI))
+    from ..geometry.turn_model import longest_turn
+
+    return min(LMAX * table.L1, longest_turn(table))
 
 
 def _build(table: PoseTable, widen: bool = True) -> dict[str, Any]:

@@ -47,7 +47,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..geometry.pose_table import PoseTable
-from ..geometry.turn_model import L_FLOOR, large_turn_constant
+from ..geometry.turn_model import L_FLOOR, large_turn_constant, longest_turn
 from ..geometry.turn_model import turn_of_length as _d_of_l
 from ..geometry.turn_model import turn_slope as _dd_dl
 from .ccc_newton import ROOT_TOL, ccc_pos
@@ -180,7 +180,7 @@ def _curve_on(
 def _small_top(table: PoseTable) -> float:
     """The longest small turn of the grid (normalised length): 2 L1, or the turn of 2 pi where
     transitions are longer than 2 pi (a longer turn has turned more than 2 pi: no root has one)."""
-    return min(2.0 * table.L1, table.turn_length_scalar(TWO_PI))
+    return min(2.0 * table.L1, longest_turn(table))
 
 
 def _small_grid(table: PoseTable, cells: int) -> np.ndarray:
@@ -440,13 +440,11 @@ def _crossings(
     C = -(-K // CHUNK)
     per = max(CHUNKED_PAIRS, CROSS_CHUNK_PAIRS // (C * C))
     if n > per:  # long polylines (long transitions): the pairs a few at a time, in order
-        got = [_crossings(ux[a : a + per], uy[a : a + per], vx[a : a + per], vy[a : a + per]) for a in range(0, n, per)]
-        return tuple(  # type: ignore[return-value]  # five arrays, the pair index offset
-            np.concatenate([g[0] + a for g, a in zip(got, range(0, n, per))])
-            if f == 0
-            else np.concatenate([g[f] for g in got])
-            for f in range(5)
-        )
+        starts = range(0, n, per)
+        got = [_crossings(ux[a : a + per], uy[a : a + per], vx[a : a + per], vy[a : a + per]) for a in starts]
+        pair = np.concatenate([g[0] + a for g, a in zip(got, starts)])
+        j, m, s, r = (np.concatenate([g[f] for g in got]) for f in range(1, 5))
+        return pair, j, m, s, r
     pad = C * CHUNK - K
     nan = np.full((n, pad), np.nan)
 
