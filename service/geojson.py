@@ -3,8 +3,9 @@
 The answer is an RFC 7946 FeatureCollection:
 
 * ``path``: the path as a LineString of its samples (per the request's ``sampling``; a
-  MultiLineString, cut at the antimeridian as RFC 7946 section 3.1.9 asks, when it crosses it),
-  with the key numbers of the answer as properties;
+  MultiLineString, cut at the antimeridian as RFC 7946 section 3.1.9 asks, when it crosses it;
+  a Point, its one sample, when the path has no length: the goal on the start), with the key
+  numbers of the answer as properties;
 * ``start`` and ``goal``: Points, with the course (deg) and the plane's heading (rad);
 * ``via-1``, ``via-2``, ...: the via points as Points, with the arc length where the path crosses them;
 * ``obstacle-0``, ``obstacle-1``, ... and ``keep-in``: the request's obstacles (Polygons, MultiPolygons)
@@ -148,11 +149,12 @@ def feature_collection(body: Any, local: Any, answer: dict[str, Any]) -> dict[st
         pieces = split_antimeridian(line)
     else:
         pieces = [line]
-    geometry = (
-        {"type": "LineString", "coordinates": pieces[0]}
-        if len(pieces) == 1
-        else {"type": "MultiLineString", "coordinates": pieces}
-    )
+    if len(line) == 1:  # a path of no length (geojson_response refuses one sample of a longer path)
+        geometry = {"type": "Point", "coordinates": line[0]}
+    elif len(pieces) == 1:
+        geometry = {"type": "LineString", "coordinates": pieces[0]}
+    else:
+        geometry = {"type": "MultiLineString", "coordinates": pieces}
     features = [{"type": "Feature", "id": "path", "geometry": geometry, "properties": props}]
     for name in ("start", "goal"):
         pose, planar = getattr(body, name), getattr(local, name)
@@ -227,7 +229,7 @@ def geojson_response(body: Any, local: Any, answer: dict[str, Any]) -> Response:
     """The GeoJSON answer of POST /plan (``Vary: Accept``); NaN/Infinity are refused as in every answer."""
     from smoothpath.core.errors import InvalidInput
 
-    if len(answer["samples"]["s"]) < 2:
+    if len(answer["samples"]["s"]) < 2 and answer["length"] > 0.0:
         field = "sampling.count" if body.sampling is not None and body.sampling.count is not None else "sampling"
         raise InvalidInput(field, "a GeoJSON answer draws the path as a LineString, which needs at least 2 samples")
     content = feature_collection(body, local, check_finite(answer))

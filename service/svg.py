@@ -62,8 +62,8 @@ OPENAPI_RESPONSES: dict[int | str, dict[str, Any]] = {
                     "type": "object",
                     "description": (
                         "An RFC 7946 FeatureCollection: features path (LineString or, across the "
-                        "antimeridian, MultiLineString), start, goal, via-1.. (Points); a `frame` member "
-                        "says what the coordinates are."
+                        "antimeridian, MultiLineString; a Point for a path of no length), start, goal, "
+                        "via-1.. (Points); a `frame` member says what the coordinates are."
                     ),
                 }
             },

@@ -118,6 +118,27 @@ def test_errors_stay_json_and_one_sample_is_no_line(client):
     assert r.status_code == 422 and r.headers["content-type"].startswith("application/json")
 
 
+@pytest.mark.parametrize("frame", ["local", "wgs84"])
+@pytest.mark.parametrize("sampling", [None, {"count": 1}, {"step": 0.5}])
+def test_a_path_of_no_length_is_a_point(client, frame, sampling):
+    """The goal on the start: the path has no length and one sample whatever ``sampling`` asks,
+    which no LineString can draw; its feature is that sample as a valid Point, not a 422 blaming
+    a ``sampling`` the request may not even have."""
+    base = GEO if frame == "wgs84" else LOCAL
+    body = {k: v for k, v in base.items() if k not in ("waypoints", "sampling")}
+    body["goal"] = body["start"]
+    if sampling is not None:
+        body["sampling"] = sampling
+    r = client.post("/plan", json=body, params={"format": "geojson"})
+    assert r.status_code == 200, r.text
+    doc = _valid(r.text)
+    path, start, goal = doc["features"]
+    assert path["id"] == "path" and path["properties"]["length"] == 0.0 and path["properties"]["samples"] == 1
+    assert path["geometry"]["type"] == "Point"
+    assert np.allclose(path["geometry"]["coordinates"], start["geometry"]["coordinates"], rtol=0.0, atol=1e-9)
+    assert goal["geometry"]["coordinates"] == start["geometry"]["coordinates"]
+
+
 def test_a_path_across_the_antimeridian_is_cut_there(client):
     body = {
         "frame": "wgs84",
