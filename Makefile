@@ -9,6 +9,10 @@ STAMP  := $(VENV)/.installed
 HOST   ?= 127.0.0.1
 PORT   ?= 8000
 PYTEST_ARGS ?=
+# make test runs the suite in one pytest-xdist process per core (auto), each test file wholly in one
+# of them (--dist loadfile: a module's fixtures, such as the near-pose reference, set up once): about
+# 4 minutes instead of 8 to 9 in one process on the 2-core development machine.  0: one process.
+PYTEST_WORKERS ?= auto
 # The browser tests (tests/browser) drive this Chromium through Playwright (the test extra).
 CHROMIUM ?= /usr/bin/chromium
 
@@ -67,7 +71,7 @@ run: $(STAMP)
 # report it, and fail like any other error.
 test: $(STAMP) browser-deps
 	@PY=$(PY) scripts/lint.sh
-	@SMOOTHPATH_TEST_CHROMIUM="$(CHROMIUM)" $(PY) -m pytest $(PYTEST_ARGS); status=$$?; \
+	@SMOOTHPATH_TEST_CHROMIUM="$(CHROMIUM)" $(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile $(PYTEST_ARGS); status=$$?; \
 	if [ $$status -eq 5 ]; then echo "make test: error: pytest collected no tests" >&2; fi; \
 	exit $$status
 
@@ -76,7 +80,7 @@ lint: $(STAMP)
 
 # Each interpreter from requires-python up to 3.13 in a venv of its own (.venv-py3.X): scripts/test_pythons.sh.
 test-pythons: browser-deps
-	PYTEST_ARGS="$(PYTEST_ARGS)" CHROMIUM="$(CHROMIUM)" scripts/test_pythons.sh
+	PYTEST_ARGS="-n $(PYTEST_WORKERS) --dist loadfile $(PYTEST_ARGS)" CHROMIUM="$(CHROMIUM)" scripts/test_pythons.sh
 
 # The seeded obstacle scenarios of tests/core/test_obstacle_planner.py, OBSTACLE_SCALE times as many as
 # make test runs (every answer checked against an independent dense distance).
