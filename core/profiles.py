@@ -32,11 +32,16 @@ __all__ = [
     "transition_from_paper",
     "KINDS",
     "MAX_TURN_ANGLE",
+    "MAX_PAPER_TURN",
 ]
 
 KINDS = ("rise", "fall", "reversal", "turn")
 #: Largest |turn_angle| (rad) accepted for a single turn.
 MAX_TURN_ANGLE = 4.0 * math.pi
+#: Largest turning L * max(|k0|, |k1|) (rad) of a paper form.  Its quadrature has a panel per 0.3 rad
+#: of turning (core.geometry.path.PANEL_TURN): about 10 us of CPU per rad on the development machine,
+#: so 0.05-0.1 s at this cap (1600 revolutions in one transition), where 1e6 rad took 10-15 s.
+MAX_PAPER_TURN = 1e4
 
 
 @dataclass(frozen=True)
@@ -126,8 +131,11 @@ def paper_profile(a: float, b: float, c: float, d: float, f: float) -> ProfileRe
     k0, k1, L, s1, s2 = transition_from_paper(a, b, c, d, f)
     if not all(math.isfinite(v) for v in (k0, k1, L, s1, s2)) or max(abs(s1), abs(s2)) > 1e12:
         raise InvalidInput("paper.f", "gives an interval (s1, s2) that cannot be represented")
-    if L * max(abs(k0), abs(k1)) > 1e6:
-        raise InvalidInput("paper", "the profile turns by more than 1e6 rad; reduce |a|+|b| or raise d")
+    if L * max(abs(k0), abs(k1)) > MAX_PAPER_TURN:
+        raise InvalidInput(
+            "paper",
+            f"the profile turns by more than {MAX_PAPER_TURN:g} rad (pi (|a| + |b|) / d); reduce |a|+|b| or raise d",
+        )
     path = Path([("transition", L, k0, k1)], heading_table=HeadingTable(TanhTanShape(c)))
     params = {"a": a, "b": b, "c": c, "d": d, "f": f, "s1": s1, "s2": s2}
     return _result(path, params, L)

@@ -228,14 +228,14 @@ class Budget:
     def expired(self) -> bool:
         return self.elapsed_s > self.seconds
 
-    def check(self, what: str) -> None:
-        """Raise :class:`OverBudget` (503 ``over_budget``) if the budget is used up."""
+    def check(self, what: str, advice: str = "Retry when the server is less loaded") -> None:
+        """Raise :class:`OverBudget` (503 ``over_budget``) if the budget is used up; ``advice`` (a
+        sentence: what the caller can do) ends the message."""
         elapsed = self.record()
         if elapsed > self.seconds:
             raise OverBudget(
                 f"{what} took {elapsed:.3g} s, over the server's solve-time budget of {self.seconds:g} s "
-                "(solve_budget_s); the answer was not built. Send fewer via points, or retry when the "
-                "server is less loaded"
+                f"(solve_budget_s); the answer was not built. {advice}"
             )
 
 

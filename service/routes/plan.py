@@ -148,7 +148,9 @@ def solve_guarded(body: PlanRequest, state: Any, world: World | None = None) -> 
             )
         with route_slot(state.route_slots, settings.max_concurrent_routes):
             solved = solve_in_world(body, state.cache, world, budget.t0 + settings.solve_budget_s)
-        budget.check("planning this request")
+        budget.check(
+            "planning this request", "Send fewer via points or obstacles, or retry when the server is less loaded"
+        )
         return solved
     if body.waypoints:
         if len(body.waypoints) > settings.max_waypoints:
@@ -161,8 +163,9 @@ def solve_guarded(body: PlanRequest, state: Any, world: World | None = None) -> 
             )
         with route_slot(state.route_slots, settings.max_concurrent_routes):
             solved = solve(body, state.cache)
-    else:
-        solved = solve(body, state.cache)
+        budget.check("planning this request", "Send fewer via points, or retry when the server is less loaded")
+        return solved
+    solved = solve(body, state.cache)
     budget.check("planning this request")
     return solved
 

@@ -16,6 +16,7 @@ from smoothpath.core.geometry.path import Path
 from smoothpath.core.geometry.pose_table import HeadingTable, PoseTable
 from smoothpath.core.geometry.turn import turn_pieces
 from smoothpath.core.profiles import (
+    MAX_PAPER_TURN,
     MAX_TURN_ANGLE,
     make_profile,
     paper_from_transition,
@@ -283,3 +284,20 @@ def test_invalid_paper_parameters_name_their_field(kw, field):
     with pytest.raises(InvalidInput) as exc:
         paper_profile(**args)
     assert exc.value.field == field
+
+
+def test_a_paper_form_past_its_turning_cap_is_refused_and_one_below_it_is_exact():
+    """The paper form's cost grows with its turning (a quadrature panel per 0.3 rad): one turning
+    just below MAX_PAPER_TURN is built, its heading change that of its curvature's integral
+    (L (k0 + k1) / 2, the bump being point-symmetric); one just past it is refused naming paper."""
+    for turn, c in ((0.99 * MAX_PAPER_TURN, 1.0), (0.99 * MAX_PAPER_TURN, 0.2)):
+        # a = b = 1: k from 0 to 2 over L = pi / d, turning 2 L
+        d = 2.0 * math.pi / turn
+        k0, k1, L, _, _ = transition_from_paper(1.0, 1.0, c, d, 0.0)
+        assert L * max(abs(k0), abs(k1)) == pytest.approx(turn, rel=1e-12)
+        heading = paper_profile(1.0, 1.0, c, d, 0.0).end_pose[2]
+        want = 0.5 * (k0 + k1) * L
+        assert abs(heading - want) <= 1e-9 * want
+    with pytest.raises(InvalidInput) as refused:
+        paper_profile(1.0, 1.0, 1.0, 2.0 * math.pi / (1.01 * MAX_PAPER_TURN), 0.0)
+    assert refused.value.field == "paper" and f"{MAX_PAPER_TURN:g} rad" in str(refused.value)

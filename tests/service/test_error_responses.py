@@ -73,6 +73,8 @@ INVALID: list[tuple[str, Any, str]] = [
     ("paper d zero", {"paper": {"a": 0.5, "b": 0.5, "c": 1, "d": 0, "f": 0}}, "paper.d"),
     ("paper c negative", {"paper": {"a": 0.5, "b": 0.5, "c": -1, "d": 1, "f": 0}}, "paper.c"),
     ("paper f missing", {"paper": {"a": 0.5, "b": 0.5, "c": 1, "d": 1}}, "paper.f"),
+    # turning pi (|a| + |b|) / d = 2 pi 1e-4 rad: past core.profiles.MAX_PAPER_TURN (the quadrature's cost)
+    ("paper turning too far", {"paper": {"a": 1.0, "b": 1.0, "c": 1, "d": 1e-4, "f": 0}}, "paper"),
 ]
 
 

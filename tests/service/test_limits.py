@@ -174,6 +174,10 @@ def test_a_plan_over_the_solve_budget_is_503_over_budget_before_its_samples(monk
     with started(solve_budget_s=0.01) as client:
         payload = _assert_error(client.post("/plan", json=FIG13), 503, "over_budget")
         assert "solve-time budget of 0.01 s" in payload["message"]
+        # a two-pose plan has no via points to send fewer of
+        assert payload["message"].endswith("Retry when the server is less loaded"), payload["message"]
+        payload = _assert_error(client.post("/plan", json=ROUTE), 503, "over_budget")
+        assert "Send fewer via points, or retry" in payload["message"]
         assert built == []
         assert client.get("/ready").status_code == 200
 
@@ -189,7 +193,8 @@ def test_a_profile_over_the_solve_budget_is_503_over_budget(monkeypatch: pytest.
 
     monkeypatch.setattr(smoothpath.core.profiles, "make_profile", slow)
     with started(solve_budget_s=0.01) as client:
-        _assert_error(client.post("/profile", json={"limits": {"max_curvature": 1.0}}), 503, "over_budget")
+        payload = _assert_error(client.post("/profile", json={"limits": {"max_curvature": 1.0}}), 503, "over_budget")
+        assert "via points" not in payload["message"] and payload["message"].endswith("less loaded")
 
 
 def test_a_batch_over_its_budget_answers_the_items_planned_and_limit_exceeded_for_the_rest(
