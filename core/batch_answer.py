@@ -544,14 +544,15 @@ def _checks(
     sn = np.zeros((n, MAX_SLOTS))
     h = heading[:, :-1][mask]
     cs[mask], sn[mask] = np.cos(h), np.sin(h)
-    run[:, 0] = starts[:, 0]
+    # the displacement from the start, from the origin (core.checks.path_checks: no rounding of
+    # large coordinates)
+    run[:, 0] = 0.0
     np.subtract(ax * cs, ay * sn, out=run[:, 1:])
-    x = np.cumsum(run, axis=1)[:, -1]
-    run[:, 0] = starts[:, 1]
+    dx = np.cumsum(run, axis=1)[:, -1]
     np.add(ax * sn, ay * cs, out=run[:, 1:])
-    y = np.cumsum(run, axis=1)[:, -1]
+    dy = np.cumsum(run, axis=1)[:, -1]
     sx, sy = starts[:, 0], starts[:, 1]
-    err = np.hypot((x - sx) - (goals[:, 0] - sx), (y - sy) - (goals[:, 1] - sy))
+    err = np.hypot(dx - (goals[:, 0] - sx), dy - (goals[:, 1] - sy))
     herr = np.abs(_remainder_2pi(th - goals[:, 2]))
     # maxima (core.geometry.path.true_maxima)
     kmax = np.maximum(np.abs(k0), np.abs(k1)).max(axis=1) if n else np.zeros(0)  # empty slots: 0

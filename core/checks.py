@@ -45,12 +45,13 @@ def _angle_diff(a: float, b: float) -> float:
 def path_checks(path: Path, goal: Sequence[float], tuning: Tuning) -> dict:
     """End errors (m, rad) against ``goal`` and maxima against the limits in force.
 
-    Errors are measured in the frame of the start (relative displacements),
-    so they do not include the rounding of large absolute coordinates.
+    Errors are measured in the frame of the start: the displacement re-integrated from the
+    origin against the goal's from the start (exact for nearby floats), so they do not include
+    the rounding of large absolute coordinates.
     """
-    x, y, th = reintegrate(path)
-    sx, sy = path.start[0], path.start[1]
-    err = math.hypot((x - sx) - (goal[0] - sx), (y - sy) - (goal[1] - sy))
+    sx, sy, sth = path.start
+    dx, dy, th = reintegrate(path, (0.0, 0.0, sth))
+    err = math.hypot(dx - (goal[0] - sx), dy - (goal[1] - sy))
     m = true_maxima(path)
     lim = tuning.limits
     both_omitted = lim.max_curvature_rate is None and lim.max_curvature_accel is None

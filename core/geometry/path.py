@@ -524,8 +524,12 @@ def sample_positions(length: float, step: float | None = None, count: int | None
     return np.linspace(0.0, length, count)
 
 
-def reintegrate(path: Path) -> tuple[float, float, float]:
-    """End pose of ``path`` re-integrated from its segment list alone.
+def reintegrate(path: Path, start: Sequence[float] | None = None) -> tuple[float, float, float]:
+    """End pose of ``path`` re-integrated from its segment list alone, from ``start`` (default
+    the path's own start pose).  A check passes ``(0, 0, heading)`` to get the displacement
+    from the start: far from the origin each step added to absolute coordinates is rounded to
+    their spacing (about 1e-9 m at 7.5e6 m, a UTM northing; 1e-7 m at 1e9 m), a rounding of the
+    check's, not of the path, which would hide the solver's accuracy.
 
     Lines and arcs in closed form, transitions by direct quadrature of the
     shape's h (no interpolation table; the transitions of the path in one
@@ -553,8 +557,8 @@ def reintegrate(path: Path) -> tuple[float, float, float]:
             got.update(new)
             memo.update(new)
         poses = [cast(tuple[float, float, float], got[key]) for key in tr]
-    z = complex(path.start[0], path.start[1])
-    th = path.start[2]
+    x0, y0, th = path.start if start is None else start
+    z = complex(x0, y0)
     j = 0
     for g in segs:
         if g.kind == "transition" or g.kind == "ramp":

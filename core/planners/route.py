@@ -616,7 +616,8 @@ def waypoint_errors(route: RoutePlan, via_points: Iterable[Iterable[float]]) -> 
     segs = path.segments
     sx, sy = path.start[0], path.start[1]
     order = sorted(range(len(vias)), key=lambda j: route.waypoint_s[j])
-    pose, i, out = path.start, 0, [0.0] * len(vias)
+    # in the frame of the start, as core.checks.path_checks: no rounding of large coordinates
+    pose, i, out = (0.0, 0.0, path.start[2]), 0, [0.0] * len(vias)
     for j in order:
         target = route.waypoint_s[j]
         chunk = []
@@ -626,7 +627,6 @@ def waypoint_errors(route: RoutePlan, via_points: Iterable[Iterable[float]]) -> 
             i += 1
         if chunk:
             pose = reintegrate(Path(chunk, start=pose, heading_table=path.heading_table))
-        x, y = pose[0], pose[1]
         vx, vy = vias[j]
-        out[j] = math.hypot((x - sx) - (vx - sx), (y - sy) - (vy - sy))
+        out[j] = math.hypot(pose[0] - (vx - sx), pose[1] - (vy - sy))
     return out

@@ -265,16 +265,17 @@ def test_near_duplicates_are_merged_within_their_tolerance():
 
 
 def test_waypoint_errors_equal_one_reintegration_per_via_point():
-    """The leg-by-leg re-integration equals reintegrate on the Path of all segments up to the via."""
+    """The leg-by-leg re-integration equals reintegrate on the Path of all segments up to the via,
+    both in the frame of the start (the displacement from the origin against the via's from the start)."""
     table = _table(Limits(0.5, 0.2, 0.1))
     start, vias, goal = _random_route(np.random.default_rng(4), 5, 2.0)
     r = plan_route(table, start, vias, goal, refine=False)
     errs = waypoint_errors(r, vias)
     for j, s in enumerate(r.waypoint_s):
         pieces = [(g.kind, g.length, g.curvature_start, g.curvature_end) for g in r.path.segments if g.s0 < s]
-        x, y, _ = reintegrate(Path(pieces, start=start, heading_table=table.heading))
+        dx, dy, _ = reintegrate(Path(pieces, start=start, heading_table=table.heading), (0.0, 0.0, start[2]))
         sx, sy = start[0], start[1]
-        assert errs[j] == math.hypot((x - sx) - (vias[j][0] - sx), (y - sy) - (vias[j][1] - sy))
+        assert errs[j] == math.hypot(dx - (vias[j][0] - sx), dy - (vias[j][1] - sy))
 
 
 def test_cost_is_linear_in_the_number_of_via_points(monkeypatch):
