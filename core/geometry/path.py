@@ -72,10 +72,13 @@ PANEL_CACHE_SIZE = 512
 #: which also integrates h for H:
 #: for the position alone, with H given at the nodes, these agree with a much finer rule to
 #: rounding for every c in [0.2, 10] (measured: 2-3e-16 times the length from 2 levels on,
-#: 7e-12 with none; asserted in tests/core/test_path_sampling.py).  For the transition of a
-#: small turn: 384 nodes for the sampler and 288 for reintegrate, against 960.
+#: 7e-12 with none; asserted in tests/core/test_path_sampling.py).  The sampler's 12 nodes per
+#: panel give its samples to 4e-16 of the length of those of 16 nodes (400 transitions: rises,
+#: falls, reversals and partial ones, c from 0.2 to 10, up to 50 turning radii long; 10 nodes
+#: 3e-15, 8 nodes 8e-13).  For the transition of a small turn: 288 nodes for the sampler and
+#: 288 for reintegrate, against 960.
 PANEL_GRADED_LEVELS = 4
-PANEL_NODES = 16
+PANEL_NODES = 12
 CHECK_GRADED_LEVELS = 4
 CHECK_NODES = 12
 CHECK_UNIFORM_PANELS = 16
