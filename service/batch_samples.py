@@ -34,7 +34,7 @@ from smoothpath.core.geometry.path import (
 from smoothpath.core.guidance import shape_integrals
 from smoothpath.core.shapes.quadrature import gauss_legendre
 
-from .errors import LimitExceeded
+from .errors import LimitExceeded, step_too_fine
 from .schemas import DEFAULT_SAMPLE_COUNT
 
 if TYPE_CHECKING:
@@ -182,12 +182,7 @@ def sample_rows(
         )
     for r in np.nonzero(over_step)[0].tolist():
         L = float(length[r])
-        refused[int(rows[r])] = LimitExceeded(
-            "sampling.step",
-            f"gives more than {max_samples} samples on this "
-            f"{L:.6g} m path; use a step of at least "
-            f"{L / max(max_samples - 2, 1):.6g} m",
-        )
+        refused[int(rows[r])] = step_too_fine(L, L / max(max_samples - 2, 1), max_samples)
     ok = np.array([int(r) not in refused for r in rows.tolist()], dtype=bool)
     n_floor = np.where(ok, n_floor, 0.0).astype(np.int64)
     s_last = step * n_floor

@@ -30,6 +30,7 @@ anything else             500     internal_error      ``internal error``, never 
 
 from __future__ import annotations
 
+import decimal
 import logging
 import math
 from collections.abc import Iterable, Mapping, Sequence
@@ -91,6 +92,19 @@ class LimitExceeded(InvalidInput):
     """The request is over a server limit (samples, waypoints, items, ...); names the field. 422."""
 
     code = "limit_exceeded"
+
+
+def step_too_fine(length: float, least: float, max_samples: int) -> LimitExceeded:
+    """The 422 of a ``sampling.step`` that gives more than ``max_samples`` samples on a path of
+    ``length`` m: it names ``least`` (m), the least step the route accepts, rounded up to 6
+    significant digits (the exact binary value rounded toward +infinity), so that the step the
+    message suggests is one the server takes."""
+    up = decimal.Context(prec=6, rounding=decimal.ROUND_CEILING).create_decimal(least)
+    return LimitExceeded(
+        "sampling.step",
+        f"gives more than {max_samples} samples (the server's max_samples) on this {length:.6g} m path; "
+        f"use a step of at least {float(up):.6g} m",
+    )
 
 
 class ServiceBusy(Exception):

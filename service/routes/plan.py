@@ -25,7 +25,7 @@ from smoothpath.core.errors import InvalidInput, SolverFailure
 from .. import base64_columns
 from .. import geojson as plan_geojson
 from .. import svg as plan_svg
-from ..errors import LimitExceeded, ServiceNotReady, remember_request
+from ..errors import LimitExceeded, ServiceNotReady, remember_request, step_too_fine
 from ..geo_schemas import GeoPlanResponse, PlanBody
 from ..limits import Budget, documented_errors, route_slot
 from ..obstacle_schemas import has_world, world_from_request
@@ -264,12 +264,7 @@ def build_answer(
     if step is None and count > max_samples:  # type: ignore[operator]  # Sampling sets count when not step
         raise LimitExceeded("sampling.count", f"must be at most {max_samples} (the server's max_samples)")
     if step is not None and path.length / step + 2 > max_samples:
-        raise LimitExceeded(
-            "sampling.step",
-            f"gives more than {max_samples} samples on this "
-            f"{path.length:.6g} m path; use a step of at least "
-            f"{path.length / max(max_samples - 2, 1):.6g} m",
-        )
+        raise step_too_fine(path.length, path.length / max(max_samples - 2, 1), max_samples)
     s = sample_positions(path.length, step, None if step is not None else count)
     sampled = path.sample(s)
     answer["samples"] = {"s": s, **{k: sampled[k] for k in _SAMPLED}}

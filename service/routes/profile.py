@@ -16,7 +16,7 @@ from fastapi import APIRouter, Request
 
 from smoothpath.core.errors import InvalidInput
 
-from ..errors import LimitExceeded, ServiceNotReady, remember_request
+from ..errors import LimitExceeded, ServiceNotReady, remember_request, step_too_fine
 from ..limits import Budget, documented_errors
 from ..responses import StrictJSONResponse
 from ..schemas import DEFAULT_SAMPLE_COUNT, ProfileRequest, ProfileResponse
@@ -106,11 +106,7 @@ def profile(body: ProfileRequest, request: Request) -> StrictJSONResponse:
     path = result.path
     length = float(path.length)
     if step is not None and length > step * (settings.max_samples - 1):
-        raise LimitExceeded(
-            "sampling.step",
-            f"gives more than {settings.max_samples} samples (the server's max_samples) on this "
-            f"{length:.6g} m path; use a step of at least {length / max(settings.max_samples - 1, 1):.6g} m",
-        )
+        raise step_too_fine(length, length / max(settings.max_samples - 1, 1), settings.max_samples)
     if step is None and count == 1:
         positions = np.zeros(1)  # one sample: the start of the path
     else:

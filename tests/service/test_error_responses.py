@@ -146,6 +146,35 @@ def test_a_step_too_small_for_the_path_is_a_422_naming_sampling_step(client: Tes
     assert payload["detail"][0]["loc"] == ["body", "sampling", "step"]
 
 
+def test_the_step_a_refusal_suggests_is_accepted(client: TestClient) -> None:
+    """The least step is written to 6 digits rounded up: sent back, it is taken, on /plan, on a batch
+    item and on /profile (rounded to nearest, about half of these suggestions were refused again)."""
+    rng = np.random.default_rng(31)
+    start = {"x": 0.0, "y": 0.0, "heading": 0.0}
+    for _ in range(30):
+        goal = {
+            "x": float(rng.uniform(-30, 30)),
+            "y": float(rng.uniform(-30, 30)),
+            "heading": float(rng.uniform(-3, 3)),
+        }
+        body = {"start": start, "goal": goal, "limits": UNIT, "sampling": {"step": 1e-6}}
+        refused = client.post("/plan", json=body).json()
+        step = float(refused["message"].rsplit("at least ", 1)[1].removesuffix(" m"))
+        item = client.post("/plan/batch", json={"items": [body], "samples": True}).json()["results"][0]
+        assert item["code"] == "limit_exceeded" and item["message"] == refused["message"]
+        body["sampling"] = {"step": step}
+        taken = client.post("/plan", json=body)
+        assert taken.status_code == 200, taken.text
+        assert len(taken.json()["samples"]["s"]) <= Settings().max_samples
+        item = client.post("/plan/batch", json={"items": [body], "samples": True}).json()["results"][0]
+        assert "code" not in item, item
+    for c in (0.5, 1.0, 3.0):
+        body = {"limits": {"max_curvature": 1.0, "max_curvature_rate": c}, "sampling": {"step": 1e-7}}
+        refused = client.post("/profile", json=body).json()
+        body["sampling"] = {"step": float(refused["message"].rsplit("at least ", 1)[1].removesuffix(" m"))}
+        assert client.post("/profile", json=body).status_code == 200
+
+
 def test_the_sample_cap_follows_the_settings() -> None:
     app = create_app(Settings(max_samples=50))
     with TestClient(app, raise_server_exceptions=False) as test_client:
