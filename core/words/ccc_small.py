@@ -43,21 +43,33 @@ __all__ = ["three_small", "solve_lengths", "GRID_BOX", "EDGE_CELLS"]
 
 TWO_PI = 2.0 * math.pi
 #: Cells per axis (uniform in length over [0, 2 L1]) of the box, and local minima of |z - p|
-#: kept per target and chart as seeds.  The box's margin (BOX_LENGTH) is two cells of 16.
+#: kept per target and chart as seeds for a box of GRID_BOX cells per axis (BOX_SEEDS times
+#: G / GRID_BOX for a box of G: a longer box holds more minima, and with 6 of 64 cells a target
+#: lost the minimum of its shortest root in 1 to 4 % of near queries).  The box's margin
+#: (BOX_LENGTH) is two cells of 16.
 GRID_BOX = 16
 BOX_SEEDS = 6
-#: Seeds whose |z - p| is above this many cells (in length, times max(1, |p|)) are not run; in
-#: the charts of tiny turns, smooth next to the roots they are for, EDGE_SEED_CELLS (on built
-#: paths they give the same roots from 3 cells on; on the benchmark's near queries 3 cells run
-#: 235 seeds where 6 would run 262).
+#: Seeds whose |z - p| is above this many cells (in length, times max(1, |p|) and max(1, L1 /
+#: SEED_L1)) are not run; in the charts of tiny turns, smooth next to the roots they are for,
+#: EDGE_SEED_CELLS (on built paths they give the same roots from 3 cells on; on the benchmark's
+#: near queries 3 cells run 235 seeds where 6 would run 262).  A free turn's change rotates the
+#: rest of the path, whose extent grows with L1: so does a cell's residual next to a root (at
+#: L1 = 6.8 one of 0.75 at 3 cells of 0.21 was left out, the shortest root with it).
 BOX_SEED_CELLS = 6.0
 EDGE_SEED_CELLS = 3.0
+SEED_L1 = 2.0
 #: ... at least: long transitions take cells of at most BOX_CELL (normalised length), for the
 #: turns' angles between cells (dd/dl = 1.5 A under the acceleration law) and the path's
 #: rotation with them (at L1 = 3.14, 16 cells miss built roots with a tiny turn).
 BOX_CELL = 0.18
 #: ... and at most MAX_BOX cells per axis (from L1 = 5.8 on: the box's cost grows as their square).
 MAX_BOX = 64
+#: The rows of the tiny-turn charts also reach the length of a turn of EDGE_TURN_CELLS cells (rad,
+#: a cell's length h times this): a root whose dependent turn is that small has a residual minimum
+#: narrower than a cell of the chart that keeps it dependent.  Under an acceleration bound a tiny
+#: turn is long (l ~ d^(1/3)): at L1 = 4.2 turns of 0.015 and 0.072 rad, 0.9 and 1.5 long, were
+#: missed with 3 rows of 0.18, and at L1 = 22 one of 0.16 rad, 8 long, with 3 rows of 0.69.
+EDGE_TURN_CELLS = 0.25
 #: Targets x box cells of one chart whose seeds are looked for at a time (the box of long
 #: transitions has up to MAX_BOX^2 cells: fewer targets at a time bound the temporaries).
 SEED_CELLS = 262_144
@@ -78,7 +90,9 @@ DONE = 1e-14
 PRUNE_AFTER = 8
 PRUNE_RESIDUAL = 0.05
 #: ... and from then on the seeds whose step did not bring the residual below STALL times its
-#: value before it (Newton near a simple root gains far more per step).
+#: value before it (Newton near a simple root gains far more per step), but for those already
+#: within ROOT_TOL: they have converged, to the round-off of chords up to 2 L1 long (3.5e-14 at
+#: L1 = 22, above DONE for a target within 1 of its start).
 STALL = 0.9
 # the turns' signs in d1 - d2 + d3 = B; the free turns of each dependent one
 _SIGMA = np.array([1.0, -1.0, 1.0])
@@ -93,7 +107,8 @@ def _box(table: PoseTable) -> dict[str, Any]:
     if cached is None:
         G = min(MAX_BOX, max(GRID_BOX, int(math.ceil(2.0 * table.L1 / BOX_CELL))))
         h = 2.0 * table.L1 / G
-        rows = max(EDGE_CELLS, int(math.ceil(EDGE_LENGTH / h)))
+        tiny = max(EDGE_LENGTH, float(table.turn_length(np.array([EDGE_TURN_CELLS * h]))[0]))
+        rows = min(G, max(EDGE_CELLS, int(math.ceil(tiny / h))))
         l = (np.arange(G) + 0.5) * h
         d, E, _ = ends_dl(table, l)
         e = np.exp(1j * d)
@@ -117,7 +132,8 @@ def _box(table: PoseTable) -> dict[str, Any]:
                 1.0,
             ),
         )
-        cached = {"l": l, "i": i, "j": j, "cells": G, "h": h, "charts": []}
+        seeds = max(BOX_SEEDS, BOX_SEEDS * G // GRID_BOX)
+        cached = {"l": l, "i": i, "j": j, "cells": G, "h": h, "seeds": seeds, "charts": []}
         for dep, cells, X, Y, Z, conj, D, s in charts:
             part = (dep, cells, X[cells], Y[cells], Z[cells], conj, D[cells], s)
             for arr in part:
@@ -198,13 +214,13 @@ def _chart_seeds(
     if has_z:
         v = v + eB[rows] * Z[cols]
     rc[inside] = np.abs(v - Q[rows])
-    near = (BOX_SEED_CELLS if dep == 2 else EDGE_SEED_CELLS) * h * scale
+    near = (BOX_SEED_CELLS if dep == 2 else EDGE_SEED_CELLS) * h * max(1.0, L1 / SEED_L1) * scale
     some = np.flatnonzero(rc.min(axis=1) <= near)
     if some.size == 0:
         return None
     r = np.full((some.size, G * G), np.inf)
     r[:, cells] = rc[some]
-    best = _local_minima_seeds(r.reshape(-1, G, G), BOX_SEEDS, periodic=False)
+    best = _local_minima_seeds(r.reshape(-1, G, G), box["seeds"], periodic=False)
     tt, ss = np.nonzero(best >= 0)
     cell = best[tt, ss]
     t = some[tt]
@@ -315,9 +331,10 @@ def solve_lengths(
             out = above[0] | above[1] | above[2]
             kept[act[out]] = False
             if it >= PRUNE_AFTER:
-                # far from a root, or (later) no longer closing in: not converging to one
+                # far from a root, or (later) no longer closing in: not converging to one (a seed
+                # within ROOT_TOL of its target has converged: it stops and is kept)
                 far = ~(aF < PRUNE_RESIDUAL * sa) if it == PRUNE_AFTER else ~(aF < STALL * last[act])
-                kept[act[far]] = False
+                kept[act[far & ~(aF <= ROOT_TOL * sa)]] = False
                 out |= far
             det = Ja.real * Jb.imag - Jb.real * Ja.imag
             s1 = -(Jb.imag * F.real - Jb.real * F.imag) / det
