@@ -13,7 +13,11 @@ two samples per answer) and compared with the reference's best CSC or zero-junct
 (tests/reference: its own quadrature and dense scans in turn length).  An answer counts as
 longer when it exceeds the reference by more than 1e-9 relative; every answer is also
 re-integrated by the reference's quadrature (goal to 1e-9 m).  Prints a summary and writes it
-to a JSON file (bench/results/ is gitignored); exits 1 if any answer is longer or misses its goal.
+to a JSON file (bench/results/ is gitignored).  Then (``--symmetry-pairs``, 2000 per tuning by
+default) near pairs of six tunings with long transitions (4.2 to 22 turning radii, bump and ramp)
+planned both ways through POST /plan/batch: A -> B and B -> A with both headings turned by pi
+(the same path driven backwards), whose shortest lengths are the same.  Exits 1 if any answer is
+longer than the reference, misses its goal, or a pair's two lengths differ by more than 1e-9.
 """
 
 from __future__ import annotations
@@ -119,11 +123,85 @@ def verify_tuning(client, tuning, starts, goals) -> dict:
     }
 
 
+#: Tunings of the symmetry check (limits 1, rate, accel; c; family): full transitions from 4.2 to
+#: 22 turning radii (docs/near-poses.md: the three-small-turn box scaled to them).
+SYMMETRY_TUNINGS = (
+    (1.0, 0.5, "auto", "bump"),
+    (1.0, 0.5, 2.5, "bump"),
+    (0.3, None, 2.5, "bump"),
+    (0.1, None, "auto", "bump"),
+    (1.0, 0.5, 8.0, "bump"),
+    (0.05, 0.5, "auto", "ramp"),
+)
+SYMMETRY_TOL = 1e-9  # relative
+SYMMETRY_BATCH = 1000  # items per POST /plan/batch (a pair's two ways in one)
+
+
+def verify_symmetry(client, tuning, pairs: int, seed: int) -> dict:
+    """Near pairs of one long-transition tuning both ways (A -> B, and B -> A with both headings
+    turned by pi: the same path driven backwards) through POST /plan/batch: the two lengths of
+    a pair are the same when both answers are the shortest (tests/core/test_long_transition_roots.py)."""
+    from smoothpath.core.geometry.table_cache import PoseTableCache
+    from smoothpath.core.shapes.tuning import Limits, tune
+    from smoothpath.core.words.fast_csc import FAR_FACTOR
+
+    rate, accel, c, family = tuning
+    tuned = tune(Limits(1.0, rate, accel), c, family)
+    reach = PoseTableCache().get(tuned).reach
+    rng = np.random.default_rng(seed)
+    r = FAR_FACTOR * reach * np.sqrt(rng.uniform(0.0, 1.0, pairs))
+    a = rng.uniform(-math.pi, math.pi, pairs)
+    h = rng.uniform(-math.pi, math.pi, (pairs, 2))
+    starts = np.column_stack([np.zeros(pairs), np.zeros(pairs), h[:, 0]])
+    goals = np.column_stack([r * np.cos(a), r * np.sin(a), h[:, 1]])
+    turn = np.array([0.0, 0.0, math.pi])
+    items = []
+    for s, g in zip(starts, goals):
+        for x, y in ((s, g), (g + turn, s + turn)):
+            body = _body(x, y, rate, accel, c)
+            body["shape"]["family"] = family
+            del body["sampling"]
+            items.append(body)
+    t0 = time.perf_counter()
+    lengths = np.empty(len(items))
+    for first in range(0, len(items), SYMMETRY_BATCH):  # (each batch well within the solve budget)
+        r = client.post("/plan/batch", json={"items": items[first : first + SYMMETRY_BATCH], "format": "columnar"})
+        if r.status_code != 200:
+            raise SystemExit(f"verify: /plan/batch answered {r.status_code}: {r.text[:300]}")
+        answer = r.json()
+        if answer["errors"]:
+            raise SystemExit(f"verify: /plan/batch item errors: {answer['errors'][:3]}")
+        lengths[first + np.asarray(answer["rows"]["index"])] = answer["rows"]["length"]
+    there, back = lengths[0::2], lengths[1::2]
+    rel = np.abs(there - back) / np.minimum(there, back)
+    differ = np.flatnonzero(rel > SYMMETRY_TOL)
+    return {
+        "limits": {"max_curvature": 1.0, "max_curvature_rate": rate, "max_curvature_accel": accel},
+        "c": c,
+        "family": family,
+        "transition_length": tuned.transition_length,
+        "pairs": pairs,
+        "differ": int(differ.size),
+        "worst_rel": float(rel.max()),
+        "batch_s": round(time.perf_counter() - t0, 2),
+        "examples": [
+            {"start": starts[i].tolist(), "goal": goals[i].tolist(), "there": there[i], "back": back[i]}
+            for i in differ[:5]
+        ],
+    }
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--pairs", type=int, default=24_000, help="near pairs in all (spread over the six tunings)")
     ap.add_argument("--seed", type=int, default=18, help="seed of the pairs (tuning k uses seed * 1000 + k)")
     ap.add_argument("--out", default=str(DEFAULT_OUT), help="JSON output")
+    ap.add_argument(
+        "--symmetry-pairs",
+        type=int,
+        default=2000,
+        help="near pairs per long-transition tuning planned both ways (0: no symmetry check)",
+    )
     args = ap.parse_args(argv)
     given = sys.argv[1:] if argv is None else list(argv)
 
@@ -160,18 +238,32 @@ def main(argv=None) -> int:
                 f"{row['missed_goal']} off the goal  [/plan {row['plan_s']} s, reference {row['reference_s']} s]",
                 flush=True,
             )
+        result["symmetry"] = []
+        for k, tuning in enumerate(SYMMETRY_TUNINGS if args.symmetry_pairs > 0 else ()):
+            row = verify_symmetry(client, tuning, args.symmetry_pairs, args.seed * 1000 + 500 + k)
+            result["symmetry"].append(row)
+            print(
+                f"  both ways: rate {tuning[0]!s:>4}  accel {tuning[1]!s:>4}  c {tuning[2]!s:>4}  {tuning[3]} "
+                f"(L1 {row['transition_length']:.1f}): {row['pairs']} pairs, {row['differ']} of different lengths "
+                f"(worst {row['worst_rel']:.2g} relative)  [/plan/batch {row['batch_s']} s]",
+                flush=True,
+            )
     total = sum(r["pairs"] for r in result["tunings"])
     longer = sum(r["longer"] for r in result["tunings"])
     missed = sum(r["missed_goal"] for r in result["tunings"])
-    result.update(pairs=total, longer=longer, missed_goal=missed, elapsed_s=round(time.perf_counter() - began, 1))
+    differ = sum(r["differ"] for r in result["symmetry"])
+    result.update(
+        pairs=total, longer=longer, missed_goal=missed, differ=differ, elapsed_s=round(time.perf_counter() - began, 1)
+    )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     print(
         f"verify: {total} pairs, {longer} answers longer than the reference by more than {REL_TOL:g} relative, "
-        f"{missed} off the goal; {result['elapsed_s']} s; written to {out}"
+        f"{missed} off the goal; {differ} pairs of long transitions of different lengths both ways; "
+        f"{result['elapsed_s']} s; written to {out}"
     )
-    return 0 if longer == 0 and missed == 0 else 1
+    return 0 if longer == 0 and missed == 0 and differ == 0 else 1
 
 
 if __name__ == "__main__":
