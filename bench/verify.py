@@ -141,6 +141,8 @@ def verify_symmetry(client, tuning, pairs: int, seed: int) -> dict:
     """Near pairs of one long-transition tuning both ways (A -> B, and B -> A with both headings
     turned by pi: the same path driven backwards) through POST /plan/batch: the two lengths of
     a pair are the same when both answers are the shortest (tests/core/test_long_transition_roots.py)."""
+    from reference.compare import near_disc_pairs
+
     from smoothpath.core.geometry.table_cache import PoseTableCache
     from smoothpath.core.shapes.tuning import Limits, tune
     from smoothpath.core.words.fast_csc import FAR_FACTOR
@@ -148,12 +150,7 @@ def verify_symmetry(client, tuning, pairs: int, seed: int) -> dict:
     rate, accel, c, family = tuning
     tuned = tune(Limits(1.0, rate, accel), c, family)
     reach = PoseTableCache().get(tuned).reach
-    rng = np.random.default_rng(seed)
-    r = FAR_FACTOR * reach * np.sqrt(rng.uniform(0.0, 1.0, pairs))
-    a = rng.uniform(-math.pi, math.pi, pairs)
-    h = rng.uniform(-math.pi, math.pi, (pairs, 2))
-    starts = np.column_stack([np.zeros(pairs), np.zeros(pairs), h[:, 0]])
-    goals = np.column_stack([r * np.cos(a), r * np.sin(a), h[:, 1]])
+    starts, goals = near_disc_pairs(FAR_FACTOR * reach, pairs, seed)
     turn = np.array([0.0, 0.0, math.pi])
     items = []
     for s, g in zip(starts, goals):

@@ -132,8 +132,7 @@ def _box(table: PoseTable) -> dict[str, Any]:
                 1.0,
             ),
         )
-        seeds = max(BOX_SEEDS, BOX_SEEDS * G // GRID_BOX)
-        cached = {"l": l, "i": i, "j": j, "cells": G, "h": h, "seeds": seeds, "charts": []}
+        cached = {"l": l, "i": i, "j": j, "cells": G, "h": h, "charts": []}
         for dep, cells, X, Y, Z, conj, D, s in charts:
             part = (dep, cells, X[cells], Y[cells], Z[cells], conj, D[cells], s)
             for arr in part:
@@ -220,7 +219,7 @@ def _chart_seeds(
         return None
     r = np.full((some.size, G * G), np.inf)
     r[:, cells] = rc[some]
-    best = _local_minima_seeds(r.reshape(-1, G, G), box["seeds"], periodic=False)
+    best = _local_minima_seeds(r.reshape(-1, G, G), max(BOX_SEEDS, BOX_SEEDS * G // GRID_BOX), periodic=False)
     tt, ss = np.nonzero(best >= 0)
     cell = best[tt, ss]
     t = some[tt]

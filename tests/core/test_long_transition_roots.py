@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 import pytest
-from reference.compare import REL_TOL, Reference
+from reference.compare import REL_TOL, Reference, near_disc_pairs
 
 import smoothpath.core.words.ccc_small as ccc_small
 from smoothpath.core.geometry.pose_table import PoseTable
@@ -61,15 +61,8 @@ def _lengths(table: PoseTable, starts: np.ndarray, goals: np.ndarray) -> np.ndar
 
 
 def _near_pairs(table: PoseTable, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """n seeded near pairs: the start at the origin, the goal uniform in the disc of the near
-    solver (FAR_FACTOR reaches), both headings uniform."""
-    rng = np.random.default_rng(seed)
-    r = FAR_FACTOR * table.reach * np.sqrt(rng.uniform(0.0, 1.0, n))
-    a = rng.uniform(-math.pi, math.pi, n)
-    h = rng.uniform(-math.pi, math.pi, (n, 2))
-    starts = np.column_stack([np.zeros(n), np.zeros(n), h[:, 0]])
-    goals = np.column_stack([r * np.cos(a), r * np.sin(a), h[:, 1]])
-    return starts, goals
+    """n seeded near pairs: the goal in the disc of the near solver (FAR_FACTOR reaches)."""
+    return near_disc_pairs(FAR_FACTOR * table.reach, n, seed)
 
 
 def _backwards(starts: np.ndarray, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

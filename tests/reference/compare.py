@@ -16,7 +16,7 @@ from .ccc_scan import CCCScan
 from .csc_scan import CSCScan
 from .turns import TWO_PI, TurnModel
 
-__all__ = ["Reference", "TUNINGS", "near_pairs", "normalise", "REL_TOL", "longer_than_reference"]
+__all__ = ["Reference", "TUNINGS", "near_pairs", "near_disc_pairs", "normalise", "REL_TOL", "longer_than_reference"]
 
 #: An answer counts as longer than the reference's when it exceeds it by this, relative.
 REL_TOL = 1e-9
@@ -41,6 +41,19 @@ def near_pairs(seed: int, n: int, box: float = BOX):
     xy = rng.uniform(-box, box, (n, 4))
     h = rng.uniform(-math.pi, math.pi, (n, 2))
     return np.column_stack([xy[:, 0], xy[:, 1], h[:, 0]]), np.column_stack([xy[:, 2], xy[:, 3], h[:, 1]])
+
+
+def near_disc_pairs(radius: float, n: int, seed: int):
+    """n seeded (start, goal) pose pairs with the start at the origin and the goal uniform in the
+    disc of ``radius`` m (callers: the near solver's, FAR_FACTOR reaches), both headings uniform in
+    [-pi, pi) rad; arrays (n, 3) each."""
+    rng = np.random.default_rng(seed)
+    r = radius * np.sqrt(rng.uniform(0.0, 1.0, n))
+    a = rng.uniform(-math.pi, math.pi, n)
+    h = rng.uniform(-math.pi, math.pi, (n, 2))
+    starts = np.column_stack([np.zeros(n), np.zeros(n), h[:, 0]])
+    goals = np.column_stack([r * np.cos(a), r * np.sin(a), h[:, 1]])
+    return starts, goals
 
 
 def normalise(starts, goals, k_max: float):
