@@ -568,6 +568,11 @@ def _merge(chunks: list[tuple[Any, ...]], dubins_words: Sequence[str]) -> Planne
     index = np.concatenate([c[0] for c in chunks])
     order = np.argsort(index, kind="stable")
     ordered = bool((order == np.arange(order.size)).all())  # one group (or groups in item order)
+    # one chunk whose every row was planned (the common batch): its arrays as they are, no copies
+    whole = len(chunks) == 1 and chunks[0][2].size == chunks[0][1].n and ordered
+
+    def rows_of(arr, c):
+        return arr if whole else arr[c[2]]
 
     def cat(get):
         if len(chunks) == 1:
@@ -579,27 +584,30 @@ def _merge(chunks: list[tuple[Any, ...]], dubins_words: Sequence[str]) -> Planne
     def cat_list(values):
         return values if ordered else [values[j] for j in order.tolist()]
 
-    word = cat_list([w for c in chunks for w in (c[1].word[r] for r in c[2].tolist())])
-    dub = cat_list([dubins_words[j] for c in chunks for j in c[1].dubins_word[c[2]].tolist()])
-    checks = {key: cat(lambda c, key=key: c[1].checks[key][c[2]]) for key in chunks[0][1].checks}
+    if whole:
+        word = list(chunks[0][1].word)
+    else:
+        word = cat_list([w for c in chunks for w in (c[1].word[r] for r in c[2].tolist())])
+    dub = cat_list([dubins_words[j] for c in chunks for j in rows_of(c[1].dubins_word, c).tolist()])
+    checks = {key: cat(lambda c, key=key: rows_of(c[1].checks[key], c)) for key in chunks[0][1].checks}
     planned = Planned(
         index=index if ordered else index[order],
         word=word,
-        length=cat(lambda c: c[1].length[c[2]]),
+        length=cat(lambda c: rows_of(c[1].length, c)),
         dubins_word=dub,
-        dubins_length=cat(lambda c: c[1].dubins_length[c[2]]),
+        dubins_length=cat(lambda c: rows_of(c[1].dubins_length, c)),
         params=cat(lambda c: np.broadcast_to(np.array(c[3], dtype=float), (c[2].size, 5))),
-        seg_mask=cat(lambda c: c[1].seg_mask[c[2]]),
-        seg_kind=cat(lambda c: c[1].seg_kind[c[2]]),
-        seg_s0=cat(lambda c: c[1].seg_s0[c[2]]),
-        seg_length=cat(lambda c: c[1].seg_length[c[2]]),
-        seg_k0=cat(lambda c: c[1].seg_k0[c[2]]),
-        seg_k1=cat(lambda c: c[1].seg_k1[c[2]]),
-        turn_mask=cat(lambda c: c[1].turn_mask[c[2]]),
-        turn_angle=cat(lambda c: c[1].turn_angle[c[2]]),
-        turn_left=cat(lambda c: c[1].turn_left[c[2]]),
-        turn_kind=cat(lambda c: c[1].turn_kind[c[2]]),
-        turn_peak=cat(lambda c: c[1].turn_peak[c[2]]),
+        seg_mask=cat(lambda c: rows_of(c[1].seg_mask, c)),
+        seg_kind=cat(lambda c: rows_of(c[1].seg_kind, c)),
+        seg_s0=cat(lambda c: rows_of(c[1].seg_s0, c)),
+        seg_length=cat(lambda c: rows_of(c[1].seg_length, c)),
+        seg_k0=cat(lambda c: rows_of(c[1].seg_k0, c)),
+        seg_k1=cat(lambda c: rows_of(c[1].seg_k1, c)),
+        turn_mask=cat(lambda c: rows_of(c[1].turn_mask, c)),
+        turn_angle=cat(lambda c: rows_of(c[1].turn_angle, c)),
+        turn_left=cat(lambda c: rows_of(c[1].turn_left, c)),
+        turn_kind=cat(lambda c: rows_of(c[1].turn_kind, c)),
+        turn_peak=cat(lambda c: rows_of(c[1].turn_peak, c)),
         checks=checks,
         solve_ms=cat(lambda c: np.full(c[2].size, c[4])),
     )
