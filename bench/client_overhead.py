@@ -21,10 +21,14 @@ loopback port answers the same /plan requests (the default 200 samples) to:
 Each way is measured against a baseline in a run of its own (PAIRS): every repeat runs each pair
 in turn, sending each query to the baseline and the way, interleaved, in alternating order; the time of a query is the
 median of its repeats, each figure the median over the queries, and the pair's ratio the way's
-figure over the baseline's.  The client's ratio, ``ratio``, is over ``raw_base64`` (the server
-time of the request it sends); ``ratio_vs_json`` over ``raw`` (the plain JSON /plan's).  Run alone:
-``python bench/client_overhead.py [--queries N] [--repeats R]``; ``make bench`` runs it as its
-section 10.
+figure over the baseline's.  That is one round; the figure is ROUNDS rounds, each on a server
+process of its own (a new process, new connections: a round's ratio moves by several per cent
+with where the processes run and how their memory lies, more than the queries' medians do within
+a round), and each ratio is the median of the rounds' ratios (``round_ratios`` lists them).  The
+client's ratio, ``ratio``, is over ``raw_base64`` (the server time of the request it sends);
+``ratio_vs_json`` over ``raw`` (the plain JSON /plan's).  Run alone:
+``python bench/client_overhead.py [--queries N] [--repeats R] [--rounds K]``; ``make bench`` runs
+it as its section 10.
 """
 
 from __future__ import annotations
@@ -61,6 +65,8 @@ PAIRS = (
     ("raw", "httpx"),
 )
 SAMPLES = 200
+#: Rounds of the figure, each on a server process of its own; a ratio is the median of the rounds'.
+ROUNDS = 3
 
 
 #: The Accept header of the client's /plan (smoothpath.client.client._PLAN_BASE64).
@@ -124,14 +130,66 @@ def _bodies(poses) -> list[dict]:
     ]
 
 
-def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
+def fig_client(poses, repeats: int = 5, warmup: int = 20, rounds: int = ROUNDS) -> dict:
     """The figure (see the module docstring); ``poses`` as bench/run.py makes them."""
     try:
-        import httpx
+        import httpx  # noqa: F401
 
-        from smoothpath.client import Client
+        from smoothpath.client import Client  # noqa: F401
     except ImportError as exc:
         return {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
+    results = [_round(poses, repeats, warmup) for _ in range(rounds)]
+    cpu: dict[str, list[float]] = {}
+    for _, round_cpu in results:
+        for name, values in round_cpu.items():
+            cpu.setdefault(name, []).extend(values)
+    out: dict = {
+        "available": True,
+        "queries": len(poses),
+        "repeats": repeats,
+        "rounds": rounds,
+        "samples": SAMPLES,
+        "target_ratio": TARGET_RATIO,
+        "client_cpu_us": {name: statistics.median(v) * 1e6 for name, v in cpu.items()},
+        "pairs": [],
+    }
+    for j, pair in enumerate(PAIRS):
+        per_round = [times[j] for times, _ in results]  # (baseline us, way us) of each round
+        ratios = [way / base for base, way in per_round]
+        out["pairs"].append(
+            {
+                "baseline": pair[0],
+                "way": pair[1],
+                "baseline_us": statistics.median(b for b, _ in per_round),
+                "way_us": statistics.median(w for _, w in per_round),
+                "ratio": statistics.median(ratios),
+                "round_ratios": ratios,
+            }
+        )
+    first = {(p["baseline"], p["way"]): p for p in out["pairs"]}
+    target = first[("raw_base64", "client")]
+    out["raw_base64_median_us"] = target["baseline_us"]
+    out["client_median_us"] = target["way_us"]
+    out["ratio"] = target["ratio"]
+    out["round_ratios"] = target["round_ratios"]
+    vs_json = first[("raw", "client")]
+    out["raw_median_us"] = vs_json["baseline_us"]
+    out["ratio_vs_json"] = vs_json["ratio"]
+    out["round_ratios_vs_json"] = vs_json["round_ratios"]
+    for p in out["pairs"]:
+        if p["way"] != "client":
+            out[f"{p['way']}_ratio"] = p["ratio"]
+            out[f"{p['way']}_median_us"] = p["way_us"]
+    return out
+
+
+def _round(poses, repeats: int, warmup: int) -> tuple[list[tuple[float, float]], dict[str, list[float]]]:
+    """One round on a server process of its own: per pair of PAIRS (baseline, way) their medians (us),
+    and the client-side CPU times (s) of every call of each way."""
+    import httpx
+
+    from smoothpath.client import Client
+
     bodies = _bodies(poses)
     raws = [orjson.dumps(b) for b in bodies]
     log = Path(tempfile.mkstemp(prefix="smoothpath-client-bench-", suffix=".log")[1])
@@ -212,34 +270,7 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20) -> dict:
     def median(t: np.ndarray) -> float:
         return float(np.median(np.median(t, axis=0))) * 1e6  # per query over the repeats, then over queries
 
-    out: dict = {
-        "available": True,
-        "queries": len(bodies),
-        "repeats": repeats,
-        "samples": SAMPLES,
-        "target_ratio": TARGET_RATIO,
-        "client_cpu_us": {name: statistics.median(v) * 1e6 for name, v in cpu.items()},
-        "pairs": [],
-    }
-    for pair in PAIRS:
-        base, way = median(times[pair][0]), median(times[pair][1])
-        out["pairs"].append(
-            {"baseline": pair[0], "way": pair[1], "baseline_us": base, "way_us": way, "ratio": way / base}
-        )
-    first = {(p["baseline"], p["way"]): p for p in out["pairs"]}
-    target = first[("raw_base64", "client")]
-    out["raw_base64_median_us"] = target["baseline_us"]
-    out["client_median_us"] = target["way_us"]
-    out["client_p95_us"] = float(np.percentile(np.median(times[("raw_base64", "client")][1], axis=0), 95)) * 1e6
-    out["ratio"] = target["ratio"]
-    vs_json = first[("raw", "client")]
-    out["raw_median_us"] = vs_json["baseline_us"]
-    out["ratio_vs_json"] = vs_json["ratio"]
-    for p in out["pairs"]:
-        if p["way"] != "client":
-            out[f"{p['way']}_ratio"] = p["ratio"]
-            out[f"{p['way']}_median_us"] = p["way_us"]
-    return out
+    return [(median(times[pair][0]), median(times[pair][1])) for pair in PAIRS], cpu
 
 
 LABELS = {
@@ -256,14 +287,16 @@ def describe(v: dict) -> str:
         return f"not available: {v.get('reason')}"
     cpu = v["client_cpu_us"]
     lines = [
-        f"{v['queries']} queries x {v['repeats']} repeats, {v['samples']} samples, each way against a raw "
-        f"client in a run of its own; target ratio <= {v['target_ratio']:.2f} (client-side CPU of the raw "
-        f"clients {cpu['raw']:.0f} / {cpu['raw_base64']:.0f} us, JSON / base64 columns)"
+        f"{v['rounds']} rounds (a server process each) of {v['queries']} queries x {v['repeats']} repeats, "
+        f"{v['samples']} samples, each way against a raw client in a run of its own; medians of the rounds; "
+        f"target ratio <= {v['target_ratio']:.2f} (client-side CPU of the raw clients {cpu['raw']:.0f} / "
+        f"{cpu['raw_base64']:.0f} us, JSON / base64 columns)"
     ]
     for p in v["pairs"]:
+        rounds = ", ".join(f"{r:.3f}" for r in p["round_ratios"])
         lines.append(
             f"  {LABELS[p['way']]}: {p['way_us']:.0f} us over {p['baseline']} {p['baseline_us']:.0f} us, "
-            f"ratio {p['ratio']:.3f}, client-side CPU {cpu[p['way']]:.0f} us"
+            f"ratio {p['ratio']:.3f} (rounds {rounds}), client-side CPU {cpu[p['way']]:.0f} us"
         )
     return "\n".join(lines)
 
@@ -272,13 +305,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--queries", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--rounds", type=int, default=ROUNDS)
     ap.add_argument("--seed", type=int, default=20240613)
     args = ap.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     xy = rng.uniform(-20, 20, (args.queries, 4))
     th = rng.uniform(-np.pi, np.pi, (args.queries, 2))
     poses = [((float(a[0]), float(a[1]), float(t[0])), (float(a[2]), float(a[3]), float(t[1]))) for a, t in zip(xy, th)]
-    v = fig_client(poses, args.repeats)
+    v = fig_client(poses, args.repeats, rounds=args.rounds)
     print(describe(v))
     print(json.dumps(v, indent=2))
     return 0

@@ -950,9 +950,9 @@ def fig_batch_http(rows, probe=None) -> dict:
 
 
 # client overhead --------------------------------------------------------------------
-def fig_client_overhead(poses, repeats: int) -> dict:
-    """bench/client_overhead.py: Client.plan against a raw socket client, one real server (its ratio
-    has the target TARGET_CLIENT_RATIO)."""
+def fig_client_overhead(poses, repeats: int, rounds: int) -> dict:
+    """bench/client_overhead.py: Client.plan against a raw socket client, ``rounds`` rounds on a real
+    server each (the median of their ratios has the target TARGET_CLIENT_RATIO)."""
     bench_dir = str(ROOT / "bench")
     if bench_dir not in sys.path:
         sys.path.insert(0, bench_dir)
@@ -961,7 +961,7 @@ def fig_client_overhead(poses, repeats: int) -> dict:
     except Exception as exc:  # noqa: BLE001
         return {"available": False, "reason": f"{type(exc).__name__}: {exc}"}
     try:
-        return fig_client(poses, repeats)
+        return fig_client(poses, repeats, rounds=rounds)
     except Exception as exc:  # noqa: BLE001
         return {
             "available": False,
@@ -1325,8 +1325,20 @@ def summary_rows(R: dict) -> list:
         add("10 client: raw server time /plan (200 samples, JSON): median", c["raw_median_us"], "us")
         add("10 client: raw server time, base64 columns (the client's request)", c["raw_base64_median_us"], "us")
         add("10 client: Client.plan end to end: median", c["client_median_us"], "us")
-        add("10 client: Client.plan / raw server time of its request", c["ratio"], "-", TARGET_CLIENT_RATIO, nd=3)
-        add("10 client: Client.plan / raw server time, JSON", c["ratio_vs_json"], "-", TARGET_CLIENT_RATIO, nd=3)
+        add(
+            "10 client: Client.plan / raw server time of its request (median of rounds)",
+            c["ratio"],
+            "-",
+            TARGET_CLIENT_RATIO,
+            nd=3,
+        )
+        add(
+            "10 client: Client.plan / raw server time, JSON (median of rounds)",
+            c["ratio_vs_json"],
+            "-",
+            TARGET_CLIENT_RATIO,
+            nd=3,
+        )
         for key, label in (
             ("client_json_ratio", "with base64_columns=False"),
             ("client_httpx_transport_ratio", "over httpx's own transport"),
@@ -1666,7 +1678,7 @@ def main(argv=None) -> int:
             f"{fmt(g['breakeven_mb_per_s'], 0)} MB/s"
         )
     section(f"10. client overhead: smoothpath.client.Client.plan against the raw server time ({SAMPLE_COUNT} samples)")
-    R["client"] = fig_client_overhead(poses[: 40 if quick else 100], 3 if quick else 5)
+    R["client"] = fig_client_overhead(poses[: 40 if quick else 100], 3 if quick else 5, 1 if quick else 3)
     from client_overhead import describe as describe_client
 
     print(describe_client(R["client"]))
