@@ -16,8 +16,13 @@ re-integrated by the reference's quadrature (goal to 1e-9 m).  Prints a summary 
 to a JSON file (bench/results/ is gitignored).  Then (``--symmetry-pairs``, 2000 per tuning by
 default) near pairs of six tunings with long transitions (4.2 to 22 turning radii, bump and ramp)
 planned both ways through POST /plan/batch: A -> B and B -> A with both headings turned by pi
-(the same path driven backwards), whose shortest lengths are the same.  Exits 1 if any answer is
-longer than the reference, misses its goal, or a pair's two lengths differ by more than 1e-9.
+(the same path driven backwards), whose shortest lengths are the same.  Then (``--exact-cases``,
+4000 by default) seeded random requests of tests/reference/reintegrate.py (k_max over two
+decades, rate and acceleration bounds or none, c, both families; poses near, far, straight ahead,
+at the start, a hair away; a fifth through via points) by POST /plan, each re-integrated from its
+segments by the documented laws (no code of core's): goal and via points to 1e-9 of the scale,
+heading to 1e-9 rad, bounds kept.  Exits 1 if any answer is longer than the reference, misses its
+goal, a pair's two lengths differ by more than 1e-9, or a random case fails its check.
 """
 
 from __future__ import annotations
@@ -188,6 +193,46 @@ def verify_symmetry(client, tuning, pairs: int, seed: int) -> dict:
     }
 
 
+def verify_exact(client, cases: int, seed: int) -> dict:
+    """``cases`` seeded random /plan requests (tests/reference/reintegrate.random_case), each answer
+    checked by independent re-integration (reintegrate.check_answer); a 422 is counted apart (a
+    tuning past the documented bound, or poses too far apart to represent)."""
+    from reference.reintegrate import check_answer, random_case
+
+    rng = np.random.default_rng(seed)
+    t0 = time.perf_counter()
+    planned, refused, failed, families, examples = 0, {}, 0, {}, []
+    for _ in range(cases):
+        body = random_case(rng)
+        r = client.post("/plan", json=body)
+        answer = r.json()
+        if r.status_code != 200:
+            if r.status_code != 422:
+                failed += 1
+                examples.append({"body": body, "status": r.status_code, "answer": answer})
+                continue
+            refused[answer.get("field")] = refused.get(answer.get("field"), 0) + 1
+            continue
+        planned += 1
+        family = body["shape"]["family"]
+        families[family] = families.get(family, 0) + 1
+        problems = check_answer(body, answer)
+        if problems:
+            failed += 1
+            if len(examples) < 5:
+                examples.append({"body": body, "problems": problems})
+    return {
+        "cases": cases,
+        "seed": seed,
+        "planned": planned,
+        "families": families,
+        "refused": refused,
+        "failed": failed,
+        "elapsed_s": round(time.perf_counter() - t0, 1),
+        "examples": examples,
+    }
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--pairs", type=int, default=24_000, help="near pairs in all (spread over the six tunings)")
@@ -198,6 +243,12 @@ def main(argv=None) -> int:
         type=int,
         default=2000,
         help="near pairs per long-transition tuning planned both ways (0: no symmetry check)",
+    )
+    ap.add_argument(
+        "--exact-cases",
+        type=int,
+        default=4000,
+        help="random requests re-integrated independently (0: no such check)",
     )
     args = ap.parse_args(argv)
     given = sys.argv[1:] if argv is None else list(argv)
@@ -245,12 +296,28 @@ def main(argv=None) -> int:
                 f"(worst {row['worst_rel']:.2g} relative)  [/plan/batch {row['batch_s']} s]",
                 flush=True,
             )
+        result["exact"] = None
+        if args.exact_cases > 0:
+            row = verify_exact(client, args.exact_cases, args.seed * 1000 + 900)
+            result["exact"] = row
+            print(
+                f"  random tunings and poses: {row['cases']} requests, {row['planned']} planned "
+                f"({', '.join(f'{n} {f}' for f, n in sorted(row['families'].items()))}), refused {row['refused']}, "
+                f"{row['failed']} failing the independent re-integration  [{row['elapsed_s']} s]",
+                flush=True,
+            )
     total = sum(r["pairs"] for r in result["tunings"])
     longer = sum(r["longer"] for r in result["tunings"])
     missed = sum(r["missed_goal"] for r in result["tunings"])
     differ = sum(r["differ"] for r in result["symmetry"])
+    inexact = result["exact"]["failed"] if result["exact"] else 0
     result.update(
-        pairs=total, longer=longer, missed_goal=missed, differ=differ, elapsed_s=round(time.perf_counter() - began, 1)
+        pairs=total,
+        longer=longer,
+        missed_goal=missed,
+        differ=differ,
+        inexact=inexact,
+        elapsed_s=round(time.perf_counter() - began, 1),
     )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -258,9 +325,9 @@ def main(argv=None) -> int:
     print(
         f"verify: {total} pairs, {longer} answers longer than the reference by more than {REL_TOL:g} relative, "
         f"{missed} off the goal; {differ} pairs of long transitions of different lengths both ways; "
-        f"{result['elapsed_s']} s; written to {out}"
+        f"{inexact} random requests failing the independent re-integration; {result['elapsed_s']} s; written to {out}"
     )
-    return 0 if longer == 0 and missed == 0 and differ == 0 else 1
+    return 0 if longer == 0 and missed == 0 and differ == 0 and inexact == 0 else 1
 
 
 if __name__ == "__main__":
