@@ -29,7 +29,7 @@ help:
 	@echo "make bench    run bench/run.py"
 	@echo "make load     run bench/load.py"
 	@echo "make special-paths  what each runtime special path saves (bench/special_paths.py)"
-	@echo "make verify   near poses against the independent reference (24 000 pairs), long transitions both ways, random requests re-integrated independently (bench/verify.py)"
+	@echo "make verify   near poses against the independent reference (24 000 pairs), long transitions both ways, random requests and worlds checked independently (bench/verify.py)"
 	@echo "make fault    kill one of two uvicorn workers under load (bench/fault.py)"
 	@echo "make fuzz     contract fuzzing with many more cases than make test (FUZZ_EXAMPLES=$(FUZZ_EXAMPLES))"
 	@echo "make install  create .venv and install the project (done by the targets above)"

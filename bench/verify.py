@@ -21,8 +21,12 @@ planned both ways through POST /plan/batch: A -> B and B -> A with both headings
 decades, rate and acceleration bounds or none, c, both families; poses near, far, straight ahead,
 at the start, a hair away; a fifth through via points) by POST /plan, each re-integrated from its
 segments by the documented laws (no code of core's): goal and via points to 1e-9 of the scale,
-heading to 1e-9 rad, bounds kept.  Exits 1 if any answer is longer than the reference, misses its
-goal, a pair's two lengths differ by more than 1e-9, or a random case fails its check.
+heading to 1e-9 rad, bounds kept.  Then (``--world-cases``, 400 by default) seeded random worlds
+of tests/reference/clearance.py (boxes and polygons, a keep-in square, clearances of 0 to 2 m, via
+points) by POST /plan, each path checked by independent geometry (its re-integrated chords'
+distances by shapely: the clearance kept, ``min_clearance`` sound) or refused with a 422
+``no_path``.  Exits 1 if any answer is longer than the reference, misses its goal, a pair's two
+lengths differ by more than 1e-9, or a random case or world fails its check.
 """
 
 from __future__ import annotations
@@ -193,44 +197,74 @@ def verify_symmetry(client, tuning, pairs: int, seed: int) -> dict:
     }
 
 
-def verify_exact(client, cases: int, seed: int) -> dict:
-    """``cases`` seeded random /plan requests (tests/reference/reintegrate.random_case), each answer
-    checked by independent re-integration (reintegrate.check_answer); a 422 is counted apart (a
-    tuning past the documented bound, or poses too far apart to represent)."""
-    from reference.reintegrate import check_answer, random_case
-
+def _random_requests(client, cases: int, seed: int, draw, check, refusal) -> dict:
+    """``cases`` seeded random /plan requests (``draw(rng)``: a body, or None to draw again), each
+    answer checked by ``check(body, answer)`` (a list of problems); a non-200 answer is counted by
+    ``refusal(status, answer)`` (its key among the expected refusals, or None: a failure)."""
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
-    planned, refused, failed, families, examples = 0, {}, 0, {}, []
-    for _ in range(cases):
-        body = random_case(rng)
+    planned, failed, refused, examples, answers = 0, 0, {}, [], []
+    done = 0
+    while done < cases:
+        body = draw(rng)
+        if body is None:
+            continue
+        done += 1
         r = client.post("/plan", json=body)
         answer = r.json()
         if r.status_code != 200:
-            if r.status_code != 422:
+            key = refusal(r.status_code, answer)
+            if key is None:
                 failed += 1
                 examples.append({"body": body, "status": r.status_code, "answer": answer})
-                continue
-            refused[answer.get("field")] = refused.get(answer.get("field"), 0) + 1
+            else:
+                refused[key] = refused.get(key, 0) + 1
             continue
         planned += 1
-        family = body["shape"]["family"]
-        families[family] = families.get(family, 0) + 1
-        problems = check_answer(body, answer)
+        answers.append((body, answer))
+        problems = check(body, answer)
         if problems:
             failed += 1
             if len(examples) < 5:
                 examples.append({"body": body, "problems": problems})
-    return {
-        "cases": cases,
-        "seed": seed,
-        "planned": planned,
-        "families": families,
-        "refused": refused,
-        "failed": failed,
-        "elapsed_s": round(time.perf_counter() - t0, 1),
-        "examples": examples,
-    }
+    row = {"cases": cases, "seed": seed, "planned": planned, "refused": refused, "failed": failed}
+    row.update(elapsed_s=round(time.perf_counter() - t0, 1), examples=examples[:5])
+    return row, answers
+
+
+def verify_exact(client, cases: int, seed: int) -> dict:
+    """Seeded random /plan requests (tests/reference/reintegrate.random_case), each answer checked by
+    independent re-integration (reintegrate.check_answer); a 422 (a tuning past the documented
+    bound, or poses too far apart to represent) is counted apart, by its field."""
+    from reference.reintegrate import check_answer, random_case
+
+    row, answers = _random_requests(
+        client, cases, seed, random_case, check_answer, lambda status, a: a.get("field") if status == 422 else None
+    )
+    families: dict = {}
+    for body, _ in answers:
+        families[body["shape"]["family"]] = families.get(body["shape"]["family"], 0) + 1
+    row["families"] = families
+    return row
+
+
+def verify_worlds(client, cases: int, seed: int) -> dict:
+    """Seeded random worlds (tests/reference/clearance.random_world_case), each answer checked by
+    independent geometry (clearance.check_clearance); a 422 ``no_path`` is counted apart."""
+    from reference.clearance import check_clearance, random_world_case
+
+    row, answers = _random_requests(
+        client,
+        cases,
+        seed,
+        random_world_case,
+        check_clearance,
+        lambda status, a: "no_path" if status == 422 and a.get("code") == "no_path" else None,
+    )
+    row["no_path"] = row["refused"].get("no_path", 0)
+    margins = [a["checks"]["min_clearance"] - b["clearance"] for b, a in answers]
+    row["least_margin_m"] = min(margins) if margins else None
+    return row
 
 
 def main(argv=None) -> int:
@@ -249,6 +283,12 @@ def main(argv=None) -> int:
         type=int,
         default=4000,
         help="random requests re-integrated independently (0: no such check)",
+    )
+    ap.add_argument(
+        "--world-cases",
+        type=int,
+        default=400,
+        help="random worlds of obstacles checked by independent geometry (0: no such check)",
     )
     args = ap.parse_args(argv)
     given = sys.argv[1:] if argv is None else list(argv)
@@ -306,17 +346,29 @@ def main(argv=None) -> int:
                 f"{row['failed']} failing the independent re-integration  [{row['elapsed_s']} s]",
                 flush=True,
             )
+        result["worlds"] = None
+        if args.world_cases > 0:
+            row = verify_worlds(client, args.world_cases, args.seed * 1000 + 950)
+            result["worlds"] = row
+            print(
+                f"  random worlds of obstacles: {row['cases']} requests, {row['planned']} planned, "
+                f"{row['no_path']} no_path, {row['failed']} failing the independent geometry "
+                f"(least min_clearance - clearance {row['least_margin_m']})  [{row['elapsed_s']} s]",
+                flush=True,
+            )
     total = sum(r["pairs"] for r in result["tunings"])
     longer = sum(r["longer"] for r in result["tunings"])
     missed = sum(r["missed_goal"] for r in result["tunings"])
     differ = sum(r["differ"] for r in result["symmetry"])
     inexact = result["exact"]["failed"] if result["exact"] else 0
+    unclear = result["worlds"]["failed"] if result["worlds"] else 0
     result.update(
         pairs=total,
         longer=longer,
         missed_goal=missed,
         differ=differ,
         inexact=inexact,
+        unclear=unclear,
         elapsed_s=round(time.perf_counter() - began, 1),
     )
     out = Path(args.out)
@@ -325,9 +377,10 @@ def main(argv=None) -> int:
     print(
         f"verify: {total} pairs, {longer} answers longer than the reference by more than {REL_TOL:g} relative, "
         f"{missed} off the goal; {differ} pairs of long transitions of different lengths both ways; "
-        f"{inexact} random requests failing the independent re-integration; {result['elapsed_s']} s; written to {out}"
+        f"{inexact} random requests failing the independent re-integration; {unclear} random worlds failing "
+        f"the independent geometry; {result['elapsed_s']} s; written to {out}"
     )
-    return 0 if longer == 0 and missed == 0 and differ == 0 and inexact == 0 else 1
+    return 0 if longer == 0 and missed == 0 and differ == 0 and inexact == 0 and unclear == 0 else 1
 
 
 if __name__ == "__main__":

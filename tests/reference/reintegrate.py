@@ -9,7 +9,7 @@ each end and 1 between (the three pieces each on a grid of its own: r can be far
 largest |k| and, on the transitions, the largest |k'| and |k''| by finite differences on the same
 grids (about 1e-6 and 1e-3 relative: enough to catch a bound exceeded, not to certify one).
 
-:func:`random_case` draws the seeded random requests that tests/service/test_independent_exactness.py
+:func:`random_case` draws the seeded random requests that tests/service/test_independent_checks.py
 and ``make verify`` check with it: a tuning (k_max log-uniform over two decades, a rate bound, an
 acceleration bound, c, the family) and poses of five kinds (near, farther, far, straight ahead or
 the start itself, tiny offsets), some with via points.
@@ -22,7 +22,7 @@ import math
 import numpy as np
 from scipy.integrate import cumulative_simpson
 
-__all__ = ["reintegrate", "position_at", "random_case", "check_answer", "POINTS"]
+__all__ = ["reintegrate", "path_points", "position_at", "random_case", "check_answer", "POINTS"]
 
 #: Grid points per segment (per piece of a ramp).
 POINTS = 4001
@@ -82,10 +82,33 @@ def reintegrate(start, segments) -> tuple[tuple[float, float, float], dict[str, 
 
 
 def _advance(x: float, y: float, th: float, u: np.ndarray, k: np.ndarray) -> tuple[float, float, float]:
+    px, py, h = _trace(x, y, th, u, k)
+    return float(px[-1]), float(py[-1]), float(h[-1])
+
+
+def _trace(x: float, y: float, th: float, u: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(x, y, heading) at every point of the grid ``u`` (from 0) of curvature ``k``."""
     h = th + cumulative_simpson(k, x=u, initial=0.0)
-    px = cumulative_simpson(np.cos(h), x=u, initial=0.0)
-    py = cumulative_simpson(np.sin(h), x=u, initial=0.0)
-    return x + float(px[-1]), y + float(py[-1]), float(h[-1])
+    px = x + cumulative_simpson(np.cos(h), x=u, initial=0.0)
+    py = y + cumulative_simpson(np.sin(h), x=u, initial=0.0)
+    return px, py, h
+
+
+def path_points(start, segments) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(x, y, curvature) at the grid points of every segment of the path (POINTS per piece), in
+    path order: the dense path a clearance check measures."""
+    x, y, th = (float(v) for v in start)
+    xs, ys, ks = [np.array([x])], [np.array([y])], [np.array([0.0])]
+    for seg in segments:
+        for u, k, _ in _pieces(seg):
+            if u[-1] <= u[0]:
+                continue
+            px, py, h = _trace(x, y, th, u - u[0], k)
+            xs.append(px[1:])
+            ys.append(py[1:])
+            ks.append(k[1:])
+            x, y, th = float(px[-1]), float(py[-1]), float(h[-1])
+    return np.concatenate(xs), np.concatenate(ys), np.concatenate(ks)
 
 
 def position_at(start, segments, s: float) -> tuple[float, float] | None:
