@@ -369,13 +369,27 @@ def _around(
         rm.carve(points, world, clearance)
         legs = rm.polyline(points)
         if legs is None:
-            if blocked_at is None:
-                blocked_at = inflation
-                if attempts == 0:  # is there a way for a point at all?
-                    tight = Roadmap(world, clearance, points=points, pad=pad)
-                    if tight.polyline(points) is None:
-                        blocked_at = clearance
-            break
+            # a mitred corner reaches past the obstacle's true offset and can close a gap that the
+            # offset leaves open: the same margin with round corners
+            rm = Roadmap(world, inflation, points=points, pad=pad, join="round")
+            rm.carve(points, world, clearance)
+            legs = rm.polyline(points)
+        last = False
+        if legs is None:
+            if blocked_at is not None or attempts > 0:
+                break
+            # is there a way for a point at all? The exact offset of the obstacles by the clearance
+            # (round corners: a mitred one reaches past it), each point's own room carved. If so,
+            # its routes are tried, without a turning margin (a start or goal nearer an obstacle's
+            # corner than the clearance and the margin can leave only so); if not, no path exists.
+            blocked_at = inflation
+            tight = Roadmap(world, clearance, points=points, pad=pad, join="round")
+            tight.carve(points, world, clearance)
+            legs = tight.polyline(points)
+            if legs is None:
+                blocked_at = clearance
+                break
+            last = True
         poly, user = _polyline(legs)
         for _ in range(REPAIRS + 1):
             if deadline is not None and time.perf_counter() > deadline:
@@ -408,6 +422,8 @@ def _around(
             if poly2 is poly:
                 break
             poly = poly2
+        if last:
+            break
     if fallback is not None:
         return replace(fallback, attempts=attempts)
     raise NoPath(_blocking_field(world, best[0]), _why(world, clearance, blocked_at, best[0], attempts, deadline))

@@ -129,3 +129,54 @@ def _point_at(body, answer, s):
     d = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
     i = int(np.searchsorted(d, s))
     return float(x[i]), float(y[i])
+
+
+#: A start 3 m from the sharp tip of a star-shaped obstacle, with a 2 m clearance: the tip's mitred
+#: corner grown by the clearance and the turning margin reaches past the start, which once made the
+#: planner answer that "not even a point could pass" (a random world of make verify).
+SPIKE_WORLD = {
+    "start": {"x": 0.12935434935314305, "y": -5.876757455064258, "heading": -1.332129375498853},
+    "goal": {"x": -17.704580330169417, "y": -14.615589012061681, "heading": -2.4743984926909346},
+    "limits": {"max_curvature": 0.5, "max_curvature_rate": 1.0},
+    "clearance": 2.0,
+    "obstacles": [
+        {
+            "type": "Polygon",
+            "coordinates": [
+                [
+                    [-9.1555802796278, -11.028257511086823],
+                    [-9.1555802796278, -4.380638988763009],
+                    [-10.545349571131007, -4.380638988763009],
+                    [-10.545349571131007, -11.028257511086823],
+                    [-9.1555802796278, -11.028257511086823],
+                ]
+            ],
+        },
+        {
+            "type": "Polygon",
+            "coordinates": [
+                [
+                    [-3.7579139255059384, 0.669194231245972],
+                    [-4.923295363993586, 2.2837578912774634],
+                    [-5.933491521516331, -1.1333283197357282],
+                    [-5.928121248362177, -1.9355530665417506],
+                    [-5.613132758610972, -2.0665439465972697],
+                    [-4.504125406968915, -2.74655150798148],
+                    [-3.400827141594858, -2.9269477194045503],
+                    [-2.311638995736981, -3.744185969324295],
+                    [-3.1603823119869716, -2.330123587785855],
+                    [-0.8862633818807373, -3.0301081976921886],
+                    [-3.7579139255059384, 0.669194231245972],
+                ]
+            ],
+        },
+    ],
+    "sampling": {"count": 2},
+}
+
+
+def test_a_sharp_corner_grown_past_the_start_does_not_close_the_way(client):
+    r = client.post("/plan", json=SPIKE_WORLD)
+    assert r.status_code == 200, r.json()
+    assert r.json()["avoidance"]["method"] == "route"
+    assert check_clearance(SPIKE_WORLD, r.json()) == []
