@@ -376,13 +376,13 @@ def _around(
             legs = rm.polyline(points)
         last = False
         if legs is None:
-            if blocked_at is not None or attempts > 0:
+            blocked_at = inflation  # (a first failure: each one ends the loop)
+            if attempts > 0:
                 break
             # is there a way for a point at all? The exact offset of the obstacles by the clearance
             # (round corners: a mitred one reaches past it), each point's own room carved. If so,
             # its routes are tried, without a turning margin (a start or goal nearer an obstacle's
             # corner than the clearance and the margin can leave only so); if not, no path exists.
-            blocked_at = inflation
             tight = Roadmap(world, clearance, points=points, pad=pad, join="round")
             tight.carve(points, world, clearance)
             legs = tight.polyline(points)
