@@ -1,7 +1,8 @@
 """An independent clearance check of paths, for the tests of obstacles (not a test module).
 
-The path is re-integrated densely from its segment list alone, with this module's own
-curvature law (k0 + (k1 - k0) h(u/L), h(v) = (tanh(c tan(pi v - pi/2)) + 1)/2) and a
+The path is re-integrated densely from its segment list alone, with the documented curvature
+law (k0 + (k1 - k0) h(u/L), h(v) = (tanh(c tan(pi v - pi/2)) + 1)/2: tests/reference/reintegrate.py's
+unit_bump) and a
 composite Simpson rule on a fine grid (scipy's cumulative_simpson) -- not the planner's samples, tables or quadrature.
 Its distance to the forbidden set is then bounded from below by the dense chords (shapely's
 exact segment distances, minus K d^2/8 for chords of arc length d on curvature at most K):
@@ -14,6 +15,7 @@ import math
 
 import numpy as np
 import shapely
+from reference.reintegrate import unit_bump as _h
 from scipy.integrate import cumulative_simpson
 
 #: Arc length (m) between the dense points of the check, and sub-steps of the integration.
@@ -21,15 +23,6 @@ STEP = 0.005
 SUBSTEPS = 8
 #: The re-integration's own error (m, per metre of path) is far below this.
 INTEGRATION_TOL = 1e-7
-
-
-def _h(v: np.ndarray, c: float) -> np.ndarray:
-    v = np.clip(v, 0.0, 1.0)
-    with np.errstate(over="ignore", invalid="ignore"):
-        t = np.tan(np.pi * v - np.pi / 2)
-        out = (np.tanh(c * t) + 1.0) / 2.0
-    out = np.where(v <= 0.0, 0.0, np.where(v >= 1.0, 1.0, out))
-    return out
 
 
 def dense_points(path) -> tuple[np.ndarray, np.ndarray, float]:

@@ -22,13 +22,14 @@ import math
 import numpy as np
 from scipy.integrate import cumulative_simpson
 
-__all__ = ["reintegrate", "path_points", "position_at", "random_case", "check_answer", "POINTS"]
+__all__ = ["unit_bump", "reintegrate", "path_points", "position_at", "random_case", "check_answer", "POINTS"]
 
 #: Grid points per segment (per piece of a ramp).
 POINTS = 4001
 
 
-def _unit_bump(x: np.ndarray, c: float) -> np.ndarray:
+def unit_bump(x: np.ndarray, c: float) -> np.ndarray:
+    """The unit bump (tanh(c tan(pi x - pi/2)) + 1) / 2 on [0, 1]: 0 before, 1 after."""
     x = np.clip(x, 0.0, 1.0)
     with np.errstate(over="ignore", invalid="ignore"):
         out = (np.tanh(c * np.tan(math.pi * x - math.pi / 2)) + 1.0) / 2.0
@@ -46,7 +47,7 @@ def _pieces(seg: dict, length: float | None = None) -> list[tuple[np.ndarray, np
     c = seg["c"]
     if kind == "transition":
         u = np.linspace(0.0, L, POINTS)
-        return [(u, k0 + (k1 - k0) * _unit_bump(u / L, c), True)]
+        return [(u, k0 + (k1 - k0) * unit_bump(u / L, c), True)]
     assert kind == "ramp", kind
     r = seg.get("ramp_length") or 0.0
     S = (k1 - k0) / (L - r)
@@ -54,11 +55,11 @@ def _pieces(seg: dict, length: float | None = None) -> list[tuple[np.ndarray, np
         u = np.linspace(0.0, L, POINTS)
         return [(u, k0 + S * u, True)]
     u1 = np.linspace(0.0, r, POINTS)
-    ka = k0 + S * cumulative_simpson(_unit_bump(u1 / r, c), x=u1, initial=0.0)
+    ka = k0 + S * cumulative_simpson(unit_bump(u1 / r, c), x=u1, initial=0.0)
     u2 = np.linspace(r, L - r, POINTS)
     kb = ka[-1] + S * (u2 - r)
     u3 = np.linspace(L - r, L, POINTS)
-    kc = kb[-1] + S * cumulative_simpson(_unit_bump((L - u3) / r, c), x=u3, initial=0.0)
+    kc = kb[-1] + S * cumulative_simpson(unit_bump((L - u3) / r, c), x=u3, initial=0.0)
     return [(u1, ka, True), (u2, kb, True), (u3, kc, True)]
 
 
