@@ -1,6 +1,6 @@
 """A minimal HTTP/1.1 keep-alive client for the benchmark programs (make load, make fault).
 
-Writing a POST and reading status, headers and a Content-Length body by hand
+Writing a POST and reading status, headers and a body (Content-Length or chunked) by hand
 costs the client about 0.2 ms of CPU per request, an order of magnitude less
 than httpx, which matters when client and server share a 2-core machine.
 """
@@ -15,7 +15,7 @@ __all__ = ["RawClient"]
 
 
 class RawClient:
-    """One HTTP/1.1 keep-alive connection: write a POST, read status, headers and a Content-Length body."""
+    """One HTTP/1.1 keep-alive connection: write a POST, read status, headers and the body."""
 
     def __init__(self, port: int) -> None:
         self.port = port
@@ -47,7 +47,7 @@ class RawClient:
             await self.writer.drain()
             head = await self.reader.readuntil(b"\r\n\r\n")
             status = int(head[9:12])
-            length, close = None, False
+            length, close, chunked = None, False, False
             for line in head.split(b"\r\n")[1:]:
                 name, _, value = line.partition(b":")
                 name = name.strip().lower()
@@ -56,16 +56,36 @@ class RawClient:
                 elif name == b"connection" and value.strip().lower() == b"close":
                     close = True
                 elif name == b"transfer-encoding":
-                    raise ValueError("chunked answers are not supported by this client")
-            if length is None:
-                raise ValueError("answer without Content-Length")
-            content = await self.reader.readexactly(length)
+                    if value.strip().lower() != b"chunked":
+                        raise ValueError(f"transfer encoding {value.strip()!r} is not supported by this client")
+                    chunked = True
+            if chunked:
+                content = await self._chunks()
+            elif length is None:
+                raise ValueError("answer without Content-Length or chunked encoding")
+            else:
+                content = await self.reader.readexactly(length)
         except BaseException:
             await self.close()
             raise
         if close:
             await self.close()
         return status, content
+
+    async def _chunks(self) -> bytes:
+        """A chunked body (RFC 9112 7.1): size lines, chunks, the last (size 0) and its trailer."""
+        assert self.reader is not None
+        parts = []
+        while True:
+            line = await self.reader.readuntil(b"\r\n")
+            size = int(line.split(b";", 1)[0], 16)
+            if size == 0:
+                while await self.reader.readuntil(b"\r\n") != b"\r\n":
+                    pass  # trailer fields
+                return b"".join(parts)
+            parts.append(await self.reader.readexactly(size))
+            if await self.reader.readexactly(2) != b"\r\n":
+                raise ValueError("a chunk not followed by CRLF")
 
     async def close(self) -> None:
         if self.writer is not None:

@@ -15,7 +15,9 @@ the server CPU per /plan/batch call.  Each path is judged on the figure it was m
   threads take what is not solved inline): /plan requests/s and p99 against inline off alone;
 * ``malloc`` (SMOOTHPATH_MALLOC_THRESHOLD_MB=0): server CPU per /plan/batch call;
 * ``gc_pause`` (SMOOTHPATH_GC_PAUSE=0): server CPU per call of make bench figure 8's batch of
-  10 000 items (one worker; the time per item beside it).
+  10 000 items (one worker; the time per item beside it);
+* ``streaming`` (SMOOTHPATH_STREAM_PIECE_KB=0): the time per item of that batch, request sent
+  to last byte received (it saves time, not CPU).
 
 The saving is (figure with the path off - figure with it on) / figure with it off, for a
 cost (CPU, latency), and (on - off) / on for requests/s; the JSON (``--out``, default
@@ -51,6 +53,7 @@ VARIANTS = {
     ),
     "malloc off": ({"SMOOTHPATH_MALLOC_THRESHOLD_MB": "0"}, ("batch", "server_cpu_ms_per_request"), "all on"),
     "gc_pause off": ({"SMOOTHPATH_GC_PAUSE": "0"}, ("batch10k", "server_cpu_ms_per_request"), "all on"),
+    "streaming off": ({"SMOOTHPATH_STREAM_PIECE_KB": "0"}, ("batch10k", "per_item_us"), "all on"),
 }
 #: The batch10k phase: POST /plan/batch of this many items (make bench figure 8's list case), one
 #: worker, this many requests after a warm-up one.

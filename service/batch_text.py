@@ -36,6 +36,7 @@ list format (the same keys in the same order, the same numbers), which
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from itertools import chain, repeat
 from typing import TYPE_CHECKING
 
@@ -47,7 +48,7 @@ from smoothpath.core.batch_answer import SEGMENT_KINDS, TURN_KINDS
 if TYPE_CHECKING:
     from .batch_planned import Planned
 
-__all__ = ["list_text"]
+__all__ = ["list_text", "list_pieces", "PIECE_BYTES"]
 
 _NUMPY = orjson.OPT_SERIALIZE_NUMPY
 _COMMA = ord(",")
@@ -112,6 +113,12 @@ _SAMPLE_TEMPLATE = (
     b'"turn_rate_squared":%s,"duration":%s}}'
 )
 _TRANSITION = SEGMENT_KINDS.index("transition")
+#: The size a piece of :func:`list_pieces` is cut at by default (bytes, as estimated from its
+#: templates and numbers): small enough that the first pieces are on their way while the later
+#: ones are written, large enough that its fixed cost (a C call or two, a thread hop) is nothing.
+PIECE_BYTES = 2 << 20
+#: The bytes a number's text is taken to have when a piece's size is estimated.
+_NUMBER_BYTES = 19
 
 
 def _body_template(
@@ -251,27 +258,87 @@ def _slices(arr: np.ndarray, offsets: np.ndarray) -> list:
 def list_text(p: Planned, n: int, errors: dict, units: bytes, with_samples: bool = False) -> bytes:
     """The ``list`` answer (``{"results": [...], "count", "errors"}``) of the planned rows ``p`` (a
     :class:`service.batch_planned.Planned` whose arrays were checked finite) and the per-item
-    ``errors`` (index -> error object) of a batch of ``n`` items; ``units`` is the units object's text.
+    ``errors`` (index -> error object) of a batch of ``n`` items, in one piece; ``units`` is the
+    units object's text.  :func:`list_pieces` with no limit on a piece."""
+    return next(list_pieces(p, n, errors, units, with_samples, piece_bytes=0)[1])
 
-    The answer is one format string (each row's template, chosen by its shape; each error's text)
-    applied to one tuple of the text of every number (bytes ``%``: one C call)."""
+
+def list_pieces(
+    p: Planned, n: int, errors: dict, units: bytes, with_samples: bool = False, piece_bytes: int | None = None
+) -> tuple[int, Iterator[bytes]]:
+    """The text of :func:`list_text` in consecutive pieces of about ``piece_bytes`` each (0: one
+    piece; None: :data:`PIECE_BYTES`): (how many, an iterator that writes each when it is asked
+    for), so that the answer can be sent while its next piece is being written.
+
+    The templates of every row (each chosen by its shape) and the numbers laid out in order are
+    made first, for all rows at once; a piece is then the format string of its run of templates
+    (and error texts) applied to the text of its run of numbers (one orjson call and one bytes
+    ``%``: C calls), its rows' samples put in after it."""
     m = int(p.index.size)
-    values: list = []
+    kept = np.zeros(0)
+    counts = sizes = np.zeros(0, dtype=np.int64)
     templates = np.empty(2 * m, dtype=object)  # each row's body and tail
     samples = None
     if m:
-        values, samples = _fill(templates, p, units, with_samples)
+        kept, counts, sizes, samples = _fill(templates, p, units, with_samples)
+    tails = np.zeros(2 * m, dtype=np.int64)
+    tails[1::2] = 1
     if errors:
         at = sorted(errors)
         k = np.searchsorted(p.index, np.array(at, dtype=np.int64)) if m else np.zeros(len(at), dtype=np.int64)
         texts = [b"," + orjson.dumps(errors[i], option=_NUMPY).replace(b"%", b"%%") for i in at]
         templates = np.insert(templates, 2 * k, _objects(texts))
+        counts = np.insert(counts, 2 * k, 0)
+        sizes = np.insert(sizes, 2 * k, [len(t) for t in texts])
+        tails = np.insert(tails, 2 * k, 0)
     if templates.size:
         templates[0] = templates[0][1:]  # no comma before the first result
+    head = b'{"results":['
     end = b'],"count":' + str(n).encode() + b',"errors":' + str(len(errors)).encode() + b"}"
-    # the whole answer from one format string: no copy of the text to add its head and end
-    text = b"".join([b'{"results":[', *templates.tolist(), end]) % tuple(values)
-    return text if samples is None else b"".join(_with_samples(text, samples))
+    t = int(templates.size)
+    bounds = [0, t]
+    if piece_bytes is None:
+        piece_bytes = PIECE_BYTES
+    if piece_bytes > 0 and t:
+        total = np.cumsum(sizes)
+        cuts = np.unique(np.searchsorted(total, np.arange(piece_bytes, int(total[-1]), piece_bytes), side="right"))
+        bounds = [0, *cuts[(cuts > 0) & (cuts < t)].tolist(), t]
+    value_at = np.zeros(t + 1, dtype=np.int64)
+    np.cumsum(counts, out=value_at[1:])
+    row_at = np.zeros(t + 1, dtype=np.int64)
+    np.cumsum(tails, out=row_at[1:])
+    return len(bounds) - 1, _pieces(templates.tolist(), kept, bounds, value_at, row_at, head, end, samples)
+
+
+def _pieces(
+    entries: list,
+    kept: np.ndarray,
+    bounds: list[int],
+    value_at: np.ndarray,
+    row_at: np.ndarray,
+    head: bytes,
+    end: bytes,
+    samples: list | None,
+) -> Iterator[bytes]:
+    """The pieces of :func:`list_pieces`: piece ``j`` is the templates ``entries[bounds[j]:bounds[j +
+    1]]`` (``head`` before the first, ``end`` after the last) applied to the text of the numbers
+    ``kept[value_at[a]:value_at[b]]``, with the samples of the rows ``row_at[a]:row_at[b]``."""
+    t = len(entries)
+    for j in range(len(bounds) - 1):
+        a, b = bounds[j], bounds[j + 1]
+        numbers = kept[value_at[a] : value_at[b]]
+        values = orjson.dumps(numbers, option=_NUMPY)[1:-1].split(b",") if numbers.size else []
+        parts = entries[a:b]
+        if j == 0:
+            parts.insert(0, head)
+        if b == t:
+            parts.append(end)
+        # the piece from one format string: no copy of the text to add its head and end
+        text = b"".join(parts) % tuple(values)
+        if samples is not None:
+            ra, rb = int(row_at[a]), int(row_at[b])
+            text = b"".join(_with_samples(text, [column[ra:rb] for column in samples]))
+        yield text
 
 
 def _with_samples(text: bytes, samples: list) -> list:
@@ -345,18 +412,22 @@ def _offsets(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return off, row, np.arange(row.size) - off[:-1][row]
 
 
-def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -> tuple[list, list | None]:
-    """The text of the numbers of the rows of ``p``, in order, and (``with_samples``) the columns
-    of the text values of their samples objects (_SAMPLE_TEMPLATE's, one list per value, a row
-    each); each row's body and tail templates into ``templates`` (2 per row; a NUL in the tail
-    where its samples go).
+def _fill(
+    templates: np.ndarray, p: Planned, units: bytes, with_samples: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, list | None]:
+    """The numbers of the rows of ``p`` that the templates do not write, in order (float64), how
+    many of them each template takes and each template's estimated size with them (bytes), one of
+    each per row's body and tail, and (``with_samples``) the columns of the text values of their
+    samples objects (_SAMPLE_TEMPLATE's, one list per value, a row each); each row's body and tail
+    templates into ``templates`` (2 per row; a NUL in the tail where its samples go).
 
     Every number of the rows is laid out in its place in one float64 array (the index as a float:
     its template writes the digits before its ".0"); the values a template writes itself are left
     out (a segment's s0 and curvatures and a turn's peak with the bits of +0.0 or of plus or minus
     the row's max_curvature, a full transition's length, the checks of _TAIL_CLASSES, the solve
-    time of a batch of few chunks; the parameters object and c), and the rest is written by one
-    orjson call and cut at its commas: no object per value but the ``bytes`` of its text."""
+    time of a batch of few chunks; the parameters object and c); the rest is written by one
+    orjson call per piece and cut at its commas (:func:`list_pieces`): no object per value but
+    the ``bytes`` of its text."""
     m = p.index.size
     sm, tm = p.seg_mask, p.turn_mask
     kind = p.seg_kind[sm].astype(np.int64)
@@ -413,7 +484,12 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
     index = np.ascontiguousarray(p.index, dtype=np.int64)
     assert int(index.max()) < _MAX_INDEX, "an index orjson writes as digits and .0"
     flat[eb + 6] = index
-    values = orjson.dumps(flat[keep], option=_NUMPY)[1:-1].split(b",")
+    kept = flat[keep]
+    at = np.zeros(flat.size + 1, dtype=np.int64)
+    np.cumsum(keep, out=at[1:])
+    counts = np.empty(2 * m, dtype=np.int64)  # the values of each row's body and of its tail
+    counts[0::2] = at[eb] - at[b]
+    counts[1::2] = at[base[1:]] - at[eb]
     # each row's body shape (its segments' kinds and value classes, turns, words and parameters)
     # and tail shape (parameters, solve time, within_limits, the digits of its index, check classes)
     left = p.turn_left[tm].astype(np.int64)
@@ -468,8 +544,11 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
         kq, aq = constants[q][1], constants[q][4]
         tails.append(_tail_template(int(tail_class[r]), bool(within[r]), kq, aq, solve[sid[r]], index_end))
     templates[1::2] = _objects(tails)[tail_which.ravel()]
+    sizes = _NUMBER_BYTES * counts  # the estimated bytes of each template and its numbers
+    sizes[0::2] += np.fromiter(map(len, rows), dtype=np.int64, count=len(rows))[which]
+    sizes[1::2] += np.fromiter(map(len, tails), dtype=np.int64, count=len(tails))[tail_which.ravel()]
     if not with_samples:
-        return values, None
+        return kept, counts, sizes, None
     off = p.sample_offsets
     g = p.guidance
     assert p.samples is not None and g is not None and off is not None, "the rows were sampled (with_samples)"
@@ -482,7 +561,9 @@ def _fill(templates: np.ndarray, p: Planned, units: bytes, with_samples: bool) -
         + per_row[2:]
         + per_row[1:2]
     )
-    return values, columns
+    n_arrays = len(_SAMPLE_KEYS) + len(_GUIDANCE_ARRAYS)
+    sizes[1::2] += _NUMBER_BYTES * n_arrays * np.diff(off) + len(_SAMPLE_TEMPLATE)
+    return kept, counts, sizes, columns
 
 
 def same_bits(a: np.ndarray, b: np.ndarray) -> bool:

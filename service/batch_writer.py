@@ -21,6 +21,7 @@ refuses it), so a failure of that check is a bug (NonFiniteOutputError, a 500).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numpy as np
 import orjson
@@ -28,10 +29,10 @@ import orjson
 from smoothpath.core.batch_answer import SEGMENT_KINDS, TURN_KINDS
 
 from .batch_planned import Planned
-from .batch_text import list_text, same_bits
+from .batch_text import list_pieces, same_bits
 from .responses import NonFiniteOutputError
 
-__all__ = ["Planned", "write_list", "write_columnar", "finite"]
+__all__ = ["Planned", "write_list", "write_list_pieces", "write_columnar", "finite"]
 
 _NUMPY = orjson.OPT_SERIALIZE_NUMPY
 _UNITS = orjson.dumps(
@@ -62,18 +63,33 @@ _CHECK_KEYS = (
 
 
 def write_list(p: Planned, n: int, errors: dict, with_samples: bool = False, answers: dict | None = None) -> bytes:
-    """The ``list`` answer of a batch of ``n`` items (see the module docstring): every array is
-    checked finite once, then the text is written by :func:`service.batch_text.list_text`.
+    """The ``list`` answer of a batch of ``n`` items (see the module docstring) in one piece."""
+    return b"".join(write_list_pieces(p, n, errors, with_samples, answers, piece_bytes=0)[1])
+
+
+def write_list_pieces(
+    p: Planned,
+    n: int,
+    errors: dict,
+    with_samples: bool = False,
+    answers: dict | None = None,
+    piece_bytes: int | None = None,
+) -> tuple[int, Iterator[bytes]]:
+    """The ``list`` answer of a batch of ``n`` items (see the module docstring) as (how many
+    pieces, an iterator writing each in turn; their concatenation is the answer): every array is
+    checked finite once, then the text is written by :func:`service.batch_text.list_pieces`
+    in pieces of about ``piece_bytes`` (0: one; None: ``batch_text.PIECE_BYTES``).
 
     ``answers`` (index -> answer dict, each already checked finite) are the items answered one
     by one (by /plan's own code: another family than the bump, a wgs84 batch, a batch among
-    obstacles); a batch has either those or rows of ``p``, never both."""
+    obstacles); a batch has either those or rows of ``p``, never both, and is one piece."""
     if answers:
         assert not p.index.size, "a batch is answered either from arrays or item by item"
-        return orjson.dumps({"results": _results(n, errors, answers), "count": n, "errors": len(errors)}, option=_NUMPY)
+        text = orjson.dumps({"results": _results(n, errors, answers), "count": n, "errors": len(errors)}, option=_NUMPY)
+        return 1, iter((text,))
     if p.index.size:
         _finite_list(p, with_samples)
-    return list_text(p, n, errors, _UNITS, with_samples)
+    return list_pieces(p, n, errors, _UNITS, with_samples, piece_bytes)
 
 
 def _finite_list(p: Planned, with_samples: bool) -> None:

@@ -132,6 +132,10 @@ class Settings:
     #: The cyclic garbage collector paused while a POST /plan/batch is parsed, planned and written
     #: (service.gcpause).
     gc_pause: bool = True
+    #: A POST /plan/batch list answer of more than this many KiB is sent in pieces of about that
+    #: size while the next is written (chunked; service.streaming); 0: in one piece, with a
+    #: Content-Length.
+    stream_piece_kb: int = 2048
     log_format: str = "json"
     #: API keys; empty: no authentication.  Never shown by repr (nor logged).
     api_keys: tuple[str, ...] = field(default=(), repr=False)
@@ -154,6 +158,7 @@ class Settings:
         _int_in(f"{ENV_PREFIX}PLAN_THREADS", self.plan_threads, 0, 64)
         _int_in(f"{ENV_PREFIX}PLAN_INLINE_SAMPLES", self.plan_inline_samples, 0, 100_000)
         _int_in(f"{ENV_PREFIX}MALLOC_THRESHOLD_MB", self.malloc_threshold_mb, 0, 32)
+        _int_in(f"{ENV_PREFIX}STREAM_PIECE_KB", self.stream_piece_kb, 0, 1 << 20)
         for name in ("fast_path", "gc_pause"):
             if not isinstance(getattr(self, name), bool):
                 raise SettingsError(f"{ENV_PREFIX}{name.upper()} must be on or off, got {getattr(self, name)!r}")
@@ -254,6 +259,7 @@ class Settings:
             malloc_threshold_mb=as_int("MALLOC_THRESHOLD_MB", default.malloc_threshold_mb),
             fast_path=as_bool("FAST_PATH", default.fast_path),
             gc_pause=as_bool("GC_PAUSE", default.gc_pause),
+            stream_piece_kb=as_int("STREAM_PIECE_KB", default.stream_piece_kb),
             log_format=(raw("LOG_FORMAT") or default.log_format).lower(),
             api_keys=as_list("API_KEYS"),
             cors_origins=tuple(origin.rstrip("/") if origin != "*" else origin for origin in as_list("CORS_ORIGINS")),

@@ -11,7 +11,8 @@ tables, turns, Dubins references and checks as arrays; with ``samples: true`` th
 samples and guidance by :mod:`service.batch_samples`).  The JSON is written from
 the arrays (:mod:`service.batch_writer`: the ``list`` format, each result the /plan
 answer of its item, or the ``columnar`` one), gzip-encoded when large and accepted
-(:mod:`service.compression`).  An item with via points is refused (a per-item error
+(:mod:`service.compression`); a large list answer is sent in pieces while the next is
+written (:mod:`service.streaming`).  An item with via points is refused (a per-item error
 naming ``waypoints``), so the item cap bounds the work of a batch.
 With ``"frame": "wgs84"`` the items are GeoPlanRequests: each is moved into the plane of its
 own mission before the solve (all in one call of the projection,
@@ -48,7 +49,7 @@ from smoothpath.core.errors import CoreError, InvalidInput, SolverFailure
 from ..batch_columns import parse_items
 from ..batch_decode import DecodedItems
 from ..batch_schemas import MAX_BATCH_ITEMS, BatchColumnarResponse, BatchRequest, BatchResponse
-from ..batch_writer import write_columnar, write_list
+from ..batch_writer import write_columnar, write_list_pieces
 from ..compression import compressed
 from ..errors import (
     LimitExceeded,
@@ -65,6 +66,7 @@ from ..limits import Budget, documented_errors
 from ..obstacle_schemas import has_world, world_from_request
 from ..plan_schemas import OBSTACLE_FIELDS, PlanRequest
 from ..responses import check_finite
+from ..streaming import piecewise
 
 if TYPE_CHECKING:
     from smoothpath.core.geometry.pose_table import PoseTable
@@ -700,7 +702,8 @@ def _in_world(
         "null) and the answer is still a 200. The body is at most max_body_bytes (default 4 MiB; about 2 MB "
         'for 10000 compact items). `format: "columnar"` answers one array per field across the planned '
         "items (BatchColumnarResponse; docs/batch.md shows how to load it into numpy or pandas). A client "
-        "that sends `Accept-Encoding: gzip` gets answers of 64 KiB or more gzip-encoded. `obstacles`, `keep_in` "
+        "that sends `Accept-Encoding: gzip` gets answers of 64 KiB or more gzip-encoded. A list answer of more "
+        "than 2 MiB is sent while it is written (chunked transfer encoding, no Content-Length). `obstacles`, `keep_in` "
         "and `clearance` at the top level are shared by every "
         "item: each path keeps the clearance (certified in `checks.min_clearance`), or the item gets a per-item "
         "error (`invalid_input` for a start or goal in an obstacle, `no_path`)."
@@ -762,9 +765,13 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
         budget.record()
         if planned is None or (body.samples and planned.samples is None):
             planned = _nothing_planned()
-        write = write_columnar if body.format == "columnar" else write_list
-        content = write(planned, len(items), errors, body.samples, answers)
-    return compressed(content, request.headers.get("accept-encoding"))
+        accept_encoding = request.headers.get("accept-encoding")
+        if body.format == "columnar":
+            return compressed(write_columnar(planned, len(items), errors, body.samples, answers), accept_encoding)
+        # a large list answer is sent while its later pieces are written (service.streaming)
+        piece_bytes = state.settings.stream_piece_kb * 1024
+        count, pieces = write_list_pieces(planned, len(items), errors, body.samples, answers, piece_bytes)
+        return piecewise(count, pieces, accept_encoding, state.settings.gc_pause)
 
 
 def _nothing_planned() -> Planned:

@@ -522,6 +522,37 @@ def test_large_answers_are_gzipped_when_asked(client):
     assert gzip.decompress(gzip.compress(plain.content)) == plain.content
 
 
+@pytest.mark.parametrize("samples", [False, True])
+def test_a_large_list_answer_is_sent_in_pieces_that_make_the_same_answer(client, samples):
+    """A list answer of more than the server's stream_piece_kb is streamed (chunked: no
+    Content-Length); its text is the one-piece answer's (stream_piece_kb 0, or an answer of one
+    piece), errors between its results, and with Accept-Encoding: gzip one gzip stream of that text."""
+    import orjson
+
+    from smoothpath.service.settings import Settings
+
+    items = _queries(30, seed=23) + [{"start": 1}] + _queries(9, seed=24) + [dict(FIG13, sampling={"count": 2})]
+    body = {"items": items, "samples": samples}
+    with TestClient(create_app(Settings(stream_piece_kb=0))) as whole_client:
+        whole = whole_client.post("/plan/batch", json=body, headers={"Accept-Encoding": "identity"})
+    assert int(whole.headers["content-length"]) == len(whole.content)
+    one = client.post("/plan/batch", json=body, headers={"Accept-Encoding": "identity"})  # 2 MiB pieces: one
+    assert int(one.headers["content-length"]) == len(one.content)
+    with TestClient(create_app(Settings(stream_piece_kb=2))) as cut_client:
+        cut = cut_client.post("/plan/batch", json=body, headers={"Accept-Encoding": "identity"})
+        packed = cut_client.post("/plan/batch", json=body, headers={"Accept-Encoding": "gzip"})
+    assert cut.status_code == packed.status_code == 200
+    assert "content-length" not in cut.headers and cut.headers["vary"] == "Accept-Encoding"
+    assert packed.headers["content-encoding"] == "gzip" and "content-length" not in packed.headers
+
+    def timeless(content: bytes) -> list:
+        return [_without(res, "solve_time_ms") for res in orjson.loads(content)["results"]]
+
+    assert cut.content == orjson.dumps(orjson.loads(cut.content))
+    assert timeless(cut.content) == timeless(whole.content) == timeless(packed.content) == timeless(one.content)
+    assert cut.json()["results"][30]["field"] == "start" and cut.json()["errors"] == 1
+
+
 def test_items_with_their_own_frame_or_map_are_found_with_or_without_the_quick_pass():
     from smoothpath.service.routes.batch import _own_frame_or_map
 

@@ -275,3 +275,36 @@ def test_the_list_text_is_the_reference_writers_to_the_byte(with_samples):
     p.solve_ms = 0.01 * np.arange(m) + 1.0 / 7.0
     assert m > _MAX_SOLVE_TEXTS
     assert list_text(p, n, errors, _UNITS, with_samples) == _reference(p, n, errors, with_samples)
+
+
+@pytest.mark.parametrize("with_samples", [False, True])
+def test_the_pieces_of_the_list_text_are_the_whole_text_cut_between_results(with_samples):
+    """list_pieces cuts the answer between templates (a result's body and tail, an error) near
+    every ``piece_bytes`` of estimated text: joined, its pieces are the one-piece text at every
+    size, one template a piece at the smallest, one piece when the size is 0 or past the answer's;
+    the count it gives is the number of pieces the iterator yields, none of them empty."""
+    from smoothpath.service.batch_text import list_pieces, list_text
+    from smoothpath.service.batch_writer import _UNITS
+
+    items = _items(40, seed=11) + [dict(FIG13, goal=FIG13["start"]), dict(FIG13, words=["RSL"])]
+    p = _planned([dict(item, sampling={"count": 7}) for item in items], with_samples)
+    m = p.index.size
+    p.index = np.arange(1, 2 * m, 2, dtype=np.int64)  # errors between the rows
+    n = 2 * m + 1
+    errors = {
+        i: {"index": i, "code": "invalid_input", "message": f"{i}% off", "field": "limits"} for i in (0, 6, 14, n - 1)
+    }
+    whole = list_text(p, n, errors, _UNITS, with_samples)
+    assert whole == _reference(p, n, errors, with_samples)
+    sizes = {}
+    for piece_bytes in (1, 700, 5000, 40_000, 0, 10**9):
+        count, pieces = list_pieces(p, n, errors, _UNITS, with_samples, piece_bytes)
+        got = list(pieces)
+        assert len(got) == count and all(got)
+        assert b"".join(got) == whole
+        sizes[piece_bytes] = count
+        if count > 1:  # cut between results: each piece after the first starts at a result's "," or tail
+            assert all(piece[:1] == b"," or piece.startswith(b'],"waypoint_s"') for piece in got[1:])
+    assert sizes[1] == 2 * m + len(errors)  # one template a piece
+    assert sizes[0] == sizes[10**9] == 1
+    assert sizes[1] > sizes[700] > sizes[5000] > sizes[40_000] > 1

@@ -40,3 +40,54 @@ def test_python_m_service_serves_on_the_configured_port(running_service) -> None
         if maps.exists():
             mapped = maps.read_text()
             assert "httptools" in mapped and "uvloop" in mapped, "the server runs without httptools/uvloop"
+
+
+def test_a_large_batch_answer_is_sent_chunked_over_real_http(running_service) -> None:
+    """A list answer larger than one piece (stream_piece_kb, by default 2 MiB) goes out with chunked
+    transfer encoding through uvicorn, whole and in order, gzip-encoded too when asked."""
+    import gzip
+    import http.client
+    import math
+    import random
+
+    from smoothpath.service.settings import Settings
+
+    rng = random.Random(3)
+    n = 1500
+    items = [
+        {
+            "start": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-math.pi, math.pi)},
+            "goal": {"x": rng.uniform(-20, 20), "y": rng.uniform(-20, 20), "heading": rng.uniform(-math.pi, math.pi)},
+            "limits": {"max_curvature": 1.0},
+        }
+        for _ in range(n)
+    ]
+    body = json.dumps({"items": items}).encode()
+    with running_service() as service:
+        port = int(service.base.rsplit(":", 1)[1])
+        answers = {}
+        for encoding in ("identity", "gzip"):
+            conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
+            conn.request(
+                "POST",
+                "/plan/batch",
+                body,
+                {"Content-Type": "application/json", "Accept-Encoding": encoding},
+            )
+            response = conn.getresponse()
+            assert response.status == 200
+            assert response.getheader("Transfer-Encoding") == "chunked" and response.getheader("Content-Length") is None
+            content = response.read()  # http.client joins the chunks
+            conn.close()
+            if encoding == "gzip":
+                assert response.getheader("Content-Encoding") == "gzip"
+                content = gzip.decompress(content)
+            else:
+                assert len(content) > Settings().stream_piece_kb * 1024
+            answers[encoding] = json.loads(content)
+        for answer in answers.values():
+            assert answer["count"] == n and answer["errors"] == 0
+            assert [r["index"] for r in answer["results"]] == list(range(n))
+        assert [r["length"] for r in answers["gzip"]["results"]] == [
+            r["length"] for r in answers["identity"]["results"]
+        ]

@@ -128,6 +128,7 @@ def test_python_m_service_serves_with_httptools_and_uvloop() -> None:
             ("-1", "100001", "many"),
         ),
         ("malloc_threshold_mb", "SMOOTHPATH_MALLOC_THRESHOLD_MB", 32, {"0": 0, "8": 8}, ("-1", "33", "lots")),
+        ("stream_piece_kb", "SMOOTHPATH_STREAM_PIECE_KB", 2048, {"0": 0, "64": 64}, ("-1", "1048577", "big")),
     ],
 )
 def test_integer_settings(field, name, default, good, bad) -> None:
