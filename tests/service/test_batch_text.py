@@ -307,4 +307,7 @@ def test_the_pieces_of_the_list_text_are_the_whole_text_cut_between_results(with
             assert all(piece[:1] == b"," or piece.startswith(b'],"waypoint_s"') for piece in got[1:])
     assert sizes[1] == 2 * m + len(errors)  # one template a piece
     assert sizes[0] == sizes[10**9] == 1
+    for piece_bytes in (1, 3000):  # no errors
+        count, pieces = list_pieces(p, n, {}, _UNITS, with_samples, piece_bytes)
+        assert count > 1 and b"".join(pieces) == list_text(p, n, {}, _UNITS, with_samples)
     assert sizes[1] > sizes[700] > sizes[5000] > sizes[40_000] > 1
