@@ -16,8 +16,9 @@ the server CPU per /plan/batch call.  Each path is judged on the figure it was m
 * ``malloc`` (SMOOTHPATH_MALLOC_THRESHOLD_MB=0): server CPU per /plan/batch call;
 * ``gc_pause`` (SMOOTHPATH_GC_PAUSE=0): server CPU per call of make bench figure 8's batch of
   10 000 items (one worker; the time per item beside it);
-* ``streaming`` (SMOOTHPATH_STREAM_PIECE_KB=0): the time per item of that batch, request sent
-  to last byte received (it saves time, not CPU).
+* ``streaming`` (SMOOTHPATH_STREAM_PIECE_KB=0; not a special path, how a large answer is
+  framed, measured here all the same): the time per item of that batch, request sent to last
+  byte received (it saves time, not CPU).
 
 The saving is (figure with the path off - figure with it on) / figure with it off, for a
 cost (CPU, latency), and (on - off) / on for requests/s; the JSON (``--out``, default

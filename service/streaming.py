@@ -22,8 +22,9 @@ stops after the piece it is writing.  An exception while a later piece is writte
 (a bug: the numbers were checked before the first) ends the answer short, and the
 connection with it, so the client sees an incomplete answer, never a wrong one.
 
-What it saves: 13-15 % of the time to the last byte of a 10 000-item list answer
-and 10 % of a 2000-item answer with 50 samples each (docs/batch.md has the figures).
+What it saves: 8 % of the time to the last byte of a 10 000-item list answer, 2 % of a
+2000-item answer with 50 samples each, and about 20 MB of a worker's peak memory
+(docs/batch.md has the figures).
 """
 
 from __future__ import annotations
