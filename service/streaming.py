@@ -30,6 +30,7 @@ What it saves: 8 % of the time to the last byte of a 10 000-item list answer, 2 
 from __future__ import annotations
 
 import asyncio
+import logging
 import threading
 import zlib
 from collections.abc import AsyncIterator, Iterator
@@ -40,6 +41,8 @@ from .compression import GZIP_LEVEL, accepts_gzip, compressed
 from .gcpause import paused
 
 __all__ = ["piecewise", "MAX_AHEAD"]
+
+logger = logging.getLogger("smoothpath.service")
 
 #: Pieces written but not yet sent, at most (so at most this many pieces' bytes held at once
 #: besides the one being sent, whatever the client's speed).
@@ -119,6 +122,12 @@ async def _sent(steps: Iterator[bytes]) -> AsyncIterator[bytes]:
             if piece is done:
                 return
             if isinstance(piece, BaseException):
+                # a bug (the numbers were checked before the first piece): the answer ends short
+                logger.error(
+                    "%s while writing a piece of a streamed answer; the answer ends short",
+                    type(piece).__name__,
+                    exc_info=piece,
+                )
                 raise piece
             room.release()
             yield piece

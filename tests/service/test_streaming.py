@@ -58,7 +58,7 @@ def test_each_later_piece_is_written_in_another_thread_with_the_collector_paused
     assert all(on for _, on in seen)
 
 
-def test_an_exception_while_writing_a_later_piece_ends_the_answer_with_it():
+def test_an_exception_while_writing_a_later_piece_ends_the_answer_with_it(caplog):
     def pieces():
         yield b"one"
         yield b"two"
@@ -73,7 +73,10 @@ def test_an_exception_while_writing_a_later_piece_ends_the_answer_with_it():
                 got.append(chunk)
         return got
 
-    assert asyncio.run(run()) == [b"one", b"two"]
+    with caplog.at_level("ERROR", logger="smoothpath.service"):
+        assert asyncio.run(run()) == [b"one", b"two"]
+    logged = [r for r in caplog.records if "streamed answer" in r.getMessage()]
+    assert len(logged) == 1 and logged[0].exc_info is not None and "piece three" in str(logged[0].exc_info[1])
 
 
 def test_the_thread_writes_at_most_max_ahead_pieces_ahead_and_stops_when_the_answer_is_dropped():
