@@ -7,7 +7,8 @@ byte is written.  :func:`piecewise` sends it as the pieces of an iterator
 
 * the first piece is written in the route's thread, before the answer starts, so an
   exception there is still answered by the error handler (an answer of one piece is
-  a plain response with a Content-Length, as before);
+  a plain response with a Content-Length, as before; the route asks for one piece for
+  an HTTP/1.0 request, which cannot read chunks);
 * the later ones are written by one thread of the event loop's executor, at most
   ``MAX_AHEAD`` pieces ahead of the one being sent, and handed to the event loop,
   which sends each while the thread writes the next: the client (and the network)

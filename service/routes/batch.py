@@ -769,7 +769,9 @@ def plan_batch(body: BatchRequest, request: Request) -> Response:
         if body.format == "columnar":
             return compressed(write_columnar(planned, len(items), errors, body.samples, answers), accept_encoding)
         # a large list answer is sent while its later pieces are written (service.streaming)
-        piece_bytes = state.settings.stream_piece_kb * 1024
+        # an HTTP/1.0 client (nginx's default proxy_http_version among them) reads no chunked answer
+        http_1_0 = request.scope.get("http_version") == "1.0"
+        piece_bytes = 0 if http_1_0 else state.settings.stream_piece_kb * 1024
         count, pieces = write_list_pieces(planned, len(items), errors, body.samples, answers, piece_bytes)
         return piecewise(count, pieces, accept_encoding, state.settings.gc_pause)
 

@@ -44,11 +44,13 @@ def test_python_m_service_serves_on_the_configured_port(running_service) -> None
 
 def test_a_large_batch_answer_is_sent_chunked_over_real_http(running_service) -> None:
     """A list answer larger than one piece (stream_piece_kb, by default 2 MiB) goes out with chunked
-    transfer encoding through uvicorn, whole and in order, gzip-encoded too when asked."""
+    transfer encoding through uvicorn, whole and in order, gzip-encoded too when asked; to an
+    HTTP/1.0 client in one piece with its Content-Length."""
     import gzip
     import http.client
     import math
     import random
+    import socket
 
     from smoothpath.service.settings import Settings
 
@@ -91,3 +93,19 @@ def test_a_large_batch_answer_is_sent_chunked_over_real_http(running_service) ->
         assert [r["length"] for r in answers["gzip"]["results"]] == [
             r["length"] for r in answers["identity"]["results"]
         ]
+        # an HTTP/1.0 client (nginx's default proxy_http_version) cannot read chunks: one piece, with its length
+        with socket.create_connection(("127.0.0.1", port), timeout=60) as sock:
+            sock.sendall(
+                b"POST /plan/batch HTTP/1.0\r\nContent-Type: application/json\r\nContent-Length: "
+                + str(len(body)).encode()
+                + b"\r\n\r\n"
+                + body
+            )
+            raw = b""
+            while chunk := sock.recv(1 << 20):
+                raw += chunk
+        head, _, content = raw.partition(b"\r\n\r\n")
+        fields = dict(line.split(": ", 1) for line in head.decode("latin-1").lower().split("\r\n")[1:])
+        assert "transfer-encoding" not in fields and int(fields["content-length"]) == len(content)
+        answer = json.loads(content)
+        assert [r["length"] for r in answer["results"]] == [r["length"] for r in answers["identity"]["results"]]
