@@ -5,10 +5,10 @@ nested objects.  Building them as Python dicts and floats (a million objects for
 10 000 items) and serialising those cost several times the solve.  Here the
 answer is assembled from pieces of text instead:
 
-* the text of every number, all at once: the numbers of every row laid out in their
-  places in one float64 array, written by one orjson call (the same shortest round-trip
-  text orjson writes for each Python float) and split at its commas into one ``bytes``
-  per value; the item index is laid out as a float too, its template's ``%.Ns``
+* the text of every number: the numbers of every row laid out in their places in one
+  float64 array, written by one orjson call per piece (the same shortest round-trip text
+  orjson writes for each Python float) and split at its commas into one ``bytes`` per
+  value; the item index is laid out as a float too, its template's ``%.Ns``
   writing the N digits before the ".0" orjson writes after them;
 * the text between the numbers, from two templates per result, each chosen by its shape:
   constant pieces chosen per value of a categorical field (the body's word, segment kinds
@@ -28,7 +28,9 @@ answer is assembled from pieces of text instead:
 The places are computed from the per-row segment and turn counts with array
 operations; the per-item errors (one orjson call each, "%" doubled) are templates
 of their own at their item's place, and one bytes ``%`` of the joined templates
-writes the answer.  The text is the one ``orjson.dumps`` writes for the objects of the
+writes each piece of the answer (:func:`list_pieces`: pieces of about 2 MiB, written
+one after another as :mod:`service.streaming` sends them; one piece for
+:func:`list_text`).  The text is the one ``orjson.dumps`` writes for the objects of the
 list format (the same keys in the same order, the same numbers), which
 ``tests/service/test_batch_text.py`` checks against a dict per result and
 ``tests/service/test_batch_endpoint.py`` through the endpoint.
