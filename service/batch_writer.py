@@ -32,7 +32,7 @@ from .batch_planned import Planned
 from .batch_text import list_pieces, same_bits
 from .responses import NonFiniteOutputError
 
-__all__ = ["Planned", "write_list", "write_list_pieces", "write_columnar", "finite"]
+__all__ = ["Planned", "write_list_pieces", "write_columnar", "finite"]
 
 _NUMPY = orjson.OPT_SERIALIZE_NUMPY
 _UNITS = orjson.dumps(
@@ -60,11 +60,6 @@ _CHECK_KEYS = (
     "max_abs_curvature_rate",
     "max_abs_curvature_accel",
 )
-
-
-def write_list(p: Planned, n: int, errors: dict, with_samples: bool = False, answers: dict | None = None) -> bytes:
-    """The ``list`` answer of a batch of ``n`` items (see the module docstring) in one piece."""
-    return b"".join(write_list_pieces(p, n, errors, with_samples, answers, piece_bytes=0)[1])
 
 
 def write_list_pieces(
@@ -116,7 +111,7 @@ def _finite_list(p: Planned, with_samples: bool) -> None:
 
 def write_columnar(p: Planned, n: int, errors: dict, with_samples: bool = False, answers: dict | None = None) -> bytes:
     """The ``columnar`` answer (see the module docstring); with ``answers`` (the items answered one
-    by one, as for :func:`write_list`) the rows are gathered from the answer dicts."""
+    by one, as for :func:`write_list_pieces`) the rows are gathered from the answer dicts."""
     if answers:
         assert not p.index.size, "a batch is answered either from arrays or item by item"
         return orjson.dumps(_columnar_of(_results(n, errors, answers), n, errors, with_samples), option=_NUMPY)
