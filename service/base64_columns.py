@@ -20,15 +20,16 @@ request does; the Python client (:mod:`smoothpath.client`) asks for it by defaul
 
 from __future__ import annotations
 
-import base64
+import binascii
 from typing import Any
 
 import numpy as np
+import orjson
 
 from .responses import check_finite
 from .svg import _accept_q
 
-__all__ = ["COLUMN_ENCODING", "MEDIA_TYPE", "OPENAPI_CONTENT", "encode_columns", "wants_base64"]
+__all__ = ["COLUMN_ENCODING", "MEDIA_TYPE", "OPENAPI_CONTENT", "encode_columns", "render", "wants_base64"]
 
 MEDIA_TYPE = "application/vnd.smoothpath.base64+json"
 #: The answer's ``column_encoding`` in this representation.
@@ -64,8 +65,8 @@ def wants_base64(accept: str | None) -> bool:
 
 
 def _column(values: Any) -> str:
-    data = np.ascontiguousarray(values, dtype=_LE_F8)
-    return base64.b64encode(data.tobytes()).decode("ascii")
+    # b2a_base64 reads the array's buffer (no bytes copy); standard alphabet, padded (RFC 4648)
+    return binascii.b2a_base64(np.ascontiguousarray(values, dtype=_LE_F8).data, newline=False).decode("ascii")
 
 
 def encode_columns(answer: dict[str, Any]) -> dict[str, Any]:
@@ -80,3 +81,9 @@ def encode_columns(answer: dict[str, Any]) -> dict[str, Any]:
     if guidance is not None:
         out["guidance"] = {key: _column(value) if key in GUIDANCE_COLUMNS else value for key, value in guidance.items()}
     return out
+
+
+def render(answer: dict[str, Any]) -> bytes:
+    """The JSON text of :func:`encode_columns` of ``answer``: its numbers checked once (by
+    encode_columns; the strings that replace the columns hold none), then one orjson call."""
+    return orjson.dumps(encode_columns(answer), option=orjson.OPT_SERIALIZE_NUMPY)

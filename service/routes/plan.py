@@ -392,7 +392,7 @@ def plan(
     if plan_svg.wants_svg(output, accept):
         return plan_svg.svg_response(local, answer)
     if output is None and base64_columns.wants_base64(accept):
-        return StrictJSONResponse(base64_columns.encode_columns(answer), media_type=base64_columns.MEDIA_TYPE)
+        return Response(base64_columns.render(answer), media_type=base64_columns.MEDIA_TYPE)
     return StrictJSONResponse(answer)
 
 
