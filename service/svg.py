@@ -15,8 +15,10 @@ service's JSON error shape whatever the format asked.
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from types import MappingProxyType
 from typing import Any, Literal
 from xml.sax.saxutils import escape
 
@@ -99,8 +101,19 @@ text { font-family: 'DejaVu Sans', Arial, sans-serif; }
 
 
 # ------------------------------------------------------------------ negotiation --
-def _accept_q(accept: str) -> dict[str, float]:
-    """Media type -> q of an Accept header (malformed q counts as 0)."""
+#: Accept headers up to this long are parsed once (a client sends the same header with every
+#: request, and /plan reads it up to three times: GeoJSON, SVG, base64 columns), in a cache of
+#: _ACCEPT_CACHE of them: at most 256 short strings, whatever the clients send.
+_CACHED_ACCEPT = 512
+_ACCEPT_CACHE = 256
+
+
+def _accept_q(accept: str) -> Mapping[str, float]:
+    """Media type -> q of an Accept header (malformed q counts as 0), read-only."""
+    return _cached_q(accept) if len(accept) <= _CACHED_ACCEPT else _parse_q(accept)
+
+
+def _parse_q(accept: str) -> Mapping[str, float]:
     out: dict[str, float] = {}
     for part in accept.split(","):
         fields = [f.strip() for f in part.split(";")]
@@ -117,7 +130,10 @@ def _accept_q(accept: str) -> dict[str, float]:
                     q = 0.0
                 q = q if math.isfinite(q) else 0.0
         out[media] = max(out.get(media, 0.0), q)
-    return out
+    return MappingProxyType(out)
+
+
+_cached_q = functools.lru_cache(maxsize=_ACCEPT_CACHE)(_parse_q)
 
 
 def wants_svg(fmt: str | None, accept: str | None) -> bool:

@@ -187,6 +187,23 @@ def test_accept_negotiation(accept: str | None, expect_svg: bool) -> None:
     assert svg.wants_svg("svg", accept) is True
 
 
+def test_accept_parses_are_cached_only_for_short_headers_and_are_read_only() -> None:
+    svg._cached_q.cache_clear()
+    short = "application/vnd.smoothpath.base64+json, application/json;q=0.9"
+    assert svg._accept_q(short) == {"application/vnd.smoothpath.base64+json": 1.0, "application/json": 0.9}
+    assert svg._accept_q(short) is svg._accept_q(short)  # parsed once
+    with pytest.raises(TypeError):
+        svg._accept_q(short)["application/json"] = 1.0  # type: ignore[index]  # shared: read-only
+    long = "image/svg+xml;q=0.9, " + ", ".join(f"application/x-{i};q=0.1" for i in range(100))
+    assert len(long) > svg._CACHED_ACCEPT
+    before = svg._cached_q.cache_info().currsize
+    assert svg._accept_q(long)["image/svg+xml"] == 0.9 and svg.wants_svg(None, long)
+    assert svg._cached_q.cache_info().currsize == before  # a long header is parsed, not kept
+    for i in range(3 * svg._ACCEPT_CACHE):  # many distinct headers: the cache stays bounded
+        svg._accept_q(f"application/x-{i}")
+    assert svg._cached_q.cache_info().currsize == svg._ACCEPT_CACHE
+
+
 def test_format_json_wins_over_accept_and_errors_stay_json(client: TestClient) -> None:
     response = client.post("/plan?format=json", json=FIG13, headers={"Accept": "image/svg+xml"})
     assert response.status_code == 200 and response.headers["content-type"].startswith("application/json")
