@@ -5,7 +5,8 @@ through prometheus-client's multiprocess mode: ``PROMETHEUS_MULTIPROC_DIR`` is
 set here, before any worker starts (a fresh temporary directory, removed at
 exit, unless the environment names one, which is then emptied first).
 uvicorn's own access log is off: the service writes one JSON access line per
-request, with its request id (logger ``smoothpath.access``).
+request, with its request id (logger ``smoothpath.access``).  uvicorn's ``Server`` header
+is off too.
 
 The HTTP parser and the event loop are uvicorn's fast ones when installed (they
 are dependencies of the project): ``httptools`` (C, llhttp) instead of the
@@ -86,6 +87,9 @@ def main() -> int:
         log_level=settings.log_level,
         log_config=log_config(settings.log_level, settings.log_format),
         access_log=False,
+        # no "server: uvicorn" on every answer: it tells a scanner what to probe, and a client
+        # nothing (each answer still has its Date, which RFC 9110 asks of an origin server)
+        server_header=False,
         timeout_graceful_shutdown=30,
         **server_implementation(),
     )

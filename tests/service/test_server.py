@@ -33,6 +33,8 @@ def test_python_m_service_serves_on_the_configured_port(running_service) -> None
         with urllib.request.urlopen(request, timeout=30) as response:
             assert response.status == 200
             answer = json.loads(response.read())
+            # a Date (RFC 9110 asks it of an origin server), but no Server header naming the software
+            assert response.headers["date"] and response.headers.get("server") is None
         assert len(answer["samples"]["s"]) == 3
         # uvicorn's C parser and libuv loop (dependencies of the project), not h11 and asyncio: with one
         # worker the server process itself serves, and has their extension modules mapped
