@@ -6,14 +6,16 @@ loopback port answers the same /plan requests (the default 200 samples) to:
 * ``raw``: a minimal blocking HTTP/1.1 keep-alive client on a socket: the request's bytes written
   (the body serialised beforehand), the status line, headers and Content-Length body read, nothing
   parsed: the server's time as a client sees it, request sent to last byte received; the JSON answer;
-* ``raw_base64``: the same with the request the client sends (``Accept:
-  application/vnd.smoothpath.base64+json``: the sample and guidance columns as base64 float64);
+* ``raw_own``: the same with the request the client sends (its ``Accept``, which ranks
+  ``application/vnd.smoothpath.binary-columns`` first: a one-line JSON head, then the sample and
+  guidance columns as raw float64);
 * ``client``: ``smoothpath.client.Client.plan`` as it comes (its HTTPClientTransport: a socket and
-  httptools; base64 columns; the answer parsed, the typed result built and its sample count read),
+  httptools; binary columns; the answer parsed, the typed result built and its sample count read),
   from the request's dict to the result;
+* ``client_base64``: the same with ``columns="base64"`` (the columns as base64 float64 strings);
 * ``client_columns``: the same, then reading the columns a tracker needs (``s``, ``x``, ``y``,
   ``heading``, ``curvature``: each a float64 numpy array, decoded on first access);
-* ``client_json``: ``client`` with ``base64_columns=False`` (the JSON answer, 2 200 decimal numbers);
+* ``client_json``: ``client`` with ``columns="json"`` (the JSON answer, 2 200 decimal numbers);
 * ``client_httpx_transport``: the same as ``client`` with ``fast_transport=False`` (httpx's own
   transport: httpcore, h11; httpx Request and Response objects);
 * ``httpx``: httpx.Client posting the same bytes as ``raw``, the JSON answer parsed with orjson.
@@ -25,7 +27,7 @@ figure over the baseline's.  That is one round; the figure is ROUNDS rounds, eac
 process of its own (a new process, new connections: a round's ratio moves by several per cent
 with where the processes run and how their memory lies, more than the queries' medians do within
 a round), and each ratio is the median of the rounds' ratios (``round_ratios`` lists them).  The
-client's ratio, ``ratio``, is over ``raw_base64`` (the server time of the request it sends);
+client's ratio, ``ratio``, is over ``raw_own`` (the server time of the request it sends);
 ``ratio_vs_json`` over ``raw`` (the plain JSON /plan's).  Run alone:
 ``python bench/client_overhead.py [--queries N] [--repeats R] [--rounds K]``; ``make bench`` runs
 it as its section 10.
@@ -57,9 +59,10 @@ TARGET_RATIO = 1.10
 #: interleaved call by call (another way's calls between them would empty the caches a way's own
 #: calls leave warm, as a program calling the client in a loop has them).
 PAIRS = (
-    ("raw_base64", "client"),
+    ("raw_own", "client"),
     ("raw", "client"),
-    ("raw_base64", "client_columns"),
+    ("raw_own", "client_columns"),
+    ("raw", "client_base64"),
     ("raw", "client_json"),
     ("raw", "client_httpx_transport"),
     ("raw", "httpx"),
@@ -69,8 +72,11 @@ SAMPLES = 200
 ROUNDS = 3
 
 
-#: The Accept header of the client's /plan (smoothpath.client.client._PLAN_BASE64).
-BASE64_ACCEPT = "application/vnd.smoothpath.base64+json, application/json;q=0.9"
+def client_accept() -> str:
+    """The Accept header of the client's /plan (its default ``columns="binary"``)."""
+    from smoothpath.client.client import _PLAN_HEADERS
+
+    return _PLAN_HEADERS["binary"]["accept"]
 
 
 class RawHTTP:
@@ -167,8 +173,8 @@ def fig_client(poses, repeats: int = 5, warmup: int = 20, rounds: int = ROUNDS) 
             }
         )
     first = {(p["baseline"], p["way"]): p for p in out["pairs"]}
-    target = first[("raw_base64", "client")]
-    out["raw_base64_median_us"] = target["baseline_us"]
+    target = first[("raw_own", "client")]
+    out["raw_own_median_us"] = target["baseline_us"]
     out["client_median_us"] = target["way_us"]
     out["ratio"] = target["ratio"]
     out["round_ratios"] = target["round_ratios"]
@@ -197,10 +203,11 @@ def _round(poses, repeats: int, warmup: int) -> tuple[list[tuple[float, float]],
     try:
         server.wait_ready(60.0)
         raw = RawHTTP(server.port)
-        raw_b64 = RawHTTP(server.port, accept=BASE64_ACCEPT)
+        raw_own = RawHTTP(server.port, accept=client_accept())
         clients = {
             "client": Client(server.base, retries=0),
-            "client_json": Client(server.base, retries=0, base64_columns=False),
+            "client_base64": Client(server.base, retries=0, columns="base64"),
+            "client_json": Client(server.base, retries=0, columns="json"),
             "client_columns": Client(server.base, retries=0),
             "client_httpx_transport": Client(server.base, retries=0, fast_transport=False),
         }
@@ -211,9 +218,9 @@ def _round(poses, repeats: int, warmup: int) -> tuple[list[tuple[float, float]],
             status, _ = raw.post("/plan", raws[i])
             assert status == 200, status
 
-        def by_raw_b64(i: int) -> None:
-            status, content = raw_b64.post("/plan", raws[i])
-            assert status == 200 and b'"column_encoding":"base64-float64le"' in content, status
+        def by_raw_own(i: int) -> None:
+            status, content = raw_own.post("/plan", raws[i])
+            assert status == 200 and b'"column_encoding":"float64le-tail"' in content, status
 
         def by(client):
             def call(i: int) -> None:
@@ -237,7 +244,7 @@ def _round(poses, repeats: int, warmup: int) -> tuple[list[tuple[float, float]],
 
         ways = {
             "raw": by_raw,
-            "raw_base64": by_raw_b64,
+            "raw_own": by_raw_own,
             **{name: (by_columns if name == "client_columns" else by)(c) for name, c in clients.items()},
             "httpx": by_httpx,
         }
@@ -259,7 +266,7 @@ def _round(poses, repeats: int, warmup: int) -> tuple[list[tuple[float, float]],
                         else:
                             cpu.setdefault(pair[0], []).append(time.process_time() - c0)
         raw.close()
-        raw_b64.close()
+        raw_own.close()
         for c in clients.values():
             c.close()
         plain.close()
@@ -274,9 +281,10 @@ def _round(poses, repeats: int, warmup: int) -> tuple[list[tuple[float, float]],
 
 
 LABELS = {
-    "client": "Client.plan (base64 columns)",
+    "client": "Client.plan (binary columns)",
     "client_columns": "Client.plan, then 5 columns read",
-    "client_json": "Client.plan, base64_columns=False (JSON)",
+    "client_base64": "Client.plan, columns='base64'",
+    "client_json": "Client.plan, columns='json' (JSON)",
     "client_httpx_transport": "Client.plan over httpx's own transport",
     "httpx": "httpx.Client alone (JSON, orjson, no typed result)",
 }
@@ -290,7 +298,7 @@ def describe(v: dict) -> str:
         f"{v['rounds']} rounds (a server process each) of {v['queries']} queries x {v['repeats']} repeats, "
         f"{v['samples']} samples, each way against a raw client in a run of its own; medians of the rounds; "
         f"target ratio <= {v['target_ratio']:.2f} (client-side CPU of the raw clients {cpu['raw']:.0f} / "
-        f"{cpu['raw_base64']:.0f} us, JSON / base64 columns)"
+        f"{cpu['raw_own']:.0f} us, JSON / the client's request)"
     ]
     for p in v["pairs"]:
         rounds = ", ".join(f"{r:.3f}" for r in p["round_ratios"])

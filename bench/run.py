@@ -1323,7 +1323,7 @@ def summary_rows(R: dict) -> list:
     c = R.get("client", {})
     if c.get("available"):
         add("10 client: raw server time /plan (200 samples, JSON): median", c["raw_median_us"], "us")
-        add("10 client: raw server time, base64 columns (the client's request)", c["raw_base64_median_us"], "us")
+        add("10 client: raw server time, binary columns (the client's request)", c["raw_own_median_us"], "us")
         add("10 client: Client.plan end to end: median", c["client_median_us"], "us")
         add(
             "10 client: Client.plan / raw server time of its request (median of rounds)",
@@ -1340,7 +1340,8 @@ def summary_rows(R: dict) -> list:
             nd=3,
         )
         for key, label in (
-            ("client_json_ratio", "with base64_columns=False"),
+            ("client_base64_ratio", "with columns='base64'"),
+            ("client_json_ratio", "with columns='json'"),
             ("client_httpx_transport_ratio", "over httpx's own transport"),
         ):
             if key in c:

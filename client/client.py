@@ -7,9 +7,11 @@ arrays (:mod:`smoothpath.client.results`), and every failure is one
 ``message``.
 
 * The API key (the service's SMOOTHPATH_API_KEYS) is sent as ``X-API-Key``.
-* ``plan`` asks for the answer with base64 float64 sample columns (``Accept:
-  application/vnd.smoothpath.base64+json``; ``base64_columns=False``: plain JSON): the same numbers
-  to the bit, without a decimal number to parse (``PlanResult.raw`` then holds the strings).
+* ``plan`` asks for the answer with its sample and guidance columns as raw float64 after a JSON
+  head (``Accept: application/vnd.smoothpath.binary-columns``, then the base64 representation,
+  then JSON, so a server that knows neither answers JSON; ``columns="base64"`` or ``"json"`` asks
+  for those): the same numbers to the bit, without a decimal number to parse (``PlanResult.raw``
+  then holds each column as its bytes, or its base64 string).
 * ``timeout`` (s) bounds each attempt; a time-out is ``SmoothpathError(code="timeout")``.
 * A 503 ``busy``, ``over_budget`` or ``not_ready``, and a connection refused or dropped, are tried
   again up to ``retries`` times: after the answer's ``Retry-After`` when it has one, else after an
@@ -51,8 +53,8 @@ except ImportError:  # pragma: no cover - orjson is a dependency of the distribu
 
 from .async_transport import AsyncHTTPClientTransport
 from .errors import SmoothpathError
-from .results import PlanResult, ProfileResult, plan_result, profile_result
-from .transport import Answer, HTTPClientTransport, decode_content, request_head, usable_for
+from .results import PlanResult, ProfileResult, binary_answer, plan_result, profile_result
+from .transport import Answer, Headers, HTTPClientTransport, decode_content, request_head, usable_for
 
 __all__ = ["AsyncClient", "Client", "DEFAULT_URL", "MAX_BATCH_ITEMS", "RETRY_CODES"]
 
@@ -67,12 +69,21 @@ _GEOJSON = {"content-type": "application/json", "accept": "application/geo+json"
 #: /plan/batch answers of 64 KiB or more come gzipped when asked (service/compression.py): about
 #: 7 times fewer bytes for a list answer, which pays on links below about 100 MB/s.
 _BATCH = {"content-type": "application/json", "accept": "application/json", "accept-encoding": "gzip"}
-#: The /plan answer with its sample and guidance columns as base64 float64 (the service's
-#: service/base64_columns.py MEDIA_TYPE; a test keeps the two equal): the same numbers to the bit,
-#: read in a fraction of the time decimal numbers take (bench/client_overhead.py). JSON from a
-#: server that does not know it.
+#: The /plan answer with its sample and guidance columns as raw float64 after a JSON head, or as
+#: base64 float64 (the service's service/binary_columns.py and service/base64_columns.py
+#: MEDIA_TYPE; a test keeps them equal): the same numbers to the bit, read in a fraction of the time
+#: decimal numbers take (bench/client_overhead.py). JSON from a server that knows neither.
+BINARY_MEDIA_TYPE = "application/vnd.smoothpath.binary-columns"
 BASE64_MEDIA_TYPE = "application/vnd.smoothpath.base64+json"
-_PLAN_BASE64 = {"content-type": "application/json", "accept": f"{BASE64_MEDIA_TYPE}, application/json;q=0.9"}
+#: The headers of a /plan by the ``columns`` argument of the clients.
+_PLAN_HEADERS = {
+    "binary": {
+        "content-type": "application/json",
+        "accept": f"{BINARY_MEDIA_TYPE}, {BASE64_MEDIA_TYPE};q=0.9, application/json;q=0.8",
+    },
+    "base64": {"content-type": "application/json", "accept": f"{BASE64_MEDIA_TYPE}, application/json;q=0.9"},
+    "json": {"content-type": "application/json", "accept": "application/json"},
+}
 
 ProgressFn = Callable[[int, int], None]
 #: An answer as the clients read it: httpx's, or HTTPClientTransport.exchange's lighter one.
@@ -177,6 +188,28 @@ def _decode(response: Reply) -> Any:
         ) from None
 
 
+def _content_type(response: Reply) -> str:
+    headers = response.headers
+    value = headers.joined(b"content-type") if isinstance(headers, Headers) else headers.get("content-type")
+    return (value or "").partition(";")[0].strip().lower()
+
+
+def _decode_plan(response: Reply) -> Any:
+    """A /plan answer as a dict: :func:`_decode`'s, or the head of a binary-columns answer with its
+    columns as their bytes (:func:`smoothpath.client.results.binary_answer`)."""
+    if response.status_code < 400 and _content_type(response) == BINARY_MEDIA_TYPE:
+        try:
+            return binary_answer(response.content, _loads)
+        except ValueError as exc:
+            raise SmoothpathError(
+                "bad_response",
+                f"the answer does not decode ({exc})",
+                status=response.status_code,
+                request_id=response.headers.get("x-request-id"),
+            ) from None
+    return _decode(response)
+
+
 def _item(result: dict[str, Any], offset: int) -> PlanResult | SmoothpathError:
     index = result["index"] + offset
     if "code" in result:
@@ -222,12 +255,14 @@ class _Policy:
         backoff: float,
         max_backoff: float,
         max_batch_items: int,
-        base64_columns: bool = True,
+        columns: str = "binary",
     ) -> None:
         if retries < 0 or backoff < 0 or max_backoff < 0:
             raise ValueError("retries, backoff and max_backoff must be >= 0")
         if not 1 <= max_batch_items:
             raise ValueError("max_batch_items must be >= 1")
+        if columns not in _PLAN_HEADERS:
+            raise ValueError(f"columns must be one of {', '.join(map(repr, _PLAN_HEADERS))}, not {columns!r}")
         self.base_url = base_url.rstrip("/")
         self.headers = {"user-agent": "smoothpath-client"}
         if api_key:
@@ -237,8 +272,8 @@ class _Policy:
         self.backoff = backoff
         self.max_backoff = max_backoff
         self.max_batch_items = max_batch_items
-        #: The headers of a /plan: base64 float64 columns asked for, or plain JSON.
-        self.plan_headers = _PLAN_BASE64 if base64_columns else _JSON
+        #: The headers of a /plan: raw or base64 float64 columns asked for, or plain JSON.
+        self.plan_headers = _PLAN_HEADERS[columns]
         limits = httpx.Timeout(timeout)
         self.extensions = {"timeout": limits.as_dict()}
         #: (connect, read, write) time-outs in seconds, for HTTPClientTransport.exchange.
@@ -334,11 +369,9 @@ class Client:
         max_batch_items: int = MAX_BATCH_ITEMS,
         transport: httpx.BaseTransport | None = None,
         fast_transport: bool = True,
-        base64_columns: bool = True,
+        columns: str = "binary",
     ) -> None:
-        self._policy = _Policy(
-            base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, base64_columns
-        )
+        self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, columns)
         if transport is None and fast_transport and usable_for(self._policy.base_url):
             transport = HTTPClientTransport()  # plain http, no proxy: see smoothpath.client.transport
         self._http = httpx.Client(
@@ -398,7 +431,7 @@ class Client:
     # -- the API
     def plan(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> PlanResult:
         """POST /plan: the plan of ``request`` (a dict) and/or ``fields`` (see :func:`plan_body`)."""
-        return plan_result(_decode(self._post("/plan", plan_body(request, **fields), self._policy.plan_headers)))
+        return plan_result(_decode_plan(self._post("/plan", plan_body(request, **fields), self._policy.plan_headers)))
 
     def plan_geojson(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> dict[str, Any]:
         """POST /plan answered as GeoJSON (``Accept: application/geo+json``): the FeatureCollection."""
@@ -463,11 +496,9 @@ class AsyncClient:
         max_batch_items: int = MAX_BATCH_ITEMS,
         transport: httpx.AsyncBaseTransport | None = None,
         fast_transport: bool = True,
-        base64_columns: bool = True,
+        columns: str = "binary",
     ) -> None:
-        self._policy = _Policy(
-            base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, base64_columns
-        )
+        self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, columns)
         if transport is None and fast_transport and usable_for(self._policy.base_url):
             transport = AsyncHTTPClientTransport()  # as Client does, on asyncio streams
         self._http = httpx.AsyncClient(
@@ -519,7 +550,7 @@ class AsyncClient:
 
     async def plan(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> PlanResult:
         answer = await self._post("/plan", plan_body(request, **fields), self._policy.plan_headers)
-        return plan_result(_decode(answer))
+        return plan_result(_decode_plan(answer))
 
     async def plan_geojson(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> dict[str, Any]:
         return _decode(await self._post("/plan", plan_body(request, **fields), _GEOJSON))

@@ -2,8 +2,10 @@
 
 Every result keeps the answer it was read from as ``raw`` (fields the service adds later are
 there before this module knows them).  Sample columns, guidance columns and per-item lists of
-numbers are float64 numpy arrays (from lists of numbers, or from base64 float64 strings, the
-``base64-float64le`` column encoding the client asks /plan for); the rest are Python scalars,
+numbers are float64 numpy arrays (from lists of numbers; from the bytes of a binary-columns
+answer's tail, the ``float64le-tail`` column encoding the client asks /plan for, which
+:func:`binary_answer` puts in ``raw`` in place of each column's ``{"offset", "count"}``; or from
+base64 float64 strings, the ``base64-float64le`` encoding); the rest are Python scalars,
 tuples, dicts and frozen dataclasses (:class:`Segment`, :class:`Turn`, :class:`Checks`, ...).
 A :class:`PlanResult` builds its members on first access, and its sample and guidance columns
 (:class:`PlanSamples`, :class:`Guidance`) each on its own first access: a result read for its
@@ -31,6 +33,7 @@ __all__ = [
     "ProfileSamples",
     "Segment",
     "Turn",
+    "binary_answer",
     "plan_result",
     "profile_result",
 ]
@@ -41,15 +44,53 @@ def _array(values: Any) -> np.ndarray:
 
 
 def _column_array(values: Any) -> np.ndarray:
-    """A column as a float64 array: from a list of numbers, or from a base64 string of little-endian
-    float64 (the answer's ``column_encoding`` ``base64-float64le``, which the client asks for)."""
+    """A column as a float64 array: from a list of numbers, from the bytes of little-endian float64
+    (a binary-columns answer, ``float64le-tail``), or from a base64 string of them
+    (``base64-float64le``)."""
+    if isinstance(values, bytes):
+        data = np.frombuffer(values, "<f8")
+        return data.copy() if _LITTLE else data.astype(float)  # writable, native byte order
     if isinstance(values, str):
         data = np.frombuffer(binascii.a2b_base64(values), "<f8")
-        return data.copy() if _LITTLE else data.astype(float)  # writable, native byte order
+        return data.copy() if _LITTLE else data.astype(float)
     return np.asarray(values, dtype=float)
 
 
 _LITTLE = sys.byteorder == "little"
+#: The guidance block's columns (its other members are numbers and the cost terms).
+_GUIDANCE_COLUMNS = ("t", "turn_rate", "lateral_accel", "lateral_jerk")
+
+
+def binary_answer(content: bytes, loads: Any) -> dict[str, Any]:
+    """The /plan answer of a binary-columns body (``application/vnd.smoothpath.binary-columns``:
+    a one-line JSON head, a line feed, the columns' float64 little-endian values), as the head
+    (read by ``loads``) with each sample and guidance column's ``{"offset", "count"}`` replaced by
+    the column's ``8 * count`` bytes of the tail; ValueError when the body is not one."""
+    end = content.find(b"\n")
+    if end < 0:
+        raise ValueError("no line feed after the head")
+    head = loads(content[:end])
+    if not isinstance(head, dict):
+        raise ValueError("the head is not a JSON object")
+    tail = end + 1
+    for group, names in (("samples", None), ("guidance", _GUIDANCE_COLUMNS)):
+        columns = head.get(group)
+        if not isinstance(columns, dict):
+            continue
+        for name in columns.keys() if names is None else [n for n in names if n in columns]:
+            spot = columns[name]
+            try:
+                offset, count = spot["offset"], spot["count"]
+            except (TypeError, KeyError):
+                raise ValueError(f"{group}.{name} is not a column of the tail") from None
+            if type(offset) is not int or type(count) is not int or offset < 0 or count < 0:
+                raise ValueError(f"{group}.{name}: bad offset or count")
+            a = tail + offset
+            b = a + 8 * count
+            if b > len(content):
+                raise ValueError(f"{group}.{name} ends past the tail")
+            columns[name] = content[a:b]
+    return head
 
 
 @dataclass(frozen=True)
@@ -111,6 +152,8 @@ class _Columns:
 
     def __len__(self) -> int:
         values = self._raw[self._COLUMNS[0]]
+        if isinstance(values, bytes):  # float64: 8 bytes per value
+            return len(values) // 8
         if isinstance(values, str):  # base64 of 8 bytes per value: 4 characters per 3 bytes, "=" padding
             return (len(values) // 4 * 3 - values.count("=", -2)) // 8
         return len(values)

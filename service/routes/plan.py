@@ -22,7 +22,7 @@ from starlette.responses import Response
 
 from smoothpath.core.errors import InvalidInput, SolverFailure
 
-from .. import base64_columns
+from .. import base64_columns, binary_columns
 from .. import geojson as plan_geojson
 from .. import svg as plan_svg
 from ..errors import LimitExceeded, ServiceNotReady, remember_request, step_too_fine
@@ -343,17 +343,23 @@ def _check_guidance(g: dict[str, Any], body: PlanRequest, v: float, length: floa
         '"wgs84"` the poses are latitude, longitude and course (deg, clockwise from true north): the path '
         "is planned in a transverse Mercator plane centred on the mission and the samples gain `lat`, `lon` "
         "and `course` columns (GeoPlanRequest, GeoPlanResponse, docs/geographic.md). With `Accept: "
-        f"{base64_columns.MEDIA_TYPE}` the sample and guidance columns are base64 float64 strings "
+        f"{base64_columns.MEDIA_TYPE}` the sample and guidance columns are base64 float64 strings, and with "
+        f"`Accept: {binary_columns.MEDIA_TYPE}` raw float64 after a one-line JSON head "
         "(the same values to the bit, read without parsing decimal numbers; docs/api.md)."
     ),
     responses={
         **_ERRORS,
         200: {
             **plan_svg.OPENAPI_RESPONSES[200],
-            "content": {**plan_svg.OPENAPI_RESPONSES[200]["content"], **base64_columns.OPENAPI_CONTENT},
+            "content": {
+                **plan_svg.OPENAPI_RESPONSES[200]["content"],
+                **base64_columns.OPENAPI_CONTENT,
+                **binary_columns.OPENAPI_CONTENT,
+            },
             "description": (
                 "The plan (JSON; with base64 float64 columns when Accept asks for "
-                f"{base64_columns.MEDIA_TYPE}), its drawing (SVG) with `format=svg`, or GeoJSON with "
+                f"{base64_columns.MEDIA_TYPE}, or raw float64 columns after a JSON head for "
+                f"{binary_columns.MEDIA_TYPE}), its drawing (SVG) with `format=svg`, or GeoJSON with "
                 "`format=geojson`."
             ),
         },
@@ -391,8 +397,12 @@ def plan(
     # format=svg (or Accept: image/svg+xml): the path drawing instead, see service/svg.py
     if plan_svg.wants_svg(output, accept):
         return plan_svg.svg_response(local, answer)
-    if output is None and base64_columns.wants_base64(accept):
-        return Response(base64_columns.render(answer), media_type=base64_columns.MEDIA_TYPE)
+    if output is None:  # the columns as base64 strings, or after a JSON head, when Accept asks for it
+        chosen = binary_columns.representation(accept)
+        if chosen == "binary":
+            return Response(binary_columns.render(answer), media_type=binary_columns.MEDIA_TYPE)
+        if chosen == "base64":
+            return Response(base64_columns.render(answer), media_type=base64_columns.MEDIA_TYPE)
     return StrictJSONResponse(answer)
 
 

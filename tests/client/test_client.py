@@ -77,35 +77,81 @@ def test_plan_gives_typed_results_with_numpy_columns_equal_to_the_json(sp, servi
     assert np.array_equal(same.samples.y, result.samples.y)
 
 
-def test_plan_reads_base64_columns_by_default_and_json_when_asked(service):
-    """Client.plan asks for base64 float64 columns (the same numbers to the bit as the JSON answer's);
-    base64_columns=False asks for plain JSON; the async client does the same."""
-    from smoothpath.client.client import BASE64_MEDIA_TYPE
-    from smoothpath.service.base64_columns import MEDIA_TYPE
+def test_plan_reads_binary_columns_by_default_and_base64_or_json_when_asked(service):
+    """Client.plan asks for the binary-columns answer (raw float64 after a JSON head: the same numbers to
+    the bit as the JSON answer's); columns="base64" and "json" ask for those; the async client does the
+    same."""
+    from smoothpath.client.client import BASE64_MEDIA_TYPE, BINARY_MEDIA_TYPE
+    from smoothpath.service import base64_columns, binary_columns
 
-    assert BASE64_MEDIA_TYPE == MEDIA_TYPE
-    with Client(service, api_key=KEY) as packed, Client(service, api_key=KEY, base64_columns=False) as plain:
+    assert BINARY_MEDIA_TYPE == binary_columns.MEDIA_TYPE and BASE64_MEDIA_TYPE == base64_columns.MEDIA_TYPE
+    with (
+        Client(service, api_key=KEY) as raw,
+        Client(service, api_key=KEY, columns="base64") as packed,
+        Client(service, api_key=KEY, columns="json") as plain,
+    ):
         for body in (FIG13, GEO, {**FIG13, "waypoints": [(4.0, 7.0)], "sampling": {"step": 0.5}}):
-            a, b = packed.plan(body), plain.plan(body)
+            r, a, b = raw.plan(body), packed.plan(body), plain.plan(body)
+            assert isinstance(r.raw["samples"]["x"], bytes) and r.raw["column_encoding"] == "float64le-tail"
             assert isinstance(a.raw["samples"]["x"], str) and a.raw["column_encoding"] == "base64-float64le"
             assert isinstance(b.raw["samples"]["x"], list) and "column_encoding" not in b.raw
-            assert len(a.samples) == len(b.samples) == len(b.raw["samples"]["x"])
+            assert len(r.samples) == len(a.samples) == len(b.samples) == len(b.raw["samples"]["x"])
             names = ["s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel"]
             if body is GEO:
                 names += ["lat", "lon", "course"]
             for name in names:
-                x, y = getattr(a.samples, name), getattr(b.samples, name)
-                assert x.dtype == np.float64 and x.flags.writeable and np.array_equal(x, y), name
+                x, y, z = getattr(r.samples, name), getattr(a.samples, name), getattr(b.samples, name)
+                assert x.dtype == y.dtype == np.float64 and x.flags.writeable and y.flags.writeable, name
+                assert np.array_equal(x, z) and np.array_equal(y, z), name
             for name in ("t", "turn_rate", "lateral_accel", "lateral_jerk"):
+                assert np.array_equal(getattr(r.guidance, name), getattr(b.guidance, name)), name
                 assert np.array_equal(getattr(a.guidance, name), getattr(b.guidance, name)), name
-            assert a.guidance.cost == b.guidance.cost and a.length == b.length and a.segments == b.segments
+            for one in (r, a):
+                assert one.guidance.cost == b.guidance.cost and one.length == b.length and one.segments == b.segments
+    with pytest.raises(ValueError, match="columns"):
+        Client(service, columns="msgpack")
 
     async def run():
         async with AsyncClient(service, api_key=KEY) as sp:
             return await sp.plan(FIG13)
 
     one = asyncio.run(run())
-    assert isinstance(one.raw["samples"]["x"], str) and len(one.samples) == 200
+    assert isinstance(one.raw["samples"]["x"], bytes) and len(one.samples) == 200
+
+
+def test_plan_takes_whichever_representation_the_server_answers(service):
+    """A server that knows no binary columns answers base64 or JSON to the client's Accept: the results are
+    the same; a binary-columns answer that is not one is a bad_response error, not a wrong result."""
+    with Client(service, api_key=KEY, columns="json") as plain:
+        reference = plain.plan(FIG13)
+    with Client(service, api_key=KEY, columns="base64") as packed:
+        b64 = packed._post("/plan", plan_body(FIG13), packed._policy.plan_headers)
+    answers = {
+        "json": (b"application/json", httpx.Response(200, json=reference.raw).content),
+        "base64": (b"application/vnd.smoothpath.base64+json", b64.content),
+        "no line feed": (b"application/vnd.smoothpath.binary-columns", b'{"word": "LSL"}'),
+        "past the tail": (
+            b"application/vnd.smoothpath.binary-columns",
+            b'{"word":"LSL","samples":{"s":{"offset":0,"count":3}}}\n' + bytes(16),
+        ),
+    }
+    for name, (media, content) in answers.items():
+        seen = []
+
+        def handler(request, media=media, content=content, seen=seen):
+            seen.append(request.headers["accept"])
+            return httpx.Response(200, headers={"content-type": media.decode()}, content=content)
+
+        with Client("http://scripted", transport=httpx.MockTransport(handler), retries=0) as scripted:
+            if name in ("json", "base64"):
+                got = scripted.plan(FIG13)
+                assert got.length == reference.length and np.array_equal(got.samples.y, reference.samples.y)
+                assert np.array_equal(got.guidance.lateral_jerk, reference.guidance.lateral_jerk)
+            else:
+                with pytest.raises(SmoothpathError) as caught:
+                    scripted.plan(FIG13)
+                assert caught.value.code == "bad_response", name
+        assert seen[0].startswith("application/vnd.smoothpath.binary-columns, ")
 
 
 def test_a_geographic_plan_and_its_geojson(sp):
