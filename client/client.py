@@ -29,7 +29,7 @@ import random
 import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from typing import Any
+from typing import Any, Literal
 
 try:
     import httpx
@@ -85,6 +85,8 @@ _PLAN_HEADERS = {
     "json": {"content-type": "application/json", "accept": "application/json"},
 }
 
+#: The ``columns`` argument of the clients: how /plan's sample and guidance columns come.
+Columns = Literal["binary", "base64", "json"]
 ProgressFn = Callable[[int, int], None]
 #: An answer as the clients read it: httpx's, or HTTPClientTransport.exchange's lighter one.
 Reply = httpx.Response | Answer
@@ -255,7 +257,7 @@ class _Policy:
         backoff: float,
         max_backoff: float,
         max_batch_items: int,
-        columns: str = "binary",
+        columns: Columns = "binary",
     ) -> None:
         if retries < 0 or backoff < 0 or max_backoff < 0:
             raise ValueError("retries, backoff and max_backoff must be >= 0")
@@ -369,7 +371,7 @@ class Client:
         max_batch_items: int = MAX_BATCH_ITEMS,
         transport: httpx.BaseTransport | None = None,
         fast_transport: bool = True,
-        columns: str = "binary",
+        columns: Columns = "binary",
     ) -> None:
         self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, columns)
         if transport is None and fast_transport and usable_for(self._policy.base_url):
@@ -496,7 +498,7 @@ class AsyncClient:
         max_batch_items: int = MAX_BATCH_ITEMS,
         transport: httpx.AsyncBaseTransport | None = None,
         fast_transport: bool = True,
-        columns: str = "binary",
+        columns: Columns = "binary",
     ) -> None:
         self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, columns)
         if transport is None and fast_transport and usable_for(self._policy.base_url):

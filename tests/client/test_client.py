@@ -109,7 +109,7 @@ def test_plan_reads_binary_columns_by_default_and_base64_or_json_when_asked(serv
             for one in (r, a):
                 assert one.guidance.cost == b.guidance.cost and one.length == b.length and one.segments == b.segments
     with pytest.raises(ValueError, match="columns"):
-        Client(service, columns="msgpack")
+        Client(service, columns="msgpack")  # type: ignore[arg-type]  # refused at run time too
 
     async def run():
         async with AsyncClient(service, api_key=KEY) as sp:
