@@ -176,18 +176,19 @@ def _error(response: Reply) -> SmoothpathError:
     )
 
 
+def _bad_response(response: Reply, message: str) -> SmoothpathError:
+    return SmoothpathError(
+        "bad_response", message, status=response.status_code, request_id=response.headers.get("x-request-id")
+    )
+
+
 def _decode(response: Reply) -> Any:
     if response.status_code >= 400:
         raise _error(response)
     try:
         return _loads(response.content)
     except ValueError as exc:
-        raise SmoothpathError(
-            "bad_response",
-            f"the answer is not JSON ({exc})",
-            status=response.status_code,
-            request_id=response.headers.get("x-request-id"),
-        ) from None
+        raise _bad_response(response, f"the answer is not JSON ({exc})") from None
 
 
 def _content_type(response: Reply) -> str:
@@ -203,12 +204,7 @@ def _decode_plan(response: Reply) -> Any:
         try:
             return binary_answer(response.content, _loads)
         except ValueError as exc:
-            raise SmoothpathError(
-                "bad_response",
-                f"the answer does not decode ({exc})",
-                status=response.status_code,
-                request_id=response.headers.get("x-request-id"),
-            ) from None
+            raise _bad_response(response, f"the answer does not decode ({exc})") from None
     return _decode(response)
 
 

@@ -21,6 +21,7 @@ request does; the Python client (:mod:`smoothpath.client`) asks for it by defaul
 from __future__ import annotations
 
 import binascii
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -29,7 +30,15 @@ import orjson
 from .responses import check_finite
 from .svg import _accept_q
 
-__all__ = ["COLUMN_ENCODING", "MEDIA_TYPE", "OPENAPI_CONTENT", "encode_columns", "render", "wants_base64"]
+__all__ = [
+    "COLUMN_ENCODING",
+    "MEDIA_TYPE",
+    "OPENAPI_CONTENT",
+    "encode_columns",
+    "render",
+    "wants_base64",
+    "with_columns",
+]
 
 MEDIA_TYPE = "application/vnd.smoothpath.base64+json"
 #: The answer's ``column_encoding`` in this representation.
@@ -69,18 +78,24 @@ def _column(values: Any) -> str:
     return binascii.b2a_base64(np.ascontiguousarray(values, dtype=_LE_F8).data, newline=False).decode("ascii")
 
 
-def encode_columns(answer: dict[str, Any]) -> dict[str, Any]:
-    """``answer`` (a /plan answer, checked finite here first: a base64 string would hide a NaN)
-    with its sample and guidance columns as base64 strings; the answer given is not changed."""
+def with_columns(answer: dict[str, Any], encoding: str, column: Callable[[Any], Any]) -> dict[str, Any]:
+    """``answer`` (a /plan answer, checked finite here first: an encoded column would hide a NaN)
+    with ``"column_encoding": encoding`` and each sample and guidance column replaced by
+    ``column(values)``; the answer given is not changed."""
     answer = check_finite(answer)
-    out = {**answer, "column_encoding": COLUMN_ENCODING}
+    out = {**answer, "column_encoding": encoding}
     samples = answer.get("samples")
     if samples is not None:
-        out["samples"] = {key: _column(values) for key, values in samples.items()}
+        out["samples"] = {key: column(values) for key, values in samples.items()}
     guidance = answer.get("guidance")
     if guidance is not None:
-        out["guidance"] = {key: _column(value) if key in GUIDANCE_COLUMNS else value for key, value in guidance.items()}
+        out["guidance"] = {key: column(value) if key in GUIDANCE_COLUMNS else value for key, value in guidance.items()}
     return out
+
+
+def encode_columns(answer: dict[str, Any]) -> dict[str, Any]:
+    """``answer`` with its sample and guidance columns as base64 strings (:func:`with_columns`)."""
+    return with_columns(answer, COLUMN_ENCODING, _column)
 
 
 def render(answer: dict[str, Any]) -> bytes:

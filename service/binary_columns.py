@@ -37,8 +37,6 @@ import numpy as np
 import orjson
 
 from . import base64_columns
-from .base64_columns import GUIDANCE_COLUMNS
-from .responses import check_finite
 from .svg import _accept_q
 
 __all__ = ["COLUMN_ENCODING", "MEDIA_TYPE", "OPENAPI_CONTENT", "render", "representation"]
@@ -89,8 +87,6 @@ def representation(accept: str | None) -> Representation:
 
 def render(answer: dict[str, Any]) -> bytes:
     """The body of ``answer`` (a /plan answer, checked finite here first) in this representation."""
-    answer = check_finite(answer)
-    head = {**answer, "column_encoding": COLUMN_ENCODING}
     arrays: list[np.ndarray] = []
     at = 0
 
@@ -102,11 +98,6 @@ def render(answer: dict[str, Any]) -> bytes:
         at += data.nbytes
         return spot
 
-    samples = answer.get("samples")
-    if samples is not None:
-        head["samples"] = {key: place(values) for key, values in samples.items()}
-    guidance = answer.get("guidance")
-    if guidance is not None:
-        head["guidance"] = {key: place(value) if key in GUIDANCE_COLUMNS else value for key, value in guidance.items()}
+    head = base64_columns.with_columns(answer, COLUMN_ENCODING, place)  # in the head's order
     # orjson writes no line feed outside a string (no OPT_INDENT), so the first one ends the head
     return b"".join([orjson.dumps(head, option=orjson.OPT_SERIALIZE_NUMPY), b"\n", *(a.data for a in arrays)])

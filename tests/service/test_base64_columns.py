@@ -11,6 +11,7 @@ import struct
 import pytest
 
 from smoothpath.service.base64_columns import MEDIA_TYPE, wants_base64
+from smoothpath.service.binary_columns import MEDIA_TYPE as BINARY_MEDIA_TYPE
 
 LOCAL = {
     "start": {"x": 10.0, "y": 0.0, "heading": 0.5},
@@ -69,14 +70,16 @@ def test_base64_columns_are_the_json_answer_s_numbers_to_the_bit(client, name):
         assert b[key] == a[key], key
 
 
-def test_errors_and_other_formats_are_unchanged(client):
-    bad = client.post("/plan", json={**LOCAL, "limits": {"max_curvature": -1.0}}, headers={"Accept": MEDIA_TYPE})
+@pytest.mark.parametrize("media", [MEDIA_TYPE, BINARY_MEDIA_TYPE])
+def test_errors_and_other_formats_are_unchanged(client, media):
+    """For base64 and for binary columns alike (service/binary_columns.py)."""
+    bad = client.post("/plan", json={**LOCAL, "limits": {"max_curvature": -1.0}}, headers={"Accept": media})
     assert bad.status_code == 422 and bad.headers["content-type"] == "application/json"
     assert bad.json()["field"] == "limits.max_curvature"
     # format=json asks for the JSON answer whatever Accept says; SVG and GeoJSON are what they were
-    r = client.post("/plan", json=LOCAL, params={"format": "json"}, headers={"Accept": MEDIA_TYPE})
+    r = client.post("/plan", json=LOCAL, params={"format": "json"}, headers={"Accept": media})
     assert r.headers["content-type"] == "application/json" and isinstance(r.json()["samples"]["x"], list)
-    r = client.post("/plan", json=LOCAL, params={"format": "geojson"}, headers={"Accept": MEDIA_TYPE})
+    r = client.post("/plan", json=LOCAL, params={"format": "geojson"}, headers={"Accept": media})
     assert r.headers["content-type"].startswith("application/geo+json")
 
 

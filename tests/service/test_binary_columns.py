@@ -1,7 +1,8 @@
 """POST /plan with ``Accept: application/vnd.smoothpath.binary-columns``: a one-line JSON head, a line
 feed, and the sample and guidance columns as float64 little-endian bytes, decoded here with the standard
 library alone (struct) and compared to the bit with the JSON answer's numbers; everything else the same;
-errors stay JSON; a non-finite number is refused; and the negotiation among JSON, base64 and binary."""
+a non-finite number is refused; and the negotiation among JSON, base64 and binary (errors staying JSON:
+tests/service/test_base64_columns.py, for both representations)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import pytest
 from smoothpath.service import base64_columns
 from smoothpath.service.binary_columns import COLUMN_ENCODING, MEDIA_TYPE, render, representation
 from smoothpath.service.responses import NonFiniteOutputError
-from tests.service.test_base64_columns import BODIES, GUIDANCE_COLUMNS, LOCAL
+from tests.service.test_base64_columns import BODIES, GUIDANCE_COLUMNS
 
 
 def _split(content: bytes) -> tuple[dict, bytes]:
@@ -58,16 +59,6 @@ def test_binary_columns_are_the_json_answer_s_numbers_to_the_bit(client, name):
         assert b["guidance"][key] == a["guidance"][key]
     for key in set(a) - {"samples", "guidance", "solve_time_ms"}:
         assert b[key] == a[key], key
-
-
-def test_errors_and_other_formats_are_unchanged(client):
-    bad = client.post("/plan", json={**LOCAL, "limits": {"max_curvature": -1.0}}, headers={"Accept": MEDIA_TYPE})
-    assert bad.status_code == 422 and bad.headers["content-type"] == "application/json"
-    assert bad.json()["field"] == "limits.max_curvature"
-    r = client.post("/plan", json=LOCAL, params={"format": "json"}, headers={"Accept": MEDIA_TYPE})
-    assert r.headers["content-type"] == "application/json" and isinstance(r.json()["samples"]["x"], list)
-    r = client.post("/plan", json=LOCAL, params={"format": "geojson"}, headers={"Accept": MEDIA_TYPE})
-    assert r.headers["content-type"].startswith("application/geo+json")
 
 
 def test_a_non_finite_number_is_refused_not_sent():
