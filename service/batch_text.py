@@ -39,6 +39,7 @@ list format (the same keys in the same order, the same numbers), which
 from __future__ import annotations
 
 from collections.abc import Iterator
+from functools import lru_cache
 from itertools import chain, repeat
 from typing import TYPE_CHECKING
 
@@ -76,14 +77,13 @@ _GUIDANCE_ROW = (
 #: max_curvature, 3 minus it (the same bits: a line's curvatures, a rise's start, an arc's).
 _CLASSES = 4
 #: A row's text is two templates.  Its body (from its word to its turns) is chosen by its shape,
-#: integers: each segment one digit (1 + its kind's index in SEGMENT_KINDS + 3 * the classes of
-#: its s0, curvature_start and curvature_end in base 4 + 192 * whether its length has the bits of
-#: the row's transition_length (a full rise or fall); 0: none), each turn one digit (1 + 2 * left
-#: + its index in TURN_KINDS + 4 * its peak's class), then the Dubins word, the word and its
-#: parameters object.  Its tail (the checks to the index) by its parameters object, its
-#: within_limits, its solve time (when the batch has few distinct ones), its index's number of
-#: digits and the classes of four checks (_TAIL_CLASSES).
-_SEG_BASE, _TURN_BASE = 1 + 3 * 2 * _CLASSES**3, 4 * _CLASSES + 1
+#: integers: each segment one digit (its kind's index in SEGMENT_KINDS + 3 * the classes of its
+#: s0, curvature_start and curvature_end in base 4 + 192 * whether its length has the bits of the
+#: row's transition_length (a full rise or fall)), each turn one digit (2 * left + its index in
+#: TURN_KINDS + 4 * its peak's class), written as codes by :func:`_digit_code`, then the Dubins
+#: word, the word and its parameters object.  Its tail (the checks to the index) by its
+#: parameters object, its within_limits, its solve time (when the batch has few distinct ones),
+#: its index's number of digits and the classes of four checks (_TAIL_CLASSES).
 #: A tail written for each distinct solve time while there are at most this many (one per chunk
 #: of a group: a batch of many tunings has as many), else the solve time is a value of its own.
 _MAX_SOLVE_TEXTS = 64
@@ -121,18 +121,22 @@ _TRANSITION = SEGMENT_KINDS.index("transition")
 PIECE_BYTES = 2 << 20
 #: The bytes a number's text is taken to have when a piece's size is estimated.
 _NUMBER_BYTES = 19
+#: Body templates kept from batch to batch (each a few hundred bytes; a batch of one tuning has
+#: about a hundred distinct ones, the same again in the next batch of that tuning).
+TEMPLATE_CACHE = 4096
 
 
+@lru_cache(maxsize=TEMPLATE_CACHE)
 def _body_template(
     word: str,
     dubins_word: str,
     params: bytes,
     constants: tuple[bytes, ...],
-    segs: list,
-    turns: list,
+    segs: tuple,
+    turns: tuple,
 ) -> bytes:
     """The format string of one result's body (a comma first, up to its turns' end): its word,
-    parameters object, segment kinds (``segs``: (kind, class code: _SEG_BASE's)) and turns
+    parameters object, segment kinds (``segs``: (kind, class code: _fill's seg_class)) and turns
     (``turns``: (left, kind, class of the peak)) as text; a value of class 1-3 as the text of
     +0.0, max_curvature or minus it (``constants[1:3]``), a full transition's length as that of
     transition_length (``constants[3]``); c (``constants[0]``, the parameters') after a
@@ -375,20 +379,27 @@ def _shapes(codes: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return first, which.ravel()
 
 
-def _digit_code(rows: np.ndarray, rank: np.ndarray, digit: np.ndarray, m: int, base: int) -> list[np.ndarray]:
-    """Each row's digits (``digit`` at place ``rank`` of row ``rows``, 0 elsewhere) as int64 codes:
-    one per group of places whose number fits int64."""
-    places = int(rank.max()) + 1 if rank.size else 1
+def _digit_code(rows: np.ndarray, rank: np.ndarray, digit: np.ndarray, m: int) -> list[np.ndarray]:
+    """Each row's digits (the non-negative ``digit`` at place ``rank`` of row ``rows``, each place
+    of a row at most once) as int64 codes, equal for two rows exactly when their digits are: the
+    distinct digit values numbered 1, 2, ... (0: no digit at a place), a row's numbers at its
+    places written in that base, one code per group of places whose number fits int64."""
+    if not digit.size:
+        return [np.zeros(m, dtype=np.int64)]
+    present = np.zeros(int(digit.max()) + 1, dtype=bool)
+    present[digit] = True
+    number = np.cumsum(present)  # a digit value -> its number among the values present
+    base = int(number[-1]) + 1
+    places = int(rank.max()) + 1
+    grid = np.zeros((m, places), dtype=np.int64)
+    grid[rows, rank] = number[digit]
     per = 1
     while base ** (per + 1) < 2**62:
         per += 1
-    codes = []
-    for lo in range(0, places, per):
-        sel = (rank >= lo) & (rank < lo + per)
-        code = np.zeros(m, dtype=np.int64)
-        np.add.at(code, rows[sel], digit[sel] * base ** (rank[sel] - lo))
-        codes.append(code)
-    return codes
+    return [
+        grid[:, lo : lo + per] @ base ** np.arange(min(per, places - lo), dtype=np.int64)
+        for lo in range(0, places, per)
+    ]
 
 
 def _classes(values: np.ndarray, kmax: np.ndarray) -> np.ndarray:
@@ -458,7 +469,11 @@ def _fill(
         + 4 * _same(checks[2], kmax)
         + 8 * _same(checks[4], p.params[:, 4])
     )
-    solve_values, sid = np.unique(p.solve_ms, return_inverse=True)
+    if m and (p.solve_ms == p.solve_ms[0]).all():  # one chunk: one solve time
+        solve_values, sid = p.solve_ms[:1], np.zeros(m, dtype=np.int64)
+    else:
+        solve_values, sid = np.unique(p.solve_ms, return_inverse=True)
+        sid = sid.ravel()
     solve_own = solve_values.size > _MAX_SOLVE_TEXTS
     if solve_own:
         sid = np.zeros(m, dtype=np.int64)
@@ -505,8 +520,8 @@ def _fill(
     within = np.asarray(p.checks["within_limits"], dtype=bool).astype(np.int64)
     digits = 1 + np.searchsorted(_POW10, index, side="right")
     rest = (did * len(words) + wid) * uniq.shape[0] + pid
-    codes = _digit_code(seg_row, rank, 1 + kind + 3 * seg_class, m, _SEG_BASE)
-    codes += _digit_code(turn_row, trank, 1 + 2 * left + tkind + 4 * c_peak, m, _TURN_BASE)
+    codes = _digit_code(seg_row, rank, kind + 3 * seg_class, m)
+    codes += _digit_code(turn_row, trank, 2 * left + tkind + 4 * c_peak, m)
     first, which = _shapes([*codes, rest])
     tail_code = (((pid * (sid.max() + 1) + sid) * 2 + within) * 16 + digits) * _TAIL_CLASSES + tail_class
     _, tail_first, tail_which = np.unique(tail_code, return_index=True, return_inverse=True)
@@ -534,8 +549,8 @@ def _fill(
     rows = []
     for r in first.tolist():
         sr, tr = slice(seg_off[r], seg_off[r + 1]), slice(turn_off[r], turn_off[r + 1])
-        segs = list(zip(kind[sr].tolist(), seg_class[sr].tolist()))
-        turns = list(zip(left[tr].tolist(), tkind[tr].tolist(), c_peak[tr].tolist()))
+        segs = tuple(zip(kind[sr].tolist(), seg_class[sr].tolist()))
+        turns = tuple(zip(left[tr].tolist(), tkind[tr].tolist(), c_peak[tr].tolist()))
         rows.append(_body_template(p.word[r], p.dubins_word[r], params[pid[r]], constants[pid[r]][:4], segs, turns))
     templates[0::2] = _objects(rows)[which]
     end = units.replace(b"%", b"%%") + (b"\0" if with_samples else b"")

@@ -29,6 +29,56 @@ def test_same_bits_tells_zero_from_minus_zero_and_any_one_number():
     assert same_bits(np.zeros(0), np.zeros(0))
 
 
+@pytest.mark.parametrize(("values", "places"), [(3, 4), (40, 9), (385, 9), (2, 70)])
+def test_digit_codes_are_equal_exactly_when_the_rows_digits_are(values, places):
+    """_digit_code: rows of up to ``places`` digits (fewer for some rows, none for one) drawn from
+    ``values`` distinct digit values, sparse among 0..999, sometimes more places than one int64
+    code holds; two rows get the same codes exactly when they have the same digits at the same
+    places (the templates are chosen by these codes: a merged pair would write one row's text for
+    another's)."""
+    from smoothpath.service.batch_text import _digit_code
+
+    rng = np.random.default_rng(values * 1000 + places)
+    pool = rng.choice(1000, size=values, replace=False)
+    m = 400
+    lengths = rng.integers(0, places + 1, size=m)
+    lengths[0] = 0
+    base_rows = [tuple(rng.choice(pool, size=k).tolist()) for k in lengths[: m // 2]]
+    digit_rows = base_rows + [base_rows[j] for j in rng.integers(0, len(base_rows), size=m - m // 2)]
+    order = rng.permutation(m)
+    digit_rows = [digit_rows[j] for j in order]
+    rows = np.array([r for r, d in enumerate(digit_rows) for _ in d], dtype=np.int64)
+    rank = np.array([j for d in digit_rows for j in range(len(d))], dtype=np.int64)
+    digit = np.array([v for d in digit_rows for v in d], dtype=np.int64)
+    codes = _digit_code(rows, rank, digit, m)
+    assert all(c.dtype == np.int64 and c.shape == (m,) for c in codes)
+    if values ** (places + 1) >= 2**62:
+        assert len(codes) > 1  # more places than one code holds
+    got = list(zip(*(c.tolist() for c in codes)))
+    for a in range(m):
+        for b in range(a + 1, m):
+            assert (got[a] == got[b]) == (digit_rows[a] == digit_rows[b]), (digit_rows[a], digit_rows[b])
+
+
+def test_body_templates_are_kept_from_batch_to_batch_and_bounded():
+    """The body templates of a batch's shapes are made once and reused by the next batch of the
+    same tuning (the same text), the cache bounded at TEMPLATE_CACHE."""
+    from smoothpath.service.batch_text import TEMPLATE_CACHE, _body_template, list_text
+    from smoothpath.service.batch_writer import _UNITS
+
+    p = _planned(_items(30, seed=21), False)
+    n = int(p.index[-1]) + 1
+    _body_template.cache_clear()
+    first = list_text(p, n, {}, _UNITS)
+    made = _body_template.cache_info()
+    assert made.misses > 0 and made.currsize == made.misses
+    again = list_text(p, n, {}, _UNITS)
+    after = _body_template.cache_info()
+    assert again == first == _reference(p, n, {}, False)
+    assert after.misses == made.misses and after.hits >= made.hits + made.misses
+    assert after.maxsize == TEMPLATE_CACHE
+
+
 @pytest.mark.parametrize("per_row", [None, 1, 3, 50])
 @pytest.mark.parametrize("m", [1, 2, 17])
 def test_each_rows_text_is_what_orjson_writes_for_its_values(m, per_row):
