@@ -32,6 +32,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import minimize_scalar
 
+from .geometry.angles import wrap_2pi
+
 __all__ = [
     "WORDS",
     "CLOSURE_TOL",
@@ -361,8 +363,19 @@ def _mod2pi_v(x: np.ndarray) -> np.ndarray:
     return np.where(TWO_PI - r < ANGLE_SNAP_TOL, 0.0, r)
 
 
+def _wrap_inner_v(x: np.ndarray) -> np.ndarray:
+    """:func:`_mod2pi_v` of an angle in (-4 pi, 4 pi), to the bit (core.geometry.angles.wrap_2pi)."""
+    r = wrap_2pi(x)
+    return np.where(TWO_PI - r < ANGLE_SNAP_TOL, 0.0, r)
+
+
 def _words_normalised_v(a: np.ndarray, b: np.ndarray, d: np.ndarray) -> dict[str, np.ndarray]:
-    """Vectorised twin of the scalar solvers; (N, 3) normalised, NaN = none."""
+    """Vectorised twin of the scalar solvers; (N, 3) normalised, NaN = none.
+
+    ``a`` and ``b`` in [0, 2 pi): every angle wrapped here is then in (-4 pi, 4 pi) (an arctan2
+    in [-pi, pi], pm in [pi, 2 pi], differences of those with a and b), where the fast wrap
+    gives np.mod's bits."""
+    _mod2pi_v = _wrap_inner_v
     out = {}
     sin_a, ca, sin_b, cb = np.sin(a), np.cos(a), np.sin(b), np.cos(b)  # shared by both sides
     for side, same, opp, ccc in ((1.0, "LSL", "LSR", "LRL"), (-1.0, "RSR", "RSL", "RLR")):
@@ -395,12 +408,7 @@ def csc_first_arcs_batch(x: np.ndarray, y: np.ndarray, th: np.ndarray) -> np.nda
     ``th`` must be in [0, 2 pi): every angle wrapped here is then in (-4 pi, 4 pi), where
     core.geometry.angles.wrap_2pi is np.mod's value.
     """
-    from .geometry.angles import wrap_2pi
-
-    def _mod2pi_v(x: np.ndarray) -> np.ndarray:  # the module's, with the fast wrap
-        r = wrap_2pi(x)
-        return np.where(TWO_PI - r < ANGLE_SNAP_TOL, 0.0, r)
-
+    _mod2pi_v = _wrap_inner_v  # the module's, with the fast wrap
     dist = np.hypot(x, y)
     phi = np.where(dist == 0.0, 0.0, np.arctan2(y, x))
     a, b, d = _mod2pi_v(0.0 - phi), _mod2pi_v(th - phi), dist * 1.0

@@ -471,3 +471,28 @@ def test_csc_first_arcs_are_the_batch_words_first_arcs_bit_for_bit():
     mine = csc_first_arcs_batch(x, y, th)
     assert np.isnan(ref).any() and np.array_equal(np.isnan(mine), np.isnan(ref))
     assert np.array_equal(np.nan_to_num(mine, nan=-1.0).view(np.int64), np.nan_to_num(ref, nan=-1.0).view(np.int64))
+
+
+def test_the_batch_words_fast_wraps_give_np_mods_bits(monkeypatch):
+    """dubins_words_batch wraps its inner angles with the fast wrap (core.geometry.angles.wrap_2pi,
+    exact in (-4 pi, 4 pi)): every segment of every word has the bits np.mod's wrap gives, on
+    random poses and at the edges of the angles' ranges (headings at 0, just below 2 pi and at
+    pi, coincident and tangent poses, far goals)."""
+    import smoothpath.core.dubins as dubins
+
+    rng = np.random.default_rng(29)
+    n = 20000
+    x0, y0, x1, y1 = rng.uniform(-30.0, 30.0, (4, n))
+    th0, th1 = rng.uniform(-4.0 * math.pi, 4.0 * math.pi, (2, n))
+    edge = np.array([0.0, math.pi, -math.pi, np.nextafter(2.0 * math.pi, 0.0), 2.0 * math.pi, 1e-17, -1e-17])
+    th0[: edge.size**2], th1[: edge.size**2] = np.repeat(edge, edge.size), np.tile(edge, edge.size)
+    x1[:100], y1[:100] = x0[:100], y0[:100]  # coincident
+    x1[100:200], y1[100:200] = x0[100:200] + 2.0, y0[100:200]  # tangent circles
+    x1[200:300] = x0[200:300] + 1e6  # far
+    got = dubins.dubins_words_batch(x0, y0, th0, x1, y1, th1, 1.0)
+    monkeypatch.setattr(dubins, "_wrap_inner_v", dubins._mod2pi_v)
+    ref = dubins.dubins_words_batch(x0, y0, th0, x1, y1, th1, 1.0)
+    for word in dubins.WORDS:
+        a, b = np.nan_to_num(got[word], nan=-1.0), np.nan_to_num(ref[word], nan=-1.0)
+        assert np.array_equal(a.view(np.int64), b.view(np.int64)), word
+    assert any(np.isnan(ref[w]).any() for w in dubins.WORDS)
