@@ -29,8 +29,8 @@ from __future__ import annotations
 import socket
 import struct
 import sys
-import threading
 import zlib
+from collections import deque
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -111,27 +111,20 @@ class Answer:
 class _Reader:
     """httptools' callbacks for one answer: collect the status line's reason, headers and body."""
 
-    __slots__ = ("body", "complete", "head_done", "headers", "keep_alive", "parser", "reason", "started")
+    __slots__ = ("body", "complete", "head_done", "headers", "keep_alive", "parser", "reason")
 
     def __init__(self) -> None:
         self.parser: Any = httptools.HttpResponseParser(self)  # one per connection, answer after answer
         self.reset()
 
     def reset(self) -> None:
-        """Ready for the next answer on the connection."""
+        """Ready for the next answer on the connection (and after a 1xx interim answer)."""
         self.keep_alive = False
         self.headers: list[tuple[bytes, bytes]] = []
         self.body: list[bytes] = []
         self.reason = b""
-        self.started = False
         self.complete = False
         self.head_done = False
-
-    def on_message_begin(self) -> None:  # a 1xx interim answer is followed by the real one
-        self.headers = []
-        self.body = []
-        self.reason = b""
-        self.started = True
 
     def on_status(self, status: bytes) -> None:  # in pieces when the status line arrives so
         self.reason += status
@@ -154,8 +147,12 @@ class _Reader:
         self.body.append(body)
 
     def on_message_complete(self) -> None:
+        parser = self.parser
+        if parser.get_status_code() < 200:  # a 1xx interim answer: the real one follows
+            self.reset()
+            return
         self.complete = True
-        self.keep_alive = self.parser.should_keep_alive()  # llhttp's flags, before it resets them
+        self.keep_alive = parser.should_keep_alive()  # llhttp's flags, before it resets them
 
     def take(self, data: bytes, head_only: bool) -> bool:
         """Feed what the connection gave; True once the answer is complete (a 1xx interim answer
@@ -173,16 +170,12 @@ class _Reader:
             self.complete = True
             self.keep_alive = False
             return True
-        if self.complete:
-            if parser.get_status_code() >= 200:
-                return True
-            self.complete = False  # 1xx: the answer follows
-        return False
+        return self.complete
 
     def at_end(self, head_only: bool) -> None:
         """The connection ended before the answer was complete: fine for an answer without a
         Content-Length or chunks, whose body ends with the connection; else a protocol error."""
-        if self.started and self.head_done and not head_only and not self.framed():
+        if self.head_done and not head_only and not self.framed():
             self.complete = True
             self.keep_alive = False
             return
@@ -357,31 +350,33 @@ class HTTPClientTransport(httpx.BaseTransport):
     """HTTP/1.1 over plain TCP, answers read by httptools, kept connections (see the module docstring)."""
 
     def __init__(self) -> None:
-        self._idle: dict[tuple[str, int], list[_Connection]] = {}
-        self._lock = threading.Lock()
+        # idle connections per (host, port): deques, whose append and pop are atomic (no lock to take)
+        self._idle: dict[tuple[str, int], deque[_Connection]] = {}
 
     def _take(self, host: str, port: int, connect_timeout: float | None) -> tuple[_Connection, bool]:
         """An idle connection to (host, port) and True, or a new one (connected) and False."""
-        with self._lock:
-            idle = self._idle.get((host, port))
-            if idle:
+        idle = self._idle.get((host, port))
+        if idle:
+            try:
                 return idle.pop(), True
+            except IndexError:  # taken by another thread meanwhile
+                pass
         return _Connection(host, port, connect_timeout), False
 
     def _give_back(self, host: str, port: int, conn: _Connection) -> None:
-        with self._lock:
-            idle = self._idle.setdefault((host, port), [])
-            if len(idle) < MAX_IDLE:
-                idle.append(conn)
-                return
+        idle = self._idle.get((host, port))
+        if idle is None:
+            idle = self._idle.setdefault((host, port), deque())
+        if len(idle) < MAX_IDLE:
+            idle.append(conn)
+            return
         conn.close()
 
     def close(self) -> None:
-        with self._lock:
-            idle, self._idle = self._idle, {}
+        idle, self._idle = self._idle, {}
         for conns in idle.values():
-            for conn in conns:
-                conn.close()
+            while conns:
+                conns.pop().close()
 
     def exchange(
         self,

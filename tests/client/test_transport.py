@@ -373,3 +373,22 @@ def test_a_kept_connection_takes_each_calls_own_time_out():
                 assert conn.sock.gettimeout() == 3.0
     finally:
         server.stop()
+
+
+@pytest.mark.parametrize("piece", [None, 1, 7])
+def test_interim_answers_leave_nothing_of_theirs_in_the_answer(piece):
+    """Two 1xx answers (one with headers and a reason of its own) before the answer, read whole or
+    in pieces of ``piece`` bytes: the answer has the final status, reason, headers and body only,
+    and the connection stays usable."""
+    from smoothpath.client.transport import _Reader
+
+    interim = b"HTTP/1.1 100 Continue\r\n\r\nHTTP/1.1 103 Early Hints\r\nLink: </style.css>; rel=preload\r\n\r\n"
+    data = interim + _ok(b'{"b": 2}')
+    reader = _Reader()
+    chunks = [data] if piece is None else [data[i : i + piece] for i in range(0, len(data), piece)]
+    done = [reader.take(c, False) for c in chunks]
+    assert done[-1] and not any(done[:-1])
+    answer = reader.answer()
+    assert answer.status_code == 200 and answer.reason_phrase == "OK" and answer.content == b'{"b": 2}'
+    assert answer.headers.raw == [(b"Content-Type", b"application/json"), (b"Content-Length", b"8")]
+    assert reader.keep_alive
