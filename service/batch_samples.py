@@ -6,8 +6,10 @@ What POST /plan does for one path (``service.routes.plan.build_answer``:
 row (its ``sampling``: a count, evenly spaced, or a step), every sample located in
 its row's segment table by comparison with the row's segment starts, lines and
 arcs in closed form, transition samples by Gauss-Legendre from the start of
-their quadrature panel (the panel tables of :func:`core.geometry.path._panel_tables`, once
-per distinct transition), exactly as :meth:`core.geometry.path.Path.sample`.  The limits
+their quadrature panel (the panel tables of :func:`core.geometry.path._panel_tables`, the same
+rule's sums, once per distinct rise: a rise of a heading change up to SERIES_PANEL_BETA by the
+power series of the rule's edge moments, equal to its sums to about 1e-15 of its length), as
+:meth:`core.geometry.path.Path.sample`.  The limits
 are today's, with their messages: ``sampling.count`` past max_samples,
 ``sampling.step`` giving more than max_samples, and the batch's total of
 max_samples samples (an item past it gets a per-item ``limit_exceeded`` naming
@@ -21,7 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from smoothpath.core.batch_answer import TRANSITION, BatchAnswer
+from smoothpath.core.batch_answer import SERIES_TOL, TRANSITION, BatchAnswer
 from smoothpath.core.errors import InvalidInput
 from smoothpath.core.geometry.path import (
     MIN_UNIFORM_PANELS,
@@ -44,6 +46,11 @@ if TYPE_CHECKING:
     from .batch_planned import Planned
 
 __all__ = ["sample_rows", "merge_samples", "SAMPLE_KEYS", "GUIDANCE_KEYS"]
+
+#: Rises whose heading change beta = |a| L is at most this (rad) get their panel tables from the
+#: power series of :func:`_rise_cums` (its terms (beta / 4)^m / m! at most 1: no cancellation);
+#: the others by a cos and sin at every node.
+SERIES_PANEL_BETA = 4.0
 
 SAMPLE_KEYS = ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel")
 GUIDANCE_KEYS = ("t", "turn_rate", "lateral_accel", "lateral_jerk")
@@ -109,14 +116,25 @@ def panel_tables(heading_table: HeadingTable, k0: np.ndarray, k1: np.ndarray, L:
         e01, v, w, H = heading_table.at_nodes(n, PANEL_GRADED_LEVELS, PANEL_NODES)
         edges01.append(e01)
         sel = np.nonzero(u_rule == r)[0]
-        Lr = uL[sel]
-        k0L, DL, Lc = (uk0[sel] * Lr)[:, None, None], ((uk1[sel] - uk0[sel]) * Lr)[:, None, None], Lr[:, None, None]
-        phase = DL * H if not uk0[sel].any() else k0L * v + DL * H  # rises: k0 L v is 0
-        wL = w * Lc
-        # exp(i phase) (w L) as its real and imaginary parts (cos and sin: exp's bits), summed apart
         cum = np.zeros((sel.size, v.shape[0] + 1), dtype=complex)
-        cum.real[:, 1:] = np.cumsum((np.cos(phase) * wL).sum(axis=2), axis=1)
-        cum.imag[:, 1:] = np.cumsum((np.sin(phase) * wL).sum(axis=2), axis=1)
+        beta = (uk1[sel] - uk0[sel]) * uL[sel]
+        series = (uk0[sel] == 0.0) & (beta <= SERIES_PANEL_BETA)  # rises of a small heading change
+        if series.any():
+            cum[series] = _rise_cums(
+                heading_table.edge_moments(n, PANEL_GRADED_LEVELS, PANEL_NODES), beta[series], uL[sel[series]]
+            )
+        rest = np.nonzero(~series)[0]
+        if rest.size:
+            sr = sel[rest]
+            Lr = uL[sr]
+            k0L, DL, Lc = (uk0[sr] * Lr)[:, None, None], ((uk1[sr] - uk0[sr]) * Lr)[:, None, None], Lr[:, None, None]
+            phase = DL * H if not uk0[sr].any() else k0L * v + DL * H  # rises: k0 L v is 0
+            wL = w * Lc
+            # exp(i phase) (w L) as its real and imaginary parts (cos and sin: exp's bits), summed apart
+            part = np.zeros((rest.size, v.shape[0] + 1), dtype=complex)
+            part.real[:, 1:] = np.cumsum((np.cos(phase) * wL).sum(axis=2), axis=1)
+            part.imag[:, 1:] = np.cumsum((np.sin(phase) * wL).sum(axis=2), axis=1)
+            cum[rest] = part
         u_cum[r] = (sel, cum)
     # every transition's table, grouped by rule
     rule = u_rule[which]
@@ -143,6 +161,27 @@ def panel_tables(heading_table: HeadingTable, k0: np.ndarray, k1: np.ndarray, L:
         cum[flat] = C.reshape(-1)
         edge[flat] = (edges01[r] * L[mine][:, None]).reshape(-1)
     return PanelTables(start=start, edge=edge, cum=cum, rule=rule, edges01=edges01)
+
+
+def _rise_cums(moments: np.ndarray, beta: np.ndarray, L: np.ndarray) -> np.ndarray:
+    """The cumulative displacements at the panel edges of rises 0 -> a over L with heading
+    changes ``beta`` = |a| L <= SERIES_PANEL_BETA: L exp(i beta / 4) sum_m (i beta)^m / m! S_m,
+    S the rule's edge moments of H - 1/4 (core.geometry.pose_table.HeadingTable.edge_moments), by
+    Horner's rule in real arithmetic to the term where (beta / 4)^m / m! falls below SERIES_TOL:
+    the rule's sums of exp(i beta H) w, expanded (|H - 1/4| <= 1/4 on a rise), without a cos or sin
+    per node."""
+    top = float(beta.max()) / 4.0
+    m, term = 0, 1.0
+    while term > SERIES_TOL and m < moments.shape[0] - 1:
+        m += 1
+        term *= top / m
+    b = beta[:, None]
+    re = np.repeat(moments[m][None, :], beta.size, axis=0)
+    im = np.zeros(re.shape)
+    for j in range(m - 1, -1, -1):
+        bj = b * (1.0 / (j + 1))
+        re, im = moments[j] - bj * im, bj * re
+    return (L * np.exp(0.25j * beta))[:, None] * (re + 1j * im)
 
 
 def _left_aligned(mask: np.ndarray, *arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:

@@ -44,6 +44,9 @@ __all__ = ["PoseTable", "HeadingTable", "TurnGeometry", "BETA_MAX", "BETA_STEP"]
 BETA_MAX = 8.0 * math.pi
 #: Grid step (rad) of the beta table.
 BETA_STEP = 0.05
+#: Moments of :meth:`HeadingTable.edge_moments` by default: enough for the series of a heading
+#: change beta up to 4 rad to 1e-18 (its terms (beta / 4)^m / m! at most).
+EDGE_MOMENTS = 40
 #: Chebyshev degree per panel of the H(v) table.
 H_DEGREE = 16
 #: Intervals of the uniform quintic-Hermite grid used to evaluate H(v) fast.
@@ -178,6 +181,29 @@ class HeadingTable:
             hit = (edges, v, (b - a) * w, self(v))
             for arr in hit:
                 arr.setflags(write=False)
+            if len(cache) < 64:
+                cache[key] = hit
+        return hit
+
+    def edge_moments(
+        self, uniform: int, graded: int = GRADED_LEVELS, n: int = NODES_PER_PANEL, terms: int = EDGE_MOMENTS
+    ) -> np.ndarray:
+        """S[m, j]: the composite rule of :meth:`at_nodes` applied to (H(v) - 1/4)^m over [0,
+        edges[j]] (its panels before edge j), m = 0 .. ``terms``; shape (terms + 1, panels + 1),
+        S[:, 0] = 0; cached per rule (read-only).  With them the rule's integral of exp(i beta H)
+        up to each edge is a power series in beta (service.batch_samples.panel_tables)."""
+        cache = self.__dict__.setdefault("_edge_moments", {})
+        key = (uniform, graded, n, terms)
+        hit = cache.get(key)
+        if hit is None:
+            _, _, w, H = self.at_nodes(uniform, graded, n)
+            g = H - 0.25
+            hit = np.zeros((terms + 1, w.shape[0] + 1))
+            power = np.ones_like(g)
+            for m in range(terms + 1):
+                np.cumsum((power * w).sum(axis=1), out=hit[m, 1:])
+                power = power * g
+            hit.setflags(write=False)
             if len(cache) < 64:
                 cache[key] = hit
         return hit
