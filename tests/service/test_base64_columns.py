@@ -44,15 +44,21 @@ def _floats(text: str) -> list[float]:
     return list(struct.unpack(f"<{len(raw) // 8}d", raw))
 
 
+def plain_and_packed(client, body: dict, media_type: str):
+    """The JSON answer of POST /plan ``body`` (a dict) and its answer in ``media_type`` (the
+    response), both 200 with their own content types."""
+    plain = client.post("/plan", json=body)
+    packed = client.post("/plan", json=body, headers={"Accept": media_type})
+    assert plain.status_code == packed.status_code == 200, packed.text
+    assert packed.headers["content-type"] == media_type
+    assert plain.headers["content-type"] == "application/json"
+    return plain.json(), packed
+
+
 @pytest.mark.parametrize("name", list(BODIES))
 def test_base64_columns_are_the_json_answer_s_numbers_to_the_bit(client, name):
-    body = BODIES[name]
-    plain = client.post("/plan", json=body)
-    packed = client.post("/plan", json=body, headers={"Accept": MEDIA_TYPE})
-    assert plain.status_code == packed.status_code == 200, packed.text
-    assert packed.headers["content-type"] == MEDIA_TYPE
-    assert plain.headers["content-type"] == "application/json"
-    a, b = plain.json(), json.loads(packed.content)
+    a, packed = plain_and_packed(client, BODIES[name], MEDIA_TYPE)
+    b = json.loads(packed.content)
     assert b.pop("column_encoding") == "base64-float64le" and "column_encoding" not in a
     columns = set(a["samples"])
     assert {"s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel"} <= columns

@@ -16,7 +16,7 @@ import pytest
 from smoothpath.service import base64_columns
 from smoothpath.service.binary_columns import COLUMN_ENCODING, MEDIA_TYPE, render, representation
 from smoothpath.service.responses import NonFiniteOutputError
-from tests.service.test_base64_columns import BODIES, GUIDANCE_COLUMNS
+from tests.service.test_base64_columns import BODIES, GUIDANCE_COLUMNS, plain_and_packed
 
 
 def _split(content: bytes) -> tuple[dict, bytes]:
@@ -34,13 +34,7 @@ def _floats(tail: bytes, spot: dict) -> list[float]:
 
 @pytest.mark.parametrize("name", list(BODIES))
 def test_binary_columns_are_the_json_answer_s_numbers_to_the_bit(client, name):
-    body = BODIES[name]
-    plain = client.post("/plan", json=body)
-    packed = client.post("/plan", json=body, headers={"Accept": MEDIA_TYPE})
-    assert plain.status_code == packed.status_code == 200, packed.text
-    assert packed.headers["content-type"] == MEDIA_TYPE
-    assert plain.headers["content-type"] == "application/json"
-    a = plain.json()
+    a, packed = plain_and_packed(client, BODIES[name], MEDIA_TYPE)
     b, tail = _split(packed.content)
     assert b.pop("column_encoding") == COLUMN_ENCODING == "float64le-tail" and "column_encoding" not in a
     columns = list(a["samples"])
