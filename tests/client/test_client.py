@@ -210,7 +210,8 @@ def test_plan_batch_splits_at_the_cap_and_keeps_the_order(service):
     assert isinstance(split[5], SmoothpathError) and split[5].code == "invalid_input"
     assert split[5].field == "limits.max_curvature" and split[5].index == 5
     assert [getattr(r, "length", None) for r in split] == [getattr(r, "length", None) for r in whole]
-    assert [r.length for r in split[:2]] == [r.length for r in alone]
+    # a batch item's answer is its /plan answer to 1e-12 (docs/api.md)
+    assert [r.length for r in split[:2]] == pytest.approx([r.length for r in alone], rel=1e-12, abs=0.0)
     assert split[0].samples is None
     with Client(service, api_key=KEY, max_batch_items=2) as sp_geo:
         geo = sp_geo.plan_batch([{k: v for k, v in GEO.items() if k != "frame"}] * 3, frame="wgs84", samples=True)
@@ -231,7 +232,10 @@ def test_the_async_client(service):
 
     one, many, error, doc = asyncio.run(run())
     assert one.word and [r.index for r in many] == [0, 1, 2, 3, 4]
-    assert many[0].length == many[2].length == one.length and many[1].length > one.length
+    # a batch item's answer is its /plan answer to 1e-12 (docs/api.md: the batch's vectorised Newton
+    # and /plan's scalar one may end a last bit apart); items of one batch shape are equal
+    assert many[0].length == many[2].length == pytest.approx(one.length, rel=1e-12, abs=0.0)
+    assert many[1].length > one.length
     assert isinstance(many[3], SmoothpathError) and many[3].field == "speed"
     assert error.code == "invalid_input" and error.field == "limits.max_curvature"
     assert doc["frame"]["name"] == "wgs84"
