@@ -110,17 +110,23 @@ def plan_body(request: Mapping[str, Any] | None = None, **fields: Any) -> dict[s
     """A /plan body from a dict and/or keyword arguments (``start``, ``goal``, ``limits``, ``waypoints``,
     ``frame``, ...). Poses may be tuples: (x, y, heading) in the local frame, (lat, lon, course) with
     ``frame="wgs84"``; via points (x, y) or (lat, lon); ``limits`` a number (the max curvature)."""
-    body = {**(request or {}), **{k: v for k, v in fields.items() if v is not None}}
+    body = dict(request) if request else {}
+    if fields:
+        body.update((k, v) for k, v in fields.items() if v is not None)
     geo = body.get("frame") == "wgs84"
     for name in ("start", "goal"):
-        if name in body:
-            body[name] = _pose(body[name], geo)
-    if "waypoints" in body and not isinstance(body["waypoints"], (str, bytes)):
-        body["waypoints"] = [_point(w, geo) for w in body["waypoints"]]
-    if isinstance(body.get("limits"), (int, float)) and not isinstance(body.get("limits"), bool):
-        body["limits"] = {"max_curvature": float(body["limits"])}
-    if isinstance(body.get("sampling"), int) and not isinstance(body.get("sampling"), bool):
-        body["sampling"] = {"count": body["sampling"]}
+        value = body.get(name)
+        if value is not None and type(value) is not dict:
+            body[name] = _pose(value, geo)
+    waypoints = body.get("waypoints")
+    if waypoints is not None and not isinstance(waypoints, (str, bytes)):
+        body["waypoints"] = [_point(w, geo) for w in waypoints]
+    limits = body.get("limits")
+    if isinstance(limits, (int, float)) and not isinstance(limits, bool):
+        body["limits"] = {"max_curvature": float(limits)}
+    sampling = body.get("sampling")
+    if isinstance(sampling, int) and not isinstance(sampling, bool):
+        body["sampling"] = {"count": sampling}
     return body
 
 

@@ -62,11 +62,12 @@ class Headers(Mapping[str, str]):
     """An answer's headers, kept as the raw pairs; httpx.Headers (case-insensitive lookup, repeated
     fields joined) is built from them only when one is looked up, which a 2xx answer never needs."""
 
-    __slots__ = ("_index", "raw")
+    __slots__ = ("_index", "_lower", "raw")
 
     def __init__(self, raw: list[tuple[bytes, bytes]]) -> None:
         self.raw = raw
         self._index: httpx.Headers | None = None
+        self._lower: dict[bytes, bytes] | None = None  # lower-case name -> joined raw value (joined)
 
     def _lookup(self) -> httpx.Headers:
         if self._index is None:
@@ -82,10 +83,14 @@ class Headers(Mapping[str, str]):
     def joined(self, name: bytes) -> str | None:
         """The value of the field ``name`` (lower case) as ``get`` gives it for an ASCII value
         (repeated fields joined by ", "), or None: read from the raw pairs, without the index."""
-        found = [value for key, value in self.raw if key.lower() == name]
-        if not found:
-            return None
-        return (found[0] if len(found) == 1 else b", ".join(found)).decode("latin-1")
+        lower = self._lower
+        if lower is None:  # one pass over the fields for every name asked (an answer asks two or three)
+            lower = self._lower = {}
+            for key, value in self.raw:
+                key = key.lower()
+                lower[key] = value if key not in lower else lower[key] + b", " + value
+        found = lower.get(name)
+        return None if found is None else found.decode("latin-1")
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._lookup().keys())

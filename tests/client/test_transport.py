@@ -327,6 +327,8 @@ def test_an_answers_content_encoding_is_read_from_the_raw_pairs_as_httpx_reads_i
 
     headers = Headers(list(raw))
     assert headers.joined(b"content-encoding") == httpx.Headers(raw).get("content-encoding")
+    for name in ("content-type", "x-other", "content-encoding"):  # the names read after the first
+        assert headers.joined(name.encode()) == httpx.Headers(raw).get(name), name
     assert headers._index is None  # no index built for the check every answer goes through
     assert headers.get("content-encoding") == httpx.Headers(raw).get("content-encoding")
 
