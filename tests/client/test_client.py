@@ -385,6 +385,12 @@ def test_request_bodies_from_tuples():
         {"lat": 47.05, "lon": 8.01}
     ]
     assert geo["goal"] == {"lat": 47.1, "lon": 8.0, "course": 0.0}
+    # a request already in the service's form is passed as it is, as a copy (the caller's dict untouched)
+    request = {**FIG13, "waypoints": None}
+    body = plan_body(request, sampling=None, frame=None)
+    assert body == request and body is not request and body["start"] is FIG13["start"]
+    body["limits"] = 2.0
+    assert request["limits"] == FIG13["limits"]
 
 
 def test_plan_results_are_read_only_lazy_and_count_base64_rows_exactly():
