@@ -445,19 +445,33 @@ def rise_series(shape: TanhTanShape, beta: npt.ArrayLike) -> np.ndarray:
 
 
 def _series(shape: TanhTanShape, beta: np.ndarray) -> np.ndarray:
-    mu = _moments(shape)
+    return moment_series(_moments(shape), beta)
+
+
+def moment_series(moments: np.ndarray, beta: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
+    """``scale exp(i beta / 4) sum_m (i beta)^m / m! moments[m]`` for each of the heading changes
+    ``beta`` (N,) (rad), the moments of H - 1/4 (|H - 1/4| <= 1/4 on a rise) of shape (M + 1,) or
+    (M + 1, E) (E integrals at once: a rule's edges), giving (N,) or (N, E); by Horner's rule in
+    real arithmetic to the term where (max beta / 4)^m / m! falls below SERIES_TOL (at most M).
+    Used for a rise's end point (:func:`rise_series`) and its panel tables
+    (service.batch_samples.panel_tables)."""
     top = float(beta.max()) / 4.0
     m, term = 0, 1.0
-    while term > SERIES_TOL and m < _MOMENTS_MAX:
+    while term > SERIES_TOL and m < moments.shape[0] - 1:
         m += 1
         term *= top / m
-    # Horner's rule in real arithmetic: acc <- mu_j + (i beta / (j + 1)) acc
-    re = np.full(beta.shape, mu[m])
-    im = np.zeros(beta.shape)
+    b = beta.reshape(beta.shape + (1,) * (moments.ndim - 1))
+    shape = beta.shape + moments.shape[1:]
+    # acc <- moments_j + (i beta / (j + 1)) acc
+    re = np.broadcast_to(moments[m], shape)
+    im = np.zeros(shape)
     for j in range(m - 1, -1, -1):
-        b = beta * (1.0 / (j + 1))
-        re, im = mu[j] - b * im, b * re
-    return np.exp(0.25j * beta) * (re + 1j * im)
+        bj = b * (1.0 / (j + 1))
+        re, im = moments[j] - bj * im, bj * re
+    factor = np.exp(0.25j * beta)
+    if scale is not None:
+        factor = scale * factor
+    return factor.reshape(b.shape) * (re + 1j * im)
 
 
 def transition_displacements(

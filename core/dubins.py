@@ -375,7 +375,6 @@ def _words_normalised_v(a: np.ndarray, b: np.ndarray, d: np.ndarray) -> dict[str
     ``a`` and ``b`` in [0, 2 pi): every angle wrapped here is then in (-4 pi, 4 pi) (an arctan2
     in [-pi, pi], pm in [pi, 2 pi], differences of those with a and b), where the fast wrap
     gives np.mod's bits."""
-    _mod2pi_v = _wrap_inner_v
     out = {}
     sin_a, ca, sin_b, cb = np.sin(a), np.cos(a), np.sin(b), np.cos(b)  # shared by both sides
     for side, same, opp, ccc in ((1.0, "LSL", "LSR", "LRL"), (-1.0, "RSR", "RSL", "RLR")):
@@ -384,17 +383,17 @@ def _words_normalised_v(a: np.ndarray, b: np.ndarray, d: np.ndarray) -> dict[str
         p = np.hypot(vx, vy)
         direction = np.arctan2(vy, vx)
         th = np.where(p * p < COINCIDENT_TOL, b, direction)
-        out[same] = np.stack([_mod2pi_v(side * (th - a)), p, _mod2pi_v(side * (b - th))], 1)
+        out[same] = np.stack([_wrap_inner_v(side * (th - a)), p, _wrap_inner_v(side * (b - th))], 1)
         c = 1.0 - (vx * vx + vy * vy) / 8.0
         pm = TWO_PI - np.arccos(np.clip(c, -1.0, 1.0))
-        t = _mod2pi_v(side * (direction - a) + 0.5 * pm)
-        segs = np.stack([t, pm, _mod2pi_v(side * (b - a) - t + pm)], 1)
+        t = _wrap_inner_v(side * (direction - a) + 0.5 * pm)
+        segs = np.stack([t, pm, _wrap_inner_v(side * (b - a) - t + pm)], 1)
         out[ccc] = np.where((np.abs(c) <= 1.0 + CCC_TOL)[:, None], segs, np.nan)
         ox, oy = d + sa + sb, -side * (ca + cb)
         p2 = ox * ox + oy * oy - 4.0
         p = np.sqrt(np.maximum(p2, 0.0))
         th = np.arctan2(oy, ox) - np.arctan2(-2.0 * side, p)
-        segs = np.stack([_mod2pi_v(side * (th - a)), p, _mod2pi_v(side * (th - b))], 1)
+        segs = np.stack([_wrap_inner_v(side * (th - a)), p, _wrap_inner_v(side * (th - b))], 1)
         out[opp] = np.where((p2 >= -TANGENT_TOL)[:, None], segs, np.nan)
     return {w: out[w] for w in WORDS}
 
@@ -408,10 +407,9 @@ def csc_first_arcs_batch(x: np.ndarray, y: np.ndarray, th: np.ndarray) -> np.nda
     ``th`` must be in [0, 2 pi): every angle wrapped here is then in (-4 pi, 4 pi), where
     core.geometry.angles.wrap_2pi is np.mod's value.
     """
-    _mod2pi_v = _wrap_inner_v  # the module's, with the fast wrap
     dist = np.hypot(x, y)
     phi = np.where(dist == 0.0, 0.0, np.arctan2(y, x))
-    a, b, d = _mod2pi_v(0.0 - phi), _mod2pi_v(th - phi), dist * 1.0
+    a, b, d = _wrap_inner_v(0.0 - phi), _wrap_inner_v(th - phi), dist * 1.0
     out = np.empty((np.size(x), 4))
     sin_a, ca, sin_b, cb = np.sin(a), np.cos(a), np.sin(b), np.cos(b)  # shared by both sides
     for side, same, opp in ((1.0, 0, 2), (-1.0, 1, 3)):
@@ -419,11 +417,11 @@ def csc_first_arcs_batch(x: np.ndarray, y: np.ndarray, th: np.ndarray) -> np.nda
         vx, vy = d + sa - sb, side * (cb - ca)
         p = np.hypot(vx, vy)
         t = np.where(p * p < COINCIDENT_TOL, b, np.arctan2(vy, vx))
-        out[:, same] = _mod2pi_v(side * (t - a))
+        out[:, same] = _wrap_inner_v(side * (t - a))
         ox, oy = d + sa + sb, -side * (ca + cb)
         p2 = ox * ox + oy * oy - 4.0
         t = np.arctan2(oy, ox) - np.arctan2(-2.0 * side, np.sqrt(np.maximum(p2, 0.0)))
-        out[:, opp] = np.where(p2 >= -TANGENT_TOL, _mod2pi_v(side * (t - a)), np.nan)
+        out[:, opp] = np.where(p2 >= -TANGENT_TOL, _wrap_inner_v(side * (t - a)), np.nan)
     return out
 
 

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from smoothpath.core.batch_answer import SERIES_TOL, TRANSITION, BatchAnswer
+from smoothpath.core.batch_answer import TRANSITION, BatchAnswer, moment_series
 from smoothpath.core.errors import InvalidInput
 from smoothpath.core.geometry.path import (
     MIN_UNIFORM_PANELS,
@@ -166,22 +166,10 @@ def panel_tables(heading_table: HeadingTable, k0: np.ndarray, k1: np.ndarray, L:
 def _rise_cums(moments: np.ndarray, beta: np.ndarray, L: np.ndarray) -> np.ndarray:
     """The cumulative displacements at the panel edges of rises 0 -> a over L with heading
     changes ``beta`` = |a| L <= SERIES_PANEL_BETA: L exp(i beta / 4) sum_m (i beta)^m / m! S_m,
-    S the rule's edge moments of H - 1/4 (core.geometry.pose_table.HeadingTable.edge_moments), by
-    Horner's rule in real arithmetic to the term where (beta / 4)^m / m! falls below SERIES_TOL:
-    the rule's sums of exp(i beta H) w, expanded (|H - 1/4| <= 1/4 on a rise), without a cos or sin
-    per node."""
-    top = float(beta.max()) / 4.0
-    m, term = 0, 1.0
-    while term > SERIES_TOL and m < moments.shape[0] - 1:
-        m += 1
-        term *= top / m
-    b = beta[:, None]
-    re = np.repeat(moments[m][None, :], beta.size, axis=0)
-    im = np.zeros(re.shape)
-    for j in range(m - 1, -1, -1):
-        bj = b * (1.0 / (j + 1))
-        re, im = moments[j] - bj * im, bj * re
-    return (L * np.exp(0.25j * beta))[:, None] * (re + 1j * im)
+    S the rule's edge moments of H - 1/4 (core.geometry.pose_table.HeadingTable.edge_moments),
+    summed by core.batch_answer.moment_series: the rule's sums of exp(i beta H) w, expanded,
+    without a cos or sin per node."""
+    return moment_series(moments, beta, L)
 
 
 def _left_aligned(mask: np.ndarray, *arrays: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
