@@ -63,3 +63,8 @@ class SmoothpathError(Exception):
         ) == (other.code, other.field, other.message, other.status, other.index)
 
     __hash__ = Exception.__hash__
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # pickle and copy (an error raised in a process pool's worker, say): Exception's own would
+        # call the class with its one message argument; the attributes are the state
+        return (type(self), (self.code, self.message, self.field), dict(self.__dict__))

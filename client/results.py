@@ -150,6 +150,11 @@ class _Columns:
     def __delattr__(self, name: str) -> None:
         raise FrozenInstanceError(f"cannot delete field {name!r}")
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # pickle and copy rebuild it from its answer (the arrays are built again on first access):
+        # the default would restore the slots by assignment, which a read-only object refuses
+        return (type(self), (self._raw,))
+
     def __len__(self) -> int:
         values = self._raw[self._COLUMNS[0]]
         if isinstance(values, bytes):  # float64: 8 bytes per value
@@ -436,6 +441,10 @@ class PlanResult:
         if not isinstance(other, PlanResult):
             return NotImplemented
         return self.raw == other.raw
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # pickle and copy rebuild it from its answer, as _Columns does
+        return (type(self), (self.raw,))
 
     __hash__ = None  # type: ignore[assignment]  # equal by their answers, which are dicts
 

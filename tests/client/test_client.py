@@ -219,6 +219,49 @@ def test_plan_batch_splits_at_the_cap_and_keeps_the_order(service):
     assert abs(geo[2].samples.lat[-1] - 47.3712) < 1e-9
 
 
+def test_results_and_errors_survive_pickle_and_copy(sp, service):
+    """What a process pool sends between processes (and copy.copy, copy.deepcopy): every result type,
+    with its columns in each representation, and the one exception type with all its attributes."""
+    import copy
+    import pickle
+
+    def same_plan(a: PlanResult, b: PlanResult) -> None:
+        assert type(b) is PlanResult and b == a and b.index == a.index and b.segments == a.segments
+        if a.samples is None:
+            assert b.samples is None
+            return
+        for name in ("s", "x", "y", "heading", "curvature", "curvature_rate", "curvature_accel", "lat", "lon"):
+            x, y = getattr(a.samples, name), getattr(b.samples, name)
+            assert (x is None and y is None) or np.array_equal(x, y), name
+        assert np.array_equal(a.guidance.lateral_jerk, b.guidance.lateral_jerk) and b.guidance.cost == a.guidance.cost
+        assert b.checks.end_position_error == a.checks.end_position_error
+        assert np.array_equal(b.checks.waypoint_errors, a.checks.waypoint_errors)
+
+    plans = [sp.plan(FIG13), sp.plan(GEO)]
+    for columns in ("base64", "json"):
+        with Client(service, api_key=KEY, columns=columns) as other:
+            plans.append(other.plan(FIG13))
+    items = [{"start": (0.0, 0.0, 0.0), "goal": (6.0, 2.0, 1.0), "limits": 1.0}] * 2
+    batch = sp.plan_batch([items[0], {**items[1], "limits": {"max_curvature": 0}}], samples=True)
+    plans.append(batch[0])
+    _ = plans[0].samples.x  # a column already built, and one not: both come back
+    for plan in plans:
+        for twin in (pickle.loads(pickle.dumps(plan)), copy.copy(plan), copy.deepcopy(plan)):
+            same_plan(plan, twin)
+        alone = pickle.loads(pickle.dumps(plan.samples))
+        assert type(alone) is type(plan.samples) and np.array_equal(alone.y, plan.samples.y)
+    profile = sp.profile(limits=1.0, kind="turn", turn_angle=1.0)
+    back = pickle.loads(pickle.dumps(profile))
+    assert np.array_equal(back.samples.curvature, profile.samples.curvature) and back.end_pose == profile.end_pose
+    with pytest.raises(SmoothpathError) as caught:
+        sp.plan({**FIG13, "limits": {"max_curvature": -1}})
+    for error in (caught.value, batch[1]):
+        for twin in (pickle.loads(pickle.dumps(error)), copy.copy(error), copy.deepcopy(error)):
+            assert type(twin) is SmoothpathError and twin == error and str(twin) == str(error)
+            assert vars(twin) == vars(error)  # status, detail, request_id, retry_after, index too
+    assert batch[1].index == 1 and caught.value.request_id and caught.value.detail
+
+
 def test_the_async_client(service):
     async def run():
         async with AsyncClient(service, api_key=KEY, max_batch_items=2) as sp:
