@@ -25,11 +25,14 @@ from __future__ import annotations
 
 import asyncio
 import email.utils
+import numbers
 import random
 import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any, Literal
+
+import numpy as np
 
 try:
     import httpx
@@ -93,23 +96,58 @@ Reply = httpx.Response | Answer
 
 
 # ------------------------------------------------------------------------ request bodies --
-def _pose(value: Any, geo: bool) -> Any:
-    if type(value) is dict or isinstance(value, Mapping) or not isinstance(value, Sequence):
+def _numbers(value: Any, keys: tuple[str, ...]) -> Any:
+    """A pose or point given as numbers (a tuple, a list, a 1-D numpy array) as its object; anything
+    else, numbers of another count included, as it is (the service then names the field)."""
+    if type(value) is dict or isinstance(value, (Mapping, str, bytes)):
         return value
-    keys = ("lat", "lon", "course") if geo else ("x", "y", "heading")
-    return dict(zip(keys, (float(v) for v in value)))
+    if isinstance(value, np.ndarray):
+        if value.ndim != 1:
+            return value
+        value = value.tolist()
+    elif not isinstance(value, Sequence):
+        return value
+    if len(value) != len(keys):
+        return value
+    try:
+        return dict(zip(keys, [float(v) for v in value]))
+    except (TypeError, ValueError):  # not numbers
+        return value
+
+
+def _pose(value: Any, geo: bool) -> Any:
+    return _numbers(value, ("lat", "lon", "course") if geo else ("x", "y", "heading"))
 
 
 def _point(value: Any, geo: bool) -> Any:
-    if type(value) is dict or isinstance(value, Mapping) or not isinstance(value, Sequence):
-        return value
-    return dict(zip(("lat", "lon") if geo else ("x", "y"), (float(v) for v in value)))
+    return _numbers(value, ("lat", "lon") if geo else ("x", "y"))
+
+
+def _is_number(value: Any) -> bool:
+    """A real number (numpy's included), not a bool."""
+    kind = type(value)
+    if kind is float or kind is int:
+        return True
+    if value is None or kind is dict or kind is bool:  # (the common cases without the ABC's check)
+        return False
+    return isinstance(value, numbers.Real) and not isinstance(value, np.bool_)
+
+
+def _is_count(value: Any) -> bool:
+    """An integer (numpy's included), not a bool."""
+    kind = type(value)
+    if kind is int:
+        return True
+    if value is None or kind is dict or kind is bool:
+        return False
+    return isinstance(value, numbers.Integral) and not isinstance(value, np.bool_)
 
 
 def plan_body(request: Mapping[str, Any] | None = None, **fields: Any) -> dict[str, Any]:
     """A /plan body from a dict and/or keyword arguments (``start``, ``goal``, ``limits``, ``waypoints``,
-    ``frame``, ...). Poses may be tuples: (x, y, heading) in the local frame, (lat, lon, course) with
-    ``frame="wgs84"``; via points (x, y) or (lat, lon); ``limits`` a number (the max curvature)."""
+    ``frame``, ...). Poses may be tuples, lists or numpy arrays of numbers: (x, y, heading) in the
+    local frame, (lat, lon, course) with ``frame="wgs84"``; via points (x, y) or (lat, lon), their
+    list an (n, 2) array too; ``limits`` a number (the max curvature); ``sampling`` a count."""
     body = dict(request) if request else {}
     if fields:
         body.update((k, v) for k, v in fields.items() if v is not None)
@@ -119,24 +157,27 @@ def plan_body(request: Mapping[str, Any] | None = None, **fields: Any) -> dict[s
         if value is not None and type(value) is not dict:
             body[name] = _pose(value, geo)
     waypoints = body.get("waypoints")
-    if waypoints is not None and not isinstance(waypoints, (str, bytes)):
+    if waypoints is not None and (
+        (isinstance(waypoints, np.ndarray) and waypoints.ndim == 2)
+        or (isinstance(waypoints, Sequence) and not isinstance(waypoints, (str, bytes)))
+    ):
         body["waypoints"] = [_point(w, geo) for w in waypoints]
-    limits = body.get("limits")
-    if isinstance(limits, (int, float)) and not isinstance(limits, bool):
+    limits: Any = body.get("limits")
+    if _is_number(limits):
         body["limits"] = {"max_curvature": float(limits)}
-    sampling = body.get("sampling")
-    if isinstance(sampling, int) and not isinstance(sampling, bool):
-        body["sampling"] = {"count": sampling}
+    sampling: Any = body.get("sampling")
+    if _is_count(sampling):
+        body["sampling"] = {"count": int(sampling)}
     return body
 
 
 def profile_body(request: Mapping[str, Any] | None = None, **fields: Any) -> dict[str, Any]:
     """A /profile body from a dict and/or keyword arguments (``limits`` may be a number)."""
     body = {**(request or {}), **{k: v for k, v in fields.items() if v is not None}}
-    if isinstance(body.get("limits"), (int, float)) and not isinstance(body.get("limits"), bool):
+    if _is_number(body.get("limits")):
         body["limits"] = {"max_curvature": float(body["limits"])}
-    if isinstance(body.get("sampling"), int) and not isinstance(body.get("sampling"), bool):
-        body["sampling"] = {"count": body["sampling"]}
+    if _is_count(body.get("sampling")):
+        body["sampling"] = {"count": int(body["sampling"])}
     return body
 
 

@@ -436,6 +436,44 @@ def test_request_bodies_from_tuples():
     assert request["limits"] == FIG13["limits"]
 
 
+def test_request_bodies_from_numpy_values(sp):
+    """Poses and via points as numpy arrays, numpy numbers for the limits and the count: the same body
+    as from tuples and Python numbers; numbers of another count, or what is not a list of via points,
+    go to the service as they are, which names the field (never a client-side TypeError)."""
+    from_tuples = plan_body(start=(1, 2, 3), goal=(4, 5, 6), limits=2, waypoints=[(7, 8), (9, 1)], sampling=9)
+    from_numpy = plan_body(
+        start=np.array([1.0, 2.0, 3.0]),
+        goal=(np.int64(4), np.float32(5.0), np.float64(6.0)),
+        limits=np.int64(2),
+        waypoints=np.array([[7.0, 8.0], [9.0, 1.0]]),
+        sampling=np.int32(9),
+    )
+    assert from_numpy == from_tuples and type(from_numpy["sampling"]["count"]) is int
+    assert plan_body(limits=np.float64(0.5))["limits"] == {"max_curvature": 0.5}
+    assert plan_body(limits=True)["limits"] is True and plan_body(sampling=np.True_)["sampling"] is np.True_
+    geo = plan_body(frame="wgs84", start=np.array([47.0, 8.0, 90.0]), waypoints=np.array([[47.05, 8.01]]))
+    assert geo["start"] == {"lat": 47.0, "lon": 8.0, "course": 90.0} and geo["waypoints"] == [
+        {"lat": 47.05, "lon": 8.01}
+    ]
+    assert plan_body(start=(1, 2))["start"] == (1, 2) and plan_body(start=(1, 2, 3, 4))["start"] == (1, 2, 3, 4)
+    assert plan_body(waypoints=5)["waypoints"] == 5 and plan_body(start=(0, 0, "east"))["start"] == (0, 0, "east")
+    numpy_plan = sp.plan(
+        start=np.zeros(3), goal=np.array([6.0, 2.0, 1.0]), limits=np.float64(1.0), sampling=np.int64(20)
+    )
+    plain = sp.plan(start=(0, 0, 0), goal=(6.0, 2.0, 1.0), limits=1.0, sampling=20)
+    assert numpy_plan.length == plain.length and np.array_equal(numpy_plan.samples.x, plain.samples.x)
+    for fields, field in (
+        ({"start": (0.0, 0.0, 0.0, 1.0)}, "start"),
+        ({"start": np.zeros(2)}, "start"),
+        ({"waypoints": 5}, "waypoints"),
+        ({"waypoints": [(1.0, 2.0, 3.0)]}, "waypoints.0"),
+        ({"goal": (6.0, 2.0, None)}, "goal"),
+    ):
+        with pytest.raises(SmoothpathError) as caught:
+            sp.plan({"start": (0, 0, 0), "goal": (6.0, 2.0, 1.0), "limits": 1.0, **fields})
+        assert caught.value.code == "invalid_input" and caught.value.field == field, caught.value
+
+
 def test_plan_results_are_read_only_lazy_and_count_base64_rows_exactly():
     """PlanResult builds its members on first access from its answer; it is read-only, equal by its
     answer, refuses an answer without a plan's members; the row count of base64 columns (every
