@@ -377,6 +377,9 @@ def _geo_item(item: Mapping[str, Any]) -> dict[str, Any]:
     return body
 
 
+#: What a closed client raises (httpx's words for its own requests).
+_CLOSED = "Cannot send a request, as the client has been closed."
+
 _TRANSPORT_ERRORS = (httpx.ConnectError, httpx.RemoteProtocolError, httpx.ReadError, httpx.WriteError)
 
 
@@ -446,6 +449,8 @@ class Client:
         return response
 
     def _post(self, path: str, body: Any, headers: Mapping[str, str] = _JSON) -> Reply:
+        if self._http.is_closed:  # as httpx refuses its own requests (GETs): no new connection
+            raise RuntimeError(_CLOSED)
         content = _dumps(body)
         policy = self._policy
         for attempt in range(policy.retries + 1):
@@ -566,6 +571,8 @@ class AsyncClient:
         return response
 
     async def _post(self, path: str, body: Any, headers: Mapping[str, str] = _JSON) -> Reply:
+        if self._http.is_closed:  # as httpx refuses its own requests (GETs): no new connection
+            raise RuntimeError(_CLOSED)
         content = _dumps(body)
         policy = self._policy
         for attempt in range(policy.retries + 1):

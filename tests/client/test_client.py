@@ -262,6 +262,48 @@ def test_results_and_errors_survive_pickle_and_copy(sp, service):
     assert batch[1].index == 1 and caught.value.request_id and caught.value.detail
 
 
+def test_a_closed_client_sends_nothing(service):
+    """After close (the end of its with block), every call raises httpx's RuntimeError, as its GETs
+    already did, instead of opening a connection nothing would close; the async client the same."""
+    import socket
+
+    body = {"start": (0.0, 0.0, 0.0), "goal": (6.0, 2.0, 1.0), "limits": 1.0}
+    opened: list = []
+    real = socket.create_connection
+
+    def counting(*args, **kwargs):
+        opened.append(args[0])
+        return real(*args, **kwargs)
+
+    for fast in (True, False):
+        with Client(service, api_key=KEY, fast_transport=fast) as sp:
+            assert sp.plan(body).length > 0
+        calls = (
+            lambda: sp.plan(body),
+            lambda: sp.plan_geojson(body),
+            lambda: sp.profile(limits=1.0),
+            lambda: sp.plan_batch([body]),
+            sp.health,
+        )
+        socket.create_connection, opened[:] = counting, []
+        try:
+            for call in calls:
+                with pytest.raises(RuntimeError, match="closed"):
+                    call()
+        finally:
+            socket.create_connection = real
+        assert opened == [], fast
+
+    async def run():
+        async with AsyncClient(service, api_key=KEY) as sp:
+            assert (await sp.plan(body)).length > 0
+        for call in (sp.plan(body), sp.profile(limits=1.0), sp.plan_batch([body])):
+            with pytest.raises(RuntimeError, match="closed"):
+                await call
+
+    asyncio.run(run())
+
+
 def test_the_async_client(service):
     async def run():
         async with AsyncClient(service, api_key=KEY, max_batch_items=2) as sp:
