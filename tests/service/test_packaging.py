@@ -228,3 +228,14 @@ def test_package_version_matches_pyproject() -> None:
     version = re.search(r'^version\s*=\s*"([^"]+)"', pyproject, re.M)
     assert version and smoothpath.__version__ == version.group(1)
     assert smoothpath.service.__version__ == version.group(1)
+
+
+def test_the_distribution_is_marked_typed() -> None:
+    # PEP 561: with py.typed in the wheel, a type checker reads the client's (and the core's)
+    # annotations where the package is installed; without it, it treats the package as untyped
+    import importlib.resources
+    import tomllib
+
+    assert importlib.resources.files("smoothpath").joinpath("py.typed").is_file()
+    data = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]["package-data"]
+    assert "py.typed" in data["smoothpath"]
