@@ -17,7 +17,16 @@ they use for plain http:// services (a socket or asyncio streams, and httptools 
 answers), docs/geographic.md for a mission end to end.
 """
 
-from .client import DEFAULT_URL, MAX_BATCH_ITEMS, RETRY_CODES, AsyncClient, Client, plan_body, profile_body
+from .client import (
+    DEFAULT_URL,
+    MAX_BATCH_BYTES,
+    MAX_BATCH_ITEMS,
+    RETRY_CODES,
+    AsyncClient,
+    Client,
+    plan_body,
+    profile_body,
+)
 from .errors import CLIENT_CODES, SmoothpathError
 from .results import (
     Checks,
@@ -43,6 +52,7 @@ __all__ = [
     "FamilyBranch",
     "Frame",
     "Guidance",
+    "MAX_BATCH_BYTES",
     "MAX_BATCH_ITEMS",
     "PlanResult",
     "PlanSamples",

@@ -17,8 +17,10 @@ arrays (:mod:`smoothpath.client.results`), and every failure is one
   again up to ``retries`` times: after the answer's ``Retry-After`` when it has one, else after an
   exponential backoff (``backoff`` * 2^attempt, at most ``max_backoff``, with jitter).
 * :meth:`Client.plan_batch` splits a list longer than the server's item cap (``max_batch_items``,
-  10 000 as the service's MAX_BATCH_ITEMS) into several requests, keeps the order, and reports
-  progress to a callback ``progress(done, total)`` (or a bar on stderr with ``progress=True``).
+  10 000 as the service's MAX_BATCH_ITEMS), or whose body would be larger than the server's body
+  limit (``max_batch_bytes``, 4 MiB as the service's default max_body_bytes), into several requests,
+  keeps the order, and reports progress to a callback ``progress(done, total)`` (or a bar on stderr
+  with ``progress=True``).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ import numbers
 import random
 import sys
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from typing import Any, Literal
 
 import numpy as np
@@ -59,12 +61,15 @@ from .errors import SmoothpathError
 from .results import PlanResult, ProfileResult, binary_answer, plan_result, profile_result
 from .transport import Answer, Headers, HTTPClientTransport, decode_content, request_head, usable_for
 
-__all__ = ["AsyncClient", "Client", "DEFAULT_URL", "MAX_BATCH_ITEMS", "RETRY_CODES"]
+__all__ = ["AsyncClient", "Client", "DEFAULT_URL", "MAX_BATCH_BYTES", "MAX_BATCH_ITEMS", "RETRY_CODES"]
 
 DEFAULT_URL = "http://127.0.0.1:8000"
 #: The server's cap on the items of one /plan/batch (service/batch_schemas.py MAX_BATCH_ITEMS; a test
 #: keeps the two equal).
 MAX_BATCH_ITEMS = 10_000
+#: The server's default limit on a request body (service/settings.py max_body_bytes,
+#: SMOOTHPATH_MAX_BODY_BYTES; a test keeps the two equal): a /plan/batch body above it is answered 413.
+MAX_BATCH_BYTES = 4 * 1024 * 1024
 #: 503 codes worth another try.
 RETRY_CODES = frozenset({"busy", "over_budget", "not_ready"})
 _JSON = {"content-type": "application/json", "accept": "application/json"}
@@ -301,11 +306,14 @@ class _Policy:
         max_backoff: float,
         max_batch_items: int,
         columns: Columns = "binary",
+        max_batch_bytes: int = MAX_BATCH_BYTES,
     ) -> None:
         if retries < 0 or backoff < 0 or max_backoff < 0:
             raise ValueError("retries, backoff and max_backoff must be >= 0")
         if not 1 <= max_batch_items:
             raise ValueError("max_batch_items must be >= 1")
+        if not 1 <= max_batch_bytes:
+            raise ValueError("max_batch_bytes must be >= 1")
         if columns not in _PLAN_HEADERS:
             raise ValueError(f"columns must be one of {', '.join(map(repr, _PLAN_HEADERS))}, not {columns!r}")
         self.base_url = base_url.rstrip("/")
@@ -317,6 +325,7 @@ class _Policy:
         self.backoff = backoff
         self.max_backoff = max_backoff
         self.max_batch_items = max_batch_items
+        self.max_batch_bytes = max_batch_bytes
         #: The headers of a /plan: raw or base64 float64 columns asked for, or plain JSON.
         self.plan_headers = _PLAN_HEADERS[columns]
         limits = httpx.Timeout(timeout)
@@ -358,6 +367,21 @@ class _Policy:
             return None
         error = _error(response)
         return error if error.code in RETRY_CODES else None
+
+    def batch_requests(
+        self, first: int, items: Sequence[Any], samples: bool, frame: str | None
+    ) -> Iterator[tuple[int, int, bytes]]:
+        """(index of the first item, item count, JSON body) of the /plan/batch requests of ``items``
+        (at most max_batch_items, the first at index ``first``): one request, or, while its body is
+        larger than max_batch_bytes, its halves, each written when it is sent.  A single item over
+        the limit is sent as it is (the service's 413 then says so)."""
+        content = _dumps(self.batch_body(items, samples, frame))
+        if len(content) <= self.max_batch_bytes or len(items) == 1:
+            yield first, len(items), content
+            return
+        half = len(items) // 2
+        yield from self.batch_requests(first, items[:half], samples, frame)
+        yield from self.batch_requests(first + half, items[half:], samples, frame)
 
     def batch_body(self, items: Sequence[Any], samples: bool, frame: str | None) -> dict[str, Any]:
         geo = frame == "wgs84"
@@ -418,8 +442,11 @@ class Client:
         transport: httpx.BaseTransport | None = None,
         fast_transport: bool = True,
         columns: Columns = "binary",
+        max_batch_bytes: int = MAX_BATCH_BYTES,
     ) -> None:
-        self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, columns)
+        self._policy = _Policy(
+            base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, columns, max_batch_bytes
+        )
         if transport is None and fast_transport and usable_for(self._policy.base_url):
             transport = HTTPClientTransport()  # plain http, no proxy: see smoothpath.client.transport
         self._http = httpx.Client(
@@ -451,7 +478,7 @@ class Client:
     def _post(self, path: str, body: Any, headers: Mapping[str, str] = _JSON) -> Reply:
         if self._http.is_closed:  # as httpx refuses its own requests (GETs): no new connection
             raise RuntimeError(_CLOSED)
-        content = _dumps(body)
+        content = body if type(body) is bytes else _dumps(body)
         policy = self._policy
         for attempt in range(policy.retries + 1):
             try:
@@ -499,17 +526,20 @@ class Client:
         frame: str | None = None,
         progress: ProgressFn | bool | None = None,
     ) -> list[PlanResult | SmoothpathError]:
-        """POST /plan/batch, in as many requests of at most ``max_batch_items`` items as needed: one
-        result per item, in order; an item the service refused is a SmoothpathError (with its
-        ``index``), not raised. A request that fails as a whole raises."""
+        """POST /plan/batch, in as many requests of at most ``max_batch_items`` items and
+        ``max_batch_bytes`` bytes of body as needed: one result per item, in order; an item the
+        service refused is a SmoothpathError (with its ``index``), not raised. A request that fails
+        as a whole raises."""
         items = list(items)
         report = _progress(progress)
+        policy = self._policy
         out: list[PlanResult | SmoothpathError] = []
-        for first, chunk in _chunks(items, self._policy.max_batch_items):
-            answer = _decode(self._post("/plan/batch", self._policy.batch_body(chunk, samples, frame), _BATCH))
-            out.extend(_item(r, first) for r in answer["results"])
-            if report is not None:
-                report(len(out), len(items))
+        for first, chunk in _chunks(items, policy.max_batch_items):
+            for start, _, content in policy.batch_requests(first, chunk, samples, frame):
+                answer = _decode(self._post("/plan/batch", content, _BATCH))
+                out.extend(_item(r, start) for r in answer["results"])
+                if report is not None:
+                    report(len(out), len(items))
         return out
 
     def health(self) -> dict[str, Any]:
@@ -547,8 +577,11 @@ class AsyncClient:
         transport: httpx.AsyncBaseTransport | None = None,
         fast_transport: bool = True,
         columns: Columns = "binary",
+        max_batch_bytes: int = MAX_BATCH_BYTES,
     ) -> None:
-        self._policy = _Policy(base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, columns)
+        self._policy = _Policy(
+            base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, columns, max_batch_bytes
+        )
         if transport is None and fast_transport and usable_for(self._policy.base_url):
             transport = AsyncHTTPClientTransport()  # as Client does, on asyncio streams
         self._http = httpx.AsyncClient(
@@ -573,7 +606,7 @@ class AsyncClient:
     async def _post(self, path: str, body: Any, headers: Mapping[str, str] = _JSON) -> Reply:
         if self._http.is_closed:  # as httpx refuses its own requests (GETs): no new connection
             raise RuntimeError(_CLOSED)
-        content = _dumps(body)
+        content = body if type(body) is bytes else _dumps(body)
         policy = self._policy
         for attempt in range(policy.retries + 1):
             try:
@@ -630,17 +663,21 @@ class AsyncClient:
 
         async def one(first: int, chunk: Sequence[Any]) -> None:
             nonlocal done
-            async with gate:
-                answer = _decode(
-                    await self._post("/plan/batch", self._policy.batch_body(chunk, samples, frame), _BATCH)
-                )
-            parts[first] = [_item(r, first) for r in answer["results"]]
-            done += len(chunk)
-            if report is not None:
-                report(done, len(items))
+            requests = self._policy.batch_requests(first, chunk, samples, frame)
+            while True:
+                async with gate:  # (each body written once its request may go: at most concurrency held)
+                    request = next(requests, None)
+                    if request is None:
+                        return
+                    start, count, content = request
+                    answer = _decode(await self._post("/plan/batch", content, _BATCH))
+                parts[start] = [_item(r, start) for r in answer["results"]]
+                done += count
+                if report is not None:
+                    report(done, len(items))
 
         await asyncio.gather(*(one(first, chunk) for first, chunk in chunks))
-        return [result for first, _ in chunks for result in parts[first]]
+        return [result for start in sorted(parts) for result in parts[start]]
 
     async def health(self) -> dict[str, Any]:
         return await self._get("/health")

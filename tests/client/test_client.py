@@ -219,6 +219,59 @@ def test_plan_batch_splits_at_the_cap_and_keeps_the_order(service):
     assert abs(geo[2].samples.lat[-1] - 47.3712) < 1e-9
 
 
+def test_the_client_knows_the_servers_default_body_limit():
+    from smoothpath.client import MAX_BATCH_BYTES
+    from smoothpath.service.settings import Settings
+
+    assert MAX_BATCH_BYTES == Settings().max_body_bytes
+
+
+def test_plan_batch_keeps_every_request_under_the_body_limit(running_service, service):
+    """Against a server whose body limit (SMOOTHPATH_MAX_BODY_BYTES) is 16 KiB, a batch of 120 items
+    (about 40 kB of JSON) in one request is refused with 413; a client told the limit
+    (max_batch_bytes) halves its requests until each body fits, and its answers are the one-request
+    answers of a server without that limit, in order; the async client the same, several at a time.
+    An item too large on its own is sent and refused by the service."""
+    rng = np.random.default_rng(5)
+    items = [
+        {"start": (float(x0), float(y0), float(h0)), "goal": (float(x1), float(y1), float(h1)), "limits": 1.0}
+        for x0, y0, h0, x1, y1, h1 in rng.uniform(-15, 15, (120, 6))
+    ]
+    with Client(service, api_key=KEY) as roomy:
+        reference = roomy.plan_batch(items)
+    limit = 16 * 1024
+    with running_service({"SMOOTHPATH_API_KEYS": KEY, "SMOOTHPATH_MAX_BODY_BYTES": str(limit)}) as small:
+        with Client(small.base, api_key=KEY) as unaware, pytest.raises(SmoothpathError) as caught:
+            unaware.plan_batch(items)
+        assert (caught.value.code, caught.value.status) == ("limit_exceeded", 413)
+        sizes: list = []
+        with Client(small.base, api_key=KEY, max_batch_bytes=limit) as sp:
+            post = sp._post
+
+            def counted(path, body, headers):
+                sizes.append(len(body))
+                return post(path, body, headers)
+
+            sp._post = counted  # type: ignore[method-assign]
+            seen: list = []
+            split = sp.plan_batch(items, progress=lambda done, total: seen.append(done))
+            with pytest.raises(SmoothpathError) as caught:
+                sp.plan_batch([{**items[0], "note": "x" * limit}])
+        assert len(sizes) >= 3 and max(sizes[:-1]) <= limit and sizes[-1] > limit
+        assert seen[-1] == len(items) and seen == sorted(seen) and len(seen) == len(sizes) - 1
+        assert [r.index for r in split] == list(range(len(items)))
+        assert [r.length for r in split] == [r.length for r in reference] and split[7].segments == reference[7].segments
+        assert (caught.value.code, caught.value.status) == ("limit_exceeded", 413)
+
+        async def run():
+            async with AsyncClient(small.base, api_key=KEY, max_batch_bytes=limit, max_batch_items=50) as a:
+                return await a.plan_batch(items, concurrency=3)
+
+        together = asyncio.run(run())
+        assert [r.index for r in together] == list(range(len(items)))
+        assert [r.length for r in together] == [r.length for r in reference]
+
+
 def test_results_and_errors_survive_pickle_and_copy(sp, service):
     """What a process pool sends between processes (and copy.copy, copy.deepcopy): every result type,
     with its columns in each representation, and the one exception type with all its attributes."""
