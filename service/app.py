@@ -26,6 +26,7 @@ from .batch_fastpath import BatchFastPath
 from .batch_schemas import BatchRequest
 from .errors import install_error_handlers
 from .fastpath import PlanFastPath
+from .head import HeadAsGet
 from .limits import BodySizeLimit, SolverAdmission
 from .observability import RequestContext
 from .plan_schemas import PlanRequest
@@ -107,7 +108,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.malloc_tuned = False
     app.state.route_slots = threading.BoundedSemaphore(settings.max_concurrent_routes)
     # Pure ASGI middlewares, the last added outermost: request id, access log and metrics; CORS;
-    # the API key; solver admission; the body size limit; the fast paths of POST /plan and /plan/batch.
+    # the API key; solver admission; the body size limit; the fast paths of POST /plan and /plan/batch;
+    # HEAD answered as GET without the body.
+    app.add_middleware(HeadAsGet)
     if settings.fast_path:
         app.add_middleware(PlanFastPath, route=plan.route(), model=PlanRequest)
         app.add_middleware(BatchFastPath, route=batch.route(), model=BatchRequest)

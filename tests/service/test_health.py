@@ -51,3 +51,33 @@ def test_start_up_sets_cache_and_ready_and_shutdown_clears_ready() -> None:
         assert app.state.cache.stats()["maxsize"] == 3
         assert test_client.get("/ready").json()["maxsize"] == 3
     assert app.state.ready is False
+
+
+def test_head_of_a_get_route_is_its_get_without_the_body(client: TestClient) -> None:
+    """RFC 9110: a HEAD answers the GET's status and headers, no body (the probes, the page, the
+    metrics, the static files, the contract); a target without a GET answers HEAD as it answers GET."""
+    for path in ("/health", "/ready", "/", "/metrics", "/web/planner.js", "/openapi.json"):
+        got, head = client.get(path), client.head(path)
+        assert head.status_code == got.status_code == 200, path
+        assert head.content == b"" and int(head.headers["content-length"]) > 0, path
+        if path != "/metrics":  # (its text counts the requests, this GET among them)
+            assert int(head.headers["content-length"]) == len(got.content), path
+        assert head.headers["content-type"] == got.headers["content-type"], path
+    for path, status in (("/plan", 405), ("/plan/batch", 405), ("/no/such/path", 404)):
+        got, head = client.get(path), client.head(path)
+        assert head.status_code == got.status_code == status and head.content == b"", path
+        assert head.headers.get("allow") == got.headers.get("allow"), path
+    samples = [line for line in client.get("/metrics").text.splitlines() if 'method="HEAD"' in line]
+    assert any('route="/health",status="200"' in line for line in samples)  # labelled by its route
+
+
+def test_head_on_the_real_server_keeps_the_connection(running_service) -> None:
+    """uvicorn sends no body for a HEAD: the next request on the same connection is answered."""
+    import httpx
+
+    with running_service() as service, httpx.Client(base_url=service.base) as http:
+        for _ in range(2):
+            head = http.head("/health")
+            assert head.status_code == 200 and head.content == b"" and head.headers["content-length"] == "15"
+            assert http.get("/health").json() == {"status": "ok"}
+        assert http.head("/plan").status_code == 405 and http.head("/").status_code == 200
