@@ -84,7 +84,10 @@ def _too_large_message(max_bytes: int) -> str:
 
 class BodySizeLimit:
     """413 ``limit_exceeded`` for a body over ``max_bytes``: by its Content-Length before the
-    application runs, or, for a body without one (chunked), by counting bytes as they arrive."""
+    application runs, or, for a body without one (chunked), by counting bytes as they arrive.
+    And 415 ``unsupported_media_type`` for a body with a Content-Encoding other than identity
+    (gzip, say), which the service does not read (it answered 400 "There was an error parsing
+    the body"), before the application runs."""
 
     def __init__(self, app: Any, max_bytes: int) -> None:
         self.app = app
@@ -106,6 +109,9 @@ class BodySizeLimit:
                     return
             elif name == b"transfer-encoding":
                 chunked = True
+            elif name == b"content-encoding" and value.strip().lower() not in (b"", b"identity"):
+                await _refuse_encoding(send, value)
+                return
         if declared >= 0 and not chunked:
             # The server reads exactly Content-Length bytes as the body (HTTP/1.1 framing): nothing to count.
             await self.app(scope, receive, send)
@@ -139,6 +145,15 @@ class BodySizeLimit:
     async def _refuse(self, send: Any) -> None:
         message = _too_large_message(self.max_bytes)
         await send_error(send, 413, error_body("limit_exceeded", message, message, "body"), {"connection": "close"})
+
+
+async def _refuse_encoding(send: Any, value: bytes) -> None:
+    coding = value.decode("latin-1").strip()
+    message = (
+        f"body: the request body has Content-Encoding {coding!r}; the service reads uncompressed bodies"
+        " only: send it without a Content-Encoding (answers are compressed when asked: Accept-Encoding: gzip)"
+    )
+    await send_error(send, 415, error_body("unsupported_media_type", message, None, "body"))
 
 
 # ------------------------------------------------------------------ admission

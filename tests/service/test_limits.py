@@ -73,6 +73,28 @@ def test_a_chunked_body_over_the_limit_is_413_by_counting() -> None:
         assert client.get("/health").json() == {"status": "ok"}
 
 
+def test_a_compressed_body_is_415_naming_its_content_encoding(client: TestClient) -> None:
+    """A gzip body (Content-Encoding: gzip) is refused as such, not as JSON that does not parse;
+    identity is a plain body."""
+    import gzip
+    import json
+
+    raw = json.dumps(FIG13).encode()
+    for path, body in (("/plan", raw), ("/plan/batch", json.dumps({"items": [FIG13]}).encode())):
+        for coding in ("gzip", "deflate", "br", " GZIP "):
+            response = client.post(
+                path,
+                content=gzip.compress(body),
+                headers={"content-type": "application/json", "content-encoding": coding},
+            )
+            payload = _assert_error(response, 415, "unsupported_media_type", "body")
+            assert payload["message"].startswith("body: ") and repr(coding.strip()) in payload["message"], payload
+        plain = client.post(
+            path, content=body, headers={"content-type": "application/json", "content-encoding": "identity"}
+        )
+        assert plain.status_code == 200, plain.text
+
+
 def test_json_nested_too_deeply_is_a_4xx_not_a_500(client: TestClient) -> None:
     response = client.post(
         "/plan", content=b"[" * 100_000 + b"]" * 100_000, headers={"content-type": "application/json"}
