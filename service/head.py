@@ -1,8 +1,8 @@
 """HEAD on every GET route: the GET's status and headers, without its body (RFC 9110 section 9.3.2).
 
-FastAPI's routes answer only the methods they declare, so a HEAD of /health, /ready, /metrics or the
-planner page (``curl -I``, a load balancer's check) was answered 405, while the static files and the
-OpenAPI document (Starlette's own routes) answered it.  :class:`HeadAsGet`, the innermost ASGI
+FastAPI's routes answer only the methods they declare: without this, a HEAD of /health, /ready,
+/metrics or the planner page (``curl -I``, a load balancer's check) would be 405, while the static
+files and the OpenAPI document (Starlette's own routes) answer it.  :class:`HeadAsGet`, the innermost ASGI
 wrapper, runs a HEAD as the GET of the same target and drops the answer's body: status and headers,
 Content-Length included, are the GET's; a target without a GET answers as the GET would (405 with
 its Allow header, 404).  The OpenAPI contract lists GET only, as for the static files; the access

@@ -86,8 +86,8 @@ class BodySizeLimit:
     """413 ``limit_exceeded`` for a body over ``max_bytes``: by its Content-Length before the
     application runs, or, for a body without one (chunked), by counting bytes as they arrive.
     And 415 ``unsupported_media_type`` for a body with a Content-Encoding other than identity
-    (gzip, say), which the service does not read (it answered 400 "There was an error parsing
-    the body"), before the application runs."""
+    (gzip, say), before the application runs: the service reads uncompressed bodies, and such a
+    body would otherwise meet FastAPI's 400 "There was an error parsing the body"."""
 
     def __init__(self, app: Any, max_bytes: int) -> None:
         self.app = app
