@@ -85,9 +85,12 @@ def _too_large_message(max_bytes: int) -> str:
 class BodySizeLimit:
     """413 ``limit_exceeded`` for a body over ``max_bytes``: by its Content-Length before the
     application runs, or, for a body without one (chunked), by counting bytes as they arrive.
-    And 415 ``unsupported_media_type`` for a body with a Content-Encoding other than identity
-    (gzip, say), before the application runs: the service reads uncompressed bodies, and such a
-    body would otherwise meet FastAPI's 400 "There was an error parsing the body"."""
+    And 415 ``unsupported_media_type``, before the application runs, for a body with a
+    Content-Encoding other than identity (gzip, say: the service reads uncompressed bodies, and
+    such a body would otherwise meet FastAPI's 400 "There was an error parsing the body"), and for
+    a body sent to a solver route (``SOLVER_PATHS``, POST) without a JSON Content-Type
+    (:func:`_is_json`; ``curl -d`` sends application/x-www-form-urlencoded), which FastAPI would not
+    parse and would answer with a 422 saying the body is not an object."""
 
     def __init__(self, app: Any, max_bytes: int) -> None:
         self.app = app
@@ -97,7 +100,7 @@ class BodySizeLimit:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        declared, chunked = -1, False
+        declared, chunked, media_type = -1, False, None
         for name, value in scope.get("headers", ()):
             if name == b"content-length":
                 try:
@@ -112,6 +115,16 @@ class BodySizeLimit:
             elif name == b"content-encoding" and value.strip().lower() not in (b"", b"identity"):
                 await _refuse_encoding(send, value)
                 return
+            elif name == b"content-type" and media_type is None:
+                media_type = value
+        if (
+            (declared > 0 or chunked)
+            and scope.get("method") == "POST"
+            and scope.get("path") in SOLVER_PATHS
+            and not _is_json(media_type)
+        ):
+            await _refuse_media_type(send, media_type)
+            return
         if declared >= 0 and not chunked:
             # The server reads exactly Content-Length bytes as the body (HTTP/1.1 framing): nothing to count.
             await self.app(scope, receive, send)
@@ -153,6 +166,21 @@ async def _refuse_encoding(send: Any, value: bytes) -> None:
         f"body: the request body has Content-Encoding {coding!r}; the service reads uncompressed bodies"
         " only: send it without a Content-Encoding (answers are compressed when asked: Accept-Encoding: gzip)"
     )
+    await send_error(send, 415, error_body("unsupported_media_type", message, None, "body"))
+
+
+def _is_json(media_type: bytes | None) -> bool:
+    """Whether a Content-Type value is JSON as FastAPI reads it: ``application/json`` or
+    ``application/<anything>+json``, parameters (``; charset=utf-8``) aside."""
+    if media_type is None:
+        return False
+    essence = media_type.split(b";", 1)[0].strip().lower()
+    return essence == b"application/json" or (essence.startswith(b"application/") and essence.endswith(b"+json"))
+
+
+async def _refuse_media_type(send: Any, value: bytes | None) -> None:
+    given = "no Content-Type" if value is None else f"Content-Type {value.decode('latin-1').strip()!r}"
+    message = f"body: the request body has {given}; the service reads JSON: send it with Content-Type: application/json"
     await send_error(send, 415, error_body("unsupported_media_type", message, None, "body"))
 
 
@@ -296,6 +324,13 @@ def documented_errors(*, invalid: str, busy: str = "", over_budget: bool = True)
             "description": (
                 f"`limit_exceeded`, field `body`: the body is larger than max_body_bytes (SMOOTHPATH_MAX_BODY_BYTES, "
                 f"default {default.max_body_bytes} bytes)."
+            ),
+        },
+        415: {
+            "model": ErrorResponse,
+            "description": (
+                "`unsupported_media_type`, field `body`: the body is not sent as JSON (a Content-Type other than "
+                "application/json or application/*+json, or none), or it has a Content-Encoding other than identity."
             ),
         },
         422: {"model": ErrorResponse, "description": invalid},

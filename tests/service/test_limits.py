@@ -95,6 +95,43 @@ def test_a_compressed_body_is_415_naming_its_content_encoding(client: TestClient
         assert plain.status_code == 200, plain.text
 
 
+def test_a_body_not_sent_as_json_is_415_naming_its_content_type(client: TestClient) -> None:
+    """A JSON body without a JSON Content-Type (none, curl -d's form type, text/plain) is refused as
+    such on every solver route, not as a body that "should be a valid dictionary"; JSON media types
+    with parameters or a +json suffix are read; a POST without a body still names what is missing."""
+    import json
+
+    profile = {"limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}}
+    bodies = {"/plan": FIG13, "/plan/batch": {"items": [FIG13]}, "/profile": profile}
+    for path, value in bodies.items():
+        raw = json.dumps(value).encode()
+        for media_type in (None, "application/x-www-form-urlencoded", "text/plain", "text/json", " "):
+            headers = {} if media_type is None else {"content-type": media_type}
+            payload = _assert_error(
+                client.post(path, content=raw, headers=headers), 415, "unsupported_media_type", "body"
+            )
+            assert payload["message"].startswith("body: "), payload
+            assert "application/json" in payload["message"], payload
+            given = "no Content-Type" if media_type is None else repr(media_type.strip())
+            assert given in payload["message"], payload
+
+        def chunks(raw: bytes = raw) -> Iterator[bytes]:
+            yield raw
+
+        response = client.post(path, content=chunks(), headers={"content-type": "text/plain"})
+        _assert_error(response, 415, "unsupported_media_type", "body")
+        for media_type in ("application/json", "Application/JSON; charset=utf-8", "application/merge-patch+json"):
+            response = client.post(path, content=raw, headers={"content-type": media_type})
+            assert response.status_code == 200, (media_type, response.text)
+        missing = client.post(path, content=b"")
+        _assert_error(missing, 422, "invalid_input", "body")
+    # a GET with a body, and a route without POST, are not judged by their Content-Type
+    assert client.request("GET", "/health", content=b"x", headers={"content-type": "text/plain"}).status_code == 200
+    _assert_error(
+        client.post("/health", content=b"x", headers={"content-type": "text/plain"}), 405, "method_not_allowed"
+    )
+
+
 def test_json_nested_too_deeply_is_a_4xx_not_a_500(client: TestClient) -> None:
     response = client.post(
         "/plan", content=b"[" * 100_000 + b"]" * 100_000, headers={"content-type": "application/json"}
