@@ -34,7 +34,7 @@ from .responses import StrictJSONResponse
 from .routes import batch, health, page, plan, profile
 from .routes import metrics as metrics_route
 from .security import ApiKeyAuth, cors_options
-from .settings import Settings, WarmShape
+from .settings import Settings, WarmShape, unknown_variables
 
 __all__ = ["create_app"]
 
@@ -93,7 +93,11 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
-    settings = Settings.from_env() if settings is None else settings
+    if settings is None:
+        settings = Settings.from_env()
+        for name, close in unknown_variables():
+            hint = f"; did you mean {close}?" if close else ""
+            logger.warning("ignoring %s: not a setting of the service (docs/operations.md#configuration)%s", name, hint)
     app = FastAPI(
         title="smoothpath",
         version=__version__,

@@ -2,6 +2,11 @@
 
 Plain frozen dataclasses (no pydantic-settings): ``Settings.from_env()`` reads
 the environment once, validates every value and names the variable at fault.
+An unset or empty variable keeps its default, except ``SMOOTHPATH_API_KEYS``: set
+to no key it is refused, so that a deployment's missing secret cannot turn
+authentication off.  A ``SMOOTHPATH_*`` variable that is no setting (a misspelt
+name) is ignored; :func:`unknown_variables` lists them, and the app logs them as
+a warning when it reads its settings from the environment.
 
 ==================================  ===========  ===================================
 variable                            default      meaning
@@ -24,8 +29,10 @@ SMOOTHPATH_PLAN_INLINE_SAMPLES      1000         two-pose /plan of at most this 
 SMOOTHPATH_MALLOC_THRESHOLD_MB      32           glibc mmap threshold (MiB; trim: twice it); 0: glibc's defaults
 SMOOTHPATH_FAST_PATH                on           plain POST /plan and /plan/batch around FastAPI's request handling
 SMOOTHPATH_GC_PAUSE                 on           the cyclic garbage collector paused while a batch is read and answered
+SMOOTHPATH_STREAM_PIECE_KB          2048         a list batch answer over this many KiB is sent in pieces
 SMOOTHPATH_LOG_FORMAT               json         log lines: json (one object a line) or text
-SMOOTHPATH_API_KEYS                 (none)       comma-separated API keys; set: a key is required
+SMOOTHPATH_API_KEYS                 (none)       comma-separated API keys; set: a key is required (set to
+                                                 no key, such as an empty value, it is refused)
 SMOOTHPATH_CORS_ORIGINS             (none)       comma-separated allowed origins, or *
 SMOOTHPATH_WARM_MAX_CURVATURE       1            warm-up shape: max curvature, 1/m
 SMOOTHPATH_WARM_MAX_CURVATURE_RATE  (none)       warm-up shape: curvature rate, 1/m^2
@@ -36,12 +43,13 @@ SMOOTHPATH_WARM_C                   auto         warm-up shape: c in [0.2, 10] o
 
 from __future__ import annotations
 
+import difflib
 import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-__all__ = ["ENV_PREFIX", "Settings", "SettingsError", "WarmShape"]
+__all__ = ["ENV_PREFIX", "SETTING_NAMES", "Settings", "SettingsError", "WarmShape", "unknown_variables"]
 
 ENV_PREFIX = "SMOOTHPATH_"
 #: The schema's (and the core's) own cap on via points; SMOOTHPATH_MAX_WAYPOINTS may only lower it.
@@ -192,6 +200,8 @@ class Settings:
         default = cls()
 
         def raw(name: str) -> str | None:
+            if name not in SETTING_NAMES:  # pragma: no cover - every name read is listed (tests)
+                raise KeyError(f"{ENV_PREFIX}{name} is not in SETTING_NAMES")
             value = env.get(ENV_PREFIX + name)
             if value is None or not value.strip():
                 return None
@@ -229,6 +239,14 @@ class Settings:
             value = raw(name)
             return () if value is None else tuple(part.strip() for part in value.split(",") if part.strip())
 
+        api_keys = as_list("API_KEYS")
+        if not api_keys and ENV_PREFIX + "API_KEYS" in env:
+            # fail closed: an empty secret (a deployment's missing value) must not turn authentication off
+            raise SettingsError(
+                f"{ENV_PREFIX}API_KEYS is set but holds no key ({env[ENV_PREFIX + 'API_KEYS']!r}); give the keys, "
+                "or unset the variable to serve without authentication"
+            )
+
         c_raw = raw("WARM_C")
         c: float | str = default.warm.c
         if c_raw is not None:
@@ -261,10 +279,55 @@ class Settings:
             gc_pause=as_bool("GC_PAUSE", default.gc_pause),
             stream_piece_kb=as_int("STREAM_PIECE_KB", default.stream_piece_kb),
             log_format=(raw("LOG_FORMAT") or default.log_format).lower(),
-            api_keys=as_list("API_KEYS"),
+            api_keys=api_keys,
             cors_origins=tuple(origin.rstrip("/") if origin != "*" else origin for origin in as_list("CORS_ORIGINS")),
             warm=warm,
         )
+
+
+#: The variables :meth:`Settings.from_env` reads, without the prefix.
+SETTING_NAMES = (
+    "HOST",
+    "PORT",
+    "WORKERS",
+    "LOG_LEVEL",
+    "LOG_FORMAT",
+    "MAX_SAMPLES",
+    "POSE_TABLE_CACHE_SIZE",
+    "MAX_BODY_BYTES",
+    "MAX_WAYPOINTS",
+    "MAX_OBSTACLES",
+    "MAX_OBSTACLE_VERTICES",
+    "SOLVE_BUDGET_S",
+    "MAX_IN_FLIGHT",
+    "MAX_CONCURRENT_ROUTES",
+    "PLAN_THREADS",
+    "PLAN_INLINE_SAMPLES",
+    "MALLOC_THRESHOLD_MB",
+    "FAST_PATH",
+    "GC_PAUSE",
+    "STREAM_PIECE_KB",
+    "API_KEYS",
+    "CORS_ORIGINS",
+    "WARM_MAX_CURVATURE",
+    "WARM_MAX_CURVATURE_RATE",
+    "WARM_MAX_CURVATURE_ACCEL",
+    "WARM_C",
+)
+
+
+def unknown_variables(environ: Mapping[str, str] | None = None) -> list[tuple[str, str | None]]:
+    """The ``SMOOTHPATH_*`` variables of ``environ`` (default ``os.environ``) that are no setting,
+    each with the setting whose name it most resembles, or None (a misspelt name would otherwise
+    be ignored in silence): ``[("SMOOTHPATH_MAX_SAMPLE", "SMOOTHPATH_MAX_SAMPLES")]``."""
+    env = os.environ if environ is None else environ
+    out: list[tuple[str, str | None]] = []
+    for name in sorted(env):
+        if not name.startswith(ENV_PREFIX) or name[len(ENV_PREFIX) :] in SETTING_NAMES:
+            continue
+        close = difflib.get_close_matches(name[len(ENV_PREFIX) :], SETTING_NAMES, n=1, cutoff=0.8)
+        out.append((name, ENV_PREFIX + close[0] if close else None))
+    return out
 
 
 def _int_in(name: str, value: int, low: int, high: int) -> None:

@@ -9,7 +9,7 @@ import sys
 import orjson
 import pytest
 
-from smoothpath.service.settings import Settings, SettingsError, WarmShape
+from smoothpath.service.settings import SETTING_NAMES, Settings, SettingsError, WarmShape, unknown_variables
 
 
 def test_defaults() -> None:
@@ -198,3 +198,67 @@ def test_the_collector_pause_of_a_batch_follows_its_setting(pause, monkeypatch) 
             assert r.status_code == 200 and r.json()["errors"] == 0, r.text
         assert gc.isenabled()
     assert seen == [not pause, not pause]
+
+
+# ------------------------------------------------------------------ names: API keys set empty, unknown variables
+
+
+@pytest.mark.parametrize("value", ["", " ", ",", " , ,"])
+def test_api_keys_set_to_no_key_are_refused_not_turned_off(value: str) -> None:
+    """A deployment whose secret came out empty must not serve without authentication."""
+    with pytest.raises(SettingsError, match="SMOOTHPATH_API_KEYS is set but holds no key"):
+        Settings.from_env({"SMOOTHPATH_API_KEYS": value})
+    assert Settings.from_env({}).api_keys == ()  # unset: no authentication, as documented
+
+
+def test_unknown_variables_are_listed_with_the_setting_they_resemble() -> None:
+    env = {
+        "SMOOTHPATH_MAX_SAMPLE": "10",  # misspelt
+        "SMOOTHPATH_APIKEYS": "x" * 20,
+        "SMOOTHPATH_SOMETHING_ELSE": "1",
+        "SMOOTHPATH_PORT": "9000",  # a setting
+        "OTHER_MAX_SAMPLES": "1",  # not ours
+    }
+    assert unknown_variables(env) == [
+        ("SMOOTHPATH_APIKEYS", "SMOOTHPATH_API_KEYS"),
+        ("SMOOTHPATH_MAX_SAMPLE", "SMOOTHPATH_MAX_SAMPLES"),
+        ("SMOOTHPATH_SOMETHING_ELSE", None),
+    ]
+    assert unknown_variables({f"SMOOTHPATH_{name}": "" for name in SETTING_NAMES}) == []
+
+
+def test_every_setting_name_is_read_and_documented() -> None:
+    """SETTING_NAMES is what from_env reads (a bad or changed value of each one shows), and the
+    tables of settings.py's docstring and docs/operations.md list exactly those names."""
+    import re
+    from pathlib import Path
+
+    import smoothpath.service.settings as module
+
+    default = Settings.from_env({})
+    for name in SETTING_NAMES:
+        try:
+            changed = Settings.from_env({f"SMOOTHPATH_{name}": "not a value #"})
+        except SettingsError as exc:
+            assert f"SMOOTHPATH_{name}" in str(exc), (name, exc)
+        else:
+            assert changed != default, name
+    listed = set(re.findall(r"^SMOOTHPATH_([A-Z0-9_]+) ", module.__doc__ or "", re.M))
+    assert listed == set(SETTING_NAMES)
+    docs = Path(__file__).resolve().parents[2] / "docs" / "operations.md"
+    section = docs.read_text().split("## Configuration", 1)[1].split("\n## ", 1)[0]
+    assert set(re.findall(r"^\| `SMOOTHPATH_([A-Z0-9_]+)` \|", section, re.M)) == set(SETTING_NAMES)
+
+
+def test_the_app_warns_of_unknown_variables_when_it_reads_the_environment(monkeypatch, caplog) -> None:
+    from smoothpath.service.app import create_app
+
+    monkeypatch.setenv("SMOOTHPATH_MAX_SAMPLE", "10")
+    with caplog.at_level("WARNING", logger="smoothpath.service"):
+        create_app()
+    warned = [r.getMessage() for r in caplog.records if "SMOOTHPATH_MAX_SAMPLE" in r.getMessage()]
+    assert len(warned) == 1 and "did you mean SMOOTHPATH_MAX_SAMPLES?" in warned[0], warned
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="smoothpath.service"):
+        create_app(Settings())  # settings given: the environment is not read
+    assert not [r for r in caplog.records if "SMOOTHPATH_MAX_SAMPLE" in r.getMessage()]
