@@ -24,6 +24,7 @@ from . import __version__, metrics
 from .allocator import set_malloc_thresholds
 from .batch_fastpath import BatchFastPath
 from .batch_schemas import BatchRequest
+from .body_format import BodyFormat
 from .errors import install_error_handlers
 from .fastpath import PlanFastPath
 from .head import HeadAsGet
@@ -112,12 +113,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.malloc_tuned = False
     app.state.route_slots = threading.BoundedSemaphore(settings.max_concurrent_routes)
     # Pure ASGI middlewares, the last added outermost: request id, access log and metrics; CORS;
-    # the API key; solver admission; the body size limit; the fast paths of POST /plan and /plan/batch;
+    # the API key; solver admission; the body size limit; the body's media type and coding (service.body_format);
+    # the fast paths of POST /plan and /plan/batch;
     # HEAD answered as GET without the body.
     app.add_middleware(HeadAsGet)
     if settings.fast_path:
         app.add_middleware(PlanFastPath, route=plan.route(), model=PlanRequest)
         app.add_middleware(BatchFastPath, route=batch.route(), model=BatchRequest)
+    app.add_middleware(BodyFormat, max_bytes=settings.max_body_bytes)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_middleware(SolverAdmission, max_in_flight=settings.max_in_flight, on_change=metrics.set_in_flight)
     if settings.api_keys:

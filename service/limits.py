@@ -85,12 +85,8 @@ def _too_large_message(max_bytes: int) -> str:
 class BodySizeLimit:
     """413 ``limit_exceeded`` for a body over ``max_bytes``: by its Content-Length before the
     application runs, or, for a body without one (chunked), by counting bytes as they arrive.
-    And 415 ``unsupported_media_type``, before the application runs, for a body with a
-    Content-Encoding other than identity (gzip, say: the service reads uncompressed bodies, and
-    such a body would otherwise meet FastAPI's 400 "There was an error parsing the body"), and for
-    a body sent to a solver route (``SOLVER_PATHS``, POST) without a JSON Content-Type
-    (:func:`_is_json`; ``curl -d`` sends application/x-www-form-urlencoded), which FastAPI would not
-    parse and would answer with a 422 saying the body is not an object."""
+    These are the bytes on the wire; a compressed body's inflated size is capped by
+    :class:`service.body_format.BodyFormat`, inside this one."""
 
     def __init__(self, app: Any, max_bytes: int) -> None:
         self.app = app
@@ -100,7 +96,7 @@ class BodySizeLimit:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        declared, chunked, media_type = -1, False, None
+        declared, chunked = -1, False
         for name, value in scope.get("headers", ()):
             if name == b"content-length":
                 try:
@@ -112,19 +108,6 @@ class BodySizeLimit:
                     return
             elif name == b"transfer-encoding":
                 chunked = True
-            elif name == b"content-encoding" and value.strip().lower() not in (b"", b"identity"):
-                await _refuse_encoding(send, value)
-                return
-            elif name == b"content-type" and media_type is None:
-                media_type = value
-        if (
-            (declared > 0 or chunked)
-            and scope.get("method") == "POST"
-            and scope.get("path") in SOLVER_PATHS
-            and not _is_json(media_type)
-        ):
-            await _refuse_media_type(send, media_type)
-            return
         if declared >= 0 and not chunked:
             # The server reads exactly Content-Length bytes as the body (HTTP/1.1 framing): nothing to count.
             await self.app(scope, receive, send)
@@ -158,30 +141,6 @@ class BodySizeLimit:
     async def _refuse(self, send: Any) -> None:
         message = _too_large_message(self.max_bytes)
         await send_error(send, 413, error_body("limit_exceeded", message, message, "body"), {"connection": "close"})
-
-
-async def _refuse_encoding(send: Any, value: bytes) -> None:
-    coding = value.decode("latin-1").strip()
-    message = (
-        f"body: the request body has Content-Encoding {coding!r}; the service reads uncompressed bodies"
-        " only: send it without a Content-Encoding (answers are compressed when asked: Accept-Encoding: gzip)"
-    )
-    await send_error(send, 415, error_body("unsupported_media_type", message, None, "body"))
-
-
-def _is_json(media_type: bytes | None) -> bool:
-    """Whether a Content-Type value is JSON as FastAPI reads it: ``application/json`` or
-    ``application/<anything>+json``, parameters (``; charset=utf-8``) aside."""
-    if media_type is None:
-        return False
-    essence = media_type.split(b";", 1)[0].strip().lower()
-    return essence == b"application/json" or (essence.startswith(b"application/") and essence.endswith(b"+json"))
-
-
-async def _refuse_media_type(send: Any, value: bytes | None) -> None:
-    given = "no Content-Type" if value is None else f"Content-Type {value.decode('latin-1').strip()!r}"
-    message = f"body: the request body has {given}; the service reads JSON: send it with Content-Type: application/json"
-    await send_error(send, 415, error_body("unsupported_media_type", message, None, "body"))
 
 
 # ------------------------------------------------------------------ admission
@@ -316,21 +275,25 @@ def documented_errors(*, invalid: str, busy: str = "", over_budget: bool = True)
     return {
         400: {
             "model": ErrorResponse,
-            "description": "`bad_request`: the body could not be parsed at all (e.g. JSON nested too deeply).",
+            "description": (
+                "`bad_request`: the body could not be parsed at all (e.g. JSON nested too deeply, or a gzip or "
+                "deflate body that does not inflate)."
+            ),
         },
         401: unauthorized,
         413: {
             "model": ErrorResponse,
             "description": (
                 f"`limit_exceeded`, field `body`: the body is larger than max_body_bytes (SMOOTHPATH_MAX_BODY_BYTES, "
-                f"default {default.max_body_bytes} bytes)."
+                f"default {default.max_body_bytes} bytes), as sent or, compressed, once inflated."
             ),
         },
         415: {
             "model": ErrorResponse,
             "description": (
                 "`unsupported_media_type`, field `body`: the body is not sent as JSON (a Content-Type other than "
-                "application/json or application/*+json, or none), or it has a Content-Encoding other than identity."
+                "application/json or application/*+json, or none), or it has a Content-Encoding other than one of "
+                "gzip or deflate (which are inflated) or identity."
             ),
         },
         422: {"model": ErrorResponse, "description": invalid},

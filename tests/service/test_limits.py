@@ -11,6 +11,7 @@ import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
@@ -73,26 +74,85 @@ def test_a_chunked_body_over_the_limit_is_413_by_counting() -> None:
         assert client.get("/health").json() == {"status": "ok"}
 
 
-def test_a_compressed_body_is_415_naming_its_content_encoding(client: TestClient) -> None:
-    """A gzip body (Content-Encoding: gzip) is refused as such, not as JSON that does not parse;
-    identity is a plain body."""
+def test_a_gzip_or_deflate_body_is_inflated_and_answered_as_the_plain_one(client: TestClient) -> None:
+    """gzip (x-gzip), deflate (zlib's format, or a raw deflate stream) and gzip of several members
+    give the plain body's answer, on every solver route and through a chunked body too; identity
+    is a plain body; another coding is 415 naming it."""
+    import gzip
+    import json
+    import zlib
+
+    def raw_deflate(data: bytes) -> bytes:
+        packer = zlib.compressobj(wbits=-15)
+        return packer.compress(data) + packer.flush()
+
+    profile = {"limits": {"max_curvature": 1.0, "max_curvature_rate": 1.0}}
+    for path, value in (("/plan", FIG13), ("/plan/batch", {"items": [FIG13, ROUTE]}), ("/profile", profile)):
+        body = json.dumps(value).encode()
+        json_type = {"content-type": "application/json"}
+        plain = client.post(path, content=body, headers=json_type)
+        assert plain.status_code == 200, plain.text
+        expected = _without_times(plain.json())
+        encoded = {
+            "gzip": gzip.compress(body),
+            " X-GZIP ": gzip.compress(body),
+            "deflate": zlib.compress(body),
+            "Deflate": raw_deflate(body),
+            "identity": body,
+        }
+        for coding, content in encoded.items():
+            response = client.post(path, content=content, headers={**json_type, "content-encoding": coding})
+            assert response.status_code == 200, (coding, response.text)
+            assert _without_times(response.json()) == expected, coding
+        half = len(body) // 2
+        members = gzip.compress(body[:half]) + gzip.compress(body[half:])
+        response = client.post(path, content=members, headers={**json_type, "content-encoding": "gzip"})
+        assert _without_times(response.json()) == expected
+
+        def chunks(packed: bytes = gzip.compress(body)) -> Iterator[bytes]:
+            yield packed[:7]
+            yield packed[7:]
+
+        response = client.post(path, content=chunks(), headers={**json_type, "content-encoding": "gzip"})
+        assert "content-length" not in {k.lower() for k in response.request.headers}
+        assert _without_times(response.json()) == expected
+        for coding in ("br", "zstd", "compress", "gzip, gzip"):
+            response = client.post(path, content=gzip.compress(body), headers={**json_type, "content-encoding": coding})
+            payload = _assert_error(response, 415, "unsupported_media_type", "body")
+            assert payload["message"].startswith("body: ") and repr(coding) in payload["message"], payload
+
+
+def test_a_compressed_body_that_does_not_inflate_is_400_and_one_inflating_past_the_limit_413() -> None:
     import gzip
     import json
 
-    raw = json.dumps(FIG13).encode()
-    for path, body in (("/plan", raw), ("/plan/batch", json.dumps({"items": [FIG13]}).encode())):
-        for coding in ("gzip", "deflate", "br", " GZIP "):
-            response = client.post(
-                path,
-                content=gzip.compress(body),
-                headers={"content-type": "application/json", "content-encoding": coding},
-            )
-            payload = _assert_error(response, 415, "unsupported_media_type", "body")
-            assert payload["message"].startswith("body: ") and repr(coding.strip()) in payload["message"], payload
-        plain = client.post(
-            path, content=body, headers={"content-type": "application/json", "content-encoding": "identity"}
-        )
-        assert plain.status_code == 200, plain.text
+    body = json.dumps(FIG13).encode()
+    json_type = {"content-type": "application/json"}
+    with started(max_body_bytes=4096) as client:
+        for content in (gzip.compress(body)[:-6], b"not gzip at all", gzip.compress(body) + b"junk"):
+            response = client.post("/plan", content=content, headers={**json_type, "content-encoding": "gzip"})
+            payload = _assert_error(response, 400, "bad_request", "body")
+            assert "does not inflate" in payload["message"] and "'gzip'" in payload["message"], payload
+        # 64 KiB of JSON in a few hundred bytes: under the limit on the wire, over it inflated
+        bomb = gzip.compress(b'{"items": [' + b" " * 65536 + b"]}")
+        assert len(bomb) < 4096
+        response = client.post("/plan/batch", content=bomb, headers={**json_type, "content-encoding": "gzip"})
+        payload = _assert_error(response, 413, "limit_exceeded", "body")
+        assert "4096" in payload["message"] and "inflate" in payload["message"], payload
+        assert response.headers["connection"] == "close"
+        exact = gzip.compress(body + b" " * (4096 - len(body)))  # inflates to the limit exactly
+        response = client.post("/plan", content=exact, headers={**json_type, "content-encoding": "gzip"})
+        assert response.status_code == 200, response.text
+        assert client.get("/ready").status_code == 200
+
+
+def _without_times(answer: Any) -> Any:
+    """An answer without its solve times (which differ from one request to the next)."""
+    if isinstance(answer, dict):
+        return {k: _without_times(v) for k, v in answer.items() if k != "solve_time_ms"}
+    if isinstance(answer, list):
+        return [_without_times(v) for v in answer]
+    return answer
 
 
 def test_a_body_not_sent_as_json_is_415_naming_its_content_type(client: TestClient) -> None:

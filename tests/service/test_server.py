@@ -46,8 +46,8 @@ def test_python_m_service_serves_on_the_configured_port(running_service) -> None
 
 def test_a_large_batch_answer_is_sent_chunked_over_real_http(running_service) -> None:
     """A list answer larger than one piece (stream_piece_kb, by default 2 MiB) goes out with chunked
-    transfer encoding through uvicorn, whole and in order, gzip-encoded too when asked; to an
-    HTTP/1.0 client in one piece with its Content-Length."""
+    transfer encoding through uvicorn, whole and in order, gzip-encoded too when asked, and for a
+    gzip-compressed body too; to an HTTP/1.0 client in one piece with its Content-Length."""
     import gzip
     import http.client
     import math
@@ -95,6 +95,16 @@ def test_a_large_batch_answer_is_sent_chunked_over_real_http(running_service) ->
         assert [r["length"] for r in answers["gzip"]["results"]] == [
             r["length"] for r in answers["identity"]["results"]
         ]
+        # the body sent gzip-compressed (a fifth of its bytes): inflated by the service, the same answer
+        packed = gzip.compress(body)
+        assert len(packed) < len(body) / 3
+        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=60)
+        conn.request("POST", "/plan/batch", packed, {"Content-Type": "application/json", "Content-Encoding": "gzip"})
+        response = conn.getresponse()
+        assert response.status == 200
+        inflated = json.loads(response.read())
+        conn.close()
+        assert [r["length"] for r in inflated["results"]] == [r["length"] for r in answers["identity"]["results"]]
         # an HTTP/1.0 client (nginx's default proxy_http_version) cannot read chunks: one piece, with its length
         with socket.create_connection(("127.0.0.1", port), timeout=60) as sock:
             sock.sendall(
