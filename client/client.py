@@ -20,13 +20,15 @@ arrays (:mod:`smoothpath.client.results`), and every failure is one
   10 000 as the service's MAX_BATCH_ITEMS), or whose body would be larger than the server's body
   limit (``max_batch_bytes``, 4 MiB as the service's default max_body_bytes), into several requests,
   keeps the order, and reports progress to a callback ``progress(done, total)`` (or a bar on stderr
-  with ``progress=True``).
+  with ``progress=True``); with ``compress_batches=True`` it sends each body gzip-compressed (for a
+  slow uplink: a 10 000-item body is 3-4 times smaller, for about 30 ms of CPU).
 """
 
 from __future__ import annotations
 
 import asyncio
 import email.utils
+import gzip
 import numbers
 import random
 import sys
@@ -77,6 +79,12 @@ _GEOJSON = {"content-type": "application/json", "accept": "application/geo+json"
 #: /plan/batch answers of 64 KiB or more come gzipped when asked (service/compression.py): about
 #: 7 times fewer bytes for a list answer, which pays on links below about 100 MB/s.
 _BATCH = {"content-type": "application/json", "accept": "application/json", "accept-encoding": "gzip"}
+#: The same with the body gzip-compressed (``compress_batches=True``; the service inflates it,
+#: service/body_format.py): 3-4 times fewer bytes to upload, which pays on links below about 40 MB/s.
+_BATCH_GZIP = {**_BATCH, "content-encoding": "gzip"}
+#: zlib's level for a compressed batch body: 1, the fastest (level 6 saves a tenth more bytes for
+#: twice the CPU; docs/batch.md#compressed-requests).
+BATCH_GZIP_LEVEL = 1
 #: The /plan answer with its sample and guidance columns as raw float64 after a JSON head, or as
 #: base64 float64 (the service's service/binary_columns.py and service/base64_columns.py
 #: MEDIA_TYPE; a test keeps them equal): the same numbers to the bit, read in a fraction of the time
@@ -307,6 +315,7 @@ class _Policy:
         max_batch_items: int,
         columns: Columns = "binary",
         max_batch_bytes: int = MAX_BATCH_BYTES,
+        compress_batches: bool = False,
     ) -> None:
         if retries < 0 or backoff < 0 or max_backoff < 0:
             raise ValueError("retries, backoff and max_backoff must be >= 0")
@@ -326,6 +335,9 @@ class _Policy:
         self.max_backoff = max_backoff
         self.max_batch_items = max_batch_items
         self.max_batch_bytes = max_batch_bytes
+        #: Whether /plan/batch bodies go gzip-compressed, and the headers of a /plan/batch.
+        self.compress_batches = bool(compress_batches)
+        self.batch_headers = _BATCH_GZIP if compress_batches else _BATCH
         #: The headers of a /plan: raw or base64 float64 columns asked for, or plain JSON.
         self.plan_headers = _PLAN_HEADERS[columns]
         limits = httpx.Timeout(timeout)
@@ -374,10 +386,11 @@ class _Policy:
         """(index of the first item, item count, JSON body) of the /plan/batch requests of ``items``
         (at most max_batch_items, the first at index ``first``): one request, or, while its body is
         larger than max_batch_bytes, its halves, each written when it is sent.  A single item over
-        the limit is sent as it is (the service's 413 then says so)."""
+        the limit is sent as it is (the service's 413 then says so).  With compress_batches the body
+        is gzip-compressed (the limit is on the JSON, as the service's is on the inflated body)."""
         content = _dumps(self.batch_body(items, samples, frame))
         if len(content) <= self.max_batch_bytes or len(items) == 1:
-            yield first, len(items), content
+            yield first, len(items), gzip.compress(content, BATCH_GZIP_LEVEL) if self.compress_batches else content
             return
         half = len(items) // 2
         yield from self.batch_requests(first, items[:half], samples, frame)
@@ -443,9 +456,19 @@ class Client:
         fast_transport: bool = True,
         columns: Columns = "binary",
         max_batch_bytes: int = MAX_BATCH_BYTES,
+        compress_batches: bool = False,
     ) -> None:
         self._policy = _Policy(
-            base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, columns, max_batch_bytes
+            base_url,
+            api_key,
+            timeout,
+            retries,
+            backoff,
+            max_backoff,
+            max_batch_items,
+            columns,
+            max_batch_bytes,
+            compress_batches,
         )
         if transport is None and fast_transport and usable_for(self._policy.base_url):
             transport = HTTPClientTransport()  # plain http, no proxy: see smoothpath.client.transport
@@ -536,7 +559,7 @@ class Client:
         out: list[PlanResult | SmoothpathError] = []
         for first, chunk in _chunks(items, policy.max_batch_items):
             for start, _, content in policy.batch_requests(first, chunk, samples, frame):
-                answer = _decode(self._post("/plan/batch", content, _BATCH))
+                answer = _decode(self._post("/plan/batch", content, policy.batch_headers))
                 out.extend(_item(r, start) for r in answer["results"])
                 if report is not None:
                     report(len(out), len(items))
@@ -578,9 +601,19 @@ class AsyncClient:
         fast_transport: bool = True,
         columns: Columns = "binary",
         max_batch_bytes: int = MAX_BATCH_BYTES,
+        compress_batches: bool = False,
     ) -> None:
         self._policy = _Policy(
-            base_url, api_key, timeout, retries, backoff, max_backoff, max_batch_items, columns, max_batch_bytes
+            base_url,
+            api_key,
+            timeout,
+            retries,
+            backoff,
+            max_backoff,
+            max_batch_items,
+            columns,
+            max_batch_bytes,
+            compress_batches,
         )
         if transport is None and fast_transport and usable_for(self._policy.base_url):
             transport = AsyncHTTPClientTransport()  # as Client does, on asyncio streams
@@ -670,7 +703,7 @@ class AsyncClient:
                     if request is None:
                         return
                     start, count, content = request
-                    answer = _decode(await self._post("/plan/batch", content, _BATCH))
+                    answer = _decode(await self._post("/plan/batch", content, self._policy.batch_headers))
                 parts[start] = [_item(r, start) for r in answer["results"]]
                 done += count
                 if report is not None:

@@ -272,6 +272,50 @@ def test_plan_batch_keeps_every_request_under_the_body_limit(running_service, se
         assert [r.length for r in together] == [r.length for r in reference]
 
 
+def test_plan_batch_can_send_its_bodies_gzip_compressed(service):
+    """compress_batches=True: every /plan/batch body goes gzip-compressed (Content-Encoding: gzip,
+    its JSON within max_batch_bytes), the service inflates it, and the answers are the plain
+    client's, in order; the async client the same."""
+    import gzip
+
+    import orjson
+
+    rng = np.random.default_rng(6)
+    items = [
+        {"start": (float(x0), float(y0), float(h0)), "goal": (float(x1), float(y1), float(h1)), "limits": 1.0}
+        for x0, y0, h0, x1, y1, h1 in rng.uniform(-15, 15, (120, 6))
+    ]
+    with Client(service, api_key=KEY) as plain:
+        reference = plain.plan_batch(items, samples=True)
+    limit = 16 * 1024
+    sent: list = []
+    with Client(service, api_key=KEY, max_batch_bytes=limit, compress_batches=True) as sp:
+        post = sp._post
+
+        def recorded(path, body, headers):
+            sent.append((headers, body))
+            return post(path, body, headers)
+
+        sp._post = recorded  # type: ignore[method-assign]
+        packed = sp.plan_batch(items, samples=True)
+    assert len(sent) >= 2
+    inflated = [gzip.decompress(body) for _, body in sent]
+    assert all(headers["content-encoding"] == "gzip" for headers, _ in sent)
+    assert all(len(body) <= limit for body in inflated)
+    assert sum(map(len, (body for _, body in sent))) < sum(map(len, inflated)) / 2
+    assert sum(len(orjson.loads(body)["items"]) for body in inflated) == len(items)
+    assert [r.index for r in packed] == list(range(len(items)))
+    assert [r.length for r in packed] == [r.length for r in reference] and packed[9].segments == reference[9].segments
+    assert np.array_equal(packed[3].samples.x, reference[3].samples.x)
+
+    async def run():
+        async with AsyncClient(service, api_key=KEY, max_batch_bytes=limit, compress_batches=True) as a:
+            return await a.plan_batch(items, concurrency=2)
+
+    together = asyncio.run(run())
+    assert [r.length for r in together] == [r.length for r in reference]
+
+
 def test_results_and_errors_survive_pickle_and_copy(sp, service):
     """What a process pool sends between processes (and copy.copy, copy.deepcopy): every result type,
     with its columns in each representation, and the one exception type with all its attributes."""
