@@ -61,6 +61,11 @@ logger = logging.getLogger("smoothpath.service")
 
 _REQUEST_STATE_KEY = "smoothpath_request"
 _LOCATION_ROOTS = ("body", "query", "path", "header", "cookie")
+#: The tags of the request models' tagged unions (the GeoJSON ``type`` of an obstacle,
+#: service/obstacle_schemas.py and service/geo_schemas.py).  Pydantic puts the tag of the member
+#: it validated into an error's ``loc`` (``["body", "obstacles", 0, "Polygon", "coordinates"]``),
+#: a step that is no field of the request: it is left out of the answers' locations and paths.
+UNION_TAGS = frozenset({"Polygon", "MultiPolygon"})
 _HTTP_CODES = {
     400: "bad_request",
     404: "not_found",
@@ -185,12 +190,24 @@ def _ctx_value(value: Any) -> Any:
     return str(value) if echoed is None and value is not None else echoed
 
 
+def _loc(loc: Sequence[Any]) -> list[Any]:
+    """An error's location as the request names it: list indices as ints, other steps as strings,
+    without the tag steps of tagged unions (UNION_TAGS, after a list index)."""
+    out: list[Any] = []
+    for part in loc:
+        if isinstance(part, int):
+            out.append(part)
+        elif not (part in UNION_TAGS and out and isinstance(out[-1], int)):
+            out.append(str(part))
+    return out
+
+
 def _clean_errors(errors: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
     cleaned = []
     for error in errors:
         item: dict[str, Any] = {
             "type": str(error.get("type", "value_error")),
-            "loc": [part if isinstance(part, int) else str(part) for part in error.get("loc", ())],
+            "loc": _loc(error.get("loc", ())),
             "msg": str(error.get("msg", "")),
         }
         value = error.get("input")

@@ -192,8 +192,8 @@ def test_the_map_counts_in_the_centre_and_in_the_extent(client):
 @pytest.mark.parametrize(
     "position, field, words",
     [
-        ([8.535, 95.0], "obstacles.0.Polygon.coordinates.0.2", ("latitude", "89.5")),
-        ([181.0, 47.3], "obstacles.0.Polygon.coordinates.0.2", ("longitude", "[-180, 180]")),
+        ([8.535, 95.0], "obstacles.0.coordinates.0.2", ("latitude", "89.5")),
+        ([181.0, 47.3], "obstacles.0.coordinates.0.2", ("longitude", "[-180, 180]")),
     ],
 )
 def test_a_position_out_of_lon_lat_ranges_names_its_field(client, position, field, words):
@@ -202,7 +202,7 @@ def test_a_position_out_of_lon_lat_ranges_names_its_field(client, position, fiel
     e = _plan(client, {**MISSION, "obstacles": [bad]}, status=422)
     assert e["field"] == field and all(w in e["message"] for w in words)
     e = _plan(client, {**MISSION, "keep_in": {**bad}}, status=422)
-    assert e["field"] == field.replace("obstacles.0.Polygon", "keep_in")
+    assert e["field"] == field.replace("obstacles.0", "keep_in")
 
 
 def test_an_invalid_polygon_is_named_with_its_place_in_lon_lat(client):
@@ -304,7 +304,7 @@ def test_a_wgs84_batch_shares_its_map_and_answers_each_item_as_plan_does(client)
     bad = {"type": "Polygon", "coordinates": [[list(p) for p in ZONE["coordinates"][0]]]}
     bad["coordinates"][0][1] = [8.535, -91.0]
     r = client.post("/plan/batch", json={"frame": "wgs84", "items": items[:1], "obstacles": [ZONE, bad]})
-    assert r.status_code == 422 and r.json()["field"] == "obstacles.1.Polygon.coordinates.0.1"
+    assert r.status_code == 422 and r.json()["field"] == "obstacles.1.coordinates.0.1"
 
 
 def test_edges_straight_in_lon_lat_are_followed_to_the_tolerance_in_the_plane():

@@ -71,23 +71,38 @@ def test_a_route_through_via_points_among_obstacles_keeps_them(client):
         ),
         (
             {"type": "Polygon", "coordinates": [[[8, -2], [12, -2], [12, 2], [8, 2], [8, -3]]]},
-            "obstacles.0.Polygon.coordinates.0",
+            "obstacles.0.coordinates.0",
             ("not closed",),
         ),
         (
             {"type": "Polygon", "coordinates": [[[8, -2], [12, -2], [8, -2]]]},
-            "obstacles.0.Polygon.coordinates.0",
+            "obstacles.0.coordinates.0",
             ("at least 4",),
+        ),
+        (
+            {"type": "MultiPolygon", "coordinates": [[[[8, -2], [12, -2], [12, 2], [8, 2], [8, -2]]], [[[1, 1]]]]},
+            "obstacles.0.coordinates.1.0",
+            ("at least 4",),
+        ),
+        (
+            {"type": "Polygon", "coordinates": [[[8, -2], [12, -2], [12, "2"], [8, 2], [8, -2]]]},
+            "obstacles.0.coordinates.0.2.1",
+            ("valid number",),
         ),
         ({"type": "LineString", "coordinates": [[8, -2], [12, -2]]}, "obstacles.0", ("tag",)),
     ],
 )
 def test_a_bad_polygon_is_a_422_naming_it(client, obstacle, field, words):
+    """The field is the path in the request: the GeoJSON type that pydantic's tagged union puts
+    into its locations ("obstacles.0.Polygon.coordinates") is no step of it."""
     r = client.post("/plan", json=_body(obstacles=[obstacle]))
     assert r.status_code == 422
     e = r.json()
     assert e["code"] == "invalid_input" and e["field"] == field
     assert all(w in e["message"] for w in words), e["message"]
+    if "." in field:  # a schema error: its location and message name the same path
+        assert e["detail"][0]["loc"] == ["body", *(int(p) if p.isdigit() else p for p in field.split("."))]
+        assert e["message"].startswith(field + ": ")
 
 
 @pytest.mark.parametrize(
