@@ -18,6 +18,7 @@ from contextlib import asynccontextmanager
 from typing import Any
 
 from fastapi import FastAPI
+from fastapi_offline import FastAPIOffline
 from starlette.concurrency import run_in_threadpool
 
 from . import __version__, metrics
@@ -40,6 +41,8 @@ from .settings import Settings, WarmShape, unknown_variables
 __all__ = ["create_app"]
 
 logger = logging.getLogger("smoothpath.service")
+#: Where the scripts and styles of /docs and /redoc are served (fastapi-offline's files).
+DOCS_ASSETS = "/docs-assets"
 
 DESCRIPTION = (
     "Plans smooth, curvature-tunable paths for Dubins vehicles: curvature transitions of the form "
@@ -99,12 +102,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         for name, close in unknown_variables():
             hint = f"; did you mean {close}?" if close else ""
             logger.warning("ignoring %s: not a setting of the service (docs/operations.md#configuration)%s", name, hint)
-    app = FastAPI(
+    # FastAPIOffline: /docs (Swagger UI) and /redoc from the package's own copies of their scripts
+    # (served under DOCS_ASSETS), not from a CDN, so that they work where the service has no
+    # Internet access (a vehicle, a field site, a closed network), as the planner page does.
+    app = FastAPIOffline(
         title="smoothpath",
         version=__version__,
         description=DESCRIPTION,
         default_response_class=StrictJSONResponse,
         lifespan=_lifespan,
+        static_url=DOCS_ASSETS,
     )
     app.state.settings = settings
     app.state.cache = None
