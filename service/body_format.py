@@ -10,7 +10,7 @@ on the wire) and outside the fast paths and the application:
   would not parse such a body and would answer that it "should be a valid dictionary";
 * a body may be compressed, ``Content-Encoding: gzip`` (or ``x-gzip``) or ``deflate`` (zlib's
   format, RFC 9110 §8.4.1.2; a raw deflate stream is read too): a fleet controller on a slow link
-  sends a 10 000-item batch in a fifth of its bytes.  It is inflated here, with the same cap on
+  sends a 10 000-item batch in under a third of its bytes.  It is inflated here, with the same cap on
   the inflated size as on a plain body (``max_body_bytes``: 413 ``limit_exceeded`` past it, so a
   small "zip bomb" inflates no further than the cap), and the application sees a plain body with
   its Content-Length.  A body that does not inflate (truncated, not gzip) is a 400 ``bad_request``;
@@ -117,11 +117,14 @@ class BodyFormat:
                 value = value.strip().lower()
                 if value not in (b"", b"identity"):
                     coding = value if coding is None else coding + b", " + value
+        if not has_body:  # (a coding or type without a body is nothing to read)
+            await self.app(scope, receive, send)
+            return
         solver = scope.get("method") == "POST" and scope.get("path") in SOLVER_PATHS
         if coding is not None and (coding not in INFLATED_CODINGS or not solver):
             await _refuse(send, 415, "unsupported_media_type", _coding_message(coding))
             return
-        if solver and has_body and not is_json(media_type):
+        if solver and not is_json(media_type):
             await _refuse(send, 415, "unsupported_media_type", _media_type_message(media_type))
             return
         if coding is None:

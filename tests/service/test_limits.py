@@ -116,6 +116,9 @@ def test_a_gzip_or_deflate_body_is_inflated_and_answered_as_the_plain_one(client
         response = client.post(path, content=chunks(), headers={**json_type, "content-encoding": "gzip"})
         assert "content-length" not in {k.lower() for k in response.request.headers}
         assert _without_times(response.json()) == expected
+        # a coding named without a body is nothing to inflate: the body is missing, as without it
+        empty = client.post(path, content=b"", headers={**json_type, "content-encoding": "gzip"})
+        _assert_error(empty, 422, "invalid_input", "body")
         for coding in ("br", "zstd", "compress", "gzip, gzip"):
             response = client.post(path, content=gzip.compress(body), headers={**json_type, "content-encoding": coding})
             payload = _assert_error(response, 415, "unsupported_media_type", "body")
@@ -185,7 +188,9 @@ def test_a_body_not_sent_as_json_is_415_naming_its_content_type(client: TestClie
             assert response.status_code == 200, (media_type, response.text)
         missing = client.post(path, content=b"")
         _assert_error(missing, 422, "invalid_input", "body")
-    # a GET with a body, and a route without POST, are not judged by their Content-Type
+    # a GET without a body is not judged by its headers; a GET with a body, and a route without POST,
+    # are not judged by their Content-Type
+    assert client.get("/health", headers={"content-encoding": "br", "content-type": "text/plain"}).status_code == 200
     assert client.request("GET", "/health", content=b"x", headers={"content-type": "text/plain"}).status_code == 200
     _assert_error(
         client.post("/health", content=b"x", headers={"content-type": "text/plain"}), 405, "method_not_allowed"
