@@ -4,8 +4,10 @@ streams, answers read by httptools, for :class:`~smoothpath.client.AsyncClient`.
 The request's head, the framing rules, the kept connections and the one retry of a request on a
 kept connection the server had closed are those of :class:`~smoothpath.client.transport.HTTPClientTransport`
 (the answer is read by the same :class:`~smoothpath.client.transport._Reader`); only the waiting
-differs: the connection is an asyncio stream and each time-out an ``asyncio.timeout``.  A transport
-serves one event loop (its connections belong to the loop that opened them).
+differs: the connection is an asyncio stream and each time-out an ``asyncio.timeout``.  A connection
+belongs to the event loop that opened it: a kept connection of another loop (one ``asyncio.run``
+after another, each with its own loop, the first one closed) is dropped, not used, and a new one
+opened in the running loop.
 
 :meth:`AsyncHTTPClientTransport.exchange` is what AsyncClient posts through (bytes in, an
 :class:`~smoothpath.client.transport.Answer` out); :meth:`AsyncHTTPClientTransport.handle_async_request`
@@ -15,6 +17,7 @@ is httpx's asynchronous transport interface, for httpx.AsyncClient's own request
 from __future__ import annotations
 
 import asyncio
+import socket
 from typing import Any
 
 import httpx
@@ -38,13 +41,15 @@ __all__ = ["AsyncHTTPClientTransport"]
 class _AsyncConnection:
     """One TCP connection to (host, port), as an asyncio stream pair."""
 
-    __slots__ = ("answers", "reusable", "stream", "writer")
+    __slots__ = ("answers", "loop", "reusable", "stream", "writer")
 
     def __init__(self, stream: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
         self.stream = stream
         self.writer = writer
         self.reusable = True
         self.answers: _Reader | None = None
+        #: The event loop the connection belongs to.
+        self.loop = asyncio.get_running_loop()
 
     @classmethod
     async def open(cls, host: str, port: int, timeout: float | None) -> _AsyncConnection:
@@ -60,6 +65,26 @@ class _AsyncConnection:
     def close(self) -> None:
         self.reusable = False
         self.writer.close()
+
+    def discard(self) -> None:
+        """Close a connection of another event loop than the running one, from outside it: its
+        loop closes it if that loop still runs; a closed loop's connection is shut down (the server
+        sees it end), and its socket is closed when its transport is collected."""
+        self.reusable = False
+        transport = self.writer.transport
+        if not self.loop.is_closed():
+            self.loop.call_soon_threadsafe(transport.abort)
+            return
+        try:
+            transport.close()  # marks it closing; the closed loop cannot run the rest
+        except RuntimeError:
+            pass
+        sock = transport.get_extra_info("socket")
+        if sock is not None:
+            try:
+                sock.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
 
     async def send(self, head: bytes, body: bytes, timeout: float | None, reused: bool) -> None:
         try:
@@ -107,8 +132,12 @@ class AsyncHTTPClientTransport(httpx.AsyncBaseTransport):
 
     async def _take(self, host: str, port: int, connect_timeout: float | None) -> tuple[_AsyncConnection, bool]:
         idle = self._idle.get((host, port))
-        if idle:
-            return idle.pop(), True
+        loop = asyncio.get_running_loop()
+        while idle:
+            conn = idle.pop()
+            if conn.loop is loop:
+                return conn, True
+            conn.discard()  # kept by an earlier event loop
         return await _AsyncConnection.open(host, port, connect_timeout), False
 
     def _give_back(self, host: str, port: int, conn: _AsyncConnection) -> None:
@@ -120,8 +149,12 @@ class AsyncHTTPClientTransport(httpx.AsyncBaseTransport):
 
     async def aclose(self) -> None:
         idle, self._idle = self._idle, {}
+        loop = asyncio.get_running_loop()
         for conns in idle.values():
             for conn in conns:
+                if conn.loop is not loop:
+                    conn.discard()
+                    continue
                 conn.close()
                 try:
                     await conn.writer.wait_closed()

@@ -82,6 +82,27 @@ def test_a_connection_the_server_closed_is_replaced_and_the_request_sent_again()
     assert server.connections == 2 and len(server.requests) == 2
 
 
+def test_one_event_loop_after_another_each_on_its_own_connection():
+    """A transport used by one asyncio.run after another (each its own loop, the last one closed)
+    does not reuse the earlier loop's kept connection: it shuts it down (the server, which serves
+    one connection at a time, sees it end and accepts the next) and opens one in the running loop."""
+    from smoothpath.client.transport import request_head
+
+    server = Scripted([_ok(b'{"n": 1}'), _ok(b'{"n": 2}'), _ok(b'{"n": 3}')])
+    transport = AsyncHTTPClientTransport()
+    host, port = "127.0.0.1", int(server.url.rsplit(":", 1)[1])
+    head = request_head("POST", "/plan", f"{host}:{port}", {"content-type": "application/json"})
+
+    async def one() -> bytes:
+        answer = await transport.exchange(host, port, head, b"{}", (5, 5, 5))
+        return answer.content
+
+    assert [_run(one()) for _ in range(3)] == [b'{"n": 1}', b'{"n": 2}', b'{"n": 3}']
+    _run(transport.aclose())
+    server.stop()
+    assert server.connections == 3 and len(server.requests) == 3
+
+
 def test_errors_are_httpx_errors():
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
@@ -130,3 +151,19 @@ def test_async_client_over_both_transports_agrees(running_service):
 
     with running_service({"SMOOTHPATH_API_KEYS": KEY}) as service:
         _run(go(service.base))
+
+
+def test_an_async_client_serves_one_asyncio_run_after_another(running_service):
+    """A script (or a notebook) that calls asyncio.run for each step with one AsyncClient: every
+    step is answered (the client's kept connection of the step before belongs to a closed loop)."""
+    from test_client import FIG13  # noqa: PLC0415 - the contract tests' request
+
+    with running_service() as service:
+        client = AsyncClient(service.base)
+
+        async def step() -> tuple[float, dict]:
+            return (await client.plan(FIG13)).length, await client.health()
+
+        answers = [_run(step()) for _ in range(3)]
+        _run(client.aclose())
+    assert answers[0][1] == {"status": "ok"} and answers.count(answers[0]) == 3
