@@ -23,6 +23,7 @@ from typing import Any
 import httpx
 
 from .transport import (
+    _KEEPERS,
     MAX_IDLE,
     READ_SIZE,
     Answer,
@@ -129,6 +130,12 @@ class AsyncHTTPClientTransport(httpx.AsyncBaseTransport):
 
     def __init__(self) -> None:
         self._idle: dict[tuple[str, int], list[_AsyncConnection]] = {}
+        _KEEPERS.add(self)  # a forked child forgets the parent's connections
+
+    def forget_inherited(self) -> None:
+        """Drop the kept connections (in a forked child: the parent's, and of the parent's loop);
+        their sockets' copies in this process close when their transports are collected."""
+        self._idle = {}
 
     async def _take(self, host: str, port: int, connect_timeout: float | None) -> tuple[_AsyncConnection, bool]:
         idle = self._idle.get((host, port))

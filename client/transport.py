@@ -26,9 +26,11 @@ leaves to httpx's transport (:class:`~smoothpath.client.Client` picks that one f
 
 from __future__ import annotations
 
+import os
 import socket
 import struct
 import sys
+import weakref
 import zlib
 from collections import deque
 from collections.abc import Iterator, Mapping
@@ -351,12 +353,43 @@ def request_message(head: bytes, body: bytes, length: bool = True) -> bytes:
     return head + b"\r\n"
 
 
+#: Every transport of this process that keeps connections (this module's and the async one's), so
+#: that a forked child forgets the connections it inherited (:func:`_forget_after_fork`).
+_KEEPERS: weakref.WeakSet[Any] = weakref.WeakSet()
+
+
+def _forget_after_fork() -> None:
+    """In a forked child: drop every kept connection inherited from the parent.  The parent goes
+    on using them; a child sending on the same TCP connection would read the parent's answers
+    (or the other children's) as its own.  Closing the child's copy of a socket ends nothing for
+    the parent (the connection lives while a process holds it)."""
+    for keeper in list(_KEEPERS):
+        keeper.forget_inherited()
+
+
+if hasattr(os, "register_at_fork"):  # POSIX
+    os.register_at_fork(after_in_child=_forget_after_fork)
+
+
 class HTTPClientTransport(httpx.BaseTransport):
-    """HTTP/1.1 over plain TCP, answers read by httptools, kept connections (see the module docstring)."""
+    """HTTP/1.1 over plain TCP, answers read by httptools, kept connections (see the module docstring).
+
+    Fork-safe: a process forked while connections are kept (a process pool of the fork start
+    method) opens its own, rather than sharing the parent's TCP connections."""
 
     def __init__(self) -> None:
         # idle connections per (host, port): deques, whose append and pop are atomic (no lock to take)
         self._idle: dict[tuple[str, int], deque[_Connection]] = {}
+        _KEEPERS.add(self)
+
+    def forget_inherited(self) -> None:
+        """Drop the kept connections (in a forked child: they are the parent's); each socket's copy
+        in this process is closed, which leaves the connection to the parent."""
+        idle, self._idle = self._idle, {}
+        for conns in idle.values():
+            for conn in conns:
+                conn.reusable = False
+                conn.sock.close()
 
     def _take(self, host: str, port: int, connect_timeout: float | None) -> tuple[_Connection, bool]:
         """An idle connection to (host, port) and True, or a new one (connected) and False."""

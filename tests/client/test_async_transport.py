@@ -167,3 +167,29 @@ def test_an_async_client_serves_one_asyncio_run_after_another(running_service):
         answers = [_run(step()) for _ in range(3)]
         _run(client.aclose())
     assert answers[0][1] == {"status": "ok"} and answers.count(answers[0]) == 3
+
+
+def test_a_forked_child_forgets_the_kept_connections_of_its_parent():
+    """Both transports register for os.register_at_fork: in a child the connections kept by the
+    parent are gone (it would share their TCP streams), in the parent they stay."""
+    import collections
+    import os
+
+    from smoothpath.client.transport import HTTPClientTransport, request_head
+
+    server = Scripted([_ok(b'{"n": 1}')])
+    host, port = "127.0.0.1", int(server.url.rsplit(":", 1)[1])
+    head = request_head("POST", "/plan", f"{host}:{port}", {"content-type": "application/json"})
+    keeper = AsyncHTTPClientTransport()
+    assert _run(keeper.exchange(host, port, head, b"{}", (5, 5, 5))).content == b'{"n": 1}'
+    plain = HTTPClientTransport()
+    plain._idle[("example", 1)] = collections.deque()  # a pool of its own
+    assert keeper._idle[(host, port)]
+    pid = os.fork()
+    if pid == 0:  # the child: exit status 0 when both transports hold nothing
+        os._exit(0 if not keeper._idle and not plain._idle else 1)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+    assert keeper._idle[(host, port)]  # the parent keeps its connection
+    _run(keeper.aclose())
+    server.stop()

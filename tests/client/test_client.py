@@ -316,6 +316,43 @@ def test_plan_batch_can_send_its_bodies_gzip_compressed(service):
     assert [r.length for r in together] == [r.length for r in reference]
 
 
+_SHARED: dict = {}  # the client a forked child inherits (test_a_client_shared_across_fork_...)
+
+
+def _forked_plans(i: int) -> list[float]:
+    """In a forked child: plan to goals of its own with the parent's client; the last x of each."""
+    client = _SHARED["client"]
+    return [
+        client.plan(start=(0, 0, 0), goal=(5.0 + i + 0.1 * k, 3.0, 0.5), limits=1.0, sampling=3).samples.x[-1]
+        for k in range(15)
+    ]
+
+
+def test_a_client_shared_across_fork_answers_each_process_its_own_plans(service):
+    """A Client made before a fork (a process pool of the fork start method) with a connection
+    kept: each child gets the answers to its own requests (sharing the parent's TCP connection,
+    the children read one another's answers, or bytes that do not parse), and the parent's kept
+    connection still serves it afterwards."""
+    import multiprocessing
+
+    from smoothpath.client.transport import HTTPClientTransport
+
+    with Client(service, api_key=KEY) as sp:
+        first = sp.plan(FIG13).length
+        _SHARED["client"] = sp
+        assert isinstance(sp._direct, HTTPClientTransport) and sp._direct._idle  # a connection kept
+        (kept,) = [c for conns in sp._direct._idle.values() for c in conns]
+        try:
+            with multiprocessing.get_context("fork").Pool(4) as pool:
+                got = pool.map(_forked_plans, range(8))
+        finally:
+            _SHARED.clear()
+        for i, xs in enumerate(got):
+            assert xs == pytest.approx([5.0 + i + 0.1 * k for k in range(15)], abs=1e-9), i
+        assert sp.plan(FIG13).length == first
+        assert [c for conns in sp._direct._idle.values() for c in conns] == [kept]  # the same connection
+
+
 def test_results_and_errors_survive_pickle_and_copy(sp, service):
     """What a process pool sends between processes (and copy.copy, copy.deepcopy): every result type,
     with its columns in each representation, and the one exception type with all its attributes."""
