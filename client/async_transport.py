@@ -206,7 +206,7 @@ class AsyncHTTPClientTransport(httpx.AsyncBaseTransport):
         if url.scheme != "http":
             raise httpx.UnsupportedProtocol(f"AsyncHTTPClientTransport speaks plain http, not {url.scheme}")
         host, port = url.host, url.port or 80
-        authority = request.headers.get("host") or (host if port == 80 else f"{host}:{port}")
+        authority = request.headers.get("host") or url.netloc.decode("ascii")  # [::1]:8000 for IPv6
         head = request_head(request.method, url.raw_path.decode("ascii"), authority, list(request.headers.raw))
         body = await request.aread()
         method = request.method

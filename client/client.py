@@ -364,7 +364,7 @@ class _Policy:
         if wire is None:
             url = httpx.URL(self.base_url + path)
             port = url.port or 80
-            authority = url.host if url.port is None else f"{url.host}:{port}"
+            authority = url.netloc.decode("ascii")  # host[:port], an IPv6 address in brackets (RFC 9110 Host)
             head = request_head("POST", url.raw_path.decode("ascii"), authority, {**self.headers, **headers})
             wire = self._wire[key] = (url.host, port, head)
         return wire

@@ -394,3 +394,25 @@ def test_interim_answers_leave_nothing_of_theirs_in_the_answer(piece):
     assert answer.status_code == 200 and answer.reason_phrase == "OK" and answer.content == b'{"b": 2}'
     assert answer.headers.raw == [(b"Content-Type", b"application/json"), (b"Content-Length", b"8")]
     assert reader.keep_alive
+
+
+@pytest.mark.parametrize(
+    "base, host",
+    [
+        ("http://[::1]:8124", b"[::1]:8124"),  # an IPv6 literal in brackets (RFC 3986 authority)
+        ("http://bücher.example:81", b"xn--bcher-kva.example:81"),  # an IDNA name as its ASCII form
+        ("http://127.0.0.1:8000/prefix", b"127.0.0.1:8000"),
+        ("http://api.example", b"api.example"),  # the default port is not written
+    ],
+)
+def test_the_host_field_of_a_request_is_its_urls_authority(base, host):
+    """The Host field the client writes is the URL's authority as httpx writes it: a strict proxy
+    answers 400 to "Host: ::1:8124" or to a name that is not ASCII."""
+    from smoothpath.client import Client
+
+    with Client(base, retries=0) as client:
+        _, _, head = client._policy.wire("/plan", client._policy.plan_headers)
+        assert head.split(b"\r\n")[1] == b"Host: " + host, head
+        assert head.startswith(b"POST " + httpx.URL(base + "/plan").raw_path + b" HTTP/1.1\r\n")
+        request = httpx.Request("POST", base + "/plan", content=b"{}")
+        assert request.headers["host"].encode() == host  # httpx's own, for the requests through it
