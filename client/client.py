@@ -227,6 +227,12 @@ def _error(response: Reply) -> SmoothpathError:
             retry_after=retry_after,
         )
     text = response.text[:200] if response.content else response.reason_phrase
+    location = response.headers.get("location") if 300 <= response.status_code < 400 else None
+    if location is not None:  # a proxy's redirect (http -> https, another path): not followed
+        text = (
+            f"a redirect to {location}; the client does not follow redirects (a plan's body would go to "
+            "another URL unasked): give that URL's base as base_url"
+        )
     return SmoothpathError(
         f"http_{response.status_code}",
         f"the service answered {response.status_code}: {text}",
@@ -243,7 +249,7 @@ def _bad_response(response: Reply, message: str) -> SmoothpathError:
 
 
 def _decode(response: Reply) -> Any:
-    if response.status_code >= 400:
+    if response.status_code >= 300:  # the service answers 200 or an error; a 3xx is a proxy's redirect
         raise _error(response)
     try:
         return _loads(response.content)
@@ -260,7 +266,7 @@ def _content_type(response: Reply) -> str:
 def _decode_plan(response: Reply) -> Any:
     """A /plan answer as a dict: :func:`_decode`'s, or the head of a binary-columns answer with its
     columns as their bytes (:func:`smoothpath.client.results.binary_answer`)."""
-    if response.status_code < 400 and _content_type(response) == BINARY_MEDIA_TYPE:
+    if response.status_code < 300 and _content_type(response) == BINARY_MEDIA_TYPE:
         try:
             return binary_answer(response.content, _loads)
         except ValueError as exc:

@@ -416,3 +416,36 @@ def test_the_host_field_of_a_request_is_its_urls_authority(base, host):
         assert head.startswith(b"POST " + httpx.URL(base + "/plan").raw_path + b" HTTP/1.1\r\n")
         request = httpx.Request("POST", base + "/plan", content=b"{}")
         assert request.headers["host"].encode() == host  # httpx's own, for the requests through it
+
+
+def test_a_redirect_is_an_error_naming_where_it_points():
+    """A proxy's 3xx (http to https, say) is raised as http_<status> with its Location, for plan,
+    plan_batch and the GETs, sync and async: not followed, and not 'the answer is not JSON'."""
+    import asyncio
+
+    from smoothpath.client import AsyncClient
+
+    moved = b"HTTP/1.1 308 Permanent Redirect\r\nLocation: https://planner.example/plan\r\nContent-Length: 0\r\n\r\n"
+    server = Scripted([moved] * 6)
+    item = {"start": (0, 0, 0), "goal": (1, 1, 0), "limits": 1}
+
+    def check(caught: pytest.ExceptionInfo) -> None:
+        error = caught.value
+        assert (error.code, error.status) == ("http_308", 308)
+        assert "https://planner.example/plan" in error.message and "base_url" in error.message
+
+    with Client(server.url, retries=0) as client:
+        for call in (lambda: client.plan(item), lambda: client.plan_batch([item]), client.health):
+            with pytest.raises(SmoothpathError) as caught:
+                call()
+            check(caught)
+
+    async def go() -> None:
+        async with AsyncClient(server.url, retries=0) as client:
+            for call in (lambda: client.plan(item), lambda: client.plan_batch([item]), client.health):
+                with pytest.raises(SmoothpathError) as caught:
+                    await call()
+                check(caught)
+
+    asyncio.run(go())
+    server.stop()
