@@ -159,8 +159,8 @@ def _is_count(value: Any) -> bool:
 def plan_body(request: Mapping[str, Any] | None = None, **fields: Any) -> dict[str, Any]:
     """A /plan body from a dict and/or keyword arguments (``start``, ``goal``, ``limits``, ``waypoints``,
     ``frame``, ...). Poses may be tuples, lists or numpy arrays of numbers: (x, y, heading) in the
-    local frame, (lat, lon, course) with ``frame="wgs84"``; via points (x, y) or (lat, lon), their
-    list an (n, 2) array too; ``limits`` a number (the max curvature); ``sampling`` a count."""
+    local frame, (lat, lon, course) with ``frame="wgs84"``; via points (x, y) or (lat, lon), in a
+    list, any other iterable (a generator) or an (n, 2) array; ``limits`` a number (the max curvature); ``sampling`` a count."""
     body = dict(request) if request else {}
     if fields:
         body.update((k, v) for k, v in fields.items() if v is not None)
@@ -172,8 +172,8 @@ def plan_body(request: Mapping[str, Any] | None = None, **fields: Any) -> dict[s
     waypoints = body.get("waypoints")
     if waypoints is not None and (
         (isinstance(waypoints, np.ndarray) and waypoints.ndim == 2)
-        or (isinstance(waypoints, Sequence) and not isinstance(waypoints, (str, bytes)))
-    ):
+        or (isinstance(waypoints, Iterable) and not isinstance(waypoints, (str, bytes, Mapping, np.ndarray)))
+    ):  # a list, a tuple, a generator or any other iterable of via points
         body["waypoints"] = [_point(w, geo) for w in waypoints]
     limits: Any = body.get("limits")
     if _is_number(limits):

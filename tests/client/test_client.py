@@ -631,6 +631,8 @@ def test_request_bodies_from_numpy_values(sp):
     assert geo["start"] == {"lat": 47.0, "lon": 8.0, "course": 90.0} and geo["waypoints"] == [
         {"lat": 47.05, "lon": 8.01}
     ]
+    assert plan_body(waypoints=(p for p in [(7, 8), (9, 1)]))["waypoints"] == from_tuples["waypoints"]  # a generator
+    assert plan_body(waypoints=iter(np.array([[7.0, 8.0], [9.0, 1.0]])))["waypoints"] == from_tuples["waypoints"]
     assert plan_body(start=(1, 2))["start"] == (1, 2) and plan_body(start=(1, 2, 3, 4))["start"] == (1, 2, 3, 4)
     assert plan_body(waypoints=5)["waypoints"] == 5 and plan_body(start=(0, 0, "east"))["start"] == (0, 0, "east")
     numpy_plan = sp.plan(
