@@ -160,7 +160,8 @@ def plan_body(request: Mapping[str, Any] | None = None, **fields: Any) -> dict[s
     """A /plan body from a dict and/or keyword arguments (``start``, ``goal``, ``limits``, ``waypoints``,
     ``frame``, ...). Poses may be tuples, lists or numpy arrays of numbers: (x, y, heading) in the
     local frame, (lat, lon, course) with ``frame="wgs84"``; via points (x, y) or (lat, lon), in a
-    list, any other iterable (a generator) or an (n, 2) array; ``limits`` a number (the max curvature); ``sampling`` a count."""
+    list, any other iterable (a generator) or an (n, 2) array; ``limits`` a number (the max
+    curvature); ``sampling`` a count."""
     body = dict(request) if request else {}
     if fields:
         body.update((k, v) for k, v in fields.items() if v is not None)
