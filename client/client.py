@@ -264,15 +264,21 @@ def _content_type(response: Reply) -> str:
     return (value or "").partition(";")[0].strip().lower()
 
 
-def _decode_plan(response: Reply) -> Any:
-    """A /plan answer as a dict: :func:`_decode`'s, or the head of a binary-columns answer with its
-    columns as their bytes (:func:`smoothpath.client.results.binary_answer`)."""
+def _decode_plan(response: Reply) -> PlanResult:
+    """A /plan answer's PlanResult: from :func:`_decode`'s dict, or from the head and the tail of a
+    binary-columns answer (:func:`smoothpath.client.results.binary_answer`)."""
+    tail = None
     if response.status_code < 300 and _content_type(response) == BINARY_MEDIA_TYPE:
         try:
-            return binary_answer(response.content, _loads)
+            answer, tail = binary_answer(response.content, _loads)
         except ValueError as exc:
             raise _bad_response(response, f"the answer does not decode ({exc})") from None
-    return _decode(response)
+    else:
+        answer = _decode(response)
+    try:
+        return plan_result(answer, tail)
+    except (KeyError, AttributeError) as exc:  # a JSON answer that is not a plan's (no such member; not an object)
+        raise _bad_response(response, f"the answer is not a plan ({exc})") from None
 
 
 def _item(result: dict[str, Any], offset: int) -> PlanResult | SmoothpathError:
@@ -538,7 +544,7 @@ class Client:
     # -- the API
     def plan(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> PlanResult:
         """POST /plan: the plan of ``request`` (a dict) and/or ``fields`` (see :func:`plan_body`)."""
-        return plan_result(_decode_plan(self._post("/plan", plan_body(request, **fields), self._policy.plan_headers)))
+        return _decode_plan(self._post("/plan", plan_body(request, **fields), self._policy.plan_headers))
 
     def plan_geojson(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> dict[str, Any]:
         """POST /plan answered as GeoJSON (``Accept: application/geo+json``): the FeatureCollection."""
@@ -675,7 +681,7 @@ class AsyncClient:
 
     async def plan(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> PlanResult:
         answer = await self._post("/plan", plan_body(request, **fields), self._policy.plan_headers)
-        return plan_result(_decode_plan(answer))
+        return _decode_plan(answer)
 
     async def plan_geojson(self, request: Mapping[str, Any] | None = None, /, **fields: Any) -> dict[str, Any]:
         return _decode(await self._post("/plan", plan_body(request, **fields), _GEOJSON))

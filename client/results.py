@@ -3,13 +3,16 @@
 Every result keeps the answer it was read from as ``raw`` (fields the service adds later are
 there before this module knows them).  Sample columns, guidance columns and per-item lists of
 numbers are float64 numpy arrays (from lists of numbers; from the bytes of a binary-columns
-answer's tail, the ``float64le-tail`` column encoding the client asks /plan for, which
-:func:`binary_answer` puts in ``raw`` in place of each column's ``{"offset", "count"}``; or from
-base64 float64 strings, the ``base64-float64le`` encoding); the rest are Python scalars,
+answer's tail, the ``float64le-tail`` column encoding the client asks /plan for, where ``raw``
+is the answer's JSON head, each column an ``{"offset", "count"}`` into the tail that the result
+keeps beside it (:func:`binary_answer`); or from base64 float64 strings, the
+``base64-float64le`` encoding); the rest are Python scalars,
 tuples, dicts and frozen dataclasses (:class:`Segment`, :class:`Turn`, :class:`Checks`, ...).
 A :class:`PlanResult` builds its members on first access, and its sample and guidance columns
 (:class:`PlanSamples`, :class:`Guidance`) each on its own first access: a result read for its
-length or word converts nothing.
+length or word converts nothing, and a binary answer's columns are neither copied nor checked
+until they are read (a column the tail does not hold raises SmoothpathError ``bad_response``
+then).
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ from dataclasses import FrozenInstanceError, dataclass, field
 from typing import Any, TypeVar
 
 import numpy as np
+
+from .errors import SmoothpathError
 
 __all__ = [
     "Checks",
@@ -44,15 +49,11 @@ def _array(values: Any) -> np.ndarray:
 
 
 def _column_array(values: Any) -> np.ndarray:
-    """A column as a float64 array: from a list of numbers, from the bytes of little-endian float64
-    (a binary-columns answer, ``float64le-tail``), or from a base64 string of them
-    (``base64-float64le``)."""
-    if isinstance(values, bytes):
-        data = np.frombuffer(values, "<f8")
-        return data.copy() if _LITTLE else data.astype(float)  # writable, native byte order
+    """A column of a JSON answer as a float64 array: from a list of numbers, or from a base64 string
+    of little-endian float64 (``base64-float64le``); a binary answer's are :func:`_tail_column`'s."""
     if isinstance(values, str):
         data = np.frombuffer(binascii.a2b_base64(values), "<f8")
-        return data.copy() if _LITTLE else data.astype(float)
+        return data.copy() if _LITTLE else data.astype(float)  # writable, native byte order
     return np.asarray(values, dtype=float)
 
 
@@ -61,36 +62,44 @@ _LITTLE = sys.byteorder == "little"
 _GUIDANCE_COLUMNS = ("t", "turn_rate", "lateral_accel", "lateral_jerk")
 
 
-def binary_answer(content: bytes, loads: Any) -> dict[str, Any]:
-    """The /plan answer of a binary-columns body (``application/vnd.smoothpath.binary-columns``:
-    a one-line JSON head, a line feed, the columns' float64 little-endian values), as the head
-    (read by ``loads``) with each sample and guidance column's ``{"offset", "count"}`` replaced by
-    the column's ``8 * count`` bytes of the tail; ValueError when the body is not one."""
+def binary_answer(content: bytes, loads: Any) -> tuple[dict[str, Any], memoryview]:
+    """A binary-columns /plan answer (``application/vnd.smoothpath.binary-columns``: a one-line
+    JSON head, a line feed, the columns' float64 little-endian values) as its head (read by
+    ``loads``) and its tail (the bytes after the line feed, not copied), which the head's sample
+    and guidance columns (``{"offset", "count"}``: a byte offset into the tail and a count of
+    values) refer to: the arguments of :class:`PlanResult`.  ValueError when the body has no
+    JSON object for a head; the columns are checked when they are read (:func:`_tail_column`)."""
     end = content.find(b"\n")
     if end < 0:
         raise ValueError("no line feed after the head")
     head = loads(content[:end])
     if not isinstance(head, dict):
         raise ValueError("the head is not a JSON object")
-    tail = end + 1
-    for group, names in (("samples", None), ("guidance", _GUIDANCE_COLUMNS)):
-        columns = head.get(group)
-        if not isinstance(columns, dict):
-            continue
-        for name in columns.keys() if names is None else [n for n in names if n in columns]:
-            spot = columns[name]
-            try:
-                offset, count = spot["offset"], spot["count"]
-            except (TypeError, KeyError):
-                raise ValueError(f"{group}.{name} is not a column of the tail") from None
-            if type(offset) is not int or type(count) is not int or offset < 0 or count < 0:
-                raise ValueError(f"{group}.{name}: bad offset or count")
-            a = tail + offset
-            b = a + 8 * count
-            if b > len(content):
-                raise ValueError(f"{group}.{name} ends past the tail")
-            columns[name] = content[a:b]
-    return head
+    return head, memoryview(content)[end + 1 :]
+
+
+def _tail_spot(tail: memoryview | bytes, spot: Any, name: str) -> tuple[int, int]:
+    """(offset, count) of the column ``name`` of a binary answer, checked against its ``tail``."""
+    try:
+        offset, count = spot["offset"], spot["count"]
+    except (TypeError, KeyError):
+        raise _bad_column(name, "is not a column of the tail") from None
+    if type(offset) is not int or type(count) is not int or offset < 0 or count < 0:
+        raise _bad_column(name, "has a bad offset or count")
+    if offset + 8 * count > len(tail):
+        raise _bad_column(name, "ends past the tail")
+    return offset, count
+
+
+def _tail_column(tail: memoryview | bytes, spot: Any, name: str) -> np.ndarray:
+    """The column ``name`` of a binary answer as a float64 array of its own (writable, native order)."""
+    offset, count = _tail_spot(tail, spot, name)
+    data = np.frombuffer(tail, "<f8", count, offset)
+    return data.copy() if _LITTLE else data.astype(float)
+
+
+def _bad_column(name: str, why: str) -> SmoothpathError:
+    return SmoothpathError("bad_response", f"the answer does not decode: its column {name} {why}")
 
 
 @dataclass(frozen=True)
@@ -122,15 +131,17 @@ class _Columns:
     """Columns of equal length read from an answer's dict, each a float64 numpy array built on first
     access (a result whose columns are never read costs no conversion); frozen, like the dataclasses."""
 
-    __slots__ = ("_raw", "_arrays")
+    __slots__ = ("_arrays", "_raw", "_tail")
     _raw: dict[str, Any]
     _arrays: dict[str, np.ndarray]
+    _tail: memoryview | bytes | None
     _COLUMNS: tuple[str, ...] = ()
     _OPTIONAL: tuple[str, ...] = ()
 
-    def __init__(self, raw: dict[str, Any]) -> None:
+    def __init__(self, raw: dict[str, Any], tail: memoryview | bytes | None = None) -> None:
         object.__setattr__(self, "_raw", raw)
         object.__setattr__(self, "_arrays", {})
+        object.__setattr__(self, "_tail", tail)  # a binary answer's tail, which raw's columns refer to
 
     def _column(self, name: str) -> np.ndarray | None:
         arrays = self._arrays
@@ -141,7 +152,11 @@ class _Columns:
                 if name in self._OPTIONAL:
                     return None
                 raise KeyError(name)
-            value = arrays[name] = _column_array(values)
+            tail = self._tail
+            if tail is not None:  # a binary answer: every column is an {"offset", "count"} of the tail
+                value = arrays[name] = _tail_column(tail, values, name)
+            else:
+                value = arrays[name] = _column_array(values)
         return value
 
     def __setattr__(self, name: str, value: Any) -> None:
@@ -153,18 +168,25 @@ class _Columns:
     def __reduce__(self) -> tuple[Any, ...]:
         # pickle and copy rebuild it from its answer (the arrays are built again on first access):
         # the default would restore the slots by assignment, which a read-only object refuses
-        return (type(self), (self._raw,))
+        return (type(self), (self._raw, _pickled(self._tail)))
 
     def __len__(self) -> int:
-        values = self._raw[self._COLUMNS[0]]
-        if isinstance(values, bytes):  # float64: 8 bytes per value
-            return len(values) // 8
+        name = self._COLUMNS[0]
+        values = self._raw[name]
+        tail = self._tail
+        if tail is not None:
+            return _tail_spot(tail, values, name)[1]
         if isinstance(values, str):  # base64 of 8 bytes per value: 4 characters per 3 bytes, "=" padding
             return (len(values) // 4 * 3 - values.count("=", -2)) // 8
         return len(values)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({len(self)} rows: {', '.join(n for n in self._COLUMNS if n in self._raw)})"
+
+
+def _pickled(tail: memoryview | bytes | None) -> bytes | None:
+    """A tail as pickle takes it (a memoryview it does not)."""
+    return tail if tail is None or type(tail) is bytes else bytes(tail)
 
 
 _C = TypeVar("_C", bound=_Columns)
@@ -328,10 +350,6 @@ def _turns(items: list[dict[str, Any]]) -> tuple[Turn, ...]:
     return tuple(Turn(t["direction"], t["angle"], t["kind"], t["peak_curvature"]) for t in items)
 
 
-def _optional(cls: Any) -> Any:
-    return lambda value: None if value is None else cls(value)
-
-
 class PlanResult:
     """A /plan answer (or one item of a /plan/batch answer, with its ``index``), read-only.
 
@@ -341,11 +359,13 @@ class PlanResult:
     (:class:`PlanSamples` or None), ``guidance`` (:class:`Guidance` or None), ``checks``
     (:class:`Checks`), ``solve_time_ms``, ``units``, ``frame`` (:class:`Frame`, wgs84 only, else
     None) and ``index`` (batch items, else None): reading a plan's length costs no segment or
-    column conversion.  Two results are equal when their answers and indices are."""
+    column conversion.  ``tail``: the columns' bytes of a binary-columns answer, which ``raw`` (its
+    head) refers to (:func:`binary_answer`).  Two results are equal when their answers and indices are."""
 
-    __slots__ = ("_built", "raw")
+    __slots__ = ("_built", "_tail", "raw")
     raw: dict[str, Any]
     _built: dict[str, Any]
+    _tail: memoryview | bytes | None
     #: The answer's members every PlanResult needs.
     REQUIRED = frozenset({"word", "length", "dubins", "parameters", "segments", "turns", "checks", "units"})
     _BUILD: dict[str, tuple[str, Any]] = {
@@ -354,18 +374,26 @@ class PlanResult:
         "segments": ("segments", lambda v: _segments(v)),
         "turns": ("turns", _turns),
         "waypoint_s": ("waypoint_s", _array),
-        "samples": ("samples", _optional(PlanSamples)),
-        "guidance": ("guidance", _optional(Guidance)),
         "checks": ("checks", _checks),
         "units": ("units", dict),
         "frame": ("frame", lambda v: _frame(v)),
     }
 
-    def __init__(self, raw: dict[str, Any]) -> None:
+    def __init__(self, raw: dict[str, Any], tail: memoryview | bytes | None = None) -> None:
         if not raw.keys() >= self.REQUIRED:
             raise KeyError(f"not a /plan answer: no {', '.join(sorted(self.REQUIRED - raw.keys()))}")
         object.__setattr__(self, "raw", raw)
         object.__setattr__(self, "_built", {})
+        object.__setattr__(self, "_tail", tail)
+
+    def _group(self, name: str, cls: type[_C]) -> _C | None:
+        """The samples or guidance block (``name``) as ``cls`` over the same tail, or None."""
+        built = self._built
+        if name in built:
+            return built[name]
+        raw = self.raw.get(name)
+        value = built[name] = None if raw is None else cls(raw, self._tail)
+        return value
 
     def _member(self, name: str) -> Any:
         built = self._built
@@ -413,11 +441,11 @@ class PlanResult:
 
     @property
     def samples(self) -> PlanSamples | None:
-        return self._member("samples")
+        return self._group("samples", PlanSamples)
 
     @property
     def guidance(self) -> Guidance | None:
-        return self._member("guidance")
+        return self._group("guidance", Guidance)
 
     @property
     def checks(self) -> Checks:
@@ -440,11 +468,11 @@ class PlanResult:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, PlanResult):
             return NotImplemented
-        return self.raw == other.raw
+        return self.raw == other.raw and self._tail == other._tail
 
     def __reduce__(self) -> tuple[Any, ...]:
         # pickle and copy rebuild it from its answer, as _Columns does
-        return (type(self), (self.raw,))
+        return (type(self), (self.raw, _pickled(self._tail)))
 
     __hash__ = None  # type: ignore[assignment]  # equal by their answers, which are dicts
 
@@ -455,9 +483,9 @@ class PlanResult:
         return f"PlanResult(word={self.word!r}, length={self.length!r}{rows}{index})"
 
 
-def plan_result(a: dict[str, Any]) -> PlanResult:
-    """A PlanResult from a /plan answer (or a /plan/batch result)."""
-    return PlanResult(a)
+def plan_result(a: dict[str, Any], tail: memoryview | bytes | None = None) -> PlanResult:
+    """A PlanResult from a /plan answer (or a /plan/batch result); ``tail`` as :class:`PlanResult` takes it."""
+    return PlanResult(a, tail)
 
 
 def profile_result(a: dict[str, Any]) -> ProfileResult:

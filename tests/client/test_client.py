@@ -9,6 +9,7 @@ import math
 
 import httpx
 import numpy as np
+import orjson
 import pytest
 
 from smoothpath.client import (
@@ -92,7 +93,7 @@ def test_plan_reads_binary_columns_by_default_and_base64_or_json_when_asked(serv
     ):
         for body in (FIG13, GEO, {**FIG13, "waypoints": [(4.0, 7.0)], "sampling": {"step": 0.5}}):
             r, a, b = raw.plan(body), packed.plan(body), plain.plan(body)
-            assert isinstance(r.raw["samples"]["x"], bytes) and r.raw["column_encoding"] == "float64le-tail"
+            assert r.raw["column_encoding"] == "float64le-tail" and r.raw["samples"]["x"]["count"] == len(r.samples)
             assert isinstance(a.raw["samples"]["x"], str) and a.raw["column_encoding"] == "base64-float64le"
             assert isinstance(b.raw["samples"]["x"], list) and "column_encoding" not in b.raw
             assert len(r.samples) == len(a.samples) == len(b.samples) == len(b.raw["samples"]["x"])
@@ -116,24 +117,45 @@ def test_plan_reads_binary_columns_by_default_and_base64_or_json_when_asked(serv
             return await sp.plan(FIG13)
 
     one = asyncio.run(run())
-    assert isinstance(one.raw["samples"]["x"], bytes) and len(one.samples) == 200
+    assert one.raw["samples"]["x"] == {"offset": 1600, "count": 200} and len(one.samples) == 200
+    assert np.array_equal(one.samples.x, Client(service, api_key=KEY, columns="json").plan(FIG13).samples.x)
 
 
 def test_plan_takes_whichever_representation_the_server_answers(service):
     """A server that knows no binary columns answers base64 or JSON to the client's Accept: the results are
-    the same; a binary-columns answer that is not one is a bad_response error, not a wrong result."""
+    the same; a binary-columns answer that is not one is a bad_response error, not a wrong result: at once
+    when its head is not a plan's, when a column is read for a column its tail does not hold."""
     with Client(service, api_key=KEY, columns="json") as plain:
         reference = plain.plan(FIG13)
     with Client(service, api_key=KEY, columns="base64") as packed:
         b64 = packed._post("/plan", plan_body(FIG13), packed._policy.plan_headers)
+
+    def binary(spots: dict) -> bytes:
+        """The reference plan as a binary-columns body whose sample columns are all ``x``'s values,
+        each at its spot of ``spots`` (offset, count) or after the one before it."""
+        head, tail, at = dict(reference.raw), b"", 0
+        head["samples"] = {}
+        for name in reference.raw["samples"]:
+            spot = spots.get(name, {})
+            head["samples"][name] = (
+                {"offset": at, "count": len(reference.samples), **spot} if type(spot) is dict else spot
+            )
+            tail += reference.samples.x.astype("<f8").tobytes()
+            at = len(tail)
+        head["guidance"] = {k: v for k, v in reference.raw["guidance"].items() if type(v) is not list}
+        return orjson.dumps(head) + b"\n" + tail
+
+    media = b"application/vnd.smoothpath.binary-columns"
     answers = {
         "json": (b"application/json", httpx.Response(200, json=reference.raw).content),
         "base64": (b"application/vnd.smoothpath.base64+json", b64.content),
-        "no line feed": (b"application/vnd.smoothpath.binary-columns", b'{"word": "LSL"}'),
-        "past the tail": (
-            b"application/vnd.smoothpath.binary-columns",
-            b'{"word":"LSL","samples":{"s":{"offset":0,"count":3}}}\n' + bytes(16),
-        ),
+        "binary": (media, binary({})),
+        "no line feed": (media, b'{"word": "LSL"}'),
+        "a head not a plan's": (media, b'{"word":"LSL","samples":{"s":{"offset":0,"count":3}}}\n' + bytes(24)),
+        "past the tail": (media, binary({"s": {"offset": 7 * 8 * len(reference.samples) - 8}})),
+        "a negative offset": (media, binary({"y": {"offset": -8}})),
+        "a count not a number": (media, binary({"y": {"count": "200"}})),
+        "not a column": (media, binary({"y": [0, 200]})),
     }
     for name, (media, content) in answers.items():
         seen = []
@@ -147,10 +169,28 @@ def test_plan_takes_whichever_representation_the_server_answers(service):
                 got = scripted.plan(FIG13)
                 assert got.length == reference.length and np.array_equal(got.samples.y, reference.samples.y)
                 assert np.array_equal(got.guidance.lateral_jerk, reference.guidance.lateral_jerk)
-            else:
+            elif name == "binary":
+                got = scripted.plan(FIG13)
+                assert len(got.samples) == len(reference.samples) and got.segments == reference.segments
+                for column in ("s", "y", "curvature_accel"):
+                    assert np.array_equal(getattr(got.samples, column), reference.samples.x), column
+            elif name in ("no line feed", "a head not a plan's"):
                 with pytest.raises(SmoothpathError) as caught:
                     scripted.plan(FIG13)
                 assert caught.value.code == "bad_response", name
+            else:  # a plan's head: the plan, and an error for the column its tail does not hold
+                got = scripted.plan(FIG13)
+                assert got.length == reference.length and np.array_equal(got.samples.x, reference.samples.x)
+                bad = "s" if name == "past the tail" else "y"
+                for _ in range(2):  # a column that failed is not kept: read again, it fails again
+                    with pytest.raises(SmoothpathError) as caught:
+                        getattr(got.samples, bad)
+                    assert caught.value.code == "bad_response" and f"column {bad} " in caught.value.message, name
+                if bad == "s":  # the sample count is the first column's, checked as the column is
+                    with pytest.raises(SmoothpathError, match="column s "):
+                        len(got.samples)
+                else:
+                    assert len(got.samples) == len(reference.samples)
         assert seen[0].startswith("application/vnd.smoothpath.binary-columns, ")
 
 
