@@ -30,7 +30,7 @@ a round), and each ratio is the median of the rounds' ratios (``round_ratios`` l
 client's ratio, ``ratio``, is over ``raw_own`` (the server time of the request it sends);
 ``ratio_vs_json`` over ``raw`` (the plain JSON /plan's).  Run alone:
 ``python bench/client_overhead.py [--queries N] [--repeats R] [--rounds K]``; ``make bench`` runs
-it as its section 10.
+it as its section 10.  ``--steps`` times the client's steps inside the call instead (:func:`fig_steps`).
 """
 
 from __future__ import annotations
@@ -309,17 +309,131 @@ def describe(v: dict) -> str:
     return "\n".join(lines)
 
 
+STEPS = (
+    ("request", "the request's body and its JSON, the head"),
+    ("exchange", "the exchange: the send, the wait, httptools reading the answer"),
+    ("checks", "the Content-Encoding, retry and Content-Type checks"),
+    ("answer", "the answer: its JSON head, the columns left in place"),
+    ("result", "the typed result and its sample count"),
+)
+
+
+def fig_steps(poses, repeats: int = 10, warmup: int = 20) -> dict:
+    """``Client.plan``'s steps (STEPS) timed inside the call, each call interleaved with a raw
+    client's (its whole call: ``raw``), on a server process of its own; and each step but the
+    exchange in a tight loop over the last answer.  Medians in us.  The steps are the client's
+    own internals, called in the order ``Client.plan`` calls them, without its retry loop."""
+    import timeit
+
+    from smoothpath.client import Client
+    from smoothpath.client.client import _content_type, _dumps, _loads, plan_body
+    from smoothpath.client.results import PlanResult, binary_answer
+    from smoothpath.client.transport import decode_content
+
+    bodies = _bodies(poses)
+    raws = [orjson.dumps(b) for b in bodies]
+    log = Path(tempfile.mkstemp(prefix="smoothpath-client-steps-", suffix=".log")[1])
+    server = ServiceProcess(free_port(), 1, log)
+    clock = time.perf_counter_ns
+    times: dict[str, list[float]] = {name: [] for name, _ in STEPS}
+    times["raw"] = []
+    try:
+        server.wait_ready(60.0)
+        raw = RawHTTP(server.port, accept=client_accept())
+        client = Client(server.base, retries=0)
+        policy, transport, headers = client._policy, client._direct, client._policy.plan_headers
+        assert transport is not None, "the client's own transport serves a plain http:// URL"
+        last: list = []
+        media = client_accept().split(",")[0]  # the binary columns, which the client ranks first
+
+        def staged(i: int) -> None:
+            t0 = clock()
+            content = _dumps(plan_body(bodies[i]))
+            host, port, head = policy.wire("/plan", headers)
+            t1 = clock()
+            answer = transport.exchange(host, port, head, content, policy.timeouts)
+            t2 = clock()
+            answer = decode_content(answer)
+            assert policy.retryable(answer) is None and _content_type(answer) == media
+            t3 = clock()
+            top, tail = binary_answer(answer.content, _loads)
+            t4 = clock()
+            result = PlanResult(top, tail)
+            assert result.length > 0 and len(result.samples) == SAMPLES
+            t5 = clock()
+            for (name, _), a, b in zip(STEPS, (t0, t1, t2, t3, t4), (t1, t2, t3, t4, t5)):
+                times[name].append((b - a) / 1e3)
+            last[:] = [i, answer, top, tail]
+
+        def by_raw(i: int) -> None:
+            t0 = clock()
+            raw.post("/plan", raws[i])
+            times["raw"].append((clock() - t0) / 1e3)
+
+        for i in range(min(warmup, len(bodies))):
+            staged(i)
+            by_raw(i)
+        for values in times.values():
+            values.clear()
+        for r in range(repeats):
+            for i in range(len(bodies)):
+                for call in (staged, by_raw) if (r + i) % 2 else (by_raw, staged):
+                    call(i)
+        i, answer, top, tail = last
+
+        def tight(fn) -> float:
+            return timeit.timeit(fn, number=5000) / 5000 * 1e6
+
+        loop = {
+            "request": tight(lambda: (_dumps(plan_body(bodies[i])), policy.wire("/plan", headers))),
+            "checks": tight(lambda: (decode_content(answer), policy.retryable(answer), _content_type(answer))),
+            "answer": tight(lambda: binary_answer(answer.content, _loads)),
+            "result": tight(lambda: _length_and_count(PlanResult(top, tail))),
+        }
+        raw.close()
+        client.close()
+    finally:
+        server.stop()
+        log.unlink(missing_ok=True)
+    return {
+        "calls": len(times["raw"]),
+        "in_call_us": {name: statistics.median(v) for name, v in times.items()},
+        "tight_loop_us": loop,
+    }
+
+
+def _length_and_count(result) -> tuple[float, int]:
+    return result.length, len(result.samples)
+
+
+def describe_steps(v: dict) -> str:
+    lines = [f"Client.plan's steps, medians of {v['calls']} calls interleaved with a raw client's (us):"]
+    for name, label in STEPS:
+        tight = v["tight_loop_us"].get(name)
+        lines.append(
+            f"  {label}: {v['in_call_us'][name]:.1f}" + ("" if tight is None else f" (tight loop {tight:.1f})")
+        )
+    lines.append(f"  the raw client's whole call: {v['in_call_us']['raw']:.1f}")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--queries", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--rounds", type=int, default=ROUNDS)
     ap.add_argument("--seed", type=int, default=20240613)
+    ap.add_argument("--steps", action="store_true", help="time Client.plan's steps inside the call instead")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     xy = rng.uniform(-20, 20, (args.queries, 4))
     th = rng.uniform(-np.pi, np.pi, (args.queries, 2))
     poses = [((float(a[0]), float(a[1]), float(t[0])), (float(a[2]), float(a[3]), float(t[1]))) for a, t in zip(xy, th)]
+    if args.steps:
+        steps = fig_steps(poses, max(args.repeats, 10))
+        print(describe_steps(steps))
+        print(json.dumps(steps, indent=2))
+        return 0
     v = fig_client(poses, args.repeats, rounds=args.rounds)
     print(describe(v))
     print(json.dumps(v, indent=2))
