@@ -32,6 +32,7 @@ from .head import HeadAsGet
 from .limits import BodySizeLimit, SolverAdmission
 from .observability import RequestContext
 from .plan_schemas import PlanRequest
+from .query_params import QueryParams
 from .responses import StrictJSONResponse
 from .routes import batch, health, page, plan, profile
 from .routes import metrics as metrics_route
@@ -121,12 +122,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.route_slots = threading.BoundedSemaphore(settings.max_concurrent_routes)
     # Pure ASGI middlewares, the last added outermost: request id, access log and metrics; CORS;
     # the API key; solver admission; the body size limit; the body's media type and coding (service.body_format);
-    # the fast paths of POST /plan and /plan/batch;
+    # the solver routes' query parameters (service.query_params); the fast paths of POST /plan and /plan/batch;
     # HEAD answered as GET without the body.
     app.add_middleware(HeadAsGet)
     if settings.fast_path:
         app.add_middleware(PlanFastPath, route=plan.route(), model=PlanRequest)
         app.add_middleware(BatchFastPath, route=batch.route(), model=BatchRequest)
+    app.add_middleware(QueryParams, routes=[*plan.router.routes, *batch.router.routes, *profile.router.routes])
     app.add_middleware(BodyFormat, max_bytes=settings.max_body_bytes)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_middleware(SolverAdmission, max_in_flight=settings.max_in_flight, on_change=metrics.set_in_flight)

@@ -88,8 +88,8 @@ logger = logging.getLogger("smoothpath.service")
 _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
     invalid=(
         "The batch itself is invalid: `invalid_input` (not an object, `items` empty, `samples` not a boolean, "
-        f"an unknown field) or `limit_exceeded` (`items` longer than {MAX_BATCH_ITEMS}). Invalid items are "
-        "per-item errors instead."
+        "an unknown field, a query parameter: the route takes none) or `limit_exceeded` (`items` longer than "
+        f"{MAX_BATCH_ITEMS}). Invalid items are per-item errors instead."
     ),
     over_budget=False,  # a batch over its budget answers 200 with per-item limit_exceeded errors
 )

@@ -50,7 +50,8 @@ _SAMPLED = ("x", "y", "heading", "curvature", "curvature_rate", "curvature_accel
 _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
     invalid=(
         "`invalid_input`: the input is malformed or cannot be planned with (an invalid polygon, a start, goal "
-        "or via point inside an obstacle, outside keep_in or nearer than clearance); `limit_exceeded`: more "
+        "or via point inside an obstacle, outside keep_in or nearer than clearance; a query parameter other "
+        "than `format`, or `format` given twice); `limit_exceeded`: more "
         "samples than max_samples (SMOOTHPATH_MAX_SAMPLES, default 100000), more via points than "
         "max_waypoints (SMOOTHPATH_MAX_WAYPOINTS, default 50), more obstacles than max_obstacles "
         "(SMOOTHPATH_MAX_OBSTACLES, default 1000) or more positions than max_obstacle_vertices "

@@ -32,7 +32,8 @@ _FAMILY = ("x", "y", "heading", "angle")
 
 _ERRORS: dict[int | str, dict[str, Any]] = documented_errors(
     invalid=(
-        "`invalid_input`: the input is malformed or cannot be planned with; `limit_exceeded`: more samples "
+        "`invalid_input`: the input is malformed or cannot be planned with (a query parameter: the route "
+        "takes none); `limit_exceeded`: more samples "
         "than max_samples (SMOOTHPATH_MAX_SAMPLES, default 100000) or `family.count` over 1000. `message` "
         "and `field` name the field, e.g. `limits.max_curvature: ...`."
     ),
