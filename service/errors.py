@@ -202,13 +202,21 @@ def _loc(loc: Sequence[Any]) -> list[Any]:
     return out
 
 
+#: pydantic's error types for a value that is not an object where one is expected, whose messages speak
+#: of Python ("a valid dictionary or instance of Pose", "or object to extract fields from"): said in
+#: JSON's terms instead (the type, and the schema's name in ``ctx.class_name``, stay).
+_NOT_AN_OBJECT = frozenset({"model_type", "model_attributes_type", "dict_type"})
+NOT_AN_OBJECT_MSG = "Input should be a JSON object"
+
+
 def _clean_errors(errors: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
     cleaned = []
     for error in errors:
+        kind = str(error.get("type", "value_error"))
         item: dict[str, Any] = {
-            "type": str(error.get("type", "value_error")),
+            "type": kind,
             "loc": _loc(error.get("loc", ())),
-            "msg": str(error.get("msg", "")),
+            "msg": NOT_AN_OBJECT_MSG if kind in _NOT_AN_OBJECT else str(error.get("msg", "")),
         }
         value = error.get("input")
         echoed = _json_scalar(value)

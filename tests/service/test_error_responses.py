@@ -110,6 +110,33 @@ def test_the_message_of_a_bad_bound_is_the_documented_one(client: TestClient) ->
     assert response.json()["message"] == "limits.max_curvature: Input should be greater than 0"
 
 
+def test_a_value_that_should_be_an_object_is_said_so_in_json_terms(client: TestClient) -> None:
+    """pydantic's "a valid dictionary or instance of Pose" (or "object to extract fields from") is
+    "a JSON object", wherever the object is expected: the body, a member, a batch item (local, wgs84)."""
+    pose = {"x": 0.0, "y": 0.0, "heading": 0.0}
+    plan = {"start": pose, "goal": {**pose, "x": 5.0}, "limits": UNIT}
+    cases = [
+        ("/plan", 5, "body"),
+        ("/plan", [plan], "body"),
+        ("/plan", {**plan, "start": 5}, "start"),
+        ("/plan", {**plan, "obstacles": ["box"]}, "obstacles.0"),
+        ("/plan", {"frame": "wgs84", "start": [47.0, 8.0, 0.0]}, "start"),
+        ("/profile", {"limits": 5}, "limits"),
+        ("/plan/batch", 5, "body"),
+    ]
+    for path, body, field in cases:
+        payload = client.post(path, json=body).json()
+        assert payload["field"] == field and payload["message"].startswith(f"{field}: Input should be a JSON object")
+        assert payload["detail"][0]["msg"] == "Input should be a JSON object", payload
+        assert "instance of" not in str(payload) and "dictionary" not in str(payload), payload
+    for frame in ("local", "wgs84"):
+        results = client.post("/plan/batch", json={"frame": frame, "items": [5, {**plan, "limits": "1"}]}).json()
+        first, second = results["results"]
+        assert first["message"] == "body: Input should be a JSON object" and first["field"] == "body", first
+        if frame == "local":
+            assert second["message"] == "limits: Input should be a JSON object", second
+
+
 def test_several_errors_are_all_named(client: TestClient) -> None:
     response = client.post("/profile", json={"limits": {"max_curvature": -1}, "kind": "spiral", "extra": 1})
     assert response.status_code == 422
