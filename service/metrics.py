@@ -13,7 +13,7 @@ smoothpath_pose_table_cache_maxsize         gauge      pose tables one worker ho
 smoothpath_solver_requests_in_flight        gauge      solver requests admitted (summed over workers)
 ==========================================  =========  ==========================================
 
-``route`` is the route template (``/plan``, ``/web`` for the page's files), or
+``route`` is the route template (``/plan``; ``/web`` for the page's files, ``/docs-assets``), or
 ``unmatched`` for a path no route serves, so that random paths cannot grow the
 number of series.
 

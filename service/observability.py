@@ -87,9 +87,18 @@ def log_config(level: str, fmt: str = "json") -> dict[str, Any]:
 
 
 def _route_label(scope: dict) -> str:
+    """The route template of the request (``/plan``), its mount (``/web``, ``/docs-assets``: a mounted
+    app's files, whose match sets the endpoint and extends ``root_path`` by the mount's path), or
+    ``unmatched``."""
     route = scope.get("route")
     path = getattr(route, "path", None)
-    return path if isinstance(path, str) and path else "unmatched"
+    if isinstance(path, str) and path:
+        return path
+    if "endpoint" in scope:  # a Mount matched: root_path is the app's own (app_root_path) and the mount's
+        mount = str(scope.get("root_path", ""))[len(str(scope.get("app_root_path", ""))) :]
+        if mount:
+            return mount
+    return "unmatched"
 
 
 class RequestContext:

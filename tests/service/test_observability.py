@@ -256,6 +256,9 @@ def test_metrics_count_requests_latency_solve_time_and_the_cache(client: TestCli
         assert client.post("/plan", json=FIG13).status_code == 200
     assert client.post("/plan", json={"limits": {}}).status_code == 422
     assert client.get("/no/such/path").status_code == 404
+    assert client.get("/web/planner.js").status_code == 200  # the page's files, by their mount
+    assert client.get("/web/no-such-file.js").status_code == 404
+    assert client.get("/docs-assets/swagger-ui.css").status_code == 200
     response = client.get("/metrics")
     assert response.status_code == 200
     assert response.headers["content-type"].startswith("text/plain; version=0.0.4")
@@ -267,6 +270,9 @@ def test_metrics_count_requests_latency_solve_time_and_the_cache(client: TestCli
     assert delta("smoothpath_requests_total", route="/plan", method="POST", status="200") == 3
     assert delta("smoothpath_requests_total", route="/plan", method="POST", status="422") == 1
     assert delta("smoothpath_requests_total", route="unmatched", method="GET", status="404") == 1
+    assert delta("smoothpath_requests_total", route="/web", method="GET", status="200") == 1
+    assert delta("smoothpath_requests_total", route="/web", method="GET", status="404") == 1
+    assert delta("smoothpath_requests_total", route="/docs-assets", method="GET", status="200") == 1
     assert delta("smoothpath_request_duration_seconds_count", route="/plan", method="POST", status="200") == 3
     assert (
         delta("smoothpath_request_duration_seconds_bucket", route="/plan", method="POST", status="200", le="+Inf") == 3
@@ -276,7 +282,7 @@ def test_metrics_count_requests_latency_solve_time_and_the_cache(client: TestCli
     assert _sample(after, "smoothpath_pose_table_cache_size") >= 1
     assert _sample(after, "smoothpath_pose_table_cache_maxsize") == Settings().pose_table_cache_size
     assert "smoothpath_solver_requests_in_flight" in after
-    assert "/no/such/path" not in after  # unknown paths do not become series
+    assert "/no/such/path" not in after and "planner.js" not in after  # paths do not become series
 
 
 def test_metrics_is_in_the_openapi_document_as_text() -> None:
