@@ -102,7 +102,11 @@ class QueryParams:
         if declared is None:  # not one of this app's routes (a 404 follows)
             await self.app(scope, receive, send)
             return
-        pairs = parse_qsl(scope["query_string"].decode("latin-1"), keep_blank_values=True)
+        pairs = [  # as Starlette reads them; a pair without a name (``?=x``, ``?&``) names nothing
+            (name, value)
+            for name, value in parse_qsl(scope["query_string"].decode("latin-1"), keep_blank_values=True)
+            if name
+        ]
         counts = Counter(name for name, _ in pairs)
         for name, value in pairs:
             if name not in declared or counts[name] > 1:

@@ -152,6 +152,8 @@ def test_plan_takes_whichever_representation_the_server_answers(service):
         "binary": (media, binary({})),
         "no line feed": (media, b'{"word": "LSL"}'),
         "a head not a plan's": (media, b'{"word":"LSL","samples":{"s":{"offset":0,"count":3}}}\n' + bytes(24)),
+        "a JSON answer not a plan's": (b"application/json", b'{"word": "LSL", "length": 1.0}'),
+        "a JSON array": (b"application/json", b"[1, 2]"),
         "past the tail": (media, binary({"s": {"offset": 7 * 8 * len(reference.samples) - 8}})),
         "a negative offset": (media, binary({"y": {"offset": -8}})),
         "a count not a number": (media, binary({"y": {"count": "200"}})),
@@ -174,7 +176,7 @@ def test_plan_takes_whichever_representation_the_server_answers(service):
                 assert len(got.samples) == len(reference.samples) and got.segments == reference.segments
                 for column in ("s", "y", "curvature_accel"):
                     assert np.array_equal(getattr(got.samples, column), reference.samples.x), column
-            elif name in ("no line feed", "a head not a plan's"):
+            elif name in ("no line feed", "a head not a plan's", "a JSON answer not a plan's", "a JSON array"):
                 with pytest.raises(SmoothpathError) as caught:
                     scripted.plan(FIG13)
                 assert caught.value.code == "bad_response", name

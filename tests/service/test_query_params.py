@@ -73,7 +73,8 @@ def test_declared_parameters_other_methods_and_other_routes_are_as_before(client
     geo = client.post("/plan?format=geojson", json=PLAN)
     assert geo.status_code == 200 and geo.json()["type"] == "FeatureCollection"
     for path, body in BODIES.items():
-        assert client.post(f"{path}?", json=body).status_code == 200, path  # an empty query string
+        for query in ("", "&", "=x", "&&=1"):  # an empty query string; pairs without a name name nothing
+            assert client.post(f"{path}?{query}", json=body).status_code == 200, (path, query)
     bad_value = client.post("/plan?format=png", json=PLAN)  # a declared parameter: FastAPI's own check
     assert bad_value.status_code == 422 and bad_value.json()["detail"][0]["type"] == "literal_error"
     assert client.get("/plan?x=1").status_code == 405  # another method: not this check's
