@@ -28,12 +28,13 @@ from __future__ import annotations
 
 import copy
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
-from ..shapes.quadrature import GRADED_LEVELS, NODES_PER_PANEL, gauss_legendre, heading_nodes, panel_edges
+from ..shapes.quadrature import GRADED_LEVELS, NODES_PER_PANEL, gauss_legendre, panel_edges, shared_heading_nodes
 from ..shapes.ramp_tuning import RampTuning
 from ..shapes.shape import TanhTanShape
 from ..shapes.tuning import Tuning
@@ -82,7 +83,7 @@ class _Quintic:
         self.n = f.size - 1
         self.coef = _quintic_coeffs(f[:-1], f[1:], d[:-1] * step, d[1:] * step, s[:-1] * step**2, s[1:] * step**2)
         self.coef.setflags(write=False)
-        self._rows = [tuple(map(float, r)) for r in self.coef]
+        self._rows = list(map(tuple, self.coef.tolist()))  # Python floats, for the scalar evaluation
         # one contiguous array per coefficient: gathering six 1-D arrays is about twice as
         # fast as gathering rows of coef and reading strided columns
         self._cols = tuple(np.ascontiguousarray(self.coef[:, k]) for k in range(6))
@@ -150,8 +151,8 @@ class HeadingTable:
         cheb = np.cos(np.pi * (k + 0.5) / (H_DEGREE + 1))  # Chebyshev points
         a, b = edges[:-1, None], edges[1:, None]
         pts = a + (b - a) * 0.5 * (cheb + 1.0)  # (P, D+1)
-        _, w, _ = heading_nodes(shape, edges)
-        panel_int = (w * shape.h(heading_nodes(shape, edges)[0])).reshape(len(edges) - 1, -1).sum(1)
+        nodes, w, _ = shared_heading_nodes(shape)  # on the same edges, panel_edges()
+        panel_int = (w * shape.h(nodes)).reshape(len(edges) - 1, -1).sum(1)
         start = np.concatenate([[0.0], np.cumsum(panel_int)[:-1]])
         sub = a[:, :, None] + (pts - a)[:, :, None] * x[None, None, :]
         vals = start[:, None] + (pts - a) * (shape.h(sub) * wx).sum(axis=2)
@@ -226,6 +227,19 @@ class HeadingTable:
         return c[..., 0] + x * b1 - b2
 
 
+#: The heading tables of the shapes some pose table holds (c -> table): each depends on the shape
+#: alone, so the tables of tunings that differ only in their bounds share it; kept while a table holds it.
+_HEADING_TABLES: weakref.WeakValueDictionary[float, HeadingTable] = weakref.WeakValueDictionary()
+
+
+def heading_table(shape: TanhTanShape) -> HeadingTable:
+    """The :class:`HeadingTable` of ``shape``: built once and shared while any pose table holds it."""
+    table = _HEADING_TABLES.get(shape.c)
+    if table is None:
+        table = _HEADING_TABLES.setdefault(shape.c, HeadingTable(shape))
+    return table
+
+
 @dataclass(frozen=True)
 class TurnGeometry:
     """One left turn in the normalised frame (k_max = 1).
@@ -268,7 +282,7 @@ class PoseTable:
         self.q = tuning.q_hat
         self.L1 = tuning.length_hat(1.0)
         shape = tuning.shape
-        self._v, self._w, H = heading_nodes(shape)
+        self._v, self._w, H = shared_heading_nodes(shape)
         self._Hc = H - 0.5
         self.beta_max = min(BETA_MAX, self.L1) if self.L1 > 0 else 0.0
         n = max(4, int(math.ceil(max(self.beta_max, BETA_STEP) / BETA_STEP)))
@@ -279,7 +293,7 @@ class PoseTable:
         self._S = _Quintic(step, S, dS, d2S)
         c1, _, _, s1, _, _ = self._direct(np.array([self.L1]))
         self.C1, self.S1 = float(c1[0]), float(s1[0])
-        self.heading = HeadingTable(shape)
+        self.heading = heading_table(shape)
         # The direct reversal +1 -> -1 (Eq. 10) over L2 = L(2): its end displacement
         # (its heading change is 0) and the heading change over its first half.
         self.L2 = tuning.length_hat(2.0)

@@ -100,6 +100,13 @@ def _cached_nodes(
     return out
 
 
+def shared_heading_nodes(shape: TanhTanShape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`heading_nodes` of ``shape`` on the default panels (``panel_edges()``), computed once
+    per shape and shared (read-only arrays): the pose table and the heading table of every tuning
+    with this shape read them."""
+    return _cached_nodes(shape, UNIFORM_PANELS)
+
+
 def _panels_for(k0: float, k1: float, L: float, least: int = UNIFORM_PANELS) -> int:
     """Uniform panel count keeping the heading change per panel below ~0.3 rad (at least ``least``)."""
     turn = (abs(k0) + abs(k1)) * L

@@ -97,11 +97,13 @@ class TanhTanShape:
     max_dh : float
         max over v of |dh/dv| = (pi/2) m(c).
     max_d2h : float
-        max over v of |d2h/dv2| = (pi^2/2) gamma(c).
+        max over v of |d2h/dv2| = (pi^2/2) gamma(c), computed on first use: the search for the
+        shortest transition's c (core.shapes.tuning) builds a shape per candidate c and, without
+        an acceleration bound, reads only max_dh.
     """
 
     family = "tanh_tan"
-    __slots__ = ("c", "max_dh", "max_d2h")
+    __slots__ = ("_max_d2h", "c", "max_dh")
 
     def __init__(self, c: float) -> None:
         c = float(c)
@@ -109,7 +111,14 @@ class TanhTanShape:
             raise ValueError(f"c must lie in [{C_MIN}, {C_MAX}], got {c}")
         self.c = c
         self.max_dh = 0.5 * math.pi * slope_factor(c)
-        self.max_d2h = 0.5 * math.pi**2 * bend_factor(c)
+        self._max_d2h: float | None = None
+
+    @property
+    def max_d2h(self) -> float:
+        value = self._max_d2h
+        if value is None:
+            value = self._max_d2h = 0.5 * math.pi**2 * bend_factor(self.c)
+        return value
 
     def __repr__(self) -> str:
         return f"TanhTanShape(c={self.c!r})"

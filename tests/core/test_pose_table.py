@@ -16,7 +16,7 @@ from smoothpath.core.geometry.path import Path
 from smoothpath.core.geometry.pose_table import BETA_MAX, HeadingTable, PoseTable
 from smoothpath.core.geometry.table_cache import PoseTableCache
 from smoothpath.core.geometry.turn import turn_pieces
-from smoothpath.core.shapes.shape import TanhTanShape
+from smoothpath.core.shapes.shape import TanhTanShape, bend_factor
 from smoothpath.core.shapes.tuning import Limits, tune
 
 SEED = 7
@@ -139,6 +139,33 @@ def test_heading_table_ends_are_zero_and_half(c):
     H = HeadingTable(TanhTanShape(c))
     assert abs(float(H(0.0))) <= H_TOL
     assert abs(float(H(1.0)) - 0.5) <= H_TOL
+
+
+def test_tables_of_one_shape_share_its_heading_table_while_one_holds_it():
+    """The heading table depends on the shape alone: tunings that differ only in their bounds share
+    it (the same values as one built alone, bit for bit), and it goes when no table holds it."""
+    import gc
+
+    from smoothpath.core.geometry import pose_table
+
+    c = 0.61803
+    a = PoseTable(tune(Limits(1.0, 0.4), c))
+    b = PoseTable(tune(Limits(1.0, 0.9, 2.5), c))
+    assert a.heading is b.heading and a.key != b.key
+    alone = HeadingTable(TanhTanShape(c))
+    v = np.random.default_rng(SEED).uniform(0.0, 1.0, 1000)
+    assert np.array_equal(alone(v), a.heading(v)) and np.array_equal(alone.coef, a.heading.coef)
+    other = PoseTable(tune(Limits(1.0, 0.4), 0.7))
+    assert other.heading is not a.heading and other.heading.shape.c == 0.7
+    del a, b
+    gc.collect()
+    assert c not in pose_table._HEADING_TABLES and 0.7 in pose_table._HEADING_TABLES
+
+
+def test_a_shapes_curvature_acceleration_factor_is_computed_when_first_read():
+    shape = TanhTanShape(0.9)
+    assert shape._max_d2h is None  # the c search of tune reads max_dh alone without an acceleration bound
+    assert shape.max_d2h == 0.5 * math.pi**2 * bend_factor(0.9) and shape._max_d2h == shape.max_d2h
 
 
 def test_cache_counts_hits_and_misses():
