@@ -162,6 +162,8 @@ def plan_body(request: Mapping[str, Any] | None = None, **fields: Any) -> dict[s
     local frame, (lat, lon, course) with ``frame="wgs84"``; via points (x, y) or (lat, lon), in a
     list, any other iterable (a generator) or an (n, 2) array; ``limits`` a number (the max
     curvature); ``sampling`` a count."""
+    if request is not None and not isinstance(request, Mapping):
+        raise TypeError(f"a /plan request is a mapping of its fields (a dict), not {type(request).__name__}")
     body = dict(request) if request else {}
     if fields:
         body.update((k, v) for k, v in fields.items() if v is not None)
@@ -412,7 +414,11 @@ class _Policy:
     def batch_body(self, items: Sequence[Any], samples: bool, frame: str | None) -> dict[str, Any]:
         geo = frame == "wgs84"
         body: dict[str, Any] = {
-            "items": [plan_body(i, frame=None) if not geo else _geo_item(i) for i in items],
+            # an item that is not a mapping goes as it is: the service answers it with a per-item
+            # error (its index, "body: Input should be a JSON object"), the other items as usual
+            "items": [
+                (_geo_item(i) if geo else plan_body(i, frame=None)) if isinstance(i, Mapping) else i for i in items
+            ],
             "samples": samples,
         }
         if frame is not None:

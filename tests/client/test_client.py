@@ -261,6 +261,22 @@ def test_plan_batch_splits_at_the_cap_and_keeps_the_order(service):
     assert abs(geo[2].samples.lat[-1] - 47.3712) < 1e-9
 
 
+def test_a_batch_item_that_is_not_a_mapping_is_its_own_error_and_a_plan_request_must_be_one(sp):
+    """Items read from a file can be anything: one that is not a mapping goes to the service as it
+    is and comes back as its per-item error, the others planned; Client.plan refuses a non-mapping."""
+    good = {"start": (0.0, 0.0, 0.0), "goal": (6.0, 2.0, 1.0), "limits": 1.0}
+    results = sp.plan_batch([good, 5, None, [1, 2], "item", good])
+    assert [type(r).__name__ for r in results] == ["PlanResult", *["SmoothpathError"] * 4, "PlanResult"]
+    for r in results[1:5]:
+        assert r.code == "invalid_input" and r.field == "body" and r.message == "body: Input should be a JSON object"
+    assert [r.index for r in results] == list(range(6)) and results[5].length == results[0].length
+    geo = sp.plan_batch([{k: v for k, v in GEO.items() if k != "frame"}, 7], frame="wgs84")
+    assert geo[0].frame.name == "wgs84" and geo[1].index == 1 and geo[1].field == "body"
+    for bad in (5, [good], "plan"):
+        with pytest.raises(TypeError, match="a /plan request is a mapping"):
+            sp.plan(bad)
+
+
 def test_the_client_knows_the_servers_default_body_limit():
     from smoothpath.client import MAX_BATCH_BYTES
     from smoothpath.service.settings import Settings
