@@ -162,7 +162,7 @@ def plan_body(request: Mapping[str, Any] | None = None, **fields: Any) -> dict[s
     local frame, (lat, lon, course) with ``frame="wgs84"``; via points (x, y) or (lat, lon), in a
     list, any other iterable (a generator) or an (n, 2) array; ``limits`` a number (the max
     curvature); ``sampling`` a count."""
-    if request is not None and not isinstance(request, Mapping):
+    if request is not None and type(request) is not dict and not isinstance(request, Mapping):
         raise TypeError(f"a /plan request is a mapping of its fields (a dict), not {type(request).__name__}")
     body = dict(request) if request else {}
     if fields:
