@@ -58,8 +58,6 @@ def _column_array(values: Any) -> np.ndarray:
 
 
 _LITTLE = sys.byteorder == "little"
-#: The guidance block's columns (its other members are numbers and the cost terms).
-_GUIDANCE_COLUMNS = ("t", "turn_rate", "lateral_accel", "lateral_jerk")
 
 
 def binary_answer(content: bytes, loads: Any) -> tuple[dict[str, Any], memoryview]:

@@ -16,7 +16,7 @@ names are read from the routes themselves (their FastAPI dependants, from the ro
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Any, get_args
 from urllib.parse import parse_qsl
 
@@ -29,30 +29,35 @@ from .limits import SOLVER_PATHS, send_error
 __all__ = ["QueryParams", "body_fields", "declared_query_params"]
 
 
-def declared_query_params(routes: Iterable[Any], paths: Iterable[str] = SOLVER_PATHS) -> dict[str, frozenset[str]]:
-    """path -> the query parameters (as sent: their aliases) of the API routes at ``paths``."""
+def _by_path(
+    routes: Iterable[Any], paths: Iterable[str], names_of: Callable[[APIRoute], Iterable[str]]
+) -> dict[str, frozenset[str]]:
+    """path -> the union of ``names_of(route)`` over the API routes at ``paths``."""
     wanted = set(paths)
     out: dict[str, set[str]] = {}
     for route in routes:
         if isinstance(route, APIRoute) and route.path in wanted:
-            out.setdefault(route.path, set()).update(p.alias for p in route.dependant.query_params)
+            out.setdefault(route.path, set()).update(names_of(route))
     return {path: frozenset(names) for path, names in out.items()}
+
+
+def declared_query_params(routes: Iterable[Any], paths: Iterable[str] = SOLVER_PATHS) -> dict[str, frozenset[str]]:
+    """path -> the query parameters (as sent: their aliases) of the API routes at ``paths``."""
+    return _by_path(routes, paths, lambda route: (p.alias for p in route.dependant.query_params))
 
 
 def body_fields(routes: Iterable[Any], paths: Iterable[str] = SOLVER_PATHS) -> dict[str, frozenset[str]]:
     """path -> the top-level fields of the request bodies the API routes at ``paths`` take (of every
     model a body may be: /plan's is a local or a wgs84 request), to name a field sent in the query."""
-    wanted = set(paths)
-    out: dict[str, set[str]] = {}
-    for route in routes:
-        if isinstance(route, APIRoute) and route.path in wanted:
-            names = out.setdefault(route.path, set())
-            for param in route.dependant.body_params:
-                info = param.field_info
-                kinds = [info.annotation, *(getattr(m, "json_schema_input_type", None) for m in info.metadata)]
-                for model in _models(kinds):
-                    names.update(f.alias or name for name, f in model.model_fields.items())
-    return {path: frozenset(names) for path, names in out.items()}
+    return _by_path(routes, paths, _body_field_names)
+
+
+def _body_field_names(route: APIRoute) -> Iterable[str]:
+    for param in route.dependant.body_params:
+        info = param.field_info
+        kinds = [info.annotation, *(getattr(m, "json_schema_input_type", None) for m in info.metadata)]
+        for model in _models(kinds):
+            yield from (f.alias or name for name, f in model.model_fields.items())
 
 
 def _models(kinds: Iterable[Any]) -> Iterable[type[BaseModel]]:

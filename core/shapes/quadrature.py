@@ -29,6 +29,7 @@ __all__ = [
     "panel_edges",
     "gauss_legendre",
     "heading_nodes",
+    "shared_heading_nodes",
     "transition_endpose",
     "transition_endposes",
     "NODES_PER_PANEL",
